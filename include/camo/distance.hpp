@@ -1,0 +1,3 @@
+// camo - distance (being written)
+#pragma once
+#include "config.hpp"

@@ -1,0 +1,3 @@
+// camo - graph (being written)
+#pragma once
+#include "config.hpp"

@@ -1,0 +1,3 @@
+// camo - kmeans (being written)
+#pragma once
+#include "config.hpp"

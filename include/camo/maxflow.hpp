@@ -1,0 +1,3 @@
+// camo - maxflow (being written)
+#pragma once
+#include "config.hpp"

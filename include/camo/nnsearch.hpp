@@ -1,0 +1,3 @@
+// camo - nnsearch (being written)
+#pragma once
+#include "config.hpp"

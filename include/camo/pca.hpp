@@ -1,0 +1,3 @@
+// camo - pca (being written)
+#pragma once
+#include "config.hpp"

@@ -1,0 +1,46 @@
+// camo - progress reporting and cancellation for long stages.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_PROGRESS_HPP
+#define CAMO_PROGRESS_HPP
+
+#include "error.hpp"
+
+#include <functional>
+
+CAMO_NAMESPACE_BEGIN
+
+/// Called by long stages with the stage name and the fraction done in [0, 1] of that stage.
+/// Return false to cancel: the running call then stops and reports Errc::cancelled, leaving no
+/// partial result. May be called from the thread that runs the stage only.
+using ProgressFn = std::function<bool(const char* stage, double fraction)>;
+
+namespace detail {
+
+/// Wraps an optional ProgressFn; report() returns a cancelled Status once the callback says stop.
+class Progress {
+public:
+    Progress() = default;
+    explicit Progress(const ProgressFn* fn) : fn_(fn && *fn ? fn : nullptr) {}
+    Status report(const char* stage, double fraction) {
+        if (cancelled_) return cancelled_status(stage);
+        if (fn_ && !(*fn_)(stage, fraction < 0 ? 0 : (fraction > 1 ? 1 : fraction))) {
+            cancelled_ = true;
+            return cancelled_status(stage);
+        }
+        return Status();
+    }
+    bool cancelled() const noexcept { return cancelled_; }
+
+private:
+    static Status cancelled_status(const char* stage) {
+        return error(Errc::cancelled, "cancelled by the progress callback during stage '", stage, "'");
+    }
+    const ProgressFn* fn_ = nullptr;
+    bool cancelled_ = false;
+};
+
+}  // namespace detail
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_PROGRESS_HPP

@@ -1,0 +1,3 @@
+// camo - segment (being written)
+#pragma once
+#include "config.hpp"

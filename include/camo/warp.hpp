@@ -1,0 +1,3 @@
+// camo - warp (being written)
+#pragma once
+#include "config.hpp"

@@ -1,0 +1,27 @@
+// Shared includes for the test files: the library (multi-header or single header) and doctest.
+#ifndef CAMO_TEST_HPP
+#define CAMO_TEST_HPP
+#include <camo/camo.hpp>
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#if CAMO_NOEXCEPTION
+// Without exceptions a failure comes back as a Status: CAMO_CHECK_ERROR checks the code.
+#define CAMO_CHECK_ERROR(expr, errc) CHECK((expr).status().code() == (errc))
+#else
+#define CAMO_CHECK_ERROR(expr, errc)                          \
+    do {                                                      \
+        bool camo_threw_ = false;                             \
+        try {                                                 \
+            (void)(expr);                                     \
+        } catch (const camo::Error& e) {                      \
+            camo_threw_ = true;                               \
+            CHECK(e.code() == (errc));                        \
+        }                                                     \
+        CHECK(camo_threw_);                                   \
+    } while (0)
+#endif
+#endif
