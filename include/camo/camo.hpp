@@ -11,6 +11,8 @@
 #include "image.hpp"
 #include "geometry.hpp"
 #include "sample.hpp"
+#include "color.hpp"
+#include "transform.hpp"
 #include "maxflow.hpp"
 #include "labeling.hpp"
 #include "segment.hpp"
@@ -20,5 +22,11 @@
 #include "kmeans.hpp"
 #include "nnsearch.hpp"
 #include "warp.hpp"
+#include "json.hpp"
+#include "draw.hpp"
+#include "outline.hpp"
+#include "luminance.hpp"
+#include "synthesis.hpp"
+#include "pipeline.hpp"
 
 #endif  // CAMO_CAMO_HPP

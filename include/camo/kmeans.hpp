@@ -1,3 +1,428 @@
-// camo - kmeans (being written)
-#pragma once
-#include "config.hpp"
+// camo - k-means clustering: k-means++ seeding and Lloyd iterations with Hamerly's bounds.
+// SPDX-License-Identifier: MIT
+//
+// Used by the search index of the synthesis stage (paper section 4: the PCA coefficients of the
+// patch database are clustered into about 1000 clusters). Everything is deterministic for a
+// fixed seed: draws come from camo::Rng, sums run in a fixed order, ties go to the lower index.
+//
+// Speed: the seeding keeps the points grouped by their nearest seed and skips a whole group when
+// the triangle inequality proves that a new seed cannot be nearer to any of its points. The Lloyd
+// iterations keep, per point, a lower bound on the distance to its second-nearest centroid
+// (Hamerly 2010); a point is compared with all centroids only when that bound (or half the
+// distance from its centroid to the nearest other centroid) does not prove that it stays. Full
+// comparisons evaluate 8 centroids at once from a transposed, blocked centroid table.
+#ifndef CAMO_KMEANS_HPP
+#define CAMO_KMEANS_HPP
+
+#include "error.hpp"
+#include "progress.hpp"
+#include "random.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <utility>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct KMeansOptions {
+    int k = 1000;               ///< clusters requested (>= 1); see KMeans::k for the number made
+    int max_iterations = 20;    ///< Lloyd iterations after the seeding (>= 0)
+    std::uint64_t seed = 1;     ///< seed of the k-means++ draws
+    double tolerance = 1e-4;    ///< stop when an iteration lowers the objective by less than this fraction
+    ProgressFn progress;        ///< optional; called once per iteration with stage "kmeans"
+};
+
+/// The result. The number of clusters `k` is min(options.k, number of distinct rows): the
+/// k-means++ seeding stops when every row coincides with a seed. assignment[i] is the cluster
+/// of row i, computed against `centroids` (each row goes to its nearest centroid, the lower index on
+/// a tie). A cluster can be empty only when it was left so by the last assignment step; an empty
+/// cluster found before an iteration is moved onto the row farthest from its centroid.
+struct KMeans {
+    int k = 0, dim = 0;
+    std::vector<float> centroids;           ///< k x dim, row-major
+    std::vector<int> assignment;            ///< one cluster per row
+    std::vector<double> objective_history;  ///< sum of squared distances: [0] after seeding, [t] after iteration t
+    int iterations = 0;                     ///< Lloyd iterations run
+};
+
+namespace detail {
+
+/// Squared Euclidean distance, summed in float over 4 interleaved lanes (lane l takes the
+/// dimensions l, l+4, ...; then (l0 + l1) + (l2 + l3)): a fixed order on every platform.
+inline float km_sqdist(const float* a, const float* b, std::size_t n) {
+    float acc[4] = {0, 0, 0, 0};
+    std::size_t j = 0;
+    for (; j + 4 <= n; j += 4)
+        for (std::size_t l = 0; l < 4; ++l) {
+            const float t = a[j + l] - b[j + l];
+            acc[l] += t * t;
+        }
+    for (std::size_t l = 0; j + l < n; ++l) {
+        const float t = a[j + l] - b[j + l];
+        acc[l] += t * t;
+    }
+    return (acc[0] + acc[1]) + (acc[2] + acc[3]);
+}
+
+/// Centroids stored for 8-at-a-time distance evaluation: block g holds centroids 8g..8g+7 as
+/// dim x 8 floats (lane l = centroid 8g+l); lanes past k are zero and ignored.
+struct CentroidBlocks {
+    std::size_t k = 0, dim = 0, blocks = 0;
+    std::vector<float> v;
+    void build(const float* c, std::size_t k_, std::size_t dim_) {
+        k = k_;
+        dim = dim_;
+        blocks = (k + 7) / 8;
+        v.assign(blocks * dim * 8, 0.0f);
+        for (std::size_t i = 0; i < k; ++i)
+            for (std::size_t d = 0; d < dim; ++d) v[(i / 8) * dim * 8 + d * 8 + (i % 8)] = c[i * dim + d];
+    }
+    /// out[i] = squared distance from x to centroid i, for all i < k (out has room for
+    /// blocks*8); each value is summed in dimension order (not the order of km_sqdist).
+    void all_distances(const float* x, float* out) const {
+        for (std::size_t g = 0; g < blocks; ++g) {
+            const float* b = v.data() + g * dim * 8;
+            float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+            for (std::size_t d = 0; d < dim; ++d) {
+                const float xd = x[d];
+                for (int l = 0; l < 8; ++l) {
+                    const float t = xd - b[d * 8 + std::size_t(l)];
+                    acc[l] += t * t;
+                }
+            }
+            for (int l = 0; l < 8; ++l) out[g * 8 + std::size_t(l)] = acc[l];
+        }
+    }
+};
+
+/// For every centroid a: the other centroids c with |c - a| < radius[a], sorted by that
+/// distance (then index), as (distance, index) pairs in list[start[a] .. start[a+1]); and
+/// half[a] = half the distance to the nearest other centroid (Hamerly's s).
+struct NeighbourLists {
+    std::vector<std::size_t> start;
+    std::vector<std::pair<double, int>> list;
+    std::vector<double> half;
+    void build(const std::vector<float>& c, std::size_t k, std::size_t dim, const CentroidBlocks& cb,
+               const std::vector<double>& radius, std::vector<float>& scratch) {
+        start.assign(1, 0);
+        list.clear();
+        half.assign(k, std::numeric_limits<double>::infinity());
+        for (std::size_t a = 0; a < k; ++a) {
+            cb.all_distances(&c[a * dim], scratch.data());
+            float best = std::numeric_limits<float>::infinity();
+            const double r2 = radius[a] * radius[a];
+            const std::size_t first = list.size();
+            for (std::size_t j = 0; j < k; ++j) {
+                if (j == a) continue;
+                const float d = scratch[j];
+                if (d < best) best = d;
+                if (double(d) < r2) list.emplace_back(std::sqrt(double(d)), int(j));
+            }
+            std::sort(list.begin() + std::ptrdiff_t(first), list.end());
+            start.push_back(list.size());
+            half[a] = 0.5 * std::sqrt(double(best));
+        }
+    }
+};
+
+}  // namespace detail
+
+/// Clusters `rows` row vectors of `dim` floats (row-major) into at most options.k clusters.
+/// Seeding is k-means++ (D^2 sampling with camo::Rng); then up to max_iterations Lloyd
+/// iterations (mean update, reassignment), stopping early when no row changes cluster or the
+/// objective falls by less than `tolerance` of its value. The objective never rises from one
+/// entry of objective_history to the next (up to float rounding of the centroids).
+inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
+    if (rows == 0) return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
+    if (data == nullptr)
+        return detail::raise(detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced"));
+    if (dim < 1) return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be at least 1"));
+    if (rows > std::size_t(std::numeric_limits<int>::max()))
+        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
+    if (opt.k < 1) return detail::raise(detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1"));
+    if (opt.max_iterations < 0)
+        return detail::raise(detail::error(Errc::invalid_argument, "max_iterations = ", opt.max_iterations,
+                                           " is not allowed: must be 0 or more"));
+    if (!std::isfinite(opt.tolerance) || opt.tolerance < 0)
+        return detail::raise(detail::error(Errc::invalid_argument, "tolerance = ", opt.tolerance,
+                                           " is not allowed: must be a finite number >= 0"));
+    const std::size_t D = std::size_t(dim);
+    if (rows > std::numeric_limits<std::size_t>::max() / D / 8)
+        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
+    for (std::size_t i = 0; i < rows * D; ++i)
+        if (!std::isfinite(data[i]))
+            return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
+                                               " is not allowed: every value must be finite"));
+    detail::Progress progress(&opt.progress);
+    CAMO_TRY(progress.report("kmeans", 0.0));
+
+    const std::size_t n = rows;
+    const std::size_t kmax = std::min(std::size_t(opt.k), n);
+    auto X = [&](std::size_t i) { return data + i * D; };
+
+    // ---- k-means++ seeding ----
+    // mind[i]: squared distance of row i to its nearest seed. The rows are grouped by nearest
+    // seed; a group keeps its rows' ids and a copy of their values contiguously (for cache
+    // locality), sorted by decreasing mind (then id); a row that moves to a new seed leaves a
+    // dead entry (id -1) until the group is compacted. D^2 sampling descends a sum tree over mind
+    // whose inner nodes are always recomputed as left + right (exact and repeatable).
+    Rng rng(opt.seed);
+    std::vector<float> cent;
+    cent.reserve(kmax * D);
+    std::vector<float> mind(n);
+    std::vector<int> assign(n, 0);
+    struct Group {
+        std::vector<int> ids;
+        std::vector<float> rows;
+        std::size_t dead = 0;
+    };
+    std::vector<Group> groups;
+    std::size_t leaves = 1;
+    while (leaves < n) leaves *= 2;
+    std::vector<double> tree(2 * leaves, 0.0);
+    auto by_mind = [&](int x, int y) {
+        return mind[std::size_t(x)] > mind[std::size_t(y)] || (mind[std::size_t(x)] == mind[std::size_t(y)] && x < y);
+    };
+    auto fill_rows = [&](Group& g) {
+        g.rows.resize(g.ids.size() * D);
+        for (std::size_t m = 0; m < g.ids.size(); ++m)
+            std::copy(X(std::size_t(g.ids[m])), X(std::size_t(g.ids[m])) + D, g.rows.begin() + std::ptrdiff_t(m * D));
+    };
+    {
+        const std::size_t first = std::size_t(rng.below(n));
+        cent.insert(cent.end(), X(first), X(first) + D);
+        groups.emplace_back();
+        Group& g0 = groups[0];
+        g0.ids.resize(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            g0.ids[i] = int(i);
+            mind[i] = detail::km_sqdist(X(i), X(first), D);
+            tree[leaves + i] = double(mind[i]);
+        }
+        for (std::size_t v = leaves; v-- > 1;) tree[v] = tree[2 * v] + tree[2 * v + 1];
+        std::sort(g0.ids.begin(), g0.ids.end(), by_mind);
+        fill_rows(g0);
+    }
+    std::vector<float> cc;
+    std::vector<int> moved;
+    while (groups.size() < kmax) {
+        if (!(tree[1] > 0)) break;  // every row coincides with a seed
+        double target = rng.uniform() * tree[1];
+        std::size_t v = 1;
+        while (v < leaves) {
+            if (target < tree[2 * v] || !(tree[2 * v + 1] > 0)) {
+                v = 2 * v;
+            } else {
+                target -= tree[2 * v];
+                v = 2 * v + 1;
+            }
+        }
+        std::size_t pick = v - leaves;
+        if (pick >= n || !(mind[pick] > 0)) {  // rounding fallback: the nearest row with weight
+            std::size_t f = std::min(pick, n - 1);
+            while (f < n && !(mind[f] > 0)) ++f;
+            if (f == n) {
+                f = std::min(pick, n - 1);
+                while (f > 0 && !(mind[f] > 0)) --f;
+            }
+            if (!(mind[f] > 0)) break;
+            pick = f;
+        }
+        const float* c = X(pick);
+        const std::size_t t = groups.size();
+        cc.resize(t);
+        for (std::size_t j = 0; j < t; ++j) cc[j] = detail::km_sqdist(c, &cent[j * D], D);
+        cent.insert(cent.end(), c, c + D);
+        moved.clear();
+        for (std::size_t j = 0; j < t; ++j) {
+            Group& g = groups[j];
+            // a row r of group j has |r - c| >= |c_j - c| - |r - c_j| >= |r - c_j| when
+            // |c_j - c| >= 2 |r - c_j|: only the leading rows of the sorted group can move.
+            // The margin keeps the proof safe from rounding.
+            const double ccj = double(cc[j]) * (1.0 - 1e-5);
+            std::size_t before = moved.size();
+            for (std::size_t m = 0; m < g.ids.size(); ++m) {
+                const int id = g.ids[m];
+                if (id < 0) continue;
+                const std::size_t i = std::size_t(id);
+                if (!(ccj < 4.0 * double(mind[i]))) break;
+                const float d = detail::km_sqdist(&g.rows[m * D], c, D);
+                if (d < mind[i]) {
+                    mind[i] = d;
+                    assign[i] = int(t);
+                    moved.push_back(id);
+                    g.ids[m] = -1;
+                }
+            }
+            g.dead += moved.size() - before;
+            if (g.dead > 16 && 2 * g.dead > g.ids.size()) {  // compact
+                std::size_t keep = 0;
+                for (std::size_t m = 0; m < g.ids.size(); ++m) {
+                    if (g.ids[m] < 0) continue;
+                    if (keep != m) {
+                        g.ids[keep] = g.ids[m];
+                        std::copy(g.rows.begin() + std::ptrdiff_t(m * D), g.rows.begin() + std::ptrdiff_t(m * D + D),
+                                  g.rows.begin() + std::ptrdiff_t(keep * D));
+                    }
+                    ++keep;
+                }
+                g.ids.resize(keep);
+                g.rows.resize(keep * D);
+                g.dead = 0;
+            }
+        }
+        for (int i : moved) {
+            std::size_t u = leaves + std::size_t(i);
+            tree[u] = double(mind[std::size_t(i)]);
+            for (u /= 2; u >= 1; u /= 2) tree[u] = tree[2 * u] + tree[2 * u + 1];
+        }
+        std::sort(moved.begin(), moved.end(), by_mind);
+        groups.emplace_back();
+        groups.back().ids = moved;
+        fill_rows(groups.back());
+    }
+    const std::size_t K = groups.size();
+    groups.clear();
+    groups.shrink_to_fit();
+
+    CAMO_TRY(progress.report("kmeans", 0.0));
+    KMeans res;
+    res.k = int(K);
+    res.dim = dim;
+    {
+        double obj = 0;
+        for (std::size_t i = 0; i < n; ++i) obj += double(mind[i]);
+        res.objective_history.push_back(obj);
+    }
+
+    // ---- Lloyd iterations with Hamerly's bounds ----
+    std::vector<double> lower(n, 0.0);  // lower bound on the distance to the second-nearest centroid
+    std::vector<double> sums(K * D), drift(K), radius(K);
+    detail::NeighbourLists nb;
+    std::vector<std::size_t> count(K);
+    std::vector<float> oldc, scratch((K + 7) / 8 * 8);
+    detail::CentroidBlocks blocks;
+    for (int it = 1; it <= opt.max_iterations; ++it) {
+        // mean update
+        std::fill(sums.begin(), sums.end(), 0.0);
+        std::fill(count.begin(), count.end(), std::size_t(0));
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::size_t a = std::size_t(assign[i]);
+            double* sp = &sums[a * D];
+            const float* x = X(i);
+            for (std::size_t d = 0; d < D; ++d) sp[d] += double(x[d]);
+            ++count[a];
+        }
+        oldc = cent;
+        bool relocated = false;
+        for (std::size_t j = 0; j < K; ++j) {
+            if (count[j] == 0) continue;
+            const double cnt = double(count[j]);
+            for (std::size_t d = 0; d < D; ++d) cent[j * D + d] = static_cast<float>(sums[j * D + d] / cnt);
+        }
+        // own distances after the update; empty clusters take the farthest rows
+        for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+        for (std::size_t j = 0; j < K; ++j) {
+            if (count[j] != 0) continue;
+            std::size_t far = 0;
+            for (std::size_t i = 1; i < n; ++i)
+                if (mind[i] > mind[far]) far = i;
+            if (!(mind[far] > 0)) break;  // cannot happen while K <= distinct rows
+            std::copy(X(far), X(far) + D, &cent[j * D]);
+            // the moved centroid has no members yet: the objective of the assignment is unchanged;
+            // mark the rows it now covers so the next empty cluster picks a different row
+            for (std::size_t i = 0; i < n; ++i) {
+                const float d = detail::km_sqdist(X(i), &cent[j * D], D);
+                if (d < mind[i]) mind[i] = d;
+            }
+            relocated = true;
+        }
+        if (relocated)
+            for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+        // bounds follow the centroid motion
+        double max1 = 0, max2 = 0;
+        std::size_t arg1 = 0;
+        for (std::size_t j = 0; j < K; ++j) {
+            drift[j] = std::sqrt(double(detail::km_sqdist(&cent[j * D], &oldc[j * D], D)));
+            if (drift[j] > max1) {
+                max2 = max1;
+                max1 = drift[j];
+                arg1 = j;
+            } else if (drift[j] > max2) {
+                max2 = drift[j];
+            }
+        }
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::size_t a = std::size_t(assign[i]);
+            lower[i] -= (a == arg1 ? max2 : max1);
+            if (relocated) lower[i] = 0;
+        }
+        // neighbour lists: a row of cluster a can only be nearer to a centroid c with
+        // |c - a| < 2 |row - a|, so radius 2 * (largest member distance) covers every member
+        std::fill(radius.begin(), radius.end(), 0.0);
+        for (std::size_t i = 0; i < n; ++i) {
+            double& r = radius[std::size_t(assign[i])];
+            r = std::max(r, 2.0 * std::sqrt(double(mind[i])) * (1.0 + 1e-5) + 1e-30);
+        }
+        blocks.build(cent.data(), K, D);
+        nb.build(cent, K, D, blocks, radius, scratch);
+        // assignment
+        std::size_t changed = 0;
+        double obj = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::size_t a = std::size_t(assign[i]);
+            const double u = std::sqrt(double(mind[i]));
+            const double m = std::max(nb.half[a], lower[i]);
+            // the relative margins keep the proofs safe from the float rounding of the distances
+            if (u < m * (1.0 - 1e-5)) {
+                obj += double(mind[i]);
+                continue;
+            }
+            float b1 = mind[i];
+            std::size_t arg = a;
+            double b2 = std::numeric_limits<double>::infinity();  // sqrt distance to the second nearest
+            bool complete = false;
+            const float* x = X(i);
+            for (std::size_t e = nb.start[a];; ++e) {
+                if (e == nb.start[a + 1]) {
+                    complete = true;
+                    break;
+                }
+                const double dac = nb.list[e].first;
+                if ((dac - u) * (1.0 - 1e-5) >= b2) break;  // no later centroid can be nearer than b2
+                const std::size_t c = std::size_t(nb.list[e].second);
+                const float d = detail::km_sqdist(x, &cent[c * D], D);
+                if (d < b1 || (d == b1 && c < arg)) {
+                    b2 = std::sqrt(double(b1));
+                    b1 = d;
+                    arg = c;
+                } else {
+                    b2 = std::min(b2, std::sqrt(double(d)));
+                }
+            }
+            // centroids outside the list are at least radius - u away
+            if (complete) b2 = std::min(b2, (radius[a] - u) * (1.0 - 1e-5));
+            if (arg != a) ++changed;
+            assign[i] = int(arg);
+            mind[i] = b1;
+            lower[i] = K > 1 ? b2 : std::numeric_limits<double>::infinity();
+            obj += double(b1);
+        }
+        const double prev = res.objective_history.back();
+        res.objective_history.push_back(obj);
+        res.iterations = it;
+        CAMO_TRY(progress.report("kmeans", double(it) / double(opt.max_iterations)));
+        if (changed == 0 || prev - obj <= opt.tolerance * prev) break;
+    }
+    res.centroids = std::move(cent);
+    res.assignment = std::move(assign);
+    return res;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_KMEANS_HPP

@@ -1,0 +1,156 @@
+// camo - sRGB <-> CIELab (D65, 2 degree observer). L* is "luminance" everywhere in camo.
+// SPDX-License-Identifier: MIT
+//
+// The transcendental parts (gamma, cube root) are computed with the library's own Newton
+// iterations on IEEE basic operations, not libm, so that the same 8-bit input gives the same
+// bits on every compiler and under WebAssembly (libm pow/cbrt may differ in the last bit).
+#ifndef CAMO_COLOR_HPP
+#define CAMO_COLOR_HPP
+
+#include "image.hpp"
+#include "sample.hpp"
+
+#include <cmath>
+#include <cstdint>
+
+CAMO_NAMESPACE_BEGIN
+
+namespace detail {
+
+/// x^(1/n) for x >= 0 by Newton's method (deterministic: IEEE basic operations only).
+/// Starts above the root, where Newton decreases monotonically, and stops when it stalls.
+inline double nth_root(double x, int n) {
+    if (!(x > 0)) return 0.0;
+    int e = 0;
+    (void)std::frexp(x, &e);  // x < 2^e
+    const int q = e >= 0 ? (e + n - 1) / n : -((-e) / n);  // ceil(e / n)
+    double y = std::ldexp(1.0, q);                         // y >= x^(1/n)
+    for (int it = 0; it < 400; ++it) {
+        double yp = 1.0;
+        for (int k = 0; k < n - 1; ++k) yp *= y;  // y^(n-1)
+        const double next = ((n - 1) * y + x / yp) / n;
+        if (!(next < y)) break;
+        y = next;
+    }
+    return y;
+}
+
+inline double srgb_to_linear(double c) {  // c in [0, 1]
+    if (c <= 0.04045) return c / 12.92;
+    const double t = (c + 0.055) / 1.055;
+    // t^2.4 = t^2 * t^(2/5)
+    return t * t * nth_root(t * t, 5);
+}
+inline double linear_to_srgb(double c) {  // c in [0, 1]
+    if (c <= 0.0031308) return 12.92 * c;
+    // c^(1/2.4) = c^(5/12)
+    const double c5 = c * c * c * c * c;
+    return 1.055 * nth_root(c5, 12) - 0.055;
+}
+
+constexpr double kXn = 0.95047, kYn = 1.0, kZn = 1.08883;
+constexpr double kEps = 216.0 / 24389.0, kKappa = 24389.0 / 27.0;
+
+inline double lab_f(double t) { return t > kEps ? nth_root(t, 3) : (kKappa * t + 16.0) / 116.0; }
+inline double lab_finv(double f) {
+    const double f3 = f * f * f;
+    return f3 > kEps ? f3 : (116.0 * f - 16.0) / kKappa;
+}
+
+/// The 256 linearised sRGB values (computed per conversion call; 256 Newton roots).
+struct LinearTable {
+    double v[256];
+    LinearTable() {
+        for (int i = 0; i < 256; ++i) v[i] = srgb_to_linear(i / 255.0);
+    }
+};
+
+inline void linear_rgb_to_lab(double r, double g, double b, float* lab) {
+    const double X = 0.4124564 * r + 0.3575761 * g + 0.1804375 * b;
+    const double Y = 0.2126729 * r + 0.7151522 * g + 0.0721750 * b;
+    const double Z = 0.0193339 * r + 0.1191920 * g + 0.9503041 * b;
+    const double fx = lab_f(X / kXn), fy = lab_f(Y / kYn), fz = lab_f(Z / kZn);
+    lab[0] = static_cast<float>(116.0 * fy - 16.0);
+    lab[1] = static_cast<float>(500.0 * (fx - fy));
+    lab[2] = static_cast<float>(200.0 * (fy - fz));
+}
+
+}  // namespace detail
+
+/// One 8-bit sRGB colour to CIELab (L* in [0, 100]).
+inline void srgb8_to_lab(std::uint8_t r, std::uint8_t g, std::uint8_t b, float* lab) {
+    detail::linear_rgb_to_lab(detail::srgb_to_linear(r / 255.0), detail::srgb_to_linear(g / 255.0),
+                              detail::srgb_to_linear(b / 255.0), lab);
+}
+
+/// One CIELab colour to 8-bit sRGB (out of gamut values are clamped).
+inline void lab_to_srgb8(float L, float a, float b, std::uint8_t* rgb) {
+    const double fy = (L + 16.0) / 116.0, fx = fy + a / 500.0, fz = fy - b / 200.0;
+    const double X = detail::kXn * detail::lab_finv(fx);
+    const double Y = L > detail::kKappa * detail::kEps ? fy * fy * fy : L / detail::kKappa;
+    const double Z = detail::kZn * detail::lab_finv(fz);
+    const double lin[3] = {3.2404542 * X - 1.5371385 * Y - 0.4985314 * Z,
+                           -0.9692660 * X + 1.8760108 * Y + 0.0415560 * Z,
+                           0.0556434 * X - 0.2040259 * Y + 1.0572252 * Z};
+    for (int k = 0; k < 3; ++k) {
+        double c = lin[k] < 0 ? 0 : (lin[k] > 1 ? 1 : lin[k]);
+        rgb[k] = to_u8(static_cast<float>(detail::linear_to_srgb(c) * 255.0));
+    }
+}
+
+/// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
+/// float CIELab image.
+inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits()) {
+    CAMO_TRY(detail::check_view("image", img));
+    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 3, sizeof(float), lim));
+    const detail::LinearTable lut;
+    Image<float> out(img.width(), img.height(), 3);
+    const int c = img.channels();
+    for (int y = 0; y < img.height(); ++y) {
+        const std::uint8_t* s = img.row(y);
+        float* d = out.row(y);
+        for (int x = 0; x < img.width(); ++x, s += c, d += 3) {
+            if (c >= 3)
+                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
+            else
+                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
+        }
+    }
+    return out;
+}
+
+/// L* only (1-channel float image in [0, 100]).
+inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits()) {
+    CAMO_TRY(detail::check_view("image", img));
+    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, sizeof(float), lim));
+    // L* depends on Y only: tabulate per 8-bit channel value.
+    const detail::LinearTable lut;
+    Image<float> out(img.width(), img.height(), 1);
+    const int c = img.channels();
+    for (int y = 0; y < img.height(); ++y) {
+        const std::uint8_t* s = img.row(y);
+        float* d = out.row(y);
+        for (int x = 0; x < img.width(); ++x, s += c) {
+            const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
+                                    : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
+            d[x] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
+        }
+    }
+    return out;
+}
+
+/// A 3-channel float CIELab image to 8-bit sRGB (3 channels).
+inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab) {
+    CAMO_TRY(detail::check_view("lab", lab, 1u << 3));
+    Image<std::uint8_t> out(lab.width(), lab.height(), 3);
+    for (int y = 0; y < lab.height(); ++y) {
+        const float* s = lab.row(y);
+        std::uint8_t* d = out.row(y);
+        for (int x = 0; x < lab.width(); ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
+    }
+    return out;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_COLOR_HPP

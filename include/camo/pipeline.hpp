@@ -1,0 +1,511 @@
+// camo - the whole pipeline: camo::camouflage(scene, options).
+// SPDX-License-Identifier: MIT
+//
+// background, figures + placements
+//   -> colour (CIELab) -> placement -> segmentation (background cropped by the figures)
+//   -> per figure: luminance graph + alpha-beta swap (luminance.hpp)
+//   -> synthesis of all figures at once (synthesis.hpp) -> composite, answer key, report
+#ifndef CAMO_PIPELINE_HPP
+#define CAMO_PIPELINE_HPP
+
+#include "color.hpp"
+#include "draw.hpp"
+#include "json.hpp"
+#include "luminance.hpp"
+#include "outline.hpp"
+#include "progress.hpp"
+#include "segment.hpp"
+#include "synthesis.hpp"
+#include "transform.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#ifndef CAMO_NO_CLOCK
+#include <chrono>
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
+/// How hard the figures are to find.
+enum class Difficulty { easy, medium, hard };
+
+inline const char* difficulty_name(Difficulty d) {
+    switch (d) {
+        case Difficulty::easy: return "easy";
+        case Difficulty::medium: return "medium";
+        case Difficulty::hard: return "hard";
+    }
+    return "medium";
+}
+
+/// What a difficulty means: the immersion weight lambda of equation (3) and the share of
+/// distracting segments. Larger lambda = more immersion = harder (see README for the
+/// measurements behind these numbers; the paper's listing runs the other way, DESIGN.md).
+struct DifficultyPreset {
+    double lambda;
+    double distractor_ratio;
+};
+inline DifficultyPreset difficulty_preset(Difficulty d) {
+    switch (d) {
+        case Difficulty::easy: return {0.3, 0.5};
+        case Difficulty::medium: return {0.6, 0.8};
+        case Difficulty::hard: return {0.85, 1.0};
+    }
+    return {0.6, 0.8};
+}
+
+/// A figure to hide.
+struct FigureSpec {
+    Image<std::uint8_t> image;     ///< 1..4 channels
+    Mask mask;                     ///< empty: the image's alpha channel (2 or 4 channels) is the mask
+    Mask critical;                 ///< optional, figure frame: never covered by distractors
+    Placement at;                  ///< centre in background pixels, angle, scale
+    bool has_difficulty = false;   ///< true: `difficulty` overrides Options::difficulty
+    Difficulty difficulty = Difficulty::medium;
+    double lambda = std::nan("");  ///< finite: overrides the difficulty's lambda
+    std::string name;              ///< used in messages and the report
+};
+
+/// A background and the figures to hide in it.
+struct Scene {
+    Image<std::uint8_t> background;  ///< 1, 3 or 4 channels (alpha ignored)
+    std::vector<FigureSpec> figures;
+
+    Scene() = default;
+    explicit Scene(const ConstImageView<std::uint8_t>& bg) : background(Image<std::uint8_t>::copy_of(bg)) {}
+    /// Adds a figure (copied) and returns it for further settings.
+    FigureSpec& add_figure(const ConstImageView<std::uint8_t>& image, const Placement& at,
+                           const ConstImageView<std::uint8_t>& mask = {}) {
+        FigureSpec f;
+        f.image = Image<std::uint8_t>::copy_of(image);
+        if (!mask.empty()) f.mask = Image<std::uint8_t>::copy_of(mask);
+        f.at = at;
+        f.name = "figure " + detail::num(double(figures.size() + 1));
+        figures.push_back(std::move(f));
+        return figures.back();
+    }
+};
+
+/// Figures are segmented more coarsely than backgrounds: their own fine texture is what the
+/// synthesis replaces, only the rough luminance layout is the clue (paper section 4).
+inline SegmentOptions default_figure_segmentation() {
+    SegmentOptions s;
+    s.smooth_sigma = 2.0;
+    s.min_segment_fraction = 0.01;
+    s.min_segment_pixels = 24;
+    return s;
+}
+
+struct Options {
+    Difficulty difficulty = Difficulty::medium;
+    double lambda = std::nan("");            ///< finite: overrides the preset of every figure
+    double distractor_ratio = std::nan("");  ///< finite: overrides the preset share of distractors
+    std::uint64_t seed = 1;
+    int levels = 5;                          ///< quantization levels of L*
+    int k = 6;                               ///< immersion edges per figure segment
+    SegmentOptions segmentation;             ///< background segmentation (its `levels` is replaced by `levels`)
+    SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation (same)
+    SynthesisOptions synthesis;              ///< (its seed and progress are replaced)
+    bool stage_images = false;               ///< fill Result::stages
+    Limits limits;
+    ProgressFn progress;                     ///< (stage, fraction); return false to cancel
+};
+
+/// The lambda and distractor share a figure gets (its own settings, else the options').
+struct PresetChoice {
+    std::string name;
+    double lambda = 0;
+    double distractor_ratio = 0;
+};
+inline PresetChoice choose_preset(const FigureSpec& f, const Options& o) {
+    const Difficulty d = f.has_difficulty ? f.difficulty : o.difficulty;
+    const DifficultyPreset p = difficulty_preset(d);
+    PresetChoice c;
+    c.name = difficulty_name(d);
+    c.lambda = std::isfinite(f.lambda) ? f.lambda : (std::isfinite(o.lambda) ? o.lambda : p.lambda);
+    if (std::isfinite(f.lambda) || (!f.has_difficulty && std::isfinite(o.lambda))) c.name = "custom";
+    c.distractor_ratio = std::isfinite(o.distractor_ratio) ? o.distractor_ratio : p.distractor_ratio;
+    return c;
+}
+
+/// Per-figure numbers of the report.
+struct FigureReport {
+    std::string name;
+    Rect bbox;
+    std::string difficulty;
+    double lambda = 0;
+    double distractor_ratio = 0;
+    std::size_t figure_segments = 0;
+    std::size_t background_segments = 0;  ///< background segments reached by its immersion edges
+    std::size_t immersion_edges = 0, standout_edges = 0;
+    EnergyTerms energy_original;  ///< at the figure's own luminances (l' = l^F)
+    EnergyTerms energy_initial;   ///< at the swap's start
+    EnergyTerms energy_final;     ///< after the swap
+    int swap_sweeps = 0;
+    int swap_moves = 0;
+};
+
+struct Report {
+    int width = 0, height = 0;
+    std::uint64_t seed = 0;
+    std::vector<std::pair<std::string, double>> timings_ms;  ///< per stage, in order
+    double total_ms = 0;
+    std::size_t background_segments = 0;
+    std::vector<float> background_levels;
+    std::vector<FigureReport> figures;
+    std::size_t database_rows = 0;
+    int clusters = 0;
+    double mean_match_distance = 0;
+    std::size_t scaffold_patches = 0, interior_patches = 0, coherent_patches = 0;
+    std::vector<std::string> warnings;
+    std::string to_json() const;
+};
+
+/// Where each figure ended up (the answer key in vector form).
+struct FigureKey {
+    int id = 0;                 ///< 1-based, the value in Result::answer_key
+    Rect bbox;
+    std::vector<Vec2> outline;  ///< closed polygon on pixel corners, background coordinates
+};
+
+struct StageImage {
+    std::string name;  ///< file-name-like, e.g. "02_background_segments"
+    Image<std::uint8_t> image;
+};
+
+struct Result {
+    Image<std::uint8_t> image;   ///< the camouflage image (3 channels, background size)
+    Mask answer_key;             ///< 0 background, k for the pixels of figure k
+    std::vector<FigureKey> figures;
+    std::vector<StageImage> stages;
+    Report report;
+};
+
+inline std::string Report::to_json() const {
+    JsonWriter j;
+    j.begin_object();
+    j.key("library").begin_object().kv("name", "camo").kv("version", detail::cat(CAMO_VERSION_MAJOR, ".", CAMO_VERSION_MINOR, ".", CAMO_VERSION_PATCH)).end_object();
+    j.key("image").begin_object().kv("width", width).kv("height", height).end_object();
+    j.kv("seed", static_cast<double>(seed));
+    j.key("timings_ms").begin_object();
+    j.kv("total", total_ms);
+    for (const auto& t : timings_ms) j.kv(t.first, t.second);
+    j.end_object();
+    j.key("background").begin_object().kv("segments", background_segments);
+    j.key("levels").numbers(background_levels);
+    j.end_object();
+    j.key("synthesis").begin_object().kv("database_rows", database_rows).kv("clusters", clusters)
+        .kv("mean_match_distance", mean_match_distance).kv("scaffold_patches", scaffold_patches)
+        .kv("interior_patches", interior_patches).kv("coherent_patches", coherent_patches).end_object();
+    j.key("figures").begin_array();
+    for (const FigureReport& f : figures) {
+        j.begin_object();
+        j.kv("name", f.name);
+        j.key("bbox").numbers(std::vector<int>{f.bbox.x, f.bbox.y, f.bbox.w, f.bbox.h});
+        j.kv("difficulty", f.difficulty).kv("lambda", f.lambda).kv("distractor_ratio", f.distractor_ratio);
+        j.kv("figure_segments", f.figure_segments).kv("background_segments", f.background_segments);
+        j.kv("immersion_edges", f.immersion_edges).kv("standout_edges", f.standout_edges);
+        auto energy = [&](const char* k, const EnergyTerms& e) {
+            j.key(k).begin_object().kv("immersion", e.immersion).kv("standout", e.standout).kv("total", e.total).end_object();
+        };
+        energy("energy_original", f.energy_original);
+        energy("energy_initial", f.energy_initial);
+        energy("energy_final", f.energy_final);
+        j.kv("swap_sweeps", f.swap_sweeps).kv("swap_moves", f.swap_moves);
+        j.end_object();
+    }
+    j.end_array();
+    j.key("warnings").begin_array();
+    for (const std::string& w : warnings) j.value(w);
+    j.end_array();
+    j.end_object();
+    return j.str() + "\n";
+}
+
+namespace detail {
+
+class StageClock {
+public:
+    StageClock() : start_(now()), last_(start_) {}
+    /// Milliseconds since the previous lap.
+    double lap() {
+        const double t = now();
+        const double d = t - last_;
+        last_ = t;
+        return d;
+    }
+    double total() const { return now() - start_; }
+
+private:
+    static double now() {
+#ifndef CAMO_NO_CLOCK
+        return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+#else
+        return 0.0;
+#endif
+    }
+    double start_, last_;
+};
+
+inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region, std::uint8_t outside) {
+    Image<std::uint8_t> out(m.width(), m.height(), 3, outside);
+    for (int y = 0; y < m.height(); ++y)
+        for (int x = 0; x < m.width(); ++x) {
+            if (!region.empty() && !region.at(x, y)) continue;
+            const std::uint8_t v = to_u8(m.at(x, y) * 2.55f);
+            std::uint8_t* p = out.px(x, y);
+            p[0] = p[1] = p[2] = v;
+        }
+    return out;
+}
+
+}  // namespace detail
+
+/// Checks a scene and options without running anything.
+inline Status validate(const Scene& scene, const Options& opt) {
+    CAMO_TRY(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
+    CAMO_TRY(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
+                                opt.limits));
+    if (scene.figures.empty()) return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
+    if (!std::isnan(opt.lambda)) CAMO_TRY(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+    if (!std::isnan(opt.distractor_ratio)) CAMO_TRY(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
+    if (opt.levels < 2 || opt.levels > 64)
+        return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
+    if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+    for (std::size_t i = 0; i < scene.figures.size(); ++i) {
+        const FigureSpec& f = scene.figures[i];
+        const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+        CAMO_TRY(detail::check_view(name.c_str(), f.image.cview()));
+        CAMO_TRY(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
+        CAMO_TRY(check_placement(f.at, name.c_str()));
+        if (!std::isnan(f.lambda)) CAMO_TRY(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
+        if (!f.critical.empty()) CAMO_TRY(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+    }
+    return Status();
+}
+
+/// Runs the whole pipeline. Errors as everywhere (camo::Error, or the Status in no-exceptions
+/// mode); a cancelled run returns Errc::cancelled and no partial result.
+inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
+    CAMO_TRY(validate(scene, opt));
+    detail::Progress progress(&opt.progress);
+    detail::StageClock clock;
+    Result res;
+    Report& rep = res.report;
+    const int W = scene.background.width(), H = scene.background.height();
+    rep.width = W;
+    rep.height = H;
+    rep.seed = opt.seed;
+    const ConstImageView<std::uint8_t> bg = scene.background.cview();
+
+    // colour
+    CAMO_TRY(progress.report("colour", 0.0));
+    Image<float> bg_lab, bg_L;
+    CAMO_TRY_ASSIGN(bg_lab, to_lab(bg, opt.limits));
+    CAMO_TRY_ASSIGN(bg_L, to_luminance(bg, opt.limits));
+    rep.timings_ms.push_back({"colour", clock.lap()});
+
+    // placement
+    CAMO_TRY(progress.report("placement", 0.0));
+    std::vector<PlacedFigure> placed;
+    Mask region(W, H, 1, 0);
+    res.answer_key = Mask(W, H, 1, 0);
+    for (std::size_t i = 0; i < scene.figures.size(); ++i) {
+        const FigureSpec& f = scene.figures[i];
+        const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+        PlacedFigure pf;
+        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
+        for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+            for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
+                if (!pf.mask.at(x, y)) continue;
+                const int other = res.answer_key.at(x, y);
+                if (other) {
+                    const FigureSpec& o = scene.figures[std::size_t(other - 1)];
+                    const std::string oname = o.name.empty() ? detail::cat("figure ", other) : o.name;
+                    return detail::raise(detail::error(Errc::overlap, name, " overlaps ", oname, " (first shared pixel at ",
+                                                       x, ", ", y, "): figures must not cover the same pixels"));
+                }
+                res.answer_key.at(x, y) = static_cast<std::uint8_t>(std::min<std::size_t>(i + 1, 255));
+                region.at(x, y) = 255;
+            }
+        placed.push_back(std::move(pf));
+    }
+    if (scene.figures.size() > 255)
+        return detail::raise(detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
+                                           " figures: at most 255 fit the 8-bit answer key"));
+    rep.timings_ms.push_back({"placement", clock.lap()});
+
+    // segmentation: the whole background (for the patch database), then cropped by the figures
+    CAMO_TRY(progress.report("segmentation", 0.0));
+    SegmentOptions so = opt.segmentation;
+    so.levels = opt.levels;
+    Segmentation bg_full, bg_seg;
+    CAMO_TRY_ASSIGN(bg_full, segment(bg_L.cview(), ConstImageView<std::uint8_t>(), so));
+    Mask outside(W, H, 1, 0);
+    for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region.storage()[i] ? 0 : 255;
+    CAMO_TRY_ASSIGN(bg_seg, segment(bg_L.cview(), outside.cview(), so, &bg_full.quant));
+    rep.background_segments = bg_seg.size();
+    rep.background_levels = bg_full.quant.values;
+    Image<float> bg_map(W, H, 1, 0.0f);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const std::int32_t id = bg_full.labels.at(x, y);
+            bg_map.at(x, y) = id >= 0 ? bg_full.segments[std::size_t(id)].value : bg_L.at(x, y);
+        }
+    rep.timings_ms.push_back({"segmentation", clock.lap()});
+
+    // luminance assignment per figure
+    Image<float> target = Image<float>::copy_of(bg_map.cview());
+    std::vector<FigureLuminance> lum(placed.size());
+    for (std::size_t i = 0; i < placed.size(); ++i) {
+        CAMO_TRY(progress.report("luminance", double(i) / double(placed.size())));
+        const FigureSpec& f = scene.figures[i];
+        const PresetChoice choice = choose_preset(f, opt);
+        LuminanceOptions lo;
+        lo.lambda = choice.lambda;
+        lo.graph.k = opt.k;
+        lo.segmentation = opt.figure_segmentation;
+        lo.segmentation.levels = opt.levels;
+        lo.progress = opt.progress;
+        Image<float> fig_L;
+        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed[i].rgb.cview(), opt.limits));
+        CAMO_TRY_ASSIGN(lum[i], assign_luminance(fig_L.cview(), placed[i].mask.cview(), bg_seg, lo));
+        const FigureLuminance& fl = lum[i];
+        for (int y = placed[i].bbox.y; y < placed[i].bbox.bottom(); ++y)
+            for (int x = placed[i].bbox.x; x < placed[i].bbox.right(); ++x) {
+                const std::int32_t id = fl.segmentation.labels.at(x, y);
+                if (id >= 0 && placed[i].mask.at(x, y)) target.at(x, y) = fl.assigned[std::size_t(id)];
+            }
+        FigureReport fr;
+        fr.name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+        fr.bbox = placed[i].bbox;
+        fr.difficulty = choice.name;
+        fr.lambda = choice.lambda;
+        fr.distractor_ratio = choice.distractor_ratio;
+        fr.figure_segments = fl.segmentation.size();
+        fr.background_segments = fl.background_segments_used;
+        fr.immersion_edges = fl.graph.immersion.size();
+        fr.standout_edges = fl.graph.standout.size();
+        fr.energy_original = fl.energy_original;
+        fr.energy_initial = fl.energy_initial;
+        fr.energy_final = fl.energy_final;
+        fr.swap_sweeps = fl.labeling.sweeps;
+        fr.swap_moves = fl.labeling.moves_accepted;
+        if (fl.low_contrast)
+            rep.warnings.push_back(fr.name + " has low luminance contrast (" + detail::num(fl.contrast) +
+                                   " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
+                                   "plainly visible (the paper's stated limitation)");
+        rep.figures.push_back(fr);
+    }
+    rep.timings_ms.push_back({"luminance", clock.lap()});
+
+    // synthesis
+    SynthesisOptions syo = opt.synthesis;
+    syo.seed = opt.seed;
+    syo.progress = opt.progress;
+    SynthesisInput sin;
+    sin.background_rgb = bg.channels() >= 3 ? bg : ConstImageView<std::uint8_t>();
+    Image<std::uint8_t> bg_rgb;
+    if (bg.channels() < 3) {  // grey backgrounds: expand to RGB for the composite
+        bg_rgb = Image<std::uint8_t>(W, H, 3);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                for (int c = 0; c < 3; ++c) bg_rgb.at(x, y, c) = bg.at(x, y, 0);
+        sin.background_rgb = bg_rgb.cview();
+    }
+    sin.background_lab = bg_lab.cview();
+    sin.background_map = bg_map.cview();
+    sin.target_map = target.cview();
+    sin.region = region.cview();
+    PatchDatabase db;
+    CAMO_TRY_ASSIGN(db, build_patch_database(sin, syo));
+    rep.timings_ms.push_back({"database", clock.lap()});
+    SynthesisResult sr;
+    CAMO_TRY_ASSIGN(sr, synthesize(sin, syo, &db));
+    rep.timings_ms.push_back({"synthesis", clock.lap()});
+    rep.database_rows = sr.database_rows;
+    rep.clusters = sr.clusters;
+    rep.mean_match_distance = sr.mean_match_distance;
+    rep.scaffold_patches = sr.scaffold_patches;
+    rep.interior_patches = sr.interior_patches;
+    rep.coherent_patches = sr.coherent_patches;
+
+    // result
+    res.image = std::move(sr.image);
+    for (std::size_t i = 0; i < placed.size(); ++i) {
+        FigureKey k;
+        k.id = int(i + 1);
+        k.bbox = placed[i].bbox;
+        k.outline = trace_outline(placed[i].mask.cview(), 1.0);
+        res.figures.push_back(std::move(k));
+    }
+    if (opt.stage_images) {
+        auto add = [&](const char* name, Image<std::uint8_t> img) { res.stages.push_back(StageImage{name, std::move(img)}); };
+        add("01_background_quantized", detail::grey_map(bg_map.cview(), ConstImageView<std::uint8_t>(), 0));
+        add("02_background_segments", false_colour(bg_seg));
+        for (std::size_t i = 0; i < placed.size(); ++i) {
+            const std::string p = "03_figure" + detail::num(double(i + 1));
+            Image<float> own(W, H, 1, 0.0f);
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x) {
+                    const std::int32_t id = lum[i].segmentation.labels.at(x, y);
+                    if (id >= 0) own.at(x, y) = lum[i].segmentation.segments[std::size_t(id)].value;
+                }
+            res.stages.push_back({p + "_quantized", detail::grey_map(own.cview(), placed[i].mask.cview(), 0)});
+            res.stages.push_back({p + "_segments", false_colour(lum[i].segmentation)});
+            res.stages.push_back({p + "_graph", draw_luminance_graph(bg, lum[i], bg_seg)});
+        }
+        add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
+        add("05_scaffold", std::move(sr.scaffold));
+        add("06_seams", std::move(sr.seams));
+        add("07_result", Image<std::uint8_t>::copy_of(res.image.cview()));
+    }
+    rep.timings_ms.push_back({"composite", clock.lap()});
+    rep.total_ms = clock.total();
+    CAMO_TRY(progress.report("done", 1.0));
+    return res;
+}
+
+/// camouflage() that never throws: errors come back in the Expected in both modes.
+inline Expected<Result> try_camouflage(const Scene& scene, const Options& opt) {
+#if !CAMO_NOEXCEPTION
+    try {
+        return camouflage(scene, opt);
+    } catch (const Error& e) {
+        return e.status();
+    }
+#else
+    return camouflage(scene, opt);
+#endif
+}
+
+/// The result dimmed, each figure outlined and numbered (for people checking the answer).
+inline Image<std::uint8_t> answer_overlay(const Result& r) {
+    Image<std::uint8_t> out = Image<std::uint8_t>::copy_of(r.image.cview());
+    for (auto& v : out.storage()) v = static_cast<std::uint8_t>(v * 2 / 5);
+    ImageView<std::uint8_t> ov = out.view();
+    for (int y = 0; y < out.height(); ++y)
+        for (int x = 0; x < out.width(); ++x)
+            if (r.answer_key.at(x, y)) {
+                const std::uint8_t* s = r.image.px(x, y);
+                std::uint8_t* d = out.px(x, y);
+                for (int c = 0; c < 3; ++c) d[c] = s[c];
+            }
+    for (const FigureKey& k : r.figures) {
+        const Rgb c = Rgb{255, 220, 0};
+        for (std::size_t i = 0; i < k.outline.size(); ++i) {
+            const Vec2 a = k.outline[i], b = k.outline[(i + 1) % k.outline.size()];
+            draw_line(ov, a.x, a.y, b.x, b.y, 2.0, c);
+        }
+        draw_number(ov, k.bbox.x, std::max(0, k.bbox.y - 14), k.id, 2, c);
+    }
+    return out;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_PIPELINE_HPP

@@ -1,0 +1,7254 @@
+// camo single-header edition, version 0.1.0.
+// GENERATED FILE -- DO NOT EDIT. It is generated from include/camo by tools/amalgamate.py;
+// edit the headers under include/camo and run `python3 tools/amalgamate.py` instead.
+
+// camo - camouflage images (Chu et al., "Camouflage Images", SIGGRAPH 2010), header-only C++17.
+// SPDX-License-Identifier: MIT
+// The umbrella header: includes every stage.
+#ifndef CAMO_CAMO_HPP
+#define CAMO_CAMO_HPP
+
+// #include "config.hpp" (amalgamated)
+// camo - camouflage images (Chu et al., SIGGRAPH 2010) as a header-only C++17 library.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_CONFIG_HPP
+#define CAMO_CONFIG_HPP
+
+/// Version of the library.
+#define CAMO_VERSION_MAJOR 0
+#define CAMO_VERSION_MINOR 1
+#define CAMO_VERSION_PATCH 0
+
+#define CAMO_DETAIL_CAT3(a, b, c) v##a##_##b##_##c
+#define CAMO_DETAIL_ABI(a, b, c) CAMO_DETAIL_CAT3(a, b, c)
+#define CAMO_ABI_NAMESPACE CAMO_DETAIL_ABI(CAMO_VERSION_MAJOR, CAMO_VERSION_MINOR, CAMO_VERSION_PATCH)
+
+/// Everything lives in camo:: inside a versioned inline namespace, so two copies of
+/// different versions linked into one program cannot clash.
+#define CAMO_NAMESPACE_BEGIN \
+    namespace camo {         \
+    inline namespace CAMO_ABI_NAMESPACE {
+#define CAMO_NAMESPACE_END \
+    }                      \
+    }
+
+/// Exceptions: on by default when the compiler has them. Define CAMO_NOEXCEPTION to force the
+/// no-exceptions mode, in which every fallible public function returns its error as a Status
+/// inside camo::Expected instead of throwing camo::Error.
+#ifndef CAMO_NOEXCEPTION
+#if defined(__cpp_exceptions) || defined(__EXCEPTIONS) || defined(_CPPUNWIND)
+#define CAMO_NOEXCEPTION 0
+#else
+#define CAMO_NOEXCEPTION 1
+#endif
+#endif
+
+/// Default limit on the pixel count of any image the library allocates (per image).
+#ifndef CAMO_DEFAULT_MAX_PIXELS
+#define CAMO_DEFAULT_MAX_PIXELS (std::size_t(1) << 26) /* 64 Mpx */
+#endif
+
+#endif  // CAMO_CONFIG_HPP
+// #include "error.hpp" (amalgamated)
+// camo - error reporting: Status, Error, Expected<T>.
+// SPDX-License-Identifier: MIT
+//
+// Every fallible public function validates its arguments first and reports a bad one with a
+// message that names the argument, the value and what is allowed.
+//  * Default (exceptions on): it throws camo::Error (derived from std::runtime_error). Its
+//    Expected<T> return value then always holds a value and converts to T implicitly, so
+//    `camo::Segmentation s = camo::segment(...);` reads as a plain call.
+//  * CAMO_NOEXCEPTION (or -fno-exceptions): nothing throws; the same failure comes back as a
+//    Status inside the returned Expected<T> with the same message. Check `ok()` first.
+#ifndef CAMO_ERROR_HPP
+#define CAMO_ERROR_HPP
+
+// #include "config.hpp" (amalgamated)
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <type_traits>
+#include <utility>
+#if !CAMO_NOEXCEPTION
+#include <stdexcept>
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
+/// What kind of failure a Status carries.
+enum class Errc : int {
+    ok = 0,
+    invalid_argument,  ///< a value outside what is allowed (NaN, negative size, even patch, ...)
+    size_mismatch,     ///< two inputs that must agree in size do not
+    empty_input,       ///< an empty image, an empty mask, no figure
+    out_of_bounds,     ///< a placement or coordinate outside the image
+    limit_exceeded,    ///< an input larger than the configured limits
+    overlap,           ///< two figures cover the same pixels
+    cancelled,         ///< the progress callback asked to stop
+    internal           ///< a broken invariant inside the library (a bug: please report)
+};
+
+/// Short stable name of an error code ("invalid_argument", ...).
+inline const char* errc_name(Errc c) noexcept {
+    switch (c) {
+        case Errc::ok: return "ok";
+        case Errc::invalid_argument: return "invalid_argument";
+        case Errc::size_mismatch: return "size_mismatch";
+        case Errc::empty_input: return "empty_input";
+        case Errc::out_of_bounds: return "out_of_bounds";
+        case Errc::limit_exceeded: return "limit_exceeded";
+        case Errc::overlap: return "overlap";
+        case Errc::cancelled: return "cancelled";
+        case Errc::internal: return "internal";
+    }
+    return "unknown";
+}
+
+/// Success, or an error code with a human-readable message.
+class Status {
+public:
+    Status() = default;
+    Status(Errc code, std::string message) : code_(code), message_(std::move(message)) {}
+    static Status success() { return Status(); }
+    bool ok() const noexcept { return code_ == Errc::ok; }
+    explicit operator bool() const noexcept { return ok(); }
+    Errc code() const noexcept { return code_; }
+    const std::string& message() const noexcept { return message_; }
+
+private:
+    Errc code_ = Errc::ok;
+    std::string message_;
+};
+
+#if !CAMO_NOEXCEPTION
+/// The exception thrown for every reported failure (exceptions mode only).
+class Error : public std::runtime_error {
+public:
+    explicit Error(const Status& s) : std::runtime_error(s.message()), code_(s.code()) {}
+    Errc code() const noexcept { return code_; }
+    Status status() const { return Status(code_, what()); }
+
+private:
+    Errc code_;
+};
+#endif
+
+namespace detail {
+
+/// Formats a number for messages: integers exactly, others with up to 6 significant digits.
+inline std::string num(double v) {
+    if (std::isnan(v)) return "NaN";
+    if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+    char buf[48];
+    if (v == std::floor(v) && std::fabs(v) < 1e15) {
+        std::snprintf(buf, sizeof buf, "%.0f", v);
+    } else {
+        std::snprintf(buf, sizeof buf, "%.6g", v);
+    }
+    return buf;
+}
+inline std::string to_text(const std::string& s) { return s; }
+inline std::string to_text(const char* s) { return s; }
+inline std::string to_text(char c) { return std::string(1, c); }
+template <class T, class = std::enable_if_t<std::is_arithmetic<T>::value>>
+std::string to_text(T v) {
+    return num(static_cast<double>(v));
+}
+
+/// Concatenates strings and numbers into one message.
+template <class... A>
+std::string cat(const A&... a) {
+    std::string s;
+    int dummy[] = {0, (s += to_text(a), 0)...};
+    (void)dummy;
+    return s;
+}
+
+template <class... A>
+Status error(Errc c, const A&... a) {
+    return Status(c, cat(a...));
+}
+
+/// Reports a failure: throws camo::Error in exceptions mode, returns the Status otherwise.
+inline Status raise(Status s) {
+#if !CAMO_NOEXCEPTION
+    if (!s.ok()) throw Error(s);
+#endif
+    return s;
+}
+
+/// Checks that a named floating-point argument is finite and inside [lo, hi].
+inline Status check_range(const char* name, double v, double lo, double hi) {
+    if (!std::isfinite(v) || v < lo || v > hi)
+        return error(Errc::invalid_argument, name, " = ", num(v), " is not allowed: must be a finite number in [",
+                     num(lo), ", ", num(hi), "]");
+    return Status();
+}
+inline Status check_finite(const char* name, double v) {
+    if (!std::isfinite(v))
+        return error(Errc::invalid_argument, name, " = ", num(v), " is not allowed: must be a finite number");
+    return Status();
+}
+
+}  // namespace detail
+
+/// A value or the Status of why there is none. In exceptions mode a function returning
+/// Expected<T> throws instead of returning an error, so the value is always there.
+template <class T>
+class Expected {
+public:
+    Expected(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
+    Expected(Status s) : status_(std::move(s)) {     // NOLINT: implicit by design
+        if (status_.ok()) status_ = Status(Errc::internal, "Expected built from a success Status without a value");
+    }
+    bool ok() const noexcept { return status_.ok(); }
+    explicit operator bool() const noexcept { return ok(); }
+    const Status& status() const noexcept { return status_; }
+
+    /// The value. On an error it throws camo::Error (exceptions mode) or returns an empty T.
+    T& value() & {
+        check();
+        return value_;
+    }
+    const T& value() const& {
+        check();
+        return value_;
+    }
+    T&& value() && {
+        check();
+        return std::move(value_);
+    }
+    T* operator->() { return &value(); }
+    const T* operator->() const { return &value(); }
+    T& operator*() & { return value(); }
+    const T& operator*() const& { return value(); }
+    operator T() && { return std::move(*this).value(); }  // NOLINT: implicit by design
+
+private:
+    void check() const {
+#if !CAMO_NOEXCEPTION
+        if (!status_.ok()) throw Error(status_);
+#endif
+    }
+    T value_{};
+    Status status_;
+};
+
+CAMO_NAMESPACE_END
+
+/// Returns (after raising) the Status of `expr` from the enclosing function if it is an error.
+#define CAMO_TRY(expr)                                                       \
+    do {                                                                     \
+        ::camo::Status camo_try_status_ = (expr);                            \
+        if (!camo_try_status_.ok()) return ::camo::detail::raise(std::move(camo_try_status_)); \
+    } while (0)
+
+/// Declares `var` from an Expected-returning `expr`, returning its error from the enclosing
+/// function if there is one.
+#define CAMO_DETAIL_CAT2(a, b) a##b
+#define CAMO_DETAIL_CAT(a, b) CAMO_DETAIL_CAT2(a, b)
+#define CAMO_TRY_ASSIGN(var, expr) CAMO_DETAIL_TRY_ASSIGN(var, expr, CAMO_DETAIL_CAT(camo_try_e_, __LINE__))
+#define CAMO_DETAIL_TRY_ASSIGN(var, expr, tmp)             \
+    auto tmp = (expr);                                     \
+    if (!tmp.ok()) return ::camo::detail::raise(tmp.status()); \
+    var = std::move(tmp).value()
+
+#endif  // CAMO_ERROR_HPP
+// #include "random.hpp" (amalgamated)
+// camo - the library's own seeded random generator (same stream on every platform).
+// SPDX-License-Identifier: MIT
+//
+// std::uniform_int_distribution and friends differ between standard libraries, so the library
+// never uses them: every random choice goes through Rng, whose draws are defined here bit for bit
+// (xoshiro256** seeded by splitmix64, Lemire's unbiased bounded integers, 53-bit doubles).
+#ifndef CAMO_RANDOM_HPP
+#define CAMO_RANDOM_HPP
+
+// #include "config.hpp" (amalgamated)
+
+#include <cmath>
+#include <cstdint>
+
+CAMO_NAMESPACE_BEGIN
+
+class Rng {
+public:
+    explicit Rng(std::uint64_t seed = 0) { reseed(seed); }
+
+    void reseed(std::uint64_t seed) {
+        std::uint64_t x = seed;
+        for (auto& w : s_) w = splitmix64(x);
+    }
+
+    /// A child generator for an independent sub-task (stream `k`), deterministic in (state, k).
+    Rng fork(std::uint64_t k) const {
+        Rng r(0);
+        std::uint64_t x = s_[0] ^ (s_[3] * 0x9E3779B97F4A7C15ull) ^ (k * 0xD1B54A32D192ED03ull);
+        for (auto& w : r.s_) w = splitmix64(x);
+        return r;
+    }
+
+    /// Next 64 random bits.
+    std::uint64_t next() {
+        const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
+        const std::uint64_t t = s_[1] << 17;
+        s_[2] ^= s_[0];
+        s_[3] ^= s_[1];
+        s_[1] ^= s_[2];
+        s_[0] ^= s_[3];
+        s_[2] ^= t;
+        s_[3] = rotl(s_[3], 45);
+        return result;
+    }
+
+    /// Uniform integer in [0, n), unbiased; n == 0 gives 0.
+    std::uint64_t below(std::uint64_t n) {
+        if (n == 0) return 0;
+        // Lemire's nearly-divisionless method with a 128-bit product built from 64-bit halves.
+        std::uint64_t x = next();
+        std::uint64_t hi, lo;
+        mul128(x, n, hi, lo);
+        if (lo < n) {
+            const std::uint64_t threshold = (0 - n) % n;
+            while (lo < threshold) {
+                x = next();
+                mul128(x, n, hi, lo);
+            }
+        }
+        return hi;
+    }
+
+    /// Uniform integer in [lo, hi] (inclusive); requires lo <= hi.
+    std::int64_t between(std::int64_t lo, std::int64_t hi) {
+        const std::uint64_t span = static_cast<std::uint64_t>(hi) - static_cast<std::uint64_t>(lo);
+        if (span == ~std::uint64_t(0)) return static_cast<std::int64_t>(next());
+        return static_cast<std::int64_t>(static_cast<std::uint64_t>(lo) + below(span + 1));
+    }
+
+    /// Uniform double in [0, 1) with 53 random bits.
+    double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
+
+    /// Uniform double in [a, b).
+    double uniform(double a, double b) { return a + (b - a) * uniform(); }
+
+    /// Standard normal draw (Box-Muller). Uses libm, so use it for test data, not for decisions
+    /// that must be bit-identical across platforms.
+    double normal() {
+        double u1 = uniform();
+        while (u1 <= 0.0) u1 = uniform();
+        const double u2 = uniform();
+        return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+    }
+
+private:
+    static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+    static std::uint64_t splitmix64(std::uint64_t& x) {
+        std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+    static void mul128(std::uint64_t a, std::uint64_t b, std::uint64_t& hi, std::uint64_t& lo) {
+        const std::uint64_t a0 = a & 0xFFFFFFFFu, a1 = a >> 32, b0 = b & 0xFFFFFFFFu, b1 = b >> 32;
+        const std::uint64_t p00 = a0 * b0, p01 = a0 * b1, p10 = a1 * b0, p11 = a1 * b1;
+        const std::uint64_t mid = (p00 >> 32) + (p01 & 0xFFFFFFFFu) + (p10 & 0xFFFFFFFFu);
+        lo = (mid << 32) | (p00 & 0xFFFFFFFFu);
+        hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32);
+    }
+    std::uint64_t s_[4];
+};
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_RANDOM_HPP
+// #include "progress.hpp" (amalgamated)
+// camo - progress reporting and cancellation for long stages.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_PROGRESS_HPP
+#define CAMO_PROGRESS_HPP
+
+// #include "error.hpp" (amalgamated)
+
+#include <functional>
+
+CAMO_NAMESPACE_BEGIN
+
+/// Called by long stages with the stage name and the fraction done in [0, 1] of that stage.
+/// Return false to cancel: the running call then stops and reports Errc::cancelled, leaving no
+/// partial result. May be called from the thread that runs the stage only.
+using ProgressFn = std::function<bool(const char* stage, double fraction)>;
+
+namespace detail {
+
+/// Wraps an optional ProgressFn; report() returns a cancelled Status once the callback says stop.
+class Progress {
+public:
+    Progress() = default;
+    explicit Progress(const ProgressFn* fn) : fn_(fn && *fn ? fn : nullptr) {}
+    Status report(const char* stage, double fraction) {
+        if (cancelled_) return cancelled_status(stage);
+        if (fn_ && !(*fn_)(stage, fraction < 0 ? 0 : (fraction > 1 ? 1 : fraction))) {
+            cancelled_ = true;
+            return cancelled_status(stage);
+        }
+        return Status();
+    }
+    bool cancelled() const noexcept { return cancelled_; }
+
+private:
+    static Status cancelled_status(const char* stage) {
+        return error(Errc::cancelled, "cancelled by the progress callback during stage '", stage, "'");
+    }
+    const ProgressFn* fn_ = nullptr;
+    bool cancelled_ = false;
+};
+
+}  // namespace detail
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_PROGRESS_HPP
+// #include "image.hpp" (amalgamated)
+// camo - images: owning Image<T> and non-owning ImageView<T> over caller memory.
+// SPDX-License-Identifier: MIT
+//
+// Pixels are interleaved (RGBRGB..., or one channel), rows `stride` elements apart (stride >=
+// width*channels; a view may wrap a game engine's buffer with padding). Coordinates: x to the
+// right, y down, pixel (x, y) covers [x, x+1) x [y, y+1) and its centre is (x+0.5, y+0.5).
+// Masks are single-channel 8-bit images: nonzero means inside.
+#ifndef CAMO_IMAGE_HPP
+#define CAMO_IMAGE_HPP
+
+// #include "error.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+/// Size limits checked before any allocation (Options carries one).
+struct Limits {
+    std::size_t max_pixels = CAMO_DEFAULT_MAX_PIXELS;     ///< per image
+    std::size_t max_memory_bytes = std::size_t(4) << 30;  ///< estimated peak of one call
+};
+
+template <class T>
+class ImageView {
+public:
+    using value_type = std::remove_const_t<T>;
+
+    ImageView() = default;
+    /// Wraps caller memory. stride is in elements (not bytes); 0 means width*channels.
+    ImageView(T* data, int width, int height, int channels, std::ptrdiff_t stride = 0)
+        : data_(data), w_(width), h_(height), c_(channels),
+          stride_(stride ? stride : std::ptrdiff_t(width) * channels) {}
+
+    /// A view of const pixels converts implicitly from a view of mutable ones.
+    template <class U, class = std::enable_if_t<std::is_same<const U, T>::value && !std::is_same<U, T>::value>>
+    ImageView(const ImageView<U>& o)  // NOLINT: implicit by design
+        : data_(o.data()), w_(o.width()), h_(o.height()), c_(o.channels()), stride_(o.stride()) {}
+
+    int width() const noexcept { return w_; }
+    int height() const noexcept { return h_; }
+    int channels() const noexcept { return c_; }
+    std::ptrdiff_t stride() const noexcept { return stride_; }
+    std::size_t pixel_count() const noexcept { return std::size_t(w_) * std::size_t(h_); }
+    bool empty() const noexcept { return data_ == nullptr || w_ <= 0 || h_ <= 0 || c_ <= 0; }
+    T* data() const noexcept { return data_; }
+    T* row(int y) const noexcept { return data_ + std::ptrdiff_t(y) * stride_; }
+    T* px(int x, int y) const noexcept { return row(y) + std::ptrdiff_t(x) * c_; }
+    T& at(int x, int y, int ch = 0) const noexcept { return px(x, y)[ch]; }
+    bool contains(int x, int y) const noexcept { return x >= 0 && y >= 0 && x < w_ && y < h_; }
+    /// A rectangular part of this view (clipped to it).
+    ImageView sub(int x, int y, int w, int h) const noexcept {
+        x = std::max(0, x);
+        y = std::max(0, y);
+        w = std::max(0, std::min(w, w_ - x));
+        h = std::max(0, std::min(h, h_ - y));
+        return ImageView(w && h ? px(x, y) : nullptr, w, h, c_, stride_);
+    }
+
+private:
+    T* data_ = nullptr;
+    int w_ = 0, h_ = 0, c_ = 0;
+    std::ptrdiff_t stride_ = 0;
+};
+
+template <class T>
+using ConstImageView = ImageView<const T>;
+
+namespace detail {
+
+/// Checks image dimensions for sanity and for overflow of the element and byte counts.
+inline Status check_dims(const char* name, long long w, long long h, long long c, std::size_t elem_size,
+                         const Limits& lim = Limits()) {
+    if (w <= 0 || h <= 0)
+        return error(Errc::empty_input, name, " has size ", w, "x", h, ": width and height must be at least 1");
+    if (c != 1 && c != 2 && c != 3 && c != 4)
+        return error(Errc::invalid_argument, name, " has ", c, " channels: 1, 2, 3 or 4 are allowed");
+    const unsigned long long maxs = std::numeric_limits<std::size_t>::max();
+    const unsigned long long uw = static_cast<unsigned long long>(w), uh = static_cast<unsigned long long>(h);
+    if (uw > maxs / uh || uw * uh > maxs / static_cast<unsigned long long>(c) / elem_size || w > (1ll << 30) ||
+        h > (1ll << 30))
+        return error(Errc::limit_exceeded, name, " of ", w, "x", h, "x", c, " overflows the addressable size");
+    const unsigned long long px = uw * uh;
+    if (px > lim.max_pixels)
+        return error(Errc::limit_exceeded, name, " has ", px, " pixels (", w, "x", h, "); the limit is ",
+                     static_cast<double>(lim.max_pixels), " pixels (Limits::max_pixels)");
+    return Status();
+}
+
+/// Checks a view argument: not empty, channel count among `allowed` (bit k set = k channels).
+template <class T>
+Status check_view(const char* name, const ImageView<T>& v, unsigned allowed_channels_mask = 0x1E) {
+    if (v.data() == nullptr || v.width() <= 0 || v.height() <= 0)
+        return error(Errc::empty_input, name, " is empty (", v.width(), "x", v.height(),
+                     "): an image of at least 1x1 pixels is required");
+    if (v.channels() <= 0 || v.channels() > 4 || !((allowed_channels_mask >> v.channels()) & 1u)) {
+        std::string allowed;
+        for (int k = 1; k <= 4; ++k)
+            if ((allowed_channels_mask >> k) & 1u) allowed += (allowed.empty() ? "" : " or ") + num(k);
+        return error(Errc::invalid_argument, name, " has ", v.channels(), " channels: ", allowed, " allowed");
+    }
+    if (v.stride() < std::ptrdiff_t(v.width()) * v.channels())
+        return error(Errc::invalid_argument, name, " has row stride ", static_cast<double>(v.stride()),
+                     " elements, less than width*channels = ", static_cast<double>(v.width()) * v.channels());
+    return Status();
+}
+
+template <class A, class B>
+Status check_same_size(const char* na, const ImageView<A>& a, const char* nb, const ImageView<B>& b) {
+    if (a.width() != b.width() || a.height() != b.height())
+        return error(Errc::size_mismatch, nb, " is ", b.width(), "x", b.height(), " but ", na, " is ", a.width(), "x",
+                     a.height(), ": they must have the same size");
+    return Status();
+}
+
+}  // namespace detail
+
+/// An owning image (std::vector-backed, rows packed: stride == width*channels).
+template <class T>
+class Image {
+public:
+    Image() = default;
+    /// Allocates width x height x channels filled with `fill`. Invalid or too large sizes throw
+    /// camo::Error (exceptions mode) or leave the image empty (see create() to get the Status).
+    Image(int width, int height, int channels = 1, T fill = T()) {
+        Status s = detail::check_dims("image", width, height, channels, sizeof(T));
+        if (!s.ok()) {
+            detail::raise(s);
+            return;
+        }
+        w_ = width;
+        h_ = height;
+        c_ = channels;
+        data_.assign(std::size_t(width) * std::size_t(height) * std::size_t(channels), fill);
+    }
+    /// Allocation with the size check reported as a Status.
+    static Expected<Image> create(int width, int height, int channels = 1, T fill = T(), const Limits& lim = Limits()) {
+        CAMO_TRY(detail::check_dims("image", width, height, channels, sizeof(T), lim));
+        return Image(width, height, channels, fill);
+    }
+    /// Deep copy of a view (any stride) into a packed image.
+    static Image copy_of(const ConstImageView<T>& v) {
+        Image r;
+        if (v.empty()) return r;
+        r.w_ = v.width();
+        r.h_ = v.height();
+        r.c_ = v.channels();
+        r.data_.resize(std::size_t(r.w_) * std::size_t(r.h_) * std::size_t(r.c_));
+        for (int y = 0; y < r.h_; ++y) std::copy(v.row(y), v.row(y) + std::ptrdiff_t(r.w_) * r.c_, r.row(y));
+        return r;
+    }
+
+    int width() const noexcept { return w_; }
+    int height() const noexcept { return h_; }
+    int channels() const noexcept { return c_; }
+    std::ptrdiff_t stride() const noexcept { return std::ptrdiff_t(w_) * c_; }
+    std::size_t pixel_count() const noexcept { return std::size_t(w_) * std::size_t(h_); }
+    bool empty() const noexcept { return data_.empty(); }
+    T* data() noexcept { return data_.data(); }
+    const T* data() const noexcept { return data_.data(); }
+    std::vector<T>& storage() noexcept { return data_; }
+    const std::vector<T>& storage() const noexcept { return data_; }
+    T* row(int y) noexcept { return data_.data() + std::ptrdiff_t(y) * stride(); }
+    const T* row(int y) const noexcept { return data_.data() + std::ptrdiff_t(y) * stride(); }
+    T* px(int x, int y) noexcept { return row(y) + std::ptrdiff_t(x) * c_; }
+    const T* px(int x, int y) const noexcept { return row(y) + std::ptrdiff_t(x) * c_; }
+    T& at(int x, int y, int ch = 0) noexcept { return px(x, y)[ch]; }
+    const T& at(int x, int y, int ch = 0) const noexcept { return px(x, y)[ch]; }
+    bool contains(int x, int y) const noexcept { return x >= 0 && y >= 0 && x < w_ && y < h_; }
+    void fill(T v) { std::fill(data_.begin(), data_.end(), v); }
+
+    ImageView<T> view() noexcept { return ImageView<T>(data_.empty() ? nullptr : data_.data(), w_, h_, c_); }
+    ConstImageView<T> view() const noexcept { return cview(); }
+    ConstImageView<T> cview() const noexcept {
+        return ConstImageView<T>(data_.empty() ? nullptr : data_.data(), w_, h_, c_);
+    }
+    operator ImageView<T>() noexcept { return view(); }         // NOLINT: implicit by design
+    operator ConstImageView<T>() const noexcept { return cview(); }  // NOLINT: implicit by design
+
+    friend bool operator==(const Image& a, const Image& b) {
+        return a.w_ == b.w_ && a.h_ == b.h_ && a.c_ == b.c_ && a.data_ == b.data_;
+    }
+    friend bool operator!=(const Image& a, const Image& b) { return !(a == b); }
+
+private:
+    int w_ = 0, h_ = 0, c_ = 0;
+    std::vector<T> data_;
+};
+
+using Mask = Image<std::uint8_t>;
+
+/// Integer rectangle [x, x+w) x [y, y+h).
+struct Rect {
+    int x = 0, y = 0, w = 0, h = 0;
+    bool empty() const noexcept { return w <= 0 || h <= 0; }
+    int right() const noexcept { return x + w; }
+    int bottom() const noexcept { return y + h; }
+    friend bool operator==(const Rect& a, const Rect& b) { return a.x == b.x && a.y == b.y && a.w == b.w && a.h == b.h; }
+};
+
+/// Bounding box of the nonzero pixels of a mask (empty Rect if none).
+template <class T>
+Rect mask_bbox(const ConstImageView<T>& m) {
+    int x0 = m.width(), y0 = m.height(), x1 = -1, y1 = -1;
+    for (int y = 0; y < m.height(); ++y) {
+        const T* r = m.row(y);
+        for (int x = 0; x < m.width(); ++x)
+            if (r[std::ptrdiff_t(x) * m.channels()] != T(0)) {
+                x0 = std::min(x0, x);
+                x1 = std::max(x1, x);
+                y0 = std::min(y0, y);
+                y1 = std::max(y1, y);
+            }
+    }
+    if (x1 < 0) return Rect();
+    return Rect{x0, y0, x1 - x0 + 1, y1 - y0 + 1};
+}
+
+/// Number of nonzero pixels of a single-channel image.
+template <class T>
+std::size_t count_nonzero(const ConstImageView<T>& m) {
+    std::size_t n = 0;
+    for (int y = 0; y < m.height(); ++y) {
+        const T* r = m.row(y);
+        for (int x = 0; x < m.width(); ++x) n += r[std::ptrdiff_t(x) * m.channels()] != T(0);
+    }
+    return n;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_IMAGE_HPP
+// #include "geometry.hpp" (amalgamated)
+// camo - small geometry types: 2-D points and the similarity transform of a figure placement.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_GEOMETRY_HPP
+#define CAMO_GEOMETRY_HPP
+
+// #include "config.hpp" (amalgamated)
+
+#include <cmath>
+
+CAMO_NAMESPACE_BEGIN
+
+struct Vec2 {
+    double x = 0, y = 0;
+    Vec2() = default;
+    Vec2(double x_, double y_) : x(x_), y(y_) {}
+    friend Vec2 operator+(Vec2 a, Vec2 b) { return {a.x + b.x, a.y + b.y}; }
+    friend Vec2 operator-(Vec2 a, Vec2 b) { return {a.x - b.x, a.y - b.y}; }
+    friend Vec2 operator*(double s, Vec2 a) { return {s * a.x, s * a.y}; }
+    friend Vec2 operator*(Vec2 a, double s) { return {s * a.x, s * a.y}; }
+    friend bool operator==(Vec2 a, Vec2 b) { return a.x == b.x && a.y == b.y; }
+    friend bool operator!=(Vec2 a, Vec2 b) { return !(a == b); }
+};
+inline double dot(Vec2 a, Vec2 b) { return a.x * b.x + a.y * b.y; }
+inline double cross(Vec2 a, Vec2 b) { return a.x * b.y - a.y * b.x; }
+inline double norm2(Vec2 a) { return dot(a, a); }
+inline double norm(Vec2 a) { return std::sqrt(dot(a, a)); }
+/// Perpendicular (rotated by +90 degrees in the y-down frame: (x, y) -> (-y, x)).
+inline Vec2 perp(Vec2 a) { return {-a.y, a.x}; }
+
+/// 2x3 affine map: (x, y) -> (a*x + b*y + c, d*x + e*y + f).
+struct Affine2 {
+    double a = 1, b = 0, c = 0, d = 0, e = 1, f = 0;
+    Vec2 operator()(Vec2 p) const { return {a * p.x + b * p.y + c, d * p.x + e * p.y + f}; }
+    /// Inverse map (requires a non-singular linear part).
+    Affine2 inverse() const {
+        const double det = a * e - b * d;
+        Affine2 r;
+        r.a = e / det;
+        r.b = -b / det;
+        r.d = -d / det;
+        r.e = a / det;
+        r.c = -(r.a * c + r.b * f);
+        r.f = -(r.d * c + r.e * f);
+        return r;
+    }
+};
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_GEOMETRY_HPP
+// #include "sample.hpp" (amalgamated)
+// camo - bilinear sampling of images at real coordinates.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_SAMPLE_HPP
+#define CAMO_SAMPLE_HPP
+
+// #include "image.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <type_traits>
+
+CAMO_NAMESPACE_BEGIN
+
+/// How samples outside the image are treated.
+enum class Border { clamp, zero };
+
+/// Bilinear sample of all channels at real position (x, y) in pixel units, where the centre of
+/// pixel (i, j) is (i + 0.5, j + 0.5). Writes channels() floats to `out`.
+/// Border::clamp repeats the edge pixels; Border::zero treats outside pixels as 0.
+template <class T>
+void sample_bilinear(const ConstImageView<T>& img, double x, double y, float* out, Border border = Border::clamp) {
+    const int c = img.channels();
+    const double fx = x - 0.5, fy = y - 0.5;
+    const double flx = std::floor(fx), fly = std::floor(fy);
+    int x0 = static_cast<int>(flx), y0 = static_cast<int>(fly);
+    const float ax = static_cast<float>(fx - flx), ay = static_cast<float>(fy - fly);
+    int xs[2] = {x0, x0 + 1}, ys[2] = {y0, y0 + 1};
+    float w[4] = {(1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
+    for (int ch = 0; ch < c; ++ch) out[ch] = 0.0f;
+    for (int k = 0; k < 4; ++k) {
+        int px = xs[k & 1], py = ys[k >> 1];
+        if (border == Border::zero) {
+            if (!img.contains(px, py)) continue;
+        } else {
+            px = std::min(std::max(px, 0), img.width() - 1);
+            py = std::min(std::max(py, 0), img.height() - 1);
+        }
+        const T* p = img.px(px, py);
+        for (int ch = 0; ch < c; ++ch) out[ch] += w[k] * static_cast<float>(p[ch]);
+    }
+}
+
+/// Converts a float to an 8-bit value with rounding and clamping.
+inline std::uint8_t to_u8(float v) {
+    if (!(v > 0.0f)) return 0;
+    if (v >= 255.0f) return 255;
+    return static_cast<std::uint8_t>(v + 0.5f);
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_SAMPLE_HPP
+// #include "color.hpp" (amalgamated)
+// camo - sRGB <-> CIELab (D65, 2 degree observer). L* is "luminance" everywhere in camo.
+// SPDX-License-Identifier: MIT
+//
+// The transcendental parts (gamma, cube root) are computed with the library's own Newton
+// iterations on IEEE basic operations, not libm, so that the same 8-bit input gives the same
+// bits on every compiler and under WebAssembly (libm pow/cbrt may differ in the last bit).
+#ifndef CAMO_COLOR_HPP
+#define CAMO_COLOR_HPP
+
+// #include "image.hpp" (amalgamated)
+// #include "sample.hpp" (amalgamated)
+
+#include <cmath>
+#include <cstdint>
+
+CAMO_NAMESPACE_BEGIN
+
+namespace detail {
+
+/// x^(1/n) for x >= 0 by Newton's method (deterministic: IEEE basic operations only).
+/// Starts above the root, where Newton decreases monotonically, and stops when it stalls.
+inline double nth_root(double x, int n) {
+    if (!(x > 0)) return 0.0;
+    int e = 0;
+    (void)std::frexp(x, &e);  // x < 2^e
+    const int q = e >= 0 ? (e + n - 1) / n : -((-e) / n);  // ceil(e / n)
+    double y = std::ldexp(1.0, q);                         // y >= x^(1/n)
+    for (int it = 0; it < 400; ++it) {
+        double yp = 1.0;
+        for (int k = 0; k < n - 1; ++k) yp *= y;  // y^(n-1)
+        const double next = ((n - 1) * y + x / yp) / n;
+        if (!(next < y)) break;
+        y = next;
+    }
+    return y;
+}
+
+inline double srgb_to_linear(double c) {  // c in [0, 1]
+    if (c <= 0.04045) return c / 12.92;
+    const double t = (c + 0.055) / 1.055;
+    // t^2.4 = t^2 * t^(2/5)
+    return t * t * nth_root(t * t, 5);
+}
+inline double linear_to_srgb(double c) {  // c in [0, 1]
+    if (c <= 0.0031308) return 12.92 * c;
+    // c^(1/2.4) = c^(5/12)
+    const double c5 = c * c * c * c * c;
+    return 1.055 * nth_root(c5, 12) - 0.055;
+}
+
+constexpr double kXn = 0.95047, kYn = 1.0, kZn = 1.08883;
+constexpr double kEps = 216.0 / 24389.0, kKappa = 24389.0 / 27.0;
+
+inline double lab_f(double t) { return t > kEps ? nth_root(t, 3) : (kKappa * t + 16.0) / 116.0; }
+inline double lab_finv(double f) {
+    const double f3 = f * f * f;
+    return f3 > kEps ? f3 : (116.0 * f - 16.0) / kKappa;
+}
+
+/// The 256 linearised sRGB values (computed per conversion call; 256 Newton roots).
+struct LinearTable {
+    double v[256];
+    LinearTable() {
+        for (int i = 0; i < 256; ++i) v[i] = srgb_to_linear(i / 255.0);
+    }
+};
+
+inline void linear_rgb_to_lab(double r, double g, double b, float* lab) {
+    const double X = 0.4124564 * r + 0.3575761 * g + 0.1804375 * b;
+    const double Y = 0.2126729 * r + 0.7151522 * g + 0.0721750 * b;
+    const double Z = 0.0193339 * r + 0.1191920 * g + 0.9503041 * b;
+    const double fx = lab_f(X / kXn), fy = lab_f(Y / kYn), fz = lab_f(Z / kZn);
+    lab[0] = static_cast<float>(116.0 * fy - 16.0);
+    lab[1] = static_cast<float>(500.0 * (fx - fy));
+    lab[2] = static_cast<float>(200.0 * (fy - fz));
+}
+
+}  // namespace detail
+
+/// One 8-bit sRGB colour to CIELab (L* in [0, 100]).
+inline void srgb8_to_lab(std::uint8_t r, std::uint8_t g, std::uint8_t b, float* lab) {
+    detail::linear_rgb_to_lab(detail::srgb_to_linear(r / 255.0), detail::srgb_to_linear(g / 255.0),
+                              detail::srgb_to_linear(b / 255.0), lab);
+}
+
+/// One CIELab colour to 8-bit sRGB (out of gamut values are clamped).
+inline void lab_to_srgb8(float L, float a, float b, std::uint8_t* rgb) {
+    const double fy = (L + 16.0) / 116.0, fx = fy + a / 500.0, fz = fy - b / 200.0;
+    const double X = detail::kXn * detail::lab_finv(fx);
+    const double Y = L > detail::kKappa * detail::kEps ? fy * fy * fy : L / detail::kKappa;
+    const double Z = detail::kZn * detail::lab_finv(fz);
+    const double lin[3] = {3.2404542 * X - 1.5371385 * Y - 0.4985314 * Z,
+                           -0.9692660 * X + 1.8760108 * Y + 0.0415560 * Z,
+                           0.0556434 * X - 0.2040259 * Y + 1.0572252 * Z};
+    for (int k = 0; k < 3; ++k) {
+        double c = lin[k] < 0 ? 0 : (lin[k] > 1 ? 1 : lin[k]);
+        rgb[k] = to_u8(static_cast<float>(detail::linear_to_srgb(c) * 255.0));
+    }
+}
+
+/// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
+/// float CIELab image.
+inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits()) {
+    CAMO_TRY(detail::check_view("image", img));
+    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 3, sizeof(float), lim));
+    const detail::LinearTable lut;
+    Image<float> out(img.width(), img.height(), 3);
+    const int c = img.channels();
+    for (int y = 0; y < img.height(); ++y) {
+        const std::uint8_t* s = img.row(y);
+        float* d = out.row(y);
+        for (int x = 0; x < img.width(); ++x, s += c, d += 3) {
+            if (c >= 3)
+                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
+            else
+                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
+        }
+    }
+    return out;
+}
+
+/// L* only (1-channel float image in [0, 100]).
+inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits()) {
+    CAMO_TRY(detail::check_view("image", img));
+    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, sizeof(float), lim));
+    // L* depends on Y only: tabulate per 8-bit channel value.
+    const detail::LinearTable lut;
+    Image<float> out(img.width(), img.height(), 1);
+    const int c = img.channels();
+    for (int y = 0; y < img.height(); ++y) {
+        const std::uint8_t* s = img.row(y);
+        float* d = out.row(y);
+        for (int x = 0; x < img.width(); ++x, s += c) {
+            const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
+                                    : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
+            d[x] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
+        }
+    }
+    return out;
+}
+
+/// A 3-channel float CIELab image to 8-bit sRGB (3 channels).
+inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab) {
+    CAMO_TRY(detail::check_view("lab", lab, 1u << 3));
+    Image<std::uint8_t> out(lab.width(), lab.height(), 3);
+    for (int y = 0; y < lab.height(); ++y) {
+        const float* s = lab.row(y);
+        std::uint8_t* d = out.row(y);
+        for (int x = 0; x < lab.width(); ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
+    }
+    return out;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_COLOR_HPP
+// #include "transform.hpp" (amalgamated)
+// camo - placing a figure (image + mask) into background coordinates, and alpha -> binary mask.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_TRANSFORM_HPP
+#define CAMO_TRANSFORM_HPP
+
+// #include "geometry.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+// #include "sample.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+CAMO_NAMESPACE_BEGIN
+
+/// Where a figure goes: its centre (x, y) in background pixels, a rotation in degrees
+/// (positive = counter-clockwise on screen) and a uniform scale.
+struct Placement {
+    double x = 0, y = 0;
+    double angle_deg = 0;
+    double scale = 1;
+};
+
+/// The map from figure pixel coordinates to background coordinates of a placement.
+inline Affine2 placement_transform(const Placement& p, int figure_width, int figure_height) {
+    const double t = p.angle_deg * (3.14159265358979323846 / 180.0);
+    const double c = std::cos(t) * p.scale, s = std::sin(t) * p.scale;
+    const double cx = figure_width * 0.5, cy = figure_height * 0.5;
+    // y points down: a counter-clockwise turn on screen is (x, y) -> (x c + y s, -x s + y c)
+    Affine2 m;
+    m.a = c;
+    m.b = s;
+    m.d = -s;
+    m.e = c;
+    m.c = p.x - (m.a * cx + m.b * cy);
+    m.f = p.y - (m.d * cx + m.e * cy);
+    return m;
+}
+
+/// Checks the numbers of a placement (finite, scale in (0, 64], |angle| <= 3600).
+inline Status check_placement(const Placement& p, const char* what = "placement") {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y))
+        return detail::error(Errc::invalid_argument, what, " position (", detail::num(p.x), ", ", detail::num(p.y),
+                             ") is not allowed: coordinates must be finite numbers");
+    if (!std::isfinite(p.scale) || !(p.scale > 0) || p.scale > 64)
+        return detail::error(Errc::invalid_argument, what, " scale = ", detail::num(p.scale),
+                             " is not allowed: must be a finite number in (0, 64]");
+    if (!std::isfinite(p.angle_deg) || std::fabs(p.angle_deg) > 3600)
+        return detail::error(Errc::invalid_argument, what, " angle_deg = ", detail::num(p.angle_deg),
+                             " is not allowed: must be a finite number in [-3600, 3600]");
+    return Status();
+}
+
+/// Soft alpha (or any single channel) to a binary mask: 255 where value >= threshold, else 0.
+inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold = 128) {
+    CAMO_TRY(detail::check_view("image", img));
+    if (channel < 0 || channel >= img.channels())
+        return detail::raise(detail::error(Errc::invalid_argument, "channel = ", channel,
+                                           " is not allowed: the image has channels 0..", img.channels() - 1));
+    if (threshold == 0)
+        return detail::raise(detail::error(Errc::invalid_argument,
+                                           "threshold = 0 is not allowed: must be in [1, 255] (0 would select every pixel)"));
+    Mask m(img.width(), img.height(), 1);
+    for (int y = 0; y < img.height(); ++y) {
+        const std::uint8_t* s = img.row(y);
+        std::uint8_t* d = m.row(y);
+        for (int x = 0; x < img.width(); ++x) d[x] = s[std::ptrdiff_t(x) * img.channels() + channel] >= threshold ? 255 : 0;
+    }
+    return m;
+}
+
+/// A figure resampled into background coordinates (full background size).
+struct PlacedFigure {
+    Image<std::uint8_t> rgb;  ///< 3 channels, figure colours where mask is set, 0 elsewhere
+    Mask mask;                ///< 255 inside the placed figure
+    Rect bbox;                ///< bounding box of mask
+    Affine2 figure_to_background;
+};
+
+/// Resamples a figure (1..4 channels; its mask is `mask`, or its alpha channel if `mask` is
+/// empty and the figure has 2 or 4 channels) into a background of bg_width x bg_height by inverse
+/// mapping with bilinear interpolation. Colours are averaged over inside pixels only (no dark
+/// fringe). A figure partly or entirely outside the background is an error.
+inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure, const ConstImageView<std::uint8_t>& mask,
+                                           const Placement& at, int bg_width, int bg_height, const char* name = "figure") {
+    CAMO_TRY(detail::check_view(name, figure));
+    CAMO_TRY(check_placement(at, name));
+    CAMO_TRY(detail::check_dims("background", bg_width, bg_height, 3, 1));
+    Mask own;
+    ConstImageView<std::uint8_t> m = mask;
+    if (m.empty()) {
+        if (figure.channels() != 2 && figure.channels() != 4)
+            return detail::raise(detail::error(Errc::invalid_argument, name, " has ", figure.channels(),
+                                               " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
+        CAMO_TRY_ASSIGN(own, binarize(figure, figure.channels() - 1));
+        m = own.cview();
+    } else {
+        CAMO_TRY(detail::check_view("mask", m, 1u << 1));
+        CAMO_TRY(detail::check_same_size(name, figure, "mask", m));
+    }
+    const std::size_t inside = count_nonzero(m);
+    if (inside == 0)
+        return detail::raise(detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide"));
+    if (inside == m.pixel_count())
+        return detail::raise(detail::error(Errc::invalid_argument, name,
+                                           "'s mask covers every pixel of the figure image: the figure needs an outline "
+                                           "(give a mask or an alpha channel that cuts the figure out)"));
+
+    const Affine2 fwd = placement_transform(at, figure.width(), figure.height());
+    const Affine2 inv = fwd.inverse();
+    // Bounding box of the mask's box corners in the background.
+    const Rect mb = mask_bbox(m);
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    const double cx[2] = {double(mb.x), double(mb.right())}, cy[2] = {double(mb.y), double(mb.bottom())};
+    for (double u : cx)
+        for (double v : cy) {
+            const Vec2 q = fwd(Vec2(u, v));
+            x0 = std::min(x0, q.x);
+            y0 = std::min(y0, q.y);
+            x1 = std::max(x1, q.x);
+            y1 = std::max(y1, q.y);
+        }
+    if (x1 <= 0 || y1 <= 0 || x0 >= bg_width || y0 >= bg_height)
+        return detail::raise(detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ",
+                                           detail::num(at.y), ") with scale ", detail::num(at.scale),
+                                           " lies entirely outside the ", bg_width, "x", bg_height, " background"));
+    PlacedFigure out;
+    out.figure_to_background = fwd;
+    out.rgb = Image<std::uint8_t>(bg_width, bg_height, 3, 0);
+    out.mask = Mask(bg_width, bg_height, 1, 0);
+    const int px0 = std::max(0, static_cast<int>(std::floor(x0)) - 1);
+    const int py0 = std::max(0, static_cast<int>(std::floor(y0)) - 1);
+    const int px1 = std::min(bg_width - 1, static_cast<int>(std::ceil(x1)) + 1);
+    const int py1 = std::min(bg_height - 1, static_cast<int>(std::ceil(y1)) + 1);
+    const int fc = figure.channels();
+    bool clipped = false;
+    for (int y = py0; y <= py1; ++y)
+        for (int x = px0; x <= px1; ++x) {
+            const Vec2 f = inv(Vec2(x + 0.5, y + 0.5));
+            float a = 0;
+            sample_bilinear(m, f.x, f.y, &a, Border::zero);
+            if (a < 127.5f) continue;
+            // colour: bilinear over inside pixels only
+            const double fx = f.x - 0.5, fy = f.y - 0.5;
+            const int ix = static_cast<int>(std::floor(fx)), iy = static_cast<int>(std::floor(fy));
+            const double ax = fx - ix, ay = fy - iy;
+            double acc[3] = {0, 0, 0}, wsum = 0;
+            for (int k = 0; k < 4; ++k) {
+                const int sx = ix + (k & 1), sy = iy + (k >> 1);
+                if (!m.contains(sx, sy) || m.at(sx, sy) == 0) continue;
+                const double w = ((k & 1) ? ax : 1 - ax) * ((k >> 1) ? ay : 1 - ay);
+                const std::uint8_t* p = figure.px(sx, sy);
+                for (int ch = 0; ch < 3; ++ch) acc[ch] += w * p[fc >= 3 ? ch : 0];
+                wsum += w;
+            }
+            if (wsum <= 0) continue;
+            std::uint8_t* d = out.rgb.px(x, y);
+            for (int ch = 0; ch < 3; ++ch) d[ch] = to_u8(static_cast<float>(acc[ch] / wsum));
+            out.mask.at(x, y) = 255;
+            if (x == 0 || y == 0 || x == bg_width - 1 || y == bg_height - 1) clipped = true;
+        }
+    // A figure touching the border was cut by it (or would be): refuse rather than hide half of it.
+    if (clipped || x0 < 0 || y0 < 0 || x1 > bg_width || y1 > bg_height) {
+        bool any_out = clipped;
+        if (!any_out) {
+            // the box extends out; check whether mask pixels actually map outside
+            for (int v = mb.y; v < mb.bottom() && !any_out; ++v)
+                for (int u = mb.x; u < mb.right(); ++u) {
+                    if (!m.at(u, v)) continue;
+                    const Vec2 q = fwd(Vec2(u + 0.5, v + 0.5));
+                    if (q.x < 0.5 || q.y < 0.5 || q.x > bg_width - 0.5 || q.y > bg_height - 0.5) {
+                        any_out = true;
+                        break;
+                    }
+                }
+        }
+        if (any_out)
+            return detail::raise(detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ",
+                                               detail::num(at.y), ") with scale ", detail::num(at.scale), " and angle ",
+                                               detail::num(at.angle_deg), " extends past the edge of the ", bg_width, "x",
+                                               bg_height, " background: move it inside or scale it down"));
+    }
+    out.bbox = mask_bbox(out.mask.cview());
+    if (out.bbox.empty())
+        return detail::raise(detail::error(Errc::empty_input, name, " at scale ", detail::num(at.scale),
+                                           " covers no background pixel: scale it up"));
+    return out;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_TRANSFORM_HPP
+// #include "maxflow.hpp" (amalgamated)
+// camo - max-flow / min-cut (Boykov-Kolmogorov search trees) for swap moves and seams.
+// SPDX-License-Identifier: MIT
+//
+// MaxFlow<Cap> computes a maximum s-t flow and a minimum cut of a directed graph with the
+// augmenting-path algorithm of Boykov and Kolmogorov ("An Experimental Comparison of
+// Min-Cut/Max-Flow Algorithms for Energy Minimization in Vision", PAMI 2004): two search trees
+// (one rooted at the source, one at the sink) grow until they touch, the path found is
+// augmented, and the tree nodes cut off by saturated arcs (orphans) are re-adopted or freed.
+// The trees are kept between augmentations, which makes it fast on the short-path graphs of
+// vision (grids, swap moves).
+//
+// Storage is contiguous: one vector of nodes and one vector of arcs, each edge stored as two
+// arcs (2k, 2k+1) that are each other's reverse; per-node arc lists are linked through arc
+// indices, so adding nodes and edges never allocates per node, and clear() keeps the memory.
+//
+// Errors. add_node / add_tweights / add_edge return nothing (they sit in hot loops); a bad
+// call (node id out of range, a negative / NaN / infinite capacity, a total capacity that
+// would overflow Cap) is ignored and recorded: status() returns the first such failure, later
+// calls are still validated but do not replace it, and solve() then reports that Status through
+// the error scheme (throws camo::Error, or returns it inside Expected under CAMO_NOEXCEPTION).
+// clear() resets the status.
+//
+// Floating-point capacities: an arc is saturated when its residual is <= 0 and usable when it
+// is > 0. Every augmentation pushes the exact bottleneck, so the bottleneck arc becomes exactly
+// 0 and no residual ever becomes negative: there is no epsilon and no drift into endless tiny
+// augmentations. The returned flow is the sum of the pushed amounts (it can differ from the
+// cut capacity recomputed from the inputs by rounding).
+#ifndef CAMO_MAXFLOW_HPP
+#define CAMO_MAXFLOW_HPP
+
+// #include "error.hpp" (amalgamated)
+
+#include <cstddef>
+#include <limits>
+#include <type_traits>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+/// Max-flow / min-cut on a graph with terminal links. Cap is the capacity type: int,
+/// long long, float or double. The caller keeps the total of all capacities it adds within
+/// std::numeric_limits<Cap>::max() (checked: a call that would exceed it is recorded as an
+/// Errc::limit_exceeded error), which guarantees that no flow or residual value overflows.
+///
+/// Typical use:
+///   camo::MaxFlow<double> g(n, m);
+///   g.add_tweights(i, cost_if_sink_side, cost_if_source_side);
+///   g.add_edge(i, j, cost_if_i_source_j_sink, cost_if_j_source_i_sink);
+///   double cut = g.solve();      // Expected<double>
+///   bool s = g.on_source_side(i);
+///
+/// add_tweights / add_edge may also be called after solve(): the next solve() continues from
+/// the residual graph and returns the total maximum flow of the enlarged graph.
+template <class Cap>
+class MaxFlow {
+    static_assert(std::is_arithmetic<Cap>::value && std::is_signed<Cap>::value,
+                  "MaxFlow<Cap>: Cap must be a signed arithmetic type (int, long long, float, double)");
+
+public:
+    /// Creates `nodes` nodes (ids 0..nodes-1) and reserves room for `edges_hint` edges.
+    explicit MaxFlow(int nodes = 0, int edges_hint = 0) {
+        reserve(nodes, edges_hint);
+        if (nodes != 0) add_node(nodes);
+    }
+
+    /// Reserves memory for `nodes` nodes and `edges` edges in total (negative values ignored).
+    void reserve(int nodes, int edges) {
+        if (nodes > 0) nodes_.reserve(std::size_t(nodes));
+        if (edges > 0) arcs_.reserve(2 * std::size_t(edges));
+    }
+
+    /// Adds `n` >= 0 nodes with no links; returns the id of the first one (the node count
+    /// before the call). A negative `n` or a count beyond int is recorded as an error.
+    int add_node(int n = 1) {
+        const int first = node_count();
+        if (n < 0) {
+            record(detail::error(Errc::invalid_argument, "MaxFlow::add_node: n = ", n,
+                                 " is not allowed: must be >= 0"));
+            return first;
+        }
+        if (n > std::numeric_limits<int>::max() - first) {
+            record(detail::error(Errc::limit_exceeded, "MaxFlow::add_node: n = ", n, " is not allowed: ", first,
+                                 " nodes exist and the total must fit in int"));
+            return first;
+        }
+        nodes_.resize(nodes_.size() + std::size_t(n));
+        return first;
+    }
+
+    /// Adds capacity `cap_source` to the link source -> i and `cap_sink` to the link i -> sink
+    /// (both >= 0). Repeated calls accumulate. Only the difference is kept as one residual
+    /// terminal link; the common part min(source, sink) is flow that every cut pays and goes
+    /// straight into the flow value.
+    void add_tweights(int i, Cap cap_source, Cap cap_sink) {
+        if (!check_node("MaxFlow::add_tweights", "i", i) || !check_cap("MaxFlow::add_tweights", "cap_source", cap_source) ||
+            !check_cap("MaxFlow::add_tweights", "cap_sink", cap_sink) ||
+            !check_total("MaxFlow::add_tweights", cap_source, cap_sink))
+            return;
+        Node& nd = nodes_[std::size_t(i)];
+        if (nd.tr > 0) {
+            cap_source += nd.tr;
+        } else {
+            cap_sink -= nd.tr;
+        }
+        flow_ += cap_source < cap_sink ? cap_source : cap_sink;
+        nd.tr = cap_source - cap_sink;
+    }
+
+    /// Adds the edge pair i -> j (capacity cap_ij) and j -> i (capacity cap_ji), both >= 0.
+    /// Parallel edges are allowed; a self-loop (i == j) is validated and then ignored, since it
+    /// can carry no s-t flow and no cut separates it.
+    void add_edge(int i, int j, Cap cap_ij, Cap cap_ji) {
+        if (!check_node("MaxFlow::add_edge", "i", i) || !check_node("MaxFlow::add_edge", "j", j) ||
+            !check_cap("MaxFlow::add_edge", "cap_ij", cap_ij) || !check_cap("MaxFlow::add_edge", "cap_ji", cap_ji) ||
+            !check_total("MaxFlow::add_edge", cap_ij, cap_ji))
+            return;
+        if (i == j) return;
+        if (arcs_.size() > std::size_t(std::numeric_limits<int>::max() - 2)) {
+            record(detail::error(Errc::limit_exceeded, "MaxFlow::add_edge: the number of edges must stay below ",
+                                 std::numeric_limits<int>::max() / 2));
+            return;
+        }
+        const int a = int(arcs_.size());
+        Node& ni = nodes_[std::size_t(i)];
+        Node& nj = nodes_[std::size_t(j)];
+        arcs_.push_back(Arc{j, ni.first, cap_ij});
+        arcs_.push_back(Arc{i, nj.first, cap_ji});
+        ni.first = a;
+        nj.first = a + 1;
+    }
+
+    /// Computes the maximum flow (total, including the flow of previous solve() calls and the
+    /// common parts of the terminal links). Fails with the first recorded bad call, if any.
+    Expected<Cap> solve() {
+        if (!status_.ok()) return detail::raise(status_);
+        init_trees();
+        int cur = -1;
+        for (;;) {
+            if (cur < 0 || nodes_[std::size_t(cur)].parent == kNone) {
+                cur = pop_active();
+                if (cur < 0) break;
+            }
+            const int mid = grow(cur);
+            if (mid < 0) {  // cur has no more usable arcs: it stays in its tree as a passive node
+                cur = -1;
+                continue;
+            }
+            ++time_;
+            augment(mid);
+            adopt_orphans();
+        }
+        return flow_;
+    }
+
+    /// After solve(): true if node i is on the source side of the minimum cut. The source side
+    /// is exactly the set of nodes reachable from the source in the residual graph (the
+    /// smallest minimum-cut source set). False for ids out of range.
+    bool on_source_side(int i) const {
+        if (i < 0 || i >= node_count()) return false;
+        const Node& nd = nodes_[std::size_t(i)];
+        return nd.parent != kNone && nd.tree == 0;
+    }
+
+    int node_count() const noexcept { return int(nodes_.size()); }
+    int edge_count() const noexcept { return int(arcs_.size() / 2); }
+    /// The flow computed so far (the value returned by the last solve()).
+    Cap flow() const noexcept { return flow_; }
+    /// Success, or the first bad call made since construction or the last clear().
+    const Status& status() const noexcept { return status_; }
+
+    /// Removes all nodes and edges and resets the flow and the status; keeps the memory.
+    void clear() {
+        nodes_.clear();
+        arcs_.clear();
+        orphans_.clear();
+        flow_ = 0;
+        total_ = 0;
+        time_ = 0;
+        first_active_ = last_active_ = -1;
+        status_ = Status();
+    }
+
+private:
+    static constexpr int kNone = -1;      // parent of a free node
+    static constexpr int kTerminal = -2;  // parent of a tree root (linked to its terminal)
+    static constexpr int kOrphan = -3;    // parent of a node cut off from its tree
+
+    struct Node {
+        int first = -1;     // first outgoing arc (linked through Arc::next), -1 if none
+        int parent = kNone; // arc from this node to its parent in its tree, or kNone/kTerminal/kOrphan
+        int next = -1;      // next node in the active queue; itself if last; -1 if not queued
+        int ts = 0;         // time stamp of the last check that this node leads to its terminal
+        int dist = 0;       // distance to the terminal along the tree (valid when ts is recent)
+        int tree = 0;       // 0: source tree, 1: sink tree (meaningful when parent != kNone)
+        Cap tr = 0;         // residual terminal link: > 0 from the source, < 0 to the sink
+    };
+    struct Arc {
+        int head;  // node the arc points to
+        int next;  // next arc out of the same tail node, -1 if none
+        Cap r;     // residual capacity
+    };
+
+    void record(Status s) {
+        if (status_.ok()) status_ = std::move(s);
+    }
+    bool check_node(const char* fn, const char* name, int i) {
+        if (i >= 0 && i < node_count()) return true;
+        record(detail::error(Errc::out_of_bounds, fn, ": ", name, " = ", i, " is not allowed: must be a node id in [0, ",
+                             node_count(), ")"));
+        return false;
+    }
+    bool check_cap(const char* fn, const char* name, Cap v) {
+        // Written so that NaN fails too.
+        if (v >= Cap(0) && v <= std::numeric_limits<Cap>::max()) return true;
+        record(detail::error(Errc::invalid_argument, fn, ": ", name, " = ", v,
+                             " is not allowed: must be a finite capacity >= 0"));
+        return false;
+    }
+    bool check_total(const char* fn, Cap a, Cap b) {
+        const Cap room = std::numeric_limits<Cap>::max() - total_;
+        if (a <= room && b <= room - a) {
+            total_ += a;
+            total_ += b;
+            return true;
+        }
+        record(detail::error(Errc::limit_exceeded, fn,
+                             ": the total of all capacities added would exceed the largest value of the capacity "
+                             "type (",
+                             std::numeric_limits<Cap>::max(), "); use a wider Cap or smaller capacities"));
+        return false;
+    }
+
+    void activate(int i) {
+        Node& nd = nodes_[std::size_t(i)];
+        if (nd.next >= 0) return;
+        nd.next = i;
+        if (last_active_ >= 0) {
+            nodes_[std::size_t(last_active_)].next = i;
+        } else {
+            first_active_ = i;
+        }
+        last_active_ = i;
+    }
+    // Next queued node that still belongs to a tree, or -1.
+    int pop_active() {
+        while (first_active_ >= 0) {
+            const int i = first_active_;
+            Node& nd = nodes_[std::size_t(i)];
+            if (nd.next == i) {
+                first_active_ = last_active_ = -1;
+            } else {
+                first_active_ = nd.next;
+            }
+            nd.next = -1;
+            if (nd.parent != kNone) return i;
+        }
+        return -1;
+    }
+
+    void init_trees() {
+        first_active_ = last_active_ = -1;
+        orphans_.clear();
+        time_ = 0;
+        for (std::size_t k = 0; k < nodes_.size(); ++k) {
+            Node& nd = nodes_[k];
+            nd.next = -1;
+            nd.ts = 0;
+            nd.dist = 1;
+            if (nd.tr > 0) {
+                nd.tree = 0;
+                nd.parent = kTerminal;
+                activate(int(k));
+            } else if (nd.tr < 0) {
+                nd.tree = 1;
+                nd.parent = kTerminal;
+                activate(int(k));
+            } else {
+                nd.parent = kNone;
+            }
+        }
+    }
+
+    // Grows the tree of active node i over its arcs with residual capacity. Returns the arc
+    // from a source-tree node to a sink-tree node where the trees touch, or -1.
+    int grow(int i) {
+        Node& ni = nodes_[std::size_t(i)];
+        const bool src = ni.tree == 0;
+        for (int a = ni.first; a >= 0; a = arcs_[std::size_t(a)].next) {
+            // Residual in the direction the tree grows: i -> j (source tree), j -> i (sink tree).
+            if (arcs_[std::size_t(src ? a : (a ^ 1))].r <= 0) continue;
+            const int j = arcs_[std::size_t(a)].head;
+            Node& nj = nodes_[std::size_t(j)];
+            if (nj.parent == kNone) {
+                nj.tree = ni.tree;
+                nj.parent = a ^ 1;
+                nj.ts = ni.ts;
+                nj.dist = ni.dist + 1;
+                activate(j);
+            } else if (nj.tree != ni.tree) {
+                return src ? a : (a ^ 1);
+            } else if (nj.ts <= ni.ts && nj.dist > ni.dist) {
+                // Heuristic of the paper: re-hang j under i when that shortens its path.
+                nj.parent = a ^ 1;
+                nj.ts = ni.ts;
+                nj.dist = ni.dist + 1;
+            }
+        }
+        return -1;
+    }
+
+    void make_orphan(int i) {
+        nodes_[std::size_t(i)].parent = kOrphan;
+        orphans_.push_back(i);
+    }
+
+    // Pushes the bottleneck flow along source -> ... -> tail(mid) -> head(mid) -> ... -> sink and
+    // turns the nodes below saturated tree arcs into orphans.
+    void augment(int mid) {
+        const int s_end = arcs_[std::size_t(mid ^ 1)].head;
+        const int t_end = arcs_[std::size_t(mid)].head;
+        Cap b = arcs_[std::size_t(mid)].r;
+        int i = s_end;
+        for (int p = nodes_[std::size_t(i)].parent; p != kTerminal; p = nodes_[std::size_t(i)].parent) {
+            const Cap r = arcs_[std::size_t(p ^ 1)].r;  // parent -> i
+            if (r < b) b = r;
+            i = arcs_[std::size_t(p)].head;
+        }
+        if (nodes_[std::size_t(i)].tr < b) b = nodes_[std::size_t(i)].tr;
+        i = t_end;
+        for (int p = nodes_[std::size_t(i)].parent; p != kTerminal; p = nodes_[std::size_t(i)].parent) {
+            const Cap r = arcs_[std::size_t(p)].r;  // i -> parent
+            if (r < b) b = r;
+            i = arcs_[std::size_t(p)].head;
+        }
+        if (-nodes_[std::size_t(i)].tr < b) b = -nodes_[std::size_t(i)].tr;
+
+        arcs_[std::size_t(mid)].r -= b;
+        arcs_[std::size_t(mid ^ 1)].r += b;
+        i = s_end;
+        for (;;) {
+            Node& nd = nodes_[std::size_t(i)];
+            const int p = nd.parent;
+            if (p == kTerminal) {
+                nd.tr -= b;
+                if (nd.tr <= 0) {
+                    nd.tr = 0;
+                    make_orphan(i);
+                }
+                break;
+            }
+            arcs_[std::size_t(p)].r += b;
+            Cap& r = arcs_[std::size_t(p ^ 1)].r;
+            r -= b;
+            const int up = arcs_[std::size_t(p)].head;
+            if (r <= 0) make_orphan(i);
+            i = up;
+        }
+        i = t_end;
+        for (;;) {
+            Node& nd = nodes_[std::size_t(i)];
+            const int p = nd.parent;
+            if (p == kTerminal) {
+                nd.tr += b;
+                if (nd.tr >= 0) {
+                    nd.tr = 0;
+                    make_orphan(i);
+                }
+                break;
+            }
+            arcs_[std::size_t(p ^ 1)].r += b;
+            Cap& r = arcs_[std::size_t(p)].r;
+            r -= b;
+            const int up = arcs_[std::size_t(p)].head;
+            if (r <= 0) make_orphan(i);
+            i = up;
+        }
+        flow_ += b;
+    }
+
+    void adopt_orphans() {
+        for (std::size_t k = 0; k < orphans_.size(); ++k) adopt(orphans_[k]);
+        orphans_.clear();
+    }
+
+    // Finds orphan i a new parent in its own tree (a neighbour with residual towards i, itself
+    // connected to the terminal), preferring the shortest path; if none, frees i and makes its
+    // children orphans.
+    void adopt(int i) {
+        const int tree = nodes_[std::size_t(i)].tree;
+        const bool src = tree == 0;
+        const int first = nodes_[std::size_t(i)].first;
+        int best_arc = -1;
+        int best_d = std::numeric_limits<int>::max();
+        for (int a = first; a >= 0; a = arcs_[std::size_t(a)].next) {
+            if (arcs_[std::size_t(src ? (a ^ 1) : a)].r <= 0) continue;
+            const int j = arcs_[std::size_t(a)].head;
+            const Node& nj = nodes_[std::size_t(j)];
+            if (nj.parent == kNone || nj.tree != tree) continue;
+            // Walk up from j to a terminal, a node checked in this round, or an orphan.
+            int d = 0;
+            int k = j;
+            bool rooted = false;
+            for (;;) {
+                Node& nk = nodes_[std::size_t(k)];
+                if (nk.ts == time_) {
+                    d += nk.dist;
+                    rooted = true;
+                    break;
+                }
+                const int p = nk.parent;
+                ++d;
+                if (p == kTerminal) {
+                    nk.ts = time_;
+                    nk.dist = 1;
+                    rooted = true;
+                    break;
+                }
+                if (p < 0) break;  // orphan (free nodes never occur on a tree path)
+                k = arcs_[std::size_t(p)].head;
+            }
+            if (!rooted) continue;
+            if (d < best_d) {
+                best_d = d;
+                best_arc = a;
+            }
+            // Stamp the path so that later walks in this round stop early.
+            for (k = j; nodes_[std::size_t(k)].ts != time_; k = arcs_[std::size_t(nodes_[std::size_t(k)].parent)].head) {
+                nodes_[std::size_t(k)].ts = time_;
+                nodes_[std::size_t(k)].dist = d--;
+            }
+        }
+        Node& ni = nodes_[std::size_t(i)];
+        if (best_arc >= 0) {
+            ni.parent = best_arc;
+            ni.ts = time_;
+            ni.dist = best_d + 1;
+            return;
+        }
+        for (int a = first; a >= 0; a = arcs_[std::size_t(a)].next) {
+            const int j = arcs_[std::size_t(a)].head;
+            Node& nj = nodes_[std::size_t(j)];
+            if (nj.parent == kNone || nj.tree != tree) continue;
+            if (arcs_[std::size_t(src ? (a ^ 1) : a)].r > 0) activate(j);  // j may grow into i later
+            if (nj.parent >= 0 && arcs_[std::size_t(nj.parent)].head == i) make_orphan(j);
+        }
+        ni.parent = kNone;
+    }
+
+    std::vector<Node> nodes_;
+    std::vector<Arc> arcs_;
+    std::vector<int> orphans_;
+    Cap flow_ = 0;
+    Cap total_ = 0;
+    int time_ = 0;
+    int first_active_ = -1;
+    int last_active_ = -1;
+    Status status_;
+};
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_MAXFLOW_HPP
+// #include "labeling.hpp" (amalgamated)
+// camo - multi-label optimisation of the luminance assignment: alpha-beta swap and exact solver.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_LABELING_HPP
+#define CAMO_LABELING_HPP
+
+// #include "error.hpp" (amalgamated)
+// #include "maxflow.hpp" (amalgamated)
+// #include "progress.hpp" (amalgamated)
+
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+/// A labeling problem of the form of the paper's equation (3):
+///   E(x) = sum_i unary[i * L + x_i] + sum_(a,b,w,d) w * ((labels[x_a] - labels[x_b]) - d)^2
+/// over assignments x_i in [0, L) of `num_nodes` nodes, L = labels.size().
+struct LabelingProblem {
+    std::vector<double> labels;  ///< label values (background luminances), size L
+    int num_nodes = 0;
+    std::vector<double> unary;  ///< num_nodes * L costs, unary[i * L + l]
+    struct Edge {
+        int a = 0, b = 0;
+        double w = 0;  ///< weight >= 0
+        double d = 0;  ///< target difference labels[x_a] - labels[x_b]
+    };
+    std::vector<Edge> edges;
+};
+
+/// The energy of an assignment (one label index per node).
+inline double labeling_energy(const LabelingProblem& p, const std::vector<int>& x) {
+    const std::size_t L = p.labels.size();
+    double e = 0;
+    for (int i = 0; i < p.num_nodes; ++i) e += p.unary[std::size_t(i) * L + std::size_t(x[std::size_t(i)])];
+    for (const auto& ed : p.edges) {
+        const double t = (p.labels[std::size_t(x[std::size_t(ed.a)])] - p.labels[std::size_t(x[std::size_t(ed.b)])]) - ed.d;
+        e += ed.w * t * t;
+    }
+    return e;
+}
+
+/// Options of alpha_beta_swap().
+struct SwapOptions {
+    /// Upper limit on the number of sweeps (one sweep tries every label pair once); >= 0.
+    int max_sweeps = 100;
+    /// Starting assignment (num_nodes labels in [0, L)); empty: each node's unary argmin
+    /// (lowest label index on ties).
+    std::vector<int> initial;
+    /// Called as ("labeling", fraction) before every sweep and once at the end; returning
+    /// false cancels (Errc::cancelled).
+    ProgressFn progress;
+};
+
+/// An assignment and its energy.
+struct LabelingResult {
+    std::vector<int> label;    ///< one label index per node
+    double energy = 0;         ///< labeling_energy(problem, label)
+    int sweeps = 0;            ///< sweeps run (the last one made no improvement unless max_sweeps stopped it)
+    int moves_accepted = 0;    ///< swap moves that lowered the energy
+    double initial_energy = 0; ///< energy of the starting assignment
+};
+
+/// Checks that a problem is well formed: at least one label, finite label values,
+/// num_nodes >= 0, unary of size num_nodes * L with finite values, edge endpoints in
+/// [0, num_nodes), finite weights >= 0 and finite targets d, and an energy that cannot overflow.
+/// Returns the first violation (it does not throw: it is a query). alpha_beta_swap() and
+/// solve_exact() call it and report its failure through the error scheme.
+inline Status validate(const LabelingProblem& p) {
+    using detail::error;
+    const std::size_t L = p.labels.size();
+    if (L < 1) return error(Errc::invalid_argument, "problem.labels.size() = 0 is not allowed: must be >= 1");
+    if (L > std::size_t(std::numeric_limits<int>::max()))
+        return error(Errc::limit_exceeded, "problem.labels.size() = ", double(L), " is not allowed: must fit in int");
+    double lmin = p.labels[0], lmax = p.labels[0];
+    for (std::size_t l = 0; l < L; ++l) {
+        const double v = p.labels[l];
+        if (!std::isfinite(v))
+            return error(Errc::invalid_argument, "problem.labels[", l, "] = ", v, " is not allowed: must be finite");
+        if (v < lmin) lmin = v;
+        if (v > lmax) lmax = v;
+    }
+    if (p.num_nodes < 0)
+        return error(Errc::invalid_argument, "problem.num_nodes = ", p.num_nodes, " is not allowed: must be >= 0");
+    const std::size_t n = std::size_t(p.num_nodes);
+    if (n != 0 && L > std::numeric_limits<std::size_t>::max() / n)
+        return error(Errc::limit_exceeded, "problem.num_nodes * labels.size() overflows size_t");
+    if (p.unary.size() != n * L)
+        return error(Errc::size_mismatch, "problem.unary.size() = ", double(p.unary.size()),
+                     " is not allowed: must be num_nodes * labels.size() = ", double(n * L));
+    const double huge = std::numeric_limits<double>::max();
+    double bound = 0;  // sum over terms of the largest magnitude each can take
+    for (std::size_t i = 0; i < n; ++i) {
+        double m = 0;
+        for (std::size_t l = 0; l < L; ++l) {
+            const double v = p.unary[i * L + l];
+            if (!std::isfinite(v))
+                return error(Errc::invalid_argument, "problem.unary[", double(i * L + l), "] = ", v,
+                             " is not allowed: must be finite");
+            if (std::fabs(v) > m) m = std::fabs(v);
+        }
+        bound += m;
+    }
+    const double range = lmax - lmin;
+    for (std::size_t k = 0; k < p.edges.size(); ++k) {
+        const auto& e = p.edges[k];
+        if (e.a < 0 || e.a >= p.num_nodes)
+            return error(Errc::out_of_bounds, "problem.edges[", double(k), "].a = ", e.a,
+                         " is not allowed: must be a node id in [0, ", p.num_nodes, ")");
+        if (e.b < 0 || e.b >= p.num_nodes)
+            return error(Errc::out_of_bounds, "problem.edges[", double(k), "].b = ", e.b,
+                         " is not allowed: must be a node id in [0, ", p.num_nodes, ")");
+        if (!(e.w >= 0) || !std::isfinite(e.w))
+            return error(Errc::invalid_argument, "problem.edges[", double(k), "].w = ", e.w,
+                         " is not allowed: must be a finite weight >= 0");
+        if (!std::isfinite(e.d))
+            return error(Errc::invalid_argument, "problem.edges[", double(k), "].d = ", e.d,
+                         " is not allowed: must be finite");
+        const double t = range + std::fabs(e.d);
+        bound += e.w * t * t;
+    }
+    if (!std::isfinite(range) || !(bound <= huge))
+        return error(Errc::limit_exceeded,
+                     "problem: the energy can overflow (the sum of the largest possible unary and pairwise terms is "
+                     "not a finite double); scale the costs down");
+    return Status();
+}
+
+namespace detail {
+
+// Unary argmin per node, lowest index on ties.
+inline std::vector<int> unary_argmin(const LabelingProblem& p) {
+    const std::size_t L = p.labels.size();
+    std::vector<int> x(std::size_t(p.num_nodes), 0);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+        const double* u = &p.unary[i * L];
+        int best = 0;
+        for (std::size_t l = 1; l < L; ++l)
+            if (u[l] < u[std::size_t(best)]) best = int(l);
+        x[i] = best;
+    }
+    return x;
+}
+
+}  // namespace detail
+
+/// Minimises the energy of `problem` (paper eq. 3) by alpha-beta swap moves (Boykov, Veksler,
+/// Zabih 2001). A move for labels alpha < beta lets every node labelled alpha or beta take
+/// either of the two; the best such move is an exact binary min-cut (MaxFlow<double>, the
+/// Kolmogorov-Zabih construction), since the pairwise term w*((la-lb)-d)^2 is submodular for
+/// two labels: V(a,a)+V(b,b) = 2wd^2 <= V(a,b)+V(b,a) = 2wd^2 + 2w(la-lb)^2. A move is kept only
+/// if it lowers the energy by more than 1e-12 relative. Sweeps go over the pairs (0,1), (0,2),
+/// ..., (L-2,L-1) in this order until a sweep improves nothing or max_sweeps is reached.
+/// Deterministic. The result is a local minimum: no single swap move lowers its energy.
+inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, const SwapOptions& options = {}) {
+    CAMO_TRY(validate(problem));
+    if (options.max_sweeps < 0)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.max_sweeps = ", options.max_sweeps,
+                                           " is not allowed: must be >= 0"));
+    const int L = int(problem.labels.size());
+    const int n = problem.num_nodes;
+    if (!options.initial.empty()) {
+        if (options.initial.size() != std::size_t(n))
+            return detail::raise(detail::error(Errc::size_mismatch, "options.initial.size() = ",
+                                               double(options.initial.size()),
+                                               " is not allowed: must be 0 or problem.num_nodes = ", n));
+        for (std::size_t i = 0; i < options.initial.size(); ++i)
+            if (options.initial[i] < 0 || options.initial[i] >= L)
+                return detail::raise(detail::error(Errc::invalid_argument, "options.initial[", double(i),
+                                                   "] = ", options.initial[i], " is not allowed: must be a label in [0, ",
+                                                   L, ")"));
+    }
+    detail::Progress progress(&options.progress);
+
+    LabelingResult res;
+    res.label = options.initial.empty() ? detail::unary_argmin(problem) : options.initial;
+    std::vector<int>& x = res.label;
+    double energy = labeling_energy(problem, x);
+    res.initial_energy = energy;
+
+    const std::size_t Ls = std::size_t(L);
+    const std::vector<double>& lv = problem.labels;
+    MaxFlow<double> g(n, int(problem.edges.size() < std::size_t(n) * 4 ? problem.edges.size() : std::size_t(n) * 4));
+    std::vector<int> loc(std::size_t(n), -1);  // local id in the current move, -1 if not in it
+    std::vector<int> act;                       // nodes of the current move
+    std::vector<double> du;                     // cost(beta) - cost(alpha) per move node
+    std::vector<int> saved;                     // labels before the move, to undo it
+    act.reserve(std::size_t(n));
+    du.reserve(std::size_t(n));
+    saved.reserve(std::size_t(n));
+
+    for (int sweep = 0; sweep < options.max_sweeps; ++sweep) {
+        CAMO_TRY(progress.report("labeling", double(sweep) / double(options.max_sweeps)));
+        ++res.sweeps;
+        bool improved = false;
+        for (int alpha = 0; alpha + 1 < L; ++alpha) {
+            for (int beta = alpha + 1; beta < L; ++beta) {
+                act.clear();
+                for (int i = 0; i < n; ++i) {
+                    const int xi = x[std::size_t(i)];
+                    if (xi == alpha || xi == beta) {
+                        loc[std::size_t(i)] = int(act.size());
+                        act.push_back(i);
+                    } else {
+                        loc[std::size_t(i)] = -1;
+                    }
+                }
+                if (act.empty()) continue;
+                const int m = int(act.size());
+                du.resize(act.size());
+                for (std::size_t k = 0; k < act.size(); ++k) {
+                    const double* u = &problem.unary[std::size_t(act[k]) * Ls];
+                    du[k] = u[beta] - u[alpha];
+                }
+                // Binary variable y: 0 = alpha (source side), 1 = beta (sink side).
+                const double la = lv[std::size_t(alpha)], lb = lv[std::size_t(beta)];
+                const double delta = la - lb;
+                g.clear();
+                g.add_node(m);
+                for (const auto& e : problem.edges) {
+                    if (e.w == 0 || e.a == e.b) continue;  // zero term / constant term
+                    const int ka = loc[std::size_t(e.a)], kb = loc[std::size_t(e.b)];
+                    if (ka < 0 && kb < 0) continue;
+                    if (ka >= 0 && kb >= 0) {
+                        // V(y_a, y_b) = A + (C-A) y_a + (D-C) y_b + (B+C-A-D)(1-y_a) y_b with
+                        // A = V(al,al) = D = V(be,be) = w d^2, B = V(al,be), C = V(be,al).
+                        const double A = e.w * e.d * e.d;
+                        const double tc = -delta - e.d;
+                        const double C = e.w * tc * tc;
+                        du[std::size_t(ka)] += C - A;
+                        du[std::size_t(kb)] += A - C;
+                        const double cap = 1.0 * e.w * delta * delta;  // B + C - A - D, exactly >= 0
+                        if (cap > 0) g.add_edge(ka, kb, cap, 0.0);
+                    } else if (ka >= 0) {
+                        const double lo = lv[std::size_t(x[std::size_t(e.b)])];
+                        const double t1 = lb - lo - e.d, t0 = la - lo - e.d;
+                        du[std::size_t(ka)] += e.w * t1 * t1 - e.w * t0 * t0;
+                    } else {
+                        const double lo = lv[std::size_t(x[std::size_t(e.a)])];
+                        const double t1 = lo - lb - e.d, t0 = lo - la - e.d;
+                        du[std::size_t(kb)] += e.w * t1 * t1 - e.w * t0 * t0;
+                    }
+                }
+                // Cost of y = 1 on the source link (cut when the node is on the sink side),
+                // cost of y = 0 on the sink link.
+                for (int k = 0; k < m; ++k) {
+                    const double v = du[std::size_t(k)];
+                    if (v > 0) {
+                        g.add_tweights(k, v, 0.0);
+                    } else if (v < 0) {
+                        g.add_tweights(k, 0.0, -v);
+                    }
+                }
+                auto flow = g.solve();
+                if (!flow.ok()) return detail::raise(flow.status());
+                saved.clear();
+                bool changed = false;
+                for (int k = 0; k < m; ++k) {
+                    const std::size_t i = std::size_t(act[std::size_t(k)]);
+                    saved.push_back(x[i]);
+                    const int nl = g.on_source_side(k) ? alpha : beta;
+                    if (nl != x[i]) changed = true;
+                    x[i] = nl;
+                }
+                if (!changed) continue;
+                const double e_new = labeling_energy(problem, x);
+                if (e_new < energy - 1e-12 * std::fabs(energy)) {
+                    energy = e_new;
+                    ++res.moves_accepted;
+                    improved = true;
+                } else {
+                    for (int k = 0; k < m; ++k) x[std::size_t(act[std::size_t(k)])] = saved[std::size_t(k)];
+                }
+            }
+        }
+        if (!improved) break;
+    }
+    CAMO_TRY(progress.report("labeling", 1.0));
+    res.energy = energy;
+    return res;
+}
+
+/// The exact minimum of `problem` by depth-first branch and bound over all L^num_nodes
+/// assignments (bound: partial energy plus the smallest unary of each unassigned node, valid
+/// since the pairwise terms are >= 0). Fails with Errc::limit_exceeded when L^num_nodes >
+/// max_states. Among assignments of equal energy the lexicographically first is returned;
+/// optimal up to floating-point rounding of the sums. sweeps and moves_accepted are 0,
+/// initial_energy equals energy.
+inline Expected<LabelingResult> solve_exact(const LabelingProblem& problem,
+                                            std::size_t max_states = std::size_t(1) << 22) {
+    CAMO_TRY(validate(problem));
+    const std::size_t L = problem.labels.size();
+    const std::size_t n = std::size_t(problem.num_nodes);
+    {
+        std::size_t states = 1;
+        for (std::size_t i = 0; i < n && L > 1; ++i) {
+            if (states > max_states / L) {
+                return detail::raise(detail::error(Errc::limit_exceeded, "solve_exact: labels^num_nodes = ", double(L),
+                                                   "^", double(n), " states exceeds max_states = ", double(max_states),
+                                                   "; use alpha_beta_swap() or raise max_states"));
+            }
+            states *= L;
+        }
+        if (states > max_states)
+            return detail::raise(detail::error(Errc::limit_exceeded, "solve_exact: labels^num_nodes = ", double(L), "^",
+                                               double(n), " states exceeds max_states = ", double(max_states),
+                                               "; use alpha_beta_swap() or raise max_states"));
+    }
+    LabelingResult res;
+    if (n == 0 || L == 1) {
+        res.label.assign(n, 0);
+        res.energy = res.initial_energy = labeling_energy(problem, res.label);
+        return res;
+    }
+    // Edges grouped by their later endpoint (in node order); self-edges are a constant.
+    struct Back {
+        int other;
+        int later_is_a;
+        double w, d;
+    };
+    double constant = 0;
+    std::vector<std::size_t> start(n + 1, 0);
+    for (const auto& e : problem.edges) {
+        if (e.a == e.b) {
+            constant += e.w * e.d * e.d;
+        } else {
+            ++start[std::size_t(e.a > e.b ? e.a : e.b) + 1];
+        }
+    }
+    for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+    std::vector<Back> back(start[n]);
+    {
+        std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+        for (const auto& e : problem.edges) {
+            if (e.a == e.b) continue;
+            const bool a_later = e.a > e.b;
+            const std::size_t k = std::size_t(a_later ? e.a : e.b);
+            back[fill[k]++] = Back{a_later ? e.b : e.a, a_later ? 1 : 0, e.w, e.d};
+        }
+    }
+    // suffix[k] = sum over nodes j >= k of min_l unary(j, l).
+    std::vector<double> suffix(n + 1, 0.0);
+    for (std::size_t k = n; k-- > 0;) {
+        const double* u = &problem.unary[k * L];
+        double m = u[0];
+        for (std::size_t l = 1; l < L; ++l)
+            if (u[l] < m) m = u[l];
+        suffix[k] = suffix[k + 1] + m;
+    }
+    const std::vector<double>& lv = problem.labels;
+    std::vector<int> x(n, -1);
+    std::vector<double> partial(n + 1, 0.0);
+    std::vector<int> best_x(n, 0);
+    double best = std::numeric_limits<double>::infinity();
+    partial[0] = constant;
+    std::size_t k = 0;
+    for (;;) {
+        if (++x[k] == int(L)) {
+            x[k] = -1;
+            if (k == 0) break;
+            --k;
+            continue;
+        }
+        double e = partial[k] + problem.unary[k * L + std::size_t(x[k])];
+        const double lk = lv[std::size_t(x[k])];
+        for (std::size_t q = start[k]; q < start[k + 1]; ++q) {
+            const Back& b = back[q];
+            const double lo = lv[std::size_t(x[std::size_t(b.other)])];
+            const double t = (b.later_is_a ? lk - lo : lo - lk) - b.d;
+            e += b.w * t * t;
+        }
+        if (e + suffix[k + 1] >= best) continue;
+        if (k + 1 == n) {
+            best = e;
+            best_x = x;
+            continue;
+        }
+        partial[k + 1] = e;
+        ++k;
+    }
+    res.label = std::move(best_x);
+    res.energy = res.initial_energy = labeling_energy(problem, res.label);
+    return res;
+}
+
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_LABELING_HPP
+// #include "segment.hpp" (amalgamated)
+// camo - segment: luminance quantization, flood-fill segmentation, speck merging, per-segment
+// statistics, and the boundary contacts between a figure map and a background map.
+// SPDX-License-Identifier: MIT
+//
+// Paper, section 4 ("Quantization and segmentation"): the L* image is quantized into a few levels
+// and cut into connected segments by flood fill; background segments are cropped by the figures.
+//
+//  * fit_quantization: optimal 1-D k-means of the L* values over a 1000-bin histogram (bin width
+//    0.1 L*), solved exactly by dynamic programming (divide-and-conquer over the monotone split
+//    points). "Optimal" means: no other partition of the pixels into `levels` groups whose
+//    boundaries fall between histogram bins has a smaller sum of squared deviations from the group
+//    means (the bins are narrow, so this is the optimum for the image up to 0.1 L*).
+//  * segment: optional Gaussian pre-smoothing (over the domain pixels only), quantization, an
+//    iterative flood fill (explicit stack), then merging of specks into the neighbour they share
+//    the longest boundary with, smallest first.
+//
+// All maps share one frame, the background's pixel grid. A domain mask limits the work to its
+// pixels (labels are -1 elsewhere); the work is done in the domain's bounding box, so a small
+// figure in a large frame costs little.
+#ifndef CAMO_SEGMENT_HPP
+#define CAMO_SEGMENT_HPP
+
+// #include "error.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <utility>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+/// Levels of L*: level k holds the values v with thresholds[k-1] <= v < thresholds[k].
+struct Quantization {
+    std::vector<float> thresholds;  ///< levels()-1 values, strictly ascending
+    std::vector<float> values;      ///< levels() values: the mean L* of the pixels of each level
+    int levels() const noexcept { return static_cast<int>(values.size()); }
+    /// The level of a value: the number of thresholds <= L.
+    int level_of(float L) const noexcept {
+        return static_cast<int>(std::upper_bound(thresholds.begin(), thresholds.end(), L) - thresholds.begin());
+    }
+};
+
+namespace detail {
+
+inline constexpr int quant_bins = 1000;            // histogram bins over [0, 100]: 0.1 L* each
+inline constexpr int max_quant_levels = 64;        // levels are stored in 8 bits (254, 255 are markers)
+inline constexpr double max_smooth_sigma = 64.0;   // pre-smoothing radius limit (pixels)
+
+inline int quant_bin(float v) noexcept {
+    // Monotone in v: two values in different bins are strictly ordered like their bins.
+    const float t = v * 10.0f;
+    if (!(t >= 0.0f)) return 0;
+    if (t >= static_cast<float>(quant_bins - 1)) return quant_bins - 1;
+    return static_cast<int>(t);
+}
+
+/// Per-bin statistics: count, sums of (v - c) and (v - c)^2 about the bin centre c (small
+/// numbers, so the DP's sums keep their precision), and the smallest and largest value.
+struct QuantHistogram {
+    std::vector<double> n, s, q;
+    std::vector<float> lo, hi;
+    QuantHistogram()
+        : n(quant_bins, 0.0), s(quant_bins, 0.0), q(quant_bins, 0.0),
+          lo(quant_bins, std::numeric_limits<float>::infinity()),
+          hi(quant_bins, -std::numeric_limits<float>::infinity()) {}
+    static double centre(int b) noexcept { return (b + 0.5) * 0.1; }
+    void add(float v) noexcept {
+        const int b = quant_bin(v);
+        const std::size_t i = static_cast<std::size_t>(b);
+        const double d = static_cast<double>(v) - centre(b);
+        n[i] += 1.0;
+        s[i] += d;
+        q[i] += d * d;
+        lo[i] = std::min(lo[i], v);
+        hi[i] = std::max(hi[i], v);
+    }
+};
+
+/// Optimal 1-D k-means over the nonempty bins (weighted points), exact dynamic programming.
+/// D[c][j] = min_t D[c-1][t] + cost(t, j) over the first j points; the leftmost optimal t is
+/// monotone in j (the cost obeys the quadrangle inequality), so each layer is solved by
+/// divide and conquer in O(m log m) with an explicit stack.
+inline Quantization fit_from_histogram(const QuantHistogram& h, int levels) {
+    std::vector<int> bins;
+    double total = 0, total_sum = 0;
+    for (int b = 0; b < quant_bins; ++b) {
+        const std::size_t i = static_cast<std::size_t>(b);
+        if (h.n[i] > 0) {
+            bins.push_back(b);
+            total += h.n[i];
+            total_sum += h.s[i] + h.n[i] * QuantHistogram::centre(b);
+        }
+    }
+    const int m = static_cast<int>(bins.size());
+    const double mu = total_sum / total;
+    // Prefix sums of weight, shifted sum and shifted square sum (shift by the global mean).
+    std::vector<double> W(static_cast<std::size_t>(m) + 1, 0.0), S(W), Q(W);
+    for (int p = 0; p < m; ++p) {
+        const std::size_t i = static_cast<std::size_t>(bins[static_cast<std::size_t>(p)]);
+        const double c = QuantHistogram::centre(bins[static_cast<std::size_t>(p)]) - mu;
+        const std::size_t u = static_cast<std::size_t>(p);
+        W[u + 1] = W[u] + h.n[i];
+        S[u + 1] = S[u] + h.s[i] + h.n[i] * c;
+        Q[u + 1] = Q[u] + h.q[i] + 2.0 * c * h.s[i] + h.n[i] * c * c;
+    }
+    auto cost = [&](int a, int b) {  // points [a, b), a < b
+        const std::size_t ua = static_cast<std::size_t>(a), ub = static_cast<std::size_t>(b);
+        const double w = W[ub] - W[ua], s = S[ub] - S[ua];
+        const double c = (Q[ub] - Q[ua]) - s * s / w;
+        return c > 0 ? c : 0.0;
+    };
+    const int k = std::min(levels, m);
+    const std::size_t stride = static_cast<std::size_t>(m) + 1;
+    std::vector<double> prev(stride, std::numeric_limits<double>::infinity()), cur(prev);
+    std::vector<int> opt(static_cast<std::size_t>(k + 1) * stride, 0);
+    for (int j = 1; j <= m; ++j) prev[static_cast<std::size_t>(j)] = cost(0, j);
+    struct Task {
+        int jlo, jhi, tlo, thi;
+    };
+    std::vector<Task> stack;
+    for (int c = 2; c <= k; ++c) {
+        std::fill(cur.begin(), cur.end(), std::numeric_limits<double>::infinity());
+        stack.clear();
+        stack.push_back(Task{c, m, c - 1, m - 1});
+        while (!stack.empty()) {
+            const Task t = stack.back();
+            stack.pop_back();
+            if (t.jlo > t.jhi) continue;
+            const int j = t.jlo + (t.jhi - t.jlo) / 2;
+            int best_t = -1;
+            double best = std::numeric_limits<double>::infinity();
+            const int hi = std::min(j - 1, t.thi);
+            for (int s = std::max(t.tlo, c - 1); s <= hi; ++s) {
+                const double v = prev[static_cast<std::size_t>(s)] + cost(s, j);
+                if (v < best || best_t < 0) {
+                    best = v;
+                    best_t = s;
+                }
+            }
+            cur[static_cast<std::size_t>(j)] = best;
+            opt[static_cast<std::size_t>(c) * stride + static_cast<std::size_t>(j)] = best_t;
+            stack.push_back(Task{t.jlo, j - 1, t.tlo, best_t});
+            stack.push_back(Task{j + 1, t.jhi, best_t, t.thi});
+        }
+        std::swap(prev, cur);
+    }
+    // Backtrack the cluster starts.
+    std::vector<int> start(static_cast<std::size_t>(k) + 1, 0);
+    start[static_cast<std::size_t>(k)] = m;
+    for (int c = k, end = m; c >= 2; --c) {
+        end = opt[static_cast<std::size_t>(c) * stride + static_cast<std::size_t>(end)];
+        start[static_cast<std::size_t>(c - 1)] = end;
+    }
+    Quantization q;
+    for (int c = 0; c < k; ++c) {
+        const int a = start[static_cast<std::size_t>(c)], b = start[static_cast<std::size_t>(c) + 1];
+        const std::size_t ua = static_cast<std::size_t>(a), ub = static_cast<std::size_t>(b);
+        q.values.push_back(static_cast<float>(mu + (S[ub] - S[ua]) / (W[ub] - W[ua])));
+    }
+    for (int c = 1; c < k; ++c) {
+        // Any threshold in (largest value below, smallest value above] splits the data the same
+        // way; take the midpoint of the two level values (nearest-level rule for other images),
+        // clamped into that interval so that level_of reproduces the partition exactly.
+        const int a = start[static_cast<std::size_t>(c)];
+        const float below = h.hi[static_cast<std::size_t>(bins[static_cast<std::size_t>(a) - 1])];
+        const float above = h.lo[static_cast<std::size_t>(bins[static_cast<std::size_t>(a)])];
+        float t = 0.5f * (q.values[static_cast<std::size_t>(c) - 1] + q.values[static_cast<std::size_t>(c)]);
+        if (!(t > below)) t = above;
+        if (t > above) t = above;
+        q.thresholds.push_back(t);
+    }
+    return q;
+}
+
+inline Status check_mask_arg(const char* name, const ConstImageView<std::uint8_t>& mask, const char* ref_name,
+                             const ConstImageView<float>& ref) {
+    if (mask.empty()) return Status();
+    CAMO_TRY(check_view(name, mask, 1u << 1));
+    return check_same_size(ref_name, ref, name, mask);
+}
+
+inline Status check_levels(int levels) {
+    if (levels < 2 || levels > max_quant_levels)
+        return error(Errc::invalid_argument, "levels = ", levels, " is not allowed: must be an integer in [2, ",
+                     max_quant_levels, "]");
+    return Status();
+}
+
+/// Bounding box and count of the domain (nonzero mask pixels; all pixels if the mask is empty).
+inline Rect domain_bbox(const ConstImageView<std::uint8_t>& mask, int w, int h, std::size_t& count) {
+    count = 0;
+    if (mask.empty()) {
+        count = std::size_t(w) * std::size_t(h);
+        return Rect{0, 0, w, h};
+    }
+    int x0 = w, x1 = -1, y0 = h, y1 = -1;
+    for (int y = 0; y < h; ++y) {
+        const std::uint8_t* row = mask.row(y);
+        std::size_t c = 0;
+        for (int x = 0; x < w; ++x) c += row[x] != 0;
+        if (c == 0) continue;
+        count += c;
+        y0 = std::min(y0, y);
+        y1 = y;
+        int a = 0, b = w - 1;
+        while (!row[a]) ++a;
+        while (!row[b]) --b;
+        x0 = std::min(x0, a);
+        x1 = std::max(x1, b);
+    }
+    if (count == 0) return Rect();
+    return Rect{x0, y0, x1 - x0 + 1, y1 - y0 + 1};
+}
+
+}  // namespace detail
+
+/// Fits `levels` luminance levels to the L* values under `mask` (an empty view means all pixels):
+/// optimal 1-D k-means over a 1000-bin histogram of [0, 100] (values outside fall into the end
+/// bins but keep their value in the means), exact by dynamic programming.
+/// With fewer distinct bins than `levels` the empty levels are merged away: the result then has
+/// as many levels as nonempty bins (one per distinct value when values are 0.1 apart or more).
+/// Errors: empty or multi-channel L, mask of another size, mask without a pixel, levels outside
+/// [2, 64], a non-finite L* under the mask.
+inline Expected<Quantization> fit_quantization(const ConstImageView<float>& L,
+                                               const ConstImageView<std::uint8_t>& mask = {}, int levels = 5) {
+    CAMO_TRY(detail::check_view("L", L, 1u << 1));
+    CAMO_TRY(detail::check_mask_arg("mask", mask, "L", L));
+    CAMO_TRY(detail::check_levels(levels));
+    std::size_t count = 0;
+    const Rect r = detail::domain_bbox(mask, L.width(), L.height(), count);
+    if (count == 0)
+        return detail::raise(detail::error(Errc::empty_input, "mask has no nonzero pixel: nothing to quantize"));
+    detail::QuantHistogram hist;
+    for (int y = r.y; y < r.bottom(); ++y) {
+        const float* row = L.row(y);
+        const std::uint8_t* mrow = mask.empty() ? nullptr : mask.row(y);
+        for (int x = r.x; x < r.right(); ++x) {
+            if (mrow && !mrow[x]) continue;
+            const float v = row[x];
+            if (!std::isfinite(v))
+                return detail::raise(detail::error(Errc::invalid_argument, "L at (", x, ", ", y, ") = ",
+                                                   detail::num(v), " is not allowed: must be a finite L* value"));
+            hist.add(v);
+        }
+    }
+    return detail::fit_from_histogram(hist, levels);
+}
+
+enum class Connectivity { four, eight };
+
+struct SegmentOptions {
+    int levels = 5;  ///< quantization levels (ignored when a Quantization is given)
+    Connectivity connectivity = Connectivity::four;  ///< flood-fill neighbourhood
+    /// Gaussian pre-smoothing of L* before quantizing (pixels; 0 = none). Only domain pixels
+    /// contribute (normalised convolution), so values outside the domain never leak in.
+    double smooth_sigma = 1.0;
+    /// Segments smaller than max(min_segment_pixels, ceil(min_segment_fraction * domain pixels))
+    /// are merged into the neighbour with the longest shared boundary. The defaults give about
+    /// 100-400 segments on ~512-pixel-wide photos (fewer on smooth ones, more on grass or bark).
+    double min_segment_fraction = 0.00025;
+    int min_segment_pixels = 16;
+};
+
+struct Segment {
+    int level = 0;      ///< quantization level
+    float value = 0;    ///< the level's representative L* (the paper's luminance l_i)
+    float mean_L = 0;   ///< mean of the original (unsmoothed) L* over the segment
+    std::size_t pixels = 0;
+    double area = 0;    ///< pixels / pixel count of the whole image (the paper's a(q))
+    /// 4-neighbour pixel edges between this segment and any different label of this map,
+    /// including -1 (outside the domain), not counting the image border.
+    double boundary_length = 0;
+    Rect bbox;
+};
+
+struct Segmentation {
+    Image<std::int32_t> labels;     ///< segment id per pixel, -1 outside the domain
+    std::vector<Segment> segments;  ///< indexed by id
+    Quantization quant;             ///< the levels used (fitted or given)
+    /// Bounding box of the labelled pixels: every label outside it is -1. Functions reading a
+    /// Segmentation rely on this; an empty Rect means "the whole image".
+    Rect domain;
+    std::size_t size() const noexcept { return segments.size(); }
+};
+
+namespace detail {
+
+/// Symmetric taps g[0] c[0] + sum_{k=1..K} g[k] (c[-k] + c[k]), unrolled at compile time.
+template <int K>
+struct SymTaps {
+    static float row(const float* c, const float* g) { return SymTaps<K - 1>::row(c, g) + g[K] * (c[-K] + c[K]); }
+    static float col(const float* const* rows, std::size_t x, const float* g) {
+        // rows points at the centre row pointer
+        return SymTaps<K - 1>::col(rows, x, g) + g[K] * (rows[-K][x] + rows[K][x]);
+    }
+};
+template <>
+struct SymTaps<0> {
+    static float row(const float* c, const float* g) { return g[0] * c[0]; }
+    static float col(const float* const* rows, std::size_t x, const float* g) { return g[0] * rows[0][x]; }
+};
+
+/// out[x] = sum_{|k|<=R} g[|k|] in[x + R + k] (in padded by R on both sides).
+inline void conv_row(const float* in, float* out, std::size_t n, const float* g, int R) {
+    switch (R) {
+        case 1: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<1>::row(in + x + 1, g); return;
+        case 2: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<2>::row(in + x + 2, g); return;
+        case 3: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<3>::row(in + x + 3, g); return;
+        case 4: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<4>::row(in + x + 4, g); return;
+        default: break;
+    }
+    for (std::size_t x = 0; x < n; ++x) {
+        const float* c = in + x + R;
+        float acc = g[0] * c[0];
+        for (int k = 1; k <= R; ++k) acc += g[k] * (c[-k] + c[k]);
+        out[x] = acc;
+    }
+}
+/// out[x] = sum_{|k|<=R} g[|k|] rows[R + k][x] (2R+1 row pointers; zero rows outside the image).
+inline void conv_col(const float* const* rows, float* out, std::size_t n, const float* g, int R) {
+    const float* const* c = rows + R;
+    switch (R) {
+        case 1: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<1>::col(c, x, g); return;
+        case 2: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<2>::col(c, x, g); return;
+        case 3: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<3>::col(c, x, g); return;
+        case 4: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<4>::col(c, x, g); return;
+        default: break;
+    }
+    for (std::size_t x = 0; x < n; ++x) {
+        float acc = g[0] * c[0][x];
+        for (int k = 1; k <= R; ++k) acc += g[k] * (c[-k][x] + c[k][x]);
+        out[x] = acc;
+    }
+}
+
+/// Streams the normalised Gaussian convolution G*(v m) / G*m (m in {0, 1}; outside the image
+/// counts as m = 0) row by row through ring buffers of 2R+1 filtered rows, R = ceil(3 sigma).
+/// src(y, v, m) fills row y (w values, v = 0 where m = 0); sink(y, out) receives the smoothed
+/// row (meaningful where m = 1). full[y] says row y has m = 1 everywhere: rows whose whole
+/// window is full skip the denominator (the product of the truncated 1-D kernel sums).
+template <class Src, class Sink>
+void smooth_rows(int w, int h, double sigma, const std::vector<char>& full, Src&& src, Sink&& sink) {
+    const int R = static_cast<int>(std::ceil(3.0 * sigma));
+    const std::size_t uR = static_cast<std::size_t>(R), K = 2 * uR + 1, W = static_cast<std::size_t>(w);
+    std::vector<float> g(uR + 1);  // g[k] = g(|k|)
+    for (int k = 0; k <= R; ++k)
+        g[static_cast<std::size_t>(k)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)));
+    auto kernel_sums = [&](int n) {  // the kernel truncated to [0, n)
+        std::vector<float> s(static_cast<std::size_t>(n), 0.0f);
+        for (int i = 0; i < n; ++i)
+            for (int k = -R; k <= R; ++k)
+                if (i + k >= 0 && i + k < n) s[static_cast<std::size_t>(i)] += g[static_cast<std::size_t>(k < 0 ? -k : k)];
+        return s;
+    };
+    const std::vector<float> hs = kernel_sums(w), vs = kernel_sums(h);
+    std::vector<float> ring_n(K * W), ring_d(K * W), padv(W + 2 * uR, 0.0f), padm(W + 2 * uR, 0.0f);
+    std::vector<float> zero(W, 0.0f), out(W), den(W);
+    std::vector<const float*> rn(K), rd(K);
+    for (int yin = 0; yin < h + R; ++yin) {
+        if (yin < h) {
+            const std::size_t slot = static_cast<std::size_t>(yin) % K;
+            src(yin, padv.data() + uR, padm.data() + uR);
+            conv_row(padv.data(), ring_n.data() + slot * W, W, g.data(), R);
+            if (!full[static_cast<std::size_t>(yin)]) conv_row(padm.data(), ring_d.data() + slot * W, W, g.data(), R);
+        }
+        const int y = yin - R;
+        if (y < 0) continue;
+        bool any_partial = false;
+        for (int k = -R; k <= R; ++k) {
+            const int yy = y + k;
+            const std::size_t t = static_cast<std::size_t>(k + R);
+            if (yy < 0 || yy >= h) {
+                rn[t] = zero.data();
+                rd[t] = zero.data();
+                continue;
+            }
+            const std::size_t slot = static_cast<std::size_t>(yy) % K;
+            rn[t] = ring_n.data() + slot * W;
+            const bool f = full[static_cast<std::size_t>(yy)] != 0;
+            rd[t] = f ? hs.data() : ring_d.data() + slot * W;
+            any_partial = any_partial || !f;
+        }
+        conv_col(rn.data(), out.data(), W, g.data(), R);
+        if (!any_partial) {
+            const float vy = vs[static_cast<std::size_t>(y)];
+            for (std::size_t x = 0; x < W; ++x) out[x] /= hs[x] * vy;
+        } else {
+            conv_col(rd.data(), den.data(), W, g.data(), R);
+            for (std::size_t x = 0; x < W; ++x) out[x] = den[x] > 0.0f ? out[x] / den[x] : 0.0f;
+        }
+        sink(y, out.data());
+    }
+}
+
+inline int find_root(std::vector<int>& parent, int a) {
+    int r = a;
+    while (parent[static_cast<std::size_t>(r)] != r) r = parent[static_cast<std::size_t>(r)];
+    while (parent[static_cast<std::size_t>(a)] != r) {
+        const int next = parent[static_cast<std::size_t>(a)];
+        parent[static_cast<std::size_t>(a)] = r;
+        a = next;
+    }
+    return r;
+}
+
+/// A maximal horizontal span of equal level inside the domain (columns local to the box; the
+/// row is implied by the run's position in the row index).
+struct Run {
+    std::int32_t x0, x1;  ///< inclusive
+    std::int32_t label;
+};
+
+/// Calls fn(i, j, n) for every run i of [a0, a1) and run j of [b0, b1) (two adjacent rows) that
+/// overlap in n >= 1 columns.
+template <class Fn>
+void for_each_vertical_overlap(const std::vector<Run>& runs, std::size_t a0, std::size_t a1, std::size_t b0,
+                               std::size_t b1, Fn&& fn) {
+    std::size_t i = a0, j = b0;
+    while (i < a1 && j < b1) {
+        const Run& A = runs[i];
+        const Run& B = runs[j];
+        const std::int32_t lo = std::max(A.x0, B.x0), hi = std::min(A.x1, B.x1);
+        if (lo <= hi) fn(i, j, hi - lo + 1);
+        if (A.x1 < B.x1)
+            ++i;
+        else
+            ++j;
+    }
+}
+
+/// Merges every segment smaller than `min_px` into the neighbour with which it shares the most
+/// 4-neighbour pixel edges (ties: the lower id); the smallest segment (ties: the lower id) goes
+/// first, so the target is never smaller than the speck and the merged segment keeps the
+/// target's level, the level of the larger one. A speck without a neighbour inside the domain
+/// stays. Each merge removes one segment, so it terminates; no step depends on anything but the
+/// sizes, ids and edge counts, so it is deterministic. `for_each_edge(fn)` must call fn(a, b, n)
+/// for every adjacent pair of segments (any order, repeats allowed: the counts add up).
+/// On return parent[] leads each initial segment to its root (find_root).
+template <class ForEachEdge>
+void merge_specks(std::vector<std::size_t>& size, std::size_t min_px, ForEachEdge&& for_each_edge,
+                  std::vector<int>& parent) {
+    const int n = static_cast<int>(size.size());
+    parent.resize(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) parent[static_cast<std::size_t>(i)] = i;
+    std::vector<char> small(static_cast<std::size_t>(n), 0);
+    std::size_t nsmall = 0;
+    for (int i = 0; i < n; ++i)
+        if (size[static_cast<std::size_t>(i)] < min_px) {
+            small[static_cast<std::size_t>(i)] = 1;
+            ++nsmall;
+        }
+    if (nsmall == 0) return;
+    struct Entry {
+        int id;
+        std::size_t count;
+    };
+    // Adjacency lists of the small segments (CSR, one entry per reported pair).
+    std::vector<std::size_t> off(static_cast<std::size_t>(n) + 1, 0);
+    for_each_edge([&](int a, int b, std::size_t) {
+        if (small[static_cast<std::size_t>(a)]) ++off[static_cast<std::size_t>(a) + 1];
+        if (small[static_cast<std::size_t>(b)]) ++off[static_cast<std::size_t>(b) + 1];
+    });
+    for (int i = 0; i < n; ++i) off[static_cast<std::size_t>(i) + 1] += off[static_cast<std::size_t>(i)];
+    std::vector<Entry> pool(off.back());
+    {
+        std::vector<std::size_t> fill(off.begin(), off.end() - 1);
+        for_each_edge([&](int a, int b, std::size_t c) {
+            if (small[static_cast<std::size_t>(a)]) pool[fill[static_cast<std::size_t>(a)]++] = Entry{b, c};
+            if (small[static_cast<std::size_t>(b)]) pool[fill[static_cast<std::size_t>(b)]++] = Entry{a, c};
+        });
+    }
+    std::vector<std::size_t> begin(off.begin(), off.end() - 1), len(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i)
+        len[static_cast<std::size_t>(i)] = off[static_cast<std::size_t>(i) + 1] - off[static_cast<std::size_t>(i)];
+    // Min-heap of (size, id); stale entries are skipped when popped.
+    using Key = std::pair<std::size_t, int>;
+    std::vector<Key> heap;
+    heap.reserve(nsmall);
+    for (int i = 0; i < n; ++i)
+        if (small[static_cast<std::size_t>(i)]) heap.push_back(Key{size[static_cast<std::size_t>(i)], i});
+    std::make_heap(heap.begin(), heap.end(), std::greater<Key>());
+    while (!heap.empty()) {
+        std::pop_heap(heap.begin(), heap.end(), std::greater<Key>());
+        const Key top = heap.back();
+        heap.pop_back();
+        const int a = top.second;
+        const std::size_t ua = static_cast<std::size_t>(a);
+        if (parent[ua] != a || size[ua] != top.first || size[ua] >= min_px) continue;
+        // Resolve the neighbours to their current roots and add up the shared edges.
+        Entry* e = pool.data() + begin[ua];
+        const std::size_t m = len[ua];
+        for (std::size_t t = 0; t < m; ++t) e[t].id = find_root(parent, e[t].id);
+        std::sort(e, e + m, [](const Entry& p, const Entry& q) { return p.id < q.id; });
+        std::size_t o = 0;
+        for (std::size_t t = 0; t < m; ++t) {
+            if (e[t].id == a) continue;
+            if (o > 0 && e[o - 1].id == e[t].id)
+                e[o - 1].count += e[t].count;
+            else
+                e[o++] = e[t];
+        }
+        len[ua] = o;
+        if (o == 0) continue;  // isolated: nothing to merge into
+        std::size_t best = 0;
+        for (std::size_t t = 1; t < o; ++t)
+            if (e[t].count > e[best].count) best = t;
+        const int r = e[best].id;
+        const std::size_t ur = static_cast<std::size_t>(r);
+        const bool r_was_small = size[ur] < min_px;
+        parent[ua] = r;
+        size[ur] += size[ua];
+        if (r_was_small) {
+            // r may be merged again: it inherits a's neighbours (resolved lazily).
+            const std::size_t nb = pool.size();
+            pool.resize(nb + len[ur] + o);
+            std::copy(pool.begin() + static_cast<std::ptrdiff_t>(begin[ur]),
+                      pool.begin() + static_cast<std::ptrdiff_t>(begin[ur] + len[ur]),
+                      pool.begin() + static_cast<std::ptrdiff_t>(nb));
+            std::copy(pool.begin() + static_cast<std::ptrdiff_t>(begin[ua]),
+                      pool.begin() + static_cast<std::ptrdiff_t>(begin[ua] + o),
+                      pool.begin() + static_cast<std::ptrdiff_t>(nb + len[ur]));
+            begin[ur] = nb;
+            len[ur] += o;
+            if (size[ur] < min_px) {
+                heap.push_back(Key{size[ur], r});
+                std::push_heap(heap.begin(), heap.end(), std::greater<Key>());
+            }
+        }
+    }
+}
+
+}  // namespace detail
+
+/// Quantizes and segments the L* image over `domain` (nonzero pixels; an empty view means all):
+/// 1. Gaussian pre-smoothing (options.smooth_sigma, domain pixels only);
+/// 2. levels: fitted to the smoothed domain values by fit_quantization, or `given` (used as is,
+///    thresholds and values; options.levels is then ignored);
+/// 3. connected segments of equal level by an iterative flood fill (options.connectivity) over
+///    the horizontal runs of equal level, with an explicit stack;
+/// 4. specks (see SegmentOptions) merged into the neighbour with the longest shared boundary,
+///    smallest first; the merged segment keeps the level of the larger of the two.
+/// Ids are numbered in raster order of each segment's first pixel. Segment::value is the level's
+/// value from the quantization, Segment::mean_L the mean of the unsmoothed L*.
+/// Errors: empty or multi-channel L, domain of another size, a domain without a pixel, levels
+/// outside [2, 64], smooth_sigma outside [0, 64], min_segment_fraction outside [0, 1],
+/// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain.
+inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
+                                      const SegmentOptions& options = {}, const Quantization* given = nullptr) {
+    CAMO_TRY(detail::check_view("L", L, 1u << 1));
+    CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
+    if (!given) CAMO_TRY(detail::check_levels(options.levels));
+    CAMO_TRY(detail::check_range("smooth_sigma", options.smooth_sigma, 0.0, detail::max_smooth_sigma));
+    CAMO_TRY(detail::check_range("min_segment_fraction", options.min_segment_fraction, 0.0, 1.0));
+    if (options.min_segment_pixels < 0)
+        return detail::raise(detail::error(Errc::invalid_argument, "min_segment_pixels = ", options.min_segment_pixels,
+                                           " is not allowed: must be >= 0"));
+    if (options.connectivity != Connectivity::four && options.connectivity != Connectivity::eight)
+        return detail::raise(detail::error(Errc::invalid_argument, "connectivity = ",
+                                           static_cast<int>(options.connectivity),
+                                           " is not allowed: must be Connectivity::four or Connectivity::eight"));
+    if (given) {
+        const Quantization& g = *given;
+        if (g.values.empty() || g.values.size() > static_cast<std::size_t>(detail::max_quant_levels) ||
+            g.thresholds.size() + 1 != g.values.size())
+            return detail::raise(detail::error(Errc::invalid_argument, "given quantization has ", g.values.size(),
+                                               " values and ", g.thresholds.size(),
+                                               " thresholds: must have 1 to 64 values and one threshold fewer"));
+        for (std::size_t i = 0; i < g.values.size(); ++i)
+            if (!std::isfinite(g.values[i]))
+                return detail::raise(detail::error(Errc::invalid_argument, "given quantization value[", i, "] = ",
+                                                   detail::num(g.values[i]), " is not allowed: must be finite"));
+        for (std::size_t i = 0; i < g.thresholds.size(); ++i)
+            if (!std::isfinite(g.thresholds[i]) || (i > 0 && !(g.thresholds[i] > g.thresholds[i - 1])))
+                return detail::raise(detail::error(Errc::invalid_argument, "given quantization threshold[", i, "] = ",
+                                                   detail::num(g.thresholds[i]),
+                                                   " is not allowed: thresholds must be finite and strictly ascending"));
+    }
+    std::size_t count = 0;
+    const Rect r = detail::domain_bbox(domain, L.width(), L.height(), count);
+    if (count == 0)
+        return detail::raise(detail::error(Errc::empty_input, "domain has no nonzero pixel: nothing to segment"));
+    // Work in the domain's bounding box (local coordinates).
+    const int w = r.w, h = r.h;
+    const std::size_t W = static_cast<std::size_t>(w), N = W * static_cast<std::size_t>(h);
+    auto mrow = [&](int y) -> const std::uint8_t* { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; };
+    auto lrow = [&](int y) -> const float* { return L.row(r.y + y) + r.x; };
+    std::vector<char> full(static_cast<std::size_t>(h), 1);
+    for (int y = 0; y < h; ++y) {
+        const std::uint8_t* mr = mrow(y);
+        const float* lr = lrow(y);
+        for (int x = 0; x < w; ++x) {
+            const bool in = !mr || mr[x] != 0;
+            if (!in) {
+                full[static_cast<std::size_t>(y)] = 0;
+            } else if (!std::isfinite(lr[x])) {
+                return detail::raise(detail::error(Errc::invalid_argument, "L at (", r.x + x, ", ", r.y + y, ") = ",
+                                                   detail::num(lr[x]), " is not allowed: must be a finite L* value"));
+            }
+        }
+    }
+    Segmentation out;
+    {
+        auto lab = Image<std::int32_t>::create(L.width(), L.height(), 1, -1);
+        if (!lab.ok()) return detail::raise(lab.status());
+        out.labels = std::move(lab).value();
+    }
+    out.domain = r;
+
+    // 1-2. Smoothed values, streamed into a 16-bit code per pixel: the histogram bin when the
+    // levels are fitted (every value of a bin falls into the same fitted level), the level when
+    // they are given. 0xFFFF outside the domain.
+    constexpr std::uint16_t outside = 0xFFFF;
+    std::vector<std::uint16_t> code(N, outside);
+    detail::QuantHistogram hist;
+    std::vector<std::uint8_t> given_lut;  // level per bin, 254 where a threshold falls inside it
+    if (given) {
+        given_lut.assign(static_cast<std::size_t>(detail::quant_bins), 0);
+        for (std::size_t b = 0; b < given_lut.size(); ++b) {
+            unsigned below = 0;
+            bool inside = false;
+            for (float t : given->thresholds) {
+                const std::size_t tb = static_cast<std::size_t>(detail::quant_bin(t));
+                below += tb < b;
+                inside = inside || tb == b;
+            }
+            given_lut[b] = inside ? std::uint8_t(254) : static_cast<std::uint8_t>(below);
+        }
+    }
+    auto sink = [&](int y, const float* vals) {
+        const std::uint8_t* mr = mrow(y);
+        std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
+        if (given) {
+            for (int x = 0; x < w; ++x) {
+                if (mr && !mr[x]) continue;
+                std::uint8_t lv = given_lut[static_cast<std::size_t>(detail::quant_bin(vals[x]))];
+                if (lv == 254) lv = static_cast<std::uint8_t>(given->level_of(vals[x]));
+                cr[x] = lv;
+            }
+        } else {
+            for (int x = 0; x < w; ++x) {
+                if (mr && !mr[x]) continue;
+                hist.add(vals[x]);
+                cr[x] = static_cast<std::uint16_t>(detail::quant_bin(vals[x]));
+            }
+        }
+    };
+    if (options.smooth_sigma > 0) {
+        detail::smooth_rows(w, h, options.smooth_sigma, full,
+                            [&](int y, float* v, float* m) {
+                                const std::uint8_t* mr = mrow(y);
+                                const float* lr = lrow(y);
+                                for (int x = 0; x < w; ++x) {
+                                    const bool in = !mr || mr[x] != 0;
+                                    v[x] = in ? lr[x] : 0.0f;
+                                    m[x] = in ? 1.0f : 0.0f;
+                                }
+                            },
+                            sink);
+    } else {
+        for (int y = 0; y < h; ++y) sink(y, lrow(y));
+    }
+    std::vector<std::uint8_t> level_of_code;
+    if (given) {
+        out.quant = *given;
+    } else {
+        out.quant = detail::fit_from_histogram(hist, options.levels);
+        level_of_code.assign(static_cast<std::size_t>(detail::quant_bins), 0);
+        for (std::size_t b = 0; b < level_of_code.size(); ++b)
+            if (hist.n[b] > 0) level_of_code[b] = static_cast<std::uint8_t>(out.quant.level_of(hist.lo[b]));
+    }
+    const Quantization& q = out.quant;
+
+    // 3. Runs of equal level, row by row (raster order), and the flood fill over them.
+    std::vector<detail::Run> runs;
+    std::vector<std::uint8_t> run_level;
+    std::vector<std::size_t> row_start(static_cast<std::size_t>(h) + 1, 0);
+    for (int y = 0; y < h; ++y) {
+        row_start[static_cast<std::size_t>(y)] = runs.size();
+        const std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
+        for (int x = 0; x < w;) {
+            const std::uint16_t c = cr[x];
+            int e = x + 1;
+            while (e < w && cr[e] == c) ++e;
+            if (c != outside) {
+                const std::uint8_t lv = given ? static_cast<std::uint8_t>(c) : level_of_code[c];
+                if (!runs.empty() && runs.back().x1 + 1 == x && run_level.back() == lv &&
+                    runs.size() > row_start[static_cast<std::size_t>(y)]) {
+                    runs.back().x1 = e - 1;  // two bins of the same level
+                } else {
+                    runs.push_back(detail::Run{x, e - 1, -1});
+                    run_level.push_back(lv);
+                }
+            }
+            x = e;
+        }
+    }
+    row_start[static_cast<std::size_t>(h)] = runs.size();
+    std::vector<std::uint16_t>().swap(code);
+    const std::size_t nr = runs.size();
+    const int ext = options.connectivity == Connectivity::eight ? 1 : 0;
+    std::vector<std::size_t> size;
+    std::vector<std::uint8_t> seg_level;
+    {
+        std::vector<std::pair<std::size_t, int>> stack;  // (run, row)
+        std::size_t s = 0;
+        for (int sy = 0; sy < h; ++sy) {
+            for (; s < row_start[static_cast<std::size_t>(sy) + 1]; ++s) {
+                if (runs[s].label >= 0) continue;
+                const std::int32_t id = static_cast<std::int32_t>(size.size());
+                const std::uint8_t lv = run_level[s];
+                std::size_t cnt = 0;
+                runs[s].label = id;
+                stack.emplace_back(s, sy);
+                while (!stack.empty()) {
+                    const std::size_t ci = stack.back().first;
+                    const int cy = stack.back().second;
+                    stack.pop_back();
+                    const std::int32_t cx0 = runs[ci].x0 - ext, cx1 = runs[ci].x1 + ext;
+                    cnt += static_cast<std::size_t>(runs[ci].x1 - runs[ci].x0 + 1);
+                    for (int ny = cy - 1; ny <= cy + 1; ny += 2) {
+                        if (ny < 0 || ny >= h) continue;
+                        const std::size_t b = row_start[static_cast<std::size_t>(ny)];
+                        const std::size_t e = row_start[static_cast<std::size_t>(ny) + 1];
+                        std::size_t lo = b, hi = e;  // first run of row ny ending at or after cx0
+                        while (lo < hi) {
+                            const std::size_t mid = lo + (hi - lo) / 2;
+                            if (runs[mid].x1 < cx0)
+                                lo = mid + 1;
+                            else
+                                hi = mid;
+                        }
+                        for (std::size_t t = lo; t < e && runs[t].x0 <= cx1; ++t)
+                            if (runs[t].label < 0 && run_level[t] == lv) {
+                                runs[t].label = id;
+                                stack.emplace_back(t, ny);
+                            }
+                    }
+                }
+                size.push_back(cnt);
+                seg_level.push_back(lv);
+            }
+        }
+    }
+
+    // 4. Speck merging over the segment adjacency (4-neighbour pixel edges, counted on runs).
+    const double frac_px = std::ceil(options.min_segment_fraction * static_cast<double>(count));
+    const std::size_t min_px =
+        std::max(static_cast<std::size_t>(options.min_segment_pixels), static_cast<std::size_t>(frac_px));
+    std::vector<int> parent;
+    detail::merge_specks(
+        size, min_px,
+        [&](auto&& fn) {
+            for (int y = 0; y < h; ++y) {
+                const std::size_t b = row_start[static_cast<std::size_t>(y)];
+                const std::size_t e = row_start[static_cast<std::size_t>(y) + 1];
+                for (std::size_t t = b; t + 1 < e; ++t)
+                    if (runs[t].x1 + 1 == runs[t + 1].x0 && runs[t].label != runs[t + 1].label)
+                        fn(runs[t].label, runs[t + 1].label, std::size_t(1));
+                if (y + 1 < h)
+                    detail::for_each_vertical_overlap(runs, b, e, e, row_start[static_cast<std::size_t>(y) + 2],
+                                                      [&](std::size_t i, std::size_t j, std::int32_t n) {
+                                                          if (runs[i].label != runs[j].label)
+                                                              fn(runs[i].label, runs[j].label,
+                                                                 static_cast<std::size_t>(n));
+                                                      });
+            }
+        },
+        parent);
+
+    // Final ids in raster order of the first pixel.
+    std::vector<std::int32_t> final_id(parent.size(), -1);
+    std::vector<int> root_of_final;
+    for (std::size_t t = 0; t < nr; ++t) {
+        const int root = detail::find_root(parent, runs[t].label);
+        std::int32_t& f = final_id[static_cast<std::size_t>(root)];
+        if (f < 0) {
+            f = static_cast<std::int32_t>(root_of_final.size());
+            root_of_final.push_back(root);
+        }
+        runs[t].label = f;
+    }
+    const std::size_t ns = root_of_final.size();
+
+    // Labels and statistics, per run. Boundary edges: every pixel edge to an in-image pixel of
+    // another label (or -1); vertical ones as run length minus the overlap with same-label runs.
+    std::vector<double> sumL(ns, 0.0);
+    std::vector<std::size_t> px(ns, 0);
+    std::vector<std::int64_t> edges(ns, 0);
+    std::vector<int> x0(ns, w), x1(ns, -1), y0(ns, h), y1(ns, -1);
+    const int IW = L.width(), IH = L.height();
+    for (int y = 0; y < h; ++y) {
+        const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
+        const float* lr = lrow(y);
+        std::int32_t* orow = out.labels.row(r.y + y) + r.x;
+        const bool has_up = r.y + y > 0, has_down = r.y + y + 1 < IH;
+        for (std::size_t t = b; t < e; ++t) {
+            const detail::Run& run = runs[t];
+            const std::size_t a = static_cast<std::size_t>(run.label);
+            const std::int32_t len = run.x1 - run.x0 + 1;
+            std::fill(orow + run.x0, orow + run.x1 + 1, run.label);
+            double s = 0;
+            for (std::int32_t x = run.x0; x <= run.x1; ++x) s += static_cast<double>(lr[x]);
+            sumL[a] += s;
+            px[a] += static_cast<std::size_t>(len);
+            x0[a] = std::min(x0[a], run.x0);
+            x1[a] = std::max(x1[a], run.x1);
+            y0[a] = std::min(y0[a], y);
+            y1[a] = std::max(y1[a], y);
+            if (r.x + run.x0 > 0)
+                edges[a] += !(t > b && runs[t - 1].x1 + 1 == run.x0 && runs[t - 1].label == run.label);
+            if (r.x + run.x1 + 1 < IW)
+                edges[a] += !(t + 1 < e && runs[t + 1].x0 == run.x1 + 1 && runs[t + 1].label == run.label);
+            edges[a] += (has_up ? len : 0) + (has_down ? len : 0);
+        }
+        if (y + 1 < h)
+            detail::for_each_vertical_overlap(runs, b, e, e, row_start[static_cast<std::size_t>(y) + 2],
+                                              [&](std::size_t i, std::size_t j, std::int32_t n) {
+                                                  if (runs[i].label == runs[j].label)
+                                                      edges[static_cast<std::size_t>(runs[i].label)] -= 2 * n;
+                                              });
+    }
+    const double total_px = static_cast<double>(L.pixel_count());
+    out.segments.resize(ns);
+    for (std::size_t i = 0; i < ns; ++i) {
+        Segment& s = out.segments[i];
+        s.level = seg_level[static_cast<std::size_t>(root_of_final[i])];
+        s.value = q.values[static_cast<std::size_t>(s.level)];
+        s.pixels = px[i];
+        s.mean_L = static_cast<float>(sumL[i] / static_cast<double>(px[i]));
+        s.area = static_cast<double>(px[i]) / total_px;
+        s.boundary_length = static_cast<double>(edges[i]);
+        s.bbox = Rect{r.x + x0[i], r.y + y0[i], x1[i] - x0[i] + 1, y1[i] - y0[i] + 1};
+    }
+    return out;
+}
+
+/// An RGB picture of a segmentation for stage images: a fixed colour per id (from a hash of the
+/// id), black where the label is -1.
+inline Image<std::uint8_t> false_colour(const Segmentation& s) {
+    if (s.labels.empty()) return Image<std::uint8_t>();
+    Image<std::uint8_t> img(s.labels.width(), s.labels.height(), 3, 0);
+    for (int y = 0; y < img.height(); ++y) {
+        const std::int32_t* row = s.labels.row(y);
+        std::uint8_t* o = img.row(y);
+        for (int x = 0; x < img.width(); ++x) {
+            if (row[x] < 0) continue;
+            std::uint64_t z = static_cast<std::uint64_t>(row[x]) * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
+            z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+            z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+            z ^= z >> 31;
+            o[3 * x + 0] = static_cast<std::uint8_t>(48 + (z & 0xFF) % 208);
+            o[3 * x + 1] = static_cast<std::uint8_t>(48 + ((z >> 8) & 0xFF) % 208);
+            o[3 * x + 2] = static_cast<std::uint8_t>(48 + ((z >> 16) & 0xFF) % 208);
+        }
+    }
+    return img;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Boundary contacts between a figure map F and a background map B in the same frame.
+
+/// A shared boundary of a figure segment with another segment.
+struct Contact {
+    int id = 0;           ///< segment id in the figure map (figure contacts) or background map
+    double length = 0;    ///< shared 4-neighbour pixel edges
+    double fraction = 0;  ///< the paper's b(q_i, q_j) = length / boundary_length of the figure segment
+};
+
+struct SegmentContacts {
+    /// Edges from this figure segment to a pixel that carries a different figure label, or no
+    /// figure label (-1) but a background label. Not counted: the image border, and edges to a
+    /// pixel that is -1 in both maps (for instance another figure segmented separately).
+    double boundary_length = 0;
+    std::vector<Contact> figure;      ///< touching figure segments, ascending id
+    std::vector<Contact> background;  ///< touching background segments, ascending id
+};
+
+/// Per figure segment (index = figure id): its combined boundary length and its contacts.
+struct BoundaryStats {
+    std::vector<SegmentContacts> segments;
+};
+
+namespace detail {
+
+/// The rectangle a Segmentation's labels live in (its domain, clipped; the image if empty).
+inline Rect label_rect(const Segmentation& s) {
+    const int w = s.labels.width(), h = s.labels.height();
+    Rect r = s.domain;
+    if (r.empty()) return Rect{0, 0, w, h};
+    const int x0 = std::max(0, r.x), y0 = std::max(0, r.y);
+    const int x1 = std::min(w, r.right()), y1 = std::min(h, r.bottom());
+    if (x1 <= x0 || y1 <= y0) return Rect{0, 0, 0, 0};
+    return Rect{x0, y0, x1 - x0, y1 - y0};
+}
+
+/// Checks that a Segmentation is usable and that its labels in `r` lie in [-1, size()).
+inline Status check_labels(const char* name, const Segmentation& s, const Rect& r) {
+    const std::int32_t n = static_cast<std::int32_t>(s.segments.size());
+    for (int y = r.y; y < r.bottom(); ++y) {
+        const std::int32_t* row = s.labels.row(y);
+        for (int x = r.x; x < r.right(); ++x)
+            if (row[x] < -1 || row[x] >= n)
+                return error(Errc::invalid_argument, name, " has label ", row[x], " at (", x, ", ", y,
+                             "): labels must be -1 or a segment id in [0, ", n, ")");
+    }
+    return Status();
+}
+
+inline Status check_segmentation(const char* name, const Segmentation& s) {
+    if (s.labels.empty() || s.labels.channels() != 1)
+        return error(Errc::empty_input, name, " has an empty label image: segment() it first");
+    if (s.segments.empty())
+        return error(Errc::empty_input, name, " has no segment: at least one is required");
+    if (s.segments.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+        return error(Errc::limit_exceeded, name, " has too many segments");
+    return Status();
+}
+
+/// Rectangle r grown by one pixel on each side, clipped to w x h.
+inline Rect grow1(const Rect& r, int w, int h) {
+    const int x0 = std::max(0, r.x - 1), y0 = std::max(0, r.y - 1);
+    const int x1 = std::min(w, r.right() + 1), y1 = std::min(h, r.bottom() + 1);
+    return Rect{x0, y0, x1 - x0, y1 - y0};
+}
+
+}  // namespace detail
+
+/// Shared boundary lengths of every figure segment with the figure and background segments it
+/// touches (4-neighbour pixel edges), its combined boundary length (see SegmentContacts) and
+/// b(q_i, q_j) = shared / boundary_length (0 when the boundary length is 0). The fractions of
+/// one segment add up to 1 over all its contacts. Where both maps label a pixel (they should not
+/// overlap), the figure label wins.
+/// Errors: empty segmentations, label images of different sizes, labels out of range.
+inline Expected<BoundaryStats> boundary_stats(const Segmentation& figure, const Segmentation& background) {
+    CAMO_TRY(detail::check_segmentation("figure", figure));
+    CAMO_TRY(detail::check_segmentation("background", background));
+    CAMO_TRY(detail::check_same_size("figure labels", figure.labels.cview(), "background labels",
+                                     background.labels.cview()));
+    const int w = figure.labels.width(), h = figure.labels.height();
+    const Rect fr = detail::label_rect(figure);
+    const Rect gr = detail::grow1(fr, w, h);
+    CAMO_TRY(detail::check_labels("figure", figure, fr));
+    CAMO_TRY(detail::check_labels("background", background, gr));
+    const std::size_t nf = figure.segments.size();
+    // Encoded neighbour: figure id j -> j, background id j -> nf + j. CSR by figure segment.
+    auto flabel = [&](int x, int y) -> std::int32_t {
+        return (x >= fr.x && x < fr.right() && y >= fr.y && y < fr.bottom()) ? figure.labels.at(x, y) : -1;
+    };
+    auto for_each_edge = [&](auto&& fn) {
+        for (int y = fr.y; y < fr.bottom(); ++y) {
+            const std::int32_t* row = figure.labels.row(y);
+            for (int x = fr.x; x < fr.right(); ++x) {
+                const std::int32_t a = row[x];
+                if (a < 0) continue;
+                auto look = [&](int xx, int yy) {
+                    const std::int32_t f = flabel(xx, yy);
+                    if (f == a) return;
+                    if (f >= 0) {
+                        fn(a, static_cast<std::size_t>(f));
+                        return;
+                    }
+                    const std::int32_t b = background.labels.at(xx, yy);
+                    if (b >= 0) fn(a, nf + static_cast<std::size_t>(b));
+                };
+                if (x > 0) look(x - 1, y);
+                if (x + 1 < w) look(x + 1, y);
+                if (y > 0) look(x, y - 1);
+                if (y + 1 < h) look(x, y + 1);
+            }
+        }
+    };
+    std::vector<std::size_t> off(nf + 1, 0);
+    for_each_edge([&](std::int32_t a, std::size_t) { ++off[static_cast<std::size_t>(a) + 1]; });
+    for (std::size_t i = 0; i < nf; ++i) off[i + 1] += off[i];
+    std::vector<std::size_t> code(off.back());
+    {
+        std::vector<std::size_t> fill(off.begin(), off.end() - 1);
+        for_each_edge([&](std::int32_t a, std::size_t c) { code[fill[static_cast<std::size_t>(a)]++] = c; });
+    }
+    BoundaryStats st;
+    st.segments.resize(nf);
+    for (std::size_t i = 0; i < nf; ++i) {
+        SegmentContacts& sc = st.segments[i];
+        auto b = code.begin() + static_cast<std::ptrdiff_t>(off[i]);
+        auto e = code.begin() + static_cast<std::ptrdiff_t>(off[i + 1]);
+        std::sort(b, e);
+        const double total = static_cast<double>(off[i + 1] - off[i]);
+        sc.boundary_length = total;
+        for (auto it = b; it != e;) {
+            auto jt = it;
+            while (jt != e && *jt == *it) ++jt;
+            Contact c;
+            const double len = static_cast<double>(jt - it);
+            c.length = len;
+            c.fraction = len / total;
+            if (*it < nf) {
+                c.id = static_cast<int>(*it);
+                sc.figure.push_back(c);
+            } else {
+                c.id = static_cast<int>(*it - nf);
+                sc.background.push_back(c);
+            }
+            it = jt;
+        }
+    }
+    return st;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_SEGMENT_HPP
+// #include "distance.hpp" (amalgamated)
+// camo - distance: closest Euclidean distance between segments, and k nearest segments.
+// SPDX-License-Identifier: MIT
+//
+// The closest distance between segments S and T is the minimum, over pixel pairs (p in S, q in
+// T), of the Euclidean distance between pixel centres: 0 if they share a pixel, 1 if they touch
+// (4-neighbours), sqrt(2) if they touch only diagonally, and so on. The paper uses it for the
+// immersion edges (k nearest background segments of each figure segment, weight exp(-d/sigma)).
+//
+// Why boundary pixels suffice. Call p in S a boundary pixel of S if one of its 4-neighbours
+// inside the image is not in S. Let S and T be disjoint and (p, q) a closest pair, d = q - p != 0
+// (an integer vector). Pick an axis k with d_k != 0 and let p' = p + sign(d_k) e_k; p' lies in
+// the bounding box of p and q, so inside the image, and |q - p'|^2 = |d|^2 - 2|d_k| + 1 <
+// |d|^2. If p were not a boundary pixel, p' would be in S and (p', q) would be closer: a
+// contradiction. So p is a boundary pixel of S, and by the same argument q is one of T. Shared
+// pixels (distance 0) are found separately, by a scan of the overlap of the two maps.
+//
+// The search works on squared integer distances (exact, and deterministic). For a pair (S, T)
+// with a cutoff c ("only distances below c matter"): T's boundary pixels are indexed by row; S's
+// boundary pixels (sorted by row) outside the band of rows within sqrt(c) of T's bounding box are
+// skipped, and so is every p whose distance to T's bounding box is no smaller than the best found
+// so far; for the others the rows of T are scanned outwards from p's row, each by binary search
+// for p's column, and the scan stops once the row distance alone reaches the best. For the k
+// nearest segments of S, the candidates T are taken in order of the lower bound "distance between
+// bounding boxes" and the loop stops as soon as that bound exceeds the k-th best so far; each
+// candidate is searched with the k-th best as the cutoff, so far candidates cost almost nothing.
+#ifndef CAMO_DISTANCE_HPP
+#define CAMO_DISTANCE_HPP
+
+// #include "error.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+// #include "segment.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <utility>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+/// One neighbour in the result of nearest_segments.
+struct SegmentDistance {
+    int id = 0;               ///< segment id in the `to` segmentation
+    double distance = 0;      ///< closest Euclidean distance (pixel centres)
+    std::int64_t distance_sq = 0;  ///< its exact square (an integer)
+};
+
+namespace detail {
+
+inline constexpr std::int64_t no_distance = std::numeric_limits<std::int64_t>::max();
+
+/// Boundary pixels of every segment (sorted by row, then column), their bounding boxes and,
+/// optionally, an index of where each row starts.
+struct BoundaryPixels {
+    std::vector<std::size_t> start;  ///< n+1 offsets into x, y
+    std::vector<std::int32_t> x, y;
+    std::vector<std::int32_t> bx0, bx1, by0, by1;  ///< bbox of the boundary pixels (bx0 > bx1: none)
+    std::vector<std::size_t> row_base;  ///< per segment: first entry in rows
+    std::vector<std::size_t> rows;      ///< per segment, by1-by0+2 offsets: row r starts at rows[base+r-by0]
+    bool has(int i) const noexcept { return bx0[static_cast<std::size_t>(i)] <= bx1[static_cast<std::size_t>(i)]; }
+};
+
+/// Collects the boundary pixels of the segments of `s` inside `r` (labels outside r are -1).
+inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, bool row_index) {
+    const std::size_t n = s.segments.size();
+    const int w = s.labels.width(), h = s.labels.height();
+    BoundaryPixels B;
+    B.start.assign(n + 1, 0);
+    B.bx0.assign(n, std::numeric_limits<std::int32_t>::max());
+    B.by0.assign(n, std::numeric_limits<std::int32_t>::max());
+    B.bx1.assign(n, -1);
+    B.by1.assign(n, -1);
+    // One pass collects (label, x, y) of the boundary pixels in raster order; a stable counting
+    // sort by label then gives each segment's list sorted by row, then column. Labels outside
+    // r are -1 (Segmentation::domain), so neighbours are read from the image directly.
+    struct Px {
+        std::int32_t a, x, y;
+    };
+    std::vector<Px> found;
+    for (int y = r.y; y < r.bottom(); ++y) {
+        const std::int32_t* row = s.labels.row(y);
+        const std::int32_t* up = y > 0 ? s.labels.row(y - 1) : row;
+        const std::int32_t* dn = y + 1 < h ? s.labels.row(y + 1) : row;
+        for (int x = r.x; x < r.right(); ++x) {
+            const std::int32_t a = row[x];
+            if (a < 0) continue;
+            const std::int32_t lft = x > 0 ? row[x - 1] : a, rgt = x + 1 < w ? row[x + 1] : a;
+            if ((lft != a) | (rgt != a) | (up[x] != a) | (dn[x] != a)) found.push_back(Px{a, x, y});
+        }
+    }
+    for (const Px& p : found) ++B.start[static_cast<std::size_t>(p.a) + 1];
+    for (std::size_t i = 0; i < n; ++i) B.start[i + 1] += B.start[i];
+    B.x.resize(found.size());
+    B.y.resize(found.size());
+    {
+        std::vector<std::size_t> fill(B.start.begin(), B.start.end() - 1);
+        for (const Px& p : found) {
+            const std::size_t ua = static_cast<std::size_t>(p.a);
+            const std::size_t k = fill[ua]++;
+            B.x[k] = p.x;
+            B.y[k] = p.y;
+            B.bx0[ua] = std::min(B.bx0[ua], p.x);
+            B.bx1[ua] = std::max(B.bx1[ua], p.x);
+            B.by0[ua] = std::min(B.by0[ua], p.y);
+            B.by1[ua] = std::max(B.by1[ua], p.y);
+        }
+    }
+    if (row_index) {
+        B.row_base.assign(n, 0);
+        std::size_t total = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            B.row_base[i] = total;
+            if (B.bx0[i] <= B.bx1[i]) total += static_cast<std::size_t>(B.by1[i] - B.by0[i]) + 2;
+        }
+        B.rows.assign(total, 0);
+        for (std::size_t i = 0; i < n; ++i) {
+            if (B.bx0[i] > B.bx1[i]) continue;
+            const std::size_t base = B.row_base[i];
+            const int nrows = B.by1[i] - B.by0[i] + 1;
+            std::size_t k = B.start[i];
+            for (int rr = 0; rr <= nrows; ++rr) {
+                while (k < B.start[i + 1] && B.y[k] < B.by0[i] + rr) ++k;
+                B.rows[base + static_cast<std::size_t>(rr)] = k;
+            }
+        }
+    }
+    return B;
+}
+
+inline std::int64_t sq(std::int64_t v) noexcept { return v * v; }
+
+/// Squared distance from pixel (x, y) to the box [x0, x1] x [y0, y1].
+inline std::int64_t box_dist_sq(std::int64_t x, std::int64_t y, std::int64_t x0, std::int64_t x1, std::int64_t y0,
+                                std::int64_t y1) noexcept {
+    const std::int64_t dx = x < x0 ? x0 - x : (x > x1 ? x - x1 : 0);
+    const std::int64_t dy = y < y0 ? y0 - y : (y > y1 ? y - y1 : 0);
+    return dx * dx + dy * dy;
+}
+
+/// Squared distance between boxes a and b (pixel centres).
+inline std::int64_t boxes_dist_sq(const BoundaryPixels& A, std::size_t i, const BoundaryPixels& B, std::size_t j) {
+    const std::int64_t dx = std::max<std::int64_t>(
+        0, std::max<std::int64_t>(std::int64_t(B.bx0[j]) - A.bx1[i], std::int64_t(A.bx0[i]) - B.bx1[j]));
+    const std::int64_t dy = std::max<std::int64_t>(
+        0, std::max<std::int64_t>(std::int64_t(B.by0[j]) - A.by1[i], std::int64_t(A.by0[i]) - B.by1[j]));
+    return dx * dx + dy * dy;
+}
+
+/// Largest r >= 0 with r*r < c (c >= 1), clamped to 2^31.
+inline std::int64_t radius_below(std::int64_t c) {
+    if (c > (std::int64_t(1) << 62)) return std::int64_t(1) << 31;
+    std::int64_t r = static_cast<std::int64_t>(std::sqrt(static_cast<double>(c)));
+    while (r > 0 && r * r >= c) --r;
+    while ((r + 1) * (r + 1) < c) ++r;
+    return r;
+}
+
+/// Nearest boundary pixel of segment j (row-indexed in B) to (px, py): lowers `best`.
+inline void nearest_in(const BoundaryPixels& B, std::size_t j, std::int64_t px, std::int64_t py, std::int64_t& best) {
+    const std::int64_t y0 = B.by0[j], y1 = B.by1[j];
+    const std::size_t base = B.row_base[j];
+    const std::int32_t* xs = B.x.data();
+    auto scan_row = [&](std::int64_t yy, std::int64_t dy2) {
+        const std::size_t b = B.rows[base + static_cast<std::size_t>(yy - y0)];
+        const std::size_t e = B.rows[base + static_cast<std::size_t>(yy - y0) + 1];
+        if (b == e) return;
+        const std::int32_t* it = std::lower_bound(xs + b, xs + e, static_cast<std::int32_t>(px));
+        if (it != xs + e) best = std::min(best, dy2 + sq(*it - px));
+        if (it != xs + b) best = std::min(best, dy2 + sq(*(it - 1) - px));
+    };
+    const std::int64_t yc = std::min(std::max(py, y0), y1);
+    for (std::int64_t yy = yc; yy <= y1; ++yy) {
+        const std::int64_t dy2 = sq(yy - py);
+        if (dy2 >= best) break;
+        scan_row(yy, dy2);
+    }
+    for (std::int64_t yy = yc - 1; yy >= y0; --yy) {
+        const std::int64_t dy2 = sq(py - yy);
+        if (dy2 >= best) break;
+        scan_row(yy, dy2);
+    }
+}
+
+/// Smallest squared distance below `cutoff` between the boundary pixels of segment i (of A) and
+/// segment j (of B, row-indexed); `cutoff` if there is none.
+inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, const BoundaryPixels& B, std::size_t j,
+                               std::int64_t cutoff) {
+    if (A.bx0[i] > A.bx1[i] || B.bx0[j] > B.bx1[j] || cutoff <= 0) return cutoff;
+    const std::int64_t rad = radius_below(cutoff);
+    const std::int64_t ylo = std::int64_t(B.by0[j]) - rad, yhi = std::int64_t(B.by1[j]) + rad;
+    const std::int32_t* ay = A.y.data();
+    const std::int32_t* ax = A.x.data();
+    const std::size_t b = static_cast<std::size_t>(
+        std::lower_bound(ay + A.start[i], ay + A.start[i + 1], static_cast<std::int32_t>(std::max<std::int64_t>(ylo, -1))) -
+        ay);
+    const std::size_t e = static_cast<std::size_t>(
+        std::upper_bound(ay + A.start[i], ay + A.start[i + 1],
+                         static_cast<std::int32_t>(std::min<std::int64_t>(yhi, std::numeric_limits<std::int32_t>::max()))) -
+        ay);
+    if (b >= e) return cutoff;
+    const std::int64_t x0 = B.bx0[j], x1 = B.bx1[j], y0 = B.by0[j], y1 = B.by1[j];
+    // Seed with the pixel nearest to j's box, so that `best` is small from the start.
+    std::size_t seed = b;
+    std::int64_t seed_lb = no_distance;
+    for (std::size_t t = b; t < e; ++t) {
+        const std::int64_t lb = box_dist_sq(ax[t], ay[t], x0, x1, y0, y1);
+        if (lb < seed_lb) {
+            seed_lb = lb;
+            seed = t;
+        }
+    }
+    std::int64_t best = cutoff;
+    if (seed_lb >= best) return cutoff;
+    nearest_in(B, j, ax[seed], ay[seed], best);
+    for (std::size_t t = b; t < e; ++t) {
+        if (t == seed) continue;
+        if (box_dist_sq(ax[t], ay[t], x0, x1, y0, y1) >= best) continue;
+        nearest_in(B, j, ax[t], ay[t], best);
+        if (best <= 1) break;  // disjoint segments are never closer than adjacent pixels
+    }
+    return best;
+}
+
+/// For each segment of `from`, the sorted ids of the `to` segments it shares a pixel with.
+inline void overlaps(const Segmentation& from, const Rect& fr, const Segmentation& to, const Rect& tr,
+                     std::vector<std::size_t>& off, std::vector<std::int32_t>& ids) {
+    const std::size_t nf = from.segments.size();
+    std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+    const int x0 = std::max(fr.x, tr.x), x1 = std::min(fr.right(), tr.right());
+    const int y0 = std::max(fr.y, tr.y), y1 = std::min(fr.bottom(), tr.bottom());
+    for (int y = y0; y < y1; ++y) {
+        const std::int32_t* a = from.labels.row(y);
+        const std::int32_t* b = to.labels.row(y);
+        for (int x = x0; x < x1; ++x) {
+            if (a[x] < 0 || b[x] < 0) continue;
+            const std::pair<std::int32_t, std::int32_t> p(a[x], b[x]);
+            if (pairs.empty() || pairs.back() != p) pairs.push_back(p);
+        }
+    }
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+    off.assign(nf + 1, 0);
+    ids.resize(pairs.size());
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+        ++off[static_cast<std::size_t>(pairs[k].first) + 1];
+        ids[k] = pairs[k].second;
+    }
+    for (std::size_t i = 0; i < nf; ++i) off[i + 1] += off[i];
+}
+
+inline Status check_pair(const Segmentation& from, const Segmentation& to) {
+    CAMO_TRY(check_segmentation("from", from));
+    CAMO_TRY(check_segmentation("to", to));
+    return check_same_size("from labels", from.labels.cview(), "to labels", to.labels.cview());
+}
+
+}  // namespace detail
+
+/// For every segment of `from` (index = its id), the k segments of `to` with the smallest closest
+/// distance, ascending, ties to the lower id, each with its distance. Exact. Fewer than k when
+/// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
+/// the same segmentation (each segment is then its own nearest, at distance 0).
+/// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1.
+inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(const Segmentation& from,
+                                                                             const Segmentation& to, int k) {
+    CAMO_TRY(detail::check_pair(from, to));
+    if (k < 1)
+        return detail::raise(
+            detail::error(Errc::invalid_argument, "k = ", k, " is not allowed: must be at least 1"));
+    const Rect fr = detail::label_rect(from), tr = detail::label_rect(to);
+    CAMO_TRY(detail::check_labels("from", from, fr));
+    CAMO_TRY(detail::check_labels("to", to, tr));
+    const detail::BoundaryPixels A = detail::extract_boundary(from, fr, false);
+    const detail::BoundaryPixels B = detail::extract_boundary(to, tr, true);
+    std::vector<std::size_t> ooff;
+    std::vector<std::int32_t> oids;
+    detail::overlaps(from, fr, to, tr, ooff, oids);
+    const std::size_t nf = from.segments.size(), nt = to.segments.size();
+    const std::size_t kk = static_cast<std::size_t>(k);
+    std::vector<std::vector<SegmentDistance>> result(nf);
+    using Cand = std::pair<std::int64_t, std::int32_t>;  // (distance^2 or bound^2, id)
+    std::vector<Cand> cand, top;
+    cand.reserve(nt);
+    for (std::size_t i = 0; i < nf; ++i) {
+        top.clear();
+        const std::int32_t* ob = oids.data() + ooff[i];
+        const std::int32_t* oe = oids.data() + ooff[i + 1];
+        for (const std::int32_t* o = ob; o != oe && top.size() < kk; ++o) top.push_back(Cand{0, *o});
+        if (top.size() < kk && A.has(static_cast<int>(i))) {
+            cand.clear();
+            for (std::size_t j = 0; j < nt; ++j) {
+                if (!B.has(static_cast<int>(j))) continue;
+                if (std::binary_search(ob, oe, static_cast<std::int32_t>(j))) continue;
+                cand.push_back(Cand{detail::boxes_dist_sq(A, i, B, j), static_cast<std::int32_t>(j)});
+            }
+            std::sort(cand.begin(), cand.end());
+            for (const Cand& c : cand) {
+                std::int64_t cutoff = detail::no_distance;
+                if (top.size() == kk) {
+                    if (top.back() < c) break;  // every later candidate is bounded below by c
+                    // Entering the top needs (d^2, id) < top.back().
+                    cutoff = c.second < top.back().second ? top.back().first + 1 : top.back().first;
+                }
+                const std::int64_t d = detail::closest_sq(A, i, B, static_cast<std::size_t>(c.second), cutoff);
+                if (d >= cutoff) continue;
+                const Cand e{d, c.second};
+                auto pos = std::lower_bound(top.begin(), top.end(), e);
+                top.insert(pos, e);
+                if (top.size() > kk) top.pop_back();
+            }
+        }
+        auto& out = result[i];
+        out.reserve(top.size());
+        for (const Cand& c : top) {
+            SegmentDistance sd;
+            sd.id = c.second;
+            sd.distance_sq = c.first;
+            sd.distance = std::sqrt(static_cast<double>(c.first));
+            out.push_back(sd);
+        }
+    }
+    return result;
+}
+
+/// The closest Euclidean distance between segment i of `a` and segment j of `b` (which may be
+/// the same segmentation): 0 if they share a pixel, 1 if they touch; +infinity if either has no
+/// pixel. Errors: empty segmentations, different sizes, labels or ids out of range.
+inline Expected<double> closest_distance(const Segmentation& a, int i, const Segmentation& b, int j) {
+    CAMO_TRY(detail::check_pair(a, b));
+    if (i < 0 || static_cast<std::size_t>(i) >= a.segments.size())
+        return detail::raise(detail::error(Errc::out_of_bounds, "i = ", i, " is not allowed: must be a segment id in [0, ",
+                                           a.segments.size(), ")"));
+    if (j < 0 || static_cast<std::size_t>(j) >= b.segments.size())
+        return detail::raise(detail::error(Errc::out_of_bounds, "j = ", j, " is not allowed: must be a segment id in [0, ",
+                                           b.segments.size(), ")"));
+    const Rect ar = detail::label_rect(a), br = detail::label_rect(b);
+    CAMO_TRY(detail::check_labels("a", a, ar));
+    CAMO_TRY(detail::check_labels("b", b, br));
+    const int x0 = std::max(ar.x, br.x), x1 = std::min(ar.right(), br.right());
+    const int y0 = std::max(ar.y, br.y), y1 = std::min(ar.bottom(), br.bottom());
+    for (int y = y0; y < y1; ++y) {
+        const std::int32_t* ra = a.labels.row(y);
+        const std::int32_t* rb = b.labels.row(y);
+        for (int x = x0; x < x1; ++x)
+            if (ra[x] == i && rb[x] == j) return 0.0;
+    }
+    const detail::BoundaryPixels A = detail::extract_boundary(a, ar, false);
+    const detail::BoundaryPixels B = detail::extract_boundary(b, br, true);
+    const std::int64_t d =
+        detail::closest_sq(A, static_cast<std::size_t>(i), B, static_cast<std::size_t>(j), detail::no_distance);
+    if (d == detail::no_distance) return std::numeric_limits<double>::infinity();
+    return std::sqrt(static_cast<double>(d));
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DISTANCE_HPP
+// #include "graph.hpp" (amalgamated)
+// camo - graph: the luminance graph of the paper (Figure 5, equations 1-3).
+// SPDX-License-Identifier: MIT
+//
+// Nodes are the figure segments Q_F (values l_i^F, to be replaced) and the background segments
+// Q_B (values l_j^B, fixed). Standout edges join figure segments that share a boundary; immersion
+// edges join each figure segment to its k nearest background segments by closest Euclidean
+// distance. With b(q_i, q_j) the shared boundary length over the boundary length of q_i
+// (boundary_stats) and a(q) the segment area over the image area:
+//   w_I(f, b) = b(f, b) a(b)              if f and b share a boundary,
+//             = a(b) exp(-d(f, b) / sigma) otherwise,  sigma = sigma_fraction * bbox diagonal of F;
+//   w_S(i, j) = (b(i, j) a(i) + b(j, i) a(j)) / 2;
+//   E_I = sum w_I (l'_f - l_b)^2,  E_S = sum w_S ((l'_i - l'_j) - (l_i - l_j))^2,
+//   E = lambda E_I + (1 - lambda) E_S.
+#ifndef CAMO_GRAPH_HPP
+#define CAMO_GRAPH_HPP
+
+// #include "distance.hpp" (amalgamated)
+// #include "error.hpp" (amalgamated)
+// #include "labeling.hpp" (amalgamated)
+// #include "segment.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct GraphOptions {
+    int k = 6;                    ///< immersion edges per figure segment (nearest background segments)
+    double sigma_fraction = 0.1;  ///< sigma = fraction * diagonal of the figure's bounding box
+};
+
+struct ImmersionEdge {
+    int f = 0;              ///< figure segment
+    int b = 0;              ///< background segment
+    double distance = 0;    ///< closest Euclidean distance d(f, b) (1 when touching)
+    bool touching = false;  ///< f and b share a boundary
+    double weight = 0;      ///< w_I
+};
+
+struct StandoutEdge {
+    int i = 0, j = 0;   ///< figure segments, i < j
+    double weight = 0;  ///< w_S
+};
+
+struct LuminanceGraph {
+    std::vector<float> figure_values;      ///< l_i^F (Segment::value of the figure segments)
+    std::vector<float> background_values;  ///< l_j^B (Segment::value of the background segments)
+    /// Grouped by figure segment (ascending); within a group nearest first.
+    std::vector<ImmersionEdge> immersion;
+    std::vector<StandoutEdge> standout;  ///< ascending (i, j)
+    double sigma = 0;
+    std::vector<float> labels;  ///< distinct background luminances L_B, ascending
+};
+
+/// Builds the luminance graph of a figure map and a background map in the same frame (they
+/// should not overlap: the background is segmented with the figures cut out). Immersion edges go
+/// to the k nearest background segments by closest distance; among segments at the same
+/// distance (notably the touching ones, all at distance 1) a longer shared boundary goes first,
+/// then the lower id. Fewer than k when the background has fewer segments.
+/// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1,
+/// sigma_fraction not a finite number > 0.
+inline Expected<LuminanceGraph> build_luminance_graph(const Segmentation& figure, const Segmentation& background,
+                                                      const GraphOptions& options = {}) {
+    CAMO_TRY(detail::check_segmentation("figure", figure));
+    CAMO_TRY(detail::check_segmentation("background", background));
+    CAMO_TRY(detail::check_same_size("figure labels", figure.labels.cview(), "background labels",
+                                     background.labels.cview()));
+    if (options.k < 1)
+        return detail::raise(
+            detail::error(Errc::invalid_argument, "k = ", options.k, " is not allowed: must be at least 1"));
+    if (!std::isfinite(options.sigma_fraction) || !(options.sigma_fraction > 0))
+        return detail::raise(detail::error(Errc::invalid_argument, "sigma_fraction = ",
+                                           detail::num(options.sigma_fraction),
+                                           " is not allowed: must be a finite number > 0"));
+    CAMO_TRY_ASSIGN(const BoundaryStats stats, boundary_stats(figure, background));
+    CAMO_TRY_ASSIGN(const auto nearest, nearest_segments(figure, background, options.k));
+
+    LuminanceGraph g;
+    const std::size_t nf = figure.segments.size(), nb = background.segments.size();
+    g.figure_values.resize(nf);
+    g.background_values.resize(nb);
+    for (std::size_t i = 0; i < nf; ++i) g.figure_values[i] = figure.segments[i].value;
+    for (std::size_t j = 0; j < nb; ++j) g.background_values[j] = background.segments[j].value;
+    g.labels = g.background_values;
+    std::sort(g.labels.begin(), g.labels.end());
+    g.labels.erase(std::unique(g.labels.begin(), g.labels.end()), g.labels.end());
+
+    // sigma from the bounding box of all figure pixels.
+    {
+        const Rect r = detail::label_rect(figure);
+        int x0 = r.right(), x1 = r.x - 1, y0 = r.bottom(), y1 = r.y - 1;
+        for (int y = r.y; y < r.bottom(); ++y) {
+            const std::int32_t* row = figure.labels.row(y);
+            for (int x = r.x; x < r.right(); ++x)
+                if (row[x] >= 0) {
+                    x0 = std::min(x0, x);
+                    x1 = std::max(x1, x);
+                    y0 = std::min(y0, y);
+                    y1 = std::max(y1, y);
+                }
+        }
+        const double bw = x1 >= x0 ? x1 - x0 + 1 : 0, bh = y1 >= y0 ? y1 - y0 + 1 : 0;
+        g.sigma = options.sigma_fraction * std::sqrt(bw * bw + bh * bh);
+        if (!(g.sigma > 0))
+            return detail::raise(detail::error(Errc::empty_input, "figure has no labelled pixel"));
+    }
+
+    // Immersion edges: touching background segments plus the k nearest, ranked by
+    // (distance, longer shared boundary, id), first k kept.
+    struct Cand {
+        std::int64_t d2;
+        double shared;
+        int id;
+        double fraction;
+    };
+    std::vector<Cand> cand;
+    const std::size_t k = static_cast<std::size_t>(options.k);
+    for (std::size_t i = 0; i < nf; ++i) {
+        cand.clear();
+        const SegmentContacts& sc = stats.segments[i];
+        for (const Contact& c : sc.background) cand.push_back(Cand{1, c.length, c.id, c.fraction});
+        for (const SegmentDistance& n : nearest[i]) {
+            auto it = std::find_if(cand.begin(), cand.end(), [&](const Cand& c) { return c.id == n.id; });
+            if (it != cand.end())
+                it->d2 = n.distance_sq;
+            else
+                cand.push_back(Cand{n.distance_sq, 0.0, n.id, 0.0});
+        }
+        std::sort(cand.begin(), cand.end(), [](const Cand& a, const Cand& b) {
+            if (a.d2 != b.d2) return a.d2 < b.d2;
+            if (a.shared != b.shared) return a.shared > b.shared;
+            return a.id < b.id;
+        });
+        if (cand.size() > k) cand.resize(k);
+        for (const Cand& c : cand) {
+            ImmersionEdge e;
+            e.f = static_cast<int>(i);
+            e.b = c.id;
+            e.distance = std::sqrt(static_cast<double>(c.d2));
+            e.touching = c.shared > 0;
+            const double a = background.segments[static_cast<std::size_t>(c.id)].area;
+            e.weight = e.touching ? c.fraction * a : a * std::exp(-e.distance / g.sigma);
+            g.immersion.push_back(e);
+        }
+    }
+
+    // Standout edges between touching figure segments.
+    for (std::size_t i = 0; i < nf; ++i) {
+        for (const Contact& c : stats.segments[i].figure) {
+            if (static_cast<std::size_t>(c.id) <= i) continue;
+            const SegmentContacts& other = stats.segments[static_cast<std::size_t>(c.id)];
+            double back = 0;  // b(j, i): the same shared edges over j's boundary length
+            for (const Contact& o : other.figure)
+                if (o.id == static_cast<int>(i)) back = o.fraction;
+            StandoutEdge e;
+            e.i = static_cast<int>(i);
+            e.j = c.id;
+            e.weight = 0.5 * (c.fraction * figure.segments[i].area +
+                              back * figure.segments[static_cast<std::size_t>(c.id)].area);
+            g.standout.push_back(e);
+        }
+    }
+    return g;
+}
+
+struct EnergyTerms {
+    double immersion = 0;  ///< E_I
+    double standout = 0;   ///< E_S
+    double total = 0;      ///< lambda E_I + (1 - lambda) E_S
+};
+
+namespace detail {
+inline Status check_graph_nodes(const LuminanceGraph& g) {
+    const std::size_t nf = g.figure_values.size(), nb = g.background_values.size();
+    for (const ImmersionEdge& e : g.immersion)
+        if (e.f < 0 || static_cast<std::size_t>(e.f) >= nf || e.b < 0 || static_cast<std::size_t>(e.b) >= nb)
+            return error(Errc::invalid_argument, "graph has an immersion edge (", e.f, ", ", e.b,
+                         ") outside its ", nf, " figure and ", nb, " background nodes");
+    for (const StandoutEdge& e : g.standout)
+        if (e.i < 0 || static_cast<std::size_t>(e.i) >= nf || e.j < 0 || static_cast<std::size_t>(e.j) >= nf)
+            return error(Errc::invalid_argument, "graph has a standout edge (", e.i, ", ", e.j, ") outside its ", nf,
+                         " figure nodes");
+    return Status();
+}
+}  // namespace detail
+
+/// The energies of an assignment of new luminances l'_i (one per figure segment).
+/// Errors: assigned.size() != number of figure segments, a non-finite value, lambda outside
+/// [0, 1] or NaN, edges referring to missing nodes.
+inline Expected<EnergyTerms> luminance_energy(const LuminanceGraph& g, const std::vector<float>& assigned,
+                                              double lambda) {
+    if (assigned.size() != g.figure_values.size())
+        return detail::raise(detail::error(Errc::size_mismatch, "assigned has ", assigned.size(),
+                                           " values but the graph has ", g.figure_values.size(),
+                                           " figure segments: one value per figure segment is required"));
+    for (std::size_t i = 0; i < assigned.size(); ++i)
+        if (!std::isfinite(assigned[i]))
+            return detail::raise(detail::error(Errc::invalid_argument, "assigned[", i, "] = ", detail::num(assigned[i]),
+                                               " is not allowed: must be finite"));
+    CAMO_TRY(detail::check_range("lambda", lambda, 0.0, 1.0));
+    CAMO_TRY(detail::check_graph_nodes(g));
+    EnergyTerms t;
+    for (const ImmersionEdge& e : g.immersion) {
+        const double d = static_cast<double>(assigned[static_cast<std::size_t>(e.f)]) -
+                         static_cast<double>(g.background_values[static_cast<std::size_t>(e.b)]);
+        t.immersion += e.weight * d * d;
+    }
+    for (const StandoutEdge& e : g.standout) {
+        const std::size_t i = static_cast<std::size_t>(e.i), j = static_cast<std::size_t>(e.j);
+        const double d = (static_cast<double>(assigned[i]) - static_cast<double>(assigned[j])) -
+                         (static_cast<double>(g.figure_values[i]) - static_cast<double>(g.figure_values[j]));
+        t.standout += e.weight * d * d;
+    }
+    t.total = lambda * t.immersion + (1.0 - lambda) * t.standout;
+    return t;
+}
+
+/// The graph as a LabelingProblem (labeling.hpp) over the labels L_B: unary[i][l] =
+/// lambda * sum over i's immersion edges of w_I (labels[l] - l_b)^2, and one pairwise edge per
+/// standout edge with w = (1 - lambda) w_S and d = l_i^F - l_j^F. labeling_energy of an
+/// assignment x equals luminance_energy(...).total of the values labels[x_i].
+/// Errors: lambda outside [0, 1] or NaN, a graph without labels, edges referring to missing nodes.
+inline Expected<LabelingProblem> to_labeling_problem(const LuminanceGraph& g, double lambda) {
+    CAMO_TRY(detail::check_range("lambda", lambda, 0.0, 1.0));
+    if (g.labels.empty())
+        return detail::raise(
+            detail::error(Errc::empty_input, "graph has no labels: the background has no segment"));
+    CAMO_TRY(detail::check_graph_nodes(g));
+    LabelingProblem p;
+    const std::size_t L = g.labels.size();
+    p.labels.assign(g.labels.begin(), g.labels.end());
+    p.num_nodes = static_cast<int>(g.figure_values.size());
+    p.unary.assign(static_cast<std::size_t>(p.num_nodes) * L, 0.0);
+    for (const ImmersionEdge& e : g.immersion) {
+        const double lb = static_cast<double>(g.background_values[static_cast<std::size_t>(e.b)]);
+        double* u = p.unary.data() + static_cast<std::size_t>(e.f) * L;
+        for (std::size_t l = 0; l < L; ++l) {
+            const double d = p.labels[l] - lb;
+            u[l] += lambda * e.weight * d * d;
+        }
+    }
+    p.edges.reserve(g.standout.size());
+    for (const StandoutEdge& e : g.standout) {
+        LabelingProblem::Edge ed;
+        ed.a = e.i;
+        ed.b = e.j;
+        ed.w = (1.0 - lambda) * e.weight;
+        ed.d = static_cast<double>(g.figure_values[static_cast<std::size_t>(e.i)]) -
+               static_cast<double>(g.figure_values[static_cast<std::size_t>(e.j)]);
+        p.edges.push_back(ed);
+    }
+    return p;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_GRAPH_HPP
+// #include "pca.hpp" (amalgamated)
+// camo - principal component analysis and the library's symmetric eigen-solver.
+// SPDX-License-Identifier: MIT
+//
+// The synthesis stage reduces its patch vectors by PCA before clustering them (paper section 4:
+// keep the components with the top 80% of the energy). fit_pca computes the covariance in double
+// precision and diagonalises it with symmetric_eigen: Householder reduction to tridiagonal form,
+// then implicit QR steps with Wilkinson shifts (Golub & Van Loan, section 8.3), all in double.
+// Deterministic: no random choices, fixed summation orders, and a fixed sign for every
+// eigenvector (its component of largest magnitude, the first one on a tie, is positive).
+#ifndef CAMO_PCA_HPP
+#define CAMO_PCA_HPP
+
+// #include "error.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <numeric>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+/// A fitted PCA: x ~ mean + sum_c coeff_c * basis_row_c.
+struct Pca {
+    int dim = 0;                       ///< input dimension
+    int components = 0;                ///< rows of `basis` (kept components), 1 <= components <= dim
+    std::vector<float> mean;           ///< dim values
+    std::vector<float> basis;          ///< components x dim, row-major, rows orthonormal
+    std::vector<double> eigenvalues;   ///< all dim covariance eigenvalues, descending
+    double retained_energy = 0;        ///< sum of the kept eigenvalues / sum of all (1 if all are 0)
+
+    /// Coefficients of x (dim values) in the basis: out[c] = basis_c . (x - mean), `components` values.
+    void project(const float* x, float* out) const {
+        const std::size_t d = std::size_t(dim);
+        for (int c = 0; c < components; ++c) {
+            const float* b = basis.data() + std::size_t(c) * d;
+            double s = 0;
+            for (std::size_t j = 0; j < d; ++j) s += double(b[j]) * (double(x[j]) - double(mean[j]));
+            out[c] = static_cast<float>(s);
+        }
+    }
+    /// The point of the input space with the given `components` coefficients (dim values out).
+    void reconstruct(const float* coeffs, float* out) const {
+        const std::size_t d = std::size_t(dim);
+        std::vector<double> acc(mean.begin(), mean.end());
+        for (int c = 0; c < components; ++c) {
+            const float* b = basis.data() + std::size_t(c) * d;
+            const double k = coeffs[c];
+            for (std::size_t j = 0; j < d; ++j) acc[j] += k * double(b[j]);
+        }
+        for (std::size_t j = 0; j < d; ++j) out[j] = static_cast<float>(acc[j]);
+    }
+};
+
+namespace detail {
+
+/// Householder reduction of the symmetric n x n matrix `m` (row-major, destroyed) to tridiagonal
+/// form T = Q^T A Q: diagonal `a` (n), off-diagonal `b` (n-1, b[i] couples i and i+1), and Q
+/// (row-major n x n) in `q`.
+inline void tridiagonalize(std::vector<double>& m, std::size_t n, std::vector<double>& a, std::vector<double>& b,
+                           std::vector<double>& q) {
+    a.assign(n, 0.0);
+    b.assign(n > 1 ? n - 1 : 0, 0.0);
+    std::vector<double> betas(n, 0.0), p(n), w(n);
+    // Step k reflects x = A[k+1.., k] onto alpha * e_1; v is kept in row k of m (columns k+1..).
+    for (std::size_t k = 0; k + 2 < n; ++k) {
+        double* x = &m[k * n + k + 1];
+        const std::size_t len = n - k - 1;
+        double scale = 0;
+        for (std::size_t i = 0; i < len; ++i) scale = std::max(scale, std::fabs(x[i]));
+        a[k] = m[k * n + k];
+        if (scale == 0) {
+            b[k] = 0;
+            betas[k] = 0;
+            continue;
+        }
+        double ss = 0;
+        for (std::size_t i = 0; i < len; ++i) ss += (x[i] / scale) * (x[i] / scale);
+        const double sigma = scale * std::sqrt(ss);
+        const double alpha = x[0] > 0 ? -sigma : sigma;
+        const double vtv = 2.0 * sigma * sigma - 2.0 * x[0] * alpha;
+        x[0] -= alpha;  // x is now v
+        const double beta = 2.0 / vtv;
+        betas[k] = beta;
+        b[k] = alpha;
+        // p = beta * S v over the trailing block S = m[k+1.., k+1..]
+        double vp = 0;
+        for (std::size_t i = 0; i < len; ++i) {
+            const double* row = &m[(k + 1 + i) * n + k + 1];
+            double s = 0;
+            for (std::size_t j = 0; j < len; ++j) s += row[j] * x[j];
+            p[i] = beta * s;
+            vp += x[i] * p[i];
+        }
+        const double kk = 0.5 * beta * vp;
+        for (std::size_t i = 0; i < len; ++i) w[i] = p[i] - kk * x[i];
+        // S -= v w^T + w v^T
+        for (std::size_t i = 0; i < len; ++i) {
+            double* row = &m[(k + 1 + i) * n + k + 1];
+            const double vi = x[i], wi = w[i];
+            for (std::size_t j = 0; j < len; ++j) row[j] -= vi * w[j] + wi * x[j];
+        }
+    }
+    if (n >= 2) {
+        a[n - 2] = m[(n - 2) * n + n - 2];
+        a[n - 1] = m[(n - 1) * n + n - 1];
+        b[n - 2] = m[(n - 2) * n + n - 1];
+    } else {
+        a[0] = m[0];
+    }
+    // Q = H_0 H_1 ... H_{n-3}, accumulated backwards so every step touches its trailing block only.
+    q.assign(n * n, 0.0);
+    for (std::size_t i = 0; i < n; ++i) q[i * n + i] = 1.0;
+    std::vector<double> u(n);
+    for (std::size_t kk = n >= 3 ? n - 2 : 0; kk-- > 0;) {
+        const double beta = betas[kk];
+        if (beta == 0) continue;
+        const double* v = &m[kk * n + kk + 1];
+        const std::size_t off = kk + 1, len = n - off;
+        std::fill(u.begin(), u.begin() + std::ptrdiff_t(len), 0.0);
+        for (std::size_t i = 0; i < len; ++i) {
+            const double vi = v[i];
+            const double* row = &q[(off + i) * n + off];
+            for (std::size_t j = 0; j < len; ++j) u[j] += vi * row[j];
+        }
+        for (std::size_t i = 0; i < len; ++i) {
+            const double f = beta * v[i];
+            double* row = &q[(off + i) * n + off];
+            for (std::size_t j = 0; j < len; ++j) row[j] -= f * u[j];
+        }
+    }
+}
+
+/// Diagonalises the tridiagonal (a, b) by implicit symmetric QR steps with Wilkinson shifts,
+/// rotating the rows of `vt` (row r = column r of the accumulated orthogonal matrix).
+inline bool tridiagonal_qr(std::vector<double>& a, std::vector<double>& b, std::vector<double>& vt, std::size_t n) {
+    const double eps = std::numeric_limits<double>::epsilon();
+    std::size_t hi = n - 1;
+    std::size_t steps = 0;
+    const std::size_t max_steps = 40 * n + 40;
+    while (hi > 0) {
+        // deflate negligible couplings at the bottom of the active range
+        if (std::fabs(b[hi - 1]) <= eps * (std::fabs(a[hi - 1]) + std::fabs(a[hi]))) {
+            b[hi - 1] = 0;
+            --hi;
+            continue;
+        }
+        std::size_t lo = hi - 1;
+        while (lo > 0 && std::fabs(b[lo - 1]) > eps * (std::fabs(a[lo - 1]) + std::fabs(a[lo]))) --lo;
+        if (lo > 0) b[lo - 1] = 0;
+        if (++steps > max_steps) return false;
+        // Wilkinson shift: the eigenvalue of the trailing 2x2 block nearer to a[hi].
+        const double d = 0.5 * (a[hi - 1] - a[hi]);
+        const double e2 = b[hi - 1] * b[hi - 1];
+        const double den = d + (d >= 0 ? 1.0 : -1.0) * std::hypot(d, b[hi - 1]);
+        const double mu = den != 0 ? a[hi] - e2 / den : a[hi];
+        double x = a[lo] - mu, z = b[lo];
+        for (std::size_t k = lo; k < hi; ++k) {
+            const double r = std::hypot(x, z);
+            double c = 1, s = 0;
+            if (r != 0) {
+                c = x / r;
+                s = z / r;
+            }
+            const std::size_t p = k, qn = k + 1;
+            if (k > lo) b[k - 1] = r;  // the bulge folds into the coupling of k-1 and k
+            const double ap = a[p], aq = a[qn], bp = b[p];
+            a[p] = c * c * ap + 2 * c * s * bp + s * s * aq;
+            a[qn] = s * s * ap - 2 * c * s * bp + c * c * aq;
+            b[p] = c * s * (aq - ap) + (c * c - s * s) * bp;
+            if (k + 1 < hi) {
+                z = s * b[qn];  // new bulge at (k, k+2)
+                b[qn] = c * b[qn];
+                x = b[p];
+            }
+            double* vp = &vt[p * n];
+            double* vq = &vt[qn * n];
+            for (std::size_t j = 0; j < n; ++j) {
+                const double f = vp[j], g = vq[j];
+                vp[j] = c * f + s * g;
+                vq[j] = c * g - s * f;
+            }
+        }
+    }
+    return true;
+}
+
+}  // namespace detail
+
+/// Eigen-decomposition of a real symmetric n x n matrix A (row-major, n*n values):
+/// A = V diag(values) V^T. On success `values` holds the n eigenvalues in descending order and
+/// `vectors` the n x n row-major matrix whose row i is the unit eigenvector of values[i]
+/// (vectors[i*n + j] = its component j); each row's component of largest magnitude (the first
+/// one on a tie) is positive. A must be symmetric up to 1e-9 of its largest entry (its mean with
+/// the transpose is used). Runs in O(n^3): about 10 ms for n = 200.
+inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<double>& values,
+                              std::vector<double>& vectors) {
+    if (n < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "n = ", n, " is not allowed: must be at least 1"));
+    if (n > 46340)
+        return detail::raise(detail::error(Errc::limit_exceeded, "n = ", n, " is too large: at most 46340 is allowed"));
+    const std::size_t N = std::size_t(n);
+    if (A.size() != N * N)
+        return detail::raise(detail::error(Errc::size_mismatch, "A has ", A.size(), " values but n = ", n,
+                                           " requires n*n = ", N * N));
+    double amax = 0;
+    for (std::size_t i = 0; i < N * N; ++i) {
+        if (!std::isfinite(A[i]))
+            return detail::raise(detail::error(Errc::invalid_argument, "A[", i, "] = ", A[i],
+                                               " is not allowed: every entry must be finite"));
+        amax = std::max(amax, std::fabs(A[i]));
+    }
+    for (std::size_t i = 0; i < N; ++i)
+        for (std::size_t j = i + 1; j < N; ++j)
+            if (std::fabs(A[i * N + j] - A[j * N + i]) > 1e-9 * amax)
+                return detail::raise(detail::error(Errc::invalid_argument, "A is not symmetric: A[", i, ",", j, "] = ",
+                                                   A[i * N + j], " but A[", j, ",", i, "] = ", A[j * N + i],
+                                                   "; a symmetric matrix is required"));
+    std::vector<double> m(N * N);
+    for (std::size_t i = 0; i < N; ++i)
+        for (std::size_t j = 0; j < N; ++j) m[i * N + j] = 0.5 * (A[i * N + j] + A[j * N + i]);
+    std::vector<double> a, b, q;
+    detail::tridiagonalize(m, N, a, b, q);
+    // vt = Q^T: row r is column r of Q.
+    std::vector<double> vt(N * N);
+    for (std::size_t i = 0; i < N; ++i)
+        for (std::size_t j = 0; j < N; ++j) vt[j * N + i] = q[i * N + j];
+    if (N > 1 && !detail::tridiagonal_qr(a, b, vt, N))
+        return detail::raise(detail::error(Errc::internal, "symmetric_eigen: the QR iteration did not converge for n = ", n));
+    std::vector<std::size_t> order(N);
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return a[x] > a[y] || (a[x] == a[y] && x < y); });
+    values.assign(N, 0.0);
+    vectors.assign(N * N, 0.0);
+    for (std::size_t r = 0; r < N; ++r) {
+        const double* src = &vt[order[r] * N];
+        std::size_t big = 0;
+        for (std::size_t j = 1; j < N; ++j)
+            if (std::fabs(src[j]) > std::fabs(src[big])) big = j;
+        const double sign = src[big] < 0 ? -1.0 : 1.0;
+        values[r] = a[order[r]];
+        for (std::size_t j = 0; j < N; ++j) vectors[r * N + j] = sign * src[j] + 0.0;
+    }
+    return Status();
+}
+
+namespace detail {
+
+/// Adds the outer products of `rows` centred rows to the upper triangle of cov (dim x dim):
+/// blocks of rows are transposed into double so that every entry is a contiguous dot product.
+inline void accumulate_covariance(const float* data, std::size_t rows, std::size_t dim, const double* mean,
+                                  std::vector<double>& cov) {
+    const std::size_t B = 64;
+    std::vector<double> xt(dim * B);
+    for (std::size_t r0 = 0; r0 < rows; r0 += B) {
+        const std::size_t nb = std::min(B, rows - r0);
+        for (std::size_t r = 0; r < B; ++r) {
+            for (std::size_t j = 0; j < dim; ++j)
+                xt[j * B + r] = r < nb ? double(data[(r0 + r) * dim + j]) - mean[j] : 0.0;
+        }
+        for (std::size_t i = 0; i < dim; ++i) {
+            const double* xi = &xt[i * B];
+            double* crow = &cov[i * dim];
+            for (std::size_t j = i; j < dim; ++j) {
+                const double* xj = &xt[j * B];
+                double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+                for (std::size_t r = 0; r < B; r += 4) {
+                    s0 += xi[r] * xj[r];
+                    s1 += xi[r + 1] * xj[r + 1];
+                    s2 += xi[r + 2] * xj[r + 2];
+                    s3 += xi[r + 3] * xj[r + 3];
+                }
+                crow[j] += (s0 + s1) + (s2 + s3);
+            }
+        }
+    }
+}
+
+}  // namespace detail
+
+/// Fits a PCA to `rows` row vectors of `dim` floats (row-major). The covariance (divided by
+/// rows - 1, or by 1 for a single row) is computed in double; the kept components are the fewest
+/// leading ones whose eigenvalues sum to at least `energy` (in (0, 1]) of the total, capped at
+/// `max_components` when that is positive (then retained_energy may be below `energy`).
+/// At least one component is kept; if the data has no variance, retained_energy is 1.
+inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, double energy = 0.8,
+                             int max_components = 0) {
+    if (rows == 0) return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
+    if (data == nullptr)
+        return detail::raise(detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced"));
+    if (dim < 1 || dim > 46340)
+        return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 46340]"));
+    if (!std::isfinite(energy) || energy <= 0 || energy > 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "energy = ", energy,
+                                           " is not allowed: must be a finite number in (0, 1]"));
+    if (max_components < 0)
+        return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", max_components,
+                                           " is not allowed: must be 0 (no cap) or positive"));
+    const std::size_t D = std::size_t(dim);
+    if (rows > std::numeric_limits<std::size_t>::max() / D)
+        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
+    std::vector<double> mean(D, 0.0);
+    for (std::size_t r = 0; r < rows; ++r) {
+        const float* x = data + r * D;
+        for (std::size_t j = 0; j < D; ++j) {
+            if (!std::isfinite(x[j]))
+                return detail::raise(detail::error(Errc::invalid_argument, "data[", r * D + j, "] = ", x[j],
+                                                   " is not allowed: every value must be finite"));
+            mean[j] += double(x[j]);
+        }
+    }
+    for (double& v : mean) v /= double(rows);
+    std::vector<double> cov(D * D, 0.0);
+    detail::accumulate_covariance(data, rows, D, mean.data(), cov);
+    const double norm = rows > 1 ? 1.0 / double(rows - 1) : 1.0;
+    for (std::size_t i = 0; i < D; ++i)
+        for (std::size_t j = i; j < D; ++j) {
+            const double v = cov[i * D + j] * norm;
+            cov[i * D + j] = v;
+            cov[j * D + i] = v;
+        }
+    std::vector<double> values, vectors;
+    CAMO_TRY(symmetric_eigen(cov, dim, values, vectors));
+    Pca p;
+    p.dim = dim;
+    p.eigenvalues = values;
+    double total = 0;
+    for (double v : values) total += std::max(0.0, v);
+    int keep = 1;
+    double kept = std::max(0.0, values[0]);
+    if (total > 0) {
+        while (keep < dim && kept < energy * total) kept += std::max(0.0, values[std::size_t(keep++)]);
+    }
+    if (max_components > 0 && keep > max_components) {
+        keep = max_components;
+        kept = 0;
+        for (int c = 0; c < keep; ++c) kept += std::max(0.0, values[std::size_t(c)]);
+    }
+    p.components = keep;
+    p.retained_energy = total > 0 ? std::min(1.0, kept / total) : 1.0;
+    p.mean.resize(D);
+    for (std::size_t j = 0; j < D; ++j) p.mean[j] = static_cast<float>(mean[j]);
+    p.basis.resize(std::size_t(keep) * D);
+    for (std::size_t i = 0; i < std::size_t(keep) * D; ++i) p.basis[i] = static_cast<float>(vectors[i]);
+    return p;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_PCA_HPP
+// #include "kmeans.hpp" (amalgamated)
+// camo - k-means clustering: k-means++ seeding and Lloyd iterations with Hamerly's bounds.
+// SPDX-License-Identifier: MIT
+//
+// Used by the search index of the synthesis stage (paper section 4: the PCA coefficients of the
+// patch database are clustered into about 1000 clusters). Everything is deterministic for a
+// fixed seed: draws come from camo::Rng, sums run in a fixed order, ties go to the lower index.
+//
+// Speed: the seeding keeps the points grouped by their nearest seed and skips a whole group when
+// the triangle inequality proves that a new seed cannot be nearer to any of its points. The Lloyd
+// iterations keep, per point, a lower bound on the distance to its second-nearest centroid
+// (Hamerly 2010); a point is compared with all centroids only when that bound (or half the
+// distance from its centroid to the nearest other centroid) does not prove that it stays. Full
+// comparisons evaluate 8 centroids at once from a transposed, blocked centroid table.
+#ifndef CAMO_KMEANS_HPP
+#define CAMO_KMEANS_HPP
+
+// #include "error.hpp" (amalgamated)
+// #include "progress.hpp" (amalgamated)
+// #include "random.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <utility>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct KMeansOptions {
+    int k = 1000;               ///< clusters requested (>= 1); see KMeans::k for the number made
+    int max_iterations = 20;    ///< Lloyd iterations after the seeding (>= 0)
+    std::uint64_t seed = 1;     ///< seed of the k-means++ draws
+    double tolerance = 1e-4;    ///< stop when an iteration lowers the objective by less than this fraction
+    ProgressFn progress;        ///< optional; called once per iteration with stage "kmeans"
+};
+
+/// The result. The number of clusters `k` is min(options.k, number of distinct rows): the
+/// k-means++ seeding stops when every row coincides with a seed. assignment[i] is the cluster
+/// of row i, computed against `centroids` (each row goes to its nearest centroid, the lower index on
+/// a tie). A cluster can be empty only when it was left so by the last assignment step; an empty
+/// cluster found before an iteration is moved onto the row farthest from its centroid.
+struct KMeans {
+    int k = 0, dim = 0;
+    std::vector<float> centroids;           ///< k x dim, row-major
+    std::vector<int> assignment;            ///< one cluster per row
+    std::vector<double> objective_history;  ///< sum of squared distances: [0] after seeding, [t] after iteration t
+    int iterations = 0;                     ///< Lloyd iterations run
+};
+
+namespace detail {
+
+/// Squared Euclidean distance, summed in float over 4 interleaved lanes (lane l takes the
+/// dimensions l, l+4, ...; then (l0 + l1) + (l2 + l3)): a fixed order on every platform.
+inline float km_sqdist(const float* a, const float* b, std::size_t n) {
+    float acc[4] = {0, 0, 0, 0};
+    std::size_t j = 0;
+    for (; j + 4 <= n; j += 4)
+        for (std::size_t l = 0; l < 4; ++l) {
+            const float t = a[j + l] - b[j + l];
+            acc[l] += t * t;
+        }
+    for (std::size_t l = 0; j + l < n; ++l) {
+        const float t = a[j + l] - b[j + l];
+        acc[l] += t * t;
+    }
+    return (acc[0] + acc[1]) + (acc[2] + acc[3]);
+}
+
+/// Centroids stored for 8-at-a-time distance evaluation: block g holds centroids 8g..8g+7 as
+/// dim x 8 floats (lane l = centroid 8g+l); lanes past k are zero and ignored.
+struct CentroidBlocks {
+    std::size_t k = 0, dim = 0, blocks = 0;
+    std::vector<float> v;
+    void build(const float* c, std::size_t k_, std::size_t dim_) {
+        k = k_;
+        dim = dim_;
+        blocks = (k + 7) / 8;
+        v.assign(blocks * dim * 8, 0.0f);
+        for (std::size_t i = 0; i < k; ++i)
+            for (std::size_t d = 0; d < dim; ++d) v[(i / 8) * dim * 8 + d * 8 + (i % 8)] = c[i * dim + d];
+    }
+    /// out[i] = squared distance from x to centroid i, for all i < k (out has room for
+    /// blocks*8); each value is summed in dimension order (not the order of km_sqdist).
+    void all_distances(const float* x, float* out) const {
+        for (std::size_t g = 0; g < blocks; ++g) {
+            const float* b = v.data() + g * dim * 8;
+            float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+            for (std::size_t d = 0; d < dim; ++d) {
+                const float xd = x[d];
+                for (int l = 0; l < 8; ++l) {
+                    const float t = xd - b[d * 8 + std::size_t(l)];
+                    acc[l] += t * t;
+                }
+            }
+            for (int l = 0; l < 8; ++l) out[g * 8 + std::size_t(l)] = acc[l];
+        }
+    }
+};
+
+/// For every centroid a: the other centroids c with |c - a| < radius[a], sorted by that
+/// distance (then index), as (distance, index) pairs in list[start[a] .. start[a+1]); and
+/// half[a] = half the distance to the nearest other centroid (Hamerly's s).
+struct NeighbourLists {
+    std::vector<std::size_t> start;
+    std::vector<std::pair<double, int>> list;
+    std::vector<double> half;
+    void build(const std::vector<float>& c, std::size_t k, std::size_t dim, const CentroidBlocks& cb,
+               const std::vector<double>& radius, std::vector<float>& scratch) {
+        start.assign(1, 0);
+        list.clear();
+        half.assign(k, std::numeric_limits<double>::infinity());
+        for (std::size_t a = 0; a < k; ++a) {
+            cb.all_distances(&c[a * dim], scratch.data());
+            float best = std::numeric_limits<float>::infinity();
+            const double r2 = radius[a] * radius[a];
+            const std::size_t first = list.size();
+            for (std::size_t j = 0; j < k; ++j) {
+                if (j == a) continue;
+                const float d = scratch[j];
+                if (d < best) best = d;
+                if (double(d) < r2) list.emplace_back(std::sqrt(double(d)), int(j));
+            }
+            std::sort(list.begin() + std::ptrdiff_t(first), list.end());
+            start.push_back(list.size());
+            half[a] = 0.5 * std::sqrt(double(best));
+        }
+    }
+};
+
+}  // namespace detail
+
+/// Clusters `rows` row vectors of `dim` floats (row-major) into at most options.k clusters.
+/// Seeding is k-means++ (D^2 sampling with camo::Rng); then up to max_iterations Lloyd
+/// iterations (mean update, reassignment), stopping early when no row changes cluster or the
+/// objective falls by less than `tolerance` of its value. The objective never rises from one
+/// entry of objective_history to the next (up to float rounding of the centroids).
+inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
+    if (rows == 0) return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
+    if (data == nullptr)
+        return detail::raise(detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced"));
+    if (dim < 1) return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be at least 1"));
+    if (rows > std::size_t(std::numeric_limits<int>::max()))
+        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
+    if (opt.k < 1) return detail::raise(detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1"));
+    if (opt.max_iterations < 0)
+        return detail::raise(detail::error(Errc::invalid_argument, "max_iterations = ", opt.max_iterations,
+                                           " is not allowed: must be 0 or more"));
+    if (!std::isfinite(opt.tolerance) || opt.tolerance < 0)
+        return detail::raise(detail::error(Errc::invalid_argument, "tolerance = ", opt.tolerance,
+                                           " is not allowed: must be a finite number >= 0"));
+    const std::size_t D = std::size_t(dim);
+    if (rows > std::numeric_limits<std::size_t>::max() / D / 8)
+        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
+    for (std::size_t i = 0; i < rows * D; ++i)
+        if (!std::isfinite(data[i]))
+            return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
+                                               " is not allowed: every value must be finite"));
+    detail::Progress progress(&opt.progress);
+    CAMO_TRY(progress.report("kmeans", 0.0));
+
+    const std::size_t n = rows;
+    const std::size_t kmax = std::min(std::size_t(opt.k), n);
+    auto X = [&](std::size_t i) { return data + i * D; };
+
+    // ---- k-means++ seeding ----
+    // mind[i]: squared distance of row i to its nearest seed. The rows are grouped by nearest
+    // seed; a group keeps its rows' ids and a copy of their values contiguously (for cache
+    // locality), sorted by decreasing mind (then id); a row that moves to a new seed leaves a
+    // dead entry (id -1) until the group is compacted. D^2 sampling descends a sum tree over mind
+    // whose inner nodes are always recomputed as left + right (exact and repeatable).
+    Rng rng(opt.seed);
+    std::vector<float> cent;
+    cent.reserve(kmax * D);
+    std::vector<float> mind(n);
+    std::vector<int> assign(n, 0);
+    struct Group {
+        std::vector<int> ids;
+        std::vector<float> rows;
+        std::size_t dead = 0;
+    };
+    std::vector<Group> groups;
+    std::size_t leaves = 1;
+    while (leaves < n) leaves *= 2;
+    std::vector<double> tree(2 * leaves, 0.0);
+    auto by_mind = [&](int x, int y) {
+        return mind[std::size_t(x)] > mind[std::size_t(y)] || (mind[std::size_t(x)] == mind[std::size_t(y)] && x < y);
+    };
+    auto fill_rows = [&](Group& g) {
+        g.rows.resize(g.ids.size() * D);
+        for (std::size_t m = 0; m < g.ids.size(); ++m)
+            std::copy(X(std::size_t(g.ids[m])), X(std::size_t(g.ids[m])) + D, g.rows.begin() + std::ptrdiff_t(m * D));
+    };
+    {
+        const std::size_t first = std::size_t(rng.below(n));
+        cent.insert(cent.end(), X(first), X(first) + D);
+        groups.emplace_back();
+        Group& g0 = groups[0];
+        g0.ids.resize(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            g0.ids[i] = int(i);
+            mind[i] = detail::km_sqdist(X(i), X(first), D);
+            tree[leaves + i] = double(mind[i]);
+        }
+        for (std::size_t v = leaves; v-- > 1;) tree[v] = tree[2 * v] + tree[2 * v + 1];
+        std::sort(g0.ids.begin(), g0.ids.end(), by_mind);
+        fill_rows(g0);
+    }
+    std::vector<float> cc;
+    std::vector<int> moved;
+    while (groups.size() < kmax) {
+        if (!(tree[1] > 0)) break;  // every row coincides with a seed
+        double target = rng.uniform() * tree[1];
+        std::size_t v = 1;
+        while (v < leaves) {
+            if (target < tree[2 * v] || !(tree[2 * v + 1] > 0)) {
+                v = 2 * v;
+            } else {
+                target -= tree[2 * v];
+                v = 2 * v + 1;
+            }
+        }
+        std::size_t pick = v - leaves;
+        if (pick >= n || !(mind[pick] > 0)) {  // rounding fallback: the nearest row with weight
+            std::size_t f = std::min(pick, n - 1);
+            while (f < n && !(mind[f] > 0)) ++f;
+            if (f == n) {
+                f = std::min(pick, n - 1);
+                while (f > 0 && !(mind[f] > 0)) --f;
+            }
+            if (!(mind[f] > 0)) break;
+            pick = f;
+        }
+        const float* c = X(pick);
+        const std::size_t t = groups.size();
+        cc.resize(t);
+        for (std::size_t j = 0; j < t; ++j) cc[j] = detail::km_sqdist(c, &cent[j * D], D);
+        cent.insert(cent.end(), c, c + D);
+        moved.clear();
+        for (std::size_t j = 0; j < t; ++j) {
+            Group& g = groups[j];
+            // a row r of group j has |r - c| >= |c_j - c| - |r - c_j| >= |r - c_j| when
+            // |c_j - c| >= 2 |r - c_j|: only the leading rows of the sorted group can move.
+            // The margin keeps the proof safe from rounding.
+            const double ccj = double(cc[j]) * (1.0 - 1e-5);
+            std::size_t before = moved.size();
+            for (std::size_t m = 0; m < g.ids.size(); ++m) {
+                const int id = g.ids[m];
+                if (id < 0) continue;
+                const std::size_t i = std::size_t(id);
+                if (!(ccj < 4.0 * double(mind[i]))) break;
+                const float d = detail::km_sqdist(&g.rows[m * D], c, D);
+                if (d < mind[i]) {
+                    mind[i] = d;
+                    assign[i] = int(t);
+                    moved.push_back(id);
+                    g.ids[m] = -1;
+                }
+            }
+            g.dead += moved.size() - before;
+            if (g.dead > 16 && 2 * g.dead > g.ids.size()) {  // compact
+                std::size_t keep = 0;
+                for (std::size_t m = 0; m < g.ids.size(); ++m) {
+                    if (g.ids[m] < 0) continue;
+                    if (keep != m) {
+                        g.ids[keep] = g.ids[m];
+                        std::copy(g.rows.begin() + std::ptrdiff_t(m * D), g.rows.begin() + std::ptrdiff_t(m * D + D),
+                                  g.rows.begin() + std::ptrdiff_t(keep * D));
+                    }
+                    ++keep;
+                }
+                g.ids.resize(keep);
+                g.rows.resize(keep * D);
+                g.dead = 0;
+            }
+        }
+        for (int i : moved) {
+            std::size_t u = leaves + std::size_t(i);
+            tree[u] = double(mind[std::size_t(i)]);
+            for (u /= 2; u >= 1; u /= 2) tree[u] = tree[2 * u] + tree[2 * u + 1];
+        }
+        std::sort(moved.begin(), moved.end(), by_mind);
+        groups.emplace_back();
+        groups.back().ids = moved;
+        fill_rows(groups.back());
+    }
+    const std::size_t K = groups.size();
+    groups.clear();
+    groups.shrink_to_fit();
+
+    CAMO_TRY(progress.report("kmeans", 0.0));
+    KMeans res;
+    res.k = int(K);
+    res.dim = dim;
+    {
+        double obj = 0;
+        for (std::size_t i = 0; i < n; ++i) obj += double(mind[i]);
+        res.objective_history.push_back(obj);
+    }
+
+    // ---- Lloyd iterations with Hamerly's bounds ----
+    std::vector<double> lower(n, 0.0);  // lower bound on the distance to the second-nearest centroid
+    std::vector<double> sums(K * D), drift(K), radius(K);
+    detail::NeighbourLists nb;
+    std::vector<std::size_t> count(K);
+    std::vector<float> oldc, scratch((K + 7) / 8 * 8);
+    detail::CentroidBlocks blocks;
+    for (int it = 1; it <= opt.max_iterations; ++it) {
+        // mean update
+        std::fill(sums.begin(), sums.end(), 0.0);
+        std::fill(count.begin(), count.end(), std::size_t(0));
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::size_t a = std::size_t(assign[i]);
+            double* sp = &sums[a * D];
+            const float* x = X(i);
+            for (std::size_t d = 0; d < D; ++d) sp[d] += double(x[d]);
+            ++count[a];
+        }
+        oldc = cent;
+        bool relocated = false;
+        for (std::size_t j = 0; j < K; ++j) {
+            if (count[j] == 0) continue;
+            const double cnt = double(count[j]);
+            for (std::size_t d = 0; d < D; ++d) cent[j * D + d] = static_cast<float>(sums[j * D + d] / cnt);
+        }
+        // own distances after the update; empty clusters take the farthest rows
+        for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+        for (std::size_t j = 0; j < K; ++j) {
+            if (count[j] != 0) continue;
+            std::size_t far = 0;
+            for (std::size_t i = 1; i < n; ++i)
+                if (mind[i] > mind[far]) far = i;
+            if (!(mind[far] > 0)) break;  // cannot happen while K <= distinct rows
+            std::copy(X(far), X(far) + D, &cent[j * D]);
+            // the moved centroid has no members yet: the objective of the assignment is unchanged;
+            // mark the rows it now covers so the next empty cluster picks a different row
+            for (std::size_t i = 0; i < n; ++i) {
+                const float d = detail::km_sqdist(X(i), &cent[j * D], D);
+                if (d < mind[i]) mind[i] = d;
+            }
+            relocated = true;
+        }
+        if (relocated)
+            for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+        // bounds follow the centroid motion
+        double max1 = 0, max2 = 0;
+        std::size_t arg1 = 0;
+        for (std::size_t j = 0; j < K; ++j) {
+            drift[j] = std::sqrt(double(detail::km_sqdist(&cent[j * D], &oldc[j * D], D)));
+            if (drift[j] > max1) {
+                max2 = max1;
+                max1 = drift[j];
+                arg1 = j;
+            } else if (drift[j] > max2) {
+                max2 = drift[j];
+            }
+        }
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::size_t a = std::size_t(assign[i]);
+            lower[i] -= (a == arg1 ? max2 : max1);
+            if (relocated) lower[i] = 0;
+        }
+        // neighbour lists: a row of cluster a can only be nearer to a centroid c with
+        // |c - a| < 2 |row - a|, so radius 2 * (largest member distance) covers every member
+        std::fill(radius.begin(), radius.end(), 0.0);
+        for (std::size_t i = 0; i < n; ++i) {
+            double& r = radius[std::size_t(assign[i])];
+            r = std::max(r, 2.0 * std::sqrt(double(mind[i])) * (1.0 + 1e-5) + 1e-30);
+        }
+        blocks.build(cent.data(), K, D);
+        nb.build(cent, K, D, blocks, radius, scratch);
+        // assignment
+        std::size_t changed = 0;
+        double obj = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::size_t a = std::size_t(assign[i]);
+            const double u = std::sqrt(double(mind[i]));
+            const double m = std::max(nb.half[a], lower[i]);
+            // the relative margins keep the proofs safe from the float rounding of the distances
+            if (u < m * (1.0 - 1e-5)) {
+                obj += double(mind[i]);
+                continue;
+            }
+            float b1 = mind[i];
+            std::size_t arg = a;
+            double b2 = std::numeric_limits<double>::infinity();  // sqrt distance to the second nearest
+            bool complete = false;
+            const float* x = X(i);
+            for (std::size_t e = nb.start[a];; ++e) {
+                if (e == nb.start[a + 1]) {
+                    complete = true;
+                    break;
+                }
+                const double dac = nb.list[e].first;
+                if ((dac - u) * (1.0 - 1e-5) >= b2) break;  // no later centroid can be nearer than b2
+                const std::size_t c = std::size_t(nb.list[e].second);
+                const float d = detail::km_sqdist(x, &cent[c * D], D);
+                if (d < b1 || (d == b1 && c < arg)) {
+                    b2 = std::sqrt(double(b1));
+                    b1 = d;
+                    arg = c;
+                } else {
+                    b2 = std::min(b2, std::sqrt(double(d)));
+                }
+            }
+            // centroids outside the list are at least radius - u away
+            if (complete) b2 = std::min(b2, (radius[a] - u) * (1.0 - 1e-5));
+            if (arg != a) ++changed;
+            assign[i] = int(arg);
+            mind[i] = b1;
+            lower[i] = K > 1 ? b2 : std::numeric_limits<double>::infinity();
+            obj += double(b1);
+        }
+        const double prev = res.objective_history.back();
+        res.objective_history.push_back(obj);
+        res.iterations = it;
+        CAMO_TRY(progress.report("kmeans", double(it) / double(opt.max_iterations)));
+        if (changed == 0 || prev - obj <= opt.tolerance * prev) break;
+    }
+    res.centroids = std::move(cent);
+    res.assignment = std::move(assign);
+    return res;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_KMEANS_HPP
+// #include "nnsearch.hpp" (amalgamated)
+// camo - nearest-neighbour search over row vectors with per-dimension weights.
+// SPDX-License-Identifier: MIT
+//
+// The synthesis stage looks up, for a query patch vector q and weights w (0 for the unknown
+// texture pixels of the query), the database row x minimising
+//     dist(x) = sum_d w_d (x_d - q_d)^2  (+ an optional per-row bias).
+// Two modes:
+//  * exact: brute force over all rows. Each distance is accumulated 8 dimensions at a time and
+//    abandoned as soon as the partial sum exceeds the best so far (all terms are >= 0 and float
+//    addition is monotone, so this never changes the result).
+//  * accelerated (paper section 4): the rows are reduced by PCA (the components holding
+//    `pca_energy` of the variance), clustered by k-means on the reduced vectors, and stored
+//    cluster by cluster. A query ranks the clusters by the weighted distance from q to each
+//    cluster's full-space mean (this respects the weights exactly; PCA coordinates would not),
+//    and searches the rows of the `probe_clusters` nearest clusters exactly, with early exit.
+//    The result is the exact nearest neighbour when it lies in a probed cluster, and otherwise a
+//    near one.
+// Results are deterministic: ties go to the lower original row index in both modes.
+#ifndef CAMO_NNSEARCH_HPP
+#define CAMO_NNSEARCH_HPP
+
+// #include "error.hpp" (amalgamated)
+// #include "kmeans.hpp" (amalgamated)
+// #include "pca.hpp" (amalgamated)
+// #include "progress.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <utility>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+enum class SearchMode { exact, accelerated };
+
+struct SearchIndexOptions {
+    SearchMode mode = SearchMode::accelerated;
+    double pca_energy = 0.8;    ///< fraction of the variance kept by the PCA, in (0, 1]
+    int max_components = 32;    ///< cap on the PCA components (0: none); caps the k-means cost
+    int pca_sample_rows = 8192; ///< the PCA is fitted to at most this many rows (evenly spaced); 0: all
+    int clusters = 1000;        ///< k-means clusters requested ...
+    int min_cluster_rows = 32;  ///< ... but at most rows / min_cluster_rows of them (and at least 1)
+    int probe_clusters = 8;     ///< clusters searched per query, nearest first
+    int kmeans_iterations = 10; ///< Lloyd iterations of the clustering
+    std::uint64_t seed = 1;     ///< k-means++ seed
+    ProgressFn progress;        ///< optional; stages "pca" and "kmeans"
+};
+
+namespace detail {
+
+inline float nn_lane_sum(const float* a) { return ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7])); }
+
+/// bias + sum_d w_d (x_d - q_d)^2 over the 8-wide chunks at offsets `chunks` (the others have
+/// zero weight). Returns early, with a value > limit, once the partial sum exceeds `limit`, so a
+/// returned value <= limit is always the complete distance.
+inline float nn_weighted_distance(const float* x, const float* q, const float* w, const std::uint32_t* chunks,
+                               std::size_t nchunks, float bias, float limit) {
+    float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    std::size_t c = 0;
+    while (c < nchunks) {
+        const std::size_t end = std::min(nchunks, c + 4);
+        for (; c < end; ++c) {
+            const std::size_t o = chunks[c];
+            const float* xo = x + o;
+            const float* qo = q + o;
+            const float* wo = w + o;
+            for (int l = 0; l < 8; ++l) {
+                const float t = xo[l] - qo[l];
+                acc[l] += wo[l] * (t * t);
+            }
+        }
+        const float s = nn_lane_sum(acc) + bias;
+        if (s > limit) return s;
+    }
+    return nn_lane_sum(acc) + bias;
+}
+
+}  // namespace detail
+
+class SearchIndex {
+public:
+    struct Match {
+        std::size_t index;  ///< original row index, or SearchIndex::npos when no row qualifies
+        float distance;     ///< sum_d w_d (x_d - q_d)^2 + bias[index] (+inf with npos)
+    };
+    static constexpr std::size_t npos = std::numeric_limits<std::size_t>::max();
+
+    /// An empty index (rows() == 0); use build().
+    SearchIndex() = default;
+
+    /// Builds an index over `rows` row vectors of `dim` floats (row-major in `data`, which is
+    /// taken over). In accelerated mode the number of clusters is
+    ///   clamp(min(clusters, rows / min_cluster_rows), 1, distinct rows);
+    /// empty clusters left by k-means are dropped.
+    static Expected<SearchIndex> build(std::vector<float> data, std::size_t rows, int dim,
+                                       const SearchIndexOptions& opt = SearchIndexOptions()) {
+        if (rows == 0)
+            return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
+        if (dim < 1 || dim > (1 << 24))
+            return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 2^24]"));
+        if (rows > std::size_t(std::numeric_limits<int>::max()))
+            return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
+        const std::size_t D = std::size_t(dim);
+        const std::size_t stride = (D + 7) / 8 * 8;
+        if (rows > std::numeric_limits<std::size_t>::max() / stride / sizeof(float))
+            return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
+        if (data.size() != rows * D)
+            return detail::raise(detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
+                                               " and dim = ", dim, " require rows*dim = ", rows * D));
+        if (opt.mode != SearchMode::exact && opt.mode != SearchMode::accelerated)
+            return detail::raise(detail::error(Errc::invalid_argument, "mode = ", int(opt.mode),
+                                               " is not allowed: must be SearchMode::exact or SearchMode::accelerated"));
+        if (!std::isfinite(opt.pca_energy) || opt.pca_energy <= 0 || opt.pca_energy > 1)
+            return detail::raise(detail::error(Errc::invalid_argument, "pca_energy = ", opt.pca_energy,
+                                               " is not allowed: must be a finite number in (0, 1]"));
+        if (opt.max_components < 0)
+            return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", opt.max_components,
+                                               " is not allowed: must be 0 (no cap) or positive"));
+        if (opt.pca_sample_rows < 0)
+            return detail::raise(detail::error(Errc::invalid_argument, "pca_sample_rows = ", opt.pca_sample_rows,
+                                               " is not allowed: must be 0 (all rows) or positive"));
+        if (opt.clusters < 1)
+            return detail::raise(detail::error(Errc::invalid_argument, "clusters = ", opt.clusters,
+                                               " is not allowed: must be at least 1"));
+        if (opt.min_cluster_rows < 1)
+            return detail::raise(detail::error(Errc::invalid_argument, "min_cluster_rows = ", opt.min_cluster_rows,
+                                               " is not allowed: must be at least 1"));
+        if (opt.probe_clusters < 1)
+            return detail::raise(detail::error(Errc::invalid_argument, "probe_clusters = ", opt.probe_clusters,
+                                               " is not allowed: must be at least 1"));
+        if (opt.kmeans_iterations < 0)
+            return detail::raise(detail::error(Errc::invalid_argument, "kmeans_iterations = ", opt.kmeans_iterations,
+                                               " is not allowed: must be 0 or more"));
+        for (std::size_t i = 0; i < data.size(); ++i)
+            if (!std::isfinite(data[i]))
+                return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
+                                                   " is not allowed: every value must be finite"));
+
+        SearchIndex ix;
+        ix.mode_ = opt.mode;
+        ix.rows_ = rows;
+        ix.dim_ = dim;
+        ix.stride_ = stride;
+        ix.probe_ = opt.probe_clusters;
+        ix.ones_.assign(stride, 0.0f);
+        std::fill(ix.ones_.begin(), ix.ones_.begin() + std::ptrdiff_t(D), 1.0f);
+        if (opt.mode == SearchMode::exact) {
+            if (stride == D) {
+                ix.data_ = std::move(data);
+            } else {
+                ix.data_.assign(rows * stride, 0.0f);
+                for (std::size_t i = 0; i < rows; ++i)
+                    std::copy(data.begin() + std::ptrdiff_t(i * D), data.begin() + std::ptrdiff_t(i * D + D),
+                              ix.data_.begin() + std::ptrdiff_t(i * stride));
+            }
+            return ix;
+        }
+
+        detail::Progress progress(&opt.progress);
+        CAMO_TRY(progress.report("pca", 0.0));
+        // PCA on evenly spaced rows
+        const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
+        Pca pca;
+        if (sample == rows) {
+            CAMO_TRY_ASSIGN(pca, fit_pca(data.data(), rows, dim, opt.pca_energy, opt.max_components));
+        } else {
+            std::vector<float> sub(sample * D);
+            for (std::size_t s = 0; s < sample; ++s) {
+                const std::size_t r = std::size_t((static_cast<unsigned long long>(s) * rows) / sample);
+                std::copy(data.begin() + std::ptrdiff_t(r * D), data.begin() + std::ptrdiff_t(r * D + D),
+                          sub.begin() + std::ptrdiff_t(s * D));
+            }
+            CAMO_TRY_ASSIGN(pca, fit_pca(sub.data(), sample, dim, opt.pca_energy, opt.max_components));
+        }
+        CAMO_TRY(progress.report("pca", 1.0));
+        // project every row: 8 components at a time from a transposed basis
+        const std::size_t P = std::size_t(pca.components);
+        std::vector<float> proj(rows * P);
+        {
+            detail::CentroidBlocks bt;  // reused for its layout: "centroid" c = basis row c
+            bt.build(pca.basis.data(), P, D);
+            std::vector<float> xc(D);
+            for (std::size_t i = 0; i < rows; ++i) {
+                const float* x = data.data() + i * D;
+                for (std::size_t d = 0; d < D; ++d) xc[d] = x[d] - pca.mean[d];
+                float* out = proj.data() + i * P;
+                for (std::size_t g = 0; g < bt.blocks; ++g) {
+                    const float* b = bt.v.data() + g * D * 8;
+                    float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+                    for (std::size_t d = 0; d < D; ++d) {
+                        const float v = xc[d];
+                        for (int l = 0; l < 8; ++l) acc[l] += v * b[d * 8 + std::size_t(l)];
+                    }
+                    const std::size_t m = std::min<std::size_t>(8, P - g * 8);
+                    for (std::size_t l = 0; l < m; ++l) out[g * 8 + l] = acc[l];
+                }
+            }
+        }
+        // k-means on the reduced vectors
+        const std::size_t want = std::max<std::size_t>(
+            1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
+        KMeansOptions ko;
+        ko.k = int(want);
+        ko.max_iterations = opt.kmeans_iterations;
+        ko.seed = opt.seed;
+        ko.progress = opt.progress;
+        KMeans km;
+        CAMO_TRY_ASSIGN(km, kmeans(proj.data(), rows, int(P), ko));
+        proj.clear();
+        proj.shrink_to_fit();
+        // store the rows cluster by cluster (original order inside a cluster), dropping empty clusters
+        std::vector<std::size_t> count(std::size_t(km.k), 0);
+        for (int a : km.assignment) ++count[std::size_t(a)];
+        std::vector<std::size_t> remap(std::size_t(km.k), npos);
+        std::size_t K = 0;
+        ix.start_.push_back(0);
+        for (std::size_t c = 0; c < count.size(); ++c)
+            if (count[c] > 0) {
+                remap[c] = K++;
+                ix.start_.push_back(ix.start_.back() + count[c]);
+            }
+        std::vector<std::size_t> fill(ix.start_.begin(), ix.start_.end() - 1);
+        ix.order_.resize(rows);
+        ix.position_.resize(rows);
+        for (std::size_t i = 0; i < rows; ++i) {
+            const std::size_t c = remap[std::size_t(km.assignment[i])];
+            const std::size_t p = fill[c]++;
+            ix.order_[p] = std::uint32_t(i);
+            ix.position_[i] = std::uint32_t(p);
+        }
+        ix.data_.assign(rows * stride, 0.0f);
+        for (std::size_t p = 0; p < rows; ++p)
+            std::copy(data.begin() + std::ptrdiff_t(std::size_t(ix.order_[p]) * D),
+                      data.begin() + std::ptrdiff_t(std::size_t(ix.order_[p]) * D + D),
+                      ix.data_.begin() + std::ptrdiff_t(p * stride));
+        // full-space means of the clusters
+        ix.centroids_.assign(K * stride, 0.0f);
+        std::vector<double> sum(D);
+        for (std::size_t c = 0; c < K; ++c) {
+            std::fill(sum.begin(), sum.end(), 0.0);
+            for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
+                const float* x = ix.data_.data() + p * stride;
+                for (std::size_t d = 0; d < D; ++d) sum[d] += double(x[d]);
+            }
+            const double inv = 1.0 / double(ix.start_[c + 1] - ix.start_[c]);
+            for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * stride + d] = static_cast<float>(sum[d] * inv);
+        }
+        ix.clusters_ = int(K);
+        ix.pca_ = std::move(pca);
+        return ix;
+    }
+
+    std::size_t rows() const noexcept { return rows_; }
+    int dim() const noexcept { return dim_; }
+    SearchMode mode() const noexcept { return mode_; }
+    /// Number of (non-empty) clusters; 0 in exact mode.
+    int clusters() const noexcept { return clusters_; }
+    /// Rows in cluster c (accelerated mode), c < clusters().
+    std::size_t cluster_size(int c) const { return start_[std::size_t(c) + 1] - start_[std::size_t(c)]; }
+    /// Mean of cluster c (dim() floats).
+    const float* cluster_mean(int c) const { return centroids_.data() + std::size_t(c) * stride_; }
+    /// The PCA used for the clustering (accelerated mode; empty in exact mode).
+    const Pca& pca() const noexcept { return pca_; }
+    /// Row i of the database as given to build() (dim() floats).
+    const float* row(std::size_t i) const {
+        return data_.data() + (position_.empty() ? i : std::size_t(position_[i])) * stride_;
+    }
+
+    /// The weighted distance of row i to the query (no bias); weights as for nearest().
+    float distance(std::size_t i, const float* query, const float* weights) const {
+        Query qr(*this, query, weights);
+        return detail::nn_weighted_distance(row(i), qr.q.data(), qr.w, qr.chunks.data(), qr.chunks.size(), 0.0f,
+                                         std::numeric_limits<float>::infinity());
+    }
+
+    /// The row nearest to `query` (dim() floats) under `weights` (dim() floats, or null for all
+    /// ones). Weights that are not finite and > 0 count as 0, and the query's values at those
+    /// dimensions are ignored (they may be NaN). `row_bias`, if given, has rows() values indexed
+    /// by original row and is added to each row's distance: use negative values to prefer rows
+    /// and +inf to exclude them (an excluded row is never returned; npos if all are). In
+    /// accelerated mode the clusters are ranked without the bias; if every row of the probed
+    /// clusters is excluded, further clusters are searched in rank order.
+    Match nearest(const float* query, const float* weights = nullptr, const float* row_bias = nullptr) const {
+        std::vector<Match> m = search(query, weights, row_bias, 1);
+        return m.empty() ? Match{npos, std::numeric_limits<float>::infinity()} : m[0];
+    }
+
+    /// The `count` nearest rows, sorted by distance (then by index); fewer if fewer qualify.
+    /// In accelerated mode only the probed clusters are searched, and more clusters (in rank
+    /// order) while fewer than `count` rows have been found.
+    std::vector<Match> nearest_k(const float* query, const float* weights, int count,
+                                 const float* row_bias = nullptr) const {
+        if (count <= 0) return {};
+        return search(query, weights, row_bias, std::size_t(count));
+    }
+
+private:
+    /// A query copied to the padded layout: zero-weight dimensions zeroed, active chunks listed.
+    struct Query {
+        std::vector<float> q, wv;
+        const float* w = nullptr;
+        std::vector<std::uint32_t> chunks;
+        Query(const SearchIndex& ix, const float* query, const float* weights) {
+            const std::size_t D = std::size_t(ix.dim_);
+            q.assign(ix.stride_, 0.0f);
+            if (weights == nullptr) {
+                w = ix.ones_.data();
+                for (std::size_t d = 0; d < D; ++d) q[d] = query[d];
+            } else {
+                wv.assign(ix.stride_, 0.0f);
+                for (std::size_t d = 0; d < D; ++d) {
+                    const float wd = weights[d];
+                    if (wd > 0 && wd <= std::numeric_limits<float>::max()) {
+                        wv[d] = wd;
+                        q[d] = query[d];
+                    }
+                }
+                w = wv.data();
+            }
+            chunks.reserve(ix.stride_ / 8);
+            for (std::size_t o = 0; o < ix.stride_; o += 8) {
+                bool any = false;
+                for (std::size_t l = 0; l < 8; ++l) any = any || w[o + l] != 0.0f;
+                if (any) chunks.push_back(std::uint32_t(o));
+            }
+        }
+    };
+
+    /// Keeps the `cap` best (distance, index) pairs, sorted.
+    struct Best {
+        std::vector<Match> m;
+        std::size_t cap;
+        explicit Best(std::size_t c) : cap(c) { m.reserve(c + 1); }
+        float limit() const { return m.size() < cap ? std::numeric_limits<float>::infinity() : m.back().distance; }
+        void offer(float d, std::size_t idx) {
+            if (!(d <= limit())) return;
+            if (m.size() == cap && d == m.back().distance && idx > m.back().index) return;
+            std::size_t pos = m.size();
+            while (pos > 0 && (m[pos - 1].distance > d || (m[pos - 1].distance == d && m[pos - 1].index > idx))) --pos;
+            m.insert(m.begin() + std::ptrdiff_t(pos), Match{idx, d});
+            if (m.size() > cap) m.pop_back();
+        }
+    };
+
+    void scan(const Query& qr, std::size_t p0, std::size_t p1, const float* bias, Best& best) const {
+        for (std::size_t p = p0; p < p1; ++p) {
+            const std::size_t idx = order_.empty() ? p : std::size_t(order_[p]);
+            const float b = bias ? bias[idx] : 0.0f;
+            if (b == std::numeric_limits<float>::infinity()) continue;
+            const float d = detail::nn_weighted_distance(data_.data() + p * stride_, qr.q.data(), qr.w, qr.chunks.data(),
+                                                      qr.chunks.size(), b, best.limit());
+            best.offer(d, idx);
+        }
+    }
+
+    std::vector<Match> search(const float* query, const float* weights, const float* bias, std::size_t count) const {
+        if (rows_ == 0) return {};
+        Query qr(*this, query, weights);
+        Best best(count);
+        if (mode_ == SearchMode::exact) {
+            scan(qr, 0, rows_, bias, best);
+            return best.m;
+        }
+        // rank the clusters by the weighted distance to their means; keep the `probe` nearest
+        const std::size_t K = std::size_t(clusters_);
+        const std::size_t probe = std::min(K, std::size_t(probe_));
+        Best rank(probe);
+        for (std::size_t c = 0; c < K; ++c) {
+            const float d = detail::nn_weighted_distance(centroids_.data() + c * stride_, qr.q.data(), qr.w,
+                                                      qr.chunks.data(), qr.chunks.size(), 0.0f, rank.limit());
+            rank.offer(d, c);
+        }
+        for (const Match& r : rank.m) scan(qr, start_[r.index], start_[r.index + 1], bias, best);
+        if (best.m.size() < count && probe < K) {
+            // not enough rows found (excluded by the bias): continue in rank order
+            std::vector<std::pair<float, std::size_t>> all(K);
+            for (std::size_t c = 0; c < K; ++c)
+                all[c] = {detail::nn_weighted_distance(centroids_.data() + c * stride_, qr.q.data(), qr.w,
+                                                    qr.chunks.data(), qr.chunks.size(), 0.0f,
+                                                    std::numeric_limits<float>::infinity()),
+                          c};
+            std::sort(all.begin(), all.end());
+            for (std::size_t r = probe; r < K && best.m.size() < count; ++r)
+                scan(qr, start_[all[r].second], start_[all[r].second + 1], bias, best);
+        }
+        return best.m;
+    }
+
+    SearchMode mode_ = SearchMode::exact;
+    std::size_t rows_ = 0;
+    int dim_ = 0;
+    std::size_t stride_ = 0;  // floats per stored row: dim rounded up to a multiple of 8, zero padded
+    int clusters_ = 0;
+    int probe_ = 1;
+    std::vector<float> data_;              // rows x stride_, in cluster order (accelerated) or as given
+    std::vector<float> ones_;              // default weights
+    std::vector<std::uint32_t> order_;     // stored position -> original row (accelerated)
+    std::vector<std::uint32_t> position_;  // original row -> stored position (accelerated)
+    std::vector<std::size_t> start_;       // cluster c holds positions [start_[c], start_[c+1])
+    std::vector<float> centroids_;         // clusters x stride_
+    Pca pca_;
+};
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_NNSEARCH_HPP
+// #include "warp.hpp" (amalgamated)
+// camo - Moving Least Squares image deformation with point handles: affine, similarity and rigid
+// (Schaefer, McPhail, Warren, "Image Deformation Using Moving Least Squares", SIGGRAPH 2006).
+// SPDX-License-Identifier: MIT
+//
+// The deformation f moves handle p_i = from[i] to q_i = to[i]. At a point v each handle gets the
+// weight w_i = 1 / |p_i - v|^(2 alpha); with the weighted centroids p* = sum w_i p_i / sum w_i,
+// q* (likewise) and the hat vectors p^_i = p_i - p*, q^_i = q_i - q*, the paper's closed forms are
+//   affine:      f(v) = (v - p*) M + q*,  M = (sum w_i p^_i^T p^_i)^-1 sum w_j p^_j^T q^_j
+//   similarity:  f(v) = (v - p*) M + q*,  M = (1/mu_s) sum w_i [p^_i; -p^_i^perp]^T [q^_i; -q^_i^perp],
+//                mu_s = sum w_i |p^_i|^2   (a rotation + uniform scale)
+//   rigid:       the similarity's M normalised to a pure rotation
+// (row vectors, as in the paper). f is exact at the handles: f(p_i) = q_i.
+//
+// How it is evaluated here (the same maps, arranged for accuracy and speed):
+//  * the weights are scaled by the smallest |p_i - v|^(2 alpha), so the nearest handle weighs 1;
+//    the scale cancels in every formula and nothing over- or underflows near or far from handles;
+//  * coordinates are taken relative to v, and the map is written as v + displacement with the
+//    handle displacements t_i = q_i - p_i, so identical handles (from == to) give exactly v and a
+//    common translation of all handles is reproduced to rounding;
+//  * the similarity and rigid fits use the complex-number form z = sum w conj(p^) q^ / mu_s;
+//  * where a local affine system is numerically singular (det <= 1e-12 trace^2, only for nearly
+//    collinear weighted handles) the similarity fit is used there; where the similarity has no
+//    spread (mu_s = 0) the translation q* - p* is used. No NaN is ever produced for finite v.
+// A call costs O(number of handles); handle data is stored as contiguous arrays (SoA).
+//
+// Image warps (mls_warp, mls_source_map) move the content at `from` to `to`: output(v) =
+// src(f^-1(v)). They use backward mapping: the MLS map g with the roles swapped (handles to ->
+// from) is evaluated at each output pixel centre and src is sampled bilinearly there. g is exact at
+// the handles (output(to_i) = src(from_i)) but in between it only approximates f^-1 (an MLS map's
+// inverse is not an MLS map); for moderate deformations the two are close. grid_step = n > 0
+// evaluates g on every n-th pixel centre and interpolates the displacement bilinearly (fast mode,
+// not exact at handles that fall between grid nodes).
+//
+// Determinism: only +, -, *, /, sqrt and comparisons are used for alpha in {0.5, 1, 1.5, 2};
+// other alpha values call std::pow.
+#ifndef CAMO_WARP_HPP
+#define CAMO_WARP_HPP
+
+// #include "error.hpp" (amalgamated)
+// #include "geometry.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+// #include "progress.hpp" (amalgamated)
+// #include "sample.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+/// Which family of local transforms the MLS deformation fits at each point.
+enum class MlsKind { affine, similarity, rigid };
+
+/// "affine", "similarity" or "rigid".
+inline const char* mls_kind_name(MlsKind k) noexcept {
+    switch (k) {
+        case MlsKind::affine: return "affine";
+        case MlsKind::similarity: return "similarity";
+        case MlsKind::rigid: return "rigid";
+    }
+    return "unknown";
+}
+
+/// Options of the image warps.
+struct MlsOptions {
+    MlsKind kind = MlsKind::rigid;
+    double alpha = 1.0;  ///< weight falloff exponent, w_i = 1 / |p_i - v|^(2 alpha); finite, > 0
+    /// 0 = evaluate the map at every pixel (exact); n > 0 = evaluate it on a grid every n pixels
+    /// and interpolate the displacement bilinearly (fast mode; 8 or 16 is usually invisible).
+    int grid_step = 0;
+    Border border = Border::clamp;  ///< how the source is sampled outside its bounds
+    ProgressFn progress;            ///< optional; stage names "mls_warp" / "mls_source_map"
+};
+
+class MlsDeformation;
+
+namespace detail {
+
+/// Largest handle coordinate magnitude accepted (keeps every intermediate far from overflow).
+inline constexpr double mls_max_coordinate = 1e15;
+/// Source-coordinate maps are clamped to +-2^24 (where float still resolves whole pixels).
+inline constexpr double mls_map_limit = 16777216.0;
+
+inline Status mls_build(MlsDeformation& out, std::vector<Vec2> p, std::vector<Vec2> q, MlsKind kind, double alpha,
+                        const char* pname, const char* qname);
+
+inline std::string mls_point_text(Vec2 v) { return cat("(", num(v.x), ", ", num(v.y), ")"); }
+
+}  // namespace detail
+
+/// A Moving Least Squares deformation of the plane with point handles (see the top of this file).
+/// A default-constructed deformation is the identity.
+class MlsDeformation {
+public:
+    MlsDeformation() = default;
+
+    /// Builds the deformation that moves from[i] to to[i]. Checks: equal sizes; finite coordinates
+    /// (|c| <= 1e15); alpha finite and > 0; repeated `from` points must have equal targets (exact
+    /// repeats are merged); affine needs >= 3 distinct, not collinear handles, similarity and
+    /// rigid >= 2 distinct handles.
+    static Expected<MlsDeformation> create(std::vector<Vec2> from, std::vector<Vec2> to, MlsKind kind,
+                                           double alpha = 1.0) {
+        MlsDeformation d;
+        CAMO_TRY(detail::mls_build(d, std::move(from), std::move(to), kind, alpha, "from", "to"));
+        return d;
+    }
+
+    /// f(v). Exact at the handles (returns to[i] when v == from[i]); finite for every finite v.
+    Vec2 operator()(Vec2 v) const {
+        const std::size_t n = px_.size();
+        if (n <= 64) {
+            double buf[64];
+            return eval(v, buf);
+        }
+        std::vector<double> scratch(n);
+        return eval(v, scratch.data());
+    }
+
+    /// Maps n points (in[k] -> out[k]; in and out may be the same array). Faster than n calls.
+    void map_points(const Vec2* in, Vec2* out, std::size_t n) const {
+        std::vector<double> scratch(px_.size());
+        for (std::size_t k = 0; k < n; ++k) out[k] = eval(in[k], scratch.data());
+    }
+
+    MlsKind kind() const noexcept { return kind_; }
+    double alpha() const noexcept { return alpha_; }
+    /// Number of handles after merging exact repeats.
+    std::size_t handle_count() const noexcept { return px_.size(); }
+    Vec2 from(std::size_t i) const noexcept { return {px_[i], py_[i]}; }
+    Vec2 to(std::size_t i) const noexcept { return {qx_[i], qy_[i]}; }
+
+private:
+    friend Status detail::mls_build(MlsDeformation&, std::vector<Vec2>, std::vector<Vec2>, MlsKind, double,
+                                    const char*, const char*);
+
+    enum class WeightMode { one, two, half, three_halves, general };
+
+    double weight(double r) const {  // r = (min d^2) / d_i^2 in (0, 1]
+        switch (wmode_) {
+            case WeightMode::one: return r;
+            case WeightMode::two: return r * r;
+            case WeightMode::half: return std::sqrt(r);
+            case WeightMode::three_halves: return r * std::sqrt(r);
+            case WeightMode::general: break;
+        }
+        return std::pow(r, alpha_);
+    }
+
+    /// The map at v; s is scratch for handle_count() doubles.
+    Vec2 eval(Vec2 v, double* s) const {
+        const std::size_t n = px_.size();
+        if (n == 0) return v;
+        const double* px = px_.data();
+        const double* py = py_.data();
+        const double* tx = tx_.data();
+        const double* ty = ty_.data();
+        // pass 1: squared distances and their minimum
+        double m = std::numeric_limits<double>::infinity();
+        for (std::size_t i = 0; i < n; ++i) {
+            const double dx = px[i] - v.x, dy = py[i] - v.y;
+            const double d2 = dx * dx + dy * dy;
+            s[i] = d2;
+            m = d2 < m ? d2 : m;
+        }
+        if (m == 0) {  // on a handle: the weight is infinite, the map is the handle's target
+            for (std::size_t i = 0; i < n; ++i)
+                if (px[i] == v.x && py[i] == v.y) return {qx_[i], qy_[i]};
+            for (std::size_t i = 0; i < n; ++i)  // |p_i - v|^2 underflowed: v is within 1e-154
+                if (s[i] == 0) return {qx_[i], qy_[i]};
+        }
+        // pass 2: weights (the nearest handle weighs 1), centroids relative to v
+        double sw = 0, spx = 0, spy = 0, stx = 0, sty = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            const double w = weight(m / s[i]);
+            s[i] = w;
+            sw += w;
+            spx += w * (px[i] - v.x);
+            spy += w * (py[i] - v.y);
+            stx += w * tx[i];
+            sty += w * ty[i];
+        }
+        const double cx = spx / sw, cy = spy / sw;  // p* - v
+        const double ts_x = stx / sw, ts_y = sty / sw;  // t* = q* - p*
+        const double xx = -cx, xy = -cy;  // v - p*
+        // pass 3: weighted moments of the hat vectors p^ and t^ = q^ - p^
+        double dxv = 0, dyv = 0;  // displacement beyond t*
+        if (kind_ == MlsKind::affine) {
+            double a = 0, b = 0, c = 0, t00 = 0, t01 = 0, t10 = 0, t11 = 0;
+            for (std::size_t i = 0; i < n; ++i) {
+                const double hx = (px[i] - v.x) - cx, hy = (py[i] - v.y) - cy;
+                const double ux = tx[i] - ts_x, uy = ty[i] - ts_y;
+                const double wx = s[i] * hx, wy = s[i] * hy;
+                a += wx * hx;
+                b += wx * hy;
+                c += wy * hy;
+                t00 += wx * ux;
+                t01 += wx * uy;
+                t10 += wy * ux;
+                t11 += wy * uy;
+            }
+            const double det = a * c - b * b, tr = a + c;
+            if (det > 1e-12 * tr * tr && std::isfinite(det)) {
+                // (v - p*) P^-1 T with P = [a b; b c] symmetric
+                const double y0 = (c * xx - b * xy) / det, y1 = (a * xy - b * xx) / det;
+                dxv = y0 * t00 + y1 * t10;
+                dyv = y0 * t01 + y1 * t11;
+            } else {
+                similarity_part(tr, t00 + t11, t01 - t10, xx, xy, dxv, dyv);
+            }
+        } else {
+            double mu = 0, dt = 0, cr = 0;
+            for (std::size_t i = 0; i < n; ++i) {
+                const double hx = (px[i] - v.x) - cx, hy = (py[i] - v.y) - cy;
+                const double ux = tx[i] - ts_x, uy = ty[i] - ts_y;
+                const double wx = s[i] * hx, wy = s[i] * hy;
+                mu += wx * hx + wy * hy;
+                dt += wx * ux + wy * uy;
+                cr += wx * uy - wy * ux;
+            }
+            if (kind_ == MlsKind::similarity) {
+                similarity_part(mu, dt, cr, xx, xy, dxv, dyv);
+            } else {
+                // rotation = direction of sum w conj(p^) q^ = (mu + dt, cr)
+                double zr = mu + dt, zi = cr;
+                double rr = 1, ri = 0;
+                const double mm = std::max(std::fabs(zr), std::fabs(zi));
+                if (mm > 0 && std::isfinite(mm)) {
+                    zr /= mm;
+                    zi /= mm;
+                    const double len = std::sqrt(zr * zr + zi * zi);
+                    rr = zr / len;
+                    ri = zi / len;
+                }
+                const double er = rr - 1;
+                dxv = xx * er - xy * ri;
+                dyv = xx * ri + xy * er;
+            }
+        }
+        Vec2 r(v.x + (ts_x + dxv), v.y + (ts_y + dyv));
+        if (!std::isfinite(r.x) || !std::isfinite(r.y)) r = Vec2(v.x + ts_x, v.y + ts_y);
+        return r;
+    }
+
+    /// (v - p*) * (dt + i cr) / mu as a complex product, 0 when mu is 0 or the ratio overflows.
+    static void similarity_part(double mu, double dt, double cr, double xx, double xy, double& ox, double& oy) {
+        double za = 0, zb = 0;
+        if (mu > 0) {
+            za = dt / mu;
+            zb = cr / mu;
+            if (!std::isfinite(za) || !std::isfinite(zb)) za = zb = 0;
+        }
+        ox = xx * za - xy * zb;
+        oy = xx * zb + xy * za;
+    }
+
+    std::vector<double> px_, py_, qx_, qy_, tx_, ty_;
+    MlsKind kind_ = MlsKind::rigid;
+    double alpha_ = 1.0;
+    WeightMode wmode_ = WeightMode::one;
+};
+
+namespace detail {
+
+inline Status mls_build(MlsDeformation& out, std::vector<Vec2> p, std::vector<Vec2> q, MlsKind kind, double alpha,
+                        const char* pname, const char* qname) {
+    if (kind != MlsKind::affine && kind != MlsKind::similarity && kind != MlsKind::rigid)
+        return error(Errc::invalid_argument, "kind = ", static_cast<int>(kind),
+                     " is not allowed: must be MlsKind::affine, MlsKind::similarity or MlsKind::rigid");
+    if (!std::isfinite(alpha) || !(alpha > 0))
+        return error(Errc::invalid_argument, "alpha = ", num(alpha), " is not allowed: must be a finite number > 0");
+    if (p.size() != q.size())
+        return error(Errc::size_mismatch, qname, " has ", static_cast<double>(q.size()), " handles but ", pname,
+                     " has ", static_cast<double>(p.size()), ": they must have the same number of handles");
+    const std::size_t n = p.size();
+    for (int pass = 0; pass < 2; ++pass) {
+        const std::vector<Vec2>& a = pass == 0 ? p : q;
+        for (std::size_t i = 0; i < n; ++i)
+            if (!std::isfinite(a[i].x) || !std::isfinite(a[i].y) || std::fabs(a[i].x) > mls_max_coordinate ||
+                std::fabs(a[i].y) > mls_max_coordinate)
+                return error(Errc::invalid_argument, pass == 0 ? pname : qname, "[", static_cast<double>(i),
+                             "] = ", mls_point_text(a[i]),
+                             " is not allowed: coordinates must be finite numbers with magnitude at most 1e15");
+    }
+    // repeated source points: merge exact repeats, reject conflicting targets
+    std::vector<std::size_t> order(n);
+    for (std::size_t i = 0; i < n; ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&p](std::size_t i, std::size_t j) {
+        if (p[i].x != p[j].x) return p[i].x < p[j].x;
+        if (p[i].y != p[j].y) return p[i].y < p[j].y;
+        return i < j;
+    });
+    std::vector<char> keep(n, 1);
+    std::size_t first = n ? order[0] : 0;  // smallest index of the current run of equal points
+    for (std::size_t k = 1; k < n; ++k) {
+        const std::size_t j = order[k];
+        if (p[j] != p[first]) {
+            first = j;
+            continue;
+        }
+        if (q[first] != q[j])
+            return error(Errc::invalid_argument, pname, "[", static_cast<double>(j), "] = ", mls_point_text(p[j]),
+                         " is not allowed: it repeats ", pname, "[", static_cast<double>(first), "] but ", qname, "[",
+                         static_cast<double>(j), "] = ", mls_point_text(q[j]), " differs from ", qname, "[",
+                         static_cast<double>(first), "] = ", mls_point_text(q[first]),
+                         "; equal handles must have equal targets");
+        keep[j] = 0;
+    }
+    std::vector<Vec2> ps, qs;
+    for (std::size_t i = 0; i < n; ++i)
+        if (keep[i]) {
+            ps.push_back(p[i]);
+            qs.push_back(q[i]);
+        }
+    const std::size_t need = kind == MlsKind::affine ? 3 : 2;
+    if (ps.size() < need)
+        return error(Errc::invalid_argument, pname, " has ", static_cast<double>(ps.size()), " distinct handles (",
+                     static_cast<double>(n), " given): ", mls_kind_name(kind), " MLS needs at least ",
+                     static_cast<double>(need), kind == MlsKind::affine ? " distinct, non-collinear handles" : " distinct handles");
+    if (kind == MlsKind::affine) {
+        // the line through ps[0] and the handle farthest from it; collinear if all lie within
+        // 1e-6 of that distance from the line
+        std::size_t far = 1;
+        double best = 0;
+        for (std::size_t i = 1; i < ps.size(); ++i) {
+            const double d = norm2(ps[i] - ps[0]);
+            if (d > best) {
+                best = d;
+                far = i;
+            }
+        }
+        const Vec2 dir = ps[far] - ps[0];
+        const double len = norm(dir);
+        double off = 0;
+        for (std::size_t i = 1; i < ps.size(); ++i) off = std::max(off, std::fabs(cross(dir, ps[i] - ps[0])) / len);
+        if (!(off > 1e-6 * len))
+            return error(Errc::invalid_argument, pname, " has all ", static_cast<double>(ps.size()),
+                         " distinct handles on one line (through ", pname, " points ", mls_point_text(ps[0]), " and ",
+                         mls_point_text(ps[far]), "; largest distance from it ", num(off),
+                         "): affine MLS needs at least 3 non-collinear handles");
+    }
+    MlsDeformation d;
+    const std::size_t m = ps.size();
+    d.px_.resize(m);
+    d.py_.resize(m);
+    d.qx_.resize(m);
+    d.qy_.resize(m);
+    d.tx_.resize(m);
+    d.ty_.resize(m);
+    for (std::size_t i = 0; i < m; ++i) {
+        d.px_[i] = ps[i].x;
+        d.py_[i] = ps[i].y;
+        d.qx_[i] = qs[i].x;
+        d.qy_[i] = qs[i].y;
+        d.tx_[i] = qs[i].x - ps[i].x;
+        d.ty_[i] = qs[i].y - ps[i].y;
+    }
+    d.kind_ = kind;
+    d.alpha_ = alpha;
+    d.wmode_ = alpha == 1.0   ? MlsDeformation::WeightMode::one
+               : alpha == 2.0 ? MlsDeformation::WeightMode::two
+               : alpha == 0.5 ? MlsDeformation::WeightMode::half
+               : alpha == 1.5 ? MlsDeformation::WeightMode::three_halves
+                              : MlsDeformation::WeightMode::general;
+    out = std::move(d);
+    return Status();
+}
+
+inline Status mls_check_options(const MlsOptions& opt) {
+    if (opt.grid_step < 0)
+        return error(Errc::invalid_argument, "grid_step = ", opt.grid_step,
+                     " is not allowed: must be 0 (evaluate per pixel) or a grid spacing >= 1 in pixels");
+    if (opt.border != Border::clamp && opt.border != Border::zero)
+        return error(Errc::invalid_argument, "border = ", static_cast<int>(opt.border),
+                     " is not allowed: must be Border::clamp or Border::zero");
+    return Status();
+}
+
+/// The backward map of a warp that moves from -> to: validates both directions (names refer to
+/// the caller's arguments), then builds the MLS map to -> from.
+inline Status mls_backward(MlsDeformation& out, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
+                           const MlsOptions& opt) {
+    {
+        MlsDeformation forward;  // validation of the forward map only (from must be a valid handle set)
+        Status s = mls_build(forward, from, to, opt.kind, opt.alpha, "from", "to");
+        if (!s.ok()) return s;
+    }
+    return mls_build(out, to, from, opt.kind, opt.alpha, "to", "from");
+}
+
+inline float mls_map_value(double v) {
+    return static_cast<float>(v < -mls_map_limit ? -mls_map_limit : (v > mls_map_limit ? mls_map_limit : v));
+}
+
+/// Produces the source coordinates of a backward map row by row (rows in increasing order).
+class MlsRows {
+public:
+    MlsRows(const MlsDeformation& g, int width, int height, int step) : g_(&g), w_(width), h_(height), step_(step) {
+        if (step_ == 0) {
+            pts_.resize(static_cast<std::size_t>(w_));
+        } else {
+            nx_ = static_cast<std::size_t>((static_cast<long long>(w_) - 2 + step_) / step_ + 1);
+            pts_.resize(nx_);
+            for (int k = 0; k < 2; ++k) {
+                ndx_[k].resize(nx_);
+                ndy_[k].resize(nx_);
+            }
+            rdx_.resize(nx_);
+            rdy_.resize(nx_);
+            // fractions fx / step for the offsets a row actually has (fx < min(step, width))
+            const int nf = std::min(step_, std::max(w_, h_));
+            frac_.resize(static_cast<std::size_t>(nf));
+            for (int k = 0; k < nf; ++k) frac_[static_cast<std::size_t>(k)] = static_cast<double>(k) / step_;
+        }
+        (void)h_;
+    }
+
+    void row(int y, float* sx, float* sy) {
+        const double vy = y + 0.5;
+        if (step_ == 0) {
+            for (int x = 0; x < w_; ++x) pts_[static_cast<std::size_t>(x)] = Vec2(x + 0.5, vy);
+            g_->map_points(pts_.data(), pts_.data(), pts_.size());
+            for (int x = 0; x < w_; ++x) {
+                sx[x] = mls_map_value(pts_[static_cast<std::size_t>(x)].x);
+                sy[x] = mls_map_value(pts_[static_cast<std::size_t>(x)].y);
+            }
+            return;
+        }
+        const long long j = y / step_;
+        const int fy = y - static_cast<int>(j) * step_;
+        load(0, j);
+        if (fy == 0) {
+            rdx_ = ndx_[0];
+            rdy_ = ndy_[0];
+        } else {
+            load(1, j + 1);
+            const double t = frac_[static_cast<std::size_t>(fy)];
+            for (std::size_t i = 0; i < nx_; ++i) {
+                rdx_[i] = ndx_[0][i] + t * (ndx_[1][i] - ndx_[0][i]);
+                rdy_[i] = ndy_[0][i] + t * (ndy_[1][i] - ndy_[0][i]);
+            }
+        }
+        std::size_t i = 0;
+        int fx = 0;
+        for (int x = 0; x < w_; ++x) {
+            double dx = rdx_[i], dy = rdy_[i];
+            if (fx != 0) {
+                const double t = frac_[static_cast<std::size_t>(fx)];
+                dx += t * (rdx_[i + 1] - rdx_[i]);
+                dy += t * (rdy_[i + 1] - rdy_[i]);
+            }
+            sx[x] = mls_map_value((x + 0.5) + dx);
+            sy[x] = mls_map_value(vy + dy);
+            if (++fx == step_) {
+                fx = 0;
+                ++i;
+            }
+        }
+    }
+
+private:
+    /// Makes node row j available in slot k (rows arrive in increasing order, so a row that was
+    /// in slot 1 moves to slot 0).
+    void load(int k, long long j) {
+        if (loaded_[k] == j) return;
+        if (k == 0 && loaded_[1] == j) {
+            std::swap(ndx_[0], ndx_[1]);
+            std::swap(ndy_[0], ndy_[1]);
+            std::swap(loaded_[0], loaded_[1]);
+            return;
+        }
+        const double vy = static_cast<double>(j) * step_ + 0.5;
+        for (std::size_t i = 0; i < nx_; ++i) pts_[i] = Vec2(static_cast<double>(i) * step_ + 0.5, vy);
+        g_->map_points(pts_.data(), pts_.data(), nx_);
+        for (std::size_t i = 0; i < nx_; ++i) {
+            ndx_[k][i] = pts_[i].x - (static_cast<double>(i) * step_ + 0.5);
+            ndy_[k][i] = pts_[i].y - vy;
+        }
+        loaded_[k] = j;
+    }
+
+    const MlsDeformation* g_;
+    int w_, h_, step_;
+    std::size_t nx_ = 0;
+    std::vector<Vec2> pts_;
+    std::vector<double> ndx_[2], ndy_[2], rdx_, rdy_, frac_;
+    long long loaded_[2] = {-1, -1};
+};
+
+/// Bilinear sample at a map position, clamped to [-1, size + 1] first (same result as any
+/// farther position, and safe for the integer conversion). Same arithmetic as sample_bilinear,
+/// with a direct path when all four taps are inside.
+template <class T>
+void mls_sample(const ConstImageView<T>& src, float sx, float sy, float* out, Border border) {
+    const int w = src.width(), h = src.height();
+    double x = sx, y = sy;
+    x = !(x >= -1.0) ? -1.0 : (x > w + 1.0 ? w + 1.0 : x);
+    y = !(y >= -1.0) ? -1.0 : (y > h + 1.0 ? h + 1.0 : y);
+    const double fx = x - 0.5, fy = y - 0.5;
+    // floor without a libm call (|fx|, |fy| < 2^30 here); equal to std::floor
+    int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+    x0 -= static_cast<double>(x0) > fx;
+    y0 -= static_cast<double>(y0) > fy;
+    const double flx = x0, fly = y0;
+    if (x0 < 0 || y0 < 0 || x0 + 1 >= w || y0 + 1 >= h) {
+        sample_bilinear(src, x, y, out, border);
+        return;
+    }
+    const float ax = static_cast<float>(fx - flx), ay = static_cast<float>(fy - fly);
+    const float w0 = (1 - ax) * (1 - ay), w1 = ax * (1 - ay), w2 = (1 - ax) * ay, w3 = ax * ay;
+    const int c = src.channels();
+    const T* p = src.px(x0, y0);
+    const T* q = p + src.stride();
+    for (int ch = 0; ch < c; ++ch) {
+        float v = 0.0f;
+        v += w0 * static_cast<float>(p[ch]);
+        v += w1 * static_cast<float>(p[c + ch]);
+        v += w2 * static_cast<float>(q[ch]);
+        v += w3 * static_cast<float>(q[c + ch]);
+        out[ch] = v;
+    }
+}
+
+template <class T>
+T mls_from_float(float v) {
+    if constexpr (std::is_same<T, std::uint8_t>::value) {
+        return to_u8(v);
+    } else if constexpr (std::is_floating_point<T>::value) {
+        return static_cast<T>(v);
+    } else {
+        const double lo = static_cast<double>(std::numeric_limits<T>::lowest());
+        const double hi = static_cast<double>(std::numeric_limits<T>::max());
+        double r = std::floor(static_cast<double>(v) + 0.5);
+        r = !(r >= lo) ? lo : (r > hi ? hi : r);
+        return static_cast<T>(r);
+    }
+}
+
+}  // namespace detail
+
+/// Warps src so that the content at from[i] moves to to[i] (see the top of this file: backward
+/// mapping with the MLS map to -> from, which approximates the inverse of the forward map and is
+/// exact at the handles). The output has the size and channels of src. T = std::uint8_t (rounded
+/// and clamped), float, or another arithmetic type.
+template <class T>
+Expected<Image<T>> mls_warp(const ConstImageView<T>& src, const std::vector<Vec2>& from,
+                            const std::vector<Vec2>& to, const MlsOptions& opt = {}) {
+    CAMO_TRY(detail::check_view("src", src));
+    CAMO_TRY(detail::mls_check_options(opt));
+    MlsDeformation g;
+    CAMO_TRY(detail::mls_backward(g, from, to, opt));
+    CAMO_TRY_ASSIGN(Image<T> out, Image<T>::create(src.width(), src.height(), src.channels()));
+    detail::Progress prog(&opt.progress);
+    const int w = src.width(), h = src.height(), c = src.channels();
+    detail::MlsRows rows(g, w, h, opt.grid_step);
+    std::vector<float> sx(static_cast<std::size_t>(w)), sy(static_cast<std::size_t>(w));
+    float pix[4];
+    for (int y = 0; y < h; ++y) {
+        if (y % 16 == 0) CAMO_TRY(prog.report("mls_warp", static_cast<double>(y) / h));
+        rows.row(y, sx.data(), sy.data());
+        T* o = out.row(y);
+        for (int x = 0; x < w; ++x) {
+            detail::mls_sample(src, sx[static_cast<std::size_t>(x)], sy[static_cast<std::size_t>(x)], pix, opt.border);
+            for (int ch = 0; ch < c; ++ch) o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
+        }
+    }
+    CAMO_TRY(prog.report("mls_warp", 1.0));
+    return out;
+}
+
+template <class T>
+Expected<Image<T>> mls_warp(const Image<T>& src, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
+                            const MlsOptions& opt = {}) {
+    return mls_warp(src.cview(), from, to, opt);
+}
+
+/// The source-coordinate map of mls_warp for a width x height output: a 2-channel float image
+/// whose pixel (x, y) holds the source position (pixel units, centre of pixel i at i + 0.5) that
+/// mls_warp samples for output pixel (x, y), clamped to +-2^24. remap(img, map, border) then
+/// gives exactly mls_warp(img, from, to, opt) for any image of that size; use it to warp several
+/// images (an image and its mask) identically. opt.border is not used here.
+inline Expected<Image<float>> mls_source_map(int width, int height, const std::vector<Vec2>& from,
+                                             const std::vector<Vec2>& to, const MlsOptions& opt = {}) {
+    if (width <= 0 || height <= 0)
+        return detail::raise(detail::error(Errc::empty_input, "width x height = ", width, " x ", height,
+                                           " is not allowed: the map needs at least 1 x 1 pixels"));
+    CAMO_TRY(detail::check_dims("source map", width, height, 2, sizeof(float)));
+    CAMO_TRY(detail::mls_check_options(opt));
+    MlsDeformation g;
+    CAMO_TRY(detail::mls_backward(g, from, to, opt));
+    CAMO_TRY_ASSIGN(Image<float> map, Image<float>::create(width, height, 2));
+    detail::Progress prog(&opt.progress);
+    detail::MlsRows rows(g, width, height, opt.grid_step);
+    std::vector<float> sx(static_cast<std::size_t>(width)), sy(static_cast<std::size_t>(width));
+    for (int y = 0; y < height; ++y) {
+        if (y % 16 == 0) CAMO_TRY(prog.report("mls_source_map", static_cast<double>(y) / height));
+        rows.row(y, sx.data(), sy.data());
+        float* o = map.row(y);
+        for (int x = 0; x < width; ++x) {
+            o[2 * std::ptrdiff_t(x)] = sx[static_cast<std::size_t>(x)];
+            o[2 * std::ptrdiff_t(x) + 1] = sy[static_cast<std::size_t>(x)];
+        }
+    }
+    CAMO_TRY(prog.report("mls_source_map", 1.0));
+    return map;
+}
+
+/// Resamples src through a source-coordinate map (2 channels: source x, source y in pixel units,
+/// as made by mls_source_map): out(x, y) = bilinear sample of src at map(x, y). The output has the
+/// map's size and src's channels; map values must be finite.
+template <class T>
+Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map,
+                         Border border = Border::clamp) {
+    CAMO_TRY(detail::check_view("src", src));
+    CAMO_TRY(detail::check_view("map", map, 1u << 2));
+    if (border != Border::clamp && border != Border::zero)
+        return detail::raise(detail::error(Errc::invalid_argument, "border = ", static_cast<int>(border),
+                                           " is not allowed: must be Border::clamp or Border::zero"));
+    for (int y = 0; y < map.height(); ++y) {
+        const float* m = map.row(y);
+        for (int x = 0; x < map.width(); ++x)
+            if (!std::isfinite(m[2 * std::ptrdiff_t(x)]) || !std::isfinite(m[2 * std::ptrdiff_t(x) + 1]))
+                return detail::raise(detail::error(
+                    Errc::invalid_argument, "map(", x, ", ", y, ") = (", detail::num(m[2 * std::ptrdiff_t(x)]), ", ",
+                    detail::num(m[2 * std::ptrdiff_t(x) + 1]), ") is not allowed: source coordinates must be finite"));
+    }
+    CAMO_TRY_ASSIGN(Image<T> out, Image<T>::create(map.width(), map.height(), src.channels()));
+    const int c = src.channels();
+    float pix[4];
+    for (int y = 0; y < map.height(); ++y) {
+        const float* m = map.row(y);
+        T* o = out.row(y);
+        for (int x = 0; x < map.width(); ++x) {
+            detail::mls_sample(src, m[2 * std::ptrdiff_t(x)], m[2 * std::ptrdiff_t(x) + 1], pix, border);
+            for (int ch = 0; ch < c; ++ch) o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
+        }
+    }
+    return out;
+}
+
+template <class T>
+Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, Border border = Border::clamp) {
+    return remap(src.cview(), map, border);
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_WARP_HPP
+// #include "json.hpp" (amalgamated)
+// camo - a minimal JSON writer for reports (no I/O: builds a std::string).
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_JSON_HPP
+#define CAMO_JSON_HPP
+
+// #include "config.hpp" (amalgamated)
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+/// Streaming JSON writer with two-space indentation. Numbers are written with up to 10
+/// significant digits; NaN and infinities become null (JSON has no such numbers).
+class JsonWriter {
+public:
+    JsonWriter& begin_object() { return open('{'); }
+    JsonWriter& end_object() { return close('}'); }
+    JsonWriter& begin_array() { return open('['); }
+    JsonWriter& end_array() { return close(']'); }
+    JsonWriter& key(const std::string& k) {
+        comma();
+        newline();
+        string_literal(k);
+        out_ += ": ";
+        after_key_ = true;
+        return *this;
+    }
+    JsonWriter& value(double v) {
+        item();
+        if (!std::isfinite(v)) {
+            out_ += "null";
+        } else {
+            char buf[40];
+            if (v == std::floor(v) && std::fabs(v) < 1e15)
+                std::snprintf(buf, sizeof buf, "%.0f", v);
+            else
+                std::snprintf(buf, sizeof buf, "%.10g", v);
+            out_ += buf;
+        }
+        return *this;
+    }
+    JsonWriter& value(int v) { return value(static_cast<double>(v)); }
+    JsonWriter& value(long long v) { return value(static_cast<double>(v)); }
+    JsonWriter& value(std::size_t v) { return value(static_cast<double>(v)); }
+    JsonWriter& value(bool v) {
+        item();
+        out_ += v ? "true" : "false";
+        return *this;
+    }
+    JsonWriter& value(const std::string& v) {
+        item();
+        string_literal(v);
+        return *this;
+    }
+    JsonWriter& value(const char* v) { return value(std::string(v)); }
+    template <class T>
+    JsonWriter& kv(const std::string& k, const T& v) {
+        key(k);
+        return value(v);
+    }
+    /// An array of numbers on one line.
+    template <class T>
+    JsonWriter& numbers(const std::vector<T>& v) {
+        item();
+        out_ += '[';
+        for (std::size_t i = 0; i < v.size(); ++i) {
+            if (i) out_ += ", ";
+            JsonWriter w;
+            w.value(static_cast<double>(v[i]));
+            out_ += w.str();
+        }
+        out_ += ']';
+        return *this;
+    }
+    const std::string& str() const { return out_; }
+
+private:
+    JsonWriter& open(char c) {
+        item();
+        out_ += c;
+        first_.push_back(true);
+        return *this;
+    }
+    JsonWriter& close(char c) {
+        const bool empty = first_.empty() || first_.back();
+        if (!first_.empty()) first_.pop_back();
+        if (!empty) newline();
+        out_ += c;
+        return *this;
+    }
+    void comma() {
+        if (!first_.empty()) {
+            if (!first_.back()) out_ += ',';
+            first_.back() = false;
+        }
+    }
+    void item() {
+        if (after_key_) {
+            after_key_ = false;
+            return;
+        }
+        if (!first_.empty()) {
+            comma();
+            newline();
+        }
+    }
+    void newline() {
+        out_ += '\n';
+        out_.append(2 * first_.size(), ' ');
+    }
+    void string_literal(const std::string& s) {
+        out_ += '"';
+        for (char ch : s) {
+            const unsigned char c = static_cast<unsigned char>(ch);
+            if (c == '"' || c == '\\') {
+                out_ += '\\';
+                out_ += ch;
+            } else if (c < 0x20) {
+                char buf[8];
+                std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
+                out_ += buf;
+            } else {
+                out_ += ch;
+            }
+        }
+        out_ += '"';
+    }
+    std::string out_;
+    std::vector<bool> first_;
+    bool after_key_ = false;
+};
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_JSON_HPP
+// #include "draw.hpp" (amalgamated)
+// camo - tiny raster drawing for stage images and answer overlays (lines, discs, digits).
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_DRAW_HPP
+#define CAMO_DRAW_HPP
+
+// #include "image.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+CAMO_NAMESPACE_BEGIN
+
+/// An 8-bit RGB colour.
+struct Rgb {
+    std::uint8_t r = 0, g = 0, b = 0;
+};
+
+/// Blends `c` into pixel (x, y) of an RGB(A) image with opacity a in [0, 1] (clipped to the image).
+inline void blend_pixel(ImageView<std::uint8_t> img, int x, int y, Rgb c, float a = 1.0f) {
+    if (!img.contains(x, y) || img.channels() < 3) return;
+    std::uint8_t* p = img.px(x, y);
+    const float col[3] = {static_cast<float>(c.r), static_cast<float>(c.g), static_cast<float>(c.b)};
+    for (int k = 0; k < 3; ++k) p[k] = static_cast<std::uint8_t>(float(p[k]) + (col[k] - float(p[k])) * a + 0.5f);
+}
+
+/// A filled disc of radius r centred at (cx, cy).
+inline void fill_disc(ImageView<std::uint8_t> img, double cx, double cy, double r, Rgb c, float a = 1.0f) {
+    const int x0 = static_cast<int>(std::floor(cx - r)), x1 = static_cast<int>(std::ceil(cx + r));
+    const int y0 = static_cast<int>(std::floor(cy - r)), y1 = static_cast<int>(std::ceil(cy + r));
+    for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+            const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
+            if (dx * dx + dy * dy <= r * r) blend_pixel(img, x, y, c, a);
+        }
+}
+
+/// A line of the given width from (x0, y0) to (x1, y1) (pixel-centre coordinates).
+inline void draw_line(ImageView<std::uint8_t> img, double x0, double y0, double x1, double y1, double width, Rgb c,
+                      float a = 1.0f) {
+    const double r = std::max(0.5, width * 0.5);
+    const int bx0 = static_cast<int>(std::floor(std::min(x0, x1) - r)), bx1 = static_cast<int>(std::ceil(std::max(x0, x1) + r));
+    const int by0 = static_cast<int>(std::floor(std::min(y0, y1) - r)), by1 = static_cast<int>(std::ceil(std::max(y0, y1) + r));
+    const double vx = x1 - x0, vy = y1 - y0, len2 = vx * vx + vy * vy;
+    for (int y = std::max(0, by0); y <= std::min(img.height() - 1, by1); ++y)
+        for (int x = std::max(0, bx0); x <= std::min(img.width() - 1, bx1); ++x) {
+            const double px = x + 0.5 - x0, py = y + 0.5 - y0;
+            double t = len2 > 0 ? (px * vx + py * vy) / len2 : 0;
+            t = std::min(1.0, std::max(0.0, t));
+            const double dx = px - t * vx, dy = py - t * vy;
+            if (dx * dx + dy * dy <= r * r) blend_pixel(img, x, y, c, a);
+        }
+}
+
+/// Draws decimal digits with a 3x5 pixel font scaled by `scale` (top-left at x, y).
+inline void draw_number(ImageView<std::uint8_t> img, int x, int y, int number, int scale, Rgb c) {
+    static constexpr std::uint16_t glyph[10] = {0x7B6F, 0x2492, 0x73E7, 0x73CF, 0x5BC9,
+                                                0x79CF, 0x79EF, 0x7249, 0x7BEF, 0x7BCF};
+    char buf[16];
+    int n = 0;
+    unsigned v = number < 0 ? 0u : static_cast<unsigned>(number);
+    do {
+        buf[n++] = static_cast<char>('0' + v % 10);
+        v /= 10;
+    } while (v && n < 15);
+    for (int i = 0; i < n; ++i) {
+        const int d = buf[n - 1 - i] - '0';
+        for (int gy = 0; gy < 5; ++gy)
+            for (int gx = 0; gx < 3; ++gx)
+                if ((glyph[d] >> (14 - (gy * 3 + gx))) & 1)
+                    for (int sy = 0; sy < scale; ++sy)
+                        for (int sx = 0; sx < scale; ++sx)
+                            blend_pixel(img, x + (i * 4 + gx) * scale + sx, y + gy * scale + sy, c);
+    }
+}
+
+/// A deterministic, well-spread colour for an integer id (false-colour maps).
+inline Rgb id_colour(std::uint32_t id) {
+    std::uint32_t h = id * 2654435761u + 0x9E3779B9u;
+    h ^= h >> 15;
+    h *= 2246822519u;
+    h ^= h >> 13;
+    return Rgb{static_cast<std::uint8_t>(64 + (h & 0xBF)), static_cast<std::uint8_t>(64 + ((h >> 8) & 0xBF)),
+               static_cast<std::uint8_t>(64 + ((h >> 16) & 0xBF))};
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DRAW_HPP
+// #include "outline.hpp" (amalgamated)
+// camo - outlines of masks: exact pixel-boundary tracing and polygon simplification.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_OUTLINE_HPP
+#define CAMO_OUTLINE_HPP
+
+// #include "geometry.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+namespace detail {
+
+/// Douglas-Peucker simplification of a closed polygon (keeps vertex 0 and the farthest one).
+inline void simplify_closed(const std::vector<Vec2>& in, double tol, std::vector<Vec2>& out) {
+    out.clear();
+    const std::size_t n = in.size();
+    if (n < 4 || tol <= 0) {
+        out = in;
+        return;
+    }
+    std::size_t far = 0;
+    double best = -1;
+    for (std::size_t i = 1; i < n; ++i) {
+        const double d = norm2(in[i] - in[0]);
+        if (d > best) best = d, far = i;
+    }
+    std::vector<std::uint8_t> keep(n, 0);
+    keep[0] = keep[far] = 1;
+    struct Span {
+        std::size_t a, b;
+    };
+    std::vector<Span> stack{{0, far}, {far, n}};
+    while (!stack.empty()) {
+        const Span s = stack.back();
+        stack.pop_back();
+        if (s.b - s.a < 2) continue;
+        const Vec2 A = in[s.a], B = in[s.b % n];
+        const Vec2 AB = B - A;
+        const double len = norm(AB);
+        double dmax = -1;
+        std::size_t imax = s.a;
+        for (std::size_t i = s.a + 1; i < s.b; ++i) {
+            const double d = len > 0 ? std::fabs(cross(AB, in[i] - A)) / len : norm(in[i] - A);
+            if (d > dmax) dmax = d, imax = i;
+        }
+        if (dmax > tol) {
+            keep[imax] = 1;
+            stack.push_back({s.a, imax});
+            stack.push_back({imax, s.b});
+        }
+    }
+    for (std::size_t i = 0; i < n; ++i)
+        if (keep[i]) out.push_back(in[i]);
+}
+
+}  // namespace detail
+
+/// The outer outline of the largest (by enclosed area) component of a mask, as a closed
+/// polygon on pixel corners (clockwise on screen), simplified to within `tolerance` pixels
+/// (0 = the exact staircase). Empty if the mask is empty.
+inline std::vector<Vec2> trace_outline(const ConstImageView<std::uint8_t>& mask, double tolerance = 1.0) {
+    const int w = mask.width(), h = mask.height();
+    std::vector<Vec2> best;
+    if (mask.empty()) return best;
+    auto in = [&](int x, int y) { return x >= 0 && y >= 0 && x < w && y < h && mask.at(x, y) != 0; };
+    // Directed boundary edges with the inside on the right; at most 4 per corner. Corner id:
+    // y * (w + 1) + x. Each corner keeps up to two outgoing edges (pinch corners have two).
+    const std::size_t W = std::size_t(w) + 1, H = std::size_t(h) + 1;
+    std::vector<std::int32_t> out1(W * H, -1), out2(W * H, -1);
+    std::vector<std::uint8_t> used1(W * H, 0), used2(W * H, 0);
+    auto cid = [&](int x, int y) { return std::size_t(y) * W + std::size_t(x); };
+    auto add = [&](int x0, int y0, int x1, int y1) {
+        const std::size_t a = cid(x0, y0);
+        const std::int32_t b = static_cast<std::int32_t>(cid(x1, y1));
+        if (out1[a] < 0) out1[a] = b;
+        else out2[a] = b;
+    };
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (!in(x, y)) continue;
+            if (!in(x, y - 1)) add(x, y, x + 1, y);
+            if (!in(x + 1, y)) add(x + 1, y, x + 1, y + 1);
+            if (!in(x, y + 1)) add(x + 1, y + 1, x, y + 1);
+            if (!in(x - 1, y)) add(x, y + 1, x, y);
+        }
+    double best_area = 0;
+    std::vector<Vec2> loop;
+    for (std::size_t s = 0; s < W * H; ++s) {
+        if (out1[s] < 0 || used1[s]) continue;
+        loop.clear();
+        std::size_t cur = s;
+        int dx_prev = 0, dy_prev = 0;
+        bool first = true;
+        for (;;) {
+            // choose the outgoing edge: at a pinch corner, turn right (keeps components apart)
+            std::int32_t next = -1;
+            const int cx = int(cur % W), cy = int(cur / W);
+            if (out2[cur] >= 0 && !first) {
+                const std::int32_t c1 = out1[cur], c2 = out2[cur];
+                const int d1x = int(std::size_t(c1) % W) - cx, d1y = int(std::size_t(c1) / W) - cy;
+                // right turn of (dx, dy) in the y-down frame is (-dy, dx)
+                const bool c1_right = d1x == -dy_prev && d1y == dx_prev;
+                if ((c1_right && !used1[cur]) || used2[cur]) next = c1, used1[cur] = 1;
+                else next = c2, used2[cur] = 1;
+            } else if (!used1[cur]) {
+                next = out1[cur];
+                used1[cur] = 1;
+            } else if (out2[cur] >= 0 && !used2[cur]) {
+                next = out2[cur];
+                used2[cur] = 1;
+            }
+            if (next < 0) break;
+            first = false;
+            loop.push_back(Vec2(cx, cy));
+            dx_prev = int(std::size_t(next) % W) - cx;
+            dy_prev = int(std::size_t(next) / W) - cy;
+            cur = std::size_t(next);
+            if (cur == s) break;
+        }
+        // signed area (shoelace); outer loops run clockwise on screen = positive in y-down
+        double area = 0;
+        for (std::size_t i = 0; i < loop.size(); ++i) {
+            const Vec2 a = loop[i], b = loop[(i + 1) % loop.size()];
+            area += a.x * b.y - b.x * a.y;
+        }
+        area *= 0.5;
+        if (area > best_area) {
+            best_area = area;
+            best = loop;
+        }
+    }
+    // drop collinear staircase points, then simplify
+    std::vector<Vec2> corners;
+    for (std::size_t i = 0; i < best.size(); ++i) {
+        const Vec2 a = best[(i + best.size() - 1) % best.size()], b = best[i], c = best[(i + 1) % best.size()];
+        if (cross(b - a, c - b) != 0) corners.push_back(b);
+    }
+    std::vector<Vec2> simple;
+    detail::simplify_closed(corners, tolerance, simple);
+    return simple;
+}
+
+/// Twice the signed area of a polygon (positive when clockwise on screen, y down).
+inline double polygon_area(const std::vector<Vec2>& p) {
+    double a = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) a += cross(p[i], p[(i + 1) % p.size()]);
+    return 0.5 * a;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_OUTLINE_HPP
+// #include "luminance.hpp" (amalgamated)
+// camo - the luminance assignment stage of one figure (paper section 4, first half):
+// segment the placed figure, build its luminance graph against the background segments, and
+// pick new luminances from the background's by alpha-beta swap on equation (3).
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_LUMINANCE_HPP
+#define CAMO_LUMINANCE_HPP
+
+// #include "draw.hpp" (amalgamated)
+// #include "geometry.hpp" (amalgamated)
+// #include "graph.hpp" (amalgamated)
+// #include "labeling.hpp" (amalgamated)
+// #include "sample.hpp" (amalgamated)
+// #include "segment.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct LuminanceOptions {
+    double lambda = 0.6;         ///< immersion weight of equation (3), in [0, 1]
+    GraphOptions graph;          ///< k nearest background segments, sigma
+    SegmentOptions segmentation; ///< how the figure is quantized and segmented
+    int max_sweeps = 100;        ///< alpha-beta swap sweeps at most
+    double low_contrast = 12.0;  ///< L* spread (5th..95th percentile) below which a warning is due
+    ProgressFn progress;
+};
+
+struct FigureLuminance {
+    Segmentation segmentation;   ///< the figure's segments (background frame)
+    LuminanceGraph graph;
+    LabelingResult labeling;
+    std::vector<float> assigned; ///< l'_i per figure segment (values from graph.labels)
+    EnergyTerms energy_original; ///< at l' = l^F (the figure's own luminances)
+    EnergyTerms energy_initial;  ///< at the swap's starting point
+    EnergyTerms energy_final;
+    std::size_t background_segments_used = 0;  ///< distinct background segments on immersion edges
+    double contrast = 0;         ///< L* spread of the figure (5th..95th percentile)
+    bool low_contrast = false;
+};
+
+/// Runs the stage for one figure whose L* (background frame) and mask are given, against the
+/// background segmentation (cropped by all figures).
+inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
+                                                  const ConstImageView<std::uint8_t>& figure_mask,
+                                                  const Segmentation& background, const LuminanceOptions& o) {
+    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
+    if (o.max_sweeps < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
+    FigureLuminance r;
+    CAMO_TRY_ASSIGN(r.segmentation, segment(figure_L, figure_mask, o.segmentation));
+    CAMO_TRY_ASSIGN(r.graph, build_luminance_graph(r.segmentation, background, o.graph));
+    LabelingProblem p;
+    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, o.lambda));
+    SwapOptions so;
+    so.max_sweeps = o.max_sweeps;
+    so.progress = o.progress;
+    CAMO_TRY_ASSIGN(r.labeling, alpha_beta_swap(p, so));
+    r.assigned.resize(r.labeling.label.size());
+    for (std::size_t i = 0; i < r.assigned.size(); ++i) r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
+    std::vector<float> init(r.assigned.size());
+    const std::vector<int> x0 = detail::unary_argmin(p);
+    for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
+    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, o.lambda));
+    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, o.lambda));
+    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, o.lambda));
+    std::vector<int> used;
+    for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
+    std::sort(used.begin(), used.end());
+    r.background_segments_used = std::size_t(std::unique(used.begin(), used.end()) - used.begin());
+    // contrast: 5th..95th percentile of L* inside the mask (histogram of 0.1 L* bins)
+    std::vector<std::size_t> hist(1001, 0);
+    std::size_t n = 0;
+    for (int y = 0; y < figure_L.height(); ++y)
+        for (int x = 0; x < figure_L.width(); ++x)
+            if (figure_mask.at(x, y)) {
+                const float v = std::min(100.0f, std::max(0.0f, figure_L.at(x, y)));
+                ++hist[std::size_t(v * 10.0f + 0.5f)];
+                ++n;
+            }
+    std::size_t acc = 0;
+    int p5 = -1, p95 = -1;
+    for (int b = 0; b <= 1000; ++b) {
+        acc += hist[std::size_t(b)];
+        if (p5 < 0 && double(acc) >= 0.05 * double(n)) p5 = b;
+        if (p95 < 0 && double(acc) >= 0.95 * double(n)) p95 = b;
+    }
+    r.contrast = (p95 - p5) / 10.0;
+    r.low_contrast = r.contrast < o.low_contrast || r.segmentation.size() < 2;
+    return r;
+}
+
+/// The luminance graph drawn over the background like the paper's Figure 5: figure segments
+/// (blue nodes) over their quantized grey map, background segments (green nodes), immersion
+/// edges in orange and standout edges in light blue, thickness by relative weight.
+inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_t>& background, const FigureLuminance& fl,
+                                                const Segmentation& bg_seg) {
+    const int W = background.width(), H = background.height();
+    Image<std::uint8_t> out(W, H, 3);
+    const int bc = background.channels();
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const std::int32_t id = fl.segmentation.labels.at(x, y);
+            std::uint8_t* d = out.px(x, y);
+            if (id >= 0) {
+                const std::uint8_t v = to_u8(fl.segmentation.segments[std::size_t(id)].value * 2.55f);
+                d[0] = d[1] = d[2] = v;
+            } else {
+                const std::uint8_t* s = background.px(x, y);
+                for (int c = 0; c < 3; ++c) d[c] = static_cast<std::uint8_t>(s[bc >= 3 ? c : 0] / 2);
+            }
+        }
+    auto centroids = [](const Segmentation& s) {
+        std::vector<Vec2> c(s.size(), Vec2(0, 0));
+        std::vector<double> n(s.size(), 0);
+        for (int y = 0; y < s.labels.height(); ++y)
+            for (int x = 0; x < s.labels.width(); ++x) {
+                const std::int32_t id = s.labels.at(x, y);
+                if (id < 0) continue;
+                c[std::size_t(id)] = c[std::size_t(id)] + Vec2(x + 0.5, y + 0.5);
+                n[std::size_t(id)] += 1;
+            }
+        for (std::size_t i = 0; i < c.size(); ++i)
+            if (n[i] > 0) c[i] = c[i] * (1.0 / n[i]);
+        return c;
+    };
+    const std::vector<Vec2> cf = centroids(fl.segmentation), cb = centroids(bg_seg);
+    double wi = 0, ws = 0;
+    for (const ImmersionEdge& e : fl.graph.immersion) wi = std::max(wi, e.weight);
+    for (const StandoutEdge& e : fl.graph.standout) ws = std::max(ws, e.weight);
+    ImageView<std::uint8_t> v = out.view();
+    for (const ImmersionEdge& e : fl.graph.immersion) {
+        const Vec2 a = cf[std::size_t(e.f)], b = cb[std::size_t(e.b)];
+        draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (wi > 0 ? e.weight / wi : 0), Rgb{255, 150, 30}, 0.85f);
+    }
+    for (const StandoutEdge& e : fl.graph.standout) {
+        const Vec2 a = cf[std::size_t(e.i)], b = cf[std::size_t(e.j)];
+        draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (ws > 0 ? e.weight / ws : 0), Rgb{120, 200, 255}, 0.9f);
+    }
+    std::vector<std::uint8_t> used(bg_seg.size(), 0);
+    for (const ImmersionEdge& e : fl.graph.immersion) used[std::size_t(e.b)] = 1;
+    for (std::size_t i = 0; i < cb.size(); ++i)
+        if (used[i]) fill_disc(v, cb[i].x, cb[i].y, 2.5, Rgb{40, 200, 60});
+    for (const Vec2& c : cf) fill_disc(v, c.x, c.y, 2.5, Rgb{40, 80, 255});
+    return out;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_LUMINANCE_HPP
+// #include "synthesis.hpp" (amalgamated)
+// camo - camouflaged foreground synthesis (paper section 4, second half).
+// SPDX-License-Identifier: MIT
+//
+// The figure region is dressed in background texture so that its luminance layout follows the
+// optimised segment map (the only clue left). It is the analogy of Hertzmann et al. 2001: a
+// database of patch pairs (t, s) -- t the CIELab texture patch, s the segment-map luminance patch
+// -- is taken from the background; for each query position in the figure we form (t_q, s_q) from
+// what is known (the target map everywhere, texture where it already exists) and paste the texture
+// of the best pair under
+//     alpha * D(s, s_q) + (1 - alpha) * D(t, t_q),   alpha = 1 if t_q is empty, 0.7 otherwise,
+// D the mean squared difference over the pixels that count (all of s, the known pixels of t).
+//
+// Order (what makes it work): a bucket queue always takes the query window with the most known
+// pixels. Phase 1, the scaffold, only takes windows centred on the boundaries of the target map
+// (including the figure's outer outline, whose windows see the real background around it: that is
+// how the outline is matched to its surroundings). Phase 2 fills the interiors in the same order.
+// Overlaps are joined along min-cut seams (Kwatra et al. 2003) computed with camo::MaxFlow, and a
+// coherence candidate (continue a neighbour's source, Ashikhmin 2001) is taken when it is nearly as
+// good as the database match, so whole structures are copied at their own scale.
+//
+// Every output pixel of the region records its provenance: the index y*width+x of the background
+// pixel it was copied from. The composite copies the original background bytes, so the figure
+// wears nothing but background pixels.
+#ifndef CAMO_SYNTHESIS_HPP
+#define CAMO_SYNTHESIS_HPP
+
+// #include "image.hpp" (amalgamated)
+// #include "maxflow.hpp" (amalgamated)
+// #include "nnsearch.hpp" (amalgamated)
+// #include "progress.hpp" (amalgamated)
+// #include "random.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct SynthesisOptions {
+    int patch_size = 7;                    ///< odd, >= 3: the side of the patch pairs
+    SearchMode search = SearchMode::accelerated;  ///< exact brute force or PCA + k-means
+    int clusters = 1000;                   ///< k-means clusters of the accelerated search (capped by database size)
+    double pca_energy = 0.8;               ///< share of the variance the PCA keeps
+    double alpha_known = 0.7;              ///< segment-map weight when the query has texture
+    double covered_bonus = 4.0;            ///< prefer sources under the figures: subtracted from their distance
+    double coherence = 0.25;               ///< take a neighbour-continuing source if within (1 + c) of the best match
+    std::size_t max_database_rows = 60000; ///< database size cap (rows are subsampled evenly beyond it)
+    int boundary_stride = 1;               ///< sampling step along background segment boundaries
+    int interior_stride = 3;               ///< sampling step inside background segments
+    bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
+    int seam_sweeps = 2;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off)
+    double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
+    std::uint64_t seed = 1;
+    ProgressFn progress;
+};
+
+struct SynthesisInput {
+    ConstImageView<std::uint8_t> background_rgb;  ///< 3 or 4 channels (sources are copied from here)
+    ConstImageView<float> background_lab;         ///< 3 channels, same size
+    ConstImageView<float> background_map;         ///< segment-map luminance of the whole background (uncovered)
+    ConstImageView<float> target_map;             ///< wanted map: optimised figure map inside region, background map outside
+    ConstImageView<std::uint8_t> region;          ///< nonzero: pixels to synthesise (all figures)
+};
+
+struct SynthesisResult {
+    Image<std::uint8_t> image;      ///< composite: background with the region synthesised (3 channels)
+    Image<std::int32_t> provenance; ///< source pixel index y*width+x for region pixels, -1 elsewhere
+    Image<std::uint8_t> scaffold;   ///< stage image: the scaffold alone over a dimmed background
+    Image<std::uint8_t> seams;      ///< stage image: seams between copied pieces, drawn in red
+    std::size_t database_rows = 0;
+    int clusters = 0;
+    std::size_t scaffold_patches = 0, interior_patches = 0, coherent_patches = 0;
+    double mean_match_distance = 0;
+};
+
+namespace detail {
+
+struct SynthState {
+    int w = 0, h = 0, P = 7, r = 3;
+    const float* lab = nullptr;   // packed 3 channels
+    const float* bmap = nullptr;  // packed
+    const float* tmap = nullptr;  // packed
+    std::vector<std::uint8_t> region;  // 1 = to synthesise
+    std::vector<std::int32_t> prov;    // source index, -1 unknown / outside
+    std::vector<std::uint8_t> covered; // 1 = background pixel under a figure
+};
+
+/// Known texture at pixel i (outside the region: the background itself).
+inline const float* known_lab(const SynthState& s, std::size_t i) {
+    if (!s.region[i]) return s.lab + 3 * i;
+    if (s.prov[i] < 0) return nullptr;
+    return s.lab + 3 * std::size_t(s.prov[i]);
+}
+
+/// Builds the query vector and weights of the window centred at (cx, cy).
+/// Layout: P*P segment-map values, then P*P*3 Lab values. Returns the number of known pixels.
+inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, float* q, float* wts) {
+    const int P = s.P, r = s.r, n = P * P;
+    int known = 0, inside = 0;
+    for (int dy = -r; dy <= r; ++dy)
+        for (int dx = -r; dx <= r; ++dx) {
+            const int x = cx + dx, y = cy + dy;
+            const int k = (dy + r) * P + (dx + r);
+            if (x < 0 || y < 0 || x >= s.w || y >= s.h) {
+                q[k] = 0;
+                wts[k] = 0;
+                for (int c = 0; c < 3; ++c) q[n + 3 * k + c] = 0, wts[n + 3 * k + c] = 0;
+                continue;
+            }
+            ++inside;
+            const std::size_t i = std::size_t(y) * std::size_t(s.w) + std::size_t(x);
+            q[k] = s.tmap[i];
+            wts[k] = 1;
+            const float* t = known_lab(s, i);
+            for (int c = 0; c < 3; ++c) {
+                q[n + 3 * k + c] = t ? t[c] : 0.0f;
+                wts[n + 3 * k + c] = t ? 1.0f : 0.0f;
+            }
+            known += t != nullptr;
+        }
+    const double alpha = known ? alpha_known : 1.0;
+    const float ws = static_cast<float>(alpha / std::max(1, inside));
+    const float wt = known ? static_cast<float>((1.0 - alpha) / (3.0 * known)) : 0.0f;
+    for (int k = 0; k < n; ++k) wts[k] *= ws;
+    for (int k = n; k < 4 * n; ++k) wts[k] *= wt;
+    return known;
+}
+
+/// The patch-pair vector of the background window centred at (cx, cy) (fully inside).
+inline void build_row(const SynthState& s, int cx, int cy, float* v) {
+    const int P = s.P, r = s.r, n = P * P;
+    for (int dy = -r; dy <= r; ++dy)
+        for (int dx = -r; dx <= r; ++dx) {
+            const std::size_t i = std::size_t(cy + dy) * std::size_t(s.w) + std::size_t(cx + dx);
+            const int k = (dy + r) * P + (dx + r);
+            v[k] = s.bmap[i];
+            for (int c = 0; c < 3; ++c) v[n + 3 * k + c] = s.lab[3 * i + std::size_t(c)];
+        }
+}
+
+inline double weighted_distance(const float* a, const float* q, const float* w, int dim) {
+    double d = 0;
+    for (int k = 0; k < dim; ++k) {
+        const double t = double(a[k]) - double(q[k]);
+        d += double(w[k]) * t * t;
+    }
+    return d;
+}
+
+struct PasteRecord {
+    int tx, ty;  ///< window centre in the target
+    int ox, oy;  ///< source offset
+};
+
+/// Seam cost of neighbours p, q (pixel indices) carrying offsets a and b (Kwatra et al. 2003):
+/// |I(p+a) - I(p+b)| + |I(q+a) - I(q+b)| in CIELab; 0 when a == b.
+inline double seam_cost(const SynthState& s, int px, int py, int qx, int qy, int ax, int ay, int bx, int by) {
+    if (ax == bx && ay == by) return 0.0;
+    auto lab_at = [&](int x, int y) -> const float* {
+        if (x < 0 || y < 0 || x >= s.w || y >= s.h) return nullptr;
+        return s.lab + 3 * (std::size_t(y) * std::size_t(s.w) + std::size_t(x));
+    };
+    double c = 1e-3;
+    const int P[2][2] = {{px, py}, {qx, qy}};
+    for (const auto& pt : P) {
+        const float* A = lab_at(pt[0] + ax, pt[1] + ay);
+        const float* B = lab_at(pt[0] + bx, pt[1] + by);
+        if (!A || !B) {
+            c += 1e3;
+            continue;
+        }
+        double d2 = 0;
+        for (int ch = 0; ch < 3; ++ch) d2 += double(A[ch] - B[ch]) * double(A[ch] - B[ch]);
+        c += std::sqrt(d2);
+    }
+    return c;
+}
+
+/// Global seam optimisation after the greedy fill: alpha-expansion over the offsets that were
+/// pasted, each move restricted to the windows that used that offset (dilated by the patch
+/// radius). Energy: sum over region pixels of map_weight * |S_B(p + o_p) - T(p)| plus the seam
+/// cost of every 4-neighbour pair (pixels outside the region keep offset 0: the real background).
+/// The seam cost obeys the triangle inequality, so every expansion move is an exact min-cut and
+/// the energy never rises.
+inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, const SynthesisOptions& o) {
+    const int w = s.w, h = s.h, r = s.r;
+    const std::size_t N = std::size_t(w) * std::size_t(h);
+    // distinct offsets in first-use order, with their windows
+    std::vector<std::pair<int, int>> labels;
+    std::vector<std::vector<int>> windows;  // indices into pastes
+    {
+        std::vector<std::pair<std::pair<int, int>, int>> keyed;
+        keyed.reserve(pastes.size());
+        for (std::size_t i = 0; i < pastes.size(); ++i) keyed.push_back({{pastes[i].ox, pastes[i].oy}, int(i)});
+        std::stable_sort(keyed.begin(), keyed.end(),
+                         [](const std::pair<std::pair<int, int>, int>& a, const std::pair<std::pair<int, int>, int>& b) {
+                             return a.first < b.first;
+                         });
+        std::vector<std::pair<int, int>> first_use;  // (first paste index, group index)
+        for (std::size_t i = 0; i < keyed.size();) {
+            std::size_t j = i;
+            std::vector<int> group;
+            while (j < keyed.size() && keyed[j].first == keyed[i].first) group.push_back(keyed[j++].second);
+            first_use.push_back({group.front(), int(labels.size())});
+            labels.push_back(keyed[i].first);
+            windows.push_back(group);
+            i = j;
+        }
+        std::sort(first_use.begin(), first_use.end());
+        std::vector<std::pair<int, int>> l2;
+        std::vector<std::vector<int>> w2;
+        for (const auto& f : first_use) {
+            l2.push_back(labels[std::size_t(f.second)]);
+            w2.push_back(windows[std::size_t(f.second)]);
+        }
+        labels.swap(l2);
+        windows.swap(w2);
+    }
+    std::vector<int> node(N, -1);
+    std::vector<std::int32_t> members;
+    MaxFlow<double> g;
+    auto off_of = [&](std::size_t i, int& ox, int& oy) {
+        if (!s.region[i] || s.prov[i] < 0) {
+            ox = oy = 0;
+            return;
+        }
+        ox = s.prov[i] % w - int(i % std::size_t(w));
+        oy = s.prov[i] / w - int(i / std::size_t(w));
+    };
+    auto data_cost = [&](int x, int y, int ox, int oy) {
+        const int sx = x + ox, sy = y + oy;
+        if (sx < 0 || sy < 0 || sx >= w || sy >= h) return 1e9;
+        const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+        const std::size_t j = std::size_t(sy) * std::size_t(w) + std::size_t(sx);
+        return o.map_weight * std::fabs(double(s.bmap[j]) - double(s.tmap[i]));
+    };
+    const int reach = r + 2;
+    for (int sweep = 0; sweep < o.seam_sweeps; ++sweep) {
+        for (std::size_t L = 0; L < labels.size(); ++L) {
+            const int ax = labels[L].first, ay = labels[L].second;
+            members.clear();
+            for (int pi : windows[L]) {
+                const PasteRecord& pr = pastes[std::size_t(pi)];
+                for (int y = std::max(0, pr.ty - reach); y <= std::min(h - 1, pr.ty + reach); ++y)
+                    for (int x = std::max(0, pr.tx - reach); x <= std::min(w - 1, pr.tx + reach); ++x) {
+                        const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+                        if (!s.region[i] || node[i] >= 0) continue;
+                        int cx, cy;
+                        off_of(i, cx, cy);
+                        if (cx == ax && cy == ay) continue;
+                        const int sx = x + ax, sy = y + ay;
+                        if (sx < 0 || sy < 0 || sx >= w || sy >= h) continue;
+                        node[i] = int(members.size());
+                        members.push_back(static_cast<std::int32_t>(i));
+                    }
+            }
+            if (members.empty()) continue;
+            g.clear();
+            g.add_node(int(members.size()));
+            // x = 0 keeps the current offset (source side), x = 1 switches to alpha (sink side)
+            for (std::size_t m = 0; m < members.size(); ++m) {
+                const std::size_t i = std::size_t(members[m]);
+                const int x = int(i % std::size_t(w)), y = int(i / std::size_t(w));
+                int cx, cy;
+                off_of(i, cx, cy);
+                double keep = data_cost(x, y, cx, cy), sw = data_cost(x, y, ax, ay);
+                const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+                for (const auto& d : nb) {
+                    const int qx = x + d[0], qy = y + d[1];
+                    if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+                    const std::size_t q = std::size_t(qy) * std::size_t(w) + std::size_t(qx);
+                    int dx, dy;
+                    off_of(q, dx, dy);
+                    if (node[q] >= 0) {
+                        if (node[q] < int(m)) continue;  // each pair once
+                        // E00 = V(c_p, c_q), E01 = V(c_p, a), E10 = V(a, c_q), E11 = 0
+                        const double A = seam_cost(s, x, y, qx, qy, cx, cy, dx, dy);
+                        const double B = seam_cost(s, x, y, qx, qy, cx, cy, ax, ay);
+                        const double C = seam_cost(s, x, y, qx, qy, ax, ay, dx, dy);
+                        const int u = int(m), v = node[q];
+                        // E = A + (C - A) x_u + (0 - C) x_v + (B + C - A) (1 - x_u) x_v
+                        if (C - A > 0) g.add_tweights(u, C - A, 0.0); else g.add_tweights(u, 0.0, A - C);
+                        g.add_tweights(v, 0.0, C);  // -C x_v == C (1 - x_v) - C
+                        const double e = B + C - A;
+                        g.add_edge(u, v, e > 0 ? e : 0.0, 0.0);
+                        continue;
+                    }
+                    // fixed neighbour
+                    keep += seam_cost(s, x, y, qx, qy, cx, cy, dx, dy);
+                    sw += seam_cost(s, x, y, qx, qy, ax, ay, dx, dy);
+                }
+                g.add_tweights(int(m), sw, keep);  // (paid if switched, paid if kept)
+            }
+            Expected<double> f = g.solve();
+            const bool solved = f.ok();
+            for (std::size_t m = 0; m < members.size(); ++m) {
+                const std::size_t i = std::size_t(members[m]);
+                if (solved && !g.on_source_side(int(m))) {
+                    const int x = int(i % std::size_t(w)), y = int(i / std::size_t(w));
+                    s.prov[i] = static_cast<std::int32_t>((y + ay) * w + (x + ax));
+                }
+                node[i] = -1;
+            }
+        }
+    }
+}
+
+}  // namespace detail
+
+/// Checks the inputs of synthesize().
+inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
+    CAMO_TRY(detail::check_view("background_rgb", in.background_rgb, (1u << 3) | (1u << 4)));
+    CAMO_TRY(detail::check_view("background_lab", in.background_lab, 1u << 3));
+    CAMO_TRY(detail::check_view("background_map", in.background_map, 1u << 1));
+    CAMO_TRY(detail::check_view("target_map", in.target_map, 1u << 1));
+    CAMO_TRY(detail::check_view("region", in.region, 1u << 1));
+    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
+    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
+    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
+    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
+    if (o.patch_size < 3 || o.patch_size % 2 == 0 || o.patch_size > 31)
+        return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size,
+                             " is not allowed: must be odd and in [3, 31]");
+    if (o.patch_size > in.background_rgb.width() || o.patch_size > in.background_rgb.height())
+        return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size, " is larger than the ",
+                             in.background_rgb.width(), "x", in.background_rgb.height(), " background");
+    CAMO_TRY(detail::check_range("alpha_known", o.alpha_known, 0.0, 1.0));
+    CAMO_TRY(detail::check_range("covered_bonus", o.covered_bonus, 0.0, 1e6));
+    CAMO_TRY(detail::check_range("coherence", o.coherence, 0.0, 10.0));
+    if (o.clusters < 1)
+        return detail::error(Errc::invalid_argument, "clusters = ", o.clusters, " is not allowed: must be at least 1");
+    if (o.boundary_stride < 1 || o.interior_stride < 1)
+        return detail::error(Errc::invalid_argument, "boundary_stride = ", o.boundary_stride, ", interior_stride = ",
+                             o.interior_stride, " are not allowed: sampling strides must be at least 1");
+    if (o.max_database_rows < 16)
+        return detail::error(Errc::invalid_argument, "max_database_rows = ", o.max_database_rows,
+                             " is not allowed: must be at least 16");
+    if (count_nonzero(in.region) == 0)
+        return detail::error(Errc::empty_input, "region has no pixel: nothing to synthesise");
+    return Status();
+}
+
+/// A patch-pair database over the background with its search index (reusable across runs
+/// that share the background and its segment map).
+struct PatchDatabase {
+    int patch_size = 0;
+    int width = 0, height = 0;
+    std::vector<std::int32_t> centres;  ///< background pixel index of each row's window centre
+    std::vector<std::uint8_t> covered;  ///< per row: centre lies under a figure
+    SearchIndex index;
+};
+
+/// Builds the database: windows centred densely on background segment boundaries
+/// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
+inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
+    CAMO_TRY(validate(in, o));
+    detail::Progress progress(&o.progress);
+    CAMO_TRY(progress.report("patch database", 0.0));
+    const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
+    Image<float> lab = Image<float>::copy_of(in.background_lab);
+    Image<float> bmap = Image<float>::copy_of(in.background_map);
+    detail::SynthState st;
+    st.w = w;
+    st.h = h;
+    st.P = P;
+    st.r = r;
+    st.lab = lab.data();
+    st.bmap = bmap.data();
+    PatchDatabase db;
+    db.patch_size = P;
+    db.width = w;
+    db.height = h;
+    for (int y = r; y < h - r; ++y)
+        for (int x = r; x < w - r; ++x) {
+            const float v = bmap.at(x, y);
+            const bool boundary = bmap.at(x - 1, y) != v || bmap.at(x + 1, y) != v || bmap.at(x, y - 1) != v ||
+                                  bmap.at(x, y + 1) != v;
+            const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
+                                       : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
+            if (take) db.centres.push_back(y * w + x);
+        }
+    if (db.centres.empty())
+        return detail::raise(detail::error(Errc::invalid_argument, "background of ", w, "x", h,
+                                           " is too small for patch_size = ", P));
+    if (db.centres.size() > o.max_database_rows) {  // even subsampling, deterministic
+        std::vector<std::int32_t> kept;
+        kept.reserve(o.max_database_rows);
+        const double step = double(db.centres.size()) / double(o.max_database_rows);
+        for (std::size_t k = 0; k < o.max_database_rows; ++k) kept.push_back(db.centres[std::size_t(double(k) * step)]);
+        db.centres.swap(kept);
+    }
+    const int dim = 4 * P * P;
+    std::vector<float> data(db.centres.size() * std::size_t(dim));
+    db.covered.resize(db.centres.size());
+    for (std::size_t k = 0; k < db.centres.size(); ++k) {
+        const int c = db.centres[k];
+        detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
+        db.covered[k] = in.region.at(c % w, c / w) != 0;
+    }
+    CAMO_TRY(progress.report("patch database", 0.3));
+    SearchIndexOptions so;
+    so.mode = o.search;
+    so.clusters = o.clusters;
+    so.pca_energy = o.pca_energy;
+    so.seed = o.seed;
+    const std::size_t rows = db.centres.size();
+    CAMO_TRY_ASSIGN(db.index, SearchIndex::build(std::move(data), rows, dim, so));
+    CAMO_TRY(progress.report("patch database", 1.0));
+    return db;
+}
+
+/// Synthesises the region (see the file comment). `db` must come from build_patch_database()
+/// on the same background; pass nullptr to build it here.
+inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
+                                            const PatchDatabase* db = nullptr) {
+    CAMO_TRY(validate(in, o));
+    PatchDatabase own;
+    if (!db) {
+        CAMO_TRY_ASSIGN(own, build_patch_database(in, o));
+        db = &own;
+    }
+    if (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
+        db->height != in.background_rgb.height())
+        return detail::raise(detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
+                                           " with patch_size ", db->patch_size, " does not fit this input"));
+    detail::Progress progress(&o.progress);
+    const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
+    const int n = P * P, dim = 4 * n;
+    const std::size_t N = std::size_t(w) * std::size_t(h);
+    Image<float> lab = Image<float>::copy_of(in.background_lab);
+    Image<float> bmap = Image<float>::copy_of(in.background_map);
+    Image<float> tmap = Image<float>::copy_of(in.target_map);
+    detail::SynthState st;
+    st.w = w;
+    st.h = h;
+    st.P = P;
+    st.r = r;
+    st.lab = lab.data();
+    st.bmap = bmap.data();
+    st.tmap = tmap.data();
+    st.region.assign(N, 0);
+    st.prov.assign(N, -1);
+    std::size_t todo = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            if (in.region.at(x, y)) {
+                st.region[std::size_t(y) * std::size_t(w) + std::size_t(x)] = 1;
+                ++todo;
+            }
+    const std::size_t total = todo;
+
+    // known[c]: known pixels in the window centred at c (only maintained for region pixels).
+    std::vector<std::int16_t> known(N, 0);
+    std::vector<std::int16_t> window_size(N, 0);
+    auto idx = [w](int x, int y) { return std::size_t(y) * std::size_t(w) + std::size_t(x); };
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t c = idx(x, y);
+            if (!st.region[c]) continue;
+            int k = 0, ws = 0;
+            for (int dy = -r; dy <= r; ++dy)
+                for (int dx = -r; dx <= r; ++dx) {
+                    const int xx = x + dx, yy = y + dy;
+                    if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+                    ++ws;
+                    k += !st.region[idx(xx, yy)];
+                }
+            known[c] = static_cast<std::int16_t>(k);
+            window_size[c] = static_cast<std::int16_t>(ws);
+        }
+    // scaffold centres: region pixels on a boundary of the target map or on the region outline
+    std::vector<std::uint8_t> on_boundary(N, 0);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t c = idx(x, y);
+            if (!st.region[c]) continue;
+            const float v = st.tmap[c];
+            const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+            for (const auto& d : nb) {
+                const int xx = x + d[0], yy = y + d[1];
+                if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+                const std::size_t q = idx(xx, yy);
+                if (!st.region[q] || st.tmap[q] != v) on_boundary[c] = 1;
+            }
+        }
+
+    SynthesisResult res;
+    res.database_rows = db->centres.size();
+    res.clusters = db->index.clusters();
+    std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim)), cand(static_cast<std::size_t>(dim));
+    std::vector<float> bias(db->centres.size());
+    for (std::size_t k = 0; k < bias.size(); ++k) bias[k] = db->covered[k] ? -float(o.covered_bonus) : 0.0f;
+    // Seam graph scratch.
+    std::vector<int> node_of(static_cast<std::size_t>(n));
+    std::vector<std::uint8_t> take_new(static_cast<std::size_t>(n), 0);
+    MaxFlow<double> graph;
+    double match_sum = 0;
+    std::size_t matches = 0;
+    std::vector<std::uint8_t> scaffold_mark(N, 0);
+
+    std::vector<detail::PasteRecord> pastes;
+    // Bucket queue keyed by the known count.
+    const int maxk = n;
+    std::vector<std::vector<std::int32_t>> bucket(std::size_t(maxk + 1));
+    auto push = [&](std::size_t c) { bucket[std::size_t(known[c])].push_back(static_cast<std::int32_t>(c)); };
+
+    auto mark_known = [&](int x, int y) {
+        for (int dy = -r; dy <= r; ++dy)
+            for (int dx = -r; dx <= r; ++dx) {
+                const int xx = x + dx, yy = y + dy;
+                if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+                const std::size_t c = idx(xx, yy);
+                if (!st.region[c]) continue;
+                ++known[c];
+            }
+    };
+
+    // Pastes the source window centred at (sx, sy) onto the target window centred at (tx, ty).
+    auto paste = [&](int tx, int ty, int sx, int sy, bool scaffold_phase) {
+        const int off = (sy - ty) * w + (sx - tx);
+        // Overlap: region pixels in the window that are already known.
+        int nodes = 0;
+        for (int k = 0; k < n; ++k) node_of[std::size_t(k)] = -1;
+        if (o.seams) {
+            for (int dy = -r; dy <= r; ++dy)
+                for (int dx = -r; dx <= r; ++dx) {
+                    const int x = tx + dx, y = ty + dy;
+                    if (x < 0 || y < 0 || x >= w || y >= h) continue;
+                    const std::size_t c = idx(x, y);
+                    if (st.region[c] && st.prov[c] >= 0 && st.prov[c] != static_cast<std::int32_t>(c) + off)
+                        node_of[std::size_t((dy + r) * P + dx + r)] = nodes++;
+                }
+        }
+        std::fill(take_new.begin(), take_new.end(), std::uint8_t(0));
+        if (nodes > 0) {
+            graph.clear();
+            graph.add_node(nodes);
+            // label: source side = keep old (A), sink side = take new (B)
+            auto diff = [&](std::size_t c) {  // |A(c) - B(c)| in Lab
+                const float* a = known_lab(st, c);
+                const float* b = st.lab + 3 * (std::size_t(std::int64_t(c) + off));
+                if (!a) return 0.0;
+                double s2 = 0;
+                for (int ch = 0; ch < 3; ++ch) s2 += double(a[ch] - b[ch]) * double(a[ch] - b[ch]);
+                return std::sqrt(s2);
+            };
+            for (int dy = -r; dy <= r; ++dy)
+                for (int dx = -r; dx <= r; ++dx) {
+                    const int k = (dy + r) * P + dx + r;
+                    const int u = node_of[std::size_t(k)];
+                    if (u < 0) continue;
+                    const int x = tx + dx, y = ty + dy;
+                    const std::size_t c = idx(x, y);
+                    const double mc = diff(c);
+                    const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+                    for (const auto& d : nb) {
+                        const int xx = x + d[0], yy = y + d[1];
+                        if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+                        const std::size_t q = idx(xx, yy);
+                        const bool in_win = std::abs(xx - tx) <= r && std::abs(yy - ty) <= r;
+                        const int kq = in_win ? (yy - ty + r) * P + (xx - tx + r) : -1;
+                        const int v = kq >= 0 ? node_of[std::size_t(kq)] : -1;
+                        if (v >= 0) {
+                            if (v > u) {
+                                const double cost = mc + diff(q) + 1e-6;
+                                graph.add_edge(u, v, cost, cost);
+                            }
+                            continue;
+                        }
+                        // neighbour fixed to old: outside the window, or outside the region
+                        const bool fixed_old = !in_win || !st.region[q];
+                        // neighbour fixed to new: unknown region pixel in the window, or a known
+                        // region pixel that already equals the new source
+                        const bool fixed_new = in_win && st.region[q] && (st.prov[q] < 0 ||
+                                                st.prov[q] == static_cast<std::int32_t>(q) + off);
+                        if (fixed_old && st.region[q] && st.prov[q] < 0) continue;  // unknown outside the window: no constraint
+                        if (fixed_old) {
+                            // u taking B next to an old pixel q makes a seam: |A-B| at u and at q
+                            double dq = 0;
+                            const int qsx = xx + (sx - tx), qsy = yy + (sy - ty);
+                            const float* aq = known_lab(st, q);
+                            if (aq && qsx >= 0 && qsy >= 0 && qsx < w && qsy < h) {
+                                const float* bq = st.lab + 3 * idx(qsx, qsy);
+                                for (int ch = 0; ch < 3; ++ch) dq += double(aq[ch] - bq[ch]) * double(aq[ch] - bq[ch]);
+                            }
+                            graph.add_tweights(u, mc + std::sqrt(dq) + 1e-6, 0.0);  // paid if u takes B
+                        } else if (fixed_new) {
+                            graph.add_tweights(u, 0.0, mc + 1e-6);  // paid if u keeps A
+                        }
+                    }
+                }
+            Expected<double> f = graph.solve();
+            if (!f.ok()) return f.status();
+            for (int k = 0; k < n; ++k)
+                if (node_of[std::size_t(k)] >= 0) take_new[std::size_t(k)] = !graph.on_source_side(node_of[std::size_t(k)]);
+        }
+        for (int dy = -r; dy <= r; ++dy)
+            for (int dx = -r; dx <= r; ++dx) {
+                const int x = tx + dx, y = ty + dy;
+                if (x < 0 || y < 0 || x >= w || y >= h) continue;
+                const std::size_t c = idx(x, y);
+                if (!st.region[c]) continue;
+                const int k = (dy + r) * P + dx + r;
+                const std::int32_t src = static_cast<std::int32_t>(std::int64_t(c) + off);
+                if (st.prov[c] < 0) {
+                    st.prov[c] = src;
+                    --todo;
+                    mark_known(x, y);
+                    if (scaffold_phase) scaffold_mark[c] = 1;
+                } else if (take_new[std::size_t(k)]) {
+                    st.prov[c] = src;
+                }
+            }
+        return Status();
+    };
+
+    // One query: database match, coherence candidates, paste.
+    auto process = [&](int tx, int ty, bool scaffold_phase) -> Status {
+        const int nk = detail::build_query(st, tx, ty, o.alpha_known, query.data(), wts.data());
+        const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), bias.data());
+        int best = db->centres[m.index];
+        double best_d = double(m.distance);
+        bool coherent = false;
+        if (nk > 0 && o.coherence > 0) {
+            // candidates continuing the sources of known region pixels in the window
+            int tried[8];
+            int ntried = 0;
+            for (int dy = -r; dy <= r && ntried < 8; ++dy)
+                for (int dx = -r; dx <= r && ntried < 8; ++dx) {
+                    const int x = tx + dx, y = ty + dy;
+                    if (x < 0 || y < 0 || x >= w || y >= h) continue;
+                    const std::size_t c = idx(x, y);
+                    if (!st.region[c] || st.prov[c] < 0) continue;
+                    const int sx = st.prov[c] % w - dx, sy = st.prov[c] / w - dy;
+                    if (sx < r || sy < r || sx >= w - r || sy >= h - r) continue;
+                    const int cs = sy * w + sx;
+                    bool seen = false;
+                    for (int t = 0; t < ntried; ++t) seen = seen || tried[t] == cs;
+                    if (seen) continue;
+                    tried[ntried++] = cs;
+                    detail::build_row(st, sx, sy, cand.data());
+                    double d = detail::weighted_distance(cand.data(), query.data(), wts.data(), dim);
+                    if (in.region.at(sx, sy)) d -= o.covered_bonus;
+                    const double unbiased = double(m.distance) - double(bias[m.index]);
+                    if (d <= double(m.distance) + o.coherence * unbiased && (!coherent || d < best_d)) {
+                        best = cs;
+                        best_d = d;
+                        coherent = true;
+                    }
+                }
+        }
+        match_sum += best_d;
+        ++matches;
+        if (coherent) ++res.coherent_patches;
+        (scaffold_phase ? res.scaffold_patches : res.interior_patches)++;
+        pastes.push_back(detail::PasteRecord{tx, ty, best % w - tx, best / w - ty});
+        return paste(tx, ty, best % w, best / w, scaffold_phase);
+    };
+
+    for (int phase = 0; phase < 2; ++phase) {
+        for (auto& b : bucket) b.clear();
+        for (std::size_t c = 0; c < N; ++c)
+            if (st.region[c] && st.prov[c] < 0 && (phase == 1 || on_boundary[c])) push(c);
+        // process windows with the most known pixels first; a stale entry is re-queued
+        int top = maxk;
+        std::size_t steps = 0;
+        while (top >= 0) {
+            if (bucket[std::size_t(top)].empty()) {
+                --top;
+                continue;
+            }
+            const std::size_t c = static_cast<std::size_t>(bucket[std::size_t(top)].back());
+            bucket[std::size_t(top)].pop_back();
+            if (known[c] >= window_size[c]) continue;  // window complete
+            if (known[c] != top) {                       // stale: re-queue at its current count
+                push(c);
+                top = std::max(top, int(known[c]));
+                continue;
+            }
+            // a centre whose own pixel is known but whose window is not: still useful in phase 1
+            // (the boundary must be drawn), in phase 2 only unknown centres are queued
+            if (phase == 1 && st.prov[c] >= 0) continue;
+            const int x = int(c % std::size_t(w)), y = int(c / std::size_t(w));
+            CAMO_TRY(process(x, y, phase == 0));
+            // the window's centres gained known pixels: re-queue them at their new counts
+            for (int dy = -r; dy <= r; ++dy)
+                for (int dx = -r; dx <= r; ++dx) {
+                    const int xx = x + dx, yy = y + dy;
+                    if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+                    const std::size_t q = idx(xx, yy);
+                    if (!st.region[q] || known[q] >= window_size[q]) continue;
+                    if (phase == 0 && !on_boundary[q]) continue;
+                    if (phase == 1 && st.prov[q] >= 0) continue;
+                    push(q);
+                    top = std::max(top, int(known[q]));
+                }
+            if ((++steps & 63) == 0) {
+                const double f = total ? double(total - todo) / double(total) : 1.0;
+                CAMO_TRY(progress.report("synthesis", f));
+            }
+        }
+    }
+    if (todo != 0) return detail::raise(detail::error(Errc::internal, "synthesis left ", todo, " pixels unfilled"));
+    if (o.seams && o.seam_sweeps > 0) {
+        CAMO_TRY(progress.report("seams", 0.0));
+        detail::refine_seams(st, pastes, o);
+        CAMO_TRY(progress.report("seams", 1.0));
+    }
+    CAMO_TRY(progress.report("synthesis", 1.0));
+    res.mean_match_distance = matches ? match_sum / double(matches) : 0.0;
+
+    // Outputs.
+    const int bc = in.background_rgb.channels();
+    res.image = Image<std::uint8_t>(w, h, 3);
+    res.provenance = Image<std::int32_t>(w, h, 1, -1);
+    res.scaffold = Image<std::uint8_t>(w, h, 3);
+    res.seams = Image<std::uint8_t>(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t c = idx(x, y);
+            const std::size_t src = st.region[c] ? std::size_t(st.prov[c]) : c;
+            const std::uint8_t* s = in.background_rgb.px(int(src % std::size_t(w)), int(src / std::size_t(w)));
+            std::uint8_t* d = res.image.px(x, y);
+            for (int ch = 0; ch < 3; ++ch) d[ch] = s[bc >= 3 ? ch : 0];
+            if (st.region[c]) res.provenance.at(x, y) = st.prov[c];
+            std::uint8_t* sc = res.scaffold.px(x, y);
+            const std::uint8_t* orig = in.background_rgb.px(x, y);
+            for (int ch = 0; ch < 3; ++ch) {
+                if (!st.region[c]) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
+                else sc[ch] = scaffold_mark[c] ? d[ch] : 128;
+            }
+            std::uint8_t* se = res.seams.px(x, y);
+            for (int ch = 0; ch < 3; ++ch) se[ch] = d[ch];
+        }
+    // seams: region pixels whose right or lower neighbour comes from a different source offset
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t c = idx(x, y);
+            if (!st.region[c]) continue;
+            const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(c);
+            bool seam = false;
+            if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(c + 1) != oc;
+            if (y + 1 < h && st.region[c + std::size_t(w)])
+                seam = seam || std::int64_t(st.prov[c + std::size_t(w)]) - std::int64_t(c + std::size_t(w)) != oc;
+            if (seam) {
+                std::uint8_t* se = res.seams.px(x, y);
+                se[0] = 255;
+                se[1] = 0;
+                se[2] = 0;
+            }
+        }
+    return res;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_SYNTHESIS_HPP
+// #include "pipeline.hpp" (amalgamated)
+// camo - the whole pipeline: camo::camouflage(scene, options).
+// SPDX-License-Identifier: MIT
+//
+// background, figures + placements
+//   -> colour (CIELab) -> placement -> segmentation (background cropped by the figures)
+//   -> per figure: luminance graph + alpha-beta swap (luminance.hpp)
+//   -> synthesis of all figures at once (synthesis.hpp) -> composite, answer key, report
+#ifndef CAMO_PIPELINE_HPP
+#define CAMO_PIPELINE_HPP
+
+// #include "color.hpp" (amalgamated)
+// #include "draw.hpp" (amalgamated)
+// #include "json.hpp" (amalgamated)
+// #include "luminance.hpp" (amalgamated)
+// #include "outline.hpp" (amalgamated)
+// #include "progress.hpp" (amalgamated)
+// #include "segment.hpp" (amalgamated)
+// #include "synthesis.hpp" (amalgamated)
+// #include "transform.hpp" (amalgamated)
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#ifndef CAMO_NO_CLOCK
+#include <chrono>
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
+/// How hard the figures are to find.
+enum class Difficulty { easy, medium, hard };
+
+inline const char* difficulty_name(Difficulty d) {
+    switch (d) {
+        case Difficulty::easy: return "easy";
+        case Difficulty::medium: return "medium";
+        case Difficulty::hard: return "hard";
+    }
+    return "medium";
+}
+
+/// What a difficulty means: the immersion weight lambda of equation (3) and the share of
+/// distracting segments. Larger lambda = more immersion = harder (see README for the
+/// measurements behind these numbers; the paper's listing runs the other way, DESIGN.md).
+struct DifficultyPreset {
+    double lambda;
+    double distractor_ratio;
+};
+inline DifficultyPreset difficulty_preset(Difficulty d) {
+    switch (d) {
+        case Difficulty::easy: return {0.3, 0.5};
+        case Difficulty::medium: return {0.6, 0.8};
+        case Difficulty::hard: return {0.85, 1.0};
+    }
+    return {0.6, 0.8};
+}
+
+/// A figure to hide.
+struct FigureSpec {
+    Image<std::uint8_t> image;     ///< 1..4 channels
+    Mask mask;                     ///< empty: the image's alpha channel (2 or 4 channels) is the mask
+    Mask critical;                 ///< optional, figure frame: never covered by distractors
+    Placement at;                  ///< centre in background pixels, angle, scale
+    bool has_difficulty = false;   ///< true: `difficulty` overrides Options::difficulty
+    Difficulty difficulty = Difficulty::medium;
+    double lambda = std::nan("");  ///< finite: overrides the difficulty's lambda
+    std::string name;              ///< used in messages and the report
+};
+
+/// A background and the figures to hide in it.
+struct Scene {
+    Image<std::uint8_t> background;  ///< 1, 3 or 4 channels (alpha ignored)
+    std::vector<FigureSpec> figures;
+
+    Scene() = default;
+    explicit Scene(const ConstImageView<std::uint8_t>& bg) : background(Image<std::uint8_t>::copy_of(bg)) {}
+    /// Adds a figure (copied) and returns it for further settings.
+    FigureSpec& add_figure(const ConstImageView<std::uint8_t>& image, const Placement& at,
+                           const ConstImageView<std::uint8_t>& mask = {}) {
+        FigureSpec f;
+        f.image = Image<std::uint8_t>::copy_of(image);
+        if (!mask.empty()) f.mask = Image<std::uint8_t>::copy_of(mask);
+        f.at = at;
+        f.name = "figure " + detail::num(double(figures.size() + 1));
+        figures.push_back(std::move(f));
+        return figures.back();
+    }
+};
+
+/// Figures are segmented more coarsely than backgrounds: their own fine texture is what the
+/// synthesis replaces, only the rough luminance layout is the clue (paper section 4).
+inline SegmentOptions default_figure_segmentation() {
+    SegmentOptions s;
+    s.smooth_sigma = 2.0;
+    s.min_segment_fraction = 0.01;
+    s.min_segment_pixels = 24;
+    return s;
+}
+
+struct Options {
+    Difficulty difficulty = Difficulty::medium;
+    double lambda = std::nan("");            ///< finite: overrides the preset of every figure
+    double distractor_ratio = std::nan("");  ///< finite: overrides the preset share of distractors
+    std::uint64_t seed = 1;
+    int levels = 5;                          ///< quantization levels of L*
+    int k = 6;                               ///< immersion edges per figure segment
+    SegmentOptions segmentation;             ///< background segmentation (its `levels` is replaced by `levels`)
+    SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation (same)
+    SynthesisOptions synthesis;              ///< (its seed and progress are replaced)
+    bool stage_images = false;               ///< fill Result::stages
+    Limits limits;
+    ProgressFn progress;                     ///< (stage, fraction); return false to cancel
+};
+
+/// The lambda and distractor share a figure gets (its own settings, else the options').
+struct PresetChoice {
+    std::string name;
+    double lambda = 0;
+    double distractor_ratio = 0;
+};
+inline PresetChoice choose_preset(const FigureSpec& f, const Options& o) {
+    const Difficulty d = f.has_difficulty ? f.difficulty : o.difficulty;
+    const DifficultyPreset p = difficulty_preset(d);
+    PresetChoice c;
+    c.name = difficulty_name(d);
+    c.lambda = std::isfinite(f.lambda) ? f.lambda : (std::isfinite(o.lambda) ? o.lambda : p.lambda);
+    if (std::isfinite(f.lambda) || (!f.has_difficulty && std::isfinite(o.lambda))) c.name = "custom";
+    c.distractor_ratio = std::isfinite(o.distractor_ratio) ? o.distractor_ratio : p.distractor_ratio;
+    return c;
+}
+
+/// Per-figure numbers of the report.
+struct FigureReport {
+    std::string name;
+    Rect bbox;
+    std::string difficulty;
+    double lambda = 0;
+    double distractor_ratio = 0;
+    std::size_t figure_segments = 0;
+    std::size_t background_segments = 0;  ///< background segments reached by its immersion edges
+    std::size_t immersion_edges = 0, standout_edges = 0;
+    EnergyTerms energy_original;  ///< at the figure's own luminances (l' = l^F)
+    EnergyTerms energy_initial;   ///< at the swap's start
+    EnergyTerms energy_final;     ///< after the swap
+    int swap_sweeps = 0;
+    int swap_moves = 0;
+};
+
+struct Report {
+    int width = 0, height = 0;
+    std::uint64_t seed = 0;
+    std::vector<std::pair<std::string, double>> timings_ms;  ///< per stage, in order
+    double total_ms = 0;
+    std::size_t background_segments = 0;
+    std::vector<float> background_levels;
+    std::vector<FigureReport> figures;
+    std::size_t database_rows = 0;
+    int clusters = 0;
+    double mean_match_distance = 0;
+    std::size_t scaffold_patches = 0, interior_patches = 0, coherent_patches = 0;
+    std::vector<std::string> warnings;
+    std::string to_json() const;
+};
+
+/// Where each figure ended up (the answer key in vector form).
+struct FigureKey {
+    int id = 0;                 ///< 1-based, the value in Result::answer_key
+    Rect bbox;
+    std::vector<Vec2> outline;  ///< closed polygon on pixel corners, background coordinates
+};
+
+struct StageImage {
+    std::string name;  ///< file-name-like, e.g. "02_background_segments"
+    Image<std::uint8_t> image;
+};
+
+struct Result {
+    Image<std::uint8_t> image;   ///< the camouflage image (3 channels, background size)
+    Mask answer_key;             ///< 0 background, k for the pixels of figure k
+    std::vector<FigureKey> figures;
+    std::vector<StageImage> stages;
+    Report report;
+};
+
+inline std::string Report::to_json() const {
+    JsonWriter j;
+    j.begin_object();
+    j.key("library").begin_object().kv("name", "camo").kv("version", detail::cat(CAMO_VERSION_MAJOR, ".", CAMO_VERSION_MINOR, ".", CAMO_VERSION_PATCH)).end_object();
+    j.key("image").begin_object().kv("width", width).kv("height", height).end_object();
+    j.kv("seed", static_cast<double>(seed));
+    j.key("timings_ms").begin_object();
+    j.kv("total", total_ms);
+    for (const auto& t : timings_ms) j.kv(t.first, t.second);
+    j.end_object();
+    j.key("background").begin_object().kv("segments", background_segments);
+    j.key("levels").numbers(background_levels);
+    j.end_object();
+    j.key("synthesis").begin_object().kv("database_rows", database_rows).kv("clusters", clusters)
+        .kv("mean_match_distance", mean_match_distance).kv("scaffold_patches", scaffold_patches)
+        .kv("interior_patches", interior_patches).kv("coherent_patches", coherent_patches).end_object();
+    j.key("figures").begin_array();
+    for (const FigureReport& f : figures) {
+        j.begin_object();
+        j.kv("name", f.name);
+        j.key("bbox").numbers(std::vector<int>{f.bbox.x, f.bbox.y, f.bbox.w, f.bbox.h});
+        j.kv("difficulty", f.difficulty).kv("lambda", f.lambda).kv("distractor_ratio", f.distractor_ratio);
+        j.kv("figure_segments", f.figure_segments).kv("background_segments", f.background_segments);
+        j.kv("immersion_edges", f.immersion_edges).kv("standout_edges", f.standout_edges);
+        auto energy = [&](const char* k, const EnergyTerms& e) {
+            j.key(k).begin_object().kv("immersion", e.immersion).kv("standout", e.standout).kv("total", e.total).end_object();
+        };
+        energy("energy_original", f.energy_original);
+        energy("energy_initial", f.energy_initial);
+        energy("energy_final", f.energy_final);
+        j.kv("swap_sweeps", f.swap_sweeps).kv("swap_moves", f.swap_moves);
+        j.end_object();
+    }
+    j.end_array();
+    j.key("warnings").begin_array();
+    for (const std::string& w : warnings) j.value(w);
+    j.end_array();
+    j.end_object();
+    return j.str() + "\n";
+}
+
+namespace detail {
+
+class StageClock {
+public:
+    StageClock() : start_(now()), last_(start_) {}
+    /// Milliseconds since the previous lap.
+    double lap() {
+        const double t = now();
+        const double d = t - last_;
+        last_ = t;
+        return d;
+    }
+    double total() const { return now() - start_; }
+
+private:
+    static double now() {
+#ifndef CAMO_NO_CLOCK
+        return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+#else
+        return 0.0;
+#endif
+    }
+    double start_, last_;
+};
+
+inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region, std::uint8_t outside) {
+    Image<std::uint8_t> out(m.width(), m.height(), 3, outside);
+    for (int y = 0; y < m.height(); ++y)
+        for (int x = 0; x < m.width(); ++x) {
+            if (!region.empty() && !region.at(x, y)) continue;
+            const std::uint8_t v = to_u8(m.at(x, y) * 2.55f);
+            std::uint8_t* p = out.px(x, y);
+            p[0] = p[1] = p[2] = v;
+        }
+    return out;
+}
+
+}  // namespace detail
+
+/// Checks a scene and options without running anything.
+inline Status validate(const Scene& scene, const Options& opt) {
+    CAMO_TRY(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
+    CAMO_TRY(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
+                                opt.limits));
+    if (scene.figures.empty()) return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
+    if (!std::isnan(opt.lambda)) CAMO_TRY(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+    if (!std::isnan(opt.distractor_ratio)) CAMO_TRY(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
+    if (opt.levels < 2 || opt.levels > 64)
+        return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
+    if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+    for (std::size_t i = 0; i < scene.figures.size(); ++i) {
+        const FigureSpec& f = scene.figures[i];
+        const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+        CAMO_TRY(detail::check_view(name.c_str(), f.image.cview()));
+        CAMO_TRY(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
+        CAMO_TRY(check_placement(f.at, name.c_str()));
+        if (!std::isnan(f.lambda)) CAMO_TRY(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
+        if (!f.critical.empty()) CAMO_TRY(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+    }
+    return Status();
+}
+
+/// Runs the whole pipeline. Errors as everywhere (camo::Error, or the Status in no-exceptions
+/// mode); a cancelled run returns Errc::cancelled and no partial result.
+inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
+    CAMO_TRY(validate(scene, opt));
+    detail::Progress progress(&opt.progress);
+    detail::StageClock clock;
+    Result res;
+    Report& rep = res.report;
+    const int W = scene.background.width(), H = scene.background.height();
+    rep.width = W;
+    rep.height = H;
+    rep.seed = opt.seed;
+    const ConstImageView<std::uint8_t> bg = scene.background.cview();
+
+    // colour
+    CAMO_TRY(progress.report("colour", 0.0));
+    Image<float> bg_lab, bg_L;
+    CAMO_TRY_ASSIGN(bg_lab, to_lab(bg, opt.limits));
+    CAMO_TRY_ASSIGN(bg_L, to_luminance(bg, opt.limits));
+    rep.timings_ms.push_back({"colour", clock.lap()});
+
+    // placement
+    CAMO_TRY(progress.report("placement", 0.0));
+    std::vector<PlacedFigure> placed;
+    Mask region(W, H, 1, 0);
+    res.answer_key = Mask(W, H, 1, 0);
+    for (std::size_t i = 0; i < scene.figures.size(); ++i) {
+        const FigureSpec& f = scene.figures[i];
+        const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+        PlacedFigure pf;
+        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
+        for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+            for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
+                if (!pf.mask.at(x, y)) continue;
+                const int other = res.answer_key.at(x, y);
+                if (other) {
+                    const FigureSpec& o = scene.figures[std::size_t(other - 1)];
+                    const std::string oname = o.name.empty() ? detail::cat("figure ", other) : o.name;
+                    return detail::raise(detail::error(Errc::overlap, name, " overlaps ", oname, " (first shared pixel at ",
+                                                       x, ", ", y, "): figures must not cover the same pixels"));
+                }
+                res.answer_key.at(x, y) = static_cast<std::uint8_t>(std::min<std::size_t>(i + 1, 255));
+                region.at(x, y) = 255;
+            }
+        placed.push_back(std::move(pf));
+    }
+    if (scene.figures.size() > 255)
+        return detail::raise(detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
+                                           " figures: at most 255 fit the 8-bit answer key"));
+    rep.timings_ms.push_back({"placement", clock.lap()});
+
+    // segmentation: the whole background (for the patch database), then cropped by the figures
+    CAMO_TRY(progress.report("segmentation", 0.0));
+    SegmentOptions so = opt.segmentation;
+    so.levels = opt.levels;
+    Segmentation bg_full, bg_seg;
+    CAMO_TRY_ASSIGN(bg_full, segment(bg_L.cview(), ConstImageView<std::uint8_t>(), so));
+    Mask outside(W, H, 1, 0);
+    for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region.storage()[i] ? 0 : 255;
+    CAMO_TRY_ASSIGN(bg_seg, segment(bg_L.cview(), outside.cview(), so, &bg_full.quant));
+    rep.background_segments = bg_seg.size();
+    rep.background_levels = bg_full.quant.values;
+    Image<float> bg_map(W, H, 1, 0.0f);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const std::int32_t id = bg_full.labels.at(x, y);
+            bg_map.at(x, y) = id >= 0 ? bg_full.segments[std::size_t(id)].value : bg_L.at(x, y);
+        }
+    rep.timings_ms.push_back({"segmentation", clock.lap()});
+
+    // luminance assignment per figure
+    Image<float> target = Image<float>::copy_of(bg_map.cview());
+    std::vector<FigureLuminance> lum(placed.size());
+    for (std::size_t i = 0; i < placed.size(); ++i) {
+        CAMO_TRY(progress.report("luminance", double(i) / double(placed.size())));
+        const FigureSpec& f = scene.figures[i];
+        const PresetChoice choice = choose_preset(f, opt);
+        LuminanceOptions lo;
+        lo.lambda = choice.lambda;
+        lo.graph.k = opt.k;
+        lo.segmentation = opt.figure_segmentation;
+        lo.segmentation.levels = opt.levels;
+        lo.progress = opt.progress;
+        Image<float> fig_L;
+        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed[i].rgb.cview(), opt.limits));
+        CAMO_TRY_ASSIGN(lum[i], assign_luminance(fig_L.cview(), placed[i].mask.cview(), bg_seg, lo));
+        const FigureLuminance& fl = lum[i];
+        for (int y = placed[i].bbox.y; y < placed[i].bbox.bottom(); ++y)
+            for (int x = placed[i].bbox.x; x < placed[i].bbox.right(); ++x) {
+                const std::int32_t id = fl.segmentation.labels.at(x, y);
+                if (id >= 0 && placed[i].mask.at(x, y)) target.at(x, y) = fl.assigned[std::size_t(id)];
+            }
+        FigureReport fr;
+        fr.name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+        fr.bbox = placed[i].bbox;
+        fr.difficulty = choice.name;
+        fr.lambda = choice.lambda;
+        fr.distractor_ratio = choice.distractor_ratio;
+        fr.figure_segments = fl.segmentation.size();
+        fr.background_segments = fl.background_segments_used;
+        fr.immersion_edges = fl.graph.immersion.size();
+        fr.standout_edges = fl.graph.standout.size();
+        fr.energy_original = fl.energy_original;
+        fr.energy_initial = fl.energy_initial;
+        fr.energy_final = fl.energy_final;
+        fr.swap_sweeps = fl.labeling.sweeps;
+        fr.swap_moves = fl.labeling.moves_accepted;
+        if (fl.low_contrast)
+            rep.warnings.push_back(fr.name + " has low luminance contrast (" + detail::num(fl.contrast) +
+                                   " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
+                                   "plainly visible (the paper's stated limitation)");
+        rep.figures.push_back(fr);
+    }
+    rep.timings_ms.push_back({"luminance", clock.lap()});
+
+    // synthesis
+    SynthesisOptions syo = opt.synthesis;
+    syo.seed = opt.seed;
+    syo.progress = opt.progress;
+    SynthesisInput sin;
+    sin.background_rgb = bg.channels() >= 3 ? bg : ConstImageView<std::uint8_t>();
+    Image<std::uint8_t> bg_rgb;
+    if (bg.channels() < 3) {  // grey backgrounds: expand to RGB for the composite
+        bg_rgb = Image<std::uint8_t>(W, H, 3);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                for (int c = 0; c < 3; ++c) bg_rgb.at(x, y, c) = bg.at(x, y, 0);
+        sin.background_rgb = bg_rgb.cview();
+    }
+    sin.background_lab = bg_lab.cview();
+    sin.background_map = bg_map.cview();
+    sin.target_map = target.cview();
+    sin.region = region.cview();
+    PatchDatabase db;
+    CAMO_TRY_ASSIGN(db, build_patch_database(sin, syo));
+    rep.timings_ms.push_back({"database", clock.lap()});
+    SynthesisResult sr;
+    CAMO_TRY_ASSIGN(sr, synthesize(sin, syo, &db));
+    rep.timings_ms.push_back({"synthesis", clock.lap()});
+    rep.database_rows = sr.database_rows;
+    rep.clusters = sr.clusters;
+    rep.mean_match_distance = sr.mean_match_distance;
+    rep.scaffold_patches = sr.scaffold_patches;
+    rep.interior_patches = sr.interior_patches;
+    rep.coherent_patches = sr.coherent_patches;
+
+    // result
+    res.image = std::move(sr.image);
+    for (std::size_t i = 0; i < placed.size(); ++i) {
+        FigureKey k;
+        k.id = int(i + 1);
+        k.bbox = placed[i].bbox;
+        k.outline = trace_outline(placed[i].mask.cview(), 1.0);
+        res.figures.push_back(std::move(k));
+    }
+    if (opt.stage_images) {
+        auto add = [&](const char* name, Image<std::uint8_t> img) { res.stages.push_back(StageImage{name, std::move(img)}); };
+        add("01_background_quantized", detail::grey_map(bg_map.cview(), ConstImageView<std::uint8_t>(), 0));
+        add("02_background_segments", false_colour(bg_seg));
+        for (std::size_t i = 0; i < placed.size(); ++i) {
+            const std::string p = "03_figure" + detail::num(double(i + 1));
+            Image<float> own(W, H, 1, 0.0f);
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x) {
+                    const std::int32_t id = lum[i].segmentation.labels.at(x, y);
+                    if (id >= 0) own.at(x, y) = lum[i].segmentation.segments[std::size_t(id)].value;
+                }
+            res.stages.push_back({p + "_quantized", detail::grey_map(own.cview(), placed[i].mask.cview(), 0)});
+            res.stages.push_back({p + "_segments", false_colour(lum[i].segmentation)});
+            res.stages.push_back({p + "_graph", draw_luminance_graph(bg, lum[i], bg_seg)});
+        }
+        add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
+        add("05_scaffold", std::move(sr.scaffold));
+        add("06_seams", std::move(sr.seams));
+        add("07_result", Image<std::uint8_t>::copy_of(res.image.cview()));
+    }
+    rep.timings_ms.push_back({"composite", clock.lap()});
+    rep.total_ms = clock.total();
+    CAMO_TRY(progress.report("done", 1.0));
+    return res;
+}
+
+/// camouflage() that never throws: errors come back in the Expected in both modes.
+inline Expected<Result> try_camouflage(const Scene& scene, const Options& opt) {
+#if !CAMO_NOEXCEPTION
+    try {
+        return camouflage(scene, opt);
+    } catch (const Error& e) {
+        return e.status();
+    }
+#else
+    return camouflage(scene, opt);
+#endif
+}
+
+/// The result dimmed, each figure outlined and numbered (for people checking the answer).
+inline Image<std::uint8_t> answer_overlay(const Result& r) {
+    Image<std::uint8_t> out = Image<std::uint8_t>::copy_of(r.image.cview());
+    for (auto& v : out.storage()) v = static_cast<std::uint8_t>(v * 2 / 5);
+    ImageView<std::uint8_t> ov = out.view();
+    for (int y = 0; y < out.height(); ++y)
+        for (int x = 0; x < out.width(); ++x)
+            if (r.answer_key.at(x, y)) {
+                const std::uint8_t* s = r.image.px(x, y);
+                std::uint8_t* d = out.px(x, y);
+                for (int c = 0; c < 3; ++c) d[c] = s[c];
+            }
+    for (const FigureKey& k : r.figures) {
+        const Rgb c = Rgb{255, 220, 0};
+        for (std::size_t i = 0; i < k.outline.size(); ++i) {
+            const Vec2 a = k.outline[i], b = k.outline[(i + 1) % k.outline.size()];
+            draw_line(ov, a.x, a.y, b.x, b.y, 2.0, c);
+        }
+        draw_number(ov, k.bbox.x, std::max(0, k.bbox.y - 14), k.id, 2, c);
+    }
+    return out;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_PIPELINE_HPP
+
+#endif  // CAMO_CAMO_HPP

@@ -1,0 +1,291 @@
+#include "camo_test.hpp"
+
+#include <algorithm>
+#include <limits>
+
+namespace {
+
+using Match = camo::SearchIndex::Match;
+
+double wdist(const float* x, const float* q, const float* w, int dim) {
+    double s = 0;
+    for (int d = 0; d < dim; ++d) {
+        const double wd = w ? double(w[d]) : 1.0;
+        if (!(wd > 0)) continue;
+        const double t = double(x[d]) - double(q[d]);
+        s += wd * t * t;
+    }
+    return s;
+}
+
+// Brute force: all (distance, index) pairs sorted, in double.
+std::vector<std::pair<double, std::size_t>> brute(const std::vector<float>& data, int dim, const float* q, const float* w,
+                                                  const float* bias) {
+    const std::size_t rows = data.size() / std::size_t(dim);
+    std::vector<std::pair<double, std::size_t>> all;
+    for (std::size_t i = 0; i < rows; ++i) {
+        if (bias && bias[i] == std::numeric_limits<float>::infinity()) continue;
+        all.emplace_back(wdist(&data[i * std::size_t(dim)], q, w, dim) + (bias ? double(bias[i]) : 0.0), i);
+    }
+    std::sort(all.begin(), all.end());
+    return all;
+}
+
+// A database like patch vectors: a mixture of components, each a centre plus a few strong
+// directions (low intrinsic dimension) plus weak isotropic noise. Queries are fresh draws.
+struct Mixture {
+    int dim, comps, intrinsic;
+    std::vector<float> centre, dirs;
+    Mixture(int d, int c, int in, camo::Rng& rng) : dim(d), comps(c), intrinsic(in) {
+        centre.resize(std::size_t(c * d));
+        dirs.resize(std::size_t(c * in * d));
+        for (auto& v : centre) v = static_cast<float>(rng.normal() * 3.0);
+        for (int k = 0; k < c; ++k)
+            for (int a = 0; a < in; ++a)
+                for (int j = 0; j < d; ++j)
+                    dirs[std::size_t((k * in + a) * d + j)] = static_cast<float>(rng.normal() * 1.5 / (1 + a));
+    }
+    std::vector<float> draw(std::size_t n, camo::Rng& rng, double noise) const {
+        std::vector<float> out(n * std::size_t(dim));
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::size_t k = std::size_t(rng.below(std::uint64_t(comps)));
+            float* o = &out[i * std::size_t(dim)];
+            for (int j = 0; j < dim; ++j) o[j] = centre[k * std::size_t(dim) + std::size_t(j)] + static_cast<float>(noise * rng.normal());
+            for (int a = 0; a < intrinsic; ++a) {
+                const float z = static_cast<float>(rng.normal());
+                for (int j = 0; j < dim; ++j) o[j] += z * dirs[(k * std::size_t(intrinsic) + std::size_t(a)) * std::size_t(dim) + std::size_t(j)];
+            }
+        }
+        return out;
+    }
+};
+
+void check_same_as_brute(const camo::SearchIndex& ix, const std::vector<float>& data, int dim, const float* q,
+                         const float* w, const float* bias) {
+    const auto all = brute(data, dim, q, w, bias);
+    const Match m = ix.nearest(q, w, bias);
+    if (all.empty()) {
+        CHECK(m.index == camo::SearchIndex::npos);
+        return;
+    }
+    REQUIRE(m.index != camo::SearchIndex::npos);
+    const double best = all[0].first;
+    const double tol = 1e-5 * (1 + std::fabs(best));
+    CHECK(std::fabs(double(m.distance) - best) < tol);
+    // the same row unless the runner-up is within rounding of the best
+    if (all.size() < 2 || all[1].first - best > tol) CHECK(m.index == all[0].second);
+    const double own = wdist(&data[m.index * std::size_t(dim)], q, w, dim) + (bias ? double(bias[m.index]) : 0.0);
+    CHECK(std::fabs(own - best) < tol);
+    // k nearest: the same distances in order
+    const auto ks = ix.nearest_k(q, w, 5, bias);
+    REQUIRE(ks.size() == std::min<std::size_t>(5, all.size()));
+    for (std::size_t r = 0; r < ks.size(); ++r) {
+        CHECK(std::fabs(double(ks[r].distance) - all[r].first) < tol);
+        if (r > 0) CHECK(ks[r - 1].distance <= ks[r].distance);
+    }
+}
+
+}  // namespace
+
+TEST_CASE("nnsearch exact: equals brute force for every weighting, bias and row filter") {
+    camo::Rng rng(41);
+    for (int dim : {1, 7, 8, 37}) {
+        const std::size_t rows = 1500;
+        std::vector<float> data(rows * std::size_t(dim));
+        for (auto& v : data) v = static_cast<float>(rng.uniform(-1, 1));
+        camo::SearchIndexOptions o;
+        o.mode = camo::SearchMode::exact;
+        const camo::SearchIndex ix = camo::SearchIndex::build(data, rows, dim, o);
+        REQUIRE(ix.rows() == rows);
+        REQUIRE(ix.dim() == dim);
+        CHECK(ix.clusters() == 0);
+        for (std::size_t i = 0; i < rows; i += 97)
+            for (int d = 0; d < dim; ++d) CHECK(ix.row(i)[d] == data[i * std::size_t(dim) + std::size_t(d)]);
+        std::vector<float> q(static_cast<std::size_t>(dim)), w(static_cast<std::size_t>(dim)), bias(rows);
+        for (int t = 0; t < 40; ++t) {
+            for (auto& v : q) v = static_cast<float>(rng.uniform(-1.2, 1.2));
+            const int mode = t % 5;
+            for (int d = 0; d < dim; ++d) {
+                float wd = 1.0f;
+                if (mode == 1) wd = static_cast<float>(rng.uniform(0.1, 3.0));
+                if (mode >= 2) wd = rng.below(2) ? 1.0f : 0.0f;
+                w[std::size_t(d)] = wd;
+                if (wd == 0 && mode == 3) q[std::size_t(d)] = NAN;  // unknown values are ignored
+            }
+            const float* wp = mode == 4 ? nullptr : w.data();
+            if (mode == 4) std::fill(w.begin(), w.end(), 1.0f);
+            check_same_as_brute(ix, data, dim, q.data(), wp, nullptr);
+            // a bias preferring some rows and excluding others
+            for (std::size_t i = 0; i < rows; ++i) {
+                const auto u = rng.below(10);
+                bias[i] = u == 0 ? std::numeric_limits<float>::infinity() : (u == 1 ? -0.05f : 0.0f);
+            }
+            check_same_as_brute(ix, data, dim, q.data(), wp, bias.data());
+            const float dd = ix.distance(17, q.data(), wp);
+            CHECK(std::fabs(double(dd) - wdist(&data[17 * std::size_t(dim)], q.data(), wp, dim)) <
+                  1e-5 * (1 + double(dd)));
+        }
+        // everything excluded: no match
+        std::fill(bias.begin(), bias.end(), std::numeric_limits<float>::infinity());
+        const Match none = ix.nearest(q.data(), nullptr, bias.data());
+        CHECK(none.index == camo::SearchIndex::npos);
+        CHECK(ix.nearest_k(q.data(), nullptr, 3, bias.data()).empty());
+    }
+}
+
+TEST_CASE("nnsearch exact: ties go to the lower row index; k-nearest ordering") {
+    // rows 0..9 hold 5 distinct values twice each
+    std::vector<float> data;
+    for (int i = 0; i < 10; ++i) {
+        data.push_back(float(i % 5));
+        data.push_back(0.0f);
+    }
+    camo::SearchIndexOptions o;
+    o.mode = camo::SearchMode::exact;
+    const camo::SearchIndex ix = camo::SearchIndex::build(data, 10, 2, o);
+    const float q[] = {2.0f, 0.0f};
+    const Match m = ix.nearest(q);
+    CHECK(m.index == 2);
+    CHECK(m.distance == 0.0f);
+    const auto k = ix.nearest_k(q, nullptr, 4);
+    REQUIRE(k.size() == 4);
+    CHECK(k[0].index == 2);
+    CHECK(k[1].index == 7);
+    CHECK(k[2].index == 1);  // distance 1: rows 1, 3, 6, 8
+    CHECK(k[3].index == 3);
+    CHECK(ix.nearest_k(q, nullptr, 0).empty());
+    CHECK(ix.nearest_k(q, nullptr, 50).size() == 10);
+}
+
+TEST_CASE("nnsearch accelerated: >= 90% exact hits and mean distance within 5% on a clustered database") {
+    camo::Rng rng(42);
+    const int dim = 98;
+    const std::size_t rows = 20000, nq = 150;
+    const Mixture mix(dim, 40, 6, rng);
+    const auto data = mix.draw(rows, rng, 0.3);
+    const auto queries = mix.draw(nq, rng, 0.3);
+    camo::SearchIndexOptions o;
+    const camo::SearchIndex acc = camo::SearchIndex::build(data, rows, dim, o);
+    REQUIRE(acc.clusters() > 100);
+    REQUIRE(acc.clusters() <= int(rows / 32));
+    std::size_t total = 0;
+    for (int c = 0; c < acc.clusters(); ++c) {
+        CHECK(acc.cluster_size(c) > 0);
+        total += acc.cluster_size(c);
+    }
+    CHECK(total == rows);
+    for (std::size_t i = 0; i < rows; i += 501)
+        for (int d = 0; d < dim; ++d) CHECK(acc.row(i)[d] == data[i * std::size_t(dim) + std::size_t(d)]);
+    o.mode = camo::SearchMode::exact;
+    const camo::SearchIndex ex = camo::SearchIndex::build(data, rows, dim, o);
+    camo::Rng wr(5);
+    for (int half = 0; half < 2; ++half) {
+        std::size_t hits = 0;
+        double sum_exact = 0, sum_acc = 0;
+        std::vector<float> w(std::size_t(dim), 1.0f);
+        for (std::size_t t = 0; t < nq; ++t) {
+            if (half) {  // a random half of the dimensions unknown (weight 0), like a partly known patch
+                std::fill(w.begin(), w.end(), 1.0f);
+                for (int z = 0; z < dim / 2;) {
+                    const std::size_t d = std::size_t(wr.below(std::uint64_t(dim)));
+                    if (w[d] != 0.0f) {
+                        w[d] = 0.0f;
+                        ++z;
+                    }
+                }
+            }
+            const float* q = &queries[t * std::size_t(dim)];
+            const Match e = ex.nearest(q, w.data());
+            const Match a = acc.nearest(q, w.data());
+            REQUIRE(a.index < rows);
+            // the accelerated answer is a real row at the distance it reports
+            CHECK(std::fabs(wdist(&data[a.index * std::size_t(dim)], q, w.data(), dim) - double(a.distance)) <
+                  1e-4 * (1 + double(a.distance)));
+            CHECK(a.distance >= e.distance);
+            hits += a.index == e.index;
+            sum_exact += double(e.distance);
+            sum_acc += double(a.distance);
+        }
+        MESSAGE("half=" << half << " hits " << hits << "/" << nq << " distance ratio " << sum_acc / sum_exact);
+        CHECK(double(hits) >= 0.9 * double(nq));
+        CHECK(sum_acc <= 1.05 * sum_exact);
+    }
+}
+
+TEST_CASE("nnsearch accelerated: bias, exclusion, k-nearest, small databases, determinism") {
+    camo::Rng rng(43);
+    const int dim = 20;
+    const std::size_t rows = 3000;
+    const Mixture mix(dim, 10, 3, rng);
+    const auto data = mix.draw(rows, rng, 0.2);
+    camo::SearchIndexOptions o;
+    o.clusters = 60;
+    o.probe_clusters = 3;
+    const camo::SearchIndex acc = camo::SearchIndex::build(data, rows, dim, o);
+    REQUIRE(acc.clusters() > 3);
+    const camo::SearchIndex again = camo::SearchIndex::build(data, rows, dim, o);
+    REQUIRE(again.clusters() == acc.clusters());
+    for (int c = 0; c < acc.clusters(); ++c) CHECK(again.cluster_size(c) == acc.cluster_size(c));
+    const auto q = mix.draw(1, rng, 0.2);
+    const Match m = acc.nearest(q.data());
+    const Match m2 = again.nearest(q.data());
+    CHECK(m.index == m2.index);
+    CHECK(m.distance == m2.distance);
+
+    // excluding every row of the probed clusters still finds a row, in a further cluster
+    std::vector<float> bias(rows, std::numeric_limits<float>::infinity());
+    bias[rows - 1] = 0.0f;
+    Match only = acc.nearest(q.data(), nullptr, bias.data());
+    CHECK(only.index == rows - 1);
+    CHECK(std::fabs(double(only.distance) - wdist(&data[(rows - 1) * std::size_t(dim)], q.data(), nullptr, dim)) <
+          1e-4 * (1 + double(only.distance)));
+    bias[rows - 1] = std::numeric_limits<float>::infinity();
+    CHECK(acc.nearest(q.data(), nullptr, bias.data()).index == camo::SearchIndex::npos);
+    // a strongly negative bias wins inside the probed clusters
+    std::fill(bias.begin(), bias.end(), 0.0f);
+    const auto k = acc.nearest_k(q.data(), nullptr, 4);
+    REQUIRE(k.size() == 4);
+    for (std::size_t r = 1; r < k.size(); ++r) CHECK(k[r - 1].distance <= k[r].distance);
+    CHECK(k[0].index == m.index);
+    bias[k[3].index] = -1e6f;
+    CHECK(acc.nearest(q.data(), nullptr, bias.data()).index == k[3].index);
+    // asking for more rows than the probed clusters hold continues to further clusters
+    const auto many = acc.nearest_k(q.data(), nullptr, int(rows));
+    CHECK(many.size() == rows);
+
+    // a database smaller than min_cluster_rows is one cluster: accelerated == exact
+    const std::size_t tiny = 20;
+    std::vector<float> small(data.begin(), data.begin() + std::ptrdiff_t(tiny * std::size_t(dim)));
+    const camo::SearchIndex one = camo::SearchIndex::build(small, tiny, dim, o);
+    CHECK(one.clusters() == 1);
+    check_same_as_brute(one, small, dim, q.data(), nullptr, nullptr);
+}
+
+TEST_CASE("nnsearch: bad input is reported") {
+    std::vector<float> data(40, 1.0f);
+    camo::SearchIndexOptions o;
+    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 0, 4, o), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 0, o), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 11, 4, o), camo::Errc::size_mismatch);
+    o.clusters = 0;
+    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    o = camo::SearchIndexOptions();
+    o.probe_clusters = 0;
+    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    o = camo::SearchIndexOptions();
+    o.pca_energy = 0;
+    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    o = camo::SearchIndexOptions();
+    o.kmeans_iterations = -2;
+    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    o = camo::SearchIndexOptions();
+    o.min_cluster_rows = 0;
+    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    o = camo::SearchIndexOptions();
+    data[3] = NAN;
+    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    const camo::SearchIndex empty;
+    CHECK(empty.rows() == 0);
+    const float q[4] = {0, 0, 0, 0};
+    CHECK(empty.nearest(q).index == camo::SearchIndex::npos);
+}

@@ -1,0 +1,89 @@
+#include "camo_test.hpp"
+
+namespace {
+// A figure with a distinct colour per pixel and an alpha disc.
+camo::Image<std::uint8_t> make_figure(int w, int h) {
+    camo::Image<std::uint8_t> f(w, h, 4, 0);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            std::uint8_t* p = f.px(x, y);
+            p[0] = std::uint8_t(x * 7);
+            p[1] = std::uint8_t(y * 7);
+            p[2] = 100;
+            const double dx = x + 0.5 - w / 2.0, dy = y + 0.5 - h / 2.0;
+            p[3] = (dx * dx + dy * dy <= 0.2 * w * h) ? 255 : 0;
+        }
+    return f;
+}
+}  // namespace
+
+TEST_CASE("transform: identity placement copies the figure pixels to the right place") {
+    const auto fig = make_figure(10, 8);
+    camo::Placement at;
+    at.x = 20;
+    at.y = 15;  // centre -> top-left at (15, 11)
+    camo::PlacedFigure pf = camo::place_figure(fig.cview(), {}, at, 40, 30);
+    for (int y = 0; y < 8; ++y)
+        for (int x = 0; x < 10; ++x) {
+            const bool in = fig.at(x, y, 3) != 0;
+            CHECK((pf.mask.at(15 + x, 11 + y) != 0) == in);
+            if (in) {
+                CHECK(pf.rgb.at(15 + x, 11 + y, 0) == fig.at(x, y, 0));
+                CHECK(pf.rgb.at(15 + x, 11 + y, 1) == fig.at(x, y, 1));
+            }
+        }
+    CHECK(camo::count_nonzero(pf.mask.cview()) == camo::count_nonzero(camo::Mask(camo::binarize(fig.cview(), 3)).cview()));
+}
+
+TEST_CASE("transform: rotation by 90 degrees and scaling map pixels as the closed form says") {
+    const auto fig = make_figure(12, 12);
+    camo::Placement at;
+    at.x = 30;
+    at.y = 30;
+    at.angle_deg = 90;
+    camo::PlacedFigure pf = camo::place_figure(fig.cview(), {}, at, 60, 60);
+    // counter-clockwise on screen: figure pixel (u, v) relative to the centre (du, dv) goes to
+    // (dv, -du) relative to (30, 30)
+    for (int v = 0; v < 12; ++v)
+        for (int u = 0; u < 12; ++u) {
+            if (!fig.at(u, v, 3)) continue;
+            const double du = u + 0.5 - 6, dv = v + 0.5 - 6;
+            const int x = int(std::floor(30 + dv)), y = int(std::floor(30 - du));
+            CHECK(pf.mask.at(x, y) != 0);
+            CHECK(std::abs(int(pf.rgb.at(x, y, 0)) - int(fig.at(u, v, 0))) <= 1);
+        }
+    at.angle_deg = 0;
+    at.scale = 2;
+    camo::PlacedFigure big = camo::place_figure(fig.cview(), {}, at, 60, 60);
+    const double ratio = double(camo::count_nonzero(big.mask.cview())) / double(camo::count_nonzero(pf.mask.cview()));
+    CHECK(ratio == doctest::Approx(4.0).epsilon(0.08));
+}
+
+TEST_CASE("transform: bad placements get specific errors") {
+    const auto fig = make_figure(10, 10);
+    camo::Placement at;
+    at.x = 20;
+    at.y = 20;
+    at.scale = std::nan("");
+    CAMO_CHECK_ERROR(camo::place_figure(fig.cview(), {}, at, 40, 40), camo::Errc::invalid_argument);
+    at.scale = 1;
+    at.angle_deg = INFINITY;
+    CAMO_CHECK_ERROR(camo::place_figure(fig.cview(), {}, at, 40, 40), camo::Errc::invalid_argument);
+    at.angle_deg = 0;
+    at.x = 200;
+    CAMO_CHECK_ERROR(camo::place_figure(fig.cview(), {}, at, 40, 40), camo::Errc::out_of_bounds);
+    at.x = 2;  // partly outside
+    CAMO_CHECK_ERROR(camo::place_figure(fig.cview(), {}, at, 40, 40), camo::Errc::out_of_bounds);
+    at.x = 20;
+    at.scale = 10;  // larger than the background
+    CAMO_CHECK_ERROR(camo::place_figure(fig.cview(), {}, at, 40, 40), camo::Errc::out_of_bounds);
+    at.scale = 1;
+    camo::Image<std::uint8_t> rgb(10, 10, 3, 5);
+    CAMO_CHECK_ERROR(camo::place_figure(rgb.cview(), {}, at, 40, 40), camo::Errc::invalid_argument);  // no mask
+    camo::Mask none(10, 10, 1, 0);
+    CAMO_CHECK_ERROR(camo::place_figure(rgb.cview(), none.cview(), at, 40, 40), camo::Errc::empty_input);
+    camo::Mask all(10, 10, 1, 255);
+    CAMO_CHECK_ERROR(camo::place_figure(rgb.cview(), all.cview(), at, 40, 40), camo::Errc::invalid_argument);
+    camo::Mask wrong(9, 10, 1, 255);
+    CAMO_CHECK_ERROR(camo::place_figure(rgb.cview(), wrong.cview(), at, 40, 40), camo::Errc::size_mismatch);
+}

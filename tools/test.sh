@@ -1,0 +1,327 @@
+#!/usr/bin/env bash
+# camo's whole test suite: the one command the README gives and .ci/run calls.
+#
+#   tools/test.sh                 install what is missing, then run every step
+#   tools/test.sh gcc consumers   run only the named steps (deps still runs first)
+#   tools/test.sh --list          list the steps
+#
+# Options: --no-deps (skip tools/deps.sh), --clean (delete build-test/ first), --help.
+# Environment: CAMO_TEST_BUILD_ROOT (default <repo>/build-test), CAMO_TEST_JOBS (default 2).
+#
+# Each step builds in its own directory under build-test/ (Ninja when available, Release unless
+# noted) and stops the run at the first failure. The last line is `N passed, 0 failed`.
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+BUILD_ROOT=${CAMO_TEST_BUILD_ROOT:-$ROOT/build-test}
+JOBS=${CAMO_TEST_JOBS:-2}
+
+# name:function:description, in running order.
+STEPS=(
+    "gcc:step_gcc:g++, warnings + -Werror on test targets, examples on; build + ctest"
+    "clang:step_clang:clang++, warnings + -Werror on test targets; build + ctest"
+    "asan-ubsan:step_sanitize:clang++ -fsanitize=address,undefined (-O1, Debug), leak checks; ctest"
+    "no-exceptions:step_noexcept:g++ -fno-exceptions -fno-rtti; build + ctest"
+    "single-header:step_single_header:amalgamate.py --check, then the tests against the single header"
+    "header-hygiene:step_hygiene:single header alone (g++/clang++ -pedantic -Werror), forbidden includes, no I/O"
+    "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory consumer"
+    "compile-time:step_compile_time:time to compile #include <camo/camo.hpp> (g++ -O2), informational"
+    "extra:step_extra:tools/test_extra.sh, if present"
+)
+
+usage() {
+    sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+    echo
+    list_steps
+}
+list_steps() {
+    local s
+    echo "steps:"
+    for s in "${STEPS[@]}"; do
+        IFS=: read -r name _ desc <<<"$s"
+        printf '  %-15s %s\n' "$name" "$desc"
+    done
+}
+
+run_deps=1
+selected=()
+for arg in "$@"; do
+    case $arg in
+        -h|--help) usage; exit 0 ;;
+        --list) list_steps; exit 0 ;;
+        --no-deps) run_deps=0 ;;
+        --clean) rm -rf "$BUILD_ROOT" ;;
+        -*) echo "test.sh: unknown option $arg (see --help)" >&2; exit 2 ;;
+        *)
+            found=0
+            for s in "${STEPS[@]}"; do [[ ${s%%:*} == "$arg" ]] && found=1; done
+            if [[ $found -eq 0 ]]; then
+                echo "test.sh: unknown step '$arg'" >&2
+                list_steps >&2
+                exit 2
+            fi
+            selected+=("$arg")
+            ;;
+    esac
+done
+
+# ------------------------------------------------------------------------------------------------
+# helpers
+
+detect_generator() {
+    if command -v ninja >/dev/null 2>&1; then GENERATOR=Ninja; else GENERATOR="Unix Makefiles"; fi
+}
+detect_generator
+
+now_ms() { date +%s%3N; }
+fmt_s() { awk -v ms="$1" 'BEGIN { printf "%.1f s", ms / 1000 }'; }
+note() { echo "-- $*"; }
+
+# configure DIR CMAKE-ARGS...: configure the repository in DIR (reused between runs).
+configure() {
+    local dir=$1
+    shift
+    local cache=$dir/CMakeCache.txt
+    if [[ -f $cache ]] && ! grep -qx "CMAKE_GENERATOR:INTERNAL=$GENERATOR" "$cache"; then
+        rm -rf "$dir"  # configured with another generator before
+    fi
+    cmake -S "$ROOT" -B "$dir" -G "$GENERATOR" -DCAMO_BUILD_TESTS=ON "$@"
+}
+build() { cmake --build "$1" -j "$JOBS"; }
+run_ctest() {
+    (cd "$1" && ctest --output-on-failure --no-tests=error --timeout 600 -j "$JOBS")
+}
+# configure_build_test DIR CMAKE-ARGS...: one complete build job.
+configure_build_test() {
+    local dir=$1
+    configure "$@"
+    build "$dir"
+    run_ctest "$dir"
+}
+
+# ------------------------------------------------------------------------------------------------
+# steps (each runs in a subshell with set -euo pipefail)
+
+step_gcc() {
+    configure_build_test "$BUILD_ROOT/gcc" -DCMAKE_CXX_COMPILER=g++ -DCMAKE_BUILD_TYPE=Release \
+        -DCMAKE_CXX_FLAGS= -DCAMO_WARNINGS_AS_ERRORS=ON -DCAMO_BUILD_EXAMPLES=ON \
+        -DCAMO_HEADER_CHECK=ON -DCAMO_SINGLE_HEADER=OFF -DCAMO_TEST_NOEXCEPTIONS=OFF
+}
+
+step_clang() {
+    configure_build_test "$BUILD_ROOT/clang" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release \
+        -DCMAKE_CXX_FLAGS= -DCAMO_WARNINGS_AS_ERRORS=ON -DCAMO_BUILD_EXAMPLES=OFF \
+        -DCAMO_HEADER_CHECK=ON -DCAMO_SINGLE_HEADER=OFF -DCAMO_TEST_NOEXCEPTIONS=OFF
+}
+
+step_sanitize() {
+    export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=1
+    export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+    # CMAKE_CXX_FLAGS also reach the link line. Debug keeps assertions; -O1 keeps it fast.
+    configure_build_test "$BUILD_ROOT/asan-ubsan" -DCMAKE_CXX_COMPILER=clang++ \
+        -DCMAKE_BUILD_TYPE=Debug \
+        "-DCMAKE_CXX_FLAGS=-O1 -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
+        -DCAMO_WARNINGS_AS_ERRORS=ON -DCAMO_BUILD_EXAMPLES=OFF \
+        -DCAMO_HEADER_CHECK=OFF -DCAMO_SINGLE_HEADER=OFF -DCAMO_TEST_NOEXCEPTIONS=OFF
+}
+
+step_noexcept() {
+    configure_build_test "$BUILD_ROOT/no-exceptions" -DCMAKE_CXX_COMPILER=g++ \
+        -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS= -DCAMO_WARNINGS_AS_ERRORS=ON \
+        -DCAMO_BUILD_EXAMPLES=OFF -DCAMO_HEADER_CHECK=ON -DCAMO_SINGLE_HEADER=OFF \
+        -DCAMO_TEST_NOEXCEPTIONS=ON
+}
+
+step_single_header() {
+    python3 tools/amalgamate.py --check
+    configure_build_test "$BUILD_ROOT/single-header" -DCMAKE_CXX_COMPILER=g++ \
+        -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS= -DCAMO_WARNINGS_AS_ERRORS=ON \
+        -DCAMO_BUILD_EXAMPLES=OFF -DCAMO_HEADER_CHECK=OFF -DCAMO_SINGLE_HEADER=ON \
+        -DCAMO_TEST_NOEXCEPTIONS=OFF
+}
+
+# strip_comments FILE: the file without // comments (so prose about fopen() is not flagged).
+strip_comments() { sed -E 's://.*$::' "$1"; }
+
+step_hygiene() {
+    local single=single_include/camo/camo.hpp tmp=$BUILD_ROOT/hygiene
+    [[ -f $single ]] || { echo "missing $single: run python3 tools/amalgamate.py"; return 1; }
+    mkdir -p "$tmp"
+    printf '#include <camo/camo.hpp>\n' >"$tmp/single_header_alone.cpp"
+    local cxx std extra
+    for cxx in g++ clang++; do
+        for std in c++17 c++20; do
+            for extra in "" "-fno-exceptions -fno-rtti"; do
+                note "$cxx -std=$std -Wall -Wextra -Werror -pedantic $extra -fsyntax-only (single header)"
+                # shellcheck disable=SC2086
+                "$cxx" -std=$std -Wall -Wextra -Werror -pedantic $extra -fsyntax-only \
+                    -I single_include "$tmp/single_header_alone.cpp"
+            done
+        done
+    done
+
+    local fail=0 hits
+    note "single header: no stb include, no <iostream> <fstream> <filesystem> <regex> <thread>"
+    hits=$(grep -nE '^[[:space:]]*#[[:space:]]*include[[:space:]]*([<"][^>"]*stb[^>"]*[>"]|<(iostream|fstream|filesystem|regex|thread)>)' \
+        "$single" || true)
+    if [[ -n $hits ]]; then
+        echo "forbidden include in $single:"
+        echo "$hits"
+        fail=1
+    fi
+
+    note "core headers (include/camo): no file I/O, no printing, no stb, no forbidden includes"
+    local forbidden='\b(fopen|freopen|fclose|fread|fwrite|fprintf|vfprintf|printf|vprintf|puts|fputs|putchar|perror|cout|cerr|clog)[[:space:]]*\(|\bFILE[[:space:]]*\*|\bstd::(cout|cerr|clog)\b|#[[:space:]]*include[[:space:]]*([<"][^>"]*stb[^>"]*[>"]|<(iostream|fstream|filesystem|regex|thread)>)'
+    local f
+    while IFS= read -r f; do
+        hits=$(strip_comments "$f" | grep -nE "$forbidden" || true)
+        if [[ -n $hits ]]; then
+            echo "$f: forbidden in core headers (file I/O / printing / stb / <iostream> ...):"
+            echo "$hits" | sed 's/^/  line /'
+            fail=1
+        fi
+    done < <(find include/camo -type f -name '*.hpp' | LC_ALL=C sort)
+    return $fail
+}
+
+step_consumers() {
+    local inst=$BUILD_ROOT/install prefix=$BUILD_ROOT/prefix
+    local version
+    version=$(sed -nE 's/^#define CAMO_VERSION_(MAJOR|MINOR|PATCH) +([0-9]+).*/\2/p' \
+        include/camo/config.hpp | paste -sd.)
+    rm -rf "$prefix" "$BUILD_ROOT/consumer_find_package" "$BUILD_ROOT/consumer_add_subdirectory" \
+        "$BUILD_ROOT/consumer_pkg_config"
+
+    note "install camo $version to $prefix"
+    cmake -S "$ROOT" -B "$inst" -G "$GENERATOR" -DCAMO_BUILD_TESTS=OFF -DCAMO_BUILD_EXAMPLES=OFF \
+        -DCAMO_INSTALL=ON
+    cmake --install "$inst" --prefix "$prefix"
+
+    note "tests/consumer_find_package against $prefix"
+    cmake -S tests/consumer_find_package -B "$BUILD_ROOT/consumer_find_package" -G "$GENERATOR" \
+        -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF
+    grep -q "^camo_DIR:PATH=$prefix/" "$BUILD_ROOT/consumer_find_package/CMakeCache.txt" || {
+        echo "consumer_find_package did not pick up the camo installed in $prefix"
+        return 1
+    }
+    build "$BUILD_ROOT/consumer_find_package"
+    "$BUILD_ROOT/consumer_find_package/consumer"
+    note "consumer_find_package: ok"
+
+    note "pkg-config camo (from $prefix)"
+    local pcdir cflags
+    pcdir=$(dirname "$(find "$prefix" -name camo.pc | head -n1)")
+    [[ $(PKG_CONFIG_PATH=$pcdir pkg-config --modversion camo) == "$version" ]] || {
+        echo "pkg-config --modversion camo is not $version"
+        return 1
+    }
+    cflags=$(PKG_CONFIG_PATH=$pcdir pkg-config --cflags camo)
+    note "pkg-config --cflags camo: $cflags"
+    mkdir -p "$BUILD_ROOT/consumer_pkg_config"
+    # shellcheck disable=SC2086
+    g++ -std=c++17 $cflags tests/consumer_find_package/main.cpp \
+        -o "$BUILD_ROOT/consumer_pkg_config/consumer"
+    "$BUILD_ROOT/consumer_pkg_config/consumer"
+    note "pkg-config consumer: ok"
+
+    note "tests/consumer_add_subdirectory (camo as a subproject: no test targets)"
+    cmake -S tests/consumer_add_subdirectory -B "$BUILD_ROOT/consumer_add_subdirectory" \
+        -G "$GENERATOR" -DCMAKE_BUILD_TYPE=Release
+    build "$BUILD_ROOT/consumer_add_subdirectory"
+    "$BUILD_ROOT/consumer_add_subdirectory/consumer"
+    note "consumer_add_subdirectory: ok"
+}
+
+step_compile_time() {
+    local tmp=$BUILD_ROOT/compile-time cxx t0 t1 best all
+    mkdir -p "$tmp"
+    printf '#include <camo/camo.hpp>\n' >"$tmp/umbrella.cpp"
+    for cxx in g++ clang++; do
+        best=""
+        all=""
+        for _ in 1 2 3; do
+            t0=$(now_ms)
+            "$cxx" -std=c++17 -O2 -I include -c "$tmp/umbrella.cpp" -o "$tmp/umbrella.o"
+            t1=$(now_ms)
+            all="$all $((t1 - t0))"
+            if [[ -z $best || $((t1 - t0)) -lt $best ]]; then best=$((t1 - t0)); fi
+        done
+        echo "compile time of #include <camo/camo.hpp>, $cxx -std=c++17 -O2: best $best ms (runs:$all ms)"
+    done
+    echo "single header: $(wc -l <single_include/camo/camo.hpp 2>/dev/null || echo '?') lines"
+}
+
+step_extra() {
+    if [[ -f tools/test_extra.sh ]]; then
+        export CAMO_ROOT=$ROOT CAMO_BUILD_ROOT=$BUILD_ROOT CAMO_JOBS=$JOBS CAMO_CMAKE_GENERATOR=$GENERATOR
+        bash tools/test_extra.sh
+    else
+        echo "no tools/test_extra.sh: nothing to do"
+    fi
+}
+
+# ------------------------------------------------------------------------------------------------
+# runner
+
+PASSED=0
+SUMMARY=()
+T_START=$(now_ms)
+
+summary() {
+    local line
+    echo
+    echo "================================ summary ================================"
+    for line in "${SUMMARY[@]}"; do echo "$line"; done
+    printf '  %-16s %10s\n' "total" "$(fmt_s $(($(now_ms) - T_START)))"
+}
+
+# run_step NAME FUNCTION DESCRIPTION
+run_step() {
+    local name=$1 fn=$2 desc=$3 t0 t1 rc
+    echo
+    echo "================================================================================"
+    echo "== step: $name -- $desc"
+    echo "================================================================================"
+    t0=$(now_ms)
+    set +e
+    (set -euo pipefail; "$fn")
+    rc=$?
+    set -e
+    t1=$(now_ms)
+    if [[ $rc -ne 0 ]]; then
+        SUMMARY+=("$(printf '  %-16s %10s  FAILED (exit %d)' "$name" "$(fmt_s $((t1 - t0)))" "$rc")")
+        summary
+        echo "FAILED at step: $name"
+        echo "$PASSED passed, 1 failed"
+        exit 1
+    fi
+    PASSED=$((PASSED + 1))
+    SUMMARY+=("$(printf '  %-16s %10s  ok' "$name" "$(fmt_s $((t1 - t0)))")")
+    echo "== step $name: ok ($(fmt_s $((t1 - t0))))"
+}
+
+step_deps() { bash "$ROOT/tools/deps.sh"; }
+
+mkdir -p "$BUILD_ROOT"
+echo "camo tests: root $ROOT, build dirs under $BUILD_ROOT, generator $GENERATOR, -j$JOBS"
+if [[ $run_deps -eq 1 ]]; then
+    run_step deps step_deps "tools/deps.sh: install what is missing"
+fi
+detect_generator  # again: deps.sh may have just installed ninja
+
+for s in "${STEPS[@]}"; do
+    IFS=: read -r name fn desc <<<"$s"
+    if [[ ${#selected[@]} -gt 0 ]]; then
+        want=0
+        for x in "${selected[@]}"; do [[ $x == "$name" ]] && want=1; done
+        [[ $want -eq 1 ]] || continue
+    fi
+    if [[ $name == extra && ! -f tools/test_extra.sh ]]; then
+        continue  # optional hook, not counted when absent
+    fi
+    run_step "$name" "$fn" "$desc"
+done
+
+summary
+echo "$PASSED passed, 0 failed"
