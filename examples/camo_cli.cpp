@@ -262,11 +262,11 @@ int run_demo(Args& a) {
     g.command = "generate";
     g.background = std::string(CAMO_ASSET_DIR) + "/background.png";
     FigureArg f;
-    f.path = std::string(CAMO_ASSET_DIR) + "/cat.png";
+    f.path = std::string(CAMO_ASSET_DIR) + "/cat_face.png";
     f.has_at = true;
-    f.at.x = 440;
-    f.at.y = 155;
-    f.at.scale = 1.15;
+    f.at.x = 150;
+    f.at.y = 182;
+    f.at.scale = 0.6;
     f.at.angle_deg = 0;
     g.figures.push_back(f);
     g.options = a.options;

@@ -213,6 +213,17 @@ TEST_CASE("labeling: degenerate problems") {
     CHECK(c.label[3] == 0);
     CHECK(c.label[0] == c.label[1]);
 
+    // Ties everywhere (all costs 0): a move that does not lower the energy is not accepted.
+    camo::LabelingProblem z;
+    z.labels = {1.0, 2.0, 3.0};
+    z.num_nodes = 6;
+    z.unary.assign(18, 0.0);
+    z.edges = {{0, 1, 0.0, 0.0}, {2, 3, 0.0, 5.0}};
+    const camo::LabelingResult zr = camo::alpha_beta_swap(z).value();
+    CHECK(zr.moves_accepted == 0);
+    CHECK(zr.sweeps == 1);
+    CHECK(zr.label == std::vector<int>(6, 0));
+
     // Parallel edges with opposite targets and a large problem: local optimality under
     // single-node changes (each is a swap move) and determinism.
     camo::Rng r(505);

@@ -626,7 +626,7 @@ TEST_CASE("segment: background cropped by a figure splits into separate segments
     CHECK(s->labels.at(5, 2) == -1);
     CHECK(s->segments[0].pixels == 25);
     CHECK(s->segments[0].boundary_length == 5.0);  // the edges against the band
-    CHECK(s->segments[0].value == 30.0f);
+    CHECK(s->segments[0].value == doctest::Approx(30.0f));  // smoothed, so up to float rounding
     CHECK(s->domain == camo::Rect{0, 0, 12, 5});
 }
 

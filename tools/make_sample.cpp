@@ -179,5 +179,30 @@ int main(int argc, char** argv) {
         }
     stbi_write_png((out + "/cat.png").c_str(), ow, oh, 4, rgba.data(), ow * 4);
     std::printf("background %dx%d, cat %dx%d (Otsu threshold %d, %zu px)\n", small.w, small.h, ow, oh, thr, bestsize);
+
+    // Chelsea's face: a hand-drawn polygon (ears, cheeks, chin) on the 451x300 photo, then the
+    // photo and its mask are box-filtered to half size.
+    Img face = load(data + "/fg_cat_chelsea.png");
+    const double poly[][2] = {{62, 4},   {135, 42},  {222, 28},  {312, 40},  {392, 8},   {404, 112},
+                              {386, 192}, {334, 252}, {262, 294}, {192, 292}, {112, 252}, {44, 192}, {22, 92}};
+    const int np = int(sizeof poly / sizeof poly[0]);
+    Img fm;
+    fm.w = face.w, fm.h = face.h, fm.c = 4;
+    fm.p.resize(size_t(fm.w) * fm.h * 4);
+    for (int y = 0; y < face.h; ++y)
+        for (int x = 0; x < face.w; ++x) {
+            bool inside = false;  // even-odd rule at the pixel centre
+            const double px = x + 0.5, py = y + 0.5;
+            for (int i = 0, j = np - 1; i < np; j = i++) {
+                const double xi = poly[i][0], yi = poly[i][1], xj = poly[j][0], yj = poly[j][1];
+                if ((yi > py) != (yj > py) && px < (xj - xi) * (py - yi) / (yj - yi) + xi) inside = !inside;
+            }
+            for (int k = 0; k < 3; ++k) fm.at(x, y, k) = face.at(x, y, k);
+            fm.at(x, y, 3) = inside ? 255 : 0;
+        }
+    Img half = box_resize(fm, fm.w / 2);
+    for (auto i = size_t(3); i < half.p.size(); i += 4) half.p[i] = half.p[i] >= 128 ? 255 : 0;
+    stbi_write_png((out + "/cat_face.png").c_str(), half.w, half.h, 4, half.p.data(), half.w * 4);
+    std::printf("cat face %dx%d\n", half.w, half.h);
     return 0;
 }

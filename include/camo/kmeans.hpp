@@ -166,72 +166,91 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
 
     // ---- k-means++ seeding ----
     // mind[i]: squared distance of row i to its nearest seed. The rows are grouped by nearest
-    // seed; a group keeps its rows' ids and a copy of their values contiguously (for cache
-    // locality), sorted by decreasing mind (then id); a row that moves to a new seed leaves a
-    // dead entry (id -1) until the group is compacted. D^2 sampling descends a sum tree over mind
-    // whose inner nodes are always recomputed as left + right (exact and repeatable).
+    // seed; a group keeps its rows' ids, distances and values contiguously (for locality), sorted
+    // by decreasing distance (then id), and the sum of its distances. A row that moves to a new
+    // seed leaves a dead entry (id -1) until the group is compacted. D^2 sampling walks the group
+    // sums, then the distances inside the chosen group.
     Rng rng(opt.seed);
     std::vector<float> cent;
     cent.reserve(kmax * D);
     std::vector<float> mind(n);
     std::vector<int> assign(n, 0);
     struct Group {
-        std::vector<int> ids;
+        std::vector<int> ids;     // -1: moved away
+        std::vector<float> dist;  // squared distance of each entry to the seed
         std::vector<float> rows;
-        std::size_t dead = 0;
+        std::size_t live = 0, dead = 0;
+        double sum = 0;  // of the live distances (kept up to date by subtraction, exact after compaction)
     };
     std::vector<Group> groups;
-    std::size_t leaves = 1;
-    while (leaves < n) leaves *= 2;
-    std::vector<double> tree(2 * leaves, 0.0);
     auto by_mind = [&](int x, int y) {
         return mind[std::size_t(x)] > mind[std::size_t(y)] || (mind[std::size_t(x)] == mind[std::size_t(y)] && x < y);
     };
-    auto fill_rows = [&](Group& g) {
-        g.rows.resize(g.ids.size() * D);
-        for (std::size_t m = 0; m < g.ids.size(); ++m)
-            std::copy(X(std::size_t(g.ids[m])), X(std::size_t(g.ids[m])) + D, g.rows.begin() + std::ptrdiff_t(m * D));
+    auto make_group = [&](std::vector<int>& ids) {
+        std::sort(ids.begin(), ids.end(), by_mind);
+        Group g;
+        g.ids = ids;
+        g.live = ids.size();
+        g.rows.resize(ids.size() * D);
+        g.dist.resize(ids.size());
+        for (std::size_t m = 0; m < ids.size(); ++m) {
+            const std::size_t i = std::size_t(ids[m]);
+            std::copy(X(i), X(i) + D, g.rows.begin() + std::ptrdiff_t(m * D));
+            g.dist[m] = mind[i];
+            g.sum += double(mind[i]);
+        }
+        groups.push_back(std::move(g));
     };
+    auto exact_sum = [&](Group& g) {
+        g.sum = 0;
+        for (std::size_t m = 0; m < g.ids.size(); ++m)
+            if (g.ids[m] >= 0) g.sum += double(g.dist[m]);
+    };
+    std::vector<int> moved;
     {
         const std::size_t first = std::size_t(rng.below(n));
         cent.insert(cent.end(), X(first), X(first) + D);
-        groups.emplace_back();
-        Group& g0 = groups[0];
-        g0.ids.resize(n);
+        moved.resize(n);
         for (std::size_t i = 0; i < n; ++i) {
-            g0.ids[i] = int(i);
+            moved[i] = int(i);
             mind[i] = detail::km_sqdist(X(i), X(first), D);
-            tree[leaves + i] = double(mind[i]);
         }
-        for (std::size_t v = leaves; v-- > 1;) tree[v] = tree[2 * v] + tree[2 * v + 1];
-        std::sort(g0.ids.begin(), g0.ids.end(), by_mind);
-        fill_rows(g0);
+        make_group(moved);
     }
     std::vector<float> cc;
-    std::vector<int> moved;
     while (groups.size() < kmax) {
-        if (!(tree[1] > 0)) break;  // every row coincides with a seed
-        double target = rng.uniform() * tree[1];
-        std::size_t v = 1;
-        while (v < leaves) {
-            if (target < tree[2 * v] || !(tree[2 * v + 1] > 0)) {
-                v = 2 * v;
-            } else {
-                target -= tree[2 * v];
-                v = 2 * v + 1;
+        // D^2 sampling: pick a group by the sums, then a live row in it
+        std::size_t pick = n;
+        for (;;) {
+            double total = 0;
+            for (const Group& g : groups) total += g.sum;
+            if (!(total > 0)) break;  // every row coincides with a seed
+            const double target = rng.uniform() * total;
+            std::size_t gi = groups.size() - 1;
+            double before = 0;
+            for (std::size_t j = 0; j < groups.size(); ++j) {
+                if (before + groups[j].sum > target) {
+                    gi = j;
+                    break;
+                }
+                before += groups[j].sum;
             }
-        }
-        std::size_t pick = v - leaves;
-        if (pick >= n || !(mind[pick] > 0)) {  // rounding fallback: the nearest row with weight
-            std::size_t f = std::min(pick, n - 1);
-            while (f < n && !(mind[f] > 0)) ++f;
-            if (f == n) {
-                f = std::min(pick, n - 1);
-                while (f > 0 && !(mind[f] > 0)) --f;
+            const Group& g = groups[gi];
+            double cum = before;
+            std::size_t last = n;
+            for (std::size_t m = 0; m < g.ids.size(); ++m) {
+                if (g.ids[m] < 0 || !(g.dist[m] > 0)) continue;
+                last = std::size_t(g.ids[m]);
+                cum += double(g.dist[m]);
+                if (cum > target) break;
             }
-            if (!(mind[f] > 0)) break;
-            pick = f;
+            if (last < n) {
+                pick = last;  // the crossing row, or the last positive one after rounding
+                break;
+            }
+            exact_sum(groups[gi]);  // the sum had drifted above zero: repair it and draw again
         }
+        if (pick == n) break;
         const float* c = X(pick);
         const std::size_t t = groups.size();
         cc.resize(t);
@@ -244,46 +263,50 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
             // |c_j - c| >= 2 |r - c_j|: only the leading rows of the sorted group can move.
             // The margin keeps the proof safe from rounding.
             const double ccj = double(cc[j]) * (1.0 - 1e-5);
-            std::size_t before = moved.size();
+            const std::size_t before = moved.size();
             for (std::size_t m = 0; m < g.ids.size(); ++m) {
+                if (!(ccj < 4.0 * double(g.dist[m]))) break;
                 const int id = g.ids[m];
                 if (id < 0) continue;
-                const std::size_t i = std::size_t(id);
-                if (!(ccj < 4.0 * double(mind[i]))) break;
                 const float d = detail::km_sqdist(&g.rows[m * D], c, D);
-                if (d < mind[i]) {
-                    mind[i] = d;
-                    assign[i] = int(t);
+                if (d < g.dist[m]) {
+                    mind[std::size_t(id)] = d;
+                    assign[std::size_t(id)] = int(t);
                     moved.push_back(id);
+                    g.sum -= double(g.dist[m]);
                     g.ids[m] = -1;
                 }
             }
-            g.dead += moved.size() - before;
-            if (g.dead > 16 && 2 * g.dead > g.ids.size()) {  // compact
+            const std::size_t left = moved.size() - before;
+            if (left == 0) continue;
+            g.dead += left;
+            g.live -= left;
+            if (g.live == 0) {
+                g.ids.clear();
+                g.dist.clear();
+                g.rows.clear();
+                g.dead = 0;
+                g.sum = 0;
+            } else if (g.dead > 16 && 2 * g.dead > g.ids.size()) {  // compact
                 std::size_t keep = 0;
                 for (std::size_t m = 0; m < g.ids.size(); ++m) {
                     if (g.ids[m] < 0) continue;
                     if (keep != m) {
                         g.ids[keep] = g.ids[m];
+                        g.dist[keep] = g.dist[m];
                         std::copy(g.rows.begin() + std::ptrdiff_t(m * D), g.rows.begin() + std::ptrdiff_t(m * D + D),
                                   g.rows.begin() + std::ptrdiff_t(keep * D));
                     }
                     ++keep;
                 }
                 g.ids.resize(keep);
+                g.dist.resize(keep);
                 g.rows.resize(keep * D);
                 g.dead = 0;
+                exact_sum(g);
             }
         }
-        for (int i : moved) {
-            std::size_t u = leaves + std::size_t(i);
-            tree[u] = double(mind[std::size_t(i)]);
-            for (u /= 2; u >= 1; u /= 2) tree[u] = tree[2 * u] + tree[2 * u + 1];
-        }
-        std::sort(moved.begin(), moved.end(), by_mind);
-        groups.emplace_back();
-        groups.back().ids = moved;
-        fill_rows(groups.back());
+        make_group(moved);
     }
     const std::size_t K = groups.size();
     groups.clear();

@@ -20,7 +20,30 @@
 CAMO_NAMESPACE_BEGIN
 
 struct LuminanceOptions {
-    double lambda = 0.6;         ///< immersion weight of equation (3), in [0, 1]
+    /// Immersion weight of equation (3), in [0, 1]. With `balanced` it is a balance t instead
+    /// and the paper's lambda is derived per figure (see balanced_lambda()).
+    double lambda = 0.6;
+    /// Equation (3)'s two sums have very different scales: w_I carries background segment areas,
+    /// w_S figure segment areas, so E_S is typically 100 times smaller and any lambda above
+    /// ~0.05 means pure immersion. Balanced mode maps a balance t to
+    ///   lambda = t Z_S / (t Z_S + (1 - t) Z_I),   Z_I = sum of w_I, Z_S = sum of w_S,
+    /// which makes t = 0.5 weigh both terms' mean squared luminance errors equally.
+    bool balanced = false;
+    /// Local areas: a(q_B) in w_I counts only the part of q_B within local_area_radius sigmas
+    /// of the figure's bounding box, instead of the whole segment (the paper). Without it a
+    /// huge segment such as the sky, 1 sigma away, outweighs the cliff the figure sits on.
+    bool local_area = false;
+    double local_area_radius = 3.0;
+    /// Contrast stretch: the figure's levels (fitted to its own histogram) take the background's
+    /// level values of the same rank as l^F, so the standout term keeps the figure's luminance
+    /// layout at the background's contrast. Without it a dark, low-contrast figure (a tabby cat
+    /// on a dark photo) has level differences of 2-4 L*, which no standout weight can keep
+    /// against immersion: the figure vanishes completely (the paper's Figure 12 limitation).
+    bool stretch = false;
+    /// Local labels: only background luminances that cover at least 3% of the figure's
+    /// surroundings (local_area_radius sigmas around its box) are offered, so a figure on a
+    /// mountain is not dressed in the sky's texture. The paper offers every background level.
+    bool local_labels = false;
     GraphOptions graph;          ///< k nearest background segments, sigma
     SegmentOptions segmentation; ///< how the figure is quantized and segmented
     int max_sweeps = 100;        ///< alpha-beta swap sweeps at most
@@ -37,9 +60,63 @@ struct FigureLuminance {
     EnergyTerms energy_initial;  ///< at the swap's starting point
     EnergyTerms energy_final;
     std::size_t background_segments_used = 0;  ///< distinct background segments on immersion edges
+    double lambda = 0;           ///< the lambda of equation (3) that was used
     double contrast = 0;         ///< L* spread of the figure (5th..95th percentile)
     bool low_contrast = false;
 };
+
+/// The lambda of equation (3) that weighs the two terms' mean errors as t : (1 - t).
+inline double balanced_lambda(const LuminanceGraph& g, double t) {
+    double zi = 0, zs = 0;
+    for (const ImmersionEdge& e : g.immersion) zi += e.weight;
+    for (const StandoutEdge& e : g.standout) zs += e.weight;
+    if (!(zi > 0) || !(zs > 0)) return t;
+    const double num = t * zs, den = t * zs + (1.0 - t) * zi;
+    return den > 0 ? num / den : t;
+}
+
+/// Pixel counts of each background segment within `radius` sigmas of the figure's bounding box.
+inline std::vector<std::size_t> local_counts(const LuminanceGraph& g, const Segmentation& figure,
+                                             const Segmentation& background, double radius) {
+    std::vector<std::size_t> count(background.size(), 0);
+    Rect fb;
+    bool first = true;
+    for (const Segment& sg : figure.segments) {
+        if (sg.pixels == 0) continue;
+        if (first) {
+            fb = sg.bbox;
+            first = false;
+            continue;
+        }
+        const int x0 = std::min(fb.x, sg.bbox.x), y0 = std::min(fb.y, sg.bbox.y);
+        const int x1 = std::max(fb.right(), sg.bbox.right()), y1 = std::max(fb.bottom(), sg.bbox.bottom());
+        fb = Rect{x0, y0, x1 - x0, y1 - y0};
+    }
+    if (first || background.labels.empty()) return count;
+    const int W = background.labels.width(), H = background.labels.height();
+    const int R = static_cast<int>(std::ceil(radius * g.sigma));
+    const int x0 = std::max(0, fb.x - R), y0 = std::max(0, fb.y - R);
+    const int x1 = std::min(W, fb.right() + R), y1 = std::min(H, fb.bottom() + R);
+    for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x) {
+            const std::int32_t id = background.labels.at(x, y);
+            if (id >= 0) ++count[std::size_t(id)];
+        }
+    return count;
+}
+
+/// Recomputes the immersion weights with local areas: a(q_B) becomes the share of the image
+/// covered by q_B near the figure (local_counts). b(f, q_B) and the distances are unchanged, so
+/// w_I = b * a_local if touching, a_local * exp(-d / sigma) otherwise.
+inline void localise_areas(LuminanceGraph& g, const Segmentation& background, const std::vector<std::size_t>& count) {
+    if (background.labels.empty()) return;
+    const double total = double(background.labels.width()) * double(background.labels.height());
+    for (ImmersionEdge& e : g.immersion) {
+        const Segment& sb = background.segments[std::size_t(e.b)];
+        const double a_paper = sb.area, a_local = double(count[std::size_t(e.b)]) / total;
+        e.weight = a_paper > 0 ? e.weight * (a_local / a_paper) : 0.0;
+    }
+}
 
 /// Runs the stage for one figure whose L* (background frame) and mask are given, against the
 /// background segmentation (cropped by all figures).
@@ -52,8 +129,36 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
     FigureLuminance r;
     CAMO_TRY_ASSIGN(r.segmentation, segment(figure_L, figure_mask, o.segmentation));
     CAMO_TRY_ASSIGN(r.graph, build_luminance_graph(r.segmentation, background, o.graph));
+    if (o.local_area || o.local_labels) {
+        const std::vector<std::size_t> count = local_counts(r.graph, r.segmentation, background, o.local_area_radius);
+        if (o.local_area) localise_areas(r.graph, background, count);
+        if (o.local_labels) {
+            // keep the luminances that cover at least 3% of the figure's surroundings
+            std::size_t total = 0;
+            for (std::size_t c : count) total += c;
+            std::vector<double> share(r.graph.labels.size(), 0.0);
+            for (std::size_t b = 0; b < count.size(); ++b) {
+                const float v = background.segments[b].value;
+                for (std::size_t l = 0; l < r.graph.labels.size(); ++l)
+                    if (r.graph.labels[l] == v) share[l] += total ? double(count[b]) / double(total) : 0.0;
+            }
+            std::vector<float> kept;
+            for (std::size_t l = 0; l < share.size(); ++l)
+                if (share[l] >= 0.03) kept.push_back(r.graph.labels[l]);
+            if (!kept.empty()) r.graph.labels = kept;
+        }
+    }
+    if (o.stretch && !r.graph.labels.empty()) {
+        const int m = r.segmentation.quant.levels(), L = static_cast<int>(r.graph.labels.size());
+        for (std::size_t i = 0; i < r.graph.figure_values.size(); ++i) {
+            const int lev = r.segmentation.segments[i].level;
+            const int k = m > 1 ? static_cast<int>(std::lround(double(lev) * double(L - 1) / double(m - 1))) : L / 2;
+            r.graph.figure_values[i] = r.graph.labels[std::size_t(std::min(std::max(k, 0), L - 1))];
+        }
+    }
+    r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
     LabelingProblem p;
-    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, o.lambda));
+    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, r.lambda));
     SwapOptions so;
     so.max_sweeps = o.max_sweeps;
     so.progress = o.progress;
@@ -63,9 +168,9 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
     std::vector<float> init(r.assigned.size());
     const std::vector<int> x0 = detail::unary_argmin(p);
     for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
-    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, o.lambda));
-    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, o.lambda));
-    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, o.lambda));
+    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, r.lambda));
+    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, r.lambda));
+    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, r.lambda));
     std::vector<int> used;
     for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
     std::sort(used.begin(), used.end());

@@ -39,7 +39,8 @@ enum class SearchMode { exact, accelerated };
 struct SearchIndexOptions {
     SearchMode mode = SearchMode::accelerated;
     double pca_energy = 0.8;    ///< fraction of the variance kept by the PCA, in (0, 1]
-    int max_components = 32;    ///< cap on the PCA components (0: none); caps the k-means cost
+    int min_components = 8;     ///< keep at least this many PCA components (whatever the energy)
+    int max_components = 32;    ///< and at most this many (0: no cap): bounds the k-means cost
     int pca_sample_rows = 8192; ///< the PCA is fitted to at most this many rows (evenly spaced); 0: all
     int clusters = 1000;        ///< k-means clusters requested ...
     int min_cluster_rows = 32;  ///< ... but at most rows / min_cluster_rows of them (and at least 1)
@@ -76,6 +77,41 @@ inline float nn_weighted_distance(const float* x, const float* q, const float* w
         if (s > limit) return s;
     }
     return nn_lane_sum(acc) + bias;
+}
+
+/// Rank key of a cluster: lb + (sum_d w_d (mean_d - q_d)^2) / 8, where lb = sum_d w_d *
+/// (distance from q_d to [lo_d, hi_d])^2 is a lower bound on the distance of every row of the
+/// cluster (stored in `lb`). Returns early, with a value > limit, once the key exceeds `limit`.
+inline float nn_cluster_key(const float* lo, const float* hi, const float* mean, const float* q, const float* w,
+                            const std::uint32_t* chunks, std::size_t nchunks, float limit, float& lb) {
+    float a[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    float b[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    std::size_t c = 0;
+    float bound = 0, key = 0;
+    while (c < nchunks) {
+        const std::size_t end = std::min(nchunks, c + 4);
+        for (; c < end; ++c) {
+            const std::size_t o = chunks[c];
+            const float* lo8 = lo + o;
+            const float* hi8 = hi + o;
+            const float* m8 = mean + o;
+            const float* q8 = q + o;
+            const float* w8 = w + o;
+            for (int l = 0; l < 8; ++l) {
+                const float below = lo8[l] - q8[l], above = q8[l] - hi8[l];
+                float out = below > above ? below : above;
+                out = out > 0.0f ? out : 0.0f;
+                const float t = m8[l] - q8[l];
+                a[l] += w8[l] * (out * out);
+                b[l] += w8[l] * (t * t);
+            }
+        }
+        bound = nn_lane_sum(a);
+        key = bound + 0.125f * nn_lane_sum(b);
+        if (key > limit) break;
+    }
+    lb = bound;
+    return key;
 }
 
 }  // namespace detail
@@ -119,6 +155,9 @@ public:
         if (opt.max_components < 0)
             return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", opt.max_components,
                                                " is not allowed: must be 0 (no cap) or positive"));
+        if (opt.min_components < 0)
+            return detail::raise(detail::error(Errc::invalid_argument, "min_components = ", opt.min_components,
+                                               " is not allowed: must be 0 or more"));
         if (opt.pca_sample_rows < 0)
             return detail::raise(detail::error(Errc::invalid_argument, "pca_sample_rows = ", opt.pca_sample_rows,
                                                " is not allowed: must be 0 (all rows) or positive"));
@@ -164,8 +203,9 @@ public:
         // PCA on evenly spaced rows
         const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
         Pca pca;
+        const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
         if (sample == rows) {
-            CAMO_TRY_ASSIGN(pca, fit_pca(data.data(), rows, dim, opt.pca_energy, opt.max_components));
+            CAMO_TRY_ASSIGN(pca, fit_pca(data.data(), rows, dim, 1.0, cap));
         } else {
             std::vector<float> sub(sample * D);
             for (std::size_t s = 0; s < sample; ++s) {
@@ -173,7 +213,20 @@ public:
                 std::copy(data.begin() + std::ptrdiff_t(r * D), data.begin() + std::ptrdiff_t(r * D + D),
                           sub.begin() + std::ptrdiff_t(s * D));
             }
-            CAMO_TRY_ASSIGN(pca, fit_pca(sub.data(), sample, dim, opt.pca_energy, opt.max_components));
+            CAMO_TRY_ASSIGN(pca, fit_pca(sub.data(), sample, dim, 1.0, cap));
+        }
+        {
+            // the fewest components holding pca_energy of the variance, but at least min_components
+            // (one strong component, e.g. flat segment levels, must not decide the clustering alone)
+            double total = 0, kept = 0;
+            for (double v : pca.eigenvalues) total += std::max(0.0, v);
+            int keep = 0;
+            while (keep < pca.components && (keep < opt.min_components || kept < opt.pca_energy * total))
+                kept += std::max(0.0, pca.eigenvalues[std::size_t(keep++)]);
+            keep = std::max(keep, 1);
+            pca.components = keep;
+            pca.basis.resize(std::size_t(keep) * D);
+            pca.retained_energy = total > 0 ? std::min(1.0, kept / total) : 1.0;
         }
         CAMO_TRY(progress.report("pca", 1.0));
         // project every row: 8 components at a time from a transposed basis
@@ -247,6 +300,22 @@ public:
             }
             const double inv = 1.0 / double(ix.start_[c + 1] - ix.start_[c]);
             for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * stride + d] = static_cast<float>(sum[d] * inv);
+        }
+        ix.lo_.assign(K * stride, 0.0f);
+        ix.hi_.assign(K * stride, 0.0f);
+        for (std::size_t c = 0; c < K; ++c) {
+            float* lo = ix.lo_.data() + c * stride;
+            float* hi = ix.hi_.data() + c * stride;
+            const float* first = ix.data_.data() + ix.start_[c] * stride;
+            std::copy(first, first + D, lo);
+            std::copy(first, first + D, hi);
+            for (std::size_t p = ix.start_[c] + 1; p < ix.start_[c + 1]; ++p) {
+                const float* x = ix.data_.data() + p * stride;
+                for (std::size_t d = 0; d < D; ++d) {
+                    lo[d] = std::min(lo[d], x[d]);
+                    hi[d] = std::max(hi[d], x[d]);
+                }
+            }
         }
         ix.clusters_ = int(K);
         ix.pca_ = std::move(pca);
@@ -369,29 +438,65 @@ private:
             scan(qr, 0, rows_, bias, best);
             return best.m;
         }
-        // rank the clusters by the weighted distance to their means; keep the `probe` nearest
+        // rank the clusters by key = lb + mean distance / 8 (lb: the weighted distance from the query
+        // to the cluster's bounding box, a lower bound for all its rows); keep the 2 * probe best
         const std::size_t K = std::size_t(clusters_);
         const std::size_t probe = std::min(K, std::size_t(probe_));
-        Best rank(probe);
+        const std::size_t ncand = std::min(K, 2 * probe);
+        std::vector<Candidate> cand;
+        cand.reserve(ncand + 1);
         for (std::size_t c = 0; c < K; ++c) {
-            const float d = detail::nn_weighted_distance(centroids_.data() + c * stride_, qr.q.data(), qr.w,
-                                                      qr.chunks.data(), qr.chunks.size(), 0.0f, rank.limit());
-            rank.offer(d, c);
+            const float limit = cand.size() < ncand ? std::numeric_limits<float>::infinity() : cand.back().key;
+            float lb = 0;
+            const float key = cluster_key(c, qr, limit, lb);
+            if (!(key <= limit) || (cand.size() == ncand && key == limit)) continue;
+            std::size_t pos = cand.size();
+            while (pos > 0 && cand[pos - 1].key > key) --pos;
+            cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
+            if (cand.size() > ncand) cand.pop_back();
         }
-        for (const Match& r : rank.m) scan(qr, start_[r.index], start_[r.index + 1], bias, best);
-        if (best.m.size() < count && probe < K) {
-            // not enough rows found (excluded by the bias): continue in rank order
-            std::vector<std::pair<float, std::size_t>> all(K);
-            for (std::size_t c = 0; c < K; ++c)
-                all[c] = {detail::nn_weighted_distance(centroids_.data() + c * stride_, qr.q.data(), qr.w,
-                                                    qr.chunks.data(), qr.chunks.size(), 0.0f,
-                                                    std::numeric_limits<float>::infinity()),
-                          c};
-            std::sort(all.begin(), all.end());
-            for (std::size_t r = probe; r < K && best.m.size() < count; ++r)
-                scan(qr, start_[all[r].second], start_[all[r].second + 1], bias, best);
+        // search them in key order, skipping a cluster whose bound cannot beat the current result
+        std::size_t visited = 0;
+        for (Candidate& cd : cand) {
+            if (visited == probe) break;
+            if (cd.lb > best.limit()) continue;
+            scan(qr, start_[cd.cluster], start_[cd.cluster + 1], bias, best);
+            cd.lb = -1;  // marks it searched
+            ++visited;
+        }
+        if (best.m.size() < count && visited < K) {
+            // fewer rows found than asked (the bias excludes them): continue through all clusters in key order
+            std::vector<char> done(K, 0);
+            for (const Candidate& cd : cand)
+                if (cd.lb < 0) done[cd.cluster] = 1;
+            std::vector<Candidate> all;
+            all.reserve(K);
+            for (std::size_t c = 0; c < K; ++c) {
+                if (done[c]) continue;
+                float lb = 0;
+                const float key = cluster_key(c, qr, std::numeric_limits<float>::infinity(), lb);
+                all.push_back(Candidate{key, lb, c});
+            }
+            std::sort(all.begin(), all.end(), [](const Candidate& x, const Candidate& y) {
+                return x.key < y.key || (x.key == y.key && x.cluster < y.cluster);
+            });
+            for (const Candidate& cd : all) {
+                if (best.m.size() >= count) break;
+                scan(qr, start_[cd.cluster], start_[cd.cluster + 1], bias, best);
+            }
         }
         return best.m;
+    }
+
+    struct Candidate {
+        float key, lb;
+        std::size_t cluster;
+    };
+
+    float cluster_key(std::size_t c, const Query& qr, float limit, float& lb) const {
+        const std::size_t o = c * stride_;
+        return detail::nn_cluster_key(lo_.data() + o, hi_.data() + o, centroids_.data() + o, qr.q.data(), qr.w,
+                                      qr.chunks.data(), qr.chunks.size(), limit, lb);
     }
 
     SearchMode mode_ = SearchMode::exact;
@@ -405,7 +510,8 @@ private:
     std::vector<std::uint32_t> order_;     // stored position -> original row (accelerated)
     std::vector<std::uint32_t> position_;  // original row -> stored position (accelerated)
     std::vector<std::size_t> start_;       // cluster c holds positions [start_[c], start_[c+1])
-    std::vector<float> centroids_;         // clusters x stride_
+    std::vector<float> centroids_;         // clusters x stride_: member means
+    std::vector<float> lo_, hi_;           // clusters x stride_: bounding boxes of the members
     Pca pca_;
 };
 

@@ -46,16 +46,16 @@ inline const char* difficulty_name(Difficulty d) {
 /// distracting segments. Larger lambda = more immersion = harder (see README for the
 /// measurements behind these numbers; the paper's listing runs the other way, DESIGN.md).
 struct DifficultyPreset {
-    double lambda;
-    double distractor_ratio;
+    double balance;           ///< t of LuminanceOptions::balanced: share of immersion in [0, 1]
+    double distractor_ratio;  ///< share of the candidate distracting segments pasted
 };
 inline DifficultyPreset difficulty_preset(Difficulty d) {
     switch (d) {
-        case Difficulty::easy: return {0.3, 0.5};
-        case Difficulty::medium: return {0.6, 0.8};
-        case Difficulty::hard: return {0.85, 1.0};
+        case Difficulty::easy: return {0.2, 0.5};
+        case Difficulty::medium: return {0.5, 0.8};
+        case Difficulty::hard: return {0.8, 1.0};
     }
-    return {0.6, 0.8};
+    return {0.5, 0.8};
 }
 
 /// A figure to hide.
@@ -107,6 +107,9 @@ struct Options {
     std::uint64_t seed = 1;
     int levels = 5;                          ///< quantization levels of L*
     int k = 6;                               ///< immersion edges per figure segment
+    bool local_area = true;                  ///< local segment areas in w_I (LuminanceOptions::local_area)
+    bool stretch = true;                     ///< figure levels at the background's contrast (LuminanceOptions::stretch)
+    bool local_labels = true;                ///< only luminances found around the figure (LuminanceOptions::local_labels)
     SegmentOptions segmentation;             ///< background segmentation (its `levels` is replaced by `levels`)
     SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation (same)
     SynthesisOptions synthesis;              ///< (its seed and progress are replaced)
@@ -118,6 +121,8 @@ struct Options {
 /// The lambda and distractor share a figure gets (its own settings, else the options').
 struct PresetChoice {
     std::string name;
+    bool balanced = true;  ///< presets give a balance t; a user lambda is the paper's own
+    double balance = 0.5;
     double lambda = 0;
     double distractor_ratio = 0;
 };
@@ -126,8 +131,16 @@ inline PresetChoice choose_preset(const FigureSpec& f, const Options& o) {
     const DifficultyPreset p = difficulty_preset(d);
     PresetChoice c;
     c.name = difficulty_name(d);
-    c.lambda = std::isfinite(f.lambda) ? f.lambda : (std::isfinite(o.lambda) ? o.lambda : p.lambda);
-    if (std::isfinite(f.lambda) || (!f.has_difficulty && std::isfinite(o.lambda))) c.name = "custom";
+    c.balance = p.balance;
+    if (std::isfinite(f.lambda)) {
+        c.lambda = f.lambda;
+        c.balanced = false;
+        c.name = "custom";
+    } else if (!f.has_difficulty && std::isfinite(o.lambda)) {
+        c.lambda = o.lambda;
+        c.balanced = false;
+        c.name = "custom";
+    }
     c.distractor_ratio = std::isfinite(o.distractor_ratio) ? o.distractor_ratio : p.distractor_ratio;
     return c;
 }
@@ -137,7 +150,8 @@ struct FigureReport {
     std::string name;
     Rect bbox;
     std::string difficulty;
-    double lambda = 0;
+    double lambda = 0;        ///< equation (3)'s lambda as used
+    double balance = -1;      ///< the preset's balance t (-1: the user gave lambda)
     double distractor_ratio = 0;
     std::size_t figure_segments = 0;
     std::size_t background_segments = 0;  ///< background segments reached by its immersion edges
@@ -206,7 +220,9 @@ inline std::string Report::to_json() const {
         j.begin_object();
         j.kv("name", f.name);
         j.key("bbox").numbers(std::vector<int>{f.bbox.x, f.bbox.y, f.bbox.w, f.bbox.h});
-        j.kv("difficulty", f.difficulty).kv("lambda", f.lambda).kv("distractor_ratio", f.distractor_ratio);
+        j.kv("difficulty", f.difficulty).kv("lambda", f.lambda);
+        if (f.balance >= 0) j.kv("balance", f.balance);
+        j.kv("distractor_ratio", f.distractor_ratio);
         j.kv("figure_segments", f.figure_segments).kv("background_segments", f.background_segments);
         j.kv("immersion_edges", f.immersion_edges).kv("standout_edges", f.standout_edges);
         auto energy = [&](const char* k, const EnergyTerms& e) {
@@ -366,7 +382,11 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
         const FigureSpec& f = scene.figures[i];
         const PresetChoice choice = choose_preset(f, opt);
         LuminanceOptions lo;
-        lo.lambda = choice.lambda;
+        lo.lambda = choice.balanced ? choice.balance : choice.lambda;
+        lo.balanced = choice.balanced;
+        lo.local_area = opt.local_area;
+        lo.stretch = opt.stretch;
+        lo.local_labels = opt.local_labels;
         lo.graph.k = opt.k;
         lo.segmentation = opt.figure_segmentation;
         lo.segmentation.levels = opt.levels;
@@ -384,7 +404,8 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
         fr.name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
         fr.bbox = placed[i].bbox;
         fr.difficulty = choice.name;
-        fr.lambda = choice.lambda;
+        fr.lambda = fl.lambda;
+        fr.balance = choice.balanced ? choice.balance : -1.0;
         fr.distractor_ratio = choice.distractor_ratio;
         fr.figure_segments = fl.segmentation.size();
         fr.background_segments = fl.background_segments_used;

@@ -308,6 +308,78 @@ inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, 
 
 }  // namespace detail
 
+/// What a pixel of a seam grid may do.
+enum class SeamConstraint : std::uint8_t {
+    free,     ///< the cut decides: old (A) or new (B)
+    force_a,  ///< keeps A (already there and fixed)
+    force_b,  ///< takes B (nothing there yet)
+    absent    ///< not part of the grid (no pixel, no cost)
+};
+
+/// The min-cut seam of Kwatra et al. 2003 between an old patch A and a new patch B over a
+/// w x h grid of `channels`-channel pixels (row-major, a and b hold w*h*channels floats): a
+/// labelling (0 = A, 1 = B) of the free pixels that minimises the sum, over 4-neighbour pairs
+/// (p, q) that end up with different labels, of |A(p) - B(p)| + |A(q) - B(q)| (Euclidean norm
+/// over the channels). Forced pixels keep their label; absent ones take no part. Returns one
+/// label per grid pixel (forced and absent pixels: their label, absent = 0). `scratch` may
+/// pass a MaxFlow to reuse its memory.
+inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con, int w,
+                                                       int h, int channels, MaxFlow<double>* scratch = nullptr) {
+    if (w < 1 || h < 1 || channels < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
+                                           " is not allowed: all sizes must be at least 1"));
+    if (!a || !b || !con)
+        return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
+    const std::size_t n = std::size_t(w) * std::size_t(h);
+    std::vector<std::uint8_t> out(n, 0);
+    std::vector<double> diff(n, 0.0);
+    std::vector<int> node(n, -1);
+    int nodes = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        double d2 = 0;
+        for (int c = 0; c < channels; ++c) {
+            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) - double(b[i * std::size_t(channels) + std::size_t(c)]);
+            d2 += t * t;
+        }
+        diff[i] = std::sqrt(d2);
+        if (con[i] == SeamConstraint::force_b) out[i] = 1;
+        if (con[i] == SeamConstraint::free) node[i] = nodes++;
+    }
+    if (nodes == 0) return out;
+    MaxFlow<double> own;
+    MaxFlow<double>& g = scratch ? *scratch : own;
+    g.clear();
+    g.add_node(nodes);
+    // source side = A, sink side = B; the 1e-9 keeps ties deterministic (prefer A)
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t p = std::size_t(y) * std::size_t(w) + std::size_t(x);
+            if (con[p] == SeamConstraint::absent) continue;
+            const std::size_t nb[2] = {x + 1 < w ? p + 1 : p, y + 1 < h ? p + std::size_t(w) : p};
+            for (const std::size_t q : nb) {
+                if (q == p || con[q] == SeamConstraint::absent) continue;
+                const double cost = diff[p] + diff[q];
+                const int u = node[p], v = node[q];
+                if (u >= 0 && v >= 0) {
+                    g.add_edge(u, v, cost, cost);
+                } else if (u >= 0 || v >= 0) {
+                    const int f = u >= 0 ? u : v;
+                    const SeamConstraint other = u >= 0 ? con[q] : con[p];
+                    // a free pixel next to a forced one pays the cost if it takes the other label
+                    if (other == SeamConstraint::force_a) g.add_tweights(f, cost, 0.0);
+                    else g.add_tweights(f, 0.0, cost);
+                }
+            }
+        }
+    for (std::size_t i = 0; i < n; ++i)
+        if (node[i] >= 0) g.add_tweights(node[i], 1e-9, 0.0);
+    Expected<double> f = g.solve();
+    if (!f.ok()) return f.status();
+    for (std::size_t i = 0; i < n; ++i)
+        if (node[i] >= 0) out[i] = g.on_source_side(node[i]) ? 0 : 1;
+    return out;
+}
+
 /// Checks the inputs of synthesize().
 inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
     CAMO_TRY(detail::check_view("background_rgb", in.background_rgb, (1u << 3) | (1u << 4)));
@@ -491,9 +563,11 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim)), cand(static_cast<std::size_t>(dim));
     std::vector<float> bias(db->centres.size());
     for (std::size_t k = 0; k < bias.size(); ++k) bias[k] = db->covered[k] ? -float(o.covered_bonus) : 0.0f;
-    // Seam graph scratch.
-    std::vector<int> node_of(static_cast<std::size_t>(n));
-    std::vector<std::uint8_t> take_new(static_cast<std::size_t>(n), 0);
+    // Seam scratch: the (P+2)^2 grid of the window and its ring.
+    const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
+    std::vector<float> seam_a(3 * G2), seam_b(3 * G2);
+    std::vector<SeamConstraint> seam_con(G2);
+    std::vector<std::uint8_t> seam_out;
     MaxFlow<double> graph;
     double match_sum = 0;
     std::size_t matches = 0;
@@ -517,83 +591,44 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     };
 
     // Pastes the source window centred at (sx, sy) onto the target window centred at (tx, ty).
-    auto paste = [&](int tx, int ty, int sx, int sy, bool scaffold_phase) {
-        const int off = (sy - ty) * w + (sx - tx);
-        // Overlap: region pixels in the window that are already known.
-        int nodes = 0;
-        for (int k = 0; k < n; ++k) node_of[std::size_t(k)] = -1;
-        if (o.seams) {
-            for (int dy = -r; dy <= r; ++dy)
-                for (int dx = -r; dx <= r; ++dx) {
-                    const int x = tx + dx, y = ty + dy;
-                    if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                    const std::size_t c = idx(x, y);
-                    if (st.region[c] && st.prov[c] >= 0 && st.prov[c] != static_cast<std::int32_t>(c) + off)
-                        node_of[std::size_t((dy + r) * P + dx + r)] = nodes++;
-                }
-        }
-        std::fill(take_new.begin(), take_new.end(), std::uint8_t(0));
-        if (nodes > 0) {
-            graph.clear();
-            graph.add_node(nodes);
-            // label: source side = keep old (A), sink side = take new (B)
-            auto diff = [&](std::size_t c) {  // |A(c) - B(c)| in Lab
+    auto paste = [&](int tx, int ty, int sx, int sy, bool scaffold_phase) -> Status {
+        const std::int64_t off = std::int64_t(sy - ty) * w + (sx - tx);
+        // The seam grid: the window plus a one-pixel ring. A = what is there (old), B = the new
+        // patch. In the window: unknown region pixels must take B, pixels outside the region
+        // keep A, known region pixels are free; on the ring everything known keeps A.
+        const int G = P + 2;
+        bool any_free = false;
+        for (int gy = 0; gy < G; ++gy)
+            for (int gx = 0; gx < G; ++gx) {
+                const int x = tx - r - 1 + gx, y = ty - r - 1 + gy;
+                const std::size_t k = std::size_t(gy) * std::size_t(G) + std::size_t(gx);
+                const bool ring = gx == 0 || gy == 0 || gx == G - 1 || gy == G - 1;
+                seam_con[k] = SeamConstraint::absent;
+                if (x < 0 || y < 0 || x >= w || y >= h) continue;
+                const std::size_t c = idx(x, y);
                 const float* a = known_lab(st, c);
-                const float* b = st.lab + 3 * (std::size_t(std::int64_t(c) + off));
-                if (!a) return 0.0;
-                double s2 = 0;
-                for (int ch = 0; ch < 3; ++ch) s2 += double(a[ch] - b[ch]) * double(a[ch] - b[ch]);
-                return std::sqrt(s2);
-            };
-            for (int dy = -r; dy <= r; ++dy)
-                for (int dx = -r; dx <= r; ++dx) {
-                    const int k = (dy + r) * P + dx + r;
-                    const int u = node_of[std::size_t(k)];
-                    if (u < 0) continue;
-                    const int x = tx + dx, y = ty + dy;
-                    const std::size_t c = idx(x, y);
-                    const double mc = diff(c);
-                    const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-                    for (const auto& d : nb) {
-                        const int xx = x + d[0], yy = y + d[1];
-                        if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                        const std::size_t q = idx(xx, yy);
-                        const bool in_win = std::abs(xx - tx) <= r && std::abs(yy - ty) <= r;
-                        const int kq = in_win ? (yy - ty + r) * P + (xx - tx + r) : -1;
-                        const int v = kq >= 0 ? node_of[std::size_t(kq)] : -1;
-                        if (v >= 0) {
-                            if (v > u) {
-                                const double cost = mc + diff(q) + 1e-6;
-                                graph.add_edge(u, v, cost, cost);
-                            }
-                            continue;
-                        }
-                        // neighbour fixed to old: outside the window, or outside the region
-                        const bool fixed_old = !in_win || !st.region[q];
-                        // neighbour fixed to new: unknown region pixel in the window, or a known
-                        // region pixel that already equals the new source
-                        const bool fixed_new = in_win && st.region[q] && (st.prov[q] < 0 ||
-                                                st.prov[q] == static_cast<std::int32_t>(q) + off);
-                        if (fixed_old && st.region[q] && st.prov[q] < 0) continue;  // unknown outside the window: no constraint
-                        if (fixed_old) {
-                            // u taking B next to an old pixel q makes a seam: |A-B| at u and at q
-                            double dq = 0;
-                            const int qsx = xx + (sx - tx), qsy = yy + (sy - ty);
-                            const float* aq = known_lab(st, q);
-                            if (aq && qsx >= 0 && qsy >= 0 && qsx < w && qsy < h) {
-                                const float* bq = st.lab + 3 * idx(qsx, qsy);
-                                for (int ch = 0; ch < 3; ++ch) dq += double(aq[ch] - bq[ch]) * double(aq[ch] - bq[ch]);
-                            }
-                            graph.add_tweights(u, mc + std::sqrt(dq) + 1e-6, 0.0);  // paid if u takes B
-                        } else if (fixed_new) {
-                            graph.add_tweights(u, 0.0, mc + 1e-6);  // paid if u keeps A
-                        }
-                    }
+                const int bx = x + (sx - tx), by = y + (sy - ty);
+                const bool b_in = bx >= 0 && by >= 0 && bx < w && by < h;
+                const float* b = b_in ? st.lab + 3 * idx(bx, by) : a;
+                for (int ch = 0; ch < 3; ++ch) {
+                    seam_a[3 * k + std::size_t(ch)] = a ? a[ch] : 0.0f;
+                    seam_b[3 * k + std::size_t(ch)] = b ? b[ch] : (a ? a[ch] : 0.0f);
                 }
-            Expected<double> f = graph.solve();
-            if (!f.ok()) return f.status();
-            for (int k = 0; k < n; ++k)
-                if (node_of[std::size_t(k)] >= 0) take_new[std::size_t(k)] = !graph.on_source_side(node_of[std::size_t(k)]);
+                if (!a) {  // unknown region pixel
+                    if (!ring) seam_con[k] = SeamConstraint::force_b;
+                    continue;
+                }
+                if (ring || !st.region[c]) {
+                    seam_con[k] = SeamConstraint::force_a;
+                } else if (std::int64_t(st.prov[c]) == std::int64_t(c) + off) {
+                    seam_con[k] = SeamConstraint::force_b;
+                } else {
+                    seam_con[k] = o.seams ? SeamConstraint::free : SeamConstraint::force_a;
+                    any_free = any_free || o.seams;
+                }
+            }
+        if (any_free) {
+            CAMO_TRY_ASSIGN(seam_out, min_cut_seam(seam_a.data(), seam_b.data(), seam_con.data(), G, G, 3, &graph));
         }
         for (int dy = -r; dy <= r; ++dy)
             for (int dx = -r; dx <= r; ++dx) {
@@ -601,14 +636,14 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
                 if (x < 0 || y < 0 || x >= w || y >= h) continue;
                 const std::size_t c = idx(x, y);
                 if (!st.region[c]) continue;
-                const int k = (dy + r) * P + dx + r;
+                const std::size_t k = std::size_t(dy + r + 1) * std::size_t(G) + std::size_t(dx + r + 1);
                 const std::int32_t src = static_cast<std::int32_t>(std::int64_t(c) + off);
                 if (st.prov[c] < 0) {
                     st.prov[c] = src;
                     --todo;
                     mark_known(x, y);
                     if (scaffold_phase) scaffold_mark[c] = 1;
-                } else if (take_new[std::size_t(k)]) {
+                } else if (any_free && seam_con[k] == SeamConstraint::free && seam_out[k]) {
                     st.prov[c] = src;
                 }
             }
@@ -751,6 +786,49 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
             }
         }
     return res;
+}
+
+/// The energy the seam refinement lowers, for a given provenance map: map_weight times the
+/// segment-map mismatch |S_B(source) - T(p)| summed over the region, plus the seam cost of every
+/// 4-neighbour pair with different offsets (pixels outside the region have offset 0).
+inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                         double map_weight) {
+    CAMO_TRY(detail::check_view("background_lab", in.background_lab, 1u << 3));
+    CAMO_TRY(detail::check_same_size("background_lab", in.background_lab, "provenance", provenance));
+    Image<float> lab = Image<float>::copy_of(in.background_lab);
+    detail::SynthState st;
+    st.w = lab.width();
+    st.h = lab.height();
+    st.lab = lab.data();
+    const int w = st.w, h = st.h;
+    auto off = [&](int x, int y, int& ox, int& oy) {
+        const std::int32_t p = in.region.at(x, y) ? provenance.at(x, y) : -1;
+        if (p < 0) {
+            ox = oy = 0;
+            return;
+        }
+        ox = p % w - x;
+        oy = p / w - y;
+    };
+    double e = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            int ox, oy;
+            off(x, y, ox, oy);
+            if (in.region.at(x, y))
+                e += map_weight * std::fabs(double(in.background_map.at(x + ox, y + oy)) - double(in.target_map.at(x, y)));
+            if (x + 1 < w) {
+                int qx, qy;
+                off(x + 1, y, qx, qy);
+                e += detail::seam_cost(st, x, y, x + 1, y, ox, oy, qx, qy);
+            }
+            if (y + 1 < h) {
+                int qx, qy;
+                off(x, y + 1, qx, qy);
+                e += detail::seam_cost(st, x, y, x, y + 1, ox, oy, qx, qy);
+            }
+        }
+    return e;
 }
 
 CAMO_NAMESPACE_END

@@ -400,7 +400,7 @@ inline float mls_map_value(double v) {
 /// Produces the source coordinates of a backward map row by row (rows in increasing order).
 class MlsRows {
 public:
-    MlsRows(const MlsDeformation& g, int width, int height, int step) : g_(&g), w_(width), h_(height), step_(step) {
+    MlsRows(const MlsDeformation& g, int width, int height, int step) : g_(&g), w_(width), step_(step) {
         if (step_ == 0) {
             pts_.resize(static_cast<std::size_t>(w_));
         } else {
@@ -413,11 +413,10 @@ public:
             rdx_.resize(nx_);
             rdy_.resize(nx_);
             // fractions fx / step for the offsets a row actually has (fx < min(step, width))
-            const int nf = std::min(step_, std::max(w_, h_));
+            const int nf = std::min(step_, std::max(width, height));
             frac_.resize(static_cast<std::size_t>(nf));
             for (int k = 0; k < nf; ++k) frac_[static_cast<std::size_t>(k)] = static_cast<double>(k) / step_;
         }
-        (void)h_;
     }
 
     void row(int y, float* sx, float* sy) {
@@ -485,7 +484,7 @@ private:
     }
 
     const MlsDeformation* g_;
-    int w_, h_, step_;
+    int w_, step_;
     std::size_t nx_ = 0;
     std::vector<Vec2> pts_;
     std::vector<double> ndx_[2], ndy_[2], rdx_, rdy_, frac_;

@@ -1798,7 +1798,7 @@ inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, 
                         const double C = e.w * tc * tc;
                         du[std::size_t(ka)] += C - A;
                         du[std::size_t(kb)] += A - C;
-                        const double cap = 1.0 * e.w * delta * delta;  // B + C - A - D, exactly >= 0
+                        const double cap = 2.0 * e.w * delta * delta;  // B + C - A - D, exactly >= 0
                         if (cap > 0) g.add_edge(ka, kb, cap, 0.0);
                     } else if (ka >= 0) {
                         const double lo = lv[std::size_t(x[std::size_t(e.b)])];
@@ -4417,7 +4417,8 @@ enum class SearchMode { exact, accelerated };
 struct SearchIndexOptions {
     SearchMode mode = SearchMode::accelerated;
     double pca_energy = 0.8;    ///< fraction of the variance kept by the PCA, in (0, 1]
-    int max_components = 32;    ///< cap on the PCA components (0: none); caps the k-means cost
+    int min_components = 8;     ///< keep at least this many PCA components (whatever the energy)
+    int max_components = 32;    ///< and at most this many (0: no cap): bounds the k-means cost
     int pca_sample_rows = 8192; ///< the PCA is fitted to at most this many rows (evenly spaced); 0: all
     int clusters = 1000;        ///< k-means clusters requested ...
     int min_cluster_rows = 32;  ///< ... but at most rows / min_cluster_rows of them (and at least 1)
@@ -4454,6 +4455,41 @@ inline float nn_weighted_distance(const float* x, const float* q, const float* w
         if (s > limit) return s;
     }
     return nn_lane_sum(acc) + bias;
+}
+
+/// Rank key of a cluster: lb + (sum_d w_d (mean_d - q_d)^2) / 8, where lb = sum_d w_d *
+/// (distance from q_d to [lo_d, hi_d])^2 is a lower bound on the distance of every row of the
+/// cluster (stored in `lb`). Returns early, with a value > limit, once the key exceeds `limit`.
+inline float nn_cluster_key(const float* lo, const float* hi, const float* mean, const float* q, const float* w,
+                            const std::uint32_t* chunks, std::size_t nchunks, float limit, float& lb) {
+    float a[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    float b[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    std::size_t c = 0;
+    float bound = 0, key = 0;
+    while (c < nchunks) {
+        const std::size_t end = std::min(nchunks, c + 4);
+        for (; c < end; ++c) {
+            const std::size_t o = chunks[c];
+            const float* lo8 = lo + o;
+            const float* hi8 = hi + o;
+            const float* m8 = mean + o;
+            const float* q8 = q + o;
+            const float* w8 = w + o;
+            for (int l = 0; l < 8; ++l) {
+                const float below = lo8[l] - q8[l], above = q8[l] - hi8[l];
+                float out = below > above ? below : above;
+                out = out > 0.0f ? out : 0.0f;
+                const float t = m8[l] - q8[l];
+                a[l] += w8[l] * (out * out);
+                b[l] += w8[l] * (t * t);
+            }
+        }
+        bound = nn_lane_sum(a);
+        key = bound + 0.125f * nn_lane_sum(b);
+        if (key > limit) break;
+    }
+    lb = bound;
+    return key;
 }
 
 }  // namespace detail
@@ -4497,6 +4533,9 @@ public:
         if (opt.max_components < 0)
             return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", opt.max_components,
                                                " is not allowed: must be 0 (no cap) or positive"));
+        if (opt.min_components < 0)
+            return detail::raise(detail::error(Errc::invalid_argument, "min_components = ", opt.min_components,
+                                               " is not allowed: must be 0 or more"));
         if (opt.pca_sample_rows < 0)
             return detail::raise(detail::error(Errc::invalid_argument, "pca_sample_rows = ", opt.pca_sample_rows,
                                                " is not allowed: must be 0 (all rows) or positive"));
@@ -4542,8 +4581,9 @@ public:
         // PCA on evenly spaced rows
         const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
         Pca pca;
+        const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
         if (sample == rows) {
-            CAMO_TRY_ASSIGN(pca, fit_pca(data.data(), rows, dim, opt.pca_energy, opt.max_components));
+            CAMO_TRY_ASSIGN(pca, fit_pca(data.data(), rows, dim, 1.0, cap));
         } else {
             std::vector<float> sub(sample * D);
             for (std::size_t s = 0; s < sample; ++s) {
@@ -4551,7 +4591,20 @@ public:
                 std::copy(data.begin() + std::ptrdiff_t(r * D), data.begin() + std::ptrdiff_t(r * D + D),
                           sub.begin() + std::ptrdiff_t(s * D));
             }
-            CAMO_TRY_ASSIGN(pca, fit_pca(sub.data(), sample, dim, opt.pca_energy, opt.max_components));
+            CAMO_TRY_ASSIGN(pca, fit_pca(sub.data(), sample, dim, 1.0, cap));
+        }
+        {
+            // the fewest components holding pca_energy of the variance, but at least min_components
+            // (one strong component, e.g. flat segment levels, must not decide the clustering alone)
+            double total = 0, kept = 0;
+            for (double v : pca.eigenvalues) total += std::max(0.0, v);
+            int keep = 0;
+            while (keep < pca.components && (keep < opt.min_components || kept < opt.pca_energy * total))
+                kept += std::max(0.0, pca.eigenvalues[std::size_t(keep++)]);
+            keep = std::max(keep, 1);
+            pca.components = keep;
+            pca.basis.resize(std::size_t(keep) * D);
+            pca.retained_energy = total > 0 ? std::min(1.0, kept / total) : 1.0;
         }
         CAMO_TRY(progress.report("pca", 1.0));
         // project every row: 8 components at a time from a transposed basis
@@ -4626,6 +4679,22 @@ public:
             const double inv = 1.0 / double(ix.start_[c + 1] - ix.start_[c]);
             for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * stride + d] = static_cast<float>(sum[d] * inv);
         }
+        ix.lo_.assign(K * stride, 0.0f);
+        ix.hi_.assign(K * stride, 0.0f);
+        for (std::size_t c = 0; c < K; ++c) {
+            float* lo = ix.lo_.data() + c * stride;
+            float* hi = ix.hi_.data() + c * stride;
+            const float* first = ix.data_.data() + ix.start_[c] * stride;
+            std::copy(first, first + D, lo);
+            std::copy(first, first + D, hi);
+            for (std::size_t p = ix.start_[c] + 1; p < ix.start_[c + 1]; ++p) {
+                const float* x = ix.data_.data() + p * stride;
+                for (std::size_t d = 0; d < D; ++d) {
+                    lo[d] = std::min(lo[d], x[d]);
+                    hi[d] = std::max(hi[d], x[d]);
+                }
+            }
+        }
         ix.clusters_ = int(K);
         ix.pca_ = std::move(pca);
         return ix;
@@ -4638,6 +4707,11 @@ public:
     int clusters() const noexcept { return clusters_; }
     /// Rows in cluster c (accelerated mode), c < clusters().
     std::size_t cluster_size(int c) const { return start_[std::size_t(c) + 1] - start_[std::size_t(c)]; }
+    /// The cluster holding original row i (accelerated mode), i < rows().
+    int cluster_of(std::size_t i) const {
+        const std::size_t p = position_[i];
+        return int(std::upper_bound(start_.begin(), start_.end(), p) - start_.begin()) - 1;
+    }
     /// Mean of cluster c (dim() floats).
     const float* cluster_mean(int c) const { return centroids_.data() + std::size_t(c) * stride_; }
     /// The PCA used for the clustering (accelerated mode; empty in exact mode).
@@ -4742,29 +4816,65 @@ private:
             scan(qr, 0, rows_, bias, best);
             return best.m;
         }
-        // rank the clusters by the weighted distance to their means; keep the `probe` nearest
+        // rank the clusters by key = lb + mean distance / 8 (lb: the weighted distance from the query
+        // to the cluster's bounding box, a lower bound for all its rows); keep the 2 * probe best
         const std::size_t K = std::size_t(clusters_);
         const std::size_t probe = std::min(K, std::size_t(probe_));
-        Best rank(probe);
+        const std::size_t ncand = std::min(K, 2 * probe);
+        std::vector<Candidate> cand;
+        cand.reserve(ncand + 1);
         for (std::size_t c = 0; c < K; ++c) {
-            const float d = detail::nn_weighted_distance(centroids_.data() + c * stride_, qr.q.data(), qr.w,
-                                                      qr.chunks.data(), qr.chunks.size(), 0.0f, rank.limit());
-            rank.offer(d, c);
+            const float limit = cand.size() < ncand ? std::numeric_limits<float>::infinity() : cand.back().key;
+            float lb = 0;
+            const float key = cluster_key(c, qr, limit, lb);
+            if (!(key <= limit) || (cand.size() == ncand && key == limit)) continue;
+            std::size_t pos = cand.size();
+            while (pos > 0 && cand[pos - 1].key > key) --pos;
+            cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
+            if (cand.size() > ncand) cand.pop_back();
         }
-        for (const Match& r : rank.m) scan(qr, start_[r.index], start_[r.index + 1], bias, best);
-        if (best.m.size() < count && probe < K) {
-            // not enough rows found (excluded by the bias): continue in rank order
-            std::vector<std::pair<float, std::size_t>> all(K);
-            for (std::size_t c = 0; c < K; ++c)
-                all[c] = {detail::nn_weighted_distance(centroids_.data() + c * stride_, qr.q.data(), qr.w,
-                                                    qr.chunks.data(), qr.chunks.size(), 0.0f,
-                                                    std::numeric_limits<float>::infinity()),
-                          c};
-            std::sort(all.begin(), all.end());
-            for (std::size_t r = probe; r < K && best.m.size() < count; ++r)
-                scan(qr, start_[all[r].second], start_[all[r].second + 1], bias, best);
+        // search them in key order, skipping a cluster whose bound cannot beat the current result
+        std::size_t visited = 0;
+        for (Candidate& cd : cand) {
+            if (visited == probe) break;
+            if (cd.lb > best.limit()) continue;
+            scan(qr, start_[cd.cluster], start_[cd.cluster + 1], bias, best);
+            cd.lb = -1;  // marks it searched
+            ++visited;
+        }
+        if (best.m.size() < count && visited < K) {
+            // fewer rows found than asked (the bias excludes them): continue through all clusters in key order
+            std::vector<char> done(K, 0);
+            for (const Candidate& cd : cand)
+                if (cd.lb < 0) done[cd.cluster] = 1;
+            std::vector<Candidate> all;
+            all.reserve(K);
+            for (std::size_t c = 0; c < K; ++c) {
+                if (done[c]) continue;
+                float lb = 0;
+                const float key = cluster_key(c, qr, std::numeric_limits<float>::infinity(), lb);
+                all.push_back(Candidate{key, lb, c});
+            }
+            std::sort(all.begin(), all.end(), [](const Candidate& x, const Candidate& y) {
+                return x.key < y.key || (x.key == y.key && x.cluster < y.cluster);
+            });
+            for (const Candidate& cd : all) {
+                if (best.m.size() >= count) break;
+                scan(qr, start_[cd.cluster], start_[cd.cluster + 1], bias, best);
+            }
         }
         return best.m;
+    }
+
+    struct Candidate {
+        float key, lb;
+        std::size_t cluster;
+    };
+
+    float cluster_key(std::size_t c, const Query& qr, float limit, float& lb) const {
+        const std::size_t o = c * stride_;
+        return detail::nn_cluster_key(lo_.data() + o, hi_.data() + o, centroids_.data() + o, qr.q.data(), qr.w,
+                                      qr.chunks.data(), qr.chunks.size(), limit, lb);
     }
 
     SearchMode mode_ = SearchMode::exact;
@@ -4778,7 +4888,8 @@ private:
     std::vector<std::uint32_t> order_;     // stored position -> original row (accelerated)
     std::vector<std::uint32_t> position_;  // original row -> stored position (accelerated)
     std::vector<std::size_t> start_;       // cluster c holds positions [start_[c], start_[c+1])
-    std::vector<float> centroids_;         // clusters x stride_
+    std::vector<float> centroids_;         // clusters x stride_: member means
+    std::vector<float> lo_, hi_;           // clusters x stride_: bounding boxes of the members
     Pca pca_;
 };
 
@@ -5188,7 +5299,7 @@ inline float mls_map_value(double v) {
 /// Produces the source coordinates of a backward map row by row (rows in increasing order).
 class MlsRows {
 public:
-    MlsRows(const MlsDeformation& g, int width, int height, int step) : g_(&g), w_(width), h_(height), step_(step) {
+    MlsRows(const MlsDeformation& g, int width, int height, int step) : g_(&g), w_(width), step_(step) {
         if (step_ == 0) {
             pts_.resize(static_cast<std::size_t>(w_));
         } else {
@@ -5201,11 +5312,10 @@ public:
             rdx_.resize(nx_);
             rdy_.resize(nx_);
             // fractions fx / step for the offsets a row actually has (fx < min(step, width))
-            const int nf = std::min(step_, std::max(w_, h_));
+            const int nf = std::min(step_, std::max(width, height));
             frac_.resize(static_cast<std::size_t>(nf));
             for (int k = 0; k < nf; ++k) frac_[static_cast<std::size_t>(k)] = static_cast<double>(k) / step_;
         }
-        (void)h_;
     }
 
     void row(int y, float* sx, float* sy) {
@@ -5273,7 +5383,7 @@ private:
     }
 
     const MlsDeformation* g_;
-    int w_, h_, step_;
+    int w_, step_;
     std::size_t nx_ = 0;
     std::vector<Vec2> pts_;
     std::vector<double> ndx_[2], ndy_[2], rdx_, rdy_, frac_;
@@ -5849,7 +5959,30 @@ CAMO_NAMESPACE_END
 CAMO_NAMESPACE_BEGIN
 
 struct LuminanceOptions {
-    double lambda = 0.6;         ///< immersion weight of equation (3), in [0, 1]
+    /// Immersion weight of equation (3), in [0, 1]. With `balanced` it is a balance t instead
+    /// and the paper's lambda is derived per figure (see balanced_lambda()).
+    double lambda = 0.6;
+    /// Equation (3)'s two sums have very different scales: w_I carries background segment areas,
+    /// w_S figure segment areas, so E_S is typically 100 times smaller and any lambda above
+    /// ~0.05 means pure immersion. Balanced mode maps a balance t to
+    ///   lambda = t Z_S / (t Z_S + (1 - t) Z_I),   Z_I = sum of w_I, Z_S = sum of w_S,
+    /// which makes t = 0.5 weigh both terms' mean squared luminance errors equally.
+    bool balanced = false;
+    /// Local areas: a(q_B) in w_I counts only the part of q_B within local_area_radius sigmas
+    /// of the figure's bounding box, instead of the whole segment (the paper). Without it a
+    /// huge segment such as the sky, 1 sigma away, outweighs the cliff the figure sits on.
+    bool local_area = false;
+    double local_area_radius = 3.0;
+    /// Contrast stretch: the figure's levels (fitted to its own histogram) take the background's
+    /// level values of the same rank as l^F, so the standout term keeps the figure's luminance
+    /// layout at the background's contrast. Without it a dark, low-contrast figure (a tabby cat
+    /// on a dark photo) has level differences of 2-4 L*, which no standout weight can keep
+    /// against immersion: the figure vanishes completely (the paper's Figure 12 limitation).
+    bool stretch = false;
+    /// Local labels: only background luminances that cover at least 3% of the figure's
+    /// surroundings (local_area_radius sigmas around its box) are offered, so a figure on a
+    /// mountain is not dressed in the sky's texture. The paper offers every background level.
+    bool local_labels = false;
     GraphOptions graph;          ///< k nearest background segments, sigma
     SegmentOptions segmentation; ///< how the figure is quantized and segmented
     int max_sweeps = 100;        ///< alpha-beta swap sweeps at most
@@ -5866,9 +5999,63 @@ struct FigureLuminance {
     EnergyTerms energy_initial;  ///< at the swap's starting point
     EnergyTerms energy_final;
     std::size_t background_segments_used = 0;  ///< distinct background segments on immersion edges
+    double lambda = 0;           ///< the lambda of equation (3) that was used
     double contrast = 0;         ///< L* spread of the figure (5th..95th percentile)
     bool low_contrast = false;
 };
+
+/// The lambda of equation (3) that weighs the two terms' mean errors as t : (1 - t).
+inline double balanced_lambda(const LuminanceGraph& g, double t) {
+    double zi = 0, zs = 0;
+    for (const ImmersionEdge& e : g.immersion) zi += e.weight;
+    for (const StandoutEdge& e : g.standout) zs += e.weight;
+    if (!(zi > 0) || !(zs > 0)) return t;
+    const double num = t * zs, den = t * zs + (1.0 - t) * zi;
+    return den > 0 ? num / den : t;
+}
+
+/// Pixel counts of each background segment within `radius` sigmas of the figure's bounding box.
+inline std::vector<std::size_t> local_counts(const LuminanceGraph& g, const Segmentation& figure,
+                                             const Segmentation& background, double radius) {
+    std::vector<std::size_t> count(background.size(), 0);
+    Rect fb;
+    bool first = true;
+    for (const Segment& sg : figure.segments) {
+        if (sg.pixels == 0) continue;
+        if (first) {
+            fb = sg.bbox;
+            first = false;
+            continue;
+        }
+        const int x0 = std::min(fb.x, sg.bbox.x), y0 = std::min(fb.y, sg.bbox.y);
+        const int x1 = std::max(fb.right(), sg.bbox.right()), y1 = std::max(fb.bottom(), sg.bbox.bottom());
+        fb = Rect{x0, y0, x1 - x0, y1 - y0};
+    }
+    if (first || background.labels.empty()) return count;
+    const int W = background.labels.width(), H = background.labels.height();
+    const int R = static_cast<int>(std::ceil(radius * g.sigma));
+    const int x0 = std::max(0, fb.x - R), y0 = std::max(0, fb.y - R);
+    const int x1 = std::min(W, fb.right() + R), y1 = std::min(H, fb.bottom() + R);
+    for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x) {
+            const std::int32_t id = background.labels.at(x, y);
+            if (id >= 0) ++count[std::size_t(id)];
+        }
+    return count;
+}
+
+/// Recomputes the immersion weights with local areas: a(q_B) becomes the share of the image
+/// covered by q_B near the figure (local_counts). b(f, q_B) and the distances are unchanged, so
+/// w_I = b * a_local if touching, a_local * exp(-d / sigma) otherwise.
+inline void localise_areas(LuminanceGraph& g, const Segmentation& background, const std::vector<std::size_t>& count) {
+    if (background.labels.empty()) return;
+    const double total = double(background.labels.width()) * double(background.labels.height());
+    for (ImmersionEdge& e : g.immersion) {
+        const Segment& sb = background.segments[std::size_t(e.b)];
+        const double a_paper = sb.area, a_local = double(count[std::size_t(e.b)]) / total;
+        e.weight = a_paper > 0 ? e.weight * (a_local / a_paper) : 0.0;
+    }
+}
 
 /// Runs the stage for one figure whose L* (background frame) and mask are given, against the
 /// background segmentation (cropped by all figures).
@@ -5881,8 +6068,36 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
     FigureLuminance r;
     CAMO_TRY_ASSIGN(r.segmentation, segment(figure_L, figure_mask, o.segmentation));
     CAMO_TRY_ASSIGN(r.graph, build_luminance_graph(r.segmentation, background, o.graph));
+    if (o.local_area || o.local_labels) {
+        const std::vector<std::size_t> count = local_counts(r.graph, r.segmentation, background, o.local_area_radius);
+        if (o.local_area) localise_areas(r.graph, background, count);
+        if (o.local_labels) {
+            // keep the luminances that cover at least 3% of the figure's surroundings
+            std::size_t total = 0;
+            for (std::size_t c : count) total += c;
+            std::vector<double> share(r.graph.labels.size(), 0.0);
+            for (std::size_t b = 0; b < count.size(); ++b) {
+                const float v = background.segments[b].value;
+                for (std::size_t l = 0; l < r.graph.labels.size(); ++l)
+                    if (r.graph.labels[l] == v) share[l] += total ? double(count[b]) / double(total) : 0.0;
+            }
+            std::vector<float> kept;
+            for (std::size_t l = 0; l < share.size(); ++l)
+                if (share[l] >= 0.03) kept.push_back(r.graph.labels[l]);
+            if (!kept.empty()) r.graph.labels = kept;
+        }
+    }
+    if (o.stretch && !r.graph.labels.empty()) {
+        const int m = r.segmentation.quant.levels(), L = static_cast<int>(r.graph.labels.size());
+        for (std::size_t i = 0; i < r.graph.figure_values.size(); ++i) {
+            const int lev = r.segmentation.segments[i].level;
+            const int k = m > 1 ? static_cast<int>(std::lround(double(lev) * double(L - 1) / double(m - 1))) : L / 2;
+            r.graph.figure_values[i] = r.graph.labels[std::size_t(std::min(std::max(k, 0), L - 1))];
+        }
+    }
+    r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
     LabelingProblem p;
-    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, o.lambda));
+    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, r.lambda));
     SwapOptions so;
     so.max_sweeps = o.max_sweeps;
     so.progress = o.progress;
@@ -5892,9 +6107,9 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
     std::vector<float> init(r.assigned.size());
     const std::vector<int> x0 = detail::unary_argmin(p);
     for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
-    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, o.lambda));
-    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, o.lambda));
-    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, o.lambda));
+    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, r.lambda));
+    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, r.lambda));
+    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, r.lambda));
     std::vector<int> used;
     for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
     std::sort(used.begin(), used.end());
@@ -6290,6 +6505,78 @@ inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, 
 
 }  // namespace detail
 
+/// What a pixel of a seam grid may do.
+enum class SeamConstraint : std::uint8_t {
+    free,     ///< the cut decides: old (A) or new (B)
+    force_a,  ///< keeps A (already there and fixed)
+    force_b,  ///< takes B (nothing there yet)
+    absent    ///< not part of the grid (no pixel, no cost)
+};
+
+/// The min-cut seam of Kwatra et al. 2003 between an old patch A and a new patch B over a
+/// w x h grid of `channels`-channel pixels (row-major, a and b hold w*h*channels floats): a
+/// labelling (0 = A, 1 = B) of the free pixels that minimises the sum, over 4-neighbour pairs
+/// (p, q) that end up with different labels, of |A(p) - B(p)| + |A(q) - B(q)| (Euclidean norm
+/// over the channels). Forced pixels keep their label; absent ones take no part. Returns one
+/// label per grid pixel (forced and absent pixels: their label, absent = 0). `scratch` may
+/// pass a MaxFlow to reuse its memory.
+inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con, int w,
+                                                       int h, int channels, MaxFlow<double>* scratch = nullptr) {
+    if (w < 1 || h < 1 || channels < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
+                                           " is not allowed: all sizes must be at least 1"));
+    if (!a || !b || !con)
+        return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
+    const std::size_t n = std::size_t(w) * std::size_t(h);
+    std::vector<std::uint8_t> out(n, 0);
+    std::vector<double> diff(n, 0.0);
+    std::vector<int> node(n, -1);
+    int nodes = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        double d2 = 0;
+        for (int c = 0; c < channels; ++c) {
+            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) - double(b[i * std::size_t(channels) + std::size_t(c)]);
+            d2 += t * t;
+        }
+        diff[i] = std::sqrt(d2);
+        if (con[i] == SeamConstraint::force_b) out[i] = 1;
+        if (con[i] == SeamConstraint::free) node[i] = nodes++;
+    }
+    if (nodes == 0) return out;
+    MaxFlow<double> own;
+    MaxFlow<double>& g = scratch ? *scratch : own;
+    g.clear();
+    g.add_node(nodes);
+    // source side = A, sink side = B; the 1e-9 keeps ties deterministic (prefer A)
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t p = std::size_t(y) * std::size_t(w) + std::size_t(x);
+            if (con[p] == SeamConstraint::absent) continue;
+            const std::size_t nb[2] = {x + 1 < w ? p + 1 : p, y + 1 < h ? p + std::size_t(w) : p};
+            for (const std::size_t q : nb) {
+                if (q == p || con[q] == SeamConstraint::absent) continue;
+                const double cost = diff[p] + diff[q];
+                const int u = node[p], v = node[q];
+                if (u >= 0 && v >= 0) {
+                    g.add_edge(u, v, cost, cost);
+                } else if (u >= 0 || v >= 0) {
+                    const int f = u >= 0 ? u : v;
+                    const SeamConstraint other = u >= 0 ? con[q] : con[p];
+                    // a free pixel next to a forced one pays the cost if it takes the other label
+                    if (other == SeamConstraint::force_a) g.add_tweights(f, cost, 0.0);
+                    else g.add_tweights(f, 0.0, cost);
+                }
+            }
+        }
+    for (std::size_t i = 0; i < n; ++i)
+        if (node[i] >= 0) g.add_tweights(node[i], 1e-9, 0.0);
+    Expected<double> f = g.solve();
+    if (!f.ok()) return f.status();
+    for (std::size_t i = 0; i < n; ++i)
+        if (node[i] >= 0) out[i] = g.on_source_side(node[i]) ? 0 : 1;
+    return out;
+}
+
 /// Checks the inputs of synthesize().
 inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
     CAMO_TRY(detail::check_view("background_rgb", in.background_rgb, (1u << 3) | (1u << 4)));
@@ -6473,9 +6760,11 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim)), cand(static_cast<std::size_t>(dim));
     std::vector<float> bias(db->centres.size());
     for (std::size_t k = 0; k < bias.size(); ++k) bias[k] = db->covered[k] ? -float(o.covered_bonus) : 0.0f;
-    // Seam graph scratch.
-    std::vector<int> node_of(static_cast<std::size_t>(n));
-    std::vector<std::uint8_t> take_new(static_cast<std::size_t>(n), 0);
+    // Seam scratch: the (P+2)^2 grid of the window and its ring.
+    const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
+    std::vector<float> seam_a(3 * G2), seam_b(3 * G2);
+    std::vector<SeamConstraint> seam_con(G2);
+    std::vector<std::uint8_t> seam_out;
     MaxFlow<double> graph;
     double match_sum = 0;
     std::size_t matches = 0;
@@ -6499,83 +6788,44 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     };
 
     // Pastes the source window centred at (sx, sy) onto the target window centred at (tx, ty).
-    auto paste = [&](int tx, int ty, int sx, int sy, bool scaffold_phase) {
-        const int off = (sy - ty) * w + (sx - tx);
-        // Overlap: region pixels in the window that are already known.
-        int nodes = 0;
-        for (int k = 0; k < n; ++k) node_of[std::size_t(k)] = -1;
-        if (o.seams) {
-            for (int dy = -r; dy <= r; ++dy)
-                for (int dx = -r; dx <= r; ++dx) {
-                    const int x = tx + dx, y = ty + dy;
-                    if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                    const std::size_t c = idx(x, y);
-                    if (st.region[c] && st.prov[c] >= 0 && st.prov[c] != static_cast<std::int32_t>(c) + off)
-                        node_of[std::size_t((dy + r) * P + dx + r)] = nodes++;
-                }
-        }
-        std::fill(take_new.begin(), take_new.end(), std::uint8_t(0));
-        if (nodes > 0) {
-            graph.clear();
-            graph.add_node(nodes);
-            // label: source side = keep old (A), sink side = take new (B)
-            auto diff = [&](std::size_t c) {  // |A(c) - B(c)| in Lab
+    auto paste = [&](int tx, int ty, int sx, int sy, bool scaffold_phase) -> Status {
+        const std::int64_t off = std::int64_t(sy - ty) * w + (sx - tx);
+        // The seam grid: the window plus a one-pixel ring. A = what is there (old), B = the new
+        // patch. In the window: unknown region pixels must take B, pixels outside the region
+        // keep A, known region pixels are free; on the ring everything known keeps A.
+        const int G = P + 2;
+        bool any_free = false;
+        for (int gy = 0; gy < G; ++gy)
+            for (int gx = 0; gx < G; ++gx) {
+                const int x = tx - r - 1 + gx, y = ty - r - 1 + gy;
+                const std::size_t k = std::size_t(gy) * std::size_t(G) + std::size_t(gx);
+                const bool ring = gx == 0 || gy == 0 || gx == G - 1 || gy == G - 1;
+                seam_con[k] = SeamConstraint::absent;
+                if (x < 0 || y < 0 || x >= w || y >= h) continue;
+                const std::size_t c = idx(x, y);
                 const float* a = known_lab(st, c);
-                const float* b = st.lab + 3 * (std::size_t(std::int64_t(c) + off));
-                if (!a) return 0.0;
-                double s2 = 0;
-                for (int ch = 0; ch < 3; ++ch) s2 += double(a[ch] - b[ch]) * double(a[ch] - b[ch]);
-                return std::sqrt(s2);
-            };
-            for (int dy = -r; dy <= r; ++dy)
-                for (int dx = -r; dx <= r; ++dx) {
-                    const int k = (dy + r) * P + dx + r;
-                    const int u = node_of[std::size_t(k)];
-                    if (u < 0) continue;
-                    const int x = tx + dx, y = ty + dy;
-                    const std::size_t c = idx(x, y);
-                    const double mc = diff(c);
-                    const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-                    for (const auto& d : nb) {
-                        const int xx = x + d[0], yy = y + d[1];
-                        if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                        const std::size_t q = idx(xx, yy);
-                        const bool in_win = std::abs(xx - tx) <= r && std::abs(yy - ty) <= r;
-                        const int kq = in_win ? (yy - ty + r) * P + (xx - tx + r) : -1;
-                        const int v = kq >= 0 ? node_of[std::size_t(kq)] : -1;
-                        if (v >= 0) {
-                            if (v > u) {
-                                const double cost = mc + diff(q) + 1e-6;
-                                graph.add_edge(u, v, cost, cost);
-                            }
-                            continue;
-                        }
-                        // neighbour fixed to old: outside the window, or outside the region
-                        const bool fixed_old = !in_win || !st.region[q];
-                        // neighbour fixed to new: unknown region pixel in the window, or a known
-                        // region pixel that already equals the new source
-                        const bool fixed_new = in_win && st.region[q] && (st.prov[q] < 0 ||
-                                                st.prov[q] == static_cast<std::int32_t>(q) + off);
-                        if (fixed_old && st.region[q] && st.prov[q] < 0) continue;  // unknown outside the window: no constraint
-                        if (fixed_old) {
-                            // u taking B next to an old pixel q makes a seam: |A-B| at u and at q
-                            double dq = 0;
-                            const int qsx = xx + (sx - tx), qsy = yy + (sy - ty);
-                            const float* aq = known_lab(st, q);
-                            if (aq && qsx >= 0 && qsy >= 0 && qsx < w && qsy < h) {
-                                const float* bq = st.lab + 3 * idx(qsx, qsy);
-                                for (int ch = 0; ch < 3; ++ch) dq += double(aq[ch] - bq[ch]) * double(aq[ch] - bq[ch]);
-                            }
-                            graph.add_tweights(u, mc + std::sqrt(dq) + 1e-6, 0.0);  // paid if u takes B
-                        } else if (fixed_new) {
-                            graph.add_tweights(u, 0.0, mc + 1e-6);  // paid if u keeps A
-                        }
-                    }
+                const int bx = x + (sx - tx), by = y + (sy - ty);
+                const bool b_in = bx >= 0 && by >= 0 && bx < w && by < h;
+                const float* b = b_in ? st.lab + 3 * idx(bx, by) : a;
+                for (int ch = 0; ch < 3; ++ch) {
+                    seam_a[3 * k + std::size_t(ch)] = a ? a[ch] : 0.0f;
+                    seam_b[3 * k + std::size_t(ch)] = b ? b[ch] : (a ? a[ch] : 0.0f);
                 }
-            Expected<double> f = graph.solve();
-            if (!f.ok()) return f.status();
-            for (int k = 0; k < n; ++k)
-                if (node_of[std::size_t(k)] >= 0) take_new[std::size_t(k)] = !graph.on_source_side(node_of[std::size_t(k)]);
+                if (!a) {  // unknown region pixel
+                    if (!ring) seam_con[k] = SeamConstraint::force_b;
+                    continue;
+                }
+                if (ring || !st.region[c]) {
+                    seam_con[k] = SeamConstraint::force_a;
+                } else if (std::int64_t(st.prov[c]) == std::int64_t(c) + off) {
+                    seam_con[k] = SeamConstraint::force_b;
+                } else {
+                    seam_con[k] = o.seams ? SeamConstraint::free : SeamConstraint::force_a;
+                    any_free = any_free || o.seams;
+                }
+            }
+        if (any_free) {
+            CAMO_TRY_ASSIGN(seam_out, min_cut_seam(seam_a.data(), seam_b.data(), seam_con.data(), G, G, 3, &graph));
         }
         for (int dy = -r; dy <= r; ++dy)
             for (int dx = -r; dx <= r; ++dx) {
@@ -6583,14 +6833,14 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
                 if (x < 0 || y < 0 || x >= w || y >= h) continue;
                 const std::size_t c = idx(x, y);
                 if (!st.region[c]) continue;
-                const int k = (dy + r) * P + dx + r;
+                const std::size_t k = std::size_t(dy + r + 1) * std::size_t(G) + std::size_t(dx + r + 1);
                 const std::int32_t src = static_cast<std::int32_t>(std::int64_t(c) + off);
                 if (st.prov[c] < 0) {
                     st.prov[c] = src;
                     --todo;
                     mark_known(x, y);
                     if (scaffold_phase) scaffold_mark[c] = 1;
-                } else if (take_new[std::size_t(k)]) {
+                } else if (any_free && seam_con[k] == SeamConstraint::free && seam_out[k]) {
                     st.prov[c] = src;
                 }
             }
@@ -6735,6 +6985,49 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     return res;
 }
 
+/// The energy the seam refinement lowers, for a given provenance map: map_weight times the
+/// segment-map mismatch |S_B(source) - T(p)| summed over the region, plus the seam cost of every
+/// 4-neighbour pair with different offsets (pixels outside the region have offset 0).
+inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                         double map_weight) {
+    CAMO_TRY(detail::check_view("background_lab", in.background_lab, 1u << 3));
+    CAMO_TRY(detail::check_same_size("background_lab", in.background_lab, "provenance", provenance));
+    Image<float> lab = Image<float>::copy_of(in.background_lab);
+    detail::SynthState st;
+    st.w = lab.width();
+    st.h = lab.height();
+    st.lab = lab.data();
+    const int w = st.w, h = st.h;
+    auto off = [&](int x, int y, int& ox, int& oy) {
+        const std::int32_t p = in.region.at(x, y) ? provenance.at(x, y) : -1;
+        if (p < 0) {
+            ox = oy = 0;
+            return;
+        }
+        ox = p % w - x;
+        oy = p / w - y;
+    };
+    double e = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            int ox, oy;
+            off(x, y, ox, oy);
+            if (in.region.at(x, y))
+                e += map_weight * std::fabs(double(in.background_map.at(x + ox, y + oy)) - double(in.target_map.at(x, y)));
+            if (x + 1 < w) {
+                int qx, qy;
+                off(x + 1, y, qx, qy);
+                e += detail::seam_cost(st, x, y, x + 1, y, ox, oy, qx, qy);
+            }
+            if (y + 1 < h) {
+                int qx, qy;
+                off(x, y + 1, qx, qy);
+                e += detail::seam_cost(st, x, y, x, y + 1, ox, oy, qx, qy);
+            }
+        }
+    return e;
+}
+
 CAMO_NAMESPACE_END
 
 #endif  // CAMO_SYNTHESIS_HPP
@@ -6787,16 +7080,16 @@ inline const char* difficulty_name(Difficulty d) {
 /// distracting segments. Larger lambda = more immersion = harder (see README for the
 /// measurements behind these numbers; the paper's listing runs the other way, DESIGN.md).
 struct DifficultyPreset {
-    double lambda;
-    double distractor_ratio;
+    double balance;           ///< t of LuminanceOptions::balanced: share of immersion in [0, 1]
+    double distractor_ratio;  ///< share of the candidate distracting segments pasted
 };
 inline DifficultyPreset difficulty_preset(Difficulty d) {
     switch (d) {
-        case Difficulty::easy: return {0.3, 0.5};
-        case Difficulty::medium: return {0.6, 0.8};
-        case Difficulty::hard: return {0.85, 1.0};
+        case Difficulty::easy: return {0.2, 0.5};
+        case Difficulty::medium: return {0.5, 0.8};
+        case Difficulty::hard: return {0.8, 1.0};
     }
-    return {0.6, 0.8};
+    return {0.5, 0.8};
 }
 
 /// A figure to hide.
@@ -6848,6 +7141,9 @@ struct Options {
     std::uint64_t seed = 1;
     int levels = 5;                          ///< quantization levels of L*
     int k = 6;                               ///< immersion edges per figure segment
+    bool local_area = true;                  ///< local segment areas in w_I (LuminanceOptions::local_area)
+    bool stretch = true;                     ///< figure levels at the background's contrast (LuminanceOptions::stretch)
+    bool local_labels = true;                ///< only luminances found around the figure (LuminanceOptions::local_labels)
     SegmentOptions segmentation;             ///< background segmentation (its `levels` is replaced by `levels`)
     SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation (same)
     SynthesisOptions synthesis;              ///< (its seed and progress are replaced)
@@ -6859,6 +7155,8 @@ struct Options {
 /// The lambda and distractor share a figure gets (its own settings, else the options').
 struct PresetChoice {
     std::string name;
+    bool balanced = true;  ///< presets give a balance t; a user lambda is the paper's own
+    double balance = 0.5;
     double lambda = 0;
     double distractor_ratio = 0;
 };
@@ -6867,8 +7165,16 @@ inline PresetChoice choose_preset(const FigureSpec& f, const Options& o) {
     const DifficultyPreset p = difficulty_preset(d);
     PresetChoice c;
     c.name = difficulty_name(d);
-    c.lambda = std::isfinite(f.lambda) ? f.lambda : (std::isfinite(o.lambda) ? o.lambda : p.lambda);
-    if (std::isfinite(f.lambda) || (!f.has_difficulty && std::isfinite(o.lambda))) c.name = "custom";
+    c.balance = p.balance;
+    if (std::isfinite(f.lambda)) {
+        c.lambda = f.lambda;
+        c.balanced = false;
+        c.name = "custom";
+    } else if (!f.has_difficulty && std::isfinite(o.lambda)) {
+        c.lambda = o.lambda;
+        c.balanced = false;
+        c.name = "custom";
+    }
     c.distractor_ratio = std::isfinite(o.distractor_ratio) ? o.distractor_ratio : p.distractor_ratio;
     return c;
 }
@@ -6878,7 +7184,8 @@ struct FigureReport {
     std::string name;
     Rect bbox;
     std::string difficulty;
-    double lambda = 0;
+    double lambda = 0;        ///< equation (3)'s lambda as used
+    double balance = -1;      ///< the preset's balance t (-1: the user gave lambda)
     double distractor_ratio = 0;
     std::size_t figure_segments = 0;
     std::size_t background_segments = 0;  ///< background segments reached by its immersion edges
@@ -6947,7 +7254,9 @@ inline std::string Report::to_json() const {
         j.begin_object();
         j.kv("name", f.name);
         j.key("bbox").numbers(std::vector<int>{f.bbox.x, f.bbox.y, f.bbox.w, f.bbox.h});
-        j.kv("difficulty", f.difficulty).kv("lambda", f.lambda).kv("distractor_ratio", f.distractor_ratio);
+        j.kv("difficulty", f.difficulty).kv("lambda", f.lambda);
+        if (f.balance >= 0) j.kv("balance", f.balance);
+        j.kv("distractor_ratio", f.distractor_ratio);
         j.kv("figure_segments", f.figure_segments).kv("background_segments", f.background_segments);
         j.kv("immersion_edges", f.immersion_edges).kv("standout_edges", f.standout_edges);
         auto energy = [&](const char* k, const EnergyTerms& e) {
@@ -7107,7 +7416,11 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
         const FigureSpec& f = scene.figures[i];
         const PresetChoice choice = choose_preset(f, opt);
         LuminanceOptions lo;
-        lo.lambda = choice.lambda;
+        lo.lambda = choice.balanced ? choice.balance : choice.lambda;
+        lo.balanced = choice.balanced;
+        lo.local_area = opt.local_area;
+        lo.stretch = opt.stretch;
+        lo.local_labels = opt.local_labels;
         lo.graph.k = opt.k;
         lo.segmentation = opt.figure_segmentation;
         lo.segmentation.levels = opt.levels;
@@ -7125,7 +7438,8 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
         fr.name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
         fr.bbox = placed[i].bbox;
         fr.difficulty = choice.name;
-        fr.lambda = choice.lambda;
+        fr.lambda = fl.lambda;
+        fr.balance = choice.balanced ? choice.balance : -1.0;
         fr.distractor_ratio = choice.distractor_ratio;
         fr.figure_segments = fl.segmentation.size();
         fr.background_segments = fl.background_segments_used;
