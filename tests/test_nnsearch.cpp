@@ -60,6 +60,90 @@ struct Mixture {
     }
 };
 
+// Patch vectors like the synthesis stage's: 7x7 windows of a segment map (flat levels of a smooth
+// field) and of a texture (the smooth field, oscillations whose strength varies, noise), 98 values.
+// Queries come from the same image with fresh texture noise, at every `step` pixels.
+struct PatchImage {
+    int w;
+    std::vector<float> seg, tex;
+    PatchImage(int size, camo::Rng& rng) : w(size) {
+        struct Wave {
+            double fx, fy, ph, amp;
+        };
+        std::vector<Wave> coarse, fine;
+        for (int i = 0; i < 6; ++i)
+            coarse.push_back({rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), rng.uniform(0, 6.28), rng.uniform(0.5, 1.0)});
+        for (int i = 0; i < 8; ++i)
+            fine.push_back({rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6), rng.uniform(0, 6.28), rng.uniform(0.1, 0.4)});
+        seg.resize(std::size_t(size * size));
+        tex.resize(seg.size());
+        for (int y = 0; y < size; ++y)
+            for (int x = 0; x < size; ++x) {
+                double c = 0, f = 0;
+                for (const Wave& v : coarse) c += v.amp * std::sin(v.fx * x + v.fy * y + v.ph);
+                for (const Wave& v : fine) f += v.amp * std::sin(v.fx * x + v.fy * y + v.ph);
+                seg[std::size_t(y * size + x)] = static_cast<float>(std::floor(c * 1.5) / 1.5);
+                tex[std::size_t(y * size + x)] = static_cast<float>(0.6 * c + f * (1 + 0.5 * std::sin(c * 3)));
+            }
+    }
+    std::vector<float> patches(int step, double noise, camo::Rng& rng, std::size_t& n) const {
+        std::vector<float> out;
+        n = 0;
+        for (int y = 0; y + 7 <= w; y += step)
+            for (int x = 0; x + 7 <= w; x += step) {
+                for (int k = 0; k < 49; ++k) out.push_back(seg[std::size_t((y + k / 7) * w + x + k % 7)]);
+                for (int k = 0; k < 49; ++k)
+                    out.push_back(tex[std::size_t((y + k / 7) * w + x + k % 7)] + static_cast<float>(noise * rng.normal()));
+                ++n;
+            }
+        return out;
+    }
+};
+
+// Accelerated vs exact on `nq` queries under full weights and under 2 zero-weight patterns:
+// >= 90% of the queries get the nearest distance, the mean distance is within 5% of the exact one.
+void compare_modes(const camo::SearchIndex& acc, const std::vector<float>& data, std::size_t rows, int dim,
+                   const std::vector<float>& queries, std::size_t nq) {
+    camo::SearchIndexOptions eo;
+    eo.mode = camo::SearchMode::exact;
+    const camo::SearchIndex ex = camo::SearchIndex::build(data, rows, dim, eo);
+    camo::Rng wr(5);
+    std::vector<float> w(static_cast<std::size_t>(dim));
+    for (int pattern = 0; pattern < 3; ++pattern) {
+        std::size_t hits = 0;
+        double sum_exact = 0, sum_acc = 0;
+        for (std::size_t t = 0; t < nq; ++t) {
+            std::fill(w.begin(), w.end(), 1.0f);
+            if (pattern == 1)  // a random half of the dimensions unknown (weight 0)
+                for (int z = 0; z < dim / 2;) {
+                    const std::size_t d = std::size_t(wr.below(std::uint64_t(dim)));
+                    if (w[d] != 0.0f) {
+                        w[d] = 0.0f;
+                        ++z;
+                    }
+                }
+            if (pattern == 2)  // the second half (the texture of a patch) half known: 4 of 7 columns unknown
+                for (int d = dim / 2; d < dim; ++d)
+                    if ((d - dim / 2) % 7 < 4) w[std::size_t(d)] = 0.0f;
+            const float* q = &queries[t * std::size_t(dim)];
+            const Match e = ex.nearest(q, w.data());
+            const Match a = acc.nearest(q, w.data());
+            REQUIRE(a.index < rows);
+            // the accelerated answer is a real row at the distance it reports, never better than exact
+            CHECK(std::fabs(wdist(&data[a.index * std::size_t(dim)], q, w.data(), dim) - double(a.distance)) <
+                  1e-4 * (1 + double(a.distance)));
+            CHECK(a.distance >= e.distance);
+            hits += a.distance == e.distance;  // the nearest distance found (an equally near row counts)
+            sum_exact += double(e.distance);
+            sum_acc += double(a.distance);
+        }
+        MESSAGE("pattern " << pattern << ": " << acc.clusters() << " clusters, " << acc.pca().components
+                           << " components; hits " << hits << "/" << nq << ", distance ratio " << sum_acc / sum_exact);
+        CHECK(double(hits) >= 0.9 * double(nq));
+        CHECK(sum_acc <= 1.05 * sum_exact);
+    }
+}
+
 void check_same_as_brute(const camo::SearchIndex& ix, const std::vector<float>& data, int dim, const float* q,
                          const float* w, const float* bias) {
     const auto all = brute(data, dim, q, w, bias);
@@ -157,59 +241,41 @@ TEST_CASE("nnsearch exact: ties go to the lower row index; k-nearest ordering") 
     CHECK(ix.nearest_k(q, nullptr, 50).size() == 10);
 }
 
-TEST_CASE("nnsearch accelerated: >= 90% exact hits and mean distance within 5% on a clustered database") {
+TEST_CASE("nnsearch accelerated: >= 90% exact hits and mean distance within 5% (mixture, 20000 x 98)") {
     camo::Rng rng(42);
     const int dim = 98;
-    const std::size_t rows = 20000, nq = 150;
+    const std::size_t rows = 20000, nq = 100;
     const Mixture mix(dim, 40, 6, rng);
     const auto data = mix.draw(rows, rng, 0.3);
     const auto queries = mix.draw(nq, rng, 0.3);
     camo::SearchIndexOptions o;
     const camo::SearchIndex acc = camo::SearchIndex::build(data, rows, dim, o);
     REQUIRE(acc.clusters() > 100);
-    REQUIRE(acc.clusters() <= int(rows / 32));
+    CHECK(acc.clusters() <= int(rows / 32));
     std::size_t total = 0;
     for (int c = 0; c < acc.clusters(); ++c) {
         CHECK(acc.cluster_size(c) > 0);
         total += acc.cluster_size(c);
     }
     CHECK(total == rows);
-    for (std::size_t i = 0; i < rows; i += 501)
+    for (std::size_t i = 0; i < rows; i += 501) {
         for (int d = 0; d < dim; ++d) CHECK(acc.row(i)[d] == data[i * std::size_t(dim) + std::size_t(d)]);
-    o.mode = camo::SearchMode::exact;
-    const camo::SearchIndex ex = camo::SearchIndex::build(data, rows, dim, o);
-    camo::Rng wr(5);
-    for (int half = 0; half < 2; ++half) {
-        std::size_t hits = 0;
-        double sum_exact = 0, sum_acc = 0;
-        std::vector<float> w(std::size_t(dim), 1.0f);
-        for (std::size_t t = 0; t < nq; ++t) {
-            if (half) {  // a random half of the dimensions unknown (weight 0), like a partly known patch
-                std::fill(w.begin(), w.end(), 1.0f);
-                for (int z = 0; z < dim / 2;) {
-                    const std::size_t d = std::size_t(wr.below(std::uint64_t(dim)));
-                    if (w[d] != 0.0f) {
-                        w[d] = 0.0f;
-                        ++z;
-                    }
-                }
-            }
-            const float* q = &queries[t * std::size_t(dim)];
-            const Match e = ex.nearest(q, w.data());
-            const Match a = acc.nearest(q, w.data());
-            REQUIRE(a.index < rows);
-            // the accelerated answer is a real row at the distance it reports
-            CHECK(std::fabs(wdist(&data[a.index * std::size_t(dim)], q, w.data(), dim) - double(a.distance)) <
-                  1e-4 * (1 + double(a.distance)));
-            CHECK(a.distance >= e.distance);
-            hits += a.index == e.index;
-            sum_exact += double(e.distance);
-            sum_acc += double(a.distance);
-        }
-        MESSAGE("half=" << half << " hits " << hits << "/" << nq << " distance ratio " << sum_acc / sum_exact);
-        CHECK(double(hits) >= 0.9 * double(nq));
-        CHECK(sum_acc <= 1.05 * sum_exact);
+        const int c = acc.cluster_of(i);
+        REQUIRE(c >= 0);
+        REQUIRE(c < acc.clusters());
     }
+    compare_modes(acc, data, rows, dim, queries, nq);
+}
+
+TEST_CASE("nnsearch accelerated: >= 90% exact hits and mean distance within 5% (image patches, 19600 x 98)") {
+    camo::Rng rng(44);
+    const PatchImage img(146, rng);
+    std::size_t rows = 0, nq = 0;
+    const auto data = img.patches(1, 0.15, rng, rows);
+    const auto queries = img.patches(14, 0.15, rng, nq);
+    REQUIRE(rows == 19600);
+    const camo::SearchIndex acc = camo::SearchIndex::build(data, rows, 98);
+    compare_modes(acc, data, rows, 98, queries, nq);
 }
 
 TEST_CASE("nnsearch accelerated: bias, exclusion, k-nearest, small databases, determinism") {

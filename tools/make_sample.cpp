@@ -5,7 +5,7 @@
 //                   the thin grid lines, the largest connected component, holes filled.
 // Build and run (needs libstb-dev):
 //   g++ -std=c++17 -O2 -isystem /usr/include/stb tools/make_sample.cpp -o /tmp/make_sample -lstb
-//   /tmp/make_sample ../shared/data examples/assets
+//   /tmp/make_sample ../shared/data examples/assets tests/data
 #include <stb_image.h>
 #include <stb_image_write.h>
 
@@ -56,8 +56,8 @@ static Img box_resize(Img& s, int nw) {
 }
 
 int main(int argc, char** argv) {
-    if (argc != 3) {
-        std::fprintf(stderr, "usage: make_sample DATA_DIR OUT_DIR\n");
+    if (argc != 3 && argc != 4) {
+        std::fprintf(stderr, "usage: make_sample DATA_DIR OUT_DIR [TEST_DATA_DIR]\n");
         return 2;
     }
     const std::string data = argv[1], out = argv[2];
@@ -204,5 +204,23 @@ int main(int argc, char** argv) {
     for (auto i = size_t(3); i < half.p.size(); i += 4) half.p[i] = half.p[i] >= 128 ? 255 : 0;
     stbi_write_png((out + "/cat_face.png").c_str(), half.w, half.h, 4, half.p.data(), half.w * 4);
     std::printf("cat face %dx%d\n", half.w, half.h);
+
+    // Small copies for the test suite as binary PNM (the tests read them without stb):
+    // the background at 256 px wide (PPM) and the face at a quarter (PAM with alpha).
+    if (argc == 4) {
+        const std::string td = argv[3];
+        Img bgs = box_resize(small, 256);
+        FILE* f = std::fopen((td + "/sample_bg.ppm").c_str(), "wb");
+        std::fprintf(f, "P6\n%d %d\n255\n", bgs.w, bgs.h);
+        std::fwrite(bgs.p.data(), 1, bgs.p.size(), f);
+        std::fclose(f);
+        Img fq = box_resize(half, half.w / 2);
+        for (auto i = size_t(3); i < fq.p.size(); i += 4) fq.p[i] = fq.p[i] >= 128 ? 255 : 0;
+        f = std::fopen((td + "/sample_face.pam").c_str(), "wb");
+        std::fprintf(f, "P7\nWIDTH %d\nHEIGHT %d\nDEPTH 4\nMAXVAL 255\nTUPLTYPE RGB_ALPHA\nENDHDR\n", fq.w, fq.h);
+        std::fwrite(fq.p.data(), 1, fq.p.size(), f);
+        std::fclose(f);
+        std::printf("test data: background %dx%d, face %dx%d\n", bgs.w, bgs.h, fq.w, fq.h);
+    }
     return 0;
 }

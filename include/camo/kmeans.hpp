@@ -5,12 +5,17 @@
 // patch database are clustered into about 1000 clusters). Everything is deterministic for a
 // fixed seed: draws come from camo::Rng, sums run in a fixed order, ties go to the lower index.
 //
-// Speed: the seeding keeps the points grouped by their nearest seed and skips a whole group when
-// the triangle inequality proves that a new seed cannot be nearer to any of its points. The Lloyd
-// iterations keep, per point, a lower bound on the distance to its second-nearest centroid
-// (Hamerly 2010); a point is compared with all centroids only when that bound (or half the
-// distance from its centroid to the nearest other centroid) does not prove that it stays. Full
-// comparisons evaluate 8 centroids at once from a transposed, blocked centroid table.
+// Speed. Seeding: a new seed c can take a row only if |c - c_a| < 2 |row - c_a| (c_a its
+// current seed), an O(1) test per row before any distance; D^2 sampling walks sums of 64-row
+// blocks. Lloyd iterations (Hamerly 2010, plus sorted neighbour lists in the spirit of Elkan's
+// and Newling & Fleuret's "exponion" bounds): every row keeps a lower bound on the distance to
+// its second-nearest centroid; a row whose distance to its own centroid is below that bound, or
+// below half the distance from its centroid to the nearest other one, stays without any other
+// comparison. Otherwise only the centroids near its own are tried, nearest first, stopping as
+// soon as the triangle inequality rules out the rest (when that list is long, all centroids are
+// compared 8 at a time from a transposed table). Every skip is a proof (with a relative margin
+// of 1e-5 against float rounding), so the result is that of plain Lloyd iterations (up to the
+// float rounding of near ties).
 #ifndef CAMO_KMEANS_HPP
 #define CAMO_KMEANS_HPP
 
@@ -165,153 +170,79 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
     auto X = [&](std::size_t i) { return data + i * D; };
 
     // ---- k-means++ seeding ----
-    // mind[i]: squared distance of row i to its nearest seed. The rows are grouped by nearest
-    // seed; a group keeps its rows' ids, distances and values contiguously (for locality), sorted
-    // by decreasing distance (then id), and the sum of its distances. A row that moves to a new
-    // seed leaves a dead entry (id -1) until the group is compacted. D^2 sampling walks the group
-    // sums, then the distances inside the chosen group.
+    // mind[i]: squared distance of row i to its nearest seed assign[i]. A new seed c can only
+    // take row i if |c - c_a| < 2 |row - c_a| (triangle inequality), which is checked first.
+    // D^2 sampling walks the sums of blocks of 64 rows, then the rows of the chosen block; a
+    // block sum is recomputed (in row order) only when a row of the block changed.
     Rng rng(opt.seed);
     std::vector<float> cent;
     cent.reserve(kmax * D);
     std::vector<float> mind(n);
     std::vector<int> assign(n, 0);
-    struct Group {
-        std::vector<int> ids;     // -1: moved away
-        std::vector<float> dist;  // squared distance of each entry to the seed
-        std::vector<float> rows;
-        std::size_t live = 0, dead = 0;
-        double sum = 0;  // of the live distances (kept up to date by subtraction, exact after compaction)
+    const std::size_t B = 64, nblocks = (n + B - 1) / B;
+    std::vector<double> bsum(nblocks, 0.0);
+    std::vector<char> dirty(nblocks, 0);
+    auto block_sum = [&](std::size_t b) {
+        double s = 0;
+        for (std::size_t i = b * B, e = std::min(n, b * B + B); i < e; ++i) s += double(mind[i]);
+        bsum[b] = s;
     };
-    std::vector<Group> groups;
-    auto by_mind = [&](int x, int y) {
-        return mind[std::size_t(x)] > mind[std::size_t(y)] || (mind[std::size_t(x)] == mind[std::size_t(y)] && x < y);
-    };
-    auto make_group = [&](std::vector<int>& ids) {
-        std::sort(ids.begin(), ids.end(), by_mind);
-        Group g;
-        g.ids = ids;
-        g.live = ids.size();
-        g.rows.resize(ids.size() * D);
-        g.dist.resize(ids.size());
-        for (std::size_t m = 0; m < ids.size(); ++m) {
-            const std::size_t i = std::size_t(ids[m]);
-            std::copy(X(i), X(i) + D, g.rows.begin() + std::ptrdiff_t(m * D));
-            g.dist[m] = mind[i];
-            g.sum += double(mind[i]);
-        }
-        groups.push_back(std::move(g));
-    };
-    auto exact_sum = [&](Group& g) {
-        g.sum = 0;
-        for (std::size_t m = 0; m < g.ids.size(); ++m)
-            if (g.ids[m] >= 0) g.sum += double(g.dist[m]);
-    };
-    std::vector<int> moved;
     {
         const std::size_t first = std::size_t(rng.below(n));
         cent.insert(cent.end(), X(first), X(first) + D);
-        moved.resize(n);
-        for (std::size_t i = 0; i < n; ++i) {
-            moved[i] = int(i);
-            mind[i] = detail::km_sqdist(X(i), X(first), D);
-        }
-        make_group(moved);
+        for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), X(first), D);
+        for (std::size_t b = 0; b < nblocks; ++b) block_sum(b);
     }
-    std::vector<float> cc;
-    while (groups.size() < kmax) {
-        // D^2 sampling: pick a group by the sums, then a live row in it
-        std::size_t pick = n;
-        for (;;) {
-            double total = 0;
-            for (const Group& g : groups) total += g.sum;
-            if (!(total > 0)) break;  // every row coincides with a seed
-            const double target = rng.uniform() * total;
-            std::size_t gi = groups.size() - 1;
-            double before = 0;
-            for (std::size_t j = 0; j < groups.size(); ++j) {
-                if (before + groups[j].sum > target) {
-                    gi = j;
-                    break;
-                }
-                before += groups[j].sum;
-            }
-            const Group& g = groups[gi];
-            double cum = before;
-            std::size_t last = n;
-            for (std::size_t m = 0; m < g.ids.size(); ++m) {
-                if (g.ids[m] < 0 || !(g.dist[m] > 0)) continue;
-                last = std::size_t(g.ids[m]);
-                cum += double(g.dist[m]);
-                if (cum > target) break;
-            }
-            if (last < n) {
-                pick = last;  // the crossing row, or the last positive one after rounding
+    std::vector<double> cc4;
+    std::size_t K = 1;
+    while (K < kmax) {
+        double total = 0;
+        for (double v : bsum) total += v;
+        if (!(total > 0)) break;  // every row coincides with a seed
+        const double target = rng.uniform() * total;
+        std::size_t blk = nblocks - 1;
+        double cum = 0;
+        for (std::size_t b = 0; b < nblocks; ++b) {
+            if (cum + bsum[b] > target) {
+                blk = b;
                 break;
             }
-            exact_sum(groups[gi]);  // the sum had drifted above zero: repair it and draw again
+            cum += bsum[b];
         }
-        if (pick == n) break;
+        std::size_t pick = n;
+        for (std::size_t i = blk * B, e = std::min(n, blk * B + B); i < e; ++i) {
+            if (!(mind[i] > 0)) continue;
+            pick = i;  // the crossing row, or the last positive one after rounding
+            cum += double(mind[i]);
+            if (cum > target) break;
+        }
+        if (pick == n)  // rounding left no weight in the block: the last row with weight
+            for (std::size_t i = n; i-- > 0;)
+                if (mind[i] > 0) {
+                    pick = i;
+                    break;
+                }
         const float* c = X(pick);
-        const std::size_t t = groups.size();
-        cc.resize(t);
-        for (std::size_t j = 0; j < t; ++j) cc[j] = detail::km_sqdist(c, &cent[j * D], D);
+        cc4.resize(K);
+        // (the margin keeps the proof safe from rounding)
+        for (std::size_t j = 0; j < K; ++j) cc4[j] = 0.25 * double(detail::km_sqdist(c, &cent[j * D], D)) * (1.0 - 1e-5);
         cent.insert(cent.end(), c, c + D);
-        moved.clear();
-        for (std::size_t j = 0; j < t; ++j) {
-            Group& g = groups[j];
-            // a row r of group j has |r - c| >= |c_j - c| - |r - c_j| >= |r - c_j| when
-            // |c_j - c| >= 2 |r - c_j|: only the leading rows of the sorted group can move.
-            // The margin keeps the proof safe from rounding.
-            const double ccj = double(cc[j]) * (1.0 - 1e-5);
-            const std::size_t before = moved.size();
-            for (std::size_t m = 0; m < g.ids.size(); ++m) {
-                if (!(ccj < 4.0 * double(g.dist[m]))) break;
-                const int id = g.ids[m];
-                if (id < 0) continue;
-                const float d = detail::km_sqdist(&g.rows[m * D], c, D);
-                if (d < g.dist[m]) {
-                    mind[std::size_t(id)] = d;
-                    assign[std::size_t(id)] = int(t);
-                    moved.push_back(id);
-                    g.sum -= double(g.dist[m]);
-                    g.ids[m] = -1;
-                }
-            }
-            const std::size_t left = moved.size() - before;
-            if (left == 0) continue;
-            g.dead += left;
-            g.live -= left;
-            if (g.live == 0) {
-                g.ids.clear();
-                g.dist.clear();
-                g.rows.clear();
-                g.dead = 0;
-                g.sum = 0;
-            } else if (g.dead > 16 && 2 * g.dead > g.ids.size()) {  // compact
-                std::size_t keep = 0;
-                for (std::size_t m = 0; m < g.ids.size(); ++m) {
-                    if (g.ids[m] < 0) continue;
-                    if (keep != m) {
-                        g.ids[keep] = g.ids[m];
-                        g.dist[keep] = g.dist[m];
-                        std::copy(g.rows.begin() + std::ptrdiff_t(m * D), g.rows.begin() + std::ptrdiff_t(m * D + D),
-                                  g.rows.begin() + std::ptrdiff_t(keep * D));
-                    }
-                    ++keep;
-                }
-                g.ids.resize(keep);
-                g.dist.resize(keep);
-                g.rows.resize(keep * D);
-                g.dead = 0;
-                exact_sum(g);
+        for (std::size_t i = 0; i < n; ++i) {
+            if (!(cc4[std::size_t(assign[i])] < double(mind[i]))) continue;
+            const float d = detail::km_sqdist(X(i), c, D);
+            if (d < mind[i]) {
+                mind[i] = d;
+                assign[i] = int(K);
+                dirty[i / B] = 1;
             }
         }
-        make_group(moved);
+        for (std::size_t b = 0; b < nblocks; ++b)
+            if (dirty[b]) {
+                block_sum(b);
+                dirty[b] = 0;
+            }
+        ++K;
     }
-    const std::size_t K = groups.size();
-    groups.clear();
-    groups.shrink_to_fit();
-
     CAMO_TRY(progress.report("kmeans", 0.0));
     KMeans res;
     res.k = int(K);
@@ -407,32 +338,57 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
             }
             float b1 = mind[i];
             std::size_t arg = a;
-            double b2 = std::numeric_limits<double>::infinity();  // sqrt distance to the second nearest
+            float b2 = std::numeric_limits<float>::infinity();  // squared distance to the second nearest
             bool complete = false;
             const float* x = X(i);
+            if (4 * (nb.start[a + 1] - nb.start[a]) >= K) {
+                // a long list: comparing with all centroids, 8 at a time, is faster
+                blocks.all_distances(x, scratch.data());
+                b1 = std::numeric_limits<float>::infinity();
+                for (std::size_t c = 0; c < K; ++c) {
+                    const float d = scratch[c];
+                    if (d < b1) {
+                        b2 = b1;
+                        b1 = d;
+                        arg = c;
+                    } else if (d < b2) {
+                        b2 = d;
+                    }
+                }
+                if (arg != a) ++changed;
+                assign[i] = int(arg);
+                mind[i] = b1;
+                lower[i] = K > 1 ? std::sqrt(double(b2)) : std::numeric_limits<double>::infinity();
+                obj += double(b1);
+                continue;
+            }
             for (std::size_t e = nb.start[a];; ++e) {
                 if (e == nb.start[a + 1]) {
                     complete = true;
                     break;
                 }
-                const double dac = nb.list[e].first;
-                if ((dac - u) * (1.0 - 1e-5) >= b2) break;  // no later centroid can be nearer than b2
+                // no later centroid can be nearer than the second nearest so far once
+                // |c - a| - u >= sqrt(b2) (a margin keeps it safe from rounding)
+                const double gap = (nb.list[e].first - u) * (1.0 - 1e-5);
+                if (gap > 0 && gap * gap >= double(b2)) break;
                 const std::size_t c = std::size_t(nb.list[e].second);
                 const float d = detail::km_sqdist(x, &cent[c * D], D);
                 if (d < b1 || (d == b1 && c < arg)) {
-                    b2 = std::sqrt(double(b1));
+                    b2 = b1;
                     b1 = d;
                     arg = c;
-                } else {
-                    b2 = std::min(b2, std::sqrt(double(d)));
+                } else if (d < b2) {
+                    b2 = d;
                 }
             }
+            double second = std::sqrt(double(b2));
             // centroids outside the list are at least radius - u away
-            if (complete) b2 = std::min(b2, (radius[a] - u) * (1.0 - 1e-5));
+            if (complete) second = std::min(second, (radius[a] - u) * (1.0 - 1e-5));
+            const double b2root = second;
             if (arg != a) ++changed;
             assign[i] = int(arg);
             mind[i] = b1;
-            lower[i] = K > 1 ? b2 : std::numeric_limits<double>::infinity();
+            lower[i] = K > 1 ? b2root : std::numeric_limits<double>::infinity();
             obj += double(b1);
         }
         const double prev = res.objective_history.back();

@@ -181,7 +181,8 @@ inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, 
 
     const std::size_t Ls = std::size_t(L);
     const std::vector<double>& lv = problem.labels;
-    MaxFlow<double> g(n, int(problem.edges.size() < std::size_t(n) * 4 ? problem.edges.size() : std::size_t(n) * 4));
+    MaxFlow<double> g;
+    g.reserve(n, int(problem.edges.size() < (std::size_t(1) << 24) ? problem.edges.size() : (std::size_t(1) << 24)));
     std::vector<int> loc(std::size_t(n), -1);  // local id in the current move, -1 if not in it
     std::vector<int> act;                       // nodes of the current move
     std::vector<double> du;                     // cost(beta) - cost(alpha) per move node

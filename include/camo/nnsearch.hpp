@@ -9,12 +9,15 @@
 //    abandoned as soon as the partial sum exceeds the best so far (all terms are >= 0 and float
 //    addition is monotone, so this never changes the result).
 //  * accelerated (paper section 4): the rows are reduced by PCA (the components holding
-//    `pca_energy` of the variance), clustered by k-means on the reduced vectors, and stored
-//    cluster by cluster. A query ranks the clusters by the weighted distance from q to each
-//    cluster's full-space mean (this respects the weights exactly; PCA coordinates would not),
-//    and searches the rows of the `probe_clusters` nearest clusters exactly, with early exit.
-//    The result is the exact nearest neighbour when it lies in a probed cluster, and otherwise a
-//    near one.
+//    `pca_energy` of the variance, at least `min_components`), clustered by k-means on the
+//    reduced vectors, and stored cluster by cluster with each cluster's mean and bounding box.
+//    A query ranks the clusters by  lb + mean_distance / 8, where lb, the weighted distance from
+//    q to the cluster's bounding box, is a lower bound for every row of the cluster and respects
+//    the weights exactly (PCA coordinates would not); the mean distance breaks the ties of lb
+//    (q inside many boxes when few dimensions are weighted). It then searches, in that order,
+//    up to `probe_clusters` clusters exactly (with early exit), skipping a cluster whose lb cannot
+//    beat the best row found so far. The answer is exact whenever the nearest row lies in a
+//    searched cluster, and otherwise a near one.
 // Results are deterministic: ties go to the lower original row index in both modes.
 #ifndef CAMO_NNSEARCH_HPP
 #define CAMO_NNSEARCH_HPP
@@ -23,11 +26,13 @@
 #include "kmeans.hpp"
 #include "pca.hpp"
 #include "progress.hpp"
+#include "random.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <utility>
 #include <vector>
@@ -38,43 +43,95 @@ enum class SearchMode { exact, accelerated };
 
 struct SearchIndexOptions {
     SearchMode mode = SearchMode::accelerated;
-    double pca_energy = 0.8;    ///< fraction of the variance kept by the PCA, in (0, 1]
-    int min_components = 8;     ///< keep at least this many PCA components (whatever the energy)
-    int max_components = 32;    ///< and at most this many (0: no cap): bounds the k-means cost
-    int pca_sample_rows = 8192; ///< the PCA is fitted to at most this many rows (evenly spaced); 0: all
-    int clusters = 1000;        ///< k-means clusters requested ...
-    int min_cluster_rows = 32;  ///< ... but at most rows / min_cluster_rows of them (and at least 1)
-    int probe_clusters = 8;     ///< clusters searched per query, nearest first
-    int kmeans_iterations = 10; ///< Lloyd iterations of the clustering
-    std::uint64_t seed = 1;     ///< k-means++ seed
-    ProgressFn progress;        ///< optional; stages "pca" and "kmeans"
+    double pca_energy = 0.8;     ///< fraction of the variance kept by the PCA, in (0, 1] ...
+    int min_components = 8;      ///< ... but at least this many components (see below) ...
+    int max_components = 32;     ///< ... and at most this many (0: no cap): bounds the k-means cost
+    int pca_sample_rows = 4096;  ///< the PCA is fitted to at most this many evenly spaced rows; 0: all
+    int clusters = 1000;         ///< k-means clusters requested ...
+    int min_cluster_rows = 32;   ///< ... but at most rows / min_cluster_rows of them (and at least 1)
+    int probe_clusters = 8;      ///< clusters searched per query at most, best ranked first
+    int kmeans_iterations = 10;  ///< Lloyd iterations of the clustering
+    bool two_level = true;       ///< over 64 clusters: k-means into sqrt(clusters) groups first, then
+                                 ///< each group into a share proportional to its rows (much faster)
+    std::uint64_t seed = 1;      ///< k-means++ seed
+    ProgressFn progress;         ///< optional; stages "pca" and "kmeans"
 };
+// Why min_components: when one direction dominates the variance (flat segment-map levels that
+// are large next to the texture values), 80% of the energy is a single component, and k-means
+// on it cuts the database into slabs that are useless for nearest-neighbour search.
 
 namespace detail {
 
 inline float nn_lane_sum(const float* a) { return ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7])); }
 
-/// bias + sum_d w_d (x_d - q_d)^2 over the 8-wide chunks at offsets `chunks` (the others have
-/// zero weight). Returns early, with a value > limit, once the partial sum exceeds `limit`, so a
-/// returned value <= limit is always the complete distance.
-inline float nn_weighted_distance(const float* x, const float* q, const float* w, const std::uint32_t* chunks,
-                               std::size_t nchunks, float bias, float limit) {
-    float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+/// The dimensions a query uses: the 8-wide chunks holding a positive weight (their offsets),
+/// and the partial chunk at the end [tail, dim) if it holds one (tail == dim otherwise).
+struct NnChunks {
+    std::vector<std::uint32_t> full;
+    std::size_t tail = 0, dim = 0;
+};
+
+// The two kernels below keep 8 float lanes (lane l takes dimension o + l of every chunk o) and
+// sum them as nn_lane_sum does. With GCC or Clang the lanes are held in two 4-float vectors
+// (their vector extension; the compilers do not vectorise the portable loop well, GCC -O3 least);
+// the arithmetic is the same lane by lane, so both versions give the same bits.
+#if defined(__GNUC__)
+#define CAMO_DETAIL_NN_VECTOR 1
+typedef float nn_f4 __attribute__((vector_size(16)));
+inline nn_f4 nn_load4(const float* p) {
+    nn_f4 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+inline void nn_store8(const nn_f4& lo, const nn_f4& hi, float* out) {
+    std::memcpy(out, &lo, sizeof lo);
+    std::memcpy(out + 4, &hi, sizeof hi);
+}
+inline float nn_sum8(const nn_f4& a, const nn_f4& b) { return ((a[0] + a[1]) + (a[2] + a[3])) + ((b[0] + b[1]) + (b[2] + b[3])); }
+#else
+#define CAMO_DETAIL_NN_VECTOR 0
+#endif
+
+/// bias + sum_d w_d (x_d - q_d)^2 over the query's chunks (the other dimensions have weight 0).
+/// Returns early, with a value > limit, once the partial sum exceeds `limit`, so a returned value
+/// <= limit is always the complete distance.
+inline float nn_weighted_distance(const float* x, const float* q, const float* w, const NnChunks& ch, float bias,
+                                  float limit) {
+    const std::uint32_t* chunks = ch.full.data();
+    const std::size_t n = ch.full.size();
     std::size_t c = 0;
-    while (c < nchunks) {
-        const std::size_t end = std::min(nchunks, c + 4);
+    float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+#if CAMO_DETAIL_NN_VECTOR
+    nn_f4 a = {0, 0, 0, 0}, b = {0, 0, 0, 0};
+    while (c < n) {
+        const std::size_t end = std::min(n, c + 4);
         for (; c < end; ++c) {
             const std::size_t o = chunks[c];
-            const float* xo = x + o;
-            const float* qo = q + o;
-            const float* wo = w + o;
-            for (int l = 0; l < 8; ++l) {
-                const float t = xo[l] - qo[l];
-                acc[l] += wo[l] * (t * t);
+            const nn_f4 t0 = nn_load4(x + o) - nn_load4(q + o), t1 = nn_load4(x + o + 4) - nn_load4(q + o + 4);
+            a += nn_load4(w + o) * (t0 * t0);
+            b += nn_load4(w + o + 4) * (t1 * t1);
+        }
+        const float s = nn_sum8(a, b) + bias;
+        if (s > limit) return s;
+    }
+    nn_store8(a, b, acc);
+#else
+    while (c < n) {
+        const std::size_t end = std::min(n, c + 4);
+        for (; c < end; ++c) {
+            const std::size_t o = chunks[c];
+            for (std::size_t l = 0; l < 8; ++l) {
+                const float t = x[o + l] - q[o + l];
+                acc[l] += w[o + l] * (t * t);
             }
         }
         const float s = nn_lane_sum(acc) + bias;
         if (s > limit) return s;
+    }
+#endif
+    for (std::size_t d = ch.tail; d < ch.dim; ++d) {
+        const float t = x[d] - q[d];
+        acc[d - ch.tail] += w[d] * (t * t);
     }
     return nn_lane_sum(acc) + bias;
 }
@@ -83,35 +140,75 @@ inline float nn_weighted_distance(const float* x, const float* q, const float* w
 /// (distance from q_d to [lo_d, hi_d])^2 is a lower bound on the distance of every row of the
 /// cluster (stored in `lb`). Returns early, with a value > limit, once the key exceeds `limit`.
 inline float nn_cluster_key(const float* lo, const float* hi, const float* mean, const float* q, const float* w,
-                            const std::uint32_t* chunks, std::size_t nchunks, float limit, float& lb) {
+                            const NnChunks& ch, float limit, float& lb) {
+    const std::uint32_t* chunks = ch.full.data();
+    const std::size_t n = ch.full.size();
+    std::size_t c = 0;
     float a[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     float b[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    std::size_t c = 0;
-    float bound = 0, key = 0;
-    while (c < nchunks) {
-        const std::size_t end = std::min(nchunks, c + 4);
+#if CAMO_DETAIL_NN_VECTOR
+    const nn_f4 zero = {0, 0, 0, 0};
+    nn_f4 a0 = zero, a1 = zero, b0 = zero, b1 = zero;
+    while (c < n) {
+        const std::size_t end = std::min(n, c + 4);
         for (; c < end; ++c) {
             const std::size_t o = chunks[c];
-            const float* lo8 = lo + o;
-            const float* hi8 = hi + o;
-            const float* m8 = mean + o;
-            const float* q8 = q + o;
-            const float* w8 = w + o;
-            for (int l = 0; l < 8; ++l) {
-                const float below = lo8[l] - q8[l], above = q8[l] - hi8[l];
-                float out = below > above ? below : above;
-                out = out > 0.0f ? out : 0.0f;
-                const float t = m8[l] - q8[l];
-                a[l] += w8[l] * (out * out);
-                b[l] += w8[l] * (t * t);
+            for (std::size_t h = 0; h < 8; h += 4) {
+                const nn_f4 qv = nn_load4(q + o + h), wv = nn_load4(w + o + h);
+                const nn_f4 below = nn_load4(lo + o + h) - qv, above = qv - nn_load4(hi + o + h);
+                nn_f4 out = below > above ? below : above;
+                out = out > zero ? out : zero;
+                const nn_f4 t = nn_load4(mean + o + h) - qv;
+                if (h == 0) {
+                    a0 += wv * (out * out);
+                    b0 += wv * (t * t);
+                } else {
+                    a1 += wv * (out * out);
+                    b1 += wv * (t * t);
+                }
             }
         }
-        bound = nn_lane_sum(a);
-        key = bound + 0.125f * nn_lane_sum(b);
-        if (key > limit) break;
+        const float bound = nn_sum8(a0, a1);
+        const float key = bound + 0.125f * nn_sum8(b0, b1);
+        if (key > limit) {
+            lb = bound;
+            return key;
+        }
     }
-    lb = bound;
-    return key;
+    nn_store8(a0, a1, a);
+    nn_store8(b0, b1, b);
+#else
+    while (c < n) {
+        const std::size_t end = std::min(n, c + 4);
+        for (; c < end; ++c) {
+            const std::size_t o = chunks[c];
+            for (std::size_t l = 0; l < 8; ++l) {
+                const float below = lo[o + l] - q[o + l], above = q[o + l] - hi[o + l];
+                float out = below > above ? below : above;
+                out = out > 0.0f ? out : 0.0f;
+                const float t = mean[o + l] - q[o + l];
+                a[l] += w[o + l] * (out * out);
+                b[l] += w[o + l] * (t * t);
+            }
+        }
+        const float bound = nn_lane_sum(a);
+        const float key = bound + 0.125f * nn_lane_sum(b);
+        if (key > limit) {
+            lb = bound;
+            return key;
+        }
+    }
+#endif
+    for (std::size_t d = ch.tail; d < ch.dim; ++d) {
+        const float below = lo[d] - q[d], above = q[d] - hi[d];
+        float out = below > above ? below : above;
+        out = out > 0.0f ? out : 0.0f;
+        const float t = mean[d] - q[d];
+        a[d - ch.tail] += w[d] * (out * out);
+        b[d - ch.tail] += w[d] * (t * t);
+    }
+    lb = nn_lane_sum(a);
+    return lb + 0.125f * nn_lane_sum(b);
 }
 
 }  // namespace detail
@@ -128,20 +225,20 @@ public:
     SearchIndex() = default;
 
     /// Builds an index over `rows` row vectors of `dim` floats (row-major in `data`, which is
-    /// taken over). In accelerated mode the number of clusters is
-    ///   clamp(min(clusters, rows / min_cluster_rows), 1, distinct rows);
-    /// empty clusters left by k-means are dropped.
+    /// taken over: pass it with std::move to avoid a copy; it is reordered in place). In
+    /// accelerated mode the number of clusters is at most max(1, min(clusters, rows /
+    /// min_cluster_rows)), fewer only when there are fewer distinct rows or k-means leaves a
+    /// cluster empty (empty clusters are dropped).
     static Expected<SearchIndex> build(std::vector<float> data, std::size_t rows, int dim,
                                        const SearchIndexOptions& opt = SearchIndexOptions()) {
         if (rows == 0)
             return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
         if (dim < 1 || dim > (1 << 24))
             return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 2^24]"));
-        if (rows > std::size_t(std::numeric_limits<int>::max()))
+        if (rows > std::size_t(std::numeric_limits<std::uint32_t>::max() / 2))
             return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
         const std::size_t D = std::size_t(dim);
-        const std::size_t stride = (D + 7) / 8 * 8;
-        if (rows > std::numeric_limits<std::size_t>::max() / stride / sizeof(float))
+        if (rows > std::numeric_limits<std::size_t>::max() / D / sizeof(float))
             return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
         if (data.size() != rows * D)
             return detail::raise(detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
@@ -152,12 +249,12 @@ public:
         if (!std::isfinite(opt.pca_energy) || opt.pca_energy <= 0 || opt.pca_energy > 1)
             return detail::raise(detail::error(Errc::invalid_argument, "pca_energy = ", opt.pca_energy,
                                                " is not allowed: must be a finite number in (0, 1]"));
-        if (opt.max_components < 0)
-            return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", opt.max_components,
-                                               " is not allowed: must be 0 (no cap) or positive"));
         if (opt.min_components < 0)
             return detail::raise(detail::error(Errc::invalid_argument, "min_components = ", opt.min_components,
                                                " is not allowed: must be 0 or more"));
+        if (opt.max_components < 0)
+            return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", opt.max_components,
+                                               " is not allowed: must be 0 (no cap) or positive"));
         if (opt.pca_sample_rows < 0)
             return detail::raise(detail::error(Errc::invalid_argument, "pca_sample_rows = ", opt.pca_sample_rows,
                                                " is not allowed: must be 0 (all rows) or positive"));
@@ -182,28 +279,36 @@ public:
         ix.mode_ = opt.mode;
         ix.rows_ = rows;
         ix.dim_ = dim;
-        ix.stride_ = stride;
         ix.probe_ = opt.probe_clusters;
-        ix.ones_.assign(stride, 0.0f);
-        std::fill(ix.ones_.begin(), ix.ones_.begin() + std::ptrdiff_t(D), 1.0f);
-        if (opt.mode == SearchMode::exact) {
-            if (stride == D) {
-                ix.data_ = std::move(data);
-            } else {
-                ix.data_.assign(rows * stride, 0.0f);
-                for (std::size_t i = 0; i < rows; ++i)
-                    std::copy(data.begin() + std::ptrdiff_t(i * D), data.begin() + std::ptrdiff_t(i * D + D),
-                              ix.data_.begin() + std::ptrdiff_t(i * stride));
+        ix.ones_.assign(D, 1.0f);
+        {
+            // per-dimension variance (on at most 4096 evenly spaced rows), to order a query's chunks
+            const std::size_t m = std::min<std::size_t>(rows, 4096);
+            std::vector<double> s1(D, 0.0), s2(D, 0.0);
+            for (std::size_t k = 0; k < m; ++k) {
+                const float* x = data.data() + std::size_t((static_cast<unsigned long long>(k) * rows) / m) * D;
+                for (std::size_t d = 0; d < D; ++d) {
+                    s1[d] += double(x[d]);
+                    s2[d] += double(x[d]) * double(x[d]);
+                }
             }
+            ix.spread_.resize(D);
+            for (std::size_t d = 0; d < D; ++d) {
+                const double mu = s1[d] / double(m);
+                ix.spread_[d] = std::max(0.0, 2.0 * (s2[d] / double(m) - mu * mu));
+            }
+        }
+        if (opt.mode == SearchMode::exact) {
+            ix.data_ = std::move(data);
             return ix;
         }
 
         detail::Progress progress(&opt.progress);
         CAMO_TRY(progress.report("pca", 0.0));
-        // PCA on evenly spaced rows
+        // PCA on evenly spaced rows, keeping at most `cap` components
         const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
-        Pca pca;
         const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
+        Pca pca;
         if (sample == rows) {
             CAMO_TRY_ASSIGN(pca, fit_pca(data.data(), rows, dim, 1.0, cap));
         } else {
@@ -217,7 +322,6 @@ public:
         }
         {
             // the fewest components holding pca_energy of the variance, but at least min_components
-            // (one strong component, e.g. flat segment levels, must not decide the clustering alone)
             double total = 0, kept = 0;
             for (double v : pca.eigenvalues) total += std::max(0.0, v);
             int keep = 0;
@@ -233,7 +337,7 @@ public:
         const std::size_t P = std::size_t(pca.components);
         std::vector<float> proj(rows * P);
         {
-            detail::CentroidBlocks bt;  // reused for its layout: "centroid" c = basis row c
+            detail::CentroidBlocks bt;  // its layout, with "centroid" c = basis row c
             bt.build(pca.basis.data(), P, D);
             std::vector<float> xc(D);
             for (std::size_t i = 0; i < rows; ++i) {
@@ -255,67 +359,144 @@ public:
         // k-means on the reduced vectors
         const std::size_t want = std::max<std::size_t>(
             1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
-        KMeansOptions ko;
-        ko.k = int(want);
-        ko.max_iterations = opt.kmeans_iterations;
-        ko.seed = opt.seed;
-        ko.progress = opt.progress;
-        KMeans km;
-        CAMO_TRY_ASSIGN(km, kmeans(proj.data(), rows, int(P), ko));
+        std::vector<int> label;
+        std::size_t nlabels = 0;
+        {
+            KMeansOptions ko;
+            ko.max_iterations = opt.kmeans_iterations;
+            ko.seed = opt.seed;
+            const std::size_t top =
+                opt.two_level && want > 64 ? std::size_t(std::lround(std::sqrt(double(want)))) : want;
+            ko.k = int(top);
+            if (top == want) ko.progress = opt.progress;
+            KMeans km;
+            CAMO_TRY_ASSIGN(km, kmeans(proj.data(), rows, int(P), ko));
+            label = std::move(km.assignment);
+            nlabels = std::size_t(km.k);
+            if (top != want) {
+                // split every top cluster into a share of the clusters proportional to its rows
+                const std::size_t ktop = nlabels;
+                std::vector<std::size_t> first(ktop + 1, 0), members(rows);
+                for (int a : label) ++first[std::size_t(a) + 1];
+                for (std::size_t t = 0; t < ktop; ++t) first[t + 1] += first[t];
+                {
+                    std::vector<std::size_t> fill(first.begin(), first.end() - 1);
+                    for (std::size_t i = 0; i < rows; ++i) members[fill[std::size_t(label[i])]++] = i;
+                }
+                // shares: want * rows_t / rows rounded by largest remainder (sum exactly `want`), and
+                // at least 1 for a non-empty group (taken from the largest share)
+                std::vector<std::size_t> share(ktop, 0);
+                {
+                    std::vector<std::pair<unsigned long long, std::size_t>> rem;
+                    std::size_t given = 0;
+                    for (std::size_t t = 0; t < ktop; ++t) {
+                        const unsigned long long q = static_cast<unsigned long long>(want) * (first[t + 1] - first[t]);
+                        share[t] = std::size_t(q / rows);
+                        given += share[t];
+                        rem.emplace_back(q % rows, t);
+                    }
+                    std::sort(rem.begin(), rem.end(), [](const std::pair<unsigned long long, std::size_t>& x,
+                                                         const std::pair<unsigned long long, std::size_t>& y) {
+                        return x.first > y.first || (x.first == y.first && x.second < y.second);
+                    });
+                    for (std::size_t r = 0; given < want && r < rem.size(); ++r, ++given) ++share[rem[r].second];
+                    for (std::size_t t = 0; t < ktop; ++t) {
+                        if (share[t] > 0 || first[t + 1] == first[t]) continue;
+                        const std::size_t big = std::size_t(std::max_element(share.begin(), share.end()) - share.begin());
+                        if (share[big] > 1) --share[big];
+                        share[t] = 1;
+                    }
+                }
+                std::vector<float> sub;
+                nlabels = 0;
+                const Rng seeds(opt.seed);
+                for (std::size_t t = 0; t < ktop; ++t) {
+                    const std::size_t m0 = first[t], cnt = first[t + 1] - m0;
+                    if (cnt == 0) continue;
+                    sub.resize(cnt * P);
+                    for (std::size_t m = 0; m < cnt; ++m)
+                        std::copy(proj.begin() + std::ptrdiff_t(members[m0 + m] * P),
+                                  proj.begin() + std::ptrdiff_t(members[m0 + m] * P + P), sub.begin() + std::ptrdiff_t(m * P));
+                    KMeansOptions so;
+                    so.k = int(share[t]);
+                    so.max_iterations = opt.kmeans_iterations;
+                    so.seed = seeds.fork(t).next();
+                    KMeans part;
+                    CAMO_TRY_ASSIGN(part, kmeans(sub.data(), cnt, int(P), so));
+                    for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
+                    nlabels += std::size_t(part.k);
+                    CAMO_TRY(progress.report("kmeans", double(t + 1) / double(ktop)));
+                }
+            }
+        }
         proj.clear();
         proj.shrink_to_fit();
-        // store the rows cluster by cluster (original order inside a cluster), dropping empty clusters
-        std::vector<std::size_t> count(std::size_t(km.k), 0);
-        for (int a : km.assignment) ++count[std::size_t(a)];
-        std::vector<std::size_t> remap(std::size_t(km.k), npos);
+        // cluster c (the non-empty labels, in label order) holds positions [start_[c], start_[c+1]),
+        // its rows in original order
+        std::vector<std::size_t> count(nlabels, 0);
+        for (int a : label) ++count[std::size_t(a)];
+        std::vector<std::size_t> remap(nlabels, npos);
         std::size_t K = 0;
         ix.start_.push_back(0);
-        for (std::size_t c = 0; c < count.size(); ++c)
+        for (std::size_t c = 0; c < nlabels; ++c)
             if (count[c] > 0) {
                 remap[c] = K++;
                 ix.start_.push_back(ix.start_.back() + count[c]);
             }
-        std::vector<std::size_t> fill(ix.start_.begin(), ix.start_.end() - 1);
         ix.order_.resize(rows);
         ix.position_.resize(rows);
-        for (std::size_t i = 0; i < rows; ++i) {
-            const std::size_t c = remap[std::size_t(km.assignment[i])];
-            const std::size_t p = fill[c]++;
-            ix.order_[p] = std::uint32_t(i);
-            ix.position_[i] = std::uint32_t(p);
+        {
+            std::vector<std::size_t> fill(ix.start_.begin(), ix.start_.end() - 1);
+            for (std::size_t i = 0; i < rows; ++i) {
+                const std::size_t p = fill[remap[std::size_t(label[i])]]++;
+                ix.order_[p] = std::uint32_t(i);
+                ix.position_[i] = std::uint32_t(p);
+            }
         }
-        ix.data_.assign(rows * stride, 0.0f);
-        for (std::size_t p = 0; p < rows; ++p)
-            std::copy(data.begin() + std::ptrdiff_t(std::size_t(ix.order_[p]) * D),
-                      data.begin() + std::ptrdiff_t(std::size_t(ix.order_[p]) * D + D),
-                      ix.data_.begin() + std::ptrdiff_t(p * stride));
-        // full-space means of the clusters
-        ix.centroids_.assign(K * stride, 0.0f);
+        // reorder the rows in place by following the cycles of the permutation
+        {
+            std::vector<float> tmp(D);
+            std::vector<char> done(rows, 0);
+            for (std::size_t p0 = 0; p0 < rows; ++p0) {
+                if (done[p0] || ix.order_[p0] == p0) continue;
+                std::copy(data.begin() + std::ptrdiff_t(p0 * D), data.begin() + std::ptrdiff_t(p0 * D + D), tmp.begin());
+                std::size_t p = p0;
+                for (;;) {
+                    done[p] = 1;
+                    const std::size_t src = ix.order_[p];  // slot src still holds original row src
+                    if (src == p0) {
+                        std::copy(tmp.begin(), tmp.end(), data.begin() + std::ptrdiff_t(p * D));
+                        break;
+                    }
+                    std::copy(data.begin() + std::ptrdiff_t(src * D), data.begin() + std::ptrdiff_t(src * D + D),
+                              data.begin() + std::ptrdiff_t(p * D));
+                    p = src;
+                }
+            }
+        }
+        ix.data_ = std::move(data);
+        // means and bounding boxes
+        ix.centroids_.assign(K * D, 0.0f);
+        ix.lo_.assign(K * D, 0.0f);
+        ix.hi_.assign(K * D, 0.0f);
         std::vector<double> sum(D);
         for (std::size_t c = 0; c < K; ++c) {
-            std::fill(sum.begin(), sum.end(), 0.0);
-            for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
-                const float* x = ix.data_.data() + p * stride;
-                for (std::size_t d = 0; d < D; ++d) sum[d] += double(x[d]);
-            }
-            const double inv = 1.0 / double(ix.start_[c + 1] - ix.start_[c]);
-            for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * stride + d] = static_cast<float>(sum[d] * inv);
-        }
-        ix.lo_.assign(K * stride, 0.0f);
-        ix.hi_.assign(K * stride, 0.0f);
-        for (std::size_t c = 0; c < K; ++c) {
-            float* lo = ix.lo_.data() + c * stride;
-            float* hi = ix.hi_.data() + c * stride;
-            const float* first = ix.data_.data() + ix.start_[c] * stride;
+            float* lo = ix.lo_.data() + c * D;
+            float* hi = ix.hi_.data() + c * D;
+            const float* first = ix.data_.data() + ix.start_[c] * D;
             std::copy(first, first + D, lo);
             std::copy(first, first + D, hi);
-            for (std::size_t p = ix.start_[c] + 1; p < ix.start_[c + 1]; ++p) {
-                const float* x = ix.data_.data() + p * stride;
+            std::fill(sum.begin(), sum.end(), 0.0);
+            for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
+                const float* x = ix.data_.data() + p * D;
                 for (std::size_t d = 0; d < D; ++d) {
+                    sum[d] += double(x[d]);
                     lo[d] = std::min(lo[d], x[d]);
                     hi[d] = std::max(hi[d], x[d]);
                 }
             }
+            const double cnt = double(ix.start_[c + 1] - ix.start_[c]);
+            for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
         }
         ix.clusters_ = int(K);
         ix.pca_ = std::move(pca);
@@ -335,19 +516,18 @@ public:
         return int(std::upper_bound(start_.begin(), start_.end(), p) - start_.begin()) - 1;
     }
     /// Mean of cluster c (dim() floats).
-    const float* cluster_mean(int c) const { return centroids_.data() + std::size_t(c) * stride_; }
+    const float* cluster_mean(int c) const { return centroids_.data() + std::size_t(c) * std::size_t(dim_); }
     /// The PCA used for the clustering (accelerated mode; empty in exact mode).
     const Pca& pca() const noexcept { return pca_; }
     /// Row i of the database as given to build() (dim() floats).
     const float* row(std::size_t i) const {
-        return data_.data() + (position_.empty() ? i : std::size_t(position_[i])) * stride_;
+        return data_.data() + (position_.empty() ? i : std::size_t(position_[i])) * std::size_t(dim_);
     }
 
     /// The weighted distance of row i to the query (no bias); weights as for nearest().
-    float distance(std::size_t i, const float* query, const float* weights) const {
-        Query qr(*this, query, weights);
-        return detail::nn_weighted_distance(row(i), qr.q.data(), qr.w, qr.chunks.data(), qr.chunks.size(), 0.0f,
-                                         std::numeric_limits<float>::infinity());
+    float distance(std::size_t i, const float* query, const float* weights = nullptr) const {
+        const Query qr(*this, query, weights);
+        return detail::nn_weighted_distance(row(i), qr.q.data(), qr.w, qr.ch, 0.0f, std::numeric_limits<float>::infinity());
     }
 
     /// The row nearest to `query` (dim() floats) under `weights` (dim() floats, or null for all
@@ -355,16 +535,17 @@ public:
     /// dimensions are ignored (they may be NaN). `row_bias`, if given, has rows() values indexed
     /// by original row and is added to each row's distance: use negative values to prefer rows
     /// and +inf to exclude them (an excluded row is never returned; npos if all are). In
-    /// accelerated mode the clusters are ranked without the bias; if every row of the probed
-    /// clusters is excluded, further clusters are searched in rank order.
+    /// accelerated mode the clusters are ranked without the bias; if every row of the searched
+    /// clusters is excluded, further clusters are searched in rank order until a row is found.
     Match nearest(const float* query, const float* weights = nullptr, const float* row_bias = nullptr) const {
         std::vector<Match> m = search(query, weights, row_bias, 1);
         return m.empty() ? Match{npos, std::numeric_limits<float>::infinity()} : m[0];
     }
 
-    /// The `count` nearest rows, sorted by distance (then by index); fewer if fewer qualify.
-    /// In accelerated mode only the probed clusters are searched, and more clusters (in rank
-    /// order) while fewer than `count` rows have been found.
+    /// The `count` nearest rows, sorted by distance (then index); fewer if fewer qualify. In
+    /// accelerated mode the clusters are searched as for nearest() (the skip test uses the
+    /// count-th best distance), and more clusters in rank order while fewer than `count` rows
+    /// have been found.
     std::vector<Match> nearest_k(const float* query, const float* weights, int count,
                                  const float* row_bias = nullptr) const {
         if (count <= 0) return {};
@@ -372,19 +553,19 @@ public:
     }
 
 private:
-    /// A query copied to the padded layout: zero-weight dimensions zeroed, active chunks listed.
+    /// A query: zero-weight dimensions zeroed (so NaN there is harmless), active chunks listed.
     struct Query {
         std::vector<float> q, wv;
         const float* w = nullptr;
-        std::vector<std::uint32_t> chunks;
+        detail::NnChunks ch;
         Query(const SearchIndex& ix, const float* query, const float* weights) {
             const std::size_t D = std::size_t(ix.dim_);
-            q.assign(ix.stride_, 0.0f);
+            q.assign(D, 0.0f);
             if (weights == nullptr) {
                 w = ix.ones_.data();
                 for (std::size_t d = 0; d < D; ++d) q[d] = query[d];
             } else {
-                wv.assign(ix.stride_, 0.0f);
+                wv.assign(D, 0.0f);
                 for (std::size_t d = 0; d < D; ++d) {
                     const float wd = weights[d];
                     if (wd > 0 && wd <= std::numeric_limits<float>::max()) {
@@ -394,12 +575,25 @@ private:
                 }
                 w = wv.data();
             }
-            chunks.reserve(ix.stride_ / 8);
-            for (std::size_t o = 0; o < ix.stride_; o += 8) {
+            ch.dim = D;
+            ch.tail = D / 8 * 8;
+            ch.full.reserve(D / 8);
+            std::vector<std::pair<double, std::uint32_t>> order;
+            for (std::size_t o = 0; o < ch.tail; o += 8) {
+                double e = 0;
                 bool any = false;
-                for (std::size_t l = 0; l < 8; ++l) any = any || w[o + l] != 0.0f;
-                if (any) chunks.push_back(std::uint32_t(o));
+                for (std::size_t l = 0; l < 8; ++l) {
+                    any = any || w[o + l] != 0.0f;
+                    e += double(w[o + l]) * ix.spread_[o + l];
+                }
+                if (any) order.emplace_back(-e, std::uint32_t(o));
             }
+            // the chunks that add the most on average first: the partial sums pass the limit sooner
+            std::sort(order.begin(), order.end());
+            for (const auto& e : order) ch.full.push_back(e.second);
+            bool tail_used = false;
+            for (std::size_t d = ch.tail; d < D; ++d) tail_used = tail_used || w[d] != 0.0f;
+            if (!tail_used) ch.tail = D;
         }
     };
 
@@ -407,7 +601,7 @@ private:
     struct Best {
         std::vector<Match> m;
         std::size_t cap;
-        explicit Best(std::size_t c) : cap(c) { m.reserve(c + 1); }
+        explicit Best(std::size_t c) : cap(c) { m.reserve(std::min<std::size_t>(c, 1024) + 1); }
         float limit() const { return m.size() < cap ? std::numeric_limits<float>::infinity() : m.back().distance; }
         void offer(float d, std::size_t idx) {
             if (!(d <= limit())) return;
@@ -419,27 +613,37 @@ private:
         }
     };
 
+    struct Candidate {
+        float key, lb;
+        std::size_t cluster;
+    };
+
     void scan(const Query& qr, std::size_t p0, std::size_t p1, const float* bias, Best& best) const {
+        const std::size_t D = std::size_t(dim_);
         for (std::size_t p = p0; p < p1; ++p) {
             const std::size_t idx = order_.empty() ? p : std::size_t(order_[p]);
             const float b = bias ? bias[idx] : 0.0f;
             if (b == std::numeric_limits<float>::infinity()) continue;
-            const float d = detail::nn_weighted_distance(data_.data() + p * stride_, qr.q.data(), qr.w, qr.chunks.data(),
-                                                      qr.chunks.size(), b, best.limit());
+            const float d = detail::nn_weighted_distance(data_.data() + p * D, qr.q.data(), qr.w, qr.ch, b, best.limit());
             best.offer(d, idx);
         }
     }
 
+    float cluster_key(std::size_t c, const Query& qr, float limit, float& lb) const {
+        const std::size_t o = c * std::size_t(dim_);
+        return detail::nn_cluster_key(lo_.data() + o, hi_.data() + o, centroids_.data() + o, qr.q.data(), qr.w, qr.ch,
+                                      limit, lb);
+    }
+
     std::vector<Match> search(const float* query, const float* weights, const float* bias, std::size_t count) const {
         if (rows_ == 0) return {};
-        Query qr(*this, query, weights);
+        const Query qr(*this, query, weights);
         Best best(count);
         if (mode_ == SearchMode::exact) {
             scan(qr, 0, rows_, bias, best);
             return best.m;
         }
-        // rank the clusters by key = lb + mean distance / 8 (lb: the weighted distance from the query
-        // to the cluster's bounding box, a lower bound for all its rows); keep the 2 * probe best
+        // the 2 * probe best ranked clusters
         const std::size_t K = std::size_t(clusters_);
         const std::size_t probe = std::min(K, std::size_t(probe_));
         const std::size_t ncand = std::min(K, 2 * probe);
@@ -449,23 +653,23 @@ private:
             const float limit = cand.size() < ncand ? std::numeric_limits<float>::infinity() : cand.back().key;
             float lb = 0;
             const float key = cluster_key(c, qr, limit, lb);
-            if (!(key <= limit) || (cand.size() == ncand && key == limit)) continue;
+            if (!(key < limit) && cand.size() == ncand) continue;
             std::size_t pos = cand.size();
             while (pos > 0 && cand[pos - 1].key > key) --pos;
             cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
             if (cand.size() > ncand) cand.pop_back();
         }
-        // search them in key order, skipping a cluster whose bound cannot beat the current result
-        std::size_t visited = 0;
+        // search them in rank order, skipping a cluster whose bound cannot beat the result so far
+        std::size_t searched = 0;
         for (Candidate& cd : cand) {
-            if (visited == probe) break;
+            if (searched == probe) break;
             if (cd.lb > best.limit()) continue;
             scan(qr, start_[cd.cluster], start_[cd.cluster + 1], bias, best);
             cd.lb = -1;  // marks it searched
-            ++visited;
+            ++searched;
         }
-        if (best.m.size() < count && visited < K) {
-            // fewer rows found than asked (the bias excludes them): continue through all clusters in key order
+        if (best.m.size() < count && searched < K) {
+            // fewer rows found than asked (the bias excludes them): go on through all clusters in rank order
             std::vector<char> done(K, 0);
             for (const Candidate& cd : cand)
                 if (cd.lb < 0) done[cd.cluster] = 1;
@@ -488,30 +692,19 @@ private:
         return best.m;
     }
 
-    struct Candidate {
-        float key, lb;
-        std::size_t cluster;
-    };
-
-    float cluster_key(std::size_t c, const Query& qr, float limit, float& lb) const {
-        const std::size_t o = c * stride_;
-        return detail::nn_cluster_key(lo_.data() + o, hi_.data() + o, centroids_.data() + o, qr.q.data(), qr.w,
-                                      qr.chunks.data(), qr.chunks.size(), limit, lb);
-    }
-
     SearchMode mode_ = SearchMode::exact;
     std::size_t rows_ = 0;
     int dim_ = 0;
-    std::size_t stride_ = 0;  // floats per stored row: dim rounded up to a multiple of 8, zero padded
     int clusters_ = 0;
     int probe_ = 1;
-    std::vector<float> data_;              // rows x stride_, in cluster order (accelerated) or as given
+    std::vector<float> data_;              // rows x dim, in cluster order (accelerated) or as given
     std::vector<float> ones_;              // default weights
+    std::vector<double> spread_;           // per dimension: mean squared difference of two rows (2 * variance)
     std::vector<std::uint32_t> order_;     // stored position -> original row (accelerated)
     std::vector<std::uint32_t> position_;  // original row -> stored position (accelerated)
     std::vector<std::size_t> start_;       // cluster c holds positions [start_[c], start_[c+1])
-    std::vector<float> centroids_;         // clusters x stride_: member means
-    std::vector<float> lo_, hi_;           // clusters x stride_: bounding boxes of the members
+    std::vector<float> centroids_;         // clusters x dim: member means
+    std::vector<float> lo_, hi_;           // clusters x dim: bounding boxes of the members
     Pca pca_;
 };
 

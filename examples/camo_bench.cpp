@@ -1,0 +1,336 @@
+// camo-bench: times each stage of the pipeline on the bundled sample and on generated scenes of
+// 512^2, 1024^2 and 2048^2 pixels (median of several runs, each case in its own process so its
+// peak memory is its own), plus a few stage micro-benchmarks. Prints a table, or JSON with --json.
+//   camo-bench [--json] [--reps N] [--quick]
+// SPDX-License-Identifier: MIT
+#include <camo/camo.hpp>
+
+#include "io.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#ifndef CAMO_ASSET_DIR
+#define CAMO_ASSET_DIR "examples/assets"
+#endif
+
+namespace {
+
+double now_ms() {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double median(std::vector<double> v) {
+    if (v.empty()) return 0;
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// Value noise with a few octaves: a stand-in for a textured photograph.
+camo::Image<std::uint8_t> noise_image(int w, int h, std::uint64_t seed, int channels) {
+    camo::Rng rng(seed);
+    camo::Image<std::uint8_t> img(w, h, channels, 0);
+    std::vector<double> acc(std::size_t(w) * std::size_t(h), 0.0);
+    double amp = 1.0, total = 0;
+    for (int cell = std::max(w, h) / 4; cell >= 2; cell /= 2) {
+        const int gw = w / cell + 2, gh = h / cell + 2;
+        std::vector<double> grid(std::size_t(gw) * std::size_t(gh));
+        for (auto& g : grid) g = rng.uniform();
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const double fx = double(x) / cell, fy = double(y) / cell;
+                const int ix = int(fx), iy = int(fy);
+                const double ax = fx - ix, ay = fy - iy;
+                auto G = [&](int i, int j) { return grid[std::size_t(j) * std::size_t(gw) + std::size_t(i)]; };
+                const double v = (1 - ay) * ((1 - ax) * G(ix, iy) + ax * G(ix + 1, iy)) +
+                                 ay * ((1 - ax) * G(ix, iy + 1) + ax * G(ix + 1, iy + 1));
+                acc[std::size_t(y) * std::size_t(w) + std::size_t(x)] += amp * v;
+            }
+        total += amp;
+        amp *= 0.6;
+    }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double v = acc[std::size_t(y) * std::size_t(w) + std::size_t(x)] / total;
+            std::uint8_t* p = img.px(x, y);
+            p[0] = camo::to_u8(float(255 * v));
+            if (channels >= 3) {
+                p[1] = camo::to_u8(float(235 * v));
+                p[2] = camo::to_u8(float(200 * v));
+            }
+        }
+    return img;
+}
+
+// A figure: an RGBA ellipse with noise texture inside.
+camo::Image<std::uint8_t> figure_image(int w, int h, std::uint64_t seed) {
+    camo::Image<std::uint8_t> rgb = noise_image(w, h, seed, 3);
+    camo::Image<std::uint8_t> f(w, h, 4, 0);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double dx = (x + 0.5 - w / 2.0) / (w / 2.0), dy = (y + 0.5 - h / 2.0) / (h / 2.0);
+            std::uint8_t* d = f.px(x, y);
+            for (int c = 0; c < 3; ++c) d[c] = rgb.at(x, y, c);
+            d[3] = dx * dx + dy * dy <= 0.95 ? 255 : 0;
+        }
+    return f;
+}
+
+struct Case {
+    std::string name;
+    camo::Scene scene;
+};
+
+Case make_case(const std::string& name) {
+    Case c;
+    c.name = name;
+    if (name == "sample") {
+        std::string err;
+        camo::Image<std::uint8_t> bg, fg;
+        if (!camo_io::load_image(std::string(CAMO_ASSET_DIR) + "/background.png", bg, err) ||
+            !camo_io::load_image(std::string(CAMO_ASSET_DIR) + "/cat_face.png", fg, err)) {
+            std::fprintf(stderr, "camo-bench: %s\n", err.c_str());
+            std::exit(1);
+        }
+        c.scene = camo::Scene(bg.cview());
+        camo::Placement at;
+        at.x = 150;
+        at.y = 182;
+        at.scale = 0.6;
+        c.scene.add_figure(fg.cview(), at);
+        return c;
+    }
+    const int n = std::atoi(name.c_str());  // "512", "1024x3", "2048"
+    c.scene = camo::Scene(noise_image(n, n, 1, 3).cview());
+    const int figures = name.find("x3") != std::string::npos ? 3 : 1;
+    const int fs = n * 200 / 512 / (figures == 3 ? 2 : 1);
+    for (int k = 0; k < figures; ++k) {
+        camo::Placement at;
+        at.x = figures == 1 ? n / 2.0 : n * (0.2 + 0.3 * k);
+        at.y = figures == 1 ? n / 2.0 : n * (0.3 + 0.2 * k);
+        c.scene.add_figure(figure_image(fs, fs, 10 + std::uint64_t(k)).cview(), at);
+    }
+    return c;
+}
+
+struct Timing {
+    std::map<std::string, double> stages;  // medians
+    std::vector<std::string> order;
+    double peak_mb = 0;
+    int reps = 0;
+};
+
+// Runs one case `reps` times in a child process; the child writes its medians into a pipe.
+Timing run_case(const std::string& name, int reps) {
+    int fd[2];
+    Timing t;
+    if (pipe(fd) != 0) return t;
+    const pid_t pid = fork();
+    if (pid == 0) {
+        close(fd[0]);
+        Case c = make_case(name);
+        camo::Options o;
+        std::map<std::string, std::vector<double>> all;
+        std::vector<std::string> order;
+        for (int r = 0; r < reps; ++r) {
+            camo::Expected<camo::Result> res = camo::try_camouflage(c.scene, o);
+            if (!res.ok()) {
+                std::fprintf(stderr, "camo-bench %s: %s\n", name.c_str(), res.status().message().c_str());
+                _exit(1);
+            }
+            if (order.empty())
+                for (const auto& s : res->report.timings_ms) order.push_back(s.first);
+            for (const auto& s : res->report.timings_ms) all[s.first].push_back(s.second);
+            all["total"].push_back(res->report.total_ms);
+        }
+        order.push_back("total");
+        std::string out;
+        for (const std::string& k : order) out += k + " " + std::to_string(median(all[k])) + "\n";
+        if (write(fd[1], out.data(), out.size()) < 0) _exit(1);
+        close(fd[1]);
+        _exit(0);
+    }
+    close(fd[1]);
+    std::string buf;
+    char chunk[512];
+    ssize_t n;
+    while ((n = read(fd[0], chunk, sizeof chunk)) > 0) buf.append(chunk, std::size_t(n));
+    close(fd[0]);
+    int status = 0;
+    struct rusage ru;
+    wait4(pid, &status, 0, &ru);
+    t.peak_mb = double(ru.ru_maxrss) / 1024.0;
+    t.reps = reps;
+    std::size_t pos = 0;
+    while (pos < buf.size()) {
+        const std::size_t e = buf.find('\n', pos);
+        const std::string line = buf.substr(pos, e - pos);
+        const std::size_t sp = line.find(' ');
+        if (sp != std::string::npos) {
+            t.order.push_back(line.substr(0, sp));
+            t.stages[line.substr(0, sp)] = std::atof(line.c_str() + sp + 1);
+        }
+        pos = e == std::string::npos ? buf.size() : e + 1;
+    }
+    return t;
+}
+
+struct Micro {
+    std::string name;
+    double ms;
+    std::string note;
+};
+
+std::vector<Micro> micro_benchmarks(int reps) {
+    std::vector<Micro> out;
+    // MLS warp, 1024^2 RGB, 64 handles, grid fast mode and exact
+    {
+        camo::Image<std::uint8_t> img = noise_image(1024, 1024, 3, 3);
+        std::vector<camo::Vec2> from, to;
+        camo::Rng rng(4);
+        for (int j = 0; j < 8; ++j)
+            for (int i = 0; i < 8; ++i) {
+                const camo::Vec2 p(64 + i * 128 + rng.uniform(-20, 20), 64 + j * 128 + rng.uniform(-20, 20));
+                from.push_back(p);
+                to.push_back(p + camo::Vec2(10 * std::sin(p.y / 200.0), 10 * std::cos(p.x / 200.0)));
+            }
+        for (int step : {8, 0}) {
+            std::vector<double> ts;
+            camo::MlsOptions mo;
+            mo.grid_step = step;
+            for (int r = 0; r < (step ? reps : 1); ++r) {
+                const double t0 = now_ms();
+                camo::Expected<camo::Image<std::uint8_t>> w = camo::mls_warp(img.cview(), from, to, mo);
+                ts.push_back(now_ms() - t0);
+                if (!w.ok()) std::fprintf(stderr, "mls: %s\n", w.status().message().c_str());
+            }
+            out.push_back({step ? "mls_warp 1024^2, 64 handles, grid 8" : "mls_warp 1024^2, 64 handles, exact", median(ts), "rigid"});
+        }
+    }
+    // patch search: exact vs accelerated on the sample's database
+    {
+        Case c = make_case("sample");
+        const camo::ConstImageView<std::uint8_t> bg = c.scene.background.cview();
+        camo::Image<float> lab = camo::to_lab(bg), L = camo::to_luminance(bg);
+        camo::Segmentation seg = camo::segment(L.cview());
+        camo::Image<float> map(bg.width(), bg.height(), 1);
+        for (int y = 0; y < bg.height(); ++y)
+            for (int x = 0; x < bg.width(); ++x) map.at(x, y) = seg.segments[std::size_t(seg.labels.at(x, y))].value;
+        camo::Mask region(bg.width(), bg.height(), 1, 0);
+        for (int y = 140; y < 230; ++y)
+            for (int x = 80; x < 220; ++x) region.at(x, y) = 255;
+        camo::SynthesisInput in;
+        in.background_rgb = bg;
+        in.background_lab = lab.cview();
+        in.background_map = map.cview();
+        in.target_map = map.cview();
+        in.region = region.cview();
+        double t_exact = 0, t_acc = 0, d_exact = 0, d_acc = 0;
+        for (camo::SearchMode mode : {camo::SearchMode::exact, camo::SearchMode::accelerated}) {
+            camo::SynthesisOptions so;
+            so.search = mode;
+            const double t0 = now_ms();
+            camo::PatchDatabase db = camo::build_patch_database(in, so);
+            const double t1 = now_ms();
+            // queries: real patch rows with half the texture unknown
+            const int dim = db.index.dim();
+            std::vector<float> q(static_cast<std::size_t>(dim)), wt(static_cast<std::size_t>(dim));
+            camo::Rng rng(11);
+            const int nq = 400;
+            double dsum = 0;
+            const double t2 = now_ms();
+            for (int k = 0; k < nq; ++k) {
+                const std::size_t row = std::size_t(rng.below(db.index.rows()));
+                const float* v = db.index.row(row);
+                for (int d = 0; d < dim; ++d) {
+                    q[std::size_t(d)] = v[d] + float(rng.uniform(-3, 3));
+                    wt[std::size_t(d)] = (d >= dim / 4 && (d % 2)) ? 0.0f : 1.0f;
+                }
+                dsum += double(db.index.nearest(q.data(), wt.data()).distance);
+            }
+            const double t3 = now_ms();
+            if (mode == camo::SearchMode::exact) {
+                t_exact = (t3 - t2) / nq;
+                d_exact = dsum / nq;
+            } else {
+                t_acc = (t3 - t2) / nq;
+                d_acc = dsum / nq;
+                out.push_back({"patch database + PCA + k-means (sample)", t1 - t0,
+                               std::to_string(db.index.rows()) + " rows, " + std::to_string(db.index.clusters()) + " clusters"});
+            }
+        }
+        char note[160];
+        std::snprintf(note, sizeof note, "exact %.3f ms/query; speed-up %.1fx; mean distance +%.2f%%", t_exact,
+                      t_acc > 0 ? t_exact / t_acc : 0.0, d_exact > 0 ? 100.0 * (d_acc - d_exact) / d_exact : 0.0);
+        out.push_back({"accelerated patch search, per query", t_acc, note});
+    }
+    return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    bool json = false, quick = false;
+    int reps = 5;
+    for (int i = 1; i < argc; ++i) {
+        if (!std::strcmp(argv[i], "--json")) json = true;
+        else if (!std::strcmp(argv[i], "--quick")) quick = true;
+        else if (!std::strcmp(argv[i], "--reps") && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
+        else {
+            std::fprintf(stderr, "usage: camo-bench [--json] [--reps N] [--quick]\n");
+            return 2;
+        }
+    }
+    std::vector<std::string> cases = {"sample", "512", "1024x3", "2048"};
+    if (quick) cases = {"sample", "512"};
+    std::vector<std::pair<std::string, Timing>> results;
+    for (const std::string& c : cases) {
+        if (!json) std::fprintf(stderr, "running %s ...\n", c.c_str());
+        results.push_back({c, run_case(c, c == "2048" ? std::max(1, reps / 2) : reps)});
+    }
+    const std::vector<Micro> micro = micro_benchmarks(reps);
+    if (json) {
+        camo::JsonWriter j;
+        j.begin_object().key("pipeline").begin_array();
+        for (const auto& r : results) {
+            j.begin_object().kv("case", r.first).kv("reps", r.second.reps).kv("peak_mb", r.second.peak_mb);
+            j.key("median_ms").begin_object();
+            for (const std::string& k : r.second.order) j.kv(k, r.second.stages.at(k));
+            j.end_object().end_object();
+        }
+        j.end_array().key("micro").begin_array();
+        for (const Micro& m : micro) j.begin_object().kv("name", m.name).kv("ms", m.ms).kv("note", m.note).end_object();
+        j.end_array().end_object();
+        std::printf("%s\n", j.str().c_str());
+        return 0;
+    }
+    std::printf("camo-bench: median milliseconds per stage (one thread), peak resident memory per case\n\n");
+    std::vector<std::string> cols;
+    for (const auto& r : results)
+        for (const std::string& k : r.second.order)
+            if (std::find(cols.begin(), cols.end(), k) == cols.end()) cols.push_back(k);
+    std::printf("%-8s", "case");
+    for (const std::string& k : cols) std::printf(" %12s", k.c_str());
+    std::printf(" %9s\n", "peak MB");
+    for (const auto& r : results) {
+        std::printf("%-8s", r.first.c_str());
+        for (const std::string& k : cols) {
+            auto it = r.second.stages.find(k);
+            std::printf(" %12.1f", it == r.second.stages.end() ? 0.0 : it->second);
+        }
+        std::printf(" %9.1f\n", r.second.peak_mb);
+    }
+    std::printf("\n");
+    for (const Micro& m : micro) std::printf("%-45s %9.3f ms  %s\n", m.name.c_str(), m.ms, m.note.c_str());
+    return 0;
+}

@@ -1,0 +1,169 @@
+#include "camo_test.hpp"
+#include "pnm.hpp"
+
+namespace {
+
+struct Sample {
+    camo::Image<std::uint8_t> bg, face;
+};
+
+const Sample& sample() {
+    static const Sample s = [] {
+        Sample r;
+        r.bg = camo_test::load_pnm(camo_test::data_path("sample_bg.ppm"));
+        r.face = camo_test::load_pnm(camo_test::data_path("sample_face.pam"));
+        return r;
+    }();
+    return s;
+}
+
+camo::Scene sample_scene() {
+    camo::Scene scene(sample().bg.cview());
+    camo::Placement at;
+    at.x = 75;
+    at.y = 92;
+    at.scale = 0.6;
+    scene.add_figure(sample().face.cview(), at);
+    return scene;
+}
+
+camo::Options fast_options() {
+    camo::Options o;
+    o.synthesis.clusters = 64;
+    return o;
+}
+
+}  // namespace
+
+TEST_CASE("pipeline: the bundled sample gives an image, an answer key and a report") {
+    REQUIRE(sample().bg.width() == 256);
+    REQUIRE(sample().face.channels() == 4);
+    const camo::Scene scene = sample_scene();
+    camo::Result r = camo::camouflage(scene, fast_options());
+    CHECK(r.image.width() == 256);
+    CHECK(r.image.height() == sample().bg.height());
+    CHECK(r.image.channels() == 3);
+    REQUIRE(r.figures.size() == 1);
+    // the answer key: 0 outside, 1 on the figure; its box is the reported one
+    std::size_t inside = 0;
+    for (std::uint8_t v : r.answer_key.storage()) {
+        CHECK(v <= 1);
+        inside += v;
+    }
+    CHECK(inside > 1000);
+    CHECK(camo::mask_bbox(r.answer_key.cview()) == r.figures[0].bbox);
+    CHECK(r.report.figures[0].bbox == r.figures[0].bbox);
+    // the outline polygon encloses about the figure's area
+    const double area = camo::polygon_area(r.figures[0].outline);
+    CHECK(area == doctest::Approx(double(inside)).epsilon(0.08));
+    // outside the figure the picture is the background, byte for byte
+    std::size_t changed_inside = 0;
+    for (int y = 0; y < r.image.height(); ++y)
+        for (int x = 0; x < r.image.width(); ++x) {
+            bool same = true;
+            for (int c = 0; c < 3; ++c) same = same && r.image.at(x, y, c) == sample().bg.at(x, y, c);
+            if (!r.answer_key.at(x, y)) CHECK(same);
+            else changed_inside += !same;
+        }
+    CHECK(changed_inside > 0);
+    // the report
+    const std::string js = r.report.to_json();
+    for (const char* key : {"\"timings_ms\"", "\"total\"", "\"segmentation\"", "\"luminance\"", "\"synthesis\"",
+                            "\"figures\"", "\"bbox\"", "\"figure_segments\"", "\"energy_final\"", "\"swap_sweeps\""})
+        CHECK(js.find(key) != std::string::npos);
+    CHECK(r.report.figures[0].figure_segments >= 2);
+    CHECK(r.report.figures[0].energy_final.total <= r.report.figures[0].energy_initial.total + 1e-9);
+}
+
+TEST_CASE("pipeline: same inputs and seed give the same image; stage images on request") {
+    const camo::Scene scene = sample_scene();
+    camo::Options o = fast_options();
+    o.seed = 7;
+    camo::Result a = camo::camouflage(scene, o);
+    o.stage_images = true;
+    camo::Result b = camo::camouflage(scene, o);
+    CHECK(a.image == b.image);
+    CHECK(a.answer_key == b.answer_key);
+    CHECK(a.stages.empty());
+    CHECK(b.stages.size() >= 8);
+    for (const camo::StageImage& s : b.stages) {
+        CHECK(s.image.width() == 256);
+        CHECK(!s.name.empty());
+    }
+}
+
+TEST_CASE("pipeline: difficulty presets and a user lambda") {
+    const camo::Scene scene = sample_scene();
+    camo::Options o = fast_options();
+    o.difficulty = camo::Difficulty::easy;
+    const camo::Result easy = camo::camouflage(scene, o);
+    o.difficulty = camo::Difficulty::hard;
+    const camo::Result hard = camo::camouflage(scene, o);
+    // harder = more weight on immersion = lower immersion energy at the optimum
+    CHECK(hard.report.figures[0].lambda > easy.report.figures[0].lambda);
+    CHECK(hard.report.figures[0].energy_final.immersion <= easy.report.figures[0].energy_final.immersion + 1e-9);
+    o.lambda = 0.25;
+    const camo::Result custom = camo::camouflage(scene, o);
+    CHECK(custom.report.figures[0].lambda == 0.25);
+    CHECK(custom.report.figures[0].difficulty == "custom");
+}
+
+TEST_CASE("pipeline: bad scenes and options get specific errors; cancellation leaves nothing") {
+    camo::Scene empty(sample().bg.cview());
+    CAMO_CHECK_ERROR(camo::camouflage(empty, camo::Options()), camo::Errc::empty_input);
+    camo::Scene scene = sample_scene();
+    camo::Options o = fast_options();
+    o.lambda = std::nan("");  // NaN means "use the preset": allowed
+    o.lambda = 1.5;
+    CAMO_CHECK_ERROR(camo::camouflage(scene, o), camo::Errc::invalid_argument);
+    o.lambda = std::nan("");
+    o.levels = 1;
+    CAMO_CHECK_ERROR(camo::camouflage(scene, o), camo::Errc::invalid_argument);
+    o.levels = 5;
+    o.k = 0;
+    CAMO_CHECK_ERROR(camo::camouflage(scene, o), camo::Errc::invalid_argument);
+    o.k = 6;
+    // overlapping figures: the message names both
+    camo::Scene two = sample_scene();
+    camo::Placement at;
+    at.x = 85;
+    at.y = 95;
+    at.scale = 0.6;
+    two.add_figure(sample().face.cview(), at).name = "second face";
+    two.figures[0].name = "first face";
+    camo::Expected<camo::Result> r = camo::try_camouflage(two, o);
+    REQUIRE(!r.ok());
+    CHECK(r.status().code() == camo::Errc::overlap);
+    CHECK(r.status().message().find("first face") != std::string::npos);
+    CHECK(r.status().message().find("second face") != std::string::npos);
+    // a figure outside the background
+    camo::Scene out = sample_scene();
+    out.figures[0].at.x = 1000;
+    CAMO_CHECK_ERROR(camo::camouflage(out, o), camo::Errc::out_of_bounds);
+    // cancellation midway
+    int calls = 0;
+    o.progress = [&](const char*, double) { return ++calls < 5; };
+    camo::Expected<camo::Result> c = camo::try_camouflage(scene, o);
+    CHECK(!c.ok());
+    CHECK(c.status().code() == camo::Errc::cancelled);
+}
+
+TEST_CASE("pipeline: a single-colour figure still gives an image, with a warning") {
+    camo::Scene scene(sample().bg.cview());
+    camo::Image<std::uint8_t> flat(40, 30, 4, 0);
+    for (int y = 0; y < 30; ++y)
+        for (int x = 0; x < 40; ++x) {
+            std::uint8_t* p = flat.px(x, y);
+            p[0] = p[1] = p[2] = 90;
+            const double dx = x + 0.5 - 20, dy = y + 0.5 - 15;
+            p[3] = dx * dx / 400 + dy * dy / 225 <= 1 ? 255 : 0;
+        }
+    camo::Placement at;
+    at.x = 60;
+    at.y = 120;
+    scene.add_figure(flat.cview(), at);
+    camo::Result r = camo::camouflage(scene, fast_options());
+    CHECK(r.image.width() == 256);
+    REQUIRE(r.report.warnings.size() == 1);
+    CHECK(r.report.warnings[0].find("low luminance contrast") != std::string::npos);
+}

@@ -1,0 +1,251 @@
+#include "camo_test.hpp"
+
+#include <set>
+
+namespace {
+
+// Cost of a seam labelling recomputed from the definition (the oracle).
+double seam_cost_of(const std::vector<float>& a, const std::vector<float>& b, const std::vector<camo::SeamConstraint>& con,
+                    const std::vector<std::uint8_t>& lab, int w, int h) {
+    double c = 0;
+    auto present = [&](int i) { return con[std::size_t(i)] != camo::SeamConstraint::absent; };
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const int p = y * w + x;
+            if (!present(p)) continue;
+            const int qs[2] = {x + 1 < w ? p + 1 : -1, y + 1 < h ? p + w : -1};
+            for (int q : qs) {
+                if (q < 0 || !present(q) || lab[std::size_t(p)] == lab[std::size_t(q)]) continue;
+                c += std::fabs(a[std::size_t(p)] - b[std::size_t(p)]) + std::fabs(a[std::size_t(q)] - b[std::size_t(q)]);
+            }
+        }
+    return c;
+}
+
+// Components of equal labels (4-connected, present pixels): each must hold a forced pixel.
+bool islands_have_anchor(const std::vector<camo::SeamConstraint>& con, const std::vector<std::uint8_t>& lab, int w, int h) {
+    std::vector<int> comp(std::size_t(w * h), -1);
+    for (int s = 0; s < w * h; ++s) {
+        if (comp[std::size_t(s)] >= 0 || con[std::size_t(s)] == camo::SeamConstraint::absent) continue;
+        std::vector<int> stack{s};
+        comp[std::size_t(s)] = s;
+        bool anchored = false;
+        while (!stack.empty()) {
+            const int p = stack.back();
+            stack.pop_back();
+            const camo::SeamConstraint c = con[std::size_t(p)];
+            if ((c == camo::SeamConstraint::force_a && lab[std::size_t(p)] == 0) ||
+                (c == camo::SeamConstraint::force_b && lab[std::size_t(p)] == 1))
+                anchored = true;
+            const int x = p % w, y = p / w;
+            const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+            for (const auto& d : nb) {
+                const int xx = x + d[0], yy = y + d[1];
+                if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+                const int q = yy * w + xx;
+                if (comp[std::size_t(q)] >= 0 || con[std::size_t(q)] == camo::SeamConstraint::absent) continue;
+                if (lab[std::size_t(q)] != lab[std::size_t(p)]) continue;
+                comp[std::size_t(q)] = s;
+                stack.push_back(q);
+            }
+        }
+        if (!anchored) return false;
+    }
+    return true;
+}
+
+// A two-region procedural background: dark noisy left, light noisy right, a mid band.
+struct Scene {
+    camo::Image<std::uint8_t> rgb;
+    camo::Image<float> lab, map, target;
+    camo::Mask region;
+};
+
+Scene make_scene(int w, int h, std::uint64_t seed) {
+    Scene s;
+    camo::Rng rng(seed);
+    s.rgb = camo::Image<std::uint8_t>(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const int base = x < w / 3 ? 50 : (x < 2 * w / 3 ? 120 : 200);
+            const int v = base + int(rng.below(41)) - 20 + ((x / 3 + y / 3) % 2) * 10;
+            std::uint8_t* p = s.rgb.px(x, y);
+            p[0] = std::uint8_t(std::min(255, std::max(0, v)));
+            p[1] = std::uint8_t(std::min(255, std::max(0, v - 10)));
+            p[2] = std::uint8_t(std::min(255, std::max(0, v - 25)));
+        }
+    s.lab = camo::to_lab(s.rgb.cview());
+    s.map = camo::Image<float>(w, h, 1);
+    // the map: the mean L* of each third
+    double sum[3] = {0, 0, 0}, n[3] = {0, 0, 0};
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const int k = x < w / 3 ? 0 : (x < 2 * w / 3 ? 1 : 2);
+            sum[k] += s.lab.at(x, y, 0);
+            n[k] += 1;
+        }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const int k = x < w / 3 ? 0 : (x < 2 * w / 3 ? 1 : 2);
+            s.map.at(x, y) = float(sum[k] / n[k]);
+        }
+    // the figure: a disc in the middle third whose upper half wants the dark level and lower
+    // half the light one
+    s.region = camo::Mask(w, h, 1, 0);
+    s.target = camo::Image<float>::copy_of(s.map.cview());
+    const double cx = w / 2.0, cy = h / 2.0, r = std::min(w, h) * 0.3;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
+            if (dx * dx + dy * dy > r * r) continue;
+            s.region.at(x, y) = 255;
+            s.target.at(x, y) = float(dy < 0 ? sum[0] / n[0] : sum[2] / n[2]);
+        }
+    return s;
+}
+
+camo::SynthesisInput input_of(const Scene& s) {
+    camo::SynthesisInput in;
+    in.background_rgb = s.rgb.cview();
+    in.background_lab = s.lab.cview();
+    in.background_map = s.map.cview();
+    in.target_map = s.target.cview();
+    in.region = s.region.cview();
+    return in;
+}
+
+}  // namespace
+
+TEST_CASE("synthesis: min-cut seam is optimal against brute force and respects constraints") {
+    camo::Rng rng(17);
+    int tested = 0;
+    for (int t = 0; t < 300; ++t) {
+        const int w = int(1 + rng.below(4)), h = int(1 + rng.below(4));
+        const std::size_t n = std::size_t(w * h);
+        std::vector<float> a(n), b(n);
+        std::vector<camo::SeamConstraint> con(n);
+        std::vector<int> free_px;
+        for (std::size_t i = 0; i < n; ++i) {
+            a[i] = float(rng.below(100));
+            b[i] = rng.below(4) == 0 ? a[i] : float(rng.below(100));  // some zero differences
+            const auto k = rng.below(10);
+            con[i] = k < 5 ? camo::SeamConstraint::free
+                           : (k < 7 ? camo::SeamConstraint::force_a
+                                    : (k < 9 ? camo::SeamConstraint::force_b : camo::SeamConstraint::absent));
+            if (con[i] == camo::SeamConstraint::free) free_px.push_back(int(i));
+        }
+        camo::Expected<std::vector<std::uint8_t>> got = camo::min_cut_seam(a.data(), b.data(), con.data(), w, h, 1);
+        REQUIRE(got.ok());
+        const std::vector<std::uint8_t>& lab = *got;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (con[i] == camo::SeamConstraint::force_a) CHECK(lab[i] == 0);
+            if (con[i] == camo::SeamConstraint::force_b) CHECK(lab[i] == 1);
+        }
+        double best = 1e300;
+        std::vector<std::uint8_t> trial(n);
+        for (std::size_t i = 0; i < n; ++i) trial[i] = con[i] == camo::SeamConstraint::force_b ? 1 : 0;
+        for (std::uint32_t m = 0; m < (1u << free_px.size()); ++m) {
+            for (std::size_t k = 0; k < free_px.size(); ++k) trial[std::size_t(free_px[k])] = (m >> k) & 1u;
+            best = std::min(best, seam_cost_of(a, b, con, trial, w, h));
+        }
+        CHECK(seam_cost_of(a, b, con, lab, w, h) == doctest::Approx(best).epsilon(1e-9));
+        ++tested;
+    }
+    CHECK(tested == 300);
+}
+
+TEST_CASE("synthesis: the seam separates the two sources (no island without an anchor)") {
+    camo::Rng rng(5);
+    for (int t = 0; t < 100; ++t) {
+        const int w = 9, h = 9;
+        std::vector<float> a(81 * 3), b(81 * 3);
+        for (auto& v : a) v = float(rng.uniform(0, 100));
+        for (auto& v : b) v = float(rng.uniform(0, 100));
+        std::vector<camo::SeamConstraint> con(81, camo::SeamConstraint::free);
+        for (int y = 0; y < h; ++y) {
+            con[std::size_t(y * w)] = camo::SeamConstraint::force_a;
+            con[std::size_t(y * w + w - 1)] = camo::SeamConstraint::force_b;
+        }
+        std::vector<std::uint8_t> lab = camo::min_cut_seam(a.data(), b.data(), con.data(), w, h, 3);
+        CHECK(islands_have_anchor(con, lab, w, h));
+    }
+}
+
+TEST_CASE("synthesis: the figure wears only background pixels and follows the target map") {
+    const Scene s = make_scene(96, 72, 3);
+    const camo::SynthesisInput in = input_of(s);
+    camo::SynthesisOptions o;
+    o.clusters = 40;
+    camo::SynthesisResult r = camo::synthesize(in, o);
+    const int w = 96, h = 72;
+    double sum_top = 0, n_top = 0, sum_bot = 0, n_bot = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::int32_t p = r.provenance.at(x, y);
+            if (!s.region.at(x, y)) {
+                CHECK(p == -1);
+                for (int c = 0; c < 3; ++c) CHECK(r.image.at(x, y, c) == s.rgb.at(x, y, c));
+                continue;
+            }
+            REQUIRE(p >= 0);
+            REQUIRE(p < w * h);
+            for (int c = 0; c < 3; ++c) CHECK(r.image.at(x, y, c) == s.rgb.at(p % w, p / w, c));
+            const float L = s.lab.at(p % w, p / w, 0);
+            if (s.target.at(x, y) < 50) sum_top += L, n_top += 1;
+            else sum_bot += L, n_bot += 1;
+        }
+    // mean L* of each target segment within a few units of its assigned level
+    const double want_top = s.target.at(w / 2, h / 2 - 10), want_bot = s.target.at(w / 2, h / 2 + 10);
+    CHECK(std::fabs(sum_top / n_top - want_top) < 4.0);
+    CHECK(std::fabs(sum_bot / n_bot - want_bot) < 4.0);
+    CHECK(r.database_rows > 0);
+    CHECK(r.clusters >= 1);
+    CHECK(r.scaffold_patches > 0);
+}
+
+TEST_CASE("synthesis: deterministic, both search modes, seam refinement never raises the energy") {
+    const Scene s = make_scene(80, 60, 9);
+    const camo::SynthesisInput in = input_of(s);
+    camo::SynthesisOptions o;
+    o.clusters = 30;
+    camo::SynthesisResult r1 = camo::synthesize(in, o);
+    camo::SynthesisResult r2 = camo::synthesize(in, o);
+    CHECK(r1.image == r2.image);
+    CHECK(r1.provenance == r2.provenance);
+    o.search = camo::SearchMode::exact;
+    camo::SynthesisResult re = camo::synthesize(in, o);
+    CHECK(re.image.width() == 80);
+    o.search = camo::SearchMode::accelerated;
+    o.seam_sweeps = 0;
+    camo::SynthesisResult r0 = camo::synthesize(in, o);
+    const double e0 = camo::synthesis_energy(in, r0.provenance.cview(), o.map_weight);
+    const double e2 = camo::synthesis_energy(in, r1.provenance.cview(), o.map_weight);
+    MESSAGE("synthesis energy without refinement " << e0 << ", with 2 sweeps " << e2);
+    CHECK(e2 <= e0 + 1e-6);
+}
+
+TEST_CASE("synthesis: bad input gets specific errors") {
+    const Scene s = make_scene(40, 30, 1);
+    camo::SynthesisInput in = input_of(s);
+    camo::SynthesisOptions o;
+    o.patch_size = 6;
+    CAMO_CHECK_ERROR(camo::synthesize(in, o), camo::Errc::invalid_argument);
+    o.patch_size = 41;
+    CAMO_CHECK_ERROR(camo::synthesize(in, o), camo::Errc::invalid_argument);
+    o.patch_size = 7;
+    o.alpha_known = std::nan("");
+    CAMO_CHECK_ERROR(camo::synthesize(in, o), camo::Errc::invalid_argument);
+    o.alpha_known = 0.7;
+    camo::Mask none(40, 30, 1, 0);
+    in.region = none.cview();
+    CAMO_CHECK_ERROR(camo::synthesize(in, o), camo::Errc::empty_input);
+    camo::Mask small(20, 30, 1, 255);
+    in.region = small.cview();
+    CAMO_CHECK_ERROR(camo::synthesize(in, o), camo::Errc::size_mismatch);
+    const camo::Status st = camo::validate(input_of(s), [] {
+        camo::SynthesisOptions b;
+        b.patch_size = 4;
+        return b;
+    }());
+    CHECK(st.message().find("patch_size = 4") != std::string::npos);
+}
