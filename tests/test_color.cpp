@@ -52,6 +52,7 @@ TEST_CASE("color: own n-th root agrees with libm and image conversions agree wit
     for (int k = 0; k < 500; ++k) {
         const double x = std::ldexp(rng.uniform(0.5, 1.0), int(rng.between(-40, 40)));
         CHECK(camo::detail::nth_root(x, 3) == doctest::Approx(std::cbrt(x)).epsilon(1e-15));
+        CHECK(camo::detail::cube_root(x) == doctest::Approx(std::cbrt(x)).epsilon(1e-15));
         CHECK(camo::detail::nth_root(x, 5) == doctest::Approx(std::pow(x, 0.2)).epsilon(1e-15));
     }
     camo::Image<std::uint8_t> img(7, 3, 4);

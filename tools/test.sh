@@ -75,6 +75,18 @@ detect_generator() {
 detect_generator
 
 now_ms() { date +%s%3N; }
+# timed CMD...: run CMD, set TIMED_WALL_MS and TIMED_CPU_MS (user + sys of CMD and its children;
+# on a loaded machine the CPU time is the steadier number). Returns CMD's exit status.
+timed() {
+    local tf rc w u sy TIMEFORMAT='%3R %3U %3S'
+    tf=$(mktemp)
+    { time "$@" 2>&3; } 3>&2 2>"$tf" && rc=0 || rc=$?
+    read -r w u sy <"$tf" || true
+    rm -f "$tf"
+    TIMED_WALL_MS=$(awk -v a="${w:-0}" 'BEGIN { printf "%d", a * 1000 }')
+    TIMED_CPU_MS=$(awk -v a="${u:-0}" -v b="${sy:-0}" 'BEGIN { printf "%d", (a + b) * 1000 }')
+    return "$rc"
+}
 fmt_s() { awk -v ms="$1" 'BEGIN { printf "%.1f s", ms / 1000 }'; }
 note() { echo "-- $*"; }
 
@@ -234,20 +246,21 @@ step_consumers() {
 }
 
 step_compile_time() {
-    local tmp=$BUILD_ROOT/compile-time cxx t0 t1 best all
+    local tmp=$BUILD_ROOT/compile-time cxx best_wall best_cpu all
     mkdir -p "$tmp"
     printf '#include <camo/camo.hpp>\n' >"$tmp/umbrella.cpp"
     for cxx in g++ clang++; do
-        best=""
+        best_wall=""
+        best_cpu=""
         all=""
         for _ in 1 2 3; do
-            t0=$(now_ms)
-            "$cxx" -std=c++17 -O2 -I include -c "$tmp/umbrella.cpp" -o "$tmp/umbrella.o"
-            t1=$(now_ms)
-            all="$all $((t1 - t0))"
-            if [[ -z $best || $((t1 - t0)) -lt $best ]]; then best=$((t1 - t0)); fi
+            timed "$cxx" -std=c++17 -O2 -I include -c "$tmp/umbrella.cpp" -o "$tmp/umbrella.o"
+            all="$all $TIMED_WALL_MS/$TIMED_CPU_MS"
+            if [[ -z $best_wall || $TIMED_WALL_MS -lt $best_wall ]]; then best_wall=$TIMED_WALL_MS; fi
+            if [[ -z $best_cpu || $TIMED_CPU_MS -lt $best_cpu ]]; then best_cpu=$TIMED_CPU_MS; fi
         done
-        echo "compile time of #include <camo/camo.hpp>, $cxx -std=c++17 -O2: best $best ms (runs:$all ms)"
+        echo "compile time of #include <camo/camo.hpp>, $cxx -std=c++17 -O2:" \
+             "best $best_wall ms wall, $best_cpu ms cpu (3 runs, wall/cpu ms:$all)"
     done
     echo "single header: $(wc -l <single_include/camo/camo.hpp 2>/dev/null || echo '?') lines"
 }
@@ -273,33 +286,34 @@ summary() {
     echo
     echo "================================ summary ================================"
     for line in "${SUMMARY[@]}"; do echo "$line"; done
-    printf '  %-16s %10s\n' "total" "$(fmt_s $(($(now_ms) - T_START)))"
+    printf '  %-16s %9s wall\n' "total" "$(fmt_s $(($(now_ms) - T_START)))"
 }
 
 # run_step NAME FUNCTION DESCRIPTION
 run_step() {
-    local name=$1 fn=$2 desc=$3 t0 t1 rc
+    local name=$1 fn=$2 desc=$3 rc times
     echo
     echo "================================================================================"
     echo "== step: $name -- $desc"
     echo "================================================================================"
-    t0=$(now_ms)
     set +e
-    (set -euo pipefail; "$fn")
+    timed run_in_subshell "$fn"
     rc=$?
     set -e
-    t1=$(now_ms)
+    times="$(printf '%9s wall %9s cpu' "$(fmt_s "$TIMED_WALL_MS")" "$(fmt_s "$TIMED_CPU_MS")")"
     if [[ $rc -ne 0 ]]; then
-        SUMMARY+=("$(printf '  %-16s %10s  FAILED (exit %d)' "$name" "$(fmt_s $((t1 - t0)))" "$rc")")
+        SUMMARY+=("$(printf '  %-16s %s  FAILED (exit %d)' "$name" "$times" "$rc")")
         summary
         echo "FAILED at step: $name"
         echo "$PASSED passed, 1 failed"
         exit 1
     fi
     PASSED=$((PASSED + 1))
-    SUMMARY+=("$(printf '  %-16s %10s  ok' "$name" "$(fmt_s $((t1 - t0)))")")
-    echo "== step $name: ok ($(fmt_s $((t1 - t0))))"
+    SUMMARY+=("$(printf '  %-16s %s  ok' "$name" "$times")")
+    echo "== step $name: ok ($(fmt_s "$TIMED_WALL_MS") wall, $(fmt_s "$TIMED_CPU_MS") cpu)"
 }
+# A step runs in its own subshell with errexit on (also when called from a tested context).
+run_in_subshell() { (set -euo pipefail; "$@"); }
 
 step_deps() { bash "$ROOT/tools/deps.sh"; }
 

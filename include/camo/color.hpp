@@ -51,7 +51,23 @@ inline double linear_to_srgb(double c) {  // c in [0, 1]
 constexpr double kXn = 0.95047, kYn = 1.0, kZn = 1.08883;
 constexpr double kEps = 216.0 / 24389.0, kKappa = 24389.0 / 27.0;
 
-inline double lab_f(double t) { return t > kEps ? nth_root(t, 3) : (kKappa * t + 16.0) / 116.0; }
+/// Cube root for x > 0 with a fixed number of IEEE operations (deterministic everywhere): a
+/// linear start on the mantissa (1.2% error) and four Newton steps (quadratic convergence).
+inline double cube_root(double x) {
+    if (!(x > 0)) return 0.0;
+    int e = 0;
+    const double m = std::frexp(x, &e);  // x = m 2^e, m in [0.5, 1)
+    int q = e / 3, r = e - 3 * q;
+    if (r < 0) r += 3, q -= 1;
+    double y = 0.5874 + 0.4126 * m;
+    if (r == 1) y *= 1.2599210498948732;
+    if (r == 2) y *= 1.5874010519681994;
+    y = std::ldexp(y, q);
+    for (int it = 0; it < 4; ++it) y = (2.0 * y + x / (y * y)) / 3.0;
+    return y;
+}
+
+inline double lab_f(double t) { return t > kEps ? cube_root(t) : (kKappa * t + 16.0) / 116.0; }
 inline double lab_finv(double f) {
     const double f3 = f * f * f;
     return f3 > kEps ? f3 : (116.0 * f - 16.0) / kKappa;

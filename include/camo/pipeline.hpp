@@ -322,7 +322,8 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
     CAMO_TRY(progress.report("colour", 0.0));
     Image<float> bg_lab, bg_L;
     CAMO_TRY_ASSIGN(bg_lab, to_lab(bg, opt.limits));
-    CAMO_TRY_ASSIGN(bg_L, to_luminance(bg, opt.limits));
+    bg_L = Image<float>(W, H, 1);
+    for (std::size_t i = 0; i < bg_L.storage().size(); ++i) bg_L.storage()[i] = bg_lab.storage()[3 * i];
     rep.timings_ms.push_back({"colour", clock.lap()});
 
     // placement

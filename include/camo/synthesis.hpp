@@ -561,6 +561,7 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     res.database_rows = db->centres.size();
     res.clusters = db->index.clusters();
     std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim)), cand(static_cast<std::size_t>(dim));
+    res.database_rows = db->centres.size();
     std::vector<float> bias(db->centres.size());
     for (std::size_t k = 0; k < bias.size(); ++k) bias[k] = db->covered[k] ? -float(o.covered_bonus) : 0.0f;
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
@@ -650,15 +651,20 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
         return Status();
     };
 
-    // One query: database match, coherence candidates, paste.
+    // One query: coherence candidates first (continue the sources of known neighbours, Ashikhmin
+    // 2001); if the best of them is at least as good as the matches found so far, take it
+    // without searching, else search the database and keep the candidate only if it is within
+    // (1 + coherence) of the database match.
+    double db_sum = 0;
+    std::size_t db_count = 0;
     auto process = [&](int tx, int ty, bool scaffold_phase) -> Status {
         const int nk = detail::build_query(st, tx, ty, o.alpha_known, query.data(), wts.data());
-        const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), bias.data());
-        int best = db->centres[m.index];
-        double best_d = double(m.distance);
+        int best = -1;
+        double best_d = 0;
         bool coherent = false;
+        int coh = -1;
+        double coh_d = 0;
         if (nk > 0 && o.coherence > 0) {
-            // candidates continuing the sources of known region pixels in the window
             int tried[8];
             int ntried = 0;
             for (int dy = -r; dy <= r && ntried < 8; ++dy)
@@ -677,13 +683,26 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
                     detail::build_row(st, sx, sy, cand.data());
                     double d = detail::weighted_distance(cand.data(), query.data(), wts.data(), dim);
                     if (in.region.at(sx, sy)) d -= o.covered_bonus;
-                    const double unbiased = double(m.distance) - double(bias[m.index]);
-                    if (d <= double(m.distance) + o.coherence * unbiased && (!coherent || d < best_d)) {
-                        best = cs;
-                        best_d = d;
-                        coherent = true;
-                    }
+                    if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
                 }
+        }
+        const double mean_db = db_count ? db_sum / double(db_count) : -1e300;
+        if (coh >= 0 && coh_d <= mean_db) {
+            best = coh;
+            best_d = coh_d;
+            coherent = true;
+        } else {
+            const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), bias.data());
+            best = db->centres[m.index];
+            best_d = double(m.distance);
+            db_sum += best_d;
+            ++db_count;
+            const double unbiased = double(m.distance) - double(bias[m.index]);
+            if (coh >= 0 && coh_d <= double(m.distance) + o.coherence * unbiased) {
+                best = coh;
+                best_d = coh_d;
+                coherent = true;
+            }
         }
         match_sum += best_d;
         ++matches;

@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# End-to-end checks of the camo CLI (exit codes, refusing to overwrite inputs, complete-or-nothing
+# outputs, the answer key's format, the report's keys). Usage: tools/test_cli.sh PATH/TO/camo
+set -euo pipefail
+CAMO=${1:?usage: test_cli.sh PATH/TO/camo}
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+ASSETS=$ROOT/examples/assets
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0
+fail=0
+check() {  # check NAME EXPECTED_EXIT CMD...
+    local name=$1 want=$2
+    shift 2
+    local got=0
+    "$@" >"$T/out.txt" 2>"$T/err.txt" || got=$?
+    if [[ $got == "$want" ]]; then
+        pass=$((pass + 1))
+    else
+        fail=$((fail + 1))
+        echo "FAIL: $name: exit $got, expected $want"
+        sed 's/^/    /' "$T/err.txt" | head -5
+    fi
+}
+expect_in_err() {  # expect_in_err NAME TEXT
+    if grep -q -- "$2" "$T/err.txt"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $1: stderr lacks '$2'"; sed 's/^/    /' "$T/err.txt" | head -5; fi
+}
+py() { /usr/bin/python3 "$@" 2>/dev/null || python3 "$@"; }
+
+check "help" 0 "$CAMO" --help
+check "no command" 2 "$CAMO"
+check "unknown command" 2 "$CAMO" frobnicate
+check "generate without --output" 2 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182
+check "bad --at" 2 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150 --output "$T/o.png"
+expect_in_err "bad --at message" "--at 150 is not allowed"
+check "missing input" 3 "$CAMO" generate --background "$T/nope.png" --figure "$ASSETS/cat_face.png" --at 150,182 --output "$T/o.png"
+expect_in_err "missing input names the file" "nope.png"
+head -c 300 "$ASSETS/background.png" >"$T/truncated.png"
+check "truncated PNG" 3 "$CAMO" generate --background "$T/truncated.png" --figure "$ASSETS/cat_face.png" --at 150,182 --output "$T/o.png"
+expect_in_err "stb's reason" "not a readable image"
+cp "$ASSETS/background.png" "$T/bg.png"
+before=$(md5sum <"$T/bg.png")
+check "output equal to an input" 2 "$CAMO" generate --background "$T/bg.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --output "$T/bg.png" --quiet
+expect_in_err "refusal says why" "refusing to overwrite an input"
+[[ $(md5sum <"$T/bg.png") == "$before" ]] && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: input changed"; }
+check "figure outside" 4 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 5000,182 --output "$T/o.png" --quiet
+expect_in_err "outside message" "outside the"
+[[ ! -e $T/o.png ]] && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: a failed run left an output file"; }
+check "unwritable output" 5 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --output "$T/no/dir/o.png" --quiet
+[[ -z $(ls "$T" | grep '\.tmp') ]] && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: temporary file left behind"; }
+
+check "generate" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 \
+    --difficulty hard --seed 3 --output "$T/out.png" --answer-key "$T/key.png" --answer-overlay "$T/overlay.png" --report "$T/report.json" --stages "$T/stages" --quiet
+py - "$T" <<'PY' && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: output format"; }
+import json, struct, sys, zlib, os
+t = sys.argv[1]
+def ihdr(p):
+    b = open(p, 'rb').read(33)
+    assert b[:8] == b'\x89PNG\r\n\x1a\n', p
+    w, h, depth, ctype = struct.unpack('>IIBB', b[16:26])
+    return w, h, depth, ctype
+w, h, d, c = ihdr(os.path.join(t, 'out.png'))
+kw, kh, kd, kc = ihdr(os.path.join(t, 'key.png'))
+assert (kw, kh) == (w, h) == (512, 375), (w, h, kw, kh)
+assert kd == 8 and kc == 0, 'answer key must be 8-bit grey'
+r = json.load(open(os.path.join(t, 'report.json')))
+assert r['timings_ms']['total'] > 0
+assert len(r['figures']) == 1 and len(r['figures'][0]['bbox']) == 4
+assert r['figures'][0]['difficulty'] == 'hard'
+assert len(os.listdir(os.path.join(t, 'stages'))) >= 8
+PY
+check "same seed, same image" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 \
+    --difficulty hard --seed 3 --output "$T/out2.png" --quiet
+cmp -s "$T/out.png" "$T/out2.png" && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: not deterministic"; }
+check "demo" 0 "$CAMO" demo --output-dir "$T/demo" --quiet
+for f in camouflage.png answer_key.png answer_overlay.png report.json; do
+    [[ -s $T/demo/$f ]] && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: demo did not write $f"; }
+done
+echo "cli: $pass passed, $fail failed"
+[[ $fail == 0 ]]
