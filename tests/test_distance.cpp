@@ -149,6 +149,41 @@ TEST_CASE("distance: brute force on larger maps with many segments (pruning path
     }
 }
 
+TEST_CASE("distance: a small figure in a large frame (windowed search rounds) equals brute force") {
+    camo::Rng rng(103);
+    const camo::Quantization q = levels();
+    for (int iter = 0; iter < 8; ++iter) {
+        const int w = 160 + static_cast<int>(rng.below(60)), h = 120 + static_cast<int>(rng.below(40));
+        const int r = 2 + static_cast<int>(rng.below(6));
+        const int cx = r + static_cast<int>(rng.below(static_cast<std::uint64_t>(w - 2 * r)));
+        const int cy = r + static_cast<int>(rng.below(static_cast<std::uint64_t>(h - 2 * r)));
+        Mask fig(w, h, 1, 0), bg(w, h, 1, 1);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x)
+                if ((x - cx) * (x - cx) + (y - cy) * (y - cy) <= r * r) {
+                    fig.at(x, y) = 1;
+                    bg.at(x, y) = 0;
+                }
+        // Few large background segments (slow stripes), so the k-th nearest is often far away.
+        Image<float> Lb(w, h, 1, 0.0f), Lf(w, h, 1, 0.0f);
+        const double f = 0.01 + 0.03 * rng.uniform(), g = 0.01 + 0.03 * rng.uniform();
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                Lb.at(x, y) = static_cast<float>(50.0 + 49.0 * std::sin(f * x + g * y * (iter % 2 ? 3.0 : 0.3)));
+                Lf.at(x, y) = static_cast<float>(rng.uniform() * 100.0);
+            }
+        camo::SegmentOptions o;
+        o.smooth_sigma = 0;
+        o.min_segment_fraction = 0;
+        o.min_segment_pixels = 0;
+        auto F = camo::segment(Lf, fig, o, &q);
+        auto B = camo::segment(Lb, bg, o, &q);
+        REQUIRE(F.ok());
+        REQUIRE(B.ok());
+        check_against_brute(*F, *B, 7);
+    }
+}
+
 TEST_CASE("distance: overlapping maps, touching and diagonal segments") {
     // Map A: left half 0, right half 1 (6x4). Map B: one segment in the middle columns, one at
     // the far right column, one diagonal pixel.

@@ -3,6 +3,13 @@
 #include <algorithm>
 #include <cstring>
 
+// symmetric_eigen returns a Status (not an Expected): without exceptions, check its code directly.
+#if CAMO_NOEXCEPTION
+#define CAMO_TEST_CHECK_STATUS(expr, errc) CHECK((expr).code() == (errc))
+#else
+#define CAMO_TEST_CHECK_STATUS(expr, errc) CAMO_CHECK_ERROR(expr, errc)
+#endif
+
 namespace {
 
 // Random orthogonal n x n matrix (rows orthonormal) by Gram-Schmidt on Gaussian rows, twice.
@@ -171,10 +178,10 @@ TEST_CASE("symmetric_eigen: diagonal, zero and graded matrices") {
 
 TEST_CASE("symmetric_eigen: bad input is reported") {
     std::vector<double> values, vectors;
-    CAMO_CHECK_ERROR(camo::symmetric_eigen(std::vector<double>{}, 0, values, vectors), camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::symmetric_eigen(std::vector<double>(5, 1.0), 2, values, vectors), camo::Errc::size_mismatch);
-    CAMO_CHECK_ERROR(camo::symmetric_eigen(std::vector<double>{1, 2, 3, 4}, 2, values, vectors), camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::symmetric_eigen(std::vector<double>{1, NAN, NAN, 4}, 2, values, vectors),
+    CAMO_TEST_CHECK_STATUS(camo::symmetric_eigen(std::vector<double>{}, 0, values, vectors), camo::Errc::invalid_argument);
+    CAMO_TEST_CHECK_STATUS(camo::symmetric_eigen(std::vector<double>(5, 1.0), 2, values, vectors), camo::Errc::size_mismatch);
+    CAMO_TEST_CHECK_STATUS(camo::symmetric_eigen(std::vector<double>{1, 2, 3, 4}, 2, values, vectors), camo::Errc::invalid_argument);
+    CAMO_TEST_CHECK_STATUS(camo::symmetric_eigen(std::vector<double>{1, NAN, NAN, 4}, 2, values, vectors),
                      camo::Errc::invalid_argument);
 }
 

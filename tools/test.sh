@@ -78,9 +78,15 @@ now_ms() { date +%s%3N; }
 # timed CMD...: run CMD, set TIMED_WALL_MS and TIMED_CPU_MS (user + sys of CMD and its children;
 # on a loaded machine the CPU time is the steadier number). Returns CMD's exit status.
 timed() {
-    local tf rc w u sy TIMEFORMAT='%3R %3U %3S'
+    local tf rc w u sy had_errexit=0 TIMEFORMAT='%3R %3U %3S'
     tf=$(mktemp)
-    { time "$@" 2>&3; } 3>&2 2>"$tf" && rc=0 || rc=$?
+    # Not `cmd && ... || ...`: that would run CMD in a tested context, where bash ignores set -e
+    # even inside CMD's subshell, and a failing command in the middle of a step would go unseen.
+    [[ $- == *e* ]] && had_errexit=1
+    set +e
+    { time "$@" 2>&3; } 3>&2 2>"$tf"
+    rc=$?
+    if [[ $had_errexit -eq 1 ]]; then set -e; fi
     read -r w u sy <"$tf" || true
     rm -f "$tf"
     TIMED_WALL_MS=$(awk -v a="${w:-0}" 'BEGIN { printf "%d", a * 1000 }')

@@ -14,15 +14,15 @@
 // contradiction. So p is a boundary pixel of S, and by the same argument q is one of T. Shared
 // pixels (distance 0) are found separately, by a scan of the overlap of the two maps.
 //
-// The search works on squared integer distances (exact, and deterministic). For a pair (S, T)
-// with a cutoff c ("only distances below c matter"): T's boundary pixels are indexed by row; S's
-// boundary pixels (sorted by row) outside the band of rows within sqrt(c) of T's bounding box are
-// skipped, and so is every p whose distance to T's bounding box is no smaller than the best found
-// so far; for the others the rows of T are scanned outwards from p's row, each by binary search
-// for p's column, and the scan stops once the row distance alone reaches the best. For the k
-// nearest segments of S, the candidates T are taken in order of the lower bound "distance between
-// bounding boxes" and the loop stops as soon as that bound exceeds the k-th best so far; each
-// candidate is searched with the k-th best as the cutoff, so far candidates cost almost nothing.
+// The search works on squared integer distances (exact, and deterministic whatever the order of
+// the work). For a pair (S, T) with a cutoff c ("only distances below c matter"): T's boundary
+// pixels sit in a k-d tree (built on first use; nodes carry bounding boxes); S's boundary pixels
+// (sorted by row) outside the band of rows within sqrt(c) of T's bounding box are skipped, and so
+// is every p whose distance to T's bounding box is no smaller than the best found so far; the
+// others query the tree, which prunes every node whose box is no closer than the best. For the
+// k nearest segments of S, the candidates T are taken in order of the lower bound "distance
+// between bounding boxes" and the loop stops as soon as that bound exceeds the k-th best so far;
+// each candidate is searched with the k-th best as the cutoff, so far candidates cost little.
 #ifndef CAMO_DISTANCE_HPP
 #define CAMO_DISTANCE_HPP
 
@@ -42,8 +42,8 @@ CAMO_NAMESPACE_BEGIN
 
 /// One neighbour in the result of nearest_segments.
 struct SegmentDistance {
-    int id = 0;               ///< segment id in the `to` segmentation
-    double distance = 0;      ///< closest Euclidean distance (pixel centres)
+    int id = 0;                    ///< segment id in the `to` segmentation
+    double distance = 0;           ///< closest Euclidean distance (pixel centres)
     std::int64_t distance_sq = 0;  ///< its exact square (an integer)
 };
 
@@ -51,19 +51,27 @@ namespace detail {
 
 inline constexpr std::int64_t no_distance = std::numeric_limits<std::int64_t>::max();
 
-/// Boundary pixels of every segment (sorted by row, then column), their bounding boxes and,
-/// optionally, an index of where each row starts.
+/// Boundary pixels of every segment and their bounding boxes, with k-d trees built on demand.
 struct BoundaryPixels {
     std::vector<std::size_t> start;  ///< n+1 offsets into x, y
+    /// Per segment sorted by row, then column -- until the segment's tree is built, which
+    /// reorders its slice into tree order.
     std::vector<std::int32_t> x, y;
     std::vector<std::int32_t> bx0, bx1, by0, by1;  ///< bbox of the boundary pixels (bx0 > bx1: none)
-    std::vector<std::size_t> row_base;  ///< per segment: first entry in rows
-    std::vector<std::size_t> rows;      ///< per segment, by1-by0+2 offsets: row r starts at rows[base+r-by0]
-    bool has(int i) const noexcept { return bx0[static_cast<std::size_t>(i)] <= bx1[static_cast<std::size_t>(i)]; }
+    struct Node {
+        std::int32_t x0, x1, y0, y1;  ///< bounding box of the node's points
+        std::size_t lo, hi;           ///< its points [lo, hi)
+        std::int32_t left, right;     ///< children; left < 0: a leaf
+    };
+    std::vector<Node> nodes;
+    std::vector<std::int32_t> root;  ///< per segment: root node, -1 while not built
+    bool has(std::size_t i) const noexcept { return bx0[i] <= bx1[i]; }
 };
 
-/// Collects the boundary pixels of the segments of `s` inside `r` (labels outside r are -1).
-inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, bool row_index) {
+/// Collects the boundary pixels of the segments of `s` inside `r` (labels outside r are -1,
+/// Segmentation::domain, so neighbours are read from the image directly). Two passes: count,
+/// then fill in raster order.
+inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r) {
     const std::size_t n = s.segments.size();
     const int w = s.labels.width(), h = s.labels.height();
     BoundaryPixels B;
@@ -72,60 +80,34 @@ inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, boo
     B.by0.assign(n, std::numeric_limits<std::int32_t>::max());
     B.bx1.assign(n, -1);
     B.by1.assign(n, -1);
-    // One pass collects (label, x, y) of the boundary pixels in raster order; a stable counting
-    // sort by label then gives each segment's list sorted by row, then column. Labels outside
-    // r are -1 (Segmentation::domain), so neighbours are read from the image directly.
-    struct Px {
-        std::int32_t a, x, y;
-    };
-    std::vector<Px> found;
-    for (int y = r.y; y < r.bottom(); ++y) {
-        const std::int32_t* row = s.labels.row(y);
-        const std::int32_t* up = y > 0 ? s.labels.row(y - 1) : row;
-        const std::int32_t* dn = y + 1 < h ? s.labels.row(y + 1) : row;
-        for (int x = r.x; x < r.right(); ++x) {
-            const std::int32_t a = row[x];
-            if (a < 0) continue;
-            const std::int32_t lft = x > 0 ? row[x - 1] : a, rgt = x + 1 < w ? row[x + 1] : a;
-            if ((lft != a) | (rgt != a) | (up[x] != a) | (dn[x] != a)) found.push_back(Px{a, x, y});
-        }
-    }
-    for (const Px& p : found) ++B.start[static_cast<std::size_t>(p.a) + 1];
-    for (std::size_t i = 0; i < n; ++i) B.start[i + 1] += B.start[i];
-    B.x.resize(found.size());
-    B.y.resize(found.size());
-    {
-        std::vector<std::size_t> fill(B.start.begin(), B.start.end() - 1);
-        for (const Px& p : found) {
-            const std::size_t ua = static_cast<std::size_t>(p.a);
-            const std::size_t k = fill[ua]++;
-            B.x[k] = p.x;
-            B.y[k] = p.y;
-            B.bx0[ua] = std::min(B.bx0[ua], p.x);
-            B.bx1[ua] = std::max(B.bx1[ua], p.x);
-            B.by0[ua] = std::min(B.by0[ua], p.y);
-            B.by1[ua] = std::max(B.by1[ua], p.y);
-        }
-    }
-    if (row_index) {
-        B.row_base.assign(n, 0);
-        std::size_t total = 0;
-        for (std::size_t i = 0; i < n; ++i) {
-            B.row_base[i] = total;
-            if (B.bx0[i] <= B.bx1[i]) total += static_cast<std::size_t>(B.by1[i] - B.by0[i]) + 2;
-        }
-        B.rows.assign(total, 0);
-        for (std::size_t i = 0; i < n; ++i) {
-            if (B.bx0[i] > B.bx1[i]) continue;
-            const std::size_t base = B.row_base[i];
-            const int nrows = B.by1[i] - B.by0[i] + 1;
-            std::size_t k = B.start[i];
-            for (int rr = 0; rr <= nrows; ++rr) {
-                while (k < B.start[i + 1] && B.y[k] < B.by0[i] + rr) ++k;
-                B.rows[base + static_cast<std::size_t>(rr)] = k;
+    B.root.assign(n, -1);
+    auto scan = [&](auto&& fn) {
+        for (int y = r.y; y < r.bottom(); ++y) {
+            const std::int32_t* row = s.labels.row(y);
+            const std::int32_t* up = y > 0 ? s.labels.row(y - 1) : row;
+            const std::int32_t* dn = y + 1 < h ? s.labels.row(y + 1) : row;
+            for (int x = r.x; x < r.right(); ++x) {
+                const std::int32_t a = row[x];
+                if (a < 0) continue;
+                const std::int32_t lft = x > 0 ? row[x - 1] : a, rgt = x + 1 < w ? row[x + 1] : a;
+                if ((lft != a) | (rgt != a) | (up[x] != a) | (dn[x] != a)) fn(static_cast<std::size_t>(a), x, y);
             }
         }
-    }
+    };
+    scan([&](std::size_t a, int, int) { ++B.start[a + 1]; });
+    for (std::size_t i = 0; i < n; ++i) B.start[i + 1] += B.start[i];
+    B.x.resize(B.start.back());
+    B.y.resize(B.start.back());
+    std::vector<std::size_t> fill(B.start.begin(), B.start.end() - 1);
+    scan([&](std::size_t a, int x, int y) {
+        const std::size_t k = fill[a]++;
+        B.x[k] = x;
+        B.y[k] = y;
+        B.bx0[a] = std::min(B.bx0[a], x);
+        B.bx1[a] = std::max(B.bx1[a], x);
+        B.by0[a] = std::min(B.by0[a], y);
+        B.by1[a] = std::max(B.by1[a], y);
+    });
     return B;
 }
 
@@ -139,7 +121,7 @@ inline std::int64_t box_dist_sq(std::int64_t x, std::int64_t y, std::int64_t x0,
     return dx * dx + dy * dy;
 }
 
-/// Squared distance between boxes a and b (pixel centres).
+/// Squared distance between the boundary boxes of segment i of A and segment j of B.
 inline std::int64_t boxes_dist_sq(const BoundaryPixels& A, std::size_t i, const BoundaryPixels& B, std::size_t j) {
     const std::int64_t dx = std::max<std::int64_t>(
         0, std::max<std::int64_t>(std::int64_t(B.bx0[j]) - A.bx1[i], std::int64_t(A.bx0[i]) - B.bx1[j]));
@@ -157,37 +139,98 @@ inline std::int64_t radius_below(std::int64_t c) {
     return r;
 }
 
-/// Nearest boundary pixel of segment j (row-indexed in B) to (px, py): lowers `best`.
-inline void nearest_in(const BoundaryPixels& B, std::size_t j, std::int64_t px, std::int64_t py, std::int64_t& best) {
-    const std::int64_t y0 = B.by0[j], y1 = B.by1[j];
-    const std::size_t base = B.row_base[j];
-    const std::int32_t* xs = B.x.data();
-    auto scan_row = [&](std::int64_t yy, std::int64_t dy2) {
-        const std::size_t b = B.rows[base + static_cast<std::size_t>(yy - y0)];
-        const std::size_t e = B.rows[base + static_cast<std::size_t>(yy - y0) + 1];
-        if (b == e) return;
-        const std::int32_t* it = std::lower_bound(xs + b, xs + e, static_cast<std::int32_t>(px));
-        if (it != xs + e) best = std::min(best, dy2 + sq(*it - px));
-        if (it != xs + b) best = std::min(best, dy2 + sq(*(it - 1) - px));
-    };
-    const std::int64_t yc = std::min(std::max(py, y0), y1);
-    for (std::int64_t yy = yc; yy <= y1; ++yy) {
-        const std::int64_t dy2 = sq(yy - py);
-        if (dy2 >= best) break;
-        scan_row(yy, dy2);
+inline constexpr std::size_t kd_leaf = 32;
+
+/// Builds the k-d tree of segment j's boundary pixels (median splits along the wider side,
+/// explicit stack). The tree's shape may differ between standard libraries (nth_element), its
+/// answers do not: they are exact minima.
+inline void build_tree(BoundaryPixels& B, std::size_t j) {
+    const std::size_t lo = B.start[j], hi = B.start[j + 1];
+    std::vector<std::pair<std::int32_t, std::int32_t>> pts(hi - lo);
+    for (std::size_t t = lo; t < hi; ++t) pts[t - lo] = {B.x[t], B.y[t]};
+    B.root[j] = static_cast<std::int32_t>(B.nodes.size());
+    B.nodes.push_back(BoundaryPixels::Node{B.bx0[j], B.bx1[j], B.by0[j], B.by1[j], lo, hi, -1, -1});
+    std::vector<std::size_t> todo(1, B.nodes.size() - 1);
+    while (!todo.empty()) {
+        const std::size_t id = todo.back();
+        todo.pop_back();
+        const BoundaryPixels::Node nd = B.nodes[id];
+        if (nd.hi - nd.lo <= kd_leaf) continue;
+        const bool by_x = nd.x1 - nd.x0 >= nd.y1 - nd.y0;
+        const std::size_t mid = nd.lo + (nd.hi - nd.lo) / 2;
+        auto* first = pts.data() + (nd.lo - lo);
+        auto* nth = pts.data() + (mid - lo);
+        auto* last = pts.data() + (nd.hi - lo);
+        if (by_x)
+            std::nth_element(first, nth, last, [](const auto& a, const auto& b) { return a.first < b.first; });
+        else
+            std::nth_element(first, nth, last, [](const auto& a, const auto& b) { return a.second < b.second; });
+        std::int32_t child[2];
+        const std::size_t range[3] = {nd.lo, mid, nd.hi};
+        for (int c = 0; c < 2; ++c) {
+            BoundaryPixels::Node k{std::numeric_limits<std::int32_t>::max(), -1, std::numeric_limits<std::int32_t>::max(),
+                                   -1, range[c], range[c + 1], -1, -1};
+            for (std::size_t t = k.lo; t < k.hi; ++t) {
+                const auto& p = pts[t - lo];
+                k.x0 = std::min(k.x0, p.first);
+                k.x1 = std::max(k.x1, p.first);
+                k.y0 = std::min(k.y0, p.second);
+                k.y1 = std::max(k.y1, p.second);
+            }
+            child[c] = static_cast<std::int32_t>(B.nodes.size());
+            B.nodes.push_back(k);
+            todo.push_back(B.nodes.size() - 1);
+        }
+        B.nodes[id].left = child[0];
+        B.nodes[id].right = child[1];
     }
-    for (std::int64_t yy = yc - 1; yy >= y0; --yy) {
-        const std::int64_t dy2 = sq(py - yy);
-        if (dy2 >= best) break;
-        scan_row(yy, dy2);
+    for (std::size_t t = lo; t < hi; ++t) {
+        B.x[t] = pts[t - lo].first;
+        B.y[t] = pts[t - lo].second;
     }
 }
 
-/// Smallest squared distance below `cutoff` between the boundary pixels of segment i (of A) and
-/// segment j (of B, row-indexed); `cutoff` if there is none.
-inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, const BoundaryPixels& B, std::size_t j,
+/// Lowers `best` to the squared distance from (px, py) to the nearest boundary pixel of segment
+/// j if that is smaller.
+inline void tree_nearest(const BoundaryPixels& B, std::size_t j, std::int64_t px, std::int64_t py, std::int64_t& best) {
+    struct Item {
+        std::int32_t node;
+        std::int64_t lb;
+    };
+    Item stack[2 * 64];  // depth <= log2(2^31 / kd_leaf) < 32; at most one extra item per level
+    int top = 0;
+    const BoundaryPixels::Node* nodes = B.nodes.data();
+    const std::int32_t r = B.root[j];
+    stack[top++] = Item{r, box_dist_sq(px, py, nodes[r].x0, nodes[r].x1, nodes[r].y0, nodes[r].y1)};
+    while (top > 0) {
+        const Item it = stack[--top];
+        if (it.lb >= best) continue;
+        const BoundaryPixels::Node& nd = nodes[it.node];
+        if (nd.left < 0) {
+            for (std::size_t t = nd.lo; t < nd.hi; ++t) best = std::min(best, sq(B.x[t] - px) + sq(B.y[t] - py));
+            continue;
+        }
+        const BoundaryPixels::Node& a = nodes[nd.left];
+        const BoundaryPixels::Node& b = nodes[nd.right];
+        const std::int64_t la = box_dist_sq(px, py, a.x0, a.x1, a.y0, a.y1);
+        const std::int64_t lb = box_dist_sq(px, py, b.x0, b.x1, b.y0, b.y1);
+        // Nearer child on top of the stack.
+        if (la <= lb) {
+            if (lb < best) stack[top++] = Item{nd.right, lb};
+            if (la < best) stack[top++] = Item{nd.left, la};
+        } else {
+            if (la < best) stack[top++] = Item{nd.left, la};
+            if (lb < best) stack[top++] = Item{nd.right, lb};
+        }
+    }
+}
+
+/// Smallest squared distance below `cutoff` between the boundary pixels of segment i of A
+/// (sorted by row) and segment j of B (its tree is built if needed); `cutoff` if there is none.
+/// The segments must not share a pixel.
+inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B, std::size_t j,
                                std::int64_t cutoff) {
-    if (A.bx0[i] > A.bx1[i] || B.bx0[j] > B.bx1[j] || cutoff <= 0) return cutoff;
+    if (!A.has(i) || !B.has(j) || cutoff <= 0) return cutoff;
     const std::int64_t rad = radius_below(cutoff);
     const std::int64_t ylo = std::int64_t(B.by0[j]) - rad, yhi = std::int64_t(B.by1[j]) + rad;
     const std::int32_t* ay = A.y.data();
@@ -213,12 +256,11 @@ inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, const Bou
     }
     std::int64_t best = cutoff;
     if (seed_lb >= best) return cutoff;
-    nearest_in(B, j, ax[seed], ay[seed], best);
-    for (std::size_t t = b; t < e; ++t) {
-        if (t == seed) continue;
-        if (box_dist_sq(ax[t], ay[t], x0, x1, y0, y1) >= best) continue;
-        nearest_in(B, j, ax[t], ay[t], best);
-        if (best <= 1) break;  // disjoint segments are never closer than adjacent pixels
+    if (B.root[j] < 0) build_tree(B, j);
+    tree_nearest(B, j, ax[seed], ay[seed], best);
+    for (std::size_t t = b; t < e && best > 1; ++t) {  // disjoint segments are never closer than 1
+        if (t == seed || box_dist_sq(ax[t], ay[t], x0, x1, y0, y1) >= best) continue;
+        tree_nearest(B, j, ax[t], ay[t], best);
     }
     return best;
 }
@@ -258,10 +300,49 @@ inline Status check_pair(const Segmentation& from, const Segmentation& to) {
 
 }  // namespace detail
 
+namespace detail {
+
+using NearCand = std::pair<std::int64_t, std::int32_t>;  // (distance^2 or bound^2, id)
+
+/// The k nearest `to` segments of `from` segment i among the boundary pixels in B (and the
+/// overlaps ob..oe, at distance 0), into `top` (sorted by (d^2, id)).
+inline void nearest_of(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B, const std::int32_t* ob,
+                       const std::int32_t* oe, std::size_t k, std::vector<NearCand>& cand, std::vector<NearCand>& top) {
+    top.clear();
+    for (const std::int32_t* o = ob; o != oe && top.size() < k; ++o) top.push_back(NearCand{0, *o});
+    if (top.size() >= k || !A.has(i)) return;
+    cand.clear();
+    const std::size_t nt = B.bx0.size();
+    for (std::size_t j = 0; j < nt; ++j) {
+        if (!B.has(j) || std::binary_search(ob, oe, static_cast<std::int32_t>(j))) continue;
+        cand.push_back(NearCand{boxes_dist_sq(A, i, B, j), static_cast<std::int32_t>(j)});
+    }
+    std::sort(cand.begin(), cand.end());
+    for (const NearCand& c : cand) {
+        std::int64_t cutoff = no_distance;
+        if (top.size() == k) {
+            if (top.back() < c) break;  // every later candidate is bounded below by c
+            // Entering the top needs (d^2, id) < top.back().
+            cutoff = c.second < top.back().second ? top.back().first + 1 : top.back().first;
+        }
+        const std::int64_t d = closest_sq(A, i, B, static_cast<std::size_t>(c.second), cutoff);
+        if (d >= cutoff) continue;
+        const NearCand e{d, c.second};
+        top.insert(std::lower_bound(top.begin(), top.end(), e), e);
+        if (top.size() > k) top.pop_back();
+    }
+}
+
+}  // namespace detail
+
 /// For every segment of `from` (index = its id), the k segments of `to` with the smallest closest
 /// distance, ascending, ties to the lower id, each with its distance. Exact. Fewer than k when
 /// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
 /// the same segmentation (each segment is then its own nearest, at distance 0).
+/// The search first looks only at the `to` pixels in a window around `from`'s domain (grown by
+/// a quarter of its larger side, at least 24 pixels); a segment whose k-th distance is not below
+/// the distance to the outside of the window is searched again in a window with twice the
+/// margin, and so on up to the whole of `to`.
 /// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1.
 inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(const Segmentation& from,
                                                                              const Segmentation& to, int k) {
@@ -272,54 +353,61 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
     const Rect fr = detail::label_rect(from), tr = detail::label_rect(to);
     CAMO_TRY(detail::check_labels("from", from, fr));
     CAMO_TRY(detail::check_labels("to", to, tr));
-    const detail::BoundaryPixels A = detail::extract_boundary(from, fr, false);
-    const detail::BoundaryPixels B = detail::extract_boundary(to, tr, true);
+    const detail::BoundaryPixels A = detail::extract_boundary(from, fr);
     std::vector<std::size_t> ooff;
     std::vector<std::int32_t> oids;
     detail::overlaps(from, fr, to, tr, ooff, oids);
-    const std::size_t nf = from.segments.size(), nt = to.segments.size();
+    const std::size_t nf = from.segments.size();
     const std::size_t kk = static_cast<std::size_t>(k);
     std::vector<std::vector<SegmentDistance>> result(nf);
-    using Cand = std::pair<std::int64_t, std::int32_t>;  // (distance^2 or bound^2, id)
-    std::vector<Cand> cand, top;
-    cand.reserve(nt);
-    for (std::size_t i = 0; i < nf; ++i) {
-        top.clear();
-        const std::int32_t* ob = oids.data() + ooff[i];
-        const std::int32_t* oe = oids.data() + ooff[i + 1];
-        for (const std::int32_t* o = ob; o != oe && top.size() < kk; ++o) top.push_back(Cand{0, *o});
-        if (top.size() < kk && A.has(static_cast<int>(i))) {
-            cand.clear();
-            for (std::size_t j = 0; j < nt; ++j) {
-                if (!B.has(static_cast<int>(j))) continue;
-                if (std::binary_search(ob, oe, static_cast<std::int32_t>(j))) continue;
-                cand.push_back(Cand{detail::boxes_dist_sq(A, i, B, j), static_cast<std::int32_t>(j)});
+    std::vector<detail::NearCand> cand, top;
+    std::vector<std::size_t> pending(nf), next;
+    for (std::size_t i = 0; i < nf; ++i) pending[i] = i;
+    // Windows: from's rectangle grown by a margin that doubles each round, inside to's
+    // rectangle; the last round covers all of it.
+    long long margin = std::max(24, std::max(fr.w, fr.h) / 4);
+    while (!pending.empty()) {
+        const long long x0 = std::max<long long>(tr.x, fr.x - margin), y0 = std::max<long long>(tr.y, fr.y - margin);
+        const long long x1 = std::min<long long>(tr.right(), fr.right() + margin);
+        const long long y1 = std::min<long long>(tr.bottom(), fr.bottom() + margin);
+        const Rect win = x1 > x0 && y1 > y0 ? Rect{static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1 - x0),
+                                                   static_cast<int>(y1 - y0)}
+                                            : Rect{tr.x, tr.y, 0, 0};
+        const bool has_left = win.x > tr.x, has_right = win.right() < tr.right();
+        const bool has_top = win.y > tr.y, has_bottom = win.bottom() < tr.bottom();
+        const bool whole = !has_left && !has_right && !has_top && !has_bottom;
+        detail::BoundaryPixels B = detail::extract_boundary(to, whole ? tr : win);
+        next.clear();
+        for (std::size_t i : pending) {
+            const std::int32_t* ob = oids.data() + ooff[i];
+            const std::int32_t* oe = oids.data() + ooff[i + 1];
+            detail::nearest_of(A, i, B, ob, oe, kk, cand, top);
+            bool exact = whole || !A.has(i) || (top.size() == kk && top.back().first == 0);
+            if (!exact) {
+                // Every `to` pixel outside the window is at least `gap` away from segment i.
+                std::int64_t gap = detail::no_distance;
+                if (has_left) gap = std::min<std::int64_t>(gap, std::int64_t(A.bx0[i]) - (win.x - 1));
+                if (has_right) gap = std::min<std::int64_t>(gap, std::int64_t(win.right()) - A.bx1[i]);
+                if (has_top) gap = std::min<std::int64_t>(gap, std::int64_t(A.by0[i]) - (win.y - 1));
+                if (has_bottom) gap = std::min<std::int64_t>(gap, std::int64_t(win.bottom()) - A.by1[i]);
+                exact = gap > 0 && top.size() == kk && top.back().first < gap * gap;
             }
-            std::sort(cand.begin(), cand.end());
-            for (const Cand& c : cand) {
-                std::int64_t cutoff = detail::no_distance;
-                if (top.size() == kk) {
-                    if (top.back() < c) break;  // every later candidate is bounded below by c
-                    // Entering the top needs (d^2, id) < top.back().
-                    cutoff = c.second < top.back().second ? top.back().first + 1 : top.back().first;
-                }
-                const std::int64_t d = detail::closest_sq(A, i, B, static_cast<std::size_t>(c.second), cutoff);
-                if (d >= cutoff) continue;
-                const Cand e{d, c.second};
-                auto pos = std::lower_bound(top.begin(), top.end(), e);
-                top.insert(pos, e);
-                if (top.size() > kk) top.pop_back();
+            if (!exact) {
+                next.push_back(i);
+                continue;
+            }
+            auto& out = result[i];
+            out.reserve(top.size());
+            for (const detail::NearCand& c : top) {
+                SegmentDistance sd;
+                sd.id = c.second;
+                sd.distance_sq = c.first;
+                sd.distance = std::sqrt(static_cast<double>(c.first));
+                out.push_back(sd);
             }
         }
-        auto& out = result[i];
-        out.reserve(top.size());
-        for (const Cand& c : top) {
-            SegmentDistance sd;
-            sd.id = c.second;
-            sd.distance_sq = c.first;
-            sd.distance = std::sqrt(static_cast<double>(c.first));
-            out.push_back(sd);
-        }
+        pending.swap(next);
+        margin *= 2;
     }
     return result;
 }
@@ -346,8 +434,8 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
         for (int x = x0; x < x1; ++x)
             if (ra[x] == i && rb[x] == j) return 0.0;
     }
-    const detail::BoundaryPixels A = detail::extract_boundary(a, ar, false);
-    const detail::BoundaryPixels B = detail::extract_boundary(b, br, true);
+    const detail::BoundaryPixels A = detail::extract_boundary(a, ar);
+    detail::BoundaryPixels B = detail::extract_boundary(b, br);
     const std::int64_t d =
         detail::closest_sq(A, static_cast<std::size_t>(i), B, static_cast<std::size_t>(j), detail::no_distance);
     if (d == detail::no_distance) return std::numeric_limits<double>::infinity();

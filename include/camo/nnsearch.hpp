@@ -5,9 +5,10 @@
 // texture pixels of the query), the database row x minimising
 //     dist(x) = sum_d w_d (x_d - q_d)^2  (+ an optional per-row bias).
 // Two modes:
-//  * exact: brute force over all rows. Each distance is accumulated 8 dimensions at a time and
-//    abandoned as soon as the partial sum exceeds the best so far (all terms are >= 0 and float
-//    addition is monotone, so this never changes the result).
+//  * exact: brute force over all rows. Each distance is accumulated 8 dimensions at a time (the
+//    8-wide chunks with a nonzero weight only, those with the largest weight * variance first)
+//    and abandoned as soon as the partial sum exceeds the best so far (all terms are >= 0 and
+//    float addition is monotone, so this never changes the result).
 //  * accelerated (paper section 4): the rows are reduced by PCA (the components holding
 //    `pca_energy` of the variance, at least `min_components`), clustered by k-means on the
 //    reduced vectors, and stored cluster by cluster with each cluster's mean and bounding box.
@@ -18,7 +19,10 @@
 //    up to `probe_clusters` clusters exactly (with early exit), skipping a cluster whose lb cannot
 //    beat the best row found so far. The answer is exact whenever the nearest row lies in a
 //    searched cluster, and otherwise a near one.
-// Results are deterministic: ties go to the lower original row index in both modes.
+//    The clustering is two-level for speed (see SearchIndexOptions::two_level).
+// Results are deterministic (the same bits with GCC and Clang at any -O level; note that
+// -march flags allowing FMA contraction change float results everywhere unless
+// -ffp-contract=off): ties go to the lower original row index in both modes.
 #ifndef CAMO_NNSEARCH_HPP
 #define CAMO_NNSEARCH_HPP
 
@@ -46,11 +50,11 @@ struct SearchIndexOptions {
     double pca_energy = 0.8;     ///< fraction of the variance kept by the PCA, in (0, 1] ...
     int min_components = 8;      ///< ... but at least this many components (see below) ...
     int max_components = 32;     ///< ... and at most this many (0: no cap): bounds the k-means cost
-    int pca_sample_rows = 4096;  ///< the PCA is fitted to at most this many evenly spaced rows; 0: all
+    int pca_sample_rows = 2048;  ///< the PCA is fitted to at most this many evenly spaced rows; 0: all
     int clusters = 1000;         ///< k-means clusters requested ...
     int min_cluster_rows = 32;   ///< ... but at most rows / min_cluster_rows of them (and at least 1)
     int probe_clusters = 8;      ///< clusters searched per query at most, best ranked first
-    int kmeans_iterations = 10;  ///< Lloyd iterations of the clustering
+    int kmeans_iterations = 5;   ///< Lloyd iterations of the clustering (more: same search quality, slower)
     bool two_level = true;       ///< over 64 clusters: k-means into sqrt(clusters) groups first, then
                                  ///< each group into a share proportional to its rows (much faster)
     std::uint64_t seed = 1;      ///< k-means++ seed

@@ -69,8 +69,8 @@ struct QuantHistogram {
           lo(quant_bins, std::numeric_limits<float>::infinity()),
           hi(quant_bins, -std::numeric_limits<float>::infinity()) {}
     static double centre(int b) noexcept { return (b + 0.5) * 0.1; }
-    void add(float v) noexcept {
-        const int b = quant_bin(v);
+    void add(float v) noexcept { add(v, quant_bin(v)); }
+    void add(float v, int b) noexcept {
         const std::size_t i = static_cast<std::size_t>(b);
         const double d = static_cast<double>(v) - centre(b);
         n[i] += 1.0;
@@ -589,20 +589,36 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     const std::size_t W = static_cast<std::size_t>(w), N = W * static_cast<std::size_t>(h);
     auto mrow = [&](int y) -> const std::uint8_t* { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; };
     auto lrow = [&](int y) -> const float* { return L.row(r.y + y) + r.x; };
+    // Rows are checked as they are read (before anything is returned): full[y] says the row
+    // lies in the domain, a non-finite L* in the domain is an error.
     std::vector<char> full(static_cast<std::size_t>(h), 1);
-    for (int y = 0; y < h; ++y) {
+    bool bad = false;
+    int bad_x = 0, bad_y = 0;
+    float bad_v = 0;
+    auto check_row = [&](int y) {
         const std::uint8_t* mr = mrow(y);
         const float* lr = lrow(y);
-        for (int x = 0; x < w; ++x) {
-            const bool in = !mr || mr[x] != 0;
-            if (!in) {
-                full[static_cast<std::size_t>(y)] = 0;
-            } else if (!std::isfinite(lr[x])) {
-                return detail::raise(detail::error(Errc::invalid_argument, "L at (", r.x + x, ", ", r.y + y, ") = ",
-                                                   detail::num(lr[x]), " is not allowed: must be a finite L* value"));
+        bool f = true, finite = true;
+        if (mr) {
+            for (int x = 0; x < w; ++x) {
+                f = f && mr[x] != 0;
+                finite = finite && (!mr[x] || std::isfinite(lr[x]));
             }
+        } else {
+            for (int x = 0; x < w; ++x) finite = finite && std::isfinite(lr[x]);
         }
-    }
+        full[static_cast<std::size_t>(y)] = f ? 1 : 0;
+        if (!finite && !bad) {
+            for (int x = 0; x < w; ++x)
+                if ((!mr || mr[x]) && !std::isfinite(lr[x])) {
+                    bad = true;
+                    bad_x = r.x + x;
+                    bad_y = r.y + y;
+                    bad_v = lr[x];
+                    break;
+                }
+        }
+    };
     Segmentation out;
     {
         auto lab = Image<std::int32_t>::create(L.width(), L.height(), 1, -1);
@@ -613,8 +629,8 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
 
     // 1-2. Smoothed values, streamed into a 16-bit code per pixel: the histogram bin when the
     // levels are fitted (every value of a bin falls into the same fitted level), the level when
-    // they are given. 0xFFFF outside the domain.
-    constexpr std::uint16_t outside = 0xFFFF;
+    // they are given; quant_bins outside the domain.
+    constexpr std::uint16_t outside = static_cast<std::uint16_t>(detail::quant_bins);
     std::vector<std::uint16_t> code(N, outside);
     detail::QuantHistogram hist;
     std::vector<std::uint8_t> given_lut;  // level per bin, 254 where a threshold falls inside it
@@ -632,6 +648,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
         }
     }
     auto sink = [&](int y, const float* vals) {
+        if (bad) return;
         const std::uint8_t* mr = mrow(y);
         std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
         if (given) {
@@ -644,26 +661,40 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
         } else {
             for (int x = 0; x < w; ++x) {
                 if (mr && !mr[x]) continue;
-                hist.add(vals[x]);
-                cr[x] = static_cast<std::uint16_t>(detail::quant_bin(vals[x]));
+                const int b = detail::quant_bin(vals[x]);
+                hist.add(vals[x], b);
+                cr[x] = static_cast<std::uint16_t>(b);
             }
         }
     };
     if (options.smooth_sigma > 0) {
         detail::smooth_rows(w, h, options.smooth_sigma, full,
                             [&](int y, float* v, float* m) {
+                                check_row(y);
                                 const std::uint8_t* mr = mrow(y);
                                 const float* lr = lrow(y);
-                                for (int x = 0; x < w; ++x) {
-                                    const bool in = !mr || mr[x] != 0;
-                                    v[x] = in ? lr[x] : 0.0f;
-                                    m[x] = in ? 1.0f : 0.0f;
+                                if (!mr) {
+                                    std::copy(lr, lr + w, v);
+                                    std::fill(m, m + w, 1.0f);
+                                } else {
+                                    for (int x = 0; x < w; ++x) {
+                                        const bool in = mr[x] != 0;
+                                        v[x] = in ? lr[x] : 0.0f;
+                                        m[x] = in ? 1.0f : 0.0f;
+                                    }
                                 }
+                                if (bad) std::fill(v, v + w, 0.0f);  // keep the arithmetic finite
                             },
                             sink);
     } else {
-        for (int y = 0; y < h; ++y) sink(y, lrow(y));
+        for (int y = 0; y < h; ++y) {
+            check_row(y);
+            sink(y, lrow(y));
+        }
     }
+    if (bad)
+        return detail::raise(detail::error(Errc::invalid_argument, "L at (", bad_x, ", ", bad_y, ") = ",
+                                           detail::num(bad_v), " is not allowed: must be a finite L* value"));
     std::vector<std::uint8_t> level_of_code;
     if (given) {
         out.quant = *given;
@@ -679,24 +710,28 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     std::vector<detail::Run> runs;
     std::vector<std::uint8_t> run_level;
     std::vector<std::size_t> row_start(static_cast<std::size_t>(h) + 1, 0);
-    for (int y = 0; y < h; ++y) {
-        row_start[static_cast<std::size_t>(y)] = runs.size();
-        const std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
-        for (int x = 0; x < w;) {
-            const std::uint16_t c = cr[x];
-            int e = x + 1;
-            while (e < w && cr[e] == c) ++e;
-            if (c != outside) {
-                const std::uint8_t lv = given ? static_cast<std::uint8_t>(c) : level_of_code[c];
-                if (!runs.empty() && runs.back().x1 + 1 == x && run_level.back() == lv &&
-                    runs.size() > row_start[static_cast<std::size_t>(y)]) {
-                    runs.back().x1 = e - 1;  // two bins of the same level
-                } else {
+    {
+        // Level per code (255 outside the domain), then maximal runs of equal level per row.
+        std::vector<std::uint8_t> lut(static_cast<std::size_t>(outside) + 1, 255);
+        if (given)
+            for (int l = 0; l < q.levels(); ++l) lut[static_cast<std::size_t>(l)] = static_cast<std::uint8_t>(l);
+        else
+            for (std::size_t b = 0; b < level_of_code.size(); ++b) lut[b] = level_of_code[b];
+        std::vector<std::uint8_t> lev(W);
+        for (int y = 0; y < h; ++y) {
+            row_start[static_cast<std::size_t>(y)] = runs.size();
+            const std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
+            for (std::size_t x = 0; x < W; ++x) lev[x] = lut[cr[x]];
+            for (int x = 0; x < w;) {
+                const std::uint8_t lv = lev[static_cast<std::size_t>(x)];
+                int e = x + 1;
+                while (e < w && lev[static_cast<std::size_t>(e)] == lv) ++e;
+                if (lv != 255) {
                     runs.push_back(detail::Run{x, e - 1, -1});
                     run_level.push_back(lv);
                 }
+                x = e;
             }
-            x = e;
         }
     }
     row_start[static_cast<std::size_t>(h)] = runs.size();
@@ -706,6 +741,27 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     std::vector<std::size_t> size;
     std::vector<std::uint8_t> seg_level;
     {
+        // For each run, the first run of the row above and of the row below that can touch it
+        // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
+        std::vector<std::size_t> first_up(nr), first_dn(nr);
+        for (int y = 0; y < h; ++y) {
+            const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
+            if (y > 0) {
+                std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
+                for (std::size_t i = b; i < e; ++i) {
+                    while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
+                    first_up[i] = t;
+                }
+            }
+            if (y + 1 < h) {
+                const std::size_t nb = row_start[static_cast<std::size_t>(y) + 2];
+                std::size_t t = e;
+                for (std::size_t i = b; i < e; ++i) {
+                    while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
+                    first_dn[i] = t;
+                }
+            }
+        }
         std::vector<std::pair<std::size_t, int>> stack;  // (run, row)
         std::size_t s = 0;
         for (int sy = 0; sy < h; ++sy) {
@@ -720,26 +776,22 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                     const std::size_t ci = stack.back().first;
                     const int cy = stack.back().second;
                     stack.pop_back();
-                    const std::int32_t cx0 = runs[ci].x0 - ext, cx1 = runs[ci].x1 + ext;
+                    const std::int32_t cx1 = runs[ci].x1 + ext;
                     cnt += static_cast<std::size_t>(runs[ci].x1 - runs[ci].x0 + 1);
-                    for (int ny = cy - 1; ny <= cy + 1; ny += 2) {
-                        if (ny < 0 || ny >= h) continue;
-                        const std::size_t b = row_start[static_cast<std::size_t>(ny)];
-                        const std::size_t e = row_start[static_cast<std::size_t>(ny) + 1];
-                        std::size_t lo = b, hi = e;  // first run of row ny ending at or after cx0
-                        while (lo < hi) {
-                            const std::size_t mid = lo + (hi - lo) / 2;
-                            if (runs[mid].x1 < cx0)
-                                lo = mid + 1;
-                            else
-                                hi = mid;
-                        }
-                        for (std::size_t t = lo; t < e && runs[t].x0 <= cx1; ++t)
+                    if (cy > 0)
+                        for (std::size_t t = first_up[ci], e = row_start[static_cast<std::size_t>(cy)];
+                             t < e && runs[t].x0 <= cx1; ++t)
                             if (runs[t].label < 0 && run_level[t] == lv) {
                                 runs[t].label = id;
-                                stack.emplace_back(t, ny);
+                                stack.emplace_back(t, cy - 1);
                             }
-                    }
+                    if (cy + 1 < h)
+                        for (std::size_t t = first_dn[ci], e = row_start[static_cast<std::size_t>(cy) + 2];
+                             t < e && runs[t].x0 <= cx1; ++t)
+                            if (runs[t].label < 0 && run_level[t] == lv) {
+                                runs[t].label = id;
+                                stack.emplace_back(t, cy + 1);
+                            }
                 }
                 size.push_back(cnt);
                 seg_level.push_back(lv);
@@ -900,13 +952,16 @@ inline Rect label_rect(const Segmentation& s) {
 
 /// Checks that a Segmentation is usable and that its labels in `r` lie in [-1, size()).
 inline Status check_labels(const char* name, const Segmentation& s, const Rect& r) {
-    const std::int32_t n = static_cast<std::int32_t>(s.segments.size());
+    const std::uint32_t n1 = static_cast<std::uint32_t>(s.segments.size()) + 1u;
     for (int y = r.y; y < r.bottom(); ++y) {
         const std::int32_t* row = s.labels.row(y);
+        std::uint32_t bad = 0;  // label + 1 must lie in [0, n]
+        for (int x = r.x; x < r.right(); ++x) bad |= static_cast<std::uint32_t>(static_cast<std::uint32_t>(row[x]) + 1u >= n1);
+        if (!bad) continue;
         for (int x = r.x; x < r.right(); ++x)
-            if (row[x] < -1 || row[x] >= n)
+            if (static_cast<std::uint32_t>(row[x]) + 1u >= n1)
                 return error(Errc::invalid_argument, name, " has label ", row[x], " at (", x, ", ", y,
-                             "): labels must be -1 or a segment id in [0, ", n, ")");
+                             "): labels must be -1 or a segment id in [0, ", n1 - 1u, ")");
     }
     return Status();
 }

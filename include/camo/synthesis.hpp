@@ -45,9 +45,9 @@ struct SynthesisOptions {
     double alpha_known = 0.7;              ///< segment-map weight when the query has texture
     double covered_bonus = 4.0;            ///< prefer sources under the figures: subtracted from their distance
     double coherence = 0.25;               ///< take a neighbour-continuing source if within (1 + c) of the best match
-    std::size_t max_database_rows = 60000; ///< database size cap (rows are subsampled evenly beyond it)
+    std::size_t max_database_rows = 24000; ///< database size cap (rows are subsampled evenly beyond it)
     int boundary_stride = 1;               ///< sampling step along background segment boundaries
-    int interior_stride = 3;               ///< sampling step inside background segments
+    int interior_stride = 4;               ///< sampling step inside background segments
     bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
     int seam_sweeps = 2;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off)
     double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
