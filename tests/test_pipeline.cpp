@@ -72,6 +72,33 @@ TEST_CASE("pipeline: the bundled sample gives an image, an answer key and a repo
                             "\"figures\"", "\"bbox\"", "\"figure_segments\"", "\"energy_final\"", "\"swap_sweeps\""})
         CHECK(js.find(key) != std::string::npos);
     CHECK(r.report.figures[0].figure_segments >= 2);
+    // every figure pixel comes from the background; per target level, the output's mean L* is
+    // within a few units of that level
+    camo::Image<float> bgL = camo::to_luminance(sample().bg.cview());
+    std::vector<double> sum, cnt;
+    std::vector<float> levels;
+    for (int y = 0; y < r.image.height(); ++y)
+        for (int x = 0; x < r.image.width(); ++x) {
+            const std::int32_t p = r.provenance.at(x, y);
+            if (!r.answer_key.at(x, y)) {
+                CHECK(p == -1);
+                continue;
+            }
+            REQUIRE(p >= 0);
+            REQUIRE(p < r.image.width() * r.image.height());
+            for (int c = 0; c < 3; ++c) CHECK(r.image.at(x, y, c) == sample().bg.at(p % 256, p / 256, c));
+            const float t = r.target_map.at(x, y);
+            std::size_t k = 0;
+            while (k < levels.size() && levels[k] != t) ++k;
+            if (k == levels.size()) levels.push_back(t), sum.push_back(0), cnt.push_back(0);
+            sum[k] += bgL.at(p % 256, p / 256);
+            cnt[k] += 1;
+        }
+    for (std::size_t k = 0; k < levels.size(); ++k) {
+        if (cnt[k] < 50) continue;  // a few pixels of a level at a seam say little
+        INFO("level " << levels[k] << " over " << cnt[k] << " pixels");
+        CHECK(std::fabs(sum[k] / cnt[k] - levels[k]) < 6.0);
+    }
     CHECK(r.report.figures[0].energy_final.total <= r.report.figures[0].energy_initial.total + 1e-9);
 }
 

@@ -194,6 +194,8 @@ struct StageImage {
 struct Result {
     Image<std::uint8_t> image;   ///< the camouflage image (3 channels, background size)
     Mask answer_key;             ///< 0 background, k for the pixels of figure k
+    Image<float> target_map;     ///< the optimised luminance map the synthesis followed (L*)
+    Image<std::int32_t> provenance;  ///< per figure pixel the background pixel (y*width+x) it came from, -1 elsewhere
     std::vector<FigureKey> figures;
     std::vector<StageImage> stages;
     Report report;
@@ -458,6 +460,7 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
 
     // result
     res.image = std::move(sr.image);
+    res.provenance = std::move(sr.provenance);
     for (std::size_t i = 0; i < placed.size(); ++i) {
         FigureKey k;
         k.id = int(i + 1);
@@ -484,8 +487,23 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
         add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
         add("05_scaffold", std::move(sr.scaffold));
         add("06_seams", std::move(sr.seams));
+        Image<std::uint8_t> prov(W, H, 3, 0);  // source x in red, source y in green
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const std::int32_t p = res.provenance.at(x, y);
+                std::uint8_t* d = prov.px(x, y);
+                if (p < 0) {
+                    d[0] = d[1] = d[2] = static_cast<std::uint8_t>(res.image.at(x, y, 0) / 4);
+                    continue;
+                }
+                d[0] = static_cast<std::uint8_t>(255 * (p % W) / std::max(1, W - 1));
+                d[1] = static_cast<std::uint8_t>(255 * (p / W) / std::max(1, H - 1));
+                d[2] = 128;
+            }
+        add("06_provenance", std::move(prov));
         add("07_result", Image<std::uint8_t>::copy_of(res.image.cview()));
     }
+    res.target_map = std::move(target);
     rep.timings_ms.push_back({"composite", clock.lap()});
     rep.total_ms = clock.total();
     CAMO_TRY(progress.report("done", 1.0));
