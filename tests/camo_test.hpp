@@ -8,9 +8,17 @@
 #include <cstdint>
 #include <vector>
 
+namespace camo_test {
+inline camo::Status status_of(const camo::Status& s) { return s; }
+template <class T>
+camo::Status status_of(const camo::Expected<T>& e) {
+    return e.status();
+}
+}  // namespace camo_test
+
 #if CAMO_NOEXCEPTION
 // Without exceptions a failure comes back as a Status: CAMO_CHECK_ERROR checks the code.
-#define CAMO_CHECK_ERROR(expr, errc) CHECK((expr).status().code() == (errc))
+#define CAMO_CHECK_ERROR(expr, errc) CHECK(camo_test::status_of(expr).code() == (errc))
 #else
 #define CAMO_CHECK_ERROR(expr, errc)                          \
     do {                                                      \

@@ -2,7 +2,7 @@
 #ifndef CAMO_TESTS_PNM_HPP
 #define CAMO_TESTS_PNM_HPP
 
-#include <camo/image.hpp>
+#include <camo/camo.hpp>
 
 #include <cstdio>
 #include <cstring>

@@ -52,8 +52,8 @@ inline Image<float> pattern(camo::Rng& rng, int w, int h, bool many_small) {
 
 inline camo::Quantization levels() {
     camo::Quantization q;
-    q.thresholds = {20.0f, 40.0f, 60.0f, 80.0f};
-    q.values = {10.0f, 30.0f, 50.0f, 70.0f, 90.0f};
+    q.thresholds = std::vector<float>{20.0f, 40.0f, 60.0f, 80.0f};
+    q.values = std::vector<float>{10.0f, 30.0f, 50.0f, 70.0f, 90.0f};
     return q;
 }
 
@@ -86,40 +86,43 @@ inline void random_pair(camo::Rng& rng, int w, int h, Segmentation& F, Segmentat
     B = std::move(b).value();
 }
 
-// Checks nearest_segments and closest_distance against the brute-force table.
+// Checks nearest_segments and closest_distance against the brute-force table (one assertion
+// per table, so that failures stay readable and the test stays fast under sanitizers).
 inline void check_against_brute(const Segmentation& F, const Segmentation& B, std::size_t pair_stride = 1) {
     const std::vector<std::int64_t> d = brute_all_pairs(F, B);
     const std::size_t nf = F.segments.size(), nb = B.segments.size();
+    std::size_t bad_pairs = 0;
     for (std::size_t i = 0; i < nf; ++i)
         for (std::size_t j = i % pair_stride; j < nb; j += pair_stride) {
             auto c = camo::closest_distance(F, static_cast<int>(i), B, static_cast<int>(j));
             REQUIRE(c.ok());
             const std::int64_t e = d[i * nb + j];
-            if (e == std::numeric_limits<std::int64_t>::max())  // a segment without pixels
-                CHECK(*c == std::numeric_limits<double>::infinity());
-            else
-                CHECK(*c == std::sqrt(static_cast<double>(e)));
+            const double want = e == std::numeric_limits<std::int64_t>::max()  // a segment without pixels
+                                    ? std::numeric_limits<double>::infinity()
+                                    : std::sqrt(static_cast<double>(e));
+            if (*c != want) ++bad_pairs;
         }
+    CHECK(bad_pairs == 0);
     const int ks[] = {1, 2, 6, 1000};
     for (int k : ks) {
         auto nn = camo::nearest_segments(F, B, k);
         REQUIRE(nn.ok());
         REQUIRE(nn->size() == nf);
+        std::size_t bad_lists = 0;
         for (std::size_t i = 0; i < nf; ++i) {
-            std::vector<std::pair<std::int64_t, int>> all;
+            std::vector<std::pair<std::int64_t, int>> all, got;
             for (std::size_t j = 0; j < nb; ++j)
                 if (d[i * nb + j] != std::numeric_limits<std::int64_t>::max())
                     all.emplace_back(d[i * nb + j], static_cast<int>(j));
             std::sort(all.begin(), all.end());
-            const std::size_t want = std::min(all.size(), static_cast<std::size_t>(k));
-            const auto& got = (*nn)[i];
-            REQUIRE(got.size() == want);
-            for (std::size_t t = 0; t < want; ++t) {
-                CHECK(got[t].id == all[t].second);
-                CHECK(got[t].distance_sq == all[t].first);
-                CHECK(got[t].distance == std::sqrt(static_cast<double>(all[t].first)));
+            all.resize(std::min(all.size(), static_cast<std::size_t>(k)));
+            for (const auto& n : (*nn)[i]) {
+                got.emplace_back(n.distance_sq, n.id);
+                if (n.distance != std::sqrt(static_cast<double>(n.distance_sq))) ++bad_lists;
             }
+            if (got != all) ++bad_lists;
         }
+        CHECK(bad_lists == 0);
     }
 }
 

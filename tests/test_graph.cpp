@@ -260,8 +260,8 @@ TEST_CASE("graph: hand-made maps, weights computed by hand") {
 TEST_CASE("graph: weights and energies equal the definitions on random maps") {
     camo::Rng rng(201);
     camo::Quantization q;
-    q.thresholds = {25.0f, 50.0f, 75.0f};
-    q.values = {12.0f, 37.0f, 62.0f, 87.0f};
+    q.thresholds = std::vector<float>{25.0f, 50.0f, 75.0f};
+    q.values = std::vector<float>{12.0f, 37.0f, 62.0f, 87.0f};
     for (int iter = 0; iter < 40; ++iter) {
         const int w = 6 + static_cast<int>(rng.below(18)), h = 5 + static_cast<int>(rng.below(12));
         Image<float> L1(w, h, 1, 0.0f), L2(w, h, 1, 0.0f);
@@ -332,8 +332,8 @@ TEST_CASE("graph: weights and energies equal the definitions on random maps") {
 TEST_CASE("graph: labeling problem energy equals luminance energy for every assignment") {
     camo::Rng rng(202);
     camo::Quantization q;
-    q.thresholds = {33.0f, 66.0f};
-    q.values = {15.0f, 50.0f, 85.0f};
+    q.thresholds = std::vector<float>{33.0f, 66.0f};
+    q.values = std::vector<float>{15.0f, 50.0f, 85.0f};
     Image<float> L1(10, 8, 1, 0.0f), L2(10, 8, 1, 0.0f);
     for (int y = 0; y < 8; ++y)
         for (int x = 0; x < 10; ++x) {

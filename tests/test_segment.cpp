@@ -233,8 +233,8 @@ inline Mask random_domain(camo::Rng& rng, int w, int h, int mode) {
 
 inline Quantization fixed_levels() {
     Quantization q;
-    q.thresholds = {20.0f, 40.0f, 60.0f, 80.0f};
-    q.values = {10.0f, 30.0f, 50.0f, 70.0f, 90.0f};
+    q.thresholds = std::vector<float>{20.0f, 40.0f, 60.0f, 80.0f};
+    q.values = std::vector<float>{10.0f, 30.0f, 50.0f, 70.0f, 90.0f};
     return q;
 }
 
@@ -543,8 +543,8 @@ TEST_CASE("segment: smoothing is the normalised Gaussian over the domain pixels"
                 S[static_cast<std::size_t>(y * w + x)] = den > 0 ? num / den : 0;
             }
         Quantization q;
-        q.thresholds = {static_cast<float>(35.0 + 30.0 * rng.uniform())};
-        q.values = {0.0f, 100.0f};
+        q.thresholds = std::vector<float>{static_cast<float>(35.0 + 30.0 * rng.uniform())};
+        q.values = std::vector<float>{0.0f, 100.0f};
         camo::SegmentOptions o;
         o.smooth_sigma = sigma;
         o.min_segment_fraction = 0;
@@ -770,10 +770,10 @@ TEST_CASE("segment: invalid arguments are reported with specific errors") {
     CAMO_CHECK_ERROR(camo::segment(L, {}, o), Errc::invalid_argument);
     o = camo::SegmentOptions();
     Quantization bad;
-    bad.thresholds = {50.0f, 40.0f};
-    bad.values = {1.0f, 2.0f, 3.0f};
+    bad.thresholds = std::vector<float>{50.0f, 40.0f};
+    bad.values = std::vector<float>{1.0f, 2.0f, 3.0f};
     CAMO_CHECK_ERROR(camo::segment(L, {}, o, &bad), Errc::invalid_argument);
-    bad.thresholds = {50.0f};
+    bad.thresholds = std::vector<float>{50.0f};
     CAMO_CHECK_ERROR(camo::segment(L, {}, o, &bad), Errc::invalid_argument);
     Image<float> nan = L;
     nan.at(3, 2) = std::numeric_limits<float>::infinity();

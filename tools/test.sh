@@ -11,6 +11,7 @@
 # Each step builds in its own directory under build-test/ (Ninja when available, Release unless
 # noted) and stops the run at the first failure. The last line is `N passed, 0 failed`.
 set -euo pipefail
+export LC_ALL=C  # stable messages and a "." decimal point in the timings
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"

@@ -71,8 +71,9 @@ struct BoundaryPixels {
 /// Collects the boundary pixels of the segments of `s` inside `r` (labels outside r are -1,
 /// Segmentation::domain, so neighbours are read from the image directly). Two passes: count,
 /// then fill in raster order.
-inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r) {
-    const std::size_t n = s.segments.size();
+/// With only >= 0, just the segment `only`, stored as segment 0 of the result.
+inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, std::int32_t only = -1) {
+    const std::size_t n = only >= 0 ? 1 : s.segments.size();
     const int w = s.labels.width(), h = s.labels.height();
     BoundaryPixels B;
     B.start.assign(n + 1, 0);
@@ -88,9 +89,10 @@ inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r) {
             const std::int32_t* dn = y + 1 < h ? s.labels.row(y + 1) : row;
             for (int x = r.x; x < r.right(); ++x) {
                 const std::int32_t a = row[x];
-                if (a < 0) continue;
+                if (a < 0 || (only >= 0 && a != only)) continue;
                 const std::int32_t lft = x > 0 ? row[x - 1] : a, rgt = x + 1 < w ? row[x + 1] : a;
-                if ((lft != a) | (rgt != a) | (up[x] != a) | (dn[x] != a)) fn(static_cast<std::size_t>(a), x, y);
+                if ((lft != a) | (rgt != a) | (up[x] != a) | (dn[x] != a))
+                    fn(only >= 0 ? std::size_t(0) : static_cast<std::size_t>(a), x, y);
             }
         }
     };
@@ -434,10 +436,9 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
         for (int x = x0; x < x1; ++x)
             if (ra[x] == i && rb[x] == j) return 0.0;
     }
-    const detail::BoundaryPixels A = detail::extract_boundary(a, ar);
-    detail::BoundaryPixels B = detail::extract_boundary(b, br);
-    const std::int64_t d =
-        detail::closest_sq(A, static_cast<std::size_t>(i), B, static_cast<std::size_t>(j), detail::no_distance);
+    const detail::BoundaryPixels A = detail::extract_boundary(a, ar, i);
+    detail::BoundaryPixels B = detail::extract_boundary(b, br, j);
+    const std::int64_t d = detail::closest_sq(A, 0, B, 0, detail::no_distance);
     if (d == detail::no_distance) return std::numeric_limits<double>::infinity();
     return std::sqrt(static_cast<double>(d));
 }

@@ -806,7 +806,23 @@ inline double linear_to_srgb(double c) {  // c in [0, 1]
 constexpr double kXn = 0.95047, kYn = 1.0, kZn = 1.08883;
 constexpr double kEps = 216.0 / 24389.0, kKappa = 24389.0 / 27.0;
 
-inline double lab_f(double t) { return t > kEps ? nth_root(t, 3) : (kKappa * t + 16.0) / 116.0; }
+/// Cube root for x > 0 with a fixed number of IEEE operations (deterministic everywhere): a
+/// linear start on the mantissa (1.2% error) and four Newton steps (quadratic convergence).
+inline double cube_root(double x) {
+    if (!(x > 0)) return 0.0;
+    int e = 0;
+    const double m = std::frexp(x, &e);  // x = m 2^e, m in [0.5, 1)
+    int q = e / 3, r = e - 3 * q;
+    if (r < 0) r += 3, q -= 1;
+    double y = 0.5874 + 0.4126 * m;
+    if (r == 1) y *= 1.2599210498948732;
+    if (r == 2) y *= 1.5874010519681994;
+    y = std::ldexp(y, q);
+    for (int it = 0; it < 4; ++it) y = (2.0 * y + x / (y * y)) / 3.0;
+    return y;
+}
+
+inline double lab_f(double t) { return t > kEps ? cube_root(t) : (kKappa * t + 16.0) / 116.0; }
 inline double lab_finv(double f) {
     const double f3 = f * f * f;
     return f3 > kEps ? f3 : (116.0 * f - 16.0) / kKappa;
@@ -1749,7 +1765,8 @@ inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, 
 
     const std::size_t Ls = std::size_t(L);
     const std::vector<double>& lv = problem.labels;
-    MaxFlow<double> g(n, int(problem.edges.size() < std::size_t(n) * 4 ? problem.edges.size() : std::size_t(n) * 4));
+    MaxFlow<double> g;
+    g.reserve(n, int(problem.edges.size() < (std::size_t(1) << 24) ? problem.edges.size() : (std::size_t(1) << 24)));
     std::vector<int> loc(std::size_t(n), -1);  // local id in the current move, -1 if not in it
     std::vector<int> act;                       // nodes of the current move
     std::vector<double> du;                     // cost(beta) - cost(alpha) per move node
@@ -2028,8 +2045,8 @@ struct QuantHistogram {
           lo(quant_bins, std::numeric_limits<float>::infinity()),
           hi(quant_bins, -std::numeric_limits<float>::infinity()) {}
     static double centre(int b) noexcept { return (b + 0.5) * 0.1; }
-    void add(float v) noexcept {
-        const int b = quant_bin(v);
+    void add(float v) noexcept { add(v, quant_bin(v)); }
+    void add(float v, int b) noexcept {
         const std::size_t i = static_cast<std::size_t>(b);
         const double d = static_cast<double>(v) - centre(b);
         n[i] += 1.0;
@@ -2548,20 +2565,36 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     const std::size_t W = static_cast<std::size_t>(w), N = W * static_cast<std::size_t>(h);
     auto mrow = [&](int y) -> const std::uint8_t* { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; };
     auto lrow = [&](int y) -> const float* { return L.row(r.y + y) + r.x; };
+    // Rows are checked as they are read (before anything is returned): full[y] says the row
+    // lies in the domain, a non-finite L* in the domain is an error.
     std::vector<char> full(static_cast<std::size_t>(h), 1);
-    for (int y = 0; y < h; ++y) {
+    bool bad = false;
+    int bad_x = 0, bad_y = 0;
+    float bad_v = 0;
+    auto check_row = [&](int y) {
         const std::uint8_t* mr = mrow(y);
         const float* lr = lrow(y);
-        for (int x = 0; x < w; ++x) {
-            const bool in = !mr || mr[x] != 0;
-            if (!in) {
-                full[static_cast<std::size_t>(y)] = 0;
-            } else if (!std::isfinite(lr[x])) {
-                return detail::raise(detail::error(Errc::invalid_argument, "L at (", r.x + x, ", ", r.y + y, ") = ",
-                                                   detail::num(lr[x]), " is not allowed: must be a finite L* value"));
+        bool f = true, finite = true;
+        if (mr) {
+            for (int x = 0; x < w; ++x) {
+                f = f && mr[x] != 0;
+                finite = finite && (!mr[x] || std::isfinite(lr[x]));
             }
+        } else {
+            for (int x = 0; x < w; ++x) finite = finite && std::isfinite(lr[x]);
         }
-    }
+        full[static_cast<std::size_t>(y)] = f ? 1 : 0;
+        if (!finite && !bad) {
+            for (int x = 0; x < w; ++x)
+                if ((!mr || mr[x]) && !std::isfinite(lr[x])) {
+                    bad = true;
+                    bad_x = r.x + x;
+                    bad_y = r.y + y;
+                    bad_v = lr[x];
+                    break;
+                }
+        }
+    };
     Segmentation out;
     {
         auto lab = Image<std::int32_t>::create(L.width(), L.height(), 1, -1);
@@ -2572,8 +2605,8 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
 
     // 1-2. Smoothed values, streamed into a 16-bit code per pixel: the histogram bin when the
     // levels are fitted (every value of a bin falls into the same fitted level), the level when
-    // they are given. 0xFFFF outside the domain.
-    constexpr std::uint16_t outside = 0xFFFF;
+    // they are given; quant_bins outside the domain.
+    constexpr std::uint16_t outside = static_cast<std::uint16_t>(detail::quant_bins);
     std::vector<std::uint16_t> code(N, outside);
     detail::QuantHistogram hist;
     std::vector<std::uint8_t> given_lut;  // level per bin, 254 where a threshold falls inside it
@@ -2591,6 +2624,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
         }
     }
     auto sink = [&](int y, const float* vals) {
+        if (bad) return;
         const std::uint8_t* mr = mrow(y);
         std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
         if (given) {
@@ -2603,26 +2637,40 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
         } else {
             for (int x = 0; x < w; ++x) {
                 if (mr && !mr[x]) continue;
-                hist.add(vals[x]);
-                cr[x] = static_cast<std::uint16_t>(detail::quant_bin(vals[x]));
+                const int b = detail::quant_bin(vals[x]);
+                hist.add(vals[x], b);
+                cr[x] = static_cast<std::uint16_t>(b);
             }
         }
     };
     if (options.smooth_sigma > 0) {
         detail::smooth_rows(w, h, options.smooth_sigma, full,
                             [&](int y, float* v, float* m) {
+                                check_row(y);
                                 const std::uint8_t* mr = mrow(y);
                                 const float* lr = lrow(y);
-                                for (int x = 0; x < w; ++x) {
-                                    const bool in = !mr || mr[x] != 0;
-                                    v[x] = in ? lr[x] : 0.0f;
-                                    m[x] = in ? 1.0f : 0.0f;
+                                if (!mr) {
+                                    std::copy(lr, lr + w, v);
+                                    std::fill(m, m + w, 1.0f);
+                                } else {
+                                    for (int x = 0; x < w; ++x) {
+                                        const bool in = mr[x] != 0;
+                                        v[x] = in ? lr[x] : 0.0f;
+                                        m[x] = in ? 1.0f : 0.0f;
+                                    }
                                 }
+                                if (bad) std::fill(v, v + w, 0.0f);  // keep the arithmetic finite
                             },
                             sink);
     } else {
-        for (int y = 0; y < h; ++y) sink(y, lrow(y));
+        for (int y = 0; y < h; ++y) {
+            check_row(y);
+            sink(y, lrow(y));
+        }
     }
+    if (bad)
+        return detail::raise(detail::error(Errc::invalid_argument, "L at (", bad_x, ", ", bad_y, ") = ",
+                                           detail::num(bad_v), " is not allowed: must be a finite L* value"));
     std::vector<std::uint8_t> level_of_code;
     if (given) {
         out.quant = *given;
@@ -2638,24 +2686,28 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     std::vector<detail::Run> runs;
     std::vector<std::uint8_t> run_level;
     std::vector<std::size_t> row_start(static_cast<std::size_t>(h) + 1, 0);
-    for (int y = 0; y < h; ++y) {
-        row_start[static_cast<std::size_t>(y)] = runs.size();
-        const std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
-        for (int x = 0; x < w;) {
-            const std::uint16_t c = cr[x];
-            int e = x + 1;
-            while (e < w && cr[e] == c) ++e;
-            if (c != outside) {
-                const std::uint8_t lv = given ? static_cast<std::uint8_t>(c) : level_of_code[c];
-                if (!runs.empty() && runs.back().x1 + 1 == x && run_level.back() == lv &&
-                    runs.size() > row_start[static_cast<std::size_t>(y)]) {
-                    runs.back().x1 = e - 1;  // two bins of the same level
-                } else {
+    {
+        // Level per code (255 outside the domain), then maximal runs of equal level per row.
+        std::vector<std::uint8_t> lut(static_cast<std::size_t>(outside) + 1, 255);
+        if (given)
+            for (int l = 0; l < q.levels(); ++l) lut[static_cast<std::size_t>(l)] = static_cast<std::uint8_t>(l);
+        else
+            for (std::size_t b = 0; b < level_of_code.size(); ++b) lut[b] = level_of_code[b];
+        std::vector<std::uint8_t> lev(W);
+        for (int y = 0; y < h; ++y) {
+            row_start[static_cast<std::size_t>(y)] = runs.size();
+            const std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
+            for (std::size_t x = 0; x < W; ++x) lev[x] = lut[cr[x]];
+            for (int x = 0; x < w;) {
+                const std::uint8_t lv = lev[static_cast<std::size_t>(x)];
+                int e = x + 1;
+                while (e < w && lev[static_cast<std::size_t>(e)] == lv) ++e;
+                if (lv != 255) {
                     runs.push_back(detail::Run{x, e - 1, -1});
                     run_level.push_back(lv);
                 }
+                x = e;
             }
-            x = e;
         }
     }
     row_start[static_cast<std::size_t>(h)] = runs.size();
@@ -2665,6 +2717,27 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     std::vector<std::size_t> size;
     std::vector<std::uint8_t> seg_level;
     {
+        // For each run, the first run of the row above and of the row below that can touch it
+        // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
+        std::vector<std::size_t> first_up(nr), first_dn(nr);
+        for (int y = 0; y < h; ++y) {
+            const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
+            if (y > 0) {
+                std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
+                for (std::size_t i = b; i < e; ++i) {
+                    while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
+                    first_up[i] = t;
+                }
+            }
+            if (y + 1 < h) {
+                const std::size_t nb = row_start[static_cast<std::size_t>(y) + 2];
+                std::size_t t = e;
+                for (std::size_t i = b; i < e; ++i) {
+                    while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
+                    first_dn[i] = t;
+                }
+            }
+        }
         std::vector<std::pair<std::size_t, int>> stack;  // (run, row)
         std::size_t s = 0;
         for (int sy = 0; sy < h; ++sy) {
@@ -2679,26 +2752,22 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                     const std::size_t ci = stack.back().first;
                     const int cy = stack.back().second;
                     stack.pop_back();
-                    const std::int32_t cx0 = runs[ci].x0 - ext, cx1 = runs[ci].x1 + ext;
+                    const std::int32_t cx1 = runs[ci].x1 + ext;
                     cnt += static_cast<std::size_t>(runs[ci].x1 - runs[ci].x0 + 1);
-                    for (int ny = cy - 1; ny <= cy + 1; ny += 2) {
-                        if (ny < 0 || ny >= h) continue;
-                        const std::size_t b = row_start[static_cast<std::size_t>(ny)];
-                        const std::size_t e = row_start[static_cast<std::size_t>(ny) + 1];
-                        std::size_t lo = b, hi = e;  // first run of row ny ending at or after cx0
-                        while (lo < hi) {
-                            const std::size_t mid = lo + (hi - lo) / 2;
-                            if (runs[mid].x1 < cx0)
-                                lo = mid + 1;
-                            else
-                                hi = mid;
-                        }
-                        for (std::size_t t = lo; t < e && runs[t].x0 <= cx1; ++t)
+                    if (cy > 0)
+                        for (std::size_t t = first_up[ci], e = row_start[static_cast<std::size_t>(cy)];
+                             t < e && runs[t].x0 <= cx1; ++t)
                             if (runs[t].label < 0 && run_level[t] == lv) {
                                 runs[t].label = id;
-                                stack.emplace_back(t, ny);
+                                stack.emplace_back(t, cy - 1);
                             }
-                    }
+                    if (cy + 1 < h)
+                        for (std::size_t t = first_dn[ci], e = row_start[static_cast<std::size_t>(cy) + 2];
+                             t < e && runs[t].x0 <= cx1; ++t)
+                            if (runs[t].label < 0 && run_level[t] == lv) {
+                                runs[t].label = id;
+                                stack.emplace_back(t, cy + 1);
+                            }
                 }
                 size.push_back(cnt);
                 seg_level.push_back(lv);
@@ -2859,13 +2928,16 @@ inline Rect label_rect(const Segmentation& s) {
 
 /// Checks that a Segmentation is usable and that its labels in `r` lie in [-1, size()).
 inline Status check_labels(const char* name, const Segmentation& s, const Rect& r) {
-    const std::int32_t n = static_cast<std::int32_t>(s.segments.size());
+    const std::uint32_t n1 = static_cast<std::uint32_t>(s.segments.size()) + 1u;
     for (int y = r.y; y < r.bottom(); ++y) {
         const std::int32_t* row = s.labels.row(y);
+        std::uint32_t bad = 0;  // label + 1 must lie in [0, n]
+        for (int x = r.x; x < r.right(); ++x) bad |= static_cast<std::uint32_t>(static_cast<std::uint32_t>(row[x]) + 1u >= n1);
+        if (!bad) continue;
         for (int x = r.x; x < r.right(); ++x)
-            if (row[x] < -1 || row[x] >= n)
+            if (static_cast<std::uint32_t>(row[x]) + 1u >= n1)
                 return error(Errc::invalid_argument, name, " has label ", row[x], " at (", x, ", ", y,
-                             "): labels must be -1 or a segment id in [0, ", n, ")");
+                             "): labels must be -1 or a segment id in [0, ", n1 - 1u, ")");
     }
     return Status();
 }
@@ -2990,15 +3062,15 @@ CAMO_NAMESPACE_END
 // contradiction. So p is a boundary pixel of S, and by the same argument q is one of T. Shared
 // pixels (distance 0) are found separately, by a scan of the overlap of the two maps.
 //
-// The search works on squared integer distances (exact, and deterministic). For a pair (S, T)
-// with a cutoff c ("only distances below c matter"): T's boundary pixels are indexed by row; S's
-// boundary pixels (sorted by row) outside the band of rows within sqrt(c) of T's bounding box are
-// skipped, and so is every p whose distance to T's bounding box is no smaller than the best found
-// so far; for the others the rows of T are scanned outwards from p's row, each by binary search
-// for p's column, and the scan stops once the row distance alone reaches the best. For the k
-// nearest segments of S, the candidates T are taken in order of the lower bound "distance between
-// bounding boxes" and the loop stops as soon as that bound exceeds the k-th best so far; each
-// candidate is searched with the k-th best as the cutoff, so far candidates cost almost nothing.
+// The search works on squared integer distances (exact, and deterministic whatever the order of
+// the work). For a pair (S, T) with a cutoff c ("only distances below c matter"): T's boundary
+// pixels sit in a k-d tree (built on first use; nodes carry bounding boxes); S's boundary pixels
+// (sorted by row) outside the band of rows within sqrt(c) of T's bounding box are skipped, and so
+// is every p whose distance to T's bounding box is no smaller than the best found so far; the
+// others query the tree, which prunes every node whose box is no closer than the best. For the
+// k nearest segments of S, the candidates T are taken in order of the lower bound "distance
+// between bounding boxes" and the loop stops as soon as that bound exceeds the k-th best so far;
+// each candidate is searched with the k-th best as the cutoff, so far candidates cost little.
 #ifndef CAMO_DISTANCE_HPP
 #define CAMO_DISTANCE_HPP
 
@@ -3018,8 +3090,8 @@ CAMO_NAMESPACE_BEGIN
 
 /// One neighbour in the result of nearest_segments.
 struct SegmentDistance {
-    int id = 0;               ///< segment id in the `to` segmentation
-    double distance = 0;      ///< closest Euclidean distance (pixel centres)
+    int id = 0;                    ///< segment id in the `to` segmentation
+    double distance = 0;           ///< closest Euclidean distance (pixel centres)
     std::int64_t distance_sq = 0;  ///< its exact square (an integer)
 };
 
@@ -3027,20 +3099,29 @@ namespace detail {
 
 inline constexpr std::int64_t no_distance = std::numeric_limits<std::int64_t>::max();
 
-/// Boundary pixels of every segment (sorted by row, then column), their bounding boxes and,
-/// optionally, an index of where each row starts.
+/// Boundary pixels of every segment and their bounding boxes, with k-d trees built on demand.
 struct BoundaryPixels {
     std::vector<std::size_t> start;  ///< n+1 offsets into x, y
+    /// Per segment sorted by row, then column -- until the segment's tree is built, which
+    /// reorders its slice into tree order.
     std::vector<std::int32_t> x, y;
     std::vector<std::int32_t> bx0, bx1, by0, by1;  ///< bbox of the boundary pixels (bx0 > bx1: none)
-    std::vector<std::size_t> row_base;  ///< per segment: first entry in rows
-    std::vector<std::size_t> rows;      ///< per segment, by1-by0+2 offsets: row r starts at rows[base+r-by0]
-    bool has(int i) const noexcept { return bx0[static_cast<std::size_t>(i)] <= bx1[static_cast<std::size_t>(i)]; }
+    struct Node {
+        std::int32_t x0, x1, y0, y1;  ///< bounding box of the node's points
+        std::size_t lo, hi;           ///< its points [lo, hi)
+        std::int32_t left, right;     ///< children; left < 0: a leaf
+    };
+    std::vector<Node> nodes;
+    std::vector<std::int32_t> root;  ///< per segment: root node, -1 while not built
+    bool has(std::size_t i) const noexcept { return bx0[i] <= bx1[i]; }
 };
 
-/// Collects the boundary pixels of the segments of `s` inside `r` (labels outside r are -1).
-inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, bool row_index) {
-    const std::size_t n = s.segments.size();
+/// Collects the boundary pixels of the segments of `s` inside `r` (labels outside r are -1,
+/// Segmentation::domain, so neighbours are read from the image directly). Two passes: count,
+/// then fill in raster order.
+/// With only >= 0, just the segment `only`, stored as segment 0 of the result.
+inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, std::int32_t only = -1) {
+    const std::size_t n = only >= 0 ? 1 : s.segments.size();
     const int w = s.labels.width(), h = s.labels.height();
     BoundaryPixels B;
     B.start.assign(n + 1, 0);
@@ -3048,60 +3129,35 @@ inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, boo
     B.by0.assign(n, std::numeric_limits<std::int32_t>::max());
     B.bx1.assign(n, -1);
     B.by1.assign(n, -1);
-    // One pass collects (label, x, y) of the boundary pixels in raster order; a stable counting
-    // sort by label then gives each segment's list sorted by row, then column. Labels outside
-    // r are -1 (Segmentation::domain), so neighbours are read from the image directly.
-    struct Px {
-        std::int32_t a, x, y;
-    };
-    std::vector<Px> found;
-    for (int y = r.y; y < r.bottom(); ++y) {
-        const std::int32_t* row = s.labels.row(y);
-        const std::int32_t* up = y > 0 ? s.labels.row(y - 1) : row;
-        const std::int32_t* dn = y + 1 < h ? s.labels.row(y + 1) : row;
-        for (int x = r.x; x < r.right(); ++x) {
-            const std::int32_t a = row[x];
-            if (a < 0) continue;
-            const std::int32_t lft = x > 0 ? row[x - 1] : a, rgt = x + 1 < w ? row[x + 1] : a;
-            if ((lft != a) | (rgt != a) | (up[x] != a) | (dn[x] != a)) found.push_back(Px{a, x, y});
-        }
-    }
-    for (const Px& p : found) ++B.start[static_cast<std::size_t>(p.a) + 1];
-    for (std::size_t i = 0; i < n; ++i) B.start[i + 1] += B.start[i];
-    B.x.resize(found.size());
-    B.y.resize(found.size());
-    {
-        std::vector<std::size_t> fill(B.start.begin(), B.start.end() - 1);
-        for (const Px& p : found) {
-            const std::size_t ua = static_cast<std::size_t>(p.a);
-            const std::size_t k = fill[ua]++;
-            B.x[k] = p.x;
-            B.y[k] = p.y;
-            B.bx0[ua] = std::min(B.bx0[ua], p.x);
-            B.bx1[ua] = std::max(B.bx1[ua], p.x);
-            B.by0[ua] = std::min(B.by0[ua], p.y);
-            B.by1[ua] = std::max(B.by1[ua], p.y);
-        }
-    }
-    if (row_index) {
-        B.row_base.assign(n, 0);
-        std::size_t total = 0;
-        for (std::size_t i = 0; i < n; ++i) {
-            B.row_base[i] = total;
-            if (B.bx0[i] <= B.bx1[i]) total += static_cast<std::size_t>(B.by1[i] - B.by0[i]) + 2;
-        }
-        B.rows.assign(total, 0);
-        for (std::size_t i = 0; i < n; ++i) {
-            if (B.bx0[i] > B.bx1[i]) continue;
-            const std::size_t base = B.row_base[i];
-            const int nrows = B.by1[i] - B.by0[i] + 1;
-            std::size_t k = B.start[i];
-            for (int rr = 0; rr <= nrows; ++rr) {
-                while (k < B.start[i + 1] && B.y[k] < B.by0[i] + rr) ++k;
-                B.rows[base + static_cast<std::size_t>(rr)] = k;
+    B.root.assign(n, -1);
+    auto scan = [&](auto&& fn) {
+        for (int y = r.y; y < r.bottom(); ++y) {
+            const std::int32_t* row = s.labels.row(y);
+            const std::int32_t* up = y > 0 ? s.labels.row(y - 1) : row;
+            const std::int32_t* dn = y + 1 < h ? s.labels.row(y + 1) : row;
+            for (int x = r.x; x < r.right(); ++x) {
+                const std::int32_t a = row[x];
+                if (a < 0 || (only >= 0 && a != only)) continue;
+                const std::int32_t lft = x > 0 ? row[x - 1] : a, rgt = x + 1 < w ? row[x + 1] : a;
+                if ((lft != a) | (rgt != a) | (up[x] != a) | (dn[x] != a))
+                    fn(only >= 0 ? std::size_t(0) : static_cast<std::size_t>(a), x, y);
             }
         }
-    }
+    };
+    scan([&](std::size_t a, int, int) { ++B.start[a + 1]; });
+    for (std::size_t i = 0; i < n; ++i) B.start[i + 1] += B.start[i];
+    B.x.resize(B.start.back());
+    B.y.resize(B.start.back());
+    std::vector<std::size_t> fill(B.start.begin(), B.start.end() - 1);
+    scan([&](std::size_t a, int x, int y) {
+        const std::size_t k = fill[a]++;
+        B.x[k] = x;
+        B.y[k] = y;
+        B.bx0[a] = std::min(B.bx0[a], x);
+        B.bx1[a] = std::max(B.bx1[a], x);
+        B.by0[a] = std::min(B.by0[a], y);
+        B.by1[a] = std::max(B.by1[a], y);
+    });
     return B;
 }
 
@@ -3115,7 +3171,7 @@ inline std::int64_t box_dist_sq(std::int64_t x, std::int64_t y, std::int64_t x0,
     return dx * dx + dy * dy;
 }
 
-/// Squared distance between boxes a and b (pixel centres).
+/// Squared distance between the boundary boxes of segment i of A and segment j of B.
 inline std::int64_t boxes_dist_sq(const BoundaryPixels& A, std::size_t i, const BoundaryPixels& B, std::size_t j) {
     const std::int64_t dx = std::max<std::int64_t>(
         0, std::max<std::int64_t>(std::int64_t(B.bx0[j]) - A.bx1[i], std::int64_t(A.bx0[i]) - B.bx1[j]));
@@ -3133,37 +3189,98 @@ inline std::int64_t radius_below(std::int64_t c) {
     return r;
 }
 
-/// Nearest boundary pixel of segment j (row-indexed in B) to (px, py): lowers `best`.
-inline void nearest_in(const BoundaryPixels& B, std::size_t j, std::int64_t px, std::int64_t py, std::int64_t& best) {
-    const std::int64_t y0 = B.by0[j], y1 = B.by1[j];
-    const std::size_t base = B.row_base[j];
-    const std::int32_t* xs = B.x.data();
-    auto scan_row = [&](std::int64_t yy, std::int64_t dy2) {
-        const std::size_t b = B.rows[base + static_cast<std::size_t>(yy - y0)];
-        const std::size_t e = B.rows[base + static_cast<std::size_t>(yy - y0) + 1];
-        if (b == e) return;
-        const std::int32_t* it = std::lower_bound(xs + b, xs + e, static_cast<std::int32_t>(px));
-        if (it != xs + e) best = std::min(best, dy2 + sq(*it - px));
-        if (it != xs + b) best = std::min(best, dy2 + sq(*(it - 1) - px));
-    };
-    const std::int64_t yc = std::min(std::max(py, y0), y1);
-    for (std::int64_t yy = yc; yy <= y1; ++yy) {
-        const std::int64_t dy2 = sq(yy - py);
-        if (dy2 >= best) break;
-        scan_row(yy, dy2);
+inline constexpr std::size_t kd_leaf = 32;
+
+/// Builds the k-d tree of segment j's boundary pixels (median splits along the wider side,
+/// explicit stack). The tree's shape may differ between standard libraries (nth_element), its
+/// answers do not: they are exact minima.
+inline void build_tree(BoundaryPixels& B, std::size_t j) {
+    const std::size_t lo = B.start[j], hi = B.start[j + 1];
+    std::vector<std::pair<std::int32_t, std::int32_t>> pts(hi - lo);
+    for (std::size_t t = lo; t < hi; ++t) pts[t - lo] = {B.x[t], B.y[t]};
+    B.root[j] = static_cast<std::int32_t>(B.nodes.size());
+    B.nodes.push_back(BoundaryPixels::Node{B.bx0[j], B.bx1[j], B.by0[j], B.by1[j], lo, hi, -1, -1});
+    std::vector<std::size_t> todo(1, B.nodes.size() - 1);
+    while (!todo.empty()) {
+        const std::size_t id = todo.back();
+        todo.pop_back();
+        const BoundaryPixels::Node nd = B.nodes[id];
+        if (nd.hi - nd.lo <= kd_leaf) continue;
+        const bool by_x = nd.x1 - nd.x0 >= nd.y1 - nd.y0;
+        const std::size_t mid = nd.lo + (nd.hi - nd.lo) / 2;
+        auto* first = pts.data() + (nd.lo - lo);
+        auto* nth = pts.data() + (mid - lo);
+        auto* last = pts.data() + (nd.hi - lo);
+        if (by_x)
+            std::nth_element(first, nth, last, [](const auto& a, const auto& b) { return a.first < b.first; });
+        else
+            std::nth_element(first, nth, last, [](const auto& a, const auto& b) { return a.second < b.second; });
+        std::int32_t child[2];
+        const std::size_t range[3] = {nd.lo, mid, nd.hi};
+        for (int c = 0; c < 2; ++c) {
+            BoundaryPixels::Node k{std::numeric_limits<std::int32_t>::max(), -1, std::numeric_limits<std::int32_t>::max(),
+                                   -1, range[c], range[c + 1], -1, -1};
+            for (std::size_t t = k.lo; t < k.hi; ++t) {
+                const auto& p = pts[t - lo];
+                k.x0 = std::min(k.x0, p.first);
+                k.x1 = std::max(k.x1, p.first);
+                k.y0 = std::min(k.y0, p.second);
+                k.y1 = std::max(k.y1, p.second);
+            }
+            child[c] = static_cast<std::int32_t>(B.nodes.size());
+            B.nodes.push_back(k);
+            todo.push_back(B.nodes.size() - 1);
+        }
+        B.nodes[id].left = child[0];
+        B.nodes[id].right = child[1];
     }
-    for (std::int64_t yy = yc - 1; yy >= y0; --yy) {
-        const std::int64_t dy2 = sq(py - yy);
-        if (dy2 >= best) break;
-        scan_row(yy, dy2);
+    for (std::size_t t = lo; t < hi; ++t) {
+        B.x[t] = pts[t - lo].first;
+        B.y[t] = pts[t - lo].second;
     }
 }
 
-/// Smallest squared distance below `cutoff` between the boundary pixels of segment i (of A) and
-/// segment j (of B, row-indexed); `cutoff` if there is none.
-inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, const BoundaryPixels& B, std::size_t j,
+/// Lowers `best` to the squared distance from (px, py) to the nearest boundary pixel of segment
+/// j if that is smaller.
+inline void tree_nearest(const BoundaryPixels& B, std::size_t j, std::int64_t px, std::int64_t py, std::int64_t& best) {
+    struct Item {
+        std::int32_t node;
+        std::int64_t lb;
+    };
+    Item stack[2 * 64];  // depth <= log2(2^31 / kd_leaf) < 32; at most one extra item per level
+    int top = 0;
+    const BoundaryPixels::Node* nodes = B.nodes.data();
+    const std::int32_t r = B.root[j];
+    stack[top++] = Item{r, box_dist_sq(px, py, nodes[r].x0, nodes[r].x1, nodes[r].y0, nodes[r].y1)};
+    while (top > 0) {
+        const Item it = stack[--top];
+        if (it.lb >= best) continue;
+        const BoundaryPixels::Node& nd = nodes[it.node];
+        if (nd.left < 0) {
+            for (std::size_t t = nd.lo; t < nd.hi; ++t) best = std::min(best, sq(B.x[t] - px) + sq(B.y[t] - py));
+            continue;
+        }
+        const BoundaryPixels::Node& a = nodes[nd.left];
+        const BoundaryPixels::Node& b = nodes[nd.right];
+        const std::int64_t la = box_dist_sq(px, py, a.x0, a.x1, a.y0, a.y1);
+        const std::int64_t lb = box_dist_sq(px, py, b.x0, b.x1, b.y0, b.y1);
+        // Nearer child on top of the stack.
+        if (la <= lb) {
+            if (lb < best) stack[top++] = Item{nd.right, lb};
+            if (la < best) stack[top++] = Item{nd.left, la};
+        } else {
+            if (la < best) stack[top++] = Item{nd.left, la};
+            if (lb < best) stack[top++] = Item{nd.right, lb};
+        }
+    }
+}
+
+/// Smallest squared distance below `cutoff` between the boundary pixels of segment i of A
+/// (sorted by row) and segment j of B (its tree is built if needed); `cutoff` if there is none.
+/// The segments must not share a pixel.
+inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B, std::size_t j,
                                std::int64_t cutoff) {
-    if (A.bx0[i] > A.bx1[i] || B.bx0[j] > B.bx1[j] || cutoff <= 0) return cutoff;
+    if (!A.has(i) || !B.has(j) || cutoff <= 0) return cutoff;
     const std::int64_t rad = radius_below(cutoff);
     const std::int64_t ylo = std::int64_t(B.by0[j]) - rad, yhi = std::int64_t(B.by1[j]) + rad;
     const std::int32_t* ay = A.y.data();
@@ -3189,12 +3306,11 @@ inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, const Bou
     }
     std::int64_t best = cutoff;
     if (seed_lb >= best) return cutoff;
-    nearest_in(B, j, ax[seed], ay[seed], best);
-    for (std::size_t t = b; t < e; ++t) {
-        if (t == seed) continue;
-        if (box_dist_sq(ax[t], ay[t], x0, x1, y0, y1) >= best) continue;
-        nearest_in(B, j, ax[t], ay[t], best);
-        if (best <= 1) break;  // disjoint segments are never closer than adjacent pixels
+    if (B.root[j] < 0) build_tree(B, j);
+    tree_nearest(B, j, ax[seed], ay[seed], best);
+    for (std::size_t t = b; t < e && best > 1; ++t) {  // disjoint segments are never closer than 1
+        if (t == seed || box_dist_sq(ax[t], ay[t], x0, x1, y0, y1) >= best) continue;
+        tree_nearest(B, j, ax[t], ay[t], best);
     }
     return best;
 }
@@ -3234,10 +3350,49 @@ inline Status check_pair(const Segmentation& from, const Segmentation& to) {
 
 }  // namespace detail
 
+namespace detail {
+
+using NearCand = std::pair<std::int64_t, std::int32_t>;  // (distance^2 or bound^2, id)
+
+/// The k nearest `to` segments of `from` segment i among the boundary pixels in B (and the
+/// overlaps ob..oe, at distance 0), into `top` (sorted by (d^2, id)).
+inline void nearest_of(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B, const std::int32_t* ob,
+                       const std::int32_t* oe, std::size_t k, std::vector<NearCand>& cand, std::vector<NearCand>& top) {
+    top.clear();
+    for (const std::int32_t* o = ob; o != oe && top.size() < k; ++o) top.push_back(NearCand{0, *o});
+    if (top.size() >= k || !A.has(i)) return;
+    cand.clear();
+    const std::size_t nt = B.bx0.size();
+    for (std::size_t j = 0; j < nt; ++j) {
+        if (!B.has(j) || std::binary_search(ob, oe, static_cast<std::int32_t>(j))) continue;
+        cand.push_back(NearCand{boxes_dist_sq(A, i, B, j), static_cast<std::int32_t>(j)});
+    }
+    std::sort(cand.begin(), cand.end());
+    for (const NearCand& c : cand) {
+        std::int64_t cutoff = no_distance;
+        if (top.size() == k) {
+            if (top.back() < c) break;  // every later candidate is bounded below by c
+            // Entering the top needs (d^2, id) < top.back().
+            cutoff = c.second < top.back().second ? top.back().first + 1 : top.back().first;
+        }
+        const std::int64_t d = closest_sq(A, i, B, static_cast<std::size_t>(c.second), cutoff);
+        if (d >= cutoff) continue;
+        const NearCand e{d, c.second};
+        top.insert(std::lower_bound(top.begin(), top.end(), e), e);
+        if (top.size() > k) top.pop_back();
+    }
+}
+
+}  // namespace detail
+
 /// For every segment of `from` (index = its id), the k segments of `to` with the smallest closest
 /// distance, ascending, ties to the lower id, each with its distance. Exact. Fewer than k when
 /// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
 /// the same segmentation (each segment is then its own nearest, at distance 0).
+/// The search first looks only at the `to` pixels in a window around `from`'s domain (grown by
+/// a quarter of its larger side, at least 24 pixels); a segment whose k-th distance is not below
+/// the distance to the outside of the window is searched again in a window with twice the
+/// margin, and so on up to the whole of `to`.
 /// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1.
 inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(const Segmentation& from,
                                                                              const Segmentation& to, int k) {
@@ -3248,54 +3403,61 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
     const Rect fr = detail::label_rect(from), tr = detail::label_rect(to);
     CAMO_TRY(detail::check_labels("from", from, fr));
     CAMO_TRY(detail::check_labels("to", to, tr));
-    const detail::BoundaryPixels A = detail::extract_boundary(from, fr, false);
-    const detail::BoundaryPixels B = detail::extract_boundary(to, tr, true);
+    const detail::BoundaryPixels A = detail::extract_boundary(from, fr);
     std::vector<std::size_t> ooff;
     std::vector<std::int32_t> oids;
     detail::overlaps(from, fr, to, tr, ooff, oids);
-    const std::size_t nf = from.segments.size(), nt = to.segments.size();
+    const std::size_t nf = from.segments.size();
     const std::size_t kk = static_cast<std::size_t>(k);
     std::vector<std::vector<SegmentDistance>> result(nf);
-    using Cand = std::pair<std::int64_t, std::int32_t>;  // (distance^2 or bound^2, id)
-    std::vector<Cand> cand, top;
-    cand.reserve(nt);
-    for (std::size_t i = 0; i < nf; ++i) {
-        top.clear();
-        const std::int32_t* ob = oids.data() + ooff[i];
-        const std::int32_t* oe = oids.data() + ooff[i + 1];
-        for (const std::int32_t* o = ob; o != oe && top.size() < kk; ++o) top.push_back(Cand{0, *o});
-        if (top.size() < kk && A.has(static_cast<int>(i))) {
-            cand.clear();
-            for (std::size_t j = 0; j < nt; ++j) {
-                if (!B.has(static_cast<int>(j))) continue;
-                if (std::binary_search(ob, oe, static_cast<std::int32_t>(j))) continue;
-                cand.push_back(Cand{detail::boxes_dist_sq(A, i, B, j), static_cast<std::int32_t>(j)});
+    std::vector<detail::NearCand> cand, top;
+    std::vector<std::size_t> pending(nf), next;
+    for (std::size_t i = 0; i < nf; ++i) pending[i] = i;
+    // Windows: from's rectangle grown by a margin that doubles each round, inside to's
+    // rectangle; the last round covers all of it.
+    long long margin = std::max(24, std::max(fr.w, fr.h) / 4);
+    while (!pending.empty()) {
+        const long long x0 = std::max<long long>(tr.x, fr.x - margin), y0 = std::max<long long>(tr.y, fr.y - margin);
+        const long long x1 = std::min<long long>(tr.right(), fr.right() + margin);
+        const long long y1 = std::min<long long>(tr.bottom(), fr.bottom() + margin);
+        const Rect win = x1 > x0 && y1 > y0 ? Rect{static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1 - x0),
+                                                   static_cast<int>(y1 - y0)}
+                                            : Rect{tr.x, tr.y, 0, 0};
+        const bool has_left = win.x > tr.x, has_right = win.right() < tr.right();
+        const bool has_top = win.y > tr.y, has_bottom = win.bottom() < tr.bottom();
+        const bool whole = !has_left && !has_right && !has_top && !has_bottom;
+        detail::BoundaryPixels B = detail::extract_boundary(to, whole ? tr : win);
+        next.clear();
+        for (std::size_t i : pending) {
+            const std::int32_t* ob = oids.data() + ooff[i];
+            const std::int32_t* oe = oids.data() + ooff[i + 1];
+            detail::nearest_of(A, i, B, ob, oe, kk, cand, top);
+            bool exact = whole || !A.has(i) || (top.size() == kk && top.back().first == 0);
+            if (!exact) {
+                // Every `to` pixel outside the window is at least `gap` away from segment i.
+                std::int64_t gap = detail::no_distance;
+                if (has_left) gap = std::min<std::int64_t>(gap, std::int64_t(A.bx0[i]) - (win.x - 1));
+                if (has_right) gap = std::min<std::int64_t>(gap, std::int64_t(win.right()) - A.bx1[i]);
+                if (has_top) gap = std::min<std::int64_t>(gap, std::int64_t(A.by0[i]) - (win.y - 1));
+                if (has_bottom) gap = std::min<std::int64_t>(gap, std::int64_t(win.bottom()) - A.by1[i]);
+                exact = gap > 0 && top.size() == kk && top.back().first < gap * gap;
             }
-            std::sort(cand.begin(), cand.end());
-            for (const Cand& c : cand) {
-                std::int64_t cutoff = detail::no_distance;
-                if (top.size() == kk) {
-                    if (top.back() < c) break;  // every later candidate is bounded below by c
-                    // Entering the top needs (d^2, id) < top.back().
-                    cutoff = c.second < top.back().second ? top.back().first + 1 : top.back().first;
-                }
-                const std::int64_t d = detail::closest_sq(A, i, B, static_cast<std::size_t>(c.second), cutoff);
-                if (d >= cutoff) continue;
-                const Cand e{d, c.second};
-                auto pos = std::lower_bound(top.begin(), top.end(), e);
-                top.insert(pos, e);
-                if (top.size() > kk) top.pop_back();
+            if (!exact) {
+                next.push_back(i);
+                continue;
+            }
+            auto& out = result[i];
+            out.reserve(top.size());
+            for (const detail::NearCand& c : top) {
+                SegmentDistance sd;
+                sd.id = c.second;
+                sd.distance_sq = c.first;
+                sd.distance = std::sqrt(static_cast<double>(c.first));
+                out.push_back(sd);
             }
         }
-        auto& out = result[i];
-        out.reserve(top.size());
-        for (const Cand& c : top) {
-            SegmentDistance sd;
-            sd.id = c.second;
-            sd.distance_sq = c.first;
-            sd.distance = std::sqrt(static_cast<double>(c.first));
-            out.push_back(sd);
-        }
+        pending.swap(next);
+        margin *= 2;
     }
     return result;
 }
@@ -3322,10 +3484,9 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
         for (int x = x0; x < x1; ++x)
             if (ra[x] == i && rb[x] == j) return 0.0;
     }
-    const detail::BoundaryPixels A = detail::extract_boundary(a, ar, false);
-    const detail::BoundaryPixels B = detail::extract_boundary(b, br, true);
-    const std::int64_t d =
-        detail::closest_sq(A, static_cast<std::size_t>(i), B, static_cast<std::size_t>(j), detail::no_distance);
+    const detail::BoundaryPixels A = detail::extract_boundary(a, ar, i);
+    detail::BoundaryPixels B = detail::extract_boundary(b, br, j);
+    const std::int64_t d = detail::closest_sq(A, 0, B, 0, detail::no_distance);
     if (d == detail::no_distance) return std::numeric_limits<double>::infinity();
     return std::sqrt(static_cast<double>(d));
 }
@@ -3954,12 +4115,17 @@ CAMO_NAMESPACE_END
 // patch database are clustered into about 1000 clusters). Everything is deterministic for a
 // fixed seed: draws come from camo::Rng, sums run in a fixed order, ties go to the lower index.
 //
-// Speed: the seeding keeps the points grouped by their nearest seed and skips a whole group when
-// the triangle inequality proves that a new seed cannot be nearer to any of its points. The Lloyd
-// iterations keep, per point, a lower bound on the distance to its second-nearest centroid
-// (Hamerly 2010); a point is compared with all centroids only when that bound (or half the
-// distance from its centroid to the nearest other centroid) does not prove that it stays. Full
-// comparisons evaluate 8 centroids at once from a transposed, blocked centroid table.
+// Speed. Seeding: a new seed c can take a row only if |c - c_a| < 2 |row - c_a| (c_a its
+// current seed), an O(1) test per row before any distance; D^2 sampling walks sums of 64-row
+// blocks. Lloyd iterations (Hamerly 2010, plus sorted neighbour lists in the spirit of Elkan's
+// and Newling & Fleuret's "exponion" bounds): every row keeps a lower bound on the distance to
+// its second-nearest centroid; a row whose distance to its own centroid is below that bound, or
+// below half the distance from its centroid to the nearest other one, stays without any other
+// comparison. Otherwise only the centroids near its own are tried, nearest first, stopping as
+// soon as the triangle inequality rules out the rest (when that list is long, all centroids are
+// compared 8 at a time from a transposed table). Every skip is a proof (with a relative margin
+// of 1e-5 against float rounding), so the result is that of plain Lloyd iterations (up to the
+// float rounding of near ties).
 #ifndef CAMO_KMEANS_HPP
 #define CAMO_KMEANS_HPP
 
@@ -4114,130 +4280,79 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
     auto X = [&](std::size_t i) { return data + i * D; };
 
     // ---- k-means++ seeding ----
-    // mind[i]: squared distance of row i to its nearest seed. The rows are grouped by nearest
-    // seed; a group keeps its rows' ids and a copy of their values contiguously (for cache
-    // locality), sorted by decreasing mind (then id); a row that moves to a new seed leaves a
-    // dead entry (id -1) until the group is compacted. D^2 sampling descends a sum tree over mind
-    // whose inner nodes are always recomputed as left + right (exact and repeatable).
+    // mind[i]: squared distance of row i to its nearest seed assign[i]. A new seed c can only
+    // take row i if |c - c_a| < 2 |row - c_a| (triangle inequality), which is checked first.
+    // D^2 sampling walks the sums of blocks of 64 rows, then the rows of the chosen block; a
+    // block sum is recomputed (in row order) only when a row of the block changed.
     Rng rng(opt.seed);
     std::vector<float> cent;
     cent.reserve(kmax * D);
     std::vector<float> mind(n);
     std::vector<int> assign(n, 0);
-    struct Group {
-        std::vector<int> ids;
-        std::vector<float> rows;
-        std::size_t dead = 0;
-    };
-    std::vector<Group> groups;
-    std::size_t leaves = 1;
-    while (leaves < n) leaves *= 2;
-    std::vector<double> tree(2 * leaves, 0.0);
-    auto by_mind = [&](int x, int y) {
-        return mind[std::size_t(x)] > mind[std::size_t(y)] || (mind[std::size_t(x)] == mind[std::size_t(y)] && x < y);
-    };
-    auto fill_rows = [&](Group& g) {
-        g.rows.resize(g.ids.size() * D);
-        for (std::size_t m = 0; m < g.ids.size(); ++m)
-            std::copy(X(std::size_t(g.ids[m])), X(std::size_t(g.ids[m])) + D, g.rows.begin() + std::ptrdiff_t(m * D));
+    const std::size_t B = 64, nblocks = (n + B - 1) / B;
+    std::vector<double> bsum(nblocks, 0.0);
+    std::vector<char> dirty(nblocks, 0);
+    auto block_sum = [&](std::size_t b) {
+        double s = 0;
+        for (std::size_t i = b * B, e = std::min(n, b * B + B); i < e; ++i) s += double(mind[i]);
+        bsum[b] = s;
     };
     {
         const std::size_t first = std::size_t(rng.below(n));
         cent.insert(cent.end(), X(first), X(first) + D);
-        groups.emplace_back();
-        Group& g0 = groups[0];
-        g0.ids.resize(n);
-        for (std::size_t i = 0; i < n; ++i) {
-            g0.ids[i] = int(i);
-            mind[i] = detail::km_sqdist(X(i), X(first), D);
-            tree[leaves + i] = double(mind[i]);
-        }
-        for (std::size_t v = leaves; v-- > 1;) tree[v] = tree[2 * v] + tree[2 * v + 1];
-        std::sort(g0.ids.begin(), g0.ids.end(), by_mind);
-        fill_rows(g0);
+        for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), X(first), D);
+        for (std::size_t b = 0; b < nblocks; ++b) block_sum(b);
     }
-    std::vector<float> cc;
-    std::vector<int> moved;
-    while (groups.size() < kmax) {
-        if (!(tree[1] > 0)) break;  // every row coincides with a seed
-        double target = rng.uniform() * tree[1];
-        std::size_t v = 1;
-        while (v < leaves) {
-            if (target < tree[2 * v] || !(tree[2 * v + 1] > 0)) {
-                v = 2 * v;
-            } else {
-                target -= tree[2 * v];
-                v = 2 * v + 1;
+    std::vector<double> cc4;
+    std::size_t K = 1;
+    while (K < kmax) {
+        double total = 0;
+        for (double v : bsum) total += v;
+        if (!(total > 0)) break;  // every row coincides with a seed
+        const double target = rng.uniform() * total;
+        std::size_t blk = nblocks - 1;
+        double cum = 0;
+        for (std::size_t b = 0; b < nblocks; ++b) {
+            if (cum + bsum[b] > target) {
+                blk = b;
+                break;
             }
+            cum += bsum[b];
         }
-        std::size_t pick = v - leaves;
-        if (pick >= n || !(mind[pick] > 0)) {  // rounding fallback: the nearest row with weight
-            std::size_t f = std::min(pick, n - 1);
-            while (f < n && !(mind[f] > 0)) ++f;
-            if (f == n) {
-                f = std::min(pick, n - 1);
-                while (f > 0 && !(mind[f] > 0)) --f;
-            }
-            if (!(mind[f] > 0)) break;
-            pick = f;
+        std::size_t pick = n;
+        for (std::size_t i = blk * B, e = std::min(n, blk * B + B); i < e; ++i) {
+            if (!(mind[i] > 0)) continue;
+            pick = i;  // the crossing row, or the last positive one after rounding
+            cum += double(mind[i]);
+            if (cum > target) break;
         }
+        if (pick == n)  // rounding left no weight in the block: the last row with weight
+            for (std::size_t i = n; i-- > 0;)
+                if (mind[i] > 0) {
+                    pick = i;
+                    break;
+                }
         const float* c = X(pick);
-        const std::size_t t = groups.size();
-        cc.resize(t);
-        for (std::size_t j = 0; j < t; ++j) cc[j] = detail::km_sqdist(c, &cent[j * D], D);
+        cc4.resize(K);
+        // (the margin keeps the proof safe from rounding)
+        for (std::size_t j = 0; j < K; ++j) cc4[j] = 0.25 * double(detail::km_sqdist(c, &cent[j * D], D)) * (1.0 - 1e-5);
         cent.insert(cent.end(), c, c + D);
-        moved.clear();
-        for (std::size_t j = 0; j < t; ++j) {
-            Group& g = groups[j];
-            // a row r of group j has |r - c| >= |c_j - c| - |r - c_j| >= |r - c_j| when
-            // |c_j - c| >= 2 |r - c_j|: only the leading rows of the sorted group can move.
-            // The margin keeps the proof safe from rounding.
-            const double ccj = double(cc[j]) * (1.0 - 1e-5);
-            std::size_t before = moved.size();
-            for (std::size_t m = 0; m < g.ids.size(); ++m) {
-                const int id = g.ids[m];
-                if (id < 0) continue;
-                const std::size_t i = std::size_t(id);
-                if (!(ccj < 4.0 * double(mind[i]))) break;
-                const float d = detail::km_sqdist(&g.rows[m * D], c, D);
-                if (d < mind[i]) {
-                    mind[i] = d;
-                    assign[i] = int(t);
-                    moved.push_back(id);
-                    g.ids[m] = -1;
-                }
-            }
-            g.dead += moved.size() - before;
-            if (g.dead > 16 && 2 * g.dead > g.ids.size()) {  // compact
-                std::size_t keep = 0;
-                for (std::size_t m = 0; m < g.ids.size(); ++m) {
-                    if (g.ids[m] < 0) continue;
-                    if (keep != m) {
-                        g.ids[keep] = g.ids[m];
-                        std::copy(g.rows.begin() + std::ptrdiff_t(m * D), g.rows.begin() + std::ptrdiff_t(m * D + D),
-                                  g.rows.begin() + std::ptrdiff_t(keep * D));
-                    }
-                    ++keep;
-                }
-                g.ids.resize(keep);
-                g.rows.resize(keep * D);
-                g.dead = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (!(cc4[std::size_t(assign[i])] < double(mind[i]))) continue;
+            const float d = detail::km_sqdist(X(i), c, D);
+            if (d < mind[i]) {
+                mind[i] = d;
+                assign[i] = int(K);
+                dirty[i / B] = 1;
             }
         }
-        for (int i : moved) {
-            std::size_t u = leaves + std::size_t(i);
-            tree[u] = double(mind[std::size_t(i)]);
-            for (u /= 2; u >= 1; u /= 2) tree[u] = tree[2 * u] + tree[2 * u + 1];
-        }
-        std::sort(moved.begin(), moved.end(), by_mind);
-        groups.emplace_back();
-        groups.back().ids = moved;
-        fill_rows(groups.back());
+        for (std::size_t b = 0; b < nblocks; ++b)
+            if (dirty[b]) {
+                block_sum(b);
+                dirty[b] = 0;
+            }
+        ++K;
     }
-    const std::size_t K = groups.size();
-    groups.clear();
-    groups.shrink_to_fit();
-
     CAMO_TRY(progress.report("kmeans", 0.0));
     KMeans res;
     res.k = int(K);
@@ -4333,32 +4448,57 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
             }
             float b1 = mind[i];
             std::size_t arg = a;
-            double b2 = std::numeric_limits<double>::infinity();  // sqrt distance to the second nearest
+            float b2 = std::numeric_limits<float>::infinity();  // squared distance to the second nearest
             bool complete = false;
             const float* x = X(i);
+            if (4 * (nb.start[a + 1] - nb.start[a]) >= K) {
+                // a long list: comparing with all centroids, 8 at a time, is faster
+                blocks.all_distances(x, scratch.data());
+                b1 = std::numeric_limits<float>::infinity();
+                for (std::size_t c = 0; c < K; ++c) {
+                    const float d = scratch[c];
+                    if (d < b1) {
+                        b2 = b1;
+                        b1 = d;
+                        arg = c;
+                    } else if (d < b2) {
+                        b2 = d;
+                    }
+                }
+                if (arg != a) ++changed;
+                assign[i] = int(arg);
+                mind[i] = b1;
+                lower[i] = K > 1 ? std::sqrt(double(b2)) : std::numeric_limits<double>::infinity();
+                obj += double(b1);
+                continue;
+            }
             for (std::size_t e = nb.start[a];; ++e) {
                 if (e == nb.start[a + 1]) {
                     complete = true;
                     break;
                 }
-                const double dac = nb.list[e].first;
-                if ((dac - u) * (1.0 - 1e-5) >= b2) break;  // no later centroid can be nearer than b2
+                // no later centroid can be nearer than the second nearest so far once
+                // |c - a| - u >= sqrt(b2) (a margin keeps it safe from rounding)
+                const double gap = (nb.list[e].first - u) * (1.0 - 1e-5);
+                if (gap > 0 && gap * gap >= double(b2)) break;
                 const std::size_t c = std::size_t(nb.list[e].second);
                 const float d = detail::km_sqdist(x, &cent[c * D], D);
                 if (d < b1 || (d == b1 && c < arg)) {
-                    b2 = std::sqrt(double(b1));
+                    b2 = b1;
                     b1 = d;
                     arg = c;
-                } else {
-                    b2 = std::min(b2, std::sqrt(double(d)));
+                } else if (d < b2) {
+                    b2 = d;
                 }
             }
+            double second = std::sqrt(double(b2));
             // centroids outside the list are at least radius - u away
-            if (complete) b2 = std::min(b2, (radius[a] - u) * (1.0 - 1e-5));
+            if (complete) second = std::min(second, (radius[a] - u) * (1.0 - 1e-5));
+            const double b2root = second;
             if (arg != a) ++changed;
             assign[i] = int(arg);
             mind[i] = b1;
-            lower[i] = K > 1 ? b2 : std::numeric_limits<double>::infinity();
+            lower[i] = K > 1 ? b2root : std::numeric_limits<double>::infinity();
             obj += double(b1);
         }
         const double prev = res.objective_history.back();
@@ -4383,17 +4523,24 @@ CAMO_NAMESPACE_END
 // texture pixels of the query), the database row x minimising
 //     dist(x) = sum_d w_d (x_d - q_d)^2  (+ an optional per-row bias).
 // Two modes:
-//  * exact: brute force over all rows. Each distance is accumulated 8 dimensions at a time and
-//    abandoned as soon as the partial sum exceeds the best so far (all terms are >= 0 and float
-//    addition is monotone, so this never changes the result).
+//  * exact: brute force over all rows. Each distance is accumulated 8 dimensions at a time (the
+//    8-wide chunks with a nonzero weight only, those with the largest weight * variance first)
+//    and abandoned as soon as the partial sum exceeds the best so far (all terms are >= 0 and
+//    float addition is monotone, so this never changes the result).
 //  * accelerated (paper section 4): the rows are reduced by PCA (the components holding
-//    `pca_energy` of the variance), clustered by k-means on the reduced vectors, and stored
-//    cluster by cluster. A query ranks the clusters by the weighted distance from q to each
-//    cluster's full-space mean (this respects the weights exactly; PCA coordinates would not),
-//    and searches the rows of the `probe_clusters` nearest clusters exactly, with early exit.
-//    The result is the exact nearest neighbour when it lies in a probed cluster, and otherwise a
-//    near one.
-// Results are deterministic: ties go to the lower original row index in both modes.
+//    `pca_energy` of the variance, at least `min_components`), clustered by k-means on the
+//    reduced vectors, and stored cluster by cluster with each cluster's mean and bounding box.
+//    A query ranks the clusters by  lb + mean_distance / 8, where lb, the weighted distance from
+//    q to the cluster's bounding box, is a lower bound for every row of the cluster and respects
+//    the weights exactly (PCA coordinates would not); the mean distance breaks the ties of lb
+//    (q inside many boxes when few dimensions are weighted). It then searches, in that order,
+//    up to `probe_clusters` clusters exactly (with early exit), skipping a cluster whose lb cannot
+//    beat the best row found so far. The answer is exact whenever the nearest row lies in a
+//    searched cluster, and otherwise a near one.
+//    The clustering is two-level for speed (see SearchIndexOptions::two_level).
+// Results are deterministic (the same bits with GCC and Clang at any -O level; note that
+// -march flags allowing FMA contraction change float results everywhere unless
+// -ffp-contract=off): ties go to the lower original row index in both modes.
 #ifndef CAMO_NNSEARCH_HPP
 #define CAMO_NNSEARCH_HPP
 
@@ -4401,11 +4548,13 @@ CAMO_NAMESPACE_END
 // #include "kmeans.hpp" (amalgamated)
 // #include "pca.hpp" (amalgamated)
 // #include "progress.hpp" (amalgamated)
+// #include "random.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <utility>
 #include <vector>
@@ -4416,43 +4565,95 @@ enum class SearchMode { exact, accelerated };
 
 struct SearchIndexOptions {
     SearchMode mode = SearchMode::accelerated;
-    double pca_energy = 0.8;    ///< fraction of the variance kept by the PCA, in (0, 1]
-    int min_components = 8;     ///< keep at least this many PCA components (whatever the energy)
-    int max_components = 32;    ///< and at most this many (0: no cap): bounds the k-means cost
-    int pca_sample_rows = 8192; ///< the PCA is fitted to at most this many rows (evenly spaced); 0: all
-    int clusters = 1000;        ///< k-means clusters requested ...
-    int min_cluster_rows = 32;  ///< ... but at most rows / min_cluster_rows of them (and at least 1)
-    int probe_clusters = 8;     ///< clusters searched per query, nearest first
-    int kmeans_iterations = 10; ///< Lloyd iterations of the clustering
-    std::uint64_t seed = 1;     ///< k-means++ seed
-    ProgressFn progress;        ///< optional; stages "pca" and "kmeans"
+    double pca_energy = 0.8;     ///< fraction of the variance kept by the PCA, in (0, 1] ...
+    int min_components = 8;      ///< ... but at least this many components (see below) ...
+    int max_components = 32;     ///< ... and at most this many (0: no cap): bounds the k-means cost
+    int pca_sample_rows = 2048;  ///< the PCA is fitted to at most this many evenly spaced rows; 0: all
+    int clusters = 1000;         ///< k-means clusters requested ...
+    int min_cluster_rows = 32;   ///< ... but at most rows / min_cluster_rows of them (and at least 1)
+    int probe_clusters = 8;      ///< clusters searched per query at most, best ranked first
+    int kmeans_iterations = 5;   ///< Lloyd iterations of the clustering (more: same search quality, slower)
+    bool two_level = true;       ///< over 64 clusters: k-means into sqrt(clusters) groups first, then
+                                 ///< each group into a share proportional to its rows (much faster)
+    std::uint64_t seed = 1;      ///< k-means++ seed
+    ProgressFn progress;         ///< optional; stages "pca" and "kmeans"
 };
+// Why min_components: when one direction dominates the variance (flat segment-map levels that
+// are large next to the texture values), 80% of the energy is a single component, and k-means
+// on it cuts the database into slabs that are useless for nearest-neighbour search.
 
 namespace detail {
 
 inline float nn_lane_sum(const float* a) { return ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7])); }
 
-/// bias + sum_d w_d (x_d - q_d)^2 over the 8-wide chunks at offsets `chunks` (the others have
-/// zero weight). Returns early, with a value > limit, once the partial sum exceeds `limit`, so a
-/// returned value <= limit is always the complete distance.
-inline float nn_weighted_distance(const float* x, const float* q, const float* w, const std::uint32_t* chunks,
-                               std::size_t nchunks, float bias, float limit) {
-    float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+/// The dimensions a query uses: the 8-wide chunks holding a positive weight (their offsets),
+/// and the partial chunk at the end [tail, dim) if it holds one (tail == dim otherwise).
+struct NnChunks {
+    std::vector<std::uint32_t> full;
+    std::size_t tail = 0, dim = 0;
+};
+
+// The two kernels below keep 8 float lanes (lane l takes dimension o + l of every chunk o) and
+// sum them as nn_lane_sum does. With GCC or Clang the lanes are held in two 4-float vectors
+// (their vector extension; the compilers do not vectorise the portable loop well, GCC -O3 least);
+// the arithmetic is the same lane by lane, so both versions give the same bits.
+#if defined(__GNUC__)
+#define CAMO_DETAIL_NN_VECTOR 1
+typedef float nn_f4 __attribute__((vector_size(16)));
+inline nn_f4 nn_load4(const float* p) {
+    nn_f4 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+inline void nn_store8(const nn_f4& lo, const nn_f4& hi, float* out) {
+    std::memcpy(out, &lo, sizeof lo);
+    std::memcpy(out + 4, &hi, sizeof hi);
+}
+inline float nn_sum8(const nn_f4& a, const nn_f4& b) { return ((a[0] + a[1]) + (a[2] + a[3])) + ((b[0] + b[1]) + (b[2] + b[3])); }
+#else
+#define CAMO_DETAIL_NN_VECTOR 0
+#endif
+
+/// bias + sum_d w_d (x_d - q_d)^2 over the query's chunks (the other dimensions have weight 0).
+/// Returns early, with a value > limit, once the partial sum exceeds `limit`, so a returned value
+/// <= limit is always the complete distance.
+inline float nn_weighted_distance(const float* x, const float* q, const float* w, const NnChunks& ch, float bias,
+                                  float limit) {
+    const std::uint32_t* chunks = ch.full.data();
+    const std::size_t n = ch.full.size();
     std::size_t c = 0;
-    while (c < nchunks) {
-        const std::size_t end = std::min(nchunks, c + 4);
+    float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+#if CAMO_DETAIL_NN_VECTOR
+    nn_f4 a = {0, 0, 0, 0}, b = {0, 0, 0, 0};
+    while (c < n) {
+        const std::size_t end = std::min(n, c + 4);
         for (; c < end; ++c) {
             const std::size_t o = chunks[c];
-            const float* xo = x + o;
-            const float* qo = q + o;
-            const float* wo = w + o;
-            for (int l = 0; l < 8; ++l) {
-                const float t = xo[l] - qo[l];
-                acc[l] += wo[l] * (t * t);
+            const nn_f4 t0 = nn_load4(x + o) - nn_load4(q + o), t1 = nn_load4(x + o + 4) - nn_load4(q + o + 4);
+            a += nn_load4(w + o) * (t0 * t0);
+            b += nn_load4(w + o + 4) * (t1 * t1);
+        }
+        const float s = nn_sum8(a, b) + bias;
+        if (s > limit) return s;
+    }
+    nn_store8(a, b, acc);
+#else
+    while (c < n) {
+        const std::size_t end = std::min(n, c + 4);
+        for (; c < end; ++c) {
+            const std::size_t o = chunks[c];
+            for (std::size_t l = 0; l < 8; ++l) {
+                const float t = x[o + l] - q[o + l];
+                acc[l] += w[o + l] * (t * t);
             }
         }
         const float s = nn_lane_sum(acc) + bias;
         if (s > limit) return s;
+    }
+#endif
+    for (std::size_t d = ch.tail; d < ch.dim; ++d) {
+        const float t = x[d] - q[d];
+        acc[d - ch.tail] += w[d] * (t * t);
     }
     return nn_lane_sum(acc) + bias;
 }
@@ -4461,35 +4662,75 @@ inline float nn_weighted_distance(const float* x, const float* q, const float* w
 /// (distance from q_d to [lo_d, hi_d])^2 is a lower bound on the distance of every row of the
 /// cluster (stored in `lb`). Returns early, with a value > limit, once the key exceeds `limit`.
 inline float nn_cluster_key(const float* lo, const float* hi, const float* mean, const float* q, const float* w,
-                            const std::uint32_t* chunks, std::size_t nchunks, float limit, float& lb) {
+                            const NnChunks& ch, float limit, float& lb) {
+    const std::uint32_t* chunks = ch.full.data();
+    const std::size_t n = ch.full.size();
+    std::size_t c = 0;
     float a[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     float b[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    std::size_t c = 0;
-    float bound = 0, key = 0;
-    while (c < nchunks) {
-        const std::size_t end = std::min(nchunks, c + 4);
+#if CAMO_DETAIL_NN_VECTOR
+    const nn_f4 zero = {0, 0, 0, 0};
+    nn_f4 a0 = zero, a1 = zero, b0 = zero, b1 = zero;
+    while (c < n) {
+        const std::size_t end = std::min(n, c + 4);
         for (; c < end; ++c) {
             const std::size_t o = chunks[c];
-            const float* lo8 = lo + o;
-            const float* hi8 = hi + o;
-            const float* m8 = mean + o;
-            const float* q8 = q + o;
-            const float* w8 = w + o;
-            for (int l = 0; l < 8; ++l) {
-                const float below = lo8[l] - q8[l], above = q8[l] - hi8[l];
-                float out = below > above ? below : above;
-                out = out > 0.0f ? out : 0.0f;
-                const float t = m8[l] - q8[l];
-                a[l] += w8[l] * (out * out);
-                b[l] += w8[l] * (t * t);
+            for (std::size_t h = 0; h < 8; h += 4) {
+                const nn_f4 qv = nn_load4(q + o + h), wv = nn_load4(w + o + h);
+                const nn_f4 below = nn_load4(lo + o + h) - qv, above = qv - nn_load4(hi + o + h);
+                nn_f4 out = below > above ? below : above;
+                out = out > zero ? out : zero;
+                const nn_f4 t = nn_load4(mean + o + h) - qv;
+                if (h == 0) {
+                    a0 += wv * (out * out);
+                    b0 += wv * (t * t);
+                } else {
+                    a1 += wv * (out * out);
+                    b1 += wv * (t * t);
+                }
             }
         }
-        bound = nn_lane_sum(a);
-        key = bound + 0.125f * nn_lane_sum(b);
-        if (key > limit) break;
+        const float bound = nn_sum8(a0, a1);
+        const float key = bound + 0.125f * nn_sum8(b0, b1);
+        if (key > limit) {
+            lb = bound;
+            return key;
+        }
     }
-    lb = bound;
-    return key;
+    nn_store8(a0, a1, a);
+    nn_store8(b0, b1, b);
+#else
+    while (c < n) {
+        const std::size_t end = std::min(n, c + 4);
+        for (; c < end; ++c) {
+            const std::size_t o = chunks[c];
+            for (std::size_t l = 0; l < 8; ++l) {
+                const float below = lo[o + l] - q[o + l], above = q[o + l] - hi[o + l];
+                float out = below > above ? below : above;
+                out = out > 0.0f ? out : 0.0f;
+                const float t = mean[o + l] - q[o + l];
+                a[l] += w[o + l] * (out * out);
+                b[l] += w[o + l] * (t * t);
+            }
+        }
+        const float bound = nn_lane_sum(a);
+        const float key = bound + 0.125f * nn_lane_sum(b);
+        if (key > limit) {
+            lb = bound;
+            return key;
+        }
+    }
+#endif
+    for (std::size_t d = ch.tail; d < ch.dim; ++d) {
+        const float below = lo[d] - q[d], above = q[d] - hi[d];
+        float out = below > above ? below : above;
+        out = out > 0.0f ? out : 0.0f;
+        const float t = mean[d] - q[d];
+        a[d - ch.tail] += w[d] * (out * out);
+        b[d - ch.tail] += w[d] * (t * t);
+    }
+    lb = nn_lane_sum(a);
+    return lb + 0.125f * nn_lane_sum(b);
 }
 
 }  // namespace detail
@@ -4506,20 +4747,20 @@ public:
     SearchIndex() = default;
 
     /// Builds an index over `rows` row vectors of `dim` floats (row-major in `data`, which is
-    /// taken over). In accelerated mode the number of clusters is
-    ///   clamp(min(clusters, rows / min_cluster_rows), 1, distinct rows);
-    /// empty clusters left by k-means are dropped.
+    /// taken over: pass it with std::move to avoid a copy; it is reordered in place). In
+    /// accelerated mode the number of clusters is at most max(1, min(clusters, rows /
+    /// min_cluster_rows)), fewer only when there are fewer distinct rows or k-means leaves a
+    /// cluster empty (empty clusters are dropped).
     static Expected<SearchIndex> build(std::vector<float> data, std::size_t rows, int dim,
                                        const SearchIndexOptions& opt = SearchIndexOptions()) {
         if (rows == 0)
             return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
         if (dim < 1 || dim > (1 << 24))
             return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 2^24]"));
-        if (rows > std::size_t(std::numeric_limits<int>::max()))
+        if (rows > std::size_t(std::numeric_limits<std::uint32_t>::max() / 2))
             return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
         const std::size_t D = std::size_t(dim);
-        const std::size_t stride = (D + 7) / 8 * 8;
-        if (rows > std::numeric_limits<std::size_t>::max() / stride / sizeof(float))
+        if (rows > std::numeric_limits<std::size_t>::max() / D / sizeof(float))
             return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
         if (data.size() != rows * D)
             return detail::raise(detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
@@ -4530,12 +4771,12 @@ public:
         if (!std::isfinite(opt.pca_energy) || opt.pca_energy <= 0 || opt.pca_energy > 1)
             return detail::raise(detail::error(Errc::invalid_argument, "pca_energy = ", opt.pca_energy,
                                                " is not allowed: must be a finite number in (0, 1]"));
-        if (opt.max_components < 0)
-            return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", opt.max_components,
-                                               " is not allowed: must be 0 (no cap) or positive"));
         if (opt.min_components < 0)
             return detail::raise(detail::error(Errc::invalid_argument, "min_components = ", opt.min_components,
                                                " is not allowed: must be 0 or more"));
+        if (opt.max_components < 0)
+            return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", opt.max_components,
+                                               " is not allowed: must be 0 (no cap) or positive"));
         if (opt.pca_sample_rows < 0)
             return detail::raise(detail::error(Errc::invalid_argument, "pca_sample_rows = ", opt.pca_sample_rows,
                                                " is not allowed: must be 0 (all rows) or positive"));
@@ -4560,28 +4801,36 @@ public:
         ix.mode_ = opt.mode;
         ix.rows_ = rows;
         ix.dim_ = dim;
-        ix.stride_ = stride;
         ix.probe_ = opt.probe_clusters;
-        ix.ones_.assign(stride, 0.0f);
-        std::fill(ix.ones_.begin(), ix.ones_.begin() + std::ptrdiff_t(D), 1.0f);
-        if (opt.mode == SearchMode::exact) {
-            if (stride == D) {
-                ix.data_ = std::move(data);
-            } else {
-                ix.data_.assign(rows * stride, 0.0f);
-                for (std::size_t i = 0; i < rows; ++i)
-                    std::copy(data.begin() + std::ptrdiff_t(i * D), data.begin() + std::ptrdiff_t(i * D + D),
-                              ix.data_.begin() + std::ptrdiff_t(i * stride));
+        ix.ones_.assign(D, 1.0f);
+        {
+            // per-dimension variance (on at most 4096 evenly spaced rows), to order a query's chunks
+            const std::size_t m = std::min<std::size_t>(rows, 4096);
+            std::vector<double> s1(D, 0.0), s2(D, 0.0);
+            for (std::size_t k = 0; k < m; ++k) {
+                const float* x = data.data() + std::size_t((static_cast<unsigned long long>(k) * rows) / m) * D;
+                for (std::size_t d = 0; d < D; ++d) {
+                    s1[d] += double(x[d]);
+                    s2[d] += double(x[d]) * double(x[d]);
+                }
             }
+            ix.spread_.resize(D);
+            for (std::size_t d = 0; d < D; ++d) {
+                const double mu = s1[d] / double(m);
+                ix.spread_[d] = std::max(0.0, 2.0 * (s2[d] / double(m) - mu * mu));
+            }
+        }
+        if (opt.mode == SearchMode::exact) {
+            ix.data_ = std::move(data);
             return ix;
         }
 
         detail::Progress progress(&opt.progress);
         CAMO_TRY(progress.report("pca", 0.0));
-        // PCA on evenly spaced rows
+        // PCA on evenly spaced rows, keeping at most `cap` components
         const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
-        Pca pca;
         const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
+        Pca pca;
         if (sample == rows) {
             CAMO_TRY_ASSIGN(pca, fit_pca(data.data(), rows, dim, 1.0, cap));
         } else {
@@ -4595,7 +4844,6 @@ public:
         }
         {
             // the fewest components holding pca_energy of the variance, but at least min_components
-            // (one strong component, e.g. flat segment levels, must not decide the clustering alone)
             double total = 0, kept = 0;
             for (double v : pca.eigenvalues) total += std::max(0.0, v);
             int keep = 0;
@@ -4611,7 +4859,7 @@ public:
         const std::size_t P = std::size_t(pca.components);
         std::vector<float> proj(rows * P);
         {
-            detail::CentroidBlocks bt;  // reused for its layout: "centroid" c = basis row c
+            detail::CentroidBlocks bt;  // its layout, with "centroid" c = basis row c
             bt.build(pca.basis.data(), P, D);
             std::vector<float> xc(D);
             for (std::size_t i = 0; i < rows; ++i) {
@@ -4633,67 +4881,144 @@ public:
         // k-means on the reduced vectors
         const std::size_t want = std::max<std::size_t>(
             1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
-        KMeansOptions ko;
-        ko.k = int(want);
-        ko.max_iterations = opt.kmeans_iterations;
-        ko.seed = opt.seed;
-        ko.progress = opt.progress;
-        KMeans km;
-        CAMO_TRY_ASSIGN(km, kmeans(proj.data(), rows, int(P), ko));
+        std::vector<int> label;
+        std::size_t nlabels = 0;
+        {
+            KMeansOptions ko;
+            ko.max_iterations = opt.kmeans_iterations;
+            ko.seed = opt.seed;
+            const std::size_t top =
+                opt.two_level && want > 64 ? std::size_t(std::lround(std::sqrt(double(want)))) : want;
+            ko.k = int(top);
+            if (top == want) ko.progress = opt.progress;
+            KMeans km;
+            CAMO_TRY_ASSIGN(km, kmeans(proj.data(), rows, int(P), ko));
+            label = std::move(km.assignment);
+            nlabels = std::size_t(km.k);
+            if (top != want) {
+                // split every top cluster into a share of the clusters proportional to its rows
+                const std::size_t ktop = nlabels;
+                std::vector<std::size_t> first(ktop + 1, 0), members(rows);
+                for (int a : label) ++first[std::size_t(a) + 1];
+                for (std::size_t t = 0; t < ktop; ++t) first[t + 1] += first[t];
+                {
+                    std::vector<std::size_t> fill(first.begin(), first.end() - 1);
+                    for (std::size_t i = 0; i < rows; ++i) members[fill[std::size_t(label[i])]++] = i;
+                }
+                // shares: want * rows_t / rows rounded by largest remainder (sum exactly `want`), and
+                // at least 1 for a non-empty group (taken from the largest share)
+                std::vector<std::size_t> share(ktop, 0);
+                {
+                    std::vector<std::pair<unsigned long long, std::size_t>> rem;
+                    std::size_t given = 0;
+                    for (std::size_t t = 0; t < ktop; ++t) {
+                        const unsigned long long q = static_cast<unsigned long long>(want) * (first[t + 1] - first[t]);
+                        share[t] = std::size_t(q / rows);
+                        given += share[t];
+                        rem.emplace_back(q % rows, t);
+                    }
+                    std::sort(rem.begin(), rem.end(), [](const std::pair<unsigned long long, std::size_t>& x,
+                                                         const std::pair<unsigned long long, std::size_t>& y) {
+                        return x.first > y.first || (x.first == y.first && x.second < y.second);
+                    });
+                    for (std::size_t r = 0; given < want && r < rem.size(); ++r, ++given) ++share[rem[r].second];
+                    for (std::size_t t = 0; t < ktop; ++t) {
+                        if (share[t] > 0 || first[t + 1] == first[t]) continue;
+                        const std::size_t big = std::size_t(std::max_element(share.begin(), share.end()) - share.begin());
+                        if (share[big] > 1) --share[big];
+                        share[t] = 1;
+                    }
+                }
+                std::vector<float> sub;
+                nlabels = 0;
+                const Rng seeds(opt.seed);
+                for (std::size_t t = 0; t < ktop; ++t) {
+                    const std::size_t m0 = first[t], cnt = first[t + 1] - m0;
+                    if (cnt == 0) continue;
+                    sub.resize(cnt * P);
+                    for (std::size_t m = 0; m < cnt; ++m)
+                        std::copy(proj.begin() + std::ptrdiff_t(members[m0 + m] * P),
+                                  proj.begin() + std::ptrdiff_t(members[m0 + m] * P + P), sub.begin() + std::ptrdiff_t(m * P));
+                    KMeansOptions so;
+                    so.k = int(share[t]);
+                    so.max_iterations = opt.kmeans_iterations;
+                    so.seed = seeds.fork(t).next();
+                    KMeans part;
+                    CAMO_TRY_ASSIGN(part, kmeans(sub.data(), cnt, int(P), so));
+                    for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
+                    nlabels += std::size_t(part.k);
+                    CAMO_TRY(progress.report("kmeans", double(t + 1) / double(ktop)));
+                }
+            }
+        }
         proj.clear();
         proj.shrink_to_fit();
-        // store the rows cluster by cluster (original order inside a cluster), dropping empty clusters
-        std::vector<std::size_t> count(std::size_t(km.k), 0);
-        for (int a : km.assignment) ++count[std::size_t(a)];
-        std::vector<std::size_t> remap(std::size_t(km.k), npos);
+        // cluster c (the non-empty labels, in label order) holds positions [start_[c], start_[c+1]),
+        // its rows in original order
+        std::vector<std::size_t> count(nlabels, 0);
+        for (int a : label) ++count[std::size_t(a)];
+        std::vector<std::size_t> remap(nlabels, npos);
         std::size_t K = 0;
         ix.start_.push_back(0);
-        for (std::size_t c = 0; c < count.size(); ++c)
+        for (std::size_t c = 0; c < nlabels; ++c)
             if (count[c] > 0) {
                 remap[c] = K++;
                 ix.start_.push_back(ix.start_.back() + count[c]);
             }
-        std::vector<std::size_t> fill(ix.start_.begin(), ix.start_.end() - 1);
         ix.order_.resize(rows);
         ix.position_.resize(rows);
-        for (std::size_t i = 0; i < rows; ++i) {
-            const std::size_t c = remap[std::size_t(km.assignment[i])];
-            const std::size_t p = fill[c]++;
-            ix.order_[p] = std::uint32_t(i);
-            ix.position_[i] = std::uint32_t(p);
+        {
+            std::vector<std::size_t> fill(ix.start_.begin(), ix.start_.end() - 1);
+            for (std::size_t i = 0; i < rows; ++i) {
+                const std::size_t p = fill[remap[std::size_t(label[i])]]++;
+                ix.order_[p] = std::uint32_t(i);
+                ix.position_[i] = std::uint32_t(p);
+            }
         }
-        ix.data_.assign(rows * stride, 0.0f);
-        for (std::size_t p = 0; p < rows; ++p)
-            std::copy(data.begin() + std::ptrdiff_t(std::size_t(ix.order_[p]) * D),
-                      data.begin() + std::ptrdiff_t(std::size_t(ix.order_[p]) * D + D),
-                      ix.data_.begin() + std::ptrdiff_t(p * stride));
-        // full-space means of the clusters
-        ix.centroids_.assign(K * stride, 0.0f);
+        // reorder the rows in place by following the cycles of the permutation
+        {
+            std::vector<float> tmp(D);
+            std::vector<char> done(rows, 0);
+            for (std::size_t p0 = 0; p0 < rows; ++p0) {
+                if (done[p0] || ix.order_[p0] == p0) continue;
+                std::copy(data.begin() + std::ptrdiff_t(p0 * D), data.begin() + std::ptrdiff_t(p0 * D + D), tmp.begin());
+                std::size_t p = p0;
+                for (;;) {
+                    done[p] = 1;
+                    const std::size_t src = ix.order_[p];  // slot src still holds original row src
+                    if (src == p0) {
+                        std::copy(tmp.begin(), tmp.end(), data.begin() + std::ptrdiff_t(p * D));
+                        break;
+                    }
+                    std::copy(data.begin() + std::ptrdiff_t(src * D), data.begin() + std::ptrdiff_t(src * D + D),
+                              data.begin() + std::ptrdiff_t(p * D));
+                    p = src;
+                }
+            }
+        }
+        ix.data_ = std::move(data);
+        // means and bounding boxes
+        ix.centroids_.assign(K * D, 0.0f);
+        ix.lo_.assign(K * D, 0.0f);
+        ix.hi_.assign(K * D, 0.0f);
         std::vector<double> sum(D);
         for (std::size_t c = 0; c < K; ++c) {
-            std::fill(sum.begin(), sum.end(), 0.0);
-            for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
-                const float* x = ix.data_.data() + p * stride;
-                for (std::size_t d = 0; d < D; ++d) sum[d] += double(x[d]);
-            }
-            const double inv = 1.0 / double(ix.start_[c + 1] - ix.start_[c]);
-            for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * stride + d] = static_cast<float>(sum[d] * inv);
-        }
-        ix.lo_.assign(K * stride, 0.0f);
-        ix.hi_.assign(K * stride, 0.0f);
-        for (std::size_t c = 0; c < K; ++c) {
-            float* lo = ix.lo_.data() + c * stride;
-            float* hi = ix.hi_.data() + c * stride;
-            const float* first = ix.data_.data() + ix.start_[c] * stride;
+            float* lo = ix.lo_.data() + c * D;
+            float* hi = ix.hi_.data() + c * D;
+            const float* first = ix.data_.data() + ix.start_[c] * D;
             std::copy(first, first + D, lo);
             std::copy(first, first + D, hi);
-            for (std::size_t p = ix.start_[c] + 1; p < ix.start_[c + 1]; ++p) {
-                const float* x = ix.data_.data() + p * stride;
+            std::fill(sum.begin(), sum.end(), 0.0);
+            for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
+                const float* x = ix.data_.data() + p * D;
                 for (std::size_t d = 0; d < D; ++d) {
+                    sum[d] += double(x[d]);
                     lo[d] = std::min(lo[d], x[d]);
                     hi[d] = std::max(hi[d], x[d]);
                 }
             }
+            const double cnt = double(ix.start_[c + 1] - ix.start_[c]);
+            for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
         }
         ix.clusters_ = int(K);
         ix.pca_ = std::move(pca);
@@ -4713,19 +5038,18 @@ public:
         return int(std::upper_bound(start_.begin(), start_.end(), p) - start_.begin()) - 1;
     }
     /// Mean of cluster c (dim() floats).
-    const float* cluster_mean(int c) const { return centroids_.data() + std::size_t(c) * stride_; }
+    const float* cluster_mean(int c) const { return centroids_.data() + std::size_t(c) * std::size_t(dim_); }
     /// The PCA used for the clustering (accelerated mode; empty in exact mode).
     const Pca& pca() const noexcept { return pca_; }
     /// Row i of the database as given to build() (dim() floats).
     const float* row(std::size_t i) const {
-        return data_.data() + (position_.empty() ? i : std::size_t(position_[i])) * stride_;
+        return data_.data() + (position_.empty() ? i : std::size_t(position_[i])) * std::size_t(dim_);
     }
 
     /// The weighted distance of row i to the query (no bias); weights as for nearest().
-    float distance(std::size_t i, const float* query, const float* weights) const {
-        Query qr(*this, query, weights);
-        return detail::nn_weighted_distance(row(i), qr.q.data(), qr.w, qr.chunks.data(), qr.chunks.size(), 0.0f,
-                                         std::numeric_limits<float>::infinity());
+    float distance(std::size_t i, const float* query, const float* weights = nullptr) const {
+        const Query qr(*this, query, weights);
+        return detail::nn_weighted_distance(row(i), qr.q.data(), qr.w, qr.ch, 0.0f, std::numeric_limits<float>::infinity());
     }
 
     /// The row nearest to `query` (dim() floats) under `weights` (dim() floats, or null for all
@@ -4733,16 +5057,17 @@ public:
     /// dimensions are ignored (they may be NaN). `row_bias`, if given, has rows() values indexed
     /// by original row and is added to each row's distance: use negative values to prefer rows
     /// and +inf to exclude them (an excluded row is never returned; npos if all are). In
-    /// accelerated mode the clusters are ranked without the bias; if every row of the probed
-    /// clusters is excluded, further clusters are searched in rank order.
+    /// accelerated mode the clusters are ranked without the bias; if every row of the searched
+    /// clusters is excluded, further clusters are searched in rank order until a row is found.
     Match nearest(const float* query, const float* weights = nullptr, const float* row_bias = nullptr) const {
         std::vector<Match> m = search(query, weights, row_bias, 1);
         return m.empty() ? Match{npos, std::numeric_limits<float>::infinity()} : m[0];
     }
 
-    /// The `count` nearest rows, sorted by distance (then by index); fewer if fewer qualify.
-    /// In accelerated mode only the probed clusters are searched, and more clusters (in rank
-    /// order) while fewer than `count` rows have been found.
+    /// The `count` nearest rows, sorted by distance (then index); fewer if fewer qualify. In
+    /// accelerated mode the clusters are searched as for nearest() (the skip test uses the
+    /// count-th best distance), and more clusters in rank order while fewer than `count` rows
+    /// have been found.
     std::vector<Match> nearest_k(const float* query, const float* weights, int count,
                                  const float* row_bias = nullptr) const {
         if (count <= 0) return {};
@@ -4750,19 +5075,19 @@ public:
     }
 
 private:
-    /// A query copied to the padded layout: zero-weight dimensions zeroed, active chunks listed.
+    /// A query: zero-weight dimensions zeroed (so NaN there is harmless), active chunks listed.
     struct Query {
         std::vector<float> q, wv;
         const float* w = nullptr;
-        std::vector<std::uint32_t> chunks;
+        detail::NnChunks ch;
         Query(const SearchIndex& ix, const float* query, const float* weights) {
             const std::size_t D = std::size_t(ix.dim_);
-            q.assign(ix.stride_, 0.0f);
+            q.assign(D, 0.0f);
             if (weights == nullptr) {
                 w = ix.ones_.data();
                 for (std::size_t d = 0; d < D; ++d) q[d] = query[d];
             } else {
-                wv.assign(ix.stride_, 0.0f);
+                wv.assign(D, 0.0f);
                 for (std::size_t d = 0; d < D; ++d) {
                     const float wd = weights[d];
                     if (wd > 0 && wd <= std::numeric_limits<float>::max()) {
@@ -4772,12 +5097,25 @@ private:
                 }
                 w = wv.data();
             }
-            chunks.reserve(ix.stride_ / 8);
-            for (std::size_t o = 0; o < ix.stride_; o += 8) {
+            ch.dim = D;
+            ch.tail = D / 8 * 8;
+            ch.full.reserve(D / 8);
+            std::vector<std::pair<double, std::uint32_t>> order;
+            for (std::size_t o = 0; o < ch.tail; o += 8) {
+                double e = 0;
                 bool any = false;
-                for (std::size_t l = 0; l < 8; ++l) any = any || w[o + l] != 0.0f;
-                if (any) chunks.push_back(std::uint32_t(o));
+                for (std::size_t l = 0; l < 8; ++l) {
+                    any = any || w[o + l] != 0.0f;
+                    e += double(w[o + l]) * ix.spread_[o + l];
+                }
+                if (any) order.emplace_back(-e, std::uint32_t(o));
             }
+            // the chunks that add the most on average first: the partial sums pass the limit sooner
+            std::sort(order.begin(), order.end());
+            for (const auto& e : order) ch.full.push_back(e.second);
+            bool tail_used = false;
+            for (std::size_t d = ch.tail; d < D; ++d) tail_used = tail_used || w[d] != 0.0f;
+            if (!tail_used) ch.tail = D;
         }
     };
 
@@ -4785,7 +5123,7 @@ private:
     struct Best {
         std::vector<Match> m;
         std::size_t cap;
-        explicit Best(std::size_t c) : cap(c) { m.reserve(c + 1); }
+        explicit Best(std::size_t c) : cap(c) { m.reserve(std::min<std::size_t>(c, 1024) + 1); }
         float limit() const { return m.size() < cap ? std::numeric_limits<float>::infinity() : m.back().distance; }
         void offer(float d, std::size_t idx) {
             if (!(d <= limit())) return;
@@ -4797,27 +5135,37 @@ private:
         }
     };
 
+    struct Candidate {
+        float key, lb;
+        std::size_t cluster;
+    };
+
     void scan(const Query& qr, std::size_t p0, std::size_t p1, const float* bias, Best& best) const {
+        const std::size_t D = std::size_t(dim_);
         for (std::size_t p = p0; p < p1; ++p) {
             const std::size_t idx = order_.empty() ? p : std::size_t(order_[p]);
             const float b = bias ? bias[idx] : 0.0f;
             if (b == std::numeric_limits<float>::infinity()) continue;
-            const float d = detail::nn_weighted_distance(data_.data() + p * stride_, qr.q.data(), qr.w, qr.chunks.data(),
-                                                      qr.chunks.size(), b, best.limit());
+            const float d = detail::nn_weighted_distance(data_.data() + p * D, qr.q.data(), qr.w, qr.ch, b, best.limit());
             best.offer(d, idx);
         }
     }
 
+    float cluster_key(std::size_t c, const Query& qr, float limit, float& lb) const {
+        const std::size_t o = c * std::size_t(dim_);
+        return detail::nn_cluster_key(lo_.data() + o, hi_.data() + o, centroids_.data() + o, qr.q.data(), qr.w, qr.ch,
+                                      limit, lb);
+    }
+
     std::vector<Match> search(const float* query, const float* weights, const float* bias, std::size_t count) const {
         if (rows_ == 0) return {};
-        Query qr(*this, query, weights);
+        const Query qr(*this, query, weights);
         Best best(count);
         if (mode_ == SearchMode::exact) {
             scan(qr, 0, rows_, bias, best);
             return best.m;
         }
-        // rank the clusters by key = lb + mean distance / 8 (lb: the weighted distance from the query
-        // to the cluster's bounding box, a lower bound for all its rows); keep the 2 * probe best
+        // the 2 * probe best ranked clusters
         const std::size_t K = std::size_t(clusters_);
         const std::size_t probe = std::min(K, std::size_t(probe_));
         const std::size_t ncand = std::min(K, 2 * probe);
@@ -4827,23 +5175,23 @@ private:
             const float limit = cand.size() < ncand ? std::numeric_limits<float>::infinity() : cand.back().key;
             float lb = 0;
             const float key = cluster_key(c, qr, limit, lb);
-            if (!(key <= limit) || (cand.size() == ncand && key == limit)) continue;
+            if (!(key < limit) && cand.size() == ncand) continue;
             std::size_t pos = cand.size();
             while (pos > 0 && cand[pos - 1].key > key) --pos;
             cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
             if (cand.size() > ncand) cand.pop_back();
         }
-        // search them in key order, skipping a cluster whose bound cannot beat the current result
-        std::size_t visited = 0;
+        // search them in rank order, skipping a cluster whose bound cannot beat the result so far
+        std::size_t searched = 0;
         for (Candidate& cd : cand) {
-            if (visited == probe) break;
+            if (searched == probe) break;
             if (cd.lb > best.limit()) continue;
             scan(qr, start_[cd.cluster], start_[cd.cluster + 1], bias, best);
             cd.lb = -1;  // marks it searched
-            ++visited;
+            ++searched;
         }
-        if (best.m.size() < count && visited < K) {
-            // fewer rows found than asked (the bias excludes them): continue through all clusters in key order
+        if (best.m.size() < count && searched < K) {
+            // fewer rows found than asked (the bias excludes them): go on through all clusters in rank order
             std::vector<char> done(K, 0);
             for (const Candidate& cd : cand)
                 if (cd.lb < 0) done[cd.cluster] = 1;
@@ -4866,30 +5214,19 @@ private:
         return best.m;
     }
 
-    struct Candidate {
-        float key, lb;
-        std::size_t cluster;
-    };
-
-    float cluster_key(std::size_t c, const Query& qr, float limit, float& lb) const {
-        const std::size_t o = c * stride_;
-        return detail::nn_cluster_key(lo_.data() + o, hi_.data() + o, centroids_.data() + o, qr.q.data(), qr.w,
-                                      qr.chunks.data(), qr.chunks.size(), limit, lb);
-    }
-
     SearchMode mode_ = SearchMode::exact;
     std::size_t rows_ = 0;
     int dim_ = 0;
-    std::size_t stride_ = 0;  // floats per stored row: dim rounded up to a multiple of 8, zero padded
     int clusters_ = 0;
     int probe_ = 1;
-    std::vector<float> data_;              // rows x stride_, in cluster order (accelerated) or as given
+    std::vector<float> data_;              // rows x dim, in cluster order (accelerated) or as given
     std::vector<float> ones_;              // default weights
+    std::vector<double> spread_;           // per dimension: mean squared difference of two rows (2 * variance)
     std::vector<std::uint32_t> order_;     // stored position -> original row (accelerated)
     std::vector<std::uint32_t> position_;  // original row -> stored position (accelerated)
     std::vector<std::size_t> start_;       // cluster c holds positions [start_[c], start_[c+1])
-    std::vector<float> centroids_;         // clusters x stride_: member means
-    std::vector<float> lo_, hi_;           // clusters x stride_: bounding boxes of the members
+    std::vector<float> centroids_;         // clusters x dim: member means
+    std::vector<float> lo_, hi_;           // clusters x dim: bounding boxes of the members
     Pca pca_;
 };
 
@@ -6242,9 +6579,9 @@ struct SynthesisOptions {
     double alpha_known = 0.7;              ///< segment-map weight when the query has texture
     double covered_bonus = 4.0;            ///< prefer sources under the figures: subtracted from their distance
     double coherence = 0.25;               ///< take a neighbour-continuing source if within (1 + c) of the best match
-    std::size_t max_database_rows = 60000; ///< database size cap (rows are subsampled evenly beyond it)
+    std::size_t max_database_rows = 24000; ///< database size cap (rows are subsampled evenly beyond it)
     int boundary_stride = 1;               ///< sampling step along background segment boundaries
-    int interior_stride = 3;               ///< sampling step inside background segments
+    int interior_stride = 4;               ///< sampling step inside background segments
     bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
     int seam_sweeps = 2;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off)
     double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
@@ -6758,6 +7095,7 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     res.database_rows = db->centres.size();
     res.clusters = db->index.clusters();
     std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim)), cand(static_cast<std::size_t>(dim));
+    res.database_rows = db->centres.size();
     std::vector<float> bias(db->centres.size());
     for (std::size_t k = 0; k < bias.size(); ++k) bias[k] = db->covered[k] ? -float(o.covered_bonus) : 0.0f;
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
@@ -6847,15 +7185,20 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
         return Status();
     };
 
-    // One query: database match, coherence candidates, paste.
+    // One query: coherence candidates first (continue the sources of known neighbours, Ashikhmin
+    // 2001); if the best of them is at least as good as the matches found so far, take it
+    // without searching, else search the database and keep the candidate only if it is within
+    // (1 + coherence) of the database match.
+    double db_sum = 0;
+    std::size_t db_count = 0;
     auto process = [&](int tx, int ty, bool scaffold_phase) -> Status {
         const int nk = detail::build_query(st, tx, ty, o.alpha_known, query.data(), wts.data());
-        const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), bias.data());
-        int best = db->centres[m.index];
-        double best_d = double(m.distance);
+        int best = -1;
+        double best_d = 0;
         bool coherent = false;
+        int coh = -1;
+        double coh_d = 0;
         if (nk > 0 && o.coherence > 0) {
-            // candidates continuing the sources of known region pixels in the window
             int tried[8];
             int ntried = 0;
             for (int dy = -r; dy <= r && ntried < 8; ++dy)
@@ -6874,13 +7217,26 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
                     detail::build_row(st, sx, sy, cand.data());
                     double d = detail::weighted_distance(cand.data(), query.data(), wts.data(), dim);
                     if (in.region.at(sx, sy)) d -= o.covered_bonus;
-                    const double unbiased = double(m.distance) - double(bias[m.index]);
-                    if (d <= double(m.distance) + o.coherence * unbiased && (!coherent || d < best_d)) {
-                        best = cs;
-                        best_d = d;
-                        coherent = true;
-                    }
+                    if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
                 }
+        }
+        const double mean_db = db_count ? db_sum / double(db_count) : -1e300;
+        if (coh >= 0 && coh_d <= mean_db) {
+            best = coh;
+            best_d = coh_d;
+            coherent = true;
+        } else {
+            const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), bias.data());
+            best = db->centres[m.index];
+            best_d = double(m.distance);
+            db_sum += best_d;
+            ++db_count;
+            const double unbiased = double(m.distance) - double(bias[m.index]);
+            if (coh >= 0 && coh_d <= double(m.distance) + o.coherence * unbiased) {
+                best = coh;
+                best_d = coh_d;
+                coherent = true;
+            }
         }
         match_sum += best_d;
         ++matches;
@@ -7228,6 +7584,8 @@ struct StageImage {
 struct Result {
     Image<std::uint8_t> image;   ///< the camouflage image (3 channels, background size)
     Mask answer_key;             ///< 0 background, k for the pixels of figure k
+    Image<float> target_map;     ///< the optimised luminance map the synthesis followed (L*)
+    Image<std::int32_t> provenance;  ///< per figure pixel the background pixel (y*width+x) it came from, -1 elsewhere
     std::vector<FigureKey> figures;
     std::vector<StageImage> stages;
     Report report;
@@ -7356,7 +7714,8 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
     CAMO_TRY(progress.report("colour", 0.0));
     Image<float> bg_lab, bg_L;
     CAMO_TRY_ASSIGN(bg_lab, to_lab(bg, opt.limits));
-    CAMO_TRY_ASSIGN(bg_L, to_luminance(bg, opt.limits));
+    bg_L = Image<float>(W, H, 1);
+    for (std::size_t i = 0; i < bg_L.storage().size(); ++i) bg_L.storage()[i] = bg_lab.storage()[3 * i];
     rep.timings_ms.push_back({"colour", clock.lap()});
 
     // placement
@@ -7491,6 +7850,7 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
 
     // result
     res.image = std::move(sr.image);
+    res.provenance = std::move(sr.provenance);
     for (std::size_t i = 0; i < placed.size(); ++i) {
         FigureKey k;
         k.id = int(i + 1);
@@ -7517,8 +7877,23 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
         add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
         add("05_scaffold", std::move(sr.scaffold));
         add("06_seams", std::move(sr.seams));
+        Image<std::uint8_t> prov(W, H, 3, 0);  // source x in red, source y in green
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const std::int32_t p = res.provenance.at(x, y);
+                std::uint8_t* d = prov.px(x, y);
+                if (p < 0) {
+                    d[0] = d[1] = d[2] = static_cast<std::uint8_t>(res.image.at(x, y, 0) / 4);
+                    continue;
+                }
+                d[0] = static_cast<std::uint8_t>(255 * (p % W) / std::max(1, W - 1));
+                d[1] = static_cast<std::uint8_t>(255 * (p / W) / std::max(1, H - 1));
+                d[2] = 128;
+            }
+        add("06_provenance", std::move(prov));
         add("07_result", Image<std::uint8_t>::copy_of(res.image.cview()));
     }
+    res.target_map = std::move(target);
     rep.timings_ms.push_back({"composite", clock.lap()});
     rep.total_ms = clock.total();
     CAMO_TRY(progress.report("done", 1.0));
