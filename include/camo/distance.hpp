@@ -23,6 +23,9 @@
 // k nearest segments of S, the candidates T are taken in order of the lower bound "distance
 // between bounding boxes" and the loop stops as soon as that bound exceeds the k-th best so far;
 // each candidate is searched with the k-th best as the cutoff, so far candidates cost little.
+// Only the `to` pixels in a window around S's map are indexed at first; a segment whose k-th
+// distance D is not below the distance to the outside of the window (so that something outside
+// might be nearer) is searched again in a window grown by D + 1, which is then exact.
 #ifndef CAMO_DISTANCE_HPP
 #define CAMO_DISTANCE_HPP
 
@@ -65,12 +68,64 @@ struct BoundaryPixels {
     };
     std::vector<Node> nodes;
     std::vector<std::int32_t> root;  ///< per segment: root node, -1 while not built
+    /// Bounding boxes of runs of chunk_size consecutive pixels of each segment (make_chunks),
+    /// 4 values (x0, x1, y0, y1) per chunk; segment i's first chunk is chunk_base[i].
+    std::vector<std::int32_t> chunk_box;
+    std::vector<std::size_t> chunk_base;
     bool has(std::size_t i) const noexcept { return bx0[i] <= bx1[i]; }
 };
+
+inline constexpr std::size_t chunk_size = 32;
+
+/// Fills the chunk boxes (for the side whose pixels stay sorted by row).
+inline void make_chunks(BoundaryPixels& A) {
+    const std::size_t n = A.bx0.size();
+    A.chunk_base.assign(n + 1, 0);
+    for (std::size_t i = 0; i < n; ++i)
+        A.chunk_base[i + 1] = A.chunk_base[i] + (A.start[i + 1] - A.start[i] + chunk_size - 1) / chunk_size;
+    A.chunk_box.assign(4 * A.chunk_base[n], 0);
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t c = A.chunk_base[i]; c < A.chunk_base[i + 1]; ++c) {
+            const std::size_t lo = A.start[i] + (c - A.chunk_base[i]) * chunk_size;
+            const std::size_t hi = std::min(A.start[i + 1], lo + chunk_size);
+            std::int32_t* bx = A.chunk_box.data() + 4 * c;
+            bx[0] = bx[1] = A.x[lo];
+            bx[2] = bx[3] = A.y[lo];
+            for (std::size_t t = lo + 1; t < hi; ++t) {
+                bx[0] = std::min(bx[0], A.x[t]);
+                bx[1] = std::max(bx[1], A.x[t]);
+                bx[2] = std::min(bx[2], A.y[t]);
+                bx[3] = std::max(bx[3], A.y[t]);
+            }
+        }
+}
 
 /// Collects the boundary pixels of the segments of `s` inside `r` (labels outside r are -1,
 /// Segmentation::domain, so neighbours are read from the image directly). Two passes: count,
 /// then fill in raster order.
+/// f[x - x0] = 1 where the label at x differs from one of its 4-neighbours inside the image (rows
+/// up and dn are the row itself at the image border), for x in [x0, x1) of a row of width w.
+/// Blocks of 8 with a fixed trip count, so compilers vectorize it at -O2.
+inline void boundary_flags(const std::int32_t* CAMO_RESTRICT row, const std::int32_t* CAMO_RESTRICT up,
+                           const std::int32_t* CAMO_RESTRICT dn, int x0, int x1, int w,
+                           std::uint8_t* CAMO_RESTRICT f) {
+    auto one = [&](int x) {
+        const std::int32_t a = row[x];
+        const std::int32_t l = x > 0 ? row[x - 1] : a, r = x + 1 < w ? row[x + 1] : a;
+        f[x - x0] = static_cast<std::uint8_t>((l != a) | (r != a) | (up[x] != a) | (dn[x] != a));
+    };
+    int x = x0;
+    if (x < x1 && x == 0) one(x++);
+    const int xe = std::min(x1, w - 1);  // interior columns: both horizontal neighbours exist
+    for (; x + 8 <= xe; x += 8)
+        for (int i = 0; i < 8; ++i) {
+            const std::int32_t a = row[x + i];
+            f[x + i - x0] = static_cast<std::uint8_t>((row[x + i - 1] != a) | (row[x + i + 1] != a) |
+                                                      (up[x + i] != a) | (dn[x + i] != a));
+        }
+    for (; x < x1; ++x) one(x);
+}
+
 /// With only >= 0, just the segment `only`, stored as segment 0 of the result.
 inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, std::int32_t only = -1) {
     const std::size_t n = only >= 0 ? 1 : s.segments.size();
@@ -82,17 +137,19 @@ inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, std
     B.bx1.assign(n, -1);
     B.by1.assign(n, -1);
     B.root.assign(n, -1);
+    std::vector<std::uint8_t> flag_row(static_cast<std::size_t>(r.w > 0 ? r.w : 0));
     auto scan = [&](auto&& fn) {
         for (int y = r.y; y < r.bottom(); ++y) {
             const std::int32_t* row = s.labels.row(y);
             const std::int32_t* up = y > 0 ? s.labels.row(y - 1) : row;
             const std::int32_t* dn = y + 1 < h ? s.labels.row(y + 1) : row;
+            boundary_flags(row, up, dn, r.x, r.right(), w, flag_row.data());
+            const std::uint8_t* f = flag_row.data() - r.x;
             for (int x = r.x; x < r.right(); ++x) {
+                if (!f[x]) continue;
                 const std::int32_t a = row[x];
                 if (a < 0 || (only >= 0 && a != only)) continue;
-                const std::int32_t lft = x > 0 ? row[x - 1] : a, rgt = x + 1 < w ? row[x + 1] : a;
-                if ((lft != a) | (rgt != a) | (up[x] != a) | (dn[x] != a))
-                    fn(only >= 0 ? std::size_t(0) : static_cast<std::size_t>(a), x, y);
+                fn(only >= 0 ? std::size_t(0) : static_cast<std::size_t>(a), x, y);
             }
         }
     };
@@ -228,7 +285,8 @@ inline void tree_nearest(const BoundaryPixels& B, std::size_t j, std::int64_t px
 }
 
 /// Smallest squared distance below `cutoff` between the boundary pixels of segment i of A
-/// (sorted by row) and segment j of B (its tree is built if needed); `cutoff` if there is none.
+/// (sorted by row, with chunks) and segment j of B (its tree is built if needed); `cutoff` if
+/// there is none.
 /// The segments must not share a pixel.
 inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B, std::size_t j,
                                std::int64_t cutoff) {
@@ -246,23 +304,52 @@ inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, BoundaryP
         ay);
     if (b >= e) return cutoff;
     const std::int64_t x0 = B.bx0[j], x1 = B.bx1[j], y0 = B.by0[j], y1 = B.by1[j];
-    // Seed with the pixel nearest to j's box, so that `best` is small from the start.
-    std::size_t seed = b;
+    // Chunks of i's pixels overlapping [b, e), each with a box: whole chunks are skipped when
+    // their box is no closer to j's box than the best so far.
+    const std::size_t c0 = A.chunk_base[i] + (b - A.start[i]) / chunk_size;
+    const std::size_t c1 = A.chunk_base[i] + (e - 1 - A.start[i]) / chunk_size + 1;
+    auto chunk_lb = [&](std::size_t c) {
+        const std::int32_t* bx = A.chunk_box.data() + 4 * c;
+        const std::int64_t dx = std::max<std::int64_t>(0, std::max<std::int64_t>(x0 - bx[1], bx[0] - x1));
+        const std::int64_t dy = std::max<std::int64_t>(0, std::max<std::int64_t>(y0 - bx[3], bx[2] - y1));
+        return dx * dx + dy * dy;
+    };
+    auto chunk_range = [&](std::size_t c, std::size_t& lo, std::size_t& hi) {
+        lo = std::max(b, A.start[i] + (c - A.chunk_base[i]) * chunk_size);
+        hi = std::min(e, A.start[i] + (c - A.chunk_base[i] + 1) * chunk_size);
+    };
+    // Seed with the pixel nearest to j's box (in the nearest chunk), so that `best` is small
+    // from the start.
+    std::size_t seed_chunk = c0;
     std::int64_t seed_lb = no_distance;
-    for (std::size_t t = b; t < e; ++t) {
+    for (std::size_t c = c0; c < c1; ++c) {
+        const std::int64_t lb = chunk_lb(c);
+        if (lb < seed_lb) {
+            seed_lb = lb;
+            seed_chunk = c;
+        }
+    }
+    std::int64_t best = cutoff;
+    if (seed_lb >= best) return cutoff;
+    std::size_t lo, hi, seed = 0;
+    chunk_range(seed_chunk, lo, hi);
+    seed_lb = no_distance;
+    for (std::size_t t = lo; t < hi; ++t) {
         const std::int64_t lb = box_dist_sq(ax[t], ay[t], x0, x1, y0, y1);
         if (lb < seed_lb) {
             seed_lb = lb;
             seed = t;
         }
     }
-    std::int64_t best = cutoff;
-    if (seed_lb >= best) return cutoff;
     if (B.root[j] < 0) build_tree(B, j);
     tree_nearest(B, j, ax[seed], ay[seed], best);
-    for (std::size_t t = b; t < e && best > 1; ++t) {  // disjoint segments are never closer than 1
-        if (t == seed || box_dist_sq(ax[t], ay[t], x0, x1, y0, y1) >= best) continue;
-        tree_nearest(B, j, ax[t], ay[t], best);
+    for (std::size_t c = c0; c < c1 && best > 1; ++c) {  // disjoint segments are never closer than 1
+        if (chunk_lb(c) >= best) continue;
+        chunk_range(c, lo, hi);
+        for (std::size_t t = lo; t < hi && best > 1; ++t) {
+            if (t == seed || box_dist_sq(ax[t], ay[t], x0, x1, y0, y1) >= best) continue;
+            tree_nearest(B, j, ax[t], ay[t], best);
+        }
     }
     return best;
 }
@@ -299,10 +386,6 @@ inline Status check_pair(const Segmentation& from, const Segmentation& to) {
     CAMO_TRY(check_segmentation("to", to));
     return check_same_size("from labels", from.labels.cview(), "to labels", to.labels.cview());
 }
-
-}  // namespace detail
-
-namespace detail {
 
 using NearCand = std::pair<std::int64_t, std::int32_t>;  // (distance^2 or bound^2, id)
 
@@ -342,9 +425,9 @@ inline void nearest_of(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B
 /// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
 /// the same segmentation (each segment is then its own nearest, at distance 0).
 /// The search first looks only at the `to` pixels in a window around `from`'s domain (grown by
-/// a quarter of its larger side, at least 24 pixels); a segment whose k-th distance is not below
-/// the distance to the outside of the window is searched again in a window with twice the
-/// margin, and so on up to the whole of `to`.
+/// a quarter of its larger side, at least 24 pixels); a segment whose k-th distance D there is
+/// not below the distance to the outside of the window is searched again in the window of its
+/// boundary box grown by D + 1 (exact, since D bounds the true k-th distance from above).
 /// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1.
 inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(const Segmentation& from,
                                                                              const Segmentation& to, int k) {
@@ -355,7 +438,8 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
     const Rect fr = detail::label_rect(from), tr = detail::label_rect(to);
     CAMO_TRY(detail::check_labels("from", from, fr));
     CAMO_TRY(detail::check_labels("to", to, tr));
-    const detail::BoundaryPixels A = detail::extract_boundary(from, fr);
+    detail::BoundaryPixels A = detail::extract_boundary(from, fr);
+    detail::make_chunks(A);
     std::vector<std::size_t> ooff;
     std::vector<std::int32_t> oids;
     detail::overlaps(from, fr, to, tr, ooff, oids);
@@ -365,21 +449,29 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
     std::vector<detail::NearCand> cand, top;
     std::vector<std::size_t> pending(nf), next;
     for (std::size_t i = 0; i < nf; ++i) pending[i] = i;
-    // Windows: from's rectangle grown by a margin that doubles each round, inside to's
-    // rectangle; the last round covers all of it.
-    long long margin = std::max(24, std::max(fr.w, fr.h) / 4);
+    // First a window: from's rectangle grown by a margin, inside to's rectangle. A segment whose
+    // k-th distance D found there does not prove exact (something outside might be nearer) is
+    // searched again in a window covering its boundary box grown by D + 1: the k-th distance
+    // over a larger window is at most D, so that second search is exact.
+    auto clip = [&](long long x0, long long y0, long long x1, long long y1) {
+        x0 = std::max<long long>(x0, tr.x);
+        y0 = std::max<long long>(y0, tr.y);
+        x1 = std::min<long long>(x1, tr.right());
+        y1 = std::min<long long>(y1, tr.bottom());
+        return x1 > x0 && y1 > y0 ? Rect{static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1 - x0),
+                                         static_cast<int>(y1 - y0)}
+                                  : Rect{tr.x, tr.y, 0, 0};
+    };
+    const long long m0 = std::max(24, std::max(fr.w, fr.h) / 4);
+    Rect win = clip(fr.x - m0, fr.y - m0, fr.right() + m0, fr.bottom() + m0);
     while (!pending.empty()) {
-        const long long x0 = std::max<long long>(tr.x, fr.x - margin), y0 = std::max<long long>(tr.y, fr.y - margin);
-        const long long x1 = std::min<long long>(tr.right(), fr.right() + margin);
-        const long long y1 = std::min<long long>(tr.bottom(), fr.bottom() + margin);
-        const Rect win = x1 > x0 && y1 > y0 ? Rect{static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1 - x0),
-                                                   static_cast<int>(y1 - y0)}
-                                            : Rect{tr.x, tr.y, 0, 0};
         const bool has_left = win.x > tr.x, has_right = win.right() < tr.right();
         const bool has_top = win.y > tr.y, has_bottom = win.bottom() < tr.bottom();
         const bool whole = !has_left && !has_right && !has_top && !has_bottom;
         detail::BoundaryPixels B = detail::extract_boundary(to, whole ? tr : win);
         next.clear();
+        bool need_whole = false;
+        long long nx0 = win.x, ny0 = win.y, nx1 = win.right(), ny1 = win.bottom();
         for (std::size_t i : pending) {
             const std::int32_t* ob = oids.data() + ooff[i];
             const std::int32_t* oe = oids.data() + ooff[i + 1];
@@ -396,6 +488,15 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
             }
             if (!exact) {
                 next.push_back(i);
+                if (top.size() < kk) {
+                    need_whole = true;
+                } else {
+                    const long long m = detail::radius_below(top.back().first + 1) + 2;  // > sqrt(D^2) + 1
+                    nx0 = std::min<long long>(nx0, A.bx0[i] - m);
+                    ny0 = std::min<long long>(ny0, A.by0[i] - m);
+                    nx1 = std::max<long long>(nx1, A.bx1[i] + 1 + m);
+                    ny1 = std::max<long long>(ny1, A.by1[i] + 1 + m);
+                }
                 continue;
             }
             auto& out = result[i];
@@ -409,7 +510,8 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
             }
         }
         pending.swap(next);
-        margin *= 2;
+        const Rect grown = need_whole ? tr : clip(nx0, ny0, nx1, ny1);
+        win = grown == win ? tr : grown;  // (cannot happen: a failed check means the window grows)
     }
     return result;
 }
@@ -436,7 +538,8 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
         for (int x = x0; x < x1; ++x)
             if (ra[x] == i && rb[x] == j) return 0.0;
     }
-    const detail::BoundaryPixels A = detail::extract_boundary(a, ar, i);
+    detail::BoundaryPixels A = detail::extract_boundary(a, ar, i);
+    detail::make_chunks(A);
     detail::BoundaryPixels B = detail::extract_boundary(b, br, j);
     const std::int64_t d = detail::closest_sq(A, 0, B, 0, detail::no_distance);
     if (d == detail::no_distance) return std::numeric_limits<double>::infinity();

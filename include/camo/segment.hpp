@@ -32,6 +32,15 @@
 #include <utility>
 #include <vector>
 
+/// Restrict-qualified pointers let the compilers vectorize the smoothing loops at -O2.
+#ifndef CAMO_RESTRICT
+#if defined(__GNUC__) || defined(__clang__) || defined(_MSC_VER)
+#define CAMO_RESTRICT __restrict
+#else
+#define CAMO_RESTRICT
+#endif
+#endif
+
 CAMO_NAMESPACE_BEGIN
 
 /// Levels of L*: level k holds the values v with thresholds[k-1] <= v < thresholds[k].
@@ -290,28 +299,36 @@ struct Segmentation {
 
 namespace detail {
 
-/// Symmetric taps g[0] c[0] + sum_{k=1..K} g[k] (c[-k] + c[k]), unrolled at compile time.
-template <int K>
-struct SymTaps {
-    static float row(const float* c, const float* g) { return SymTaps<K - 1>::row(c, g) + g[K] * (c[-K] + c[K]); }
-    static float col(const float* const* rows, std::size_t x, const float* g) {
-        // rows points at the centre row pointer
-        return SymTaps<K - 1>::col(rows, x, g) + g[K] * (rows[-K][x] + rows[K][x]);
+/// out[x] = sum_{|k|<=R} g[|k|] in[x + R + k] (in padded by R on both sides), summed as
+/// g0 c0 + g1 (c-1 + c1) + g2 (c-2 + c2) + ... in that order. Blocks of 8 outputs with a fixed
+/// trip count and restrict pointers let compilers vectorize at -O2 without changing a bit.
+template <int R>
+void conv_row_fixed(const float* CAMO_RESTRICT in, float* CAMO_RESTRICT out, std::size_t n,
+                    const float* CAMO_RESTRICT g) {
+    float gg[R + 1];
+    for (int k = 0; k <= R; ++k) gg[k] = g[k];
+    std::size_t x = 0;
+    for (; x + 8 <= n; x += 8) {
+        const float* c = in + x + R;
+        float acc[8];
+        for (int i = 0; i < 8; ++i) acc[i] = gg[0] * c[i];
+        for (int k = 1; k <= R; ++k)
+            for (int i = 0; i < 8; ++i) acc[i] += gg[k] * (c[i - k] + c[i + k]);
+        for (int i = 0; i < 8; ++i) out[x + static_cast<std::size_t>(i)] = acc[i];
     }
-};
-template <>
-struct SymTaps<0> {
-    static float row(const float* c, const float* g) { return g[0] * c[0]; }
-    static float col(const float* const* rows, std::size_t x, const float* g) { return g[0] * rows[0][x]; }
-};
-
-/// out[x] = sum_{|k|<=R} g[|k|] in[x + R + k] (in padded by R on both sides).
+    for (; x < n; ++x) {
+        const float* c = in + x + R;
+        float acc = gg[0] * c[0];
+        for (int k = 1; k <= R; ++k) acc += gg[k] * (c[-k] + c[k]);
+        out[x] = acc;
+    }
+}
 inline void conv_row(const float* in, float* out, std::size_t n, const float* g, int R) {
     switch (R) {
-        case 1: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<1>::row(in + x + 1, g); return;
-        case 2: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<2>::row(in + x + 2, g); return;
-        case 3: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<3>::row(in + x + 3, g); return;
-        case 4: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<4>::row(in + x + 4, g); return;
+        case 1: conv_row_fixed<1>(in, out, n, g); return;
+        case 2: conv_row_fixed<2>(in, out, n, g); return;
+        case 3: conv_row_fixed<3>(in, out, n, g); return;
+        case 4: conv_row_fixed<4>(in, out, n, g); return;
         default: break;
     }
     for (std::size_t x = 0; x < n; ++x) {
@@ -321,21 +338,31 @@ inline void conv_row(const float* in, float* out, std::size_t n, const float* g,
         out[x] = acc;
     }
 }
-/// out[x] = sum_{|k|<=R} g[|k|] rows[R + k][x] (2R+1 row pointers; zero rows outside the image).
+inline void scale_row(const float* CAMO_RESTRICT in, float* CAMO_RESTRICT out, std::size_t n, float g) {
+    std::size_t x = 0;
+    for (; x + 8 <= n; x += 8)
+        for (std::size_t i = 0; i < 8; ++i) out[x + i] = g * in[x + i];
+    for (; x < n; ++x) out[x] = g * in[x];
+}
+inline void add_pair_row(float* CAMO_RESTRICT out, const float* CAMO_RESTRICT a, const float* CAMO_RESTRICT b,
+                         std::size_t n, float g) {
+    std::size_t x = 0;
+    for (; x + 8 <= n; x += 8)
+        for (std::size_t i = 0; i < 8; ++i) out[x + i] += g * (a[x + i] + b[x + i]);
+    for (; x < n; ++x) out[x] += g * (a[x] + b[x]);
+}
+/// out[x] = sum_{|k|<=R} g[|k|] rows[R + k][x] (2R+1 row pointers; zero rows outside the
+/// image), in the same order as conv_row.
 inline void conv_col(const float* const* rows, float* out, std::size_t n, const float* g, int R) {
-    const float* const* c = rows + R;
-    switch (R) {
-        case 1: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<1>::col(c, x, g); return;
-        case 2: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<2>::col(c, x, g); return;
-        case 3: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<3>::col(c, x, g); return;
-        case 4: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<4>::col(c, x, g); return;
-        default: break;
-    }
-    for (std::size_t x = 0; x < n; ++x) {
-        float acc = g[0] * c[0][x];
-        for (int k = 1; k <= R; ++k) acc += g[k] * (c[-k][x] + c[k][x]);
-        out[x] = acc;
-    }
+    scale_row(rows[R], out, n, g[0]);
+    for (int k = 1; k <= R; ++k) add_pair_row(out, rows[R - k], rows[R + k], n, g[k]);
+}
+/// out[x] /= a[x] * b (the separable denominator of a row inside the domain).
+inline void divide_row(float* CAMO_RESTRICT out, const float* CAMO_RESTRICT a, std::size_t n, float b) {
+    std::size_t x = 0;
+    for (; x + 8 <= n; x += 8)
+        for (std::size_t i = 0; i < 8; ++i) out[x + i] /= a[x + i] * b;
+    for (; x < n; ++x) out[x] /= a[x] * b;
 }
 
 /// Streams the normalised Gaussian convolution G*(v m) / G*m (m in {0, 1}; outside the image
@@ -387,8 +414,7 @@ void smooth_rows(int w, int h, double sigma, const std::vector<char>& full, Src&
         }
         conv_col(rn.data(), out.data(), W, g.data(), R);
         if (!any_partial) {
-            const float vy = vs[static_cast<std::size_t>(y)];
-            for (std::size_t x = 0; x < W; ++x) out[x] /= hs[x] * vy;
+            divide_row(out.data(), hs.data(), W, vs[static_cast<std::size_t>(y)]);
         } else {
             conv_col(rd.data(), den.data(), W, g.data(), R);
             for (std::size_t x = 0; x < W; ++x) out[x] = den[x] > 0.0f ? out[x] / den[x] : 0.0f;
@@ -586,7 +612,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
         return detail::raise(detail::error(Errc::empty_input, "domain has no nonzero pixel: nothing to segment"));
     // Work in the domain's bounding box (local coordinates).
     const int w = r.w, h = r.h;
-    const std::size_t W = static_cast<std::size_t>(w), N = W * static_cast<std::size_t>(h);
+    const std::size_t W = static_cast<std::size_t>(w);
     auto mrow = [&](int y) -> const std::uint8_t* { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; };
     auto lrow = [&](int y) -> const float* { return L.row(r.y + y) + r.x; };
     // Rows are checked as they are read (before anything is returned): full[y] says the row
@@ -627,11 +653,10 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     }
     out.domain = r;
 
-    // 1-2. Smoothed values, streamed into a 16-bit code per pixel: the histogram bin when the
-    // levels are fitted (every value of a bin falls into the same fitted level), the level when
-    // they are given; quant_bins outside the domain.
-    constexpr std::uint16_t outside = static_cast<std::uint16_t>(detail::quant_bins);
-    std::vector<std::uint16_t> code(N, outside);
+    // 1-2. Smoothed values, streamed into a code per pixel, kept in the output label image (no
+    // extra buffer): the histogram bin when the levels are fitted (every value of a bin falls
+    // into the same fitted level), the level when they are given; -1 outside the domain.
+    auto code_row = [&](int y) { return out.labels.row(r.y + y) + r.x; };
     detail::QuantHistogram hist;
     std::vector<std::uint8_t> given_lut;  // level per bin, 254 where a threshold falls inside it
     if (given) {
@@ -650,7 +675,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     auto sink = [&](int y, const float* vals) {
         if (bad) return;
         const std::uint8_t* mr = mrow(y);
-        std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
+        std::int32_t* cr = code_row(y);
         if (given) {
             for (int x = 0; x < w; ++x) {
                 if (mr && !mr[x]) continue;
@@ -663,7 +688,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                 if (mr && !mr[x]) continue;
                 const int b = detail::quant_bin(vals[x]);
                 hist.add(vals[x], b);
-                cr[x] = static_cast<std::uint16_t>(b);
+                cr[x] = b;
             }
         }
     };
@@ -712,16 +737,18 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     std::vector<std::size_t> row_start(static_cast<std::size_t>(h) + 1, 0);
     {
         // Level per code (255 outside the domain), then maximal runs of equal level per row.
-        std::vector<std::uint8_t> lut(static_cast<std::size_t>(outside) + 1, 255);
+        std::vector<std::uint8_t> lut_store(static_cast<std::size_t>(detail::quant_bins) + 1, 255);
+        const std::uint8_t* lut = lut_store.data() + 1;  // lut[-1] = 255: outside the domain
         if (given)
-            for (int l = 0; l < q.levels(); ++l) lut[static_cast<std::size_t>(l)] = static_cast<std::uint8_t>(l);
+            for (int l = 0; l < q.levels(); ++l) lut_store[static_cast<std::size_t>(l) + 1] = static_cast<std::uint8_t>(l);
         else
-            for (std::size_t b = 0; b < level_of_code.size(); ++b) lut[b] = level_of_code[b];
+            for (std::size_t b = 0; b < level_of_code.size(); ++b) lut_store[b + 1] = level_of_code[b];
         std::vector<std::uint8_t> lev(W);
         for (int y = 0; y < h; ++y) {
             row_start[static_cast<std::size_t>(y)] = runs.size();
-            const std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
+            std::int32_t* cr = code_row(y);
             for (std::size_t x = 0; x < W; ++x) lev[x] = lut[cr[x]];
+            std::fill(cr, cr + w, -1);  // the codes are no longer needed: labels start at -1
             for (int x = 0; x < w;) {
                 const std::uint8_t lv = lev[static_cast<std::size_t>(x)];
                 int e = x + 1;
@@ -735,7 +762,6 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
         }
     }
     row_start[static_cast<std::size_t>(h)] = runs.size();
-    std::vector<std::uint16_t>().swap(code);
     const std::size_t nr = runs.size();
     const int ext = options.connectivity == Connectivity::eight ? 1 : 0;
     std::vector<std::size_t> size;
@@ -743,14 +769,14 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     {
         // For each run, the first run of the row above and of the row below that can touch it
         // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
-        std::vector<std::size_t> first_up(nr), first_dn(nr);
+        std::vector<std::uint32_t> first_up(nr), first_dn(nr);  // nr <= pixels < 2^31
         for (int y = 0; y < h; ++y) {
             const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
             if (y > 0) {
                 std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
                 for (std::size_t i = b; i < e; ++i) {
                     while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
-                    first_up[i] = t;
+                    first_up[i] = static_cast<std::uint32_t>(t);
                 }
             }
             if (y + 1 < h) {
@@ -758,7 +784,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                 std::size_t t = e;
                 for (std::size_t i = b; i < e; ++i) {
                     while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
-                    first_dn[i] = t;
+                    first_dn[i] = static_cast<std::uint32_t>(t);
                 }
             }
         }

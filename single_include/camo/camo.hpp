@@ -2008,6 +2008,15 @@ CAMO_NAMESPACE_END
 #include <utility>
 #include <vector>
 
+/// Restrict-qualified pointers let the compilers vectorize the smoothing loops at -O2.
+#ifndef CAMO_RESTRICT
+#if defined(__GNUC__) || defined(__clang__) || defined(_MSC_VER)
+#define CAMO_RESTRICT __restrict
+#else
+#define CAMO_RESTRICT
+#endif
+#endif
+
 CAMO_NAMESPACE_BEGIN
 
 /// Levels of L*: level k holds the values v with thresholds[k-1] <= v < thresholds[k].
@@ -2266,28 +2275,36 @@ struct Segmentation {
 
 namespace detail {
 
-/// Symmetric taps g[0] c[0] + sum_{k=1..K} g[k] (c[-k] + c[k]), unrolled at compile time.
-template <int K>
-struct SymTaps {
-    static float row(const float* c, const float* g) { return SymTaps<K - 1>::row(c, g) + g[K] * (c[-K] + c[K]); }
-    static float col(const float* const* rows, std::size_t x, const float* g) {
-        // rows points at the centre row pointer
-        return SymTaps<K - 1>::col(rows, x, g) + g[K] * (rows[-K][x] + rows[K][x]);
+/// out[x] = sum_{|k|<=R} g[|k|] in[x + R + k] (in padded by R on both sides), summed as
+/// g0 c0 + g1 (c-1 + c1) + g2 (c-2 + c2) + ... in that order. Blocks of 8 outputs with a fixed
+/// trip count and restrict pointers let compilers vectorize at -O2 without changing a bit.
+template <int R>
+void conv_row_fixed(const float* CAMO_RESTRICT in, float* CAMO_RESTRICT out, std::size_t n,
+                    const float* CAMO_RESTRICT g) {
+    float gg[R + 1];
+    for (int k = 0; k <= R; ++k) gg[k] = g[k];
+    std::size_t x = 0;
+    for (; x + 8 <= n; x += 8) {
+        const float* c = in + x + R;
+        float acc[8];
+        for (int i = 0; i < 8; ++i) acc[i] = gg[0] * c[i];
+        for (int k = 1; k <= R; ++k)
+            for (int i = 0; i < 8; ++i) acc[i] += gg[k] * (c[i - k] + c[i + k]);
+        for (int i = 0; i < 8; ++i) out[x + static_cast<std::size_t>(i)] = acc[i];
     }
-};
-template <>
-struct SymTaps<0> {
-    static float row(const float* c, const float* g) { return g[0] * c[0]; }
-    static float col(const float* const* rows, std::size_t x, const float* g) { return g[0] * rows[0][x]; }
-};
-
-/// out[x] = sum_{|k|<=R} g[|k|] in[x + R + k] (in padded by R on both sides).
+    for (; x < n; ++x) {
+        const float* c = in + x + R;
+        float acc = gg[0] * c[0];
+        for (int k = 1; k <= R; ++k) acc += gg[k] * (c[-k] + c[k]);
+        out[x] = acc;
+    }
+}
 inline void conv_row(const float* in, float* out, std::size_t n, const float* g, int R) {
     switch (R) {
-        case 1: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<1>::row(in + x + 1, g); return;
-        case 2: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<2>::row(in + x + 2, g); return;
-        case 3: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<3>::row(in + x + 3, g); return;
-        case 4: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<4>::row(in + x + 4, g); return;
+        case 1: conv_row_fixed<1>(in, out, n, g); return;
+        case 2: conv_row_fixed<2>(in, out, n, g); return;
+        case 3: conv_row_fixed<3>(in, out, n, g); return;
+        case 4: conv_row_fixed<4>(in, out, n, g); return;
         default: break;
     }
     for (std::size_t x = 0; x < n; ++x) {
@@ -2297,21 +2314,31 @@ inline void conv_row(const float* in, float* out, std::size_t n, const float* g,
         out[x] = acc;
     }
 }
-/// out[x] = sum_{|k|<=R} g[|k|] rows[R + k][x] (2R+1 row pointers; zero rows outside the image).
+inline void scale_row(const float* CAMO_RESTRICT in, float* CAMO_RESTRICT out, std::size_t n, float g) {
+    std::size_t x = 0;
+    for (; x + 8 <= n; x += 8)
+        for (std::size_t i = 0; i < 8; ++i) out[x + i] = g * in[x + i];
+    for (; x < n; ++x) out[x] = g * in[x];
+}
+inline void add_pair_row(float* CAMO_RESTRICT out, const float* CAMO_RESTRICT a, const float* CAMO_RESTRICT b,
+                         std::size_t n, float g) {
+    std::size_t x = 0;
+    for (; x + 8 <= n; x += 8)
+        for (std::size_t i = 0; i < 8; ++i) out[x + i] += g * (a[x + i] + b[x + i]);
+    for (; x < n; ++x) out[x] += g * (a[x] + b[x]);
+}
+/// out[x] = sum_{|k|<=R} g[|k|] rows[R + k][x] (2R+1 row pointers; zero rows outside the
+/// image), in the same order as conv_row.
 inline void conv_col(const float* const* rows, float* out, std::size_t n, const float* g, int R) {
-    const float* const* c = rows + R;
-    switch (R) {
-        case 1: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<1>::col(c, x, g); return;
-        case 2: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<2>::col(c, x, g); return;
-        case 3: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<3>::col(c, x, g); return;
-        case 4: for (std::size_t x = 0; x < n; ++x) out[x] = SymTaps<4>::col(c, x, g); return;
-        default: break;
-    }
-    for (std::size_t x = 0; x < n; ++x) {
-        float acc = g[0] * c[0][x];
-        for (int k = 1; k <= R; ++k) acc += g[k] * (c[-k][x] + c[k][x]);
-        out[x] = acc;
-    }
+    scale_row(rows[R], out, n, g[0]);
+    for (int k = 1; k <= R; ++k) add_pair_row(out, rows[R - k], rows[R + k], n, g[k]);
+}
+/// out[x] /= a[x] * b (the separable denominator of a row inside the domain).
+inline void divide_row(float* CAMO_RESTRICT out, const float* CAMO_RESTRICT a, std::size_t n, float b) {
+    std::size_t x = 0;
+    for (; x + 8 <= n; x += 8)
+        for (std::size_t i = 0; i < 8; ++i) out[x + i] /= a[x + i] * b;
+    for (; x < n; ++x) out[x] /= a[x] * b;
 }
 
 /// Streams the normalised Gaussian convolution G*(v m) / G*m (m in {0, 1}; outside the image
@@ -2363,8 +2390,7 @@ void smooth_rows(int w, int h, double sigma, const std::vector<char>& full, Src&
         }
         conv_col(rn.data(), out.data(), W, g.data(), R);
         if (!any_partial) {
-            const float vy = vs[static_cast<std::size_t>(y)];
-            for (std::size_t x = 0; x < W; ++x) out[x] /= hs[x] * vy;
+            divide_row(out.data(), hs.data(), W, vs[static_cast<std::size_t>(y)]);
         } else {
             conv_col(rd.data(), den.data(), W, g.data(), R);
             for (std::size_t x = 0; x < W; ++x) out[x] = den[x] > 0.0f ? out[x] / den[x] : 0.0f;
@@ -2562,7 +2588,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
         return detail::raise(detail::error(Errc::empty_input, "domain has no nonzero pixel: nothing to segment"));
     // Work in the domain's bounding box (local coordinates).
     const int w = r.w, h = r.h;
-    const std::size_t W = static_cast<std::size_t>(w), N = W * static_cast<std::size_t>(h);
+    const std::size_t W = static_cast<std::size_t>(w);
     auto mrow = [&](int y) -> const std::uint8_t* { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; };
     auto lrow = [&](int y) -> const float* { return L.row(r.y + y) + r.x; };
     // Rows are checked as they are read (before anything is returned): full[y] says the row
@@ -2603,11 +2629,10 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     }
     out.domain = r;
 
-    // 1-2. Smoothed values, streamed into a 16-bit code per pixel: the histogram bin when the
-    // levels are fitted (every value of a bin falls into the same fitted level), the level when
-    // they are given; quant_bins outside the domain.
-    constexpr std::uint16_t outside = static_cast<std::uint16_t>(detail::quant_bins);
-    std::vector<std::uint16_t> code(N, outside);
+    // 1-2. Smoothed values, streamed into a code per pixel, kept in the output label image (no
+    // extra buffer): the histogram bin when the levels are fitted (every value of a bin falls
+    // into the same fitted level), the level when they are given; -1 outside the domain.
+    auto code_row = [&](int y) { return out.labels.row(r.y + y) + r.x; };
     detail::QuantHistogram hist;
     std::vector<std::uint8_t> given_lut;  // level per bin, 254 where a threshold falls inside it
     if (given) {
@@ -2626,7 +2651,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     auto sink = [&](int y, const float* vals) {
         if (bad) return;
         const std::uint8_t* mr = mrow(y);
-        std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
+        std::int32_t* cr = code_row(y);
         if (given) {
             for (int x = 0; x < w; ++x) {
                 if (mr && !mr[x]) continue;
@@ -2639,7 +2664,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                 if (mr && !mr[x]) continue;
                 const int b = detail::quant_bin(vals[x]);
                 hist.add(vals[x], b);
-                cr[x] = static_cast<std::uint16_t>(b);
+                cr[x] = b;
             }
         }
     };
@@ -2688,16 +2713,18 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     std::vector<std::size_t> row_start(static_cast<std::size_t>(h) + 1, 0);
     {
         // Level per code (255 outside the domain), then maximal runs of equal level per row.
-        std::vector<std::uint8_t> lut(static_cast<std::size_t>(outside) + 1, 255);
+        std::vector<std::uint8_t> lut_store(static_cast<std::size_t>(detail::quant_bins) + 1, 255);
+        const std::uint8_t* lut = lut_store.data() + 1;  // lut[-1] = 255: outside the domain
         if (given)
-            for (int l = 0; l < q.levels(); ++l) lut[static_cast<std::size_t>(l)] = static_cast<std::uint8_t>(l);
+            for (int l = 0; l < q.levels(); ++l) lut_store[static_cast<std::size_t>(l) + 1] = static_cast<std::uint8_t>(l);
         else
-            for (std::size_t b = 0; b < level_of_code.size(); ++b) lut[b] = level_of_code[b];
+            for (std::size_t b = 0; b < level_of_code.size(); ++b) lut_store[b + 1] = level_of_code[b];
         std::vector<std::uint8_t> lev(W);
         for (int y = 0; y < h; ++y) {
             row_start[static_cast<std::size_t>(y)] = runs.size();
-            const std::uint16_t* cr = code.data() + static_cast<std::size_t>(y) * W;
+            std::int32_t* cr = code_row(y);
             for (std::size_t x = 0; x < W; ++x) lev[x] = lut[cr[x]];
+            std::fill(cr, cr + w, -1);  // the codes are no longer needed: labels start at -1
             for (int x = 0; x < w;) {
                 const std::uint8_t lv = lev[static_cast<std::size_t>(x)];
                 int e = x + 1;
@@ -2711,7 +2738,6 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
         }
     }
     row_start[static_cast<std::size_t>(h)] = runs.size();
-    std::vector<std::uint16_t>().swap(code);
     const std::size_t nr = runs.size();
     const int ext = options.connectivity == Connectivity::eight ? 1 : 0;
     std::vector<std::size_t> size;
@@ -2719,14 +2745,14 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     {
         // For each run, the first run of the row above and of the row below that can touch it
         // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
-        std::vector<std::size_t> first_up(nr), first_dn(nr);
+        std::vector<std::uint32_t> first_up(nr), first_dn(nr);  // nr <= pixels < 2^31
         for (int y = 0; y < h; ++y) {
             const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
             if (y > 0) {
                 std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
                 for (std::size_t i = b; i < e; ++i) {
                     while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
-                    first_up[i] = t;
+                    first_up[i] = static_cast<std::uint32_t>(t);
                 }
             }
             if (y + 1 < h) {
@@ -2734,7 +2760,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                 std::size_t t = e;
                 for (std::size_t i = b; i < e; ++i) {
                     while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
-                    first_dn[i] = t;
+                    first_dn[i] = static_cast<std::uint32_t>(t);
                 }
             }
         }
@@ -3071,6 +3097,9 @@ CAMO_NAMESPACE_END
 // k nearest segments of S, the candidates T are taken in order of the lower bound "distance
 // between bounding boxes" and the loop stops as soon as that bound exceeds the k-th best so far;
 // each candidate is searched with the k-th best as the cutoff, so far candidates cost little.
+// Only the `to` pixels in a window around S's map are indexed at first; a segment whose k-th
+// distance D is not below the distance to the outside of the window (so that something outside
+// might be nearer) is searched again in a window grown by D + 1, which is then exact.
 #ifndef CAMO_DISTANCE_HPP
 #define CAMO_DISTANCE_HPP
 
@@ -3113,12 +3142,64 @@ struct BoundaryPixels {
     };
     std::vector<Node> nodes;
     std::vector<std::int32_t> root;  ///< per segment: root node, -1 while not built
+    /// Bounding boxes of runs of chunk_size consecutive pixels of each segment (make_chunks),
+    /// 4 values (x0, x1, y0, y1) per chunk; segment i's first chunk is chunk_base[i].
+    std::vector<std::int32_t> chunk_box;
+    std::vector<std::size_t> chunk_base;
     bool has(std::size_t i) const noexcept { return bx0[i] <= bx1[i]; }
 };
+
+inline constexpr std::size_t chunk_size = 32;
+
+/// Fills the chunk boxes (for the side whose pixels stay sorted by row).
+inline void make_chunks(BoundaryPixels& A) {
+    const std::size_t n = A.bx0.size();
+    A.chunk_base.assign(n + 1, 0);
+    for (std::size_t i = 0; i < n; ++i)
+        A.chunk_base[i + 1] = A.chunk_base[i] + (A.start[i + 1] - A.start[i] + chunk_size - 1) / chunk_size;
+    A.chunk_box.assign(4 * A.chunk_base[n], 0);
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t c = A.chunk_base[i]; c < A.chunk_base[i + 1]; ++c) {
+            const std::size_t lo = A.start[i] + (c - A.chunk_base[i]) * chunk_size;
+            const std::size_t hi = std::min(A.start[i + 1], lo + chunk_size);
+            std::int32_t* bx = A.chunk_box.data() + 4 * c;
+            bx[0] = bx[1] = A.x[lo];
+            bx[2] = bx[3] = A.y[lo];
+            for (std::size_t t = lo + 1; t < hi; ++t) {
+                bx[0] = std::min(bx[0], A.x[t]);
+                bx[1] = std::max(bx[1], A.x[t]);
+                bx[2] = std::min(bx[2], A.y[t]);
+                bx[3] = std::max(bx[3], A.y[t]);
+            }
+        }
+}
 
 /// Collects the boundary pixels of the segments of `s` inside `r` (labels outside r are -1,
 /// Segmentation::domain, so neighbours are read from the image directly). Two passes: count,
 /// then fill in raster order.
+/// f[x - x0] = 1 where the label at x differs from one of its 4-neighbours inside the image (rows
+/// up and dn are the row itself at the image border), for x in [x0, x1) of a row of width w.
+/// Blocks of 8 with a fixed trip count, so compilers vectorize it at -O2.
+inline void boundary_flags(const std::int32_t* CAMO_RESTRICT row, const std::int32_t* CAMO_RESTRICT up,
+                           const std::int32_t* CAMO_RESTRICT dn, int x0, int x1, int w,
+                           std::uint8_t* CAMO_RESTRICT f) {
+    auto one = [&](int x) {
+        const std::int32_t a = row[x];
+        const std::int32_t l = x > 0 ? row[x - 1] : a, r = x + 1 < w ? row[x + 1] : a;
+        f[x - x0] = static_cast<std::uint8_t>((l != a) | (r != a) | (up[x] != a) | (dn[x] != a));
+    };
+    int x = x0;
+    if (x < x1 && x == 0) one(x++);
+    const int xe = std::min(x1, w - 1);  // interior columns: both horizontal neighbours exist
+    for (; x + 8 <= xe; x += 8)
+        for (int i = 0; i < 8; ++i) {
+            const std::int32_t a = row[x + i];
+            f[x + i - x0] = static_cast<std::uint8_t>((row[x + i - 1] != a) | (row[x + i + 1] != a) |
+                                                      (up[x + i] != a) | (dn[x + i] != a));
+        }
+    for (; x < x1; ++x) one(x);
+}
+
 /// With only >= 0, just the segment `only`, stored as segment 0 of the result.
 inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, std::int32_t only = -1) {
     const std::size_t n = only >= 0 ? 1 : s.segments.size();
@@ -3130,17 +3211,19 @@ inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, std
     B.bx1.assign(n, -1);
     B.by1.assign(n, -1);
     B.root.assign(n, -1);
+    std::vector<std::uint8_t> flag_row(static_cast<std::size_t>(r.w > 0 ? r.w : 0));
     auto scan = [&](auto&& fn) {
         for (int y = r.y; y < r.bottom(); ++y) {
             const std::int32_t* row = s.labels.row(y);
             const std::int32_t* up = y > 0 ? s.labels.row(y - 1) : row;
             const std::int32_t* dn = y + 1 < h ? s.labels.row(y + 1) : row;
+            boundary_flags(row, up, dn, r.x, r.right(), w, flag_row.data());
+            const std::uint8_t* f = flag_row.data() - r.x;
             for (int x = r.x; x < r.right(); ++x) {
+                if (!f[x]) continue;
                 const std::int32_t a = row[x];
                 if (a < 0 || (only >= 0 && a != only)) continue;
-                const std::int32_t lft = x > 0 ? row[x - 1] : a, rgt = x + 1 < w ? row[x + 1] : a;
-                if ((lft != a) | (rgt != a) | (up[x] != a) | (dn[x] != a))
-                    fn(only >= 0 ? std::size_t(0) : static_cast<std::size_t>(a), x, y);
+                fn(only >= 0 ? std::size_t(0) : static_cast<std::size_t>(a), x, y);
             }
         }
     };
@@ -3276,7 +3359,8 @@ inline void tree_nearest(const BoundaryPixels& B, std::size_t j, std::int64_t px
 }
 
 /// Smallest squared distance below `cutoff` between the boundary pixels of segment i of A
-/// (sorted by row) and segment j of B (its tree is built if needed); `cutoff` if there is none.
+/// (sorted by row, with chunks) and segment j of B (its tree is built if needed); `cutoff` if
+/// there is none.
 /// The segments must not share a pixel.
 inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B, std::size_t j,
                                std::int64_t cutoff) {
@@ -3294,23 +3378,52 @@ inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, BoundaryP
         ay);
     if (b >= e) return cutoff;
     const std::int64_t x0 = B.bx0[j], x1 = B.bx1[j], y0 = B.by0[j], y1 = B.by1[j];
-    // Seed with the pixel nearest to j's box, so that `best` is small from the start.
-    std::size_t seed = b;
+    // Chunks of i's pixels overlapping [b, e), each with a box: whole chunks are skipped when
+    // their box is no closer to j's box than the best so far.
+    const std::size_t c0 = A.chunk_base[i] + (b - A.start[i]) / chunk_size;
+    const std::size_t c1 = A.chunk_base[i] + (e - 1 - A.start[i]) / chunk_size + 1;
+    auto chunk_lb = [&](std::size_t c) {
+        const std::int32_t* bx = A.chunk_box.data() + 4 * c;
+        const std::int64_t dx = std::max<std::int64_t>(0, std::max<std::int64_t>(x0 - bx[1], bx[0] - x1));
+        const std::int64_t dy = std::max<std::int64_t>(0, std::max<std::int64_t>(y0 - bx[3], bx[2] - y1));
+        return dx * dx + dy * dy;
+    };
+    auto chunk_range = [&](std::size_t c, std::size_t& lo, std::size_t& hi) {
+        lo = std::max(b, A.start[i] + (c - A.chunk_base[i]) * chunk_size);
+        hi = std::min(e, A.start[i] + (c - A.chunk_base[i] + 1) * chunk_size);
+    };
+    // Seed with the pixel nearest to j's box (in the nearest chunk), so that `best` is small
+    // from the start.
+    std::size_t seed_chunk = c0;
     std::int64_t seed_lb = no_distance;
-    for (std::size_t t = b; t < e; ++t) {
+    for (std::size_t c = c0; c < c1; ++c) {
+        const std::int64_t lb = chunk_lb(c);
+        if (lb < seed_lb) {
+            seed_lb = lb;
+            seed_chunk = c;
+        }
+    }
+    std::int64_t best = cutoff;
+    if (seed_lb >= best) return cutoff;
+    std::size_t lo, hi, seed = 0;
+    chunk_range(seed_chunk, lo, hi);
+    seed_lb = no_distance;
+    for (std::size_t t = lo; t < hi; ++t) {
         const std::int64_t lb = box_dist_sq(ax[t], ay[t], x0, x1, y0, y1);
         if (lb < seed_lb) {
             seed_lb = lb;
             seed = t;
         }
     }
-    std::int64_t best = cutoff;
-    if (seed_lb >= best) return cutoff;
     if (B.root[j] < 0) build_tree(B, j);
     tree_nearest(B, j, ax[seed], ay[seed], best);
-    for (std::size_t t = b; t < e && best > 1; ++t) {  // disjoint segments are never closer than 1
-        if (t == seed || box_dist_sq(ax[t], ay[t], x0, x1, y0, y1) >= best) continue;
-        tree_nearest(B, j, ax[t], ay[t], best);
+    for (std::size_t c = c0; c < c1 && best > 1; ++c) {  // disjoint segments are never closer than 1
+        if (chunk_lb(c) >= best) continue;
+        chunk_range(c, lo, hi);
+        for (std::size_t t = lo; t < hi && best > 1; ++t) {
+            if (t == seed || box_dist_sq(ax[t], ay[t], x0, x1, y0, y1) >= best) continue;
+            tree_nearest(B, j, ax[t], ay[t], best);
+        }
     }
     return best;
 }
@@ -3347,10 +3460,6 @@ inline Status check_pair(const Segmentation& from, const Segmentation& to) {
     CAMO_TRY(check_segmentation("to", to));
     return check_same_size("from labels", from.labels.cview(), "to labels", to.labels.cview());
 }
-
-}  // namespace detail
-
-namespace detail {
 
 using NearCand = std::pair<std::int64_t, std::int32_t>;  // (distance^2 or bound^2, id)
 
@@ -3390,9 +3499,9 @@ inline void nearest_of(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B
 /// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
 /// the same segmentation (each segment is then its own nearest, at distance 0).
 /// The search first looks only at the `to` pixels in a window around `from`'s domain (grown by
-/// a quarter of its larger side, at least 24 pixels); a segment whose k-th distance is not below
-/// the distance to the outside of the window is searched again in a window with twice the
-/// margin, and so on up to the whole of `to`.
+/// a quarter of its larger side, at least 24 pixels); a segment whose k-th distance D there is
+/// not below the distance to the outside of the window is searched again in the window of its
+/// boundary box grown by D + 1 (exact, since D bounds the true k-th distance from above).
 /// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1.
 inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(const Segmentation& from,
                                                                              const Segmentation& to, int k) {
@@ -3403,7 +3512,8 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
     const Rect fr = detail::label_rect(from), tr = detail::label_rect(to);
     CAMO_TRY(detail::check_labels("from", from, fr));
     CAMO_TRY(detail::check_labels("to", to, tr));
-    const detail::BoundaryPixels A = detail::extract_boundary(from, fr);
+    detail::BoundaryPixels A = detail::extract_boundary(from, fr);
+    detail::make_chunks(A);
     std::vector<std::size_t> ooff;
     std::vector<std::int32_t> oids;
     detail::overlaps(from, fr, to, tr, ooff, oids);
@@ -3413,21 +3523,29 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
     std::vector<detail::NearCand> cand, top;
     std::vector<std::size_t> pending(nf), next;
     for (std::size_t i = 0; i < nf; ++i) pending[i] = i;
-    // Windows: from's rectangle grown by a margin that doubles each round, inside to's
-    // rectangle; the last round covers all of it.
-    long long margin = std::max(24, std::max(fr.w, fr.h) / 4);
+    // First a window: from's rectangle grown by a margin, inside to's rectangle. A segment whose
+    // k-th distance D found there does not prove exact (something outside might be nearer) is
+    // searched again in a window covering its boundary box grown by D + 1: the k-th distance
+    // over a larger window is at most D, so that second search is exact.
+    auto clip = [&](long long x0, long long y0, long long x1, long long y1) {
+        x0 = std::max<long long>(x0, tr.x);
+        y0 = std::max<long long>(y0, tr.y);
+        x1 = std::min<long long>(x1, tr.right());
+        y1 = std::min<long long>(y1, tr.bottom());
+        return x1 > x0 && y1 > y0 ? Rect{static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1 - x0),
+                                         static_cast<int>(y1 - y0)}
+                                  : Rect{tr.x, tr.y, 0, 0};
+    };
+    const long long m0 = std::max(24, std::max(fr.w, fr.h) / 4);
+    Rect win = clip(fr.x - m0, fr.y - m0, fr.right() + m0, fr.bottom() + m0);
     while (!pending.empty()) {
-        const long long x0 = std::max<long long>(tr.x, fr.x - margin), y0 = std::max<long long>(tr.y, fr.y - margin);
-        const long long x1 = std::min<long long>(tr.right(), fr.right() + margin);
-        const long long y1 = std::min<long long>(tr.bottom(), fr.bottom() + margin);
-        const Rect win = x1 > x0 && y1 > y0 ? Rect{static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1 - x0),
-                                                   static_cast<int>(y1 - y0)}
-                                            : Rect{tr.x, tr.y, 0, 0};
         const bool has_left = win.x > tr.x, has_right = win.right() < tr.right();
         const bool has_top = win.y > tr.y, has_bottom = win.bottom() < tr.bottom();
         const bool whole = !has_left && !has_right && !has_top && !has_bottom;
         detail::BoundaryPixels B = detail::extract_boundary(to, whole ? tr : win);
         next.clear();
+        bool need_whole = false;
+        long long nx0 = win.x, ny0 = win.y, nx1 = win.right(), ny1 = win.bottom();
         for (std::size_t i : pending) {
             const std::int32_t* ob = oids.data() + ooff[i];
             const std::int32_t* oe = oids.data() + ooff[i + 1];
@@ -3444,6 +3562,15 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
             }
             if (!exact) {
                 next.push_back(i);
+                if (top.size() < kk) {
+                    need_whole = true;
+                } else {
+                    const long long m = detail::radius_below(top.back().first + 1) + 2;  // > sqrt(D^2) + 1
+                    nx0 = std::min<long long>(nx0, A.bx0[i] - m);
+                    ny0 = std::min<long long>(ny0, A.by0[i] - m);
+                    nx1 = std::max<long long>(nx1, A.bx1[i] + 1 + m);
+                    ny1 = std::max<long long>(ny1, A.by1[i] + 1 + m);
+                }
                 continue;
             }
             auto& out = result[i];
@@ -3457,7 +3584,8 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
             }
         }
         pending.swap(next);
-        margin *= 2;
+        const Rect grown = need_whole ? tr : clip(nx0, ny0, nx1, ny1);
+        win = grown == win ? tr : grown;  // (cannot happen: a failed check means the window grows)
     }
     return result;
 }
@@ -3484,7 +3612,8 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
         for (int x = x0; x < x1; ++x)
             if (ra[x] == i && rb[x] == j) return 0.0;
     }
-    const detail::BoundaryPixels A = detail::extract_boundary(a, ar, i);
+    detail::BoundaryPixels A = detail::extract_boundary(a, ar, i);
+    detail::make_chunks(A);
     detail::BoundaryPixels B = detail::extract_boundary(b, br, j);
     const std::int64_t d = detail::closest_sq(A, 0, B, 0, detail::no_distance);
     if (d == detail::no_distance) return std::numeric_limits<double>::infinity();
