@@ -28,5 +28,6 @@
 #include "luminance.hpp"
 #include "synthesis.hpp"
 #include "pipeline.hpp"
+#include "search.hpp"
 
 #endif  // CAMO_CAMO_HPP

@@ -118,11 +118,13 @@ inline void localise_areas(LuminanceGraph& g, const Segmentation& background, co
     }
 }
 
-/// Runs the stage for one figure whose L* (background frame) and mask are given, against the
-/// background segmentation (cropped by all figures).
-inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
-                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                  const Segmentation& background, const LuminanceOptions& o) {
+/// The part of the stage that does not depend on lambda: segments the figure whose L*
+/// (background frame) and mask are given, builds its luminance graph against the background
+/// segmentation (cropped by all figures), applies local areas, local labels and the contrast
+/// stretch, and measures the figure's contrast. solve_luminance() finishes the stage.
+inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& figure_L,
+                                                   const ConstImageView<std::uint8_t>& figure_mask,
+                                                   const Segmentation& background, const LuminanceOptions& o) {
     CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
     if (o.max_sweeps < 1)
         return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
@@ -156,25 +158,6 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
             r.graph.figure_values[i] = r.graph.labels[std::size_t(std::min(std::max(k, 0), L - 1))];
         }
     }
-    r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
-    LabelingProblem p;
-    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, r.lambda));
-    SwapOptions so;
-    so.max_sweeps = o.max_sweeps;
-    so.progress = o.progress;
-    CAMO_TRY_ASSIGN(r.labeling, alpha_beta_swap(p, so));
-    r.assigned.resize(r.labeling.label.size());
-    for (std::size_t i = 0; i < r.assigned.size(); ++i) r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
-    std::vector<float> init(r.assigned.size());
-    const std::vector<int> x0 = detail::unary_argmin(p);
-    for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
-    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, r.lambda));
-    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, r.lambda));
-    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, r.lambda));
-    std::vector<int> used;
-    for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
-    std::sort(used.begin(), used.end());
-    r.background_segments_used = std::size_t(std::unique(used.begin(), used.end()) - used.begin());
     // contrast: 5th..95th percentile of L* inside the mask (histogram of 0.1 L* bins)
     std::vector<std::size_t> hist(1001, 0);
     std::size_t n = 0;
@@ -194,6 +177,45 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
     }
     r.contrast = (p95 - p5) / 10.0;
     r.low_contrast = r.contrast < o.low_contrast || r.segmentation.size() < 2;
+    return r;
+}
+
+/// The lambda-dependent part: equation (3)'s lambda (balanced or given), the alpha-beta swap,
+/// the assigned luminances and the energies. `r` comes from prepare_luminance() with the same
+/// graph options; only lambda, balanced, max_sweeps and progress of `o` are read.
+inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
+    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
+    if (o.max_sweeps < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
+    r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
+    LabelingProblem p;
+    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, r.lambda));
+    SwapOptions so;
+    so.max_sweeps = o.max_sweeps;
+    so.progress = o.progress;
+    CAMO_TRY_ASSIGN(r.labeling, alpha_beta_swap(p, so));
+    r.assigned.resize(r.labeling.label.size());
+    for (std::size_t i = 0; i < r.assigned.size(); ++i) r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
+    std::vector<float> init(r.assigned.size());
+    const std::vector<int> x0 = detail::unary_argmin(p);
+    for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
+    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, r.lambda));
+    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, r.lambda));
+    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, r.lambda));
+    std::vector<int> used;
+    for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
+    std::sort(used.begin(), used.end());
+    r.background_segments_used = std::size_t(std::unique(used.begin(), used.end()) - used.begin());
+    return Status();
+}
+
+/// Runs the stage for one figure: prepare_luminance() then solve_luminance().
+inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
+                                                  const ConstImageView<std::uint8_t>& figure_mask,
+                                                  const Segmentation& background, const LuminanceOptions& o) {
+    FigureLuminance r;
+    CAMO_TRY_ASSIGN(r, prepare_luminance(figure_L, figure_mask, background, o));
+    CAMO_TRY(solve_luminance(r, o));
     return r;
 }
 

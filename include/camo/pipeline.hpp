@@ -269,6 +269,19 @@ private:
     double start_, last_;
 };
 
+inline LuminanceOptions luminance_options(const PresetChoice& c, const Options& o) {
+    LuminanceOptions lo;
+    lo.lambda = c.balanced ? c.balance : c.lambda;
+    lo.balanced = c.balanced;
+    lo.local_area = o.local_area;
+    lo.stretch = o.stretch;
+    lo.local_labels = o.local_labels;
+    lo.graph.k = o.k;
+    lo.segmentation = o.figure_segmentation;
+    lo.segmentation.levels = o.levels;
+    return lo;
+}
+
 inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region, std::uint8_t outside) {
     Image<std::uint8_t> out(m.width(), m.height(), 3, outside);
     for (int y = 0; y < m.height(); ++y)
@@ -294,6 +307,9 @@ inline Status validate(const Scene& scene, const Options& opt) {
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+    if (scene.figures.size() > 255)
+        return detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
+                             " figures: at most 255 fit the 8-bit answer key");
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
@@ -306,106 +322,222 @@ inline Status validate(const Scene& scene, const Options& opt) {
     return Status();
 }
 
-/// Runs the whole pipeline. Errors as everywhere (camo::Error, or the Status in no-exceptions
-/// mode); a cancelled run returns Errc::cancelled and no partial result.
-inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
-    CAMO_TRY(validate(scene, opt));
-    detail::Progress progress(&opt.progress);
+/// A scene prepared once and generated many times (the paper caches its databases for
+/// interactive use). create() runs colour, placement, segmentation, the figures' segmentations
+/// and luminance graphs; run() runs the luminance optimisation, distractors and synthesis, and
+/// builds the patch database on its first call (or after set_seed). Changing the difficulty,
+/// lambda or distractor share between runs re-runs only those stages; every run gives the same
+/// bytes as camouflage() with the same scene and options.
+class Session {
+public:
+    static Expected<Session> create(const Scene& scene, const Options& opt) {
+        CAMO_TRY(validate(scene, opt));
+        Session s;
+        s.scene_ = &scene;
+        s.opt_ = opt;
+        CAMO_TRY(s.prepare());
+        return s;
+    }
+
+    const Options& options() const noexcept { return opt_; }
+    /// Re-runnable settings (each keeps the caches).
+    Status set_difficulty(Difficulty d) {
+        opt_.difficulty = d;
+        opt_.lambda = std::nan("");
+        return Status();
+    }
+    /// Equation (3)'s lambda for every figure without its own setting; NaN clears it.
+    Status set_lambda(double lambda) {
+        if (!std::isnan(lambda)) CAMO_TRY(detail::check_range("lambda", lambda, 0.0, 1.0));
+        opt_.lambda = lambda;
+        return Status();
+    }
+    /// Share of distracting segments for every figure; NaN restores the presets.
+    Status set_distractor_ratio(double r) {
+        if (!std::isnan(r)) CAMO_TRY(detail::check_range("distractor_ratio", r, 0.0, 1.0));
+        opt_.distractor_ratio = r;
+        return Status();
+    }
+    /// A new seed: the patch database is rebuilt on the next run.
+    void set_seed(std::uint64_t seed) {
+        if (seed != opt_.seed) db_valid_ = false;
+        opt_.seed = seed;
+    }
+    void set_stage_images(bool on) { opt_.stage_images = on; }
+    void set_progress(ProgressFn fn) { opt_.progress = std::move(fn); }
+
+    /// Generates the image with the current settings. A cancelled run returns Errc::cancelled
+    /// and leaves the session usable.
+    Expected<Result> run();
+
+private:
+    Status prepare();
+
+    const Scene* scene_ = nullptr;  // valid during create() only
+    Options opt_;
+    int W_ = 0, H_ = 0;
+    Image<std::uint8_t> bg_rgb_;  // 3 channels
+    Image<float> bg_lab_, bg_L_, bg_map_;
+    std::vector<PlacedFigure> placed_;
+    std::vector<FigureSpec> specs_;  // without their images (settings and names only)
+    std::vector<Mask> critical_;     // background frame, empty if none
+    Mask region_, answer_key_;
+    Segmentation bg_full_, bg_seg_;
+    std::vector<FigureLuminance> prepared_;
+    std::vector<std::pair<std::string, double>> prepare_ms_;
+    std::vector<std::string> prepare_warnings_;
+    bool first_run_ = true;
+    PatchDatabase db_;
+    bool db_valid_ = false;
+};
+
+namespace detail {
+inline std::string figure_name(const FigureSpec& f, std::size_t i) {
+    return f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+}
+}  // namespace detail
+
+inline Status Session::prepare() {
+    const Scene& scene = *scene_;
+    detail::Progress progress(&opt_.progress);
     detail::StageClock clock;
-    Result res;
-    Report& rep = res.report;
-    const int W = scene.background.width(), H = scene.background.height();
-    rep.width = W;
-    rep.height = H;
-    rep.seed = opt.seed;
+    W_ = scene.background.width();
+    H_ = scene.background.height();
+    const int W = W_, H = H_;
     const ConstImageView<std::uint8_t> bg = scene.background.cview();
+    bg_rgb_ = Image<std::uint8_t>(W, H, 3);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            for (int c = 0; c < 3; ++c) bg_rgb_.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
 
     // colour
     CAMO_TRY(progress.report("colour", 0.0));
-    Image<float> bg_lab, bg_L;
-    CAMO_TRY_ASSIGN(bg_lab, to_lab(bg, opt.limits));
-    bg_L = Image<float>(W, H, 1);
-    for (std::size_t i = 0; i < bg_L.storage().size(); ++i) bg_L.storage()[i] = bg_lab.storage()[3 * i];
-    rep.timings_ms.push_back({"colour", clock.lap()});
+    CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits));
+    bg_L_ = Image<float>(W, H, 1);
+    for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
+    prepare_ms_.push_back({"colour", clock.lap()});
 
     // placement
     CAMO_TRY(progress.report("placement", 0.0));
-    std::vector<PlacedFigure> placed;
-    Mask region(W, H, 1, 0);
-    res.answer_key = Mask(W, H, 1, 0);
+    region_ = Mask(W, H, 1, 0);
+    answer_key_ = Mask(W, H, 1, 0);
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
-        const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+        const std::string name = detail::figure_name(f, i);
         PlacedFigure pf;
         CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
             for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
                 if (!pf.mask.at(x, y)) continue;
-                const int other = res.answer_key.at(x, y);
-                if (other) {
-                    const FigureSpec& o = scene.figures[std::size_t(other - 1)];
-                    const std::string oname = o.name.empty() ? detail::cat("figure ", other) : o.name;
-                    return detail::raise(detail::error(Errc::overlap, name, " overlaps ", oname, " (first shared pixel at ",
-                                                       x, ", ", y, "): figures must not cover the same pixels"));
-                }
-                res.answer_key.at(x, y) = static_cast<std::uint8_t>(std::min<std::size_t>(i + 1, 255));
-                region.at(x, y) = 255;
+                const int other = answer_key_.at(x, y);
+                if (other)
+                    return detail::raise(detail::error(Errc::overlap, name, " overlaps ",
+                                                       detail::figure_name(scene.figures[std::size_t(other - 1)], std::size_t(other - 1)),
+                                                       " (first shared pixel at ", x, ", ", y,
+                                                       "): figures must not cover the same pixels"));
+                answer_key_.at(x, y) = static_cast<std::uint8_t>(i + 1);
+                region_.at(x, y) = 255;
             }
-        placed.push_back(std::move(pf));
+        Mask crit;
+        if (!f.critical.empty()) {
+            // the critical mask resampled like the figure's colours, thresholded at half
+            Mask fm;
+            if (f.mask.empty()) {
+                CAMO_TRY_ASSIGN(fm, binarize(f.image.cview(), f.image.channels() - 1));
+            } else {
+                fm = Image<std::uint8_t>::copy_of(f.mask.cview());
+            }
+            PlacedFigure pc;
+            CAMO_TRY_ASSIGN(pc, place_figure(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str()));
+            crit = Mask(W, H, 1, 0);
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x) crit.at(x, y) = (pf.mask.at(x, y) && pc.rgb.at(x, y, 0) >= 128) ? 255 : 0;
+        }
+        critical_.push_back(std::move(crit));
+        placed_.push_back(std::move(pf));
+        FigureSpec settings;
+        settings.at = f.at;
+        settings.has_difficulty = f.has_difficulty;
+        settings.difficulty = f.difficulty;
+        settings.lambda = f.lambda;
+        settings.name = name;
+        specs_.push_back(std::move(settings));
     }
-    if (scene.figures.size() > 255)
-        return detail::raise(detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
-                                           " figures: at most 255 fit the 8-bit answer key"));
-    rep.timings_ms.push_back({"placement", clock.lap()});
+    prepare_ms_.push_back({"placement", clock.lap()});
 
     // segmentation: the whole background (for the patch database), then cropped by the figures
     CAMO_TRY(progress.report("segmentation", 0.0));
-    SegmentOptions so = opt.segmentation;
-    so.levels = opt.levels;
-    Segmentation bg_full, bg_seg;
-    CAMO_TRY_ASSIGN(bg_full, segment(bg_L.cview(), ConstImageView<std::uint8_t>(), so));
+    SegmentOptions so = opt_.segmentation;
+    so.levels = opt_.levels;
+    CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
     Mask outside(W, H, 1, 0);
-    for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region.storage()[i] ? 0 : 255;
-    CAMO_TRY_ASSIGN(bg_seg, segment(bg_L.cview(), outside.cview(), so, &bg_full.quant));
-    rep.background_segments = bg_seg.size();
-    rep.background_levels = bg_full.quant.values;
-    Image<float> bg_map(W, H, 1, 0.0f);
+    for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
+    CAMO_TRY_ASSIGN(bg_seg_, segment(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
+    bg_map_ = Image<float>(W, H, 1, 0.0f);
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
-            const std::int32_t id = bg_full.labels.at(x, y);
-            bg_map.at(x, y) = id >= 0 ? bg_full.segments[std::size_t(id)].value : bg_L.at(x, y);
+            const std::int32_t id = bg_full_.labels.at(x, y);
+            bg_map_.at(x, y) = id >= 0 ? bg_full_.segments[std::size_t(id)].value : bg_L_.at(x, y);
         }
-    rep.timings_ms.push_back({"segmentation", clock.lap()});
+    prepare_ms_.push_back({"segmentation", clock.lap()});
 
-    // luminance assignment per figure
-    Image<float> target = Image<float>::copy_of(bg_map.cview());
-    std::vector<FigureLuminance> lum(placed.size());
-    for (std::size_t i = 0; i < placed.size(); ++i) {
-        CAMO_TRY(progress.report("luminance", double(i) / double(placed.size())));
-        const FigureSpec& f = scene.figures[i];
-        const PresetChoice choice = choose_preset(f, opt);
-        LuminanceOptions lo;
-        lo.lambda = choice.balanced ? choice.balance : choice.lambda;
-        lo.balanced = choice.balanced;
-        lo.local_area = opt.local_area;
-        lo.stretch = opt.stretch;
-        lo.local_labels = opt.local_labels;
-        lo.graph.k = opt.k;
-        lo.segmentation = opt.figure_segmentation;
-        lo.segmentation.levels = opt.levels;
-        lo.progress = opt.progress;
+    // the figures' segmentations and luminance graphs (independent of lambda)
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        CAMO_TRY(progress.report("luminance graph", double(i) / double(placed_.size())));
+        LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
         Image<float> fig_L;
-        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed[i].rgb.cview(), opt.limits));
-        CAMO_TRY_ASSIGN(lum[i], assign_luminance(fig_L.cview(), placed[i].mask.cview(), bg_seg, lo));
+        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits));
+        FigureLuminance fl;
+        CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
+        if (fl.low_contrast)
+            prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
+                                        " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
+                                        "plainly visible (the paper's stated limitation)");
+        prepared_.push_back(std::move(fl));
+    }
+    prepare_ms_.push_back({"luminance graph", clock.lap()});
+    scene_ = nullptr;
+    return Status();
+}
+
+inline Expected<Result> Session::run() {
+    detail::Progress progress(&opt_.progress);
+    detail::StageClock clock;
+    const int W = W_, H = H_;
+    Result res;
+    Report& rep = res.report;
+    rep.width = W;
+    rep.height = H;
+    rep.seed = opt_.seed;
+    double pre_ms = 0;
+    if (first_run_)
+        for (const auto& t : prepare_ms_) {
+            rep.timings_ms.push_back(t);
+            pre_ms += t.second;
+        }
+    rep.background_segments = bg_seg_.size();
+    rep.background_levels = bg_full_.quant.values;
+    rep.warnings = prepare_warnings_;
+
+    // luminance optimisation per figure
+    Image<float> target = Image<float>::copy_of(bg_map_.cview());
+    std::vector<FigureLuminance> lum = prepared_;
+    for (std::size_t i = 0; i < lum.size(); ++i) {
+        CAMO_TRY(progress.report("luminance", double(i) / double(lum.size())));
+        const PresetChoice choice = choose_preset(specs_[i], opt_);
+        LuminanceOptions lo = detail::luminance_options(choice, opt_);
+        lo.progress = opt_.progress;
+        CAMO_TRY(solve_luminance(lum[i], lo));
         const FigureLuminance& fl = lum[i];
-        for (int y = placed[i].bbox.y; y < placed[i].bbox.bottom(); ++y)
-            for (int x = placed[i].bbox.x; x < placed[i].bbox.right(); ++x) {
+        const PlacedFigure& pf = placed_[i];
+        for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+            for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
                 const std::int32_t id = fl.segmentation.labels.at(x, y);
-                if (id >= 0 && placed[i].mask.at(x, y)) target.at(x, y) = fl.assigned[std::size_t(id)];
+                if (id >= 0 && pf.mask.at(x, y)) target.at(x, y) = fl.assigned[std::size_t(id)];
             }
         FigureReport fr;
-        fr.name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
-        fr.bbox = placed[i].bbox;
+        fr.name = specs_[i].name;
+        fr.bbox = pf.bbox;
         fr.difficulty = choice.name;
         fr.lambda = fl.lambda;
         fr.balance = choice.balanced ? choice.balance : -1.0;
@@ -419,37 +551,27 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
         fr.energy_final = fl.energy_final;
         fr.swap_sweeps = fl.labeling.sweeps;
         fr.swap_moves = fl.labeling.moves_accepted;
-        if (fl.low_contrast)
-            rep.warnings.push_back(fr.name + " has low luminance contrast (" + detail::num(fl.contrast) +
-                                   " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
-                                   "plainly visible (the paper's stated limitation)");
         rep.figures.push_back(fr);
     }
     rep.timings_ms.push_back({"luminance", clock.lap()});
 
     // synthesis
-    SynthesisOptions syo = opt.synthesis;
-    syo.seed = opt.seed;
-    syo.progress = opt.progress;
+    SynthesisOptions syo = opt_.synthesis;
+    syo.seed = opt_.seed;
+    syo.progress = opt_.progress;
     SynthesisInput sin;
-    sin.background_rgb = bg.channels() >= 3 ? bg : ConstImageView<std::uint8_t>();
-    Image<std::uint8_t> bg_rgb;
-    if (bg.channels() < 3) {  // grey backgrounds: expand to RGB for the composite
-        bg_rgb = Image<std::uint8_t>(W, H, 3);
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x)
-                for (int c = 0; c < 3; ++c) bg_rgb.at(x, y, c) = bg.at(x, y, 0);
-        sin.background_rgb = bg_rgb.cview();
-    }
-    sin.background_lab = bg_lab.cview();
-    sin.background_map = bg_map.cview();
+    sin.background_rgb = bg_rgb_.cview();
+    sin.background_lab = bg_lab_.cview();
+    sin.background_map = bg_map_.cview();
     sin.target_map = target.cview();
-    sin.region = region.cview();
-    PatchDatabase db;
-    CAMO_TRY_ASSIGN(db, build_patch_database(sin, syo));
-    rep.timings_ms.push_back({"database", clock.lap()});
+    sin.region = region_.cview();
+    if (!db_valid_) {
+        CAMO_TRY_ASSIGN(db_, build_patch_database(sin, syo));
+        db_valid_ = true;
+        rep.timings_ms.push_back({"database", clock.lap()});
+    }
     SynthesisResult sr;
-    CAMO_TRY_ASSIGN(sr, synthesize(sin, syo, &db));
+    CAMO_TRY_ASSIGN(sr, synthesize(sin, syo, &db_));
     rep.timings_ms.push_back({"synthesis", clock.lap()});
     rep.database_rows = sr.database_rows;
     rep.clusters = sr.clusters;
@@ -461,18 +583,20 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
     // result
     res.image = std::move(sr.image);
     res.provenance = std::move(sr.provenance);
-    for (std::size_t i = 0; i < placed.size(); ++i) {
+    res.answer_key = Image<std::uint8_t>::copy_of(answer_key_.cview());
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
         FigureKey k;
         k.id = int(i + 1);
-        k.bbox = placed[i].bbox;
-        k.outline = trace_outline(placed[i].mask.cview(), 1.0);
+        k.bbox = placed_[i].bbox;
+        k.outline = trace_outline(placed_[i].mask.cview(), 1.0);
         res.figures.push_back(std::move(k));
     }
-    if (opt.stage_images) {
+    if (opt_.stage_images) {
+        const ConstImageView<std::uint8_t> bg = bg_rgb_.cview();
         auto add = [&](const char* name, Image<std::uint8_t> img) { res.stages.push_back(StageImage{name, std::move(img)}); };
-        add("01_background_quantized", detail::grey_map(bg_map.cview(), ConstImageView<std::uint8_t>(), 0));
-        add("02_background_segments", false_colour(bg_seg));
-        for (std::size_t i = 0; i < placed.size(); ++i) {
+        add("01_background_quantized", detail::grey_map(bg_map_.cview(), ConstImageView<std::uint8_t>(), 0));
+        add("02_background_segments", false_colour(bg_seg_));
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
             const std::string p = "03_figure" + detail::num(double(i + 1));
             Image<float> own(W, H, 1, 0.0f);
             for (int y = 0; y < H; ++y)
@@ -480,9 +604,9 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
                     const std::int32_t id = lum[i].segmentation.labels.at(x, y);
                     if (id >= 0) own.at(x, y) = lum[i].segmentation.segments[std::size_t(id)].value;
                 }
-            res.stages.push_back({p + "_quantized", detail::grey_map(own.cview(), placed[i].mask.cview(), 0)});
+            res.stages.push_back({p + "_quantized", detail::grey_map(own.cview(), placed_[i].mask.cview(), 0)});
             res.stages.push_back({p + "_segments", false_colour(lum[i].segmentation)});
-            res.stages.push_back({p + "_graph", draw_luminance_graph(bg, lum[i], bg_seg)});
+            res.stages.push_back({p + "_graph", draw_luminance_graph(bg, lum[i], bg_seg_)});
         }
         add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
         add("05_scaffold", std::move(sr.scaffold));
@@ -505,9 +629,18 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
     }
     res.target_map = std::move(target);
     rep.timings_ms.push_back({"composite", clock.lap()});
-    rep.total_ms = clock.total();
+    rep.total_ms = pre_ms + clock.total();
     CAMO_TRY(progress.report("done", 1.0));
+    first_run_ = false;
     return res;
+}
+
+/// Runs the whole pipeline. Errors as everywhere (camo::Error, or the Status in no-exceptions
+/// mode); a cancelled run returns Errc::cancelled and no partial result.
+inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
+    Session s;
+    CAMO_TRY_ASSIGN(s, Session::create(scene, opt));
+    return s.run();
 }
 
 /// camouflage() that never throws: errors come back in the Expected in both modes.

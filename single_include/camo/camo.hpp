@@ -6523,11 +6523,13 @@ inline void localise_areas(LuminanceGraph& g, const Segmentation& background, co
     }
 }
 
-/// Runs the stage for one figure whose L* (background frame) and mask are given, against the
-/// background segmentation (cropped by all figures).
-inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
-                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                  const Segmentation& background, const LuminanceOptions& o) {
+/// The part of the stage that does not depend on lambda: segments the figure whose L*
+/// (background frame) and mask are given, builds its luminance graph against the background
+/// segmentation (cropped by all figures), applies local areas, local labels and the contrast
+/// stretch, and measures the figure's contrast. solve_luminance() finishes the stage.
+inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& figure_L,
+                                                   const ConstImageView<std::uint8_t>& figure_mask,
+                                                   const Segmentation& background, const LuminanceOptions& o) {
     CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
     if (o.max_sweeps < 1)
         return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
@@ -6561,25 +6563,6 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
             r.graph.figure_values[i] = r.graph.labels[std::size_t(std::min(std::max(k, 0), L - 1))];
         }
     }
-    r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
-    LabelingProblem p;
-    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, r.lambda));
-    SwapOptions so;
-    so.max_sweeps = o.max_sweeps;
-    so.progress = o.progress;
-    CAMO_TRY_ASSIGN(r.labeling, alpha_beta_swap(p, so));
-    r.assigned.resize(r.labeling.label.size());
-    for (std::size_t i = 0; i < r.assigned.size(); ++i) r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
-    std::vector<float> init(r.assigned.size());
-    const std::vector<int> x0 = detail::unary_argmin(p);
-    for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
-    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, r.lambda));
-    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, r.lambda));
-    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, r.lambda));
-    std::vector<int> used;
-    for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
-    std::sort(used.begin(), used.end());
-    r.background_segments_used = std::size_t(std::unique(used.begin(), used.end()) - used.begin());
     // contrast: 5th..95th percentile of L* inside the mask (histogram of 0.1 L* bins)
     std::vector<std::size_t> hist(1001, 0);
     std::size_t n = 0;
@@ -6599,6 +6582,45 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
     }
     r.contrast = (p95 - p5) / 10.0;
     r.low_contrast = r.contrast < o.low_contrast || r.segmentation.size() < 2;
+    return r;
+}
+
+/// The lambda-dependent part: equation (3)'s lambda (balanced or given), the alpha-beta swap,
+/// the assigned luminances and the energies. `r` comes from prepare_luminance() with the same
+/// graph options; only lambda, balanced, max_sweeps and progress of `o` are read.
+inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
+    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
+    if (o.max_sweeps < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
+    r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
+    LabelingProblem p;
+    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, r.lambda));
+    SwapOptions so;
+    so.max_sweeps = o.max_sweeps;
+    so.progress = o.progress;
+    CAMO_TRY_ASSIGN(r.labeling, alpha_beta_swap(p, so));
+    r.assigned.resize(r.labeling.label.size());
+    for (std::size_t i = 0; i < r.assigned.size(); ++i) r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
+    std::vector<float> init(r.assigned.size());
+    const std::vector<int> x0 = detail::unary_argmin(p);
+    for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
+    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, r.lambda));
+    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, r.lambda));
+    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, r.lambda));
+    std::vector<int> used;
+    for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
+    std::sort(used.begin(), used.end());
+    r.background_segments_used = std::size_t(std::unique(used.begin(), used.end()) - used.begin());
+    return Status();
+}
+
+/// Runs the stage for one figure: prepare_luminance() then solve_luminance().
+inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
+                                                  const ConstImageView<std::uint8_t>& figure_mask,
+                                                  const Segmentation& background, const LuminanceOptions& o) {
+    FigureLuminance r;
+    CAMO_TRY_ASSIGN(r, prepare_luminance(figure_L, figure_mask, background, o));
+    CAMO_TRY(solve_luminance(r, o));
     return r;
 }
 
@@ -7788,6 +7810,19 @@ private:
     double start_, last_;
 };
 
+inline LuminanceOptions luminance_options(const PresetChoice& c, const Options& o) {
+    LuminanceOptions lo;
+    lo.lambda = c.balanced ? c.balance : c.lambda;
+    lo.balanced = c.balanced;
+    lo.local_area = o.local_area;
+    lo.stretch = o.stretch;
+    lo.local_labels = o.local_labels;
+    lo.graph.k = o.k;
+    lo.segmentation = o.figure_segmentation;
+    lo.segmentation.levels = o.levels;
+    return lo;
+}
+
 inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region, std::uint8_t outside) {
     Image<std::uint8_t> out(m.width(), m.height(), 3, outside);
     for (int y = 0; y < m.height(); ++y)
@@ -7813,6 +7848,9 @@ inline Status validate(const Scene& scene, const Options& opt) {
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+    if (scene.figures.size() > 255)
+        return detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
+                             " figures: at most 255 fit the 8-bit answer key");
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
@@ -7825,106 +7863,222 @@ inline Status validate(const Scene& scene, const Options& opt) {
     return Status();
 }
 
-/// Runs the whole pipeline. Errors as everywhere (camo::Error, or the Status in no-exceptions
-/// mode); a cancelled run returns Errc::cancelled and no partial result.
-inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
-    CAMO_TRY(validate(scene, opt));
-    detail::Progress progress(&opt.progress);
+/// A scene prepared once and generated many times (the paper caches its databases for
+/// interactive use). create() runs colour, placement, segmentation, the figures' segmentations
+/// and luminance graphs; run() runs the luminance optimisation, distractors and synthesis, and
+/// builds the patch database on its first call (or after set_seed). Changing the difficulty,
+/// lambda or distractor share between runs re-runs only those stages; every run gives the same
+/// bytes as camouflage() with the same scene and options.
+class Session {
+public:
+    static Expected<Session> create(const Scene& scene, const Options& opt) {
+        CAMO_TRY(validate(scene, opt));
+        Session s;
+        s.scene_ = &scene;
+        s.opt_ = opt;
+        CAMO_TRY(s.prepare());
+        return s;
+    }
+
+    const Options& options() const noexcept { return opt_; }
+    /// Re-runnable settings (each keeps the caches).
+    Status set_difficulty(Difficulty d) {
+        opt_.difficulty = d;
+        opt_.lambda = std::nan("");
+        return Status();
+    }
+    /// Equation (3)'s lambda for every figure without its own setting; NaN clears it.
+    Status set_lambda(double lambda) {
+        if (!std::isnan(lambda)) CAMO_TRY(detail::check_range("lambda", lambda, 0.0, 1.0));
+        opt_.lambda = lambda;
+        return Status();
+    }
+    /// Share of distracting segments for every figure; NaN restores the presets.
+    Status set_distractor_ratio(double r) {
+        if (!std::isnan(r)) CAMO_TRY(detail::check_range("distractor_ratio", r, 0.0, 1.0));
+        opt_.distractor_ratio = r;
+        return Status();
+    }
+    /// A new seed: the patch database is rebuilt on the next run.
+    void set_seed(std::uint64_t seed) {
+        if (seed != opt_.seed) db_valid_ = false;
+        opt_.seed = seed;
+    }
+    void set_stage_images(bool on) { opt_.stage_images = on; }
+    void set_progress(ProgressFn fn) { opt_.progress = std::move(fn); }
+
+    /// Generates the image with the current settings. A cancelled run returns Errc::cancelled
+    /// and leaves the session usable.
+    Expected<Result> run();
+
+private:
+    Status prepare();
+
+    const Scene* scene_ = nullptr;  // valid during create() only
+    Options opt_;
+    int W_ = 0, H_ = 0;
+    Image<std::uint8_t> bg_rgb_;  // 3 channels
+    Image<float> bg_lab_, bg_L_, bg_map_;
+    std::vector<PlacedFigure> placed_;
+    std::vector<FigureSpec> specs_;  // without their images (settings and names only)
+    std::vector<Mask> critical_;     // background frame, empty if none
+    Mask region_, answer_key_;
+    Segmentation bg_full_, bg_seg_;
+    std::vector<FigureLuminance> prepared_;
+    std::vector<std::pair<std::string, double>> prepare_ms_;
+    std::vector<std::string> prepare_warnings_;
+    bool first_run_ = true;
+    PatchDatabase db_;
+    bool db_valid_ = false;
+};
+
+namespace detail {
+inline std::string figure_name(const FigureSpec& f, std::size_t i) {
+    return f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+}
+}  // namespace detail
+
+inline Status Session::prepare() {
+    const Scene& scene = *scene_;
+    detail::Progress progress(&opt_.progress);
     detail::StageClock clock;
-    Result res;
-    Report& rep = res.report;
-    const int W = scene.background.width(), H = scene.background.height();
-    rep.width = W;
-    rep.height = H;
-    rep.seed = opt.seed;
+    W_ = scene.background.width();
+    H_ = scene.background.height();
+    const int W = W_, H = H_;
     const ConstImageView<std::uint8_t> bg = scene.background.cview();
+    bg_rgb_ = Image<std::uint8_t>(W, H, 3);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            for (int c = 0; c < 3; ++c) bg_rgb_.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
 
     // colour
     CAMO_TRY(progress.report("colour", 0.0));
-    Image<float> bg_lab, bg_L;
-    CAMO_TRY_ASSIGN(bg_lab, to_lab(bg, opt.limits));
-    bg_L = Image<float>(W, H, 1);
-    for (std::size_t i = 0; i < bg_L.storage().size(); ++i) bg_L.storage()[i] = bg_lab.storage()[3 * i];
-    rep.timings_ms.push_back({"colour", clock.lap()});
+    CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits));
+    bg_L_ = Image<float>(W, H, 1);
+    for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
+    prepare_ms_.push_back({"colour", clock.lap()});
 
     // placement
     CAMO_TRY(progress.report("placement", 0.0));
-    std::vector<PlacedFigure> placed;
-    Mask region(W, H, 1, 0);
-    res.answer_key = Mask(W, H, 1, 0);
+    region_ = Mask(W, H, 1, 0);
+    answer_key_ = Mask(W, H, 1, 0);
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
-        const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+        const std::string name = detail::figure_name(f, i);
         PlacedFigure pf;
         CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
             for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
                 if (!pf.mask.at(x, y)) continue;
-                const int other = res.answer_key.at(x, y);
-                if (other) {
-                    const FigureSpec& o = scene.figures[std::size_t(other - 1)];
-                    const std::string oname = o.name.empty() ? detail::cat("figure ", other) : o.name;
-                    return detail::raise(detail::error(Errc::overlap, name, " overlaps ", oname, " (first shared pixel at ",
-                                                       x, ", ", y, "): figures must not cover the same pixels"));
-                }
-                res.answer_key.at(x, y) = static_cast<std::uint8_t>(std::min<std::size_t>(i + 1, 255));
-                region.at(x, y) = 255;
+                const int other = answer_key_.at(x, y);
+                if (other)
+                    return detail::raise(detail::error(Errc::overlap, name, " overlaps ",
+                                                       detail::figure_name(scene.figures[std::size_t(other - 1)], std::size_t(other - 1)),
+                                                       " (first shared pixel at ", x, ", ", y,
+                                                       "): figures must not cover the same pixels"));
+                answer_key_.at(x, y) = static_cast<std::uint8_t>(i + 1);
+                region_.at(x, y) = 255;
             }
-        placed.push_back(std::move(pf));
+        Mask crit;
+        if (!f.critical.empty()) {
+            // the critical mask resampled like the figure's colours, thresholded at half
+            Mask fm;
+            if (f.mask.empty()) {
+                CAMO_TRY_ASSIGN(fm, binarize(f.image.cview(), f.image.channels() - 1));
+            } else {
+                fm = Image<std::uint8_t>::copy_of(f.mask.cview());
+            }
+            PlacedFigure pc;
+            CAMO_TRY_ASSIGN(pc, place_figure(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str()));
+            crit = Mask(W, H, 1, 0);
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x) crit.at(x, y) = (pf.mask.at(x, y) && pc.rgb.at(x, y, 0) >= 128) ? 255 : 0;
+        }
+        critical_.push_back(std::move(crit));
+        placed_.push_back(std::move(pf));
+        FigureSpec settings;
+        settings.at = f.at;
+        settings.has_difficulty = f.has_difficulty;
+        settings.difficulty = f.difficulty;
+        settings.lambda = f.lambda;
+        settings.name = name;
+        specs_.push_back(std::move(settings));
     }
-    if (scene.figures.size() > 255)
-        return detail::raise(detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
-                                           " figures: at most 255 fit the 8-bit answer key"));
-    rep.timings_ms.push_back({"placement", clock.lap()});
+    prepare_ms_.push_back({"placement", clock.lap()});
 
     // segmentation: the whole background (for the patch database), then cropped by the figures
     CAMO_TRY(progress.report("segmentation", 0.0));
-    SegmentOptions so = opt.segmentation;
-    so.levels = opt.levels;
-    Segmentation bg_full, bg_seg;
-    CAMO_TRY_ASSIGN(bg_full, segment(bg_L.cview(), ConstImageView<std::uint8_t>(), so));
+    SegmentOptions so = opt_.segmentation;
+    so.levels = opt_.levels;
+    CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
     Mask outside(W, H, 1, 0);
-    for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region.storage()[i] ? 0 : 255;
-    CAMO_TRY_ASSIGN(bg_seg, segment(bg_L.cview(), outside.cview(), so, &bg_full.quant));
-    rep.background_segments = bg_seg.size();
-    rep.background_levels = bg_full.quant.values;
-    Image<float> bg_map(W, H, 1, 0.0f);
+    for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
+    CAMO_TRY_ASSIGN(bg_seg_, segment(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
+    bg_map_ = Image<float>(W, H, 1, 0.0f);
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
-            const std::int32_t id = bg_full.labels.at(x, y);
-            bg_map.at(x, y) = id >= 0 ? bg_full.segments[std::size_t(id)].value : bg_L.at(x, y);
+            const std::int32_t id = bg_full_.labels.at(x, y);
+            bg_map_.at(x, y) = id >= 0 ? bg_full_.segments[std::size_t(id)].value : bg_L_.at(x, y);
         }
-    rep.timings_ms.push_back({"segmentation", clock.lap()});
+    prepare_ms_.push_back({"segmentation", clock.lap()});
 
-    // luminance assignment per figure
-    Image<float> target = Image<float>::copy_of(bg_map.cview());
-    std::vector<FigureLuminance> lum(placed.size());
-    for (std::size_t i = 0; i < placed.size(); ++i) {
-        CAMO_TRY(progress.report("luminance", double(i) / double(placed.size())));
-        const FigureSpec& f = scene.figures[i];
-        const PresetChoice choice = choose_preset(f, opt);
-        LuminanceOptions lo;
-        lo.lambda = choice.balanced ? choice.balance : choice.lambda;
-        lo.balanced = choice.balanced;
-        lo.local_area = opt.local_area;
-        lo.stretch = opt.stretch;
-        lo.local_labels = opt.local_labels;
-        lo.graph.k = opt.k;
-        lo.segmentation = opt.figure_segmentation;
-        lo.segmentation.levels = opt.levels;
-        lo.progress = opt.progress;
+    // the figures' segmentations and luminance graphs (independent of lambda)
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        CAMO_TRY(progress.report("luminance graph", double(i) / double(placed_.size())));
+        LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
         Image<float> fig_L;
-        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed[i].rgb.cview(), opt.limits));
-        CAMO_TRY_ASSIGN(lum[i], assign_luminance(fig_L.cview(), placed[i].mask.cview(), bg_seg, lo));
+        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits));
+        FigureLuminance fl;
+        CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
+        if (fl.low_contrast)
+            prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
+                                        " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
+                                        "plainly visible (the paper's stated limitation)");
+        prepared_.push_back(std::move(fl));
+    }
+    prepare_ms_.push_back({"luminance graph", clock.lap()});
+    scene_ = nullptr;
+    return Status();
+}
+
+inline Expected<Result> Session::run() {
+    detail::Progress progress(&opt_.progress);
+    detail::StageClock clock;
+    const int W = W_, H = H_;
+    Result res;
+    Report& rep = res.report;
+    rep.width = W;
+    rep.height = H;
+    rep.seed = opt_.seed;
+    double pre_ms = 0;
+    if (first_run_)
+        for (const auto& t : prepare_ms_) {
+            rep.timings_ms.push_back(t);
+            pre_ms += t.second;
+        }
+    rep.background_segments = bg_seg_.size();
+    rep.background_levels = bg_full_.quant.values;
+    rep.warnings = prepare_warnings_;
+
+    // luminance optimisation per figure
+    Image<float> target = Image<float>::copy_of(bg_map_.cview());
+    std::vector<FigureLuminance> lum = prepared_;
+    for (std::size_t i = 0; i < lum.size(); ++i) {
+        CAMO_TRY(progress.report("luminance", double(i) / double(lum.size())));
+        const PresetChoice choice = choose_preset(specs_[i], opt_);
+        LuminanceOptions lo = detail::luminance_options(choice, opt_);
+        lo.progress = opt_.progress;
+        CAMO_TRY(solve_luminance(lum[i], lo));
         const FigureLuminance& fl = lum[i];
-        for (int y = placed[i].bbox.y; y < placed[i].bbox.bottom(); ++y)
-            for (int x = placed[i].bbox.x; x < placed[i].bbox.right(); ++x) {
+        const PlacedFigure& pf = placed_[i];
+        for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+            for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
                 const std::int32_t id = fl.segmentation.labels.at(x, y);
-                if (id >= 0 && placed[i].mask.at(x, y)) target.at(x, y) = fl.assigned[std::size_t(id)];
+                if (id >= 0 && pf.mask.at(x, y)) target.at(x, y) = fl.assigned[std::size_t(id)];
             }
         FigureReport fr;
-        fr.name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
-        fr.bbox = placed[i].bbox;
+        fr.name = specs_[i].name;
+        fr.bbox = pf.bbox;
         fr.difficulty = choice.name;
         fr.lambda = fl.lambda;
         fr.balance = choice.balanced ? choice.balance : -1.0;
@@ -7938,37 +8092,27 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
         fr.energy_final = fl.energy_final;
         fr.swap_sweeps = fl.labeling.sweeps;
         fr.swap_moves = fl.labeling.moves_accepted;
-        if (fl.low_contrast)
-            rep.warnings.push_back(fr.name + " has low luminance contrast (" + detail::num(fl.contrast) +
-                                   " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
-                                   "plainly visible (the paper's stated limitation)");
         rep.figures.push_back(fr);
     }
     rep.timings_ms.push_back({"luminance", clock.lap()});
 
     // synthesis
-    SynthesisOptions syo = opt.synthesis;
-    syo.seed = opt.seed;
-    syo.progress = opt.progress;
+    SynthesisOptions syo = opt_.synthesis;
+    syo.seed = opt_.seed;
+    syo.progress = opt_.progress;
     SynthesisInput sin;
-    sin.background_rgb = bg.channels() >= 3 ? bg : ConstImageView<std::uint8_t>();
-    Image<std::uint8_t> bg_rgb;
-    if (bg.channels() < 3) {  // grey backgrounds: expand to RGB for the composite
-        bg_rgb = Image<std::uint8_t>(W, H, 3);
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x)
-                for (int c = 0; c < 3; ++c) bg_rgb.at(x, y, c) = bg.at(x, y, 0);
-        sin.background_rgb = bg_rgb.cview();
-    }
-    sin.background_lab = bg_lab.cview();
-    sin.background_map = bg_map.cview();
+    sin.background_rgb = bg_rgb_.cview();
+    sin.background_lab = bg_lab_.cview();
+    sin.background_map = bg_map_.cview();
     sin.target_map = target.cview();
-    sin.region = region.cview();
-    PatchDatabase db;
-    CAMO_TRY_ASSIGN(db, build_patch_database(sin, syo));
-    rep.timings_ms.push_back({"database", clock.lap()});
+    sin.region = region_.cview();
+    if (!db_valid_) {
+        CAMO_TRY_ASSIGN(db_, build_patch_database(sin, syo));
+        db_valid_ = true;
+        rep.timings_ms.push_back({"database", clock.lap()});
+    }
     SynthesisResult sr;
-    CAMO_TRY_ASSIGN(sr, synthesize(sin, syo, &db));
+    CAMO_TRY_ASSIGN(sr, synthesize(sin, syo, &db_));
     rep.timings_ms.push_back({"synthesis", clock.lap()});
     rep.database_rows = sr.database_rows;
     rep.clusters = sr.clusters;
@@ -7980,18 +8124,20 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
     // result
     res.image = std::move(sr.image);
     res.provenance = std::move(sr.provenance);
-    for (std::size_t i = 0; i < placed.size(); ++i) {
+    res.answer_key = Image<std::uint8_t>::copy_of(answer_key_.cview());
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
         FigureKey k;
         k.id = int(i + 1);
-        k.bbox = placed[i].bbox;
-        k.outline = trace_outline(placed[i].mask.cview(), 1.0);
+        k.bbox = placed_[i].bbox;
+        k.outline = trace_outline(placed_[i].mask.cview(), 1.0);
         res.figures.push_back(std::move(k));
     }
-    if (opt.stage_images) {
+    if (opt_.stage_images) {
+        const ConstImageView<std::uint8_t> bg = bg_rgb_.cview();
         auto add = [&](const char* name, Image<std::uint8_t> img) { res.stages.push_back(StageImage{name, std::move(img)}); };
-        add("01_background_quantized", detail::grey_map(bg_map.cview(), ConstImageView<std::uint8_t>(), 0));
-        add("02_background_segments", false_colour(bg_seg));
-        for (std::size_t i = 0; i < placed.size(); ++i) {
+        add("01_background_quantized", detail::grey_map(bg_map_.cview(), ConstImageView<std::uint8_t>(), 0));
+        add("02_background_segments", false_colour(bg_seg_));
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
             const std::string p = "03_figure" + detail::num(double(i + 1));
             Image<float> own(W, H, 1, 0.0f);
             for (int y = 0; y < H; ++y)
@@ -7999,9 +8145,9 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
                     const std::int32_t id = lum[i].segmentation.labels.at(x, y);
                     if (id >= 0) own.at(x, y) = lum[i].segmentation.segments[std::size_t(id)].value;
                 }
-            res.stages.push_back({p + "_quantized", detail::grey_map(own.cview(), placed[i].mask.cview(), 0)});
+            res.stages.push_back({p + "_quantized", detail::grey_map(own.cview(), placed_[i].mask.cview(), 0)});
             res.stages.push_back({p + "_segments", false_colour(lum[i].segmentation)});
-            res.stages.push_back({p + "_graph", draw_luminance_graph(bg, lum[i], bg_seg)});
+            res.stages.push_back({p + "_graph", draw_luminance_graph(bg, lum[i], bg_seg_)});
         }
         add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
         add("05_scaffold", std::move(sr.scaffold));
@@ -8024,9 +8170,18 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
     }
     res.target_map = std::move(target);
     rep.timings_ms.push_back({"composite", clock.lap()});
-    rep.total_ms = clock.total();
+    rep.total_ms = pre_ms + clock.total();
     CAMO_TRY(progress.report("done", 1.0));
+    first_run_ = false;
     return res;
+}
+
+/// Runs the whole pipeline. Errors as everywhere (camo::Error, or the Status in no-exceptions
+/// mode); a cancelled run returns Errc::cancelled and no partial result.
+inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
+    Session s;
+    CAMO_TRY_ASSIGN(s, Session::create(scene, opt));
+    return s.run();
 }
 
 /// camouflage() that never throws: errors come back in the Expected in both modes.
@@ -8068,5 +8223,325 @@ inline Image<std::uint8_t> answer_overlay(const Result& r) {
 CAMO_NAMESPACE_END
 
 #endif  // CAMO_PIPELINE_HPP
+// #include "search.hpp" (amalgamated)
+// camo - embedding location search (paper section 5): where in the background a figure hides
+// best, by equation (3)'s energy after the luminance optimisation.
+// SPDX-License-Identifier: MIT
+//
+// The energy of a placement is that of the luminance stage run there: the figure is placed, the
+// background around it (a window of the figure's box grown by `window_margin` box diagonals,
+// cut by the figure) is segmented with the levels of the whole background, the luminance graph
+// is built and solved by alpha-beta swap (balanced lambda), and the two terms of the final energy
+// are normalised by their weights,
+//   E(p) = t E_I / Z_I + (1 - t) E_S / Z_S,
+// Z_I and Z_S the sums of the immersion and standout weights, t the difficulty's balance (or the
+// user's lambda). Each term is a weighted mean squared L* error, so placements with different
+// graphs compare; t weighs them as the balanced swap does. Lower hides better. The graph is the
+// paper's: the figure's own luminances, every background level (no stretch, no local labels).
+//
+// Local mode: a pattern search over (x, y, angle) inside +-position_range of the image diagonal
+// and +-angle_range degrees around the start, steps halving when no neighbour improves.
+// Global mode: the figure's centre sampled on a grid (spacing `grid_spacing` of the figure's box
+// size), the best samples, at least half a figure apart, refined locally; the `top` best
+// placements returned with their energies, ascending.
+#ifndef CAMO_SEARCH_HPP
+#define CAMO_SEARCH_HPP
+
+// #include "pipeline.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct SearchOptions {
+    double position_range = 0.01;  ///< local: +- this share of the image diagonal
+    double angle_range = 10.0;     ///< local: +- degrees
+    int max_evaluations = 48;      ///< local: energy evaluations per refinement at most
+    int top = 10;                  ///< global: placements returned
+    double grid_spacing = 0.5;     ///< global: sample spacing, share of the figure's box size
+    int refine = 0;                ///< global: samples refined (0: top + top / 2)
+    double window_margin = 0.35;   ///< background window around the figure, in box diagonals
+};
+
+struct PlacementScore {
+    Placement at;
+    double energy = std::numeric_limits<double>::infinity();
+    int evaluations = 0;  ///< energy evaluations spent on it
+};
+
+namespace detail {
+/// Bounding box in background coordinates of the mask's box under a placement.
+inline void placed_box(const Affine2& fwd, const Rect& mb, double& x0, double& y0, double& x1, double& y1) {
+    x0 = y0 = 1e300;
+    x1 = y1 = -1e300;
+    const double cx[2] = {double(mb.x), double(mb.right())}, cy[2] = {double(mb.y), double(mb.bottom())};
+    for (double u : cx)
+        for (double v : cy) {
+            const Vec2 q = fwd(Vec2(u, v));
+            x0 = std::min(x0, q.x);
+            y0 = std::min(y0, q.y);
+            x1 = std::max(x1, q.x);
+            y1 = std::max(y1, q.y);
+        }
+}
+}  // namespace detail
+
+/// Evaluates and searches placements of one figure in one background. Keeps the background's
+/// L* and quantization, so each evaluation costs only the window around the figure.
+class PlacementSearch {
+public:
+    /// `figure` 1..4 channels, `mask` as in place_figure (empty: alpha). The options give the
+    /// levels, k, segmentations and the figure's difficulty or lambda (`difficulty`, `lambda`).
+    static Expected<PlacementSearch> create(const ConstImageView<std::uint8_t>& background,
+                                            const ConstImageView<std::uint8_t>& figure,
+                                            const ConstImageView<std::uint8_t>& mask, const Options& opt,
+                                            const FigureSpec& settings = FigureSpec()) {
+        CAMO_TRY(detail::check_view("background", background, (1u << 1) | (1u << 3) | (1u << 4)));
+        CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 4, sizeof(float), opt.limits));
+        CAMO_TRY(detail::check_view("figure", figure));
+        if (opt.levels < 2 || opt.levels > 64)
+            return detail::raise(detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]"));
+        if (opt.k < 1) return detail::raise(detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1"));
+        if (!std::isnan(opt.lambda)) CAMO_TRY(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+        PlacementSearch s;
+        s.W_ = background.width();
+        s.H_ = background.height();
+        s.figure_ = Image<std::uint8_t>::copy_of(figure);
+        if (mask.empty()) {
+            if (figure.channels() != 2 && figure.channels() != 4)
+                return detail::raise(detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
+                                                   " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
+            CAMO_TRY_ASSIGN(s.mask_, binarize(figure, figure.channels() - 1));
+        } else {
+            CAMO_TRY(detail::check_view("mask", mask, 1u << 1));
+            CAMO_TRY(detail::check_same_size("figure", figure, "mask", mask));
+            s.mask_ = Image<std::uint8_t>::copy_of(mask);
+        }
+        s.mask_box_ = mask_bbox(s.mask_.cview());
+        if (s.mask_box_.empty())
+            return detail::raise(detail::error(Errc::empty_input, "figure's mask has no pixel inside: nothing to hide"));
+        if (s.mask_box_.w > s.W_ || s.mask_box_.h > s.H_)
+            return detail::raise(detail::error(Errc::invalid_argument, "figure (", s.mask_box_.w, "x", s.mask_box_.h,
+                                               " pixels inside its mask) is larger than the ", s.W_, "x", s.H_,
+                                               " background: nothing to search"));
+        s.opt_ = opt;
+        s.lum_ = detail::luminance_options(choose_preset(settings, opt), opt);
+        // the paper's energy: the figure's own luminances against every background level (the
+        // contrast stretch and local labels adapt the graph to the place, which would make
+        // energies of different places incomparable: a flat place offers one level, the stretch
+        // then flattens the figure and every place without contrast would score zero)
+        s.lum_.stretch = false;
+        s.balance_ = s.lum_.lambda;
+        s.lum_.local_labels = false;
+        CAMO_TRY_ASSIGN(s.L_, to_luminance(background, opt.limits));
+        SegmentOptions so = opt.segmentation;
+        so.levels = opt.levels;
+        // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
+        Segmentation full;
+        CAMO_TRY_ASSIGN(full, segment(s.L_.cview(), ConstImageView<std::uint8_t>(), so));
+        s.quant_ = std::move(full.quant);
+        s.seg_ = so;
+        return s;
+    }
+
+    int background_width() const noexcept { return W_; }
+    int background_height() const noexcept { return H_; }
+
+    /// True when the figure at `p` lies inside the background (a pixel margin all round).
+    bool fits(const Placement& p) const {
+        if (!check_placement(p).ok()) return false;
+        double x0, y0, x1, y1;
+        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
+        return x0 >= 1 && y0 >= 1 && x1 <= W_ - 1 && y1 <= H_ - 1;
+    }
+
+    /// The normalised energy at `p` (+infinity where the figure does not fit). Errors only for
+    /// a malformed placement (NaN, scale <= 0).
+    Expected<double> energy(const Placement& p, double window_margin = 0.35) const {
+        CAMO_TRY(check_placement(p));
+        CAMO_TRY(detail::check_range("window_margin", window_margin, 0.0, 10.0));
+        if (!fits(p)) return std::numeric_limits<double>::infinity();
+        double x0, y0, x1, y1;
+        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
+        const double diag = std::sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0));
+        const int m = static_cast<int>(std::ceil(window_margin * diag)) + 2;
+        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - m), wy0 = std::max(0, static_cast<int>(std::floor(y0)) - m);
+        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + m), wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + m);
+        const int ww = wx1 - wx0, wh = wy1 - wy0;
+        Placement local = p;
+        local.x -= wx0;
+        local.y -= wy0;
+        PlacedFigure pf;
+        CAMO_TRY_ASSIGN(pf, place_figure(figure_.cview(), mask_.cview(), local, ww, wh));
+        const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
+        Mask outside(ww, wh, 1, 0);
+        for (int y = 0; y < wh; ++y)
+            for (int x = 0; x < ww; ++x) outside.at(x, y) = pf.mask.at(x, y) ? 0 : 255;
+        Segmentation bg;
+        CAMO_TRY_ASSIGN(bg, segment(Lw, outside.cview(), seg_, &quant_));
+        Image<float> fig_L;
+        CAMO_TRY_ASSIGN(fig_L, to_luminance(pf.rgb.cview(), opt_.limits));
+        FigureLuminance fl;
+        CAMO_TRY_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
+        double zi = 0, zs = 0;
+        for (const ImmersionEdge& e : fl.graph.immersion) zi += e.weight;
+        for (const StandoutEdge& e : fl.graph.standout) zs += e.weight;
+        const double ei = zi > 0 ? fl.energy_final.immersion / zi : 0.0;
+        const double es = zs > 0 ? fl.energy_final.standout / zs : 0.0;
+        return balance_ * ei + (1.0 - balance_) * es;
+    }
+
+    /// Local mode: the best placement found from `start` (see the file comment).
+    Expected<PlacementScore> refine(const Placement& start, const SearchOptions& so = SearchOptions()) const {
+        CAMO_TRY(check_search_options(so));
+        CAMO_TRY(check_placement(start, "start placement"));
+        if (!fits(start))
+            return detail::raise(detail::error(Errc::out_of_bounds, "start placement (", detail::num(start.x), ", ",
+                                               detail::num(start.y), ") with scale ", detail::num(start.scale),
+                                               " puts the figure past the edge of the ", W_, "x", H_, " background"));
+        return refine_unchecked(start, so, so.max_evaluations);
+    }
+
+    /// Global mode: the `top` best placements over the whole background at the scale and angle
+    /// of `like` (its position is ignored), ascending by energy.
+    Expected<std::vector<PlacementScore>> global(const Placement& like, const SearchOptions& so = SearchOptions(),
+                                                 const ProgressFn& progress = ProgressFn()) const {
+        CAMO_TRY(check_search_options(so));
+        Placement probe = like;
+        probe.x = W_ * 0.5;
+        probe.y = H_ * 0.5;
+        CAMO_TRY(check_placement(probe, "placement"));
+        double x0, y0, x1, y1;
+        detail::placed_box(placement_transform(probe, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
+        const double bw = x1 - x0, bh = y1 - y0;
+        if (bw > W_ - 2 || bh > H_ - 2)
+            return detail::raise(detail::error(Errc::invalid_argument, "figure at scale ", detail::num(like.scale), " is ",
+                                               detail::num(bw), "x", detail::num(bh), " pixels: it does not fit the ", W_, "x",
+                                               H_, " background with a pixel to spare"));
+        detail::Progress prog(&progress);
+        const double step = std::max(2.0, so.grid_spacing * std::max(bw, bh));
+        // grid of centres where the whole box fits, centred in the free range
+        const double cx0 = probe.x - x0 + 1, cx1 = W_ - 1 - (x1 - probe.x);
+        const double cy0 = probe.y - y0 + 1, cy1 = H_ - 1 - (y1 - probe.y);
+        const int nx = 1 + static_cast<int>(std::floor((cx1 - cx0) / step));
+        const int ny = 1 + static_cast<int>(std::floor((cy1 - cy0) / step));
+        const double ox = cx0 + 0.5 * ((cx1 - cx0) - (nx - 1) * step), oy = cy0 + 0.5 * ((cy1 - cy0) - (ny - 1) * step);
+        std::vector<PlacementScore> samples;
+        const int n_refine = so.refine > 0 ? so.refine : so.top + so.top / 2;
+        const double total_work = double(nx) * ny + double(n_refine) * so.max_evaluations / 2.0;
+        for (int j = 0; j < ny; ++j)
+            for (int i = 0; i < nx; ++i) {
+                CAMO_TRY(prog.report("placement search", double(j * nx + i) / total_work));
+                PlacementScore s;
+                s.at = like;
+                s.at.x = ox + i * step;
+                s.at.y = oy + j * step;
+                if (!fits(s.at)) continue;
+                CAMO_TRY_ASSIGN(s.energy, energy(s.at, so.window_margin));
+                s.evaluations = 1;
+                samples.push_back(s);
+            }
+        std::stable_sort(samples.begin(), samples.end(),
+                         [](const PlacementScore& a, const PlacementScore& b) { return a.energy < b.energy; });
+        // the best samples, at least half a figure apart
+        const double sep2 = 0.25 * std::max(bw, bh) * std::max(bw, bh);
+        std::vector<PlacementScore> picked;
+        for (const PlacementScore& s : samples) {
+            if (int(picked.size()) >= n_refine) break;
+            bool near = false;
+            for (const PlacementScore& q : picked)
+                near = near || (s.at.x - q.at.x) * (s.at.x - q.at.x) + (s.at.y - q.at.y) * (s.at.y - q.at.y) < sep2;
+            if (!near) picked.push_back(s);
+        }
+        const double done = double(nx) * ny;
+        for (std::size_t i = 0; i < picked.size(); ++i) {
+            CAMO_TRY(prog.report("placement search", (done + double(i) * so.max_evaluations / 2.0) / total_work));
+            PlacementScore r;
+            CAMO_TRY_ASSIGN(r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 2), picked[i].energy));
+            r.evaluations += picked[i].evaluations;
+            picked[i] = r;
+        }
+        std::stable_sort(picked.begin(), picked.end(),
+                         [](const PlacementScore& a, const PlacementScore& b) { return a.energy < b.energy; });
+        if (int(picked.size()) > so.top) picked.resize(std::size_t(so.top));
+        CAMO_TRY(prog.report("placement search", 1.0));
+        return picked;
+    }
+
+private:
+    static Status check_search_options(const SearchOptions& so) {
+        CAMO_TRY(detail::check_range("position_range", so.position_range, 0.0, 1.0));
+        CAMO_TRY(detail::check_range("angle_range", so.angle_range, 0.0, 180.0));
+        CAMO_TRY(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
+        CAMO_TRY(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
+        if (so.max_evaluations < 1)
+            return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations, " is not allowed: must be at least 1");
+        if (so.top < 1) return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
+        if (so.refine < 0) return detail::error(Errc::invalid_argument, "refine = ", so.refine, " is not allowed: must be >= 0");
+        return Status();
+    }
+
+    Expected<PlacementScore> refine_unchecked(const Placement& start, const SearchOptions& so, int budget,
+                                              double start_energy = std::numeric_limits<double>::quiet_NaN()) const {
+        const double diag = std::sqrt(double(W_) * W_ + double(H_) * H_);
+        const double rpos = so.position_range * diag, rang = so.angle_range;
+        PlacementScore best;
+        best.at = start;
+        if (std::isnan(start_energy)) {
+            CAMO_TRY_ASSIGN(best.energy, energy(start, so.window_margin));
+            best.evaluations = 1;
+        } else {
+            best.energy = start_energy;
+        }
+        double sp = 0.5 * rpos, sa = 0.5 * rang;
+        const double min_sp = 0.75, min_sa = 0.5;
+        while (best.evaluations < budget && (sp >= min_sp || sa >= min_sa)) {
+            bool moved = false;
+            for (int d = 0; d < 6 && best.evaluations < budget; ++d) {
+                const int axis = d / 2;
+                const double sign = (d % 2) ? -1.0 : 1.0;
+                if ((axis < 2 && sp < min_sp) || (axis == 2 && sa < min_sa)) continue;
+                Placement q = best.at;
+                if (axis == 0) q.x += sign * sp;
+                if (axis == 1) q.y += sign * sp;
+                if (axis == 2) q.angle_deg += sign * sa;
+                if (std::fabs(q.x - start.x) > rpos + 1e-9 || std::fabs(q.y - start.y) > rpos + 1e-9 ||
+                    std::fabs(q.angle_deg - start.angle_deg) > rang + 1e-9 || !fits(q))
+                    continue;
+                double e;
+                CAMO_TRY_ASSIGN(e, energy(q, so.window_margin));
+                ++best.evaluations;
+                if (e < best.energy) {
+                    best.at = q;
+                    best.energy = e;
+                    moved = true;
+                }
+            }
+            if (!moved) {
+                sp *= 0.5;
+                sa *= 0.5;
+            }
+        }
+        return best;
+    }
+
+    int W_ = 0, H_ = 0;
+    Image<std::uint8_t> figure_;
+    Mask mask_;
+    Rect mask_box_;
+    Options opt_;
+    LuminanceOptions lum_;
+    SegmentOptions seg_;
+    Quantization quant_;
+    Image<float> L_;
+    double balance_ = 0.5;
+};
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_SEARCH_HPP
 
 #endif  // CAMO_CAMO_HPP

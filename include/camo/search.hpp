@@ -1,0 +1,319 @@
+// camo - embedding location search (paper section 5): where in the background a figure hides
+// best, by equation (3)'s energy after the luminance optimisation.
+// SPDX-License-Identifier: MIT
+//
+// The energy of a placement is that of the luminance stage run there: the figure is placed, the
+// background around it (a window of the figure's box grown by `window_margin` box diagonals,
+// cut by the figure) is segmented with the levels of the whole background, the luminance graph
+// is built and solved by alpha-beta swap (balanced lambda), and the two terms of the final energy
+// are normalised by their weights,
+//   E(p) = t E_I / Z_I + (1 - t) E_S / Z_S,
+// Z_I and Z_S the sums of the immersion and standout weights, t the difficulty's balance (or the
+// user's lambda). Each term is a weighted mean squared L* error, so placements with different
+// graphs compare; t weighs them as the balanced swap does. Lower hides better. The graph is the
+// paper's: the figure's own luminances, every background level (no stretch, no local labels).
+//
+// Local mode: a pattern search over (x, y, angle) inside +-position_range of the image diagonal
+// and +-angle_range degrees around the start, steps halving when no neighbour improves.
+// Global mode: the figure's centre sampled on a grid (spacing `grid_spacing` of the figure's box
+// size), the best samples, at least half a figure apart, refined locally; the `top` best
+// placements returned with their energies, ascending.
+#ifndef CAMO_SEARCH_HPP
+#define CAMO_SEARCH_HPP
+
+#include "pipeline.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct SearchOptions {
+    double position_range = 0.01;  ///< local: +- this share of the image diagonal
+    double angle_range = 10.0;     ///< local: +- degrees
+    int max_evaluations = 48;      ///< local: energy evaluations per refinement at most
+    int top = 10;                  ///< global: placements returned
+    double grid_spacing = 0.5;     ///< global: sample spacing, share of the figure's box size
+    int refine = 0;                ///< global: samples refined (0: top + top / 2)
+    double window_margin = 0.35;   ///< background window around the figure, in box diagonals
+};
+
+struct PlacementScore {
+    Placement at;
+    double energy = std::numeric_limits<double>::infinity();
+    int evaluations = 0;  ///< energy evaluations spent on it
+};
+
+namespace detail {
+/// Bounding box in background coordinates of the mask's box under a placement.
+inline void placed_box(const Affine2& fwd, const Rect& mb, double& x0, double& y0, double& x1, double& y1) {
+    x0 = y0 = 1e300;
+    x1 = y1 = -1e300;
+    const double cx[2] = {double(mb.x), double(mb.right())}, cy[2] = {double(mb.y), double(mb.bottom())};
+    for (double u : cx)
+        for (double v : cy) {
+            const Vec2 q = fwd(Vec2(u, v));
+            x0 = std::min(x0, q.x);
+            y0 = std::min(y0, q.y);
+            x1 = std::max(x1, q.x);
+            y1 = std::max(y1, q.y);
+        }
+}
+}  // namespace detail
+
+/// Evaluates and searches placements of one figure in one background. Keeps the background's
+/// L* and quantization, so each evaluation costs only the window around the figure.
+class PlacementSearch {
+public:
+    /// `figure` 1..4 channels, `mask` as in place_figure (empty: alpha). The options give the
+    /// levels, k, segmentations and the figure's difficulty or lambda (`difficulty`, `lambda`).
+    static Expected<PlacementSearch> create(const ConstImageView<std::uint8_t>& background,
+                                            const ConstImageView<std::uint8_t>& figure,
+                                            const ConstImageView<std::uint8_t>& mask, const Options& opt,
+                                            const FigureSpec& settings = FigureSpec()) {
+        CAMO_TRY(detail::check_view("background", background, (1u << 1) | (1u << 3) | (1u << 4)));
+        CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 4, sizeof(float), opt.limits));
+        CAMO_TRY(detail::check_view("figure", figure));
+        if (opt.levels < 2 || opt.levels > 64)
+            return detail::raise(detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]"));
+        if (opt.k < 1) return detail::raise(detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1"));
+        if (!std::isnan(opt.lambda)) CAMO_TRY(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+        PlacementSearch s;
+        s.W_ = background.width();
+        s.H_ = background.height();
+        s.figure_ = Image<std::uint8_t>::copy_of(figure);
+        if (mask.empty()) {
+            if (figure.channels() != 2 && figure.channels() != 4)
+                return detail::raise(detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
+                                                   " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
+            CAMO_TRY_ASSIGN(s.mask_, binarize(figure, figure.channels() - 1));
+        } else {
+            CAMO_TRY(detail::check_view("mask", mask, 1u << 1));
+            CAMO_TRY(detail::check_same_size("figure", figure, "mask", mask));
+            s.mask_ = Image<std::uint8_t>::copy_of(mask);
+        }
+        s.mask_box_ = mask_bbox(s.mask_.cview());
+        if (s.mask_box_.empty())
+            return detail::raise(detail::error(Errc::empty_input, "figure's mask has no pixel inside: nothing to hide"));
+        if (s.mask_box_.w > s.W_ || s.mask_box_.h > s.H_)
+            return detail::raise(detail::error(Errc::invalid_argument, "figure (", s.mask_box_.w, "x", s.mask_box_.h,
+                                               " pixels inside its mask) is larger than the ", s.W_, "x", s.H_,
+                                               " background: nothing to search"));
+        s.opt_ = opt;
+        s.lum_ = detail::luminance_options(choose_preset(settings, opt), opt);
+        // the paper's energy: the figure's own luminances against every background level (the
+        // contrast stretch and local labels adapt the graph to the place, which would make
+        // energies of different places incomparable: a flat place offers one level, the stretch
+        // then flattens the figure and every place without contrast would score zero)
+        s.lum_.stretch = false;
+        s.balance_ = s.lum_.lambda;
+        s.lum_.local_labels = false;
+        CAMO_TRY_ASSIGN(s.L_, to_luminance(background, opt.limits));
+        SegmentOptions so = opt.segmentation;
+        so.levels = opt.levels;
+        // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
+        Segmentation full;
+        CAMO_TRY_ASSIGN(full, segment(s.L_.cview(), ConstImageView<std::uint8_t>(), so));
+        s.quant_ = std::move(full.quant);
+        s.seg_ = so;
+        return s;
+    }
+
+    int background_width() const noexcept { return W_; }
+    int background_height() const noexcept { return H_; }
+
+    /// True when the figure at `p` lies inside the background (a pixel margin all round).
+    bool fits(const Placement& p) const {
+        if (!check_placement(p).ok()) return false;
+        double x0, y0, x1, y1;
+        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
+        return x0 >= 1 && y0 >= 1 && x1 <= W_ - 1 && y1 <= H_ - 1;
+    }
+
+    /// The normalised energy at `p` (+infinity where the figure does not fit). Errors only for
+    /// a malformed placement (NaN, scale <= 0).
+    Expected<double> energy(const Placement& p, double window_margin = 0.35) const {
+        CAMO_TRY(check_placement(p));
+        CAMO_TRY(detail::check_range("window_margin", window_margin, 0.0, 10.0));
+        if (!fits(p)) return std::numeric_limits<double>::infinity();
+        double x0, y0, x1, y1;
+        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
+        const double diag = std::sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0));
+        const int m = static_cast<int>(std::ceil(window_margin * diag)) + 2;
+        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - m), wy0 = std::max(0, static_cast<int>(std::floor(y0)) - m);
+        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + m), wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + m);
+        const int ww = wx1 - wx0, wh = wy1 - wy0;
+        Placement local = p;
+        local.x -= wx0;
+        local.y -= wy0;
+        PlacedFigure pf;
+        CAMO_TRY_ASSIGN(pf, place_figure(figure_.cview(), mask_.cview(), local, ww, wh));
+        const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
+        Mask outside(ww, wh, 1, 0);
+        for (int y = 0; y < wh; ++y)
+            for (int x = 0; x < ww; ++x) outside.at(x, y) = pf.mask.at(x, y) ? 0 : 255;
+        Segmentation bg;
+        CAMO_TRY_ASSIGN(bg, segment(Lw, outside.cview(), seg_, &quant_));
+        Image<float> fig_L;
+        CAMO_TRY_ASSIGN(fig_L, to_luminance(pf.rgb.cview(), opt_.limits));
+        FigureLuminance fl;
+        CAMO_TRY_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
+        double zi = 0, zs = 0;
+        for (const ImmersionEdge& e : fl.graph.immersion) zi += e.weight;
+        for (const StandoutEdge& e : fl.graph.standout) zs += e.weight;
+        const double ei = zi > 0 ? fl.energy_final.immersion / zi : 0.0;
+        const double es = zs > 0 ? fl.energy_final.standout / zs : 0.0;
+        return balance_ * ei + (1.0 - balance_) * es;
+    }
+
+    /// Local mode: the best placement found from `start` (see the file comment).
+    Expected<PlacementScore> refine(const Placement& start, const SearchOptions& so = SearchOptions()) const {
+        CAMO_TRY(check_search_options(so));
+        CAMO_TRY(check_placement(start, "start placement"));
+        if (!fits(start))
+            return detail::raise(detail::error(Errc::out_of_bounds, "start placement (", detail::num(start.x), ", ",
+                                               detail::num(start.y), ") with scale ", detail::num(start.scale),
+                                               " puts the figure past the edge of the ", W_, "x", H_, " background"));
+        return refine_unchecked(start, so, so.max_evaluations);
+    }
+
+    /// Global mode: the `top` best placements over the whole background at the scale and angle
+    /// of `like` (its position is ignored), ascending by energy.
+    Expected<std::vector<PlacementScore>> global(const Placement& like, const SearchOptions& so = SearchOptions(),
+                                                 const ProgressFn& progress = ProgressFn()) const {
+        CAMO_TRY(check_search_options(so));
+        Placement probe = like;
+        probe.x = W_ * 0.5;
+        probe.y = H_ * 0.5;
+        CAMO_TRY(check_placement(probe, "placement"));
+        double x0, y0, x1, y1;
+        detail::placed_box(placement_transform(probe, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
+        const double bw = x1 - x0, bh = y1 - y0;
+        if (bw > W_ - 2 || bh > H_ - 2)
+            return detail::raise(detail::error(Errc::invalid_argument, "figure at scale ", detail::num(like.scale), " is ",
+                                               detail::num(bw), "x", detail::num(bh), " pixels: it does not fit the ", W_, "x",
+                                               H_, " background with a pixel to spare"));
+        detail::Progress prog(&progress);
+        const double step = std::max(2.0, so.grid_spacing * std::max(bw, bh));
+        // grid of centres where the whole box fits, centred in the free range
+        const double cx0 = probe.x - x0 + 1, cx1 = W_ - 1 - (x1 - probe.x);
+        const double cy0 = probe.y - y0 + 1, cy1 = H_ - 1 - (y1 - probe.y);
+        const int nx = 1 + static_cast<int>(std::floor((cx1 - cx0) / step));
+        const int ny = 1 + static_cast<int>(std::floor((cy1 - cy0) / step));
+        const double ox = cx0 + 0.5 * ((cx1 - cx0) - (nx - 1) * step), oy = cy0 + 0.5 * ((cy1 - cy0) - (ny - 1) * step);
+        std::vector<PlacementScore> samples;
+        const int n_refine = so.refine > 0 ? so.refine : so.top + so.top / 2;
+        const double total_work = double(nx) * ny + double(n_refine) * so.max_evaluations / 2.0;
+        for (int j = 0; j < ny; ++j)
+            for (int i = 0; i < nx; ++i) {
+                CAMO_TRY(prog.report("placement search", double(j * nx + i) / total_work));
+                PlacementScore s;
+                s.at = like;
+                s.at.x = ox + i * step;
+                s.at.y = oy + j * step;
+                if (!fits(s.at)) continue;
+                CAMO_TRY_ASSIGN(s.energy, energy(s.at, so.window_margin));
+                s.evaluations = 1;
+                samples.push_back(s);
+            }
+        std::stable_sort(samples.begin(), samples.end(),
+                         [](const PlacementScore& a, const PlacementScore& b) { return a.energy < b.energy; });
+        // the best samples, at least half a figure apart
+        const double sep2 = 0.25 * std::max(bw, bh) * std::max(bw, bh);
+        std::vector<PlacementScore> picked;
+        for (const PlacementScore& s : samples) {
+            if (int(picked.size()) >= n_refine) break;
+            bool near = false;
+            for (const PlacementScore& q : picked)
+                near = near || (s.at.x - q.at.x) * (s.at.x - q.at.x) + (s.at.y - q.at.y) * (s.at.y - q.at.y) < sep2;
+            if (!near) picked.push_back(s);
+        }
+        const double done = double(nx) * ny;
+        for (std::size_t i = 0; i < picked.size(); ++i) {
+            CAMO_TRY(prog.report("placement search", (done + double(i) * so.max_evaluations / 2.0) / total_work));
+            PlacementScore r;
+            CAMO_TRY_ASSIGN(r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 2), picked[i].energy));
+            r.evaluations += picked[i].evaluations;
+            picked[i] = r;
+        }
+        std::stable_sort(picked.begin(), picked.end(),
+                         [](const PlacementScore& a, const PlacementScore& b) { return a.energy < b.energy; });
+        if (int(picked.size()) > so.top) picked.resize(std::size_t(so.top));
+        CAMO_TRY(prog.report("placement search", 1.0));
+        return picked;
+    }
+
+private:
+    static Status check_search_options(const SearchOptions& so) {
+        CAMO_TRY(detail::check_range("position_range", so.position_range, 0.0, 1.0));
+        CAMO_TRY(detail::check_range("angle_range", so.angle_range, 0.0, 180.0));
+        CAMO_TRY(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
+        CAMO_TRY(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
+        if (so.max_evaluations < 1)
+            return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations, " is not allowed: must be at least 1");
+        if (so.top < 1) return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
+        if (so.refine < 0) return detail::error(Errc::invalid_argument, "refine = ", so.refine, " is not allowed: must be >= 0");
+        return Status();
+    }
+
+    Expected<PlacementScore> refine_unchecked(const Placement& start, const SearchOptions& so, int budget,
+                                              double start_energy = std::numeric_limits<double>::quiet_NaN()) const {
+        const double diag = std::sqrt(double(W_) * W_ + double(H_) * H_);
+        const double rpos = so.position_range * diag, rang = so.angle_range;
+        PlacementScore best;
+        best.at = start;
+        if (std::isnan(start_energy)) {
+            CAMO_TRY_ASSIGN(best.energy, energy(start, so.window_margin));
+            best.evaluations = 1;
+        } else {
+            best.energy = start_energy;
+        }
+        double sp = 0.5 * rpos, sa = 0.5 * rang;
+        const double min_sp = 0.75, min_sa = 0.5;
+        while (best.evaluations < budget && (sp >= min_sp || sa >= min_sa)) {
+            bool moved = false;
+            for (int d = 0; d < 6 && best.evaluations < budget; ++d) {
+                const int axis = d / 2;
+                const double sign = (d % 2) ? -1.0 : 1.0;
+                if ((axis < 2 && sp < min_sp) || (axis == 2 && sa < min_sa)) continue;
+                Placement q = best.at;
+                if (axis == 0) q.x += sign * sp;
+                if (axis == 1) q.y += sign * sp;
+                if (axis == 2) q.angle_deg += sign * sa;
+                if (std::fabs(q.x - start.x) > rpos + 1e-9 || std::fabs(q.y - start.y) > rpos + 1e-9 ||
+                    std::fabs(q.angle_deg - start.angle_deg) > rang + 1e-9 || !fits(q))
+                    continue;
+                double e;
+                CAMO_TRY_ASSIGN(e, energy(q, so.window_margin));
+                ++best.evaluations;
+                if (e < best.energy) {
+                    best.at = q;
+                    best.energy = e;
+                    moved = true;
+                }
+            }
+            if (!moved) {
+                sp *= 0.5;
+                sa *= 0.5;
+            }
+        }
+        return best;
+    }
+
+    int W_ = 0, H_ = 0;
+    Image<std::uint8_t> figure_;
+    Mask mask_;
+    Rect mask_box_;
+    Options opt_;
+    LuminanceOptions lum_;
+    SegmentOptions seg_;
+    Quantization quant_;
+    Image<float> L_;
+    double balance_ = 0.5;
+};
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_SEARCH_HPP
