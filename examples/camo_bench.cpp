@@ -217,6 +217,59 @@ std::vector<Micro> micro_benchmarks(int reps) {
             out.push_back({step ? "mls_warp 1024^2, 64 handles, grid 8" : "mls_warp 1024^2, 64 handles, exact", median(ts), "rigid"});
         }
     }
+    // fast re-runs: a Session's first run vs a difficulty change (the sample and the 512 case)
+    for (const char* name : {"sample", "512"}) {
+        Case c = make_case(name);
+        std::vector<double> first, rerun;
+        for (int r = 0; r < reps; ++r) {
+            camo::Options o;
+            o.difficulty = camo::Difficulty::easy;
+            const double t0 = now_ms();
+            camo::Expected<camo::Session> s = camo::Session::create(c.scene, o);
+            if (!s.ok() || !s->run().ok()) {
+                std::fprintf(stderr, "session %s failed\n", name);
+                break;
+            }
+            const double t1 = now_ms();
+            (void)s->set_difficulty(camo::Difficulty::hard);
+            if (!s->run().ok()) break;
+            const double t2 = now_ms();
+            first.push_back(t1 - t0);
+            rerun.push_back(t2 - t1);
+        }
+        char note[120];
+        std::snprintf(note, sizeof note, "first run %.1f ms; re-run %.1fx faster", median(first),
+                      median(rerun) > 0 ? median(first) / median(rerun) : 0.0);
+        out.push_back({std::string("session difficulty re-run (") + name + ")", median(rerun), note});
+    }
+    // placement search on a 1024^2 background, a 300^2 figure
+    {
+        camo::Image<std::uint8_t> bg = noise_image(1024, 1024, 5, 3), fg = figure_image(300, 300, 6);
+        camo::Expected<camo::PlacementSearch> ps = camo::PlacementSearch::create(bg.cview(), fg.cview(), {}, camo::Options());
+        if (ps.ok()) {
+            camo::Placement at;
+            at.x = 500;
+            at.y = 480;
+            std::vector<double> ts;
+            int evals = 0;
+            for (int r = 0; r < reps; ++r) {
+                const double t0 = now_ms();
+                camo::Expected<camo::PlacementScore> best = ps->refine(at);
+                ts.push_back(now_ms() - t0);
+                if (best.ok()) evals = best->evaluations;
+            }
+            out.push_back({"local placement refinement 1024^2, 300^2 figure", median(ts),
+                           std::to_string(evals) + " energy evaluations"});
+            const double t0 = now_ms();
+            camo::Expected<std::vector<camo::PlacementScore>> top = ps->global(at);
+            const double t1 = now_ms();
+            int total = 0;
+            if (top.ok())
+                for (const auto& p : top.value()) total += p.evaluations;
+            out.push_back({"global placement search 1024^2, 300^2 figure", t1 - t0,
+                           std::to_string(top.ok() ? top->size() : 0) + " placements returned"});
+        }
+    }
     // patch search: exact vs accelerated on the sample's database
     {
         Case c = make_case("sample");

@@ -30,6 +30,8 @@ const char* kHelp =
     "                [--figure FG2 --at X2,Y2 ...] [--seed N] [--distractors R]\n"
     "                --output OUT.png [--answer-key KEY.png] [--answer-overlay OVERLAY.png]\n"
     "                [--report REPORT.json] [--stages DIR] [--quiet]\n"
+    "  camo search --background BG --figure FG [--mask M] [--scale S] [--angle DEG]\n"
+    "              [--top N] [--difficulty D | --lambda L] [--at X,Y] [--output RESULT.json]\n"
     "  camo demo [--output-dir DIR] [--difficulty easy|medium|hard] [--seed N] [--quiet]\n"
     "  camo --help | --version\n"
     "\n"
@@ -51,7 +53,14 @@ const char* kHelp =
     "  --answer-overlay F  the image dimmed with each figure outlined and numbered\n"
     "  --report R.json     timings, segment counts, energies, quality scores\n"
     "  --stages DIR        write the intermediate images of every stage into DIR\n"
+    "  --refine            move each figure to the best place within 1% of the image diagonal\n"
+    "                      and 10 degrees of where --at/--angle put it (local placement search)\n"
     "  --quiet             no progress on stderr\n"
+    "\n"
+    "search: the best places to hide FG in BG by the luminance energy (global placement search),\n"
+    "  printed as JSON (or written to --output): [{x, y, angle, scale, energy}, ...] ascending.\n"
+    "  With --at, only the local refinement around that placement is run.\n"
+    "  --top N             how many placements (default 10)\n"
     "\n"
     "exit codes: 0 success, 2 usage error, 3 unreadable input, 4 processing error, 5 output error\n";
 
@@ -68,6 +77,8 @@ struct Args {
     std::vector<FigureArg> figures;
     camo::Options options;
     bool quiet = false;
+    bool refine = false;
+    int top = 10;
 };
 
 int fail(int code, const std::string& msg) {
@@ -106,6 +117,10 @@ int parse(int argc, char** argv, Args& a) {
         std::string v;
         if (opt == "--quiet") {
             a.quiet = true;
+            continue;
+        }
+        if (opt == "--refine") {
+            a.refine = true;
             continue;
         }
         if (opt.rfind("--", 0) != 0) return fail(usage_error, "unexpected argument '" + opt + "'");
@@ -154,6 +169,13 @@ int parse(int argc, char** argv, Args& a) {
         else if (opt == "--report") a.report = v;
         else if (opt == "--stages") a.stages = v;
         else if (opt == "--output-dir") a.output_dir = v;
+        else if (opt == "--top") {
+            char* end = nullptr;
+            const long t = std::strtol(v.c_str(), &end, 10);
+            if (v.empty() || !end || *end || t < 1 || t > 1000)
+                return fail(usage_error, "--top " + v + " is not allowed: give a whole number in [1, 1000]");
+            a.top = static_cast<int>(t);
+        }
         else return fail(usage_error, "unknown option " + opt);
     }
     return ok;
@@ -188,30 +210,11 @@ int write_outputs(const Args& a, const camo::Result& r) {
     return ok;
 }
 
-int run_generate(Args& a) {
-    if (a.background.empty()) return fail(usage_error, "generate needs --background");
-    if (a.figures.empty()) return fail(usage_error, "generate needs at least one --figure");
-    if (a.output.empty()) return fail(usage_error, "generate needs --output");
-    for (std::size_t k = 0; k < a.figures.size(); ++k)
-        if (!a.figures[k].has_at)
-            return fail(usage_error, "figure " + std::to_string(k + 1) + " (" + a.figures[k].path + ") needs --at X,Y");
-    // The CLI never overwrites its inputs.
-    std::vector<std::string> inputs{a.background};
-    for (const FigureArg& f : a.figures) {
-        inputs.push_back(f.path);
-        if (!f.mask.empty()) inputs.push_back(f.mask);
-        if (!f.critical.empty()) inputs.push_back(f.critical);
-    }
-    const std::string outs[] = {a.output, a.answer_key, a.overlay, a.report};
-    for (const std::string& o : outs)
-        for (const std::string& in : inputs)
-            if (!o.empty() && camo_io::same_file(o, in))
-                return fail(usage_error, "output " + o + " is also an input: refusing to overwrite an input");
-
+int load_scene(const Args& a, camo::Scene& scene) {
     std::string err;
     camo::Image<std::uint8_t> bg;
     if (!camo_io::load_image(a.background, bg, err)) return fail(input_error, err);
-    camo::Scene scene(bg.cview());
+    scene = camo::Scene(bg.cview());
     std::vector<camo::Image<std::uint8_t>> keep;
     keep.reserve(a.figures.size() * 3);
     for (const FigureArg& f : a.figures) {
@@ -241,6 +244,46 @@ int run_generate(Args& a) {
         }
         scene.figures.push_back(std::move(spec));
     }
+    return ok;
+}
+
+int run_generate(Args& a) {
+    if (a.background.empty()) return fail(usage_error, "generate needs --background");
+    if (a.figures.empty()) return fail(usage_error, "generate needs at least one --figure");
+    if (a.output.empty()) return fail(usage_error, "generate needs --output");
+    for (std::size_t k = 0; k < a.figures.size(); ++k)
+        if (!a.figures[k].has_at)
+            return fail(usage_error, "figure " + std::to_string(k + 1) + " (" + a.figures[k].path + ") needs --at X,Y");
+    // The CLI never overwrites its inputs.
+    std::vector<std::string> inputs{a.background};
+    for (const FigureArg& f : a.figures) {
+        inputs.push_back(f.path);
+        if (!f.mask.empty()) inputs.push_back(f.mask);
+        if (!f.critical.empty()) inputs.push_back(f.critical);
+    }
+    const std::string outs[] = {a.output, a.answer_key, a.overlay, a.report};
+    for (const std::string& o : outs)
+        for (const std::string& in : inputs)
+            if (!o.empty() && camo_io::same_file(o, in))
+                return fail(usage_error, "output " + o + " is also an input: refusing to overwrite an input");
+
+    camo::Scene scene;
+    const int lc = load_scene(a, scene);
+    if (lc != ok) return lc;
+    if (!a.quiet) a.options.progress = progress_printer;
+    if (a.refine) {
+        for (camo::FigureSpec& spec : scene.figures) {
+            camo::Expected<camo::PlacementSearch> ps =
+                camo::PlacementSearch::create(scene.background.cview(), spec.image.cview(), spec.mask.cview(), a.options, spec);
+            if (!ps.ok()) return fail(processing_error, spec.name + ": " + ps.status().message());
+            camo::Expected<camo::PlacementScore> best = ps->refine(spec.at);
+            if (!best.ok()) return fail(processing_error, spec.name + ": " + best.status().message());
+            if (!a.quiet)
+                std::fprintf(stderr, "refined %s: (%g, %g) angle %g -> (%.1f, %.1f) angle %.1f, energy %.3f\n", spec.name.c_str(),
+                             spec.at.x, spec.at.y, spec.at.angle_deg, best->at.x, best->at.y, best->at.angle_deg, best->energy);
+            spec.at = best->at;
+        }
+    }
     if (!a.quiet) a.options.progress = progress_printer;
     a.options.stage_images = !a.stages.empty();
     camo::Expected<camo::Result> r = camo::try_camouflage(scene, a.options);
@@ -252,6 +295,55 @@ int run_generate(Args& a) {
         std::fprintf(stderr, "wrote %s\n", a.output.c_str());
     }
     return code;
+}
+
+int run_search(Args& a) {
+    if (a.background.empty()) return fail(usage_error, "search needs --background");
+    if (a.figures.size() != 1) return fail(usage_error, "search needs exactly one --figure");
+    if (!a.output.empty())
+        for (const std::string& in : {a.background, a.figures[0].path, a.figures[0].mask})
+            if (!in.empty() && camo_io::same_file(a.output, in))
+                return fail(usage_error, "output " + a.output + " is also an input: refusing to overwrite an input");
+    camo::Scene scene;
+    const int lc = load_scene(a, scene);
+    if (lc != ok) return lc;
+    const camo::FigureSpec& spec = scene.figures[0];
+    camo::Expected<camo::PlacementSearch> ps =
+        camo::PlacementSearch::create(scene.background.cview(), spec.image.cview(), spec.mask.cview(), a.options, spec);
+    if (!ps.ok()) return fail(processing_error, ps.status().message());
+    camo::SearchOptions so;
+    so.top = a.top;
+    std::vector<camo::PlacementScore> found;
+    if (a.figures[0].has_at) {
+        camo::Expected<camo::PlacementScore> r = ps->refine(spec.at, so);
+        if (!r.ok()) return fail(processing_error, r.status().message());
+        found.push_back(r.value());
+    } else {
+        camo::ProgressFn progress;
+        if (!a.quiet) progress = progress_printer;
+        camo::Expected<std::vector<camo::PlacementScore>> r = ps->global(spec.at, so, progress);
+        if (!r.ok()) return fail(processing_error, r.status().message());
+        found = std::move(r).value();
+    }
+    camo::JsonWriter j;
+    j.begin_object();
+    j.kv("background", a.background).kv("figure", a.figures[0].path);
+    j.kv("mode", a.figures[0].has_at ? "local" : "global");
+    j.key("placements").begin_array();
+    for (const camo::PlacementScore& p : found) {
+        j.begin_object().kv("x", p.at.x).kv("y", p.at.y).kv("angle", p.at.angle_deg).kv("scale", p.at.scale);
+        j.kv("energy", p.energy).kv("evaluations", p.evaluations).end_object();
+    }
+    j.end_array();
+    j.end_object();
+    const std::string text = j.str() + "\n";
+    if (a.output.empty()) {
+        std::fputs(text.c_str(), stdout);
+        return ok;
+    }
+    std::string err;
+    if (!camo_io::write_text(a.output, text, err)) return fail(output_error, err);
+    return ok;
 }
 
 int run_demo(Args& a) {
@@ -298,5 +390,6 @@ int main(int argc, char** argv) {
     if (pc != ok) return pc;
     if (a.command == "generate") return run_generate(a);
     if (a.command == "demo") return run_demo(a);
-    return fail(usage_error, "unknown command '" + a.command + "' (generate, demo)");
+    if (a.command == "search") return run_search(a);
+    return fail(usage_error, "unknown command '" + a.command + "' (generate, search, demo)");
 }

@@ -95,8 +95,8 @@ inline void linear_rgb_to_lab(double r, double g, double b, float* lab) {
 
 /// One 8-bit sRGB colour to CIELab (L* in [0, 100]).
 inline void srgb8_to_lab(std::uint8_t r, std::uint8_t g, std::uint8_t b, float* lab) {
-    detail::linear_rgb_to_lab(detail::srgb_to_linear(r / 255.0), detail::srgb_to_linear(g / 255.0),
-                              detail::srgb_to_linear(b / 255.0), lab);
+    static const detail::LinearTable t;  // immutable once built
+    detail::linear_rgb_to_lab(t.v[r], t.v[g], t.v[b], lab);
 }
 
 /// One CIELab colour to 8-bit sRGB (out of gamut values are clamped).

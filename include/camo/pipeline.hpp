@@ -483,7 +483,7 @@ inline Status Session::prepare() {
 
     // the figures' segmentations and luminance graphs (independent of lambda)
     for (std::size_t i = 0; i < placed_.size(); ++i) {
-        CAMO_TRY(progress.report("luminance graph", double(i) / double(placed_.size())));
+        CAMO_TRY(progress.report("graph", double(i) / double(placed_.size())));
         LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
         Image<float> fig_L;
         CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits));
@@ -495,7 +495,7 @@ inline Status Session::prepare() {
                                         "plainly visible (the paper's stated limitation)");
         prepared_.push_back(std::move(fl));
     }
-    prepare_ms_.push_back({"luminance graph", clock.lap()});
+    prepare_ms_.push_back({"graph", clock.lap()});
     scene_ = nullptr;
     return Status();
 }

@@ -33,11 +33,11 @@ CAMO_NAMESPACE_BEGIN
 struct SearchOptions {
     double position_range = 0.01;  ///< local: +- this share of the image diagonal
     double angle_range = 10.0;     ///< local: +- degrees
-    int max_evaluations = 48;      ///< local: energy evaluations per refinement at most
+    int max_evaluations = 36;      ///< local: energy evaluations per refinement at most (global: a third)
     int top = 10;                  ///< global: placements returned
     double grid_spacing = 0.5;     ///< global: sample spacing, share of the figure's box size
     int refine = 0;                ///< global: samples refined (0: top + top / 2)
-    double window_margin = 0.35;   ///< background window around the figure, in box diagonals
+    double window_margin = 0.3;    ///< background window around the figure, in box diagonals (3 sigma)
 };
 
 struct PlacementScore {
@@ -83,7 +83,6 @@ public:
         PlacementSearch s;
         s.W_ = background.width();
         s.H_ = background.height();
-        s.figure_ = Image<std::uint8_t>::copy_of(figure);
         if (mask.empty()) {
             if (figure.channels() != 2 && figure.channels() != 4)
                 return detail::raise(detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
@@ -117,7 +116,24 @@ public:
         Segmentation full;
         CAMO_TRY_ASSIGN(full, segment(s.L_.cview(), ConstImageView<std::uint8_t>(), so));
         s.quant_ = std::move(full.quant);
+        // The background smoothed once: each window is then segmented without smoothing (the
+        // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
+        if (so.smooth_sigma > 0 && true) {
+            Image<float> sm(s.W_, s.H_, 1);
+            const std::vector<char> all(std::size_t(s.H_), 1);
+            const ConstImageView<float> Lv = s.L_.cview();
+            detail::smooth_rows(
+                s.W_, s.H_, so.smooth_sigma, all,
+                [&](int y, float* v, float* m) {
+                    std::copy(Lv.row(y), Lv.row(y) + s.W_, v);
+                    std::fill(m, m + s.W_, 1.0f);
+                },
+                [&](int y, const float* row) { std::copy(row, row + s.W_, sm.row(y)); });
+            s.L_ = std::move(sm);
+        }
+        if (true) so.smooth_sigma = 0;
         s.seg_ = so;
+        s.figure_ = Image<std::uint8_t>::copy_of(figure);
         return s;
     }
 
@@ -134,7 +150,7 @@ public:
 
     /// The normalised energy at `p` (+infinity where the figure does not fit). Errors only for
     /// a malformed placement (NaN, scale <= 0).
-    Expected<double> energy(const Placement& p, double window_margin = 0.35) const {
+    Expected<double> energy(const Placement& p, double window_margin = 0.3) const {
         CAMO_TRY(check_placement(p));
         CAMO_TRY(detail::check_range("window_margin", window_margin, 0.0, 10.0));
         if (!fits(p)) return std::numeric_limits<double>::infinity();
@@ -156,8 +172,14 @@ public:
             for (int x = 0; x < ww; ++x) outside.at(x, y) = pf.mask.at(x, y) ? 0 : 255;
         Segmentation bg;
         CAMO_TRY_ASSIGN(bg, segment(Lw, outside.cview(), seg_, &quant_));
-        Image<float> fig_L;
-        CAMO_TRY_ASSIGN(fig_L, to_luminance(pf.rgb.cview(), opt_.limits));
+        Image<float> fig_L(ww, wh, 1, 0.0f);
+        for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+            for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
+                if (!pf.mask.at(x, y)) continue;
+                const std::uint8_t* c = pf.rgb.px(x, y);  // as to_luminance()
+                const double Y = 0.2126729 * lin_.v[c[0]] + 0.7151522 * lin_.v[c[1]] + 0.0721750 * lin_.v[c[2]];
+                fig_L.at(x, y) = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
+            }
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
         double zi = 0, zs = 0;
@@ -205,7 +227,7 @@ public:
         const double ox = cx0 + 0.5 * ((cx1 - cx0) - (nx - 1) * step), oy = cy0 + 0.5 * ((cy1 - cy0) - (ny - 1) * step);
         std::vector<PlacementScore> samples;
         const int n_refine = so.refine > 0 ? so.refine : so.top + so.top / 2;
-        const double total_work = double(nx) * ny + double(n_refine) * so.max_evaluations / 2.0;
+        const double total_work = double(nx) * ny + double(n_refine) * so.max_evaluations / 3.0;
         for (int j = 0; j < ny; ++j)
             for (int i = 0; i < nx; ++i) {
                 CAMO_TRY(prog.report("placement search", double(j * nx + i) / total_work));
@@ -232,9 +254,9 @@ public:
         }
         const double done = double(nx) * ny;
         for (std::size_t i = 0; i < picked.size(); ++i) {
-            CAMO_TRY(prog.report("placement search", (done + double(i) * so.max_evaluations / 2.0) / total_work));
+            CAMO_TRY(prog.report("placement search", (done + double(i) * so.max_evaluations / 3.0) / total_work));
             PlacementScore r;
-            CAMO_TRY_ASSIGN(r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 2), picked[i].energy));
+            CAMO_TRY_ASSIGN(r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 3), picked[i].energy));
             r.evaluations += picked[i].evaluations;
             picked[i] = r;
         }
@@ -312,6 +334,7 @@ private:
     Quantization quant_;
     Image<float> L_;
     double balance_ = 0.5;
+    detail::LinearTable lin_;
 };
 
 CAMO_NAMESPACE_END

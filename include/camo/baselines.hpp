@@ -1,0 +1,618 @@
+// camo - the baselines of the paper's Figure 3: alpha blending, Poisson cloning, texture transfer,
+// and Poisson cloning followed by texture transfer.
+// SPDX-License-Identifier: MIT
+//
+// Every baseline takes the same three images of one size:
+//  * background: 3 or 4 channels (alpha ignored),
+//  * figure:     3 or 4 channels, the figure already placed in background coordinates (as
+//                PlacedFigure::rgb from place_figure(); read inside the mask only),
+//  * mask:       1 channel, nonzero = the figure (PlacedFigure::mask),
+// and returns the composite, a 3-channel image of the background's size that equals the
+// background byte for byte outside the mask.
+//
+// alpha_blend:   inside the mask, round((1 - alpha) background + alpha figure).
+// poisson_clone: seamless cloning (Perez et al. 2003), per RGB channel: the f on the mask that
+//   minimises sum over 4-neighbour pairs (p, q) touching the mask of (f_p - f_q - v_pq)^2 with
+//   f = background outside the mask, i.e. for each mask pixel p
+//       |N_p| f_p - sum_{q in N_p, in mask} f_q = sum_{q in N_p, in mask} (g_p - g_q) + sum_{q in N_p, not in mask} bg_q,
+//   g the figure, N_p the 4-neighbours of p inside the image (the image border is a free,
+//   Neumann, boundary). The guidance across the outline is 0 (v_pq = 0 when q is outside the
+//   mask: the placed figure has no colours there). Solved by the library's own conjugate
+//   gradient (matrix-free 5-point Laplacian) with an SSOR preconditioner (omega = 1.9, forward and
+//   backward Gauss-Seidel sweeps in raster order): about 45 iterations for a 200 x 200 figure,
+//   against about 440 with a diagonal preconditioner. The order of every sum is fixed.
+// texture_transfer: image quilting texture transfer (Efros and Freeman 2001). The figure's box is
+//   tiled with patch x patch blocks, patch - overlap apart, in raster order (blocks without a
+//   mask pixel are skipped). The target is the figure inside the mask and the background outside
+//   it. Each block is copied from a background window that does not touch the mask, chosen by
+//       w * mean (L*_source - L*_target)^2 + (1 - w) * mean over already-filled pixels |Lab_source - Lab_canvas|^2
+//   (w = correspondence_weight; a block with no filled pixel yet uses the first term alone, with
+//   weight 1), uniformly (camo::Rng) among the candidates within (1 + tolerance) of the best. The
+//   candidates are the windows whose corner has x and y divisible by the smallest stride that
+//   leaves at most max_candidates of them (about 0.25 s for a 200 x 200 figure in 512 x 512). Blocks
+//   are joined along minimum-error boundary cuts (dynamic programming, vertical in the left
+//   overlap, horizontal in the top one). The composite copies background bytes: every pixel in
+//   the mask is a background pixel from outside the mask (its index y*width+x is the provenance).
+// poisson_texture: poisson_clone, then texture_transfer with the cloned composite as the target.
+#ifndef CAMO_BASELINES_HPP
+#define CAMO_BASELINES_HPP
+
+#include "color.hpp"
+#include "image.hpp"
+#include "random.hpp"
+#include "sample.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+/// The Figure 3 baselines.
+enum class Baseline { alpha, poisson, texture_transfer, poisson_texture };
+
+/// "alpha", "poisson", "texture-transfer", "poisson-texture".
+inline const char* baseline_name(Baseline b) noexcept {
+    switch (b) {
+        case Baseline::alpha: return "alpha";
+        case Baseline::poisson: return "poisson";
+        case Baseline::texture_transfer: return "texture-transfer";
+        case Baseline::poisson_texture: return "poisson-texture";
+    }
+    return "unknown";
+}
+
+/// Parses a name of baseline_name(); false (and `out` unchanged) for anything else.
+inline bool parse_baseline(const std::string& s, Baseline& out) {
+    const Baseline all[] = {Baseline::alpha, Baseline::poisson, Baseline::texture_transfer, Baseline::poisson_texture};
+    for (const Baseline b : all)
+        if (s == baseline_name(b)) {
+            out = b;
+            return true;
+        }
+    return false;
+}
+
+struct PoissonOptions {
+    int max_iterations = 20000;  ///< conjugate-gradient iterations per channel, >= 1
+    double tolerance = 1e-6;     ///< stop when |residual| <= tolerance |right-hand side| (2-norm), in (0, 1)
+};
+
+struct TextureTransferOptions {
+    int patch = 15;                      ///< block side, 3..64
+    int overlap = 5;                     ///< overlap of neighbouring blocks, 0..patch/2
+    double correspondence_weight = 0.7;  ///< w in [0, 1]: weight of the luminance correspondence
+    double tolerance = 0.1;              ///< choose among candidates within (1 + tolerance) of the best, in [0, 10]
+    int max_candidates = 6000;           ///< source windows tried per block (a stride grid), >= 1
+    std::uint64_t seed = 1;
+};
+
+namespace detail {
+
+inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+                                    const ConstImageView<std::uint8_t>& mask) {
+    CAMO_TRY(check_view("background", background, (1u << 3) | (1u << 4)));
+    CAMO_TRY(check_view("figure", figure, (1u << 3) | (1u << 4)));
+    CAMO_TRY(check_view("mask", mask, 1u << 1));
+    CAMO_TRY(check_same_size("background", background, "figure", figure));
+    CAMO_TRY(check_same_size("background", background, "mask", mask));
+    CAMO_TRY(check_dims("background", background.width(), background.height(), 3, 1));
+    if (count_nonzero(mask) == 0) return error(Errc::empty_input, "mask has no pixel inside: there is no figure to blend");
+    return Status();
+}
+
+inline Status check_not_full(const ConstImageView<std::uint8_t>& mask) {
+    if (count_nonzero(mask) == mask.pixel_count())
+        return error(Errc::invalid_argument, "mask covers the whole background: there is no background to blend into");
+    return Status();
+}
+
+/// The background's RGB bytes (3 channels) as the starting composite.
+inline Image<std::uint8_t> rgb_copy(const ConstImageView<std::uint8_t>& bg) {
+    Image<std::uint8_t> out(bg.width(), bg.height(), 3);
+    for (int y = 0; y < bg.height(); ++y)
+        for (int x = 0; x < bg.width(); ++x)
+            for (int c = 0; c < 3; ++c) out.at(x, y, c) = bg.at(x, y, c);
+    return out;
+}
+
+/// The linear system of poisson_clone over the mask pixels (unknowns in raster order).
+struct PoissonSystem {
+    int width = 0, height = 0;
+    std::vector<std::int32_t> pixel;  ///< unknown -> pixel index y*width+x
+    std::vector<std::int32_t> nbr;    ///< 4 per unknown (left, right, up, down): the neighbouring unknown, or n (none)
+    std::vector<std::int32_t> fixed;  ///< 4 per unknown: the neighbouring pixel outside the mask, or -1
+    std::vector<double> diag;         ///< |N_p|: neighbours inside the image
+    std::vector<double> inv_diag;     ///< 1 / diag
+};
+
+inline PoissonSystem poisson_system(const ConstImageView<std::uint8_t>& mask) {
+    PoissonSystem s;
+    s.width = mask.width();
+    s.height = mask.height();
+    const int W = s.width, H = s.height;
+    std::vector<std::int32_t> index(mask.pixel_count(), -1);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (mask.at(x, y)) {
+                index[static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x)] =
+                    static_cast<std::int32_t>(s.pixel.size());
+                s.pixel.push_back(y * W + x);
+            }
+    const std::size_t n = s.pixel.size();
+    s.nbr.assign(4 * n, static_cast<std::int32_t>(n));
+    s.fixed.assign(4 * n, -1);
+    s.diag.assign(n, 0.0);
+    const int dx[4] = {-1, 1, 0, 0}, dy[4] = {0, 0, -1, 1};
+    for (std::size_t k = 0; k < n; ++k) {
+        const int x = s.pixel[k] % W, y = s.pixel[k] / W;
+        for (int j = 0; j < 4; ++j) {
+            const int qx = x + dx[j], qy = y + dy[j];
+            if (qx < 0 || qy < 0 || qx >= W || qy >= H) continue;
+            const int q = qy * W + qx;
+            s.diag[k] += 1.0;
+            const std::int32_t u = index[static_cast<std::size_t>(q)];
+            if (u >= 0) s.nbr[4 * k + static_cast<std::size_t>(j)] = u;
+            else s.fixed[4 * k + static_cast<std::size_t>(j)] = q;
+        }
+    }
+    s.inv_diag.resize(n);
+    for (std::size_t k = 0; k < n; ++k) s.inv_diag[k] = 1.0 / s.diag[k];
+    return s;
+}
+
+struct PoissonStats {
+    int iterations = 0;
+    double residual = 0;  ///< final |r| / |b|
+    bool converged = false;
+};
+
+/// y = A x for the system (A = diag - adjacency of unknowns); x and y hold n + 1 values, the
+/// last one 0 (the slot that missing neighbours point at).
+inline void poisson_apply(const PoissonSystem& s, const std::vector<double>& x, std::vector<double>& y) {
+    const std::size_t n = s.diag.size();
+    const std::int32_t* nb = s.nbr.data();
+    for (std::size_t k = 0; k < n; ++k, nb += 4)
+        y[k] = s.diag[k] * x[k] - ((x[static_cast<std::size_t>(nb[0])] + x[static_cast<std::size_t>(nb[1])]) +
+                                   (x[static_cast<std::size_t>(nb[2])] + x[static_cast<std::size_t>(nb[3])]));
+}
+
+/// z = M^-1 r for the SSOR preconditioner M = (D + wL) D^-1 (D + wU) / (w (2 - w)): a forward
+/// and a backward Gauss-Seidel sweep in raster order (left and upper neighbours come first).
+inline void poisson_ssor(const PoissonSystem& s, double omega, const std::vector<double>& r, std::vector<double>& z) {
+    const std::size_t n = s.diag.size();
+    for (std::size_t k = 0; k < n; ++k) {
+        const std::int32_t* nb = s.nbr.data() + 4 * k;
+        z[k] = (r[k] + omega * (z[static_cast<std::size_t>(nb[0])] + z[static_cast<std::size_t>(nb[2])])) * s.inv_diag[k];
+    }
+    for (std::size_t k = n; k-- > 0;) {
+        const std::int32_t* nb = s.nbr.data() + 4 * k;
+        z[k] += omega * (z[static_cast<std::size_t>(nb[1])] + z[static_cast<std::size_t>(nb[3])]) * s.inv_diag[k];
+    }
+    const double f = omega * (2.0 - omega);
+    for (std::size_t k = 0; k < n; ++k) z[k] *= f;
+}
+
+inline double dot(const std::vector<double>& a, const std::vector<double>& b, std::size_t n) {
+    double s = 0;
+    for (std::size_t i = 0; i < n; ++i) s += a[i] * b[i];
+    return s;
+}
+
+/// Solves A x = b (n unknowns; x holds the start value) by conjugate gradient with the SSOR
+/// preconditioner of relaxation omega in (0, 2).
+inline PoissonStats poisson_pcg(const PoissonSystem& s, const std::vector<double>& b, std::vector<double>& x,
+                                int max_iterations, double tolerance, double omega = 1.9) {
+    PoissonStats st;
+    const std::size_t n = b.size();
+    const double bn = std::sqrt(dot(b, b, n));
+    if (n == 0) {
+        st.converged = true;
+        return st;
+    }
+    if (!(bn > 0)) {
+        std::fill(x.begin(), x.end(), 0.0);
+        st.converged = true;
+        return st;
+    }
+    // n + 1 slots: the last stays 0 for missing neighbours
+    std::vector<double> r(n), z(n + 1, 0.0), p(n + 1, 0.0), ap(n), xs(n + 1, 0.0);
+    std::copy(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(n), xs.begin());
+    poisson_apply(s, xs, ap);
+    for (std::size_t i = 0; i < n; ++i) r[i] = b[i] - ap[i];
+    double rn = std::sqrt(dot(r, r, n));
+    if (rn <= tolerance * bn) {
+        st.residual = rn / bn;
+        st.converged = true;
+        return st;
+    }
+    poisson_ssor(s, omega, r, z);
+    std::copy(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(n), p.begin());
+    double rz = dot(r, z, n);
+    for (int it = 1; it <= max_iterations; ++it) {
+        poisson_apply(s, p, ap);
+        const double pap = dot(p, ap, n);
+        if (!(pap > 0)) break;  // exact solution reached (p = 0)
+        const double a = rz / pap;
+        for (std::size_t i = 0; i < n; ++i) {
+            x[i] += a * p[i];
+            r[i] -= a * ap[i];
+        }
+        st.iterations = it;
+        rn = std::sqrt(dot(r, r, n));
+        if (rn <= tolerance * bn) {
+            st.converged = true;
+            break;
+        }
+        poisson_ssor(s, omega, r, z);
+        const double rz2 = dot(r, z, n);
+        const double beta = rz2 / rz;
+        rz = rz2;
+        for (std::size_t i = 0; i < n; ++i) p[i] = z[i] + beta * p[i];
+    }
+    st.residual = rn / bn;
+    return st;
+}
+
+/// One channel of poisson_clone: guide and boundary are full-image planes (width*height values,
+/// row-major); returns the solution on the unknowns (order of s.pixel).
+inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<double>& guide, const std::vector<double>& boundary,
+                                  std::vector<double>& x, int max_iterations, double tolerance, double omega = 1.9) {
+    const std::size_t n = s.pixel.size();
+    std::vector<double> b(n, 0.0);
+    double offset = 0;
+    std::size_t pairs = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+        const double gp = guide[static_cast<std::size_t>(s.pixel[k])];
+        double v = 0;
+        for (std::size_t j = 0; j < 4; ++j) {
+            const std::int32_t u = s.nbr[4 * k + j], q = s.fixed[4 * k + j];
+            if (static_cast<std::size_t>(u) < n) v += gp - guide[static_cast<std::size_t>(s.pixel[static_cast<std::size_t>(u)])];
+            if (q >= 0) {
+                const double bq = boundary[static_cast<std::size_t>(q)];
+                v += bq;
+                offset += bq - gp;
+                ++pairs;
+            }
+        }
+        b[k] = v;
+    }
+    // start: the guide shifted by its mean offset to the boundary
+    if (pairs) offset /= static_cast<double>(pairs);
+    x.assign(n, 0.0);
+    for (std::size_t k = 0; k < n; ++k) x[k] = guide[static_cast<std::size_t>(s.pixel[k])] + offset;
+    return poisson_pcg(s, b, x, max_iterations, tolerance, omega);
+}
+
+/// The minimum-error boundary cut of image quilting: over a band of `len` lines of `band` cells
+/// (cost[i*band + j] >= 0 for line i, offset j), the path seam[0..len) with |seam[i+1] - seam[i]|
+/// <= 1 that minimises sum_i cost[i*band + seam[i]] (dynamic programming; ties go to the smaller
+/// offset at the last line, then to the straight continuation, then to the smaller offset).
+/// Returns the path's cost. `cum` is scratch.
+inline float boundary_cut(const std::vector<float>& cost, int len, int band, std::vector<float>& cum, std::vector<int>& seam) {
+    const std::size_t ub = static_cast<std::size_t>(band);
+    cum.assign(static_cast<std::size_t>(len) * ub, 0.0f);
+    for (int i = 0; i < len; ++i)
+        for (int j = 0; j < band; ++j) {
+            float m = 0;
+            if (i > 0) {
+                const float* pr = cum.data() + static_cast<std::size_t>(i - 1) * ub;
+                m = pr[j];
+                if (j > 0) m = std::min(m, pr[j - 1]);
+                if (j + 1 < band) m = std::min(m, pr[j + 1]);
+            }
+            const std::size_t k = static_cast<std::size_t>(i) * ub + static_cast<std::size_t>(j);
+            cum[k] = cost[k] + m;
+        }
+    seam.assign(static_cast<std::size_t>(len), 0);
+    int j = 0;
+    const float* last = cum.data() + static_cast<std::size_t>(len - 1) * ub;
+    for (int k = 1; k < band; ++k)
+        if (last[k] < last[j]) j = k;
+    const float total = last[j];
+    seam[static_cast<std::size_t>(len - 1)] = j;
+    for (int i = len - 2; i >= 0; --i) {
+        const float* pr = cum.data() + static_cast<std::size_t>(i) * ub;
+        int bj = j;
+        if (j > 0 && pr[j - 1] < pr[bj]) bj = j - 1;
+        if (j + 1 < band && pr[j + 1] < pr[bj]) bj = j + 1;
+        j = bj;
+        seam[static_cast<std::size_t>(i)] = j;
+    }
+    return total;
+}
+
+}  // namespace detail
+
+/// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask.
+inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8_t>& background,
+                                                 const ConstImageView<std::uint8_t>& figure,
+                                                 const ConstImageView<std::uint8_t>& mask, double alpha = 0.5) {
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+    CAMO_TRY(detail::check_range("alpha", alpha, 0.0, 1.0));
+    Image<std::uint8_t> out = detail::rgb_copy(background);
+    const float a = static_cast<float>(alpha);
+    for (int y = 0; y < background.height(); ++y)
+        for (int x = 0; x < background.width(); ++x) {
+            if (!mask.at(x, y)) continue;
+            for (int c = 0; c < 3; ++c)
+                out.at(x, y, c) = to_u8((1.0f - a) * static_cast<float>(background.at(x, y, c)) +
+                                        a * static_cast<float>(figure.at(x, y, c)));
+        }
+    return out;
+}
+
+/// Seamless cloning (Perez et al. 2003); see the header comment for the equations.
+inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uint8_t>& background,
+                                                   const ConstImageView<std::uint8_t>& figure,
+                                                   const ConstImageView<std::uint8_t>& mask,
+                                                   const PoissonOptions& options = {}) {
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+    CAMO_TRY(detail::check_not_full(mask));
+    if (options.max_iterations < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.max_iterations = ", options.max_iterations,
+                                           " is not allowed: must be at least 1"));
+    if (!std::isfinite(options.tolerance) || !(options.tolerance > 0) || !(options.tolerance < 1))
+        return detail::raise(detail::error(Errc::invalid_argument, "options.tolerance = ", detail::num(options.tolerance),
+                                           " is not allowed: must be a finite number in (0, 1)"));
+    const int W = background.width(), H = background.height();
+    const detail::PoissonSystem sys = detail::poisson_system(mask);
+    Image<std::uint8_t> out = detail::rgb_copy(background);
+    const std::size_t N = background.pixel_count();
+    std::vector<double> guide(N), bnd(N), x;
+    for (int c = 0; c < 3; ++c) {
+        for (int y = 0; y < H; ++y)
+            for (int xx = 0; xx < W; ++xx) {
+                const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(xx);
+                guide[i] = figure.at(xx, y, c);
+                bnd[i] = background.at(xx, y, c);
+            }
+        (void)detail::poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
+        for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
+            const int p = sys.pixel[k];
+            out.at(p % W, p / W, c) = to_u8(static_cast<float>(x[k]));
+        }
+    }
+    return out;
+}
+
+/// Image quilting texture transfer (Efros and Freeman 2001); see the header comment. If
+/// `provenance` is given it receives a 1-channel image: the source pixel index y*width+x of
+/// every mask pixel, -1 elsewhere.
+inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::uint8_t>& background,
+                                                      const ConstImageView<std::uint8_t>& figure,
+                                                      const ConstImageView<std::uint8_t>& mask,
+                                                      const TextureTransferOptions& options = {},
+                                                      Image<std::int32_t>* provenance = nullptr) {
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+    CAMO_TRY(detail::check_not_full(mask));
+    const TextureTransferOptions& o = options;
+    if (o.patch < 3 || o.patch > 64)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.patch = ", o.patch,
+                                           " is not allowed: must be in [3, 64]"));
+    if (o.overlap < 0 || o.overlap > o.patch / 2)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.overlap = ", o.overlap,
+                                           " is not allowed: must be in [0, patch/2] = [0, ", o.patch / 2, "]"));
+    CAMO_TRY(detail::check_range("options.correspondence_weight", o.correspondence_weight, 0.0, 1.0));
+    CAMO_TRY(detail::check_range("options.tolerance", o.tolerance, 0.0, 10.0));
+    if (o.max_candidates < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.max_candidates = ", o.max_candidates,
+                                           " is not allowed: must be at least 1"));
+    const int W = background.width(), H = background.height(), P = o.patch;
+    if (P > W || P > H)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.patch = ", P, " is not allowed: the ", W, "x",
+                                           H, " background has no window of that size"));
+    const std::size_t UW = static_cast<std::size_t>(W);
+
+    // Mask integral image: source windows must not touch the mask.
+    std::vector<std::int32_t> mi((UW + 1) * (static_cast<std::size_t>(H) + 1), 0);
+    auto mref = [&](int x, int y) -> std::int32_t& { return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)]; };
+    for (int y = 0; y < H; ++y) {
+        std::int32_t row = 0;
+        for (int x = 0; x < W; ++x) {
+            row += mask.at(x, y) ? 1 : 0;
+            mref(x + 1, y + 1) = mref(x + 1, y) + row;
+        }
+    }
+    auto mask_sum = [&](int x, int y, int w, int h) {
+        return mref(x + w, y + h) - mref(x, y + h) - mref(x + w, y) + mref(x, y);
+    };
+    std::vector<std::int32_t> valid;  // top-left corners y*W+x of windows outside the mask
+    for (int y = 0; y + P <= H; ++y)
+        for (int x = 0; x + P <= W; ++x)
+            if (mask_sum(x, y, P, P) == 0) valid.push_back(y * W + x);
+    if (valid.empty())
+        return detail::raise(detail::error(Errc::empty_input, "no ", P, "x", P,
+                                           " window of the background lies outside the mask: there is no texture to "
+                                           "transfer (use a smaller options.patch or a smaller figure)"));
+    std::vector<std::int32_t> cand;
+    for (int stride = 1;; ++stride) {
+        cand.clear();
+        for (const std::int32_t v : valid)
+            if ((v % W) % stride == 0 && (v / W) % stride == 0) cand.push_back(v);
+        if (cand.size() <= static_cast<std::size_t>(o.max_candidates) || cand.size() <= 1) break;
+    }
+    if (cand.empty()) cand.push_back(valid.front());
+
+    // Planes: background Lab, background L*, target L* over the figure's box.
+    Image<float> bglab;
+    CAMO_TRY_ASSIGN(bglab, to_lab(background));
+    std::vector<float> bgL(background.pixel_count());
+    for (std::size_t i = 0; i < bgL.size(); ++i) bgL[i] = bglab.data()[3 * i];
+    const Rect bb = mask_bbox(mask);
+    const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
+    Image<float> figL;
+    CAMO_TRY_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h)));
+    std::vector<float> tgt(BN), canvas(3 * BN, 0.0f);
+    std::vector<std::uint8_t> filled(BN, 0);
+    std::vector<std::int32_t> prov(BN, -1);
+    for (int y = 0; y < bb.h; ++y)
+        for (int x = 0; x < bb.w; ++x) {
+            const int gx = bb.x + x, gy = bb.y + y;
+            tgt[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)] =
+                mask.at(gx, gy) ? figL.at(x, y) : bgL[static_cast<std::size_t>(gy) * UW + static_cast<std::size_t>(gx)];
+        }
+
+    Rng rng(o.seed);
+    const int step = P - o.overlap;
+    const float wcorr = static_cast<float>(o.correspondence_weight);
+    const float tol = static_cast<float>(1.0 + o.tolerance);
+    std::vector<int> fdx, fdy;        // filled pixels of the block (offsets)
+    std::vector<float> fval;          // their canvas Lab
+    std::vector<std::pair<float, std::int32_t>> near;
+    std::vector<float> err, cost, cum;
+    std::vector<int> vseam, hseam;
+    for (int ty = bb.y; ty < bb.bottom(); ty += step)
+        for (int tx = bb.x; tx < bb.right(); tx += step) {
+            const int pw = std::min(P, bb.right() - tx), ph = std::min(P, bb.bottom() - ty);
+            if (mask_sum(tx, ty, pw, ph) == 0) continue;
+            const int ox = tx - bb.x, oy = ty - bb.y;  // block origin in the box
+            fdx.clear();
+            fdy.clear();
+            fval.clear();
+            for (int dy = 0; dy < ph; ++dy)
+                for (int dx = 0; dx < pw; ++dx) {
+                    const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
+                    if (!filled[i]) continue;
+                    fdx.push_back(dx);
+                    fdy.push_back(dy);
+                    fval.insert(fval.end(), canvas.begin() + static_cast<std::ptrdiff_t>(3 * i),
+                                canvas.begin() + static_cast<std::ptrdiff_t>(3 * i + 3));
+                }
+            const std::size_t nf = fdx.size();
+            const float wc = (nf ? wcorr : 1.0f) / static_cast<float>(pw * ph);
+            const float wo = nf ? (1.0f - wcorr) / static_cast<float>(nf) : 0.0f;
+            float best = std::numeric_limits<float>::infinity();
+            near.clear();
+            for (const std::int32_t c : cand) {
+                const int sx = c % W, sy = c / W;
+                const float thr = tol * best;
+                float e = 0;
+                bool out = false;
+                for (int dy = 0; dy < ph && !out; ++dy) {
+                    const float* s = bgL.data() + static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx);
+                    const float* t = tgt.data() + static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox);
+                    float r = 0;
+                    for (int dx = 0; dx < pw; ++dx) {
+                        const float d = s[dx] - t[dx];
+                        r += d * d;
+                    }
+                    e += wc * r;
+                    out = e > thr;
+                }
+                for (std::size_t k = 0; k < nf && !out; k += 16) {
+                    float r = 0;
+                    const std::size_t kend = std::min(nf, k + 16);
+                    for (std::size_t m = k; m < kend; ++m) {
+                        const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW +
+                                                             static_cast<std::size_t>(sx + fdx[m]));
+                        const float* v = fval.data() + 3 * m;
+                        const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
+                        r += d0 * d0 + d1 * d1 + d2 * d2;
+                    }
+                    e += wo * r;
+                    out = e > thr;
+                }
+                if (out) continue;
+                near.emplace_back(e, c);
+                best = std::min(best, e);
+            }
+            std::size_t keep = 0;
+            for (const auto& q : near)
+                if (q.first <= tol * best) near[keep++] = q;
+            if (keep == 0)
+                return detail::raise(detail::error(Errc::internal, "texture_transfer: no candidate kept for a block"));
+            const std::int32_t chosen = near[static_cast<std::size_t>(rng.below(keep))].second;
+            const int sx = chosen % W, sy = chosen / W;
+
+            // Minimum-error boundary cuts through the overlaps (squared Lab error; unfilled = 0).
+            const std::size_t upw = static_cast<std::size_t>(pw), uph = static_cast<std::size_t>(ph);
+            err.assign(upw * uph, 0.0f);
+            for (std::size_t m = 0; m < nf; ++m) {
+                const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW + static_cast<std::size_t>(sx + fdx[m]));
+                const float* v = fval.data() + 3 * m;
+                const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
+                err[static_cast<std::size_t>(fdy[m]) * upw + static_cast<std::size_t>(fdx[m])] = d0 * d0 + d1 * d1 + d2 * d2;
+            }
+            const bool left = tx > bb.x && o.overlap > 0 && nf > 0;
+            const bool top = ty > bb.y && o.overlap > 0 && nf > 0;
+            if (left) {
+                const int band = std::min(o.overlap, pw);
+                cost.resize(uph * static_cast<std::size_t>(band));
+                for (int i = 0; i < ph; ++i)
+                    for (int j = 0; j < band; ++j)
+                        cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(i) * upw + static_cast<std::size_t>(j)];
+                detail::boundary_cut(cost, ph, band, cum, vseam);
+            }
+            if (top) {
+                const int band = std::min(o.overlap, ph);
+                cost.resize(upw * static_cast<std::size_t>(band));
+                for (int i = 0; i < pw; ++i)
+                    for (int j = 0; j < band; ++j)
+                        cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(j) * upw + static_cast<std::size_t>(i)];
+                detail::boundary_cut(cost, pw, band, cum, hseam);
+            }
+            for (int dy = 0; dy < ph; ++dy)
+                for (int dx = 0; dx < pw; ++dx) {
+                    const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
+                    const bool take = !filled[i] || ((!left || dx >= vseam[static_cast<std::size_t>(dy)]) &&
+                                                     (!top || dy >= hseam[static_cast<std::size_t>(dx)]));
+                    if (!take) continue;
+                    const std::size_t src = static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx + dx);
+                    for (int k = 0; k < 3; ++k) canvas[3 * i + static_cast<std::size_t>(k)] = bglab.data()[3 * src + static_cast<std::size_t>(k)];
+                    prov[i] = static_cast<std::int32_t>(src);
+                    filled[i] = 1;
+                }
+        }
+
+    Image<std::uint8_t> out = detail::rgb_copy(background);
+    Image<std::int32_t> pv;
+    if (provenance) pv = Image<std::int32_t>(W, H, 1, -1);
+    for (int y = 0; y < bb.h; ++y)
+        for (int x = 0; x < bb.w; ++x) {
+            const int gx = bb.x + x, gy = bb.y + y;
+            if (!mask.at(gx, gy)) continue;
+            const std::int32_t src = prov[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)];
+            if (src < 0)
+                return detail::raise(detail::error(Errc::internal, "texture_transfer: mask pixel (", gx, ", ", gy, ") left unfilled"));
+            for (int c = 0; c < 3; ++c) out.at(gx, gy, c) = background.at(src % W, src / W, c);
+            if (provenance) pv.at(gx, gy) = src;
+        }
+    if (provenance) *provenance = std::move(pv);
+    return out;
+}
+
+/// Poisson cloning followed by texture transfer with the cloned composite as the target.
+inline Expected<Image<std::uint8_t>> poisson_texture(const ConstImageView<std::uint8_t>& background,
+                                                     const ConstImageView<std::uint8_t>& figure,
+                                                     const ConstImageView<std::uint8_t>& mask,
+                                                     const PoissonOptions& poisson = {},
+                                                     const TextureTransferOptions& transfer = {},
+                                                     Image<std::int32_t>* provenance = nullptr) {
+    Image<std::uint8_t> cloned;
+    CAMO_TRY_ASSIGN(cloned, poisson_clone(background, figure, mask, poisson));
+    return texture_transfer(background, cloned.cview(), mask, transfer, provenance);
+}
+
+/// One baseline with its default options (texture transfer seeded with `seed`).
+inline Expected<Image<std::uint8_t>> run_baseline(Baseline which, const ConstImageView<std::uint8_t>& background,
+                                                  const ConstImageView<std::uint8_t>& figure,
+                                                  const ConstImageView<std::uint8_t>& mask, std::uint64_t seed = 1) {
+    TextureTransferOptions t;
+    t.seed = seed;
+    switch (which) {
+        case Baseline::alpha: return alpha_blend(background, figure, mask);
+        case Baseline::poisson: return poisson_clone(background, figure, mask);
+        case Baseline::texture_transfer: return texture_transfer(background, figure, mask, t);
+        case Baseline::poisson_texture: return poisson_texture(background, figure, mask, PoissonOptions(), t);
+    }
+    return detail::raise(detail::error(Errc::invalid_argument, "baseline = ", static_cast<int>(which),
+                                       " is not allowed: must be a camo::Baseline value"));
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_BASELINES_HPP

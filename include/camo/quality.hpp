@@ -1,0 +1,463 @@
+// camo - quality scores of one hidden figure: immersion, outline, recognisability.
+// SPDX-License-Identifier: MIT
+//
+// score_figure() measures a finished composite (the background with one figure hidden in it)
+// against the figure's mask and the figure's own luminance. All three scores are computed in
+// CIELab (color.hpp) and are deterministic (fixed summation order; std::sort only orders values).
+//
+// Notation. F = the figure's pixels (mask nonzero). Ring R = the pixels outside F whose centre is
+// within distance r of the centre of a pixel of F (exact Euclidean distance transform), where
+//     r = max(min_ring_width, ring_width * sqrt(|F|))   (pixels; default 0.25 sqrt(area), >= 3).
+// The ring is clipped to the image.
+//
+// immersion, in (0, 1], higher is better. A window x window box around a pixel (clipped to the
+// image) has five texture features: mean L*, standard deviation of L*, mean a*, mean b*, and mean
+// gradient magnitude |grad L*| (central differences, coordinates clamped at the image border), all
+// in Lab units. The samples are the boxes of the tiling of the image by window x window tiles that
+// lie wholly in F (figure samples) or wholly in R (ring samples); a set without such a tile uses
+// the boxes centred on each of its pixels instead. Two samples are neighbours when their centres
+// are at most `window` apart in x and in y (adjacent tiles); neighbours are never matched, so the
+// spatial correlation of adjacent boxes does not count as similarity. With nn(s, e) the Euclidean
+// feature distance from sample s to the nearest non-neighbouring ring sample whose centre is at
+// least e pixels from that of s,
+//     D     = mean of nn(s, 0) over the figure samples (how foreign the figure's texture is),
+//     D_ref = mean of nn(s, rho) over the ring samples (how well the surroundings match themselves),
+//     immersion = (D_ref + jnd) / (max(D, D_ref) + jnd),
+// rho = the mean depth of the figure samples (distance from their centre to the nearest pixel
+// outside F): a figure sample's match lies at least its depth away, and on a background whose
+// look drifts slowly (haze, a gradient sky) a match nearby is easier, so the ring's own matches
+// are sought at the same distance. A sample with no eligible ring sample is left out of its
+// mean (a mean over no sample is 0).
+// 1 means each piece of the figure looks like some piece of its surroundings as closely as the
+// surroundings' pieces look like each other; a flat patch in a busy texture, a foreign texture or
+// foreign colours score low. Matching pieces one by one (not comparing pooled statistics) keeps
+// a figure on the horizon honest: pooled over sky and rock, a dark furry patch looks average.
+//
+// outline, >= 0, lower is better, reported as the ratio (not inverted):
+//     outline = (mean over outline pairs of |Lab(p) - Lab(q)| + jnd)
+//             / (mean over ring pairs of |Lab(p) - Lab(q)| + jnd),
+// outline pairs = 4-neighbour pairs (p, q) inside the image with exactly one of them in F, ring
+// pairs = 4-neighbour pairs with both in R, |.| the Euclidean norm over L*, a*, b*. About 1: the
+// outline is no stronger than any edge of the background around it; well above 1: a visible edge.
+//
+// recognisability, in [-1, 1], higher = easier to recognise: the Pearson correlation, over the
+// pixels of F, of G*L_result and G*L_original, where G* is a normalised Gaussian smoothing of
+// standard deviation sigma restricted to F (sum over F of g v / sum over F of g, so nothing from
+// outside the figure leaks in; sigma = 0: no smoothing). 1 for a result whose L* inside F is an
+// increasing affine function of the original, about 0 for unrelated content, negative for an
+// inverted figure. If either smoothed luminance is constant over F it is 0.
+#ifndef CAMO_QUALITY_HPP
+#define CAMO_QUALITY_HPP
+
+#include "color.hpp"
+#include "image.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <limits>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct QualityOptions {
+    double ring_width = 0.25;     ///< ring radius as a share of sqrt(figure area), in [0, 100]
+    double min_ring_width = 3.0;  ///< ... but at least this many pixels, in [1, 10000]
+    int window = 7;               ///< side of the local-statistics box (odd, 3..101)
+    double sigma = 2.5;           ///< recognisability smoothing (pixels, in [0, 1000]; 0 = none)
+    double jnd = 2.3;             ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable difference of CIELab
+    Limits limits;
+};
+
+struct QualityScores {
+    double immersion = 0;          ///< (0, 1]; 1 = as close to the ring as the ring is to itself
+    double outline = 0;            ///< >= 0; ~1 = no visible outline, > 1 = visible edge (lower is better)
+    double recognisability = 0;    ///< [-1, 1]; Pearson correlation of smoothed L* with the original
+    double texture_distance = 0;   ///< D of the immersion score: mean nearest-ring distance of figure samples
+    double texture_reference = 0;  ///< D_ref of the immersion score: the same for the ring samples
+    double outline_contrast = 0;   ///< mean |delta Lab| across the outline
+    double ring_contrast = 0;      ///< mean |delta Lab| between neighbours in the ring
+    double ring_radius = 0;        ///< r used (pixels)
+    double reference_distance = 0; ///< rho of the immersion reference (pixels)
+    std::size_t figure_pixels = 0, ring_pixels = 0;
+    std::size_t figure_samples = 0, ring_samples = 0;  ///< immersion samples (boxes)
+};
+
+namespace detail {
+
+/// Exact squared Euclidean distance transform of a w x h grid (Felzenszwalb-Huttenlocher):
+/// d2[i] = squared distance from cell i to the nearest cell with site[i] != 0 (pixel centres),
+/// or `inf` if there is no site.
+inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>& site, int w, int h, double inf = 1e30) {
+    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h);
+    std::vector<double> d2(W * H, inf);
+    const std::size_t n = std::max(W, H);
+    std::vector<double> f(n), d(n), z(n + 1);
+    std::vector<std::size_t> v(n);
+    auto pass = [&](std::size_t len) {  // 1-D lower envelope of parabolas over f[0..len)
+        std::size_t k = 0;
+        v[0] = 0;
+        z[0] = -inf;
+        z[1] = inf;
+        bool any = f[0] < inf;
+        for (std::size_t q = 1; q < len; ++q) {
+            if (!(f[q] < inf)) continue;
+            if (!any) {
+                v[0] = q;
+                any = true;
+                continue;
+            }
+            const double dq = static_cast<double>(q);
+            double s = 0;
+            for (;;) {  // z[0] = -inf stops the loop at k = 0 (s is finite)
+                const double dv = static_cast<double>(v[k]);
+                s = ((f[q] + dq * dq) - (f[v[k]] + dv * dv)) / (2.0 * dq - 2.0 * dv);
+                if (s > z[k]) break;
+                --k;
+            }
+            ++k;
+            v[k] = q;
+            z[k] = s;
+            z[k + 1] = inf;
+        }
+        if (!any) {
+            for (std::size_t q = 0; q < len; ++q) d[q] = inf;
+            return;
+        }
+        k = 0;
+        for (std::size_t q = 0; q < len; ++q) {
+            while (z[k + 1] < static_cast<double>(q)) ++k;
+            const double t = static_cast<double>(q) - static_cast<double>(v[k]);
+            d[q] = t * t + f[v[k]];
+        }
+    };
+    for (std::size_t x = 0; x < W; ++x) {
+        for (std::size_t y = 0; y < H; ++y) f[y] = site[y * W + x] ? 0.0 : inf;
+        pass(H);
+        for (std::size_t y = 0; y < H; ++y) d2[y * W + x] = d[y];
+    }
+    for (std::size_t y = 0; y < H; ++y) {
+        for (std::size_t x = 0; x < W; ++x) f[x] = d2[y * W + x];
+        pass(W);
+        for (std::size_t x = 0; x < W; ++x) d2[y * W + x] = d[x];
+    }
+    return d2;
+}
+
+/// Normalised Gaussian smoothing restricted to m (m in {0, 1}) over a w x h grid: out = G*(v m) / G*m
+/// where m = 1 (0 elsewhere). sigma <= 0 copies v.
+inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w, int h,
+                                           double sigma) {
+    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h), N = W * H;
+    std::vector<double> out(N, 0.0);
+    if (!(sigma > 0)) {
+        for (std::size_t i = 0; i < N; ++i) out[i] = m[i] ? v[i] : 0.0;
+        return out;
+    }
+    const int R = static_cast<int>(std::ceil(3.0 * sigma));
+    std::vector<double> g(static_cast<std::size_t>(2 * R + 1));
+    for (int k = -R; k <= R; ++k) g[static_cast<std::size_t>(k + R)] = std::exp(-0.5 * k * k / (sigma * sigma));
+    std::vector<double> tn(N, 0.0), td(N, 0.0);  // horizontal pass of v m and of m
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double sn = 0, sd = 0;
+            for (int k = -R; k <= R; ++k) {
+                const int xx = x + k;
+                if (xx < 0 || xx >= w) continue;
+                const std::size_t j = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(xx);
+                if (!m[j]) continue;
+                const double gk = g[static_cast<std::size_t>(k + R)];
+                sn += gk * v[j];
+                sd += gk;
+            }
+            const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
+            tn[i] = sn;
+            td[i] = sd;
+        }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
+            if (!m[i]) continue;
+            double sn = 0, sd = 0;
+            for (int k = -R; k <= R; ++k) {
+                const int yy = y + k;
+                if (yy < 0 || yy >= h) continue;
+                const std::size_t j = static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x);
+                const double gk = g[static_cast<std::size_t>(k + R)];
+                sn += gk * tn[j];
+                sd += gk * td[j];
+            }
+            out[i] = sd > 0 ? sn / sd : v[i];
+        }
+    return out;
+}
+
+/// Pearson correlation of a and b over the indices where m != 0 (0 if either is constant there).
+inline double masked_pearson(const std::vector<double>& a, const std::vector<double>& b, const std::vector<std::uint8_t>& m) {
+    double n = 0, sa = 0, sb = 0;
+    for (std::size_t i = 0; i < m.size(); ++i)
+        if (m[i]) {
+            n += 1;
+            sa += a[i];
+            sb += b[i];
+        }
+    if (n < 2) return 0.0;
+    const double ma = sa / n, mb = sb / n;
+    double caa = 0, cbb = 0, cab = 0;
+    for (std::size_t i = 0; i < m.size(); ++i)
+        if (m[i]) {
+            const double da = a[i] - ma, db = b[i] - mb;
+            caa += da * da;
+            cbb += db * db;
+            cab += da * db;
+        }
+    // constant within rounding: relative to the mean square of the values
+    const double ta = 1e-20 * n * (ma * ma + 1.0), tb = 1e-20 * n * (mb * mb + 1.0);
+    if (!(caa > ta) || !(cbb > tb)) return 0.0;
+    const double r = cab / std::sqrt(caa * cbb);
+    return std::max(-1.0, std::min(1.0, r));
+}
+
+inline Status check_quality_options(const QualityOptions& o) {
+    CAMO_TRY(check_range("options.ring_width", o.ring_width, 0.0, 100.0));
+    CAMO_TRY(check_range("options.min_ring_width", o.min_ring_width, 1.0, 10000.0));
+    if (o.window < 3 || o.window > 101 || o.window % 2 == 0)
+        return error(Errc::invalid_argument, "options.window = ", o.window,
+                     " is not allowed: must be an odd number in [3, 101]");
+    CAMO_TRY(check_range("options.sigma", o.sigma, 0.0, 1000.0));
+    if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
+        return error(Errc::invalid_argument, "options.jnd = ", num(o.jnd),
+                     " is not allowed: must be a finite number in (0, 1e6]");
+    return Status();
+}
+
+}  // namespace detail
+
+/// Scores one hidden figure (definitions in the header comment).
+///  result_rgb:  the composite, 3 or 4 channels (alpha ignored).
+///  figure_mask: 1 channel, same size, nonzero = the figure; not empty, not the whole image.
+///  original_L:  1 channel, same size: the placed figure's own L* (e.g. to_luminance of
+///               PlacedFigure::rgb); read inside the mask only, where it must be finite.
+inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& result_rgb,
+                                            const ConstImageView<std::uint8_t>& figure_mask,
+                                            const ConstImageView<float>& original_L, const QualityOptions& options = {}) {
+    CAMO_TRY(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
+    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_TRY(detail::check_view("original_L", original_L, 1u << 1));
+    CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "figure_mask", figure_mask));
+    CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
+    CAMO_TRY(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
+                                options.limits));
+    CAMO_TRY(detail::check_quality_options(options));
+    const int W = result_rgb.width(), H = result_rgb.height();
+    const std::size_t area = count_nonzero(figure_mask);
+    if (area == 0)
+        return detail::raise(detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to score"));
+    if (area == figure_mask.pixel_count())
+        return detail::raise(detail::error(Errc::invalid_argument,
+                                           "figure_mask covers the whole image: there is no background around the figure "
+                                           "to compare it with"));
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
+                return detail::raise(detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y, ") = ",
+                                                   detail::num(original_L.at(x, y)),
+                                                   " is not allowed: must be finite inside figure_mask"));
+
+    QualityScores s;
+    s.figure_pixels = area;
+    s.ring_radius = std::max(options.min_ring_width, options.ring_width * std::sqrt(static_cast<double>(area)));
+    const Rect bb = mask_bbox(figure_mask);
+    const int half = options.window / 2;
+    const int R = static_cast<int>(std::ceil(s.ring_radius));
+    // Crop: everything a ring pixel's window and its gradients can touch (exact as on the full
+    // image), aligned to the tiling.
+    const int margin = R + options.window + 1;
+    const int cx0 = std::max(0, (bb.x - margin) / options.window * options.window);
+    const int cy0 = std::max(0, (bb.y - margin) / options.window * options.window);
+    const int cx1 = std::min(W, bb.right() + margin), cy1 = std::min(H, bb.bottom() + margin);
+    const int cw = cx1 - cx0, ch = cy1 - cy0;
+    const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
+    auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
+
+    Image<float> lab;
+    CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits));
+    std::vector<std::uint8_t> inF(N, 0), inR(N, 0);
+    for (int y = 0; y < ch; ++y)
+        for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
+    {
+        const std::vector<double> d2 = detail::distance_transform_sq(inF, cw, ch);
+        const double r2 = s.ring_radius * s.ring_radius;
+        for (std::size_t i = 0; i < N; ++i)
+            if (!inF[i] && d2[i] <= r2) {
+                inR[i] = 1;
+                ++s.ring_pixels;
+            }
+    }
+    if (s.ring_pixels == 0)
+        return detail::raise(detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image"));
+
+    // --- immersion: box features from integral images over the crop
+    std::vector<double> grad(N);
+    for (int y = 0; y < ch; ++y)
+        for (int x = 0; x < cw; ++x) {
+            // clamp at the image border (the crop edge is an image edge or beyond every box)
+            const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
+            const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
+            const double gx = 0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
+            const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
+            grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
+        }
+    const std::size_t IW = CW + 1;
+    constexpr int kSums = 7;  // L, L^2, a, b, |grad L|, in F, in R
+    std::vector<double> integ(IW * (static_cast<std::size_t>(ch) + 1) * kSums, 0.0);
+    auto ii = [&](int x, int y, int k) -> double& {
+        return integ[(static_cast<std::size_t>(y) * IW + static_cast<std::size_t>(x)) * kSums + static_cast<std::size_t>(k)];
+    };
+    for (int y = 0; y < ch; ++y) {
+        double row[kSums] = {0, 0, 0, 0, 0, 0, 0};
+        for (int x = 0; x < cw; ++x) {
+            const float* p = lab.px(x, y);
+            const std::size_t i = at(x, y);
+            row[0] += p[0];
+            row[1] += double(p[0]) * double(p[0]);
+            row[2] += p[1];
+            row[3] += p[2];
+            row[4] += grad[i];
+            row[5] += inF[i];
+            row[6] += inR[i];
+            for (int k = 0; k < kSums; ++k) ii(x + 1, y + 1, k) = ii(x + 1, y, k) + row[k];
+        }
+    }
+    constexpr int kFeatures = 5;
+    struct Sample {
+        int x, y;
+        double f[kFeatures];
+    };
+    // the box centred on (x, y), clipped to the image; `full` = it is whole and wholly in set k
+    auto box = [&](int x, int y, int k, bool& full) {
+        const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
+        const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
+        auto sum = [&](int j) { return ii(x1, y1, j) - ii(x0, y1, j) - ii(x1, y0, j) + ii(x0, y0, j); };
+        const double n = static_cast<double>((x1 - x0) * (y1 - y0));
+        full = x1 - x0 == options.window && y1 - y0 == options.window && sum(k) == n;
+        Sample smp{x, y, {0, 0, 0, 0, 0}};
+        const double mL = sum(0) / n, var = std::max(0.0, sum(1) / n - mL * mL);
+        smp.f[0] = mL;
+        smp.f[1] = std::sqrt(var);
+        smp.f[2] = sum(2) / n;
+        smp.f[3] = sum(3) / n;
+        smp.f[4] = sum(4) / n;
+        return smp;
+    };
+    auto samples = [&](const std::vector<std::uint8_t>& in, int k) {
+        std::vector<Sample> out;
+        bool full = false;
+        // tile centres: the crop origin is a multiple of window in image coordinates
+        for (int y = half; y < ch; y += options.window)
+            for (int x = half; x < cw; x += options.window) {
+                const Sample smp = box(x, y, k, full);
+                if (full) out.push_back(smp);
+            }
+        if (out.empty())
+            for (int y = 0; y < ch; ++y)
+                for (int x = 0; x < cw; ++x)
+                    if (in[at(x, y)]) out.push_back(box(x, y, k, full));
+        return out;
+    };
+    const std::vector<Sample> fig_s = samples(inF, 5), ring_s = samples(inR, 6);
+    s.figure_samples = fig_s.size();
+    s.ring_samples = ring_s.size();
+    // rho: mean depth of the figure samples (distance from their centre to the nearest pixel
+    // outside F), so the ring is compared with itself at the distances the figure is compared at.
+    double rho = 0;
+    {
+        std::vector<std::uint8_t> outF(N);
+        for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
+        const std::vector<double> d2 = detail::distance_transform_sq(outF, cw, ch);
+        for (const Sample& a : fig_s) rho += std::sqrt(d2[at(a.x, a.y)]);
+        rho /= static_cast<double>(fig_s.size());
+    }
+    s.reference_distance = rho;
+    auto nearest = [&](const Sample& a, double exclude, double& d) {
+        double best = std::numeric_limits<double>::infinity();
+        for (const Sample& b : ring_s) {
+            if (std::abs(a.x - b.x) <= options.window && std::abs(a.y - b.y) <= options.window) continue;
+            const double ex = a.x - b.x, ey = a.y - b.y;
+            if (ex * ex + ey * ey < exclude * exclude) continue;
+            double e = 0;
+            for (int k = 0; k < kFeatures; ++k) e += (a.f[k] - b.f[k]) * (a.f[k] - b.f[k]);
+            best = std::min(best, e);
+        }
+        if (!(best < std::numeric_limits<double>::infinity())) return false;
+        d = std::sqrt(best);
+        return true;
+    };
+    auto mean_nn = [&](const std::vector<Sample>& set, double exclude) {
+        double sum = 0, d = 0;
+        std::size_t n = 0;
+        for (const Sample& a : set)
+            if (nearest(a, exclude, d)) {
+                sum += d;
+                ++n;
+            }
+        return n ? sum / static_cast<double>(n) : 0.0;
+    };
+    s.texture_distance = mean_nn(fig_s, 0.0);
+    s.texture_reference = mean_nn(ring_s, rho);
+    s.immersion = (s.texture_reference + options.jnd) / (std::max(s.texture_distance, s.texture_reference) + options.jnd);
+
+    // --- outline: contrast across the outline vs between ring neighbours
+    {
+        double so = 0, sr = 0;
+        std::size_t no = 0, nr = 0;
+        auto pair = [&](std::size_t p, std::size_t q) {
+            if (inF[p] == inF[q] && !(inR[p] && inR[q])) return;
+            const float* a = lab.data() + p * 3;
+            const float* b = lab.data() + q * 3;
+            const double d0 = double(a[0]) - b[0], d1 = double(a[1]) - b[1], d2 = double(a[2]) - b[2];
+            const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+            if (inF[p] != inF[q]) {
+                so += e;
+                ++no;
+            } else {
+                sr += e;
+                ++nr;
+            }
+        };
+        for (int y = 0; y < ch; ++y)
+            for (int x = 0; x < cw; ++x) {
+                if (x + 1 < cw) pair(at(x, y), at(x + 1, y));
+                if (y + 1 < ch) pair(at(x, y), at(x, y + 1));
+            }
+        s.outline_contrast = no ? so / static_cast<double>(no) : 0.0;
+        s.ring_contrast = nr ? sr / static_cast<double>(nr) : 0.0;
+        s.outline = (s.outline_contrast + options.jnd) / (s.ring_contrast + options.jnd);
+    }
+
+    // --- recognisability: correlation of smoothed L* inside the figure
+    {
+        const int bw = bb.w, bh = bb.h;
+        const std::size_t BW = static_cast<std::size_t>(bw), BN = BW * static_cast<std::size_t>(bh);
+        std::vector<std::uint8_t> m(BN, 0);
+        std::vector<double> lr(BN, 0.0), lo(BN, 0.0);
+        for (int y = 0; y < bh; ++y)
+            for (int x = 0; x < bw; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
+                const int gx = bb.x + x, gy = bb.y + y;
+                if (!figure_mask.at(gx, gy)) continue;
+                m[i] = 1;
+                lr[i] = lab.at(gx - cx0, gy - cy0, 0);
+                lo[i] = original_L.at(gx, gy);
+            }
+        const std::vector<double> sr = detail::masked_gaussian(lr, m, bw, bh, options.sigma);
+        const std::vector<double> so = detail::masked_gaussian(lo, m, bw, bh, options.sigma);
+        s.recognisability = detail::masked_pearson(sr, so, m);
+    }
+    return s;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_QUALITY_HPP
