@@ -1,5 +1,12 @@
 # Examples and tools: the camo CLI and the benchmark. They use stb_image / stb_image_write from
 # Debian's libstb-dev (headers only here: the implementation is compiled in stb_impl.cpp).
+# The minimal embedding example needs nothing but the library.
+add_executable(camo_minimal minimal.cpp)
+target_link_libraries(camo_minimal PRIVATE camo::camo)
+if(COMMAND camo_enable_warnings)
+  camo_enable_warnings(camo_minimal)
+endif()
+
 find_path(CAMO_STB_INCLUDE_DIR stb_image.h PATH_SUFFIXES stb)
 if(NOT CAMO_STB_INCLUDE_DIR)
   message(WARNING "stb_image.h not found (install libstb-dev): the camo CLI is not built")
@@ -35,3 +42,15 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/camo_bench.cpp)
     target_compile_options(camo_bench PRIVATE ${CAMO_EXAMPLE_WARNINGS})
   endif()
 endif()
+
+foreach(tool puzzle gallery)
+  add_executable(camo_${tool} ${tool}.cpp)
+  set_target_properties(camo_${tool} PROPERTIES OUTPUT_NAME camo-${tool})
+  target_link_libraries(camo_${tool} PRIVATE camo::camo camo_stb)
+  target_compile_definitions(camo_${tool} PRIVATE CAMO_ASSET_DIR="${CMAKE_CURRENT_SOURCE_DIR}/assets")
+  if(COMMAND camo_enable_warnings)
+    camo_enable_warnings(camo_${tool})
+  else()
+    target_compile_options(camo_${tool} PRIVATE ${CAMO_EXAMPLE_WARNINGS})
+  endif()
+endforeach()

@@ -53,6 +53,9 @@ const char* kHelp =
     "  --answer-overlay F  the image dimmed with each figure outlined and numbered\n"
     "  --report R.json     timings, segment counts, energies, quality scores\n"
     "  --stages DIR        write the intermediate images of every stage into DIR\n"
+    "  --method M          camo (default), or one of the paper's baselines: alpha, poisson,\n"
+    "                      texture-transfer, poisson-texture\n"
+    "  --warp              bend background contours the figures protrude across (MLS warp)\n"
     "  --refine            move each figure to the best place within 1% of the image diagonal\n"
     "                      and 10 degrees of where --at/--angle put it (local placement search)\n"
     "  --quiet             no progress on stderr\n"
@@ -78,6 +81,8 @@ struct Args {
     camo::Options options;
     bool quiet = false;
     bool refine = false;
+    bool use_baseline = false;
+    camo::Baseline method = camo::Baseline::alpha;
     int top = 10;
 };
 
@@ -121,6 +126,10 @@ int parse(int argc, char** argv, Args& a) {
         }
         if (opt == "--refine") {
             a.refine = true;
+            continue;
+        }
+        if (opt == "--warp") {
+            a.options.warp_background = true;
             continue;
         }
         if (opt.rfind("--", 0) != 0) return fail(usage_error, "unexpected argument '" + opt + "'");
@@ -169,6 +178,11 @@ int parse(int argc, char** argv, Args& a) {
         else if (opt == "--report") a.report = v;
         else if (opt == "--stages") a.stages = v;
         else if (opt == "--output-dir") a.output_dir = v;
+        else if (opt == "--method") {
+            if (v == "camo") a.use_baseline = false;
+            else if (camo::parse_baseline(v, a.method)) a.use_baseline = true;
+            else return fail(usage_error, "--method " + v + " is not allowed: camo, alpha, poisson, texture-transfer or poisson-texture");
+        }
         else if (opt == "--top") {
             char* end = nullptr;
             const long t = std::strtol(v.c_str(), &end, 10);
@@ -286,7 +300,14 @@ int run_generate(Args& a) {
     }
     if (!a.quiet) a.options.progress = progress_printer;
     a.options.stage_images = !a.stages.empty();
-    camo::Expected<camo::Result> r = camo::try_camouflage(scene, a.options);
+    camo::Expected<camo::Result> r = [&]() -> camo::Expected<camo::Result> {
+        if (!a.use_baseline) return camo::try_camouflage(scene, a.options);
+        try {
+            return camo::camouflage_baseline(scene, a.method, a.options);
+        } catch (const camo::Error& e) {
+            return e.status();
+        }
+    }();
     if (!r.ok()) return fail(r.status().code() == camo::Errc::internal ? processing_error
                              : processing_error, r.status().message());
     const int code = write_outputs(a, r.value());

@@ -30,6 +30,7 @@ camo::Scene sample_scene() {
 camo::Options fast_options() {
     camo::Options o;
     o.synthesis.clusters = 64;
+    o.outline_blend = 0;  // every figure pixel is then a background pixel's bytes (provenance)
     return o;
 }
 
@@ -94,11 +95,16 @@ TEST_CASE("pipeline: the bundled sample gives an image, an answer key and a repo
             sum[k] += bgL.at(p % 256, p / 256);
             cnt[k] += 1;
         }
+    double werr = 0, wsum = 0;
     for (std::size_t k = 0; k < levels.size(); ++k) {
-        if (cnt[k] < 50) continue;  // a few pixels of a level at a seam say little
+        werr += std::fabs(sum[k] - cnt[k] * levels[k]);
+        wsum += cnt[k];
+        // a few pixels of a level at a seam, or a distracting segment of a 10x10 patch, say little
+        if (cnt[k] < 150) continue;
         INFO("level " << levels[k] << " over " << cnt[k] << " pixels");
         CHECK(std::fabs(sum[k] / cnt[k] - levels[k]) < 6.0);
     }
+    CHECK(werr / wsum < 4.0);  // pixel-weighted mean |output level - target level|
     CHECK(r.report.figures[0].energy_final.total <= r.report.figures[0].energy_initial.total + 1e-9);
 }
 
@@ -193,4 +199,97 @@ TEST_CASE("pipeline: a single-colour figure still gives an image, with a warning
     CHECK(r.image.width() == 256);
     REQUIRE(r.report.warnings.size() == 1);
     CHECK(r.report.warnings[0].find("low luminance contrast") != std::string::npos);
+}
+
+TEST_CASE("pipeline: the outline blend changes only a band inside the outline and removes the step") {
+    const camo::Scene scene = sample_scene();
+    camo::Options o = fast_options();
+    const camo::Result plain = camo::camouflage(scene, o);
+    o.outline_blend = 5;
+    const camo::Result blended = camo::camouflage(scene, o);
+    const camo::Mask& key = plain.answer_key;
+    const int W = key.width(), H = key.height();
+    // 4-neighbour depth inside the figure (brute force: distance to the nearest outside pixel)
+    auto depth = [&](int x, int y) {
+        int best = 1 << 20;
+        for (int v = 0; v < H; ++v)
+            for (int u = 0; u < W; ++u)
+                if (!key.at(u, v)) best = std::min(best, std::abs(u - x) + std::abs(v - y));
+        return best;
+    };
+    std::size_t changed = 0;
+    double step_plain = 0, step_blend = 0;
+    int n = 0;
+    for (int y = 1; y + 1 < H; ++y)
+        for (int x = 1; x + 1 < W; ++x) {
+            const bool differs = plain.image.at(x, y, 0) != blended.image.at(x, y, 0) ||
+                                 plain.image.at(x, y, 1) != blended.image.at(x, y, 1) ||
+                                 plain.image.at(x, y, 2) != blended.image.at(x, y, 2);
+            if (differs) {
+                ++changed;
+                REQUIRE(key.at(x, y));  // never outside the figure
+                if (changed % 97 == 0) CHECK(depth(x, y) <= 5);  // (a sample: depth is brute force)
+            }
+            if (key.at(x, y) && !key.at(x + 1, y)) {  // a horizontal step across the outline
+                for (int c = 0; c < 3; ++c) {
+                    step_plain += std::abs(int(plain.image.at(x, y, c)) - int(plain.image.at(x + 1, y, c)));
+                    step_blend += std::abs(int(blended.image.at(x, y, c)) - int(blended.image.at(x + 1, y, c)));
+                }
+                ++n;
+            }
+        }
+    CHECK(changed > 100);
+    REQUIRE(n > 20);
+    MESSAGE("mean |step| across the outline: ", step_plain / n, " plain, ", step_blend / n, " blended");
+    CHECK(step_blend < 0.6 * step_plain);
+    CHECK(blended.report.figures[0].quality.outline < plain.report.figures[0].quality.outline);
+}
+
+TEST_CASE("pipeline: distractors are nested across difficulties and keep off the critical mask") {
+    camo::Scene scene = sample_scene();
+    camo::Options o = fast_options();
+    o.quality_scores = false;
+    std::vector<std::size_t> chosen;
+    std::vector<camo::Image<float>> maps;
+    for (double r : {0.5, 0.8, 1.0}) {
+        o.distractor_ratio = r;
+        const camo::Result res = camo::camouflage(scene, o);
+        chosen.push_back(res.report.figures[0].distractors_chosen);
+        maps.push_back(camo::Image<float>::copy_of(res.target_map.cview()));
+        CHECK(res.report.figures[0].distractor_candidates >= res.report.figures[0].distractors_chosen);
+    }
+    CHECK(chosen[0] <= chosen[1]);
+    CHECK(chosen[1] <= chosen[2]);
+    CHECK(chosen[2] > 0);
+    // a critical mask over the whole figure: the map equals the one without distractors
+    o.distractor_ratio = 0.0;
+    const camo::Result none = camo::camouflage(scene, o);
+    CHECK(none.report.figures[0].distractors_chosen == 0);
+    o.distractor_ratio = 1.0;
+    scene.figures[0].critical = camo::Mask(scene.figures[0].image.width(), scene.figures[0].image.height(), 1, 255);
+    const camo::Result crit = camo::camouflage(scene, o);
+    CHECK(crit.target_map.storage() == none.target_map.storage());
+    CHECK(crit.target_map.storage() != maps[2].storage());
+    // a critical mask of the wrong size is an error naming it
+    scene.figures[0].critical = camo::Mask(10, 10, 1, 255);
+    CAMO_CHECK_ERROR(camo::camouflage(scene, o), camo::Errc::size_mismatch);
+}
+
+TEST_CASE("pipeline: background warping lowers the outline's crossing of background contours") {
+    camo::Scene scene = sample_scene();
+    scene.figures[0].at.y = 70;  // the face up against the skyline
+    camo::Options o = fast_options();
+    o.warp_background = true;
+    o.stage_images = true;
+    const camo::Result r = camo::camouflage(scene, o);
+    const camo::FigureReport& f = r.report.figures[0];
+    MESSAGE("crossing share ", f.crossing_before, " -> ", f.crossing_after);
+    if (f.warped) {
+        CHECK(f.crossing_after < f.crossing_before);
+        bool has_stage = false;
+        for (const camo::StageImage& s : r.stages) has_stage = has_stage || s.name == "00_background_warped";
+        CHECK(has_stage);
+    } else {
+        CHECK(f.crossing_before == 0.0);
+    }
 }

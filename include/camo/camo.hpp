@@ -27,6 +27,10 @@
 #include "outline.hpp"
 #include "luminance.hpp"
 #include "synthesis.hpp"
+#include "distractors.hpp"
+#include "bgwarp.hpp"
+#include "quality.hpp"
+#include "baselines.hpp"
 #include "pipeline.hpp"
 #include "search.hpp"
 

@@ -48,7 +48,10 @@ struct DistractorOptions {
     std::uint64_t seed = 1;                      ///< drives the candidate order
     double min_overlap_fraction = 0.002;         ///< smallest paintable footprint, share of the figure's pixels
     int min_overlap_pixels = 16;                 ///< smallest paintable footprint in pixels
-    double max_segment_fraction_of_figure = 0.15;  ///< largest footprint, share of the figure's pixels
+    /// Largest footprint, share of the figure's pixels. On the bundled sample (85 background
+    /// segments, 12 under the cat) 0.35 let a 31% and an 18% segment in, and ratio 0.5 repainted
+    /// half the figure; 0.15 keeps the distractors to breaking boundaries.
+    double max_segment_fraction_of_figure = 0.15;
     bool skip_segments_touching_critical = false;  ///< drop segments whose footprint meets the critical mask
 };
 

@@ -8,12 +8,16 @@
 #ifndef CAMO_PIPELINE_HPP
 #define CAMO_PIPELINE_HPP
 
+#include "bgwarp.hpp"
+#include "baselines.hpp"
 #include "color.hpp"
+#include "distractors.hpp"
 #include "draw.hpp"
 #include "json.hpp"
 #include "luminance.hpp"
 #include "outline.hpp"
 #include "progress.hpp"
+#include "quality.hpp"
 #include "segment.hpp"
 #include "synthesis.hpp"
 #include "transform.hpp"
@@ -113,6 +117,17 @@ struct Options {
     SegmentOptions segmentation;             ///< background segmentation (its `levels` is replaced by `levels`)
     SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation (same)
     SynthesisOptions synthesis;              ///< (its seed and progress are replaced)
+    DistractorOptions distractors;           ///< (its ratio and seed are replaced per figure)
+    bool warp_background = false;            ///< MLS-warp background contours the figures protrude across
+    BackgroundWarpOptions warp;
+    /// Gradient-domain outline blend: within this many pixels inside each figure's outline the
+    /// synthesised texture gets the harmonic offset that meets the background across the outline
+    /// (Perez et al. 2003 with zero guidance on the offset: the texture itself is kept), so the
+    /// outline leaves no luminance step. 0 = off (then every figure pixel is a background pixel's
+    /// bytes exactly, see Result::provenance).
+    int outline_blend = 6;
+    bool quality_scores = true;              ///< score every figure (FigureReport::quality)
+    QualityOptions quality;
     bool stage_images = false;               ///< fill Result::stages
     Limits limits;
     ProgressFn progress;                     ///< (stage, fraction); return false to cancel
@@ -161,6 +176,12 @@ struct FigureReport {
     EnergyTerms energy_final;     ///< after the swap
     int swap_sweeps = 0;
     int swap_moves = 0;
+    Placement placement;                  ///< as used (after any refinement by the caller)
+    std::size_t distractor_candidates = 0, distractors_chosen = 0, distractor_pixels = 0;
+    bool warped = false;                  ///< the background was warped around this figure
+    double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
+    bool has_quality = false;
+    QualityScores quality;
 };
 
 struct Report {
@@ -234,6 +255,15 @@ inline std::string Report::to_json() const {
         energy("energy_initial", f.energy_initial);
         energy("energy_final", f.energy_final);
         j.kv("swap_sweeps", f.swap_sweeps).kv("swap_moves", f.swap_moves);
+        j.key("placement").begin_object().kv("x", f.placement.x).kv("y", f.placement.y)
+            .kv("angle", f.placement.angle_deg).kv("scale", f.placement.scale).end_object();
+        j.key("distractors").begin_object().kv("candidates", f.distractor_candidates).kv("chosen", f.distractors_chosen)
+            .kv("pixels", f.distractor_pixels).end_object();
+        j.key("background_warp").begin_object().kv("warped", f.warped).kv("crossing_before", f.crossing_before)
+            .kv("crossing_after", f.crossing_after).end_object();
+        if (f.has_quality)
+            j.key("quality").begin_object().kv("immersion", f.quality.immersion).kv("outline", f.quality.outline)
+                .kv("recognisability", f.quality.recognisability).end_object();
         j.end_object();
     }
     j.end_array();
@@ -307,6 +337,8 @@ inline Status validate(const Scene& scene, const Options& opt) {
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+    if (opt.outline_blend < 0 || opt.outline_blend > 64)
+        return detail::error(Errc::invalid_argument, "outline_blend = ", opt.outline_blend, " is not allowed: must be in [0, 64] pixels");
     if (scene.figures.size() > 255)
         return detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
                              " figures: at most 255 fit the 8-bit answer key");
@@ -321,6 +353,81 @@ inline Status validate(const Scene& scene, const Options& opt) {
     }
     return Status();
 }
+
+namespace detail {
+/// The outline blend of Options::outline_blend on `img` (3 channels): for the region pixels
+/// within `band` pixels (4-neighbour steps) of a non-region pixel, solves Laplace(o) = 0 with
+/// o = background - img across the outline (img taken from the region side) and o = 0 deeper
+/// inside, and adds o. Pixels outside the band are untouched.
+inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
+    const int W = img.width(), H = img.height();
+    const std::size_t N = std::size_t(W) * std::size_t(H);
+    std::vector<int> depth(N, 0);  // 4-neighbour steps to the nearest non-region pixel (0 outside)
+    std::vector<std::size_t> frontier, next;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const std::size_t i = std::size_t(y) * std::size_t(W) + std::size_t(x);
+            if (!region.at(x, y)) continue;
+            depth[i] = band + 1;
+            const bool edge = (x > 0 && !region.at(x - 1, y)) || (x + 1 < W && !region.at(x + 1, y)) ||
+                              (y > 0 && !region.at(x, y - 1)) || (y + 1 < H && !region.at(x, y + 1));
+            if (edge) {
+                depth[i] = 1;
+                frontier.push_back(i);
+            }
+        }
+    for (int d = 2; d <= band && !frontier.empty(); ++d) {
+        next.clear();
+        for (std::size_t i : frontier) {
+            const int x = int(i % std::size_t(W)), y = int(i / std::size_t(W));
+            const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+            for (int k = 0; k < 4; ++k) {
+                if (nx[k] < 0 || ny[k] < 0 || nx[k] >= W || ny[k] >= H) continue;
+                const std::size_t j = std::size_t(ny[k]) * std::size_t(W) + std::size_t(nx[k]);
+                if (depth[j] > d) {
+                    depth[j] = d;
+                    next.push_back(j);
+                }
+            }
+        }
+        frontier.swap(next);
+    }
+    Mask bandm(W, H, 1, 0);
+    std::size_t nb = 0;
+    for (std::size_t i = 0; i < N; ++i)
+        if (depth[i] >= 1 && depth[i] <= band) {
+            bandm.storage()[i] = 255;
+            ++nb;
+        }
+    if (nb == 0) return;
+    const PoissonSystem sys = poisson_system(bandm.cview());
+    std::vector<double> guide(N, 0.0), bnd(N, 0.0), x;
+    for (int c = 0; c < 3; ++c) {
+        // boundary values of the offset: outside the region, background minus the mean of its
+        // region neighbours; deeper inside, 0
+        std::fill(bnd.begin(), bnd.end(), 0.0);
+        for (int y = 0; y < H; ++y)
+            for (int xx = 0; xx < W; ++xx) {
+                if (region.at(xx, y)) continue;
+                double sum = 0;
+                int n = 0;
+                const int nx[4] = {xx - 1, xx + 1, xx, xx}, ny[4] = {y, y, y - 1, y + 1};
+                for (int k = 0; k < 4; ++k) {
+                    if (nx[k] < 0 || ny[k] < 0 || nx[k] >= W || ny[k] >= H || !region.at(nx[k], ny[k])) continue;
+                    sum += img.at(nx[k], ny[k], c);
+                    ++n;
+                }
+                if (n) bnd[std::size_t(y) * std::size_t(W) + std::size_t(xx)] = double(img.at(xx, y, c)) - sum / n;
+            }
+        (void)poisson_solve(sys, guide, bnd, x, 2000, 1e-6);
+        for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
+            const int p = sys.pixel[k];
+            std::uint8_t& v = img.at(p % W, p / W, c);
+            v = to_u8(static_cast<float>(double(v) + x[k]));
+        }
+    }
+}
+}  // namespace detail
 
 /// A scene prepared once and generated many times (the paper caches its databases for
 /// interactive use). create() runs colour, placement, segmentation, the figures' segmentations
@@ -384,6 +491,9 @@ private:
     Mask region_, answer_key_;
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
+    std::vector<Image<float>> figure_L_;  // each figure's own L*, background frame (quality scores)
+    std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
+    Image<std::uint8_t> warp_stage_;      // the handles drawn on the warped background
     std::vector<std::pair<std::string, double>> prepare_ms_;
     std::vector<std::string> prepare_warnings_;
     bool first_run_ = true;
@@ -470,6 +580,33 @@ inline Status Session::prepare() {
     SegmentOptions so = opt_.segmentation;
     so.levels = opt_.levels;
     CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
+    warp_.assign(placed_.size(), {false, {0.0, 0.0}});
+    if (opt_.warp_background) {
+        // background contours the figures protrude across bend around them (paper Figure 9)
+        bool any = false;
+        std::vector<std::pair<Vec2, Vec2>> handles;
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
+            CAMO_TRY(progress.report("background warp", double(i) / double(placed_.size())));
+            BackgroundWarp bw;
+            CAMO_TRY_ASSIGN(bw, warp_background(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), opt_.warp));
+            warp_[i] = {!bw.window.empty(), {bw.crossing_before, bw.crossing_after}};
+            if (bw.window.empty()) continue;
+            any = true;
+            for (std::size_t h = 0; h < bw.moved; ++h) handles.push_back({bw.from[h], bw.to[h]});
+            bg_rgb_ = std::move(bw.warped);
+            CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits));
+            for (std::size_t k = 0; k < bg_L_.storage().size(); ++k) bg_L_.storage()[k] = bg_lab_.storage()[3 * k];
+            CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
+        }
+        if (any && opt_.stage_images) {
+            warp_stage_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
+            for (const auto& h : handles) {
+                draw_line(warp_stage_.view(), h.first.x, h.first.y, h.second.x, h.second.y, 1.0, Rgb{255, 60, 60});
+                fill_disc(warp_stage_.view(), h.second.x, h.second.y, 1.5, Rgb{255, 220, 0});
+            }
+        }
+        prepare_ms_.push_back({"background warp", clock.lap()});
+    }
     Mask outside(W, H, 1, 0);
     for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
     CAMO_TRY_ASSIGN(bg_seg_, segment(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
@@ -489,6 +626,7 @@ inline Status Session::prepare() {
         CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits));
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
+        figure_L_.push_back(std::move(fig_L));
         if (fl.low_contrast)
             prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
                                         " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
@@ -535,9 +673,26 @@ inline Expected<Result> Session::run() {
                 const std::int32_t id = fl.segmentation.labels.at(x, y);
                 if (id >= 0 && pf.mask.at(x, y)) target.at(x, y) = fl.assigned[std::size_t(id)];
             }
+        // distracting segments: background segments under the figure pasted onto its map (the
+        // seed depends on the scene's seed and the figure only, so easy's are a subset of
+        // medium's, medium's of hard's)
+        DistractorOptions d = opt_.distractors;
+        d.ratio = choice.distractor_ratio;
+        d.seed = opt_.seed * 0x9E3779B97F4A7C15ull + std::uint64_t(i) + 1;
+        DistractorPlan plan;
+        CAMO_TRY_ASSIGN(plan, plan_distractors(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
+        std::size_t changed = 0;
+        CAMO_TRY_ASSIGN(changed, apply_distractors(plan, bg_full_, target.view()));
         FigureReport fr;
         fr.name = specs_[i].name;
         fr.bbox = pf.bbox;
+        fr.placement = specs_[i].at;
+        fr.distractor_candidates = plan.candidates.size();
+        fr.distractors_chosen = plan.chosen.size();
+        fr.distractor_pixels = changed;
+        fr.warped = warp_[i].first;
+        fr.crossing_before = warp_[i].second.first;
+        fr.crossing_after = warp_[i].second.second;
         fr.difficulty = choice.name;
         fr.lambda = fl.lambda;
         fr.balance = choice.balanced ? choice.balance : -1.0;
@@ -580,6 +735,24 @@ inline Expected<Result> Session::run() {
     rep.interior_patches = sr.interior_patches;
     rep.coherent_patches = sr.coherent_patches;
 
+    if (opt_.outline_blend > 0) {
+        CAMO_TRY(progress.report("outline blend", 0.0));
+        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend);
+        rep.timings_ms.push_back({"outline blend", clock.lap()});
+    }
+
+    // quality scores per figure
+    if (opt_.quality_scores) {
+        CAMO_TRY(progress.report("quality", 0.0));
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
+            QualityScores q;
+            CAMO_TRY_ASSIGN(q, score_figure(sr.image.cview(), placed_[i].mask.cview(), figure_L_[i].cview(), opt_.quality));
+            rep.figures[i].has_quality = true;
+            rep.figures[i].quality = q;
+        }
+        rep.timings_ms.push_back({"quality", clock.lap()});
+    }
+
     // result
     res.image = std::move(sr.image);
     res.provenance = std::move(sr.provenance);
@@ -594,6 +767,7 @@ inline Expected<Result> Session::run() {
     if (opt_.stage_images) {
         const ConstImageView<std::uint8_t> bg = bg_rgb_.cview();
         auto add = [&](const char* name, Image<std::uint8_t> img) { res.stages.push_back(StageImage{name, std::move(img)}); };
+        if (!warp_stage_.empty()) add("00_background_warped", Image<std::uint8_t>::copy_of(warp_stage_.cview()));
         add("01_background_quantized", detail::grey_map(bg_map_.cview(), ConstImageView<std::uint8_t>(), 0));
         add("02_background_segments", false_colour(bg_seg_));
         for (std::size_t i = 0; i < placed_.size(); ++i) {
@@ -641,6 +815,73 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
     Session s;
     CAMO_TRY_ASSIGN(s, Session::create(scene, opt));
     return s.run();
+}
+
+/// The scene made by one of the paper's Figure 3 baselines instead of camo (figures one after
+/// another, each into the result of the previous): the image, the answer key, the figure keys and
+/// a report with the quality scores, for comparison with camouflage().
+inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method, const Options& opt) {
+    CAMO_TRY(validate(scene, opt));
+    detail::Progress progress(&opt.progress);
+    detail::StageClock clock;
+    const int W = scene.background.width(), H = scene.background.height();
+    const ConstImageView<std::uint8_t> bg = scene.background.cview();
+    Result res;
+    res.image = Image<std::uint8_t>(W, H, 3);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            for (int c = 0; c < 3; ++c) res.image.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
+    res.answer_key = Mask(W, H, 1, 0);
+    res.report.width = W;
+    res.report.height = H;
+    res.report.seed = opt.seed;
+    std::vector<PlacedFigure> placed;
+    for (std::size_t i = 0; i < scene.figures.size(); ++i) {
+        const FigureSpec& f = scene.figures[i];
+        const std::string name = detail::figure_name(f, i);
+        CAMO_TRY(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
+        PlacedFigure pf;
+        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
+        for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+            for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
+                if (!pf.mask.at(x, y)) continue;
+                if (const int other = res.answer_key.at(x, y))
+                    return detail::raise(detail::error(Errc::overlap, name, " overlaps ",
+                                                       detail::figure_name(scene.figures[std::size_t(other - 1)], std::size_t(other - 1)),
+                                                       " (first shared pixel at ", x, ", ", y, "): figures must not cover the same pixels"));
+                res.answer_key.at(x, y) = static_cast<std::uint8_t>(i + 1);
+            }
+        Image<std::uint8_t> out;
+        CAMO_TRY_ASSIGN(out, run_baseline(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(), opt.seed + i));
+        res.image = std::move(out);
+        FigureKey k;
+        k.id = int(i + 1);
+        k.bbox = pf.bbox;
+        k.outline = trace_outline(pf.mask.cview(), 1.0);
+        res.figures.push_back(std::move(k));
+        FigureReport fr;
+        fr.name = name;
+        fr.bbox = pf.bbox;
+        fr.difficulty = baseline_name(method);
+        fr.placement = f.at;
+        res.report.figures.push_back(fr);
+        placed.push_back(std::move(pf));
+    }
+    res.report.timings_ms.push_back({baseline_name(method), clock.lap()});
+    if (opt.quality_scores) {
+        for (std::size_t i = 0; i < placed.size(); ++i) {
+            Image<float> L;
+            CAMO_TRY_ASSIGN(L, to_luminance(placed[i].rgb.cview(), opt.limits));
+            QualityScores q;
+            CAMO_TRY_ASSIGN(q, score_figure(res.image.cview(), placed[i].mask.cview(), L.cview(), opt.quality));
+            res.report.figures[i].has_quality = true;
+            res.report.figures[i].quality = q;
+        }
+        res.report.timings_ms.push_back({"quality", clock.lap()});
+    }
+    res.report.total_ms = clock.total();
+    CAMO_TRY(progress.report("done", 1.0));
+    return res;
 }
 
 /// camouflage() that never throws: errors come back in the Expected in both modes.

@@ -2,16 +2,21 @@
 // best, by equation (3)'s energy after the luminance optimisation.
 // SPDX-License-Identifier: MIT
 //
-// The energy of a placement is that of the luminance stage run there: the figure is placed, the
+// The energy of a placement comes from the luminance stage run there: the figure is placed, the
 // background around it (a window of the figure's box grown by `window_margin` box diagonals,
 // cut by the figure) is segmented with the levels of the whole background, the luminance graph
-// is built and solved by alpha-beta swap (balanced lambda), and the two terms of the final energy
-// are normalised by their weights,
-//   E(p) = t E_I / Z_I + (1 - t) E_S / Z_S,
-// Z_I and Z_S the sums of the immersion and standout weights, t the difficulty's balance (or the
-// user's lambda). Each term is a weighted mean squared L* error, so placements with different
-// graphs compare; t weighs them as the balanced swap does. Lower hides better. The graph is the
-// paper's: the figure's own luminances, every background level (no stretch, no local labels).
+// is built and solved by alpha-beta swap exactly as the pipeline does (balanced lambda, local
+// labels, contrast stretch), giving luminances a_i for the figure's segments of own luminance
+// l_i. Equation (3)'s two terms are then made comparable across places by normalising each:
+//   E(p) = t e_I + (1 - t) e_S,
+//   e_I = E_I(a) / (Z_I V)                    (Z_I the sum of the immersion weights, V the
+//                                              variance of the background's L*: 0 immersed),
+//   e_S = 1 - sum w_S da dl / sqrt(sum w_S da^2 sum w_S dl^2)
+//         over standout edges, da = a_i - a_j, dl = l_i - l_j (0 layout kept at any contrast,
+//         1 flattened, 2 inverted),
+// t the difficulty's balance (or the user's lambda). Lower hides better. The raw energy would
+// send every low-contrast figure to the flattest place (the sky), where it is erased rather
+// than hidden; e_S makes "hidden" keep the figure findable.
 //
 // Local mode: a pattern search over (x, y, angle) inside +-position_range of the image diagonal
 // and +-angle_range degrees around the start, steps halving when no neighbour improves.
@@ -102,11 +107,6 @@ public:
                                                " background: nothing to search"));
         s.opt_ = opt;
         s.lum_ = detail::luminance_options(choose_preset(settings, opt), opt);
-        // the paper's energy: the figure's own luminances against every background level (the
-        // contrast stretch and local labels adapt the graph to the place, which would make
-        // energies of different places incomparable: a flat place offers one level, the stretch
-        // then flattens the figure and every place without contrast would score zero)
-        s.lum_.stretch = false;
         s.balance_ = s.lum_.lambda;
         s.lum_.local_labels = false;
         CAMO_TRY_ASSIGN(s.L_, to_luminance(background, opt.limits));
@@ -118,7 +118,7 @@ public:
         s.quant_ = std::move(full.quant);
         // The background smoothed once: each window is then segmented without smoothing (the
         // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
-        if (so.smooth_sigma > 0 && true) {
+        if (so.smooth_sigma > 0) {
             Image<float> sm(s.W_, s.H_, 1);
             const std::vector<char> all(std::size_t(s.H_), 1);
             const ConstImageView<float> Lv = s.L_.cview();
@@ -131,8 +131,17 @@ public:
                 [&](int y, const float* row) { std::copy(row, row + s.W_, sm.row(y)); });
             s.L_ = std::move(sm);
         }
-        if (true) so.smooth_sigma = 0;
+        so.smooth_sigma = 0;
         s.seg_ = so;
+        {
+            double sum = 0, sum2 = 0;
+            for (float v : s.L_.storage()) {
+                sum += v;
+                sum2 += double(v) * v;
+            }
+            const double n = double(s.L_.storage().size()), mean = sum / n;
+            s.variance_ = std::max(1.0, sum2 / n - mean * mean);
+        }
         s.figure_ = Image<std::uint8_t>::copy_of(figure);
         return s;
     }
@@ -182,11 +191,29 @@ public:
             }
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
-        double zi = 0, zs = 0;
+        // Scored against the figure's own luminances l: what the pipeline makes of the figure
+        // there (local labels, stretch: luminances a) against what the figure looked like.
+        std::vector<float> own(fl.segmentation.size());
+        for (std::size_t i = 0; i < own.size(); ++i) own[i] = fl.segmentation.segments[i].value;
+        EnergyTerms e_now;
+        CAMO_TRY_ASSIGN(e_now, luminance_energy(fl.graph, fl.assigned, fl.lambda));
+        // immersion: the mean squared luminance error to the neighbouring background segments
+        // over the background's own L* variance (0 immersed; 1 as far off as the background varies)
+        double zi = 0;
         for (const ImmersionEdge& e : fl.graph.immersion) zi += e.weight;
-        for (const StandoutEdge& e : fl.graph.standout) zs += e.weight;
-        const double ei = zi > 0 ? fl.energy_final.immersion / zi : 0.0;
-        const double es = zs > 0 ? fl.energy_final.standout / zs : 0.0;
+        const double ei = zi > 0 ? e_now.immersion / zi / variance_ : 0.0;
+        // standout: 1 - weighted cosine of the luminance steps across the figure's own
+        // boundaries, a_i - a_j against l_i - l_j (scale-free: a stretched layout is kept
+        // layout; a flattened one scores 1, an inverted one 2)
+        double sab = 0, saa = 0, sbb = 0;
+        for (const StandoutEdge& e : fl.graph.standout) {
+            const double da = double(fl.assigned[std::size_t(e.i)]) - fl.assigned[std::size_t(e.j)];
+            const double dl = double(own[std::size_t(e.i)]) - own[std::size_t(e.j)];
+            sab += e.weight * da * dl;
+            saa += e.weight * da * da;
+            sbb += e.weight * dl * dl;
+        }
+        const double es = (saa > 0 && sbb > 0) ? 1.0 - sab / std::sqrt(saa * sbb) : (sbb > 0 ? 1.0 : 0.0);
         return balance_ * ei + (1.0 - balance_) * es;
     }
 
@@ -334,6 +361,7 @@ private:
     Quantization quant_;
     Image<float> L_;
     double balance_ = 0.5;
+    double variance_ = 1.0;  // of the background's L* (at least 1)
     detail::LinearTable lin_;
 };
 

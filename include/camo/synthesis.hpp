@@ -33,6 +33,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 CAMO_NAMESPACE_BEGIN
@@ -44,6 +45,10 @@ struct SynthesisOptions {
     double pca_energy = 0.8;               ///< share of the variance the PCA keeps
     double alpha_known = 0.7;              ///< segment-map weight when the query has texture
     double covered_bonus = 4.0;            ///< prefer sources under the figures: subtracted from their distance
+    /// Prefer sources near the figures: added to a source's distance, per image diagonal of its
+    /// distance to the nearest figure pixel (0: anywhere is as good; the sky across the image
+    /// then dresses a figure on a cliff in the sky's texture).
+    double distance_penalty = 24.0;
     double coherence = 0.25;               ///< take a neighbour-continuing source if within (1 + c) of the best match
     std::size_t max_database_rows = 24000; ///< database size cap (rows are subsampled evenly beyond it)
     int boundary_stride = 1;               ///< sampling step along background segment boundaries
@@ -399,6 +404,7 @@ inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
                              in.background_rgb.width(), "x", in.background_rgb.height(), " background");
     CAMO_TRY(detail::check_range("alpha_known", o.alpha_known, 0.0, 1.0));
     CAMO_TRY(detail::check_range("covered_bonus", o.covered_bonus, 0.0, 1e6));
+    CAMO_TRY(detail::check_range("distance_penalty", o.distance_penalty, 0.0, 1e6));
     CAMO_TRY(detail::check_range("coherence", o.coherence, 0.0, 10.0));
     if (o.clusters < 1)
         return detail::error(Errc::invalid_argument, "clusters = ", o.clusters, " is not allowed: must be at least 1");
@@ -562,8 +568,33 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     res.clusters = db->index.clusters();
     std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim)), cand(static_cast<std::size_t>(dim));
     res.database_rows = db->centres.size();
+    // distance of every pixel to the nearest region pixel (chamfer 3-4, within 8% of Euclid)
+    std::vector<float> near_pen(N, 0.0f);
+    if (o.distance_penalty > 0) {
+        std::vector<std::int32_t> dist(N, std::numeric_limits<std::int32_t>::max() / 2);
+        for (std::size_t c = 0; c < N; ++c)
+            if (st.region[c]) dist[c] = 0;
+        auto relax = [&](std::size_t c, int x, int y, int dx, int dy, std::int32_t cost) {
+            const int xx = x + dx, yy = y + dy;
+            if (xx < 0 || yy < 0 || xx >= w || yy >= h) return;
+            dist[c] = std::min(dist[c], dist[idx(xx, yy)] + cost);
+        };
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t c = idx(x, y);
+                relax(c, x, y, -1, 0, 3), relax(c, x, y, 0, -1, 3), relax(c, x, y, -1, -1, 4), relax(c, x, y, 1, -1, 4);
+            }
+        for (int y = h - 1; y >= 0; --y)
+            for (int x = w - 1; x >= 0; --x) {
+                const std::size_t c = idx(x, y);
+                relax(c, x, y, 1, 0, 3), relax(c, x, y, 0, 1, 3), relax(c, x, y, 1, 1, 4), relax(c, x, y, -1, 1, 4);
+            }
+        const double diag = std::sqrt(double(w) * w + double(h) * h);
+        for (std::size_t c = 0; c < N; ++c) near_pen[c] = static_cast<float>(o.distance_penalty * (dist[c] / 3.0) / diag);
+    }
     std::vector<float> bias(db->centres.size());
-    for (std::size_t k = 0; k < bias.size(); ++k) bias[k] = db->covered[k] ? -float(o.covered_bonus) : 0.0f;
+    for (std::size_t k = 0; k < bias.size(); ++k)
+        bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen[std::size_t(db->centres[k])];
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
     const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
     std::vector<float> seam_a(3 * G2), seam_b(3 * G2);
@@ -683,6 +714,7 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
                     detail::build_row(st, sx, sy, cand.data());
                     double d = detail::weighted_distance(cand.data(), query.data(), wts.data(), dim);
                     if (in.region.at(sx, sy)) d -= o.covered_bonus;
+                    d += double(near_pen[std::size_t(cs)]);
                     if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
                 }
         }

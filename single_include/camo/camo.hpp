@@ -6718,6 +6718,7 @@ CAMO_NAMESPACE_END
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 CAMO_NAMESPACE_BEGIN
@@ -6729,6 +6730,10 @@ struct SynthesisOptions {
     double pca_energy = 0.8;               ///< share of the variance the PCA keeps
     double alpha_known = 0.7;              ///< segment-map weight when the query has texture
     double covered_bonus = 4.0;            ///< prefer sources under the figures: subtracted from their distance
+    /// Prefer sources near the figures: added to a source's distance, per image diagonal of its
+    /// distance to the nearest figure pixel (0: anywhere is as good; the sky across the image
+    /// then dresses a figure on a cliff in the sky's texture).
+    double distance_penalty = 24.0;
     double coherence = 0.25;               ///< take a neighbour-continuing source if within (1 + c) of the best match
     std::size_t max_database_rows = 24000; ///< database size cap (rows are subsampled evenly beyond it)
     int boundary_stride = 1;               ///< sampling step along background segment boundaries
@@ -7084,6 +7089,7 @@ inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
                              in.background_rgb.width(), "x", in.background_rgb.height(), " background");
     CAMO_TRY(detail::check_range("alpha_known", o.alpha_known, 0.0, 1.0));
     CAMO_TRY(detail::check_range("covered_bonus", o.covered_bonus, 0.0, 1e6));
+    CAMO_TRY(detail::check_range("distance_penalty", o.distance_penalty, 0.0, 1e6));
     CAMO_TRY(detail::check_range("coherence", o.coherence, 0.0, 10.0));
     if (o.clusters < 1)
         return detail::error(Errc::invalid_argument, "clusters = ", o.clusters, " is not allowed: must be at least 1");
@@ -7247,8 +7253,33 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     res.clusters = db->index.clusters();
     std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim)), cand(static_cast<std::size_t>(dim));
     res.database_rows = db->centres.size();
+    // distance of every pixel to the nearest region pixel (chamfer 3-4, within 8% of Euclid)
+    std::vector<float> near_pen(N, 0.0f);
+    if (o.distance_penalty > 0) {
+        std::vector<std::int32_t> dist(N, std::numeric_limits<std::int32_t>::max() / 2);
+        for (std::size_t c = 0; c < N; ++c)
+            if (st.region[c]) dist[c] = 0;
+        auto relax = [&](std::size_t c, int x, int y, int dx, int dy, std::int32_t cost) {
+            const int xx = x + dx, yy = y + dy;
+            if (xx < 0 || yy < 0 || xx >= w || yy >= h) return;
+            dist[c] = std::min(dist[c], dist[idx(xx, yy)] + cost);
+        };
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t c = idx(x, y);
+                relax(c, x, y, -1, 0, 3), relax(c, x, y, 0, -1, 3), relax(c, x, y, -1, -1, 4), relax(c, x, y, 1, -1, 4);
+            }
+        for (int y = h - 1; y >= 0; --y)
+            for (int x = w - 1; x >= 0; --x) {
+                const std::size_t c = idx(x, y);
+                relax(c, x, y, 1, 0, 3), relax(c, x, y, 0, 1, 3), relax(c, x, y, 1, 1, 4), relax(c, x, y, -1, 1, 4);
+            }
+        const double diag = std::sqrt(double(w) * w + double(h) * h);
+        for (std::size_t c = 0; c < N; ++c) near_pen[c] = static_cast<float>(o.distance_penalty * (dist[c] / 3.0) / diag);
+    }
     std::vector<float> bias(db->centres.size());
-    for (std::size_t k = 0; k < bias.size(); ++k) bias[k] = db->covered[k] ? -float(o.covered_bonus) : 0.0f;
+    for (std::size_t k = 0; k < bias.size(); ++k)
+        bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen[std::size_t(db->centres[k])];
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
     const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
     std::vector<float> seam_a(3 * G2), seam_b(3 * G2);
@@ -7368,6 +7399,7 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
                     detail::build_row(st, sx, sy, cand.data());
                     double d = detail::weighted_distance(cand.data(), query.data(), wts.data(), dim);
                     if (in.region.at(sx, sy)) d -= o.covered_bonus;
+                    d += double(near_pen[std::size_t(cs)]);
                     if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
                 }
         }
@@ -7538,6 +7570,1965 @@ inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstIm
 CAMO_NAMESPACE_END
 
 #endif  // CAMO_SYNTHESIS_HPP
+// #include "distractors.hpp" (amalgamated)
+// camo - distracting segments (paper section 5, "Adding distracting segments").
+// SPDX-License-Identifier: MIT
+//
+// After the luminance optimisation, background segments that lie wholly or partly under a figure
+// are copied onto the figure's optimised map: inside the figure, the pixels of a chosen segment
+// take that segment's background level. Their outlines cut across the figure's own segment
+// boundaries, so the figure's shape is harder to find.
+//
+// Which segments are candidates. The segmentation must be of the whole background (not cropped
+// by the figures): a segment's "footprint" is the set of its pixels inside the figure mask. A
+// segment is a candidate when
+//  * its paintable footprint (footprint minus critical pixels) has at least
+//    max(min_overlap_pixels, ceil(min_overlap_fraction * figure pixels)) pixels: specks are
+//    ignored, they would only add noise the synthesis cannot follow;
+//  * its footprint is at most max_segment_fraction_of_figure * figure pixels: a segment that
+//    covers most of the figure would replace the figure's map wholesale (the paper notes that
+//    "larger-area segments" change the result noticeably), not distract from it;
+//  * with skip_segments_touching_critical, its footprint does not touch the critical mask.
+// Both wholly covered segments and segments that reach out of the figure qualify.
+//
+// Nesting. The candidates (in ascending id order) are shuffled by a Fisher-Yates shuffle driven
+// by camo::Rng(seed); the chosen ones are the first round(ratio * n) of that order. The order does
+// not depend on the ratio, so with the same seed the easy (0.5), medium (0.8) and hard (1.0) sets
+// are nested: each is a prefix of the next.
+//
+// Critical regions. Pixels of the critical mask are never painted (the rest of a segment that
+// reaches into the critical region is still painted, unless skip_segments_touching_critical is
+// set, which drops such segments altogether). Background segments are disjoint, so the painted
+// pixels of different segments never compete and the painting order is irrelevant.
+#ifndef CAMO_DISTRACTORS_HPP
+#define CAMO_DISTRACTORS_HPP
+
+// #include "error.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+// #include "random.hpp" (amalgamated)
+// #include "segment.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct DistractorOptions {
+    double ratio = 0.8;                          ///< share of the candidates pasted, in [0, 1]
+    std::uint64_t seed = 1;                      ///< drives the candidate order
+    double min_overlap_fraction = 0.002;         ///< smallest paintable footprint, share of the figure's pixels
+    int min_overlap_pixels = 16;                 ///< smallest paintable footprint in pixels
+    /// Largest footprint, share of the figure's pixels. On the bundled sample (85 background
+    /// segments, 12 under the cat) 0.35 let a 31% and an 18% segment in, and ratio 0.5 repainted
+    /// half the figure; 0.15 keeps the distractors to breaking boundaries.
+    double max_segment_fraction_of_figure = 0.15;
+    bool skip_segments_touching_critical = false;  ///< drop segments whose footprint meets the critical mask
+};
+
+struct DistractorPlan {
+    /// Candidate background segment ids in the seeded order (see the top of this file).
+    std::vector<std::int32_t> candidates;
+    /// Footprint (pixels inside the figure) of each candidate, parallel to `candidates`.
+    std::vector<std::size_t> footprint;
+    /// The chosen ids: the first round(ratio * candidates.size()) candidates, in the same order.
+    std::vector<std::int32_t> chosen;
+    /// 255 where a pixel is to be painted (figure pixel of a chosen segment, not critical).
+    Mask painted;
+    std::size_t pixels_painted = 0;
+    std::size_t figure_pixels = 0;
+};
+
+namespace detail {
+
+inline Status check_distractor_options(const DistractorOptions& o) {
+    CAMO_TRY(check_range("ratio", o.ratio, 0.0, 1.0));
+    CAMO_TRY(check_range("min_overlap_fraction", o.min_overlap_fraction, 0.0, 1.0));
+    CAMO_TRY(check_range("max_segment_fraction_of_figure", o.max_segment_fraction_of_figure, 0.0, 1.0));
+    if (o.min_overlap_pixels < 0)
+        return error(Errc::invalid_argument, "min_overlap_pixels = ", o.min_overlap_pixels,
+                     " is not allowed: must be >= 0");
+    return Status();
+}
+
+/// Number of the first candidates chosen for a ratio: round(ratio * n), monotone in ratio.
+inline std::size_t distractor_count(double ratio, std::size_t n) {
+    const double k = std::floor(ratio * static_cast<double>(n) + 0.5);
+    if (!(k > 0)) return 0;
+    return std::min(n, static_cast<std::size_t>(k));
+}
+
+}  // namespace detail
+
+/// Plans the distracting segments of one figure: the candidates of `background_full` (the
+/// segmentation of the whole, uncut background) under `figure_mask`, their seeded order and the
+/// chosen prefix (see the top of this file). `critical` (same frame, may be empty) is never
+/// painted. All images are in the background frame.
+/// Errors: a bad segmentation, masks that are empty, multi-channel or of another size, a figure
+/// mask without a pixel or with a pixel the segmentation does not label, options out of range
+/// (ratio NaN or outside [0, 1], fractions outside [0, 1], min_overlap_pixels < 0).
+inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_full,
+                                                 const ConstImageView<std::uint8_t>& figure_mask,
+                                                 const ConstImageView<std::uint8_t>& critical,
+                                                 const DistractorOptions& options = {}) {
+    CAMO_TRY(detail::check_distractor_options(options));
+    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+    const ConstImageView<std::int32_t> labels = background_full.labels.cview();
+    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_TRY(detail::check_same_size("background_full labels", labels, "figure_mask", figure_mask));
+    if (!critical.empty()) {
+        CAMO_TRY(detail::check_view("critical", critical, 1u << 1));
+        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "critical", critical));
+    }
+    const Rect box = mask_bbox(figure_mask);
+    if (box.empty())
+        return detail::raise(detail::error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to distract from"));
+    CAMO_TRY(detail::check_labels("background_full", background_full, box));
+    const std::size_t ns = background_full.size();
+    std::vector<std::size_t> foot(ns, 0), paintable(ns, 0);
+    std::vector<std::uint8_t> touches(ns, 0);
+    std::size_t nf = 0;
+    for (int y = box.y; y < box.bottom(); ++y) {
+        const std::uint8_t* m = figure_mask.row(y);
+        const std::int32_t* l = labels.row(y);
+        const std::uint8_t* c = critical.empty() ? nullptr : critical.row(y);
+        for (int x = box.x; x < box.right(); ++x) {
+            if (!m[x]) continue;
+            const std::int32_t id = l[x];
+            if (id < 0)
+                return detail::raise(detail::error(
+                    Errc::invalid_argument, "background_full has label -1 at figure pixel (", x, ", ", y,
+                    "): pass the segmentation of the whole background, not one cropped by the figures"));
+            ++nf;
+            const std::size_t s = static_cast<std::size_t>(id);
+            ++foot[s];
+            if (c && c[x]) touches[s] = 1;
+            else ++paintable[s];
+        }
+    }
+    const double fnf = static_cast<double>(nf);
+    const double min_px = std::max(static_cast<double>(options.min_overlap_pixels),
+                                   std::ceil(options.min_overlap_fraction * fnf));
+    const double max_px = options.max_segment_fraction_of_figure * fnf;
+    DistractorPlan plan;
+    plan.figure_pixels = nf;
+    for (std::size_t s = 0; s < ns; ++s) {
+        if (foot[s] == 0) continue;
+        if (static_cast<double>(paintable[s]) < min_px || paintable[s] == 0) continue;
+        if (static_cast<double>(foot[s]) > max_px) continue;
+        if (options.skip_segments_touching_critical && touches[s]) continue;
+        plan.candidates.push_back(static_cast<std::int32_t>(s));
+    }
+    Rng rng(options.seed);
+    for (std::size_t i = plan.candidates.size(); i > 1; --i) {
+        const std::size_t j = static_cast<std::size_t>(rng.below(i));
+        std::swap(plan.candidates[i - 1], plan.candidates[j]);
+    }
+    for (std::int32_t id : plan.candidates) plan.footprint.push_back(foot[static_cast<std::size_t>(id)]);
+    const std::size_t k = detail::distractor_count(options.ratio, plan.candidates.size());
+    plan.chosen.assign(plan.candidates.begin(), plan.candidates.begin() + static_cast<std::ptrdiff_t>(k));
+    std::vector<std::uint8_t> is_chosen(ns, 0);
+    for (std::int32_t id : plan.chosen) is_chosen[static_cast<std::size_t>(id)] = 1;
+    CAMO_TRY_ASSIGN(plan.painted, Mask::create(figure_mask.width(), figure_mask.height(), 1, 0));
+    for (int y = box.y; y < box.bottom(); ++y) {
+        const std::uint8_t* m = figure_mask.row(y);
+        const std::int32_t* l = labels.row(y);
+        const std::uint8_t* c = critical.empty() ? nullptr : critical.row(y);
+        std::uint8_t* p = plan.painted.row(y);
+        for (int x = box.x; x < box.right(); ++x) {
+            if (!m[x] || (c && c[x]) || !is_chosen[static_cast<std::size_t>(l[x])]) continue;
+            p[x] = 255;
+            ++plan.pixels_painted;
+        }
+    }
+    return plan;
+}
+
+/// Paints a plan onto the optimised target map (L*, background frame): every painted pixel takes
+/// the level value (Segment::value) of its background segment. Returns the number of pixels whose
+/// value changed. Errors: a bad segmentation, an empty or multi-channel target map, a plan or map
+/// of another size than the segmentation, a painted pixel the segmentation does not label.
+inline Expected<std::size_t> apply_distractors(const DistractorPlan& plan, const Segmentation& background_full,
+                                               const ImageView<float>& target_map) {
+    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+    const ConstImageView<std::int32_t> labels = background_full.labels.cview();
+    CAMO_TRY(detail::check_view("target_map", target_map, 1u << 1));
+    CAMO_TRY(detail::check_same_size("background_full labels", labels, "target_map", ConstImageView<float>(target_map)));
+    CAMO_TRY(detail::check_view("plan.painted", plan.painted.cview(), 1u << 1));
+    CAMO_TRY(detail::check_same_size("background_full labels", labels, "plan.painted", plan.painted.cview()));
+    const Rect box = mask_bbox(plan.painted.cview());
+    if (box.empty()) return std::size_t(0);
+    CAMO_TRY(detail::check_labels("background_full", background_full, box));
+    for (int y = box.y; y < box.bottom(); ++y) {  // check first: nothing is written on an error
+        const std::uint8_t* p = plan.painted.row(y);
+        const std::int32_t* l = labels.row(y);
+        for (int x = box.x; x < box.right(); ++x)
+            if (p[x] && l[x] < 0)
+                return detail::raise(detail::error(Errc::invalid_argument, "plan.painted marks pixel (", x, ", ", y,
+                                                   ") which background_full does not label: the plan was made for "
+                                                   "another segmentation"));
+    }
+    std::size_t changed = 0;
+    for (int y = box.y; y < box.bottom(); ++y) {
+        const std::uint8_t* p = plan.painted.row(y);
+        const std::int32_t* l = labels.row(y);
+        float* t = target_map.row(y);
+        for (int x = box.x; x < box.right(); ++x) {
+            if (!p[x]) continue;
+            const float v = background_full.segments[static_cast<std::size_t>(l[x])].value;
+            changed += t[x] != v;
+            t[x] = v;
+        }
+    }
+    return changed;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DISTRACTORS_HPP
+// #include "bgwarp.hpp" (amalgamated)
+// camo - background warping (paper section 5, "Background warping", Figure 9).
+// SPDX-License-Identifier: MIT
+//
+// A figure placed near the silhouette of a background object (the contour of a mountain against
+// the sky) may protrude across it: its ear sticks out into the sky and gives it away. The paper
+// warps the background border "to fit the figure contour" with Moving Least Squares (Schaefer et
+// al. 2006). Here:
+//
+// 1. Strong contour. Around the figure (its bounding box grown by R = radius_fraction x its
+//    diagonal: the window, the only part of the image that may change) the level values of the
+//    full background segmentation are split into a dark and a bright class at the threshold that
+//    maximises the between-class variance (Otsu, exact over the few level values). The split is a
+//    strong contour only if the two class means differ by at least min_contrast L*; otherwise
+//    nothing is warped. The figure's home class is the class of most of the background under it,
+//    the other one is the minor class.
+// 2. Protrusion. A connected component (4-neighbours, inside the window) of the minor class is a
+//    region the figure protrudes into when its pixels outside the figure are at least as many as
+//    those under it, and at least min_region_fraction x the figure's pixels (so a dark rock hidden
+//    under the figure, or a speck next to it, is not one). The figure's outline pixels (figure
+//    pixels with a 4-neighbour outside it) that lie in such a region lie across the contour:
+//    outline_crossing_share() is their share of all outline pixels. It is what the warp lowers.
+// 3. Handles. The figure grown by `margin` (a square) meets the protruded-into regions in one or
+//    more protrusions (8-connected). Contour points are home-class pixels next to such a region;
+//    each has a normal into the region (from the classes in a 7x7 neighbourhood), and each
+//    protrusion takes the mean normal of its contour points as its direction. From every contour
+//    point of a protrusion a ray runs in that direction; if it reaches the grown figure through
+//    the region, the point is moved to where the ray leaves the grown figure (moves are capped
+//    at R/2). Parallel rays never cross, so the moved handles (handle_spacing apart) cannot fold
+//    the warp; they pull the home region over the protrusion and `margin` pixels beyond. Fixed
+//    handles (from == to) keep the warp local: contour points and figure-outline points at least
+//    a taper distance (1.5 x the largest move, and 2 handle spacings) from every moved handle,
+//    and a ring on the window's border.
+// 4. Warp. The MLS map of the handles (backward: to -> from, as mls_warp) is evaluated at every
+//    window pixel (or on a grid_step grid and interpolated); its displacement fades to zero over
+//    the outer half of R towards the window's sides that lie inside the image (a smoothstep), so
+//    every pixel outside the window is unchanged, bit for bit. The background is resampled bilinearly through that map
+//    (BackgroundWarp::source_map; remap() with it gives exactly BackgroundWarp::warped).
+//
+// crossing_after is measured on the warped class map (each window pixel takes the class of the
+// source pixel the map points into, same threshold and home class): a figure that protruded and
+// now lies inside its home region has a share near 0. The pipeline should re-segment the warped
+// background before anything else runs (luminance, distractors, synthesis).
+//
+// Determinism: + - * / sqrt and comparisons only (MLS with alpha 1), fixed raster orders.
+#ifndef CAMO_BGWARP_HPP
+#define CAMO_BGWARP_HPP
+
+// #include "error.hpp" (amalgamated)
+// #include "geometry.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+// #include "sample.hpp" (amalgamated)
+// #include "segment.hpp" (amalgamated)
+// #include "warp.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct BackgroundWarpOptions {
+    /// Reach of the warp: the window is the figure's bounding box grown by this share of the box
+    /// diagonal (at least 4 margins + 8 pixels). Moves longer than half of it are not made.
+    double radius_fraction = 0.5;
+    double min_contrast = 25.0;        ///< L* between the two class means for a contour to be strong
+    double min_region_fraction = 0.05; ///< smallest protruded-into region outside the figure, share of figure pixels
+    double margin = 3.0;               ///< pixels the contour is pushed beyond the figure's outline
+    double handle_spacing = 4.0;       ///< pixels between moved handles on the contour
+    int max_handles = 400;             ///< all handles (moved + fixed); spacings grow to fit
+    MlsKind kind = MlsKind::rigid;
+    double alpha = 1.0;                ///< MLS weight falloff exponent
+    /// 0 = evaluate the MLS map at every window pixel; n > 0 = on every n-th pixel, displacement
+    /// interpolated bilinearly in between (as MlsOptions::grid_step; 4 is invisible and faster).
+    int grid_step = 4;
+};
+
+struct BackgroundWarp {
+    Image<std::uint8_t> warped;  ///< the warped background (size and channels of the input)
+    /// 2 channels, full size: the source position each pixel was sampled from (pixel centres
+    /// outside `window`). remap(img, source_map) warps any other image of this size the same way.
+    Image<float> source_map;
+    Rect window;                 ///< pixels that may differ from the input (empty: nothing warped)
+    std::vector<Vec2> from, to;  ///< the handles: first `moved` are moved contour points, then fixed ones
+    std::size_t moved = 0;
+    double crossing_before = 0;  ///< outline_crossing_share before the warp
+    double crossing_after = 0;   ///< the same share on the warped class map (see the top of this file)
+    std::size_t protruding_pixels = 0;  ///< figure pixels inside protruded-into regions, before
+    float threshold = 0;         ///< L* level split of the two classes
+    double contrast = 0;         ///< difference of the two class means (L*)
+    bool home_bright = false;    ///< the figure's home class is the bright one
+};
+
+namespace detail {
+
+inline Status check_bgwarp_options(const BackgroundWarpOptions& o) {
+    if (!std::isfinite(o.radius_fraction) || !(o.radius_fraction > 0) || o.radius_fraction > 4)
+        return error(Errc::invalid_argument, "radius_fraction = ", num(o.radius_fraction),
+                     " is not allowed: must be a finite number in (0, 4]");
+    CAMO_TRY(check_range("min_contrast", o.min_contrast, 0.0, 100.0));
+    CAMO_TRY(check_range("min_region_fraction", o.min_region_fraction, 0.0, 1000.0));
+    CAMO_TRY(check_range("margin", o.margin, 0.0, 64.0));
+    CAMO_TRY(check_range("handle_spacing", o.handle_spacing, 1.0, 256.0));
+    if (o.max_handles < 16 || o.max_handles > 100000)
+        return error(Errc::invalid_argument, "max_handles = ", o.max_handles,
+                     " is not allowed: must be an integer in [16, 100000]");
+    if (o.kind != MlsKind::affine && o.kind != MlsKind::similarity && o.kind != MlsKind::rigid)
+        return error(Errc::invalid_argument, "kind = ", static_cast<int>(o.kind),
+                     " is not allowed: must be MlsKind::affine, MlsKind::similarity or MlsKind::rigid");
+    if (o.grid_step < 0 || o.grid_step > 64)
+        return error(Errc::invalid_argument, "grid_step = ", o.grid_step,
+                     " is not allowed: must be 0 (every pixel) or a grid spacing in [1, 64] pixels");
+    if (!std::isfinite(o.alpha) || !(o.alpha > 0) || o.alpha > 16)
+        return error(Errc::invalid_argument, "alpha = ", num(o.alpha), " is not allowed: must be a finite number in (0, 16]");
+    return Status();
+}
+
+/// The classes, masks and regions of one figure in its window (local coordinates).
+struct ContourFrame {
+    Rect win;
+    int R = 0;
+    std::size_t figure_pixels = 0;
+    bool active = false;  ///< a strong contour exists in the window
+    float threshold = 0;
+    double contrast = 0;
+    signed char home = 0;            ///< 0 dark, 1 bright
+    std::vector<signed char> cls;    ///< -1 unknown, 0 dark, 1 bright
+    std::vector<std::uint8_t> fig;   ///< 1 inside the figure
+    std::vector<std::uint8_t> minor; ///< 1 in a protruded-into minor region
+    std::size_t idx(int x, int y) const {
+        return static_cast<std::size_t>(y) * static_cast<std::size_t>(win.w) + static_cast<std::size_t>(x);
+    }
+};
+
+/// Validates the shared arguments; fills the window, the figure and the labels' class values.
+inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<std::uint8_t>& mask,
+                                  const BackgroundWarpOptions& o, ContourFrame& f) {
+    CAMO_TRY(check_bgwarp_options(o));
+    CAMO_TRY(check_segmentation("background_full", seg));
+    const ConstImageView<std::int32_t> labels = seg.labels.cview();
+    CAMO_TRY(check_view("figure_mask", mask, 1u << 1));
+    CAMO_TRY(check_same_size("background_full labels", labels, "figure_mask", mask));
+    const Rect box = mask_bbox(mask);
+    if (box.empty()) return error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to fit");
+    const int W = labels.width(), H = labels.height();
+    const double diag = std::sqrt(double(box.w) * box.w + double(box.h) * box.h);
+    f.R = std::max(static_cast<int>(std::ceil(o.radius_fraction * diag)), static_cast<int>(std::ceil(4 * o.margin)) + 8);
+    const int x0 = std::max(0, box.x - f.R), y0 = std::max(0, box.y - f.R);
+    const int x1 = std::min(W, box.right() + f.R), y1 = std::min(H, box.bottom() + f.R);
+    f.win = Rect{x0, y0, x1 - x0, y1 - y0};
+    CAMO_TRY(check_labels("background_full", seg, f.win));
+    const std::size_t n = static_cast<std::size_t>(f.win.w) * static_cast<std::size_t>(f.win.h);
+    f.fig.assign(n, 0);
+    f.cls.assign(n, -1);
+    f.minor.assign(n, 0);
+    f.figure_pixels = 0;
+    for (int y = 0; y < f.win.h; ++y) {
+        const std::uint8_t* m = mask.row(f.win.y + y) + f.win.x;
+        const std::int32_t* l = labels.row(f.win.y + y) + f.win.x;
+        for (int x = 0; x < f.win.w; ++x) {
+            if (!m[x]) continue;
+            if (l[x] < 0)
+                return error(Errc::invalid_argument, "background_full has label -1 at figure pixel (", f.win.x + x, ", ",
+                             f.win.y + y, "): pass the segmentation of the whole background, not one cropped by the figures");
+            f.fig[f.idx(x, y)] = 1;
+            ++f.figure_pixels;
+        }
+    }
+    return Status();
+}
+
+/// Otsu split of the window's level values (exact over the distinct values; ties: the lower one).
+inline void contour_classes(const Segmentation& seg, ContourFrame& f, const BackgroundWarpOptions& o) {
+    std::vector<std::size_t> count(seg.size(), 0);
+    for (int y = 0; y < f.win.h; ++y) {
+        const std::int32_t* l = seg.labels.row(f.win.y + y) + f.win.x;
+        for (int x = 0; x < f.win.w; ++x)
+            if (l[x] >= 0) ++count[static_cast<std::size_t>(l[x])];
+    }
+    std::vector<std::pair<float, double>> vc;
+    for (std::size_t s = 0; s < count.size(); ++s)
+        if (count[s]) vc.push_back({seg.segments[s].value, static_cast<double>(count[s])});
+    std::sort(vc.begin(), vc.end());
+    std::vector<std::pair<float, double>> merged;
+    for (const auto& p : vc) {
+        if (!merged.empty() && merged.back().first == p.first) merged.back().second += p.second;
+        else merged.push_back(p);
+    }
+    f.active = false;
+    if (merged.size() < 2) return;
+    double tot_n = 0, tot_s = 0;
+    for (const auto& p : merged) {
+        tot_n += p.second;
+        tot_s += p.second * p.first;
+    }
+    double best = -1, n0 = 0, s0 = 0;
+    std::size_t best_k = 0;
+    double best_m0 = 0, best_m1 = 0;
+    for (std::size_t k = 0; k + 1 < merged.size(); ++k) {
+        n0 += merged[k].second;
+        s0 += merged[k].second * merged[k].first;
+        const double n1 = tot_n - n0, m0 = s0 / n0, m1 = (tot_s - s0) / n1;
+        const double v = n0 * n1 * (m1 - m0) * (m1 - m0);
+        if (v > best) {
+            best = v;
+            best_k = k;
+            best_m0 = m0;
+            best_m1 = m1;
+        }
+    }
+    f.threshold = 0.5f * (merged[best_k].first + merged[best_k + 1].first);
+    f.contrast = best_m1 - best_m0;
+    f.active = f.contrast >= o.min_contrast;
+}
+
+/// Class of a label under the frame's threshold.
+inline signed char class_of_label(const Segmentation& seg, std::int32_t id, float threshold) {
+    if (id < 0) return -1;
+    return seg.segments[static_cast<std::size_t>(id)].value >= threshold ? 1 : 0;
+}
+
+/// Marks the protruded-into minor regions (see the top of this file) from f.cls and f.fig.
+inline void contour_regions(ContourFrame& f, const BackgroundWarpOptions& o) {
+    const int w = f.win.w, h = f.win.h;
+    std::fill(f.minor.begin(), f.minor.end(), 0);
+    if (!f.active) return;
+    const signed char mc = static_cast<signed char>(1 - f.home);
+    std::vector<std::int32_t> comp(f.cls.size(), -1);
+    std::vector<std::size_t> stack, members;
+    const double need = o.min_region_fraction * static_cast<double>(f.figure_pixels);
+    std::int32_t next = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t s = f.idx(x, y);
+            if (f.cls[s] != mc || comp[s] >= 0) continue;
+            members.clear();
+            stack.assign(1, s);
+            comp[s] = next;
+            std::size_t inside = 0, outside = 0;
+            while (!stack.empty()) {
+                const std::size_t p = stack.back();
+                stack.pop_back();
+                members.push_back(p);
+                if (f.fig[p]) ++inside;
+                else ++outside;
+                const int px = static_cast<int>(p % static_cast<std::size_t>(w)), py = static_cast<int>(p / static_cast<std::size_t>(w));
+                const int nx[4] = {px - 1, px + 1, px, px}, ny[4] = {py, py, py - 1, py + 1};
+                for (int k = 0; k < 4; ++k) {
+                    if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h) continue;
+                    const std::size_t q = f.idx(nx[k], ny[k]);
+                    if (f.cls[q] != mc || comp[q] >= 0) continue;
+                    comp[q] = next;
+                    stack.push_back(q);
+                }
+            }
+            ++next;
+            if (inside > 0 && outside >= inside && static_cast<double>(outside) >= need)
+                for (std::size_t p : members) f.minor[p] = 1;
+        }
+}
+
+/// Home class: the class of most figure pixels (ties: dark).
+inline void contour_home(ContourFrame& f) {
+    std::size_t n[2] = {0, 0};
+    for (std::size_t i = 0; i < f.fig.size(); ++i)
+        if (f.fig[i] && f.cls[i] >= 0) ++n[static_cast<std::size_t>(f.cls[i])];
+    f.home = n[1] > n[0] ? 1 : 0;
+}
+
+/// Outline pixels and those of them in protruded-into regions.
+inline double contour_share(const ContourFrame& f, std::size_t* protruding = nullptr) {
+    const int w = f.win.w, h = f.win.h;
+    std::size_t outline = 0, across = 0, prot = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t s = f.idx(x, y);
+            if (!f.fig[s]) continue;
+            prot += f.minor[s];
+            // outside the window counts as outside the figure (the window is clipped by the image)
+            const bool edge = (x == 0 || !f.fig[s - 1]) || (x + 1 == w || !f.fig[s + 1]) ||
+                              (y == 0 || !f.fig[s - static_cast<std::size_t>(w)]) ||
+                              (y + 1 == h || !f.fig[s + static_cast<std::size_t>(w)]);
+            if (!edge) continue;
+            ++outline;
+            across += f.minor[s];
+        }
+    if (protruding) *protruding = prot;
+    return outline ? static_cast<double>(across) / static_cast<double>(outline) : 0.0;
+}
+
+/// Dilation of a 0/1 mask (w x h) by a square of side 2r+1 (two passes of running counts).
+inline std::vector<std::uint8_t> dilate_square(const std::vector<std::uint8_t>& m, int w, int h, int r) {
+    if (r <= 0) return m;
+    std::vector<std::uint8_t> tmp(m.size(), 0), out(m.size(), 0);
+    const std::size_t W = static_cast<std::size_t>(w);
+    for (int y = 0; y < h; ++y) {
+        const std::size_t row = static_cast<std::size_t>(y) * W;
+        int cnt = 0;
+        for (int x = 0; x < std::min(r, w); ++x) cnt += m[row + static_cast<std::size_t>(x)];
+        for (int x = 0; x < w; ++x) {
+            if (x + r < w) cnt += m[row + static_cast<std::size_t>(x + r)];
+            if (x - r - 1 >= 0) cnt -= m[row + static_cast<std::size_t>(x - r - 1)];
+            tmp[row + static_cast<std::size_t>(x)] = static_cast<std::uint8_t>(cnt > 0);
+        }
+    }
+    for (int x = 0; x < w; ++x) {
+        int cnt = 0;
+        for (int y = 0; y < std::min(r, h); ++y) cnt += tmp[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x)];
+        for (int y = 0; y < h; ++y) {
+            if (y + r < h) cnt += tmp[static_cast<std::size_t>(y + r) * W + static_cast<std::size_t>(x)];
+            if (y - r - 1 >= 0) cnt -= tmp[static_cast<std::size_t>(y - r - 1) * W + static_cast<std::size_t>(x)];
+            out[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x)] = static_cast<std::uint8_t>(cnt > 0);
+        }
+    }
+    return out;
+}
+
+inline double smoothstep01(double t) {
+    t = t < 0 ? 0 : (t > 1 ? 1 : t);
+    return t * t * (3 - 2 * t);
+}
+
+/// Greedy spacing filter: true if p is at least `d` from every point of `pts`.
+inline bool far_from_all(const std::vector<Vec2>& pts, Vec2 p, double d) {
+    const double d2 = d * d;
+    for (const Vec2& q : pts)
+        if (norm2(q - p) < d2) return false;
+    return true;
+}
+
+}  // namespace detail
+
+/// The share of the figure's outline pixels that lie across a strong background contour, i.e.
+/// inside a region of the other class that the figure protrudes into (see the top of this file).
+/// 0 when there is no strong contour around the figure. `background_full` must be the
+/// segmentation of the whole background (not cropped by the figures); images in its frame.
+/// Errors: as warp_background.
+inline Expected<double> outline_crossing_share(const Segmentation& background_full,
+                                               const ConstImageView<std::uint8_t>& figure_mask,
+                                               const BackgroundWarpOptions& options = {}) {
+    detail::ContourFrame f;
+    CAMO_TRY(detail::contour_frame_setup(background_full, figure_mask, options, f));
+    detail::contour_classes(background_full, f, options);
+    if (!f.active) return 0.0;
+    for (int y = 0; y < f.win.h; ++y) {
+        const std::int32_t* l = background_full.labels.row(f.win.y + y) + f.win.x;
+        for (int x = 0; x < f.win.w; ++x) f.cls[f.idx(x, y)] = detail::class_of_label(background_full, l[x], f.threshold);
+    }
+    detail::contour_home(f);
+    detail::contour_regions(f, options);
+    return detail::contour_share(f);
+}
+
+/// Warps the background so that strong contours the figure protrudes across go around it (see the
+/// top of this file). `background` (1..4 channels), `background_full` (its segmentation, whole
+/// image, not cropped) and `figure_mask` share one frame. Without a strong contour crossing the
+/// figure the result is an unchanged copy with an empty window and no handles.
+/// Errors: empty or mismatched images, a multi-channel mask, a mask without a pixel or with a
+/// pixel the segmentation does not label, a bad segmentation, options out of range
+/// (radius_fraction in (0, 4], min_contrast in [0, 100], min_region_fraction in [0, 1000],
+/// margin in [0, 64], handle_spacing in [1, 256], max_handles in [16, 100000], a valid kind,
+/// alpha in (0, 16], grid_step in [0, 64]).
+inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_t>& background,
+                                                const Segmentation& background_full,
+                                                const ConstImageView<std::uint8_t>& figure_mask,
+                                                const BackgroundWarpOptions& options = {}) {
+    CAMO_TRY(detail::check_view("background", background));
+    CAMO_TRY(detail::check_bgwarp_options(options));
+    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+    CAMO_TRY(detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
+    detail::ContourFrame f;
+    CAMO_TRY(detail::contour_frame_setup(background_full, figure_mask, options, f));
+    const int W = background.width(), H = background.height();
+    BackgroundWarp out;
+    out.warped = Image<std::uint8_t>::copy_of(background);
+    CAMO_TRY_ASSIGN(out.source_map, Image<float>::create(W, H, 2));
+    for (int y = 0; y < H; ++y) {
+        float* m = out.source_map.row(y);
+        for (int x = 0; x < W; ++x) {
+            m[2 * std::ptrdiff_t(x)] = static_cast<float>(x) + 0.5f;
+            m[2 * std::ptrdiff_t(x) + 1] = static_cast<float>(y) + 0.5f;
+        }
+    }
+    detail::contour_classes(background_full, f, options);
+    out.threshold = f.threshold;
+    out.contrast = f.contrast;
+    if (!f.active) return out;
+    const ConstImageView<std::int32_t> labels = background_full.labels.cview();
+    for (int y = 0; y < f.win.h; ++y) {
+        const std::int32_t* l = labels.row(f.win.y + y) + f.win.x;
+        for (int x = 0; x < f.win.w; ++x) f.cls[f.idx(x, y)] = detail::class_of_label(background_full, l[x], f.threshold);
+    }
+    detail::contour_home(f);
+    out.home_bright = f.home == 1;
+    detail::contour_regions(f, options);
+    out.crossing_before = detail::contour_share(f, &out.protruding_pixels);
+    out.crossing_after = out.crossing_before;
+    if (out.protruding_pixels == 0) return out;
+
+    const int w = f.win.w, h = f.win.h;
+    const double R = f.R, feather = 0.5 * R, max_move = 0.5 * R;
+    // falloff towards the window sides inside the image
+    const bool side_l = f.win.x > 0, side_t = f.win.y > 0, side_r = f.win.right() < W, side_b = f.win.bottom() < H;
+    auto falloff = [&](Vec2 p) {
+        double d = 1e300;
+        if (side_l) d = std::min(d, p.x - f.win.x);
+        if (side_t) d = std::min(d, p.y - f.win.y);
+        if (side_r) d = std::min(d, f.win.right() - p.x);
+        if (side_b) d = std::min(d, f.win.bottom() - p.y);
+        return d >= feather ? 1.0 : detail::smoothstep01(d / feather);
+    };
+    auto in_win = [&](double x, double y) { return x >= 0 && y >= 0 && x < w && y < h; };
+    auto minor_at = [&](Vec2 p) {
+        if (!in_win(p.x, p.y)) return false;
+        return f.minor[f.idx(static_cast<int>(p.x), static_cast<int>(p.y))] != 0;
+    };
+
+    // the figure grown by the margin (a square of side 2m+1: at least m pixels in x and in y)
+    const int mg = static_cast<int>(std::ceil(options.margin));
+    const std::vector<std::uint8_t> grown = detail::dilate_square(f.fig, w, h, mg);
+    auto grown_at = [&](Vec2 p) {
+        if (!in_win(p.x, p.y)) return false;
+        return grown[f.idx(static_cast<int>(p.x), static_cast<int>(p.y))] != 0;
+    };
+    // protrusions: 8-connected components of (grown figure) x (protruded-into region)
+    std::vector<std::int32_t> comp(f.fig.size(), -1);
+    std::int32_t ncomp = 0;
+    {
+        std::vector<std::size_t> stack;
+        for (std::size_t s0 = 0; s0 < comp.size(); ++s0) {
+            if (!grown[s0] || !f.minor[s0] || comp[s0] >= 0) continue;
+            comp[s0] = ncomp;
+            stack.assign(1, s0);
+            while (!stack.empty()) {
+                const std::size_t p = stack.back();
+                stack.pop_back();
+                const int px = static_cast<int>(p % static_cast<std::size_t>(w)), py = static_cast<int>(p / static_cast<std::size_t>(w));
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx) {
+                        const int qx = px + dx, qy = py + dy;
+                        if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+                        const std::size_t q = f.idx(qx, qy);
+                        if (!grown[q] || !f.minor[q] || comp[q] >= 0) continue;
+                        comp[q] = ncomp;
+                        stack.push_back(q);
+                    }
+            }
+            ++ncomp;
+        }
+    }
+    // contour points: home pixels with a 4-neighbour in a protruded-into region; each belongs to
+    // the protrusion of such a neighbour (if any), and has a normal into the region
+    struct Contour {
+        Vec2 c, n;
+        std::int32_t k;
+    };
+    std::vector<Contour> contour;
+    std::vector<Vec2> dir(static_cast<std::size_t>(ncomp), Vec2(0, 0));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t s = f.idx(x, y);
+            if (f.cls[s] != f.home || f.minor[s]) continue;
+            std::int32_t k = -1;
+            bool touch = false;
+            const int nx4[4] = {x - 1, x + 1, x, x}, ny4[4] = {y, y, y - 1, y + 1};
+            for (int e = 0; e < 4; ++e) {
+                if (nx4[e] < 0 || ny4[e] < 0 || nx4[e] >= w || ny4[e] >= h) continue;
+                const std::size_t q = f.idx(nx4[e], ny4[e]);
+                if (!f.minor[q]) continue;
+                touch = true;
+                if (comp[q] >= 0 && (k < 0 || comp[q] < k)) k = comp[q];
+            }
+            if (!touch) continue;
+            // normal into the region: sum of +-(q - c) over a 7x7 neighbourhood
+            double nx = 0, ny = 0;
+            for (int dy = -3; dy <= 3; ++dy)
+                for (int dx = -3; dx <= 3; ++dx) {
+                    const int qx = x + dx, qy = y + dy;
+                    if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+                    const std::size_t q = f.idx(qx, qy);
+                    const double sgn = f.minor[q] ? 1.0 : (f.cls[q] == f.home ? -1.0 : 0.0);
+                    nx += sgn * dx;
+                    ny += sgn * dy;
+                }
+            const double len = std::sqrt(nx * nx + ny * ny);
+            const Vec2 n = len > 0 ? Vec2(nx / len, ny / len) : Vec2(0, 0);
+            contour.push_back(Contour{Vec2(x + 0.5, y + 0.5), n, k});
+            if (k >= 0) dir[static_cast<std::size_t>(k)] = dir[static_cast<std::size_t>(k)] + n;
+        }
+    for (Vec2& d : dir) {
+        const double len = norm(d);
+        d = len > 0 ? (1.0 / len) * d : Vec2(0, 0);
+    }
+    // moves: every contour point of a protrusion runs along the protrusion's mean normal (parallel
+    // rays never cross, so the warp does not fold) through the region into the grown figure and
+    // is moved to where the ray leaves it
+    struct Cand {
+        Vec2 from, to;
+        bool moved;
+    };
+    std::vector<Cand> cands;
+    double largest = 0;
+    for (const Contour& ct : contour) {
+        if (ct.k < 0 || norm2(dir[static_cast<std::size_t>(ct.k)]) == 0) {
+            cands.push_back(Cand{ct.c, ct.c, false});
+            continue;
+        }
+        const Vec2 n = dir[static_cast<std::size_t>(ct.k)], c = ct.c;
+        double t = 0;
+        bool hit = false;
+        for (; t <= max_move; t += 0.5) {
+            const Vec2 p = c + t * n;
+            if (grown_at(p)) {
+                hit = true;
+                break;
+            }
+            if (t > 1.5 && !minor_at(p)) break;  // the first samples may still be in c's pixel
+        }
+        if (!hit) {
+            cands.push_back(Cand{c, c, false});
+            continue;
+        }
+        bool left = false;
+        for (; t <= 2.0 * R; t += 0.5) {
+            const Vec2 p = c + t * n;
+            if (!grown_at(p)) {
+                left = minor_at(p);
+                break;
+            }
+        }
+        if (!left) continue;
+        // moves longer than max_move are shortened to it: a protrusion too tall for a subtle
+        // warp is still lowered evenly, not fixed in some places and left in others
+        const double move = std::min(t, max_move);
+        const Vec2 target = c + move * n;
+        if (falloff(target + Vec2(f.win.x, f.win.y)) < 1.0) continue;
+        cands.push_back(Cand{c, target, true});
+        largest = std::max(largest, move);
+    }
+
+    // moved handles: at least `spacing` apart (both ends), at most half of max_handles
+    const std::size_t cap = static_cast<std::size_t>(options.max_handles);
+    std::vector<Vec2> mf, mt;
+    for (double sp = options.handle_spacing;; sp *= 1.25) {
+        mf.clear();
+        mt.clear();
+        for (const Cand& c : cands)
+            if (c.moved && detail::far_from_all(mf, c.from, sp) && detail::far_from_all(mt, c.to, 1.0)) {
+                mf.push_back(c.from);
+                mt.push_back(c.to);
+            }
+        if (mf.size() <= cap / 2) break;
+    }
+    if (mf.empty()) return out;
+    const double taper = std::max(1.5 * largest, 2.0 * options.handle_spacing);
+    auto far_from_moved = [&](Vec2 p) { return detail::far_from_all(mf, p, taper) && detail::far_from_all(mt, p, taper); };
+
+    // ring anchors on the window border (local coordinates)
+    std::vector<Vec2> ring;
+    {
+        const double ex = w, ey = h;
+        const double sp = std::max(std::max(4.0, R / 3.0), 2.0 * (ex + ey) / (0.25 * static_cast<double>(cap)));
+        const int nxs = std::max(1, static_cast<int>(std::ceil(ex / sp))), nys = std::max(1, static_cast<int>(std::ceil(ey / sp)));
+        for (int i = 0; i <= nxs; ++i) {
+            const double px = ex * i / nxs;
+            ring.push_back(Vec2(px, 0));
+            ring.push_back(Vec2(px, ey));
+        }
+        for (int j = 1; j < nys; ++j) {
+            const double py = ey * j / nys;
+            ring.push_back(Vec2(0, py));
+            ring.push_back(Vec2(ex, py));
+        }
+    }
+    // fixed contour and outline points beyond the taper distance
+    std::vector<Vec2> fixed_c;
+    for (const Cand& c : cands)
+        if (!c.moved && far_from_moved(c.from)) fixed_c.push_back(c.from);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t s = f.idx(x, y);
+            if (!f.fig[s] || f.minor[s]) continue;
+            const bool edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h || !f.fig[s - 1] || !f.fig[s + 1] ||
+                              !f.fig[s - static_cast<std::size_t>(w)] || !f.fig[s + static_cast<std::size_t>(w)];
+            if (edge && far_from_moved(Vec2(x + 0.5, y + 0.5))) fixed_c.push_back(Vec2(x + 0.5, y + 0.5));
+        }
+    std::vector<Vec2> anchors;
+    const std::size_t budget = cap > mf.size() + ring.size() ? cap - mf.size() - ring.size() : 0;
+    for (double sp = 2.0 * options.handle_spacing;; sp *= 1.25) {
+        anchors.clear();
+        for (const Vec2& p : fixed_c)
+            if (detail::far_from_all(anchors, p, sp) && detail::far_from_all(ring, p, sp)) anchors.push_back(p);
+        if (anchors.size() <= budget) break;
+    }
+    for (const Vec2& p : ring)
+        if (detail::far_from_all(mt, p, 1.0) && detail::far_from_all(mf, p, 1.0)) anchors.push_back(p);
+
+    const Vec2 off(f.win.x, f.win.y);
+    for (std::size_t i = 0; i < mf.size(); ++i) {
+        out.from.push_back(mf[i] + off);
+        out.to.push_back(mt[i] + off);
+    }
+    out.moved = mf.size();
+    for (const Vec2& p : anchors) {
+        out.from.push_back(p + off);
+        out.to.push_back(p + off);
+    }
+    MlsDeformation g;  // backward map (to -> from) in window coordinates
+    {
+        MlsDeformation forward;  // the forward map must be valid as well (as mls_warp checks)
+        CAMO_TRY_ASSIGN(forward, MlsDeformation::create(out.from, out.to, options.kind, options.alpha));
+        std::vector<Vec2> lf(mf), lt(mt);
+        lf.insert(lf.end(), anchors.begin(), anchors.end());
+        lt.insert(lt.end(), anchors.begin(), anchors.end());
+        CAMO_TRY_ASSIGN(g, MlsDeformation::create(lt, lf, options.kind, options.alpha));
+    }
+    out.window = f.win;
+    detail::MlsRows rows(g, w, h, options.grid_step);
+    std::vector<float> rx(static_cast<std::size_t>(w)), ry(static_cast<std::size_t>(w));
+    std::vector<signed char> cls_after(f.cls.size(), -1);
+    const int ch = background.channels();
+    float pix[4];
+    for (int y = 0; y < h; ++y) {
+        const int gy = f.win.y + y;
+        rows.row(y, rx.data(), ry.data());
+        float* m = out.source_map.row(gy);
+        std::uint8_t* o = out.warped.row(gy);
+        for (int x = 0; x < w; ++x) {
+            const int gx = f.win.x + x;
+            const Vec2 v(gx + 0.5, gy + 0.5);
+            const double k = falloff(v);
+            const Vec2 src(static_cast<double>(rx[static_cast<std::size_t>(x)]) + f.win.x,
+                           static_cast<double>(ry[static_cast<std::size_t>(x)]) + f.win.y);
+            const Vec2 s = v + k * (src - v);
+            const float sx = detail::mls_map_value(s.x), sy = detail::mls_map_value(s.y);
+            m[2 * std::ptrdiff_t(x + f.win.x)] = sx;
+            m[2 * std::ptrdiff_t(x + f.win.x) + 1] = sy;
+            detail::mls_sample(background, sx, sy, pix, Border::clamp);
+            for (int c = 0; c < ch; ++c) o[std::ptrdiff_t(gx) * ch + c] = detail::mls_from_float<std::uint8_t>(pix[c]);
+            // nearest source pixel's class
+            int ix = static_cast<int>(std::floor(static_cast<double>(sx))), iy = static_cast<int>(std::floor(static_cast<double>(sy)));
+            ix = std::min(std::max(ix, 0), W - 1);
+            iy = std::min(std::max(iy, 0), H - 1);
+            cls_after[f.idx(x, y)] = detail::class_of_label(background_full, labels.at(ix, iy), f.threshold);
+        }
+    }
+    f.cls = std::move(cls_after);
+    detail::contour_regions(f, options);
+    out.crossing_after = detail::contour_share(f);
+    return out;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_BGWARP_HPP
+// #include "quality.hpp" (amalgamated)
+// camo - quality scores of one hidden figure: immersion, outline, recognisability.
+// SPDX-License-Identifier: MIT
+//
+// score_figure() measures a finished composite (the background with one figure hidden in it)
+// against the figure's mask and the figure's own luminance. All three scores are computed in
+// CIELab (color.hpp) and are deterministic (fixed summation order; std::sort only orders values).
+//
+// Notation. F = the figure's pixels (mask nonzero). Ring R = the pixels outside F whose centre is
+// within distance r of the centre of a pixel of F (exact Euclidean distance transform), where
+//     r = max(min_ring_width, ring_width * sqrt(|F|))   (pixels; default 0.25 sqrt(area), >= 3).
+// The ring is clipped to the image.
+//
+// immersion, in (0, 1], higher is better. A window x window box around a pixel (clipped to the
+// image) has five texture features: mean L*, standard deviation of L*, mean a*, mean b*, and mean
+// gradient magnitude |grad L*| (central differences, coordinates clamped at the image border), all
+// in Lab units. The samples are the boxes of the tiling of the image by window x window tiles that
+// lie wholly in F (figure samples) or wholly in R (ring samples); a set without such a tile uses
+// the boxes centred on each of its pixels instead. Two samples are neighbours when their centres
+// are at most `window` apart in x and in y (adjacent tiles); neighbours are never matched, so the
+// spatial correlation of adjacent boxes does not count as similarity. With nn(s, e) the Euclidean
+// feature distance from sample s to the nearest non-neighbouring ring sample whose centre is at
+// least e pixels from that of s,
+//     D     = mean of nn(s, 0) over the figure samples (how foreign the figure's texture is),
+//     D_ref = mean of nn(s, rho) over the ring samples (how well the surroundings match themselves),
+//     immersion = (D_ref + jnd) / (max(D, D_ref) + jnd),
+// rho = the mean depth of the figure samples (distance from their centre to the nearest pixel
+// outside F): a figure sample's match lies at least its depth away, and on a background whose
+// look drifts slowly (haze, a gradient sky) a match nearby is easier, so the ring's own matches
+// are sought at the same distance. A sample with no eligible ring sample is left out of its
+// mean (a mean over no sample is 0).
+// 1 means each piece of the figure looks like some piece of its surroundings as closely as the
+// surroundings' pieces look like each other; a flat patch in a busy texture, a foreign texture or
+// foreign colours score low. Matching pieces one by one (not comparing pooled statistics) keeps
+// a figure on the horizon honest: pooled over sky and rock, a dark furry patch looks average.
+//
+// outline, >= 0, lower is better, reported as the ratio (not inverted):
+//     outline = (mean over outline pairs of |Lab(p) - Lab(q)| + jnd)
+//             / (mean over ring pairs of |Lab(p) - Lab(q)| + jnd),
+// outline pairs = 4-neighbour pairs (p, q) inside the image with exactly one of them in F, ring
+// pairs = 4-neighbour pairs with both in R, |.| the Euclidean norm over L*, a*, b*. About 1: the
+// outline is no stronger than any edge of the background around it; well above 1: a visible edge.
+//
+// recognisability, in [-1, 1], higher = easier to recognise: the Pearson correlation, over the
+// pixels of F, of G*L_result and G*L_original, where G* is a normalised Gaussian smoothing of
+// standard deviation sigma restricted to F (sum over F of g v / sum over F of g, so nothing from
+// outside the figure leaks in; sigma = 0: no smoothing). 1 for a result whose L* inside F is an
+// increasing affine function of the original, about 0 for unrelated content, negative for an
+// inverted figure. If either smoothed luminance is constant over F it is 0.
+#ifndef CAMO_QUALITY_HPP
+#define CAMO_QUALITY_HPP
+
+// #include "color.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <limits>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct QualityOptions {
+    double ring_width = 0.25;     ///< ring radius as a share of sqrt(figure area), in [0, 100]
+    double min_ring_width = 3.0;  ///< ... but at least this many pixels, in [1, 10000]
+    int window = 7;               ///< side of the local-statistics box (odd, 3..101)
+    double sigma = 2.5;           ///< recognisability smoothing (pixels, in [0, 1000]; 0 = none)
+    double jnd = 2.3;             ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable difference of CIELab
+    Limits limits;
+};
+
+struct QualityScores {
+    double immersion = 0;          ///< (0, 1]; 1 = as close to the ring as the ring is to itself
+    double outline = 0;            ///< >= 0; ~1 = no visible outline, > 1 = visible edge (lower is better)
+    double recognisability = 0;    ///< [-1, 1]; Pearson correlation of smoothed L* with the original
+    double texture_distance = 0;   ///< D of the immersion score: mean nearest-ring distance of figure samples
+    double texture_reference = 0;  ///< D_ref of the immersion score: the same for the ring samples
+    double outline_contrast = 0;   ///< mean |delta Lab| across the outline
+    double ring_contrast = 0;      ///< mean |delta Lab| between neighbours in the ring
+    double ring_radius = 0;        ///< r used (pixels)
+    double reference_distance = 0; ///< rho of the immersion reference (pixels)
+    std::size_t figure_pixels = 0, ring_pixels = 0;
+    std::size_t figure_samples = 0, ring_samples = 0;  ///< immersion samples (boxes)
+};
+
+namespace detail {
+
+/// Exact squared Euclidean distance transform of a w x h grid (Felzenszwalb-Huttenlocher):
+/// d2[i] = squared distance from cell i to the nearest cell with site[i] != 0 (pixel centres),
+/// or `inf` if there is no site.
+inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>& site, int w, int h, double inf = 1e30) {
+    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h);
+    std::vector<double> d2(W * H, inf);
+    const std::size_t n = std::max(W, H);
+    std::vector<double> f(n), d(n), z(n + 1);
+    std::vector<std::size_t> v(n);
+    auto pass = [&](std::size_t len) {  // 1-D lower envelope of parabolas over f[0..len)
+        std::size_t k = 0;
+        v[0] = 0;
+        z[0] = -inf;
+        z[1] = inf;
+        bool any = f[0] < inf;
+        for (std::size_t q = 1; q < len; ++q) {
+            if (!(f[q] < inf)) continue;
+            if (!any) {
+                v[0] = q;
+                any = true;
+                continue;
+            }
+            const double dq = static_cast<double>(q);
+            double s = 0;
+            for (;;) {  // z[0] = -inf stops the loop at k = 0 (s is finite)
+                const double dv = static_cast<double>(v[k]);
+                s = ((f[q] + dq * dq) - (f[v[k]] + dv * dv)) / (2.0 * dq - 2.0 * dv);
+                if (s > z[k]) break;
+                --k;
+            }
+            ++k;
+            v[k] = q;
+            z[k] = s;
+            z[k + 1] = inf;
+        }
+        if (!any) {
+            for (std::size_t q = 0; q < len; ++q) d[q] = inf;
+            return;
+        }
+        k = 0;
+        for (std::size_t q = 0; q < len; ++q) {
+            while (z[k + 1] < static_cast<double>(q)) ++k;
+            const double t = static_cast<double>(q) - static_cast<double>(v[k]);
+            d[q] = t * t + f[v[k]];
+        }
+    };
+    for (std::size_t x = 0; x < W; ++x) {
+        for (std::size_t y = 0; y < H; ++y) f[y] = site[y * W + x] ? 0.0 : inf;
+        pass(H);
+        for (std::size_t y = 0; y < H; ++y) d2[y * W + x] = d[y];
+    }
+    for (std::size_t y = 0; y < H; ++y) {
+        for (std::size_t x = 0; x < W; ++x) f[x] = d2[y * W + x];
+        pass(W);
+        for (std::size_t x = 0; x < W; ++x) d2[y * W + x] = d[x];
+    }
+    return d2;
+}
+
+/// Normalised Gaussian smoothing restricted to m (m in {0, 1}) over a w x h grid: out = G*(v m) / G*m
+/// where m = 1 (0 elsewhere). sigma <= 0 copies v.
+inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w, int h,
+                                           double sigma) {
+    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h), N = W * H;
+    std::vector<double> out(N, 0.0);
+    if (!(sigma > 0)) {
+        for (std::size_t i = 0; i < N; ++i) out[i] = m[i] ? v[i] : 0.0;
+        return out;
+    }
+    const int R = static_cast<int>(std::ceil(3.0 * sigma));
+    std::vector<double> g(static_cast<std::size_t>(2 * R + 1));
+    for (int k = -R; k <= R; ++k) g[static_cast<std::size_t>(k + R)] = std::exp(-0.5 * k * k / (sigma * sigma));
+    std::vector<double> tn(N, 0.0), td(N, 0.0);  // horizontal pass of v m and of m
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double sn = 0, sd = 0;
+            for (int k = -R; k <= R; ++k) {
+                const int xx = x + k;
+                if (xx < 0 || xx >= w) continue;
+                const std::size_t j = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(xx);
+                if (!m[j]) continue;
+                const double gk = g[static_cast<std::size_t>(k + R)];
+                sn += gk * v[j];
+                sd += gk;
+            }
+            const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
+            tn[i] = sn;
+            td[i] = sd;
+        }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
+            if (!m[i]) continue;
+            double sn = 0, sd = 0;
+            for (int k = -R; k <= R; ++k) {
+                const int yy = y + k;
+                if (yy < 0 || yy >= h) continue;
+                const std::size_t j = static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x);
+                const double gk = g[static_cast<std::size_t>(k + R)];
+                sn += gk * tn[j];
+                sd += gk * td[j];
+            }
+            out[i] = sd > 0 ? sn / sd : v[i];
+        }
+    return out;
+}
+
+/// Pearson correlation of a and b over the indices where m != 0 (0 if either is constant there).
+inline double masked_pearson(const std::vector<double>& a, const std::vector<double>& b, const std::vector<std::uint8_t>& m) {
+    double n = 0, sa = 0, sb = 0;
+    for (std::size_t i = 0; i < m.size(); ++i)
+        if (m[i]) {
+            n += 1;
+            sa += a[i];
+            sb += b[i];
+        }
+    if (n < 2) return 0.0;
+    const double ma = sa / n, mb = sb / n;
+    double caa = 0, cbb = 0, cab = 0;
+    for (std::size_t i = 0; i < m.size(); ++i)
+        if (m[i]) {
+            const double da = a[i] - ma, db = b[i] - mb;
+            caa += da * da;
+            cbb += db * db;
+            cab += da * db;
+        }
+    // constant within rounding: relative to the mean square of the values
+    const double ta = 1e-20 * n * (ma * ma + 1.0), tb = 1e-20 * n * (mb * mb + 1.0);
+    if (!(caa > ta) || !(cbb > tb)) return 0.0;
+    const double r = cab / std::sqrt(caa * cbb);
+    return std::max(-1.0, std::min(1.0, r));
+}
+
+inline Status check_quality_options(const QualityOptions& o) {
+    CAMO_TRY(check_range("options.ring_width", o.ring_width, 0.0, 100.0));
+    CAMO_TRY(check_range("options.min_ring_width", o.min_ring_width, 1.0, 10000.0));
+    if (o.window < 3 || o.window > 101 || o.window % 2 == 0)
+        return error(Errc::invalid_argument, "options.window = ", o.window,
+                     " is not allowed: must be an odd number in [3, 101]");
+    CAMO_TRY(check_range("options.sigma", o.sigma, 0.0, 1000.0));
+    if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
+        return error(Errc::invalid_argument, "options.jnd = ", num(o.jnd),
+                     " is not allowed: must be a finite number in (0, 1e6]");
+    return Status();
+}
+
+}  // namespace detail
+
+/// Scores one hidden figure (definitions in the header comment).
+///  result_rgb:  the composite, 3 or 4 channels (alpha ignored).
+///  figure_mask: 1 channel, same size, nonzero = the figure; not empty, not the whole image.
+///  original_L:  1 channel, same size: the placed figure's own L* (e.g. to_luminance of
+///               PlacedFigure::rgb); read inside the mask only, where it must be finite.
+inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& result_rgb,
+                                            const ConstImageView<std::uint8_t>& figure_mask,
+                                            const ConstImageView<float>& original_L, const QualityOptions& options = {}) {
+    CAMO_TRY(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
+    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_TRY(detail::check_view("original_L", original_L, 1u << 1));
+    CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "figure_mask", figure_mask));
+    CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
+    CAMO_TRY(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
+                                options.limits));
+    CAMO_TRY(detail::check_quality_options(options));
+    const int W = result_rgb.width(), H = result_rgb.height();
+    const std::size_t area = count_nonzero(figure_mask);
+    if (area == 0)
+        return detail::raise(detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to score"));
+    if (area == figure_mask.pixel_count())
+        return detail::raise(detail::error(Errc::invalid_argument,
+                                           "figure_mask covers the whole image: there is no background around the figure "
+                                           "to compare it with"));
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
+                return detail::raise(detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y, ") = ",
+                                                   detail::num(original_L.at(x, y)),
+                                                   " is not allowed: must be finite inside figure_mask"));
+
+    QualityScores s;
+    s.figure_pixels = area;
+    s.ring_radius = std::max(options.min_ring_width, options.ring_width * std::sqrt(static_cast<double>(area)));
+    const Rect bb = mask_bbox(figure_mask);
+    const int half = options.window / 2;
+    const int R = static_cast<int>(std::ceil(s.ring_radius));
+    // Crop: everything a ring pixel's window and its gradients can touch (exact as on the full
+    // image), aligned to the tiling.
+    const int margin = R + options.window + 1;
+    const int cx0 = std::max(0, (bb.x - margin) / options.window * options.window);
+    const int cy0 = std::max(0, (bb.y - margin) / options.window * options.window);
+    const int cx1 = std::min(W, bb.right() + margin), cy1 = std::min(H, bb.bottom() + margin);
+    const int cw = cx1 - cx0, ch = cy1 - cy0;
+    const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
+    auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
+
+    Image<float> lab;
+    CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits));
+    std::vector<std::uint8_t> inF(N, 0), inR(N, 0);
+    for (int y = 0; y < ch; ++y)
+        for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
+    {
+        const std::vector<double> d2 = detail::distance_transform_sq(inF, cw, ch);
+        const double r2 = s.ring_radius * s.ring_radius;
+        for (std::size_t i = 0; i < N; ++i)
+            if (!inF[i] && d2[i] <= r2) {
+                inR[i] = 1;
+                ++s.ring_pixels;
+            }
+    }
+    if (s.ring_pixels == 0)
+        return detail::raise(detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image"));
+
+    // --- immersion: box features from integral images over the crop
+    std::vector<double> grad(N);
+    for (int y = 0; y < ch; ++y)
+        for (int x = 0; x < cw; ++x) {
+            // clamp at the image border (the crop edge is an image edge or beyond every box)
+            const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
+            const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
+            const double gx = 0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
+            const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
+            grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
+        }
+    const std::size_t IW = CW + 1;
+    constexpr int kSums = 7;  // L, L^2, a, b, |grad L|, in F, in R
+    std::vector<double> integ(IW * (static_cast<std::size_t>(ch) + 1) * kSums, 0.0);
+    auto ii = [&](int x, int y, int k) -> double& {
+        return integ[(static_cast<std::size_t>(y) * IW + static_cast<std::size_t>(x)) * kSums + static_cast<std::size_t>(k)];
+    };
+    for (int y = 0; y < ch; ++y) {
+        double row[kSums] = {0, 0, 0, 0, 0, 0, 0};
+        for (int x = 0; x < cw; ++x) {
+            const float* p = lab.px(x, y);
+            const std::size_t i = at(x, y);
+            row[0] += p[0];
+            row[1] += double(p[0]) * double(p[0]);
+            row[2] += p[1];
+            row[3] += p[2];
+            row[4] += grad[i];
+            row[5] += inF[i];
+            row[6] += inR[i];
+            for (int k = 0; k < kSums; ++k) ii(x + 1, y + 1, k) = ii(x + 1, y, k) + row[k];
+        }
+    }
+    constexpr int kFeatures = 5;
+    struct Sample {
+        int x, y;
+        double f[kFeatures];
+    };
+    // the box centred on (x, y), clipped to the image; `full` = it is whole and wholly in set k
+    auto box = [&](int x, int y, int k, bool& full) {
+        const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
+        const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
+        auto sum = [&](int j) { return ii(x1, y1, j) - ii(x0, y1, j) - ii(x1, y0, j) + ii(x0, y0, j); };
+        const double n = static_cast<double>((x1 - x0) * (y1 - y0));
+        full = x1 - x0 == options.window && y1 - y0 == options.window && sum(k) == n;
+        Sample smp{x, y, {0, 0, 0, 0, 0}};
+        const double mL = sum(0) / n, var = std::max(0.0, sum(1) / n - mL * mL);
+        smp.f[0] = mL;
+        smp.f[1] = std::sqrt(var);
+        smp.f[2] = sum(2) / n;
+        smp.f[3] = sum(3) / n;
+        smp.f[4] = sum(4) / n;
+        return smp;
+    };
+    auto samples = [&](const std::vector<std::uint8_t>& in, int k) {
+        std::vector<Sample> out;
+        bool full = false;
+        // tile centres: the crop origin is a multiple of window in image coordinates
+        for (int y = half; y < ch; y += options.window)
+            for (int x = half; x < cw; x += options.window) {
+                const Sample smp = box(x, y, k, full);
+                if (full) out.push_back(smp);
+            }
+        if (out.empty())
+            for (int y = 0; y < ch; ++y)
+                for (int x = 0; x < cw; ++x)
+                    if (in[at(x, y)]) out.push_back(box(x, y, k, full));
+        return out;
+    };
+    const std::vector<Sample> fig_s = samples(inF, 5), ring_s = samples(inR, 6);
+    s.figure_samples = fig_s.size();
+    s.ring_samples = ring_s.size();
+    // rho: mean depth of the figure samples (distance from their centre to the nearest pixel
+    // outside F), so the ring is compared with itself at the distances the figure is compared at.
+    double rho = 0;
+    {
+        std::vector<std::uint8_t> outF(N);
+        for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
+        const std::vector<double> d2 = detail::distance_transform_sq(outF, cw, ch);
+        for (const Sample& a : fig_s) rho += std::sqrt(d2[at(a.x, a.y)]);
+        rho /= static_cast<double>(fig_s.size());
+    }
+    s.reference_distance = rho;
+    auto nearest = [&](const Sample& a, double exclude, double& d) {
+        double best = std::numeric_limits<double>::infinity();
+        for (const Sample& b : ring_s) {
+            if (std::abs(a.x - b.x) <= options.window && std::abs(a.y - b.y) <= options.window) continue;
+            const double ex = a.x - b.x, ey = a.y - b.y;
+            if (ex * ex + ey * ey < exclude * exclude) continue;
+            double e = 0;
+            for (int k = 0; k < kFeatures; ++k) e += (a.f[k] - b.f[k]) * (a.f[k] - b.f[k]);
+            best = std::min(best, e);
+        }
+        if (!(best < std::numeric_limits<double>::infinity())) return false;
+        d = std::sqrt(best);
+        return true;
+    };
+    auto mean_nn = [&](const std::vector<Sample>& set, double exclude) {
+        double sum = 0, d = 0;
+        std::size_t n = 0;
+        for (const Sample& a : set)
+            if (nearest(a, exclude, d)) {
+                sum += d;
+                ++n;
+            }
+        return n ? sum / static_cast<double>(n) : 0.0;
+    };
+    s.texture_distance = mean_nn(fig_s, 0.0);
+    s.texture_reference = mean_nn(ring_s, rho);
+    s.immersion = (s.texture_reference + options.jnd) / (std::max(s.texture_distance, s.texture_reference) + options.jnd);
+
+    // --- outline: contrast across the outline vs between ring neighbours
+    {
+        double so = 0, sr = 0;
+        std::size_t no = 0, nr = 0;
+        auto pair = [&](std::size_t p, std::size_t q) {
+            if (inF[p] == inF[q] && !(inR[p] && inR[q])) return;
+            const float* a = lab.data() + p * 3;
+            const float* b = lab.data() + q * 3;
+            const double d0 = double(a[0]) - b[0], d1 = double(a[1]) - b[1], d2 = double(a[2]) - b[2];
+            const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+            if (inF[p] != inF[q]) {
+                so += e;
+                ++no;
+            } else {
+                sr += e;
+                ++nr;
+            }
+        };
+        for (int y = 0; y < ch; ++y)
+            for (int x = 0; x < cw; ++x) {
+                if (x + 1 < cw) pair(at(x, y), at(x + 1, y));
+                if (y + 1 < ch) pair(at(x, y), at(x, y + 1));
+            }
+        s.outline_contrast = no ? so / static_cast<double>(no) : 0.0;
+        s.ring_contrast = nr ? sr / static_cast<double>(nr) : 0.0;
+        s.outline = (s.outline_contrast + options.jnd) / (s.ring_contrast + options.jnd);
+    }
+
+    // --- recognisability: correlation of smoothed L* inside the figure
+    {
+        const int bw = bb.w, bh = bb.h;
+        const std::size_t BW = static_cast<std::size_t>(bw), BN = BW * static_cast<std::size_t>(bh);
+        std::vector<std::uint8_t> m(BN, 0);
+        std::vector<double> lr(BN, 0.0), lo(BN, 0.0);
+        for (int y = 0; y < bh; ++y)
+            for (int x = 0; x < bw; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
+                const int gx = bb.x + x, gy = bb.y + y;
+                if (!figure_mask.at(gx, gy)) continue;
+                m[i] = 1;
+                lr[i] = lab.at(gx - cx0, gy - cy0, 0);
+                lo[i] = original_L.at(gx, gy);
+            }
+        const std::vector<double> sr = detail::masked_gaussian(lr, m, bw, bh, options.sigma);
+        const std::vector<double> so = detail::masked_gaussian(lo, m, bw, bh, options.sigma);
+        s.recognisability = detail::masked_pearson(sr, so, m);
+    }
+    return s;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_QUALITY_HPP
+// #include "baselines.hpp" (amalgamated)
+// camo - the baselines of the paper's Figure 3: alpha blending, Poisson cloning, texture transfer,
+// and Poisson cloning followed by texture transfer.
+// SPDX-License-Identifier: MIT
+//
+// Every baseline takes the same three images of one size:
+//  * background: 3 or 4 channels (alpha ignored),
+//  * figure:     3 or 4 channels, the figure already placed in background coordinates (as
+//                PlacedFigure::rgb from place_figure(); read inside the mask only),
+//  * mask:       1 channel, nonzero = the figure (PlacedFigure::mask),
+// and returns the composite, a 3-channel image of the background's size that equals the
+// background byte for byte outside the mask.
+//
+// alpha_blend:   inside the mask, round((1 - alpha) background + alpha figure).
+// poisson_clone: seamless cloning (Perez et al. 2003), per RGB channel: the f on the mask that
+//   minimises sum over 4-neighbour pairs (p, q) touching the mask of (f_p - f_q - v_pq)^2 with
+//   f = background outside the mask, i.e. for each mask pixel p
+//       |N_p| f_p - sum_{q in N_p, in mask} f_q = sum_{q in N_p, in mask} (g_p - g_q) + sum_{q in N_p, not in mask} bg_q,
+//   g the figure, N_p the 4-neighbours of p inside the image (the image border is a free,
+//   Neumann, boundary). The guidance across the outline is 0 (v_pq = 0 when q is outside the
+//   mask: the placed figure has no colours there). Solved by the library's own conjugate
+//   gradient (matrix-free 5-point Laplacian) with an SSOR preconditioner (omega = 1.9, forward and
+//   backward Gauss-Seidel sweeps in raster order): about 45 iterations for a 200 x 200 figure,
+//   against about 440 with a diagonal preconditioner. The order of every sum is fixed.
+// texture_transfer: image quilting texture transfer (Efros and Freeman 2001). The figure's box is
+//   tiled with patch x patch blocks, patch - overlap apart, in raster order (blocks without a
+//   mask pixel are skipped). The target is the figure inside the mask and the background outside
+//   it. Each block is copied from a background window that does not touch the mask, chosen by
+//       w * mean (L*_source - L*_target)^2 + (1 - w) * mean over already-filled pixels |Lab_source - Lab_canvas|^2
+//   (w = correspondence_weight; a block with no filled pixel yet uses the first term alone, with
+//   weight 1), uniformly (camo::Rng) among the candidates within (1 + tolerance) of the best. The
+//   candidates are the windows whose corner has x and y divisible by the smallest stride that
+//   leaves at most max_candidates of them (about 0.25 s for a 200 x 200 figure in 512 x 512). Blocks
+//   are joined along minimum-error boundary cuts (dynamic programming, vertical in the left
+//   overlap, horizontal in the top one). The composite copies background bytes: every pixel in
+//   the mask is a background pixel from outside the mask (its index y*width+x is the provenance).
+// poisson_texture: poisson_clone, then texture_transfer with the cloned composite as the target.
+#ifndef CAMO_BASELINES_HPP
+#define CAMO_BASELINES_HPP
+
+// #include "color.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+// #include "random.hpp" (amalgamated)
+// #include "sample.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+/// The Figure 3 baselines.
+enum class Baseline { alpha, poisson, texture_transfer, poisson_texture };
+
+/// "alpha", "poisson", "texture-transfer", "poisson-texture".
+inline const char* baseline_name(Baseline b) noexcept {
+    switch (b) {
+        case Baseline::alpha: return "alpha";
+        case Baseline::poisson: return "poisson";
+        case Baseline::texture_transfer: return "texture-transfer";
+        case Baseline::poisson_texture: return "poisson-texture";
+    }
+    return "unknown";
+}
+
+/// Parses a name of baseline_name(); false (and `out` unchanged) for anything else.
+inline bool parse_baseline(const std::string& s, Baseline& out) {
+    const Baseline all[] = {Baseline::alpha, Baseline::poisson, Baseline::texture_transfer, Baseline::poisson_texture};
+    for (const Baseline b : all)
+        if (s == baseline_name(b)) {
+            out = b;
+            return true;
+        }
+    return false;
+}
+
+struct PoissonOptions {
+    int max_iterations = 20000;  ///< conjugate-gradient iterations per channel, >= 1
+    double tolerance = 1e-6;     ///< stop when |residual| <= tolerance |right-hand side| (2-norm), in (0, 1)
+};
+
+struct TextureTransferOptions {
+    int patch = 15;                      ///< block side, 3..64
+    int overlap = 5;                     ///< overlap of neighbouring blocks, 0..patch/2
+    double correspondence_weight = 0.7;  ///< w in [0, 1]: weight of the luminance correspondence
+    double tolerance = 0.1;              ///< choose among candidates within (1 + tolerance) of the best, in [0, 10]
+    int max_candidates = 6000;           ///< source windows tried per block (a stride grid), >= 1
+    std::uint64_t seed = 1;
+};
+
+namespace detail {
+
+inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+                                    const ConstImageView<std::uint8_t>& mask) {
+    CAMO_TRY(check_view("background", background, (1u << 3) | (1u << 4)));
+    CAMO_TRY(check_view("figure", figure, (1u << 3) | (1u << 4)));
+    CAMO_TRY(check_view("mask", mask, 1u << 1));
+    CAMO_TRY(check_same_size("background", background, "figure", figure));
+    CAMO_TRY(check_same_size("background", background, "mask", mask));
+    CAMO_TRY(check_dims("background", background.width(), background.height(), 3, 1));
+    if (count_nonzero(mask) == 0) return error(Errc::empty_input, "mask has no pixel inside: there is no figure to blend");
+    return Status();
+}
+
+inline Status check_not_full(const ConstImageView<std::uint8_t>& mask) {
+    if (count_nonzero(mask) == mask.pixel_count())
+        return error(Errc::invalid_argument, "mask covers the whole background: there is no background to blend into");
+    return Status();
+}
+
+/// The background's RGB bytes (3 channels) as the starting composite.
+inline Image<std::uint8_t> rgb_copy(const ConstImageView<std::uint8_t>& bg) {
+    Image<std::uint8_t> out(bg.width(), bg.height(), 3);
+    for (int y = 0; y < bg.height(); ++y)
+        for (int x = 0; x < bg.width(); ++x)
+            for (int c = 0; c < 3; ++c) out.at(x, y, c) = bg.at(x, y, c);
+    return out;
+}
+
+/// The linear system of poisson_clone over the mask pixels (unknowns in raster order).
+struct PoissonSystem {
+    int width = 0, height = 0;
+    std::vector<std::int32_t> pixel;  ///< unknown -> pixel index y*width+x
+    std::vector<std::int32_t> nbr;    ///< 4 per unknown (left, right, up, down): the neighbouring unknown, or n (none)
+    std::vector<std::int32_t> fixed;  ///< 4 per unknown: the neighbouring pixel outside the mask, or -1
+    std::vector<double> diag;         ///< |N_p|: neighbours inside the image
+    std::vector<double> inv_diag;     ///< 1 / diag
+};
+
+inline PoissonSystem poisson_system(const ConstImageView<std::uint8_t>& mask) {
+    PoissonSystem s;
+    s.width = mask.width();
+    s.height = mask.height();
+    const int W = s.width, H = s.height;
+    std::vector<std::int32_t> index(mask.pixel_count(), -1);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (mask.at(x, y)) {
+                index[static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x)] =
+                    static_cast<std::int32_t>(s.pixel.size());
+                s.pixel.push_back(y * W + x);
+            }
+    const std::size_t n = s.pixel.size();
+    s.nbr.assign(4 * n, static_cast<std::int32_t>(n));
+    s.fixed.assign(4 * n, -1);
+    s.diag.assign(n, 0.0);
+    const int dx[4] = {-1, 1, 0, 0}, dy[4] = {0, 0, -1, 1};
+    for (std::size_t k = 0; k < n; ++k) {
+        const int x = s.pixel[k] % W, y = s.pixel[k] / W;
+        for (int j = 0; j < 4; ++j) {
+            const int qx = x + dx[j], qy = y + dy[j];
+            if (qx < 0 || qy < 0 || qx >= W || qy >= H) continue;
+            const int q = qy * W + qx;
+            s.diag[k] += 1.0;
+            const std::int32_t u = index[static_cast<std::size_t>(q)];
+            if (u >= 0) s.nbr[4 * k + static_cast<std::size_t>(j)] = u;
+            else s.fixed[4 * k + static_cast<std::size_t>(j)] = q;
+        }
+    }
+    s.inv_diag.resize(n);
+    for (std::size_t k = 0; k < n; ++k) s.inv_diag[k] = 1.0 / s.diag[k];
+    return s;
+}
+
+struct PoissonStats {
+    int iterations = 0;
+    double residual = 0;  ///< final |r| / |b|
+    bool converged = false;
+};
+
+/// y = A x for the system (A = diag - adjacency of unknowns); x and y hold n + 1 values, the
+/// last one 0 (the slot that missing neighbours point at).
+inline void poisson_apply(const PoissonSystem& s, const std::vector<double>& x, std::vector<double>& y) {
+    const std::size_t n = s.diag.size();
+    const std::int32_t* nb = s.nbr.data();
+    for (std::size_t k = 0; k < n; ++k, nb += 4)
+        y[k] = s.diag[k] * x[k] - ((x[static_cast<std::size_t>(nb[0])] + x[static_cast<std::size_t>(nb[1])]) +
+                                   (x[static_cast<std::size_t>(nb[2])] + x[static_cast<std::size_t>(nb[3])]));
+}
+
+/// z = M^-1 r for the SSOR preconditioner M = (D + wL) D^-1 (D + wU) / (w (2 - w)): a forward
+/// and a backward Gauss-Seidel sweep in raster order (left and upper neighbours come first).
+inline void poisson_ssor(const PoissonSystem& s, double omega, const std::vector<double>& r, std::vector<double>& z) {
+    const std::size_t n = s.diag.size();
+    for (std::size_t k = 0; k < n; ++k) {
+        const std::int32_t* nb = s.nbr.data() + 4 * k;
+        z[k] = (r[k] + omega * (z[static_cast<std::size_t>(nb[0])] + z[static_cast<std::size_t>(nb[2])])) * s.inv_diag[k];
+    }
+    for (std::size_t k = n; k-- > 0;) {
+        const std::int32_t* nb = s.nbr.data() + 4 * k;
+        z[k] += omega * (z[static_cast<std::size_t>(nb[1])] + z[static_cast<std::size_t>(nb[3])]) * s.inv_diag[k];
+    }
+    const double f = omega * (2.0 - omega);
+    for (std::size_t k = 0; k < n; ++k) z[k] *= f;
+}
+
+inline double dot(const std::vector<double>& a, const std::vector<double>& b, std::size_t n) {
+    double s = 0;
+    for (std::size_t i = 0; i < n; ++i) s += a[i] * b[i];
+    return s;
+}
+
+/// Solves A x = b (n unknowns; x holds the start value) by conjugate gradient with the SSOR
+/// preconditioner of relaxation omega in (0, 2).
+inline PoissonStats poisson_pcg(const PoissonSystem& s, const std::vector<double>& b, std::vector<double>& x,
+                                int max_iterations, double tolerance, double omega = 1.9) {
+    PoissonStats st;
+    const std::size_t n = b.size();
+    const double bn = std::sqrt(dot(b, b, n));
+    if (n == 0) {
+        st.converged = true;
+        return st;
+    }
+    if (!(bn > 0)) {
+        std::fill(x.begin(), x.end(), 0.0);
+        st.converged = true;
+        return st;
+    }
+    // n + 1 slots: the last stays 0 for missing neighbours
+    std::vector<double> r(n), z(n + 1, 0.0), p(n + 1, 0.0), ap(n), xs(n + 1, 0.0);
+    std::copy(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(n), xs.begin());
+    poisson_apply(s, xs, ap);
+    for (std::size_t i = 0; i < n; ++i) r[i] = b[i] - ap[i];
+    double rn = std::sqrt(dot(r, r, n));
+    if (rn <= tolerance * bn) {
+        st.residual = rn / bn;
+        st.converged = true;
+        return st;
+    }
+    poisson_ssor(s, omega, r, z);
+    std::copy(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(n), p.begin());
+    double rz = dot(r, z, n);
+    for (int it = 1; it <= max_iterations; ++it) {
+        poisson_apply(s, p, ap);
+        const double pap = dot(p, ap, n);
+        if (!(pap > 0)) break;  // exact solution reached (p = 0)
+        const double a = rz / pap;
+        for (std::size_t i = 0; i < n; ++i) {
+            x[i] += a * p[i];
+            r[i] -= a * ap[i];
+        }
+        st.iterations = it;
+        rn = std::sqrt(dot(r, r, n));
+        if (rn <= tolerance * bn) {
+            st.converged = true;
+            break;
+        }
+        poisson_ssor(s, omega, r, z);
+        const double rz2 = dot(r, z, n);
+        const double beta = rz2 / rz;
+        rz = rz2;
+        for (std::size_t i = 0; i < n; ++i) p[i] = z[i] + beta * p[i];
+    }
+    st.residual = rn / bn;
+    return st;
+}
+
+/// One channel of poisson_clone: guide and boundary are full-image planes (width*height values,
+/// row-major); returns the solution on the unknowns (order of s.pixel).
+inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<double>& guide, const std::vector<double>& boundary,
+                                  std::vector<double>& x, int max_iterations, double tolerance, double omega = 1.9) {
+    const std::size_t n = s.pixel.size();
+    std::vector<double> b(n, 0.0);
+    double offset = 0;
+    std::size_t pairs = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+        const double gp = guide[static_cast<std::size_t>(s.pixel[k])];
+        double v = 0;
+        for (std::size_t j = 0; j < 4; ++j) {
+            const std::int32_t u = s.nbr[4 * k + j], q = s.fixed[4 * k + j];
+            if (static_cast<std::size_t>(u) < n) v += gp - guide[static_cast<std::size_t>(s.pixel[static_cast<std::size_t>(u)])];
+            if (q >= 0) {
+                const double bq = boundary[static_cast<std::size_t>(q)];
+                v += bq;
+                offset += bq - gp;
+                ++pairs;
+            }
+        }
+        b[k] = v;
+    }
+    // start: the guide shifted by its mean offset to the boundary
+    if (pairs) offset /= static_cast<double>(pairs);
+    x.assign(n, 0.0);
+    for (std::size_t k = 0; k < n; ++k) x[k] = guide[static_cast<std::size_t>(s.pixel[k])] + offset;
+    return poisson_pcg(s, b, x, max_iterations, tolerance, omega);
+}
+
+/// The minimum-error boundary cut of image quilting: over a band of `len` lines of `band` cells
+/// (cost[i*band + j] >= 0 for line i, offset j), the path seam[0..len) with |seam[i+1] - seam[i]|
+/// <= 1 that minimises sum_i cost[i*band + seam[i]] (dynamic programming; ties go to the smaller
+/// offset at the last line, then to the straight continuation, then to the smaller offset).
+/// Returns the path's cost. `cum` is scratch.
+inline float boundary_cut(const std::vector<float>& cost, int len, int band, std::vector<float>& cum, std::vector<int>& seam) {
+    const std::size_t ub = static_cast<std::size_t>(band);
+    cum.assign(static_cast<std::size_t>(len) * ub, 0.0f);
+    for (int i = 0; i < len; ++i)
+        for (int j = 0; j < band; ++j) {
+            float m = 0;
+            if (i > 0) {
+                const float* pr = cum.data() + static_cast<std::size_t>(i - 1) * ub;
+                m = pr[j];
+                if (j > 0) m = std::min(m, pr[j - 1]);
+                if (j + 1 < band) m = std::min(m, pr[j + 1]);
+            }
+            const std::size_t k = static_cast<std::size_t>(i) * ub + static_cast<std::size_t>(j);
+            cum[k] = cost[k] + m;
+        }
+    seam.assign(static_cast<std::size_t>(len), 0);
+    int j = 0;
+    const float* last = cum.data() + static_cast<std::size_t>(len - 1) * ub;
+    for (int k = 1; k < band; ++k)
+        if (last[k] < last[j]) j = k;
+    const float total = last[j];
+    seam[static_cast<std::size_t>(len - 1)] = j;
+    for (int i = len - 2; i >= 0; --i) {
+        const float* pr = cum.data() + static_cast<std::size_t>(i) * ub;
+        int bj = j;
+        if (j > 0 && pr[j - 1] < pr[bj]) bj = j - 1;
+        if (j + 1 < band && pr[j + 1] < pr[bj]) bj = j + 1;
+        j = bj;
+        seam[static_cast<std::size_t>(i)] = j;
+    }
+    return total;
+}
+
+}  // namespace detail
+
+/// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask.
+inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8_t>& background,
+                                                 const ConstImageView<std::uint8_t>& figure,
+                                                 const ConstImageView<std::uint8_t>& mask, double alpha = 0.5) {
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+    CAMO_TRY(detail::check_range("alpha", alpha, 0.0, 1.0));
+    Image<std::uint8_t> out = detail::rgb_copy(background);
+    const float a = static_cast<float>(alpha);
+    for (int y = 0; y < background.height(); ++y)
+        for (int x = 0; x < background.width(); ++x) {
+            if (!mask.at(x, y)) continue;
+            for (int c = 0; c < 3; ++c)
+                out.at(x, y, c) = to_u8((1.0f - a) * static_cast<float>(background.at(x, y, c)) +
+                                        a * static_cast<float>(figure.at(x, y, c)));
+        }
+    return out;
+}
+
+/// Seamless cloning (Perez et al. 2003); see the header comment for the equations.
+inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uint8_t>& background,
+                                                   const ConstImageView<std::uint8_t>& figure,
+                                                   const ConstImageView<std::uint8_t>& mask,
+                                                   const PoissonOptions& options = {}) {
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+    CAMO_TRY(detail::check_not_full(mask));
+    if (options.max_iterations < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.max_iterations = ", options.max_iterations,
+                                           " is not allowed: must be at least 1"));
+    if (!std::isfinite(options.tolerance) || !(options.tolerance > 0) || !(options.tolerance < 1))
+        return detail::raise(detail::error(Errc::invalid_argument, "options.tolerance = ", detail::num(options.tolerance),
+                                           " is not allowed: must be a finite number in (0, 1)"));
+    const int W = background.width(), H = background.height();
+    const detail::PoissonSystem sys = detail::poisson_system(mask);
+    Image<std::uint8_t> out = detail::rgb_copy(background);
+    const std::size_t N = background.pixel_count();
+    std::vector<double> guide(N), bnd(N), x;
+    for (int c = 0; c < 3; ++c) {
+        for (int y = 0; y < H; ++y)
+            for (int xx = 0; xx < W; ++xx) {
+                const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(xx);
+                guide[i] = figure.at(xx, y, c);
+                bnd[i] = background.at(xx, y, c);
+            }
+        (void)detail::poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
+        for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
+            const int p = sys.pixel[k];
+            out.at(p % W, p / W, c) = to_u8(static_cast<float>(x[k]));
+        }
+    }
+    return out;
+}
+
+/// Image quilting texture transfer (Efros and Freeman 2001); see the header comment. If
+/// `provenance` is given it receives a 1-channel image: the source pixel index y*width+x of
+/// every mask pixel, -1 elsewhere.
+inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::uint8_t>& background,
+                                                      const ConstImageView<std::uint8_t>& figure,
+                                                      const ConstImageView<std::uint8_t>& mask,
+                                                      const TextureTransferOptions& options = {},
+                                                      Image<std::int32_t>* provenance = nullptr) {
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+    CAMO_TRY(detail::check_not_full(mask));
+    const TextureTransferOptions& o = options;
+    if (o.patch < 3 || o.patch > 64)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.patch = ", o.patch,
+                                           " is not allowed: must be in [3, 64]"));
+    if (o.overlap < 0 || o.overlap > o.patch / 2)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.overlap = ", o.overlap,
+                                           " is not allowed: must be in [0, patch/2] = [0, ", o.patch / 2, "]"));
+    CAMO_TRY(detail::check_range("options.correspondence_weight", o.correspondence_weight, 0.0, 1.0));
+    CAMO_TRY(detail::check_range("options.tolerance", o.tolerance, 0.0, 10.0));
+    if (o.max_candidates < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.max_candidates = ", o.max_candidates,
+                                           " is not allowed: must be at least 1"));
+    const int W = background.width(), H = background.height(), P = o.patch;
+    if (P > W || P > H)
+        return detail::raise(detail::error(Errc::invalid_argument, "options.patch = ", P, " is not allowed: the ", W, "x",
+                                           H, " background has no window of that size"));
+    const std::size_t UW = static_cast<std::size_t>(W);
+
+    // Mask integral image: source windows must not touch the mask.
+    std::vector<std::int32_t> mi((UW + 1) * (static_cast<std::size_t>(H) + 1), 0);
+    auto mref = [&](int x, int y) -> std::int32_t& { return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)]; };
+    for (int y = 0; y < H; ++y) {
+        std::int32_t row = 0;
+        for (int x = 0; x < W; ++x) {
+            row += mask.at(x, y) ? 1 : 0;
+            mref(x + 1, y + 1) = mref(x + 1, y) + row;
+        }
+    }
+    auto mask_sum = [&](int x, int y, int w, int h) {
+        return mref(x + w, y + h) - mref(x, y + h) - mref(x + w, y) + mref(x, y);
+    };
+    std::vector<std::int32_t> valid;  // top-left corners y*W+x of windows outside the mask
+    for (int y = 0; y + P <= H; ++y)
+        for (int x = 0; x + P <= W; ++x)
+            if (mask_sum(x, y, P, P) == 0) valid.push_back(y * W + x);
+    if (valid.empty())
+        return detail::raise(detail::error(Errc::empty_input, "no ", P, "x", P,
+                                           " window of the background lies outside the mask: there is no texture to "
+                                           "transfer (use a smaller options.patch or a smaller figure)"));
+    std::vector<std::int32_t> cand;
+    for (int stride = 1;; ++stride) {
+        cand.clear();
+        for (const std::int32_t v : valid)
+            if ((v % W) % stride == 0 && (v / W) % stride == 0) cand.push_back(v);
+        if (cand.size() <= static_cast<std::size_t>(o.max_candidates) || cand.size() <= 1) break;
+    }
+    if (cand.empty()) cand.push_back(valid.front());
+
+    // Planes: background Lab, background L*, target L* over the figure's box.
+    Image<float> bglab;
+    CAMO_TRY_ASSIGN(bglab, to_lab(background));
+    std::vector<float> bgL(background.pixel_count());
+    for (std::size_t i = 0; i < bgL.size(); ++i) bgL[i] = bglab.data()[3 * i];
+    const Rect bb = mask_bbox(mask);
+    const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
+    Image<float> figL;
+    CAMO_TRY_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h)));
+    std::vector<float> tgt(BN), canvas(3 * BN, 0.0f);
+    std::vector<std::uint8_t> filled(BN, 0);
+    std::vector<std::int32_t> prov(BN, -1);
+    for (int y = 0; y < bb.h; ++y)
+        for (int x = 0; x < bb.w; ++x) {
+            const int gx = bb.x + x, gy = bb.y + y;
+            tgt[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)] =
+                mask.at(gx, gy) ? figL.at(x, y) : bgL[static_cast<std::size_t>(gy) * UW + static_cast<std::size_t>(gx)];
+        }
+
+    Rng rng(o.seed);
+    const int step = P - o.overlap;
+    const float wcorr = static_cast<float>(o.correspondence_weight);
+    const float tol = static_cast<float>(1.0 + o.tolerance);
+    std::vector<int> fdx, fdy;        // filled pixels of the block (offsets)
+    std::vector<float> fval;          // their canvas Lab
+    std::vector<std::pair<float, std::int32_t>> near;
+    std::vector<float> err, cost, cum;
+    std::vector<int> vseam, hseam;
+    for (int ty = bb.y; ty < bb.bottom(); ty += step)
+        for (int tx = bb.x; tx < bb.right(); tx += step) {
+            const int pw = std::min(P, bb.right() - tx), ph = std::min(P, bb.bottom() - ty);
+            if (mask_sum(tx, ty, pw, ph) == 0) continue;
+            const int ox = tx - bb.x, oy = ty - bb.y;  // block origin in the box
+            fdx.clear();
+            fdy.clear();
+            fval.clear();
+            for (int dy = 0; dy < ph; ++dy)
+                for (int dx = 0; dx < pw; ++dx) {
+                    const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
+                    if (!filled[i]) continue;
+                    fdx.push_back(dx);
+                    fdy.push_back(dy);
+                    fval.insert(fval.end(), canvas.begin() + static_cast<std::ptrdiff_t>(3 * i),
+                                canvas.begin() + static_cast<std::ptrdiff_t>(3 * i + 3));
+                }
+            const std::size_t nf = fdx.size();
+            const float wc = (nf ? wcorr : 1.0f) / static_cast<float>(pw * ph);
+            const float wo = nf ? (1.0f - wcorr) / static_cast<float>(nf) : 0.0f;
+            float best = std::numeric_limits<float>::infinity();
+            near.clear();
+            for (const std::int32_t c : cand) {
+                const int sx = c % W, sy = c / W;
+                const float thr = tol * best;
+                float e = 0;
+                bool out = false;
+                for (int dy = 0; dy < ph && !out; ++dy) {
+                    const float* s = bgL.data() + static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx);
+                    const float* t = tgt.data() + static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox);
+                    float r = 0;
+                    for (int dx = 0; dx < pw; ++dx) {
+                        const float d = s[dx] - t[dx];
+                        r += d * d;
+                    }
+                    e += wc * r;
+                    out = e > thr;
+                }
+                for (std::size_t k = 0; k < nf && !out; k += 16) {
+                    float r = 0;
+                    const std::size_t kend = std::min(nf, k + 16);
+                    for (std::size_t m = k; m < kend; ++m) {
+                        const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW +
+                                                             static_cast<std::size_t>(sx + fdx[m]));
+                        const float* v = fval.data() + 3 * m;
+                        const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
+                        r += d0 * d0 + d1 * d1 + d2 * d2;
+                    }
+                    e += wo * r;
+                    out = e > thr;
+                }
+                if (out) continue;
+                near.emplace_back(e, c);
+                best = std::min(best, e);
+            }
+            std::size_t keep = 0;
+            for (const auto& q : near)
+                if (q.first <= tol * best) near[keep++] = q;
+            if (keep == 0)
+                return detail::raise(detail::error(Errc::internal, "texture_transfer: no candidate kept for a block"));
+            const std::int32_t chosen = near[static_cast<std::size_t>(rng.below(keep))].second;
+            const int sx = chosen % W, sy = chosen / W;
+
+            // Minimum-error boundary cuts through the overlaps (squared Lab error; unfilled = 0).
+            const std::size_t upw = static_cast<std::size_t>(pw), uph = static_cast<std::size_t>(ph);
+            err.assign(upw * uph, 0.0f);
+            for (std::size_t m = 0; m < nf; ++m) {
+                const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW + static_cast<std::size_t>(sx + fdx[m]));
+                const float* v = fval.data() + 3 * m;
+                const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
+                err[static_cast<std::size_t>(fdy[m]) * upw + static_cast<std::size_t>(fdx[m])] = d0 * d0 + d1 * d1 + d2 * d2;
+            }
+            const bool left = tx > bb.x && o.overlap > 0 && nf > 0;
+            const bool top = ty > bb.y && o.overlap > 0 && nf > 0;
+            if (left) {
+                const int band = std::min(o.overlap, pw);
+                cost.resize(uph * static_cast<std::size_t>(band));
+                for (int i = 0; i < ph; ++i)
+                    for (int j = 0; j < band; ++j)
+                        cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(i) * upw + static_cast<std::size_t>(j)];
+                detail::boundary_cut(cost, ph, band, cum, vseam);
+            }
+            if (top) {
+                const int band = std::min(o.overlap, ph);
+                cost.resize(upw * static_cast<std::size_t>(band));
+                for (int i = 0; i < pw; ++i)
+                    for (int j = 0; j < band; ++j)
+                        cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(j) * upw + static_cast<std::size_t>(i)];
+                detail::boundary_cut(cost, pw, band, cum, hseam);
+            }
+            for (int dy = 0; dy < ph; ++dy)
+                for (int dx = 0; dx < pw; ++dx) {
+                    const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
+                    const bool take = !filled[i] || ((!left || dx >= vseam[static_cast<std::size_t>(dy)]) &&
+                                                     (!top || dy >= hseam[static_cast<std::size_t>(dx)]));
+                    if (!take) continue;
+                    const std::size_t src = static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx + dx);
+                    for (int k = 0; k < 3; ++k) canvas[3 * i + static_cast<std::size_t>(k)] = bglab.data()[3 * src + static_cast<std::size_t>(k)];
+                    prov[i] = static_cast<std::int32_t>(src);
+                    filled[i] = 1;
+                }
+        }
+
+    Image<std::uint8_t> out = detail::rgb_copy(background);
+    Image<std::int32_t> pv;
+    if (provenance) pv = Image<std::int32_t>(W, H, 1, -1);
+    for (int y = 0; y < bb.h; ++y)
+        for (int x = 0; x < bb.w; ++x) {
+            const int gx = bb.x + x, gy = bb.y + y;
+            if (!mask.at(gx, gy)) continue;
+            const std::int32_t src = prov[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)];
+            if (src < 0)
+                return detail::raise(detail::error(Errc::internal, "texture_transfer: mask pixel (", gx, ", ", gy, ") left unfilled"));
+            for (int c = 0; c < 3; ++c) out.at(gx, gy, c) = background.at(src % W, src / W, c);
+            if (provenance) pv.at(gx, gy) = src;
+        }
+    if (provenance) *provenance = std::move(pv);
+    return out;
+}
+
+/// Poisson cloning followed by texture transfer with the cloned composite as the target.
+inline Expected<Image<std::uint8_t>> poisson_texture(const ConstImageView<std::uint8_t>& background,
+                                                     const ConstImageView<std::uint8_t>& figure,
+                                                     const ConstImageView<std::uint8_t>& mask,
+                                                     const PoissonOptions& poisson = {},
+                                                     const TextureTransferOptions& transfer = {},
+                                                     Image<std::int32_t>* provenance = nullptr) {
+    Image<std::uint8_t> cloned;
+    CAMO_TRY_ASSIGN(cloned, poisson_clone(background, figure, mask, poisson));
+    return texture_transfer(background, cloned.cview(), mask, transfer, provenance);
+}
+
+/// One baseline with its default options (texture transfer seeded with `seed`).
+inline Expected<Image<std::uint8_t>> run_baseline(Baseline which, const ConstImageView<std::uint8_t>& background,
+                                                  const ConstImageView<std::uint8_t>& figure,
+                                                  const ConstImageView<std::uint8_t>& mask, std::uint64_t seed = 1) {
+    TextureTransferOptions t;
+    t.seed = seed;
+    switch (which) {
+        case Baseline::alpha: return alpha_blend(background, figure, mask);
+        case Baseline::poisson: return poisson_clone(background, figure, mask);
+        case Baseline::texture_transfer: return texture_transfer(background, figure, mask, t);
+        case Baseline::poisson_texture: return poisson_texture(background, figure, mask, PoissonOptions(), t);
+    }
+    return detail::raise(detail::error(Errc::invalid_argument, "baseline = ", static_cast<int>(which),
+                                       " is not allowed: must be a camo::Baseline value"));
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_BASELINES_HPP
 // #include "pipeline.hpp" (amalgamated)
 // camo - the whole pipeline: camo::camouflage(scene, options).
 // SPDX-License-Identifier: MIT
@@ -7549,12 +9540,16 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #define CAMO_PIPELINE_HPP
 
+// #include "bgwarp.hpp" (amalgamated)
+// #include "baselines.hpp" (amalgamated)
 // #include "color.hpp" (amalgamated)
+// #include "distractors.hpp" (amalgamated)
 // #include "draw.hpp" (amalgamated)
 // #include "json.hpp" (amalgamated)
 // #include "luminance.hpp" (amalgamated)
 // #include "outline.hpp" (amalgamated)
 // #include "progress.hpp" (amalgamated)
+// #include "quality.hpp" (amalgamated)
 // #include "segment.hpp" (amalgamated)
 // #include "synthesis.hpp" (amalgamated)
 // #include "transform.hpp" (amalgamated)
@@ -7654,6 +9649,17 @@ struct Options {
     SegmentOptions segmentation;             ///< background segmentation (its `levels` is replaced by `levels`)
     SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation (same)
     SynthesisOptions synthesis;              ///< (its seed and progress are replaced)
+    DistractorOptions distractors;           ///< (its ratio and seed are replaced per figure)
+    bool warp_background = false;            ///< MLS-warp background contours the figures protrude across
+    BackgroundWarpOptions warp;
+    /// Gradient-domain outline blend: within this many pixels inside each figure's outline the
+    /// synthesised texture gets the harmonic offset that meets the background across the outline
+    /// (Perez et al. 2003 with zero guidance on the offset: the texture itself is kept), so the
+    /// outline leaves no luminance step. 0 = off (then every figure pixel is a background pixel's
+    /// bytes exactly, see Result::provenance).
+    int outline_blend = 6;
+    bool quality_scores = true;              ///< score every figure (FigureReport::quality)
+    QualityOptions quality;
     bool stage_images = false;               ///< fill Result::stages
     Limits limits;
     ProgressFn progress;                     ///< (stage, fraction); return false to cancel
@@ -7702,6 +9708,12 @@ struct FigureReport {
     EnergyTerms energy_final;     ///< after the swap
     int swap_sweeps = 0;
     int swap_moves = 0;
+    Placement placement;                  ///< as used (after any refinement by the caller)
+    std::size_t distractor_candidates = 0, distractors_chosen = 0, distractor_pixels = 0;
+    bool warped = false;                  ///< the background was warped around this figure
+    double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
+    bool has_quality = false;
+    QualityScores quality;
 };
 
 struct Report {
@@ -7775,6 +9787,15 @@ inline std::string Report::to_json() const {
         energy("energy_initial", f.energy_initial);
         energy("energy_final", f.energy_final);
         j.kv("swap_sweeps", f.swap_sweeps).kv("swap_moves", f.swap_moves);
+        j.key("placement").begin_object().kv("x", f.placement.x).kv("y", f.placement.y)
+            .kv("angle", f.placement.angle_deg).kv("scale", f.placement.scale).end_object();
+        j.key("distractors").begin_object().kv("candidates", f.distractor_candidates).kv("chosen", f.distractors_chosen)
+            .kv("pixels", f.distractor_pixels).end_object();
+        j.key("background_warp").begin_object().kv("warped", f.warped).kv("crossing_before", f.crossing_before)
+            .kv("crossing_after", f.crossing_after).end_object();
+        if (f.has_quality)
+            j.key("quality").begin_object().kv("immersion", f.quality.immersion).kv("outline", f.quality.outline)
+                .kv("recognisability", f.quality.recognisability).end_object();
         j.end_object();
     }
     j.end_array();
@@ -7848,6 +9869,8 @@ inline Status validate(const Scene& scene, const Options& opt) {
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+    if (opt.outline_blend < 0 || opt.outline_blend > 64)
+        return detail::error(Errc::invalid_argument, "outline_blend = ", opt.outline_blend, " is not allowed: must be in [0, 64] pixels");
     if (scene.figures.size() > 255)
         return detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
                              " figures: at most 255 fit the 8-bit answer key");
@@ -7862,6 +9885,81 @@ inline Status validate(const Scene& scene, const Options& opt) {
     }
     return Status();
 }
+
+namespace detail {
+/// The outline blend of Options::outline_blend on `img` (3 channels): for the region pixels
+/// within `band` pixels (4-neighbour steps) of a non-region pixel, solves Laplace(o) = 0 with
+/// o = background - img across the outline (img taken from the region side) and o = 0 deeper
+/// inside, and adds o. Pixels outside the band are untouched.
+inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
+    const int W = img.width(), H = img.height();
+    const std::size_t N = std::size_t(W) * std::size_t(H);
+    std::vector<int> depth(N, 0);  // 4-neighbour steps to the nearest non-region pixel (0 outside)
+    std::vector<std::size_t> frontier, next;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const std::size_t i = std::size_t(y) * std::size_t(W) + std::size_t(x);
+            if (!region.at(x, y)) continue;
+            depth[i] = band + 1;
+            const bool edge = (x > 0 && !region.at(x - 1, y)) || (x + 1 < W && !region.at(x + 1, y)) ||
+                              (y > 0 && !region.at(x, y - 1)) || (y + 1 < H && !region.at(x, y + 1));
+            if (edge) {
+                depth[i] = 1;
+                frontier.push_back(i);
+            }
+        }
+    for (int d = 2; d <= band && !frontier.empty(); ++d) {
+        next.clear();
+        for (std::size_t i : frontier) {
+            const int x = int(i % std::size_t(W)), y = int(i / std::size_t(W));
+            const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+            for (int k = 0; k < 4; ++k) {
+                if (nx[k] < 0 || ny[k] < 0 || nx[k] >= W || ny[k] >= H) continue;
+                const std::size_t j = std::size_t(ny[k]) * std::size_t(W) + std::size_t(nx[k]);
+                if (depth[j] > d) {
+                    depth[j] = d;
+                    next.push_back(j);
+                }
+            }
+        }
+        frontier.swap(next);
+    }
+    Mask bandm(W, H, 1, 0);
+    std::size_t nb = 0;
+    for (std::size_t i = 0; i < N; ++i)
+        if (depth[i] >= 1 && depth[i] <= band) {
+            bandm.storage()[i] = 255;
+            ++nb;
+        }
+    if (nb == 0) return;
+    const PoissonSystem sys = poisson_system(bandm.cview());
+    std::vector<double> guide(N, 0.0), bnd(N, 0.0), x;
+    for (int c = 0; c < 3; ++c) {
+        // boundary values of the offset: outside the region, background minus the mean of its
+        // region neighbours; deeper inside, 0
+        std::fill(bnd.begin(), bnd.end(), 0.0);
+        for (int y = 0; y < H; ++y)
+            for (int xx = 0; xx < W; ++xx) {
+                if (region.at(xx, y)) continue;
+                double sum = 0;
+                int n = 0;
+                const int nx[4] = {xx - 1, xx + 1, xx, xx}, ny[4] = {y, y, y - 1, y + 1};
+                for (int k = 0; k < 4; ++k) {
+                    if (nx[k] < 0 || ny[k] < 0 || nx[k] >= W || ny[k] >= H || !region.at(nx[k], ny[k])) continue;
+                    sum += img.at(nx[k], ny[k], c);
+                    ++n;
+                }
+                if (n) bnd[std::size_t(y) * std::size_t(W) + std::size_t(xx)] = double(img.at(xx, y, c)) - sum / n;
+            }
+        (void)poisson_solve(sys, guide, bnd, x, 2000, 1e-6);
+        for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
+            const int p = sys.pixel[k];
+            std::uint8_t& v = img.at(p % W, p / W, c);
+            v = to_u8(static_cast<float>(double(v) + x[k]));
+        }
+    }
+}
+}  // namespace detail
 
 /// A scene prepared once and generated many times (the paper caches its databases for
 /// interactive use). create() runs colour, placement, segmentation, the figures' segmentations
@@ -7925,6 +10023,9 @@ private:
     Mask region_, answer_key_;
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
+    std::vector<Image<float>> figure_L_;  // each figure's own L*, background frame (quality scores)
+    std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
+    Image<std::uint8_t> warp_stage_;      // the handles drawn on the warped background
     std::vector<std::pair<std::string, double>> prepare_ms_;
     std::vector<std::string> prepare_warnings_;
     bool first_run_ = true;
@@ -8011,6 +10112,33 @@ inline Status Session::prepare() {
     SegmentOptions so = opt_.segmentation;
     so.levels = opt_.levels;
     CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
+    warp_.assign(placed_.size(), {false, {0.0, 0.0}});
+    if (opt_.warp_background) {
+        // background contours the figures protrude across bend around them (paper Figure 9)
+        bool any = false;
+        std::vector<std::pair<Vec2, Vec2>> handles;
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
+            CAMO_TRY(progress.report("background warp", double(i) / double(placed_.size())));
+            BackgroundWarp bw;
+            CAMO_TRY_ASSIGN(bw, warp_background(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), opt_.warp));
+            warp_[i] = {!bw.window.empty(), {bw.crossing_before, bw.crossing_after}};
+            if (bw.window.empty()) continue;
+            any = true;
+            for (std::size_t h = 0; h < bw.moved; ++h) handles.push_back({bw.from[h], bw.to[h]});
+            bg_rgb_ = std::move(bw.warped);
+            CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits));
+            for (std::size_t k = 0; k < bg_L_.storage().size(); ++k) bg_L_.storage()[k] = bg_lab_.storage()[3 * k];
+            CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
+        }
+        if (any && opt_.stage_images) {
+            warp_stage_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
+            for (const auto& h : handles) {
+                draw_line(warp_stage_.view(), h.first.x, h.first.y, h.second.x, h.second.y, 1.0, Rgb{255, 60, 60});
+                fill_disc(warp_stage_.view(), h.second.x, h.second.y, 1.5, Rgb{255, 220, 0});
+            }
+        }
+        prepare_ms_.push_back({"background warp", clock.lap()});
+    }
     Mask outside(W, H, 1, 0);
     for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
     CAMO_TRY_ASSIGN(bg_seg_, segment(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
@@ -8030,6 +10158,7 @@ inline Status Session::prepare() {
         CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits));
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
+        figure_L_.push_back(std::move(fig_L));
         if (fl.low_contrast)
             prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
                                         " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
@@ -8076,9 +10205,26 @@ inline Expected<Result> Session::run() {
                 const std::int32_t id = fl.segmentation.labels.at(x, y);
                 if (id >= 0 && pf.mask.at(x, y)) target.at(x, y) = fl.assigned[std::size_t(id)];
             }
+        // distracting segments: background segments under the figure pasted onto its map (the
+        // seed depends on the scene's seed and the figure only, so easy's are a subset of
+        // medium's, medium's of hard's)
+        DistractorOptions d = opt_.distractors;
+        d.ratio = choice.distractor_ratio;
+        d.seed = opt_.seed * 0x9E3779B97F4A7C15ull + std::uint64_t(i) + 1;
+        DistractorPlan plan;
+        CAMO_TRY_ASSIGN(plan, plan_distractors(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
+        std::size_t changed = 0;
+        CAMO_TRY_ASSIGN(changed, apply_distractors(plan, bg_full_, target.view()));
         FigureReport fr;
         fr.name = specs_[i].name;
         fr.bbox = pf.bbox;
+        fr.placement = specs_[i].at;
+        fr.distractor_candidates = plan.candidates.size();
+        fr.distractors_chosen = plan.chosen.size();
+        fr.distractor_pixels = changed;
+        fr.warped = warp_[i].first;
+        fr.crossing_before = warp_[i].second.first;
+        fr.crossing_after = warp_[i].second.second;
         fr.difficulty = choice.name;
         fr.lambda = fl.lambda;
         fr.balance = choice.balanced ? choice.balance : -1.0;
@@ -8121,6 +10267,24 @@ inline Expected<Result> Session::run() {
     rep.interior_patches = sr.interior_patches;
     rep.coherent_patches = sr.coherent_patches;
 
+    if (opt_.outline_blend > 0) {
+        CAMO_TRY(progress.report("outline blend", 0.0));
+        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend);
+        rep.timings_ms.push_back({"outline blend", clock.lap()});
+    }
+
+    // quality scores per figure
+    if (opt_.quality_scores) {
+        CAMO_TRY(progress.report("quality", 0.0));
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
+            QualityScores q;
+            CAMO_TRY_ASSIGN(q, score_figure(sr.image.cview(), placed_[i].mask.cview(), figure_L_[i].cview(), opt_.quality));
+            rep.figures[i].has_quality = true;
+            rep.figures[i].quality = q;
+        }
+        rep.timings_ms.push_back({"quality", clock.lap()});
+    }
+
     // result
     res.image = std::move(sr.image);
     res.provenance = std::move(sr.provenance);
@@ -8135,6 +10299,7 @@ inline Expected<Result> Session::run() {
     if (opt_.stage_images) {
         const ConstImageView<std::uint8_t> bg = bg_rgb_.cview();
         auto add = [&](const char* name, Image<std::uint8_t> img) { res.stages.push_back(StageImage{name, std::move(img)}); };
+        if (!warp_stage_.empty()) add("00_background_warped", Image<std::uint8_t>::copy_of(warp_stage_.cview()));
         add("01_background_quantized", detail::grey_map(bg_map_.cview(), ConstImageView<std::uint8_t>(), 0));
         add("02_background_segments", false_colour(bg_seg_));
         for (std::size_t i = 0; i < placed_.size(); ++i) {
@@ -8184,6 +10349,73 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
     return s.run();
 }
 
+/// The scene made by one of the paper's Figure 3 baselines instead of camo (figures one after
+/// another, each into the result of the previous): the image, the answer key, the figure keys and
+/// a report with the quality scores, for comparison with camouflage().
+inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method, const Options& opt) {
+    CAMO_TRY(validate(scene, opt));
+    detail::Progress progress(&opt.progress);
+    detail::StageClock clock;
+    const int W = scene.background.width(), H = scene.background.height();
+    const ConstImageView<std::uint8_t> bg = scene.background.cview();
+    Result res;
+    res.image = Image<std::uint8_t>(W, H, 3);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            for (int c = 0; c < 3; ++c) res.image.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
+    res.answer_key = Mask(W, H, 1, 0);
+    res.report.width = W;
+    res.report.height = H;
+    res.report.seed = opt.seed;
+    std::vector<PlacedFigure> placed;
+    for (std::size_t i = 0; i < scene.figures.size(); ++i) {
+        const FigureSpec& f = scene.figures[i];
+        const std::string name = detail::figure_name(f, i);
+        CAMO_TRY(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
+        PlacedFigure pf;
+        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
+        for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+            for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
+                if (!pf.mask.at(x, y)) continue;
+                if (const int other = res.answer_key.at(x, y))
+                    return detail::raise(detail::error(Errc::overlap, name, " overlaps ",
+                                                       detail::figure_name(scene.figures[std::size_t(other - 1)], std::size_t(other - 1)),
+                                                       " (first shared pixel at ", x, ", ", y, "): figures must not cover the same pixels"));
+                res.answer_key.at(x, y) = static_cast<std::uint8_t>(i + 1);
+            }
+        Image<std::uint8_t> out;
+        CAMO_TRY_ASSIGN(out, run_baseline(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(), opt.seed + i));
+        res.image = std::move(out);
+        FigureKey k;
+        k.id = int(i + 1);
+        k.bbox = pf.bbox;
+        k.outline = trace_outline(pf.mask.cview(), 1.0);
+        res.figures.push_back(std::move(k));
+        FigureReport fr;
+        fr.name = name;
+        fr.bbox = pf.bbox;
+        fr.difficulty = baseline_name(method);
+        fr.placement = f.at;
+        res.report.figures.push_back(fr);
+        placed.push_back(std::move(pf));
+    }
+    res.report.timings_ms.push_back({baseline_name(method), clock.lap()});
+    if (opt.quality_scores) {
+        for (std::size_t i = 0; i < placed.size(); ++i) {
+            Image<float> L;
+            CAMO_TRY_ASSIGN(L, to_luminance(placed[i].rgb.cview(), opt.limits));
+            QualityScores q;
+            CAMO_TRY_ASSIGN(q, score_figure(res.image.cview(), placed[i].mask.cview(), L.cview(), opt.quality));
+            res.report.figures[i].has_quality = true;
+            res.report.figures[i].quality = q;
+        }
+        res.report.timings_ms.push_back({"quality", clock.lap()});
+    }
+    res.report.total_ms = clock.total();
+    CAMO_TRY(progress.report("done", 1.0));
+    return res;
+}
+
 /// camouflage() that never throws: errors come back in the Expected in both modes.
 inline Expected<Result> try_camouflage(const Scene& scene, const Options& opt) {
 #if !CAMO_NOEXCEPTION
@@ -8228,16 +10460,21 @@ CAMO_NAMESPACE_END
 // best, by equation (3)'s energy after the luminance optimisation.
 // SPDX-License-Identifier: MIT
 //
-// The energy of a placement is that of the luminance stage run there: the figure is placed, the
+// The energy of a placement comes from the luminance stage run there: the figure is placed, the
 // background around it (a window of the figure's box grown by `window_margin` box diagonals,
 // cut by the figure) is segmented with the levels of the whole background, the luminance graph
-// is built and solved by alpha-beta swap (balanced lambda), and the two terms of the final energy
-// are normalised by their weights,
-//   E(p) = t E_I / Z_I + (1 - t) E_S / Z_S,
-// Z_I and Z_S the sums of the immersion and standout weights, t the difficulty's balance (or the
-// user's lambda). Each term is a weighted mean squared L* error, so placements with different
-// graphs compare; t weighs them as the balanced swap does. Lower hides better. The graph is the
-// paper's: the figure's own luminances, every background level (no stretch, no local labels).
+// is built and solved by alpha-beta swap exactly as the pipeline does (balanced lambda, local
+// labels, contrast stretch), giving luminances a_i for the figure's segments of own luminance
+// l_i. Equation (3)'s two terms are then made comparable across places by normalising each:
+//   E(p) = t e_I + (1 - t) e_S,
+//   e_I = E_I(a) / (Z_I V)                    (Z_I the sum of the immersion weights, V the
+//                                              variance of the background's L*: 0 immersed),
+//   e_S = 1 - sum w_S da dl / sqrt(sum w_S da^2 sum w_S dl^2)
+//         over standout edges, da = a_i - a_j, dl = l_i - l_j (0 layout kept at any contrast,
+//         1 flattened, 2 inverted),
+// t the difficulty's balance (or the user's lambda). Lower hides better. The raw energy would
+// send every low-contrast figure to the flattest place (the sky), where it is erased rather
+// than hidden; e_S makes "hidden" keep the figure findable.
 //
 // Local mode: a pattern search over (x, y, angle) inside +-position_range of the image diagonal
 // and +-angle_range degrees around the start, steps halving when no neighbour improves.
@@ -8328,11 +10565,6 @@ public:
                                                " background: nothing to search"));
         s.opt_ = opt;
         s.lum_ = detail::luminance_options(choose_preset(settings, opt), opt);
-        // the paper's energy: the figure's own luminances against every background level (the
-        // contrast stretch and local labels adapt the graph to the place, which would make
-        // energies of different places incomparable: a flat place offers one level, the stretch
-        // then flattens the figure and every place without contrast would score zero)
-        s.lum_.stretch = false;
         s.balance_ = s.lum_.lambda;
         s.lum_.local_labels = false;
         CAMO_TRY_ASSIGN(s.L_, to_luminance(background, opt.limits));
@@ -8344,7 +10576,7 @@ public:
         s.quant_ = std::move(full.quant);
         // The background smoothed once: each window is then segmented without smoothing (the
         // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
-        if (so.smooth_sigma > 0 && true) {
+        if (so.smooth_sigma > 0) {
             Image<float> sm(s.W_, s.H_, 1);
             const std::vector<char> all(std::size_t(s.H_), 1);
             const ConstImageView<float> Lv = s.L_.cview();
@@ -8357,8 +10589,17 @@ public:
                 [&](int y, const float* row) { std::copy(row, row + s.W_, sm.row(y)); });
             s.L_ = std::move(sm);
         }
-        if (true) so.smooth_sigma = 0;
+        so.smooth_sigma = 0;
         s.seg_ = so;
+        {
+            double sum = 0, sum2 = 0;
+            for (float v : s.L_.storage()) {
+                sum += v;
+                sum2 += double(v) * v;
+            }
+            const double n = double(s.L_.storage().size()), mean = sum / n;
+            s.variance_ = std::max(1.0, sum2 / n - mean * mean);
+        }
         s.figure_ = Image<std::uint8_t>::copy_of(figure);
         return s;
     }
@@ -8408,11 +10649,29 @@ public:
             }
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
-        double zi = 0, zs = 0;
+        // Scored against the figure's own luminances l: what the pipeline makes of the figure
+        // there (local labels, stretch: luminances a) against what the figure looked like.
+        std::vector<float> own(fl.segmentation.size());
+        for (std::size_t i = 0; i < own.size(); ++i) own[i] = fl.segmentation.segments[i].value;
+        EnergyTerms e_now;
+        CAMO_TRY_ASSIGN(e_now, luminance_energy(fl.graph, fl.assigned, fl.lambda));
+        // immersion: the mean squared luminance error to the neighbouring background segments
+        // over the background's own L* variance (0 immersed; 1 as far off as the background varies)
+        double zi = 0;
         for (const ImmersionEdge& e : fl.graph.immersion) zi += e.weight;
-        for (const StandoutEdge& e : fl.graph.standout) zs += e.weight;
-        const double ei = zi > 0 ? fl.energy_final.immersion / zi : 0.0;
-        const double es = zs > 0 ? fl.energy_final.standout / zs : 0.0;
+        const double ei = zi > 0 ? e_now.immersion / zi / variance_ : 0.0;
+        // standout: 1 - weighted cosine of the luminance steps across the figure's own
+        // boundaries, a_i - a_j against l_i - l_j (scale-free: a stretched layout is kept
+        // layout; a flattened one scores 1, an inverted one 2)
+        double sab = 0, saa = 0, sbb = 0;
+        for (const StandoutEdge& e : fl.graph.standout) {
+            const double da = double(fl.assigned[std::size_t(e.i)]) - fl.assigned[std::size_t(e.j)];
+            const double dl = double(own[std::size_t(e.i)]) - own[std::size_t(e.j)];
+            sab += e.weight * da * dl;
+            saa += e.weight * da * da;
+            sbb += e.weight * dl * dl;
+        }
+        const double es = (saa > 0 && sbb > 0) ? 1.0 - sab / std::sqrt(saa * sbb) : (sbb > 0 ? 1.0 : 0.0);
         return balance_ * ei + (1.0 - balance_) * es;
     }
 
@@ -8560,6 +10819,7 @@ private:
     Quantization quant_;
     Image<float> L_;
     double balance_ = 0.5;
+    double variance_ = 1.0;  // of the background's L* (at least 1)
     detail::LinearTable lin_;
 };
 

@@ -1,0 +1,294 @@
+// camo-gallery: renders the bundled sample and (when present) photo scenes at the three
+// difficulties and with each of the paper's baselines, scores every result, and writes a contact
+// sheet (PNG), an HTML page with the scores and a JSON of the numbers.
+//   camo-gallery [--data DIR] [--output-dir DIR] [--quick] [--seed N]
+// Rows: one scene each. Columns: the figure pasted as is, camo easy, medium, hard, then the
+// baselines alpha, poisson, texture-transfer, poisson-texture (crops around the figure).
+// Figures of photo scenes are placed by the global placement search. --data defaults to
+// ../shared/data beside the project when it exists.
+// SPDX-License-Identifier: MIT
+#include <camo/camo.hpp>
+
+#include "io.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#ifndef CAMO_ASSET_DIR
+#define CAMO_ASSET_DIR "examples/assets"
+#endif
+
+namespace {
+
+struct SceneDef {
+    std::string name, background, figure;
+    double figure_share;    // figure box side / background's shorter side (photo scenes)
+    bool fixed = false;     // the sample: fixed placement
+    camo::Placement at;
+};
+
+struct Column {
+    std::string name;
+    bool baseline;
+    camo::Baseline method;
+    camo::Difficulty difficulty;
+};
+
+struct Cell {
+    camo::QualityScores q;
+    double ms = 0;
+    camo::Image<std::uint8_t> tile;
+};
+
+camo::Image<std::uint8_t> crop_scale(const camo::Image<std::uint8_t>& img, camo::Rect r, int th) {
+    const int tw = std::max(1, int(std::lround(double(r.w) * th / std::max(1, r.h))));
+    camo::Image<std::uint8_t> out(tw, th, 3);
+    for (int y = 0; y < th; ++y)
+        for (int x = 0; x < tw; ++x) {
+            float px[4];
+            camo::sample_bilinear(img.cview(), r.x + (x + 0.5) * r.w / tw, r.y + (y + 0.5) * r.h / th, px, camo::Border::clamp);
+            for (int c = 0; c < 3; ++c) out.at(x, y, c) = camo::to_u8(px[c]);
+        }
+    return out;
+}
+
+std::string fmt(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.3f", v);
+    return b;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    std::string data = "", out_dir = "camo-gallery";
+    bool quick = false;
+    std::uint64_t seed = 1;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (a == "--quick") quick = true;
+        else if (a == "--data" && i + 1 < argc) data = argv[++i];
+        else if (a == "--output-dir" && i + 1 < argc) out_dir = argv[++i];
+        else if (a == "--seed" && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
+        else {
+            std::fprintf(stderr, "usage: camo-gallery [--data DIR] [--output-dir DIR] [--quick] [--seed N]\n");
+            return 2;
+        }
+    }
+    if (data.empty()) {
+        const std::string guess = std::string(CAMO_ASSET_DIR) + "/../../../shared/data";
+        std::string err;
+        camo::Image<std::uint8_t> probe;
+        if (camo_io::load_image(guess + "/fg_horse.png", probe, err)) data = guess;
+    }
+    std::vector<SceneDef> scenes;
+    {
+        SceneDef s;
+        s.name = "sample: canyon + cat face";
+        s.background = std::string(CAMO_ASSET_DIR) + "/background.png";
+        s.figure = std::string(CAMO_ASSET_DIR) + "/cat_face.png";
+        s.fixed = true;
+        s.at.x = 150;
+        s.at.y = 182;
+        s.at.scale = 0.6;
+        scenes.push_back(s);
+    }
+    if (!data.empty() && !quick) {
+        const char* pairs[][3] = {{"canyon + lion", "bg_black_canyon.jpg", "fg_lion.png"},
+                                  {"cliff + horse", "bg_rock_cliff.jpg", "fg_horse.png"},
+                                  {"mudstone + dog", "bg_mudstone.jpg", "fg_dog.png"},
+                                  {"alps + horse", "bg_alpine_landscape.jpg", "fg_horse.png"},
+                                  {"bark + lion", "bg_burnt_bark.jpg", "fg_lion.png"},
+                                  {"meadow + dog", "bg_grass_meadow.jpg", "fg_dog.png"}};
+        for (const auto& p : pairs) {
+            SceneDef s;
+            s.name = p[0];
+            s.background = data + "/" + p[1];
+            s.figure = data + "/" + p[2];
+            s.figure_share = 0.3;
+            scenes.push_back(s);
+        }
+    }
+    const std::vector<Column> cols = {
+        {"pasted", true, camo::Baseline::alpha, camo::Difficulty::easy},
+        {"camo easy", false, camo::Baseline::alpha, camo::Difficulty::easy},
+        {"camo medium", false, camo::Baseline::alpha, camo::Difficulty::medium},
+        {"camo hard", false, camo::Baseline::alpha, camo::Difficulty::hard},
+        {"alpha", true, camo::Baseline::alpha, camo::Difficulty::easy},
+        {"poisson", true, camo::Baseline::poisson, camo::Difficulty::easy},
+        {"texture-transfer", true, camo::Baseline::texture_transfer, camo::Difficulty::easy},
+        {"poisson-texture", true, camo::Baseline::poisson_texture, camo::Difficulty::easy}};
+    const int th = 180;
+    std::vector<std::vector<Cell>> grid;
+    std::vector<std::string> names;
+    std::string err;
+    for (const SceneDef& sd : scenes) {
+        camo::Image<std::uint8_t> bg, fg;
+        if (!camo_io::load_image(sd.background, bg, err) || !camo_io::load_image(sd.figure, fg, err)) {
+            std::fprintf(stderr, "camo-gallery: skipping %s: %s\n", sd.name.c_str(), err.c_str());
+            continue;
+        }
+        camo::Placement at = sd.at;
+        camo::Options opt;
+        opt.seed = seed;
+        if (!sd.fixed) {
+            camo::Expected<camo::Mask> m = camo::binarize(fg.cview(), fg.channels() - 1);
+            const camo::Rect b = m.ok() ? camo::mask_bbox(m->cview()) : camo::Rect{0, 0, fg.width(), fg.height()};
+            at.scale = sd.figure_share * std::min(bg.width(), bg.height()) / std::max(b.w, b.h);
+            camo::Expected<camo::PlacementSearch> ps = camo::PlacementSearch::create(bg.cview(), fg.cview(), {}, opt);
+            camo::SearchOptions so;
+            so.top = 1;
+            camo::Expected<std::vector<camo::PlacementScore>> best =
+                ps.ok() ? ps->global(at, so) : camo::Expected<std::vector<camo::PlacementScore>>(ps.status());
+            if (!best.ok() || best->empty()) {
+                std::fprintf(stderr, "camo-gallery: %s: %s\n", sd.name.c_str(), best.status().message().c_str());
+                continue;
+            }
+            at = best->front().at;
+        }
+        std::fprintf(stderr, "%s: figure at (%.0f, %.0f) angle %.1f scale %.3f\n", sd.name.c_str(), at.x, at.y,
+                     at.angle_deg, at.scale);
+        camo::Scene scene(bg.cview());
+        scene.add_figure(fg.cview(), at);
+        std::vector<Cell> row;
+        camo::Rect box;
+        for (const Column& c : cols) {
+            camo::Expected<camo::Result> r = [&]() -> camo::Expected<camo::Result> {
+                try {
+                    if (c.name == "pasted") {
+                        camo::Options o = opt;
+                        return camo::camouflage_baseline(scene, camo::Baseline::alpha, o);
+                    }
+                    if (c.baseline) return camo::camouflage_baseline(scene, c.method, opt);
+                    camo::Options o = opt;
+                    o.difficulty = c.difficulty;
+                    return camo::camouflage(scene, o);
+                } catch (const camo::Error& e) {
+                    return e.status();
+                }
+            }();
+            if (!r.ok()) {
+                std::fprintf(stderr, "camo-gallery: %s / %s: %s\n", sd.name.c_str(), c.name.c_str(), r.status().message().c_str());
+                return 4;
+            }
+            Cell cell;
+            cell.q = r->report.figures[0].quality;
+            cell.ms = r->report.total_ms;
+            if (c.name == "pasted") {
+                // the figure as is: its own pixels over the background, scored the same way
+                camo::Expected<camo::PlacedFigure> pf = camo::place_figure(fg.cview(), {}, at, bg.width(), bg.height());
+                camo::Image<std::uint8_t> img = camo::Image<std::uint8_t>::copy_of(r->image.cview());
+                for (int y = 0; y < img.height(); ++y)
+                    for (int x = 0; x < img.width(); ++x)
+                        if (pf->mask.at(x, y))
+                            for (int ch = 0; ch < 3; ++ch) img.at(x, y, ch) = pf->rgb.at(x, y, ch);
+                camo::Expected<camo::Image<float>> L = camo::to_luminance(pf->rgb.cview());
+                camo::Expected<camo::QualityScores> q = camo::score_figure(img.cview(), pf->mask.cview(), L->cview());
+                if (q.ok()) cell.q = q.value();
+                r->image = std::move(img);
+            }
+            if (box.empty()) {
+                const camo::Rect b = r->figures[0].bbox;
+                const int m = std::max(b.w, b.h) / 3;
+                box.x = std::max(0, b.x - m);
+                box.y = std::max(0, b.y - m);
+                box.w = std::min(bg.width(), b.right() + m) - box.x;
+                box.h = std::min(bg.height(), b.bottom() + m) - box.y;
+            }
+            cell.tile = crop_scale(r->image, box, th);
+            std::fprintf(stderr, "  %-17s immersion %.3f outline %.3f recognisability %.3f (%.0f ms)\n", c.name.c_str(),
+                         cell.q.immersion, cell.q.outline, cell.q.recognisability, cell.ms);
+            row.push_back(std::move(cell));
+        }
+        grid.push_back(std::move(row));
+        names.push_back(sd.name);
+    }
+    if (grid.empty()) return 3;
+    // contact sheet: rows of tiles, 4 px gaps
+    int sheet_w = 0;
+    for (const auto& row : grid) {
+        int w = 4;
+        for (const Cell& c : row) w += c.tile.width() + 4;
+        sheet_w = std::max(sheet_w, w);
+    }
+    const int sheet_h = 4 + int(grid.size()) * (th + 4);
+    camo::Image<std::uint8_t> sheet(sheet_w, sheet_h, 3, 255);
+    for (std::size_t r = 0; r < grid.size(); ++r) {
+        int x0 = 4;
+        const int y0 = 4 + int(r) * (th + 4);
+        for (const Cell& c : grid[r]) {
+            for (int y = 0; y < c.tile.height(); ++y)
+                for (int x = 0; x < c.tile.width(); ++x)
+                    for (int ch = 0; ch < 3; ++ch) sheet.at(x0 + x, y0 + y, ch) = c.tile.at(x, y, ch);
+            x0 += c.tile.width() + 4;
+        }
+    }
+    if (!camo_io::make_dir(out_dir, err) || !camo_io::write_png(out_dir + "/contact_sheet.png", sheet.cview(), err))
+        return std::fprintf(stderr, "camo-gallery: %s\n", err.c_str()), 5;
+    for (std::size_t r = 0; r < grid.size(); ++r)
+        for (std::size_t c = 0; c < cols.size(); ++c) {
+            std::string fn = "tile_" + std::to_string(r) + "_" + cols[c].name + ".png";
+            for (char& ch : fn)
+                if (ch == ' ') ch = '_';
+            if (!camo_io::write_png(out_dir + "/" + fn, grid[r][c].tile.cview(), err))
+                return std::fprintf(stderr, "camo-gallery: %s\n", err.c_str()), 5;
+        }
+    // HTML and JSON with the scores, plus the means per column
+    std::string html = "<!doctype html><meta charset=utf-8><title>camo gallery</title>\n"
+                       "<style>body{font:14px sans-serif;margin:2em}td,th{padding:4px 8px;text-align:center}"
+                       "img{height:180px}</style>\n<h1>camo gallery</h1>\n"
+                       "<p>Each row a scene, each column a method. Scores: immersion (1 = the figure's texture "
+                       "is as close to its surroundings as they are to themselves; higher hides better), outline "
+                       "(edge strength along the figure's outline over the background's own, about 1 = no "
+                       "visible outline; lower hides better), recognisability (correlation of the smoothed "
+                       "luminance with the figure's own; what is left to find).</p>\n";
+    camo::JsonWriter j;
+    j.begin_object().kv("seed", double(seed)).key("scenes").begin_array();
+    std::vector<double> mi(cols.size(), 0), mo(cols.size(), 0), mr(cols.size(), 0);
+    for (std::size_t r = 0; r < grid.size(); ++r) {
+        html += "<h2>" + names[r] + "</h2>\n<table><tr>";
+        for (const Column& c : cols) html += "<th>" + c.name + "</th>";
+        html += "</tr>\n<tr>";
+        j.begin_object().kv("name", names[r]).key("results").begin_array();
+        for (std::size_t c = 0; c < cols.size(); ++c) {
+            std::string fn = "tile_" + std::to_string(r) + "_" + cols[c].name + ".png";
+            for (char& ch : fn)
+                if (ch == ' ') ch = '_';
+            html += "<td><img src=\"" + fn + "\"></td>";
+            const camo::QualityScores& q = grid[r][c].q;
+            j.begin_object().kv("method", cols[c].name).kv("immersion", q.immersion).kv("outline", q.outline)
+                .kv("recognisability", q.recognisability).kv("ms", grid[r][c].ms).end_object();
+            mi[c] += q.immersion / double(grid.size());
+            mo[c] += q.outline / double(grid.size());
+            mr[c] += q.recognisability / double(grid.size());
+        }
+        j.end_array().end_object();
+        html += "</tr>\n<tr>";
+        for (std::size_t c = 0; c < cols.size(); ++c) {
+            const camo::QualityScores& q = grid[r][c].q;
+            html += "<td>imm " + fmt(q.immersion) + "<br>outl " + fmt(q.outline) + "<br>rec " + fmt(q.recognisability) + "</td>";
+        }
+        html += "</tr></table>\n";
+    }
+    j.end_array().key("means").begin_array();
+    html += "<h2>Means over " + std::to_string(grid.size()) + " scenes</h2>\n<table><tr><th>method</th><th>immersion</th>"
+            "<th>outline</th><th>recognisability</th></tr>\n";
+    std::printf("%-18s %10s %10s %16s   (means over %zu scenes)\n", "method", "immersion", "outline", "recognisability",
+                grid.size());
+    for (std::size_t c = 0; c < cols.size(); ++c) {
+        j.begin_object().kv("method", cols[c].name).kv("immersion", mi[c]).kv("outline", mo[c]).kv("recognisability", mr[c]).end_object();
+        html += "<tr><td>" + cols[c].name + "</td><td>" + fmt(mi[c]) + "</td><td>" + fmt(mo[c]) + "</td><td>" + fmt(mr[c]) + "</td></tr>\n";
+        std::printf("%-18s %10.3f %10.3f %16.3f\n", cols[c].name.c_str(), mi[c], mo[c], mr[c]);
+    }
+    html += "</table>\n<p><img src=\"contact_sheet.png\" style=\"height:auto;max-width:100%\"></p>\n";
+    j.end_array().end_object();
+    if (!camo_io::write_text(out_dir + "/index.html", html, err) || !camo_io::write_text(out_dir + "/scores.json", j.str() + "\n", err))
+        return std::fprintf(stderr, "camo-gallery: %s\n", err.c_str()), 5;
+    std::fprintf(stderr, "gallery written to %s/ (contact_sheet.png, index.html, scores.json)\n", out_dir.c_str());
+    return 0;
+}

@@ -1,0 +1,485 @@
+#include "camo_test.hpp"
+
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace {
+
+using camo::Image;
+using camo::Mask;
+
+Image<std::uint8_t> random_rgb(int w, int h, std::uint64_t seed, int lo = 0, int hi = 255) {
+    camo::Rng rng(seed);
+    Image<std::uint8_t> img(w, h, 3);
+    for (auto& v : img.storage()) v = static_cast<std::uint8_t>(rng.between(lo, hi));
+    return img;
+}
+
+Mask disc_mask(int w, int h, double cx, double cy, double r) {
+    Mask m(w, h, 1, 0);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
+            if (dx * dx + dy * dy <= r * r) m.at(x, y) = 255;
+        }
+    return m;
+}
+
+Mask rect_mask(int w, int h, camo::Rect r) {
+    Mask m(w, h, 1, 0);
+    for (int y = r.y; y < r.bottom(); ++y)
+        for (int x = r.x; x < r.right(); ++x) m.at(x, y) = 255;
+    return m;
+}
+
+// A smooth, structured background (texture-transfer tests need more than noise).
+Image<std::uint8_t> structured(int w, int h, std::uint64_t seed) {
+    camo::Rng rng(seed);
+    Image<std::uint8_t> img(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double v = 120 + 60 * std::sin(x * 0.21) * std::cos(y * 0.17) + 30 * std::sin((x - 2 * y) * 0.05) +
+                             rng.uniform(-10, 10);
+            img.at(x, y, 0) = camo::to_u8(static_cast<float>(v));
+            img.at(x, y, 1) = camo::to_u8(static_cast<float>(v * 0.9));
+            img.at(x, y, 2) = camo::to_u8(static_cast<float>(v * 0.7 + 20));
+        }
+    return img;
+}
+
+// Pixels outside the mask equal the background's RGB bytes; output has 3 channels.
+void check_outside_untouched(const Image<std::uint8_t>& out, const camo::ConstImageView<std::uint8_t>& bg, const Mask& m) {
+    REQUIRE(out.channels() == 3);
+    REQUIRE(out.width() == bg.width());
+    REQUIRE(out.height() == bg.height());
+    bool same = true;
+    for (int y = 0; y < bg.height(); ++y)
+        for (int x = 0; x < bg.width(); ++x)
+            if (!m.at(x, y))
+                for (int c = 0; c < 3; ++c) same = same && out.at(x, y, c) == bg.at(x, y, c);
+    CHECK(same);
+}
+
+// Dense Gaussian elimination with partial pivoting.
+std::vector<double> dense_solve(std::vector<std::vector<double>> A, std::vector<double> b) {
+    const std::size_t n = b.size();
+    for (std::size_t k = 0; k < n; ++k) {
+        std::size_t piv = k;
+        for (std::size_t i = k + 1; i < n; ++i)
+            if (std::fabs(A[i][k]) > std::fabs(A[piv][k])) piv = i;
+        std::swap(A[k], A[piv]);
+        std::swap(b[k], b[piv]);
+        for (std::size_t i = k + 1; i < n; ++i) {
+            const double f = A[i][k] / A[k][k];
+            for (std::size_t j = k; j < n; ++j) A[i][j] -= f * A[k][j];
+            b[i] -= f * b[k];
+        }
+    }
+    std::vector<double> x(n);
+    for (std::size_t k = n; k-- > 0;) {
+        double s = b[k];
+        for (std::size_t j = k + 1; j < n; ++j) s -= A[k][j] * x[j];
+        x[k] = s / A[k][k];
+    }
+    return x;
+}
+
+}  // namespace
+
+TEST_CASE("baselines: names round-trip through parse_baseline") {
+    const camo::Baseline all[] = {camo::Baseline::alpha, camo::Baseline::poisson, camo::Baseline::texture_transfer,
+                                  camo::Baseline::poisson_texture};
+    const char* names[] = {"alpha", "poisson", "texture-transfer", "poisson-texture"};
+    for (int i = 0; i < 4; ++i) {
+        CHECK(std::string(camo::baseline_name(all[i])) == names[i]);
+        camo::Baseline b = camo::Baseline::alpha;
+        CHECK(camo::parse_baseline(names[i], b));
+        CHECK(b == all[i]);
+    }
+    camo::Baseline b = camo::Baseline::poisson;
+    for (const char* bad : {"", "Alpha", "texture_transfer", "poisson-", "ours"}) {
+        CHECK_FALSE(camo::parse_baseline(bad, b));
+        CHECK(b == camo::Baseline::poisson);  // unchanged
+    }
+}
+
+TEST_CASE("baselines: alpha_blend is the rounded convex combination inside the mask") {
+    const auto bg = random_rgb(31, 23, 1), fig = random_rgb(31, 23, 2);
+    const Mask m = disc_mask(31, 23, 15, 11, 8);
+    const Image<std::uint8_t> half = camo::alpha_blend(bg.cview(), fig.cview(), m.cview());
+    const Image<std::uint8_t> quarter = camo::alpha_blend(bg.cview(), fig.cview(), m.cview(), 0.25);
+    const Image<std::uint8_t> zero = camo::alpha_blend(bg.cview(), fig.cview(), m.cview(), 0.0);
+    const Image<std::uint8_t> one = camo::alpha_blend(bg.cview(), fig.cview(), m.cview(), 1.0);
+    check_outside_untouched(half, bg.cview(), m);
+    check_outside_untouched(quarter, bg.cview(), m);
+    CHECK(zero == bg);
+    for (int y = 0; y < 23; ++y)
+        for (int x = 0; x < 31; ++x)
+            if (m.at(x, y))
+                for (int c = 0; c < 3; ++c) {
+                    const int b = bg.at(x, y, c), f = fig.at(x, y, c);
+                    CHECK(int(half.at(x, y, c)) == (b + f + 1) / 2);              // round half up
+                    CHECK(int(quarter.at(x, y, c)) == (3 * b + f + 2) / 4);
+                    CHECK(int(one.at(x, y, c)) == f);
+                }
+    // a 4-channel background is read as RGB
+    Image<std::uint8_t> bg4(31, 23, 4, 9);
+    for (int y = 0; y < 23; ++y)
+        for (int x = 0; x < 31; ++x)
+            for (int c = 0; c < 3; ++c) bg4.at(x, y, c) = bg.at(x, y, c);
+    CHECK(camo::alpha_blend(bg4.cview(), fig.cview(), m.cview()).value() == half);
+}
+
+TEST_CASE("baselines: the Poisson conjugate gradient agrees with dense Gaussian elimination") {
+    camo::Rng rng(5);
+    for (int trial = 0; trial < 12; ++trial) {
+        const int W = 3 + static_cast<int>(rng.below(7)), H = 3 + static_cast<int>(rng.below(6));
+        Mask m(W, H, 1, 0);
+        for (auto& v : m.storage()) v = rng.uniform() < 0.6 ? 255 : 0;  // touches the image border too
+        m.at(static_cast<int>(rng.below(std::uint64_t(W))), static_cast<int>(rng.below(std::uint64_t(H)))) = 0;
+        if (camo::count_nonzero(m.cview()) == 0) m.at(0, 0) = 255, m.at(1, 0) = 0;
+        if (camo::count_nonzero(m.cview()) == m.pixel_count()) m.at(0, 0) = 0;
+        std::vector<double> g(m.pixel_count()), bnd(m.pixel_count());
+        for (auto& v : g) v = rng.uniform(0, 255);
+        for (auto& v : bnd) v = rng.uniform(0, 255);
+        // the system from its definition: |N_p| f_p - sum_{q in mask} f_q = sum_{q in mask} (g_p - g_q) + sum_{q not} bg_q
+        std::vector<int> id(m.pixel_count(), -1);
+        int n = 0;
+        for (int i = 0; i < W * H; ++i)
+            if (m.storage()[std::size_t(i)]) id[std::size_t(i)] = n++;
+        std::vector<std::vector<double>> A(std::size_t(n), std::vector<double>(std::size_t(n), 0.0));
+        std::vector<double> b(std::size_t(n), 0.0);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const int p = y * W + x, k = id[std::size_t(p)];
+                if (k < 0) continue;
+                const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+                for (int j = 0; j < 4; ++j) {
+                    if (nx[j] < 0 || ny[j] < 0 || nx[j] >= W || ny[j] >= H) continue;
+                    const int q = ny[j] * W + nx[j];
+                    A[std::size_t(k)][std::size_t(k)] += 1;
+                    if (id[std::size_t(q)] >= 0) {
+                        A[std::size_t(k)][std::size_t(id[std::size_t(q)])] -= 1;
+                        b[std::size_t(k)] += g[std::size_t(p)] - g[std::size_t(q)];
+                    } else {
+                        b[std::size_t(k)] += bnd[std::size_t(q)];
+                    }
+                }
+            }
+        const std::vector<double> want = dense_solve(A, b);
+        const camo::detail::PoissonSystem sys = camo::detail::poisson_system(m.cview());
+        REQUIRE(sys.pixel.size() == std::size_t(n));
+        std::vector<double> x;
+        const camo::detail::PoissonStats st = camo::detail::poisson_solve(sys, g, bnd, x, 1000, 1e-13);
+        CHECK(st.converged);
+        CHECK(st.iterations <= n + 1);  // CG: at most n steps in exact arithmetic
+        for (int k = 0; k < n; ++k) CHECK(x[std::size_t(k)] == doctest::Approx(want[std::size_t(k)]).epsilon(1e-8));
+    }
+}
+
+TEST_CASE("baselines: with zero guidance the Poisson solution is the harmonic interpolation (linear, x^2 - y^2)") {
+    const int W = 40, H = 32;
+    const Mask m = disc_mask(W, H, 20, 16, 12);  // away from the image border
+    const camo::detail::PoissonSystem sys = camo::detail::poisson_system(m.cview());
+    std::vector<double> g(m.pixel_count(), 77.0), lin(m.pixel_count()), quad(m.pixel_count()), x;
+    for (int y = 0; y < H; ++y)
+        for (int xx = 0; xx < W; ++xx) {
+            lin[std::size_t(y * W + xx)] = 30 + 2.5 * xx - 1.5 * y;
+            quad[std::size_t(y * W + xx)] = 100 + 0.1 * (double(xx) * xx - double(y) * y);  // discrete harmonic too
+        }
+    for (const auto* f : {&lin, &quad}) {
+        const camo::detail::PoissonStats st = camo::detail::poisson_solve(sys, g, *f, x, 5000, 1e-12);
+        CHECK(st.converged);
+        double worst = 0;
+        for (std::size_t k = 0; k < sys.pixel.size(); ++k)
+            worst = std::max(worst, std::fabs(x[k] - (*f)[std::size_t(sys.pixel[k])]));
+        CHECK(worst < 1e-7);
+    }
+}
+
+TEST_CASE("baselines: poisson_clone of the background, or of the background plus a constant, returns the background") {
+    // textured deep inside the mask, flat around its outline: then f = bg solves the equations exactly
+    const int W = 48, H = 40;
+    const Mask m = disc_mask(W, H, 24, 20, 14);
+    const Mask core = disc_mask(W, H, 24, 20, 10);
+    Image<std::uint8_t> bg(W, H, 3, 0);
+    camo::Rng rng(3);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            for (int c = 0; c < 3; ++c)
+                bg.at(x, y, c) = core.at(x, y) ? static_cast<std::uint8_t>(rng.between(60, 190)) : static_cast<std::uint8_t>(100 + 20 * c);
+    Image<std::uint8_t> up = bg, down = bg;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (m.at(x, y))
+                for (int c = 0; c < 3; ++c) {
+                    up.at(x, y, c) = static_cast<std::uint8_t>(bg.at(x, y, c) + 40);  // <= 230
+                    down.at(x, y, c) = static_cast<std::uint8_t>(bg.at(x, y, c) - 55);  // >= 5
+                }
+    CHECK(camo::poisson_clone(bg.cview(), bg.cview(), m.cview()).value() == bg);
+    CHECK(camo::poisson_clone(bg.cview(), up.cview(), m.cview()).value() == bg);
+    CHECK(camo::poisson_clone(bg.cview(), down.cview(), m.cview()).value() == bg);
+    // and pasting it as is would not have: the oracle is not vacuous
+    CHECK(camo::alpha_blend(bg.cview(), up.cview(), m.cview(), 1.0).value() != bg);
+}
+
+TEST_CASE("baselines: poisson_clone depends only on the figure's gradients and leaves the outside alone") {
+    const auto bg = structured(64, 50, 4), fig = random_rgb(64, 50, 8, 30, 200);
+    const Mask m = disc_mask(64, 50, 30, 26, 15);
+    Image<std::uint8_t> fig2 = fig;
+    for (auto& v : fig2.storage()) v = static_cast<std::uint8_t>(v + 25);  // constant offset (no overflow)
+    const Image<std::uint8_t> a = camo::poisson_clone(bg.cview(), fig.cview(), m.cview());
+    const Image<std::uint8_t> b = camo::poisson_clone(bg.cview(), fig2.cview(), m.cview());
+    check_outside_untouched(a, bg.cview(), m);
+    int worst = 0;
+    for (std::size_t i = 0; i < a.storage().size(); ++i) worst = std::max(worst, std::abs(int(a.storage()[i]) - int(b.storage()[i])));
+    CHECK(worst <= 1);
+    // the result keeps the figure's gradients: differences of neighbours inside the mask follow the figure
+    double err = 0, base = 0;
+    int pairs = 0;
+    for (int y = 1; y < 49; ++y)
+        for (int x = 1; x < 63; ++x)
+            if (m.at(x, y) && m.at(x + 1, y)) {
+                err += std::abs((int(a.at(x + 1, y, 1)) - a.at(x, y, 1)) - (int(fig.at(x + 1, y, 1)) - fig.at(x, y, 1)));
+                base += std::abs((int(bg.at(x + 1, y, 1)) - bg.at(x, y, 1)) - (int(fig.at(x + 1, y, 1)) - fig.at(x, y, 1)));
+                ++pairs;
+            }
+    CHECK(err / pairs < 0.2 * base / pairs);
+}
+
+TEST_CASE("baselines: the boundary cut is the cheapest 8-connected path (brute force)") {
+    camo::Rng rng(12);
+    for (int trial = 0; trial < 30; ++trial) {
+        const int len = 1 + static_cast<int>(rng.below(6)), band = 1 + static_cast<int>(rng.below(4));
+        std::vector<float> cost(std::size_t(len * band));
+        for (auto& v : cost) v = static_cast<float>(rng.below(20));
+        std::vector<float> cum;
+        std::vector<int> seam;
+        const float got = camo::detail::boundary_cut(cost, len, band, cum, seam);
+        // the returned seam is a valid path with the returned cost
+        float sum = 0;
+        bool valid = true;
+        for (int i = 0; i < len; ++i) {
+            valid = valid && seam[std::size_t(i)] >= 0 && seam[std::size_t(i)] < band;
+            if (i) valid = valid && std::abs(seam[std::size_t(i)] - seam[std::size_t(i - 1)]) <= 1;
+            sum += cost[std::size_t(i * band + seam[std::size_t(i)])];
+        }
+        CHECK(valid);
+        CHECK(sum == got);
+        // all band^len paths
+        float best = std::numeric_limits<float>::infinity();
+        std::vector<int> p(std::size_t(len), 0);
+        for (;;) {
+            bool ok = true;
+            float s = 0;
+            for (int i = 0; i < len; ++i) {
+                if (i && std::abs(p[std::size_t(i)] - p[std::size_t(i - 1)]) > 1) ok = false;
+                s += cost[std::size_t(i * band + p[std::size_t(i)])];
+            }
+            if (ok) best = std::min(best, s);
+            int i = 0;
+            while (i < len && ++p[std::size_t(i)] == band) p[std::size_t(i++)] = 0;
+            if (i == len) break;
+        }
+        CHECK(got == best);
+    }
+}
+
+TEST_CASE("baselines: texture_transfer copies background pixels from outside the mask, deterministically") {
+    const auto bg = structured(96, 80, 6);
+    const Mask m = disc_mask(96, 80, 50, 42, 17);
+    const auto fig = random_rgb(96, 80, 9, 40, 220);
+    camo::TextureTransferOptions o;
+    o.patch = 9;
+    o.overlap = 3;
+    Image<std::int32_t> prov;
+    const Image<std::uint8_t> out = camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o, &prov);
+    check_outside_untouched(out, bg.cview(), m);
+    REQUIRE(prov.width() == 96);
+    bool prov_ok = true, bytes_ok = true, in_palette = true;
+    std::set<std::uint32_t> palette;  // colours of the background outside the mask
+    for (int y = 0; y < 80; ++y)
+        for (int x = 0; x < 96; ++x)
+            if (!m.at(x, y)) palette.insert(std::uint32_t(bg.at(x, y, 0)) << 16 | std::uint32_t(bg.at(x, y, 1)) << 8 | bg.at(x, y, 2));
+    std::set<std::int32_t> sources;
+    for (int y = 0; y < 80; ++y)
+        for (int x = 0; x < 96; ++x) {
+            const std::int32_t s = prov.at(x, y);
+            if (!m.at(x, y)) {
+                prov_ok = prov_ok && s == -1;
+                continue;
+            }
+            prov_ok = prov_ok && s >= 0 && s < 96 * 80 && !m.storage()[std::size_t(s)];
+            if (s < 0) continue;
+            sources.insert(s);
+            for (int c = 0; c < 3; ++c) bytes_ok = bytes_ok && out.at(x, y, c) == bg.at(s % 96, s / 96, c);
+            in_palette = in_palette &&
+                         palette.count(std::uint32_t(out.at(x, y, 0)) << 16 | std::uint32_t(out.at(x, y, 1)) << 8 | out.at(x, y, 2));
+        }
+    CHECK(prov_ok);
+    CHECK(bytes_ok);
+    CHECK(in_palette);
+    CHECK(sources.size() > 100);  // many distinct source pixels, not one smeared colour
+    // same seed, same bytes; another seed, another result
+    CHECK(camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o).value() == out);
+    o.seed = 2;
+    CHECK(camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o).value() != out);
+}
+
+TEST_CASE("baselines: without overlap every block is one rigid copy; the first block is the best correspondence") {
+    const auto bg = structured(70, 60, 13);
+    const camo::Rect box{30, 24, 18, 14};
+    const Mask m = rect_mask(70, 60, box);
+    const auto fig = random_rgb(70, 60, 14, 50, 200);
+    camo::TextureTransferOptions o;
+    o.patch = 6;
+    o.overlap = 0;
+    o.tolerance = 0;
+    o.correspondence_weight = 1;
+    o.max_candidates = 100000;  // every window (stride 1)
+    Image<std::int32_t> prov;
+    (void)camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o, &prov).value();
+    // rigid: inside each 6x6 block the offset source - target is constant
+    bool rigid = true;
+    for (int y = box.y; y < box.bottom(); ++y)
+        for (int x = box.x; x < box.right(); ++x) {
+            const int bx = box.x + (x - box.x) / 6 * 6, by = box.y + (y - box.y) / 6 * 6;
+            const int s0 = prov.at(bx, by), s = prov.at(x, y);
+            rigid = rigid && (s % 70 - x) == (s0 % 70 - bx) && (s / 70 - y) == (s0 / 70 - by);
+        }
+    CHECK(rigid);
+    // the first block's source is the window with the least squared L* difference (brute force)
+    const Image<float> lab = camo::to_lab(bg.cview());
+    const Image<float> fl = camo::to_lab(fig.cview());
+    double best = 1e300;
+    int bs = -1;
+    for (int sy = 0; sy + 6 <= 60; ++sy)
+        for (int sx = 0; sx + 6 <= 70; ++sx) {
+            bool touches = false;
+            for (int v = 0; v < 6; ++v)
+                for (int u = 0; u < 6; ++u) touches = touches || m.at(sx + u, sy + v);
+            if (touches) continue;
+            double e = 0;
+            for (int v = 0; v < 6; ++v)
+                for (int u = 0; u < 6; ++u) {
+                    const double d = double(lab.at(sx + u, sy + v, 0)) - fl.at(box.x + u, box.y + v, 0);
+                    e += d * d;
+                }
+            if (e < best) best = e, bs = sy * 70 + sx;
+        }
+    CHECK(prov.at(box.x, box.y) == bs);
+}
+
+TEST_CASE("baselines: texture_transfer only copies from windows wholly outside the mask") {
+    // everything is figure except two 5x5 holes; hole A has its centre pixel masked, so only the
+    // window on hole B may be copied (a window touching the mask at one pixel is not a source)
+    const auto bg = structured(40, 30, 31), fig = random_rgb(40, 30, 32, 60, 180);
+    Mask m(40, 30, 1, 255);
+    for (int y = 0; y < 5; ++y)
+        for (int x = 0; x < 5; ++x) {
+            m.at(2 + x, 2 + y) = 0;
+            m.at(20 + x, 10 + y) = 0;
+        }
+    m.at(4, 4) = 255;
+    camo::TextureTransferOptions o;
+    o.patch = 5;
+    o.overlap = 2;
+    o.tolerance = 10;  // take nearly any candidate
+    Image<std::int32_t> prov;
+    (void)camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o, &prov).value();
+    bool inside_b = true;
+    for (int y = 0; y < 30; ++y)
+        for (int x = 0; x < 40; ++x)
+            if (m.at(x, y)) {
+                const int s = prov.at(x, y), sx = s % 40, sy = s / 40;
+                inside_b = inside_b && sx >= 20 && sx < 25 && sy >= 10 && sy < 15;
+            }
+    CHECK(inside_b);
+}
+
+TEST_CASE("baselines: poisson_texture and run_baseline") {
+    const auto bg = structured(80, 64, 21);
+    const Mask m = disc_mask(80, 64, 40, 30, 12);
+    const auto fig = random_rgb(80, 64, 22, 60, 180);
+    Image<std::int32_t> prov;
+    const Image<std::uint8_t> pt = camo::poisson_texture(bg.cview(), fig.cview(), m.cview(), {}, {}, &prov);
+    check_outside_untouched(pt, bg.cview(), m);
+    bool ok = true;
+    for (int y = 0; y < 64; ++y)
+        for (int x = 0; x < 80; ++x)
+            if (m.at(x, y)) {
+                const std::int32_t s = prov.at(x, y);
+                ok = ok && s >= 0 && !m.storage()[std::size_t(s)];
+                for (int c = 0; c < 3 && ok; ++c) ok = pt.at(x, y, c) == bg.at(s % 80, s / 80, c);
+            }
+    CHECK(ok);
+    // poisson_texture = texture transfer towards the Poisson clone
+    const Image<std::uint8_t> clone = camo::poisson_clone(bg.cview(), fig.cview(), m.cview());
+    CHECK(camo::texture_transfer(bg.cview(), clone.cview(), m.cview()).value() == pt);
+    // the dispatcher runs the same functions with default options
+    camo::TextureTransferOptions t;
+    t.seed = 5;
+    CHECK(camo::run_baseline(camo::Baseline::alpha, bg.cview(), fig.cview(), m.cview(), 5).value() ==
+          camo::alpha_blend(bg.cview(), fig.cview(), m.cview()).value());
+    CHECK(camo::run_baseline(camo::Baseline::poisson, bg.cview(), fig.cview(), m.cview(), 5).value() == clone);
+    CHECK(camo::run_baseline(camo::Baseline::texture_transfer, bg.cview(), fig.cview(), m.cview(), 5).value() ==
+          camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), t).value());
+    CHECK(camo::run_baseline(camo::Baseline::poisson_texture, bg.cview(), fig.cview(), m.cview(), 5).value() ==
+          camo::poisson_texture(bg.cview(), fig.cview(), m.cview(), {}, t).value());
+}
+
+TEST_CASE("baselines: bad arguments are reported") {
+    using camo::Errc;
+    const auto bg = random_rgb(40, 30, 1), fig = random_rgb(40, 30, 2);
+    const Mask m = disc_mask(40, 30, 20, 15, 6);
+    const Mask empty(40, 30, 1, 0), full(40, 30, 1, 255);
+    for (const camo::Baseline b : {camo::Baseline::alpha, camo::Baseline::poisson, camo::Baseline::texture_transfer,
+                                   camo::Baseline::poisson_texture}) {
+        CAMO_CHECK_ERROR(camo::run_baseline(b, bg.cview(), fig.cview(), empty.cview()), Errc::empty_input);
+        CAMO_CHECK_ERROR(camo::run_baseline(b, bg.cview(), random_rgb(41, 30, 3).cview(), m.cview()), Errc::size_mismatch);
+        CAMO_CHECK_ERROR(camo::run_baseline(b, bg.cview(), fig.cview(), disc_mask(40, 31, 20, 15, 6).cview()), Errc::size_mismatch);
+        CAMO_CHECK_ERROR(camo::run_baseline(b, Image<std::uint8_t>(40, 30, 1).cview(), fig.cview(), m.cview()), Errc::invalid_argument);
+        CAMO_CHECK_ERROR(camo::run_baseline(b, bg.cview(), Image<std::uint8_t>(40, 30, 2).cview(), m.cview()), Errc::invalid_argument);
+        CAMO_CHECK_ERROR(camo::run_baseline(b, bg.cview(), fig.cview(), Mask(40, 30, 3, 255).cview()), Errc::invalid_argument);
+        CAMO_CHECK_ERROR(camo::run_baseline(b, camo::ConstImageView<std::uint8_t>(), fig.cview(), m.cview()), Errc::empty_input);
+        if (b != camo::Baseline::alpha)
+            CAMO_CHECK_ERROR(camo::run_baseline(b, bg.cview(), fig.cview(), full.cview()), Errc::invalid_argument);
+    }
+    CHECK(camo::alpha_blend(bg.cview(), fig.cview(), full.cview()).value().width() == 40);  // alpha blends anything
+    CAMO_CHECK_ERROR(camo::alpha_blend(bg.cview(), fig.cview(), m.cview(), 1.5), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::alpha_blend(bg.cview(), fig.cview(), m.cview(), std::nan("")), Errc::invalid_argument);
+    camo::PoissonOptions po;
+    po.max_iterations = 0;
+    CAMO_CHECK_ERROR(camo::poisson_clone(bg.cview(), fig.cview(), m.cview(), po), Errc::invalid_argument);
+    po = camo::PoissonOptions();
+    po.tolerance = 0;
+    CAMO_CHECK_ERROR(camo::poisson_clone(bg.cview(), fig.cview(), m.cview(), po), Errc::invalid_argument);
+    po.tolerance = std::numeric_limits<double>::infinity();
+    CAMO_CHECK_ERROR(camo::poisson_clone(bg.cview(), fig.cview(), m.cview(), po), Errc::invalid_argument);
+    camo::TextureTransferOptions o;
+    o.patch = 2;
+    CAMO_CHECK_ERROR(camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o), Errc::invalid_argument);
+    o.patch = 31;  // larger than the 30-pixel-high background
+    CAMO_CHECK_ERROR(camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o), Errc::invalid_argument);
+    o = camo::TextureTransferOptions();
+    o.overlap = 8;
+    CAMO_CHECK_ERROR(camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o), Errc::invalid_argument);
+    o = camo::TextureTransferOptions();
+    o.correspondence_weight = -0.1;
+    CAMO_CHECK_ERROR(camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o), Errc::invalid_argument);
+    o = camo::TextureTransferOptions();
+    o.tolerance = std::nan("");
+    CAMO_CHECK_ERROR(camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o), Errc::invalid_argument);
+    o = camo::TextureTransferOptions();
+    o.max_candidates = 0;
+    CAMO_CHECK_ERROR(camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o), Errc::invalid_argument);
+    // a mask that leaves no 15x15 window free: nothing to copy from
+    const Mask wide = rect_mask(40, 30, camo::Rect{0, 8, 40, 14});
+    CAMO_CHECK_ERROR(camo::texture_transfer(bg.cview(), fig.cview(), wide.cview()), Errc::empty_input);
+}

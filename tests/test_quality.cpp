@@ -1,0 +1,274 @@
+#include "camo_test.hpp"
+
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace {
+
+using camo::Image;
+using camo::Mask;
+
+// A busy, stationary texture: i.i.d. grey noise with a little colour.
+Image<std::uint8_t> noise_texture(int w, int h, std::uint64_t seed, int lo = 40, int hi = 215) {
+    camo::Rng rng(seed);
+    Image<std::uint8_t> img(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const int v = static_cast<int>(rng.between(lo, hi));
+            img.at(x, y, 0) = static_cast<std::uint8_t>(v);
+            img.at(x, y, 1) = static_cast<std::uint8_t>(std::max(0, v - 10));
+            img.at(x, y, 2) = static_cast<std::uint8_t>(std::max(0, v - 25));
+        }
+    return img;
+}
+
+Mask disc_mask(int w, int h, double cx, double cy, double r) {
+    Mask m(w, h, 1, 0);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
+            if (dx * dx + dy * dy <= r * r) m.at(x, y) = 255;
+        }
+    return m;
+}
+
+Image<float> luminance(const Image<std::uint8_t>& img) { return camo::to_luminance(img.cview()); }
+
+// Brute-force Pearson correlation over the mask (no smoothing).
+double pearson_brute(const Image<float>& a, const Image<float>& b, const Mask& m) {
+    std::vector<double> xa, xb;
+    for (int y = 0; y < m.height(); ++y)
+        for (int x = 0; x < m.width(); ++x)
+            if (m.at(x, y)) {
+                xa.push_back(a.at(x, y));
+                xb.push_back(b.at(x, y));
+            }
+    const double n = static_cast<double>(xa.size());
+    double ma = 0, mb = 0;
+    for (std::size_t i = 0; i < xa.size(); ++i) {
+        ma += xa[i] / n;
+        mb += xb[i] / n;
+    }
+    double saa = 0, sbb = 0, sab = 0;
+    for (std::size_t i = 0; i < xa.size(); ++i) {
+        saa += (xa[i] - ma) * (xa[i] - ma);
+        sbb += (xb[i] - mb) * (xb[i] - mb);
+        sab += (xa[i] - ma) * (xb[i] - mb);
+    }
+    return sab / std::sqrt(saa * sbb);
+}
+
+}  // namespace
+
+TEST_CASE("quality: the distance transform is the exact squared distance to the nearest site") {
+    camo::Rng rng(7);
+    for (int trial = 0; trial < 40; ++trial) {
+        const int w = 1 + static_cast<int>(rng.below(17)), h = 1 + static_cast<int>(rng.below(13));
+        const double density = trial % 4 == 0 ? 0.02 : 0.2;
+        std::vector<std::uint8_t> site(static_cast<std::size_t>(w * h), 0);
+        for (auto& s : site) s = rng.uniform() < density ? 1 : 0;
+        const std::vector<double> d2 = camo::detail::distance_transform_sq(site, w, h);
+        bool any = false;
+        for (auto s : site) any = any || s;
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                long long best = std::numeric_limits<long long>::max();
+                for (int v = 0; v < h; ++v)
+                    for (int u = 0; u < w; ++u)
+                        if (site[static_cast<std::size_t>(v * w + u)])
+                            best = std::min(best, static_cast<long long>((u - x) * (u - x) + (v - y) * (v - y)));
+                const double got = d2[static_cast<std::size_t>(y * w + x)];
+                if (any) CHECK(got == static_cast<double>(best));
+                else CHECK(got >= 1e29);
+            }
+    }
+}
+
+TEST_CASE("quality: a figure made of the background itself is fully immersed, with no outline") {
+    const auto bg = noise_texture(160, 140, 3);
+    const Mask m = disc_mask(160, 140, 80, 70, 30);
+    const Image<float> L = luminance(bg);  // "original" = what is there
+    const camo::QualityScores q = camo::score_figure(bg.cview(), m.cview(), L.cview());
+    CHECK(q.immersion > 0.95);
+    CHECK(q.immersion <= 1.0);
+    CHECK(q.outline == doctest::Approx(1.0).epsilon(0.05));
+    CHECK(q.recognisability == doctest::Approx(1.0).epsilon(1e-9));
+    CHECK(q.figure_pixels == camo::count_nonzero(m.cview()));
+    CHECK(q.ring_radius == doctest::Approx(0.25 * std::sqrt(double(q.figure_pixels))));
+    CHECK(q.figure_samples > 10);
+    CHECK(q.ring_samples > 10);
+    // ring pixels: brute force over the definition
+    std::size_t ring = 0;
+    for (int y = 0; y < 140; ++y)
+        for (int x = 0; x < 160; ++x) {
+            if (m.at(x, y)) continue;
+            bool nearf = false;
+            for (int v = 0; v < 140 && !nearf; ++v)
+                for (int u = 0; u < 160; ++u)
+                    if (m.at(u, v) && double((u - x) * (u - x) + (v - y) * (v - y)) <= q.ring_radius * q.ring_radius) {
+                        nearf = true;
+                        break;
+                    }
+            ring += nearf;
+        }
+    CHECK(q.ring_pixels == ring);
+}
+
+TEST_CASE("quality: a flat grey blob in a noisy texture is not immersed; a bright hard disc has a strong outline") {
+    const auto bg = noise_texture(160, 140, 5);
+    const auto calm = noise_texture(160, 140, 6, 90, 150);  // for the outline: moderate contrast
+    const Mask m = disc_mask(160, 140, 80, 70, 30);
+    const Image<float> L = luminance(bg);
+    Image<std::uint8_t> flat = bg, bright = calm;
+    for (int y = 0; y < 140; ++y)
+        for (int x = 0; x < 160; ++x)
+            if (m.at(x, y))
+                for (int c = 0; c < 3; ++c) {
+                    flat.at(x, y, c) = 120;
+                    bright.at(x, y, c) = 255;
+                }
+    const camo::QualityScores same = camo::score_figure(bg.cview(), m.cview(), L.cview());
+    const camo::QualityScores calm_same = camo::score_figure(calm.cview(), m.cview(), L.cview());
+    const camo::QualityScores qf = camo::score_figure(flat.cview(), m.cview(), L.cview());
+    const camo::QualityScores qb = camo::score_figure(bright.cview(), m.cview(), L.cview());
+    CHECK(qf.immersion < 0.4);
+    CHECK(qb.immersion < 0.4);
+    CHECK(qf.texture_distance > 3 * qf.texture_reference);
+    CHECK(calm_same.outline == doctest::Approx(1.0).epsilon(0.05));
+    CHECK(qb.outline > 4.0);
+    // the outline ratio is the definition: (mean contrast across the outline + jnd) / (mean ring contrast + jnd)
+    CHECK(qb.outline == doctest::Approx((qb.outline_contrast + 2.3) / (qb.ring_contrast + 2.3)));
+    CHECK(qb.ring_contrast == doctest::Approx(calm_same.ring_contrast));
+    // the ring's own contrast does not depend on what is inside the figure
+    CHECK(qf.ring_contrast == same.ring_contrast);
+    // a flat, constant figure has nothing to correlate: recognisability 0 by definition
+    CHECK(qf.recognisability == 0.0);
+}
+
+TEST_CASE("quality: a foreign texture (stripes) or a colour shift lowers immersion") {
+    const auto bg = noise_texture(160, 140, 11);
+    const Mask m = disc_mask(160, 140, 80, 70, 30);
+    const Image<float> L = luminance(bg);
+    Image<std::uint8_t> stripes = bg, tinted = bg;
+    for (int y = 0; y < 140; ++y)
+        for (int x = 0; x < 160; ++x)
+            if (m.at(x, y)) {
+                const std::uint8_t v = (x / 3) % 2 ? 200 : 60;
+                for (int c = 0; c < 3; ++c) stripes.at(x, y, c) = v;
+                tinted.at(x, y, 2) = static_cast<std::uint8_t>(std::min(255, bg.at(x, y, 2) + 70));
+            }
+    const double base = camo::score_figure(bg.cview(), m.cview(), L.cview())->immersion;
+    CHECK(camo::score_figure(stripes.cview(), m.cview(), L.cview())->immersion < 0.6 * base);
+    CHECK(camo::score_figure(tinted.cview(), m.cview(), L.cview())->immersion < 0.6 * base);
+}
+
+TEST_CASE("quality: recognisability is the smoothed-L* correlation: 1, about 0, -1, affine invariant") {
+    const int W = 150, H = 150;
+    const Mask m = disc_mask(W, H, 75, 75, 60);
+    // a smooth grey "figure" (so the result's L* spans a wide range)
+    Image<std::uint8_t> res(W, H, 3);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const double v = 128 + 80 * std::sin(x * 0.07) * std::cos(y * 0.05) + 20 * std::sin((x + y) * 0.3);
+            for (int c = 0; c < 3; ++c) res.at(x, y, c) = camo::to_u8(static_cast<float>(v));
+        }
+    const Image<float> L = luminance(res);
+    Image<float> affine = L, inverted = L, unrelated(W, H, 1);
+    camo::Rng rng(99);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            affine.at(x, y) = 0.3f * L.at(x, y) + 17.0f;
+            inverted.at(x, y) = 100.0f - L.at(x, y);
+            unrelated.at(x, y) = static_cast<float>(rng.uniform(0, 100));
+        }
+    CHECK(camo::score_figure(res.cview(), m.cview(), L.cview())->recognisability == doctest::Approx(1.0).epsilon(1e-9));
+    CHECK(camo::score_figure(res.cview(), m.cview(), affine.cview())->recognisability == doctest::Approx(1.0).epsilon(1e-6));
+    CHECK(camo::score_figure(res.cview(), m.cview(), inverted.cview())->recognisability == doctest::Approx(-1.0).epsilon(1e-6));
+    const double r0 = camo::score_figure(res.cview(), m.cview(), unrelated.cview())->recognisability;
+    CHECK(std::fabs(r0) < 0.15);
+    // unsmoothed: equals a brute-force Pearson correlation
+    camo::QualityOptions o;
+    o.sigma = 0;
+    Image<float> noisy = L;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) noisy.at(x, y) += static_cast<float>(rng.uniform(-30, 30));
+    CHECK(camo::score_figure(res.cview(), m.cview(), noisy.cview(), o)->recognisability ==
+          doctest::Approx(pearson_brute(L, noisy, m)).epsilon(1e-6));
+    // smoothing removes the independent noise: correlation rises
+    CHECK(camo::score_figure(res.cview(), m.cview(), noisy.cview())->recognisability >
+          camo::score_figure(res.cview(), m.cview(), noisy.cview(), o)->recognisability);
+    // what lies outside the figure does not enter recognisability (the smoothing is masked)
+    Image<std::uint8_t> res2 = res;
+    Image<float> noisy2 = noisy;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (!m.at(x, y)) {
+                res2.at(x, y, 0) = 255;
+                noisy2.at(x, y) = std::numeric_limits<float>::quiet_NaN();  // not read outside the mask
+            }
+    CHECK(camo::score_figure(res2.cview(), m.cview(), noisy2.cview())->recognisability ==
+          camo::score_figure(res.cview(), m.cview(), noisy.cview())->recognisability);
+}
+
+TEST_CASE("quality: deterministic, and works for a figure at the image border and for 4-channel results") {
+    const auto bg = noise_texture(90, 70, 21);
+    Mask m = disc_mask(90, 70, 5, 35, 20);  // cut by the left border
+    const Image<float> L = luminance(bg);
+    const camo::QualityScores a = camo::score_figure(bg.cview(), m.cview(), L.cview());
+    const camo::QualityScores b = camo::score_figure(bg.cview(), m.cview(), L.cview());
+    CHECK(a.immersion == b.immersion);
+    CHECK(a.outline == b.outline);
+    CHECK(a.recognisability == b.recognisability);
+    CHECK(a.immersion > 0.8);
+    Image<std::uint8_t> rgba(90, 70, 4, 7);
+    for (int y = 0; y < 70; ++y)
+        for (int x = 0; x < 90; ++x)
+            for (int c = 0; c < 3; ++c) rgba.at(x, y, c) = bg.at(x, y, c);
+    const camo::QualityScores c4 = camo::score_figure(rgba.cview(), m.cview(), L.cview());
+    CHECK(c4.immersion == a.immersion);
+    CHECK(c4.outline == a.outline);
+    // a tiny figure (smaller than one box) still scores
+    Mask tiny(90, 70, 1, 0);
+    tiny.at(40, 30) = tiny.at(41, 30) = 255;
+    const camo::QualityScores t = camo::score_figure(bg.cview(), tiny.cview(), L.cview());
+    CHECK(t.immersion > 0);
+    CHECK(t.immersion <= 1);
+    CHECK(t.figure_samples == 2);
+}
+
+TEST_CASE("quality: bad arguments are reported") {
+    using camo::Errc;
+    const auto bg = noise_texture(40, 30, 1);
+    const Mask m = disc_mask(40, 30, 20, 15, 6);
+    const Image<float> L = luminance(bg);
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), Mask(40, 30, 1, 0).cview(), L.cview()), Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), Mask(40, 30, 1, 255).cview(), L.cview()), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), disc_mask(41, 30, 20, 15, 6).cview(), L.cview()), Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), Image<float>(40, 31, 1).cview()), Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::score_figure(Image<std::uint8_t>(40, 30, 1).cview(), m.cview(), L.cview()), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), Mask(40, 30, 3, 255).cview(), L.cview()), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), Image<float>(40, 30, 3).cview()), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::score_figure(camo::ConstImageView<std::uint8_t>(), m.cview(), L.cview()), Errc::empty_input);
+    Image<float> bad = L;
+    bad.at(20, 15) = std::numeric_limits<float>::infinity();
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), bad.cview()), Errc::invalid_argument);
+    camo::QualityOptions o;
+    o.window = 8;
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), L.cview(), o), Errc::invalid_argument);
+    o = camo::QualityOptions();
+    o.sigma = -1;
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), L.cview(), o), Errc::invalid_argument);
+    o = camo::QualityOptions();
+    o.jnd = 0;
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), L.cview(), o), Errc::invalid_argument);
+    o = camo::QualityOptions();
+    o.ring_width = std::numeric_limits<double>::quiet_NaN();
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), L.cview(), o), Errc::invalid_argument);
+    o = camo::QualityOptions();
+    o.min_ring_width = 0.5;
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), L.cview(), o), Errc::invalid_argument);
+}
