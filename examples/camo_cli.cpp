@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -409,8 +410,14 @@ int main(int argc, char** argv) {
     Args a;
     const int pc = parse(argc, argv, a);
     if (pc != ok) return pc;
-    if (a.command == "generate") return run_generate(a);
-    if (a.command == "demo") return run_demo(a);
-    if (a.command == "search") return run_search(a);
+    try {  // the library throws camo::Error where a call does not return an Expected
+        if (a.command == "generate") return run_generate(a);
+        if (a.command == "demo") return run_demo(a);
+        if (a.command == "search") return run_search(a);
+    } catch (const camo::Error& e) {
+        return fail(processing_error, e.what());
+    } catch (const std::bad_alloc&) {
+        return fail(processing_error, "out of memory");
+    }
     return fail(usage_error, "unknown command '" + a.command + "' (generate, search, demo)");
 }

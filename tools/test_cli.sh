@@ -76,5 +76,38 @@ check "demo" 0 "$CAMO" demo --output-dir "$T/demo" --quiet
 for f in camouflage.png answer_key.png answer_overlay.png report.json; do
     [[ -s $T/demo/$f ]] && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: demo did not write $f"; }
 done
+
+# placement search, --refine, --method, --warp, --critical
+check "search global" 0 "$CAMO" search --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --scale 0.5 --top 3 --quiet
+py - "$T/out.txt" <<'PY' && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: search JSON"; }
+import json, sys
+r = json.load(open(sys.argv[1]))
+p = r['placements']
+assert r['mode'] == 'global' and 1 <= len(p) <= 3, r
+assert all(p[i]['energy'] <= p[i + 1]['energy'] for i in range(len(p) - 1))
+assert all(0 < q['x'] < 512 and 0 < q['y'] < 375 and q['scale'] == 0.5 for q in p)
+PY
+check "search local" 0 "$CAMO" search --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --scale 0.6 --at 150,182 --output "$T/search.json"
+py -c "import json,sys; r=json.load(open('$T/search.json')); q=r['placements'][0]; assert r['mode']=='local' and abs(q['x']-150)<=6.4 and abs(q['y']-182)<=6.4 and abs(q['angle'])<=10" \
+    && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: local search stays within 1% of the diagonal and 10 degrees"; }
+check "search: figure larger than background" 4 "$CAMO" search --background "$ASSETS/cat_face.png" --figure "$ASSETS/background.png" --mask "$ASSETS/background.png"
+check "search needs one figure" 2 "$CAMO" search --background "$ASSETS/background.png"
+check "bad --top" 2 "$CAMO" search --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --top 0
+check "generate --refine" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --refine --output "$T/refined.png" --report "$T/refined.json"
+expect_in_err "refine prints the move" "refined"
+for m in alpha poisson texture-transfer poisson-texture; do
+    check "method $m" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --method $m --output "$T/m_$m.png" --report "$T/m_$m.json" --quiet
+    py -c "import json; r=json.load(open('$T/m_$m.json')); q=r['figures'][0]['quality']; assert 0 < q['immersion'] <= 1 and q['outline'] > 0" \
+        && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: method $m report has no quality"; }
+done
+check "bad --method" 2 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --method blur --output "$T/o.png"
+check "generate --warp" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,140 --scale 0.6 --warp --output "$T/warp.png" --report "$T/warp.json" --stages "$T/warp_stages" --quiet
+py -c "import json; f=json.load(open('$T/warp.json'))['figures'][0]['background_warp']; assert f['warped'] and f['crossing_after'] < f['crossing_before'], f" \
+    && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: --warp lowers the crossing share"; }
+[[ -s $T/warp_stages/00_background_warped.png ]] && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: warp stage image"; }
+check "critical of the wrong size" 4 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --critical "$ASSETS/background.png" --output "$T/o.png" --quiet
+expect_in_err "critical message" "critical mask"
+check "distractors out of range" 4 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --distractors 1.5 --output "$T/o.png" --quiet
+expect_in_err "distractor message" "distractor_ratio"
 echo "cli: $pass passed, $fail failed"
 [[ $fail == 0 ]]
