@@ -272,3 +272,35 @@ TEST_CASE("quality: bad arguments are reported") {
     o.min_ring_width = 0.5;
     CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), L.cview(), o), Errc::invalid_argument);
 }
+
+TEST_CASE("quality: large figures are sampled sparsely, with scores close to the dense ones") {
+    const int n = 240;
+    camo::Image<std::uint8_t> img(n, n, 3);
+    camo::Rng rng(5);
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            const int v = 80 + 40 * (((x / 9) + (y / 13)) % 3) + static_cast<int>(rng.below(30));
+            for (int c = 0; c < 3; ++c) img.at(x, y, c) = static_cast<std::uint8_t>(v);
+        }
+    camo::Mask m(n, n, 1, 0);
+    camo::Image<float> L(n, n, 1, 50.0f);
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x)
+            if ((x - 120) * (x - 120) + (y - 120) * (y - 120) < 70 * 70) {
+                m.at(x, y) = 255;
+                L.at(x, y) = static_cast<float>(x % 17);
+            }
+    camo::QualityOptions dense, sparse;
+    dense.max_samples = 100000;
+    sparse.max_samples = 60;
+    const camo::QualityScores a = camo::score_figure(img.cview(), m.cview(), L.cview(), dense);
+    const camo::QualityScores b = camo::score_figure(img.cview(), m.cview(), L.cview(), sparse);
+    CHECK(a.figure_samples > 250);
+    CHECK(b.figure_samples <= 90);
+    CHECK(b.figure_samples >= 30);
+    CHECK(b.immersion == doctest::Approx(a.immersion).epsilon(0.15));
+    CHECK(b.outline == doctest::Approx(a.outline));          // the outline score does not sample
+    CHECK(b.recognisability == doctest::Approx(a.recognisability));
+    sparse.max_samples = 8;
+    CAMO_CHECK_ERROR(camo::score_figure(img.cview(), m.cview(), L.cview(), sparse), camo::Errc::invalid_argument);
+}

@@ -66,6 +66,7 @@ struct QualityOptions {
     double min_ring_width = 3.0;  ///< ... but at least this many pixels, in [1, 10000]
     int window = 7;               ///< side of the local-statistics box (odd, 3..101)
     double sigma = 2.5;           ///< recognisability smoothing (pixels, in [0, 1000]; 0 = none)
+    int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
     double jnd = 2.3;             ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable difference of CIELab
     Limits limits;
 };
@@ -226,6 +227,8 @@ inline Status check_quality_options(const QualityOptions& o) {
         return error(Errc::invalid_argument, "options.window = ", o.window,
                      " is not allowed: must be an odd number in [3, 101]");
     CAMO_TRY(check_range("options.sigma", o.sigma, 0.0, 1000.0));
+    if (o.max_samples < 16)
+        return error(Errc::invalid_argument, "options.max_samples = ", o.max_samples, " is not allowed: must be at least 16");
     if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
         return error(Errc::invalid_argument, "options.jnd = ", num(o.jnd),
                      " is not allowed: must be a finite number in (0, 1e6]");
@@ -274,8 +277,11 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
     // Crop: everything a ring pixel's window and its gradients can touch (exact as on the full
     // image), aligned to the tiling.
     const int margin = R + options.window + 1;
-    const int cx0 = std::max(0, (bb.x - margin) / options.window * options.window);
-    const int cy0 = std::max(0, (bb.y - margin) / options.window * options.window);
+    // Tiles every `stride` pixels: the window side, or wider for large figures so that about
+    // max_samples figure boxes are compared (the nearest-box search is quadratic).
+    const int stride = std::max(options.window, static_cast<int>(std::ceil(std::sqrt(double(area) / double(options.max_samples)))));
+    const int cx0 = std::max(0, (bb.x - margin) / stride * stride);
+    const int cy0 = std::max(0, (bb.y - margin) / stride * stride);
     const int cx1 = std::min(W, bb.right() + margin), cy1 = std::min(H, bb.bottom() + margin);
     const int cw = cx1 - cx0, ch = cy1 - cy0;
     const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
@@ -355,8 +361,8 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
         std::vector<Sample> out;
         bool full = false;
         // tile centres: the crop origin is a multiple of window in image coordinates
-        for (int y = half; y < ch; y += options.window)
-            for (int x = half; x < cw; x += options.window) {
+        for (int y = half; y < ch; y += stride)
+            for (int x = half; x < cw; x += stride) {
                 const Sample smp = box(x, y, k, full);
                 if (full) out.push_back(smp);
             }

@@ -8515,6 +8515,7 @@ struct QualityOptions {
     double min_ring_width = 3.0;  ///< ... but at least this many pixels, in [1, 10000]
     int window = 7;               ///< side of the local-statistics box (odd, 3..101)
     double sigma = 2.5;           ///< recognisability smoothing (pixels, in [0, 1000]; 0 = none)
+    int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
     double jnd = 2.3;             ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable difference of CIELab
     Limits limits;
 };
@@ -8675,6 +8676,8 @@ inline Status check_quality_options(const QualityOptions& o) {
         return error(Errc::invalid_argument, "options.window = ", o.window,
                      " is not allowed: must be an odd number in [3, 101]");
     CAMO_TRY(check_range("options.sigma", o.sigma, 0.0, 1000.0));
+    if (o.max_samples < 16)
+        return error(Errc::invalid_argument, "options.max_samples = ", o.max_samples, " is not allowed: must be at least 16");
     if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
         return error(Errc::invalid_argument, "options.jnd = ", num(o.jnd),
                      " is not allowed: must be a finite number in (0, 1e6]");
@@ -8723,8 +8726,11 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
     // Crop: everything a ring pixel's window and its gradients can touch (exact as on the full
     // image), aligned to the tiling.
     const int margin = R + options.window + 1;
-    const int cx0 = std::max(0, (bb.x - margin) / options.window * options.window);
-    const int cy0 = std::max(0, (bb.y - margin) / options.window * options.window);
+    // Tiles every `stride` pixels: the window side, or wider for large figures so that about
+    // max_samples figure boxes are compared (the nearest-box search is quadratic).
+    const int stride = std::max(options.window, static_cast<int>(std::ceil(std::sqrt(double(area) / double(options.max_samples)))));
+    const int cx0 = std::max(0, (bb.x - margin) / stride * stride);
+    const int cy0 = std::max(0, (bb.y - margin) / stride * stride);
     const int cx1 = std::min(W, bb.right() + margin), cy1 = std::min(H, bb.bottom() + margin);
     const int cw = cx1 - cx0, ch = cy1 - cy0;
     const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
@@ -8804,8 +8810,8 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
         std::vector<Sample> out;
         bool full = false;
         // tile centres: the crop origin is a multiple of window in image coordinates
-        for (int y = half; y < ch; y += options.window)
-            for (int x = half; x < cw; x += options.window) {
+        for (int y = half; y < ch; y += stride)
+            for (int x = half; x < cw; x += stride) {
                 const Sample smp = box(x, y, k, full);
                 if (full) out.push_back(smp);
             }
@@ -9858,12 +9864,36 @@ inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstI
 
 }  // namespace detail
 
+/// An upper estimate of the peak memory (bytes) camouflage() needs for a scene: per background
+/// pixel the colour planes, segmentations, maps and synthesis state (about 90 bytes), per figure
+/// and background pixel its placed planes (12 bytes), the patch database, and a fixed part.
+/// Measured peaks (camo-bench, resident set): 41 MB for the 512x375 sample, 390 MB at 2048x2048;
+/// this estimate is 10-20% above them.
+inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
+    const double px = double(scene.background.width()) * double(scene.background.height());
+    const double P = double(opt.synthesis.patch_size);
+    const double rows = double(opt.synthesis.max_database_rows);
+    const double database = rows * (P * P * 4.0) * 4.0 * 3.0;  // rows, their projections, k-means
+    double figures = 0;
+    for (const FigureSpec& f : scene.figures) figures += 12.0 * px + 16.0 * double(f.image.width()) * double(f.image.height());
+    return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
+}
+
 /// Checks a scene and options without running anything.
 inline Status validate(const Scene& scene, const Options& opt) {
     CAMO_TRY(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
     CAMO_TRY(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
                                 opt.limits));
     if (scene.figures.empty()) return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
+    {
+        const double need = estimate_peak_bytes(scene, opt);
+        if (need > double(opt.limits.max_memory_bytes))
+            return detail::error(Errc::limit_exceeded, "the ", scene.background.width(), "x", scene.background.height(),
+                                 " background with ", scene.figures.size(), " figure(s) needs about ",
+                                 detail::num(need / 1048576.0), " MB at its peak; the limit is ",
+                                 detail::num(double(opt.limits.max_memory_bytes) / 1048576.0),
+                                 " MB (Limits::max_memory_bytes)");
+    }
     if (!std::isnan(opt.lambda)) CAMO_TRY(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
     if (!std::isnan(opt.distractor_ratio)) CAMO_TRY(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
     if (opt.levels < 2 || opt.levels > 64)
@@ -10158,7 +10188,9 @@ inline Status Session::prepare() {
         CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits));
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
-        figure_L_.push_back(std::move(fig_L));
+        // kept for the quality scores, cropped to the figure's box
+        const Rect b = placed_[i].bbox;
+        figure_L_.push_back(Image<float>::copy_of(fig_L.cview().sub(b.x, b.y, b.w, b.h)));
         if (fl.low_contrast)
             prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
                                         " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
@@ -10166,6 +10198,7 @@ inline Status Session::prepare() {
         prepared_.push_back(std::move(fl));
     }
     prepare_ms_.push_back({"graph", clock.lap()});
+    bg_L_ = Image<float>();  // not needed by the runs
     scene_ = nullptr;
     return Status();
 }
@@ -10191,7 +10224,8 @@ inline Expected<Result> Session::run() {
 
     // luminance optimisation per figure
     Image<float> target = Image<float>::copy_of(bg_map_.cview());
-    std::vector<FigureLuminance> lum = prepared_;
+    // (solved in place: the swap reads only the prepared graph and overwrites its own results)
+    std::vector<FigureLuminance>& lum = prepared_;
     for (std::size_t i = 0; i < lum.size(); ++i) {
         CAMO_TRY(progress.report("luminance", double(i) / double(lum.size())));
         const PresetChoice choice = choose_preset(specs_[i], opt_);
@@ -10268,9 +10302,9 @@ inline Expected<Result> Session::run() {
     rep.coherent_patches = sr.coherent_patches;
 
     if (opt_.outline_blend > 0) {
-        CAMO_TRY(progress.report("outline blend", 0.0));
+        CAMO_TRY(progress.report("blend", 0.0));
         detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend);
-        rep.timings_ms.push_back({"outline blend", clock.lap()});
+        rep.timings_ms.push_back({"blend", clock.lap()});
     }
 
     // quality scores per figure
@@ -10278,7 +10312,11 @@ inline Expected<Result> Session::run() {
         CAMO_TRY(progress.report("quality", 0.0));
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             QualityScores q;
-            CAMO_TRY_ASSIGN(q, score_figure(sr.image.cview(), placed_[i].mask.cview(), figure_L_[i].cview(), opt_.quality));
+            const Rect b = placed_[i].bbox;
+            Image<float> L(W, H, 1, 0.0f);
+            for (int y = 0; y < b.h; ++y)
+                std::copy(figure_L_[i].row(y), figure_L_[i].row(y) + b.w, L.row(b.y + y) + b.x);
+            CAMO_TRY_ASSIGN(q, score_figure(sr.image.cview(), placed_[i].mask.cview(), L.cview(), opt_.quality));
             rep.figures[i].has_quality = true;
             rep.figures[i].quality = q;
         }
