@@ -383,7 +383,16 @@ namespace detail {
 /// within `band` pixels (4-neighbour steps) of a non-region pixel, solves Laplace(o) = 0 with
 /// o = background - img across the outline (img taken from the region side) and o = 0 deeper
 /// inside, and adds o. Pixels outside the band are untouched.
+inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band);
+/// (works on the box around the region grown by one pixel: the same result, less memory)
 inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
+    const Rect b = mask_bbox(region);
+    if (b.empty()) return;
+    const int x0 = std::max(0, b.x - 1), y0 = std::max(0, b.y - 1);
+    const int x1 = std::min(img.width(), b.right() + 1), y1 = std::min(img.height(), b.bottom() + 1);
+    blend_outline_in(img.sub(x0, y0, x1 - x0, y1 - y0), region.sub(x0, y0, x1 - x0, y1 - y0), band);
+}
+inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
     const int W = img.width(), H = img.height();
     const std::size_t N = std::size_t(W) * std::size_t(H);
     std::vector<int> depth(N, 0);  // 4-neighbour steps to the nearest non-region pixel (0 outside)
@@ -661,6 +670,7 @@ inline Status Session::prepare() {
     }
     prepare_ms_.push_back({"graph", clock.lap()});
     bg_L_ = Image<float>();  // not needed by the runs
+    for (PlacedFigure& pf : placed_) pf.rgb = Image<std::uint8_t>();
     scene_ = nullptr;
     return Status();
 }
@@ -742,6 +752,7 @@ inline Expected<Result> Session::run() {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
     syo.progress = opt_.progress;
+    syo.stage_images = opt_.stage_images;
     SynthesisInput sin;
     sin.background_rgb = bg_rgb_.cview();
     sin.background_lab = bg_lab_.cview();

@@ -304,7 +304,7 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
     if (s.ring_pixels == 0)
         return detail::raise(detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image"));
 
-    // --- immersion: box features from integral images over the crop
+    // --- immersion: box features over the crop
     std::vector<double> grad(N);
     for (int y = 0; y < ch; ++y)
         for (int x = 0; x < cw; ++x) {
@@ -315,46 +315,39 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
             const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
             grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
         }
-    const std::size_t IW = CW + 1;
-    constexpr int kSums = 7;  // L, L^2, a, b, |grad L|, in F, in R
-    std::vector<double> integ(IW * (static_cast<std::size_t>(ch) + 1) * kSums, 0.0);
-    auto ii = [&](int x, int y, int k) -> double& {
-        return integ[(static_cast<std::size_t>(y) * IW + static_cast<std::size_t>(x)) * kSums + static_cast<std::size_t>(k)];
-    };
-    for (int y = 0; y < ch; ++y) {
-        double row[kSums] = {0, 0, 0, 0, 0, 0, 0};
-        for (int x = 0; x < cw; ++x) {
-            const float* p = lab.px(x, y);
-            const std::size_t i = at(x, y);
-            row[0] += p[0];
-            row[1] += double(p[0]) * double(p[0]);
-            row[2] += p[1];
-            row[3] += p[2];
-            row[4] += grad[i];
-            row[5] += inF[i];
-            row[6] += inR[i];
-            for (int k = 0; k < kSums; ++k) ii(x + 1, y + 1, k) = ii(x + 1, y, k) + row[k];
-        }
-    }
     constexpr int kFeatures = 5;
     struct Sample {
         int x, y;
         double f[kFeatures];
     };
     // the box centred on (x, y), clipped to the image; `full` = it is whole and wholly in set k
+    // (k = 5: the figure, 6: the ring). Summed directly: only the sampled boxes are visited.
     auto box = [&](int x, int y, int k, bool& full) {
         const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
         const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
-        auto sum = [&](int j) { return ii(x1, y1, j) - ii(x0, y1, j) - ii(x1, y0, j) + ii(x0, y0, j); };
+        const std::vector<std::uint8_t>& set = k == 5 ? inF : inR;
+        double sum[5] = {0, 0, 0, 0, 0};
+        std::size_t in_set = 0;
+        for (int v = y0; v < y1; ++v)
+            for (int u = x0; u < x1; ++u) {
+                const float* p = lab.px(u, v);
+                const std::size_t i = at(u, v);
+                sum[0] += p[0];
+                sum[1] += double(p[0]) * double(p[0]);
+                sum[2] += p[1];
+                sum[3] += p[2];
+                sum[4] += grad[i];
+                in_set += set[i];
+            }
         const double n = static_cast<double>((x1 - x0) * (y1 - y0));
-        full = x1 - x0 == options.window && y1 - y0 == options.window && sum(k) == n;
+        full = x1 - x0 == options.window && y1 - y0 == options.window && double(in_set) == n;
         Sample smp{x, y, {0, 0, 0, 0, 0}};
-        const double mL = sum(0) / n, var = std::max(0.0, sum(1) / n - mL * mL);
+        const double mL = sum[0] / n, var = std::max(0.0, sum[1] / n - mL * mL);
         smp.f[0] = mL;
         smp.f[1] = std::sqrt(var);
-        smp.f[2] = sum(2) / n;
-        smp.f[3] = sum(3) / n;
-        smp.f[4] = sum(4) / n;
+        smp.f[2] = sum[2] / n;
+        smp.f[3] = sum[3] / n;
+        smp.f[4] = sum[4] / n;
         return smp;
     };
     auto samples = [&](const std::vector<std::uint8_t>& in, int k) {

@@ -54,6 +54,7 @@ struct SynthesisOptions {
     int boundary_stride = 1;               ///< sampling step along background segment boundaries
     int interior_stride = 4;               ///< sampling step inside background segments
     bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
+    bool stage_images = true;              ///< fill SynthesisResult::scaffold and ::seams (false: leave them empty)
     int seam_sweeps = 2;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off)
     double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
@@ -506,17 +507,21 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
     const int n = P * P, dim = 4 * n;
     const std::size_t N = std::size_t(w) * std::size_t(h);
-    Image<float> lab = Image<float>::copy_of(in.background_lab);
-    Image<float> bmap = Image<float>::copy_of(in.background_map);
-    Image<float> tmap = Image<float>::copy_of(in.target_map);
+    // packed views are read in place; others are copied once
+    Image<float> lab, bmap, tmap;
+    auto packed = [](const ConstImageView<float>& v, Image<float>& copy) -> const float* {
+        if (v.stride() == std::ptrdiff_t(v.width()) * v.channels()) return v.data();
+        copy = Image<float>::copy_of(v);
+        return copy.data();
+    };
     detail::SynthState st;
     st.w = w;
     st.h = h;
     st.P = P;
     st.r = r;
-    st.lab = lab.data();
-    st.bmap = bmap.data();
-    st.tmap = tmap.data();
+    st.lab = packed(in.background_lab, lab);
+    st.bmap = packed(in.background_map, bmap);
+    st.tmap = packed(in.target_map, tmap);
     st.region.assign(N, 0);
     st.prov.assign(N, -1);
     std::size_t todo = 0;
@@ -800,8 +805,6 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     const int bc = in.background_rgb.channels();
     res.image = Image<std::uint8_t>(w, h, 3);
     res.provenance = Image<std::int32_t>(w, h, 1, -1);
-    res.scaffold = Image<std::uint8_t>(w, h, 3);
-    res.seams = Image<std::uint8_t>(w, h, 3);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             const std::size_t c = idx(x, y);
@@ -810,6 +813,14 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
             std::uint8_t* d = res.image.px(x, y);
             for (int ch = 0; ch < 3; ++ch) d[ch] = s[bc >= 3 ? ch : 0];
             if (st.region[c]) res.provenance.at(x, y) = st.prov[c];
+        }
+    if (!o.stage_images) return res;
+    res.scaffold = Image<std::uint8_t>(w, h, 3);
+    res.seams = Image<std::uint8_t>(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t c = idx(x, y);
+            const std::uint8_t* d = res.image.px(x, y);
             std::uint8_t* sc = res.scaffold.px(x, y);
             const std::uint8_t* orig = in.background_rgb.px(x, y);
             for (int ch = 0; ch < 3; ++ch) {

@@ -6739,6 +6739,7 @@ struct SynthesisOptions {
     int boundary_stride = 1;               ///< sampling step along background segment boundaries
     int interior_stride = 4;               ///< sampling step inside background segments
     bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
+    bool stage_images = true;              ///< fill SynthesisResult::scaffold and ::seams (false: leave them empty)
     int seam_sweeps = 2;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off)
     double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
@@ -7191,17 +7192,21 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
     const int n = P * P, dim = 4 * n;
     const std::size_t N = std::size_t(w) * std::size_t(h);
-    Image<float> lab = Image<float>::copy_of(in.background_lab);
-    Image<float> bmap = Image<float>::copy_of(in.background_map);
-    Image<float> tmap = Image<float>::copy_of(in.target_map);
+    // packed views are read in place; others are copied once
+    Image<float> lab, bmap, tmap;
+    auto packed = [](const ConstImageView<float>& v, Image<float>& copy) -> const float* {
+        if (v.stride() == std::ptrdiff_t(v.width()) * v.channels()) return v.data();
+        copy = Image<float>::copy_of(v);
+        return copy.data();
+    };
     detail::SynthState st;
     st.w = w;
     st.h = h;
     st.P = P;
     st.r = r;
-    st.lab = lab.data();
-    st.bmap = bmap.data();
-    st.tmap = tmap.data();
+    st.lab = packed(in.background_lab, lab);
+    st.bmap = packed(in.background_map, bmap);
+    st.tmap = packed(in.target_map, tmap);
     st.region.assign(N, 0);
     st.prov.assign(N, -1);
     std::size_t todo = 0;
@@ -7485,8 +7490,6 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     const int bc = in.background_rgb.channels();
     res.image = Image<std::uint8_t>(w, h, 3);
     res.provenance = Image<std::int32_t>(w, h, 1, -1);
-    res.scaffold = Image<std::uint8_t>(w, h, 3);
-    res.seams = Image<std::uint8_t>(w, h, 3);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             const std::size_t c = idx(x, y);
@@ -7495,6 +7498,14 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
             std::uint8_t* d = res.image.px(x, y);
             for (int ch = 0; ch < 3; ++ch) d[ch] = s[bc >= 3 ? ch : 0];
             if (st.region[c]) res.provenance.at(x, y) = st.prov[c];
+        }
+    if (!o.stage_images) return res;
+    res.scaffold = Image<std::uint8_t>(w, h, 3);
+    res.seams = Image<std::uint8_t>(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t c = idx(x, y);
+            const std::uint8_t* d = res.image.px(x, y);
             std::uint8_t* sc = res.scaffold.px(x, y);
             const std::uint8_t* orig = in.background_rgb.px(x, y);
             for (int ch = 0; ch < 3; ++ch) {
@@ -8753,7 +8764,7 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
     if (s.ring_pixels == 0)
         return detail::raise(detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image"));
 
-    // --- immersion: box features from integral images over the crop
+    // --- immersion: box features over the crop
     std::vector<double> grad(N);
     for (int y = 0; y < ch; ++y)
         for (int x = 0; x < cw; ++x) {
@@ -8764,46 +8775,39 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
             const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
             grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
         }
-    const std::size_t IW = CW + 1;
-    constexpr int kSums = 7;  // L, L^2, a, b, |grad L|, in F, in R
-    std::vector<double> integ(IW * (static_cast<std::size_t>(ch) + 1) * kSums, 0.0);
-    auto ii = [&](int x, int y, int k) -> double& {
-        return integ[(static_cast<std::size_t>(y) * IW + static_cast<std::size_t>(x)) * kSums + static_cast<std::size_t>(k)];
-    };
-    for (int y = 0; y < ch; ++y) {
-        double row[kSums] = {0, 0, 0, 0, 0, 0, 0};
-        for (int x = 0; x < cw; ++x) {
-            const float* p = lab.px(x, y);
-            const std::size_t i = at(x, y);
-            row[0] += p[0];
-            row[1] += double(p[0]) * double(p[0]);
-            row[2] += p[1];
-            row[3] += p[2];
-            row[4] += grad[i];
-            row[5] += inF[i];
-            row[6] += inR[i];
-            for (int k = 0; k < kSums; ++k) ii(x + 1, y + 1, k) = ii(x + 1, y, k) + row[k];
-        }
-    }
     constexpr int kFeatures = 5;
     struct Sample {
         int x, y;
         double f[kFeatures];
     };
     // the box centred on (x, y), clipped to the image; `full` = it is whole and wholly in set k
+    // (k = 5: the figure, 6: the ring). Summed directly: only the sampled boxes are visited.
     auto box = [&](int x, int y, int k, bool& full) {
         const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
         const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
-        auto sum = [&](int j) { return ii(x1, y1, j) - ii(x0, y1, j) - ii(x1, y0, j) + ii(x0, y0, j); };
+        const std::vector<std::uint8_t>& set = k == 5 ? inF : inR;
+        double sum[5] = {0, 0, 0, 0, 0};
+        std::size_t in_set = 0;
+        for (int v = y0; v < y1; ++v)
+            for (int u = x0; u < x1; ++u) {
+                const float* p = lab.px(u, v);
+                const std::size_t i = at(u, v);
+                sum[0] += p[0];
+                sum[1] += double(p[0]) * double(p[0]);
+                sum[2] += p[1];
+                sum[3] += p[2];
+                sum[4] += grad[i];
+                in_set += set[i];
+            }
         const double n = static_cast<double>((x1 - x0) * (y1 - y0));
-        full = x1 - x0 == options.window && y1 - y0 == options.window && sum(k) == n;
+        full = x1 - x0 == options.window && y1 - y0 == options.window && double(in_set) == n;
         Sample smp{x, y, {0, 0, 0, 0, 0}};
-        const double mL = sum(0) / n, var = std::max(0.0, sum(1) / n - mL * mL);
+        const double mL = sum[0] / n, var = std::max(0.0, sum[1] / n - mL * mL);
         smp.f[0] = mL;
         smp.f[1] = std::sqrt(var);
-        smp.f[2] = sum(2) / n;
-        smp.f[3] = sum(3) / n;
-        smp.f[4] = sum(4) / n;
+        smp.f[2] = sum[2] / n;
+        smp.f[3] = sum[3] / n;
+        smp.f[4] = sum[4] / n;
         return smp;
     };
     auto samples = [&](const std::vector<std::uint8_t>& in, int k) {
@@ -9921,7 +9925,16 @@ namespace detail {
 /// within `band` pixels (4-neighbour steps) of a non-region pixel, solves Laplace(o) = 0 with
 /// o = background - img across the outline (img taken from the region side) and o = 0 deeper
 /// inside, and adds o. Pixels outside the band are untouched.
+inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band);
+/// (works on the box around the region grown by one pixel: the same result, less memory)
 inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
+    const Rect b = mask_bbox(region);
+    if (b.empty()) return;
+    const int x0 = std::max(0, b.x - 1), y0 = std::max(0, b.y - 1);
+    const int x1 = std::min(img.width(), b.right() + 1), y1 = std::min(img.height(), b.bottom() + 1);
+    blend_outline_in(img.sub(x0, y0, x1 - x0, y1 - y0), region.sub(x0, y0, x1 - x0, y1 - y0), band);
+}
+inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
     const int W = img.width(), H = img.height();
     const std::size_t N = std::size_t(W) * std::size_t(H);
     std::vector<int> depth(N, 0);  // 4-neighbour steps to the nearest non-region pixel (0 outside)
@@ -10199,6 +10212,7 @@ inline Status Session::prepare() {
     }
     prepare_ms_.push_back({"graph", clock.lap()});
     bg_L_ = Image<float>();  // not needed by the runs
+    for (PlacedFigure& pf : placed_) pf.rgb = Image<std::uint8_t>();
     scene_ = nullptr;
     return Status();
 }
@@ -10280,6 +10294,7 @@ inline Expected<Result> Session::run() {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
     syo.progress = opt_.progress;
+    syo.stage_images = opt_.stage_images;
     SynthesisInput sin;
     sin.background_rgb = bg_rgb_.cview();
     sin.background_lab = bg_lab_.cview();
