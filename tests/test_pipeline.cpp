@@ -1,6 +1,8 @@
 #include "camo_test.hpp"
 #include "pnm.hpp"
 
+#include <cstdio>
+
 namespace {
 
 struct Sample {
@@ -292,4 +294,31 @@ TEST_CASE("pipeline: background warping lowers the outline's crossing of backgro
     } else {
         CHECK(f.crossing_before == 0.0);
     }
+}
+
+namespace {
+std::uint64_t fnv1a(const std::vector<std::uint8_t>& bytes) {
+    std::uint64_t h = 1469598103934665603ull;
+    for (std::uint8_t v : bytes) {
+        h ^= v;
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+}  // namespace
+
+// The same image everywhere: this hash holds for g++ -O2, clang++ -O2, the sanitizer and
+// no-exceptions builds and em++ (WebAssembly), which all run this test. A change to any
+// decision of the pipeline changes it; update it only with a note of why.
+TEST_CASE("pipeline: golden hash of the bundled sample") {
+    const camo::Scene scene = sample_scene();
+    camo::Options o;  // the defaults, but for a smaller k-means
+    o.synthesis.clusters = 64;
+    o.seed = 2010;
+    const camo::Result r = camo::camouflage(scene, o);
+    const std::uint64_t h = fnv1a(r.image.storage());
+    char hex[20];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+    MESSAGE("image hash ", hex);
+    CHECK(h == 0x20192b94fd6c948dull);
 }

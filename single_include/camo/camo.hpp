@@ -767,6 +767,7 @@ CAMO_NAMESPACE_END
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 CAMO_NAMESPACE_BEGIN
 
@@ -807,18 +808,39 @@ constexpr double kXn = 0.95047, kYn = 1.0, kZn = 1.08883;
 constexpr double kEps = 216.0 / 24389.0, kKappa = 24389.0 / 27.0;
 
 /// Cube root for x > 0 with a fixed number of IEEE operations (deterministic everywhere): a
-/// linear start on the mantissa (1.2% error) and four Newton steps (quadratic convergence).
+/// linear start on the mantissa (1.2% error) and two Halley steps (cubic convergence: 1e-6,
+/// then below the double's rounding).
 inline double cube_root(double x) {
     if (!(x > 0)) return 0.0;
     int e = 0;
-    const double m = std::frexp(x, &e);  // x = m 2^e, m in [0.5, 1)
+    double m;
+    std::uint64_t bits;
+    std::memcpy(&bits, &x, sizeof bits);
+    const int biased = static_cast<int>((bits >> 52) & 0x7ff);
+    if (biased == 0 || biased == 0x7ff) {
+        m = std::frexp(x, &e);  // subnormal or infinite: the library call
+    } else {                    // x = m 2^e, m in [0.5, 1), read off the bits
+        e = biased - 1022;
+        const std::uint64_t mb = (bits & ((std::uint64_t(1) << 52) - 1)) | (std::uint64_t(1022) << 52);
+        std::memcpy(&m, &mb, sizeof m);
+    }
     int q = e / 3, r = e - 3 * q;
     if (r < 0) r += 3, q -= 1;
     double y = 0.5874 + 0.4126 * m;
     if (r == 1) y *= 1.2599210498948732;
     if (r == 2) y *= 1.5874010519681994;
-    y = std::ldexp(y, q);
-    for (int it = 0; it < 4; ++it) y = (2.0 * y + x / (y * y)) / 3.0;
+    if (q > -1022 && q < 1023) {  // times 2^q, built from its bits
+        const std::uint64_t pb = std::uint64_t(q + 1023) << 52;
+        double p2;
+        std::memcpy(&p2, &pb, sizeof p2);
+        y *= p2;
+    } else {
+        y = std::ldexp(y, q);
+    }
+    for (int it = 0; it < 2; ++it) {
+        const double y3 = y * y * y;
+        y = y * (y3 + 2.0 * x) / (2.0 * y3 + x);
+    }
     return y;
 }
 
