@@ -83,7 +83,9 @@ TEST_CASE("transform: bad placements get specific errors") {
     camo::Mask none(10, 10, 1, 0);
     CAMO_CHECK_ERROR(camo::place_figure(rgb.cview(), none.cview(), at, 40, 40), camo::Errc::empty_input);
     camo::Mask all(10, 10, 1, 255);
-    CAMO_CHECK_ERROR(camo::place_figure(rgb.cview(), all.cview(), at, 40, 40), camo::Errc::invalid_argument);
+    // an all-opaque mask is a rectangular figure
+    const camo::PlacedFigure rect = camo::place_figure(rgb.cview(), all.cview(), at, 40, 40);
+    CHECK(camo::count_nonzero(rect.mask.cview()) == 100);
     camo::Mask wrong(9, 10, 1, 255);
     CAMO_CHECK_ERROR(camo::place_figure(rgb.cview(), wrong.cview(), at, 40, 40), camo::Errc::size_mismatch);
 }

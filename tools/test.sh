@@ -28,6 +28,7 @@ STEPS=(
     "header-hygiene:step_hygiene:single header alone (g++/clang++ -pedantic -Werror), forbidden includes, no I/O"
     "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory consumer"
     "compile-time:step_compile_time:time to compile #include <camo/camo.hpp> (g++ -O2), informational"
+    "fuzz:step_fuzz:tools/test_fuzz.sh: libFuzzer+ASan/UBSan on the pipeline and the CLI's image loading, 60 s each"
     "extra:step_extra:tools/test_extra.sh, if present"
 )
 
@@ -270,6 +271,10 @@ step_compile_time() {
              "best $best_wall ms wall, $best_cpu ms cpu (3 runs, wall/cpu ms:$all)"
     done
     echo "single header: $(wc -l <single_include/camo/camo.hpp 2>/dev/null || echo '?') lines"
+}
+
+step_fuzz() {
+    CAMO_FUZZ_BUILD_DIR=$BUILD_ROOT/fuzz bash tools/test_fuzz.sh
 }
 
 step_extra() {

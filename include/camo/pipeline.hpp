@@ -341,12 +341,30 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
 }
 
-/// Checks a scene and options without running anything.
+// (validate() returns its errors, never raises: a caller asks before running)
+#define CAMO_DETAIL_CHECK(expr)                  \
+    do {                                         \
+        ::camo::Status camo_check_status_ = (expr); \
+        if (!camo_check_status_.ok()) return camo_check_status_; \
+    } while (0)
+
+/// Checks a scene and options without running anything (returns the error, never throws).
 inline Status validate(const Scene& scene, const Options& opt) {
-    CAMO_TRY(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
-    CAMO_TRY(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
+    CAMO_DETAIL_CHECK(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
                                 opt.limits));
     if (scene.figures.empty()) return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
+    const auto valid_difficulty = [](Difficulty d) {
+        return d == Difficulty::easy || d == Difficulty::medium || d == Difficulty::hard;
+    };
+    if (!valid_difficulty(opt.difficulty))
+        return detail::error(Errc::invalid_argument, "difficulty = ", static_cast<int>(opt.difficulty),
+                             " is not allowed: must be Difficulty::easy, medium or hard");
+    {
+        const int P = opt.synthesis.patch_size;
+        if (P < 3 || P % 2 == 0 || P > 15)
+            return detail::error(Errc::invalid_argument, "patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
+    }
     {
         const double need = estimate_peak_bytes(scene, opt);
         if (need > double(opt.limits.max_memory_bytes))
@@ -356,8 +374,8 @@ inline Status validate(const Scene& scene, const Options& opt) {
                                  detail::num(double(opt.limits.max_memory_bytes) / 1048576.0),
                                  " MB (Limits::max_memory_bytes)");
     }
-    if (!std::isnan(opt.lambda)) CAMO_TRY(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
-    if (!std::isnan(opt.distractor_ratio)) CAMO_TRY(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
+    if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+    if (!std::isnan(opt.distractor_ratio)) CAMO_DETAIL_CHECK(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
@@ -369,11 +387,14 @@ inline Status validate(const Scene& scene, const Options& opt) {
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
-        CAMO_TRY(detail::check_view(name.c_str(), f.image.cview()));
-        CAMO_TRY(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
-        CAMO_TRY(check_placement(f.at, name.c_str()));
-        if (!std::isnan(f.lambda)) CAMO_TRY(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
-        if (!f.critical.empty()) CAMO_TRY(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+        CAMO_DETAIL_CHECK(detail::check_view(name.c_str(), f.image.cview()));
+        CAMO_DETAIL_CHECK(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
+        CAMO_DETAIL_CHECK(check_placement(f.at, name.c_str()));
+        if (!std::isnan(f.lambda)) CAMO_DETAIL_CHECK(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
+        if (f.has_difficulty && !valid_difficulty(f.difficulty))
+            return detail::error(Errc::invalid_argument, name, " difficulty = ", static_cast<int>(f.difficulty),
+                                 " is not allowed: must be Difficulty::easy, medium or hard");
+        if (!f.critical.empty()) CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
     }
     return Status();
 }
@@ -471,7 +492,7 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
 class Session {
 public:
     static Expected<Session> create(const Scene& scene, const Options& opt) {
-        CAMO_TRY(validate(scene, opt));
+        CAMO_TRY(validate(scene, opt));  // (CAMO_TRY raises in exceptions mode)
         Session s;
         s.scene_ = &scene;
         s.opt_ = opt;

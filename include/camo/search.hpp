@@ -118,7 +118,7 @@ public:
         s.quant_ = std::move(full.quant);
         // The background smoothed once: each window is then segmented without smoothing (the
         // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
-        if (so.smooth_sigma > 0) {
+        if (so.smooth_sigma > 1e-6) {
             Image<float> sm(s.W_, s.H_, 1);
             const std::vector<char> all(std::size_t(s.H_), 1);
             const ConstImageView<float> Lv = s.L_.cview();

@@ -692,7 +692,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
             }
         }
     };
-    if (options.smooth_sigma > 0) {
+    if (options.smooth_sigma > 1e-6) {  // (below, sigma^2 underflows: no smoothing)
         detail::smooth_rows(w, h, options.smooth_sigma, full,
                             [&](int y, float* v, float* m) {
                                 check_row(y);

@@ -42,9 +42,9 @@ inline Status check_placement(const Placement& p, const char* what = "placement"
     if (!std::isfinite(p.x) || !std::isfinite(p.y))
         return detail::error(Errc::invalid_argument, what, " position (", detail::num(p.x), ", ", detail::num(p.y),
                              ") is not allowed: coordinates must be finite numbers");
-    if (!std::isfinite(p.scale) || !(p.scale > 0) || p.scale > 64)
+    if (!std::isfinite(p.scale) || !(p.scale >= 1e-6) || p.scale > 64)
         return detail::error(Errc::invalid_argument, what, " scale = ", detail::num(p.scale),
-                             " is not allowed: must be a finite number in (0, 64]");
+                             " is not allowed: must be a finite number in [1e-6, 64]");
     if (!std::isfinite(p.angle_deg) || std::fabs(p.angle_deg) > 3600)
         return detail::error(Errc::invalid_argument, what, " angle_deg = ", detail::num(p.angle_deg),
                              " is not allowed: must be a finite number in [-3600, 3600]");
@@ -101,10 +101,6 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
     const std::size_t inside = count_nonzero(m);
     if (inside == 0)
         return detail::raise(detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide"));
-    if (inside == m.pixel_count())
-        return detail::raise(detail::error(Errc::invalid_argument, name,
-                                           "'s mask covers every pixel of the figure image: the figure needs an outline "
-                                           "(give a mask or an alpha channel that cuts the figure out)"));
 
     const Affine2 fwd = placement_transform(at, figure.width(), figure.height());
     const Affine2 inv = fwd.inverse();

@@ -992,9 +992,9 @@ inline Status check_placement(const Placement& p, const char* what = "placement"
     if (!std::isfinite(p.x) || !std::isfinite(p.y))
         return detail::error(Errc::invalid_argument, what, " position (", detail::num(p.x), ", ", detail::num(p.y),
                              ") is not allowed: coordinates must be finite numbers");
-    if (!std::isfinite(p.scale) || !(p.scale > 0) || p.scale > 64)
+    if (!std::isfinite(p.scale) || !(p.scale >= 1e-6) || p.scale > 64)
         return detail::error(Errc::invalid_argument, what, " scale = ", detail::num(p.scale),
-                             " is not allowed: must be a finite number in (0, 64]");
+                             " is not allowed: must be a finite number in [1e-6, 64]");
     if (!std::isfinite(p.angle_deg) || std::fabs(p.angle_deg) > 3600)
         return detail::error(Errc::invalid_argument, what, " angle_deg = ", detail::num(p.angle_deg),
                              " is not allowed: must be a finite number in [-3600, 3600]");
@@ -1051,10 +1051,6 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
     const std::size_t inside = count_nonzero(m);
     if (inside == 0)
         return detail::raise(detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide"));
-    if (inside == m.pixel_count())
-        return detail::raise(detail::error(Errc::invalid_argument, name,
-                                           "'s mask covers every pixel of the figure image: the figure needs an outline "
-                                           "(give a mask or an alpha channel that cuts the figure out)"));
 
     const Affine2 fwd = placement_transform(at, figure.width(), figure.height());
     const Affine2 inv = fwd.inverse();
@@ -2690,7 +2686,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
             }
         }
     };
-    if (options.smooth_sigma > 0) {
+    if (options.smooth_sigma > 1e-6) {  // (below, sigma^2 underflows: no smoothing)
         detail::smooth_rows(w, h, options.smooth_sigma, full,
                             [&](int y, float* v, float* m) {
                                 check_row(y);
@@ -7104,15 +7100,18 @@ inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
     CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
     CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
     CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
-    if (o.patch_size < 3 || o.patch_size % 2 == 0 || o.patch_size > 31)
+    if (o.patch_size < 3 || o.patch_size % 2 == 0 || o.patch_size > 15)
         return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size,
-                             " is not allowed: must be odd and in [3, 31]");
+                             " is not allowed: must be odd and in [3, 15]");
     if (o.patch_size > in.background_rgb.width() || o.patch_size > in.background_rgb.height())
         return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size, " is larger than the ",
                              in.background_rgb.width(), "x", in.background_rgb.height(), " background");
     CAMO_TRY(detail::check_range("alpha_known", o.alpha_known, 0.0, 1.0));
     CAMO_TRY(detail::check_range("covered_bonus", o.covered_bonus, 0.0, 1e6));
     CAMO_TRY(detail::check_range("distance_penalty", o.distance_penalty, 0.0, 1e6));
+    CAMO_TRY(detail::check_range("map_weight", o.map_weight, 0.0, 1e6));
+    if (o.seam_sweeps < 0)
+        return detail::error(Errc::invalid_argument, "seam_sweeps = ", o.seam_sweeps, " is not allowed: must be >= 0");
     CAMO_TRY(detail::check_range("coherence", o.coherence, 0.0, 10.0));
     if (o.clusters < 1)
         return detail::error(Errc::invalid_argument, "clusters = ", o.clusters, " is not allowed: must be at least 1");
@@ -9905,12 +9904,30 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
 }
 
-/// Checks a scene and options without running anything.
+// (validate() returns its errors, never raises: a caller asks before running)
+#define CAMO_DETAIL_CHECK(expr)                  \
+    do {                                         \
+        ::camo::Status camo_check_status_ = (expr); \
+        if (!camo_check_status_.ok()) return camo_check_status_; \
+    } while (0)
+
+/// Checks a scene and options without running anything (returns the error, never throws).
 inline Status validate(const Scene& scene, const Options& opt) {
-    CAMO_TRY(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
-    CAMO_TRY(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
+    CAMO_DETAIL_CHECK(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
                                 opt.limits));
     if (scene.figures.empty()) return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
+    const auto valid_difficulty = [](Difficulty d) {
+        return d == Difficulty::easy || d == Difficulty::medium || d == Difficulty::hard;
+    };
+    if (!valid_difficulty(opt.difficulty))
+        return detail::error(Errc::invalid_argument, "difficulty = ", static_cast<int>(opt.difficulty),
+                             " is not allowed: must be Difficulty::easy, medium or hard");
+    {
+        const int P = opt.synthesis.patch_size;
+        if (P < 3 || P % 2 == 0 || P > 15)
+            return detail::error(Errc::invalid_argument, "patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
+    }
     {
         const double need = estimate_peak_bytes(scene, opt);
         if (need > double(opt.limits.max_memory_bytes))
@@ -9920,8 +9937,8 @@ inline Status validate(const Scene& scene, const Options& opt) {
                                  detail::num(double(opt.limits.max_memory_bytes) / 1048576.0),
                                  " MB (Limits::max_memory_bytes)");
     }
-    if (!std::isnan(opt.lambda)) CAMO_TRY(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
-    if (!std::isnan(opt.distractor_ratio)) CAMO_TRY(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
+    if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+    if (!std::isnan(opt.distractor_ratio)) CAMO_DETAIL_CHECK(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
@@ -9933,11 +9950,14 @@ inline Status validate(const Scene& scene, const Options& opt) {
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
-        CAMO_TRY(detail::check_view(name.c_str(), f.image.cview()));
-        CAMO_TRY(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
-        CAMO_TRY(check_placement(f.at, name.c_str()));
-        if (!std::isnan(f.lambda)) CAMO_TRY(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
-        if (!f.critical.empty()) CAMO_TRY(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+        CAMO_DETAIL_CHECK(detail::check_view(name.c_str(), f.image.cview()));
+        CAMO_DETAIL_CHECK(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
+        CAMO_DETAIL_CHECK(check_placement(f.at, name.c_str()));
+        if (!std::isnan(f.lambda)) CAMO_DETAIL_CHECK(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
+        if (f.has_difficulty && !valid_difficulty(f.difficulty))
+            return detail::error(Errc::invalid_argument, name, " difficulty = ", static_cast<int>(f.difficulty),
+                                 " is not allowed: must be Difficulty::easy, medium or hard");
+        if (!f.critical.empty()) CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
     }
     return Status();
 }
@@ -10035,7 +10055,7 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
 class Session {
 public:
     static Expected<Session> create(const Scene& scene, const Options& opt) {
-        CAMO_TRY(validate(scene, opt));
+        CAMO_TRY(validate(scene, opt));  // (CAMO_TRY raises in exceptions mode)
         Session s;
         s.scene_ = &scene;
         s.opt_ = opt;
@@ -10651,7 +10671,7 @@ public:
         s.quant_ = std::move(full.quant);
         // The background smoothed once: each window is then segmented without smoothing (the
         // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
-        if (so.smooth_sigma > 0) {
+        if (so.smooth_sigma > 1e-6) {
             Image<float> sm(s.W_, s.H_, 1);
             const std::vector<char> all(std::size_t(s.H_), 1);
             const ConstImageView<float> Lv = s.L_.cview();
