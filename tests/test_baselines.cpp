@@ -332,7 +332,7 @@ TEST_CASE("baselines: texture_transfer copies background pixels from outside the
     CHECK(camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o).value() != out);
 }
 
-TEST_CASE("baselines: without overlap every block is one rigid copy; the first block is the best correspondence") {
+TEST_CASE("baselines: without overlap every block is one rigid copy, the first block is the best correspondence") {
     const auto bg = structured(70, 60, 13);
     const camo::Rect box{30, 24, 18, 14};
     const Mask m = rect_mask(70, 60, box);

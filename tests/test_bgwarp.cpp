@@ -116,7 +116,7 @@ TEST_CASE("bgwarp: small or covered regions of the other class are not crossings
     CHECK(camo::outline_crossing_share(seg, body.cview(), o).value() == doctest::Approx(want).epsilon(1e-12));
 }
 
-TEST_CASE("bgwarp: a protruding ear gets the ridge moved up around it; far pixels unchanged") {
+TEST_CASE("bgwarp: a protruding ear gets the ridge moved up around it, far pixels unchanged") {
     const Image<std::uint8_t> bg = ridge_rgb();
     const Segmentation seg = segment_rgb(bg);
     const Mask ear = figure(50, 66, 110, 100, 72, 44, 88, 66);

@@ -72,7 +72,7 @@ std::vector<float> blobs(std::size_t n, int dim, int centres, double spread, cam
 
 }  // namespace
 
-TEST_CASE("kmeans: on 7 points the best of 40 seeds equals the brute-force optimum (1-D, 2-D; k = 2, 3)") {
+TEST_CASE("kmeans: on 7 points the best of 40 seeds equals the brute-force optimum (1-D, 2-D, k = 2, 3)") {
     camo::Rng rng(31);
     for (int dim : {1, 2}) {
         for (int trial = 0; trial < 12; ++trial) {
@@ -102,7 +102,7 @@ TEST_CASE("kmeans: on 7 points the best of 40 seeds equals the brute-force optim
     }
 }
 
-TEST_CASE("kmeans: matches a naive Lloyd run from the same seeds; objective never rises") {
+TEST_CASE("kmeans: matches a naive Lloyd run from the same seeds, objective never rises") {
     camo::Rng rng(32);
     struct Case {
         std::size_t n;

@@ -141,7 +141,7 @@ template <class T>
 RandGraph<T> random_graph(camo::Rng& r, int kind) {
     RandGraph<T> g;
     g.n = int(r.between(2, 30));
-    const double density = std::vector<double>{0.05, 0.2, 0.5, 0.9}[r.below(4)];
+    const double density = std::vector<double>{0.05, 0.2, 0.5, 0.9}[static_cast<std::size_t>(r.below(4))];
     for (int i = 0; i < g.n; ++i)
         for (int j = i + 1; j < g.n; ++j)
             if (r.uniform() < density) {

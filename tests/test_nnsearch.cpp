@@ -217,7 +217,7 @@ TEST_CASE("nnsearch exact: equals brute force for every weighting, bias and row 
     }
 }
 
-TEST_CASE("nnsearch exact: ties go to the lower row index; k-nearest ordering") {
+TEST_CASE("nnsearch exact: ties go to the lower row index, k-nearest ordering") {
     // rows 0..9 hold 5 distinct values twice each
     std::vector<float> data;
     for (int i = 0; i < 10; ++i) {

@@ -239,7 +239,7 @@ TEST_CASE("fit_pca: recovers the axes and variances of rotated anisotropic Gauss
     }
 }
 
-TEST_CASE("fit_pca: equals the eigen-decomposition of a naive covariance; energy rule") {
+TEST_CASE("fit_pca: equals the eigen-decomposition of a naive covariance, energy rule") {
     camo::Rng rng(22);
     for (std::size_t rows : {std::size_t(2), std::size_t(7), std::size_t(63), std::size_t(64), std::size_t(130)}) {
         const int D = 9;
@@ -282,7 +282,7 @@ TEST_CASE("fit_pca: equals the eigen-decomposition of a naive covariance; energy
     }
 }
 
-TEST_CASE("fit_pca: basis is orthonormal; project and reconstruct are inverse on the span") {
+TEST_CASE("fit_pca: basis is orthonormal, project and reconstruct are inverse on the span") {
     camo::Rng rng(23);
     const int D = 13;
     const std::size_t rows = 500;

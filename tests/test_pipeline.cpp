@@ -110,7 +110,7 @@ TEST_CASE("pipeline: the bundled sample gives an image, an answer key and a repo
     CHECK(r.report.figures[0].energy_final.total <= r.report.figures[0].energy_initial.total + 1e-9);
 }
 
-TEST_CASE("pipeline: same inputs and seed give the same image; stage images on request") {
+TEST_CASE("pipeline: same inputs and seed give the same image, stage images on request") {
     const camo::Scene scene = sample_scene();
     camo::Options o = fast_options();
     o.seed = 7;
@@ -143,7 +143,7 @@ TEST_CASE("pipeline: difficulty presets and a user lambda") {
     CHECK(custom.report.figures[0].difficulty == "custom");
 }
 
-TEST_CASE("pipeline: bad scenes and options get specific errors; cancellation leaves nothing") {
+TEST_CASE("pipeline: bad scenes and options get specific errors, cancellation leaves nothing") {
     camo::Scene empty(sample().bg.cview());
     CAMO_CHECK_ERROR(camo::camouflage(empty, camo::Options()), camo::Errc::empty_input);
     camo::Scene scene = sample_scene();

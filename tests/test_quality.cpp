@@ -118,7 +118,7 @@ TEST_CASE("quality: a figure made of the background itself is fully immersed, wi
     CHECK(q.ring_pixels == ring);
 }
 
-TEST_CASE("quality: a flat grey blob in a noisy texture is not immersed; a bright hard disc has a strong outline") {
+TEST_CASE("quality: a flat grey blob in a noisy texture is not immersed, a bright hard disc has a strong outline") {
     const auto bg = noise_texture(160, 140, 5);
     const auto calm = noise_texture(160, 140, 6, 90, 150);  // for the outline: moderate contrast
     const Mask m = disc_mask(160, 140, 80, 70, 30);

@@ -320,7 +320,7 @@ TEST_CASE("segment: quantization is the optimal 1-D k-means (brute force over al
             n.push_back(cnt);
             for (int c = 0; c < cnt; ++c) px.push_back(val);
         }
-        for (std::size_t i = px.size(); i > 1; --i) std::swap(px[i - 1], px[rng.below(i)]);
+        for (std::size_t i = px.size(); i > 1; --i) std::swap(px[i - 1], px[static_cast<std::size_t>(rng.below(i))]);
         const Image<float> img = row_image(px);
         auto q = camo::fit_quantization(img, {}, k);
         REQUIRE(q.ok());

@@ -716,7 +716,7 @@ TEST_CASE("validation: fuzz scene decoder smoke run (no crash, no internal error
     camo::Rng rng(2024);
     int ok = 0;
     for (int i = 0; i < 48; ++i) {
-        std::vector<std::uint8_t> bytes(16 + rng.below(300));
+        std::vector<std::uint8_t> bytes(16 + static_cast<std::size_t>(rng.below(300)));
         for (std::uint8_t& b : bytes) b = static_cast<std::uint8_t>(rng.below(256));
         camo::Status st;
         const std::string problem = camo_fuzz::run(bytes.data(), bytes.size(), &st);
@@ -839,7 +839,7 @@ TEST_CASE("fixed: Limits::max_memory_bytes is enforced") {
     CHECK_ERROR_NAMING(camo::camouflage(small_scene(), o), Errc::limit_exceeded, "max_memory_bytes");
 }
 
-TEST_CASE("known problem: oversized views are refused, also without exceptions" * doctest::skip()) {
+TEST_CASE("fixed: oversized views are refused, also without exceptions") {
     // binarize, lab_to_srgb and place_figure (its figure) check the view but not its size, then
     // allocate with the Image(w, h, c) constructor: with exceptions it throws limit_exceeded
     // naming "image"; under CAMO_NOEXCEPTION it leaves the image empty and the loop writes
@@ -856,7 +856,7 @@ TEST_CASE("known problem: oversized views are refused, also without exceptions" 
                        Errc::limit_exceeded, "huge figure");
 }
 
-TEST_CASE("known problem: a huge L view is refused before allocating" * doctest::skip()) {
+TEST_CASE("fixed: a huge L view is refused before allocating") {
     // segment() checks no size before allocating a vector of `height` flags: a (2^30+1)^2 view
     // allocates 1 GB and takes seconds before Image::create refuses the labels ("image of ...").
     static float fbuf[16] = {};
@@ -877,7 +877,7 @@ TEST_CASE("known problem: a placement extending past 2^31 pixels is refused with
                        Errc::out_of_bounds, "long figure");
 }
 
-TEST_CASE("known problem: local_area_radius and sigma_fraction are range-checked" * doctest::skip()) {
+TEST_CASE("fixed: local_area_radius and sigma_fraction are range-checked") {
     // prepare_luminance (luminance.hpp, local_counts): static_cast<int>(std::ceil(radius * g.sigma))
     // with radius NaN, infinite or huge (or sigma_fraction = 1e300) is undefined behaviour.
     camo::Image<float> L(16, 16, 1);
@@ -898,7 +898,7 @@ TEST_CASE("known problem: local_area_radius and sigma_fraction are range-checked
                        "sigma_fraction");
 }
 
-TEST_CASE("known problem: assign_luminance with an empty figure mask" * doctest::skip()) {
+TEST_CASE("fixed: assign_luminance with an empty figure mask") {
     // prepare_luminance: segment() takes an empty mask as "all pixels", then the contrast loop
     // reads figure_mask.at(x, y) on the empty view: a null pointer dereference. Either refuse an
     // empty mask (empty_input naming figure_mask) or treat it as all pixels there too.
@@ -911,8 +911,7 @@ TEST_CASE("known problem: assign_luminance with an empty figure mask" * doctest:
     CHECK((st.ok() || st.code() == Errc::empty_input));
 }
 
-TEST_CASE("known problem: a denormal scale is refused without UB (fuzz: regressions/pipeline/open-tiny-scale-ub)" *
-          doctest::skip()) {
+TEST_CASE("fixed: a denormal scale is refused without UB (fuzz: regressions/pipeline/open-tiny-scale-ub)") {
     // check_placement accepts any scale > 0. Below ~1e-154 the determinant of the placement
     // underflows, Affine2::inverse() is infinite, and place_figure passes NaN coordinates to
     // sample_bilinear, whose static_cast<int>(std::floor(NaN)) is UB (sample.hpp:25; UBSan in

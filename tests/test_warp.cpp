@@ -285,7 +285,7 @@ TEST_CASE("mls: no NaN at or between handles, also for clustered handles") {
     }
 }
 
-TEST_CASE("mls: repeated handles with equal targets are merged; default deformation is the identity") {
+TEST_CASE("mls: repeated handles with equal targets are merged, default deformation is the identity") {
     camo::Rng rng(6);
     const std::vector<Vec2> from = {{1, 2}, {40, 5}, {20, 30}, {1, 2}, {40, 5}};
     const std::vector<Vec2> to = {{3, 2}, {41, 9}, {18, 33}, {3, 2}, {41, 9}};
@@ -344,7 +344,7 @@ TEST_CASE("mls_warp: shifting every handle by (+5, +3) moves a drawn square by e
     CHECK(bad == 0);
 }
 
-TEST_CASE("mls_source_map: grid mode is close to exact mode; remap reproduces mls_warp") {
+TEST_CASE("mls_source_map: grid mode is close to exact mode, remap reproduces mls_warp") {
     camo::Rng rng(7);
     // a smooth deformation; the grid nodes (every 4, 8, 16 pixels) end on the last pixel
     const int w = 161, h = 129;
@@ -420,7 +420,7 @@ TEST_CASE("mls_source_map: grid mode is close to exact mode; remap reproduces ml
     CHECK(m2.at(12, 13, 1) == 10.5f);
 }
 
-TEST_CASE("remap: identity and integer-shift maps; bad maps are rejected") {
+TEST_CASE("remap: identity and integer-shift maps, bad maps are rejected") {
     camo::Rng rng(8);
     const auto img = random_image(rng, 20, 15, 3);
     camo::Image<float> map(20, 15, 2);

@@ -28,6 +28,9 @@ STEPS=(
     "header-hygiene:step_hygiene:single header alone (g++/clang++ -pedantic -Werror), forbidden includes, no I/O"
     "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory consumer"
     "compile-time:step_compile_time:time to compile #include <camo/camo.hpp> (g++ -O2), informational"
+    "wasm:step_wasm:emscripten and node - test suite via ctest, g++/clang++/em++ sample hashes, wasm vs native time"
+    "web:step_web:browser demo - em++ build, headless chromium via playwright-core, screenshot"
+    "baremetal:step_baremetal:arm-none-eabi Cortex-M4 -Os build, code size, QEMU run vs native hash"
     "fuzz:step_fuzz:tools/test_fuzz.sh: libFuzzer+ASan/UBSan on the pipeline and the CLI's image loading, 60 s each"
     "extra:step_extra:tools/test_extra.sh, if present"
 )
@@ -272,6 +275,10 @@ step_compile_time() {
     done
     echo "single header: $(wc -l <single_include/camo/camo.hpp 2>/dev/null || echo '?') lines"
 }
+
+step_wasm() { CAMO_WASM_BUILD_DIR=$BUILD_ROOT/wasm CAMO_TEST_JOBS=$JOBS bash tools/test_wasm.sh; }
+step_web() { CAMO_WEB_BUILD_DIR=$BUILD_ROOT/web bash tools/test_web.sh; }
+step_baremetal() { CAMO_BAREMETAL_BUILD_DIR=$BUILD_ROOT/baremetal bash tools/test_baremetal.sh; }
 
 step_fuzz() {
     CAMO_FUZZ_BUILD_DIR=$BUILD_ROOT/fuzz bash tools/test_fuzz.sh

@@ -180,6 +180,7 @@ inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& i
 /// A 3-channel float CIELab image to 8-bit sRGB (3 channels).
 inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab) {
     CAMO_TRY(detail::check_view("lab", lab, 1u << 3));
+    CAMO_TRY(detail::check_dims("lab", lab.width(), lab.height(), 3, 1));
     Image<std::uint8_t> out(lab.width(), lab.height(), 3);
     for (int y = 0; y < lab.height(); ++y) {
         const float* s = lab.row(y);

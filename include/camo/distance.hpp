@@ -162,10 +162,10 @@ inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, std
         const std::size_t k = fill[a]++;
         B.x[k] = x;
         B.y[k] = y;
-        B.bx0[a] = std::min(B.bx0[a], x);
-        B.bx1[a] = std::max(B.bx1[a], x);
-        B.by0[a] = std::min(B.by0[a], y);
-        B.by1[a] = std::max(B.by1[a], y);
+        B.bx0[a] = std::min<std::int32_t>(B.bx0[a], x);  // (newlib's int32_t is long, not int)
+        B.bx1[a] = std::max<std::int32_t>(B.bx1[a], x);
+        B.by0[a] = std::min<std::int32_t>(B.by0[a], y);
+        B.by1[a] = std::max<std::int32_t>(B.by1[a], y);
     });
     return B;
 }

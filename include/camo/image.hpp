@@ -22,7 +22,9 @@ CAMO_NAMESPACE_BEGIN
 /// Size limits checked before any allocation (Options carries one).
 struct Limits {
     std::size_t max_pixels = CAMO_DEFAULT_MAX_PIXELS;     ///< per image
-    std::size_t max_memory_bytes = std::size_t(4) << 30;  ///< estimated peak of one call
+    /// estimated peak of one call: 4 GiB, or all of a 32-bit address space
+    std::size_t max_memory_bytes =
+        static_cast<std::size_t>(std::min<unsigned long long>(4ull << 30, std::numeric_limits<std::size_t>::max()));
 };
 
 template <class T>
@@ -81,13 +83,15 @@ inline Status check_dims(const char* name, long long w, long long h, long long c
         return error(Errc::invalid_argument, name, " has ", c, " channels: 1, 2, 3 or 4 are allowed");
     const unsigned long long maxs = std::numeric_limits<std::size_t>::max();
     const unsigned long long uw = static_cast<unsigned long long>(w), uh = static_cast<unsigned long long>(h);
-    if (uw > maxs / uh || uw * uh > maxs / static_cast<unsigned long long>(c) / elem_size || w > (1ll << 30) ||
-        h > (1ll << 30))
+    if (w > (1ll << 30) || h > (1ll << 30))
         return error(Errc::limit_exceeded, name, " of ", w, "x", h, "x", c, " overflows the addressable size");
+    // (the pixel limit first: the same message on 32- and 64-bit targets)
     const unsigned long long px = uw * uh;
     if (px > lim.max_pixels)
         return error(Errc::limit_exceeded, name, " has ", px, " pixels (", w, "x", h, "); the limit is ",
                      static_cast<double>(lim.max_pixels), " pixels (Limits::max_pixels)");
+    if (uw > maxs / uh || uw * uh > maxs / static_cast<unsigned long long>(c) / elem_size)
+        return error(Errc::limit_exceeded, name, " of ", w, "x", h, "x", c, " overflows the addressable size");
     return Status();
 }
 

@@ -128,6 +128,11 @@ inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& 
     CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
     if (o.max_sweeps < 1)
         return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
+    CAMO_TRY(detail::check_range("local_area_radius", o.local_area_radius, 0.0, 1000.0));
+    CAMO_TRY(detail::check_range("graph.sigma_fraction", o.graph.sigma_fraction, 1e-6, 100.0));
+    CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
+    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_TRY(detail::check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
     FigureLuminance r;
     CAMO_TRY_ASSIGN(r.segmentation, segment(figure_L, figure_mask, o.segmentation));
     CAMO_TRY_ASSIGN(r.graph, build_luminance_graph(r.segmentation, background, o.graph));

@@ -139,15 +139,24 @@ inline bool tridiagonal_qr(std::vector<double>& a, std::vector<double>& b, std::
     std::size_t hi = n - 1;
     std::size_t steps = 0;
     const std::size_t max_steps = 40 * n + 40;
+    // a coupling is negligible relative to its two diagonal entries, or absolutely, against the
+    // matrix's norm (LAPACK's rule too: a block of zero eigenvalues never deflates relatively)
+    double tnorm = 0;
+    for (std::size_t i = 0; i < n; ++i) tnorm = std::max(tnorm, std::fabs(a[i]) + (i + 1 < n ? std::fabs(b[i]) : 0.0));
+    const double tiny = eps * tnorm;
+    auto negligible = [&](std::size_t k) {  // coupling b[k] between k and k+1
+        const double v = std::fabs(b[k]);
+        return v <= eps * (std::fabs(a[k]) + std::fabs(a[k + 1])) || v <= tiny;
+    };
     while (hi > 0) {
         // deflate negligible couplings at the bottom of the active range
-        if (std::fabs(b[hi - 1]) <= eps * (std::fabs(a[hi - 1]) + std::fabs(a[hi]))) {
+        if (negligible(hi - 1)) {
             b[hi - 1] = 0;
             --hi;
             continue;
         }
         std::size_t lo = hi - 1;
-        while (lo > 0 && std::fabs(b[lo - 1]) > eps * (std::fabs(a[lo - 1]) + std::fabs(a[lo]))) --lo;
+        while (lo > 0 && !negligible(lo - 1)) --lo;
         if (lo > 0) b[lo - 1] = 0;
         if (++steps > max_steps) return false;
         // Wilkinson shift: the eigenvalue of the trailing 2x2 block nearer to a[hi].

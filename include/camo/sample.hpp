@@ -20,6 +20,9 @@ enum class Border { clamp, zero };
 template <class T>
 void sample_bilinear(const ConstImageView<T>& img, double x, double y, float* out, Border border = Border::clamp) {
     const int c = img.channels();
+    // far or non-finite positions: clamped to just outside the image (no undefined casts)
+    x = std::isfinite(x) ? std::max(-2.0, std::min(double(img.width()) + 2.0, x)) : -2.0;
+    y = std::isfinite(y) ? std::max(-2.0, std::min(double(img.height()) + 2.0, y)) : -2.0;
     const double fx = x - 0.5, fy = y - 0.5;
     const double flx = std::floor(fx), fly = std::floor(fy);
     int x0 = static_cast<int>(flx), y0 = static_cast<int>(fly);

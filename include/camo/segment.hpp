@@ -578,6 +578,7 @@ void merge_specks(std::vector<std::size_t>& size, std::size_t min_px, ForEachEdg
 inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
                                       const SegmentOptions& options = {}, const Quantization* given = nullptr) {
     CAMO_TRY(detail::check_view("L", L, 1u << 1));
+    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4));
     CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
     if (!given) CAMO_TRY(detail::check_levels(options.levels));
     CAMO_TRY(detail::check_range("smooth_sigma", options.smooth_sigma, 0.0, detail::max_smooth_sigma));
@@ -885,10 +886,10 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
             for (std::int32_t x = run.x0; x <= run.x1; ++x) s += static_cast<double>(lr[x]);
             sumL[a] += s;
             px[a] += static_cast<std::size_t>(len);
-            x0[a] = std::min(x0[a], run.x0);
-            x1[a] = std::max(x1[a], run.x1);
-            y0[a] = std::min(y0[a], y);
-            y1[a] = std::max(y1[a], y);
+            x0[a] = std::min<std::int32_t>(x0[a], run.x0);  // (newlib's int32_t is long, not int)
+            x1[a] = std::max<std::int32_t>(x1[a], run.x1);
+            y0[a] = std::min<std::int32_t>(y0[a], y);
+            y1[a] = std::max<std::int32_t>(y1[a], y);
             if (r.x + run.x0 > 0)
                 edges[a] += !(t > b && runs[t - 1].x1 + 1 == run.x0 && runs[t - 1].label == run.label);
             if (r.x + run.x1 + 1 < IW)

@@ -54,6 +54,8 @@ inline Status check_placement(const Placement& p, const char* what = "placement"
 /// Soft alpha (or any single channel) to a binary mask: 255 where value >= threshold, else 0.
 inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold = 128) {
     CAMO_TRY(detail::check_view("image", img));
+    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, 1));
+    CAMO_TRY(detail::check_view("image", img));
     if (channel < 0 || channel >= img.channels())
         return detail::raise(detail::error(Errc::invalid_argument, "channel = ", channel,
                                            " is not allowed: the image has channels 0..", img.channels() - 1));
@@ -84,6 +86,7 @@ struct PlacedFigure {
 inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure, const ConstImageView<std::uint8_t>& mask,
                                            const Placement& at, int bg_width, int bg_height, const char* name = "figure") {
     CAMO_TRY(detail::check_view(name, figure));
+    CAMO_TRY(detail::check_dims(name, figure.width(), figure.height(), figure.channels(), 1));
     CAMO_TRY(check_placement(at, name));
     CAMO_TRY(detail::check_dims("background", bg_width, bg_height, 3, 1));
     Mask own;
@@ -124,10 +127,12 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
     out.figure_to_background = fwd;
     out.rgb = Image<std::uint8_t>(bg_width, bg_height, 3, 0);
     out.mask = Mask(bg_width, bg_height, 1, 0);
-    const int px0 = std::max(0, static_cast<int>(std::floor(x0)) - 1);
-    const int py0 = std::max(0, static_cast<int>(std::floor(y0)) - 1);
-    const int px1 = std::min(bg_width - 1, static_cast<int>(std::ceil(x1)) + 1);
-    const int py1 = std::min(bg_height - 1, static_cast<int>(std::ceil(y1)) + 1);
+    // (clamped to the background before the casts: a huge figure's box may exceed int)
+    auto clampd = [](double v, int lo, int hi) { return std::max(double(lo), std::min(double(hi), v)); };
+    const int px0 = std::max(0, static_cast<int>(std::floor(clampd(x0, -2, bg_width + 2))) - 1);
+    const int py0 = std::max(0, static_cast<int>(std::floor(clampd(y0, -2, bg_height + 2))) - 1);
+    const int px1 = std::min(bg_width - 1, static_cast<int>(std::ceil(clampd(x1, -2, bg_width + 2))) + 1);
+    const int py1 = std::min(bg_height - 1, static_cast<int>(std::ceil(clampd(y1, -2, bg_height + 2))) + 1);
     const int fc = figure.channels();
     bool clipped = false;
     for (int y = py0; y <= py1; ++y)

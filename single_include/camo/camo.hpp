@@ -436,7 +436,9 @@ CAMO_NAMESPACE_BEGIN
 /// Size limits checked before any allocation (Options carries one).
 struct Limits {
     std::size_t max_pixels = CAMO_DEFAULT_MAX_PIXELS;     ///< per image
-    std::size_t max_memory_bytes = std::size_t(4) << 30;  ///< estimated peak of one call
+    /// estimated peak of one call: 4 GiB, or all of a 32-bit address space
+    std::size_t max_memory_bytes =
+        static_cast<std::size_t>(std::min<unsigned long long>(4ull << 30, std::numeric_limits<std::size_t>::max()));
 };
 
 template <class T>
@@ -495,13 +497,15 @@ inline Status check_dims(const char* name, long long w, long long h, long long c
         return error(Errc::invalid_argument, name, " has ", c, " channels: 1, 2, 3 or 4 are allowed");
     const unsigned long long maxs = std::numeric_limits<std::size_t>::max();
     const unsigned long long uw = static_cast<unsigned long long>(w), uh = static_cast<unsigned long long>(h);
-    if (uw > maxs / uh || uw * uh > maxs / static_cast<unsigned long long>(c) / elem_size || w > (1ll << 30) ||
-        h > (1ll << 30))
+    if (w > (1ll << 30) || h > (1ll << 30))
         return error(Errc::limit_exceeded, name, " of ", w, "x", h, "x", c, " overflows the addressable size");
+    // (the pixel limit first: the same message on 32- and 64-bit targets)
     const unsigned long long px = uw * uh;
     if (px > lim.max_pixels)
         return error(Errc::limit_exceeded, name, " has ", px, " pixels (", w, "x", h, "); the limit is ",
                      static_cast<double>(lim.max_pixels), " pixels (Limits::max_pixels)");
+    if (uw > maxs / uh || uw * uh > maxs / static_cast<unsigned long long>(c) / elem_size)
+        return error(Errc::limit_exceeded, name, " of ", w, "x", h, "x", c, " overflows the addressable size");
     return Status();
 }
 
@@ -722,6 +726,9 @@ enum class Border { clamp, zero };
 template <class T>
 void sample_bilinear(const ConstImageView<T>& img, double x, double y, float* out, Border border = Border::clamp) {
     const int c = img.channels();
+    // far or non-finite positions: clamped to just outside the image (no undefined casts)
+    x = std::isfinite(x) ? std::max(-2.0, std::min(double(img.width()) + 2.0, x)) : -2.0;
+    y = std::isfinite(y) ? std::max(-2.0, std::min(double(img.height()) + 2.0, y)) : -2.0;
     const double fx = x - 0.5, fy = y - 0.5;
     const double flx = std::floor(fx), fly = std::floor(fy);
     int x0 = static_cast<int>(flx), y0 = static_cast<int>(fly);
@@ -935,6 +942,7 @@ inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& i
 /// A 3-channel float CIELab image to 8-bit sRGB (3 channels).
 inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab) {
     CAMO_TRY(detail::check_view("lab", lab, 1u << 3));
+    CAMO_TRY(detail::check_dims("lab", lab.width(), lab.height(), 3, 1));
     Image<std::uint8_t> out(lab.width(), lab.height(), 3);
     for (int y = 0; y < lab.height(); ++y) {
         const float* s = lab.row(y);
@@ -1004,6 +1012,8 @@ inline Status check_placement(const Placement& p, const char* what = "placement"
 /// Soft alpha (or any single channel) to a binary mask: 255 where value >= threshold, else 0.
 inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold = 128) {
     CAMO_TRY(detail::check_view("image", img));
+    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, 1));
+    CAMO_TRY(detail::check_view("image", img));
     if (channel < 0 || channel >= img.channels())
         return detail::raise(detail::error(Errc::invalid_argument, "channel = ", channel,
                                            " is not allowed: the image has channels 0..", img.channels() - 1));
@@ -1034,6 +1044,7 @@ struct PlacedFigure {
 inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure, const ConstImageView<std::uint8_t>& mask,
                                            const Placement& at, int bg_width, int bg_height, const char* name = "figure") {
     CAMO_TRY(detail::check_view(name, figure));
+    CAMO_TRY(detail::check_dims(name, figure.width(), figure.height(), figure.channels(), 1));
     CAMO_TRY(check_placement(at, name));
     CAMO_TRY(detail::check_dims("background", bg_width, bg_height, 3, 1));
     Mask own;
@@ -1074,10 +1085,12 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
     out.figure_to_background = fwd;
     out.rgb = Image<std::uint8_t>(bg_width, bg_height, 3, 0);
     out.mask = Mask(bg_width, bg_height, 1, 0);
-    const int px0 = std::max(0, static_cast<int>(std::floor(x0)) - 1);
-    const int py0 = std::max(0, static_cast<int>(std::floor(y0)) - 1);
-    const int px1 = std::min(bg_width - 1, static_cast<int>(std::ceil(x1)) + 1);
-    const int py1 = std::min(bg_height - 1, static_cast<int>(std::ceil(y1)) + 1);
+    // (clamped to the background before the casts: a huge figure's box may exceed int)
+    auto clampd = [](double v, int lo, int hi) { return std::max(double(lo), std::min(double(hi), v)); };
+    const int px0 = std::max(0, static_cast<int>(std::floor(clampd(x0, -2, bg_width + 2))) - 1);
+    const int py0 = std::max(0, static_cast<int>(std::floor(clampd(y0, -2, bg_height + 2))) - 1);
+    const int px1 = std::min(bg_width - 1, static_cast<int>(std::ceil(clampd(x1, -2, bg_width + 2))) + 1);
+    const int py1 = std::min(bg_height - 1, static_cast<int>(std::ceil(clampd(y1, -2, bg_height + 2))) + 1);
     const int fc = figure.channels();
     bool clipped = false;
     for (int y = py0; y <= py1; ++y)
@@ -2572,6 +2585,7 @@ void merge_specks(std::vector<std::size_t>& size, std::size_t min_px, ForEachEdg
 inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
                                       const SegmentOptions& options = {}, const Quantization* given = nullptr) {
     CAMO_TRY(detail::check_view("L", L, 1u << 1));
+    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4));
     CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
     if (!given) CAMO_TRY(detail::check_levels(options.levels));
     CAMO_TRY(detail::check_range("smooth_sigma", options.smooth_sigma, 0.0, detail::max_smooth_sigma));
@@ -2879,10 +2893,10 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
             for (std::int32_t x = run.x0; x <= run.x1; ++x) s += static_cast<double>(lr[x]);
             sumL[a] += s;
             px[a] += static_cast<std::size_t>(len);
-            x0[a] = std::min(x0[a], run.x0);
-            x1[a] = std::max(x1[a], run.x1);
-            y0[a] = std::min(y0[a], y);
-            y1[a] = std::max(y1[a], y);
+            x0[a] = std::min<std::int32_t>(x0[a], run.x0);  // (newlib's int32_t is long, not int)
+            x1[a] = std::max<std::int32_t>(x1[a], run.x1);
+            y0[a] = std::min<std::int32_t>(y0[a], y);
+            y1[a] = std::max<std::int32_t>(y1[a], y);
             if (r.x + run.x0 > 0)
                 edges[a] += !(t > b && runs[t - 1].x1 + 1 == run.x0 && runs[t - 1].label == run.label);
             if (r.x + run.x1 + 1 < IW)
@@ -3254,10 +3268,10 @@ inline BoundaryPixels extract_boundary(const Segmentation& s, const Rect& r, std
         const std::size_t k = fill[a]++;
         B.x[k] = x;
         B.y[k] = y;
-        B.bx0[a] = std::min(B.bx0[a], x);
-        B.bx1[a] = std::max(B.bx1[a], x);
-        B.by0[a] = std::min(B.by0[a], y);
-        B.by1[a] = std::max(B.by1[a], y);
+        B.bx0[a] = std::min<std::int32_t>(B.bx0[a], x);  // (newlib's int32_t is long, not int)
+        B.bx1[a] = std::max<std::int32_t>(B.bx1[a], x);
+        B.by0[a] = std::min<std::int32_t>(B.by0[a], y);
+        B.by1[a] = std::max<std::int32_t>(B.by1[a], y);
     });
     return B;
 }
@@ -4044,15 +4058,24 @@ inline bool tridiagonal_qr(std::vector<double>& a, std::vector<double>& b, std::
     std::size_t hi = n - 1;
     std::size_t steps = 0;
     const std::size_t max_steps = 40 * n + 40;
+    // a coupling is negligible relative to its two diagonal entries, or absolutely, against the
+    // matrix's norm (LAPACK's rule too: a block of zero eigenvalues never deflates relatively)
+    double tnorm = 0;
+    for (std::size_t i = 0; i < n; ++i) tnorm = std::max(tnorm, std::fabs(a[i]) + (i + 1 < n ? std::fabs(b[i]) : 0.0));
+    const double tiny = eps * tnorm;
+    auto negligible = [&](std::size_t k) {  // coupling b[k] between k and k+1
+        const double v = std::fabs(b[k]);
+        return v <= eps * (std::fabs(a[k]) + std::fabs(a[k + 1])) || v <= tiny;
+    };
     while (hi > 0) {
         // deflate negligible couplings at the bottom of the active range
-        if (std::fabs(b[hi - 1]) <= eps * (std::fabs(a[hi - 1]) + std::fabs(a[hi]))) {
+        if (negligible(hi - 1)) {
             b[hi - 1] = 0;
             --hi;
             continue;
         }
         std::size_t lo = hi - 1;
-        while (lo > 0 && std::fabs(b[lo - 1]) > eps * (std::fabs(a[lo - 1]) + std::fabs(a[lo]))) --lo;
+        while (lo > 0 && !negligible(lo - 1)) --lo;
         if (lo > 0) b[lo - 1] = 0;
         if (++steps > max_steps) return false;
         // Wilkinson shift: the eigenvalue of the trailing 2x2 block nearer to a[hi].
@@ -6551,6 +6574,11 @@ inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& 
     CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
     if (o.max_sweeps < 1)
         return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
+    CAMO_TRY(detail::check_range("local_area_radius", o.local_area_radius, 0.0, 1000.0));
+    CAMO_TRY(detail::check_range("graph.sigma_fraction", o.graph.sigma_fraction, 1e-6, 100.0));
+    CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
+    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_TRY(detail::check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
     FigureLuminance r;
     CAMO_TRY_ASSIGN(r.segmentation, segment(figure_L, figure_mask, o.segmentation));
     CAMO_TRY_ASSIGN(r.graph, build_luminance_graph(r.segmentation, background, o.graph));

@@ -1,0 +1,137 @@
+#!/usr/bin/env bash
+# The browser demo (examples/web/): builds camo_web.cpp with em++ into a static site, serves it on
+# 127.0.0.1 and drives Debian's chromium headless with npm playwright-core
+# (examples/web/e2e_test.js): load, drag the figure, rotate/scale, generate, check the result,
+# reveal the answer, screenshot. Then runs the same scene natively (g++, from the pixels the
+# browser decoded) and checks that the browser's result has the same bytes.
+#
+#   tools/test_web.sh            build dir <repo>/build-web (CAMO_WEB_BUILD_DIR to change)
+#   tools/test_web.sh --serve    build, then serve the demo on http://127.0.0.1:8000/ (Ctrl-C)
+#
+# Installs emscripten, chromium, node/npm (apt-get) and playwright-core (npm, into the build
+# dir) when missing. Self-contained; exits non-zero on the first failure.
+set -euo pipefail
+export LC_ALL=C
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+BUILD=${CAMO_WEB_BUILD_DIR:-$ROOT/build-web}
+SITE=$BUILD/site
+PLAYWRIGHT_VERSION=${CAMO_PLAYWRIGHT_VERSION:-1.66.0}
+serve=0
+[[ ${1:-} == --serve ]] && serve=1
+
+note() { echo "-- test_web: $*"; }
+die() { echo "test_web: FAILED: $*" >&2; exit 1; }
+now_ms() { date +%s%3N; }
+fmt_s() { awk -v ms="$1" 'BEGIN { printf "%.1f s", ms / 1000 }'; }
+
+# ---------------------------------------------------------------------------------------------
+# dependencies
+have_pkg() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q 'install ok installed'; }
+have_cmd() { command -v "$1" >/dev/null 2>&1; }
+ensure_deps() {
+    local missing=()
+    have_pkg emscripten || have_cmd em++ || missing+=(emscripten)
+    have_cmd node || missing+=(nodejs)
+    have_cmd npm || missing+=(npm)
+    have_cmd g++ || missing+=(g++)
+    [[ -f /usr/include/stb/stb_image.h ]] || missing+=(libstb-dev)
+    [[ $serve -eq 1 ]] || have_pkg chromium || [[ -x /usr/bin/chromium ]] || missing+=(chromium)
+    if [[ ${#missing[@]} -gt 0 ]]; then
+        local as_root=(env DEBIAN_FRONTEND=noninteractive)
+        if [[ $(id -u) -ne 0 ]]; then
+            have_cmd sudo || die "missing ${missing[*]}: run as root or install them"
+            as_root=(sudo env DEBIAN_FRONTEND=noninteractive)
+        fi
+        note "installing ${missing[*]}"
+        "${as_root[@]}" apt-get -o DPkg::Lock::Timeout=600 update -q
+        "${as_root[@]}" apt-get -o DPkg::Lock::Timeout=600 install -y -q --no-install-recommends "${missing[@]}"
+    fi
+    if [[ $serve -eq 0 && ! -f $BUILD/node_modules/playwright-core/package.json ]] ||
+       [[ $serve -eq 0 && $(node -p "require('$BUILD/node_modules/playwright-core/package.json').version") != "$PLAYWRIGHT_VERSION" ]]; then
+        note "npm install playwright-core@$PLAYWRIGHT_VERSION into $BUILD/node_modules"
+        mkdir -p "$BUILD"
+        [[ -f $BUILD/package.json ]] || echo '{"name": "camo-web-test", "private": true}' >"$BUILD/package.json"
+        npm install --prefix "$BUILD" --no-audit --no-fund --loglevel=error "playwright-core@$PLAYWRIGHT_VERSION"
+    fi
+}
+ensure_deps
+export NODE_PATH=/usr/share/nodejs${NODE_PATH:+:$NODE_PATH}
+
+# ---------------------------------------------------------------------------------------------
+# build the site
+mkdir -p "$SITE/assets"
+note "$(em++ --version 2>/dev/null | sed -n 1p)"
+note "em++ examples/web/camo_web.cpp -> $SITE/camo_web.{js,wasm}"
+t0=$(now_ms)
+EXPORTS=_malloc,_free,_camo_web_alloc,_camo_web_free,_camo_web_run,_camo_web_release,_camo_web_width,_camo_web_height,_camo_web_image,_camo_web_overlay,_camo_web_key,_camo_web_hash,_camo_web_report,_camo_web_error,_camo_web_warmup
+WASM=$SITE/camo_web.wasm
+if [[ -f $WASM && -f $SITE/camo_web.js ]] &&
+   [[ -z $(find include examples/web/camo_web.cpp "${BASH_SOURCE[0]}" -newer "$WASM" -print -quit) ]]; then
+    note "camo_web.wasm is up to date"
+else
+    em++ -std=c++17 -O2 -msimd128 -fno-exceptions -fno-rtti \
+        -Wall -Wextra -Wshadow -Wconversion -pedantic -Werror -Iinclude examples/web/camo_web.cpp \
+        -sMODULARIZE=1 -sEXPORT_NAME=createCamo -sENVIRONMENT=web,worker \
+        -sALLOW_MEMORY_GROWTH=1 -sMAXIMUM_MEMORY=4GB -sTOTAL_STACK=8MB \
+        -sEXPORTED_FUNCTIONS=$EXPORTS -sEXPORTED_RUNTIME_METHODS=UTF8ToString \
+        -o "$SITE/camo_web.js" || die "em++ camo_web.cpp"
+fi
+BUILD_MS=$(($(now_ms) - t0))
+cp examples/web/index.html examples/web/app.js examples/web/worker.js "$SITE/"
+cp examples/assets/background.png examples/assets/cat_face.png "$SITE/assets/"
+note "site in $SITE ($(du -sh "$SITE" | cut -f1); camo_web.wasm $(stat -c %s "$SITE/camo_web.wasm") bytes), built in $(fmt_s $BUILD_MS)"
+
+if [[ $serve -eq 1 ]]; then
+    note "serving $SITE on http://127.0.0.1:8000/ (Ctrl-C to stop)"
+    exec python3 -m http.server --bind 127.0.0.1 --directory "$SITE" 8000
+fi
+
+# ---------------------------------------------------------------------------------------------
+# drive chromium
+note "chromium $(/usr/bin/chromium --version 2>/dev/null | sed -n 's/^Chromium \([0-9.]*\).*/\1/p'), playwright-core $PLAYWRIGHT_VERSION"
+rm -f "$BUILD/screenshot.png" "$BUILD/result.png"
+t1=$(now_ms)
+out=$(NODE_PATH=$BUILD/node_modules node examples/web/e2e_test.js "$SITE" "$BUILD" 2>&1) || {
+    echo "$out"
+    die "browser test (examples/web/e2e_test.js)"
+}
+echo "$out"
+E2E_MS=$(($(now_ms) - t1))
+json=$(echo "$out" | sed -n 's/^e2e: \({.*}\)$/\1/p')
+[[ -n $json ]] || die "no summary line from e2e_test.js"
+field() { node -e "const j = JSON.parse(process.argv[1]); const v = j[process.argv[2]]; console.log(Array.isArray(v) ? v.join(' ') : v)" "$json" "$1"; }
+[[ -s $BUILD/screenshot.png ]] || die "no screenshot"
+
+# ---------------------------------------------------------------------------------------------
+# the same scene natively, from the pixels the browser decoded: the bytes must match
+note "native cross-check: g++ camo_sample on the browser's decoded pixels"
+mkdir -p "$BUILD/stb"
+cp -u /usr/include/stb/stb_image.h /usr/include/stb/stb_image_write.h "$BUILD/stb/"
+g++ -std=c++17 -O2 -Iinclude -isystem "$BUILD/stb" examples/web/camo_sample.cpp -o "$BUILD/sample_native" ||
+    die "g++ camo_sample.cpp"
+read -r bw bh <<<"$(field bg)"
+read -r fw fh <<<"$(field fig)"
+native=$("$BUILD/sample_native" --raw-bg "$BUILD/browser_bg.rgba" "$bw" "$bh" 4 \
+    --raw-fig "$BUILD/browser_fig.rgba" "$fw" "$fh" 4 --at "$(field x),$(field y)" --angle "$(field angle)" \
+    --scale "$(field scale)" --difficulty "$(field difficulty)" --seed "$(field seed)") || die "native run"
+echo "$native" | sed 's/^/   [g++] /'
+native_hash=$(echo "$native" | sed -n 's/^hash_image: //p')
+native_ms=$(echo "$native" | sed -n 's/^time_ms: median \([0-9.]*\).*/\1/p')
+browser_hash=$(field hash)
+
+echo
+echo "================================ web summary ================================"
+printf '  %-40s %s\n' "em++ build of camo_web.cpp" "$(fmt_s $BUILD_MS)"
+printf '  %-40s %s ms\n' "page load to ready (wasm + sample)" "$(field page_ready_ms)"
+printf '  %-40s %s ms\n' "  of which wasm module ready (worker)" "$(field wasm_ready_ms)"
+printf '  %-40s %s ms (worker: %s ms)\n' "Generate to result shown" "$(field generate_ms)" "$(field worker_run_ms)"
+printf '  %-40s %s ms\n' "time to first image (load + generate)" "$(field first_image_ms)"
+printf '  %-40s %s ms\n' "same scene natively (g++ -O2)" "$native_ms"
+printf '  %-40s %s\n' "browser test, whole" "$(fmt_s $E2E_MS)"
+printf '  %-40s %s\n' "hash_image chromium (wasm)" "$browser_hash"
+printf '  %-40s %s\n' "hash_image g++ (same pixels)" "$native_hash"
+printf '  %-40s %s\n' "screenshot" "$BUILD/screenshot.png"
+[[ $browser_hash == "$native_hash" ]] || die "the browser's result differs from the native one on the same inputs"
+echo "test_web: ok"
