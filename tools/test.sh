@@ -20,6 +20,10 @@ JOBS=${CAMO_TEST_JOBS:-2}
 
 # name:function:description, in running order.
 STEPS=(
+    "wasm:step_wasm:emscripten and node - test suite via ctest, g++/clang++/em++ sample hashes, wasm vs native time"
+    "web:step_web:browser demo - em++ build, headless chromium via playwright-core, screenshot"
+    "baremetal:step_baremetal:arm-none-eabi Cortex-M4 -Os build, code size, QEMU run vs native hash"
+    "fuzz:step_fuzz:tools/test_fuzz.sh: libFuzzer+ASan/UBSan on the pipeline and the CLI's image loading, 60 s each"
     "gcc:step_gcc:g++, warnings + -Werror on test targets, examples on; build + ctest"
     "clang:step_clang:clang++, warnings + -Werror on test targets; build + ctest"
     "asan-ubsan:step_sanitize:clang++ -fsanitize=address,undefined (-O1, Debug), leak checks; ctest"
@@ -28,10 +32,6 @@ STEPS=(
     "header-hygiene:step_hygiene:single header alone (g++/clang++ -pedantic -Werror), forbidden includes, no I/O"
     "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory consumer"
     "compile-time:step_compile_time:time to compile #include <camo/camo.hpp> (g++ -O2), informational"
-    "wasm:step_wasm:emscripten and node - test suite via ctest, g++/clang++/em++ sample hashes, wasm vs native time"
-    "web:step_web:browser demo - em++ build, headless chromium via playwright-core, screenshot"
-    "baremetal:step_baremetal:arm-none-eabi Cortex-M4 -Os build, code size, QEMU run vs native hash"
-    "fuzz:step_fuzz:tools/test_fuzz.sh: libFuzzer+ASan/UBSan on the pipeline and the CLI's image loading, 60 s each"
     "extra:step_extra:tools/test_extra.sh, if present"
 )
 
