@@ -27,6 +27,16 @@ inline bool load_image(const std::string& path, camo::Image<std::uint8_t>& out, 
         err = path + ": cannot open the file for reading";
         return false;
     }
+    // the size from the header first: a forged header must not make stb decode gigapixels
+    // (camo's pixel limit, Limits::max_pixels, applies before any decoding)
+    if (stbi_info_from_file(f, &w, &h, &c)) {
+        const camo::Status big = camo::detail::check_dims(path.c_str(), w, h, c, 1);
+        if (!big.ok()) {
+            std::fclose(f);
+            err = big.message();
+            return false;
+        }
+    }
     unsigned char* data = stbi_load_from_file(f, &w, &h, &c, 0);
     std::fclose(f);
     if (!data) {

@@ -9,6 +9,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 #include <cstring>
 #include <string>
 
@@ -91,6 +92,15 @@ const bool run_all = [] {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     if (!run_all && (is_jpeg(data, size) || jpeg_dht_overflow(data, size) || is_hdr(data, size))) return 0;
+    // Images the loader accepts by size but that take seconds to decode under the sanitizers
+    // (a forged 8000x8000 BMP) only cost fuzzing time: above 4 Mpx they are skipped here (the
+    // loader's own size check runs on the header, before decoding).
+    {
+        int w = 0, h = 0, c = 0;
+        if (stbi_info_from_memory(data, static_cast<int>(std::min<std::size_t>(size, 1u << 30)), &w, &h, &c) &&
+            double(w) * double(h) > 4e6)
+            return 0;
+    }
     const int fd = memfd();
     if (fd < 0) bug("memfd_create failed");
     if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, data, size, 0) != static_cast<ssize_t>(size)) bug("memfd write failed");
