@@ -10150,6 +10150,20 @@ namespace detail {
 inline std::string figure_name(const FigureSpec& f, std::size_t i) {
     return f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
 }
+/// Writes figure i (1-based value i + 1) into the answer key; an already marked pixel is an
+/// overlap error naming both figures.
+inline Status mark_figure(Mask& key, const PlacedFigure& pf, std::size_t i, const Scene& scene) {
+    for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+        for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
+            if (!pf.mask.at(x, y)) continue;
+            if (const int other = key.at(x, y))
+                return error(Errc::overlap, figure_name(scene.figures[i], i), " overlaps ",
+                             figure_name(scene.figures[std::size_t(other - 1)], std::size_t(other - 1)),
+                             " (first shared pixel at ", x, ", ", y, "): figures must not cover the same pixels");
+            key.at(x, y) = static_cast<std::uint8_t>(i + 1);
+        }
+    return Status();
+}
 }  // namespace detail
 
 inline Status Session::prepare() {
@@ -10181,18 +10195,7 @@ inline Status Session::prepare() {
         const std::string name = detail::figure_name(f, i);
         PlacedFigure pf;
         CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
-        for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
-            for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
-                if (!pf.mask.at(x, y)) continue;
-                const int other = answer_key_.at(x, y);
-                if (other)
-                    return detail::raise(detail::error(Errc::overlap, name, " overlaps ",
-                                                       detail::figure_name(scene.figures[std::size_t(other - 1)], std::size_t(other - 1)),
-                                                       " (first shared pixel at ", x, ", ", y,
-                                                       "): figures must not cover the same pixels"));
-                answer_key_.at(x, y) = static_cast<std::uint8_t>(i + 1);
-                region_.at(x, y) = 255;
-            }
+        CAMO_TRY(detail::mark_figure(answer_key_, pf, i, scene));
         Mask crit;
         if (!f.critical.empty()) {
             // the critical mask resampled like the figure's colours, thresholded at half
@@ -10218,6 +10221,7 @@ inline Status Session::prepare() {
         settings.name = name;
         specs_.push_back(std::move(settings));
     }
+    for (std::size_t k = 0; k < region_.storage().size(); ++k) region_.storage()[k] = answer_key_.storage()[k] ? 255 : 0;
     prepare_ms_.push_back({"placement", clock.lap()});
 
     // segmentation: the whole background (for the patch database), then cropped by the figures
@@ -10497,15 +10501,7 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
         CAMO_TRY(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
         PlacedFigure pf;
         CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
-        for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
-            for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
-                if (!pf.mask.at(x, y)) continue;
-                if (const int other = res.answer_key.at(x, y))
-                    return detail::raise(detail::error(Errc::overlap, name, " overlaps ",
-                                                       detail::figure_name(scene.figures[std::size_t(other - 1)], std::size_t(other - 1)),
-                                                       " (first shared pixel at ", x, ", ", y, "): figures must not cover the same pixels"));
-                res.answer_key.at(x, y) = static_cast<std::uint8_t>(i + 1);
-            }
+        CAMO_TRY(detail::mark_figure(res.answer_key, pf, i, scene));
         Image<std::uint8_t> out;
         CAMO_TRY_ASSIGN(out, run_baseline(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(), opt.seed + i));
         res.image = std::move(out);
