@@ -37,7 +37,22 @@ check "missing input" 3 "$CAMO" generate --background "$T/nope.png" --figure "$A
 expect_in_err "missing input names the file" "nope.png"
 head -c 300 "$ASSETS/background.png" >"$T/truncated.png"
 check "truncated PNG" 3 "$CAMO" generate --background "$T/truncated.png" --figure "$ASSETS/cat_face.png" --at 150,182 --output "$T/o.png"
+expect_in_err "truncated PNG says so" "truncated or corrupt PNG: chunk IDAT"
+printf 'BM this is not a bitmap' >"$T/garbage.bmp"
+check "corrupt BMP" 3 "$CAMO" generate --background "$T/garbage.bmp" --figure "$ASSETS/cat_face.png" --at 150,182 --output "$T/o.png"
 expect_in_err "stb's reason" "not a readable image"
+cp "$ROOT/tests/fuzz/regressions/load/stb-jpeg-undefined-huffman-table" "$T/bad.jpg"
+check "JPEG scan with an undefined Huffman table" 3 "$CAMO" generate --background "$T/bad.jpg" --figure "$ASSETS/cat_face.png" --at 150,182 --output "$T/o.png"
+expect_in_err "the JPEG check names the table" "Huffman table no DHT defined"
+# a legal PNG with an empty IDAT chunk (stb 2.27 alone would memcpy from NULL): loads
+py - "$ASSETS/cat_face.png" "$T/empty_idat.png" <<'PY'
+import struct, sys, zlib
+b = open(sys.argv[1], 'rb').read()
+i = b.index(b'IDAT') - 4
+empty = struct.pack('>I', 0) + b'IDAT' + struct.pack('>I', zlib.crc32(b'IDAT') & 0xffffffff)
+open(sys.argv[2], 'wb').write(b[:i] + empty + b[i:])
+PY
+check "PNG with an empty IDAT chunk" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$T/empty_idat.png" --at 150,182 --scale 0.6 --output "$T/o_idat.png" --quiet
 cp "$ASSETS/background.png" "$T/bg.png"
 before=$(md5sum <"$T/bg.png")
 check "output equal to an input" 2 "$CAMO" generate --background "$T/bg.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --output "$T/bg.png" --quiet

@@ -2,14 +2,20 @@
 # Fuzzing (issue #8). Two libFuzzer harnesses, built with clang++ -fsanitize=fuzzer,address,undefined:
 #   pipeline  tests/fuzz/fuzz_pipeline.cpp: camo::try_camouflage on small random scenes and options
 #   load      tests/fuzz/fuzz_load.cpp: the CLI's image loading (examples/io.hpp, stb_image)
-# For each: replay tests/fuzz/regressions/<harness>/*, then fuzz for a bounded time. Any crash,
+# For each: replay tests/fuzz/regressions/<harness>/*, then fuzz a bounded run. Any crash,
 # sanitizer report, timeout (-timeout=10 s per input) or OOM (-rss_limit_mb=2048) fails the run;
 # the reproducer is left in the build directory (artifacts/) with the command to replay it.
 #
 #   tools/test_fuzz.sh              install clang's fuzzer runtime if missing, build, replay, fuzz
 #   tools/test_fuzz.sh pipeline     only the named harnesses (pipeline, load)
 #
-# Environment: CAMO_FUZZ_SECONDS (fuzzing time per harness, default 60), CAMO_FUZZ_BUILD_DIR
+# The bounded run is reproducible: a fixed libFuzzer seed (CAMO_FUZZ_SEED, default 2010) and a
+# fixed number of executions (CAMO_FUZZ_RUNS_PIPELINE, default 8000; CAMO_FUZZ_RUNS_LOAD,
+# default 100000; about a minute each here), from the generated seed corpus, so a run that passes
+# here passes in CI. CAMO_FUZZ_SECONDS caps each run's time (default 180; the runs stop early on
+# a slow machine, a prefix of the same sequence). CAMO_FUZZ_SEED=random with CAMO_FUZZ_RUNS_*=-1
+# fuzzes without bounds on executions (exploration; new finds go to regressions/).
+# Environment: CAMO_FUZZ_BUILD_DIR
 # (default <repo>/build-fuzz; the corpora there grow from run to run), CAMO_FUZZ_ALL=1 (also run
 # the inputs of known open bugs, see camo_fuzz::known_open in tests/fuzz/fuzz_scene.hpp).
 # Regression inputs named open-* reproduce a known open bug: they are replayed with
@@ -21,7 +27,9 @@ export LC_ALL=C
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 BUILD=${CAMO_FUZZ_BUILD_DIR:-$ROOT/build-fuzz}
-FUZZ_SECONDS=${CAMO_FUZZ_SECONDS:-60}
+FUZZ_SECONDS=${CAMO_FUZZ_SECONDS:-180}
+FUZZ_SEED=${CAMO_FUZZ_SEED:-2010}
+[[ $FUZZ_SEED == random ]] && FUZZ_SEED=0  # libFuzzer: 0 = a seed from the clock
 HARNESSES=(pipeline load)
 
 note() { echo "-- $*"; }
@@ -136,6 +144,7 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 
 # max input length per harness (two of the sample PNGs are larger: libFuzzer truncates them)
 max_len() { [[ $1 == load ]] && echo 32768 || echo 4096; }
+runs() { [[ $1 == load ]] && echo "${CAMO_FUZZ_RUNS_LOAD:-100000}" || echo "${CAMO_FUZZ_RUNS_PIPELINE:-8000}"; }
 
 PASSED=0
 FAILED=0
@@ -171,17 +180,22 @@ for h in "${selected[@]}"; do
         fi
     done
     if [[ $ok -eq 1 ]]; then
-        mkdir -p "$BUILD/corpus/$h"
+        # the bounded run starts from the seed corpus alone (reproducible); exploration runs keep
+        # their corpus in $BUILD/corpus/<harness>
+        corpus=$BUILD/corpus/$h
+        [[ $FUZZ_SEED != 0 ]] && corpus=$BUILD/corpus/$h-bounded && rm -rf "$corpus"
+        mkdir -p "$corpus"
         set +e
-        timeout $((FUZZ_SECONDS * 3 + 120)) "$bin" -max_total_time="$FUZZ_SECONDS" -rss_limit_mb=2048 -timeout=10 \
+        timeout $((FUZZ_SECONDS * 3 + 120)) "$bin" -seed="$FUZZ_SEED" -runs="$(runs "$h")" \
+            -max_total_time="$FUZZ_SECONDS" -rss_limit_mb=2048 -timeout=10 \
             -max_len="$(max_len "$h")" -print_final_stats=1 -artifact_prefix="$BUILD/artifacts/$h-" \
-            "$BUILD/corpus/$h" "$SEED/$h" >"$log" 2>&1
+            "$corpus" "$SEED/$h" >"$log" 2>&1
         rc=$?
         set -e
         execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n1)
         rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -n1)
         rss=$(sed -n 's/^stat::peak_rss_mb: *//p' "$log" | tail -n1)
-        files=$(find "$BUILD/corpus/$h" -type f | wc -l)
+        files=$(find "$corpus" -type f | wc -l)
         if [[ $rc -ne 0 ]]; then
             grep -v -E '^#[0-9]+|NEW_FUNC' "$log" | tail -n 60
             artifact=$(sed -n "s/.*Test unit written to \(.*\)$/\1/p" "$log" | tail -n1)
@@ -193,7 +207,7 @@ for h in "${selected[@]}"; do
             fi
             ok=0
         else
-            echo "fuzz_$h: ${execs:-?} executions in ${FUZZ_SECONDS} s (${rate:-?}/s), peak RSS ${rss:-?} MB," \
+            echo "fuzz_$h: ${execs:-?} executions (seed $FUZZ_SEED, ${rate:-?}/s), peak RSS ${rss:-?} MB," \
                  "corpus $files inputs, no crash"
         fi
     fi
