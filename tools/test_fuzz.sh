@@ -17,7 +17,8 @@
 # fuzzes without bounds on executions (exploration; new finds go to regressions/).
 # Environment: CAMO_FUZZ_BUILD_DIR
 # (default <repo>/build-fuzz; the corpora there grow from run to run), CAMO_FUZZ_ALL=1 (also run
-# the inputs of known open bugs, see camo_fuzz::known_open in tests/fuzz/fuzz_scene.hpp).
+# the inputs of known open bugs, see camo_fuzz::known_open in tests/fuzz/fuzz_scene.hpp),
+# CAMO_FUZZ_STB_UBSAN=1 (UBSan also inside stb_image, see SAN_STB below).
 # Regression inputs named open-* reproduce a known open bug: they are replayed with
 # CAMO_FUZZ_ALL=1 and reported, but do not fail the run; drop the prefix once the bug is fixed.
 # The last line is `N passed, 0 failed` (N = harnesses).
@@ -90,6 +91,13 @@ done
 
 mkdir -p "$BUILD/artifacts" "$BUILD/corpus"
 SAN=(-fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+# stb_image itself (Debian's 2.27, not our code) gets coverage and ASan: memory errors in it fail
+# the run; its undefined arithmetic on corrupt JPEG entropy data (shift exponents from a
+# negative bit count, regressions/load/stb-jpeg-entropy-shift) is upstream's and cannot be
+# checked for before decoding, so UBSan covers it only with CAMO_FUZZ_STB_UBSAN=1.
+STB_UBSAN=
+[[ ${CAMO_FUZZ_STB_UBSAN:-0} == 1 ]] && STB_UBSAN=1
+SAN_STB=(-fsanitize=fuzzer-no-link,address${STB_UBSAN:+,undefined} -fno-sanitize-recover=all -fno-omit-frame-pointer)
 WARN=(-Wall -Wextra -Wshadow -Wconversion -pedantic -Werror)
 CXXFLAGS=(-std=c++17 -O1 -g)
 
@@ -113,9 +121,11 @@ if want pipeline && stale "$BUILD/fuzz_pipeline" tests/fuzz/fuzz_pipeline.cpp "$
         -o "$BUILD/fuzz_pipeline"
 fi
 if want load; then
-    if stale "$BUILD/stb_impl.o" examples/stb_impl.cpp; then
-        note "building $BUILD/stb_impl.o (instrumented)"
-        clang++ "${CXXFLAGS[@]}" "${SAN[@]}" -w -isystem "$STB_DIR" -c examples/stb_impl.cpp -o "$BUILD/stb_impl.o"
+    if stale "$BUILD/stb_impl.o" examples/stb_impl.cpp "${BASH_SOURCE[0]}" ||
+        [[ $(cat "$BUILD/stb_impl.flavour" 2>/dev/null) != "ubsan=${STB_UBSAN:-0}" ]]; then
+        note "building $BUILD/stb_impl.o (instrumented: coverage + ASan${STB_UBSAN:+ + UBSan})"
+        clang++ "${CXXFLAGS[@]}" "${SAN_STB[@]}" -w -isystem "$STB_DIR" -c examples/stb_impl.cpp -o "$BUILD/stb_impl.o"
+        echo "ubsan=${STB_UBSAN:-0}" >"$BUILD/stb_impl.flavour"
     fi
     if stale "$BUILD/fuzz_load" tests/fuzz/fuzz_load.cpp examples/io.hpp "$BUILD/stb_impl.o" "${LIB_DEPS[@]}"; then
         note "building $BUILD/fuzz_load"
