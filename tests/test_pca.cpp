@@ -355,3 +355,240 @@ TEST_CASE("fit_pca: deterministic, degenerate inputs, bad input") {
     data[17] = NAN;
     CAMO_CHECK_ERROR(camo::fit_pca(data.data(), 300, 6), camo::Errc::invalid_argument);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Rank-deficient and badly scaled matrices (issue #8: symmetric_eigen reported Errc::internal
+// for w w^T with n >= 31: the Householder reduction shrinks the trailing columns by about eps
+// per step, their v^T v underflowed to 0 and beta = 2 / v^T v made the tridiagonal NaN). The
+// oracles are closed forms; every tolerance is relative to the matrix's norm.
+
+namespace {
+
+// Checks an eigen-decomposition against a known spectrum `want` (any order), relative to the
+// matrix's norm: eigenvalues, A v = lambda v, orthonormal rows, sum of eigenvalues = trace.
+void check_spectrum(const std::vector<double>& a, int n, std::vector<double> want, const char* what) {
+    INFO(what << ", n = " << n);
+    const std::size_t N = std::size_t(n);
+    std::vector<double> values, vectors;
+    const camo::Status st = camo::symmetric_eigen(a, n, values, vectors);
+    INFO(st.message());
+    REQUIRE(st.ok());
+    REQUIRE(values.size() == N);
+    REQUIRE(vectors.size() == N * N);
+    std::sort(want.begin(), want.end(), [](double x, double y) { return x > y; });
+    double norm = 0;  // max row sum: an upper bound of the spectral norm
+    for (std::size_t i = 0; i < N; ++i) {
+        double s = 0;
+        for (std::size_t j = 0; j < N; ++j) s += std::fabs(a[i * N + j]);
+        norm = std::max(norm, s);
+    }
+    for (double v : want) norm = std::max(norm, std::fabs(v));
+    const double tol = 1e-13 * double(n + 4) * norm;
+    double worst_val = 0, worst_res = 0, worst_orth = 0, trace = 0, sum = 0;
+    for (std::size_t i = 0; i < N; ++i) {
+        REQUIRE(std::isfinite(values[i]));
+        if (i > 0) CHECK(values[i - 1] >= values[i]);
+        worst_val = std::max(worst_val, std::fabs(values[i] - want[i]));
+        trace += a[i * N + i];
+        sum += values[i];
+        for (std::size_t r = 0; r < N; ++r) {
+            double av = 0;
+            for (std::size_t k = 0; k < N; ++k) av += a[r * N + k] * vectors[i * N + k];
+            worst_res = std::max(worst_res, std::fabs(av - values[i] * vectors[i * N + r]));
+        }
+        for (std::size_t j = 0; j <= i; ++j) {
+            double d = 0;
+            for (std::size_t k = 0; k < N; ++k) d += vectors[i * N + k] * vectors[j * N + k];
+            worst_orth = std::max(worst_orth, std::fabs(d - (i == j ? 1.0 : 0.0)));
+        }
+    }
+    INFO("norm " << norm << ": eigenvalue error " << worst_val << ", residual " << worst_res << ", orthogonality "
+                 << worst_orth);
+    CHECK(worst_val <= tol);
+    CHECK(worst_res <= tol);
+    CHECK(worst_orth <= 1e-13 * double(n + 4));
+    CHECK(std::fabs(sum - trace) <= tol);
+}
+
+std::vector<double> outer(const std::vector<double>& w) {
+    const std::size_t N = w.size();
+    std::vector<double> a(N * N);
+    for (std::size_t i = 0; i < N; ++i)
+        for (std::size_t j = 0; j < N; ++j) a[i * N + j] = w[i] * w[j];
+    return a;
+}
+
+double norm2(const std::vector<double>& w) {
+    double s = 0;
+    for (double v : w) s += v * v;
+    return s;
+}
+
+}  // namespace
+
+TEST_CASE("symmetric_eigen: rank 0, the zero matrix of any size") {
+    for (int n : {1, 2, 7, 31, 40, 100}) {
+        const std::vector<double> a(std::size_t(n * n), 0.0);
+        check_spectrum(a, n, std::vector<double>(std::size_t(n), 0.0), "zero matrix");
+        std::vector<double> values, vectors;
+        REQUIRE(camo::symmetric_eigen(a, n, values, vectors).ok());
+        for (double v : values) CHECK(v == 0.0);
+    }
+}
+
+TEST_CASE("symmetric_eigen: rank 1, w w^T has eigenvalues |w|^2, 0, ..., 0 and eigenvector w / |w|") {
+    // the fuzz reproducer's pattern (a checkerboard's patch difference), every n to 64
+    const double base[4] = {7.43695831, 32.0836983, -37.8062286, 0.0};
+    camo::Rng rng(31);
+    for (int kind = 0; kind < 3; ++kind)
+        for (int n = 1; n <= 64; ++n) {
+            std::vector<double> w(static_cast<std::size_t>(n));
+            for (int j = 0; j < n; ++j) {
+                double v = 0;
+                if (kind == 0) v = base[j % 4] * ((j / 4) % 2 ? 1.0 : -1.0);
+                if (kind == 1) v = rng.normal();
+                if (kind == 2) v = double(rng.below(5)) - 2.0;  // small integers, many zeros
+                w[std::size_t(j)] = v;
+            }
+            if (norm2(w) == 0) w[0] = 1;
+            std::vector<double> want(static_cast<std::size_t>(n), 0.0);
+            want[0] = norm2(w);
+            const std::vector<double> a = outer(w);
+            check_spectrum(a, n, want, kind == 0 ? "rank 1, fuzz pattern" : kind == 1 ? "rank 1, normal" : "rank 1, integers");
+            std::vector<double> values, vectors;
+            REQUIRE(camo::symmetric_eigen(a, n, values, vectors).ok());
+            double dot = 0;
+            for (int j = 0; j < n; ++j) dot += vectors[std::size_t(j)] * w[std::size_t(j)];
+            CHECK(std::fabs(dot) == doctest::Approx(std::sqrt(norm2(w))).epsilon(1e-12));
+        }
+}
+
+TEST_CASE("symmetric_eigen: rank k < n, sums of k orthogonal outer products") {
+    // A = sum_c lambda_c q_c q_c^T over k rows of a random orthogonal matrix: eigenvalues
+    // lambda_1..lambda_k and n - k zeros; also with repeated nonzero eigenvalues
+    camo::Rng rng(32);
+    for (int n : {3, 8, 31, 36, 50, 90})
+        for (int k : {1, 2, 3, n / 4, n / 2, n - 1}) {
+            if (k < 1 || k >= n) continue;
+            const auto q = random_orthogonal(n, rng);
+            for (int rep = 0; rep < 2; ++rep) {
+                std::vector<double> lam(static_cast<std::size_t>(n), 0.0);
+                for (int c = 0; c < k; ++c) lam[std::size_t(c)] = rep ? 4.0 : rng.uniform(0.5, 100.0);
+                const std::size_t N = std::size_t(n);
+                std::vector<double> a(N * N, 0.0);
+                for (int c = 0; c < k; ++c)
+                    for (std::size_t i = 0; i < N; ++i)
+                        for (std::size_t j = 0; j < N; ++j)
+                            a[i * N + j] += lam[std::size_t(c)] * q[std::size_t(c) * N + i] * q[std::size_t(c) * N + j];
+                for (std::size_t i = 0; i < N; ++i)
+                    for (std::size_t j = 0; j < i; ++j) a[i * N + j] = a[j * N + i];
+                check_spectrum(a, n, lam, rep ? "rank k, repeated eigenvalue 4" : "rank k");
+            }
+        }
+    // a zero block: [[B, 0], [0, 0]] with B = w w^T + 2 I (eigenvalues |w|^2 + 2, 2, ..., 2)
+    for (int n : {6, 33, 64}) {
+        const std::size_t N = std::size_t(n), M = N / 2;
+        std::vector<double> w(M);
+        for (auto& v : w) v = rng.uniform(-3, 3);
+        std::vector<double> a(N * N, 0.0), want(N, 0.0);
+        for (std::size_t i = 0; i < M; ++i)
+            for (std::size_t j = 0; j < M; ++j) a[i * N + j] = w[i] * w[j] + (i == j ? 2.0 : 0.0);
+        for (std::size_t i = 0; i < M; ++i) want[i] = 2.0;
+        want[0] = norm2(w) + 2.0;
+        check_spectrum(a, n, want, "zero block");
+    }
+}
+
+TEST_CASE("symmetric_eigen: the scale of the matrix does not matter (1e-300 to 1e300)") {
+    camo::Rng rng(33);
+    const std::vector<double> lam = {5, 5, 3, 1, 0, 0, 0, -2, -2, 7, 0.25, 0, 1, 1, 9, 0, 0, 0, 0, 4, 4, 4, 0, 0, 0, 0, 0, 0, 0, 0,
+                                     0, 0, 0, 6, 0, 0};
+    const int n = int(lam.size());
+    const auto q = random_orthogonal(n, rng);
+    for (double c : {1e-300, 1e-200, 1e-150, 1e-20, 1.0, 1e20, 1e150, 1e200, 1e300}) {
+        std::vector<double> l = lam;
+        for (double& v : l) v *= c;
+        check_spectrum(with_spectrum(l, q), n, l, "scaled spectrum");
+        std::vector<double> w(static_cast<std::size_t>(n));
+        for (auto& v : w) v = rng.normal() * std::sqrt(c);
+        std::vector<double> want(static_cast<std::size_t>(n), 0.0);
+        want[0] = norm2(w);
+        check_spectrum(outer(w), n, want, "scaled rank 1");
+    }
+    // tridiagonal Toeplitz with a zero diagonal: eigenvalues 2 b cos(k pi / (n + 1)); at
+    // b = 1e-300 the Wilkinson shift's b^2 underflows, at 1e300 it overflows
+    for (double b : {1e-300, 1e-160, 1.0, 1e160, 1e300})
+        for (int nn : {2, 5, 12, 40}) {
+            const std::size_t N = std::size_t(nn);
+            std::vector<double> a(N * N, 0.0), want(N);
+            for (std::size_t i = 0; i + 1 < N; ++i) a[i * N + i + 1] = a[(i + 1) * N + i] = b;
+            for (std::size_t k = 0; k < N; ++k)
+                want[k] = 2.0 * b * std::cos(double(k + 1) * 3.14159265358979323846 / double(nn + 1));
+            check_spectrum(a, nn, want, "Toeplitz");
+        }
+}
+
+TEST_CASE("fit_pca: rows taking two or three distinct values (rank-deficient covariances)") {
+    // Two points a, b taken n1 and n2 times (N = n1 + n2 rows): the covariance is
+    // n1 n2 / (N (N - 1)) (a - b)(a - b)^T, one eigenvalue, the rest 0. A checkerboard
+    // background's patches are exactly this (the fuzz reproducer open-pca-qr-no-convergence).
+    camo::Rng rng(34);
+    const double base[4] = {7.43695831, 32.0836983, -37.8062286, 0.0};  // the fuzz reproducer's difference
+    for (int dim : {4, 27, 36, 75, 100})
+        for (std::size_t n1 : {std::size_t(1), std::size_t(17), std::size_t(500)})
+            for (int fuzz = 0; fuzz < 2; ++fuzz) {
+                const std::size_t n2 = 300, N = n1 + n2, D = std::size_t(dim);
+                std::vector<float> pa(D), pb(D), data(N * D);
+                for (std::size_t j = 0; j < D; ++j) {
+                    pa[j] = static_cast<float>(rng.below(256));
+                    pb[j] = fuzz ? static_cast<float>(double(pa[j]) + base[j % 4] * ((j / 4) % 2 ? 1.0 : -1.0))
+                                 : static_cast<float>(rng.below(256));
+                }
+                std::vector<int> is_a(N, 0);  // n1 rows of a among n2 of b, in a seeded order
+                for (std::size_t r = 0; r < n1; ++r) is_a[r] = 1;
+                for (std::size_t r = N - 1; r > 0; --r) std::swap(is_a[r], is_a[std::size_t(rng.below(r + 1))]);
+                for (std::size_t r = 0; r < N; ++r)
+                    for (std::size_t j = 0; j < D; ++j) data[r * D + j] = is_a[r] ? pa[j] : pb[j];
+                double d2 = 0;
+                for (std::size_t j = 0; j < D; ++j) d2 += (double(pa[j]) - double(pb[j])) * (double(pa[j]) - double(pb[j]));
+                const double want = double(n1) * double(n2) / (double(N) * double(N - 1)) * d2;
+                const camo::Expected<camo::Pca> r = camo::fit_pca(data.data(), N, dim, 1.0);
+                INFO("dim " << dim << ", n1 " << n1 << (fuzz ? ", fuzz pattern: " : ": ") << r.status().message());
+                REQUIRE(r.ok());
+                const camo::Pca& p = r.value();
+                CHECK(p.eigenvalues[0] == doctest::Approx(want).epsilon(1e-9));
+                double rest = 0;
+                for (std::size_t k = 1; k < D; ++k) rest = std::max(rest, std::fabs(p.eigenvalues[k]));
+                CHECK(rest <= 1e-9 * want);
+                // the first axis is (a - b) / |a - b|
+                double dot = 0;
+                for (std::size_t j = 0; j < D; ++j) dot += double(p.basis[j]) * (double(pa[j]) - double(pb[j]));
+                CHECK(std::fabs(dot) == doctest::Approx(std::sqrt(d2)).epsilon(1e-6));
+                const camo::Pca q = camo::fit_pca(data.data(), N, dim, 0.999).value();
+                CHECK(q.components == 1);
+            }
+    // three points in general position: rank 2; eigenvalues sum to the trace of the covariance
+    for (int dim : {36, 100}) {
+        const std::size_t D = std::size_t(dim), N = 90;
+        std::vector<float> pts(3 * D), data(N * D);
+        for (auto& v : pts) v = static_cast<float>(rng.below(256));
+        for (std::size_t r = 0; r < N; ++r)
+            for (std::size_t j = 0; j < D; ++j) data[r * D + j] = pts[(r % 3) * D + j];
+        std::vector<double> mean(D, 0.0);
+        for (std::size_t j = 0; j < D; ++j) mean[j] = (double(pts[j]) + double(pts[D + j]) + double(pts[2 * D + j])) / 3.0;
+        double trace = 0;
+        for (std::size_t j = 0; j < D; ++j)
+            for (std::size_t c = 0; c < 3; ++c) trace += 30.0 * (double(pts[c * D + j]) - mean[j]) * (double(pts[c * D + j]) - mean[j]);
+        trace /= double(N - 1);
+        const camo::Expected<camo::Pca> r = camo::fit_pca(data.data(), N, dim, 0.999999);
+        INFO(r.status().message());
+        REQUIRE(r.ok());
+        double sum = 0, rest = 0;
+        for (std::size_t k = 0; k < D; ++k) sum += r.value().eigenvalues[k];
+        for (std::size_t k = 2; k < D; ++k) rest = std::max(rest, std::fabs(r.value().eigenvalues[k]));
+        CHECK(sum == doctest::Approx(trace).epsilon(1e-9));
+        CHECK(rest <= 1e-9 * trace);
+        CHECK(r.value().eigenvalues[1] > 1e-3 * trace);
+        CHECK(r.value().components == 2);
+    }
+}

@@ -1,7 +1,8 @@
 // Argument validation through the public entry points (issue #8): every bad input is refused
 // with the right code and a message that names the argument; odd but valid inputs give a result.
-// Cases where the library does not behave as it should yet are at the end, marked may_fail (a
-// wrong answer) or skip (a crash or UB under the sanitizers): see the issue for the fixes.
+// The problems issue #8 found are at the end ("fixed: ..."), each with what went wrong before.
+// A case the library does not pass yet goes there as "known problem: ...", marked may_fail (a
+// wrong answer) or skip (a crash or UB under the sanitizers), until it is fixed.
 #include "camo_test.hpp"
 #include "fuzz/fuzz_scene.hpp"
 
@@ -259,9 +260,7 @@ TEST_CASE("validation: sizes whose byte count overflows are refused before anyth
     CHECK_ERROR_NAMING(camo::to_lab(V8(buf, big, big, 4)), Errc::limit_exceeded, "image", "overflows");
     CHECK_ERROR_NAMING(camo::to_lab(V8(buf, 1 << 30, 1 << 30, 3)), Errc::limit_exceeded, "max_pixels");
     CHECK_ERROR_NAMING(camo::to_luminance(V8(buf, big, 1, 4)), Errc::limit_exceeded, "image");
-#if !CAMO_NOEXCEPTION  // without exceptions these crash today: see the known problems below
     CHECK_ERROR_NAMING(camo::binarize(V8(buf, big, big, 4), 3), Errc::limit_exceeded, "image");
-#endif
     CHECK_ERROR_NAMING(camo::Image<float>::create(big, big, 4), Errc::limit_exceeded, "overflows");
     CHECK_ERROR_NAMING(camo::Image<double>::create(1 << 16, 1 << 16, 4), Errc::limit_exceeded, "max_pixels");
     const std::vector<camo::Vec2> handles{camo::Vec2(1, 1), camo::Vec2(3, 2)};
@@ -732,8 +731,9 @@ TEST_CASE("validation: fuzz scene decoder smoke run (no crash, no internal error
 }
 
 // ------------------------------------------------------------------------------------------------
-// Known problems (issue #8): how it should be. may_fail = a wrong answer today; skip = crashes or
-// undefined behaviour today (would stop the sanitizer build): remove the decorator with the fix.
+// Problems of issue #8, fixed: how it should be, and in the comments what went wrong before.
+// (A new known problem goes here marked may_fail = a wrong answer today, or skip = a crash or
+// undefined behaviour today that would stop the sanitizer build; the fix removes the decorator.)
 
 TEST_CASE("fixed: an all-opaque mask is a rectangle figure") {
     // place_figure refuses a mask that covers the whole figure image; the figure's outline is
@@ -750,8 +750,7 @@ TEST_CASE("fixed: an all-opaque mask is a rectangle figure") {
     CHECK(camo::try_camouflage(t, fast_options()).ok());
 }
 
-TEST_CASE("known problem: validate() returns its verdict, never throws, and checks everything that needs no work" *
-          doctest::may_fail()) {
+TEST_CASE("fixed: validate() returns its verdict, never throws, and checks everything that needs no work") {
     const camo::Options base = fast_options();
     camo::Options o = base;
     o.lambda = 2.0;
@@ -780,6 +779,105 @@ TEST_CASE("known problem: validate() returns its verdict, never throws, and chec
     };
     CHECK(!camo::try_camouflage(small_scene(), o).ok());
     CHECK(calls == 0);
+
+    // each of these passes validate() alone (the base case) and fails it changed; the message
+    // names the Options member (or the figure), and camouflage() fails the same way
+    CHECK(camo_fuzz::validate_status(small_scene(), base).ok());
+    const auto refused = [&](void (*change)(camo::Options&), Errc code, const char* word, const char* word2) {
+        camo::Options bad = base;
+        change(bad);
+        INFO("expected: " << std::string(word) << " / " << std::string(word2));
+#if !CAMO_NOEXCEPTION
+        CHECK_NOTHROW((void)camo::validate(small_scene(), bad));
+#endif
+        CHECK_VALIDATE_NAMING(small_scene(), bad, code, word, word2);
+        int runs = 0;
+        bad.progress = [&](const char*, double) {
+            ++runs;
+            return true;
+        };
+        CHECK(camo::try_camouflage(small_scene(), bad).status().code() == code);
+        CHECK(runs == 0);
+    };
+    refused([](camo::Options& x) { x.synthesis.map_weight = kNaN; },
+            Errc::invalid_argument, "synthesis.map_weight", "NaN");
+    refused([](camo::Options& x) { x.synthesis.seam_sweeps = -1; },
+            Errc::invalid_argument, "synthesis.seam_sweeps", "-1");
+    refused([](camo::Options& x) { x.synthesis.pca_energy = 0; },
+            Errc::invalid_argument, "synthesis.pca_energy", "(0, 1]");
+    refused([](camo::Options& x) { x.synthesis.search = static_cast<camo::SearchMode>(5); },
+            Errc::invalid_argument, "synthesis.search", "5");
+    refused([](camo::Options& x) { x.synthesis.coherence = kInf; },
+            Errc::invalid_argument, "synthesis.coherence", "inf");
+    refused([](camo::Options& x) { x.synthesis.clusters = 0; }, Errc::invalid_argument, "synthesis.clusters", "0");
+    refused([](camo::Options& x) { x.synthesis.interior_stride = 0; },
+            Errc::invalid_argument, "synthesis.interior_stride", "0");
+    refused([](camo::Options& x) { x.synthesis.max_database_rows = 3; },
+            Errc::invalid_argument, "synthesis.max_database_rows", "3");
+    o = base;
+    o.synthesis.patch_size = 13;
+    {
+        camo::Scene t(texture(12, 40, 3).cview());  // narrower than the patch
+        t.add_figure(ellipse_figure(6, 6).cview(), at_xy(6, 20));
+        CHECK_VALIDATE_NAMING(t, o, Errc::invalid_argument, "synthesis.patch_size = 13", "12x40");
+    }
+    refused([](camo::Options& x) { x.segmentation.min_segment_pixels = -2; },
+            Errc::invalid_argument, "segmentation.min_segment_pixels", "-2");
+    refused([](camo::Options& x) { x.segmentation.connectivity = static_cast<camo::Connectivity>(3); },
+            Errc::invalid_argument, "segmentation.connectivity", "3");
+    refused([](camo::Options& x) { x.figure_segmentation.smooth_sigma = -1; },
+            Errc::invalid_argument, "figure_segmentation.smooth_sigma", "-1");
+    refused([](camo::Options& x) { x.figure_segmentation.min_segment_fraction = 2; },
+            Errc::invalid_argument, "figure_segmentation.min_segment_fraction", "2");
+    refused([](camo::Options& x) { x.distractors.min_overlap_fraction = kNaN; },
+            Errc::invalid_argument, "distractors.min_overlap_fraction", "NaN");
+    refused([](camo::Options& x) { x.distractors.min_overlap_pixels = -1; },
+            Errc::invalid_argument, "distractors.min_overlap_pixels", "-1");
+    refused([](camo::Options& x) { x.quality_scores = true; x.quality.window = 4; },
+            Errc::invalid_argument, "quality", "window = 4");
+    refused([](camo::Options& x) { x.warp_background = true; x.warp.alpha = 0; },
+            Errc::invalid_argument, "warp.alpha", "0");
+    // options of a stage that does not run are not looked at
+    o = base;
+    o.quality_scores = false;
+    o.quality.window = 4;
+    CHECK(camo_fuzz::validate_status(small_scene(), o).ok());
+    o = base;
+    o.warp_background = false;
+    o.warp.alpha = 0;
+    CHECK(camo_fuzz::validate_status(small_scene(), o).ok());
+    o = base;
+    o.distractors.ratio = kNaN;  // replaced per figure
+    CHECK(camo_fuzz::validate_status(small_scene(), o).ok());
+
+    // the figures' masks: of the image's size, one channel, a pixel inside; without a mask an
+    // alpha channel with a pixel of at least 128 (what place_figure binarizes)
+    s = small_scene();
+    s.figures[0].name = "owl";
+    s.figures[0].mask = camo::Mask(20, 16, 2, 255);
+    CHECK_VALIDATE_NAMING(s, base, Errc::invalid_argument, "owl's mask", "2 channels");
+    s.figures[0].mask = camo::Mask(20, 17, 1, 255);
+    CHECK_VALIDATE_NAMING(s, base, Errc::size_mismatch, "its mask is 20x17", "owl is 20x16");
+    s.figures[0].mask = camo::Mask(20, 16, 1, 0);
+    CHECK_VALIDATE_NAMING(s, base, Errc::empty_input, "owl's mask has no pixel");
+    s.figures[0].mask = camo::Mask(20, 16, 1, 0);
+    s.figures[0].mask.at(19, 15) = 1;  // one pixel is enough
+    CHECK(camo_fuzz::validate_status(s, base).ok());
+    s = small_scene();
+    for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 20; ++x) s.figures[0].image.at(x, y, 3) = 127;  // just below the threshold
+    CHECK_VALIDATE_NAMING(s, base, Errc::empty_input, "figure 1's mask has no pixel");
+    CHECK(camo::try_camouflage(s, base).status().code() == Errc::empty_input);
+    s.figures[0].image.at(7, 9, 3) = 128;
+    CHECK(camo_fuzz::validate_status(s, base).ok());
+    s = small_scene();
+    s.figures[0].image = camo::Image<std::uint8_t>(20, 16, 3, 90);  // no alpha, no mask
+    CHECK_VALIDATE_NAMING(s, base, Errc::invalid_argument, "figure 1 has 3 channels and no mask");
+    s.figures[0].mask = camo::Mask(20, 16, 1, 255);
+    s.figures[0].mask.at(0, 0) = 0;
+    CHECK(camo_fuzz::validate_status(s, base).ok());
+    s.figures[0].critical = camo::Mask(20, 15, 1, 255);
+    CHECK_VALIDATE_NAMING(s, base, Errc::size_mismatch, "its critical mask");
 }
 
 TEST_CASE("fixed: a tiny smooth_sigma means no smoothing, not NaN levels") {
@@ -801,7 +899,7 @@ TEST_CASE("fixed: a tiny smooth_sigma means no smoothing, not NaN levels") {
     CHECK(p.ok());
 }
 
-TEST_CASE("known problem: messages name the argument (map_weight, the figure, L)" * doctest::may_fail()) {
+TEST_CASE("fixed: messages name the argument (map_weight, the figure, L)") {
     camo::Options o = fast_options();
     o.synthesis.map_weight = kNaN;  // today: "MaxFlow::add_tweights: cap_source = NaN ..." after the work
     CHECK_ERROR_NAMING(camo::camouflage(small_scene(), o), Errc::invalid_argument, "map_weight");
@@ -864,17 +962,22 @@ TEST_CASE("fixed: a huge L view is refused before allocating") {
     CHECK_ERROR_NAMING(camo::segment(camo::ConstImageView<float>(fbuf, n, n, 1)), Errc::limit_exceeded, "L of");
 }
 
-TEST_CASE("known problem: a placement extending past 2^31 pixels is refused without UB" * doctest::skip()) {
-    // place_figure: static_cast<int>(std::ceil(x1)) with x1 = 2.1e9 (transform.hpp, px1) is
-    // undefined (UBSan: "outside the range of representable values of type 'int'"). Needs a
-    // 2^26-pixel figure (128 MB here), hence also skipped for its size; clamp x0..y1 to
-    // [-1, bg + 1] before the casts.
-    const int w = 1 << 26;
-    const camo::Image<std::uint8_t> fig(w, 1, 1, 100);
+TEST_CASE("fixed: a placement extending past 2^31 pixels is refused without UB") {
+    // place_figure: static_cast<int>(std::ceil(x1)) with x1 = 2.3e9 (transform.hpp, px1) was
+    // undefined (UBSan: "outside the range of representable values of type 'int'"); the box is
+    // clamped to [-2, bg + 2] before the casts now. The scale is at most 64, so the box spans
+    // 2^31 pixels only for a figure of more than 2^25 pixels in a row: one 34 MB buffer serves as
+    // the figure and as its mask, placed so that its left end is inside the background.
+    const int w = (1 << 25) + (1 << 21);
     camo::Mask m(w, 1, 1, 255);
     m.at(0, 0) = 0;
-    CHECK_ERROR_NAMING(camo::place_figure(fig.cview(), m.cview(), at_xy(32, 32, 64), 64, 64, "long figure"),
-                       Errc::out_of_bounds, "long figure");
+    camo::Placement at;
+    at.scale = 64;
+    at.x = 32 + (0.5 * w - 1) * 64;  // the box from x0 = 32 to x1 = 32 + (w - 1) * 64 > 2^31
+    at.y = 32;
+    CHECK(32.0 + (w - 1) * 64.0 > 2147483648.0);
+    CHECK_ERROR_NAMING(camo::place_figure(m.cview(), m.cview(), at, 64, 64, "long figure"), Errc::out_of_bounds,
+                       "long figure", "extends past the edge");
 }
 
 TEST_CASE("fixed: local_area_radius and sigma_fraction are range-checked") {
@@ -933,12 +1036,12 @@ TEST_CASE("fixed: a denormal scale is refused without UB (fuzz: regressions/pipe
     CHECK(out[0] == 7.0f);  // clamp border: the corner pixel
 }
 
-TEST_CASE("known problem: the PCA of a rank-deficient covariance converges (fuzz: open-pca-qr-no-convergence)" *
-          doctest::may_fail()) {
-    // pca.hpp, tridiagonal_qr deflates b[i] only when |b[i]| <= eps (|a[i]| + |a[i+1]|): inside a
-    // block of zero eigenvalues that bound is 0, the tiny couplings never vanish and after 40n+40
-    // steps symmetric_eigen reports Errc::internal. Fix: also deflate when |b[i]| <= eps * the
-    // matrix norm (as LAPACK's dsteqr does). Oracle: A = w w^T has eigenvalues |w|^2, 0, ..., 0.
+TEST_CASE("fixed: the PCA of a rank-deficient covariance converges (fuzz: open-pca-qr-no-convergence)") {
+    // pca.hpp: the Householder reduction shrinks the trailing columns of w w^T by about eps per
+    // step; from n = 31 on a column of ~1e-155 had v^T v underflow to 0, beta = 2 / v^T v = inf,
+    // and the NaN tridiagonal never converged (Errc::internal after 40n+40 QR steps). Fixed:
+    // v is kept scaled by a power of two, the matrix is scaled to entries <= 1 (both exact), and
+    // the QR deflates also against the matrix norm. Oracle: w w^T has eigenvalues |w|^2, 0, ..., 0.
     const double base[4] = {7.43695831, 32.0836983, -37.8062286, 0.0};
     const int n = 36;  // fails for every n >= 31 with this w
     std::vector<double> w(static_cast<std::size_t>(n)), A(static_cast<std::size_t>(n * n));

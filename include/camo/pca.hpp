@@ -77,13 +77,22 @@ inline void tridiagonalize(std::vector<double>& m, std::size_t n, std::vector<do
         }
         double ss = 0;
         for (std::size_t i = 0; i < len; ++i) ss += (x[i] / scale) * (x[i] / scale);
-        const double sigma = scale * std::sqrt(ss);
+        // v is kept divided by s2, the power of two of `scale`: H = I - beta v v^T does not
+        // depend on v's length, and unscaled a column of 1e-155 gives a v^T v that underflows
+        // to 0, beta = inf and NaN (rank-deficient matrices shrink their columns that fast).
+        // Dividing by a power of two is exact: where the unscaled arithmetic did not underflow,
+        // the results are the same bit for bit.
+        int e = 0;
+        (void)std::frexp(scale, &e);
+        const double s2 = std::ldexp(1.0, e);
+        const double sigma = (scale / s2) * std::sqrt(ss);  // |x| / s2
+        for (std::size_t i = 0; i < len; ++i) x[i] /= s2;
         const double alpha = x[0] > 0 ? -sigma : sigma;
         const double vtv = 2.0 * sigma * sigma - 2.0 * x[0] * alpha;
-        x[0] -= alpha;  // x is now v
+        x[0] -= alpha;  // x is now v / s2
         const double beta = 2.0 / vtv;
         betas[k] = beta;
-        b[k] = alpha;
+        b[k] = alpha * s2;
         // p = beta * S v over the trailing block S = m[k+1.., k+1..]
         double vp = 0;
         for (std::size_t i = 0; i < len; ++i) {
@@ -226,9 +235,16 @@ inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<d
                 return detail::raise(detail::error(Errc::invalid_argument, "A is not symmetric: A[", i, ",", j, "] = ",
                                                    A[i * N + j], " but A[", j, ",", i, "] = ", A[j * N + i],
                                                    "; a symmetric matrix is required"));
+    // The work is done on A / 2^e with its largest entry in [0.5, 1): squares of the
+    // couplings neither overflow (A ~ 1e300) nor underflow (A ~ 1e-300), and scaling by a power
+    // of two is exact, so for a matrix of ordinary size the results are the unscaled ones, bit
+    // for bit. The eigenvalues are scaled back at the end.
+    int e = 0;
+    if (amax > 0) (void)std::frexp(amax, &e);
     std::vector<double> m(N * N);
     for (std::size_t i = 0; i < N; ++i)
-        for (std::size_t j = 0; j < N; ++j) m[i * N + j] = 0.5 * (A[i * N + j] + A[j * N + i]);
+        for (std::size_t j = 0; j < N; ++j)
+            m[i * N + j] = 0.5 * (std::ldexp(A[i * N + j], -e) + std::ldexp(A[j * N + i], -e));
     std::vector<double> a, b, q;
     detail::tridiagonalize(m, N, a, b, q);
     // vt = Q^T: row r is column r of Q.
@@ -248,7 +264,7 @@ inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<d
         for (std::size_t j = 1; j < N; ++j)
             if (std::fabs(src[j]) > std::fabs(src[big])) big = j;
         const double sign = src[big] < 0 ? -1.0 : 1.0;
-        values[r] = a[order[r]];
+        values[r] = std::ldexp(a[order[r]], e);
         for (std::size_t j = 0; j < N; ++j) vectors[r * N + j] = sign * src[j] + 0.0;
     }
     return Status();

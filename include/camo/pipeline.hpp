@@ -363,7 +363,78 @@ inline Status validate(const Scene& scene, const Options& opt) {
     {
         const int P = opt.synthesis.patch_size;
         if (P < 3 || P % 2 == 0 || P > 15)
-            return detail::error(Errc::invalid_argument, "patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
+            return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
+        if (P > scene.background.width() || P > scene.background.height())
+            return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is larger than the ",
+                                 scene.background.width(), "x", scene.background.height(), " background");
+    }
+    {
+        // the synthesis options its stages check only after the work before them (synthesis
+        // validate(), SearchIndex::build)
+        const SynthesisOptions& so = opt.synthesis;
+        if (so.search != SearchMode::exact && so.search != SearchMode::accelerated)
+            return detail::error(Errc::invalid_argument, "synthesis.search = ", static_cast<int>(so.search),
+                                 " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
+        if (!std::isfinite(so.pca_energy) || !(so.pca_energy > 0) || so.pca_energy > 1)
+            return detail::error(Errc::invalid_argument, "synthesis.pca_energy = ", detail::num(so.pca_energy),
+                                 " is not allowed: must be a finite number in (0, 1]");
+        CAMO_DETAIL_CHECK(detail::check_range("synthesis.alpha_known", so.alpha_known, 0.0, 1.0));
+        CAMO_DETAIL_CHECK(detail::check_range("synthesis.covered_bonus", so.covered_bonus, 0.0, 1e6));
+        CAMO_DETAIL_CHECK(detail::check_range("synthesis.distance_penalty", so.distance_penalty, 0.0, 1e6));
+        CAMO_DETAIL_CHECK(detail::check_range("synthesis.map_weight", so.map_weight, 0.0, 1e6));
+        CAMO_DETAIL_CHECK(detail::check_range("synthesis.coherence", so.coherence, 0.0, 10.0));
+        if (so.seam_sweeps < 0)
+            return detail::error(Errc::invalid_argument, "synthesis.seam_sweeps = ", so.seam_sweeps,
+                                 " is not allowed: must be >= 0");
+        if (so.clusters < 1)
+            return detail::error(Errc::invalid_argument, "synthesis.clusters = ", so.clusters,
+                                 " is not allowed: must be at least 1");
+        if (so.boundary_stride < 1 || so.interior_stride < 1)
+            return detail::error(Errc::invalid_argument, "synthesis.boundary_stride = ", so.boundary_stride,
+                                 ", synthesis.interior_stride = ", so.interior_stride,
+                                 " are not allowed: sampling strides must be at least 1");
+        if (so.max_database_rows < 16)
+            return detail::error(Errc::invalid_argument, "synthesis.max_database_rows = ", so.max_database_rows,
+                                 " is not allowed: must be at least 16");
+    }
+    {
+        // the segmentations' options (their `levels` is Options::levels, checked below)
+        const auto check_segment_options = [](const char* what, const SegmentOptions& so) -> Status {
+            const std::string w = what;
+            CAMO_DETAIL_CHECK(detail::check_range((w + ".smooth_sigma").c_str(), so.smooth_sigma, 0.0, detail::max_smooth_sigma));
+            CAMO_DETAIL_CHECK(detail::check_range((w + ".min_segment_fraction").c_str(), so.min_segment_fraction, 0.0, 1.0));
+            if (so.min_segment_pixels < 0)
+                return detail::error(Errc::invalid_argument, w, ".min_segment_pixels = ", so.min_segment_pixels,
+                                     " is not allowed: must be >= 0");
+            if (so.connectivity != Connectivity::four && so.connectivity != Connectivity::eight)
+                return detail::error(Errc::invalid_argument, w, ".connectivity = ", static_cast<int>(so.connectivity),
+                                     " is not allowed: must be Connectivity::four or Connectivity::eight");
+            return Status();
+        };
+        CAMO_DETAIL_CHECK(check_segment_options("segmentation", opt.segmentation));
+        CAMO_DETAIL_CHECK(check_segment_options("figure_segmentation", opt.figure_segmentation));
+        // the later stages' own option checks, prefixed with the Options member they come from
+        // (they raise through CAMO_TRY: caught here, validate() returns its verdict)
+        const auto prefixed = [](const char* what, auto check) -> Status {
+            Status st;
+#if !CAMO_NOEXCEPTION
+            try {
+                st = check();
+            } catch (const Error& e) {
+                st = e.status();
+            }
+#else
+            st = check();
+#endif
+            return st.ok() ? st : detail::error(st.code(), what, st.message());
+        };
+        DistractorOptions d = opt.distractors;
+        d.ratio = 0;  // (replaced per figure: Options::distractor_ratio or the difficulty's)
+        CAMO_DETAIL_CHECK(prefixed("distractors.", [&] { return detail::check_distractor_options(d); }));
+        if (opt.warp_background)
+            CAMO_DETAIL_CHECK(prefixed("warp.", [&] { return detail::check_bgwarp_options(opt.warp); }));
+        if (opt.quality_scores)
+            CAMO_DETAIL_CHECK(prefixed("quality ", [&] { return detail::check_quality_options(opt.quality); }));
     }
     {
         const double need = estimate_peak_bytes(scene, opt);
@@ -394,7 +465,30 @@ inline Status validate(const Scene& scene, const Options& opt) {
         if (f.has_difficulty && !valid_difficulty(f.difficulty))
             return detail::error(Errc::invalid_argument, name, " difficulty = ", static_cast<int>(f.difficulty),
                                  " is not allowed: must be Difficulty::easy, medium or hard");
-        if (!f.critical.empty()) CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+        if (!f.critical.empty()) {
+            CAMO_DETAIL_CHECK(detail::check_view((name + "'s critical mask").c_str(), f.critical.cview()));
+            CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+        }
+        // the mask (or the alpha channel place_figure binarizes at 128) has a pixel inside
+        std::size_t inside = 0;
+        if (!f.mask.empty()) {
+            CAMO_DETAIL_CHECK(detail::check_view((name + "'s mask").c_str(), f.mask.cview(), 1u << 1));
+            CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its mask", f.mask.cview()));
+            inside = count_nonzero(f.mask.cview());
+        } else {
+            const int c = f.image.channels();
+            if (c != 2 && c != 4)
+                return detail::error(Errc::invalid_argument, name, " has ", c,
+                                     " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
+            for (int y = 0; y < f.image.height() && inside == 0; ++y)
+                for (int x = 0; x < f.image.width(); ++x)
+                    if (f.image.at(x, y, c - 1) >= 128) {
+                        ++inside;
+                        break;
+                    }
+        }
+        if (inside == 0)
+            return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
     }
     return Status();
 }

@@ -272,36 +272,21 @@ inline Case decode(const std::uint8_t* data, std::size_t size) {
 /// Known open bugs (issue #8) that would stop every fuzz run at the same place: a case that
 /// would trigger one is skipped (run() returns "" without running it) unless `all` is set
 /// (fuzz_pipeline: environment CAMO_FUZZ_ALL=1). Delete an entry when its bug is fixed.
-inline const char* known_open(const Case& k) {
-    for (const camo::FigureSpec& f : k.scene.figures) {
-        // place_figure: a scale below ~1e-154 makes the inverse transform infinite, and
-        // sample_bilinear casts the NaN coordinate to int (UB; transform.hpp, sample.hpp:25).
-        if (std::isfinite(f.at.scale) && f.at.scale > 0 && f.at.scale < 1e-150) return "tiny scale";
-    }
+inline const char* known_open(const Case&) {
+    // none open now (fixed: a scale below ~1e-154, regressions/pipeline/tiny-scale-ub)
     return nullptr;
 }
 
 /// Known open bugs found by a run's Status (see known_open): skipped like those unless `all`.
-inline const char* known_open_status(const camo::Status& s) {
-    // pca.hpp, tridiagonal_qr: the deflation test |b| <= eps (|a_i| + |a_i+1|) never holds
-    // for a zero block, so a rank-deficient covariance (a checkerboard background: every patch
-    // is one of two vectors) ends in Errc::internal "QR iteration did not converge".
-    if (s.code() == camo::Errc::internal && s.message().find("did not converge") != std::string::npos)
-        return "QR iteration on a rank-deficient covariance";
+inline const char* known_open_status(const camo::Status&) {
+    // none open now (fixed: the PCA of a rank-deficient covariance, regressions/pipeline/
+    // pca-qr-no-convergence)
     return nullptr;
 }
 
-/// validate()'s verdict whether it returns or throws it (it does both today; see issue #8).
+/// validate()'s verdict. It never throws (an exception escaping it aborts the fuzzer: a bug).
 inline camo::Status validate_status(const camo::Scene& scene, const camo::Options& opt) {
-#if !CAMO_NOEXCEPTION
-    try {
-        return camo::validate(scene, opt);
-    } catch (const camo::Error& e) {
-        return e.status();
-    }
-#else
     return camo::validate(scene, opt);
-#endif
 }
 
 /// Runs one case; returns "" if everything that must hold held, else what broke. Errors are
