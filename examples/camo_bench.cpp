@@ -8,12 +8,17 @@
 #include "io.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <condition_variable>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <map>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <sys/resource.h>
@@ -330,6 +335,92 @@ std::vector<Micro> micro_benchmarks(int reps) {
     return out;
 }
 
+// A small persistent thread pool behind a ParallelFor, as an engine's job system would be: the
+// workers wait on a condition variable, each call hands them the task count, and all (the
+// calling thread included) take indices from a shared counter until none are left.
+class Pool {
+public:
+    explicit Pool(unsigned threads) {
+        for (unsigned t = 1; t < threads; ++t) workers_.emplace_back([this] { loop(); });
+    }
+    ~Pool() {
+        {
+            std::lock_guard<std::mutex> lk(m_);
+            stop_ = true;
+        }
+        cv_.notify_all();
+        for (std::thread& t : workers_) t.join();
+    }
+    void run(std::size_t count, const std::function<void(std::size_t)>& task) {
+        {
+            std::lock_guard<std::mutex> lk(m_);
+            task_ = &task;
+            count_ = count;
+            next_ = 0;
+            busy_ = workers_.size();
+            ++generation_;
+        }
+        cv_.notify_all();
+        work();
+        std::unique_lock<std::mutex> lk(m_);
+        done_.wait(lk, [this] { return busy_ == 0; });
+        task_ = nullptr;
+    }
+
+private:
+    void work() {
+        for (std::size_t i; (i = next_.fetch_add(1)) < count_;) (*task_)(i);
+    }
+    void loop() {
+        std::uint64_t seen = 0;
+        for (;;) {
+            {
+                std::unique_lock<std::mutex> lk(m_);
+                cv_.wait(lk, [&] { return stop_ || generation_ != seen; });
+                if (stop_) return;
+                seen = generation_;
+            }
+            work();
+            std::lock_guard<std::mutex> lk(m_);
+            if (--busy_ == 0) done_.notify_one();
+        }
+    }
+    std::vector<std::thread> workers_;
+    std::mutex m_;
+    std::condition_variable cv_, done_;
+    const std::function<void(std::size_t)>* task_ = nullptr;
+    std::size_t count_ = 0, busy_ = 0;
+    std::atomic<std::size_t> next_{0};
+    std::uint64_t generation_ = 0;
+    bool stop_ = false;
+};
+
+// The whole pipeline with and without a 2-thread hook: time and whether the bytes agree.
+void parallel_benchmarks(int reps, std::vector<Micro>& out) {
+    for (const char* name : {"512", "2048"}) {
+        Case c = make_case(name);
+        Pool pool(2);
+        std::vector<double> serial, hooked;
+        bool same = true;
+        const int n = std::string(name) == "2048" ? std::max(1, reps / 2) : reps;
+        for (int r = 0; r < n; ++r) {
+            camo::Options o;
+            double t0 = now_ms();
+            camo::Expected<camo::Result> a = camo::try_camouflage(c.scene, o);
+            serial.push_back(now_ms() - t0);
+            o.parallel = [&pool](std::size_t count, const std::function<void(std::size_t)>& task) { pool.run(count, task); };
+            t0 = now_ms();
+            camo::Expected<camo::Result> b = camo::try_camouflage(c.scene, o);
+            hooked.push_back(now_ms() - t0);
+            same = same && a.ok() && b.ok() && a->image.storage() == b->image.storage();
+        }
+        char note[160];
+        std::snprintf(note, sizeof note, "serial %.1f ms; speed-up %.2fx; same bytes: %s", median(serial),
+                      median(hooked) > 0 ? median(serial) / median(hooked) : 0.0, same ? "yes" : "NO");
+        out.push_back({std::string("pipeline with a 2-thread parallel hook (") + name + ")", median(hooked), note});
+    }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -351,7 +442,8 @@ int main(int argc, char** argv) {
         if (!json) std::fprintf(stderr, "running %s ...\n", c.c_str());
         results.push_back({c, run_case(c, c == "2048" ? std::max(1, reps / 2) : reps)});
     }
-    const std::vector<Micro> micro = micro_benchmarks(reps);
+    std::vector<Micro> micro = micro_benchmarks(reps);
+    parallel_benchmarks(reps, micro);
     if (json) {
         camo::JsonWriter j;
         j.begin_object().key("pipeline").begin_array();

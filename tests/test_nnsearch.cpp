@@ -1,7 +1,10 @@
 #include "camo_test.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <functional>
 #include <limits>
+#include <thread>
 
 namespace {
 
@@ -354,4 +357,125 @@ TEST_CASE("nnsearch: bad input is reported") {
     CHECK(empty.rows() == 0);
     const float q[4] = {0, 0, 0, 0};
     CHECK(empty.nearest(q).index == camo::SearchIndex::npos);
+}
+
+TEST_CASE("nnsearch: the same results with a std::thread parallel hook (exact scan, accelerated build)") {
+    std::atomic<int> calls{0};
+    const camo::ParallelFor hook = [&calls](std::size_t count, const std::function<void(std::size_t)>& task) {
+        ++calls;
+        std::atomic<std::size_t> next{0};
+        std::vector<std::thread> pool;
+        for (int t = 0; t < 3; ++t)
+            pool.emplace_back([&] {
+                for (std::size_t i = next++; i < count; i = next++) task(i);
+            });
+        for (auto& th : pool) th.join();
+    };
+    camo::Rng rng(77);
+    const int dim = 21;
+    const std::size_t rows = 9000;  // three chunks of the exact scan, nine of the projection
+    const Mixture mix(dim, 12, 3, rng);
+    std::vector<float> data = mix.draw(rows, rng, 0.3);
+    for (std::size_t i = 0; i < data.size(); i += 7) data[i] = std::round(data[i]);  // ties
+    for (const camo::SearchMode mode : {camo::SearchMode::exact, camo::SearchMode::accelerated}) {
+        camo::SearchIndexOptions o;
+        o.mode = mode;
+        o.clusters = 50;
+        o.probe_clusters = 4;
+        const camo::SearchIndex serial = camo::SearchIndex::build(data, rows, dim, o);
+        o.parallel = hook;
+        const int before = calls.load();
+        const camo::SearchIndex par = camo::SearchIndex::build(data, rows, dim, o);
+        if (mode == camo::SearchMode::accelerated) {
+            CHECK(calls.load() >= before + 2);  // projection and cluster boxes
+            REQUIRE(par.clusters() == serial.clusters());
+            for (std::size_t i = 0; i < rows; ++i) CHECK(par.cluster_of(i) == serial.cluster_of(i));
+        }
+        std::vector<float> bias(rows, 0.0f);
+        for (std::size_t i = 0; i < rows; i += 5) bias[i] = float(rng.below(3)) - 1.0f;
+        for (std::size_t i = 3; i < rows; i += 11) bias[i] = std::numeric_limits<float>::infinity();
+        const int before_queries = calls.load();
+        for (int t = 0; t < 30; ++t) {
+            const auto q = mix.draw(1, rng, 0.3);
+            std::vector<float> w(static_cast<std::size_t>(dim));
+            for (auto& v : w) v = rng.below(4) ? float(rng.uniform()) : 0.0f;
+            const Match a = serial.nearest(q.data(), w.data(), t % 2 ? bias.data() : nullptr);
+            const Match b = par.nearest(q.data(), w.data(), t % 2 ? bias.data() : nullptr);
+            CHECK(a.index == b.index);
+            CHECK(a.distance == b.distance);
+            const auto ka = serial.nearest_k(q.data(), w.data(), 1 + t % 7, bias.data());
+            const auto kb = par.nearest_k(q.data(), w.data(), 1 + t % 7, bias.data());
+            REQUIRE(ka.size() == kb.size());
+            for (std::size_t k = 0; k < ka.size(); ++k) {
+                CHECK(ka[k].index == kb[k].index);
+                CHECK(ka[k].distance == kb[k].distance);
+            }
+            if (mode == camo::SearchMode::exact) check_same_as_brute(par, data, dim, q.data(), w.data(), bias.data());
+        }
+        if (mode == camo::SearchMode::exact) CHECK(calls.load() >= before_queries + 60);  // every query went through it
+    }
+}
+
+TEST_CASE("nnsearch accelerated: the probed clusters are those of smallest rank key (recomputed in double)") {
+    // Integer data and queries, weights 1 and 0 (exact sums in float and double, so no near-ties
+    // are decided by rounding): with probe_clusters = 1 the answer is the nearest row of the
+    // cluster of smallest key lb + mean distance / 8, ties to the lower cluster.
+    camo::Rng rng(5);
+    const int dim = 19;
+    const std::size_t rows = 4000;
+    std::vector<float> data(rows * std::size_t(dim));
+    for (std::size_t i = 0; i < rows; ++i) {
+        const int centre = int(rng.below(9)) * 8;
+        for (int d = 0; d < dim; ++d) data[i * std::size_t(dim) + std::size_t(d)] = float(centre + int(rng.below(5)));
+    }
+    camo::SearchIndexOptions o;
+    o.clusters = 40;
+    o.probe_clusters = 1;
+    const camo::SearchIndex ix = camo::SearchIndex::build(data, rows, dim, o);
+    const int K = ix.clusters();
+    REQUIRE(K > 4);
+    // boxes from the rows of each cluster; means as stored (the index's own floats)
+    std::vector<double> lo(std::size_t(K * dim), 1e30), hi(std::size_t(K * dim), -1e30);
+    for (std::size_t i = 0; i < rows; ++i) {
+        const int c = ix.cluster_of(i);
+        for (int d = 0; d < dim; ++d) {
+            const double v = data[i * std::size_t(dim) + std::size_t(d)];
+            lo[std::size_t(c * dim + d)] = std::min(lo[std::size_t(c * dim + d)], v);
+            hi[std::size_t(c * dim + d)] = std::max(hi[std::size_t(c * dim + d)], v);
+        }
+    }
+    int checked = 0;
+    for (int t = 0; t < 120; ++t) {
+        std::vector<float> q(static_cast<std::size_t>(dim)), w(static_cast<std::size_t>(dim));
+        for (int d = 0; d < dim; ++d) {
+            q[std::size_t(d)] = float(int(rng.below(70)));
+            w[std::size_t(d)] = rng.below(3) ? 1.0f : 0.0f;
+        }
+        // keys in double: lb exact (integers), the mean term close to the float one
+        std::vector<std::pair<double, int>> key;
+        for (int c = 0; c < K; ++c) {
+            double lb = 0, mt = 0;
+            for (int d = 0; d < dim; ++d) {
+                if (w[std::size_t(d)] == 0) continue;
+                const double qd = q[std::size_t(d)];
+                const double out = std::max({0.0, lo[std::size_t(c * dim + d)] - qd, qd - hi[std::size_t(c * dim + d)]});
+                const double m = double(ix.cluster_mean(c)[d]) - qd;
+                lb += out * out;
+                mt += m * m;
+            }
+            key.push_back({lb + mt / 8, c});
+        }
+        std::sort(key.begin(), key.end());
+        if (key[1].first - key[0].first < 1e-3 * (1 + key[0].first)) continue;  // too close to call
+        const int best = key[0].second;
+        double want = 1e300;
+        for (std::size_t i = 0; i < rows; ++i)
+            if (ix.cluster_of(i) == best) want = std::min(want, wdist(&data[i * std::size_t(dim)], q.data(), w.data(), dim));
+        const Match m = ix.nearest(q.data(), w.data());
+        REQUIRE(m.index < rows);
+        CHECK(ix.cluster_of(m.index) == best);
+        CHECK(double(m.distance) == want);
+        ++checked;
+    }
+    CHECK(checked >= 50);
 }

@@ -304,3 +304,29 @@ TEST_CASE("quality: large figures are sampled sparsely, with scores close to the
     sparse.max_samples = 8;
     CAMO_CHECK_ERROR(camo::score_figure(img.cview(), m.cview(), L.cview(), sparse), camo::Errc::invalid_argument);
 }
+
+TEST_CASE("quality: scoring views cropped to quality_crop gives exactly the whole image's scores") {
+    // the pipeline scores each figure on that crop only (memory); a figure in the middle, one at
+    // a corner (crop clipped) and a large sparse-sampled one (stride > window: origin alignment)
+    const auto bg = noise_texture(260, 210, 31);
+    const Image<float> L = luminance(bg);
+    struct Disc {
+        double cx, cy, r;
+    };
+    for (const Disc d : {Disc{130, 100, 30}, Disc{12, 15, 25}, Disc{131, 107, 95}, Disc{243, 190, 40}}) {
+        INFO("disc at " << d.cx << ", " << d.cy << " r " << d.r);
+        const Mask m = disc_mask(260, 210, d.cx, d.cy, d.r);
+        camo::QualityOptions o;
+        o.max_samples = 64;  // large figures: stride above the window
+        const camo::QualityScores full = camo::score_figure(bg.cview(), m.cview(), L.cview(), o);
+        const camo::Rect c = camo::detail::quality_crop(camo::mask_bbox(m.cview()), camo::count_nonzero(m.cview()), 260, 210, o);
+        if (d.r < 50) CHECK((c.w < 260 && c.h < 210));  // (the large disc crop is the whole image)
+        const camo::QualityScores crop = camo::score_figure(bg.cview().sub(c.x, c.y, c.w, c.h), m.cview().sub(c.x, c.y, c.w, c.h),
+                                                            L.cview().sub(c.x, c.y, c.w, c.h), o);
+        CHECK(crop.immersion == full.immersion);
+        CHECK(crop.outline == full.outline);
+        CHECK(crop.recognisability == full.recognisability);
+        CHECK(crop.figure_samples == full.figure_samples);
+        CHECK(crop.ring_samples == full.ring_samples);
+    }
+}

@@ -1,6 +1,9 @@
 #include "camo_test.hpp"
 
+#include <atomic>
+#include <functional>
 #include <set>
+#include <thread>
 
 namespace {
 
@@ -112,6 +115,49 @@ camo::SynthesisInput input_of(const Scene& s) {
     in.target_map = s.target.cview();
     in.region = s.region.cview();
     return in;
+}
+
+// A ParallelFor on std::thread: three threads take the tasks from a shared counter. `calls`
+// counts the hook's uses (a test that never reaches the hook could not fail).
+camo::ParallelFor thread_hook(std::atomic<int>& calls) {
+    return [&calls](std::size_t count, const std::function<void(std::size_t)>& task) {
+        ++calls;
+        std::atomic<std::size_t> next{0};
+        std::vector<std::thread> pool;
+        for (int t = 0; t < 3; ++t)
+            pool.emplace_back([&] {
+                for (std::size_t i = next++; i < count; i = next++) task(i);
+            });
+        for (auto& th : pool) th.join();
+    };
+}
+
+bool same_db(const camo::PatchDatabase& a, const camo::PatchDatabase& b) {
+    if (a.centres != b.centres || a.covered != b.covered || a.index.rows() != b.index.rows() ||
+        a.index.clusters() != b.index.clusters() || a.index.dim() != b.index.dim())
+        return false;
+    const std::size_t D = std::size_t(a.index.dim());
+    for (std::size_t i = 0; i < a.index.rows(); ++i) {
+        if (!std::equal(a.index.row(i), a.index.row(i) + D, b.index.row(i))) return false;
+        if (a.index.clusters() > 0 && a.index.cluster_of(i) != b.index.cluster_of(i)) return false;
+    }
+    for (int c = 0; c < a.index.clusters(); ++c)
+        if (!std::equal(a.index.cluster_mean(c), a.index.cluster_mean(c) + D, b.index.cluster_mean(c))) return false;
+    return true;
+}
+
+bool same_result(const camo::SynthesisResult& a, const camo::SynthesisResult& b) {
+    return a.image == b.image && a.provenance == b.provenance && a.scaffold == b.scaffold && a.seams == b.seams &&
+           a.database_rows == b.database_rows && a.clusters == b.clusters && a.scaffold_patches == b.scaffold_patches &&
+           a.interior_patches == b.interior_patches && a.coherent_patches == b.coherent_patches &&
+           a.mean_match_distance == b.mean_match_distance;
+}
+
+// Chamfer 3-4 distance between two pixels: the cheapest path of 3 per axial and 4 per diagonal step.
+int chamfer_metric(int dx, int dy) {
+    dx = std::abs(dx);
+    dy = std::abs(dy);
+    return 4 * std::min(dx, dy) + 3 * (std::max(dx, dy) - std::min(dx, dy));
 }
 
 }  // namespace
@@ -248,4 +294,106 @@ TEST_CASE("synthesis: bad input gets specific errors") {
         return b;
     }());
     CHECK(st.message().find("patch_size = 4") != std::string::npos);
+}
+
+TEST_CASE("synthesis: the same bytes with a std::thread parallel hook") {
+    const Scene s = make_scene(160, 120, 21);
+    const camo::SynthesisInput in = input_of(s);
+    for (const camo::SearchMode mode : {camo::SearchMode::accelerated, camo::SearchMode::exact}) {
+        camo::SynthesisOptions o;
+        o.clusters = 40;
+        o.search = mode;
+        o.interior_stride = 1;
+        o.max_database_rows = 6000;  // several chunks of rows everywhere
+        const camo::PatchDatabase serial_db = camo::build_patch_database(in, o);
+        const camo::SynthesisResult serial = camo::synthesize(in, o, &serial_db);
+        std::atomic<int> calls{0};
+        o.parallel = thread_hook(calls);
+        const camo::PatchDatabase par_db = camo::build_patch_database(in, o);
+        const int db_calls = calls.load();
+        CHECK(db_calls >= 2);  // the centres and the rows (and the projection and boxes when accelerated)
+        if (mode == camo::SearchMode::accelerated) CHECK(db_calls >= 4);
+        CHECK(serial_db.index.rows() > 4096);  // the exact scan is spread too
+        CHECK(same_db(serial_db, par_db));
+        const camo::SynthesisResult par = camo::synthesize(in, o, &par_db);
+        CHECK(calls.load() > db_calls);
+        CHECK(same_result(serial, par));
+        // and the serial result of the database built in parallel
+        o.parallel = nullptr;
+        CHECK(same_result(serial, camo::synthesize(in, o, &par_db)));
+    }
+}
+
+TEST_CASE("synthesis: regions at the image border and a one-pixel region") {
+    Scene s = make_scene(90, 70, 4);
+    const int w = 90, h = 70;
+    for (int shape = 0; shape < 3; ++shape) {
+        s.region = camo::Mask(w, h, 1, 0);
+        s.target = camo::Image<float>::copy_of(s.map.cview());
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                bool in = false;
+                if (shape == 0) in = x < 20 && y >= 30;                                   // left and bottom edges
+                if (shape == 1) in = (x - w + 1) * (x - w + 1) + y * y < 300 || x == 45;  // top right corner + a full column
+                if (shape == 2) in = x == 0 && y == h - 1;                                // one corner pixel
+                if (!in) continue;
+                s.region.at(x, y) = 255;
+                s.target.at(x, y) = s.map.at(std::min(w - 1, x + 30), y);
+            }
+        const camo::SynthesisInput in = input_of(s);
+        camo::SynthesisOptions o;
+        o.clusters = 20;
+        const camo::SynthesisResult r = camo::synthesize(in, o);
+        std::size_t filled = 0;
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::int32_t p = r.provenance.at(x, y);
+                if (!s.region.at(x, y)) {
+                    CHECK(p == -1);
+                    for (int c = 0; c < 3; ++c) {
+                        CHECK(r.image.at(x, y, c) == s.rgb.at(x, y, c));
+                        CHECK(r.scaffold.at(x, y, c) == s.rgb.at(x, y, c) / 3);
+                    }
+                    continue;
+                }
+                REQUIRE(p >= 0);
+                REQUIRE(p < w * h);
+                ++filled;
+                for (int c = 0; c < 3; ++c) CHECK(r.image.at(x, y, c) == s.rgb.at(p % w, p / w, c));
+            }
+        CHECK(filled == camo::count_nonzero(s.region.cview()));
+        CHECK(r.scaffold_patches + r.interior_patches >= 1);
+        if (shape == 2) CHECK(r.scaffold_patches + r.interior_patches == 1);
+    }
+}
+
+TEST_CASE("synthesis: the distance penalty's transform is the chamfer 3-4 distance to the region (brute force)") {
+    camo::Rng rng(8);
+    for (int t = 0; t < 40; ++t) {
+        camo::detail::SynthState st;
+        st.w = int(1 + rng.below(t < 20 ? 23 : 70));  // (wide rows: the 8-wide path)
+        st.h = int(1 + rng.below(17));
+        std::vector<std::pair<int, int>> px;
+        const int n = int(1 + rng.below(4));
+        for (int k = 0; k < n; ++k) px.push_back({int(rng.below(std::uint64_t(st.w))), int(rng.below(std::uint64_t(st.h)))});
+        int x0 = st.w, y0 = st.h, x1 = -1, y1 = -1;
+        for (const auto& p : px) {
+            x0 = std::min(x0, p.first), x1 = std::max(x1, p.first);
+            y0 = std::min(y0, p.second), y1 = std::max(y1, p.second);
+        }
+        st.set_box(x0, y0, x1, y1, int(rng.below(3)));
+        for (const auto& p : px) st.region[st.li(p.first, p.second)] = 1;
+        std::vector<std::uint16_t> d16;
+        std::vector<std::int32_t> d32;
+        camo::detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), d16);
+        camo::detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, d32);
+        for (int y = 0; y < st.h; ++y)
+            for (int x = 0; x < st.w; ++x) {
+                int best = std::numeric_limits<int>::max();
+                for (const auto& p : px) best = std::min(best, chamfer_metric(x - p.first, y - p.second));
+                const std::size_t i = std::size_t(y) * std::size_t(st.w) + std::size_t(x);
+                CHECK(int(d16[i]) == best);
+                CHECK(d32[i] == best);
+            }
+    }
 }

@@ -99,10 +99,10 @@ inline Status check_bgwarp_options(const BackgroundWarpOptions& o) {
     if (!std::isfinite(o.radius_fraction) || !(o.radius_fraction > 0) || o.radius_fraction > 4)
         return error(Errc::invalid_argument, "radius_fraction = ", num(o.radius_fraction),
                      " is not allowed: must be a finite number in (0, 4]");
-    CAMO_TRY(check_range("min_contrast", o.min_contrast, 0.0, 100.0));
-    CAMO_TRY(check_range("min_region_fraction", o.min_region_fraction, 0.0, 1000.0));
-    CAMO_TRY(check_range("margin", o.margin, 0.0, 64.0));
-    CAMO_TRY(check_range("handle_spacing", o.handle_spacing, 1.0, 256.0));
+    CAMO_DETAIL_CHECK(check_range("min_contrast", o.min_contrast, 0.0, 100.0));
+    CAMO_DETAIL_CHECK(check_range("min_region_fraction", o.min_region_fraction, 0.0, 1000.0));
+    CAMO_DETAIL_CHECK(check_range("margin", o.margin, 0.0, 64.0));
+    CAMO_DETAIL_CHECK(check_range("handle_spacing", o.handle_spacing, 1.0, 256.0));
     if (o.max_handles < 16 || o.max_handles > 100000)
         return error(Errc::invalid_argument, "max_handles = ", o.max_handles,
                      " is not allowed: must be an integer in [16, 100000]");

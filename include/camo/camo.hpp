@@ -8,6 +8,7 @@
 #include "error.hpp"
 #include "random.hpp"
 #include "progress.hpp"
+#include "parallel.hpp"
 #include "image.hpp"
 #include "geometry.hpp"
 #include "sample.hpp"

@@ -8,9 +8,11 @@
 #define CAMO_COLOR_HPP
 
 #include "image.hpp"
+#include "parallel.hpp"
 #include "sample.hpp"
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 
@@ -136,57 +138,76 @@ inline void lab_to_srgb8(float L, float a, float b, std::uint8_t* rgb) {
     }
 }
 
+namespace detail {
+inline constexpr std::size_t color_grain_rows = 16;  // rows per parallel chunk (fixed)
+}  // namespace detail
+
 /// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
-/// float CIELab image.
-inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits()) {
+/// float CIELab image. `parallel` (optional) spreads the rows over a job system (parallel.hpp);
+/// the result is the same bytes with or without it.
+inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
+                                     const ParallelFor& parallel = {}) {
     CAMO_TRY(detail::check_view("image", img));
     CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 3, sizeof(float), lim));
     const detail::LinearTable lut;
     Image<float> out(img.width(), img.height(), 3);
-    const int c = img.channels();
-    for (int y = 0; y < img.height(); ++y) {
-        const std::uint8_t* s = img.row(y);
-        float* d = out.row(y);
-        for (int x = 0; x < img.width(); ++x, s += c, d += 3) {
-            if (c >= 3)
-                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
-            else
-                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
-        }
-    }
+    const int c = img.channels(), w = img.width();
+    CAMO_TRY(detail::parallel_chunks(
+        parallel, static_cast<std::size_t>(img.height()), detail::color_grain_rows,
+        [&](std::size_t, std::size_t y0, std::size_t y1) {
+            for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                const std::uint8_t* s = img.row(y);
+                float* d = out.row(y);
+                for (int x = 0; x < w; ++x, s += c, d += 3) {
+                    if (c >= 3)
+                        detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
+                    else
+                        detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
+                }
+            }
+        }));
     return out;
 }
 
-/// L* only (1-channel float image in [0, 100]).
-inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits()) {
+/// L* only (1-channel float image in [0, 100]). `parallel` as for to_lab.
+inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
+                                           const ParallelFor& parallel = {}) {
     CAMO_TRY(detail::check_view("image", img));
     CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, sizeof(float), lim));
     // L* depends on Y only: tabulate per 8-bit channel value.
     const detail::LinearTable lut;
     Image<float> out(img.width(), img.height(), 1);
-    const int c = img.channels();
-    for (int y = 0; y < img.height(); ++y) {
-        const std::uint8_t* s = img.row(y);
-        float* d = out.row(y);
-        for (int x = 0; x < img.width(); ++x, s += c) {
-            const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
-                                    : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
-            d[x] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
-        }
-    }
+    const int c = img.channels(), w = img.width();
+    CAMO_TRY(detail::parallel_chunks(
+        parallel, static_cast<std::size_t>(img.height()), detail::color_grain_rows,
+        [&](std::size_t, std::size_t y0, std::size_t y1) {
+            for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                const std::uint8_t* s = img.row(y);
+                float* d = out.row(y);
+                for (int x = 0; x < w; ++x, s += c) {
+                    const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
+                                            : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
+                    d[x] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
+                }
+            }
+        }));
     return out;
 }
 
-/// A 3-channel float CIELab image to 8-bit sRGB (3 channels).
-inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab) {
+/// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `parallel` as for to_lab.
+inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const ParallelFor& parallel = {}) {
     CAMO_TRY(detail::check_view("lab", lab, 1u << 3));
     CAMO_TRY(detail::check_dims("lab", lab.width(), lab.height(), 3, 1));
     Image<std::uint8_t> out(lab.width(), lab.height(), 3);
-    for (int y = 0; y < lab.height(); ++y) {
-        const float* s = lab.row(y);
-        std::uint8_t* d = out.row(y);
-        for (int x = 0; x < lab.width(); ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
-    }
+    const int w = lab.width();
+    CAMO_TRY(detail::parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), detail::color_grain_rows,
+                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                             const float* s = lab.row(y);
+                                             std::uint8_t* d = out.row(y);
+                                             for (int x = 0; x < w; ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
+                                         }
+                                     }));
     return out;
 }
 

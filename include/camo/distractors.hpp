@@ -71,9 +71,9 @@ struct DistractorPlan {
 namespace detail {
 
 inline Status check_distractor_options(const DistractorOptions& o) {
-    CAMO_TRY(check_range("ratio", o.ratio, 0.0, 1.0));
-    CAMO_TRY(check_range("min_overlap_fraction", o.min_overlap_fraction, 0.0, 1.0));
-    CAMO_TRY(check_range("max_segment_fraction_of_figure", o.max_segment_fraction_of_figure, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(check_range("ratio", o.ratio, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(check_range("min_overlap_fraction", o.min_overlap_fraction, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(check_range("max_segment_fraction_of_figure", o.max_segment_fraction_of_figure, 0.0, 1.0));
     if (o.min_overlap_pixels < 0)
         return error(Errc::invalid_argument, "min_overlap_pixels = ", o.min_overlap_pixels,
                      " is not allowed: must be >= 0");

@@ -194,6 +194,14 @@ CAMO_NAMESPACE_END
         if (!camo_try_status_.ok()) return ::camo::detail::raise(std::move(camo_try_status_)); \
     } while (0)
 
+/// Returns the Status of `expr` from the enclosing function if it is an error, without raising
+/// it: for checks that report (validate(), detail::check_* helpers), not for public entries.
+#define CAMO_DETAIL_CHECK(expr)                                     \
+    do {                                                            \
+        ::camo::Status camo_check_status_ = (expr);                 \
+        if (!camo_check_status_.ok()) return camo_check_status_;    \
+    } while (0)
+
 /// Declares `var` from an Expected-returning `expr`, returning its error from the enclosing
 /// function if there is one.
 #define CAMO_DETAIL_CAT2(a, b) a##b

@@ -20,6 +20,7 @@
 #define CAMO_KMEANS_HPP
 
 #include "error.hpp"
+#include "parallel.hpp"
 #include "progress.hpp"
 #include "random.hpp"
 
@@ -39,6 +40,10 @@ struct KMeansOptions {
     std::uint64_t seed = 1;     ///< seed of the k-means++ draws
     double tolerance = 1e-4;    ///< stop when an iteration lowers the objective by less than this fraction
     ProgressFn progress;        ///< optional; called once per iteration with stage "kmeans"
+    /// Optional parallel-for hook (parallel.hpp) for the row loops (seeding, assignment, own
+    /// distances), the mean update and the centroid neighbour lists. The result is the same bytes
+    /// with or without it.
+    ParallelFor parallel;
 };
 
 /// The result. The number of clusters `k` is min(options.k, number of distinct rows): the
@@ -55,6 +60,14 @@ struct KMeans {
 };
 
 namespace detail {
+
+/// Rows per parallel chunk (a multiple of the seeding's 64-row blocks) and centroids per chunk;
+/// fixed, so chunk boundaries depend on the problem size only.
+inline constexpr std::size_t km_row_grain = 1024;
+inline constexpr std::size_t km_cluster_grain = 32;
+/// A seeding step goes through the hook only when it is worth a hook call: rows + (distances
+/// computed by the previous step) * dim / 4 at least this much (about 0.2 ms of work).
+inline constexpr std::size_t km_min_parallel_work = std::size_t(1) << 16;
 
 /// Squared Euclidean distance, summed in float over 4 interleaved lanes (lane l takes the
 /// dimensions l, l+4, ...; then (l0 + l1) + (l2 + l3)): a fixed order on every platform.
@@ -106,31 +119,43 @@ struct CentroidBlocks {
 
 /// For every centroid a: the other centroids c with |c - a| < radius[a], sorted by that
 /// distance (then index), as (distance, index) pairs in list[start[a] .. start[a+1]); and
-/// half[a] = half the distance to the nearest other centroid (Hamerly's s).
+/// half[a] = half the distance to the nearest other centroid (Hamerly's s). Built in chunks of
+/// centroids (through the hook when one is set), concatenated in chunk order.
 struct NeighbourLists {
     std::vector<std::size_t> start;
     std::vector<std::pair<double, int>> list;
     std::vector<double> half;
-    void build(const std::vector<float>& c, std::size_t k, std::size_t dim, const CentroidBlocks& cb,
-               const std::vector<double>& radius, std::vector<float>& scratch) {
-        start.assign(1, 0);
-        list.clear();
+    Status build(const std::vector<float>& c, std::size_t k, std::size_t dim, const CentroidBlocks& cb,
+                 const std::vector<double>& radius, const ParallelFor& hook) {
         half.assign(k, std::numeric_limits<double>::infinity());
-        for (std::size_t a = 0; a < k; ++a) {
-            cb.all_distances(&c[a * dim], scratch.data());
-            float best = std::numeric_limits<float>::infinity();
-            const double r2 = radius[a] * radius[a];
-            const std::size_t first = list.size();
-            for (std::size_t j = 0; j < k; ++j) {
-                if (j == a) continue;
-                const float d = scratch[j];
-                if (d < best) best = d;
-                if (double(d) < r2) list.emplace_back(std::sqrt(double(d)), int(j));
+        std::vector<std::size_t> len(k, 0);
+        std::vector<std::vector<std::pair<double, int>>> part(Chunks(k, km_cluster_grain).count());
+        Status s = parallel_chunks(hook, k, km_cluster_grain, [&](std::size_t ci, std::size_t a0, std::size_t a1) {
+            std::vector<float> scratch(cb.blocks * 8);
+            std::vector<std::pair<double, int>>& out = part[ci];
+            for (std::size_t a = a0; a < a1; ++a) {
+                cb.all_distances(&c[a * dim], scratch.data());
+                float best = std::numeric_limits<float>::infinity();
+                const double r2 = radius[a] * radius[a];
+                const std::size_t first = out.size();
+                for (std::size_t j = 0; j < k; ++j) {
+                    if (j == a) continue;
+                    const float d = scratch[j];
+                    if (d < best) best = d;
+                    if (double(d) < r2) out.emplace_back(std::sqrt(double(d)), int(j));
+                }
+                std::sort(out.begin() + std::ptrdiff_t(first), out.end());
+                len[a] = out.size() - first;
+                half[a] = 0.5 * std::sqrt(double(best));
             }
-            std::sort(list.begin() + std::ptrdiff_t(first), list.end());
-            start.push_back(list.size());
-            half[a] = 0.5 * std::sqrt(double(best));
-        }
+        });
+        if (!s.ok()) return s;
+        start.assign(k + 1, 0);
+        for (std::size_t a = 0; a < k; ++a) start[a + 1] = start[a] + len[a];
+        list.clear();
+        list.reserve(start[k]);
+        for (const auto& p : part) list.insert(list.end(), p.begin(), p.end());
+        return Status();
     }
 };
 
@@ -187,11 +212,18 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
         for (std::size_t i = b * B, e = std::min(n, b * B + B); i < e; ++i) s += double(mind[i]);
         bsum[b] = s;
     };
+    // Row chunks are whole blocks (km_row_grain is a multiple of B), so a chunk owns its blocks.
+    static_assert(detail::km_row_grain % 64 == 0, "row chunks must be whole blocks");
+    const ParallelFor& hook = opt.parallel;
+    const ParallelFor no_hook;
+    std::size_t tested = n;  // rows whose distance to the newest seed was computed
     {
         const std::size_t first = std::size_t(rng.below(n));
         cent.insert(cent.end(), X(first), X(first) + D);
-        for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), X(first), D);
-        for (std::size_t b = 0; b < nblocks; ++b) block_sum(b);
+        CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, [&](std::size_t, std::size_t b0, std::size_t b1) {
+            for (std::size_t i = b0; i < b1; ++i) mind[i] = detail::km_sqdist(X(i), X(first), D);
+            for (std::size_t b = b0 / B; b * B < b1; ++b) block_sum(b);
+        }));
     }
     std::vector<double> cc4;
     std::size_t K = 1;
@@ -227,20 +259,32 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
         // (the margin keeps the proof safe from rounding)
         for (std::size_t j = 0; j < K; ++j) cc4[j] = 0.25 * double(detail::km_sqdist(c, &cent[j * D], D)) * (1.0 - 1e-5);
         cent.insert(cent.end(), c, c + D);
-        for (std::size_t i = 0; i < n; ++i) {
-            if (!(cc4[std::size_t(assign[i])] < double(mind[i]))) continue;
-            const float d = detail::km_sqdist(X(i), c, D);
-            if (d < mind[i]) {
-                mind[i] = d;
-                assign[i] = int(K);
-                dirty[i / B] = 1;
-            }
-        }
-        for (std::size_t b = 0; b < nblocks; ++b)
-            if (dirty[b]) {
-                block_sum(b);
-                dirty[b] = 0;
-            }
+        // Through the hook only when the step is large enough to pay for a hook call (every row
+        // and block is updated alike either way).
+        const ParallelFor& seed_hook = n + tested * D / 4 >= detail::km_min_parallel_work ? hook : no_hook;
+        tested = 0;
+        CAMO_TRY(detail::parallel_reduce(
+            seed_hook, n, detail::km_row_grain, tested,
+            [&](std::size_t, std::size_t b0, std::size_t b1) {
+                std::size_t t = 0;
+                for (std::size_t i = b0; i < b1; ++i) {
+                    if (!(cc4[std::size_t(assign[i])] < double(mind[i]))) continue;
+                    ++t;
+                    const float d = detail::km_sqdist(X(i), c, D);
+                    if (d < mind[i]) {
+                        mind[i] = d;
+                        assign[i] = int(K);
+                        dirty[i / B] = 1;
+                    }
+                }
+                for (std::size_t b = b0 / B; b * B < b1; ++b)
+                    if (dirty[b]) {
+                        block_sum(b);
+                        dirty[b] = 0;
+                    }
+                return t;
+            },
+            [](std::size_t a, std::size_t v) { return a + v; }));
         ++K;
     }
     CAMO_TRY(progress.report("kmeans", 0.0));
@@ -255,31 +299,39 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
 
     // ---- Lloyd iterations with Hamerly's bounds ----
     std::vector<double> lower(n, 0.0);  // lower bound on the distance to the second-nearest centroid
-    std::vector<double> sums(K * D), drift(K), radius(K);
+    std::vector<double> drift(K), radius(K);
     detail::NeighbourLists nb;
-    std::vector<std::size_t> count(K);
-    std::vector<float> oldc, scratch((K + 7) / 8 * 8);
+    std::vector<std::size_t> count(K), mstart(K + 1), members(n), fill(K);
+    std::vector<float> oldc;
     detail::CentroidBlocks blocks;
+    auto own_distances = [&](std::size_t, std::size_t b0, std::size_t b1) {
+        for (std::size_t i = b0; i < b1; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+    };
     for (int it = 1; it <= opt.max_iterations; ++it) {
-        // mean update
-        std::fill(sums.begin(), sums.end(), 0.0);
+        // mean update: the members of each cluster in row order (a counting sort), then each
+        // cluster's sums in that order, so every sum is formed as by one pass over the rows
         std::fill(count.begin(), count.end(), std::size_t(0));
-        for (std::size_t i = 0; i < n; ++i) {
-            const std::size_t a = std::size_t(assign[i]);
-            double* sp = &sums[a * D];
-            const float* x = X(i);
-            for (std::size_t d = 0; d < D; ++d) sp[d] += double(x[d]);
-            ++count[a];
-        }
+        for (std::size_t i = 0; i < n; ++i) ++count[std::size_t(assign[i])];
+        for (std::size_t j = 0; j < K; ++j) mstart[j + 1] = mstart[j] + count[j];
+        std::copy(mstart.begin(), mstart.end() - 1, fill.begin());
+        for (std::size_t i = 0; i < n; ++i) members[fill[std::size_t(assign[i])]++] = i;
         oldc = cent;
+        CAMO_TRY(detail::parallel_chunks(hook, K, detail::km_cluster_grain, [&](std::size_t, std::size_t j0, std::size_t j1) {
+            std::vector<double> sum(D);
+            for (std::size_t j = j0; j < j1; ++j) {
+                if (count[j] == 0) continue;
+                std::fill(sum.begin(), sum.end(), 0.0);
+                for (std::size_t m = mstart[j]; m < mstart[j + 1]; ++m) {
+                    const float* x = X(members[m]);
+                    for (std::size_t d = 0; d < D; ++d) sum[d] += double(x[d]);
+                }
+                const double cnt = double(count[j]);
+                for (std::size_t d = 0; d < D; ++d) cent[j * D + d] = static_cast<float>(sum[d] / cnt);
+            }
+        }));
         bool relocated = false;
-        for (std::size_t j = 0; j < K; ++j) {
-            if (count[j] == 0) continue;
-            const double cnt = double(count[j]);
-            for (std::size_t d = 0; d < D; ++d) cent[j * D + d] = static_cast<float>(sums[j * D + d] / cnt);
-        }
         // own distances after the update; empty clusters take the farthest rows
-        for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+        CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, own_distances));
         for (std::size_t j = 0; j < K; ++j) {
             if (count[j] != 0) continue;
             std::size_t far = 0;
@@ -295,8 +347,7 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
             }
             relocated = true;
         }
-        if (relocated)
-            for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+        if (relocated) CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, own_distances));
         // bounds follow the centroid motion
         double max1 = 0, max2 = 0;
         std::size_t arg1 = 0;
@@ -323,74 +374,78 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
             r = std::max(r, 2.0 * std::sqrt(double(mind[i])) * (1.0 + 1e-5) + 1e-30);
         }
         blocks.build(cent.data(), K, D);
-        nb.build(cent, K, D, blocks, radius, scratch);
-        // assignment
+        CAMO_TRY(nb.build(cent, K, D, blocks, radius, hook));
+        // assignment: rows are independent; the changes are counted per chunk and the objective
+        // is summed afterwards in row order
         std::size_t changed = 0;
-        double obj = 0;
-        for (std::size_t i = 0; i < n; ++i) {
-            const std::size_t a = std::size_t(assign[i]);
-            const double u = std::sqrt(double(mind[i]));
-            const double m = std::max(nb.half[a], lower[i]);
-            // the relative margins keep the proofs safe from the float rounding of the distances
-            if (u < m * (1.0 - 1e-5)) {
-                obj += double(mind[i]);
-                continue;
-            }
-            float b1 = mind[i];
-            std::size_t arg = a;
-            float b2 = std::numeric_limits<float>::infinity();  // squared distance to the second nearest
-            bool complete = false;
-            const float* x = X(i);
-            if (4 * (nb.start[a + 1] - nb.start[a]) >= K) {
-                // a long list: comparing with all centroids, 8 at a time, is faster
-                blocks.all_distances(x, scratch.data());
-                b1 = std::numeric_limits<float>::infinity();
-                for (std::size_t c = 0; c < K; ++c) {
-                    const float d = scratch[c];
-                    if (d < b1) {
-                        b2 = b1;
-                        b1 = d;
-                        arg = c;
-                    } else if (d < b2) {
-                        b2 = d;
+        CAMO_TRY(detail::parallel_reduce(
+            hook, n, detail::km_row_grain, changed,
+            [&](std::size_t, std::size_t i0, std::size_t i1) {
+                std::size_t ch = 0;
+                std::vector<float> scratch(blocks.blocks * 8);
+                for (std::size_t i = i0; i < i1; ++i) {
+                    const std::size_t a = std::size_t(assign[i]);
+                    const double u = std::sqrt(double(mind[i]));
+                    const double m = std::max(nb.half[a], lower[i]);
+                    // the relative margins keep the proofs safe from the float rounding of the distances
+                    if (u < m * (1.0 - 1e-5)) continue;
+                    float b1 = mind[i];
+                    std::size_t arg = a;
+                    float b2 = std::numeric_limits<float>::infinity();  // squared distance to the second nearest
+                    bool complete = false;
+                    const float* x = X(i);
+                    if (4 * (nb.start[a + 1] - nb.start[a]) >= K) {
+                        // a long list: comparing with all centroids, 8 at a time, is faster
+                        blocks.all_distances(x, scratch.data());
+                        b1 = std::numeric_limits<float>::infinity();
+                        for (std::size_t c = 0; c < K; ++c) {
+                            const float d = scratch[c];
+                            if (d < b1) {
+                                b2 = b1;
+                                b1 = d;
+                                arg = c;
+                            } else if (d < b2) {
+                                b2 = d;
+                            }
+                        }
+                        if (arg != a) ++ch;
+                        assign[i] = int(arg);
+                        mind[i] = b1;
+                        lower[i] = K > 1 ? std::sqrt(double(b2)) : std::numeric_limits<double>::infinity();
+                        continue;
                     }
+                    for (std::size_t e = nb.start[a];; ++e) {
+                        if (e == nb.start[a + 1]) {
+                            complete = true;
+                            break;
+                        }
+                        // no later centroid can be nearer than the second nearest so far once
+                        // |c - a| - u >= sqrt(b2) (a margin keeps it safe from rounding)
+                        const double gap = (nb.list[e].first - u) * (1.0 - 1e-5);
+                        if (gap > 0 && gap * gap >= double(b2)) break;
+                        const std::size_t c = std::size_t(nb.list[e].second);
+                        const float d = detail::km_sqdist(x, &cent[c * D], D);
+                        if (d < b1 || (d == b1 && c < arg)) {
+                            b2 = b1;
+                            b1 = d;
+                            arg = c;
+                        } else if (d < b2) {
+                            b2 = d;
+                        }
+                    }
+                    double second = std::sqrt(double(b2));
+                    // centroids outside the list are at least radius - u away
+                    if (complete) second = std::min(second, (radius[a] - u) * (1.0 - 1e-5));
+                    if (arg != a) ++ch;
+                    assign[i] = int(arg);
+                    mind[i] = b1;
+                    lower[i] = K > 1 ? second : std::numeric_limits<double>::infinity();
                 }
-                if (arg != a) ++changed;
-                assign[i] = int(arg);
-                mind[i] = b1;
-                lower[i] = K > 1 ? std::sqrt(double(b2)) : std::numeric_limits<double>::infinity();
-                obj += double(b1);
-                continue;
-            }
-            for (std::size_t e = nb.start[a];; ++e) {
-                if (e == nb.start[a + 1]) {
-                    complete = true;
-                    break;
-                }
-                // no later centroid can be nearer than the second nearest so far once
-                // |c - a| - u >= sqrt(b2) (a margin keeps it safe from rounding)
-                const double gap = (nb.list[e].first - u) * (1.0 - 1e-5);
-                if (gap > 0 && gap * gap >= double(b2)) break;
-                const std::size_t c = std::size_t(nb.list[e].second);
-                const float d = detail::km_sqdist(x, &cent[c * D], D);
-                if (d < b1 || (d == b1 && c < arg)) {
-                    b2 = b1;
-                    b1 = d;
-                    arg = c;
-                } else if (d < b2) {
-                    b2 = d;
-                }
-            }
-            double second = std::sqrt(double(b2));
-            // centroids outside the list are at least radius - u away
-            if (complete) second = std::min(second, (radius[a] - u) * (1.0 - 1e-5));
-            const double b2root = second;
-            if (arg != a) ++changed;
-            assign[i] = int(arg);
-            mind[i] = b1;
-            lower[i] = K > 1 ? b2root : std::numeric_limits<double>::infinity();
-            obj += double(b1);
-        }
+                return ch;
+            },
+            [](std::size_t acc, std::size_t v) { return acc + v; }));
+        double obj = 0;
+        for (std::size_t i = 0; i < n; ++i) obj += double(mind[i]);
         const double prev = res.objective_history.back();
         res.objective_history.push_back(obj);
         res.iterations = it;

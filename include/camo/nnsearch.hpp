@@ -28,6 +28,7 @@
 
 #include "error.hpp"
 #include "kmeans.hpp"
+#include "parallel.hpp"
 #include "pca.hpp"
 #include "progress.hpp"
 #include "random.hpp"
@@ -38,6 +39,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <utility>
 #include <vector>
 
@@ -59,12 +61,21 @@ struct SearchIndexOptions {
                                  ///< each group into a share proportional to its rows (much faster)
     std::uint64_t seed = 1;      ///< k-means++ seed
     ProgressFn progress;         ///< optional; stages "pca" and "kmeans"
+    /// Optional parallel-for hook (parallel.hpp) for build(): the PCA projection of the rows and
+    /// the cluster boxes (and, in exact mode, kept for nearest() / nearest_k(), which then scan
+    /// the rows in parallel chunks). The same results with or without it.
+    ParallelFor parallel;
 };
 // Why min_components: when one direction dominates the variance (flat segment-map levels that
 // are large next to the texture values), 80% of the energy is a single component, and k-means
 // on it cuts the database into slabs that are useless for nearest-neighbour search.
 
 namespace detail {
+
+/// Rows and clusters per parallel chunk (fixed: the chunk boundaries never depend on the hook).
+inline constexpr std::size_t nn_grain_rows = 1024;
+inline constexpr std::size_t nn_grain_clusters = 16;
+inline constexpr std::size_t nn_grain_scan = 4096;  // rows per chunk of an exact search
 
 inline float nn_lane_sum(const float* a) { return ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7])); }
 
@@ -140,29 +151,73 @@ inline float nn_weighted_distance(const float* x, const float* q, const float* w
     return nn_lane_sum(acc) + bias;
 }
 
-/// Rank key of a cluster: lb + (sum_d w_d (mean_d - q_d)^2) / 8, where lb = sum_d w_d *
-/// (distance from q_d to [lo_d, hi_d])^2 is a lower bound on the distance of every row of the
-/// cluster (stored in `lb`). Returns early, with a value > limit, once the key exceeds `limit`.
-inline float nn_cluster_key(const float* lo, const float* hi, const float* mean, const float* q, const float* w,
-                            const NnChunks& ch, float limit, float& lb) {
+/// The cluster boxes (bounding boxes and means) of K clusters, stored chunk-major so that a pass
+/// over all clusters reads each used chunk as one sequential stream: for every full 8-wide chunk
+/// j of dimensions and every cluster c, 24 floats at (j * K + c) * 24: the 8 lows, the 8 highs,
+/// the 8 means; the partial chunk at the end [dim / 8 * 8, dim) separately, per cluster its nt
+/// lows, nt highs, nt means (nt = dim % 8).
+struct NnBoxes {
+    std::size_t K = 0, dim = 0;
+    std::vector<float> full, tail;
+    void reset(std::size_t k, std::size_t d) {
+        K = k;
+        dim = d;
+        full.assign(k * (d / 8) * 24, 0.0f);
+        tail.assign(k * 3 * (d % 8), 0.0f);
+    }
+    void set(std::size_t c, const float* lo, const float* hi, const float* mean) {
+        const std::size_t t0 = dim / 8 * 8, nt = dim - t0;
+        for (std::size_t o = 0; o < t0; o += 8) {
+            float* b = full.data() + ((o / 8) * K + c) * 24;
+            for (std::size_t l = 0; l < 8; ++l) b[l] = lo[o + l], b[8 + l] = hi[o + l], b[16 + l] = mean[o + l];
+        }
+        float* t = tail.data() + c * 3 * nt;
+        for (std::size_t j = 0; j < nt; ++j) t[j] = lo[t0 + j], t[nt + j] = hi[t0 + j], t[2 * nt + j] = mean[t0 + j];
+    }
+    const float* chunk(std::size_t o, std::size_t c) const { return full.data() + ((o / 8) * K + c) * 24; }
+    const float* tail_of(std::size_t c) const { return tail.data() + c * 3 * (dim % 8); }
+};
+
+/// The 16 float lanes of a cluster key (8 for the bound, 8 for the mean term): dimension o + l of
+/// every 8-wide chunk o goes to lane l, the partial chunk at the end to the lanes from 0.
+struct NnLanes {
+    float a[8];
+    float b[8];
+    static NnLanes zero() {
+        NnLanes l;
+        for (std::size_t k = 0; k < 8; ++k) l.a[k] = l.b[k] = 0.0f;
+        return l;
+    }
+    float bound() const { return nn_lane_sum(a); }
+    float key() const { return nn_lane_sum(a) + 0.125f * nn_lane_sum(b); }
+};
+
+/// Adds the query's chunks [c0, c1) (indices into ch.full) to the lanes of cluster cl, and after
+/// every `step` of them (counted from c0) checks the key so far: false, with partial lanes, as
+/// soon as it exceeds `limit` (every term is >= 0 and float addition is monotone, so the
+/// complete key would too).
+/// `fresh`: the lanes start at 0 (their contents are not read).
+inline bool nn_key_chunks(const NnBoxes& bx, std::size_t cl, const float* q, const float* w, const NnChunks& ch,
+                          std::size_t c0, std::size_t c1, std::size_t step, float limit, NnLanes& lanes,
+                          bool fresh = false) {
     const std::uint32_t* chunks = ch.full.data();
-    const std::size_t n = ch.full.size();
-    std::size_t c = 0;
-    float a[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    float b[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    std::size_t c = c0;
 #if CAMO_DETAIL_NN_VECTOR
     const nn_f4 zero = {0, 0, 0, 0};
     nn_f4 a0 = zero, a1 = zero, b0 = zero, b1 = zero;
-    while (c < n) {
-        const std::size_t end = std::min(n, c + 4);
+    if (!fresh) a0 = nn_load4(lanes.a), a1 = nn_load4(lanes.a + 4), b0 = nn_load4(lanes.b), b1 = nn_load4(lanes.b + 4);
+    bool ok = true;
+    while (c < c1) {
+        const std::size_t end = std::min(c1, c + step);
         for (; c < end; ++c) {
             const std::size_t o = chunks[c];
+            const float* bo = bx.chunk(o, cl);
             for (std::size_t h = 0; h < 8; h += 4) {
                 const nn_f4 qv = nn_load4(q + o + h), wv = nn_load4(w + o + h);
-                const nn_f4 below = nn_load4(lo + o + h) - qv, above = qv - nn_load4(hi + o + h);
+                const nn_f4 below = nn_load4(bo + h) - qv, above = qv - nn_load4(bo + 8 + h);
                 nn_f4 out = below > above ? below : above;
                 out = out > zero ? out : zero;
-                const nn_f4 t = nn_load4(mean + o + h) - qv;
+                const nn_f4 t = nn_load4(bo + 16 + h) - qv;
                 if (h == 0) {
                     a0 += wv * (out * out);
                     b0 += wv * (t * t);
@@ -172,47 +227,69 @@ inline float nn_cluster_key(const float* lo, const float* hi, const float* mean,
                 }
             }
         }
-        const float bound = nn_sum8(a0, a1);
-        const float key = bound + 0.125f * nn_sum8(b0, b1);
-        if (key > limit) {
-            lb = bound;
-            return key;
+        if (nn_sum8(a0, a1) + 0.125f * nn_sum8(b0, b1) > limit) {
+            ok = false;
+            break;
         }
     }
-    nn_store8(a0, a1, a);
-    nn_store8(b0, b1, b);
+    nn_store8(a0, a1, lanes.a);
+    nn_store8(b0, b1, lanes.b);
+    return ok;
 #else
-    while (c < n) {
-        const std::size_t end = std::min(n, c + 4);
+    float* a = lanes.a;
+    float* b = lanes.b;
+    if (fresh)
+        for (std::size_t l = 0; l < 8; ++l) a[l] = b[l] = 0.0f;
+    while (c < c1) {
+        const std::size_t end = std::min(c1, c + step);
         for (; c < end; ++c) {
             const std::size_t o = chunks[c];
+            const float* bo = bx.chunk(o, cl);
             for (std::size_t l = 0; l < 8; ++l) {
-                const float below = lo[o + l] - q[o + l], above = q[o + l] - hi[o + l];
+                const float below = bo[l] - q[o + l], above = q[o + l] - bo[8 + l];
                 float out = below > above ? below : above;
                 out = out > 0.0f ? out : 0.0f;
-                const float t = mean[o + l] - q[o + l];
+                const float t = bo[16 + l] - q[o + l];
                 a[l] += w[o + l] * (out * out);
                 b[l] += w[o + l] * (t * t);
             }
         }
-        const float bound = nn_lane_sum(a);
-        const float key = bound + 0.125f * nn_lane_sum(b);
-        if (key > limit) {
-            lb = bound;
-            return key;
-        }
+        if (lanes.key() > limit) return false;
     }
+    return true;
 #endif
+}
+
+/// Adds the query's partial chunk at the end (if used) to the lanes and returns the key (the
+/// bound in `lb`).
+inline float nn_key_finish(const NnBoxes& bx, std::size_t cl, const float* q, const float* w, const NnChunks& ch,
+                           NnLanes& lanes, float& lb) {
+    const std::size_t t0 = ch.dim / 8 * 8, nt = ch.dim - t0;
+    const float* bt = ch.tail < ch.dim ? bx.tail_of(cl) : nullptr;
     for (std::size_t d = ch.tail; d < ch.dim; ++d) {
-        const float below = lo[d] - q[d], above = q[d] - hi[d];
+        const std::size_t j = d - t0;
+        const float below = bt[j] - q[d], above = q[d] - bt[nt + j];
         float out = below > above ? below : above;
         out = out > 0.0f ? out : 0.0f;
-        const float t = mean[d] - q[d];
-        a[d - ch.tail] += w[d] * (out * out);
-        b[d - ch.tail] += w[d] * (t * t);
+        const float t = bt[2 * nt + j] - q[d];
+        lanes.a[d - ch.tail] += w[d] * (out * out);
+        lanes.b[d - ch.tail] += w[d] * (t * t);
     }
-    lb = nn_lane_sum(a);
-    return lb + 0.125f * nn_lane_sum(b);
+    lb = lanes.bound();
+    return lanes.key();
+}
+
+/// Rank key of cluster c: lb + (sum_d w_d (mean_d - q_d)^2) / 8, where lb = sum_d w_d *
+/// (distance from q_d to [lo_d, hi_d])^2 is a lower bound on the distance of every row of the
+/// cluster (stored in `lb`). Returns early, with a value > limit, once the key exceeds `limit`.
+inline float nn_cluster_key(const NnBoxes& bx, std::size_t cl, const float* q, const float* w, const NnChunks& ch,
+                            float limit, float& lb) {
+    NnLanes lanes = NnLanes::zero();
+    if (!nn_key_chunks(bx, cl, q, w, ch, 0, ch.full.size(), 4, limit, lanes)) {
+        lb = lanes.bound();
+        return lanes.key();
+    }
+    return nn_key_finish(bx, cl, q, w, ch, lanes, lb);
 }
 
 }  // namespace detail
@@ -274,16 +351,20 @@ public:
         if (opt.kmeans_iterations < 0)
             return detail::raise(detail::error(Errc::invalid_argument, "kmeans_iterations = ", opt.kmeans_iterations,
                                                " is not allowed: must be 0 or more"));
-        for (std::size_t i = 0; i < data.size(); ++i)
+        double max_abs = 0;
+        for (std::size_t i = 0; i < data.size(); ++i) {
             if (!std::isfinite(data[i]))
                 return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
                                                    " is not allowed: every value must be finite"));
+            max_abs = std::max(max_abs, double(std::fabs(data[i])));
+        }
 
         SearchIndex ix;
         ix.mode_ = opt.mode;
         ix.rows_ = rows;
         ix.dim_ = dim;
         ix.probe_ = opt.probe_clusters;
+        ix.max_abs_ = max_abs;
         ix.ones_.assign(D, 1.0f);
         {
             // per-dimension variance (on at most 4096 evenly spaced rows), to order a query's chunks
@@ -304,6 +385,7 @@ public:
         }
         if (opt.mode == SearchMode::exact) {
             ix.data_ = std::move(data);
+            ix.parallel_ = opt.parallel;
             return ix;
         }
 
@@ -343,22 +425,24 @@ public:
         {
             detail::CentroidBlocks bt;  // its layout, with "centroid" c = basis row c
             bt.build(pca.basis.data(), P, D);
-            std::vector<float> xc(D);
-            for (std::size_t i = 0; i < rows; ++i) {
-                const float* x = data.data() + i * D;
-                for (std::size_t d = 0; d < D; ++d) xc[d] = x[d] - pca.mean[d];
-                float* out = proj.data() + i * P;
-                for (std::size_t g = 0; g < bt.blocks; ++g) {
-                    const float* b = bt.v.data() + g * D * 8;
-                    float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-                    for (std::size_t d = 0; d < D; ++d) {
-                        const float v = xc[d];
-                        for (int l = 0; l < 8; ++l) acc[l] += v * b[d * 8 + std::size_t(l)];
+            CAMO_TRY(detail::parallel_chunks(opt.parallel, rows, detail::nn_grain_rows, [&](std::size_t, std::size_t i0, std::size_t i1) {
+                std::vector<float> xc(D);
+                for (std::size_t i = i0; i < i1; ++i) {
+                    const float* x = data.data() + i * D;
+                    for (std::size_t d = 0; d < D; ++d) xc[d] = x[d] - pca.mean[d];
+                    float* out = proj.data() + i * P;
+                    for (std::size_t g = 0; g < bt.blocks; ++g) {
+                        const float* b = bt.v.data() + g * D * 8;
+                        float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+                        for (std::size_t d = 0; d < D; ++d) {
+                            const float v = xc[d];
+                            for (int l = 0; l < 8; ++l) acc[l] += v * b[d * 8 + std::size_t(l)];
+                        }
+                        const std::size_t m = std::min<std::size_t>(8, P - g * 8);
+                        for (std::size_t l = 0; l < m; ++l) out[g * 8 + l] = acc[l];
                     }
-                    const std::size_t m = std::min<std::size_t>(8, P - g * 8);
-                    for (std::size_t l = 0; l < m; ++l) out[g * 8 + l] = acc[l];
                 }
-            }
+            }));
         }
         // k-means on the reduced vectors
         const std::size_t want = std::max<std::size_t>(
@@ -369,6 +453,7 @@ public:
             KMeansOptions ko;
             ko.max_iterations = opt.kmeans_iterations;
             ko.seed = opt.seed;
+            ko.parallel = opt.parallel;
             const std::size_t top =
                 opt.two_level && want > 64 ? std::size_t(std::lround(std::sqrt(double(want)))) : want;
             ko.k = int(top);
@@ -422,6 +507,7 @@ public:
                         std::copy(proj.begin() + std::ptrdiff_t(members[m0 + m] * P),
                                   proj.begin() + std::ptrdiff_t(members[m0 + m] * P + P), sub.begin() + std::ptrdiff_t(m * P));
                     KMeansOptions so;
+                    so.parallel = opt.parallel;
                     so.k = int(share[t]);
                     so.max_iterations = opt.kmeans_iterations;
                     so.seed = seeds.fork(t).next();
@@ -481,27 +567,30 @@ public:
         ix.data_ = std::move(data);
         // means and bounding boxes
         ix.centroids_.assign(K * D, 0.0f);
-        ix.lo_.assign(K * D, 0.0f);
-        ix.hi_.assign(K * D, 0.0f);
-        std::vector<double> sum(D);
-        for (std::size_t c = 0; c < K; ++c) {
-            float* lo = ix.lo_.data() + c * D;
-            float* hi = ix.hi_.data() + c * D;
-            const float* first = ix.data_.data() + ix.start_[c] * D;
-            std::copy(first, first + D, lo);
-            std::copy(first, first + D, hi);
-            std::fill(sum.begin(), sum.end(), 0.0);
-            for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
-                const float* x = ix.data_.data() + p * D;
-                for (std::size_t d = 0; d < D; ++d) {
-                    sum[d] += double(x[d]);
-                    lo[d] = std::min(lo[d], x[d]);
-                    hi[d] = std::max(hi[d], x[d]);
+        ix.boxes_.reset(K, D);
+        CAMO_TRY(detail::parallel_chunks(opt.parallel, K, detail::nn_grain_clusters, [&](std::size_t, std::size_t c0, std::size_t c1) {
+            std::vector<double> sum(D);
+            std::vector<float> lov(D), hiv(D);
+            for (std::size_t c = c0; c < c1; ++c) {
+                float* lo = lov.data();
+                float* hi = hiv.data();
+                const float* first = ix.data_.data() + ix.start_[c] * D;
+                std::copy(first, first + D, lo);
+                std::copy(first, first + D, hi);
+                std::fill(sum.begin(), sum.end(), 0.0);
+                for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
+                    const float* x = ix.data_.data() + p * D;
+                    for (std::size_t d = 0; d < D; ++d) {
+                        sum[d] += double(x[d]);
+                        lo[d] = std::min(lo[d], x[d]);
+                        hi[d] = std::max(hi[d], x[d]);
+                    }
                 }
+                const double cnt = double(ix.start_[c + 1] - ix.start_[c]);
+                for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
+                ix.boxes_.set(c, lo, hi, ix.centroids_.data() + c * D);  // each chunk writes its own clusters
             }
-            const double cnt = double(ix.start_[c + 1] - ix.start_[c]);
-            for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
-        }
+        }));
         ix.clusters_ = int(K);
         ix.pca_ = std::move(pca);
         return ix;
@@ -634,9 +723,85 @@ private:
     }
 
     float cluster_key(std::size_t c, const Query& qr, float limit, float& lb) const {
-        const std::size_t o = c * std::size_t(dim_);
-        return detail::nn_cluster_key(lo_.data() + o, hi_.data() + o, centroids_.data() + o, qr.q.data(), qr.w, qr.ch,
-                                      limit, lb);
+        return detail::nn_cluster_key(boxes_, c, qr.q.data(), qr.w, qr.ch, limit, lb);
+    }
+
+    /// The `ncand` clusters of smallest rank key, sorted by (key, cluster), with their bounds: as
+    /// if every key were computed in cluster order and kept in a sorted list (ties: the lower
+    /// cluster first; early exits only once the list is full). Two passes when no key can be NaN:
+    /// the key of the first 4 chunks of every cluster (a lower bound of its key: all terms are
+    /// >= 0 and float addition is monotone), then the complete keys of the ncand smallest
+    /// bounds, which set the limit, and of every other cluster whose bound does not exceed the
+    /// limit (few: the limit is tight from the start). Same list, fewer chunks read.
+    static constexpr std::size_t kRankStep = 2;  // chunks between the limit checks of the second pass
+    void rank_clusters(const Query& qr, std::size_t ncand, std::vector<Candidate>& cand) const {
+        const std::size_t K = std::size_t(clusters_);
+        const float inf = std::numeric_limits<float>::infinity();
+        const std::size_t pf = std::min<std::size_t>(qr.ch.full.size(), 4);  // the chunks every key reads first
+        auto before = [](const Candidate& x, const Candidate& y) {
+            return x.key < y.key || (x.key == y.key && x.cluster < y.cluster);
+        };
+        // No key is NaN when no difference can overflow (then no square is infinite and no weight
+        // multiplies an infinity by 0): |lo|, |hi|, |mean| <= max_abs_, and |q| on the used dimensions.
+        double qmax = 0;
+        for (std::size_t o : qr.ch.full)
+            for (std::size_t l = 0; l < 8; ++l) qmax = std::max(qmax, double(std::fabs(qr.q[o + l])));
+        for (std::size_t d = qr.ch.tail; d < qr.ch.dim; ++d) qmax = std::max(qmax, double(std::fabs(qr.q[d])));
+        if (!(max_abs_ + qmax <= 1e18) || K <= ncand) {
+            // one pass in cluster order (the definition)
+            for (std::size_t c = 0; c < K; ++c) {
+                const float limit = cand.size() < ncand ? inf : cand.back().key;
+                float lb = 0;
+                const float key = cluster_key(c, qr, limit, lb);
+                if (!(key < limit) && cand.size() == ncand) continue;
+                std::size_t pos = cand.size();
+                while (pos > 0 && cand[pos - 1].key > key) --pos;
+                cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
+                if (cand.size() > ncand) cand.pop_back();
+            }
+            return;
+        }
+        const std::size_t n = qr.ch.full.size();
+        std::unique_ptr<detail::NnLanes[]> lanes(new detail::NnLanes[K]);  // after the first pf chunks
+        std::vector<Candidate> bound(K);
+        for (std::size_t c = 0; c < K; ++c) {
+            detail::nn_key_chunks(boxes_, c, qr.q.data(), qr.w, qr.ch, 0, pf, std::max<std::size_t>(pf, 1), inf, lanes[c], true);
+            bound[c] = Candidate{lanes[c].key(), 0.0f, c};
+        }
+        // the ncand smallest bounds (by bound, then cluster): their complete keys fill the list
+        std::vector<Candidate> first;  // sorted, at most ncand
+        first.reserve(ncand + 1);
+        for (const Candidate& b : bound) {
+            if (first.size() == ncand && !before(b, first.back())) continue;
+            std::size_t pos = first.size();
+            while (pos > 0 && before(b, first[pos - 1])) --pos;
+            first.insert(first.begin() + std::ptrdiff_t(pos), b);
+            if (first.size() > ncand) first.pop_back();
+        }
+        std::vector<char> done(K, 0);
+        for (const Candidate& f : first) {
+            detail::NnLanes l = lanes[f.cluster];
+            detail::nn_key_chunks(boxes_, f.cluster, qr.q.data(), qr.w, qr.ch, pf, n, n, inf, l);
+            float lb = 0;
+            const float key = detail::nn_key_finish(boxes_, f.cluster, qr.q.data(), qr.w, qr.ch, l, lb);
+            cand.push_back(Candidate{key, lb, f.cluster});
+            done[f.cluster] = 1;
+        }
+        std::sort(cand.begin(), cand.end(), before);
+        for (std::size_t c = 0; c < K; ++c) {
+            const float limit = cand.back().key;
+            if (done[c] || bound[c].key > limit) continue;  // its key > limit: it cannot enter
+            detail::NnLanes l = lanes[c];
+            if (!detail::nn_key_chunks(boxes_, c, qr.q.data(), qr.w, qr.ch, pf, n, kRankStep, limit, l)) continue;
+            float lb = 0;
+            const float key = detail::nn_key_finish(boxes_, c, qr.q.data(), qr.w, qr.ch, l, lb);
+            const Candidate nc{key, lb, c};
+            if (!before(nc, cand.back())) continue;
+            std::size_t pos = cand.size() - 1;  // the last one leaves
+            while (pos > 0 && before(nc, cand[pos - 1])) --pos;
+            cand.pop_back();
+            cand.insert(cand.begin() + std::ptrdiff_t(pos), nc);
+        }
     }
 
     std::vector<Match> search(const float* query, const float* weights, const float* bias, std::size_t count) const {
@@ -644,7 +809,25 @@ private:
         const Query qr(*this, query, weights);
         Best best(count);
         if (mode_ == SearchMode::exact) {
-            scan(qr, 0, rows_, bias, best);
+            if (!parallel_ || rows_ <= detail::nn_grain_scan) {
+                scan(qr, 0, rows_, bias, best);
+                return best.m;
+            }
+            // rows in chunks, each with its own best list, merged in chunk order: the `count`
+            // smallest (distance, index) pairs whatever the order (the early exit only drops rows
+            // that cannot enter a chunk's list, hence not the merged one)
+            const detail::Chunks chunks(rows_, detail::nn_grain_scan);
+            std::vector<Best> part(chunks.count(), Best(count));
+            const Status st = detail::parallel_chunks(parallel_, rows_, detail::nn_grain_scan,
+                                                      [&](std::size_t c, std::size_t r0, std::size_t r1) {
+                                                          scan(qr, r0, r1, bias, part[c]);
+                                                      });
+            if (!st.ok()) {  // a broken hook: the serial scan
+                scan(qr, 0, rows_, bias, best);
+                return best.m;
+            }
+            for (const Best& b : part)
+                for (const Match& m : b.m) best.offer(m.distance, m.index);
             return best.m;
         }
         // the 2 * probe best ranked clusters
@@ -653,16 +836,7 @@ private:
         const std::size_t ncand = std::min(K, 2 * probe);
         std::vector<Candidate> cand;
         cand.reserve(ncand + 1);
-        for (std::size_t c = 0; c < K; ++c) {
-            const float limit = cand.size() < ncand ? std::numeric_limits<float>::infinity() : cand.back().key;
-            float lb = 0;
-            const float key = cluster_key(c, qr, limit, lb);
-            if (!(key < limit) && cand.size() == ncand) continue;
-            std::size_t pos = cand.size();
-            while (pos > 0 && cand[pos - 1].key > key) --pos;
-            cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
-            if (cand.size() > ncand) cand.pop_back();
-        }
+        rank_clusters(qr, ncand, cand);
         // search them in rank order, skipping a cluster whose bound cannot beat the result so far
         std::size_t searched = 0;
         for (Candidate& cd : cand) {
@@ -708,8 +882,10 @@ private:
     std::vector<std::uint32_t> position_;  // original row -> stored position (accelerated)
     std::vector<std::size_t> start_;       // cluster c holds positions [start_[c], start_[c+1])
     std::vector<float> centroids_;         // clusters x dim: member means
-    std::vector<float> lo_, hi_;           // clusters x dim: bounding boxes of the members
+    detail::NnBoxes boxes_;                // bounding boxes and means of the clusters (chunk-major)
+    double max_abs_ = 0;                   // the largest |value| of the rows
     Pca pca_;
+    ParallelFor parallel_;                 // exact mode: the hook of the row scan (SearchIndexOptions::parallel)
 };
 
 CAMO_NAMESPACE_END

@@ -16,6 +16,7 @@
 #include "json.hpp"
 #include "luminance.hpp"
 #include "outline.hpp"
+#include "parallel.hpp"
 #include "progress.hpp"
 #include "quality.hpp"
 #include "segment.hpp"
@@ -131,6 +132,10 @@ struct Options {
     bool stage_images = false;               ///< fill Result::stages
     Limits limits;
     ProgressFn progress;                     ///< (stage, fraction); return false to cancel
+    /// Optional parallel-for hook (parallel.hpp): your job system runs the heavy stages' chunks
+    /// (colour conversion, segmentation smoothing, patch database, k-means, quality scores).
+    /// The result is byte-identical with and without it. Replaces the stages' own `parallel`.
+    ParallelFor parallel;
 };
 
 /// The lambda and distractor share a figure gets (its own settings, else the options').
@@ -308,6 +313,7 @@ inline LuminanceOptions luminance_options(const PresetChoice& c, const Options& 
     lo.local_labels = o.local_labels;
     lo.graph.k = o.k;
     lo.segmentation = o.figure_segmentation;
+    lo.segmentation.parallel = o.parallel;
     lo.segmentation.levels = o.levels;
     return lo;
 }
@@ -340,13 +346,6 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     for (const FigureSpec& f : scene.figures) figures += 12.0 * px + 16.0 * double(f.image.width()) * double(f.image.height());
     return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
 }
-
-// (validate() returns its errors, never raises: a caller asks before running)
-#define CAMO_DETAIL_CHECK(expr)                  \
-    do {                                         \
-        ::camo::Status camo_check_status_ = (expr); \
-        if (!camo_check_status_.ok()) return camo_check_status_; \
-    } while (0)
 
 /// Checks a scene and options without running anything (returns the error, never throws).
 inline Status validate(const Scene& scene, const Options& opt) {
@@ -414,27 +413,16 @@ inline Status validate(const Scene& scene, const Options& opt) {
         CAMO_DETAIL_CHECK(check_segment_options("segmentation", opt.segmentation));
         CAMO_DETAIL_CHECK(check_segment_options("figure_segmentation", opt.figure_segmentation));
         // the later stages' own option checks, prefixed with the Options member they come from
-        // (they raise through CAMO_TRY: caught here, validate() returns its verdict)
-        const auto prefixed = [](const char* what, auto check) -> Status {
-            Status st;
-#if !CAMO_NOEXCEPTION
-            try {
-                st = check();
-            } catch (const Error& e) {
-                st = e.status();
-            }
-#else
-            st = check();
-#endif
+        const auto prefixed = [](const char* what, const Status& st) -> Status {
             return st.ok() ? st : detail::error(st.code(), what, st.message());
         };
         DistractorOptions d = opt.distractors;
         d.ratio = 0;  // (replaced per figure: Options::distractor_ratio or the difficulty's)
-        CAMO_DETAIL_CHECK(prefixed("distractors.", [&] { return detail::check_distractor_options(d); }));
+        CAMO_DETAIL_CHECK(prefixed("distractors.", detail::check_distractor_options(d)));
         if (opt.warp_background)
-            CAMO_DETAIL_CHECK(prefixed("warp.", [&] { return detail::check_bgwarp_options(opt.warp); }));
+            CAMO_DETAIL_CHECK(prefixed("warp.", detail::check_bgwarp_options(opt.warp)));
         if (opt.quality_scores)
-            CAMO_DETAIL_CHECK(prefixed("quality ", [&] { return detail::check_quality_options(opt.quality); }));
+            CAMO_DETAIL_CHECK(prefixed("quality ", detail::check_quality_options(opt.quality)));
     }
     {
         const double need = estimate_peak_bytes(scene, opt);
@@ -684,7 +672,7 @@ inline Status Session::prepare() {
 
     // colour
     CAMO_TRY(progress.report("colour", 0.0));
-    CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits));
+    CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
     bg_L_ = Image<float>(W, H, 1);
     for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
     prepare_ms_.push_back({"colour", clock.lap()});
@@ -730,6 +718,7 @@ inline Status Session::prepare() {
     // segmentation: the whole background (for the patch database), then cropped by the figures
     CAMO_TRY(progress.report("segmentation", 0.0));
     SegmentOptions so = opt_.segmentation;
+    so.parallel = opt_.parallel;
     so.levels = opt_.levels;
     CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
     warp_.assign(placed_.size(), {false, {0.0, 0.0}});
@@ -746,7 +735,7 @@ inline Status Session::prepare() {
             any = true;
             for (std::size_t h = 0; h < bw.moved; ++h) handles.push_back({bw.from[h], bw.to[h]});
             bg_rgb_ = std::move(bw.warped);
-            CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits));
+            CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
             for (std::size_t k = 0; k < bg_L_.storage().size(); ++k) bg_L_.storage()[k] = bg_lab_.storage()[3 * k];
             CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
         }
@@ -775,7 +764,7 @@ inline Status Session::prepare() {
         CAMO_TRY(progress.report("graph", double(i) / double(placed_.size())));
         LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
         Image<float> fig_L;
-        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits));
+        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
         // kept for the quality scores, cropped to the figure's box
@@ -869,6 +858,7 @@ inline Expected<Result> Session::run() {
 
     // synthesis
     SynthesisOptions syo = opt_.synthesis;
+    syo.parallel = opt_.parallel;
     syo.seed = opt_.seed;
     syo.progress = opt_.progress;
     syo.stage_images = opt_.stage_images;
@@ -902,13 +892,22 @@ inline Expected<Result> Session::run() {
     // quality scores per figure
     if (opt_.quality_scores) {
         CAMO_TRY(progress.report("quality", 0.0));
+        QualityOptions qo = opt_.quality;
+        qo.parallel = opt_.parallel;
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             QualityScores q;
             const Rect b = placed_[i].bbox;
-            Image<float> L(W, H, 1, 0.0f);
+            // only the box score_figure reads (same scores as on the whole image, less memory)
+            const ConstImageView<std::uint8_t> mask = placed_[i].mask.cview();
+            const Rect c = detail::quality_crop(mask_bbox(mask), count_nonzero(mask), W, H, qo);
+            Image<float> L(c.w, c.h, 1, 0.0f);
             for (int y = 0; y < b.h; ++y)
-                std::copy(figure_L_[i].row(y), figure_L_[i].row(y) + b.w, L.row(b.y + y) + b.x);
-            CAMO_TRY_ASSIGN(q, score_figure(sr.image.cview(), placed_[i].mask.cview(), L.cview(), opt_.quality));
+                for (int x = 0; x < b.w; ++x) {
+                    const int lx = b.x + x - c.x, ly = b.y + y - c.y;
+                    if (lx >= 0 && ly >= 0 && lx < c.w && ly < c.h) L.at(lx, ly) = figure_L_[i].at(x, y);
+                }
+            CAMO_TRY_ASSIGN(q, score_figure(sr.image.cview().sub(c.x, c.y, c.w, c.h), mask.sub(c.x, c.y, c.w, c.h),
+                                            L.cview(), qo));
             rep.figures[i].has_quality = true;
             rep.figures[i].quality = q;
         }

@@ -51,6 +51,7 @@
 
 #include "color.hpp"
 #include "image.hpp"
+#include "parallel.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -69,6 +70,10 @@ struct QualityOptions {
     int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
     double jnd = 2.3;             ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable difference of CIELab
     Limits limits;
+    /// Optional parallel-for hook (parallel.hpp) for the colour conversion, the distance
+    /// transforms, the gradients, the nearest-sample searches and the smoothing. The scores are
+    /// the same bits with or without it.
+    ParallelFor parallel;
 };
 
 struct QualityScores {
@@ -87,16 +92,16 @@ struct QualityScores {
 
 namespace detail {
 
-/// Exact squared Euclidean distance transform of a w x h grid (Felzenszwalb-Huttenlocher):
-/// d2[i] = squared distance from cell i to the nearest cell with site[i] != 0 (pixel centres),
-/// or `inf` if there is no site.
-inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>& site, int w, int h, double inf = 1e30) {
-    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h);
-    std::vector<double> d2(W * H, inf);
-    const std::size_t n = std::max(W, H);
-    std::vector<double> f(n), d(n), z(n + 1);
-    std::vector<std::size_t> v(n);
-    auto pass = [&](std::size_t len) {  // 1-D lower envelope of parabolas over f[0..len)
+/// Lines per parallel chunk of the distance transform and the masked smoothing (fixed).
+inline constexpr std::size_t quality_grain = 16;
+
+/// The 1-D pass of the distance transform (lower envelope of parabolas) with its own buffers.
+struct EnvelopePass {
+    std::vector<double> f, d, z;
+    std::vector<std::size_t> v;
+    double inf;
+    EnvelopePass(std::size_t n, double inf_) : f(n), d(n), z(n + 1), v(n), inf(inf_) {}
+    void run(std::size_t len) {  // d[0..len) from f[0..len)
         std::size_t k = 0;
         v[0] = 0;
         z[0] = -inf;
@@ -132,65 +137,100 @@ inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>
             const double t = static_cast<double>(q) - static_cast<double>(v[k]);
             d[q] = t * t + f[v[k]];
         }
-    };
-    for (std::size_t x = 0; x < W; ++x) {
-        for (std::size_t y = 0; y < H; ++y) f[y] = site[y * W + x] ? 0.0 : inf;
-        pass(H);
-        for (std::size_t y = 0; y < H; ++y) d2[y * W + x] = d[y];
     }
-    for (std::size_t y = 0; y < H; ++y) {
-        for (std::size_t x = 0; x < W; ++x) f[x] = d2[y * W + x];
-        pass(W);
-        for (std::size_t x = 0; x < W; ++x) d2[y * W + x] = d[x];
-    }
+};
+
+/// Exact squared Euclidean distance transform of a w x h grid (Felzenszwalb-Huttenlocher):
+/// d2[i] = squared distance from cell i to the nearest cell with site[i] != 0 (pixel centres),
+/// or `inf` if there is no site. Columns, then rows, in chunks through the hook (each line is
+/// independent, so the result is the same with or without it).
+inline Status distance_transform_sq(std::vector<double>& d2, const std::vector<std::uint8_t>& site, int w, int h,
+                                    const ParallelFor& hook, double inf = 1e30) {
+    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h);
+    d2.assign(W * H, inf);
+    const std::size_t n = std::max(W, H);
+    Status st = parallel_chunks(hook, W, quality_grain, [&](std::size_t, std::size_t x0, std::size_t x1) {
+        EnvelopePass p(n, inf);
+        for (std::size_t x = x0; x < x1; ++x) {
+            for (std::size_t y = 0; y < H; ++y) p.f[y] = site[y * W + x] ? 0.0 : inf;
+            p.run(H);
+            for (std::size_t y = 0; y < H; ++y) d2[y * W + x] = p.d[y];
+        }
+    });
+    if (!st.ok()) return st;
+    return parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        EnvelopePass p(n, inf);
+        for (std::size_t y = y0; y < y1; ++y) {
+            for (std::size_t x = 0; x < W; ++x) p.f[x] = d2[y * W + x];
+            p.run(W);
+            for (std::size_t x = 0; x < W; ++x) d2[y * W + x] = p.d[x];
+        }
+    });
+}
+
+inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>& site, int w, int h, double inf = 1e30) {
+    std::vector<double> d2;
+    (void)distance_transform_sq(d2, site, w, h, ParallelFor(), inf);  // serially nothing fails
     return d2;
 }
 
 /// Normalised Gaussian smoothing restricted to m (m in {0, 1}) over a w x h grid: out = G*(v m) / G*m
-/// where m = 1 (0 elsewhere). sigma <= 0 copies v.
-inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w, int h,
-                                           double sigma) {
+/// where m = 1 (0 elsewhere). sigma <= 0 copies v. Rows in chunks through the hook (the same
+/// result with or without it).
+inline Status masked_gaussian(std::vector<double>& out, const std::vector<double>& v, const std::vector<std::uint8_t>& m,
+                              int w, int h, double sigma, const ParallelFor& hook) {
     const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h), N = W * H;
-    std::vector<double> out(N, 0.0);
+    out.assign(N, 0.0);
     if (!(sigma > 0)) {
         for (std::size_t i = 0; i < N; ++i) out[i] = m[i] ? v[i] : 0.0;
-        return out;
+        return Status();
     }
     const int R = static_cast<int>(std::ceil(3.0 * sigma));
     std::vector<double> g(static_cast<std::size_t>(2 * R + 1));
     for (int k = -R; k <= R; ++k) g[static_cast<std::size_t>(k + R)] = std::exp(-0.5 * k * k / (sigma * sigma));
     std::vector<double> tn(N, 0.0), td(N, 0.0);  // horizontal pass of v m and of m
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            double sn = 0, sd = 0;
-            for (int k = -R; k <= R; ++k) {
-                const int xx = x + k;
-                if (xx < 0 || xx >= w) continue;
-                const std::size_t j = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(xx);
-                if (!m[j]) continue;
-                const double gk = g[static_cast<std::size_t>(k + R)];
-                sn += gk * v[j];
-                sd += gk;
+    Status st = parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                double sn = 0, sd = 0;
+                for (int k = -R; k <= R; ++k) {
+                    const int xx = x + k;
+                    if (xx < 0 || xx >= w) continue;
+                    const std::size_t j = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(xx);
+                    if (!m[j]) continue;
+                    const double gk = g[static_cast<std::size_t>(k + R)];
+                    sn += gk * v[j];
+                    sd += gk;
+                }
+                const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
+                tn[i] = sn;
+                td[i] = sd;
             }
-            const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
-            tn[i] = sn;
-            td[i] = sd;
-        }
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
-            if (!m[i]) continue;
-            double sn = 0, sd = 0;
-            for (int k = -R; k <= R; ++k) {
-                const int yy = y + k;
-                if (yy < 0 || yy >= h) continue;
-                const std::size_t j = static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x);
-                const double gk = g[static_cast<std::size_t>(k + R)];
-                sn += gk * tn[j];
-                sd += gk * td[j];
+    });
+    if (!st.ok()) return st;
+    return parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
+                if (!m[i]) continue;
+                double sn = 0, sd = 0;
+                for (int k = -R; k <= R; ++k) {
+                    const int yy = y + k;
+                    if (yy < 0 || yy >= h) continue;
+                    const std::size_t j = static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x);
+                    const double gk = g[static_cast<std::size_t>(k + R)];
+                    sn += gk * tn[j];
+                    sd += gk * td[j];
+                }
+                out[i] = sd > 0 ? sn / sd : v[i];
             }
-            out[i] = sd > 0 ? sn / sd : v[i];
-        }
+    });
+}
+
+inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w, int h,
+                                           double sigma) {
+    std::vector<double> out;
+    (void)masked_gaussian(out, v, m, w, h, sigma, ParallelFor());  // serially nothing fails
     return out;
 }
 
@@ -221,12 +261,12 @@ inline double masked_pearson(const std::vector<double>& a, const std::vector<dou
 }
 
 inline Status check_quality_options(const QualityOptions& o) {
-    CAMO_TRY(check_range("options.ring_width", o.ring_width, 0.0, 100.0));
-    CAMO_TRY(check_range("options.min_ring_width", o.min_ring_width, 1.0, 10000.0));
+    CAMO_DETAIL_CHECK(check_range("options.ring_width", o.ring_width, 0.0, 100.0));
+    CAMO_DETAIL_CHECK(check_range("options.min_ring_width", o.min_ring_width, 1.0, 10000.0));
     if (o.window < 3 || o.window > 101 || o.window % 2 == 0)
         return error(Errc::invalid_argument, "options.window = ", o.window,
                      " is not allowed: must be an odd number in [3, 101]");
-    CAMO_TRY(check_range("options.sigma", o.sigma, 0.0, 1000.0));
+    CAMO_DETAIL_CHECK(check_range("options.sigma", o.sigma, 0.0, 1000.0));
     if (o.max_samples < 16)
         return error(Errc::invalid_argument, "options.max_samples = ", o.max_samples, " is not allowed: must be at least 16");
     if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
@@ -235,6 +275,31 @@ inline Status check_quality_options(const QualityOptions& o) {
     return Status();
 }
 
+}  // namespace detail
+
+namespace detail {
+/// The ring radius of a figure of `area` pixels (QualityScores::ring_radius).
+inline double quality_ring_radius(std::size_t area, const QualityOptions& o) {
+    return std::max(o.min_ring_width, o.ring_width * std::sqrt(static_cast<double>(area)));
+}
+/// Tiles every `stride` pixels: the window side, or wider for large figures so that about
+/// max_samples figure boxes are compared (the nearest-box search is quadratic).
+inline int quality_stride(std::size_t area, const QualityOptions& o) {
+    return std::max(o.window, static_cast<int>(std::ceil(std::sqrt(double(area) / double(o.max_samples)))));
+}
+/// The part of a W x H image score_figure() reads for a figure with bounding box `bb` and
+/// `area` pixels: everything a ring pixel's window and its gradients can touch, its origin
+/// aligned to the tiling. Scoring views cropped to this box gives the same scores as the whole
+/// image (the crop of the crop is the crop itself), which lets a caller hold only this box.
+inline Rect quality_crop(const Rect& bb, std::size_t area, int W, int H, const QualityOptions& o) {
+    const int R = static_cast<int>(std::ceil(quality_ring_radius(area, o)));
+    const int margin = R + o.window + 1;
+    const int stride = quality_stride(area, o);
+    const int cx0 = std::max(0, (bb.x - margin) / stride * stride);
+    const int cy0 = std::max(0, (bb.y - margin) / stride * stride);
+    const int cx1 = std::min(W, bb.right() + margin), cy1 = std::min(H, bb.bottom() + margin);
+    return Rect{cx0, cy0, cx1 - cx0, cy1 - cy0};
+}
 }  // namespace detail
 
 /// Scores one hidden figure (definitions in the header comment).
@@ -270,30 +335,24 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
 
     QualityScores s;
     s.figure_pixels = area;
-    s.ring_radius = std::max(options.min_ring_width, options.ring_width * std::sqrt(static_cast<double>(area)));
+    s.ring_radius = detail::quality_ring_radius(area, options);
     const Rect bb = mask_bbox(figure_mask);
     const int half = options.window / 2;
-    const int R = static_cast<int>(std::ceil(s.ring_radius));
-    // Crop: everything a ring pixel's window and its gradients can touch (exact as on the full
-    // image), aligned to the tiling.
-    const int margin = R + options.window + 1;
-    // Tiles every `stride` pixels: the window side, or wider for large figures so that about
-    // max_samples figure boxes are compared (the nearest-box search is quadratic).
-    const int stride = std::max(options.window, static_cast<int>(std::ceil(std::sqrt(double(area) / double(options.max_samples)))));
-    const int cx0 = std::max(0, (bb.x - margin) / stride * stride);
-    const int cy0 = std::max(0, (bb.y - margin) / stride * stride);
-    const int cx1 = std::min(W, bb.right() + margin), cy1 = std::min(H, bb.bottom() + margin);
-    const int cw = cx1 - cx0, ch = cy1 - cy0;
+    const int stride = detail::quality_stride(area, options);
+    const Rect crop = detail::quality_crop(bb, area, W, H, options);
+    const int cx0 = crop.x, cy0 = crop.y, cw = crop.w, ch = crop.h;
     const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
     auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
 
     Image<float> lab;
-    CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits));
+    const ParallelFor& hook = options.parallel;
+    CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits, hook));
     std::vector<std::uint8_t> inF(N, 0), inR(N, 0);
     for (int y = 0; y < ch; ++y)
         for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
     {
-        const std::vector<double> d2 = detail::distance_transform_sq(inF, cw, ch);
+        std::vector<double> d2;
+        CAMO_TRY(detail::distance_transform_sq(d2, inF, cw, ch, hook));
         const double r2 = s.ring_radius * s.ring_radius;
         for (std::size_t i = 0; i < N; ++i)
             if (!inF[i] && d2[i] <= r2) {
@@ -306,15 +365,19 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
 
     // --- immersion: box features over the crop
     std::vector<double> grad(N);
-    for (int y = 0; y < ch; ++y)
-        for (int x = 0; x < cw; ++x) {
-            // clamp at the image border (the crop edge is an image edge or beyond every box)
-            const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
-            const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
-            const double gx = 0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
-            const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
-            grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
-        }
+    CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(ch), detail::quality_grain,
+                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+                                             for (int x = 0; x < cw; ++x) {
+                                                 // clamp at the image border (the crop edge is an image
+                                                 // edge or beyond every box)
+                                                 const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
+                                                 const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
+                                                 const double gx = 0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
+                                                 const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
+                                                 grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
+                                             }
+                                     }));
     constexpr int kFeatures = 5;
     struct Sample {
         int x, y;
@@ -374,7 +437,8 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
     {
         std::vector<std::uint8_t> outF(N);
         for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
-        const std::vector<double> d2 = detail::distance_transform_sq(outF, cw, ch);
+        std::vector<double> d2;
+        CAMO_TRY(detail::distance_transform_sq(d2, outF, cw, ch, hook));
         for (const Sample& a : fig_s) rho += std::sqrt(d2[at(a.x, a.y)]);
         rho /= static_cast<double>(fig_s.size());
     }
@@ -393,18 +457,27 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
         d = std::sqrt(best);
         return true;
     };
-    auto mean_nn = [&](const std::vector<Sample>& set, double exclude) {
-        double sum = 0, d = 0;
+    // the nearest distances per sample (through the hook), then summed in sample order
+    auto mean_nn = [&](const std::vector<Sample>& set, double exclude, double& mean) {
+        std::vector<double> dist(set.size(), 0.0);
+        std::vector<std::uint8_t> found(set.size(), 0);
+        CAMO_TRY(detail::parallel_chunks(hook, set.size(), detail::quality_grain,
+                                         [&](std::size_t, std::size_t i0, std::size_t i1) {
+                                             for (std::size_t i = i0; i < i1; ++i)
+                                                 found[i] = nearest(set[i], exclude, dist[i]) ? 1 : 0;
+                                         }));
+        double sum = 0;
         std::size_t n = 0;
-        for (const Sample& a : set)
-            if (nearest(a, exclude, d)) {
-                sum += d;
+        for (std::size_t i = 0; i < set.size(); ++i)
+            if (found[i]) {
+                sum += dist[i];
                 ++n;
             }
-        return n ? sum / static_cast<double>(n) : 0.0;
+        mean = n ? sum / static_cast<double>(n) : 0.0;
+        return Status();
     };
-    s.texture_distance = mean_nn(fig_s, 0.0);
-    s.texture_reference = mean_nn(ring_s, rho);
+    CAMO_TRY(mean_nn(fig_s, 0.0, s.texture_distance));
+    CAMO_TRY(mean_nn(ring_s, rho, s.texture_reference));
     s.immersion = (s.texture_reference + options.jnd) / (std::max(s.texture_distance, s.texture_reference) + options.jnd);
 
     // --- outline: contrast across the outline vs between ring neighbours
@@ -450,8 +523,9 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
                 lr[i] = lab.at(gx - cx0, gy - cy0, 0);
                 lo[i] = original_L.at(gx, gy);
             }
-        const std::vector<double> sr = detail::masked_gaussian(lr, m, bw, bh, options.sigma);
-        const std::vector<double> so = detail::masked_gaussian(lo, m, bw, bh, options.sigma);
+        std::vector<double> sr, so;
+        CAMO_TRY(detail::masked_gaussian(sr, lr, m, bw, bh, options.sigma, hook));
+        CAMO_TRY(detail::masked_gaussian(so, lo, m, bw, bh, options.sigma, hook));
         s.recognisability = detail::masked_pearson(sr, so, m);
     }
     return s;

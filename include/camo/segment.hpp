@@ -22,11 +22,13 @@
 
 #include "error.hpp"
 #include "image.hpp"
+#include "parallel.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <utility>
@@ -59,6 +61,7 @@ namespace detail {
 inline constexpr int quant_bins = 1000;            // histogram bins over [0, 100]: 0.1 L* each
 inline constexpr int max_quant_levels = 64;        // levels are stored in 8 bits (254, 255 are markers)
 inline constexpr double max_smooth_sigma = 64.0;   // pre-smoothing radius limit (pixels)
+inline constexpr std::size_t segment_grain_rows = 64;  // rows per parallel chunk of the row checks
 
 inline int quant_bin(float v) noexcept {
     // Monotone in v: two values in different bins are strictly ordered like their bins.
@@ -273,6 +276,9 @@ struct SegmentOptions {
     /// 100-400 segments on ~512-pixel-wide photos (fewer on smooth ones, more on grass or bark).
     double min_segment_fraction = 0.00025;
     int min_segment_pixels = 16;
+    /// Optional parallel-for hook (parallel.hpp) for the row checks, the smoothing and the
+    /// per-pixel level codes. The result is the same bytes with or without it.
+    ParallelFor parallel;
 };
 
 struct Segment {
@@ -365,38 +371,51 @@ inline void divide_row(float* CAMO_RESTRICT out, const float* CAMO_RESTRICT a, s
     for (; x < n; ++x) out[x] /= a[x] * b;
 }
 
-/// Streams the normalised Gaussian convolution G*(v m) / G*m (m in {0, 1}; outside the image
-/// counts as m = 0) row by row through ring buffers of 2R+1 filtered rows, R = ceil(3 sigma).
-/// src(y, v, m) fills row y (w values, v = 0 where m = 0); sink(y, out) receives the smoothed
-/// row (meaningful where m = 1). full[y] says row y has m = 1 everywhere: rows whose whole
-/// window is full skip the denominator (the product of the truncated 1-D kernel sums).
-template <class Src, class Sink>
-void smooth_rows(int w, int h, double sigma, const std::vector<char>& full, Src&& src, Sink&& sink) {
-    const int R = static_cast<int>(std::ceil(3.0 * sigma));
-    const std::size_t uR = static_cast<std::size_t>(R), K = 2 * uR + 1, W = static_cast<std::size_t>(w);
-    std::vector<float> g(uR + 1);  // g[k] = g(|k|)
-    for (int k = 0; k <= R; ++k)
-        g[static_cast<std::size_t>(k)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)));
-    auto kernel_sums = [&](int n) {  // the kernel truncated to [0, n)
+/// The kernel of smooth_rows: g[k] = g(|k|) for k <= R = ceil(3 sigma), and the sums of the
+/// kernel truncated to a row (hs) and to a column (vs), the denominators of full rows.
+struct SmoothKernel {
+    int R = 0;
+    std::vector<float> g, hs, vs;
+    SmoothKernel(int w, int h, double sigma) : R(static_cast<int>(std::ceil(3.0 * sigma))) {
+        g.resize(static_cast<std::size_t>(R) + 1);
+        for (int k = 0; k <= R; ++k)
+            g[static_cast<std::size_t>(k)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)));
+        hs = sums(w);
+        vs = sums(h);
+    }
+
+private:
+    std::vector<float> sums(int n) const {  // the kernel truncated to [0, n)
         std::vector<float> s(static_cast<std::size_t>(n), 0.0f);
         for (int i = 0; i < n; ++i)
             for (int k = -R; k <= R; ++k)
                 if (i + k >= 0 && i + k < n) s[static_cast<std::size_t>(i)] += g[static_cast<std::size_t>(k < 0 ? -k : k)];
         return s;
-    };
-    const std::vector<float> hs = kernel_sums(w), vs = kernel_sums(h);
+    }
+};
+
+/// Output rows [y0, y1) of smooth_rows: reads the input rows [y0 - R, y1 + R) inside the image
+/// (each through src once, in increasing order) into its own ring buffers. Every output row is
+/// computed from the same filtered rows in the same order whatever the band, so bands give the
+/// bits of one pass over the image.
+template <class Src, class Sink>
+void smooth_band(const SmoothKernel& kn, int w, int h, const std::vector<char>& full, int y0, int y1, Src&& src,
+                 Sink&& sink) {
+    const int R = kn.R;
+    const std::size_t uR = static_cast<std::size_t>(R), K = 2 * uR + 1, W = static_cast<std::size_t>(w);
+    const float* g = kn.g.data();
     std::vector<float> ring_n(K * W), ring_d(K * W), padv(W + 2 * uR, 0.0f), padm(W + 2 * uR, 0.0f);
     std::vector<float> zero(W, 0.0f), out(W), den(W);
     std::vector<const float*> rn(K), rd(K);
-    for (int yin = 0; yin < h + R; ++yin) {
+    for (int yin = std::max(0, y0 - R); yin < y1 + R; ++yin) {
         if (yin < h) {
             const std::size_t slot = static_cast<std::size_t>(yin) % K;
             src(yin, padv.data() + uR, padm.data() + uR);
-            conv_row(padv.data(), ring_n.data() + slot * W, W, g.data(), R);
-            if (!full[static_cast<std::size_t>(yin)]) conv_row(padm.data(), ring_d.data() + slot * W, W, g.data(), R);
+            conv_row(padv.data(), ring_n.data() + slot * W, W, g, R);
+            if (!full[static_cast<std::size_t>(yin)]) conv_row(padm.data(), ring_d.data() + slot * W, W, g, R);
         }
         const int y = yin - R;
-        if (y < 0) continue;
+        if (y < y0) continue;
         bool any_partial = false;
         for (int k = -R; k <= R; ++k) {
             const int yy = y + k;
@@ -409,18 +428,51 @@ void smooth_rows(int w, int h, double sigma, const std::vector<char>& full, Src&
             const std::size_t slot = static_cast<std::size_t>(yy) % K;
             rn[t] = ring_n.data() + slot * W;
             const bool f = full[static_cast<std::size_t>(yy)] != 0;
-            rd[t] = f ? hs.data() : ring_d.data() + slot * W;
+            rd[t] = f ? kn.hs.data() : ring_d.data() + slot * W;
             any_partial = any_partial || !f;
         }
-        conv_col(rn.data(), out.data(), W, g.data(), R);
+        conv_col(rn.data(), out.data(), W, g, R);
         if (!any_partial) {
-            divide_row(out.data(), hs.data(), W, vs[static_cast<std::size_t>(y)]);
+            divide_row(out.data(), kn.hs.data(), W, kn.vs[static_cast<std::size_t>(y)]);
         } else {
-            conv_col(rd.data(), den.data(), W, g.data(), R);
+            conv_col(rd.data(), den.data(), W, g, R);
             for (std::size_t x = 0; x < W; ++x) out[x] = den[x] > 0.0f ? out[x] / den[x] : 0.0f;
         }
         sink(y, out.data());
     }
+}
+
+/// Streams the normalised Gaussian convolution G*(v m) / G*m (m in {0, 1}; outside the image
+/// counts as m = 0) row by row through ring buffers of 2R+1 filtered rows, R = ceil(3 sigma).
+/// src(y, v, m) fills row y (w values, v = 0 where m = 0); sink(y, out) receives the smoothed
+/// row (meaningful where m = 1). full[y] says row y has m = 1 everywhere: rows whose whole
+/// window is full skip the denominator (the product of the truncated 1-D kernel sums).
+/// src is called once per row in increasing order, and full[y] is read only after src(y).
+template <class Src, class Sink>
+void smooth_rows(int w, int h, double sigma, const std::vector<char>& full, Src&& src, Sink&& sink) {
+    const SmoothKernel kn(w, h, sigma);
+    smooth_band(kn, w, h, full, 0, h, src, sink);
+}
+
+/// Output rows per band of smooth_rows_parallel: at least 64, and 4 R (R = ceil(3 sigma)) so
+/// that the 2 R rows each band filters again stay a small share.
+inline std::size_t smooth_band_rows(double sigma) {
+    const std::size_t R = static_cast<std::size_t>(std::ceil(3.0 * sigma));
+    return std::max<std::size_t>(64, 4 * R);
+}
+
+/// smooth_rows in bands of smooth_band_rows(sigma) output rows through the hook (serially
+/// without one): the same output bits. src must not depend on the order or number of calls (a
+/// band reads the 2R rows around it again) and full[] must be filled beforehand; sink(y, out) is
+/// called once per row, from any thread, and must write only what belongs to row y.
+template <class Src, class Sink>
+Status smooth_rows_parallel(const ParallelFor& hook, int w, int h, double sigma, const std::vector<char>& full,
+                            Src&& src, Sink&& sink) {
+    const SmoothKernel kn(w, h, sigma);
+    return parallel_chunks(hook, static_cast<std::size_t>(h), smooth_band_rows(sigma),
+                           [&](std::size_t, std::size_t y0, std::size_t y1) {
+                               smooth_band(kn, w, h, full, static_cast<int>(y0), static_cast<int>(y1), src, sink);
+                           });
 }
 
 inline int find_root(std::vector<int>& parent, int a) {
@@ -619,10 +671,13 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     // Rows are checked as they are read (before anything is returned): full[y] says the row
     // lies in the domain, a non-finite L* in the domain is an error.
     std::vector<char> full(static_cast<std::size_t>(h), 1);
-    bool bad = false;
-    int bad_x = 0, bad_y = 0;
-    float bad_v = 0;
-    auto check_row = [&](int y) {
+    struct BadValue {
+        bool bad = false;
+        int x = 0, y = 0;
+        float v = 0;
+    };
+    BadValue bad;  // the first non-finite L* of the domain in raster order
+    auto check_row = [&](int y, BadValue& first) {
         const std::uint8_t* mr = mrow(y);
         const float* lr = lrow(y);
         bool f = true, finite = true;
@@ -635,13 +690,13 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
             for (int x = 0; x < w; ++x) finite = finite && std::isfinite(lr[x]);
         }
         full[static_cast<std::size_t>(y)] = f ? 1 : 0;
-        if (!finite && !bad) {
+        if (!finite && !first.bad) {
             for (int x = 0; x < w; ++x)
                 if ((!mr || mr[x]) && !std::isfinite(lr[x])) {
-                    bad = true;
-                    bad_x = r.x + x;
-                    bad_y = r.y + y;
-                    bad_v = lr[x];
+                    first.bad = true;
+                    first.x = r.x + x;
+                    first.y = r.y + y;
+                    first.v = lr[x];
                     break;
                 }
         }
@@ -673,54 +728,113 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
             given_lut[b] = inside ? std::uint8_t(254) : static_cast<std::uint8_t>(below);
         }
     }
-    auto sink = [&](int y, const float* vals) {
-        if (bad) return;
+    auto given_codes = [&](int y, const float* vals) {  // writes row y only
         const std::uint8_t* mr = mrow(y);
         std::int32_t* cr = code_row(y);
-        if (given) {
-            for (int x = 0; x < w; ++x) {
-                if (mr && !mr[x]) continue;
-                std::uint8_t lv = given_lut[static_cast<std::size_t>(detail::quant_bin(vals[x]))];
-                if (lv == 254) lv = static_cast<std::uint8_t>(given->level_of(vals[x]));
-                cr[x] = lv;
-            }
+        for (int x = 0; x < w; ++x) {
+            if (mr && !mr[x]) continue;
+            std::uint8_t lv = given_lut[static_cast<std::size_t>(detail::quant_bin(vals[x]))];
+            if (lv == 254) lv = static_cast<std::uint8_t>(given->level_of(vals[x]));
+            cr[x] = lv;
+        }
+    };
+    auto fitted_codes = [&](int y, const float* vals) {  // the histogram: rows in raster order
+        const std::uint8_t* mr = mrow(y);
+        std::int32_t* cr = code_row(y);
+        for (int x = 0; x < w; ++x) {
+            if (mr && !mr[x]) continue;
+            const int b = detail::quant_bin(vals[x]);
+            hist.add(vals[x], b);
+            cr[x] = b;
+        }
+    };
+    auto sink = [&](int y, const float* vals) {
+        if (bad.bad) return;
+        if (given)
+            given_codes(y, vals);
+        else
+            fitted_codes(y, vals);
+    };
+    auto load_row = [&](int y, float* v, float* m) {  // the smoothing's input row y
+        const std::uint8_t* mr = mrow(y);
+        const float* lr = lrow(y);
+        if (!mr) {
+            std::copy(lr, lr + w, v);
+            std::fill(m, m + w, 1.0f);
         } else {
             for (int x = 0; x < w; ++x) {
-                if (mr && !mr[x]) continue;
-                const int b = detail::quant_bin(vals[x]);
-                hist.add(vals[x], b);
-                cr[x] = b;
+                const bool in = mr[x] != 0;
+                v[x] = in ? lr[x] : 0.0f;
+                m[x] = in ? 1.0f : 0.0f;
             }
         }
     };
-    if (options.smooth_sigma > 1e-6) {  // (below, sigma^2 underflows: no smoothing)
-        detail::smooth_rows(w, h, options.smooth_sigma, full,
-                            [&](int y, float* v, float* m) {
-                                check_row(y);
-                                const std::uint8_t* mr = mrow(y);
-                                const float* lr = lrow(y);
-                                if (!mr) {
-                                    std::copy(lr, lr + w, v);
-                                    std::fill(m, m + w, 1.0f);
-                                } else {
-                                    for (int x = 0; x < w; ++x) {
-                                        const bool in = mr[x] != 0;
-                                        v[x] = in ? lr[x] : 0.0f;
-                                        m[x] = in ? 1.0f : 0.0f;
-                                    }
-                                }
-                                if (bad) std::fill(v, v + w, 0.0f);  // keep the arithmetic finite
-                            },
-                            sink);
+    const bool smooth = options.smooth_sigma > 1e-6;  // (below, sigma^2 underflows: no smoothing)
+    const ParallelFor& hook = options.parallel;
+    if (!hook) {
+        if (smooth) {
+            detail::smooth_rows(w, h, options.smooth_sigma, full,
+                                [&](int y, float* v, float* m) {
+                                    check_row(y, bad);
+                                    load_row(y, v, m);
+                                    if (bad.bad) std::fill(v, v + w, 0.0f);  // keep the arithmetic finite
+                                },
+                                sink);
+        } else {
+            for (int y = 0; y < h; ++y) {
+                check_row(y, bad);
+                sink(y, lrow(y));
+            }
+        }
     } else {
-        for (int y = 0; y < h; ++y) {
-            check_row(y);
-            sink(y, lrow(y));
+        // Through the hook, the same values in three steps: the rows are checked in chunks
+        // (full[] and the first bad value in raster order); they are smoothed in bands, each
+        // smoothed row turned into levels at once (given levels) or kept in its code row as
+        // float bits; the histogram of fitted levels is then filled serially in raster order.
+        const std::size_t H = static_cast<std::size_t>(h), grain = detail::segment_grain_rows;
+        std::vector<BadValue> first_bad(detail::Chunks(H, grain).count());
+        CAMO_TRY(detail::parallel_chunks(hook, H, grain, [&](std::size_t c, std::size_t y0, std::size_t y1) {
+            for (std::size_t y = y0; y < y1; ++y) check_row(static_cast<int>(y), first_bad[c]);
+        }));
+        for (const BadValue& b : first_bad)
+            if (b.bad) {
+                bad = b;
+                break;
+            }
+        if (!bad.bad) {
+            static_assert(sizeof(float) == sizeof(std::int32_t), "smoothed values are kept in the label image");
+            auto keep = [&](int y, const float* vals) {  // writes row y only
+                if (given) {
+                    given_codes(y, vals);
+                    return;
+                }
+                const std::uint8_t* mr = mrow(y);
+                std::int32_t* cr = code_row(y);
+                for (int x = 0; x < w; ++x)
+                    if (!mr || mr[x]) std::memcpy(cr + x, vals + x, sizeof(float));
+            };
+            if (smooth)
+                CAMO_TRY(detail::smooth_rows_parallel(hook, w, h, options.smooth_sigma, full, load_row, keep));
+            else if (given)
+                CAMO_TRY(detail::parallel_chunks(hook, H, grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+                    for (std::size_t y = y0; y < y1; ++y) given_codes(static_cast<int>(y), lrow(static_cast<int>(y)));
+                }));
+            if (!given) {
+                std::vector<float> vals(W);
+                for (int y = 0; y < h; ++y) {
+                    const float* v = lrow(y);
+                    if (smooth) {
+                        std::memcpy(vals.data(), code_row(y), W * sizeof(float));
+                        v = vals.data();
+                    }
+                    fitted_codes(y, v);
+                }
+            }
         }
     }
-    if (bad)
-        return detail::raise(detail::error(Errc::invalid_argument, "L at (", bad_x, ", ", bad_y, ") = ",
-                                           detail::num(bad_v), " is not allowed: must be a finite L* value"));
+    if (bad.bad)
+        return detail::raise(detail::error(Errc::invalid_argument, "L at (", bad.x, ", ", bad.y, ") = ",
+                                           detail::num(bad.v), " is not allowed: must be a finite L* value"));
     std::vector<std::uint8_t> level_of_code;
     if (given) {
         out.quant = *given;
@@ -771,24 +885,27 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
         // For each run, the first run of the row above and of the row below that can touch it
         // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
         std::vector<std::uint32_t> first_up(nr), first_dn(nr);  // nr <= pixels < 2^31
-        for (int y = 0; y < h; ++y) {
-            const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
-            if (y > 0) {
-                std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
-                for (std::size_t i = b; i < e; ++i) {
-                    while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
-                    first_up[i] = static_cast<std::uint32_t>(t);
+        CAMO_TRY(detail::parallel_chunks(
+            hook, static_cast<std::size_t>(h), detail::segment_grain_rows, [&](std::size_t, std::size_t ya, std::size_t yb) {
+                for (int y = static_cast<int>(ya); y < static_cast<int>(yb); ++y) {
+                    const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
+                    if (y > 0) {
+                        std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
+                        for (std::size_t i = b; i < e; ++i) {
+                            while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
+                            first_up[i] = static_cast<std::uint32_t>(t);
+                        }
+                    }
+                    if (y + 1 < h) {
+                        const std::size_t nb = row_start[static_cast<std::size_t>(y) + 2];
+                        std::size_t t = e;
+                        for (std::size_t i = b; i < e; ++i) {
+                            while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
+                            first_dn[i] = static_cast<std::uint32_t>(t);
+                        }
+                    }
                 }
-            }
-            if (y + 1 < h) {
-                const std::size_t nb = row_start[static_cast<std::size_t>(y) + 2];
-                std::size_t t = e;
-                for (std::size_t i = b; i < e; ++i) {
-                    while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
-                    first_dn[i] = static_cast<std::uint32_t>(t);
-                }
-            }
-        }
+            }));
         std::vector<std::pair<std::size_t, int>> stack;  // (run, row)
         std::size_t s = 0;
         for (int sy = 0; sy < h; ++sy) {
@@ -872,19 +989,35 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     std::vector<std::int64_t> edges(ns, 0);
     std::vector<int> x0(ns, w), x1(ns, -1), y0(ns, h), y1(ns, -1);
     const int IW = L.width(), IH = L.height();
+    // With a hook, the per-pixel part first (labels, the L* sum of each run) in chunks of rows;
+    // the per-segment totals below then add the same run sums in the same order.
+    std::vector<double> run_sum;
+    auto label_row = [&](int y, std::size_t t) {  // fills the labels of run t of row y, returns its L* sum
+        const detail::Run& run = runs[t];
+        std::int32_t* orow = out.labels.row(r.y + y) + r.x;
+        std::fill(orow + run.x0, orow + run.x1 + 1, run.label);
+        const float* lr = lrow(y);
+        double s = 0;
+        for (std::int32_t x = run.x0; x <= run.x1; ++x) s += static_cast<double>(lr[x]);
+        return s;
+    };
+    if (hook) {
+        run_sum.resize(nr);
+        CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(h), detail::segment_grain_rows,
+                                         [&](std::size_t, std::size_t ya, std::size_t yb) {
+                                             for (std::size_t y = ya; y < yb; ++y)
+                                                 for (std::size_t t = row_start[y]; t < row_start[y + 1]; ++t)
+                                                     run_sum[t] = label_row(static_cast<int>(y), t);
+                                         }));
+    }
     for (int y = 0; y < h; ++y) {
         const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
-        const float* lr = lrow(y);
-        std::int32_t* orow = out.labels.row(r.y + y) + r.x;
         const bool has_up = r.y + y > 0, has_down = r.y + y + 1 < IH;
         for (std::size_t t = b; t < e; ++t) {
             const detail::Run& run = runs[t];
             const std::size_t a = static_cast<std::size_t>(run.label);
             const std::int32_t len = run.x1 - run.x0 + 1;
-            std::fill(orow + run.x0, orow + run.x1 + 1, run.label);
-            double s = 0;
-            for (std::int32_t x = run.x0; x <= run.x1; ++x) s += static_cast<double>(lr[x]);
-            sumL[a] += s;
+            sumL[a] += hook ? run_sum[t] : label_row(y, t);
             px[a] += static_cast<std::size_t>(len);
             x0[a] = std::min<std::int32_t>(x0[a], run.x0);  // (newlib's int32_t is long, not int)
             x1[a] = std::max<std::int32_t>(x1[a], run.x1);

@@ -27,13 +27,16 @@
 #include "image.hpp"
 #include "maxflow.hpp"
 #include "nnsearch.hpp"
+#include "parallel.hpp"
 #include "progress.hpp"
 #include "random.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 CAMO_NAMESPACE_BEGIN
@@ -59,6 +62,10 @@ struct SynthesisOptions {
     double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
     ProgressFn progress;
+    /// Optional parallel-for hook (parallel.hpp): build_patch_database() spreads its rows (and the
+    /// search index build its PCA projection) over it, synthesize() its output rows. The same
+    /// bytes with or without it.
+    ParallelFor parallel;
 };
 
 struct SynthesisInput {
@@ -82,75 +89,138 @@ struct SynthesisResult {
 
 namespace detail {
 
+/// The state of one synthesis run. The per-pixel state of the target lives in a box: the
+/// region's bounding box grown by r + 2 pixels and clamped to the image. It holds every pixel
+/// that a query window, a seam grid (window + ring) or a seam-refinement move (windows grown by
+/// 2) around a region pixel can touch, so a lookup at such a pixel never leaves it; pixels
+/// outside the box are never region pixels. Image-wide data (lab, maps) is indexed y*w+x.
 struct SynthState {
     int w = 0, h = 0, P = 7, r = 3;
-    const float* lab = nullptr;   // packed 3 channels
-    const float* bmap = nullptr;  // packed
-    const float* tmap = nullptr;  // packed
-    std::vector<std::uint8_t> region;  // 1 = to synthesise
-    std::vector<std::int32_t> prov;    // source index, -1 unknown / outside
-    std::vector<std::uint8_t> covered; // 1 = background pixel under a figure
+    const float* lab = nullptr;   // packed 3 channels, whole image
+    const float* bmap = nullptr;  // packed, whole image
+    const float* tmap = nullptr;  // packed, whole image
+    int bx = 0, by = 0, bw = 0, bh = 0;  // the box [bx, bx + bw) x [by, by + bh)
+    std::vector<std::uint8_t> region;    // box: 1 = to synthesise
+    std::vector<std::int32_t> prov;      // box: source index y*w+x, -1 unknown / outside the region
+    std::vector<std::int32_t> offx, offy;  // box: source offset (prov - pixel) of known region pixels, else 0
+
+    std::size_t gi(int x, int y) const { return std::size_t(y) * std::size_t(w) + std::size_t(x); }
+    std::size_t li(int x, int y) const { return std::size_t(y - by) * std::size_t(bw) + std::size_t(x - bx); }
+    /// Sets the box to the bounding box [x0, x1] x [y0, y1] grown by `margin` (clamped) and clears
+    /// region and prov.
+    void set_box(int x0, int y0, int x1, int y1, int margin) {
+        bx = std::max(0, x0 - margin);
+        by = std::max(0, y0 - margin);
+        bw = std::min(w - 1, x1 + margin) - bx + 1;
+        bh = std::min(h - 1, y1 + margin) - by + 1;
+        const std::size_t n = std::size_t(bw) * std::size_t(bh);
+        region.assign(n, 0);
+        prov.assign(n, -1);
+        offx.assign(n, 0);
+        offy.assign(n, 0);
+    }
+    /// Gives region pixel (x, y) the source at offset (ox, oy).
+    void set_source(std::size_t l, int x, int y, int ox, int oy) {
+        prov[l] = static_cast<std::int32_t>(gi(x + ox, y + oy));
+        offx[l] = ox;
+        offy[l] = oy;
+    }
 };
 
-/// Known texture at pixel i (outside the region: the background itself).
-inline const float* known_lab(const SynthState& s, std::size_t i) {
-    if (!s.region[i]) return s.lab + 3 * i;
-    if (s.prov[i] < 0) return nullptr;
-    return s.lab + 3 * std::size_t(s.prov[i]);
-}
-
-/// Builds the query vector and weights of the window centred at (cx, cy).
-/// Layout: P*P segment-map values, then P*P*3 Lab values. Returns the number of known pixels.
+/// Builds the query vector and weights of the window centred at region pixel (cx, cy): the
+/// target map everywhere, the known texture (outside the region: the background itself) where it
+/// exists. Layout: P*P segment-map values, then P*P*3 Lab values. Returns the number of known
+/// pixels.
 inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, float* q, float* wts) {
     const int P = s.P, r = s.r, n = P * P;
+    // where each window pixel's texture comes from: nullptr = unknown or outside the image
+    const float* tex[15 * 15];
     int known = 0, inside = 0;
-    for (int dy = -r; dy <= r; ++dy)
-        for (int dx = -r; dx <= r; ++dx) {
-            const int x = cx + dx, y = cy + dy;
-            const int k = (dy + r) * P + (dx + r);
-            if (x < 0 || y < 0 || x >= s.w || y >= s.h) {
-                q[k] = 0;
-                wts[k] = 0;
-                for (int c = 0; c < 3; ++c) q[n + 3 * k + c] = 0, wts[n + 3 * k + c] = 0;
-                continue;
-            }
-            ++inside;
-            const std::size_t i = std::size_t(y) * std::size_t(s.w) + std::size_t(x);
-            q[k] = s.tmap[i];
-            wts[k] = 1;
-            const float* t = known_lab(s, i);
-            for (int c = 0; c < 3; ++c) {
-                q[n + 3 * k + c] = t ? t[c] : 0.0f;
-                wts[n + 3 * k + c] = t ? 1.0f : 0.0f;
-            }
+    const int xa = std::max(0, cx - r) - (cx - r), xb = std::min(s.w - 1, cx + r) - (cx - r);  // in-image columns
+    for (int gy = 0; gy < P; ++gy) {
+        const int y = cy - r + gy;
+        const bool row_in = y >= 0 && y < s.h;
+        for (int gx = 0; gx < P; ++gx) tex[gy * P + gx] = nullptr;
+        if (!row_in) continue;
+        inside += xb - xa + 1;
+        const std::size_t l0 = s.li(cx - r + xa, y);
+        for (int gx = xa; gx <= xb; ++gx) {
+            const std::size_t l = l0 + std::size_t(gx - xa);
+            const float* t = !s.region[l] ? s.lab + 3 * s.gi(cx - r + gx, y)
+                                          : (s.prov[l] < 0 ? nullptr : s.lab + 3 * std::size_t(s.prov[l]));
+            tex[gy * P + gx] = t;
             known += t != nullptr;
         }
+    }
+    // the weights as the unit weights (1 where there is a value, else 0) times these
     const double alpha = known ? alpha_known : 1.0;
     const float ws = static_cast<float>(alpha / std::max(1, inside));
     const float wt = known ? static_cast<float>((1.0 - alpha) / (3.0 * known)) : 0.0f;
-    for (int k = 0; k < n; ++k) wts[k] *= ws;
-    for (int k = n; k < 4 * n; ++k) wts[k] *= wt;
+    for (int gy = 0; gy < P; ++gy) {
+        const int y = cy - r + gy;
+        const bool row_in = y >= 0 && y < s.h;
+        for (int gx = 0; gx < P; ++gx) {
+            const int k = gy * P + gx;
+            float* qt = q + n + 3 * k;
+            float* wk = wts + n + 3 * k;
+            const bool in = row_in && gx >= xa && gx <= xb;
+            q[k] = in ? s.tmap[s.gi(cx - r + gx, y)] : 0.0f;
+            wts[k] = in ? 1.0f * ws : 0.0f * ws;
+            const float* t = tex[k];
+            if (t) {
+                qt[0] = t[0], qt[1] = t[1], qt[2] = t[2];
+                wk[0] = wk[1] = wk[2] = 1.0f * wt;
+            } else {
+                qt[0] = qt[1] = qt[2] = 0;
+                wk[0] = wk[1] = wk[2] = 0.0f * wt;
+            }
+        }
+    }
     return known;
 }
 
 /// The patch-pair vector of the background window centred at (cx, cy) (fully inside).
 inline void build_row(const SynthState& s, int cx, int cy, float* v) {
     const int P = s.P, r = s.r, n = P * P;
-    for (int dy = -r; dy <= r; ++dy)
-        for (int dx = -r; dx <= r; ++dx) {
-            const std::size_t i = std::size_t(cy + dy) * std::size_t(s.w) + std::size_t(cx + dx);
-            const int k = (dy + r) * P + (dx + r);
-            v[k] = s.bmap[i];
-            for (int c = 0; c < 3; ++c) v[n + 3 * k + c] = s.lab[3 * i + std::size_t(c)];
-        }
+    for (int dy = -r; dy <= r; ++dy) {
+        const std::size_t i0 = s.gi(cx - r, cy + dy);
+        const float* bm = s.bmap + i0;
+        const float* lb = s.lab + 3 * i0;
+        float* vm = v + (dy + r) * P;
+        float* vl = v + n + 3 * (dy + r) * P;
+        for (int k = 0; k < P; ++k) vm[k] = bm[k];
+        for (int k = 0; k < 3 * P; ++k) vl[k] = lb[k];
+    }
 }
 
-inline double weighted_distance(const float* a, const float* q, const float* w, int dim) {
+/// The weighted distance sum_k w_k (v_k - q_k)^2 (in double, k in order) of the patch-pair vector
+/// v of the background window centred at (cx, cy) (fully inside; build_row's layout, read from
+/// the images). The partial sums only grow (every term is >= 0 or NaN); once stop(partial) holds
+/// the sum so far is returned with `complete` false.
+template <class Stop>
+double window_distance(const SynthState& s, int cx, int cy, const float* q, const float* w, Stop&& stop, bool& complete) {
+    const int P = s.P, r = s.r, n = P * P;
     double d = 0;
-    for (int k = 0; k < dim; ++k) {
-        const double t = double(a[k]) - double(q[k]);
-        d += double(w[k]) * t * t;
+    complete = false;
+    for (int dy = -r; dy <= r; ++dy) {
+        const float* bm = s.bmap + s.gi(cx - r, cy + dy);
+        const int k0 = (dy + r) * P;
+        for (int k = 0; k < P; ++k) {
+            const double t = double(bm[k]) - double(q[k0 + k]);
+            d += double(w[k0 + k]) * t * t;
+        }
     }
+    if (stop(d)) return d;
+    for (int dy = -r; dy <= r; ++dy) {
+        const float* lb = s.lab + 3 * s.gi(cx - r, cy + dy);
+        const int k0 = n + 3 * (dy + r) * P;
+        for (int k = 0; k < 3 * P; ++k) {
+            const double t = double(lb[k]) - double(q[k0 + k]);
+            d += double(w[k0 + k]) * t * t;
+        }
+        if (dy < r && stop(d)) return d;
+    }
+    complete = true;
     return d;
 }
 
@@ -159,27 +229,24 @@ struct PasteRecord {
     int ox, oy;  ///< source offset
 };
 
+/// |I(p + a) - I(p + b)| in CIELab (Euclidean), or 1e3 when p + a or p + b is outside the image.
+inline double seam_term(const SynthState& s, int px, int py, int ax, int ay, int bx, int by) {
+    const int xa = px + ax, ya = py + ay, xb = px + bx, yb = py + by;
+    if (xa < 0 || ya < 0 || xa >= s.w || ya >= s.h || xb < 0 || yb < 0 || xb >= s.w || yb >= s.h) return 1e3;
+    const float* A = s.lab + 3 * s.gi(xa, ya);
+    const float* B = s.lab + 3 * s.gi(xb, yb);
+    double d2 = 0;
+    for (int ch = 0; ch < 3; ++ch) d2 += double(A[ch] - B[ch]) * double(A[ch] - B[ch]);
+    return std::sqrt(d2);
+}
+
 /// Seam cost of neighbours p, q (pixel indices) carrying offsets a and b (Kwatra et al. 2003):
 /// |I(p+a) - I(p+b)| + |I(q+a) - I(q+b)| in CIELab; 0 when a == b.
 inline double seam_cost(const SynthState& s, int px, int py, int qx, int qy, int ax, int ay, int bx, int by) {
     if (ax == bx && ay == by) return 0.0;
-    auto lab_at = [&](int x, int y) -> const float* {
-        if (x < 0 || y < 0 || x >= s.w || y >= s.h) return nullptr;
-        return s.lab + 3 * (std::size_t(y) * std::size_t(s.w) + std::size_t(x));
-    };
     double c = 1e-3;
-    const int P[2][2] = {{px, py}, {qx, qy}};
-    for (const auto& pt : P) {
-        const float* A = lab_at(pt[0] + ax, pt[1] + ay);
-        const float* B = lab_at(pt[0] + bx, pt[1] + by);
-        if (!A || !B) {
-            c += 1e3;
-            continue;
-        }
-        double d2 = 0;
-        for (int ch = 0; ch < 3; ++ch) d2 += double(A[ch] - B[ch]) * double(A[ch] - B[ch]);
-        c += std::sqrt(d2);
-    }
+    c += seam_term(s, px, py, ax, ay, bx, by);
+    c += seam_term(s, qx, qy, ax, ay, bx, by);
     return c;
 }
 
@@ -191,7 +258,6 @@ inline double seam_cost(const SynthState& s, int px, int py, int qx, int qy, int
 /// the energy never rises.
 inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, const SynthesisOptions& o) {
     const int w = s.w, h = s.h, r = s.r;
-    const std::size_t N = std::size_t(w) * std::size_t(h);
     // distinct offsets in first-use order, with their windows
     std::vector<std::pair<int, int>> labels;
     std::vector<std::vector<int>> windows;  // indices into pastes
@@ -204,97 +270,141 @@ inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, 
                              return a.first < b.first;
                          });
         std::vector<std::pair<int, int>> first_use;  // (first paste index, group index)
+        std::vector<std::vector<int>> groups;
         for (std::size_t i = 0; i < keyed.size();) {
             std::size_t j = i;
             std::vector<int> group;
             while (j < keyed.size() && keyed[j].first == keyed[i].first) group.push_back(keyed[j++].second);
             first_use.push_back({group.front(), int(labels.size())});
             labels.push_back(keyed[i].first);
-            windows.push_back(group);
+            groups.push_back(std::move(group));
             i = j;
         }
         std::sort(first_use.begin(), first_use.end());
         std::vector<std::pair<int, int>> l2;
-        std::vector<std::vector<int>> w2;
+        l2.reserve(labels.size());
+        windows.reserve(labels.size());
         for (const auto& f : first_use) {
             l2.push_back(labels[std::size_t(f.second)]);
-            w2.push_back(windows[std::size_t(f.second)]);
+            windows.push_back(std::move(groups[std::size_t(f.second)]));
         }
         labels.swap(l2);
-        windows.swap(w2);
     }
-    std::vector<int> node(N, -1);
-    std::vector<std::int32_t> members;
-    MaxFlow<double> g;
-    auto off_of = [&](std::size_t i, int& ox, int& oy) {
-        if (!s.region[i] || s.prov[i] < 0) {
-            ox = oy = 0;
-            return;
+    // the current offset of every box pixel (0 outside the region and where nothing is known)
+    const std::size_t B = s.region.size();
+    const std::vector<std::int32_t>& offx = s.offx;
+    const std::vector<std::int32_t>& offy = s.offy;
+    std::vector<int> node(B, -1);
+    // Per label: the region pixels its windows (grown by 2) reach whose source at that label's
+    // offset is inside the image, in first-visit order (windows in order, each in raster order).
+    // A move takes those whose offset is not already the label, in that order. The lists depend
+    // on nothing that changes, so they are collected once.
+    std::vector<std::int32_t> cand_start(labels.size() + 1, 0), cand, cand_x, cand_y;  // box index, coordinates
+    {
+        std::vector<std::uint32_t> seen(B, 0);
+        const int reach = r + 2;
+        for (std::size_t L = 0; L < labels.size(); ++L) {
+            const int ax = labels[L].first, ay = labels[L].second;
+            const std::uint32_t tag = static_cast<std::uint32_t>(L + 1);
+            for (int pi : windows[L]) {
+                const PasteRecord& pr = pastes[std::size_t(pi)];
+                const int xa = std::max({0, pr.tx - reach, -ax}), xb = std::min({w - 1, pr.tx + reach, w - 1 - ax});
+                const int ya = std::max({0, pr.ty - reach, -ay}), yb = std::min({h - 1, pr.ty + reach, h - 1 - ay});
+                for (int y = ya; y <= yb; ++y) {
+                    std::size_t l = s.li(xa, y);
+                    for (int x = xa; x <= xb; ++x, ++l) {
+                        if (!s.region[l] || seen[l] == tag) continue;
+                        seen[l] = tag;
+                        cand.push_back(static_cast<std::int32_t>(l));
+                        cand_x.push_back(x);
+                        cand_y.push_back(y);
+                    }
+                }
+            }
+            cand_start[L + 1] = static_cast<std::int32_t>(cand.size());
         }
-        ox = s.prov[i] % w - int(i % std::size_t(w));
-        oy = s.prov[i] / w - int(i / std::size_t(w));
-    };
+    }
+    std::vector<std::int32_t> members, mx, my;  // box index and coordinates of each node
+    std::vector<double> sterm;                  // per node: |I(p + c_p) - I(p + a)|
+    MaxFlow<double> g;
     auto data_cost = [&](int x, int y, int ox, int oy) {
         const int sx = x + ox, sy = y + oy;
         if (sx < 0 || sy < 0 || sx >= w || sy >= h) return 1e9;
-        const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
-        const std::size_t j = std::size_t(sy) * std::size_t(w) + std::size_t(sx);
-        return o.map_weight * std::fabs(double(s.bmap[j]) - double(s.tmap[i]));
+        return o.map_weight * std::fabs(double(s.bmap[s.gi(sx, sy)]) - double(s.tmap[s.gi(x, y)]));
     };
-    const int reach = r + 2;
+    const std::ptrdiff_t bws = s.bw;
     for (int sweep = 0; sweep < o.seam_sweeps; ++sweep) {
         for (std::size_t L = 0; L < labels.size(); ++L) {
             const int ax = labels[L].first, ay = labels[L].second;
             members.clear();
-            for (int pi : windows[L]) {
-                const PasteRecord& pr = pastes[std::size_t(pi)];
-                for (int y = std::max(0, pr.ty - reach); y <= std::min(h - 1, pr.ty + reach); ++y)
-                    for (int x = std::max(0, pr.tx - reach); x <= std::min(w - 1, pr.tx + reach); ++x) {
-                        const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
-                        if (!s.region[i] || node[i] >= 0) continue;
-                        int cx, cy;
-                        off_of(i, cx, cy);
-                        if (cx == ax && cy == ay) continue;
-                        const int sx = x + ax, sy = y + ay;
-                        if (sx < 0 || sy < 0 || sx >= w || sy >= h) continue;
-                        node[i] = int(members.size());
-                        members.push_back(static_cast<std::int32_t>(i));
-                    }
+            mx.clear();
+            my.clear();
+            sterm.clear();
+            for (std::int32_t k = cand_start[L]; k < cand_start[L + 1]; ++k) {
+                const std::size_t l = std::size_t(cand[std::size_t(k)]);
+                if (offx[l] == ax && offy[l] == ay) continue;
+                node[l] = int(members.size());
+                members.push_back(static_cast<std::int32_t>(l));
+                const int x = cand_x[std::size_t(k)], y = cand_y[std::size_t(k)];
+                mx.push_back(x);
+                my.push_back(y);
+                sterm.push_back(seam_term(s, x, y, offx[l], offy[l], ax, ay));
             }
             if (members.empty()) continue;
             g.clear();
             g.add_node(int(members.size()));
-            // x = 0 keeps the current offset (source side), x = 1 switches to alpha (sink side)
+            // x = 0 keeps the current offset (source side), x = 1 switches to alpha (sink side).
+            // Seam costs as seam_cost() computes them (1e-3 + the term at p + the term at q), with
+            // the terms that are known already taken from sterm (the terms are symmetric in the
+            // two offsets, bit for bit).
             for (std::size_t m = 0; m < members.size(); ++m) {
                 const std::size_t i = std::size_t(members[m]);
-                const int x = int(i % std::size_t(w)), y = int(i / std::size_t(w));
-                int cx, cy;
-                off_of(i, cx, cy);
+                const int x = mx[m], y = my[m];
+                const int cx = offx[i], cy = offy[i];
+                const double sp = sterm[m];
                 double keep = data_cost(x, y, cx, cy), sw = data_cost(x, y, ax, ay);
                 const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
                 for (const auto& d : nb) {
                     const int qx = x + d[0], qy = y + d[1];
                     if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
-                    const std::size_t q = std::size_t(qy) * std::size_t(w) + std::size_t(qx);
-                    int dx, dy;
-                    off_of(q, dx, dy);
+                    const std::size_t q = std::size_t(std::ptrdiff_t(i) + d[0] + d[1] * bws);
+                    const int dx = offx[q], dy = offy[q];
+                    const bool same = dx == cx && dy == cy;
                     if (node[q] >= 0) {
                         if (node[q] < int(m)) continue;  // each pair once
+                        const double sq = sterm[std::size_t(node[q])];
                         // E00 = V(c_p, c_q), E01 = V(c_p, a), E10 = V(a, c_q), E11 = 0
-                        const double A = seam_cost(s, x, y, qx, qy, cx, cy, dx, dy);
-                        const double B = seam_cost(s, x, y, qx, qy, cx, cy, ax, ay);
-                        const double C = seam_cost(s, x, y, qx, qy, ax, ay, dx, dy);
+                        double A = 0.0, Bc = 1e-3, C = 1e-3;
+                        if (!same) {
+                            A += 1e-3;
+                            A += seam_term(s, x, y, cx, cy, dx, dy);
+                            A += seam_term(s, qx, qy, cx, cy, dx, dy);
+                        }
+                        Bc += sp;
+                        Bc += same ? sq : seam_term(s, qx, qy, cx, cy, ax, ay);
+                        C += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
+                        C += sq;
                         const int u = int(m), v = node[q];
                         // E = A + (C - A) x_u + (0 - C) x_v + (B + C - A) (1 - x_u) x_v
                         if (C - A > 0) g.add_tweights(u, C - A, 0.0); else g.add_tweights(u, 0.0, A - C);
                         g.add_tweights(v, 0.0, C);  // -C x_v == C (1 - x_v) - C
-                        const double e = B + C - A;
+                        const double e = Bc + C - A;
                         g.add_edge(u, v, e > 0 ? e : 0.0, 0.0);
                         continue;
                     }
                     // fixed neighbour
-                    keep += seam_cost(s, x, y, qx, qy, cx, cy, dx, dy);
-                    sw += seam_cost(s, x, y, qx, qy, ax, ay, dx, dy);
+                    if (!same) {
+                        double c = 1e-3;
+                        c += seam_term(s, x, y, cx, cy, dx, dy);
+                        c += seam_term(s, qx, qy, cx, cy, dx, dy);
+                        keep += c;
+                    }
+                    if (dx != ax || dy != ay) {
+                        double c = 1e-3;
+                        c += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
+                        c += seam_term(s, qx, qy, ax, ay, dx, dy);
+                        sw += c;
+                    }
                 }
                 g.add_tweights(int(m), sw, keep);  // (paid if switched, paid if kept)
             }
@@ -302,10 +412,7 @@ inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, 
             const bool solved = f.ok();
             for (std::size_t m = 0; m < members.size(); ++m) {
                 const std::size_t i = std::size_t(members[m]);
-                if (solved && !g.on_source_side(int(m))) {
-                    const int x = int(i % std::size_t(w)), y = int(i / std::size_t(w));
-                    s.prov[i] = static_cast<std::int32_t>((y + ay) * w + (x + ax));
-                }
+                if (solved && !g.on_source_side(int(m))) s.set_source(i, mx[m], my[m], ax, ay);
                 node[i] = -1;
             }
         }
@@ -322,38 +429,30 @@ enum class SeamConstraint : std::uint8_t {
     absent    ///< not part of the grid (no pixel, no cost)
 };
 
-/// The min-cut seam of Kwatra et al. 2003 between an old patch A and a new patch B over a
-/// w x h grid of `channels`-channel pixels (row-major, a and b hold w*h*channels floats): a
-/// labelling (0 = A, 1 = B) of the free pixels that minimises the sum, over 4-neighbour pairs
-/// (p, q) that end up with different labels, of |A(p) - B(p)| + |A(q) - B(q)| (Euclidean norm
-/// over the channels). Forced pixels keep their label; absent ones take no part. Returns one
-/// label per grid pixel (forced and absent pixels: their label, absent = 0). `scratch` may
-/// pass a MaxFlow to reuse its memory.
-inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con, int w,
-                                                       int h, int channels, MaxFlow<double>* scratch = nullptr) {
-    if (w < 1 || h < 1 || channels < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
-                                           " is not allowed: all sizes must be at least 1"));
-    if (!a || !b || !con)
-        return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
+namespace detail {
+
+/// Reusable buffers of min_cut_seam_into.
+struct SeamScratch {
+    std::vector<double> diff;
+    std::vector<int> node;
+    std::vector<std::uint8_t> out;  ///< the labels of the last call
+};
+
+/// The cut of min_cut_seam_into from the differences |A(p) - B(p)| (`diff`, read only where a
+/// free pixel or a neighbour of one is).
+inline Status min_cut_seam_graph(const double* diff, const SeamConstraint* con, int w, int h, MaxFlow<double>& g,
+                                 SeamScratch& sc) {
     const std::size_t n = std::size_t(w) * std::size_t(h);
-    std::vector<std::uint8_t> out(n, 0);
-    std::vector<double> diff(n, 0.0);
-    std::vector<int> node(n, -1);
+    sc.out.assign(n, 0);
+    sc.node.assign(n, -1);
+    int* node = sc.node.data();
+    std::uint8_t* out = sc.out.data();
     int nodes = 0;
     for (std::size_t i = 0; i < n; ++i) {
-        double d2 = 0;
-        for (int c = 0; c < channels; ++c) {
-            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) - double(b[i * std::size_t(channels) + std::size_t(c)]);
-            d2 += t * t;
-        }
-        diff[i] = std::sqrt(d2);
         if (con[i] == SeamConstraint::force_b) out[i] = 1;
         if (con[i] == SeamConstraint::free) node[i] = nodes++;
     }
-    if (nodes == 0) return out;
-    MaxFlow<double> own;
-    MaxFlow<double>& g = scratch ? *scratch : own;
+    if (nodes == 0) return Status();
     g.clear();
     g.add_node(nodes);
     // source side = A, sink side = B; the 1e-9 keeps ties deterministic (prefer A)
@@ -364,11 +463,12 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const fl
             const std::size_t nb[2] = {x + 1 < w ? p + 1 : p, y + 1 < h ? p + std::size_t(w) : p};
             for (const std::size_t q : nb) {
                 if (q == p || con[q] == SeamConstraint::absent) continue;
-                const double cost = diff[p] + diff[q];
                 const int u = node[p], v = node[q];
+                if (u < 0 && v < 0) continue;  // two forced pixels: no cost to cut
+                const double cost = diff[p] + diff[q];
                 if (u >= 0 && v >= 0) {
                     g.add_edge(u, v, cost, cost);
-                } else if (u >= 0 || v >= 0) {
+                } else {
                     const int f = u >= 0 ? u : v;
                     const SeamConstraint other = u >= 0 ? con[q] : con[p];
                     // a free pixel next to a forced one pays the cost if it takes the other label
@@ -383,7 +483,47 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const fl
     if (!f.ok()) return f.status();
     for (std::size_t i = 0; i < n; ++i)
         if (node[i] >= 0) out[i] = g.on_source_side(node[i]) ? 0 : 1;
-    return out;
+    return Status();
+}
+
+/// min_cut_seam (below) on checked arguments, into sc.out, with the graph g (cleared first).
+inline Status min_cut_seam_into(const float* a, const float* b, const SeamConstraint* con, int w, int h, int channels,
+                                MaxFlow<double>& g, SeamScratch& sc) {
+    const std::size_t n = std::size_t(w) * std::size_t(h);
+    sc.diff.assign(n, 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (con[i] == SeamConstraint::absent) continue;  // its difference is never used
+        double d2 = 0;
+        for (int c = 0; c < channels; ++c) {
+            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) - double(b[i * std::size_t(channels) + std::size_t(c)]);
+            d2 += t * t;
+        }
+        sc.diff[i] = std::sqrt(d2);
+    }
+    return min_cut_seam_graph(sc.diff.data(), con, w, h, g, sc);
+}
+
+}  // namespace detail
+
+/// The min-cut seam of Kwatra et al. 2003 between an old patch A and a new patch B over a
+/// w x h grid of `channels`-channel pixels (row-major, a and b hold w*h*channels floats): a
+/// labelling (0 = A, 1 = B) of the free pixels that minimises the sum, over 4-neighbour pairs
+/// (p, q) that end up with different labels, of |A(p) - B(p)| + |A(q) - B(q)| (Euclidean norm
+/// over the channels). Forced pixels keep their label; absent ones take no part. Returns one
+/// label per grid pixel (forced and absent pixels: their label, absent = 0). `scratch` may
+/// pass a MaxFlow to reuse its memory.
+inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con, int w,
+                                                       int h, int channels, MaxFlow<double>* scratch = nullptr) {
+    if (w < 1 || h < 1 || channels < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
+                                           " is not allowed: all sizes must be at least 1"));
+    if (!a || !b || !con)
+        return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
+    MaxFlow<double> own;
+    detail::SeamScratch sc;
+    const Status s = detail::min_cut_seam_into(a, b, con, w, h, channels, scratch ? *scratch : own, sc);
+    if (!s.ok()) return s;
+    return std::move(sc.out);
 }
 
 /// Checks the inputs of synthesize().
@@ -433,6 +573,88 @@ struct PatchDatabase {
     SearchIndex index;
 };
 
+namespace detail {
+
+/// Image rows per parallel chunk, and database rows per parallel chunk (fixed: the chunk
+/// boundaries never depend on the hook).
+inline constexpr std::size_t synth_grain_rows = 32;
+inline constexpr std::size_t synth_grain_db = 512;
+
+/// A packed pointer to the view's floats: the view itself when packed, else a copy kept in `copy`.
+inline const float* packed_floats(const ConstImageView<float>& v, Image<float>& copy) {
+    if (v.stride() == std::ptrdiff_t(v.width()) * v.channels()) return v.data();
+    copy = Image<float>::copy_of(v);
+    return copy.data();
+}
+
+/// row[x] = min(row[x], nb[x] + 3, nb[x - 1] + 4, nb[x + 1] + 4) for the pixels x of a row whose
+/// neighbours in the adjacent row nb lie in the image (min is exact and order-free).
+template <class T>
+void chamfer_from_row(T* row, const T* nb, int w) {
+    auto relax = [](T& d, std::int32_t v) {
+        if (v < std::int32_t(d)) d = static_cast<T>(v);
+    };
+    relax(row[0], std::int32_t(nb[0]) + 3);
+    if (w == 1) return;
+    relax(row[0], std::int32_t(nb[1]) + 4);
+    int x = 1;
+#if defined(__GNUC__)
+    if constexpr (std::is_same<T, std::uint16_t>::value) {  // 8 at a time (inf <= 65531: no sum wraps)
+        typedef std::uint16_t u16x8 __attribute__((vector_size(16)));
+        const u16x8 three = {3, 3, 3, 3, 3, 3, 3, 3}, four = {4, 4, 4, 4, 4, 4, 4, 4};
+        auto load = [](const T* p) {
+            u16x8 v;
+            std::memcpy(&v, p, sizeof v);
+            return v;
+        };
+        for (; x + 8 < w; x += 8) {
+            const u16x8 a = load(nb + x) + three, b = load(nb + x - 1) + four, c = load(nb + x + 1) + four;
+            u16x8 m = b < c ? b : c;
+            m = a < m ? a : m;
+            u16x8 d = load(row + x);
+            d = m < d ? m : d;
+            std::memcpy(row + x, &d, sizeof d);
+        }
+    }
+#endif
+    for (; x + 1 < w; ++x) {
+        relax(row[x], std::int32_t(nb[x]) + 3);
+        relax(row[x], std::int32_t(nb[x - 1]) + 4);
+        relax(row[x], std::int32_t(nb[x + 1]) + 4);
+    }
+    relax(row[w - 1], std::int32_t(nb[w - 1]) + 3);
+    relax(row[w - 1], std::int32_t(nb[w - 2]) + 4);
+}
+
+/// Chamfer 3-4 distance (within 8% of Euclid) of every image pixel to the nearest region pixel
+/// of the box, in `dist` (w*h values; `inf` must exceed every distance by more than 4, and for
+/// 16-bit values be at most 65531 so that inf + 4 fits).
+template <class T>
+void chamfer_to_region(const SynthState& st, T inf, std::vector<T>& dist) {
+    const int w = st.w, h = st.h;
+    dist.assign(std::size_t(w) * std::size_t(h), inf);
+    for (int y = st.by; y < st.by + st.bh; ++y)
+        for (int x = st.bx; x < st.bx + st.bw; ++x)
+            if (st.region[st.li(x, y)]) dist[st.gi(x, y)] = 0;
+    // the two passes of the 3-4 mask; per row first the three neighbours of the previous row
+    // (free of dependencies), then the running one along the row
+    auto relax = [](T& d, std::int32_t v) {
+        if (v < std::int32_t(d)) d = static_cast<T>(v);
+    };
+    for (int y = 0; y < h; ++y) {
+        T* row = dist.data() + std::size_t(y) * std::size_t(w);
+        if (y > 0) chamfer_from_row(row, row - w, w);
+        for (int x = 1; x < w; ++x) relax(row[x], std::int32_t(row[x - 1]) + 3);
+    }
+    for (int y = h - 1; y >= 0; --y) {
+        T* row = dist.data() + std::size_t(y) * std::size_t(w);
+        if (y + 1 < h) chamfer_from_row(row, row + w, w);
+        for (int x = w - 2; x >= 0; --x) relax(row[x], std::int32_t(row[x + 1]) + 3);
+    }
+}
+
+}  // namespace detail
+
 /// Builds the database: windows centred densely on background segment boundaries
 /// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
 inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
@@ -440,28 +662,43 @@ inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, co
     detail::Progress progress(&o.progress);
     CAMO_TRY(progress.report("patch database", 0.0));
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
-    Image<float> lab = Image<float>::copy_of(in.background_lab);
-    Image<float> bmap = Image<float>::copy_of(in.background_map);
+    Image<float> lab, bmap;  // copies only of views that are not packed
     detail::SynthState st;
     st.w = w;
     st.h = h;
     st.P = P;
     st.r = r;
-    st.lab = lab.data();
-    st.bmap = bmap.data();
+    st.lab = detail::packed_floats(in.background_lab, lab);
+    st.bmap = detail::packed_floats(in.background_map, bmap);
     PatchDatabase db;
     db.patch_size = P;
     db.width = w;
     db.height = h;
-    for (int y = r; y < h - r; ++y)
-        for (int x = r; x < w - r; ++x) {
-            const float v = bmap.at(x, y);
-            const bool boundary = bmap.at(x - 1, y) != v || bmap.at(x + 1, y) != v || bmap.at(x, y - 1) != v ||
-                                  bmap.at(x, y + 1) != v;
-            const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
-                                       : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
-            if (take) db.centres.push_back(y * w + x);
-        }
+    {
+        // centres row by row (rows in parallel, joined in row order)
+        const std::size_t rows = std::size_t(std::max(0, h - 2 * r));
+        const detail::Chunks ch(rows, detail::synth_grain_rows);
+        std::vector<std::vector<std::int32_t>> part(ch.count());
+        const float* bm = st.bmap;
+        CAMO_TRY(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_rows,
+                                         [&](std::size_t c, std::size_t b0, std::size_t b1) {
+            std::vector<std::int32_t>& out = part[c];
+            for (int y = r + int(b0); y < r + int(b1); ++y)
+                for (int x = r; x < w - r; ++x) {
+                    const std::size_t i = st.gi(x, y);
+                    const float v = bm[i];
+                    const bool boundary = bm[i - 1] != v || bm[i + 1] != v || bm[i - std::size_t(w)] != v ||
+                                          bm[i + std::size_t(w)] != v;
+                    const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
+                                               : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
+                    if (take) out.push_back(y * w + x);
+                }
+        }));
+        std::size_t total = 0;
+        for (const auto& p : part) total += p.size();
+        db.centres.reserve(total);
+        for (const auto& p : part) db.centres.insert(db.centres.end(), p.begin(), p.end());
+    }
     if (db.centres.empty())
         return detail::raise(detail::error(Errc::invalid_argument, "background of ", w, "x", h,
                                            " is too small for patch_size = ", P));
@@ -473,20 +710,23 @@ inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, co
         db.centres.swap(kept);
     }
     const int dim = 4 * P * P;
-    std::vector<float> data(db.centres.size() * std::size_t(dim));
-    db.covered.resize(db.centres.size());
-    for (std::size_t k = 0; k < db.centres.size(); ++k) {
-        const int c = db.centres[k];
-        detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
-        db.covered[k] = in.region.at(c % w, c / w) != 0;
-    }
+    const std::size_t rows = db.centres.size();
+    std::vector<float> data(rows * std::size_t(dim));
+    db.covered.resize(rows);
+    CAMO_TRY(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
+        for (std::size_t k = k0; k < k1; ++k) {
+            const int c = db.centres[k];
+            detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
+            db.covered[k] = in.region.at(c % w, c / w) != 0;
+        }
+    }));
     CAMO_TRY(progress.report("patch database", 0.3));
     SearchIndexOptions so;
     so.mode = o.search;
     so.clusters = o.clusters;
     so.pca_energy = o.pca_energy;
     so.seed = o.seed;
-    const std::size_t rows = db.centres.size();
+    so.parallel = o.parallel;
     CAMO_TRY_ASSIGN(db.index, SearchIndex::build(std::move(data), rows, dim, so));
     CAMO_TRY(progress.report("patch database", 1.0));
     return db;
@@ -509,125 +749,131 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     detail::Progress progress(&o.progress);
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
     const int n = P * P, dim = 4 * n;
-    const std::size_t N = std::size_t(w) * std::size_t(h);
     // packed views are read in place; others are copied once
     Image<float> lab, bmap, tmap;
-    auto packed = [](const ConstImageView<float>& v, Image<float>& copy) -> const float* {
-        if (v.stride() == std::ptrdiff_t(v.width()) * v.channels()) return v.data();
-        copy = Image<float>::copy_of(v);
-        return copy.data();
-    };
     detail::SynthState st;
     st.w = w;
     st.h = h;
     st.P = P;
     st.r = r;
-    st.lab = packed(in.background_lab, lab);
-    st.bmap = packed(in.background_map, bmap);
-    st.tmap = packed(in.target_map, tmap);
-    st.region.assign(N, 0);
-    st.prov.assign(N, -1);
+    st.lab = detail::packed_floats(in.background_lab, lab);
+    st.bmap = detail::packed_floats(in.background_map, bmap);
+    st.tmap = detail::packed_floats(in.target_map, tmap);
+    // the region's bounding box and the box of the per-pixel state around it
     std::size_t todo = 0;
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x)
-            if (in.region.at(x, y)) {
-                st.region[std::size_t(y) * std::size_t(w) + std::size_t(x)] = 1;
-                ++todo;
-            }
-    const std::size_t total = todo;
-
-    // known[c]: known pixels in the window centred at c (only maintained for region pixels).
-    std::vector<std::int16_t> known(N, 0);
-    std::vector<std::int16_t> window_size(N, 0);
-    auto idx = [w](int x, int y) { return std::size_t(y) * std::size_t(w) + std::size_t(x); };
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t c = idx(x, y);
-            if (!st.region[c]) continue;
-            int k = 0, ws = 0;
-            for (int dy = -r; dy <= r; ++dy)
-                for (int dx = -r; dx <= r; ++dx) {
-                    const int xx = x + dx, yy = y + dy;
-                    if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                    ++ws;
-                    k += !st.region[idx(xx, yy)];
+    {
+        int x0 = w, y0 = h, x1 = -1, y1 = -1;
+        for (int y = 0; y < h; ++y) {
+            const std::uint8_t* m = in.region.row(y);
+            for (int x = 0; x < w; ++x)
+                if (m[x]) {
+                    x0 = std::min(x0, x);
+                    x1 = std::max(x1, x);
+                    y0 = std::min(y0, y);
+                    y1 = y;
+                    ++todo;
                 }
-            known[c] = static_cast<std::int16_t>(k);
-            window_size[c] = static_cast<std::int16_t>(ws);
         }
-    // scaffold centres: region pixels on a boundary of the target map or on the region outline
-    std::vector<std::uint8_t> on_boundary(N, 0);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t c = idx(x, y);
+        st.set_box(x0, y0, x1, y1, r + 2);
+        for (int y = y0; y <= y1; ++y) {
+            const std::uint8_t* m = in.region.row(y);
+            for (int x = x0; x <= x1; ++x)
+                if (m[x]) st.region[st.li(x, y)] = 1;
+        }
+    }
+    const std::size_t total = todo;
+    const int bx0 = st.bx, by0 = st.by, bw = st.bw, bh = st.bh;
+    const std::size_t B = std::size_t(bw) * std::size_t(bh);
+
+    // known[c]: known pixels in the window centred at c (only maintained for region pixels);
+    // window_size[c]: its pixels inside the image. Box indices.
+    std::vector<std::int16_t> known(B, 0), window_size(B, 0);
+    {
+        // region pixels per window from a summed-area table of the box (every window of a region
+        // pixel, clamped to the image, lies inside the box)
+        const std::size_t W1 = std::size_t(bw) + 1;
+        std::vector<std::int32_t> sat(W1 * (std::size_t(bh) + 1), 0);
+        for (int y = 0; y < bh; ++y) {
+            std::int32_t run = 0;
+            for (int x = 0; x < bw; ++x) {
+                run += st.region[std::size_t(y) * std::size_t(bw) + std::size_t(x)];
+                sat[std::size_t(y + 1) * W1 + std::size_t(x + 1)] = sat[std::size_t(y) * W1 + std::size_t(x + 1)] + run;
+            }
+        }
+        for (int y = by0; y < by0 + bh; ++y)
+            for (int x = bx0; x < bx0 + bw; ++x) {
+                const std::size_t c = st.li(x, y);
+                if (!st.region[c]) continue;
+                const int xa = std::max(x - r, 0) - bx0, xb = std::min(x + r, w - 1) - bx0 + 1;
+                const int ya = std::max(y - r, 0) - by0, yb = std::min(y + r, h - 1) - by0 + 1;
+                const int ws = (xb - xa) * (yb - ya);
+                const std::int32_t inside = sat[std::size_t(yb) * W1 + std::size_t(xb)] - sat[std::size_t(ya) * W1 + std::size_t(xb)] -
+                                            sat[std::size_t(yb) * W1 + std::size_t(xa)] + sat[std::size_t(ya) * W1 + std::size_t(xa)];
+                known[c] = static_cast<std::int16_t>(ws - inside);
+                window_size[c] = static_cast<std::int16_t>(ws);
+            }
+    }
+    // mark: bit 0 = scaffold centre (a region pixel on a boundary of the target map or on the
+    // region outline), bit 1 = filled by the scaffold. Box indices.
+    std::vector<std::uint8_t> mark(B, 0);
+    for (int y = by0; y < by0 + bh; ++y)
+        for (int x = bx0; x < bx0 + bw; ++x) {
+            const std::size_t c = st.li(x, y);
             if (!st.region[c]) continue;
-            const float v = st.tmap[c];
+            const float v = st.tmap[st.gi(x, y)];
             const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
             for (const auto& d : nb) {
                 const int xx = x + d[0], yy = y + d[1];
                 if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                const std::size_t q = idx(xx, yy);
-                if (!st.region[q] || st.tmap[q] != v) on_boundary[c] = 1;
+                if (!st.region[st.li(xx, yy)] || st.tmap[st.gi(xx, yy)] != v) mark[c] = 1;
             }
         }
 
     SynthesisResult res;
     res.database_rows = db->centres.size();
     res.clusters = db->index.clusters();
-    std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim)), cand(static_cast<std::size_t>(dim));
-    res.database_rows = db->centres.size();
-    // distance of every pixel to the nearest region pixel (chamfer 3-4, within 8% of Euclid)
-    std::vector<float> near_pen(N, 0.0f);
-    if (o.distance_penalty > 0) {
-        std::vector<std::int32_t> dist(N, std::numeric_limits<std::int32_t>::max() / 2);
-        for (std::size_t c = 0; c < N; ++c)
-            if (st.region[c]) dist[c] = 0;
-        auto relax = [&](std::size_t c, int x, int y, int dx, int dy, std::int32_t cost) {
-            const int xx = x + dx, yy = y + dy;
-            if (xx < 0 || yy < 0 || xx >= w || yy >= h) return;
-            dist[c] = std::min(dist[c], dist[idx(xx, yy)] + cost);
-        };
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) {
-                const std::size_t c = idx(x, y);
-                relax(c, x, y, -1, 0, 3), relax(c, x, y, 0, -1, 3), relax(c, x, y, -1, -1, 4), relax(c, x, y, 1, -1, 4);
-            }
-        for (int y = h - 1; y >= 0; --y)
-            for (int x = w - 1; x >= 0; --x) {
-                const std::size_t c = idx(x, y);
-                relax(c, x, y, 1, 0, 3), relax(c, x, y, 0, 1, 3), relax(c, x, y, 1, 1, 4), relax(c, x, y, -1, 1, 4);
-            }
-        const double diag = std::sqrt(double(w) * w + double(h) * h);
-        for (std::size_t c = 0; c < N; ++c) near_pen[c] = static_cast<float>(o.distance_penalty * (dist[c] / 3.0) / diag);
+    std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim));
+    // distance of every pixel to the nearest region pixel (chamfer 3-4, within 8% of Euclid), as
+    // a penalty per image diagonal; 16-bit distances when they fit (they are at most 4 (w + h))
+    std::vector<std::uint16_t> dist16;
+    std::vector<std::int32_t> dist32;
+    const bool use_penalty = o.distance_penalty > 0;
+    const bool small = 4 * (std::int64_t(w) + std::int64_t(h)) < 65000;
+    if (use_penalty) {
+        if (small) detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
+        else detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
     }
+    const double diag = std::sqrt(double(w) * w + double(h) * h);
+    auto near_pen = [&](std::size_t c) -> float {
+        if (!use_penalty) return 0.0f;
+        const std::int32_t d = small ? std::int32_t(dist16[c]) : dist32[c];
+        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag);
+    };
     std::vector<float> bias(db->centres.size());
     for (std::size_t k = 0; k < bias.size(); ++k)
-        bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen[std::size_t(db->centres[k])];
+        bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(db->centres[k]));
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
     const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
-    std::vector<float> seam_a(3 * G2), seam_b(3 * G2);
+    std::vector<double> seam_diff(G2, 0.0);
     std::vector<SeamConstraint> seam_con(G2);
-    std::vector<std::uint8_t> seam_out;
+    detail::SeamScratch seam_scratch;
     MaxFlow<double> graph;
     double match_sum = 0;
     std::size_t matches = 0;
-    std::vector<std::uint8_t> scaffold_mark(N, 0);
 
     std::vector<detail::PasteRecord> pastes;
-    // Bucket queue keyed by the known count.
+    // Bucket queue keyed by the known count (box indices).
     const int maxk = n;
     std::vector<std::vector<std::int32_t>> bucket(std::size_t(maxk + 1));
     auto push = [&](std::size_t c) { bucket[std::size_t(known[c])].push_back(static_cast<std::int32_t>(c)); };
 
+    // (known is read for region pixels only, so the whole window is counted: it lies in the box)
     auto mark_known = [&](int x, int y) {
-        for (int dy = -r; dy <= r; ++dy)
-            for (int dx = -r; dx <= r; ++dx) {
-                const int xx = x + dx, yy = y + dy;
-                if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                const std::size_t c = idx(xx, yy);
-                if (!st.region[c]) continue;
-                ++known[c];
-            }
+        const int xa = std::max(0, x - r), xb = std::min(w - 1, x + r);
+        for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) {
+            std::int16_t* k = known.data() + st.li(xa, yy);
+            for (int xx = xa; xx <= xb; ++xx) ++*k++;
+        }
     };
 
     // Pastes the source window centred at (sx, sy) onto the target window centred at (tx, ty).
@@ -638,53 +884,78 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
         // keep A, known region pixels are free; on the ring everything known keeps A.
         const int G = P + 2;
         bool any_free = false;
-        for (int gy = 0; gy < G; ++gy)
+        // the constraints first (they need no pixel values) ...
+        for (int gy = 0; gy < G; ++gy) {
+            const int y = ty - r - 1 + gy;
+            SeamConstraint* con = seam_con.data() + std::size_t(gy) * std::size_t(G);
+            if (y < 0 || y >= h) {
+                for (int gx = 0; gx < G; ++gx) con[gx] = SeamConstraint::absent;
+                continue;
+            }
+            const bool ring_row = gy == 0 || gy == G - 1;
             for (int gx = 0; gx < G; ++gx) {
-                const int x = tx - r - 1 + gx, y = ty - r - 1 + gy;
-                const std::size_t k = std::size_t(gy) * std::size_t(G) + std::size_t(gx);
-                const bool ring = gx == 0 || gy == 0 || gx == G - 1 || gy == G - 1;
-                seam_con[k] = SeamConstraint::absent;
-                if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                const std::size_t c = idx(x, y);
-                const float* a = known_lab(st, c);
-                const int bx = x + (sx - tx), by = y + (sy - ty);
-                const bool b_in = bx >= 0 && by >= 0 && bx < w && by < h;
-                const float* b = b_in ? st.lab + 3 * idx(bx, by) : a;
-                for (int ch = 0; ch < 3; ++ch) {
-                    seam_a[3 * k + std::size_t(ch)] = a ? a[ch] : 0.0f;
-                    seam_b[3 * k + std::size_t(ch)] = b ? b[ch] : (a ? a[ch] : 0.0f);
-                }
-                if (!a) {  // unknown region pixel
-                    if (!ring) seam_con[k] = SeamConstraint::force_b;
-                    continue;
-                }
-                if (ring || !st.region[c]) {
-                    seam_con[k] = SeamConstraint::force_a;
-                } else if (std::int64_t(st.prov[c]) == std::int64_t(c) + off) {
-                    seam_con[k] = SeamConstraint::force_b;
+                const int x = tx - r - 1 + gx;
+                con[gx] = SeamConstraint::absent;
+                if (x < 0 || x >= w) continue;
+                const bool ring = ring_row || gx == 0 || gx == G - 1;
+                const std::size_t lc = st.li(x, y);
+                if (!st.region[lc]) {
+                    con[gx] = SeamConstraint::force_a;
+                } else if (st.prov[lc] < 0) {  // unknown region pixel
+                    if (!ring) con[gx] = SeamConstraint::force_b;
+                } else if (ring) {
+                    con[gx] = SeamConstraint::force_a;
+                } else if (std::int64_t(st.prov[lc]) == std::int64_t(st.gi(x, y)) + off) {
+                    con[gx] = SeamConstraint::force_b;
                 } else {
-                    seam_con[k] = o.seams ? SeamConstraint::free : SeamConstraint::force_a;
+                    con[gx] = o.seams ? SeamConstraint::free : SeamConstraint::force_a;
                     any_free = any_free || o.seams;
                 }
             }
-        if (any_free) {
-            CAMO_TRY_ASSIGN(seam_out, min_cut_seam(seam_a.data(), seam_b.data(), seam_con.data(), G, G, 3, &graph));
         }
-        for (int dy = -r; dy <= r; ++dy)
-            for (int dx = -r; dx <= r; ++dx) {
-                const int x = tx + dx, y = ty + dy;
-                if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                const std::size_t c = idx(x, y);
-                if (!st.region[c]) continue;
-                const std::size_t k = std::size_t(dy + r + 1) * std::size_t(G) + std::size_t(dx + r + 1);
-                const std::int32_t src = static_cast<std::int32_t>(std::int64_t(c) + off);
-                if (st.prov[c] < 0) {
-                    st.prov[c] = src;
+        // ... the differences |A - B| only when there is a seam to cut, and only where a pair with a
+        // free pixel reads them
+        if (any_free) {
+            auto is_free = [&](int gx, int gy) {
+                return gx >= 0 && gy >= 0 && gx < G && gy < G &&
+                       seam_con[std::size_t(gy) * std::size_t(G) + std::size_t(gx)] == SeamConstraint::free;
+            };
+            for (int gy = 0; gy < G; ++gy)
+                for (int gx = 0; gx < G; ++gx) {
+                    const std::size_t k = std::size_t(gy) * std::size_t(G) + std::size_t(gx);
+                    if (seam_con[k] == SeamConstraint::absent) continue;
+                    if (!is_free(gx, gy) && !is_free(gx - 1, gy) && !is_free(gx + 1, gy) && !is_free(gx, gy - 1) &&
+                        !is_free(gx, gy + 1))
+                        continue;
+                    const int x = tx - r - 1 + gx, y = ty - r - 1 + gy;
+                    const std::size_t lc = st.li(x, y);
+                    const float* a = !st.region[lc] ? st.lab + 3 * st.gi(x, y)
+                                                    : (st.prov[lc] < 0 ? nullptr : st.lab + 3 * std::size_t(st.prov[lc]));
+                    const int bx = x + (sx - tx), by = y + (sy - ty);
+                    const bool b_in = bx >= 0 && by >= 0 && bx < w && by < h;
+                    const float* b = b_in ? st.lab + 3 * st.gi(bx, by) : a;
+                    // as min_cut_seam_into on the grids A = a (0 if unknown), B = b (0 if none)
+                    double d2 = 0;
+                    for (int ch = 0; ch < 3; ++ch) {
+                        const double t = double(a ? a[ch] : 0.0f) - double(b ? b[ch] : 0.0f);
+                        d2 += t * t;
+                    }
+                    seam_diff[k] = std::sqrt(d2);
+                }
+            CAMO_TRY(detail::min_cut_seam_graph(seam_diff.data(), seam_con.data(), G, G, graph, seam_scratch));
+        }
+        for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r); ++y)
+            for (int x = std::max(0, tx - r); x <= std::min(w - 1, tx + r); ++x) {
+                const std::size_t lc = st.li(x, y);
+                if (!st.region[lc]) continue;
+                const std::size_t k = std::size_t(y - ty + r + 1) * std::size_t(G) + std::size_t(x - tx + r + 1);
+                if (st.prov[lc] < 0) {
+                    st.set_source(lc, x, y, sx - tx, sy - ty);
                     --todo;
                     mark_known(x, y);
-                    if (scaffold_phase) scaffold_mark[c] = 1;
-                } else if (any_free && seam_con[k] == SeamConstraint::free && seam_out[k]) {
-                    st.prov[c] = src;
+                    if (scaffold_phase) mark[lc] |= 2;
+                } else if (any_free && seam_con[k] == SeamConstraint::free && seam_scratch.out[k]) {
+                    st.set_source(lc, x, y, sx - tx, sy - ty);
                 }
             }
         return Status();
@@ -706,23 +977,34 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
         if (nk > 0 && o.coherence > 0) {
             int tried[8];
             int ntried = 0;
-            for (int dy = -r; dy <= r && ntried < 8; ++dy)
-                for (int dx = -r; dx <= r && ntried < 8; ++dx) {
-                    const int x = tx + dx, y = ty + dy;
-                    if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                    const std::size_t c = idx(x, y);
+            const int cxa = std::max(0, tx - r), cxb = std::min(w - 1, tx + r);
+            for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r) && ntried < 8; ++y)
+                for (int x = cxa; x <= cxb && ntried < 8; ++x) {
+                    const std::size_t c = st.li(x, y);
                     if (!st.region[c] || st.prov[c] < 0) continue;
-                    const int sx = st.prov[c] % w - dx, sy = st.prov[c] / w - dy;
+                    // the window continuing this pixel's source: the centre moved by its offset
+                    const int sx = tx + st.offx[c], sy = ty + st.offy[c];
                     if (sx < r || sy < r || sx >= w - r || sy >= h - r) continue;
                     const int cs = sy * w + sx;
                     bool seen = false;
                     for (int t = 0; t < ntried; ++t) seen = seen || tried[t] == cs;
                     if (seen) continue;
                     tried[ntried++] = cs;
-                    detail::build_row(st, sx, sy, cand.data());
-                    double d = detail::weighted_distance(cand.data(), query.data(), wts.data(), dim);
-                    if (in.region.at(sx, sy)) d -= o.covered_bonus;
-                    d += double(near_pen[std::size_t(cs)]);
+                    // d = (distance - covered bonus) + penalty grows with the distance: a candidate
+                    // is dropped as soon as it cannot come below the best one
+                    const bool covered = in.region.at(sx, sy) != 0;
+                    const double pen = double(near_pen(std::size_t(cs)));
+                    auto with_bias = [&](double sum) {
+                        double d = sum;
+                        if (covered) d -= o.covered_bonus;
+                        d += pen;
+                        return d;
+                    };
+                    bool complete = false;
+                    const double sum = detail::window_distance(st, sx, sy, query.data(), wts.data(),
+                                                               [&](double part) { return coh >= 0 && with_bias(part) >= coh_d; }, complete);
+                    if (!complete) continue;
+                    const double d = with_bias(sum);
                     if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
                 }
         }
@@ -754,8 +1036,8 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
 
     for (int phase = 0; phase < 2; ++phase) {
         for (auto& b : bucket) b.clear();
-        for (std::size_t c = 0; c < N; ++c)
-            if (st.region[c] && st.prov[c] < 0 && (phase == 1 || on_boundary[c])) push(c);
+        for (std::size_t c = 0; c < B; ++c)
+            if (st.region[c] && st.prov[c] < 0 && (phase == 1 || (mark[c] & 1))) push(c);
         // process windows with the most known pixels first; a stale entry is re-queued
         int top = maxk;
         std::size_t steps = 0;
@@ -775,20 +1057,20 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
             // a centre whose own pixel is known but whose window is not: still useful in phase 1
             // (the boundary must be drawn), in phase 2 only unknown centres are queued
             if (phase == 1 && st.prov[c] >= 0) continue;
-            const int x = int(c % std::size_t(w)), y = int(c / std::size_t(w));
+            const int x = bx0 + int(c % std::size_t(bw)), y = by0 + int(c / std::size_t(bw));
             CAMO_TRY(process(x, y, phase == 0));
             // the window's centres gained known pixels: re-queue them at their new counts
-            for (int dy = -r; dy <= r; ++dy)
-                for (int dx = -r; dx <= r; ++dx) {
-                    const int xx = x + dx, yy = y + dy;
-                    if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                    const std::size_t q = idx(xx, yy);
+            const int qxa = std::max(0, x - r), qxb = std::min(w - 1, x + r);
+            for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) {
+                const std::size_t q0 = st.li(qxa, yy);
+                for (std::size_t q = q0; q <= q0 + std::size_t(qxb - qxa); ++q) {
                     if (!st.region[q] || known[q] >= window_size[q]) continue;
-                    if (phase == 0 && !on_boundary[q]) continue;
+                    if (phase == 0 && !(mark[q] & 1)) continue;
                     if (phase == 1 && st.prov[q] >= 0) continue;
                     push(q);
                     top = std::max(top, int(known[q]));
                 }
+            }
             if ((++steps & 63) == 0) {
                 const double f = total ? double(total - todo) / double(total) : 1.0;
                 CAMO_TRY(progress.report("synthesis", f));
@@ -804,45 +1086,63 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     CAMO_TRY(progress.report("synthesis", 1.0));
     res.mean_match_distance = matches ? match_sum / double(matches) : 0.0;
 
-    // Outputs.
+    // Outputs: the background everywhere, the region from its sources.
     const int bc = in.background_rgb.channels();
+    const ConstImageView<std::uint8_t>& bg = in.background_rgb;
+    auto in_box = [&](int x, int y) { return x >= bx0 && y >= by0 && x < bx0 + bw && y < by0 + bh; };
     res.image = Image<std::uint8_t>(w, h, 3);
     res.provenance = Image<std::int32_t>(w, h, 1, -1);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t c = idx(x, y);
-            const std::size_t src = st.region[c] ? std::size_t(st.prov[c]) : c;
-            const std::uint8_t* s = in.background_rgb.px(int(src % std::size_t(w)), int(src / std::size_t(w)));
-            std::uint8_t* d = res.image.px(x, y);
-            for (int ch = 0; ch < 3; ++ch) d[ch] = s[bc >= 3 ? ch : 0];
-            if (st.region[c]) res.provenance.at(x, y) = st.prov[c];
+    CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = int(y0); y < int(y1); ++y) {
+            const std::uint8_t* s = bg.row(y);
+            std::uint8_t* d = res.image.row(y);
+            if (bc == 3) {
+                std::memcpy(d, s, std::size_t(w) * 3);
+            } else if (bc > 3) {
+                for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = s[0], d[1] = s[1], d[2] = s[2];
+            } else {
+                for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = d[1] = d[2] = s[0];
+            }
+            if (y < by0 || y >= by0 + bh) continue;
+            for (int x = bx0; x < bx0 + bw; ++x) {
+                const std::size_t c = st.li(x, y);
+                if (!st.region[c]) continue;
+                const int src = st.prov[c];
+                const std::uint8_t* p = bg.px(x + st.offx[c], y + st.offy[c]);
+                std::uint8_t* q = res.image.px(x, y);
+                for (int ch = 0; ch < 3; ++ch) q[ch] = p[bc >= 3 ? ch : 0];
+                res.provenance.at(x, y) = src;
+            }
         }
+    }));
     if (!o.stage_images) return res;
     res.scaffold = Image<std::uint8_t>(w, h, 3);
-    res.seams = Image<std::uint8_t>(w, h, 3);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t c = idx(x, y);
-            const std::uint8_t* d = res.image.px(x, y);
-            std::uint8_t* sc = res.scaffold.px(x, y);
-            const std::uint8_t* orig = in.background_rgb.px(x, y);
-            for (int ch = 0; ch < 3; ++ch) {
-                if (!st.region[c]) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
-                else sc[ch] = scaffold_mark[c] ? d[ch] : 128;
+    res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
+    CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = int(y0); y < int(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::uint8_t* orig = bg.px(x, y);
+                std::uint8_t* sc = res.scaffold.px(x, y);
+                const bool reg = in_box(x, y) && st.region[st.li(x, y)];
+                if (!reg) {
+                    for (int ch = 0; ch < 3; ++ch) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
+                    continue;
+                }
+                const std::uint8_t* d = res.image.px(x, y);
+                const bool scaffold = (mark[st.li(x, y)] & 2) != 0;
+                for (int ch = 0; ch < 3; ++ch) sc[ch] = scaffold ? d[ch] : 128;
             }
-            std::uint8_t* se = res.seams.px(x, y);
-            for (int ch = 0; ch < 3; ++ch) se[ch] = d[ch];
-        }
+    }));
     // seams: region pixels whose right or lower neighbour comes from a different source offset
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t c = idx(x, y);
+    for (int y = by0; y < by0 + bh; ++y)
+        for (int x = bx0; x < bx0 + bw; ++x) {
+            const std::size_t c = st.li(x, y);
             if (!st.region[c]) continue;
-            const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(c);
+            const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(st.gi(x, y));
             bool seam = false;
-            if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(c + 1) != oc;
-            if (y + 1 < h && st.region[c + std::size_t(w)])
-                seam = seam || std::int64_t(st.prov[c + std::size_t(w)]) - std::int64_t(c + std::size_t(w)) != oc;
+            if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(st.gi(x + 1, y)) != oc;
+            if (y + 1 < h && st.region[c + std::size_t(bw)])
+                seam = seam || std::int64_t(st.prov[c + std::size_t(bw)]) - std::int64_t(st.gi(x, y + 1)) != oc;
             if (seam) {
                 std::uint8_t* se = res.seams.px(x, y);
                 se[0] = 255;

@@ -39,6 +39,7 @@
 #include "error.hpp"
 #include "geometry.hpp"
 #include "image.hpp"
+#include "parallel.hpp"
 #include "progress.hpp"
 #include "sample.hpp"
 
@@ -76,6 +77,10 @@ struct MlsOptions {
     int grid_step = 0;
     Border border = Border::clamp;  ///< how the source is sampled outside its bounds
     ProgressFn progress;            ///< optional; stage names "mls_warp" / "mls_source_map"
+    /// Optional parallel-for hook (parallel.hpp) for the rows of mls_warp and mls_source_map;
+    /// the result is the same bytes with or without it. With a hook, progress is reported
+    /// between batches of rows (on the calling thread).
+    ParallelFor parallel;
 };
 
 class MlsDeformation;
@@ -540,6 +545,53 @@ T mls_from_float(float v) {
     }
 }
 
+/// Rows per parallel chunk of an MLS map: 16, or whole grid cells (a multiple of grid_step, at
+/// least 32 rows) so that few grid rows are evaluated twice (each chunk makes its own MlsRows).
+inline std::size_t mls_grain_rows(int step) {
+    if (step <= 0) return 16;
+    const std::size_t s = static_cast<std::size_t>(step);
+    return s * ((32 + s - 1) / s);
+}
+
+/// Calls fn(y, sx, sy) for every row y of a width x height backward map, with the row's source
+/// coordinates (as MlsRows makes them). Serially: rows in order, progress every 16 rows. With a
+/// hook: batches of 16 chunks of mls_grain_rows(step) rows through the hook, progress before
+/// each batch; fn must then write only what belongs to row y. The coordinates of a row do not
+/// depend on where MlsRows started, so both give the same rows.
+template <class RowFn>
+Status mls_for_rows(const ParallelFor& hook, Progress& prog, const char* stage, const MlsDeformation& g, int width,
+                    int height, int step, RowFn&& fn) {
+    const std::size_t W = static_cast<std::size_t>(width), H = static_cast<std::size_t>(height);
+    if (!hook) {
+        MlsRows rows(g, width, height, step);
+        std::vector<float> sx(W), sy(W);
+        for (int y = 0; y < height; ++y) {
+            if (y % 16 == 0) {
+                Status s = prog.report(stage, static_cast<double>(y) / height);
+                if (!s.ok()) return s;
+            }
+            rows.row(y, sx.data(), sy.data());
+            fn(y, sx.data(), sy.data());
+        }
+        return Status();
+    }
+    const std::size_t grain = mls_grain_rows(step), batch = 16 * grain;
+    for (std::size_t y0 = 0; y0 < H; y0 += batch) {
+        Status s = prog.report(stage, static_cast<double>(y0) / static_cast<double>(H));
+        if (!s.ok()) return s;
+        s = parallel_chunks(hook, std::min(batch, H - y0), grain, [&](std::size_t, std::size_t b, std::size_t e) {
+            MlsRows rows(g, width, height, step);
+            std::vector<float> sx(W), sy(W);
+            for (std::size_t y = y0 + b; y < y0 + e; ++y) {
+                rows.row(static_cast<int>(y), sx.data(), sy.data());
+                fn(static_cast<int>(y), sx.data(), sy.data());
+            }
+        });
+        if (!s.ok()) return s;
+    }
+    return Status();
+}
+
 }  // namespace detail
 
 /// Warps src so that the content at from[i] moves to to[i] (see the top of this file: backward
@@ -556,18 +608,16 @@ Expected<Image<T>> mls_warp(const ConstImageView<T>& src, const std::vector<Vec2
     CAMO_TRY_ASSIGN(Image<T> out, Image<T>::create(src.width(), src.height(), src.channels()));
     detail::Progress prog(&opt.progress);
     const int w = src.width(), h = src.height(), c = src.channels();
-    detail::MlsRows rows(g, w, h, opt.grid_step);
-    std::vector<float> sx(static_cast<std::size_t>(w)), sy(static_cast<std::size_t>(w));
-    float pix[4];
-    for (int y = 0; y < h; ++y) {
-        if (y % 16 == 0) CAMO_TRY(prog.report("mls_warp", static_cast<double>(y) / h));
-        rows.row(y, sx.data(), sy.data());
-        T* o = out.row(y);
-        for (int x = 0; x < w; ++x) {
-            detail::mls_sample(src, sx[static_cast<std::size_t>(x)], sy[static_cast<std::size_t>(x)], pix, opt.border);
-            for (int ch = 0; ch < c; ++ch) o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
-        }
-    }
+    CAMO_TRY(detail::mls_for_rows(opt.parallel, prog, "mls_warp", g, w, h, opt.grid_step,
+                                  [&](int y, const float* sx, const float* sy) {
+                                      float pix[4];
+                                      T* o = out.row(y);
+                                      for (int x = 0; x < w; ++x) {
+                                          detail::mls_sample(src, sx[x], sy[x], pix, opt.border);
+                                          for (int ch = 0; ch < c; ++ch)
+                                              o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
+                                      }
+                                  }));
     CAMO_TRY(prog.report("mls_warp", 1.0));
     return out;
 }
@@ -594,27 +644,25 @@ inline Expected<Image<float>> mls_source_map(int width, int height, const std::v
     CAMO_TRY(detail::mls_backward(g, from, to, opt));
     CAMO_TRY_ASSIGN(Image<float> map, Image<float>::create(width, height, 2));
     detail::Progress prog(&opt.progress);
-    detail::MlsRows rows(g, width, height, opt.grid_step);
-    std::vector<float> sx(static_cast<std::size_t>(width)), sy(static_cast<std::size_t>(width));
-    for (int y = 0; y < height; ++y) {
-        if (y % 16 == 0) CAMO_TRY(prog.report("mls_source_map", static_cast<double>(y) / height));
-        rows.row(y, sx.data(), sy.data());
-        float* o = map.row(y);
-        for (int x = 0; x < width; ++x) {
-            o[2 * std::ptrdiff_t(x)] = sx[static_cast<std::size_t>(x)];
-            o[2 * std::ptrdiff_t(x) + 1] = sy[static_cast<std::size_t>(x)];
-        }
-    }
+    CAMO_TRY(detail::mls_for_rows(opt.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
+                                  [&](int y, const float* sx, const float* sy) {
+                                      float* o = map.row(y);
+                                      for (int x = 0; x < width; ++x) {
+                                          o[2 * std::ptrdiff_t(x)] = sx[x];
+                                          o[2 * std::ptrdiff_t(x) + 1] = sy[x];
+                                      }
+                                  }));
     CAMO_TRY(prog.report("mls_source_map", 1.0));
     return map;
 }
 
 /// Resamples src through a source-coordinate map (2 channels: source x, source y in pixel units,
 /// as made by mls_source_map): out(x, y) = bilinear sample of src at map(x, y). The output has the
-/// map's size and src's channels; map values must be finite.
+/// map's size and src's channels; map values must be finite. `parallel` (optional) spreads the
+/// rows over a job system (parallel.hpp); the result is the same bytes with or without it.
 template <class T>
 Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map,
-                         Border border = Border::clamp) {
+                         Border border = Border::clamp, const ParallelFor& parallel = {}) {
     CAMO_TRY(detail::check_view("src", src));
     CAMO_TRY(detail::check_view("map", map, 1u << 2));
     if (border != Border::clamp && border != Border::zero)
@@ -630,21 +678,27 @@ Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<floa
     }
     CAMO_TRY_ASSIGN(Image<T> out, Image<T>::create(map.width(), map.height(), src.channels()));
     const int c = src.channels();
-    float pix[4];
-    for (int y = 0; y < map.height(); ++y) {
-        const float* m = map.row(y);
-        T* o = out.row(y);
-        for (int x = 0; x < map.width(); ++x) {
-            detail::mls_sample(src, m[2 * std::ptrdiff_t(x)], m[2 * std::ptrdiff_t(x) + 1], pix, border);
-            for (int ch = 0; ch < c; ++ch) o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
-        }
-    }
+    CAMO_TRY(detail::parallel_chunks(parallel, static_cast<std::size_t>(map.height()), 16,
+                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                         float pix[4];
+                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                             const float* m = map.row(y);
+                                             T* o = out.row(y);
+                                             for (int x = 0; x < map.width(); ++x) {
+                                                 detail::mls_sample(src, m[2 * std::ptrdiff_t(x)],
+                                                                    m[2 * std::ptrdiff_t(x) + 1], pix, border);
+                                                 for (int ch = 0; ch < c; ++ch)
+                                                     o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
+                                             }
+                                         }
+                                     }));
     return out;
 }
 
 template <class T>
-Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, Border border = Border::clamp) {
-    return remap(src.cview(), map, border);
+Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, Border border = Border::clamp,
+                         const ParallelFor& parallel = {}) {
+    return remap(src.cview(), map, border, parallel);
 }
 
 CAMO_NAMESPACE_END

@@ -246,6 +246,14 @@ CAMO_NAMESPACE_END
         if (!camo_try_status_.ok()) return ::camo::detail::raise(std::move(camo_try_status_)); \
     } while (0)
 
+/// Returns the Status of `expr` from the enclosing function if it is an error, without raising
+/// it: for checks that report (validate(), detail::check_* helpers), not for public entries.
+#define CAMO_DETAIL_CHECK(expr)                                     \
+    do {                                                            \
+        ::camo::Status camo_check_status_ = (expr);                 \
+        if (!camo_check_status_.ok()) return camo_check_status_;    \
+    } while (0)
+
 /// Declares `var` from an Expected-returning `expr`, returning its error from the enclosing
 /// function if there is one.
 #define CAMO_DETAIL_CAT2(a, b) a##b
@@ -411,6 +419,149 @@ private:
 CAMO_NAMESPACE_END
 
 #endif  // CAMO_PROGRESS_HPP
+// #include "parallel.hpp" (amalgamated)
+// camo - the optional parallel-for hook (game engines bring their own job systems).
+//
+// The library never starts threads. A caller that wants the heavy stages spread over cores sets
+// Options::parallel (or a stage's own `parallel` option) to a ParallelFor: a function that runs
+// `task(i)` once for every i in [0, count), in any order and on any threads, and returns when all
+// have finished. An engine forwards that to its job system; tests use a plain loop or std::thread.
+//
+// Same pixels with and without the hook: the library cuts every parallel loop into chunks whose
+// boundaries depend only on the problem size (never on the hook, the thread count or timing),
+// each chunk writes only its own outputs, and every reduction (sums, minima) is done per chunk and
+// then combined in chunk order on the calling thread, or kept in the serial order altogether
+// (each output's floating-point sum is formed in the same order as without the hook). A loop run
+// through the hook therefore gives bit-identical results to the same loop run serially.
+//
+// Requirements on the hook: every task is run exactly once before the hook returns, and the
+// hook's return happens after every task (a join, a wait on a counter: any synchronisation that
+// makes the tasks' writes visible to the caller). Tasks may run concurrently, so they must not be
+// run re-entrantly on a thread already inside one of its tasks unless the job system supports
+// nested waits. Tasks do not throw: a chunk's failure is recorded (a Status; in exceptions mode
+// an exception such as std::bad_alloc is caught on the worker) and reported by the library on
+// the calling thread after the hook returns, the first failing chunk in chunk order. A hook that
+// returns without running some task is reported as Errc::internal. Progress callbacks are only
+// ever called on the calling thread, between hook calls. Under -fno-exceptions nothing changes.
+//
+// Cost: a loop of one chunk runs without the hook, and loops that repeat many times with little
+// work each (the k-means++ seeding steps) call the hook only while a step is worth about 0.2 ms
+// of serial work, so a hook costing some microseconds per call (a job system, a thread pool)
+// pays off; a hook that starts threads on every call (tens of microseconds) gains less.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_PARALLEL_HPP
+#define CAMO_PARALLEL_HPP
+
+// #include "config.hpp" (amalgamated)
+// #include "error.hpp" (amalgamated)
+
+#include <cstddef>
+#include <functional>
+#include <type_traits>
+#include <utility>
+#include <vector>
+#if !CAMO_NOEXCEPTION
+#include <exception>
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
+/// Runs task(0) ... task(count - 1), each exactly once, possibly concurrently, and returns when
+/// all are done. Empty = serial (the library runs the tasks itself, in order).
+using ParallelFor = std::function<void(std::size_t count, const std::function<void(std::size_t)>& task)>;
+
+namespace detail {
+
+/// Chunks of [0, n) of `grain` items each (the last may be shorter): boundaries depend on n and
+/// grain only, never on the hook.
+struct Chunks {
+    std::size_t n = 0, grain = 1;
+    Chunks(std::size_t n_, std::size_t grain_) : n(n_), grain(grain_ ? grain_ : 1) {}
+    std::size_t count() const noexcept { return n / grain + (n % grain != 0 ? 1 : 0); }
+    std::size_t begin(std::size_t c) const noexcept { return c * grain; }
+    std::size_t end(std::size_t c) const noexcept {
+        const std::size_t b = c * grain;
+        return n - b > grain ? b + grain : n;
+    }
+};
+
+/// Runs body(chunk, begin, end) for every chunk of [0, n) in pieces of `grain`, through the hook
+/// when one is set (and there is more than one chunk), else serially in chunk order. The body
+/// returns void or a Status. Returns the Status of the first failing chunk in chunk order
+/// (serially: the chunks after a failure are not run), or Errc::internal when the hook returned
+/// without running every task. In exceptions mode an exception thrown by a chunk is caught on
+/// its thread and rethrown here, after the hook returned (the first one in chunk order).
+template <class Body>
+Status parallel_chunks(const ParallelFor& hook, std::size_t n, std::size_t grain, Body&& body) {
+    using R = decltype(body(std::size_t(0), std::size_t(0), std::size_t(0)));
+    constexpr bool has_status = std::is_same<std::decay_t<R>, Status>::value;
+    static_assert(has_status || std::is_void<R>::value, "parallel_chunks: the body must return void or Status");
+    const Chunks ch(n, grain);
+    const std::size_t count = ch.count();
+    if (count == 0) return Status();
+    if (!hook || count == 1) {
+        for (std::size_t c = 0; c < count; ++c) {
+            if constexpr (has_status) {
+                Status s = body(c, ch.begin(c), ch.end(c));
+                if (!s.ok()) return s;
+            } else {
+                body(c, ch.begin(c), ch.end(c));
+            }
+        }
+        return Status();
+    }
+    std::vector<Status> status(has_status ? count : 0);
+    std::vector<unsigned char> done(count, 0);  // one byte per chunk: no two tasks share one
+#if !CAMO_NOEXCEPTION
+    std::vector<std::exception_ptr> thrown(count);
+#endif
+    const std::function<void(std::size_t)> task = [&](std::size_t c) {
+        if (c >= count) return;
+#if !CAMO_NOEXCEPTION
+        try {
+#endif
+            if constexpr (has_status)
+                status[c] = body(c, ch.begin(c), ch.end(c));
+            else
+                body(c, ch.begin(c), ch.end(c));
+#if !CAMO_NOEXCEPTION
+        } catch (...) {
+            thrown[c] = std::current_exception();
+        }
+#endif
+        done[c] = 1;
+    };
+    hook(count, task);
+    for (std::size_t c = 0; c < count; ++c) {
+#if !CAMO_NOEXCEPTION
+        if (thrown[c]) std::rethrow_exception(thrown[c]);
+#endif
+        if (!done[c])
+            return error(Errc::internal, "the parallel hook returned without running task ", c, " of ", count,
+                         ": a ParallelFor must run every task exactly once before it returns");
+        if constexpr (has_status)
+            if (!status[c].ok()) return std::move(status[c]);
+    }
+    return Status();
+}
+
+/// Per-chunk values folded in chunk order on the calling thread: part(chunk, begin, end) returns
+/// a T (computed through the hook), then acc = fold(acc, value) for chunk 0, 1, ... The result is
+/// the same for every hook (and without one), as long as part depends on its chunk only.
+template <class T, class Part, class Fold>
+Status parallel_reduce(const ParallelFor& hook, std::size_t n, std::size_t grain, T& acc, Part&& part, Fold&& fold) {
+    std::vector<T> values(Chunks(n, grain).count());
+    Status s = parallel_chunks(hook, n, grain, [&](std::size_t c, std::size_t b, std::size_t e) { values[c] = part(c, b, e); });
+    if (!s.ok()) return s;
+    for (T& v : values) acc = fold(std::move(acc), std::move(v));
+    return Status();
+}
+
+}  // namespace detail
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_PARALLEL_HPP
 // #include "image.hpp" (amalgamated)
 // camo - images: owning Image<T> and non-owning ImageView<T> over caller memory.
 // SPDX-License-Identifier: MIT
@@ -770,9 +921,11 @@ CAMO_NAMESPACE_END
 #define CAMO_COLOR_HPP
 
 // #include "image.hpp" (amalgamated)
+// #include "parallel.hpp" (amalgamated)
 // #include "sample.hpp" (amalgamated)
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 
@@ -898,57 +1051,76 @@ inline void lab_to_srgb8(float L, float a, float b, std::uint8_t* rgb) {
     }
 }
 
+namespace detail {
+inline constexpr std::size_t color_grain_rows = 16;  // rows per parallel chunk (fixed)
+}  // namespace detail
+
 /// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
-/// float CIELab image.
-inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits()) {
+/// float CIELab image. `parallel` (optional) spreads the rows over a job system (parallel.hpp);
+/// the result is the same bytes with or without it.
+inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
+                                     const ParallelFor& parallel = {}) {
     CAMO_TRY(detail::check_view("image", img));
     CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 3, sizeof(float), lim));
     const detail::LinearTable lut;
     Image<float> out(img.width(), img.height(), 3);
-    const int c = img.channels();
-    for (int y = 0; y < img.height(); ++y) {
-        const std::uint8_t* s = img.row(y);
-        float* d = out.row(y);
-        for (int x = 0; x < img.width(); ++x, s += c, d += 3) {
-            if (c >= 3)
-                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
-            else
-                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
-        }
-    }
+    const int c = img.channels(), w = img.width();
+    CAMO_TRY(detail::parallel_chunks(
+        parallel, static_cast<std::size_t>(img.height()), detail::color_grain_rows,
+        [&](std::size_t, std::size_t y0, std::size_t y1) {
+            for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                const std::uint8_t* s = img.row(y);
+                float* d = out.row(y);
+                for (int x = 0; x < w; ++x, s += c, d += 3) {
+                    if (c >= 3)
+                        detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
+                    else
+                        detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
+                }
+            }
+        }));
     return out;
 }
 
-/// L* only (1-channel float image in [0, 100]).
-inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits()) {
+/// L* only (1-channel float image in [0, 100]). `parallel` as for to_lab.
+inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
+                                           const ParallelFor& parallel = {}) {
     CAMO_TRY(detail::check_view("image", img));
     CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, sizeof(float), lim));
     // L* depends on Y only: tabulate per 8-bit channel value.
     const detail::LinearTable lut;
     Image<float> out(img.width(), img.height(), 1);
-    const int c = img.channels();
-    for (int y = 0; y < img.height(); ++y) {
-        const std::uint8_t* s = img.row(y);
-        float* d = out.row(y);
-        for (int x = 0; x < img.width(); ++x, s += c) {
-            const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
-                                    : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
-            d[x] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
-        }
-    }
+    const int c = img.channels(), w = img.width();
+    CAMO_TRY(detail::parallel_chunks(
+        parallel, static_cast<std::size_t>(img.height()), detail::color_grain_rows,
+        [&](std::size_t, std::size_t y0, std::size_t y1) {
+            for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                const std::uint8_t* s = img.row(y);
+                float* d = out.row(y);
+                for (int x = 0; x < w; ++x, s += c) {
+                    const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
+                                            : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
+                    d[x] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
+                }
+            }
+        }));
     return out;
 }
 
-/// A 3-channel float CIELab image to 8-bit sRGB (3 channels).
-inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab) {
+/// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `parallel` as for to_lab.
+inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const ParallelFor& parallel = {}) {
     CAMO_TRY(detail::check_view("lab", lab, 1u << 3));
     CAMO_TRY(detail::check_dims("lab", lab.width(), lab.height(), 3, 1));
     Image<std::uint8_t> out(lab.width(), lab.height(), 3);
-    for (int y = 0; y < lab.height(); ++y) {
-        const float* s = lab.row(y);
-        std::uint8_t* d = out.row(y);
-        for (int x = 0; x < lab.width(); ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
-    }
+    const int w = lab.width();
+    CAMO_TRY(detail::parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), detail::color_grain_rows,
+                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                             const float* s = lab.row(y);
+                                             std::uint8_t* d = out.row(y);
+                                             for (int x = 0; x < w; ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
+                                         }
+                                     }));
     return out;
 }
 
@@ -2029,11 +2201,13 @@ CAMO_NAMESPACE_END
 
 // #include "error.hpp" (amalgamated)
 // #include "image.hpp" (amalgamated)
+// #include "parallel.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <utility>
@@ -2066,6 +2240,7 @@ namespace detail {
 inline constexpr int quant_bins = 1000;            // histogram bins over [0, 100]: 0.1 L* each
 inline constexpr int max_quant_levels = 64;        // levels are stored in 8 bits (254, 255 are markers)
 inline constexpr double max_smooth_sigma = 64.0;   // pre-smoothing radius limit (pixels)
+inline constexpr std::size_t segment_grain_rows = 64;  // rows per parallel chunk of the row checks
 
 inline int quant_bin(float v) noexcept {
     // Monotone in v: two values in different bins are strictly ordered like their bins.
@@ -2280,6 +2455,9 @@ struct SegmentOptions {
     /// 100-400 segments on ~512-pixel-wide photos (fewer on smooth ones, more on grass or bark).
     double min_segment_fraction = 0.00025;
     int min_segment_pixels = 16;
+    /// Optional parallel-for hook (parallel.hpp) for the row checks, the smoothing and the
+    /// per-pixel level codes. The result is the same bytes with or without it.
+    ParallelFor parallel;
 };
 
 struct Segment {
@@ -2372,38 +2550,51 @@ inline void divide_row(float* CAMO_RESTRICT out, const float* CAMO_RESTRICT a, s
     for (; x < n; ++x) out[x] /= a[x] * b;
 }
 
-/// Streams the normalised Gaussian convolution G*(v m) / G*m (m in {0, 1}; outside the image
-/// counts as m = 0) row by row through ring buffers of 2R+1 filtered rows, R = ceil(3 sigma).
-/// src(y, v, m) fills row y (w values, v = 0 where m = 0); sink(y, out) receives the smoothed
-/// row (meaningful where m = 1). full[y] says row y has m = 1 everywhere: rows whose whole
-/// window is full skip the denominator (the product of the truncated 1-D kernel sums).
-template <class Src, class Sink>
-void smooth_rows(int w, int h, double sigma, const std::vector<char>& full, Src&& src, Sink&& sink) {
-    const int R = static_cast<int>(std::ceil(3.0 * sigma));
-    const std::size_t uR = static_cast<std::size_t>(R), K = 2 * uR + 1, W = static_cast<std::size_t>(w);
-    std::vector<float> g(uR + 1);  // g[k] = g(|k|)
-    for (int k = 0; k <= R; ++k)
-        g[static_cast<std::size_t>(k)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)));
-    auto kernel_sums = [&](int n) {  // the kernel truncated to [0, n)
+/// The kernel of smooth_rows: g[k] = g(|k|) for k <= R = ceil(3 sigma), and the sums of the
+/// kernel truncated to a row (hs) and to a column (vs), the denominators of full rows.
+struct SmoothKernel {
+    int R = 0;
+    std::vector<float> g, hs, vs;
+    SmoothKernel(int w, int h, double sigma) : R(static_cast<int>(std::ceil(3.0 * sigma))) {
+        g.resize(static_cast<std::size_t>(R) + 1);
+        for (int k = 0; k <= R; ++k)
+            g[static_cast<std::size_t>(k)] = static_cast<float>(std::exp(-0.5 * k * k / (sigma * sigma)));
+        hs = sums(w);
+        vs = sums(h);
+    }
+
+private:
+    std::vector<float> sums(int n) const {  // the kernel truncated to [0, n)
         std::vector<float> s(static_cast<std::size_t>(n), 0.0f);
         for (int i = 0; i < n; ++i)
             for (int k = -R; k <= R; ++k)
                 if (i + k >= 0 && i + k < n) s[static_cast<std::size_t>(i)] += g[static_cast<std::size_t>(k < 0 ? -k : k)];
         return s;
-    };
-    const std::vector<float> hs = kernel_sums(w), vs = kernel_sums(h);
+    }
+};
+
+/// Output rows [y0, y1) of smooth_rows: reads the input rows [y0 - R, y1 + R) inside the image
+/// (each through src once, in increasing order) into its own ring buffers. Every output row is
+/// computed from the same filtered rows in the same order whatever the band, so bands give the
+/// bits of one pass over the image.
+template <class Src, class Sink>
+void smooth_band(const SmoothKernel& kn, int w, int h, const std::vector<char>& full, int y0, int y1, Src&& src,
+                 Sink&& sink) {
+    const int R = kn.R;
+    const std::size_t uR = static_cast<std::size_t>(R), K = 2 * uR + 1, W = static_cast<std::size_t>(w);
+    const float* g = kn.g.data();
     std::vector<float> ring_n(K * W), ring_d(K * W), padv(W + 2 * uR, 0.0f), padm(W + 2 * uR, 0.0f);
     std::vector<float> zero(W, 0.0f), out(W), den(W);
     std::vector<const float*> rn(K), rd(K);
-    for (int yin = 0; yin < h + R; ++yin) {
+    for (int yin = std::max(0, y0 - R); yin < y1 + R; ++yin) {
         if (yin < h) {
             const std::size_t slot = static_cast<std::size_t>(yin) % K;
             src(yin, padv.data() + uR, padm.data() + uR);
-            conv_row(padv.data(), ring_n.data() + slot * W, W, g.data(), R);
-            if (!full[static_cast<std::size_t>(yin)]) conv_row(padm.data(), ring_d.data() + slot * W, W, g.data(), R);
+            conv_row(padv.data(), ring_n.data() + slot * W, W, g, R);
+            if (!full[static_cast<std::size_t>(yin)]) conv_row(padm.data(), ring_d.data() + slot * W, W, g, R);
         }
         const int y = yin - R;
-        if (y < 0) continue;
+        if (y < y0) continue;
         bool any_partial = false;
         for (int k = -R; k <= R; ++k) {
             const int yy = y + k;
@@ -2416,18 +2607,51 @@ void smooth_rows(int w, int h, double sigma, const std::vector<char>& full, Src&
             const std::size_t slot = static_cast<std::size_t>(yy) % K;
             rn[t] = ring_n.data() + slot * W;
             const bool f = full[static_cast<std::size_t>(yy)] != 0;
-            rd[t] = f ? hs.data() : ring_d.data() + slot * W;
+            rd[t] = f ? kn.hs.data() : ring_d.data() + slot * W;
             any_partial = any_partial || !f;
         }
-        conv_col(rn.data(), out.data(), W, g.data(), R);
+        conv_col(rn.data(), out.data(), W, g, R);
         if (!any_partial) {
-            divide_row(out.data(), hs.data(), W, vs[static_cast<std::size_t>(y)]);
+            divide_row(out.data(), kn.hs.data(), W, kn.vs[static_cast<std::size_t>(y)]);
         } else {
-            conv_col(rd.data(), den.data(), W, g.data(), R);
+            conv_col(rd.data(), den.data(), W, g, R);
             for (std::size_t x = 0; x < W; ++x) out[x] = den[x] > 0.0f ? out[x] / den[x] : 0.0f;
         }
         sink(y, out.data());
     }
+}
+
+/// Streams the normalised Gaussian convolution G*(v m) / G*m (m in {0, 1}; outside the image
+/// counts as m = 0) row by row through ring buffers of 2R+1 filtered rows, R = ceil(3 sigma).
+/// src(y, v, m) fills row y (w values, v = 0 where m = 0); sink(y, out) receives the smoothed
+/// row (meaningful where m = 1). full[y] says row y has m = 1 everywhere: rows whose whole
+/// window is full skip the denominator (the product of the truncated 1-D kernel sums).
+/// src is called once per row in increasing order, and full[y] is read only after src(y).
+template <class Src, class Sink>
+void smooth_rows(int w, int h, double sigma, const std::vector<char>& full, Src&& src, Sink&& sink) {
+    const SmoothKernel kn(w, h, sigma);
+    smooth_band(kn, w, h, full, 0, h, src, sink);
+}
+
+/// Output rows per band of smooth_rows_parallel: at least 64, and 4 R (R = ceil(3 sigma)) so
+/// that the 2 R rows each band filters again stay a small share.
+inline std::size_t smooth_band_rows(double sigma) {
+    const std::size_t R = static_cast<std::size_t>(std::ceil(3.0 * sigma));
+    return std::max<std::size_t>(64, 4 * R);
+}
+
+/// smooth_rows in bands of smooth_band_rows(sigma) output rows through the hook (serially
+/// without one): the same output bits. src must not depend on the order or number of calls (a
+/// band reads the 2R rows around it again) and full[] must be filled beforehand; sink(y, out) is
+/// called once per row, from any thread, and must write only what belongs to row y.
+template <class Src, class Sink>
+Status smooth_rows_parallel(const ParallelFor& hook, int w, int h, double sigma, const std::vector<char>& full,
+                            Src&& src, Sink&& sink) {
+    const SmoothKernel kn(w, h, sigma);
+    return parallel_chunks(hook, static_cast<std::size_t>(h), smooth_band_rows(sigma),
+                           [&](std::size_t, std::size_t y0, std::size_t y1) {
+                               smooth_band(kn, w, h, full, static_cast<int>(y0), static_cast<int>(y1), src, sink);
+                           });
 }
 
 inline int find_root(std::vector<int>& parent, int a) {
@@ -2626,10 +2850,13 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     // Rows are checked as they are read (before anything is returned): full[y] says the row
     // lies in the domain, a non-finite L* in the domain is an error.
     std::vector<char> full(static_cast<std::size_t>(h), 1);
-    bool bad = false;
-    int bad_x = 0, bad_y = 0;
-    float bad_v = 0;
-    auto check_row = [&](int y) {
+    struct BadValue {
+        bool bad = false;
+        int x = 0, y = 0;
+        float v = 0;
+    };
+    BadValue bad;  // the first non-finite L* of the domain in raster order
+    auto check_row = [&](int y, BadValue& first) {
         const std::uint8_t* mr = mrow(y);
         const float* lr = lrow(y);
         bool f = true, finite = true;
@@ -2642,13 +2869,13 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
             for (int x = 0; x < w; ++x) finite = finite && std::isfinite(lr[x]);
         }
         full[static_cast<std::size_t>(y)] = f ? 1 : 0;
-        if (!finite && !bad) {
+        if (!finite && !first.bad) {
             for (int x = 0; x < w; ++x)
                 if ((!mr || mr[x]) && !std::isfinite(lr[x])) {
-                    bad = true;
-                    bad_x = r.x + x;
-                    bad_y = r.y + y;
-                    bad_v = lr[x];
+                    first.bad = true;
+                    first.x = r.x + x;
+                    first.y = r.y + y;
+                    first.v = lr[x];
                     break;
                 }
         }
@@ -2680,54 +2907,113 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
             given_lut[b] = inside ? std::uint8_t(254) : static_cast<std::uint8_t>(below);
         }
     }
-    auto sink = [&](int y, const float* vals) {
-        if (bad) return;
+    auto given_codes = [&](int y, const float* vals) {  // writes row y only
         const std::uint8_t* mr = mrow(y);
         std::int32_t* cr = code_row(y);
-        if (given) {
-            for (int x = 0; x < w; ++x) {
-                if (mr && !mr[x]) continue;
-                std::uint8_t lv = given_lut[static_cast<std::size_t>(detail::quant_bin(vals[x]))];
-                if (lv == 254) lv = static_cast<std::uint8_t>(given->level_of(vals[x]));
-                cr[x] = lv;
-            }
+        for (int x = 0; x < w; ++x) {
+            if (mr && !mr[x]) continue;
+            std::uint8_t lv = given_lut[static_cast<std::size_t>(detail::quant_bin(vals[x]))];
+            if (lv == 254) lv = static_cast<std::uint8_t>(given->level_of(vals[x]));
+            cr[x] = lv;
+        }
+    };
+    auto fitted_codes = [&](int y, const float* vals) {  // the histogram: rows in raster order
+        const std::uint8_t* mr = mrow(y);
+        std::int32_t* cr = code_row(y);
+        for (int x = 0; x < w; ++x) {
+            if (mr && !mr[x]) continue;
+            const int b = detail::quant_bin(vals[x]);
+            hist.add(vals[x], b);
+            cr[x] = b;
+        }
+    };
+    auto sink = [&](int y, const float* vals) {
+        if (bad.bad) return;
+        if (given)
+            given_codes(y, vals);
+        else
+            fitted_codes(y, vals);
+    };
+    auto load_row = [&](int y, float* v, float* m) {  // the smoothing's input row y
+        const std::uint8_t* mr = mrow(y);
+        const float* lr = lrow(y);
+        if (!mr) {
+            std::copy(lr, lr + w, v);
+            std::fill(m, m + w, 1.0f);
         } else {
             for (int x = 0; x < w; ++x) {
-                if (mr && !mr[x]) continue;
-                const int b = detail::quant_bin(vals[x]);
-                hist.add(vals[x], b);
-                cr[x] = b;
+                const bool in = mr[x] != 0;
+                v[x] = in ? lr[x] : 0.0f;
+                m[x] = in ? 1.0f : 0.0f;
             }
         }
     };
-    if (options.smooth_sigma > 1e-6) {  // (below, sigma^2 underflows: no smoothing)
-        detail::smooth_rows(w, h, options.smooth_sigma, full,
-                            [&](int y, float* v, float* m) {
-                                check_row(y);
-                                const std::uint8_t* mr = mrow(y);
-                                const float* lr = lrow(y);
-                                if (!mr) {
-                                    std::copy(lr, lr + w, v);
-                                    std::fill(m, m + w, 1.0f);
-                                } else {
-                                    for (int x = 0; x < w; ++x) {
-                                        const bool in = mr[x] != 0;
-                                        v[x] = in ? lr[x] : 0.0f;
-                                        m[x] = in ? 1.0f : 0.0f;
-                                    }
-                                }
-                                if (bad) std::fill(v, v + w, 0.0f);  // keep the arithmetic finite
-                            },
-                            sink);
+    const bool smooth = options.smooth_sigma > 1e-6;  // (below, sigma^2 underflows: no smoothing)
+    const ParallelFor& hook = options.parallel;
+    if (!hook) {
+        if (smooth) {
+            detail::smooth_rows(w, h, options.smooth_sigma, full,
+                                [&](int y, float* v, float* m) {
+                                    check_row(y, bad);
+                                    load_row(y, v, m);
+                                    if (bad.bad) std::fill(v, v + w, 0.0f);  // keep the arithmetic finite
+                                },
+                                sink);
+        } else {
+            for (int y = 0; y < h; ++y) {
+                check_row(y, bad);
+                sink(y, lrow(y));
+            }
+        }
     } else {
-        for (int y = 0; y < h; ++y) {
-            check_row(y);
-            sink(y, lrow(y));
+        // Through the hook, the same values in three steps: the rows are checked in chunks
+        // (full[] and the first bad value in raster order); they are smoothed in bands, each
+        // smoothed row turned into levels at once (given levels) or kept in its code row as
+        // float bits; the histogram of fitted levels is then filled serially in raster order.
+        const std::size_t H = static_cast<std::size_t>(h), grain = detail::segment_grain_rows;
+        std::vector<BadValue> first_bad(detail::Chunks(H, grain).count());
+        CAMO_TRY(detail::parallel_chunks(hook, H, grain, [&](std::size_t c, std::size_t y0, std::size_t y1) {
+            for (std::size_t y = y0; y < y1; ++y) check_row(static_cast<int>(y), first_bad[c]);
+        }));
+        for (const BadValue& b : first_bad)
+            if (b.bad) {
+                bad = b;
+                break;
+            }
+        if (!bad.bad) {
+            static_assert(sizeof(float) == sizeof(std::int32_t), "smoothed values are kept in the label image");
+            auto keep = [&](int y, const float* vals) {  // writes row y only
+                if (given) {
+                    given_codes(y, vals);
+                    return;
+                }
+                const std::uint8_t* mr = mrow(y);
+                std::int32_t* cr = code_row(y);
+                for (int x = 0; x < w; ++x)
+                    if (!mr || mr[x]) std::memcpy(cr + x, vals + x, sizeof(float));
+            };
+            if (smooth)
+                CAMO_TRY(detail::smooth_rows_parallel(hook, w, h, options.smooth_sigma, full, load_row, keep));
+            else if (given)
+                CAMO_TRY(detail::parallel_chunks(hook, H, grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+                    for (std::size_t y = y0; y < y1; ++y) given_codes(static_cast<int>(y), lrow(static_cast<int>(y)));
+                }));
+            if (!given) {
+                std::vector<float> vals(W);
+                for (int y = 0; y < h; ++y) {
+                    const float* v = lrow(y);
+                    if (smooth) {
+                        std::memcpy(vals.data(), code_row(y), W * sizeof(float));
+                        v = vals.data();
+                    }
+                    fitted_codes(y, v);
+                }
+            }
         }
     }
-    if (bad)
-        return detail::raise(detail::error(Errc::invalid_argument, "L at (", bad_x, ", ", bad_y, ") = ",
-                                           detail::num(bad_v), " is not allowed: must be a finite L* value"));
+    if (bad.bad)
+        return detail::raise(detail::error(Errc::invalid_argument, "L at (", bad.x, ", ", bad.y, ") = ",
+                                           detail::num(bad.v), " is not allowed: must be a finite L* value"));
     std::vector<std::uint8_t> level_of_code;
     if (given) {
         out.quant = *given;
@@ -2778,24 +3064,27 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
         // For each run, the first run of the row above and of the row below that can touch it
         // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
         std::vector<std::uint32_t> first_up(nr), first_dn(nr);  // nr <= pixels < 2^31
-        for (int y = 0; y < h; ++y) {
-            const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
-            if (y > 0) {
-                std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
-                for (std::size_t i = b; i < e; ++i) {
-                    while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
-                    first_up[i] = static_cast<std::uint32_t>(t);
+        CAMO_TRY(detail::parallel_chunks(
+            hook, static_cast<std::size_t>(h), detail::segment_grain_rows, [&](std::size_t, std::size_t ya, std::size_t yb) {
+                for (int y = static_cast<int>(ya); y < static_cast<int>(yb); ++y) {
+                    const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
+                    if (y > 0) {
+                        std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
+                        for (std::size_t i = b; i < e; ++i) {
+                            while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
+                            first_up[i] = static_cast<std::uint32_t>(t);
+                        }
+                    }
+                    if (y + 1 < h) {
+                        const std::size_t nb = row_start[static_cast<std::size_t>(y) + 2];
+                        std::size_t t = e;
+                        for (std::size_t i = b; i < e; ++i) {
+                            while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
+                            first_dn[i] = static_cast<std::uint32_t>(t);
+                        }
+                    }
                 }
-            }
-            if (y + 1 < h) {
-                const std::size_t nb = row_start[static_cast<std::size_t>(y) + 2];
-                std::size_t t = e;
-                for (std::size_t i = b; i < e; ++i) {
-                    while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
-                    first_dn[i] = static_cast<std::uint32_t>(t);
-                }
-            }
-        }
+            }));
         std::vector<std::pair<std::size_t, int>> stack;  // (run, row)
         std::size_t s = 0;
         for (int sy = 0; sy < h; ++sy) {
@@ -2879,19 +3168,35 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     std::vector<std::int64_t> edges(ns, 0);
     std::vector<int> x0(ns, w), x1(ns, -1), y0(ns, h), y1(ns, -1);
     const int IW = L.width(), IH = L.height();
+    // With a hook, the per-pixel part first (labels, the L* sum of each run) in chunks of rows;
+    // the per-segment totals below then add the same run sums in the same order.
+    std::vector<double> run_sum;
+    auto label_row = [&](int y, std::size_t t) {  // fills the labels of run t of row y, returns its L* sum
+        const detail::Run& run = runs[t];
+        std::int32_t* orow = out.labels.row(r.y + y) + r.x;
+        std::fill(orow + run.x0, orow + run.x1 + 1, run.label);
+        const float* lr = lrow(y);
+        double s = 0;
+        for (std::int32_t x = run.x0; x <= run.x1; ++x) s += static_cast<double>(lr[x]);
+        return s;
+    };
+    if (hook) {
+        run_sum.resize(nr);
+        CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(h), detail::segment_grain_rows,
+                                         [&](std::size_t, std::size_t ya, std::size_t yb) {
+                                             for (std::size_t y = ya; y < yb; ++y)
+                                                 for (std::size_t t = row_start[y]; t < row_start[y + 1]; ++t)
+                                                     run_sum[t] = label_row(static_cast<int>(y), t);
+                                         }));
+    }
     for (int y = 0; y < h; ++y) {
         const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
-        const float* lr = lrow(y);
-        std::int32_t* orow = out.labels.row(r.y + y) + r.x;
         const bool has_up = r.y + y > 0, has_down = r.y + y + 1 < IH;
         for (std::size_t t = b; t < e; ++t) {
             const detail::Run& run = runs[t];
             const std::size_t a = static_cast<std::size_t>(run.label);
             const std::int32_t len = run.x1 - run.x0 + 1;
-            std::fill(orow + run.x0, orow + run.x1 + 1, run.label);
-            double s = 0;
-            for (std::int32_t x = run.x0; x <= run.x1; ++x) s += static_cast<double>(lr[x]);
-            sumL[a] += s;
+            sumL[a] += hook ? run_sum[t] : label_row(y, t);
             px[a] += static_cast<std::size_t>(len);
             x0[a] = std::min<std::int32_t>(x0[a], run.x0);  // (newlib's int32_t is long, not int)
             x1[a] = std::max<std::int32_t>(x1[a], run.x1);
@@ -3996,13 +4301,22 @@ inline void tridiagonalize(std::vector<double>& m, std::size_t n, std::vector<do
         }
         double ss = 0;
         for (std::size_t i = 0; i < len; ++i) ss += (x[i] / scale) * (x[i] / scale);
-        const double sigma = scale * std::sqrt(ss);
+        // v is kept divided by s2, the power of two of `scale`: H = I - beta v v^T does not
+        // depend on v's length, and unscaled a column of 1e-155 gives a v^T v that underflows
+        // to 0, beta = inf and NaN (rank-deficient matrices shrink their columns that fast).
+        // Dividing by a power of two is exact: where the unscaled arithmetic did not underflow,
+        // the results are the same bit for bit.
+        int e = 0;
+        (void)std::frexp(scale, &e);
+        const double s2 = std::ldexp(1.0, e);
+        const double sigma = (scale / s2) * std::sqrt(ss);  // |x| / s2
+        for (std::size_t i = 0; i < len; ++i) x[i] /= s2;
         const double alpha = x[0] > 0 ? -sigma : sigma;
         const double vtv = 2.0 * sigma * sigma - 2.0 * x[0] * alpha;
-        x[0] -= alpha;  // x is now v
+        x[0] -= alpha;  // x is now v / s2
         const double beta = 2.0 / vtv;
         betas[k] = beta;
-        b[k] = alpha;
+        b[k] = alpha * s2;
         // p = beta * S v over the trailing block S = m[k+1.., k+1..]
         double vp = 0;
         for (std::size_t i = 0; i < len; ++i) {
@@ -4145,9 +4459,16 @@ inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<d
                 return detail::raise(detail::error(Errc::invalid_argument, "A is not symmetric: A[", i, ",", j, "] = ",
                                                    A[i * N + j], " but A[", j, ",", i, "] = ", A[j * N + i],
                                                    "; a symmetric matrix is required"));
+    // The work is done on A / 2^e with its largest entry in [0.5, 1): squares of the
+    // couplings neither overflow (A ~ 1e300) nor underflow (A ~ 1e-300), and scaling by a power
+    // of two is exact, so for a matrix of ordinary size the results are the unscaled ones, bit
+    // for bit. The eigenvalues are scaled back at the end.
+    int e = 0;
+    if (amax > 0) (void)std::frexp(amax, &e);
     std::vector<double> m(N * N);
     for (std::size_t i = 0; i < N; ++i)
-        for (std::size_t j = 0; j < N; ++j) m[i * N + j] = 0.5 * (A[i * N + j] + A[j * N + i]);
+        for (std::size_t j = 0; j < N; ++j)
+            m[i * N + j] = 0.5 * (std::ldexp(A[i * N + j], -e) + std::ldexp(A[j * N + i], -e));
     std::vector<double> a, b, q;
     detail::tridiagonalize(m, N, a, b, q);
     // vt = Q^T: row r is column r of Q.
@@ -4167,7 +4488,7 @@ inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<d
         for (std::size_t j = 1; j < N; ++j)
             if (std::fabs(src[j]) > std::fabs(src[big])) big = j;
         const double sign = src[big] < 0 ? -1.0 : 1.0;
-        values[r] = a[order[r]];
+        values[r] = std::ldexp(a[order[r]], e);
         for (std::size_t j = 0; j < N; ++j) vectors[r * N + j] = sign * src[j] + 0.0;
     }
     return Status();
@@ -4300,6 +4621,7 @@ CAMO_NAMESPACE_END
 #define CAMO_KMEANS_HPP
 
 // #include "error.hpp" (amalgamated)
+// #include "parallel.hpp" (amalgamated)
 // #include "progress.hpp" (amalgamated)
 // #include "random.hpp" (amalgamated)
 
@@ -4319,6 +4641,10 @@ struct KMeansOptions {
     std::uint64_t seed = 1;     ///< seed of the k-means++ draws
     double tolerance = 1e-4;    ///< stop when an iteration lowers the objective by less than this fraction
     ProgressFn progress;        ///< optional; called once per iteration with stage "kmeans"
+    /// Optional parallel-for hook (parallel.hpp) for the row loops (seeding, assignment, own
+    /// distances), the mean update and the centroid neighbour lists. The result is the same bytes
+    /// with or without it.
+    ParallelFor parallel;
 };
 
 /// The result. The number of clusters `k` is min(options.k, number of distinct rows): the
@@ -4335,6 +4661,14 @@ struct KMeans {
 };
 
 namespace detail {
+
+/// Rows per parallel chunk (a multiple of the seeding's 64-row blocks) and centroids per chunk;
+/// fixed, so chunk boundaries depend on the problem size only.
+inline constexpr std::size_t km_row_grain = 1024;
+inline constexpr std::size_t km_cluster_grain = 32;
+/// A seeding step goes through the hook only when it is worth a hook call: rows + (distances
+/// computed by the previous step) * dim / 4 at least this much (about 0.2 ms of work).
+inline constexpr std::size_t km_min_parallel_work = std::size_t(1) << 16;
 
 /// Squared Euclidean distance, summed in float over 4 interleaved lanes (lane l takes the
 /// dimensions l, l+4, ...; then (l0 + l1) + (l2 + l3)): a fixed order on every platform.
@@ -4386,31 +4720,43 @@ struct CentroidBlocks {
 
 /// For every centroid a: the other centroids c with |c - a| < radius[a], sorted by that
 /// distance (then index), as (distance, index) pairs in list[start[a] .. start[a+1]); and
-/// half[a] = half the distance to the nearest other centroid (Hamerly's s).
+/// half[a] = half the distance to the nearest other centroid (Hamerly's s). Built in chunks of
+/// centroids (through the hook when one is set), concatenated in chunk order.
 struct NeighbourLists {
     std::vector<std::size_t> start;
     std::vector<std::pair<double, int>> list;
     std::vector<double> half;
-    void build(const std::vector<float>& c, std::size_t k, std::size_t dim, const CentroidBlocks& cb,
-               const std::vector<double>& radius, std::vector<float>& scratch) {
-        start.assign(1, 0);
-        list.clear();
+    Status build(const std::vector<float>& c, std::size_t k, std::size_t dim, const CentroidBlocks& cb,
+                 const std::vector<double>& radius, const ParallelFor& hook) {
         half.assign(k, std::numeric_limits<double>::infinity());
-        for (std::size_t a = 0; a < k; ++a) {
-            cb.all_distances(&c[a * dim], scratch.data());
-            float best = std::numeric_limits<float>::infinity();
-            const double r2 = radius[a] * radius[a];
-            const std::size_t first = list.size();
-            for (std::size_t j = 0; j < k; ++j) {
-                if (j == a) continue;
-                const float d = scratch[j];
-                if (d < best) best = d;
-                if (double(d) < r2) list.emplace_back(std::sqrt(double(d)), int(j));
+        std::vector<std::size_t> len(k, 0);
+        std::vector<std::vector<std::pair<double, int>>> part(Chunks(k, km_cluster_grain).count());
+        Status s = parallel_chunks(hook, k, km_cluster_grain, [&](std::size_t ci, std::size_t a0, std::size_t a1) {
+            std::vector<float> scratch(cb.blocks * 8);
+            std::vector<std::pair<double, int>>& out = part[ci];
+            for (std::size_t a = a0; a < a1; ++a) {
+                cb.all_distances(&c[a * dim], scratch.data());
+                float best = std::numeric_limits<float>::infinity();
+                const double r2 = radius[a] * radius[a];
+                const std::size_t first = out.size();
+                for (std::size_t j = 0; j < k; ++j) {
+                    if (j == a) continue;
+                    const float d = scratch[j];
+                    if (d < best) best = d;
+                    if (double(d) < r2) out.emplace_back(std::sqrt(double(d)), int(j));
+                }
+                std::sort(out.begin() + std::ptrdiff_t(first), out.end());
+                len[a] = out.size() - first;
+                half[a] = 0.5 * std::sqrt(double(best));
             }
-            std::sort(list.begin() + std::ptrdiff_t(first), list.end());
-            start.push_back(list.size());
-            half[a] = 0.5 * std::sqrt(double(best));
-        }
+        });
+        if (!s.ok()) return s;
+        start.assign(k + 1, 0);
+        for (std::size_t a = 0; a < k; ++a) start[a + 1] = start[a] + len[a];
+        list.clear();
+        list.reserve(start[k]);
+        for (const auto& p : part) list.insert(list.end(), p.begin(), p.end());
+        return Status();
     }
 };
 
@@ -4467,11 +4813,18 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
         for (std::size_t i = b * B, e = std::min(n, b * B + B); i < e; ++i) s += double(mind[i]);
         bsum[b] = s;
     };
+    // Row chunks are whole blocks (km_row_grain is a multiple of B), so a chunk owns its blocks.
+    static_assert(detail::km_row_grain % 64 == 0, "row chunks must be whole blocks");
+    const ParallelFor& hook = opt.parallel;
+    const ParallelFor no_hook;
+    std::size_t tested = n;  // rows whose distance to the newest seed was computed
     {
         const std::size_t first = std::size_t(rng.below(n));
         cent.insert(cent.end(), X(first), X(first) + D);
-        for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), X(first), D);
-        for (std::size_t b = 0; b < nblocks; ++b) block_sum(b);
+        CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, [&](std::size_t, std::size_t b0, std::size_t b1) {
+            for (std::size_t i = b0; i < b1; ++i) mind[i] = detail::km_sqdist(X(i), X(first), D);
+            for (std::size_t b = b0 / B; b * B < b1; ++b) block_sum(b);
+        }));
     }
     std::vector<double> cc4;
     std::size_t K = 1;
@@ -4507,20 +4860,32 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
         // (the margin keeps the proof safe from rounding)
         for (std::size_t j = 0; j < K; ++j) cc4[j] = 0.25 * double(detail::km_sqdist(c, &cent[j * D], D)) * (1.0 - 1e-5);
         cent.insert(cent.end(), c, c + D);
-        for (std::size_t i = 0; i < n; ++i) {
-            if (!(cc4[std::size_t(assign[i])] < double(mind[i]))) continue;
-            const float d = detail::km_sqdist(X(i), c, D);
-            if (d < mind[i]) {
-                mind[i] = d;
-                assign[i] = int(K);
-                dirty[i / B] = 1;
-            }
-        }
-        for (std::size_t b = 0; b < nblocks; ++b)
-            if (dirty[b]) {
-                block_sum(b);
-                dirty[b] = 0;
-            }
+        // Through the hook only when the step is large enough to pay for a hook call (every row
+        // and block is updated alike either way).
+        const ParallelFor& seed_hook = n + tested * D / 4 >= detail::km_min_parallel_work ? hook : no_hook;
+        tested = 0;
+        CAMO_TRY(detail::parallel_reduce(
+            seed_hook, n, detail::km_row_grain, tested,
+            [&](std::size_t, std::size_t b0, std::size_t b1) {
+                std::size_t t = 0;
+                for (std::size_t i = b0; i < b1; ++i) {
+                    if (!(cc4[std::size_t(assign[i])] < double(mind[i]))) continue;
+                    ++t;
+                    const float d = detail::km_sqdist(X(i), c, D);
+                    if (d < mind[i]) {
+                        mind[i] = d;
+                        assign[i] = int(K);
+                        dirty[i / B] = 1;
+                    }
+                }
+                for (std::size_t b = b0 / B; b * B < b1; ++b)
+                    if (dirty[b]) {
+                        block_sum(b);
+                        dirty[b] = 0;
+                    }
+                return t;
+            },
+            [](std::size_t a, std::size_t v) { return a + v; }));
         ++K;
     }
     CAMO_TRY(progress.report("kmeans", 0.0));
@@ -4535,31 +4900,39 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
 
     // ---- Lloyd iterations with Hamerly's bounds ----
     std::vector<double> lower(n, 0.0);  // lower bound on the distance to the second-nearest centroid
-    std::vector<double> sums(K * D), drift(K), radius(K);
+    std::vector<double> drift(K), radius(K);
     detail::NeighbourLists nb;
-    std::vector<std::size_t> count(K);
-    std::vector<float> oldc, scratch((K + 7) / 8 * 8);
+    std::vector<std::size_t> count(K), mstart(K + 1), members(n), fill(K);
+    std::vector<float> oldc;
     detail::CentroidBlocks blocks;
+    auto own_distances = [&](std::size_t, std::size_t b0, std::size_t b1) {
+        for (std::size_t i = b0; i < b1; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+    };
     for (int it = 1; it <= opt.max_iterations; ++it) {
-        // mean update
-        std::fill(sums.begin(), sums.end(), 0.0);
+        // mean update: the members of each cluster in row order (a counting sort), then each
+        // cluster's sums in that order, so every sum is formed as by one pass over the rows
         std::fill(count.begin(), count.end(), std::size_t(0));
-        for (std::size_t i = 0; i < n; ++i) {
-            const std::size_t a = std::size_t(assign[i]);
-            double* sp = &sums[a * D];
-            const float* x = X(i);
-            for (std::size_t d = 0; d < D; ++d) sp[d] += double(x[d]);
-            ++count[a];
-        }
+        for (std::size_t i = 0; i < n; ++i) ++count[std::size_t(assign[i])];
+        for (std::size_t j = 0; j < K; ++j) mstart[j + 1] = mstart[j] + count[j];
+        std::copy(mstart.begin(), mstart.end() - 1, fill.begin());
+        for (std::size_t i = 0; i < n; ++i) members[fill[std::size_t(assign[i])]++] = i;
         oldc = cent;
+        CAMO_TRY(detail::parallel_chunks(hook, K, detail::km_cluster_grain, [&](std::size_t, std::size_t j0, std::size_t j1) {
+            std::vector<double> sum(D);
+            for (std::size_t j = j0; j < j1; ++j) {
+                if (count[j] == 0) continue;
+                std::fill(sum.begin(), sum.end(), 0.0);
+                for (std::size_t m = mstart[j]; m < mstart[j + 1]; ++m) {
+                    const float* x = X(members[m]);
+                    for (std::size_t d = 0; d < D; ++d) sum[d] += double(x[d]);
+                }
+                const double cnt = double(count[j]);
+                for (std::size_t d = 0; d < D; ++d) cent[j * D + d] = static_cast<float>(sum[d] / cnt);
+            }
+        }));
         bool relocated = false;
-        for (std::size_t j = 0; j < K; ++j) {
-            if (count[j] == 0) continue;
-            const double cnt = double(count[j]);
-            for (std::size_t d = 0; d < D; ++d) cent[j * D + d] = static_cast<float>(sums[j * D + d] / cnt);
-        }
         // own distances after the update; empty clusters take the farthest rows
-        for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+        CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, own_distances));
         for (std::size_t j = 0; j < K; ++j) {
             if (count[j] != 0) continue;
             std::size_t far = 0;
@@ -4575,8 +4948,7 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
             }
             relocated = true;
         }
-        if (relocated)
-            for (std::size_t i = 0; i < n; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+        if (relocated) CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, own_distances));
         // bounds follow the centroid motion
         double max1 = 0, max2 = 0;
         std::size_t arg1 = 0;
@@ -4603,74 +4975,78 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
             r = std::max(r, 2.0 * std::sqrt(double(mind[i])) * (1.0 + 1e-5) + 1e-30);
         }
         blocks.build(cent.data(), K, D);
-        nb.build(cent, K, D, blocks, radius, scratch);
-        // assignment
+        CAMO_TRY(nb.build(cent, K, D, blocks, radius, hook));
+        // assignment: rows are independent; the changes are counted per chunk and the objective
+        // is summed afterwards in row order
         std::size_t changed = 0;
-        double obj = 0;
-        for (std::size_t i = 0; i < n; ++i) {
-            const std::size_t a = std::size_t(assign[i]);
-            const double u = std::sqrt(double(mind[i]));
-            const double m = std::max(nb.half[a], lower[i]);
-            // the relative margins keep the proofs safe from the float rounding of the distances
-            if (u < m * (1.0 - 1e-5)) {
-                obj += double(mind[i]);
-                continue;
-            }
-            float b1 = mind[i];
-            std::size_t arg = a;
-            float b2 = std::numeric_limits<float>::infinity();  // squared distance to the second nearest
-            bool complete = false;
-            const float* x = X(i);
-            if (4 * (nb.start[a + 1] - nb.start[a]) >= K) {
-                // a long list: comparing with all centroids, 8 at a time, is faster
-                blocks.all_distances(x, scratch.data());
-                b1 = std::numeric_limits<float>::infinity();
-                for (std::size_t c = 0; c < K; ++c) {
-                    const float d = scratch[c];
-                    if (d < b1) {
-                        b2 = b1;
-                        b1 = d;
-                        arg = c;
-                    } else if (d < b2) {
-                        b2 = d;
+        CAMO_TRY(detail::parallel_reduce(
+            hook, n, detail::km_row_grain, changed,
+            [&](std::size_t, std::size_t i0, std::size_t i1) {
+                std::size_t ch = 0;
+                std::vector<float> scratch(blocks.blocks * 8);
+                for (std::size_t i = i0; i < i1; ++i) {
+                    const std::size_t a = std::size_t(assign[i]);
+                    const double u = std::sqrt(double(mind[i]));
+                    const double m = std::max(nb.half[a], lower[i]);
+                    // the relative margins keep the proofs safe from the float rounding of the distances
+                    if (u < m * (1.0 - 1e-5)) continue;
+                    float b1 = mind[i];
+                    std::size_t arg = a;
+                    float b2 = std::numeric_limits<float>::infinity();  // squared distance to the second nearest
+                    bool complete = false;
+                    const float* x = X(i);
+                    if (4 * (nb.start[a + 1] - nb.start[a]) >= K) {
+                        // a long list: comparing with all centroids, 8 at a time, is faster
+                        blocks.all_distances(x, scratch.data());
+                        b1 = std::numeric_limits<float>::infinity();
+                        for (std::size_t c = 0; c < K; ++c) {
+                            const float d = scratch[c];
+                            if (d < b1) {
+                                b2 = b1;
+                                b1 = d;
+                                arg = c;
+                            } else if (d < b2) {
+                                b2 = d;
+                            }
+                        }
+                        if (arg != a) ++ch;
+                        assign[i] = int(arg);
+                        mind[i] = b1;
+                        lower[i] = K > 1 ? std::sqrt(double(b2)) : std::numeric_limits<double>::infinity();
+                        continue;
                     }
+                    for (std::size_t e = nb.start[a];; ++e) {
+                        if (e == nb.start[a + 1]) {
+                            complete = true;
+                            break;
+                        }
+                        // no later centroid can be nearer than the second nearest so far once
+                        // |c - a| - u >= sqrt(b2) (a margin keeps it safe from rounding)
+                        const double gap = (nb.list[e].first - u) * (1.0 - 1e-5);
+                        if (gap > 0 && gap * gap >= double(b2)) break;
+                        const std::size_t c = std::size_t(nb.list[e].second);
+                        const float d = detail::km_sqdist(x, &cent[c * D], D);
+                        if (d < b1 || (d == b1 && c < arg)) {
+                            b2 = b1;
+                            b1 = d;
+                            arg = c;
+                        } else if (d < b2) {
+                            b2 = d;
+                        }
+                    }
+                    double second = std::sqrt(double(b2));
+                    // centroids outside the list are at least radius - u away
+                    if (complete) second = std::min(second, (radius[a] - u) * (1.0 - 1e-5));
+                    if (arg != a) ++ch;
+                    assign[i] = int(arg);
+                    mind[i] = b1;
+                    lower[i] = K > 1 ? second : std::numeric_limits<double>::infinity();
                 }
-                if (arg != a) ++changed;
-                assign[i] = int(arg);
-                mind[i] = b1;
-                lower[i] = K > 1 ? std::sqrt(double(b2)) : std::numeric_limits<double>::infinity();
-                obj += double(b1);
-                continue;
-            }
-            for (std::size_t e = nb.start[a];; ++e) {
-                if (e == nb.start[a + 1]) {
-                    complete = true;
-                    break;
-                }
-                // no later centroid can be nearer than the second nearest so far once
-                // |c - a| - u >= sqrt(b2) (a margin keeps it safe from rounding)
-                const double gap = (nb.list[e].first - u) * (1.0 - 1e-5);
-                if (gap > 0 && gap * gap >= double(b2)) break;
-                const std::size_t c = std::size_t(nb.list[e].second);
-                const float d = detail::km_sqdist(x, &cent[c * D], D);
-                if (d < b1 || (d == b1 && c < arg)) {
-                    b2 = b1;
-                    b1 = d;
-                    arg = c;
-                } else if (d < b2) {
-                    b2 = d;
-                }
-            }
-            double second = std::sqrt(double(b2));
-            // centroids outside the list are at least radius - u away
-            if (complete) second = std::min(second, (radius[a] - u) * (1.0 - 1e-5));
-            const double b2root = second;
-            if (arg != a) ++changed;
-            assign[i] = int(arg);
-            mind[i] = b1;
-            lower[i] = K > 1 ? b2root : std::numeric_limits<double>::infinity();
-            obj += double(b1);
-        }
+                return ch;
+            },
+            [](std::size_t acc, std::size_t v) { return acc + v; }));
+        double obj = 0;
+        for (std::size_t i = 0; i < n; ++i) obj += double(mind[i]);
         const double prev = res.objective_history.back();
         res.objective_history.push_back(obj);
         res.iterations = it;
@@ -4716,6 +5092,7 @@ CAMO_NAMESPACE_END
 
 // #include "error.hpp" (amalgamated)
 // #include "kmeans.hpp" (amalgamated)
+// #include "parallel.hpp" (amalgamated)
 // #include "pca.hpp" (amalgamated)
 // #include "progress.hpp" (amalgamated)
 // #include "random.hpp" (amalgamated)
@@ -4726,6 +5103,7 @@ CAMO_NAMESPACE_END
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <utility>
 #include <vector>
 
@@ -4747,12 +5125,21 @@ struct SearchIndexOptions {
                                  ///< each group into a share proportional to its rows (much faster)
     std::uint64_t seed = 1;      ///< k-means++ seed
     ProgressFn progress;         ///< optional; stages "pca" and "kmeans"
+    /// Optional parallel-for hook (parallel.hpp) for build(): the PCA projection of the rows and
+    /// the cluster boxes (and, in exact mode, kept for nearest() / nearest_k(), which then scan
+    /// the rows in parallel chunks). The same results with or without it.
+    ParallelFor parallel;
 };
 // Why min_components: when one direction dominates the variance (flat segment-map levels that
 // are large next to the texture values), 80% of the energy is a single component, and k-means
 // on it cuts the database into slabs that are useless for nearest-neighbour search.
 
 namespace detail {
+
+/// Rows and clusters per parallel chunk (fixed: the chunk boundaries never depend on the hook).
+inline constexpr std::size_t nn_grain_rows = 1024;
+inline constexpr std::size_t nn_grain_clusters = 16;
+inline constexpr std::size_t nn_grain_scan = 4096;  // rows per chunk of an exact search
 
 inline float nn_lane_sum(const float* a) { return ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7])); }
 
@@ -4828,29 +5215,73 @@ inline float nn_weighted_distance(const float* x, const float* q, const float* w
     return nn_lane_sum(acc) + bias;
 }
 
-/// Rank key of a cluster: lb + (sum_d w_d (mean_d - q_d)^2) / 8, where lb = sum_d w_d *
-/// (distance from q_d to [lo_d, hi_d])^2 is a lower bound on the distance of every row of the
-/// cluster (stored in `lb`). Returns early, with a value > limit, once the key exceeds `limit`.
-inline float nn_cluster_key(const float* lo, const float* hi, const float* mean, const float* q, const float* w,
-                            const NnChunks& ch, float limit, float& lb) {
+/// The cluster boxes (bounding boxes and means) of K clusters, stored chunk-major so that a pass
+/// over all clusters reads each used chunk as one sequential stream: for every full 8-wide chunk
+/// j of dimensions and every cluster c, 24 floats at (j * K + c) * 24: the 8 lows, the 8 highs,
+/// the 8 means; the partial chunk at the end [dim / 8 * 8, dim) separately, per cluster its nt
+/// lows, nt highs, nt means (nt = dim % 8).
+struct NnBoxes {
+    std::size_t K = 0, dim = 0;
+    std::vector<float> full, tail;
+    void reset(std::size_t k, std::size_t d) {
+        K = k;
+        dim = d;
+        full.assign(k * (d / 8) * 24, 0.0f);
+        tail.assign(k * 3 * (d % 8), 0.0f);
+    }
+    void set(std::size_t c, const float* lo, const float* hi, const float* mean) {
+        const std::size_t t0 = dim / 8 * 8, nt = dim - t0;
+        for (std::size_t o = 0; o < t0; o += 8) {
+            float* b = full.data() + ((o / 8) * K + c) * 24;
+            for (std::size_t l = 0; l < 8; ++l) b[l] = lo[o + l], b[8 + l] = hi[o + l], b[16 + l] = mean[o + l];
+        }
+        float* t = tail.data() + c * 3 * nt;
+        for (std::size_t j = 0; j < nt; ++j) t[j] = lo[t0 + j], t[nt + j] = hi[t0 + j], t[2 * nt + j] = mean[t0 + j];
+    }
+    const float* chunk(std::size_t o, std::size_t c) const { return full.data() + ((o / 8) * K + c) * 24; }
+    const float* tail_of(std::size_t c) const { return tail.data() + c * 3 * (dim % 8); }
+};
+
+/// The 16 float lanes of a cluster key (8 for the bound, 8 for the mean term): dimension o + l of
+/// every 8-wide chunk o goes to lane l, the partial chunk at the end to the lanes from 0.
+struct NnLanes {
+    float a[8];
+    float b[8];
+    static NnLanes zero() {
+        NnLanes l;
+        for (std::size_t k = 0; k < 8; ++k) l.a[k] = l.b[k] = 0.0f;
+        return l;
+    }
+    float bound() const { return nn_lane_sum(a); }
+    float key() const { return nn_lane_sum(a) + 0.125f * nn_lane_sum(b); }
+};
+
+/// Adds the query's chunks [c0, c1) (indices into ch.full) to the lanes of cluster cl, and after
+/// every `step` of them (counted from c0) checks the key so far: false, with partial lanes, as
+/// soon as it exceeds `limit` (every term is >= 0 and float addition is monotone, so the
+/// complete key would too).
+/// `fresh`: the lanes start at 0 (their contents are not read).
+inline bool nn_key_chunks(const NnBoxes& bx, std::size_t cl, const float* q, const float* w, const NnChunks& ch,
+                          std::size_t c0, std::size_t c1, std::size_t step, float limit, NnLanes& lanes,
+                          bool fresh = false) {
     const std::uint32_t* chunks = ch.full.data();
-    const std::size_t n = ch.full.size();
-    std::size_t c = 0;
-    float a[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    float b[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    std::size_t c = c0;
 #if CAMO_DETAIL_NN_VECTOR
     const nn_f4 zero = {0, 0, 0, 0};
     nn_f4 a0 = zero, a1 = zero, b0 = zero, b1 = zero;
-    while (c < n) {
-        const std::size_t end = std::min(n, c + 4);
+    if (!fresh) a0 = nn_load4(lanes.a), a1 = nn_load4(lanes.a + 4), b0 = nn_load4(lanes.b), b1 = nn_load4(lanes.b + 4);
+    bool ok = true;
+    while (c < c1) {
+        const std::size_t end = std::min(c1, c + step);
         for (; c < end; ++c) {
             const std::size_t o = chunks[c];
+            const float* bo = bx.chunk(o, cl);
             for (std::size_t h = 0; h < 8; h += 4) {
                 const nn_f4 qv = nn_load4(q + o + h), wv = nn_load4(w + o + h);
-                const nn_f4 below = nn_load4(lo + o + h) - qv, above = qv - nn_load4(hi + o + h);
+                const nn_f4 below = nn_load4(bo + h) - qv, above = qv - nn_load4(bo + 8 + h);
                 nn_f4 out = below > above ? below : above;
                 out = out > zero ? out : zero;
-                const nn_f4 t = nn_load4(mean + o + h) - qv;
+                const nn_f4 t = nn_load4(bo + 16 + h) - qv;
                 if (h == 0) {
                     a0 += wv * (out * out);
                     b0 += wv * (t * t);
@@ -4860,47 +5291,69 @@ inline float nn_cluster_key(const float* lo, const float* hi, const float* mean,
                 }
             }
         }
-        const float bound = nn_sum8(a0, a1);
-        const float key = bound + 0.125f * nn_sum8(b0, b1);
-        if (key > limit) {
-            lb = bound;
-            return key;
+        if (nn_sum8(a0, a1) + 0.125f * nn_sum8(b0, b1) > limit) {
+            ok = false;
+            break;
         }
     }
-    nn_store8(a0, a1, a);
-    nn_store8(b0, b1, b);
+    nn_store8(a0, a1, lanes.a);
+    nn_store8(b0, b1, lanes.b);
+    return ok;
 #else
-    while (c < n) {
-        const std::size_t end = std::min(n, c + 4);
+    float* a = lanes.a;
+    float* b = lanes.b;
+    if (fresh)
+        for (std::size_t l = 0; l < 8; ++l) a[l] = b[l] = 0.0f;
+    while (c < c1) {
+        const std::size_t end = std::min(c1, c + step);
         for (; c < end; ++c) {
             const std::size_t o = chunks[c];
+            const float* bo = bx.chunk(o, cl);
             for (std::size_t l = 0; l < 8; ++l) {
-                const float below = lo[o + l] - q[o + l], above = q[o + l] - hi[o + l];
+                const float below = bo[l] - q[o + l], above = q[o + l] - bo[8 + l];
                 float out = below > above ? below : above;
                 out = out > 0.0f ? out : 0.0f;
-                const float t = mean[o + l] - q[o + l];
+                const float t = bo[16 + l] - q[o + l];
                 a[l] += w[o + l] * (out * out);
                 b[l] += w[o + l] * (t * t);
             }
         }
-        const float bound = nn_lane_sum(a);
-        const float key = bound + 0.125f * nn_lane_sum(b);
-        if (key > limit) {
-            lb = bound;
-            return key;
-        }
+        if (lanes.key() > limit) return false;
     }
+    return true;
 #endif
+}
+
+/// Adds the query's partial chunk at the end (if used) to the lanes and returns the key (the
+/// bound in `lb`).
+inline float nn_key_finish(const NnBoxes& bx, std::size_t cl, const float* q, const float* w, const NnChunks& ch,
+                           NnLanes& lanes, float& lb) {
+    const std::size_t t0 = ch.dim / 8 * 8, nt = ch.dim - t0;
+    const float* bt = ch.tail < ch.dim ? bx.tail_of(cl) : nullptr;
     for (std::size_t d = ch.tail; d < ch.dim; ++d) {
-        const float below = lo[d] - q[d], above = q[d] - hi[d];
+        const std::size_t j = d - t0;
+        const float below = bt[j] - q[d], above = q[d] - bt[nt + j];
         float out = below > above ? below : above;
         out = out > 0.0f ? out : 0.0f;
-        const float t = mean[d] - q[d];
-        a[d - ch.tail] += w[d] * (out * out);
-        b[d - ch.tail] += w[d] * (t * t);
+        const float t = bt[2 * nt + j] - q[d];
+        lanes.a[d - ch.tail] += w[d] * (out * out);
+        lanes.b[d - ch.tail] += w[d] * (t * t);
     }
-    lb = nn_lane_sum(a);
-    return lb + 0.125f * nn_lane_sum(b);
+    lb = lanes.bound();
+    return lanes.key();
+}
+
+/// Rank key of cluster c: lb + (sum_d w_d (mean_d - q_d)^2) / 8, where lb = sum_d w_d *
+/// (distance from q_d to [lo_d, hi_d])^2 is a lower bound on the distance of every row of the
+/// cluster (stored in `lb`). Returns early, with a value > limit, once the key exceeds `limit`.
+inline float nn_cluster_key(const NnBoxes& bx, std::size_t cl, const float* q, const float* w, const NnChunks& ch,
+                            float limit, float& lb) {
+    NnLanes lanes = NnLanes::zero();
+    if (!nn_key_chunks(bx, cl, q, w, ch, 0, ch.full.size(), 4, limit, lanes)) {
+        lb = lanes.bound();
+        return lanes.key();
+    }
+    return nn_key_finish(bx, cl, q, w, ch, lanes, lb);
 }
 
 }  // namespace detail
@@ -4962,16 +5415,20 @@ public:
         if (opt.kmeans_iterations < 0)
             return detail::raise(detail::error(Errc::invalid_argument, "kmeans_iterations = ", opt.kmeans_iterations,
                                                " is not allowed: must be 0 or more"));
-        for (std::size_t i = 0; i < data.size(); ++i)
+        double max_abs = 0;
+        for (std::size_t i = 0; i < data.size(); ++i) {
             if (!std::isfinite(data[i]))
                 return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
                                                    " is not allowed: every value must be finite"));
+            max_abs = std::max(max_abs, double(std::fabs(data[i])));
+        }
 
         SearchIndex ix;
         ix.mode_ = opt.mode;
         ix.rows_ = rows;
         ix.dim_ = dim;
         ix.probe_ = opt.probe_clusters;
+        ix.max_abs_ = max_abs;
         ix.ones_.assign(D, 1.0f);
         {
             // per-dimension variance (on at most 4096 evenly spaced rows), to order a query's chunks
@@ -4992,6 +5449,7 @@ public:
         }
         if (opt.mode == SearchMode::exact) {
             ix.data_ = std::move(data);
+            ix.parallel_ = opt.parallel;
             return ix;
         }
 
@@ -5031,22 +5489,24 @@ public:
         {
             detail::CentroidBlocks bt;  // its layout, with "centroid" c = basis row c
             bt.build(pca.basis.data(), P, D);
-            std::vector<float> xc(D);
-            for (std::size_t i = 0; i < rows; ++i) {
-                const float* x = data.data() + i * D;
-                for (std::size_t d = 0; d < D; ++d) xc[d] = x[d] - pca.mean[d];
-                float* out = proj.data() + i * P;
-                for (std::size_t g = 0; g < bt.blocks; ++g) {
-                    const float* b = bt.v.data() + g * D * 8;
-                    float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-                    for (std::size_t d = 0; d < D; ++d) {
-                        const float v = xc[d];
-                        for (int l = 0; l < 8; ++l) acc[l] += v * b[d * 8 + std::size_t(l)];
+            CAMO_TRY(detail::parallel_chunks(opt.parallel, rows, detail::nn_grain_rows, [&](std::size_t, std::size_t i0, std::size_t i1) {
+                std::vector<float> xc(D);
+                for (std::size_t i = i0; i < i1; ++i) {
+                    const float* x = data.data() + i * D;
+                    for (std::size_t d = 0; d < D; ++d) xc[d] = x[d] - pca.mean[d];
+                    float* out = proj.data() + i * P;
+                    for (std::size_t g = 0; g < bt.blocks; ++g) {
+                        const float* b = bt.v.data() + g * D * 8;
+                        float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+                        for (std::size_t d = 0; d < D; ++d) {
+                            const float v = xc[d];
+                            for (int l = 0; l < 8; ++l) acc[l] += v * b[d * 8 + std::size_t(l)];
+                        }
+                        const std::size_t m = std::min<std::size_t>(8, P - g * 8);
+                        for (std::size_t l = 0; l < m; ++l) out[g * 8 + l] = acc[l];
                     }
-                    const std::size_t m = std::min<std::size_t>(8, P - g * 8);
-                    for (std::size_t l = 0; l < m; ++l) out[g * 8 + l] = acc[l];
                 }
-            }
+            }));
         }
         // k-means on the reduced vectors
         const std::size_t want = std::max<std::size_t>(
@@ -5057,6 +5517,7 @@ public:
             KMeansOptions ko;
             ko.max_iterations = opt.kmeans_iterations;
             ko.seed = opt.seed;
+            ko.parallel = opt.parallel;
             const std::size_t top =
                 opt.two_level && want > 64 ? std::size_t(std::lround(std::sqrt(double(want)))) : want;
             ko.k = int(top);
@@ -5110,6 +5571,7 @@ public:
                         std::copy(proj.begin() + std::ptrdiff_t(members[m0 + m] * P),
                                   proj.begin() + std::ptrdiff_t(members[m0 + m] * P + P), sub.begin() + std::ptrdiff_t(m * P));
                     KMeansOptions so;
+                    so.parallel = opt.parallel;
                     so.k = int(share[t]);
                     so.max_iterations = opt.kmeans_iterations;
                     so.seed = seeds.fork(t).next();
@@ -5169,27 +5631,30 @@ public:
         ix.data_ = std::move(data);
         // means and bounding boxes
         ix.centroids_.assign(K * D, 0.0f);
-        ix.lo_.assign(K * D, 0.0f);
-        ix.hi_.assign(K * D, 0.0f);
-        std::vector<double> sum(D);
-        for (std::size_t c = 0; c < K; ++c) {
-            float* lo = ix.lo_.data() + c * D;
-            float* hi = ix.hi_.data() + c * D;
-            const float* first = ix.data_.data() + ix.start_[c] * D;
-            std::copy(first, first + D, lo);
-            std::copy(first, first + D, hi);
-            std::fill(sum.begin(), sum.end(), 0.0);
-            for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
-                const float* x = ix.data_.data() + p * D;
-                for (std::size_t d = 0; d < D; ++d) {
-                    sum[d] += double(x[d]);
-                    lo[d] = std::min(lo[d], x[d]);
-                    hi[d] = std::max(hi[d], x[d]);
+        ix.boxes_.reset(K, D);
+        CAMO_TRY(detail::parallel_chunks(opt.parallel, K, detail::nn_grain_clusters, [&](std::size_t, std::size_t c0, std::size_t c1) {
+            std::vector<double> sum(D);
+            std::vector<float> lov(D), hiv(D);
+            for (std::size_t c = c0; c < c1; ++c) {
+                float* lo = lov.data();
+                float* hi = hiv.data();
+                const float* first = ix.data_.data() + ix.start_[c] * D;
+                std::copy(first, first + D, lo);
+                std::copy(first, first + D, hi);
+                std::fill(sum.begin(), sum.end(), 0.0);
+                for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
+                    const float* x = ix.data_.data() + p * D;
+                    for (std::size_t d = 0; d < D; ++d) {
+                        sum[d] += double(x[d]);
+                        lo[d] = std::min(lo[d], x[d]);
+                        hi[d] = std::max(hi[d], x[d]);
+                    }
                 }
+                const double cnt = double(ix.start_[c + 1] - ix.start_[c]);
+                for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
+                ix.boxes_.set(c, lo, hi, ix.centroids_.data() + c * D);  // each chunk writes its own clusters
             }
-            const double cnt = double(ix.start_[c + 1] - ix.start_[c]);
-            for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
-        }
+        }));
         ix.clusters_ = int(K);
         ix.pca_ = std::move(pca);
         return ix;
@@ -5322,9 +5787,85 @@ private:
     }
 
     float cluster_key(std::size_t c, const Query& qr, float limit, float& lb) const {
-        const std::size_t o = c * std::size_t(dim_);
-        return detail::nn_cluster_key(lo_.data() + o, hi_.data() + o, centroids_.data() + o, qr.q.data(), qr.w, qr.ch,
-                                      limit, lb);
+        return detail::nn_cluster_key(boxes_, c, qr.q.data(), qr.w, qr.ch, limit, lb);
+    }
+
+    /// The `ncand` clusters of smallest rank key, sorted by (key, cluster), with their bounds: as
+    /// if every key were computed in cluster order and kept in a sorted list (ties: the lower
+    /// cluster first; early exits only once the list is full). Two passes when no key can be NaN:
+    /// the key of the first 4 chunks of every cluster (a lower bound of its key: all terms are
+    /// >= 0 and float addition is monotone), then the complete keys of the ncand smallest
+    /// bounds, which set the limit, and of every other cluster whose bound does not exceed the
+    /// limit (few: the limit is tight from the start). Same list, fewer chunks read.
+    static constexpr std::size_t kRankStep = 2;  // chunks between the limit checks of the second pass
+    void rank_clusters(const Query& qr, std::size_t ncand, std::vector<Candidate>& cand) const {
+        const std::size_t K = std::size_t(clusters_);
+        const float inf = std::numeric_limits<float>::infinity();
+        const std::size_t pf = std::min<std::size_t>(qr.ch.full.size(), 4);  // the chunks every key reads first
+        auto before = [](const Candidate& x, const Candidate& y) {
+            return x.key < y.key || (x.key == y.key && x.cluster < y.cluster);
+        };
+        // No key is NaN when no difference can overflow (then no square is infinite and no weight
+        // multiplies an infinity by 0): |lo|, |hi|, |mean| <= max_abs_, and |q| on the used dimensions.
+        double qmax = 0;
+        for (std::size_t o : qr.ch.full)
+            for (std::size_t l = 0; l < 8; ++l) qmax = std::max(qmax, double(std::fabs(qr.q[o + l])));
+        for (std::size_t d = qr.ch.tail; d < qr.ch.dim; ++d) qmax = std::max(qmax, double(std::fabs(qr.q[d])));
+        if (!(max_abs_ + qmax <= 1e18) || K <= ncand) {
+            // one pass in cluster order (the definition)
+            for (std::size_t c = 0; c < K; ++c) {
+                const float limit = cand.size() < ncand ? inf : cand.back().key;
+                float lb = 0;
+                const float key = cluster_key(c, qr, limit, lb);
+                if (!(key < limit) && cand.size() == ncand) continue;
+                std::size_t pos = cand.size();
+                while (pos > 0 && cand[pos - 1].key > key) --pos;
+                cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
+                if (cand.size() > ncand) cand.pop_back();
+            }
+            return;
+        }
+        const std::size_t n = qr.ch.full.size();
+        std::unique_ptr<detail::NnLanes[]> lanes(new detail::NnLanes[K]);  // after the first pf chunks
+        std::vector<Candidate> bound(K);
+        for (std::size_t c = 0; c < K; ++c) {
+            detail::nn_key_chunks(boxes_, c, qr.q.data(), qr.w, qr.ch, 0, pf, std::max<std::size_t>(pf, 1), inf, lanes[c], true);
+            bound[c] = Candidate{lanes[c].key(), 0.0f, c};
+        }
+        // the ncand smallest bounds (by bound, then cluster): their complete keys fill the list
+        std::vector<Candidate> first;  // sorted, at most ncand
+        first.reserve(ncand + 1);
+        for (const Candidate& b : bound) {
+            if (first.size() == ncand && !before(b, first.back())) continue;
+            std::size_t pos = first.size();
+            while (pos > 0 && before(b, first[pos - 1])) --pos;
+            first.insert(first.begin() + std::ptrdiff_t(pos), b);
+            if (first.size() > ncand) first.pop_back();
+        }
+        std::vector<char> done(K, 0);
+        for (const Candidate& f : first) {
+            detail::NnLanes l = lanes[f.cluster];
+            detail::nn_key_chunks(boxes_, f.cluster, qr.q.data(), qr.w, qr.ch, pf, n, n, inf, l);
+            float lb = 0;
+            const float key = detail::nn_key_finish(boxes_, f.cluster, qr.q.data(), qr.w, qr.ch, l, lb);
+            cand.push_back(Candidate{key, lb, f.cluster});
+            done[f.cluster] = 1;
+        }
+        std::sort(cand.begin(), cand.end(), before);
+        for (std::size_t c = 0; c < K; ++c) {
+            const float limit = cand.back().key;
+            if (done[c] || bound[c].key > limit) continue;  // its key > limit: it cannot enter
+            detail::NnLanes l = lanes[c];
+            if (!detail::nn_key_chunks(boxes_, c, qr.q.data(), qr.w, qr.ch, pf, n, kRankStep, limit, l)) continue;
+            float lb = 0;
+            const float key = detail::nn_key_finish(boxes_, c, qr.q.data(), qr.w, qr.ch, l, lb);
+            const Candidate nc{key, lb, c};
+            if (!before(nc, cand.back())) continue;
+            std::size_t pos = cand.size() - 1;  // the last one leaves
+            while (pos > 0 && before(nc, cand[pos - 1])) --pos;
+            cand.pop_back();
+            cand.insert(cand.begin() + std::ptrdiff_t(pos), nc);
+        }
     }
 
     std::vector<Match> search(const float* query, const float* weights, const float* bias, std::size_t count) const {
@@ -5332,7 +5873,25 @@ private:
         const Query qr(*this, query, weights);
         Best best(count);
         if (mode_ == SearchMode::exact) {
-            scan(qr, 0, rows_, bias, best);
+            if (!parallel_ || rows_ <= detail::nn_grain_scan) {
+                scan(qr, 0, rows_, bias, best);
+                return best.m;
+            }
+            // rows in chunks, each with its own best list, merged in chunk order: the `count`
+            // smallest (distance, index) pairs whatever the order (the early exit only drops rows
+            // that cannot enter a chunk's list, hence not the merged one)
+            const detail::Chunks chunks(rows_, detail::nn_grain_scan);
+            std::vector<Best> part(chunks.count(), Best(count));
+            const Status st = detail::parallel_chunks(parallel_, rows_, detail::nn_grain_scan,
+                                                      [&](std::size_t c, std::size_t r0, std::size_t r1) {
+                                                          scan(qr, r0, r1, bias, part[c]);
+                                                      });
+            if (!st.ok()) {  // a broken hook: the serial scan
+                scan(qr, 0, rows_, bias, best);
+                return best.m;
+            }
+            for (const Best& b : part)
+                for (const Match& m : b.m) best.offer(m.distance, m.index);
             return best.m;
         }
         // the 2 * probe best ranked clusters
@@ -5341,16 +5900,7 @@ private:
         const std::size_t ncand = std::min(K, 2 * probe);
         std::vector<Candidate> cand;
         cand.reserve(ncand + 1);
-        for (std::size_t c = 0; c < K; ++c) {
-            const float limit = cand.size() < ncand ? std::numeric_limits<float>::infinity() : cand.back().key;
-            float lb = 0;
-            const float key = cluster_key(c, qr, limit, lb);
-            if (!(key < limit) && cand.size() == ncand) continue;
-            std::size_t pos = cand.size();
-            while (pos > 0 && cand[pos - 1].key > key) --pos;
-            cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
-            if (cand.size() > ncand) cand.pop_back();
-        }
+        rank_clusters(qr, ncand, cand);
         // search them in rank order, skipping a cluster whose bound cannot beat the result so far
         std::size_t searched = 0;
         for (Candidate& cd : cand) {
@@ -5396,8 +5946,10 @@ private:
     std::vector<std::uint32_t> position_;  // original row -> stored position (accelerated)
     std::vector<std::size_t> start_;       // cluster c holds positions [start_[c], start_[c+1])
     std::vector<float> centroids_;         // clusters x dim: member means
-    std::vector<float> lo_, hi_;           // clusters x dim: bounding boxes of the members
+    detail::NnBoxes boxes_;                // bounding boxes and means of the clusters (chunk-major)
+    double max_abs_ = 0;                   // the largest |value| of the rows
     Pca pca_;
+    ParallelFor parallel_;                 // exact mode: the hook of the row scan (SearchIndexOptions::parallel)
 };
 
 CAMO_NAMESPACE_END
@@ -5445,6 +5997,7 @@ CAMO_NAMESPACE_END
 // #include "error.hpp" (amalgamated)
 // #include "geometry.hpp" (amalgamated)
 // #include "image.hpp" (amalgamated)
+// #include "parallel.hpp" (amalgamated)
 // #include "progress.hpp" (amalgamated)
 // #include "sample.hpp" (amalgamated)
 
@@ -5482,6 +6035,10 @@ struct MlsOptions {
     int grid_step = 0;
     Border border = Border::clamp;  ///< how the source is sampled outside its bounds
     ProgressFn progress;            ///< optional; stage names "mls_warp" / "mls_source_map"
+    /// Optional parallel-for hook (parallel.hpp) for the rows of mls_warp and mls_source_map;
+    /// the result is the same bytes with or without it. With a hook, progress is reported
+    /// between batches of rows (on the calling thread).
+    ParallelFor parallel;
 };
 
 class MlsDeformation;
@@ -5946,6 +6503,53 @@ T mls_from_float(float v) {
     }
 }
 
+/// Rows per parallel chunk of an MLS map: 16, or whole grid cells (a multiple of grid_step, at
+/// least 32 rows) so that few grid rows are evaluated twice (each chunk makes its own MlsRows).
+inline std::size_t mls_grain_rows(int step) {
+    if (step <= 0) return 16;
+    const std::size_t s = static_cast<std::size_t>(step);
+    return s * ((32 + s - 1) / s);
+}
+
+/// Calls fn(y, sx, sy) for every row y of a width x height backward map, with the row's source
+/// coordinates (as MlsRows makes them). Serially: rows in order, progress every 16 rows. With a
+/// hook: batches of 16 chunks of mls_grain_rows(step) rows through the hook, progress before
+/// each batch; fn must then write only what belongs to row y. The coordinates of a row do not
+/// depend on where MlsRows started, so both give the same rows.
+template <class RowFn>
+Status mls_for_rows(const ParallelFor& hook, Progress& prog, const char* stage, const MlsDeformation& g, int width,
+                    int height, int step, RowFn&& fn) {
+    const std::size_t W = static_cast<std::size_t>(width), H = static_cast<std::size_t>(height);
+    if (!hook) {
+        MlsRows rows(g, width, height, step);
+        std::vector<float> sx(W), sy(W);
+        for (int y = 0; y < height; ++y) {
+            if (y % 16 == 0) {
+                Status s = prog.report(stage, static_cast<double>(y) / height);
+                if (!s.ok()) return s;
+            }
+            rows.row(y, sx.data(), sy.data());
+            fn(y, sx.data(), sy.data());
+        }
+        return Status();
+    }
+    const std::size_t grain = mls_grain_rows(step), batch = 16 * grain;
+    for (std::size_t y0 = 0; y0 < H; y0 += batch) {
+        Status s = prog.report(stage, static_cast<double>(y0) / static_cast<double>(H));
+        if (!s.ok()) return s;
+        s = parallel_chunks(hook, std::min(batch, H - y0), grain, [&](std::size_t, std::size_t b, std::size_t e) {
+            MlsRows rows(g, width, height, step);
+            std::vector<float> sx(W), sy(W);
+            for (std::size_t y = y0 + b; y < y0 + e; ++y) {
+                rows.row(static_cast<int>(y), sx.data(), sy.data());
+                fn(static_cast<int>(y), sx.data(), sy.data());
+            }
+        });
+        if (!s.ok()) return s;
+    }
+    return Status();
+}
+
 }  // namespace detail
 
 /// Warps src so that the content at from[i] moves to to[i] (see the top of this file: backward
@@ -5962,18 +6566,16 @@ Expected<Image<T>> mls_warp(const ConstImageView<T>& src, const std::vector<Vec2
     CAMO_TRY_ASSIGN(Image<T> out, Image<T>::create(src.width(), src.height(), src.channels()));
     detail::Progress prog(&opt.progress);
     const int w = src.width(), h = src.height(), c = src.channels();
-    detail::MlsRows rows(g, w, h, opt.grid_step);
-    std::vector<float> sx(static_cast<std::size_t>(w)), sy(static_cast<std::size_t>(w));
-    float pix[4];
-    for (int y = 0; y < h; ++y) {
-        if (y % 16 == 0) CAMO_TRY(prog.report("mls_warp", static_cast<double>(y) / h));
-        rows.row(y, sx.data(), sy.data());
-        T* o = out.row(y);
-        for (int x = 0; x < w; ++x) {
-            detail::mls_sample(src, sx[static_cast<std::size_t>(x)], sy[static_cast<std::size_t>(x)], pix, opt.border);
-            for (int ch = 0; ch < c; ++ch) o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
-        }
-    }
+    CAMO_TRY(detail::mls_for_rows(opt.parallel, prog, "mls_warp", g, w, h, opt.grid_step,
+                                  [&](int y, const float* sx, const float* sy) {
+                                      float pix[4];
+                                      T* o = out.row(y);
+                                      for (int x = 0; x < w; ++x) {
+                                          detail::mls_sample(src, sx[x], sy[x], pix, opt.border);
+                                          for (int ch = 0; ch < c; ++ch)
+                                              o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
+                                      }
+                                  }));
     CAMO_TRY(prog.report("mls_warp", 1.0));
     return out;
 }
@@ -6000,27 +6602,25 @@ inline Expected<Image<float>> mls_source_map(int width, int height, const std::v
     CAMO_TRY(detail::mls_backward(g, from, to, opt));
     CAMO_TRY_ASSIGN(Image<float> map, Image<float>::create(width, height, 2));
     detail::Progress prog(&opt.progress);
-    detail::MlsRows rows(g, width, height, opt.grid_step);
-    std::vector<float> sx(static_cast<std::size_t>(width)), sy(static_cast<std::size_t>(width));
-    for (int y = 0; y < height; ++y) {
-        if (y % 16 == 0) CAMO_TRY(prog.report("mls_source_map", static_cast<double>(y) / height));
-        rows.row(y, sx.data(), sy.data());
-        float* o = map.row(y);
-        for (int x = 0; x < width; ++x) {
-            o[2 * std::ptrdiff_t(x)] = sx[static_cast<std::size_t>(x)];
-            o[2 * std::ptrdiff_t(x) + 1] = sy[static_cast<std::size_t>(x)];
-        }
-    }
+    CAMO_TRY(detail::mls_for_rows(opt.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
+                                  [&](int y, const float* sx, const float* sy) {
+                                      float* o = map.row(y);
+                                      for (int x = 0; x < width; ++x) {
+                                          o[2 * std::ptrdiff_t(x)] = sx[x];
+                                          o[2 * std::ptrdiff_t(x) + 1] = sy[x];
+                                      }
+                                  }));
     CAMO_TRY(prog.report("mls_source_map", 1.0));
     return map;
 }
 
 /// Resamples src through a source-coordinate map (2 channels: source x, source y in pixel units,
 /// as made by mls_source_map): out(x, y) = bilinear sample of src at map(x, y). The output has the
-/// map's size and src's channels; map values must be finite.
+/// map's size and src's channels; map values must be finite. `parallel` (optional) spreads the
+/// rows over a job system (parallel.hpp); the result is the same bytes with or without it.
 template <class T>
 Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map,
-                         Border border = Border::clamp) {
+                         Border border = Border::clamp, const ParallelFor& parallel = {}) {
     CAMO_TRY(detail::check_view("src", src));
     CAMO_TRY(detail::check_view("map", map, 1u << 2));
     if (border != Border::clamp && border != Border::zero)
@@ -6036,21 +6636,27 @@ Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<floa
     }
     CAMO_TRY_ASSIGN(Image<T> out, Image<T>::create(map.width(), map.height(), src.channels()));
     const int c = src.channels();
-    float pix[4];
-    for (int y = 0; y < map.height(); ++y) {
-        const float* m = map.row(y);
-        T* o = out.row(y);
-        for (int x = 0; x < map.width(); ++x) {
-            detail::mls_sample(src, m[2 * std::ptrdiff_t(x)], m[2 * std::ptrdiff_t(x) + 1], pix, border);
-            for (int ch = 0; ch < c; ++ch) o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
-        }
-    }
+    CAMO_TRY(detail::parallel_chunks(parallel, static_cast<std::size_t>(map.height()), 16,
+                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                         float pix[4];
+                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                             const float* m = map.row(y);
+                                             T* o = out.row(y);
+                                             for (int x = 0; x < map.width(); ++x) {
+                                                 detail::mls_sample(src, m[2 * std::ptrdiff_t(x)],
+                                                                    m[2 * std::ptrdiff_t(x) + 1], pix, border);
+                                                 for (int ch = 0; ch < c; ++ch)
+                                                     o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
+                                             }
+                                         }
+                                     }));
     return out;
 }
 
 template <class T>
-Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, Border border = Border::clamp) {
-    return remap(src.cview(), map, border);
+Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, Border border = Border::clamp,
+                         const ParallelFor& parallel = {}) {
+    return remap(src.cview(), map, border, parallel);
 }
 
 CAMO_NAMESPACE_END
@@ -6758,13 +7364,16 @@ CAMO_NAMESPACE_END
 // #include "image.hpp" (amalgamated)
 // #include "maxflow.hpp" (amalgamated)
 // #include "nnsearch.hpp" (amalgamated)
+// #include "parallel.hpp" (amalgamated)
 // #include "progress.hpp" (amalgamated)
 // #include "random.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 CAMO_NAMESPACE_BEGIN
@@ -6790,6 +7399,10 @@ struct SynthesisOptions {
     double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
     ProgressFn progress;
+    /// Optional parallel-for hook (parallel.hpp): build_patch_database() spreads its rows (and the
+    /// search index build its PCA projection) over it, synthesize() its output rows. The same
+    /// bytes with or without it.
+    ParallelFor parallel;
 };
 
 struct SynthesisInput {
@@ -6813,75 +7426,138 @@ struct SynthesisResult {
 
 namespace detail {
 
+/// The state of one synthesis run. The per-pixel state of the target lives in a box: the
+/// region's bounding box grown by r + 2 pixels and clamped to the image. It holds every pixel
+/// that a query window, a seam grid (window + ring) or a seam-refinement move (windows grown by
+/// 2) around a region pixel can touch, so a lookup at such a pixel never leaves it; pixels
+/// outside the box are never region pixels. Image-wide data (lab, maps) is indexed y*w+x.
 struct SynthState {
     int w = 0, h = 0, P = 7, r = 3;
-    const float* lab = nullptr;   // packed 3 channels
-    const float* bmap = nullptr;  // packed
-    const float* tmap = nullptr;  // packed
-    std::vector<std::uint8_t> region;  // 1 = to synthesise
-    std::vector<std::int32_t> prov;    // source index, -1 unknown / outside
-    std::vector<std::uint8_t> covered; // 1 = background pixel under a figure
+    const float* lab = nullptr;   // packed 3 channels, whole image
+    const float* bmap = nullptr;  // packed, whole image
+    const float* tmap = nullptr;  // packed, whole image
+    int bx = 0, by = 0, bw = 0, bh = 0;  // the box [bx, bx + bw) x [by, by + bh)
+    std::vector<std::uint8_t> region;    // box: 1 = to synthesise
+    std::vector<std::int32_t> prov;      // box: source index y*w+x, -1 unknown / outside the region
+    std::vector<std::int32_t> offx, offy;  // box: source offset (prov - pixel) of known region pixels, else 0
+
+    std::size_t gi(int x, int y) const { return std::size_t(y) * std::size_t(w) + std::size_t(x); }
+    std::size_t li(int x, int y) const { return std::size_t(y - by) * std::size_t(bw) + std::size_t(x - bx); }
+    /// Sets the box to the bounding box [x0, x1] x [y0, y1] grown by `margin` (clamped) and clears
+    /// region and prov.
+    void set_box(int x0, int y0, int x1, int y1, int margin) {
+        bx = std::max(0, x0 - margin);
+        by = std::max(0, y0 - margin);
+        bw = std::min(w - 1, x1 + margin) - bx + 1;
+        bh = std::min(h - 1, y1 + margin) - by + 1;
+        const std::size_t n = std::size_t(bw) * std::size_t(bh);
+        region.assign(n, 0);
+        prov.assign(n, -1);
+        offx.assign(n, 0);
+        offy.assign(n, 0);
+    }
+    /// Gives region pixel (x, y) the source at offset (ox, oy).
+    void set_source(std::size_t l, int x, int y, int ox, int oy) {
+        prov[l] = static_cast<std::int32_t>(gi(x + ox, y + oy));
+        offx[l] = ox;
+        offy[l] = oy;
+    }
 };
 
-/// Known texture at pixel i (outside the region: the background itself).
-inline const float* known_lab(const SynthState& s, std::size_t i) {
-    if (!s.region[i]) return s.lab + 3 * i;
-    if (s.prov[i] < 0) return nullptr;
-    return s.lab + 3 * std::size_t(s.prov[i]);
-}
-
-/// Builds the query vector and weights of the window centred at (cx, cy).
-/// Layout: P*P segment-map values, then P*P*3 Lab values. Returns the number of known pixels.
+/// Builds the query vector and weights of the window centred at region pixel (cx, cy): the
+/// target map everywhere, the known texture (outside the region: the background itself) where it
+/// exists. Layout: P*P segment-map values, then P*P*3 Lab values. Returns the number of known
+/// pixels.
 inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, float* q, float* wts) {
     const int P = s.P, r = s.r, n = P * P;
+    // where each window pixel's texture comes from: nullptr = unknown or outside the image
+    const float* tex[15 * 15];
     int known = 0, inside = 0;
-    for (int dy = -r; dy <= r; ++dy)
-        for (int dx = -r; dx <= r; ++dx) {
-            const int x = cx + dx, y = cy + dy;
-            const int k = (dy + r) * P + (dx + r);
-            if (x < 0 || y < 0 || x >= s.w || y >= s.h) {
-                q[k] = 0;
-                wts[k] = 0;
-                for (int c = 0; c < 3; ++c) q[n + 3 * k + c] = 0, wts[n + 3 * k + c] = 0;
-                continue;
-            }
-            ++inside;
-            const std::size_t i = std::size_t(y) * std::size_t(s.w) + std::size_t(x);
-            q[k] = s.tmap[i];
-            wts[k] = 1;
-            const float* t = known_lab(s, i);
-            for (int c = 0; c < 3; ++c) {
-                q[n + 3 * k + c] = t ? t[c] : 0.0f;
-                wts[n + 3 * k + c] = t ? 1.0f : 0.0f;
-            }
+    const int xa = std::max(0, cx - r) - (cx - r), xb = std::min(s.w - 1, cx + r) - (cx - r);  // in-image columns
+    for (int gy = 0; gy < P; ++gy) {
+        const int y = cy - r + gy;
+        const bool row_in = y >= 0 && y < s.h;
+        for (int gx = 0; gx < P; ++gx) tex[gy * P + gx] = nullptr;
+        if (!row_in) continue;
+        inside += xb - xa + 1;
+        const std::size_t l0 = s.li(cx - r + xa, y);
+        for (int gx = xa; gx <= xb; ++gx) {
+            const std::size_t l = l0 + std::size_t(gx - xa);
+            const float* t = !s.region[l] ? s.lab + 3 * s.gi(cx - r + gx, y)
+                                          : (s.prov[l] < 0 ? nullptr : s.lab + 3 * std::size_t(s.prov[l]));
+            tex[gy * P + gx] = t;
             known += t != nullptr;
         }
+    }
+    // the weights as the unit weights (1 where there is a value, else 0) times these
     const double alpha = known ? alpha_known : 1.0;
     const float ws = static_cast<float>(alpha / std::max(1, inside));
     const float wt = known ? static_cast<float>((1.0 - alpha) / (3.0 * known)) : 0.0f;
-    for (int k = 0; k < n; ++k) wts[k] *= ws;
-    for (int k = n; k < 4 * n; ++k) wts[k] *= wt;
+    for (int gy = 0; gy < P; ++gy) {
+        const int y = cy - r + gy;
+        const bool row_in = y >= 0 && y < s.h;
+        for (int gx = 0; gx < P; ++gx) {
+            const int k = gy * P + gx;
+            float* qt = q + n + 3 * k;
+            float* wk = wts + n + 3 * k;
+            const bool in = row_in && gx >= xa && gx <= xb;
+            q[k] = in ? s.tmap[s.gi(cx - r + gx, y)] : 0.0f;
+            wts[k] = in ? 1.0f * ws : 0.0f * ws;
+            const float* t = tex[k];
+            if (t) {
+                qt[0] = t[0], qt[1] = t[1], qt[2] = t[2];
+                wk[0] = wk[1] = wk[2] = 1.0f * wt;
+            } else {
+                qt[0] = qt[1] = qt[2] = 0;
+                wk[0] = wk[1] = wk[2] = 0.0f * wt;
+            }
+        }
+    }
     return known;
 }
 
 /// The patch-pair vector of the background window centred at (cx, cy) (fully inside).
 inline void build_row(const SynthState& s, int cx, int cy, float* v) {
     const int P = s.P, r = s.r, n = P * P;
-    for (int dy = -r; dy <= r; ++dy)
-        for (int dx = -r; dx <= r; ++dx) {
-            const std::size_t i = std::size_t(cy + dy) * std::size_t(s.w) + std::size_t(cx + dx);
-            const int k = (dy + r) * P + (dx + r);
-            v[k] = s.bmap[i];
-            for (int c = 0; c < 3; ++c) v[n + 3 * k + c] = s.lab[3 * i + std::size_t(c)];
-        }
+    for (int dy = -r; dy <= r; ++dy) {
+        const std::size_t i0 = s.gi(cx - r, cy + dy);
+        const float* bm = s.bmap + i0;
+        const float* lb = s.lab + 3 * i0;
+        float* vm = v + (dy + r) * P;
+        float* vl = v + n + 3 * (dy + r) * P;
+        for (int k = 0; k < P; ++k) vm[k] = bm[k];
+        for (int k = 0; k < 3 * P; ++k) vl[k] = lb[k];
+    }
 }
 
-inline double weighted_distance(const float* a, const float* q, const float* w, int dim) {
+/// The weighted distance sum_k w_k (v_k - q_k)^2 (in double, k in order) of the patch-pair vector
+/// v of the background window centred at (cx, cy) (fully inside; build_row's layout, read from
+/// the images). The partial sums only grow (every term is >= 0 or NaN); once stop(partial) holds
+/// the sum so far is returned with `complete` false.
+template <class Stop>
+double window_distance(const SynthState& s, int cx, int cy, const float* q, const float* w, Stop&& stop, bool& complete) {
+    const int P = s.P, r = s.r, n = P * P;
     double d = 0;
-    for (int k = 0; k < dim; ++k) {
-        const double t = double(a[k]) - double(q[k]);
-        d += double(w[k]) * t * t;
+    complete = false;
+    for (int dy = -r; dy <= r; ++dy) {
+        const float* bm = s.bmap + s.gi(cx - r, cy + dy);
+        const int k0 = (dy + r) * P;
+        for (int k = 0; k < P; ++k) {
+            const double t = double(bm[k]) - double(q[k0 + k]);
+            d += double(w[k0 + k]) * t * t;
+        }
     }
+    if (stop(d)) return d;
+    for (int dy = -r; dy <= r; ++dy) {
+        const float* lb = s.lab + 3 * s.gi(cx - r, cy + dy);
+        const int k0 = n + 3 * (dy + r) * P;
+        for (int k = 0; k < 3 * P; ++k) {
+            const double t = double(lb[k]) - double(q[k0 + k]);
+            d += double(w[k0 + k]) * t * t;
+        }
+        if (dy < r && stop(d)) return d;
+    }
+    complete = true;
     return d;
 }
 
@@ -6890,27 +7566,24 @@ struct PasteRecord {
     int ox, oy;  ///< source offset
 };
 
+/// |I(p + a) - I(p + b)| in CIELab (Euclidean), or 1e3 when p + a or p + b is outside the image.
+inline double seam_term(const SynthState& s, int px, int py, int ax, int ay, int bx, int by) {
+    const int xa = px + ax, ya = py + ay, xb = px + bx, yb = py + by;
+    if (xa < 0 || ya < 0 || xa >= s.w || ya >= s.h || xb < 0 || yb < 0 || xb >= s.w || yb >= s.h) return 1e3;
+    const float* A = s.lab + 3 * s.gi(xa, ya);
+    const float* B = s.lab + 3 * s.gi(xb, yb);
+    double d2 = 0;
+    for (int ch = 0; ch < 3; ++ch) d2 += double(A[ch] - B[ch]) * double(A[ch] - B[ch]);
+    return std::sqrt(d2);
+}
+
 /// Seam cost of neighbours p, q (pixel indices) carrying offsets a and b (Kwatra et al. 2003):
 /// |I(p+a) - I(p+b)| + |I(q+a) - I(q+b)| in CIELab; 0 when a == b.
 inline double seam_cost(const SynthState& s, int px, int py, int qx, int qy, int ax, int ay, int bx, int by) {
     if (ax == bx && ay == by) return 0.0;
-    auto lab_at = [&](int x, int y) -> const float* {
-        if (x < 0 || y < 0 || x >= s.w || y >= s.h) return nullptr;
-        return s.lab + 3 * (std::size_t(y) * std::size_t(s.w) + std::size_t(x));
-    };
     double c = 1e-3;
-    const int P[2][2] = {{px, py}, {qx, qy}};
-    for (const auto& pt : P) {
-        const float* A = lab_at(pt[0] + ax, pt[1] + ay);
-        const float* B = lab_at(pt[0] + bx, pt[1] + by);
-        if (!A || !B) {
-            c += 1e3;
-            continue;
-        }
-        double d2 = 0;
-        for (int ch = 0; ch < 3; ++ch) d2 += double(A[ch] - B[ch]) * double(A[ch] - B[ch]);
-        c += std::sqrt(d2);
-    }
+    c += seam_term(s, px, py, ax, ay, bx, by);
+    c += seam_term(s, qx, qy, ax, ay, bx, by);
     return c;
 }
 
@@ -6922,7 +7595,6 @@ inline double seam_cost(const SynthState& s, int px, int py, int qx, int qy, int
 /// the energy never rises.
 inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, const SynthesisOptions& o) {
     const int w = s.w, h = s.h, r = s.r;
-    const std::size_t N = std::size_t(w) * std::size_t(h);
     // distinct offsets in first-use order, with their windows
     std::vector<std::pair<int, int>> labels;
     std::vector<std::vector<int>> windows;  // indices into pastes
@@ -6935,97 +7607,141 @@ inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, 
                              return a.first < b.first;
                          });
         std::vector<std::pair<int, int>> first_use;  // (first paste index, group index)
+        std::vector<std::vector<int>> groups;
         for (std::size_t i = 0; i < keyed.size();) {
             std::size_t j = i;
             std::vector<int> group;
             while (j < keyed.size() && keyed[j].first == keyed[i].first) group.push_back(keyed[j++].second);
             first_use.push_back({group.front(), int(labels.size())});
             labels.push_back(keyed[i].first);
-            windows.push_back(group);
+            groups.push_back(std::move(group));
             i = j;
         }
         std::sort(first_use.begin(), first_use.end());
         std::vector<std::pair<int, int>> l2;
-        std::vector<std::vector<int>> w2;
+        l2.reserve(labels.size());
+        windows.reserve(labels.size());
         for (const auto& f : first_use) {
             l2.push_back(labels[std::size_t(f.second)]);
-            w2.push_back(windows[std::size_t(f.second)]);
+            windows.push_back(std::move(groups[std::size_t(f.second)]));
         }
         labels.swap(l2);
-        windows.swap(w2);
     }
-    std::vector<int> node(N, -1);
-    std::vector<std::int32_t> members;
-    MaxFlow<double> g;
-    auto off_of = [&](std::size_t i, int& ox, int& oy) {
-        if (!s.region[i] || s.prov[i] < 0) {
-            ox = oy = 0;
-            return;
+    // the current offset of every box pixel (0 outside the region and where nothing is known)
+    const std::size_t B = s.region.size();
+    const std::vector<std::int32_t>& offx = s.offx;
+    const std::vector<std::int32_t>& offy = s.offy;
+    std::vector<int> node(B, -1);
+    // Per label: the region pixels its windows (grown by 2) reach whose source at that label's
+    // offset is inside the image, in first-visit order (windows in order, each in raster order).
+    // A move takes those whose offset is not already the label, in that order. The lists depend
+    // on nothing that changes, so they are collected once.
+    std::vector<std::int32_t> cand_start(labels.size() + 1, 0), cand, cand_x, cand_y;  // box index, coordinates
+    {
+        std::vector<std::uint32_t> seen(B, 0);
+        const int reach = r + 2;
+        for (std::size_t L = 0; L < labels.size(); ++L) {
+            const int ax = labels[L].first, ay = labels[L].second;
+            const std::uint32_t tag = static_cast<std::uint32_t>(L + 1);
+            for (int pi : windows[L]) {
+                const PasteRecord& pr = pastes[std::size_t(pi)];
+                const int xa = std::max({0, pr.tx - reach, -ax}), xb = std::min({w - 1, pr.tx + reach, w - 1 - ax});
+                const int ya = std::max({0, pr.ty - reach, -ay}), yb = std::min({h - 1, pr.ty + reach, h - 1 - ay});
+                for (int y = ya; y <= yb; ++y) {
+                    std::size_t l = s.li(xa, y);
+                    for (int x = xa; x <= xb; ++x, ++l) {
+                        if (!s.region[l] || seen[l] == tag) continue;
+                        seen[l] = tag;
+                        cand.push_back(static_cast<std::int32_t>(l));
+                        cand_x.push_back(x);
+                        cand_y.push_back(y);
+                    }
+                }
+            }
+            cand_start[L + 1] = static_cast<std::int32_t>(cand.size());
         }
-        ox = s.prov[i] % w - int(i % std::size_t(w));
-        oy = s.prov[i] / w - int(i / std::size_t(w));
-    };
+    }
+    std::vector<std::int32_t> members, mx, my;  // box index and coordinates of each node
+    std::vector<double> sterm;                  // per node: |I(p + c_p) - I(p + a)|
+    MaxFlow<double> g;
     auto data_cost = [&](int x, int y, int ox, int oy) {
         const int sx = x + ox, sy = y + oy;
         if (sx < 0 || sy < 0 || sx >= w || sy >= h) return 1e9;
-        const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
-        const std::size_t j = std::size_t(sy) * std::size_t(w) + std::size_t(sx);
-        return o.map_weight * std::fabs(double(s.bmap[j]) - double(s.tmap[i]));
+        return o.map_weight * std::fabs(double(s.bmap[s.gi(sx, sy)]) - double(s.tmap[s.gi(x, y)]));
     };
-    const int reach = r + 2;
+    const std::ptrdiff_t bws = s.bw;
     for (int sweep = 0; sweep < o.seam_sweeps; ++sweep) {
         for (std::size_t L = 0; L < labels.size(); ++L) {
             const int ax = labels[L].first, ay = labels[L].second;
             members.clear();
-            for (int pi : windows[L]) {
-                const PasteRecord& pr = pastes[std::size_t(pi)];
-                for (int y = std::max(0, pr.ty - reach); y <= std::min(h - 1, pr.ty + reach); ++y)
-                    for (int x = std::max(0, pr.tx - reach); x <= std::min(w - 1, pr.tx + reach); ++x) {
-                        const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
-                        if (!s.region[i] || node[i] >= 0) continue;
-                        int cx, cy;
-                        off_of(i, cx, cy);
-                        if (cx == ax && cy == ay) continue;
-                        const int sx = x + ax, sy = y + ay;
-                        if (sx < 0 || sy < 0 || sx >= w || sy >= h) continue;
-                        node[i] = int(members.size());
-                        members.push_back(static_cast<std::int32_t>(i));
-                    }
+            mx.clear();
+            my.clear();
+            sterm.clear();
+            for (std::int32_t k = cand_start[L]; k < cand_start[L + 1]; ++k) {
+                const std::size_t l = std::size_t(cand[std::size_t(k)]);
+                if (offx[l] == ax && offy[l] == ay) continue;
+                node[l] = int(members.size());
+                members.push_back(static_cast<std::int32_t>(l));
+                const int x = cand_x[std::size_t(k)], y = cand_y[std::size_t(k)];
+                mx.push_back(x);
+                my.push_back(y);
+                sterm.push_back(seam_term(s, x, y, offx[l], offy[l], ax, ay));
             }
             if (members.empty()) continue;
             g.clear();
             g.add_node(int(members.size()));
-            // x = 0 keeps the current offset (source side), x = 1 switches to alpha (sink side)
+            // x = 0 keeps the current offset (source side), x = 1 switches to alpha (sink side).
+            // Seam costs as seam_cost() computes them (1e-3 + the term at p + the term at q), with
+            // the terms that are known already taken from sterm (the terms are symmetric in the
+            // two offsets, bit for bit).
             for (std::size_t m = 0; m < members.size(); ++m) {
                 const std::size_t i = std::size_t(members[m]);
-                const int x = int(i % std::size_t(w)), y = int(i / std::size_t(w));
-                int cx, cy;
-                off_of(i, cx, cy);
+                const int x = mx[m], y = my[m];
+                const int cx = offx[i], cy = offy[i];
+                const double sp = sterm[m];
                 double keep = data_cost(x, y, cx, cy), sw = data_cost(x, y, ax, ay);
                 const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
                 for (const auto& d : nb) {
                     const int qx = x + d[0], qy = y + d[1];
                     if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
-                    const std::size_t q = std::size_t(qy) * std::size_t(w) + std::size_t(qx);
-                    int dx, dy;
-                    off_of(q, dx, dy);
+                    const std::size_t q = std::size_t(std::ptrdiff_t(i) + d[0] + d[1] * bws);
+                    const int dx = offx[q], dy = offy[q];
+                    const bool same = dx == cx && dy == cy;
                     if (node[q] >= 0) {
                         if (node[q] < int(m)) continue;  // each pair once
+                        const double sq = sterm[std::size_t(node[q])];
                         // E00 = V(c_p, c_q), E01 = V(c_p, a), E10 = V(a, c_q), E11 = 0
-                        const double A = seam_cost(s, x, y, qx, qy, cx, cy, dx, dy);
-                        const double B = seam_cost(s, x, y, qx, qy, cx, cy, ax, ay);
-                        const double C = seam_cost(s, x, y, qx, qy, ax, ay, dx, dy);
+                        double A = 0.0, Bc = 1e-3, C = 1e-3;
+                        if (!same) {
+                            A += 1e-3;
+                            A += seam_term(s, x, y, cx, cy, dx, dy);
+                            A += seam_term(s, qx, qy, cx, cy, dx, dy);
+                        }
+                        Bc += sp;
+                        Bc += same ? sq : seam_term(s, qx, qy, cx, cy, ax, ay);
+                        C += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
+                        C += sq;
                         const int u = int(m), v = node[q];
                         // E = A + (C - A) x_u + (0 - C) x_v + (B + C - A) (1 - x_u) x_v
                         if (C - A > 0) g.add_tweights(u, C - A, 0.0); else g.add_tweights(u, 0.0, A - C);
                         g.add_tweights(v, 0.0, C);  // -C x_v == C (1 - x_v) - C
-                        const double e = B + C - A;
+                        const double e = Bc + C - A;
                         g.add_edge(u, v, e > 0 ? e : 0.0, 0.0);
                         continue;
                     }
                     // fixed neighbour
-                    keep += seam_cost(s, x, y, qx, qy, cx, cy, dx, dy);
-                    sw += seam_cost(s, x, y, qx, qy, ax, ay, dx, dy);
+                    if (!same) {
+                        double c = 1e-3;
+                        c += seam_term(s, x, y, cx, cy, dx, dy);
+                        c += seam_term(s, qx, qy, cx, cy, dx, dy);
+                        keep += c;
+                    }
+                    if (dx != ax || dy != ay) {
+                        double c = 1e-3;
+                        c += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
+                        c += seam_term(s, qx, qy, ax, ay, dx, dy);
+                        sw += c;
+                    }
                 }
                 g.add_tweights(int(m), sw, keep);  // (paid if switched, paid if kept)
             }
@@ -7033,10 +7749,7 @@ inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, 
             const bool solved = f.ok();
             for (std::size_t m = 0; m < members.size(); ++m) {
                 const std::size_t i = std::size_t(members[m]);
-                if (solved && !g.on_source_side(int(m))) {
-                    const int x = int(i % std::size_t(w)), y = int(i / std::size_t(w));
-                    s.prov[i] = static_cast<std::int32_t>((y + ay) * w + (x + ax));
-                }
+                if (solved && !g.on_source_side(int(m))) s.set_source(i, mx[m], my[m], ax, ay);
                 node[i] = -1;
             }
         }
@@ -7053,38 +7766,30 @@ enum class SeamConstraint : std::uint8_t {
     absent    ///< not part of the grid (no pixel, no cost)
 };
 
-/// The min-cut seam of Kwatra et al. 2003 between an old patch A and a new patch B over a
-/// w x h grid of `channels`-channel pixels (row-major, a and b hold w*h*channels floats): a
-/// labelling (0 = A, 1 = B) of the free pixels that minimises the sum, over 4-neighbour pairs
-/// (p, q) that end up with different labels, of |A(p) - B(p)| + |A(q) - B(q)| (Euclidean norm
-/// over the channels). Forced pixels keep their label; absent ones take no part. Returns one
-/// label per grid pixel (forced and absent pixels: their label, absent = 0). `scratch` may
-/// pass a MaxFlow to reuse its memory.
-inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con, int w,
-                                                       int h, int channels, MaxFlow<double>* scratch = nullptr) {
-    if (w < 1 || h < 1 || channels < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
-                                           " is not allowed: all sizes must be at least 1"));
-    if (!a || !b || !con)
-        return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
+namespace detail {
+
+/// Reusable buffers of min_cut_seam_into.
+struct SeamScratch {
+    std::vector<double> diff;
+    std::vector<int> node;
+    std::vector<std::uint8_t> out;  ///< the labels of the last call
+};
+
+/// The cut of min_cut_seam_into from the differences |A(p) - B(p)| (`diff`, read only where a
+/// free pixel or a neighbour of one is).
+inline Status min_cut_seam_graph(const double* diff, const SeamConstraint* con, int w, int h, MaxFlow<double>& g,
+                                 SeamScratch& sc) {
     const std::size_t n = std::size_t(w) * std::size_t(h);
-    std::vector<std::uint8_t> out(n, 0);
-    std::vector<double> diff(n, 0.0);
-    std::vector<int> node(n, -1);
+    sc.out.assign(n, 0);
+    sc.node.assign(n, -1);
+    int* node = sc.node.data();
+    std::uint8_t* out = sc.out.data();
     int nodes = 0;
     for (std::size_t i = 0; i < n; ++i) {
-        double d2 = 0;
-        for (int c = 0; c < channels; ++c) {
-            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) - double(b[i * std::size_t(channels) + std::size_t(c)]);
-            d2 += t * t;
-        }
-        diff[i] = std::sqrt(d2);
         if (con[i] == SeamConstraint::force_b) out[i] = 1;
         if (con[i] == SeamConstraint::free) node[i] = nodes++;
     }
-    if (nodes == 0) return out;
-    MaxFlow<double> own;
-    MaxFlow<double>& g = scratch ? *scratch : own;
+    if (nodes == 0) return Status();
     g.clear();
     g.add_node(nodes);
     // source side = A, sink side = B; the 1e-9 keeps ties deterministic (prefer A)
@@ -7095,11 +7800,12 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const fl
             const std::size_t nb[2] = {x + 1 < w ? p + 1 : p, y + 1 < h ? p + std::size_t(w) : p};
             for (const std::size_t q : nb) {
                 if (q == p || con[q] == SeamConstraint::absent) continue;
-                const double cost = diff[p] + diff[q];
                 const int u = node[p], v = node[q];
+                if (u < 0 && v < 0) continue;  // two forced pixels: no cost to cut
+                const double cost = diff[p] + diff[q];
                 if (u >= 0 && v >= 0) {
                     g.add_edge(u, v, cost, cost);
-                } else if (u >= 0 || v >= 0) {
+                } else {
                     const int f = u >= 0 ? u : v;
                     const SeamConstraint other = u >= 0 ? con[q] : con[p];
                     // a free pixel next to a forced one pays the cost if it takes the other label
@@ -7114,7 +7820,47 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const fl
     if (!f.ok()) return f.status();
     for (std::size_t i = 0; i < n; ++i)
         if (node[i] >= 0) out[i] = g.on_source_side(node[i]) ? 0 : 1;
-    return out;
+    return Status();
+}
+
+/// min_cut_seam (below) on checked arguments, into sc.out, with the graph g (cleared first).
+inline Status min_cut_seam_into(const float* a, const float* b, const SeamConstraint* con, int w, int h, int channels,
+                                MaxFlow<double>& g, SeamScratch& sc) {
+    const std::size_t n = std::size_t(w) * std::size_t(h);
+    sc.diff.assign(n, 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (con[i] == SeamConstraint::absent) continue;  // its difference is never used
+        double d2 = 0;
+        for (int c = 0; c < channels; ++c) {
+            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) - double(b[i * std::size_t(channels) + std::size_t(c)]);
+            d2 += t * t;
+        }
+        sc.diff[i] = std::sqrt(d2);
+    }
+    return min_cut_seam_graph(sc.diff.data(), con, w, h, g, sc);
+}
+
+}  // namespace detail
+
+/// The min-cut seam of Kwatra et al. 2003 between an old patch A and a new patch B over a
+/// w x h grid of `channels`-channel pixels (row-major, a and b hold w*h*channels floats): a
+/// labelling (0 = A, 1 = B) of the free pixels that minimises the sum, over 4-neighbour pairs
+/// (p, q) that end up with different labels, of |A(p) - B(p)| + |A(q) - B(q)| (Euclidean norm
+/// over the channels). Forced pixels keep their label; absent ones take no part. Returns one
+/// label per grid pixel (forced and absent pixels: their label, absent = 0). `scratch` may
+/// pass a MaxFlow to reuse its memory.
+inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con, int w,
+                                                       int h, int channels, MaxFlow<double>* scratch = nullptr) {
+    if (w < 1 || h < 1 || channels < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
+                                           " is not allowed: all sizes must be at least 1"));
+    if (!a || !b || !con)
+        return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
+    MaxFlow<double> own;
+    detail::SeamScratch sc;
+    const Status s = detail::min_cut_seam_into(a, b, con, w, h, channels, scratch ? *scratch : own, sc);
+    if (!s.ok()) return s;
+    return std::move(sc.out);
 }
 
 /// Checks the inputs of synthesize().
@@ -7164,6 +7910,88 @@ struct PatchDatabase {
     SearchIndex index;
 };
 
+namespace detail {
+
+/// Image rows per parallel chunk, and database rows per parallel chunk (fixed: the chunk
+/// boundaries never depend on the hook).
+inline constexpr std::size_t synth_grain_rows = 32;
+inline constexpr std::size_t synth_grain_db = 512;
+
+/// A packed pointer to the view's floats: the view itself when packed, else a copy kept in `copy`.
+inline const float* packed_floats(const ConstImageView<float>& v, Image<float>& copy) {
+    if (v.stride() == std::ptrdiff_t(v.width()) * v.channels()) return v.data();
+    copy = Image<float>::copy_of(v);
+    return copy.data();
+}
+
+/// row[x] = min(row[x], nb[x] + 3, nb[x - 1] + 4, nb[x + 1] + 4) for the pixels x of a row whose
+/// neighbours in the adjacent row nb lie in the image (min is exact and order-free).
+template <class T>
+void chamfer_from_row(T* row, const T* nb, int w) {
+    auto relax = [](T& d, std::int32_t v) {
+        if (v < std::int32_t(d)) d = static_cast<T>(v);
+    };
+    relax(row[0], std::int32_t(nb[0]) + 3);
+    if (w == 1) return;
+    relax(row[0], std::int32_t(nb[1]) + 4);
+    int x = 1;
+#if defined(__GNUC__)
+    if constexpr (std::is_same<T, std::uint16_t>::value) {  // 8 at a time (inf <= 65531: no sum wraps)
+        typedef std::uint16_t u16x8 __attribute__((vector_size(16)));
+        const u16x8 three = {3, 3, 3, 3, 3, 3, 3, 3}, four = {4, 4, 4, 4, 4, 4, 4, 4};
+        auto load = [](const T* p) {
+            u16x8 v;
+            std::memcpy(&v, p, sizeof v);
+            return v;
+        };
+        for (; x + 8 < w; x += 8) {
+            const u16x8 a = load(nb + x) + three, b = load(nb + x - 1) + four, c = load(nb + x + 1) + four;
+            u16x8 m = b < c ? b : c;
+            m = a < m ? a : m;
+            u16x8 d = load(row + x);
+            d = m < d ? m : d;
+            std::memcpy(row + x, &d, sizeof d);
+        }
+    }
+#endif
+    for (; x + 1 < w; ++x) {
+        relax(row[x], std::int32_t(nb[x]) + 3);
+        relax(row[x], std::int32_t(nb[x - 1]) + 4);
+        relax(row[x], std::int32_t(nb[x + 1]) + 4);
+    }
+    relax(row[w - 1], std::int32_t(nb[w - 1]) + 3);
+    relax(row[w - 1], std::int32_t(nb[w - 2]) + 4);
+}
+
+/// Chamfer 3-4 distance (within 8% of Euclid) of every image pixel to the nearest region pixel
+/// of the box, in `dist` (w*h values; `inf` must exceed every distance by more than 4, and for
+/// 16-bit values be at most 65531 so that inf + 4 fits).
+template <class T>
+void chamfer_to_region(const SynthState& st, T inf, std::vector<T>& dist) {
+    const int w = st.w, h = st.h;
+    dist.assign(std::size_t(w) * std::size_t(h), inf);
+    for (int y = st.by; y < st.by + st.bh; ++y)
+        for (int x = st.bx; x < st.bx + st.bw; ++x)
+            if (st.region[st.li(x, y)]) dist[st.gi(x, y)] = 0;
+    // the two passes of the 3-4 mask; per row first the three neighbours of the previous row
+    // (free of dependencies), then the running one along the row
+    auto relax = [](T& d, std::int32_t v) {
+        if (v < std::int32_t(d)) d = static_cast<T>(v);
+    };
+    for (int y = 0; y < h; ++y) {
+        T* row = dist.data() + std::size_t(y) * std::size_t(w);
+        if (y > 0) chamfer_from_row(row, row - w, w);
+        for (int x = 1; x < w; ++x) relax(row[x], std::int32_t(row[x - 1]) + 3);
+    }
+    for (int y = h - 1; y >= 0; --y) {
+        T* row = dist.data() + std::size_t(y) * std::size_t(w);
+        if (y + 1 < h) chamfer_from_row(row, row + w, w);
+        for (int x = w - 2; x >= 0; --x) relax(row[x], std::int32_t(row[x + 1]) + 3);
+    }
+}
+
+}  // namespace detail
+
 /// Builds the database: windows centred densely on background segment boundaries
 /// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
 inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
@@ -7171,28 +7999,43 @@ inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, co
     detail::Progress progress(&o.progress);
     CAMO_TRY(progress.report("patch database", 0.0));
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
-    Image<float> lab = Image<float>::copy_of(in.background_lab);
-    Image<float> bmap = Image<float>::copy_of(in.background_map);
+    Image<float> lab, bmap;  // copies only of views that are not packed
     detail::SynthState st;
     st.w = w;
     st.h = h;
     st.P = P;
     st.r = r;
-    st.lab = lab.data();
-    st.bmap = bmap.data();
+    st.lab = detail::packed_floats(in.background_lab, lab);
+    st.bmap = detail::packed_floats(in.background_map, bmap);
     PatchDatabase db;
     db.patch_size = P;
     db.width = w;
     db.height = h;
-    for (int y = r; y < h - r; ++y)
-        for (int x = r; x < w - r; ++x) {
-            const float v = bmap.at(x, y);
-            const bool boundary = bmap.at(x - 1, y) != v || bmap.at(x + 1, y) != v || bmap.at(x, y - 1) != v ||
-                                  bmap.at(x, y + 1) != v;
-            const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
-                                       : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
-            if (take) db.centres.push_back(y * w + x);
-        }
+    {
+        // centres row by row (rows in parallel, joined in row order)
+        const std::size_t rows = std::size_t(std::max(0, h - 2 * r));
+        const detail::Chunks ch(rows, detail::synth_grain_rows);
+        std::vector<std::vector<std::int32_t>> part(ch.count());
+        const float* bm = st.bmap;
+        CAMO_TRY(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_rows,
+                                         [&](std::size_t c, std::size_t b0, std::size_t b1) {
+            std::vector<std::int32_t>& out = part[c];
+            for (int y = r + int(b0); y < r + int(b1); ++y)
+                for (int x = r; x < w - r; ++x) {
+                    const std::size_t i = st.gi(x, y);
+                    const float v = bm[i];
+                    const bool boundary = bm[i - 1] != v || bm[i + 1] != v || bm[i - std::size_t(w)] != v ||
+                                          bm[i + std::size_t(w)] != v;
+                    const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
+                                               : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
+                    if (take) out.push_back(y * w + x);
+                }
+        }));
+        std::size_t total = 0;
+        for (const auto& p : part) total += p.size();
+        db.centres.reserve(total);
+        for (const auto& p : part) db.centres.insert(db.centres.end(), p.begin(), p.end());
+    }
     if (db.centres.empty())
         return detail::raise(detail::error(Errc::invalid_argument, "background of ", w, "x", h,
                                            " is too small for patch_size = ", P));
@@ -7204,20 +8047,23 @@ inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, co
         db.centres.swap(kept);
     }
     const int dim = 4 * P * P;
-    std::vector<float> data(db.centres.size() * std::size_t(dim));
-    db.covered.resize(db.centres.size());
-    for (std::size_t k = 0; k < db.centres.size(); ++k) {
-        const int c = db.centres[k];
-        detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
-        db.covered[k] = in.region.at(c % w, c / w) != 0;
-    }
+    const std::size_t rows = db.centres.size();
+    std::vector<float> data(rows * std::size_t(dim));
+    db.covered.resize(rows);
+    CAMO_TRY(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
+        for (std::size_t k = k0; k < k1; ++k) {
+            const int c = db.centres[k];
+            detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
+            db.covered[k] = in.region.at(c % w, c / w) != 0;
+        }
+    }));
     CAMO_TRY(progress.report("patch database", 0.3));
     SearchIndexOptions so;
     so.mode = o.search;
     so.clusters = o.clusters;
     so.pca_energy = o.pca_energy;
     so.seed = o.seed;
-    const std::size_t rows = db.centres.size();
+    so.parallel = o.parallel;
     CAMO_TRY_ASSIGN(db.index, SearchIndex::build(std::move(data), rows, dim, so));
     CAMO_TRY(progress.report("patch database", 1.0));
     return db;
@@ -7240,125 +8086,131 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     detail::Progress progress(&o.progress);
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
     const int n = P * P, dim = 4 * n;
-    const std::size_t N = std::size_t(w) * std::size_t(h);
     // packed views are read in place; others are copied once
     Image<float> lab, bmap, tmap;
-    auto packed = [](const ConstImageView<float>& v, Image<float>& copy) -> const float* {
-        if (v.stride() == std::ptrdiff_t(v.width()) * v.channels()) return v.data();
-        copy = Image<float>::copy_of(v);
-        return copy.data();
-    };
     detail::SynthState st;
     st.w = w;
     st.h = h;
     st.P = P;
     st.r = r;
-    st.lab = packed(in.background_lab, lab);
-    st.bmap = packed(in.background_map, bmap);
-    st.tmap = packed(in.target_map, tmap);
-    st.region.assign(N, 0);
-    st.prov.assign(N, -1);
+    st.lab = detail::packed_floats(in.background_lab, lab);
+    st.bmap = detail::packed_floats(in.background_map, bmap);
+    st.tmap = detail::packed_floats(in.target_map, tmap);
+    // the region's bounding box and the box of the per-pixel state around it
     std::size_t todo = 0;
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x)
-            if (in.region.at(x, y)) {
-                st.region[std::size_t(y) * std::size_t(w) + std::size_t(x)] = 1;
-                ++todo;
-            }
-    const std::size_t total = todo;
-
-    // known[c]: known pixels in the window centred at c (only maintained for region pixels).
-    std::vector<std::int16_t> known(N, 0);
-    std::vector<std::int16_t> window_size(N, 0);
-    auto idx = [w](int x, int y) { return std::size_t(y) * std::size_t(w) + std::size_t(x); };
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t c = idx(x, y);
-            if (!st.region[c]) continue;
-            int k = 0, ws = 0;
-            for (int dy = -r; dy <= r; ++dy)
-                for (int dx = -r; dx <= r; ++dx) {
-                    const int xx = x + dx, yy = y + dy;
-                    if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                    ++ws;
-                    k += !st.region[idx(xx, yy)];
+    {
+        int x0 = w, y0 = h, x1 = -1, y1 = -1;
+        for (int y = 0; y < h; ++y) {
+            const std::uint8_t* m = in.region.row(y);
+            for (int x = 0; x < w; ++x)
+                if (m[x]) {
+                    x0 = std::min(x0, x);
+                    x1 = std::max(x1, x);
+                    y0 = std::min(y0, y);
+                    y1 = y;
+                    ++todo;
                 }
-            known[c] = static_cast<std::int16_t>(k);
-            window_size[c] = static_cast<std::int16_t>(ws);
         }
-    // scaffold centres: region pixels on a boundary of the target map or on the region outline
-    std::vector<std::uint8_t> on_boundary(N, 0);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t c = idx(x, y);
+        st.set_box(x0, y0, x1, y1, r + 2);
+        for (int y = y0; y <= y1; ++y) {
+            const std::uint8_t* m = in.region.row(y);
+            for (int x = x0; x <= x1; ++x)
+                if (m[x]) st.region[st.li(x, y)] = 1;
+        }
+    }
+    const std::size_t total = todo;
+    const int bx0 = st.bx, by0 = st.by, bw = st.bw, bh = st.bh;
+    const std::size_t B = std::size_t(bw) * std::size_t(bh);
+
+    // known[c]: known pixels in the window centred at c (only maintained for region pixels);
+    // window_size[c]: its pixels inside the image. Box indices.
+    std::vector<std::int16_t> known(B, 0), window_size(B, 0);
+    {
+        // region pixels per window from a summed-area table of the box (every window of a region
+        // pixel, clamped to the image, lies inside the box)
+        const std::size_t W1 = std::size_t(bw) + 1;
+        std::vector<std::int32_t> sat(W1 * (std::size_t(bh) + 1), 0);
+        for (int y = 0; y < bh; ++y) {
+            std::int32_t run = 0;
+            for (int x = 0; x < bw; ++x) {
+                run += st.region[std::size_t(y) * std::size_t(bw) + std::size_t(x)];
+                sat[std::size_t(y + 1) * W1 + std::size_t(x + 1)] = sat[std::size_t(y) * W1 + std::size_t(x + 1)] + run;
+            }
+        }
+        for (int y = by0; y < by0 + bh; ++y)
+            for (int x = bx0; x < bx0 + bw; ++x) {
+                const std::size_t c = st.li(x, y);
+                if (!st.region[c]) continue;
+                const int xa = std::max(x - r, 0) - bx0, xb = std::min(x + r, w - 1) - bx0 + 1;
+                const int ya = std::max(y - r, 0) - by0, yb = std::min(y + r, h - 1) - by0 + 1;
+                const int ws = (xb - xa) * (yb - ya);
+                const std::int32_t inside = sat[std::size_t(yb) * W1 + std::size_t(xb)] - sat[std::size_t(ya) * W1 + std::size_t(xb)] -
+                                            sat[std::size_t(yb) * W1 + std::size_t(xa)] + sat[std::size_t(ya) * W1 + std::size_t(xa)];
+                known[c] = static_cast<std::int16_t>(ws - inside);
+                window_size[c] = static_cast<std::int16_t>(ws);
+            }
+    }
+    // mark: bit 0 = scaffold centre (a region pixel on a boundary of the target map or on the
+    // region outline), bit 1 = filled by the scaffold. Box indices.
+    std::vector<std::uint8_t> mark(B, 0);
+    for (int y = by0; y < by0 + bh; ++y)
+        for (int x = bx0; x < bx0 + bw; ++x) {
+            const std::size_t c = st.li(x, y);
             if (!st.region[c]) continue;
-            const float v = st.tmap[c];
+            const float v = st.tmap[st.gi(x, y)];
             const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
             for (const auto& d : nb) {
                 const int xx = x + d[0], yy = y + d[1];
                 if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                const std::size_t q = idx(xx, yy);
-                if (!st.region[q] || st.tmap[q] != v) on_boundary[c] = 1;
+                if (!st.region[st.li(xx, yy)] || st.tmap[st.gi(xx, yy)] != v) mark[c] = 1;
             }
         }
 
     SynthesisResult res;
     res.database_rows = db->centres.size();
     res.clusters = db->index.clusters();
-    std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim)), cand(static_cast<std::size_t>(dim));
-    res.database_rows = db->centres.size();
-    // distance of every pixel to the nearest region pixel (chamfer 3-4, within 8% of Euclid)
-    std::vector<float> near_pen(N, 0.0f);
-    if (o.distance_penalty > 0) {
-        std::vector<std::int32_t> dist(N, std::numeric_limits<std::int32_t>::max() / 2);
-        for (std::size_t c = 0; c < N; ++c)
-            if (st.region[c]) dist[c] = 0;
-        auto relax = [&](std::size_t c, int x, int y, int dx, int dy, std::int32_t cost) {
-            const int xx = x + dx, yy = y + dy;
-            if (xx < 0 || yy < 0 || xx >= w || yy >= h) return;
-            dist[c] = std::min(dist[c], dist[idx(xx, yy)] + cost);
-        };
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) {
-                const std::size_t c = idx(x, y);
-                relax(c, x, y, -1, 0, 3), relax(c, x, y, 0, -1, 3), relax(c, x, y, -1, -1, 4), relax(c, x, y, 1, -1, 4);
-            }
-        for (int y = h - 1; y >= 0; --y)
-            for (int x = w - 1; x >= 0; --x) {
-                const std::size_t c = idx(x, y);
-                relax(c, x, y, 1, 0, 3), relax(c, x, y, 0, 1, 3), relax(c, x, y, 1, 1, 4), relax(c, x, y, -1, 1, 4);
-            }
-        const double diag = std::sqrt(double(w) * w + double(h) * h);
-        for (std::size_t c = 0; c < N; ++c) near_pen[c] = static_cast<float>(o.distance_penalty * (dist[c] / 3.0) / diag);
+    std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim));
+    // distance of every pixel to the nearest region pixel (chamfer 3-4, within 8% of Euclid), as
+    // a penalty per image diagonal; 16-bit distances when they fit (they are at most 4 (w + h))
+    std::vector<std::uint16_t> dist16;
+    std::vector<std::int32_t> dist32;
+    const bool use_penalty = o.distance_penalty > 0;
+    const bool small = 4 * (std::int64_t(w) + std::int64_t(h)) < 65000;
+    if (use_penalty) {
+        if (small) detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
+        else detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
     }
+    const double diag = std::sqrt(double(w) * w + double(h) * h);
+    auto near_pen = [&](std::size_t c) -> float {
+        if (!use_penalty) return 0.0f;
+        const std::int32_t d = small ? std::int32_t(dist16[c]) : dist32[c];
+        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag);
+    };
     std::vector<float> bias(db->centres.size());
     for (std::size_t k = 0; k < bias.size(); ++k)
-        bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen[std::size_t(db->centres[k])];
+        bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(db->centres[k]));
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
     const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
-    std::vector<float> seam_a(3 * G2), seam_b(3 * G2);
+    std::vector<double> seam_diff(G2, 0.0);
     std::vector<SeamConstraint> seam_con(G2);
-    std::vector<std::uint8_t> seam_out;
+    detail::SeamScratch seam_scratch;
     MaxFlow<double> graph;
     double match_sum = 0;
     std::size_t matches = 0;
-    std::vector<std::uint8_t> scaffold_mark(N, 0);
 
     std::vector<detail::PasteRecord> pastes;
-    // Bucket queue keyed by the known count.
+    // Bucket queue keyed by the known count (box indices).
     const int maxk = n;
     std::vector<std::vector<std::int32_t>> bucket(std::size_t(maxk + 1));
     auto push = [&](std::size_t c) { bucket[std::size_t(known[c])].push_back(static_cast<std::int32_t>(c)); };
 
+    // (known is read for region pixels only, so the whole window is counted: it lies in the box)
     auto mark_known = [&](int x, int y) {
-        for (int dy = -r; dy <= r; ++dy)
-            for (int dx = -r; dx <= r; ++dx) {
-                const int xx = x + dx, yy = y + dy;
-                if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                const std::size_t c = idx(xx, yy);
-                if (!st.region[c]) continue;
-                ++known[c];
-            }
+        const int xa = std::max(0, x - r), xb = std::min(w - 1, x + r);
+        for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) {
+            std::int16_t* k = known.data() + st.li(xa, yy);
+            for (int xx = xa; xx <= xb; ++xx) ++*k++;
+        }
     };
 
     // Pastes the source window centred at (sx, sy) onto the target window centred at (tx, ty).
@@ -7369,53 +8221,78 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
         // keep A, known region pixels are free; on the ring everything known keeps A.
         const int G = P + 2;
         bool any_free = false;
-        for (int gy = 0; gy < G; ++gy)
+        // the constraints first (they need no pixel values) ...
+        for (int gy = 0; gy < G; ++gy) {
+            const int y = ty - r - 1 + gy;
+            SeamConstraint* con = seam_con.data() + std::size_t(gy) * std::size_t(G);
+            if (y < 0 || y >= h) {
+                for (int gx = 0; gx < G; ++gx) con[gx] = SeamConstraint::absent;
+                continue;
+            }
+            const bool ring_row = gy == 0 || gy == G - 1;
             for (int gx = 0; gx < G; ++gx) {
-                const int x = tx - r - 1 + gx, y = ty - r - 1 + gy;
-                const std::size_t k = std::size_t(gy) * std::size_t(G) + std::size_t(gx);
-                const bool ring = gx == 0 || gy == 0 || gx == G - 1 || gy == G - 1;
-                seam_con[k] = SeamConstraint::absent;
-                if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                const std::size_t c = idx(x, y);
-                const float* a = known_lab(st, c);
-                const int bx = x + (sx - tx), by = y + (sy - ty);
-                const bool b_in = bx >= 0 && by >= 0 && bx < w && by < h;
-                const float* b = b_in ? st.lab + 3 * idx(bx, by) : a;
-                for (int ch = 0; ch < 3; ++ch) {
-                    seam_a[3 * k + std::size_t(ch)] = a ? a[ch] : 0.0f;
-                    seam_b[3 * k + std::size_t(ch)] = b ? b[ch] : (a ? a[ch] : 0.0f);
-                }
-                if (!a) {  // unknown region pixel
-                    if (!ring) seam_con[k] = SeamConstraint::force_b;
-                    continue;
-                }
-                if (ring || !st.region[c]) {
-                    seam_con[k] = SeamConstraint::force_a;
-                } else if (std::int64_t(st.prov[c]) == std::int64_t(c) + off) {
-                    seam_con[k] = SeamConstraint::force_b;
+                const int x = tx - r - 1 + gx;
+                con[gx] = SeamConstraint::absent;
+                if (x < 0 || x >= w) continue;
+                const bool ring = ring_row || gx == 0 || gx == G - 1;
+                const std::size_t lc = st.li(x, y);
+                if (!st.region[lc]) {
+                    con[gx] = SeamConstraint::force_a;
+                } else if (st.prov[lc] < 0) {  // unknown region pixel
+                    if (!ring) con[gx] = SeamConstraint::force_b;
+                } else if (ring) {
+                    con[gx] = SeamConstraint::force_a;
+                } else if (std::int64_t(st.prov[lc]) == std::int64_t(st.gi(x, y)) + off) {
+                    con[gx] = SeamConstraint::force_b;
                 } else {
-                    seam_con[k] = o.seams ? SeamConstraint::free : SeamConstraint::force_a;
+                    con[gx] = o.seams ? SeamConstraint::free : SeamConstraint::force_a;
                     any_free = any_free || o.seams;
                 }
             }
-        if (any_free) {
-            CAMO_TRY_ASSIGN(seam_out, min_cut_seam(seam_a.data(), seam_b.data(), seam_con.data(), G, G, 3, &graph));
         }
-        for (int dy = -r; dy <= r; ++dy)
-            for (int dx = -r; dx <= r; ++dx) {
-                const int x = tx + dx, y = ty + dy;
-                if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                const std::size_t c = idx(x, y);
-                if (!st.region[c]) continue;
-                const std::size_t k = std::size_t(dy + r + 1) * std::size_t(G) + std::size_t(dx + r + 1);
-                const std::int32_t src = static_cast<std::int32_t>(std::int64_t(c) + off);
-                if (st.prov[c] < 0) {
-                    st.prov[c] = src;
+        // ... the differences |A - B| only when there is a seam to cut, and only where a pair with a
+        // free pixel reads them
+        if (any_free) {
+            auto is_free = [&](int gx, int gy) {
+                return gx >= 0 && gy >= 0 && gx < G && gy < G &&
+                       seam_con[std::size_t(gy) * std::size_t(G) + std::size_t(gx)] == SeamConstraint::free;
+            };
+            for (int gy = 0; gy < G; ++gy)
+                for (int gx = 0; gx < G; ++gx) {
+                    const std::size_t k = std::size_t(gy) * std::size_t(G) + std::size_t(gx);
+                    if (seam_con[k] == SeamConstraint::absent) continue;
+                    if (!is_free(gx, gy) && !is_free(gx - 1, gy) && !is_free(gx + 1, gy) && !is_free(gx, gy - 1) &&
+                        !is_free(gx, gy + 1))
+                        continue;
+                    const int x = tx - r - 1 + gx, y = ty - r - 1 + gy;
+                    const std::size_t lc = st.li(x, y);
+                    const float* a = !st.region[lc] ? st.lab + 3 * st.gi(x, y)
+                                                    : (st.prov[lc] < 0 ? nullptr : st.lab + 3 * std::size_t(st.prov[lc]));
+                    const int bx = x + (sx - tx), by = y + (sy - ty);
+                    const bool b_in = bx >= 0 && by >= 0 && bx < w && by < h;
+                    const float* b = b_in ? st.lab + 3 * st.gi(bx, by) : a;
+                    // as min_cut_seam_into on the grids A = a (0 if unknown), B = b (0 if none)
+                    double d2 = 0;
+                    for (int ch = 0; ch < 3; ++ch) {
+                        const double t = double(a ? a[ch] : 0.0f) - double(b ? b[ch] : 0.0f);
+                        d2 += t * t;
+                    }
+                    seam_diff[k] = std::sqrt(d2);
+                }
+            CAMO_TRY(detail::min_cut_seam_graph(seam_diff.data(), seam_con.data(), G, G, graph, seam_scratch));
+        }
+        for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r); ++y)
+            for (int x = std::max(0, tx - r); x <= std::min(w - 1, tx + r); ++x) {
+                const std::size_t lc = st.li(x, y);
+                if (!st.region[lc]) continue;
+                const std::size_t k = std::size_t(y - ty + r + 1) * std::size_t(G) + std::size_t(x - tx + r + 1);
+                if (st.prov[lc] < 0) {
+                    st.set_source(lc, x, y, sx - tx, sy - ty);
                     --todo;
                     mark_known(x, y);
-                    if (scaffold_phase) scaffold_mark[c] = 1;
-                } else if (any_free && seam_con[k] == SeamConstraint::free && seam_out[k]) {
-                    st.prov[c] = src;
+                    if (scaffold_phase) mark[lc] |= 2;
+                } else if (any_free && seam_con[k] == SeamConstraint::free && seam_scratch.out[k]) {
+                    st.set_source(lc, x, y, sx - tx, sy - ty);
                 }
             }
         return Status();
@@ -7437,23 +8314,34 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
         if (nk > 0 && o.coherence > 0) {
             int tried[8];
             int ntried = 0;
-            for (int dy = -r; dy <= r && ntried < 8; ++dy)
-                for (int dx = -r; dx <= r && ntried < 8; ++dx) {
-                    const int x = tx + dx, y = ty + dy;
-                    if (x < 0 || y < 0 || x >= w || y >= h) continue;
-                    const std::size_t c = idx(x, y);
+            const int cxa = std::max(0, tx - r), cxb = std::min(w - 1, tx + r);
+            for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r) && ntried < 8; ++y)
+                for (int x = cxa; x <= cxb && ntried < 8; ++x) {
+                    const std::size_t c = st.li(x, y);
                     if (!st.region[c] || st.prov[c] < 0) continue;
-                    const int sx = st.prov[c] % w - dx, sy = st.prov[c] / w - dy;
+                    // the window continuing this pixel's source: the centre moved by its offset
+                    const int sx = tx + st.offx[c], sy = ty + st.offy[c];
                     if (sx < r || sy < r || sx >= w - r || sy >= h - r) continue;
                     const int cs = sy * w + sx;
                     bool seen = false;
                     for (int t = 0; t < ntried; ++t) seen = seen || tried[t] == cs;
                     if (seen) continue;
                     tried[ntried++] = cs;
-                    detail::build_row(st, sx, sy, cand.data());
-                    double d = detail::weighted_distance(cand.data(), query.data(), wts.data(), dim);
-                    if (in.region.at(sx, sy)) d -= o.covered_bonus;
-                    d += double(near_pen[std::size_t(cs)]);
+                    // d = (distance - covered bonus) + penalty grows with the distance: a candidate
+                    // is dropped as soon as it cannot come below the best one
+                    const bool covered = in.region.at(sx, sy) != 0;
+                    const double pen = double(near_pen(std::size_t(cs)));
+                    auto with_bias = [&](double sum) {
+                        double d = sum;
+                        if (covered) d -= o.covered_bonus;
+                        d += pen;
+                        return d;
+                    };
+                    bool complete = false;
+                    const double sum = detail::window_distance(st, sx, sy, query.data(), wts.data(),
+                                                               [&](double part) { return coh >= 0 && with_bias(part) >= coh_d; }, complete);
+                    if (!complete) continue;
+                    const double d = with_bias(sum);
                     if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
                 }
         }
@@ -7485,8 +8373,8 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
 
     for (int phase = 0; phase < 2; ++phase) {
         for (auto& b : bucket) b.clear();
-        for (std::size_t c = 0; c < N; ++c)
-            if (st.region[c] && st.prov[c] < 0 && (phase == 1 || on_boundary[c])) push(c);
+        for (std::size_t c = 0; c < B; ++c)
+            if (st.region[c] && st.prov[c] < 0 && (phase == 1 || (mark[c] & 1))) push(c);
         // process windows with the most known pixels first; a stale entry is re-queued
         int top = maxk;
         std::size_t steps = 0;
@@ -7506,20 +8394,20 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
             // a centre whose own pixel is known but whose window is not: still useful in phase 1
             // (the boundary must be drawn), in phase 2 only unknown centres are queued
             if (phase == 1 && st.prov[c] >= 0) continue;
-            const int x = int(c % std::size_t(w)), y = int(c / std::size_t(w));
+            const int x = bx0 + int(c % std::size_t(bw)), y = by0 + int(c / std::size_t(bw));
             CAMO_TRY(process(x, y, phase == 0));
             // the window's centres gained known pixels: re-queue them at their new counts
-            for (int dy = -r; dy <= r; ++dy)
-                for (int dx = -r; dx <= r; ++dx) {
-                    const int xx = x + dx, yy = y + dy;
-                    if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                    const std::size_t q = idx(xx, yy);
+            const int qxa = std::max(0, x - r), qxb = std::min(w - 1, x + r);
+            for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) {
+                const std::size_t q0 = st.li(qxa, yy);
+                for (std::size_t q = q0; q <= q0 + std::size_t(qxb - qxa); ++q) {
                     if (!st.region[q] || known[q] >= window_size[q]) continue;
-                    if (phase == 0 && !on_boundary[q]) continue;
+                    if (phase == 0 && !(mark[q] & 1)) continue;
                     if (phase == 1 && st.prov[q] >= 0) continue;
                     push(q);
                     top = std::max(top, int(known[q]));
                 }
+            }
             if ((++steps & 63) == 0) {
                 const double f = total ? double(total - todo) / double(total) : 1.0;
                 CAMO_TRY(progress.report("synthesis", f));
@@ -7535,45 +8423,63 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     CAMO_TRY(progress.report("synthesis", 1.0));
     res.mean_match_distance = matches ? match_sum / double(matches) : 0.0;
 
-    // Outputs.
+    // Outputs: the background everywhere, the region from its sources.
     const int bc = in.background_rgb.channels();
+    const ConstImageView<std::uint8_t>& bg = in.background_rgb;
+    auto in_box = [&](int x, int y) { return x >= bx0 && y >= by0 && x < bx0 + bw && y < by0 + bh; };
     res.image = Image<std::uint8_t>(w, h, 3);
     res.provenance = Image<std::int32_t>(w, h, 1, -1);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t c = idx(x, y);
-            const std::size_t src = st.region[c] ? std::size_t(st.prov[c]) : c;
-            const std::uint8_t* s = in.background_rgb.px(int(src % std::size_t(w)), int(src / std::size_t(w)));
-            std::uint8_t* d = res.image.px(x, y);
-            for (int ch = 0; ch < 3; ++ch) d[ch] = s[bc >= 3 ? ch : 0];
-            if (st.region[c]) res.provenance.at(x, y) = st.prov[c];
+    CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = int(y0); y < int(y1); ++y) {
+            const std::uint8_t* s = bg.row(y);
+            std::uint8_t* d = res.image.row(y);
+            if (bc == 3) {
+                std::memcpy(d, s, std::size_t(w) * 3);
+            } else if (bc > 3) {
+                for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = s[0], d[1] = s[1], d[2] = s[2];
+            } else {
+                for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = d[1] = d[2] = s[0];
+            }
+            if (y < by0 || y >= by0 + bh) continue;
+            for (int x = bx0; x < bx0 + bw; ++x) {
+                const std::size_t c = st.li(x, y);
+                if (!st.region[c]) continue;
+                const int src = st.prov[c];
+                const std::uint8_t* p = bg.px(x + st.offx[c], y + st.offy[c]);
+                std::uint8_t* q = res.image.px(x, y);
+                for (int ch = 0; ch < 3; ++ch) q[ch] = p[bc >= 3 ? ch : 0];
+                res.provenance.at(x, y) = src;
+            }
         }
+    }));
     if (!o.stage_images) return res;
     res.scaffold = Image<std::uint8_t>(w, h, 3);
-    res.seams = Image<std::uint8_t>(w, h, 3);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t c = idx(x, y);
-            const std::uint8_t* d = res.image.px(x, y);
-            std::uint8_t* sc = res.scaffold.px(x, y);
-            const std::uint8_t* orig = in.background_rgb.px(x, y);
-            for (int ch = 0; ch < 3; ++ch) {
-                if (!st.region[c]) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
-                else sc[ch] = scaffold_mark[c] ? d[ch] : 128;
+    res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
+    CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = int(y0); y < int(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::uint8_t* orig = bg.px(x, y);
+                std::uint8_t* sc = res.scaffold.px(x, y);
+                const bool reg = in_box(x, y) && st.region[st.li(x, y)];
+                if (!reg) {
+                    for (int ch = 0; ch < 3; ++ch) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
+                    continue;
+                }
+                const std::uint8_t* d = res.image.px(x, y);
+                const bool scaffold = (mark[st.li(x, y)] & 2) != 0;
+                for (int ch = 0; ch < 3; ++ch) sc[ch] = scaffold ? d[ch] : 128;
             }
-            std::uint8_t* se = res.seams.px(x, y);
-            for (int ch = 0; ch < 3; ++ch) se[ch] = d[ch];
-        }
+    }));
     // seams: region pixels whose right or lower neighbour comes from a different source offset
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t c = idx(x, y);
+    for (int y = by0; y < by0 + bh; ++y)
+        for (int x = bx0; x < bx0 + bw; ++x) {
+            const std::size_t c = st.li(x, y);
             if (!st.region[c]) continue;
-            const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(c);
+            const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(st.gi(x, y));
             bool seam = false;
-            if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(c + 1) != oc;
-            if (y + 1 < h && st.region[c + std::size_t(w)])
-                seam = seam || std::int64_t(st.prov[c + std::size_t(w)]) - std::int64_t(c + std::size_t(w)) != oc;
+            if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(st.gi(x + 1, y)) != oc;
+            if (y + 1 < h && st.region[c + std::size_t(bw)])
+                seam = seam || std::int64_t(st.prov[c + std::size_t(bw)]) - std::int64_t(st.gi(x, y + 1)) != oc;
             if (seam) {
                 std::uint8_t* se = res.seams.px(x, y);
                 se[0] = 255;
@@ -7704,9 +8610,9 @@ struct DistractorPlan {
 namespace detail {
 
 inline Status check_distractor_options(const DistractorOptions& o) {
-    CAMO_TRY(check_range("ratio", o.ratio, 0.0, 1.0));
-    CAMO_TRY(check_range("min_overlap_fraction", o.min_overlap_fraction, 0.0, 1.0));
-    CAMO_TRY(check_range("max_segment_fraction_of_figure", o.max_segment_fraction_of_figure, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(check_range("ratio", o.ratio, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(check_range("min_overlap_fraction", o.min_overlap_fraction, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(check_range("max_segment_fraction_of_figure", o.max_segment_fraction_of_figure, 0.0, 1.0));
     if (o.min_overlap_pixels < 0)
         return error(Errc::invalid_argument, "min_overlap_pixels = ", o.min_overlap_pixels,
                      " is not allowed: must be >= 0");
@@ -7950,10 +8856,10 @@ inline Status check_bgwarp_options(const BackgroundWarpOptions& o) {
     if (!std::isfinite(o.radius_fraction) || !(o.radius_fraction > 0) || o.radius_fraction > 4)
         return error(Errc::invalid_argument, "radius_fraction = ", num(o.radius_fraction),
                      " is not allowed: must be a finite number in (0, 4]");
-    CAMO_TRY(check_range("min_contrast", o.min_contrast, 0.0, 100.0));
-    CAMO_TRY(check_range("min_region_fraction", o.min_region_fraction, 0.0, 1000.0));
-    CAMO_TRY(check_range("margin", o.margin, 0.0, 64.0));
-    CAMO_TRY(check_range("handle_spacing", o.handle_spacing, 1.0, 256.0));
+    CAMO_DETAIL_CHECK(check_range("min_contrast", o.min_contrast, 0.0, 100.0));
+    CAMO_DETAIL_CHECK(check_range("min_region_fraction", o.min_region_fraction, 0.0, 1000.0));
+    CAMO_DETAIL_CHECK(check_range("margin", o.margin, 0.0, 64.0));
+    CAMO_DETAIL_CHECK(check_range("handle_spacing", o.handle_spacing, 1.0, 256.0));
     if (o.max_handles < 16 || o.max_handles > 100000)
         return error(Errc::invalid_argument, "max_handles = ", o.max_handles,
                      " is not allowed: must be an integer in [16, 100000]");
@@ -8560,6 +9466,7 @@ CAMO_NAMESPACE_END
 
 // #include "color.hpp" (amalgamated)
 // #include "image.hpp" (amalgamated)
+// #include "parallel.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
@@ -8578,6 +9485,10 @@ struct QualityOptions {
     int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
     double jnd = 2.3;             ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable difference of CIELab
     Limits limits;
+    /// Optional parallel-for hook (parallel.hpp) for the colour conversion, the distance
+    /// transforms, the gradients, the nearest-sample searches and the smoothing. The scores are
+    /// the same bits with or without it.
+    ParallelFor parallel;
 };
 
 struct QualityScores {
@@ -8596,16 +9507,16 @@ struct QualityScores {
 
 namespace detail {
 
-/// Exact squared Euclidean distance transform of a w x h grid (Felzenszwalb-Huttenlocher):
-/// d2[i] = squared distance from cell i to the nearest cell with site[i] != 0 (pixel centres),
-/// or `inf` if there is no site.
-inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>& site, int w, int h, double inf = 1e30) {
-    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h);
-    std::vector<double> d2(W * H, inf);
-    const std::size_t n = std::max(W, H);
-    std::vector<double> f(n), d(n), z(n + 1);
-    std::vector<std::size_t> v(n);
-    auto pass = [&](std::size_t len) {  // 1-D lower envelope of parabolas over f[0..len)
+/// Lines per parallel chunk of the distance transform and the masked smoothing (fixed).
+inline constexpr std::size_t quality_grain = 16;
+
+/// The 1-D pass of the distance transform (lower envelope of parabolas) with its own buffers.
+struct EnvelopePass {
+    std::vector<double> f, d, z;
+    std::vector<std::size_t> v;
+    double inf;
+    EnvelopePass(std::size_t n, double inf_) : f(n), d(n), z(n + 1), v(n), inf(inf_) {}
+    void run(std::size_t len) {  // d[0..len) from f[0..len)
         std::size_t k = 0;
         v[0] = 0;
         z[0] = -inf;
@@ -8641,65 +9552,100 @@ inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>
             const double t = static_cast<double>(q) - static_cast<double>(v[k]);
             d[q] = t * t + f[v[k]];
         }
-    };
-    for (std::size_t x = 0; x < W; ++x) {
-        for (std::size_t y = 0; y < H; ++y) f[y] = site[y * W + x] ? 0.0 : inf;
-        pass(H);
-        for (std::size_t y = 0; y < H; ++y) d2[y * W + x] = d[y];
     }
-    for (std::size_t y = 0; y < H; ++y) {
-        for (std::size_t x = 0; x < W; ++x) f[x] = d2[y * W + x];
-        pass(W);
-        for (std::size_t x = 0; x < W; ++x) d2[y * W + x] = d[x];
-    }
+};
+
+/// Exact squared Euclidean distance transform of a w x h grid (Felzenszwalb-Huttenlocher):
+/// d2[i] = squared distance from cell i to the nearest cell with site[i] != 0 (pixel centres),
+/// or `inf` if there is no site. Columns, then rows, in chunks through the hook (each line is
+/// independent, so the result is the same with or without it).
+inline Status distance_transform_sq(std::vector<double>& d2, const std::vector<std::uint8_t>& site, int w, int h,
+                                    const ParallelFor& hook, double inf = 1e30) {
+    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h);
+    d2.assign(W * H, inf);
+    const std::size_t n = std::max(W, H);
+    Status st = parallel_chunks(hook, W, quality_grain, [&](std::size_t, std::size_t x0, std::size_t x1) {
+        EnvelopePass p(n, inf);
+        for (std::size_t x = x0; x < x1; ++x) {
+            for (std::size_t y = 0; y < H; ++y) p.f[y] = site[y * W + x] ? 0.0 : inf;
+            p.run(H);
+            for (std::size_t y = 0; y < H; ++y) d2[y * W + x] = p.d[y];
+        }
+    });
+    if (!st.ok()) return st;
+    return parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        EnvelopePass p(n, inf);
+        for (std::size_t y = y0; y < y1; ++y) {
+            for (std::size_t x = 0; x < W; ++x) p.f[x] = d2[y * W + x];
+            p.run(W);
+            for (std::size_t x = 0; x < W; ++x) d2[y * W + x] = p.d[x];
+        }
+    });
+}
+
+inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>& site, int w, int h, double inf = 1e30) {
+    std::vector<double> d2;
+    (void)distance_transform_sq(d2, site, w, h, ParallelFor(), inf);  // serially nothing fails
     return d2;
 }
 
 /// Normalised Gaussian smoothing restricted to m (m in {0, 1}) over a w x h grid: out = G*(v m) / G*m
-/// where m = 1 (0 elsewhere). sigma <= 0 copies v.
-inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w, int h,
-                                           double sigma) {
+/// where m = 1 (0 elsewhere). sigma <= 0 copies v. Rows in chunks through the hook (the same
+/// result with or without it).
+inline Status masked_gaussian(std::vector<double>& out, const std::vector<double>& v, const std::vector<std::uint8_t>& m,
+                              int w, int h, double sigma, const ParallelFor& hook) {
     const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h), N = W * H;
-    std::vector<double> out(N, 0.0);
+    out.assign(N, 0.0);
     if (!(sigma > 0)) {
         for (std::size_t i = 0; i < N; ++i) out[i] = m[i] ? v[i] : 0.0;
-        return out;
+        return Status();
     }
     const int R = static_cast<int>(std::ceil(3.0 * sigma));
     std::vector<double> g(static_cast<std::size_t>(2 * R + 1));
     for (int k = -R; k <= R; ++k) g[static_cast<std::size_t>(k + R)] = std::exp(-0.5 * k * k / (sigma * sigma));
     std::vector<double> tn(N, 0.0), td(N, 0.0);  // horizontal pass of v m and of m
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            double sn = 0, sd = 0;
-            for (int k = -R; k <= R; ++k) {
-                const int xx = x + k;
-                if (xx < 0 || xx >= w) continue;
-                const std::size_t j = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(xx);
-                if (!m[j]) continue;
-                const double gk = g[static_cast<std::size_t>(k + R)];
-                sn += gk * v[j];
-                sd += gk;
+    Status st = parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                double sn = 0, sd = 0;
+                for (int k = -R; k <= R; ++k) {
+                    const int xx = x + k;
+                    if (xx < 0 || xx >= w) continue;
+                    const std::size_t j = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(xx);
+                    if (!m[j]) continue;
+                    const double gk = g[static_cast<std::size_t>(k + R)];
+                    sn += gk * v[j];
+                    sd += gk;
+                }
+                const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
+                tn[i] = sn;
+                td[i] = sd;
             }
-            const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
-            tn[i] = sn;
-            td[i] = sd;
-        }
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
-            if (!m[i]) continue;
-            double sn = 0, sd = 0;
-            for (int k = -R; k <= R; ++k) {
-                const int yy = y + k;
-                if (yy < 0 || yy >= h) continue;
-                const std::size_t j = static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x);
-                const double gk = g[static_cast<std::size_t>(k + R)];
-                sn += gk * tn[j];
-                sd += gk * td[j];
+    });
+    if (!st.ok()) return st;
+    return parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
+                if (!m[i]) continue;
+                double sn = 0, sd = 0;
+                for (int k = -R; k <= R; ++k) {
+                    const int yy = y + k;
+                    if (yy < 0 || yy >= h) continue;
+                    const std::size_t j = static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x);
+                    const double gk = g[static_cast<std::size_t>(k + R)];
+                    sn += gk * tn[j];
+                    sd += gk * td[j];
+                }
+                out[i] = sd > 0 ? sn / sd : v[i];
             }
-            out[i] = sd > 0 ? sn / sd : v[i];
-        }
+    });
+}
+
+inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w, int h,
+                                           double sigma) {
+    std::vector<double> out;
+    (void)masked_gaussian(out, v, m, w, h, sigma, ParallelFor());  // serially nothing fails
     return out;
 }
 
@@ -8730,12 +9676,12 @@ inline double masked_pearson(const std::vector<double>& a, const std::vector<dou
 }
 
 inline Status check_quality_options(const QualityOptions& o) {
-    CAMO_TRY(check_range("options.ring_width", o.ring_width, 0.0, 100.0));
-    CAMO_TRY(check_range("options.min_ring_width", o.min_ring_width, 1.0, 10000.0));
+    CAMO_DETAIL_CHECK(check_range("options.ring_width", o.ring_width, 0.0, 100.0));
+    CAMO_DETAIL_CHECK(check_range("options.min_ring_width", o.min_ring_width, 1.0, 10000.0));
     if (o.window < 3 || o.window > 101 || o.window % 2 == 0)
         return error(Errc::invalid_argument, "options.window = ", o.window,
                      " is not allowed: must be an odd number in [3, 101]");
-    CAMO_TRY(check_range("options.sigma", o.sigma, 0.0, 1000.0));
+    CAMO_DETAIL_CHECK(check_range("options.sigma", o.sigma, 0.0, 1000.0));
     if (o.max_samples < 16)
         return error(Errc::invalid_argument, "options.max_samples = ", o.max_samples, " is not allowed: must be at least 16");
     if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
@@ -8744,6 +9690,31 @@ inline Status check_quality_options(const QualityOptions& o) {
     return Status();
 }
 
+}  // namespace detail
+
+namespace detail {
+/// The ring radius of a figure of `area` pixels (QualityScores::ring_radius).
+inline double quality_ring_radius(std::size_t area, const QualityOptions& o) {
+    return std::max(o.min_ring_width, o.ring_width * std::sqrt(static_cast<double>(area)));
+}
+/// Tiles every `stride` pixels: the window side, or wider for large figures so that about
+/// max_samples figure boxes are compared (the nearest-box search is quadratic).
+inline int quality_stride(std::size_t area, const QualityOptions& o) {
+    return std::max(o.window, static_cast<int>(std::ceil(std::sqrt(double(area) / double(o.max_samples)))));
+}
+/// The part of a W x H image score_figure() reads for a figure with bounding box `bb` and
+/// `area` pixels: everything a ring pixel's window and its gradients can touch, its origin
+/// aligned to the tiling. Scoring views cropped to this box gives the same scores as the whole
+/// image (the crop of the crop is the crop itself), which lets a caller hold only this box.
+inline Rect quality_crop(const Rect& bb, std::size_t area, int W, int H, const QualityOptions& o) {
+    const int R = static_cast<int>(std::ceil(quality_ring_radius(area, o)));
+    const int margin = R + o.window + 1;
+    const int stride = quality_stride(area, o);
+    const int cx0 = std::max(0, (bb.x - margin) / stride * stride);
+    const int cy0 = std::max(0, (bb.y - margin) / stride * stride);
+    const int cx1 = std::min(W, bb.right() + margin), cy1 = std::min(H, bb.bottom() + margin);
+    return Rect{cx0, cy0, cx1 - cx0, cy1 - cy0};
+}
 }  // namespace detail
 
 /// Scores one hidden figure (definitions in the header comment).
@@ -8779,30 +9750,24 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
 
     QualityScores s;
     s.figure_pixels = area;
-    s.ring_radius = std::max(options.min_ring_width, options.ring_width * std::sqrt(static_cast<double>(area)));
+    s.ring_radius = detail::quality_ring_radius(area, options);
     const Rect bb = mask_bbox(figure_mask);
     const int half = options.window / 2;
-    const int R = static_cast<int>(std::ceil(s.ring_radius));
-    // Crop: everything a ring pixel's window and its gradients can touch (exact as on the full
-    // image), aligned to the tiling.
-    const int margin = R + options.window + 1;
-    // Tiles every `stride` pixels: the window side, or wider for large figures so that about
-    // max_samples figure boxes are compared (the nearest-box search is quadratic).
-    const int stride = std::max(options.window, static_cast<int>(std::ceil(std::sqrt(double(area) / double(options.max_samples)))));
-    const int cx0 = std::max(0, (bb.x - margin) / stride * stride);
-    const int cy0 = std::max(0, (bb.y - margin) / stride * stride);
-    const int cx1 = std::min(W, bb.right() + margin), cy1 = std::min(H, bb.bottom() + margin);
-    const int cw = cx1 - cx0, ch = cy1 - cy0;
+    const int stride = detail::quality_stride(area, options);
+    const Rect crop = detail::quality_crop(bb, area, W, H, options);
+    const int cx0 = crop.x, cy0 = crop.y, cw = crop.w, ch = crop.h;
     const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
     auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
 
     Image<float> lab;
-    CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits));
+    const ParallelFor& hook = options.parallel;
+    CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits, hook));
     std::vector<std::uint8_t> inF(N, 0), inR(N, 0);
     for (int y = 0; y < ch; ++y)
         for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
     {
-        const std::vector<double> d2 = detail::distance_transform_sq(inF, cw, ch);
+        std::vector<double> d2;
+        CAMO_TRY(detail::distance_transform_sq(d2, inF, cw, ch, hook));
         const double r2 = s.ring_radius * s.ring_radius;
         for (std::size_t i = 0; i < N; ++i)
             if (!inF[i] && d2[i] <= r2) {
@@ -8815,15 +9780,19 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
 
     // --- immersion: box features over the crop
     std::vector<double> grad(N);
-    for (int y = 0; y < ch; ++y)
-        for (int x = 0; x < cw; ++x) {
-            // clamp at the image border (the crop edge is an image edge or beyond every box)
-            const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
-            const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
-            const double gx = 0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
-            const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
-            grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
-        }
+    CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(ch), detail::quality_grain,
+                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+                                             for (int x = 0; x < cw; ++x) {
+                                                 // clamp at the image border (the crop edge is an image
+                                                 // edge or beyond every box)
+                                                 const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
+                                                 const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
+                                                 const double gx = 0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
+                                                 const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
+                                                 grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
+                                             }
+                                     }));
     constexpr int kFeatures = 5;
     struct Sample {
         int x, y;
@@ -8883,7 +9852,8 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
     {
         std::vector<std::uint8_t> outF(N);
         for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
-        const std::vector<double> d2 = detail::distance_transform_sq(outF, cw, ch);
+        std::vector<double> d2;
+        CAMO_TRY(detail::distance_transform_sq(d2, outF, cw, ch, hook));
         for (const Sample& a : fig_s) rho += std::sqrt(d2[at(a.x, a.y)]);
         rho /= static_cast<double>(fig_s.size());
     }
@@ -8902,18 +9872,27 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
         d = std::sqrt(best);
         return true;
     };
-    auto mean_nn = [&](const std::vector<Sample>& set, double exclude) {
-        double sum = 0, d = 0;
+    // the nearest distances per sample (through the hook), then summed in sample order
+    auto mean_nn = [&](const std::vector<Sample>& set, double exclude, double& mean) {
+        std::vector<double> dist(set.size(), 0.0);
+        std::vector<std::uint8_t> found(set.size(), 0);
+        CAMO_TRY(detail::parallel_chunks(hook, set.size(), detail::quality_grain,
+                                         [&](std::size_t, std::size_t i0, std::size_t i1) {
+                                             for (std::size_t i = i0; i < i1; ++i)
+                                                 found[i] = nearest(set[i], exclude, dist[i]) ? 1 : 0;
+                                         }));
+        double sum = 0;
         std::size_t n = 0;
-        for (const Sample& a : set)
-            if (nearest(a, exclude, d)) {
-                sum += d;
+        for (std::size_t i = 0; i < set.size(); ++i)
+            if (found[i]) {
+                sum += dist[i];
                 ++n;
             }
-        return n ? sum / static_cast<double>(n) : 0.0;
+        mean = n ? sum / static_cast<double>(n) : 0.0;
+        return Status();
     };
-    s.texture_distance = mean_nn(fig_s, 0.0);
-    s.texture_reference = mean_nn(ring_s, rho);
+    CAMO_TRY(mean_nn(fig_s, 0.0, s.texture_distance));
+    CAMO_TRY(mean_nn(ring_s, rho, s.texture_reference));
     s.immersion = (s.texture_reference + options.jnd) / (std::max(s.texture_distance, s.texture_reference) + options.jnd);
 
     // --- outline: contrast across the outline vs between ring neighbours
@@ -8959,8 +9938,9 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
                 lr[i] = lab.at(gx - cx0, gy - cy0, 0);
                 lo[i] = original_L.at(gx, gy);
             }
-        const std::vector<double> sr = detail::masked_gaussian(lr, m, bw, bh, options.sigma);
-        const std::vector<double> so = detail::masked_gaussian(lo, m, bw, bh, options.sigma);
+        std::vector<double> sr, so;
+        CAMO_TRY(detail::masked_gaussian(sr, lr, m, bw, bh, options.sigma, hook));
+        CAMO_TRY(detail::masked_gaussian(so, lo, m, bw, bh, options.sigma, hook));
         s.recognisability = detail::masked_pearson(sr, so, m);
     }
     return s;
@@ -9607,6 +10587,7 @@ CAMO_NAMESPACE_END
 // #include "json.hpp" (amalgamated)
 // #include "luminance.hpp" (amalgamated)
 // #include "outline.hpp" (amalgamated)
+// #include "parallel.hpp" (amalgamated)
 // #include "progress.hpp" (amalgamated)
 // #include "quality.hpp" (amalgamated)
 // #include "segment.hpp" (amalgamated)
@@ -9722,6 +10703,10 @@ struct Options {
     bool stage_images = false;               ///< fill Result::stages
     Limits limits;
     ProgressFn progress;                     ///< (stage, fraction); return false to cancel
+    /// Optional parallel-for hook (parallel.hpp): your job system runs the heavy stages' chunks
+    /// (colour conversion, segmentation smoothing, patch database, k-means, quality scores).
+    /// The result is byte-identical with and without it. Replaces the stages' own `parallel`.
+    ParallelFor parallel;
 };
 
 /// The lambda and distractor share a figure gets (its own settings, else the options').
@@ -9899,6 +10884,7 @@ inline LuminanceOptions luminance_options(const PresetChoice& c, const Options& 
     lo.local_labels = o.local_labels;
     lo.graph.k = o.k;
     lo.segmentation = o.figure_segmentation;
+    lo.segmentation.parallel = o.parallel;
     lo.segmentation.levels = o.levels;
     return lo;
 }
@@ -9932,13 +10918,6 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
 }
 
-// (validate() returns its errors, never raises: a caller asks before running)
-#define CAMO_DETAIL_CHECK(expr)                  \
-    do {                                         \
-        ::camo::Status camo_check_status_ = (expr); \
-        if (!camo_check_status_.ok()) return camo_check_status_; \
-    } while (0)
-
 /// Checks a scene and options without running anything (returns the error, never throws).
 inline Status validate(const Scene& scene, const Options& opt) {
     CAMO_DETAIL_CHECK(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
@@ -9954,7 +10933,67 @@ inline Status validate(const Scene& scene, const Options& opt) {
     {
         const int P = opt.synthesis.patch_size;
         if (P < 3 || P % 2 == 0 || P > 15)
-            return detail::error(Errc::invalid_argument, "patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
+            return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
+        if (P > scene.background.width() || P > scene.background.height())
+            return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is larger than the ",
+                                 scene.background.width(), "x", scene.background.height(), " background");
+    }
+    {
+        // the synthesis options its stages check only after the work before them (synthesis
+        // validate(), SearchIndex::build)
+        const SynthesisOptions& so = opt.synthesis;
+        if (so.search != SearchMode::exact && so.search != SearchMode::accelerated)
+            return detail::error(Errc::invalid_argument, "synthesis.search = ", static_cast<int>(so.search),
+                                 " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
+        if (!std::isfinite(so.pca_energy) || !(so.pca_energy > 0) || so.pca_energy > 1)
+            return detail::error(Errc::invalid_argument, "synthesis.pca_energy = ", detail::num(so.pca_energy),
+                                 " is not allowed: must be a finite number in (0, 1]");
+        CAMO_DETAIL_CHECK(detail::check_range("synthesis.alpha_known", so.alpha_known, 0.0, 1.0));
+        CAMO_DETAIL_CHECK(detail::check_range("synthesis.covered_bonus", so.covered_bonus, 0.0, 1e6));
+        CAMO_DETAIL_CHECK(detail::check_range("synthesis.distance_penalty", so.distance_penalty, 0.0, 1e6));
+        CAMO_DETAIL_CHECK(detail::check_range("synthesis.map_weight", so.map_weight, 0.0, 1e6));
+        CAMO_DETAIL_CHECK(detail::check_range("synthesis.coherence", so.coherence, 0.0, 10.0));
+        if (so.seam_sweeps < 0)
+            return detail::error(Errc::invalid_argument, "synthesis.seam_sweeps = ", so.seam_sweeps,
+                                 " is not allowed: must be >= 0");
+        if (so.clusters < 1)
+            return detail::error(Errc::invalid_argument, "synthesis.clusters = ", so.clusters,
+                                 " is not allowed: must be at least 1");
+        if (so.boundary_stride < 1 || so.interior_stride < 1)
+            return detail::error(Errc::invalid_argument, "synthesis.boundary_stride = ", so.boundary_stride,
+                                 ", synthesis.interior_stride = ", so.interior_stride,
+                                 " are not allowed: sampling strides must be at least 1");
+        if (so.max_database_rows < 16)
+            return detail::error(Errc::invalid_argument, "synthesis.max_database_rows = ", so.max_database_rows,
+                                 " is not allowed: must be at least 16");
+    }
+    {
+        // the segmentations' options (their `levels` is Options::levels, checked below)
+        const auto check_segment_options = [](const char* what, const SegmentOptions& so) -> Status {
+            const std::string w = what;
+            CAMO_DETAIL_CHECK(detail::check_range((w + ".smooth_sigma").c_str(), so.smooth_sigma, 0.0, detail::max_smooth_sigma));
+            CAMO_DETAIL_CHECK(detail::check_range((w + ".min_segment_fraction").c_str(), so.min_segment_fraction, 0.0, 1.0));
+            if (so.min_segment_pixels < 0)
+                return detail::error(Errc::invalid_argument, w, ".min_segment_pixels = ", so.min_segment_pixels,
+                                     " is not allowed: must be >= 0");
+            if (so.connectivity != Connectivity::four && so.connectivity != Connectivity::eight)
+                return detail::error(Errc::invalid_argument, w, ".connectivity = ", static_cast<int>(so.connectivity),
+                                     " is not allowed: must be Connectivity::four or Connectivity::eight");
+            return Status();
+        };
+        CAMO_DETAIL_CHECK(check_segment_options("segmentation", opt.segmentation));
+        CAMO_DETAIL_CHECK(check_segment_options("figure_segmentation", opt.figure_segmentation));
+        // the later stages' own option checks, prefixed with the Options member they come from
+        const auto prefixed = [](const char* what, const Status& st) -> Status {
+            return st.ok() ? st : detail::error(st.code(), what, st.message());
+        };
+        DistractorOptions d = opt.distractors;
+        d.ratio = 0;  // (replaced per figure: Options::distractor_ratio or the difficulty's)
+        CAMO_DETAIL_CHECK(prefixed("distractors.", detail::check_distractor_options(d)));
+        if (opt.warp_background)
+            CAMO_DETAIL_CHECK(prefixed("warp.", detail::check_bgwarp_options(opt.warp)));
+        if (opt.quality_scores)
+            CAMO_DETAIL_CHECK(prefixed("quality ", detail::check_quality_options(opt.quality)));
     }
     {
         const double need = estimate_peak_bytes(scene, opt);
@@ -9985,7 +11024,30 @@ inline Status validate(const Scene& scene, const Options& opt) {
         if (f.has_difficulty && !valid_difficulty(f.difficulty))
             return detail::error(Errc::invalid_argument, name, " difficulty = ", static_cast<int>(f.difficulty),
                                  " is not allowed: must be Difficulty::easy, medium or hard");
-        if (!f.critical.empty()) CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+        if (!f.critical.empty()) {
+            CAMO_DETAIL_CHECK(detail::check_view((name + "'s critical mask").c_str(), f.critical.cview()));
+            CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+        }
+        // the mask (or the alpha channel place_figure binarizes at 128) has a pixel inside
+        std::size_t inside = 0;
+        if (!f.mask.empty()) {
+            CAMO_DETAIL_CHECK(detail::check_view((name + "'s mask").c_str(), f.mask.cview(), 1u << 1));
+            CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its mask", f.mask.cview()));
+            inside = count_nonzero(f.mask.cview());
+        } else {
+            const int c = f.image.channels();
+            if (c != 2 && c != 4)
+                return detail::error(Errc::invalid_argument, name, " has ", c,
+                                     " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
+            for (int y = 0; y < f.image.height() && inside == 0; ++y)
+                for (int x = 0; x < f.image.width(); ++x)
+                    if (f.image.at(x, y, c - 1) >= 128) {
+                        ++inside;
+                        break;
+                    }
+        }
+        if (inside == 0)
+            return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
     }
     return Status();
 }
@@ -10181,7 +11243,7 @@ inline Status Session::prepare() {
 
     // colour
     CAMO_TRY(progress.report("colour", 0.0));
-    CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits));
+    CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
     bg_L_ = Image<float>(W, H, 1);
     for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
     prepare_ms_.push_back({"colour", clock.lap()});
@@ -10227,6 +11289,7 @@ inline Status Session::prepare() {
     // segmentation: the whole background (for the patch database), then cropped by the figures
     CAMO_TRY(progress.report("segmentation", 0.0));
     SegmentOptions so = opt_.segmentation;
+    so.parallel = opt_.parallel;
     so.levels = opt_.levels;
     CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
     warp_.assign(placed_.size(), {false, {0.0, 0.0}});
@@ -10243,7 +11306,7 @@ inline Status Session::prepare() {
             any = true;
             for (std::size_t h = 0; h < bw.moved; ++h) handles.push_back({bw.from[h], bw.to[h]});
             bg_rgb_ = std::move(bw.warped);
-            CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits));
+            CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
             for (std::size_t k = 0; k < bg_L_.storage().size(); ++k) bg_L_.storage()[k] = bg_lab_.storage()[3 * k];
             CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
         }
@@ -10272,7 +11335,7 @@ inline Status Session::prepare() {
         CAMO_TRY(progress.report("graph", double(i) / double(placed_.size())));
         LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
         Image<float> fig_L;
-        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits));
+        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
         // kept for the quality scores, cropped to the figure's box
@@ -10366,6 +11429,7 @@ inline Expected<Result> Session::run() {
 
     // synthesis
     SynthesisOptions syo = opt_.synthesis;
+    syo.parallel = opt_.parallel;
     syo.seed = opt_.seed;
     syo.progress = opt_.progress;
     syo.stage_images = opt_.stage_images;
@@ -10399,13 +11463,22 @@ inline Expected<Result> Session::run() {
     // quality scores per figure
     if (opt_.quality_scores) {
         CAMO_TRY(progress.report("quality", 0.0));
+        QualityOptions qo = opt_.quality;
+        qo.parallel = opt_.parallel;
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             QualityScores q;
             const Rect b = placed_[i].bbox;
-            Image<float> L(W, H, 1, 0.0f);
+            // only the box score_figure reads (same scores as on the whole image, less memory)
+            const ConstImageView<std::uint8_t> mask = placed_[i].mask.cview();
+            const Rect c = detail::quality_crop(mask_bbox(mask), count_nonzero(mask), W, H, qo);
+            Image<float> L(c.w, c.h, 1, 0.0f);
             for (int y = 0; y < b.h; ++y)
-                std::copy(figure_L_[i].row(y), figure_L_[i].row(y) + b.w, L.row(b.y + y) + b.x);
-            CAMO_TRY_ASSIGN(q, score_figure(sr.image.cview(), placed_[i].mask.cview(), L.cview(), opt_.quality));
+                for (int x = 0; x < b.w; ++x) {
+                    const int lx = b.x + x - c.x, ly = b.y + y - c.y;
+                    if (lx >= 0 && ly >= 0 && lx < c.w && ly < c.h) L.at(lx, ly) = figure_L_[i].at(x, y);
+                }
+            CAMO_TRY_ASSIGN(q, score_figure(sr.image.cview().sub(c.x, c.y, c.w, c.h), mask.sub(c.x, c.y, c.w, c.h),
+                                            L.cview(), qo));
             rep.figures[i].has_quality = true;
             rep.figures[i].quality = q;
         }
