@@ -5,8 +5,10 @@
 #include <camo/camo.hpp>
 
 #include <cstdio>
+#include <cstdint>
 #include <cstring>
 #include <string>
+#include <vector>
 
 namespace camo_test {
 
@@ -43,6 +45,52 @@ inline camo::Image<std::uint8_t> load_pnm(const std::string& path) {
     }
     std::fclose(f);
     return img;
+}
+
+/// The bundled sample (tests/data): a 256-wide background and the cat face with alpha.
+struct Sample {
+    camo::Image<std::uint8_t> bg, face;
+};
+inline const Sample& sample() {
+    static const Sample s = [] {
+        Sample r;
+        r.bg = load_pnm(data_path("sample_bg.ppm"));
+        r.face = load_pnm(data_path("sample_face.pam"));
+        return r;
+    }();
+    return s;
+}
+/// The sample scene: the face at (75, 92), scale 0.6.
+inline camo::Scene sample_scene() {
+    camo::Scene scene(sample().bg.cview());
+    camo::Placement at;
+    at.x = 75;
+    at.y = 92;
+    at.scale = 0.6;
+    scene.add_figure(sample().face.cview(), at);
+    return scene;
+}
+
+/// FNV-1a of a byte vector (the golden hashes).
+inline std::uint64_t fnv1a(const std::vector<std::uint8_t>& bytes) {
+    std::uint64_t h = 1469598103934665603ull;
+    for (std::uint8_t v : bytes) {
+        h ^= v;
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+
+/// The same image everywhere: camouflage(sample_scene(), golden_options()) hashes to this on
+/// g++ -O2, clang++ -O2, the sanitizer and no-exceptions builds and em++, with and without a
+/// parallel hook. A change to any decision of the pipeline changes it; update it only with a
+/// note of why.
+constexpr std::uint64_t golden_sample_hash = 0x20192b94fd6c948dull;
+inline camo::Options golden_options() {
+    camo::Options o;  // the defaults, but for a smaller k-means
+    o.synthesis.clusters = 64;
+    o.seed = 2010;
+    return o;
 }
 
 }  // namespace camo_test

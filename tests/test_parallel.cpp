@@ -2,6 +2,7 @@
 // that takes one the same bytes with no hook, with std::thread hooks of 2 and 3 threads, with a
 // hook that runs the tasks in reverse order and with a counting hook (which proves it was used).
 #include "camo_test.hpp"
+#include "pnm.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -187,14 +188,7 @@ Bytes kmeans_bytes(const camo::KMeans& km) {
     return b;
 }
 
-std::uint64_t fnv1a(const Bytes& b) {
-    std::uint64_t h = 1469598103934665603ull;
-    for (unsigned char v : b) {
-        h ^= v;
-        h *= 1099511628211ull;
-    }
-    return h;
-}
+using camo_test::fnv1a;
 
 Bytes segmentation_bytes(const camo::Segmentation& s) {
     Bytes b;
@@ -573,4 +567,20 @@ TEST_CASE("parallel: quality scores") {
     camo::QualityOptions o;
     o.parallel = skipping_hook();
     CAMO_CHECK_ERROR(camo::score_figure(res.cview(), mask.cview(), orig.cview(), o), camo::Errc::internal);
+}
+
+TEST_CASE("parallel: the whole pipeline gives the golden bytes through the hook") {
+    // issue #7: the same image with and without the parallel hook (threads where the platform
+    // has them), and the hook is really used
+    HookCount count;
+    for (int variant = 0; variant < 3; ++variant) {
+        camo::Options o = camo_test::golden_options();
+        o.parallel = variant == 0 ? thread_hook(2) : variant == 1 ? strided_hook(3) : counting_hook(&count);
+        const camo::Expected<camo::Result> r = camo::try_camouflage(camo_test::sample_scene(), o);
+        REQUIRE(r.ok());
+        INFO("variant " << variant);
+        CHECK(fnv1a(r.value().image.storage()) == camo_test::golden_sample_hash);
+    }
+    CHECK(count.calls > 5);
+    CHECK(count.largest > 1);
 }

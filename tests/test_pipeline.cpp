@@ -5,29 +5,8 @@
 
 namespace {
 
-struct Sample {
-    camo::Image<std::uint8_t> bg, face;
-};
-
-const Sample& sample() {
-    static const Sample s = [] {
-        Sample r;
-        r.bg = camo_test::load_pnm(camo_test::data_path("sample_bg.ppm"));
-        r.face = camo_test::load_pnm(camo_test::data_path("sample_face.pam"));
-        return r;
-    }();
-    return s;
-}
-
-camo::Scene sample_scene() {
-    camo::Scene scene(sample().bg.cview());
-    camo::Placement at;
-    at.x = 75;
-    at.y = 92;
-    at.scale = 0.6;
-    scene.add_figure(sample().face.cview(), at);
-    return scene;
-}
+using camo_test::sample;
+using camo_test::sample_scene;
 
 camo::Options fast_options() {
     camo::Options o;
@@ -296,29 +275,13 @@ TEST_CASE("pipeline: background warping lowers the outline's crossing of backgro
     }
 }
 
-namespace {
-std::uint64_t fnv1a(const std::vector<std::uint8_t>& bytes) {
-    std::uint64_t h = 1469598103934665603ull;
-    for (std::uint8_t v : bytes) {
-        h ^= v;
-        h *= 1099511628211ull;
-    }
-    return h;
-}
-}  // namespace
 
-// The same image everywhere: this hash holds for g++ -O2, clang++ -O2, the sanitizer and
-// no-exceptions builds and em++ (WebAssembly), which all run this test. A change to any
-// decision of the pipeline changes it; update it only with a note of why.
+// The same image everywhere (camo_test::golden_sample_hash, pnm.hpp).
 TEST_CASE("pipeline: golden hash of the bundled sample") {
-    const camo::Scene scene = sample_scene();
-    camo::Options o;  // the defaults, but for a smaller k-means
-    o.synthesis.clusters = 64;
-    o.seed = 2010;
-    const camo::Result r = camo::camouflage(scene, o);
-    const std::uint64_t h = fnv1a(r.image.storage());
+    const camo::Result r = camo::camouflage(sample_scene(), camo_test::golden_options());
+    const std::uint64_t h = camo_test::fnv1a(r.image.storage());
     char hex[20];
     std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
     MESSAGE("image hash ", hex);
-    CHECK(h == 0x20192b94fd6c948dull);
+    CHECK(h == camo_test::golden_sample_hash);
 }
