@@ -1,10 +1,10 @@
 #include "camo_test.hpp"
+#include "hooks.hpp"
 
 #include <algorithm>
 #include <atomic>
 #include <functional>
 #include <limits>
-#include <thread>
 
 namespace {
 
@@ -359,18 +359,9 @@ TEST_CASE("nnsearch: bad input is reported") {
     CHECK(empty.nearest(q).index == camo::SearchIndex::npos);
 }
 
-TEST_CASE("nnsearch: the same results with a std::thread parallel hook (exact scan, accelerated build)") {
+TEST_CASE("nnsearch: the same results with a threaded parallel hook (exact scan, accelerated build)") {
     std::atomic<int> calls{0};
-    const camo::ParallelFor hook = [&calls](std::size_t count, const std::function<void(std::size_t)>& task) {
-        ++calls;
-        std::atomic<std::size_t> next{0};
-        std::vector<std::thread> pool;
-        for (int t = 0; t < 3; ++t)
-            pool.emplace_back([&] {
-                for (std::size_t i = next++; i < count; i = next++) task(i);
-            });
-        for (auto& th : pool) th.join();
-    };
+    const camo::ParallelFor hook = camo_test::thread_hook(3, &calls);
     camo::Rng rng(77);
     const int dim = 21;
     const std::size_t rows = 9000;  // three chunks of the exact scan, nine of the projection

@@ -2,6 +2,7 @@
 // that takes one the same bytes with no hook, with std::thread hooks of 2 and 3 threads, with a
 // hook that runs the tasks in reverse order and with a counting hook (which proves it was used).
 #include "camo_test.hpp"
+#include "hooks.hpp"
 #include "pnm.hpp"
 
 #include <algorithm>
@@ -40,56 +41,8 @@ struct HookCount {
     std::size_t calls = 0, tasks = 0, largest = 0;
 };
 
-// Real threads wherever the platform has them; Emscripten without -pthread has none, so there
-// the "thread" hooks run the tasks on the calling thread in a scrambled order instead.
-#if defined(__EMSCRIPTEN__) && !defined(__EMSCRIPTEN_PTHREADS__)
-#define CAMO_TEST_THREADS 0
-#else
-#define CAMO_TEST_THREADS 1
-#endif
-
-#if CAMO_TEST_THREADS
-// Dynamic scheduling over `threads` threads (the calling one included): tasks are taken from an
-// atomic counter, so the order and the thread of each task vary from run to run.
-camo::ParallelFor thread_hook(int threads) {
-    return [threads](std::size_t count, const std::function<void(std::size_t)>& task) {
-        std::atomic<std::size_t> next{0};
-        auto work = [&] {
-            for (std::size_t i; (i = next.fetch_add(1)) < count;) task(i);
-        };
-        std::vector<std::thread> pool;
-        for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-        work();
-        for (std::thread& t : pool) t.join();
-    };
-}
-
-// Static interleaving: thread t runs tasks t, t + threads, ... (the last ones first).
-camo::ParallelFor strided_hook(int threads) {
-    return [threads](std::size_t count, const std::function<void(std::size_t)>& task) {
-        std::vector<std::thread> pool;
-        for (int t = 0; t < threads; ++t)
-            pool.emplace_back([&, t] {
-                std::vector<std::size_t> mine;
-                for (std::size_t i = std::size_t(t); i < count; i += std::size_t(threads)) mine.push_back(i);
-                for (std::size_t k = mine.size(); k-- > 0;) task(mine[k]);
-            });
-        for (std::thread& t : pool) t.join();
-    };
-}
-#else
-camo::ParallelFor scrambled_hook(int threads, bool backwards) {
-    return [threads, backwards](std::size_t count, const std::function<void(std::size_t)>& task) {
-        for (int t = 0; t < threads; ++t) {
-            std::vector<std::size_t> mine;
-            for (std::size_t i = std::size_t(t); i < count; i += std::size_t(threads)) mine.push_back(i);
-            for (std::size_t k = 0; k < mine.size(); ++k) task(mine[backwards ? mine.size() - 1 - k : k]);
-        }
-    };
-}
-camo::ParallelFor thread_hook(int threads) { return scrambled_hook(threads, false); }
-camo::ParallelFor strided_hook(int threads) { return scrambled_hook(threads, true); }
-#endif
+using camo_test::strided_hook;
+using camo_test::thread_hook;
 
 camo::ParallelFor reverse_hook() {
     return [](std::size_t count, const std::function<void(std::size_t)>& task) {

@@ -1,9 +1,9 @@
 #include "camo_test.hpp"
+#include "hooks.hpp"
 
 #include <atomic>
 #include <functional>
 #include <set>
-#include <thread>
 
 namespace {
 
@@ -117,20 +117,9 @@ camo::SynthesisInput input_of(const Scene& s) {
     return in;
 }
 
-// A ParallelFor on std::thread: three threads take the tasks from a shared counter. `calls`
-// counts the hook's uses (a test that never reaches the hook could not fail).
-camo::ParallelFor thread_hook(std::atomic<int>& calls) {
-    return [&calls](std::size_t count, const std::function<void(std::size_t)>& task) {
-        ++calls;
-        std::atomic<std::size_t> next{0};
-        std::vector<std::thread> pool;
-        for (int t = 0; t < 3; ++t)
-            pool.emplace_back([&] {
-                for (std::size_t i = next++; i < count; i = next++) task(i);
-            });
-        for (auto& th : pool) th.join();
-    };
-}
+// A ParallelFor on three threads (hooks.hpp); `calls` counts the hook's uses (a test that never
+// reaches the hook could not fail).
+camo::ParallelFor thread_hook(std::atomic<int>& calls) { return camo_test::thread_hook(3, &calls); }
 
 bool same_db(const camo::PatchDatabase& a, const camo::PatchDatabase& b) {
     if (a.centres != b.centres || a.covered != b.covered || a.index.rows() != b.index.rows() ||
@@ -296,7 +285,7 @@ TEST_CASE("synthesis: bad input gets specific errors") {
     CHECK(st.message().find("patch_size = 4") != std::string::npos);
 }
 
-TEST_CASE("synthesis: the same bytes with a std::thread parallel hook") {
+TEST_CASE("synthesis: the same bytes with a threaded parallel hook") {
     const Scene s = make_scene(160, 120, 21);
     const camo::SynthesisInput in = input_of(s);
     for (const camo::SearchMode mode : {camo::SearchMode::accelerated, camo::SearchMode::exact}) {
