@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace {
@@ -329,4 +330,92 @@ TEST_CASE("quality: scoring views cropped to quality_crop gives exactly the whol
         CHECK(crop.figure_samples == full.figure_samples);
         CHECK(crop.ring_samples == full.ring_samples);
     }
+}
+
+namespace {
+void check_same_scores(const camo::QualityScores& a, const camo::QualityScores& b) {
+    CHECK(a.immersion == b.immersion);
+    CHECK(a.outline == b.outline);
+    CHECK(a.recognisability == b.recognisability);
+    CHECK(a.texture_distance == b.texture_distance);
+    CHECK(a.texture_reference == b.texture_reference);
+    CHECK(a.outline_contrast == b.outline_contrast);
+    CHECK(a.ring_contrast == b.ring_contrast);
+    CHECK(a.reference_distance == b.reference_distance);
+    CHECK(a.figure_samples == b.figure_samples);
+    CHECK(a.ring_samples == b.ring_samples);
+    CHECK(a.ring_pixels == b.ring_pixels);
+}
+}  // namespace
+
+TEST_CASE("quality: a QualityContext scores several results exactly as score_figure, with or without a reference") {
+    // the Session makes one context per figure and scores every re-run with it, taking the
+    // background's Lab for the pixels the synthesis did not change
+    const auto bg = noise_texture(200, 160, 41);
+    const Image<float> bg_lab = camo::to_lab(bg.cview());
+    const Mask m = disc_mask(200, 160, 90, 75, 34);
+    const Image<float> L = luminance(noise_texture(200, 160, 42));
+    camo::QualityOptions o;
+    o.max_samples = 200;
+    const camo::QualityContext ctx = camo::QualityContext::create(m.cview(), L.cview(), o);
+    CHECK(ctx.width() == 200);
+    CHECK(ctx.height() == 160);
+    // results: the background itself, a flat disc, a changed disc plus a changed band outside it
+    Image<std::uint8_t> flat = Image<std::uint8_t>::copy_of(bg.cview());
+    Image<std::uint8_t> mixed = Image<std::uint8_t>::copy_of(bg.cview());
+    const auto other = noise_texture(200, 160, 43, 20, 120);
+    for (int y = 0; y < 160; ++y)
+        for (int x = 0; x < 200; ++x) {
+            if (m.at(x, y))
+                for (int c = 0; c < 3; ++c) flat.at(x, y, c) = 128;
+            const double dx = x + 0.5 - 90, dy = y + 0.5 - 75;
+            if (dx * dx + dy * dy <= 40 * 40 && (x + y) % 3 != 0)
+                for (int c = 0; c < 3; ++c) mixed.at(x, y, c) = other.at(x, y, c);
+        }
+    int n = 0;
+    for (const Image<std::uint8_t>* r : std::vector<const Image<std::uint8_t>*>{&bg, &flat, &mixed, &bg}) {
+        INFO("result " << n++);
+        const camo::QualityScores direct = camo::score_figure(r->cview(), m.cview(), L.cview(), o);
+        check_same_scores(ctx.score(r->cview()), direct);
+        check_same_scores(ctx.score(r->cview(), bg.cview(), bg_lab.cview()), direct);
+        // a reference that differs everywhere only costs time
+        check_same_scores(ctx.score(r->cview(), other.cview(), camo::to_lab(other.cview()).value().cview()), direct);
+    }
+    // the flat disc is plainly less immersed than the background: the context is not stale
+    CHECK(ctx.score(flat.cview())->immersion < 0.8 * ctx.score(bg.cview())->immersion);
+    // a 4-channel result and reference
+    Image<std::uint8_t> rgba(200, 160, 4, 255);
+    for (int y = 0; y < 160; ++y)
+        for (int x = 0; x < 200; ++x)
+            for (int c = 0; c < 3; ++c) rgba.at(x, y, c) = mixed.at(x, y, c);
+    check_same_scores(ctx.score(rgba.cview(), rgba.cview(), camo::to_lab(rgba.cview()).value().cview()),
+                      camo::score_figure(mixed.cview(), m.cview(), L.cview(), o));
+}
+
+TEST_CASE("quality: QualityContext errors name the argument") {
+    const auto bg = noise_texture(80, 60, 44);
+    const Mask m = disc_mask(80, 60, 40, 30, 12);
+    const Image<float> L = luminance(bg);
+    CAMO_CHECK_ERROR(camo::QualityContext().score(bg.cview()), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::QualityContext::create(Mask(80, 60, 1, 0).cview(), L.cview()), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::QualityContext::create(m.cview(), luminance(noise_texture(81, 60, 1)).cview()),
+                     camo::Errc::size_mismatch);
+    const camo::QualityContext ctx = camo::QualityContext::create(m.cview(), L.cview());
+    CAMO_CHECK_ERROR(ctx.score(noise_texture(80, 61, 45).cview()), camo::Errc::size_mismatch);
+    CAMO_CHECK_ERROR(ctx.score(m.cview()), camo::Errc::invalid_argument);  // 1 channel
+    const Image<float> lab = camo::to_lab(bg.cview());
+    CAMO_CHECK_ERROR(ctx.score(bg.cview(), bg.cview(), L.cview()), camo::Errc::invalid_argument);  // L*, not Lab
+    CAMO_CHECK_ERROR(ctx.score(bg.cview(), bg.cview()), camo::Errc::empty_input);  // no Lab
+    CAMO_CHECK_ERROR(ctx.score(bg.cview(), noise_texture(80, 59, 46).cview(), lab.cview()), camo::Errc::size_mismatch);
+    std::string msg;
+#if CAMO_NOEXCEPTION
+    msg = camo_test::status_of(ctx.score(noise_texture(80, 61, 45).cview())).message();
+#else
+    try {
+        (void)ctx.score(noise_texture(80, 61, 45).cview());
+    } catch (const camo::Error& e) {
+        msg = e.what();
+    }
+#endif
+    CHECK(msg.find("result_rgb is 80x61 but the figure mask of this context is 80x60") != std::string::npos);
 }

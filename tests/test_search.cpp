@@ -72,6 +72,25 @@ TEST_CASE("session: re-runs with another difficulty, lambda or seed equal fresh 
     CHECK(same_pixels(hard.image, hard_fresh.image));
     CHECK(hard.report.figures[0].lambda == hard_fresh.report.figures[0].lambda);
     CHECK_FALSE(same_pixels(hard.image, easy1.image));
+    // the re-runs' scores are those of their own images (the cached quality context is not stale)
+    {
+        const camo::FigureSpec& f = scene.figures[0];
+        const int W = scene.background.width(), H = scene.background.height();
+        const camo::PlacedFigure pf = camo::place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, "face");
+        const camo::Image<float> L = camo::to_luminance(pf.rgb.cview());
+        camo::Mask key(W, H, 1, 0);
+        for (std::size_t i = 0; i < key.storage().size(); ++i) key.storage()[i] = hard.answer_key.storage()[i] == 1 ? 255 : 0;
+        for (const camo::Result* r : std::vector<const camo::Result*>{&easy1, &hard}) {
+            REQUIRE(r->report.figures[0].has_quality);
+            const camo::QualityScores a = r->report.figures[0].quality;
+            const camo::QualityScores b = camo::score_figure(r->image.cview(), key.cview(), L.cview(), o.quality);
+            CHECK(a.immersion == b.immersion);
+            CHECK(a.outline == b.outline);
+            CHECK(a.recognisability == b.recognisability);
+            CHECK(a.texture_reference == b.texture_reference);
+        }
+        CHECK(easy1.report.figures[0].quality.recognisability != hard.report.figures[0].quality.recognisability);
+    }
     // a re-run reports only the stages it ran
     bool has_database = false, has_segmentation = false;
     for (const auto& t : hard.report.timings_ms) {

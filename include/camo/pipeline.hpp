@@ -627,7 +627,8 @@ private:
     Mask region_, answer_key_;
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
-    std::vector<Image<float>> figure_L_;  // each figure's own L*, background frame (quality scores)
+    std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
+    std::vector<Rect> quality_crop_;        // the crop of the image each context scores
     std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
     Image<std::uint8_t> warp_stage_;      // the handles drawn on the warped background
     std::vector<std::pair<std::string, double>> prepare_ms_;
@@ -767,9 +768,17 @@ inline Status Session::prepare() {
         CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
-        // kept for the quality scores, cropped to the figure's box
-        const Rect b = placed_[i].bbox;
-        figure_L_.push_back(Image<float>::copy_of(fig_L.cview().sub(b.x, b.y, b.w, b.h)));
+        if (opt_.quality_scores) {
+            // what the scores need of the figure's mask and own L*, on the crop they read
+            QualityOptions qo = opt_.quality;
+            qo.parallel = opt_.parallel;
+            const ConstImageView<std::uint8_t> mask = placed_[i].mask.cview();
+            const Rect c = detail::quality_crop(mask_bbox(mask), count_nonzero(mask), W, H, qo);
+            QualityContext ctx;
+            CAMO_TRY_ASSIGN(ctx, QualityContext::create(mask.sub(c.x, c.y, c.w, c.h), fig_L.cview().sub(c.x, c.y, c.w, c.h), qo));
+            quality_.push_back(std::move(ctx));
+            quality_crop_.push_back(c);
+        }
         if (fl.low_contrast)
             prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
                                         " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
@@ -892,22 +901,13 @@ inline Expected<Result> Session::run() {
     // quality scores per figure
     if (opt_.quality_scores) {
         CAMO_TRY(progress.report("quality", 0.0));
-        QualityOptions qo = opt_.quality;
-        qo.parallel = opt_.parallel;
         for (std::size_t i = 0; i < placed_.size(); ++i) {
+            // the pixels the synthesis left as they were take the background's Lab
+            const Rect c = quality_crop_[i];
             QualityScores q;
-            const Rect b = placed_[i].bbox;
-            // only the box score_figure reads (same scores as on the whole image, less memory)
-            const ConstImageView<std::uint8_t> mask = placed_[i].mask.cview();
-            const Rect c = detail::quality_crop(mask_bbox(mask), count_nonzero(mask), W, H, qo);
-            Image<float> L(c.w, c.h, 1, 0.0f);
-            for (int y = 0; y < b.h; ++y)
-                for (int x = 0; x < b.w; ++x) {
-                    const int lx = b.x + x - c.x, ly = b.y + y - c.y;
-                    if (lx >= 0 && ly >= 0 && lx < c.w && ly < c.h) L.at(lx, ly) = figure_L_[i].at(x, y);
-                }
-            CAMO_TRY_ASSIGN(q, score_figure(sr.image.cview().sub(c.x, c.y, c.w, c.h), mask.sub(c.x, c.y, c.w, c.h),
-                                            L.cview(), qo));
+            CAMO_TRY_ASSIGN(q, quality_[i].score(sr.image.cview().sub(c.x, c.y, c.w, c.h),
+                                                 bg_rgb_.cview().sub(c.x, c.y, c.w, c.h),
+                                                 bg_lab_.cview().sub(c.x, c.y, c.w, c.h)));
             rep.figures[i].has_quality = true;
             rep.figures[i].quality = q;
         }

@@ -302,11 +302,354 @@ inline Rect quality_crop(const Rect& bb, std::size_t area, int W, int H, const Q
 }
 }  // namespace detail
 
+/// What score_figure() derives from the figure's mask and its own luminance alone (the crop,
+/// the figure and ring sets, the sample boxes, rho and the smoothed original L*), kept for
+/// scoring several results of the same figure: a Session's re-runs score each new result with
+/// the context made at create time. score() gives exactly score_figure()'s scores.
+class QualityContext {
+public:
+    QualityContext() = default;
+
+    /// figure_mask and original_L as for score_figure() (both copied where needed; the views
+    /// may go away). Errors as score_figure()'s for these arguments.
+    static Expected<QualityContext> create(const ConstImageView<std::uint8_t>& figure_mask,
+                                           const ConstImageView<float>& original_L,
+                                           const QualityOptions& options = {}) {
+        CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+        CAMO_TRY(detail::check_view("original_L", original_L, 1u << 1));
+        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "original_L", original_L));
+        CAMO_TRY(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3,
+                                    sizeof(double) * 4, options.limits));
+        CAMO_TRY(detail::check_quality_options(options));
+        const int W = figure_mask.width(), H = figure_mask.height();
+        const std::size_t area = count_nonzero(figure_mask);
+        if (area == 0)
+            return detail::raise(
+                detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to score"));
+        if (area == figure_mask.pixel_count())
+            return detail::raise(detail::error(Errc::invalid_argument,
+                                               "figure_mask covers the whole image: there is no background around the "
+                                               "figure to compare it with"));
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
+                    return detail::raise(detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y,
+                                                       ") = ", detail::num(original_L.at(x, y)),
+                                                       " is not allowed: must be finite inside figure_mask"));
+        QualityContext q;
+        q.W_ = W;
+        q.H_ = H;
+        q.opt_ = options;
+        q.area_ = area;
+        q.ring_radius_ = detail::quality_ring_radius(area, options);
+        q.bb_ = mask_bbox(figure_mask);
+        q.crop_ = detail::quality_crop(q.bb_, area, W, H, options);
+        const int cx0 = q.crop_.x, cy0 = q.crop_.y, cw = q.crop_.w, ch = q.crop_.h;
+        const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
+        auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
+        const ParallelFor& hook = options.parallel;
+        std::vector<std::uint8_t> inF(N, 0);
+        for (int y = 0; y < ch; ++y)
+            for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
+        q.sets_.assign(N, 0);
+        {
+            std::vector<double> d2;
+            CAMO_TRY(detail::distance_transform_sq(d2, inF, cw, ch, hook));
+            const double r2 = q.ring_radius_ * q.ring_radius_;
+            for (std::size_t i = 0; i < N; ++i) {
+                q.sets_[i] = inF[i] ? kF : 0;
+                if (!inF[i] && d2[i] <= r2) {
+                    q.sets_[i] = kR;
+                    ++q.ring_pixels_;
+                }
+            }
+        }
+        if (q.ring_pixels_ == 0)
+            return detail::raise(
+                detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image"));
+        // The sample boxes: the tiles wholly in the set (the crop origin is a multiple of the
+        // stride in image coordinates), or every pixel of the set when no tile is.
+        const int half = options.window / 2, stride = detail::quality_stride(area, options);
+        auto positions = [&](std::uint8_t bit, std::vector<std::pair<int, int>>& out) {
+            for (int y = half; y < ch; y += stride)
+                for (int x = half; x < cw; x += stride) {
+                    if (x - half < 0 || y - half < 0 || x + half + 1 > cw || y + half + 1 > ch) continue;
+                    bool full = true;
+                    for (int v = y - half; v <= y + half && full; ++v)
+                        for (int u = x - half; u <= x + half; ++u)
+                            if (!(q.sets_[at(u, v)] & bit)) {
+                                full = false;
+                                break;
+                            }
+                    if (full) out.push_back({x, y});
+                }
+            if (out.empty())
+                for (int y = 0; y < ch; ++y)
+                    for (int x = 0; x < cw; ++x)
+                        if (q.sets_[at(x, y)] & bit) out.push_back({x, y});
+        };
+        positions(kF, q.fig_pos_);
+        positions(kR, q.ring_pos_);
+        // rho: mean depth of the figure samples (distance from their centre to the nearest
+        // pixel outside F), so the ring is compared with itself at the distances the figure is
+        // compared at.
+        {
+            std::vector<std::uint8_t> outF(N);
+            for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
+            std::vector<double> d2;
+            CAMO_TRY(detail::distance_transform_sq(d2, outF, cw, ch, hook));
+            for (const auto& p : q.fig_pos_) q.rho_ += std::sqrt(d2[at(p.first, p.second)]);
+            q.rho_ /= static_cast<double>(q.fig_pos_.size());
+        }
+        // the original's smoothed L* over the figure's box
+        {
+            const Rect bb = q.bb_;
+            const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
+            std::vector<std::uint8_t> m(BN, 0);
+            std::vector<double> lo(BN, 0.0);
+            for (int y = 0; y < bb.h; ++y)
+                for (int x = 0; x < bb.w; ++x) {
+                    const int gx = bb.x + x, gy = bb.y + y;
+                    if (!figure_mask.at(gx, gy)) continue;
+                    const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
+                    m[i] = 1;
+                    lo[i] = original_L.at(gx, gy);
+                }
+            CAMO_TRY(detail::masked_gaussian(q.smooth_original_, lo, m, bb.w, bb.h, options.sigma, hook));
+        }
+        return q;
+    }
+
+    int width() const noexcept { return W_; }
+    int height() const noexcept { return H_; }
+    /// The part of the image score() reads (detail::quality_crop).
+    Rect crop() const noexcept { return crop_; }
+
+    /// Scores a result of the mask's size (3 or 4 channels, alpha ignored). Optional
+    /// reference_rgb (3 or 4 channels) with reference_lab (3 channels, exactly to_lab() of
+    /// reference_rgb), both of the same size: a pixel whose colour equals the reference's takes
+    /// the reference's Lab instead of being converted again (the same scores; less work when a
+    /// result differs from its background only around the figure).
+    Expected<QualityScores> score(const ConstImageView<std::uint8_t>& result_rgb,
+                                  const ConstImageView<std::uint8_t>& reference_rgb = {},
+                                  const ConstImageView<float>& reference_lab = {}) const {
+        if (W_ == 0)
+            return detail::raise(detail::error(Errc::invalid_argument,
+                                               "QualityContext is empty: make it with QualityContext::create()"));
+        CAMO_TRY(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
+        if (result_rgb.width() != W_ || result_rgb.height() != H_)
+            return detail::raise(detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x",
+                                               result_rgb.height(), " but the figure mask of this context is ", W_,
+                                               "x", H_, ": they must be the same size"));
+        const bool use_ref = !reference_rgb.empty() || !reference_lab.empty();
+        if (use_ref) {
+            CAMO_TRY(detail::check_view("reference_rgb", reference_rgb, (1u << 3) | (1u << 4)));
+            CAMO_TRY(detail::check_view("reference_lab", reference_lab, 1u << 3));
+            CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_rgb", reference_rgb));
+            CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_lab", reference_lab));
+        }
+        const QualityOptions& options = opt_;
+        const ParallelFor& hook = options.parallel;
+        QualityScores s;
+        s.figure_pixels = area_;
+        s.ring_radius = ring_radius_;
+        s.ring_pixels = ring_pixels_;
+        s.reference_distance = rho_;
+        const int half = options.window / 2;
+        const int cx0 = crop_.x, cy0 = crop_.y, cw = crop_.w, ch = crop_.h;
+        const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
+        auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
+        const std::uint8_t* sets = sets_.data();
+
+        Image<float> lab;
+        if (!use_ref) {
+            CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits, hook));
+        } else {
+            const detail::LinearTable lut;
+            lab = Image<float>(cw, ch, 3);
+            const int rc = result_rgb.channels(), fc = reference_rgb.channels();
+            CAMO_TRY(detail::parallel_chunks(
+                hook, static_cast<std::size_t>(ch), detail::color_grain_rows,
+                [&](std::size_t, std::size_t y0, std::size_t y1) {
+                    for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                        const std::uint8_t* p = result_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(rc);
+                        const std::uint8_t* r = reference_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(fc);
+                        const float* rl = reference_lab.row(cy0 + y) + std::size_t(cx0) * 3;
+                        float* d = lab.row(y);
+                        for (int x = 0; x < cw; ++x, p += rc, r += fc, rl += 3, d += 3) {
+                            if (p[0] == r[0] && p[1] == r[1] && p[2] == r[2]) {
+                                d[0] = rl[0];
+                                d[1] = rl[1];
+                                d[2] = rl[2];
+                            } else {
+                                detail::linear_rgb_to_lab(lut.v[p[0]], lut.v[p[1]], lut.v[p[2]], d);
+                            }
+                        }
+                    }
+                }));
+        }
+
+        // --- immersion: box features over the crop
+        std::vector<double> grad(N);
+        CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(ch), detail::quality_grain,
+                                         [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                             for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+                                                 for (int x = 0; x < cw; ++x) {
+                                                     // clamp at the image border (the crop edge is an
+                                                     // image edge or beyond every box)
+                                                     const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
+                                                     const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
+                                                     const double gx =
+                                                         0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
+                                                     const double gy =
+                                                         0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
+                                                     grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
+                                                 }
+                                         }));
+        // the box centred on (x, y), clipped to the image, summed directly
+        auto box = [&](int x, int y) {
+            const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
+            const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
+            double sum[5] = {0, 0, 0, 0, 0};
+            for (int v = y0; v < y1; ++v)
+                for (int u = x0; u < x1; ++u) {
+                    const float* p = lab.px(u, v);
+                    sum[0] += p[0];
+                    sum[1] += double(p[0]) * double(p[0]);
+                    sum[2] += p[1];
+                    sum[3] += p[2];
+                    sum[4] += grad[at(u, v)];
+                }
+            const double n = static_cast<double>((x1 - x0) * (y1 - y0));
+            Sample smp{x, y, {0, 0, 0, 0, 0}};
+            const double mL = sum[0] / n, var = std::max(0.0, sum[1] / n - mL * mL);
+            smp.f[0] = mL;
+            smp.f[1] = std::sqrt(var);
+            smp.f[2] = sum[2] / n;
+            smp.f[3] = sum[3] / n;
+            smp.f[4] = sum[4] / n;
+            return smp;
+        };
+        auto samples = [&](const std::vector<std::pair<int, int>>& pos) {
+            std::vector<Sample> out;
+            out.reserve(pos.size());
+            for (const auto& p : pos) out.push_back(box(p.first, p.second));
+            return out;
+        };
+        const std::vector<Sample> fig_s = samples(fig_pos_), ring_s = samples(ring_pos_);
+        s.figure_samples = fig_s.size();
+        s.ring_samples = ring_s.size();
+        auto nearest = [&](const Sample& a, double exclude, double& d) {
+            double best = std::numeric_limits<double>::infinity();
+            for (const Sample& b : ring_s) {
+                if (std::abs(a.x - b.x) <= options.window && std::abs(a.y - b.y) <= options.window) continue;
+                const double ex = a.x - b.x, ey = a.y - b.y;
+                if (ex * ex + ey * ey < exclude * exclude) continue;
+                double e = 0;
+                for (int k = 0; k < kFeatures; ++k) e += (a.f[k] - b.f[k]) * (a.f[k] - b.f[k]);
+                best = std::min(best, e);
+            }
+            if (!(best < std::numeric_limits<double>::infinity())) return false;
+            d = std::sqrt(best);
+            return true;
+        };
+        // the nearest distances per sample (through the hook), then summed in sample order
+        auto mean_nn = [&](const std::vector<Sample>& set, double exclude, double& mean) {
+            std::vector<double> dist(set.size(), 0.0);
+            std::vector<std::uint8_t> found(set.size(), 0);
+            CAMO_TRY(detail::parallel_chunks(hook, set.size(), detail::quality_grain,
+                                             [&](std::size_t, std::size_t i0, std::size_t i1) {
+                                                 for (std::size_t i = i0; i < i1; ++i)
+                                                     found[i] = nearest(set[i], exclude, dist[i]) ? 1 : 0;
+                                             }));
+            double sum = 0;
+            std::size_t n = 0;
+            for (std::size_t i = 0; i < set.size(); ++i)
+                if (found[i]) {
+                    sum += dist[i];
+                    ++n;
+                }
+            mean = n ? sum / static_cast<double>(n) : 0.0;
+            return Status();
+        };
+        CAMO_TRY(mean_nn(fig_s, 0.0, s.texture_distance));
+        CAMO_TRY(mean_nn(ring_s, rho_, s.texture_reference));
+        s.immersion =
+            (s.texture_reference + options.jnd) / (std::max(s.texture_distance, s.texture_reference) + options.jnd);
+
+        // --- outline: contrast across the outline vs between ring neighbours
+        {
+            double so = 0, sr = 0;
+            std::size_t no = 0, nr = 0;
+            auto pair = [&](std::size_t p, std::size_t q) {
+                const bool fp = (sets[p] & kF) != 0, fq = (sets[q] & kF) != 0;
+                if (fp == fq && !((sets[p] & kR) && (sets[q] & kR))) return;
+                const float* a = lab.data() + p * 3;
+                const float* b = lab.data() + q * 3;
+                const double d0 = double(a[0]) - b[0], d1 = double(a[1]) - b[1], d2 = double(a[2]) - b[2];
+                const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+                if (fp != fq) {
+                    so += e;
+                    ++no;
+                } else {
+                    sr += e;
+                    ++nr;
+                }
+            };
+            for (int y = 0; y < ch; ++y)
+                for (int x = 0; x < cw; ++x) {
+                    if (x + 1 < cw) pair(at(x, y), at(x + 1, y));
+                    if (y + 1 < ch) pair(at(x, y), at(x, y + 1));
+                }
+            s.outline_contrast = no ? so / static_cast<double>(no) : 0.0;
+            s.ring_contrast = nr ? sr / static_cast<double>(nr) : 0.0;
+            s.outline = (s.outline_contrast + options.jnd) / (s.ring_contrast + options.jnd);
+        }
+
+        // --- recognisability: correlation of smoothed L* inside the figure
+        {
+            const Rect bb = bb_;
+            const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
+            std::vector<std::uint8_t> m(BN, 0);
+            std::vector<double> lr(BN, 0.0);
+            for (int y = 0; y < bb.h; ++y)
+                for (int x = 0; x < bb.w; ++x) {
+                    const int lx = bb.x + x - cx0, ly = bb.y + y - cy0;
+                    if (!(sets[at(lx, ly)] & kF)) continue;
+                    const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
+                    m[i] = 1;
+                    lr[i] = lab.at(lx, ly, 0);
+                }
+            std::vector<double> sr;
+            CAMO_TRY(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, options.sigma, hook));
+            s.recognisability = detail::masked_pearson(sr, smooth_original_, m);
+        }
+        return s;
+    }
+
+private:
+    static constexpr std::uint8_t kF = 1, kR = 2;  // bits of sets_
+    static constexpr int kFeatures = 5;
+    struct Sample {
+        int x, y;
+        double f[kFeatures];
+    };
+    int W_ = 0, H_ = 0;
+    QualityOptions opt_;
+    std::size_t area_ = 0, ring_pixels_ = 0;
+    double ring_radius_ = 0, rho_ = 0;
+    Rect bb_, crop_;                                        // bb_ in image coordinates, inside crop_
+    std::vector<std::uint8_t> sets_;                        // per crop pixel: kF, kR or 0
+    std::vector<std::pair<int, int>> fig_pos_, ring_pos_;   // sample box centres (crop coordinates)
+    std::vector<double> smooth_original_;                   // bb_: G * original L* restricted to F
+};
+
 /// Scores one hidden figure (definitions in the header comment).
 ///  result_rgb:  the composite, 3 or 4 channels (alpha ignored).
 ///  figure_mask: 1 channel, same size, nonzero = the figure; not empty, not the whole image.
 ///  original_L:  1 channel, same size: the placed figure's own L* (e.g. to_luminance of
 ///               PlacedFigure::rgb); read inside the mask only, where it must be finite.
+/// Scoring several results of one figure: QualityContext (the same scores).
 inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& result_rgb,
                                             const ConstImageView<std::uint8_t>& figure_mask,
                                             const ConstImageView<float>& original_L, const QualityOptions& options = {}) {
@@ -317,218 +660,9 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
     CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
     CAMO_TRY(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
                                 options.limits));
-    CAMO_TRY(detail::check_quality_options(options));
-    const int W = result_rgb.width(), H = result_rgb.height();
-    const std::size_t area = count_nonzero(figure_mask);
-    if (area == 0)
-        return detail::raise(detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to score"));
-    if (area == figure_mask.pixel_count())
-        return detail::raise(detail::error(Errc::invalid_argument,
-                                           "figure_mask covers the whole image: there is no background around the figure "
-                                           "to compare it with"));
-    for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x)
-            if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
-                return detail::raise(detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y, ") = ",
-                                                   detail::num(original_L.at(x, y)),
-                                                   " is not allowed: must be finite inside figure_mask"));
-
-    QualityScores s;
-    s.figure_pixels = area;
-    s.ring_radius = detail::quality_ring_radius(area, options);
-    const Rect bb = mask_bbox(figure_mask);
-    const int half = options.window / 2;
-    const int stride = detail::quality_stride(area, options);
-    const Rect crop = detail::quality_crop(bb, area, W, H, options);
-    const int cx0 = crop.x, cy0 = crop.y, cw = crop.w, ch = crop.h;
-    const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
-    auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
-
-    Image<float> lab;
-    const ParallelFor& hook = options.parallel;
-    CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits, hook));
-    std::vector<std::uint8_t> inF(N, 0), inR(N, 0);
-    for (int y = 0; y < ch; ++y)
-        for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
-    {
-        std::vector<double> d2;
-        CAMO_TRY(detail::distance_transform_sq(d2, inF, cw, ch, hook));
-        const double r2 = s.ring_radius * s.ring_radius;
-        for (std::size_t i = 0; i < N; ++i)
-            if (!inF[i] && d2[i] <= r2) {
-                inR[i] = 1;
-                ++s.ring_pixels;
-            }
-    }
-    if (s.ring_pixels == 0)
-        return detail::raise(detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image"));
-
-    // --- immersion: box features over the crop
-    std::vector<double> grad(N);
-    CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(ch), detail::quality_grain,
-                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
-                                             for (int x = 0; x < cw; ++x) {
-                                                 // clamp at the image border (the crop edge is an image
-                                                 // edge or beyond every box)
-                                                 const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
-                                                 const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
-                                                 const double gx = 0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
-                                                 const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
-                                                 grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
-                                             }
-                                     }));
-    constexpr int kFeatures = 5;
-    struct Sample {
-        int x, y;
-        double f[kFeatures];
-    };
-    // the box centred on (x, y), clipped to the image; `full` = it is whole and wholly in set k
-    // (k = 5: the figure, 6: the ring). Summed directly: only the sampled boxes are visited.
-    auto box = [&](int x, int y, int k, bool& full) {
-        const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
-        const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
-        const std::vector<std::uint8_t>& set = k == 5 ? inF : inR;
-        double sum[5] = {0, 0, 0, 0, 0};
-        std::size_t in_set = 0;
-        for (int v = y0; v < y1; ++v)
-            for (int u = x0; u < x1; ++u) {
-                const float* p = lab.px(u, v);
-                const std::size_t i = at(u, v);
-                sum[0] += p[0];
-                sum[1] += double(p[0]) * double(p[0]);
-                sum[2] += p[1];
-                sum[3] += p[2];
-                sum[4] += grad[i];
-                in_set += set[i];
-            }
-        const double n = static_cast<double>((x1 - x0) * (y1 - y0));
-        full = x1 - x0 == options.window && y1 - y0 == options.window && double(in_set) == n;
-        Sample smp{x, y, {0, 0, 0, 0, 0}};
-        const double mL = sum[0] / n, var = std::max(0.0, sum[1] / n - mL * mL);
-        smp.f[0] = mL;
-        smp.f[1] = std::sqrt(var);
-        smp.f[2] = sum[2] / n;
-        smp.f[3] = sum[3] / n;
-        smp.f[4] = sum[4] / n;
-        return smp;
-    };
-    auto samples = [&](const std::vector<std::uint8_t>& in, int k) {
-        std::vector<Sample> out;
-        bool full = false;
-        // tile centres: the crop origin is a multiple of window in image coordinates
-        for (int y = half; y < ch; y += stride)
-            for (int x = half; x < cw; x += stride) {
-                const Sample smp = box(x, y, k, full);
-                if (full) out.push_back(smp);
-            }
-        if (out.empty())
-            for (int y = 0; y < ch; ++y)
-                for (int x = 0; x < cw; ++x)
-                    if (in[at(x, y)]) out.push_back(box(x, y, k, full));
-        return out;
-    };
-    const std::vector<Sample> fig_s = samples(inF, 5), ring_s = samples(inR, 6);
-    s.figure_samples = fig_s.size();
-    s.ring_samples = ring_s.size();
-    // rho: mean depth of the figure samples (distance from their centre to the nearest pixel
-    // outside F), so the ring is compared with itself at the distances the figure is compared at.
-    double rho = 0;
-    {
-        std::vector<std::uint8_t> outF(N);
-        for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
-        std::vector<double> d2;
-        CAMO_TRY(detail::distance_transform_sq(d2, outF, cw, ch, hook));
-        for (const Sample& a : fig_s) rho += std::sqrt(d2[at(a.x, a.y)]);
-        rho /= static_cast<double>(fig_s.size());
-    }
-    s.reference_distance = rho;
-    auto nearest = [&](const Sample& a, double exclude, double& d) {
-        double best = std::numeric_limits<double>::infinity();
-        for (const Sample& b : ring_s) {
-            if (std::abs(a.x - b.x) <= options.window && std::abs(a.y - b.y) <= options.window) continue;
-            const double ex = a.x - b.x, ey = a.y - b.y;
-            if (ex * ex + ey * ey < exclude * exclude) continue;
-            double e = 0;
-            for (int k = 0; k < kFeatures; ++k) e += (a.f[k] - b.f[k]) * (a.f[k] - b.f[k]);
-            best = std::min(best, e);
-        }
-        if (!(best < std::numeric_limits<double>::infinity())) return false;
-        d = std::sqrt(best);
-        return true;
-    };
-    // the nearest distances per sample (through the hook), then summed in sample order
-    auto mean_nn = [&](const std::vector<Sample>& set, double exclude, double& mean) {
-        std::vector<double> dist(set.size(), 0.0);
-        std::vector<std::uint8_t> found(set.size(), 0);
-        CAMO_TRY(detail::parallel_chunks(hook, set.size(), detail::quality_grain,
-                                         [&](std::size_t, std::size_t i0, std::size_t i1) {
-                                             for (std::size_t i = i0; i < i1; ++i)
-                                                 found[i] = nearest(set[i], exclude, dist[i]) ? 1 : 0;
-                                         }));
-        double sum = 0;
-        std::size_t n = 0;
-        for (std::size_t i = 0; i < set.size(); ++i)
-            if (found[i]) {
-                sum += dist[i];
-                ++n;
-            }
-        mean = n ? sum / static_cast<double>(n) : 0.0;
-        return Status();
-    };
-    CAMO_TRY(mean_nn(fig_s, 0.0, s.texture_distance));
-    CAMO_TRY(mean_nn(ring_s, rho, s.texture_reference));
-    s.immersion = (s.texture_reference + options.jnd) / (std::max(s.texture_distance, s.texture_reference) + options.jnd);
-
-    // --- outline: contrast across the outline vs between ring neighbours
-    {
-        double so = 0, sr = 0;
-        std::size_t no = 0, nr = 0;
-        auto pair = [&](std::size_t p, std::size_t q) {
-            if (inF[p] == inF[q] && !(inR[p] && inR[q])) return;
-            const float* a = lab.data() + p * 3;
-            const float* b = lab.data() + q * 3;
-            const double d0 = double(a[0]) - b[0], d1 = double(a[1]) - b[1], d2 = double(a[2]) - b[2];
-            const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-            if (inF[p] != inF[q]) {
-                so += e;
-                ++no;
-            } else {
-                sr += e;
-                ++nr;
-            }
-        };
-        for (int y = 0; y < ch; ++y)
-            for (int x = 0; x < cw; ++x) {
-                if (x + 1 < cw) pair(at(x, y), at(x + 1, y));
-                if (y + 1 < ch) pair(at(x, y), at(x, y + 1));
-            }
-        s.outline_contrast = no ? so / static_cast<double>(no) : 0.0;
-        s.ring_contrast = nr ? sr / static_cast<double>(nr) : 0.0;
-        s.outline = (s.outline_contrast + options.jnd) / (s.ring_contrast + options.jnd);
-    }
-
-    // --- recognisability: correlation of smoothed L* inside the figure
-    {
-        const int bw = bb.w, bh = bb.h;
-        const std::size_t BW = static_cast<std::size_t>(bw), BN = BW * static_cast<std::size_t>(bh);
-        std::vector<std::uint8_t> m(BN, 0);
-        std::vector<double> lr(BN, 0.0), lo(BN, 0.0);
-        for (int y = 0; y < bh; ++y)
-            for (int x = 0; x < bw; ++x) {
-                const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
-                const int gx = bb.x + x, gy = bb.y + y;
-                if (!figure_mask.at(gx, gy)) continue;
-                m[i] = 1;
-                lr[i] = lab.at(gx - cx0, gy - cy0, 0);
-                lo[i] = original_L.at(gx, gy);
-            }
-        std::vector<double> sr, so;
-        CAMO_TRY(detail::masked_gaussian(sr, lr, m, bw, bh, options.sigma, hook));
-        CAMO_TRY(detail::masked_gaussian(so, lo, m, bw, bh, options.sigma, hook));
-        s.recognisability = detail::masked_pearson(sr, so, m);
-    }
-    return s;
+    QualityContext ctx;
+    CAMO_TRY_ASSIGN(ctx, QualityContext::create(figure_mask, original_L, options));
+    return ctx.score(result_rgb);
 }
 
 CAMO_NAMESPACE_END

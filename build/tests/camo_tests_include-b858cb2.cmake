@@ -1,5 +1,0 @@
-if(EXISTS "/work/main/build/tests/camo_tests_tests-b858cb2.cmake")
-  include("/work/main/build/tests/camo_tests_tests-b858cb2.cmake")
-else()
-  add_test(camo_tests_NOT_BUILT-b858cb2 camo_tests_NOT_BUILT-b858cb2)
-endif()
