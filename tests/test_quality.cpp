@@ -419,3 +419,45 @@ TEST_CASE("quality: QualityContext errors name the argument") {
 #endif
     CHECK(msg.find("result_rgb is 80x61 but the figure mask of this context is 80x60") != std::string::npos);
 }
+
+TEST_CASE("quality: the masked smoothing equals the brute-force 2-D normalised sum, with or without cached weights") {
+    camo::Rng rng(77);
+    for (const double sigma : {0.0, 0.8, 2.5}) {
+        const int w = 23, h = 17;
+        std::vector<double> v(std::size_t(w * h));
+        std::vector<std::uint8_t> m(v.size());
+        for (std::size_t i = 0; i < v.size(); ++i) {
+            v[i] = rng.uniform(-50, 50);
+            m[i] = rng.below(3) != 0;
+        }
+        const std::vector<double> plain = camo::detail::masked_gaussian(v, m, w, h, sigma);
+        std::vector<double> den, cached;
+        REQUIRE(camo::detail::masked_gaussian_weights(den, m, w, h, sigma, {}).ok());
+        REQUIRE(camo::detail::masked_gaussian(cached, v, m, w, h, sigma, {}, &den).ok());
+        CHECK(cached == plain);  // bit for bit
+        const int R = int(std::ceil(3 * sigma));
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t i = std::size_t(y * w + x);
+                if (!m[i]) {
+                    CHECK(plain[i] == 0.0);
+                    continue;
+                }
+                if (sigma == 0) {
+                    CHECK(plain[i] == v[i]);
+                    continue;
+                }
+                double sn = 0, sd = 0;
+                for (int dy = -R; dy <= R; ++dy)
+                    for (int dx = -R; dx <= R; ++dx) {
+                        const int xx = x + dx, yy = y + dy;
+                        if (xx < 0 || yy < 0 || xx >= w || yy >= h || !m[std::size_t(yy * w + xx)]) continue;
+                        const double g = std::exp(-0.5 * (dx * dx + dy * dy) / (sigma * sigma));
+                        sn += g * v[std::size_t(yy * w + xx)];
+                        sd += g;
+                    }
+                CHECK(plain[i] == doctest::Approx(sn / sd).epsilon(1e-12));
+                CHECK(den[i] == doctest::Approx(sd).epsilon(1e-12));
+            }
+    }
+}

@@ -251,12 +251,20 @@ TEST_CASE("synthesis: deterministic, both search modes, seam refinement never ra
     camo::SynthesisResult re = camo::synthesize(in, o);
     CHECK(re.image.width() == 80);
     o.search = camo::SearchMode::accelerated;
-    o.seam_sweeps = 0;
-    camo::SynthesisResult r0 = camo::synthesize(in, o);
-    const double e0 = camo::synthesis_energy(in, r0.provenance.cview(), o.map_weight);
-    const double e2 = camo::synthesis_energy(in, r1.provenance.cview(), o.map_weight);
-    MESSAGE("synthesis energy without refinement " << e0 << ", with 2 sweeps " << e2);
-    CHECK(e2 <= e0 + 1e-6);
+    // each expansion move is optimal among its moves: no sweep raises the energy
+    double e[3];
+    for (int sw = 0; sw < 3; ++sw) {
+        o.seam_sweeps = sw;
+        e[sw] = camo::synthesis_energy(in, camo::synthesize(in, o).value().provenance.cview(), o.map_weight);
+    }
+    CHECK(r1.provenance == camo::synthesize(in, [&] {
+              camo::SynthesisOptions d = o;
+              d.seam_sweeps = camo::SynthesisOptions().seam_sweeps;
+              return d;
+          }()).value().provenance);
+    MESSAGE("synthesis energy without refinement " << e[0] << ", 1 sweep " << e[1] << ", 2 sweeps " << e[2]);
+    CHECK(e[1] < e[0]);
+    CHECK(e[2] <= e[1] + 1e-6);
 }
 
 TEST_CASE("synthesis: bad input gets specific errors") {

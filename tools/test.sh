@@ -79,7 +79,10 @@ detect_generator() {
 }
 detect_generator
 
-now_ms() { date +%s%3N; }
+SCRIPT_NAME=  # tools/lib.sh: note, now_ms, fmt_s (no prefix: "-- TEXT")
+# shellcheck source=tools/lib.sh
+source "$ROOT/tools/lib.sh"
+
 # timed CMD...: run CMD, set TIMED_WALL_MS and TIMED_CPU_MS (user + sys of CMD and its children;
 # on a loaded machine the CPU time is the steadier number). Returns CMD's exit status.
 timed() {
@@ -98,8 +101,6 @@ timed() {
     TIMED_CPU_MS=$(awk -v a="${u:-0}" -v b="${sy:-0}" 'BEGIN { printf "%d", (a + b) * 1000 }')
     return "$rc"
 }
-fmt_s() { awk -v ms="$1" 'BEGIN { printf "%.1f s", ms / 1000 }'; }
-note() { echo "-- $*"; }
 
 # configure DIR CMAKE-ARGS...: configure the repository in DIR (reused between runs).
 configure() {

@@ -20,13 +20,10 @@ BUILD=${CAMO_BAREMETAL_BUILD_DIR:-$ROOT/build-baremetal}
 INCLUDE=${CAMO_INCLUDE_DIR:-$ROOT/include}  # to try a patched copy of the headers
 SRC=examples/baremetal
 
-note() { echo "-- test_baremetal: $*"; }
-die() { echo "test_baremetal: FAILED: $*" >&2; exit 1; }
-now_ms() { date +%s%3N; }
-fmt_s() { awk -v ms="$1" 'BEGIN { printf "%.1f s", ms / 1000 }'; }
+SCRIPT_NAME=test_baremetal  # message prefix for tools/lib.sh (note, die)
+# shellcheck source=tools/lib.sh
+source "$ROOT/tools/lib.sh"
 
-have_pkg() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q 'install ok installed'; }
-have_cmd() { command -v "$1" >/dev/null 2>&1; }
 ensure_deps() {
     local missing=()
     have_cmd arm-none-eabi-g++ || missing+=(gcc-arm-none-eabi)
@@ -37,14 +34,7 @@ ensure_deps() {
         note "dependencies present"
         return 0
     fi
-    local as_root=(env DEBIAN_FRONTEND=noninteractive)
-    if [[ $(id -u) -ne 0 ]]; then
-        have_cmd sudo || die "missing ${missing[*]}: run as root or install them"
-        as_root=(sudo env DEBIAN_FRONTEND=noninteractive)
-    fi
-    note "installing ${missing[*]}"
-    "${as_root[@]}" apt-get -o DPkg::Lock::Timeout=600 update -q
-    "${as_root[@]}" apt-get -o DPkg::Lock::Timeout=600 install -y -q --no-install-recommends "${missing[@]}"
+    apt_install "${missing[@]}"
 }
 ensure_deps
 mkdir -p "$BUILD"

@@ -22,15 +22,12 @@ JOBS=${CAMO_TEST_JOBS:-2}
 RUNS=${CAMO_WASM_RUNS:-5}
 WERROR=${CAMO_WASM_WERROR:-ON}  # -Werror on the test targets (wasm32: 32-bit size_t)
 
-note() { echo "-- test_wasm: $*"; }
-die() { echo "test_wasm: FAILED: $*" >&2; exit 1; }
-now_ms() { date +%s%3N; }
-fmt_s() { awk -v ms="$1" 'BEGIN { printf "%.1f s", ms / 1000 }'; }
+SCRIPT_NAME=test_wasm  # message prefix for tools/lib.sh (note, die)
+# shellcheck source=tools/lib.sh
+source "$ROOT/tools/lib.sh"
 
 # ---------------------------------------------------------------------------------------------
 # dependencies (apt-get only for what is missing)
-have_pkg() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q 'install ok installed'; }
-have_cmd() { command -v "$1" >/dev/null 2>&1; }
 ensure_deps() {
     local missing=()
     have_pkg emscripten || have_cmd em++ || missing+=(emscripten)
@@ -45,14 +42,7 @@ ensure_deps() {
         note "dependencies present"
         return 0
     fi
-    local as_root=(env DEBIAN_FRONTEND=noninteractive)
-    if [[ $(id -u) -ne 0 ]]; then
-        have_cmd sudo || die "missing ${missing[*]}: run as root or install them"
-        as_root=(sudo env DEBIAN_FRONTEND=noninteractive)
-    fi
-    note "installing ${missing[*]}"
-    "${as_root[@]}" apt-get -o DPkg::Lock::Timeout=600 update -q
-    "${as_root[@]}" apt-get -o DPkg::Lock::Timeout=600 install -y -q --no-install-recommends "${missing[@]}"
+    apt_install "${missing[@]}"
 }
 ensure_deps
 

@@ -21,15 +21,12 @@ PLAYWRIGHT_VERSION=${CAMO_PLAYWRIGHT_VERSION:-1.66.0}
 serve=0
 [[ ${1:-} == --serve ]] && serve=1
 
-note() { echo "-- test_web: $*"; }
-die() { echo "test_web: FAILED: $*" >&2; exit 1; }
-now_ms() { date +%s%3N; }
-fmt_s() { awk -v ms="$1" 'BEGIN { printf "%.1f s", ms / 1000 }'; }
+SCRIPT_NAME=test_web  # message prefix for tools/lib.sh (note, die)
+# shellcheck source=tools/lib.sh
+source "$ROOT/tools/lib.sh"
 
 # ---------------------------------------------------------------------------------------------
 # dependencies
-have_pkg() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q 'install ok installed'; }
-have_cmd() { command -v "$1" >/dev/null 2>&1; }
 ensure_deps() {
     local missing=()
     have_pkg emscripten || have_cmd em++ || missing+=(emscripten)
@@ -38,16 +35,7 @@ ensure_deps() {
     have_cmd g++ || missing+=(g++)
     [[ -f /usr/include/stb/stb_image.h ]] || missing+=(libstb-dev)
     [[ $serve -eq 1 ]] || have_pkg chromium || [[ -x /usr/bin/chromium ]] || missing+=(chromium)
-    if [[ ${#missing[@]} -gt 0 ]]; then
-        local as_root=(env DEBIAN_FRONTEND=noninteractive)
-        if [[ $(id -u) -ne 0 ]]; then
-            have_cmd sudo || die "missing ${missing[*]}: run as root or install them"
-            as_root=(sudo env DEBIAN_FRONTEND=noninteractive)
-        fi
-        note "installing ${missing[*]}"
-        "${as_root[@]}" apt-get -o DPkg::Lock::Timeout=600 update -q
-        "${as_root[@]}" apt-get -o DPkg::Lock::Timeout=600 install -y -q --no-install-recommends "${missing[@]}"
-    fi
+    apt_install "${missing[@]}"
     if [[ $serve -eq 0 && ! -f $BUILD/node_modules/playwright-core/package.json ]] ||
        [[ $serve -eq 0 && $(node -p "require('$BUILD/node_modules/playwright-core/package.json').version") != "$PLAYWRIGHT_VERSION" ]]; then
         note "npm install playwright-core@$PLAYWRIGHT_VERSION into $BUILD/node_modules"

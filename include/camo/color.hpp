@@ -140,6 +140,29 @@ inline void lab_to_srgb8(float L, float a, float b, std::uint8_t* rgb) {
 
 namespace detail {
 inline constexpr std::size_t color_grain_rows = 16;  // rows per parallel chunk (fixed)
+
+/// The shared body of to_lab and to_luminance: checks `img`, then fills an `OutC`-channel float
+/// image row by row (chunks of color_grain_rows through parallel_chunks). `px(lut, s, c, d)`
+/// converts one pixel: `s` points to its `c` 8-bit channels, `d` to its `OutC` output floats,
+/// `lut` maps an 8-bit channel value to linear light.
+template <int OutC, class PixelFn>
+Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, const Limits& lim,
+                                       const ParallelFor& parallel, const PixelFn& px) {
+    CAMO_TRY(check_view("image", img));
+    CAMO_TRY(check_dims("image", img.width(), img.height(), OutC, sizeof(float), lim));
+    const LinearTable lut;
+    Image<float> out(img.width(), img.height(), OutC);
+    const int c = img.channels(), w = img.width();
+    CAMO_TRY(parallel_chunks(parallel, static_cast<std::size_t>(img.height()), color_grain_rows,
+                             [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                 for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                     const std::uint8_t* s = img.row(y);
+                                     float* d = out.row(y);
+                                     for (int x = 0; x < w; ++x, s += c, d += OutC) px(lut, s, c, d);
+                                 }
+                             }));
+    return out;
+}
 }  // namespace detail
 
 /// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
@@ -147,51 +170,25 @@ inline constexpr std::size_t color_grain_rows = 16;  // rows per parallel chunk 
 /// the result is the same bytes with or without it.
 inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
                                      const ParallelFor& parallel = {}) {
-    CAMO_TRY(detail::check_view("image", img));
-    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 3, sizeof(float), lim));
-    const detail::LinearTable lut;
-    Image<float> out(img.width(), img.height(), 3);
-    const int c = img.channels(), w = img.width();
-    CAMO_TRY(detail::parallel_chunks(
-        parallel, static_cast<std::size_t>(img.height()), detail::color_grain_rows,
-        [&](std::size_t, std::size_t y0, std::size_t y1) {
-            for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                const std::uint8_t* s = img.row(y);
-                float* d = out.row(y);
-                for (int x = 0; x < w; ++x, s += c, d += 3) {
-                    if (c >= 3)
-                        detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
-                    else
-                        detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
-                }
-            }
-        }));
-    return out;
+    return detail::convert_rows_u8<3>(
+        img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
+            if (c >= 3)
+                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
+            else
+                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
+        });
 }
 
 /// L* only (1-channel float image in [0, 100]). `parallel` as for to_lab.
 inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
                                            const ParallelFor& parallel = {}) {
-    CAMO_TRY(detail::check_view("image", img));
-    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, sizeof(float), lim));
     // L* depends on Y only: tabulate per 8-bit channel value.
-    const detail::LinearTable lut;
-    Image<float> out(img.width(), img.height(), 1);
-    const int c = img.channels(), w = img.width();
-    CAMO_TRY(detail::parallel_chunks(
-        parallel, static_cast<std::size_t>(img.height()), detail::color_grain_rows,
-        [&](std::size_t, std::size_t y0, std::size_t y1) {
-            for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                const std::uint8_t* s = img.row(y);
-                float* d = out.row(y);
-                for (int x = 0; x < w; ++x, s += c) {
-                    const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
-                                            : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
-                    d[x] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
-                }
-            }
-        }));
-    return out;
+    return detail::convert_rows_u8<1>(
+        img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
+            const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
+                                    : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
+            d[0] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
+        });
 }
 
 /// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `parallel` as for to_lab.

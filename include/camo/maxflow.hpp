@@ -205,16 +205,18 @@ private:
     }
     bool check_node(const char* fn, const char* name, int i) {
         if (i >= 0 && i < node_count()) return true;
+        return bad_node(fn, name, i);
+    }
+    bool bad_node(const char* fn, const char* name, int i) {
         record(detail::error(Errc::out_of_bounds, fn, ": ", name, " = ", i, " is not allowed: must be a node id in [0, ",
                              node_count(), ")"));
         return false;
     }
+    // (the checks are small enough to inline into the hot loops; the messages are built apart)
     bool check_cap(const char* fn, const char* name, Cap v) {
         // Written so that NaN fails too.
         if (v >= Cap(0) && v <= std::numeric_limits<Cap>::max()) return true;
-        record(detail::error(Errc::invalid_argument, fn, ": ", name, " = ", v,
-                             " is not allowed: must be a finite capacity >= 0"));
-        return false;
+        return bad_cap(fn, name, v);
     }
     bool check_total(const char* fn, Cap a, Cap b) {
         const Cap room = std::numeric_limits<Cap>::max() - total_;
@@ -223,6 +225,14 @@ private:
             total_ += b;
             return true;
         }
+        return bad_total(fn);
+    }
+    bool bad_cap(const char* fn, const char* name, Cap v) {
+        record(detail::error(Errc::invalid_argument, fn, ": ", name, " = ", v,
+                             " is not allowed: must be a finite capacity >= 0"));
+        return false;
+    }
+    bool bad_total(const char* fn) {
         record(detail::error(Errc::limit_exceeded, fn,
                              ": the total of all capacities added would exceed the largest value of the capacity "
                              "type (",

@@ -488,8 +488,10 @@ namespace detail {
 /// inside, and adds o. Pixels outside the band are untouched.
 inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band);
 /// (works on the box around the region grown by one pixel: the same result, less memory)
-inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
-    const Rect b = mask_bbox(region);
+/// `box`: the region's bounding box when the caller knows it (mask_bbox(region)).
+inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band,
+                          const Rect* box = nullptr) {
+    const Rect b = box ? *box : mask_bbox(region);
     if (b.empty()) return;
     const int x0 = std::max(0, b.x - 1), y0 = std::max(0, b.y - 1);
     const int x1 = std::min(img.width(), b.right() + 1), y1 = std::min(img.height(), b.bottom() + 1);
@@ -629,6 +631,8 @@ private:
     std::vector<FigureLuminance> prepared_;
     std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
     std::vector<Rect> quality_crop_;        // the crop of the image each context scores
+    std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
+    Rect region_box_;                          // mask_bbox(region_)
     std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
     Image<std::uint8_t> warp_stage_;      // the handles drawn on the warped background
     std::vector<std::pair<std::string, double>> prepare_ms_;
@@ -714,6 +718,8 @@ inline Status Session::prepare() {
         specs_.push_back(std::move(settings));
     }
     for (std::size_t k = 0; k < region_.storage().size(); ++k) region_.storage()[k] = answer_key_.storage()[k] ? 255 : 0;
+    region_box_ = mask_bbox(region_.cview());
+    for (const PlacedFigure& pf : placed_) outlines_.push_back(trace_outline(pf.mask.cview(), 1.0));
     prepare_ms_.push_back({"placement", clock.lap()});
 
     // segmentation: the whole background (for the patch database), then cropped by the figures
@@ -894,7 +900,7 @@ inline Expected<Result> Session::run() {
 
     if (opt_.outline_blend > 0) {
         CAMO_TRY(progress.report("blend", 0.0));
-        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend);
+        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
         rep.timings_ms.push_back({"blend", clock.lap()});
     }
 
@@ -922,7 +928,7 @@ inline Expected<Result> Session::run() {
         FigureKey k;
         k.id = int(i + 1);
         k.bbox = placed_[i].bbox;
-        k.outline = trace_outline(placed_[i].mask.cview(), 1.0);
+        k.outline = outlines_[i];
         res.figures.push_back(std::move(k));
     }
     if (opt_.stage_images) {

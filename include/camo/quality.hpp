@@ -176,9 +176,11 @@ inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>
 
 /// Normalised Gaussian smoothing restricted to m (m in {0, 1}) over a w x h grid: out = G*(v m) / G*m
 /// where m = 1 (0 elsewhere). sigma <= 0 copies v. Rows in chunks through the hook (the same
-/// result with or without it).
+/// result with or without it). `den` (optional): G*m from masked_gaussian_weights() for the same
+/// m, w, h and sigma, which depends on the mask alone (the same result, half the work).
 inline Status masked_gaussian(std::vector<double>& out, const std::vector<double>& v, const std::vector<std::uint8_t>& m,
-                              int w, int h, double sigma, const ParallelFor& hook) {
+                              int w, int h, double sigma, const ParallelFor& hook,
+                              const std::vector<double>* den = nullptr) {
     const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h), N = W * H;
     out.assign(N, 0.0);
     if (!(sigma > 0)) {
@@ -188,7 +190,9 @@ inline Status masked_gaussian(std::vector<double>& out, const std::vector<double
     const int R = static_cast<int>(std::ceil(3.0 * sigma));
     std::vector<double> g(static_cast<std::size_t>(2 * R + 1));
     for (int k = -R; k <= R; ++k) g[static_cast<std::size_t>(k + R)] = std::exp(-0.5 * k * k / (sigma * sigma));
-    std::vector<double> tn(N, 0.0), td(N, 0.0);  // horizontal pass of v m and of m
+    // horizontal pass of v m (tn) and of m (td, only without den)
+    const bool weights = den == nullptr;
+    std::vector<double> tn(N, 0.0), td(weights ? N : 0, 0.0);
     Status st = parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
             for (int x = 0; x < w; ++x) {
@@ -204,7 +208,7 @@ inline Status masked_gaussian(std::vector<double>& out, const std::vector<double
                 }
                 const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
                 tn[i] = sn;
-                td[i] = sd;
+                if (weights) td[i] = sd;
             }
     });
     if (!st.ok()) return st;
@@ -220,9 +224,50 @@ inline Status masked_gaussian(std::vector<double>& out, const std::vector<double
                     const std::size_t j = static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x);
                     const double gk = g[static_cast<std::size_t>(k + R)];
                     sn += gk * tn[j];
-                    sd += gk * td[j];
+                    if (weights) sd += gk * td[j];
                 }
+                if (!weights) sd = (*den)[i];
                 out[i] = sd > 0 ? sn / sd : v[i];
+            }
+    });
+}
+
+/// G*m of masked_gaussian() (the denominator; 0 outside m), computed the same way.
+inline Status masked_gaussian_weights(std::vector<double>& den, const std::vector<std::uint8_t>& m, int w, int h,
+                                      double sigma, const ParallelFor& hook) {
+    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h), N = W * H;
+    den.assign(N, 0.0);
+    if (!(sigma > 0)) return Status();
+    const int R = static_cast<int>(std::ceil(3.0 * sigma));
+    std::vector<double> g(static_cast<std::size_t>(2 * R + 1));
+    for (int k = -R; k <= R; ++k) g[static_cast<std::size_t>(k + R)] = std::exp(-0.5 * k * k / (sigma * sigma));
+    std::vector<double> td(N, 0.0);
+    Status st = parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                double sd = 0;
+                for (int k = -R; k <= R; ++k) {
+                    const int xx = x + k;
+                    if (xx < 0 || xx >= w) continue;
+                    if (!m[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(xx)]) continue;
+                    sd += g[static_cast<std::size_t>(k + R)];
+                }
+                td[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x)] = sd;
+            }
+    });
+    if (!st.ok()) return st;
+    return parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
+                if (!m[i]) continue;
+                double sd = 0;
+                for (int k = -R; k <= R; ++k) {
+                    const int yy = y + k;
+                    if (yy < 0 || yy >= h) continue;
+                    sd += g[static_cast<std::size_t>(k + R)] * td[static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x)];
+                }
+                den[i] = sd;
             }
     });
 }
@@ -415,7 +460,9 @@ public:
                     m[i] = 1;
                     lo[i] = original_L.at(gx, gy);
                 }
-            CAMO_TRY(detail::masked_gaussian(q.smooth_original_, lo, m, bb.w, bb.h, options.sigma, hook));
+            CAMO_TRY(detail::masked_gaussian_weights(q.smooth_weights_, m, bb.w, bb.h, options.sigma, hook));
+            CAMO_TRY(detail::masked_gaussian(q.smooth_original_, lo, m, bb.w, bb.h, options.sigma, hook, &q.smooth_weights_));
+            q.box_mask_ = std::move(m);
         }
         return q;
     }
@@ -610,18 +657,15 @@ public:
         {
             const Rect bb = bb_;
             const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
-            std::vector<std::uint8_t> m(BN, 0);
+            const std::vector<std::uint8_t>& m = box_mask_;
             std::vector<double> lr(BN, 0.0);
             for (int y = 0; y < bb.h; ++y)
                 for (int x = 0; x < bb.w; ++x) {
-                    const int lx = bb.x + x - cx0, ly = bb.y + y - cy0;
-                    if (!(sets[at(lx, ly)] & kF)) continue;
                     const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
-                    m[i] = 1;
-                    lr[i] = lab.at(lx, ly, 0);
+                    if (m[i]) lr[i] = lab.at(bb.x + x - cx0, bb.y + y - cy0, 0);
                 }
             std::vector<double> sr;
-            CAMO_TRY(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, options.sigma, hook));
+            CAMO_TRY(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, options.sigma, hook, &smooth_weights_));
             s.recognisability = detail::masked_pearson(sr, smooth_original_, m);
         }
         return s;
@@ -641,6 +685,8 @@ private:
     Rect bb_, crop_;                                        // bb_ in image coordinates, inside crop_
     std::vector<std::uint8_t> sets_;                        // per crop pixel: kF, kR or 0
     std::vector<std::pair<int, int>> fig_pos_, ring_pos_;   // sample box centres (crop coordinates)
+    std::vector<std::uint8_t> box_mask_;                    // bb_: 1 = in F
+    std::vector<double> smooth_weights_;                    // bb_: G * (F), the smoothing's denominator
     std::vector<double> smooth_original_;                   // bb_: G * original L* restricted to F
 };
 

@@ -58,7 +58,7 @@ struct SynthesisOptions {
     int interior_stride = 4;               ///< sampling step inside background segments
     bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
     bool stage_images = true;              ///< fill SynthesisResult::scaffold and ::seams (false: leave them empty)
-    int seam_sweeps = 2;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off)
+    int seam_sweeps = 1;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off; a second sweep lowers the energy by only 2-4% more)
     double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
     ProgressFn progress;

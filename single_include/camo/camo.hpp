@@ -1053,6 +1053,29 @@ inline void lab_to_srgb8(float L, float a, float b, std::uint8_t* rgb) {
 
 namespace detail {
 inline constexpr std::size_t color_grain_rows = 16;  // rows per parallel chunk (fixed)
+
+/// The shared body of to_lab and to_luminance: checks `img`, then fills an `OutC`-channel float
+/// image row by row (chunks of color_grain_rows through parallel_chunks). `px(lut, s, c, d)`
+/// converts one pixel: `s` points to its `c` 8-bit channels, `d` to its `OutC` output floats,
+/// `lut` maps an 8-bit channel value to linear light.
+template <int OutC, class PixelFn>
+Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, const Limits& lim,
+                                       const ParallelFor& parallel, const PixelFn& px) {
+    CAMO_TRY(check_view("image", img));
+    CAMO_TRY(check_dims("image", img.width(), img.height(), OutC, sizeof(float), lim));
+    const LinearTable lut;
+    Image<float> out(img.width(), img.height(), OutC);
+    const int c = img.channels(), w = img.width();
+    CAMO_TRY(parallel_chunks(parallel, static_cast<std::size_t>(img.height()), color_grain_rows,
+                             [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                 for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                     const std::uint8_t* s = img.row(y);
+                                     float* d = out.row(y);
+                                     for (int x = 0; x < w; ++x, s += c, d += OutC) px(lut, s, c, d);
+                                 }
+                             }));
+    return out;
+}
 }  // namespace detail
 
 /// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
@@ -1060,51 +1083,25 @@ inline constexpr std::size_t color_grain_rows = 16;  // rows per parallel chunk 
 /// the result is the same bytes with or without it.
 inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
                                      const ParallelFor& parallel = {}) {
-    CAMO_TRY(detail::check_view("image", img));
-    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 3, sizeof(float), lim));
-    const detail::LinearTable lut;
-    Image<float> out(img.width(), img.height(), 3);
-    const int c = img.channels(), w = img.width();
-    CAMO_TRY(detail::parallel_chunks(
-        parallel, static_cast<std::size_t>(img.height()), detail::color_grain_rows,
-        [&](std::size_t, std::size_t y0, std::size_t y1) {
-            for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                const std::uint8_t* s = img.row(y);
-                float* d = out.row(y);
-                for (int x = 0; x < w; ++x, s += c, d += 3) {
-                    if (c >= 3)
-                        detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
-                    else
-                        detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
-                }
-            }
-        }));
-    return out;
+    return detail::convert_rows_u8<3>(
+        img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
+            if (c >= 3)
+                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
+            else
+                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
+        });
 }
 
 /// L* only (1-channel float image in [0, 100]). `parallel` as for to_lab.
 inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
                                            const ParallelFor& parallel = {}) {
-    CAMO_TRY(detail::check_view("image", img));
-    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, sizeof(float), lim));
     // L* depends on Y only: tabulate per 8-bit channel value.
-    const detail::LinearTable lut;
-    Image<float> out(img.width(), img.height(), 1);
-    const int c = img.channels(), w = img.width();
-    CAMO_TRY(detail::parallel_chunks(
-        parallel, static_cast<std::size_t>(img.height()), detail::color_grain_rows,
-        [&](std::size_t, std::size_t y0, std::size_t y1) {
-            for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                const std::uint8_t* s = img.row(y);
-                float* d = out.row(y);
-                for (int x = 0; x < w; ++x, s += c) {
-                    const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
-                                            : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
-                    d[x] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
-                }
-            }
-        }));
-    return out;
+    return detail::convert_rows_u8<1>(
+        img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
+            const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
+                                    : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
+            d[0] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
+        });
 }
 
 /// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `parallel` as for to_lab.
@@ -1529,16 +1526,18 @@ private:
     }
     bool check_node(const char* fn, const char* name, int i) {
         if (i >= 0 && i < node_count()) return true;
+        return bad_node(fn, name, i);
+    }
+    bool bad_node(const char* fn, const char* name, int i) {
         record(detail::error(Errc::out_of_bounds, fn, ": ", name, " = ", i, " is not allowed: must be a node id in [0, ",
                              node_count(), ")"));
         return false;
     }
+    // (the checks are small enough to inline into the hot loops; the messages are built apart)
     bool check_cap(const char* fn, const char* name, Cap v) {
         // Written so that NaN fails too.
         if (v >= Cap(0) && v <= std::numeric_limits<Cap>::max()) return true;
-        record(detail::error(Errc::invalid_argument, fn, ": ", name, " = ", v,
-                             " is not allowed: must be a finite capacity >= 0"));
-        return false;
+        return bad_cap(fn, name, v);
     }
     bool check_total(const char* fn, Cap a, Cap b) {
         const Cap room = std::numeric_limits<Cap>::max() - total_;
@@ -1547,6 +1546,14 @@ private:
             total_ += b;
             return true;
         }
+        return bad_total(fn);
+    }
+    bool bad_cap(const char* fn, const char* name, Cap v) {
+        record(detail::error(Errc::invalid_argument, fn, ": ", name, " = ", v,
+                             " is not allowed: must be a finite capacity >= 0"));
+        return false;
+    }
+    bool bad_total(const char* fn) {
         record(detail::error(Errc::limit_exceeded, fn,
                              ": the total of all capacities added would exceed the largest value of the capacity "
                              "type (",
@@ -7395,7 +7402,7 @@ struct SynthesisOptions {
     int interior_stride = 4;               ///< sampling step inside background segments
     bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
     bool stage_images = true;              ///< fill SynthesisResult::scaffold and ::seams (false: leave them empty)
-    int seam_sweeps = 2;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off)
+    int seam_sweeps = 1;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off; a second sweep lowers the energy by only 2-4% more)
     double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
     ProgressFn progress;
@@ -9591,9 +9598,11 @@ inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>
 
 /// Normalised Gaussian smoothing restricted to m (m in {0, 1}) over a w x h grid: out = G*(v m) / G*m
 /// where m = 1 (0 elsewhere). sigma <= 0 copies v. Rows in chunks through the hook (the same
-/// result with or without it).
+/// result with or without it). `den` (optional): G*m from masked_gaussian_weights() for the same
+/// m, w, h and sigma, which depends on the mask alone (the same result, half the work).
 inline Status masked_gaussian(std::vector<double>& out, const std::vector<double>& v, const std::vector<std::uint8_t>& m,
-                              int w, int h, double sigma, const ParallelFor& hook) {
+                              int w, int h, double sigma, const ParallelFor& hook,
+                              const std::vector<double>* den = nullptr) {
     const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h), N = W * H;
     out.assign(N, 0.0);
     if (!(sigma > 0)) {
@@ -9603,7 +9612,9 @@ inline Status masked_gaussian(std::vector<double>& out, const std::vector<double
     const int R = static_cast<int>(std::ceil(3.0 * sigma));
     std::vector<double> g(static_cast<std::size_t>(2 * R + 1));
     for (int k = -R; k <= R; ++k) g[static_cast<std::size_t>(k + R)] = std::exp(-0.5 * k * k / (sigma * sigma));
-    std::vector<double> tn(N, 0.0), td(N, 0.0);  // horizontal pass of v m and of m
+    // horizontal pass of v m (tn) and of m (td, only without den)
+    const bool weights = den == nullptr;
+    std::vector<double> tn(N, 0.0), td(weights ? N : 0, 0.0);
     Status st = parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
             for (int x = 0; x < w; ++x) {
@@ -9619,7 +9630,7 @@ inline Status masked_gaussian(std::vector<double>& out, const std::vector<double
                 }
                 const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
                 tn[i] = sn;
-                td[i] = sd;
+                if (weights) td[i] = sd;
             }
     });
     if (!st.ok()) return st;
@@ -9635,9 +9646,50 @@ inline Status masked_gaussian(std::vector<double>& out, const std::vector<double
                     const std::size_t j = static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x);
                     const double gk = g[static_cast<std::size_t>(k + R)];
                     sn += gk * tn[j];
-                    sd += gk * td[j];
+                    if (weights) sd += gk * td[j];
                 }
+                if (!weights) sd = (*den)[i];
                 out[i] = sd > 0 ? sn / sd : v[i];
+            }
+    });
+}
+
+/// G*m of masked_gaussian() (the denominator; 0 outside m), computed the same way.
+inline Status masked_gaussian_weights(std::vector<double>& den, const std::vector<std::uint8_t>& m, int w, int h,
+                                      double sigma, const ParallelFor& hook) {
+    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h), N = W * H;
+    den.assign(N, 0.0);
+    if (!(sigma > 0)) return Status();
+    const int R = static_cast<int>(std::ceil(3.0 * sigma));
+    std::vector<double> g(static_cast<std::size_t>(2 * R + 1));
+    for (int k = -R; k <= R; ++k) g[static_cast<std::size_t>(k + R)] = std::exp(-0.5 * k * k / (sigma * sigma));
+    std::vector<double> td(N, 0.0);
+    Status st = parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                double sd = 0;
+                for (int k = -R; k <= R; ++k) {
+                    const int xx = x + k;
+                    if (xx < 0 || xx >= w) continue;
+                    if (!m[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(xx)]) continue;
+                    sd += g[static_cast<std::size_t>(k + R)];
+                }
+                td[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x)] = sd;
+            }
+    });
+    if (!st.ok()) return st;
+    return parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
+                if (!m[i]) continue;
+                double sd = 0;
+                for (int k = -R; k <= R; ++k) {
+                    const int yy = y + k;
+                    if (yy < 0 || yy >= h) continue;
+                    sd += g[static_cast<std::size_t>(k + R)] * td[static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x)];
+                }
+                den[i] = sd;
             }
     });
 }
@@ -9717,11 +9769,355 @@ inline Rect quality_crop(const Rect& bb, std::size_t area, int W, int H, const Q
 }
 }  // namespace detail
 
+/// What score_figure() derives from the figure's mask and its own luminance alone (the crop,
+/// the figure and ring sets, the sample boxes, rho and the smoothed original L*), kept for
+/// scoring several results of the same figure: a Session's re-runs score each new result with
+/// the context made at create time. score() gives exactly score_figure()'s scores.
+class QualityContext {
+public:
+    QualityContext() = default;
+
+    /// figure_mask and original_L as for score_figure() (both copied where needed; the views
+    /// may go away). Errors as score_figure()'s for these arguments.
+    static Expected<QualityContext> create(const ConstImageView<std::uint8_t>& figure_mask,
+                                           const ConstImageView<float>& original_L,
+                                           const QualityOptions& options = {}) {
+        CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+        CAMO_TRY(detail::check_view("original_L", original_L, 1u << 1));
+        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "original_L", original_L));
+        CAMO_TRY(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3,
+                                    sizeof(double) * 4, options.limits));
+        CAMO_TRY(detail::check_quality_options(options));
+        const int W = figure_mask.width(), H = figure_mask.height();
+        const std::size_t area = count_nonzero(figure_mask);
+        if (area == 0)
+            return detail::raise(
+                detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to score"));
+        if (area == figure_mask.pixel_count())
+            return detail::raise(detail::error(Errc::invalid_argument,
+                                               "figure_mask covers the whole image: there is no background around the "
+                                               "figure to compare it with"));
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
+                    return detail::raise(detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y,
+                                                       ") = ", detail::num(original_L.at(x, y)),
+                                                       " is not allowed: must be finite inside figure_mask"));
+        QualityContext q;
+        q.W_ = W;
+        q.H_ = H;
+        q.opt_ = options;
+        q.area_ = area;
+        q.ring_radius_ = detail::quality_ring_radius(area, options);
+        q.bb_ = mask_bbox(figure_mask);
+        q.crop_ = detail::quality_crop(q.bb_, area, W, H, options);
+        const int cx0 = q.crop_.x, cy0 = q.crop_.y, cw = q.crop_.w, ch = q.crop_.h;
+        const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
+        auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
+        const ParallelFor& hook = options.parallel;
+        std::vector<std::uint8_t> inF(N, 0);
+        for (int y = 0; y < ch; ++y)
+            for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
+        q.sets_.assign(N, 0);
+        {
+            std::vector<double> d2;
+            CAMO_TRY(detail::distance_transform_sq(d2, inF, cw, ch, hook));
+            const double r2 = q.ring_radius_ * q.ring_radius_;
+            for (std::size_t i = 0; i < N; ++i) {
+                q.sets_[i] = inF[i] ? kF : 0;
+                if (!inF[i] && d2[i] <= r2) {
+                    q.sets_[i] = kR;
+                    ++q.ring_pixels_;
+                }
+            }
+        }
+        if (q.ring_pixels_ == 0)
+            return detail::raise(
+                detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image"));
+        // The sample boxes: the tiles wholly in the set (the crop origin is a multiple of the
+        // stride in image coordinates), or every pixel of the set when no tile is.
+        const int half = options.window / 2, stride = detail::quality_stride(area, options);
+        auto positions = [&](std::uint8_t bit, std::vector<std::pair<int, int>>& out) {
+            for (int y = half; y < ch; y += stride)
+                for (int x = half; x < cw; x += stride) {
+                    if (x - half < 0 || y - half < 0 || x + half + 1 > cw || y + half + 1 > ch) continue;
+                    bool full = true;
+                    for (int v = y - half; v <= y + half && full; ++v)
+                        for (int u = x - half; u <= x + half; ++u)
+                            if (!(q.sets_[at(u, v)] & bit)) {
+                                full = false;
+                                break;
+                            }
+                    if (full) out.push_back({x, y});
+                }
+            if (out.empty())
+                for (int y = 0; y < ch; ++y)
+                    for (int x = 0; x < cw; ++x)
+                        if (q.sets_[at(x, y)] & bit) out.push_back({x, y});
+        };
+        positions(kF, q.fig_pos_);
+        positions(kR, q.ring_pos_);
+        // rho: mean depth of the figure samples (distance from their centre to the nearest
+        // pixel outside F), so the ring is compared with itself at the distances the figure is
+        // compared at.
+        {
+            std::vector<std::uint8_t> outF(N);
+            for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
+            std::vector<double> d2;
+            CAMO_TRY(detail::distance_transform_sq(d2, outF, cw, ch, hook));
+            for (const auto& p : q.fig_pos_) q.rho_ += std::sqrt(d2[at(p.first, p.second)]);
+            q.rho_ /= static_cast<double>(q.fig_pos_.size());
+        }
+        // the original's smoothed L* over the figure's box
+        {
+            const Rect bb = q.bb_;
+            const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
+            std::vector<std::uint8_t> m(BN, 0);
+            std::vector<double> lo(BN, 0.0);
+            for (int y = 0; y < bb.h; ++y)
+                for (int x = 0; x < bb.w; ++x) {
+                    const int gx = bb.x + x, gy = bb.y + y;
+                    if (!figure_mask.at(gx, gy)) continue;
+                    const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
+                    m[i] = 1;
+                    lo[i] = original_L.at(gx, gy);
+                }
+            CAMO_TRY(detail::masked_gaussian_weights(q.smooth_weights_, m, bb.w, bb.h, options.sigma, hook));
+            CAMO_TRY(detail::masked_gaussian(q.smooth_original_, lo, m, bb.w, bb.h, options.sigma, hook, &q.smooth_weights_));
+            q.box_mask_ = std::move(m);
+        }
+        return q;
+    }
+
+    int width() const noexcept { return W_; }
+    int height() const noexcept { return H_; }
+    /// The part of the image score() reads (detail::quality_crop).
+    Rect crop() const noexcept { return crop_; }
+
+    /// Scores a result of the mask's size (3 or 4 channels, alpha ignored). Optional
+    /// reference_rgb (3 or 4 channels) with reference_lab (3 channels, exactly to_lab() of
+    /// reference_rgb), both of the same size: a pixel whose colour equals the reference's takes
+    /// the reference's Lab instead of being converted again (the same scores; less work when a
+    /// result differs from its background only around the figure).
+    Expected<QualityScores> score(const ConstImageView<std::uint8_t>& result_rgb,
+                                  const ConstImageView<std::uint8_t>& reference_rgb = {},
+                                  const ConstImageView<float>& reference_lab = {}) const {
+        if (W_ == 0)
+            return detail::raise(detail::error(Errc::invalid_argument,
+                                               "QualityContext is empty: make it with QualityContext::create()"));
+        CAMO_TRY(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
+        if (result_rgb.width() != W_ || result_rgb.height() != H_)
+            return detail::raise(detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x",
+                                               result_rgb.height(), " but the figure mask of this context is ", W_,
+                                               "x", H_, ": they must be the same size"));
+        const bool use_ref = !reference_rgb.empty() || !reference_lab.empty();
+        if (use_ref) {
+            CAMO_TRY(detail::check_view("reference_rgb", reference_rgb, (1u << 3) | (1u << 4)));
+            CAMO_TRY(detail::check_view("reference_lab", reference_lab, 1u << 3));
+            CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_rgb", reference_rgb));
+            CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_lab", reference_lab));
+        }
+        const QualityOptions& options = opt_;
+        const ParallelFor& hook = options.parallel;
+        QualityScores s;
+        s.figure_pixels = area_;
+        s.ring_radius = ring_radius_;
+        s.ring_pixels = ring_pixels_;
+        s.reference_distance = rho_;
+        const int half = options.window / 2;
+        const int cx0 = crop_.x, cy0 = crop_.y, cw = crop_.w, ch = crop_.h;
+        const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
+        auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
+        const std::uint8_t* sets = sets_.data();
+
+        Image<float> lab;
+        if (!use_ref) {
+            CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits, hook));
+        } else {
+            const detail::LinearTable lut;
+            lab = Image<float>(cw, ch, 3);
+            const int rc = result_rgb.channels(), fc = reference_rgb.channels();
+            CAMO_TRY(detail::parallel_chunks(
+                hook, static_cast<std::size_t>(ch), detail::color_grain_rows,
+                [&](std::size_t, std::size_t y0, std::size_t y1) {
+                    for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                        const std::uint8_t* p = result_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(rc);
+                        const std::uint8_t* r = reference_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(fc);
+                        const float* rl = reference_lab.row(cy0 + y) + std::size_t(cx0) * 3;
+                        float* d = lab.row(y);
+                        for (int x = 0; x < cw; ++x, p += rc, r += fc, rl += 3, d += 3) {
+                            if (p[0] == r[0] && p[1] == r[1] && p[2] == r[2]) {
+                                d[0] = rl[0];
+                                d[1] = rl[1];
+                                d[2] = rl[2];
+                            } else {
+                                detail::linear_rgb_to_lab(lut.v[p[0]], lut.v[p[1]], lut.v[p[2]], d);
+                            }
+                        }
+                    }
+                }));
+        }
+
+        // --- immersion: box features over the crop
+        std::vector<double> grad(N);
+        CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(ch), detail::quality_grain,
+                                         [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                             for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+                                                 for (int x = 0; x < cw; ++x) {
+                                                     // clamp at the image border (the crop edge is an
+                                                     // image edge or beyond every box)
+                                                     const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
+                                                     const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
+                                                     const double gx =
+                                                         0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
+                                                     const double gy =
+                                                         0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
+                                                     grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
+                                                 }
+                                         }));
+        // the box centred on (x, y), clipped to the image, summed directly
+        auto box = [&](int x, int y) {
+            const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
+            const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
+            double sum[5] = {0, 0, 0, 0, 0};
+            for (int v = y0; v < y1; ++v)
+                for (int u = x0; u < x1; ++u) {
+                    const float* p = lab.px(u, v);
+                    sum[0] += p[0];
+                    sum[1] += double(p[0]) * double(p[0]);
+                    sum[2] += p[1];
+                    sum[3] += p[2];
+                    sum[4] += grad[at(u, v)];
+                }
+            const double n = static_cast<double>((x1 - x0) * (y1 - y0));
+            Sample smp{x, y, {0, 0, 0, 0, 0}};
+            const double mL = sum[0] / n, var = std::max(0.0, sum[1] / n - mL * mL);
+            smp.f[0] = mL;
+            smp.f[1] = std::sqrt(var);
+            smp.f[2] = sum[2] / n;
+            smp.f[3] = sum[3] / n;
+            smp.f[4] = sum[4] / n;
+            return smp;
+        };
+        auto samples = [&](const std::vector<std::pair<int, int>>& pos) {
+            std::vector<Sample> out;
+            out.reserve(pos.size());
+            for (const auto& p : pos) out.push_back(box(p.first, p.second));
+            return out;
+        };
+        const std::vector<Sample> fig_s = samples(fig_pos_), ring_s = samples(ring_pos_);
+        s.figure_samples = fig_s.size();
+        s.ring_samples = ring_s.size();
+        auto nearest = [&](const Sample& a, double exclude, double& d) {
+            double best = std::numeric_limits<double>::infinity();
+            for (const Sample& b : ring_s) {
+                if (std::abs(a.x - b.x) <= options.window && std::abs(a.y - b.y) <= options.window) continue;
+                const double ex = a.x - b.x, ey = a.y - b.y;
+                if (ex * ex + ey * ey < exclude * exclude) continue;
+                double e = 0;
+                for (int k = 0; k < kFeatures; ++k) e += (a.f[k] - b.f[k]) * (a.f[k] - b.f[k]);
+                best = std::min(best, e);
+            }
+            if (!(best < std::numeric_limits<double>::infinity())) return false;
+            d = std::sqrt(best);
+            return true;
+        };
+        // the nearest distances per sample (through the hook), then summed in sample order
+        auto mean_nn = [&](const std::vector<Sample>& set, double exclude, double& mean) {
+            std::vector<double> dist(set.size(), 0.0);
+            std::vector<std::uint8_t> found(set.size(), 0);
+            CAMO_TRY(detail::parallel_chunks(hook, set.size(), detail::quality_grain,
+                                             [&](std::size_t, std::size_t i0, std::size_t i1) {
+                                                 for (std::size_t i = i0; i < i1; ++i)
+                                                     found[i] = nearest(set[i], exclude, dist[i]) ? 1 : 0;
+                                             }));
+            double sum = 0;
+            std::size_t n = 0;
+            for (std::size_t i = 0; i < set.size(); ++i)
+                if (found[i]) {
+                    sum += dist[i];
+                    ++n;
+                }
+            mean = n ? sum / static_cast<double>(n) : 0.0;
+            return Status();
+        };
+        CAMO_TRY(mean_nn(fig_s, 0.0, s.texture_distance));
+        CAMO_TRY(mean_nn(ring_s, rho_, s.texture_reference));
+        s.immersion =
+            (s.texture_reference + options.jnd) / (std::max(s.texture_distance, s.texture_reference) + options.jnd);
+
+        // --- outline: contrast across the outline vs between ring neighbours
+        {
+            double so = 0, sr = 0;
+            std::size_t no = 0, nr = 0;
+            auto pair = [&](std::size_t p, std::size_t q) {
+                const bool fp = (sets[p] & kF) != 0, fq = (sets[q] & kF) != 0;
+                if (fp == fq && !((sets[p] & kR) && (sets[q] & kR))) return;
+                const float* a = lab.data() + p * 3;
+                const float* b = lab.data() + q * 3;
+                const double d0 = double(a[0]) - b[0], d1 = double(a[1]) - b[1], d2 = double(a[2]) - b[2];
+                const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+                if (fp != fq) {
+                    so += e;
+                    ++no;
+                } else {
+                    sr += e;
+                    ++nr;
+                }
+            };
+            for (int y = 0; y < ch; ++y)
+                for (int x = 0; x < cw; ++x) {
+                    if (x + 1 < cw) pair(at(x, y), at(x + 1, y));
+                    if (y + 1 < ch) pair(at(x, y), at(x, y + 1));
+                }
+            s.outline_contrast = no ? so / static_cast<double>(no) : 0.0;
+            s.ring_contrast = nr ? sr / static_cast<double>(nr) : 0.0;
+            s.outline = (s.outline_contrast + options.jnd) / (s.ring_contrast + options.jnd);
+        }
+
+        // --- recognisability: correlation of smoothed L* inside the figure
+        {
+            const Rect bb = bb_;
+            const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
+            const std::vector<std::uint8_t>& m = box_mask_;
+            std::vector<double> lr(BN, 0.0);
+            for (int y = 0; y < bb.h; ++y)
+                for (int x = 0; x < bb.w; ++x) {
+                    const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
+                    if (m[i]) lr[i] = lab.at(bb.x + x - cx0, bb.y + y - cy0, 0);
+                }
+            std::vector<double> sr;
+            CAMO_TRY(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, options.sigma, hook, &smooth_weights_));
+            s.recognisability = detail::masked_pearson(sr, smooth_original_, m);
+        }
+        return s;
+    }
+
+private:
+    static constexpr std::uint8_t kF = 1, kR = 2;  // bits of sets_
+    static constexpr int kFeatures = 5;
+    struct Sample {
+        int x, y;
+        double f[kFeatures];
+    };
+    int W_ = 0, H_ = 0;
+    QualityOptions opt_;
+    std::size_t area_ = 0, ring_pixels_ = 0;
+    double ring_radius_ = 0, rho_ = 0;
+    Rect bb_, crop_;                                        // bb_ in image coordinates, inside crop_
+    std::vector<std::uint8_t> sets_;                        // per crop pixel: kF, kR or 0
+    std::vector<std::pair<int, int>> fig_pos_, ring_pos_;   // sample box centres (crop coordinates)
+    std::vector<std::uint8_t> box_mask_;                    // bb_: 1 = in F
+    std::vector<double> smooth_weights_;                    // bb_: G * (F), the smoothing's denominator
+    std::vector<double> smooth_original_;                   // bb_: G * original L* restricted to F
+};
+
 /// Scores one hidden figure (definitions in the header comment).
 ///  result_rgb:  the composite, 3 or 4 channels (alpha ignored).
 ///  figure_mask: 1 channel, same size, nonzero = the figure; not empty, not the whole image.
 ///  original_L:  1 channel, same size: the placed figure's own L* (e.g. to_luminance of
 ///               PlacedFigure::rgb); read inside the mask only, where it must be finite.
+/// Scoring several results of one figure: QualityContext (the same scores).
 inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& result_rgb,
                                             const ConstImageView<std::uint8_t>& figure_mask,
                                             const ConstImageView<float>& original_L, const QualityOptions& options = {}) {
@@ -9732,218 +10128,9 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
     CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
     CAMO_TRY(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
                                 options.limits));
-    CAMO_TRY(detail::check_quality_options(options));
-    const int W = result_rgb.width(), H = result_rgb.height();
-    const std::size_t area = count_nonzero(figure_mask);
-    if (area == 0)
-        return detail::raise(detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to score"));
-    if (area == figure_mask.pixel_count())
-        return detail::raise(detail::error(Errc::invalid_argument,
-                                           "figure_mask covers the whole image: there is no background around the figure "
-                                           "to compare it with"));
-    for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x)
-            if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
-                return detail::raise(detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y, ") = ",
-                                                   detail::num(original_L.at(x, y)),
-                                                   " is not allowed: must be finite inside figure_mask"));
-
-    QualityScores s;
-    s.figure_pixels = area;
-    s.ring_radius = detail::quality_ring_radius(area, options);
-    const Rect bb = mask_bbox(figure_mask);
-    const int half = options.window / 2;
-    const int stride = detail::quality_stride(area, options);
-    const Rect crop = detail::quality_crop(bb, area, W, H, options);
-    const int cx0 = crop.x, cy0 = crop.y, cw = crop.w, ch = crop.h;
-    const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
-    auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
-
-    Image<float> lab;
-    const ParallelFor& hook = options.parallel;
-    CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits, hook));
-    std::vector<std::uint8_t> inF(N, 0), inR(N, 0);
-    for (int y = 0; y < ch; ++y)
-        for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
-    {
-        std::vector<double> d2;
-        CAMO_TRY(detail::distance_transform_sq(d2, inF, cw, ch, hook));
-        const double r2 = s.ring_radius * s.ring_radius;
-        for (std::size_t i = 0; i < N; ++i)
-            if (!inF[i] && d2[i] <= r2) {
-                inR[i] = 1;
-                ++s.ring_pixels;
-            }
-    }
-    if (s.ring_pixels == 0)
-        return detail::raise(detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image"));
-
-    // --- immersion: box features over the crop
-    std::vector<double> grad(N);
-    CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(ch), detail::quality_grain,
-                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
-                                             for (int x = 0; x < cw; ++x) {
-                                                 // clamp at the image border (the crop edge is an image
-                                                 // edge or beyond every box)
-                                                 const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
-                                                 const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
-                                                 const double gx = 0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
-                                                 const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
-                                                 grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
-                                             }
-                                     }));
-    constexpr int kFeatures = 5;
-    struct Sample {
-        int x, y;
-        double f[kFeatures];
-    };
-    // the box centred on (x, y), clipped to the image; `full` = it is whole and wholly in set k
-    // (k = 5: the figure, 6: the ring). Summed directly: only the sampled boxes are visited.
-    auto box = [&](int x, int y, int k, bool& full) {
-        const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
-        const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
-        const std::vector<std::uint8_t>& set = k == 5 ? inF : inR;
-        double sum[5] = {0, 0, 0, 0, 0};
-        std::size_t in_set = 0;
-        for (int v = y0; v < y1; ++v)
-            for (int u = x0; u < x1; ++u) {
-                const float* p = lab.px(u, v);
-                const std::size_t i = at(u, v);
-                sum[0] += p[0];
-                sum[1] += double(p[0]) * double(p[0]);
-                sum[2] += p[1];
-                sum[3] += p[2];
-                sum[4] += grad[i];
-                in_set += set[i];
-            }
-        const double n = static_cast<double>((x1 - x0) * (y1 - y0));
-        full = x1 - x0 == options.window && y1 - y0 == options.window && double(in_set) == n;
-        Sample smp{x, y, {0, 0, 0, 0, 0}};
-        const double mL = sum[0] / n, var = std::max(0.0, sum[1] / n - mL * mL);
-        smp.f[0] = mL;
-        smp.f[1] = std::sqrt(var);
-        smp.f[2] = sum[2] / n;
-        smp.f[3] = sum[3] / n;
-        smp.f[4] = sum[4] / n;
-        return smp;
-    };
-    auto samples = [&](const std::vector<std::uint8_t>& in, int k) {
-        std::vector<Sample> out;
-        bool full = false;
-        // tile centres: the crop origin is a multiple of window in image coordinates
-        for (int y = half; y < ch; y += stride)
-            for (int x = half; x < cw; x += stride) {
-                const Sample smp = box(x, y, k, full);
-                if (full) out.push_back(smp);
-            }
-        if (out.empty())
-            for (int y = 0; y < ch; ++y)
-                for (int x = 0; x < cw; ++x)
-                    if (in[at(x, y)]) out.push_back(box(x, y, k, full));
-        return out;
-    };
-    const std::vector<Sample> fig_s = samples(inF, 5), ring_s = samples(inR, 6);
-    s.figure_samples = fig_s.size();
-    s.ring_samples = ring_s.size();
-    // rho: mean depth of the figure samples (distance from their centre to the nearest pixel
-    // outside F), so the ring is compared with itself at the distances the figure is compared at.
-    double rho = 0;
-    {
-        std::vector<std::uint8_t> outF(N);
-        for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
-        std::vector<double> d2;
-        CAMO_TRY(detail::distance_transform_sq(d2, outF, cw, ch, hook));
-        for (const Sample& a : fig_s) rho += std::sqrt(d2[at(a.x, a.y)]);
-        rho /= static_cast<double>(fig_s.size());
-    }
-    s.reference_distance = rho;
-    auto nearest = [&](const Sample& a, double exclude, double& d) {
-        double best = std::numeric_limits<double>::infinity();
-        for (const Sample& b : ring_s) {
-            if (std::abs(a.x - b.x) <= options.window && std::abs(a.y - b.y) <= options.window) continue;
-            const double ex = a.x - b.x, ey = a.y - b.y;
-            if (ex * ex + ey * ey < exclude * exclude) continue;
-            double e = 0;
-            for (int k = 0; k < kFeatures; ++k) e += (a.f[k] - b.f[k]) * (a.f[k] - b.f[k]);
-            best = std::min(best, e);
-        }
-        if (!(best < std::numeric_limits<double>::infinity())) return false;
-        d = std::sqrt(best);
-        return true;
-    };
-    // the nearest distances per sample (through the hook), then summed in sample order
-    auto mean_nn = [&](const std::vector<Sample>& set, double exclude, double& mean) {
-        std::vector<double> dist(set.size(), 0.0);
-        std::vector<std::uint8_t> found(set.size(), 0);
-        CAMO_TRY(detail::parallel_chunks(hook, set.size(), detail::quality_grain,
-                                         [&](std::size_t, std::size_t i0, std::size_t i1) {
-                                             for (std::size_t i = i0; i < i1; ++i)
-                                                 found[i] = nearest(set[i], exclude, dist[i]) ? 1 : 0;
-                                         }));
-        double sum = 0;
-        std::size_t n = 0;
-        for (std::size_t i = 0; i < set.size(); ++i)
-            if (found[i]) {
-                sum += dist[i];
-                ++n;
-            }
-        mean = n ? sum / static_cast<double>(n) : 0.0;
-        return Status();
-    };
-    CAMO_TRY(mean_nn(fig_s, 0.0, s.texture_distance));
-    CAMO_TRY(mean_nn(ring_s, rho, s.texture_reference));
-    s.immersion = (s.texture_reference + options.jnd) / (std::max(s.texture_distance, s.texture_reference) + options.jnd);
-
-    // --- outline: contrast across the outline vs between ring neighbours
-    {
-        double so = 0, sr = 0;
-        std::size_t no = 0, nr = 0;
-        auto pair = [&](std::size_t p, std::size_t q) {
-            if (inF[p] == inF[q] && !(inR[p] && inR[q])) return;
-            const float* a = lab.data() + p * 3;
-            const float* b = lab.data() + q * 3;
-            const double d0 = double(a[0]) - b[0], d1 = double(a[1]) - b[1], d2 = double(a[2]) - b[2];
-            const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-            if (inF[p] != inF[q]) {
-                so += e;
-                ++no;
-            } else {
-                sr += e;
-                ++nr;
-            }
-        };
-        for (int y = 0; y < ch; ++y)
-            for (int x = 0; x < cw; ++x) {
-                if (x + 1 < cw) pair(at(x, y), at(x + 1, y));
-                if (y + 1 < ch) pair(at(x, y), at(x, y + 1));
-            }
-        s.outline_contrast = no ? so / static_cast<double>(no) : 0.0;
-        s.ring_contrast = nr ? sr / static_cast<double>(nr) : 0.0;
-        s.outline = (s.outline_contrast + options.jnd) / (s.ring_contrast + options.jnd);
-    }
-
-    // --- recognisability: correlation of smoothed L* inside the figure
-    {
-        const int bw = bb.w, bh = bb.h;
-        const std::size_t BW = static_cast<std::size_t>(bw), BN = BW * static_cast<std::size_t>(bh);
-        std::vector<std::uint8_t> m(BN, 0);
-        std::vector<double> lr(BN, 0.0), lo(BN, 0.0);
-        for (int y = 0; y < bh; ++y)
-            for (int x = 0; x < bw; ++x) {
-                const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
-                const int gx = bb.x + x, gy = bb.y + y;
-                if (!figure_mask.at(gx, gy)) continue;
-                m[i] = 1;
-                lr[i] = lab.at(gx - cx0, gy - cy0, 0);
-                lo[i] = original_L.at(gx, gy);
-            }
-        std::vector<double> sr, so;
-        CAMO_TRY(detail::masked_gaussian(sr, lr, m, bw, bh, options.sigma, hook));
-        CAMO_TRY(detail::masked_gaussian(so, lo, m, bw, bh, options.sigma, hook));
-        s.recognisability = detail::masked_pearson(sr, so, m);
-    }
-    return s;
+    QualityContext ctx;
+    CAMO_TRY_ASSIGN(ctx, QualityContext::create(figure_mask, original_L, options));
+    return ctx.score(result_rgb);
 }
 
 CAMO_NAMESPACE_END
@@ -11059,8 +11246,10 @@ namespace detail {
 /// inside, and adds o. Pixels outside the band are untouched.
 inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band);
 /// (works on the box around the region grown by one pixel: the same result, less memory)
-inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
-    const Rect b = mask_bbox(region);
+/// `box`: the region's bounding box when the caller knows it (mask_bbox(region)).
+inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band,
+                          const Rect* box = nullptr) {
+    const Rect b = box ? *box : mask_bbox(region);
     if (b.empty()) return;
     const int x0 = std::max(0, b.x - 1), y0 = std::max(0, b.y - 1);
     const int x1 = std::min(img.width(), b.right() + 1), y1 = std::min(img.height(), b.bottom() + 1);
@@ -11198,7 +11387,10 @@ private:
     Mask region_, answer_key_;
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
-    std::vector<Image<float>> figure_L_;  // each figure's own L*, background frame (quality scores)
+    std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
+    std::vector<Rect> quality_crop_;        // the crop of the image each context scores
+    std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
+    Rect region_box_;                          // mask_bbox(region_)
     std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
     Image<std::uint8_t> warp_stage_;      // the handles drawn on the warped background
     std::vector<std::pair<std::string, double>> prepare_ms_;
@@ -11284,6 +11476,8 @@ inline Status Session::prepare() {
         specs_.push_back(std::move(settings));
     }
     for (std::size_t k = 0; k < region_.storage().size(); ++k) region_.storage()[k] = answer_key_.storage()[k] ? 255 : 0;
+    region_box_ = mask_bbox(region_.cview());
+    for (const PlacedFigure& pf : placed_) outlines_.push_back(trace_outline(pf.mask.cview(), 1.0));
     prepare_ms_.push_back({"placement", clock.lap()});
 
     // segmentation: the whole background (for the patch database), then cropped by the figures
@@ -11338,9 +11532,17 @@ inline Status Session::prepare() {
         CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
-        // kept for the quality scores, cropped to the figure's box
-        const Rect b = placed_[i].bbox;
-        figure_L_.push_back(Image<float>::copy_of(fig_L.cview().sub(b.x, b.y, b.w, b.h)));
+        if (opt_.quality_scores) {
+            // what the scores need of the figure's mask and own L*, on the crop they read
+            QualityOptions qo = opt_.quality;
+            qo.parallel = opt_.parallel;
+            const ConstImageView<std::uint8_t> mask = placed_[i].mask.cview();
+            const Rect c = detail::quality_crop(mask_bbox(mask), count_nonzero(mask), W, H, qo);
+            QualityContext ctx;
+            CAMO_TRY_ASSIGN(ctx, QualityContext::create(mask.sub(c.x, c.y, c.w, c.h), fig_L.cview().sub(c.x, c.y, c.w, c.h), qo));
+            quality_.push_back(std::move(ctx));
+            quality_crop_.push_back(c);
+        }
         if (fl.low_contrast)
             prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
                                         " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
@@ -11456,29 +11658,20 @@ inline Expected<Result> Session::run() {
 
     if (opt_.outline_blend > 0) {
         CAMO_TRY(progress.report("blend", 0.0));
-        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend);
+        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
         rep.timings_ms.push_back({"blend", clock.lap()});
     }
 
     // quality scores per figure
     if (opt_.quality_scores) {
         CAMO_TRY(progress.report("quality", 0.0));
-        QualityOptions qo = opt_.quality;
-        qo.parallel = opt_.parallel;
         for (std::size_t i = 0; i < placed_.size(); ++i) {
+            // the pixels the synthesis left as they were take the background's Lab
+            const Rect c = quality_crop_[i];
             QualityScores q;
-            const Rect b = placed_[i].bbox;
-            // only the box score_figure reads (same scores as on the whole image, less memory)
-            const ConstImageView<std::uint8_t> mask = placed_[i].mask.cview();
-            const Rect c = detail::quality_crop(mask_bbox(mask), count_nonzero(mask), W, H, qo);
-            Image<float> L(c.w, c.h, 1, 0.0f);
-            for (int y = 0; y < b.h; ++y)
-                for (int x = 0; x < b.w; ++x) {
-                    const int lx = b.x + x - c.x, ly = b.y + y - c.y;
-                    if (lx >= 0 && ly >= 0 && lx < c.w && ly < c.h) L.at(lx, ly) = figure_L_[i].at(x, y);
-                }
-            CAMO_TRY_ASSIGN(q, score_figure(sr.image.cview().sub(c.x, c.y, c.w, c.h), mask.sub(c.x, c.y, c.w, c.h),
-                                            L.cview(), qo));
+            CAMO_TRY_ASSIGN(q, quality_[i].score(sr.image.cview().sub(c.x, c.y, c.w, c.h),
+                                                 bg_rgb_.cview().sub(c.x, c.y, c.w, c.h),
+                                                 bg_lab_.cview().sub(c.x, c.y, c.w, c.h)));
             rep.figures[i].has_quality = true;
             rep.figures[i].quality = q;
         }
@@ -11493,7 +11686,7 @@ inline Expected<Result> Session::run() {
         FigureKey k;
         k.id = int(i + 1);
         k.bbox = placed_[i].bbox;
-        k.outline = trace_outline(placed_[i].mask.cview(), 1.0);
+        k.outline = outlines_[i];
         res.figures.push_back(std::move(k));
     }
     if (opt_.stage_images) {
