@@ -174,41 +174,29 @@ inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>
     return d2;
 }
 
-/// Normalised Gaussian smoothing restricted to m (m in {0, 1}) over a w x h grid: out = G*(v m) / G*m
-/// where m = 1 (0 elsewhere). sigma <= 0 copies v. Rows in chunks through the hook (the same
-/// result with or without it). `den` (optional): G*m from masked_gaussian_weights() for the same
-/// m, w, h and sigma, which depends on the mask alone (the same result, half the work).
-inline Status masked_gaussian(std::vector<double>& out, const std::vector<double>& v, const std::vector<std::uint8_t>& m,
-                              int w, int h, double sigma, const ParallelFor& hook,
-                              const std::vector<double>* den = nullptr) {
+/// The separable Gaussian sum of masked_gaussian(): out[i] = sum over the window of g * f(j)
+/// restricted to m, for the pixels of m (0 elsewhere); rows, then columns, in chunks through the
+/// hook. f(j) gives the value of pixel j.
+template <class F>
+Status masked_gaussian_sum(std::vector<double>& out, const F& f, const std::vector<std::uint8_t>& m, int w, int h,
+                           double sigma, const ParallelFor& hook) {
     const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h), N = W * H;
     out.assign(N, 0.0);
-    if (!(sigma > 0)) {
-        for (std::size_t i = 0; i < N; ++i) out[i] = m[i] ? v[i] : 0.0;
-        return Status();
-    }
     const int R = static_cast<int>(std::ceil(3.0 * sigma));
     std::vector<double> g(static_cast<std::size_t>(2 * R + 1));
     for (int k = -R; k <= R; ++k) g[static_cast<std::size_t>(k + R)] = std::exp(-0.5 * k * k / (sigma * sigma));
-    // horizontal pass of v m (tn) and of m (td, only without den)
-    const bool weights = den == nullptr;
-    std::vector<double> tn(N, 0.0), td(weights ? N : 0, 0.0);
+    std::vector<double> t(N, 0.0);  // the horizontal pass
     Status st = parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
             for (int x = 0; x < w; ++x) {
-                double sn = 0, sd = 0;
+                double sum = 0;
                 for (int k = -R; k <= R; ++k) {
                     const int xx = x + k;
                     if (xx < 0 || xx >= w) continue;
                     const std::size_t j = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(xx);
-                    if (!m[j]) continue;
-                    const double gk = g[static_cast<std::size_t>(k + R)];
-                    sn += gk * v[j];
-                    sd += gk;
+                    if (m[j]) sum += g[static_cast<std::size_t>(k + R)] * f(j);
                 }
-                const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
-                tn[i] = sn;
-                if (weights) td[i] = sd;
+                t[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x)] = sum;
             }
     });
     if (!st.ok()) return st;
@@ -217,59 +205,48 @@ inline Status masked_gaussian(std::vector<double>& out, const std::vector<double
             for (int x = 0; x < w; ++x) {
                 const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
                 if (!m[i]) continue;
-                double sn = 0, sd = 0;
+                double sum = 0;
                 for (int k = -R; k <= R; ++k) {
                     const int yy = y + k;
                     if (yy < 0 || yy >= h) continue;
-                    const std::size_t j = static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x);
-                    const double gk = g[static_cast<std::size_t>(k + R)];
-                    sn += gk * tn[j];
-                    if (weights) sd += gk * td[j];
+                    sum += g[static_cast<std::size_t>(k + R)] * t[static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x)];
                 }
-                if (!weights) sd = (*den)[i];
-                out[i] = sd > 0 ? sn / sd : v[i];
+                out[i] = sum;
             }
     });
 }
 
-/// G*m of masked_gaussian() (the denominator; 0 outside m), computed the same way.
+/// G*m of masked_gaussian() (its denominator; 0 outside m), which depends on the mask alone.
 inline Status masked_gaussian_weights(std::vector<double>& den, const std::vector<std::uint8_t>& m, int w, int h,
                                       double sigma, const ParallelFor& hook) {
-    const std::size_t W = static_cast<std::size_t>(w), H = static_cast<std::size_t>(h), N = W * H;
-    den.assign(N, 0.0);
-    if (!(sigma > 0)) return Status();
-    const int R = static_cast<int>(std::ceil(3.0 * sigma));
-    std::vector<double> g(static_cast<std::size_t>(2 * R + 1));
-    for (int k = -R; k <= R; ++k) g[static_cast<std::size_t>(k + R)] = std::exp(-0.5 * k * k / (sigma * sigma));
-    std::vector<double> td(N, 0.0);
-    Status st = parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
-        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
-            for (int x = 0; x < w; ++x) {
-                double sd = 0;
-                for (int k = -R; k <= R; ++k) {
-                    const int xx = x + k;
-                    if (xx < 0 || xx >= w) continue;
-                    if (!m[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(xx)]) continue;
-                    sd += g[static_cast<std::size_t>(k + R)];
-                }
-                td[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x)] = sd;
-            }
-    });
-    if (!st.ok()) return st;
-    return parallel_chunks(hook, H, quality_grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
-        for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
-            for (int x = 0; x < w; ++x) {
-                const std::size_t i = static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x);
-                if (!m[i]) continue;
-                double sd = 0;
-                for (int k = -R; k <= R; ++k) {
-                    const int yy = y + k;
-                    if (yy < 0 || yy >= h) continue;
-                    sd += g[static_cast<std::size_t>(k + R)] * td[static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x)];
-                }
-                den[i] = sd;
-            }
-    });
+    if (!(sigma > 0)) {
+        den.assign(m.size(), 0.0);
+        return Status();
+    }
+    return masked_gaussian_sum(den, [](std::size_t) { return 1.0; }, m, w, h, sigma, hook);
+}
+
+/// Normalised Gaussian smoothing restricted to m (m in {0, 1}) over a w x h grid: out = G*(v m) / G*m
+/// where m = 1 (0 elsewhere). sigma <= 0 copies v. Rows in chunks through the hook (the same
+/// result with or without it). `den` (optional): masked_gaussian_weights() of the same m, w, h
+/// and sigma, for smoothing several images under one mask (the same result, less work).
+inline Status masked_gaussian(std::vector<double>& out, const std::vector<double>& v, const std::vector<std::uint8_t>& m,
+                              int w, int h, double sigma, const ParallelFor& hook,
+                              const std::vector<double>* den = nullptr) {
+    if (!(sigma > 0)) {
+        out.assign(v.size(), 0.0);
+        for (std::size_t i = 0; i < v.size(); ++i) out[i] = m[i] ? v[i] : 0.0;
+        return Status();
+    }
+    std::vector<double> own;
+    if (!den) {
+        CAMO_DETAIL_CHECK(masked_gaussian_weights(own, m, w, h, sigma, hook));
+        den = &own;
+    }
+    CAMO_DETAIL_CHECK(masked_gaussian_sum(out, [&](std::size_t j) { return v[j]; }, m, w, h, sigma, hook));
+    for (std::size_t i = 0; i < out.size(); ++i)
+        if (m[i]) out[i] = (*den)[i] > 0 ? out[i] / (*den)[i] : v[i];
+    return Status();
 }
 
 inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w, int h,
