@@ -630,7 +630,6 @@ private:
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
     std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
-    std::vector<Rect> quality_crop_;        // the crop of the image each context scores
     std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
     Rect region_box_;                          // mask_bbox(region_)
     std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
@@ -775,15 +774,12 @@ inline Status Session::prepare() {
         FigureLuminance fl;
         CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
         if (opt_.quality_scores) {
-            // what the scores need of the figure's mask and own L*, on the crop they read
+            // what the scores need of the figure's mask and own L* (the context keeps only its crop)
             QualityOptions qo = opt_.quality;
             qo.parallel = opt_.parallel;
-            const ConstImageView<std::uint8_t> mask = placed_[i].mask.cview();
-            const Rect c = detail::quality_crop(mask_bbox(mask), count_nonzero(mask), W, H, qo);
             QualityContext ctx;
-            CAMO_TRY_ASSIGN(ctx, QualityContext::create(mask.sub(c.x, c.y, c.w, c.h), fig_L.cview().sub(c.x, c.y, c.w, c.h), qo));
+            CAMO_TRY_ASSIGN(ctx, QualityContext::create(placed_[i].mask.cview(), fig_L.cview(), qo));
             quality_.push_back(std::move(ctx));
-            quality_crop_.push_back(c);
         }
         if (fl.low_contrast)
             prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
@@ -908,12 +904,9 @@ inline Expected<Result> Session::run() {
     if (opt_.quality_scores) {
         CAMO_TRY(progress.report("quality", 0.0));
         for (std::size_t i = 0; i < placed_.size(); ++i) {
-            // the pixels the synthesis left as they were take the background's Lab
-            const Rect c = quality_crop_[i];
+            // (reads only its crop; the pixels the synthesis left as they were take the background's Lab)
             QualityScores q;
-            CAMO_TRY_ASSIGN(q, quality_[i].score(sr.image.cview().sub(c.x, c.y, c.w, c.h),
-                                                 bg_rgb_.cview().sub(c.x, c.y, c.w, c.h),
-                                                 bg_lab_.cview().sub(c.x, c.y, c.w, c.h)));
+            CAMO_TRY_ASSIGN(q, quality_[i].score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
             rep.figures[i].has_quality = true;
             rep.figures[i].quality = q;
         }
