@@ -31,6 +31,7 @@
 #include "distractors.hpp"
 #include "bgwarp.hpp"
 #include "quality.hpp"
+#include "findability.hpp"
 #include "baselines.hpp"
 #include "pipeline.hpp"
 #include "search.hpp"

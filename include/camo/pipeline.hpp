@@ -13,6 +13,7 @@
 #include "color.hpp"
 #include "distractors.hpp"
 #include "draw.hpp"
+#include "findability.hpp"
 #include "json.hpp"
 #include "luminance.hpp"
 #include "outline.hpp"
@@ -47,20 +48,25 @@ inline const char* difficulty_name(Difficulty d) {
     return "medium";
 }
 
-/// What a difficulty means: the immersion weight lambda of equation (3) and the share of
-/// distracting segments. Larger lambda = more immersion = harder (see README for the
-/// measurements behind these numbers; the paper's listing runs the other way, DESIGN.md).
+/// What a difficulty means. The balance t (share of immersion in equation (3), see README) and
+/// the share of distracting segments give the texture its character; the findability band is the
+/// target: the pipeline measures the normalised findability (findability.hpp) of each figure and
+/// turns its clue amplitude (ClueLayout) until the score lands in the band (closed loop, see
+/// Options::closed_loop). `rank` 1: the figure must be the best response in the image; -1: it
+/// must not be; 0: either.
 struct DifficultyPreset {
     double balance;           ///< t of LuminanceOptions::balanced: share of immersion in [0, 1]
     double distractor_ratio;  ///< share of the candidate distracting segments pasted
+    double band_low, target, band_high;  ///< normalised findability band and the value aimed at
+    int rank;
 };
 inline DifficultyPreset difficulty_preset(Difficulty d) {
     switch (d) {
-        case Difficulty::easy: return {0.2, 0.5};
-        case Difficulty::medium: return {0.5, 0.8};
-        case Difficulty::hard: return {0.8, 1.0};
+        case Difficulty::easy: return {0.2, 0.5, 0.6, 0.68, 1.0, 1};
+        case Difficulty::medium: return {0.5, 0.8, 0.26, 0.36, 0.48, 0};
+        case Difficulty::hard: return {0.8, 1.0, 0.08, 0.14, 0.22, -1};
     }
-    return {0.5, 0.8};
+    return {0.5, 0.8, 0.26, 0.36, 0.48, 0};
 }
 
 /// A figure to hide.
@@ -109,6 +115,20 @@ struct Options {
     Difficulty difficulty = Difficulty::medium;
     double lambda = std::nan("");            ///< finite: overrides the preset of every figure
     double distractor_ratio = std::nan("");  ///< finite: overrides the preset share of distractors
+    double balance = std::nan("");           ///< finite: overrides the preset balance t (share of immersion, [0, 1])
+    /// Difficulty as a target: each figure's clue amplitude is chosen so that its normalised
+    /// findability lands in the difficulty's band (DifficultyPreset). Off, or with an explicit
+    /// lambda, balance, distractor share or clue, the pipeline is the paper's open loop.
+    bool closed_loop = true;
+    double findability_target = std::nan("");  ///< finite: aim at this normalised findability (band +-0.05, any rank)
+    double clue = std::nan("");              ///< finite: the clue amplitude in L* (open loop; ClueLayout)
+    int max_tries = 8;                       ///< findability evaluations per figure in the closed loop, in [1, 32]
+    /// Distractors keep off the figure's distinguishing features: its small segments of the
+    /// highest contrast to their neighbours (eyes, nose and mouth on a face). A figure's own
+    /// critical mask replaces this.
+    bool auto_critical = true;
+    bool findability_scores = true;          ///< score every figure's findability (FigureReport::findability)
+    FindabilityOptions findability;
     std::uint64_t seed = 1;
     int levels = 5;                          ///< quantization levels of L*
     int k = 6;                               ///< immersion edges per figure segment
@@ -145,13 +165,15 @@ struct PresetChoice {
     double balance = 0.5;
     double lambda = 0;
     double distractor_ratio = 0;
+    DifficultyPreset preset{};
+    bool closed_loop = false;  ///< the clue amplitude is chosen by the findability loop
 };
 inline PresetChoice choose_preset(const FigureSpec& f, const Options& o) {
     const Difficulty d = f.has_difficulty ? f.difficulty : o.difficulty;
     const DifficultyPreset p = difficulty_preset(d);
     PresetChoice c;
     c.name = difficulty_name(d);
-    c.balance = p.balance;
+    c.balance = std::isfinite(o.balance) ? o.balance : p.balance;
     if (std::isfinite(f.lambda)) {
         c.lambda = f.lambda;
         c.balanced = false;
@@ -162,6 +184,15 @@ inline PresetChoice choose_preset(const FigureSpec& f, const Options& o) {
         c.name = "custom";
     }
     c.distractor_ratio = std::isfinite(o.distractor_ratio) ? o.distractor_ratio : p.distractor_ratio;
+    c.preset = p;
+    if (std::isfinite(o.findability_target)) {
+        c.preset.target = o.findability_target;
+        c.preset.band_low = o.findability_target - 0.05;
+        c.preset.band_high = o.findability_target + 0.05;
+        c.preset.rank = 0;
+    }
+    c.closed_loop = o.closed_loop && c.balanced && !std::isfinite(o.balance) && !std::isfinite(o.distractor_ratio) &&
+                    !std::isfinite(o.clue) && o.findability_scores;
     return c;
 }
 
@@ -187,6 +218,16 @@ struct FigureReport {
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
     QualityScores quality;
+    std::size_t critical_pixels = 0;      ///< pixels kept clear of distractors
+    bool critical_auto = false;           ///< they were chosen automatically (Options::auto_critical)
+    bool has_findability = false;
+    Findability findability;              ///< of the final image (findability.hpp)
+    bool closed_loop = false;             ///< the clue amplitude was chosen by the findability loop
+    double band_low = 0, band_target = 0, band_high = 0;  ///< the difficulty's band (closed loop)
+    int band_rank = 0;
+    bool band_reached = false;            ///< the final findability lies in the band (closed loop)
+    double clue_before = 0, clue_after = 0;  ///< the layout amplitude (L*) synthesis gave and the one chosen
+    int findability_tries = 0;            ///< findability evaluations made
 };
 
 struct Report {
@@ -269,6 +310,18 @@ inline std::string Report::to_json() const {
         if (f.has_quality)
             j.key("quality").begin_object().kv("immersion", f.quality.immersion).kv("outline", f.quality.outline)
                 .kv("recognisability", f.quality.recognisability).end_object();
+        j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
+        if (f.has_findability) {
+            const Findability& q = f.findability;
+            j.key("findability").begin_object().kv("normalised", q.normalised).kv("rank", q.rank).kv("places", q.places)
+                .kv("prominence", q.prominence).kv("response", q.response).kv("best_elsewhere", q.best_elsewhere)
+                .kv("none", q.none).kv("pasted", q.pasted).kv("cell", q.cell).end_object();
+            j.key("difficulty_loop").begin_object().kv("closed", f.closed_loop);
+            if (f.closed_loop)
+                j.kv("band_low", f.band_low).kv("target", f.band_target).kv("band_high", f.band_high)
+                    .kv("rank", f.band_rank).kv("reached", f.band_reached).kv("tries", f.findability_tries);
+            j.kv("clue_before", f.clue_before).kv("clue_after", f.clue_after).end_object();
+        }
         j.end_object();
     }
     j.end_array();
@@ -435,6 +488,13 @@ inline Status validate(const Scene& scene, const Options& opt) {
     }
     if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
     if (!std::isnan(opt.distractor_ratio)) CAMO_DETAIL_CHECK(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
+    if (!std::isnan(opt.balance)) CAMO_DETAIL_CHECK(detail::check_range("balance", opt.balance, 0.0, 1.0));
+    if (!std::isnan(opt.findability_target))
+        CAMO_DETAIL_CHECK(detail::check_range("findability_target", opt.findability_target, -1.0, 2.0));
+    if (!std::isnan(opt.clue)) CAMO_DETAIL_CHECK(detail::check_range("clue", opt.clue, 0.0, 100.0));
+    if (opt.max_tries < 1 || opt.max_tries > 32)
+        return detail::error(Errc::invalid_argument, "max_tries = ", opt.max_tries, " is not allowed: must be in [1, 32]");
+    CAMO_DETAIL_CHECK(detail::check_findability_options(opt.findability));
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
@@ -603,6 +663,24 @@ public:
         opt_.distractor_ratio = r;
         return Status();
     }
+    /// Balance t of every figure without its own lambda; NaN restores the presets.
+    Status set_balance(double t) {
+        if (!std::isnan(t)) CAMO_TRY(detail::check_range("balance", t, 0.0, 1.0));
+        opt_.balance = t;
+        return Status();
+    }
+    /// The clue amplitude (L*) of every figure, an open-loop setting; NaN: the loop chooses it.
+    Status set_clue(double a) {
+        if (!std::isnan(a)) CAMO_TRY(detail::check_range("clue", a, 0.0, 100.0));
+        opt_.clue = a;
+        return Status();
+    }
+    /// The normalised findability aimed at instead of the difficulty's band; NaN restores the bands.
+    Status set_findability_target(double t) {
+        if (!std::isnan(t)) CAMO_TRY(detail::check_range("findability_target", t, -1.0, 2.0));
+        opt_.findability_target = t;
+        return Status();
+    }
     /// A new seed: the patch database is rebuilt on the next run.
     void set_seed(std::uint64_t seed) {
         if (seed != opt_.seed) db_valid_ = false;
@@ -617,6 +695,10 @@ public:
 
 private:
     Status prepare();
+    Status prepare_findability(std::size_t i, const Image<float>& fig_L);
+    /// The closed loop of one figure: the clue amplitude that lands its findability in the band.
+    Status choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img, FigureReport& fr,
+                       std::vector<std::string>& warnings);
 
     const Scene* scene_ = nullptr;  // valid during create() only
     Options opt_;
@@ -630,6 +712,10 @@ private:
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
     std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
+    std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
+    std::vector<ClueLayout> clue_;          // per figure, beside find_
+    std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
+    std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
     std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
     Rect region_box_;                          // mask_bbox(region_)
     std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
@@ -642,6 +728,65 @@ private:
 };
 
 namespace detail {
+/// The figure's distinguishing features (Options::auto_critical): among its segments of at most
+/// 6% of its pixels, those whose mean L* differs from a neighbour's by at least
+/// max(8, half the largest such difference) L*, the most contrasted first, until they cover a
+/// quarter of the figure; grown by two pixels and kept inside the figure. Empty if none.
+inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
+    const Segmentation& sg = fl.segmentation;
+    const std::size_t n = sg.size();
+    std::size_t total = 0;
+    for (const Segment& s : sg.segments) total += s.pixels;
+    std::vector<double> contrast(n, 0.0);
+    for (const StandoutEdge& e : fl.graph.standout) {
+        const double d = std::fabs(double(sg.segments[std::size_t(e.i)].mean_L) - double(sg.segments[std::size_t(e.j)].mean_L));
+        contrast[std::size_t(e.i)] = std::max(contrast[std::size_t(e.i)], d);
+        contrast[std::size_t(e.j)] = std::max(contrast[std::size_t(e.j)], d);
+    }
+    const double small = 0.06 * double(total);
+    double top = 0;
+    for (std::size_t i = 0; i < n; ++i)
+        if (double(sg.segments[i].pixels) <= small) top = std::max(top, contrast[i]);
+    const double need = std::max(8.0, 0.5 * top);
+    std::vector<std::size_t> pick;
+    for (std::size_t i = 0; i < n; ++i)
+        if (double(sg.segments[i].pixels) <= small && sg.segments[i].pixels > 0 && contrast[i] >= need) pick.push_back(i);
+    std::stable_sort(pick.begin(), pick.end(), [&](std::size_t a, std::size_t b) { return contrast[a] > contrast[b]; });
+    std::vector<std::uint8_t> chosen(n, 0);
+    std::size_t covered = 0;
+    for (std::size_t i : pick) {
+        if (double(covered) >= 0.25 * double(total)) break;
+        chosen[i] = 1;
+        covered += sg.segments[i].pixels;
+    }
+    if (covered == 0) return Mask();
+    const int W = figure_mask.width(), H = figure_mask.height();
+    Mask crit(W, H, 1, 0);
+    Rect box;
+    bool first = true;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (!chosen[i]) continue;
+        const Rect b = sg.segments[i].bbox;
+        if (first) {
+            box = b;
+            first = false;
+        } else {
+            const int x0 = std::min(box.x, b.x), y0 = std::min(box.y, b.y);
+            box = Rect{x0, y0, std::max(box.right(), b.right()) - x0, std::max(box.bottom(), b.bottom()) - y0};
+        }
+    }
+    const int g = 2;
+    for (int y = box.y; y < box.bottom(); ++y)
+        for (int x = box.x; x < box.right(); ++x) {
+            const std::int32_t id = sg.labels.at(x, y);
+            if (id < 0 || !chosen[std::size_t(id)]) continue;
+            for (int v = std::max(0, y - g); v <= std::min(H - 1, y + g); ++v)
+                for (int u = std::max(0, x - g); u <= std::min(W - 1, x + g); ++u)
+                    if (figure_mask.at(u, v)) crit.at(u, v) = 255;
+        }
+    return crit;
+}
+
 inline std::string figure_name(const FigureSpec& f, std::size_t i) {
     return f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
 }
@@ -766,6 +911,7 @@ inline Status Session::prepare() {
     prepare_ms_.push_back({"segmentation", clock.lap()});
 
     // the figures' segmentations and luminance graphs (independent of lambda)
+    critical_auto_.assign(placed_.size(), 0);
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         CAMO_TRY(progress.report("graph", double(i) / double(placed_.size())));
         LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
@@ -781,16 +927,215 @@ inline Status Session::prepare() {
             CAMO_TRY_ASSIGN(ctx, QualityContext::create(placed_[i].mask.cview(), fig_L.cview(), qo));
             quality_.push_back(std::move(ctx));
         }
+        if (critical_[i].empty() && opt_.auto_critical) {
+            critical_[i] = detail::auto_critical(fl, placed_[i].mask);
+            critical_auto_[i] = 1;
+        }
+        find_.emplace_back();
+        clue_.emplace_back();
+        if (opt_.findability_scores) CAMO_TRY(prepare_findability(i, fig_L));
         if (fl.low_contrast)
             prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
                                         " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
                                         "plainly visible (the paper's stated limitation)");
+        critical_count_.push_back(critical_[i].empty() ? 0 : count_nonzero(critical_[i].cview()));
         prepared_.push_back(std::move(fl));
     }
     prepare_ms_.push_back({"graph", clock.lap()});
     bg_L_ = Image<float>();  // not needed by the runs
     for (PlacedFigure& pf : placed_) pf.rgb = Image<std::uint8_t>();
     scene_ = nullptr;
+    return Status();
+}
+
+inline Status Session::prepare_findability(std::size_t i, const Image<float>& fig_L) {
+    const PlacedFigure& pf = placed_[i];
+    Expected<FindabilityContext> fc = [&]() -> Expected<FindabilityContext> {
+#if !CAMO_NOEXCEPTION
+        try {
+            return FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability);
+        } catch (const Error& e) {
+            return e.status();
+        }
+#else
+        return FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability);
+#endif
+    }();
+    if (!fc.ok()) {
+        if (fc.status().code() != Errc::invalid_argument) return detail::raise(fc.status());
+        prepare_warnings_.push_back(specs_[i].name + ": no findability score: " + fc.status().message());
+        return Status();
+    }
+    FindabilityContext& ctx = fc.value();
+    CAMO_TRY(ctx.set_base(bg_L_.cview()));
+    // the two ends: the background alone, and the figure pasted into it (in place, then undone)
+    Findability none, pasted;
+    CAMO_TRY_ASSIGN(none, ctx.score(bg_L_.cview()));
+    std::vector<float> keep;
+    for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+        for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
+            if (pf.mask.at(x, y)) {
+                keep.push_back(bg_L_.at(x, y));
+                bg_L_.at(x, y) = fig_L.at(x, y);
+            }
+    Expected<Findability> top = ctx.score(bg_L_.cview());
+    std::size_t k = 0;
+    for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+        for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
+            if (pf.mask.at(x, y)) bg_L_.at(x, y) = keep[k++];
+    if (!top.ok()) return detail::raise(top.status());
+    pasted = top.value();
+    ctx.calibrate(none.prominence, pasted.prominence);
+    if (!(pasted.prominence - none.prominence > 0.5))
+        prepare_warnings_.push_back(specs_[i].name + ": its luminance layout hardly stands out even pasted as is (prominence " +
+                                    detail::num(pasted.prominence) + " against " + detail::num(none.prominence) +
+                                    " for the background alone): the findability scale is unreliable for it");
+    ClueLayout cl;
+    CAMO_TRY_ASSIGN(cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), double(ctx.cell())));
+    {
+        // the clue stays within the background's own L* around the figure (2nd..98th percentile
+        // of the pixels outside it within a quarter of its size): no foreign black or white
+        const int m = std::max(4, std::max(pf.bbox.w, pf.bbox.h) / 4);
+        const int x0 = std::max(0, pf.bbox.x - m), y0 = std::max(0, pf.bbox.y - m);
+        const int x1 = std::min(W_, pf.bbox.right() + m), y1 = std::min(H_, pf.bbox.bottom() + m);
+        std::vector<std::size_t> hist(1001, 0);
+        std::size_t n = 0;
+        for (int y = y0; y < y1; ++y)
+            for (int x = x0; x < x1; ++x) {
+                if (region_.at(x, y)) continue;
+                const double v = std::min(100.0, std::max(0.0, double(bg_L_.at(x, y))));
+                ++hist[std::size_t(v * 10.0 + 0.5)];
+                ++n;
+            }
+        if (n > 0) {
+            std::size_t acc = 0;
+            int p2 = -1, p98 = -1;
+            for (int b = 0; b <= 1000; ++b) {
+                acc += hist[std::size_t(b)];
+                if (p2 < 0 && double(acc) >= 0.02 * double(n)) p2 = b;
+                if (p98 < 0 && double(acc) >= 0.98 * double(n)) p98 = b;
+            }
+            cl.set_range(p2 / 10.0, p98 / 10.0);
+        }
+    }
+    find_[i] = std::move(ctx);
+    clue_[i] = std::move(cl);
+    return Status();
+}
+
+inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img, FigureReport& fr,
+                                   std::vector<std::string>& warnings) {
+    const FindabilityContext& fc = find_[i];
+    const ClueLayout& cl = clue_[i];
+    const DifficultyPreset& p = choice.preset;
+    const double beta = cl.amplitude(img.cview());
+    fr.clue_before = fr.clue_after = beta;
+    fr.closed_loop = choice.closed_loop;
+    if (!choice.closed_loop) {
+        if (std::isfinite(opt_.clue)) {
+            cl.apply(img.cview(), img.view(), opt_.clue - beta);
+            fr.clue_after = opt_.clue;
+        }
+        return Status();
+    }
+    fr.band_low = p.band_low;
+    fr.band_target = p.target;
+    fr.band_high = p.band_high;
+    fr.band_rank = p.rank;
+    struct Try {
+        double a;
+        Findability f;
+        int need;  // +1: findable too little, -1: too much, 0: in the band
+    };
+    // the search accepts the band's part near the target (an easy figure far above 0.6 would show
+    // at first glance): [band_low, min(band_high, target + 0.1)]
+    const double aim_high = std::min(p.band_high, p.target + 0.1);
+    auto need = [&](const Findability& f) {
+        if (f.normalised < p.band_low || (p.rank > 0 && f.rank > 1)) return 1;
+        if (f.normalised > aim_high || (p.rank < 0 && f.rank == 1)) return -1;
+        return 0;
+    };
+    // each try changes only the L* of the cells around the figure: their pixels' L* are
+    // converted once, the try shifts them (ClueLayout::shifted) and scores the grid
+    std::vector<double> sums0;
+    CAMO_TRY_ASSIGN(sums0, fc.sums_rgb(img.cview(), region_box_));
+    const Rect P = fc.cells_box(cl.box());
+    std::vector<double> Lp(std::size_t(P.w) * std::size_t(P.h));
+    for (int y = 0; y < P.h; ++y)
+        for (int x = 0; x < P.w; ++x) {
+            const std::uint8_t* q = img.px(P.x + x, P.y + y);
+            float lab[3];
+            srgb8_to_lab(q[0], q[1], q[2], lab);
+            Lp[std::size_t(y) * std::size_t(P.w) + std::size_t(x)] = lab[0];
+        }
+    int tries = 0;
+    std::vector<double> sums;
+    auto eval = [&](double a) -> Expected<Try> {
+        sums = sums0;
+        const double delta = a - beta;
+        fc.replace_sums(sums, [&](int x, int y) {
+            return cl.shifted(x, y, Lp[std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)], delta);
+        }, P);
+        Findability f;
+        CAMO_TRY_ASSIGN(f, fc.score_sums(sums));
+        ++tries;
+        return Try{a, f, need(f)};
+    };
+    std::vector<Try> seen;
+    Try t;
+    CAMO_TRY_ASSIGN(t, eval(beta));
+    seen.push_back(t);
+    const double a_max = std::max(beta, 2.5 * cl.own_amplitude() + 10.0);
+    if (t.need != 0 && tries < opt_.max_tries) {
+        Try lo = t, hi = t;
+        bool bracketed = true;
+        if (t.need > 0) {
+            CAMO_TRY_ASSIGN(hi, eval(a_max));
+            seen.push_back(hi);
+            bracketed = hi.need <= 0;
+        } else {
+            CAMO_TRY_ASSIGN(lo, eval(0.0));
+            seen.push_back(lo);
+            bracketed = lo.need >= 0;
+        }
+        t = seen.back();
+        while (bracketed && t.need != 0 && tries < opt_.max_tries) {
+            // regula falsi on the normalised findability, kept off the bracket's ends
+            const double span = hi.a - lo.a, df = hi.f.normalised - lo.f.normalised;
+            double a = lo.a + 0.5 * span;
+            if (df > 1e-6) a = lo.a + (p.target - lo.f.normalised) / df * span;
+            a = std::min(hi.a - 0.1 * span, std::max(lo.a + 0.1 * span, a));
+            CAMO_TRY_ASSIGN(t, eval(a));
+            seen.push_back(t);
+            if (t.need > 0) lo = t;
+            if (t.need < 0) hi = t;
+        }
+        if (t.need != 0) {
+            // the closest try: in the right rank first, then nearest the target
+            auto cost = [&](const Try& x) {
+                const bool rank_ok = !((p.rank > 0 && x.f.rank > 1) || (p.rank < 0 && x.f.rank == 1));
+                return (rank_ok ? 0.0 : 10.0) + std::fabs(x.f.normalised - p.target);
+            };
+            t = seen.front();
+            for (const Try& x : seen)
+                if (cost(x) < cost(t)) t = x;
+        }
+    }
+    fr.findability_tries = tries;
+    cl.apply(img.cview(), img.view(), t.a - beta);
+    fr.clue_after = t.a;
+    if (t.need != 0) {
+        const char* why = t.need > 0
+                              ? "even at the largest clue amplitude the background around it varies as much at the figure's "
+                                "scale as the figure's own layout: try another place (camo search) or a larger figure"
+                              : "even with its layout taken out, the background at that place already carries it: try another "
+                                "place or a harder figure";
+        warnings.push_back(detail::cat(specs_[i].name, ": ", choice.name, " wants a normalised findability in [",
+                                       detail::num(p.band_low), ", ", detail::num(p.band_high), "]",
+                                       p.rank > 0 ? " at rank 1" : (p.rank < 0 ? " below rank 1" : ""), "; reached ",
+                                       detail::num(t.f.normalised), " at rank ", t.f.rank, " (clue ", detail::num(t.a),
+                                       " L*): ", why));
+    }
     return Status();
 }
 
@@ -847,6 +1192,8 @@ inline Expected<Result> Session::run() {
         fr.distractor_candidates = plan.candidates.size();
         fr.distractors_chosen = plan.chosen.size();
         fr.distractor_pixels = changed;
+        fr.critical_pixels = critical_count_[i];
+        fr.critical_auto = critical_auto_[i] != 0;
         fr.warped = warp_[i].first;
         fr.crossing_before = warp_[i].second.first;
         fr.crossing_after = warp_[i].second.second;
@@ -898,6 +1245,32 @@ inline Expected<Result> Session::run() {
         CAMO_TRY(progress.report("blend", 0.0));
         detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
         rep.timings_ms.push_back({"blend", clock.lap()});
+    }
+
+    // difficulty as a target: each figure's clue amplitude (closed loop) or the given one. After
+    // the outline blend: the clue is zero on the outline, so the blended seam stays as it is.
+    bool any_find = false;
+    for (const FindabilityContext& fc : find_) any_find = any_find || !fc.empty();
+    if (any_find) {
+        CAMO_TRY(progress.report("findability", 0.0));
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
+            if (find_[i].empty()) continue;
+            CAMO_TRY(choose_clue(i, choose_preset(specs_[i], opt_), sr.image, rep.figures[i], rep.warnings));
+        }
+        rep.timings_ms.push_back({"difficulty loop", clock.lap()});
+
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
+            FigureReport& fr = rep.figures[i];
+            if (find_[i].empty()) continue;
+            CAMO_TRY_ASSIGN(fr.findability, find_[i].score_rgb(sr.image.cview(), region_box_));
+            fr.has_findability = true;
+            if (fr.closed_loop) {
+                const Findability& f = fr.findability;
+                fr.band_reached = f.normalised >= fr.band_low && f.normalised <= fr.band_high &&
+                                  !(fr.band_rank > 0 && f.rank > 1) && !(fr.band_rank < 0 && f.rank == 1);
+            }
+        }
+        rep.timings_ms.push_back({"findability", clock.lap()});
     }
 
     // quality scores per figure
