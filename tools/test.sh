@@ -4,9 +4,11 @@
 #   tools/test.sh                 install what is missing, then run every step
 #   tools/test.sh gcc consumers   run only the named steps (deps still runs first)
 #   tools/test.sh --list          list the steps
+#   tools/test.sh judge           the optional face judge (never run unless named or CAMO_JUDGE=1)
 #
 # Options: --no-deps (skip tools/deps.sh), --clean (delete build-test/ first), --help.
-# Environment: CAMO_TEST_BUILD_ROOT (default <repo>/build-test), CAMO_TEST_JOBS (default 2).
+# Environment: CAMO_TEST_BUILD_ROOT (default <repo>/build-test), CAMO_TEST_JOBS (default 2),
+# CAMO_JUDGE=1 (add the judge step to the run), CAMO_JUDGE_ARGS (extra judge_faces.py arguments).
 #
 # Each step builds in its own directory under build-test/ (Ninja when available, Release unless
 # noted) and stops the run at the first failure. The last line is `N passed, 0 failed`.
@@ -33,7 +35,10 @@ STEPS=(
     "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory consumer"
     "compile-time:step_compile_time:time to compile #include <camo/camo.hpp> (g++ -O2), informational"
     "extra:step_extra:tools/test_extra.sh, if present"
+    "judge:step_judge:optional (named or CAMO_JUDGE=1): OpenCV face detectors vs camo easy/medium/hard, --check"
 )
+# Steps that run only when named on the command line (or, for judge, with CAMO_JUDGE=1).
+OPTIONAL_STEPS=(judge)
 
 usage() {
     sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
@@ -281,6 +286,16 @@ step_wasm() { CAMO_WASM_BUILD_DIR=$BUILD_ROOT/wasm CAMO_TEST_JOBS=$JOBS bash too
 step_web() { CAMO_WEB_BUILD_DIR=$BUILD_ROOT/web bash tools/test_web.sh; }
 step_baremetal() { CAMO_BAREMETAL_BUILD_DIR=$BUILD_ROOT/baremetal bash tools/test_baremetal.sh; }
 
+# The face judge (tools/judge_faces.sh): installs python3-opencv, opencv-data and python3-skimage,
+# builds the CLI in its own directory, and fails when a difficulty target is missed.
+step_judge() {
+    local extra=()
+    # shellcheck disable=SC2206
+    [[ -n ${CAMO_JUDGE_ARGS:-} ]] && extra=(${CAMO_JUDGE_ARGS})
+    CAMO_JUDGE_BUILD_DIR=$BUILD_ROOT/judge CAMO_JUDGE_BUILD_JOBS=$JOBS bash tools/judge_faces.sh \
+        --check --json "$BUILD_ROOT/judge/judge_faces.json" "${extra[@]}"
+}
+
 step_fuzz() {
     CAMO_FUZZ_BUILD_DIR=$BUILD_ROOT/fuzz bash tools/test_fuzz.sh
 }
@@ -346,11 +361,12 @@ detect_generator  # again: deps.sh may have just installed ninja
 
 for s in "${STEPS[@]}"; do
     IFS=: read -r name fn desc <<<"$s"
-    if [[ ${#selected[@]} -gt 0 ]]; then
-        want=0
-        for x in "${selected[@]}"; do [[ $x == "$name" ]] && want=1; done
-        [[ $want -eq 1 ]] || continue
-    fi
+    want=1
+    [[ ${#selected[@]} -gt 0 ]] && want=0
+    for x in "${OPTIONAL_STEPS[@]}"; do [[ $x == "$name" ]] && want=0; done
+    for x in "${selected[@]}"; do [[ $x == "$name" ]] && want=1; done
+    [[ $name == judge && ${CAMO_JUDGE:-0} == 1 ]] && want=1
+    [[ $want -eq 1 ]] || continue
     if [[ $name == extra && ! -f tools/test_extra.sh ]]; then
         continue  # optional hook, not counted when absent
     fi
