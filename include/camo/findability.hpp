@@ -508,6 +508,13 @@ private:
 /// L* range around the figure) and never pulled back: L' = max(L, min(L + o, hi)) for o > 0,
 /// min(L, max(L + o, lo)) for o < 0. The texture stays the synthesised one; only its coarse
 /// shading follows the figure more or less.
+///
+/// Key features. A face is found by its eyes, nose and mouth, which carry little of the layout's
+/// variance: a dark crack of the background across the eyes survives any amplitude. Over the
+/// feature mask (set_features(), e.g. the critical region) the clue also takes out the result's
+/// own coarse structure that is not the figure's, r = (G*L_res - mean) - amplitude u, in
+/// proportion k = min(1, delta / sd) of the clue raised: o += -k f r w, f the feature weight
+/// (the mask smoothed by 2 pixels), so at a strong clue the features read as the figure's own.
 class ClueLayout {
 public:
     ClueLayout() = default;
@@ -575,13 +582,39 @@ public:
     }
     double range_low() const noexcept { return lo_; }
     double range_high() const noexcept { return hi_; }
-    /// The new L* of pixel (x, y) (image frame) whose L* is L, for a change of delta.
-    double shifted(int x, int y, double L, double delta) const {
+    /// What the clue needs of a result: its layout amplitude and the rest of its coarse structure.
+    struct Measure {
+        double amplitude = 0;
+        std::vector<double> rest;  // per box pixel: (G*L_res - mean) - amplitude u (mask pixels)
+    };
+    /// The key-feature mask (the mask's frame, nonzero = feature); empty clears it.
+    void set_features(const ConstImageView<std::uint8_t>& features) {
+        f_.clear();
+        if (features.empty()) return;
+        std::vector<double> v(m_.size(), 0.0);
+        bool any = false;
+        for (int y = 0; y < box_.h; ++y)
+            for (int x = 0; x < box_.w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(box_.w) + std::size_t(x);
+                if (m_[i] && features.at(box_.x + x, box_.y + y)) {
+                    v[i] = 1.0;
+                    any = true;
+                }
+            }
+        if (!any) return;
+        (void)detail::masked_gaussian(f_, v, m_, box_.w, box_.h, 2.0, ParallelFor());  // serial: cannot fail
+    }
+    /// The new L* of pixel (x, y) (image frame) whose L* is L, for a change of delta (`m`: the
+    /// measure of the result L comes from, for the key features; nullptr: none).
+    double shifted(int x, int y, double L, double delta, const Measure* m = nullptr) const {
         const int bx = x - box_.x, by = y - box_.y;
         if (bx < 0 || by < 0 || bx >= box_.w || by >= box_.h) return L;
         const std::size_t i = std::size_t(by) * std::size_t(box_.w) + std::size_t(bx);
         if (!m_[i]) return L;
-        const double o = delta * u_[i] * w_[i];
+        double o = delta * u_[i];
+        if (m && !f_.empty() && delta > 0 && !m->rest.empty())
+            o -= std::min(1.0, delta / std::max(sd_, 1.0)) * f_[i] * m->rest[i];
+        o *= w_[i];
         if (o > 0) return std::max(L, std::min(L + o, hi_));
         if (o < 0) return std::min(L, std::max(L + o, lo_));
         return L;
@@ -591,7 +624,8 @@ public:
     const Rect& box() const noexcept { return box_; }
 
     /// The layout amplitude of an 8-bit sRGB result (3 or 4 channels, the mask's frame).
-    double amplitude(const ConstImageView<std::uint8_t>& rgb) const {
+    double amplitude(const ConstImageView<std::uint8_t>& rgb) const { return measure(rgb).amplitude; }
+    Measure measure(const ConstImageView<std::uint8_t>& rgb) const {
         const std::size_t N = m_.size();
         std::vector<double> v(N, 0.0), g;
         for (int y = 0; y < box_.h; ++y)
@@ -610,12 +644,20 @@ public:
         mean /= double(n_);
         for (std::size_t i = 0; i < N; ++i)
             if (m_[i]) dot += (g[i] - mean) * u_[i];
-        return dot / double(n_);
+        Measure r;
+        r.amplitude = dot / double(n_);
+        if (!f_.empty()) {
+            r.rest.assign(N, 0.0);
+            for (std::size_t i = 0; i < N; ++i)
+                if (m_[i]) r.rest[i] = g[i] - mean - r.amplitude * u_[i];
+        }
+        return r;
     }
 
     /// dst = src with delta * u * w added to L* inside the mask (only the box is written; src and
     /// dst may be the same image).
-    void apply(const ConstImageView<std::uint8_t>& src, ImageView<std::uint8_t> dst, double delta) const {
+    void apply(const ConstImageView<std::uint8_t>& src, ImageView<std::uint8_t> dst, double delta,
+               const Measure* m = nullptr) const {
         for (int y = 0; y < box_.h; ++y)
             for (int x = 0; x < box_.w; ++x) {
                 const std::size_t i = std::size_t(y) * std::size_t(box_.w) + std::size_t(x);
@@ -627,7 +669,7 @@ public:
                 }
                 float lab[3];
                 srgb8_to_lab(p[0], p[1], p[2], lab);
-                const double L = shifted(box_.x + x, box_.y + y, double(lab[0]), delta);
+                const double L = shifted(box_.x + x, box_.y + y, double(lab[0]), delta, m);
                 if (L == double(lab[0])) {
                     if (p != q) std::copy(p, p + 3, q);
                     continue;
@@ -641,7 +683,7 @@ private:
     double sigma_ = 0, sd_ = 0, lo_ = 0, hi_ = 100;
     std::size_t n_ = 0;
     std::vector<std::uint8_t> m_;
-    std::vector<double> den_, u_, w_;
+    std::vector<double> den_, u_, w_, f_;
 };
 
 /// One-shot findability of a figure in a result (all views the same size): the context made from

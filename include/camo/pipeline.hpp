@@ -64,7 +64,7 @@ inline DifficultyPreset difficulty_preset(Difficulty d) {
     switch (d) {
         case Difficulty::easy: return {0.2, 0.5, 0.6, 0.68, 1.0, 1};
         case Difficulty::medium: return {0.5, 0.8, 0.26, 0.36, 0.48, 0};
-        case Difficulty::hard: return {0.8, 1.0, 0.08, 0.14, 0.22, -1};
+        case Difficulty::hard: return {0.8, 1.0, 0.08, 0.12, 0.19, -1};
     }
     return {0.5, 0.8, 0.26, 0.36, 0.48, 0};
 }
@@ -728,54 +728,71 @@ private:
 };
 
 namespace detail {
-/// The figure's distinguishing features (Options::auto_critical): among its segments of at most
-/// 6% of its pixels, those whose mean L* differs from a neighbour's by at least
-/// max(8, half the largest such difference) L*, the most contrasted first, until they cover a
-/// quarter of the figure; grown by two pixels and kept inside the figure. Empty if none.
+/// The figure's distinguishing features (Options::auto_critical): its interior segments (not
+/// touching the outline) of at most 6% of its pixels whose mean L* differs from the mean of their
+/// neighbours' (weighted by the shared boundary) by at least max(6, 0.4 x the largest such
+/// difference) L*, the most contrasted first, until they cover a quarter of the figure; grown by
+/// max(2, 3% of sqrt(area)) pixels and kept inside the figure. Empty if none qualifies.
 inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
     const Segmentation& sg = fl.segmentation;
     const std::size_t n = sg.size();
+    const int W = figure_mask.width(), H = figure_mask.height();
     std::size_t total = 0;
     for (const Segment& s : sg.segments) total += s.pixels;
-    std::vector<double> contrast(n, 0.0);
+    std::vector<double> wsum(n, 0.0), vsum(n, 0.0);
     for (const StandoutEdge& e : fl.graph.standout) {
-        const double d = std::fabs(double(sg.segments[std::size_t(e.i)].mean_L) - double(sg.segments[std::size_t(e.j)].mean_L));
-        contrast[std::size_t(e.i)] = std::max(contrast[std::size_t(e.i)], d);
-        contrast[std::size_t(e.j)] = std::max(contrast[std::size_t(e.j)], d);
+        const std::size_t a = std::size_t(e.i), b = std::size_t(e.j);
+        wsum[a] += e.weight;
+        vsum[a] += e.weight * double(sg.segments[b].mean_L);
+        wsum[b] += e.weight;
+        vsum[b] += e.weight * double(sg.segments[a].mean_L);
     }
+    // segments touching the outline (or the image border) are not features
+    std::vector<std::uint8_t> edge(n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+        const Rect b = sg.segments[i].bbox;
+        for (int y = b.y; y < b.bottom() && !edge[i]; ++y)
+            for (int x = b.x; x < b.right(); ++x) {
+                if (sg.labels.at(x, y) != std::int32_t(i)) continue;
+                const bool out = x == 0 || y == 0 || x == W - 1 || y == H - 1 || !figure_mask.at(x - 1, y) ||
+                                 !figure_mask.at(x + 1, y) || !figure_mask.at(x, y - 1) || !figure_mask.at(x, y + 1);
+                if (out) {
+                    edge[i] = 1;
+                    break;
+                }
+            }
+    }
+    std::vector<double> contrast(n, 0.0);
     const double small = 0.06 * double(total);
     double top = 0;
-    for (std::size_t i = 0; i < n; ++i)
-        if (double(sg.segments[i].pixels) <= small) top = std::max(top, contrast[i]);
-    const double need = std::max(8.0, 0.5 * top);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (edge[i] || !(wsum[i] > 0) || double(sg.segments[i].pixels) > small) continue;
+        contrast[i] = std::fabs(double(sg.segments[i].mean_L) - vsum[i] / wsum[i]);
+        top = std::max(top, contrast[i]);
+    }
+    const double need = std::max(6.0, 0.4 * top);
     std::vector<std::size_t> pick;
     for (std::size_t i = 0; i < n; ++i)
-        if (double(sg.segments[i].pixels) <= small && sg.segments[i].pixels > 0 && contrast[i] >= need) pick.push_back(i);
+        if (contrast[i] >= need && sg.segments[i].pixels > 0) pick.push_back(i);
     std::stable_sort(pick.begin(), pick.end(), [&](std::size_t a, std::size_t b) { return contrast[a] > contrast[b]; });
     std::vector<std::uint8_t> chosen(n, 0);
     std::size_t covered = 0;
+    Rect box;
     for (std::size_t i : pick) {
         if (double(covered) >= 0.25 * double(total)) break;
         chosen[i] = 1;
-        covered += sg.segments[i].pixels;
-    }
-    if (covered == 0) return Mask();
-    const int W = figure_mask.width(), H = figure_mask.height();
-    Mask crit(W, H, 1, 0);
-    Rect box;
-    bool first = true;
-    for (std::size_t i = 0; i < n; ++i) {
-        if (!chosen[i]) continue;
         const Rect b = sg.segments[i].bbox;
-        if (first) {
+        if (covered == 0) {
             box = b;
-            first = false;
         } else {
             const int x0 = std::min(box.x, b.x), y0 = std::min(box.y, b.y);
             box = Rect{x0, y0, std::max(box.right(), b.right()) - x0, std::max(box.bottom(), b.bottom()) - y0};
         }
+        covered += sg.segments[i].pixels;
     }
-    const int g = 2;
+    if (covered == 0) return Mask();
+    Mask crit(W, H, 1, 0);
+    const int g = std::max(2, static_cast<int>(std::lround(0.03 * std::sqrt(double(total)))));
     for (int y = box.y; y < box.bottom(); ++y)
         for (int x = box.x; x < box.right(); ++x) {
             const std::int32_t id = sg.labels.at(x, y);
@@ -1018,6 +1035,7 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
             cl.set_range(p2 / 10.0, p98 / 10.0);
         }
     }
+    if (!critical_[i].empty()) cl.set_features(critical_[i].cview());
     find_[i] = std::move(ctx);
     clue_[i] = std::move(cl);
     return Status();
@@ -1028,12 +1046,13 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
     const FindabilityContext& fc = find_[i];
     const ClueLayout& cl = clue_[i];
     const DifficultyPreset& p = choice.preset;
-    const double beta = cl.amplitude(img.cview());
+    const ClueLayout::Measure ms = cl.measure(img.cview());
+    const double beta = ms.amplitude;
     fr.clue_before = fr.clue_after = beta;
     fr.closed_loop = choice.closed_loop;
     if (!choice.closed_loop) {
         if (std::isfinite(opt_.clue)) {
-            cl.apply(img.cview(), img.view(), opt_.clue - beta);
+            cl.apply(img.cview(), img.view(), opt_.clue - beta, &ms);
             fr.clue_after = opt_.clue;
         }
         return Status();
@@ -1074,7 +1093,7 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
         sums = sums0;
         const double delta = a - beta;
         fc.replace_sums(sums, [&](int x, int y) {
-            return cl.shifted(x, y, Lp[std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)], delta);
+            return cl.shifted(x, y, Lp[std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)], delta, &ms);
         }, P);
         Findability f;
         CAMO_TRY_ASSIGN(f, fc.score_sums(sums));
@@ -1122,7 +1141,7 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
         }
     }
     fr.findability_tries = tries;
-    cl.apply(img.cview(), img.view(), t.a - beta);
+    cl.apply(img.cview(), img.view(), t.a - beta, &ms);
     fr.clue_after = t.a;
     if (t.need != 0) {
         const char* why = t.need > 0
@@ -1181,6 +1200,10 @@ inline Expected<Result> Session::run() {
         DistractorOptions d = opt_.distractors;
         d.ratio = choice.distractor_ratio;
         d.seed = opt_.seed * 0x9E3779B97F4A7C15ull + std::uint64_t(i) + 1;
+        // automatic key features, for a figure meant to be found at once: no distractor reaches
+        // them at all (a crack across the eyes cuts a face apart even if the eyes are left);
+        // harder levels keep only the features' own pixels clear
+        if (critical_auto_[i] && choice.preset.rank > 0) d.skip_segments_touching_critical = true;
         DistractorPlan plan;
         CAMO_TRY_ASSIGN(plan, plan_distractors(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
         std::size_t changed = 0;
@@ -1314,6 +1337,19 @@ inline Expected<Result> Session::run() {
             res.stages.push_back({p + "_quantized", detail::grey_map(own.cview(), placed_[i].mask.cview(), 0)});
             res.stages.push_back({p + "_segments", false_colour(lum[i].segmentation)});
             res.stages.push_back({p + "_graph", draw_luminance_graph(bg, lum[i], bg_seg_)});
+            if (!critical_[i].empty()) {
+                // the key features kept clear of distractors (red) over the figure's quantized map
+                Image<std::uint8_t> crit = Image<std::uint8_t>::copy_of(res.stages[res.stages.size() - 3].image.cview());
+                for (int y = 0; y < H; ++y)
+                    for (int x = 0; x < W; ++x)
+                        if (critical_[i].at(x, y)) {
+                            std::uint8_t* d = crit.px(x, y);
+                            d[0] = 255;
+                            d[1] = static_cast<std::uint8_t>(d[1] / 2);
+                            d[2] = static_cast<std::uint8_t>(d[2] / 2);
+                        }
+                res.stages.push_back({p + "_critical", std::move(crit)});
+            }
         }
         add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
         add("05_scaffold", std::move(sr.scaffold));
