@@ -12,6 +12,7 @@ camo::Options fast_options() {
     camo::Options o;
     o.synthesis.clusters = 64;
     o.outline_blend = 0;  // every figure pixel is then a background pixel's bytes (provenance)
+    o.closed_loop = false;  // (so is the clue's shading: the paper's open loop)
     return o;
 }
 

@@ -183,15 +183,14 @@ public:
             if (places * double(f.tk_.size()) <= options.max_work || f.tk_.size() <= 16) break;
             c = std::max(c + 1, int(std::ceil(double(c) * 1.25)));
         }
-        if (f.tk_.size() < 2 || !(f.tnorm_ > 0))
-            return detail::raise(detail::error(Errc::invalid_argument,
-                                               "the figure's L* is flat over its mask at the findability scale (",
-                                               f.tk_.size(), " cells of ", f.c_,
-                                               " px): there is no layout to find"));
+        f.flat_ = f.tk_.size() < 2 || !(f.tnorm_ > 1e-9);
         return f;
     }
 
     bool empty() const noexcept { return tk_.empty(); }
+    /// The figure's L* is flat over its mask at the score's scale (fewer than two template cells
+    /// or no variation): there is no layout to find, and score() says so.
+    bool flat() const noexcept { return flat_; }
     int cell() const noexcept { return c_; }
 
     /// Scores a result given as its L* (the result's size).
@@ -300,6 +299,9 @@ private:
     Status check_input(const char* name, int w, int h, int ch) const {
         if (empty())
             return detail::raise(detail::error(Errc::invalid_argument, "FindabilityContext is empty: make it with create()"));
+        if (flat_)
+            return detail::raise(detail::error(Errc::invalid_argument, "the figure's L* is flat over its mask at the findability scale (",
+                                               tk_.size(), " cells of ", c_, " px): there is no layout to find"));
         if (w != W_ || h != H_)
             return detail::raise(detail::error(Errc::invalid_argument, name, " is ", w, "x", h, ": must be ", W_, "x",
                                                H_, ", the size of the figure mask the context was made with"));
@@ -489,6 +491,7 @@ private:
     std::vector<double> tk_;            // template values over its support (zero mean, unit norm)
     std::vector<int> tu_off_, tv_off_;  // their cell offsets in the template box
     double tnorm_ = 0;
+    bool flat_ = false;
     std::vector<double> base_;          // set_base(): per cell (sum, count)
     bool calibrated_ = false;
     double none_ = 0, pasted_ = 0;

@@ -729,23 +729,23 @@ private:
 
 namespace detail {
 /// The figure's distinguishing features (Options::auto_critical): its interior segments (not
-/// touching the outline) of at most 6% of its pixels whose mean L* differs from the mean of their
-/// neighbours' (weighted by the shared boundary) by at least max(6, 0.4 x the largest such
-/// difference) L*, the most contrasted first, until they cover a quarter of the figure; grown by
-/// max(2, 3% of sqrt(area)) pixels and kept inside the figure. Empty if none qualifies.
+/// touching the outline) of at most 6% of its pixels whose mean L* differs from a neighbour's by
+/// at least max(6, 0.4 x the largest such difference) L*, the most contrasted first, until they
+/// cover a quarter of the figure, plus the segments they enclose (all of whose neighbours are
+/// chosen: the core of a mouth inside its rim); grown by max(2, 3% of sqrt(area)) pixels and kept
+/// inside the figure. Empty if none qualifies.
 inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
     const Segmentation& sg = fl.segmentation;
     const std::size_t n = sg.size();
     const int W = figure_mask.width(), H = figure_mask.height();
     std::size_t total = 0;
     for (const Segment& s : sg.segments) total += s.pixels;
-    std::vector<double> wsum(n, 0.0), vsum(n, 0.0);
+    std::vector<double> step(n, 0.0);  // the strongest mean L* step to a neighbour
     for (const StandoutEdge& e : fl.graph.standout) {
         const std::size_t a = std::size_t(e.i), b = std::size_t(e.j);
-        wsum[a] += e.weight;
-        vsum[a] += e.weight * double(sg.segments[b].mean_L);
-        wsum[b] += e.weight;
-        vsum[b] += e.weight * double(sg.segments[a].mean_L);
+        const double d = std::fabs(double(sg.segments[a].mean_L) - double(sg.segments[b].mean_L));
+        step[a] = std::max(step[a], d);
+        step[b] = std::max(step[b], d);
     }
     // segments touching the outline (or the image border) are not features
     std::vector<std::uint8_t> edge(n, 0);
@@ -766,8 +766,8 @@ inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
     const double small = 0.06 * double(total);
     double top = 0;
     for (std::size_t i = 0; i < n; ++i) {
-        if (edge[i] || !(wsum[i] > 0) || double(sg.segments[i].pixels) > small) continue;
-        contrast[i] = std::fabs(double(sg.segments[i].mean_L) - vsum[i] / wsum[i]);
+        if (edge[i] || double(sg.segments[i].pixels) > small) continue;
+        contrast[i] = step[i];
         top = std::max(top, contrast[i]);
     }
     const double need = std::max(6.0, 0.4 * top);
@@ -791,6 +791,25 @@ inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
         covered += sg.segments[i].pixels;
     }
     if (covered == 0) return Mask();
+    // the interior segments all of whose neighbours are chosen
+    for (bool grew = true; grew;) {
+        grew = false;
+        std::vector<int> open(n, 0), any(n, 0);
+        for (const StandoutEdge& e : fl.graph.standout) {
+            const std::size_t a = std::size_t(e.i), b = std::size_t(e.j);
+            any[a] = any[b] = 1;
+            if (!chosen[b]) open[a] = 1;
+            if (!chosen[a]) open[b] = 1;
+        }
+        for (std::size_t i = 0; i < n; ++i)
+            if (!chosen[i] && !edge[i] && any[i] && !open[i] && double(sg.segments[i].pixels) <= small) {
+                chosen[i] = 1;
+                grew = true;
+                const Rect b = sg.segments[i].bbox;
+                const int x0 = std::min(box.x, b.x), y0 = std::min(box.y, b.y);
+                box = Rect{x0, y0, std::max(box.right(), b.right()) - x0, std::max(box.bottom(), b.bottom()) - y0};
+            }
+    }
     Mask crit(W, H, 1, 0);
     const int g = std::max(2, static_cast<int>(std::lround(0.03 * std::sqrt(double(total)))));
     for (int y = box.y; y < box.bottom(); ++y)
@@ -967,23 +986,13 @@ inline Status Session::prepare() {
 
 inline Status Session::prepare_findability(std::size_t i, const Image<float>& fig_L) {
     const PlacedFigure& pf = placed_[i];
-    Expected<FindabilityContext> fc = [&]() -> Expected<FindabilityContext> {
-#if !CAMO_NOEXCEPTION
-        try {
-            return FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability);
-        } catch (const Error& e) {
-            return e.status();
-        }
-#else
-        return FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability);
-#endif
-    }();
-    if (!fc.ok()) {
-        if (fc.status().code() != Errc::invalid_argument) return detail::raise(fc.status());
-        prepare_warnings_.push_back(specs_[i].name + ": no findability score: " + fc.status().message());
+    FindabilityContext ctx;
+    CAMO_TRY_ASSIGN(ctx, FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability));
+    if (ctx.flat()) {
+        prepare_warnings_.push_back(specs_[i].name + " has no findability score: its L* is flat at the figure's scale (" +
+                                    detail::num(ctx.cell()) + " px cells), there is no layout to find or to keep");
         return Status();
     }
-    FindabilityContext& ctx = fc.value();
     CAMO_TRY(ctx.set_base(bg_L_.cview()));
     // the two ends: the background alone, and the figure pasted into it (in place, then undone)
     Findability none, pasted;
@@ -1113,7 +1122,9 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
             seen.push_back(hi);
             bracketed = hi.need <= 0;
         } else {
-            CAMO_TRY_ASSIGN(lo, eval(0.0));
+            // below the synthesis' own amplitude, down to an inverted layout of half the figure's
+            // (a small negative amplitude is noise, not a visible negative)
+            CAMO_TRY_ASSIGN(lo, eval(std::min(0.0, beta) - 0.5 * cl.own_amplitude()));
             seen.push_back(lo);
             bracketed = lo.need >= 0;
         }
