@@ -247,6 +247,33 @@ std::vector<Micro> micro_benchmarks(int reps) {
                       median(rerun) > 0 ? median(first) / median(rerun) : 0.0);
         out.push_back({std::string("session difficulty re-run (") + name + ")", median(rerun), note});
     }
+    // difficulty as a target: the closed loop (the default) against the paper's open loop with
+    // the same presets, interleaved in one process (the sample and the 512 case, medium)
+    for (const char* name : {"sample", "512"}) {
+        Case c = make_case(name);
+        std::vector<double> closed, open;
+        std::size_t tries = 0;
+        for (int r = 0; r < reps; ++r) {
+            for (int loop = 0; loop < 2; ++loop) {
+                camo::Options o;
+                o.closed_loop = loop == 0;
+                const double t0 = now_ms();
+                camo::Expected<camo::Result> res = camo::try_camouflage(c.scene, o);
+                const double t = now_ms() - t0;
+                if (!res.ok()) {
+                    std::fprintf(stderr, "loop %s failed: %s\n", name, res.status().message().c_str());
+                    break;
+                }
+                (loop == 0 ? closed : open).push_back(t);
+                if (loop == 0) tries += std::size_t(res->report.figures[0].findability_tries);
+            }
+        }
+        char note[160];
+        std::snprintf(note, sizeof note, "open loop %.1f ms: closed/open %.2fx, %.1f findability tries per run",
+                      median(open), median(open) > 0 ? median(closed) / median(open) : 0.0,
+                      closed.empty() ? 0.0 : double(tries) / double(closed.size()));
+        out.push_back({std::string("closed-loop difficulty, whole run (") + name + ")", median(closed), note});
+    }
     // placement search on a 1024^2 background, a 300^2 figure
     {
         camo::Image<std::uint8_t> bg = noise_image(1024, 1024, 5, 3), fg = figure_image(300, 300, 6);

@@ -41,6 +41,7 @@ struct Column {
 
 struct Cell {
     camo::QualityScores q;
+    camo::Findability f;
     double ms = 0;
     camo::Image<std::uint8_t> tile;
 };
@@ -157,6 +158,11 @@ int main(int argc, char** argv) {
         scene.add_figure(fg.cview(), at);
         std::vector<Cell> row;
         camo::Rect box;
+        // findability of every column against the same two ends: the background alone and the
+        // figure pasted as is
+        camo::Expected<camo::PlacedFigure> placed = camo::place_figure(fg.cview(), {}, at, bg.width(), bg.height());
+        camo::Expected<camo::Image<float>> fig_L = camo::to_luminance(placed->rgb.cview());
+        camo::Expected<camo::Image<float>> bg_L = camo::to_luminance(bg.cview());
         for (const Column& c : cols) {
             camo::Expected<camo::Result> r = [&]() -> camo::Expected<camo::Result> {
                 try {
@@ -178,6 +184,12 @@ int main(int argc, char** argv) {
             }
             Cell cell;
             cell.q = r->report.figures[0].quality;
+            const auto find_of = [&](const camo::Image<std::uint8_t>& img) {
+                camo::Expected<camo::Image<float>> L = camo::to_luminance(img.cview());
+                camo::Expected<camo::Findability> f =
+                    camo::score_findability(L->cview(), placed->mask.cview(), fig_L->cview(), bg_L->cview());
+                return f.ok() ? f.value() : camo::Findability();
+            };
             cell.ms = r->report.total_ms;
             if (c.name == "pasted") {
                 // the figure as is: its own pixels over the background, scored the same way
@@ -192,6 +204,7 @@ int main(int argc, char** argv) {
                 if (q.ok()) cell.q = q.value();
                 r->image = std::move(img);
             }
+            cell.f = find_of(r->image);
             if (box.empty()) {
                 const camo::Rect b = r->figures[0].bbox;
                 const int m = std::max(b.w, b.h) / 3;
@@ -201,8 +214,9 @@ int main(int argc, char** argv) {
                 box.h = std::min(bg.height(), b.bottom() + m) - box.y;
             }
             cell.tile = crop_scale(r->image, box, th);
-            std::fprintf(stderr, "  %-17s immersion %.3f outline %.3f recognisability %.3f (%.0f ms)\n", c.name.c_str(),
-                         cell.q.immersion, cell.q.outline, cell.q.recognisability, cell.ms);
+            std::fprintf(stderr, "  %-17s immersion %.3f outline %.3f recognisability %.3f findability %.3f rank %zu (%.0f ms)\n",
+                         c.name.c_str(), cell.q.immersion, cell.q.outline, cell.q.recognisability, cell.f.normalised,
+                         cell.f.rank, cell.ms);
             row.push_back(std::move(cell));
         }
         grid.push_back(std::move(row));
@@ -246,10 +260,13 @@ int main(int argc, char** argv) {
                        "is as close to its surroundings as they are to themselves; higher hides better), outline "
                        "(edge strength along the figure's outline over the background's own, about 1 = no "
                        "visible outline; lower hides better), recognisability (correlation of the smoothed "
-                       "luminance with the figure's own; what is left to find).</p>\n";
+                       "luminance with the figure's own), findability (how much the figure's blurred luminance "
+                       "layout stands out at its place against every other place: 0 = the background alone, "
+                       "1 = the figure pasted as is; rank 1 = the best response in the image).</p>\n";
     camo::JsonWriter j;
     j.begin_object().kv("seed", double(seed)).key("scenes").begin_array();
-    std::vector<double> mi(cols.size(), 0), mo(cols.size(), 0), mr(cols.size(), 0);
+    std::vector<double> mi(cols.size(), 0), mo(cols.size(), 0), mr(cols.size(), 0), mf(cols.size(), 0);
+    std::vector<int> first(cols.size(), 0);
     for (std::size_t r = 0; r < grid.size(); ++r) {
         html += "<h2>" + names[r] + "</h2>\n<table><tr>";
         for (const Column& c : cols) html += "<th>" + c.name + "</th>";
@@ -261,8 +278,12 @@ int main(int argc, char** argv) {
                 if (ch == ' ') ch = '_';
             html += "<td><img src=\"" + fn + "\"></td>";
             const camo::QualityScores& q = grid[r][c].q;
+            const camo::Findability& f = grid[r][c].f;
             j.begin_object().kv("method", cols[c].name).kv("immersion", q.immersion).kv("outline", q.outline)
-                .kv("recognisability", q.recognisability).kv("ms", grid[r][c].ms).end_object();
+                .kv("recognisability", q.recognisability).kv("findability", f.normalised).kv("rank", f.rank)
+                .kv("ms", grid[r][c].ms).end_object();
+            mf[c] += f.normalised / double(grid.size());
+            first[c] += f.rank == 1;
             mi[c] += q.immersion / double(grid.size());
             mo[c] += q.outline / double(grid.size());
             mr[c] += q.recognisability / double(grid.size());
@@ -271,19 +292,24 @@ int main(int argc, char** argv) {
         html += "</tr>\n<tr>";
         for (std::size_t c = 0; c < cols.size(); ++c) {
             const camo::QualityScores& q = grid[r][c].q;
-            html += "<td>imm " + fmt(q.immersion) + "<br>outl " + fmt(q.outline) + "<br>rec " + fmt(q.recognisability) + "</td>";
+            html += "<td>imm " + fmt(q.immersion) + "<br>outl " + fmt(q.outline) + "<br>rec " + fmt(q.recognisability) +
+                    "<br>find " + fmt(grid[r][c].f.normalised) + " (rank " + std::to_string(grid[r][c].f.rank) + ")</td>";
         }
         html += "</tr></table>\n";
     }
     j.end_array().key("means").begin_array();
     html += "<h2>Means over " + std::to_string(grid.size()) + " scenes</h2>\n<table><tr><th>method</th><th>immersion</th>"
-            "<th>outline</th><th>recognisability</th></tr>\n";
-    std::printf("%-18s %10s %10s %16s   (means over %zu scenes)\n", "method", "immersion", "outline", "recognisability",
-                grid.size());
+            "<th>outline</th><th>recognisability</th><th>findability</th><th>rank 1</th></tr>\n";
+    std::printf("%-18s %10s %10s %16s %12s %7s   (means over %zu scenes)\n", "method", "immersion", "outline",
+                "recognisability", "findability", "rank 1", grid.size());
     for (std::size_t c = 0; c < cols.size(); ++c) {
-        j.begin_object().kv("method", cols[c].name).kv("immersion", mi[c]).kv("outline", mo[c]).kv("recognisability", mr[c]).end_object();
-        html += "<tr><td>" + cols[c].name + "</td><td>" + fmt(mi[c]) + "</td><td>" + fmt(mo[c]) + "</td><td>" + fmt(mr[c]) + "</td></tr>\n";
-        std::printf("%-18s %10.3f %10.3f %16.3f\n", cols[c].name.c_str(), mi[c], mo[c], mr[c]);
+        j.begin_object().kv("method", cols[c].name).kv("immersion", mi[c]).kv("outline", mo[c]).kv("recognisability", mr[c])
+            .kv("findability", mf[c]).kv("rank_first", first[c]).end_object();
+        html += "<tr><td>" + cols[c].name + "</td><td>" + fmt(mi[c]) + "</td><td>" + fmt(mo[c]) + "</td><td>" + fmt(mr[c]) +
+                "</td><td>" + fmt(mf[c]) + "</td><td>" + std::to_string(first[c]) + "/" + std::to_string(grid.size()) +
+                "</td></tr>\n";
+        std::printf("%-18s %10.3f %10.3f %16.3f %12.3f %4d/%zu\n", cols[c].name.c_str(), mi[c], mo[c], mr[c], mf[c],
+                    first[c], grid.size());
     }
     html += "</table>\n<p><img src=\"contact_sheet.png\" style=\"height:auto;max-width:100%\"></p>\n";
     j.end_array().end_object();

@@ -179,8 +179,11 @@ TEST_CASE("pipeline: a single-colour figure still gives an image, with a warning
     scene.add_figure(flat.cview(), at);
     camo::Result r = camo::camouflage(scene, fast_options());
     CHECK(r.image.width() == 256);
-    REQUIRE(r.report.warnings.size() == 1);
-    CHECK(r.report.warnings[0].find("low luminance contrast") != std::string::npos);
+    // a flat figure: low contrast, and no layout for the findability score to find
+    REQUIRE(r.report.warnings.size() == 2);
+    CHECK(r.report.warnings[0].find("no findability score") != std::string::npos);
+    CHECK(r.report.warnings[1].find("low luminance contrast") != std::string::npos);
+    CHECK(!r.report.figures[0].has_findability);
 }
 
 TEST_CASE("pipeline: the outline blend changes only a band inside the outline and removes the step") {

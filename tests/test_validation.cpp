@@ -637,9 +637,9 @@ TEST_CASE("validation: a low-contrast single-colour figure gives an image and a 
     CHECK(res.image.width() == 64);
     CHECK(res.image.height() == 64);
     CHECK(camo::count_nonzero(res.answer_key.cview()) > 150);
-    REQUIRE(res.report.warnings.size() == 1);
-    CHECK(contains(res.report.warnings[0], "low luminance contrast"));
-    CHECK(contains(res.report.warnings[0], "grey blob"));
+    REQUIRE(res.report.warnings.size() == 2);  // (the first: no layout for the findability score)
+    CHECK(contains(res.report.warnings[1], "low luminance contrast"));
+    CHECK(contains(res.report.warnings[1], "grey blob"));
     CHECK(contains(res.report.to_json(), "low luminance contrast"));
     // a single-colour background: the figure can only wear that colour
     camo::Scene flat(camo::Image<std::uint8_t>(48, 40, 3, 128).cview());

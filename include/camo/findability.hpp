@@ -510,7 +510,9 @@ private:
 /// pixel is pushed no further than the range [lo, hi] (set_range(), e.g. the background's own
 /// L* range around the figure) and never pulled back: L' = max(L, min(L + o, hi)) for o > 0,
 /// min(L, max(L + o, lo)) for o < 0. The texture stays the synthesised one; only its coarse
-/// shading follows the figure more or less.
+/// shading follows the figure more or less. a* and b* follow the L* change along the slopes
+/// given to set_chroma_slopes() (the background's own colour-with-lightness trend around the
+/// figure: a sepia rock turns paler as it lightens), so the shading keeps the background's colours.
 ///
 /// Key features. A face is found by its eyes, nose and mouth, which carry little of the layout's
 /// variance: a dark crack of the background across the eyes survives any amplitude. Over the
@@ -582,6 +584,11 @@ public:
     void set_range(double lo, double hi) noexcept {
         lo_ = std::max(0.0, std::min(lo, hi));
         hi_ = std::min(100.0, std::max(lo, hi));
+    }
+    /// d a* / d L* and d b* / d L* of the shading (default 0: a* and b* kept).
+    void set_chroma_slopes(double da, double db) noexcept {
+        da_ = std::isfinite(da) ? da : 0.0;
+        db_ = std::isfinite(db) ? db : 0.0;
     }
     double range_low() const noexcept { return lo_; }
     double range_high() const noexcept { return hi_; }
@@ -677,13 +684,14 @@ public:
                     if (p != q) std::copy(p, p + 3, q);
                     continue;
                 }
-                lab_to_srgb8(static_cast<float>(L), lab[1], lab[2], q);
+                const double dL = L - double(lab[0]);
+                lab_to_srgb8(static_cast<float>(L), static_cast<float>(lab[1] + da_ * dL), static_cast<float>(lab[2] + db_ * dL), q);
             }
     }
 
 private:
     Rect box_;
-    double sigma_ = 0, sd_ = 0, lo_ = 0, hi_ = 100;
+    double sigma_ = 0, sd_ = 0, lo_ = 0, hi_ = 100, da_ = 0, db_ = 0;
     std::size_t n_ = 0;
     std::vector<std::uint8_t> m_;
     std::vector<double> den_, u_, w_, f_;

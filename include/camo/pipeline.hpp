@@ -1026,13 +1026,24 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
         const int x1 = std::min(W_, pf.bbox.right() + m), y1 = std::min(H_, pf.bbox.bottom() + m);
         std::vector<std::size_t> hist(1001, 0);
         std::size_t n = 0;
+        double sl = 0, sll = 0, sa = 0, sla = 0, sb = 0, slb = 0;  // least squares of a*, b* on L*
         for (int y = y0; y < y1; ++y)
             for (int x = x0; x < x1; ++x) {
                 if (region_.at(x, y)) continue;
                 const double v = std::min(100.0, std::max(0.0, double(bg_L_.at(x, y))));
                 ++hist[std::size_t(v * 10.0 + 0.5)];
                 ++n;
+                const float* lab = bg_lab_.px(x, y);
+                sl += lab[0];
+                sll += double(lab[0]) * lab[0];
+                sa += lab[1];
+                sla += double(lab[0]) * lab[1];
+                sb += lab[2];
+                slb += double(lab[0]) * lab[2];
             }
+        const double N = double(n), var = N > 1 ? sll - sl * sl / N : 0.0;
+        if (var > 1e-6 * N)
+            cl.set_chroma_slopes((sla - sl * sa / N) / var, (slb - sl * sb / N) / var);
         if (n > 0) {
             std::size_t acc = 0;
             int p2 = -1, p98 = -1;
