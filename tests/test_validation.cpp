@@ -1083,3 +1083,119 @@ TEST_CASE("fixed: the PCA of a rank-deficient covariance converges (fuzz: open-p
     INFO(r.status().message());
     CHECK(r.ok());
 }
+
+/// `expr` (a Status-returning check) returns its verdict without throwing, in both modes.
+#if !CAMO_NOEXCEPTION
+#define CHECK_RETURNS_STATUS(st, expr) CHECK_NOTHROW(st = (expr))
+#else
+#define CHECK_RETURNS_STATUS(st, expr) st = (expr)
+#endif
+
+TEST_CASE("fixed: synthesis validate() returns every error, synthesize() raises it once (issue 13)") {
+    // validate(SynthesisInput, SynthesisOptions) threw for an empty view or alpha_known = 2
+    // (CAMO_TRY inside) and returned a Status for patch_size = 4.
+    const SmallSynthesis s;
+    camo::Status st;
+    CHECK_RETURNS_STATUS(st, camo::validate(s.input(), s.options()));
+    CHECK(st.ok());
+    CHECK_RETURNS_STATUS(st, camo::validate(camo::SynthesisInput(), s.options()));
+    CHECK(st.code() == Errc::empty_input);
+    CHECK(contains(st.message(), "background_rgb"));
+    camo::SynthesisOptions o = s.options();
+    o.alpha_known = 2;
+    CHECK_RETURNS_STATUS(st, camo::validate(s.input(), o));
+    CHECK(st.code() == Errc::invalid_argument);
+    CHECK(contains(st.message(), "alpha_known"));
+    CHECK_ERROR_NAMING(camo::synthesize(s.input(), o), Errc::invalid_argument, "alpha_known");
+    CHECK_ERROR_NAMING(camo::build_patch_database(s.input(), o), Errc::invalid_argument, "alpha_known");
+    o = s.options();
+    o.patch_size = 4;
+    CHECK_RETURNS_STATUS(st, camo::validate(s.input(), o));
+    CHECK(st.code() == Errc::invalid_argument);
+    CHECK(contains(st.message(), "patch_size"));
+    CHECK_ERROR_NAMING(camo::synthesize(s.input(), o), Errc::invalid_argument, "patch_size");
+    camo::SynthesisInput in = s.input();
+    const camo::Mask small(8, 8, 1, 255);
+    in.region = small.cview();
+    CHECK_RETURNS_STATUS(st, camo::validate(in, s.options()));
+    CHECK(st.code() == Errc::size_mismatch);
+    CHECK_ERROR_NAMING(camo::synthesize(in, s.options()), Errc::size_mismatch, "region");
+}
+
+TEST_CASE("fixed: the background warp and baseline checks return a Status (issue 13)") {
+    camo::Image<float> L(16, 16, 1);
+    for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) L.at(x, y) = static_cast<float>((x / 4) * 20);
+    const camo::Segmentation seg = camo::segment(L.cview());
+    camo::Mask fig(16, 16, 1, 0);
+    for (int y = 4; y < 12; ++y)
+        for (int x = 4; x < 12; ++x) fig.at(x, y) = 255;
+    camo::Status st;
+    camo::detail::ContourFrame f;
+    CHECK_RETURNS_STATUS(st, camo::detail::contour_frame_setup(seg, fig.cview(), {}, f));
+    CHECK(st.ok());
+    camo::BackgroundWarpOptions bo;
+    bo.margin = kNaN;  // a check_range inside contour_frame_setup (was CAMO_TRY: threw)
+    CHECK_RETURNS_STATUS(st, camo::detail::contour_frame_setup(seg, fig.cview(), bo, f));
+    CHECK(st.code() == Errc::invalid_argument);
+    CHECK(contains(st.message(), "margin"));
+    CHECK_ERROR_NAMING(camo::outline_crossing_share(seg, fig.cview(), bo), Errc::invalid_argument, "margin");
+    CHECK_RETURNS_STATUS(st, camo::detail::contour_frame_setup(seg, camo::ConstImageView<std::uint8_t>(), {}, f));
+    CHECK(st.code() == Errc::empty_input);
+    CHECK(contains(st.message(), "figure_mask"));
+    CHECK_ERROR_NAMING(camo::outline_crossing_share(seg, camo::ConstImageView<std::uint8_t>()), Errc::empty_input,
+                       "figure_mask");
+
+    const camo::Image<std::uint8_t> bg = texture(16, 16, 3), fg = texture(16, 16, 3, 9);
+    CHECK_RETURNS_STATUS(st, camo::detail::check_baseline_inputs(bg.cview(), fg.cview(), fig.cview()));
+    CHECK(st.ok());
+    CHECK_RETURNS_STATUS(st, camo::detail::check_baseline_inputs(camo::ConstImageView<std::uint8_t>(), fg.cview(),
+                                                                 fig.cview()));
+    CHECK(st.code() == Errc::empty_input);
+    CHECK(contains(st.message(), "background"));
+    const camo::Mask small(8, 8, 1, 255);
+    CHECK_RETURNS_STATUS(st, camo::detail::check_baseline_inputs(bg.cview(), fg.cview(), small.cview()));
+    CHECK(st.code() == Errc::size_mismatch);
+    CHECK_ERROR_NAMING(camo::alpha_blend(bg.cview(), fg.cview(), small.cview()), Errc::size_mismatch, "mask");
+}
+
+TEST_CASE("fixed: placement search options are refused by the entry point, once (issue 13)") {
+    const camo::Scene s = small_scene();
+    const camo::Mask m = alpha_mask(s.figures[0].image);
+    const camo::Expected<camo::PlacementSearch> ps = expected_of(
+        [&] { return camo::PlacementSearch::create(s.background.cview(), s.figures[0].image.cview(), m.cview(), fast_options(), s.figures[0]); });
+    REQUIRE(ps.ok());
+    camo::SearchOptions so;
+    so.position_range = kNaN;
+    CHECK_ERROR_NAMING(ps->refine(at_xy(32, 32), so), Errc::invalid_argument, "position_range");
+    so = camo::SearchOptions();
+    so.grid_spacing = 0;
+    CHECK_ERROR_NAMING(ps->global(at_xy(32, 32), so), Errc::invalid_argument, "grid_spacing");
+}
+
+TEST_CASE("fixed: Image::create honours the caller's Limits, never ok() with an empty image (issue 13)") {
+    // create() checked `lim`, then called the constructor, which checked the default Limits
+    // again: a raised max_pixels threw (exceptions) or gave ok() with an empty image (without).
+    camo::Limits raised;
+    raised.max_pixels = std::size_t(1) << 28;
+    const int n = 8193;  // 8193^2 > 2^26, the default limit
+    REQUIRE(std::size_t(n) * std::size_t(n) > camo::Limits().max_pixels);
+    const camo::Expected<camo::Image<std::uint8_t>> big =
+        expected_of([&] { return camo::Image<std::uint8_t>::create(n, n, 1, 3, raised); });
+    INFO(big.status().message());
+    REQUIRE(big.ok());
+    CHECK(!big->empty());
+    CHECK(big->width() == n);
+    CHECK(big->height() == n);
+    CHECK(big->storage().size() == std::size_t(n) * std::size_t(n));
+    CHECK(big->at(n - 1, n - 1) == 3);
+    CHECK_ERROR_NAMING(camo::Image<std::uint8_t>::create(n, n, 1, 0), Errc::limit_exceeded, "max_pixels");
+    camo::Limits lowered;
+    lowered.max_pixels = 100;
+    CHECK_ERROR_NAMING(camo::Image<float>::create(11, 10, 1, 0.0f, lowered), Errc::limit_exceeded, "limit is 100");
+    const camo::Expected<camo::Image<float>> fits =
+        expected_of([&] { return camo::Image<float>::create(10, 10, 2, 1.5f, lowered); });
+    REQUIRE(fits.ok());
+    CHECK(fits->storage().size() == 200);
+    CHECK(fits->at(9, 9, 1) == 1.5f);
+}

@@ -94,12 +94,12 @@ namespace detail {
 
 inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
                                     const ConstImageView<std::uint8_t>& mask) {
-    CAMO_TRY(check_view("background", background, (1u << 3) | (1u << 4)));
-    CAMO_TRY(check_view("figure", figure, (1u << 3) | (1u << 4)));
-    CAMO_TRY(check_view("mask", mask, 1u << 1));
-    CAMO_TRY(check_same_size("background", background, "figure", figure));
-    CAMO_TRY(check_same_size("background", background, "mask", mask));
-    CAMO_TRY(check_dims("background", background.width(), background.height(), 3, 1));
+    CAMO_DETAIL_CHECK(check_view("background", background, (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(check_view("figure", figure, (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(check_view("mask", mask, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background", background, "figure", figure));
+    CAMO_DETAIL_CHECK(check_same_size("background", background, "mask", mask));
+    CAMO_DETAIL_CHECK(check_dims("background", background.width(), background.height(), 3, 1));
     if (count_nonzero(mask) == 0) return error(Errc::empty_input, "mask has no pixel inside: there is no figure to blend");
     return Status();
 }

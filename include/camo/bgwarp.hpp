@@ -137,11 +137,11 @@ struct ContourFrame {
 /// Validates the shared arguments; fills the window, the figure and the labels' class values.
 inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<std::uint8_t>& mask,
                                   const BackgroundWarpOptions& o, ContourFrame& f) {
-    CAMO_TRY(check_bgwarp_options(o));
-    CAMO_TRY(check_segmentation("background_full", seg));
+    CAMO_DETAIL_CHECK(check_bgwarp_options(o));
+    CAMO_DETAIL_CHECK(check_segmentation("background_full", seg));
     const ConstImageView<std::int32_t> labels = seg.labels.cview();
-    CAMO_TRY(check_view("figure_mask", mask, 1u << 1));
-    CAMO_TRY(check_same_size("background_full labels", labels, "figure_mask", mask));
+    CAMO_DETAIL_CHECK(check_view("figure_mask", mask, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_full labels", labels, "figure_mask", mask));
     const Rect box = mask_bbox(mask);
     if (box.empty()) return error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to fit");
     const int W = labels.width(), H = labels.height();
@@ -150,7 +150,7 @@ inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<
     const int x0 = std::max(0, box.x - f.R), y0 = std::max(0, box.y - f.R);
     const int x1 = std::min(W, box.right() + f.R), y1 = std::min(H, box.bottom() + f.R);
     f.win = Rect{x0, y0, x1 - x0, y1 - y0};
-    CAMO_TRY(check_labels("background_full", seg, f.win));
+    CAMO_DETAIL_CHECK(check_labels("background_full", seg, f.win));
     const std::size_t n = static_cast<std::size_t>(f.win.w) * static_cast<std::size_t>(f.win.h);
     f.fig.assign(n, 0);
     f.cls.assign(n, -1);

@@ -382,8 +382,8 @@ inline void overlaps(const Segmentation& from, const Rect& fr, const Segmentatio
 }
 
 inline Status check_pair(const Segmentation& from, const Segmentation& to) {
-    CAMO_TRY(check_segmentation("from", from));
-    CAMO_TRY(check_segmentation("to", to));
+    CAMO_DETAIL_CHECK(check_segmentation("from", from));
+    CAMO_DETAIL_CHECK(check_segmentation("to", to));
     return check_same_size("from labels", from.labels.cview(), "to labels", to.labels.cview());
 }
 

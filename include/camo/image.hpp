@@ -141,10 +141,16 @@ public:
         c_ = channels;
         data_.assign(std::size_t(width) * std::size_t(height) * std::size_t(channels), fill);
     }
-    /// Allocation with the size check reported as a Status.
+    /// Allocation with the size check (against `lim`, and only against it) reported as a
+    /// Status: never ok() with an empty image.
     static Expected<Image> create(int width, int height, int channels = 1, T fill = T(), const Limits& lim = Limits()) {
         CAMO_TRY(detail::check_dims("image", width, height, channels, sizeof(T), lim));
-        return Image(width, height, channels, fill);
+        Image r;
+        r.w_ = width;
+        r.h_ = height;
+        r.c_ = channels;
+        r.data_.assign(std::size_t(width) * std::size_t(height) * std::size_t(channels), fill);
+        return r;
     }
     /// Deep copy of a view (any stride) into a packed image.
     static Image copy_of(const ConstImageView<T>& v) {

@@ -46,6 +46,12 @@ public:
     JsonWriter& value(int v) { return value(static_cast<double>(v)); }
     JsonWriter& value(long long v) { return value(static_cast<double>(v)); }
     JsonWriter& value(std::size_t v) { return value(static_cast<double>(v)); }
+    /// An unsigned 64-bit integer, written exactly (value(double) rounds above 2^53): seeds.
+    JsonWriter& integer(std::uint64_t v) {
+        item();
+        out_ += std::to_string(v);
+        return *this;
+    }
     JsonWriter& value(bool v) {
         item();
         out_ += v ? "true" : "false";

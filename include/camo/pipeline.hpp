@@ -232,7 +232,7 @@ inline std::string Report::to_json() const {
     j.begin_object();
     j.key("library").begin_object().kv("name", "camo").kv("version", detail::cat(CAMO_VERSION_MAJOR, ".", CAMO_VERSION_MINOR, ".", CAMO_VERSION_PATCH)).end_object();
     j.key("image").begin_object().kv("width", width).kv("height", height).end_object();
-    j.kv("seed", static_cast<double>(seed));
+    j.key("seed").integer(seed);
     j.key("timings_ms").begin_object();
     j.kv("total", total_ms);
     for (const auto& t : timings_ms) j.kv(t.first, t.second);

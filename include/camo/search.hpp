@@ -296,10 +296,10 @@ public:
 
 private:
     static Status check_search_options(const SearchOptions& so) {
-        CAMO_TRY(detail::check_range("position_range", so.position_range, 0.0, 1.0));
-        CAMO_TRY(detail::check_range("angle_range", so.angle_range, 0.0, 180.0));
-        CAMO_TRY(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
-        CAMO_TRY(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
+        CAMO_DETAIL_CHECK(detail::check_range("position_range", so.position_range, 0.0, 1.0));
+        CAMO_DETAIL_CHECK(detail::check_range("angle_range", so.angle_range, 0.0, 180.0));
+        CAMO_DETAIL_CHECK(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
+        CAMO_DETAIL_CHECK(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
         if (so.max_evaluations < 1)
             return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations, " is not allowed: must be at least 1");
         if (so.top < 1) return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");

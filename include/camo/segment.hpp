@@ -192,7 +192,7 @@ inline Quantization fit_from_histogram(const QuantHistogram& h, int levels) {
 inline Status check_mask_arg(const char* name, const ConstImageView<std::uint8_t>& mask, const char* ref_name,
                              const ConstImageView<float>& ref) {
     if (mask.empty()) return Status();
-    CAMO_TRY(check_view(name, mask, 1u << 1));
+    CAMO_DETAIL_CHECK(check_view(name, mask, 1u << 1));
     return check_same_size(ref_name, ref, name, mask);
 }
 

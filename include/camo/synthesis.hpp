@@ -528,28 +528,28 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const fl
 
 /// Checks the inputs of synthesize().
 inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
-    CAMO_TRY(detail::check_view("background_rgb", in.background_rgb, (1u << 3) | (1u << 4)));
-    CAMO_TRY(detail::check_view("background_lab", in.background_lab, 1u << 3));
-    CAMO_TRY(detail::check_view("background_map", in.background_map, 1u << 1));
-    CAMO_TRY(detail::check_view("target_map", in.target_map, 1u << 1));
-    CAMO_TRY(detail::check_view("region", in.region, 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
-    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
-    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
-    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
+    CAMO_DETAIL_CHECK(detail::check_view("background_rgb", in.background_rgb, (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(detail::check_view("background_lab", in.background_lab, 1u << 3));
+    CAMO_DETAIL_CHECK(detail::check_view("background_map", in.background_map, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_view("target_map", in.target_map, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_view("region", in.region, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
     if (o.patch_size < 3 || o.patch_size % 2 == 0 || o.patch_size > 15)
         return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size,
                              " is not allowed: must be odd and in [3, 15]");
     if (o.patch_size > in.background_rgb.width() || o.patch_size > in.background_rgb.height())
         return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size, " is larger than the ",
                              in.background_rgb.width(), "x", in.background_rgb.height(), " background");
-    CAMO_TRY(detail::check_range("alpha_known", o.alpha_known, 0.0, 1.0));
-    CAMO_TRY(detail::check_range("covered_bonus", o.covered_bonus, 0.0, 1e6));
-    CAMO_TRY(detail::check_range("distance_penalty", o.distance_penalty, 0.0, 1e6));
-    CAMO_TRY(detail::check_range("map_weight", o.map_weight, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("alpha_known", o.alpha_known, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range("covered_bonus", o.covered_bonus, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("distance_penalty", o.distance_penalty, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("map_weight", o.map_weight, 0.0, 1e6));
     if (o.seam_sweeps < 0)
         return detail::error(Errc::invalid_argument, "seam_sweeps = ", o.seam_sweeps, " is not allowed: must be >= 0");
-    CAMO_TRY(detail::check_range("coherence", o.coherence, 0.0, 10.0));
+    CAMO_DETAIL_CHECK(detail::check_range("coherence", o.coherence, 0.0, 10.0));
     if (o.clusters < 1)
         return detail::error(Errc::invalid_argument, "clusters = ", o.clusters, " is not allowed: must be at least 1");
     if (o.boundary_stride < 1 || o.interior_stride < 1)
