@@ -6,12 +6,19 @@
 #include "io.hpp"
 
 #include <cerrno>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <new>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <sys/stat.h>
+#include <unistd.h>
 
 #ifndef CAMO_ASSET_DIR
 #define CAMO_ASSET_DIR "examples/assets"
@@ -48,7 +55,7 @@ const char* kHelp =
     "  --critical MASK     regions of the preceding figure (its own pixel frame) never covered by\n"
     "                      distracting segments (eyes, nose)\n"
     "  --distractors R     share of the candidate distracting segments to paste, in [0, 1]\n"
-    "  --seed N            random seed (same inputs + seed = same image), default 1\n"
+    "  --seed N            random seed in [0, 2^64-1] (same inputs + seed = same image), default 1\n"
     "  --output OUT.png    the camouflage image\n"
     "  --answer-key K.png  8-bit map: 0 background, k for the pixels of figure k\n"
     "  --answer-overlay F  the image dimmed with each figure outlined and numbered\n"
@@ -66,7 +73,11 @@ const char* kHelp =
     "  With --at, only the local refinement around that placement is run.\n"
     "  --top N             how many placements (default 10)\n"
     "\n"
-    "exit codes: 0 success, 2 usage error, 3 unreadable input, 4 processing error, 5 output error\n";
+    "outputs: '-' is stdout; devices and FIFOs are written into, regular files replaced only when\n"
+    "  every output is complete (see README.md, The CLI)\n"
+    "\n"
+    "exit codes: 0 success, 2 usage error, 3 unreadable input, 4 processing error, 5 output error,\n"
+    "  130/143/153 interrupted (SIGINT/SIGTERM/SIGXFSZ)\n";
 
 struct FigureArg {
     std::string path, mask, critical;
@@ -93,12 +104,68 @@ int fail(int code, const std::string& msg) {
     return code;
 }
 
+/// A strict decimal number: digits, one optional sign, '.', an exponent; no spaces, no hex, no
+/// NaN or infinity, nothing after it, nothing that overflows (or underflows to a denormal).
 bool parse_double(const std::string& s, double& v) {
-    if (s.empty()) return false;
+    if (s.empty() || s.size() > 64) return false;
+    for (const char c : s)
+        if (!((c >= '0' && c <= '9') || c == '.' || c == 'e' || c == 'E' || c == '+' || c == '-')) return false;
     char* end = nullptr;
     errno = 0;
-    v = std::strtod(s.c_str(), &end);
-    return end && *end == '\0' && errno == 0;
+    const double d = std::strtod(s.c_str(), &end);
+    if (!end || *end != '\0' || errno != 0 || !std::isfinite(d)) return false;
+    v = d;
+    return true;
+}
+
+/// A strict decimal number for FLAG within [lo, hi]; a usage message naming the flag if not.
+bool number_arg(const std::string& flag, const std::string& s, double lo, double hi, double& v, std::string& msg) {
+    double d = 0;
+    if (!parse_double(s, d)) {
+        msg = flag + " '" + s + "' is not allowed: give a finite decimal number in [" + camo::detail::num(lo) + ", " +
+              camo::detail::num(hi) + "]";
+        return false;
+    }
+    if (d < lo || d > hi) {
+        msg = flag + " " + s + " is not allowed: give a number in [" + camo::detail::num(lo) + ", " + camo::detail::num(hi) + "]";
+        return false;
+    }
+    v = d;
+    return true;
+}
+
+/// A strict unsigned decimal integer (digits only: no sign, no spaces) in [lo, hi].
+bool parse_uint(const std::string& s, unsigned long long lo, unsigned long long hi, unsigned long long& v) {
+    if (s.empty() || s.size() > 40) return false;
+    for (const char c : s)
+        if (c < '0' || c > '9') return false;
+    char* end = nullptr;
+    errno = 0;
+    const unsigned long long u = std::strtoull(s.c_str(), &end, 10);
+    if (!end || *end != '\0' || errno != 0 || u < lo || u > hi) return false;
+    v = u;
+    return true;
+}
+
+/// The library's names of the options the CLI sets, as the CLI's flags.
+std::string cli_names(std::string m) {
+    const char* const map[][2] = {{"distractor_ratio = ", "--distractors "}, {"angle_deg = ", "--angle "},
+                                  {"scale = ", "--scale "},                {"lambda = ", "--lambda "},
+                                  {"(Limits::max_memory_bytes)", "(the memory limit)"},
+                                  {"(Limits::max_pixels)", "(the pixel limit)"},
+                                  {"synthesis.patch_size", "the patch size"}};
+    for (const auto& p : map)
+        for (std::size_t at = m.find(p[0]); at != std::string::npos; at = m.find(p[0], at + std::strlen(p[1])))
+            m.replace(at, std::strlen(p[0]), p[1]);
+    return m;
+}
+
+/// A library error as the CLI's exit code: a flag's value out of range (the message names the
+/// flag) is a usage error, the rest processing errors.
+int fail_status(const camo::Status& s, const std::string& prefix = std::string()) {
+    const std::string m = cli_names(s.message());
+    const bool flag = s.code() == camo::Errc::invalid_argument && m.find("--") != std::string::npos;
+    return fail(flag ? usage_error : processing_error, prefix + m);
 }
 
 bool parse_difficulty(const std::string& s, camo::Difficulty& d) {
@@ -117,7 +184,10 @@ int parse(int argc, char** argv, Args& a) {
         const std::string opt = argv[i];
         auto need = [&](std::string& out) -> bool {
             if (i + 1 >= argc) return false;
-            out = argv[++i];
+            const std::string next = argv[i + 1];
+            if (next.size() > 2 && next.rfind("--", 0) == 0) return false;  // the next option, not a value
+            out = next;
+            ++i;
             return true;
         };
         std::string v;
@@ -134,7 +204,11 @@ int parse(int argc, char** argv, Args& a) {
             continue;
         }
         if (opt.rfind("--", 0) != 0) return fail(usage_error, "unexpected argument '" + opt + "'");
-        if (!need(v)) return fail(usage_error, "option " + opt + " needs a value");
+        if (!need(v))
+            return fail(usage_error, "option " + opt + " needs a value" +
+                                         (i + 1 < argc ? std::string(", not the option ") + argv[i + 1] +
+                                                             " (a file whose name starts with -- can be given as ./--name)"
+                                                       : std::string()));
         if (opt == "--background") a.background = v;
         else if (opt == "--figure") {
             a.figures.push_back(FigureArg());
@@ -148,12 +222,15 @@ int parse(int argc, char** argv, Args& a) {
                 const std::size_t comma = v.find(',');
                 if (comma == std::string::npos || !parse_double(v.substr(0, comma), f.at.x) ||
                     !parse_double(v.substr(comma + 1), f.at.y))
-                    return fail(usage_error, "--at " + v + " is not allowed: give the figure's centre as X,Y, e.g. --at 300,200");
+                    return fail(usage_error, "--at " + v +
+                                                 " is not allowed: give the figure's centre as X,Y (finite decimal numbers), e.g. --at 300,200");
                 f.has_at = true;
             } else if (opt == "--angle") {
-                if (!parse_double(v, f.at.angle_deg)) return fail(usage_error, "--angle " + v + " is not a number");
-            } else if (!parse_double(v, f.at.scale)) {
-                return fail(usage_error, "--scale " + v + " is not a number");
+                std::string msg;
+                if (!number_arg("--angle", v, -3600, 3600, f.at.angle_deg, msg)) return fail(usage_error, msg);
+            } else {
+                std::string msg;
+                if (!number_arg("--scale", v, 1e-6, 64, f.at.scale, msg)) return fail(usage_error, msg);
             }
         } else if (opt == "--difficulty") {
             camo::Difficulty d;
@@ -165,14 +242,17 @@ int parse(int argc, char** argv, Args& a) {
                 a.figures.back().difficulty = d;
             }
         } else if (opt == "--lambda") {
-            if (!parse_double(v, a.options.lambda)) return fail(usage_error, "--lambda " + v + " is not a number");
+            std::string msg;
+            if (!number_arg("--lambda", v, 0, 1, a.options.lambda, msg)) return fail(usage_error, msg);
         } else if (opt == "--distractors") {
-            if (!parse_double(v, a.options.distractor_ratio)) return fail(usage_error, "--distractors " + v + " is not a number");
+            std::string msg;
+            if (!number_arg("--distractors", v, 0, 1, a.options.distractor_ratio, msg)) return fail(usage_error, msg);
         } else if (opt == "--seed") {
-            char* end = nullptr;
-            const unsigned long long s = std::strtoull(v.c_str(), &end, 10);
-            if (v.empty() || !end || *end || v[0] == '-') return fail(usage_error, "--seed " + v + " is not a non-negative integer");
-            a.options.seed = s;
+            unsigned long long s = 0;
+            if (!parse_uint(v, 0, std::numeric_limits<std::uint64_t>::max(), s))
+                return fail(usage_error, "--seed '" + v + "' is not allowed: give a whole number in [0, " +
+                                             std::to_string(std::numeric_limits<std::uint64_t>::max()) + "] (digits only)");
+            a.options.seed = static_cast<std::uint64_t>(s);
         } else if (opt == "--output") a.output = v;
         else if (opt == "--answer-key") a.answer_key = v;
         else if (opt == "--answer-overlay") a.overlay = v;
@@ -185,10 +265,9 @@ int parse(int argc, char** argv, Args& a) {
             else return fail(usage_error, "--method " + v + " is not allowed: camo, alpha, poisson, texture-transfer or poisson-texture");
         }
         else if (opt == "--top") {
-            char* end = nullptr;
-            const long t = std::strtol(v.c_str(), &end, 10);
-            if (v.empty() || !end || *end || t < 1 || t > 1000)
-                return fail(usage_error, "--top " + v + " is not allowed: give a whole number in [1, 1000]");
+            unsigned long long t = 0;
+            if (!parse_uint(v, 1, 1000, t))
+                return fail(usage_error, "--top '" + v + "' is not allowed: give a whole number in [1, 1000]");
             a.top = static_cast<int>(t);
         }
         else return fail(usage_error, "unknown option " + opt);
@@ -203,8 +282,99 @@ bool progress_printer(const char* stage, double fraction) {
     return true;
 }
 
+/// One output path and the flag that named it.
+struct OutArg {
+    const char* flag;
+    std::string path;
+};
+
+/// True if `name` is the name of a stage image ("05_scaffold.png": two digits, '_', ".png").
+bool stage_like(const std::string& name) {
+    return name.size() > 7 && name[0] >= '0' && name[0] <= '9' && name[1] >= '0' && name[1] <= '9' && name[2] == '_' &&
+           name.compare(name.size() - 4, 4, ".png") == 0;
+}
+
+/// The checks of every output before any work: each can be written (its directory is there and
+/// writable, it is not a directory), no two name the same file, none names an input, and the
+/// stage directory can be created and holds no input (or other output) a stage image could
+/// overwrite. Returns ok or the exit code (after the message).
+int check_outputs(const std::vector<OutArg>& outs, const std::string& stages, const std::vector<OutArg>& inputs) {
+    std::string err;
+    std::vector<camo_io::FileId> ids;
+    for (const OutArg& o : outs) {
+        camo_io::OutputTarget t;
+        if (!camo_io::check_output(o.path, t, err)) return fail(output_error, err + " (" + o.flag + ")");
+        ids.push_back(camo_io::file_id(o.path));
+    }
+    for (std::size_t i = 0; i < outs.size(); ++i)
+        for (std::size_t j = i + 1; j < outs.size(); ++j)
+            if (camo_io::same_id(ids[i], ids[j]) && !ids[i].is_char_device)
+                return fail(usage_error, std::string(outs[i].flag) + " " + outs[i].path + " and " + outs[j].flag + " " +
+                                             outs[j].path + " name the same file: give each output its own");
+    std::vector<camo_io::FileId> in_ids;
+    for (const OutArg& in : inputs) in_ids.push_back(camo_io::file_id(in.path));
+    for (std::size_t i = 0; i < outs.size(); ++i)
+        for (std::size_t k = 0; k < inputs.size(); ++k)
+            if (outs[i].path == inputs[k].path || camo_io::same_id(ids[i], in_ids[k]))
+                return fail(usage_error, "output " + outs[i].path + " (" + outs[i].flag + ") is also an input (" +
+                                             inputs[k].flag + " " + inputs[k].path + "): refusing to overwrite an input");
+    if (stages.empty()) return ok;
+    struct stat st;
+    if (::stat(stages.c_str(), &st) == 0) {
+        if (!S_ISDIR(st.st_mode)) return fail(output_error, stages + ": exists and is not a directory (--stages)");
+        if (::access(stages.c_str(), W_OK | X_OK) != 0)
+            return fail(output_error, stages + ": cannot write in the directory: " + std::strerror(errno) + " (--stages)");
+        const camo_io::FileId dir = camo_io::file_id(stages);
+        auto inside = [&](const std::string& p) {
+            return stage_like(camo_io::detail::base_of(p)) && camo_io::same_id(camo_io::file_id(camo_io::detail::dir_of(p)), dir);
+        };
+        for (const OutArg& in : inputs)
+            if (inside(in.path))
+                return fail(usage_error, "--stages " + stages + " holds the input " + in.path + " (" + in.flag +
+                                             "), which a stage image would overwrite: choose another --stages directory");
+        for (const OutArg& o : outs)
+            if (o.path != "-" && inside(o.path))
+                return fail(usage_error, "--stages " + stages + " would overwrite " + o.path + " (" + o.flag +
+                                             "): choose another --stages directory or output name");
+    } else {
+        if (errno != ENOENT) return fail(output_error, stages + ": cannot use the path: " + std::strerror(errno) + " (--stages)");
+        camo_io::OutputTarget t;  // the directory can be created: its parent is there and writable
+        std::string p = stages;
+        while (p.size() > 1 && p.back() == '/') p.pop_back();
+        if (!camo_io::check_output(p, t, err)) return fail(output_error, err + " (--stages)");
+        const camo_io::FileId sid = camo_io::file_id(p);
+        for (std::size_t i = 0; i < outs.size(); ++i)
+            if (camo_io::same_id(ids[i], sid))
+                return fail(usage_error, std::string("--stages ") + stages + " and " + outs[i].flag + " " + outs[i].path +
+                                             " name the same path: give each output its own");
+    }
+    return ok;
+}
+
+std::vector<OutArg> generate_outputs(const Args& a) {
+    std::vector<OutArg> outs;
+    const OutArg all[] = {{"--output", a.output}, {"--answer-key", a.answer_key}, {"--answer-overlay", a.overlay},
+                          {"--report", a.report}};
+    for (const OutArg& o : all)
+        if (!o.path.empty()) outs.push_back(o);
+    return outs;
+}
+
+std::vector<OutArg> inputs_of(const Args& a) {
+    std::vector<OutArg> in;
+    if (!a.background.empty()) in.push_back({"--background", a.background});
+    for (const FigureArg& f : a.figures) {
+        in.push_back({"--figure", f.path});
+        if (!f.mask.empty()) in.push_back({"--mask", f.mask});
+        if (!f.critical.empty()) in.push_back({"--critical", f.critical});
+    }
+    return in;
+}
+
+/// Writes every output completely or none of them (camo_io::OutputBatch).
 int write_outputs(const Args& a, const camo::Result& r) {
     std::string err;
+    camo_io::OutputBatch batch;
     struct Out {
         const std::string* path;
         const camo::Image<std::uint8_t>* img;
@@ -214,35 +384,106 @@ int write_outputs(const Args& a, const camo::Result& r) {
     const Out outs[] = {{&a.output, &r.image}, {&a.answer_key, &r.answer_key}, {&a.overlay, &overlay}};
     for (const Out& o : outs) {
         if (o.path->empty()) continue;
-        if (!camo_io::write_png(*o.path, o.img->cview(), err)) return fail(output_error, err);
+        std::vector<unsigned char> png;
+        if (!camo_io::encode_png(o.img->cview(), png, *o.path, err) || !batch.add(*o.path, std::move(png), err))
+            return fail(output_error, err);
     }
-    if (!a.report.empty() && !camo_io::write_text(a.report, r.report.to_json(), err)) return fail(output_error, err);
+    if (!a.report.empty()) {
+        const std::string json = r.report.to_json();
+        if (!batch.add(a.report, std::vector<unsigned char>(json.begin(), json.end()), err)) return fail(output_error, err);
+    }
     if (!a.stages.empty()) {
-        if (!camo_io::make_dir(a.stages, err)) return fail(output_error, err);
-        for (const camo::StageImage& s : r.stages)
-            if (!camo_io::write_png(a.stages + "/" + s.name + ".png", s.image.cview(), err)) return fail(output_error, err);
+        if (!batch.make_dir(a.stages, err)) return fail(output_error, err);
+        std::vector<camo_io::FileId> in_ids;
+        for (const OutArg& in : inputs_of(a)) in_ids.push_back(camo_io::file_id(in.path));
+        for (const camo::StageImage& s : r.stages) {
+            const std::string path = a.stages + "/" + s.name + ".png";
+            const camo_io::FileId id = camo_io::file_id(path);
+            for (const camo_io::FileId& in : in_ids)
+                if (camo_io::same_id(id, in)) return fail(output_error, path + ": is an input: refusing to overwrite it");
+            std::vector<unsigned char> png;
+            if (!camo_io::encode_png(s.image.cview(), png, path, err) || !batch.add(path, std::move(png), err))
+                return fail(output_error, err);
+        }
     }
+    if (!batch.commit(err)) return fail(output_error, err);
     return ok;
 }
 
-int load_scene(const Args& a, camo::Scene& scene) {
+/// The peak memory of camouflage() from the image headers alone (before anything is decoded):
+/// the estimate of camo::estimate_peak_bytes (pipeline.hpp), which validate() checks again
+/// after decoding.
+double estimate_peak_bytes(int bw, int bh, const std::vector<std::pair<int, int>>& figures, const camo::Options& opt) {
+    const double px = double(bw) * double(bh);
+    const double P = double(opt.synthesis.patch_size);
+    const double rows = double(opt.synthesis.max_database_rows);
+    const double database = rows * (P * P * 4.0) * 4.0 * 3.0;
+    double fig = 0;
+    for (const auto& f : figures) fig += 12.0 * px + 16.0 * double(f.first) * double(f.second);
+    return 100.0 * px + fig + database + 24.0 * 1024 * 1024;
+}
+
+int load_scene(const Args& a, camo::Scene& scene, bool check_memory) {
     std::string err;
+    // every file read and its header checked first: a file too large for the memory limit is
+    // refused before anything is decoded
+    const std::vector<OutArg> ins = inputs_of(a);
+    std::vector<std::vector<unsigned char>> bytes(ins.size());
+    std::vector<std::pair<int, int>> dims(ins.size());
+    for (std::size_t k = 0; k < ins.size(); ++k) {
+        if (!camo_io::read_file(ins[k].path, bytes[k], err)) return fail(input_error, err);
+        if (bytes[k].empty()) return fail(input_error, ins[k].path + ": the file is empty");
+        int w = 0, h = 0, c = 0;
+        if (!camo_io::image_info(bytes[k].data(), bytes[k].size(), ins[k].path, w, h, c, err)) return fail(input_error, err);
+        const camo::Status big = camo::detail::check_dims(ins[k].path.c_str(), w, h, c, 1, a.options.limits);
+        if (!big.ok()) return fail(input_error, cli_names(big.message()));
+        dims[k] = {w, h};
+    }
+    if (check_memory) {
+        std::vector<std::pair<int, int>> figs;
+        for (std::size_t k = 0; k < ins.size(); ++k)
+            if (std::strcmp(ins[k].flag, "--figure") == 0) figs.push_back(dims[k]);
+        const double need = estimate_peak_bytes(dims[0].first, dims[0].second, figs, a.options);
+        if (need > double(a.options.limits.max_memory_bytes))
+            return fail(input_error, a.background + ": the " + std::to_string(dims[0].first) + "x" +
+                                         std::to_string(dims[0].second) + " background with " + std::to_string(figs.size()) +
+                                         " figure(s) needs about " + camo::detail::num(need / 1048576.0) +
+                                         " MB at its peak; the limit is " +
+                                         camo::detail::num(double(a.options.limits.max_memory_bytes) / 1048576.0) +
+                                         " MB (refused from the image headers, before decoding)");
+    }
+    std::size_t next = 0;
+    auto decode = [&](camo::Image<std::uint8_t>& out) -> bool {
+        const std::size_t k = next++;
+        const bool done = camo_io::decode_image(bytes[k].data(), bytes[k].size(), ins[k].path, out, err);
+        bytes[k] = std::vector<unsigned char>();
+        return done;
+    };
     camo::Image<std::uint8_t> bg;
-    if (!camo_io::load_image(a.background, bg, err)) return fail(input_error, err);
+    if (!decode(bg)) return fail(input_error, err);
     scene = camo::Scene(bg.cview());
-    std::vector<camo::Image<std::uint8_t>> keep;
-    keep.reserve(a.figures.size() * 3);
     for (const FigureArg& f : a.figures) {
         camo::Image<std::uint8_t> img, mask, critical;
-        if (!camo_io::load_image(f.path, img, err)) return fail(input_error, err);
+        if (!decode(img)) return fail(input_error, err);
         if (!f.mask.empty()) {
-            if (!camo_io::load_image(f.mask, mask, err)) return fail(input_error, err);
+            if (!decode(mask)) return fail(input_error, err);
             camo::Expected<camo::Mask> m = camo::binarize(mask.cview(), 0);
             if (!m.ok()) return fail(input_error, f.mask + ": " + m.status().message());
+            if (camo::count_nonzero(m->cview()) == 0)
+                return fail(input_error, f.mask + ": no pixel of the mask is 128 or more (--mask: pixels of 128 and "
+                                                  "above, in its first channel, are the figure)");
             mask = std::move(m).value();
+        } else if (img.channels() == 2 || img.channels() == 4) {
+            const int c = img.channels() - 1;
+            bool inside = false;
+            for (int y = 0; y < img.height() && !inside; ++y)
+                for (int x = 0; x < img.width() && !inside; ++x) inside = img.at(x, y, c) >= 128;
+            if (!inside)
+                return fail(input_error, f.path + ": no pixel has alpha 128 or more: the figure's mask is its alpha "
+                                                  "channel thresholded at 128 (or give --mask M)");
         }
         if (!f.critical.empty()) {
-            if (!camo_io::load_image(f.critical, critical, err)) return fail(input_error, err);
+            if (!decode(critical)) return fail(input_error, err);
             camo::Expected<camo::Mask> m = camo::binarize(critical.cview(), 0);
             if (!m.ok()) return fail(input_error, f.critical + ": " + m.status().message());
             critical = std::move(m).value();
@@ -269,30 +510,21 @@ int run_generate(Args& a) {
     for (std::size_t k = 0; k < a.figures.size(); ++k)
         if (!a.figures[k].has_at)
             return fail(usage_error, "figure " + std::to_string(k + 1) + " (" + a.figures[k].path + ") needs --at X,Y");
-    // The CLI never overwrites its inputs.
-    std::vector<std::string> inputs{a.background};
-    for (const FigureArg& f : a.figures) {
-        inputs.push_back(f.path);
-        if (!f.mask.empty()) inputs.push_back(f.mask);
-        if (!f.critical.empty()) inputs.push_back(f.critical);
-    }
-    const std::string outs[] = {a.output, a.answer_key, a.overlay, a.report};
-    for (const std::string& o : outs)
-        for (const std::string& in : inputs)
-            if (!o.empty() && camo_io::same_file(o, in))
-                return fail(usage_error, "output " + o + " is also an input: refusing to overwrite an input");
+    // every output checked before any work; the CLI never overwrites its inputs
+    const int oc = check_outputs(generate_outputs(a), a.stages, inputs_of(a));
+    if (oc != ok) return oc;
 
     camo::Scene scene;
-    const int lc = load_scene(a, scene);
+    const int lc = load_scene(a, scene, true);
     if (lc != ok) return lc;
     if (!a.quiet) a.options.progress = progress_printer;
     if (a.refine) {
         for (camo::FigureSpec& spec : scene.figures) {
             camo::Expected<camo::PlacementSearch> ps =
                 camo::PlacementSearch::create(scene.background.cview(), spec.image.cview(), spec.mask.cview(), a.options, spec);
-            if (!ps.ok()) return fail(processing_error, spec.name + ": " + ps.status().message());
+            if (!ps.ok()) return fail_status(ps.status(), spec.name + ": ");
             camo::Expected<camo::PlacementScore> best = ps->refine(spec.at);
-            if (!best.ok()) return fail(processing_error, spec.name + ": " + best.status().message());
+            if (!best.ok()) return fail_status(best.status(), spec.name + ": ");
             if (!a.quiet)
                 std::fprintf(stderr, "refined %s: (%g, %g) angle %g -> (%.1f, %.1f) angle %.1f, energy %.3f\n", spec.name.c_str(),
                              spec.at.x, spec.at.y, spec.at.angle_deg, best->at.x, best->at.y, best->at.angle_deg, best->energy);
@@ -309,8 +541,7 @@ int run_generate(Args& a) {
             return e.status();
         }
     }();
-    if (!r.ok()) return fail(r.status().code() == camo::Errc::internal ? processing_error
-                             : processing_error, r.status().message());
+    if (!r.ok()) return fail_status(r.status());
     const int code = write_outputs(a, r.value());
     if (code == ok && !a.quiet) {
         for (const std::string& w : r->report.warnings) std::fprintf(stderr, "camo: warning: %s\n", w.c_str());
@@ -322,29 +553,29 @@ int run_generate(Args& a) {
 int run_search(Args& a) {
     if (a.background.empty()) return fail(usage_error, "search needs --background");
     if (a.figures.size() != 1) return fail(usage_error, "search needs exactly one --figure");
-    if (!a.output.empty())
-        for (const std::string& in : {a.background, a.figures[0].path, a.figures[0].mask})
-            if (!in.empty() && camo_io::same_file(a.output, in))
-                return fail(usage_error, "output " + a.output + " is also an input: refusing to overwrite an input");
+    std::vector<OutArg> outs;
+    if (!a.output.empty()) outs.push_back({"--output", a.output});
+    const int oc = check_outputs(outs, std::string(), inputs_of(a));
+    if (oc != ok) return oc;
     camo::Scene scene;
-    const int lc = load_scene(a, scene);
+    const int lc = load_scene(a, scene, false);
     if (lc != ok) return lc;
     const camo::FigureSpec& spec = scene.figures[0];
     camo::Expected<camo::PlacementSearch> ps =
         camo::PlacementSearch::create(scene.background.cview(), spec.image.cview(), spec.mask.cview(), a.options, spec);
-    if (!ps.ok()) return fail(processing_error, ps.status().message());
+    if (!ps.ok()) return fail_status(ps.status());
     camo::SearchOptions so;
     so.top = a.top;
     std::vector<camo::PlacementScore> found;
     if (a.figures[0].has_at) {
         camo::Expected<camo::PlacementScore> r = ps->refine(spec.at, so);
-        if (!r.ok()) return fail(processing_error, r.status().message());
+        if (!r.ok()) return fail_status(r.status());
         found.push_back(r.value());
     } else {
         camo::ProgressFn progress;
         if (!a.quiet) progress = progress_printer;
         camo::Expected<std::vector<camo::PlacementScore>> r = ps->global(spec.at, so, progress);
-        if (!r.ok()) return fail(processing_error, r.status().message());
+        if (!r.ok()) return fail_status(r.status());
         found = std::move(r).value();
     }
     camo::JsonWriter j;
@@ -359,11 +590,11 @@ int run_search(Args& a) {
     j.end_array();
     j.end_object();
     const std::string text = j.str() + "\n";
+    std::string err;
     if (a.output.empty()) {
-        std::fputs(text.c_str(), stdout);
+        if (!camo_io::write_stdout(text, err)) return fail(output_error, err);
         return ok;
     }
-    std::string err;
     if (!camo_io::write_text(a.output, text, err)) return fail(output_error, err);
     return ok;
 }
@@ -398,13 +629,17 @@ int run_demo(Args& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    camo_io::install_signal_handlers();
+    std::string err;
     if (argc >= 2 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0 ||
                       std::strcmp(argv[1], "help") == 0)) {
-        std::fputs(kHelp, stdout);
+        if (!camo_io::write_stdout(kHelp, err)) return fail(output_error, err);
         return ok;
     }
     if (argc >= 2 && std::strcmp(argv[1], "--version") == 0) {
-        std::printf("camo %d.%d.%d\n", CAMO_VERSION_MAJOR, CAMO_VERSION_MINOR, CAMO_VERSION_PATCH);
+        const std::string v = "camo " + std::to_string(CAMO_VERSION_MAJOR) + "." + std::to_string(CAMO_VERSION_MINOR) + "." +
+                              std::to_string(CAMO_VERSION_PATCH) + "\n";
+        if (!camo_io::write_stdout(v, err)) return fail(output_error, err);
         return ok;
     }
     Args a;
@@ -415,7 +650,7 @@ int main(int argc, char** argv) {
         if (a.command == "demo") return run_demo(a);
         if (a.command == "search") return run_search(a);
     } catch (const camo::Error& e) {
-        return fail(processing_error, e.what());
+        return fail_status(e.status());
     } catch (const std::bad_alloc&) {
         return fail(processing_error, "out of memory");
     }

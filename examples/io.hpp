@@ -6,12 +6,19 @@
 
 #include <camo/image.hpp>
 
+#include <cerrno>
+#include <csignal>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <string>
 #include <vector>
 
+#include <climits>
+#include <fcntl.h>
+#include <sys/random.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -69,10 +76,13 @@ inline bool sanitize_png(const unsigned char* d, std::size_t n, std::vector<unsi
 /// nothings/stb #1289) and scans that use a Huffman table no DHT defined (it decodes with
 /// uninitialised tables: "index out of bounds" under UBSan, found by tests/fuzz/fuzz_load.cpp).
 /// Walks the markers the way stb does: segments by their length, entropy-coded data after SOS
-/// up to the next marker that is not a restart or a stuffed zero.
+/// up to the next marker that is not a restart or a stuffed zero. At most max_jpeg_scans scans.
+constexpr int max_jpeg_scans = 256;
+
 inline bool check_jpeg(const unsigned char* d, std::size_t n, std::string& why) {
     bool defined[2][4] = {{false, false, false, false}, {false, false, false, false}};
     bool progressive = false;
+    int scans = 0;
     std::size_t p = 2;
     while (p < n) {
         if (d[p] != 0xFF) {  // entropy-coded data: on to the next marker
@@ -100,6 +110,11 @@ inline bool check_jpeg(const unsigned char* d, std::size_t n, std::string& why) 
         const unsigned char* s = d + p + 4;
         const std::size_t sl = len - 2;
         if (m == 0xC2 || m == 0xC6 || m == 0xCA || m == 0xCE) progressive = true;
+        if (m == 0xDA && ++scans > max_jpeg_scans) {  // stb re-decodes per scan: 12,000 scans took 24 s
+            why = "corrupt JPEG: more than " + std::to_string(max_jpeg_scans) +
+                  " scans (a real progressive JPEG has about 10; this one would take minutes to decode)";
+            return false;
+        }
         if (m == 0xC4) {  // DHT: one or more tables
             std::size_t q = 0;
             while (q < sl) {
@@ -145,33 +160,77 @@ inline bool check_jpeg(const unsigned char* d, std::size_t n, std::string& why) 
 
 }  // namespace detail
 
-/// Reads a whole file into memory (at most max_bytes). On failure returns false and sets `err`.
+/// The largest file worth reading for an image within `lim`: 8 bytes a pixel (16-bit RGBA,
+/// stored uncompressed) plus 16 MB for the container.
+inline std::size_t read_cap(const camo::Limits& lim = camo::Limits()) {
+    const std::size_t slack = std::size_t(16) << 20;
+    const std::size_t maxs = static_cast<std::size_t>(-1);
+    if (lim.max_pixels > (maxs - slack) / 8) return maxs;
+    return lim.max_pixels * 8 + slack;
+}
+
+/// What kind of file a mode is, for messages ("a directory", "a FIFO", ...).
+inline const char* file_kind(mode_t m) {
+    if (S_ISDIR(m)) return "a directory";
+    if (S_ISFIFO(m)) return "a FIFO (named pipe)";
+    if (S_ISCHR(m)) return "a character device";
+    if (S_ISBLK(m)) return "a block device";
+    if (S_ISSOCK(m)) return "a socket";
+    if (S_ISREG(m)) return "a regular file";
+    return "not a regular file";
+}
+
+/// Reads a whole regular file into memory (at most max_bytes, by default read_cap()). FIFOs,
+/// devices and directories are refused without reading (a FIFO without a writer would block,
+/// /dev/zero never ends). On failure returns false and sets `err` ("<path>: <reason>").
 inline bool read_file(const std::string& path, std::vector<unsigned char>& bytes, std::string& err,
-                      std::size_t max_bytes = std::size_t(1) << 30) {
-    FILE* f = std::fopen(path.c_str(), "rb");
-    if (!f) {
-        err = path + ": cannot open the file for reading";
+                      std::size_t max_bytes = read_cap()) {
+    bytes.clear();
+    const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+    if (fd < 0) {
+        err = path + ": cannot open the file for reading: " + std::strerror(errno);
         return false;
     }
-    bytes.clear();
+    struct stat st;
+    if (::fstat(fd, &st) != 0) {
+        err = path + ": cannot read the file: " + std::strerror(errno);
+        ::close(fd);
+        return false;
+    }
+    if (!S_ISREG(st.st_mode)) {
+        err = path + ": is " + file_kind(st.st_mode) + ", not a regular file: give an image file";
+        ::close(fd);
+        return false;
+    }
+    if (st.st_size > 0 && static_cast<unsigned long long>(st.st_size) > max_bytes) {
+        err = path + ": the file has " + std::to_string(static_cast<long long>(st.st_size) >> 20) +
+              " MB, more than any image within the pixel limit needs (" + std::to_string(max_bytes >> 20) + " MB)";
+        ::close(fd);
+        return false;
+    }
+    const int flags = ::fcntl(fd, F_GETFL);
+    if (flags >= 0) (void)::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
+    if (st.st_size > 0) bytes.reserve(static_cast<std::size_t>(st.st_size));
     unsigned char buf[1 << 16];
-    std::size_t got;
-    while ((got = std::fread(buf, 1, sizeof buf, f)) > 0) {
-        if (bytes.size() + got > max_bytes) {
-            std::fclose(f);
+    while (true) {
+        const ssize_t got = ::read(fd, buf, sizeof buf);
+        if (got < 0) {
+            if (errno == EINTR) continue;
+            err = path + ": reading failed: " + std::strerror(errno);
+            ::close(fd);
+            bytes.clear();
+            return false;
+        }
+        if (got == 0) break;
+        if (bytes.size() + static_cast<std::size_t>(got) > max_bytes) {  // (a file that grows while read)
+            ::close(fd);
             bytes.clear();
             err = path + ": the file is larger than " + std::to_string(max_bytes >> 20) + " MB";
             return false;
         }
         bytes.insert(bytes.end(), buf, buf + got);
     }
-    const bool failed = std::ferror(f) != 0;
-    std::fclose(f);
-    if (failed) {
-        bytes.clear();
-        err = path + ": reading failed";
-        return false;
-    }
+    ::close(fd);
     return true;
 }
 
@@ -239,7 +298,11 @@ inline bool decode_image(const unsigned char* data, std::size_t size, const std:
     unsigned char* px = stbi_load_from_memory(data, n, &w, &h, &c, 0);
     if (!px) {
         const char* reason = stbi_failure_reason();
-        err = name + ": not a readable image (" + (reason ? reason : "unknown reason") + ")";
+        bool truncated_jpeg = size >= 2 && data[0] == 0xFF && data[1] == 0xD8;
+        for (std::size_t i = 0; truncated_jpeg && i + 1 < size; ++i)
+            if (data[i] == 0xFF && data[i + 1] == 0xD9) truncated_jpeg = false;
+        err = name + ": " + (truncated_jpeg ? "truncated JPEG (no end-of-image marker): " : "") +
+              "not a readable image (" + (reason ? reason : "unknown reason") + ")";
         return false;
     }
     const camo::Status st = camo::detail::check_dims(name.c_str(), w, h, c, 1);
@@ -273,49 +336,490 @@ inline bool same_file(const std::string& a, const std::string& b) {
     return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }
 
+// ---------------------------------------------------------------------------------------------
+// Writing outputs: nothing lost, nothing overwritten.
+//  * A regular file (or a path that does not exist yet) is written to a temporary file in the
+//    same directory, created exclusively (O_CREAT|O_EXCL|O_NOFOLLOW, a random 16-character name,
+//    so it fits NAME_MAX beside any valid target name), written with checked write() calls,
+//    fsync'ed and closed (checked), then renamed over the target. A symbolic link to a regular
+//    file keeps the link: the file it points to is replaced. The new file's mode is the old
+//    file's, or 0666 minus the umask.
+//  * A character device or a FIFO (/dev/null, /dev/stdout, a pipe) is written straight into,
+//    never replaced; a FIFO without a reader is refused (it would block). "-" is stdout.
+//    Directories, block devices, sockets and dangling links are refused.
+//  * An OutputBatch writes every regular output to its temporary file first, then the streams,
+//    then renames: a failure (ENOSPC, EFBIG, ...) anywhere leaves no output and no temporary file.
+//  * install_signal_handlers(): SIGINT, SIGTERM and SIGXFSZ remove the temporary files (and a
+//    directory the batch created) and exit 128 + the signal (130, 143, 153). SIGXFSZ raised by
+//    our own write past `ulimit -f` turns into EFBIG for that write instead. SIGPIPE is ignored:
+//    a closed pipe is EPIPE, an output error.
+
 namespace detail {
-inline std::string temp_name(const std::string& path) {
-    return path + ".tmp" + std::to_string(static_cast<long long>(::getpid()));
+
+/// The files to remove on a signal: fixed storage, read by the signal handler.
+struct CleanupRegistry {
+    static constexpr int n = 64;
+    char path[n][PATH_MAX];
+    volatile std::sig_atomic_t used[n];
+    char dir[PATH_MAX];
+    volatile std::sig_atomic_t dir_used;
+    volatile std::sig_atomic_t in_write;
+    volatile std::sig_atomic_t xfsz;
+};
+inline CleanupRegistry g_cleanup;  // zero-initialised
+
+inline void remove_registered() {  // async-signal-safe
+    for (int i = 0; i < CleanupRegistry::n; ++i)
+        if (g_cleanup.used[i]) {
+            ::unlink(g_cleanup.path[i]);
+            g_cleanup.used[i] = 0;
+        }
+    if (g_cleanup.dir_used) {
+        ::rmdir(g_cleanup.dir);
+        g_cleanup.dir_used = 0;
+    }
 }
-inline bool commit(const std::string& tmp, const std::string& path, std::string& err) {
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        std::remove(tmp.c_str());
-        err = path + ": cannot write the file (rename of the temporary file failed)";
+
+inline void on_signal(int sig) {
+    if (sig == SIGXFSZ && g_cleanup.in_write) {  // our write went past the file size limit: EFBIG
+        g_cleanup.xfsz = 1;
+        return;
+    }
+    remove_registered();
+    ::_exit(128 + sig);
+}
+
+/// Blocks the cleanup signals while a registry entry and the file it names change together.
+struct SignalBlock {
+    sigset_t old;
+    SignalBlock() {
+        sigset_t s;
+        sigemptyset(&s);
+        sigaddset(&s, SIGINT);
+        sigaddset(&s, SIGTERM);
+        sigaddset(&s, SIGXFSZ);
+        sigprocmask(SIG_BLOCK, &s, &old);
+    }
+    ~SignalBlock() { sigprocmask(SIG_SETMASK, &old, nullptr); }
+    SignalBlock(const SignalBlock&) = delete;
+    SignalBlock& operator=(const SignalBlock&) = delete;
+};
+
+inline int register_temp(const std::string& p) {  // with the signals blocked
+    if (p.size() >= PATH_MAX) return -1;
+    for (int i = 0; i < CleanupRegistry::n; ++i)
+        if (!g_cleanup.used[i]) {
+            std::memcpy(g_cleanup.path[i], p.c_str(), p.size() + 1);
+            g_cleanup.used[i] = 1;
+            return i;
+        }
+    return -1;
+}
+
+inline std::uint64_t random_u64() {
+    std::uint64_t v = 0;
+    if (::getrandom(&v, sizeof v, GRND_NONBLOCK) == static_cast<ssize_t>(sizeof v)) return v;
+    static std::uint64_t counter = 0;  // fallback: time, pid and a counter, mixed (splitmix64)
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    v = static_cast<std::uint64_t>(ts.tv_nsec) ^ (static_cast<std::uint64_t>(ts.tv_sec) << 30) ^
+        (static_cast<std::uint64_t>(::getpid()) << 48) ^ (++counter * 0x9E3779B97F4A7C15ull);
+    v = (v ^ (v >> 30)) * 0xBF58476D1CE4E5B9ull;
+    v = (v ^ (v >> 27)) * 0x94D049BB133111EBull;
+    return v ^ (v >> 31);
+}
+
+inline mode_t current_umask() {
+    static const mode_t m = [] {
+        const mode_t u = ::umask(022);
+        ::umask(u);
+        return u;
+    }();
+    return m;
+}
+
+inline std::string dir_of(const std::string& p) {
+    const std::size_t slash = p.find_last_of('/');
+    if (slash == std::string::npos) return ".";
+    if (slash == 0) return "/";
+    return p.substr(0, slash);
+}
+inline std::string base_of(const std::string& p) {
+    const std::size_t slash = p.find_last_of('/');
+    return slash == std::string::npos ? p : p.substr(slash + 1);
+}
+
+inline std::string os_error(int e) {
+    std::string s = std::strerror(e);
+    if (e == EFBIG) s += " (the file size limit, ulimit -f)";
+    return s;
+}
+
+/// write() until done; false with `e` = errno on an error.
+inline bool write_all(int fd, const unsigned char* p, std::size_t n, int& e) {
+    g_cleanup.xfsz = 0;
+    g_cleanup.in_write = 1;
+    bool ok = true;
+    while (n > 0) {
+        const ssize_t k = ::write(fd, p, n < (std::size_t(1) << 30) ? n : (std::size_t(1) << 30));
+        if (k < 0) {
+            if (errno == EINTR && !g_cleanup.xfsz) continue;
+            e = g_cleanup.xfsz ? EFBIG : errno;
+            ok = false;
+            break;
+        }
+        if (k == 0) {
+            e = EIO;
+            ok = false;
+            break;
+        }
+        p += k;
+        n -= static_cast<std::size_t>(k);
+    }
+    g_cleanup.in_write = 0;
+    return ok;
+}
+
+inline void png_to_vector(void* ctx, void* data, int size) {
+    std::vector<unsigned char>& v = *static_cast<std::vector<unsigned char>*>(ctx);
+    const unsigned char* p = static_cast<const unsigned char*>(data);
+    v.insert(v.end(), p, p + size);
+}
+
+}  // namespace detail
+
+/// Installs the signal handlers described above (once, at the start of main()).
+inline void install_signal_handlers() {
+    struct sigaction sa;
+    std::memset(&sa, 0, sizeof sa);
+    sa.sa_handler = detail::on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaddset(&sa.sa_mask, SIGINT);
+    sigaddset(&sa.sa_mask, SIGTERM);
+    sigaddset(&sa.sa_mask, SIGXFSZ);
+    sa.sa_flags = 0;
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+    sigaction(SIGXFSZ, &sa, nullptr);
+    std::signal(SIGPIPE, SIG_IGN);
+    (void)detail::current_umask();
+}
+
+/// Encodes an image as PNG into memory. False (with `err`) if stb_image_write fails.
+inline bool encode_png(const camo::ConstImageView<std::uint8_t>& img, std::vector<unsigned char>& out,
+                       const std::string& name, std::string& err) {
+    out.clear();
+    if (img.empty() || !stbi_write_png_to_func(detail::png_to_vector, &out, img.width(), img.height(), img.channels(),
+                                               img.data(), static_cast<int>(img.stride()))) {
+        err = name + ": cannot encode the PNG image";
         return false;
     }
     return true;
 }
-}  // namespace detail
 
-/// Writes a PNG completely or not at all: to a temporary file beside it, then renamed.
-inline bool write_png(const std::string& path, const camo::ConstImageView<std::uint8_t>& img, std::string& err) {
-    const std::string tmp = detail::temp_name(path);
-    const int ok = stbi_write_png(tmp.c_str(), img.width(), img.height(), img.channels(), img.data(),
-                                  static_cast<int>(img.stride()));
-    if (!ok) {
-        std::remove(tmp.c_str());
-        err = path + ": cannot write the PNG file (is the directory there and writable?)";
+/// How an output path will be written (see the top of this section).
+struct OutputTarget {
+    enum Kind { file, stream, standard_output };
+    std::string path;      ///< as given
+    std::string resolved;  ///< file: the path the file is renamed to (symbolic links resolved)
+    Kind kind = file;
+    bool exists = false;
+    mode_t mode = 0666;
+};
+
+/// The checks before any work: the parent directory exists and can be written, the target is
+/// a regular file, a new name, a character device, a FIFO or "-". False (with `err`) if not.
+inline bool check_output(const std::string& path, OutputTarget& t, std::string& err) {
+    t = OutputTarget();
+    t.path = path;
+    if (path == "-") {
+        t.kind = OutputTarget::standard_output;
+        return true;
+    }
+    if (path.empty() || path.back() == '/') {
+        err = (path.empty() ? std::string("''") : path) + ": is not a file name";
         return false;
     }
-    return detail::commit(tmp, path, err);
+    struct stat ls, st;
+    std::string target = path;
+    if (::lstat(path.c_str(), &ls) == 0) {
+        if (::stat(path.c_str(), &st) != 0) {
+            err = path + ": is a symbolic link to a missing file (" + std::strerror(errno) + "): refusing to create it";
+            return false;
+        }
+        if (S_ISCHR(st.st_mode) || S_ISFIFO(st.st_mode)) {
+            if (::access(path.c_str(), W_OK) != 0) {
+                err = path + ": cannot write to " + file_kind(st.st_mode) + ": " + std::strerror(errno);
+                return false;
+            }
+            t.kind = OutputTarget::stream;
+            t.exists = true;
+            return true;
+        }
+        if (!S_ISREG(st.st_mode)) {
+            err = path + ": is " + file_kind(st.st_mode) + ": refusing to write an output there";
+            return false;
+        }
+        if (S_ISLNK(ls.st_mode)) {  // replace the file the link points to, keep the link
+            char buf[PATH_MAX];
+            if (!::realpath(path.c_str(), buf)) {
+                err = path + ": cannot resolve the symbolic link: " + std::strerror(errno);
+                return false;
+            }
+            target = buf;
+        }
+        t.exists = true;
+        t.mode = st.st_mode & 07777;
+    } else if (errno != ENOENT) {
+        err = path + ": cannot use the path: " + std::strerror(errno);
+        return false;
+    } else {
+        t.mode = 0666 & ~detail::current_umask();
+    }
+    const std::string dir = detail::dir_of(target);
+    struct stat ds;
+    if (::stat(dir.c_str(), &ds) != 0) {
+        err = path + ": the directory " + dir + " is not there (" + std::strerror(errno) + ")";
+        return false;
+    }
+    if (!S_ISDIR(ds.st_mode)) {
+        err = path + ": " + dir + " is not a directory";
+        return false;
+    }
+    if (::access(dir.c_str(), W_OK | X_OK) != 0) {
+        err = path + ": cannot write in the directory " + dir + ": " + std::strerror(errno);
+        return false;
+    }
+    if (detail::base_of(target).size() > NAME_MAX) {
+        err = path + ": the file name has " + std::to_string(detail::base_of(target).size()) + " bytes, more than " +
+              std::to_string(NAME_MAX) + " (NAME_MAX)";
+        return false;
+    }
+    t.resolved = target;
+    return true;
+}
+
+/// Writes a set of outputs completely or not at all (see the top of this section).
+class OutputBatch {
+public:
+    OutputBatch() = default;
+    OutputBatch(const OutputBatch&) = delete;
+    OutputBatch& operator=(const OutputBatch&) = delete;
+    ~OutputBatch() { abort(); }
+
+    /// Creates `dir` (if it is not there) for outputs added later; removed again on abort.
+    bool make_dir(const std::string& dir, std::string& err) {
+        struct stat st;
+        if (::stat(dir.c_str(), &st) == 0) {
+            if (S_ISDIR(st.st_mode)) return true;
+            err = dir + ": exists and is not a directory";
+            return false;
+        }
+        if (dir.size() >= PATH_MAX) {
+            err = dir + ": the path is too long";
+            return false;
+        }
+        detail::SignalBlock block;
+        if (::mkdir(dir.c_str(), 0777) != 0) {
+            err = dir + ": cannot create the directory: " + std::strerror(errno);
+            return false;
+        }
+        if (!detail::g_cleanup.dir_used) {
+            std::memcpy(detail::g_cleanup.dir, dir.c_str(), dir.size() + 1);
+            detail::g_cleanup.dir_used = 1;
+            created_dir_ = dir;
+        }
+        return true;
+    }
+
+    /// A regular target is written to its temporary file now; a stream when commit() runs.
+    bool add(const std::string& path, std::vector<unsigned char> bytes, std::string& err) {
+        OutputTarget t;
+        if (!check_output(path, t, err)) return false;
+        Item it;
+        it.target = t;
+        if (t.kind != OutputTarget::file) {
+            it.bytes = std::move(bytes);
+            items_.push_back(std::move(it));
+            return true;
+        }
+        const std::string dir = detail::dir_of(t.resolved);
+        int fd = -1;
+        {
+            detail::SignalBlock block;
+            for (int attempt = 0; attempt < 100 && fd < 0; ++attempt) {
+                static const char digits[] = "abcdefghijklmnopqrstuvwxyz0123456789";
+                std::uint64_t r = detail::random_u64();
+                std::string name = ".camo-";
+                for (int i = 0; i < 10; ++i, r /= 36) name += digits[r % 36];
+                it.temp = dir + "/" + name;
+                fd = ::open(it.temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC | O_NOCTTY, 0600);
+                if (fd < 0 && errno != EEXIST) break;
+            }
+            if (fd < 0) {
+                err = path + ": cannot create a temporary file in " + dir + ": " + std::strerror(errno);
+                return false;
+            }
+            it.slot = detail::register_temp(it.temp);
+        }
+        if (it.slot < 0) {
+            ::close(fd);
+            ::unlink(it.temp.c_str());
+            err = path + ": too many outputs";
+            return false;
+        }
+        int e = 0;
+        bool ok = ::fchmod(fd, t.mode) == 0 || (e = errno, false);
+        ok = ok && detail::write_all(fd, bytes.data(), bytes.size(), e);
+        // test hook (tools/test_cli.sh): a signal right after a temporary file is written
+        if (ok && std::getenv("CAMO_CLI_TEST_RAISE")) ::raise(std::atoi(std::getenv("CAMO_CLI_TEST_RAISE")));
+        ok = ok && (::fsync(fd) == 0 || (e = errno, false));
+        const bool closed = ::close(fd) == 0;
+        if (ok && !closed) e = errno;
+        if (!ok || !closed) {
+            drop(it);
+            err = path + ": cannot write the file: " + detail::os_error(e);
+            return false;
+        }
+        items_.push_back(std::move(it));
+        return true;
+    }
+
+    /// Writes the streams, then renames every temporary file over its target.
+    bool commit(std::string& err) {
+        for (Item& it : items_) {
+            if (it.target.kind == OutputTarget::file) continue;
+            int fd = 1;
+            if (it.target.kind == OutputTarget::stream) {
+                fd = ::open(it.target.path.c_str(), O_WRONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+                if (fd < 0) {
+                    err = it.target.path + ": cannot open for writing: " +
+                          (errno == ENXIO ? std::string("the FIFO has no reader") : std::string(std::strerror(errno)));
+                    abort();
+                    return false;
+                }
+                const int flags = ::fcntl(fd, F_GETFL);
+                if (flags >= 0) (void)::fcntl(fd, F_SETFL, flags & ~O_NONBLOCK);
+            }
+            int e = 0;
+            bool ok = detail::write_all(fd, it.bytes.data(), it.bytes.size(), e);
+            if (fd != 1) {
+                if (::close(fd) != 0 && ok) {
+                    ok = false;
+                    e = errno;
+                }
+            }
+            if (!ok) {
+                err = (it.target.kind == OutputTarget::standard_output ? std::string("standard output") : it.target.path) +
+                      ": writing failed: " + detail::os_error(e);
+                abort();
+                return false;
+            }
+        }
+        for (Item& it : items_) {
+            if (it.target.kind != OutputTarget::file) continue;
+            detail::SignalBlock block;
+            if (::rename(it.temp.c_str(), it.target.resolved.c_str()) != 0) {
+                err = it.target.path + ": cannot replace the file: " + std::strerror(errno);
+                abort();
+                return false;
+            }
+            detail::g_cleanup.used[it.slot] = 0;
+            it.slot = -1;
+        }
+        items_.clear();
+        if (!created_dir_.empty()) {
+            detail::g_cleanup.dir_used = 0;
+            created_dir_.clear();
+        }
+        return true;
+    }
+
+    /// Removes every temporary file (and the directory make_dir created, if now empty).
+    void abort() {
+        for (Item& it : items_) drop(it);
+        items_.clear();
+        if (!created_dir_.empty()) {
+            detail::SignalBlock block;
+            ::rmdir(created_dir_.c_str());
+            detail::g_cleanup.dir_used = 0;
+            created_dir_.clear();
+        }
+    }
+
+private:
+    struct Item {
+        OutputTarget target;
+        std::string temp;
+        int slot = -1;
+        std::vector<unsigned char> bytes;  ///< streams only
+    };
+    static void drop(Item& it) {
+        if (it.slot < 0) return;
+        detail::SignalBlock block;
+        ::unlink(it.temp.c_str());
+        detail::g_cleanup.used[it.slot] = 0;
+        it.slot = -1;
+    }
+    std::vector<Item> items_;
+    std::string created_dir_;
+};
+
+/// Writes bytes to stdout completely (checked); false with `err` on an error (EPIPE, ENOSPC).
+inline bool write_stdout(const std::string& text, std::string& err) {
+    int e = 0;
+    if (!detail::write_all(1, reinterpret_cast<const unsigned char*>(text.data()), text.size(), e)) {
+        err = "standard output: writing failed: " + detail::os_error(e);
+        return false;
+    }
+    return true;
+}
+
+/// Where a path leads, to compare paths: the device and inode of an existing file, else the
+/// real path of its directory plus its name.
+struct FileId {
+    bool exists = false;
+    dev_t dev = 0;
+    ino_t ino = 0;
+    std::string name;
+    bool is_char_device = false;
+};
+inline FileId file_id(const std::string& path) {
+    FileId id;
+    struct stat st;
+    if (path == "-") {
+        id.name = "-";
+        return id;
+    }
+    if (::stat(path.c_str(), &st) == 0) {
+        id.exists = true;
+        id.dev = st.st_dev;
+        id.ino = st.st_ino;
+        id.is_char_device = S_ISCHR(st.st_mode);
+        return id;
+    }
+    char buf[PATH_MAX];
+    const std::string dir = detail::dir_of(path);
+    id.name = (::realpath(dir.c_str(), buf) ? std::string(buf) : dir) + "/" + detail::base_of(path);
+    return id;
+}
+inline bool same_id(const FileId& a, const FileId& b) {
+    if (a.exists != b.exists) return false;
+    return a.exists ? a.dev == b.dev && a.ino == b.ino : a.name == b.name;
+}
+
+/// Writes a PNG completely or not at all (see OutputBatch).
+inline bool write_png(const std::string& path, const camo::ConstImageView<std::uint8_t>& img, std::string& err) {
+    std::vector<unsigned char> bytes;
+    if (!encode_png(img, bytes, path, err)) return false;
+    OutputBatch b;
+    return b.add(path, std::move(bytes), err) && b.commit(err);
 }
 
 /// Writes a text file completely or not at all.
 inline bool write_text(const std::string& path, const std::string& text, std::string& err) {
-    const std::string tmp = detail::temp_name(path);
-    FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) {
-        err = path + ": cannot open the file for writing";
-        return false;
-    }
-    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-    const bool closed = std::fclose(f) == 0;
-    if (!ok || !closed) {
-        std::remove(tmp.c_str());
-        err = path + ": writing failed (disk full?)";
-        return false;
-    }
-    return detail::commit(tmp, path, err);
+    OutputBatch b;
+    return b.add(path, std::vector<unsigned char>(text.begin(), text.end()), err) && b.commit(err);
 }
 
 inline bool make_dir(const std::string& path, std::string& err) {
@@ -325,8 +829,8 @@ inline bool make_dir(const std::string& path, std::string& err) {
         err = path + ": exists and is not a directory";
         return false;
     }
-    if (::mkdir(path.c_str(), 0755) != 0) {
-        err = path + ": cannot create the directory";
+    if (::mkdir(path.c_str(), 0777) != 0) {
+        err = path + ": cannot create the directory: " + std::strerror(errno);
         return false;
     }
     return true;
