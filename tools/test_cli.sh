@@ -265,6 +265,11 @@ wait $pid && got=0 || got=$?
 ok_if "SIGTERM during the run: 143 or a finished run (got $got)" test "$got" = 143 -o "$got" = 0
 ok_if "SIGTERM during the run: no temporary file" no_temp "$D"
 
+check "search --output onto its figure" 2 "$CAMO" search --background "$ASSETS/background.png" --figure "$D/face.png" --scale 0.5 --top 1 --quiet --output "$D/face.png"
+ok_if "search left the figure unchanged" cmp -s "$D/face.png" "$ASSETS/cat_face.png"
+check "search --output -" 0 "$CAMO" search --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --scale 0.5 --top 1 --quiet --output -
+ok_if "search JSON on stdout" grep -q '"placements"' "$T/out.txt"
+
 # stdout write errors
 check "search > /dev/full" 5 sh -c '"$0" search --background "$1/background.png" --figure "$1/cat_face.png" --scale 0.5 --top 1 --quiet >/dev/full' "$CAMO" "$ASSETS"
 check "--help > /dev/full" 5 sh -c '"$0" --help >/dev/full' "$CAMO"
