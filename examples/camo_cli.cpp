@@ -36,6 +36,7 @@ const char* kHelp =
     "  camo generate --background BG --figure FG [--mask M] --at X,Y [--angle DEG] [--scale S]\n"
     "                [--difficulty easy|medium|hard | --lambda L] [--critical MASK]\n"
     "                [--figure FG2 --at X2,Y2 ...] [--seed N] [--distractors R]\n"
+    "                [--target F | --clue A | --open-loop]\n"
     "                --output OUT.png [--answer-key KEY.png] [--answer-overlay OVERLAY.png]\n"
     "                [--report REPORT.json] [--stages DIR] [--quiet]\n"
     "  camo search --background BG --figure FG [--mask M] [--scale S] [--angle DEG]\n"
@@ -50,7 +51,15 @@ const char* kHelp =
     "  --at X,Y            centre of the preceding figure in background pixels\n"
     "  --angle DEG         rotation of the preceding figure (counter-clockwise), default 0\n"
     "  --scale S           uniform scale of the preceding figure, default 1\n"
-    "  --difficulty D      easy, medium (default) or hard; after a --figure: that figure only\n"
+    "  --difficulty D      easy, medium (default) or hard; after a --figure: that figure only. A\n"
+    "                      difficulty is a band of normalised findability (easy >= 0.6 and the\n"
+    "                      best response in the image, medium 0.26-0.48, hard 0.08-0.19 and not\n"
+    "                      the best): each figure's clue amplitude is chosen to land in it\n"
+    "  --target F          aim at normalised findability F in [-1, 2] instead (0 = erased, 1 = as\n"
+    "                      findable as the figure pasted as is)\n"
+    "  --clue A            the clue amplitude in L* in [0, 100] (the paper's open loop otherwise)\n"
+    "  --open-loop         the paper's fixed presets, no findability loop (also implied by\n"
+    "                      --lambda and --distractors)\n"
     "  --lambda L          immersion weight in [0, 1] instead of a difficulty preset\n"
     "  --critical MASK     regions of the preceding figure (its own pixel frame) never covered by\n"
     "                      distracting segments (eyes, nose)\n"
@@ -151,6 +160,7 @@ bool parse_uint(const std::string& s, unsigned long long lo, unsigned long long 
 std::string cli_names(std::string m) {
     const char* const map[][2] = {{"distractor_ratio = ", "--distractors "}, {"angle_deg = ", "--angle "},
                                   {"scale = ", "--scale "},                {"lambda = ", "--lambda "},
+                                  {"findability_target = ", "--target "},  {"clue = ", "--clue "},
                                   {"(Limits::max_memory_bytes)", "(the memory limit)"},
                                   {"(Limits::max_pixels)", "(the pixel limit)"},
                                   {"synthesis.patch_size", "the patch size"}};
@@ -203,6 +213,10 @@ int parse(int argc, char** argv, Args& a) {
             a.options.warp_background = true;
             continue;
         }
+        if (opt == "--open-loop") {
+            a.options.closed_loop = false;
+            continue;
+        }
         if (opt.rfind("--", 0) != 0) return fail(usage_error, "unexpected argument '" + opt + "'");
         if (!need(v))
             return fail(usage_error, "option " + opt + " needs a value" +
@@ -247,6 +261,12 @@ int parse(int argc, char** argv, Args& a) {
         } else if (opt == "--distractors") {
             std::string msg;
             if (!number_arg("--distractors", v, 0, 1, a.options.distractor_ratio, msg)) return fail(usage_error, msg);
+        } else if (opt == "--target") {
+            std::string msg;
+            if (!number_arg("--target", v, -1, 2, a.options.findability_target, msg)) return fail(usage_error, msg);
+        } else if (opt == "--clue") {
+            std::string msg;
+            if (!number_arg("--clue", v, 0, 100, a.options.clue, msg)) return fail(usage_error, msg);
         } else if (opt == "--seed") {
             unsigned long long s = 0;
             if (!parse_uint(v, 0, std::numeric_limits<std::uint64_t>::max(), s))
@@ -544,6 +564,16 @@ int run_generate(Args& a) {
     if (!r.ok()) return fail_status(r.status());
     const int code = write_outputs(a, r.value());
     if (code == ok && !a.quiet) {
+        for (const camo::FigureReport& f : r->report.figures) {
+            if (!f.has_findability) continue;
+            std::fprintf(stderr, "camo: %s: findability %.2f (rank %zu of %zu places)", f.name.c_str(),
+                         f.findability.normalised, f.findability.rank, f.findability.places + 1);
+            if (f.closed_loop)
+                std::fprintf(stderr, ", %s band [%.2f, %.2f]%s %s in %d tries, clue %.1f L*", f.difficulty.c_str(),
+                             f.band_low, f.band_high, f.band_rank > 0 ? " at rank 1" : (f.band_rank < 0 ? " below rank 1" : ""),
+                             f.band_reached ? "reached" : "NOT reached", f.findability_tries, f.clue_after);
+            std::fprintf(stderr, "\n");
+        }
         for (const std::string& w : r->report.warnings) std::fprintf(stderr, "camo: warning: %s\n", w.c_str());
         std::fprintf(stderr, "wrote %s\n", a.output.c_str());
     }

@@ -109,6 +109,35 @@ py -c "import json,sys; r=json.load(open('$T/search.json')); q=r['placements'][0
 check "search: figure larger than background" 4 "$CAMO" search --background "$ASSETS/cat_face.png" --figure "$ASSETS/background.png" --mask "$ASSETS/background.png"
 check "search needs one figure" 2 "$CAMO" search --background "$ASSETS/background.png"
 check "bad --top" 2 "$CAMO" search --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --top 0
+# difficulty as a findability band: the summary line, --target, --clue, --open-loop
+check "generate easy prints its findability" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" \
+    --at 150,182 --scale 0.6 --difficulty easy --output "$T/f_easy.png" --report "$T/f_easy.json"
+expect_in_err "the findability line" "cat_face.png: findability 0\.[6-9]"
+expect_in_err "the band and whether it was reached" "easy band \[0.60, 1.00\] at rank 1 reached"
+check "generate --target 0.5" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" \
+    --at 150,182 --scale 0.6 --target 0.5 --output "$T/f_target.png" --report "$T/f_target.json" --quiet
+py - "$T/f_easy.json" "$T/f_target.json" <<'PY' && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: findability in the report"; }
+import json, sys
+e = json.load(open(sys.argv[1]))['figures'][0]
+t = json.load(open(sys.argv[2]))['figures'][0]
+assert e['difficulty_loop']['closed'] and e['difficulty_loop']['reached'], e
+assert e['findability']['normalised'] >= 0.6 and e['findability']['rank'] == 1, e
+assert abs(t['findability']['normalised'] - 0.5) <= 0.05 + 1e-9, t
+PY
+check "generate --open-loop" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" \
+    --at 150,182 --scale 0.6 --open-loop --output "$T/f_open.png" --report "$T/f_open.json" --quiet
+py -c "import json; f=json.load(open('$T/f_open.json'))['figures'][0]; assert not f['difficulty_loop']['closed'] and 'findability' in f" \
+    && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: --open-loop is reported as the open loop, still scored"; }
+check "generate --clue 8" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" \
+    --at 150,182 --scale 0.6 --clue 8 --output "$T/f_clue.png" --report "$T/f_clue.json" --quiet
+py -c "import json; f=json.load(open('$T/f_clue.json'))['figures'][0]; assert f['difficulty_loop']['clue_after'] == 8" \
+    && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: --clue is applied as given"; }
+for bad in "--target nan" "--target 3" "--clue -1" "--clue 1e9"; do
+    check "bad ${bad%% *} ${bad#* }" 2 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 \
+        $bad --output "$T/f_bad.png" --quiet
+    expect_in_err "the message names ${bad%% *}" "${bad%% *}"
+done
+[[ ! -e $T/f_bad.png ]] && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: no output from the refused findability flags"; }
 check "generate --refine" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --refine --output "$T/refined.png" --report "$T/refined.json"
 expect_in_err "refine prints the move" "refined"
 for m in alpha poisson texture-transfer poisson-texture; do
