@@ -1017,7 +1017,7 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                                     detail::num(pasted.prominence) + " against " + detail::num(none.prominence) +
                                     " for the background alone): the findability scale is unreliable for it");
     ClueLayout cl;
-    CAMO_TRY_ASSIGN(cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), double(ctx.cell())));
+    CAMO_TRY_ASSIGN(cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), 2.0 * double(ctx.cell())));
     {
         // the clue stays within the background's own L* around the figure (2nd..98th percentile
         // of the pixels outside it within a quarter of its size): no foreign black or white
