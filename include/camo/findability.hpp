@@ -629,6 +629,14 @@ public:
         if (o < 0) return std::min(L, std::max(L + o, lo_));
         return L;
     }
+    /// delta * u * w at pixel (x, y) (image frame; 0 outside the mask): the clue's unclamped
+    /// offset, e.g. for a luminance map before synthesis.
+    double offset(int x, int y, double delta) const {
+        const int bx = x - box_.x, by = y - box_.y;
+        if (bx < 0 || by < 0 || bx >= box_.w || by >= box_.h) return 0.0;
+        const std::size_t i = std::size_t(by) * std::size_t(box_.w) + std::size_t(bx);
+        return m_[i] ? delta * u_[i] * w_[i] : 0.0;
+    }
     /// The figure's own layout amplitude (sd of its smoothed L* over the mask).
     double own_amplitude() const noexcept { return sd_; }
     const Rect& box() const noexcept { return box_; }

@@ -127,6 +127,10 @@ struct Options {
     /// highest contrast to their neighbours (eyes, nose and mouth on a face). A figure's own
     /// critical mask replaces this.
     bool auto_critical = true;
+    /// The closed loop puts the clue into the luminance map before synthesis too (levels of the
+    /// background, predicted findability), so the texture follows the clue's luminance; the pixel
+    /// clue after synthesis then only closes the rest.
+    bool map_clue = true;
     bool findability_scores = true;          ///< score every figure's findability (FigureReport::findability)
     FindabilityOptions findability;
     std::uint64_t seed = 1;
@@ -699,6 +703,9 @@ private:
     /// The closed loop of one figure: the clue amplitude that lands its findability in the band.
     Status choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img, FigureReport& fr,
                        std::vector<std::string>& warnings);
+    /// Before synthesis: the clue in the luminance map itself (levels of the background), so the
+    /// texture synthesis picks at each place a texture of the luminance the clue asks for.
+    Status map_clue(std::size_t i, const PresetChoice& choice, Image<float>& target);
 
     const Scene* scene_ = nullptr;  // valid during create() only
     Options opt_;
@@ -714,6 +721,8 @@ private:
     std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
     std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
     std::vector<ClueLayout> clue_;          // per figure, beside find_
+    std::vector<Rect> cells_box_;            // per figure: the findability cells around its clue box
+    std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
     std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
     std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
@@ -969,6 +978,8 @@ inline Status Session::prepare() {
         }
         find_.emplace_back();
         clue_.emplace_back();
+        cells_box_.emplace_back();
+        cells_L_.emplace_back();
         if (opt_.findability_scores) CAMO_TRY(prepare_findability(i, fig_L));
         if (fl.low_contrast)
             prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
@@ -1056,8 +1067,82 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
         }
     }
     if (!critical_[i].empty()) cl.set_features(critical_[i].cview());
+    cells_box_[i] = ctx.cells_box(cl.box());
+    {
+        const Rect& P = cells_box_[i];
+        cells_L_[i].resize(std::size_t(P.w) * std::size_t(P.h));
+        for (int y = 0; y < P.h; ++y)
+            for (int x = 0; x < P.w; ++x) cells_L_[i][std::size_t(y) * std::size_t(P.w) + std::size_t(x)] = bg_L_.at(P.x + x, P.y + y);
+    }
     find_[i] = std::move(ctx);
     clue_[i] = std::move(cl);
+    return Status();
+}
+
+inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image<float>& target) {
+    const FindabilityContext& fc = find_[i];
+    const ClueLayout& cl = clue_[i];
+    const DifficultyPreset& p = choice.preset;
+    const Rect& P = cells_box_[i];
+    const std::vector<float>& levels = bg_full_.quant.values;
+    if (levels.empty() || P.empty()) return Status();
+    // predicted L* of a pixel: the background's, moved by the change of its map level
+    auto level_of = [&](double v) {
+        float best = levels[0];
+        for (float l : levels)
+            if (std::fabs(double(l) - v) < std::fabs(double(best) - v)) best = l;
+        return best;
+    };
+    std::vector<double> sums0;
+    CAMO_TRY_ASSIGN(sums0, fc.sums_rgb(bg_rgb_.cview(), Rect{}));  // the background's own cells
+    std::vector<double> sums;
+    auto predict = [&](double delta) -> Expected<double> {
+        sums = sums0;
+        fc.replace_sums(sums, [&](int x, int y) {
+            const double L = cells_L_[i][std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)];
+            if (!placed_[i].mask.at(x, y)) return L;
+            const double t = target.at(x, y), moved = level_of(t + cl.offset(x, y, delta));
+            return L + (moved - double(bg_map_.at(x, y)));
+        }, P);
+        Findability f;
+        CAMO_TRY_ASSIGN(f, fc.score_sums(sums));
+        return f.normalised;
+    };
+    // regula falsi on the predicted findability over delta in [-own, 3 own + 10]
+    const double own = cl.own_amplitude();
+    double lo = -own, hi = 3.0 * own + 10.0, flo = 0, fhi = 0, f0 = 0;
+    CAMO_TRY_ASSIGN(f0, predict(0.0));
+    double best = 0.0;
+    if (std::fabs(f0 - p.target) > 0.05) {
+        if (f0 < p.target) {
+            lo = 0.0;
+            flo = f0;
+            CAMO_TRY_ASSIGN(fhi, predict(hi));
+        } else {
+            hi = 0.0;
+            fhi = f0;
+            CAMO_TRY_ASSIGN(flo, predict(lo));
+        }
+        best = f0 < p.target ? hi : lo;
+        if ((flo - p.target) * (fhi - p.target) <= 0) {
+            for (int k = 0; k < 6; ++k) {
+                double d = 0.5 * (lo + hi);
+                if (fhi - flo > 1e-6) d = lo + (p.target - flo) / (fhi - flo) * (hi - lo);
+                d = std::min(hi - 0.1 * (hi - lo), std::max(lo + 0.1 * (hi - lo), d));
+                double fd = 0;
+                CAMO_TRY_ASSIGN(fd, predict(d));
+                best = d;
+                if (std::fabs(fd - p.target) <= 0.05) break;
+                if (fd < p.target) lo = d, flo = fd;
+                else hi = d, fhi = fd;
+            }
+        }
+    }
+    if (best == 0.0) return Status();
+    const PlacedFigure& pf = placed_[i];
+    for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+        for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
+            if (pf.mask.at(x, y)) target.at(x, y) = level_of(double(target.at(x, y)) + cl.offset(x, y, best));
     return Status();
 }
 
@@ -1257,6 +1342,12 @@ inline Expected<Result> Session::run() {
         fr.swap_moves = fl.labeling.moves_accepted;
         rep.figures.push_back(fr);
     }
+    if (opt_.map_clue)
+        for (std::size_t i = 0; i < lum.size(); ++i) {
+            if (find_[i].empty()) continue;
+            const PresetChoice choice = choose_preset(specs_[i], opt_);
+            if (choice.closed_loop) CAMO_TRY(map_clue(i, choice, target));
+        }
     rep.timings_ms.push_back({"luminance", clock.lap()});
 
     // synthesis
