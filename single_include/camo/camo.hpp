@@ -706,10 +706,16 @@ public:
         c_ = channels;
         data_.assign(std::size_t(width) * std::size_t(height) * std::size_t(channels), fill);
     }
-    /// Allocation with the size check reported as a Status.
+    /// Allocation with the size check (against `lim`, and only against it) reported as a
+    /// Status: never ok() with an empty image.
     static Expected<Image> create(int width, int height, int channels = 1, T fill = T(), const Limits& lim = Limits()) {
         CAMO_TRY(detail::check_dims("image", width, height, channels, sizeof(T), lim));
-        return Image(width, height, channels, fill);
+        Image r;
+        r.w_ = width;
+        r.h_ = height;
+        r.c_ = channels;
+        r.data_.assign(std::size_t(width) * std::size_t(height) * std::size_t(channels), fill);
+        return r;
     }
     /// Deep copy of a view (any stride) into a packed image.
     static Image copy_of(const ConstImageView<T>& v) {
@@ -2378,7 +2384,7 @@ inline Quantization fit_from_histogram(const QuantHistogram& h, int levels) {
 inline Status check_mask_arg(const char* name, const ConstImageView<std::uint8_t>& mask, const char* ref_name,
                              const ConstImageView<float>& ref) {
     if (mask.empty()) return Status();
-    CAMO_TRY(check_view(name, mask, 1u << 1));
+    CAMO_DETAIL_CHECK(check_view(name, mask, 1u << 1));
     return check_same_size(ref_name, ref, name, mask);
 }
 
@@ -3800,8 +3806,8 @@ inline void overlaps(const Segmentation& from, const Rect& fr, const Segmentatio
 }
 
 inline Status check_pair(const Segmentation& from, const Segmentation& to) {
-    CAMO_TRY(check_segmentation("from", from));
-    CAMO_TRY(check_segmentation("to", to));
+    CAMO_DETAIL_CHECK(check_segmentation("from", from));
+    CAMO_DETAIL_CHECK(check_segmentation("to", to));
     return check_same_size("from labels", from.labels.cview(), "to labels", to.labels.cview());
 }
 
@@ -6718,6 +6724,12 @@ public:
     JsonWriter& value(int v) { return value(static_cast<double>(v)); }
     JsonWriter& value(long long v) { return value(static_cast<double>(v)); }
     JsonWriter& value(std::size_t v) { return value(static_cast<double>(v)); }
+    /// An unsigned 64-bit integer, written exactly (value(double) rounds above 2^53): seeds.
+    JsonWriter& integer(std::uint64_t v) {
+        item();
+        out_ += std::to_string(v);
+        return *this;
+    }
     JsonWriter& value(bool v) {
         item();
         out_ += v ? "true" : "false";
@@ -7872,28 +7884,28 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const fl
 
 /// Checks the inputs of synthesize().
 inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
-    CAMO_TRY(detail::check_view("background_rgb", in.background_rgb, (1u << 3) | (1u << 4)));
-    CAMO_TRY(detail::check_view("background_lab", in.background_lab, 1u << 3));
-    CAMO_TRY(detail::check_view("background_map", in.background_map, 1u << 1));
-    CAMO_TRY(detail::check_view("target_map", in.target_map, 1u << 1));
-    CAMO_TRY(detail::check_view("region", in.region, 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
-    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
-    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
-    CAMO_TRY(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
+    CAMO_DETAIL_CHECK(detail::check_view("background_rgb", in.background_rgb, (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(detail::check_view("background_lab", in.background_lab, 1u << 3));
+    CAMO_DETAIL_CHECK(detail::check_view("background_map", in.background_map, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_view("target_map", in.target_map, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_view("region", in.region, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
     if (o.patch_size < 3 || o.patch_size % 2 == 0 || o.patch_size > 15)
         return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size,
                              " is not allowed: must be odd and in [3, 15]");
     if (o.patch_size > in.background_rgb.width() || o.patch_size > in.background_rgb.height())
         return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size, " is larger than the ",
                              in.background_rgb.width(), "x", in.background_rgb.height(), " background");
-    CAMO_TRY(detail::check_range("alpha_known", o.alpha_known, 0.0, 1.0));
-    CAMO_TRY(detail::check_range("covered_bonus", o.covered_bonus, 0.0, 1e6));
-    CAMO_TRY(detail::check_range("distance_penalty", o.distance_penalty, 0.0, 1e6));
-    CAMO_TRY(detail::check_range("map_weight", o.map_weight, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("alpha_known", o.alpha_known, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range("covered_bonus", o.covered_bonus, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("distance_penalty", o.distance_penalty, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("map_weight", o.map_weight, 0.0, 1e6));
     if (o.seam_sweeps < 0)
         return detail::error(Errc::invalid_argument, "seam_sweeps = ", o.seam_sweeps, " is not allowed: must be >= 0");
-    CAMO_TRY(detail::check_range("coherence", o.coherence, 0.0, 10.0));
+    CAMO_DETAIL_CHECK(detail::check_range("coherence", o.coherence, 0.0, 10.0));
     if (o.clusters < 1)
         return detail::error(Errc::invalid_argument, "clusters = ", o.clusters, " is not allowed: must be at least 1");
     if (o.boundary_stride < 1 || o.interior_stride < 1)
@@ -8901,11 +8913,11 @@ struct ContourFrame {
 /// Validates the shared arguments; fills the window, the figure and the labels' class values.
 inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<std::uint8_t>& mask,
                                   const BackgroundWarpOptions& o, ContourFrame& f) {
-    CAMO_TRY(check_bgwarp_options(o));
-    CAMO_TRY(check_segmentation("background_full", seg));
+    CAMO_DETAIL_CHECK(check_bgwarp_options(o));
+    CAMO_DETAIL_CHECK(check_segmentation("background_full", seg));
     const ConstImageView<std::int32_t> labels = seg.labels.cview();
-    CAMO_TRY(check_view("figure_mask", mask, 1u << 1));
-    CAMO_TRY(check_same_size("background_full labels", labels, "figure_mask", mask));
+    CAMO_DETAIL_CHECK(check_view("figure_mask", mask, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_full labels", labels, "figure_mask", mask));
     const Rect box = mask_bbox(mask);
     if (box.empty()) return error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to fit");
     const int W = labels.width(), H = labels.height();
@@ -8914,7 +8926,7 @@ inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<
     const int x0 = std::max(0, box.x - f.R), y0 = std::max(0, box.y - f.R);
     const int x1 = std::min(W, box.right() + f.R), y1 = std::min(H, box.bottom() + f.R);
     f.win = Rect{x0, y0, x1 - x0, y1 - y0};
-    CAMO_TRY(check_labels("background_full", seg, f.win));
+    CAMO_DETAIL_CHECK(check_labels("background_full", seg, f.win));
     const std::size_t n = static_cast<std::size_t>(f.win.w) * static_cast<std::size_t>(f.win.h);
     f.fig.assign(n, 0);
     f.cls.assign(n, -1);
@@ -10113,6 +10125,735 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
 CAMO_NAMESPACE_END
 
 #endif  // CAMO_QUALITY_HPP
+// #include "findability.hpp" (amalgamated)
+// camo - findability: does the figure's luminance layout stand out at its place?
+// SPDX-License-Identifier: MIT
+//
+// A camouflage image fails two ways: the figure shows at first glance, or nothing is left to
+// find. The immersion and outline scores (quality.hpp) catch the first; this score catches the
+// second. The clue a viewer searches for is the figure's coarse luminance layout, and it only
+// helps if it stands out of the background's own variation at that scale. So the score is a
+// matched filter: the figure's own blurred L* layout is slid over the whole result, and the
+// response at the figure's place is set against the responses everywhere else.
+//
+// Definitions. B = the bounding box of the figure's mask. The image is cut into square cells of
+// side c pixels on a grid aligned with B's corner, with
+//     c = max(1, ceil(max(B.w, B.h) / cells))
+// (so the figure spans about `cells` cells along its longer side), raised until
+// places x template cells <= max_work so a small figure on a huge image stays cheap. A cell's
+// value is the mean L* of its pixels inside the image; the grid of values is then blurred by a
+// Gaussian of `blur` cells (clamped at the border). The template: per cell of B, the mean of the
+// figure's own L* over the mask pixels in it; cells at least half inside the mask are the
+// template's support T (n cells), blurred by the same Gaussian restricted to T, then made zero
+// mean and unit norm over T. The response at grid offset p is the normalised cross-correlation
+//     r(p) = sum_{k in T} t_k I(p + k) / sqrt(sum_{k in T} I(p + k)^2 - (sum_{k in T} I(p + k))^2 / n)
+// (0 where the window is flat), over every offset whose window lies inside the grid.
+//   response    = max of r over the offsets within one cell of the figure's own place (a layout
+//                 that came out one cell off is still there);
+//   elsewhere   = the offsets whose window is shifted by at least `exclusion` of the template's
+//                 width or height from the figure's place;
+//   rank        = 1 + the number of offsets elsewhere with r > response (1: the best response in
+//                 the image, the figure is what the eye finds first);
+//   prominence  = (response - mean elsewhere) / standard deviation elsewhere.
+// Calibration (per figure and scene): the prominence of two ends, `none` = the background
+// alone (no clue at all: exactly the texture the figure's place had) and `pasted` = the figure
+// pasted as is (the top), gives
+//     normalised  = (prominence - none) / (pasted - none)
+// about 0 for an erased figure, 1 for one as findable as the pasted figure (it may exceed 1).
+#ifndef CAMO_FINDABILITY_HPP
+#define CAMO_FINDABILITY_HPP
+
+// #include "color.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+// #include "quality.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+CAMO_NAMESPACE_BEGIN
+
+struct FindabilityOptions {
+    int cells = 32;           ///< cells along the figure box's longer side, in [4, 256]
+    double blur = 1.0;        ///< Gaussian sigma of the layout blur in cells, in [0, 16] (0 = none)
+    double exclusion = 0.5;   ///< share of the template's size an offset must be away to count as elsewhere, in (0, 1]
+    double max_work = 4e7;    ///< places x template cells at most (cells grow beyond it), >= 1e4
+    Limits limits;
+};
+
+struct Findability {
+    double response = 0;        ///< NCC at the figure's place, [-1, 1]
+    double best_elsewhere = 0;  ///< the largest NCC elsewhere
+    double mean_elsewhere = 0, sd_elsewhere = 0;
+    double prominence = 0;      ///< (response - mean elsewhere) / sd elsewhere
+    std::size_t rank = 0;       ///< 1 + places elsewhere with a higher response
+    std::size_t places = 0;     ///< places elsewhere
+    bool calibrated = false;    ///< the two ends are known (FindabilityContext::calibrate)
+    double none = 0, pasted = 0;  ///< the prominences of the ends (when calibrated)
+    double normalised = 0;      ///< (prominence - none) / (pasted - none) when calibrated, else 0
+    int cell = 0;               ///< cell side c in pixels
+};
+
+namespace detail {
+
+/// L* of the pixels of an 8-bit sRGB view, as value(x, y).
+struct RgbLuminance {
+    ConstImageView<std::uint8_t> rgb;
+    double operator()(int x, int y) const {
+        const std::uint8_t* p = rgb.px(x, y);
+        float lab[3];
+        srgb8_to_lab(p[0], p[1], p[2], lab);
+        return double(lab[0]);
+    }
+};
+
+/// Normalised 1-D Gaussian taps of standard deviation s (radius ceil(3 s)); {1} for s <= 0.
+inline std::vector<double> gaussian_taps(double s) {
+    if (!(s > 0)) return {1.0};
+    const int r = static_cast<int>(std::ceil(3.0 * s));
+    std::vector<double> g(std::size_t(2 * r + 1));
+    double sum = 0;
+    for (int i = -r; i <= r; ++i) sum += g[std::size_t(i + r)] = std::exp(-0.5 * double(i) * double(i) / (s * s));
+    for (double& v : g) v /= sum;
+    return g;
+}
+
+/// Separable blur of a w x h grid; `w8` (optional, same size) restricts it to the cells with a
+/// nonzero weight and normalises by the weights that were summed (cells outside stay as they were).
+inline void blur_grid(std::vector<double>& v, int w, int h, double sigma, const std::vector<double>* w8 = nullptr) {
+    const std::vector<double> g = gaussian_taps(sigma);
+    if (g.size() == 1) return;
+    const int r = static_cast<int>(g.size() / 2);
+    const std::size_t N = std::size_t(w) * std::size_t(h);
+    std::vector<double> num(N), den(N), tn(N), td(N);
+    for (std::size_t i = 0; i < N; ++i) {
+        const double m = w8 ? ((*w8)[i] != 0 ? 1.0 : 0.0) : 1.0;
+        num[i] = v[i] * m;
+        den[i] = m;
+    }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double a = 0, b = 0;
+            for (int k = -r; k <= r; ++k) {
+                const int xx = std::min(w - 1, std::max(0, x + k));
+                const std::size_t j = std::size_t(y) * std::size_t(w) + std::size_t(xx);
+                a += g[std::size_t(k + r)] * num[j];
+                b += g[std::size_t(k + r)] * den[j];
+            }
+            tn[std::size_t(y) * std::size_t(w) + std::size_t(x)] = a;
+            td[std::size_t(y) * std::size_t(w) + std::size_t(x)] = b;
+        }
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double a = 0, b = 0;
+            for (int k = -r; k <= r; ++k) {
+                const int yy = std::min(h - 1, std::max(0, y + k));
+                const std::size_t j = std::size_t(yy) * std::size_t(w) + std::size_t(x);
+                a += g[std::size_t(k + r)] * tn[j];
+                b += g[std::size_t(k + r)] * td[j];
+            }
+            const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+            if (den[i] > 0 && b > 0) v[i] = a / b;
+        }
+}
+
+inline Status check_findability_options(const FindabilityOptions& o) {
+    if (o.cells < 4 || o.cells > 256)
+        return error(Errc::invalid_argument, "findability.cells = ", o.cells, " is not allowed: must be in [4, 256]");
+    CAMO_DETAIL_CHECK(check_range("findability.blur", o.blur, 0.0, 16.0));
+    if (!(o.exclusion > 0) || !(o.exclusion <= 1))
+        return error(Errc::invalid_argument, "findability.exclusion = ", num(o.exclusion),
+                     " is not allowed: must be in (0, 1]");
+    if (!(o.max_work >= 1e4) || !std::isfinite(o.max_work))
+        return error(Errc::invalid_argument, "findability.max_work = ", num(o.max_work),
+                     " is not allowed: must be a finite number >= 10000");
+    return Status();
+}
+
+}  // namespace detail
+
+/// What the findability score derives from the figure's mask and own L* alone (the template and
+/// the grid), made once per figure; score() then measures any result of the same size.
+class FindabilityContext {
+public:
+    FindabilityContext() = default;
+
+    /// figure_mask: nonzero inside the figure, the result's size; figure_L: the figure's own L*
+    /// in the same frame (read inside the mask only).
+    static Expected<FindabilityContext> create(const ConstImageView<std::uint8_t>& figure_mask,
+                                               const ConstImageView<float>& figure_L,
+                                               const FindabilityOptions& options = {}) {
+        CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+        CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
+        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
+        CAMO_TRY(detail::check_findability_options(options));
+        const Rect bb = mask_bbox(figure_mask);
+        if (bb.empty())
+            return detail::raise(detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to find"));
+        for (int y = bb.y; y < bb.bottom(); ++y)
+            for (int x = bb.x; x < bb.right(); ++x)
+                if (figure_mask.at(x, y) && !std::isfinite(figure_L.at(x, y)))
+                    return detail::raise(detail::error(Errc::invalid_argument, "figure_L at (", x, ", ", y, ") = ",
+                                                       detail::num(figure_L.at(x, y)),
+                                                       " is not allowed: must be finite inside figure_mask"));
+        FindabilityContext f;
+        f.W_ = figure_mask.width();
+        f.H_ = figure_mask.height();
+        f.opt_ = options;
+        f.bb_ = bb;
+        int c = std::max(1, (std::max(bb.w, bb.h) + options.cells - 1) / options.cells);
+        for (;;) {
+            f.set_grid(c);
+            f.make_template(figure_mask, figure_L);
+            const double places = double(f.GW_ - f.TW_ + 1) * double(f.GH_ - f.TH_ + 1);
+            if (places * double(f.tk_.size()) <= options.max_work || f.tk_.size() <= 16) break;
+            c = std::max(c + 1, int(std::ceil(double(c) * 1.25)));
+        }
+        f.flat_ = f.tk_.size() < 2 || !(f.tnorm_ > 1e-9);
+        return f;
+    }
+
+    bool empty() const noexcept { return tk_.empty(); }
+    /// The figure's L* is flat over its mask at the score's scale (fewer than two template cells
+    /// or no variation): there is no layout to find, and score() says so.
+    bool flat() const noexcept { return flat_; }
+    int cell() const noexcept { return c_; }
+
+    /// Scores a result given as its L* (the result's size).
+    Expected<Findability> score(const ConstImageView<float>& L) const {
+        CAMO_TRY(check_input("L", L.width(), L.height(), L.channels()));
+        std::vector<double> g = cells_of([&](int x, int y) { return double(L.at(x, y)); }, Rect{0, 0, W_, H_}, nullptr);
+        return finish(std::move(g));
+    }
+
+    /// The L* the pixels of score_rgb() outside its `changed` box take (usually the background).
+    Status set_base(const ConstImageView<float>& base_L) {
+        CAMO_TRY(check_input("base_L", base_L.width(), base_L.height(), base_L.channels()));
+        base_ = cells_sums([&](int x, int y) { return double(base_L.at(x, y)); }, Rect{0, 0, W_, H_});
+        return Status();
+    }
+
+    /// Scores an 8-bit sRGB result (3 or 4 channels) of which only the pixels inside `changed`
+    /// may differ from the base given to set_base(): only the cells touching it are converted.
+    Expected<Findability> score_rgb(const ConstImageView<std::uint8_t>& rgb, const Rect& changed) const {
+        CAMO_TRY(check_input("rgb", rgb.width(), rgb.height(), 1));
+        if (rgb.channels() < 3)
+            return detail::raise(detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
+                                               " channels: must have 3 or 4 (sRGB)"));
+        if (base_.empty())
+            return detail::raise(detail::error(Errc::invalid_argument, "score_rgb needs set_base() first"));
+        std::vector<double> g = cells_of(detail::RgbLuminance{rgb}, changed, &base_);
+        return finish(std::move(g));
+    }
+
+    /// Per grid cell (sum of L*, pixel count) of an 8-bit sRGB result whose pixels outside
+    /// `changed` equal the base (set_base()): the state score_sums() and replace_sums() work on.
+    Expected<std::vector<double>> sums_rgb(const ConstImageView<std::uint8_t>& rgb, const Rect& changed) const {
+        CAMO_TRY(check_input("rgb", rgb.width(), rgb.height(), 1));
+        if (rgb.channels() < 3)
+            return detail::raise(detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
+                                               " channels: must have 3 or 4 (sRGB)"));
+        if (base_.empty())
+            return detail::raise(detail::error(Errc::invalid_argument, "sums_rgb needs set_base() first"));
+        std::vector<double> s = base_;
+        replace_sums(s, detail::RgbLuminance{rgb}, changed);
+        return s;
+    }
+    /// The pixel box of the whole cells that `r` touches (clipped to the image).
+    Rect cells_box(const Rect& r) const {
+        int u0, v0, u1, v1;
+        cell_range(r, u0, v0, u1, v1);
+        if (u1 < u0 || v1 < v0) return Rect();
+        int x0, y0, x1, y1, a0, b0, a1, b1;
+        cell_box(u0, v0, x0, y0, a1, b1);
+        cell_box(u1, v1, a0, b0, x1, y1);
+        return Rect{x0, y0, x1 - x0, y1 - y0};
+    }
+    /// Recomputes the sums of the cells touching `r` from value(x, y) (for their whole pixels).
+    template <class Fn>
+    void replace_sums(std::vector<double>& s, Fn value, const Rect& r) const {
+        int u0, v0, u1, v1;
+        cell_range(r, u0, v0, u1, v1);
+        for (int v = v0; v <= v1; ++v)
+            for (int u = u0; u <= u1; ++u) {
+                int x0, y0, x1, y1;
+                cell_box(u, v, x0, y0, x1, y1);
+                double a = 0, n = 0;
+                for (int y = y0; y < y1; ++y)
+                    for (int x = x0; x < x1; ++x) {
+                        a += value(x, y);
+                        n += 1;
+                    }
+                const std::size_t i = 2 * (std::size_t(v) * std::size_t(GW_) + std::size_t(u));
+                s[i] = a;
+                s[i + 1] = n;
+            }
+    }
+    /// Scores cell sums (from sums_rgb(), possibly changed by replace_sums()).
+    Expected<Findability> score_sums(const std::vector<double>& s) const {
+        const std::size_t G = std::size_t(GW_) * std::size_t(GH_);
+        if (empty() || s.size() != 2 * G)
+            return detail::raise(detail::error(Errc::invalid_argument, "score_sums: ", s.size(), " values given, ",
+                                               2 * G, " expected (2 per grid cell)"));
+        std::vector<double> g(G, 0.0);
+        for (std::size_t i = 0; i < G; ++i) g[i] = s[2 * i + 1] > 0 ? s[2 * i] / s[2 * i + 1] : 0.0;
+        return finish(std::move(g));
+    }
+
+    /// Sets the two ends of the normalised score from the L* of the background alone (no clue)
+    /// and of the figure pasted as is.
+    Status calibrate(const ConstImageView<float>& none_L, const ConstImageView<float>& pasted_L) {
+        Findability a, b;
+        CAMO_TRY_ASSIGN(a, score(none_L));
+        CAMO_TRY_ASSIGN(b, score(pasted_L));
+        none_ = a.prominence;
+        pasted_ = b.prominence;
+        calibrated_ = true;
+        return Status();
+    }
+    /// The ends directly (prominences), e.g. kept from an earlier context.
+    void calibrate(double none, double pasted) {
+        none_ = none;
+        pasted_ = pasted;
+        calibrated_ = true;
+    }
+    bool calibrated() const noexcept { return calibrated_; }
+    double none() const noexcept { return none_; }
+    double pasted() const noexcept { return pasted_; }
+
+private:
+    Status check_input(const char* name, int w, int h, int ch) const {
+        if (empty())
+            return detail::raise(detail::error(Errc::invalid_argument, "FindabilityContext is empty: make it with create()"));
+        if (flat_)
+            return detail::raise(detail::error(Errc::invalid_argument, "the figure's L* is flat over its mask at the findability scale (",
+                                               tk_.size(), " cells of ", c_, " px): there is no layout to find"));
+        if (w != W_ || h != H_)
+            return detail::raise(detail::error(Errc::invalid_argument, name, " is ", w, "x", h, ": must be ", W_, "x",
+                                               H_, ", the size of the figure mask the context was made with"));
+        if (ch < 1) return detail::raise(detail::error(Errc::invalid_argument, name, " has no channel"));
+        return Status();
+    }
+
+    /// The cells [u0, u1] x [v0, v1] that the pixel rect r touches (u1 < u0 if none).
+    void cell_range(const Rect& r, int& u0, int& v0, int& u1, int& v1) const {
+        const int cx0 = std::max(0, r.x), cy0 = std::max(0, r.y);
+        const int cx1 = std::min(W_, r.right()), cy1 = std::min(H_, r.bottom());
+        if (cx0 >= cx1 || cy0 >= cy1) {
+            u0 = v0 = 0;
+            u1 = v1 = -1;
+            return;
+        }
+        u0 = cx0 < ox_ ? 0 : std::min(GW_ - 1, (cx0 - ox_) / c_);
+        v0 = cy0 < oy_ ? 0 : std::min(GH_ - 1, (cy0 - oy_) / c_);
+        u1 = (cx1 - 1) < ox_ ? 0 : std::min(GW_ - 1, (cx1 - 1 - ox_) / c_);
+        v1 = (cy1 - 1) < oy_ ? 0 : std::min(GH_ - 1, (cy1 - 1 - oy_) / c_);
+    }
+    void set_grid(int c) {
+        c_ = c;
+        ox_ = bb_.x % c;
+        oy_ = bb_.y % c;
+        GW_ = (W_ - ox_ + c - 1) / c;
+        GH_ = (H_ - oy_ + c - 1) / c;
+        tu_ = (bb_.x - ox_) / c;
+        tv_ = (bb_.y - oy_) / c;
+        TW_ = (bb_.w + c - 1) / c;
+        TH_ = (bb_.h + c - 1) / c;
+    }
+    /// The pixel box of grid cell (u, v), clipped to the image.
+    void cell_box(int u, int v, int& x0, int& y0, int& x1, int& y1) const {
+        x0 = u == 0 ? 0 : ox_ + u * c_;
+        y0 = v == 0 ? 0 : oy_ + v * c_;
+        x1 = std::min(W_, ox_ + (u + 1) * c_);
+        y1 = std::min(H_, oy_ + (v + 1) * c_);
+    }
+
+    void make_template(const ConstImageView<std::uint8_t>& mask, const ConstImageView<float>& L) {
+        const std::size_t N = std::size_t(TW_) * std::size_t(TH_);
+        std::vector<double> val(N, 0.0), inside(N, 0.0);
+        for (int v = 0; v < TH_; ++v)
+            for (int u = 0; u < TW_; ++u) {
+                int x0, y0, x1, y1;
+                cell_box(tu_ + u, tv_ + v, x0, y0, x1, y1);
+                double s = 0, n = 0, all = 0;
+                for (int y = y0; y < y1; ++y)
+                    for (int x = x0; x < x1; ++x) {
+                        all += 1;
+                        if (!mask.at(x, y)) continue;
+                        s += L.at(x, y);
+                        n += 1;
+                    }
+                const std::size_t i = std::size_t(v) * std::size_t(TW_) + std::size_t(u);
+                if (all > 0 && n >= 0.5 * all) {
+                    inside[i] = 1;
+                    val[i] = s / n;
+                }
+            }
+        detail::blur_grid(val, TW_, TH_, opt_.blur, &inside);
+        tk_.clear();
+        tu_off_.clear();
+        tv_off_.clear();
+        double mean = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            if (inside[i]) {
+                tk_.push_back(val[i]);
+                tu_off_.push_back(int(i % std::size_t(TW_)));
+                tv_off_.push_back(int(i / std::size_t(TW_)));
+                mean += val[i];
+            }
+        if (tk_.empty()) {
+            tnorm_ = 0;
+            return;
+        }
+        mean /= double(tk_.size());
+        double ss = 0;
+        for (double& t : tk_) {
+            t -= mean;
+            ss += t * t;
+        }
+        tnorm_ = std::sqrt(ss);
+        if (tnorm_ > 1e-9)
+            for (double& t : tk_) t /= tnorm_;
+    }
+
+    /// Per cell: (sum of values, pixel count) over the cell's pixels inside `box`.
+    template <class Fn>
+    std::vector<double> cells_sums(Fn value, const Rect& box) const {
+        std::vector<double> s(2 * std::size_t(GW_) * std::size_t(GH_), 0.0);
+        const int bx0 = std::max(0, box.x), by0 = std::max(0, box.y);
+        const int bx1 = std::min(W_, box.right()), by1 = std::min(H_, box.bottom());
+        for (int y = by0; y < by1; ++y) {
+            const int v = y < oy_ ? 0 : std::min(GH_ - 1, (y - oy_) / c_);
+            for (int x = bx0; x < bx1; ++x) {
+                const int u = x < ox_ ? 0 : std::min(GW_ - 1, (x - ox_) / c_);
+                const std::size_t i = 2 * (std::size_t(v) * std::size_t(GW_) + std::size_t(u));
+                s[i] += value(x, y);
+                s[i + 1] += 1;
+            }
+        }
+        return s;
+    }
+
+    /// Cell means: from `base` sums, with the cells touching `changed` recomputed from `value`
+    /// (base == nullptr: every cell from `value`, `changed` the whole image).
+    template <class Fn>
+    std::vector<double> cells_of(Fn value, const Rect& changed, const std::vector<double>* base) const {
+        const std::size_t G = std::size_t(GW_) * std::size_t(GH_);
+        std::vector<double> g(G, 0.0);
+        if (!base) {
+            const std::vector<double> s = cells_sums(value, Rect{0, 0, W_, H_});
+            for (std::size_t i = 0; i < G; ++i) g[i] = s[2 * i + 1] > 0 ? s[2 * i] / s[2 * i + 1] : 0.0;
+            return g;
+        }
+        std::vector<double> s = *base;
+        replace_sums(s, value, changed);
+        for (std::size_t i = 0; i < G; ++i) g[i] = s[2 * i + 1] > 0 ? s[2 * i] / s[2 * i + 1] : 0.0;
+        return g;
+    }
+
+    /// r(p) at offset (u, v) of the grid g.
+    double ncc(const std::vector<double>& g, int u, int v) const {
+        const std::size_t n = tk_.size();
+        double st = 0, s1 = 0, s2 = 0;
+        for (std::size_t k = 0; k < n; ++k) {
+            const double I = g[std::size_t(v + tv_off_[k]) * std::size_t(GW_) + std::size_t(u + tu_off_[k])];
+            st += tk_[k] * I;
+            s1 += I;
+            s2 += I * I;
+        }
+        const double var = s2 - s1 * s1 / double(n);
+        return var > 1e-9 ? st / std::sqrt(var) : 0.0;
+    }
+
+    Expected<Findability> finish(std::vector<double> g) const {
+        detail::blur_grid(g, GW_, GH_, opt_.blur);
+        Findability f;
+        f.cell = c_;
+        const int PU = GW_ - TW_ + 1, PV = GH_ - TH_ + 1;
+        f.response = -2;
+        for (int dv = -1; dv <= 1; ++dv)
+            for (int du = -1; du <= 1; ++du) {
+                const int u = tu_ + du, v = tv_ + dv;
+                if (u < 0 || v < 0 || u >= PU || v >= PV) continue;
+                f.response = std::max(f.response, ncc(g, u, v));
+            }
+        const double ex = opt_.exclusion;
+        double sum = 0, sum2 = 0;
+        f.best_elsewhere = -1;
+        std::size_t above = 0, n = 0;
+        for (int v = 0; v < PV; ++v)
+            for (int u = 0; u < PU; ++u) {
+                if (std::abs(u - tu_) < ex * TW_ && std::abs(v - tv_) < ex * TH_) continue;
+                const double r = ncc(g, u, v);
+                ++n;
+                sum += r;
+                sum2 += r * r;
+                f.best_elsewhere = std::max(f.best_elsewhere, r);
+                above += r > f.response;
+            }
+        f.places = n;
+        f.rank = above + 1;
+        if (n > 0) {
+            f.mean_elsewhere = sum / double(n);
+            f.sd_elsewhere = std::sqrt(std::max(0.0, sum2 / double(n) - f.mean_elsewhere * f.mean_elsewhere));
+        } else {
+            f.best_elsewhere = 0;
+        }
+        f.prominence = (f.response - f.mean_elsewhere) / std::max(f.sd_elsewhere, 1e-3);
+        if (calibrated_) {
+            f.calibrated = true;
+            f.none = none_;
+            f.pasted = pasted_;
+            const double span = pasted_ - none_;
+            f.normalised = std::fabs(span) > 1e-9 ? (f.prominence - none_) / span : 0.0;
+        }
+        return f;
+    }
+
+    int W_ = 0, H_ = 0;
+    FindabilityOptions opt_;
+    Rect bb_;
+    int c_ = 1, ox_ = 0, oy_ = 0, GW_ = 0, GH_ = 0, tu_ = 0, tv_ = 0, TW_ = 0, TH_ = 0;
+    std::vector<double> tk_;            // template values over its support (zero mean, unit norm)
+    std::vector<int> tu_off_, tv_off_;  // their cell offsets in the template box
+    double tnorm_ = 0;
+    bool flat_ = false;
+    std::vector<double> base_;          // set_base(): per cell (sum, count)
+    bool calibrated_ = false;
+    double none_ = 0, pasted_ = 0;
+};
+
+/// The figure's coarse luminance layout as a field that can be measured in a result and made
+/// stronger or weaker there: the control the difficulty loop turns (pipeline.hpp).
+///
+/// On the figure's box (plus one pixel), u = (G*L_fig - mean) / sd over the mask, G* the Gaussian
+/// of `sigma` pixels restricted to the mask (masked_gaussian), so u has zero mean and unit
+/// variance over the mask. The layout amplitude of a result is the projection of its own masked
+/// smoothed L* on u:  amplitude = mean over the mask of (G*L_res - its mean) u, in L* units (the
+/// figure pasted as is has amplitude sd). apply(img, delta) adds o = delta * u * w to L* of every
+/// mask pixel (colour kept: a* and b* unchanged, back to sRGB), with w = min(1, d / taper), d the
+/// distance to the nearest pixel outside the mask, so nothing changes at the outline itself; a
+/// pixel is pushed no further than the range [lo, hi] (set_range(), e.g. the background's own
+/// L* range around the figure) and never pulled back: L' = max(L, min(L + o, hi)) for o > 0,
+/// min(L, max(L + o, lo)) for o < 0. The texture stays the synthesised one; only its coarse
+/// shading follows the figure more or less. a* and b* follow the L* change along the slopes
+/// given to set_chroma_slopes() (the background's own colour-with-lightness trend around the
+/// figure: a sepia rock turns paler as it lightens), so the shading keeps the background's colours.
+///
+/// Key features. A face is found by its eyes, nose and mouth, which carry little of the layout's
+/// variance: a dark crack of the background across the eyes survives any amplitude. Over the
+/// feature mask (set_features(), e.g. the critical region) the clue also takes out the result's
+/// own coarse structure that is not the figure's, r = (G*L_res - mean) - amplitude u, in
+/// proportion k = min(1, delta / sd) of the clue raised: o += -k f r w, f the feature weight
+/// (the mask smoothed by 2 pixels), so at a strong clue the features read as the figure's own.
+class ClueLayout {
+public:
+    ClueLayout() = default;
+
+    static Expected<ClueLayout> create(const ConstImageView<std::uint8_t>& figure_mask, const ConstImageView<float>& figure_L,
+                                       double sigma, double taper) {
+        CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+        CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
+        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
+        CAMO_TRY(detail::check_range("clue sigma", sigma, 0.0, 1000.0));
+        CAMO_TRY(detail::check_range("clue taper", taper, 0.0, 1000.0));
+        const Rect bb = mask_bbox(figure_mask);
+        if (bb.empty())
+            return detail::raise(detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no layout"));
+        ClueLayout c;
+        c.sigma_ = sigma;
+        const int W = figure_mask.width(), H = figure_mask.height();
+        const int x0 = std::max(0, bb.x - 1), y0 = std::max(0, bb.y - 1);
+        c.box_ = Rect{x0, y0, std::min(W, bb.right() + 1) - x0, std::min(H, bb.bottom() + 1) - y0};
+        const std::size_t N = std::size_t(c.box_.w) * std::size_t(c.box_.h);
+        c.m_.assign(N, 0);
+        std::vector<double> v(N, 0.0);
+        std::vector<std::uint8_t> outside(N, 0);
+        for (int y = 0; y < c.box_.h; ++y)
+            for (int x = 0; x < c.box_.w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(c.box_.w) + std::size_t(x);
+                const bool in = figure_mask.at(c.box_.x + x, c.box_.y + y) != 0;
+                c.m_[i] = in ? 1 : 0;
+                outside[i] = in ? 0 : 1;
+                if (in) {
+                    v[i] = figure_L.at(c.box_.x + x, c.box_.y + y);
+                    ++c.n_;
+                }
+            }
+        CAMO_TRY(detail::masked_gaussian_weights(c.den_, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor()));
+        std::vector<double> g;
+        CAMO_TRY(detail::masked_gaussian(g, v, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor(), &c.den_));
+        double mean = 0, ss = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            if (c.m_[i]) mean += g[i];
+        mean /= double(c.n_);
+        for (std::size_t i = 0; i < N; ++i)
+            if (c.m_[i]) ss += (g[i] - mean) * (g[i] - mean);
+        c.sd_ = std::sqrt(ss / double(c.n_));
+        c.u_.assign(N, 0.0);
+        c.w_.assign(N, 0.0);
+        // the box has a frame of outside pixels except where the figure touches the image border
+        bool any_outside = false;
+        for (std::uint8_t o : outside) any_outside = any_outside || o;
+        std::vector<double> d2 = any_outside ? detail::distance_transform_sq(outside, c.box_.w, c.box_.h)
+                                             : std::vector<double>(N, 1e30);
+        for (std::size_t i = 0; i < N; ++i) {
+            if (!c.m_[i]) continue;
+            c.u_[i] = c.sd_ > 1e-9 ? (g[i] - mean) / c.sd_ : 0.0;
+            c.w_[i] = taper > 0 ? std::min(1.0, std::sqrt(d2[i]) / taper) : 1.0;
+        }
+        return c;
+    }
+
+    bool empty() const noexcept { return m_.empty(); }
+    /// The L* range pixels are pushed within (default [0, 100]).
+    void set_range(double lo, double hi) noexcept {
+        lo_ = std::max(0.0, std::min(lo, hi));
+        hi_ = std::min(100.0, std::max(lo, hi));
+    }
+    /// d a* / d L* and d b* / d L* of the shading (default 0: a* and b* kept).
+    void set_chroma_slopes(double da, double db) noexcept {
+        da_ = std::isfinite(da) ? da : 0.0;
+        db_ = std::isfinite(db) ? db : 0.0;
+    }
+    double range_low() const noexcept { return lo_; }
+    double range_high() const noexcept { return hi_; }
+    /// What the clue needs of a result: its layout amplitude and the rest of its coarse structure.
+    struct Measure {
+        double amplitude = 0;
+        std::vector<double> rest;  // per box pixel: (G*L_res - mean) - amplitude u (mask pixels)
+    };
+    /// The key-feature mask (the mask's frame, nonzero = feature); empty clears it.
+    void set_features(const ConstImageView<std::uint8_t>& features) {
+        f_.clear();
+        if (features.empty()) return;
+        std::vector<double> v(m_.size(), 0.0);
+        bool any = false;
+        for (int y = 0; y < box_.h; ++y)
+            for (int x = 0; x < box_.w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(box_.w) + std::size_t(x);
+                if (m_[i] && features.at(box_.x + x, box_.y + y)) {
+                    v[i] = 1.0;
+                    any = true;
+                }
+            }
+        if (!any) return;
+        (void)detail::masked_gaussian(f_, v, m_, box_.w, box_.h, 2.0, ParallelFor());  // serial: cannot fail
+    }
+    /// The new L* of pixel (x, y) (image frame) whose L* is L, for a change of delta (`m`: the
+    /// measure of the result L comes from, for the key features; nullptr: none).
+    double shifted(int x, int y, double L, double delta, const Measure* m = nullptr) const {
+        const int bx = x - box_.x, by = y - box_.y;
+        if (bx < 0 || by < 0 || bx >= box_.w || by >= box_.h) return L;
+        const std::size_t i = std::size_t(by) * std::size_t(box_.w) + std::size_t(bx);
+        if (!m_[i]) return L;
+        double o = delta * u_[i];
+        if (m && !f_.empty() && delta > 0 && !m->rest.empty())
+            o -= std::min(1.0, delta / std::max(sd_, 1.0)) * f_[i] * m->rest[i];
+        o *= w_[i];
+        if (o > 0) return std::max(L, std::min(L + o, hi_));
+        if (o < 0) return std::min(L, std::max(L + o, lo_));
+        return L;
+    }
+    /// delta * u * w at pixel (x, y) (image frame; 0 outside the mask): the clue's unclamped
+    /// offset, e.g. for a luminance map before synthesis.
+    double offset(int x, int y, double delta) const {
+        const int bx = x - box_.x, by = y - box_.y;
+        if (bx < 0 || by < 0 || bx >= box_.w || by >= box_.h) return 0.0;
+        const std::size_t i = std::size_t(by) * std::size_t(box_.w) + std::size_t(bx);
+        return m_[i] ? delta * u_[i] * w_[i] : 0.0;
+    }
+    /// The figure's own layout amplitude (sd of its smoothed L* over the mask).
+    double own_amplitude() const noexcept { return sd_; }
+    const Rect& box() const noexcept { return box_; }
+
+    /// The layout amplitude of an 8-bit sRGB result (3 or 4 channels, the mask's frame).
+    double amplitude(const ConstImageView<std::uint8_t>& rgb) const { return measure(rgb).amplitude; }
+    Measure measure(const ConstImageView<std::uint8_t>& rgb) const {
+        const std::size_t N = m_.size();
+        std::vector<double> v(N, 0.0), g;
+        for (int y = 0; y < box_.h; ++y)
+            for (int x = 0; x < box_.w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(box_.w) + std::size_t(x);
+                if (!m_[i]) continue;
+                const std::uint8_t* p = rgb.px(box_.x + x, box_.y + y);
+                float lab[3];
+                srgb8_to_lab(p[0], p[1], p[2], lab);
+                v[i] = lab[0];
+            }
+        (void)detail::masked_gaussian(g, v, m_, box_.w, box_.h, sigma_, ParallelFor(), &den_);  // serial: cannot fail
+        double mean = 0, dot = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            if (m_[i]) mean += g[i];
+        mean /= double(n_);
+        for (std::size_t i = 0; i < N; ++i)
+            if (m_[i]) dot += (g[i] - mean) * u_[i];
+        Measure r;
+        r.amplitude = dot / double(n_);
+        if (!f_.empty()) {
+            r.rest.assign(N, 0.0);
+            for (std::size_t i = 0; i < N; ++i)
+                if (m_[i]) r.rest[i] = g[i] - mean - r.amplitude * u_[i];
+        }
+        return r;
+    }
+
+    /// dst = src with delta * u * w added to L* inside the mask (only the box is written; src and
+    /// dst may be the same image).
+    void apply(const ConstImageView<std::uint8_t>& src, ImageView<std::uint8_t> dst, double delta,
+               const Measure* m = nullptr) const {
+        for (int y = 0; y < box_.h; ++y)
+            for (int x = 0; x < box_.w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(box_.w) + std::size_t(x);
+                const std::uint8_t* p = src.px(box_.x + x, box_.y + y);
+                std::uint8_t* q = dst.px(box_.x + x, box_.y + y);
+                if (!m_[i] || delta == 0.0) {
+                    if (p != q) std::copy(p, p + 3, q);
+                    continue;
+                }
+                float lab[3];
+                srgb8_to_lab(p[0], p[1], p[2], lab);
+                const double L = shifted(box_.x + x, box_.y + y, double(lab[0]), delta, m);
+                if (L == double(lab[0])) {
+                    if (p != q) std::copy(p, p + 3, q);
+                    continue;
+                }
+                const double dL = L - double(lab[0]);
+                lab_to_srgb8(static_cast<float>(L), static_cast<float>(lab[1] + da_ * dL), static_cast<float>(lab[2] + db_ * dL), q);
+            }
+    }
+
+private:
+    Rect box_;
+    double sigma_ = 0, sd_ = 0, lo_ = 0, hi_ = 100, da_ = 0, db_ = 0;
+    std::size_t n_ = 0;
+    std::vector<std::uint8_t> m_;
+    std::vector<double> den_, u_, w_, f_;
+};
+
+/// One-shot findability of a figure in a result (all views the same size): the context made from
+/// figure_mask and figure_L, calibrated with background_L (no clue) and the figure pasted into it.
+inline Expected<Findability> score_findability(const ConstImageView<float>& result_L,
+                                               const ConstImageView<std::uint8_t>& figure_mask,
+                                               const ConstImageView<float>& figure_L,
+                                               const ConstImageView<float>& background_L,
+                                               const FindabilityOptions& options = {}) {
+    FindabilityContext ctx;
+    CAMO_TRY_ASSIGN(ctx, FindabilityContext::create(figure_mask, figure_L, options));
+    CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "background_L", background_L));
+    Image<float> pasted = Image<float>::copy_of(background_L);
+    for (int y = 0; y < pasted.height(); ++y)
+        for (int x = 0; x < pasted.width(); ++x)
+            if (figure_mask.at(x, y)) pasted.at(x, y) = figure_L.at(x, y);
+    CAMO_TRY(ctx.calibrate(background_L, pasted.cview()));
+    return ctx.score(result_L);
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_FINDABILITY_HPP
 // #include "baselines.hpp" (amalgamated)
 // camo - the baselines of the paper's Figure 3: alpha blending, Poisson cloning, texture transfer,
 // and Poisson cloning followed by texture transfer.
@@ -10210,12 +10951,12 @@ namespace detail {
 
 inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
                                     const ConstImageView<std::uint8_t>& mask) {
-    CAMO_TRY(check_view("background", background, (1u << 3) | (1u << 4)));
-    CAMO_TRY(check_view("figure", figure, (1u << 3) | (1u << 4)));
-    CAMO_TRY(check_view("mask", mask, 1u << 1));
-    CAMO_TRY(check_same_size("background", background, "figure", figure));
-    CAMO_TRY(check_same_size("background", background, "mask", mask));
-    CAMO_TRY(check_dims("background", background.width(), background.height(), 3, 1));
+    CAMO_DETAIL_CHECK(check_view("background", background, (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(check_view("figure", figure, (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(check_view("mask", mask, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background", background, "figure", figure));
+    CAMO_DETAIL_CHECK(check_same_size("background", background, "mask", mask));
+    CAMO_DETAIL_CHECK(check_dims("background", background.width(), background.height(), 3, 1));
     if (count_nonzero(mask) == 0) return error(Errc::empty_input, "mask has no pixel inside: there is no figure to blend");
     return Status();
 }
@@ -10748,6 +11489,7 @@ CAMO_NAMESPACE_END
 // #include "color.hpp" (amalgamated)
 // #include "distractors.hpp" (amalgamated)
 // #include "draw.hpp" (amalgamated)
+// #include "findability.hpp" (amalgamated)
 // #include "json.hpp" (amalgamated)
 // #include "luminance.hpp" (amalgamated)
 // #include "outline.hpp" (amalgamated)
@@ -10782,20 +11524,25 @@ inline const char* difficulty_name(Difficulty d) {
     return "medium";
 }
 
-/// What a difficulty means: the immersion weight lambda of equation (3) and the share of
-/// distracting segments. Larger lambda = more immersion = harder (see README for the
-/// measurements behind these numbers; the paper's listing runs the other way, DESIGN.md).
+/// What a difficulty means. The balance t (share of immersion in equation (3), see README) and
+/// the share of distracting segments give the texture its character; the findability band is the
+/// target: the pipeline measures the normalised findability (findability.hpp) of each figure and
+/// turns its clue amplitude (ClueLayout) until the score lands in the band (closed loop, see
+/// Options::closed_loop). `rank` 1: the figure must be the best response in the image; -1: it
+/// must not be; 0: either.
 struct DifficultyPreset {
     double balance;           ///< t of LuminanceOptions::balanced: share of immersion in [0, 1]
     double distractor_ratio;  ///< share of the candidate distracting segments pasted
+    double band_low, target, band_high;  ///< normalised findability band and the value aimed at
+    int rank;
 };
 inline DifficultyPreset difficulty_preset(Difficulty d) {
     switch (d) {
-        case Difficulty::easy: return {0.2, 0.5};
-        case Difficulty::medium: return {0.5, 0.8};
-        case Difficulty::hard: return {0.8, 1.0};
+        case Difficulty::easy: return {0.2, 0.5, 0.6, 0.68, 1.0, 1};
+        case Difficulty::medium: return {0.5, 0.8, 0.26, 0.36, 0.48, 0};
+        case Difficulty::hard: return {0.8, 1.0, 0.08, 0.12, 0.19, -1};
     }
-    return {0.5, 0.8};
+    return {0.5, 0.8, 0.26, 0.36, 0.48, 0};
 }
 
 /// A figure to hide.
@@ -10844,6 +11591,24 @@ struct Options {
     Difficulty difficulty = Difficulty::medium;
     double lambda = std::nan("");            ///< finite: overrides the preset of every figure
     double distractor_ratio = std::nan("");  ///< finite: overrides the preset share of distractors
+    double balance = std::nan("");           ///< finite: overrides the preset balance t (share of immersion, [0, 1])
+    /// Difficulty as a target: each figure's clue amplitude is chosen so that its normalised
+    /// findability lands in the difficulty's band (DifficultyPreset). Off, or with an explicit
+    /// lambda, balance, distractor share or clue, the pipeline is the paper's open loop.
+    bool closed_loop = true;
+    double findability_target = std::nan("");  ///< finite: aim at this normalised findability (band +-0.05, any rank)
+    double clue = std::nan("");              ///< finite: the clue amplitude in L* (open loop; ClueLayout)
+    int max_tries = 8;                       ///< findability evaluations per figure in the closed loop, in [1, 32]
+    /// Distractors keep off the figure's distinguishing features: its small segments of the
+    /// highest contrast to their neighbours (eyes, nose and mouth on a face). A figure's own
+    /// critical mask replaces this.
+    bool auto_critical = true;
+    /// The closed loop puts the clue into the luminance map before synthesis too (levels of the
+    /// background, predicted findability), so the texture follows the clue's luminance; the pixel
+    /// clue after synthesis then only closes the rest.
+    bool map_clue = true;
+    bool findability_scores = true;          ///< score every figure's findability (FigureReport::findability)
+    FindabilityOptions findability;
     std::uint64_t seed = 1;
     int levels = 5;                          ///< quantization levels of L*
     int k = 6;                               ///< immersion edges per figure segment
@@ -10880,13 +11645,15 @@ struct PresetChoice {
     double balance = 0.5;
     double lambda = 0;
     double distractor_ratio = 0;
+    DifficultyPreset preset{};
+    bool closed_loop = false;  ///< the clue amplitude is chosen by the findability loop
 };
 inline PresetChoice choose_preset(const FigureSpec& f, const Options& o) {
     const Difficulty d = f.has_difficulty ? f.difficulty : o.difficulty;
     const DifficultyPreset p = difficulty_preset(d);
     PresetChoice c;
     c.name = difficulty_name(d);
-    c.balance = p.balance;
+    c.balance = std::isfinite(o.balance) ? o.balance : p.balance;
     if (std::isfinite(f.lambda)) {
         c.lambda = f.lambda;
         c.balanced = false;
@@ -10897,6 +11664,15 @@ inline PresetChoice choose_preset(const FigureSpec& f, const Options& o) {
         c.name = "custom";
     }
     c.distractor_ratio = std::isfinite(o.distractor_ratio) ? o.distractor_ratio : p.distractor_ratio;
+    c.preset = p;
+    if (std::isfinite(o.findability_target)) {
+        c.preset.target = o.findability_target;
+        c.preset.band_low = o.findability_target - 0.05;
+        c.preset.band_high = o.findability_target + 0.05;
+        c.preset.rank = 0;
+    }
+    c.closed_loop = o.closed_loop && c.balanced && !std::isfinite(o.balance) && !std::isfinite(o.distractor_ratio) &&
+                    !std::isfinite(o.clue) && o.findability_scores;
     return c;
 }
 
@@ -10922,6 +11698,16 @@ struct FigureReport {
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
     QualityScores quality;
+    std::size_t critical_pixels = 0;      ///< pixels kept clear of distractors
+    bool critical_auto = false;           ///< they were chosen automatically (Options::auto_critical)
+    bool has_findability = false;
+    Findability findability;              ///< of the final image (findability.hpp)
+    bool closed_loop = false;             ///< the clue amplitude was chosen by the findability loop
+    double band_low = 0, band_target = 0, band_high = 0;  ///< the difficulty's band (closed loop)
+    int band_rank = 0;
+    bool band_reached = false;            ///< the final findability lies in the band (closed loop)
+    double clue_before = 0, clue_after = 0;  ///< the layout amplitude (L*) synthesis gave and the one chosen
+    int findability_tries = 0;            ///< findability evaluations made
 };
 
 struct Report {
@@ -10967,7 +11753,7 @@ inline std::string Report::to_json() const {
     j.begin_object();
     j.key("library").begin_object().kv("name", "camo").kv("version", detail::cat(CAMO_VERSION_MAJOR, ".", CAMO_VERSION_MINOR, ".", CAMO_VERSION_PATCH)).end_object();
     j.key("image").begin_object().kv("width", width).kv("height", height).end_object();
-    j.kv("seed", static_cast<double>(seed));
+    j.key("seed").integer(seed);
     j.key("timings_ms").begin_object();
     j.kv("total", total_ms);
     for (const auto& t : timings_ms) j.kv(t.first, t.second);
@@ -11004,6 +11790,18 @@ inline std::string Report::to_json() const {
         if (f.has_quality)
             j.key("quality").begin_object().kv("immersion", f.quality.immersion).kv("outline", f.quality.outline)
                 .kv("recognisability", f.quality.recognisability).end_object();
+        j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
+        if (f.has_findability) {
+            const Findability& q = f.findability;
+            j.key("findability").begin_object().kv("normalised", q.normalised).kv("rank", q.rank).kv("places", q.places)
+                .kv("prominence", q.prominence).kv("response", q.response).kv("best_elsewhere", q.best_elsewhere)
+                .kv("none", q.none).kv("pasted", q.pasted).kv("cell", q.cell).end_object();
+            j.key("difficulty_loop").begin_object().kv("closed", f.closed_loop);
+            if (f.closed_loop)
+                j.kv("band_low", f.band_low).kv("target", f.band_target).kv("band_high", f.band_high)
+                    .kv("rank", f.band_rank).kv("reached", f.band_reached).kv("tries", f.findability_tries);
+            j.kv("clue_before", f.clue_before).kv("clue_after", f.clue_after).end_object();
+        }
         j.end_object();
     }
     j.end_array();
@@ -11170,6 +11968,13 @@ inline Status validate(const Scene& scene, const Options& opt) {
     }
     if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
     if (!std::isnan(opt.distractor_ratio)) CAMO_DETAIL_CHECK(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
+    if (!std::isnan(opt.balance)) CAMO_DETAIL_CHECK(detail::check_range("balance", opt.balance, 0.0, 1.0));
+    if (!std::isnan(opt.findability_target))
+        CAMO_DETAIL_CHECK(detail::check_range("findability_target", opt.findability_target, -1.0, 2.0));
+    if (!std::isnan(opt.clue)) CAMO_DETAIL_CHECK(detail::check_range("clue", opt.clue, 0.0, 100.0));
+    if (opt.max_tries < 1 || opt.max_tries > 32)
+        return detail::error(Errc::invalid_argument, "max_tries = ", opt.max_tries, " is not allowed: must be in [1, 32]");
+    CAMO_DETAIL_CHECK(detail::check_findability_options(opt.findability));
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
@@ -11338,6 +12143,24 @@ public:
         opt_.distractor_ratio = r;
         return Status();
     }
+    /// Balance t of every figure without its own lambda; NaN restores the presets.
+    Status set_balance(double t) {
+        if (!std::isnan(t)) CAMO_TRY(detail::check_range("balance", t, 0.0, 1.0));
+        opt_.balance = t;
+        return Status();
+    }
+    /// The clue amplitude (L*) of every figure, an open-loop setting; NaN: the loop chooses it.
+    Status set_clue(double a) {
+        if (!std::isnan(a)) CAMO_TRY(detail::check_range("clue", a, 0.0, 100.0));
+        opt_.clue = a;
+        return Status();
+    }
+    /// The normalised findability aimed at instead of the difficulty's band; NaN restores the bands.
+    Status set_findability_target(double t) {
+        if (!std::isnan(t)) CAMO_TRY(detail::check_range("findability_target", t, -1.0, 2.0));
+        opt_.findability_target = t;
+        return Status();
+    }
     /// A new seed: the patch database is rebuilt on the next run.
     void set_seed(std::uint64_t seed) {
         if (seed != opt_.seed) db_valid_ = false;
@@ -11352,6 +12175,13 @@ public:
 
 private:
     Status prepare();
+    Status prepare_findability(std::size_t i, const Image<float>& fig_L);
+    /// The closed loop of one figure: the clue amplitude that lands its findability in the band.
+    Status choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img, FigureReport& fr,
+                       std::vector<std::string>& warnings);
+    /// Before synthesis: the clue in the luminance map itself (levels of the background), so the
+    /// texture synthesis picks at each place a texture of the luminance the clue asks for.
+    Status map_clue(std::size_t i, const PresetChoice& choice, Image<float>& target);
 
     const Scene* scene_ = nullptr;  // valid during create() only
     Options opt_;
@@ -11365,6 +12195,12 @@ private:
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
     std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
+    std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
+    std::vector<ClueLayout> clue_;          // per figure, beside find_
+    std::vector<Rect> cells_box_;            // per figure: the findability cells around its clue box
+    std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
+    std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
+    std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
     std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
     Rect region_box_;                          // mask_bbox(region_)
     std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
@@ -11377,6 +12213,101 @@ private:
 };
 
 namespace detail {
+/// The figure's distinguishing features (Options::auto_critical): its interior segments (not
+/// touching the outline) of at most 6% of its pixels whose mean L* differs from a neighbour's by
+/// at least max(6, 0.4 x the largest such difference) L*, the most contrasted first, until they
+/// cover a quarter of the figure, plus the segments they enclose (all of whose neighbours are
+/// chosen: the core of a mouth inside its rim); grown by max(2, 3% of sqrt(area)) pixels and kept
+/// inside the figure. Empty if none qualifies.
+inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
+    const Segmentation& sg = fl.segmentation;
+    const std::size_t n = sg.size();
+    const int W = figure_mask.width(), H = figure_mask.height();
+    std::size_t total = 0;
+    for (const Segment& s : sg.segments) total += s.pixels;
+    std::vector<double> step(n, 0.0);  // the strongest mean L* step to a neighbour
+    for (const StandoutEdge& e : fl.graph.standout) {
+        const std::size_t a = std::size_t(e.i), b = std::size_t(e.j);
+        const double d = std::fabs(double(sg.segments[a].mean_L) - double(sg.segments[b].mean_L));
+        step[a] = std::max(step[a], d);
+        step[b] = std::max(step[b], d);
+    }
+    // segments touching the outline (or the image border) are not features
+    std::vector<std::uint8_t> edge(n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+        const Rect b = sg.segments[i].bbox;
+        for (int y = b.y; y < b.bottom() && !edge[i]; ++y)
+            for (int x = b.x; x < b.right(); ++x) {
+                if (sg.labels.at(x, y) != std::int32_t(i)) continue;
+                const bool out = x == 0 || y == 0 || x == W - 1 || y == H - 1 || !figure_mask.at(x - 1, y) ||
+                                 !figure_mask.at(x + 1, y) || !figure_mask.at(x, y - 1) || !figure_mask.at(x, y + 1);
+                if (out) {
+                    edge[i] = 1;
+                    break;
+                }
+            }
+    }
+    std::vector<double> contrast(n, 0.0);
+    const double small = 0.06 * double(total);
+    double top = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (edge[i] || double(sg.segments[i].pixels) > small) continue;
+        contrast[i] = step[i];
+        top = std::max(top, contrast[i]);
+    }
+    const double need = std::max(6.0, 0.4 * top);
+    std::vector<std::size_t> pick;
+    for (std::size_t i = 0; i < n; ++i)
+        if (contrast[i] >= need && sg.segments[i].pixels > 0) pick.push_back(i);
+    std::stable_sort(pick.begin(), pick.end(), [&](std::size_t a, std::size_t b) { return contrast[a] > contrast[b]; });
+    std::vector<std::uint8_t> chosen(n, 0);
+    std::size_t covered = 0;
+    Rect box;
+    for (std::size_t i : pick) {
+        if (double(covered) >= 0.25 * double(total)) break;
+        chosen[i] = 1;
+        const Rect b = sg.segments[i].bbox;
+        if (covered == 0) {
+            box = b;
+        } else {
+            const int x0 = std::min(box.x, b.x), y0 = std::min(box.y, b.y);
+            box = Rect{x0, y0, std::max(box.right(), b.right()) - x0, std::max(box.bottom(), b.bottom()) - y0};
+        }
+        covered += sg.segments[i].pixels;
+    }
+    if (covered == 0) return Mask();
+    // the interior segments all of whose neighbours are chosen
+    for (bool grew = true; grew;) {
+        grew = false;
+        std::vector<int> open(n, 0), any(n, 0);
+        for (const StandoutEdge& e : fl.graph.standout) {
+            const std::size_t a = std::size_t(e.i), b = std::size_t(e.j);
+            any[a] = any[b] = 1;
+            if (!chosen[b]) open[a] = 1;
+            if (!chosen[a]) open[b] = 1;
+        }
+        for (std::size_t i = 0; i < n; ++i)
+            if (!chosen[i] && !edge[i] && any[i] && !open[i] && double(sg.segments[i].pixels) <= small) {
+                chosen[i] = 1;
+                grew = true;
+                const Rect b = sg.segments[i].bbox;
+                const int x0 = std::min(box.x, b.x), y0 = std::min(box.y, b.y);
+                box = Rect{x0, y0, std::max(box.right(), b.right()) - x0, std::max(box.bottom(), b.bottom()) - y0};
+            }
+    }
+    Mask crit(W, H, 1, 0);
+    const int g = std::max(2, static_cast<int>(std::lround(0.03 * std::sqrt(double(total)))));
+    for (int y = box.y; y < box.bottom(); ++y)
+        for (int x = box.x; x < box.right(); ++x) {
+            const std::int32_t id = sg.labels.at(x, y);
+            if (id < 0 || !chosen[std::size_t(id)]) continue;
+            for (int v = std::max(0, y - g); v <= std::min(H - 1, y + g); ++v)
+                for (int u = std::max(0, x - g); u <= std::min(W - 1, x + g); ++u)
+                    if (figure_mask.at(u, v)) crit.at(u, v) = 255;
+        }
+    return crit;
+}
+
 inline std::string figure_name(const FigureSpec& f, std::size_t i) {
     return f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
 }
@@ -11501,6 +12432,7 @@ inline Status Session::prepare() {
     prepare_ms_.push_back({"segmentation", clock.lap()});
 
     // the figures' segmentations and luminance graphs (independent of lambda)
+    critical_auto_.assign(placed_.size(), 0);
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         CAMO_TRY(progress.report("graph", double(i) / double(placed_.size())));
         LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
@@ -11516,16 +12448,296 @@ inline Status Session::prepare() {
             CAMO_TRY_ASSIGN(ctx, QualityContext::create(placed_[i].mask.cview(), fig_L.cview(), qo));
             quality_.push_back(std::move(ctx));
         }
+        if (critical_[i].empty() && opt_.auto_critical) {
+            critical_[i] = detail::auto_critical(fl, placed_[i].mask);
+            critical_auto_[i] = 1;
+        }
+        find_.emplace_back();
+        clue_.emplace_back();
+        cells_box_.emplace_back();
+        cells_L_.emplace_back();
+        if (opt_.findability_scores) CAMO_TRY(prepare_findability(i, fig_L));
         if (fl.low_contrast)
             prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
                                         " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
                                         "plainly visible (the paper's stated limitation)");
+        critical_count_.push_back(critical_[i].empty() ? 0 : count_nonzero(critical_[i].cview()));
         prepared_.push_back(std::move(fl));
     }
     prepare_ms_.push_back({"graph", clock.lap()});
     bg_L_ = Image<float>();  // not needed by the runs
     for (PlacedFigure& pf : placed_) pf.rgb = Image<std::uint8_t>();
     scene_ = nullptr;
+    return Status();
+}
+
+inline Status Session::prepare_findability(std::size_t i, const Image<float>& fig_L) {
+    const PlacedFigure& pf = placed_[i];
+    FindabilityContext ctx;
+    CAMO_TRY_ASSIGN(ctx, FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability));
+    if (ctx.flat()) {
+        prepare_warnings_.push_back(specs_[i].name + " has no findability score: its L* is flat at the figure's scale (" +
+                                    detail::num(ctx.cell()) + " px cells), there is no layout to find or to keep");
+        return Status();
+    }
+    CAMO_TRY(ctx.set_base(bg_L_.cview()));
+    // the two ends: the background alone, and the figure pasted into it (in place, then undone)
+    Findability none, pasted;
+    CAMO_TRY_ASSIGN(none, ctx.score(bg_L_.cview()));
+    std::vector<float> keep;
+    for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+        for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
+            if (pf.mask.at(x, y)) {
+                keep.push_back(bg_L_.at(x, y));
+                bg_L_.at(x, y) = fig_L.at(x, y);
+            }
+    Expected<Findability> top = ctx.score(bg_L_.cview());
+    std::size_t k = 0;
+    for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+        for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
+            if (pf.mask.at(x, y)) bg_L_.at(x, y) = keep[k++];
+    if (!top.ok()) return detail::raise(top.status());
+    pasted = top.value();
+    ctx.calibrate(none.prominence, pasted.prominence);
+    if (!(pasted.prominence - none.prominence > 0.5))
+        prepare_warnings_.push_back(specs_[i].name + ": its luminance layout hardly stands out even pasted as is (prominence " +
+                                    detail::num(pasted.prominence) + " against " + detail::num(none.prominence) +
+                                    " for the background alone): the findability scale is unreliable for it");
+    ClueLayout cl;
+    CAMO_TRY_ASSIGN(cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), 2.0 * double(ctx.cell())));
+    {
+        // the clue stays within the background's own L* around the figure (2nd..98th percentile
+        // of the pixels outside it within a quarter of its size): no foreign black or white
+        const int m = std::max(4, std::max(pf.bbox.w, pf.bbox.h) / 4);
+        const int x0 = std::max(0, pf.bbox.x - m), y0 = std::max(0, pf.bbox.y - m);
+        const int x1 = std::min(W_, pf.bbox.right() + m), y1 = std::min(H_, pf.bbox.bottom() + m);
+        std::vector<std::size_t> hist(1001, 0);
+        std::size_t n = 0;
+        double sl = 0, sll = 0, sa = 0, sla = 0, sb = 0, slb = 0;  // least squares of a*, b* on L*
+        for (int y = y0; y < y1; ++y)
+            for (int x = x0; x < x1; ++x) {
+                if (region_.at(x, y)) continue;
+                const double v = std::min(100.0, std::max(0.0, double(bg_L_.at(x, y))));
+                ++hist[std::size_t(v * 10.0 + 0.5)];
+                ++n;
+                const float* lab = bg_lab_.px(x, y);
+                sl += lab[0];
+                sll += double(lab[0]) * lab[0];
+                sa += lab[1];
+                sla += double(lab[0]) * lab[1];
+                sb += lab[2];
+                slb += double(lab[0]) * lab[2];
+            }
+        const double N = double(n), var = N > 1 ? sll - sl * sl / N : 0.0;
+        if (var > 1e-6 * N)
+            cl.set_chroma_slopes((sla - sl * sa / N) / var, (slb - sl * sb / N) / var);
+        if (n > 0) {
+            std::size_t acc = 0;
+            int p2 = -1, p98 = -1;
+            for (int b = 0; b <= 1000; ++b) {
+                acc += hist[std::size_t(b)];
+                if (p2 < 0 && double(acc) >= 0.02 * double(n)) p2 = b;
+                if (p98 < 0 && double(acc) >= 0.98 * double(n)) p98 = b;
+            }
+            cl.set_range(p2 / 10.0, p98 / 10.0);
+        }
+    }
+    if (!critical_[i].empty()) cl.set_features(critical_[i].cview());
+    cells_box_[i] = ctx.cells_box(cl.box());
+    {
+        const Rect& P = cells_box_[i];
+        cells_L_[i].resize(std::size_t(P.w) * std::size_t(P.h));
+        for (int y = 0; y < P.h; ++y)
+            for (int x = 0; x < P.w; ++x) cells_L_[i][std::size_t(y) * std::size_t(P.w) + std::size_t(x)] = bg_L_.at(P.x + x, P.y + y);
+    }
+    find_[i] = std::move(ctx);
+    clue_[i] = std::move(cl);
+    return Status();
+}
+
+inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image<float>& target) {
+    const FindabilityContext& fc = find_[i];
+    const ClueLayout& cl = clue_[i];
+    const DifficultyPreset& p = choice.preset;
+    const Rect& P = cells_box_[i];
+    const std::vector<float>& levels = bg_full_.quant.values;
+    if (levels.empty() || P.empty()) return Status();
+    // predicted L* of a pixel: the background's, moved by the change of its map level
+    auto level_of = [&](double v) {
+        float best = levels[0];
+        for (float l : levels)
+            if (std::fabs(double(l) - v) < std::fabs(double(best) - v)) best = l;
+        return best;
+    };
+    std::vector<double> sums0;
+    CAMO_TRY_ASSIGN(sums0, fc.sums_rgb(bg_rgb_.cview(), Rect{}));  // the background's own cells
+    std::vector<double> sums;
+    auto predict = [&](double delta) -> Expected<double> {
+        sums = sums0;
+        fc.replace_sums(sums, [&](int x, int y) {
+            const double L = cells_L_[i][std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)];
+            if (!placed_[i].mask.at(x, y)) return L;
+            const double t = target.at(x, y), moved = level_of(t + cl.offset(x, y, delta));
+            return L + (moved - double(bg_map_.at(x, y)));
+        }, P);
+        Findability f;
+        CAMO_TRY_ASSIGN(f, fc.score_sums(sums));
+        return f.normalised;
+    };
+    // regula falsi on the predicted findability over delta in [-own, 3 own + 10]
+    const double own = cl.own_amplitude();
+    double lo = -own, hi = 3.0 * own + 10.0, flo = 0, fhi = 0, f0 = 0;
+    CAMO_TRY_ASSIGN(f0, predict(0.0));
+    double best = 0.0;
+    if (std::fabs(f0 - p.target) > 0.05) {
+        if (f0 < p.target) {
+            lo = 0.0;
+            flo = f0;
+            CAMO_TRY_ASSIGN(fhi, predict(hi));
+        } else {
+            hi = 0.0;
+            fhi = f0;
+            CAMO_TRY_ASSIGN(flo, predict(lo));
+        }
+        best = f0 < p.target ? hi : lo;
+        if ((flo - p.target) * (fhi - p.target) <= 0) {
+            for (int k = 0; k < 6; ++k) {
+                double d = 0.5 * (lo + hi);
+                if (fhi - flo > 1e-6) d = lo + (p.target - flo) / (fhi - flo) * (hi - lo);
+                d = std::min(hi - 0.1 * (hi - lo), std::max(lo + 0.1 * (hi - lo), d));
+                double fd = 0;
+                CAMO_TRY_ASSIGN(fd, predict(d));
+                best = d;
+                if (std::fabs(fd - p.target) <= 0.05) break;
+                if (fd < p.target) lo = d, flo = fd;
+                else hi = d, fhi = fd;
+            }
+        }
+    }
+    if (best == 0.0) return Status();
+    const PlacedFigure& pf = placed_[i];
+    for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+        for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
+            if (pf.mask.at(x, y)) target.at(x, y) = level_of(double(target.at(x, y)) + cl.offset(x, y, best));
+    return Status();
+}
+
+inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img, FigureReport& fr,
+                                   std::vector<std::string>& warnings) {
+    const FindabilityContext& fc = find_[i];
+    const ClueLayout& cl = clue_[i];
+    const DifficultyPreset& p = choice.preset;
+    const ClueLayout::Measure ms = cl.measure(img.cview());
+    const double beta = ms.amplitude;
+    fr.clue_before = fr.clue_after = beta;
+    fr.closed_loop = choice.closed_loop;
+    if (!choice.closed_loop) {
+        if (std::isfinite(opt_.clue)) {
+            cl.apply(img.cview(), img.view(), opt_.clue - beta, &ms);
+            fr.clue_after = opt_.clue;
+        }
+        return Status();
+    }
+    fr.band_low = p.band_low;
+    fr.band_target = p.target;
+    fr.band_high = p.band_high;
+    fr.band_rank = p.rank;
+    struct Try {
+        double a;
+        Findability f;
+        int need;  // +1: findable too little, -1: too much, 0: in the band
+    };
+    // the search accepts the band's part near the target (an easy figure far above 0.6 would show
+    // at first glance): [band_low, min(band_high, target + 0.1)]
+    const double aim_high = std::min(p.band_high, p.target + 0.1);
+    auto need = [&](const Findability& f) {
+        if (f.normalised < p.band_low || (p.rank > 0 && f.rank > 1)) return 1;
+        if (f.normalised > aim_high || (p.rank < 0 && f.rank == 1)) return -1;
+        return 0;
+    };
+    // each try changes only the L* of the cells around the figure: their pixels' L* are
+    // converted once, the try shifts them (ClueLayout::shifted) and scores the grid
+    std::vector<double> sums0;
+    CAMO_TRY_ASSIGN(sums0, fc.sums_rgb(img.cview(), region_box_));
+    const Rect P = fc.cells_box(cl.box());
+    std::vector<double> Lp(std::size_t(P.w) * std::size_t(P.h));
+    for (int y = 0; y < P.h; ++y)
+        for (int x = 0; x < P.w; ++x) {
+            const std::uint8_t* q = img.px(P.x + x, P.y + y);
+            float lab[3];
+            srgb8_to_lab(q[0], q[1], q[2], lab);
+            Lp[std::size_t(y) * std::size_t(P.w) + std::size_t(x)] = lab[0];
+        }
+    int tries = 0;
+    std::vector<double> sums;
+    auto eval = [&](double a) -> Expected<Try> {
+        sums = sums0;
+        const double delta = a - beta;
+        fc.replace_sums(sums, [&](int x, int y) {
+            return cl.shifted(x, y, Lp[std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)], delta, &ms);
+        }, P);
+        Findability f;
+        CAMO_TRY_ASSIGN(f, fc.score_sums(sums));
+        ++tries;
+        return Try{a, f, need(f)};
+    };
+    std::vector<Try> seen;
+    Try t;
+    CAMO_TRY_ASSIGN(t, eval(beta));
+    seen.push_back(t);
+    const double a_max = std::max(beta, 2.5 * cl.own_amplitude() + 10.0);
+    if (t.need != 0 && tries < opt_.max_tries) {
+        Try lo = t, hi = t;
+        bool bracketed = true;
+        if (t.need > 0) {
+            CAMO_TRY_ASSIGN(hi, eval(a_max));
+            seen.push_back(hi);
+            bracketed = hi.need <= 0;
+        } else {
+            // below the synthesis' own amplitude, down to an inverted layout of half the figure's
+            // (a small negative amplitude is noise, not a visible negative)
+            CAMO_TRY_ASSIGN(lo, eval(std::min(0.0, beta) - 0.5 * cl.own_amplitude()));
+            seen.push_back(lo);
+            bracketed = lo.need >= 0;
+        }
+        t = seen.back();
+        while (bracketed && t.need != 0 && tries < opt_.max_tries) {
+            // regula falsi on the normalised findability, kept off the bracket's ends
+            const double span = hi.a - lo.a, df = hi.f.normalised - lo.f.normalised;
+            double a = lo.a + 0.5 * span;
+            if (df > 1e-6) a = lo.a + (p.target - lo.f.normalised) / df * span;
+            a = std::min(hi.a - 0.1 * span, std::max(lo.a + 0.1 * span, a));
+            CAMO_TRY_ASSIGN(t, eval(a));
+            seen.push_back(t);
+            if (t.need > 0) lo = t;
+            if (t.need < 0) hi = t;
+        }
+        if (t.need != 0) {
+            // the closest try: in the right rank first, then nearest the target
+            auto cost = [&](const Try& x) {
+                const bool rank_ok = !((p.rank > 0 && x.f.rank > 1) || (p.rank < 0 && x.f.rank == 1));
+                return (rank_ok ? 0.0 : 10.0) + std::fabs(x.f.normalised - p.target);
+            };
+            t = seen.front();
+            for (const Try& x : seen)
+                if (cost(x) < cost(t)) t = x;
+        }
+    }
+    fr.findability_tries = tries;
+    cl.apply(img.cview(), img.view(), t.a - beta, &ms);
+    fr.clue_after = t.a;
+    if (t.need != 0) {
+        const char* why = t.need > 0
+                              ? "even at the largest clue amplitude the background around it varies as much at the figure's "
+                                "scale as the figure's own layout: try another place (camo search) or a larger figure"
+                              : "even with its layout taken out, the background at that place already carries it: try another "
+                                "place or a harder figure";
+        warnings.push_back(detail::cat(specs_[i].name, ": ", choice.name, " wants a normalised findability in [",
+                                       detail::num(p.band_low), ", ", detail::num(p.band_high), "]",
+                                       p.rank > 0 ? " at rank 1" : (p.rank < 0 ? " below rank 1" : ""), "; reached ",
+                                       detail::num(t.f.normalised), " at rank ", t.f.rank, " (clue ", detail::num(t.a),
+                                       " L*): ", why));
+    }
     return Status();
 }
 
@@ -11571,6 +12783,10 @@ inline Expected<Result> Session::run() {
         DistractorOptions d = opt_.distractors;
         d.ratio = choice.distractor_ratio;
         d.seed = opt_.seed * 0x9E3779B97F4A7C15ull + std::uint64_t(i) + 1;
+        // automatic key features, for a figure meant to be found at once: no distractor reaches
+        // them at all (a crack across the eyes cuts a face apart even if the eyes are left);
+        // harder levels keep only the features' own pixels clear
+        if (critical_auto_[i] && choice.preset.rank > 0) d.skip_segments_touching_critical = true;
         DistractorPlan plan;
         CAMO_TRY_ASSIGN(plan, plan_distractors(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
         std::size_t changed = 0;
@@ -11582,6 +12798,8 @@ inline Expected<Result> Session::run() {
         fr.distractor_candidates = plan.candidates.size();
         fr.distractors_chosen = plan.chosen.size();
         fr.distractor_pixels = changed;
+        fr.critical_pixels = critical_count_[i];
+        fr.critical_auto = critical_auto_[i] != 0;
         fr.warped = warp_[i].first;
         fr.crossing_before = warp_[i].second.first;
         fr.crossing_after = warp_[i].second.second;
@@ -11600,6 +12818,12 @@ inline Expected<Result> Session::run() {
         fr.swap_moves = fl.labeling.moves_accepted;
         rep.figures.push_back(fr);
     }
+    if (opt_.map_clue)
+        for (std::size_t i = 0; i < lum.size(); ++i) {
+            if (find_[i].empty()) continue;
+            const PresetChoice choice = choose_preset(specs_[i], opt_);
+            if (choice.closed_loop) CAMO_TRY(map_clue(i, choice, target));
+        }
     rep.timings_ms.push_back({"luminance", clock.lap()});
 
     // synthesis
@@ -11633,6 +12857,32 @@ inline Expected<Result> Session::run() {
         CAMO_TRY(progress.report("blend", 0.0));
         detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
         rep.timings_ms.push_back({"blend", clock.lap()});
+    }
+
+    // difficulty as a target: each figure's clue amplitude (closed loop) or the given one. After
+    // the outline blend: the clue is zero on the outline, so the blended seam stays as it is.
+    bool any_find = false;
+    for (const FindabilityContext& fc : find_) any_find = any_find || !fc.empty();
+    if (any_find) {
+        CAMO_TRY(progress.report("findability", 0.0));
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
+            if (find_[i].empty()) continue;
+            CAMO_TRY(choose_clue(i, choose_preset(specs_[i], opt_), sr.image, rep.figures[i], rep.warnings));
+        }
+        rep.timings_ms.push_back({"difficulty loop", clock.lap()});
+
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
+            FigureReport& fr = rep.figures[i];
+            if (find_[i].empty()) continue;
+            CAMO_TRY_ASSIGN(fr.findability, find_[i].score_rgb(sr.image.cview(), region_box_));
+            fr.has_findability = true;
+            if (fr.closed_loop) {
+                const Findability& f = fr.findability;
+                fr.band_reached = f.normalised >= fr.band_low && f.normalised <= fr.band_high &&
+                                  !(fr.band_rank > 0 && f.rank > 1) && !(fr.band_rank < 0 && f.rank == 1);
+            }
+        }
+        rep.timings_ms.push_back({"findability", clock.lap()});
     }
 
     // quality scores per figure
@@ -11676,6 +12926,19 @@ inline Expected<Result> Session::run() {
             res.stages.push_back({p + "_quantized", detail::grey_map(own.cview(), placed_[i].mask.cview(), 0)});
             res.stages.push_back({p + "_segments", false_colour(lum[i].segmentation)});
             res.stages.push_back({p + "_graph", draw_luminance_graph(bg, lum[i], bg_seg_)});
+            if (!critical_[i].empty()) {
+                // the key features kept clear of distractors (red) over the figure's quantized map
+                Image<std::uint8_t> crit = Image<std::uint8_t>::copy_of(res.stages[res.stages.size() - 3].image.cview());
+                for (int y = 0; y < H; ++y)
+                    for (int x = 0; x < W; ++x)
+                        if (critical_[i].at(x, y)) {
+                            std::uint8_t* d = crit.px(x, y);
+                            d[0] = 255;
+                            d[1] = static_cast<std::uint8_t>(d[1] / 2);
+                            d[2] = static_cast<std::uint8_t>(d[2] / 2);
+                        }
+                res.stages.push_back({p + "_critical", std::move(crit)});
+            }
         }
         add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
         add("05_scaffold", std::move(sr.scaffold));
@@ -12109,10 +13372,10 @@ public:
 
 private:
     static Status check_search_options(const SearchOptions& so) {
-        CAMO_TRY(detail::check_range("position_range", so.position_range, 0.0, 1.0));
-        CAMO_TRY(detail::check_range("angle_range", so.angle_range, 0.0, 180.0));
-        CAMO_TRY(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
-        CAMO_TRY(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
+        CAMO_DETAIL_CHECK(detail::check_range("position_range", so.position_range, 0.0, 1.0));
+        CAMO_DETAIL_CHECK(detail::check_range("angle_range", so.angle_range, 0.0, 180.0));
+        CAMO_DETAIL_CHECK(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
+        CAMO_DETAIL_CHECK(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
         if (so.max_evaluations < 1)
             return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations, " is not allowed: must be at least 1");
         if (so.top < 1) return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
