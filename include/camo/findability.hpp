@@ -554,9 +554,10 @@ public:
                     ++c.n_;
                 }
             }
-        CAMO_TRY(detail::masked_gaussian_weights(c.den_, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor()));
-        std::vector<double> g;
-        CAMO_TRY(detail::masked_gaussian(g, v, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor(), &c.den_));
+        std::vector<double> den, g;
+        CAMO_TRY(detail::masked_gaussian_weights(den, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor()));
+        CAMO_TRY(detail::masked_gaussian(g, v, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor(), &den));
+        c.den_.assign(den.begin(), den.end());  // (kept in float: per-pixel fields of a large figure add up)
         double mean = 0, ss = 0;
         for (std::size_t i = 0; i < N; ++i)
             if (c.m_[i]) mean += g[i];
@@ -564,8 +565,8 @@ public:
         for (std::size_t i = 0; i < N; ++i)
             if (c.m_[i]) ss += (g[i] - mean) * (g[i] - mean);
         c.sd_ = std::sqrt(ss / double(c.n_));
-        c.u_.assign(N, 0.0);
-        c.w_.assign(N, 0.0);
+        c.u_.assign(N, 0.0f);
+        c.w_.assign(N, 0.0f);
         // the box has a frame of outside pixels except where the figure touches the image border
         bool any_outside = false;
         for (std::uint8_t o : outside) any_outside = any_outside || o;
@@ -573,8 +574,8 @@ public:
                                              : std::vector<double>(N, 1e30);
         for (std::size_t i = 0; i < N; ++i) {
             if (!c.m_[i]) continue;
-            c.u_[i] = c.sd_ > 1e-9 ? (g[i] - mean) / c.sd_ : 0.0;
-            c.w_[i] = taper > 0 ? std::min(1.0, std::sqrt(d2[i]) / taper) : 1.0;
+            c.u_[i] = static_cast<float>(c.sd_ > 1e-9 ? (g[i] - mean) / c.sd_ : 0.0);
+            c.w_[i] = static_cast<float>(taper > 0 ? std::min(1.0, std::sqrt(d2[i]) / taper) : 1.0);
         }
         return c;
     }
@@ -595,7 +596,7 @@ public:
     /// What the clue needs of a result: its layout amplitude and the rest of its coarse structure.
     struct Measure {
         double amplitude = 0;
-        std::vector<double> rest;  // per box pixel: (G*L_res - mean) - amplitude u (mask pixels)
+        std::vector<float> rest;  // per box pixel: (G*L_res - mean) - amplitude u (mask pixels)
     };
     /// The key-feature mask (the mask's frame, nonzero = feature); empty clears it.
     void set_features(const ConstImageView<std::uint8_t>& features) {
@@ -612,7 +613,9 @@ public:
                 }
             }
         if (!any) return;
-        (void)detail::masked_gaussian(f_, v, m_, box_.w, box_.h, 2.0, ParallelFor());  // serial: cannot fail
+        std::vector<double> f;
+        (void)detail::masked_gaussian(f, v, m_, box_.w, box_.h, 2.0, ParallelFor());  // serial: cannot fail
+        f_.assign(f.begin(), f.end());
     }
     /// The new L* of pixel (x, y) (image frame) whose L* is L, for a change of delta (`m`: the
     /// measure of the result L comes from, for the key features; nullptr: none).
@@ -655,7 +658,10 @@ public:
                 srgb8_to_lab(p[0], p[1], p[2], lab);
                 v[i] = lab[0];
             }
-        (void)detail::masked_gaussian(g, v, m_, box_.w, box_.h, sigma_, ParallelFor(), &den_);  // serial: cannot fail
+        {
+            const std::vector<double> den(den_.begin(), den_.end());
+            (void)detail::masked_gaussian(g, v, m_, box_.w, box_.h, sigma_, ParallelFor(), &den);  // serial: cannot fail
+        }
         double mean = 0, dot = 0;
         for (std::size_t i = 0; i < N; ++i)
             if (m_[i]) mean += g[i];
@@ -665,9 +671,9 @@ public:
         Measure r;
         r.amplitude = dot / double(n_);
         if (!f_.empty()) {
-            r.rest.assign(N, 0.0);
+            r.rest.assign(N, 0.0f);
             for (std::size_t i = 0; i < N; ++i)
-                if (m_[i]) r.rest[i] = g[i] - mean - r.amplitude * u_[i];
+                if (m_[i]) r.rest[i] = static_cast<float>(g[i] - mean - r.amplitude * u_[i]);
         }
         return r;
     }
@@ -702,7 +708,7 @@ private:
     double sigma_ = 0, sd_ = 0, lo_ = 0, hi_ = 100, da_ = 0, db_ = 0;
     std::size_t n_ = 0;
     std::vector<std::uint8_t> m_;
-    std::vector<double> den_, u_, w_, f_;
+    std::vector<float> den_, u_, w_, f_;
 };
 
 /// One-shot findability of a figure in a result (all views the same size): the context made from
