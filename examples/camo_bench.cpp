@@ -299,7 +299,8 @@ std::vector<Micro> micro_benchmarks(int reps) {
             if (top.ok())
                 for (const auto& p : top.value()) total += p.evaluations;
             out.push_back({"global placement search 1024^2, 300^2 figure", t1 - t0,
-                           std::to_string(top.ok() ? top->size() : 0) + " placements returned"});
+                           std::to_string(top.ok() ? top->size() : 0) + " placements returned, " +
+                               std::to_string(total) + " energy evaluations in their refinements"});
         }
     }
     // patch search: exact vs accelerated on the sample's database

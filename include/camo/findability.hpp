@@ -369,7 +369,7 @@ private:
         tv_off_.clear();
         double mean = 0;
         for (std::size_t i = 0; i < N; ++i)
-            if (inside[i]) {
+            if (inside[i] != 0) {
                 tk_.push_back(val[i]);
                 tu_off_.push_back(int(i % std::size_t(TW_)));
                 tv_off_.push_back(int(i / std::size_t(TW_)));
