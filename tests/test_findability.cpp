@@ -244,7 +244,8 @@ TEST_CASE("clue layout: the pasted figure has its own amplitude, apply() moves i
             if (s.mask.at(x, y))
                 for (int c = 0; c < 3; ++c) pasted.at(x, y, c) = fig_rgb.at(x, y, c);
     // closed form: the projection of the figure's own smoothed layout on its unit layout is its sd
-    CHECK(cl.amplitude(pasted.cview()) == doctest::Approx(cl.own_amplitude()).epsilon(1e-9));
+    // (to the float precision the layout is kept in)
+    CHECK(cl.amplitude(pasted.cview()) == doctest::Approx(cl.own_amplitude()).epsilon(1e-5));
     CHECK(cl.own_amplitude() > 5.0);
     // apply(0) changes nothing; growing delta grows the amplitude
     Image<std::uint8_t> out = Image<std::uint8_t>::copy_of(bg_rgb.cview());
