@@ -11599,8 +11599,9 @@ struct Options {
     double distractor_ratio = std::nan("");  ///< finite: overrides the preset share of distractors
     double balance = std::nan("");           ///< finite: overrides the preset balance t (share of immersion, [0, 1])
     /// Difficulty as a target: each figure's clue amplitude is chosen so that its normalised
-    /// findability lands in the difficulty's band (DifficultyPreset). Off, or with an explicit
-    /// lambda, balance, distractor share or clue, the pipeline is the paper's open loop.
+    /// findability lands in the difficulty's band (DifficultyPreset). Off, with an explicit
+    /// lambda, balance, distractor share or clue, or with findability_scores off (the loop needs
+    /// the score), the pipeline is the paper's open loop.
     bool closed_loop = true;
     double findability_target = std::nan("");  ///< finite: aim at this normalised findability (band +-0.05, any rank)
     double clue = std::nan("");              ///< finite: the clue amplitude in L* (open loop; ClueLayout)
