@@ -86,8 +86,11 @@ inline std::uint64_t fnv1a(const std::vector<std::uint8_t>& bytes) {
 /// parallel hook. A change to any decision of the pipeline changes it; update it only with a
 /// note of why. (0x20192b94fd6c948d until the default seam refinement went from two sweeps to
 /// one: the second lowered the seam energy by only 2-4% more. 0x3e2f341470089b13 until difficulty
-/// became a findability band: the closed loop's map and pixel clue, the automatic key features.)
-constexpr std::uint64_t golden_sample_hash = 0xd0d8df14f8371586ull;
+/// became a findability band: the closed loop's map and pixel clue, the automatic key features.
+/// 0xd0d8df14f8371586 until the loop went on to within 0.04 of the band's target instead of
+/// stopping at the first try in the band, easy aimed at 0.64 instead of 0.68, and easy's map
+/// clue stopped taking out a layout the map already had.)
+constexpr std::uint64_t golden_sample_hash = 0xf32f27f7b5e35539ull;
 inline camo::Options golden_options() {
     camo::Options o;  // the defaults, but for a smaller k-means
     o.synthesis.clusters = 64;

@@ -339,6 +339,9 @@ TEST_CASE("difficulty loop: on the sample each difficulty lands in its findabili
         CHECK(f.findability.normalised <= f.band_high);
         CHECK(f.findability.normalised < last);
         CHECK(f.findability_tries <= o.max_tries);
+        // not just anywhere in the band: near its target (a clue beyond what the band needs shows
+        // at first glance)
+        CHECK(std::fabs(f.findability.normalised - f.band_target) <= camo::detail::clue_tolerance + 1e-9);
         if (d == camo::Difficulty::easy) CHECK(f.findability.rank == 1);
         if (d == camo::Difficulty::hard) {
             CHECK(f.findability.rank > 1);

@@ -11533,7 +11533,8 @@ inline const char* difficulty_name(Difficulty d) {
 /// What a difficulty means. The balance t (share of immersion in equation (3), see README) and
 /// the share of distracting segments give the texture its character; the findability band is the
 /// target: the pipeline measures the normalised findability (findability.hpp) of each figure and
-/// turns its clue amplitude (ClueLayout) until the score lands in the band (closed loop, see
+/// turns its clue amplitude (ClueLayout) until the score lands in the band, within 0.04 of the
+/// target (detail::clue_tolerance) where the tries allow (closed loop, see
 /// Options::closed_loop). `rank` 1: the figure must be the best response in the image; -1: it
 /// must not be; 0: either.
 struct DifficultyPreset {
@@ -11544,12 +11545,17 @@ struct DifficultyPreset {
 };
 inline DifficultyPreset difficulty_preset(Difficulty d) {
     switch (d) {
-        case Difficulty::easy: return {0.2, 0.5, 0.6, 0.68, 1.0, 1};
+        case Difficulty::easy: return {0.2, 0.5, 0.6, 0.64, 1.0, 1};
         case Difficulty::medium: return {0.5, 0.8, 0.26, 0.36, 0.48, 0};
         case Difficulty::hard: return {0.8, 1.0, 0.08, 0.12, 0.19, -1};
     }
     return {0.5, 0.8, 0.26, 0.36, 0.48, 0};
 }
+
+namespace detail {
+/// The closed loop stops within this distance of the band's target (normalised findability).
+inline constexpr double clue_tolerance = 0.04;
+}  // namespace detail
 
 /// A figure to hide.
 struct FigureSpec {
@@ -12595,6 +12601,10 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
     const double own = cl.own_amplitude();
     double lo = -own, hi = 3.0 * own + 10.0, flo = 0, fhi = 0, f0 = 0;
     CAMO_TRY_ASSIGN(f0, predict(0.0));
+    // a figure meant to be found at once keeps the layout its map already has: taken out of the
+    // map it also loses its rank (the mudstone's dog: 0.61 at rank 433 after synthesis), and the
+    // pixel clue then puts back more than was taken out
+    if (p.rank > 0 && f0 >= p.target) return Status();
     double best = 0.0;
     if (std::fabs(f0 - p.target) > 0.05) {
         if (f0 < p.target) {
@@ -12654,12 +12664,9 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
         Findability f;
         int need;  // +1: findable too little, -1: too much, 0: in the band
     };
-    // the search accepts the band's part near the target (an easy figure far above 0.6 would show
-    // at first glance): [band_low, min(band_high, target + 0.1)]
-    const double aim_high = std::min(p.band_high, p.target + 0.1);
     auto need = [&](const Findability& f) {
         if (f.normalised < p.band_low || (p.rank > 0 && f.rank > 1)) return 1;
-        if (f.normalised > aim_high || (p.rank < 0 && f.rank == 1)) return -1;
+        if (f.normalised > p.band_high || (p.rank < 0 && f.rank == 1)) return -1;
         return 0;
     };
     // each try changes only the L* of the cells around the figure: their pixels' L* are
@@ -12688,27 +12695,36 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
         ++tries;
         return Try{a, f, need(f)};
     };
+    // the direction of the next try: +1 more clue, -1 less, 0 done. The search does not stop at
+    // the first try inside the band but goes on to within clue_tolerance of the target: any clue
+    // beyond what the band needs shows at first glance (an easy figure accepted at 0.78 instead of
+    // 0.64 cost the gallery 3% immersion)
+    auto dir = [&](const Try& x) {
+        if (x.need != 0) return x.need;
+        if (std::fabs(x.f.normalised - p.target) <= detail::clue_tolerance) return 0;
+        return x.f.normalised < p.target ? 1 : -1;
+    };
     std::vector<Try> seen;
     Try t;
     CAMO_TRY_ASSIGN(t, eval(beta));
     seen.push_back(t);
     const double a_max = std::max(beta, 2.5 * cl.own_amplitude() + 10.0);
-    if (t.need != 0 && tries < opt_.max_tries) {
+    if (dir(t) != 0 && tries < opt_.max_tries) {
         Try lo = t, hi = t;
         bool bracketed = true;
-        if (t.need > 0) {
+        if (dir(t) > 0) {
             CAMO_TRY_ASSIGN(hi, eval(a_max));
             seen.push_back(hi);
-            bracketed = hi.need <= 0;
+            bracketed = dir(hi) <= 0;
         } else {
             // below the synthesis' own amplitude, down to an inverted layout of half the figure's
             // (a small negative amplitude is noise, not a visible negative)
             CAMO_TRY_ASSIGN(lo, eval(std::min(0.0, beta) - 0.5 * cl.own_amplitude()));
             seen.push_back(lo);
-            bracketed = lo.need >= 0;
+            bracketed = dir(lo) >= 0;
         }
         t = seen.back();
-        while (bracketed && t.need != 0 && tries < opt_.max_tries) {
+        while (bracketed && dir(t) != 0 && tries < opt_.max_tries) {
             // regula falsi on the normalised findability, kept off the bracket's ends
             const double span = hi.a - lo.a, df = hi.f.normalised - lo.f.normalised;
             double a = lo.a + 0.5 * span;
@@ -12716,14 +12732,14 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
             a = std::min(hi.a - 0.1 * span, std::max(lo.a + 0.1 * span, a));
             CAMO_TRY_ASSIGN(t, eval(a));
             seen.push_back(t);
-            if (t.need > 0) lo = t;
-            if (t.need < 0) hi = t;
+            if (dir(t) > 0) lo = t;
+            if (dir(t) < 0) hi = t;
         }
-        if (t.need != 0) {
-            // the closest try: in the right rank first, then nearest the target
+        if (dir(t) != 0) {
+            // the closest try: in the right rank first, then in the band, then nearest the target
             auto cost = [&](const Try& x) {
                 const bool rank_ok = !((p.rank > 0 && x.f.rank > 1) || (p.rank < 0 && x.f.rank == 1));
-                return (rank_ok ? 0.0 : 10.0) + std::fabs(x.f.normalised - p.target);
+                return (rank_ok ? 0.0 : 10.0) + (x.need != 0 ? 1.0 : 0.0) + std::fabs(x.f.normalised - p.target);
             };
             t = seen.front();
             for (const Try& x : seen)
