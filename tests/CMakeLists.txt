@@ -17,6 +17,23 @@ endif()
 # camo_tests: every tests/test_*.cpp in one executable; doctest's main is in main.cpp.
 file(GLOB CAMO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(camo_tests main.cpp ${CAMO_TEST_SOURCES})
+# CAMO_TEST_UNITY (tools/test.sh quick): the test files compiled as two unity sources, one per
+# core, so the headers' templates are compiled once per group instead of once per file: the
+# files that run the whole pipeline in one, the stage tests in the other. Every test file keeps
+# its helpers in a namespace of its own, so they compile side by side.
+option(CAMO_TEST_UNITY "Compile camo_tests as two unity sources (faster from scratch)" OFF)
+if(CAMO_TEST_UNITY)
+  set(CAMO_TEST_PIPELINE_FILES test_findability test_parallel test_pipeline test_search test_validation)
+  set_target_properties(camo_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+  foreach(src IN LISTS CAMO_TEST_SOURCES)
+    get_filename_component(stem ${src} NAME_WE)
+    if(stem IN_LIST CAMO_TEST_PIPELINE_FILES)
+      set_source_files_properties(${src} PROPERTIES UNITY_GROUP pipeline)
+    else()
+      set_source_files_properties(${src} PROPERTIES UNITY_GROUP stages)
+    endif()
+  endforeach()
+endif()
 target_link_libraries(camo_tests PRIVATE doctest::doctest)
 if(NOT EMSCRIPTEN)  # test_parallel.cpp's std::thread hooks (Emscripten without -pthread: none)
   find_package(Threads REQUIRED)

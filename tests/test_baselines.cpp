@@ -9,6 +9,9 @@
 #include <string>
 #include <vector>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_baselines {
+
 namespace {
 
 using camo::Image;
@@ -483,3 +486,5 @@ TEST_CASE("baselines: bad arguments are reported") {
     const Mask wide = rect_mask(40, 30, camo::Rect{0, 8, 40, 14});
     CAMO_CHECK_ERROR(camo::texture_transfer(bg.cview(), fig.cview(), wide.cview()), Errc::empty_input);
 }
+
+}  // namespace unit_baselines

@@ -5,6 +5,9 @@
 #include <cstdint>
 #include <vector>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_bgwarp {
+
 // Tests of the background warping (bgwarp.hpp): the crossing share against a brute-force count on
 // synthetic ridges, the warp's effect (the ridge moves up around a protruding ear, the share
 // drops), locality (pixels outside the window are unchanged bit for bit), identity without a
@@ -288,3 +291,5 @@ TEST_CASE("bgwarp: invalid arguments are reported") {
     broken.labels.at(30, 20) = 7;  // inside the window
     CAMO_CHECK_ERROR(camo::warp_background(bg.cview(), broken, ear.cview()), Errc::invalid_argument);
 }
+
+}  // namespace unit_bgwarp

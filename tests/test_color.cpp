@@ -1,5 +1,8 @@
 #include "camo_test.hpp"
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_color {
+
 namespace {
 struct Ref {
     int r, g, b;
@@ -69,3 +72,5 @@ TEST_CASE("color: own n-th root agrees with libm and image conversions agree wit
         }
     CAMO_CHECK_ERROR(camo::to_lab(camo::ConstImageView<std::uint8_t>()), camo::Errc::empty_input);
 }
+
+}  // namespace unit_color

@@ -1,12 +1,17 @@
 #include "camo_test.hpp"
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_core {
+
 TEST_CASE("rng: deterministic stream and unbiased bounded draws") {
     camo::Rng a(42), b(42), c(43);
+    int differ = 0;
     for (int i = 0; i < 100; ++i) {
         const auto x = a.next();
         CHECK(x == b.next());
-        (void)c.next();
+        differ += x != c.next();  // a neighbouring seed gives another stream
     }
+    CHECK(differ == 100);
     camo::Rng r(7);
     int counts[6] = {0, 0, 0, 0, 0, 0};
     for (int i = 0; i < 60000; ++i) counts[r.below(6)]++;
@@ -20,3 +25,5 @@ TEST_CASE("rng: deterministic stream and unbiased bounded draws") {
         CHECK(v <= 3);
     }
 }
+
+}  // namespace unit_core

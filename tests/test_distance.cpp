@@ -6,6 +6,9 @@
 #include <utility>
 #include <vector>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_distance {
+
 namespace dist_test {
 
 using camo::Image;
@@ -285,3 +288,5 @@ TEST_CASE("distance: invalid arguments") {
     corrupt.labels.at(2, 1) = -2;
     CAMO_CHECK_ERROR(camo::closest_distance(corrupt, 0, A, 0), Errc::invalid_argument);
 }
+
+}  // namespace unit_distance

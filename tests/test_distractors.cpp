@@ -7,6 +7,9 @@
 #include <set>
 #include <vector>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_distractors {
+
 // Tests of the distracting segments (distractors.hpp) against a brute-force recount of the
 // footprints and the eligibility rules, and the invariants the issue asks for: nesting across
 // ratios, critical and outside pixels untouched, painted pixels at their segment's level.
@@ -348,3 +351,5 @@ TEST_CASE("distractors: invalid arguments are reported") {
     CAMO_CHECK_ERROR(camo::apply_distractors(p, cut, t.view()), camo::Errc::invalid_argument);
     CHECK(t == Image<float>(96, 80, 1, 0.0f));  // nothing written on an error
 }
+
+}  // namespace unit_distractors

@@ -3,6 +3,9 @@
 
 #include <string>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_findability {
+
 namespace {
 
 using camo::Image;
@@ -405,3 +408,5 @@ TEST_CASE("difficulty loop: bad settings get specific errors") {
     CAMO_CHECK_ERROR(s.set_balance(2), camo::Errc::invalid_argument);
     CAMO_CHECK_ERROR(s.set_findability_target(-5), camo::Errc::invalid_argument);
 }
+
+}  // namespace unit_findability

@@ -7,6 +7,9 @@
 #include <tuple>
 #include <vector>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_graph {
+
 namespace graph_test {
 
 using camo::Image;
@@ -424,3 +427,5 @@ TEST_CASE("graph: invalid arguments") {
     nolabels.labels.clear();
     CAMO_CHECK_ERROR(camo::to_labeling_problem(nolabels, 0.5), Errc::empty_input);
 }
+
+}  // namespace unit_graph

@@ -1,5 +1,8 @@
 #include "camo_test.hpp"
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_image {
+
 TEST_CASE("image: owning image, views with stride, sub-views and deep copies") {
     camo::Image<std::uint8_t> img(5, 4, 3, 7);
     CHECK(img.width() == 5);
@@ -97,3 +100,5 @@ TEST_CASE("sampling: bilinear is exact on affine ramps and at pixel centres") {
     camo::sample_bilinear(img.cview(), -10, 2.5, &v, camo::Border::zero);
     CHECK(v == 0.0f);
 }
+
+}  // namespace unit_image

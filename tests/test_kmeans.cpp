@@ -4,6 +4,9 @@
 #include <cstring>
 #include <limits>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_kmeans {
+
 namespace {
 
 // Sum of squared distances of rows to the means of their clusters (double).
@@ -280,3 +283,5 @@ TEST_CASE("kmeans: bad input and cancellation") {
     CAMO_CHECK_ERROR(camo::kmeans(x, 4, 1, o), camo::Errc::cancelled);
     CHECK(calls == 2);
 }
+
+}  // namespace unit_kmeans

@@ -4,6 +4,9 @@
 #include <limits>
 #include <string>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_labeling {
+
 namespace {
 
 // Random problem of the paper's form. Labels may repeat values; edges may be parallel or
@@ -354,3 +357,5 @@ TEST_CASE("labeling: progress and cancellation") {
         CHECK(calls == stop_at + 1);
     }
 }
+
+}  // namespace unit_labeling

@@ -4,6 +4,9 @@
 #include <limits>
 #include <string>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_maxflow {
+
 namespace {
 
 // ---- Independent oracles -------------------------------------------------------------------
@@ -193,10 +196,12 @@ T cut_capacity(const RandGraph<T>& g, const camo::MaxFlow<T>& mf) {
     return c;
 }
 
+// Returns how many of the graphs had a non-trivial answer: a positive flow and a cut with inner
+// nodes on both sides (so agreeing with the oracle says something).
 template <class T>
 int check_random_graphs(std::uint64_t seed, int count, int kind, bool exact) {
     camo::Rng r(seed);
-    int checked = 0;
+    int nontrivial = 0;
     camo::MaxFlow<T> mf;
     for (int it = 0; it < count; ++it) {
         const RandGraph<T> g = random_graph<T>(r, kind);
@@ -221,22 +226,24 @@ int check_random_graphs(std::uint64_t seed, int count, int kind, bool exact) {
             CHECK(std::fabs(double(flow) - double(ref)) <= tol);
             CHECK(std::fabs(double(cut) - double(ref)) <= tol);
         }
-        ++checked;
+        int source_side = 0;
+        for (int i = 0; i < g.n; ++i) source_side += mf.on_source_side(i) ? 1 : 0;
+        if (ref > T(0) && source_side > 0 && source_side < g.n) ++nontrivial;
     }
-    return checked;
+    return nontrivial;
 }
 
 }  // namespace
 
 TEST_CASE("maxflow: random graphs vs dense Edmonds-Karp (int, long long, float, double)") {
-    int total = 0;
+    int total = 0;  // graphs with a positive flow and inner nodes on both sides of the cut (of 340)
     total += check_random_graphs<int>(1, 100, 0, true);
     total += check_random_graphs<int>(2, 40, 1, true);  // large capacities (totals < 2^31)
     total += check_random_graphs<long long>(3, 40, 3, true);
     total += check_random_graphs<double>(4, 60, 0, true);   // integer-valued doubles are exact
     total += check_random_graphs<double>(5, 80, 2, false);  // fractional capacities
     total += check_random_graphs<float>(6, 20, 0, true);
-    CHECK(total >= 300);
+    CHECK(total >= 150);  // 170 with these seeds
 }
 
 TEST_CASE("maxflow: fractional doubles terminate and saturate without epsilon drift") {
@@ -464,3 +471,5 @@ TEST_CASE("maxflow: bad calls are recorded and reported by solve()") {
         CAMO_CHECK_ERROR(g.solve(), camo::Errc::invalid_argument);
     }
 }
+
+}  // namespace unit_maxflow

@@ -6,6 +6,9 @@
 #include <functional>
 #include <limits>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_nnsearch {
+
 namespace {
 
 using Match = camo::SearchIndex::Match;
@@ -470,3 +473,5 @@ TEST_CASE("nnsearch accelerated: the probed clusters are those of smallest rank 
     }
     CHECK(checked >= 50);
 }
+
+}  // namespace unit_nnsearch

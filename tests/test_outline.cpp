@@ -2,6 +2,9 @@
 
 #include <string>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_outline {
+
 TEST_CASE("outline: exact tracing encloses the pixel count of hole-free shapes") {
     camo::Mask rect(10, 8, 1, 0);
     for (int y = 2; y < 6; ++y)
@@ -66,3 +69,5 @@ TEST_CASE("draw: lines, discs and digits stay inside the image") {
         for (int x = 0; x < 20; ++x) red += img.at(x, y, 0) == 255;
     CHECK(red > 10);
 }
+
+}  // namespace unit_outline

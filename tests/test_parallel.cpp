@@ -18,6 +18,9 @@
 #include <utility>
 #include <vector>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_parallel {
+
 namespace {
 
 using Bytes = std::vector<unsigned char>;
@@ -537,3 +540,5 @@ TEST_CASE("parallel: the whole pipeline gives the golden bytes through the hook"
     CHECK(count.calls > 5);
     CHECK(count.largest > 1);
 }
+
+}  // namespace unit_parallel

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cstring>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_pca {
+
 // symmetric_eigen returns a Status (not an Expected): without exceptions, check its code directly.
 #if CAMO_NOEXCEPTION
 #define CAMO_TEST_CHECK_STATUS(expr, errc) CHECK((expr).code() == (errc))
@@ -592,3 +595,6 @@ TEST_CASE("fit_pca: rows taking two or three distinct values (rank-deficient cov
         CHECK(r.value().components == 2);
     }
 }
+
+}  // namespace unit_pca
+#undef CAMO_TEST_CHECK_STATUS

@@ -3,6 +3,9 @@
 
 #include <cstdio>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_pipeline {
+
 namespace {
 
 using camo_test::sample;
@@ -129,6 +132,7 @@ TEST_CASE("pipeline: bad scenes and options get specific errors, cancellation le
     camo::Scene scene = sample_scene();
     camo::Options o = fast_options();
     o.lambda = std::nan("");  // NaN means "use the preset": allowed
+    CHECK(camo::try_camouflage(scene, o).ok());
     o.lambda = 1.5;
     CAMO_CHECK_ERROR(camo::camouflage(scene, o), camo::Errc::invalid_argument);
     o.lambda = std::nan("");
@@ -289,3 +293,5 @@ TEST_CASE("pipeline: golden hash of the bundled sample") {
     MESSAGE("image hash ", hex);
     CHECK(h == camo_test::golden_sample_hash);
 }
+
+}  // namespace unit_pipeline

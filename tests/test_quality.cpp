@@ -8,6 +8,9 @@
 #include <string>
 #include <vector>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_quality {
+
 namespace {
 
 using camo::Image;
@@ -461,3 +464,5 @@ TEST_CASE("quality: the masked smoothing equals the brute-force 2-D normalised s
             }
     }
 }
+
+}  // namespace unit_quality

@@ -4,6 +4,9 @@
 
 #include <cmath>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_search {
+
 namespace {
 
 camo::Image<std::uint8_t> load(const char* name) { return camo_test::load_pnm(camo_test::data_path(name)); }
@@ -231,3 +234,5 @@ TEST_CASE("search: bad input") {
     so.grid_spacing = std::nan("");
     CAMO_CHECK_ERROR(ps.global(like, so), camo::Errc::invalid_argument);
 }
+
+}  // namespace unit_search

@@ -7,6 +7,9 @@
 #include <utility>
 #include <vector>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_segment {
+
 namespace seg_test {
 
 using camo::ConstImageView;
@@ -810,3 +813,5 @@ TEST_CASE("segment: invalid arguments are reported with specific errors") {
     }
 #endif
 }
+
+}  // namespace unit_segment

@@ -5,6 +5,9 @@
 #include <functional>
 #include <set>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_synthesis {
+
 namespace {
 
 // Cost of a seam labelling recomputed from the definition (the oracle).
@@ -153,7 +156,7 @@ int chamfer_metric(int dx, int dy) {
 
 TEST_CASE("synthesis: min-cut seam is optimal against brute force and respects constraints") {
     camo::Rng rng(17);
-    int tested = 0;
+    int beats_both_trivial = 0;  // cases where the best seam mixes the two sources among the free pixels
     for (int t = 0; t < 300; ++t) {
         const int w = int(1 + rng.below(4)), h = int(1 + rng.below(4));
         const std::size_t n = std::size_t(w * h);
@@ -176,17 +179,22 @@ TEST_CASE("synthesis: min-cut seam is optimal against brute force and respects c
             if (con[i] == camo::SeamConstraint::force_a) CHECK(lab[i] == 0);
             if (con[i] == camo::SeamConstraint::force_b) CHECK(lab[i] == 1);
         }
-        double best = 1e300;
+        double best = 1e300, all_a = 0, all_b = 0;
         std::vector<std::uint8_t> trial(n);
         for (std::size_t i = 0; i < n; ++i) trial[i] = con[i] == camo::SeamConstraint::force_b ? 1 : 0;
-        for (std::uint32_t m = 0; m < (1u << free_px.size()); ++m) {
+        const std::uint32_t full = (1u << free_px.size()) - 1u;
+        for (std::uint32_t m = 0; m <= full; ++m) {
             for (std::size_t k = 0; k < free_px.size(); ++k) trial[std::size_t(free_px[k])] = (m >> k) & 1u;
-            best = std::min(best, seam_cost_of(a, b, con, trial, w, h));
+            const double c = seam_cost_of(a, b, con, trial, w, h);
+            best = std::min(best, c);
+            if (m == 0) all_a = c;
+            if (m == full) all_b = c;
         }
         CHECK(seam_cost_of(a, b, con, lab, w, h) == doctest::Approx(best).epsilon(1e-9));
-        ++tested;
+        if (best < std::min(all_a, all_b) - 1e-9) ++beats_both_trivial;
     }
-    CHECK(tested == 300);
+    // the oracle is not vacuous: in many cases the optimum is neither trivial labelling
+    CHECK(beats_both_trivial >= 30);  // 51 of 300 with this seed
 }
 
 TEST_CASE("synthesis: the seam separates the two sources (no island without an anchor)") {
@@ -250,6 +258,11 @@ TEST_CASE("synthesis: deterministic, both search modes, seam refinement never ra
     o.search = camo::SearchMode::exact;
     camo::SynthesisResult re = camo::synthesize(in, o);
     CHECK(re.image.width() == 80);
+    CHECK(same_result(re, camo::synthesize(in, o).value()));  // the exact scan is deterministic too
+    // it finds each query's true nearest row, so its matches are no worse on the whole than the
+    // accelerated search's (README: +0.11% for the accelerated one on the sample)
+    CHECK(re.mean_match_distance > 0);
+    CHECK(re.mean_match_distance <= r1.mean_match_distance * 1.02);
     o.search = camo::SearchMode::accelerated;
     // each expansion move is optimal among its moves: no sweep raises the energy
     double e[3];
@@ -394,3 +407,5 @@ TEST_CASE("synthesis: the distance penalty's transform is the chamfer 3-4 distan
             }
     }
 }
+
+}  // namespace unit_synthesis

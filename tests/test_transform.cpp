@@ -1,5 +1,8 @@
 #include "camo_test.hpp"
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_transform {
+
 namespace {
 // A figure with a distinct colour per pixel and an alpha disc.
 camo::Image<std::uint8_t> make_figure(int w, int h) {
@@ -89,3 +92,5 @@ TEST_CASE("transform: bad placements get specific errors") {
     camo::Mask wrong(9, 10, 1, 255);
     CAMO_CHECK_ERROR(camo::place_figure(rgb.cview(), wrong.cview(), at, 40, 40), camo::Errc::size_mismatch);
 }
+
+}  // namespace unit_transform

@@ -13,6 +13,9 @@
 #include <string>
 #include <vector>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_validation {
+
 namespace {
 
 using camo::Errc;
@@ -1199,3 +1202,8 @@ TEST_CASE("fixed: Image::create honours the caller's Limits, never ok() with an 
     CHECK(fits->storage().size() == 200);
     CHECK(fits->at(9, 9, 1) == 1.5f);
 }
+
+}  // namespace unit_validation
+#undef CHECK_ERROR_NAMING
+#undef CHECK_VALIDATE_NAMING
+#undef CHECK_RETURNS_STATUS

@@ -2,6 +2,9 @@
 
 #include <string>
 
+// (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
+namespace unit_warp {
+
 // Tests of the MLS deformation (warp.hpp) against the closed forms of Schaefer et al. 2006 and an
 // independent, literal transcription of the paper's formulas (unnormalised weights, explicit
 // matrices, the A_i matrices of the similarity/rigid sections).
@@ -560,3 +563,5 @@ TEST_CASE("mls_warp: progress is reported and cancelling stops the call") {
     CAMO_CHECK_ERROR(camo::mls_warp(img, from, to, opt), camo::Errc::cancelled);
     CAMO_CHECK_ERROR(camo::mls_source_map(40, 70, from, to, opt), camo::Errc::cancelled);
 }
+
+}  // namespace unit_warp

@@ -2,6 +2,7 @@
 # camo's whole test suite: the one command the README gives and .ci/run calls.
 #
 #   tools/test.sh                 install what is missing, then run every step
+#   tools/test.sh quick           the inner loop: the unit tests alone (-O1, unity batches)
 #   tools/test.sh gcc consumers   run only the named steps (deps still runs first)
 #   tools/test.sh --list          list the steps
 #   tools/test.sh judge           the optional face judge (never run unless named or CAMO_JUDGE=1)
@@ -20,12 +21,10 @@ cd "$ROOT"
 BUILD_ROOT=${CAMO_TEST_BUILD_ROOT:-$ROOT/build-test}
 JOBS=${CAMO_TEST_JOBS:-2}
 
-# name:function:description, in running order.
+# name:function:description, in running order: the native builds first, so a broken unit test
+# stops the run within minutes; the slow cross targets (wasm, web, bare metal, fuzz) after them.
 STEPS=(
-    "wasm:step_wasm:emscripten and node - test suite via ctest, g++/clang++/em++ sample hashes, wasm vs native time"
-    "web:step_web:browser demo - em++ build, headless chromium via playwright-core, screenshot"
-    "baremetal:step_baremetal:arm-none-eabi Cortex-M4 -Os build, code size, QEMU run vs native hash"
-    "fuzz:step_fuzz:tools/test_fuzz.sh: libFuzzer+ASan/UBSan on the pipeline and the CLI's image loading, 60 s each"
+    "quick:step_quick:optional (named only): the unit tests alone at -O1, no examples, no header check; the inner loop"
     "gcc:step_gcc:g++, warnings + -Werror on test targets, examples on; build + ctest"
     "clang:step_clang:clang++, warnings + -Werror on test targets; build + ctest"
     "asan-ubsan:step_sanitize:clang++ -fsanitize=address,undefined (-O1, Debug), leak checks; ctest"
@@ -34,14 +33,18 @@ STEPS=(
     "header-hygiene:step_hygiene:single header alone (g++/clang++ -pedantic -Werror), forbidden includes, no I/O"
     "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory consumer"
     "compile-time:step_compile_time:time to compile #include <camo/camo.hpp> (g++ -O2), informational"
+    "wasm:step_wasm:emscripten and node - test suite via ctest, g++/clang++/em++ sample hashes, wasm vs native time"
+    "web:step_web:browser demo - em++ build, headless chromium via playwright-core, screenshot"
+    "baremetal:step_baremetal:arm-none-eabi Cortex-M4 -Os build, code size, QEMU run vs native hash"
+    "fuzz:step_fuzz:tools/test_fuzz.sh: libFuzzer+ASan/UBSan on the pipeline and the CLI's image loading, 60 s each"
     "extra:step_extra:tools/test_extra.sh, if present"
     "judge:step_judge:optional (named or CAMO_JUDGE=1): OpenCV face detectors vs camo easy/medium/hard, --check"
 )
 # Steps that run only when named on the command line (or, for judge, with CAMO_JUDGE=1).
-OPTIONAL_STEPS=(judge)
+OPTIONAL_STEPS=(quick judge)
 
 usage() {
-    sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+    sed -n '2,13p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
     echo
     list_steps
 }
@@ -131,6 +134,18 @@ configure_build_test() {
 
 # ------------------------------------------------------------------------------------------------
 # steps (each runs in a subshell with set -euo pipefail)
+
+# The inner loop: only camo_tests, at -O1 (about half the compile time of -O2, and the suite
+# still runs in seconds), in unity batches (each batch compiles the headers' templates once).
+step_quick() {
+    local dir=$BUILD_ROOT/quick
+    configure "$dir" -DCMAKE_CXX_COMPILER=g++ -DCMAKE_BUILD_TYPE=Release \
+        "-DCMAKE_CXX_FLAGS_RELEASE=-O1 -DNDEBUG" -DCMAKE_CXX_FLAGS= -DCAMO_WARNINGS_AS_ERRORS=ON \
+        -DCAMO_BUILD_EXAMPLES=OFF -DCAMO_HEADER_CHECK=OFF -DCAMO_SINGLE_HEADER=OFF \
+        -DCAMO_TEST_NOEXCEPTIONS=OFF -DCAMO_TEST_UNITY=ON
+    cmake --build "$dir" -j "$JOBS" --target camo_tests
+    run_ctest "$dir"
+}
 
 step_gcc() {
     configure_build_test "$BUILD_ROOT/gcc" -DCMAKE_CXX_COMPILER=g++ -DCMAKE_BUILD_TYPE=Release \
