@@ -407,6 +407,9 @@ TEST_CASE("difficulty loop: bad settings get specific errors") {
     CAMO_CHECK_ERROR(s.set_clue(-1), camo::Errc::invalid_argument);
     CAMO_CHECK_ERROR(s.set_balance(2), camo::Errc::invalid_argument);
     CAMO_CHECK_ERROR(s.set_findability_target(-5), camo::Errc::invalid_argument);
+    // an out-of-range difficulty is refused, not silently taken as medium
+    CAMO_CHECK_ERROR(s.set_difficulty(static_cast<camo::Difficulty>(7)), camo::Errc::invalid_argument);
+    CHECK(s.options().difficulty == camo::Options().difficulty);
 }
 
 }  // namespace unit_findability

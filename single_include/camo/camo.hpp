@@ -12140,6 +12140,9 @@ public:
     const Options& options() const noexcept { return opt_; }
     /// Re-runnable settings (each keeps the caches).
     Status set_difficulty(Difficulty d) {
+        if (d != Difficulty::easy && d != Difficulty::medium && d != Difficulty::hard)
+            CAMO_TRY(detail::error(Errc::invalid_argument, "difficulty = ", static_cast<int>(d),
+                                   " is not allowed: must be Difficulty::easy, medium or hard"));
         opt_.difficulty = d;
         opt_.lambda = std::nan("");
         return Status();
