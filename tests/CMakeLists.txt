@@ -15,8 +15,14 @@ endif()
 
 # ---------------------------------------------------------------------------------------------
 # camo_tests: every tests/test_*.cpp in one executable; doctest's main is in main.cpp.
+# camo_limits_tests: tests/limits/test_*.cpp, files that define their own config macros (a small
+# CAMO_DEFAULT_MAX_PIXELS, to run the pipeline above the default pixel limit): their own
+# executable, since one file of camo_tests with another default would break the one-definition
+# rule (never in a unity source with the others either).
 file(GLOB CAMO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+file(GLOB CAMO_LIMITS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/limits/test_*.cpp)
 add_executable(camo_tests main.cpp ${CAMO_TEST_SOURCES})
+add_executable(camo_limits_tests main.cpp ${CAMO_LIMITS_TEST_SOURCES})
 # CAMO_TEST_UNITY (tools/test.sh quick): the test files compiled as two unity sources, one per
 # core, so the headers' templates are compiled once per group instead of once per file: the
 # files that run the whole pipeline in one, the stage tests in the other. Every test file keeps
@@ -34,30 +40,32 @@ if(CAMO_TEST_UNITY)
     endif()
   endforeach()
 endif()
-target_link_libraries(camo_tests PRIVATE doctest::doctest)
-if(NOT EMSCRIPTEN)  # test_parallel.cpp's std::thread hooks (Emscripten without -pthread: none)
-  find_package(Threads REQUIRED)
-  target_link_libraries(camo_tests PRIVATE Threads::Threads)
-endif()
-if(CAMO_SINGLE_HEADER)
-  if(NOT EXISTS ${PROJECT_SOURCE_DIR}/single_include/camo/camo.hpp)
-    message(FATAL_ERROR "CAMO_SINGLE_HEADER=ON but single_include/camo/camo.hpp does not exist: "
-                        "run `python3 tools/amalgamate.py` first")
+foreach(target camo_tests camo_limits_tests)
+  target_link_libraries(${target} PRIVATE doctest::doctest)
+  if(NOT EMSCRIPTEN)  # test_parallel.cpp's std::thread hooks (Emscripten without -pthread: none)
+    find_package(Threads REQUIRED)
+    target_link_libraries(${target} PRIVATE Threads::Threads)
   endif()
-  target_compile_features(camo_tests PRIVATE cxx_std_17)
-  target_include_directories(camo_tests PRIVATE ${PROJECT_SOURCE_DIR}/single_include)
-  target_compile_definitions(camo_tests PRIVATE CAMO_TEST_SINGLE_HEADER=1)
-else()
-  target_link_libraries(camo_tests PRIVATE camo::camo)
-endif()
-camo_enable_warnings(camo_tests)
-target_compile_options(camo_tests PRIVATE ${CAMO_TEST_EXTRA_OPTIONS})
-target_compile_definitions(camo_tests PRIVATE ${CAMO_TEST_EXTRA_DEFINITIONS})
-if(CAMO_TEST_NOEXCEPTIONS)
-  target_compile_definitions(camo_tests PRIVATE DOCTEST_CONFIG_NO_EXCEPTIONS_BUT_WITH_ALL_ASSERTS)
-endif()
-target_compile_definitions(camo_tests PRIVATE CAMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-doctest_discover_tests(camo_tests)
+  if(CAMO_SINGLE_HEADER)
+    if(NOT EXISTS ${PROJECT_SOURCE_DIR}/single_include/camo/camo.hpp)
+      message(FATAL_ERROR "CAMO_SINGLE_HEADER=ON but single_include/camo/camo.hpp does not exist: "
+                          "run `python3 tools/amalgamate.py` first")
+    endif()
+    target_compile_features(${target} PRIVATE cxx_std_17)
+    target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/single_include)
+    target_compile_definitions(${target} PRIVATE CAMO_TEST_SINGLE_HEADER=1)
+  else()
+    target_link_libraries(${target} PRIVATE camo::camo)
+  endif()
+  camo_enable_warnings(${target})
+  target_compile_options(${target} PRIVATE ${CAMO_TEST_EXTRA_OPTIONS})
+  target_compile_definitions(${target} PRIVATE ${CAMO_TEST_EXTRA_DEFINITIONS})
+  if(CAMO_TEST_NOEXCEPTIONS)
+    target_compile_definitions(${target} PRIVATE DOCTEST_CONFIG_NO_EXCEPTIONS_BUT_WITH_ALL_ASSERTS)
+  endif()
+  target_compile_definitions(${target} PRIVATE CAMO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  doctest_discover_tests(${target})
+endforeach()
 
 # ---------------------------------------------------------------------------------------------
 # camo_header_check: every public header include/camo/*.hpp compiles on its own. One generated

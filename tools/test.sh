@@ -135,15 +135,16 @@ configure_build_test() {
 # ------------------------------------------------------------------------------------------------
 # steps (each runs in a subshell with set -euo pipefail)
 
-# The inner loop: only camo_tests, at -O1 (about half the compile time of -O2, and the suite
-# still runs in seconds), in unity batches (each batch compiles the headers' templates once).
+# The inner loop: only the unit tests (camo_tests, camo_limits_tests), at -O1 (about half the
+# compile time of -O2, and the suite still runs in seconds), in unity batches (each batch
+# compiles the headers' templates once).
 step_quick() {
     local dir=$BUILD_ROOT/quick
     configure "$dir" -DCMAKE_CXX_COMPILER=g++ -DCMAKE_BUILD_TYPE=Release \
         "-DCMAKE_CXX_FLAGS_RELEASE=-O1 -DNDEBUG" -DCMAKE_CXX_FLAGS= -DCAMO_WARNINGS_AS_ERRORS=ON \
         -DCAMO_BUILD_EXAMPLES=OFF -DCAMO_HEADER_CHECK=OFF -DCAMO_SINGLE_HEADER=OFF \
         -DCAMO_TEST_NOEXCEPTIONS=OFF -DCAMO_TEST_UNITY=ON
-    cmake --build "$dir" -j "$JOBS" --target camo_tests
+    cmake --build "$dir" -j "$JOBS" --target camo_tests camo_limits_tests
     run_ctest "$dir"
 }
 

@@ -79,6 +79,7 @@ inline bool parse_baseline(const std::string& s, Baseline& out) {
 struct PoissonOptions {
     int max_iterations = 20000;  ///< conjugate-gradient iterations per channel, >= 1
     double tolerance = 1e-6;     ///< stop when |residual| <= tolerance |right-hand side| (2-norm), in (0, 1)
+    Limits limits;               ///< the background's size is checked against these
 };
 
 struct TextureTransferOptions {
@@ -88,18 +89,19 @@ struct TextureTransferOptions {
     double tolerance = 0.1;              ///< choose among candidates within (1 + tolerance) of the best, in [0, 10]
     int max_candidates = 6000;           ///< source windows tried per block (a stride grid), >= 1
     std::uint64_t seed = 1;
+    Limits limits;                       ///< the background's size is checked against these
 };
 
 namespace detail {
 
 inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
-                                    const ConstImageView<std::uint8_t>& mask) {
+                                    const ConstImageView<std::uint8_t>& mask, const Limits& lim = Limits()) {
     CAMO_DETAIL_CHECK(check_view("background", background, (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(check_view("figure", figure, (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(check_view("mask", mask, 1u << 1));
     CAMO_DETAIL_CHECK(check_same_size("background", background, "figure", figure));
     CAMO_DETAIL_CHECK(check_same_size("background", background, "mask", mask));
-    CAMO_DETAIL_CHECK(check_dims("background", background.width(), background.height(), 3, 1));
+    CAMO_DETAIL_CHECK(check_dims("background", background.width(), background.height(), 3, 1, lim));
     if (count_nonzero(mask) == 0) return error(Errc::empty_input, "mask has no pixel inside: there is no figure to blend");
     return Status();
 }
@@ -110,9 +112,9 @@ inline Status check_not_full(const ConstImageView<std::uint8_t>& mask) {
     return Status();
 }
 
-/// The background's RGB bytes (3 channels) as the starting composite.
+/// The background's RGB bytes (3 channels) as the starting composite (bg has 3 or 4).
 inline Image<std::uint8_t> rgb_copy(const ConstImageView<std::uint8_t>& bg) {
-    Image<std::uint8_t> out(bg.width(), bg.height(), 3);
+    Image<std::uint8_t> out = image_like<std::uint8_t>(bg, 3);
     for (int y = 0; y < bg.height(); ++y)
         for (int x = 0; x < bg.width(); ++x)
             for (int c = 0; c < 3; ++c) out.at(x, y, c) = bg.at(x, y, c);
@@ -327,11 +329,13 @@ inline float boundary_cut(const std::vector<float>& cost, int len, int band, std
 
 }  // namespace detail
 
-/// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask.
+/// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask. The background's
+/// size is checked against `lim`.
 inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8_t>& background,
                                                  const ConstImageView<std::uint8_t>& figure,
-                                                 const ConstImageView<std::uint8_t>& mask, double alpha = 0.5) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+                                                 const ConstImageView<std::uint8_t>& mask, double alpha = 0.5,
+                                                 const Limits& lim = Limits()) {
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, lim));
     CAMO_TRY(detail::check_range("alpha", alpha, 0.0, 1.0));
     Image<std::uint8_t> out = detail::rgb_copy(background);
     const float a = static_cast<float>(alpha);
@@ -350,7 +354,7 @@ inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uin
                                                    const ConstImageView<std::uint8_t>& figure,
                                                    const ConstImageView<std::uint8_t>& mask,
                                                    const PoissonOptions& options = {}) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, options.limits));
     CAMO_TRY(detail::check_not_full(mask));
     if (options.max_iterations < 1)
         return detail::raise(detail::error(Errc::invalid_argument, "options.max_iterations = ", options.max_iterations,
@@ -387,7 +391,7 @@ inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::
                                                       const ConstImageView<std::uint8_t>& mask,
                                                       const TextureTransferOptions& options = {},
                                                       Image<std::int32_t>* provenance = nullptr) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, options.limits));
     CAMO_TRY(detail::check_not_full(mask));
     const TextureTransferOptions& o = options;
     if (o.patch < 3 || o.patch > 64)
@@ -439,13 +443,13 @@ inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::
 
     // Planes: background Lab, background L*, target L* over the figure's box.
     Image<float> bglab;
-    CAMO_TRY_ASSIGN(bglab, to_lab(background));
+    CAMO_TRY_ASSIGN(bglab, to_lab(background, o.limits));
     std::vector<float> bgL(background.pixel_count());
     for (std::size_t i = 0; i < bgL.size(); ++i) bgL[i] = bglab.data()[3 * i];
     const Rect bb = mask_bbox(mask);
     const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
     Image<float> figL;
-    CAMO_TRY_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h)));
+    CAMO_TRY_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits));
     std::vector<float> tgt(BN), canvas(3 * BN, 0.0f);
     std::vector<std::uint8_t> filled(BN, 0);
     std::vector<std::int32_t> prov(BN, -1);
@@ -570,7 +574,9 @@ inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::
 
     Image<std::uint8_t> out = detail::rgb_copy(background);
     Image<std::int32_t> pv;
-    if (provenance) pv = Image<std::int32_t>(W, H, 1, -1);
+    if (provenance) {
+        CAMO_TRY_ASSIGN(pv, Image<std::int32_t>::create(W, H, 1, -1, o.limits));
+    }
     for (int y = 0; y < bb.h; ++y)
         for (int x = 0; x < bb.w; ++x) {
             const int gx = bb.x + x, gy = bb.y + y;
@@ -597,17 +603,22 @@ inline Expected<Image<std::uint8_t>> poisson_texture(const ConstImageView<std::u
     return texture_transfer(background, cloned.cview(), mask, transfer, provenance);
 }
 
-/// One baseline with its default options (texture transfer seeded with `seed`).
+/// One baseline with its default options (texture transfer seeded with `seed`; sizes checked
+/// against `lim`).
 inline Expected<Image<std::uint8_t>> run_baseline(Baseline which, const ConstImageView<std::uint8_t>& background,
                                                   const ConstImageView<std::uint8_t>& figure,
-                                                  const ConstImageView<std::uint8_t>& mask, std::uint64_t seed = 1) {
+                                                  const ConstImageView<std::uint8_t>& mask, std::uint64_t seed = 1,
+                                                  const Limits& lim = Limits()) {
     TextureTransferOptions t;
     t.seed = seed;
+    t.limits = lim;
+    PoissonOptions p;
+    p.limits = lim;
     switch (which) {
-        case Baseline::alpha: return alpha_blend(background, figure, mask);
-        case Baseline::poisson: return poisson_clone(background, figure, mask);
+        case Baseline::alpha: return alpha_blend(background, figure, mask, 0.5, lim);
+        case Baseline::poisson: return poisson_clone(background, figure, mask, p);
         case Baseline::texture_transfer: return texture_transfer(background, figure, mask, t);
-        case Baseline::poisson_texture: return poisson_texture(background, figure, mask, PoissonOptions(), t);
+        case Baseline::poisson_texture: return poisson_texture(background, figure, mask, p, t);
     }
     return detail::raise(detail::error(Errc::invalid_argument, "baseline = ", static_cast<int>(which),
                                        " is not allowed: must be a camo::Baseline value"));

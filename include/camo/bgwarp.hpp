@@ -75,6 +75,7 @@ struct BackgroundWarpOptions {
     /// 0 = evaluate the MLS map at every window pixel; n > 0 = on every n-th pixel, displacement
     /// interpolated bilinearly in between (as MlsOptions::grid_step; 4 is invisible and faster).
     int grid_step = 4;
+    Limits limits;  ///< the background's size is checked against these (the pipeline gives its Options::limits)
 };
 
 struct BackgroundWarp {
@@ -357,8 +358,9 @@ inline Expected<double> outline_crossing_share(const Segmentation& background_fu
 /// top of this file). `background` (1..4 channels), `background_full` (its segmentation, whole
 /// image, not cropped) and `figure_mask` share one frame. Without a strong contour crossing the
 /// figure the result is an unchanged copy with an empty window and no handles.
-/// Errors: empty or mismatched images, a multi-channel mask, a mask without a pixel or with a
-/// pixel the segmentation does not label, a bad segmentation, options out of range
+/// Errors: empty or mismatched images, a background larger than options.limits, a multi-channel
+/// mask, a mask without a pixel or with a pixel the segmentation does not label, a bad
+/// segmentation, options out of range
 /// (radius_fraction in (0, 4], min_contrast in [0, 100], min_region_fraction in [0, 1000],
 /// margin in [0, 64], handle_spacing in [1, 256], max_handles in [16, 100000], a valid kind,
 /// alpha in (0, 16], grid_step in [0, 64]).
@@ -367,6 +369,7 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
                                                 const ConstImageView<std::uint8_t>& figure_mask,
                                                 const BackgroundWarpOptions& options = {}) {
     CAMO_TRY(detail::check_view("background", background));
+    CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
     CAMO_TRY(detail::check_bgwarp_options(options));
     CAMO_TRY(detail::check_segmentation("background_full", background_full));
     CAMO_TRY(detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
@@ -375,7 +378,7 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
     const int W = background.width(), H = background.height();
     BackgroundWarp out;
     out.warped = Image<std::uint8_t>::copy_of(background);
-    CAMO_TRY_ASSIGN(out.source_map, Image<float>::create(W, H, 2));
+    CAMO_TRY_ASSIGN(out.source_map, Image<float>::create(W, H, 2, 0.0f, options.limits));
     for (int y = 0; y < H; ++y) {
         float* m = out.source_map.row(y);
         for (int x = 0; x < W; ++x) {

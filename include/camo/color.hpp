@@ -151,7 +151,7 @@ Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, 
     CAMO_TRY(check_view("image", img));
     CAMO_TRY(check_dims("image", img.width(), img.height(), OutC, sizeof(float), lim));
     const LinearTable lut;
-    Image<float> out(img.width(), img.height(), OutC);
+    CAMO_TRY_ASSIGN(Image<float> out, Image<float>::create(img.width(), img.height(), OutC, 0.0f, lim));
     const int c = img.channels(), w = img.width();
     CAMO_TRY(parallel_chunks(parallel, static_cast<std::size_t>(img.height()), color_grain_rows,
                              [&](std::size_t, std::size_t y0, std::size_t y1) {
@@ -195,7 +195,7 @@ inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& i
 inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const ParallelFor& parallel = {}) {
     CAMO_TRY(detail::check_view("lab", lab, 1u << 3));
     CAMO_TRY(detail::check_dims("lab", lab.width(), lab.height(), 3, 1));
-    Image<std::uint8_t> out(lab.width(), lab.height(), 3);
+    Image<std::uint8_t> out = detail::image_like<std::uint8_t>(lab, 3);  // (3 bytes a pixel, lab has 12)
     const int w = lab.width();
     CAMO_TRY(detail::parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), detail::color_grain_rows,
                                      [&](std::size_t, std::size_t y0, std::size_t y1) {

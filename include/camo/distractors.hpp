@@ -158,7 +158,7 @@ inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_
     plan.chosen.assign(plan.candidates.begin(), plan.candidates.begin() + static_cast<std::ptrdiff_t>(k));
     std::vector<std::uint8_t> is_chosen(ns, 0);
     for (std::int32_t id : plan.chosen) is_chosen[static_cast<std::size_t>(id)] = 1;
-    CAMO_TRY_ASSIGN(plan.painted, Mask::create(figure_mask.width(), figure_mask.height(), 1, 0));
+    plan.painted = detail::image_like<std::uint8_t>(figure_mask, 1, 0);
     for (int y = box.y; y < box.bottom(); ++y) {
         const std::uint8_t* m = figure_mask.row(y);
         const std::int32_t* l = labels.row(y);

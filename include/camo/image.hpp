@@ -128,8 +128,10 @@ template <class T>
 class Image {
 public:
     Image() = default;
-    /// Allocates width x height x channels filled with `fill`. Invalid or too large sizes throw
-    /// camo::Error (exceptions mode) or leave the image empty (see create() to get the Status).
+    /// Allocates width x height x channels filled with `fill`. Invalid or too large sizes (the
+    /// default Limits) throw camo::Error (exceptions mode) or leave the image empty (see create()
+    /// to get the Status and to give your own Limits). The library itself never allocates with
+    /// this constructor: it would undo a raised Options::limits (see detail::image_like).
     Image(int width, int height, int channels = 1, T fill = T()) {
         Status s = detail::check_dims("image", width, height, channels, sizeof(T));
         if (!s.ok()) {
@@ -202,6 +204,32 @@ private:
 };
 
 using Mask = Image<std::uint8_t>;
+
+namespace detail {
+
+/// How the library allocates its images, so that a caller's Limits hold end to end (issue 13):
+///  * a size the caller's Limits must admit (an entry point's input, a size given as numbers):
+///    the entry point checks it against the Limits it was given, and allocates with
+///    Image::create(..., limits) (a Status, never ok() with an empty image);
+///  * an image the size of one that exists already (an input view, a label map, an earlier
+///    stage's image: `like`) with no more bytes per pixel than it: image_like(). Its size passed
+///    the caller's Limits where `like` was made, so Limits::max_pixels is not checked again (the
+///    default Limits would undo a raised limit), and its element count cannot overflow.
+/// The Image(w, h, c) constructor, which checks the default Limits, is for users only.
+template <class T, class U>
+Image<T> image_like(const ConstImageView<U>& like, int channels, T fill = T()) {
+    if (like.empty()) return Image<T>();
+    Limits lim;
+    lim.max_pixels = std::max(lim.max_pixels, like.pixel_count());
+    Expected<Image<T>> r = Image<T>::create(like.width(), like.height(), channels, fill, lim);
+    return std::move(r).value();  // (valid by the contract above: channels 1..4, no overflow)
+}
+template <class T, class U>
+Image<T> image_like(const Image<U>& like, int channels, T fill = T()) {
+    return image_like<T>(like.cview(), channels, fill);
+}
+
+}  // namespace detail
 
 /// Integer rectangle [x, x+w) x [y, y+h).
 struct Rect {

@@ -230,7 +230,8 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
 inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_t>& background, const FigureLuminance& fl,
                                                 const Segmentation& bg_seg) {
     const int W = background.width(), H = background.height();
-    Image<std::uint8_t> out(W, H, 3);
+    // (the figure's label map has the background's size and 4 bytes a pixel)
+    Image<std::uint8_t> out = detail::image_like<std::uint8_t>(fl.segmentation.labels, 3);
     const int bc = background.channels();
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {

@@ -161,6 +161,9 @@ struct Options {
     bool quality_scores = true;              ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;               ///< fill Result::stages
+    /// Size limits: validate() checks the scene against them once, and every stage the pipeline
+    /// runs gets them (they replace the `limits` of segmentation, figure_segmentation, warp and
+    /// quality), so a raised limit holds end to end.
     Limits limits;
     ProgressFn progress;                     ///< (stage, fraction); return false to cancel
     /// Optional parallel-for hook (parallel.hpp): your job system runs the heavy stages' chunks
@@ -379,11 +382,12 @@ inline LuminanceOptions luminance_options(const PresetChoice& c, const Options& 
     lo.segmentation = o.figure_segmentation;
     lo.segmentation.parallel = o.parallel;
     lo.segmentation.levels = o.levels;
+    lo.segmentation.limits = o.limits;
     return lo;
 }
 
 inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region, std::uint8_t outside) {
-    Image<std::uint8_t> out(m.width(), m.height(), 3, outside);
+    Image<std::uint8_t> out = image_like<std::uint8_t>(m, 3, outside);
     for (int y = 0; y < m.height(); ++y)
         for (int x = 0; x < m.width(); ++x) {
             if (!region.empty() && !region.at(x, y)) continue;
@@ -601,7 +605,7 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
         }
         frontier.swap(next);
     }
-    Mask bandm(W, H, 1, 0);
+    Mask bandm = image_like<std::uint8_t>(region, 1, 0);
     std::size_t nb = 0;
     for (std::size_t i = 0; i < N; ++i)
         if (depth[i] >= 1 && depth[i] <= band) {
@@ -829,7 +833,7 @@ inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
                 box = Rect{x0, y0, std::max(box.right(), b.right()) - x0, std::max(box.bottom(), b.bottom()) - y0};
             }
     }
-    Mask crit(W, H, 1, 0);
+    Mask crit = image_like<std::uint8_t>(figure_mask, 1, 0);
     const int g = std::max(2, static_cast<int>(std::lround(0.03 * std::sqrt(double(total)))));
     for (int y = box.y; y < box.bottom(); ++y)
         for (int x = box.x; x < box.right(); ++x) {
@@ -869,7 +873,10 @@ inline Status Session::prepare() {
     H_ = scene.background.height();
     const int W = W_, H = H_;
     const ConstImageView<std::uint8_t> bg = scene.background.cview();
-    bg_rgb_ = Image<std::uint8_t>(W, H, 3);
+    // (validate() checked W x H against opt_.limits; every image of that size below is allocated
+    // with them, not with the default Limits)
+    const Limits& lim = opt_.limits;
+    CAMO_TRY_ASSIGN(bg_rgb_, Image<std::uint8_t>::create(W, H, 3, 0, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) bg_rgb_.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
@@ -877,32 +884,32 @@ inline Status Session::prepare() {
     // colour
     CAMO_TRY(progress.report("colour", 0.0));
     CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
-    bg_L_ = Image<float>(W, H, 1);
+    CAMO_TRY_ASSIGN(bg_L_, Image<float>::create(W, H, 1, 0.0f, lim));
     for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
     prepare_ms_.push_back({"colour", clock.lap()});
 
     // placement
     CAMO_TRY(progress.report("placement", 0.0));
-    region_ = Mask(W, H, 1, 0);
-    answer_key_ = Mask(W, H, 1, 0);
+    CAMO_TRY_ASSIGN(region_, Mask::create(W, H, 1, 0, lim));
+    CAMO_TRY_ASSIGN(answer_key_, Mask::create(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = detail::figure_name(f, i);
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
+        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), lim));
         CAMO_TRY(detail::mark_figure(answer_key_, pf, i, scene));
         Mask crit;
         if (!f.critical.empty()) {
             // the critical mask resampled like the figure's colours, thresholded at half
             Mask fm;
             if (f.mask.empty()) {
-                CAMO_TRY_ASSIGN(fm, binarize(f.image.cview(), f.image.channels() - 1));
+                CAMO_TRY_ASSIGN(fm, binarize(f.image.cview(), f.image.channels() - 1, 128, lim));
             } else {
                 fm = Image<std::uint8_t>::copy_of(f.mask.cview());
             }
             PlacedFigure pc;
-            CAMO_TRY_ASSIGN(pc, place_figure(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str()));
-            crit = Mask(W, H, 1, 0);
+            CAMO_TRY_ASSIGN(pc, place_figure(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str(), lim));
+            CAMO_TRY_ASSIGN(crit, Mask::create(W, H, 1, 0, lim));
             for (int y = 0; y < H; ++y)
                 for (int x = 0; x < W; ++x) crit.at(x, y) = (pf.mask.at(x, y) && pc.rgb.at(x, y, 0) >= 128) ? 255 : 0;
         }
@@ -926,16 +933,19 @@ inline Status Session::prepare() {
     SegmentOptions so = opt_.segmentation;
     so.parallel = opt_.parallel;
     so.levels = opt_.levels;
+    so.limits = lim;
     CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
     warp_.assign(placed_.size(), {false, {0.0, 0.0}});
     if (opt_.warp_background) {
         // background contours the figures protrude across bend around them (paper Figure 9)
         bool any = false;
         std::vector<std::pair<Vec2, Vec2>> handles;
+        BackgroundWarpOptions wo = opt_.warp;
+        wo.limits = lim;
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             CAMO_TRY(progress.report("background warp", double(i) / double(placed_.size())));
             BackgroundWarp bw;
-            CAMO_TRY_ASSIGN(bw, warp_background(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), opt_.warp));
+            CAMO_TRY_ASSIGN(bw, warp_background(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo));
             warp_[i] = {!bw.window.empty(), {bw.crossing_before, bw.crossing_after}};
             if (bw.window.empty()) continue;
             any = true;
@@ -954,10 +964,11 @@ inline Status Session::prepare() {
         }
         prepare_ms_.push_back({"background warp", clock.lap()});
     }
-    Mask outside(W, H, 1, 0);
+    Mask outside;
+    CAMO_TRY_ASSIGN(outside, Mask::create(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
     CAMO_TRY_ASSIGN(bg_seg_, segment(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
-    bg_map_ = Image<float>(W, H, 1, 0.0f);
+    CAMO_TRY_ASSIGN(bg_map_, Image<float>::create(W, H, 1, 0.0f, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             const std::int32_t id = bg_full_.labels.at(x, y);
@@ -978,6 +989,7 @@ inline Status Session::prepare() {
             // what the scores need of the figure's mask and own L* (the context keeps only its crop)
             QualityOptions qo = opt_.quality;
             qo.parallel = opt_.parallel;
+            qo.limits = lim;
             QualityContext ctx;
             CAMO_TRY_ASSIGN(ctx, QualityContext::create(placed_[i].mask.cview(), fig_L.cview(), qo));
             quality_.push_back(std::move(ctx));
@@ -1461,7 +1473,8 @@ inline Expected<Result> Session::run() {
         add("02_background_segments", false_colour(bg_seg_));
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             const std::string p = "03_figure" + detail::num(double(i + 1));
-            Image<float> own(W, H, 1, 0.0f);
+            Image<float> own;
+            CAMO_TRY_ASSIGN(own, Image<float>::create(W, H, 1, 0.0f, opt_.limits));
             for (int y = 0; y < H; ++y)
                 for (int x = 0; x < W; ++x) {
                     const std::int32_t id = lum[i].segmentation.labels.at(x, y);
@@ -1487,7 +1500,8 @@ inline Expected<Result> Session::run() {
         add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
         add("05_scaffold", std::move(sr.scaffold));
         add("06_seams", std::move(sr.seams));
-        Image<std::uint8_t> prov(W, H, 3, 0);  // source x in red, source y in green
+        Image<std::uint8_t> prov;  // source x in red, source y in green
+        CAMO_TRY_ASSIGN(prov, Image<std::uint8_t>::create(W, H, 3, 0, opt_.limits));
         for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x) {
                 const std::int32_t p = res.provenance.at(x, y);
@@ -1529,11 +1543,11 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
     const int W = scene.background.width(), H = scene.background.height();
     const ConstImageView<std::uint8_t> bg = scene.background.cview();
     Result res;
-    res.image = Image<std::uint8_t>(W, H, 3);
+    CAMO_TRY_ASSIGN(res.image, Image<std::uint8_t>::create(W, H, 3, 0, opt.limits));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) res.image.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
-    res.answer_key = Mask(W, H, 1, 0);
+    CAMO_TRY_ASSIGN(res.answer_key, Mask::create(W, H, 1, 0, opt.limits));
     res.report.width = W;
     res.report.height = H;
     res.report.seed = opt.seed;
@@ -1543,10 +1557,10 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
         const std::string name = detail::figure_name(f, i);
         CAMO_TRY(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
+        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), opt.limits));
         CAMO_TRY(detail::mark_figure(res.answer_key, pf, i, scene));
         Image<std::uint8_t> out;
-        CAMO_TRY_ASSIGN(out, run_baseline(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(), opt.seed + i));
+        CAMO_TRY_ASSIGN(out, run_baseline(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(), opt.seed + i, opt.limits));
         res.image = std::move(out);
         FigureKey k;
         k.id = int(i + 1);
@@ -1563,11 +1577,13 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
     }
     res.report.timings_ms.push_back({baseline_name(method), clock.lap()});
     if (opt.quality_scores) {
+        QualityOptions qo = opt.quality;
+        qo.limits = opt.limits;
         for (std::size_t i = 0; i < placed.size(); ++i) {
             Image<float> L;
             CAMO_TRY_ASSIGN(L, to_luminance(placed[i].rgb.cview(), opt.limits));
             QualityScores q;
-            CAMO_TRY_ASSIGN(q, score_figure(res.image.cview(), placed[i].mask.cview(), L.cview(), opt.quality));
+            CAMO_TRY_ASSIGN(q, score_figure(res.image.cview(), placed[i].mask.cview(), L.cview(), qo));
             res.report.figures[i].has_quality = true;
             res.report.figures[i].quality = q;
         }

@@ -490,7 +490,7 @@ public:
             CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits, hook));
         } else {
             const detail::LinearTable lut;
-            lab = Image<float>(cw, ch, 3);
+            CAMO_TRY_ASSIGN(lab, Image<float>::create(cw, ch, 3, 0.0f, options.limits));
             const int rc = result_rgb.channels(), fc = reference_rgb.channels();
             CAMO_TRY(detail::parallel_chunks(
                 hook, static_cast<std::size_t>(ch), detail::color_grain_rows,

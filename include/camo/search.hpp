@@ -92,7 +92,7 @@ public:
             if (figure.channels() != 2 && figure.channels() != 4)
                 return detail::raise(detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
                                                    " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
-            CAMO_TRY_ASSIGN(s.mask_, binarize(figure, figure.channels() - 1));
+            CAMO_TRY_ASSIGN(s.mask_, binarize(figure, figure.channels() - 1, 128, opt.limits));
         } else {
             CAMO_TRY(detail::check_view("mask", mask, 1u << 1));
             CAMO_TRY(detail::check_same_size("figure", figure, "mask", mask));
@@ -112,6 +112,7 @@ public:
         CAMO_TRY_ASSIGN(s.L_, to_luminance(background, opt.limits));
         SegmentOptions so = opt.segmentation;
         so.levels = opt.levels;
+        so.limits = opt.limits;
         // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
         Segmentation full;
         CAMO_TRY_ASSIGN(full, segment(s.L_.cview(), ConstImageView<std::uint8_t>(), so));
@@ -119,7 +120,7 @@ public:
         // The background smoothed once: each window is then segmented without smoothing (the
         // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
         if (so.smooth_sigma > 1e-6) {
-            Image<float> sm(s.W_, s.H_, 1);
+            Image<float> sm = detail::image_like<float>(s.L_, 1);
             const std::vector<char> all(std::size_t(s.H_), 1);
             const ConstImageView<float> Lv = s.L_.cview();
             detail::smooth_rows(
@@ -174,14 +175,15 @@ public:
         local.x -= wx0;
         local.y -= wy0;
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(figure_.cview(), mask_.cview(), local, ww, wh));
+        CAMO_TRY_ASSIGN(pf, place_figure(figure_.cview(), mask_.cview(), local, ww, wh, "figure", opt_.limits));
         const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
-        Mask outside(ww, wh, 1, 0);
+        Mask outside = detail::image_like<std::uint8_t>(pf.mask, 1, 0);
         for (int y = 0; y < wh; ++y)
             for (int x = 0; x < ww; ++x) outside.at(x, y) = pf.mask.at(x, y) ? 0 : 255;
         Segmentation bg;
         CAMO_TRY_ASSIGN(bg, segment(Lw, outside.cview(), seg_, &quant_));
-        Image<float> fig_L(ww, wh, 1, 0.0f);
+        Image<float> fig_L;
+        CAMO_TRY_ASSIGN(fig_L, Image<float>::create(ww, wh, 1, 0.0f, opt_.limits));
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
             for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
                 if (!pf.mask.at(x, y)) continue;

@@ -279,6 +279,7 @@ struct SegmentOptions {
     /// Optional parallel-for hook (parallel.hpp) for the row checks, the smoothing and the
     /// per-pixel level codes. The result is the same bytes with or without it.
     ParallelFor parallel;
+    Limits limits;  ///< L's size is checked against these (the pipeline gives its Options::limits)
 };
 
 struct Segment {
@@ -630,7 +631,7 @@ void merge_specks(std::vector<std::size_t>& size, std::size_t min_px, ForEachEdg
 inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
                                       const SegmentOptions& options = {}, const Quantization* given = nullptr) {
     CAMO_TRY(detail::check_view("L", L, 1u << 1));
-    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4));
+    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
     CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
     if (!given) CAMO_TRY(detail::check_levels(options.levels));
     CAMO_TRY(detail::check_range("smooth_sigma", options.smooth_sigma, 0.0, detail::max_smooth_sigma));
@@ -703,7 +704,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     };
     Segmentation out;
     {
-        auto lab = Image<std::int32_t>::create(L.width(), L.height(), 1, -1);
+        auto lab = Image<std::int32_t>::create(L.width(), L.height(), 1, -1, options.limits);
         if (!lab.ok()) return detail::raise(lab.status());
         out.labels = std::move(lab).value();
     }
@@ -1055,7 +1056,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
 /// id), black where the label is -1.
 inline Image<std::uint8_t> false_colour(const Segmentation& s) {
     if (s.labels.empty()) return Image<std::uint8_t>();
-    Image<std::uint8_t> img(s.labels.width(), s.labels.height(), 3, 0);
+    Image<std::uint8_t> img = detail::image_like<std::uint8_t>(s.labels, 3, 0);
     for (int y = 0; y < img.height(); ++y) {
         const std::int32_t* row = s.labels.row(y);
         std::uint8_t* o = img.row(y);

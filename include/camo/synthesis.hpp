@@ -1090,8 +1090,9 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     const int bc = in.background_rgb.channels();
     const ConstImageView<std::uint8_t>& bg = in.background_rgb;
     auto in_box = [&](int x, int y) { return x >= bx0 && y >= by0 && x < bx0 + bw && y < by0 + bh; };
-    res.image = Image<std::uint8_t>(w, h, 3);
-    res.provenance = Image<std::int32_t>(w, h, 1, -1);
+    // (of the size of background_lab, which has 12 bytes a pixel)
+    res.image = detail::image_like<std::uint8_t>(in.background_lab, 3);
+    res.provenance = detail::image_like<std::int32_t>(in.background_lab, 1, -1);
     CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
         for (int y = int(y0); y < int(y1); ++y) {
             const std::uint8_t* s = bg.row(y);
@@ -1116,7 +1117,7 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
         }
     }));
     if (!o.stage_images) return res;
-    res.scaffold = Image<std::uint8_t>(w, h, 3);
+    res.scaffold = detail::image_like<std::uint8_t>(in.background_lab, 3);
     res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
     CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
         for (int y = int(y0); y < int(y1); ++y)

@@ -52,9 +52,11 @@ inline Status check_placement(const Placement& p, const char* what = "placement"
 }
 
 /// Soft alpha (or any single channel) to a binary mask: 255 where value >= threshold, else 0.
-inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold = 128) {
+/// The image's size is checked against `lim`.
+inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold = 128,
+                               const Limits& lim = Limits()) {
     CAMO_TRY(detail::check_view("image", img));
-    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, 1));
+    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, 1, lim));
     CAMO_TRY(detail::check_view("image", img));
     if (channel < 0 || channel >= img.channels())
         return detail::raise(detail::error(Errc::invalid_argument, "channel = ", channel,
@@ -62,7 +64,7 @@ inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int chan
     if (threshold == 0)
         return detail::raise(detail::error(Errc::invalid_argument,
                                            "threshold = 0 is not allowed: must be in [1, 255] (0 would select every pixel)"));
-    Mask m(img.width(), img.height(), 1);
+    Mask m = detail::image_like<std::uint8_t>(img, 1);
     for (int y = 0; y < img.height(); ++y) {
         const std::uint8_t* s = img.row(y);
         std::uint8_t* d = m.row(y);
@@ -82,20 +84,22 @@ struct PlacedFigure {
 /// Resamples a figure (1..4 channels; its mask is `mask`, or its alpha channel if `mask` is
 /// empty and the figure has 2 or 4 channels) into a background of bg_width x bg_height by inverse
 /// mapping with bilinear interpolation. Colours are averaged over inside pixels only (no dark
-/// fringe). A figure partly or entirely outside the background is an error.
+/// fringe). A figure partly or entirely outside the background is an error. The figure's and
+/// the background's sizes are checked against `lim`.
 inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure, const ConstImageView<std::uint8_t>& mask,
-                                           const Placement& at, int bg_width, int bg_height, const char* name = "figure") {
+                                           const Placement& at, int bg_width, int bg_height, const char* name = "figure",
+                                           const Limits& lim = Limits()) {
     CAMO_TRY(detail::check_view(name, figure));
-    CAMO_TRY(detail::check_dims(name, figure.width(), figure.height(), figure.channels(), 1));
+    CAMO_TRY(detail::check_dims(name, figure.width(), figure.height(), figure.channels(), 1, lim));
     CAMO_TRY(check_placement(at, name));
-    CAMO_TRY(detail::check_dims("background", bg_width, bg_height, 3, 1));
+    CAMO_TRY(detail::check_dims("background", bg_width, bg_height, 3, 1, lim));
     Mask own;
     ConstImageView<std::uint8_t> m = mask;
     if (m.empty()) {
         if (figure.channels() != 2 && figure.channels() != 4)
             return detail::raise(detail::error(Errc::invalid_argument, name, " has ", figure.channels(),
                                                " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
-        CAMO_TRY_ASSIGN(own, binarize(figure, figure.channels() - 1));
+        CAMO_TRY_ASSIGN(own, binarize(figure, figure.channels() - 1, 128, lim));
         m = own.cview();
     } else {
         CAMO_TRY(detail::check_view("mask", m, 1u << 1));
@@ -125,8 +129,8 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
                                            " lies entirely outside the ", bg_width, "x", bg_height, " background"));
     PlacedFigure out;
     out.figure_to_background = fwd;
-    out.rgb = Image<std::uint8_t>(bg_width, bg_height, 3, 0);
-    out.mask = Mask(bg_width, bg_height, 1, 0);
+    CAMO_TRY_ASSIGN(out.rgb, Image<std::uint8_t>::create(bg_width, bg_height, 3, 0, lim));
+    CAMO_TRY_ASSIGN(out.mask, Mask::create(bg_width, bg_height, 1, 0, lim));
     // (clamped to the background before the casts: a huge figure's box may exceed int)
     auto clampd = [](double v, int lo, int hi) { return std::max(double(lo), std::min(double(hi), v)); };
     const int px0 = std::max(0, static_cast<int>(std::floor(clampd(x0, -2, bg_width + 2))) - 1);

@@ -693,8 +693,10 @@ template <class T>
 class Image {
 public:
     Image() = default;
-    /// Allocates width x height x channels filled with `fill`. Invalid or too large sizes throw
-    /// camo::Error (exceptions mode) or leave the image empty (see create() to get the Status).
+    /// Allocates width x height x channels filled with `fill`. Invalid or too large sizes (the
+    /// default Limits) throw camo::Error (exceptions mode) or leave the image empty (see create()
+    /// to get the Status and to give your own Limits). The library itself never allocates with
+    /// this constructor: it would undo a raised Options::limits (see detail::image_like).
     Image(int width, int height, int channels = 1, T fill = T()) {
         Status s = detail::check_dims("image", width, height, channels, sizeof(T));
         if (!s.ok()) {
@@ -767,6 +769,32 @@ private:
 };
 
 using Mask = Image<std::uint8_t>;
+
+namespace detail {
+
+/// How the library allocates its images, so that a caller's Limits hold end to end (issue 13):
+///  * a size the caller's Limits must admit (an entry point's input, a size given as numbers):
+///    the entry point checks it against the Limits it was given, and allocates with
+///    Image::create(..., limits) (a Status, never ok() with an empty image);
+///  * an image the size of one that exists already (an input view, a label map, an earlier
+///    stage's image: `like`) with no more bytes per pixel than it: image_like(). Its size passed
+///    the caller's Limits where `like` was made, so Limits::max_pixels is not checked again (the
+///    default Limits would undo a raised limit), and its element count cannot overflow.
+/// The Image(w, h, c) constructor, which checks the default Limits, is for users only.
+template <class T, class U>
+Image<T> image_like(const ConstImageView<U>& like, int channels, T fill = T()) {
+    if (like.empty()) return Image<T>();
+    Limits lim;
+    lim.max_pixels = std::max(lim.max_pixels, like.pixel_count());
+    Expected<Image<T>> r = Image<T>::create(like.width(), like.height(), channels, fill, lim);
+    return std::move(r).value();  // (valid by the contract above: channels 1..4, no overflow)
+}
+template <class T, class U>
+Image<T> image_like(const Image<U>& like, int channels, T fill = T()) {
+    return image_like<T>(like.cview(), channels, fill);
+}
+
+}  // namespace detail
 
 /// Integer rectangle [x, x+w) x [y, y+h).
 struct Rect {
@@ -1070,7 +1098,7 @@ Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, 
     CAMO_TRY(check_view("image", img));
     CAMO_TRY(check_dims("image", img.width(), img.height(), OutC, sizeof(float), lim));
     const LinearTable lut;
-    Image<float> out(img.width(), img.height(), OutC);
+    CAMO_TRY_ASSIGN(Image<float> out, Image<float>::create(img.width(), img.height(), OutC, 0.0f, lim));
     const int c = img.channels(), w = img.width();
     CAMO_TRY(parallel_chunks(parallel, static_cast<std::size_t>(img.height()), color_grain_rows,
                              [&](std::size_t, std::size_t y0, std::size_t y1) {
@@ -1114,7 +1142,7 @@ inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& i
 inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const ParallelFor& parallel = {}) {
     CAMO_TRY(detail::check_view("lab", lab, 1u << 3));
     CAMO_TRY(detail::check_dims("lab", lab.width(), lab.height(), 3, 1));
-    Image<std::uint8_t> out(lab.width(), lab.height(), 3);
+    Image<std::uint8_t> out = detail::image_like<std::uint8_t>(lab, 3);  // (3 bytes a pixel, lab has 12)
     const int w = lab.width();
     CAMO_TRY(detail::parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), detail::color_grain_rows,
                                      [&](std::size_t, std::size_t y0, std::size_t y1) {
@@ -1185,9 +1213,11 @@ inline Status check_placement(const Placement& p, const char* what = "placement"
 }
 
 /// Soft alpha (or any single channel) to a binary mask: 255 where value >= threshold, else 0.
-inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold = 128) {
+/// The image's size is checked against `lim`.
+inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold = 128,
+                               const Limits& lim = Limits()) {
     CAMO_TRY(detail::check_view("image", img));
-    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, 1));
+    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, 1, lim));
     CAMO_TRY(detail::check_view("image", img));
     if (channel < 0 || channel >= img.channels())
         return detail::raise(detail::error(Errc::invalid_argument, "channel = ", channel,
@@ -1195,7 +1225,7 @@ inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int chan
     if (threshold == 0)
         return detail::raise(detail::error(Errc::invalid_argument,
                                            "threshold = 0 is not allowed: must be in [1, 255] (0 would select every pixel)"));
-    Mask m(img.width(), img.height(), 1);
+    Mask m = detail::image_like<std::uint8_t>(img, 1);
     for (int y = 0; y < img.height(); ++y) {
         const std::uint8_t* s = img.row(y);
         std::uint8_t* d = m.row(y);
@@ -1215,20 +1245,22 @@ struct PlacedFigure {
 /// Resamples a figure (1..4 channels; its mask is `mask`, or its alpha channel if `mask` is
 /// empty and the figure has 2 or 4 channels) into a background of bg_width x bg_height by inverse
 /// mapping with bilinear interpolation. Colours are averaged over inside pixels only (no dark
-/// fringe). A figure partly or entirely outside the background is an error.
+/// fringe). A figure partly or entirely outside the background is an error. The figure's and
+/// the background's sizes are checked against `lim`.
 inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure, const ConstImageView<std::uint8_t>& mask,
-                                           const Placement& at, int bg_width, int bg_height, const char* name = "figure") {
+                                           const Placement& at, int bg_width, int bg_height, const char* name = "figure",
+                                           const Limits& lim = Limits()) {
     CAMO_TRY(detail::check_view(name, figure));
-    CAMO_TRY(detail::check_dims(name, figure.width(), figure.height(), figure.channels(), 1));
+    CAMO_TRY(detail::check_dims(name, figure.width(), figure.height(), figure.channels(), 1, lim));
     CAMO_TRY(check_placement(at, name));
-    CAMO_TRY(detail::check_dims("background", bg_width, bg_height, 3, 1));
+    CAMO_TRY(detail::check_dims("background", bg_width, bg_height, 3, 1, lim));
     Mask own;
     ConstImageView<std::uint8_t> m = mask;
     if (m.empty()) {
         if (figure.channels() != 2 && figure.channels() != 4)
             return detail::raise(detail::error(Errc::invalid_argument, name, " has ", figure.channels(),
                                                " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
-        CAMO_TRY_ASSIGN(own, binarize(figure, figure.channels() - 1));
+        CAMO_TRY_ASSIGN(own, binarize(figure, figure.channels() - 1, 128, lim));
         m = own.cview();
     } else {
         CAMO_TRY(detail::check_view("mask", m, 1u << 1));
@@ -1258,8 +1290,8 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
                                            " lies entirely outside the ", bg_width, "x", bg_height, " background"));
     PlacedFigure out;
     out.figure_to_background = fwd;
-    out.rgb = Image<std::uint8_t>(bg_width, bg_height, 3, 0);
-    out.mask = Mask(bg_width, bg_height, 1, 0);
+    CAMO_TRY_ASSIGN(out.rgb, Image<std::uint8_t>::create(bg_width, bg_height, 3, 0, lim));
+    CAMO_TRY_ASSIGN(out.mask, Mask::create(bg_width, bg_height, 1, 0, lim));
     // (clamped to the background before the casts: a huge figure's box may exceed int)
     auto clampd = [](double v, int lo, int hi) { return std::max(double(lo), std::min(double(hi), v)); };
     const int px0 = std::max(0, static_cast<int>(std::floor(clampd(x0, -2, bg_width + 2))) - 1);
@@ -2471,6 +2503,7 @@ struct SegmentOptions {
     /// Optional parallel-for hook (parallel.hpp) for the row checks, the smoothing and the
     /// per-pixel level codes. The result is the same bytes with or without it.
     ParallelFor parallel;
+    Limits limits;  ///< L's size is checked against these (the pipeline gives its Options::limits)
 };
 
 struct Segment {
@@ -2822,7 +2855,7 @@ void merge_specks(std::vector<std::size_t>& size, std::size_t min_px, ForEachEdg
 inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
                                       const SegmentOptions& options = {}, const Quantization* given = nullptr) {
     CAMO_TRY(detail::check_view("L", L, 1u << 1));
-    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4));
+    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
     CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
     if (!given) CAMO_TRY(detail::check_levels(options.levels));
     CAMO_TRY(detail::check_range("smooth_sigma", options.smooth_sigma, 0.0, detail::max_smooth_sigma));
@@ -2895,7 +2928,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
     };
     Segmentation out;
     {
-        auto lab = Image<std::int32_t>::create(L.width(), L.height(), 1, -1);
+        auto lab = Image<std::int32_t>::create(L.width(), L.height(), 1, -1, options.limits);
         if (!lab.ok()) return detail::raise(lab.status());
         out.labels = std::move(lab).value();
     }
@@ -3247,7 +3280,7 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
 /// id), black where the label is -1.
 inline Image<std::uint8_t> false_colour(const Segmentation& s) {
     if (s.labels.empty()) return Image<std::uint8_t>();
-    Image<std::uint8_t> img(s.labels.width(), s.labels.height(), 3, 0);
+    Image<std::uint8_t> img = detail::image_like<std::uint8_t>(s.labels, 3, 0);
     for (int y = 0; y < img.height(); ++y) {
         const std::int32_t* row = s.labels.row(y);
         std::uint8_t* o = img.row(y);
@@ -7301,7 +7334,8 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
 inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_t>& background, const FigureLuminance& fl,
                                                 const Segmentation& bg_seg) {
     const int W = background.width(), H = background.height();
-    Image<std::uint8_t> out(W, H, 3);
+    // (the figure's label map has the background's size and 4 bytes a pixel)
+    Image<std::uint8_t> out = detail::image_like<std::uint8_t>(fl.segmentation.labels, 3);
     const int bc = background.channels();
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
@@ -8446,8 +8480,9 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     const int bc = in.background_rgb.channels();
     const ConstImageView<std::uint8_t>& bg = in.background_rgb;
     auto in_box = [&](int x, int y) { return x >= bx0 && y >= by0 && x < bx0 + bw && y < by0 + bh; };
-    res.image = Image<std::uint8_t>(w, h, 3);
-    res.provenance = Image<std::int32_t>(w, h, 1, -1);
+    // (of the size of background_lab, which has 12 bytes a pixel)
+    res.image = detail::image_like<std::uint8_t>(in.background_lab, 3);
+    res.provenance = detail::image_like<std::int32_t>(in.background_lab, 1, -1);
     CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
         for (int y = int(y0); y < int(y1); ++y) {
             const std::uint8_t* s = bg.row(y);
@@ -8472,7 +8507,7 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
         }
     }));
     if (!o.stage_images) return res;
-    res.scaffold = Image<std::uint8_t>(w, h, 3);
+    res.scaffold = detail::image_like<std::uint8_t>(in.background_lab, 3);
     res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
     CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
         for (int y = int(y0); y < int(y1); ++y)
@@ -8716,7 +8751,7 @@ inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_
     plan.chosen.assign(plan.candidates.begin(), plan.candidates.begin() + static_cast<std::ptrdiff_t>(k));
     std::vector<std::uint8_t> is_chosen(ns, 0);
     for (std::int32_t id : plan.chosen) is_chosen[static_cast<std::size_t>(id)] = 1;
-    CAMO_TRY_ASSIGN(plan.painted, Mask::create(figure_mask.width(), figure_mask.height(), 1, 0));
+    plan.painted = detail::image_like<std::uint8_t>(figure_mask, 1, 0);
     for (int y = box.y; y < box.bottom(); ++y) {
         const std::uint8_t* m = figure_mask.row(y);
         const std::int32_t* l = labels.row(y);
@@ -8851,6 +8886,7 @@ struct BackgroundWarpOptions {
     /// 0 = evaluate the MLS map at every window pixel; n > 0 = on every n-th pixel, displacement
     /// interpolated bilinearly in between (as MlsOptions::grid_step; 4 is invisible and faster).
     int grid_step = 4;
+    Limits limits;  ///< the background's size is checked against these (the pipeline gives its Options::limits)
 };
 
 struct BackgroundWarp {
@@ -9133,8 +9169,9 @@ inline Expected<double> outline_crossing_share(const Segmentation& background_fu
 /// top of this file). `background` (1..4 channels), `background_full` (its segmentation, whole
 /// image, not cropped) and `figure_mask` share one frame. Without a strong contour crossing the
 /// figure the result is an unchanged copy with an empty window and no handles.
-/// Errors: empty or mismatched images, a multi-channel mask, a mask without a pixel or with a
-/// pixel the segmentation does not label, a bad segmentation, options out of range
+/// Errors: empty or mismatched images, a background larger than options.limits, a multi-channel
+/// mask, a mask without a pixel or with a pixel the segmentation does not label, a bad
+/// segmentation, options out of range
 /// (radius_fraction in (0, 4], min_contrast in [0, 100], min_region_fraction in [0, 1000],
 /// margin in [0, 64], handle_spacing in [1, 256], max_handles in [16, 100000], a valid kind,
 /// alpha in (0, 16], grid_step in [0, 64]).
@@ -9143,6 +9180,7 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
                                                 const ConstImageView<std::uint8_t>& figure_mask,
                                                 const BackgroundWarpOptions& options = {}) {
     CAMO_TRY(detail::check_view("background", background));
+    CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
     CAMO_TRY(detail::check_bgwarp_options(options));
     CAMO_TRY(detail::check_segmentation("background_full", background_full));
     CAMO_TRY(detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
@@ -9151,7 +9189,7 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
     const int W = background.width(), H = background.height();
     BackgroundWarp out;
     out.warped = Image<std::uint8_t>::copy_of(background);
-    CAMO_TRY_ASSIGN(out.source_map, Image<float>::create(W, H, 2));
+    CAMO_TRY_ASSIGN(out.source_map, Image<float>::create(W, H, 2, 0.0f, options.limits));
     for (int y = 0; y < H; ++y) {
         float* m = out.source_map.row(y);
         for (int x = 0; x < W; ++x) {
@@ -9924,7 +9962,7 @@ public:
             CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits, hook));
         } else {
             const detail::LinearTable lut;
-            lab = Image<float>(cw, ch, 3);
+            CAMO_TRY_ASSIGN(lab, Image<float>::create(cw, ch, 3, 0.0f, options.limits));
             const int rc = result_rgb.channels(), fc = reference_rgb.channels();
             CAMO_TRY(detail::parallel_chunks(
                 hook, static_cast<std::size_t>(ch), detail::color_grain_rows,
@@ -10942,6 +10980,7 @@ inline bool parse_baseline(const std::string& s, Baseline& out) {
 struct PoissonOptions {
     int max_iterations = 20000;  ///< conjugate-gradient iterations per channel, >= 1
     double tolerance = 1e-6;     ///< stop when |residual| <= tolerance |right-hand side| (2-norm), in (0, 1)
+    Limits limits;               ///< the background's size is checked against these
 };
 
 struct TextureTransferOptions {
@@ -10951,18 +10990,19 @@ struct TextureTransferOptions {
     double tolerance = 0.1;              ///< choose among candidates within (1 + tolerance) of the best, in [0, 10]
     int max_candidates = 6000;           ///< source windows tried per block (a stride grid), >= 1
     std::uint64_t seed = 1;
+    Limits limits;                       ///< the background's size is checked against these
 };
 
 namespace detail {
 
 inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
-                                    const ConstImageView<std::uint8_t>& mask) {
+                                    const ConstImageView<std::uint8_t>& mask, const Limits& lim = Limits()) {
     CAMO_DETAIL_CHECK(check_view("background", background, (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(check_view("figure", figure, (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(check_view("mask", mask, 1u << 1));
     CAMO_DETAIL_CHECK(check_same_size("background", background, "figure", figure));
     CAMO_DETAIL_CHECK(check_same_size("background", background, "mask", mask));
-    CAMO_DETAIL_CHECK(check_dims("background", background.width(), background.height(), 3, 1));
+    CAMO_DETAIL_CHECK(check_dims("background", background.width(), background.height(), 3, 1, lim));
     if (count_nonzero(mask) == 0) return error(Errc::empty_input, "mask has no pixel inside: there is no figure to blend");
     return Status();
 }
@@ -10973,9 +11013,9 @@ inline Status check_not_full(const ConstImageView<std::uint8_t>& mask) {
     return Status();
 }
 
-/// The background's RGB bytes (3 channels) as the starting composite.
+/// The background's RGB bytes (3 channels) as the starting composite (bg has 3 or 4).
 inline Image<std::uint8_t> rgb_copy(const ConstImageView<std::uint8_t>& bg) {
-    Image<std::uint8_t> out(bg.width(), bg.height(), 3);
+    Image<std::uint8_t> out = image_like<std::uint8_t>(bg, 3);
     for (int y = 0; y < bg.height(); ++y)
         for (int x = 0; x < bg.width(); ++x)
             for (int c = 0; c < 3; ++c) out.at(x, y, c) = bg.at(x, y, c);
@@ -11190,11 +11230,13 @@ inline float boundary_cut(const std::vector<float>& cost, int len, int band, std
 
 }  // namespace detail
 
-/// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask.
+/// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask. The background's
+/// size is checked against `lim`.
 inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8_t>& background,
                                                  const ConstImageView<std::uint8_t>& figure,
-                                                 const ConstImageView<std::uint8_t>& mask, double alpha = 0.5) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+                                                 const ConstImageView<std::uint8_t>& mask, double alpha = 0.5,
+                                                 const Limits& lim = Limits()) {
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, lim));
     CAMO_TRY(detail::check_range("alpha", alpha, 0.0, 1.0));
     Image<std::uint8_t> out = detail::rgb_copy(background);
     const float a = static_cast<float>(alpha);
@@ -11213,7 +11255,7 @@ inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uin
                                                    const ConstImageView<std::uint8_t>& figure,
                                                    const ConstImageView<std::uint8_t>& mask,
                                                    const PoissonOptions& options = {}) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, options.limits));
     CAMO_TRY(detail::check_not_full(mask));
     if (options.max_iterations < 1)
         return detail::raise(detail::error(Errc::invalid_argument, "options.max_iterations = ", options.max_iterations,
@@ -11250,7 +11292,7 @@ inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::
                                                       const ConstImageView<std::uint8_t>& mask,
                                                       const TextureTransferOptions& options = {},
                                                       Image<std::int32_t>* provenance = nullptr) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask));
+    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, options.limits));
     CAMO_TRY(detail::check_not_full(mask));
     const TextureTransferOptions& o = options;
     if (o.patch < 3 || o.patch > 64)
@@ -11302,13 +11344,13 @@ inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::
 
     // Planes: background Lab, background L*, target L* over the figure's box.
     Image<float> bglab;
-    CAMO_TRY_ASSIGN(bglab, to_lab(background));
+    CAMO_TRY_ASSIGN(bglab, to_lab(background, o.limits));
     std::vector<float> bgL(background.pixel_count());
     for (std::size_t i = 0; i < bgL.size(); ++i) bgL[i] = bglab.data()[3 * i];
     const Rect bb = mask_bbox(mask);
     const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
     Image<float> figL;
-    CAMO_TRY_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h)));
+    CAMO_TRY_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits));
     std::vector<float> tgt(BN), canvas(3 * BN, 0.0f);
     std::vector<std::uint8_t> filled(BN, 0);
     std::vector<std::int32_t> prov(BN, -1);
@@ -11433,7 +11475,9 @@ inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::
 
     Image<std::uint8_t> out = detail::rgb_copy(background);
     Image<std::int32_t> pv;
-    if (provenance) pv = Image<std::int32_t>(W, H, 1, -1);
+    if (provenance) {
+        CAMO_TRY_ASSIGN(pv, Image<std::int32_t>::create(W, H, 1, -1, o.limits));
+    }
     for (int y = 0; y < bb.h; ++y)
         for (int x = 0; x < bb.w; ++x) {
             const int gx = bb.x + x, gy = bb.y + y;
@@ -11460,17 +11504,22 @@ inline Expected<Image<std::uint8_t>> poisson_texture(const ConstImageView<std::u
     return texture_transfer(background, cloned.cview(), mask, transfer, provenance);
 }
 
-/// One baseline with its default options (texture transfer seeded with `seed`).
+/// One baseline with its default options (texture transfer seeded with `seed`; sizes checked
+/// against `lim`).
 inline Expected<Image<std::uint8_t>> run_baseline(Baseline which, const ConstImageView<std::uint8_t>& background,
                                                   const ConstImageView<std::uint8_t>& figure,
-                                                  const ConstImageView<std::uint8_t>& mask, std::uint64_t seed = 1) {
+                                                  const ConstImageView<std::uint8_t>& mask, std::uint64_t seed = 1,
+                                                  const Limits& lim = Limits()) {
     TextureTransferOptions t;
     t.seed = seed;
+    t.limits = lim;
+    PoissonOptions p;
+    p.limits = lim;
     switch (which) {
-        case Baseline::alpha: return alpha_blend(background, figure, mask);
-        case Baseline::poisson: return poisson_clone(background, figure, mask);
+        case Baseline::alpha: return alpha_blend(background, figure, mask, 0.5, lim);
+        case Baseline::poisson: return poisson_clone(background, figure, mask, p);
         case Baseline::texture_transfer: return texture_transfer(background, figure, mask, t);
-        case Baseline::poisson_texture: return poisson_texture(background, figure, mask, PoissonOptions(), t);
+        case Baseline::poisson_texture: return poisson_texture(background, figure, mask, p, t);
     }
     return detail::raise(detail::error(Errc::invalid_argument, "baseline = ", static_cast<int>(which),
                                        " is not allowed: must be a camo::Baseline value"));
@@ -11643,6 +11692,9 @@ struct Options {
     bool quality_scores = true;              ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;               ///< fill Result::stages
+    /// Size limits: validate() checks the scene against them once, and every stage the pipeline
+    /// runs gets them (they replace the `limits` of segmentation, figure_segmentation, warp and
+    /// quality), so a raised limit holds end to end.
     Limits limits;
     ProgressFn progress;                     ///< (stage, fraction); return false to cancel
     /// Optional parallel-for hook (parallel.hpp): your job system runs the heavy stages' chunks
@@ -11861,11 +11913,12 @@ inline LuminanceOptions luminance_options(const PresetChoice& c, const Options& 
     lo.segmentation = o.figure_segmentation;
     lo.segmentation.parallel = o.parallel;
     lo.segmentation.levels = o.levels;
+    lo.segmentation.limits = o.limits;
     return lo;
 }
 
 inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region, std::uint8_t outside) {
-    Image<std::uint8_t> out(m.width(), m.height(), 3, outside);
+    Image<std::uint8_t> out = image_like<std::uint8_t>(m, 3, outside);
     for (int y = 0; y < m.height(); ++y)
         for (int x = 0; x < m.width(); ++x) {
             if (!region.empty() && !region.at(x, y)) continue;
@@ -12083,7 +12136,7 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
         }
         frontier.swap(next);
     }
-    Mask bandm(W, H, 1, 0);
+    Mask bandm = image_like<std::uint8_t>(region, 1, 0);
     std::size_t nb = 0;
     for (std::size_t i = 0; i < N; ++i)
         if (depth[i] >= 1 && depth[i] <= band) {
@@ -12311,7 +12364,7 @@ inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
                 box = Rect{x0, y0, std::max(box.right(), b.right()) - x0, std::max(box.bottom(), b.bottom()) - y0};
             }
     }
-    Mask crit(W, H, 1, 0);
+    Mask crit = image_like<std::uint8_t>(figure_mask, 1, 0);
     const int g = std::max(2, static_cast<int>(std::lround(0.03 * std::sqrt(double(total)))));
     for (int y = box.y; y < box.bottom(); ++y)
         for (int x = box.x; x < box.right(); ++x) {
@@ -12351,7 +12404,10 @@ inline Status Session::prepare() {
     H_ = scene.background.height();
     const int W = W_, H = H_;
     const ConstImageView<std::uint8_t> bg = scene.background.cview();
-    bg_rgb_ = Image<std::uint8_t>(W, H, 3);
+    // (validate() checked W x H against opt_.limits; every image of that size below is allocated
+    // with them, not with the default Limits)
+    const Limits& lim = opt_.limits;
+    CAMO_TRY_ASSIGN(bg_rgb_, Image<std::uint8_t>::create(W, H, 3, 0, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) bg_rgb_.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
@@ -12359,32 +12415,32 @@ inline Status Session::prepare() {
     // colour
     CAMO_TRY(progress.report("colour", 0.0));
     CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
-    bg_L_ = Image<float>(W, H, 1);
+    CAMO_TRY_ASSIGN(bg_L_, Image<float>::create(W, H, 1, 0.0f, lim));
     for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
     prepare_ms_.push_back({"colour", clock.lap()});
 
     // placement
     CAMO_TRY(progress.report("placement", 0.0));
-    region_ = Mask(W, H, 1, 0);
-    answer_key_ = Mask(W, H, 1, 0);
+    CAMO_TRY_ASSIGN(region_, Mask::create(W, H, 1, 0, lim));
+    CAMO_TRY_ASSIGN(answer_key_, Mask::create(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = detail::figure_name(f, i);
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
+        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), lim));
         CAMO_TRY(detail::mark_figure(answer_key_, pf, i, scene));
         Mask crit;
         if (!f.critical.empty()) {
             // the critical mask resampled like the figure's colours, thresholded at half
             Mask fm;
             if (f.mask.empty()) {
-                CAMO_TRY_ASSIGN(fm, binarize(f.image.cview(), f.image.channels() - 1));
+                CAMO_TRY_ASSIGN(fm, binarize(f.image.cview(), f.image.channels() - 1, 128, lim));
             } else {
                 fm = Image<std::uint8_t>::copy_of(f.mask.cview());
             }
             PlacedFigure pc;
-            CAMO_TRY_ASSIGN(pc, place_figure(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str()));
-            crit = Mask(W, H, 1, 0);
+            CAMO_TRY_ASSIGN(pc, place_figure(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str(), lim));
+            CAMO_TRY_ASSIGN(crit, Mask::create(W, H, 1, 0, lim));
             for (int y = 0; y < H; ++y)
                 for (int x = 0; x < W; ++x) crit.at(x, y) = (pf.mask.at(x, y) && pc.rgb.at(x, y, 0) >= 128) ? 255 : 0;
         }
@@ -12408,16 +12464,19 @@ inline Status Session::prepare() {
     SegmentOptions so = opt_.segmentation;
     so.parallel = opt_.parallel;
     so.levels = opt_.levels;
+    so.limits = lim;
     CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
     warp_.assign(placed_.size(), {false, {0.0, 0.0}});
     if (opt_.warp_background) {
         // background contours the figures protrude across bend around them (paper Figure 9)
         bool any = false;
         std::vector<std::pair<Vec2, Vec2>> handles;
+        BackgroundWarpOptions wo = opt_.warp;
+        wo.limits = lim;
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             CAMO_TRY(progress.report("background warp", double(i) / double(placed_.size())));
             BackgroundWarp bw;
-            CAMO_TRY_ASSIGN(bw, warp_background(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), opt_.warp));
+            CAMO_TRY_ASSIGN(bw, warp_background(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo));
             warp_[i] = {!bw.window.empty(), {bw.crossing_before, bw.crossing_after}};
             if (bw.window.empty()) continue;
             any = true;
@@ -12436,10 +12495,11 @@ inline Status Session::prepare() {
         }
         prepare_ms_.push_back({"background warp", clock.lap()});
     }
-    Mask outside(W, H, 1, 0);
+    Mask outside;
+    CAMO_TRY_ASSIGN(outside, Mask::create(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
     CAMO_TRY_ASSIGN(bg_seg_, segment(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
-    bg_map_ = Image<float>(W, H, 1, 0.0f);
+    CAMO_TRY_ASSIGN(bg_map_, Image<float>::create(W, H, 1, 0.0f, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             const std::int32_t id = bg_full_.labels.at(x, y);
@@ -12460,6 +12520,7 @@ inline Status Session::prepare() {
             // what the scores need of the figure's mask and own L* (the context keeps only its crop)
             QualityOptions qo = opt_.quality;
             qo.parallel = opt_.parallel;
+            qo.limits = lim;
             QualityContext ctx;
             CAMO_TRY_ASSIGN(ctx, QualityContext::create(placed_[i].mask.cview(), fig_L.cview(), qo));
             quality_.push_back(std::move(ctx));
@@ -12943,7 +13004,8 @@ inline Expected<Result> Session::run() {
         add("02_background_segments", false_colour(bg_seg_));
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             const std::string p = "03_figure" + detail::num(double(i + 1));
-            Image<float> own(W, H, 1, 0.0f);
+            Image<float> own;
+            CAMO_TRY_ASSIGN(own, Image<float>::create(W, H, 1, 0.0f, opt_.limits));
             for (int y = 0; y < H; ++y)
                 for (int x = 0; x < W; ++x) {
                     const std::int32_t id = lum[i].segmentation.labels.at(x, y);
@@ -12969,7 +13031,8 @@ inline Expected<Result> Session::run() {
         add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
         add("05_scaffold", std::move(sr.scaffold));
         add("06_seams", std::move(sr.seams));
-        Image<std::uint8_t> prov(W, H, 3, 0);  // source x in red, source y in green
+        Image<std::uint8_t> prov;  // source x in red, source y in green
+        CAMO_TRY_ASSIGN(prov, Image<std::uint8_t>::create(W, H, 3, 0, opt_.limits));
         for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x) {
                 const std::int32_t p = res.provenance.at(x, y);
@@ -13011,11 +13074,11 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
     const int W = scene.background.width(), H = scene.background.height();
     const ConstImageView<std::uint8_t> bg = scene.background.cview();
     Result res;
-    res.image = Image<std::uint8_t>(W, H, 3);
+    CAMO_TRY_ASSIGN(res.image, Image<std::uint8_t>::create(W, H, 3, 0, opt.limits));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) res.image.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
-    res.answer_key = Mask(W, H, 1, 0);
+    CAMO_TRY_ASSIGN(res.answer_key, Mask::create(W, H, 1, 0, opt.limits));
     res.report.width = W;
     res.report.height = H;
     res.report.seed = opt.seed;
@@ -13025,10 +13088,10 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
         const std::string name = detail::figure_name(f, i);
         CAMO_TRY(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str()));
+        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), opt.limits));
         CAMO_TRY(detail::mark_figure(res.answer_key, pf, i, scene));
         Image<std::uint8_t> out;
-        CAMO_TRY_ASSIGN(out, run_baseline(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(), opt.seed + i));
+        CAMO_TRY_ASSIGN(out, run_baseline(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(), opt.seed + i, opt.limits));
         res.image = std::move(out);
         FigureKey k;
         k.id = int(i + 1);
@@ -13045,11 +13108,13 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
     }
     res.report.timings_ms.push_back({baseline_name(method), clock.lap()});
     if (opt.quality_scores) {
+        QualityOptions qo = opt.quality;
+        qo.limits = opt.limits;
         for (std::size_t i = 0; i < placed.size(); ++i) {
             Image<float> L;
             CAMO_TRY_ASSIGN(L, to_luminance(placed[i].rgb.cview(), opt.limits));
             QualityScores q;
-            CAMO_TRY_ASSIGN(q, score_figure(res.image.cview(), placed[i].mask.cview(), L.cview(), opt.quality));
+            CAMO_TRY_ASSIGN(q, score_figure(res.image.cview(), placed[i].mask.cview(), L.cview(), qo));
             res.report.figures[i].has_quality = true;
             res.report.figures[i].quality = q;
         }
@@ -13194,7 +13259,7 @@ public:
             if (figure.channels() != 2 && figure.channels() != 4)
                 return detail::raise(detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
                                                    " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
-            CAMO_TRY_ASSIGN(s.mask_, binarize(figure, figure.channels() - 1));
+            CAMO_TRY_ASSIGN(s.mask_, binarize(figure, figure.channels() - 1, 128, opt.limits));
         } else {
             CAMO_TRY(detail::check_view("mask", mask, 1u << 1));
             CAMO_TRY(detail::check_same_size("figure", figure, "mask", mask));
@@ -13214,6 +13279,7 @@ public:
         CAMO_TRY_ASSIGN(s.L_, to_luminance(background, opt.limits));
         SegmentOptions so = opt.segmentation;
         so.levels = opt.levels;
+        so.limits = opt.limits;
         // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
         Segmentation full;
         CAMO_TRY_ASSIGN(full, segment(s.L_.cview(), ConstImageView<std::uint8_t>(), so));
@@ -13221,7 +13287,7 @@ public:
         // The background smoothed once: each window is then segmented without smoothing (the
         // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
         if (so.smooth_sigma > 1e-6) {
-            Image<float> sm(s.W_, s.H_, 1);
+            Image<float> sm = detail::image_like<float>(s.L_, 1);
             const std::vector<char> all(std::size_t(s.H_), 1);
             const ConstImageView<float> Lv = s.L_.cview();
             detail::smooth_rows(
@@ -13276,14 +13342,15 @@ public:
         local.x -= wx0;
         local.y -= wy0;
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(figure_.cview(), mask_.cview(), local, ww, wh));
+        CAMO_TRY_ASSIGN(pf, place_figure(figure_.cview(), mask_.cview(), local, ww, wh, "figure", opt_.limits));
         const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
-        Mask outside(ww, wh, 1, 0);
+        Mask outside = detail::image_like<std::uint8_t>(pf.mask, 1, 0);
         for (int y = 0; y < wh; ++y)
             for (int x = 0; x < ww; ++x) outside.at(x, y) = pf.mask.at(x, y) ? 0 : 255;
         Segmentation bg;
         CAMO_TRY_ASSIGN(bg, segment(Lw, outside.cview(), seg_, &quant_));
-        Image<float> fig_L(ww, wh, 1, 0.0f);
+        Image<float> fig_L;
+        CAMO_TRY_ASSIGN(fig_L, Image<float>::create(ww, wh, 1, 0.0f, opt_.limits));
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
             for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
                 if (!pf.mask.at(x, y)) continue;
