@@ -164,6 +164,7 @@ ok_if() {  # ok_if NAME CONDITION...: one check from a shell condition
 no_temp() { [[ -z $(find "$1" -maxdepth 2 -name '.camo-*' 2>/dev/null) && -z $(find "$1" -maxdepth 2 -name '*.tmp[0-9]*' 2>/dev/null) ]]; }
 is_png() { [[ $(head -c 8 "$1" | od -An -tx1 | tr -d ' \n') == 89504e470d0a1a0a ]]; }
 skip() { echo "skip: $1"; }
+not_in_err() { ! grep -q -- "$1" "$T/err.txt"; }  # the last check's stderr lacks TEXT
 ROOTUSER=0
 [[ $(id -u) == 0 ]] && ROOTUSER=1
 
@@ -323,6 +324,35 @@ check "--seed 2^64-1" 0 "$CAMO" "${G[@]}" --seed 18446744073709551615 --output "
 ok_if "the report holds the seed exactly" grep -q '"seed": 18446744073709551615,' "$D/seed.json"
 check "--seed 2^53+1" 0 "$CAMO" "${G[@]}" --seed 9007199254740993 --output "$D/seed.png" --report "$D/seed.json"
 ok_if "the report holds 2^53+1 exactly" grep -q '"seed": 9007199254740993,' "$D/seed.json"
+# the library's names in its messages come back under the CLI's (cli_names in camo_cli.cpp). The
+# flag rewrites (distractor_ratio, angle_deg, scale, lambda, findability_target, clue) cannot be
+# reached: the CLI checks each of those flags against the library's own range before the library
+# sees it (the loop above). Nor can "(Limits::max_memory_bytes)": the CLI refuses the same
+# estimate from the image headers first. These two can:
+py - "$D/limit.png" <<'PY'
+import struct, sys, zlib
+w = h = 8193  # 8193^2 > 2^26, the default Limits::max_pixels (refused from the header, never decoded)
+def chunk(t, d):
+    return struct.pack('>I', len(d)) + t + d + struct.pack('>I', zlib.crc32(t + d) & 0xffffffff)
+open(sys.argv[1], 'wb').write(b'\x89PNG\r\n\x1a\n' + chunk(b'IHDR', struct.pack('>IIBBBBB', w, h, 8, 0, 0, 0, 0)) + chunk(b'IDAT', zlib.compress(b'\0' * 64)) + chunk(b'IEND', b''))
+PY
+check "a background above the pixel limit" 3 "$CAMO" "${G[@]/$ASSETS\/background.png/$D/limit.png}" --output "$D/lim.png"
+expect_in_err "pixel limit message: the CLI's name" "(the pixel limit)"
+ok_if "pixel limit message: not the library's name" not_in_err "Limits::max_pixels"
+py - "$D/tiny_bg.png" "$D/tiny_fig.png" <<'PY'
+import struct, sys, zlib
+def png(path, w, h, ctype, px):
+    def chunk(t, d):
+        return struct.pack('>I', len(d)) + t + d + struct.pack('>I', zlib.crc32(t + d) & 0xffffffff)
+    raw = b''.join(b'\0' + px * w for _ in range(h))
+    open(path, 'wb').write(b'\x89PNG\r\n\x1a\n' + chunk(b'IHDR', struct.pack('>IIBBBBB', w, h, 8, ctype, 0, 0, 0)) + chunk(b'IDAT', zlib.compress(raw)) + chunk(b'IEND', b''))
+png(sys.argv[1], 6, 6, 2, bytes([120, 100, 80]))      # RGB, smaller than the 7x7 patch
+png(sys.argv[2], 2, 2, 6, bytes([30, 30, 30, 255]))   # RGBA, opaque
+PY
+check "a background smaller than the patch" 4 "$CAMO" generate --background "$D/tiny_bg.png" --figure "$D/tiny_fig.png" --at 3,3 --output "$D/tiny.png" --quiet
+expect_in_err "patch size message: the CLI's name" "the patch size = 7 is larger than the 6x6 background"
+ok_if "patch size message: not the library's name" not_in_err "synthesis.patch_size"
+ok_if "no output from the refused runs" test ! -e "$D/lim.png" -a ! -e "$D/tiny.png"
 check "--output --quiet: a flag is not a value" 2 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --output --quiet
 expect_in_err "swallow message" "not the option --quiet"
 ok_if "no file named --quiet" test ! -e ./--quiet -a ! -e "$D/--quiet"
