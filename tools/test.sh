@@ -31,7 +31,7 @@ STEPS=(
     "no-exceptions:step_noexcept:g++ -fno-exceptions -fno-rtti; build + ctest"
     "single-header:step_single_header:amalgamate.py --check, then the tests against the single header"
     "header-hygiene:step_hygiene:single header alone (g++/clang++ -pedantic -Werror), forbidden includes, no I/O"
-    "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory consumer"
+    "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory and FetchContent consumers"
     "compile-time:step_compile_time:time to compile #include <camo/camo.hpp> (g++ -O2), informational"
     "wasm:step_wasm:emscripten and node - test suite via ctest, g++/clang++/em++ sample hashes, wasm vs native time"
     "web:step_web:browser demo - em++ build, headless chromium via playwright-core, screenshot"
@@ -236,7 +236,7 @@ step_consumers() {
     version=$(sed -nE 's/^#define CAMO_VERSION_(MAJOR|MINOR|PATCH) +([0-9]+).*/\2/p' \
         include/camo/config.hpp | paste -sd.)
     rm -rf "$prefix" "$BUILD_ROOT/consumer_find_package" "$BUILD_ROOT/consumer_add_subdirectory" \
-        "$BUILD_ROOT/consumer_pkg_config"
+        "$BUILD_ROOT/consumer_pkg_config" "$BUILD_ROOT/consumer_fetchcontent"
 
     note "install camo $version to $prefix"
     cmake -S "$ROOT" -B "$inst" -G "$GENERATOR" -DCAMO_BUILD_TESTS=OFF -DCAMO_BUILD_EXAMPLES=OFF \
@@ -276,6 +276,19 @@ step_consumers() {
     build "$BUILD_ROOT/consumer_add_subdirectory"
     "$BUILD_ROOT/consumer_add_subdirectory/consumer"
     note "consumer_add_subdirectory: ok"
+
+    # FetchContent from a source archive of this checkout (what a release tarball holds), offline
+    local archive=$BUILD_ROOT/consumer_fetchcontent/camo-$version.tar.gz sha
+    mkdir -p "$BUILD_ROOT/consumer_fetchcontent"
+    tar -czf "$archive" --transform "s,^,camo-$version/," -C "$ROOT" \
+        CMakeLists.txt LICENSE README.md cmake include single_include
+    sha=$(sha256sum "$archive" | cut -d' ' -f1)
+    note "tests/consumer_fetchcontent (FetchContent_Declare(camo URL file://.../camo-$version.tar.gz))"
+    cmake -S tests/consumer_fetchcontent -B "$BUILD_ROOT/consumer_fetchcontent/build" -G "$GENERATOR" \
+        -DCMAKE_BUILD_TYPE=Release "-DCAMO_ARCHIVE=$archive" "-DCAMO_ARCHIVE_SHA256=$sha"
+    build "$BUILD_ROOT/consumer_fetchcontent/build"
+    "$BUILD_ROOT/consumer_fetchcontent/build/consumer"
+    note "consumer_fetchcontent: ok"
 }
 
 step_compile_time() {
