@@ -327,35 +327,42 @@ TEST_CASE("difficulty loop: on the sample each difficulty lands in its findabili
     const camo::Scene scene = camo_test::sample_scene();
     camo::Options o;
     o.synthesis.clusters = 64;
-    camo::Session s = camo::Session::create(scene, o);
-    double last = 2;
-    for (camo::Difficulty d : {camo::Difficulty::easy, camo::Difficulty::medium, camo::Difficulty::hard}) {
-        REQUIRE(s.set_difficulty(d).ok());
-        const camo::Result r = s.run();
-        const camo::FigureReport& f = r.report.figures[0];
-        INFO(camo::difficulty_name(d) << ": normalised " << f.findability.normalised << " rank " << f.findability.rank
-                                      << " clue " << f.clue_after << " tries " << f.findability_tries);
-        REQUIRE(f.has_findability);
-        CHECK(f.closed_loop);
-        CHECK(f.band_reached);
-        CHECK(f.findability.normalised >= f.band_low);
-        CHECK(f.findability.normalised <= f.band_high);
-        CHECK(f.findability.normalised < last);
-        CHECK(f.findability_tries <= o.max_tries);
-        // not just anywhere in the band: near its target (a clue beyond what the band needs shows
-        // at first glance)
-        CHECK(std::fabs(f.findability.normalised - f.band_target) <= camo::detail::clue_tolerance + 1e-9);
-        if (d == camo::Difficulty::easy) CHECK(f.findability.rank == 1);
-        if (d == camo::Difficulty::hard) {
-            CHECK(f.findability.rank > 1);
-            CHECK(f.findability.normalised >= 0.08);
+    // three seeds: with seeds 2 and 5 a search that stops at its first try inside the band lands
+    // 0.05 to 0.09 away from the target (easy at 0.76, medium at 0.41 and 0.45)
+    for (const std::uint64_t seed : {std::uint64_t(1), std::uint64_t(2), std::uint64_t(5)}) {
+        o.seed = seed;
+        camo::Session s = camo::Session::create(scene, o);
+        double last = 2;
+        for (camo::Difficulty d : {camo::Difficulty::easy, camo::Difficulty::medium, camo::Difficulty::hard}) {
+            REQUIRE(s.set_difficulty(d).ok());
+            const camo::Result r = s.run();
+            const camo::FigureReport& f = r.report.figures[0];
+            INFO("seed " << seed << ", " << std::string(camo::difficulty_name(d)) << ": normalised " << f.findability.normalised
+                         << " rank " << f.findability.rank << " clue " << f.clue_after << " tries " << f.findability_tries);
+            REQUIRE(f.has_findability);
+            CHECK(f.closed_loop);
+            CHECK(f.band_reached);
+            CHECK(f.findability.normalised >= f.band_low);
+            CHECK(f.findability.normalised <= f.band_high);
+            CHECK(f.findability.normalised < last);
+            CHECK(f.findability_tries <= o.max_tries);
+            // not just anywhere in the band: near its target (a clue beyond what the band needs shows
+            // at first glance)
+            CHECK(std::fabs(f.findability.normalised - f.band_target) <= camo::detail::clue_tolerance + 1e-9);
+            if (d == camo::Difficulty::easy) CHECK(f.findability.rank == 1);
+            if (d == camo::Difficulty::hard) {
+                CHECK(f.findability.rank > 1);
+                CHECK(f.findability.normalised >= 0.08);
+            }
+            last = f.findability.normalised;
+            const std::string js = r.report.to_json();
+            for (const char* key : {"\"findability\"", "\"normalised\"", "\"difficulty_loop\"", "\"reached\"", "\"critical\""})
+                CHECK(js.find(key) != std::string::npos);
         }
-        last = f.findability.normalised;
-        const std::string js = r.report.to_json();
-        for (const char* key : {"\"findability\"", "\"normalised\"", "\"difficulty_loop\"", "\"reached\"", "\"critical\""})
-            CHECK(js.find(key) != std::string::npos);
     }
     // a target of its own
+    o.seed = 1;
+    camo::Session s = camo::Session::create(scene, o);
     REQUIRE(s.set_findability_target(0.5).ok());
     const camo::Result t = s.run();
     CHECK(t.report.figures[0].findability.normalised == doctest::Approx(0.5).epsilon(0.11));
