@@ -14,6 +14,19 @@ template <class T>
 camo::Status status_of(const camo::Expected<T>& e) {
     return e.status();
 }
+/// The Expected of a call, whether the call throws its error (exceptions mode) or returns it.
+template <class F>
+auto expected_of(F&& f) -> decltype(f()) {
+#if !CAMO_NOEXCEPTION
+    try {
+        return f();
+    } catch (const camo::Error& e) {
+        return e.status();
+    }
+#else
+    return f();
+#endif
+}
 }  // namespace camo_test
 
 #if CAMO_NOEXCEPTION

@@ -34,19 +34,7 @@ camo::Status status_of_call(F&& f) {
 #endif
 }
 
-/// The Expected of a call, whether the call throws its error or returns it.
-template <class F>
-auto expected_of(F&& f) -> decltype(f()) {
-#if !CAMO_NOEXCEPTION
-    try {
-        return f();
-    } catch (const camo::Error& e) {
-        return e.status();
-    }
-#else
-    return f();
-#endif
-}
+using camo_test::expected_of;
 
 }  // namespace
 

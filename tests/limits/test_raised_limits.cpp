@@ -20,19 +20,7 @@ using camo::Errc;
 
 constexpr int kW = 120, kH = 100;  // 12000 pixels, about three times the default limit here
 
-/// The Expected of a call, whether the call throws its error (exceptions mode) or returns it.
-template <class F>
-auto expected_of(F&& f) -> decltype(f()) {
-#if !CAMO_NOEXCEPTION
-    try {
-        return f();
-    } catch (const camo::Error& e) {
-        return e.status();
-    }
-#else
-    return f();
-#endif
-}
+using camo_test::expected_of;
 
 camo::Limits limits_of(std::size_t max_pixels) {
     camo::Limits l;
