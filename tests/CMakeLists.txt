@@ -29,7 +29,7 @@ add_executable(camo_limits_tests main.cpp ${CAMO_LIMITS_TEST_SOURCES})
 # its helpers in a namespace of its own, so they compile side by side.
 option(CAMO_TEST_UNITY "Compile camo_tests as two unity sources (faster from scratch)" OFF)
 if(CAMO_TEST_UNITY)
-  set(CAMO_TEST_PIPELINE_FILES test_findability test_parallel test_pipeline test_search test_validation)
+  set(CAMO_TEST_PIPELINE_FILES test_findability test_golden test_parallel test_pipeline test_search test_validation)
   set_target_properties(camo_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
   foreach(src IN LISTS CAMO_TEST_SOURCES)
     get_filename_component(stem ${src} NAME_WE)

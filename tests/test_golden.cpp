@@ -1,0 +1,212 @@
+// Golden digests of every stage's output: the proof that a refactor changes no output byte.
+// Each case hashes everything a run returns (the image, the answer key, the provenance, the
+// target map, every stage image and the report's numbers at 6 significant digits, so a last-bit
+// difference of a platform's libm cannot flip it) for one configuration that reaches stages the
+// plain golden hash (test_pipeline.cpp) does not: every difficulty, the open loop, several
+// figures with background warping, the session's re-runs, placement search, the baselines and
+// the stages called on their own. Update a digest only with a note of why (as in pnm.hpp).
+#include "camo_test.hpp"
+#include "pnm.hpp"
+
+#include <cstdio>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+namespace unit_golden {
+
+using camo_test::fnv1a;
+using camo_test::sample;
+using camo_test::sample_scene;
+
+struct Digest {
+    std::uint64_t h = 1469598103934665603ull;
+    void bytes(const void* p, std::size_t n) {
+        const auto* b = static_cast<const std::uint8_t*>(p);
+        for (std::size_t i = 0; i < n; ++i) {
+            h ^= b[i];
+            h *= 1099511628211ull;
+        }
+    }
+    void text(const std::string& s) { bytes(s.data(), s.size()); }
+    void num(double v) {
+        char buf[40];
+        std::snprintf(buf, sizeof buf, "%.6g;", v);
+        text(buf);
+    }
+    template <class T>
+    void image(const camo::Image<T>& im) {
+        num(im.width());
+        num(im.height());
+        num(im.channels());
+        if (std::is_floating_point<T>::value) {
+            for (T v : im.storage()) num(static_cast<double>(v));
+        } else {
+            bytes(im.storage().data(), im.storage().size() * sizeof(T));
+        }
+    }
+    void result(const camo::Result& r) {
+        image(r.image);
+        image(r.answer_key);
+        image(r.provenance);
+        image(r.target_map);
+        for (const camo::StageImage& s : r.stages) {
+            text(s.name);
+            image(s.image);
+        }
+        const camo::Report& rep = r.report;
+        num(double(rep.background_segments));
+        for (float l : rep.background_levels) num(l);
+        num(double(rep.database_rows));
+        num(double(rep.clusters));
+        num(rep.mean_match_distance);
+        num(double(rep.scaffold_patches));
+        num(double(rep.interior_patches));
+        num(double(rep.coherent_patches));
+        for (const camo::FigureReport& f : rep.figures) {
+            text(f.name);
+            text(f.difficulty);
+            for (double v : {f.lambda, f.balance, f.distractor_ratio, double(f.figure_segments),
+                             double(f.background_segments), double(f.immersion_edges), double(f.standout_edges),
+                             f.energy_original.immersion, f.energy_original.standout, f.energy_final.immersion,
+                             f.energy_final.standout, double(f.swap_sweeps), double(f.swap_moves), f.placement.x,
+                             f.placement.y, f.placement.angle_deg, f.placement.scale, double(f.distractor_candidates),
+                             double(f.distractors_chosen), double(f.distractor_pixels), double(f.warped),
+                             f.crossing_before, f.crossing_after, f.quality.immersion, f.quality.outline,
+                             f.quality.recognisability, f.quality.texture_distance, f.quality.outline_contrast,
+                             double(f.critical_pixels), f.findability.normalised, f.findability.prominence,
+                             double(f.findability.rank), double(f.band_reached), f.clue_before, f.clue_after,
+                             double(f.findability_tries)})
+                num(v);
+        }
+    }
+};
+
+inline std::string hex(std::uint64_t h) {
+    char buf[20];
+    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+    return buf;
+}
+
+#define CAMO_GOLDEN(d, expected)                     \
+    do {                                             \
+        MESSAGE("digest " << hex((d).h));            \
+        CHECK(hex((d).h) == std::string(expected));  \
+    } while (0)
+
+inline camo::Options opts(camo::Difficulty d) {
+    camo::Options o = camo_test::golden_options();
+    o.difficulty = d;
+    o.stage_images = true;
+    return o;
+}
+
+TEST_CASE("golden: each difficulty with its stage images") {
+    const camo::Scene scene = sample_scene();
+    Digest easy, hard;
+    easy.result(camo::camouflage(scene, opts(camo::Difficulty::easy)));
+    hard.result(camo::camouflage(scene, opts(camo::Difficulty::hard)));
+    CAMO_GOLDEN(easy, "894c6f7bc9636b0e");
+    CAMO_GOLDEN(hard, "d264127e23cfb32e");
+}
+
+TEST_CASE("golden: the open loop (explicit lambda and clue, no outline blend, no automatic key features)") {
+    camo::Options o = opts(camo::Difficulty::medium);
+    o.closed_loop = false;
+    o.lambda = 0.3;
+    o.clue = 12.0;
+    o.auto_critical = false;
+    o.outline_blend = 0;
+    o.distractor_ratio = 0.5;
+    Digest d;
+    d.result(camo::camouflage(sample_scene(), o));
+    CAMO_GOLDEN(d, "ad7957e0252b58e1");
+}
+
+TEST_CASE("golden: two figures with background warping") {
+    camo::Scene scene = sample_scene();
+    scene.figures[0].at.y = 70;  // up against the skyline: the warp has contours to move
+    camo::Placement at;
+    at.x = 0.72 * scene.background.width();
+    at.y = 0.62 * scene.background.height();
+    at.scale = 0.45;
+    at.angle_deg = 15.0;
+    camo::FigureSpec& second = scene.add_figure(sample().face.cview(), at);
+    second.has_difficulty = true;
+    second.difficulty = camo::Difficulty::hard;
+    camo::Options o = opts(camo::Difficulty::easy);
+    o.warp_background = true;
+    const camo::Result r = camo::camouflage(scene, o);
+    CHECK(r.report.figures.size() == 2);
+    CHECK(r.report.figures[0].warped);  // the warp ran, so the digest covers it
+    Digest d;
+    d.result(r);
+    CAMO_GOLDEN(d, "12ae4d11a77f95c6");
+}
+
+TEST_CASE("golden: session re-runs") {
+    const camo::Scene scene = sample_scene();
+    camo::Session s = camo::Session::create(scene, camo_test::golden_options());
+    Digest d;
+    d.result(s.run());
+    CHECK(s.set_difficulty(camo::Difficulty::easy).ok());
+    d.result(s.run());
+    s.set_seed(7);
+    d.result(s.run());
+    CAMO_GOLDEN(d, "373dd9f85c9a5573");
+}
+
+TEST_CASE("golden: placement search") {
+    const camo::Scene scene = sample_scene();
+    const camo::FigureSpec& f = scene.figures[0];
+    const camo::PlacementSearch ps =
+        camo::PlacementSearch::create(scene.background.cview(), f.image.cview(), f.mask.cview(), camo_test::golden_options(), f);
+    Digest d;
+    const std::vector<camo::PlacementScore> top = ps.global(f.at);  // (not a range-for over a temporary's value())
+    CHECK(top.size() == 10);
+    for (const camo::PlacementScore& p : top) {
+        for (double v : {p.at.x, p.at.y, p.at.angle_deg, p.at.scale, p.energy, double(p.evaluations)}) d.num(v);
+    }
+    const camo::PlacementScore local = ps.refine(f.at);
+    for (double v : {local.at.x, local.at.y, local.at.angle_deg, local.energy, double(local.evaluations)}) d.num(v);
+    CAMO_GOLDEN(d, "db0a6ade29e1ab75");
+}
+
+TEST_CASE("golden: the baselines") {
+    const camo::Scene scene = sample_scene();
+    const camo::FigureSpec& f = scene.figures[0];
+    const camo::PlacedFigure pf = camo::place_figure(f.image.cview(), f.mask.cview(), f.at, scene.background.width(),
+                                                     scene.background.height());
+    Digest d;
+    for (camo::Baseline b : {camo::Baseline::alpha, camo::Baseline::poisson, camo::Baseline::texture_transfer,
+                             camo::Baseline::poisson_texture})
+        d.image(camo::run_baseline(b, scene.background.cview(), pf.rgb.cview(), pf.mask.cview(), 3).value());
+    CAMO_GOLDEN(d, "0b86edcda63264dc");
+}
+
+TEST_CASE("golden: stages on their own (segmentation, k-means)") {
+    const camo::Image<float> L = camo::to_luminance(sample().bg.cview());
+    Digest seg;
+    const camo::Segmentation s = camo::segment(L.cview());
+    seg.image(s.labels);
+    for (const camo::Segment& g : s.segments) {
+        for (double v : {double(g.area), double(g.level), double(g.value), double(g.mean_L)}) seg.num(v);
+    }
+    CAMO_GOLDEN(seg, "2938840eb87a6b0d");
+
+    Digest km;
+    std::vector<float> rows;
+    camo::Rng rng(11);
+    for (int i = 0; i < 3000 * 6; ++i) rows.push_back(float(rng.uniform()) + float(i % 7) * 0.3f);
+    camo::KMeansOptions ko;
+    ko.k = 40;
+    const camo::KMeans k = camo::kmeans(rows.data(), 3000, 6, ko);
+    for (int a : k.assignment) km.num(a);
+    for (float c : k.centroids) km.num(c);
+    km.num(k.iterations);
+    CAMO_GOLDEN(km, "4050e5ff43de0f3f");
+}
+
+#undef CAMO_GOLDEN
+
+}  // namespace unit_golden
