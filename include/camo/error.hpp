@@ -84,6 +84,9 @@ private:
 };
 #endif
 
+template <class T>
+class Expected;
+
 namespace detail {
 
 /// Formats a number for messages: integers exactly, others with up to 6 significant digits.
@@ -126,6 +129,16 @@ inline Status raise(Status s) {
     if (!s.ok()) throw Error(s);
 #endif
     return s;
+}
+
+/// The one raise of a public entry point over its engine function (which returns its error and
+/// never raises): throws camo::Error in exceptions mode, passes the Expected on otherwise.
+template <class T>
+Expected<T> raise(Expected<T> e) {
+#if !CAMO_NOEXCEPTION
+    if (!e.ok()) throw Error(e.status());
+#endif
+    return e;
 }
 
 /// Checks that a named floating-point argument is finite and inside [lo, hi].
@@ -210,6 +223,14 @@ CAMO_NAMESPACE_END
 #define CAMO_DETAIL_TRY_ASSIGN(var, expr, tmp)             \
     auto tmp = (expr);                                     \
     if (!tmp.ok()) return ::camo::detail::raise(tmp.status()); \
+    var = std::move(tmp).value()
+
+/// The engine's CAMO_TRY_ASSIGN: returns the error of `expr` from the enclosing function without
+/// raising it (the public entry point that called the engine raises it once).
+#define CAMO_DETAIL_ASSIGN(var, expr) CAMO_DETAIL_ASSIGN_(var, expr, CAMO_DETAIL_CAT(camo_assign_e_, __LINE__))
+#define CAMO_DETAIL_ASSIGN_(var, expr, tmp) \
+    auto tmp = (expr);                      \
+    if (!tmp.ok()) return tmp.status();     \
     var = std::move(tmp).value()
 
 #endif  // CAMO_ERROR_HPP
