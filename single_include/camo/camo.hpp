@@ -136,6 +136,9 @@ private:
 };
 #endif
 
+template <class T>
+class Expected;
+
 namespace detail {
 
 /// Formats a number for messages: integers exactly, others with up to 6 significant digits.
@@ -178,6 +181,16 @@ inline Status raise(Status s) {
     if (!s.ok()) throw Error(s);
 #endif
     return s;
+}
+
+/// The one raise of a public entry point over its engine function (which returns its error and
+/// never raises): throws camo::Error in exceptions mode, passes the Expected on otherwise.
+template <class T>
+Expected<T> raise(Expected<T> e) {
+#if !CAMO_NOEXCEPTION
+    if (!e.ok()) throw Error(e.status());
+#endif
+    return e;
 }
 
 /// Checks that a named floating-point argument is finite and inside [lo, hi].
@@ -262,6 +275,14 @@ CAMO_NAMESPACE_END
 #define CAMO_DETAIL_TRY_ASSIGN(var, expr, tmp)             \
     auto tmp = (expr);                                     \
     if (!tmp.ok()) return ::camo::detail::raise(tmp.status()); \
+    var = std::move(tmp).value()
+
+/// The engine's CAMO_TRY_ASSIGN: returns the error of `expr` from the enclosing function without
+/// raising it (the public entry point that called the engine raises it once).
+#define CAMO_DETAIL_ASSIGN(var, expr) CAMO_DETAIL_ASSIGN_(var, expr, CAMO_DETAIL_CAT(camo_assign_e_, __LINE__))
+#define CAMO_DETAIL_ASSIGN_(var, expr, tmp) \
+    auto tmp = (expr);                      \
+    if (!tmp.ok()) return tmp.status();     \
     var = std::move(tmp).value()
 
 #endif  // CAMO_ERROR_HPP
@@ -11561,9 +11582,52 @@ CAMO_NAMESPACE_END
 #include <utility>
 #include <vector>
 
+// #include "detail/stage_clock.hpp" (amalgamated)
+// camo - per-stage wall-clock timings of the report (CAMO_NO_CLOCK: all zero).
+// SPDX-License-Identifier: MIT
+//
+// Part of the pipeline (pipeline.hpp includes it; not a public header).
+#ifndef CAMO_DETAIL_STAGE_CLOCK_HPP
+#define CAMO_DETAIL_STAGE_CLOCK_HPP
+
+// #include "../config.hpp" (amalgamated)
+
 #ifndef CAMO_NO_CLOCK
 #include <chrono>
 #endif
+
+CAMO_NAMESPACE_BEGIN
+
+namespace detail {
+
+class StageClock {
+public:
+    StageClock() : start_(now()), last_(start_) {}
+    /// Milliseconds since the previous lap.
+    double lap() {
+        const double t = now();
+        const double d = t - last_;
+        last_ = t;
+        return d;
+    }
+    double total() const { return now() - start_; }
+
+private:
+    static double now() {
+#ifndef CAMO_NO_CLOCK
+        return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+#else
+        return 0.0;
+#endif
+    }
+    double start_, last_;
+};
+
+}  // namespace detail
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_STAGE_CLOCK_HPP
 
 CAMO_NAMESPACE_BEGIN
 
@@ -11813,6 +11877,175 @@ struct Result {
     Report report;
 };
 
+/// An upper estimate of the peak memory (bytes) camouflage() needs for a scene: per background
+/// pixel the colour planes, segmentations, maps and synthesis state (about 90 bytes), per figure
+/// and background pixel its placed planes (12 bytes), the patch database, and a fixed part.
+/// Measured peaks (camo-bench, resident set): 41 MB for the 512x375 sample, 390 MB at 2048x2048;
+/// this estimate is 10-20% above them.
+inline double estimate_peak_bytes(const Scene& scene, const Options& opt);
+
+/// Checks a scene and options without running anything (returns the error, never throws).
+inline Status validate(const Scene& scene, const Options& opt);
+
+/// Runs the whole pipeline. Errors as everywhere (camo::Error, or the Status in no-exceptions
+/// mode); a cancelled run returns Errc::cancelled and no partial result.
+inline Expected<Result> camouflage(const Scene& scene, const Options& opt);
+
+/// The scene made by one of the paper's Figure 3 baselines instead of camo (figures one after
+/// another, each into the result of the previous): the image, the answer key, the figure keys and
+/// a report with the quality scores, for comparison with camouflage().
+inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method, const Options& opt);
+
+/// camouflage() that never throws: errors come back in the Expected in both modes.
+inline Expected<Result> try_camouflage(const Scene& scene, const Options& opt);
+
+/// The result dimmed, each figure outlined and numbered (for people checking the answer).
+inline Image<std::uint8_t> answer_overlay(const Result& r);
+
+/// A scene prepared once and generated many times (the paper caches its databases for
+/// interactive use). create() runs colour, placement, segmentation, the figures' segmentations
+/// and luminance graphs; run() runs the luminance optimisation, distractors and synthesis, and
+/// builds the patch database on its first call (or after set_seed). Changing the difficulty,
+/// lambda or distractor share between runs re-runs only those stages; every run gives the same
+/// bytes as camouflage() with the same scene and options.
+class Session {
+public:
+    static Expected<Session> create(const Scene& scene, const Options& opt) {
+        CAMO_TRY(validate(scene, opt));  // (CAMO_TRY raises in exceptions mode)
+        Session s;
+        s.scene_ = &scene;
+        s.opt_ = opt;
+        CAMO_TRY(s.prepare());
+        return s;
+    }
+
+    const Options& options() const noexcept { return opt_; }
+    /// Re-runnable settings (each keeps the caches).
+    Status set_difficulty(Difficulty d) {
+        if (d != Difficulty::easy && d != Difficulty::medium && d != Difficulty::hard)
+            CAMO_TRY(detail::error(Errc::invalid_argument, "difficulty = ", static_cast<int>(d),
+                                   " is not allowed: must be Difficulty::easy, medium or hard"));
+        opt_.difficulty = d;
+        opt_.lambda = std::nan("");
+        return Status();
+    }
+    /// Equation (3)'s lambda for every figure without its own setting; NaN clears it.
+    Status set_lambda(double lambda) {
+        if (!std::isnan(lambda)) CAMO_TRY(detail::check_range("lambda", lambda, 0.0, 1.0));
+        opt_.lambda = lambda;
+        return Status();
+    }
+    /// Share of distracting segments for every figure; NaN restores the presets.
+    Status set_distractor_ratio(double r) {
+        if (!std::isnan(r)) CAMO_TRY(detail::check_range("distractor_ratio", r, 0.0, 1.0));
+        opt_.distractor_ratio = r;
+        return Status();
+    }
+    /// Balance t of every figure without its own lambda; NaN restores the presets.
+    Status set_balance(double t) {
+        if (!std::isnan(t)) CAMO_TRY(detail::check_range("balance", t, 0.0, 1.0));
+        opt_.balance = t;
+        return Status();
+    }
+    /// The clue amplitude (L*) of every figure, an open-loop setting; NaN: the loop chooses it.
+    Status set_clue(double a) {
+        if (!std::isnan(a)) CAMO_TRY(detail::check_range("clue", a, 0.0, 100.0));
+        opt_.clue = a;
+        return Status();
+    }
+    /// The normalised findability aimed at instead of the difficulty's band; NaN restores the bands.
+    Status set_findability_target(double t) {
+        if (!std::isnan(t)) CAMO_TRY(detail::check_range("findability_target", t, -1.0, 2.0));
+        opt_.findability_target = t;
+        return Status();
+    }
+    /// A new seed: the patch database is rebuilt on the next run.
+    void set_seed(std::uint64_t seed) {
+        if (seed != opt_.seed) db_valid_ = false;
+        opt_.seed = seed;
+    }
+    void set_stage_images(bool on) { opt_.stage_images = on; }
+    void set_progress(ProgressFn fn) { opt_.progress = std::move(fn); }
+
+    /// Generates the image with the current settings. A cancelled run returns Errc::cancelled
+    /// and leaves the session usable.
+    Expected<Result> run();
+
+private:
+    // create(): the steps of the preparation, in order
+    Status prepare();
+    Status prepare_colour(detail::Progress& progress, detail::StageClock& clock);
+    Status prepare_placement(detail::Progress& progress, detail::StageClock& clock);
+    Status prepare_segmentation(detail::Progress& progress, detail::StageClock& clock, const SegmentOptions& so);
+    Status prepare_warp(detail::Progress& progress, detail::StageClock& clock, const SegmentOptions& so);
+    Status prepare_figures(detail::Progress& progress, detail::StageClock& clock);
+    Status prepare_findability(std::size_t i, const Image<float>& fig_L);
+    // run(): the steps of a run, in order (each returns its error; run() raises it once)
+    Expected<Result> run_impl();
+    double start_report(Report& rep) const;
+    Status run_luminance(detail::Progress& progress, Image<float>& target, Report& rep);
+    FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
+                               std::size_t changed) const;
+    Expected<SynthesisResult> run_synthesis(const Image<float>& target, detail::StageClock& clock, Report& rep);
+    Status run_difficulty(detail::Progress& progress, detail::StageClock& clock, Image<std::uint8_t>& img, Report& rep);
+    Status run_quality(detail::Progress& progress, detail::StageClock& clock, const Image<std::uint8_t>& img,
+                       Report& rep);
+    Status add_stage_images(const Image<float>& target, SynthesisResult& sr, Result& res) const;
+    /// The warning of a figure whose closed loop ended outside its band.
+    std::string clue_warning(std::size_t i, const PresetChoice& choice, double a, const Findability& f, int need) const;
+    /// The closed loop of one figure: the clue amplitude that lands its findability in the band.
+    Status choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img, FigureReport& fr,
+                       std::vector<std::string>& warnings);
+    /// Before synthesis: the clue in the luminance map itself (levels of the background), so the
+    /// texture synthesis picks at each place a texture of the luminance the clue asks for.
+    Status map_clue(std::size_t i, const PresetChoice& choice, Image<float>& target);
+
+    const Scene* scene_ = nullptr;  // valid during create() only
+    Options opt_;
+    int W_ = 0, H_ = 0;
+    Image<std::uint8_t> bg_rgb_;  // 3 channels
+    Image<float> bg_lab_, bg_L_, bg_map_;
+    std::vector<PlacedFigure> placed_;
+    std::vector<FigureSpec> specs_;  // without their images (settings and names only)
+    std::vector<Mask> critical_;     // background frame, empty if none
+    Mask region_, answer_key_;
+    Segmentation bg_full_, bg_seg_;
+    std::vector<FigureLuminance> prepared_;
+    std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
+    std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
+    std::vector<ClueLayout> clue_;          // per figure, beside find_
+    std::vector<Rect> cells_box_;            // per figure: the findability cells around its clue box
+    std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
+    std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
+    std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
+    std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
+    Rect region_box_;                          // mask_bbox(region_)
+    std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
+    Image<std::uint8_t> warp_stage_;      // the handles drawn on the warped background
+    std::vector<std::pair<std::string, double>> prepare_ms_;
+    std::vector<std::string> prepare_warnings_;
+    bool first_run_ = true;
+    PatchDatabase db_;
+    bool db_valid_ = false;
+};
+
+CAMO_NAMESPACE_END
+
+// the implementation, by concern
+// #include "detail/report_json.hpp" (amalgamated)
+// camo - the report as JSON (Report::to_json).
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_REPORT_JSON_HPP
+#define CAMO_DETAIL_REPORT_JSON_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/report_json.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
 inline std::string Report::to_json() const {
     JsonWriter j;
     j.begin_object();
@@ -11877,65 +12110,23 @@ inline std::string Report::to_json() const {
     return j.str() + "\n";
 }
 
-namespace detail {
+CAMO_NAMESPACE_END
 
-class StageClock {
-public:
-    StageClock() : start_(now()), last_(start_) {}
-    /// Milliseconds since the previous lap.
-    double lap() {
-        const double t = now();
-        const double d = t - last_;
-        last_ = t;
-        return d;
-    }
-    double total() const { return now() - start_; }
+#endif  // CAMO_DETAIL_REPORT_JSON_HPP
+// #include "detail/pipeline_checks.hpp" (amalgamated)
+// camo - validate(): every check of a scene and its options, and the memory estimate.
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_PIPELINE_CHECKS_HPP
+#define CAMO_DETAIL_PIPELINE_CHECKS_HPP
 
-private:
-    static double now() {
-#ifndef CAMO_NO_CLOCK
-        return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
-#else
-        return 0.0;
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/pipeline_checks.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
-    }
-    double start_, last_;
-};
 
-inline LuminanceOptions luminance_options(const PresetChoice& c, const Options& o) {
-    LuminanceOptions lo;
-    lo.lambda = c.balanced ? c.balance : c.lambda;
-    lo.balanced = c.balanced;
-    lo.local_area = o.local_area;
-    lo.stretch = o.stretch;
-    lo.local_labels = o.local_labels;
-    lo.graph.k = o.k;
-    lo.segmentation = o.figure_segmentation;
-    lo.segmentation.parallel = o.parallel;
-    lo.segmentation.levels = o.levels;
-    lo.segmentation.limits = o.limits;
-    return lo;
-}
+CAMO_NAMESPACE_BEGIN
 
-inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region, std::uint8_t outside) {
-    Image<std::uint8_t> out = image_like<std::uint8_t>(m, 3, outside);
-    for (int y = 0; y < m.height(); ++y)
-        for (int x = 0; x < m.width(); ++x) {
-            if (!region.empty() && !region.at(x, y)) continue;
-            const std::uint8_t v = to_u8(m.at(x, y) * 2.55f);
-            std::uint8_t* p = out.px(x, y);
-            p[0] = p[1] = p[2] = v;
-        }
-    return out;
-}
-
-}  // namespace detail
-
-/// An upper estimate of the peak memory (bytes) camouflage() needs for a scene: per background
-/// pixel the colour planes, segmentations, maps and synthesis state (about 90 bytes), per figure
-/// and background pixel its placed planes (12 bytes), the patch database, and a fixed part.
-/// Measured peaks (camo-bench, resident set): 41 MB for the 512x375 sample, 390 MB at 2048x2048;
-/// this estimate is 10-20% above them.
 inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     const double px = double(scene.background.width()) * double(scene.background.height());
     const double P = double(opt.synthesis.patch_size);
@@ -11946,83 +12137,126 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
 }
 
-/// Checks a scene and options without running anything (returns the error, never throws).
+namespace detail {
+inline bool valid_difficulty(Difficulty d) {
+    return d == Difficulty::easy || d == Difficulty::medium || d == Difficulty::hard;
+}
+
+/// validate(): the synthesis options (those its stages check only after the work before them).
+inline Status check_pipeline_synthesis(const Scene& scene, const Options& opt) {
+    const int P = opt.synthesis.patch_size;
+    if (P < 3 || P % 2 == 0 || P > 15)
+        return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
+    if (P > scene.background.width() || P > scene.background.height())
+        return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is larger than the ",
+                             scene.background.width(), "x", scene.background.height(), " background");
+    const SynthesisOptions& so = opt.synthesis;
+    if (so.search != SearchMode::exact && so.search != SearchMode::accelerated)
+        return detail::error(Errc::invalid_argument, "synthesis.search = ", static_cast<int>(so.search),
+                             " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
+    if (!std::isfinite(so.pca_energy) || !(so.pca_energy > 0) || so.pca_energy > 1)
+        return detail::error(Errc::invalid_argument, "synthesis.pca_energy = ", detail::num(so.pca_energy),
+                             " is not allowed: must be a finite number in (0, 1]");
+    CAMO_DETAIL_CHECK(detail::check_range("synthesis.alpha_known", so.alpha_known, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range("synthesis.covered_bonus", so.covered_bonus, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("synthesis.distance_penalty", so.distance_penalty, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("synthesis.map_weight", so.map_weight, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("synthesis.coherence", so.coherence, 0.0, 10.0));
+    if (so.seam_sweeps < 0)
+        return detail::error(Errc::invalid_argument, "synthesis.seam_sweeps = ", so.seam_sweeps,
+                             " is not allowed: must be >= 0");
+    if (so.clusters < 1)
+        return detail::error(Errc::invalid_argument, "synthesis.clusters = ", so.clusters,
+                             " is not allowed: must be at least 1");
+    if (so.boundary_stride < 1 || so.interior_stride < 1)
+        return detail::error(Errc::invalid_argument, "synthesis.boundary_stride = ", so.boundary_stride,
+                             ", synthesis.interior_stride = ", so.interior_stride,
+                             " are not allowed: sampling strides must be at least 1");
+    if (so.max_database_rows < 16)
+        return detail::error(Errc::invalid_argument, "synthesis.max_database_rows = ", so.max_database_rows,
+                             " is not allowed: must be at least 16");
+    return Status();
+}
+
+/// validate(): the segmentations' and later stages' options, prefixed with their Options member.
+inline Status check_pipeline_stages(const Options& opt) {
+    // the segmentations' options (their `levels` is Options::levels, checked below)
+    const auto check_segment_options = [](const char* what, const SegmentOptions& so) -> Status {
+        const std::string w = what;
+        CAMO_DETAIL_CHECK(detail::check_range((w + ".smooth_sigma").c_str(), so.smooth_sigma, 0.0, detail::max_smooth_sigma));
+        CAMO_DETAIL_CHECK(detail::check_range((w + ".min_segment_fraction").c_str(), so.min_segment_fraction, 0.0, 1.0));
+        if (so.min_segment_pixels < 0)
+            return detail::error(Errc::invalid_argument, w, ".min_segment_pixels = ", so.min_segment_pixels,
+                                 " is not allowed: must be >= 0");
+        if (so.connectivity != Connectivity::four && so.connectivity != Connectivity::eight)
+            return detail::error(Errc::invalid_argument, w, ".connectivity = ", static_cast<int>(so.connectivity),
+                                 " is not allowed: must be Connectivity::four or Connectivity::eight");
+        return Status();
+    };
+    CAMO_DETAIL_CHECK(check_segment_options("segmentation", opt.segmentation));
+    CAMO_DETAIL_CHECK(check_segment_options("figure_segmentation", opt.figure_segmentation));
+    // the later stages' own option checks, prefixed with the Options member they come from
+    const auto prefixed = [](const char* what, const Status& st) -> Status {
+        return st.ok() ? st : detail::error(st.code(), what, st.message());
+    };
+    DistractorOptions d = opt.distractors;
+    d.ratio = 0;  // (replaced per figure: Options::distractor_ratio or the difficulty's)
+    CAMO_DETAIL_CHECK(prefixed("distractors.", detail::check_distractor_options(d)));
+    if (opt.warp_background)
+        CAMO_DETAIL_CHECK(prefixed("warp.", detail::check_bgwarp_options(opt.warp)));
+    if (opt.quality_scores)
+        CAMO_DETAIL_CHECK(prefixed("quality ", detail::check_quality_options(opt.quality)));
+    return Status();
+}
+
+/// validate(): figure i of the scene.
+inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Options& opt) {
+    const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+    CAMO_DETAIL_CHECK(detail::check_view(name.c_str(), f.image.cview()));
+    CAMO_DETAIL_CHECK(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
+    CAMO_DETAIL_CHECK(check_placement(f.at, name.c_str()));
+    if (!std::isnan(f.lambda)) CAMO_DETAIL_CHECK(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
+    if (f.has_difficulty && !detail::valid_difficulty(f.difficulty))
+        return detail::error(Errc::invalid_argument, name, " difficulty = ", static_cast<int>(f.difficulty),
+                             " is not allowed: must be Difficulty::easy, medium or hard");
+    if (!f.critical.empty()) {
+        CAMO_DETAIL_CHECK(detail::check_view((name + "'s critical mask").c_str(), f.critical.cview()));
+        CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+    }
+    // the mask (or the alpha channel place_figure binarizes at 128) has a pixel inside
+    std::size_t inside = 0;
+    if (!f.mask.empty()) {
+        CAMO_DETAIL_CHECK(detail::check_view((name + "'s mask").c_str(), f.mask.cview(), 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its mask", f.mask.cview()));
+        inside = count_nonzero(f.mask.cview());
+    } else {
+        const int c = f.image.channels();
+        if (c != 2 && c != 4)
+            return detail::error(Errc::invalid_argument, name, " has ", c,
+                                 " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
+        for (int y = 0; y < f.image.height() && inside == 0; ++y)
+            for (int x = 0; x < f.image.width(); ++x)
+                if (f.image.at(x, y, c - 1) >= 128) {
+                    ++inside;
+                    break;
+                }
+    }
+    if (inside == 0)
+        return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
+    return Status();
+}
+}  // namespace detail
+
 inline Status validate(const Scene& scene, const Options& opt) {
     CAMO_DETAIL_CHECK(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
                                 opt.limits));
     if (scene.figures.empty()) return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
-    const auto valid_difficulty = [](Difficulty d) {
-        return d == Difficulty::easy || d == Difficulty::medium || d == Difficulty::hard;
-    };
-    if (!valid_difficulty(opt.difficulty))
+    if (!detail::valid_difficulty(opt.difficulty))
         return detail::error(Errc::invalid_argument, "difficulty = ", static_cast<int>(opt.difficulty),
                              " is not allowed: must be Difficulty::easy, medium or hard");
-    {
-        const int P = opt.synthesis.patch_size;
-        if (P < 3 || P % 2 == 0 || P > 15)
-            return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
-        if (P > scene.background.width() || P > scene.background.height())
-            return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is larger than the ",
-                                 scene.background.width(), "x", scene.background.height(), " background");
-    }
-    {
-        // the synthesis options its stages check only after the work before them (synthesis
-        // validate(), SearchIndex::build)
-        const SynthesisOptions& so = opt.synthesis;
-        if (so.search != SearchMode::exact && so.search != SearchMode::accelerated)
-            return detail::error(Errc::invalid_argument, "synthesis.search = ", static_cast<int>(so.search),
-                                 " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
-        if (!std::isfinite(so.pca_energy) || !(so.pca_energy > 0) || so.pca_energy > 1)
-            return detail::error(Errc::invalid_argument, "synthesis.pca_energy = ", detail::num(so.pca_energy),
-                                 " is not allowed: must be a finite number in (0, 1]");
-        CAMO_DETAIL_CHECK(detail::check_range("synthesis.alpha_known", so.alpha_known, 0.0, 1.0));
-        CAMO_DETAIL_CHECK(detail::check_range("synthesis.covered_bonus", so.covered_bonus, 0.0, 1e6));
-        CAMO_DETAIL_CHECK(detail::check_range("synthesis.distance_penalty", so.distance_penalty, 0.0, 1e6));
-        CAMO_DETAIL_CHECK(detail::check_range("synthesis.map_weight", so.map_weight, 0.0, 1e6));
-        CAMO_DETAIL_CHECK(detail::check_range("synthesis.coherence", so.coherence, 0.0, 10.0));
-        if (so.seam_sweeps < 0)
-            return detail::error(Errc::invalid_argument, "synthesis.seam_sweeps = ", so.seam_sweeps,
-                                 " is not allowed: must be >= 0");
-        if (so.clusters < 1)
-            return detail::error(Errc::invalid_argument, "synthesis.clusters = ", so.clusters,
-                                 " is not allowed: must be at least 1");
-        if (so.boundary_stride < 1 || so.interior_stride < 1)
-            return detail::error(Errc::invalid_argument, "synthesis.boundary_stride = ", so.boundary_stride,
-                                 ", synthesis.interior_stride = ", so.interior_stride,
-                                 " are not allowed: sampling strides must be at least 1");
-        if (so.max_database_rows < 16)
-            return detail::error(Errc::invalid_argument, "synthesis.max_database_rows = ", so.max_database_rows,
-                                 " is not allowed: must be at least 16");
-    }
-    {
-        // the segmentations' options (their `levels` is Options::levels, checked below)
-        const auto check_segment_options = [](const char* what, const SegmentOptions& so) -> Status {
-            const std::string w = what;
-            CAMO_DETAIL_CHECK(detail::check_range((w + ".smooth_sigma").c_str(), so.smooth_sigma, 0.0, detail::max_smooth_sigma));
-            CAMO_DETAIL_CHECK(detail::check_range((w + ".min_segment_fraction").c_str(), so.min_segment_fraction, 0.0, 1.0));
-            if (so.min_segment_pixels < 0)
-                return detail::error(Errc::invalid_argument, w, ".min_segment_pixels = ", so.min_segment_pixels,
-                                     " is not allowed: must be >= 0");
-            if (so.connectivity != Connectivity::four && so.connectivity != Connectivity::eight)
-                return detail::error(Errc::invalid_argument, w, ".connectivity = ", static_cast<int>(so.connectivity),
-                                     " is not allowed: must be Connectivity::four or Connectivity::eight");
-            return Status();
-        };
-        CAMO_DETAIL_CHECK(check_segment_options("segmentation", opt.segmentation));
-        CAMO_DETAIL_CHECK(check_segment_options("figure_segmentation", opt.figure_segmentation));
-        // the later stages' own option checks, prefixed with the Options member they come from
-        const auto prefixed = [](const char* what, const Status& st) -> Status {
-            return st.ok() ? st : detail::error(st.code(), what, st.message());
-        };
-        DistractorOptions d = opt.distractors;
-        d.ratio = 0;  // (replaced per figure: Options::distractor_ratio or the difficulty's)
-        CAMO_DETAIL_CHECK(prefixed("distractors.", detail::check_distractor_options(d)));
-        if (opt.warp_background)
-            CAMO_DETAIL_CHECK(prefixed("warp.", detail::check_bgwarp_options(opt.warp)));
-        if (opt.quality_scores)
-            CAMO_DETAIL_CHECK(prefixed("quality ", detail::check_quality_options(opt.quality)));
-    }
+    CAMO_DETAIL_CHECK(detail::check_pipeline_synthesis(scene, opt));
+    CAMO_DETAIL_CHECK(detail::check_pipeline_stages(opt));
     {
         const double need = estimate_peak_bytes(scene, opt);
         if (need > double(opt.limits.max_memory_bytes))
@@ -12049,43 +12283,27 @@ inline Status validate(const Scene& scene, const Options& opt) {
     if (scene.figures.size() > 255)
         return detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
                              " figures: at most 255 fit the 8-bit answer key");
-    for (std::size_t i = 0; i < scene.figures.size(); ++i) {
-        const FigureSpec& f = scene.figures[i];
-        const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
-        CAMO_DETAIL_CHECK(detail::check_view(name.c_str(), f.image.cview()));
-        CAMO_DETAIL_CHECK(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
-        CAMO_DETAIL_CHECK(check_placement(f.at, name.c_str()));
-        if (!std::isnan(f.lambda)) CAMO_DETAIL_CHECK(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
-        if (f.has_difficulty && !valid_difficulty(f.difficulty))
-            return detail::error(Errc::invalid_argument, name, " difficulty = ", static_cast<int>(f.difficulty),
-                                 " is not allowed: must be Difficulty::easy, medium or hard");
-        if (!f.critical.empty()) {
-            CAMO_DETAIL_CHECK(detail::check_view((name + "'s critical mask").c_str(), f.critical.cview()));
-            CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
-        }
-        // the mask (or the alpha channel place_figure binarizes at 128) has a pixel inside
-        std::size_t inside = 0;
-        if (!f.mask.empty()) {
-            CAMO_DETAIL_CHECK(detail::check_view((name + "'s mask").c_str(), f.mask.cview(), 1u << 1));
-            CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its mask", f.mask.cview()));
-            inside = count_nonzero(f.mask.cview());
-        } else {
-            const int c = f.image.channels();
-            if (c != 2 && c != 4)
-                return detail::error(Errc::invalid_argument, name, " has ", c,
-                                     " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
-            for (int y = 0; y < f.image.height() && inside == 0; ++y)
-                for (int x = 0; x < f.image.width(); ++x)
-                    if (f.image.at(x, y, c - 1) >= 128) {
-                        ++inside;
-                        break;
-                    }
-        }
-        if (inside == 0)
-            return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
-    }
+    for (std::size_t i = 0; i < scene.figures.size(); ++i)
+        CAMO_DETAIL_CHECK(detail::check_pipeline_figure(scene.figures[i], i, opt));
     return Status();
 }
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_PIPELINE_CHECKS_HPP
+// #include "detail/outline_blend.hpp" (amalgamated)
+// camo - the gradient-domain outline blend (Options::outline_blend).
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_OUTLINE_BLEND_HPP
+#define CAMO_DETAIL_OUTLINE_BLEND_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/outline_blend.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+CAMO_NAMESPACE_BEGIN
 
 namespace detail {
 /// The outline blend of Options::outline_blend on `img` (3 channels): for the region pixels
@@ -12173,115 +12391,25 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
 }
 }  // namespace detail
 
-/// A scene prepared once and generated many times (the paper caches its databases for
-/// interactive use). create() runs colour, placement, segmentation, the figures' segmentations
-/// and luminance graphs; run() runs the luminance optimisation, distractors and synthesis, and
-/// builds the patch database on its first call (or after set_seed). Changing the difficulty,
-/// lambda or distractor share between runs re-runs only those stages; every run gives the same
-/// bytes as camouflage() with the same scene and options.
-class Session {
-public:
-    static Expected<Session> create(const Scene& scene, const Options& opt) {
-        CAMO_TRY(validate(scene, opt));  // (CAMO_TRY raises in exceptions mode)
-        Session s;
-        s.scene_ = &scene;
-        s.opt_ = opt;
-        CAMO_TRY(s.prepare());
-        return s;
-    }
+CAMO_NAMESPACE_END
 
-    const Options& options() const noexcept { return opt_; }
-    /// Re-runnable settings (each keeps the caches).
-    Status set_difficulty(Difficulty d) {
-        if (d != Difficulty::easy && d != Difficulty::medium && d != Difficulty::hard)
-            CAMO_TRY(detail::error(Errc::invalid_argument, "difficulty = ", static_cast<int>(d),
-                                   " is not allowed: must be Difficulty::easy, medium or hard"));
-        opt_.difficulty = d;
-        opt_.lambda = std::nan("");
-        return Status();
-    }
-    /// Equation (3)'s lambda for every figure without its own setting; NaN clears it.
-    Status set_lambda(double lambda) {
-        if (!std::isnan(lambda)) CAMO_TRY(detail::check_range("lambda", lambda, 0.0, 1.0));
-        opt_.lambda = lambda;
-        return Status();
-    }
-    /// Share of distracting segments for every figure; NaN restores the presets.
-    Status set_distractor_ratio(double r) {
-        if (!std::isnan(r)) CAMO_TRY(detail::check_range("distractor_ratio", r, 0.0, 1.0));
-        opt_.distractor_ratio = r;
-        return Status();
-    }
-    /// Balance t of every figure without its own lambda; NaN restores the presets.
-    Status set_balance(double t) {
-        if (!std::isnan(t)) CAMO_TRY(detail::check_range("balance", t, 0.0, 1.0));
-        opt_.balance = t;
-        return Status();
-    }
-    /// The clue amplitude (L*) of every figure, an open-loop setting; NaN: the loop chooses it.
-    Status set_clue(double a) {
-        if (!std::isnan(a)) CAMO_TRY(detail::check_range("clue", a, 0.0, 100.0));
-        opt_.clue = a;
-        return Status();
-    }
-    /// The normalised findability aimed at instead of the difficulty's band; NaN restores the bands.
-    Status set_findability_target(double t) {
-        if (!std::isnan(t)) CAMO_TRY(detail::check_range("findability_target", t, -1.0, 2.0));
-        opt_.findability_target = t;
-        return Status();
-    }
-    /// A new seed: the patch database is rebuilt on the next run.
-    void set_seed(std::uint64_t seed) {
-        if (seed != opt_.seed) db_valid_ = false;
-        opt_.seed = seed;
-    }
-    void set_stage_images(bool on) { opt_.stage_images = on; }
-    void set_progress(ProgressFn fn) { opt_.progress = std::move(fn); }
+#endif  // CAMO_DETAIL_OUTLINE_BLEND_HPP
+// #include "detail/key_features.hpp" (amalgamated)
+// camo - the automatic key features (Options::auto_critical).
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_KEY_FEATURES_HPP
+#define CAMO_DETAIL_KEY_FEATURES_HPP
 
-    /// Generates the image with the current settings. A cancelled run returns Errc::cancelled
-    /// and leaves the session usable.
-    Expected<Result> run();
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/key_features.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
 
-private:
-    Status prepare();
-    Status prepare_findability(std::size_t i, const Image<float>& fig_L);
-    /// The closed loop of one figure: the clue amplitude that lands its findability in the band.
-    Status choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img, FigureReport& fr,
-                       std::vector<std::string>& warnings);
-    /// Before synthesis: the clue in the luminance map itself (levels of the background), so the
-    /// texture synthesis picks at each place a texture of the luminance the clue asks for.
-    Status map_clue(std::size_t i, const PresetChoice& choice, Image<float>& target);
-
-    const Scene* scene_ = nullptr;  // valid during create() only
-    Options opt_;
-    int W_ = 0, H_ = 0;
-    Image<std::uint8_t> bg_rgb_;  // 3 channels
-    Image<float> bg_lab_, bg_L_, bg_map_;
-    std::vector<PlacedFigure> placed_;
-    std::vector<FigureSpec> specs_;  // without their images (settings and names only)
-    std::vector<Mask> critical_;     // background frame, empty if none
-    Mask region_, answer_key_;
-    Segmentation bg_full_, bg_seg_;
-    std::vector<FigureLuminance> prepared_;
-    std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
-    std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
-    std::vector<ClueLayout> clue_;          // per figure, beside find_
-    std::vector<Rect> cells_box_;            // per figure: the findability cells around its clue box
-    std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
-    std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
-    std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
-    std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
-    Rect region_box_;                          // mask_bbox(region_)
-    std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
-    Image<std::uint8_t> warp_stage_;      // the handles drawn on the warped background
-    std::vector<std::pair<std::string, double>> prepare_ms_;
-    std::vector<std::string> prepare_warnings_;
-    bool first_run_ = true;
-    PatchDatabase db_;
-    bool db_valid_ = false;
-};
+CAMO_NAMESPACE_BEGIN
 
 namespace detail {
+
 /// The figure's distinguishing features (Options::auto_critical): its interior segments (not
 /// touching the outline) of at most 6% of its pixels whose mean L* differs from a neighbour's by
 /// at least max(6, 0.4 x the largest such difference) L*, the most contrasted first, until they
@@ -12377,6 +12505,42 @@ inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
     return crit;
 }
 
+}  // namespace detail
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_KEY_FEATURES_HPP
+// #include "detail/session_prepare.hpp" (amalgamated)
+// camo - Session::create()'s steps: colour, placement, segmentation, background warp, the figures' graphs.
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_SESSION_PREPARE_HPP
+#define CAMO_DETAIL_SESSION_PREPARE_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/session_prepare.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
+namespace detail {
+
+inline LuminanceOptions luminance_options(const PresetChoice& c, const Options& o) {
+    LuminanceOptions lo;
+    lo.lambda = c.balanced ? c.balance : c.lambda;
+    lo.balanced = c.balanced;
+    lo.local_area = o.local_area;
+    lo.stretch = o.stretch;
+    lo.local_labels = o.local_labels;
+    lo.graph.k = o.k;
+    lo.segmentation = o.figure_segmentation;
+    lo.segmentation.parallel = o.parallel;
+    lo.segmentation.levels = o.levels;
+    lo.segmentation.limits = o.limits;
+    return lo;
+}
+
 inline std::string figure_name(const FigureSpec& f, std::size_t i) {
     return f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
 }
@@ -12394,53 +12558,73 @@ inline Status mark_figure(Mask& key, const PlacedFigure& pf, std::size_t i, cons
         }
     return Status();
 }
+
 }  // namespace detail
 
 inline Status Session::prepare() {
-    const Scene& scene = *scene_;
     detail::Progress progress(&opt_.progress);
     detail::StageClock clock;
-    W_ = scene.background.width();
-    H_ = scene.background.height();
+    W_ = scene_->background.width();
+    H_ = scene_->background.height();
+    CAMO_DETAIL_CHECK(prepare_colour(progress, clock));
+    CAMO_DETAIL_CHECK(prepare_placement(progress, clock));
+    SegmentOptions so = opt_.segmentation;
+    so.parallel = opt_.parallel;
+    so.levels = opt_.levels;
+    so.limits = opt_.limits;
+    CAMO_DETAIL_CHECK(prepare_segmentation(progress, clock, so));
+    CAMO_DETAIL_CHECK(prepare_figures(progress, clock));
+    bg_L_ = Image<float>();  // not needed by the runs
+    for (PlacedFigure& pf : placed_) pf.rgb = Image<std::uint8_t>();
+    scene_ = nullptr;
+    return Status();
+}
+
+inline Status Session::prepare_colour(detail::Progress& progress, detail::StageClock& clock) {
     const int W = W_, H = H_;
-    const ConstImageView<std::uint8_t> bg = scene.background.cview();
+    const ConstImageView<std::uint8_t> bg = scene_->background.cview();
     // (validate() checked W x H against opt_.limits; every image of that size below is allocated
     // with them, not with the default Limits)
     const Limits& lim = opt_.limits;
-    CAMO_TRY_ASSIGN(bg_rgb_, Image<std::uint8_t>::create(W, H, 3, 0, lim));
+    CAMO_DETAIL_ASSIGN(bg_rgb_, Image<std::uint8_t>::create(W, H, 3, 0, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) bg_rgb_.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
 
     // colour
-    CAMO_TRY(progress.report("colour", 0.0));
-    CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
-    CAMO_TRY_ASSIGN(bg_L_, Image<float>::create(W, H, 1, 0.0f, lim));
+    CAMO_DETAIL_CHECK(progress.report("colour", 0.0));
+    CAMO_DETAIL_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
+    CAMO_DETAIL_ASSIGN(bg_L_, Image<float>::create(W, H, 1, 0.0f, lim));
     for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
     prepare_ms_.push_back({"colour", clock.lap()});
+    return Status();
+}
 
-    // placement
-    CAMO_TRY(progress.report("placement", 0.0));
-    CAMO_TRY_ASSIGN(region_, Mask::create(W, H, 1, 0, lim));
-    CAMO_TRY_ASSIGN(answer_key_, Mask::create(W, H, 1, 0, lim));
+inline Status Session::prepare_placement(detail::Progress& progress, detail::StageClock& clock) {
+    const Scene& scene = *scene_;
+    const int W = W_, H = H_;
+    const Limits& lim = opt_.limits;
+    CAMO_DETAIL_CHECK(progress.report("placement", 0.0));
+    CAMO_DETAIL_ASSIGN(region_, Mask::create(W, H, 1, 0, lim));
+    CAMO_DETAIL_ASSIGN(answer_key_, Mask::create(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = detail::figure_name(f, i);
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), lim));
-        CAMO_TRY(detail::mark_figure(answer_key_, pf, i, scene));
+        CAMO_DETAIL_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), lim));
+        CAMO_DETAIL_CHECK(detail::mark_figure(answer_key_, pf, i, scene));
         Mask crit;
         if (!f.critical.empty()) {
             // the critical mask resampled like the figure's colours, thresholded at half
             Mask fm;
             if (f.mask.empty()) {
-                CAMO_TRY_ASSIGN(fm, binarize(f.image.cview(), f.image.channels() - 1, 128, lim));
+                CAMO_DETAIL_ASSIGN(fm, binarize(f.image.cview(), f.image.channels() - 1, 128, lim));
             } else {
                 fm = Image<std::uint8_t>::copy_of(f.mask.cview());
             }
             PlacedFigure pc;
-            CAMO_TRY_ASSIGN(pc, place_figure(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str(), lim));
-            CAMO_TRY_ASSIGN(crit, Mask::create(W, H, 1, 0, lim));
+            CAMO_DETAIL_ASSIGN(pc, place_figure(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str(), lim));
+            CAMO_DETAIL_ASSIGN(crit, Mask::create(W, H, 1, 0, lim));
             for (int y = 0; y < H; ++y)
                 for (int x = 0; x < W; ++x) crit.at(x, y) = (pf.mask.at(x, y) && pc.rgb.at(x, y, 0) >= 128) ? 255 : 0;
         }
@@ -12458,71 +12642,79 @@ inline Status Session::prepare() {
     region_box_ = mask_bbox(region_.cview());
     for (const PlacedFigure& pf : placed_) outlines_.push_back(trace_outline(pf.mask.cview(), 1.0));
     prepare_ms_.push_back({"placement", clock.lap()});
+    return Status();
+}
 
+inline Status Session::prepare_segmentation(detail::Progress& progress, detail::StageClock& clock,
+                                            const SegmentOptions& so) {
     // segmentation: the whole background (for the patch database), then cropped by the figures
-    CAMO_TRY(progress.report("segmentation", 0.0));
-    SegmentOptions so = opt_.segmentation;
-    so.parallel = opt_.parallel;
-    so.levels = opt_.levels;
-    so.limits = lim;
-    CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
+    const int W = W_, H = H_;
+    const Limits& lim = opt_.limits;
+    CAMO_DETAIL_CHECK(progress.report("segmentation", 0.0));
+    CAMO_DETAIL_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
     warp_.assign(placed_.size(), {false, {0.0, 0.0}});
-    if (opt_.warp_background) {
-        // background contours the figures protrude across bend around them (paper Figure 9)
-        bool any = false;
-        std::vector<std::pair<Vec2, Vec2>> handles;
-        BackgroundWarpOptions wo = opt_.warp;
-        wo.limits = lim;
-        for (std::size_t i = 0; i < placed_.size(); ++i) {
-            CAMO_TRY(progress.report("background warp", double(i) / double(placed_.size())));
-            BackgroundWarp bw;
-            CAMO_TRY_ASSIGN(bw, warp_background(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo));
-            warp_[i] = {!bw.window.empty(), {bw.crossing_before, bw.crossing_after}};
-            if (bw.window.empty()) continue;
-            any = true;
-            for (std::size_t h = 0; h < bw.moved; ++h) handles.push_back({bw.from[h], bw.to[h]});
-            bg_rgb_ = std::move(bw.warped);
-            CAMO_TRY_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
-            for (std::size_t k = 0; k < bg_L_.storage().size(); ++k) bg_L_.storage()[k] = bg_lab_.storage()[3 * k];
-            CAMO_TRY_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
-        }
-        if (any && opt_.stage_images) {
-            warp_stage_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
-            for (const auto& h : handles) {
-                draw_line(warp_stage_.view(), h.first.x, h.first.y, h.second.x, h.second.y, 1.0, Rgb{255, 60, 60});
-                fill_disc(warp_stage_.view(), h.second.x, h.second.y, 1.5, Rgb{255, 220, 0});
-            }
-        }
-        prepare_ms_.push_back({"background warp", clock.lap()});
-    }
+    if (opt_.warp_background) CAMO_DETAIL_CHECK(prepare_warp(progress, clock, so));
     Mask outside;
-    CAMO_TRY_ASSIGN(outside, Mask::create(W, H, 1, 0, lim));
+    CAMO_DETAIL_ASSIGN(outside, Mask::create(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
-    CAMO_TRY_ASSIGN(bg_seg_, segment(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
-    CAMO_TRY_ASSIGN(bg_map_, Image<float>::create(W, H, 1, 0.0f, lim));
+    CAMO_DETAIL_ASSIGN(bg_seg_, segment(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
+    CAMO_DETAIL_ASSIGN(bg_map_, Image<float>::create(W, H, 1, 0.0f, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             const std::int32_t id = bg_full_.labels.at(x, y);
             bg_map_.at(x, y) = id >= 0 ? bg_full_.segments[std::size_t(id)].value : bg_L_.at(x, y);
         }
     prepare_ms_.push_back({"segmentation", clock.lap()});
+    return Status();
+}
 
+inline Status Session::prepare_warp(detail::Progress& progress, detail::StageClock& clock, const SegmentOptions& so) {
+    // background contours the figures protrude across bend around them (paper Figure 9)
+    bool any = false;
+    std::vector<std::pair<Vec2, Vec2>> handles;
+    BackgroundWarpOptions wo = opt_.warp;
+    wo.limits = opt_.limits;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        CAMO_DETAIL_CHECK(progress.report("background warp", double(i) / double(placed_.size())));
+        BackgroundWarp bw;
+        CAMO_DETAIL_ASSIGN(bw, warp_background(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo));
+        warp_[i] = {!bw.window.empty(), {bw.crossing_before, bw.crossing_after}};
+        if (bw.window.empty()) continue;
+        any = true;
+        for (std::size_t h = 0; h < bw.moved; ++h) handles.push_back({bw.from[h], bw.to[h]});
+        bg_rgb_ = std::move(bw.warped);
+        CAMO_DETAIL_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
+        for (std::size_t k = 0; k < bg_L_.storage().size(); ++k) bg_L_.storage()[k] = bg_lab_.storage()[3 * k];
+        CAMO_DETAIL_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
+    }
+    if (any && opt_.stage_images) {
+        warp_stage_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
+        for (const auto& h : handles) {
+            draw_line(warp_stage_.view(), h.first.x, h.first.y, h.second.x, h.second.y, 1.0, Rgb{255, 60, 60});
+            fill_disc(warp_stage_.view(), h.second.x, h.second.y, 1.5, Rgb{255, 220, 0});
+        }
+    }
+    prepare_ms_.push_back({"background warp", clock.lap()});
+    return Status();
+}
+
+inline Status Session::prepare_figures(detail::Progress& progress, detail::StageClock& clock) {
     // the figures' segmentations and luminance graphs (independent of lambda)
     critical_auto_.assign(placed_.size(), 0);
     for (std::size_t i = 0; i < placed_.size(); ++i) {
-        CAMO_TRY(progress.report("graph", double(i) / double(placed_.size())));
+        CAMO_DETAIL_CHECK(progress.report("graph", double(i) / double(placed_.size())));
         LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
         Image<float> fig_L;
-        CAMO_TRY_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
+        CAMO_DETAIL_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
         FigureLuminance fl;
-        CAMO_TRY_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
+        CAMO_DETAIL_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
         if (opt_.quality_scores) {
             // what the scores need of the figure's mask and own L* (the context keeps only its crop)
             QualityOptions qo = opt_.quality;
             qo.parallel = opt_.parallel;
-            qo.limits = lim;
+            qo.limits = opt_.limits;
             QualityContext ctx;
-            CAMO_TRY_ASSIGN(ctx, QualityContext::create(placed_[i].mask.cview(), fig_L.cview(), qo));
+            CAMO_DETAIL_ASSIGN(ctx, QualityContext::create(placed_[i].mask.cview(), fig_L.cview(), qo));
             quality_.push_back(std::move(ctx));
         }
         if (critical_[i].empty() && opt_.auto_critical) {
@@ -12533,7 +12725,7 @@ inline Status Session::prepare() {
         clue_.emplace_back();
         cells_box_.emplace_back();
         cells_L_.emplace_back();
-        if (opt_.findability_scores) CAMO_TRY(prepare_findability(i, fig_L));
+        if (opt_.findability_scores) CAMO_DETAIL_CHECK(prepare_findability(i, fig_L));
         if (fl.low_contrast)
             prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
                                         " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
@@ -12542,25 +12734,39 @@ inline Status Session::prepare() {
         prepared_.push_back(std::move(fl));
     }
     prepare_ms_.push_back({"graph", clock.lap()});
-    bg_L_ = Image<float>();  // not needed by the runs
-    for (PlacedFigure& pf : placed_) pf.rgb = Image<std::uint8_t>();
-    scene_ = nullptr;
     return Status();
 }
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_SESSION_PREPARE_HPP
+// #include "detail/difficulty_loop.hpp" (amalgamated)
+// camo - the closed loop of difficulty as a target: the findability context, the map clue and the pixel clue.
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_DIFFICULTY_LOOP_HPP
+#define CAMO_DETAIL_DIFFICULTY_LOOP_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/difficulty_loop.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+CAMO_NAMESPACE_BEGIN
 
 inline Status Session::prepare_findability(std::size_t i, const Image<float>& fig_L) {
     const PlacedFigure& pf = placed_[i];
     FindabilityContext ctx;
-    CAMO_TRY_ASSIGN(ctx, FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability));
+    CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability));
     if (ctx.flat()) {
         prepare_warnings_.push_back(specs_[i].name + " has no findability score: its L* is flat at the figure's scale (" +
                                     detail::num(ctx.cell()) + " px cells), there is no layout to find or to keep");
         return Status();
     }
-    CAMO_TRY(ctx.set_base(bg_L_.cview()));
+    CAMO_DETAIL_CHECK(ctx.set_base(bg_L_.cview()));
     // the two ends: the background alone, and the figure pasted into it (in place, then undone)
     Findability none, pasted;
-    CAMO_TRY_ASSIGN(none, ctx.score(bg_L_.cview()));
+    CAMO_DETAIL_ASSIGN(none, ctx.score(bg_L_.cview()));
     std::vector<float> keep;
     for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
         for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
@@ -12581,7 +12787,7 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                                     detail::num(pasted.prominence) + " against " + detail::num(none.prominence) +
                                     " for the background alone): the findability scale is unreliable for it");
     ClueLayout cl;
-    CAMO_TRY_ASSIGN(cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), 2.0 * double(ctx.cell())));
+    CAMO_DETAIL_ASSIGN(cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), 2.0 * double(ctx.cell())));
     {
         // the clue stays within the background's own L* around the figure (2nd..98th percentile
         // of the pixels outside it within a quarter of its size): no foreign black or white
@@ -12647,7 +12853,7 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
         return best;
     };
     std::vector<double> sums0;
-    CAMO_TRY_ASSIGN(sums0, fc.sums_rgb(bg_rgb_.cview(), Rect{}));  // the background's own cells
+    CAMO_DETAIL_ASSIGN(sums0, fc.sums_rgb(bg_rgb_.cview(), Rect{}));  // the background's own cells
     std::vector<double> sums;
     auto predict = [&](double delta) -> Expected<double> {
         sums = sums0;
@@ -12658,13 +12864,13 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
             return L + (moved - double(bg_map_.at(x, y)));
         }, P);
         Findability f;
-        CAMO_TRY_ASSIGN(f, fc.score_sums(sums));
+        CAMO_DETAIL_ASSIGN(f, fc.score_sums(sums));
         return f.normalised;
     };
     // regula falsi on the predicted findability over delta in [-own, 3 own + 10]
     const double own = cl.own_amplitude();
     double lo = -own, hi = 3.0 * own + 10.0, flo = 0, fhi = 0, f0 = 0;
-    CAMO_TRY_ASSIGN(f0, predict(0.0));
+    CAMO_DETAIL_ASSIGN(f0, predict(0.0));
     // a figure meant to be found at once keeps the layout its map already has: taken out of the
     // map it also loses its rank (the mudstone's dog: 0.61 at rank 433 after synthesis), and the
     // pixel clue then puts back more than was taken out
@@ -12674,11 +12880,11 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
         if (f0 < p.target) {
             lo = 0.0;
             flo = f0;
-            CAMO_TRY_ASSIGN(fhi, predict(hi));
+            CAMO_DETAIL_ASSIGN(fhi, predict(hi));
         } else {
             hi = 0.0;
             fhi = f0;
-            CAMO_TRY_ASSIGN(flo, predict(lo));
+            CAMO_DETAIL_ASSIGN(flo, predict(lo));
         }
         best = f0 < p.target ? hi : lo;
         if ((flo - p.target) * (fhi - p.target) <= 0) {
@@ -12687,7 +12893,7 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
                 if (fhi - flo > 1e-6) d = lo + (p.target - flo) / (fhi - flo) * (hi - lo);
                 d = std::min(hi - 0.1 * (hi - lo), std::max(lo + 0.1 * (hi - lo), d));
                 double fd = 0;
-                CAMO_TRY_ASSIGN(fd, predict(d));
+                CAMO_DETAIL_ASSIGN(fd, predict(d));
                 best = d;
                 if (std::fabs(fd - p.target) <= 0.05) break;
                 if (fd < p.target) lo = d, flo = fd;
@@ -12701,6 +12907,20 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
         for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
             if (pf.mask.at(x, y)) target.at(x, y) = level_of(double(target.at(x, y)) + cl.offset(x, y, best));
     return Status();
+}
+
+inline std::string Session::clue_warning(std::size_t i, const PresetChoice& choice, double a, const Findability& f,
+                                        int need) const {
+    const DifficultyPreset& p = choice.preset;
+    const char* why = need > 0
+                          ? "even at the largest clue amplitude the background around it varies as much at the figure's "
+                            "scale as the figure's own layout: try another place (camo search) or a larger figure"
+                          : "even with its layout taken out, the background at that place already carries it: try another "
+                            "place or a harder figure";
+    return detail::cat(specs_[i].name, ": ", choice.name, " wants a normalised findability in [",
+                       detail::num(p.band_low), ", ", detail::num(p.band_high), "]",
+                       p.rank > 0 ? " at rank 1" : (p.rank < 0 ? " below rank 1" : ""), "; reached ",
+                       detail::num(f.normalised), " at rank ", f.rank, " (clue ", detail::num(a), " L*): ", why);
 }
 
 inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img, FigureReport& fr,
@@ -12736,7 +12956,7 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
     // each try changes only the L* of the cells around the figure: their pixels' L* are
     // converted once, the try shifts them (ClueLayout::shifted) and scores the grid
     std::vector<double> sums0;
-    CAMO_TRY_ASSIGN(sums0, fc.sums_rgb(img.cview(), region_box_));
+    CAMO_DETAIL_ASSIGN(sums0, fc.sums_rgb(img.cview(), region_box_));
     const Rect P = fc.cells_box(cl.box());
     std::vector<double> Lp(std::size_t(P.w) * std::size_t(P.h));
     for (int y = 0; y < P.h; ++y)
@@ -12755,7 +12975,7 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
             return cl.shifted(x, y, Lp[std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)], delta, &ms);
         }, P);
         Findability f;
-        CAMO_TRY_ASSIGN(f, fc.score_sums(sums));
+        CAMO_DETAIL_ASSIGN(f, fc.score_sums(sums));
         ++tries;
         return Try{a, f, need(f)};
     };
@@ -12770,20 +12990,20 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
     };
     std::vector<Try> seen;
     Try t;
-    CAMO_TRY_ASSIGN(t, eval(beta));
+    CAMO_DETAIL_ASSIGN(t, eval(beta));
     seen.push_back(t);
     const double a_max = std::max(beta, 2.5 * cl.own_amplitude() + 10.0);
     if (dir(t) != 0 && tries < opt_.max_tries) {
         Try lo = t, hi = t;
         bool bracketed = true;
         if (dir(t) > 0) {
-            CAMO_TRY_ASSIGN(hi, eval(a_max));
+            CAMO_DETAIL_ASSIGN(hi, eval(a_max));
             seen.push_back(hi);
             bracketed = dir(hi) <= 0;
         } else {
             // below the synthesis' own amplitude, down to an inverted layout of half the figure's
             // (a small negative amplitude is noise, not a visible negative)
-            CAMO_TRY_ASSIGN(lo, eval(std::min(0.0, beta) - 0.5 * cl.own_amplitude()));
+            CAMO_DETAIL_ASSIGN(lo, eval(std::min(0.0, beta) - 0.5 * cl.own_amplitude()));
             seen.push_back(lo);
             bracketed = dir(lo) >= 0;
         }
@@ -12794,7 +13014,7 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
             double a = lo.a + 0.5 * span;
             if (df > 1e-6) a = lo.a + (p.target - lo.f.normalised) / df * span;
             a = std::min(hi.a - 0.1 * span, std::max(lo.a + 0.1 * span, a));
-            CAMO_TRY_ASSIGN(t, eval(a));
+            CAMO_DETAIL_ASSIGN(t, eval(a));
             seen.push_back(t);
             if (dir(t) > 0) lo = t;
             if (dir(t) < 0) hi = t;
@@ -12813,29 +13033,183 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
     fr.findability_tries = tries;
     cl.apply(img.cview(), img.view(), t.a - beta, &ms);
     fr.clue_after = t.a;
-    if (t.need != 0) {
-        const char* why = t.need > 0
-                              ? "even at the largest clue amplitude the background around it varies as much at the figure's "
-                                "scale as the figure's own layout: try another place (camo search) or a larger figure"
-                              : "even with its layout taken out, the background at that place already carries it: try another "
-                                "place or a harder figure";
-        warnings.push_back(detail::cat(specs_[i].name, ": ", choice.name, " wants a normalised findability in [",
-                                       detail::num(p.band_low), ", ", detail::num(p.band_high), "]",
-                                       p.rank > 0 ? " at rank 1" : (p.rank < 0 ? " below rank 1" : ""), "; reached ",
-                                       detail::num(t.f.normalised), " at rank ", t.f.rank, " (clue ", detail::num(t.a),
-                                       " L*): ", why));
-    }
+    if (t.need != 0) warnings.push_back(clue_warning(i, choice, t.a, t.f, t.need));
     return Status();
 }
 
-inline Expected<Result> Session::run() {
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_DIFFICULTY_LOOP_HPP
+// #include "detail/stage_images.hpp" (amalgamated)
+// camo - the stage images (Options::stage_images) and the answer overlay.
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_STAGE_IMAGES_HPP
+#define CAMO_DETAIL_STAGE_IMAGES_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/stage_images.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
+namespace detail {
+
+inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region, std::uint8_t outside) {
+    Image<std::uint8_t> out = image_like<std::uint8_t>(m, 3, outside);
+    for (int y = 0; y < m.height(); ++y)
+        for (int x = 0; x < m.width(); ++x) {
+            if (!region.empty() && !region.at(x, y)) continue;
+            const std::uint8_t v = to_u8(m.at(x, y) * 2.55f);
+            std::uint8_t* p = out.px(x, y);
+            p[0] = p[1] = p[2] = v;
+        }
+    return out;
+}
+
+}  // namespace detail
+
+inline Status Session::add_stage_images(const Image<float>& target, SynthesisResult& sr, Result& res) const {
+    const int W = W_, H = H_;
+    const ConstImageView<std::uint8_t> bg = bg_rgb_.cview();
+    auto add = [&](const char* name, Image<std::uint8_t> img) { res.stages.push_back(StageImage{name, std::move(img)}); };
+    if (!warp_stage_.empty()) add("00_background_warped", Image<std::uint8_t>::copy_of(warp_stage_.cview()));
+    add("01_background_quantized", detail::grey_map(bg_map_.cview(), ConstImageView<std::uint8_t>(), 0));
+    add("02_background_segments", false_colour(bg_seg_));
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        const std::string p = "03_figure" + detail::num(double(i + 1));
+        const Segmentation& fs = prepared_[i].segmentation;
+        Image<float> own;
+        CAMO_DETAIL_ASSIGN(own, Image<float>::create(W, H, 1, 0.0f, opt_.limits));
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const std::int32_t id = fs.labels.at(x, y);
+                if (id >= 0) own.at(x, y) = fs.segments[std::size_t(id)].value;
+            }
+        res.stages.push_back({p + "_quantized", detail::grey_map(own.cview(), placed_[i].mask.cview(), 0)});
+        res.stages.push_back({p + "_segments", false_colour(fs)});
+        res.stages.push_back({p + "_graph", draw_luminance_graph(bg, prepared_[i], bg_seg_)});
+        if (!critical_[i].empty()) {
+            // the key features kept clear of distractors (red) over the figure's quantized map
+            Image<std::uint8_t> crit = Image<std::uint8_t>::copy_of(res.stages[res.stages.size() - 3].image.cview());
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x)
+                    if (critical_[i].at(x, y)) {
+                        std::uint8_t* d = crit.px(x, y);
+                        d[0] = 255;
+                        d[1] = static_cast<std::uint8_t>(d[1] / 2);
+                        d[2] = static_cast<std::uint8_t>(d[2] / 2);
+                    }
+            res.stages.push_back({p + "_critical", std::move(crit)});
+        }
+    }
+    add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
+    add("05_scaffold", std::move(sr.scaffold));
+    add("06_seams", std::move(sr.seams));
+    Image<std::uint8_t> prov;  // source x in red, source y in green
+    CAMO_DETAIL_ASSIGN(prov, Image<std::uint8_t>::create(W, H, 3, 0, opt_.limits));
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const std::int32_t p = res.provenance.at(x, y);
+            std::uint8_t* d = prov.px(x, y);
+            if (p < 0) {
+                d[0] = d[1] = d[2] = static_cast<std::uint8_t>(res.image.at(x, y, 0) / 4);
+                continue;
+            }
+            d[0] = static_cast<std::uint8_t>(255 * (p % W) / std::max(1, W - 1));
+            d[1] = static_cast<std::uint8_t>(255 * (p / W) / std::max(1, H - 1));
+            d[2] = 128;
+        }
+    add("06_provenance", std::move(prov));
+    add("07_result", Image<std::uint8_t>::copy_of(res.image.cview()));
+    return Status();
+}
+
+/// The result dimmed, each figure outlined and numbered (for people checking the answer).
+inline Image<std::uint8_t> answer_overlay(const Result& r) {
+    Image<std::uint8_t> out = Image<std::uint8_t>::copy_of(r.image.cview());
+    for (auto& v : out.storage()) v = static_cast<std::uint8_t>(v * 2 / 5);
+    ImageView<std::uint8_t> ov = out.view();
+    for (int y = 0; y < out.height(); ++y)
+        for (int x = 0; x < out.width(); ++x)
+            if (r.answer_key.at(x, y)) {
+                const std::uint8_t* s = r.image.px(x, y);
+                std::uint8_t* d = out.px(x, y);
+                for (int c = 0; c < 3; ++c) d[c] = s[c];
+            }
+    for (const FigureKey& k : r.figures) {
+        const Rgb c = Rgb{255, 220, 0};
+        for (std::size_t i = 0; i < k.outline.size(); ++i) {
+            const Vec2 a = k.outline[i], b = k.outline[(i + 1) % k.outline.size()];
+            draw_line(ov, a.x, a.y, b.x, b.y, 2.0, c);
+        }
+        draw_number(ov, k.bbox.x, std::max(0, k.bbox.y - 14), k.id, 2, c);
+    }
+    return out;
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_STAGE_IMAGES_HPP
+// #include "detail/session_run.hpp" (amalgamated)
+// camo - Session::run()'s steps: luminance, distractors, synthesis, outline blend, difficulty loop, scores.
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_SESSION_RUN_HPP
+#define CAMO_DETAIL_SESSION_RUN_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/session_run.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
+inline Expected<Result> Session::run() { return detail::raise(run_impl()); }
+
+inline Expected<Result> Session::run_impl() {
     detail::Progress progress(&opt_.progress);
     detail::StageClock clock;
-    const int W = W_, H = H_;
     Result res;
     Report& rep = res.report;
-    rep.width = W;
-    rep.height = H;
+    const double pre_ms = start_report(rep);
+    Image<float> target = Image<float>::copy_of(bg_map_.cview());
+    CAMO_DETAIL_CHECK(run_luminance(progress, target, rep));
+    rep.timings_ms.push_back({"luminance", clock.lap()});
+    SynthesisResult sr;
+    CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
+    if (opt_.outline_blend > 0) {
+        CAMO_DETAIL_CHECK(progress.report("blend", 0.0));
+        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
+        rep.timings_ms.push_back({"blend", clock.lap()});
+    }
+    CAMO_DETAIL_CHECK(run_difficulty(progress, clock, sr.image, rep));
+    CAMO_DETAIL_CHECK(run_quality(progress, clock, sr.image, rep));
+
+    // result
+    res.image = std::move(sr.image);
+    res.provenance = std::move(sr.provenance);
+    res.answer_key = Image<std::uint8_t>::copy_of(answer_key_.cview());
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        FigureKey k;
+        k.id = int(i + 1);
+        k.bbox = placed_[i].bbox;
+        k.outline = outlines_[i];
+        res.figures.push_back(std::move(k));
+    }
+    if (opt_.stage_images) CAMO_DETAIL_CHECK(add_stage_images(target, sr, res));
+    res.target_map = std::move(target);
+    rep.timings_ms.push_back({"composite", clock.lap()});
+    rep.total_ms = pre_ms + clock.total();
+    CAMO_DETAIL_CHECK(progress.report("done", 1.0));
+    first_run_ = false;
+    return res;
+}
+
+inline double Session::start_report(Report& rep) const {
+    rep.width = W_;
+    rep.height = H_;
     rep.seed = opt_.seed;
     double pre_ms = 0;
     if (first_run_)
@@ -12846,17 +13220,19 @@ inline Expected<Result> Session::run() {
     rep.background_segments = bg_seg_.size();
     rep.background_levels = bg_full_.quant.values;
     rep.warnings = prepare_warnings_;
+    return pre_ms;
+}
 
+inline Status Session::run_luminance(detail::Progress& progress, Image<float>& target, Report& rep) {
     // luminance optimisation per figure
-    Image<float> target = Image<float>::copy_of(bg_map_.cview());
     // (solved in place: the swap reads only the prepared graph and overwrites its own results)
     std::vector<FigureLuminance>& lum = prepared_;
     for (std::size_t i = 0; i < lum.size(); ++i) {
-        CAMO_TRY(progress.report("luminance", double(i) / double(lum.size())));
+        CAMO_DETAIL_CHECK(progress.report("luminance", double(i) / double(lum.size())));
         const PresetChoice choice = choose_preset(specs_[i], opt_);
         LuminanceOptions lo = detail::luminance_options(choice, opt_);
         lo.progress = opt_.progress;
-        CAMO_TRY(solve_luminance(lum[i], lo));
+        CAMO_DETAIL_CHECK(solve_luminance(lum[i], lo));
         const FigureLuminance& fl = lum[i];
         const PlacedFigure& pf = placed_[i];
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
@@ -12875,45 +13251,54 @@ inline Expected<Result> Session::run() {
         // harder levels keep only the features' own pixels clear
         if (critical_auto_[i] && choice.preset.rank > 0) d.skip_segments_touching_critical = true;
         DistractorPlan plan;
-        CAMO_TRY_ASSIGN(plan, plan_distractors(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
+        CAMO_DETAIL_ASSIGN(plan, plan_distractors(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
         std::size_t changed = 0;
-        CAMO_TRY_ASSIGN(changed, apply_distractors(plan, bg_full_, target.view()));
-        FigureReport fr;
-        fr.name = specs_[i].name;
-        fr.bbox = pf.bbox;
-        fr.placement = specs_[i].at;
-        fr.distractor_candidates = plan.candidates.size();
-        fr.distractors_chosen = plan.chosen.size();
-        fr.distractor_pixels = changed;
-        fr.critical_pixels = critical_count_[i];
-        fr.critical_auto = critical_auto_[i] != 0;
-        fr.warped = warp_[i].first;
-        fr.crossing_before = warp_[i].second.first;
-        fr.crossing_after = warp_[i].second.second;
-        fr.difficulty = choice.name;
-        fr.lambda = fl.lambda;
-        fr.balance = choice.balanced ? choice.balance : -1.0;
-        fr.distractor_ratio = choice.distractor_ratio;
-        fr.figure_segments = fl.segmentation.size();
-        fr.background_segments = fl.background_segments_used;
-        fr.immersion_edges = fl.graph.immersion.size();
-        fr.standout_edges = fl.graph.standout.size();
-        fr.energy_original = fl.energy_original;
-        fr.energy_initial = fl.energy_initial;
-        fr.energy_final = fl.energy_final;
-        fr.swap_sweeps = fl.labeling.sweeps;
-        fr.swap_moves = fl.labeling.moves_accepted;
-        rep.figures.push_back(fr);
+        CAMO_DETAIL_ASSIGN(changed, apply_distractors(plan, bg_full_, target.view()));
+        rep.figures.push_back(figure_report(i, choice, plan, changed));
     }
     if (opt_.map_clue)
         for (std::size_t i = 0; i < lum.size(); ++i) {
             if (find_[i].empty()) continue;
             const PresetChoice choice = choose_preset(specs_[i], opt_);
-            if (choice.closed_loop) CAMO_TRY(map_clue(i, choice, target));
+            if (choice.closed_loop) CAMO_DETAIL_CHECK(map_clue(i, choice, target));
         }
-    rep.timings_ms.push_back({"luminance", clock.lap()});
+    return Status();
+}
 
-    // synthesis
+inline FigureReport Session::figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
+                                           std::size_t changed) const {
+    const FigureLuminance& fl = prepared_[i];
+    const PlacedFigure& pf = placed_[i];
+    FigureReport fr;
+    fr.name = specs_[i].name;
+    fr.bbox = pf.bbox;
+    fr.placement = specs_[i].at;
+    fr.distractor_candidates = plan.candidates.size();
+    fr.distractors_chosen = plan.chosen.size();
+    fr.distractor_pixels = changed;
+    fr.critical_pixels = critical_count_[i];
+    fr.critical_auto = critical_auto_[i] != 0;
+    fr.warped = warp_[i].first;
+    fr.crossing_before = warp_[i].second.first;
+    fr.crossing_after = warp_[i].second.second;
+    fr.difficulty = choice.name;
+    fr.lambda = fl.lambda;
+    fr.balance = choice.balanced ? choice.balance : -1.0;
+    fr.distractor_ratio = choice.distractor_ratio;
+    fr.figure_segments = fl.segmentation.size();
+    fr.background_segments = fl.background_segments_used;
+    fr.immersion_edges = fl.graph.immersion.size();
+    fr.standout_edges = fl.graph.standout.size();
+    fr.energy_original = fl.energy_original;
+    fr.energy_initial = fl.energy_initial;
+    fr.energy_final = fl.energy_final;
+    fr.swap_sweeps = fl.labeling.sweeps;
+    fr.swap_moves = fl.labeling.moves_accepted;
+    return fr;
+}
+
+inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& target, detail::StageClock& clock,
+                                                        Report& rep) {
     SynthesisOptions syo = opt_.synthesis;
     syo.parallel = opt_.parallel;
     syo.seed = opt_.seed;
@@ -12926,12 +13311,12 @@ inline Expected<Result> Session::run() {
     sin.target_map = target.cview();
     sin.region = region_.cview();
     if (!db_valid_) {
-        CAMO_TRY_ASSIGN(db_, build_patch_database(sin, syo));
+        CAMO_DETAIL_ASSIGN(db_, build_patch_database(sin, syo));
         db_valid_ = true;
         rep.timings_ms.push_back({"database", clock.lap()});
     }
     SynthesisResult sr;
-    CAMO_TRY_ASSIGN(sr, synthesize(sin, syo, &db_));
+    CAMO_DETAIL_ASSIGN(sr, synthesize(sin, syo, &db_));
     rep.timings_ms.push_back({"synthesis", clock.lap()});
     rep.database_rows = sr.database_rows;
     rep.clusters = sr.clusters;
@@ -12939,121 +13324,52 @@ inline Expected<Result> Session::run() {
     rep.scaffold_patches = sr.scaffold_patches;
     rep.interior_patches = sr.interior_patches;
     rep.coherent_patches = sr.coherent_patches;
+    return sr;
+}
 
-    if (opt_.outline_blend > 0) {
-        CAMO_TRY(progress.report("blend", 0.0));
-        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
-        rep.timings_ms.push_back({"blend", clock.lap()});
-    }
-
+inline Status Session::run_difficulty(detail::Progress& progress, detail::StageClock& clock, Image<std::uint8_t>& img,
+                                      Report& rep) {
     // difficulty as a target: each figure's clue amplitude (closed loop) or the given one. After
     // the outline blend: the clue is zero on the outline, so the blended seam stays as it is.
     bool any_find = false;
     for (const FindabilityContext& fc : find_) any_find = any_find || !fc.empty();
-    if (any_find) {
-        CAMO_TRY(progress.report("findability", 0.0));
-        for (std::size_t i = 0; i < placed_.size(); ++i) {
-            if (find_[i].empty()) continue;
-            CAMO_TRY(choose_clue(i, choose_preset(specs_[i], opt_), sr.image, rep.figures[i], rep.warnings));
-        }
-        rep.timings_ms.push_back({"difficulty loop", clock.lap()});
-
-        for (std::size_t i = 0; i < placed_.size(); ++i) {
-            FigureReport& fr = rep.figures[i];
-            if (find_[i].empty()) continue;
-            CAMO_TRY_ASSIGN(fr.findability, find_[i].score_rgb(sr.image.cview(), region_box_));
-            fr.has_findability = true;
-            if (fr.closed_loop) {
-                const Findability& f = fr.findability;
-                fr.band_reached = f.normalised >= fr.band_low && f.normalised <= fr.band_high &&
-                                  !(fr.band_rank > 0 && f.rank > 1) && !(fr.band_rank < 0 && f.rank == 1);
-            }
-        }
-        rep.timings_ms.push_back({"findability", clock.lap()});
-    }
-
-    // quality scores per figure
-    if (opt_.quality_scores) {
-        CAMO_TRY(progress.report("quality", 0.0));
-        for (std::size_t i = 0; i < placed_.size(); ++i) {
-            // (reads only its crop; the pixels the synthesis left as they were take the background's Lab)
-            QualityScores q;
-            CAMO_TRY_ASSIGN(q, quality_[i].score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-            rep.figures[i].has_quality = true;
-            rep.figures[i].quality = q;
-        }
-        rep.timings_ms.push_back({"quality", clock.lap()});
-    }
-
-    // result
-    res.image = std::move(sr.image);
-    res.provenance = std::move(sr.provenance);
-    res.answer_key = Image<std::uint8_t>::copy_of(answer_key_.cview());
+    if (!any_find) return Status();
+    CAMO_DETAIL_CHECK(progress.report("findability", 0.0));
     for (std::size_t i = 0; i < placed_.size(); ++i) {
-        FigureKey k;
-        k.id = int(i + 1);
-        k.bbox = placed_[i].bbox;
-        k.outline = outlines_[i];
-        res.figures.push_back(std::move(k));
+        if (find_[i].empty()) continue;
+        CAMO_DETAIL_CHECK(choose_clue(i, choose_preset(specs_[i], opt_), img, rep.figures[i], rep.warnings));
     }
-    if (opt_.stage_images) {
-        const ConstImageView<std::uint8_t> bg = bg_rgb_.cview();
-        auto add = [&](const char* name, Image<std::uint8_t> img) { res.stages.push_back(StageImage{name, std::move(img)}); };
-        if (!warp_stage_.empty()) add("00_background_warped", Image<std::uint8_t>::copy_of(warp_stage_.cview()));
-        add("01_background_quantized", detail::grey_map(bg_map_.cview(), ConstImageView<std::uint8_t>(), 0));
-        add("02_background_segments", false_colour(bg_seg_));
-        for (std::size_t i = 0; i < placed_.size(); ++i) {
-            const std::string p = "03_figure" + detail::num(double(i + 1));
-            Image<float> own;
-            CAMO_TRY_ASSIGN(own, Image<float>::create(W, H, 1, 0.0f, opt_.limits));
-            for (int y = 0; y < H; ++y)
-                for (int x = 0; x < W; ++x) {
-                    const std::int32_t id = lum[i].segmentation.labels.at(x, y);
-                    if (id >= 0) own.at(x, y) = lum[i].segmentation.segments[std::size_t(id)].value;
-                }
-            res.stages.push_back({p + "_quantized", detail::grey_map(own.cview(), placed_[i].mask.cview(), 0)});
-            res.stages.push_back({p + "_segments", false_colour(lum[i].segmentation)});
-            res.stages.push_back({p + "_graph", draw_luminance_graph(bg, lum[i], bg_seg_)});
-            if (!critical_[i].empty()) {
-                // the key features kept clear of distractors (red) over the figure's quantized map
-                Image<std::uint8_t> crit = Image<std::uint8_t>::copy_of(res.stages[res.stages.size() - 3].image.cview());
-                for (int y = 0; y < H; ++y)
-                    for (int x = 0; x < W; ++x)
-                        if (critical_[i].at(x, y)) {
-                            std::uint8_t* d = crit.px(x, y);
-                            d[0] = 255;
-                            d[1] = static_cast<std::uint8_t>(d[1] / 2);
-                            d[2] = static_cast<std::uint8_t>(d[2] / 2);
-                        }
-                res.stages.push_back({p + "_critical", std::move(crit)});
-            }
+    rep.timings_ms.push_back({"difficulty loop", clock.lap()});
+
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        FigureReport& fr = rep.figures[i];
+        if (find_[i].empty()) continue;
+        CAMO_DETAIL_ASSIGN(fr.findability, find_[i].score_rgb(img.cview(), region_box_));
+        fr.has_findability = true;
+        if (fr.closed_loop) {
+            const Findability& f = fr.findability;
+            fr.band_reached = f.normalised >= fr.band_low && f.normalised <= fr.band_high &&
+                              !(fr.band_rank > 0 && f.rank > 1) && !(fr.band_rank < 0 && f.rank == 1);
         }
-        add("04_optimised_map", detail::grey_map(target.cview(), ConstImageView<std::uint8_t>(), 0));
-        add("05_scaffold", std::move(sr.scaffold));
-        add("06_seams", std::move(sr.seams));
-        Image<std::uint8_t> prov;  // source x in red, source y in green
-        CAMO_TRY_ASSIGN(prov, Image<std::uint8_t>::create(W, H, 3, 0, opt_.limits));
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x) {
-                const std::int32_t p = res.provenance.at(x, y);
-                std::uint8_t* d = prov.px(x, y);
-                if (p < 0) {
-                    d[0] = d[1] = d[2] = static_cast<std::uint8_t>(res.image.at(x, y, 0) / 4);
-                    continue;
-                }
-                d[0] = static_cast<std::uint8_t>(255 * (p % W) / std::max(1, W - 1));
-                d[1] = static_cast<std::uint8_t>(255 * (p / W) / std::max(1, H - 1));
-                d[2] = 128;
-            }
-        add("06_provenance", std::move(prov));
-        add("07_result", Image<std::uint8_t>::copy_of(res.image.cview()));
     }
-    res.target_map = std::move(target);
-    rep.timings_ms.push_back({"composite", clock.lap()});
-    rep.total_ms = pre_ms + clock.total();
-    CAMO_TRY(progress.report("done", 1.0));
-    first_run_ = false;
-    return res;
+    rep.timings_ms.push_back({"findability", clock.lap()});
+    return Status();
+}
+
+inline Status Session::run_quality(detail::Progress& progress, detail::StageClock& clock,
+                                   const Image<std::uint8_t>& img, Report& rep) {
+    // quality scores per figure
+    if (!opt_.quality_scores) return Status();
+    CAMO_DETAIL_CHECK(progress.report("quality", 0.0));
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        // (reads only its crop; the pixels the synthesis left as they were take the background's Lab)
+        QualityScores q;
+        CAMO_DETAIL_ASSIGN(q, quality_[i].score(img.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        rep.figures[i].has_quality = true;
+        rep.figures[i].quality = q;
+    }
+    rep.timings_ms.push_back({"quality", clock.lap()});
+    return Status();
 }
 
 /// Runs the whole pipeline. Errors as everywhere (camo::Error, or the Status in no-exceptions
@@ -13063,6 +13379,36 @@ inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
     CAMO_TRY_ASSIGN(s, Session::create(scene, opt));
     return s.run();
 }
+
+/// camouflage() that never throws: errors come back in the Expected in both modes.
+inline Expected<Result> try_camouflage(const Scene& scene, const Options& opt) {
+#if !CAMO_NOEXCEPTION
+    try {
+        return camouflage(scene, opt);
+    } catch (const Error& e) {
+        return e.status();
+    }
+#else
+    return camouflage(scene, opt);
+#endif
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_SESSION_RUN_HPP
+// #include "detail/baseline_pipeline.hpp" (amalgamated)
+// camo - camouflage_baseline(): a scene made by one of the paper's Figure 3 baselines.
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_BASELINE_PIPELINE_HPP
+#define CAMO_DETAIL_BASELINE_PIPELINE_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/baseline_pipeline.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+CAMO_NAMESPACE_BEGIN
 
 /// The scene made by one of the paper's Figure 3 baselines instead of camo (figures one after
 /// another, each into the result of the previous): the image, the answer key, the figure keys and
@@ -13125,43 +13471,9 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
     return res;
 }
 
-/// camouflage() that never throws: errors come back in the Expected in both modes.
-inline Expected<Result> try_camouflage(const Scene& scene, const Options& opt) {
-#if !CAMO_NOEXCEPTION
-    try {
-        return camouflage(scene, opt);
-    } catch (const Error& e) {
-        return e.status();
-    }
-#else
-    return camouflage(scene, opt);
-#endif
-}
-
-/// The result dimmed, each figure outlined and numbered (for people checking the answer).
-inline Image<std::uint8_t> answer_overlay(const Result& r) {
-    Image<std::uint8_t> out = Image<std::uint8_t>::copy_of(r.image.cview());
-    for (auto& v : out.storage()) v = static_cast<std::uint8_t>(v * 2 / 5);
-    ImageView<std::uint8_t> ov = out.view();
-    for (int y = 0; y < out.height(); ++y)
-        for (int x = 0; x < out.width(); ++x)
-            if (r.answer_key.at(x, y)) {
-                const std::uint8_t* s = r.image.px(x, y);
-                std::uint8_t* d = out.px(x, y);
-                for (int c = 0; c < 3; ++c) d[c] = s[c];
-            }
-    for (const FigureKey& k : r.figures) {
-        const Rgb c = Rgb{255, 220, 0};
-        for (std::size_t i = 0; i < k.outline.size(); ++i) {
-            const Vec2 a = k.outline[i], b = k.outline[(i + 1) % k.outline.size()];
-            draw_line(ov, a.x, a.y, b.x, b.y, 2.0, c);
-        }
-        draw_number(ov, k.bbox.x, std::max(0, k.bbox.y - 14), k.id, 2, c);
-    }
-    return out;
-}
-
 CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_BASELINE_PIPELINE_HPP
 
 #endif  // CAMO_PIPELINE_HPP
 // #include "search.hpp" (amalgamated)

@@ -1,0 +1,102 @@
+// camo - the gradient-domain outline blend (Options::outline_blend).
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_OUTLINE_BLEND_HPP
+#define CAMO_DETAIL_OUTLINE_BLEND_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/outline_blend.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
+namespace detail {
+/// The outline blend of Options::outline_blend on `img` (3 channels): for the region pixels
+/// within `band` pixels (4-neighbour steps) of a non-region pixel, solves Laplace(o) = 0 with
+/// o = background - img across the outline (img taken from the region side) and o = 0 deeper
+/// inside, and adds o. Pixels outside the band are untouched.
+inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band);
+/// (works on the box around the region grown by one pixel: the same result, less memory)
+/// `box`: the region's bounding box when the caller knows it (mask_bbox(region)).
+inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band,
+                          const Rect* box = nullptr) {
+    const Rect b = box ? *box : mask_bbox(region);
+    if (b.empty()) return;
+    const int x0 = std::max(0, b.x - 1), y0 = std::max(0, b.y - 1);
+    const int x1 = std::min(img.width(), b.right() + 1), y1 = std::min(img.height(), b.bottom() + 1);
+    blend_outline_in(img.sub(x0, y0, x1 - x0, y1 - y0), region.sub(x0, y0, x1 - x0, y1 - y0), band);
+}
+inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
+    const int W = img.width(), H = img.height();
+    const std::size_t N = std::size_t(W) * std::size_t(H);
+    std::vector<int> depth(N, 0);  // 4-neighbour steps to the nearest non-region pixel (0 outside)
+    std::vector<std::size_t> frontier, next;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const std::size_t i = std::size_t(y) * std::size_t(W) + std::size_t(x);
+            if (!region.at(x, y)) continue;
+            depth[i] = band + 1;
+            const bool edge = (x > 0 && !region.at(x - 1, y)) || (x + 1 < W && !region.at(x + 1, y)) ||
+                              (y > 0 && !region.at(x, y - 1)) || (y + 1 < H && !region.at(x, y + 1));
+            if (edge) {
+                depth[i] = 1;
+                frontier.push_back(i);
+            }
+        }
+    for (int d = 2; d <= band && !frontier.empty(); ++d) {
+        next.clear();
+        for (std::size_t i : frontier) {
+            const int x = int(i % std::size_t(W)), y = int(i / std::size_t(W));
+            const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+            for (int k = 0; k < 4; ++k) {
+                if (nx[k] < 0 || ny[k] < 0 || nx[k] >= W || ny[k] >= H) continue;
+                const std::size_t j = std::size_t(ny[k]) * std::size_t(W) + std::size_t(nx[k]);
+                if (depth[j] > d) {
+                    depth[j] = d;
+                    next.push_back(j);
+                }
+            }
+        }
+        frontier.swap(next);
+    }
+    Mask bandm = image_like<std::uint8_t>(region, 1, 0);
+    std::size_t nb = 0;
+    for (std::size_t i = 0; i < N; ++i)
+        if (depth[i] >= 1 && depth[i] <= band) {
+            bandm.storage()[i] = 255;
+            ++nb;
+        }
+    if (nb == 0) return;
+    const PoissonSystem sys = poisson_system(bandm.cview());
+    std::vector<double> guide(N, 0.0), bnd(N, 0.0), x;
+    for (int c = 0; c < 3; ++c) {
+        // boundary values of the offset: outside the region, background minus the mean of its
+        // region neighbours; deeper inside, 0
+        std::fill(bnd.begin(), bnd.end(), 0.0);
+        for (int y = 0; y < H; ++y)
+            for (int xx = 0; xx < W; ++xx) {
+                if (region.at(xx, y)) continue;
+                double sum = 0;
+                int n = 0;
+                const int nx[4] = {xx - 1, xx + 1, xx, xx}, ny[4] = {y, y, y - 1, y + 1};
+                for (int k = 0; k < 4; ++k) {
+                    if (nx[k] < 0 || ny[k] < 0 || nx[k] >= W || ny[k] >= H || !region.at(nx[k], ny[k])) continue;
+                    sum += img.at(nx[k], ny[k], c);
+                    ++n;
+                }
+                if (n) bnd[std::size_t(y) * std::size_t(W) + std::size_t(xx)] = double(img.at(xx, y, c)) - sum / n;
+            }
+        (void)poisson_solve(sys, guide, bnd, x, 2000, 1e-6);
+        for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
+            const int p = sys.pixel[k];
+            std::uint8_t& v = img.at(p % W, p / W, c);
+            v = to_u8(static_cast<float>(double(v) + x[k]));
+        }
+    }
+}
+}  // namespace detail
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_OUTLINE_BLEND_HPP

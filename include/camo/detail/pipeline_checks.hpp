@@ -1,0 +1,177 @@
+// camo - validate(): every check of a scene and its options, and the memory estimate.
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_PIPELINE_CHECKS_HPP
+#define CAMO_DETAIL_PIPELINE_CHECKS_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/pipeline_checks.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
+inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
+    const double px = double(scene.background.width()) * double(scene.background.height());
+    const double P = double(opt.synthesis.patch_size);
+    const double rows = double(opt.synthesis.max_database_rows);
+    const double database = rows * (P * P * 4.0) * 4.0 * 3.0;  // rows, their projections, k-means
+    double figures = 0;
+    for (const FigureSpec& f : scene.figures) figures += 12.0 * px + 16.0 * double(f.image.width()) * double(f.image.height());
+    return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
+}
+
+namespace detail {
+inline bool valid_difficulty(Difficulty d) {
+    return d == Difficulty::easy || d == Difficulty::medium || d == Difficulty::hard;
+}
+
+/// validate(): the synthesis options (those its stages check only after the work before them).
+inline Status check_pipeline_synthesis(const Scene& scene, const Options& opt) {
+    const int P = opt.synthesis.patch_size;
+    if (P < 3 || P % 2 == 0 || P > 15)
+        return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
+    if (P > scene.background.width() || P > scene.background.height())
+        return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is larger than the ",
+                             scene.background.width(), "x", scene.background.height(), " background");
+    const SynthesisOptions& so = opt.synthesis;
+    if (so.search != SearchMode::exact && so.search != SearchMode::accelerated)
+        return detail::error(Errc::invalid_argument, "synthesis.search = ", static_cast<int>(so.search),
+                             " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
+    if (!std::isfinite(so.pca_energy) || !(so.pca_energy > 0) || so.pca_energy > 1)
+        return detail::error(Errc::invalid_argument, "synthesis.pca_energy = ", detail::num(so.pca_energy),
+                             " is not allowed: must be a finite number in (0, 1]");
+    CAMO_DETAIL_CHECK(detail::check_range("synthesis.alpha_known", so.alpha_known, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range("synthesis.covered_bonus", so.covered_bonus, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("synthesis.distance_penalty", so.distance_penalty, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("synthesis.map_weight", so.map_weight, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range("synthesis.coherence", so.coherence, 0.0, 10.0));
+    if (so.seam_sweeps < 0)
+        return detail::error(Errc::invalid_argument, "synthesis.seam_sweeps = ", so.seam_sweeps,
+                             " is not allowed: must be >= 0");
+    if (so.clusters < 1)
+        return detail::error(Errc::invalid_argument, "synthesis.clusters = ", so.clusters,
+                             " is not allowed: must be at least 1");
+    if (so.boundary_stride < 1 || so.interior_stride < 1)
+        return detail::error(Errc::invalid_argument, "synthesis.boundary_stride = ", so.boundary_stride,
+                             ", synthesis.interior_stride = ", so.interior_stride,
+                             " are not allowed: sampling strides must be at least 1");
+    if (so.max_database_rows < 16)
+        return detail::error(Errc::invalid_argument, "synthesis.max_database_rows = ", so.max_database_rows,
+                             " is not allowed: must be at least 16");
+    return Status();
+}
+
+/// validate(): the segmentations' and later stages' options, prefixed with their Options member.
+inline Status check_pipeline_stages(const Options& opt) {
+    // the segmentations' options (their `levels` is Options::levels, checked below)
+    const auto check_segment_options = [](const char* what, const SegmentOptions& so) -> Status {
+        const std::string w = what;
+        CAMO_DETAIL_CHECK(detail::check_range((w + ".smooth_sigma").c_str(), so.smooth_sigma, 0.0, detail::max_smooth_sigma));
+        CAMO_DETAIL_CHECK(detail::check_range((w + ".min_segment_fraction").c_str(), so.min_segment_fraction, 0.0, 1.0));
+        if (so.min_segment_pixels < 0)
+            return detail::error(Errc::invalid_argument, w, ".min_segment_pixels = ", so.min_segment_pixels,
+                                 " is not allowed: must be >= 0");
+        if (so.connectivity != Connectivity::four && so.connectivity != Connectivity::eight)
+            return detail::error(Errc::invalid_argument, w, ".connectivity = ", static_cast<int>(so.connectivity),
+                                 " is not allowed: must be Connectivity::four or Connectivity::eight");
+        return Status();
+    };
+    CAMO_DETAIL_CHECK(check_segment_options("segmentation", opt.segmentation));
+    CAMO_DETAIL_CHECK(check_segment_options("figure_segmentation", opt.figure_segmentation));
+    // the later stages' own option checks, prefixed with the Options member they come from
+    const auto prefixed = [](const char* what, const Status& st) -> Status {
+        return st.ok() ? st : detail::error(st.code(), what, st.message());
+    };
+    DistractorOptions d = opt.distractors;
+    d.ratio = 0;  // (replaced per figure: Options::distractor_ratio or the difficulty's)
+    CAMO_DETAIL_CHECK(prefixed("distractors.", detail::check_distractor_options(d)));
+    if (opt.warp_background)
+        CAMO_DETAIL_CHECK(prefixed("warp.", detail::check_bgwarp_options(opt.warp)));
+    if (opt.quality_scores)
+        CAMO_DETAIL_CHECK(prefixed("quality ", detail::check_quality_options(opt.quality)));
+    return Status();
+}
+
+/// validate(): figure i of the scene.
+inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Options& opt) {
+    const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
+    CAMO_DETAIL_CHECK(detail::check_view(name.c_str(), f.image.cview()));
+    CAMO_DETAIL_CHECK(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
+    CAMO_DETAIL_CHECK(check_placement(f.at, name.c_str()));
+    if (!std::isnan(f.lambda)) CAMO_DETAIL_CHECK(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
+    if (f.has_difficulty && !detail::valid_difficulty(f.difficulty))
+        return detail::error(Errc::invalid_argument, name, " difficulty = ", static_cast<int>(f.difficulty),
+                             " is not allowed: must be Difficulty::easy, medium or hard");
+    if (!f.critical.empty()) {
+        CAMO_DETAIL_CHECK(detail::check_view((name + "'s critical mask").c_str(), f.critical.cview()));
+        CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+    }
+    // the mask (or the alpha channel place_figure binarizes at 128) has a pixel inside
+    std::size_t inside = 0;
+    if (!f.mask.empty()) {
+        CAMO_DETAIL_CHECK(detail::check_view((name + "'s mask").c_str(), f.mask.cview(), 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its mask", f.mask.cview()));
+        inside = count_nonzero(f.mask.cview());
+    } else {
+        const int c = f.image.channels();
+        if (c != 2 && c != 4)
+            return detail::error(Errc::invalid_argument, name, " has ", c,
+                                 " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
+        for (int y = 0; y < f.image.height() && inside == 0; ++y)
+            for (int x = 0; x < f.image.width(); ++x)
+                if (f.image.at(x, y, c - 1) >= 128) {
+                    ++inside;
+                    break;
+                }
+    }
+    if (inside == 0)
+        return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
+    return Status();
+}
+}  // namespace detail
+
+inline Status validate(const Scene& scene, const Options& opt) {
+    CAMO_DETAIL_CHECK(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
+                                opt.limits));
+    if (scene.figures.empty()) return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
+    if (!detail::valid_difficulty(opt.difficulty))
+        return detail::error(Errc::invalid_argument, "difficulty = ", static_cast<int>(opt.difficulty),
+                             " is not allowed: must be Difficulty::easy, medium or hard");
+    CAMO_DETAIL_CHECK(detail::check_pipeline_synthesis(scene, opt));
+    CAMO_DETAIL_CHECK(detail::check_pipeline_stages(opt));
+    {
+        const double need = estimate_peak_bytes(scene, opt);
+        if (need > double(opt.limits.max_memory_bytes))
+            return detail::error(Errc::limit_exceeded, "the ", scene.background.width(), "x", scene.background.height(),
+                                 " background with ", scene.figures.size(), " figure(s) needs about ",
+                                 detail::num(need / 1048576.0), " MB at its peak; the limit is ",
+                                 detail::num(double(opt.limits.max_memory_bytes) / 1048576.0),
+                                 " MB (Limits::max_memory_bytes)");
+    }
+    if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+    if (!std::isnan(opt.distractor_ratio)) CAMO_DETAIL_CHECK(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
+    if (!std::isnan(opt.balance)) CAMO_DETAIL_CHECK(detail::check_range("balance", opt.balance, 0.0, 1.0));
+    if (!std::isnan(opt.findability_target))
+        CAMO_DETAIL_CHECK(detail::check_range("findability_target", opt.findability_target, -1.0, 2.0));
+    if (!std::isnan(opt.clue)) CAMO_DETAIL_CHECK(detail::check_range("clue", opt.clue, 0.0, 100.0));
+    if (opt.max_tries < 1 || opt.max_tries > 32)
+        return detail::error(Errc::invalid_argument, "max_tries = ", opt.max_tries, " is not allowed: must be in [1, 32]");
+    CAMO_DETAIL_CHECK(detail::check_findability_options(opt.findability));
+    if (opt.levels < 2 || opt.levels > 64)
+        return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
+    if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+    if (opt.outline_blend < 0 || opt.outline_blend > 64)
+        return detail::error(Errc::invalid_argument, "outline_blend = ", opt.outline_blend, " is not allowed: must be in [0, 64] pixels");
+    if (scene.figures.size() > 255)
+        return detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
+                             " figures: at most 255 fit the 8-bit answer key");
+    for (std::size_t i = 0; i < scene.figures.size(); ++i)
+        CAMO_DETAIL_CHECK(detail::check_pipeline_figure(scene.figures[i], i, opt));
+    return Status();
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_PIPELINE_CHECKS_HPP

@@ -1,0 +1,243 @@
+// camo - Session::run()'s steps: luminance, distractors, synthesis, outline blend, difficulty loop, scores.
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+#ifndef CAMO_DETAIL_SESSION_RUN_HPP
+#define CAMO_DETAIL_SESSION_RUN_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/session_run.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+CAMO_NAMESPACE_BEGIN
+
+inline Expected<Result> Session::run() { return detail::raise(run_impl()); }
+
+inline Expected<Result> Session::run_impl() {
+    detail::Progress progress(&opt_.progress);
+    detail::StageClock clock;
+    Result res;
+    Report& rep = res.report;
+    const double pre_ms = start_report(rep);
+    Image<float> target = Image<float>::copy_of(bg_map_.cview());
+    CAMO_DETAIL_CHECK(run_luminance(progress, target, rep));
+    rep.timings_ms.push_back({"luminance", clock.lap()});
+    SynthesisResult sr;
+    CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
+    if (opt_.outline_blend > 0) {
+        CAMO_DETAIL_CHECK(progress.report("blend", 0.0));
+        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
+        rep.timings_ms.push_back({"blend", clock.lap()});
+    }
+    CAMO_DETAIL_CHECK(run_difficulty(progress, clock, sr.image, rep));
+    CAMO_DETAIL_CHECK(run_quality(progress, clock, sr.image, rep));
+
+    // result
+    res.image = std::move(sr.image);
+    res.provenance = std::move(sr.provenance);
+    res.answer_key = Image<std::uint8_t>::copy_of(answer_key_.cview());
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        FigureKey k;
+        k.id = int(i + 1);
+        k.bbox = placed_[i].bbox;
+        k.outline = outlines_[i];
+        res.figures.push_back(std::move(k));
+    }
+    if (opt_.stage_images) CAMO_DETAIL_CHECK(add_stage_images(target, sr, res));
+    res.target_map = std::move(target);
+    rep.timings_ms.push_back({"composite", clock.lap()});
+    rep.total_ms = pre_ms + clock.total();
+    CAMO_DETAIL_CHECK(progress.report("done", 1.0));
+    first_run_ = false;
+    return res;
+}
+
+inline double Session::start_report(Report& rep) const {
+    rep.width = W_;
+    rep.height = H_;
+    rep.seed = opt_.seed;
+    double pre_ms = 0;
+    if (first_run_)
+        for (const auto& t : prepare_ms_) {
+            rep.timings_ms.push_back(t);
+            pre_ms += t.second;
+        }
+    rep.background_segments = bg_seg_.size();
+    rep.background_levels = bg_full_.quant.values;
+    rep.warnings = prepare_warnings_;
+    return pre_ms;
+}
+
+inline Status Session::run_luminance(detail::Progress& progress, Image<float>& target, Report& rep) {
+    // luminance optimisation per figure
+    // (solved in place: the swap reads only the prepared graph and overwrites its own results)
+    std::vector<FigureLuminance>& lum = prepared_;
+    for (std::size_t i = 0; i < lum.size(); ++i) {
+        CAMO_DETAIL_CHECK(progress.report("luminance", double(i) / double(lum.size())));
+        const PresetChoice choice = choose_preset(specs_[i], opt_);
+        LuminanceOptions lo = detail::luminance_options(choice, opt_);
+        lo.progress = opt_.progress;
+        CAMO_DETAIL_CHECK(solve_luminance(lum[i], lo));
+        const FigureLuminance& fl = lum[i];
+        const PlacedFigure& pf = placed_[i];
+        for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
+            for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
+                const std::int32_t id = fl.segmentation.labels.at(x, y);
+                if (id >= 0 && pf.mask.at(x, y)) target.at(x, y) = fl.assigned[std::size_t(id)];
+            }
+        // distracting segments: background segments under the figure pasted onto its map (the
+        // seed depends on the scene's seed and the figure only, so easy's are a subset of
+        // medium's, medium's of hard's)
+        DistractorOptions d = opt_.distractors;
+        d.ratio = choice.distractor_ratio;
+        d.seed = opt_.seed * 0x9E3779B97F4A7C15ull + std::uint64_t(i) + 1;
+        // automatic key features, for a figure meant to be found at once: no distractor reaches
+        // them at all (a crack across the eyes cuts a face apart even if the eyes are left);
+        // harder levels keep only the features' own pixels clear
+        if (critical_auto_[i] && choice.preset.rank > 0) d.skip_segments_touching_critical = true;
+        DistractorPlan plan;
+        CAMO_DETAIL_ASSIGN(plan, plan_distractors(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
+        std::size_t changed = 0;
+        CAMO_DETAIL_ASSIGN(changed, apply_distractors(plan, bg_full_, target.view()));
+        rep.figures.push_back(figure_report(i, choice, plan, changed));
+    }
+    if (opt_.map_clue)
+        for (std::size_t i = 0; i < lum.size(); ++i) {
+            if (find_[i].empty()) continue;
+            const PresetChoice choice = choose_preset(specs_[i], opt_);
+            if (choice.closed_loop) CAMO_DETAIL_CHECK(map_clue(i, choice, target));
+        }
+    return Status();
+}
+
+inline FigureReport Session::figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
+                                           std::size_t changed) const {
+    const FigureLuminance& fl = prepared_[i];
+    const PlacedFigure& pf = placed_[i];
+    FigureReport fr;
+    fr.name = specs_[i].name;
+    fr.bbox = pf.bbox;
+    fr.placement = specs_[i].at;
+    fr.distractor_candidates = plan.candidates.size();
+    fr.distractors_chosen = plan.chosen.size();
+    fr.distractor_pixels = changed;
+    fr.critical_pixels = critical_count_[i];
+    fr.critical_auto = critical_auto_[i] != 0;
+    fr.warped = warp_[i].first;
+    fr.crossing_before = warp_[i].second.first;
+    fr.crossing_after = warp_[i].second.second;
+    fr.difficulty = choice.name;
+    fr.lambda = fl.lambda;
+    fr.balance = choice.balanced ? choice.balance : -1.0;
+    fr.distractor_ratio = choice.distractor_ratio;
+    fr.figure_segments = fl.segmentation.size();
+    fr.background_segments = fl.background_segments_used;
+    fr.immersion_edges = fl.graph.immersion.size();
+    fr.standout_edges = fl.graph.standout.size();
+    fr.energy_original = fl.energy_original;
+    fr.energy_initial = fl.energy_initial;
+    fr.energy_final = fl.energy_final;
+    fr.swap_sweeps = fl.labeling.sweeps;
+    fr.swap_moves = fl.labeling.moves_accepted;
+    return fr;
+}
+
+inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& target, detail::StageClock& clock,
+                                                        Report& rep) {
+    SynthesisOptions syo = opt_.synthesis;
+    syo.parallel = opt_.parallel;
+    syo.seed = opt_.seed;
+    syo.progress = opt_.progress;
+    syo.stage_images = opt_.stage_images;
+    SynthesisInput sin;
+    sin.background_rgb = bg_rgb_.cview();
+    sin.background_lab = bg_lab_.cview();
+    sin.background_map = bg_map_.cview();
+    sin.target_map = target.cview();
+    sin.region = region_.cview();
+    if (!db_valid_) {
+        CAMO_DETAIL_ASSIGN(db_, build_patch_database(sin, syo));
+        db_valid_ = true;
+        rep.timings_ms.push_back({"database", clock.lap()});
+    }
+    SynthesisResult sr;
+    CAMO_DETAIL_ASSIGN(sr, synthesize(sin, syo, &db_));
+    rep.timings_ms.push_back({"synthesis", clock.lap()});
+    rep.database_rows = sr.database_rows;
+    rep.clusters = sr.clusters;
+    rep.mean_match_distance = sr.mean_match_distance;
+    rep.scaffold_patches = sr.scaffold_patches;
+    rep.interior_patches = sr.interior_patches;
+    rep.coherent_patches = sr.coherent_patches;
+    return sr;
+}
+
+inline Status Session::run_difficulty(detail::Progress& progress, detail::StageClock& clock, Image<std::uint8_t>& img,
+                                      Report& rep) {
+    // difficulty as a target: each figure's clue amplitude (closed loop) or the given one. After
+    // the outline blend: the clue is zero on the outline, so the blended seam stays as it is.
+    bool any_find = false;
+    for (const FindabilityContext& fc : find_) any_find = any_find || !fc.empty();
+    if (!any_find) return Status();
+    CAMO_DETAIL_CHECK(progress.report("findability", 0.0));
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        if (find_[i].empty()) continue;
+        CAMO_DETAIL_CHECK(choose_clue(i, choose_preset(specs_[i], opt_), img, rep.figures[i], rep.warnings));
+    }
+    rep.timings_ms.push_back({"difficulty loop", clock.lap()});
+
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        FigureReport& fr = rep.figures[i];
+        if (find_[i].empty()) continue;
+        CAMO_DETAIL_ASSIGN(fr.findability, find_[i].score_rgb(img.cview(), region_box_));
+        fr.has_findability = true;
+        if (fr.closed_loop) {
+            const Findability& f = fr.findability;
+            fr.band_reached = f.normalised >= fr.band_low && f.normalised <= fr.band_high &&
+                              !(fr.band_rank > 0 && f.rank > 1) && !(fr.band_rank < 0 && f.rank == 1);
+        }
+    }
+    rep.timings_ms.push_back({"findability", clock.lap()});
+    return Status();
+}
+
+inline Status Session::run_quality(detail::Progress& progress, detail::StageClock& clock,
+                                   const Image<std::uint8_t>& img, Report& rep) {
+    // quality scores per figure
+    if (!opt_.quality_scores) return Status();
+    CAMO_DETAIL_CHECK(progress.report("quality", 0.0));
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        // (reads only its crop; the pixels the synthesis left as they were take the background's Lab)
+        QualityScores q;
+        CAMO_DETAIL_ASSIGN(q, quality_[i].score(img.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        rep.figures[i].has_quality = true;
+        rep.figures[i].quality = q;
+    }
+    rep.timings_ms.push_back({"quality", clock.lap()});
+    return Status();
+}
+
+/// Runs the whole pipeline. Errors as everywhere (camo::Error, or the Status in no-exceptions
+/// mode); a cancelled run returns Errc::cancelled and no partial result.
+inline Expected<Result> camouflage(const Scene& scene, const Options& opt) {
+    Session s;
+    CAMO_TRY_ASSIGN(s, Session::create(scene, opt));
+    return s.run();
+}
+
+/// camouflage() that never throws: errors come back in the Expected in both modes.
+inline Expected<Result> try_camouflage(const Scene& scene, const Options& opt) {
+#if !CAMO_NOEXCEPTION
+    try {
+        return camouflage(scene, opt);
+    } catch (const Error& e) {
+        return e.status();
+    }
+#else
+    return camouflage(scene, opt);
+#endif
+}
+
+CAMO_NAMESPACE_END
+
+#endif  // CAMO_DETAIL_SESSION_RUN_HPP
