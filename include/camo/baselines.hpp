@@ -82,6 +82,19 @@ struct PoissonOptions {
     Limits limits;               ///< the background's size is checked against these
 };
 
+/// Checks every rule of PoissonOptions (returns the error, never raises). The field is named
+/// "prefix.field" (just "field" for an empty prefix); poisson_clone() checks with "options".
+inline Status check(const PoissonOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    if (o.max_iterations < 1)
+        return detail::error(Errc::invalid_argument, p, "max_iterations = ", o.max_iterations,
+                             " is not allowed: must be at least 1");
+    if (!std::isfinite(o.tolerance) || !(o.tolerance > 0) || !(o.tolerance < 1))
+        return detail::error(Errc::invalid_argument, p, "tolerance = ", detail::num(o.tolerance),
+                             " is not allowed: must be a finite number in (0, 1)");
+    return Status();
+}
+
 struct TextureTransferOptions {
     int patch = 15;                      ///< block side, 3..64
     int overlap = 5;                     ///< overlap of neighbouring blocks, 0..patch/2
@@ -91,6 +104,25 @@ struct TextureTransferOptions {
     std::uint64_t seed = 1;
     Limits limits;                       ///< the background's size is checked against these
 };
+
+/// Checks every rule of TextureTransferOptions that does not depend on the images (returns the
+/// error, never raises; texture_transfer() also needs a background of at least patch x patch).
+/// The field is named "prefix.field" (just "field" for an empty prefix); texture_transfer()
+/// checks with "options".
+inline Status check(const TextureTransferOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    if (o.patch < 3 || o.patch > 64)
+        return detail::error(Errc::invalid_argument, p, "patch = ", o.patch, " is not allowed: must be in [3, 64]");
+    if (o.overlap < 0 || o.overlap > o.patch / 2)
+        return detail::error(Errc::invalid_argument, p, "overlap = ", o.overlap,
+                             " is not allowed: must be in [0, patch/2] = [0, ", o.patch / 2, "]");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "correspondence_weight").c_str(), o.correspondence_weight, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "tolerance").c_str(), o.tolerance, 0.0, 10.0));
+    if (o.max_candidates < 1)
+        return detail::error(Errc::invalid_argument, p, "max_candidates = ", o.max_candidates,
+                             " is not allowed: must be at least 1");
+    return Status();
+}
 
 namespace detail {
 
@@ -329,15 +361,21 @@ inline float boundary_cut(const std::vector<float>& cost, int len, int band, std
 
 }  // namespace detail
 
-/// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask. The background's
-/// size is checked against `lim`.
-inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8_t>& background,
-                                                 const ConstImageView<std::uint8_t>& figure,
-                                                 const ConstImageView<std::uint8_t>& mask, double alpha = 0.5,
-                                                 const Limits& lim = Limits()) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, lim));
-    CAMO_TRY(detail::check_range("alpha", alpha, 0.0, 1.0));
-    Image<std::uint8_t> out = detail::rgb_copy(background);
+namespace detail {
+
+/// The argument checks of alpha_blend() (returned, never raised).
+inline Status check_alpha_blend_args(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+                                     const ConstImageView<std::uint8_t>& mask, double alpha, const Limits& lim) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, lim));
+    CAMO_DETAIL_CHECK(check_range("alpha", alpha, 0.0, 1.0));
+    return Status();
+}
+
+/// The engine of alpha_blend() (arguments checked by check_alpha_blend_args).
+inline Expected<Image<std::uint8_t>> alpha_blend_impl(const ConstImageView<std::uint8_t>& background,
+                                                      const ConstImageView<std::uint8_t>& figure,
+                                                      const ConstImageView<std::uint8_t>& mask, double alpha) {
+    Image<std::uint8_t> out = rgb_copy(background);
     const float a = static_cast<float>(alpha);
     for (int y = 0; y < background.height(); ++y)
         for (int x = 0; x < background.width(); ++x) {
@@ -349,22 +387,23 @@ inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8
     return out;
 }
 
-/// Seamless cloning (Perez et al. 2003); see the header comment for the equations.
-inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uint8_t>& background,
-                                                   const ConstImageView<std::uint8_t>& figure,
-                                                   const ConstImageView<std::uint8_t>& mask,
-                                                   const PoissonOptions& options = {}) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, options.limits));
-    CAMO_TRY(detail::check_not_full(mask));
-    if (options.max_iterations < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.max_iterations = ", options.max_iterations,
-                                           " is not allowed: must be at least 1"));
-    if (!std::isfinite(options.tolerance) || !(options.tolerance > 0) || !(options.tolerance < 1))
-        return detail::raise(detail::error(Errc::invalid_argument, "options.tolerance = ", detail::num(options.tolerance),
-                                           " is not allowed: must be a finite number in (0, 1)"));
+/// The argument checks of poisson_clone() (returned, never raised).
+inline Status check_poisson_clone_args(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+                                       const ConstImageView<std::uint8_t>& mask, const PoissonOptions& options) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, options.limits));
+    CAMO_DETAIL_CHECK(check_not_full(mask));
+    CAMO_DETAIL_CHECK(check(options, "options"));
+    return Status();
+}
+
+/// The engine of poisson_clone() (arguments checked by check_poisson_clone_args).
+inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std::uint8_t>& background,
+                                                        const ConstImageView<std::uint8_t>& figure,
+                                                        const ConstImageView<std::uint8_t>& mask,
+                                                        const PoissonOptions& options) {
     const int W = background.width(), H = background.height();
-    const detail::PoissonSystem sys = detail::poisson_system(mask);
-    Image<std::uint8_t> out = detail::rgb_copy(background);
+    const PoissonSystem sys = poisson_system(mask);
+    Image<std::uint8_t> out = rgb_copy(background);
     const std::size_t N = background.pixel_count();
     std::vector<double> guide(N), bnd(N), x;
     for (int c = 0; c < 3; ++c) {
@@ -374,13 +413,368 @@ inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uin
                 guide[i] = figure.at(xx, y, c);
                 bnd[i] = background.at(xx, y, c);
             }
-        (void)detail::poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
+        (void)poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
         for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
             const int p = sys.pixel[k];
             out.at(p % W, p / W, c) = to_u8(static_cast<float>(x[k]));
         }
     }
     return out;
+}
+
+/// The argument checks of texture_transfer() (returned, never raised): the images, the options
+/// and a background of at least patch x patch.
+inline Status check_texture_transfer_args(const ConstImageView<std::uint8_t>& background,
+                                          const ConstImageView<std::uint8_t>& figure,
+                                          const ConstImageView<std::uint8_t>& mask, const TextureTransferOptions& o) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, o.limits));
+    CAMO_DETAIL_CHECK(check_not_full(mask));
+    CAMO_DETAIL_CHECK(check(o, "options"));
+    const int W = background.width(), H = background.height(), P = o.patch;
+    if (P > W || P > H)
+        return error(Errc::invalid_argument, "options.patch = ", P, " is not allowed: the ", W, "x", H,
+                     " background has no window of that size");
+    return Status();
+}
+
+/// The state of one texture_transfer() run (image quilting; see the header comment), its steps
+/// in the order run() calls them. Arguments checked by check_texture_transfer_args.
+struct TextureTransferEngine {
+    const ConstImageView<std::uint8_t>& background;
+    const ConstImageView<std::uint8_t>& figure;
+    const ConstImageView<std::uint8_t>& mask;
+    const TextureTransferOptions& o;
+    const int W, H, P;
+    const std::size_t UW;
+    std::vector<std::int32_t> mi;    // mask integral image, (W + 1) x (H + 1)
+    std::vector<std::int32_t> cand;  // top-left corners y*W+x of the candidate source windows
+    Image<float> bglab;              // background Lab
+    std::vector<float> bgL;          // background L*
+    Rect bb;                         // the figure's box
+    std::size_t BW = 0, BN = 0;
+    std::vector<float> tgt, canvas;  // over bb: target L*, canvas Lab
+    std::vector<std::uint8_t> filled;
+    std::vector<std::int32_t> prov;
+    // per block
+    std::vector<int> fdx, fdy;        // filled pixels of the block (offsets)
+    std::vector<float> fval;          // their canvas Lab
+    std::vector<std::pair<float, std::int32_t>> near;
+    std::vector<float> err, cost, cum;
+    std::vector<int> vseam, hseam;
+
+    TextureTransferEngine(const ConstImageView<std::uint8_t>& background_, const ConstImageView<std::uint8_t>& figure_,
+                          const ConstImageView<std::uint8_t>& mask_, const TextureTransferOptions& o_)
+        : background(background_), figure(figure_), mask(mask_), o(o_), W(background_.width()),
+          H(background_.height()), P(o_.patch), UW(static_cast<std::size_t>(background_.width())) {}
+
+    std::int32_t& mref(int x, int y) { return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)]; }
+    std::int32_t mask_sum(int x, int y, int w, int h) {
+        return mref(x + w, y + h) - mref(x, y + h) - mref(x + w, y) + mref(x, y);
+    }
+
+    Expected<Image<std::uint8_t>> run(Image<std::int32_t>* provenance) {
+        build_mask_integral();
+        CAMO_DETAIL_CHECK(choose_candidates());
+        CAMO_DETAIL_CHECK(build_planes());
+        CAMO_DETAIL_CHECK(fill_blocks());
+        return compose(provenance);
+    }
+
+    /// 1. Mask integral image: source windows must not touch the mask.
+    void build_mask_integral() {
+        mi.assign((UW + 1) * (static_cast<std::size_t>(H) + 1), 0);
+        for (int y = 0; y < H; ++y) {
+            std::int32_t row = 0;
+            for (int x = 0; x < W; ++x) {
+                row += mask.at(x, y) ? 1 : 0;
+                mref(x + 1, y + 1) = mref(x + 1, y) + row;
+            }
+        }
+    }
+
+    /// 2. The candidate windows: those outside the mask whose corner lies on the smallest
+    /// stride grid that leaves at most max_candidates of them.
+    Status choose_candidates() {
+        std::vector<std::int32_t> valid;  // top-left corners y*W+x of windows outside the mask
+        for (int y = 0; y + P <= H; ++y)
+            for (int x = 0; x + P <= W; ++x)
+                if (mask_sum(x, y, P, P) == 0) valid.push_back(y * W + x);
+        if (valid.empty())
+            return error(Errc::empty_input, "no ", P, "x", P,
+                         " window of the background lies outside the mask: there is no texture to "
+                         "transfer (use a smaller options.patch or a smaller figure)");
+        for (int stride = 1;; ++stride) {
+            cand.clear();
+            for (const std::int32_t v : valid)
+                if ((v % W) % stride == 0 && (v / W) % stride == 0) cand.push_back(v);
+            if (cand.size() <= static_cast<std::size_t>(o.max_candidates) || cand.size() <= 1) break;
+        }
+        if (cand.empty()) cand.push_back(valid.front());
+        return Status();
+    }
+
+    /// 3. Planes: background Lab, background L*, target L* over the figure's box.
+    Status build_planes() {
+        CAMO_DETAIL_ASSIGN(bglab, to_lab(background, o.limits));
+        bgL.resize(background.pixel_count());
+        for (std::size_t i = 0; i < bgL.size(); ++i) bgL[i] = bglab.data()[3 * i];
+        bb = mask_bbox(mask);
+        BW = static_cast<std::size_t>(bb.w);
+        BN = BW * static_cast<std::size_t>(bb.h);
+        Image<float> figL;
+        CAMO_DETAIL_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits));
+        tgt.assign(BN, 0.0f);
+        canvas.assign(3 * BN, 0.0f);
+        filled.assign(BN, 0);
+        prov.assign(BN, -1);
+        for (int y = 0; y < bb.h; ++y)
+            for (int x = 0; x < bb.w; ++x) {
+                const int gx = bb.x + x, gy = bb.y + y;
+                tgt[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)] =
+                    mask.at(gx, gy) ? figL.at(x, y) : bgL[static_cast<std::size_t>(gy) * UW + static_cast<std::size_t>(gx)];
+            }
+        return Status();
+    }
+
+    /// 4. The blocks in raster order, patch - overlap apart (blocks without a mask pixel are
+    /// skipped): each one's source window chosen, cut along the overlaps and pasted.
+    Status fill_blocks() {
+        Rng rng(o.seed);
+        const int step = P - o.overlap;
+        for (int ty = bb.y; ty < bb.bottom(); ty += step)
+            for (int tx = bb.x; tx < bb.right(); tx += step) {
+                const int pw = std::min(P, bb.right() - tx), ph = std::min(P, bb.bottom() - ty);
+                if (mask_sum(tx, ty, pw, ph) == 0) continue;
+                const int ox = tx - bb.x, oy = ty - bb.y;  // block origin in the box
+                gather_filled(ox, oy, pw, ph);
+                std::int32_t chosen = 0;
+                CAMO_DETAIL_CHECK(choose_source(ox, oy, pw, ph, rng, chosen));
+                const int sx = chosen % W, sy = chosen / W;
+                const std::size_t nf = fdx.size();
+                const bool left = tx > bb.x && o.overlap > 0 && nf > 0;
+                const bool top = ty > bb.y && o.overlap > 0 && nf > 0;
+                boundary_cuts(pw, ph, sx, sy, left, top);
+                paste(ox, oy, pw, ph, sx, sy, left, top);
+            }
+        return Status();
+    }
+
+    /// 4a. The already-filled pixels of the block at (ox, oy) in the box and their canvas Lab.
+    void gather_filled(int ox, int oy, int pw, int ph) {
+        fdx.clear();
+        fdy.clear();
+        fval.clear();
+        for (int dy = 0; dy < ph; ++dy)
+            for (int dx = 0; dx < pw; ++dx) {
+                const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
+                if (!filled[i]) continue;
+                fdx.push_back(dx);
+                fdy.push_back(dy);
+                fval.insert(fval.end(), canvas.begin() + static_cast<std::ptrdiff_t>(3 * i),
+                            canvas.begin() + static_cast<std::ptrdiff_t>(3 * i + 3));
+            }
+    }
+
+    /// 4b. The error of every candidate (stopping early above (1 + tolerance) times the best so
+    /// far), then one drawn uniformly among those within (1 + tolerance) of the best.
+    Status choose_source(int ox, int oy, int pw, int ph, Rng& rng, std::int32_t& chosen) {
+        const float wcorr = static_cast<float>(o.correspondence_weight);
+        const float tol = static_cast<float>(1.0 + o.tolerance);
+        const std::size_t nf = fdx.size();
+        const float wc = (nf ? wcorr : 1.0f) / static_cast<float>(pw * ph);
+        const float wo = nf ? (1.0f - wcorr) / static_cast<float>(nf) : 0.0f;
+        float best = std::numeric_limits<float>::infinity();
+        near.clear();
+        for (const std::int32_t c : cand) {
+            const int sx = c % W, sy = c / W;
+            const float thr = tol * best;
+            float e = 0;
+            bool out = false;
+            for (int dy = 0; dy < ph && !out; ++dy) {
+                const float* s = bgL.data() + static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx);
+                const float* t = tgt.data() + static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox);
+                float r = 0;
+                for (int dx = 0; dx < pw; ++dx) {
+                    const float d = s[dx] - t[dx];
+                    r += d * d;
+                }
+                e += wc * r;
+                out = e > thr;
+            }
+            for (std::size_t k = 0; k < nf && !out; k += 16) {
+                float r = 0;
+                const std::size_t kend = std::min(nf, k + 16);
+                for (std::size_t m = k; m < kend; ++m) {
+                    const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW +
+                                                         static_cast<std::size_t>(sx + fdx[m]));
+                    const float* v = fval.data() + 3 * m;
+                    const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
+                    r += d0 * d0 + d1 * d1 + d2 * d2;
+                }
+                e += wo * r;
+                out = e > thr;
+            }
+            if (out) continue;
+            near.emplace_back(e, c);
+            best = std::min(best, e);
+        }
+        std::size_t keep = 0;
+        for (const auto& q : near)
+            if (q.first <= tol * best) near[keep++] = q;
+        if (keep == 0) return error(Errc::internal, "texture_transfer: no candidate kept for a block");
+        chosen = near[static_cast<std::size_t>(rng.below(keep))].second;
+        return Status();
+    }
+
+    /// 4c. Minimum-error boundary cuts through the overlaps (squared Lab error; unfilled = 0):
+    /// vseam in the left one, hseam in the top one.
+    void boundary_cuts(int pw, int ph, int sx, int sy, bool left, bool top) {
+        const std::size_t nf = fdx.size();
+        const std::size_t upw = static_cast<std::size_t>(pw), uph = static_cast<std::size_t>(ph);
+        err.assign(upw * uph, 0.0f);
+        for (std::size_t m = 0; m < nf; ++m) {
+            const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW + static_cast<std::size_t>(sx + fdx[m]));
+            const float* v = fval.data() + 3 * m;
+            const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
+            err[static_cast<std::size_t>(fdy[m]) * upw + static_cast<std::size_t>(fdx[m])] = d0 * d0 + d1 * d1 + d2 * d2;
+        }
+        if (left) {
+            const int band = std::min(o.overlap, pw);
+            cost.resize(uph * static_cast<std::size_t>(band));
+            for (int i = 0; i < ph; ++i)
+                for (int j = 0; j < band; ++j)
+                    cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(i) * upw + static_cast<std::size_t>(j)];
+            boundary_cut(cost, ph, band, cum, vseam);
+        }
+        if (top) {
+            const int band = std::min(o.overlap, ph);
+            cost.resize(upw * static_cast<std::size_t>(band));
+            for (int i = 0; i < pw; ++i)
+                for (int j = 0; j < band; ++j)
+                    cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(j) * upw + static_cast<std::size_t>(i)];
+            boundary_cut(cost, pw, band, cum, hseam);
+        }
+    }
+
+    /// 4d. Copies the source window (sx, sy) onto the block's unfilled pixels and onto its
+    /// filled ones beyond the cuts.
+    void paste(int ox, int oy, int pw, int ph, int sx, int sy, bool left, bool top) {
+        for (int dy = 0; dy < ph; ++dy)
+            for (int dx = 0; dx < pw; ++dx) {
+                const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
+                const bool take = !filled[i] || ((!left || dx >= vseam[static_cast<std::size_t>(dy)]) &&
+                                                 (!top || dy >= hseam[static_cast<std::size_t>(dx)]));
+                if (!take) continue;
+                const std::size_t src = static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx + dx);
+                for (int k = 0; k < 3; ++k) canvas[3 * i + static_cast<std::size_t>(k)] = bglab.data()[3 * src + static_cast<std::size_t>(k)];
+                prov[i] = static_cast<std::int32_t>(src);
+                filled[i] = 1;
+            }
+    }
+
+    /// 5. The composite: the background with every mask pixel copied from its source pixel;
+    /// the provenance image if asked for.
+    Expected<Image<std::uint8_t>> compose(Image<std::int32_t>* provenance) {
+        Image<std::uint8_t> out = rgb_copy(background);
+        Image<std::int32_t> pv;
+        if (provenance) {
+            CAMO_DETAIL_ASSIGN(pv, Image<std::int32_t>::create(W, H, 1, -1, o.limits));
+        }
+        for (int y = 0; y < bb.h; ++y)
+            for (int x = 0; x < bb.w; ++x) {
+                const int gx = bb.x + x, gy = bb.y + y;
+                if (!mask.at(gx, gy)) continue;
+                const std::int32_t src = prov[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)];
+                if (src < 0)
+                    return error(Errc::internal, "texture_transfer: mask pixel (", gx, ", ", gy, ") left unfilled");
+                for (int c = 0; c < 3; ++c) out.at(gx, gy, c) = background.at(src % W, src / W, c);
+                if (provenance) pv.at(gx, gy) = src;
+            }
+        if (provenance) *provenance = std::move(pv);
+        return out;
+    }
+};
+
+/// The engine of texture_transfer() (arguments checked by check_texture_transfer_args).
+inline Expected<Image<std::uint8_t>> texture_transfer_impl(const ConstImageView<std::uint8_t>& background,
+                                                           const ConstImageView<std::uint8_t>& figure,
+                                                           const ConstImageView<std::uint8_t>& mask,
+                                                           const TextureTransferOptions& options,
+                                                           Image<std::int32_t>* provenance) {
+    TextureTransferEngine e(background, figure, mask, options);
+    return e.run(provenance);
+}
+
+/// The argument checks of poisson_texture(): poisson_clone()'s, then texture_transfer()'s
+/// (the cloned composite passes the figure's checks whenever the figure does).
+inline Status check_poisson_texture_args(const ConstImageView<std::uint8_t>& background,
+                                         const ConstImageView<std::uint8_t>& figure,
+                                         const ConstImageView<std::uint8_t>& mask, const PoissonOptions& poisson,
+                                         const TextureTransferOptions& transfer) {
+    CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, poisson));
+    CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, transfer));
+    return Status();
+}
+
+/// The engine of poisson_texture() (arguments checked by check_poisson_texture_args).
+inline Expected<Image<std::uint8_t>> poisson_texture_impl(const ConstImageView<std::uint8_t>& background,
+                                                          const ConstImageView<std::uint8_t>& figure,
+                                                          const ConstImageView<std::uint8_t>& mask,
+                                                          const PoissonOptions& poisson,
+                                                          const TextureTransferOptions& transfer,
+                                                          Image<std::int32_t>* provenance) {
+    Image<std::uint8_t> cloned;
+    CAMO_DETAIL_ASSIGN(cloned, poisson_clone_impl(background, figure, mask, poisson));
+    return texture_transfer_impl(background, cloned.cview(), mask, transfer, provenance);
+}
+
+/// The engine of run_baseline(): the chosen baseline's argument checks, then its engine.
+inline Expected<Image<std::uint8_t>> run_baseline_impl(Baseline which, const ConstImageView<std::uint8_t>& background,
+                                                       const ConstImageView<std::uint8_t>& figure,
+                                                       const ConstImageView<std::uint8_t>& mask, std::uint64_t seed,
+                                                       const Limits& lim) {
+    TextureTransferOptions t;
+    t.seed = seed;
+    t.limits = lim;
+    PoissonOptions p;
+    p.limits = lim;
+    switch (which) {
+        case Baseline::alpha:
+            CAMO_DETAIL_CHECK(check_alpha_blend_args(background, figure, mask, 0.5, lim));
+            return alpha_blend_impl(background, figure, mask, 0.5);
+        case Baseline::poisson:
+            CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, p));
+            return poisson_clone_impl(background, figure, mask, p);
+        case Baseline::texture_transfer:
+            CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, t));
+            return texture_transfer_impl(background, figure, mask, t, nullptr);
+        case Baseline::poisson_texture:
+            CAMO_DETAIL_CHECK(check_poisson_texture_args(background, figure, mask, p, t));
+            return poisson_texture_impl(background, figure, mask, p, t, nullptr);
+    }
+    return error(Errc::invalid_argument, "baseline = ", static_cast<int>(which),
+                 " is not allowed: must be a camo::Baseline value");
+}
+
+}  // namespace detail
+
+/// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask. The background's
+/// size is checked against `lim`.
+inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8_t>& background,
+                                                 const ConstImageView<std::uint8_t>& figure,
+                                                 const ConstImageView<std::uint8_t>& mask, double alpha = 0.5,
+                                                 const Limits& lim = Limits()) {
+    CAMO_TRY(detail::check_alpha_blend_args(background, figure, mask, alpha, lim));
+    return detail::raise(detail::alpha_blend_impl(background, figure, mask, alpha));
+}
+
+/// Seamless cloning (Perez et al. 2003); see the header comment for the equations.
+inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uint8_t>& background,
+                                                   const ConstImageView<std::uint8_t>& figure,
+                                                   const ConstImageView<std::uint8_t>& mask,
+                                                   const PoissonOptions& options = {}) {
+    CAMO_TRY(detail::check_poisson_clone_args(background, figure, mask, options));
+    return detail::raise(detail::poisson_clone_impl(background, figure, mask, options));
 }
 
 /// Image quilting texture transfer (Efros and Freeman 2001); see the header comment. If
@@ -391,204 +785,8 @@ inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::
                                                       const ConstImageView<std::uint8_t>& mask,
                                                       const TextureTransferOptions& options = {},
                                                       Image<std::int32_t>* provenance = nullptr) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, options.limits));
-    CAMO_TRY(detail::check_not_full(mask));
-    const TextureTransferOptions& o = options;
-    if (o.patch < 3 || o.patch > 64)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.patch = ", o.patch,
-                                           " is not allowed: must be in [3, 64]"));
-    if (o.overlap < 0 || o.overlap > o.patch / 2)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.overlap = ", o.overlap,
-                                           " is not allowed: must be in [0, patch/2] = [0, ", o.patch / 2, "]"));
-    CAMO_TRY(detail::check_range("options.correspondence_weight", o.correspondence_weight, 0.0, 1.0));
-    CAMO_TRY(detail::check_range("options.tolerance", o.tolerance, 0.0, 10.0));
-    if (o.max_candidates < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.max_candidates = ", o.max_candidates,
-                                           " is not allowed: must be at least 1"));
-    const int W = background.width(), H = background.height(), P = o.patch;
-    if (P > W || P > H)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.patch = ", P, " is not allowed: the ", W, "x",
-                                           H, " background has no window of that size"));
-    const std::size_t UW = static_cast<std::size_t>(W);
-
-    // Mask integral image: source windows must not touch the mask.
-    std::vector<std::int32_t> mi((UW + 1) * (static_cast<std::size_t>(H) + 1), 0);
-    auto mref = [&](int x, int y) -> std::int32_t& { return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)]; };
-    for (int y = 0; y < H; ++y) {
-        std::int32_t row = 0;
-        for (int x = 0; x < W; ++x) {
-            row += mask.at(x, y) ? 1 : 0;
-            mref(x + 1, y + 1) = mref(x + 1, y) + row;
-        }
-    }
-    auto mask_sum = [&](int x, int y, int w, int h) {
-        return mref(x + w, y + h) - mref(x, y + h) - mref(x + w, y) + mref(x, y);
-    };
-    std::vector<std::int32_t> valid;  // top-left corners y*W+x of windows outside the mask
-    for (int y = 0; y + P <= H; ++y)
-        for (int x = 0; x + P <= W; ++x)
-            if (mask_sum(x, y, P, P) == 0) valid.push_back(y * W + x);
-    if (valid.empty())
-        return detail::raise(detail::error(Errc::empty_input, "no ", P, "x", P,
-                                           " window of the background lies outside the mask: there is no texture to "
-                                           "transfer (use a smaller options.patch or a smaller figure)"));
-    std::vector<std::int32_t> cand;
-    for (int stride = 1;; ++stride) {
-        cand.clear();
-        for (const std::int32_t v : valid)
-            if ((v % W) % stride == 0 && (v / W) % stride == 0) cand.push_back(v);
-        if (cand.size() <= static_cast<std::size_t>(o.max_candidates) || cand.size() <= 1) break;
-    }
-    if (cand.empty()) cand.push_back(valid.front());
-
-    // Planes: background Lab, background L*, target L* over the figure's box.
-    Image<float> bglab;
-    CAMO_TRY_ASSIGN(bglab, to_lab(background, o.limits));
-    std::vector<float> bgL(background.pixel_count());
-    for (std::size_t i = 0; i < bgL.size(); ++i) bgL[i] = bglab.data()[3 * i];
-    const Rect bb = mask_bbox(mask);
-    const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
-    Image<float> figL;
-    CAMO_TRY_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits));
-    std::vector<float> tgt(BN), canvas(3 * BN, 0.0f);
-    std::vector<std::uint8_t> filled(BN, 0);
-    std::vector<std::int32_t> prov(BN, -1);
-    for (int y = 0; y < bb.h; ++y)
-        for (int x = 0; x < bb.w; ++x) {
-            const int gx = bb.x + x, gy = bb.y + y;
-            tgt[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)] =
-                mask.at(gx, gy) ? figL.at(x, y) : bgL[static_cast<std::size_t>(gy) * UW + static_cast<std::size_t>(gx)];
-        }
-
-    Rng rng(o.seed);
-    const int step = P - o.overlap;
-    const float wcorr = static_cast<float>(o.correspondence_weight);
-    const float tol = static_cast<float>(1.0 + o.tolerance);
-    std::vector<int> fdx, fdy;        // filled pixels of the block (offsets)
-    std::vector<float> fval;          // their canvas Lab
-    std::vector<std::pair<float, std::int32_t>> near;
-    std::vector<float> err, cost, cum;
-    std::vector<int> vseam, hseam;
-    for (int ty = bb.y; ty < bb.bottom(); ty += step)
-        for (int tx = bb.x; tx < bb.right(); tx += step) {
-            const int pw = std::min(P, bb.right() - tx), ph = std::min(P, bb.bottom() - ty);
-            if (mask_sum(tx, ty, pw, ph) == 0) continue;
-            const int ox = tx - bb.x, oy = ty - bb.y;  // block origin in the box
-            fdx.clear();
-            fdy.clear();
-            fval.clear();
-            for (int dy = 0; dy < ph; ++dy)
-                for (int dx = 0; dx < pw; ++dx) {
-                    const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
-                    if (!filled[i]) continue;
-                    fdx.push_back(dx);
-                    fdy.push_back(dy);
-                    fval.insert(fval.end(), canvas.begin() + static_cast<std::ptrdiff_t>(3 * i),
-                                canvas.begin() + static_cast<std::ptrdiff_t>(3 * i + 3));
-                }
-            const std::size_t nf = fdx.size();
-            const float wc = (nf ? wcorr : 1.0f) / static_cast<float>(pw * ph);
-            const float wo = nf ? (1.0f - wcorr) / static_cast<float>(nf) : 0.0f;
-            float best = std::numeric_limits<float>::infinity();
-            near.clear();
-            for (const std::int32_t c : cand) {
-                const int sx = c % W, sy = c / W;
-                const float thr = tol * best;
-                float e = 0;
-                bool out = false;
-                for (int dy = 0; dy < ph && !out; ++dy) {
-                    const float* s = bgL.data() + static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx);
-                    const float* t = tgt.data() + static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox);
-                    float r = 0;
-                    for (int dx = 0; dx < pw; ++dx) {
-                        const float d = s[dx] - t[dx];
-                        r += d * d;
-                    }
-                    e += wc * r;
-                    out = e > thr;
-                }
-                for (std::size_t k = 0; k < nf && !out; k += 16) {
-                    float r = 0;
-                    const std::size_t kend = std::min(nf, k + 16);
-                    for (std::size_t m = k; m < kend; ++m) {
-                        const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW +
-                                                             static_cast<std::size_t>(sx + fdx[m]));
-                        const float* v = fval.data() + 3 * m;
-                        const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
-                        r += d0 * d0 + d1 * d1 + d2 * d2;
-                    }
-                    e += wo * r;
-                    out = e > thr;
-                }
-                if (out) continue;
-                near.emplace_back(e, c);
-                best = std::min(best, e);
-            }
-            std::size_t keep = 0;
-            for (const auto& q : near)
-                if (q.first <= tol * best) near[keep++] = q;
-            if (keep == 0)
-                return detail::raise(detail::error(Errc::internal, "texture_transfer: no candidate kept for a block"));
-            const std::int32_t chosen = near[static_cast<std::size_t>(rng.below(keep))].second;
-            const int sx = chosen % W, sy = chosen / W;
-
-            // Minimum-error boundary cuts through the overlaps (squared Lab error; unfilled = 0).
-            const std::size_t upw = static_cast<std::size_t>(pw), uph = static_cast<std::size_t>(ph);
-            err.assign(upw * uph, 0.0f);
-            for (std::size_t m = 0; m < nf; ++m) {
-                const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW + static_cast<std::size_t>(sx + fdx[m]));
-                const float* v = fval.data() + 3 * m;
-                const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
-                err[static_cast<std::size_t>(fdy[m]) * upw + static_cast<std::size_t>(fdx[m])] = d0 * d0 + d1 * d1 + d2 * d2;
-            }
-            const bool left = tx > bb.x && o.overlap > 0 && nf > 0;
-            const bool top = ty > bb.y && o.overlap > 0 && nf > 0;
-            if (left) {
-                const int band = std::min(o.overlap, pw);
-                cost.resize(uph * static_cast<std::size_t>(band));
-                for (int i = 0; i < ph; ++i)
-                    for (int j = 0; j < band; ++j)
-                        cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(i) * upw + static_cast<std::size_t>(j)];
-                detail::boundary_cut(cost, ph, band, cum, vseam);
-            }
-            if (top) {
-                const int band = std::min(o.overlap, ph);
-                cost.resize(upw * static_cast<std::size_t>(band));
-                for (int i = 0; i < pw; ++i)
-                    for (int j = 0; j < band; ++j)
-                        cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(j) * upw + static_cast<std::size_t>(i)];
-                detail::boundary_cut(cost, pw, band, cum, hseam);
-            }
-            for (int dy = 0; dy < ph; ++dy)
-                for (int dx = 0; dx < pw; ++dx) {
-                    const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
-                    const bool take = !filled[i] || ((!left || dx >= vseam[static_cast<std::size_t>(dy)]) &&
-                                                     (!top || dy >= hseam[static_cast<std::size_t>(dx)]));
-                    if (!take) continue;
-                    const std::size_t src = static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx + dx);
-                    for (int k = 0; k < 3; ++k) canvas[3 * i + static_cast<std::size_t>(k)] = bglab.data()[3 * src + static_cast<std::size_t>(k)];
-                    prov[i] = static_cast<std::int32_t>(src);
-                    filled[i] = 1;
-                }
-        }
-
-    Image<std::uint8_t> out = detail::rgb_copy(background);
-    Image<std::int32_t> pv;
-    if (provenance) {
-        CAMO_TRY_ASSIGN(pv, Image<std::int32_t>::create(W, H, 1, -1, o.limits));
-    }
-    for (int y = 0; y < bb.h; ++y)
-        for (int x = 0; x < bb.w; ++x) {
-            const int gx = bb.x + x, gy = bb.y + y;
-            if (!mask.at(gx, gy)) continue;
-            const std::int32_t src = prov[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)];
-            if (src < 0)
-                return detail::raise(detail::error(Errc::internal, "texture_transfer: mask pixel (", gx, ", ", gy, ") left unfilled"));
-            for (int c = 0; c < 3; ++c) out.at(gx, gy, c) = background.at(src % W, src / W, c);
-            if (provenance) pv.at(gx, gy) = src;
-        }
-    if (provenance) *provenance = std::move(pv);
-    return out;
+    CAMO_TRY(detail::check_texture_transfer_args(background, figure, mask, options));
+    return detail::raise(detail::texture_transfer_impl(background, figure, mask, options, provenance));
 }
 
 /// Poisson cloning followed by texture transfer with the cloned composite as the target.
@@ -598,9 +796,8 @@ inline Expected<Image<std::uint8_t>> poisson_texture(const ConstImageView<std::u
                                                      const PoissonOptions& poisson = {},
                                                      const TextureTransferOptions& transfer = {},
                                                      Image<std::int32_t>* provenance = nullptr) {
-    Image<std::uint8_t> cloned;
-    CAMO_TRY_ASSIGN(cloned, poisson_clone(background, figure, mask, poisson));
-    return texture_transfer(background, cloned.cview(), mask, transfer, provenance);
+    CAMO_TRY(detail::check_poisson_texture_args(background, figure, mask, poisson, transfer));
+    return detail::raise(detail::poisson_texture_impl(background, figure, mask, poisson, transfer, provenance));
 }
 
 /// One baseline with its default options (texture transfer seeded with `seed`; sizes checked
@@ -609,19 +806,7 @@ inline Expected<Image<std::uint8_t>> run_baseline(Baseline which, const ConstIma
                                                   const ConstImageView<std::uint8_t>& figure,
                                                   const ConstImageView<std::uint8_t>& mask, std::uint64_t seed = 1,
                                                   const Limits& lim = Limits()) {
-    TextureTransferOptions t;
-    t.seed = seed;
-    t.limits = lim;
-    PoissonOptions p;
-    p.limits = lim;
-    switch (which) {
-        case Baseline::alpha: return alpha_blend(background, figure, mask, 0.5, lim);
-        case Baseline::poisson: return poisson_clone(background, figure, mask, p);
-        case Baseline::texture_transfer: return texture_transfer(background, figure, mask, t);
-        case Baseline::poisson_texture: return poisson_texture(background, figure, mask, p, t);
-    }
-    return detail::raise(detail::error(Errc::invalid_argument, "baseline = ", static_cast<int>(which),
-                                       " is not allowed: must be a camo::Baseline value"));
+    return detail::raise(detail::run_baseline_impl(which, background, figure, mask, seed, lim));
 }
 
 CAMO_NAMESPACE_END
