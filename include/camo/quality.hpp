@@ -58,6 +58,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <limits>
+#include <string>
 #include <vector>
 
 CAMO_NAMESPACE_BEGIN
@@ -75,6 +76,26 @@ struct QualityOptions {
     /// the same bits with or without it.
     ParallelFor parallel;
 };
+
+/// Checks every rule of QualityOptions (returns the error, never raises). The field is named
+/// "prefix.field" (just "field" for an empty prefix); score_figure() and QualityContext::create()
+/// check with "options".
+inline Status check(const QualityOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    CAMO_DETAIL_CHECK(detail::check_range((p + "ring_width").c_str(), o.ring_width, 0.0, 100.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "min_ring_width").c_str(), o.min_ring_width, 1.0, 10000.0));
+    if (o.window < 3 || o.window > 101 || o.window % 2 == 0)
+        return detail::error(Errc::invalid_argument, p, "window = ", o.window,
+                             " is not allowed: must be an odd number in [3, 101]");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "sigma").c_str(), o.sigma, 0.0, 1000.0));
+    if (o.max_samples < 16)
+        return detail::error(Errc::invalid_argument, p, "max_samples = ", o.max_samples,
+                             " is not allowed: must be at least 16");
+    if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
+        return detail::error(Errc::invalid_argument, p, "jnd = ", detail::num(o.jnd),
+                             " is not allowed: must be a finite number in (0, 1e6]");
+    return Status();
+}
 
 struct QualityScores {
     double immersion = 0;          ///< (0, 1]; 1 = as close to the ring as the ring is to itself
@@ -282,20 +303,9 @@ inline double masked_pearson(const std::vector<double>& a, const std::vector<dou
     return std::max(-1.0, std::min(1.0, r));
 }
 
-inline Status check_quality_options(const QualityOptions& o) {
-    CAMO_DETAIL_CHECK(check_range("options.ring_width", o.ring_width, 0.0, 100.0));
-    CAMO_DETAIL_CHECK(check_range("options.min_ring_width", o.min_ring_width, 1.0, 10000.0));
-    if (o.window < 3 || o.window > 101 || o.window % 2 == 0)
-        return error(Errc::invalid_argument, "options.window = ", o.window,
-                     " is not allowed: must be an odd number in [3, 101]");
-    CAMO_DETAIL_CHECK(check_range("options.sigma", o.sigma, 0.0, 1000.0));
-    if (o.max_samples < 16)
-        return error(Errc::invalid_argument, "options.max_samples = ", o.max_samples, " is not allowed: must be at least 16");
-    if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
-        return error(Errc::invalid_argument, "options.jnd = ", num(o.jnd),
-                     " is not allowed: must be a finite number in (0, 1e6]");
-    return Status();
-}
+/// Forwards to check(o, "options") (today's messages, "options.window = ..."), for callers
+/// that prefix them.
+inline Status check_quality_options(const QualityOptions& o) { return check(o, "options"); }
 
 }  // namespace detail
 
@@ -324,6 +334,15 @@ inline Rect quality_crop(const Rect& bb, std::size_t area, int W, int H, const Q
 }
 }  // namespace detail
 
+class QualityContext;
+
+namespace detail {
+/// The engine of score_figure() (arguments checked by score_figure; never raises).
+inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
+                                                 const ConstImageView<std::uint8_t>& figure_mask,
+                                                 const ConstImageView<float>& original_L, const QualityOptions& options);
+}  // namespace detail
+
 /// What score_figure() derives from the figure's mask and its own luminance alone (the crop,
 /// the figure and ring sets, the sample boxes, rho and the smoothed original L*), kept for
 /// scoring several results of the same figure: a Session's re-runs score each new result with
@@ -342,106 +361,8 @@ public:
         CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "original_L", original_L));
         CAMO_TRY(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3,
                                     sizeof(double) * 4, options.limits));
-        CAMO_TRY(detail::check_quality_options(options));
-        const int W = figure_mask.width(), H = figure_mask.height();
-        const std::size_t area = count_nonzero(figure_mask);
-        if (area == 0)
-            return detail::raise(
-                detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to score"));
-        if (area == figure_mask.pixel_count())
-            return detail::raise(detail::error(Errc::invalid_argument,
-                                               "figure_mask covers the whole image: there is no background around the "
-                                               "figure to compare it with"));
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x)
-                if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
-                    return detail::raise(detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y,
-                                                       ") = ", detail::num(original_L.at(x, y)),
-                                                       " is not allowed: must be finite inside figure_mask"));
-        QualityContext q;
-        q.W_ = W;
-        q.H_ = H;
-        q.opt_ = options;
-        q.area_ = area;
-        q.ring_radius_ = detail::quality_ring_radius(area, options);
-        q.bb_ = mask_bbox(figure_mask);
-        q.crop_ = detail::quality_crop(q.bb_, area, W, H, options);
-        const int cx0 = q.crop_.x, cy0 = q.crop_.y, cw = q.crop_.w, ch = q.crop_.h;
-        const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
-        auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
-        const ParallelFor& hook = options.parallel;
-        std::vector<std::uint8_t> inF(N, 0);
-        for (int y = 0; y < ch; ++y)
-            for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
-        q.sets_.assign(N, 0);
-        {
-            std::vector<double> d2;
-            CAMO_TRY(detail::distance_transform_sq(d2, inF, cw, ch, hook));
-            const double r2 = q.ring_radius_ * q.ring_radius_;
-            for (std::size_t i = 0; i < N; ++i) {
-                q.sets_[i] = inF[i] ? kF : 0;
-                if (!inF[i] && d2[i] <= r2) {
-                    q.sets_[i] = kR;
-                    ++q.ring_pixels_;
-                }
-            }
-        }
-        if (q.ring_pixels_ == 0)
-            return detail::raise(
-                detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image"));
-        // The sample boxes: the tiles wholly in the set (the crop origin is a multiple of the
-        // stride in image coordinates), or every pixel of the set when no tile is.
-        const int half = options.window / 2, stride = detail::quality_stride(area, options);
-        auto positions = [&](std::uint8_t bit, std::vector<std::pair<int, int>>& out) {
-            for (int y = half; y < ch; y += stride)
-                for (int x = half; x < cw; x += stride) {
-                    if (x - half < 0 || y - half < 0 || x + half + 1 > cw || y + half + 1 > ch) continue;
-                    bool full = true;
-                    for (int v = y - half; v <= y + half && full; ++v)
-                        for (int u = x - half; u <= x + half; ++u)
-                            if (!(q.sets_[at(u, v)] & bit)) {
-                                full = false;
-                                break;
-                            }
-                    if (full) out.push_back({x, y});
-                }
-            if (out.empty())
-                for (int y = 0; y < ch; ++y)
-                    for (int x = 0; x < cw; ++x)
-                        if (q.sets_[at(x, y)] & bit) out.push_back({x, y});
-        };
-        positions(kF, q.fig_pos_);
-        positions(kR, q.ring_pos_);
-        // rho: mean depth of the figure samples (distance from their centre to the nearest
-        // pixel outside F), so the ring is compared with itself at the distances the figure is
-        // compared at.
-        {
-            std::vector<std::uint8_t> outF(N);
-            for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
-            std::vector<double> d2;
-            CAMO_TRY(detail::distance_transform_sq(d2, outF, cw, ch, hook));
-            for (const auto& p : q.fig_pos_) q.rho_ += std::sqrt(d2[at(p.first, p.second)]);
-            q.rho_ /= static_cast<double>(q.fig_pos_.size());
-        }
-        // the original's smoothed L* over the figure's box
-        {
-            const Rect bb = q.bb_;
-            const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
-            std::vector<std::uint8_t> m(BN, 0);
-            std::vector<double> lo(BN, 0.0);
-            for (int y = 0; y < bb.h; ++y)
-                for (int x = 0; x < bb.w; ++x) {
-                    const int gx = bb.x + x, gy = bb.y + y;
-                    if (!figure_mask.at(gx, gy)) continue;
-                    const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
-                    m[i] = 1;
-                    lo[i] = original_L.at(gx, gy);
-                }
-            CAMO_TRY(detail::masked_gaussian_weights(q.smooth_weights_, m, bb.w, bb.h, options.sigma, hook));
-            CAMO_TRY(detail::masked_gaussian(q.smooth_original_, lo, m, bb.w, bb.h, options.sigma, hook, &q.smooth_weights_));
-            q.box_mask_ = std::move(m);
-        }
-        return q;
+        CAMO_TRY(check(options, "options"));
+        return detail::raise(create_impl(figure_mask, original_L, options));
     }
 
     int width() const noexcept { return W_; }
@@ -472,183 +393,14 @@ public:
             CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_rgb", reference_rgb));
             CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_lab", reference_lab));
         }
-        const QualityOptions& options = opt_;
-        const ParallelFor& hook = options.parallel;
-        QualityScores s;
-        s.figure_pixels = area_;
-        s.ring_radius = ring_radius_;
-        s.ring_pixels = ring_pixels_;
-        s.reference_distance = rho_;
-        const int half = options.window / 2;
-        const int cx0 = crop_.x, cy0 = crop_.y, cw = crop_.w, ch = crop_.h;
-        const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
-        auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
-        const std::uint8_t* sets = sets_.data();
-
-        Image<float> lab;
-        if (!use_ref) {
-            CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits, hook));
-        } else {
-            const detail::LinearTable lut;
-            CAMO_TRY_ASSIGN(lab, Image<float>::create(cw, ch, 3, 0.0f, options.limits));
-            const int rc = result_rgb.channels(), fc = reference_rgb.channels();
-            CAMO_TRY(detail::parallel_chunks(
-                hook, static_cast<std::size_t>(ch), detail::color_grain_rows,
-                [&](std::size_t, std::size_t y0, std::size_t y1) {
-                    for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                        const std::uint8_t* p = result_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(rc);
-                        const std::uint8_t* r = reference_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(fc);
-                        const float* rl = reference_lab.row(cy0 + y) + std::size_t(cx0) * 3;
-                        float* d = lab.row(y);
-                        for (int x = 0; x < cw; ++x, p += rc, r += fc, rl += 3, d += 3) {
-                            if (p[0] == r[0] && p[1] == r[1] && p[2] == r[2]) {
-                                d[0] = rl[0];
-                                d[1] = rl[1];
-                                d[2] = rl[2];
-                            } else {
-                                detail::linear_rgb_to_lab(lut.v[p[0]], lut.v[p[1]], lut.v[p[2]], d);
-                            }
-                        }
-                    }
-                }));
-        }
-
-        // --- immersion: box features over the crop
-        std::vector<double> grad(N);
-        CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(ch), detail::quality_grain,
-                                         [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                             for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
-                                                 for (int x = 0; x < cw; ++x) {
-                                                     // clamp at the image border (the crop edge is an
-                                                     // image edge or beyond every box)
-                                                     const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
-                                                     const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
-                                                     const double gx =
-                                                         0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
-                                                     const double gy =
-                                                         0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
-                                                     grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
-                                                 }
-                                         }));
-        // the box centred on (x, y), clipped to the image, summed directly
-        auto box = [&](int x, int y) {
-            const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
-            const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
-            double sum[5] = {0, 0, 0, 0, 0};
-            for (int v = y0; v < y1; ++v)
-                for (int u = x0; u < x1; ++u) {
-                    const float* p = lab.px(u, v);
-                    sum[0] += p[0];
-                    sum[1] += double(p[0]) * double(p[0]);
-                    sum[2] += p[1];
-                    sum[3] += p[2];
-                    sum[4] += grad[at(u, v)];
-                }
-            const double n = static_cast<double>((x1 - x0) * (y1 - y0));
-            Sample smp{x, y, {0, 0, 0, 0, 0}};
-            const double mL = sum[0] / n, var = std::max(0.0, sum[1] / n - mL * mL);
-            smp.f[0] = mL;
-            smp.f[1] = std::sqrt(var);
-            smp.f[2] = sum[2] / n;
-            smp.f[3] = sum[3] / n;
-            smp.f[4] = sum[4] / n;
-            return smp;
-        };
-        auto samples = [&](const std::vector<std::pair<int, int>>& pos) {
-            std::vector<Sample> out;
-            out.reserve(pos.size());
-            for (const auto& p : pos) out.push_back(box(p.first, p.second));
-            return out;
-        };
-        const std::vector<Sample> fig_s = samples(fig_pos_), ring_s = samples(ring_pos_);
-        s.figure_samples = fig_s.size();
-        s.ring_samples = ring_s.size();
-        auto nearest = [&](const Sample& a, double exclude, double& d) {
-            double best = std::numeric_limits<double>::infinity();
-            for (const Sample& b : ring_s) {
-                if (std::abs(a.x - b.x) <= options.window && std::abs(a.y - b.y) <= options.window) continue;
-                const double ex = a.x - b.x, ey = a.y - b.y;
-                if (ex * ex + ey * ey < exclude * exclude) continue;
-                double e = 0;
-                for (int k = 0; k < kFeatures; ++k) e += (a.f[k] - b.f[k]) * (a.f[k] - b.f[k]);
-                best = std::min(best, e);
-            }
-            if (!(best < std::numeric_limits<double>::infinity())) return false;
-            d = std::sqrt(best);
-            return true;
-        };
-        // the nearest distances per sample (through the hook), then summed in sample order
-        auto mean_nn = [&](const std::vector<Sample>& set, double exclude, double& mean) {
-            std::vector<double> dist(set.size(), 0.0);
-            std::vector<std::uint8_t> found(set.size(), 0);
-            CAMO_TRY(detail::parallel_chunks(hook, set.size(), detail::quality_grain,
-                                             [&](std::size_t, std::size_t i0, std::size_t i1) {
-                                                 for (std::size_t i = i0; i < i1; ++i)
-                                                     found[i] = nearest(set[i], exclude, dist[i]) ? 1 : 0;
-                                             }));
-            double sum = 0;
-            std::size_t n = 0;
-            for (std::size_t i = 0; i < set.size(); ++i)
-                if (found[i]) {
-                    sum += dist[i];
-                    ++n;
-                }
-            mean = n ? sum / static_cast<double>(n) : 0.0;
-            return Status();
-        };
-        CAMO_TRY(mean_nn(fig_s, 0.0, s.texture_distance));
-        CAMO_TRY(mean_nn(ring_s, rho_, s.texture_reference));
-        s.immersion =
-            (s.texture_reference + options.jnd) / (std::max(s.texture_distance, s.texture_reference) + options.jnd);
-
-        // --- outline: contrast across the outline vs between ring neighbours
-        {
-            double so = 0, sr = 0;
-            std::size_t no = 0, nr = 0;
-            auto pair = [&](std::size_t p, std::size_t q) {
-                const bool fp = (sets[p] & kF) != 0, fq = (sets[q] & kF) != 0;
-                if (fp == fq && !((sets[p] & kR) && (sets[q] & kR))) return;
-                const float* a = lab.data() + p * 3;
-                const float* b = lab.data() + q * 3;
-                const double d0 = double(a[0]) - b[0], d1 = double(a[1]) - b[1], d2 = double(a[2]) - b[2];
-                const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-                if (fp != fq) {
-                    so += e;
-                    ++no;
-                } else {
-                    sr += e;
-                    ++nr;
-                }
-            };
-            for (int y = 0; y < ch; ++y)
-                for (int x = 0; x < cw; ++x) {
-                    if (x + 1 < cw) pair(at(x, y), at(x + 1, y));
-                    if (y + 1 < ch) pair(at(x, y), at(x, y + 1));
-                }
-            s.outline_contrast = no ? so / static_cast<double>(no) : 0.0;
-            s.ring_contrast = nr ? sr / static_cast<double>(nr) : 0.0;
-            s.outline = (s.outline_contrast + options.jnd) / (s.ring_contrast + options.jnd);
-        }
-
-        // --- recognisability: correlation of smoothed L* inside the figure
-        {
-            const Rect bb = bb_;
-            const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
-            const std::vector<std::uint8_t>& m = box_mask_;
-            std::vector<double> lr(BN, 0.0);
-            for (int y = 0; y < bb.h; ++y)
-                for (int x = 0; x < bb.w; ++x) {
-                    const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
-                    if (m[i]) lr[i] = lab.at(bb.x + x - cx0, bb.y + y - cy0, 0);
-                }
-            std::vector<double> sr;
-            CAMO_TRY(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, options.sigma, hook, &smooth_weights_));
-            s.recognisability = detail::masked_pearson(sr, smooth_original_, m);
-        }
-        return s;
+        return detail::raise(score_impl(result_rgb, reference_rgb, reference_lab, use_ref));
     }
 
 private:
+    friend Expected<QualityScores> detail::score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
+                                                             const ConstImageView<std::uint8_t>& figure_mask,
+                                                             const ConstImageView<float>& original_L,
+                                                             const QualityOptions& options);
     static constexpr std::uint8_t kF = 1, kR = 2;  // bits of sets_
     static constexpr int kFeatures = 5;
     struct Sample {
@@ -665,7 +417,357 @@ private:
     std::vector<std::uint8_t> box_mask_;                    // bb_: 1 = in F
     std::vector<double> smooth_weights_;                    // bb_: G * (F), the smoothing's denominator
     std::vector<double> smooth_original_;                   // bb_: G * original L* restricted to F
+
+    /// Index of crop pixel (x, y).
+    std::size_t at(int x, int y) const {
+        return static_cast<std::size_t>(y) * static_cast<std::size_t>(crop_.w) + static_cast<std::size_t>(x);
+    }
+
+    // --- create() steps
+
+    /// The engine of create() (arguments checked by create): the checks that read the mask and
+    /// the original L*, then the steps below in order.
+    static Expected<QualityContext> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
+                                                const ConstImageView<float>& original_L, const QualityOptions& options) {
+        const int W = figure_mask.width(), H = figure_mask.height();
+        const std::size_t area = count_nonzero(figure_mask);
+        if (area == 0)
+            return detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to score");
+        if (area == figure_mask.pixel_count())
+            return detail::error(Errc::invalid_argument,
+                                 "figure_mask covers the whole image: there is no background around the "
+                                 "figure to compare it with");
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
+                    return detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y, ") = ",
+                                         detail::num(original_L.at(x, y)),
+                                         " is not allowed: must be finite inside figure_mask");
+        QualityContext q;
+        q.W_ = W;
+        q.H_ = H;
+        q.opt_ = options;
+        q.area_ = area;
+        q.ring_radius_ = detail::quality_ring_radius(area, options);
+        q.bb_ = mask_bbox(figure_mask);
+        q.crop_ = detail::quality_crop(q.bb_, area, W, H, options);
+        const ParallelFor& hook = options.parallel;
+        std::vector<std::uint8_t> inF;
+        CAMO_DETAIL_CHECK(q.mark_sets(figure_mask, hook, inF));
+        if (q.ring_pixels_ == 0)
+            return detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image");
+        q.sample_positions(kF, q.fig_pos_);
+        q.sample_positions(kR, q.ring_pos_);
+        CAMO_DETAIL_CHECK(q.reference_depth(inF, hook));
+        CAMO_DETAIL_CHECK(q.smooth_original(figure_mask, original_L, hook));
+        return q;
+    }
+
+    /// 1. The figure (inF, kF) and the ring (kR: outside F, within ring_radius_ of it) over the crop.
+    Status mark_sets(const ConstImageView<std::uint8_t>& figure_mask, const ParallelFor& hook,
+                     std::vector<std::uint8_t>& inF) {
+        const int cx0 = crop_.x, cy0 = crop_.y, cw = crop_.w, ch = crop_.h;
+        const std::size_t N = static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch);
+        inF.assign(N, 0);
+        for (int y = 0; y < ch; ++y)
+            for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
+        sets_.assign(N, 0);
+        std::vector<double> d2;
+        CAMO_DETAIL_CHECK(detail::distance_transform_sq(d2, inF, cw, ch, hook));
+        const double r2 = ring_radius_ * ring_radius_;
+        for (std::size_t i = 0; i < N; ++i) {
+            sets_[i] = inF[i] ? kF : 0;
+            if (!inF[i] && d2[i] <= r2) {
+                sets_[i] = kR;
+                ++ring_pixels_;
+            }
+        }
+        return Status();
+    }
+
+    /// 2. The sample boxes of a set: the tiles wholly in the set (the crop origin is a multiple
+    /// of the stride in image coordinates), or every pixel of the set when no tile is.
+    void sample_positions(std::uint8_t bit, std::vector<std::pair<int, int>>& out) const {
+        const int cw = crop_.w, ch = crop_.h;
+        const int half = opt_.window / 2, stride = detail::quality_stride(area_, opt_);
+        for (int y = half; y < ch; y += stride)
+            for (int x = half; x < cw; x += stride) {
+                if (x - half < 0 || y - half < 0 || x + half + 1 > cw || y + half + 1 > ch) continue;
+                bool full = true;
+                for (int v = y - half; v <= y + half && full; ++v)
+                    for (int u = x - half; u <= x + half; ++u)
+                        if (!(sets_[at(u, v)] & bit)) {
+                            full = false;
+                            break;
+                        }
+                if (full) out.push_back({x, y});
+            }
+        if (out.empty())
+            for (int y = 0; y < ch; ++y)
+                for (int x = 0; x < cw; ++x)
+                    if (sets_[at(x, y)] & bit) out.push_back({x, y});
+    }
+
+    /// 3. rho: mean depth of the figure samples (distance from their centre to the nearest
+    /// pixel outside F), so the ring is compared with itself at the distances the figure is
+    /// compared at.
+    Status reference_depth(const std::vector<std::uint8_t>& inF, const ParallelFor& hook) {
+        const int cw = crop_.w, ch = crop_.h;
+        const std::size_t N = static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch);
+        std::vector<std::uint8_t> outF(N);
+        for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
+        std::vector<double> d2;
+        CAMO_DETAIL_CHECK(detail::distance_transform_sq(d2, outF, cw, ch, hook));
+        for (const auto& p : fig_pos_) rho_ += std::sqrt(d2[at(p.first, p.second)]);
+        rho_ /= static_cast<double>(fig_pos_.size());
+        return Status();
+    }
+
+    /// 4. The original's smoothed L* over the figure's box (and the smoothing's weights).
+    Status smooth_original(const ConstImageView<std::uint8_t>& figure_mask, const ConstImageView<float>& original_L,
+                           const ParallelFor& hook) {
+        const Rect bb = bb_;
+        const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
+        std::vector<std::uint8_t> m(BN, 0);
+        std::vector<double> lo(BN, 0.0);
+        for (int y = 0; y < bb.h; ++y)
+            for (int x = 0; x < bb.w; ++x) {
+                const int gx = bb.x + x, gy = bb.y + y;
+                if (!figure_mask.at(gx, gy)) continue;
+                const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
+                m[i] = 1;
+                lo[i] = original_L.at(gx, gy);
+            }
+        CAMO_DETAIL_CHECK(detail::masked_gaussian_weights(smooth_weights_, m, bb.w, bb.h, opt_.sigma, hook));
+        CAMO_DETAIL_CHECK(
+            detail::masked_gaussian(smooth_original_, lo, m, bb.w, bb.h, opt_.sigma, hook, &smooth_weights_));
+        box_mask_ = std::move(m);
+        return Status();
+    }
+
+    // --- score() steps
+
+    /// The engine of score() (arguments checked by score): the crop's Lab, then the three scores.
+    Expected<QualityScores> score_impl(const ConstImageView<std::uint8_t>& result_rgb,
+                                       const ConstImageView<std::uint8_t>& reference_rgb,
+                                       const ConstImageView<float>& reference_lab, bool use_ref) const {
+        QualityScores s;
+        s.figure_pixels = area_;
+        s.ring_radius = ring_radius_;
+        s.ring_pixels = ring_pixels_;
+        s.reference_distance = rho_;
+        Image<float> lab;
+        CAMO_DETAIL_ASSIGN(lab, crop_lab(result_rgb, reference_rgb, reference_lab, use_ref));
+        CAMO_DETAIL_CHECK(score_immersion(lab, s));
+        score_outline(lab, s);
+        CAMO_DETAIL_CHECK(score_recognisability(lab, s));
+        return s;
+    }
+
+    /// 1. The result's Lab over the crop (with use_ref: the reference's Lab where the result's
+    /// colour equals the reference's).
+    Expected<Image<float>> crop_lab(const ConstImageView<std::uint8_t>& result_rgb,
+                                    const ConstImageView<std::uint8_t>& reference_rgb,
+                                    const ConstImageView<float>& reference_lab, bool use_ref) const {
+        const ParallelFor& hook = opt_.parallel;
+        const int cx0 = crop_.x, cy0 = crop_.y, cw = crop_.w, ch = crop_.h;
+        Image<float> lab;
+        if (!use_ref) {
+            CAMO_DETAIL_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), opt_.limits, hook));
+            return Expected<Image<float>>(std::move(lab));
+        }
+        const detail::LinearTable lut;
+        CAMO_DETAIL_ASSIGN(lab, Image<float>::create(cw, ch, 3, 0.0f, opt_.limits));
+        const int rc = result_rgb.channels(), fc = reference_rgb.channels();
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(
+            hook, static_cast<std::size_t>(ch), detail::color_grain_rows,
+            [&](std::size_t, std::size_t y0, std::size_t y1) {
+                for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                    const std::uint8_t* p = result_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(rc);
+                    const std::uint8_t* r = reference_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(fc);
+                    const float* rl = reference_lab.row(cy0 + y) + std::size_t(cx0) * 3;
+                    float* d = lab.row(y);
+                    for (int x = 0; x < cw; ++x, p += rc, r += fc, rl += 3, d += 3) {
+                        if (p[0] == r[0] && p[1] == r[1] && p[2] == r[2]) {
+                            d[0] = rl[0];
+                            d[1] = rl[1];
+                            d[2] = rl[2];
+                        } else {
+                            detail::linear_rgb_to_lab(lut.v[p[0]], lut.v[p[1]], lut.v[p[2]], d);
+                        }
+                    }
+                }
+            }));
+        return Expected<Image<float>>(std::move(lab));
+    }
+
+    /// 2a. |grad L*| over the crop (central differences, clamped at the crop edge).
+    Status gradient_magnitude(const Image<float>& lab, std::vector<double>& grad) const {
+        const int cw = crop_.w, ch = crop_.h;
+        grad.assign(static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), 0.0);
+        return detail::parallel_chunks(opt_.parallel, static_cast<std::size_t>(ch), detail::quality_grain,
+                                       [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                           for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+                                               for (int x = 0; x < cw; ++x) {
+                                                   // clamp at the image border (the crop edge is an
+                                                   // image edge or beyond every box)
+                                                   const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
+                                                   const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
+                                                   const double gx =
+                                                       0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
+                                                   const double gy =
+                                                       0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
+                                                   grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
+                                               }
+                                       });
+    }
+
+    /// 2b. The features of the box centred on (x, y), clipped to the image, summed directly.
+    Sample box_sample(const Image<float>& lab, const std::vector<double>& grad, int x, int y) const {
+        const int half = opt_.window / 2, cw = crop_.w, ch = crop_.h;
+        const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
+        const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
+        double sum[5] = {0, 0, 0, 0, 0};
+        for (int v = y0; v < y1; ++v)
+            for (int u = x0; u < x1; ++u) {
+                const float* p = lab.px(u, v);
+                sum[0] += p[0];
+                sum[1] += double(p[0]) * double(p[0]);
+                sum[2] += p[1];
+                sum[3] += p[2];
+                sum[4] += grad[at(u, v)];
+            }
+        const double n = static_cast<double>((x1 - x0) * (y1 - y0));
+        Sample smp{x, y, {0, 0, 0, 0, 0}};
+        const double mL = sum[0] / n, var = std::max(0.0, sum[1] / n - mL * mL);
+        smp.f[0] = mL;
+        smp.f[1] = std::sqrt(var);
+        smp.f[2] = sum[2] / n;
+        smp.f[3] = sum[3] / n;
+        smp.f[4] = sum[4] / n;
+        return smp;
+    }
+
+    std::vector<Sample> box_samples(const Image<float>& lab, const std::vector<double>& grad,
+                                    const std::vector<std::pair<int, int>>& pos) const {
+        std::vector<Sample> out;
+        out.reserve(pos.size());
+        for (const auto& p : pos) out.push_back(box_sample(lab, grad, p.first, p.second));
+        return out;
+    }
+
+    /// 2c. The feature distance d from a to the nearest non-neighbouring ring sample at least
+    /// `exclude` pixels away; false if there is none.
+    bool nearest_ring(const std::vector<Sample>& ring_s, const Sample& a, double exclude, double& d) const {
+        double best = std::numeric_limits<double>::infinity();
+        for (const Sample& b : ring_s) {
+            if (std::abs(a.x - b.x) <= opt_.window && std::abs(a.y - b.y) <= opt_.window) continue;
+            const double ex = a.x - b.x, ey = a.y - b.y;
+            if (ex * ex + ey * ey < exclude * exclude) continue;
+            double e = 0;
+            for (int k = 0; k < kFeatures; ++k) e += (a.f[k] - b.f[k]) * (a.f[k] - b.f[k]);
+            best = std::min(best, e);
+        }
+        if (!(best < std::numeric_limits<double>::infinity())) return false;
+        d = std::sqrt(best);
+        return true;
+    }
+
+    /// 2d. The nearest distances per sample of `set` (through the hook), then their mean in
+    /// sample order (over the samples that have one).
+    Status mean_nearest(const std::vector<Sample>& ring_s, const std::vector<Sample>& set, double exclude,
+                        double& mean) const {
+        std::vector<double> dist(set.size(), 0.0);
+        std::vector<std::uint8_t> found(set.size(), 0);
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(opt_.parallel, set.size(), detail::quality_grain,
+                                                  [&](std::size_t, std::size_t i0, std::size_t i1) {
+                                                      for (std::size_t i = i0; i < i1; ++i)
+                                                          found[i] = nearest_ring(ring_s, set[i], exclude, dist[i]) ? 1 : 0;
+                                                  }));
+        double sum = 0;
+        std::size_t n = 0;
+        for (std::size_t i = 0; i < set.size(); ++i)
+            if (found[i]) {
+                sum += dist[i];
+                ++n;
+            }
+        mean = n ? sum / static_cast<double>(n) : 0.0;
+        return Status();
+    }
+
+    /// 2. immersion: box features over the crop, nearest-sample distances.
+    Status score_immersion(const Image<float>& lab, QualityScores& s) const {
+        std::vector<double> grad;
+        CAMO_DETAIL_CHECK(gradient_magnitude(lab, grad));
+        const std::vector<Sample> fig_s = box_samples(lab, grad, fig_pos_), ring_s = box_samples(lab, grad, ring_pos_);
+        s.figure_samples = fig_s.size();
+        s.ring_samples = ring_s.size();
+        CAMO_DETAIL_CHECK(mean_nearest(ring_s, fig_s, 0.0, s.texture_distance));
+        CAMO_DETAIL_CHECK(mean_nearest(ring_s, ring_s, rho_, s.texture_reference));
+        s.immersion =
+            (s.texture_reference + opt_.jnd) / (std::max(s.texture_distance, s.texture_reference) + opt_.jnd);
+        return Status();
+    }
+
+    /// 3. outline: contrast across the outline vs between ring neighbours.
+    void score_outline(const Image<float>& lab, QualityScores& s) const {
+        const int cw = crop_.w, ch = crop_.h;
+        const std::uint8_t* sets = sets_.data();
+        double so = 0, sr = 0;
+        std::size_t no = 0, nr = 0;
+        auto pair = [&](std::size_t p, std::size_t q) {
+            const bool fp = (sets[p] & kF) != 0, fq = (sets[q] & kF) != 0;
+            if (fp == fq && !((sets[p] & kR) && (sets[q] & kR))) return;
+            const float* a = lab.data() + p * 3;
+            const float* b = lab.data() + q * 3;
+            const double d0 = double(a[0]) - b[0], d1 = double(a[1]) - b[1], d2 = double(a[2]) - b[2];
+            const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+            if (fp != fq) {
+                so += e;
+                ++no;
+            } else {
+                sr += e;
+                ++nr;
+            }
+        };
+        for (int y = 0; y < ch; ++y)
+            for (int x = 0; x < cw; ++x) {
+                if (x + 1 < cw) pair(at(x, y), at(x + 1, y));
+                if (y + 1 < ch) pair(at(x, y), at(x, y + 1));
+            }
+        s.outline_contrast = no ? so / static_cast<double>(no) : 0.0;
+        s.ring_contrast = nr ? sr / static_cast<double>(nr) : 0.0;
+        s.outline = (s.outline_contrast + opt_.jnd) / (s.ring_contrast + opt_.jnd);
+    }
+
+    /// 4. recognisability: correlation of smoothed L* inside the figure.
+    Status score_recognisability(const Image<float>& lab, QualityScores& s) const {
+        const Rect bb = bb_;
+        const int cx0 = crop_.x, cy0 = crop_.y;
+        const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
+        const std::vector<std::uint8_t>& m = box_mask_;
+        std::vector<double> lr(BN, 0.0);
+        for (int y = 0; y < bb.h; ++y)
+            for (int x = 0; x < bb.w; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
+                if (m[i]) lr[i] = lab.at(bb.x + x - cx0, bb.y + y - cy0, 0);
+            }
+        std::vector<double> sr;
+        CAMO_DETAIL_CHECK(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, opt_.sigma, opt_.parallel, &smooth_weights_));
+        s.recognisability = detail::masked_pearson(sr, smooth_original_, m);
+        return Status();
+    }
 };
+
+namespace detail {
+inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
+                                                 const ConstImageView<std::uint8_t>& figure_mask,
+                                                 const ConstImageView<float>& original_L, const QualityOptions& options) {
+    QualityContext ctx;
+    CAMO_DETAIL_ASSIGN(ctx, QualityContext::create_impl(figure_mask, original_L, options));
+    return ctx.score_impl(result_rgb, {}, {}, false);
+}
+}  // namespace detail
 
 /// Scores one hidden figure (definitions in the header comment).
 ///  result_rgb:  the composite, 3 or 4 channels (alpha ignored).
@@ -683,9 +785,9 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
     CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
     CAMO_TRY(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
                                 options.limits));
-    QualityContext ctx;
-    CAMO_TRY_ASSIGN(ctx, QualityContext::create(figure_mask, original_L, options));
-    return ctx.score(result_rgb);
+    // QualityContext::create()'s checks of the same views pass when these do
+    CAMO_TRY(check(options, "options"));
+    return detail::raise(detail::score_figure_impl(result_rgb, figure_mask, original_L, options));
 }
 
 CAMO_NAMESPACE_END
