@@ -487,4 +487,68 @@ TEST_CASE("baselines: bad arguments are reported") {
     CAMO_CHECK_ERROR(camo::texture_transfer(bg.cview(), fig.cview(), wide.cview()), Errc::empty_input);
 }
 
+TEST_CASE("baselines: check(PoissonOptions) and check(TextureTransferOptions) report a bad value of every field, named with the prefix") {
+    using camo::Errc;
+    const auto bg = random_rgb(40, 30, 1), fig = random_rgb(40, 30, 2);
+    const Mask m = disc_mask(40, 30, 20, 15, 6);
+    CHECK(camo::check(camo::PoissonOptions()).ok());
+    CHECK(camo::check(camo::PoissonOptions(), "poisson").ok());
+    CHECK(camo::check(camo::TextureTransferOptions()).ok());
+    CHECK(camo::check(camo::TextureTransferOptions(), "transfer").ok());
+    // s names `field = value` after the prefix; the entry point's message is "options." + the bare one
+    const auto named = [](const camo::Status& s, const camo::Status& bare, const camo::Status& entry, const char* field,
+                          const char* value) {
+        INFO(std::string(field) << " = " << std::string(value));
+        CHECK(s.code() == Errc::invalid_argument);
+        CHECK(s.message().rfind(std::string("p.") + field + " = " + value + " is not allowed: ", 0) == 0);
+        CHECK(bare.code() == Errc::invalid_argument);
+        CHECK(bare.message().rfind(std::string(field) + " = " + value + " is not allowed: ", 0) == 0);
+        CHECK(entry.code() == Errc::invalid_argument);
+        CHECK(entry.message() == "options." + bare.message());
+    };
+    const auto poisson = [&](void (*change)(camo::PoissonOptions&), const char* field, const char* value) {
+        camo::PoissonOptions o;
+        change(o);
+        const camo::Status s = camo_test::expected_of([&] { return camo::check(o, "p"); });
+        const camo::Status e = camo_test::status_of(
+            camo_test::expected_of([&] { return camo::poisson_clone(bg.cview(), fig.cview(), m.cview(), o); }));
+        named(s, camo::check(o), e, field, value);
+        const camo::Status pt = camo_test::status_of(
+            camo_test::expected_of([&] { return camo::poisson_texture(bg.cview(), fig.cview(), m.cview(), o); }));
+        CHECK(pt.message() == e.message());
+    };
+    poisson([](camo::PoissonOptions& o) { o.max_iterations = 0; }, "max_iterations", "0");
+    poisson([](camo::PoissonOptions& o) { o.tolerance = 0; }, "tolerance", "0");
+    poisson([](camo::PoissonOptions& o) { o.tolerance = 1; }, "tolerance", "1");
+    poisson([](camo::PoissonOptions& o) { o.tolerance = std::numeric_limits<double>::quiet_NaN(); }, "tolerance", "NaN");
+    const auto transfer = [&](void (*change)(camo::TextureTransferOptions&), const char* field, const char* value) {
+        camo::TextureTransferOptions o;
+        change(o);
+        const camo::Status s = camo_test::expected_of([&] { return camo::check(o, "p"); });
+        const camo::Status e = camo_test::status_of(
+            camo_test::expected_of([&] { return camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), o); }));
+        named(s, camo::check(o), e, field, value);
+        const camo::Status pt = camo_test::status_of(camo_test::expected_of(
+            [&] { return camo::poisson_texture(bg.cview(), fig.cview(), m.cview(), camo::PoissonOptions(), o); }));
+        CHECK(pt.message() == e.message());
+    };
+    transfer([](camo::TextureTransferOptions& o) { o.patch = 2; }, "patch", "2");
+    transfer([](camo::TextureTransferOptions& o) { o.patch = 65; }, "patch", "65");
+    transfer([](camo::TextureTransferOptions& o) { o.overlap = -1; }, "overlap", "-1");
+    transfer([](camo::TextureTransferOptions& o) { o.overlap = 8; }, "overlap", "8");
+    transfer([](camo::TextureTransferOptions& o) { o.correspondence_weight = -0.1; }, "correspondence_weight", "-0.1");
+    transfer([](camo::TextureTransferOptions& o) { o.correspondence_weight = 1.5; }, "correspondence_weight", "1.5");
+    transfer([](camo::TextureTransferOptions& o) { o.tolerance = 11; }, "tolerance", "11");
+    transfer([](camo::TextureTransferOptions& o) { o.tolerance = std::nan(""); }, "tolerance", "NaN");
+    transfer([](camo::TextureTransferOptions& o) { o.max_candidates = 0; }, "max_candidates", "0");
+    // the image-dependent rule stays in the entry point (check() knows no image)
+    camo::TextureTransferOptions big;
+    big.patch = 31;  // larger than the 30-pixel-high background
+    CHECK(camo::check(big).ok());
+    const camo::Status e = camo_test::status_of(
+        camo_test::expected_of([&] { return camo::texture_transfer(bg.cview(), fig.cview(), m.cview(), big); }));
+    CHECK(e.code() == Errc::invalid_argument);
+    CHECK(e.message() == "options.patch = 31 is not allowed: the 40x30 background has no window of that size");
+}
+
 }  // namespace unit_baselines

@@ -277,6 +277,50 @@ TEST_CASE("quality: bad arguments are reported") {
     CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), L.cview(), o), Errc::invalid_argument);
 }
 
+TEST_CASE("quality: check(QualityOptions) reports a bad value of every field, named with the prefix") {
+    using camo::Errc;
+    const auto bg = noise_texture(40, 30, 1);
+    const Mask m = disc_mask(40, 30, 20, 15, 6);
+    const Image<float> L = luminance(bg);
+    CHECK(camo::check(camo::QualityOptions()).ok());
+    CHECK(camo::check(camo::QualityOptions(), "quality").ok());
+    const auto refused = [&](void (*change)(camo::QualityOptions&), const char* field, const char* value) {
+        camo::QualityOptions o;
+        change(o);
+        INFO(std::string(field) << " = " << std::string(value));
+        const camo::Status s = camo_test::expected_of([&] { return camo::check(o, "p"); });
+        CHECK(s.code() == Errc::invalid_argument);
+        CHECK(s.message().rfind(std::string("p.") + field + " = " + value + " is not allowed: ", 0) == 0);
+        const camo::Status bare = camo::check(o);
+        CHECK(bare.code() == Errc::invalid_argument);
+        CHECK(bare.message().rfind(std::string(field) + " = " + value + " is not allowed: ", 0) == 0);
+        // the entry points (and check_quality_options) keep the "options." wording
+        CHECK(camo::detail::check_quality_options(o).message() == "options." + bare.message());
+        const camo::Status e = camo_test::status_of(
+            camo_test::expected_of([&] { return camo::score_figure(bg.cview(), m.cview(), L.cview(), o); }));
+        CHECK(e.code() == Errc::invalid_argument);
+        CHECK(e.message() == "options." + bare.message());
+        const camo::Status c = camo_test::status_of(
+            camo_test::expected_of([&] { return camo::QualityContext::create(m.cview(), L.cview(), o); }));
+        CHECK(c.code() == Errc::invalid_argument);
+        CHECK(c.message() == "options." + bare.message());
+    };
+    refused([](camo::QualityOptions& o) { o.ring_width = -1; }, "ring_width", "-1");
+    refused([](camo::QualityOptions& o) { o.ring_width = 101; }, "ring_width", "101");
+    refused([](camo::QualityOptions& o) { o.ring_width = std::numeric_limits<double>::quiet_NaN(); }, "ring_width", "NaN");
+    refused([](camo::QualityOptions& o) { o.min_ring_width = 0.5; }, "min_ring_width", "0.5");
+    refused([](camo::QualityOptions& o) { o.min_ring_width = 10001; }, "min_ring_width", "10001");
+    refused([](camo::QualityOptions& o) { o.window = 4; }, "window", "4");
+    refused([](camo::QualityOptions& o) { o.window = 1; }, "window", "1");
+    refused([](camo::QualityOptions& o) { o.window = 103; }, "window", "103");
+    refused([](camo::QualityOptions& o) { o.sigma = -1; }, "sigma", "-1");
+    refused([](camo::QualityOptions& o) { o.sigma = std::numeric_limits<double>::infinity(); }, "sigma", "inf");
+    refused([](camo::QualityOptions& o) { o.max_samples = 15; }, "max_samples", "15");
+    refused([](camo::QualityOptions& o) { o.jnd = 0; }, "jnd", "0");
+    refused([](camo::QualityOptions& o) { o.jnd = 2e6; }, "jnd", "2000000");
+    refused([](camo::QualityOptions& o) { o.jnd = std::numeric_limits<double>::quiet_NaN(); }, "jnd", "NaN");
+}
+
 TEST_CASE("quality: large figures are sampled sparsely, with scores close to the dense ones") {
     const int n = 240;
     camo::Image<std::uint8_t> img(n, n, 3);
