@@ -36,6 +36,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <string>
 #include <type_traits>
 #include <vector>
 
@@ -67,6 +68,39 @@ struct SynthesisOptions {
     /// bytes with or without it.
     ParallelFor parallel;
 };
+
+/// Checks every rule of the options (returns the error, never raises): those synthesize() and
+/// build_patch_database() check first, and search and pca_energy (the search index's). With a
+/// prefix p the fields are named "p.field" (camouflage() passes "synthesis").
+inline Status check(const SynthesisOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? prefix : prefix + ".";
+    if (o.patch_size < 3 || o.patch_size % 2 == 0 || o.patch_size > 15)
+        return detail::error(Errc::invalid_argument, p, "patch_size = ", o.patch_size,
+                             " is not allowed: must be odd and in [3, 15]");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "alpha_known").c_str(), o.alpha_known, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "covered_bonus").c_str(), o.covered_bonus, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "distance_penalty").c_str(), o.distance_penalty, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "map_weight").c_str(), o.map_weight, 0.0, 1e6));
+    if (o.seam_sweeps < 0)
+        return detail::error(Errc::invalid_argument, p, "seam_sweeps = ", o.seam_sweeps, " is not allowed: must be >= 0");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "coherence").c_str(), o.coherence, 0.0, 10.0));
+    if (o.clusters < 1)
+        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters, " is not allowed: must be at least 1");
+    if (o.boundary_stride < 1 || o.interior_stride < 1)
+        return detail::error(Errc::invalid_argument, p, "boundary_stride = ", o.boundary_stride, ", ", p,
+                             "interior_stride = ", o.interior_stride,
+                             " are not allowed: sampling strides must be at least 1");
+    if (o.max_database_rows < 16)
+        return detail::error(Errc::invalid_argument, p, "max_database_rows = ", o.max_database_rows,
+                             " is not allowed: must be at least 16");
+    if (o.search != SearchMode::exact && o.search != SearchMode::accelerated)
+        return detail::error(Errc::invalid_argument, p, "search = ", static_cast<int>(o.search),
+                             " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
+    if (!std::isfinite(o.pca_energy) || !(o.pca_energy > 0) || o.pca_energy > 1)
+        return detail::error(Errc::invalid_argument, p, "pca_energy = ", detail::num(o.pca_energy),
+                             " is not allowed: must be a finite number in (0, 1]");
+    return Status();
+}
 
 struct SynthesisInput {
     ConstImageView<std::uint8_t> background_rgb;  ///< 3 or 4 channels (sources are copied from here)
@@ -250,18 +284,33 @@ inline double seam_cost(const SynthState& s, int px, int py, int qx, int qy, int
     return c;
 }
 
-/// Global seam optimisation after the greedy fill: alpha-expansion over the offsets that were
-/// pasted, each move restricted to the windows that used that offset (dilated by the patch
-/// radius). Energy: sum over region pixels of map_weight * |S_B(p + o_p) - T(p)| plus the seam
-/// cost of every 4-neighbour pair (pixels outside the region keep offset 0: the real background).
-/// The seam cost obeys the triangle inequality, so every expansion move is an exact min-cut and
-/// the energy never rises.
-inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, const SynthesisOptions& o) {
-    const int w = s.w, h = s.h, r = s.r;
+/// Global seam optimisation after the greedy fill (refine_seams() below): alpha-expansion over
+/// the offsets that were pasted, each move restricted to the windows that used that offset. Its
+/// steps: group_offsets() (the labels and their windows), collect_candidates() (the pixels each
+/// move may switch), then per sweep and label expand() (gather_members(), add_member_terms() per
+/// member, the cut and the switch).
+struct SeamRefiner {
+    SynthState& s;
+    const SynthesisOptions& o;
+    const int w, h, r;
     // distinct offsets in first-use order, with their windows
     std::vector<std::pair<int, int>> labels;
     std::vector<std::vector<int>> windows;  // indices into pastes
-    {
+    // Per label: the region pixels its windows (grown by 2) reach whose source at that label's
+    // offset is inside the image, in first-visit order (windows in order, each in raster order).
+    // A move takes those whose offset is not already the label, in that order. The lists depend
+    // on nothing that changes, so they are collected once.
+    std::vector<std::int32_t> cand_start, cand, cand_x, cand_y;  // box index, coordinates
+    std::vector<int> node;                      // box: the node of a member of the current move, else -1
+    std::vector<std::int32_t> members, mx, my;  // box index and coordinates of each node
+    std::vector<double> sterm;                  // per node: |I(p + c_p) - I(p + a)|
+    MaxFlow<double> g;
+
+    SeamRefiner(SynthState& state, const SynthesisOptions& options)
+        : s(state), o(options), w(state.w), h(state.h), r(state.r) {}
+
+    /// labels: the distinct pasted offsets in first-use order; windows: the pastes of each.
+    void group_offsets(const std::vector<PasteRecord>& pastes) {
         std::vector<std::pair<std::pair<int, int>, int>> keyed;
         keyed.reserve(pastes.size());
         for (std::size_t i = 0; i < pastes.size(); ++i) keyed.push_back({{pastes[i].ox, pastes[i].oy}, int(i)});
@@ -290,18 +339,11 @@ inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, 
         }
         labels.swap(l2);
     }
-    // the current offset of every box pixel (0 outside the region and where nothing is known)
-    const std::size_t B = s.region.size();
-    const std::vector<std::int32_t>& offx = s.offx;
-    const std::vector<std::int32_t>& offy = s.offy;
-    std::vector<int> node(B, -1);
-    // Per label: the region pixels its windows (grown by 2) reach whose source at that label's
-    // offset is inside the image, in first-visit order (windows in order, each in raster order).
-    // A move takes those whose offset is not already the label, in that order. The lists depend
-    // on nothing that changes, so they are collected once.
-    std::vector<std::int32_t> cand_start(labels.size() + 1, 0), cand, cand_x, cand_y;  // box index, coordinates
-    {
-        std::vector<std::uint32_t> seen(B, 0);
+
+    /// cand_start, cand, cand_x, cand_y: the candidate pixels of every label's moves.
+    void collect_candidates(const std::vector<PasteRecord>& pastes) {
+        cand_start.assign(labels.size() + 1, 0);
+        std::vector<std::uint32_t> seen(s.region.size(), 0);
         const int reach = r + 2;
         for (std::size_t L = 0; L < labels.size(); ++L) {
             const int ax = labels[L].first, ay = labels[L].second;
@@ -324,99 +366,128 @@ inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, 
             cand_start[L + 1] = static_cast<std::int32_t>(cand.size());
         }
     }
-    std::vector<std::int32_t> members, mx, my;  // box index and coordinates of each node
-    std::vector<double> sterm;                  // per node: |I(p + c_p) - I(p + a)|
-    MaxFlow<double> g;
-    auto data_cost = [&](int x, int y, int ox, int oy) {
+
+    double data_cost(int x, int y, int ox, int oy) const {
         const int sx = x + ox, sy = y + oy;
         if (sx < 0 || sy < 0 || sx >= w || sy >= h) return 1e9;
         return o.map_weight * std::fabs(double(s.bmap[s.gi(sx, sy)]) - double(s.tmap[s.gi(x, y)]));
-    };
-    const std::ptrdiff_t bws = s.bw;
-    for (int sweep = 0; sweep < o.seam_sweeps; ++sweep) {
-        for (std::size_t L = 0; L < labels.size(); ++L) {
-            const int ax = labels[L].first, ay = labels[L].second;
-            members.clear();
-            mx.clear();
-            my.clear();
-            sterm.clear();
-            for (std::int32_t k = cand_start[L]; k < cand_start[L + 1]; ++k) {
-                const std::size_t l = std::size_t(cand[std::size_t(k)]);
-                if (offx[l] == ax && offy[l] == ay) continue;
-                node[l] = int(members.size());
-                members.push_back(static_cast<std::int32_t>(l));
-                const int x = cand_x[std::size_t(k)], y = cand_y[std::size_t(k)];
-                mx.push_back(x);
-                my.push_back(y);
-                sterm.push_back(seam_term(s, x, y, offx[l], offy[l], ax, ay));
-            }
-            if (members.empty()) continue;
-            g.clear();
-            g.add_node(int(members.size()));
-            // x = 0 keeps the current offset (source side), x = 1 switches to alpha (sink side).
-            // Seam costs as seam_cost() computes them (1e-3 + the term at p + the term at q), with
-            // the terms that are known already taken from sterm (the terms are symmetric in the
-            // two offsets, bit for bit).
-            for (std::size_t m = 0; m < members.size(); ++m) {
-                const std::size_t i = std::size_t(members[m]);
-                const int x = mx[m], y = my[m];
-                const int cx = offx[i], cy = offy[i];
-                const double sp = sterm[m];
-                double keep = data_cost(x, y, cx, cy), sw = data_cost(x, y, ax, ay);
-                const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-                for (const auto& d : nb) {
-                    const int qx = x + d[0], qy = y + d[1];
-                    if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
-                    const std::size_t q = std::size_t(std::ptrdiff_t(i) + d[0] + d[1] * bws);
-                    const int dx = offx[q], dy = offy[q];
-                    const bool same = dx == cx && dy == cy;
-                    if (node[q] >= 0) {
-                        if (node[q] < int(m)) continue;  // each pair once
-                        const double sq = sterm[std::size_t(node[q])];
-                        // E00 = V(c_p, c_q), E01 = V(c_p, a), E10 = V(a, c_q), E11 = 0
-                        double A = 0.0, Bc = 1e-3, C = 1e-3;
-                        if (!same) {
-                            A += 1e-3;
-                            A += seam_term(s, x, y, cx, cy, dx, dy);
-                            A += seam_term(s, qx, qy, cx, cy, dx, dy);
-                        }
-                        Bc += sp;
-                        Bc += same ? sq : seam_term(s, qx, qy, cx, cy, ax, ay);
-                        C += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
-                        C += sq;
-                        const int u = int(m), v = node[q];
-                        // E = A + (C - A) x_u + (0 - C) x_v + (B + C - A) (1 - x_u) x_v
-                        if (C - A > 0) g.add_tweights(u, C - A, 0.0); else g.add_tweights(u, 0.0, A - C);
-                        g.add_tweights(v, 0.0, C);  // -C x_v == C (1 - x_v) - C
-                        const double e = Bc + C - A;
-                        g.add_edge(u, v, e > 0 ? e : 0.0, 0.0);
-                        continue;
-                    }
-                    // fixed neighbour
-                    if (!same) {
-                        double c = 1e-3;
-                        c += seam_term(s, x, y, cx, cy, dx, dy);
-                        c += seam_term(s, qx, qy, cx, cy, dx, dy);
-                        keep += c;
-                    }
-                    if (dx != ax || dy != ay) {
-                        double c = 1e-3;
-                        c += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
-                        c += seam_term(s, qx, qy, ax, ay, dx, dy);
-                        sw += c;
-                    }
+    }
+
+    /// The members of label L's move: its candidates whose offset is not (ax, ay) yet, numbered in
+    /// `node`, with their seam terms. Returns whether there is any.
+    bool gather_members(std::size_t L, int ax, int ay) {
+        members.clear();
+        mx.clear();
+        my.clear();
+        sterm.clear();
+        for (std::int32_t k = cand_start[L]; k < cand_start[L + 1]; ++k) {
+            const std::size_t l = std::size_t(cand[std::size_t(k)]);
+            if (s.offx[l] == ax && s.offy[l] == ay) continue;
+            node[l] = int(members.size());
+            members.push_back(static_cast<std::int32_t>(l));
+            const int x = cand_x[std::size_t(k)], y = cand_y[std::size_t(k)];
+            mx.push_back(x);
+            my.push_back(y);
+            sterm.push_back(seam_term(s, x, y, s.offx[l], s.offy[l], ax, ay));
+        }
+        return !members.empty();
+    }
+
+    /// The terms of member m in the move to offset (ax, ay): its data costs, the seam costs to its
+    /// fixed neighbours and the pair terms with the members after it.
+    void add_member_terms(std::size_t m, int ax, int ay) {
+        // the current offset of every box pixel (0 outside the region and where nothing is known)
+        const std::vector<std::int32_t>& offx = s.offx;
+        const std::vector<std::int32_t>& offy = s.offy;
+        const std::ptrdiff_t bws = s.bw;
+        const std::size_t i = std::size_t(members[m]);
+        const int x = mx[m], y = my[m];
+        const int cx = offx[i], cy = offy[i];
+        const double sp = sterm[m];
+        double keep = data_cost(x, y, cx, cy), sw = data_cost(x, y, ax, ay);
+        const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+        for (const auto& d : nb) {
+            const int qx = x + d[0], qy = y + d[1];
+            if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+            const std::size_t q = std::size_t(std::ptrdiff_t(i) + d[0] + d[1] * bws);
+            const int dx = offx[q], dy = offy[q];
+            const bool same = dx == cx && dy == cy;
+            if (node[q] >= 0) {
+                if (node[q] < int(m)) continue;  // each pair once
+                const double sq = sterm[std::size_t(node[q])];
+                // E00 = V(c_p, c_q), E01 = V(c_p, a), E10 = V(a, c_q), E11 = 0
+                double A = 0.0, Bc = 1e-3, C = 1e-3;
+                if (!same) {
+                    A += 1e-3;
+                    A += seam_term(s, x, y, cx, cy, dx, dy);
+                    A += seam_term(s, qx, qy, cx, cy, dx, dy);
                 }
-                g.add_tweights(int(m), sw, keep);  // (paid if switched, paid if kept)
+                Bc += sp;
+                Bc += same ? sq : seam_term(s, qx, qy, cx, cy, ax, ay);
+                C += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
+                C += sq;
+                const int u = int(m), v = node[q];
+                // E = A + (C - A) x_u + (0 - C) x_v + (B + C - A) (1 - x_u) x_v
+                if (C - A > 0) g.add_tweights(u, C - A, 0.0); else g.add_tweights(u, 0.0, A - C);
+                g.add_tweights(v, 0.0, C);  // -C x_v == C (1 - x_v) - C
+                const double e = Bc + C - A;
+                g.add_edge(u, v, e > 0 ? e : 0.0, 0.0);
+                continue;
             }
-            Expected<double> f = g.solve();
-            const bool solved = f.ok();
-            for (std::size_t m = 0; m < members.size(); ++m) {
-                const std::size_t i = std::size_t(members[m]);
-                if (solved && !g.on_source_side(int(m))) s.set_source(i, mx[m], my[m], ax, ay);
-                node[i] = -1;
+            // fixed neighbour
+            if (!same) {
+                double c = 1e-3;
+                c += seam_term(s, x, y, cx, cy, dx, dy);
+                c += seam_term(s, qx, qy, cx, cy, dx, dy);
+                keep += c;
+            }
+            if (dx != ax || dy != ay) {
+                double c = 1e-3;
+                c += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
+                c += seam_term(s, qx, qy, ax, ay, dx, dy);
+                sw += c;
             }
         }
+        g.add_tweights(int(m), sw, keep);  // (paid if switched, paid if kept)
     }
+
+    /// The expansion move of label L: the members switch to its offset where the cut says so.
+    void expand(std::size_t L) {
+        const int ax = labels[L].first, ay = labels[L].second;
+        if (!gather_members(L, ax, ay)) return;
+        g.clear();
+        g.add_node(int(members.size()));
+        // x = 0 keeps the current offset (source side), x = 1 switches to alpha (sink side).
+        // Seam costs as seam_cost() computes them (1e-3 + the term at p + the term at q), with
+        // the terms that are known already taken from sterm (the terms are symmetric in the
+        // two offsets, bit for bit).
+        for (std::size_t m = 0; m < members.size(); ++m) add_member_terms(m, ax, ay);
+        Expected<double> f = g.solve();
+        const bool solved = f.ok();
+        for (std::size_t m = 0; m < members.size(); ++m) {
+            const std::size_t i = std::size_t(members[m]);
+            if (solved && !g.on_source_side(int(m))) s.set_source(i, mx[m], my[m], ax, ay);
+            node[i] = -1;
+        }
+    }
+
+    void run(const std::vector<PasteRecord>& pastes) {
+        group_offsets(pastes);
+        node.assign(s.region.size(), -1);
+        collect_candidates(pastes);
+        for (int sweep = 0; sweep < o.seam_sweeps; ++sweep)
+            for (std::size_t L = 0; L < labels.size(); ++L) expand(L);
+    }
+};
+
+/// Global seam optimisation after the greedy fill: alpha-expansion over the offsets that were
+/// pasted, each move restricted to the windows that used that offset (dilated by the patch
+/// radius). Energy: sum over region pixels of map_weight * |S_B(p + o_p) - T(p)| plus the seam
+/// cost of every 4-neighbour pair (pixels outside the region keep offset 0: the real background).
+/// The seam cost obeys the triangle inequality, so every expansion move is an exact min-cut and
+/// the energy never rises.
+inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, const SynthesisOptions& o) {
+    SeamRefiner(s, o).run(pastes);
 }
 
 }  // namespace detail
@@ -522,7 +593,7 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const fl
     MaxFlow<double> own;
     detail::SeamScratch sc;
     const Status s = detail::min_cut_seam_into(a, b, con, w, h, channels, scratch ? *scratch : own, sc);
-    if (!s.ok()) return s;
+    if (!s.ok()) return detail::raise(s);
     return std::move(sc.out);
 }
 
@@ -537,27 +608,10 @@ inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
     CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
     CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
     CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
-    if (o.patch_size < 3 || o.patch_size % 2 == 0 || o.patch_size > 15)
-        return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size,
-                             " is not allowed: must be odd and in [3, 15]");
+    CAMO_DETAIL_CHECK(check(o));
     if (o.patch_size > in.background_rgb.width() || o.patch_size > in.background_rgb.height())
         return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size, " is larger than the ",
                              in.background_rgb.width(), "x", in.background_rgb.height(), " background");
-    CAMO_DETAIL_CHECK(detail::check_range("alpha_known", o.alpha_known, 0.0, 1.0));
-    CAMO_DETAIL_CHECK(detail::check_range("covered_bonus", o.covered_bonus, 0.0, 1e6));
-    CAMO_DETAIL_CHECK(detail::check_range("distance_penalty", o.distance_penalty, 0.0, 1e6));
-    CAMO_DETAIL_CHECK(detail::check_range("map_weight", o.map_weight, 0.0, 1e6));
-    if (o.seam_sweeps < 0)
-        return detail::error(Errc::invalid_argument, "seam_sweeps = ", o.seam_sweeps, " is not allowed: must be >= 0");
-    CAMO_DETAIL_CHECK(detail::check_range("coherence", o.coherence, 0.0, 10.0));
-    if (o.clusters < 1)
-        return detail::error(Errc::invalid_argument, "clusters = ", o.clusters, " is not allowed: must be at least 1");
-    if (o.boundary_stride < 1 || o.interior_stride < 1)
-        return detail::error(Errc::invalid_argument, "boundary_stride = ", o.boundary_stride, ", interior_stride = ",
-                             o.interior_stride, " are not allowed: sampling strides must be at least 1");
-    if (o.max_database_rows < 16)
-        return detail::error(Errc::invalid_argument, "max_database_rows = ", o.max_database_rows,
-                             " is not allowed: must be at least 16");
     if (count_nonzero(in.region) == 0)
         return detail::error(Errc::empty_input, "region has no pixel: nothing to synthesise");
     return Status();
@@ -655,12 +709,12 @@ void chamfer_to_region(const SynthState& st, T inf, std::vector<T>& dist) {
 
 }  // namespace detail
 
-/// Builds the database: windows centred densely on background segment boundaries
-/// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
-inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
-    CAMO_TRY(validate(in, o));
+namespace detail {
+
+/// build_patch_database() on validated arguments (returns its error, never raises).
+inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o) {
     detail::Progress progress(&o.progress);
-    CAMO_TRY(progress.report("patch database", 0.0));
+    CAMO_DETAIL_CHECK(progress.report("patch database", 0.0));
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
     Image<float> lab, bmap;  // copies only of views that are not packed
     detail::SynthState st;
@@ -680,8 +734,8 @@ inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, co
         const detail::Chunks ch(rows, detail::synth_grain_rows);
         std::vector<std::vector<std::int32_t>> part(ch.count());
         const float* bm = st.bmap;
-        CAMO_TRY(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_rows,
-                                         [&](std::size_t c, std::size_t b0, std::size_t b1) {
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_rows,
+                                                  [&](std::size_t c, std::size_t b0, std::size_t b1) {
             std::vector<std::int32_t>& out = part[c];
             for (int y = r + int(b0); y < r + int(b1); ++y)
                 for (int x = r; x < w - r; ++x) {
@@ -700,8 +754,7 @@ inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, co
         for (const auto& p : part) db.centres.insert(db.centres.end(), p.begin(), p.end());
     }
     if (db.centres.empty())
-        return detail::raise(detail::error(Errc::invalid_argument, "background of ", w, "x", h,
-                                           " is too small for patch_size = ", P));
+        return detail::error(Errc::invalid_argument, "background of ", w, "x", h, " is too small for patch_size = ", P);
     if (db.centres.size() > o.max_database_rows) {  // even subsampling, deterministic
         std::vector<std::int32_t> kept;
         kept.reserve(o.max_database_rows);
@@ -713,82 +766,128 @@ inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, co
     const std::size_t rows = db.centres.size();
     std::vector<float> data(rows * std::size_t(dim));
     db.covered.resize(rows);
-    CAMO_TRY(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
+    CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
         for (std::size_t k = k0; k < k1; ++k) {
             const int c = db.centres[k];
             detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
             db.covered[k] = in.region.at(c % w, c / w) != 0;
         }
     }));
-    CAMO_TRY(progress.report("patch database", 0.3));
+    CAMO_DETAIL_CHECK(progress.report("patch database", 0.3));
     SearchIndexOptions so;
     so.mode = o.search;
     so.clusters = o.clusters;
     so.pca_energy = o.pca_energy;
     so.seed = o.seed;
     so.parallel = o.parallel;
-    CAMO_TRY_ASSIGN(db.index, SearchIndex::build(std::move(data), rows, dim, so));
-    CAMO_TRY(progress.report("patch database", 1.0));
+    CAMO_DETAIL_ASSIGN(db.index, SearchIndex::build(std::move(data), rows, dim, so));
+    CAMO_DETAIL_CHECK(progress.report("patch database", 1.0));
     return db;
 }
 
-/// Synthesises the region (see the file comment). `db` must come from build_patch_database()
-/// on the same background; pass nullptr to build it here.
-inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
-                                            const PatchDatabase* db = nullptr) {
+}  // namespace detail
+
+/// Builds the database: windows centred densely on background segment boundaries
+/// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
+inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
     CAMO_TRY(validate(in, o));
-    PatchDatabase own;
-    if (!db) {
-        CAMO_TRY_ASSIGN(own, build_patch_database(in, o));
-        db = &own;
-    }
-    if (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
-        db->height != in.background_rgb.height())
-        return detail::raise(detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
-                                           " with patch_size ", db->patch_size, " does not fit this input"));
-    detail::Progress progress(&o.progress);
-    const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
-    const int n = P * P, dim = 4 * n;
+    return detail::raise(detail::build_patch_database_impl(in, o));
+}
+
+namespace detail {
+
+/// One run of synthesize() on validated arguments and a fitting database (see the file comment).
+/// The steps of run(), in order: set_up() (packed views, the box and the region in it),
+/// count_window_pixels(), mark_scaffold_centres(), distance_to_region() and source_bias(), fill()
+/// (the scaffold and the interior phases of the bucket queue, every window by process(): choose
+/// a source, paste() it with its seam), refine_seams(), composite() and stage_images(). The
+/// engine returns its errors and never raises.
+struct Synthesizer {
+    const SynthesisInput& in;
+    const SynthesisOptions& o;
+    const PatchDatabase* db;
+    detail::Progress progress;
+    const int w, h, P, r;
+    const int n, dim;
     // packed views are read in place; others are copied once
     Image<float> lab, bmap, tmap;
     detail::SynthState st;
-    st.w = w;
-    st.h = h;
-    st.P = P;
-    st.r = r;
-    st.lab = detail::packed_floats(in.background_lab, lab);
-    st.bmap = detail::packed_floats(in.background_map, bmap);
-    st.tmap = detail::packed_floats(in.target_map, tmap);
-    // the region's bounding box and the box of the per-pixel state around it
-    std::size_t todo = 0;
-    {
-        int x0 = w, y0 = h, x1 = -1, y1 = -1;
-        for (int y = 0; y < h; ++y) {
-            const std::uint8_t* m = in.region.row(y);
-            for (int x = 0; x < w; ++x)
-                if (m[x]) {
-                    x0 = std::min(x0, x);
-                    x1 = std::max(x1, x);
-                    y0 = std::min(y0, y);
-                    y1 = y;
-                    ++todo;
-                }
-        }
-        st.set_box(x0, y0, x1, y1, r + 2);
-        for (int y = y0; y <= y1; ++y) {
-            const std::uint8_t* m = in.region.row(y);
-            for (int x = x0; x <= x1; ++x)
-                if (m[x]) st.region[st.li(x, y)] = 1;
-        }
-    }
-    const std::size_t total = todo;
-    const int bx0 = st.bx, by0 = st.by, bw = st.bw, bh = st.bh;
-    const std::size_t B = std::size_t(bw) * std::size_t(bh);
-
+    std::size_t todo = 0, total = 0;  // region pixels still unknown, and in all
+    int bx0 = 0, by0 = 0, bw = 0, bh = 0;
+    std::size_t B = 0;
     // known[c]: known pixels in the window centred at c (only maintained for region pixels);
     // window_size[c]: its pixels inside the image. Box indices.
-    std::vector<std::int16_t> known(B, 0), window_size(B, 0);
-    {
+    std::vector<std::int16_t> known, window_size;
+    // mark: bit 0 = scaffold centre (a region pixel on a boundary of the target map or on the
+    // region outline), bit 1 = filled by the scaffold. Box indices.
+    std::vector<std::uint8_t> mark;
+    SynthesisResult res;
+    std::vector<float> query, wts;
+    // distance of every pixel to the nearest region pixel (chamfer 3-4, within 8% of Euclid), as
+    // a penalty per image diagonal; 16-bit distances when they fit (they are at most 4 (w + h))
+    std::vector<std::uint16_t> dist16;
+    std::vector<std::int32_t> dist32;
+    bool use_penalty = false, small = false;
+    double diag = 0;
+    std::vector<float> bias;  // per database row: the covered bonus and the distance penalty
+    // Seam scratch: the (P+2)^2 grid of the window and its ring.
+    std::vector<double> seam_diff;
+    std::vector<SeamConstraint> seam_con;
+    detail::SeamScratch seam_scratch;
+    MaxFlow<double> graph;
+    double match_sum = 0;
+    std::size_t matches = 0;
+    std::vector<detail::PasteRecord> pastes;
+    // Bucket queue keyed by the known count (box indices).
+    int maxk = 0;
+    std::vector<std::vector<std::int32_t>> bucket;
+    // the database matches so far (their mean is the bar of a coherence candidate)
+    double db_sum = 0;
+    std::size_t db_count = 0;
+
+    Synthesizer(const SynthesisInput& input, const SynthesisOptions& options, const PatchDatabase& database)
+        : in(input), o(options), db(&database), progress(&options.progress), w(input.background_rgb.width()),
+          h(input.background_rgb.height()), P(options.patch_size), r(options.patch_size / 2),
+          n(options.patch_size * options.patch_size), dim(4 * options.patch_size * options.patch_size) {}
+
+    /// The packed views, the region's bounding box and the box of the per-pixel state around it.
+    void set_up() {
+        st.w = w;
+        st.h = h;
+        st.P = P;
+        st.r = r;
+        st.lab = detail::packed_floats(in.background_lab, lab);
+        st.bmap = detail::packed_floats(in.background_map, bmap);
+        st.tmap = detail::packed_floats(in.target_map, tmap);
+        {
+            int x0 = w, y0 = h, x1 = -1, y1 = -1;
+            for (int y = 0; y < h; ++y) {
+                const std::uint8_t* m = in.region.row(y);
+                for (int x = 0; x < w; ++x)
+                    if (m[x]) {
+                        x0 = std::min(x0, x);
+                        x1 = std::max(x1, x);
+                        y0 = std::min(y0, y);
+                        y1 = y;
+                        ++todo;
+                    }
+            }
+            st.set_box(x0, y0, x1, y1, r + 2);
+            for (int y = y0; y <= y1; ++y) {
+                const std::uint8_t* m = in.region.row(y);
+                for (int x = x0; x <= x1; ++x)
+                    if (m[x]) st.region[st.li(x, y)] = 1;
+            }
+        }
+        total = todo;
+        bx0 = st.bx, by0 = st.by, bw = st.bw, bh = st.bh;
+        B = std::size_t(bw) * std::size_t(bh);
+    }
+
+    /// known and window_size of every region pixel.
+    void count_window_pixels() {
+        known.assign(B, 0);
+        window_size.assign(B, 0);
         // region pixels per window from a summed-area table of the box (every window of a region
         // pixel, clamped to the image, lies inside the box)
         const std::size_t W1 = std::size_t(bw) + 1;
@@ -813,78 +912,68 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
                 window_size[c] = static_cast<std::int16_t>(ws);
             }
     }
-    // mark: bit 0 = scaffold centre (a region pixel on a boundary of the target map or on the
-    // region outline), bit 1 = filled by the scaffold. Box indices.
-    std::vector<std::uint8_t> mark(B, 0);
-    for (int y = by0; y < by0 + bh; ++y)
-        for (int x = bx0; x < bx0 + bw; ++x) {
-            const std::size_t c = st.li(x, y);
-            if (!st.region[c]) continue;
-            const float v = st.tmap[st.gi(x, y)];
-            const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-            for (const auto& d : nb) {
-                const int xx = x + d[0], yy = y + d[1];
-                if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                if (!st.region[st.li(xx, yy)] || st.tmap[st.gi(xx, yy)] != v) mark[c] = 1;
-            }
-        }
 
-    SynthesisResult res;
-    res.database_rows = db->centres.size();
-    res.clusters = db->index.clusters();
-    std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim));
-    // distance of every pixel to the nearest region pixel (chamfer 3-4, within 8% of Euclid), as
-    // a penalty per image diagonal; 16-bit distances when they fit (they are at most 4 (w + h))
-    std::vector<std::uint16_t> dist16;
-    std::vector<std::int32_t> dist32;
-    const bool use_penalty = o.distance_penalty > 0;
-    const bool small = 4 * (std::int64_t(w) + std::int64_t(h)) < 65000;
-    if (use_penalty) {
-        if (small) detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
-        else detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
+    /// Bit 0 of mark: the scaffold centres.
+    void mark_scaffold_centres() {
+        mark.assign(B, 0);
+        for (int y = by0; y < by0 + bh; ++y)
+            for (int x = bx0; x < bx0 + bw; ++x) {
+                const std::size_t c = st.li(x, y);
+                if (!st.region[c]) continue;
+                const float v = st.tmap[st.gi(x, y)];
+                const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+                for (const auto& d : nb) {
+                    const int xx = x + d[0], yy = y + d[1];
+                    if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+                    if (!st.region[st.li(xx, yy)] || st.tmap[st.gi(xx, yy)] != v) mark[c] = 1;
+                }
+            }
     }
-    const double diag = std::sqrt(double(w) * w + double(h) * h);
-    auto near_pen = [&](std::size_t c) -> float {
+
+    /// dist16 or dist32 (when there is a distance penalty).
+    void distance_to_region() {
+        use_penalty = o.distance_penalty > 0;
+        small = 4 * (std::int64_t(w) + std::int64_t(h)) < 65000;
+        if (use_penalty) {
+            if (small) detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
+            else detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
+        }
+        diag = std::sqrt(double(w) * w + double(h) * h);
+    }
+
+    /// The distance penalty of a source centred at image pixel c.
+    float near_pen(std::size_t c) const {
         if (!use_penalty) return 0.0f;
         const std::int32_t d = small ? std::int32_t(dist16[c]) : dist32[c];
         return static_cast<float>(o.distance_penalty * (d / 3.0) / diag);
-    };
-    std::vector<float> bias(db->centres.size());
-    for (std::size_t k = 0; k < bias.size(); ++k)
-        bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(db->centres[k]));
-    // Seam scratch: the (P+2)^2 grid of the window and its ring.
-    const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
-    std::vector<double> seam_diff(G2, 0.0);
-    std::vector<SeamConstraint> seam_con(G2);
-    detail::SeamScratch seam_scratch;
-    MaxFlow<double> graph;
-    double match_sum = 0;
-    std::size_t matches = 0;
+    }
 
-    std::vector<detail::PasteRecord> pastes;
-    // Bucket queue keyed by the known count (box indices).
-    const int maxk = n;
-    std::vector<std::vector<std::int32_t>> bucket(std::size_t(maxk + 1));
-    auto push = [&](std::size_t c) { bucket[std::size_t(known[c])].push_back(static_cast<std::int32_t>(c)); };
+    /// The bias of every database row: minus the covered bonus under the figures, plus the
+    /// distance penalty.
+    void source_bias() {
+        bias.resize(db->centres.size());
+        for (std::size_t k = 0; k < bias.size(); ++k)
+            bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(db->centres[k]));
+    }
 
-    // (known is read for region pixels only, so the whole window is counted: it lies in the box)
-    auto mark_known = [&](int x, int y) {
+    void push(std::size_t c) { bucket[std::size_t(known[c])].push_back(static_cast<std::int32_t>(c)); }
+
+    /// (known is read for region pixels only, so the whole window is counted: it lies in the box)
+    void mark_known(int x, int y) {
         const int xa = std::max(0, x - r), xb = std::min(w - 1, x + r);
         for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) {
             std::int16_t* k = known.data() + st.li(xa, yy);
             for (int xx = xa; xx <= xb; ++xx) ++*k++;
         }
-    };
+    }
 
-    // Pastes the source window centred at (sx, sy) onto the target window centred at (tx, ty).
-    auto paste = [&](int tx, int ty, int sx, int sy, bool scaffold_phase) -> Status {
-        const std::int64_t off = std::int64_t(sy - ty) * w + (sx - tx);
-        // The seam grid: the window plus a one-pixel ring. A = what is there (old), B = the new
-        // patch. In the window: unknown region pixels must take B, pixels outside the region
-        // keep A, known region pixels are free; on the ring everything known keeps A.
+    /// The seam grid of a paste at target (tx, ty) with offset `off`: the window plus a one-pixel
+    /// ring. A = what is there (old), B = the new patch. In the window: unknown region pixels must
+    /// take B, pixels outside the region keep A, known region pixels are free; on the ring
+    /// everything known keeps A. Returns whether any pixel is free.
+    bool seam_constraints(int tx, int ty, std::int64_t off) {
         const int G = P + 2;
         bool any_free = false;
-        // the constraints first (they need no pixel values) ...
         for (int gy = 0; gy < G; ++gy) {
             const int y = ty - r - 1 + gy;
             SeamConstraint* con = seam_con.data() + std::size_t(gy) * std::size_t(G);
@@ -913,36 +1002,51 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
                 }
             }
         }
-        // ... the differences |A - B| only when there is a seam to cut, and only where a pair with a
-        // free pixel reads them
-        if (any_free) {
-            auto is_free = [&](int gx, int gy) {
-                return gx >= 0 && gy >= 0 && gx < G && gy < G &&
-                       seam_con[std::size_t(gy) * std::size_t(G) + std::size_t(gx)] == SeamConstraint::free;
-            };
-            for (int gy = 0; gy < G; ++gy)
-                for (int gx = 0; gx < G; ++gx) {
-                    const std::size_t k = std::size_t(gy) * std::size_t(G) + std::size_t(gx);
-                    if (seam_con[k] == SeamConstraint::absent) continue;
-                    if (!is_free(gx, gy) && !is_free(gx - 1, gy) && !is_free(gx + 1, gy) && !is_free(gx, gy - 1) &&
-                        !is_free(gx, gy + 1))
-                        continue;
-                    const int x = tx - r - 1 + gx, y = ty - r - 1 + gy;
-                    const std::size_t lc = st.li(x, y);
-                    const float* a = !st.region[lc] ? st.lab + 3 * st.gi(x, y)
-                                                    : (st.prov[lc] < 0 ? nullptr : st.lab + 3 * std::size_t(st.prov[lc]));
-                    const int bx = x + (sx - tx), by = y + (sy - ty);
-                    const bool b_in = bx >= 0 && by >= 0 && bx < w && by < h;
-                    const float* b = b_in ? st.lab + 3 * st.gi(bx, by) : a;
-                    // as min_cut_seam_into on the grids A = a (0 if unknown), B = b (0 if none)
-                    double d2 = 0;
-                    for (int ch = 0; ch < 3; ++ch) {
-                        const double t = double(a ? a[ch] : 0.0f) - double(b ? b[ch] : 0.0f);
-                        d2 += t * t;
-                    }
-                    seam_diff[k] = std::sqrt(d2);
+        return any_free;
+    }
+
+    /// The differences |A - B| of the seam grid, only where a pair with a free pixel reads them.
+    void seam_differences(int tx, int ty, int sx, int sy) {
+        const int G = P + 2;
+        auto is_free = [&](int gx, int gy) {
+            return gx >= 0 && gy >= 0 && gx < G && gy < G &&
+                   seam_con[std::size_t(gy) * std::size_t(G) + std::size_t(gx)] == SeamConstraint::free;
+        };
+        for (int gy = 0; gy < G; ++gy)
+            for (int gx = 0; gx < G; ++gx) {
+                const std::size_t k = std::size_t(gy) * std::size_t(G) + std::size_t(gx);
+                if (seam_con[k] == SeamConstraint::absent) continue;
+                if (!is_free(gx, gy) && !is_free(gx - 1, gy) && !is_free(gx + 1, gy) && !is_free(gx, gy - 1) &&
+                    !is_free(gx, gy + 1))
+                    continue;
+                const int x = tx - r - 1 + gx, y = ty - r - 1 + gy;
+                const std::size_t lc = st.li(x, y);
+                const float* a = !st.region[lc] ? st.lab + 3 * st.gi(x, y)
+                                                : (st.prov[lc] < 0 ? nullptr : st.lab + 3 * std::size_t(st.prov[lc]));
+                const int bx = x + (sx - tx), by = y + (sy - ty);
+                const bool b_in = bx >= 0 && by >= 0 && bx < w && by < h;
+                const float* b = b_in ? st.lab + 3 * st.gi(bx, by) : a;
+                // as min_cut_seam_into on the grids A = a (0 if unknown), B = b (0 if none)
+                double d2 = 0;
+                for (int ch = 0; ch < 3; ++ch) {
+                    const double t = double(a ? a[ch] : 0.0f) - double(b ? b[ch] : 0.0f);
+                    d2 += t * t;
                 }
-            CAMO_TRY(detail::min_cut_seam_graph(seam_diff.data(), seam_con.data(), G, G, graph, seam_scratch));
+                seam_diff[k] = std::sqrt(d2);
+            }
+    }
+
+    /// Pastes the source window centred at (sx, sy) onto the target window centred at (tx, ty):
+    /// the unknown pixels take it, the known ones where the min-cut seam says so.
+    Status paste(int tx, int ty, int sx, int sy, bool scaffold_phase) {
+        const std::int64_t off = std::int64_t(sy - ty) * w + (sx - tx);
+        const int G = P + 2;
+        // the constraints first (they need no pixel values) ...
+        const bool any_free = seam_constraints(tx, ty, off);
+        // ... the differences |A - B| only when there is a seam to cut
+        if (any_free) {
+            seam_differences(tx, ty, sx, sy);
+            CAMO_DETAIL_CHECK(detail::min_cut_seam_graph(seam_diff.data(), seam_con.data(), G, G, graph, seam_scratch));
         }
         for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r); ++y)
             for (int x = std::max(0, tx - r); x <= std::min(w - 1, tx + r); ++x) {
@@ -959,55 +1063,60 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
                 }
             }
         return Status();
-    };
+    }
 
-    // One query: coherence candidates first (continue the sources of known neighbours, Ashikhmin
-    // 2001); if the best of them is at least as good as the matches found so far, take it
-    // without searching, else search the database and keep the candidate only if it is within
-    // (1 + coherence) of the database match.
-    double db_sum = 0;
-    std::size_t db_count = 0;
-    auto process = [&](int tx, int ty, bool scaffold_phase) -> Status {
+    /// The best coherence candidate of the query at (tx, ty) (Ashikhmin 2001): the windows
+    /// continuing the sources of up to 8 known neighbours, with their bias. Returns its centre
+    /// (-1: none) and its distance in coh_d.
+    int coherence_candidate(int tx, int ty, double& coh_d) {
+        int coh = -1;
+        int tried[8];
+        int ntried = 0;
+        const int cxa = std::max(0, tx - r), cxb = std::min(w - 1, tx + r);
+        for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r) && ntried < 8; ++y)
+            for (int x = cxa; x <= cxb && ntried < 8; ++x) {
+                const std::size_t c = st.li(x, y);
+                if (!st.region[c] || st.prov[c] < 0) continue;
+                // the window continuing this pixel's source: the centre moved by its offset
+                const int sx = tx + st.offx[c], sy = ty + st.offy[c];
+                if (sx < r || sy < r || sx >= w - r || sy >= h - r) continue;
+                const int cs = sy * w + sx;
+                bool seen = false;
+                for (int t = 0; t < ntried; ++t) seen = seen || tried[t] == cs;
+                if (seen) continue;
+                tried[ntried++] = cs;
+                // d = (distance - covered bonus) + penalty grows with the distance: a candidate
+                // is dropped as soon as it cannot come below the best one
+                const bool covered = in.region.at(sx, sy) != 0;
+                const double pen = double(near_pen(std::size_t(cs)));
+                auto with_bias = [&](double sum) {
+                    double d = sum;
+                    if (covered) d -= o.covered_bonus;
+                    d += pen;
+                    return d;
+                };
+                bool complete = false;
+                const double sum = detail::window_distance(st, sx, sy, query.data(), wts.data(),
+                                                           [&](double part) { return coh >= 0 && with_bias(part) >= coh_d; }, complete);
+                if (!complete) continue;
+                const double d = with_bias(sum);
+                if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
+            }
+        return coh;
+    }
+
+    /// One query: coherence candidates first (continue the sources of known neighbours, Ashikhmin
+    /// 2001); if the best of them is at least as good as the matches found so far, take it
+    /// without searching, else search the database and keep the candidate only if it is within
+    /// (1 + coherence) of the database match. Then the paste.
+    Status process(int tx, int ty, bool scaffold_phase) {
         const int nk = detail::build_query(st, tx, ty, o.alpha_known, query.data(), wts.data());
         int best = -1;
         double best_d = 0;
         bool coherent = false;
         int coh = -1;
         double coh_d = 0;
-        if (nk > 0 && o.coherence > 0) {
-            int tried[8];
-            int ntried = 0;
-            const int cxa = std::max(0, tx - r), cxb = std::min(w - 1, tx + r);
-            for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r) && ntried < 8; ++y)
-                for (int x = cxa; x <= cxb && ntried < 8; ++x) {
-                    const std::size_t c = st.li(x, y);
-                    if (!st.region[c] || st.prov[c] < 0) continue;
-                    // the window continuing this pixel's source: the centre moved by its offset
-                    const int sx = tx + st.offx[c], sy = ty + st.offy[c];
-                    if (sx < r || sy < r || sx >= w - r || sy >= h - r) continue;
-                    const int cs = sy * w + sx;
-                    bool seen = false;
-                    for (int t = 0; t < ntried; ++t) seen = seen || tried[t] == cs;
-                    if (seen) continue;
-                    tried[ntried++] = cs;
-                    // d = (distance - covered bonus) + penalty grows with the distance: a candidate
-                    // is dropped as soon as it cannot come below the best one
-                    const bool covered = in.region.at(sx, sy) != 0;
-                    const double pen = double(near_pen(std::size_t(cs)));
-                    auto with_bias = [&](double sum) {
-                        double d = sum;
-                        if (covered) d -= o.covered_bonus;
-                        d += pen;
-                        return d;
-                    };
-                    bool complete = false;
-                    const double sum = detail::window_distance(st, sx, sy, query.data(), wts.data(),
-                                                               [&](double part) { return coh >= 0 && with_bias(part) >= coh_d; }, complete);
-                    if (!complete) continue;
-                    const double d = with_bias(sum);
-                    if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
-                }
-        }
+        if (nk > 0 && o.coherence > 0) coh = coherence_candidate(tx, ty, coh_d);
         const double mean_db = db_count ? db_sum / double(db_count) : -1e300;
         if (coh >= 0 && coh_d <= mean_db) {
             best = coh;
@@ -1032,13 +1141,14 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
         (scaffold_phase ? res.scaffold_patches : res.interior_patches)++;
         pastes.push_back(detail::PasteRecord{tx, ty, best % w - tx, best / w - ty});
         return paste(tx, ty, best % w, best / w, scaffold_phase);
-    };
+    }
 
-    for (int phase = 0; phase < 2; ++phase) {
+    /// Phase 0 (the scaffold: the marked centres) or 1 (the interiors): processes the windows
+    /// with the most known pixels first; a stale entry is re-queued.
+    Status fill_phase(int phase) {
         for (auto& b : bucket) b.clear();
         for (std::size_t c = 0; c < B; ++c)
             if (st.region[c] && st.prov[c] < 0 && (phase == 1 || (mark[c] & 1))) push(c);
-        // process windows with the most known pixels first; a stale entry is re-queued
         int top = maxk;
         std::size_t steps = 0;
         while (top >= 0) {
@@ -1058,7 +1168,7 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
             // (the boundary must be drawn), in phase 2 only unknown centres are queued
             if (phase == 1 && st.prov[c] >= 0) continue;
             const int x = bx0 + int(c % std::size_t(bw)), y = by0 + int(c / std::size_t(bw));
-            CAMO_TRY(process(x, y, phase == 0));
+            CAMO_DETAIL_CHECK(process(x, y, phase == 0));
             // the window's centres gained known pixels: re-queue them at their new counts
             const int qxa = std::max(0, x - r), qxb = std::min(w - 1, x + r);
             for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) {
@@ -1073,85 +1183,141 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
             }
             if ((++steps & 63) == 0) {
                 const double f = total ? double(total - todo) / double(total) : 1.0;
-                CAMO_TRY(progress.report("synthesis", f));
+                CAMO_DETAIL_CHECK(progress.report("synthesis", f));
             }
         }
+        return Status();
     }
-    if (todo != 0) return detail::raise(detail::error(Errc::internal, "synthesis left ", todo, " pixels unfilled"));
-    if (o.seams && o.seam_sweeps > 0) {
-        CAMO_TRY(progress.report("seams", 0.0));
-        detail::refine_seams(st, pastes, o);
-        CAMO_TRY(progress.report("seams", 1.0));
-    }
-    CAMO_TRY(progress.report("synthesis", 1.0));
-    res.mean_match_distance = matches ? match_sum / double(matches) : 0.0;
 
-    // Outputs: the background everywhere, the region from its sources.
-    const int bc = in.background_rgb.channels();
-    const ConstImageView<std::uint8_t>& bg = in.background_rgb;
-    auto in_box = [&](int x, int y) { return x >= bx0 && y >= by0 && x < bx0 + bw && y < by0 + bh; };
-    // (of the size of background_lab, which has 12 bytes a pixel)
-    res.image = detail::image_like<std::uint8_t>(in.background_lab, 3);
-    res.provenance = detail::image_like<std::int32_t>(in.background_lab, 1, -1);
-    CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
-        for (int y = int(y0); y < int(y1); ++y) {
-            const std::uint8_t* s = bg.row(y);
-            std::uint8_t* d = res.image.row(y);
-            if (bc == 3) {
-                std::memcpy(d, s, std::size_t(w) * 3);
-            } else if (bc > 3) {
-                for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = s[0], d[1] = s[1], d[2] = s[2];
-            } else {
-                for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = d[1] = d[2] = s[0];
+    /// The outputs: the background everywhere, the region from its sources.
+    Status composite() {
+        const int bc = in.background_rgb.channels();
+        const ConstImageView<std::uint8_t>& bg = in.background_rgb;
+        // (of the size of background_lab, which has 12 bytes a pixel)
+        res.image = detail::image_like<std::uint8_t>(in.background_lab, 3);
+        res.provenance = detail::image_like<std::int32_t>(in.background_lab, 1, -1);
+        return detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+            for (int y = int(y0); y < int(y1); ++y) {
+                const std::uint8_t* s = bg.row(y);
+                std::uint8_t* d = res.image.row(y);
+                if (bc == 3) {
+                    std::memcpy(d, s, std::size_t(w) * 3);
+                } else if (bc > 3) {
+                    for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = s[0], d[1] = s[1], d[2] = s[2];
+                } else {
+                    for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = d[1] = d[2] = s[0];
+                }
+                if (y < by0 || y >= by0 + bh) continue;
+                for (int x = bx0; x < bx0 + bw; ++x) {
+                    const std::size_t c = st.li(x, y);
+                    if (!st.region[c]) continue;
+                    const int src = st.prov[c];
+                    const std::uint8_t* p = bg.px(x + st.offx[c], y + st.offy[c]);
+                    std::uint8_t* q = res.image.px(x, y);
+                    for (int ch = 0; ch < 3; ++ch) q[ch] = p[bc >= 3 ? ch : 0];
+                    res.provenance.at(x, y) = src;
+                }
             }
-            if (y < by0 || y >= by0 + bh) continue;
+        });
+    }
+
+    /// The stage images: the scaffold alone over a dimmed background, and the seams in red.
+    Status stage_images() {
+        const int bc = in.background_rgb.channels();
+        const ConstImageView<std::uint8_t>& bg = in.background_rgb;
+        auto in_box = [&](int x, int y) { return x >= bx0 && y >= by0 && x < bx0 + bw && y < by0 + bh; };
+        res.scaffold = detail::image_like<std::uint8_t>(in.background_lab, 3);
+        res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+            for (int y = int(y0); y < int(y1); ++y)
+                for (int x = 0; x < w; ++x) {
+                    const std::uint8_t* orig = bg.px(x, y);
+                    std::uint8_t* sc = res.scaffold.px(x, y);
+                    const bool reg = in_box(x, y) && st.region[st.li(x, y)];
+                    if (!reg) {
+                        for (int ch = 0; ch < 3; ++ch) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
+                        continue;
+                    }
+                    const std::uint8_t* d = res.image.px(x, y);
+                    const bool scaffold = (mark[st.li(x, y)] & 2) != 0;
+                    for (int ch = 0; ch < 3; ++ch) sc[ch] = scaffold ? d[ch] : 128;
+                }
+        }));
+        // seams: region pixels whose right or lower neighbour comes from a different source offset
+        for (int y = by0; y < by0 + bh; ++y)
             for (int x = bx0; x < bx0 + bw; ++x) {
                 const std::size_t c = st.li(x, y);
                 if (!st.region[c]) continue;
-                const int src = st.prov[c];
-                const std::uint8_t* p = bg.px(x + st.offx[c], y + st.offy[c]);
-                std::uint8_t* q = res.image.px(x, y);
-                for (int ch = 0; ch < 3; ++ch) q[ch] = p[bc >= 3 ? ch : 0];
-                res.provenance.at(x, y) = src;
-            }
-        }
-    }));
-    if (!o.stage_images) return res;
-    res.scaffold = detail::image_like<std::uint8_t>(in.background_lab, 3);
-    res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
-    CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
-        for (int y = int(y0); y < int(y1); ++y)
-            for (int x = 0; x < w; ++x) {
-                const std::uint8_t* orig = bg.px(x, y);
-                std::uint8_t* sc = res.scaffold.px(x, y);
-                const bool reg = in_box(x, y) && st.region[st.li(x, y)];
-                if (!reg) {
-                    for (int ch = 0; ch < 3; ++ch) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
-                    continue;
+                const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(st.gi(x, y));
+                bool seam = false;
+                if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(st.gi(x + 1, y)) != oc;
+                if (y + 1 < h && st.region[c + std::size_t(bw)])
+                    seam = seam || std::int64_t(st.prov[c + std::size_t(bw)]) - std::int64_t(st.gi(x, y + 1)) != oc;
+                if (seam) {
+                    std::uint8_t* se = res.seams.px(x, y);
+                    se[0] = 255;
+                    se[1] = 0;
+                    se[2] = 0;
                 }
-                const std::uint8_t* d = res.image.px(x, y);
-                const bool scaffold = (mark[st.li(x, y)] & 2) != 0;
-                for (int ch = 0; ch < 3; ++ch) sc[ch] = scaffold ? d[ch] : 128;
             }
-    }));
-    // seams: region pixels whose right or lower neighbour comes from a different source offset
-    for (int y = by0; y < by0 + bh; ++y)
-        for (int x = bx0; x < bx0 + bw; ++x) {
-            const std::size_t c = st.li(x, y);
-            if (!st.region[c]) continue;
-            const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(st.gi(x, y));
-            bool seam = false;
-            if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(st.gi(x + 1, y)) != oc;
-            if (y + 1 < h && st.region[c + std::size_t(bw)])
-                seam = seam || std::int64_t(st.prov[c + std::size_t(bw)]) - std::int64_t(st.gi(x, y + 1)) != oc;
-            if (seam) {
-                std::uint8_t* se = res.seams.px(x, y);
-                se[0] = 255;
-                se[1] = 0;
-                se[2] = 0;
-            }
+        return Status();
+    }
+
+    Expected<SynthesisResult> run() {
+        set_up();
+        count_window_pixels();
+        mark_scaffold_centres();
+        res.database_rows = db->centres.size();
+        res.clusters = db->index.clusters();
+        query.assign(static_cast<std::size_t>(dim), 0.0f);
+        wts.assign(static_cast<std::size_t>(dim), 0.0f);
+        distance_to_region();
+        source_bias();
+        const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
+        seam_diff.assign(G2, 0.0);
+        seam_con.assign(G2, SeamConstraint{});
+        maxk = n;
+        bucket.assign(std::size_t(maxk + 1), std::vector<std::int32_t>());
+        for (int phase = 0; phase < 2; ++phase) CAMO_DETAIL_CHECK(fill_phase(phase));
+        if (todo != 0) return detail::error(Errc::internal, "synthesis left ", todo, " pixels unfilled");
+        if (o.seams && o.seam_sweeps > 0) {
+            CAMO_DETAIL_CHECK(progress.report("seams", 0.0));
+            detail::refine_seams(st, pastes, o);
+            CAMO_DETAIL_CHECK(progress.report("seams", 1.0));
         }
-    return res;
+        CAMO_DETAIL_CHECK(progress.report("synthesis", 1.0));
+        res.mean_match_distance = matches ? match_sum / double(matches) : 0.0;
+        CAMO_DETAIL_CHECK(composite());
+        if (o.stage_images) CAMO_DETAIL_CHECK(stage_images());
+        return std::move(res);
+    }
+};
+
+/// synthesize() on validated arguments (`db` fits the input, or nullptr to build it here).
+inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const SynthesisOptions& o,
+                                                 const PatchDatabase* db) {
+    PatchDatabase own;
+    if (!db) {
+        CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_impl(in, o));
+        db = &own;
+    }
+    Synthesizer s(in, o, *db);
+    return s.run();
+}
+
+}  // namespace detail
+
+/// Synthesises the region (see the file comment). `db` must come from build_patch_database()
+/// on the same background; pass nullptr to build it here.
+inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
+                                            const PatchDatabase* db = nullptr) {
+    CAMO_TRY(validate(in, o));
+    // (a database built here always fits)
+    if (db && (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
+               db->height != in.background_rgb.height()))
+        return detail::raise(detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
+                                           " with patch_size ", db->patch_size, " does not fit this input"));
+    return detail::raise(detail::synthesize_impl(in, o, db));
 }
 
 /// The energy the seam refinement lowers, for a given provenance map: map_weight times the
