@@ -3,7 +3,9 @@
 
 #include <atomic>
 #include <functional>
+#include <limits>
 #include <set>
+#include <string>
 
 // (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
 namespace unit_synthesis {
@@ -405,6 +407,82 @@ TEST_CASE("synthesis: the distance penalty's transform is the chamfer 3-4 distan
                 CHECK(int(d16[i]) == best);
                 CHECK(d32[i] == best);
             }
+    }
+}
+
+// One bad value per checked field of SynthesisOptions, with the text its message starts with.
+struct BadSynthesisOption {
+    const char* field;
+    void (*set)(camo::SynthesisOptions&);
+};
+
+const BadSynthesisOption bad_synthesis_options[] = {
+    {"patch_size = 4", [](camo::SynthesisOptions& o) { o.patch_size = 4; }},
+    {"patch_size = 17", [](camo::SynthesisOptions& o) { o.patch_size = 17; }},
+    {"alpha_known = ", [](camo::SynthesisOptions& o) { o.alpha_known = 1.5; }},
+    {"covered_bonus = ", [](camo::SynthesisOptions& o) { o.covered_bonus = -1; }},
+    {"distance_penalty = ", [](camo::SynthesisOptions& o) { o.distance_penalty = std::nan(""); }},
+    {"map_weight = ", [](camo::SynthesisOptions& o) { o.map_weight = -0.5; }},
+    {"seam_sweeps = ", [](camo::SynthesisOptions& o) { o.seam_sweeps = -1; }},
+    {"coherence = ", [](camo::SynthesisOptions& o) { o.coherence = 11; }},
+    {"clusters = ", [](camo::SynthesisOptions& o) { o.clusters = 0; }},
+    {"boundary_stride = ", [](camo::SynthesisOptions& o) { o.boundary_stride = 0; }},
+    {"boundary_stride = ", [](camo::SynthesisOptions& o) { o.interior_stride = 0; }},
+    {"max_database_rows = ", [](camo::SynthesisOptions& o) { o.max_database_rows = 15; }},
+    {"search = ", [](camo::SynthesisOptions& o) { o.search = static_cast<camo::SearchMode>(7); }},
+    {"pca_energy = ", [](camo::SynthesisOptions& o) { o.pca_energy = 0; }},
+    {"pca_energy = ", [](camo::SynthesisOptions& o) { o.pca_energy = std::numeric_limits<double>::infinity(); }},
+};
+
+TEST_CASE("synthesis: check(SynthesisOptions) refuses a bad value of every field, naming it with the prefix") {
+    CHECK(camo::check(camo::SynthesisOptions()).ok());
+    CHECK(camo::check(camo::SynthesisOptions(), "synthesis").ok());
+    const Scene s = make_scene(40, 30, 1);
+    const camo::SynthesisInput in = input_of(s);
+    for (const BadSynthesisOption& b : bad_synthesis_options) {
+        CAPTURE(b.field);
+        camo::SynthesisOptions o;
+        o.clusters = 16;
+        o.max_database_rows = 500;
+        b.set(o);
+        const camo::Status plain = camo_test::expected_of([&] { return camo::check(o); });
+        CHECK(plain.code() == camo::Errc::invalid_argument);
+        CHECK(plain.message().rfind(b.field, 0) == 0);
+        const camo::Status prefixed = camo_test::expected_of([&] { return camo::check(o, "p"); });
+        CHECK(prefixed.code() == camo::Errc::invalid_argument);
+        CHECK(prefixed.message().rfind(std::string("p.") + b.field, 0) == 0);
+        std::string unprefixed = prefixed.message();  // every field named "p.field"
+        for (std::size_t at = unprefixed.find("p."); at != std::string::npos; at = unprefixed.find("p.", at))
+            unprefixed.erase(at, 2);
+        CHECK(unprefixed == plain.message());
+        // the stage entry points check them, with the same message
+        CAMO_CHECK_ERROR(camo::synthesize(in, o), camo::Errc::invalid_argument);
+        CAMO_CHECK_ERROR(camo::build_patch_database(in, o), camo::Errc::invalid_argument);
+        CHECK(camo::validate(in, o).message() == plain.message());
+    }
+}
+
+TEST_CASE("synthesis: check(SynthesisOptions, \"synthesis\") gives camouflage()'s validate() messages") {
+    camo::Image<std::uint8_t> bg(64, 64, 3, 100);
+    for (int y = 0; y < 64; ++y)
+        for (int x = 0; x < 64; ++x) bg.at(x, y, 0) = static_cast<std::uint8_t>(40 + (x / 8) * 20);
+    camo::Image<std::uint8_t> fig(16, 16, 4, 255);
+    camo::Scene scene(bg.cview());
+    camo::Placement at;
+    at.x = 32;
+    at.y = 32;
+    scene.add_figure(fig.cview(), at);
+    camo::Options ok;
+    ok.synthesis.patch_size = 5;
+    REQUIRE(camo::validate(scene, ok).ok());
+    for (const BadSynthesisOption& b : bad_synthesis_options) {
+        CAPTURE(b.field);
+        camo::Options opt = ok;
+        b.set(opt.synthesis);
+        const camo::Status mine = camo::check(opt.synthesis, "synthesis");
+        const camo::Status pipeline = camo::validate(scene, opt);
+        CHECK(mine.code() == pipeline.code());
+        CHECK(mine.message() == pipeline.message());
     }
 }
 
