@@ -574,6 +574,15 @@ inline Status min_cut_seam_into(const float* a, const float* b, const SeamConstr
     return min_cut_seam_graph(sc.diff.data(), con, w, h, g, sc);
 }
 
+/// min_cut_seam (below) on checked arguments (returns its error, never raises).
+inline Expected<std::vector<std::uint8_t>> min_cut_seam_impl(const float* a, const float* b, const SeamConstraint* con,
+                                                            int w, int h, int channels, MaxFlow<double>* scratch) {
+    MaxFlow<double> own;
+    SeamScratch sc;
+    CAMO_DETAIL_CHECK(min_cut_seam_into(a, b, con, w, h, channels, scratch ? *scratch : own, sc));
+    return std::move(sc.out);
+}
+
 }  // namespace detail
 
 /// The min-cut seam of Kwatra et al. 2003 between an old patch A and a new patch B over a
@@ -590,11 +599,7 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const fl
                                            " is not allowed: all sizes must be at least 1"));
     if (!a || !b || !con)
         return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
-    MaxFlow<double> own;
-    detail::SeamScratch sc;
-    const Status s = detail::min_cut_seam_into(a, b, con, w, h, channels, scratch ? *scratch : own, sc);
-    if (!s.ok()) return detail::raise(s);
-    return std::move(sc.out);
+    return detail::raise(detail::min_cut_seam_impl(a, b, con, w, h, channels, scratch));
 }
 
 /// Checks the inputs of synthesize().
