@@ -31,6 +31,7 @@
 #include <cstring>
 #include <functional>
 #include <limits>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -281,6 +282,23 @@ struct SegmentOptions {
     ParallelFor parallel;
     Limits limits;  ///< L's size is checked against these (the pipeline gives its Options::limits)
 };
+
+/// Checks the rules of SegmentOptions that do not depend on the inputs: smooth_sigma in
+/// [0, 64], min_segment_fraction in [0, 1], min_segment_pixels >= 0, a valid connectivity.
+/// (`levels` is checked by segment() only when no Quantization is given; `limits` against L.)
+/// Returns the first violation (never raises); a nonempty prefix p names the fields "p.field".
+inline Status check(const SegmentOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    CAMO_DETAIL_CHECK(detail::check_range((p + "smooth_sigma").c_str(), o.smooth_sigma, 0.0, detail::max_smooth_sigma));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "min_segment_fraction").c_str(), o.min_segment_fraction, 0.0, 1.0));
+    if (o.min_segment_pixels < 0)
+        return detail::error(Errc::invalid_argument, p, "min_segment_pixels = ", o.min_segment_pixels,
+                             " is not allowed: must be >= 0");
+    if (o.connectivity != Connectivity::four && o.connectivity != Connectivity::eight)
+        return detail::error(Errc::invalid_argument, p, "connectivity = ", static_cast<int>(o.connectivity),
+                             " is not allowed: must be Connectivity::four or Connectivity::eight");
+    return Status();
+}
 
 struct Segment {
     int level = 0;      ///< quantization level
@@ -613,72 +631,97 @@ void merge_specks(std::vector<std::size_t>& size, std::size_t min_px, ForEachEdg
     }
 }
 
-}  // namespace detail
+/// Checks a Quantization given to segment(): 1 to 64 finite values, one threshold fewer, the
+/// thresholds finite and strictly ascending.
+inline Status check_given_quantization(const Quantization& g) {
+    if (g.values.empty() || g.values.size() > static_cast<std::size_t>(max_quant_levels) ||
+        g.thresholds.size() + 1 != g.values.size())
+        return error(Errc::invalid_argument, "given quantization has ", g.values.size(), " values and ",
+                     g.thresholds.size(), " thresholds: must have 1 to 64 values and one threshold fewer");
+    for (std::size_t i = 0; i < g.values.size(); ++i)
+        if (!std::isfinite(g.values[i]))
+            return error(Errc::invalid_argument, "given quantization value[", i, "] = ", num(g.values[i]),
+                         " is not allowed: must be finite");
+    for (std::size_t i = 0; i < g.thresholds.size(); ++i)
+        if (!std::isfinite(g.thresholds[i]) || (i > 0 && !(g.thresholds[i] > g.thresholds[i - 1])))
+            return error(Errc::invalid_argument, "given quantization threshold[", i, "] = ", num(g.thresholds[i]),
+                         " is not allowed: thresholds must be finite and strictly ascending");
+    return Status();
+}
 
-/// Quantizes and segments the L* image over `domain` (nonzero pixels; an empty view means all):
-/// 1. Gaussian pre-smoothing (options.smooth_sigma, domain pixels only);
-/// 2. levels: fitted to the smoothed domain values by fit_quantization, or `given` (used as is,
-///    thresholds and values; options.levels is then ignored);
-/// 3. connected segments of equal level by an iterative flood fill (options.connectivity) over
-///    the horizontal runs of equal level, with an explicit stack;
-/// 4. specks (see SegmentOptions) merged into the neighbour with the longest shared boundary,
-///    smallest first; the merged segment keeps the level of the larger of the two.
-/// Ids are numbered in raster order of each segment's first pixel. Segment::value is the level's
-/// value from the quantization, Segment::mean_L the mean of the unsmoothed L*.
-/// Errors: empty or multi-channel L, domain of another size, a domain without a pixel, levels
-/// outside [2, 64], smooth_sigma outside [0, 64], min_segment_fraction outside [0, 1],
-/// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain.
-inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
-                                      const SegmentOptions& options = {}, const Quantization* given = nullptr) {
-    CAMO_TRY(detail::check_view("L", L, 1u << 1));
-    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
-    CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
-    if (!given) CAMO_TRY(detail::check_levels(options.levels));
-    CAMO_TRY(detail::check_range("smooth_sigma", options.smooth_sigma, 0.0, detail::max_smooth_sigma));
-    CAMO_TRY(detail::check_range("min_segment_fraction", options.min_segment_fraction, 0.0, 1.0));
-    if (options.min_segment_pixels < 0)
-        return detail::raise(detail::error(Errc::invalid_argument, "min_segment_pixels = ", options.min_segment_pixels,
-                                           " is not allowed: must be >= 0"));
-    if (options.connectivity != Connectivity::four && options.connectivity != Connectivity::eight)
-        return detail::raise(detail::error(Errc::invalid_argument, "connectivity = ",
-                                           static_cast<int>(options.connectivity),
-                                           " is not allowed: must be Connectivity::four or Connectivity::eight"));
-    if (given) {
-        const Quantization& g = *given;
-        if (g.values.empty() || g.values.size() > static_cast<std::size_t>(detail::max_quant_levels) ||
-            g.thresholds.size() + 1 != g.values.size())
-            return detail::raise(detail::error(Errc::invalid_argument, "given quantization has ", g.values.size(),
-                                               " values and ", g.thresholds.size(),
-                                               " thresholds: must have 1 to 64 values and one threshold fewer"));
-        for (std::size_t i = 0; i < g.values.size(); ++i)
-            if (!std::isfinite(g.values[i]))
-                return detail::raise(detail::error(Errc::invalid_argument, "given quantization value[", i, "] = ",
-                                                   detail::num(g.values[i]), " is not allowed: must be finite"));
-        for (std::size_t i = 0; i < g.thresholds.size(); ++i)
-            if (!std::isfinite(g.thresholds[i]) || (i > 0 && !(g.thresholds[i] > g.thresholds[i - 1])))
-                return detail::raise(detail::error(Errc::invalid_argument, "given quantization threshold[", i, "] = ",
-                                                   detail::num(g.thresholds[i]),
-                                                   " is not allowed: thresholds must be finite and strictly ascending"));
+/// The first non-finite L* of the domain in raster order (found by segment's row checks).
+struct SegmentBadValue {
+    bool bad = false;
+    int x = 0, y = 0;
+    float v = 0;
+};
+
+/// The engine of segment() over checked arguments, one member per step, called by run() in
+/// this order: row coding (row checks, smoothing, a code per pixel in the label image), the
+/// levels (fitted or given), the runs of equal level, the flood-fill labels over the runs, the
+/// speck merge, the renumbering in raster order and the per-segment statistics. It returns
+/// its errors (never raises). All work is in the domain's bounding box r (local coordinates).
+class Segmenter {
+public:
+    Segmenter(const ConstImageView<float>& L_in, const ConstImageView<std::uint8_t>& domain_in,
+              const SegmentOptions& options_in, const Quantization* given_in)
+        : L(L_in), domain(domain_in), options(options_in), given(given_in), hook(options_in.parallel) {}
+
+    Expected<Segmentation> run() {
+        r = domain_bbox(domain, L.width(), L.height(), count);
+        if (count == 0) return error(Errc::empty_input, "domain has no nonzero pixel: nothing to segment");
+        w = r.w;
+        h = r.h;
+        W = static_cast<std::size_t>(w);
+        full.assign(static_cast<std::size_t>(h), 1);
+        CAMO_DETAIL_ASSIGN(out.labels, Image<std::int32_t>::create(L.width(), L.height(), 1, -1, options.limits));
+        out.domain = r;
+        CAMO_DETAIL_CHECK(code_rows());
+        fit_levels();
+        build_runs();
+        CAMO_DETAIL_CHECK(flood_fill_labels());
+        merge_small_segments();
+        renumber();
+        CAMO_DETAIL_CHECK(statistics());
+        return std::move(out);
     }
-    std::size_t count = 0;
-    const Rect r = detail::domain_bbox(domain, L.width(), L.height(), count);
-    if (count == 0)
-        return detail::raise(detail::error(Errc::empty_input, "domain has no nonzero pixel: nothing to segment"));
-    // Work in the domain's bounding box (local coordinates).
-    const int w = r.w, h = r.h;
-    const std::size_t W = static_cast<std::size_t>(w);
-    auto mrow = [&](int y) -> const std::uint8_t* { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; };
-    auto lrow = [&](int y) -> const float* { return L.row(r.y + y) + r.x; };
+
+private:
+    const ConstImageView<float>& L;
+    const ConstImageView<std::uint8_t>& domain;
+    const SegmentOptions& options;
+    const Quantization* given;
+    const ParallelFor& hook;
+
+    Rect r;                 // the domain's bounding box
+    std::size_t count = 0;  // domain pixels
+    int w = 0, h = 0;       // r's size
+    std::size_t W = 0;
+    Segmentation out;
+    std::vector<char> full;  // full[y]: row y lies in the domain
+    SegmentBadValue bad;     // the first non-finite L* of the domain in raster order
+    QuantHistogram hist;
+    std::vector<std::uint8_t> given_lut;      // level per bin, 254 where a threshold falls inside it
+    std::vector<std::uint8_t> level_of_code;  // fitted levels: level per histogram bin
+    std::vector<Run> runs;                    // runs of equal level, in raster order
+    std::vector<std::uint8_t> run_level;
+    std::vector<std::size_t> row_start;  // runs of row y: [row_start[y], row_start[y + 1])
+    std::size_t nr = 0;                  // runs.size()
+    int ext = 0;                         // 1 with Connectivity::eight (diagonal contacts)
+    std::vector<std::size_t> size;       // pixels per flood-fill segment
+    std::vector<std::uint8_t> seg_level;
+    std::vector<int> parent;        // the speck merge's union-find over the flood-fill segments
+    std::vector<int> root_of_final; // the root of each final id
+    std::size_t ns = 0;             // final segments
+
+    const std::uint8_t* mrow(int y) const { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; }
+    const float* lrow(int y) const { return L.row(r.y + y) + r.x; }
+    std::int32_t* code_row(int y) { return out.labels.row(r.y + y) + r.x; }
+
+    // ---- 1-2. Row coding ----
     // Rows are checked as they are read (before anything is returned): full[y] says the row
     // lies in the domain, a non-finite L* in the domain is an error.
-    std::vector<char> full(static_cast<std::size_t>(h), 1);
-    struct BadValue {
-        bool bad = false;
-        int x = 0, y = 0;
-        float v = 0;
-    };
-    BadValue bad;  // the first non-finite L* of the domain in raster order
-    auto check_row = [&](int y, BadValue& first) {
+    void check_row(int y, SegmentBadValue& first) {
         const std::uint8_t* mr = mrow(y);
         const float* lr = lrow(y);
         bool f = true, finite = true;
@@ -701,62 +744,48 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                     break;
                 }
         }
-    };
-    Segmentation out;
-    {
-        auto lab = Image<std::int32_t>::create(L.width(), L.height(), 1, -1, options.limits);
-        if (!lab.ok()) return detail::raise(lab.status());
-        out.labels = std::move(lab).value();
     }
-    out.domain = r;
-
-    // 1-2. Smoothed values, streamed into a code per pixel, kept in the output label image (no
-    // extra buffer): the histogram bin when the levels are fitted (every value of a bin falls
-    // into the same fitted level), the level when they are given; -1 outside the domain.
-    auto code_row = [&](int y) { return out.labels.row(r.y + y) + r.x; };
-    detail::QuantHistogram hist;
-    std::vector<std::uint8_t> given_lut;  // level per bin, 254 where a threshold falls inside it
-    if (given) {
-        given_lut.assign(static_cast<std::size_t>(detail::quant_bins), 0);
+    void build_given_lut() {
+        given_lut.assign(static_cast<std::size_t>(quant_bins), 0);
         for (std::size_t b = 0; b < given_lut.size(); ++b) {
             unsigned below = 0;
             bool inside = false;
             for (float t : given->thresholds) {
-                const std::size_t tb = static_cast<std::size_t>(detail::quant_bin(t));
+                const std::size_t tb = static_cast<std::size_t>(quant_bin(t));
                 below += tb < b;
                 inside = inside || tb == b;
             }
             given_lut[b] = inside ? std::uint8_t(254) : static_cast<std::uint8_t>(below);
         }
     }
-    auto given_codes = [&](int y, const float* vals) {  // writes row y only
+    void given_codes(int y, const float* vals) {  // writes row y only
         const std::uint8_t* mr = mrow(y);
         std::int32_t* cr = code_row(y);
         for (int x = 0; x < w; ++x) {
             if (mr && !mr[x]) continue;
-            std::uint8_t lv = given_lut[static_cast<std::size_t>(detail::quant_bin(vals[x]))];
+            std::uint8_t lv = given_lut[static_cast<std::size_t>(quant_bin(vals[x]))];
             if (lv == 254) lv = static_cast<std::uint8_t>(given->level_of(vals[x]));
             cr[x] = lv;
         }
-    };
-    auto fitted_codes = [&](int y, const float* vals) {  // the histogram: rows in raster order
+    }
+    void fitted_codes(int y, const float* vals) {  // the histogram: rows in raster order
         const std::uint8_t* mr = mrow(y);
         std::int32_t* cr = code_row(y);
         for (int x = 0; x < w; ++x) {
             if (mr && !mr[x]) continue;
-            const int b = detail::quant_bin(vals[x]);
+            const int b = quant_bin(vals[x]);
             hist.add(vals[x], b);
             cr[x] = b;
         }
-    };
-    auto sink = [&](int y, const float* vals) {
+    }
+    void code_values(int y, const float* vals) {  // the serial smoothing's sink
         if (bad.bad) return;
         if (given)
             given_codes(y, vals);
         else
             fitted_codes(y, vals);
-    };
-    auto load_row = [&](int y, float* v, float* m) {  // the smoothing's input row y
+    }
+    void load_row(int y, float* v, float* m) const {  // the smoothing's input row y
         const std::uint8_t* mr = mrow(y);
         const float* lr = lrow(y);
         if (!mr) {
@@ -769,125 +798,141 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                 m[x] = in ? 1.0f : 0.0f;
             }
         }
-    };
-    const bool smooth = options.smooth_sigma > 1e-6;  // (below, sigma^2 underflows: no smoothing)
-    const ParallelFor& hook = options.parallel;
-    if (!hook) {
+    }
+    void keep_values(int y, const float* vals) {  // the parallel smoothing's sink: writes row y only
+        if (given) {
+            given_codes(y, vals);
+            return;
+        }
+        const std::uint8_t* mr = mrow(y);
+        std::int32_t* cr = code_row(y);
+        for (int x = 0; x < w; ++x)
+            if (!mr || mr[x]) std::memcpy(cr + x, vals + x, sizeof(float));
+    }
+    void code_rows_serial(bool smooth) {
         if (smooth) {
-            detail::smooth_rows(w, h, options.smooth_sigma, full,
-                                [&](int y, float* v, float* m) {
-                                    check_row(y, bad);
-                                    load_row(y, v, m);
-                                    if (bad.bad) std::fill(v, v + w, 0.0f);  // keep the arithmetic finite
-                                },
-                                sink);
+            smooth_rows(
+                w, h, options.smooth_sigma, full,
+                [&](int y, float* v, float* m) {
+                    check_row(y, bad);
+                    load_row(y, v, m);
+                    if (bad.bad) std::fill(v, v + w, 0.0f);  // keep the arithmetic finite
+                },
+                [&](int y, const float* vals) { code_values(y, vals); });
         } else {
             for (int y = 0; y < h; ++y) {
                 check_row(y, bad);
-                sink(y, lrow(y));
+                code_values(y, lrow(y));
             }
         }
-    } else {
-        // Through the hook, the same values in three steps: the rows are checked in chunks
-        // (full[] and the first bad value in raster order); they are smoothed in bands, each
-        // smoothed row turned into levels at once (given levels) or kept in its code row as
-        // float bits; the histogram of fitted levels is then filled serially in raster order.
-        const std::size_t H = static_cast<std::size_t>(h), grain = detail::segment_grain_rows;
-        std::vector<BadValue> first_bad(detail::Chunks(H, grain).count());
-        CAMO_TRY(detail::parallel_chunks(hook, H, grain, [&](std::size_t c, std::size_t y0, std::size_t y1) {
+    }
+    // Through the hook, the same values in three steps: the rows are checked in chunks
+    // (full[] and the first bad value in raster order); they are smoothed in bands, each
+    // smoothed row turned into levels at once (given levels) or kept in its code row as
+    // float bits; the histogram of fitted levels is then filled serially in raster order.
+    Status code_rows_parallel(bool smooth) {
+        const std::size_t H = static_cast<std::size_t>(h), grain = segment_grain_rows;
+        std::vector<SegmentBadValue> first_bad(Chunks(H, grain).count());
+        CAMO_DETAIL_CHECK(parallel_chunks(hook, H, grain, [&](std::size_t c, std::size_t y0, std::size_t y1) {
             for (std::size_t y = y0; y < y1; ++y) check_row(static_cast<int>(y), first_bad[c]);
         }));
-        for (const BadValue& b : first_bad)
+        for (const SegmentBadValue& b : first_bad)
             if (b.bad) {
                 bad = b;
                 break;
             }
-        if (!bad.bad) {
-            static_assert(sizeof(float) == sizeof(std::int32_t), "smoothed values are kept in the label image");
-            auto keep = [&](int y, const float* vals) {  // writes row y only
-                if (given) {
-                    given_codes(y, vals);
-                    return;
+        if (bad.bad) return Status();
+        static_assert(sizeof(float) == sizeof(std::int32_t), "smoothed values are kept in the label image");
+        if (smooth)
+            CAMO_DETAIL_CHECK(smooth_rows_parallel(
+                hook, w, h, options.smooth_sigma, full, [&](int y, float* v, float* m) { load_row(y, v, m); },
+                [&](int y, const float* vals) { keep_values(y, vals); }));
+        else if (given)
+            CAMO_DETAIL_CHECK(parallel_chunks(hook, H, grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+                for (std::size_t y = y0; y < y1; ++y) given_codes(static_cast<int>(y), lrow(static_cast<int>(y)));
+            }));
+        if (!given) {
+            std::vector<float> vals(W);
+            for (int y = 0; y < h; ++y) {
+                const float* v = lrow(y);
+                if (smooth) {
+                    std::memcpy(vals.data(), code_row(y), W * sizeof(float));
+                    v = vals.data();
                 }
-                const std::uint8_t* mr = mrow(y);
-                std::int32_t* cr = code_row(y);
-                for (int x = 0; x < w; ++x)
-                    if (!mr || mr[x]) std::memcpy(cr + x, vals + x, sizeof(float));
-            };
-            if (smooth)
-                CAMO_TRY(detail::smooth_rows_parallel(hook, w, h, options.smooth_sigma, full, load_row, keep));
-            else if (given)
-                CAMO_TRY(detail::parallel_chunks(hook, H, grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
-                    for (std::size_t y = y0; y < y1; ++y) given_codes(static_cast<int>(y), lrow(static_cast<int>(y)));
-                }));
-            if (!given) {
-                std::vector<float> vals(W);
-                for (int y = 0; y < h; ++y) {
-                    const float* v = lrow(y);
-                    if (smooth) {
-                        std::memcpy(vals.data(), code_row(y), W * sizeof(float));
-                        v = vals.data();
-                    }
-                    fitted_codes(y, v);
-                }
+                fitted_codes(y, v);
             }
         }
+        return Status();
     }
-    if (bad.bad)
-        return detail::raise(detail::error(Errc::invalid_argument, "L at (", bad.x, ", ", bad.y, ") = ",
-                                           detail::num(bad.v), " is not allowed: must be a finite L* value"));
-    std::vector<std::uint8_t> level_of_code;
-    if (given) {
-        out.quant = *given;
-    } else {
-        out.quant = detail::fit_from_histogram(hist, options.levels);
-        level_of_code.assign(static_cast<std::size_t>(detail::quant_bins), 0);
-        for (std::size_t b = 0; b < level_of_code.size(); ++b)
-            if (hist.n[b] > 0) level_of_code[b] = static_cast<std::uint8_t>(out.quant.level_of(hist.lo[b]));
-    }
-    const Quantization& q = out.quant;
-
-    // 3. Runs of equal level, row by row (raster order), and the flood fill over them.
-    std::vector<detail::Run> runs;
-    std::vector<std::uint8_t> run_level;
-    std::vector<std::size_t> row_start(static_cast<std::size_t>(h) + 1, 0);
-    {
-        // Level per code (255 outside the domain), then maximal runs of equal level per row.
-        std::vector<std::uint8_t> lut_store(static_cast<std::size_t>(detail::quant_bins) + 1, 255);
-        const std::uint8_t* lut = lut_store.data() + 1;  // lut[-1] = 255: outside the domain
-        if (given)
-            for (int l = 0; l < q.levels(); ++l) lut_store[static_cast<std::size_t>(l) + 1] = static_cast<std::uint8_t>(l);
+    // Smoothed values, streamed into a code per pixel, kept in the output label image (no
+    // extra buffer): the histogram bin when the levels are fitted (every value of a bin falls
+    // into the same fitted level), the level when they are given; -1 outside the domain.
+    Status code_rows() {
+        if (given) build_given_lut();
+        const bool smooth = options.smooth_sigma > 1e-6;  // (below, sigma^2 underflows: no smoothing)
+        if (!hook)
+            code_rows_serial(smooth);
         else
-            for (std::size_t b = 0; b < level_of_code.size(); ++b) lut_store[b + 1] = level_of_code[b];
-        std::vector<std::uint8_t> lev(W);
-        for (int y = 0; y < h; ++y) {
-            row_start[static_cast<std::size_t>(y)] = runs.size();
-            std::int32_t* cr = code_row(y);
-            for (std::size_t x = 0; x < W; ++x) lev[x] = lut[cr[x]];
-            std::fill(cr, cr + w, -1);  // the codes are no longer needed: labels start at -1
-            for (int x = 0; x < w;) {
-                const std::uint8_t lv = lev[static_cast<std::size_t>(x)];
-                int e = x + 1;
-                while (e < w && lev[static_cast<std::size_t>(e)] == lv) ++e;
-                if (lv != 255) {
-                    runs.push_back(detail::Run{x, e - 1, -1});
-                    run_level.push_back(lv);
-                }
-                x = e;
-            }
+            CAMO_DETAIL_CHECK(code_rows_parallel(smooth));
+        if (bad.bad)
+            return error(Errc::invalid_argument, "L at (", bad.x, ", ", bad.y, ") = ", num(bad.v),
+                         " is not allowed: must be a finite L* value");
+        return Status();
+    }
+
+    // ---- The levels: the given ones, or fitted to the histogram (a level per bin) ----
+    void fit_levels() {
+        if (given) {
+            out.quant = *given;
+        } else {
+            out.quant = fit_from_histogram(hist, options.levels);
+            level_of_code.assign(static_cast<std::size_t>(quant_bins), 0);
+            for (std::size_t b = 0; b < level_of_code.size(); ++b)
+                if (hist.n[b] > 0) level_of_code[b] = static_cast<std::uint8_t>(out.quant.level_of(hist.lo[b]));
         }
     }
-    row_start[static_cast<std::size_t>(h)] = runs.size();
-    const std::size_t nr = runs.size();
-    const int ext = options.connectivity == Connectivity::eight ? 1 : 0;
-    std::vector<std::size_t> size;
-    std::vector<std::uint8_t> seg_level;
-    {
-        // For each run, the first run of the row above and of the row below that can touch it
-        // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
-        std::vector<std::uint32_t> first_up(nr), first_dn(nr);  // nr <= pixels < 2^31
-        CAMO_TRY(detail::parallel_chunks(
-            hook, static_cast<std::size_t>(h), detail::segment_grain_rows, [&](std::size_t, std::size_t ya, std::size_t yb) {
+
+    // ---- 3a. Runs of equal level, row by row (raster order) ----
+    void build_runs() {
+        const Quantization& q = out.quant;
+        row_start.assign(static_cast<std::size_t>(h) + 1, 0);
+        {
+            // Level per code (255 outside the domain), then maximal runs of equal level per row.
+            std::vector<std::uint8_t> lut_store(static_cast<std::size_t>(quant_bins) + 1, 255);
+            const std::uint8_t* lut = lut_store.data() + 1;  // lut[-1] = 255: outside the domain
+            if (given)
+                for (int l = 0; l < q.levels(); ++l) lut_store[static_cast<std::size_t>(l) + 1] = static_cast<std::uint8_t>(l);
+            else
+                for (std::size_t b = 0; b < level_of_code.size(); ++b) lut_store[b + 1] = level_of_code[b];
+            std::vector<std::uint8_t> lev(W);
+            for (int y = 0; y < h; ++y) {
+                row_start[static_cast<std::size_t>(y)] = runs.size();
+                std::int32_t* cr = code_row(y);
+                for (std::size_t x = 0; x < W; ++x) lev[x] = lut[cr[x]];
+                std::fill(cr, cr + w, -1);  // the codes are no longer needed: labels start at -1
+                for (int x = 0; x < w;) {
+                    const std::uint8_t lv = lev[static_cast<std::size_t>(x)];
+                    int e = x + 1;
+                    while (e < w && lev[static_cast<std::size_t>(e)] == lv) ++e;
+                    if (lv != 255) {
+                        runs.push_back(Run{x, e - 1, -1});
+                        run_level.push_back(lv);
+                    }
+                    x = e;
+                }
+            }
+        }
+        row_start[static_cast<std::size_t>(h)] = runs.size();
+        nr = runs.size();
+        ext = options.connectivity == Connectivity::eight ? 1 : 0;
+    }
+
+    // ---- 3b. The flood fill over the runs ----
+    // For each run, the first run of the row above and of the row below that can touch it
+    // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
+    Status find_touching_runs(std::vector<std::uint32_t>& first_up, std::vector<std::uint32_t>& first_dn) {
+        return parallel_chunks(
+            hook, static_cast<std::size_t>(h), segment_grain_rows, [&](std::size_t, std::size_t ya, std::size_t yb) {
                 for (int y = static_cast<int>(ya); y < static_cast<int>(yb); ++y) {
                     const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
                     if (y > 0) {
@@ -906,7 +951,12 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                         }
                     }
                 }
-            }));
+            });
+    }
+    // Connected segments of equal level (an explicit stack): label, size and level per segment.
+    Status flood_fill_labels() {
+        std::vector<std::uint32_t> first_up(nr), first_dn(nr);  // nr <= pixels < 2^31
+        CAMO_DETAIL_CHECK(find_touching_runs(first_up, first_dn));
         std::vector<std::pair<std::size_t, int>> stack;  // (run, row)
         std::size_t s = 0;
         for (int sy = 0; sy < h; ++sy) {
@@ -942,114 +992,151 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                 seg_level.push_back(lv);
             }
         }
+        return Status();
     }
 
-    // 4. Speck merging over the segment adjacency (4-neighbour pixel edges, counted on runs).
-    const double frac_px = std::ceil(options.min_segment_fraction * static_cast<double>(count));
-    const std::size_t min_px =
-        std::max(static_cast<std::size_t>(options.min_segment_pixels), static_cast<std::size_t>(frac_px));
-    std::vector<int> parent;
-    detail::merge_specks(
-        size, min_px,
-        [&](auto&& fn) {
-            for (int y = 0; y < h; ++y) {
-                const std::size_t b = row_start[static_cast<std::size_t>(y)];
-                const std::size_t e = row_start[static_cast<std::size_t>(y) + 1];
-                for (std::size_t t = b; t + 1 < e; ++t)
-                    if (runs[t].x1 + 1 == runs[t + 1].x0 && runs[t].label != runs[t + 1].label)
-                        fn(runs[t].label, runs[t + 1].label, std::size_t(1));
-                if (y + 1 < h)
-                    detail::for_each_vertical_overlap(runs, b, e, e, row_start[static_cast<std::size_t>(y) + 2],
-                                                      [&](std::size_t i, std::size_t j, std::int32_t n) {
-                                                          if (runs[i].label != runs[j].label)
-                                                              fn(runs[i].label, runs[j].label,
-                                                                 static_cast<std::size_t>(n));
-                                                      });
-            }
-        },
-        parent);
-
-    // Final ids in raster order of the first pixel.
-    std::vector<std::int32_t> final_id(parent.size(), -1);
-    std::vector<int> root_of_final;
-    for (std::size_t t = 0; t < nr; ++t) {
-        const int root = detail::find_root(parent, runs[t].label);
-        std::int32_t& f = final_id[static_cast<std::size_t>(root)];
-        if (f < 0) {
-            f = static_cast<std::int32_t>(root_of_final.size());
-            root_of_final.push_back(root);
+    // ---- 4. Speck merging over the segment adjacency (4-neighbour pixel edges, counted on runs) ----
+    template <class Fn>
+    void for_each_adjacency(Fn&& fn) const {
+        for (int y = 0; y < h; ++y) {
+            const std::size_t b = row_start[static_cast<std::size_t>(y)];
+            const std::size_t e = row_start[static_cast<std::size_t>(y) + 1];
+            for (std::size_t t = b; t + 1 < e; ++t)
+                if (runs[t].x1 + 1 == runs[t + 1].x0 && runs[t].label != runs[t + 1].label)
+                    fn(runs[t].label, runs[t + 1].label, std::size_t(1));
+            if (y + 1 < h)
+                for_each_vertical_overlap(runs, b, e, e, row_start[static_cast<std::size_t>(y) + 2],
+                                          [&](std::size_t i, std::size_t j, std::int32_t n) {
+                                              if (runs[i].label != runs[j].label)
+                                                  fn(runs[i].label, runs[j].label, static_cast<std::size_t>(n));
+                                          });
         }
-        runs[t].label = f;
     }
-    const std::size_t ns = root_of_final.size();
+    void merge_small_segments() {
+        const double frac_px = std::ceil(options.min_segment_fraction * static_cast<double>(count));
+        const std::size_t min_px =
+            std::max(static_cast<std::size_t>(options.min_segment_pixels), static_cast<std::size_t>(frac_px));
+        merge_specks(
+            size, min_px, [&](auto&& fn) { for_each_adjacency(fn); }, parent);
+    }
 
-    // Labels and statistics, per run. Boundary edges: every pixel edge to an in-image pixel of
-    // another label (or -1); vertical ones as run length minus the overlap with same-label runs.
-    std::vector<double> sumL(ns, 0.0);
-    std::vector<std::size_t> px(ns, 0);
-    std::vector<std::int64_t> edges(ns, 0);
-    std::vector<int> x0(ns, w), x1(ns, -1), y0(ns, h), y1(ns, -1);
-    const int IW = L.width(), IH = L.height();
-    // With a hook, the per-pixel part first (labels, the L* sum of each run) in chunks of rows;
-    // the per-segment totals below then add the same run sums in the same order.
-    std::vector<double> run_sum;
-    auto label_row = [&](int y, std::size_t t) {  // fills the labels of run t of row y, returns its L* sum
-        const detail::Run& run = runs[t];
+    // ---- 5. Final ids in raster order of the first pixel ----
+    void renumber() {
+        std::vector<std::int32_t> final_id(parent.size(), -1);
+        for (std::size_t t = 0; t < nr; ++t) {
+            const int root = find_root(parent, runs[t].label);
+            std::int32_t& f = final_id[static_cast<std::size_t>(root)];
+            if (f < 0) {
+                f = static_cast<std::int32_t>(root_of_final.size());
+                root_of_final.push_back(root);
+            }
+            runs[t].label = f;
+        }
+        ns = root_of_final.size();
+    }
+
+    // ---- 6. Labels and statistics, per run ----
+    double label_run(int y, std::size_t t) {  // fills the labels of run t of row y, returns its L* sum
+        const Run& run = runs[t];
         std::int32_t* orow = out.labels.row(r.y + y) + r.x;
         std::fill(orow + run.x0, orow + run.x1 + 1, run.label);
         const float* lr = lrow(y);
         double s = 0;
         for (std::int32_t x = run.x0; x <= run.x1; ++x) s += static_cast<double>(lr[x]);
         return s;
-    };
-    if (hook) {
-        run_sum.resize(nr);
-        CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(h), detail::segment_grain_rows,
-                                         [&](std::size_t, std::size_t ya, std::size_t yb) {
-                                             for (std::size_t y = ya; y < yb; ++y)
-                                                 for (std::size_t t = row_start[y]; t < row_start[y + 1]; ++t)
-                                                     run_sum[t] = label_row(static_cast<int>(y), t);
-                                         }));
     }
-    for (int y = 0; y < h; ++y) {
-        const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
-        const bool has_up = r.y + y > 0, has_down = r.y + y + 1 < IH;
-        for (std::size_t t = b; t < e; ++t) {
-            const detail::Run& run = runs[t];
-            const std::size_t a = static_cast<std::size_t>(run.label);
-            const std::int32_t len = run.x1 - run.x0 + 1;
-            sumL[a] += hook ? run_sum[t] : label_row(y, t);
-            px[a] += static_cast<std::size_t>(len);
-            x0[a] = std::min<std::int32_t>(x0[a], run.x0);  // (newlib's int32_t is long, not int)
-            x1[a] = std::max<std::int32_t>(x1[a], run.x1);
-            y0[a] = std::min<std::int32_t>(y0[a], y);
-            y1[a] = std::max<std::int32_t>(y1[a], y);
-            if (r.x + run.x0 > 0)
-                edges[a] += !(t > b && runs[t - 1].x1 + 1 == run.x0 && runs[t - 1].label == run.label);
-            if (r.x + run.x1 + 1 < IW)
-                edges[a] += !(t + 1 < e && runs[t + 1].x0 == run.x1 + 1 && runs[t + 1].label == run.label);
-            edges[a] += (has_up ? len : 0) + (has_down ? len : 0);
+    // Boundary edges: every pixel edge to an in-image pixel of another label (or -1); vertical
+    // ones as run length minus the overlap with same-label runs.
+    Status statistics() {
+        std::vector<double> sumL(ns, 0.0);
+        std::vector<std::size_t> px(ns, 0);
+        std::vector<std::int64_t> edges(ns, 0);
+        std::vector<int> x0(ns, w), x1(ns, -1), y0(ns, h), y1(ns, -1);
+        const int IW = L.width(), IH = L.height();
+        // With a hook, the per-pixel part first (labels, the L* sum of each run) in chunks of rows;
+        // the per-segment totals below then add the same run sums in the same order.
+        std::vector<double> run_sum;
+        if (hook) {
+            run_sum.resize(nr);
+            CAMO_DETAIL_CHECK(parallel_chunks(hook, static_cast<std::size_t>(h), segment_grain_rows,
+                                              [&](std::size_t, std::size_t ya, std::size_t yb) {
+                                                  for (std::size_t y = ya; y < yb; ++y)
+                                                      for (std::size_t t = row_start[y]; t < row_start[y + 1]; ++t)
+                                                          run_sum[t] = label_run(static_cast<int>(y), t);
+                                              }));
         }
-        if (y + 1 < h)
-            detail::for_each_vertical_overlap(runs, b, e, e, row_start[static_cast<std::size_t>(y) + 2],
-                                              [&](std::size_t i, std::size_t j, std::int32_t n) {
-                                                  if (runs[i].label == runs[j].label)
-                                                      edges[static_cast<std::size_t>(runs[i].label)] -= 2 * n;
-                                              });
+        for (int y = 0; y < h; ++y) {
+            const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
+            const bool has_up = r.y + y > 0, has_down = r.y + y + 1 < IH;
+            for (std::size_t t = b; t < e; ++t) {
+                const Run& run = runs[t];
+                const std::size_t a = static_cast<std::size_t>(run.label);
+                const std::int32_t len = run.x1 - run.x0 + 1;
+                sumL[a] += hook ? run_sum[t] : label_run(y, t);
+                px[a] += static_cast<std::size_t>(len);
+                x0[a] = std::min<std::int32_t>(x0[a], run.x0);  // (newlib's int32_t is long, not int)
+                x1[a] = std::max<std::int32_t>(x1[a], run.x1);
+                y0[a] = std::min<std::int32_t>(y0[a], y);
+                y1[a] = std::max<std::int32_t>(y1[a], y);
+                if (r.x + run.x0 > 0)
+                    edges[a] += !(t > b && runs[t - 1].x1 + 1 == run.x0 && runs[t - 1].label == run.label);
+                if (r.x + run.x1 + 1 < IW)
+                    edges[a] += !(t + 1 < e && runs[t + 1].x0 == run.x1 + 1 && runs[t + 1].label == run.label);
+                edges[a] += (has_up ? len : 0) + (has_down ? len : 0);
+            }
+            if (y + 1 < h)
+                for_each_vertical_overlap(runs, b, e, e, row_start[static_cast<std::size_t>(y) + 2],
+                                          [&](std::size_t i, std::size_t j, std::int32_t n) {
+                                              if (runs[i].label == runs[j].label)
+                                                  edges[static_cast<std::size_t>(runs[i].label)] -= 2 * n;
+                                          });
+        }
+        const Quantization& q = out.quant;
+        const double total_px = static_cast<double>(L.pixel_count());
+        out.segments.resize(ns);
+        for (std::size_t i = 0; i < ns; ++i) {
+            Segment& s = out.segments[i];
+            s.level = seg_level[static_cast<std::size_t>(root_of_final[i])];
+            s.value = q.values[static_cast<std::size_t>(s.level)];
+            s.pixels = px[i];
+            s.mean_L = static_cast<float>(sumL[i] / static_cast<double>(px[i]));
+            s.area = static_cast<double>(px[i]) / total_px;
+            s.boundary_length = static_cast<double>(edges[i]);
+            s.bbox = Rect{r.x + x0[i], r.y + y0[i], x1[i] - x0[i] + 1, y1[i] - y0[i] + 1};
+        }
+        return Status();
     }
-    const double total_px = static_cast<double>(L.pixel_count());
-    out.segments.resize(ns);
-    for (std::size_t i = 0; i < ns; ++i) {
-        Segment& s = out.segments[i];
-        s.level = seg_level[static_cast<std::size_t>(root_of_final[i])];
-        s.value = q.values[static_cast<std::size_t>(s.level)];
-        s.pixels = px[i];
-        s.mean_L = static_cast<float>(sumL[i] / static_cast<double>(px[i]));
-        s.area = static_cast<double>(px[i]) / total_px;
-        s.boundary_length = static_cast<double>(edges[i]);
-        s.bbox = Rect{r.x + x0[i], r.y + y0[i], x1[i] - x0[i] + 1, y1[i] - y0[i] + 1};
-    }
-    return out;
+};
+
+/// The engine of segment(): its arguments checked, returns its error (never raises).
+inline Expected<Segmentation> segment_impl(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain,
+                                           const SegmentOptions& options, const Quantization* given) {
+    return Segmenter(L, domain, options, given).run();
+}
+
+}  // namespace detail
+/// Quantizes and segments the L* image over `domain` (nonzero pixels; an empty view means all):
+/// 1. Gaussian pre-smoothing (options.smooth_sigma, domain pixels only);
+/// 2. levels: fitted to the smoothed domain values by fit_quantization, or `given` (used as is,
+///    thresholds and values; options.levels is then ignored);
+/// 3. connected segments of equal level by an iterative flood fill (options.connectivity) over
+///    the horizontal runs of equal level, with an explicit stack;
+/// 4. specks (see SegmentOptions) merged into the neighbour with the longest shared boundary,
+///    smallest first; the merged segment keeps the level of the larger of the two.
+/// Ids are numbered in raster order of each segment's first pixel. Segment::value is the level's
+/// value from the quantization, Segment::mean_L the mean of the unsmoothed L*.
+/// Errors: empty or multi-channel L, domain of another size, a domain without a pixel, levels
+/// outside [2, 64], smooth_sigma outside [0, 64], min_segment_fraction outside [0, 1],
+/// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain.
+inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
+                                      const SegmentOptions& options = {}, const Quantization* given = nullptr) {
+    CAMO_TRY(detail::check_view("L", L, 1u << 1));
+    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
+    CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
+    if (!given) CAMO_TRY(detail::check_levels(options.levels));
+    CAMO_TRY(check(options));
+    if (given) CAMO_TRY(detail::check_given_quantization(*given));
+    return detail::raise(detail::segment_impl(L, domain, options, given));
 }
 
 /// An RGB picture of a segmentation for stage images: a fixed colour per id (from a hash of the
