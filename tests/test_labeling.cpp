@@ -358,4 +358,29 @@ TEST_CASE("labeling: progress and cancellation") {
     }
 }
 
+TEST_CASE("labeling: check(SwapOptions) reports a bad max_sweeps, named with the caller's prefix") {
+    CHECK(camo::check(camo::SwapOptions()).ok());
+    CHECK(camo::check(camo::SwapOptions(), "labeling").ok());
+    camo::SwapOptions o;
+    o.max_sweeps = -1;
+    const camo::Status s = camo::check(o);
+    CHECK(s.code() == camo::Errc::invalid_argument);
+    CHECK(s.message() == "options.max_sweeps = -1 is not allowed: must be >= 0");  // alpha_beta_swap's message
+    const camo::Status sp = camo::check(o, "labeling");
+    CHECK(sp.code() == camo::Errc::invalid_argument);
+    CHECK(sp.message() == "labeling.max_sweeps = -1 is not allowed: must be >= 0");
+    camo::LabelingProblem p;
+    p.labels = {0, 1};
+    p.num_nodes = 2;
+    p.unary = {0, 1, 1, 0};
+    p.edges.push_back({0, 1, 1.0, 0.0});
+    CAMO_CHECK_ERROR(camo::alpha_beta_swap(p, o), camo::Errc::invalid_argument);
+    CHECK(camo_test::expected_of([&] { return camo::alpha_beta_swap(p, o); }).status().message() == s.message());
+    // the initial labels are checked against the problem by alpha_beta_swap(), not by check()
+    o = camo::SwapOptions();
+    o.initial = {0, 5};
+    CHECK(camo::check(o).ok());
+    CAMO_CHECK_ERROR(camo::alpha_beta_swap(p, o), camo::Errc::invalid_argument);
+}
+
 }  // namespace unit_labeling

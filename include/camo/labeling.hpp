@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <string>
+#include <utility>
 #include <vector>
 
 CAMO_NAMESPACE_BEGIN
@@ -52,6 +54,17 @@ struct SwapOptions {
     /// false cancels (Errc::cancelled).
     ProgressFn progress;
 };
+
+/// Checks the rules of SwapOptions that do not depend on the problem (max_sweeps >= 0; the
+/// size and labels of `initial` are checked by alpha_beta_swap()). Returns the first violation
+/// (never raises). The fields are named "options.field" as in alpha_beta_swap()'s messages, or
+/// "p.field" with a nonempty prefix p.
+inline Status check(const SwapOptions& o, const std::string& prefix = "") {
+    const std::string p = (prefix.empty() ? std::string("options") : prefix) + ".";
+    if (o.max_sweeps < 0)
+        return detail::error(Errc::invalid_argument, p, "max_sweeps = ", o.max_sweeps, " is not allowed: must be >= 0");
+    return Status();
+}
 
 /// An assignment and its energy.
 struct LabelingResult {
@@ -145,6 +158,162 @@ inline std::vector<int> unary_argmin(const LabelingProblem& p) {
 
 }  // namespace detail
 
+namespace detail {
+
+/// The engine of alpha_beta_swap() over checked arguments (it returns its errors, never raises):
+/// sweeps over the label pairs, each pair's move built as a binary min-cut (the move's nodes,
+/// its graph), solved and kept only if it lowers the energy.
+class SwapSolver {
+public:
+    SwapSolver(const LabelingProblem& problem_in, const SwapOptions& options_in)
+        : problem(problem_in), options(options_in), L(int(problem_in.labels.size())), n(problem_in.num_nodes),
+          Ls(std::size_t(L)), lv(problem_in.labels), progress(&options_in.progress) {}
+
+    Expected<LabelingResult> run() {
+        res.label = options.initial.empty() ? unary_argmin(problem) : options.initial;
+        energy = labeling_energy(problem, res.label);
+        res.initial_energy = energy;
+
+        g.reserve(n, int(problem.edges.size() < (std::size_t(1) << 24) ? problem.edges.size() : (std::size_t(1) << 24)));
+        loc.assign(std::size_t(n), -1);
+        act.reserve(std::size_t(n));
+        du.reserve(std::size_t(n));
+        saved.reserve(std::size_t(n));
+
+        for (int sweep = 0; sweep < options.max_sweeps; ++sweep) {
+            CAMO_DETAIL_CHECK(progress.report("labeling", double(sweep) / double(options.max_sweeps)));
+            ++res.sweeps;
+            bool improved = false;
+            for (int alpha = 0; alpha + 1 < L; ++alpha) {
+                for (int beta = alpha + 1; beta < L; ++beta) {
+                    CAMO_DETAIL_CHECK(try_swap(alpha, beta, improved));
+                }
+            }
+            if (!improved) break;
+        }
+        CAMO_DETAIL_CHECK(progress.report("labeling", 1.0));
+        res.energy = energy;
+        return std::move(res);
+    }
+
+private:
+    const LabelingProblem& problem;
+    const SwapOptions& options;
+    const int L;
+    const int n;
+    const std::size_t Ls;
+    const std::vector<double>& lv;
+    Progress progress;
+    LabelingResult res;
+    double energy = 0;
+    MaxFlow<double> g;
+    std::vector<int> loc;     // local id in the current move, -1 if not in it
+    std::vector<int> act;     // nodes of the current move
+    std::vector<double> du;   // cost(beta) - cost(alpha) per move node
+    std::vector<int> saved;   // labels before the move, to undo it
+
+    /// The nodes labelled alpha or beta (act, their local ids in loc); false if there is none.
+    bool collect_move_nodes(int alpha, int beta) {
+        const std::vector<int>& x = res.label;
+        act.clear();
+        for (int i = 0; i < n; ++i) {
+            const int xi = x[std::size_t(i)];
+            if (xi == alpha || xi == beta) {
+                loc[std::size_t(i)] = int(act.size());
+                act.push_back(i);
+            } else {
+                loc[std::size_t(i)] = -1;
+            }
+        }
+        return !act.empty();
+    }
+    /// The move's min-cut graph: the unary differences du, the pairwise terms inside the move as
+    /// edges, those to fixed nodes folded into du, and du as terminal links.
+    void build_move_graph(int alpha, int beta) {
+        const std::vector<int>& x = res.label;
+        const int m = int(act.size());
+        du.resize(act.size());
+        for (std::size_t k = 0; k < act.size(); ++k) {
+            const double* u = &problem.unary[std::size_t(act[k]) * Ls];
+            du[k] = u[beta] - u[alpha];
+        }
+        // Binary variable y: 0 = alpha (source side), 1 = beta (sink side).
+        const double la = lv[std::size_t(alpha)], lb = lv[std::size_t(beta)];
+        const double delta = la - lb;
+        g.clear();
+        g.add_node(m);
+        for (const auto& e : problem.edges) {
+            if (e.w == 0 || e.a == e.b) continue;  // zero term / constant term
+            const int ka = loc[std::size_t(e.a)], kb = loc[std::size_t(e.b)];
+            if (ka < 0 && kb < 0) continue;
+            if (ka >= 0 && kb >= 0) {
+                // V(y_a, y_b) = A + (C-A) y_a + (D-C) y_b + (B+C-A-D)(1-y_a) y_b with
+                // A = V(al,al) = D = V(be,be) = w d^2, B = V(al,be), C = V(be,al).
+                const double A = e.w * e.d * e.d;
+                const double tc = -delta - e.d;
+                const double C = e.w * tc * tc;
+                du[std::size_t(ka)] += C - A;
+                du[std::size_t(kb)] += A - C;
+                const double cap = 2.0 * e.w * delta * delta;  // B + C - A - D, exactly >= 0
+                if (cap > 0) g.add_edge(ka, kb, cap, 0.0);
+            } else if (ka >= 0) {
+                const double lo = lv[std::size_t(x[std::size_t(e.b)])];
+                const double t1 = lb - lo - e.d, t0 = la - lo - e.d;
+                du[std::size_t(ka)] += e.w * t1 * t1 - e.w * t0 * t0;
+            } else {
+                const double lo = lv[std::size_t(x[std::size_t(e.a)])];
+                const double t1 = lo - lb - e.d, t0 = lo - la - e.d;
+                du[std::size_t(kb)] += e.w * t1 * t1 - e.w * t0 * t0;
+            }
+        }
+        // Cost of y = 1 on the source link (cut when the node is on the sink side),
+        // cost of y = 0 on the sink link.
+        for (int k = 0; k < m; ++k) {
+            const double v = du[std::size_t(k)];
+            if (v > 0) {
+                g.add_tweights(k, v, 0.0);
+            } else if (v < 0) {
+                g.add_tweights(k, 0.0, -v);
+            }
+        }
+    }
+    /// The best alpha-beta swap move, kept if it lowers the energy (then `improved` is set).
+    Status try_swap(int alpha, int beta, bool& improved) {
+        if (!collect_move_nodes(alpha, beta)) return Status();
+        build_move_graph(alpha, beta);
+        auto flow = g.solve();
+        if (!flow.ok()) return flow.status();
+        std::vector<int>& x = res.label;
+        const int m = int(act.size());
+        saved.clear();
+        bool changed = false;
+        for (int k = 0; k < m; ++k) {
+            const std::size_t i = std::size_t(act[std::size_t(k)]);
+            saved.push_back(x[i]);
+            const int nl = g.on_source_side(k) ? alpha : beta;
+            if (nl != x[i]) changed = true;
+            x[i] = nl;
+        }
+        if (!changed) return Status();
+        const double e_new = labeling_energy(problem, x);
+        if (e_new < energy - 1e-12 * std::fabs(energy)) {
+            energy = e_new;
+            ++res.moves_accepted;
+            improved = true;
+        } else {
+            for (int k = 0; k < m; ++k) x[std::size_t(act[std::size_t(k)])] = saved[std::size_t(k)];
+        }
+        return Status();
+    }
+};
+
+/// The engine of alpha_beta_swap(): its arguments checked, returns its error (never raises).
+inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& problem, const SwapOptions& options) {
+    return SwapSolver(problem, options).run();
+}
+
+}  // namespace detail
+
 /// Minimises the energy of `problem` (paper eq. 3) by alpha-beta swap moves (Boykov, Veksler,
 /// Zabih 2001). A move for labels alpha < beta lets every node labelled alpha or beta take
 /// either of the two; the best such move is an exact binary min-cut (MaxFlow<double>, the
@@ -155,9 +324,7 @@ inline std::vector<int> unary_argmin(const LabelingProblem& p) {
 /// Deterministic. The result is a local minimum: no single swap move lowers its energy.
 inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, const SwapOptions& options = {}) {
     CAMO_TRY(validate(problem));
-    if (options.max_sweeps < 0)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.max_sweeps = ", options.max_sweeps,
-                                           " is not allowed: must be >= 0"));
+    CAMO_TRY(check(options));
     const int L = int(problem.labels.size());
     const int n = problem.num_nodes;
     if (!options.initial.empty()) {
@@ -171,115 +338,7 @@ inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, 
                                                    "] = ", options.initial[i], " is not allowed: must be a label in [0, ",
                                                    L, ")"));
     }
-    detail::Progress progress(&options.progress);
-
-    LabelingResult res;
-    res.label = options.initial.empty() ? detail::unary_argmin(problem) : options.initial;
-    std::vector<int>& x = res.label;
-    double energy = labeling_energy(problem, x);
-    res.initial_energy = energy;
-
-    const std::size_t Ls = std::size_t(L);
-    const std::vector<double>& lv = problem.labels;
-    MaxFlow<double> g;
-    g.reserve(n, int(problem.edges.size() < (std::size_t(1) << 24) ? problem.edges.size() : (std::size_t(1) << 24)));
-    std::vector<int> loc(std::size_t(n), -1);  // local id in the current move, -1 if not in it
-    std::vector<int> act;                       // nodes of the current move
-    std::vector<double> du;                     // cost(beta) - cost(alpha) per move node
-    std::vector<int> saved;                     // labels before the move, to undo it
-    act.reserve(std::size_t(n));
-    du.reserve(std::size_t(n));
-    saved.reserve(std::size_t(n));
-
-    for (int sweep = 0; sweep < options.max_sweeps; ++sweep) {
-        CAMO_TRY(progress.report("labeling", double(sweep) / double(options.max_sweeps)));
-        ++res.sweeps;
-        bool improved = false;
-        for (int alpha = 0; alpha + 1 < L; ++alpha) {
-            for (int beta = alpha + 1; beta < L; ++beta) {
-                act.clear();
-                for (int i = 0; i < n; ++i) {
-                    const int xi = x[std::size_t(i)];
-                    if (xi == alpha || xi == beta) {
-                        loc[std::size_t(i)] = int(act.size());
-                        act.push_back(i);
-                    } else {
-                        loc[std::size_t(i)] = -1;
-                    }
-                }
-                if (act.empty()) continue;
-                const int m = int(act.size());
-                du.resize(act.size());
-                for (std::size_t k = 0; k < act.size(); ++k) {
-                    const double* u = &problem.unary[std::size_t(act[k]) * Ls];
-                    du[k] = u[beta] - u[alpha];
-                }
-                // Binary variable y: 0 = alpha (source side), 1 = beta (sink side).
-                const double la = lv[std::size_t(alpha)], lb = lv[std::size_t(beta)];
-                const double delta = la - lb;
-                g.clear();
-                g.add_node(m);
-                for (const auto& e : problem.edges) {
-                    if (e.w == 0 || e.a == e.b) continue;  // zero term / constant term
-                    const int ka = loc[std::size_t(e.a)], kb = loc[std::size_t(e.b)];
-                    if (ka < 0 && kb < 0) continue;
-                    if (ka >= 0 && kb >= 0) {
-                        // V(y_a, y_b) = A + (C-A) y_a + (D-C) y_b + (B+C-A-D)(1-y_a) y_b with
-                        // A = V(al,al) = D = V(be,be) = w d^2, B = V(al,be), C = V(be,al).
-                        const double A = e.w * e.d * e.d;
-                        const double tc = -delta - e.d;
-                        const double C = e.w * tc * tc;
-                        du[std::size_t(ka)] += C - A;
-                        du[std::size_t(kb)] += A - C;
-                        const double cap = 2.0 * e.w * delta * delta;  // B + C - A - D, exactly >= 0
-                        if (cap > 0) g.add_edge(ka, kb, cap, 0.0);
-                    } else if (ka >= 0) {
-                        const double lo = lv[std::size_t(x[std::size_t(e.b)])];
-                        const double t1 = lb - lo - e.d, t0 = la - lo - e.d;
-                        du[std::size_t(ka)] += e.w * t1 * t1 - e.w * t0 * t0;
-                    } else {
-                        const double lo = lv[std::size_t(x[std::size_t(e.a)])];
-                        const double t1 = lo - lb - e.d, t0 = lo - la - e.d;
-                        du[std::size_t(kb)] += e.w * t1 * t1 - e.w * t0 * t0;
-                    }
-                }
-                // Cost of y = 1 on the source link (cut when the node is on the sink side),
-                // cost of y = 0 on the sink link.
-                for (int k = 0; k < m; ++k) {
-                    const double v = du[std::size_t(k)];
-                    if (v > 0) {
-                        g.add_tweights(k, v, 0.0);
-                    } else if (v < 0) {
-                        g.add_tweights(k, 0.0, -v);
-                    }
-                }
-                auto flow = g.solve();
-                if (!flow.ok()) return detail::raise(flow.status());
-                saved.clear();
-                bool changed = false;
-                for (int k = 0; k < m; ++k) {
-                    const std::size_t i = std::size_t(act[std::size_t(k)]);
-                    saved.push_back(x[i]);
-                    const int nl = g.on_source_side(k) ? alpha : beta;
-                    if (nl != x[i]) changed = true;
-                    x[i] = nl;
-                }
-                if (!changed) continue;
-                const double e_new = labeling_energy(problem, x);
-                if (e_new < energy - 1e-12 * std::fabs(energy)) {
-                    energy = e_new;
-                    ++res.moves_accepted;
-                    improved = true;
-                } else {
-                    for (int k = 0; k < m; ++k) x[std::size_t(act[std::size_t(k)])] = saved[std::size_t(k)];
-                }
-            }
-        }
-        if (!improved) break;
-    }
-    CAMO_TRY(progress.report("labeling", 1.0));
-    res.energy = energy;
-    return res;
+    return detail::raise(detail::alpha_beta_swap_impl(problem, options));
 }
 
 /// The exact minimum of `problem` by depth-first branch and bound over all L^num_nodes
