@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#include <string>
 
 // (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
 namespace unit_kmeans {
@@ -282,6 +283,38 @@ TEST_CASE("kmeans: bad input and cancellation") {
     o.progress = [&](const char*, double) { return ++calls < 2; };
     CAMO_CHECK_ERROR(camo::kmeans(x, 4, 1, o), camo::Errc::cancelled);
     CHECK(calls == 2);
+}
+
+TEST_CASE("kmeans: check(KMeansOptions) reports every bad field, named with the caller's prefix") {
+    CHECK(camo::check(camo::KMeansOptions()).ok());
+    CHECK(camo::check(camo::KMeansOptions(), "synthesis").ok());
+    struct Case {
+        const char* message;  // the message without a prefix
+        void (*set)(camo::KMeansOptions&);
+    };
+    const Case cases[] = {
+        {"k = 0 is not allowed: must be at least 1", [](camo::KMeansOptions& o) { o.k = 0; }},
+        {"max_iterations = -1 is not allowed: must be 0 or more", [](camo::KMeansOptions& o) { o.max_iterations = -1; }},
+        {"tolerance = -1 is not allowed: must be a finite number >= 0", [](camo::KMeansOptions& o) { o.tolerance = -1; }},
+        {"tolerance = inf is not allowed: must be a finite number >= 0",
+         [](camo::KMeansOptions& o) { o.tolerance = std::numeric_limits<double>::infinity(); }},
+        {"tolerance = NaN is not allowed: must be a finite number >= 0",
+         [](camo::KMeansOptions& o) { o.tolerance = std::numeric_limits<double>::quiet_NaN(); }},
+    };
+    const float x[] = {0, 1, 2, 3};
+    for (const Case& c : cases) {
+        CAPTURE(c.message);
+        camo::KMeansOptions o;
+        c.set(o);
+        const camo::Status s = camo::check(o);
+        CHECK(s.code() == camo::Errc::invalid_argument);
+        CHECK(s.message() == c.message);
+        const camo::Status sp = camo::check(o, "p");
+        CHECK(sp.code() == camo::Errc::invalid_argument);
+        CHECK(sp.message() == std::string("p.") + c.message);
+        CAMO_CHECK_ERROR(camo::kmeans(x, 4, 1, o), camo::Errc::invalid_argument);
+        CHECK(camo_test::expected_of([&] { return camo::kmeans(x, 4, 1, o); }).status().message() == c.message);
+    }
 }
 
 }  // namespace unit_kmeans

@@ -29,6 +29,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -45,6 +46,20 @@ struct KMeansOptions {
     /// with or without it.
     ParallelFor parallel;
 };
+
+/// Checks the rules of KMeansOptions: k >= 1, max_iterations >= 0, a finite tolerance >= 0.
+/// Returns the first violation (never raises); a nonempty prefix p names the fields "p.field".
+inline Status check(const KMeansOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    if (o.k < 1) return detail::error(Errc::invalid_argument, p, "k = ", o.k, " is not allowed: must be at least 1");
+    if (o.max_iterations < 0)
+        return detail::error(Errc::invalid_argument, p, "max_iterations = ", o.max_iterations,
+                             " is not allowed: must be 0 or more");
+    if (!std::isfinite(o.tolerance) || o.tolerance < 0)
+        return detail::error(Errc::invalid_argument, p, "tolerance = ", o.tolerance,
+                             " is not allowed: must be a finite number >= 0");
+    return Status();
+}
 
 /// The result. The number of clusters `k` is min(options.k, number of distinct rows): the
 /// k-means++ seeding stops when every row coincides with a seed. assignment[i] is the cluster
@@ -159,6 +174,358 @@ struct NeighbourLists {
     }
 };
 
+/// The engine of kmeans() over checked arguments (it returns its errors, never raises): the
+/// k-means++ seeding (seed_first, draw_seed_row, add_seed), then the Lloyd iterations with
+/// Hamerly's bounds (update_means, fill_empty_clusters, move_bounds, build_neighbour_lists,
+/// reassign), each a member over the shared state.
+class KMeansSolver {
+public:
+    KMeansSolver(const float* data_in, std::size_t rows, int dim_in, const KMeansOptions& opt_in)
+        : data(data_in), n(rows), dim(dim_in), D(std::size_t(dim_in)), opt(opt_in), hook(opt_in.parallel),
+          progress(&opt_in.progress), kmax(std::min(std::size_t(opt_in.k), rows)), rng(opt_in.seed),
+          nblocks((rows + B - 1) / B) {}
+
+    Expected<KMeans> run() {
+        CAMO_DETAIL_CHECK(progress.report("kmeans", 0.0));
+        CAMO_DETAIL_CHECK(seed());
+        CAMO_DETAIL_CHECK(progress.report("kmeans", 0.0));
+        res.k = int(K);
+        res.dim = dim;
+        res.objective_history.push_back(objective());
+        CAMO_DETAIL_CHECK(iterate());
+        res.centroids = std::move(cent);
+        res.assignment = std::move(assign);
+        return std::move(res);
+    }
+
+private:
+    static constexpr std::size_t B = 64;  // rows per block of the D^2 sampling
+    const float* data;
+    const std::size_t n;
+    const int dim;
+    const std::size_t D;
+    const KMeansOptions& opt;
+    const ParallelFor& hook;
+    const ParallelFor no_hook;
+    Progress progress;
+    const std::size_t kmax;
+    KMeans res;
+
+    // ---- k-means++ seeding ----
+    // mind[i]: squared distance of row i to its nearest seed assign[i]. A new seed c can only
+    // take row i if |c - c_a| < 2 |row - c_a| (triangle inequality), which is checked first.
+    // D^2 sampling walks the sums of blocks of 64 rows, then the rows of the chosen block; a
+    // block sum is recomputed (in row order) only when a row of the block changed.
+    Rng rng;
+    std::vector<float> cent;
+    std::vector<float> mind;
+    std::vector<int> assign;
+    const std::size_t nblocks;
+    std::vector<double> bsum;
+    std::vector<char> dirty;
+    std::size_t tested = 0;  // rows whose distance to the newest seed was computed
+    std::vector<double> cc4;
+    std::size_t K = 1;
+
+    // ---- Lloyd iterations ----
+    std::vector<double> lower;  // lower bound on the distance to the second-nearest centroid
+    std::vector<double> drift, radius;
+    NeighbourLists nb;
+    std::vector<std::size_t> count, mstart, members, fill;
+    std::vector<float> oldc;
+    CentroidBlocks blocks;
+
+    const float* X(std::size_t i) const { return data + i * D; }
+    void block_sum(std::size_t b) {
+        double s = 0;
+        for (std::size_t i = b * B, e = std::min(n, b * B + B); i < e; ++i) s += double(mind[i]);
+        bsum[b] = s;
+    }
+    double objective() const {
+        double obj = 0;
+        for (std::size_t i = 0; i < n; ++i) obj += double(mind[i]);
+        return obj;
+    }
+
+    /// The first seed, a uniform draw, and every row's distance to it.
+    Status seed_first() {
+        cent.reserve(kmax * D);
+        mind.resize(n);
+        assign.assign(n, 0);
+        bsum.assign(nblocks, 0.0);
+        dirty.assign(nblocks, 0);
+        tested = n;
+        const std::size_t first = std::size_t(rng.below(n));
+        cent.insert(cent.end(), X(first), X(first) + D);
+        return parallel_chunks(hook, n, km_row_grain, [&](std::size_t, std::size_t b0, std::size_t b1) {
+            for (std::size_t i = b0; i < b1; ++i) mind[i] = km_sqdist(X(i), X(first), D);
+            for (std::size_t b = b0 / B; b * B < b1; ++b) block_sum(b);
+        });
+    }
+    /// D^2 sampling of the next seed row; false when every row coincides with a seed.
+    bool draw_seed_row(std::size_t& pick) {
+        double total = 0;
+        for (double v : bsum) total += v;
+        if (!(total > 0)) return false;  // every row coincides with a seed
+        const double target = rng.uniform() * total;
+        std::size_t blk = nblocks - 1;
+        double cum = 0;
+        for (std::size_t b = 0; b < nblocks; ++b) {
+            if (cum + bsum[b] > target) {
+                blk = b;
+                break;
+            }
+            cum += bsum[b];
+        }
+        pick = n;
+        for (std::size_t i = blk * B, e = std::min(n, blk * B + B); i < e; ++i) {
+            if (!(mind[i] > 0)) continue;
+            pick = i;  // the crossing row, or the last positive one after rounding
+            cum += double(mind[i]);
+            if (cum > target) break;
+        }
+        if (pick == n)  // rounding left no weight in the block: the last row with weight
+            for (std::size_t i = n; i-- > 0;)
+                if (mind[i] > 0) {
+                    pick = i;
+                    break;
+                }
+        return true;
+    }
+    /// Adds row `pick` as seed K: the rows it is nearer to move to it (tested rows only).
+    Status add_seed(std::size_t pick) {
+        const float* c = X(pick);
+        cc4.resize(K);
+        // (the margin keeps the proof safe from rounding)
+        for (std::size_t j = 0; j < K; ++j) cc4[j] = 0.25 * double(km_sqdist(c, &cent[j * D], D)) * (1.0 - 1e-5);
+        cent.insert(cent.end(), c, c + D);
+        // Through the hook only when the step is large enough to pay for a hook call (every row
+        // and block is updated alike either way).
+        const ParallelFor& seed_hook = n + tested * D / 4 >= km_min_parallel_work ? hook : no_hook;
+        tested = 0;
+        return parallel_reduce(
+            seed_hook, n, km_row_grain, tested,
+            [&](std::size_t, std::size_t b0, std::size_t b1) {
+                std::size_t t = 0;
+                for (std::size_t i = b0; i < b1; ++i) {
+                    if (!(cc4[std::size_t(assign[i])] < double(mind[i]))) continue;
+                    ++t;
+                    const float d = km_sqdist(X(i), c, D);
+                    if (d < mind[i]) {
+                        mind[i] = d;
+                        assign[i] = int(K);
+                        dirty[i / B] = 1;
+                    }
+                }
+                for (std::size_t b = b0 / B; b * B < b1; ++b)
+                    if (dirty[b]) {
+                        block_sum(b);
+                        dirty[b] = 0;
+                    }
+                return t;
+            },
+            [](std::size_t a, std::size_t v) { return a + v; });
+    }
+    Status seed() {
+        // Row chunks are whole blocks (km_row_grain is a multiple of B), so a chunk owns its blocks.
+        static_assert(km_row_grain % 64 == 0, "row chunks must be whole blocks");
+        CAMO_DETAIL_CHECK(seed_first());
+        while (K < kmax) {
+            std::size_t pick = n;
+            if (!draw_seed_row(pick)) break;
+            CAMO_DETAIL_CHECK(add_seed(pick));
+            ++K;
+        }
+        return Status();
+    }
+
+    // ---- Lloyd iterations with Hamerly's bounds ----
+    Status own_distances() {
+        return parallel_chunks(hook, n, km_row_grain, [&](std::size_t, std::size_t b0, std::size_t b1) {
+            for (std::size_t i = b0; i < b1; ++i) mind[i] = km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+        });
+    }
+    // mean update: the members of each cluster in row order (a counting sort), then each
+    // cluster's sums in that order, so every sum is formed as by one pass over the rows
+    Status update_means() {
+        std::fill(count.begin(), count.end(), std::size_t(0));
+        for (std::size_t i = 0; i < n; ++i) ++count[std::size_t(assign[i])];
+        for (std::size_t j = 0; j < K; ++j) mstart[j + 1] = mstart[j] + count[j];
+        std::copy(mstart.begin(), mstart.end() - 1, fill.begin());
+        for (std::size_t i = 0; i < n; ++i) members[fill[std::size_t(assign[i])]++] = i;
+        oldc = cent;
+        return parallel_chunks(hook, K, km_cluster_grain, [&](std::size_t, std::size_t j0, std::size_t j1) {
+            std::vector<double> sum(D);
+            for (std::size_t j = j0; j < j1; ++j) {
+                if (count[j] == 0) continue;
+                std::fill(sum.begin(), sum.end(), 0.0);
+                for (std::size_t m = mstart[j]; m < mstart[j + 1]; ++m) {
+                    const float* x = X(members[m]);
+                    for (std::size_t d = 0; d < D; ++d) sum[d] += double(x[d]);
+                }
+                const double cnt = double(count[j]);
+                for (std::size_t d = 0; d < D; ++d) cent[j * D + d] = static_cast<float>(sum[d] / cnt);
+            }
+        });
+    }
+    // own distances after the update; empty clusters take the farthest rows
+    Status fill_empty_clusters(bool& relocated) {
+        relocated = false;
+        CAMO_DETAIL_CHECK(own_distances());
+        for (std::size_t j = 0; j < K; ++j) {
+            if (count[j] != 0) continue;
+            std::size_t far = 0;
+            for (std::size_t i = 1; i < n; ++i)
+                if (mind[i] > mind[far]) far = i;
+            if (!(mind[far] > 0)) break;  // cannot happen while K <= distinct rows
+            std::copy(X(far), X(far) + D, &cent[j * D]);
+            // the moved centroid has no members yet: the objective of the assignment is unchanged;
+            // mark the rows it now covers so the next empty cluster picks a different row
+            for (std::size_t i = 0; i < n; ++i) {
+                const float d = km_sqdist(X(i), &cent[j * D], D);
+                if (d < mind[i]) mind[i] = d;
+            }
+            relocated = true;
+        }
+        if (relocated) CAMO_DETAIL_CHECK(own_distances());
+        return Status();
+    }
+    // bounds follow the centroid motion
+    void move_bounds(bool relocated) {
+        double max1 = 0, max2 = 0;
+        std::size_t arg1 = 0;
+        for (std::size_t j = 0; j < K; ++j) {
+            drift[j] = std::sqrt(double(km_sqdist(&cent[j * D], &oldc[j * D], D)));
+            if (drift[j] > max1) {
+                max2 = max1;
+                max1 = drift[j];
+                arg1 = j;
+            } else if (drift[j] > max2) {
+                max2 = drift[j];
+            }
+        }
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::size_t a = std::size_t(assign[i]);
+            lower[i] -= (a == arg1 ? max2 : max1);
+            if (relocated) lower[i] = 0;
+        }
+    }
+    // neighbour lists: a row of cluster a can only be nearer to a centroid c with
+    // |c - a| < 2 |row - a|, so radius 2 * (largest member distance) covers every member
+    Status build_neighbour_lists() {
+        std::fill(radius.begin(), radius.end(), 0.0);
+        for (std::size_t i = 0; i < n; ++i) {
+            double& r = radius[std::size_t(assign[i])];
+            r = std::max(r, 2.0 * std::sqrt(double(mind[i])) * (1.0 + 1e-5) + 1e-30);
+        }
+        blocks.build(cent.data(), K, D);
+        return nb.build(cent, K, D, blocks, radius, hook);
+    }
+    /// Row i's nearest centroid (assign, mind) and its new lower bound; true if it changed.
+    bool reassign_row(std::size_t i, std::vector<float>& scratch) {
+        const std::size_t a = std::size_t(assign[i]);
+        const double u = std::sqrt(double(mind[i]));
+        const double m = std::max(nb.half[a], lower[i]);
+        // the relative margins keep the proofs safe from the float rounding of the distances
+        if (u < m * (1.0 - 1e-5)) return false;
+        float b1 = mind[i];
+        std::size_t arg = a;
+        float b2 = std::numeric_limits<float>::infinity();  // squared distance to the second nearest
+        bool complete = false;
+        const float* x = X(i);
+        if (4 * (nb.start[a + 1] - nb.start[a]) >= K) {
+            // a long list: comparing with all centroids, 8 at a time, is faster
+            blocks.all_distances(x, scratch.data());
+            b1 = std::numeric_limits<float>::infinity();
+            for (std::size_t c = 0; c < K; ++c) {
+                const float d = scratch[c];
+                if (d < b1) {
+                    b2 = b1;
+                    b1 = d;
+                    arg = c;
+                } else if (d < b2) {
+                    b2 = d;
+                }
+            }
+            assign[i] = int(arg);
+            mind[i] = b1;
+            lower[i] = K > 1 ? std::sqrt(double(b2)) : std::numeric_limits<double>::infinity();
+            return arg != a;
+        }
+        for (std::size_t e = nb.start[a];; ++e) {
+            if (e == nb.start[a + 1]) {
+                complete = true;
+                break;
+            }
+            // no later centroid can be nearer than the second nearest so far once
+            // |c - a| - u >= sqrt(b2) (a margin keeps it safe from rounding)
+            const double gap = (nb.list[e].first - u) * (1.0 - 1e-5);
+            if (gap > 0 && gap * gap >= double(b2)) break;
+            const std::size_t c = std::size_t(nb.list[e].second);
+            const float d = km_sqdist(x, &cent[c * D], D);
+            if (d < b1 || (d == b1 && c < arg)) {
+                b2 = b1;
+                b1 = d;
+                arg = c;
+            } else if (d < b2) {
+                b2 = d;
+            }
+        }
+        double second = std::sqrt(double(b2));
+        // centroids outside the list are at least radius - u away
+        if (complete) second = std::min(second, (radius[a] - u) * (1.0 - 1e-5));
+        assign[i] = int(arg);
+        mind[i] = b1;
+        lower[i] = K > 1 ? second : std::numeric_limits<double>::infinity();
+        return arg != a;
+    }
+    // assignment: rows are independent; the changes are counted per chunk and the objective
+    // is summed afterwards in row order
+    Status reassign(std::size_t& changed) {
+        changed = 0;
+        return parallel_reduce(
+            hook, n, km_row_grain, changed,
+            [&](std::size_t, std::size_t i0, std::size_t i1) {
+                std::size_t ch = 0;
+                std::vector<float> scratch(blocks.blocks * 8);
+                for (std::size_t i = i0; i < i1; ++i)
+                    if (reassign_row(i, scratch)) ++ch;
+                return ch;
+            },
+            [](std::size_t acc, std::size_t v) { return acc + v; });
+    }
+    Status iterate() {
+        lower.assign(n, 0.0);
+        drift.resize(K);
+        radius.resize(K);
+        count.resize(K);
+        mstart.assign(K + 1, 0);
+        members.resize(n);
+        fill.resize(K);
+        for (int it = 1; it <= opt.max_iterations; ++it) {
+            CAMO_DETAIL_CHECK(update_means());
+            bool relocated = false;
+            CAMO_DETAIL_CHECK(fill_empty_clusters(relocated));
+            move_bounds(relocated);
+            CAMO_DETAIL_CHECK(build_neighbour_lists());
+            std::size_t changed = 0;
+            CAMO_DETAIL_CHECK(reassign(changed));
+            const double obj = objective();
+            const double prev = res.objective_history.back();
+            res.objective_history.push_back(obj);
+            res.iterations = it;
+            CAMO_DETAIL_CHECK(progress.report("kmeans", double(it) / double(opt.max_iterations)));
+            if (changed == 0 || prev - obj <= opt.tolerance * prev) break;
+        }
+        return Status();
+    }
+};
+
+/// The engine of kmeans(): its arguments checked, returns its error (never raises).
+inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
+    return KMeansSolver(data, rows, dim, opt).run();
+}
+
 }  // namespace detail
 
 /// Clusters `rows` row vectors of `dim` floats (row-major) into at most options.k clusters.
@@ -173,13 +540,7 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
     if (dim < 1) return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be at least 1"));
     if (rows > std::size_t(std::numeric_limits<int>::max()))
         return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
-    if (opt.k < 1) return detail::raise(detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1"));
-    if (opt.max_iterations < 0)
-        return detail::raise(detail::error(Errc::invalid_argument, "max_iterations = ", opt.max_iterations,
-                                           " is not allowed: must be 0 or more"));
-    if (!std::isfinite(opt.tolerance) || opt.tolerance < 0)
-        return detail::raise(detail::error(Errc::invalid_argument, "tolerance = ", opt.tolerance,
-                                           " is not allowed: must be a finite number >= 0"));
+    CAMO_TRY(check(opt));
     const std::size_t D = std::size_t(dim);
     if (rows > std::numeric_limits<std::size_t>::max() / D / 8)
         return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
@@ -187,274 +548,7 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
         if (!std::isfinite(data[i]))
             return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
                                                " is not allowed: every value must be finite"));
-    detail::Progress progress(&opt.progress);
-    CAMO_TRY(progress.report("kmeans", 0.0));
-
-    const std::size_t n = rows;
-    const std::size_t kmax = std::min(std::size_t(opt.k), n);
-    auto X = [&](std::size_t i) { return data + i * D; };
-
-    // ---- k-means++ seeding ----
-    // mind[i]: squared distance of row i to its nearest seed assign[i]. A new seed c can only
-    // take row i if |c - c_a| < 2 |row - c_a| (triangle inequality), which is checked first.
-    // D^2 sampling walks the sums of blocks of 64 rows, then the rows of the chosen block; a
-    // block sum is recomputed (in row order) only when a row of the block changed.
-    Rng rng(opt.seed);
-    std::vector<float> cent;
-    cent.reserve(kmax * D);
-    std::vector<float> mind(n);
-    std::vector<int> assign(n, 0);
-    const std::size_t B = 64, nblocks = (n + B - 1) / B;
-    std::vector<double> bsum(nblocks, 0.0);
-    std::vector<char> dirty(nblocks, 0);
-    auto block_sum = [&](std::size_t b) {
-        double s = 0;
-        for (std::size_t i = b * B, e = std::min(n, b * B + B); i < e; ++i) s += double(mind[i]);
-        bsum[b] = s;
-    };
-    // Row chunks are whole blocks (km_row_grain is a multiple of B), so a chunk owns its blocks.
-    static_assert(detail::km_row_grain % 64 == 0, "row chunks must be whole blocks");
-    const ParallelFor& hook = opt.parallel;
-    const ParallelFor no_hook;
-    std::size_t tested = n;  // rows whose distance to the newest seed was computed
-    {
-        const std::size_t first = std::size_t(rng.below(n));
-        cent.insert(cent.end(), X(first), X(first) + D);
-        CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, [&](std::size_t, std::size_t b0, std::size_t b1) {
-            for (std::size_t i = b0; i < b1; ++i) mind[i] = detail::km_sqdist(X(i), X(first), D);
-            for (std::size_t b = b0 / B; b * B < b1; ++b) block_sum(b);
-        }));
-    }
-    std::vector<double> cc4;
-    std::size_t K = 1;
-    while (K < kmax) {
-        double total = 0;
-        for (double v : bsum) total += v;
-        if (!(total > 0)) break;  // every row coincides with a seed
-        const double target = rng.uniform() * total;
-        std::size_t blk = nblocks - 1;
-        double cum = 0;
-        for (std::size_t b = 0; b < nblocks; ++b) {
-            if (cum + bsum[b] > target) {
-                blk = b;
-                break;
-            }
-            cum += bsum[b];
-        }
-        std::size_t pick = n;
-        for (std::size_t i = blk * B, e = std::min(n, blk * B + B); i < e; ++i) {
-            if (!(mind[i] > 0)) continue;
-            pick = i;  // the crossing row, or the last positive one after rounding
-            cum += double(mind[i]);
-            if (cum > target) break;
-        }
-        if (pick == n)  // rounding left no weight in the block: the last row with weight
-            for (std::size_t i = n; i-- > 0;)
-                if (mind[i] > 0) {
-                    pick = i;
-                    break;
-                }
-        const float* c = X(pick);
-        cc4.resize(K);
-        // (the margin keeps the proof safe from rounding)
-        for (std::size_t j = 0; j < K; ++j) cc4[j] = 0.25 * double(detail::km_sqdist(c, &cent[j * D], D)) * (1.0 - 1e-5);
-        cent.insert(cent.end(), c, c + D);
-        // Through the hook only when the step is large enough to pay for a hook call (every row
-        // and block is updated alike either way).
-        const ParallelFor& seed_hook = n + tested * D / 4 >= detail::km_min_parallel_work ? hook : no_hook;
-        tested = 0;
-        CAMO_TRY(detail::parallel_reduce(
-            seed_hook, n, detail::km_row_grain, tested,
-            [&](std::size_t, std::size_t b0, std::size_t b1) {
-                std::size_t t = 0;
-                for (std::size_t i = b0; i < b1; ++i) {
-                    if (!(cc4[std::size_t(assign[i])] < double(mind[i]))) continue;
-                    ++t;
-                    const float d = detail::km_sqdist(X(i), c, D);
-                    if (d < mind[i]) {
-                        mind[i] = d;
-                        assign[i] = int(K);
-                        dirty[i / B] = 1;
-                    }
-                }
-                for (std::size_t b = b0 / B; b * B < b1; ++b)
-                    if (dirty[b]) {
-                        block_sum(b);
-                        dirty[b] = 0;
-                    }
-                return t;
-            },
-            [](std::size_t a, std::size_t v) { return a + v; }));
-        ++K;
-    }
-    CAMO_TRY(progress.report("kmeans", 0.0));
-    KMeans res;
-    res.k = int(K);
-    res.dim = dim;
-    {
-        double obj = 0;
-        for (std::size_t i = 0; i < n; ++i) obj += double(mind[i]);
-        res.objective_history.push_back(obj);
-    }
-
-    // ---- Lloyd iterations with Hamerly's bounds ----
-    std::vector<double> lower(n, 0.0);  // lower bound on the distance to the second-nearest centroid
-    std::vector<double> drift(K), radius(K);
-    detail::NeighbourLists nb;
-    std::vector<std::size_t> count(K), mstart(K + 1), members(n), fill(K);
-    std::vector<float> oldc;
-    detail::CentroidBlocks blocks;
-    auto own_distances = [&](std::size_t, std::size_t b0, std::size_t b1) {
-        for (std::size_t i = b0; i < b1; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
-    };
-    for (int it = 1; it <= opt.max_iterations; ++it) {
-        // mean update: the members of each cluster in row order (a counting sort), then each
-        // cluster's sums in that order, so every sum is formed as by one pass over the rows
-        std::fill(count.begin(), count.end(), std::size_t(0));
-        for (std::size_t i = 0; i < n; ++i) ++count[std::size_t(assign[i])];
-        for (std::size_t j = 0; j < K; ++j) mstart[j + 1] = mstart[j] + count[j];
-        std::copy(mstart.begin(), mstart.end() - 1, fill.begin());
-        for (std::size_t i = 0; i < n; ++i) members[fill[std::size_t(assign[i])]++] = i;
-        oldc = cent;
-        CAMO_TRY(detail::parallel_chunks(hook, K, detail::km_cluster_grain, [&](std::size_t, std::size_t j0, std::size_t j1) {
-            std::vector<double> sum(D);
-            for (std::size_t j = j0; j < j1; ++j) {
-                if (count[j] == 0) continue;
-                std::fill(sum.begin(), sum.end(), 0.0);
-                for (std::size_t m = mstart[j]; m < mstart[j + 1]; ++m) {
-                    const float* x = X(members[m]);
-                    for (std::size_t d = 0; d < D; ++d) sum[d] += double(x[d]);
-                }
-                const double cnt = double(count[j]);
-                for (std::size_t d = 0; d < D; ++d) cent[j * D + d] = static_cast<float>(sum[d] / cnt);
-            }
-        }));
-        bool relocated = false;
-        // own distances after the update; empty clusters take the farthest rows
-        CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, own_distances));
-        for (std::size_t j = 0; j < K; ++j) {
-            if (count[j] != 0) continue;
-            std::size_t far = 0;
-            for (std::size_t i = 1; i < n; ++i)
-                if (mind[i] > mind[far]) far = i;
-            if (!(mind[far] > 0)) break;  // cannot happen while K <= distinct rows
-            std::copy(X(far), X(far) + D, &cent[j * D]);
-            // the moved centroid has no members yet: the objective of the assignment is unchanged;
-            // mark the rows it now covers so the next empty cluster picks a different row
-            for (std::size_t i = 0; i < n; ++i) {
-                const float d = detail::km_sqdist(X(i), &cent[j * D], D);
-                if (d < mind[i]) mind[i] = d;
-            }
-            relocated = true;
-        }
-        if (relocated) CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, own_distances));
-        // bounds follow the centroid motion
-        double max1 = 0, max2 = 0;
-        std::size_t arg1 = 0;
-        for (std::size_t j = 0; j < K; ++j) {
-            drift[j] = std::sqrt(double(detail::km_sqdist(&cent[j * D], &oldc[j * D], D)));
-            if (drift[j] > max1) {
-                max2 = max1;
-                max1 = drift[j];
-                arg1 = j;
-            } else if (drift[j] > max2) {
-                max2 = drift[j];
-            }
-        }
-        for (std::size_t i = 0; i < n; ++i) {
-            const std::size_t a = std::size_t(assign[i]);
-            lower[i] -= (a == arg1 ? max2 : max1);
-            if (relocated) lower[i] = 0;
-        }
-        // neighbour lists: a row of cluster a can only be nearer to a centroid c with
-        // |c - a| < 2 |row - a|, so radius 2 * (largest member distance) covers every member
-        std::fill(radius.begin(), radius.end(), 0.0);
-        for (std::size_t i = 0; i < n; ++i) {
-            double& r = radius[std::size_t(assign[i])];
-            r = std::max(r, 2.0 * std::sqrt(double(mind[i])) * (1.0 + 1e-5) + 1e-30);
-        }
-        blocks.build(cent.data(), K, D);
-        CAMO_TRY(nb.build(cent, K, D, blocks, radius, hook));
-        // assignment: rows are independent; the changes are counted per chunk and the objective
-        // is summed afterwards in row order
-        std::size_t changed = 0;
-        CAMO_TRY(detail::parallel_reduce(
-            hook, n, detail::km_row_grain, changed,
-            [&](std::size_t, std::size_t i0, std::size_t i1) {
-                std::size_t ch = 0;
-                std::vector<float> scratch(blocks.blocks * 8);
-                for (std::size_t i = i0; i < i1; ++i) {
-                    const std::size_t a = std::size_t(assign[i]);
-                    const double u = std::sqrt(double(mind[i]));
-                    const double m = std::max(nb.half[a], lower[i]);
-                    // the relative margins keep the proofs safe from the float rounding of the distances
-                    if (u < m * (1.0 - 1e-5)) continue;
-                    float b1 = mind[i];
-                    std::size_t arg = a;
-                    float b2 = std::numeric_limits<float>::infinity();  // squared distance to the second nearest
-                    bool complete = false;
-                    const float* x = X(i);
-                    if (4 * (nb.start[a + 1] - nb.start[a]) >= K) {
-                        // a long list: comparing with all centroids, 8 at a time, is faster
-                        blocks.all_distances(x, scratch.data());
-                        b1 = std::numeric_limits<float>::infinity();
-                        for (std::size_t c = 0; c < K; ++c) {
-                            const float d = scratch[c];
-                            if (d < b1) {
-                                b2 = b1;
-                                b1 = d;
-                                arg = c;
-                            } else if (d < b2) {
-                                b2 = d;
-                            }
-                        }
-                        if (arg != a) ++ch;
-                        assign[i] = int(arg);
-                        mind[i] = b1;
-                        lower[i] = K > 1 ? std::sqrt(double(b2)) : std::numeric_limits<double>::infinity();
-                        continue;
-                    }
-                    for (std::size_t e = nb.start[a];; ++e) {
-                        if (e == nb.start[a + 1]) {
-                            complete = true;
-                            break;
-                        }
-                        // no later centroid can be nearer than the second nearest so far once
-                        // |c - a| - u >= sqrt(b2) (a margin keeps it safe from rounding)
-                        const double gap = (nb.list[e].first - u) * (1.0 - 1e-5);
-                        if (gap > 0 && gap * gap >= double(b2)) break;
-                        const std::size_t c = std::size_t(nb.list[e].second);
-                        const float d = detail::km_sqdist(x, &cent[c * D], D);
-                        if (d < b1 || (d == b1 && c < arg)) {
-                            b2 = b1;
-                            b1 = d;
-                            arg = c;
-                        } else if (d < b2) {
-                            b2 = d;
-                        }
-                    }
-                    double second = std::sqrt(double(b2));
-                    // centroids outside the list are at least radius - u away
-                    if (complete) second = std::min(second, (radius[a] - u) * (1.0 - 1e-5));
-                    if (arg != a) ++ch;
-                    assign[i] = int(arg);
-                    mind[i] = b1;
-                    lower[i] = K > 1 ? second : std::numeric_limits<double>::infinity();
-                }
-                return ch;
-            },
-            [](std::size_t acc, std::size_t v) { return acc + v; }));
-        double obj = 0;
-        for (std::size_t i = 0; i < n; ++i) obj += double(mind[i]);
-        const double prev = res.objective_history.back();
-        res.objective_history.push_back(obj);
-        res.iterations = it;
-        CAMO_TRY(progress.report("kmeans", double(it) / double(opt.max_iterations)));
-        if (changed == 0 || prev - obj <= opt.tolerance * prev) break;
-    }
-    res.centroids = std::move(cent);
-    res.assignment = std::move(assign);
-    return res;
+    return detail::raise(detail::kmeans_impl(data, rows, dim, opt));
 }
 
 CAMO_NAMESPACE_END
