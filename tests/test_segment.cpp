@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -812,6 +813,61 @@ TEST_CASE("segment: invalid arguments are reported with specific errors") {
         CHECK(std::string(e.what()).find("levels = 0") != std::string::npos);
     }
 #endif
+}
+
+TEST_CASE("segment: check(SegmentOptions) reports every bad field, named with the caller's prefix") {
+    using camo::Errc;
+    CHECK(camo::check(camo::SegmentOptions()).ok());
+    CHECK(camo::check(camo::SegmentOptions(), "segmentation").ok());
+    struct Case {
+        const char* message;  // the message without a prefix
+        void (*set)(camo::SegmentOptions&);
+    };
+    const Case cases[] = {
+        {"smooth_sigma = -1 is not allowed: must be a finite number in [0, 64]",
+         [](camo::SegmentOptions& o) { o.smooth_sigma = -1; }},
+        {"smooth_sigma = NaN is not allowed: must be a finite number in [0, 64]",
+         [](camo::SegmentOptions& o) { o.smooth_sigma = std::numeric_limits<double>::quiet_NaN(); }},
+        {"smooth_sigma = 65 is not allowed: must be a finite number in [0, 64]",
+         [](camo::SegmentOptions& o) { o.smooth_sigma = 65; }},
+        {"min_segment_fraction = 1.5 is not allowed: must be a finite number in [0, 1]",
+         [](camo::SegmentOptions& o) { o.min_segment_fraction = 1.5; }},
+        {"min_segment_pixels = -1 is not allowed: must be >= 0", [](camo::SegmentOptions& o) { o.min_segment_pixels = -1; }},
+        {"connectivity = 7 is not allowed: must be Connectivity::four or Connectivity::eight",
+         [](camo::SegmentOptions& o) { o.connectivity = static_cast<camo::Connectivity>(7); }},
+    };
+    const Image<float> L(8, 6, 1, 50.0f);
+    for (const Case& c : cases) {
+        CAPTURE(c.message);
+        camo::SegmentOptions o;
+        c.set(o);
+        const camo::Status s = camo::check(o);
+        CHECK(s.code() == Errc::invalid_argument);
+        CHECK(s.message() == c.message);
+        // the pipeline's prefixes
+        for (const char* p : {"segmentation", "figure_segmentation"}) {
+            const camo::Status sp = camo::check(o, p);
+            CHECK(sp.code() == Errc::invalid_argument);
+            CHECK(sp.message() == std::string(p) + "." + c.message);
+        }
+        // segment() reports the same error, with or without a given quantization
+        CAMO_CHECK_ERROR(camo::segment(L, {}, o), Errc::invalid_argument);
+        CHECK(camo_test::expected_of([&] { return camo::segment(L, {}, o); }).status().message() == c.message);
+        Quantization q;
+        q.thresholds = {50.0f};
+        q.values = {25.0f, 75.0f};
+        CHECK(camo_test::expected_of([&] { return camo::segment(L, {}, o, &q); }).status().message() == c.message);
+    }
+    // levels is not an option rule of check(): segment() checks it only when it fits the levels
+    camo::SegmentOptions o;
+    o.levels = 1;
+    CHECK(camo::check(o).ok());
+    CHECK(camo_test::expected_of([&] { return camo::segment(L, {}, o); }).status().message() ==
+          "levels = 1 is not allowed: must be an integer in [2, 64]");
+    Quantization q;
+    q.thresholds = {50.0f};
+    q.values = {25.0f, 75.0f};
+    CHECK(camo::segment(L, {}, o, &q).ok());
 }
 
 }  // namespace unit_segment
