@@ -80,6 +80,16 @@ inline Status check_distractor_options(const DistractorOptions& o) {
     return Status();
 }
 
+}  // namespace detail
+
+/// Checks every rule of DistractorOptions (returns the error, never raises); the fields are
+/// named "prefix.field" for a non-empty prefix (the pipeline's "distractors").
+inline Status check(const DistractorOptions& o, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::check_distractor_options(o));
+}
+
+namespace detail {
+
 /// Number of the first candidates chosen for a ratio: round(ratio * n), monotone in ratio.
 inline std::size_t distractor_count(double ratio, std::size_t n) {
     const double k = std::floor(ratio * static_cast<double>(n) + 0.5);

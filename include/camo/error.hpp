@@ -141,6 +141,13 @@ Expected<T> raise(Expected<T> e) {
     return e;
 }
 
+/// A check's Status with its field named "prefix.field" (the message starts with the field's
+/// name); unchanged for an empty prefix or success.
+inline Status prefixed(const std::string& prefix, Status s) {
+    if (s.ok() || prefix.empty()) return s;
+    return Status(s.code(), prefix + "." + s.message());
+}
+
 /// Checks that a named floating-point argument is finite and inside [lo, hi].
 inline Status check_range(const char* name, double v, double lo, double hi) {
     if (!std::isfinite(v) || v < lo || v > hi)

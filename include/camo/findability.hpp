@@ -131,18 +131,29 @@ inline void blur_grid(std::vector<double>& v, int w, int h, double sigma, const 
         }
 }
 
-inline Status check_findability_options(const FindabilityOptions& o) {
+inline Status check_findability_rules(const FindabilityOptions& o) {
     if (o.cells < 4 || o.cells > 256)
-        return error(Errc::invalid_argument, "findability.cells = ", o.cells, " is not allowed: must be in [4, 256]");
-    CAMO_DETAIL_CHECK(check_range("findability.blur", o.blur, 0.0, 16.0));
+        return error(Errc::invalid_argument, "cells = ", o.cells, " is not allowed: must be in [4, 256]");
+    CAMO_DETAIL_CHECK(check_range("blur", o.blur, 0.0, 16.0));
     if (!(o.exclusion > 0) || !(o.exclusion <= 1))
-        return error(Errc::invalid_argument, "findability.exclusion = ", num(o.exclusion),
-                     " is not allowed: must be in (0, 1]");
+        return error(Errc::invalid_argument, "exclusion = ", num(o.exclusion), " is not allowed: must be in (0, 1]");
     if (!(o.max_work >= 1e4) || !std::isfinite(o.max_work))
-        return error(Errc::invalid_argument, "findability.max_work = ", num(o.max_work),
+        return error(Errc::invalid_argument, "max_work = ", num(o.max_work),
                      " is not allowed: must be a finite number >= 10000");
     return Status();
 }
+
+}  // namespace detail
+
+/// Checks every rule of FindabilityOptions (returns the error, never raises), naming the fields
+/// "prefix.field"; the library's own calls use the prefix "findability" (Options::findability).
+inline Status check(const FindabilityOptions& o, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::check_findability_rules(o));
+}
+
+namespace detail {
+/// (the messages of the pipeline and of FindabilityContext::create: "findability.cells = ...")
+inline Status check_findability_options(const FindabilityOptions& o) { return check(o, "findability"); }
 
 }  // namespace detail
 

@@ -45,6 +45,26 @@ struct SearchOptions {
     double window_margin = 0.3;    ///< background window around the figure, in box diagonals (3 sigma)
 };
 
+namespace detail {
+inline Status check_search_rules(const SearchOptions& so) {
+    CAMO_DETAIL_CHECK(detail::check_range("position_range", so.position_range, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range("angle_range", so.angle_range, 0.0, 180.0));
+    CAMO_DETAIL_CHECK(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
+    CAMO_DETAIL_CHECK(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
+    if (so.max_evaluations < 1)
+        return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations, " is not allowed: must be at least 1");
+    if (so.top < 1) return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
+    if (so.refine < 0) return detail::error(Errc::invalid_argument, "refine = ", so.refine, " is not allowed: must be >= 0");
+    return Status();
+}
+}  // namespace detail
+
+/// Checks every rule of SearchOptions (returns the error, never raises), naming the fields
+/// "prefix.field" for a non-empty prefix.
+inline Status check(const SearchOptions& so, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::check_search_rules(so));
+}
+
 struct PlacementScore {
     Placement at;
     double energy = std::numeric_limits<double>::infinity();
@@ -297,17 +317,7 @@ public:
     }
 
 private:
-    static Status check_search_options(const SearchOptions& so) {
-        CAMO_DETAIL_CHECK(detail::check_range("position_range", so.position_range, 0.0, 1.0));
-        CAMO_DETAIL_CHECK(detail::check_range("angle_range", so.angle_range, 0.0, 180.0));
-        CAMO_DETAIL_CHECK(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
-        CAMO_DETAIL_CHECK(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
-        if (so.max_evaluations < 1)
-            return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations, " is not allowed: must be at least 1");
-        if (so.top < 1) return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
-        if (so.refine < 0) return detail::error(Errc::invalid_argument, "refine = ", so.refine, " is not allowed: must be >= 0");
-        return Status();
-    }
+    static Status check_search_options(const SearchOptions& so) { return check(so); }
 
     Expected<PlacementScore> refine_unchecked(const Placement& start, const SearchOptions& so, int budget,
                                               double start_energy = std::numeric_limits<double>::quiet_NaN()) const {

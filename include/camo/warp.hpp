@@ -386,6 +386,16 @@ inline Status mls_check_options(const MlsOptions& opt) {
     return Status();
 }
 
+}  // namespace detail
+
+/// Checks every rule of MlsOptions (returns the error, never raises), naming the fields
+/// "prefix.field" for a non-empty prefix.
+inline Status check(const MlsOptions& o, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::mls_check_options(o));
+}
+
+namespace detail {
+
 /// The backward map of a warp that moves from -> to: validates both directions (names refer to
 /// the caller's arguments), then builds the MLS map to -> from.
 inline Status mls_backward(MlsDeformation& out, const std::vector<Vec2>& from, const std::vector<Vec2>& to,

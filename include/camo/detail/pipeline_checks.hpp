@@ -28,57 +28,19 @@ inline bool valid_difficulty(Difficulty d) {
 
 /// validate(): the synthesis options (those its stages check only after the work before them).
 inline Status check_pipeline_synthesis(const Scene& scene, const Options& opt) {
+    CAMO_DETAIL_CHECK(check(opt.synthesis, "synthesis"));
     const int P = opt.synthesis.patch_size;
-    if (P < 3 || P % 2 == 0 || P > 15)
-        return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
     if (P > scene.background.width() || P > scene.background.height())
         return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is larger than the ",
                              scene.background.width(), "x", scene.background.height(), " background");
-    const SynthesisOptions& so = opt.synthesis;
-    if (so.search != SearchMode::exact && so.search != SearchMode::accelerated)
-        return detail::error(Errc::invalid_argument, "synthesis.search = ", static_cast<int>(so.search),
-                             " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
-    if (!std::isfinite(so.pca_energy) || !(so.pca_energy > 0) || so.pca_energy > 1)
-        return detail::error(Errc::invalid_argument, "synthesis.pca_energy = ", detail::num(so.pca_energy),
-                             " is not allowed: must be a finite number in (0, 1]");
-    CAMO_DETAIL_CHECK(detail::check_range("synthesis.alpha_known", so.alpha_known, 0.0, 1.0));
-    CAMO_DETAIL_CHECK(detail::check_range("synthesis.covered_bonus", so.covered_bonus, 0.0, 1e6));
-    CAMO_DETAIL_CHECK(detail::check_range("synthesis.distance_penalty", so.distance_penalty, 0.0, 1e6));
-    CAMO_DETAIL_CHECK(detail::check_range("synthesis.map_weight", so.map_weight, 0.0, 1e6));
-    CAMO_DETAIL_CHECK(detail::check_range("synthesis.coherence", so.coherence, 0.0, 10.0));
-    if (so.seam_sweeps < 0)
-        return detail::error(Errc::invalid_argument, "synthesis.seam_sweeps = ", so.seam_sweeps,
-                             " is not allowed: must be >= 0");
-    if (so.clusters < 1)
-        return detail::error(Errc::invalid_argument, "synthesis.clusters = ", so.clusters,
-                             " is not allowed: must be at least 1");
-    if (so.boundary_stride < 1 || so.interior_stride < 1)
-        return detail::error(Errc::invalid_argument, "synthesis.boundary_stride = ", so.boundary_stride,
-                             ", synthesis.interior_stride = ", so.interior_stride,
-                             " are not allowed: sampling strides must be at least 1");
-    if (so.max_database_rows < 16)
-        return detail::error(Errc::invalid_argument, "synthesis.max_database_rows = ", so.max_database_rows,
-                             " is not allowed: must be at least 16");
     return Status();
 }
 
 /// validate(): the segmentations' and later stages' options, prefixed with their Options member.
 inline Status check_pipeline_stages(const Options& opt) {
     // the segmentations' options (their `levels` is Options::levels, checked below)
-    const auto check_segment_options = [](const char* what, const SegmentOptions& so) -> Status {
-        const std::string w = what;
-        CAMO_DETAIL_CHECK(detail::check_range((w + ".smooth_sigma").c_str(), so.smooth_sigma, 0.0, detail::max_smooth_sigma));
-        CAMO_DETAIL_CHECK(detail::check_range((w + ".min_segment_fraction").c_str(), so.min_segment_fraction, 0.0, 1.0));
-        if (so.min_segment_pixels < 0)
-            return detail::error(Errc::invalid_argument, w, ".min_segment_pixels = ", so.min_segment_pixels,
-                                 " is not allowed: must be >= 0");
-        if (so.connectivity != Connectivity::four && so.connectivity != Connectivity::eight)
-            return detail::error(Errc::invalid_argument, w, ".connectivity = ", static_cast<int>(so.connectivity),
-                                 " is not allowed: must be Connectivity::four or Connectivity::eight");
-        return Status();
-    };
-    CAMO_DETAIL_CHECK(check_segment_options("segmentation", opt.segmentation));
-    CAMO_DETAIL_CHECK(check_segment_options("figure_segmentation", opt.figure_segmentation));
+    CAMO_DETAIL_CHECK(check(opt.segmentation, "segmentation"));
+    CAMO_DETAIL_CHECK(check(opt.figure_segmentation, "figure_segmentation"));
     // the later stages' own option checks, prefixed with the Options member they come from
     const auto prefixed = [](const char* what, const Status& st) -> Status {
         return st.ok() ? st : detail::error(st.code(), what, st.message());
@@ -88,8 +50,7 @@ inline Status check_pipeline_stages(const Options& opt) {
     CAMO_DETAIL_CHECK(prefixed("distractors.", detail::check_distractor_options(d)));
     if (opt.warp_background)
         CAMO_DETAIL_CHECK(prefixed("warp.", detail::check_bgwarp_options(opt.warp)));
-    if (opt.quality_scores)
-        CAMO_DETAIL_CHECK(prefixed("quality ", detail::check_quality_options(opt.quality)));
+    if (opt.quality_scores) CAMO_DETAIL_CHECK(check(opt.quality, "quality"));
     return Status();
 }
 
