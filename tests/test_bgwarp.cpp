@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 // (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
@@ -290,6 +291,51 @@ TEST_CASE("bgwarp: invalid arguments are reported") {
     Segmentation broken = seg;
     broken.labels.at(30, 20) = 7;  // inside the window
     CAMO_CHECK_ERROR(camo::warp_background(bg.cview(), broken, ear.cview()), Errc::invalid_argument);
+}
+
+TEST_CASE("bgwarp: check(BackgroundWarpOptions) reports every bad field, named with the prefix") {
+    using camo::Errc;
+    CHECK(camo::check(BackgroundWarpOptions()).ok());
+    CHECK(camo::check(BackgroundWarpOptions(), "warp").ok());
+    const Image<std::uint8_t> bg = ridge_rgb();
+    const Segmentation seg = segment_rgb(bg);
+    const Mask ear = figure(50, 66, 110, 100, 72, 44, 88, 66);
+    auto bad = [&](const std::string& field, void (*set)(BackgroundWarpOptions&)) {
+        BackgroundWarpOptions o;
+        set(o);
+        const camo::Status plain = camo::check(o);
+        CHECK(plain.code() == Errc::invalid_argument);
+        CHECK_MESSAGE(plain.message().rfind(field + " = ", 0) == 0, plain.message());
+        const camo::Status pre = camo_test::expected_of([&] { return camo::check(o, "p"); });
+        CHECK(pre.code() == Errc::invalid_argument);
+        CHECK_MESSAGE(pre.message().rfind("p." + field + " = ", 0) == 0, pre.message());
+        // the same message with "warp" as the pipeline's "warp." + the plain one
+        CHECK(camo::check(o, "warp").message() == "warp." + plain.message());
+        CHECK(camo::detail::check_bgwarp_options(o).message() == plain.message());
+        // the entry points report exactly the check's error
+        CAMO_CHECK_ERROR(camo::warp_background(bg.cview(), seg, ear.cview(), o), Errc::invalid_argument);
+        const camo::Status entry =
+            camo_test::expected_of([&] { return camo::warp_background(bg.cview(), seg, ear.cview(), o); }).status();
+        CHECK(entry.message() == plain.message());
+        const camo::Status share =
+            camo_test::expected_of([&] { return camo::outline_crossing_share(seg, ear.cview(), o); }).status();
+        CHECK(share.message() == plain.message());
+    };
+    bad("radius_fraction", [](BackgroundWarpOptions& o) { o.radius_fraction = 0; });
+    bad("radius_fraction", [](BackgroundWarpOptions& o) { o.radius_fraction = 4.5; });
+    bad("min_contrast", [](BackgroundWarpOptions& o) { o.min_contrast = -1; });
+    bad("min_region_fraction", [](BackgroundWarpOptions& o) { o.min_region_fraction = std::nan(""); });
+    bad("margin", [](BackgroundWarpOptions& o) { o.margin = 65; });
+    bad("handle_spacing", [](BackgroundWarpOptions& o) { o.handle_spacing = 0.5; });
+    bad("max_handles", [](BackgroundWarpOptions& o) { o.max_handles = 100001; });
+    bad("kind", [](BackgroundWarpOptions& o) { o.kind = static_cast<camo::MlsKind>(9); });
+    bad("grid_step", [](BackgroundWarpOptions& o) { o.grid_step = -1; });
+    bad("alpha", [](BackgroundWarpOptions& o) { o.alpha = 17; });
+    // the first broken rule is reported (the order of the fields above)
+    BackgroundWarpOptions two;
+    two.margin = -1;
+    two.alpha = 0;
+    CHECK(camo::check(two).message().rfind("margin = ", 0) == 0);
 }
 
 }  // namespace unit_bgwarp

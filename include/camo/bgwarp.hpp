@@ -56,6 +56,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -94,29 +95,36 @@ struct BackgroundWarp {
     bool home_bright = false;    ///< the figure's home class is the bright one
 };
 
-namespace detail {
-
-inline Status check_bgwarp_options(const BackgroundWarpOptions& o) {
+/// Checks every rule of BackgroundWarpOptions (the ranges listed at warp_background) and returns
+/// the first broken one (never raises). With a prefix p the fields are named "p.field".
+inline Status check(const BackgroundWarpOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
     if (!std::isfinite(o.radius_fraction) || !(o.radius_fraction > 0) || o.radius_fraction > 4)
-        return error(Errc::invalid_argument, "radius_fraction = ", num(o.radius_fraction),
-                     " is not allowed: must be a finite number in (0, 4]");
-    CAMO_DETAIL_CHECK(check_range("min_contrast", o.min_contrast, 0.0, 100.0));
-    CAMO_DETAIL_CHECK(check_range("min_region_fraction", o.min_region_fraction, 0.0, 1000.0));
-    CAMO_DETAIL_CHECK(check_range("margin", o.margin, 0.0, 64.0));
-    CAMO_DETAIL_CHECK(check_range("handle_spacing", o.handle_spacing, 1.0, 256.0));
+        return detail::error(Errc::invalid_argument, p, "radius_fraction = ", detail::num(o.radius_fraction),
+                             " is not allowed: must be a finite number in (0, 4]");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "min_contrast").c_str(), o.min_contrast, 0.0, 100.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "min_region_fraction").c_str(), o.min_region_fraction, 0.0, 1000.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "margin").c_str(), o.margin, 0.0, 64.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "handle_spacing").c_str(), o.handle_spacing, 1.0, 256.0));
     if (o.max_handles < 16 || o.max_handles > 100000)
-        return error(Errc::invalid_argument, "max_handles = ", o.max_handles,
-                     " is not allowed: must be an integer in [16, 100000]");
+        return detail::error(Errc::invalid_argument, p, "max_handles = ", o.max_handles,
+                             " is not allowed: must be an integer in [16, 100000]");
     if (o.kind != MlsKind::affine && o.kind != MlsKind::similarity && o.kind != MlsKind::rigid)
-        return error(Errc::invalid_argument, "kind = ", static_cast<int>(o.kind),
-                     " is not allowed: must be MlsKind::affine, MlsKind::similarity or MlsKind::rigid");
+        return detail::error(Errc::invalid_argument, p, "kind = ", static_cast<int>(o.kind),
+                             " is not allowed: must be MlsKind::affine, MlsKind::similarity or MlsKind::rigid");
     if (o.grid_step < 0 || o.grid_step > 64)
-        return error(Errc::invalid_argument, "grid_step = ", o.grid_step,
-                     " is not allowed: must be 0 (every pixel) or a grid spacing in [1, 64] pixels");
+        return detail::error(Errc::invalid_argument, p, "grid_step = ", o.grid_step,
+                             " is not allowed: must be 0 (every pixel) or a grid spacing in [1, 64] pixels");
     if (!std::isfinite(o.alpha) || !(o.alpha > 0) || o.alpha > 16)
-        return error(Errc::invalid_argument, "alpha = ", num(o.alpha), " is not allowed: must be a finite number in (0, 16]");
+        return detail::error(Errc::invalid_argument, p, "alpha = ", detail::num(o.alpha),
+                             " is not allowed: must be a finite number in (0, 16]");
     return Status();
 }
+
+namespace detail {
+
+/// check(o) (kept for the callers of this name).
+inline Status check_bgwarp_options(const BackgroundWarpOptions& o) { return ::camo::check(o); }
 
 /// The classes, masks and regions of one figure in its window (local coordinates).
 struct ContourFrame {
@@ -138,7 +146,7 @@ struct ContourFrame {
 /// Validates the shared arguments; fills the window, the figure and the labels' class values.
 inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<std::uint8_t>& mask,
                                   const BackgroundWarpOptions& o, ContourFrame& f) {
-    CAMO_DETAIL_CHECK(check_bgwarp_options(o));
+    CAMO_DETAIL_CHECK(::camo::check(o));
     CAMO_DETAIL_CHECK(check_segmentation("background_full", seg));
     const ConstImageView<std::int32_t> labels = seg.labels.cview();
     CAMO_DETAIL_CHECK(check_view("figure_mask", mask, 1u << 1));
@@ -331,106 +339,140 @@ inline bool far_from_all(const std::vector<Vec2>& pts, Vec2 p, double d) {
     return true;
 }
 
-}  // namespace detail
-
-/// The share of the figure's outline pixels that lie across a strong background contour, i.e.
-/// inside a region of the other class that the figure protrudes into (see the top of this file).
-/// 0 when there is no strong contour around the figure. `background_full` must be the
-/// segmentation of the whole background (not cropped by the figures); images in its frame.
-/// Errors: as warp_background.
-inline Expected<double> outline_crossing_share(const Segmentation& background_full,
-                                               const ConstImageView<std::uint8_t>& figure_mask,
-                                               const BackgroundWarpOptions& options = {}) {
-    detail::ContourFrame f;
-    CAMO_TRY(detail::contour_frame_setup(background_full, figure_mask, options, f));
-    detail::contour_classes(background_full, f, options);
-    if (!f.active) return 0.0;
+/// The window's classes under the frame's threshold, the home class and the protruded-into
+/// regions (after contour_classes found a strong contour).
+inline void contour_mark_regions(const Segmentation& seg, ContourFrame& f, const BackgroundWarpOptions& o) {
     for (int y = 0; y < f.win.h; ++y) {
-        const std::int32_t* l = background_full.labels.row(f.win.y + y) + f.win.x;
-        for (int x = 0; x < f.win.w; ++x) f.cls[f.idx(x, y)] = detail::class_of_label(background_full, l[x], f.threshold);
+        const std::int32_t* l = seg.labels.row(f.win.y + y) + f.win.x;
+        for (int x = 0; x < f.win.w; ++x) f.cls[f.idx(x, y)] = class_of_label(seg, l[x], f.threshold);
     }
-    detail::contour_home(f);
-    detail::contour_regions(f, options);
-    return detail::contour_share(f);
+    contour_home(f);
+    contour_regions(f, o);
 }
 
-/// Warps the background so that strong contours the figure protrudes across go around it (see the
-/// top of this file). `background` (1..4 channels), `background_full` (its segmentation, whole
-/// image, not cropped) and `figure_mask` share one frame. Without a strong contour crossing the
-/// figure the result is an unchanged copy with an empty window and no handles.
-/// Errors: empty or mismatched images, a background larger than options.limits, a multi-channel
-/// mask, a mask without a pixel or with a pixel the segmentation does not label, a bad
-/// segmentation, options out of range
-/// (radius_fraction in (0, 4], min_contrast in [0, 100], min_region_fraction in [0, 1000],
-/// margin in [0, 64], handle_spacing in [1, 256], max_handles in [16, 100000], a valid kind,
-/// alpha in (0, 16], grid_step in [0, 64]).
-inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_t>& background,
-                                                const Segmentation& background_full,
-                                                const ConstImageView<std::uint8_t>& figure_mask,
-                                                const BackgroundWarpOptions& options = {}) {
-    CAMO_TRY(detail::check_view("background", background));
-    CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
-    CAMO_TRY(detail::check_bgwarp_options(options));
-    CAMO_TRY(detail::check_segmentation("background_full", background_full));
-    CAMO_TRY(detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
-    detail::ContourFrame f;
-    CAMO_TRY(detail::contour_frame_setup(background_full, figure_mask, options, f));
-    const int W = background.width(), H = background.height();
-    BackgroundWarp out;
-    out.warped = Image<std::uint8_t>::copy_of(background);
-    CAMO_TRY_ASSIGN(out.source_map, Image<float>::create(W, H, 2, 0.0f, options.limits));
-    for (int y = 0; y < H; ++y) {
-        float* m = out.source_map.row(y);
-        for (int x = 0; x < W; ++x) {
-            m[2 * std::ptrdiff_t(x)] = static_cast<float>(x) + 0.5f;
-            m[2 * std::ptrdiff_t(x) + 1] = static_cast<float>(y) + 0.5f;
-        }
-    }
-    detail::contour_classes(background_full, f, options);
-    out.threshold = f.threshold;
-    out.contrast = f.contrast;
-    if (!f.active) return out;
-    const ConstImageView<std::int32_t> labels = background_full.labels.cview();
-    for (int y = 0; y < f.win.h; ++y) {
-        const std::int32_t* l = labels.row(f.win.y + y) + f.win.x;
-        for (int x = 0; x < f.win.w; ++x) f.cls[f.idx(x, y)] = detail::class_of_label(background_full, l[x], f.threshold);
-    }
-    detail::contour_home(f);
-    out.home_bright = f.home == 1;
-    detail::contour_regions(f, options);
-    out.crossing_before = detail::contour_share(f, &out.protruding_pixels);
-    out.crossing_after = out.crossing_before;
-    if (out.protruding_pixels == 0) return out;
+/// The engine of outline_crossing_share (returns its error, never raises).
+inline Expected<double> outline_crossing_share_impl(const Segmentation& background_full,
+                                                    const ConstImageView<std::uint8_t>& figure_mask,
+                                                    const BackgroundWarpOptions& options) {
+    ContourFrame f;
+    CAMO_DETAIL_CHECK(contour_frame_setup(background_full, figure_mask, options, f));
+    contour_classes(background_full, f, options);
+    if (!f.active) return 0.0;
+    contour_mark_regions(background_full, f, options);
+    return contour_share(f);
+}
 
-    const int w = f.win.w, h = f.win.h;
-    const double R = f.R, feather = 0.5 * R, max_move = 0.5 * R;
-    // falloff towards the window sides inside the image
-    const bool side_l = f.win.x > 0, side_t = f.win.y > 0, side_r = f.win.right() < W, side_b = f.win.bottom() < H;
-    auto falloff = [&](Vec2 p) {
+/// The steps of warp_background (the numbers at the top of this file), one member function each,
+/// over the state they share: the frame, the protrusions, the handles and the output.
+/// Coordinates are local to the window unless noted.
+struct BackgroundWarper {
+    /// A contour point: its centre, its normal into the region, its protrusion (-1: none).
+    struct Contour {
+        Vec2 c, n;
+        std::int32_t k;
+    };
+    /// A handle candidate of a contour point: moved (from != to) or fixed.
+    struct Cand {
+        Vec2 from, to;
+        bool moved;
+    };
+
+    const ConstImageView<std::uint8_t>& background;
+    const Segmentation& background_full;
+    const BackgroundWarpOptions& options;
+    const ConstImageView<std::int32_t> labels;
+    int W = 0, H = 0;  ///< the image
+    ContourFrame f;
+    BackgroundWarp out;
+    // the window (set_geometry)
+    int w = 0, h = 0;
+    double R = 0, feather = 0, max_move = 0;
+    bool side_l = false, side_t = false, side_r = false, side_b = false;  ///< window sides inside the image
+    std::vector<std::uint8_t> grown;  ///< the figure grown by the margin
+    // step 3 (handles)
+    std::vector<std::int32_t> comp;   ///< protrusion of each pixel (-1: none)
+    std::int32_t ncomp = 0;
+    std::vector<Contour> contour;
+    std::vector<Vec2> dir;            ///< per protrusion: the mean normal of its contour points
+    std::vector<Cand> cands;
+    double largest = 0;               ///< the largest move
+    std::vector<Vec2> mf, mt;         ///< moved handles (from, to)
+    double taper = 0;
+    std::vector<Vec2> ring, anchors;  ///< border ring; all fixed handles (ring last)
+
+    BackgroundWarper(const ConstImageView<std::uint8_t>& bg, const Segmentation& seg, const BackgroundWarpOptions& o)
+        : background(bg), background_full(seg), options(o), labels(seg.labels.cview()) {}
+
+    /// The frame, and the output as an unchanged copy with the identity source map.
+    Status start(const ConstImageView<std::uint8_t>& figure_mask) {
+        CAMO_DETAIL_CHECK(contour_frame_setup(background_full, figure_mask, options, f));
+        W = background.width();
+        H = background.height();
+        out.warped = Image<std::uint8_t>::copy_of(background);
+        CAMO_DETAIL_ASSIGN(out.source_map, Image<float>::create(W, H, 2, 0.0f, options.limits));
+        for (int y = 0; y < H; ++y) {
+            float* m = out.source_map.row(y);
+            for (int x = 0; x < W; ++x) {
+                m[2 * std::ptrdiff_t(x)] = static_cast<float>(x) + 0.5f;
+                m[2 * std::ptrdiff_t(x) + 1] = static_cast<float>(y) + 0.5f;
+            }
+        }
+        return Status();
+    }
+
+    /// Steps 1 and 2: the strong contour and the protrusion. False: nothing to warp.
+    bool find_protrusion() {
+        contour_classes(background_full, f, options);
+        out.threshold = f.threshold;
+        out.contrast = f.contrast;
+        if (!f.active) return false;
+        contour_mark_regions(background_full, f, options);
+        out.home_bright = f.home == 1;
+        out.crossing_before = contour_share(f, &out.protruding_pixels);
+        out.crossing_after = out.crossing_before;
+        return out.protruding_pixels != 0;
+    }
+
+    /// The window's sizes, reach and sides, and the figure grown by the margin.
+    void set_geometry() {
+        w = f.win.w;
+        h = f.win.h;
+        R = f.R;
+        feather = 0.5 * R;
+        max_move = 0.5 * R;
+        // falloff towards the window sides inside the image
+        side_l = f.win.x > 0;
+        side_t = f.win.y > 0;
+        side_r = f.win.right() < W;
+        side_b = f.win.bottom() < H;
+        // the figure grown by the margin (a square of side 2m+1: at least m pixels in x and in y)
+        const int mg = static_cast<int>(std::ceil(options.margin));
+        grown = dilate_square(f.fig, w, h, mg);
+    }
+
+    /// The share of the warp's displacement at image point p (1 inside, 0 at the sides inside the image).
+    double falloff(Vec2 p) const {
         double d = 1e300;
         if (side_l) d = std::min(d, p.x - f.win.x);
         if (side_t) d = std::min(d, p.y - f.win.y);
         if (side_r) d = std::min(d, f.win.right() - p.x);
         if (side_b) d = std::min(d, f.win.bottom() - p.y);
-        return d >= feather ? 1.0 : detail::smoothstep01(d / feather);
-    };
-    auto in_win = [&](double x, double y) { return x >= 0 && y >= 0 && x < w && y < h; };
-    auto minor_at = [&](Vec2 p) {
+        return d >= feather ? 1.0 : smoothstep01(d / feather);
+    }
+    bool in_win(double x, double y) const { return x >= 0 && y >= 0 && x < w && y < h; }
+    bool minor_at(Vec2 p) const {
         if (!in_win(p.x, p.y)) return false;
         return f.minor[f.idx(static_cast<int>(p.x), static_cast<int>(p.y))] != 0;
-    };
-
-    // the figure grown by the margin (a square of side 2m+1: at least m pixels in x and in y)
-    const int mg = static_cast<int>(std::ceil(options.margin));
-    const std::vector<std::uint8_t> grown = detail::dilate_square(f.fig, w, h, mg);
-    auto grown_at = [&](Vec2 p) {
+    }
+    bool grown_at(Vec2 p) const {
         if (!in_win(p.x, p.y)) return false;
         return grown[f.idx(static_cast<int>(p.x), static_cast<int>(p.y))] != 0;
-    };
-    // protrusions: 8-connected components of (grown figure) x (protruded-into region)
-    std::vector<std::int32_t> comp(f.fig.size(), -1);
-    std::int32_t ncomp = 0;
-    {
+    }
+
+    /// Protrusions: 8-connected components of (grown figure) x (protruded-into region).
+    void label_protrusions() {
+        comp.assign(f.fig.size(), -1);
+        ncomp = 0;
         std::vector<std::size_t> stack;
         for (std::size_t s0 = 0; s0 < comp.size(); ++s0) {
             if (!grown[s0] || !f.minor[s0] || comp[s0] >= 0) continue;
@@ -453,116 +495,119 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
             ++ncomp;
         }
     }
-    // contour points: home pixels with a 4-neighbour in a protruded-into region; each belongs to
-    // the protrusion of such a neighbour (if any), and has a normal into the region
-    struct Contour {
-        Vec2 c, n;
-        std::int32_t k;
-    };
-    std::vector<Contour> contour;
-    std::vector<Vec2> dir(static_cast<std::size_t>(ncomp), Vec2(0, 0));
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t s = f.idx(x, y);
-            if (f.cls[s] != f.home || f.minor[s]) continue;
-            std::int32_t k = -1;
-            bool touch = false;
-            const int nx4[4] = {x - 1, x + 1, x, x}, ny4[4] = {y, y, y - 1, y + 1};
-            for (int e = 0; e < 4; ++e) {
-                if (nx4[e] < 0 || ny4[e] < 0 || nx4[e] >= w || ny4[e] >= h) continue;
-                const std::size_t q = f.idx(nx4[e], ny4[e]);
-                if (!f.minor[q]) continue;
-                touch = true;
-                if (comp[q] >= 0 && (k < 0 || comp[q] < k)) k = comp[q];
-            }
-            if (!touch) continue;
-            // normal into the region: sum of +-(q - c) over a 7x7 neighbourhood
-            double nx = 0, ny = 0;
-            for (int dy = -3; dy <= 3; ++dy)
-                for (int dx = -3; dx <= 3; ++dx) {
-                    const int qx = x + dx, qy = y + dy;
-                    if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
-                    const std::size_t q = f.idx(qx, qy);
-                    const double sgn = f.minor[q] ? 1.0 : (f.cls[q] == f.home ? -1.0 : 0.0);
-                    nx += sgn * dx;
-                    ny += sgn * dy;
+
+    /// Contour points: home pixels with a 4-neighbour in a protruded-into region; each belongs to
+    /// the protrusion of such a neighbour (if any), and has a normal into the region. Then every
+    /// protrusion's direction: the mean normal of its contour points.
+    void find_contour_points() {
+        dir.assign(static_cast<std::size_t>(ncomp), Vec2(0, 0));
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t s = f.idx(x, y);
+                if (f.cls[s] != f.home || f.minor[s]) continue;
+                std::int32_t k = -1;
+                bool touch = false;
+                const int nx4[4] = {x - 1, x + 1, x, x}, ny4[4] = {y, y, y - 1, y + 1};
+                for (int e = 0; e < 4; ++e) {
+                    if (nx4[e] < 0 || ny4[e] < 0 || nx4[e] >= w || ny4[e] >= h) continue;
+                    const std::size_t q = f.idx(nx4[e], ny4[e]);
+                    if (!f.minor[q]) continue;
+                    touch = true;
+                    if (comp[q] >= 0 && (k < 0 || comp[q] < k)) k = comp[q];
                 }
-            const double len = std::sqrt(nx * nx + ny * ny);
-            const Vec2 n = len > 0 ? Vec2(nx / len, ny / len) : Vec2(0, 0);
-            contour.push_back(Contour{Vec2(x + 0.5, y + 0.5), n, k});
-            if (k >= 0) dir[static_cast<std::size_t>(k)] = dir[static_cast<std::size_t>(k)] + n;
-        }
-    for (Vec2& d : dir) {
-        const double len = norm(d);
-        d = len > 0 ? (1.0 / len) * d : Vec2(0, 0);
-    }
-    // moves: every contour point of a protrusion runs along the protrusion's mean normal (parallel
-    // rays never cross, so the warp does not fold) through the region into the grown figure and
-    // is moved to where the ray leaves it
-    struct Cand {
-        Vec2 from, to;
-        bool moved;
-    };
-    std::vector<Cand> cands;
-    double largest = 0;
-    for (const Contour& ct : contour) {
-        if (ct.k < 0 || norm2(dir[static_cast<std::size_t>(ct.k)]) == 0) {
-            cands.push_back(Cand{ct.c, ct.c, false});
-            continue;
-        }
-        const Vec2 n = dir[static_cast<std::size_t>(ct.k)], c = ct.c;
-        double t = 0;
-        bool hit = false;
-        for (; t <= max_move; t += 0.5) {
-            const Vec2 p = c + t * n;
-            if (grown_at(p)) {
-                hit = true;
-                break;
+                if (!touch) continue;
+                const Vec2 n = normal_into_region(x, y);
+                contour.push_back(Contour{Vec2(x + 0.5, y + 0.5), n, k});
+                if (k >= 0) dir[static_cast<std::size_t>(k)] = dir[static_cast<std::size_t>(k)] + n;
             }
-            if (t > 1.5 && !minor_at(p)) break;  // the first samples may still be in c's pixel
+        for (Vec2& d : dir) {
+            const double len = norm(d);
+            d = len > 0 ? (1.0 / len) * d : Vec2(0, 0);
         }
-        if (!hit) {
-            cands.push_back(Cand{c, c, false});
-            continue;
-        }
-        bool left = false;
-        for (; t <= 2.0 * R; t += 0.5) {
-            const Vec2 p = c + t * n;
-            if (!grown_at(p)) {
-                left = minor_at(p);
-                break;
-            }
-        }
-        if (!left) continue;
-        // moves longer than max_move are shortened to it: a protrusion too tall for a subtle
-        // warp is still lowered evenly, not fixed in some places and left in others
-        const double move = std::min(t, max_move);
-        const Vec2 target = c + move * n;
-        if (falloff(target + Vec2(f.win.x, f.win.y)) < 1.0) continue;
-        cands.push_back(Cand{c, target, true});
-        largest = std::max(largest, move);
     }
 
-    // moved handles: at least `spacing` apart (both ends), at most half of max_handles
-    const std::size_t cap = static_cast<std::size_t>(options.max_handles);
-    std::vector<Vec2> mf, mt;
-    for (double sp = options.handle_spacing;; sp *= 1.25) {
-        mf.clear();
-        mt.clear();
-        for (const Cand& c : cands)
-            if (c.moved && detail::far_from_all(mf, c.from, sp) && detail::far_from_all(mt, c.to, 1.0)) {
-                mf.push_back(c.from);
-                mt.push_back(c.to);
+    /// The unit normal into the region at pixel (x, y): sum of +-(q - c) over a 7x7 neighbourhood.
+    Vec2 normal_into_region(int x, int y) const {
+        double nx = 0, ny = 0;
+        for (int dy = -3; dy <= 3; ++dy)
+            for (int dx = -3; dx <= 3; ++dx) {
+                const int qx = x + dx, qy = y + dy;
+                if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+                const std::size_t q = f.idx(qx, qy);
+                const double sgn = f.minor[q] ? 1.0 : (f.cls[q] == f.home ? -1.0 : 0.0);
+                nx += sgn * dx;
+                ny += sgn * dy;
             }
-        if (mf.size() <= cap / 2) break;
+        const double len = std::sqrt(nx * nx + ny * ny);
+        return len > 0 ? Vec2(nx / len, ny / len) : Vec2(0, 0);
     }
-    if (mf.empty()) return out;
-    const double taper = std::max(1.5 * largest, 2.0 * options.handle_spacing);
-    auto far_from_moved = [&](Vec2 p) { return detail::far_from_all(mf, p, taper) && detail::far_from_all(mt, p, taper); };
 
-    // ring anchors on the window border (local coordinates)
-    std::vector<Vec2> ring;
-    {
+    /// Moves: every contour point of a protrusion runs along the protrusion's mean normal
+    /// (parallel rays never cross, so the warp does not fold) through the region into the grown
+    /// figure and is moved to where the ray leaves it.
+    void propose_moves() {
+        for (const Contour& ct : contour) {
+            if (ct.k < 0 || norm2(dir[static_cast<std::size_t>(ct.k)]) == 0) {
+                cands.push_back(Cand{ct.c, ct.c, false});
+                continue;
+            }
+            const Vec2 n = dir[static_cast<std::size_t>(ct.k)], c = ct.c;
+            double t = 0;
+            bool hit = false;
+            for (; t <= max_move; t += 0.5) {
+                const Vec2 p = c + t * n;
+                if (grown_at(p)) {
+                    hit = true;
+                    break;
+                }
+                if (t > 1.5 && !minor_at(p)) break;  // the first samples may still be in c's pixel
+            }
+            if (!hit) {
+                cands.push_back(Cand{c, c, false});
+                continue;
+            }
+            bool left = false;
+            for (; t <= 2.0 * R; t += 0.5) {
+                const Vec2 p = c + t * n;
+                if (!grown_at(p)) {
+                    left = minor_at(p);
+                    break;
+                }
+            }
+            if (!left) continue;
+            // moves longer than max_move are shortened to it: a protrusion too tall for a subtle
+            // warp is still lowered evenly, not fixed in some places and left in others
+            const double move = std::min(t, max_move);
+            const Vec2 target = c + move * n;
+            if (falloff(target + Vec2(f.win.x, f.win.y)) < 1.0) continue;
+            cands.push_back(Cand{c, target, true});
+            largest = std::max(largest, move);
+        }
+    }
+
+    /// Moved handles: at least `spacing` apart (both ends), at most half of max_handles; and the
+    /// taper distance. False: no moved handle.
+    bool space_moved_handles() {
+        const std::size_t cap = static_cast<std::size_t>(options.max_handles);
+        for (double sp = options.handle_spacing;; sp *= 1.25) {
+            mf.clear();
+            mt.clear();
+            for (const Cand& c : cands)
+                if (c.moved && far_from_all(mf, c.from, sp) && far_from_all(mt, c.to, 1.0)) {
+                    mf.push_back(c.from);
+                    mt.push_back(c.to);
+                }
+            if (mf.size() <= cap / 2) break;
+        }
+        if (mf.empty()) return false;
+        taper = std::max(1.5 * largest, 2.0 * options.handle_spacing);
+        return true;
+    }
+    bool far_from_moved(Vec2 p) const { return far_from_all(mf, p, taper) && far_from_all(mt, p, taper); }
+
+    /// Ring anchors on the window border.
+    void ring_anchors() {
+        const std::size_t cap = static_cast<std::size_t>(options.max_handles);
         const double ex = w, ey = h;
         const double sp = std::max(std::max(4.0, R / 3.0), 2.0 * (ex + ey) / (0.25 * static_cast<double>(cap)));
         const int nxs = std::max(1, static_cast<int>(std::ceil(ex / sp))), nys = std::max(1, static_cast<int>(std::ceil(ey / sp)));
@@ -577,82 +622,153 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
             ring.push_back(Vec2(ex, py));
         }
     }
-    // fixed contour and outline points beyond the taper distance
-    std::vector<Vec2> fixed_c;
-    for (const Cand& c : cands)
-        if (!c.moved && far_from_moved(c.from)) fixed_c.push_back(c.from);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t s = f.idx(x, y);
-            if (!f.fig[s] || f.minor[s]) continue;
-            const bool edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h || !f.fig[s - 1] || !f.fig[s + 1] ||
-                              !f.fig[s - static_cast<std::size_t>(w)] || !f.fig[s + static_cast<std::size_t>(w)];
-            if (edge && far_from_moved(Vec2(x + 0.5, y + 0.5))) fixed_c.push_back(Vec2(x + 0.5, y + 0.5));
-        }
-    std::vector<Vec2> anchors;
-    const std::size_t budget = cap > mf.size() + ring.size() ? cap - mf.size() - ring.size() : 0;
-    for (double sp = 2.0 * options.handle_spacing;; sp *= 1.25) {
-        anchors.clear();
-        for (const Vec2& p : fixed_c)
-            if (detail::far_from_all(anchors, p, sp) && detail::far_from_all(ring, p, sp)) anchors.push_back(p);
-        if (anchors.size() <= budget) break;
-    }
-    for (const Vec2& p : ring)
-        if (detail::far_from_all(mt, p, 1.0) && detail::far_from_all(mf, p, 1.0)) anchors.push_back(p);
 
-    const Vec2 off(f.win.x, f.win.y);
-    for (std::size_t i = 0; i < mf.size(); ++i) {
-        out.from.push_back(mf[i] + off);
-        out.to.push_back(mt[i] + off);
+    /// Fixed handles: contour and outline points beyond the taper distance (spaced to fit the
+    /// handle budget), then the ring points not on a moved handle.
+    void fixed_anchors() {
+        const std::size_t cap = static_cast<std::size_t>(options.max_handles);
+        std::vector<Vec2> fixed_c;
+        for (const Cand& c : cands)
+            if (!c.moved && far_from_moved(c.from)) fixed_c.push_back(c.from);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t s = f.idx(x, y);
+                if (!f.fig[s] || f.minor[s]) continue;
+                const bool edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h || !f.fig[s - 1] || !f.fig[s + 1] ||
+                                  !f.fig[s - static_cast<std::size_t>(w)] || !f.fig[s + static_cast<std::size_t>(w)];
+                if (edge && far_from_moved(Vec2(x + 0.5, y + 0.5))) fixed_c.push_back(Vec2(x + 0.5, y + 0.5));
+            }
+        const std::size_t budget = cap > mf.size() + ring.size() ? cap - mf.size() - ring.size() : 0;
+        for (double sp = 2.0 * options.handle_spacing;; sp *= 1.25) {
+            anchors.clear();
+            for (const Vec2& p : fixed_c)
+                if (far_from_all(anchors, p, sp) && far_from_all(ring, p, sp)) anchors.push_back(p);
+            if (anchors.size() <= budget) break;
+        }
+        for (const Vec2& p : ring)
+            if (far_from_all(mt, p, 1.0) && far_from_all(mf, p, 1.0)) anchors.push_back(p);
     }
-    out.moved = mf.size();
-    for (const Vec2& p : anchors) {
-        out.from.push_back(p + off);
-        out.to.push_back(p + off);
+
+    /// The handles in image coordinates into the output: the moved ones first, then the fixed.
+    void emit_handles() {
+        const Vec2 off(f.win.x, f.win.y);
+        for (std::size_t i = 0; i < mf.size(); ++i) {
+            out.from.push_back(mf[i] + off);
+            out.to.push_back(mt[i] + off);
+        }
+        out.moved = mf.size();
+        for (const Vec2& p : anchors) {
+            out.from.push_back(p + off);
+            out.to.push_back(p + off);
+        }
     }
-    MlsDeformation g;  // backward map (to -> from) in window coordinates
-    {
-        MlsDeformation forward;  // the forward map must be valid as well (as mls_warp checks)
-        CAMO_TRY_ASSIGN(forward, MlsDeformation::create(out.from, out.to, options.kind, options.alpha));
+
+    /// Step 4's MLS map: backward (to -> from) in window coordinates; the forward map must be
+    /// valid as well (as mls_warp checks).
+    Expected<MlsDeformation> backward_map() const {
+        MlsDeformation forward;
+        CAMO_DETAIL_ASSIGN(forward, MlsDeformation::create(out.from, out.to, options.kind, options.alpha));
         std::vector<Vec2> lf(mf), lt(mt);
         lf.insert(lf.end(), anchors.begin(), anchors.end());
         lt.insert(lt.end(), anchors.begin(), anchors.end());
-        CAMO_TRY_ASSIGN(g, MlsDeformation::create(lt, lf, options.kind, options.alpha));
+        return MlsDeformation::create(lt, lf, options.kind, options.alpha);
     }
-    out.window = f.win;
-    detail::MlsRows rows(g, w, h, options.grid_step);
-    std::vector<float> rx(static_cast<std::size_t>(w)), ry(static_cast<std::size_t>(w));
-    std::vector<signed char> cls_after(f.cls.size(), -1);
-    const int ch = background.channels();
-    float pix[4];
-    for (int y = 0; y < h; ++y) {
-        const int gy = f.win.y + y;
-        rows.row(y, rx.data(), ry.data());
-        float* m = out.source_map.row(gy);
-        std::uint8_t* o = out.warped.row(gy);
-        for (int x = 0; x < w; ++x) {
-            const int gx = f.win.x + x;
-            const Vec2 v(gx + 0.5, gy + 0.5);
-            const double k = falloff(v);
-            const Vec2 src(static_cast<double>(rx[static_cast<std::size_t>(x)]) + f.win.x,
-                           static_cast<double>(ry[static_cast<std::size_t>(x)]) + f.win.y);
-            const Vec2 s = v + k * (src - v);
-            const float sx = detail::mls_map_value(s.x), sy = detail::mls_map_value(s.y);
-            m[2 * std::ptrdiff_t(x + f.win.x)] = sx;
-            m[2 * std::ptrdiff_t(x + f.win.x) + 1] = sy;
-            detail::mls_sample(background, sx, sy, pix, Border::clamp);
-            for (int c = 0; c < ch; ++c) o[std::ptrdiff_t(gx) * ch + c] = detail::mls_from_float<std::uint8_t>(pix[c]);
-            // nearest source pixel's class
-            int ix = static_cast<int>(std::floor(static_cast<double>(sx))), iy = static_cast<int>(std::floor(static_cast<double>(sy)));
-            ix = std::min(std::max(ix, 0), W - 1);
-            iy = std::min(std::max(iy, 0), H - 1);
-            cls_after[f.idx(x, y)] = detail::class_of_label(background_full, labels.at(ix, iy), f.threshold);
+
+    /// Step 4: every window pixel resampled through the faded map g; then crossing_after on the
+    /// warped class map.
+    void resample(const MlsDeformation& g) {
+        out.window = f.win;
+        MlsRows rows(g, w, h, options.grid_step);
+        std::vector<float> rx(static_cast<std::size_t>(w)), ry(static_cast<std::size_t>(w));
+        std::vector<signed char> cls_after(f.cls.size(), -1);
+        const int ch = background.channels();
+        float pix[4];
+        for (int y = 0; y < h; ++y) {
+            const int gy = f.win.y + y;
+            rows.row(y, rx.data(), ry.data());
+            float* m = out.source_map.row(gy);
+            std::uint8_t* o = out.warped.row(gy);
+            for (int x = 0; x < w; ++x) {
+                const int gx = f.win.x + x;
+                const Vec2 v(gx + 0.5, gy + 0.5);
+                const double k = falloff(v);
+                const Vec2 src(static_cast<double>(rx[static_cast<std::size_t>(x)]) + f.win.x,
+                               static_cast<double>(ry[static_cast<std::size_t>(x)]) + f.win.y);
+                const Vec2 s = v + k * (src - v);
+                const float sx = mls_map_value(s.x), sy = mls_map_value(s.y);
+                m[2 * std::ptrdiff_t(x + f.win.x)] = sx;
+                m[2 * std::ptrdiff_t(x + f.win.x) + 1] = sy;
+                mls_sample(background, sx, sy, pix, Border::clamp);
+                for (int c = 0; c < ch; ++c) o[std::ptrdiff_t(gx) * ch + c] = mls_from_float<std::uint8_t>(pix[c]);
+                // nearest source pixel's class
+                int ix = static_cast<int>(std::floor(static_cast<double>(sx))), iy = static_cast<int>(std::floor(static_cast<double>(sy)));
+                ix = std::min(std::max(ix, 0), W - 1);
+                iy = std::min(std::max(iy, 0), H - 1);
+                cls_after[f.idx(x, y)] = class_of_label(background_full, labels.at(ix, iy), f.threshold);
+            }
         }
+        f.cls = std::move(cls_after);
+        contour_regions(f, options);
+        out.crossing_after = contour_share(f);
     }
-    f.cls = std::move(cls_after);
-    detail::contour_regions(f, options);
-    out.crossing_after = detail::contour_share(f);
-    return out;
+};
+
+/// The engine of warp_background (returns its error, never raises): the steps of BackgroundWarper.
+inline Expected<BackgroundWarp> warp_background_impl(const ConstImageView<std::uint8_t>& background,
+                                                     const Segmentation& background_full,
+                                                     const ConstImageView<std::uint8_t>& figure_mask,
+                                                     const BackgroundWarpOptions& options) {
+    BackgroundWarper wk(background, background_full, options);
+    CAMO_DETAIL_CHECK(wk.start(figure_mask));
+    if (!wk.find_protrusion()) return std::move(wk.out);
+    wk.set_geometry();
+    wk.label_protrusions();
+    wk.find_contour_points();
+    wk.propose_moves();
+    if (!wk.space_moved_handles()) return std::move(wk.out);
+    wk.ring_anchors();
+    wk.fixed_anchors();
+    wk.emit_handles();
+    MlsDeformation g;
+    CAMO_DETAIL_ASSIGN(g, wk.backward_map());
+    wk.resample(g);
+    return std::move(wk.out);
+}
+
+}  // namespace detail
+
+/// The share of the figure's outline pixels that lie across a strong background contour, i.e.
+/// inside a region of the other class that the figure protrudes into (see the top of this file).
+/// 0 when there is no strong contour around the figure. `background_full` must be the
+/// segmentation of the whole background (not cropped by the figures); images in its frame.
+/// Errors: as warp_background.
+inline Expected<double> outline_crossing_share(const Segmentation& background_full,
+                                               const ConstImageView<std::uint8_t>& figure_mask,
+                                               const BackgroundWarpOptions& options = {}) {
+    CAMO_TRY(check(options));
+    return detail::raise(detail::outline_crossing_share_impl(background_full, figure_mask, options));
+}
+
+/// Warps the background so that strong contours the figure protrudes across go around it (see the
+/// top of this file). `background` (1..4 channels), `background_full` (its segmentation, whole
+/// image, not cropped) and `figure_mask` share one frame. Without a strong contour crossing the
+/// figure the result is an unchanged copy with an empty window and no handles.
+/// Errors: empty or mismatched images, a background larger than options.limits, a multi-channel
+/// mask, a mask without a pixel or with a pixel the segmentation does not label, a bad
+/// segmentation, options out of range
+/// (radius_fraction in (0, 4], min_contrast in [0, 100], min_region_fraction in [0, 1000],
+/// margin in [0, 64], handle_spacing in [1, 256], max_handles in [16, 100000], a valid kind,
+/// alpha in (0, 16], grid_step in [0, 64]).
+inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_t>& background,
+                                                const Segmentation& background_full,
+                                                const ConstImageView<std::uint8_t>& figure_mask,
+                                                const BackgroundWarpOptions& options = {}) {
+    CAMO_TRY(detail::check_view("background", background));
+    CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
+    CAMO_TRY(check(options));
+    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+    CAMO_TRY(detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
+    return detail::raise(detail::warp_background_impl(background, background_full, figure_mask, options));
 }
 
 CAMO_NAMESPACE_END
