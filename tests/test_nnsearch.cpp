@@ -5,6 +5,7 @@
 #include <atomic>
 #include <functional>
 #include <limits>
+#include <string>
 
 // (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
 namespace unit_nnsearch {
@@ -472,6 +473,48 @@ TEST_CASE("nnsearch accelerated: the probed clusters are those of smallest rank 
         ++checked;
     }
     CHECK(checked >= 50);
+}
+
+TEST_CASE("nnsearch: check(SearchIndexOptions) reports every bad field, named with the prefix") {
+    using camo::Errc;
+    using camo::SearchIndexOptions;
+    CHECK(camo::check(SearchIndexOptions()).ok());
+    CHECK(camo::check(SearchIndexOptions(), "synthesis").ok());
+    const std::vector<float> data(40, 1.0f);
+    auto bad = [&](const std::string& field, void (*set)(SearchIndexOptions&)) {
+        SearchIndexOptions o;
+        set(o);
+        const camo::Status plain = camo::check(o);
+        CHECK(plain.code() == Errc::invalid_argument);
+        CHECK_MESSAGE(plain.message().rfind(field + " = ", 0) == 0, plain.message());
+        const camo::Status pre = camo_test::expected_of([&] { return camo::check(o, "p"); });
+        CHECK(pre.code() == Errc::invalid_argument);
+        CHECK_MESSAGE(pre.message().rfind("p." + field + " = ", 0) == 0, pre.message());
+        CHECK(pre.message() == "p." + plain.message());
+        // build() reports exactly the check's error, in both modes
+        CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), Errc::invalid_argument);
+        const camo::Status built = camo_test::expected_of([&] { return camo::SearchIndex::build(data, 10, 4, o); }).status();
+        CHECK(built.message() == plain.message());
+    };
+    bad("mode", [](SearchIndexOptions& o) { o.mode = static_cast<camo::SearchMode>(7); });
+    bad("pca_energy", [](SearchIndexOptions& o) { o.pca_energy = 0; });
+    bad("pca_energy", [](SearchIndexOptions& o) { o.pca_energy = std::nan(""); });
+    bad("pca_energy", [](SearchIndexOptions& o) { o.pca_energy = 1.5; });
+    bad("min_components", [](SearchIndexOptions& o) { o.min_components = -1; });
+    bad("max_components", [](SearchIndexOptions& o) { o.max_components = -1; });
+    bad("pca_sample_rows", [](SearchIndexOptions& o) { o.pca_sample_rows = -1; });
+    bad("clusters", [](SearchIndexOptions& o) { o.clusters = 0; });
+    bad("min_cluster_rows", [](SearchIndexOptions& o) { o.min_cluster_rows = 0; });
+    bad("probe_clusters", [](SearchIndexOptions& o) { o.probe_clusters = 0; });
+    bad("kmeans_iterations", [](SearchIndexOptions& o) { o.kmeans_iterations = -1; });
+    // the input checks come before the options' (rows, dim and size), the data's after them
+    SearchIndexOptions o;
+    o.clusters = 0;
+    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 11, 4, o), Errc::size_mismatch);
+    std::vector<float> nan_data(data);
+    nan_data[3] = NAN;
+    const camo::Status first = camo_test::expected_of([&] { return camo::SearchIndex::build(nan_data, 10, 4, o); }).status();
+    CHECK(first.message().rfind("clusters = ", 0) == 0);
 }
 
 }  // namespace unit_nnsearch

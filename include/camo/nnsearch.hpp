@@ -40,6 +40,7 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -69,6 +70,39 @@ struct SearchIndexOptions {
 // Why min_components: when one direction dominates the variance (flat segment-map levels that
 // are large next to the texture values), 80% of the energy is a single component, and k-means
 // on it cuts the database into slabs that are useless for nearest-neighbour search.
+
+/// Checks every rule of SearchIndexOptions (as SearchIndex::build does) and returns the first
+/// broken one (never raises). With a prefix p the fields are named "p.field".
+inline Status check(const SearchIndexOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    if (o.mode != SearchMode::exact && o.mode != SearchMode::accelerated)
+        return detail::error(Errc::invalid_argument, p, "mode = ", int(o.mode),
+                             " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
+    if (!std::isfinite(o.pca_energy) || o.pca_energy <= 0 || o.pca_energy > 1)
+        return detail::error(Errc::invalid_argument, p, "pca_energy = ", o.pca_energy,
+                             " is not allowed: must be a finite number in (0, 1]");
+    if (o.min_components < 0)
+        return detail::error(Errc::invalid_argument, p, "min_components = ", o.min_components,
+                             " is not allowed: must be 0 or more");
+    if (o.max_components < 0)
+        return detail::error(Errc::invalid_argument, p, "max_components = ", o.max_components,
+                             " is not allowed: must be 0 (no cap) or positive");
+    if (o.pca_sample_rows < 0)
+        return detail::error(Errc::invalid_argument, p, "pca_sample_rows = ", o.pca_sample_rows,
+                             " is not allowed: must be 0 (all rows) or positive");
+    if (o.clusters < 1)
+        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters, " is not allowed: must be at least 1");
+    if (o.min_cluster_rows < 1)
+        return detail::error(Errc::invalid_argument, p, "min_cluster_rows = ", o.min_cluster_rows,
+                             " is not allowed: must be at least 1");
+    if (o.probe_clusters < 1)
+        return detail::error(Errc::invalid_argument, p, "probe_clusters = ", o.probe_clusters,
+                             " is not allowed: must be at least 1");
+    if (o.kmeans_iterations < 0)
+        return detail::error(Errc::invalid_argument, p, "kmeans_iterations = ", o.kmeans_iterations,
+                             " is not allowed: must be 0 or more");
+    return Status();
+}
 
 namespace detail {
 
@@ -292,6 +326,198 @@ inline float nn_cluster_key(const NnBoxes& bx, std::size_t cl, const float* q, c
     return nn_key_finish(bx, cl, q, w, ch, lanes, lb);
 }
 
+
+// The steps of SearchIndex::build in accelerated mode (SearchIndex::build_impl runs them).
+
+/// Per dimension: the mean squared difference of two rows (2 x variance, on at most 4096 evenly
+/// spaced rows), to order a query's chunks.
+inline std::vector<double> nn_row_spread(const std::vector<float>& data, std::size_t rows, std::size_t D) {
+    const std::size_t m = std::min<std::size_t>(rows, 4096);
+    std::vector<double> s1(D, 0.0), s2(D, 0.0);
+    for (std::size_t k = 0; k < m; ++k) {
+        const float* x = data.data() + std::size_t((static_cast<unsigned long long>(k) * rows) / m) * D;
+        for (std::size_t d = 0; d < D; ++d) {
+            s1[d] += double(x[d]);
+            s2[d] += double(x[d]) * double(x[d]);
+        }
+    }
+    std::vector<double> spread(D);
+    for (std::size_t d = 0; d < D; ++d) {
+        const double mu = s1[d] / double(m);
+        spread[d] = std::max(0.0, 2.0 * (s2[d] / double(m) - mu * mu));
+    }
+    return spread;
+}
+
+/// PCA on evenly spaced rows (opt.pca_sample_rows), keeping at most max_components, then cut to
+/// the fewest components holding pca_energy of the variance, but at least min_components.
+inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows, int dim, const SearchIndexOptions& opt) {
+    const std::size_t D = std::size_t(dim);
+    const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
+    const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
+    Pca pca;
+    if (sample == rows) {
+        CAMO_DETAIL_ASSIGN(pca, fit_pca(data.data(), rows, dim, 1.0, cap));
+    } else {
+        std::vector<float> sub(sample * D);
+        for (std::size_t s = 0; s < sample; ++s) {
+            const std::size_t r = std::size_t((static_cast<unsigned long long>(s) * rows) / sample);
+            std::copy(data.begin() + std::ptrdiff_t(r * D), data.begin() + std::ptrdiff_t(r * D + D),
+                      sub.begin() + std::ptrdiff_t(s * D));
+        }
+        CAMO_DETAIL_ASSIGN(pca, fit_pca(sub.data(), sample, dim, 1.0, cap));
+    }
+    // the fewest components holding pca_energy of the variance, but at least min_components
+    double total = 0, kept = 0;
+    for (double v : pca.eigenvalues) total += std::max(0.0, v);
+    int keep = 0;
+    while (keep < pca.components && (keep < opt.min_components || kept < opt.pca_energy * total))
+        kept += std::max(0.0, pca.eigenvalues[std::size_t(keep++)]);
+    keep = std::max(keep, 1);
+    pca.components = keep;
+    pca.basis.resize(std::size_t(keep) * D);
+    pca.retained_energy = total > 0 ? std::min(1.0, kept / total) : 1.0;
+    return pca;
+}
+
+/// Every row projected on the PCA basis (rows x pca.components into `proj`): 8 components at a
+/// time from a transposed basis.
+inline Status nn_project_rows(const std::vector<float>& data, std::size_t rows, std::size_t D, const Pca& pca,
+                              const ParallelFor& parallel, std::vector<float>& proj) {
+    const std::size_t P = std::size_t(pca.components);
+    proj.assign(rows * P, 0.0f);
+    CentroidBlocks bt;  // its layout, with "centroid" c = basis row c
+    bt.build(pca.basis.data(), P, D);
+    return parallel_chunks(parallel, rows, nn_grain_rows, [&](std::size_t, std::size_t i0, std::size_t i1) {
+        std::vector<float> xc(D);
+        for (std::size_t i = i0; i < i1; ++i) {
+            const float* x = data.data() + i * D;
+            for (std::size_t d = 0; d < D; ++d) xc[d] = x[d] - pca.mean[d];
+            float* out = proj.data() + i * P;
+            for (std::size_t g = 0; g < bt.blocks; ++g) {
+                const float* b = bt.v.data() + g * D * 8;
+                float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+                for (std::size_t d = 0; d < D; ++d) {
+                    const float v = xc[d];
+                    for (int l = 0; l < 8; ++l) acc[l] += v * b[d * 8 + std::size_t(l)];
+                }
+                const std::size_t m = std::min<std::size_t>(8, P - g * 8);
+                for (std::size_t l = 0; l < m; ++l) out[g * 8 + l] = acc[l];
+            }
+        }
+    });
+}
+
+/// The two-level clustering's shares: for the groups [first[t], first[t+1]) of `rows` rows,
+/// want * rows_t / rows rounded by largest remainder (sum exactly `want`), and at least 1 for a
+/// non-empty group (taken from the largest share).
+inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& first, std::size_t want, std::size_t rows) {
+    const std::size_t ktop = first.size() - 1;
+    std::vector<std::size_t> share(ktop, 0);
+    std::vector<std::pair<unsigned long long, std::size_t>> rem;
+    std::size_t given = 0;
+    for (std::size_t t = 0; t < ktop; ++t) {
+        const unsigned long long q = static_cast<unsigned long long>(want) * (first[t + 1] - first[t]);
+        share[t] = std::size_t(q / rows);
+        given += share[t];
+        rem.emplace_back(q % rows, t);
+    }
+    std::sort(rem.begin(), rem.end(), [](const std::pair<unsigned long long, std::size_t>& x,
+                                         const std::pair<unsigned long long, std::size_t>& y) {
+        return x.first > y.first || (x.first == y.first && x.second < y.second);
+    });
+    for (std::size_t r = 0; given < want && r < rem.size(); ++r, ++given) ++share[rem[r].second];
+    for (std::size_t t = 0; t < ktop; ++t) {
+        if (share[t] > 0 || first[t + 1] == first[t]) continue;
+        const std::size_t big = std::size_t(std::max_element(share.begin(), share.end()) - share.begin());
+        if (share[big] > 1) --share[big];
+        share[t] = 1;
+    }
+    return share;
+}
+
+/// The second level: every top cluster (the `nlabels` labels of `label`) split by k-means into
+/// its share of the `want` clusters; the labels are renumbered group by group.
+inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, std::size_t P, std::size_t want,
+                              const SearchIndexOptions& opt, Progress& progress, std::vector<int>& label,
+                              std::size_t& nlabels) {
+    // split every top cluster into a share of the clusters proportional to its rows
+    const std::size_t ktop = nlabels;
+    std::vector<std::size_t> first(ktop + 1, 0), members(rows);
+    for (int a : label) ++first[std::size_t(a) + 1];
+    for (std::size_t t = 0; t < ktop; ++t) first[t + 1] += first[t];
+    {
+        std::vector<std::size_t> fill(first.begin(), first.end() - 1);
+        for (std::size_t i = 0; i < rows; ++i) members[fill[std::size_t(label[i])]++] = i;
+    }
+    const std::vector<std::size_t> share = nn_group_shares(first, want, rows);
+    std::vector<float> sub;
+    nlabels = 0;
+    const Rng seeds(opt.seed);
+    for (std::size_t t = 0; t < ktop; ++t) {
+        const std::size_t m0 = first[t], cnt = first[t + 1] - m0;
+        if (cnt == 0) continue;
+        sub.resize(cnt * P);
+        for (std::size_t m = 0; m < cnt; ++m)
+            std::copy(proj.begin() + std::ptrdiff_t(members[m0 + m] * P),
+                      proj.begin() + std::ptrdiff_t(members[m0 + m] * P + P), sub.begin() + std::ptrdiff_t(m * P));
+        KMeansOptions so;
+        so.parallel = opt.parallel;
+        so.k = int(share[t]);
+        so.max_iterations = opt.kmeans_iterations;
+        so.seed = seeds.fork(t).next();
+        KMeans part;
+        CAMO_DETAIL_ASSIGN(part, kmeans(sub.data(), cnt, int(P), so));
+        for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
+        nlabels += std::size_t(part.k);
+        CAMO_DETAIL_CHECK(progress.report("kmeans", double(t + 1) / double(ktop)));
+    }
+    return Status();
+}
+
+/// k-means on the reduced vectors (rows x P in `proj`) into `want` clusters, two-level over 64
+/// when opt.two_level: each row's label in [0, nlabels).
+inline Status nn_cluster_rows(const std::vector<float>& proj, std::size_t rows, std::size_t P, std::size_t want,
+                              const SearchIndexOptions& opt, Progress& progress, std::vector<int>& label,
+                              std::size_t& nlabels) {
+    KMeansOptions ko;
+    ko.max_iterations = opt.kmeans_iterations;
+    ko.seed = opt.seed;
+    ko.parallel = opt.parallel;
+    const std::size_t top = opt.two_level && want > 64 ? std::size_t(std::lround(std::sqrt(double(want)))) : want;
+    ko.k = int(top);
+    if (top == want) ko.progress = opt.progress;
+    KMeans km;
+    CAMO_DETAIL_ASSIGN(km, kmeans(proj.data(), rows, int(P), ko));
+    label = std::move(km.assignment);
+    nlabels = std::size_t(km.k);
+    if (top != want) CAMO_DETAIL_CHECK(nn_split_groups(proj, rows, P, want, opt, progress, label, nlabels));
+    return Status();
+}
+
+/// Reorders the rows (D floats each) in place so that position p holds original row order[p],
+/// by following the cycles of the permutation.
+inline void nn_permute_rows(std::vector<float>& data, const std::vector<std::uint32_t>& order, std::size_t D) {
+    const std::size_t rows = order.size();
+    std::vector<float> tmp(D);
+    std::vector<char> done(rows, 0);
+    for (std::size_t p0 = 0; p0 < rows; ++p0) {
+        if (done[p0] || order[p0] == p0) continue;
+        std::copy(data.begin() + std::ptrdiff_t(p0 * D), data.begin() + std::ptrdiff_t(p0 * D + D), tmp.begin());
+        std::size_t p = p0;
+        for (;;) {
+            done[p] = 1;
+            const std::size_t src = order[p];  // slot src still holds original row src
+            if (src == p0) {
+                std::copy(tmp.begin(), tmp.end(), data.begin() + std::ptrdiff_t(p * D));
+                break;
+            }
+            std::copy(data.begin() + std::ptrdiff_t(src * D), data.begin() + std::ptrdiff_t(src * D + D),
+                      data.begin() + std::ptrdiff_t(p * D));
+            p = src;
+        }
+    }
+}
 }  // namespace detail
 
 class SearchIndex {
@@ -324,33 +550,7 @@ public:
         if (data.size() != rows * D)
             return detail::raise(detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
                                                " and dim = ", dim, " require rows*dim = ", rows * D));
-        if (opt.mode != SearchMode::exact && opt.mode != SearchMode::accelerated)
-            return detail::raise(detail::error(Errc::invalid_argument, "mode = ", int(opt.mode),
-                                               " is not allowed: must be SearchMode::exact or SearchMode::accelerated"));
-        if (!std::isfinite(opt.pca_energy) || opt.pca_energy <= 0 || opt.pca_energy > 1)
-            return detail::raise(detail::error(Errc::invalid_argument, "pca_energy = ", opt.pca_energy,
-                                               " is not allowed: must be a finite number in (0, 1]"));
-        if (opt.min_components < 0)
-            return detail::raise(detail::error(Errc::invalid_argument, "min_components = ", opt.min_components,
-                                               " is not allowed: must be 0 or more"));
-        if (opt.max_components < 0)
-            return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", opt.max_components,
-                                               " is not allowed: must be 0 (no cap) or positive"));
-        if (opt.pca_sample_rows < 0)
-            return detail::raise(detail::error(Errc::invalid_argument, "pca_sample_rows = ", opt.pca_sample_rows,
-                                               " is not allowed: must be 0 (all rows) or positive"));
-        if (opt.clusters < 1)
-            return detail::raise(detail::error(Errc::invalid_argument, "clusters = ", opt.clusters,
-                                               " is not allowed: must be at least 1"));
-        if (opt.min_cluster_rows < 1)
-            return detail::raise(detail::error(Errc::invalid_argument, "min_cluster_rows = ", opt.min_cluster_rows,
-                                               " is not allowed: must be at least 1"));
-        if (opt.probe_clusters < 1)
-            return detail::raise(detail::error(Errc::invalid_argument, "probe_clusters = ", opt.probe_clusters,
-                                               " is not allowed: must be at least 1"));
-        if (opt.kmeans_iterations < 0)
-            return detail::raise(detail::error(Errc::invalid_argument, "kmeans_iterations = ", opt.kmeans_iterations,
-                                               " is not allowed: must be 0 or more"));
+        CAMO_TRY(::camo::check(opt));
         double max_abs = 0;
         for (std::size_t i = 0; i < data.size(); ++i) {
             if (!std::isfinite(data[i]))
@@ -358,242 +558,7 @@ public:
                                                    " is not allowed: every value must be finite"));
             max_abs = std::max(max_abs, double(std::fabs(data[i])));
         }
-
-        SearchIndex ix;
-        ix.mode_ = opt.mode;
-        ix.rows_ = rows;
-        ix.dim_ = dim;
-        ix.probe_ = opt.probe_clusters;
-        ix.max_abs_ = max_abs;
-        ix.ones_.assign(D, 1.0f);
-        {
-            // per-dimension variance (on at most 4096 evenly spaced rows), to order a query's chunks
-            const std::size_t m = std::min<std::size_t>(rows, 4096);
-            std::vector<double> s1(D, 0.0), s2(D, 0.0);
-            for (std::size_t k = 0; k < m; ++k) {
-                const float* x = data.data() + std::size_t((static_cast<unsigned long long>(k) * rows) / m) * D;
-                for (std::size_t d = 0; d < D; ++d) {
-                    s1[d] += double(x[d]);
-                    s2[d] += double(x[d]) * double(x[d]);
-                }
-            }
-            ix.spread_.resize(D);
-            for (std::size_t d = 0; d < D; ++d) {
-                const double mu = s1[d] / double(m);
-                ix.spread_[d] = std::max(0.0, 2.0 * (s2[d] / double(m) - mu * mu));
-            }
-        }
-        if (opt.mode == SearchMode::exact) {
-            ix.data_ = std::move(data);
-            ix.parallel_ = opt.parallel;
-            return ix;
-        }
-
-        detail::Progress progress(&opt.progress);
-        CAMO_TRY(progress.report("pca", 0.0));
-        // PCA on evenly spaced rows, keeping at most `cap` components
-        const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
-        const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
-        Pca pca;
-        if (sample == rows) {
-            CAMO_TRY_ASSIGN(pca, fit_pca(data.data(), rows, dim, 1.0, cap));
-        } else {
-            std::vector<float> sub(sample * D);
-            for (std::size_t s = 0; s < sample; ++s) {
-                const std::size_t r = std::size_t((static_cast<unsigned long long>(s) * rows) / sample);
-                std::copy(data.begin() + std::ptrdiff_t(r * D), data.begin() + std::ptrdiff_t(r * D + D),
-                          sub.begin() + std::ptrdiff_t(s * D));
-            }
-            CAMO_TRY_ASSIGN(pca, fit_pca(sub.data(), sample, dim, 1.0, cap));
-        }
-        {
-            // the fewest components holding pca_energy of the variance, but at least min_components
-            double total = 0, kept = 0;
-            for (double v : pca.eigenvalues) total += std::max(0.0, v);
-            int keep = 0;
-            while (keep < pca.components && (keep < opt.min_components || kept < opt.pca_energy * total))
-                kept += std::max(0.0, pca.eigenvalues[std::size_t(keep++)]);
-            keep = std::max(keep, 1);
-            pca.components = keep;
-            pca.basis.resize(std::size_t(keep) * D);
-            pca.retained_energy = total > 0 ? std::min(1.0, kept / total) : 1.0;
-        }
-        CAMO_TRY(progress.report("pca", 1.0));
-        // project every row: 8 components at a time from a transposed basis
-        const std::size_t P = std::size_t(pca.components);
-        std::vector<float> proj(rows * P);
-        {
-            detail::CentroidBlocks bt;  // its layout, with "centroid" c = basis row c
-            bt.build(pca.basis.data(), P, D);
-            CAMO_TRY(detail::parallel_chunks(opt.parallel, rows, detail::nn_grain_rows, [&](std::size_t, std::size_t i0, std::size_t i1) {
-                std::vector<float> xc(D);
-                for (std::size_t i = i0; i < i1; ++i) {
-                    const float* x = data.data() + i * D;
-                    for (std::size_t d = 0; d < D; ++d) xc[d] = x[d] - pca.mean[d];
-                    float* out = proj.data() + i * P;
-                    for (std::size_t g = 0; g < bt.blocks; ++g) {
-                        const float* b = bt.v.data() + g * D * 8;
-                        float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-                        for (std::size_t d = 0; d < D; ++d) {
-                            const float v = xc[d];
-                            for (int l = 0; l < 8; ++l) acc[l] += v * b[d * 8 + std::size_t(l)];
-                        }
-                        const std::size_t m = std::min<std::size_t>(8, P - g * 8);
-                        for (std::size_t l = 0; l < m; ++l) out[g * 8 + l] = acc[l];
-                    }
-                }
-            }));
-        }
-        // k-means on the reduced vectors
-        const std::size_t want = std::max<std::size_t>(
-            1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
-        std::vector<int> label;
-        std::size_t nlabels = 0;
-        {
-            KMeansOptions ko;
-            ko.max_iterations = opt.kmeans_iterations;
-            ko.seed = opt.seed;
-            ko.parallel = opt.parallel;
-            const std::size_t top =
-                opt.two_level && want > 64 ? std::size_t(std::lround(std::sqrt(double(want)))) : want;
-            ko.k = int(top);
-            if (top == want) ko.progress = opt.progress;
-            KMeans km;
-            CAMO_TRY_ASSIGN(km, kmeans(proj.data(), rows, int(P), ko));
-            label = std::move(km.assignment);
-            nlabels = std::size_t(km.k);
-            if (top != want) {
-                // split every top cluster into a share of the clusters proportional to its rows
-                const std::size_t ktop = nlabels;
-                std::vector<std::size_t> first(ktop + 1, 0), members(rows);
-                for (int a : label) ++first[std::size_t(a) + 1];
-                for (std::size_t t = 0; t < ktop; ++t) first[t + 1] += first[t];
-                {
-                    std::vector<std::size_t> fill(first.begin(), first.end() - 1);
-                    for (std::size_t i = 0; i < rows; ++i) members[fill[std::size_t(label[i])]++] = i;
-                }
-                // shares: want * rows_t / rows rounded by largest remainder (sum exactly `want`), and
-                // at least 1 for a non-empty group (taken from the largest share)
-                std::vector<std::size_t> share(ktop, 0);
-                {
-                    std::vector<std::pair<unsigned long long, std::size_t>> rem;
-                    std::size_t given = 0;
-                    for (std::size_t t = 0; t < ktop; ++t) {
-                        const unsigned long long q = static_cast<unsigned long long>(want) * (first[t + 1] - first[t]);
-                        share[t] = std::size_t(q / rows);
-                        given += share[t];
-                        rem.emplace_back(q % rows, t);
-                    }
-                    std::sort(rem.begin(), rem.end(), [](const std::pair<unsigned long long, std::size_t>& x,
-                                                         const std::pair<unsigned long long, std::size_t>& y) {
-                        return x.first > y.first || (x.first == y.first && x.second < y.second);
-                    });
-                    for (std::size_t r = 0; given < want && r < rem.size(); ++r, ++given) ++share[rem[r].second];
-                    for (std::size_t t = 0; t < ktop; ++t) {
-                        if (share[t] > 0 || first[t + 1] == first[t]) continue;
-                        const std::size_t big = std::size_t(std::max_element(share.begin(), share.end()) - share.begin());
-                        if (share[big] > 1) --share[big];
-                        share[t] = 1;
-                    }
-                }
-                std::vector<float> sub;
-                nlabels = 0;
-                const Rng seeds(opt.seed);
-                for (std::size_t t = 0; t < ktop; ++t) {
-                    const std::size_t m0 = first[t], cnt = first[t + 1] - m0;
-                    if (cnt == 0) continue;
-                    sub.resize(cnt * P);
-                    for (std::size_t m = 0; m < cnt; ++m)
-                        std::copy(proj.begin() + std::ptrdiff_t(members[m0 + m] * P),
-                                  proj.begin() + std::ptrdiff_t(members[m0 + m] * P + P), sub.begin() + std::ptrdiff_t(m * P));
-                    KMeansOptions so;
-                    so.parallel = opt.parallel;
-                    so.k = int(share[t]);
-                    so.max_iterations = opt.kmeans_iterations;
-                    so.seed = seeds.fork(t).next();
-                    KMeans part;
-                    CAMO_TRY_ASSIGN(part, kmeans(sub.data(), cnt, int(P), so));
-                    for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
-                    nlabels += std::size_t(part.k);
-                    CAMO_TRY(progress.report("kmeans", double(t + 1) / double(ktop)));
-                }
-            }
-        }
-        proj.clear();
-        proj.shrink_to_fit();
-        // cluster c (the non-empty labels, in label order) holds positions [start_[c], start_[c+1]),
-        // its rows in original order
-        std::vector<std::size_t> count(nlabels, 0);
-        for (int a : label) ++count[std::size_t(a)];
-        std::vector<std::size_t> remap(nlabels, npos);
-        std::size_t K = 0;
-        ix.start_.push_back(0);
-        for (std::size_t c = 0; c < nlabels; ++c)
-            if (count[c] > 0) {
-                remap[c] = K++;
-                ix.start_.push_back(ix.start_.back() + count[c]);
-            }
-        ix.order_.resize(rows);
-        ix.position_.resize(rows);
-        {
-            std::vector<std::size_t> fill(ix.start_.begin(), ix.start_.end() - 1);
-            for (std::size_t i = 0; i < rows; ++i) {
-                const std::size_t p = fill[remap[std::size_t(label[i])]]++;
-                ix.order_[p] = std::uint32_t(i);
-                ix.position_[i] = std::uint32_t(p);
-            }
-        }
-        // reorder the rows in place by following the cycles of the permutation
-        {
-            std::vector<float> tmp(D);
-            std::vector<char> done(rows, 0);
-            for (std::size_t p0 = 0; p0 < rows; ++p0) {
-                if (done[p0] || ix.order_[p0] == p0) continue;
-                std::copy(data.begin() + std::ptrdiff_t(p0 * D), data.begin() + std::ptrdiff_t(p0 * D + D), tmp.begin());
-                std::size_t p = p0;
-                for (;;) {
-                    done[p] = 1;
-                    const std::size_t src = ix.order_[p];  // slot src still holds original row src
-                    if (src == p0) {
-                        std::copy(tmp.begin(), tmp.end(), data.begin() + std::ptrdiff_t(p * D));
-                        break;
-                    }
-                    std::copy(data.begin() + std::ptrdiff_t(src * D), data.begin() + std::ptrdiff_t(src * D + D),
-                              data.begin() + std::ptrdiff_t(p * D));
-                    p = src;
-                }
-            }
-        }
-        ix.data_ = std::move(data);
-        // means and bounding boxes
-        ix.centroids_.assign(K * D, 0.0f);
-        ix.boxes_.reset(K, D);
-        CAMO_TRY(detail::parallel_chunks(opt.parallel, K, detail::nn_grain_clusters, [&](std::size_t, std::size_t c0, std::size_t c1) {
-            std::vector<double> sum(D);
-            std::vector<float> lov(D), hiv(D);
-            for (std::size_t c = c0; c < c1; ++c) {
-                float* lo = lov.data();
-                float* hi = hiv.data();
-                const float* first = ix.data_.data() + ix.start_[c] * D;
-                std::copy(first, first + D, lo);
-                std::copy(first, first + D, hi);
-                std::fill(sum.begin(), sum.end(), 0.0);
-                for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
-                    const float* x = ix.data_.data() + p * D;
-                    for (std::size_t d = 0; d < D; ++d) {
-                        sum[d] += double(x[d]);
-                        lo[d] = std::min(lo[d], x[d]);
-                        hi[d] = std::max(hi[d], x[d]);
-                    }
-                }
-                const double cnt = double(ix.start_[c + 1] - ix.start_[c]);
-                for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
-                ix.boxes_.set(c, lo, hi, ix.centroids_.data() + c * D);  // each chunk writes its own clusters
-            }
-        }));
-        ix.clusters_ = int(K);
-        ix.pca_ = std::move(pca);
-        return ix;
+        return detail::raise(build_impl(std::move(data), rows, dim, opt, max_abs));
     }
 
     std::size_t rows() const noexcept { return rows_; }
@@ -736,31 +701,45 @@ private:
     static constexpr std::size_t kRankStep = 2;  // chunks between the limit checks of the second pass
     void rank_clusters(const Query& qr, std::size_t ncand, std::vector<Candidate>& cand) const {
         const std::size_t K = std::size_t(clusters_);
-        const float inf = std::numeric_limits<float>::infinity();
-        const std::size_t pf = std::min<std::size_t>(qr.ch.full.size(), 4);  // the chunks every key reads first
-        auto before = [](const Candidate& x, const Candidate& y) {
-            return x.key < y.key || (x.key == y.key && x.cluster < y.cluster);
-        };
         // No key is NaN when no difference can overflow (then no square is infinite and no weight
         // multiplies an infinity by 0): |lo|, |hi|, |mean| <= max_abs_, and |q| on the used dimensions.
         double qmax = 0;
         for (std::size_t o : qr.ch.full)
             for (std::size_t l = 0; l < 8; ++l) qmax = std::max(qmax, double(std::fabs(qr.q[o + l])));
         for (std::size_t d = qr.ch.tail; d < qr.ch.dim; ++d) qmax = std::max(qmax, double(std::fabs(qr.q[d])));
-        if (!(max_abs_ + qmax <= 1e18) || K <= ncand) {
-            // one pass in cluster order (the definition)
-            for (std::size_t c = 0; c < K; ++c) {
-                const float limit = cand.size() < ncand ? inf : cand.back().key;
-                float lb = 0;
-                const float key = cluster_key(c, qr, limit, lb);
-                if (!(key < limit) && cand.size() == ncand) continue;
-                std::size_t pos = cand.size();
-                while (pos > 0 && cand[pos - 1].key > key) --pos;
-                cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
-                if (cand.size() > ncand) cand.pop_back();
-            }
-            return;
+        if (!(max_abs_ + qmax <= 1e18) || K <= ncand)
+            rank_clusters_in_order(qr, ncand, cand);
+        else
+            rank_clusters_by_bounds(qr, ncand, cand);
+    }
+
+    /// The rank order: by key, then by cluster.
+    static bool ranks_before(const Candidate& x, const Candidate& y) {
+        return x.key < y.key || (x.key == y.key && x.cluster < y.cluster);
+    }
+
+    /// rank_clusters in one pass in cluster order (the definition).
+    void rank_clusters_in_order(const Query& qr, std::size_t ncand, std::vector<Candidate>& cand) const {
+        const std::size_t K = std::size_t(clusters_);
+        const float inf = std::numeric_limits<float>::infinity();
+        for (std::size_t c = 0; c < K; ++c) {
+            const float limit = cand.size() < ncand ? inf : cand.back().key;
+            float lb = 0;
+            const float key = cluster_key(c, qr, limit, lb);
+            if (!(key < limit) && cand.size() == ncand) continue;
+            std::size_t pos = cand.size();
+            while (pos > 0 && cand[pos - 1].key > key) --pos;
+            cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
+            if (cand.size() > ncand) cand.pop_back();
         }
+    }
+
+    /// rank_clusters in two passes (no key can be NaN, more clusters than ncand): the bounds of
+    /// the first chunks, then the complete keys of the clusters whose bound can enter the list.
+    void rank_clusters_by_bounds(const Query& qr, std::size_t ncand, std::vector<Candidate>& cand) const {
+        const std::size_t K = std::size_t(clusters_);
+        const float inf = std::numeric_limits<float>::infinity();
+        const std::size_t pf = std::min<std::size_t>(qr.ch.full.size(), 4);  // the chunks every key reads first
         const std::size_t n = qr.ch.full.size();
         std::unique_ptr<detail::NnLanes[]> lanes(new detail::NnLanes[K]);  // after the first pf chunks
         std::vector<Candidate> bound(K);
@@ -772,9 +751,9 @@ private:
         std::vector<Candidate> first;  // sorted, at most ncand
         first.reserve(ncand + 1);
         for (const Candidate& b : bound) {
-            if (first.size() == ncand && !before(b, first.back())) continue;
+            if (first.size() == ncand && !ranks_before(b, first.back())) continue;
             std::size_t pos = first.size();
-            while (pos > 0 && before(b, first[pos - 1])) --pos;
+            while (pos > 0 && ranks_before(b, first[pos - 1])) --pos;
             first.insert(first.begin() + std::ptrdiff_t(pos), b);
             if (first.size() > ncand) first.pop_back();
         }
@@ -787,7 +766,7 @@ private:
             cand.push_back(Candidate{key, lb, f.cluster});
             done[f.cluster] = 1;
         }
-        std::sort(cand.begin(), cand.end(), before);
+        std::sort(cand.begin(), cand.end(), ranks_before);
         for (std::size_t c = 0; c < K; ++c) {
             const float limit = cand.back().key;
             if (done[c] || bound[c].key > limit) continue;  // its key > limit: it cannot enter
@@ -796,9 +775,9 @@ private:
             float lb = 0;
             const float key = detail::nn_key_finish(boxes_, c, qr.q.data(), qr.w, qr.ch, l, lb);
             const Candidate nc{key, lb, c};
-            if (!before(nc, cand.back())) continue;
+            if (!ranks_before(nc, cand.back())) continue;
             std::size_t pos = cand.size() - 1;  // the last one leaves
-            while (pos > 0 && before(nc, cand[pos - 1])) --pos;
+            while (pos > 0 && ranks_before(nc, cand[pos - 1])) --pos;
             cand.pop_back();
             cand.insert(cand.begin() + std::ptrdiff_t(pos), nc);
         }
@@ -807,29 +786,8 @@ private:
     std::vector<Match> search(const float* query, const float* weights, const float* bias, std::size_t count) const {
         if (rows_ == 0) return {};
         const Query qr(*this, query, weights);
+        if (mode_ == SearchMode::exact) return search_exact(qr, bias, count);
         Best best(count);
-        if (mode_ == SearchMode::exact) {
-            if (!parallel_ || rows_ <= detail::nn_grain_scan) {
-                scan(qr, 0, rows_, bias, best);
-                return best.m;
-            }
-            // rows in chunks, each with its own best list, merged in chunk order: the `count`
-            // smallest (distance, index) pairs whatever the order (the early exit only drops rows
-            // that cannot enter a chunk's list, hence not the merged one)
-            const detail::Chunks chunks(rows_, detail::nn_grain_scan);
-            std::vector<Best> part(chunks.count(), Best(count));
-            const Status st = detail::parallel_chunks(parallel_, rows_, detail::nn_grain_scan,
-                                                      [&](std::size_t c, std::size_t r0, std::size_t r1) {
-                                                          scan(qr, r0, r1, bias, part[c]);
-                                                      });
-            if (!st.ok()) {  // a broken hook: the serial scan
-                scan(qr, 0, rows_, bias, best);
-                return best.m;
-            }
-            for (const Best& b : part)
-                for (const Match& m : b.m) best.offer(m.distance, m.index);
-            return best.m;
-        }
         // the 2 * probe best ranked clusters
         const std::size_t K = std::size_t(clusters_);
         const std::size_t probe = std::min(K, std::size_t(probe_));
@@ -846,28 +804,154 @@ private:
             cd.lb = -1;  // marks it searched
             ++searched;
         }
-        if (best.m.size() < count && searched < K) {
-            // fewer rows found than asked (the bias excludes them): go on through all clusters in rank order
-            std::vector<char> done(K, 0);
-            for (const Candidate& cd : cand)
-                if (cd.lb < 0) done[cd.cluster] = 1;
-            std::vector<Candidate> all;
-            all.reserve(K);
-            for (std::size_t c = 0; c < K; ++c) {
-                if (done[c]) continue;
-                float lb = 0;
-                const float key = cluster_key(c, qr, std::numeric_limits<float>::infinity(), lb);
-                all.push_back(Candidate{key, lb, c});
-            }
-            std::sort(all.begin(), all.end(), [](const Candidate& x, const Candidate& y) {
-                return x.key < y.key || (x.key == y.key && x.cluster < y.cluster);
-            });
-            for (const Candidate& cd : all) {
-                if (best.m.size() >= count) break;
-                scan(qr, start_[cd.cluster], start_[cd.cluster + 1], bias, best);
-            }
-        }
+        if (best.m.size() < count && searched < K) search_remaining(qr, cand, bias, count, best);
         return best.m;
+    }
+
+    /// Exact mode: every row, in parallel chunks with the hook.
+    std::vector<Match> search_exact(const Query& qr, const float* bias, std::size_t count) const {
+        Best best(count);
+        if (!parallel_ || rows_ <= detail::nn_grain_scan) {
+            scan(qr, 0, rows_, bias, best);
+            return best.m;
+        }
+        // rows in chunks, each with its own best list, merged in chunk order: the `count`
+        // smallest (distance, index) pairs whatever the order (the early exit only drops rows
+        // that cannot enter a chunk's list, hence not the merged one)
+        const detail::Chunks chunks(rows_, detail::nn_grain_scan);
+        std::vector<Best> part(chunks.count(), Best(count));
+        const Status st = detail::parallel_chunks(parallel_, rows_, detail::nn_grain_scan,
+                                                  [&](std::size_t c, std::size_t r0, std::size_t r1) {
+                                                      scan(qr, r0, r1, bias, part[c]);
+                                                  });
+        if (!st.ok()) {  // a broken hook: the serial scan
+            scan(qr, 0, rows_, bias, best);
+            return best.m;
+        }
+        for (const Best& b : part)
+            for (const Match& m : b.m) best.offer(m.distance, m.index);
+        return best.m;
+    }
+
+    /// Fewer rows found than asked (the bias excludes them): go on through all the clusters not
+    /// searched yet (those of `cand` with lb < 0 were), in rank order.
+    void search_remaining(const Query& qr, const std::vector<Candidate>& cand, const float* bias, std::size_t count,
+                          Best& best) const {
+        const std::size_t K = std::size_t(clusters_);
+        std::vector<char> done(K, 0);
+        for (const Candidate& cd : cand)
+            if (cd.lb < 0) done[cd.cluster] = 1;
+        std::vector<Candidate> all;
+        all.reserve(K);
+        for (std::size_t c = 0; c < K; ++c) {
+            if (done[c]) continue;
+            float lb = 0;
+            const float key = cluster_key(c, qr, std::numeric_limits<float>::infinity(), lb);
+            all.push_back(Candidate{key, lb, c});
+        }
+        std::sort(all.begin(), all.end(), ranks_before);
+        for (const Candidate& cd : all) {
+            if (best.m.size() >= count) break;
+            scan(qr, start_[cd.cluster], start_[cd.cluster + 1], bias, best);
+        }
+    }
+
+    /// The engine of build() (returns its error, never raises), after its argument checks:
+    /// `max_abs` is the largest |value| of the (finite) data.
+    static Expected<SearchIndex> build_impl(std::vector<float> data, std::size_t rows, int dim,
+                                            const SearchIndexOptions& opt, double max_abs) {
+        const std::size_t D = std::size_t(dim);
+        SearchIndex ix;
+        ix.mode_ = opt.mode;
+        ix.rows_ = rows;
+        ix.dim_ = dim;
+        ix.probe_ = opt.probe_clusters;
+        ix.max_abs_ = max_abs;
+        ix.ones_.assign(D, 1.0f);
+        ix.spread_ = detail::nn_row_spread(data, rows, D);
+        if (opt.mode == SearchMode::exact) {
+            ix.data_ = std::move(data);
+            ix.parallel_ = opt.parallel;
+            return ix;
+        }
+
+        detail::Progress progress(&opt.progress);
+        CAMO_DETAIL_CHECK(progress.report("pca", 0.0));
+        Pca pca;
+        CAMO_DETAIL_ASSIGN(pca, detail::nn_fit_pca(data, rows, dim, opt));
+        CAMO_DETAIL_CHECK(progress.report("pca", 1.0));
+        const std::size_t P = std::size_t(pca.components);
+        std::vector<float> proj;
+        CAMO_DETAIL_CHECK(detail::nn_project_rows(data, rows, D, pca, opt.parallel, proj));
+        const std::size_t want = std::max<std::size_t>(
+            1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
+        std::vector<int> label;
+        std::size_t nlabels = 0;
+        CAMO_DETAIL_CHECK(detail::nn_cluster_rows(proj, rows, P, want, opt, progress, label, nlabels));
+        proj.clear();
+        proj.shrink_to_fit();
+        const std::size_t K = ix.order_clusters(label, nlabels);
+        detail::nn_permute_rows(data, ix.order_, D);
+        ix.data_ = std::move(data);
+        CAMO_DETAIL_CHECK(ix.set_cluster_boxes(K, opt.parallel));
+        ix.clusters_ = int(K);
+        ix.pca_ = std::move(pca);
+        return ix;
+    }
+
+    /// Cluster c (the non-empty labels, in label order) holds positions [start_[c], start_[c+1]),
+    /// its rows in original order: sets start_, order_ and position_; returns the cluster count.
+    std::size_t order_clusters(const std::vector<int>& label, std::size_t nlabels) {
+        const std::size_t rows = rows_;
+        std::vector<std::size_t> count(nlabels, 0);
+        for (int a : label) ++count[std::size_t(a)];
+        std::vector<std::size_t> remap(nlabels, npos);
+        std::size_t K = 0;
+        start_.push_back(0);
+        for (std::size_t c = 0; c < nlabels; ++c)
+            if (count[c] > 0) {
+                remap[c] = K++;
+                start_.push_back(start_.back() + count[c]);
+            }
+        order_.resize(rows);
+        position_.resize(rows);
+        std::vector<std::size_t> fill(start_.begin(), start_.end() - 1);
+        for (std::size_t i = 0; i < rows; ++i) {
+            const std::size_t p = fill[remap[std::size_t(label[i])]]++;
+            order_[p] = std::uint32_t(i);
+            position_[i] = std::uint32_t(p);
+        }
+        return K;
+    }
+
+    /// The means (centroids_) and bounding boxes (boxes_) of the K clusters of the stored rows.
+    Status set_cluster_boxes(std::size_t K, const ParallelFor& parallel) {
+        const std::size_t D = std::size_t(dim_);
+        centroids_.assign(K * D, 0.0f);
+        boxes_.reset(K, D);
+        return detail::parallel_chunks(parallel, K, detail::nn_grain_clusters, [&](std::size_t, std::size_t c0, std::size_t c1) {
+            std::vector<double> sum(D);
+            std::vector<float> lov(D), hiv(D);
+            for (std::size_t c = c0; c < c1; ++c) {
+                float* lo = lov.data();
+                float* hi = hiv.data();
+                const float* first = data_.data() + start_[c] * D;
+                std::copy(first, first + D, lo);
+                std::copy(first, first + D, hi);
+                std::fill(sum.begin(), sum.end(), 0.0);
+                for (std::size_t p = start_[c]; p < start_[c + 1]; ++p) {
+                    const float* x = data_.data() + p * D;
+                    for (std::size_t d = 0; d < D; ++d) {
+                        sum[d] += double(x[d]);
+                        lo[d] = std::min(lo[d], x[d]);
+                        hi[d] = std::max(hi[d], x[d]);
+                    }
+                }
+                const double cnt = double(start_[c + 1] - start_[c]);
+                for (std::size_t d = 0; d < D; ++d) centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
+                boxes_.set(c, lo, hi, centroids_.data() + c * D);  // each chunk writes its own clusters
+            }
+        });
     }
 
     SearchMode mode_ = SearchMode::exact;
