@@ -357,7 +357,7 @@ inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows
     const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
     Pca pca;
     if (sample == rows) {
-        CAMO_DETAIL_ASSIGN(pca, fit_pca(data.data(), rows, dim, 1.0, cap));
+        CAMO_DETAIL_ASSIGN(pca, ::camo::fit_pca(data.data(), rows, dim, 1.0, cap));
     } else {
         std::vector<float> sub(sample * D);
         for (std::size_t s = 0; s < sample; ++s) {
@@ -365,7 +365,7 @@ inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows
             std::copy(data.begin() + std::ptrdiff_t(r * D), data.begin() + std::ptrdiff_t(r * D + D),
                       sub.begin() + std::ptrdiff_t(s * D));
         }
-        CAMO_DETAIL_ASSIGN(pca, fit_pca(sub.data(), sample, dim, 1.0, cap));
+        CAMO_DETAIL_ASSIGN(pca, ::camo::fit_pca(sub.data(), sample, dim, 1.0, cap));
     }
     // the fewest components holding pca_energy of the variance, but at least min_components
     double total = 0, kept = 0;
@@ -467,7 +467,7 @@ inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, 
         so.max_iterations = opt.kmeans_iterations;
         so.seed = seeds.fork(t).next();
         KMeans part;
-        CAMO_DETAIL_ASSIGN(part, kmeans(sub.data(), cnt, int(P), so));
+        CAMO_DETAIL_ASSIGN(part, ::camo::kmeans(sub.data(), cnt, int(P), so));
         for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
         nlabels += std::size_t(part.k);
         CAMO_DETAIL_CHECK(progress.report("kmeans", double(t + 1) / double(ktop)));
@@ -488,7 +488,7 @@ inline Status nn_cluster_rows(const std::vector<float>& proj, std::size_t rows, 
     ko.k = int(top);
     if (top == want) ko.progress = opt.progress;
     KMeans km;
-    CAMO_DETAIL_ASSIGN(km, kmeans(proj.data(), rows, int(P), ko));
+    CAMO_DETAIL_ASSIGN(km, ::camo::kmeans(proj.data(), rows, int(P), ko));
     label = std::move(km.assignment);
     nlabels = std::size_t(km.k);
     if (top != want) CAMO_DETAIL_CHECK(nn_split_groups(proj, rows, P, want, opt, progress, label, nlabels));
