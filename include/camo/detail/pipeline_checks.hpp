@@ -42,14 +42,10 @@ inline Status check_pipeline_stages(const Options& opt) {
     CAMO_DETAIL_CHECK(check(opt.segmentation, "segmentation"));
     CAMO_DETAIL_CHECK(check(opt.figure_segmentation, "figure_segmentation"));
     // the later stages' own option checks, prefixed with the Options member they come from
-    const auto prefixed = [](const char* what, const Status& st) -> Status {
-        return st.ok() ? st : detail::error(st.code(), what, st.message());
-    };
     DistractorOptions d = opt.distractors;
     d.ratio = 0;  // (replaced per figure: Options::distractor_ratio or the difficulty's)
-    CAMO_DETAIL_CHECK(prefixed("distractors.", detail::check_distractor_options(d)));
-    if (opt.warp_background)
-        CAMO_DETAIL_CHECK(prefixed("warp.", detail::check_bgwarp_options(opt.warp)));
+    CAMO_DETAIL_CHECK(check(d, "distractors"));
+    if (opt.warp_background) CAMO_DETAIL_CHECK(check(opt.warp, "warp"));
     if (opt.quality_scores) CAMO_DETAIL_CHECK(check(opt.quality, "quality"));
     return Status();
 }
@@ -119,7 +115,7 @@ inline Status validate(const Scene& scene, const Options& opt) {
     if (!std::isnan(opt.clue)) CAMO_DETAIL_CHECK(detail::check_range("clue", opt.clue, 0.0, 100.0));
     if (opt.max_tries < 1 || opt.max_tries > 32)
         return detail::error(Errc::invalid_argument, "max_tries = ", opt.max_tries, " is not allowed: must be in [1, 32]");
-    CAMO_DETAIL_CHECK(detail::check_findability_options(opt.findability));
+    CAMO_DETAIL_CHECK(check(opt.findability, "findability"));
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
