@@ -9,7 +9,7 @@
 // (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
 namespace unit_bgwarp {
 
-// Tests of the background warping (bgwarp.hpp): the crossing share against a brute-force count on
+// Tests of the background warping (background_warp.hpp): the crossing share against a brute-force count on
 // synthetic ridges, the warp's effect (the ridge moves up around a protruding ear, the share
 // drops), locality (pixels outside the window are unchanged bit for bit), identity without a
 // crossing, and argument checks.

@@ -1,5 +1,11 @@
 #include "camo_test.hpp"
 
+// The internal macros of detail/macro_scope.hpp end with each header's body: none leaks out.
+#if defined(CAMO_TRY) || defined(CAMO_TRY_ASSIGN) || defined(CAMO_DETAIL_CHECK) || defined(CAMO_DETAIL_ASSIGN) || \
+    defined(CAMO_DETAIL_TRY_ASSIGN) || defined(CAMO_DETAIL_CAT) || defined(CAMO_RESTRICT) || defined(CAMO_DETAIL_NN_VECTOR)
+#error "an internal macro of camo leaked out of its headers"
+#endif
+
 // (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
 namespace unit_core {
 

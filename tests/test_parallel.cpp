@@ -1,4 +1,4 @@
-// The optional parallel-for hook (parallel.hpp): chunking, error reporting, and for every stage
+// The optional parallel-for hook (hooks.hpp): chunking, error reporting, and for every stage
 // that takes one the same bytes with no hook, with std::thread hooks of 2 and 3 threads, with a
 // hook that runs the tasks in reverse order and with a counting hook (which proves it was used).
 #include "camo_test.hpp"

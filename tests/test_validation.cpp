@@ -954,7 +954,7 @@ TEST_CASE("fixed: a huge L view is refused before allocating") {
 }
 
 TEST_CASE("fixed: a placement extending past 2^31 pixels is refused without UB") {
-    // place_figure: static_cast<int>(std::ceil(x1)) with x1 = 2.3e9 (transform.hpp, px1) was
+    // place_figure: static_cast<int>(std::ceil(x1)) with x1 = 2.3e9 (placement.hpp, px1) was
     // undefined (UBSan: "outside the range of representable values of type 'int'"); the box is
     // clamped to [-2, bg + 2] before the casts now. The scale is at most 64, so the box spans
     // 2^31 pixels only for a figure of more than 2^25 pixels in a row: one 34 MB buffer serves as
@@ -1008,7 +1008,7 @@ TEST_CASE("fixed: assign_luminance with an empty figure mask") {
 TEST_CASE("fixed: a denormal scale is refused without UB (fuzz: regressions/pipeline/open-tiny-scale-ub)") {
     // check_placement accepts any scale > 0. Below ~1e-154 the determinant of the placement
     // underflows, Affine2::inverse() is infinite, and place_figure passes NaN coordinates to
-    // sample_bilinear, whose static_cast<int>(std::floor(NaN)) is UB (sample.hpp:25; UBSan in
+    // sample_bilinear, whose static_cast<int>(std::floor(NaN)) is UB (bilinear.hpp:25; UBSan in
     // fuzz_pipeline). Today's answer without sanitizers: "covers no background pixel".
     // Fix: a lower bound for the scale in check_placement (say 1e-6, or 1 / the figure's
     // larger side), and sample_bilinear clamping non-finite or far coordinates as mls_sample does.

@@ -5,7 +5,7 @@
 // (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
 namespace unit_warp {
 
-// Tests of the MLS deformation (warp.hpp) against the closed forms of Schaefer et al. 2006 and an
+// Tests of the MLS deformation (mls.hpp) against the closed forms of Schaefer et al. 2006 and an
 // independent, literal transcription of the paper's formulas (unnormalised weights, explicit
 // matrices, the A_i matrices of the similarity/rigid sections).
 

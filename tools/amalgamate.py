@@ -3,7 +3,7 @@
 
 Starts from include/camo/camo.hpp and recursively pastes every project include -- an
 `#include "x.hpp"` (or `#include <camo/x.hpp>`) that resolves to a file inside include/camo --
-exactly once, leaving a `// #include "x.hpp" (amalgamated)` comment where each include was.
+exactly once (detail/macro_unscope.hpp once at the very end), leaving a `// #include "x.hpp" (amalgamated)` comment where each include was.
 System includes (`#include <vector>`) are kept as they are. The result is written to
 single_include/camo/camo.hpp (or --output FILE). The output depends only on the headers, so the
 same input always gives byte-identical output.
@@ -84,6 +84,7 @@ class Amalgamator(object):
     def __init__(self):
         self.done = set()  # real paths already pasted
         self.stack = []    # for cycle diagnostics
+        self.unscope = None  # detail/macro_unscope.hpp, pasted once at the end
 
     def expand(self, path, is_root):
         self.done.add(path)
@@ -120,6 +121,12 @@ class Amalgamator(object):
             out.append("// #include {0} (amalgamated)".format(spelled))
             if target in self.stack:
                 continue  # a cycle: the include guard would make this a no-op anyway
+            # the internal macros: each header defines them for its body (detail/macro_scope.hpp)
+            # and undefines them after it (macro_unscope.hpp). In one file they are defined once,
+            # at the first scope, and undefined once, at the very end.
+            if os.path.basename(target) == "macro_unscope.hpp":
+                self.unscope = target
+                continue
             if target not in self.done:
                 out.extend(self.expand(target, False))
         self.stack.pop()
@@ -138,7 +145,10 @@ def version():
 def generate():
     if not os.path.isfile(UMBRELLA):
         raise AmalgamationError("umbrella header not found: " + rel(UMBRELLA))
-    body = Amalgamator().expand(os.path.realpath(UMBRELLA), True)
+    amalgamator = Amalgamator()
+    body = amalgamator.expand(os.path.realpath(UMBRELLA), True)
+    if amalgamator.unscope:
+        body += [""] + amalgamator.expand(amalgamator.unscope, False)
     banner = [
         "// camo single-header edition, version {0}.".format(version()),
         "// GENERATED FILE -- DO NOT EDIT. It is generated from include/camo by tools/amalgamate.py;",

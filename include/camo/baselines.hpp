@@ -39,8 +39,8 @@
 
 #include "color.hpp"
 #include "image.hpp"
-#include "random.hpp"
-#include "sample.hpp"
+#include "detail/random.hpp"
+#include "detail/bilinear.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -48,6 +48,8 @@
 #include <limits>
 #include <string>
 #include <vector>
+
+#include "detail/macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -810,5 +812,6 @@ inline Expected<Image<std::uint8_t>> run_baseline(Baseline which, const ConstIma
 }
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
 #endif  // CAMO_BASELINES_HPP

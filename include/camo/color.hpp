@@ -8,13 +8,15 @@
 #define CAMO_COLOR_HPP
 
 #include "image.hpp"
-#include "parallel.hpp"
-#include "sample.hpp"
+#include "detail/parallel.hpp"
+#include "detail/bilinear.hpp"
 
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+
+#include "detail/macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -166,7 +168,7 @@ Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, 
 }  // namespace detail
 
 /// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
-/// float CIELab image. `parallel` (optional) spreads the rows over a job system (parallel.hpp);
+/// float CIELab image. `parallel` (optional) spreads the rows over a job system (hooks.hpp);
 /// the result is the same bytes with or without it.
 inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
                                      const ParallelFor& parallel = {}) {
@@ -209,5 +211,6 @@ inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& la
 }
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
 #endif  // CAMO_COLOR_HPP

@@ -32,7 +32,7 @@
 
 #include "error.hpp"
 #include "image.hpp"
-#include "random.hpp"
+#include "detail/random.hpp"
 #include "segment.hpp"
 
 #include <algorithm>
@@ -40,6 +40,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <vector>
+
+#include "detail/macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -223,5 +225,6 @@ inline Expected<std::size_t> apply_distractors(const DistractorPlan& plan, const
 }
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
 #endif  // CAMO_DISTRACTORS_HPP

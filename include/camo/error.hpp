@@ -24,6 +24,8 @@
 #include <stdexcept>
 #endif
 
+#include "detail/macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 /// What kind of failure a Status carries.
@@ -206,38 +208,8 @@ private:
 };
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
-/// Returns (after raising) the Status of `expr` from the enclosing function if it is an error.
-#define CAMO_TRY(expr)                                                       \
-    do {                                                                     \
-        ::camo::Status camo_try_status_ = (expr);                            \
-        if (!camo_try_status_.ok()) return ::camo::detail::raise(std::move(camo_try_status_)); \
-    } while (0)
-
-/// Returns the Status of `expr` from the enclosing function if it is an error, without raising
-/// it: for checks that report (validate(), detail::check_* helpers), not for public entries.
-#define CAMO_DETAIL_CHECK(expr)                                     \
-    do {                                                            \
-        ::camo::Status camo_check_status_ = (expr);                 \
-        if (!camo_check_status_.ok()) return camo_check_status_;    \
-    } while (0)
-
-/// Declares `var` from an Expected-returning `expr`, returning its error from the enclosing
-/// function if there is one.
-#define CAMO_DETAIL_CAT2(a, b) a##b
-#define CAMO_DETAIL_CAT(a, b) CAMO_DETAIL_CAT2(a, b)
-#define CAMO_TRY_ASSIGN(var, expr) CAMO_DETAIL_TRY_ASSIGN(var, expr, CAMO_DETAIL_CAT(camo_try_e_, __LINE__))
-#define CAMO_DETAIL_TRY_ASSIGN(var, expr, tmp)             \
-    auto tmp = (expr);                                     \
-    if (!tmp.ok()) return ::camo::detail::raise(tmp.status()); \
-    var = std::move(tmp).value()
-
-/// The engine's CAMO_TRY_ASSIGN: returns the error of `expr` from the enclosing function without
-/// raising it (the public entry point that called the engine raises it once).
-#define CAMO_DETAIL_ASSIGN(var, expr) CAMO_DETAIL_ASSIGN_(var, expr, CAMO_DETAIL_CAT(camo_assign_e_, __LINE__))
-#define CAMO_DETAIL_ASSIGN_(var, expr, tmp) \
-    auto tmp = (expr);                      \
-    if (!tmp.ok()) return tmp.status();     \
-    var = std::move(tmp).value()
+// (the internal macros CAMO_TRY, CAMO_DETAIL_CHECK, ... are in detail/macro_scope.hpp)
 
 #endif  // CAMO_ERROR_HPP

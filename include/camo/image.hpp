@@ -17,6 +17,8 @@
 #include <type_traits>
 #include <vector>
 
+#include "detail/macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 /// Size limits checked before any allocation (Options carries one).
@@ -270,5 +272,6 @@ std::size_t count_nonzero(const ConstImageView<T>& m) {
 }
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
 #endif  // CAMO_IMAGE_HPP

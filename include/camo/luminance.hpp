@@ -5,17 +5,19 @@
 #ifndef CAMO_LUMINANCE_HPP
 #define CAMO_LUMINANCE_HPP
 
-#include "draw.hpp"
-#include "geometry.hpp"
-#include "graph.hpp"
-#include "labeling.hpp"
-#include "sample.hpp"
+#include "detail/draw.hpp"
+#include "detail/geometry.hpp"
+#include "detail/graph.hpp"
+#include "detail/labeling.hpp"
+#include "detail/bilinear.hpp"
 #include "segment.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
+
+#include "detail/macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -281,5 +283,6 @@ inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_
 }
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
 #endif  // CAMO_LUMINANCE_HPP

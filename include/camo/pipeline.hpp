@@ -8,21 +8,21 @@
 #ifndef CAMO_PIPELINE_HPP
 #define CAMO_PIPELINE_HPP
 
-#include "bgwarp.hpp"
+#include "background_warp.hpp"
 #include "baselines.hpp"
 #include "color.hpp"
 #include "distractors.hpp"
-#include "draw.hpp"
-#include "findability.hpp"
-#include "json.hpp"
+#include "detail/draw.hpp"
+#include "detail/findability.hpp"
+#include "detail/json.hpp"
 #include "luminance.hpp"
-#include "outline.hpp"
-#include "parallel.hpp"
-#include "progress.hpp"
-#include "quality.hpp"
+#include "detail/outline.hpp"
+#include "detail/parallel.hpp"
+#include "detail/progress.hpp"
+#include "detail/quality.hpp"
 #include "segment.hpp"
 #include "synthesis.hpp"
-#include "transform.hpp"
+#include "placement.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -31,6 +31,8 @@
 #include <vector>
 
 #include "detail/stage_clock.hpp"
+
+#include "detail/macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -48,7 +50,7 @@ inline const char* difficulty_name(Difficulty d) {
 
 /// What a difficulty means. The balance t (share of immersion in equation (3), see README) and
 /// the share of distracting segments give the texture its character; the findability band is the
-/// target: the pipeline measures the normalised findability (findability.hpp) of each figure and
+/// target: the pipeline measures the normalised findability (scores.hpp) of each figure and
 /// turns its clue amplitude (ClueLayout) until the score lands in the band, within 0.04 of the
 /// target (detail::clue_tolerance) where the tries allow (closed loop, see
 /// Options::closed_loop). `rank` 1: the figure must be the best response in the image; -1: it
@@ -164,7 +166,7 @@ struct Options {
     /// quality), so a raised limit holds end to end.
     Limits limits;
     ProgressFn progress;                     ///< (stage, fraction); return false to cancel
-    /// Optional parallel-for hook (parallel.hpp): your job system runs the heavy stages' chunks
+    /// Optional parallel-for hook (hooks.hpp): your job system runs the heavy stages' chunks
     /// (colour conversion, segmentation smoothing, patch database, k-means, quality scores).
     /// The result is byte-identical with and without it. Replaces the stages' own `parallel`.
     ParallelFor parallel;
@@ -233,7 +235,7 @@ struct FigureReport {
     std::size_t critical_pixels = 0;      ///< pixels kept clear of distractors
     bool critical_auto = false;           ///< they were chosen automatically (Options::auto_critical)
     bool has_findability = false;
-    Findability findability;              ///< of the final image (findability.hpp)
+    Findability findability;              ///< of the final image (scores.hpp)
     bool closed_loop = false;             ///< the clue amplitude was chosen by the findability loop
     double band_low = 0, band_target = 0, band_high = 0;  ///< the difficulty's band (closed loop)
     int band_rank = 0;
@@ -433,6 +435,7 @@ private:
 };
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
 // the implementation, by concern
 #include "detail/report_json.hpp"

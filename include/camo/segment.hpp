@@ -22,7 +22,7 @@
 
 #include "error.hpp"
 #include "image.hpp"
-#include "parallel.hpp"
+#include "detail/parallel.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -35,14 +35,10 @@
 #include <utility>
 #include <vector>
 
-/// Restrict-qualified pointers let the compilers vectorize the smoothing loops at -O2.
-#ifndef CAMO_RESTRICT
-#if defined(__GNUC__) || defined(__clang__) || defined(_MSC_VER)
-#define CAMO_RESTRICT __restrict
-#else
-#define CAMO_RESTRICT
-#endif
-#endif
+// (CAMO_RESTRICT, from detail/macro_scope.hpp: restrict-qualified pointers let the compilers
+// vectorize the smoothing loops at -O2)
+
+#include "detail/macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -277,7 +273,7 @@ struct SegmentOptions {
     /// 100-400 segments on ~512-pixel-wide photos (fewer on smooth ones, more on grass or bark).
     double min_segment_fraction = 0.00025;
     int min_segment_pixels = 16;
-    /// Optional parallel-for hook (parallel.hpp) for the row checks, the smoothing and the
+    /// Optional parallel-for hook (hooks.hpp) for the row checks, the smoothing and the
     /// per-pixel level codes. The result is the same bytes with or without it.
     ParallelFor parallel;
     Limits limits;  ///< L's size is checked against these (the pipeline gives its Options::limits)
@@ -1315,5 +1311,6 @@ inline Expected<BoundaryStats> boundary_stats(const Segmentation& figure, const 
 }
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
 #endif  // CAMO_SEGMENT_HPP

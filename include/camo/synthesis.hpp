@@ -25,11 +25,11 @@
 #define CAMO_SYNTHESIS_HPP
 
 #include "image.hpp"
-#include "maxflow.hpp"
-#include "nnsearch.hpp"
-#include "parallel.hpp"
-#include "progress.hpp"
-#include "random.hpp"
+#include "detail/maxflow.hpp"
+#include "detail/patch_index.hpp"
+#include "detail/parallel.hpp"
+#include "detail/progress.hpp"
+#include "detail/random.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -39,6 +39,8 @@
 #include <string>
 #include <type_traits>
 #include <vector>
+
+#include "detail/macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -63,7 +65,7 @@ struct SynthesisOptions {
     double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
     ProgressFn progress;
-    /// Optional parallel-for hook (parallel.hpp): build_patch_database() spreads its rows (and the
+    /// Optional parallel-for hook (hooks.hpp): build_patch_database() spreads its rows (and the
     /// search index build its PCA projection) over it, synthesize() its output rows. The same
     /// bytes with or without it.
     ParallelFor parallel;
@@ -1369,5 +1371,6 @@ inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstIm
 }
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
 #endif  // CAMO_SYNTHESIS_HPP

@@ -4,13 +4,27 @@
 
 // camo - camouflage images (Chu et al., "Camouflage Images", SIGGRAPH 2010), header-only C++17.
 // SPDX-License-Identifier: MIT
-// The umbrella header: includes every stage.
+// The umbrella header: includes every public header (the engine under detail/ comes with them).
 #ifndef CAMO_CAMO_HPP
 #define CAMO_CAMO_HPP
 
 // #include "config.hpp" (amalgamated)
 // camo - camouflage images (Chu et al., SIGGRAPH 2010) as a header-only C++17 library.
 // SPDX-License-Identifier: MIT
+//
+// Every configuration macro, in one place. Define them before the first camo include (or with
+// -D on the command line); each has a default.
+//   CAMO_NOEXCEPTION         1: no exceptions; every fallible function returns its error as a
+//                            Status inside camo::Expected. Default: 1 exactly when the compiler
+//                            has exceptions off (-fno-exceptions), else 0 (errors throw camo::Error).
+//   CAMO_DEFAULT_MAX_PIXELS  the default Limits::max_pixels, per image (default 2^26 = 64 Mpx).
+//   CAMO_NO_CLOCK            defined: no <chrono>; the report's timings are all 0 (targets without
+//                            a clock, bit-exact reports).
+// Read-only:
+//   CAMO_VERSION_MAJOR, CAMO_VERSION_MINOR, CAMO_VERSION_PATCH   the version (CMake reads it here)
+//   CAMO_ABI_NAMESPACE, CAMO_NAMESPACE_BEGIN, CAMO_NAMESPACE_END   the versioned inline namespace
+// The library's internal macros (CAMO_TRY, CAMO_DETAIL_CHECK, CAMO_RESTRICT, ...) are defined in
+// detail/macro_scope.hpp for each header's body and undefined after it: none leaks to your code.
 #ifndef CAMO_CONFIG_HPP
 #define CAMO_CONFIG_HPP
 
@@ -74,6 +88,70 @@
 #include <utility>
 #if !CAMO_NOEXCEPTION
 #include <stdexcept>
+#endif
+
+// #include "detail/macro_scope.hpp" (amalgamated)
+// camo - the library's internal macros, for the body of a header (no include guard on purpose).
+// SPDX-License-Identifier: MIT
+//
+// Every header includes this file after its own #includes, right before its body, and
+// macro_unscope.hpp right after it, so no internal macro outlives a camo header (as nlohmann/json's
+// macro_scope.hpp / macro_unscope.hpp). The configuration macros users set or read are in
+// config.hpp; none of these is one.
+//   CAMO_TRY(expr)               a public entry point's check: raises (exceptions mode) or returns
+//                                the Status of `expr` if it is an error
+//   CAMO_TRY_ASSIGN(var, expr)   the same for an Expected, assigning its value to `var`
+//   CAMO_DETAIL_CHECK(expr)      the engine's: returns the Status of `expr` without raising
+//   CAMO_DETAIL_ASSIGN(var, expr) the engine's for an Expected (the entry point raises once)
+//   CAMO_RESTRICT                the compiler's restrict qualifier (or nothing)
+
+/// Returns (after raising) the Status of `expr` from the enclosing function if it is an error.
+#undef CAMO_TRY
+#define CAMO_TRY(expr)                                                                       \
+    do {                                                                                     \
+        ::camo::Status camo_try_status_ = (expr);                                            \
+        if (!camo_try_status_.ok()) return ::camo::detail::raise(std::move(camo_try_status_)); \
+    } while (0)
+
+/// Returns the Status of `expr` from the enclosing function if it is an error, without raising
+/// it: for checks that report (validate(), check()) and for the engine, not for public entries.
+#undef CAMO_DETAIL_CHECK
+#define CAMO_DETAIL_CHECK(expr)                                  \
+    do {                                                         \
+        ::camo::Status camo_check_status_ = (expr);              \
+        if (!camo_check_status_.ok()) return camo_check_status_; \
+    } while (0)
+
+#undef CAMO_DETAIL_CAT2
+#undef CAMO_DETAIL_CAT
+#define CAMO_DETAIL_CAT2(a, b) a##b
+#define CAMO_DETAIL_CAT(a, b) CAMO_DETAIL_CAT2(a, b)
+
+/// Declares `var` from an Expected-returning `expr`, returning (after raising) its error from the
+/// enclosing function if there is one.
+#undef CAMO_TRY_ASSIGN
+#undef CAMO_DETAIL_TRY_ASSIGN
+#define CAMO_TRY_ASSIGN(var, expr) CAMO_DETAIL_TRY_ASSIGN(var, expr, CAMO_DETAIL_CAT(camo_try_e_, __LINE__))
+#define CAMO_DETAIL_TRY_ASSIGN(var, expr, tmp)                 \
+    auto tmp = (expr);                                         \
+    if (!tmp.ok()) return ::camo::detail::raise(tmp.status()); \
+    var = std::move(tmp).value()
+
+/// The engine's CAMO_TRY_ASSIGN: returns the error of `expr` from the enclosing function without
+/// raising it (the public entry point that called the engine raises it once).
+#undef CAMO_DETAIL_ASSIGN
+#undef CAMO_DETAIL_ASSIGN_
+#define CAMO_DETAIL_ASSIGN(var, expr) CAMO_DETAIL_ASSIGN_(var, expr, CAMO_DETAIL_CAT(camo_assign_e_, __LINE__))
+#define CAMO_DETAIL_ASSIGN_(var, expr, tmp) \
+    auto tmp = (expr);                      \
+    if (!tmp.ok()) return tmp.status();     \
+    var = std::move(tmp).value()
+
+#undef CAMO_RESTRICT
+#if defined(__GNUC__) || defined(__clang__) || defined(_MSC_VER)
+#define CAMO_RESTRICT __restrict
+#else
+#define CAMO_RESTRICT
 #endif
 
 CAMO_NAMESPACE_BEGIN
@@ -193,6 +271,13 @@ Expected<T> raise(Expected<T> e) {
     return e;
 }
 
+/// A check's Status with its field named "prefix.field" (the message starts with the field's
+/// name); unchanged for an empty prefix or success.
+inline Status prefixed(const std::string& prefix, Status s) {
+    if (s.ok() || prefix.empty()) return s;
+    return Status(s.code(), prefix + "." + s.message());
+}
+
 /// Checks that a named floating-point argument is finite and inside [lo, hi].
 inline Status check_range(const char* name, double v, double lo, double hi) {
     if (!std::isfinite(v) || v < lo || v > hi)
@@ -251,197 +336,14 @@ private:
 };
 
 CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
 
-/// Returns (after raising) the Status of `expr` from the enclosing function if it is an error.
-#define CAMO_TRY(expr)                                                       \
-    do {                                                                     \
-        ::camo::Status camo_try_status_ = (expr);                            \
-        if (!camo_try_status_.ok()) return ::camo::detail::raise(std::move(camo_try_status_)); \
-    } while (0)
-
-/// Returns the Status of `expr` from the enclosing function if it is an error, without raising
-/// it: for checks that report (validate(), detail::check_* helpers), not for public entries.
-#define CAMO_DETAIL_CHECK(expr)                                     \
-    do {                                                            \
-        ::camo::Status camo_check_status_ = (expr);                 \
-        if (!camo_check_status_.ok()) return camo_check_status_;    \
-    } while (0)
-
-/// Declares `var` from an Expected-returning `expr`, returning its error from the enclosing
-/// function if there is one.
-#define CAMO_DETAIL_CAT2(a, b) a##b
-#define CAMO_DETAIL_CAT(a, b) CAMO_DETAIL_CAT2(a, b)
-#define CAMO_TRY_ASSIGN(var, expr) CAMO_DETAIL_TRY_ASSIGN(var, expr, CAMO_DETAIL_CAT(camo_try_e_, __LINE__))
-#define CAMO_DETAIL_TRY_ASSIGN(var, expr, tmp)             \
-    auto tmp = (expr);                                     \
-    if (!tmp.ok()) return ::camo::detail::raise(tmp.status()); \
-    var = std::move(tmp).value()
-
-/// The engine's CAMO_TRY_ASSIGN: returns the error of `expr` from the enclosing function without
-/// raising it (the public entry point that called the engine raises it once).
-#define CAMO_DETAIL_ASSIGN(var, expr) CAMO_DETAIL_ASSIGN_(var, expr, CAMO_DETAIL_CAT(camo_assign_e_, __LINE__))
-#define CAMO_DETAIL_ASSIGN_(var, expr, tmp) \
-    auto tmp = (expr);                      \
-    if (!tmp.ok()) return tmp.status();     \
-    var = std::move(tmp).value()
+// (the internal macros CAMO_TRY, CAMO_DETAIL_CHECK, ... are in detail/macro_scope.hpp)
 
 #endif  // CAMO_ERROR_HPP
-// #include "random.hpp" (amalgamated)
-// camo - the library's own seeded random generator (same stream on every platform).
-// SPDX-License-Identifier: MIT
-//
-// std::uniform_int_distribution and friends differ between standard libraries, so the library
-// never uses them: every random choice goes through Rng, whose draws are defined here bit for bit
-// (xoshiro256** seeded by splitmix64, Lemire's unbiased bounded integers, 53-bit doubles).
-#ifndef CAMO_RANDOM_HPP
-#define CAMO_RANDOM_HPP
-
-// #include "config.hpp" (amalgamated)
-
-#include <cmath>
-#include <cstdint>
-
-CAMO_NAMESPACE_BEGIN
-
-class Rng {
-public:
-    explicit Rng(std::uint64_t seed = 0) { reseed(seed); }
-
-    void reseed(std::uint64_t seed) {
-        std::uint64_t x = seed;
-        for (auto& w : s_) w = splitmix64(x);
-    }
-
-    /// A child generator for an independent sub-task (stream `k`), deterministic in (state, k).
-    Rng fork(std::uint64_t k) const {
-        Rng r(0);
-        std::uint64_t x = s_[0] ^ (s_[3] * 0x9E3779B97F4A7C15ull) ^ (k * 0xD1B54A32D192ED03ull);
-        for (auto& w : r.s_) w = splitmix64(x);
-        return r;
-    }
-
-    /// Next 64 random bits.
-    std::uint64_t next() {
-        const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
-        const std::uint64_t t = s_[1] << 17;
-        s_[2] ^= s_[0];
-        s_[3] ^= s_[1];
-        s_[1] ^= s_[2];
-        s_[0] ^= s_[3];
-        s_[2] ^= t;
-        s_[3] = rotl(s_[3], 45);
-        return result;
-    }
-
-    /// Uniform integer in [0, n), unbiased; n == 0 gives 0.
-    std::uint64_t below(std::uint64_t n) {
-        if (n == 0) return 0;
-        // Lemire's nearly-divisionless method with a 128-bit product built from 64-bit halves.
-        std::uint64_t x = next();
-        std::uint64_t hi, lo;
-        mul128(x, n, hi, lo);
-        if (lo < n) {
-            const std::uint64_t threshold = (0 - n) % n;
-            while (lo < threshold) {
-                x = next();
-                mul128(x, n, hi, lo);
-            }
-        }
-        return hi;
-    }
-
-    /// Uniform integer in [lo, hi] (inclusive); requires lo <= hi.
-    std::int64_t between(std::int64_t lo, std::int64_t hi) {
-        const std::uint64_t span = static_cast<std::uint64_t>(hi) - static_cast<std::uint64_t>(lo);
-        if (span == ~std::uint64_t(0)) return static_cast<std::int64_t>(next());
-        return static_cast<std::int64_t>(static_cast<std::uint64_t>(lo) + below(span + 1));
-    }
-
-    /// Uniform double in [0, 1) with 53 random bits.
-    double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
-
-    /// Uniform double in [a, b).
-    double uniform(double a, double b) { return a + (b - a) * uniform(); }
-
-    /// Standard normal draw (Box-Muller). Uses libm, so use it for test data, not for decisions
-    /// that must be bit-identical across platforms.
-    double normal() {
-        double u1 = uniform();
-        while (u1 <= 0.0) u1 = uniform();
-        const double u2 = uniform();
-        return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
-    }
-
-private:
-    static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-    static std::uint64_t splitmix64(std::uint64_t& x) {
-        std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
-        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-        return z ^ (z >> 31);
-    }
-    static void mul128(std::uint64_t a, std::uint64_t b, std::uint64_t& hi, std::uint64_t& lo) {
-        const std::uint64_t a0 = a & 0xFFFFFFFFu, a1 = a >> 32, b0 = b & 0xFFFFFFFFu, b1 = b >> 32;
-        const std::uint64_t p00 = a0 * b0, p01 = a0 * b1, p10 = a1 * b0, p11 = a1 * b1;
-        const std::uint64_t mid = (p00 >> 32) + (p01 & 0xFFFFFFFFu) + (p10 & 0xFFFFFFFFu);
-        lo = (mid << 32) | (p00 & 0xFFFFFFFFu);
-        hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32);
-    }
-    std::uint64_t s_[4];
-};
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_RANDOM_HPP
-// #include "progress.hpp" (amalgamated)
-// camo - progress reporting and cancellation for long stages.
-// SPDX-License-Identifier: MIT
-#ifndef CAMO_PROGRESS_HPP
-#define CAMO_PROGRESS_HPP
-
-// #include "error.hpp" (amalgamated)
-
-#include <functional>
-
-CAMO_NAMESPACE_BEGIN
-
-/// Called by long stages with the stage name and the fraction done in [0, 1] of that stage.
-/// Return false to cancel: the running call then stops and reports Errc::cancelled, leaving no
-/// partial result. May be called from the thread that runs the stage only.
-using ProgressFn = std::function<bool(const char* stage, double fraction)>;
-
-namespace detail {
-
-/// Wraps an optional ProgressFn; report() returns a cancelled Status once the callback says stop.
-class Progress {
-public:
-    Progress() = default;
-    explicit Progress(const ProgressFn* fn) : fn_(fn && *fn ? fn : nullptr) {}
-    Status report(const char* stage, double fraction) {
-        if (cancelled_) return cancelled_status(stage);
-        if (fn_ && !(*fn_)(stage, fraction < 0 ? 0 : (fraction > 1 ? 1 : fraction))) {
-            cancelled_ = true;
-            return cancelled_status(stage);
-        }
-        return Status();
-    }
-    bool cancelled() const noexcept { return cancelled_; }
-
-private:
-    static Status cancelled_status(const char* stage) {
-        return error(Errc::cancelled, "cancelled by the progress callback during stage '", stage, "'");
-    }
-    const ProgressFn* fn_ = nullptr;
-    bool cancelled_ = false;
-};
-
-}  // namespace detail
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_PROGRESS_HPP
-// #include "parallel.hpp" (amalgamated)
-// camo - the optional parallel-for hook (game engines bring their own job systems).
+// #include "hooks.hpp" (amalgamated)
+// camo - the caller's hooks: a parallel-for (game engines bring their own job systems) and a
+// progress callback that can cancel.
 //
 // The library never starts threads. A caller that wants the heavy stages spread over cores sets
 // Options::parallel (or a stage's own `parallel` option) to a ParallelFor: a function that runs
@@ -470,20 +372,15 @@ CAMO_NAMESPACE_END
 // of serial work, so a hook costing some microseconds per call (a job system, a thread pool)
 // pays off; a hook that starts threads on every call (tens of microseconds) gains less.
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_PARALLEL_HPP
-#define CAMO_PARALLEL_HPP
+#ifndef CAMO_HOOKS_HPP
+#define CAMO_HOOKS_HPP
 
 // #include "config.hpp" (amalgamated)
-// #include "error.hpp" (amalgamated)
 
 #include <cstddef>
 #include <functional>
-#include <type_traits>
-#include <utility>
-#include <vector>
-#if !CAMO_NOEXCEPTION
-#include <exception>
-#endif
+
+// #include "detail/macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -491,98 +388,15 @@ CAMO_NAMESPACE_BEGIN
 /// all are done. Empty = serial (the library runs the tasks itself, in order).
 using ParallelFor = std::function<void(std::size_t count, const std::function<void(std::size_t)>& task)>;
 
-namespace detail {
-
-/// Chunks of [0, n) of `grain` items each (the last may be shorter): boundaries depend on n and
-/// grain only, never on the hook.
-struct Chunks {
-    std::size_t n = 0, grain = 1;
-    Chunks(std::size_t n_, std::size_t grain_) : n(n_), grain(grain_ ? grain_ : 1) {}
-    std::size_t count() const noexcept { return n / grain + (n % grain != 0 ? 1 : 0); }
-    std::size_t begin(std::size_t c) const noexcept { return c * grain; }
-    std::size_t end(std::size_t c) const noexcept {
-        const std::size_t b = c * grain;
-        return n - b > grain ? b + grain : n;
-    }
-};
-
-/// Runs body(chunk, begin, end) for every chunk of [0, n) in pieces of `grain`, through the hook
-/// when one is set (and there is more than one chunk), else serially in chunk order. The body
-/// returns void or a Status. Returns the Status of the first failing chunk in chunk order
-/// (serially: the chunks after a failure are not run), or Errc::internal when the hook returned
-/// without running every task. In exceptions mode an exception thrown by a chunk is caught on
-/// its thread and rethrown here, after the hook returned (the first one in chunk order).
-template <class Body>
-Status parallel_chunks(const ParallelFor& hook, std::size_t n, std::size_t grain, Body&& body) {
-    using R = decltype(body(std::size_t(0), std::size_t(0), std::size_t(0)));
-    constexpr bool has_status = std::is_same<std::decay_t<R>, Status>::value;
-    static_assert(has_status || std::is_void<R>::value, "parallel_chunks: the body must return void or Status");
-    const Chunks ch(n, grain);
-    const std::size_t count = ch.count();
-    if (count == 0) return Status();
-    if (!hook || count == 1) {
-        for (std::size_t c = 0; c < count; ++c) {
-            if constexpr (has_status) {
-                Status s = body(c, ch.begin(c), ch.end(c));
-                if (!s.ok()) return s;
-            } else {
-                body(c, ch.begin(c), ch.end(c));
-            }
-        }
-        return Status();
-    }
-    std::vector<Status> status(has_status ? count : 0);
-    std::vector<unsigned char> done(count, 0);  // one byte per chunk: no two tasks share one
-#if !CAMO_NOEXCEPTION
-    std::vector<std::exception_ptr> thrown(count);
-#endif
-    const std::function<void(std::size_t)> task = [&](std::size_t c) {
-        if (c >= count) return;
-#if !CAMO_NOEXCEPTION
-        try {
-#endif
-            if constexpr (has_status)
-                status[c] = body(c, ch.begin(c), ch.end(c));
-            else
-                body(c, ch.begin(c), ch.end(c));
-#if !CAMO_NOEXCEPTION
-        } catch (...) {
-            thrown[c] = std::current_exception();
-        }
-#endif
-        done[c] = 1;
-    };
-    hook(count, task);
-    for (std::size_t c = 0; c < count; ++c) {
-#if !CAMO_NOEXCEPTION
-        if (thrown[c]) std::rethrow_exception(thrown[c]);
-#endif
-        if (!done[c])
-            return error(Errc::internal, "the parallel hook returned without running task ", c, " of ", count,
-                         ": a ParallelFor must run every task exactly once before it returns");
-        if constexpr (has_status)
-            if (!status[c].ok()) return std::move(status[c]);
-    }
-    return Status();
-}
-
-/// Per-chunk values folded in chunk order on the calling thread: part(chunk, begin, end) returns
-/// a T (computed through the hook), then acc = fold(acc, value) for chunk 0, 1, ... The result is
-/// the same for every hook (and without one), as long as part depends on its chunk only.
-template <class T, class Part, class Fold>
-Status parallel_reduce(const ParallelFor& hook, std::size_t n, std::size_t grain, T& acc, Part&& part, Fold&& fold) {
-    std::vector<T> values(Chunks(n, grain).count());
-    Status s = parallel_chunks(hook, n, grain, [&](std::size_t c, std::size_t b, std::size_t e) { values[c] = part(c, b, e); });
-    if (!s.ok()) return s;
-    for (T& v : values) acc = fold(std::move(acc), std::move(v));
-    return Status();
-}
-
-}  // namespace detail
+/// Called by long stages with the stage name and the fraction done in [0, 1] of that stage.
+/// Return false to cancel: the running call then stops and reports Errc::cancelled, leaving no
+/// partial result. May be called from the thread that runs the stage only.
+using ProgressFn = std::function<bool(const char* stage, double fraction)>;
 
 CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_PARALLEL_HPP
+#endif  // CAMO_HOOKS_HPP
 // #include "image.hpp" (amalgamated)
 // camo - images: owning Image<T> and non-owning ImageView<T> over caller memory.
 // SPDX-License-Identifier: MIT
@@ -602,6 +416,8 @@ CAMO_NAMESPACE_END
 #include <limits>
 #include <type_traits>
 #include <vector>
+
+// #include "detail/macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -856,70 +672,149 @@ std::size_t count_nonzero(const ConstImageView<T>& m) {
 }
 
 CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_IMAGE_HPP
-// #include "geometry.hpp" (amalgamated)
-// camo - small geometry types: 2-D points and the similarity transform of a figure placement.
+// #include "color.hpp" (amalgamated)
+// camo - sRGB <-> CIELab (D65, 2 degree observer). L* is "luminance" everywhere in camo.
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_GEOMETRY_HPP
-#define CAMO_GEOMETRY_HPP
+//
+// The transcendental parts (gamma, cube root) are computed with the library's own Newton
+// iterations on IEEE basic operations, not libm, so that the same 8-bit input gives the same
+// bits on every compiler and under WebAssembly (libm pow/cbrt may differ in the last bit).
+#ifndef CAMO_COLOR_HPP
+#define CAMO_COLOR_HPP
 
-// #include "config.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+// #include "detail/parallel.hpp" (amalgamated)
+// camo - the parallel-for hook's chunking (the hook itself and its contract: hooks.hpp).
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_DETAIL_PARALLEL_HPP
+#define CAMO_DETAIL_PARALLEL_HPP
 
-#include <cmath>
+// #include "../error.hpp" (amalgamated)
+// #include "../hooks.hpp" (amalgamated)
+
+#include <cstddef>
+#include <functional>
+#include <type_traits>
+#include <utility>
+#include <vector>
+#if !CAMO_NOEXCEPTION
+#include <exception>
+#endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
-struct Vec2 {
-    double x = 0, y = 0;
-    Vec2() = default;
-    Vec2(double x_, double y_) : x(x_), y(y_) {}
-    friend Vec2 operator+(Vec2 a, Vec2 b) { return {a.x + b.x, a.y + b.y}; }
-    friend Vec2 operator-(Vec2 a, Vec2 b) { return {a.x - b.x, a.y - b.y}; }
-    friend Vec2 operator*(double s, Vec2 a) { return {s * a.x, s * a.y}; }
-    friend Vec2 operator*(Vec2 a, double s) { return {s * a.x, s * a.y}; }
-    friend bool operator==(Vec2 a, Vec2 b) { return a.x == b.x && a.y == b.y; }
-    friend bool operator!=(Vec2 a, Vec2 b) { return !(a == b); }
-};
-inline double dot(Vec2 a, Vec2 b) { return a.x * b.x + a.y * b.y; }
-inline double cross(Vec2 a, Vec2 b) { return a.x * b.y - a.y * b.x; }
-inline double norm2(Vec2 a) { return dot(a, a); }
-inline double norm(Vec2 a) { return std::sqrt(dot(a, a)); }
-/// Perpendicular (rotated by +90 degrees in the y-down frame: (x, y) -> (-y, x)).
-inline Vec2 perp(Vec2 a) { return {-a.y, a.x}; }
 
-/// 2x3 affine map: (x, y) -> (a*x + b*y + c, d*x + e*y + f).
-struct Affine2 {
-    double a = 1, b = 0, c = 0, d = 0, e = 1, f = 0;
-    Vec2 operator()(Vec2 p) const { return {a * p.x + b * p.y + c, d * p.x + e * p.y + f}; }
-    /// Inverse map (requires a non-singular linear part).
-    Affine2 inverse() const {
-        const double det = a * e - b * d;
-        Affine2 r;
-        r.a = e / det;
-        r.b = -b / det;
-        r.d = -d / det;
-        r.e = a / det;
-        r.c = -(r.a * c + r.b * f);
-        r.f = -(r.d * c + r.e * f);
-        return r;
+namespace detail {
+
+/// Chunks of [0, n) of `grain` items each (the last may be shorter): boundaries depend on n and
+/// grain only, never on the hook.
+struct Chunks {
+    std::size_t n = 0, grain = 1;
+    Chunks(std::size_t n_, std::size_t grain_) : n(n_), grain(grain_ ? grain_ : 1) {}
+    std::size_t count() const noexcept { return n / grain + (n % grain != 0 ? 1 : 0); }
+    std::size_t begin(std::size_t c) const noexcept { return c * grain; }
+    std::size_t end(std::size_t c) const noexcept {
+        const std::size_t b = c * grain;
+        return n - b > grain ? b + grain : n;
     }
 };
 
-CAMO_NAMESPACE_END
+/// Runs body(chunk, begin, end) for every chunk of [0, n) in pieces of `grain`, through the hook
+/// when one is set (and there is more than one chunk), else serially in chunk order. The body
+/// returns void or a Status. Returns the Status of the first failing chunk in chunk order
+/// (serially: the chunks after a failure are not run), or Errc::internal when the hook returned
+/// without running every task. In exceptions mode an exception thrown by a chunk is caught on
+/// its thread and rethrown here, after the hook returned (the first one in chunk order).
+template <class Body>
+Status parallel_chunks(const ParallelFor& hook, std::size_t n, std::size_t grain, Body&& body) {
+    using R = decltype(body(std::size_t(0), std::size_t(0), std::size_t(0)));
+    constexpr bool has_status = std::is_same<std::decay_t<R>, Status>::value;
+    static_assert(has_status || std::is_void<R>::value, "parallel_chunks: the body must return void or Status");
+    const Chunks ch(n, grain);
+    const std::size_t count = ch.count();
+    if (count == 0) return Status();
+    if (!hook || count == 1) {
+        for (std::size_t c = 0; c < count; ++c) {
+            if constexpr (has_status) {
+                Status s = body(c, ch.begin(c), ch.end(c));
+                if (!s.ok()) return s;
+            } else {
+                body(c, ch.begin(c), ch.end(c));
+            }
+        }
+        return Status();
+    }
+    std::vector<Status> status(has_status ? count : 0);
+    std::vector<unsigned char> done(count, 0);  // one byte per chunk: no two tasks share one
+#if !CAMO_NOEXCEPTION
+    std::vector<std::exception_ptr> thrown(count);
+#endif
+    const std::function<void(std::size_t)> task = [&](std::size_t c) {
+        if (c >= count) return;
+#if !CAMO_NOEXCEPTION
+        try {
+#endif
+            if constexpr (has_status)
+                status[c] = body(c, ch.begin(c), ch.end(c));
+            else
+                body(c, ch.begin(c), ch.end(c));
+#if !CAMO_NOEXCEPTION
+        } catch (...) {
+            thrown[c] = std::current_exception();
+        }
+#endif
+        done[c] = 1;
+    };
+    hook(count, task);
+    for (std::size_t c = 0; c < count; ++c) {
+#if !CAMO_NOEXCEPTION
+        if (thrown[c]) std::rethrow_exception(thrown[c]);
+#endif
+        if (!done[c])
+            return error(Errc::internal, "the parallel hook returned without running task ", c, " of ", count,
+                         ": a ParallelFor must run every task exactly once before it returns");
+        if constexpr (has_status)
+            if (!status[c].ok()) return std::move(status[c]);
+    }
+    return Status();
+}
 
-#endif  // CAMO_GEOMETRY_HPP
-// #include "sample.hpp" (amalgamated)
+/// Per-chunk values folded in chunk order on the calling thread: part(chunk, begin, end) returns
+/// a T (computed through the hook), then acc = fold(acc, value) for chunk 0, 1, ... The result is
+/// the same for every hook (and without one), as long as part depends on its chunk only.
+template <class T, class Part, class Fold>
+Status parallel_reduce(const ParallelFor& hook, std::size_t n, std::size_t grain, T& acc, Part&& part, Fold&& fold) {
+    std::vector<T> values(Chunks(n, grain).count());
+    Status s = parallel_chunks(hook, n, grain, [&](std::size_t c, std::size_t b, std::size_t e) { values[c] = part(c, b, e); });
+    if (!s.ok()) return s;
+    for (T& v : values) acc = fold(std::move(acc), std::move(v));
+    return Status();
+}
+
+}  // namespace detail
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_PARALLEL_HPP
+// #include "detail/bilinear.hpp" (amalgamated)
 // camo - bilinear sampling of images at real coordinates.
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_SAMPLE_HPP
-#define CAMO_SAMPLE_HPP
+#ifndef CAMO_DETAIL_BILINEAR_HPP
+#define CAMO_DETAIL_BILINEAR_HPP
 
-// #include "image.hpp" (amalgamated)
+// #include "../image.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
 #include <type_traits>
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -963,26 +858,16 @@ inline std::uint8_t to_u8(float v) {
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_SAMPLE_HPP
-// #include "color.hpp" (amalgamated)
-// camo - sRGB <-> CIELab (D65, 2 degree observer). L* is "luminance" everywhere in camo.
-// SPDX-License-Identifier: MIT
-//
-// The transcendental parts (gamma, cube root) are computed with the library's own Newton
-// iterations on IEEE basic operations, not libm, so that the same 8-bit input gives the same
-// bits on every compiler and under WebAssembly (libm pow/cbrt may differ in the last bit).
-#ifndef CAMO_COLOR_HPP
-#define CAMO_COLOR_HPP
-
-// #include "image.hpp" (amalgamated)
-// #include "parallel.hpp" (amalgamated)
-// #include "sample.hpp" (amalgamated)
+#endif  // CAMO_DETAIL_BILINEAR_HPP
 
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+
+// #include "detail/macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -1134,7 +1019,7 @@ Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, 
 }  // namespace detail
 
 /// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
-/// float CIELab image. `parallel` (optional) spreads the rows over a job system (parallel.hpp);
+/// float CIELab image. `parallel` (optional) spreads the rows over a job system (hooks.hpp);
 /// the result is the same bytes with or without it.
 inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
                                      const ParallelFor& parallel = {}) {
@@ -1177,21 +1062,77 @@ inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& la
 }
 
 CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_COLOR_HPP
-// #include "transform.hpp" (amalgamated)
+// #include "placement.hpp" (amalgamated)
 // camo - placing a figure (image + mask) into background coordinates, and alpha -> binary mask.
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_TRANSFORM_HPP
-#define CAMO_TRANSFORM_HPP
+#ifndef CAMO_PLACEMENT_HPP
+#define CAMO_PLACEMENT_HPP
 
-// #include "geometry.hpp" (amalgamated)
+// #include "detail/geometry.hpp" (amalgamated)
+// camo - small geometry types: 2-D points and the similarity transform of a figure placement.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_DETAIL_GEOMETRY_HPP
+#define CAMO_DETAIL_GEOMETRY_HPP
+
+// #include "../config.hpp" (amalgamated)
+
+#include <cmath>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+struct Vec2 {
+    double x = 0, y = 0;
+    Vec2() = default;
+    Vec2(double x_, double y_) : x(x_), y(y_) {}
+    friend Vec2 operator+(Vec2 a, Vec2 b) { return {a.x + b.x, a.y + b.y}; }
+    friend Vec2 operator-(Vec2 a, Vec2 b) { return {a.x - b.x, a.y - b.y}; }
+    friend Vec2 operator*(double s, Vec2 a) { return {s * a.x, s * a.y}; }
+    friend Vec2 operator*(Vec2 a, double s) { return {s * a.x, s * a.y}; }
+    friend bool operator==(Vec2 a, Vec2 b) { return a.x == b.x && a.y == b.y; }
+    friend bool operator!=(Vec2 a, Vec2 b) { return !(a == b); }
+};
+inline double dot(Vec2 a, Vec2 b) { return a.x * b.x + a.y * b.y; }
+inline double cross(Vec2 a, Vec2 b) { return a.x * b.y - a.y * b.x; }
+inline double norm2(Vec2 a) { return dot(a, a); }
+inline double norm(Vec2 a) { return std::sqrt(dot(a, a)); }
+/// Perpendicular (rotated by +90 degrees in the y-down frame: (x, y) -> (-y, x)).
+inline Vec2 perp(Vec2 a) { return {-a.y, a.x}; }
+
+/// 2x3 affine map: (x, y) -> (a*x + b*y + c, d*x + e*y + f).
+struct Affine2 {
+    double a = 1, b = 0, c = 0, d = 0, e = 1, f = 0;
+    Vec2 operator()(Vec2 p) const { return {a * p.x + b * p.y + c, d * p.x + e * p.y + f}; }
+    /// Inverse map (requires a non-singular linear part).
+    Affine2 inverse() const {
+        const double det = a * e - b * d;
+        Affine2 r;
+        r.a = e / det;
+        r.b = -b / det;
+        r.d = -d / det;
+        r.e = a / det;
+        r.c = -(r.a * c + r.b * f);
+        r.f = -(r.d * c + r.e * f);
+        return r;
+    }
+};
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_GEOMETRY_HPP
 // #include "image.hpp" (amalgamated)
-// #include "sample.hpp" (amalgamated)
+// #include "detail/bilinear.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+
+// #include "detail/macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -1375,873 +1316,9 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
 }
 
 CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_TRANSFORM_HPP
-// #include "maxflow.hpp" (amalgamated)
-// camo - max-flow / min-cut (Boykov-Kolmogorov search trees) for swap moves and seams.
-// SPDX-License-Identifier: MIT
-//
-// MaxFlow<Cap> computes a maximum s-t flow and a minimum cut of a directed graph with the
-// augmenting-path algorithm of Boykov and Kolmogorov ("An Experimental Comparison of
-// Min-Cut/Max-Flow Algorithms for Energy Minimization in Vision", PAMI 2004): two search trees
-// (one rooted at the source, one at the sink) grow until they touch, the path found is
-// augmented, and the tree nodes cut off by saturated arcs (orphans) are re-adopted or freed.
-// The trees are kept between augmentations, which makes it fast on the short-path graphs of
-// vision (grids, swap moves).
-//
-// Storage is contiguous: one vector of nodes and one vector of arcs, each edge stored as two
-// arcs (2k, 2k+1) that are each other's reverse; per-node arc lists are linked through arc
-// indices, so adding nodes and edges never allocates per node, and clear() keeps the memory.
-//
-// Errors. add_node / add_tweights / add_edge return nothing (they sit in hot loops); a bad
-// call (node id out of range, a negative / NaN / infinite capacity, a total capacity that
-// would overflow Cap) is ignored and recorded: status() returns the first such failure, later
-// calls are still validated but do not replace it, and solve() then reports that Status through
-// the error scheme (throws camo::Error, or returns it inside Expected under CAMO_NOEXCEPTION).
-// clear() resets the status.
-//
-// Floating-point capacities: an arc is saturated when its residual is <= 0 and usable when it
-// is > 0. Every augmentation pushes the exact bottleneck, so the bottleneck arc becomes exactly
-// 0 and no residual ever becomes negative: there is no epsilon and no drift into endless tiny
-// augmentations. The returned flow is the sum of the pushed amounts (it can differ from the
-// cut capacity recomputed from the inputs by rounding).
-#ifndef CAMO_MAXFLOW_HPP
-#define CAMO_MAXFLOW_HPP
-
-// #include "error.hpp" (amalgamated)
-
-#include <cstddef>
-#include <limits>
-#include <type_traits>
-#include <vector>
-
-CAMO_NAMESPACE_BEGIN
-
-/// Max-flow / min-cut on a graph with terminal links. Cap is the capacity type: int,
-/// long long, float or double. The caller keeps the total of all capacities it adds within
-/// std::numeric_limits<Cap>::max() (checked: a call that would exceed it is recorded as an
-/// Errc::limit_exceeded error), which guarantees that no flow or residual value overflows.
-///
-/// Typical use:
-///   camo::MaxFlow<double> g(n, m);
-///   g.add_tweights(i, cost_if_sink_side, cost_if_source_side);
-///   g.add_edge(i, j, cost_if_i_source_j_sink, cost_if_j_source_i_sink);
-///   double cut = g.solve();      // Expected<double>
-///   bool s = g.on_source_side(i);
-///
-/// add_tweights / add_edge may also be called after solve(): the next solve() continues from
-/// the residual graph and returns the total maximum flow of the enlarged graph.
-template <class Cap>
-class MaxFlow {
-    static_assert(std::is_arithmetic<Cap>::value && std::is_signed<Cap>::value,
-                  "MaxFlow<Cap>: Cap must be a signed arithmetic type (int, long long, float, double)");
-
-public:
-    /// Creates `nodes` nodes (ids 0..nodes-1) and reserves room for `edges_hint` edges.
-    explicit MaxFlow(int nodes = 0, int edges_hint = 0) {
-        reserve(nodes, edges_hint);
-        if (nodes != 0) add_node(nodes);
-    }
-
-    /// Reserves memory for `nodes` nodes and `edges` edges in total (negative values ignored).
-    void reserve(int nodes, int edges) {
-        if (nodes > 0) nodes_.reserve(std::size_t(nodes));
-        if (edges > 0) arcs_.reserve(2 * std::size_t(edges));
-    }
-
-    /// Adds `n` >= 0 nodes with no links; returns the id of the first one (the node count
-    /// before the call). A negative `n` or a count beyond int is recorded as an error.
-    int add_node(int n = 1) {
-        const int first = node_count();
-        if (n < 0) {
-            record(detail::error(Errc::invalid_argument, "MaxFlow::add_node: n = ", n,
-                                 " is not allowed: must be >= 0"));
-            return first;
-        }
-        if (n > std::numeric_limits<int>::max() - first) {
-            record(detail::error(Errc::limit_exceeded, "MaxFlow::add_node: n = ", n, " is not allowed: ", first,
-                                 " nodes exist and the total must fit in int"));
-            return first;
-        }
-        nodes_.resize(nodes_.size() + std::size_t(n));
-        return first;
-    }
-
-    /// Adds capacity `cap_source` to the link source -> i and `cap_sink` to the link i -> sink
-    /// (both >= 0). Repeated calls accumulate. Only the difference is kept as one residual
-    /// terminal link; the common part min(source, sink) is flow that every cut pays and goes
-    /// straight into the flow value.
-    void add_tweights(int i, Cap cap_source, Cap cap_sink) {
-        if (!check_node("MaxFlow::add_tweights", "i", i) || !check_cap("MaxFlow::add_tweights", "cap_source", cap_source) ||
-            !check_cap("MaxFlow::add_tweights", "cap_sink", cap_sink) ||
-            !check_total("MaxFlow::add_tweights", cap_source, cap_sink))
-            return;
-        Node& nd = nodes_[std::size_t(i)];
-        if (nd.tr > 0) {
-            cap_source += nd.tr;
-        } else {
-            cap_sink -= nd.tr;
-        }
-        flow_ += cap_source < cap_sink ? cap_source : cap_sink;
-        nd.tr = cap_source - cap_sink;
-    }
-
-    /// Adds the edge pair i -> j (capacity cap_ij) and j -> i (capacity cap_ji), both >= 0.
-    /// Parallel edges are allowed; a self-loop (i == j) is validated and then ignored, since it
-    /// can carry no s-t flow and no cut separates it.
-    void add_edge(int i, int j, Cap cap_ij, Cap cap_ji) {
-        if (!check_node("MaxFlow::add_edge", "i", i) || !check_node("MaxFlow::add_edge", "j", j) ||
-            !check_cap("MaxFlow::add_edge", "cap_ij", cap_ij) || !check_cap("MaxFlow::add_edge", "cap_ji", cap_ji) ||
-            !check_total("MaxFlow::add_edge", cap_ij, cap_ji))
-            return;
-        if (i == j) return;
-        if (arcs_.size() > std::size_t(std::numeric_limits<int>::max() - 2)) {
-            record(detail::error(Errc::limit_exceeded, "MaxFlow::add_edge: the number of edges must stay below ",
-                                 std::numeric_limits<int>::max() / 2));
-            return;
-        }
-        const int a = int(arcs_.size());
-        Node& ni = nodes_[std::size_t(i)];
-        Node& nj = nodes_[std::size_t(j)];
-        arcs_.push_back(Arc{j, ni.first, cap_ij});
-        arcs_.push_back(Arc{i, nj.first, cap_ji});
-        ni.first = a;
-        nj.first = a + 1;
-    }
-
-    /// Computes the maximum flow (total, including the flow of previous solve() calls and the
-    /// common parts of the terminal links). Fails with the first recorded bad call, if any.
-    Expected<Cap> solve() {
-        if (!status_.ok()) return detail::raise(status_);
-        init_trees();
-        int cur = -1;
-        for (;;) {
-            if (cur < 0 || nodes_[std::size_t(cur)].parent == kNone) {
-                cur = pop_active();
-                if (cur < 0) break;
-            }
-            const int mid = grow(cur);
-            if (mid < 0) {  // cur has no more usable arcs: it stays in its tree as a passive node
-                cur = -1;
-                continue;
-            }
-            ++time_;
-            augment(mid);
-            adopt_orphans();
-        }
-        return flow_;
-    }
-
-    /// After solve(): true if node i is on the source side of the minimum cut. The source side
-    /// is exactly the set of nodes reachable from the source in the residual graph (the
-    /// smallest minimum-cut source set). False for ids out of range.
-    bool on_source_side(int i) const {
-        if (i < 0 || i >= node_count()) return false;
-        const Node& nd = nodes_[std::size_t(i)];
-        return nd.parent != kNone && nd.tree == 0;
-    }
-
-    int node_count() const noexcept { return int(nodes_.size()); }
-    int edge_count() const noexcept { return int(arcs_.size() / 2); }
-    /// The flow computed so far (the value returned by the last solve()).
-    Cap flow() const noexcept { return flow_; }
-    /// Success, or the first bad call made since construction or the last clear().
-    const Status& status() const noexcept { return status_; }
-
-    /// Removes all nodes and edges and resets the flow and the status; keeps the memory.
-    void clear() {
-        nodes_.clear();
-        arcs_.clear();
-        orphans_.clear();
-        flow_ = 0;
-        total_ = 0;
-        time_ = 0;
-        first_active_ = last_active_ = -1;
-        status_ = Status();
-    }
-
-private:
-    static constexpr int kNone = -1;      // parent of a free node
-    static constexpr int kTerminal = -2;  // parent of a tree root (linked to its terminal)
-    static constexpr int kOrphan = -3;    // parent of a node cut off from its tree
-
-    struct Node {
-        int first = -1;     // first outgoing arc (linked through Arc::next), -1 if none
-        int parent = kNone; // arc from this node to its parent in its tree, or kNone/kTerminal/kOrphan
-        int next = -1;      // next node in the active queue; itself if last; -1 if not queued
-        int ts = 0;         // time stamp of the last check that this node leads to its terminal
-        int dist = 0;       // distance to the terminal along the tree (valid when ts is recent)
-        int tree = 0;       // 0: source tree, 1: sink tree (meaningful when parent != kNone)
-        Cap tr = 0;         // residual terminal link: > 0 from the source, < 0 to the sink
-    };
-    struct Arc {
-        int head;  // node the arc points to
-        int next;  // next arc out of the same tail node, -1 if none
-        Cap r;     // residual capacity
-    };
-
-    void record(Status s) {
-        if (status_.ok()) status_ = std::move(s);
-    }
-    bool check_node(const char* fn, const char* name, int i) {
-        if (i >= 0 && i < node_count()) return true;
-        return bad_node(fn, name, i);
-    }
-    bool bad_node(const char* fn, const char* name, int i) {
-        record(detail::error(Errc::out_of_bounds, fn, ": ", name, " = ", i, " is not allowed: must be a node id in [0, ",
-                             node_count(), ")"));
-        return false;
-    }
-    // (the checks are small enough to inline into the hot loops; the messages are built apart)
-    bool check_cap(const char* fn, const char* name, Cap v) {
-        // Written so that NaN fails too.
-        if (v >= Cap(0) && v <= std::numeric_limits<Cap>::max()) return true;
-        return bad_cap(fn, name, v);
-    }
-    bool check_total(const char* fn, Cap a, Cap b) {
-        const Cap room = std::numeric_limits<Cap>::max() - total_;
-        if (a <= room && b <= room - a) {
-            total_ += a;
-            total_ += b;
-            return true;
-        }
-        return bad_total(fn);
-    }
-    bool bad_cap(const char* fn, const char* name, Cap v) {
-        record(detail::error(Errc::invalid_argument, fn, ": ", name, " = ", v,
-                             " is not allowed: must be a finite capacity >= 0"));
-        return false;
-    }
-    bool bad_total(const char* fn) {
-        record(detail::error(Errc::limit_exceeded, fn,
-                             ": the total of all capacities added would exceed the largest value of the capacity "
-                             "type (",
-                             std::numeric_limits<Cap>::max(), "); use a wider Cap or smaller capacities"));
-        return false;
-    }
-
-    void activate(int i) {
-        Node& nd = nodes_[std::size_t(i)];
-        if (nd.next >= 0) return;
-        nd.next = i;
-        if (last_active_ >= 0) {
-            nodes_[std::size_t(last_active_)].next = i;
-        } else {
-            first_active_ = i;
-        }
-        last_active_ = i;
-    }
-    // Next queued node that still belongs to a tree, or -1.
-    int pop_active() {
-        while (first_active_ >= 0) {
-            const int i = first_active_;
-            Node& nd = nodes_[std::size_t(i)];
-            if (nd.next == i) {
-                first_active_ = last_active_ = -1;
-            } else {
-                first_active_ = nd.next;
-            }
-            nd.next = -1;
-            if (nd.parent != kNone) return i;
-        }
-        return -1;
-    }
-
-    void init_trees() {
-        first_active_ = last_active_ = -1;
-        orphans_.clear();
-        time_ = 0;
-        for (std::size_t k = 0; k < nodes_.size(); ++k) {
-            Node& nd = nodes_[k];
-            nd.next = -1;
-            nd.ts = 0;
-            nd.dist = 1;
-            if (nd.tr > 0) {
-                nd.tree = 0;
-                nd.parent = kTerminal;
-                activate(int(k));
-            } else if (nd.tr < 0) {
-                nd.tree = 1;
-                nd.parent = kTerminal;
-                activate(int(k));
-            } else {
-                nd.parent = kNone;
-            }
-        }
-    }
-
-    // Grows the tree of active node i over its arcs with residual capacity. Returns the arc
-    // from a source-tree node to a sink-tree node where the trees touch, or -1.
-    int grow(int i) {
-        Node& ni = nodes_[std::size_t(i)];
-        const bool src = ni.tree == 0;
-        for (int a = ni.first; a >= 0; a = arcs_[std::size_t(a)].next) {
-            // Residual in the direction the tree grows: i -> j (source tree), j -> i (sink tree).
-            if (arcs_[std::size_t(src ? a : (a ^ 1))].r <= 0) continue;
-            const int j = arcs_[std::size_t(a)].head;
-            Node& nj = nodes_[std::size_t(j)];
-            if (nj.parent == kNone) {
-                nj.tree = ni.tree;
-                nj.parent = a ^ 1;
-                nj.ts = ni.ts;
-                nj.dist = ni.dist + 1;
-                activate(j);
-            } else if (nj.tree != ni.tree) {
-                return src ? a : (a ^ 1);
-            } else if (nj.ts <= ni.ts && nj.dist > ni.dist) {
-                // Heuristic of the paper: re-hang j under i when that shortens its path.
-                nj.parent = a ^ 1;
-                nj.ts = ni.ts;
-                nj.dist = ni.dist + 1;
-            }
-        }
-        return -1;
-    }
-
-    void make_orphan(int i) {
-        nodes_[std::size_t(i)].parent = kOrphan;
-        orphans_.push_back(i);
-    }
-
-    // Pushes the bottleneck flow along source -> ... -> tail(mid) -> head(mid) -> ... -> sink and
-    // turns the nodes below saturated tree arcs into orphans.
-    void augment(int mid) {
-        const int s_end = arcs_[std::size_t(mid ^ 1)].head;
-        const int t_end = arcs_[std::size_t(mid)].head;
-        Cap b = arcs_[std::size_t(mid)].r;
-        int i = s_end;
-        for (int p = nodes_[std::size_t(i)].parent; p != kTerminal; p = nodes_[std::size_t(i)].parent) {
-            const Cap r = arcs_[std::size_t(p ^ 1)].r;  // parent -> i
-            if (r < b) b = r;
-            i = arcs_[std::size_t(p)].head;
-        }
-        if (nodes_[std::size_t(i)].tr < b) b = nodes_[std::size_t(i)].tr;
-        i = t_end;
-        for (int p = nodes_[std::size_t(i)].parent; p != kTerminal; p = nodes_[std::size_t(i)].parent) {
-            const Cap r = arcs_[std::size_t(p)].r;  // i -> parent
-            if (r < b) b = r;
-            i = arcs_[std::size_t(p)].head;
-        }
-        if (-nodes_[std::size_t(i)].tr < b) b = -nodes_[std::size_t(i)].tr;
-
-        arcs_[std::size_t(mid)].r -= b;
-        arcs_[std::size_t(mid ^ 1)].r += b;
-        i = s_end;
-        for (;;) {
-            Node& nd = nodes_[std::size_t(i)];
-            const int p = nd.parent;
-            if (p == kTerminal) {
-                nd.tr -= b;
-                if (nd.tr <= 0) {
-                    nd.tr = 0;
-                    make_orphan(i);
-                }
-                break;
-            }
-            arcs_[std::size_t(p)].r += b;
-            Cap& r = arcs_[std::size_t(p ^ 1)].r;
-            r -= b;
-            const int up = arcs_[std::size_t(p)].head;
-            if (r <= 0) make_orphan(i);
-            i = up;
-        }
-        i = t_end;
-        for (;;) {
-            Node& nd = nodes_[std::size_t(i)];
-            const int p = nd.parent;
-            if (p == kTerminal) {
-                nd.tr += b;
-                if (nd.tr >= 0) {
-                    nd.tr = 0;
-                    make_orphan(i);
-                }
-                break;
-            }
-            arcs_[std::size_t(p ^ 1)].r += b;
-            Cap& r = arcs_[std::size_t(p)].r;
-            r -= b;
-            const int up = arcs_[std::size_t(p)].head;
-            if (r <= 0) make_orphan(i);
-            i = up;
-        }
-        flow_ += b;
-    }
-
-    void adopt_orphans() {
-        for (std::size_t k = 0; k < orphans_.size(); ++k) adopt(orphans_[k]);
-        orphans_.clear();
-    }
-
-    // Finds orphan i a new parent in its own tree (a neighbour with residual towards i, itself
-    // connected to the terminal), preferring the shortest path; if none, frees i and makes its
-    // children orphans.
-    void adopt(int i) {
-        const int tree = nodes_[std::size_t(i)].tree;
-        const bool src = tree == 0;
-        const int first = nodes_[std::size_t(i)].first;
-        int best_arc = -1;
-        int best_d = std::numeric_limits<int>::max();
-        for (int a = first; a >= 0; a = arcs_[std::size_t(a)].next) {
-            if (arcs_[std::size_t(src ? (a ^ 1) : a)].r <= 0) continue;
-            const int j = arcs_[std::size_t(a)].head;
-            const Node& nj = nodes_[std::size_t(j)];
-            if (nj.parent == kNone || nj.tree != tree) continue;
-            // Walk up from j to a terminal, a node checked in this round, or an orphan.
-            int d = 0;
-            int k = j;
-            bool rooted = false;
-            for (;;) {
-                Node& nk = nodes_[std::size_t(k)];
-                if (nk.ts == time_) {
-                    d += nk.dist;
-                    rooted = true;
-                    break;
-                }
-                const int p = nk.parent;
-                ++d;
-                if (p == kTerminal) {
-                    nk.ts = time_;
-                    nk.dist = 1;
-                    rooted = true;
-                    break;
-                }
-                if (p < 0) break;  // orphan (free nodes never occur on a tree path)
-                k = arcs_[std::size_t(p)].head;
-            }
-            if (!rooted) continue;
-            if (d < best_d) {
-                best_d = d;
-                best_arc = a;
-            }
-            // Stamp the path so that later walks in this round stop early.
-            for (k = j; nodes_[std::size_t(k)].ts != time_; k = arcs_[std::size_t(nodes_[std::size_t(k)].parent)].head) {
-                nodes_[std::size_t(k)].ts = time_;
-                nodes_[std::size_t(k)].dist = d--;
-            }
-        }
-        Node& ni = nodes_[std::size_t(i)];
-        if (best_arc >= 0) {
-            ni.parent = best_arc;
-            ni.ts = time_;
-            ni.dist = best_d + 1;
-            return;
-        }
-        for (int a = first; a >= 0; a = arcs_[std::size_t(a)].next) {
-            const int j = arcs_[std::size_t(a)].head;
-            Node& nj = nodes_[std::size_t(j)];
-            if (nj.parent == kNone || nj.tree != tree) continue;
-            if (arcs_[std::size_t(src ? (a ^ 1) : a)].r > 0) activate(j);  // j may grow into i later
-            if (nj.parent >= 0 && arcs_[std::size_t(nj.parent)].head == i) make_orphan(j);
-        }
-        ni.parent = kNone;
-    }
-
-    std::vector<Node> nodes_;
-    std::vector<Arc> arcs_;
-    std::vector<int> orphans_;
-    Cap flow_ = 0;
-    Cap total_ = 0;
-    int time_ = 0;
-    int first_active_ = -1;
-    int last_active_ = -1;
-    Status status_;
-};
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_MAXFLOW_HPP
-// #include "labeling.hpp" (amalgamated)
-// camo - multi-label optimisation of the luminance assignment: alpha-beta swap and exact solver.
-// SPDX-License-Identifier: MIT
-#ifndef CAMO_LABELING_HPP
-#define CAMO_LABELING_HPP
-
-// #include "error.hpp" (amalgamated)
-// #include "maxflow.hpp" (amalgamated)
-// #include "progress.hpp" (amalgamated)
-
-#include <cmath>
-#include <cstddef>
-#include <limits>
-#include <vector>
-
-CAMO_NAMESPACE_BEGIN
-
-/// A labeling problem of the form of the paper's equation (3):
-///   E(x) = sum_i unary[i * L + x_i] + sum_(a,b,w,d) w * ((labels[x_a] - labels[x_b]) - d)^2
-/// over assignments x_i in [0, L) of `num_nodes` nodes, L = labels.size().
-struct LabelingProblem {
-    std::vector<double> labels;  ///< label values (background luminances), size L
-    int num_nodes = 0;
-    std::vector<double> unary;  ///< num_nodes * L costs, unary[i * L + l]
-    struct Edge {
-        int a = 0, b = 0;
-        double w = 0;  ///< weight >= 0
-        double d = 0;  ///< target difference labels[x_a] - labels[x_b]
-    };
-    std::vector<Edge> edges;
-};
-
-/// The energy of an assignment (one label index per node).
-inline double labeling_energy(const LabelingProblem& p, const std::vector<int>& x) {
-    const std::size_t L = p.labels.size();
-    double e = 0;
-    for (int i = 0; i < p.num_nodes; ++i) e += p.unary[std::size_t(i) * L + std::size_t(x[std::size_t(i)])];
-    for (const auto& ed : p.edges) {
-        const double t = (p.labels[std::size_t(x[std::size_t(ed.a)])] - p.labels[std::size_t(x[std::size_t(ed.b)])]) - ed.d;
-        e += ed.w * t * t;
-    }
-    return e;
-}
-
-/// Options of alpha_beta_swap().
-struct SwapOptions {
-    /// Upper limit on the number of sweeps (one sweep tries every label pair once); >= 0.
-    int max_sweeps = 100;
-    /// Starting assignment (num_nodes labels in [0, L)); empty: each node's unary argmin
-    /// (lowest label index on ties).
-    std::vector<int> initial;
-    /// Called as ("labeling", fraction) before every sweep and once at the end; returning
-    /// false cancels (Errc::cancelled).
-    ProgressFn progress;
-};
-
-/// An assignment and its energy.
-struct LabelingResult {
-    std::vector<int> label;    ///< one label index per node
-    double energy = 0;         ///< labeling_energy(problem, label)
-    int sweeps = 0;            ///< sweeps run (the last one made no improvement unless max_sweeps stopped it)
-    int moves_accepted = 0;    ///< swap moves that lowered the energy
-    double initial_energy = 0; ///< energy of the starting assignment
-};
-
-/// Checks that a problem is well formed: at least one label, finite label values,
-/// num_nodes >= 0, unary of size num_nodes * L with finite values, edge endpoints in
-/// [0, num_nodes), finite weights >= 0 and finite targets d, and an energy that cannot overflow.
-/// Returns the first violation (it does not throw: it is a query). alpha_beta_swap() and
-/// solve_exact() call it and report its failure through the error scheme.
-inline Status validate(const LabelingProblem& p) {
-    using detail::error;
-    const std::size_t L = p.labels.size();
-    if (L < 1) return error(Errc::invalid_argument, "problem.labels.size() = 0 is not allowed: must be >= 1");
-    if (L > std::size_t(std::numeric_limits<int>::max()))
-        return error(Errc::limit_exceeded, "problem.labels.size() = ", double(L), " is not allowed: must fit in int");
-    double lmin = p.labels[0], lmax = p.labels[0];
-    for (std::size_t l = 0; l < L; ++l) {
-        const double v = p.labels[l];
-        if (!std::isfinite(v))
-            return error(Errc::invalid_argument, "problem.labels[", l, "] = ", v, " is not allowed: must be finite");
-        if (v < lmin) lmin = v;
-        if (v > lmax) lmax = v;
-    }
-    if (p.num_nodes < 0)
-        return error(Errc::invalid_argument, "problem.num_nodes = ", p.num_nodes, " is not allowed: must be >= 0");
-    const std::size_t n = std::size_t(p.num_nodes);
-    if (n != 0 && L > std::numeric_limits<std::size_t>::max() / n)
-        return error(Errc::limit_exceeded, "problem.num_nodes * labels.size() overflows size_t");
-    if (p.unary.size() != n * L)
-        return error(Errc::size_mismatch, "problem.unary.size() = ", double(p.unary.size()),
-                     " is not allowed: must be num_nodes * labels.size() = ", double(n * L));
-    const double huge = std::numeric_limits<double>::max();
-    double bound = 0;  // sum over terms of the largest magnitude each can take
-    for (std::size_t i = 0; i < n; ++i) {
-        double m = 0;
-        for (std::size_t l = 0; l < L; ++l) {
-            const double v = p.unary[i * L + l];
-            if (!std::isfinite(v))
-                return error(Errc::invalid_argument, "problem.unary[", double(i * L + l), "] = ", v,
-                             " is not allowed: must be finite");
-            if (std::fabs(v) > m) m = std::fabs(v);
-        }
-        bound += m;
-    }
-    const double range = lmax - lmin;
-    for (std::size_t k = 0; k < p.edges.size(); ++k) {
-        const auto& e = p.edges[k];
-        if (e.a < 0 || e.a >= p.num_nodes)
-            return error(Errc::out_of_bounds, "problem.edges[", double(k), "].a = ", e.a,
-                         " is not allowed: must be a node id in [0, ", p.num_nodes, ")");
-        if (e.b < 0 || e.b >= p.num_nodes)
-            return error(Errc::out_of_bounds, "problem.edges[", double(k), "].b = ", e.b,
-                         " is not allowed: must be a node id in [0, ", p.num_nodes, ")");
-        if (!(e.w >= 0) || !std::isfinite(e.w))
-            return error(Errc::invalid_argument, "problem.edges[", double(k), "].w = ", e.w,
-                         " is not allowed: must be a finite weight >= 0");
-        if (!std::isfinite(e.d))
-            return error(Errc::invalid_argument, "problem.edges[", double(k), "].d = ", e.d,
-                         " is not allowed: must be finite");
-        const double t = range + std::fabs(e.d);
-        bound += e.w * t * t;
-    }
-    if (!std::isfinite(range) || !(bound <= huge))
-        return error(Errc::limit_exceeded,
-                     "problem: the energy can overflow (the sum of the largest possible unary and pairwise terms is "
-                     "not a finite double); scale the costs down");
-    return Status();
-}
-
-namespace detail {
-
-// Unary argmin per node, lowest index on ties.
-inline std::vector<int> unary_argmin(const LabelingProblem& p) {
-    const std::size_t L = p.labels.size();
-    std::vector<int> x(std::size_t(p.num_nodes), 0);
-    for (std::size_t i = 0; i < x.size(); ++i) {
-        const double* u = &p.unary[i * L];
-        int best = 0;
-        for (std::size_t l = 1; l < L; ++l)
-            if (u[l] < u[std::size_t(best)]) best = int(l);
-        x[i] = best;
-    }
-    return x;
-}
-
-}  // namespace detail
-
-/// Minimises the energy of `problem` (paper eq. 3) by alpha-beta swap moves (Boykov, Veksler,
-/// Zabih 2001). A move for labels alpha < beta lets every node labelled alpha or beta take
-/// either of the two; the best such move is an exact binary min-cut (MaxFlow<double>, the
-/// Kolmogorov-Zabih construction), since the pairwise term w*((la-lb)-d)^2 is submodular for
-/// two labels: V(a,a)+V(b,b) = 2wd^2 <= V(a,b)+V(b,a) = 2wd^2 + 2w(la-lb)^2. A move is kept only
-/// if it lowers the energy by more than 1e-12 relative. Sweeps go over the pairs (0,1), (0,2),
-/// ..., (L-2,L-1) in this order until a sweep improves nothing or max_sweeps is reached.
-/// Deterministic. The result is a local minimum: no single swap move lowers its energy.
-inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, const SwapOptions& options = {}) {
-    CAMO_TRY(validate(problem));
-    if (options.max_sweeps < 0)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.max_sweeps = ", options.max_sweeps,
-                                           " is not allowed: must be >= 0"));
-    const int L = int(problem.labels.size());
-    const int n = problem.num_nodes;
-    if (!options.initial.empty()) {
-        if (options.initial.size() != std::size_t(n))
-            return detail::raise(detail::error(Errc::size_mismatch, "options.initial.size() = ",
-                                               double(options.initial.size()),
-                                               " is not allowed: must be 0 or problem.num_nodes = ", n));
-        for (std::size_t i = 0; i < options.initial.size(); ++i)
-            if (options.initial[i] < 0 || options.initial[i] >= L)
-                return detail::raise(detail::error(Errc::invalid_argument, "options.initial[", double(i),
-                                                   "] = ", options.initial[i], " is not allowed: must be a label in [0, ",
-                                                   L, ")"));
-    }
-    detail::Progress progress(&options.progress);
-
-    LabelingResult res;
-    res.label = options.initial.empty() ? detail::unary_argmin(problem) : options.initial;
-    std::vector<int>& x = res.label;
-    double energy = labeling_energy(problem, x);
-    res.initial_energy = energy;
-
-    const std::size_t Ls = std::size_t(L);
-    const std::vector<double>& lv = problem.labels;
-    MaxFlow<double> g;
-    g.reserve(n, int(problem.edges.size() < (std::size_t(1) << 24) ? problem.edges.size() : (std::size_t(1) << 24)));
-    std::vector<int> loc(std::size_t(n), -1);  // local id in the current move, -1 if not in it
-    std::vector<int> act;                       // nodes of the current move
-    std::vector<double> du;                     // cost(beta) - cost(alpha) per move node
-    std::vector<int> saved;                     // labels before the move, to undo it
-    act.reserve(std::size_t(n));
-    du.reserve(std::size_t(n));
-    saved.reserve(std::size_t(n));
-
-    for (int sweep = 0; sweep < options.max_sweeps; ++sweep) {
-        CAMO_TRY(progress.report("labeling", double(sweep) / double(options.max_sweeps)));
-        ++res.sweeps;
-        bool improved = false;
-        for (int alpha = 0; alpha + 1 < L; ++alpha) {
-            for (int beta = alpha + 1; beta < L; ++beta) {
-                act.clear();
-                for (int i = 0; i < n; ++i) {
-                    const int xi = x[std::size_t(i)];
-                    if (xi == alpha || xi == beta) {
-                        loc[std::size_t(i)] = int(act.size());
-                        act.push_back(i);
-                    } else {
-                        loc[std::size_t(i)] = -1;
-                    }
-                }
-                if (act.empty()) continue;
-                const int m = int(act.size());
-                du.resize(act.size());
-                for (std::size_t k = 0; k < act.size(); ++k) {
-                    const double* u = &problem.unary[std::size_t(act[k]) * Ls];
-                    du[k] = u[beta] - u[alpha];
-                }
-                // Binary variable y: 0 = alpha (source side), 1 = beta (sink side).
-                const double la = lv[std::size_t(alpha)], lb = lv[std::size_t(beta)];
-                const double delta = la - lb;
-                g.clear();
-                g.add_node(m);
-                for (const auto& e : problem.edges) {
-                    if (e.w == 0 || e.a == e.b) continue;  // zero term / constant term
-                    const int ka = loc[std::size_t(e.a)], kb = loc[std::size_t(e.b)];
-                    if (ka < 0 && kb < 0) continue;
-                    if (ka >= 0 && kb >= 0) {
-                        // V(y_a, y_b) = A + (C-A) y_a + (D-C) y_b + (B+C-A-D)(1-y_a) y_b with
-                        // A = V(al,al) = D = V(be,be) = w d^2, B = V(al,be), C = V(be,al).
-                        const double A = e.w * e.d * e.d;
-                        const double tc = -delta - e.d;
-                        const double C = e.w * tc * tc;
-                        du[std::size_t(ka)] += C - A;
-                        du[std::size_t(kb)] += A - C;
-                        const double cap = 2.0 * e.w * delta * delta;  // B + C - A - D, exactly >= 0
-                        if (cap > 0) g.add_edge(ka, kb, cap, 0.0);
-                    } else if (ka >= 0) {
-                        const double lo = lv[std::size_t(x[std::size_t(e.b)])];
-                        const double t1 = lb - lo - e.d, t0 = la - lo - e.d;
-                        du[std::size_t(ka)] += e.w * t1 * t1 - e.w * t0 * t0;
-                    } else {
-                        const double lo = lv[std::size_t(x[std::size_t(e.a)])];
-                        const double t1 = lo - lb - e.d, t0 = lo - la - e.d;
-                        du[std::size_t(kb)] += e.w * t1 * t1 - e.w * t0 * t0;
-                    }
-                }
-                // Cost of y = 1 on the source link (cut when the node is on the sink side),
-                // cost of y = 0 on the sink link.
-                for (int k = 0; k < m; ++k) {
-                    const double v = du[std::size_t(k)];
-                    if (v > 0) {
-                        g.add_tweights(k, v, 0.0);
-                    } else if (v < 0) {
-                        g.add_tweights(k, 0.0, -v);
-                    }
-                }
-                auto flow = g.solve();
-                if (!flow.ok()) return detail::raise(flow.status());
-                saved.clear();
-                bool changed = false;
-                for (int k = 0; k < m; ++k) {
-                    const std::size_t i = std::size_t(act[std::size_t(k)]);
-                    saved.push_back(x[i]);
-                    const int nl = g.on_source_side(k) ? alpha : beta;
-                    if (nl != x[i]) changed = true;
-                    x[i] = nl;
-                }
-                if (!changed) continue;
-                const double e_new = labeling_energy(problem, x);
-                if (e_new < energy - 1e-12 * std::fabs(energy)) {
-                    energy = e_new;
-                    ++res.moves_accepted;
-                    improved = true;
-                } else {
-                    for (int k = 0; k < m; ++k) x[std::size_t(act[std::size_t(k)])] = saved[std::size_t(k)];
-                }
-            }
-        }
-        if (!improved) break;
-    }
-    CAMO_TRY(progress.report("labeling", 1.0));
-    res.energy = energy;
-    return res;
-}
-
-/// The exact minimum of `problem` by depth-first branch and bound over all L^num_nodes
-/// assignments (bound: partial energy plus the smallest unary of each unassigned node, valid
-/// since the pairwise terms are >= 0). Fails with Errc::limit_exceeded when L^num_nodes >
-/// max_states. Among assignments of equal energy the lexicographically first is returned;
-/// optimal up to floating-point rounding of the sums. sweeps and moves_accepted are 0,
-/// initial_energy equals energy.
-inline Expected<LabelingResult> solve_exact(const LabelingProblem& problem,
-                                            std::size_t max_states = std::size_t(1) << 22) {
-    CAMO_TRY(validate(problem));
-    const std::size_t L = problem.labels.size();
-    const std::size_t n = std::size_t(problem.num_nodes);
-    {
-        std::size_t states = 1;
-        for (std::size_t i = 0; i < n && L > 1; ++i) {
-            if (states > max_states / L) {
-                return detail::raise(detail::error(Errc::limit_exceeded, "solve_exact: labels^num_nodes = ", double(L),
-                                                   "^", double(n), " states exceeds max_states = ", double(max_states),
-                                                   "; use alpha_beta_swap() or raise max_states"));
-            }
-            states *= L;
-        }
-        if (states > max_states)
-            return detail::raise(detail::error(Errc::limit_exceeded, "solve_exact: labels^num_nodes = ", double(L), "^",
-                                               double(n), " states exceeds max_states = ", double(max_states),
-                                               "; use alpha_beta_swap() or raise max_states"));
-    }
-    LabelingResult res;
-    if (n == 0 || L == 1) {
-        res.label.assign(n, 0);
-        res.energy = res.initial_energy = labeling_energy(problem, res.label);
-        return res;
-    }
-    // Edges grouped by their later endpoint (in node order); self-edges are a constant.
-    struct Back {
-        int other;
-        int later_is_a;
-        double w, d;
-    };
-    double constant = 0;
-    std::vector<std::size_t> start(n + 1, 0);
-    for (const auto& e : problem.edges) {
-        if (e.a == e.b) {
-            constant += e.w * e.d * e.d;
-        } else {
-            ++start[std::size_t(e.a > e.b ? e.a : e.b) + 1];
-        }
-    }
-    for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
-    std::vector<Back> back(start[n]);
-    {
-        std::vector<std::size_t> fill(start.begin(), start.end() - 1);
-        for (const auto& e : problem.edges) {
-            if (e.a == e.b) continue;
-            const bool a_later = e.a > e.b;
-            const std::size_t k = std::size_t(a_later ? e.a : e.b);
-            back[fill[k]++] = Back{a_later ? e.b : e.a, a_later ? 1 : 0, e.w, e.d};
-        }
-    }
-    // suffix[k] = sum over nodes j >= k of min_l unary(j, l).
-    std::vector<double> suffix(n + 1, 0.0);
-    for (std::size_t k = n; k-- > 0;) {
-        const double* u = &problem.unary[k * L];
-        double m = u[0];
-        for (std::size_t l = 1; l < L; ++l)
-            if (u[l] < m) m = u[l];
-        suffix[k] = suffix[k + 1] + m;
-    }
-    const std::vector<double>& lv = problem.labels;
-    std::vector<int> x(n, -1);
-    std::vector<double> partial(n + 1, 0.0);
-    std::vector<int> best_x(n, 0);
-    double best = std::numeric_limits<double>::infinity();
-    partial[0] = constant;
-    std::size_t k = 0;
-    for (;;) {
-        if (++x[k] == int(L)) {
-            x[k] = -1;
-            if (k == 0) break;
-            --k;
-            continue;
-        }
-        double e = partial[k] + problem.unary[k * L + std::size_t(x[k])];
-        const double lk = lv[std::size_t(x[k])];
-        for (std::size_t q = start[k]; q < start[k + 1]; ++q) {
-            const Back& b = back[q];
-            const double lo = lv[std::size_t(x[std::size_t(b.other)])];
-            const double t = (b.later_is_a ? lk - lo : lo - lk) - b.d;
-            e += b.w * t * t;
-        }
-        if (e + suffix[k + 1] >= best) continue;
-        if (k + 1 == n) {
-            best = e;
-            best_x = x;
-            continue;
-        }
-        partial[k + 1] = e;
-        ++k;
-    }
-    res.label = std::move(best_x);
-    res.energy = res.initial_energy = labeling_energy(problem, res.label);
-    return res;
-}
-
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_LABELING_HPP
+#endif  // CAMO_PLACEMENT_HPP
 // #include "segment.hpp" (amalgamated)
 // camo - segment: luminance quantization, flood-fill segmentation, speck merging, per-segment
 // statistics, and the boundary contacts between a figure map and a background map.
@@ -2267,7 +1344,7 @@ CAMO_NAMESPACE_END
 
 // #include "error.hpp" (amalgamated)
 // #include "image.hpp" (amalgamated)
-// #include "parallel.hpp" (amalgamated)
+// #include "detail/parallel.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
@@ -2276,17 +1353,14 @@ CAMO_NAMESPACE_END
 #include <cstring>
 #include <functional>
 #include <limits>
+#include <string>
 #include <utility>
 #include <vector>
 
-/// Restrict-qualified pointers let the compilers vectorize the smoothing loops at -O2.
-#ifndef CAMO_RESTRICT
-#if defined(__GNUC__) || defined(__clang__) || defined(_MSC_VER)
-#define CAMO_RESTRICT __restrict
-#else
-#define CAMO_RESTRICT
-#endif
-#endif
+// (CAMO_RESTRICT, from detail/macro_scope.hpp: restrict-qualified pointers let the compilers
+// vectorize the smoothing loops at -O2)
+
+// #include "detail/macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -2521,11 +1595,28 @@ struct SegmentOptions {
     /// 100-400 segments on ~512-pixel-wide photos (fewer on smooth ones, more on grass or bark).
     double min_segment_fraction = 0.00025;
     int min_segment_pixels = 16;
-    /// Optional parallel-for hook (parallel.hpp) for the row checks, the smoothing and the
+    /// Optional parallel-for hook (hooks.hpp) for the row checks, the smoothing and the
     /// per-pixel level codes. The result is the same bytes with or without it.
     ParallelFor parallel;
     Limits limits;  ///< L's size is checked against these (the pipeline gives its Options::limits)
 };
+
+/// Checks the rules of SegmentOptions that do not depend on the inputs: smooth_sigma in
+/// [0, 64], min_segment_fraction in [0, 1], min_segment_pixels >= 0, a valid connectivity.
+/// (`levels` is checked by segment() only when no Quantization is given; `limits` against L.)
+/// Returns the first violation (never raises); a nonempty prefix p names the fields "p.field".
+inline Status check(const SegmentOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    CAMO_DETAIL_CHECK(detail::check_range((p + "smooth_sigma").c_str(), o.smooth_sigma, 0.0, detail::max_smooth_sigma));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "min_segment_fraction").c_str(), o.min_segment_fraction, 0.0, 1.0));
+    if (o.min_segment_pixels < 0)
+        return detail::error(Errc::invalid_argument, p, "min_segment_pixels = ", o.min_segment_pixels,
+                             " is not allowed: must be >= 0");
+    if (o.connectivity != Connectivity::four && o.connectivity != Connectivity::eight)
+        return detail::error(Errc::invalid_argument, p, "connectivity = ", static_cast<int>(o.connectivity),
+                             " is not allowed: must be Connectivity::four or Connectivity::eight");
+    return Status();
+}
 
 struct Segment {
     int level = 0;      ///< quantization level
@@ -2858,72 +1949,97 @@ void merge_specks(std::vector<std::size_t>& size, std::size_t min_px, ForEachEdg
     }
 }
 
-}  // namespace detail
+/// Checks a Quantization given to segment(): 1 to 64 finite values, one threshold fewer, the
+/// thresholds finite and strictly ascending.
+inline Status check_given_quantization(const Quantization& g) {
+    if (g.values.empty() || g.values.size() > static_cast<std::size_t>(max_quant_levels) ||
+        g.thresholds.size() + 1 != g.values.size())
+        return error(Errc::invalid_argument, "given quantization has ", g.values.size(), " values and ",
+                     g.thresholds.size(), " thresholds: must have 1 to 64 values and one threshold fewer");
+    for (std::size_t i = 0; i < g.values.size(); ++i)
+        if (!std::isfinite(g.values[i]))
+            return error(Errc::invalid_argument, "given quantization value[", i, "] = ", num(g.values[i]),
+                         " is not allowed: must be finite");
+    for (std::size_t i = 0; i < g.thresholds.size(); ++i)
+        if (!std::isfinite(g.thresholds[i]) || (i > 0 && !(g.thresholds[i] > g.thresholds[i - 1])))
+            return error(Errc::invalid_argument, "given quantization threshold[", i, "] = ", num(g.thresholds[i]),
+                         " is not allowed: thresholds must be finite and strictly ascending");
+    return Status();
+}
 
-/// Quantizes and segments the L* image over `domain` (nonzero pixels; an empty view means all):
-/// 1. Gaussian pre-smoothing (options.smooth_sigma, domain pixels only);
-/// 2. levels: fitted to the smoothed domain values by fit_quantization, or `given` (used as is,
-///    thresholds and values; options.levels is then ignored);
-/// 3. connected segments of equal level by an iterative flood fill (options.connectivity) over
-///    the horizontal runs of equal level, with an explicit stack;
-/// 4. specks (see SegmentOptions) merged into the neighbour with the longest shared boundary,
-///    smallest first; the merged segment keeps the level of the larger of the two.
-/// Ids are numbered in raster order of each segment's first pixel. Segment::value is the level's
-/// value from the quantization, Segment::mean_L the mean of the unsmoothed L*.
-/// Errors: empty or multi-channel L, domain of another size, a domain without a pixel, levels
-/// outside [2, 64], smooth_sigma outside [0, 64], min_segment_fraction outside [0, 1],
-/// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain.
-inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
-                                      const SegmentOptions& options = {}, const Quantization* given = nullptr) {
-    CAMO_TRY(detail::check_view("L", L, 1u << 1));
-    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
-    CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
-    if (!given) CAMO_TRY(detail::check_levels(options.levels));
-    CAMO_TRY(detail::check_range("smooth_sigma", options.smooth_sigma, 0.0, detail::max_smooth_sigma));
-    CAMO_TRY(detail::check_range("min_segment_fraction", options.min_segment_fraction, 0.0, 1.0));
-    if (options.min_segment_pixels < 0)
-        return detail::raise(detail::error(Errc::invalid_argument, "min_segment_pixels = ", options.min_segment_pixels,
-                                           " is not allowed: must be >= 0"));
-    if (options.connectivity != Connectivity::four && options.connectivity != Connectivity::eight)
-        return detail::raise(detail::error(Errc::invalid_argument, "connectivity = ",
-                                           static_cast<int>(options.connectivity),
-                                           " is not allowed: must be Connectivity::four or Connectivity::eight"));
-    if (given) {
-        const Quantization& g = *given;
-        if (g.values.empty() || g.values.size() > static_cast<std::size_t>(detail::max_quant_levels) ||
-            g.thresholds.size() + 1 != g.values.size())
-            return detail::raise(detail::error(Errc::invalid_argument, "given quantization has ", g.values.size(),
-                                               " values and ", g.thresholds.size(),
-                                               " thresholds: must have 1 to 64 values and one threshold fewer"));
-        for (std::size_t i = 0; i < g.values.size(); ++i)
-            if (!std::isfinite(g.values[i]))
-                return detail::raise(detail::error(Errc::invalid_argument, "given quantization value[", i, "] = ",
-                                                   detail::num(g.values[i]), " is not allowed: must be finite"));
-        for (std::size_t i = 0; i < g.thresholds.size(); ++i)
-            if (!std::isfinite(g.thresholds[i]) || (i > 0 && !(g.thresholds[i] > g.thresholds[i - 1])))
-                return detail::raise(detail::error(Errc::invalid_argument, "given quantization threshold[", i, "] = ",
-                                                   detail::num(g.thresholds[i]),
-                                                   " is not allowed: thresholds must be finite and strictly ascending"));
+/// The first non-finite L* of the domain in raster order (found by segment's row checks).
+struct SegmentBadValue {
+    bool bad = false;
+    int x = 0, y = 0;
+    float v = 0;
+};
+
+/// The engine of segment() over checked arguments, one member per step, called by run() in
+/// this order: row coding (row checks, smoothing, a code per pixel in the label image), the
+/// levels (fitted or given), the runs of equal level, the flood-fill labels over the runs, the
+/// speck merge, the renumbering in raster order and the per-segment statistics. It returns
+/// its errors (never raises). All work is in the domain's bounding box r (local coordinates).
+class Segmenter {
+public:
+    Segmenter(const ConstImageView<float>& L_in, const ConstImageView<std::uint8_t>& domain_in,
+              const SegmentOptions& options_in, const Quantization* given_in)
+        : L(L_in), domain(domain_in), options(options_in), given(given_in), hook(options_in.parallel) {}
+
+    Expected<Segmentation> run() {
+        r = domain_bbox(domain, L.width(), L.height(), count);
+        if (count == 0) return error(Errc::empty_input, "domain has no nonzero pixel: nothing to segment");
+        w = r.w;
+        h = r.h;
+        W = static_cast<std::size_t>(w);
+        full.assign(static_cast<std::size_t>(h), 1);
+        CAMO_DETAIL_ASSIGN(out.labels, Image<std::int32_t>::create(L.width(), L.height(), 1, -1, options.limits));
+        out.domain = r;
+        CAMO_DETAIL_CHECK(code_rows());
+        fit_levels();
+        build_runs();
+        CAMO_DETAIL_CHECK(flood_fill_labels());
+        merge_small_segments();
+        renumber();
+        CAMO_DETAIL_CHECK(statistics());
+        return std::move(out);
     }
-    std::size_t count = 0;
-    const Rect r = detail::domain_bbox(domain, L.width(), L.height(), count);
-    if (count == 0)
-        return detail::raise(detail::error(Errc::empty_input, "domain has no nonzero pixel: nothing to segment"));
-    // Work in the domain's bounding box (local coordinates).
-    const int w = r.w, h = r.h;
-    const std::size_t W = static_cast<std::size_t>(w);
-    auto mrow = [&](int y) -> const std::uint8_t* { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; };
-    auto lrow = [&](int y) -> const float* { return L.row(r.y + y) + r.x; };
+
+private:
+    const ConstImageView<float>& L;
+    const ConstImageView<std::uint8_t>& domain;
+    const SegmentOptions& options;
+    const Quantization* given;
+    const ParallelFor& hook;
+
+    Rect r;                 // the domain's bounding box
+    std::size_t count = 0;  // domain pixels
+    int w = 0, h = 0;       // r's size
+    std::size_t W = 0;
+    Segmentation out;
+    std::vector<char> full;  // full[y]: row y lies in the domain
+    SegmentBadValue bad;     // the first non-finite L* of the domain in raster order
+    QuantHistogram hist;
+    std::vector<std::uint8_t> given_lut;      // level per bin, 254 where a threshold falls inside it
+    std::vector<std::uint8_t> level_of_code;  // fitted levels: level per histogram bin
+    std::vector<Run> runs;                    // runs of equal level, in raster order
+    std::vector<std::uint8_t> run_level;
+    std::vector<std::size_t> row_start;  // runs of row y: [row_start[y], row_start[y + 1])
+    std::size_t nr = 0;                  // runs.size()
+    int ext = 0;                         // 1 with Connectivity::eight (diagonal contacts)
+    std::vector<std::size_t> size;       // pixels per flood-fill segment
+    std::vector<std::uint8_t> seg_level;
+    std::vector<int> parent;        // the speck merge's union-find over the flood-fill segments
+    std::vector<int> root_of_final; // the root of each final id
+    std::size_t ns = 0;             // final segments
+
+    const std::uint8_t* mrow(int y) const { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; }
+    const float* lrow(int y) const { return L.row(r.y + y) + r.x; }
+    std::int32_t* code_row(int y) { return out.labels.row(r.y + y) + r.x; }
+
+    // ---- 1-2. Row coding ----
     // Rows are checked as they are read (before anything is returned): full[y] says the row
     // lies in the domain, a non-finite L* in the domain is an error.
-    std::vector<char> full(static_cast<std::size_t>(h), 1);
-    struct BadValue {
-        bool bad = false;
-        int x = 0, y = 0;
-        float v = 0;
-    };
-    BadValue bad;  // the first non-finite L* of the domain in raster order
-    auto check_row = [&](int y, BadValue& first) {
+    void check_row(int y, SegmentBadValue& first) {
         const std::uint8_t* mr = mrow(y);
         const float* lr = lrow(y);
         bool f = true, finite = true;
@@ -2946,62 +2062,48 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                     break;
                 }
         }
-    };
-    Segmentation out;
-    {
-        auto lab = Image<std::int32_t>::create(L.width(), L.height(), 1, -1, options.limits);
-        if (!lab.ok()) return detail::raise(lab.status());
-        out.labels = std::move(lab).value();
     }
-    out.domain = r;
-
-    // 1-2. Smoothed values, streamed into a code per pixel, kept in the output label image (no
-    // extra buffer): the histogram bin when the levels are fitted (every value of a bin falls
-    // into the same fitted level), the level when they are given; -1 outside the domain.
-    auto code_row = [&](int y) { return out.labels.row(r.y + y) + r.x; };
-    detail::QuantHistogram hist;
-    std::vector<std::uint8_t> given_lut;  // level per bin, 254 where a threshold falls inside it
-    if (given) {
-        given_lut.assign(static_cast<std::size_t>(detail::quant_bins), 0);
+    void build_given_lut() {
+        given_lut.assign(static_cast<std::size_t>(quant_bins), 0);
         for (std::size_t b = 0; b < given_lut.size(); ++b) {
             unsigned below = 0;
             bool inside = false;
             for (float t : given->thresholds) {
-                const std::size_t tb = static_cast<std::size_t>(detail::quant_bin(t));
+                const std::size_t tb = static_cast<std::size_t>(quant_bin(t));
                 below += tb < b;
                 inside = inside || tb == b;
             }
             given_lut[b] = inside ? std::uint8_t(254) : static_cast<std::uint8_t>(below);
         }
     }
-    auto given_codes = [&](int y, const float* vals) {  // writes row y only
+    void given_codes(int y, const float* vals) {  // writes row y only
         const std::uint8_t* mr = mrow(y);
         std::int32_t* cr = code_row(y);
         for (int x = 0; x < w; ++x) {
             if (mr && !mr[x]) continue;
-            std::uint8_t lv = given_lut[static_cast<std::size_t>(detail::quant_bin(vals[x]))];
+            std::uint8_t lv = given_lut[static_cast<std::size_t>(quant_bin(vals[x]))];
             if (lv == 254) lv = static_cast<std::uint8_t>(given->level_of(vals[x]));
             cr[x] = lv;
         }
-    };
-    auto fitted_codes = [&](int y, const float* vals) {  // the histogram: rows in raster order
+    }
+    void fitted_codes(int y, const float* vals) {  // the histogram: rows in raster order
         const std::uint8_t* mr = mrow(y);
         std::int32_t* cr = code_row(y);
         for (int x = 0; x < w; ++x) {
             if (mr && !mr[x]) continue;
-            const int b = detail::quant_bin(vals[x]);
+            const int b = quant_bin(vals[x]);
             hist.add(vals[x], b);
             cr[x] = b;
         }
-    };
-    auto sink = [&](int y, const float* vals) {
+    }
+    void code_values(int y, const float* vals) {  // the serial smoothing's sink
         if (bad.bad) return;
         if (given)
             given_codes(y, vals);
         else
             fitted_codes(y, vals);
-    };
-    auto load_row = [&](int y, float* v, float* m) {  // the smoothing's input row y
+    }
+    void load_row(int y, float* v, float* m) const {  // the smoothing's input row y
         const std::uint8_t* mr = mrow(y);
         const float* lr = lrow(y);
         if (!mr) {
@@ -3014,125 +2116,141 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                 m[x] = in ? 1.0f : 0.0f;
             }
         }
-    };
-    const bool smooth = options.smooth_sigma > 1e-6;  // (below, sigma^2 underflows: no smoothing)
-    const ParallelFor& hook = options.parallel;
-    if (!hook) {
+    }
+    void keep_values(int y, const float* vals) {  // the parallel smoothing's sink: writes row y only
+        if (given) {
+            given_codes(y, vals);
+            return;
+        }
+        const std::uint8_t* mr = mrow(y);
+        std::int32_t* cr = code_row(y);
+        for (int x = 0; x < w; ++x)
+            if (!mr || mr[x]) std::memcpy(cr + x, vals + x, sizeof(float));
+    }
+    void code_rows_serial(bool smooth) {
         if (smooth) {
-            detail::smooth_rows(w, h, options.smooth_sigma, full,
-                                [&](int y, float* v, float* m) {
-                                    check_row(y, bad);
-                                    load_row(y, v, m);
-                                    if (bad.bad) std::fill(v, v + w, 0.0f);  // keep the arithmetic finite
-                                },
-                                sink);
+            smooth_rows(
+                w, h, options.smooth_sigma, full,
+                [&](int y, float* v, float* m) {
+                    check_row(y, bad);
+                    load_row(y, v, m);
+                    if (bad.bad) std::fill(v, v + w, 0.0f);  // keep the arithmetic finite
+                },
+                [&](int y, const float* vals) { code_values(y, vals); });
         } else {
             for (int y = 0; y < h; ++y) {
                 check_row(y, bad);
-                sink(y, lrow(y));
+                code_values(y, lrow(y));
             }
         }
-    } else {
-        // Through the hook, the same values in three steps: the rows are checked in chunks
-        // (full[] and the first bad value in raster order); they are smoothed in bands, each
-        // smoothed row turned into levels at once (given levels) or kept in its code row as
-        // float bits; the histogram of fitted levels is then filled serially in raster order.
-        const std::size_t H = static_cast<std::size_t>(h), grain = detail::segment_grain_rows;
-        std::vector<BadValue> first_bad(detail::Chunks(H, grain).count());
-        CAMO_TRY(detail::parallel_chunks(hook, H, grain, [&](std::size_t c, std::size_t y0, std::size_t y1) {
+    }
+    // Through the hook, the same values in three steps: the rows are checked in chunks
+    // (full[] and the first bad value in raster order); they are smoothed in bands, each
+    // smoothed row turned into levels at once (given levels) or kept in its code row as
+    // float bits; the histogram of fitted levels is then filled serially in raster order.
+    Status code_rows_parallel(bool smooth) {
+        const std::size_t H = static_cast<std::size_t>(h), grain = segment_grain_rows;
+        std::vector<SegmentBadValue> first_bad(Chunks(H, grain).count());
+        CAMO_DETAIL_CHECK(parallel_chunks(hook, H, grain, [&](std::size_t c, std::size_t y0, std::size_t y1) {
             for (std::size_t y = y0; y < y1; ++y) check_row(static_cast<int>(y), first_bad[c]);
         }));
-        for (const BadValue& b : first_bad)
+        for (const SegmentBadValue& b : first_bad)
             if (b.bad) {
                 bad = b;
                 break;
             }
-        if (!bad.bad) {
-            static_assert(sizeof(float) == sizeof(std::int32_t), "smoothed values are kept in the label image");
-            auto keep = [&](int y, const float* vals) {  // writes row y only
-                if (given) {
-                    given_codes(y, vals);
-                    return;
+        if (bad.bad) return Status();
+        static_assert(sizeof(float) == sizeof(std::int32_t), "smoothed values are kept in the label image");
+        if (smooth)
+            CAMO_DETAIL_CHECK(smooth_rows_parallel(
+                hook, w, h, options.smooth_sigma, full, [&](int y, float* v, float* m) { load_row(y, v, m); },
+                [&](int y, const float* vals) { keep_values(y, vals); }));
+        else if (given)
+            CAMO_DETAIL_CHECK(parallel_chunks(hook, H, grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
+                for (std::size_t y = y0; y < y1; ++y) given_codes(static_cast<int>(y), lrow(static_cast<int>(y)));
+            }));
+        if (!given) {
+            std::vector<float> vals(W);
+            for (int y = 0; y < h; ++y) {
+                const float* v = lrow(y);
+                if (smooth) {
+                    std::memcpy(vals.data(), code_row(y), W * sizeof(float));
+                    v = vals.data();
                 }
-                const std::uint8_t* mr = mrow(y);
-                std::int32_t* cr = code_row(y);
-                for (int x = 0; x < w; ++x)
-                    if (!mr || mr[x]) std::memcpy(cr + x, vals + x, sizeof(float));
-            };
-            if (smooth)
-                CAMO_TRY(detail::smooth_rows_parallel(hook, w, h, options.smooth_sigma, full, load_row, keep));
-            else if (given)
-                CAMO_TRY(detail::parallel_chunks(hook, H, grain, [&](std::size_t, std::size_t y0, std::size_t y1) {
-                    for (std::size_t y = y0; y < y1; ++y) given_codes(static_cast<int>(y), lrow(static_cast<int>(y)));
-                }));
-            if (!given) {
-                std::vector<float> vals(W);
-                for (int y = 0; y < h; ++y) {
-                    const float* v = lrow(y);
-                    if (smooth) {
-                        std::memcpy(vals.data(), code_row(y), W * sizeof(float));
-                        v = vals.data();
-                    }
-                    fitted_codes(y, v);
-                }
+                fitted_codes(y, v);
             }
         }
+        return Status();
     }
-    if (bad.bad)
-        return detail::raise(detail::error(Errc::invalid_argument, "L at (", bad.x, ", ", bad.y, ") = ",
-                                           detail::num(bad.v), " is not allowed: must be a finite L* value"));
-    std::vector<std::uint8_t> level_of_code;
-    if (given) {
-        out.quant = *given;
-    } else {
-        out.quant = detail::fit_from_histogram(hist, options.levels);
-        level_of_code.assign(static_cast<std::size_t>(detail::quant_bins), 0);
-        for (std::size_t b = 0; b < level_of_code.size(); ++b)
-            if (hist.n[b] > 0) level_of_code[b] = static_cast<std::uint8_t>(out.quant.level_of(hist.lo[b]));
-    }
-    const Quantization& q = out.quant;
-
-    // 3. Runs of equal level, row by row (raster order), and the flood fill over them.
-    std::vector<detail::Run> runs;
-    std::vector<std::uint8_t> run_level;
-    std::vector<std::size_t> row_start(static_cast<std::size_t>(h) + 1, 0);
-    {
-        // Level per code (255 outside the domain), then maximal runs of equal level per row.
-        std::vector<std::uint8_t> lut_store(static_cast<std::size_t>(detail::quant_bins) + 1, 255);
-        const std::uint8_t* lut = lut_store.data() + 1;  // lut[-1] = 255: outside the domain
-        if (given)
-            for (int l = 0; l < q.levels(); ++l) lut_store[static_cast<std::size_t>(l) + 1] = static_cast<std::uint8_t>(l);
+    // Smoothed values, streamed into a code per pixel, kept in the output label image (no
+    // extra buffer): the histogram bin when the levels are fitted (every value of a bin falls
+    // into the same fitted level), the level when they are given; -1 outside the domain.
+    Status code_rows() {
+        if (given) build_given_lut();
+        const bool smooth = options.smooth_sigma > 1e-6;  // (below, sigma^2 underflows: no smoothing)
+        if (!hook)
+            code_rows_serial(smooth);
         else
-            for (std::size_t b = 0; b < level_of_code.size(); ++b) lut_store[b + 1] = level_of_code[b];
-        std::vector<std::uint8_t> lev(W);
-        for (int y = 0; y < h; ++y) {
-            row_start[static_cast<std::size_t>(y)] = runs.size();
-            std::int32_t* cr = code_row(y);
-            for (std::size_t x = 0; x < W; ++x) lev[x] = lut[cr[x]];
-            std::fill(cr, cr + w, -1);  // the codes are no longer needed: labels start at -1
-            for (int x = 0; x < w;) {
-                const std::uint8_t lv = lev[static_cast<std::size_t>(x)];
-                int e = x + 1;
-                while (e < w && lev[static_cast<std::size_t>(e)] == lv) ++e;
-                if (lv != 255) {
-                    runs.push_back(detail::Run{x, e - 1, -1});
-                    run_level.push_back(lv);
-                }
-                x = e;
-            }
+            CAMO_DETAIL_CHECK(code_rows_parallel(smooth));
+        if (bad.bad)
+            return error(Errc::invalid_argument, "L at (", bad.x, ", ", bad.y, ") = ", num(bad.v),
+                         " is not allowed: must be a finite L* value");
+        return Status();
+    }
+
+    // ---- The levels: the given ones, or fitted to the histogram (a level per bin) ----
+    void fit_levels() {
+        if (given) {
+            out.quant = *given;
+        } else {
+            out.quant = fit_from_histogram(hist, options.levels);
+            level_of_code.assign(static_cast<std::size_t>(quant_bins), 0);
+            for (std::size_t b = 0; b < level_of_code.size(); ++b)
+                if (hist.n[b] > 0) level_of_code[b] = static_cast<std::uint8_t>(out.quant.level_of(hist.lo[b]));
         }
     }
-    row_start[static_cast<std::size_t>(h)] = runs.size();
-    const std::size_t nr = runs.size();
-    const int ext = options.connectivity == Connectivity::eight ? 1 : 0;
-    std::vector<std::size_t> size;
-    std::vector<std::uint8_t> seg_level;
-    {
-        // For each run, the first run of the row above and of the row below that can touch it
-        // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
-        std::vector<std::uint32_t> first_up(nr), first_dn(nr);  // nr <= pixels < 2^31
-        CAMO_TRY(detail::parallel_chunks(
-            hook, static_cast<std::size_t>(h), detail::segment_grain_rows, [&](std::size_t, std::size_t ya, std::size_t yb) {
+
+    // ---- 3a. Runs of equal level, row by row (raster order) ----
+    void build_runs() {
+        const Quantization& q = out.quant;
+        row_start.assign(static_cast<std::size_t>(h) + 1, 0);
+        {
+            // Level per code (255 outside the domain), then maximal runs of equal level per row.
+            std::vector<std::uint8_t> lut_store(static_cast<std::size_t>(quant_bins) + 1, 255);
+            const std::uint8_t* lut = lut_store.data() + 1;  // lut[-1] = 255: outside the domain
+            if (given)
+                for (int l = 0; l < q.levels(); ++l) lut_store[static_cast<std::size_t>(l) + 1] = static_cast<std::uint8_t>(l);
+            else
+                for (std::size_t b = 0; b < level_of_code.size(); ++b) lut_store[b + 1] = level_of_code[b];
+            std::vector<std::uint8_t> lev(W);
+            for (int y = 0; y < h; ++y) {
+                row_start[static_cast<std::size_t>(y)] = runs.size();
+                std::int32_t* cr = code_row(y);
+                for (std::size_t x = 0; x < W; ++x) lev[x] = lut[cr[x]];
+                std::fill(cr, cr + w, -1);  // the codes are no longer needed: labels start at -1
+                for (int x = 0; x < w;) {
+                    const std::uint8_t lv = lev[static_cast<std::size_t>(x)];
+                    int e = x + 1;
+                    while (e < w && lev[static_cast<std::size_t>(e)] == lv) ++e;
+                    if (lv != 255) {
+                        runs.push_back(Run{x, e - 1, -1});
+                        run_level.push_back(lv);
+                    }
+                    x = e;
+                }
+            }
+        }
+        row_start[static_cast<std::size_t>(h)] = runs.size();
+        nr = runs.size();
+        ext = options.connectivity == Connectivity::eight ? 1 : 0;
+    }
+
+    // ---- 3b. The flood fill over the runs ----
+    // For each run, the first run of the row above and of the row below that can touch it
+    // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
+    Status find_touching_runs(std::vector<std::uint32_t>& first_up, std::vector<std::uint32_t>& first_dn) {
+        return parallel_chunks(
+            hook, static_cast<std::size_t>(h), segment_grain_rows, [&](std::size_t, std::size_t ya, std::size_t yb) {
                 for (int y = static_cast<int>(ya); y < static_cast<int>(yb); ++y) {
                     const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
                     if (y > 0) {
@@ -3151,7 +2269,12 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                         }
                     }
                 }
-            }));
+            });
+    }
+    // Connected segments of equal level (an explicit stack): label, size and level per segment.
+    Status flood_fill_labels() {
+        std::vector<std::uint32_t> first_up(nr), first_dn(nr);  // nr <= pixels < 2^31
+        CAMO_DETAIL_CHECK(find_touching_runs(first_up, first_dn));
         std::vector<std::pair<std::size_t, int>> stack;  // (run, row)
         std::size_t s = 0;
         for (int sy = 0; sy < h; ++sy) {
@@ -3187,114 +2310,151 @@ inline Expected<Segmentation> segment(const ConstImageView<float>& L, const Cons
                 seg_level.push_back(lv);
             }
         }
+        return Status();
     }
 
-    // 4. Speck merging over the segment adjacency (4-neighbour pixel edges, counted on runs).
-    const double frac_px = std::ceil(options.min_segment_fraction * static_cast<double>(count));
-    const std::size_t min_px =
-        std::max(static_cast<std::size_t>(options.min_segment_pixels), static_cast<std::size_t>(frac_px));
-    std::vector<int> parent;
-    detail::merge_specks(
-        size, min_px,
-        [&](auto&& fn) {
-            for (int y = 0; y < h; ++y) {
-                const std::size_t b = row_start[static_cast<std::size_t>(y)];
-                const std::size_t e = row_start[static_cast<std::size_t>(y) + 1];
-                for (std::size_t t = b; t + 1 < e; ++t)
-                    if (runs[t].x1 + 1 == runs[t + 1].x0 && runs[t].label != runs[t + 1].label)
-                        fn(runs[t].label, runs[t + 1].label, std::size_t(1));
-                if (y + 1 < h)
-                    detail::for_each_vertical_overlap(runs, b, e, e, row_start[static_cast<std::size_t>(y) + 2],
-                                                      [&](std::size_t i, std::size_t j, std::int32_t n) {
-                                                          if (runs[i].label != runs[j].label)
-                                                              fn(runs[i].label, runs[j].label,
-                                                                 static_cast<std::size_t>(n));
-                                                      });
-            }
-        },
-        parent);
-
-    // Final ids in raster order of the first pixel.
-    std::vector<std::int32_t> final_id(parent.size(), -1);
-    std::vector<int> root_of_final;
-    for (std::size_t t = 0; t < nr; ++t) {
-        const int root = detail::find_root(parent, runs[t].label);
-        std::int32_t& f = final_id[static_cast<std::size_t>(root)];
-        if (f < 0) {
-            f = static_cast<std::int32_t>(root_of_final.size());
-            root_of_final.push_back(root);
+    // ---- 4. Speck merging over the segment adjacency (4-neighbour pixel edges, counted on runs) ----
+    template <class Fn>
+    void for_each_adjacency(Fn&& fn) const {
+        for (int y = 0; y < h; ++y) {
+            const std::size_t b = row_start[static_cast<std::size_t>(y)];
+            const std::size_t e = row_start[static_cast<std::size_t>(y) + 1];
+            for (std::size_t t = b; t + 1 < e; ++t)
+                if (runs[t].x1 + 1 == runs[t + 1].x0 && runs[t].label != runs[t + 1].label)
+                    fn(runs[t].label, runs[t + 1].label, std::size_t(1));
+            if (y + 1 < h)
+                for_each_vertical_overlap(runs, b, e, e, row_start[static_cast<std::size_t>(y) + 2],
+                                          [&](std::size_t i, std::size_t j, std::int32_t n) {
+                                              if (runs[i].label != runs[j].label)
+                                                  fn(runs[i].label, runs[j].label, static_cast<std::size_t>(n));
+                                          });
         }
-        runs[t].label = f;
     }
-    const std::size_t ns = root_of_final.size();
+    void merge_small_segments() {
+        const double frac_px = std::ceil(options.min_segment_fraction * static_cast<double>(count));
+        const std::size_t min_px =
+            std::max(static_cast<std::size_t>(options.min_segment_pixels), static_cast<std::size_t>(frac_px));
+        merge_specks(
+            size, min_px, [&](auto&& fn) { for_each_adjacency(fn); }, parent);
+    }
 
-    // Labels and statistics, per run. Boundary edges: every pixel edge to an in-image pixel of
-    // another label (or -1); vertical ones as run length minus the overlap with same-label runs.
-    std::vector<double> sumL(ns, 0.0);
-    std::vector<std::size_t> px(ns, 0);
-    std::vector<std::int64_t> edges(ns, 0);
-    std::vector<int> x0(ns, w), x1(ns, -1), y0(ns, h), y1(ns, -1);
-    const int IW = L.width(), IH = L.height();
-    // With a hook, the per-pixel part first (labels, the L* sum of each run) in chunks of rows;
-    // the per-segment totals below then add the same run sums in the same order.
-    std::vector<double> run_sum;
-    auto label_row = [&](int y, std::size_t t) {  // fills the labels of run t of row y, returns its L* sum
-        const detail::Run& run = runs[t];
+    // ---- 5. Final ids in raster order of the first pixel ----
+    void renumber() {
+        std::vector<std::int32_t> final_id(parent.size(), -1);
+        for (std::size_t t = 0; t < nr; ++t) {
+            const int root = find_root(parent, runs[t].label);
+            std::int32_t& f = final_id[static_cast<std::size_t>(root)];
+            if (f < 0) {
+                f = static_cast<std::int32_t>(root_of_final.size());
+                root_of_final.push_back(root);
+            }
+            runs[t].label = f;
+        }
+        ns = root_of_final.size();
+    }
+
+    // ---- 6. Labels and statistics, per run ----
+    double label_run(int y, std::size_t t) {  // fills the labels of run t of row y, returns its L* sum
+        const Run& run = runs[t];
         std::int32_t* orow = out.labels.row(r.y + y) + r.x;
         std::fill(orow + run.x0, orow + run.x1 + 1, run.label);
         const float* lr = lrow(y);
         double s = 0;
         for (std::int32_t x = run.x0; x <= run.x1; ++x) s += static_cast<double>(lr[x]);
         return s;
-    };
-    if (hook) {
-        run_sum.resize(nr);
-        CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(h), detail::segment_grain_rows,
-                                         [&](std::size_t, std::size_t ya, std::size_t yb) {
-                                             for (std::size_t y = ya; y < yb; ++y)
-                                                 for (std::size_t t = row_start[y]; t < row_start[y + 1]; ++t)
-                                                     run_sum[t] = label_row(static_cast<int>(y), t);
-                                         }));
     }
-    for (int y = 0; y < h; ++y) {
-        const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
-        const bool has_up = r.y + y > 0, has_down = r.y + y + 1 < IH;
-        for (std::size_t t = b; t < e; ++t) {
-            const detail::Run& run = runs[t];
-            const std::size_t a = static_cast<std::size_t>(run.label);
-            const std::int32_t len = run.x1 - run.x0 + 1;
-            sumL[a] += hook ? run_sum[t] : label_row(y, t);
-            px[a] += static_cast<std::size_t>(len);
-            x0[a] = std::min<std::int32_t>(x0[a], run.x0);  // (newlib's int32_t is long, not int)
-            x1[a] = std::max<std::int32_t>(x1[a], run.x1);
-            y0[a] = std::min<std::int32_t>(y0[a], y);
-            y1[a] = std::max<std::int32_t>(y1[a], y);
-            if (r.x + run.x0 > 0)
-                edges[a] += !(t > b && runs[t - 1].x1 + 1 == run.x0 && runs[t - 1].label == run.label);
-            if (r.x + run.x1 + 1 < IW)
-                edges[a] += !(t + 1 < e && runs[t + 1].x0 == run.x1 + 1 && runs[t + 1].label == run.label);
-            edges[a] += (has_up ? len : 0) + (has_down ? len : 0);
+    // Boundary edges: every pixel edge to an in-image pixel of another label (or -1); vertical
+    // ones as run length minus the overlap with same-label runs.
+    Status statistics() {
+        std::vector<double> sumL(ns, 0.0);
+        std::vector<std::size_t> px(ns, 0);
+        std::vector<std::int64_t> edges(ns, 0);
+        std::vector<int> x0(ns, w), x1(ns, -1), y0(ns, h), y1(ns, -1);
+        const int IW = L.width(), IH = L.height();
+        // With a hook, the per-pixel part first (labels, the L* sum of each run) in chunks of rows;
+        // the per-segment totals below then add the same run sums in the same order.
+        std::vector<double> run_sum;
+        if (hook) {
+            run_sum.resize(nr);
+            CAMO_DETAIL_CHECK(parallel_chunks(hook, static_cast<std::size_t>(h), segment_grain_rows,
+                                              [&](std::size_t, std::size_t ya, std::size_t yb) {
+                                                  for (std::size_t y = ya; y < yb; ++y)
+                                                      for (std::size_t t = row_start[y]; t < row_start[y + 1]; ++t)
+                                                          run_sum[t] = label_run(static_cast<int>(y), t);
+                                              }));
         }
-        if (y + 1 < h)
-            detail::for_each_vertical_overlap(runs, b, e, e, row_start[static_cast<std::size_t>(y) + 2],
-                                              [&](std::size_t i, std::size_t j, std::int32_t n) {
-                                                  if (runs[i].label == runs[j].label)
-                                                      edges[static_cast<std::size_t>(runs[i].label)] -= 2 * n;
-                                              });
+        for (int y = 0; y < h; ++y) {
+            const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
+            const bool has_up = r.y + y > 0, has_down = r.y + y + 1 < IH;
+            for (std::size_t t = b; t < e; ++t) {
+                const Run& run = runs[t];
+                const std::size_t a = static_cast<std::size_t>(run.label);
+                const std::int32_t len = run.x1 - run.x0 + 1;
+                sumL[a] += hook ? run_sum[t] : label_run(y, t);
+                px[a] += static_cast<std::size_t>(len);
+                x0[a] = std::min<std::int32_t>(x0[a], run.x0);  // (newlib's int32_t is long, not int)
+                x1[a] = std::max<std::int32_t>(x1[a], run.x1);
+                y0[a] = std::min<std::int32_t>(y0[a], y);
+                y1[a] = std::max<std::int32_t>(y1[a], y);
+                if (r.x + run.x0 > 0)
+                    edges[a] += !(t > b && runs[t - 1].x1 + 1 == run.x0 && runs[t - 1].label == run.label);
+                if (r.x + run.x1 + 1 < IW)
+                    edges[a] += !(t + 1 < e && runs[t + 1].x0 == run.x1 + 1 && runs[t + 1].label == run.label);
+                edges[a] += (has_up ? len : 0) + (has_down ? len : 0);
+            }
+            if (y + 1 < h)
+                for_each_vertical_overlap(runs, b, e, e, row_start[static_cast<std::size_t>(y) + 2],
+                                          [&](std::size_t i, std::size_t j, std::int32_t n) {
+                                              if (runs[i].label == runs[j].label)
+                                                  edges[static_cast<std::size_t>(runs[i].label)] -= 2 * n;
+                                          });
+        }
+        const Quantization& q = out.quant;
+        const double total_px = static_cast<double>(L.pixel_count());
+        out.segments.resize(ns);
+        for (std::size_t i = 0; i < ns; ++i) {
+            Segment& s = out.segments[i];
+            s.level = seg_level[static_cast<std::size_t>(root_of_final[i])];
+            s.value = q.values[static_cast<std::size_t>(s.level)];
+            s.pixels = px[i];
+            s.mean_L = static_cast<float>(sumL[i] / static_cast<double>(px[i]));
+            s.area = static_cast<double>(px[i]) / total_px;
+            s.boundary_length = static_cast<double>(edges[i]);
+            s.bbox = Rect{r.x + x0[i], r.y + y0[i], x1[i] - x0[i] + 1, y1[i] - y0[i] + 1};
+        }
+        return Status();
     }
-    const double total_px = static_cast<double>(L.pixel_count());
-    out.segments.resize(ns);
-    for (std::size_t i = 0; i < ns; ++i) {
-        Segment& s = out.segments[i];
-        s.level = seg_level[static_cast<std::size_t>(root_of_final[i])];
-        s.value = q.values[static_cast<std::size_t>(s.level)];
-        s.pixels = px[i];
-        s.mean_L = static_cast<float>(sumL[i] / static_cast<double>(px[i]));
-        s.area = static_cast<double>(px[i]) / total_px;
-        s.boundary_length = static_cast<double>(edges[i]);
-        s.bbox = Rect{r.x + x0[i], r.y + y0[i], x1[i] - x0[i] + 1, y1[i] - y0[i] + 1};
-    }
-    return out;
+};
+
+/// The engine of segment(): its arguments checked, returns its error (never raises).
+inline Expected<Segmentation> segment_impl(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain,
+                                           const SegmentOptions& options, const Quantization* given) {
+    return Segmenter(L, domain, options, given).run();
+}
+
+}  // namespace detail
+/// Quantizes and segments the L* image over `domain` (nonzero pixels; an empty view means all):
+/// 1. Gaussian pre-smoothing (options.smooth_sigma, domain pixels only);
+/// 2. levels: fitted to the smoothed domain values by fit_quantization, or `given` (used as is,
+///    thresholds and values; options.levels is then ignored);
+/// 3. connected segments of equal level by an iterative flood fill (options.connectivity) over
+///    the horizontal runs of equal level, with an explicit stack;
+/// 4. specks (see SegmentOptions) merged into the neighbour with the longest shared boundary,
+///    smallest first; the merged segment keeps the level of the larger of the two.
+/// Ids are numbered in raster order of each segment's first pixel. Segment::value is the level's
+/// value from the quantization, Segment::mean_L the mean of the unsmoothed L*.
+/// Errors: empty or multi-channel L, domain of another size, a domain without a pixel, levels
+/// outside [2, 64], smooth_sigma outside [0, 64], min_segment_fraction outside [0, 1],
+/// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain.
+inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
+                                      const SegmentOptions& options = {}, const Quantization* given = nullptr) {
+    CAMO_TRY(detail::check_view("L", L, 1u << 1));
+    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
+    CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
+    if (!given) CAMO_TRY(detail::check_levels(options.levels));
+    CAMO_TRY(check(options));
+    if (given) CAMO_TRY(detail::check_given_quantization(*given));
+    return detail::raise(detail::segment_impl(L, domain, options, given));
 }
 
 /// An RGB picture of a segmentation for stage images: a fixed colour per id (from a hash of the
@@ -3473,8 +2633,128 @@ inline Expected<BoundaryStats> boundary_stats(const Segmentation& figure, const 
 }
 
 CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_SEGMENT_HPP
+// #include "luminance.hpp" (amalgamated)
+// camo - the luminance assignment stage of one figure (paper section 4, first half):
+// segment the placed figure, build its luminance graph against the background segments, and
+// pick new luminances from the background's by alpha-beta swap on equation (3).
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_LUMINANCE_HPP
+#define CAMO_LUMINANCE_HPP
+
+// #include "detail/draw.hpp" (amalgamated)
+// camo - tiny raster drawing for stage images and answer overlays (lines, discs, digits).
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_DETAIL_DRAW_HPP
+#define CAMO_DETAIL_DRAW_HPP
+
+// #include "../image.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+/// An 8-bit RGB colour.
+struct Rgb {
+    std::uint8_t r = 0, g = 0, b = 0;
+};
+
+/// Blends `c` into pixel (x, y) of an RGB(A) image with opacity a in [0, 1] (clipped to the image).
+inline void blend_pixel(ImageView<std::uint8_t> img, int x, int y, Rgb c, float a = 1.0f) {
+    if (!img.contains(x, y) || img.channels() < 3) return;
+    std::uint8_t* p = img.px(x, y);
+    const float col[3] = {static_cast<float>(c.r), static_cast<float>(c.g), static_cast<float>(c.b)};
+    for (int k = 0; k < 3; ++k) p[k] = static_cast<std::uint8_t>(float(p[k]) + (col[k] - float(p[k])) * a + 0.5f);
+}
+
+/// A filled disc of radius r centred at (cx, cy).
+inline void fill_disc(ImageView<std::uint8_t> img, double cx, double cy, double r, Rgb c, float a = 1.0f) {
+    const int x0 = static_cast<int>(std::floor(cx - r)), x1 = static_cast<int>(std::ceil(cx + r));
+    const int y0 = static_cast<int>(std::floor(cy - r)), y1 = static_cast<int>(std::ceil(cy + r));
+    for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) {
+            const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
+            if (dx * dx + dy * dy <= r * r) blend_pixel(img, x, y, c, a);
+        }
+}
+
+/// A line of the given width from (x0, y0) to (x1, y1) (pixel-centre coordinates).
+inline void draw_line(ImageView<std::uint8_t> img, double x0, double y0, double x1, double y1, double width, Rgb c,
+                      float a = 1.0f) {
+    const double r = std::max(0.5, width * 0.5);
+    const int bx0 = static_cast<int>(std::floor(std::min(x0, x1) - r)), bx1 = static_cast<int>(std::ceil(std::max(x0, x1) + r));
+    const int by0 = static_cast<int>(std::floor(std::min(y0, y1) - r)), by1 = static_cast<int>(std::ceil(std::max(y0, y1) + r));
+    const double vx = x1 - x0, vy = y1 - y0, len2 = vx * vx + vy * vy;
+    for (int y = std::max(0, by0); y <= std::min(img.height() - 1, by1); ++y)
+        for (int x = std::max(0, bx0); x <= std::min(img.width() - 1, bx1); ++x) {
+            const double px = x + 0.5 - x0, py = y + 0.5 - y0;
+            double t = len2 > 0 ? (px * vx + py * vy) / len2 : 0;
+            t = std::min(1.0, std::max(0.0, t));
+            const double dx = px - t * vx, dy = py - t * vy;
+            if (dx * dx + dy * dy <= r * r) blend_pixel(img, x, y, c, a);
+        }
+}
+
+/// Draws decimal digits with a 3x5 pixel font scaled by `scale` (top-left at x, y).
+inline void draw_number(ImageView<std::uint8_t> img, int x, int y, int number, int scale, Rgb c) {
+    static constexpr std::uint16_t glyph[10] = {0x7B6F, 0x2492, 0x73E7, 0x73CF, 0x5BC9,
+                                                0x79CF, 0x79EF, 0x7249, 0x7BEF, 0x7BCF};
+    char buf[16];
+    int n = 0;
+    unsigned v = number < 0 ? 0u : static_cast<unsigned>(number);
+    do {
+        buf[n++] = static_cast<char>('0' + v % 10);
+        v /= 10;
+    } while (v && n < 15);
+    for (int i = 0; i < n; ++i) {
+        const int d = buf[n - 1 - i] - '0';
+        for (int gy = 0; gy < 5; ++gy)
+            for (int gx = 0; gx < 3; ++gx)
+                if ((glyph[d] >> (14 - (gy * 3 + gx))) & 1)
+                    for (int sy = 0; sy < scale; ++sy)
+                        for (int sx = 0; sx < scale; ++sx)
+                            blend_pixel(img, x + (i * 4 + gx) * scale + sx, y + gy * scale + sy, c);
+    }
+}
+
+/// A deterministic, well-spread colour for an integer id (false-colour maps).
+inline Rgb id_colour(std::uint32_t id) {
+    std::uint32_t h = id * 2654435761u + 0x9E3779B9u;
+    h ^= h >> 15;
+    h *= 2246822519u;
+    h ^= h >> 13;
+    return Rgb{static_cast<std::uint8_t>(64 + (h & 0xBF)), static_cast<std::uint8_t>(64 + ((h >> 8) & 0xBF)),
+               static_cast<std::uint8_t>(64 + ((h >> 16) & 0xBF))};
+}
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_DRAW_HPP
+// #include "detail/geometry.hpp" (amalgamated)
+// #include "detail/graph.hpp" (amalgamated)
+// camo - graph: the luminance graph of the paper (Figure 5, equations 1-3).
+// SPDX-License-Identifier: MIT
+//
+// Nodes are the figure segments Q_F (values l_i^F, to be replaced) and the background segments
+// Q_B (values l_j^B, fixed). Standout edges join figure segments that share a boundary; immersion
+// edges join each figure segment to its k nearest background segments by closest Euclidean
+// distance. With b(q_i, q_j) the shared boundary length over the boundary length of q_i
+// (boundary_stats) and a(q) the segment area over the image area:
+//   w_I(f, b) = b(f, b) a(b)              if f and b share a boundary,
+//             = a(b) exp(-d(f, b) / sigma) otherwise,  sigma = sigma_fraction * bbox diagonal of F;
+//   w_S(i, j) = (b(i, j) a(i) + b(j, i) a(j)) / 2;
+//   E_I = sum w_I (l'_f - l_b)^2,  E_S = sum w_S ((l'_i - l'_j) - (l_i - l_j))^2,
+//   E = lambda E_I + (1 - lambda) E_S.
+#ifndef CAMO_DETAIL_GRAPH_HPP
+#define CAMO_DETAIL_GRAPH_HPP
+
 // #include "distance.hpp" (amalgamated)
 // camo - distance: closest Euclidean distance between segments, and k nearest segments.
 // SPDX-License-Identifier: MIT
@@ -3504,12 +2784,12 @@ CAMO_NAMESPACE_END
 // Only the `to` pixels in a window around S's map are indexed at first; a segment whose k-th
 // distance D is not below the distance to the outside of the window (so that something outside
 // might be nearer) is searched again in a window grown by D + 1, which is then exact.
-#ifndef CAMO_DISTANCE_HPP
-#define CAMO_DISTANCE_HPP
+#ifndef CAMO_DETAIL_DISTANCE_HPP
+#define CAMO_DETAIL_DISTANCE_HPP
 
-// #include "error.hpp" (amalgamated)
-// #include "image.hpp" (amalgamated)
-// #include "segment.hpp" (amalgamated)
+// #include "../error.hpp" (amalgamated)
+// #include "../image.hpp" (amalgamated)
+// #include "../segment.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
@@ -3518,6 +2798,8 @@ CAMO_NAMESPACE_END
 #include <limits>
 #include <utility>
 #include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -4025,35 +3307,994 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_DISTANCE_HPP
-// #include "graph.hpp" (amalgamated)
-// camo - graph: the luminance graph of the paper (Figure 5, equations 1-3).
+#endif  // CAMO_DETAIL_DISTANCE_HPP
+// #include "../error.hpp" (amalgamated)
+// #include "labeling.hpp" (amalgamated)
+// camo - multi-label optimisation of the luminance assignment: alpha-beta swap and exact solver.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_DETAIL_LABELING_HPP
+#define CAMO_DETAIL_LABELING_HPP
+
+// #include "../error.hpp" (amalgamated)
+// #include "maxflow.hpp" (amalgamated)
+// camo - max-flow / min-cut (Boykov-Kolmogorov search trees) for swap moves and seams.
 // SPDX-License-Identifier: MIT
 //
-// Nodes are the figure segments Q_F (values l_i^F, to be replaced) and the background segments
-// Q_B (values l_j^B, fixed). Standout edges join figure segments that share a boundary; immersion
-// edges join each figure segment to its k nearest background segments by closest Euclidean
-// distance. With b(q_i, q_j) the shared boundary length over the boundary length of q_i
-// (boundary_stats) and a(q) the segment area over the image area:
-//   w_I(f, b) = b(f, b) a(b)              if f and b share a boundary,
-//             = a(b) exp(-d(f, b) / sigma) otherwise,  sigma = sigma_fraction * bbox diagonal of F;
-//   w_S(i, j) = (b(i, j) a(i) + b(j, i) a(j)) / 2;
-//   E_I = sum w_I (l'_f - l_b)^2,  E_S = sum w_S ((l'_i - l'_j) - (l_i - l_j))^2,
-//   E = lambda E_I + (1 - lambda) E_S.
-#ifndef CAMO_GRAPH_HPP
-#define CAMO_GRAPH_HPP
+// MaxFlow<Cap> computes a maximum s-t flow and a minimum cut of a directed graph with the
+// augmenting-path algorithm of Boykov and Kolmogorov ("An Experimental Comparison of
+// Min-Cut/Max-Flow Algorithms for Energy Minimization in Vision", PAMI 2004): two search trees
+// (one rooted at the source, one at the sink) grow until they touch, the path found is
+// augmented, and the tree nodes cut off by saturated arcs (orphans) are re-adopted or freed.
+// The trees are kept between augmentations, which makes it fast on the short-path graphs of
+// vision (grids, swap moves).
+//
+// Storage is contiguous: one vector of nodes and one vector of arcs, each edge stored as two
+// arcs (2k, 2k+1) that are each other's reverse; per-node arc lists are linked through arc
+// indices, so adding nodes and edges never allocates per node, and clear() keeps the memory.
+//
+// Errors. add_node / add_tweights / add_edge return nothing (they sit in hot loops); a bad
+// call (node id out of range, a negative / NaN / infinite capacity, a total capacity that
+// would overflow Cap) is ignored and recorded: status() returns the first such failure, later
+// calls are still validated but do not replace it, and solve() then reports that Status through
+// the error scheme (throws camo::Error, or returns it inside Expected under CAMO_NOEXCEPTION).
+// clear() resets the status.
+//
+// Floating-point capacities: an arc is saturated when its residual is <= 0 and usable when it
+// is > 0. Every augmentation pushes the exact bottleneck, so the bottleneck arc becomes exactly
+// 0 and no residual ever becomes negative: there is no epsilon and no drift into endless tiny
+// augmentations. The returned flow is the sum of the pushed amounts (it can differ from the
+// cut capacity recomputed from the inputs by rounding).
+#ifndef CAMO_DETAIL_MAXFLOW_HPP
+#define CAMO_DETAIL_MAXFLOW_HPP
 
-// #include "distance.hpp" (amalgamated)
-// #include "error.hpp" (amalgamated)
-// #include "labeling.hpp" (amalgamated)
-// #include "segment.hpp" (amalgamated)
+// #include "../error.hpp" (amalgamated)
+
+#include <cstddef>
+#include <limits>
+#include <type_traits>
+#include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+/// Max-flow / min-cut on a graph with terminal links. Cap is the capacity type: int,
+/// long long, float or double. The caller keeps the total of all capacities it adds within
+/// std::numeric_limits<Cap>::max() (checked: a call that would exceed it is recorded as an
+/// Errc::limit_exceeded error), which guarantees that no flow or residual value overflows.
+///
+/// Typical use:
+///   camo::MaxFlow<double> g(n, m);
+///   g.add_tweights(i, cost_if_sink_side, cost_if_source_side);
+///   g.add_edge(i, j, cost_if_i_source_j_sink, cost_if_j_source_i_sink);
+///   double cut = g.solve();      // Expected<double>
+///   bool s = g.on_source_side(i);
+///
+/// add_tweights / add_edge may also be called after solve(): the next solve() continues from
+/// the residual graph and returns the total maximum flow of the enlarged graph.
+template <class Cap>
+class MaxFlow {
+    static_assert(std::is_arithmetic<Cap>::value && std::is_signed<Cap>::value,
+                  "MaxFlow<Cap>: Cap must be a signed arithmetic type (int, long long, float, double)");
+
+public:
+    /// Creates `nodes` nodes (ids 0..nodes-1) and reserves room for `edges_hint` edges.
+    explicit MaxFlow(int nodes = 0, int edges_hint = 0) {
+        reserve(nodes, edges_hint);
+        if (nodes != 0) add_node(nodes);
+    }
+
+    /// Reserves memory for `nodes` nodes and `edges` edges in total (negative values ignored).
+    void reserve(int nodes, int edges) {
+        if (nodes > 0) nodes_.reserve(std::size_t(nodes));
+        if (edges > 0) arcs_.reserve(2 * std::size_t(edges));
+    }
+
+    /// Adds `n` >= 0 nodes with no links; returns the id of the first one (the node count
+    /// before the call). A negative `n` or a count beyond int is recorded as an error.
+    int add_node(int n = 1) {
+        const int first = node_count();
+        if (n < 0) {
+            record(detail::error(Errc::invalid_argument, "MaxFlow::add_node: n = ", n,
+                                 " is not allowed: must be >= 0"));
+            return first;
+        }
+        if (n > std::numeric_limits<int>::max() - first) {
+            record(detail::error(Errc::limit_exceeded, "MaxFlow::add_node: n = ", n, " is not allowed: ", first,
+                                 " nodes exist and the total must fit in int"));
+            return first;
+        }
+        nodes_.resize(nodes_.size() + std::size_t(n));
+        return first;
+    }
+
+    /// Adds capacity `cap_source` to the link source -> i and `cap_sink` to the link i -> sink
+    /// (both >= 0). Repeated calls accumulate. Only the difference is kept as one residual
+    /// terminal link; the common part min(source, sink) is flow that every cut pays and goes
+    /// straight into the flow value.
+    void add_tweights(int i, Cap cap_source, Cap cap_sink) {
+        if (!check_node("MaxFlow::add_tweights", "i", i) || !check_cap("MaxFlow::add_tweights", "cap_source", cap_source) ||
+            !check_cap("MaxFlow::add_tweights", "cap_sink", cap_sink) ||
+            !check_total("MaxFlow::add_tweights", cap_source, cap_sink))
+            return;
+        Node& nd = nodes_[std::size_t(i)];
+        if (nd.tr > 0) {
+            cap_source += nd.tr;
+        } else {
+            cap_sink -= nd.tr;
+        }
+        flow_ += cap_source < cap_sink ? cap_source : cap_sink;
+        nd.tr = cap_source - cap_sink;
+    }
+
+    /// Adds the edge pair i -> j (capacity cap_ij) and j -> i (capacity cap_ji), both >= 0.
+    /// Parallel edges are allowed; a self-loop (i == j) is validated and then ignored, since it
+    /// can carry no s-t flow and no cut separates it.
+    void add_edge(int i, int j, Cap cap_ij, Cap cap_ji) {
+        if (!check_node("MaxFlow::add_edge", "i", i) || !check_node("MaxFlow::add_edge", "j", j) ||
+            !check_cap("MaxFlow::add_edge", "cap_ij", cap_ij) || !check_cap("MaxFlow::add_edge", "cap_ji", cap_ji) ||
+            !check_total("MaxFlow::add_edge", cap_ij, cap_ji))
+            return;
+        if (i == j) return;
+        if (arcs_.size() > std::size_t(std::numeric_limits<int>::max() - 2)) {
+            record(detail::error(Errc::limit_exceeded, "MaxFlow::add_edge: the number of edges must stay below ",
+                                 std::numeric_limits<int>::max() / 2));
+            return;
+        }
+        const int a = int(arcs_.size());
+        Node& ni = nodes_[std::size_t(i)];
+        Node& nj = nodes_[std::size_t(j)];
+        arcs_.push_back(Arc{j, ni.first, cap_ij});
+        arcs_.push_back(Arc{i, nj.first, cap_ji});
+        ni.first = a;
+        nj.first = a + 1;
+    }
+
+    /// Computes the maximum flow (total, including the flow of previous solve() calls and the
+    /// common parts of the terminal links). Fails with the first recorded bad call, if any.
+    Expected<Cap> solve() {
+        if (!status_.ok()) return detail::raise(status_);
+        init_trees();
+        int cur = -1;
+        for (;;) {
+            if (cur < 0 || nodes_[std::size_t(cur)].parent == kNone) {
+                cur = pop_active();
+                if (cur < 0) break;
+            }
+            const int mid = grow(cur);
+            if (mid < 0) {  // cur has no more usable arcs: it stays in its tree as a passive node
+                cur = -1;
+                continue;
+            }
+            ++time_;
+            augment(mid);
+            adopt_orphans();
+        }
+        return flow_;
+    }
+
+    /// After solve(): true if node i is on the source side of the minimum cut. The source side
+    /// is exactly the set of nodes reachable from the source in the residual graph (the
+    /// smallest minimum-cut source set). False for ids out of range.
+    bool on_source_side(int i) const {
+        if (i < 0 || i >= node_count()) return false;
+        const Node& nd = nodes_[std::size_t(i)];
+        return nd.parent != kNone && nd.tree == 0;
+    }
+
+    int node_count() const noexcept { return int(nodes_.size()); }
+    int edge_count() const noexcept { return int(arcs_.size() / 2); }
+    /// The flow computed so far (the value returned by the last solve()).
+    Cap flow() const noexcept { return flow_; }
+    /// Success, or the first bad call made since construction or the last clear().
+    const Status& status() const noexcept { return status_; }
+
+    /// Removes all nodes and edges and resets the flow and the status; keeps the memory.
+    void clear() {
+        nodes_.clear();
+        arcs_.clear();
+        orphans_.clear();
+        flow_ = 0;
+        total_ = 0;
+        time_ = 0;
+        first_active_ = last_active_ = -1;
+        status_ = Status();
+    }
+
+private:
+    static constexpr int kNone = -1;      // parent of a free node
+    static constexpr int kTerminal = -2;  // parent of a tree root (linked to its terminal)
+    static constexpr int kOrphan = -3;    // parent of a node cut off from its tree
+
+    struct Node {
+        int first = -1;     // first outgoing arc (linked through Arc::next), -1 if none
+        int parent = kNone; // arc from this node to its parent in its tree, or kNone/kTerminal/kOrphan
+        int next = -1;      // next node in the active queue; itself if last; -1 if not queued
+        int ts = 0;         // time stamp of the last check that this node leads to its terminal
+        int dist = 0;       // distance to the terminal along the tree (valid when ts is recent)
+        int tree = 0;       // 0: source tree, 1: sink tree (meaningful when parent != kNone)
+        Cap tr = 0;         // residual terminal link: > 0 from the source, < 0 to the sink
+    };
+    struct Arc {
+        int head;  // node the arc points to
+        int next;  // next arc out of the same tail node, -1 if none
+        Cap r;     // residual capacity
+    };
+
+    void record(Status s) {
+        if (status_.ok()) status_ = std::move(s);
+    }
+    bool check_node(const char* fn, const char* name, int i) {
+        if (i >= 0 && i < node_count()) return true;
+        return bad_node(fn, name, i);
+    }
+    bool bad_node(const char* fn, const char* name, int i) {
+        record(detail::error(Errc::out_of_bounds, fn, ": ", name, " = ", i, " is not allowed: must be a node id in [0, ",
+                             node_count(), ")"));
+        return false;
+    }
+    // (the checks are small enough to inline into the hot loops; the messages are built apart)
+    bool check_cap(const char* fn, const char* name, Cap v) {
+        // Written so that NaN fails too.
+        if (v >= Cap(0) && v <= std::numeric_limits<Cap>::max()) return true;
+        return bad_cap(fn, name, v);
+    }
+    bool check_total(const char* fn, Cap a, Cap b) {
+        const Cap room = std::numeric_limits<Cap>::max() - total_;
+        if (a <= room && b <= room - a) {
+            total_ += a;
+            total_ += b;
+            return true;
+        }
+        return bad_total(fn);
+    }
+    bool bad_cap(const char* fn, const char* name, Cap v) {
+        record(detail::error(Errc::invalid_argument, fn, ": ", name, " = ", v,
+                             " is not allowed: must be a finite capacity >= 0"));
+        return false;
+    }
+    bool bad_total(const char* fn) {
+        record(detail::error(Errc::limit_exceeded, fn,
+                             ": the total of all capacities added would exceed the largest value of the capacity "
+                             "type (",
+                             std::numeric_limits<Cap>::max(), "); use a wider Cap or smaller capacities"));
+        return false;
+    }
+
+    void activate(int i) {
+        Node& nd = nodes_[std::size_t(i)];
+        if (nd.next >= 0) return;
+        nd.next = i;
+        if (last_active_ >= 0) {
+            nodes_[std::size_t(last_active_)].next = i;
+        } else {
+            first_active_ = i;
+        }
+        last_active_ = i;
+    }
+    // Next queued node that still belongs to a tree, or -1.
+    int pop_active() {
+        while (first_active_ >= 0) {
+            const int i = first_active_;
+            Node& nd = nodes_[std::size_t(i)];
+            if (nd.next == i) {
+                first_active_ = last_active_ = -1;
+            } else {
+                first_active_ = nd.next;
+            }
+            nd.next = -1;
+            if (nd.parent != kNone) return i;
+        }
+        return -1;
+    }
+
+    void init_trees() {
+        first_active_ = last_active_ = -1;
+        orphans_.clear();
+        time_ = 0;
+        for (std::size_t k = 0; k < nodes_.size(); ++k) {
+            Node& nd = nodes_[k];
+            nd.next = -1;
+            nd.ts = 0;
+            nd.dist = 1;
+            if (nd.tr > 0) {
+                nd.tree = 0;
+                nd.parent = kTerminal;
+                activate(int(k));
+            } else if (nd.tr < 0) {
+                nd.tree = 1;
+                nd.parent = kTerminal;
+                activate(int(k));
+            } else {
+                nd.parent = kNone;
+            }
+        }
+    }
+
+    // Grows the tree of active node i over its arcs with residual capacity. Returns the arc
+    // from a source-tree node to a sink-tree node where the trees touch, or -1.
+    int grow(int i) {
+        Node& ni = nodes_[std::size_t(i)];
+        const bool src = ni.tree == 0;
+        for (int a = ni.first; a >= 0; a = arcs_[std::size_t(a)].next) {
+            // Residual in the direction the tree grows: i -> j (source tree), j -> i (sink tree).
+            if (arcs_[std::size_t(src ? a : (a ^ 1))].r <= 0) continue;
+            const int j = arcs_[std::size_t(a)].head;
+            Node& nj = nodes_[std::size_t(j)];
+            if (nj.parent == kNone) {
+                nj.tree = ni.tree;
+                nj.parent = a ^ 1;
+                nj.ts = ni.ts;
+                nj.dist = ni.dist + 1;
+                activate(j);
+            } else if (nj.tree != ni.tree) {
+                return src ? a : (a ^ 1);
+            } else if (nj.ts <= ni.ts && nj.dist > ni.dist) {
+                // Heuristic of the paper: re-hang j under i when that shortens its path.
+                nj.parent = a ^ 1;
+                nj.ts = ni.ts;
+                nj.dist = ni.dist + 1;
+            }
+        }
+        return -1;
+    }
+
+    void make_orphan(int i) {
+        nodes_[std::size_t(i)].parent = kOrphan;
+        orphans_.push_back(i);
+    }
+
+    // Pushes the bottleneck flow along source -> ... -> tail(mid) -> head(mid) -> ... -> sink and
+    // turns the nodes below saturated tree arcs into orphans.
+    void augment(int mid) {
+        const int s_end = arcs_[std::size_t(mid ^ 1)].head;
+        const int t_end = arcs_[std::size_t(mid)].head;
+        Cap b = arcs_[std::size_t(mid)].r;
+        int i = s_end;
+        for (int p = nodes_[std::size_t(i)].parent; p != kTerminal; p = nodes_[std::size_t(i)].parent) {
+            const Cap r = arcs_[std::size_t(p ^ 1)].r;  // parent -> i
+            if (r < b) b = r;
+            i = arcs_[std::size_t(p)].head;
+        }
+        if (nodes_[std::size_t(i)].tr < b) b = nodes_[std::size_t(i)].tr;
+        i = t_end;
+        for (int p = nodes_[std::size_t(i)].parent; p != kTerminal; p = nodes_[std::size_t(i)].parent) {
+            const Cap r = arcs_[std::size_t(p)].r;  // i -> parent
+            if (r < b) b = r;
+            i = arcs_[std::size_t(p)].head;
+        }
+        if (-nodes_[std::size_t(i)].tr < b) b = -nodes_[std::size_t(i)].tr;
+
+        arcs_[std::size_t(mid)].r -= b;
+        arcs_[std::size_t(mid ^ 1)].r += b;
+        i = s_end;
+        for (;;) {
+            Node& nd = nodes_[std::size_t(i)];
+            const int p = nd.parent;
+            if (p == kTerminal) {
+                nd.tr -= b;
+                if (nd.tr <= 0) {
+                    nd.tr = 0;
+                    make_orphan(i);
+                }
+                break;
+            }
+            arcs_[std::size_t(p)].r += b;
+            Cap& r = arcs_[std::size_t(p ^ 1)].r;
+            r -= b;
+            const int up = arcs_[std::size_t(p)].head;
+            if (r <= 0) make_orphan(i);
+            i = up;
+        }
+        i = t_end;
+        for (;;) {
+            Node& nd = nodes_[std::size_t(i)];
+            const int p = nd.parent;
+            if (p == kTerminal) {
+                nd.tr += b;
+                if (nd.tr >= 0) {
+                    nd.tr = 0;
+                    make_orphan(i);
+                }
+                break;
+            }
+            arcs_[std::size_t(p ^ 1)].r += b;
+            Cap& r = arcs_[std::size_t(p)].r;
+            r -= b;
+            const int up = arcs_[std::size_t(p)].head;
+            if (r <= 0) make_orphan(i);
+            i = up;
+        }
+        flow_ += b;
+    }
+
+    void adopt_orphans() {
+        for (std::size_t k = 0; k < orphans_.size(); ++k) adopt(orphans_[k]);
+        orphans_.clear();
+    }
+
+    // Finds orphan i a new parent in its own tree (a neighbour with residual towards i, itself
+    // connected to the terminal), preferring the shortest path; if none, frees i and makes its
+    // children orphans.
+    void adopt(int i) {
+        const int tree = nodes_[std::size_t(i)].tree;
+        const bool src = tree == 0;
+        const int first = nodes_[std::size_t(i)].first;
+        int best_arc = -1;
+        int best_d = std::numeric_limits<int>::max();
+        for (int a = first; a >= 0; a = arcs_[std::size_t(a)].next) {
+            if (arcs_[std::size_t(src ? (a ^ 1) : a)].r <= 0) continue;
+            const int j = arcs_[std::size_t(a)].head;
+            const Node& nj = nodes_[std::size_t(j)];
+            if (nj.parent == kNone || nj.tree != tree) continue;
+            // Walk up from j to a terminal, a node checked in this round, or an orphan.
+            int d = 0;
+            int k = j;
+            bool rooted = false;
+            for (;;) {
+                Node& nk = nodes_[std::size_t(k)];
+                if (nk.ts == time_) {
+                    d += nk.dist;
+                    rooted = true;
+                    break;
+                }
+                const int p = nk.parent;
+                ++d;
+                if (p == kTerminal) {
+                    nk.ts = time_;
+                    nk.dist = 1;
+                    rooted = true;
+                    break;
+                }
+                if (p < 0) break;  // orphan (free nodes never occur on a tree path)
+                k = arcs_[std::size_t(p)].head;
+            }
+            if (!rooted) continue;
+            if (d < best_d) {
+                best_d = d;
+                best_arc = a;
+            }
+            // Stamp the path so that later walks in this round stop early.
+            for (k = j; nodes_[std::size_t(k)].ts != time_; k = arcs_[std::size_t(nodes_[std::size_t(k)].parent)].head) {
+                nodes_[std::size_t(k)].ts = time_;
+                nodes_[std::size_t(k)].dist = d--;
+            }
+        }
+        Node& ni = nodes_[std::size_t(i)];
+        if (best_arc >= 0) {
+            ni.parent = best_arc;
+            ni.ts = time_;
+            ni.dist = best_d + 1;
+            return;
+        }
+        for (int a = first; a >= 0; a = arcs_[std::size_t(a)].next) {
+            const int j = arcs_[std::size_t(a)].head;
+            Node& nj = nodes_[std::size_t(j)];
+            if (nj.parent == kNone || nj.tree != tree) continue;
+            if (arcs_[std::size_t(src ? (a ^ 1) : a)].r > 0) activate(j);  // j may grow into i later
+            if (nj.parent >= 0 && arcs_[std::size_t(nj.parent)].head == i) make_orphan(j);
+        }
+        ni.parent = kNone;
+    }
+
+    std::vector<Node> nodes_;
+    std::vector<Arc> arcs_;
+    std::vector<int> orphans_;
+    Cap flow_ = 0;
+    Cap total_ = 0;
+    int time_ = 0;
+    int first_active_ = -1;
+    int last_active_ = -1;
+    Status status_;
+};
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_MAXFLOW_HPP
+// #include "progress.hpp" (amalgamated)
+// camo - progress reporting and cancellation for long stages (the callback: hooks.hpp).
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_DETAIL_PROGRESS_HPP
+#define CAMO_DETAIL_PROGRESS_HPP
+
+// #include "../error.hpp" (amalgamated)
+// #include "../hooks.hpp" (amalgamated)
+
+#include <functional>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+
+namespace detail {
+
+/// Wraps an optional ProgressFn; report() returns a cancelled Status once the callback says stop.
+class Progress {
+public:
+    Progress() = default;
+    explicit Progress(const ProgressFn* fn) : fn_(fn && *fn ? fn : nullptr) {}
+    Status report(const char* stage, double fraction) {
+        if (cancelled_) return cancelled_status(stage);
+        if (fn_ && !(*fn_)(stage, fraction < 0 ? 0 : (fraction > 1 ? 1 : fraction))) {
+            cancelled_ = true;
+            return cancelled_status(stage);
+        }
+        return Status();
+    }
+    bool cancelled() const noexcept { return cancelled_; }
+
+private:
+    static Status cancelled_status(const char* stage) {
+        return error(Errc::cancelled, "cancelled by the progress callback during stage '", stage, "'");
+    }
+    const ProgressFn* fn_ = nullptr;
+    bool cancelled_ = false;
+};
+
+}  // namespace detail
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_PROGRESS_HPP
+
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+/// A labeling problem of the form of the paper's equation (3):
+///   E(x) = sum_i unary[i * L + x_i] + sum_(a,b,w,d) w * ((labels[x_a] - labels[x_b]) - d)^2
+/// over assignments x_i in [0, L) of `num_nodes` nodes, L = labels.size().
+struct LabelingProblem {
+    std::vector<double> labels;  ///< label values (background luminances), size L
+    int num_nodes = 0;
+    std::vector<double> unary;  ///< num_nodes * L costs, unary[i * L + l]
+    struct Edge {
+        int a = 0, b = 0;
+        double w = 0;  ///< weight >= 0
+        double d = 0;  ///< target difference labels[x_a] - labels[x_b]
+    };
+    std::vector<Edge> edges;
+};
+
+/// The energy of an assignment (one label index per node).
+inline double labeling_energy(const LabelingProblem& p, const std::vector<int>& x) {
+    const std::size_t L = p.labels.size();
+    double e = 0;
+    for (int i = 0; i < p.num_nodes; ++i) e += p.unary[std::size_t(i) * L + std::size_t(x[std::size_t(i)])];
+    for (const auto& ed : p.edges) {
+        const double t = (p.labels[std::size_t(x[std::size_t(ed.a)])] - p.labels[std::size_t(x[std::size_t(ed.b)])]) - ed.d;
+        e += ed.w * t * t;
+    }
+    return e;
+}
+
+/// Options of alpha_beta_swap().
+struct SwapOptions {
+    /// Upper limit on the number of sweeps (one sweep tries every label pair once); >= 0.
+    int max_sweeps = 100;
+    /// Starting assignment (num_nodes labels in [0, L)); empty: each node's unary argmin
+    /// (lowest label index on ties).
+    std::vector<int> initial;
+    /// Called as ("labeling", fraction) before every sweep and once at the end; returning
+    /// false cancels (Errc::cancelled).
+    ProgressFn progress;
+};
+
+/// Checks the rules of SwapOptions that do not depend on the problem (max_sweeps >= 0; the
+/// size and labels of `initial` are checked by alpha_beta_swap()). Returns the first violation
+/// (never raises). The fields are named "options.field" as in alpha_beta_swap()'s messages, or
+/// "p.field" with a nonempty prefix p.
+inline Status check(const SwapOptions& o, const std::string& prefix = "") {
+    const std::string p = (prefix.empty() ? std::string("options") : prefix) + ".";
+    if (o.max_sweeps < 0)
+        return detail::error(Errc::invalid_argument, p, "max_sweeps = ", o.max_sweeps, " is not allowed: must be >= 0");
+    return Status();
+}
+
+/// An assignment and its energy.
+struct LabelingResult {
+    std::vector<int> label;    ///< one label index per node
+    double energy = 0;         ///< labeling_energy(problem, label)
+    int sweeps = 0;            ///< sweeps run (the last one made no improvement unless max_sweeps stopped it)
+    int moves_accepted = 0;    ///< swap moves that lowered the energy
+    double initial_energy = 0; ///< energy of the starting assignment
+};
+
+/// Checks that a problem is well formed: at least one label, finite label values,
+/// num_nodes >= 0, unary of size num_nodes * L with finite values, edge endpoints in
+/// [0, num_nodes), finite weights >= 0 and finite targets d, and an energy that cannot overflow.
+/// Returns the first violation (it does not throw: it is a query). alpha_beta_swap() and
+/// solve_exact() call it and report its failure through the error scheme.
+inline Status validate(const LabelingProblem& p) {
+    using detail::error;
+    const std::size_t L = p.labels.size();
+    if (L < 1) return error(Errc::invalid_argument, "problem.labels.size() = 0 is not allowed: must be >= 1");
+    if (L > std::size_t(std::numeric_limits<int>::max()))
+        return error(Errc::limit_exceeded, "problem.labels.size() = ", double(L), " is not allowed: must fit in int");
+    double lmin = p.labels[0], lmax = p.labels[0];
+    for (std::size_t l = 0; l < L; ++l) {
+        const double v = p.labels[l];
+        if (!std::isfinite(v))
+            return error(Errc::invalid_argument, "problem.labels[", l, "] = ", v, " is not allowed: must be finite");
+        if (v < lmin) lmin = v;
+        if (v > lmax) lmax = v;
+    }
+    if (p.num_nodes < 0)
+        return error(Errc::invalid_argument, "problem.num_nodes = ", p.num_nodes, " is not allowed: must be >= 0");
+    const std::size_t n = std::size_t(p.num_nodes);
+    if (n != 0 && L > std::numeric_limits<std::size_t>::max() / n)
+        return error(Errc::limit_exceeded, "problem.num_nodes * labels.size() overflows size_t");
+    if (p.unary.size() != n * L)
+        return error(Errc::size_mismatch, "problem.unary.size() = ", double(p.unary.size()),
+                     " is not allowed: must be num_nodes * labels.size() = ", double(n * L));
+    const double huge = std::numeric_limits<double>::max();
+    double bound = 0;  // sum over terms of the largest magnitude each can take
+    for (std::size_t i = 0; i < n; ++i) {
+        double m = 0;
+        for (std::size_t l = 0; l < L; ++l) {
+            const double v = p.unary[i * L + l];
+            if (!std::isfinite(v))
+                return error(Errc::invalid_argument, "problem.unary[", double(i * L + l), "] = ", v,
+                             " is not allowed: must be finite");
+            if (std::fabs(v) > m) m = std::fabs(v);
+        }
+        bound += m;
+    }
+    const double range = lmax - lmin;
+    for (std::size_t k = 0; k < p.edges.size(); ++k) {
+        const auto& e = p.edges[k];
+        if (e.a < 0 || e.a >= p.num_nodes)
+            return error(Errc::out_of_bounds, "problem.edges[", double(k), "].a = ", e.a,
+                         " is not allowed: must be a node id in [0, ", p.num_nodes, ")");
+        if (e.b < 0 || e.b >= p.num_nodes)
+            return error(Errc::out_of_bounds, "problem.edges[", double(k), "].b = ", e.b,
+                         " is not allowed: must be a node id in [0, ", p.num_nodes, ")");
+        if (!(e.w >= 0) || !std::isfinite(e.w))
+            return error(Errc::invalid_argument, "problem.edges[", double(k), "].w = ", e.w,
+                         " is not allowed: must be a finite weight >= 0");
+        if (!std::isfinite(e.d))
+            return error(Errc::invalid_argument, "problem.edges[", double(k), "].d = ", e.d,
+                         " is not allowed: must be finite");
+        const double t = range + std::fabs(e.d);
+        bound += e.w * t * t;
+    }
+    if (!std::isfinite(range) || !(bound <= huge))
+        return error(Errc::limit_exceeded,
+                     "problem: the energy can overflow (the sum of the largest possible unary and pairwise terms is "
+                     "not a finite double); scale the costs down");
+    return Status();
+}
+
+namespace detail {
+
+// Unary argmin per node, lowest index on ties.
+inline std::vector<int> unary_argmin(const LabelingProblem& p) {
+    const std::size_t L = p.labels.size();
+    std::vector<int> x(std::size_t(p.num_nodes), 0);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+        const double* u = &p.unary[i * L];
+        int best = 0;
+        for (std::size_t l = 1; l < L; ++l)
+            if (u[l] < u[std::size_t(best)]) best = int(l);
+        x[i] = best;
+    }
+    return x;
+}
+
+}  // namespace detail
+
+namespace detail {
+
+/// The engine of alpha_beta_swap() over checked arguments (it returns its errors, never raises):
+/// sweeps over the label pairs, each pair's move built as a binary min-cut (the move's nodes,
+/// its graph), solved and kept only if it lowers the energy.
+class SwapSolver {
+public:
+    SwapSolver(const LabelingProblem& problem_in, const SwapOptions& options_in)
+        : problem(problem_in), options(options_in), L(int(problem_in.labels.size())), n(problem_in.num_nodes),
+          Ls(std::size_t(L)), lv(problem_in.labels), progress(&options_in.progress) {}
+
+    Expected<LabelingResult> run() {
+        res.label = options.initial.empty() ? unary_argmin(problem) : options.initial;
+        energy = labeling_energy(problem, res.label);
+        res.initial_energy = energy;
+
+        g.reserve(n, int(problem.edges.size() < (std::size_t(1) << 24) ? problem.edges.size() : (std::size_t(1) << 24)));
+        loc.assign(std::size_t(n), -1);
+        act.reserve(std::size_t(n));
+        du.reserve(std::size_t(n));
+        saved.reserve(std::size_t(n));
+
+        for (int sweep = 0; sweep < options.max_sweeps; ++sweep) {
+            CAMO_DETAIL_CHECK(progress.report("labeling", double(sweep) / double(options.max_sweeps)));
+            ++res.sweeps;
+            bool improved = false;
+            for (int alpha = 0; alpha + 1 < L; ++alpha) {
+                for (int beta = alpha + 1; beta < L; ++beta) {
+                    CAMO_DETAIL_CHECK(try_swap(alpha, beta, improved));
+                }
+            }
+            if (!improved) break;
+        }
+        CAMO_DETAIL_CHECK(progress.report("labeling", 1.0));
+        res.energy = energy;
+        return std::move(res);
+    }
+
+private:
+    const LabelingProblem& problem;
+    const SwapOptions& options;
+    const int L;
+    const int n;
+    const std::size_t Ls;
+    const std::vector<double>& lv;
+    Progress progress;
+    LabelingResult res;
+    double energy = 0;
+    MaxFlow<double> g;
+    std::vector<int> loc;     // local id in the current move, -1 if not in it
+    std::vector<int> act;     // nodes of the current move
+    std::vector<double> du;   // cost(beta) - cost(alpha) per move node
+    std::vector<int> saved;   // labels before the move, to undo it
+
+    /// The nodes labelled alpha or beta (act, their local ids in loc); false if there is none.
+    bool collect_move_nodes(int alpha, int beta) {
+        const std::vector<int>& x = res.label;
+        act.clear();
+        for (int i = 0; i < n; ++i) {
+            const int xi = x[std::size_t(i)];
+            if (xi == alpha || xi == beta) {
+                loc[std::size_t(i)] = int(act.size());
+                act.push_back(i);
+            } else {
+                loc[std::size_t(i)] = -1;
+            }
+        }
+        return !act.empty();
+    }
+    /// The move's min-cut graph: the unary differences du, the pairwise terms inside the move as
+    /// edges, those to fixed nodes folded into du, and du as terminal links.
+    void build_move_graph(int alpha, int beta) {
+        const std::vector<int>& x = res.label;
+        const int m = int(act.size());
+        du.resize(act.size());
+        for (std::size_t k = 0; k < act.size(); ++k) {
+            const double* u = &problem.unary[std::size_t(act[k]) * Ls];
+            du[k] = u[beta] - u[alpha];
+        }
+        // Binary variable y: 0 = alpha (source side), 1 = beta (sink side).
+        const double la = lv[std::size_t(alpha)], lb = lv[std::size_t(beta)];
+        const double delta = la - lb;
+        g.clear();
+        g.add_node(m);
+        for (const auto& e : problem.edges) {
+            if (e.w == 0 || e.a == e.b) continue;  // zero term / constant term
+            const int ka = loc[std::size_t(e.a)], kb = loc[std::size_t(e.b)];
+            if (ka < 0 && kb < 0) continue;
+            if (ka >= 0 && kb >= 0) {
+                // V(y_a, y_b) = A + (C-A) y_a + (D-C) y_b + (B+C-A-D)(1-y_a) y_b with
+                // A = V(al,al) = D = V(be,be) = w d^2, B = V(al,be), C = V(be,al).
+                const double A = e.w * e.d * e.d;
+                const double tc = -delta - e.d;
+                const double C = e.w * tc * tc;
+                du[std::size_t(ka)] += C - A;
+                du[std::size_t(kb)] += A - C;
+                const double cap = 2.0 * e.w * delta * delta;  // B + C - A - D, exactly >= 0
+                if (cap > 0) g.add_edge(ka, kb, cap, 0.0);
+            } else if (ka >= 0) {
+                const double lo = lv[std::size_t(x[std::size_t(e.b)])];
+                const double t1 = lb - lo - e.d, t0 = la - lo - e.d;
+                du[std::size_t(ka)] += e.w * t1 * t1 - e.w * t0 * t0;
+            } else {
+                const double lo = lv[std::size_t(x[std::size_t(e.a)])];
+                const double t1 = lo - lb - e.d, t0 = lo - la - e.d;
+                du[std::size_t(kb)] += e.w * t1 * t1 - e.w * t0 * t0;
+            }
+        }
+        // Cost of y = 1 on the source link (cut when the node is on the sink side),
+        // cost of y = 0 on the sink link.
+        for (int k = 0; k < m; ++k) {
+            const double v = du[std::size_t(k)];
+            if (v > 0) {
+                g.add_tweights(k, v, 0.0);
+            } else if (v < 0) {
+                g.add_tweights(k, 0.0, -v);
+            }
+        }
+    }
+    /// The best alpha-beta swap move, kept if it lowers the energy (then `improved` is set).
+    Status try_swap(int alpha, int beta, bool& improved) {
+        if (!collect_move_nodes(alpha, beta)) return Status();
+        build_move_graph(alpha, beta);
+        auto flow = g.solve();
+        if (!flow.ok()) return flow.status();
+        std::vector<int>& x = res.label;
+        const int m = int(act.size());
+        saved.clear();
+        bool changed = false;
+        for (int k = 0; k < m; ++k) {
+            const std::size_t i = std::size_t(act[std::size_t(k)]);
+            saved.push_back(x[i]);
+            const int nl = g.on_source_side(k) ? alpha : beta;
+            if (nl != x[i]) changed = true;
+            x[i] = nl;
+        }
+        if (!changed) return Status();
+        const double e_new = labeling_energy(problem, x);
+        if (e_new < energy - 1e-12 * std::fabs(energy)) {
+            energy = e_new;
+            ++res.moves_accepted;
+            improved = true;
+        } else {
+            for (int k = 0; k < m; ++k) x[std::size_t(act[std::size_t(k)])] = saved[std::size_t(k)];
+        }
+        return Status();
+    }
+};
+
+/// The engine of alpha_beta_swap(): its arguments checked, returns its error (never raises).
+inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& problem, const SwapOptions& options) {
+    return SwapSolver(problem, options).run();
+}
+
+}  // namespace detail
+
+/// Minimises the energy of `problem` (paper eq. 3) by alpha-beta swap moves (Boykov, Veksler,
+/// Zabih 2001). A move for labels alpha < beta lets every node labelled alpha or beta take
+/// either of the two; the best such move is an exact binary min-cut (MaxFlow<double>, the
+/// Kolmogorov-Zabih construction), since the pairwise term w*((la-lb)-d)^2 is submodular for
+/// two labels: V(a,a)+V(b,b) = 2wd^2 <= V(a,b)+V(b,a) = 2wd^2 + 2w(la-lb)^2. A move is kept only
+/// if it lowers the energy by more than 1e-12 relative. Sweeps go over the pairs (0,1), (0,2),
+/// ..., (L-2,L-1) in this order until a sweep improves nothing or max_sweeps is reached.
+/// Deterministic. The result is a local minimum: no single swap move lowers its energy.
+inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, const SwapOptions& options = {}) {
+    CAMO_TRY(validate(problem));
+    CAMO_TRY(check(options));
+    const int L = int(problem.labels.size());
+    const int n = problem.num_nodes;
+    if (!options.initial.empty()) {
+        if (options.initial.size() != std::size_t(n))
+            return detail::raise(detail::error(Errc::size_mismatch, "options.initial.size() = ",
+                                               double(options.initial.size()),
+                                               " is not allowed: must be 0 or problem.num_nodes = ", n));
+        for (std::size_t i = 0; i < options.initial.size(); ++i)
+            if (options.initial[i] < 0 || options.initial[i] >= L)
+                return detail::raise(detail::error(Errc::invalid_argument, "options.initial[", double(i),
+                                                   "] = ", options.initial[i], " is not allowed: must be a label in [0, ",
+                                                   L, ")"));
+    }
+    return detail::raise(detail::alpha_beta_swap_impl(problem, options));
+}
+
+/// The exact minimum of `problem` by depth-first branch and bound over all L^num_nodes
+/// assignments (bound: partial energy plus the smallest unary of each unassigned node, valid
+/// since the pairwise terms are >= 0). Fails with Errc::limit_exceeded when L^num_nodes >
+/// max_states. Among assignments of equal energy the lexicographically first is returned;
+/// optimal up to floating-point rounding of the sums. sweeps and moves_accepted are 0,
+/// initial_energy equals energy.
+inline Expected<LabelingResult> solve_exact(const LabelingProblem& problem,
+                                            std::size_t max_states = std::size_t(1) << 22) {
+    CAMO_TRY(validate(problem));
+    const std::size_t L = problem.labels.size();
+    const std::size_t n = std::size_t(problem.num_nodes);
+    {
+        std::size_t states = 1;
+        for (std::size_t i = 0; i < n && L > 1; ++i) {
+            if (states > max_states / L) {
+                return detail::raise(detail::error(Errc::limit_exceeded, "solve_exact: labels^num_nodes = ", double(L),
+                                                   "^", double(n), " states exceeds max_states = ", double(max_states),
+                                                   "; use alpha_beta_swap() or raise max_states"));
+            }
+            states *= L;
+        }
+        if (states > max_states)
+            return detail::raise(detail::error(Errc::limit_exceeded, "solve_exact: labels^num_nodes = ", double(L), "^",
+                                               double(n), " states exceeds max_states = ", double(max_states),
+                                               "; use alpha_beta_swap() or raise max_states"));
+    }
+    LabelingResult res;
+    if (n == 0 || L == 1) {
+        res.label.assign(n, 0);
+        res.energy = res.initial_energy = labeling_energy(problem, res.label);
+        return res;
+    }
+    // Edges grouped by their later endpoint (in node order); self-edges are a constant.
+    struct Back {
+        int other;
+        int later_is_a;
+        double w, d;
+    };
+    double constant = 0;
+    std::vector<std::size_t> start(n + 1, 0);
+    for (const auto& e : problem.edges) {
+        if (e.a == e.b) {
+            constant += e.w * e.d * e.d;
+        } else {
+            ++start[std::size_t(e.a > e.b ? e.a : e.b) + 1];
+        }
+    }
+    for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+    std::vector<Back> back(start[n]);
+    {
+        std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+        for (const auto& e : problem.edges) {
+            if (e.a == e.b) continue;
+            const bool a_later = e.a > e.b;
+            const std::size_t k = std::size_t(a_later ? e.a : e.b);
+            back[fill[k]++] = Back{a_later ? e.b : e.a, a_later ? 1 : 0, e.w, e.d};
+        }
+    }
+    // suffix[k] = sum over nodes j >= k of min_l unary(j, l).
+    std::vector<double> suffix(n + 1, 0.0);
+    for (std::size_t k = n; k-- > 0;) {
+        const double* u = &problem.unary[k * L];
+        double m = u[0];
+        for (std::size_t l = 1; l < L; ++l)
+            if (u[l] < m) m = u[l];
+        suffix[k] = suffix[k + 1] + m;
+    }
+    const std::vector<double>& lv = problem.labels;
+    std::vector<int> x(n, -1);
+    std::vector<double> partial(n + 1, 0.0);
+    std::vector<int> best_x(n, 0);
+    double best = std::numeric_limits<double>::infinity();
+    partial[0] = constant;
+    std::size_t k = 0;
+    for (;;) {
+        if (++x[k] == int(L)) {
+            x[k] = -1;
+            if (k == 0) break;
+            --k;
+            continue;
+        }
+        double e = partial[k] + problem.unary[k * L + std::size_t(x[k])];
+        const double lk = lv[std::size_t(x[k])];
+        for (std::size_t q = start[k]; q < start[k + 1]; ++q) {
+            const Back& b = back[q];
+            const double lo = lv[std::size_t(x[std::size_t(b.other)])];
+            const double t = (b.later_is_a ? lk - lo : lo - lk) - b.d;
+            e += b.w * t * t;
+        }
+        if (e + suffix[k + 1] >= best) continue;
+        if (k + 1 == n) {
+            best = e;
+            best_x = x;
+            continue;
+        }
+        partial[k + 1] = e;
+        ++k;
+    }
+    res.label = std::move(best_x);
+    res.energy = res.initial_energy = labeling_energy(problem, res.label);
+    return res;
+}
+
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_LABELING_HPP
+// #include "../segment.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -4286,8 +4527,1016 @@ inline Expected<LabelingProblem> to_labeling_problem(const LuminanceGraph& g, do
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_GRAPH_HPP
+#endif  // CAMO_DETAIL_GRAPH_HPP
+// #include "detail/labeling.hpp" (amalgamated)
+// #include "detail/bilinear.hpp" (amalgamated)
+// #include "segment.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+// #include "detail/macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+struct LuminanceOptions {
+    /// Immersion weight of equation (3), in [0, 1]. With `balanced` it is a balance t instead
+    /// and the paper's lambda is derived per figure (see balanced_lambda()).
+    double lambda = 0.6;
+    /// Equation (3)'s two sums have very different scales: w_I carries background segment areas,
+    /// w_S figure segment areas, so E_S is typically 100 times smaller and any lambda above
+    /// ~0.05 means pure immersion. Balanced mode maps a balance t to
+    ///   lambda = t Z_S / (t Z_S + (1 - t) Z_I),   Z_I = sum of w_I, Z_S = sum of w_S,
+    /// which makes t = 0.5 weigh both terms' mean squared luminance errors equally.
+    bool balanced = false;
+    /// Local areas: a(q_B) in w_I counts only the part of q_B within local_area_radius sigmas
+    /// of the figure's bounding box, instead of the whole segment (the paper). Without it a
+    /// huge segment such as the sky, 1 sigma away, outweighs the cliff the figure sits on.
+    bool local_area = false;
+    double local_area_radius = 3.0;
+    /// Contrast stretch: the figure's levels (fitted to its own histogram) take the background's
+    /// level values of the same rank as l^F, so the standout term keeps the figure's luminance
+    /// layout at the background's contrast. Without it a dark, low-contrast figure (a tabby cat
+    /// on a dark photo) has level differences of 2-4 L*, which no standout weight can keep
+    /// against immersion: the figure vanishes completely (the paper's Figure 12 limitation).
+    bool stretch = false;
+    /// Local labels: only background luminances that cover at least 3% of the figure's
+    /// surroundings (local_area_radius sigmas around its box) are offered, so a figure on a
+    /// mountain is not dressed in the sky's texture. The paper offers every background level.
+    bool local_labels = false;
+    GraphOptions graph;          ///< k nearest background segments, sigma
+    SegmentOptions segmentation; ///< how the figure is quantized and segmented
+    int max_sweeps = 100;        ///< alpha-beta swap sweeps at most
+    double low_contrast = 12.0;  ///< L* spread (5th..95th percentile) below which a warning is due
+    ProgressFn progress;
+};
+
+struct FigureLuminance {
+    Segmentation segmentation;   ///< the figure's segments (background frame)
+    LuminanceGraph graph;
+    LabelingResult labeling;
+    std::vector<float> assigned; ///< l'_i per figure segment (values from graph.labels)
+    EnergyTerms energy_original; ///< at l' = l^F (the figure's own luminances)
+    EnergyTerms energy_initial;  ///< at the swap's starting point
+    EnergyTerms energy_final;
+    std::size_t background_segments_used = 0;  ///< distinct background segments on immersion edges
+    double lambda = 0;           ///< the lambda of equation (3) that was used
+    double contrast = 0;         ///< L* spread of the figure (5th..95th percentile)
+    bool low_contrast = false;
+};
+
+/// The lambda of equation (3) that weighs the two terms' mean errors as t : (1 - t).
+inline double balanced_lambda(const LuminanceGraph& g, double t) {
+    double zi = 0, zs = 0;
+    for (const ImmersionEdge& e : g.immersion) zi += e.weight;
+    for (const StandoutEdge& e : g.standout) zs += e.weight;
+    if (!(zi > 0) || !(zs > 0)) return t;
+    const double num = t * zs, den = t * zs + (1.0 - t) * zi;
+    return den > 0 ? num / den : t;
+}
+
+/// Pixel counts of each background segment within `radius` sigmas of the figure's bounding box.
+inline std::vector<std::size_t> local_counts(const LuminanceGraph& g, const Segmentation& figure,
+                                             const Segmentation& background, double radius) {
+    std::vector<std::size_t> count(background.size(), 0);
+    Rect fb;
+    bool first = true;
+    for (const Segment& sg : figure.segments) {
+        if (sg.pixels == 0) continue;
+        if (first) {
+            fb = sg.bbox;
+            first = false;
+            continue;
+        }
+        const int x0 = std::min(fb.x, sg.bbox.x), y0 = std::min(fb.y, sg.bbox.y);
+        const int x1 = std::max(fb.right(), sg.bbox.right()), y1 = std::max(fb.bottom(), sg.bbox.bottom());
+        fb = Rect{x0, y0, x1 - x0, y1 - y0};
+    }
+    if (first || background.labels.empty()) return count;
+    const int W = background.labels.width(), H = background.labels.height();
+    const int R = static_cast<int>(std::ceil(radius * g.sigma));
+    const int x0 = std::max(0, fb.x - R), y0 = std::max(0, fb.y - R);
+    const int x1 = std::min(W, fb.right() + R), y1 = std::min(H, fb.bottom() + R);
+    for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x) {
+            const std::int32_t id = background.labels.at(x, y);
+            if (id >= 0) ++count[std::size_t(id)];
+        }
+    return count;
+}
+
+/// Recomputes the immersion weights with local areas: a(q_B) becomes the share of the image
+/// covered by q_B near the figure (local_counts). b(f, q_B) and the distances are unchanged, so
+/// w_I = b * a_local if touching, a_local * exp(-d / sigma) otherwise.
+inline void localise_areas(LuminanceGraph& g, const Segmentation& background, const std::vector<std::size_t>& count) {
+    if (background.labels.empty()) return;
+    const double total = double(background.labels.width()) * double(background.labels.height());
+    for (ImmersionEdge& e : g.immersion) {
+        const Segment& sb = background.segments[std::size_t(e.b)];
+        const double a_paper = sb.area, a_local = double(count[std::size_t(e.b)]) / total;
+        e.weight = a_paper > 0 ? e.weight * (a_local / a_paper) : 0.0;
+    }
+}
+
+/// The part of the stage that does not depend on lambda: segments the figure whose L*
+/// (background frame) and mask are given, builds its luminance graph against the background
+/// segmentation (cropped by all figures), applies local areas, local labels and the contrast
+/// stretch, and measures the figure's contrast. solve_luminance() finishes the stage.
+inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& figure_L,
+                                                   const ConstImageView<std::uint8_t>& figure_mask,
+                                                   const Segmentation& background, const LuminanceOptions& o) {
+    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
+    if (o.max_sweeps < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
+    CAMO_TRY(detail::check_range("local_area_radius", o.local_area_radius, 0.0, 1000.0));
+    CAMO_TRY(detail::check_range("graph.sigma_fraction", o.graph.sigma_fraction, 1e-6, 100.0));
+    CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
+    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_TRY(detail::check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
+    FigureLuminance r;
+    CAMO_TRY_ASSIGN(r.segmentation, segment(figure_L, figure_mask, o.segmentation));
+    CAMO_TRY_ASSIGN(r.graph, build_luminance_graph(r.segmentation, background, o.graph));
+    if (o.local_area || o.local_labels) {
+        const std::vector<std::size_t> count = local_counts(r.graph, r.segmentation, background, o.local_area_radius);
+        if (o.local_area) localise_areas(r.graph, background, count);
+        if (o.local_labels) {
+            // keep the luminances that cover at least 3% of the figure's surroundings
+            std::size_t total = 0;
+            for (std::size_t c : count) total += c;
+            std::vector<double> share(r.graph.labels.size(), 0.0);
+            for (std::size_t b = 0; b < count.size(); ++b) {
+                const float v = background.segments[b].value;
+                for (std::size_t l = 0; l < r.graph.labels.size(); ++l)
+                    if (r.graph.labels[l] == v) share[l] += total ? double(count[b]) / double(total) : 0.0;
+            }
+            std::vector<float> kept;
+            for (std::size_t l = 0; l < share.size(); ++l)
+                if (share[l] >= 0.03) kept.push_back(r.graph.labels[l]);
+            if (!kept.empty()) r.graph.labels = kept;
+        }
+    }
+    if (o.stretch && !r.graph.labels.empty()) {
+        const int m = r.segmentation.quant.levels(), L = static_cast<int>(r.graph.labels.size());
+        for (std::size_t i = 0; i < r.graph.figure_values.size(); ++i) {
+            const int lev = r.segmentation.segments[i].level;
+            const int k = m > 1 ? static_cast<int>(std::lround(double(lev) * double(L - 1) / double(m - 1))) : L / 2;
+            r.graph.figure_values[i] = r.graph.labels[std::size_t(std::min(std::max(k, 0), L - 1))];
+        }
+    }
+    // contrast: 5th..95th percentile of L* inside the mask (histogram of 0.1 L* bins)
+    std::vector<std::size_t> hist(1001, 0);
+    std::size_t n = 0;
+    for (int y = 0; y < figure_L.height(); ++y)
+        for (int x = 0; x < figure_L.width(); ++x)
+            if (figure_mask.at(x, y)) {
+                const float v = std::min(100.0f, std::max(0.0f, figure_L.at(x, y)));
+                ++hist[std::size_t(v * 10.0f + 0.5f)];
+                ++n;
+            }
+    std::size_t acc = 0;
+    int p5 = -1, p95 = -1;
+    for (int b = 0; b <= 1000; ++b) {
+        acc += hist[std::size_t(b)];
+        if (p5 < 0 && double(acc) >= 0.05 * double(n)) p5 = b;
+        if (p95 < 0 && double(acc) >= 0.95 * double(n)) p95 = b;
+    }
+    r.contrast = (p95 - p5) / 10.0;
+    r.low_contrast = r.contrast < o.low_contrast || r.segmentation.size() < 2;
+    return r;
+}
+
+/// The lambda-dependent part: equation (3)'s lambda (balanced or given), the alpha-beta swap,
+/// the assigned luminances and the energies. `r` comes from prepare_luminance() with the same
+/// graph options; only lambda, balanced, max_sweeps and progress of `o` are read.
+inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
+    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
+    if (o.max_sweeps < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
+    r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
+    LabelingProblem p;
+    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, r.lambda));
+    SwapOptions so;
+    so.max_sweeps = o.max_sweeps;
+    so.progress = o.progress;
+    CAMO_TRY_ASSIGN(r.labeling, alpha_beta_swap(p, so));
+    r.assigned.resize(r.labeling.label.size());
+    for (std::size_t i = 0; i < r.assigned.size(); ++i) r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
+    std::vector<float> init(r.assigned.size());
+    const std::vector<int> x0 = detail::unary_argmin(p);
+    for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
+    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, r.lambda));
+    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, r.lambda));
+    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, r.lambda));
+    std::vector<int> used;
+    for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
+    std::sort(used.begin(), used.end());
+    r.background_segments_used = std::size_t(std::unique(used.begin(), used.end()) - used.begin());
+    return Status();
+}
+
+/// Runs the stage for one figure: prepare_luminance() then solve_luminance().
+inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
+                                                  const ConstImageView<std::uint8_t>& figure_mask,
+                                                  const Segmentation& background, const LuminanceOptions& o) {
+    FigureLuminance r;
+    CAMO_TRY_ASSIGN(r, prepare_luminance(figure_L, figure_mask, background, o));
+    CAMO_TRY(solve_luminance(r, o));
+    return r;
+}
+
+/// The luminance graph drawn over the background like the paper's Figure 5: figure segments
+/// (blue nodes) over their quantized grey map, background segments (green nodes), immersion
+/// edges in orange and standout edges in light blue, thickness by relative weight.
+inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_t>& background, const FigureLuminance& fl,
+                                                const Segmentation& bg_seg) {
+    const int W = background.width(), H = background.height();
+    // (the figure's label map has the background's size and 4 bytes a pixel)
+    Image<std::uint8_t> out = detail::image_like<std::uint8_t>(fl.segmentation.labels, 3);
+    const int bc = background.channels();
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const std::int32_t id = fl.segmentation.labels.at(x, y);
+            std::uint8_t* d = out.px(x, y);
+            if (id >= 0) {
+                const std::uint8_t v = to_u8(fl.segmentation.segments[std::size_t(id)].value * 2.55f);
+                d[0] = d[1] = d[2] = v;
+            } else {
+                const std::uint8_t* s = background.px(x, y);
+                for (int c = 0; c < 3; ++c) d[c] = static_cast<std::uint8_t>(s[bc >= 3 ? c : 0] / 2);
+            }
+        }
+    auto centroids = [](const Segmentation& s) {
+        std::vector<Vec2> c(s.size(), Vec2(0, 0));
+        std::vector<double> n(s.size(), 0);
+        for (int y = 0; y < s.labels.height(); ++y)
+            for (int x = 0; x < s.labels.width(); ++x) {
+                const std::int32_t id = s.labels.at(x, y);
+                if (id < 0) continue;
+                c[std::size_t(id)] = c[std::size_t(id)] + Vec2(x + 0.5, y + 0.5);
+                n[std::size_t(id)] += 1;
+            }
+        for (std::size_t i = 0; i < c.size(); ++i)
+            if (n[i] > 0) c[i] = c[i] * (1.0 / n[i]);
+        return c;
+    };
+    const std::vector<Vec2> cf = centroids(fl.segmentation), cb = centroids(bg_seg);
+    double wi = 0, ws = 0;
+    for (const ImmersionEdge& e : fl.graph.immersion) wi = std::max(wi, e.weight);
+    for (const StandoutEdge& e : fl.graph.standout) ws = std::max(ws, e.weight);
+    ImageView<std::uint8_t> v = out.view();
+    for (const ImmersionEdge& e : fl.graph.immersion) {
+        const Vec2 a = cf[std::size_t(e.f)], b = cb[std::size_t(e.b)];
+        draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (wi > 0 ? e.weight / wi : 0), Rgb{255, 150, 30}, 0.85f);
+    }
+    for (const StandoutEdge& e : fl.graph.standout) {
+        const Vec2 a = cf[std::size_t(e.i)], b = cf[std::size_t(e.j)];
+        draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (ws > 0 ? e.weight / ws : 0), Rgb{120, 200, 255}, 0.9f);
+    }
+    std::vector<std::uint8_t> used(bg_seg.size(), 0);
+    for (const ImmersionEdge& e : fl.graph.immersion) used[std::size_t(e.b)] = 1;
+    for (std::size_t i = 0; i < cb.size(); ++i)
+        if (used[i]) fill_disc(v, cb[i].x, cb[i].y, 2.5, Rgb{40, 200, 60});
+    for (const Vec2& c : cf) fill_disc(v, c.x, c.y, 2.5, Rgb{40, 80, 255});
+    return out;
+}
+
+CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_LUMINANCE_HPP
+// #include "synthesis.hpp" (amalgamated)
+// camo - camouflaged foreground synthesis (paper section 4, second half).
+// SPDX-License-Identifier: MIT
+//
+// The figure region is dressed in background texture so that its luminance layout follows the
+// optimised segment map (the only clue left). It is the analogy of Hertzmann et al. 2001: a
+// database of patch pairs (t, s) -- t the CIELab texture patch, s the segment-map luminance patch
+// -- is taken from the background; for each query position in the figure we form (t_q, s_q) from
+// what is known (the target map everywhere, texture where it already exists) and paste the texture
+// of the best pair under
+//     alpha * D(s, s_q) + (1 - alpha) * D(t, t_q),   alpha = 1 if t_q is empty, 0.7 otherwise,
+// D the mean squared difference over the pixels that count (all of s, the known pixels of t).
+//
+// Order (what makes it work): a bucket queue always takes the query window with the most known
+// pixels. Phase 1, the scaffold, only takes windows centred on the boundaries of the target map
+// (including the figure's outer outline, whose windows see the real background around it: that is
+// how the outline is matched to its surroundings). Phase 2 fills the interiors in the same order.
+// Overlaps are joined along min-cut seams (Kwatra et al. 2003) computed with camo::MaxFlow, and a
+// coherence candidate (continue a neighbour's source, Ashikhmin 2001) is taken when it is nearly as
+// good as the database match, so whole structures are copied at their own scale.
+//
+// Every output pixel of the region records its provenance: the index y*width+x of the background
+// pixel it was copied from. The composite copies the original background bytes, so the figure
+// wears nothing but background pixels.
+#ifndef CAMO_SYNTHESIS_HPP
+#define CAMO_SYNTHESIS_HPP
+
+// #include "image.hpp" (amalgamated)
+// #include "detail/maxflow.hpp" (amalgamated)
+// #include "detail/patch_index.hpp" (amalgamated)
+// camo - nearest-neighbour search over row vectors with per-dimension weights.
+// SPDX-License-Identifier: MIT
+//
+// The synthesis stage looks up, for a query patch vector q and weights w (0 for the unknown
+// texture pixels of the query), the database row x minimising
+//     dist(x) = sum_d w_d (x_d - q_d)^2  (+ an optional per-row bias).
+// Two modes:
+//  * exact: brute force over all rows. Each distance is accumulated 8 dimensions at a time (the
+//    8-wide chunks with a nonzero weight only, those with the largest weight * variance first)
+//    and abandoned as soon as the partial sum exceeds the best so far (all terms are >= 0 and
+//    float addition is monotone, so this never changes the result).
+//  * accelerated (paper section 4): the rows are reduced by PCA (the components holding
+//    `pca_energy` of the variance, at least `min_components`), clustered by k-means on the
+//    reduced vectors, and stored cluster by cluster with each cluster's mean and bounding box.
+//    A query ranks the clusters by  lb + mean_distance / 8, where lb, the weighted distance from
+//    q to the cluster's bounding box, is a lower bound for every row of the cluster and respects
+//    the weights exactly (PCA coordinates would not); the mean distance breaks the ties of lb
+//    (q inside many boxes when few dimensions are weighted). It then searches, in that order,
+//    up to `probe_clusters` clusters exactly (with early exit), skipping a cluster whose lb cannot
+//    beat the best row found so far. The answer is exact whenever the nearest row lies in a
+//    searched cluster, and otherwise a near one.
+//    The clustering is two-level for speed (see SearchIndexOptions::two_level).
+// Results are deterministic (the same bits with GCC and Clang at any -O level; note that
+// -march flags allowing FMA contraction change float results everywhere unless
+// -ffp-contract=off): ties go to the lower original row index in both modes.
+#ifndef CAMO_DETAIL_PATCH_INDEX_HPP
+#define CAMO_DETAIL_PATCH_INDEX_HPP
+
+// #include "../error.hpp" (amalgamated)
+// #include "kmeans.hpp" (amalgamated)
+// camo - k-means clustering: k-means++ seeding and Lloyd iterations with Hamerly's bounds.
+// SPDX-License-Identifier: MIT
+//
+// Used by the search index of the synthesis stage (paper section 4: the PCA coefficients of the
+// patch database are clustered into about 1000 clusters). Everything is deterministic for a
+// fixed seed: draws come from camo::Rng, sums run in a fixed order, ties go to the lower index.
+//
+// Speed. Seeding: a new seed c can take a row only if |c - c_a| < 2 |row - c_a| (c_a its
+// current seed), an O(1) test per row before any distance; D^2 sampling walks sums of 64-row
+// blocks. Lloyd iterations (Hamerly 2010, plus sorted neighbour lists in the spirit of Elkan's
+// and Newling & Fleuret's "exponion" bounds): every row keeps a lower bound on the distance to
+// its second-nearest centroid; a row whose distance to its own centroid is below that bound, or
+// below half the distance from its centroid to the nearest other one, stays without any other
+// comparison. Otherwise only the centroids near its own are tried, nearest first, stopping as
+// soon as the triangle inequality rules out the rest (when that list is long, all centroids are
+// compared 8 at a time from a transposed table). Every skip is a proof (with a relative margin
+// of 1e-5 against float rounding), so the result is that of plain Lloyd iterations (up to the
+// float rounding of near ties).
+#ifndef CAMO_DETAIL_KMEANS_HPP
+#define CAMO_DETAIL_KMEANS_HPP
+
+// #include "../error.hpp" (amalgamated)
+// #include "parallel.hpp" (amalgamated)
+// #include "progress.hpp" (amalgamated)
+// #include "random.hpp" (amalgamated)
+// camo - the library's own seeded random generator (same stream on every platform).
+// SPDX-License-Identifier: MIT
+//
+// std::uniform_int_distribution and friends differ between standard libraries, so the library
+// never uses them: every random choice goes through Rng, whose draws are defined here bit for bit
+// (xoshiro256** seeded by splitmix64, Lemire's unbiased bounded integers, 53-bit doubles).
+#ifndef CAMO_DETAIL_RANDOM_HPP
+#define CAMO_DETAIL_RANDOM_HPP
+
+// #include "../config.hpp" (amalgamated)
+
+#include <cmath>
+#include <cstdint>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+class Rng {
+public:
+    explicit Rng(std::uint64_t seed = 0) { reseed(seed); }
+
+    void reseed(std::uint64_t seed) {
+        std::uint64_t x = seed;
+        for (auto& w : s_) w = splitmix64(x);
+    }
+
+    /// A child generator for an independent sub-task (stream `k`), deterministic in (state, k).
+    Rng fork(std::uint64_t k) const {
+        Rng r(0);
+        std::uint64_t x = s_[0] ^ (s_[3] * 0x9E3779B97F4A7C15ull) ^ (k * 0xD1B54A32D192ED03ull);
+        for (auto& w : r.s_) w = splitmix64(x);
+        return r;
+    }
+
+    /// Next 64 random bits.
+    std::uint64_t next() {
+        const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
+        const std::uint64_t t = s_[1] << 17;
+        s_[2] ^= s_[0];
+        s_[3] ^= s_[1];
+        s_[1] ^= s_[2];
+        s_[0] ^= s_[3];
+        s_[2] ^= t;
+        s_[3] = rotl(s_[3], 45);
+        return result;
+    }
+
+    /// Uniform integer in [0, n), unbiased; n == 0 gives 0.
+    std::uint64_t below(std::uint64_t n) {
+        if (n == 0) return 0;
+        // Lemire's nearly-divisionless method with a 128-bit product built from 64-bit halves.
+        std::uint64_t x = next();
+        std::uint64_t hi, lo;
+        mul128(x, n, hi, lo);
+        if (lo < n) {
+            const std::uint64_t threshold = (0 - n) % n;
+            while (lo < threshold) {
+                x = next();
+                mul128(x, n, hi, lo);
+            }
+        }
+        return hi;
+    }
+
+    /// Uniform integer in [lo, hi] (inclusive); requires lo <= hi.
+    std::int64_t between(std::int64_t lo, std::int64_t hi) {
+        const std::uint64_t span = static_cast<std::uint64_t>(hi) - static_cast<std::uint64_t>(lo);
+        if (span == ~std::uint64_t(0)) return static_cast<std::int64_t>(next());
+        return static_cast<std::int64_t>(static_cast<std::uint64_t>(lo) + below(span + 1));
+    }
+
+    /// Uniform double in [0, 1) with 53 random bits.
+    double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
+
+    /// Uniform double in [a, b).
+    double uniform(double a, double b) { return a + (b - a) * uniform(); }
+
+    /// Standard normal draw (Box-Muller). Uses libm, so use it for test data, not for decisions
+    /// that must be bit-identical across platforms.
+    double normal() {
+        double u1 = uniform();
+        while (u1 <= 0.0) u1 = uniform();
+        const double u2 = uniform();
+        return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+    }
+
+private:
+    static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+    static std::uint64_t splitmix64(std::uint64_t& x) {
+        std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return z ^ (z >> 31);
+    }
+    static void mul128(std::uint64_t a, std::uint64_t b, std::uint64_t& hi, std::uint64_t& lo) {
+        const std::uint64_t a0 = a & 0xFFFFFFFFu, a1 = a >> 32, b0 = b & 0xFFFFFFFFu, b1 = b >> 32;
+        const std::uint64_t p00 = a0 * b0, p01 = a0 * b1, p10 = a1 * b0, p11 = a1 * b1;
+        const std::uint64_t mid = (p00 >> 32) + (p01 & 0xFFFFFFFFu) + (p10 & 0xFFFFFFFFu);
+        lo = (mid << 32) | (p00 & 0xFFFFFFFFu);
+        hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32);
+    }
+    std::uint64_t s_[4];
+};
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_RANDOM_HPP
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+struct KMeansOptions {
+    int k = 1000;               ///< clusters requested (>= 1); see KMeans::k for the number made
+    int max_iterations = 20;    ///< Lloyd iterations after the seeding (>= 0)
+    std::uint64_t seed = 1;     ///< seed of the k-means++ draws
+    double tolerance = 1e-4;    ///< stop when an iteration lowers the objective by less than this fraction
+    ProgressFn progress;        ///< optional; called once per iteration with stage "kmeans"
+    /// Optional parallel-for hook (hooks.hpp) for the row loops (seeding, assignment, own
+    /// distances), the mean update and the centroid neighbour lists. The result is the same bytes
+    /// with or without it.
+    ParallelFor parallel;
+};
+
+/// Checks the rules of KMeansOptions: k >= 1, max_iterations >= 0, a finite tolerance >= 0.
+/// Returns the first violation (never raises); a nonempty prefix p names the fields "p.field".
+inline Status check(const KMeansOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    if (o.k < 1) return detail::error(Errc::invalid_argument, p, "k = ", o.k, " is not allowed: must be at least 1");
+    if (o.max_iterations < 0)
+        return detail::error(Errc::invalid_argument, p, "max_iterations = ", o.max_iterations,
+                             " is not allowed: must be 0 or more");
+    if (!std::isfinite(o.tolerance) || o.tolerance < 0)
+        return detail::error(Errc::invalid_argument, p, "tolerance = ", o.tolerance,
+                             " is not allowed: must be a finite number >= 0");
+    return Status();
+}
+
+/// The result. The number of clusters `k` is min(options.k, number of distinct rows): the
+/// k-means++ seeding stops when every row coincides with a seed. assignment[i] is the cluster
+/// of row i, computed against `centroids` (each row goes to its nearest centroid, the lower index on
+/// a tie). A cluster can be empty only when it was left so by the last assignment step; an empty
+/// cluster found before an iteration is moved onto the row farthest from its centroid.
+struct KMeans {
+    int k = 0, dim = 0;
+    std::vector<float> centroids;           ///< k x dim, row-major
+    std::vector<int> assignment;            ///< one cluster per row
+    std::vector<double> objective_history;  ///< sum of squared distances: [0] after seeding, [t] after iteration t
+    int iterations = 0;                     ///< Lloyd iterations run
+};
+
+namespace detail {
+
+/// Rows per parallel chunk (a multiple of the seeding's 64-row blocks) and centroids per chunk;
+/// fixed, so chunk boundaries depend on the problem size only.
+inline constexpr std::size_t km_row_grain = 1024;
+inline constexpr std::size_t km_cluster_grain = 32;
+/// A seeding step goes through the hook only when it is worth a hook call: rows + (distances
+/// computed by the previous step) * dim / 4 at least this much (about 0.2 ms of work).
+inline constexpr std::size_t km_min_parallel_work = std::size_t(1) << 16;
+
+/// Squared Euclidean distance, summed in float over 4 interleaved lanes (lane l takes the
+/// dimensions l, l+4, ...; then (l0 + l1) + (l2 + l3)): a fixed order on every platform.
+inline float km_sqdist(const float* a, const float* b, std::size_t n) {
+    float acc[4] = {0, 0, 0, 0};
+    std::size_t j = 0;
+    for (; j + 4 <= n; j += 4)
+        for (std::size_t l = 0; l < 4; ++l) {
+            const float t = a[j + l] - b[j + l];
+            acc[l] += t * t;
+        }
+    for (std::size_t l = 0; j + l < n; ++l) {
+        const float t = a[j + l] - b[j + l];
+        acc[l] += t * t;
+    }
+    return (acc[0] + acc[1]) + (acc[2] + acc[3]);
+}
+
+/// Centroids stored for 8-at-a-time distance evaluation: block g holds centroids 8g..8g+7 as
+/// dim x 8 floats (lane l = centroid 8g+l); lanes past k are zero and ignored.
+struct CentroidBlocks {
+    std::size_t k = 0, dim = 0, blocks = 0;
+    std::vector<float> v;
+    void build(const float* c, std::size_t k_, std::size_t dim_) {
+        k = k_;
+        dim = dim_;
+        blocks = (k + 7) / 8;
+        v.assign(blocks * dim * 8, 0.0f);
+        for (std::size_t i = 0; i < k; ++i)
+            for (std::size_t d = 0; d < dim; ++d) v[(i / 8) * dim * 8 + d * 8 + (i % 8)] = c[i * dim + d];
+    }
+    /// out[i] = squared distance from x to centroid i, for all i < k (out has room for
+    /// blocks*8); each value is summed in dimension order (not the order of km_sqdist).
+    void all_distances(const float* x, float* out) const {
+        for (std::size_t g = 0; g < blocks; ++g) {
+            const float* b = v.data() + g * dim * 8;
+            float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+            for (std::size_t d = 0; d < dim; ++d) {
+                const float xd = x[d];
+                for (int l = 0; l < 8; ++l) {
+                    const float t = xd - b[d * 8 + std::size_t(l)];
+                    acc[l] += t * t;
+                }
+            }
+            for (int l = 0; l < 8; ++l) out[g * 8 + std::size_t(l)] = acc[l];
+        }
+    }
+};
+
+/// For every centroid a: the other centroids c with |c - a| < radius[a], sorted by that
+/// distance (then index), as (distance, index) pairs in list[start[a] .. start[a+1]); and
+/// half[a] = half the distance to the nearest other centroid (Hamerly's s). Built in chunks of
+/// centroids (through the hook when one is set), concatenated in chunk order.
+struct NeighbourLists {
+    std::vector<std::size_t> start;
+    std::vector<std::pair<double, int>> list;
+    std::vector<double> half;
+    Status build(const std::vector<float>& c, std::size_t k, std::size_t dim, const CentroidBlocks& cb,
+                 const std::vector<double>& radius, const ParallelFor& hook) {
+        half.assign(k, std::numeric_limits<double>::infinity());
+        std::vector<std::size_t> len(k, 0);
+        std::vector<std::vector<std::pair<double, int>>> part(Chunks(k, km_cluster_grain).count());
+        Status s = parallel_chunks(hook, k, km_cluster_grain, [&](std::size_t ci, std::size_t a0, std::size_t a1) {
+            std::vector<float> scratch(cb.blocks * 8);
+            std::vector<std::pair<double, int>>& out = part[ci];
+            for (std::size_t a = a0; a < a1; ++a) {
+                cb.all_distances(&c[a * dim], scratch.data());
+                float best = std::numeric_limits<float>::infinity();
+                const double r2 = radius[a] * radius[a];
+                const std::size_t first = out.size();
+                for (std::size_t j = 0; j < k; ++j) {
+                    if (j == a) continue;
+                    const float d = scratch[j];
+                    if (d < best) best = d;
+                    if (double(d) < r2) out.emplace_back(std::sqrt(double(d)), int(j));
+                }
+                std::sort(out.begin() + std::ptrdiff_t(first), out.end());
+                len[a] = out.size() - first;
+                half[a] = 0.5 * std::sqrt(double(best));
+            }
+        });
+        if (!s.ok()) return s;
+        start.assign(k + 1, 0);
+        for (std::size_t a = 0; a < k; ++a) start[a + 1] = start[a] + len[a];
+        list.clear();
+        list.reserve(start[k]);
+        for (const auto& p : part) list.insert(list.end(), p.begin(), p.end());
+        return Status();
+    }
+};
+
+/// The engine of kmeans() over checked arguments (it returns its errors, never raises): the
+/// k-means++ seeding (seed_first, draw_seed_row, add_seed), then the Lloyd iterations with
+/// Hamerly's bounds (update_means, fill_empty_clusters, move_bounds, build_neighbour_lists,
+/// reassign), each a member over the shared state.
+class KMeansSolver {
+public:
+    KMeansSolver(const float* data_in, std::size_t rows, int dim_in, const KMeansOptions& opt_in)
+        : data(data_in), n(rows), dim(dim_in), D(std::size_t(dim_in)), opt(opt_in), hook(opt_in.parallel),
+          progress(&opt_in.progress), kmax(std::min(std::size_t(opt_in.k), rows)), rng(opt_in.seed),
+          nblocks((rows + B - 1) / B) {}
+
+    Expected<KMeans> run() {
+        CAMO_DETAIL_CHECK(progress.report("kmeans", 0.0));
+        CAMO_DETAIL_CHECK(seed());
+        CAMO_DETAIL_CHECK(progress.report("kmeans", 0.0));
+        res.k = int(K);
+        res.dim = dim;
+        res.objective_history.push_back(objective());
+        CAMO_DETAIL_CHECK(iterate());
+        res.centroids = std::move(cent);
+        res.assignment = std::move(assign);
+        return std::move(res);
+    }
+
+private:
+    static constexpr std::size_t B = 64;  // rows per block of the D^2 sampling
+    const float* data;
+    const std::size_t n;
+    const int dim;
+    const std::size_t D;
+    const KMeansOptions& opt;
+    const ParallelFor& hook;
+    const ParallelFor no_hook;
+    Progress progress;
+    const std::size_t kmax;
+    KMeans res;
+
+    // ---- k-means++ seeding ----
+    // mind[i]: squared distance of row i to its nearest seed assign[i]. A new seed c can only
+    // take row i if |c - c_a| < 2 |row - c_a| (triangle inequality), which is checked first.
+    // D^2 sampling walks the sums of blocks of 64 rows, then the rows of the chosen block; a
+    // block sum is recomputed (in row order) only when a row of the block changed.
+    Rng rng;
+    std::vector<float> cent;
+    std::vector<float> mind;
+    std::vector<int> assign;
+    const std::size_t nblocks;
+    std::vector<double> bsum;
+    std::vector<char> dirty;
+    std::size_t tested = 0;  // rows whose distance to the newest seed was computed
+    std::vector<double> cc4;
+    std::size_t K = 1;
+
+    // ---- Lloyd iterations ----
+    std::vector<double> lower;  // lower bound on the distance to the second-nearest centroid
+    std::vector<double> drift, radius;
+    NeighbourLists nb;
+    std::vector<std::size_t> count, mstart, members, fill;
+    std::vector<float> oldc;
+    CentroidBlocks blocks;
+
+    const float* X(std::size_t i) const { return data + i * D; }
+    void block_sum(std::size_t b) {
+        double s = 0;
+        for (std::size_t i = b * B, e = std::min(n, b * B + B); i < e; ++i) s += double(mind[i]);
+        bsum[b] = s;
+    }
+    double objective() const {
+        double obj = 0;
+        for (std::size_t i = 0; i < n; ++i) obj += double(mind[i]);
+        return obj;
+    }
+
+    /// The first seed, a uniform draw, and every row's distance to it.
+    Status seed_first() {
+        cent.reserve(kmax * D);
+        mind.resize(n);
+        assign.assign(n, 0);
+        bsum.assign(nblocks, 0.0);
+        dirty.assign(nblocks, 0);
+        tested = n;
+        const std::size_t first = std::size_t(rng.below(n));
+        cent.insert(cent.end(), X(first), X(first) + D);
+        return parallel_chunks(hook, n, km_row_grain, [&](std::size_t, std::size_t b0, std::size_t b1) {
+            for (std::size_t i = b0; i < b1; ++i) mind[i] = km_sqdist(X(i), X(first), D);
+            for (std::size_t b = b0 / B; b * B < b1; ++b) block_sum(b);
+        });
+    }
+    /// D^2 sampling of the next seed row; false when every row coincides with a seed.
+    bool draw_seed_row(std::size_t& pick) {
+        double total = 0;
+        for (double v : bsum) total += v;
+        if (!(total > 0)) return false;  // every row coincides with a seed
+        const double target = rng.uniform() * total;
+        std::size_t blk = nblocks - 1;
+        double cum = 0;
+        for (std::size_t b = 0; b < nblocks; ++b) {
+            if (cum + bsum[b] > target) {
+                blk = b;
+                break;
+            }
+            cum += bsum[b];
+        }
+        pick = n;
+        for (std::size_t i = blk * B, e = std::min(n, blk * B + B); i < e; ++i) {
+            if (!(mind[i] > 0)) continue;
+            pick = i;  // the crossing row, or the last positive one after rounding
+            cum += double(mind[i]);
+            if (cum > target) break;
+        }
+        if (pick == n)  // rounding left no weight in the block: the last row with weight
+            for (std::size_t i = n; i-- > 0;)
+                if (mind[i] > 0) {
+                    pick = i;
+                    break;
+                }
+        return true;
+    }
+    /// Adds row `pick` as seed K: the rows it is nearer to move to it (tested rows only).
+    Status add_seed(std::size_t pick) {
+        const float* c = X(pick);
+        cc4.resize(K);
+        // (the margin keeps the proof safe from rounding)
+        for (std::size_t j = 0; j < K; ++j) cc4[j] = 0.25 * double(km_sqdist(c, &cent[j * D], D)) * (1.0 - 1e-5);
+        cent.insert(cent.end(), c, c + D);
+        // Through the hook only when the step is large enough to pay for a hook call (every row
+        // and block is updated alike either way).
+        const ParallelFor& seed_hook = n + tested * D / 4 >= km_min_parallel_work ? hook : no_hook;
+        tested = 0;
+        return parallel_reduce(
+            seed_hook, n, km_row_grain, tested,
+            [&](std::size_t, std::size_t b0, std::size_t b1) {
+                std::size_t t = 0;
+                for (std::size_t i = b0; i < b1; ++i) {
+                    if (!(cc4[std::size_t(assign[i])] < double(mind[i]))) continue;
+                    ++t;
+                    const float d = km_sqdist(X(i), c, D);
+                    if (d < mind[i]) {
+                        mind[i] = d;
+                        assign[i] = int(K);
+                        dirty[i / B] = 1;
+                    }
+                }
+                for (std::size_t b = b0 / B; b * B < b1; ++b)
+                    if (dirty[b]) {
+                        block_sum(b);
+                        dirty[b] = 0;
+                    }
+                return t;
+            },
+            [](std::size_t a, std::size_t v) { return a + v; });
+    }
+    Status seed() {
+        // Row chunks are whole blocks (km_row_grain is a multiple of B), so a chunk owns its blocks.
+        static_assert(km_row_grain % 64 == 0, "row chunks must be whole blocks");
+        CAMO_DETAIL_CHECK(seed_first());
+        while (K < kmax) {
+            std::size_t pick = n;
+            if (!draw_seed_row(pick)) break;
+            CAMO_DETAIL_CHECK(add_seed(pick));
+            ++K;
+        }
+        return Status();
+    }
+
+    // ---- Lloyd iterations with Hamerly's bounds ----
+    Status own_distances() {
+        return parallel_chunks(hook, n, km_row_grain, [&](std::size_t, std::size_t b0, std::size_t b1) {
+            for (std::size_t i = b0; i < b1; ++i) mind[i] = km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
+        });
+    }
+    // mean update: the members of each cluster in row order (a counting sort), then each
+    // cluster's sums in that order, so every sum is formed as by one pass over the rows
+    Status update_means() {
+        std::fill(count.begin(), count.end(), std::size_t(0));
+        for (std::size_t i = 0; i < n; ++i) ++count[std::size_t(assign[i])];
+        for (std::size_t j = 0; j < K; ++j) mstart[j + 1] = mstart[j] + count[j];
+        std::copy(mstart.begin(), mstart.end() - 1, fill.begin());
+        for (std::size_t i = 0; i < n; ++i) members[fill[std::size_t(assign[i])]++] = i;
+        oldc = cent;
+        return parallel_chunks(hook, K, km_cluster_grain, [&](std::size_t, std::size_t j0, std::size_t j1) {
+            std::vector<double> sum(D);
+            for (std::size_t j = j0; j < j1; ++j) {
+                if (count[j] == 0) continue;
+                std::fill(sum.begin(), sum.end(), 0.0);
+                for (std::size_t m = mstart[j]; m < mstart[j + 1]; ++m) {
+                    const float* x = X(members[m]);
+                    for (std::size_t d = 0; d < D; ++d) sum[d] += double(x[d]);
+                }
+                const double cnt = double(count[j]);
+                for (std::size_t d = 0; d < D; ++d) cent[j * D + d] = static_cast<float>(sum[d] / cnt);
+            }
+        });
+    }
+    // own distances after the update; empty clusters take the farthest rows
+    Status fill_empty_clusters(bool& relocated) {
+        relocated = false;
+        CAMO_DETAIL_CHECK(own_distances());
+        for (std::size_t j = 0; j < K; ++j) {
+            if (count[j] != 0) continue;
+            std::size_t far = 0;
+            for (std::size_t i = 1; i < n; ++i)
+                if (mind[i] > mind[far]) far = i;
+            if (!(mind[far] > 0)) break;  // cannot happen while K <= distinct rows
+            std::copy(X(far), X(far) + D, &cent[j * D]);
+            // the moved centroid has no members yet: the objective of the assignment is unchanged;
+            // mark the rows it now covers so the next empty cluster picks a different row
+            for (std::size_t i = 0; i < n; ++i) {
+                const float d = km_sqdist(X(i), &cent[j * D], D);
+                if (d < mind[i]) mind[i] = d;
+            }
+            relocated = true;
+        }
+        if (relocated) CAMO_DETAIL_CHECK(own_distances());
+        return Status();
+    }
+    // bounds follow the centroid motion
+    void move_bounds(bool relocated) {
+        double max1 = 0, max2 = 0;
+        std::size_t arg1 = 0;
+        for (std::size_t j = 0; j < K; ++j) {
+            drift[j] = std::sqrt(double(km_sqdist(&cent[j * D], &oldc[j * D], D)));
+            if (drift[j] > max1) {
+                max2 = max1;
+                max1 = drift[j];
+                arg1 = j;
+            } else if (drift[j] > max2) {
+                max2 = drift[j];
+            }
+        }
+        for (std::size_t i = 0; i < n; ++i) {
+            const std::size_t a = std::size_t(assign[i]);
+            lower[i] -= (a == arg1 ? max2 : max1);
+            if (relocated) lower[i] = 0;
+        }
+    }
+    // neighbour lists: a row of cluster a can only be nearer to a centroid c with
+    // |c - a| < 2 |row - a|, so radius 2 * (largest member distance) covers every member
+    Status build_neighbour_lists() {
+        std::fill(radius.begin(), radius.end(), 0.0);
+        for (std::size_t i = 0; i < n; ++i) {
+            double& r = radius[std::size_t(assign[i])];
+            r = std::max(r, 2.0 * std::sqrt(double(mind[i])) * (1.0 + 1e-5) + 1e-30);
+        }
+        blocks.build(cent.data(), K, D);
+        return nb.build(cent, K, D, blocks, radius, hook);
+    }
+    /// Row i's nearest centroid (assign, mind) and its new lower bound; true if it changed.
+    bool reassign_row(std::size_t i, std::vector<float>& scratch) {
+        const std::size_t a = std::size_t(assign[i]);
+        const double u = std::sqrt(double(mind[i]));
+        const double m = std::max(nb.half[a], lower[i]);
+        // the relative margins keep the proofs safe from the float rounding of the distances
+        if (u < m * (1.0 - 1e-5)) return false;
+        float b1 = mind[i];
+        std::size_t arg = a;
+        float b2 = std::numeric_limits<float>::infinity();  // squared distance to the second nearest
+        bool complete = false;
+        const float* x = X(i);
+        if (4 * (nb.start[a + 1] - nb.start[a]) >= K) {
+            // a long list: comparing with all centroids, 8 at a time, is faster
+            blocks.all_distances(x, scratch.data());
+            b1 = std::numeric_limits<float>::infinity();
+            for (std::size_t c = 0; c < K; ++c) {
+                const float d = scratch[c];
+                if (d < b1) {
+                    b2 = b1;
+                    b1 = d;
+                    arg = c;
+                } else if (d < b2) {
+                    b2 = d;
+                }
+            }
+            assign[i] = int(arg);
+            mind[i] = b1;
+            lower[i] = K > 1 ? std::sqrt(double(b2)) : std::numeric_limits<double>::infinity();
+            return arg != a;
+        }
+        for (std::size_t e = nb.start[a];; ++e) {
+            if (e == nb.start[a + 1]) {
+                complete = true;
+                break;
+            }
+            // no later centroid can be nearer than the second nearest so far once
+            // |c - a| - u >= sqrt(b2) (a margin keeps it safe from rounding)
+            const double gap = (nb.list[e].first - u) * (1.0 - 1e-5);
+            if (gap > 0 && gap * gap >= double(b2)) break;
+            const std::size_t c = std::size_t(nb.list[e].second);
+            const float d = km_sqdist(x, &cent[c * D], D);
+            if (d < b1 || (d == b1 && c < arg)) {
+                b2 = b1;
+                b1 = d;
+                arg = c;
+            } else if (d < b2) {
+                b2 = d;
+            }
+        }
+        double second = std::sqrt(double(b2));
+        // centroids outside the list are at least radius - u away
+        if (complete) second = std::min(second, (radius[a] - u) * (1.0 - 1e-5));
+        assign[i] = int(arg);
+        mind[i] = b1;
+        lower[i] = K > 1 ? second : std::numeric_limits<double>::infinity();
+        return arg != a;
+    }
+    // assignment: rows are independent; the changes are counted per chunk and the objective
+    // is summed afterwards in row order
+    Status reassign(std::size_t& changed) {
+        changed = 0;
+        return parallel_reduce(
+            hook, n, km_row_grain, changed,
+            [&](std::size_t, std::size_t i0, std::size_t i1) {
+                std::size_t ch = 0;
+                std::vector<float> scratch(blocks.blocks * 8);
+                for (std::size_t i = i0; i < i1; ++i)
+                    if (reassign_row(i, scratch)) ++ch;
+                return ch;
+            },
+            [](std::size_t acc, std::size_t v) { return acc + v; });
+    }
+    Status iterate() {
+        lower.assign(n, 0.0);
+        drift.resize(K);
+        radius.resize(K);
+        count.resize(K);
+        mstart.assign(K + 1, 0);
+        members.resize(n);
+        fill.resize(K);
+        for (int it = 1; it <= opt.max_iterations; ++it) {
+            CAMO_DETAIL_CHECK(update_means());
+            bool relocated = false;
+            CAMO_DETAIL_CHECK(fill_empty_clusters(relocated));
+            move_bounds(relocated);
+            CAMO_DETAIL_CHECK(build_neighbour_lists());
+            std::size_t changed = 0;
+            CAMO_DETAIL_CHECK(reassign(changed));
+            const double obj = objective();
+            const double prev = res.objective_history.back();
+            res.objective_history.push_back(obj);
+            res.iterations = it;
+            CAMO_DETAIL_CHECK(progress.report("kmeans", double(it) / double(opt.max_iterations)));
+            if (changed == 0 || prev - obj <= opt.tolerance * prev) break;
+        }
+        return Status();
+    }
+};
+
+/// The engine of kmeans(): its arguments checked, returns its error (never raises).
+inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
+    return KMeansSolver(data, rows, dim, opt).run();
+}
+
+}  // namespace detail
+
+/// Clusters `rows` row vectors of `dim` floats (row-major) into at most options.k clusters.
+/// Seeding is k-means++ (D^2 sampling with camo::Rng); then up to max_iterations Lloyd
+/// iterations (mean update, reassignment), stopping early when no row changes cluster or the
+/// objective falls by less than `tolerance` of its value. The objective never rises from one
+/// entry of objective_history to the next (up to float rounding of the centroids).
+inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
+    if (rows == 0) return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
+    if (data == nullptr)
+        return detail::raise(detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced"));
+    if (dim < 1) return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be at least 1"));
+    if (rows > std::size_t(std::numeric_limits<int>::max()))
+        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
+    CAMO_TRY(check(opt));
+    const std::size_t D = std::size_t(dim);
+    if (rows > std::numeric_limits<std::size_t>::max() / D / 8)
+        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
+    for (std::size_t i = 0; i < rows * D; ++i)
+        if (!std::isfinite(data[i]))
+            return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
+                                               " is not allowed: every value must be finite"));
+    return detail::raise(detail::kmeans_impl(data, rows, dim, opt));
+}
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_KMEANS_HPP
+// #include "parallel.hpp" (amalgamated)
 // #include "pca.hpp" (amalgamated)
 // camo - principal component analysis and the library's symmetric eigen-solver.
 // SPDX-License-Identifier: MIT
@@ -4298,10 +5547,10 @@ CAMO_NAMESPACE_END
 // then implicit QR steps with Wilkinson shifts (Golub & Van Loan, section 8.3), all in double.
 // Deterministic: no random choices, fixed summation orders, and a fixed sign for every
 // eigenvector (its component of largest magnitude, the first one on a tie, is positive).
-#ifndef CAMO_PCA_HPP
-#define CAMO_PCA_HPP
+#ifndef CAMO_DETAIL_PCA_HPP
+#define CAMO_DETAIL_PCA_HPP
 
-// #include "error.hpp" (amalgamated)
+// #include "../error.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
@@ -4309,6 +5558,8 @@ CAMO_NAMESPACE_END
 #include <limits>
 #include <numeric>
 #include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -4663,504 +5914,9 @@ inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, doubl
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_PCA_HPP
-// #include "kmeans.hpp" (amalgamated)
-// camo - k-means clustering: k-means++ seeding and Lloyd iterations with Hamerly's bounds.
-// SPDX-License-Identifier: MIT
-//
-// Used by the search index of the synthesis stage (paper section 4: the PCA coefficients of the
-// patch database are clustered into about 1000 clusters). Everything is deterministic for a
-// fixed seed: draws come from camo::Rng, sums run in a fixed order, ties go to the lower index.
-//
-// Speed. Seeding: a new seed c can take a row only if |c - c_a| < 2 |row - c_a| (c_a its
-// current seed), an O(1) test per row before any distance; D^2 sampling walks sums of 64-row
-// blocks. Lloyd iterations (Hamerly 2010, plus sorted neighbour lists in the spirit of Elkan's
-// and Newling & Fleuret's "exponion" bounds): every row keeps a lower bound on the distance to
-// its second-nearest centroid; a row whose distance to its own centroid is below that bound, or
-// below half the distance from its centroid to the nearest other one, stays without any other
-// comparison. Otherwise only the centroids near its own are tried, nearest first, stopping as
-// soon as the triangle inequality rules out the rest (when that list is long, all centroids are
-// compared 8 at a time from a transposed table). Every skip is a proof (with a relative margin
-// of 1e-5 against float rounding), so the result is that of plain Lloyd iterations (up to the
-// float rounding of near ties).
-#ifndef CAMO_KMEANS_HPP
-#define CAMO_KMEANS_HPP
-
-// #include "error.hpp" (amalgamated)
-// #include "parallel.hpp" (amalgamated)
-// #include "progress.hpp" (amalgamated)
-// #include "random.hpp" (amalgamated)
-
-#include <algorithm>
-#include <cmath>
-#include <cstddef>
-#include <cstdint>
-#include <limits>
-#include <utility>
-#include <vector>
-
-CAMO_NAMESPACE_BEGIN
-
-struct KMeansOptions {
-    int k = 1000;               ///< clusters requested (>= 1); see KMeans::k for the number made
-    int max_iterations = 20;    ///< Lloyd iterations after the seeding (>= 0)
-    std::uint64_t seed = 1;     ///< seed of the k-means++ draws
-    double tolerance = 1e-4;    ///< stop when an iteration lowers the objective by less than this fraction
-    ProgressFn progress;        ///< optional; called once per iteration with stage "kmeans"
-    /// Optional parallel-for hook (parallel.hpp) for the row loops (seeding, assignment, own
-    /// distances), the mean update and the centroid neighbour lists. The result is the same bytes
-    /// with or without it.
-    ParallelFor parallel;
-};
-
-/// The result. The number of clusters `k` is min(options.k, number of distinct rows): the
-/// k-means++ seeding stops when every row coincides with a seed. assignment[i] is the cluster
-/// of row i, computed against `centroids` (each row goes to its nearest centroid, the lower index on
-/// a tie). A cluster can be empty only when it was left so by the last assignment step; an empty
-/// cluster found before an iteration is moved onto the row farthest from its centroid.
-struct KMeans {
-    int k = 0, dim = 0;
-    std::vector<float> centroids;           ///< k x dim, row-major
-    std::vector<int> assignment;            ///< one cluster per row
-    std::vector<double> objective_history;  ///< sum of squared distances: [0] after seeding, [t] after iteration t
-    int iterations = 0;                     ///< Lloyd iterations run
-};
-
-namespace detail {
-
-/// Rows per parallel chunk (a multiple of the seeding's 64-row blocks) and centroids per chunk;
-/// fixed, so chunk boundaries depend on the problem size only.
-inline constexpr std::size_t km_row_grain = 1024;
-inline constexpr std::size_t km_cluster_grain = 32;
-/// A seeding step goes through the hook only when it is worth a hook call: rows + (distances
-/// computed by the previous step) * dim / 4 at least this much (about 0.2 ms of work).
-inline constexpr std::size_t km_min_parallel_work = std::size_t(1) << 16;
-
-/// Squared Euclidean distance, summed in float over 4 interleaved lanes (lane l takes the
-/// dimensions l, l+4, ...; then (l0 + l1) + (l2 + l3)): a fixed order on every platform.
-inline float km_sqdist(const float* a, const float* b, std::size_t n) {
-    float acc[4] = {0, 0, 0, 0};
-    std::size_t j = 0;
-    for (; j + 4 <= n; j += 4)
-        for (std::size_t l = 0; l < 4; ++l) {
-            const float t = a[j + l] - b[j + l];
-            acc[l] += t * t;
-        }
-    for (std::size_t l = 0; j + l < n; ++l) {
-        const float t = a[j + l] - b[j + l];
-        acc[l] += t * t;
-    }
-    return (acc[0] + acc[1]) + (acc[2] + acc[3]);
-}
-
-/// Centroids stored for 8-at-a-time distance evaluation: block g holds centroids 8g..8g+7 as
-/// dim x 8 floats (lane l = centroid 8g+l); lanes past k are zero and ignored.
-struct CentroidBlocks {
-    std::size_t k = 0, dim = 0, blocks = 0;
-    std::vector<float> v;
-    void build(const float* c, std::size_t k_, std::size_t dim_) {
-        k = k_;
-        dim = dim_;
-        blocks = (k + 7) / 8;
-        v.assign(blocks * dim * 8, 0.0f);
-        for (std::size_t i = 0; i < k; ++i)
-            for (std::size_t d = 0; d < dim; ++d) v[(i / 8) * dim * 8 + d * 8 + (i % 8)] = c[i * dim + d];
-    }
-    /// out[i] = squared distance from x to centroid i, for all i < k (out has room for
-    /// blocks*8); each value is summed in dimension order (not the order of km_sqdist).
-    void all_distances(const float* x, float* out) const {
-        for (std::size_t g = 0; g < blocks; ++g) {
-            const float* b = v.data() + g * dim * 8;
-            float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-            for (std::size_t d = 0; d < dim; ++d) {
-                const float xd = x[d];
-                for (int l = 0; l < 8; ++l) {
-                    const float t = xd - b[d * 8 + std::size_t(l)];
-                    acc[l] += t * t;
-                }
-            }
-            for (int l = 0; l < 8; ++l) out[g * 8 + std::size_t(l)] = acc[l];
-        }
-    }
-};
-
-/// For every centroid a: the other centroids c with |c - a| < radius[a], sorted by that
-/// distance (then index), as (distance, index) pairs in list[start[a] .. start[a+1]); and
-/// half[a] = half the distance to the nearest other centroid (Hamerly's s). Built in chunks of
-/// centroids (through the hook when one is set), concatenated in chunk order.
-struct NeighbourLists {
-    std::vector<std::size_t> start;
-    std::vector<std::pair<double, int>> list;
-    std::vector<double> half;
-    Status build(const std::vector<float>& c, std::size_t k, std::size_t dim, const CentroidBlocks& cb,
-                 const std::vector<double>& radius, const ParallelFor& hook) {
-        half.assign(k, std::numeric_limits<double>::infinity());
-        std::vector<std::size_t> len(k, 0);
-        std::vector<std::vector<std::pair<double, int>>> part(Chunks(k, km_cluster_grain).count());
-        Status s = parallel_chunks(hook, k, km_cluster_grain, [&](std::size_t ci, std::size_t a0, std::size_t a1) {
-            std::vector<float> scratch(cb.blocks * 8);
-            std::vector<std::pair<double, int>>& out = part[ci];
-            for (std::size_t a = a0; a < a1; ++a) {
-                cb.all_distances(&c[a * dim], scratch.data());
-                float best = std::numeric_limits<float>::infinity();
-                const double r2 = radius[a] * radius[a];
-                const std::size_t first = out.size();
-                for (std::size_t j = 0; j < k; ++j) {
-                    if (j == a) continue;
-                    const float d = scratch[j];
-                    if (d < best) best = d;
-                    if (double(d) < r2) out.emplace_back(std::sqrt(double(d)), int(j));
-                }
-                std::sort(out.begin() + std::ptrdiff_t(first), out.end());
-                len[a] = out.size() - first;
-                half[a] = 0.5 * std::sqrt(double(best));
-            }
-        });
-        if (!s.ok()) return s;
-        start.assign(k + 1, 0);
-        for (std::size_t a = 0; a < k; ++a) start[a + 1] = start[a] + len[a];
-        list.clear();
-        list.reserve(start[k]);
-        for (const auto& p : part) list.insert(list.end(), p.begin(), p.end());
-        return Status();
-    }
-};
-
-}  // namespace detail
-
-/// Clusters `rows` row vectors of `dim` floats (row-major) into at most options.k clusters.
-/// Seeding is k-means++ (D^2 sampling with camo::Rng); then up to max_iterations Lloyd
-/// iterations (mean update, reassignment), stopping early when no row changes cluster or the
-/// objective falls by less than `tolerance` of its value. The objective never rises from one
-/// entry of objective_history to the next (up to float rounding of the centroids).
-inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
-    if (rows == 0) return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
-    if (data == nullptr)
-        return detail::raise(detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced"));
-    if (dim < 1) return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be at least 1"));
-    if (rows > std::size_t(std::numeric_limits<int>::max()))
-        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
-    if (opt.k < 1) return detail::raise(detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1"));
-    if (opt.max_iterations < 0)
-        return detail::raise(detail::error(Errc::invalid_argument, "max_iterations = ", opt.max_iterations,
-                                           " is not allowed: must be 0 or more"));
-    if (!std::isfinite(opt.tolerance) || opt.tolerance < 0)
-        return detail::raise(detail::error(Errc::invalid_argument, "tolerance = ", opt.tolerance,
-                                           " is not allowed: must be a finite number >= 0"));
-    const std::size_t D = std::size_t(dim);
-    if (rows > std::numeric_limits<std::size_t>::max() / D / 8)
-        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
-    for (std::size_t i = 0; i < rows * D; ++i)
-        if (!std::isfinite(data[i]))
-            return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
-                                               " is not allowed: every value must be finite"));
-    detail::Progress progress(&opt.progress);
-    CAMO_TRY(progress.report("kmeans", 0.0));
-
-    const std::size_t n = rows;
-    const std::size_t kmax = std::min(std::size_t(opt.k), n);
-    auto X = [&](std::size_t i) { return data + i * D; };
-
-    // ---- k-means++ seeding ----
-    // mind[i]: squared distance of row i to its nearest seed assign[i]. A new seed c can only
-    // take row i if |c - c_a| < 2 |row - c_a| (triangle inequality), which is checked first.
-    // D^2 sampling walks the sums of blocks of 64 rows, then the rows of the chosen block; a
-    // block sum is recomputed (in row order) only when a row of the block changed.
-    Rng rng(opt.seed);
-    std::vector<float> cent;
-    cent.reserve(kmax * D);
-    std::vector<float> mind(n);
-    std::vector<int> assign(n, 0);
-    const std::size_t B = 64, nblocks = (n + B - 1) / B;
-    std::vector<double> bsum(nblocks, 0.0);
-    std::vector<char> dirty(nblocks, 0);
-    auto block_sum = [&](std::size_t b) {
-        double s = 0;
-        for (std::size_t i = b * B, e = std::min(n, b * B + B); i < e; ++i) s += double(mind[i]);
-        bsum[b] = s;
-    };
-    // Row chunks are whole blocks (km_row_grain is a multiple of B), so a chunk owns its blocks.
-    static_assert(detail::km_row_grain % 64 == 0, "row chunks must be whole blocks");
-    const ParallelFor& hook = opt.parallel;
-    const ParallelFor no_hook;
-    std::size_t tested = n;  // rows whose distance to the newest seed was computed
-    {
-        const std::size_t first = std::size_t(rng.below(n));
-        cent.insert(cent.end(), X(first), X(first) + D);
-        CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, [&](std::size_t, std::size_t b0, std::size_t b1) {
-            for (std::size_t i = b0; i < b1; ++i) mind[i] = detail::km_sqdist(X(i), X(first), D);
-            for (std::size_t b = b0 / B; b * B < b1; ++b) block_sum(b);
-        }));
-    }
-    std::vector<double> cc4;
-    std::size_t K = 1;
-    while (K < kmax) {
-        double total = 0;
-        for (double v : bsum) total += v;
-        if (!(total > 0)) break;  // every row coincides with a seed
-        const double target = rng.uniform() * total;
-        std::size_t blk = nblocks - 1;
-        double cum = 0;
-        for (std::size_t b = 0; b < nblocks; ++b) {
-            if (cum + bsum[b] > target) {
-                blk = b;
-                break;
-            }
-            cum += bsum[b];
-        }
-        std::size_t pick = n;
-        for (std::size_t i = blk * B, e = std::min(n, blk * B + B); i < e; ++i) {
-            if (!(mind[i] > 0)) continue;
-            pick = i;  // the crossing row, or the last positive one after rounding
-            cum += double(mind[i]);
-            if (cum > target) break;
-        }
-        if (pick == n)  // rounding left no weight in the block: the last row with weight
-            for (std::size_t i = n; i-- > 0;)
-                if (mind[i] > 0) {
-                    pick = i;
-                    break;
-                }
-        const float* c = X(pick);
-        cc4.resize(K);
-        // (the margin keeps the proof safe from rounding)
-        for (std::size_t j = 0; j < K; ++j) cc4[j] = 0.25 * double(detail::km_sqdist(c, &cent[j * D], D)) * (1.0 - 1e-5);
-        cent.insert(cent.end(), c, c + D);
-        // Through the hook only when the step is large enough to pay for a hook call (every row
-        // and block is updated alike either way).
-        const ParallelFor& seed_hook = n + tested * D / 4 >= detail::km_min_parallel_work ? hook : no_hook;
-        tested = 0;
-        CAMO_TRY(detail::parallel_reduce(
-            seed_hook, n, detail::km_row_grain, tested,
-            [&](std::size_t, std::size_t b0, std::size_t b1) {
-                std::size_t t = 0;
-                for (std::size_t i = b0; i < b1; ++i) {
-                    if (!(cc4[std::size_t(assign[i])] < double(mind[i]))) continue;
-                    ++t;
-                    const float d = detail::km_sqdist(X(i), c, D);
-                    if (d < mind[i]) {
-                        mind[i] = d;
-                        assign[i] = int(K);
-                        dirty[i / B] = 1;
-                    }
-                }
-                for (std::size_t b = b0 / B; b * B < b1; ++b)
-                    if (dirty[b]) {
-                        block_sum(b);
-                        dirty[b] = 0;
-                    }
-                return t;
-            },
-            [](std::size_t a, std::size_t v) { return a + v; }));
-        ++K;
-    }
-    CAMO_TRY(progress.report("kmeans", 0.0));
-    KMeans res;
-    res.k = int(K);
-    res.dim = dim;
-    {
-        double obj = 0;
-        for (std::size_t i = 0; i < n; ++i) obj += double(mind[i]);
-        res.objective_history.push_back(obj);
-    }
-
-    // ---- Lloyd iterations with Hamerly's bounds ----
-    std::vector<double> lower(n, 0.0);  // lower bound on the distance to the second-nearest centroid
-    std::vector<double> drift(K), radius(K);
-    detail::NeighbourLists nb;
-    std::vector<std::size_t> count(K), mstart(K + 1), members(n), fill(K);
-    std::vector<float> oldc;
-    detail::CentroidBlocks blocks;
-    auto own_distances = [&](std::size_t, std::size_t b0, std::size_t b1) {
-        for (std::size_t i = b0; i < b1; ++i) mind[i] = detail::km_sqdist(X(i), &cent[std::size_t(assign[i]) * D], D);
-    };
-    for (int it = 1; it <= opt.max_iterations; ++it) {
-        // mean update: the members of each cluster in row order (a counting sort), then each
-        // cluster's sums in that order, so every sum is formed as by one pass over the rows
-        std::fill(count.begin(), count.end(), std::size_t(0));
-        for (std::size_t i = 0; i < n; ++i) ++count[std::size_t(assign[i])];
-        for (std::size_t j = 0; j < K; ++j) mstart[j + 1] = mstart[j] + count[j];
-        std::copy(mstart.begin(), mstart.end() - 1, fill.begin());
-        for (std::size_t i = 0; i < n; ++i) members[fill[std::size_t(assign[i])]++] = i;
-        oldc = cent;
-        CAMO_TRY(detail::parallel_chunks(hook, K, detail::km_cluster_grain, [&](std::size_t, std::size_t j0, std::size_t j1) {
-            std::vector<double> sum(D);
-            for (std::size_t j = j0; j < j1; ++j) {
-                if (count[j] == 0) continue;
-                std::fill(sum.begin(), sum.end(), 0.0);
-                for (std::size_t m = mstart[j]; m < mstart[j + 1]; ++m) {
-                    const float* x = X(members[m]);
-                    for (std::size_t d = 0; d < D; ++d) sum[d] += double(x[d]);
-                }
-                const double cnt = double(count[j]);
-                for (std::size_t d = 0; d < D; ++d) cent[j * D + d] = static_cast<float>(sum[d] / cnt);
-            }
-        }));
-        bool relocated = false;
-        // own distances after the update; empty clusters take the farthest rows
-        CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, own_distances));
-        for (std::size_t j = 0; j < K; ++j) {
-            if (count[j] != 0) continue;
-            std::size_t far = 0;
-            for (std::size_t i = 1; i < n; ++i)
-                if (mind[i] > mind[far]) far = i;
-            if (!(mind[far] > 0)) break;  // cannot happen while K <= distinct rows
-            std::copy(X(far), X(far) + D, &cent[j * D]);
-            // the moved centroid has no members yet: the objective of the assignment is unchanged;
-            // mark the rows it now covers so the next empty cluster picks a different row
-            for (std::size_t i = 0; i < n; ++i) {
-                const float d = detail::km_sqdist(X(i), &cent[j * D], D);
-                if (d < mind[i]) mind[i] = d;
-            }
-            relocated = true;
-        }
-        if (relocated) CAMO_TRY(detail::parallel_chunks(hook, n, detail::km_row_grain, own_distances));
-        // bounds follow the centroid motion
-        double max1 = 0, max2 = 0;
-        std::size_t arg1 = 0;
-        for (std::size_t j = 0; j < K; ++j) {
-            drift[j] = std::sqrt(double(detail::km_sqdist(&cent[j * D], &oldc[j * D], D)));
-            if (drift[j] > max1) {
-                max2 = max1;
-                max1 = drift[j];
-                arg1 = j;
-            } else if (drift[j] > max2) {
-                max2 = drift[j];
-            }
-        }
-        for (std::size_t i = 0; i < n; ++i) {
-            const std::size_t a = std::size_t(assign[i]);
-            lower[i] -= (a == arg1 ? max2 : max1);
-            if (relocated) lower[i] = 0;
-        }
-        // neighbour lists: a row of cluster a can only be nearer to a centroid c with
-        // |c - a| < 2 |row - a|, so radius 2 * (largest member distance) covers every member
-        std::fill(radius.begin(), radius.end(), 0.0);
-        for (std::size_t i = 0; i < n; ++i) {
-            double& r = radius[std::size_t(assign[i])];
-            r = std::max(r, 2.0 * std::sqrt(double(mind[i])) * (1.0 + 1e-5) + 1e-30);
-        }
-        blocks.build(cent.data(), K, D);
-        CAMO_TRY(nb.build(cent, K, D, blocks, radius, hook));
-        // assignment: rows are independent; the changes are counted per chunk and the objective
-        // is summed afterwards in row order
-        std::size_t changed = 0;
-        CAMO_TRY(detail::parallel_reduce(
-            hook, n, detail::km_row_grain, changed,
-            [&](std::size_t, std::size_t i0, std::size_t i1) {
-                std::size_t ch = 0;
-                std::vector<float> scratch(blocks.blocks * 8);
-                for (std::size_t i = i0; i < i1; ++i) {
-                    const std::size_t a = std::size_t(assign[i]);
-                    const double u = std::sqrt(double(mind[i]));
-                    const double m = std::max(nb.half[a], lower[i]);
-                    // the relative margins keep the proofs safe from the float rounding of the distances
-                    if (u < m * (1.0 - 1e-5)) continue;
-                    float b1 = mind[i];
-                    std::size_t arg = a;
-                    float b2 = std::numeric_limits<float>::infinity();  // squared distance to the second nearest
-                    bool complete = false;
-                    const float* x = X(i);
-                    if (4 * (nb.start[a + 1] - nb.start[a]) >= K) {
-                        // a long list: comparing with all centroids, 8 at a time, is faster
-                        blocks.all_distances(x, scratch.data());
-                        b1 = std::numeric_limits<float>::infinity();
-                        for (std::size_t c = 0; c < K; ++c) {
-                            const float d = scratch[c];
-                            if (d < b1) {
-                                b2 = b1;
-                                b1 = d;
-                                arg = c;
-                            } else if (d < b2) {
-                                b2 = d;
-                            }
-                        }
-                        if (arg != a) ++ch;
-                        assign[i] = int(arg);
-                        mind[i] = b1;
-                        lower[i] = K > 1 ? std::sqrt(double(b2)) : std::numeric_limits<double>::infinity();
-                        continue;
-                    }
-                    for (std::size_t e = nb.start[a];; ++e) {
-                        if (e == nb.start[a + 1]) {
-                            complete = true;
-                            break;
-                        }
-                        // no later centroid can be nearer than the second nearest so far once
-                        // |c - a| - u >= sqrt(b2) (a margin keeps it safe from rounding)
-                        const double gap = (nb.list[e].first - u) * (1.0 - 1e-5);
-                        if (gap > 0 && gap * gap >= double(b2)) break;
-                        const std::size_t c = std::size_t(nb.list[e].second);
-                        const float d = detail::km_sqdist(x, &cent[c * D], D);
-                        if (d < b1 || (d == b1 && c < arg)) {
-                            b2 = b1;
-                            b1 = d;
-                            arg = c;
-                        } else if (d < b2) {
-                            b2 = d;
-                        }
-                    }
-                    double second = std::sqrt(double(b2));
-                    // centroids outside the list are at least radius - u away
-                    if (complete) second = std::min(second, (radius[a] - u) * (1.0 - 1e-5));
-                    if (arg != a) ++ch;
-                    assign[i] = int(arg);
-                    mind[i] = b1;
-                    lower[i] = K > 1 ? second : std::numeric_limits<double>::infinity();
-                }
-                return ch;
-            },
-            [](std::size_t acc, std::size_t v) { return acc + v; }));
-        double obj = 0;
-        for (std::size_t i = 0; i < n; ++i) obj += double(mind[i]);
-        const double prev = res.objective_history.back();
-        res.objective_history.push_back(obj);
-        res.iterations = it;
-        CAMO_TRY(progress.report("kmeans", double(it) / double(opt.max_iterations)));
-        if (changed == 0 || prev - obj <= opt.tolerance * prev) break;
-    }
-    res.centroids = std::move(cent);
-    res.assignment = std::move(assign);
-    return res;
-}
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_KMEANS_HPP
-// #include "nnsearch.hpp" (amalgamated)
-// camo - nearest-neighbour search over row vectors with per-dimension weights.
-// SPDX-License-Identifier: MIT
-//
-// The synthesis stage looks up, for a query patch vector q and weights w (0 for the unknown
-// texture pixels of the query), the database row x minimising
-//     dist(x) = sum_d w_d (x_d - q_d)^2  (+ an optional per-row bias).
-// Two modes:
-//  * exact: brute force over all rows. Each distance is accumulated 8 dimensions at a time (the
-//    8-wide chunks with a nonzero weight only, those with the largest weight * variance first)
-//    and abandoned as soon as the partial sum exceeds the best so far (all terms are >= 0 and
-//    float addition is monotone, so this never changes the result).
-//  * accelerated (paper section 4): the rows are reduced by PCA (the components holding
-//    `pca_energy` of the variance, at least `min_components`), clustered by k-means on the
-//    reduced vectors, and stored cluster by cluster with each cluster's mean and bounding box.
-//    A query ranks the clusters by  lb + mean_distance / 8, where lb, the weighted distance from
-//    q to the cluster's bounding box, is a lower bound for every row of the cluster and respects
-//    the weights exactly (PCA coordinates would not); the mean distance breaks the ties of lb
-//    (q inside many boxes when few dimensions are weighted). It then searches, in that order,
-//    up to `probe_clusters` clusters exactly (with early exit), skipping a cluster whose lb cannot
-//    beat the best row found so far. The answer is exact whenever the nearest row lies in a
-//    searched cluster, and otherwise a near one.
-//    The clustering is two-level for speed (see SearchIndexOptions::two_level).
-// Results are deterministic (the same bits with GCC and Clang at any -O level; note that
-// -march flags allowing FMA contraction change float results everywhere unless
-// -ffp-contract=off): ties go to the lower original row index in both modes.
-#ifndef CAMO_NNSEARCH_HPP
-#define CAMO_NNSEARCH_HPP
-
-// #include "error.hpp" (amalgamated)
-// #include "kmeans.hpp" (amalgamated)
-// #include "parallel.hpp" (amalgamated)
-// #include "pca.hpp" (amalgamated)
+#endif  // CAMO_DETAIL_PCA_HPP
 // #include "progress.hpp" (amalgamated)
 // #include "random.hpp" (amalgamated)
 
@@ -5171,8 +5927,11 @@ CAMO_NAMESPACE_END
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <string>
 #include <utility>
 #include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -5192,7 +5951,7 @@ struct SearchIndexOptions {
                                  ///< each group into a share proportional to its rows (much faster)
     std::uint64_t seed = 1;      ///< k-means++ seed
     ProgressFn progress;         ///< optional; stages "pca" and "kmeans"
-    /// Optional parallel-for hook (parallel.hpp) for build(): the PCA projection of the rows and
+    /// Optional parallel-for hook (hooks.hpp) for build(): the PCA projection of the rows and
     /// the cluster boxes (and, in exact mode, kept for nearest() / nearest_k(), which then scan
     /// the rows in parallel chunks). The same results with or without it.
     ParallelFor parallel;
@@ -5200,6 +5959,39 @@ struct SearchIndexOptions {
 // Why min_components: when one direction dominates the variance (flat segment-map levels that
 // are large next to the texture values), 80% of the energy is a single component, and k-means
 // on it cuts the database into slabs that are useless for nearest-neighbour search.
+
+/// Checks every rule of SearchIndexOptions (as SearchIndex::build does) and returns the first
+/// broken one (never raises). With a prefix p the fields are named "p.field".
+inline Status check(const SearchIndexOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    if (o.mode != SearchMode::exact && o.mode != SearchMode::accelerated)
+        return detail::error(Errc::invalid_argument, p, "mode = ", int(o.mode),
+                             " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
+    if (!std::isfinite(o.pca_energy) || o.pca_energy <= 0 || o.pca_energy > 1)
+        return detail::error(Errc::invalid_argument, p, "pca_energy = ", o.pca_energy,
+                             " is not allowed: must be a finite number in (0, 1]");
+    if (o.min_components < 0)
+        return detail::error(Errc::invalid_argument, p, "min_components = ", o.min_components,
+                             " is not allowed: must be 0 or more");
+    if (o.max_components < 0)
+        return detail::error(Errc::invalid_argument, p, "max_components = ", o.max_components,
+                             " is not allowed: must be 0 (no cap) or positive");
+    if (o.pca_sample_rows < 0)
+        return detail::error(Errc::invalid_argument, p, "pca_sample_rows = ", o.pca_sample_rows,
+                             " is not allowed: must be 0 (all rows) or positive");
+    if (o.clusters < 1)
+        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters, " is not allowed: must be at least 1");
+    if (o.min_cluster_rows < 1)
+        return detail::error(Errc::invalid_argument, p, "min_cluster_rows = ", o.min_cluster_rows,
+                             " is not allowed: must be at least 1");
+    if (o.probe_clusters < 1)
+        return detail::error(Errc::invalid_argument, p, "probe_clusters = ", o.probe_clusters,
+                             " is not allowed: must be at least 1");
+    if (o.kmeans_iterations < 0)
+        return detail::error(Errc::invalid_argument, p, "kmeans_iterations = ", o.kmeans_iterations,
+                             " is not allowed: must be 0 or more");
+    return Status();
+}
 
 namespace detail {
 
@@ -5423,6 +6215,198 @@ inline float nn_cluster_key(const NnBoxes& bx, std::size_t cl, const float* q, c
     return nn_key_finish(bx, cl, q, w, ch, lanes, lb);
 }
 
+
+// The steps of SearchIndex::build in accelerated mode (SearchIndex::build_impl runs them).
+
+/// Per dimension: the mean squared difference of two rows (2 x variance, on at most 4096 evenly
+/// spaced rows), to order a query's chunks.
+inline std::vector<double> nn_row_spread(const std::vector<float>& data, std::size_t rows, std::size_t D) {
+    const std::size_t m = std::min<std::size_t>(rows, 4096);
+    std::vector<double> s1(D, 0.0), s2(D, 0.0);
+    for (std::size_t k = 0; k < m; ++k) {
+        const float* x = data.data() + std::size_t((static_cast<unsigned long long>(k) * rows) / m) * D;
+        for (std::size_t d = 0; d < D; ++d) {
+            s1[d] += double(x[d]);
+            s2[d] += double(x[d]) * double(x[d]);
+        }
+    }
+    std::vector<double> spread(D);
+    for (std::size_t d = 0; d < D; ++d) {
+        const double mu = s1[d] / double(m);
+        spread[d] = std::max(0.0, 2.0 * (s2[d] / double(m) - mu * mu));
+    }
+    return spread;
+}
+
+/// PCA on evenly spaced rows (opt.pca_sample_rows), keeping at most max_components, then cut to
+/// the fewest components holding pca_energy of the variance, but at least min_components.
+inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows, int dim, const SearchIndexOptions& opt) {
+    const std::size_t D = std::size_t(dim);
+    const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
+    const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
+    Pca pca;
+    if (sample == rows) {
+        CAMO_DETAIL_ASSIGN(pca, ::camo::fit_pca(data.data(), rows, dim, 1.0, cap));
+    } else {
+        std::vector<float> sub(sample * D);
+        for (std::size_t s = 0; s < sample; ++s) {
+            const std::size_t r = std::size_t((static_cast<unsigned long long>(s) * rows) / sample);
+            std::copy(data.begin() + std::ptrdiff_t(r * D), data.begin() + std::ptrdiff_t(r * D + D),
+                      sub.begin() + std::ptrdiff_t(s * D));
+        }
+        CAMO_DETAIL_ASSIGN(pca, ::camo::fit_pca(sub.data(), sample, dim, 1.0, cap));
+    }
+    // the fewest components holding pca_energy of the variance, but at least min_components
+    double total = 0, kept = 0;
+    for (double v : pca.eigenvalues) total += std::max(0.0, v);
+    int keep = 0;
+    while (keep < pca.components && (keep < opt.min_components || kept < opt.pca_energy * total))
+        kept += std::max(0.0, pca.eigenvalues[std::size_t(keep++)]);
+    keep = std::max(keep, 1);
+    pca.components = keep;
+    pca.basis.resize(std::size_t(keep) * D);
+    pca.retained_energy = total > 0 ? std::min(1.0, kept / total) : 1.0;
+    return pca;
+}
+
+/// Every row projected on the PCA basis (rows x pca.components into `proj`): 8 components at a
+/// time from a transposed basis.
+inline Status nn_project_rows(const std::vector<float>& data, std::size_t rows, std::size_t D, const Pca& pca,
+                              const ParallelFor& parallel, std::vector<float>& proj) {
+    const std::size_t P = std::size_t(pca.components);
+    proj.assign(rows * P, 0.0f);
+    CentroidBlocks bt;  // its layout, with "centroid" c = basis row c
+    bt.build(pca.basis.data(), P, D);
+    return parallel_chunks(parallel, rows, nn_grain_rows, [&](std::size_t, std::size_t i0, std::size_t i1) {
+        std::vector<float> xc(D);
+        for (std::size_t i = i0; i < i1; ++i) {
+            const float* x = data.data() + i * D;
+            for (std::size_t d = 0; d < D; ++d) xc[d] = x[d] - pca.mean[d];
+            float* out = proj.data() + i * P;
+            for (std::size_t g = 0; g < bt.blocks; ++g) {
+                const float* b = bt.v.data() + g * D * 8;
+                float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+                for (std::size_t d = 0; d < D; ++d) {
+                    const float v = xc[d];
+                    for (int l = 0; l < 8; ++l) acc[l] += v * b[d * 8 + std::size_t(l)];
+                }
+                const std::size_t m = std::min<std::size_t>(8, P - g * 8);
+                for (std::size_t l = 0; l < m; ++l) out[g * 8 + l] = acc[l];
+            }
+        }
+    });
+}
+
+/// The two-level clustering's shares: for the groups [first[t], first[t+1]) of `rows` rows,
+/// want * rows_t / rows rounded by largest remainder (sum exactly `want`), and at least 1 for a
+/// non-empty group (taken from the largest share).
+inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& first, std::size_t want, std::size_t rows) {
+    const std::size_t ktop = first.size() - 1;
+    std::vector<std::size_t> share(ktop, 0);
+    std::vector<std::pair<unsigned long long, std::size_t>> rem;
+    std::size_t given = 0;
+    for (std::size_t t = 0; t < ktop; ++t) {
+        const unsigned long long q = static_cast<unsigned long long>(want) * (first[t + 1] - first[t]);
+        share[t] = std::size_t(q / rows);
+        given += share[t];
+        rem.emplace_back(q % rows, t);
+    }
+    std::sort(rem.begin(), rem.end(), [](const std::pair<unsigned long long, std::size_t>& x,
+                                         const std::pair<unsigned long long, std::size_t>& y) {
+        return x.first > y.first || (x.first == y.first && x.second < y.second);
+    });
+    for (std::size_t r = 0; given < want && r < rem.size(); ++r, ++given) ++share[rem[r].second];
+    for (std::size_t t = 0; t < ktop; ++t) {
+        if (share[t] > 0 || first[t + 1] == first[t]) continue;
+        const std::size_t big = std::size_t(std::max_element(share.begin(), share.end()) - share.begin());
+        if (share[big] > 1) --share[big];
+        share[t] = 1;
+    }
+    return share;
+}
+
+/// The second level: every top cluster (the `nlabels` labels of `label`) split by k-means into
+/// its share of the `want` clusters; the labels are renumbered group by group.
+inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, std::size_t P, std::size_t want,
+                              const SearchIndexOptions& opt, Progress& progress, std::vector<int>& label,
+                              std::size_t& nlabels) {
+    // split every top cluster into a share of the clusters proportional to its rows
+    const std::size_t ktop = nlabels;
+    std::vector<std::size_t> first(ktop + 1, 0), members(rows);
+    for (int a : label) ++first[std::size_t(a) + 1];
+    for (std::size_t t = 0; t < ktop; ++t) first[t + 1] += first[t];
+    {
+        std::vector<std::size_t> fill(first.begin(), first.end() - 1);
+        for (std::size_t i = 0; i < rows; ++i) members[fill[std::size_t(label[i])]++] = i;
+    }
+    const std::vector<std::size_t> share = nn_group_shares(first, want, rows);
+    std::vector<float> sub;
+    nlabels = 0;
+    const Rng seeds(opt.seed);
+    for (std::size_t t = 0; t < ktop; ++t) {
+        const std::size_t m0 = first[t], cnt = first[t + 1] - m0;
+        if (cnt == 0) continue;
+        sub.resize(cnt * P);
+        for (std::size_t m = 0; m < cnt; ++m)
+            std::copy(proj.begin() + std::ptrdiff_t(members[m0 + m] * P),
+                      proj.begin() + std::ptrdiff_t(members[m0 + m] * P + P), sub.begin() + std::ptrdiff_t(m * P));
+        KMeansOptions so;
+        so.parallel = opt.parallel;
+        so.k = int(share[t]);
+        so.max_iterations = opt.kmeans_iterations;
+        so.seed = seeds.fork(t).next();
+        KMeans part;
+        CAMO_DETAIL_ASSIGN(part, ::camo::kmeans(sub.data(), cnt, int(P), so));
+        for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
+        nlabels += std::size_t(part.k);
+        CAMO_DETAIL_CHECK(progress.report("kmeans", double(t + 1) / double(ktop)));
+    }
+    return Status();
+}
+
+/// k-means on the reduced vectors (rows x P in `proj`) into `want` clusters, two-level over 64
+/// when opt.two_level: each row's label in [0, nlabels).
+inline Status nn_cluster_rows(const std::vector<float>& proj, std::size_t rows, std::size_t P, std::size_t want,
+                              const SearchIndexOptions& opt, Progress& progress, std::vector<int>& label,
+                              std::size_t& nlabels) {
+    KMeansOptions ko;
+    ko.max_iterations = opt.kmeans_iterations;
+    ko.seed = opt.seed;
+    ko.parallel = opt.parallel;
+    const std::size_t top = opt.two_level && want > 64 ? std::size_t(std::lround(std::sqrt(double(want)))) : want;
+    ko.k = int(top);
+    if (top == want) ko.progress = opt.progress;
+    KMeans km;
+    CAMO_DETAIL_ASSIGN(km, ::camo::kmeans(proj.data(), rows, int(P), ko));
+    label = std::move(km.assignment);
+    nlabels = std::size_t(km.k);
+    if (top != want) CAMO_DETAIL_CHECK(nn_split_groups(proj, rows, P, want, opt, progress, label, nlabels));
+    return Status();
+}
+
+/// Reorders the rows (D floats each) in place so that position p holds original row order[p],
+/// by following the cycles of the permutation.
+inline void nn_permute_rows(std::vector<float>& data, const std::vector<std::uint32_t>& order, std::size_t D) {
+    const std::size_t rows = order.size();
+    std::vector<float> tmp(D);
+    std::vector<char> done(rows, 0);
+    for (std::size_t p0 = 0; p0 < rows; ++p0) {
+        if (done[p0] || order[p0] == p0) continue;
+        std::copy(data.begin() + std::ptrdiff_t(p0 * D), data.begin() + std::ptrdiff_t(p0 * D + D), tmp.begin());
+        std::size_t p = p0;
+        for (;;) {
+            done[p] = 1;
+            const std::size_t src = order[p];  // slot src still holds original row src
+            if (src == p0) {
+                std::copy(tmp.begin(), tmp.end(), data.begin() + std::ptrdiff_t(p * D));
+                break;
+            }
+            std::copy(data.begin() + std::ptrdiff_t(src * D), data.begin() + std::ptrdiff_t(src * D + D),
+                      data.begin() + std::ptrdiff_t(p * D));
+            p = src;
+        }
+    }
+}
 }  // namespace detail
 
 class SearchIndex {
@@ -5455,33 +6439,7 @@ public:
         if (data.size() != rows * D)
             return detail::raise(detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
                                                " and dim = ", dim, " require rows*dim = ", rows * D));
-        if (opt.mode != SearchMode::exact && opt.mode != SearchMode::accelerated)
-            return detail::raise(detail::error(Errc::invalid_argument, "mode = ", int(opt.mode),
-                                               " is not allowed: must be SearchMode::exact or SearchMode::accelerated"));
-        if (!std::isfinite(opt.pca_energy) || opt.pca_energy <= 0 || opt.pca_energy > 1)
-            return detail::raise(detail::error(Errc::invalid_argument, "pca_energy = ", opt.pca_energy,
-                                               " is not allowed: must be a finite number in (0, 1]"));
-        if (opt.min_components < 0)
-            return detail::raise(detail::error(Errc::invalid_argument, "min_components = ", opt.min_components,
-                                               " is not allowed: must be 0 or more"));
-        if (opt.max_components < 0)
-            return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", opt.max_components,
-                                               " is not allowed: must be 0 (no cap) or positive"));
-        if (opt.pca_sample_rows < 0)
-            return detail::raise(detail::error(Errc::invalid_argument, "pca_sample_rows = ", opt.pca_sample_rows,
-                                               " is not allowed: must be 0 (all rows) or positive"));
-        if (opt.clusters < 1)
-            return detail::raise(detail::error(Errc::invalid_argument, "clusters = ", opt.clusters,
-                                               " is not allowed: must be at least 1"));
-        if (opt.min_cluster_rows < 1)
-            return detail::raise(detail::error(Errc::invalid_argument, "min_cluster_rows = ", opt.min_cluster_rows,
-                                               " is not allowed: must be at least 1"));
-        if (opt.probe_clusters < 1)
-            return detail::raise(detail::error(Errc::invalid_argument, "probe_clusters = ", opt.probe_clusters,
-                                               " is not allowed: must be at least 1"));
-        if (opt.kmeans_iterations < 0)
-            return detail::raise(detail::error(Errc::invalid_argument, "kmeans_iterations = ", opt.kmeans_iterations,
-                                               " is not allowed: must be 0 or more"));
+        CAMO_TRY(::camo::check(opt));
         double max_abs = 0;
         for (std::size_t i = 0; i < data.size(); ++i) {
             if (!std::isfinite(data[i]))
@@ -5489,242 +6447,7 @@ public:
                                                    " is not allowed: every value must be finite"));
             max_abs = std::max(max_abs, double(std::fabs(data[i])));
         }
-
-        SearchIndex ix;
-        ix.mode_ = opt.mode;
-        ix.rows_ = rows;
-        ix.dim_ = dim;
-        ix.probe_ = opt.probe_clusters;
-        ix.max_abs_ = max_abs;
-        ix.ones_.assign(D, 1.0f);
-        {
-            // per-dimension variance (on at most 4096 evenly spaced rows), to order a query's chunks
-            const std::size_t m = std::min<std::size_t>(rows, 4096);
-            std::vector<double> s1(D, 0.0), s2(D, 0.0);
-            for (std::size_t k = 0; k < m; ++k) {
-                const float* x = data.data() + std::size_t((static_cast<unsigned long long>(k) * rows) / m) * D;
-                for (std::size_t d = 0; d < D; ++d) {
-                    s1[d] += double(x[d]);
-                    s2[d] += double(x[d]) * double(x[d]);
-                }
-            }
-            ix.spread_.resize(D);
-            for (std::size_t d = 0; d < D; ++d) {
-                const double mu = s1[d] / double(m);
-                ix.spread_[d] = std::max(0.0, 2.0 * (s2[d] / double(m) - mu * mu));
-            }
-        }
-        if (opt.mode == SearchMode::exact) {
-            ix.data_ = std::move(data);
-            ix.parallel_ = opt.parallel;
-            return ix;
-        }
-
-        detail::Progress progress(&opt.progress);
-        CAMO_TRY(progress.report("pca", 0.0));
-        // PCA on evenly spaced rows, keeping at most `cap` components
-        const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
-        const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
-        Pca pca;
-        if (sample == rows) {
-            CAMO_TRY_ASSIGN(pca, fit_pca(data.data(), rows, dim, 1.0, cap));
-        } else {
-            std::vector<float> sub(sample * D);
-            for (std::size_t s = 0; s < sample; ++s) {
-                const std::size_t r = std::size_t((static_cast<unsigned long long>(s) * rows) / sample);
-                std::copy(data.begin() + std::ptrdiff_t(r * D), data.begin() + std::ptrdiff_t(r * D + D),
-                          sub.begin() + std::ptrdiff_t(s * D));
-            }
-            CAMO_TRY_ASSIGN(pca, fit_pca(sub.data(), sample, dim, 1.0, cap));
-        }
-        {
-            // the fewest components holding pca_energy of the variance, but at least min_components
-            double total = 0, kept = 0;
-            for (double v : pca.eigenvalues) total += std::max(0.0, v);
-            int keep = 0;
-            while (keep < pca.components && (keep < opt.min_components || kept < opt.pca_energy * total))
-                kept += std::max(0.0, pca.eigenvalues[std::size_t(keep++)]);
-            keep = std::max(keep, 1);
-            pca.components = keep;
-            pca.basis.resize(std::size_t(keep) * D);
-            pca.retained_energy = total > 0 ? std::min(1.0, kept / total) : 1.0;
-        }
-        CAMO_TRY(progress.report("pca", 1.0));
-        // project every row: 8 components at a time from a transposed basis
-        const std::size_t P = std::size_t(pca.components);
-        std::vector<float> proj(rows * P);
-        {
-            detail::CentroidBlocks bt;  // its layout, with "centroid" c = basis row c
-            bt.build(pca.basis.data(), P, D);
-            CAMO_TRY(detail::parallel_chunks(opt.parallel, rows, detail::nn_grain_rows, [&](std::size_t, std::size_t i0, std::size_t i1) {
-                std::vector<float> xc(D);
-                for (std::size_t i = i0; i < i1; ++i) {
-                    const float* x = data.data() + i * D;
-                    for (std::size_t d = 0; d < D; ++d) xc[d] = x[d] - pca.mean[d];
-                    float* out = proj.data() + i * P;
-                    for (std::size_t g = 0; g < bt.blocks; ++g) {
-                        const float* b = bt.v.data() + g * D * 8;
-                        float acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-                        for (std::size_t d = 0; d < D; ++d) {
-                            const float v = xc[d];
-                            for (int l = 0; l < 8; ++l) acc[l] += v * b[d * 8 + std::size_t(l)];
-                        }
-                        const std::size_t m = std::min<std::size_t>(8, P - g * 8);
-                        for (std::size_t l = 0; l < m; ++l) out[g * 8 + l] = acc[l];
-                    }
-                }
-            }));
-        }
-        // k-means on the reduced vectors
-        const std::size_t want = std::max<std::size_t>(
-            1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
-        std::vector<int> label;
-        std::size_t nlabels = 0;
-        {
-            KMeansOptions ko;
-            ko.max_iterations = opt.kmeans_iterations;
-            ko.seed = opt.seed;
-            ko.parallel = opt.parallel;
-            const std::size_t top =
-                opt.two_level && want > 64 ? std::size_t(std::lround(std::sqrt(double(want)))) : want;
-            ko.k = int(top);
-            if (top == want) ko.progress = opt.progress;
-            KMeans km;
-            CAMO_TRY_ASSIGN(km, kmeans(proj.data(), rows, int(P), ko));
-            label = std::move(km.assignment);
-            nlabels = std::size_t(km.k);
-            if (top != want) {
-                // split every top cluster into a share of the clusters proportional to its rows
-                const std::size_t ktop = nlabels;
-                std::vector<std::size_t> first(ktop + 1, 0), members(rows);
-                for (int a : label) ++first[std::size_t(a) + 1];
-                for (std::size_t t = 0; t < ktop; ++t) first[t + 1] += first[t];
-                {
-                    std::vector<std::size_t> fill(first.begin(), first.end() - 1);
-                    for (std::size_t i = 0; i < rows; ++i) members[fill[std::size_t(label[i])]++] = i;
-                }
-                // shares: want * rows_t / rows rounded by largest remainder (sum exactly `want`), and
-                // at least 1 for a non-empty group (taken from the largest share)
-                std::vector<std::size_t> share(ktop, 0);
-                {
-                    std::vector<std::pair<unsigned long long, std::size_t>> rem;
-                    std::size_t given = 0;
-                    for (std::size_t t = 0; t < ktop; ++t) {
-                        const unsigned long long q = static_cast<unsigned long long>(want) * (first[t + 1] - first[t]);
-                        share[t] = std::size_t(q / rows);
-                        given += share[t];
-                        rem.emplace_back(q % rows, t);
-                    }
-                    std::sort(rem.begin(), rem.end(), [](const std::pair<unsigned long long, std::size_t>& x,
-                                                         const std::pair<unsigned long long, std::size_t>& y) {
-                        return x.first > y.first || (x.first == y.first && x.second < y.second);
-                    });
-                    for (std::size_t r = 0; given < want && r < rem.size(); ++r, ++given) ++share[rem[r].second];
-                    for (std::size_t t = 0; t < ktop; ++t) {
-                        if (share[t] > 0 || first[t + 1] == first[t]) continue;
-                        const std::size_t big = std::size_t(std::max_element(share.begin(), share.end()) - share.begin());
-                        if (share[big] > 1) --share[big];
-                        share[t] = 1;
-                    }
-                }
-                std::vector<float> sub;
-                nlabels = 0;
-                const Rng seeds(opt.seed);
-                for (std::size_t t = 0; t < ktop; ++t) {
-                    const std::size_t m0 = first[t], cnt = first[t + 1] - m0;
-                    if (cnt == 0) continue;
-                    sub.resize(cnt * P);
-                    for (std::size_t m = 0; m < cnt; ++m)
-                        std::copy(proj.begin() + std::ptrdiff_t(members[m0 + m] * P),
-                                  proj.begin() + std::ptrdiff_t(members[m0 + m] * P + P), sub.begin() + std::ptrdiff_t(m * P));
-                    KMeansOptions so;
-                    so.parallel = opt.parallel;
-                    so.k = int(share[t]);
-                    so.max_iterations = opt.kmeans_iterations;
-                    so.seed = seeds.fork(t).next();
-                    KMeans part;
-                    CAMO_TRY_ASSIGN(part, kmeans(sub.data(), cnt, int(P), so));
-                    for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
-                    nlabels += std::size_t(part.k);
-                    CAMO_TRY(progress.report("kmeans", double(t + 1) / double(ktop)));
-                }
-            }
-        }
-        proj.clear();
-        proj.shrink_to_fit();
-        // cluster c (the non-empty labels, in label order) holds positions [start_[c], start_[c+1]),
-        // its rows in original order
-        std::vector<std::size_t> count(nlabels, 0);
-        for (int a : label) ++count[std::size_t(a)];
-        std::vector<std::size_t> remap(nlabels, npos);
-        std::size_t K = 0;
-        ix.start_.push_back(0);
-        for (std::size_t c = 0; c < nlabels; ++c)
-            if (count[c] > 0) {
-                remap[c] = K++;
-                ix.start_.push_back(ix.start_.back() + count[c]);
-            }
-        ix.order_.resize(rows);
-        ix.position_.resize(rows);
-        {
-            std::vector<std::size_t> fill(ix.start_.begin(), ix.start_.end() - 1);
-            for (std::size_t i = 0; i < rows; ++i) {
-                const std::size_t p = fill[remap[std::size_t(label[i])]]++;
-                ix.order_[p] = std::uint32_t(i);
-                ix.position_[i] = std::uint32_t(p);
-            }
-        }
-        // reorder the rows in place by following the cycles of the permutation
-        {
-            std::vector<float> tmp(D);
-            std::vector<char> done(rows, 0);
-            for (std::size_t p0 = 0; p0 < rows; ++p0) {
-                if (done[p0] || ix.order_[p0] == p0) continue;
-                std::copy(data.begin() + std::ptrdiff_t(p0 * D), data.begin() + std::ptrdiff_t(p0 * D + D), tmp.begin());
-                std::size_t p = p0;
-                for (;;) {
-                    done[p] = 1;
-                    const std::size_t src = ix.order_[p];  // slot src still holds original row src
-                    if (src == p0) {
-                        std::copy(tmp.begin(), tmp.end(), data.begin() + std::ptrdiff_t(p * D));
-                        break;
-                    }
-                    std::copy(data.begin() + std::ptrdiff_t(src * D), data.begin() + std::ptrdiff_t(src * D + D),
-                              data.begin() + std::ptrdiff_t(p * D));
-                    p = src;
-                }
-            }
-        }
-        ix.data_ = std::move(data);
-        // means and bounding boxes
-        ix.centroids_.assign(K * D, 0.0f);
-        ix.boxes_.reset(K, D);
-        CAMO_TRY(detail::parallel_chunks(opt.parallel, K, detail::nn_grain_clusters, [&](std::size_t, std::size_t c0, std::size_t c1) {
-            std::vector<double> sum(D);
-            std::vector<float> lov(D), hiv(D);
-            for (std::size_t c = c0; c < c1; ++c) {
-                float* lo = lov.data();
-                float* hi = hiv.data();
-                const float* first = ix.data_.data() + ix.start_[c] * D;
-                std::copy(first, first + D, lo);
-                std::copy(first, first + D, hi);
-                std::fill(sum.begin(), sum.end(), 0.0);
-                for (std::size_t p = ix.start_[c]; p < ix.start_[c + 1]; ++p) {
-                    const float* x = ix.data_.data() + p * D;
-                    for (std::size_t d = 0; d < D; ++d) {
-                        sum[d] += double(x[d]);
-                        lo[d] = std::min(lo[d], x[d]);
-                        hi[d] = std::max(hi[d], x[d]);
-                    }
-                }
-                const double cnt = double(ix.start_[c + 1] - ix.start_[c]);
-                for (std::size_t d = 0; d < D; ++d) ix.centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
-                ix.boxes_.set(c, lo, hi, ix.centroids_.data() + c * D);  // each chunk writes its own clusters
-            }
-        }));
-        ix.clusters_ = int(K);
-        ix.pca_ = std::move(pca);
-        return ix;
+        return detail::raise(build_impl(std::move(data), rows, dim, opt, max_abs));
     }
 
     std::size_t rows() const noexcept { return rows_; }
@@ -5867,31 +6590,45 @@ private:
     static constexpr std::size_t kRankStep = 2;  // chunks between the limit checks of the second pass
     void rank_clusters(const Query& qr, std::size_t ncand, std::vector<Candidate>& cand) const {
         const std::size_t K = std::size_t(clusters_);
-        const float inf = std::numeric_limits<float>::infinity();
-        const std::size_t pf = std::min<std::size_t>(qr.ch.full.size(), 4);  // the chunks every key reads first
-        auto before = [](const Candidate& x, const Candidate& y) {
-            return x.key < y.key || (x.key == y.key && x.cluster < y.cluster);
-        };
         // No key is NaN when no difference can overflow (then no square is infinite and no weight
         // multiplies an infinity by 0): |lo|, |hi|, |mean| <= max_abs_, and |q| on the used dimensions.
         double qmax = 0;
         for (std::size_t o : qr.ch.full)
             for (std::size_t l = 0; l < 8; ++l) qmax = std::max(qmax, double(std::fabs(qr.q[o + l])));
         for (std::size_t d = qr.ch.tail; d < qr.ch.dim; ++d) qmax = std::max(qmax, double(std::fabs(qr.q[d])));
-        if (!(max_abs_ + qmax <= 1e18) || K <= ncand) {
-            // one pass in cluster order (the definition)
-            for (std::size_t c = 0; c < K; ++c) {
-                const float limit = cand.size() < ncand ? inf : cand.back().key;
-                float lb = 0;
-                const float key = cluster_key(c, qr, limit, lb);
-                if (!(key < limit) && cand.size() == ncand) continue;
-                std::size_t pos = cand.size();
-                while (pos > 0 && cand[pos - 1].key > key) --pos;
-                cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
-                if (cand.size() > ncand) cand.pop_back();
-            }
-            return;
+        if (!(max_abs_ + qmax <= 1e18) || K <= ncand)
+            rank_clusters_in_order(qr, ncand, cand);
+        else
+            rank_clusters_by_bounds(qr, ncand, cand);
+    }
+
+    /// The rank order: by key, then by cluster.
+    static bool ranks_before(const Candidate& x, const Candidate& y) {
+        return x.key < y.key || (x.key == y.key && x.cluster < y.cluster);
+    }
+
+    /// rank_clusters in one pass in cluster order (the definition).
+    void rank_clusters_in_order(const Query& qr, std::size_t ncand, std::vector<Candidate>& cand) const {
+        const std::size_t K = std::size_t(clusters_);
+        const float inf = std::numeric_limits<float>::infinity();
+        for (std::size_t c = 0; c < K; ++c) {
+            const float limit = cand.size() < ncand ? inf : cand.back().key;
+            float lb = 0;
+            const float key = cluster_key(c, qr, limit, lb);
+            if (!(key < limit) && cand.size() == ncand) continue;
+            std::size_t pos = cand.size();
+            while (pos > 0 && cand[pos - 1].key > key) --pos;
+            cand.insert(cand.begin() + std::ptrdiff_t(pos), Candidate{key, lb, c});
+            if (cand.size() > ncand) cand.pop_back();
         }
+    }
+
+    /// rank_clusters in two passes (no key can be NaN, more clusters than ncand): the bounds of
+    /// the first chunks, then the complete keys of the clusters whose bound can enter the list.
+    void rank_clusters_by_bounds(const Query& qr, std::size_t ncand, std::vector<Candidate>& cand) const {
+        const std::size_t K = std::size_t(clusters_);
+        const float inf = std::numeric_limits<float>::infinity();
+        const std::size_t pf = std::min<std::size_t>(qr.ch.full.size(), 4);  // the chunks every key reads first
         const std::size_t n = qr.ch.full.size();
         std::unique_ptr<detail::NnLanes[]> lanes(new detail::NnLanes[K]);  // after the first pf chunks
         std::vector<Candidate> bound(K);
@@ -5903,9 +6640,9 @@ private:
         std::vector<Candidate> first;  // sorted, at most ncand
         first.reserve(ncand + 1);
         for (const Candidate& b : bound) {
-            if (first.size() == ncand && !before(b, first.back())) continue;
+            if (first.size() == ncand && !ranks_before(b, first.back())) continue;
             std::size_t pos = first.size();
-            while (pos > 0 && before(b, first[pos - 1])) --pos;
+            while (pos > 0 && ranks_before(b, first[pos - 1])) --pos;
             first.insert(first.begin() + std::ptrdiff_t(pos), b);
             if (first.size() > ncand) first.pop_back();
         }
@@ -5918,7 +6655,7 @@ private:
             cand.push_back(Candidate{key, lb, f.cluster});
             done[f.cluster] = 1;
         }
-        std::sort(cand.begin(), cand.end(), before);
+        std::sort(cand.begin(), cand.end(), ranks_before);
         for (std::size_t c = 0; c < K; ++c) {
             const float limit = cand.back().key;
             if (done[c] || bound[c].key > limit) continue;  // its key > limit: it cannot enter
@@ -5927,9 +6664,9 @@ private:
             float lb = 0;
             const float key = detail::nn_key_finish(boxes_, c, qr.q.data(), qr.w, qr.ch, l, lb);
             const Candidate nc{key, lb, c};
-            if (!before(nc, cand.back())) continue;
+            if (!ranks_before(nc, cand.back())) continue;
             std::size_t pos = cand.size() - 1;  // the last one leaves
-            while (pos > 0 && before(nc, cand[pos - 1])) --pos;
+            while (pos > 0 && ranks_before(nc, cand[pos - 1])) --pos;
             cand.pop_back();
             cand.insert(cand.begin() + std::ptrdiff_t(pos), nc);
         }
@@ -5938,29 +6675,8 @@ private:
     std::vector<Match> search(const float* query, const float* weights, const float* bias, std::size_t count) const {
         if (rows_ == 0) return {};
         const Query qr(*this, query, weights);
+        if (mode_ == SearchMode::exact) return search_exact(qr, bias, count);
         Best best(count);
-        if (mode_ == SearchMode::exact) {
-            if (!parallel_ || rows_ <= detail::nn_grain_scan) {
-                scan(qr, 0, rows_, bias, best);
-                return best.m;
-            }
-            // rows in chunks, each with its own best list, merged in chunk order: the `count`
-            // smallest (distance, index) pairs whatever the order (the early exit only drops rows
-            // that cannot enter a chunk's list, hence not the merged one)
-            const detail::Chunks chunks(rows_, detail::nn_grain_scan);
-            std::vector<Best> part(chunks.count(), Best(count));
-            const Status st = detail::parallel_chunks(parallel_, rows_, detail::nn_grain_scan,
-                                                      [&](std::size_t c, std::size_t r0, std::size_t r1) {
-                                                          scan(qr, r0, r1, bias, part[c]);
-                                                      });
-            if (!st.ok()) {  // a broken hook: the serial scan
-                scan(qr, 0, rows_, bias, best);
-                return best.m;
-            }
-            for (const Best& b : part)
-                for (const Match& m : b.m) best.offer(m.distance, m.index);
-            return best.m;
-        }
         // the 2 * probe best ranked clusters
         const std::size_t K = std::size_t(clusters_);
         const std::size_t probe = std::min(K, std::size_t(probe_));
@@ -5977,28 +6693,154 @@ private:
             cd.lb = -1;  // marks it searched
             ++searched;
         }
-        if (best.m.size() < count && searched < K) {
-            // fewer rows found than asked (the bias excludes them): go on through all clusters in rank order
-            std::vector<char> done(K, 0);
-            for (const Candidate& cd : cand)
-                if (cd.lb < 0) done[cd.cluster] = 1;
-            std::vector<Candidate> all;
-            all.reserve(K);
-            for (std::size_t c = 0; c < K; ++c) {
-                if (done[c]) continue;
-                float lb = 0;
-                const float key = cluster_key(c, qr, std::numeric_limits<float>::infinity(), lb);
-                all.push_back(Candidate{key, lb, c});
-            }
-            std::sort(all.begin(), all.end(), [](const Candidate& x, const Candidate& y) {
-                return x.key < y.key || (x.key == y.key && x.cluster < y.cluster);
-            });
-            for (const Candidate& cd : all) {
-                if (best.m.size() >= count) break;
-                scan(qr, start_[cd.cluster], start_[cd.cluster + 1], bias, best);
-            }
-        }
+        if (best.m.size() < count && searched < K) search_remaining(qr, cand, bias, count, best);
         return best.m;
+    }
+
+    /// Exact mode: every row, in parallel chunks with the hook.
+    std::vector<Match> search_exact(const Query& qr, const float* bias, std::size_t count) const {
+        Best best(count);
+        if (!parallel_ || rows_ <= detail::nn_grain_scan) {
+            scan(qr, 0, rows_, bias, best);
+            return best.m;
+        }
+        // rows in chunks, each with its own best list, merged in chunk order: the `count`
+        // smallest (distance, index) pairs whatever the order (the early exit only drops rows
+        // that cannot enter a chunk's list, hence not the merged one)
+        const detail::Chunks chunks(rows_, detail::nn_grain_scan);
+        std::vector<Best> part(chunks.count(), Best(count));
+        const Status st = detail::parallel_chunks(parallel_, rows_, detail::nn_grain_scan,
+                                                  [&](std::size_t c, std::size_t r0, std::size_t r1) {
+                                                      scan(qr, r0, r1, bias, part[c]);
+                                                  });
+        if (!st.ok()) {  // a broken hook: the serial scan
+            scan(qr, 0, rows_, bias, best);
+            return best.m;
+        }
+        for (const Best& b : part)
+            for (const Match& m : b.m) best.offer(m.distance, m.index);
+        return best.m;
+    }
+
+    /// Fewer rows found than asked (the bias excludes them): go on through all the clusters not
+    /// searched yet (those of `cand` with lb < 0 were), in rank order.
+    void search_remaining(const Query& qr, const std::vector<Candidate>& cand, const float* bias, std::size_t count,
+                          Best& best) const {
+        const std::size_t K = std::size_t(clusters_);
+        std::vector<char> done(K, 0);
+        for (const Candidate& cd : cand)
+            if (cd.lb < 0) done[cd.cluster] = 1;
+        std::vector<Candidate> all;
+        all.reserve(K);
+        for (std::size_t c = 0; c < K; ++c) {
+            if (done[c]) continue;
+            float lb = 0;
+            const float key = cluster_key(c, qr, std::numeric_limits<float>::infinity(), lb);
+            all.push_back(Candidate{key, lb, c});
+        }
+        std::sort(all.begin(), all.end(), ranks_before);
+        for (const Candidate& cd : all) {
+            if (best.m.size() >= count) break;
+            scan(qr, start_[cd.cluster], start_[cd.cluster + 1], bias, best);
+        }
+    }
+
+    /// The engine of build() (returns its error, never raises), after its argument checks:
+    /// `max_abs` is the largest |value| of the (finite) data.
+    static Expected<SearchIndex> build_impl(std::vector<float> data, std::size_t rows, int dim,
+                                            const SearchIndexOptions& opt, double max_abs) {
+        const std::size_t D = std::size_t(dim);
+        SearchIndex ix;
+        ix.mode_ = opt.mode;
+        ix.rows_ = rows;
+        ix.dim_ = dim;
+        ix.probe_ = opt.probe_clusters;
+        ix.max_abs_ = max_abs;
+        ix.ones_.assign(D, 1.0f);
+        ix.spread_ = detail::nn_row_spread(data, rows, D);
+        if (opt.mode == SearchMode::exact) {
+            ix.data_ = std::move(data);
+            ix.parallel_ = opt.parallel;
+            return ix;
+        }
+
+        detail::Progress progress(&opt.progress);
+        CAMO_DETAIL_CHECK(progress.report("pca", 0.0));
+        Pca pca;
+        CAMO_DETAIL_ASSIGN(pca, detail::nn_fit_pca(data, rows, dim, opt));
+        CAMO_DETAIL_CHECK(progress.report("pca", 1.0));
+        const std::size_t P = std::size_t(pca.components);
+        std::vector<float> proj;
+        CAMO_DETAIL_CHECK(detail::nn_project_rows(data, rows, D, pca, opt.parallel, proj));
+        const std::size_t want = std::max<std::size_t>(
+            1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
+        std::vector<int> label;
+        std::size_t nlabels = 0;
+        CAMO_DETAIL_CHECK(detail::nn_cluster_rows(proj, rows, P, want, opt, progress, label, nlabels));
+        proj.clear();
+        proj.shrink_to_fit();
+        const std::size_t K = ix.order_clusters(label, nlabels);
+        detail::nn_permute_rows(data, ix.order_, D);
+        ix.data_ = std::move(data);
+        CAMO_DETAIL_CHECK(ix.set_cluster_boxes(K, opt.parallel));
+        ix.clusters_ = int(K);
+        ix.pca_ = std::move(pca);
+        return ix;
+    }
+
+    /// Cluster c (the non-empty labels, in label order) holds positions [start_[c], start_[c+1]),
+    /// its rows in original order: sets start_, order_ and position_; returns the cluster count.
+    std::size_t order_clusters(const std::vector<int>& label, std::size_t nlabels) {
+        const std::size_t rows = rows_;
+        std::vector<std::size_t> count(nlabels, 0);
+        for (int a : label) ++count[std::size_t(a)];
+        std::vector<std::size_t> remap(nlabels, npos);
+        std::size_t K = 0;
+        start_.push_back(0);
+        for (std::size_t c = 0; c < nlabels; ++c)
+            if (count[c] > 0) {
+                remap[c] = K++;
+                start_.push_back(start_.back() + count[c]);
+            }
+        order_.resize(rows);
+        position_.resize(rows);
+        std::vector<std::size_t> fill(start_.begin(), start_.end() - 1);
+        for (std::size_t i = 0; i < rows; ++i) {
+            const std::size_t p = fill[remap[std::size_t(label[i])]]++;
+            order_[p] = std::uint32_t(i);
+            position_[i] = std::uint32_t(p);
+        }
+        return K;
+    }
+
+    /// The means (centroids_) and bounding boxes (boxes_) of the K clusters of the stored rows.
+    Status set_cluster_boxes(std::size_t K, const ParallelFor& parallel) {
+        const std::size_t D = std::size_t(dim_);
+        centroids_.assign(K * D, 0.0f);
+        boxes_.reset(K, D);
+        return detail::parallel_chunks(parallel, K, detail::nn_grain_clusters, [&](std::size_t, std::size_t c0, std::size_t c1) {
+            std::vector<double> sum(D);
+            std::vector<float> lov(D), hiv(D);
+            for (std::size_t c = c0; c < c1; ++c) {
+                float* lo = lov.data();
+                float* hi = hiv.data();
+                const float* first = data_.data() + start_[c] * D;
+                std::copy(first, first + D, lo);
+                std::copy(first, first + D, hi);
+                std::fill(sum.begin(), sum.end(), 0.0);
+                for (std::size_t p = start_[c]; p < start_[c + 1]; ++p) {
+                    const float* x = data_.data() + p * D;
+                    for (std::size_t d = 0; d < D; ++d) {
+                        sum[d] += double(x[d]);
+                        lo[d] = std::min(lo[d], x[d]);
+                        hi[d] = std::max(hi[d], x[d]);
+                    }
+                }
+                const double cnt = double(start_[c + 1] - start_[c]);
+                for (std::size_t d = 0; d < D; ++d) centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
+                boxes_.set(c, lo, hi, centroids_.data() + c * D);  // each chunk writes its own clusters
+            }
+        });
     }
 
     SearchMode mode_ = SearchMode::exact;
@@ -6020,9 +6862,1641 @@ private:
 };
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_NNSEARCH_HPP
-// #include "warp.hpp" (amalgamated)
+#endif  // CAMO_DETAIL_PATCH_INDEX_HPP
+// #include "detail/parallel.hpp" (amalgamated)
+// #include "detail/progress.hpp" (amalgamated)
+// #include "detail/random.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+// #include "detail/macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+struct SynthesisOptions {
+    int patch_size = 7;                    ///< odd, >= 3: the side of the patch pairs
+    SearchMode search = SearchMode::accelerated;  ///< exact brute force or PCA + k-means
+    int clusters = 1000;                   ///< k-means clusters of the accelerated search (capped by database size)
+    double pca_energy = 0.8;               ///< share of the variance the PCA keeps
+    double alpha_known = 0.7;              ///< segment-map weight when the query has texture
+    double covered_bonus = 4.0;            ///< prefer sources under the figures: subtracted from their distance
+    /// Prefer sources near the figures: added to a source's distance, per image diagonal of its
+    /// distance to the nearest figure pixel (0: anywhere is as good; the sky across the image
+    /// then dresses a figure on a cliff in the sky's texture).
+    double distance_penalty = 24.0;
+    double coherence = 0.25;               ///< take a neighbour-continuing source if within (1 + c) of the best match
+    std::size_t max_database_rows = 24000; ///< database size cap (rows are subsampled evenly beyond it)
+    int boundary_stride = 1;               ///< sampling step along background segment boundaries
+    int interior_stride = 4;               ///< sampling step inside background segments
+    bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
+    bool stage_images = true;              ///< fill SynthesisResult::scaffold and ::seams (false: leave them empty)
+    int seam_sweeps = 1;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off; a second sweep lowers the energy by only 2-4% more)
+    double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
+    std::uint64_t seed = 1;
+    ProgressFn progress;
+    /// Optional parallel-for hook (hooks.hpp): build_patch_database() spreads its rows (and the
+    /// search index build its PCA projection) over it, synthesize() its output rows. The same
+    /// bytes with or without it.
+    ParallelFor parallel;
+};
+
+/// Checks every rule of the options (returns the error, never raises): those synthesize() and
+/// build_patch_database() check first, and search and pca_energy (the search index's). With a
+/// prefix p the fields are named "p.field" (camouflage() passes "synthesis").
+inline Status check(const SynthesisOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? prefix : prefix + ".";
+    if (o.patch_size < 3 || o.patch_size % 2 == 0 || o.patch_size > 15)
+        return detail::error(Errc::invalid_argument, p, "patch_size = ", o.patch_size,
+                             " is not allowed: must be odd and in [3, 15]");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "alpha_known").c_str(), o.alpha_known, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "covered_bonus").c_str(), o.covered_bonus, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "distance_penalty").c_str(), o.distance_penalty, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "map_weight").c_str(), o.map_weight, 0.0, 1e6));
+    if (o.seam_sweeps < 0)
+        return detail::error(Errc::invalid_argument, p, "seam_sweeps = ", o.seam_sweeps, " is not allowed: must be >= 0");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "coherence").c_str(), o.coherence, 0.0, 10.0));
+    if (o.clusters < 1)
+        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters, " is not allowed: must be at least 1");
+    if (o.boundary_stride < 1 || o.interior_stride < 1)
+        return detail::error(Errc::invalid_argument, p, "boundary_stride = ", o.boundary_stride, ", ", p,
+                             "interior_stride = ", o.interior_stride,
+                             " are not allowed: sampling strides must be at least 1");
+    if (o.max_database_rows < 16)
+        return detail::error(Errc::invalid_argument, p, "max_database_rows = ", o.max_database_rows,
+                             " is not allowed: must be at least 16");
+    if (o.search != SearchMode::exact && o.search != SearchMode::accelerated)
+        return detail::error(Errc::invalid_argument, p, "search = ", static_cast<int>(o.search),
+                             " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
+    if (!std::isfinite(o.pca_energy) || !(o.pca_energy > 0) || o.pca_energy > 1)
+        return detail::error(Errc::invalid_argument, p, "pca_energy = ", detail::num(o.pca_energy),
+                             " is not allowed: must be a finite number in (0, 1]");
+    return Status();
+}
+
+struct SynthesisInput {
+    ConstImageView<std::uint8_t> background_rgb;  ///< 3 or 4 channels (sources are copied from here)
+    ConstImageView<float> background_lab;         ///< 3 channels, same size
+    ConstImageView<float> background_map;         ///< segment-map luminance of the whole background (uncovered)
+    ConstImageView<float> target_map;             ///< wanted map: optimised figure map inside region, background map outside
+    ConstImageView<std::uint8_t> region;          ///< nonzero: pixels to synthesise (all figures)
+};
+
+struct SynthesisResult {
+    Image<std::uint8_t> image;      ///< composite: background with the region synthesised (3 channels)
+    Image<std::int32_t> provenance; ///< source pixel index y*width+x for region pixels, -1 elsewhere
+    Image<std::uint8_t> scaffold;   ///< stage image: the scaffold alone over a dimmed background
+    Image<std::uint8_t> seams;      ///< stage image: seams between copied pieces, drawn in red
+    std::size_t database_rows = 0;
+    int clusters = 0;
+    std::size_t scaffold_patches = 0, interior_patches = 0, coherent_patches = 0;
+    double mean_match_distance = 0;
+};
+
+namespace detail {
+
+/// The state of one synthesis run. The per-pixel state of the target lives in a box: the
+/// region's bounding box grown by r + 2 pixels and clamped to the image. It holds every pixel
+/// that a query window, a seam grid (window + ring) or a seam-refinement move (windows grown by
+/// 2) around a region pixel can touch, so a lookup at such a pixel never leaves it; pixels
+/// outside the box are never region pixels. Image-wide data (lab, maps) is indexed y*w+x.
+struct SynthState {
+    int w = 0, h = 0, P = 7, r = 3;
+    const float* lab = nullptr;   // packed 3 channels, whole image
+    const float* bmap = nullptr;  // packed, whole image
+    const float* tmap = nullptr;  // packed, whole image
+    int bx = 0, by = 0, bw = 0, bh = 0;  // the box [bx, bx + bw) x [by, by + bh)
+    std::vector<std::uint8_t> region;    // box: 1 = to synthesise
+    std::vector<std::int32_t> prov;      // box: source index y*w+x, -1 unknown / outside the region
+    std::vector<std::int32_t> offx, offy;  // box: source offset (prov - pixel) of known region pixels, else 0
+
+    std::size_t gi(int x, int y) const { return std::size_t(y) * std::size_t(w) + std::size_t(x); }
+    std::size_t li(int x, int y) const { return std::size_t(y - by) * std::size_t(bw) + std::size_t(x - bx); }
+    /// Sets the box to the bounding box [x0, x1] x [y0, y1] grown by `margin` (clamped) and clears
+    /// region and prov.
+    void set_box(int x0, int y0, int x1, int y1, int margin) {
+        bx = std::max(0, x0 - margin);
+        by = std::max(0, y0 - margin);
+        bw = std::min(w - 1, x1 + margin) - bx + 1;
+        bh = std::min(h - 1, y1 + margin) - by + 1;
+        const std::size_t n = std::size_t(bw) * std::size_t(bh);
+        region.assign(n, 0);
+        prov.assign(n, -1);
+        offx.assign(n, 0);
+        offy.assign(n, 0);
+    }
+    /// Gives region pixel (x, y) the source at offset (ox, oy).
+    void set_source(std::size_t l, int x, int y, int ox, int oy) {
+        prov[l] = static_cast<std::int32_t>(gi(x + ox, y + oy));
+        offx[l] = ox;
+        offy[l] = oy;
+    }
+};
+
+/// Builds the query vector and weights of the window centred at region pixel (cx, cy): the
+/// target map everywhere, the known texture (outside the region: the background itself) where it
+/// exists. Layout: P*P segment-map values, then P*P*3 Lab values. Returns the number of known
+/// pixels.
+inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, float* q, float* wts) {
+    const int P = s.P, r = s.r, n = P * P;
+    // where each window pixel's texture comes from: nullptr = unknown or outside the image
+    const float* tex[15 * 15];
+    int known = 0, inside = 0;
+    const int xa = std::max(0, cx - r) - (cx - r), xb = std::min(s.w - 1, cx + r) - (cx - r);  // in-image columns
+    for (int gy = 0; gy < P; ++gy) {
+        const int y = cy - r + gy;
+        const bool row_in = y >= 0 && y < s.h;
+        for (int gx = 0; gx < P; ++gx) tex[gy * P + gx] = nullptr;
+        if (!row_in) continue;
+        inside += xb - xa + 1;
+        const std::size_t l0 = s.li(cx - r + xa, y);
+        for (int gx = xa; gx <= xb; ++gx) {
+            const std::size_t l = l0 + std::size_t(gx - xa);
+            const float* t = !s.region[l] ? s.lab + 3 * s.gi(cx - r + gx, y)
+                                          : (s.prov[l] < 0 ? nullptr : s.lab + 3 * std::size_t(s.prov[l]));
+            tex[gy * P + gx] = t;
+            known += t != nullptr;
+        }
+    }
+    // the weights as the unit weights (1 where there is a value, else 0) times these
+    const double alpha = known ? alpha_known : 1.0;
+    const float ws = static_cast<float>(alpha / std::max(1, inside));
+    const float wt = known ? static_cast<float>((1.0 - alpha) / (3.0 * known)) : 0.0f;
+    for (int gy = 0; gy < P; ++gy) {
+        const int y = cy - r + gy;
+        const bool row_in = y >= 0 && y < s.h;
+        for (int gx = 0; gx < P; ++gx) {
+            const int k = gy * P + gx;
+            float* qt = q + n + 3 * k;
+            float* wk = wts + n + 3 * k;
+            const bool in = row_in && gx >= xa && gx <= xb;
+            q[k] = in ? s.tmap[s.gi(cx - r + gx, y)] : 0.0f;
+            wts[k] = in ? 1.0f * ws : 0.0f * ws;
+            const float* t = tex[k];
+            if (t) {
+                qt[0] = t[0], qt[1] = t[1], qt[2] = t[2];
+                wk[0] = wk[1] = wk[2] = 1.0f * wt;
+            } else {
+                qt[0] = qt[1] = qt[2] = 0;
+                wk[0] = wk[1] = wk[2] = 0.0f * wt;
+            }
+        }
+    }
+    return known;
+}
+
+/// The patch-pair vector of the background window centred at (cx, cy) (fully inside).
+inline void build_row(const SynthState& s, int cx, int cy, float* v) {
+    const int P = s.P, r = s.r, n = P * P;
+    for (int dy = -r; dy <= r; ++dy) {
+        const std::size_t i0 = s.gi(cx - r, cy + dy);
+        const float* bm = s.bmap + i0;
+        const float* lb = s.lab + 3 * i0;
+        float* vm = v + (dy + r) * P;
+        float* vl = v + n + 3 * (dy + r) * P;
+        for (int k = 0; k < P; ++k) vm[k] = bm[k];
+        for (int k = 0; k < 3 * P; ++k) vl[k] = lb[k];
+    }
+}
+
+/// The weighted distance sum_k w_k (v_k - q_k)^2 (in double, k in order) of the patch-pair vector
+/// v of the background window centred at (cx, cy) (fully inside; build_row's layout, read from
+/// the images). The partial sums only grow (every term is >= 0 or NaN); once stop(partial) holds
+/// the sum so far is returned with `complete` false.
+template <class Stop>
+double window_distance(const SynthState& s, int cx, int cy, const float* q, const float* w, Stop&& stop, bool& complete) {
+    const int P = s.P, r = s.r, n = P * P;
+    double d = 0;
+    complete = false;
+    for (int dy = -r; dy <= r; ++dy) {
+        const float* bm = s.bmap + s.gi(cx - r, cy + dy);
+        const int k0 = (dy + r) * P;
+        for (int k = 0; k < P; ++k) {
+            const double t = double(bm[k]) - double(q[k0 + k]);
+            d += double(w[k0 + k]) * t * t;
+        }
+    }
+    if (stop(d)) return d;
+    for (int dy = -r; dy <= r; ++dy) {
+        const float* lb = s.lab + 3 * s.gi(cx - r, cy + dy);
+        const int k0 = n + 3 * (dy + r) * P;
+        for (int k = 0; k < 3 * P; ++k) {
+            const double t = double(lb[k]) - double(q[k0 + k]);
+            d += double(w[k0 + k]) * t * t;
+        }
+        if (dy < r && stop(d)) return d;
+    }
+    complete = true;
+    return d;
+}
+
+struct PasteRecord {
+    int tx, ty;  ///< window centre in the target
+    int ox, oy;  ///< source offset
+};
+
+/// |I(p + a) - I(p + b)| in CIELab (Euclidean), or 1e3 when p + a or p + b is outside the image.
+inline double seam_term(const SynthState& s, int px, int py, int ax, int ay, int bx, int by) {
+    const int xa = px + ax, ya = py + ay, xb = px + bx, yb = py + by;
+    if (xa < 0 || ya < 0 || xa >= s.w || ya >= s.h || xb < 0 || yb < 0 || xb >= s.w || yb >= s.h) return 1e3;
+    const float* A = s.lab + 3 * s.gi(xa, ya);
+    const float* B = s.lab + 3 * s.gi(xb, yb);
+    double d2 = 0;
+    for (int ch = 0; ch < 3; ++ch) d2 += double(A[ch] - B[ch]) * double(A[ch] - B[ch]);
+    return std::sqrt(d2);
+}
+
+/// Seam cost of neighbours p, q (pixel indices) carrying offsets a and b (Kwatra et al. 2003):
+/// |I(p+a) - I(p+b)| + |I(q+a) - I(q+b)| in CIELab; 0 when a == b.
+inline double seam_cost(const SynthState& s, int px, int py, int qx, int qy, int ax, int ay, int bx, int by) {
+    if (ax == bx && ay == by) return 0.0;
+    double c = 1e-3;
+    c += seam_term(s, px, py, ax, ay, bx, by);
+    c += seam_term(s, qx, qy, ax, ay, bx, by);
+    return c;
+}
+
+/// Global seam optimisation after the greedy fill (refine_seams() below): alpha-expansion over
+/// the offsets that were pasted, each move restricted to the windows that used that offset. Its
+/// steps: group_offsets() (the labels and their windows), collect_candidates() (the pixels each
+/// move may switch), then per sweep and label expand() (gather_members(), add_member_terms() per
+/// member, the cut and the switch).
+struct SeamRefiner {
+    SynthState& s;
+    const SynthesisOptions& o;
+    const int w, h, r;
+    // distinct offsets in first-use order, with their windows
+    std::vector<std::pair<int, int>> labels;
+    std::vector<std::vector<int>> windows;  // indices into pastes
+    // Per label: the region pixels its windows (grown by 2) reach whose source at that label's
+    // offset is inside the image, in first-visit order (windows in order, each in raster order).
+    // A move takes those whose offset is not already the label, in that order. The lists depend
+    // on nothing that changes, so they are collected once.
+    std::vector<std::int32_t> cand_start, cand, cand_x, cand_y;  // box index, coordinates
+    std::vector<int> node;                      // box: the node of a member of the current move, else -1
+    std::vector<std::int32_t> members, mx, my;  // box index and coordinates of each node
+    std::vector<double> sterm;                  // per node: |I(p + c_p) - I(p + a)|
+    MaxFlow<double> g;
+
+    SeamRefiner(SynthState& state, const SynthesisOptions& options)
+        : s(state), o(options), w(state.w), h(state.h), r(state.r) {}
+
+    /// labels: the distinct pasted offsets in first-use order; windows: the pastes of each.
+    void group_offsets(const std::vector<PasteRecord>& pastes) {
+        std::vector<std::pair<std::pair<int, int>, int>> keyed;
+        keyed.reserve(pastes.size());
+        for (std::size_t i = 0; i < pastes.size(); ++i) keyed.push_back({{pastes[i].ox, pastes[i].oy}, int(i)});
+        std::stable_sort(keyed.begin(), keyed.end(),
+                         [](const std::pair<std::pair<int, int>, int>& a, const std::pair<std::pair<int, int>, int>& b) {
+                             return a.first < b.first;
+                         });
+        std::vector<std::pair<int, int>> first_use;  // (first paste index, group index)
+        std::vector<std::vector<int>> groups;
+        for (std::size_t i = 0; i < keyed.size();) {
+            std::size_t j = i;
+            std::vector<int> group;
+            while (j < keyed.size() && keyed[j].first == keyed[i].first) group.push_back(keyed[j++].second);
+            first_use.push_back({group.front(), int(labels.size())});
+            labels.push_back(keyed[i].first);
+            groups.push_back(std::move(group));
+            i = j;
+        }
+        std::sort(first_use.begin(), first_use.end());
+        std::vector<std::pair<int, int>> l2;
+        l2.reserve(labels.size());
+        windows.reserve(labels.size());
+        for (const auto& f : first_use) {
+            l2.push_back(labels[std::size_t(f.second)]);
+            windows.push_back(std::move(groups[std::size_t(f.second)]));
+        }
+        labels.swap(l2);
+    }
+
+    /// cand_start, cand, cand_x, cand_y: the candidate pixels of every label's moves.
+    void collect_candidates(const std::vector<PasteRecord>& pastes) {
+        cand_start.assign(labels.size() + 1, 0);
+        std::vector<std::uint32_t> seen(s.region.size(), 0);
+        const int reach = r + 2;
+        for (std::size_t L = 0; L < labels.size(); ++L) {
+            const int ax = labels[L].first, ay = labels[L].second;
+            const std::uint32_t tag = static_cast<std::uint32_t>(L + 1);
+            for (int pi : windows[L]) {
+                const PasteRecord& pr = pastes[std::size_t(pi)];
+                const int xa = std::max({0, pr.tx - reach, -ax}), xb = std::min({w - 1, pr.tx + reach, w - 1 - ax});
+                const int ya = std::max({0, pr.ty - reach, -ay}), yb = std::min({h - 1, pr.ty + reach, h - 1 - ay});
+                for (int y = ya; y <= yb; ++y) {
+                    std::size_t l = s.li(xa, y);
+                    for (int x = xa; x <= xb; ++x, ++l) {
+                        if (!s.region[l] || seen[l] == tag) continue;
+                        seen[l] = tag;
+                        cand.push_back(static_cast<std::int32_t>(l));
+                        cand_x.push_back(x);
+                        cand_y.push_back(y);
+                    }
+                }
+            }
+            cand_start[L + 1] = static_cast<std::int32_t>(cand.size());
+        }
+    }
+
+    double data_cost(int x, int y, int ox, int oy) const {
+        const int sx = x + ox, sy = y + oy;
+        if (sx < 0 || sy < 0 || sx >= w || sy >= h) return 1e9;
+        return o.map_weight * std::fabs(double(s.bmap[s.gi(sx, sy)]) - double(s.tmap[s.gi(x, y)]));
+    }
+
+    /// The members of label L's move: its candidates whose offset is not (ax, ay) yet, numbered in
+    /// `node`, with their seam terms. Returns whether there is any.
+    bool gather_members(std::size_t L, int ax, int ay) {
+        members.clear();
+        mx.clear();
+        my.clear();
+        sterm.clear();
+        for (std::int32_t k = cand_start[L]; k < cand_start[L + 1]; ++k) {
+            const std::size_t l = std::size_t(cand[std::size_t(k)]);
+            if (s.offx[l] == ax && s.offy[l] == ay) continue;
+            node[l] = int(members.size());
+            members.push_back(static_cast<std::int32_t>(l));
+            const int x = cand_x[std::size_t(k)], y = cand_y[std::size_t(k)];
+            mx.push_back(x);
+            my.push_back(y);
+            sterm.push_back(seam_term(s, x, y, s.offx[l], s.offy[l], ax, ay));
+        }
+        return !members.empty();
+    }
+
+    /// The terms of member m in the move to offset (ax, ay): its data costs, the seam costs to its
+    /// fixed neighbours and the pair terms with the members after it.
+    void add_member_terms(std::size_t m, int ax, int ay) {
+        // the current offset of every box pixel (0 outside the region and where nothing is known)
+        const std::vector<std::int32_t>& offx = s.offx;
+        const std::vector<std::int32_t>& offy = s.offy;
+        const std::ptrdiff_t bws = s.bw;
+        const std::size_t i = std::size_t(members[m]);
+        const int x = mx[m], y = my[m];
+        const int cx = offx[i], cy = offy[i];
+        const double sp = sterm[m];
+        double keep = data_cost(x, y, cx, cy), sw = data_cost(x, y, ax, ay);
+        const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+        for (const auto& d : nb) {
+            const int qx = x + d[0], qy = y + d[1];
+            if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+            const std::size_t q = std::size_t(std::ptrdiff_t(i) + d[0] + d[1] * bws);
+            const int dx = offx[q], dy = offy[q];
+            const bool same = dx == cx && dy == cy;
+            if (node[q] >= 0) {
+                if (node[q] < int(m)) continue;  // each pair once
+                const double sq = sterm[std::size_t(node[q])];
+                // E00 = V(c_p, c_q), E01 = V(c_p, a), E10 = V(a, c_q), E11 = 0
+                double A = 0.0, Bc = 1e-3, C = 1e-3;
+                if (!same) {
+                    A += 1e-3;
+                    A += seam_term(s, x, y, cx, cy, dx, dy);
+                    A += seam_term(s, qx, qy, cx, cy, dx, dy);
+                }
+                Bc += sp;
+                Bc += same ? sq : seam_term(s, qx, qy, cx, cy, ax, ay);
+                C += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
+                C += sq;
+                const int u = int(m), v = node[q];
+                // E = A + (C - A) x_u + (0 - C) x_v + (B + C - A) (1 - x_u) x_v
+                if (C - A > 0) g.add_tweights(u, C - A, 0.0); else g.add_tweights(u, 0.0, A - C);
+                g.add_tweights(v, 0.0, C);  // -C x_v == C (1 - x_v) - C
+                const double e = Bc + C - A;
+                g.add_edge(u, v, e > 0 ? e : 0.0, 0.0);
+                continue;
+            }
+            // fixed neighbour
+            if (!same) {
+                double c = 1e-3;
+                c += seam_term(s, x, y, cx, cy, dx, dy);
+                c += seam_term(s, qx, qy, cx, cy, dx, dy);
+                keep += c;
+            }
+            if (dx != ax || dy != ay) {
+                double c = 1e-3;
+                c += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
+                c += seam_term(s, qx, qy, ax, ay, dx, dy);
+                sw += c;
+            }
+        }
+        g.add_tweights(int(m), sw, keep);  // (paid if switched, paid if kept)
+    }
+
+    /// The expansion move of label L: the members switch to its offset where the cut says so.
+    void expand(std::size_t L) {
+        const int ax = labels[L].first, ay = labels[L].second;
+        if (!gather_members(L, ax, ay)) return;
+        g.clear();
+        g.add_node(int(members.size()));
+        // x = 0 keeps the current offset (source side), x = 1 switches to alpha (sink side).
+        // Seam costs as seam_cost() computes them (1e-3 + the term at p + the term at q), with
+        // the terms that are known already taken from sterm (the terms are symmetric in the
+        // two offsets, bit for bit).
+        for (std::size_t m = 0; m < members.size(); ++m) add_member_terms(m, ax, ay);
+        Expected<double> f = g.solve();
+        const bool solved = f.ok();
+        for (std::size_t m = 0; m < members.size(); ++m) {
+            const std::size_t i = std::size_t(members[m]);
+            if (solved && !g.on_source_side(int(m))) s.set_source(i, mx[m], my[m], ax, ay);
+            node[i] = -1;
+        }
+    }
+
+    void run(const std::vector<PasteRecord>& pastes) {
+        group_offsets(pastes);
+        node.assign(s.region.size(), -1);
+        collect_candidates(pastes);
+        for (int sweep = 0; sweep < o.seam_sweeps; ++sweep)
+            for (std::size_t L = 0; L < labels.size(); ++L) expand(L);
+    }
+};
+
+/// Global seam optimisation after the greedy fill: alpha-expansion over the offsets that were
+/// pasted, each move restricted to the windows that used that offset (dilated by the patch
+/// radius). Energy: sum over region pixels of map_weight * |S_B(p + o_p) - T(p)| plus the seam
+/// cost of every 4-neighbour pair (pixels outside the region keep offset 0: the real background).
+/// The seam cost obeys the triangle inequality, so every expansion move is an exact min-cut and
+/// the energy never rises.
+inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, const SynthesisOptions& o) {
+    SeamRefiner(s, o).run(pastes);
+}
+
+}  // namespace detail
+
+/// What a pixel of a seam grid may do.
+enum class SeamConstraint : std::uint8_t {
+    free,     ///< the cut decides: old (A) or new (B)
+    force_a,  ///< keeps A (already there and fixed)
+    force_b,  ///< takes B (nothing there yet)
+    absent    ///< not part of the grid (no pixel, no cost)
+};
+
+namespace detail {
+
+/// Reusable buffers of min_cut_seam_into.
+struct SeamScratch {
+    std::vector<double> diff;
+    std::vector<int> node;
+    std::vector<std::uint8_t> out;  ///< the labels of the last call
+};
+
+/// The cut of min_cut_seam_into from the differences |A(p) - B(p)| (`diff`, read only where a
+/// free pixel or a neighbour of one is).
+inline Status min_cut_seam_graph(const double* diff, const SeamConstraint* con, int w, int h, MaxFlow<double>& g,
+                                 SeamScratch& sc) {
+    const std::size_t n = std::size_t(w) * std::size_t(h);
+    sc.out.assign(n, 0);
+    sc.node.assign(n, -1);
+    int* node = sc.node.data();
+    std::uint8_t* out = sc.out.data();
+    int nodes = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (con[i] == SeamConstraint::force_b) out[i] = 1;
+        if (con[i] == SeamConstraint::free) node[i] = nodes++;
+    }
+    if (nodes == 0) return Status();
+    g.clear();
+    g.add_node(nodes);
+    // source side = A, sink side = B; the 1e-9 keeps ties deterministic (prefer A)
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t p = std::size_t(y) * std::size_t(w) + std::size_t(x);
+            if (con[p] == SeamConstraint::absent) continue;
+            const std::size_t nb[2] = {x + 1 < w ? p + 1 : p, y + 1 < h ? p + std::size_t(w) : p};
+            for (const std::size_t q : nb) {
+                if (q == p || con[q] == SeamConstraint::absent) continue;
+                const int u = node[p], v = node[q];
+                if (u < 0 && v < 0) continue;  // two forced pixels: no cost to cut
+                const double cost = diff[p] + diff[q];
+                if (u >= 0 && v >= 0) {
+                    g.add_edge(u, v, cost, cost);
+                } else {
+                    const int f = u >= 0 ? u : v;
+                    const SeamConstraint other = u >= 0 ? con[q] : con[p];
+                    // a free pixel next to a forced one pays the cost if it takes the other label
+                    if (other == SeamConstraint::force_a) g.add_tweights(f, cost, 0.0);
+                    else g.add_tweights(f, 0.0, cost);
+                }
+            }
+        }
+    for (std::size_t i = 0; i < n; ++i)
+        if (node[i] >= 0) g.add_tweights(node[i], 1e-9, 0.0);
+    Expected<double> f = g.solve();
+    if (!f.ok()) return f.status();
+    for (std::size_t i = 0; i < n; ++i)
+        if (node[i] >= 0) out[i] = g.on_source_side(node[i]) ? 0 : 1;
+    return Status();
+}
+
+/// min_cut_seam (below) on checked arguments, into sc.out, with the graph g (cleared first).
+inline Status min_cut_seam_into(const float* a, const float* b, const SeamConstraint* con, int w, int h, int channels,
+                                MaxFlow<double>& g, SeamScratch& sc) {
+    const std::size_t n = std::size_t(w) * std::size_t(h);
+    sc.diff.assign(n, 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (con[i] == SeamConstraint::absent) continue;  // its difference is never used
+        double d2 = 0;
+        for (int c = 0; c < channels; ++c) {
+            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) - double(b[i * std::size_t(channels) + std::size_t(c)]);
+            d2 += t * t;
+        }
+        sc.diff[i] = std::sqrt(d2);
+    }
+    return min_cut_seam_graph(sc.diff.data(), con, w, h, g, sc);
+}
+
+/// min_cut_seam (below) on checked arguments (returns its error, never raises).
+inline Expected<std::vector<std::uint8_t>> min_cut_seam_impl(const float* a, const float* b, const SeamConstraint* con,
+                                                            int w, int h, int channels, MaxFlow<double>* scratch) {
+    MaxFlow<double> own;
+    SeamScratch sc;
+    CAMO_DETAIL_CHECK(min_cut_seam_into(a, b, con, w, h, channels, scratch ? *scratch : own, sc));
+    return std::move(sc.out);
+}
+
+}  // namespace detail
+
+/// The min-cut seam of Kwatra et al. 2003 between an old patch A and a new patch B over a
+/// w x h grid of `channels`-channel pixels (row-major, a and b hold w*h*channels floats): a
+/// labelling (0 = A, 1 = B) of the free pixels that minimises the sum, over 4-neighbour pairs
+/// (p, q) that end up with different labels, of |A(p) - B(p)| + |A(q) - B(q)| (Euclidean norm
+/// over the channels). Forced pixels keep their label; absent ones take no part. Returns one
+/// label per grid pixel (forced and absent pixels: their label, absent = 0). `scratch` may
+/// pass a MaxFlow to reuse its memory.
+inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con, int w,
+                                                       int h, int channels, MaxFlow<double>* scratch = nullptr) {
+    if (w < 1 || h < 1 || channels < 1)
+        return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
+                                           " is not allowed: all sizes must be at least 1"));
+    if (!a || !b || !con)
+        return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
+    return detail::raise(detail::min_cut_seam_impl(a, b, con, w, h, channels, scratch));
+}
+
+/// Checks the inputs of synthesize().
+inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
+    CAMO_DETAIL_CHECK(detail::check_view("background_rgb", in.background_rgb, (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(detail::check_view("background_lab", in.background_lab, 1u << 3));
+    CAMO_DETAIL_CHECK(detail::check_view("background_map", in.background_map, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_view("target_map", in.target_map, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_view("region", in.region, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
+    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
+    CAMO_DETAIL_CHECK(check(o));
+    if (o.patch_size > in.background_rgb.width() || o.patch_size > in.background_rgb.height())
+        return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size, " is larger than the ",
+                             in.background_rgb.width(), "x", in.background_rgb.height(), " background");
+    if (count_nonzero(in.region) == 0)
+        return detail::error(Errc::empty_input, "region has no pixel: nothing to synthesise");
+    return Status();
+}
+
+/// A patch-pair database over the background with its search index (reusable across runs
+/// that share the background and its segment map).
+struct PatchDatabase {
+    int patch_size = 0;
+    int width = 0, height = 0;
+    std::vector<std::int32_t> centres;  ///< background pixel index of each row's window centre
+    std::vector<std::uint8_t> covered;  ///< per row: centre lies under a figure
+    SearchIndex index;
+};
+
+namespace detail {
+
+/// Image rows per parallel chunk, and database rows per parallel chunk (fixed: the chunk
+/// boundaries never depend on the hook).
+inline constexpr std::size_t synth_grain_rows = 32;
+inline constexpr std::size_t synth_grain_db = 512;
+
+/// A packed pointer to the view's floats: the view itself when packed, else a copy kept in `copy`.
+inline const float* packed_floats(const ConstImageView<float>& v, Image<float>& copy) {
+    if (v.stride() == std::ptrdiff_t(v.width()) * v.channels()) return v.data();
+    copy = Image<float>::copy_of(v);
+    return copy.data();
+}
+
+/// row[x] = min(row[x], nb[x] + 3, nb[x - 1] + 4, nb[x + 1] + 4) for the pixels x of a row whose
+/// neighbours in the adjacent row nb lie in the image (min is exact and order-free).
+template <class T>
+void chamfer_from_row(T* row, const T* nb, int w) {
+    auto relax = [](T& d, std::int32_t v) {
+        if (v < std::int32_t(d)) d = static_cast<T>(v);
+    };
+    relax(row[0], std::int32_t(nb[0]) + 3);
+    if (w == 1) return;
+    relax(row[0], std::int32_t(nb[1]) + 4);
+    int x = 1;
+#if defined(__GNUC__)
+    if constexpr (std::is_same<T, std::uint16_t>::value) {  // 8 at a time (inf <= 65531: no sum wraps)
+        typedef std::uint16_t u16x8 __attribute__((vector_size(16)));
+        const u16x8 three = {3, 3, 3, 3, 3, 3, 3, 3}, four = {4, 4, 4, 4, 4, 4, 4, 4};
+        auto load = [](const T* p) {
+            u16x8 v;
+            std::memcpy(&v, p, sizeof v);
+            return v;
+        };
+        for (; x + 8 < w; x += 8) {
+            const u16x8 a = load(nb + x) + three, b = load(nb + x - 1) + four, c = load(nb + x + 1) + four;
+            u16x8 m = b < c ? b : c;
+            m = a < m ? a : m;
+            u16x8 d = load(row + x);
+            d = m < d ? m : d;
+            std::memcpy(row + x, &d, sizeof d);
+        }
+    }
+#endif
+    for (; x + 1 < w; ++x) {
+        relax(row[x], std::int32_t(nb[x]) + 3);
+        relax(row[x], std::int32_t(nb[x - 1]) + 4);
+        relax(row[x], std::int32_t(nb[x + 1]) + 4);
+    }
+    relax(row[w - 1], std::int32_t(nb[w - 1]) + 3);
+    relax(row[w - 1], std::int32_t(nb[w - 2]) + 4);
+}
+
+/// Chamfer 3-4 distance (within 8% of Euclid) of every image pixel to the nearest region pixel
+/// of the box, in `dist` (w*h values; `inf` must exceed every distance by more than 4, and for
+/// 16-bit values be at most 65531 so that inf + 4 fits).
+template <class T>
+void chamfer_to_region(const SynthState& st, T inf, std::vector<T>& dist) {
+    const int w = st.w, h = st.h;
+    dist.assign(std::size_t(w) * std::size_t(h), inf);
+    for (int y = st.by; y < st.by + st.bh; ++y)
+        for (int x = st.bx; x < st.bx + st.bw; ++x)
+            if (st.region[st.li(x, y)]) dist[st.gi(x, y)] = 0;
+    // the two passes of the 3-4 mask; per row first the three neighbours of the previous row
+    // (free of dependencies), then the running one along the row
+    auto relax = [](T& d, std::int32_t v) {
+        if (v < std::int32_t(d)) d = static_cast<T>(v);
+    };
+    for (int y = 0; y < h; ++y) {
+        T* row = dist.data() + std::size_t(y) * std::size_t(w);
+        if (y > 0) chamfer_from_row(row, row - w, w);
+        for (int x = 1; x < w; ++x) relax(row[x], std::int32_t(row[x - 1]) + 3);
+    }
+    for (int y = h - 1; y >= 0; --y) {
+        T* row = dist.data() + std::size_t(y) * std::size_t(w);
+        if (y + 1 < h) chamfer_from_row(row, row + w, w);
+        for (int x = w - 2; x >= 0; --x) relax(row[x], std::int32_t(row[x + 1]) + 3);
+    }
+}
+
+}  // namespace detail
+
+namespace detail {
+
+/// build_patch_database() on validated arguments (returns its error, never raises).
+inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o) {
+    detail::Progress progress(&o.progress);
+    CAMO_DETAIL_CHECK(progress.report("patch database", 0.0));
+    const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
+    Image<float> lab, bmap;  // copies only of views that are not packed
+    detail::SynthState st;
+    st.w = w;
+    st.h = h;
+    st.P = P;
+    st.r = r;
+    st.lab = detail::packed_floats(in.background_lab, lab);
+    st.bmap = detail::packed_floats(in.background_map, bmap);
+    PatchDatabase db;
+    db.patch_size = P;
+    db.width = w;
+    db.height = h;
+    {
+        // centres row by row (rows in parallel, joined in row order)
+        const std::size_t rows = std::size_t(std::max(0, h - 2 * r));
+        const detail::Chunks ch(rows, detail::synth_grain_rows);
+        std::vector<std::vector<std::int32_t>> part(ch.count());
+        const float* bm = st.bmap;
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_rows,
+                                                  [&](std::size_t c, std::size_t b0, std::size_t b1) {
+            std::vector<std::int32_t>& out = part[c];
+            for (int y = r + int(b0); y < r + int(b1); ++y)
+                for (int x = r; x < w - r; ++x) {
+                    const std::size_t i = st.gi(x, y);
+                    const float v = bm[i];
+                    const bool boundary = bm[i - 1] != v || bm[i + 1] != v || bm[i - std::size_t(w)] != v ||
+                                          bm[i + std::size_t(w)] != v;
+                    const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
+                                               : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
+                    if (take) out.push_back(y * w + x);
+                }
+        }));
+        std::size_t total = 0;
+        for (const auto& p : part) total += p.size();
+        db.centres.reserve(total);
+        for (const auto& p : part) db.centres.insert(db.centres.end(), p.begin(), p.end());
+    }
+    if (db.centres.empty())
+        return detail::error(Errc::invalid_argument, "background of ", w, "x", h, " is too small for patch_size = ", P);
+    if (db.centres.size() > o.max_database_rows) {  // even subsampling, deterministic
+        std::vector<std::int32_t> kept;
+        kept.reserve(o.max_database_rows);
+        const double step = double(db.centres.size()) / double(o.max_database_rows);
+        for (std::size_t k = 0; k < o.max_database_rows; ++k) kept.push_back(db.centres[std::size_t(double(k) * step)]);
+        db.centres.swap(kept);
+    }
+    const int dim = 4 * P * P;
+    const std::size_t rows = db.centres.size();
+    std::vector<float> data(rows * std::size_t(dim));
+    db.covered.resize(rows);
+    CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
+        for (std::size_t k = k0; k < k1; ++k) {
+            const int c = db.centres[k];
+            detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
+            db.covered[k] = in.region.at(c % w, c / w) != 0;
+        }
+    }));
+    CAMO_DETAIL_CHECK(progress.report("patch database", 0.3));
+    SearchIndexOptions so;
+    so.mode = o.search;
+    so.clusters = o.clusters;
+    so.pca_energy = o.pca_energy;
+    so.seed = o.seed;
+    so.parallel = o.parallel;
+    CAMO_DETAIL_ASSIGN(db.index, SearchIndex::build(std::move(data), rows, dim, so));
+    CAMO_DETAIL_CHECK(progress.report("patch database", 1.0));
+    return db;
+}
+
+}  // namespace detail
+
+/// Builds the database: windows centred densely on background segment boundaries
+/// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
+inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
+    CAMO_TRY(validate(in, o));
+    return detail::raise(detail::build_patch_database_impl(in, o));
+}
+
+namespace detail {
+
+/// One run of synthesize() on validated arguments and a fitting database (see the file comment).
+/// The steps of run(), in order: set_up() (packed views, the box and the region in it),
+/// count_window_pixels(), mark_scaffold_centres(), distance_to_region() and source_bias(), fill()
+/// (the scaffold and the interior phases of the bucket queue, every window by process(): choose
+/// a source, paste() it with its seam), refine_seams(), composite() and stage_images(). The
+/// engine returns its errors and never raises.
+struct Synthesizer {
+    const SynthesisInput& in;
+    const SynthesisOptions& o;
+    const PatchDatabase* db;
+    detail::Progress progress;
+    const int w, h, P, r;
+    const int n, dim;
+    // packed views are read in place; others are copied once
+    Image<float> lab, bmap, tmap;
+    detail::SynthState st;
+    std::size_t todo = 0, total = 0;  // region pixels still unknown, and in all
+    int bx0 = 0, by0 = 0, bw = 0, bh = 0;
+    std::size_t B = 0;
+    // known[c]: known pixels in the window centred at c (only maintained for region pixels);
+    // window_size[c]: its pixels inside the image. Box indices.
+    std::vector<std::int16_t> known, window_size;
+    // mark: bit 0 = scaffold centre (a region pixel on a boundary of the target map or on the
+    // region outline), bit 1 = filled by the scaffold. Box indices.
+    std::vector<std::uint8_t> mark;
+    SynthesisResult res;
+    std::vector<float> query, wts;
+    // distance of every pixel to the nearest region pixel (chamfer 3-4, within 8% of Euclid), as
+    // a penalty per image diagonal; 16-bit distances when they fit (they are at most 4 (w + h))
+    std::vector<std::uint16_t> dist16;
+    std::vector<std::int32_t> dist32;
+    bool use_penalty = false, small = false;
+    double diag = 0;
+    std::vector<float> bias;  // per database row: the covered bonus and the distance penalty
+    // Seam scratch: the (P+2)^2 grid of the window and its ring.
+    std::vector<double> seam_diff;
+    std::vector<SeamConstraint> seam_con;
+    detail::SeamScratch seam_scratch;
+    MaxFlow<double> graph;
+    double match_sum = 0;
+    std::size_t matches = 0;
+    std::vector<detail::PasteRecord> pastes;
+    // Bucket queue keyed by the known count (box indices).
+    int maxk = 0;
+    std::vector<std::vector<std::int32_t>> bucket;
+    // the database matches so far (their mean is the bar of a coherence candidate)
+    double db_sum = 0;
+    std::size_t db_count = 0;
+
+    Synthesizer(const SynthesisInput& input, const SynthesisOptions& options, const PatchDatabase& database)
+        : in(input), o(options), db(&database), progress(&options.progress), w(input.background_rgb.width()),
+          h(input.background_rgb.height()), P(options.patch_size), r(options.patch_size / 2),
+          n(options.patch_size * options.patch_size), dim(4 * options.patch_size * options.patch_size) {}
+
+    /// The packed views, the region's bounding box and the box of the per-pixel state around it.
+    void set_up() {
+        st.w = w;
+        st.h = h;
+        st.P = P;
+        st.r = r;
+        st.lab = detail::packed_floats(in.background_lab, lab);
+        st.bmap = detail::packed_floats(in.background_map, bmap);
+        st.tmap = detail::packed_floats(in.target_map, tmap);
+        {
+            int x0 = w, y0 = h, x1 = -1, y1 = -1;
+            for (int y = 0; y < h; ++y) {
+                const std::uint8_t* m = in.region.row(y);
+                for (int x = 0; x < w; ++x)
+                    if (m[x]) {
+                        x0 = std::min(x0, x);
+                        x1 = std::max(x1, x);
+                        y0 = std::min(y0, y);
+                        y1 = y;
+                        ++todo;
+                    }
+            }
+            st.set_box(x0, y0, x1, y1, r + 2);
+            for (int y = y0; y <= y1; ++y) {
+                const std::uint8_t* m = in.region.row(y);
+                for (int x = x0; x <= x1; ++x)
+                    if (m[x]) st.region[st.li(x, y)] = 1;
+            }
+        }
+        total = todo;
+        bx0 = st.bx, by0 = st.by, bw = st.bw, bh = st.bh;
+        B = std::size_t(bw) * std::size_t(bh);
+    }
+
+    /// known and window_size of every region pixel.
+    void count_window_pixels() {
+        known.assign(B, 0);
+        window_size.assign(B, 0);
+        // region pixels per window from a summed-area table of the box (every window of a region
+        // pixel, clamped to the image, lies inside the box)
+        const std::size_t W1 = std::size_t(bw) + 1;
+        std::vector<std::int32_t> sat(W1 * (std::size_t(bh) + 1), 0);
+        for (int y = 0; y < bh; ++y) {
+            std::int32_t run = 0;
+            for (int x = 0; x < bw; ++x) {
+                run += st.region[std::size_t(y) * std::size_t(bw) + std::size_t(x)];
+                sat[std::size_t(y + 1) * W1 + std::size_t(x + 1)] = sat[std::size_t(y) * W1 + std::size_t(x + 1)] + run;
+            }
+        }
+        for (int y = by0; y < by0 + bh; ++y)
+            for (int x = bx0; x < bx0 + bw; ++x) {
+                const std::size_t c = st.li(x, y);
+                if (!st.region[c]) continue;
+                const int xa = std::max(x - r, 0) - bx0, xb = std::min(x + r, w - 1) - bx0 + 1;
+                const int ya = std::max(y - r, 0) - by0, yb = std::min(y + r, h - 1) - by0 + 1;
+                const int ws = (xb - xa) * (yb - ya);
+                const std::int32_t inside = sat[std::size_t(yb) * W1 + std::size_t(xb)] - sat[std::size_t(ya) * W1 + std::size_t(xb)] -
+                                            sat[std::size_t(yb) * W1 + std::size_t(xa)] + sat[std::size_t(ya) * W1 + std::size_t(xa)];
+                known[c] = static_cast<std::int16_t>(ws - inside);
+                window_size[c] = static_cast<std::int16_t>(ws);
+            }
+    }
+
+    /// Bit 0 of mark: the scaffold centres.
+    void mark_scaffold_centres() {
+        mark.assign(B, 0);
+        for (int y = by0; y < by0 + bh; ++y)
+            for (int x = bx0; x < bx0 + bw; ++x) {
+                const std::size_t c = st.li(x, y);
+                if (!st.region[c]) continue;
+                const float v = st.tmap[st.gi(x, y)];
+                const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+                for (const auto& d : nb) {
+                    const int xx = x + d[0], yy = y + d[1];
+                    if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+                    if (!st.region[st.li(xx, yy)] || st.tmap[st.gi(xx, yy)] != v) mark[c] = 1;
+                }
+            }
+    }
+
+    /// dist16 or dist32 (when there is a distance penalty).
+    void distance_to_region() {
+        use_penalty = o.distance_penalty > 0;
+        small = 4 * (std::int64_t(w) + std::int64_t(h)) < 65000;
+        if (use_penalty) {
+            if (small) detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
+            else detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
+        }
+        diag = std::sqrt(double(w) * w + double(h) * h);
+    }
+
+    /// The distance penalty of a source centred at image pixel c.
+    float near_pen(std::size_t c) const {
+        if (!use_penalty) return 0.0f;
+        const std::int32_t d = small ? std::int32_t(dist16[c]) : dist32[c];
+        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag);
+    }
+
+    /// The bias of every database row: minus the covered bonus under the figures, plus the
+    /// distance penalty.
+    void source_bias() {
+        bias.resize(db->centres.size());
+        for (std::size_t k = 0; k < bias.size(); ++k)
+            bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(db->centres[k]));
+    }
+
+    void push(std::size_t c) { bucket[std::size_t(known[c])].push_back(static_cast<std::int32_t>(c)); }
+
+    /// (known is read for region pixels only, so the whole window is counted: it lies in the box)
+    void mark_known(int x, int y) {
+        const int xa = std::max(0, x - r), xb = std::min(w - 1, x + r);
+        for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) {
+            std::int16_t* k = known.data() + st.li(xa, yy);
+            for (int xx = xa; xx <= xb; ++xx) ++*k++;
+        }
+    }
+
+    /// The seam grid of a paste at target (tx, ty) with offset `off`: the window plus a one-pixel
+    /// ring. A = what is there (old), B = the new patch. In the window: unknown region pixels must
+    /// take B, pixels outside the region keep A, known region pixels are free; on the ring
+    /// everything known keeps A. Returns whether any pixel is free.
+    bool seam_constraints(int tx, int ty, std::int64_t off) {
+        const int G = P + 2;
+        bool any_free = false;
+        for (int gy = 0; gy < G; ++gy) {
+            const int y = ty - r - 1 + gy;
+            SeamConstraint* con = seam_con.data() + std::size_t(gy) * std::size_t(G);
+            if (y < 0 || y >= h) {
+                for (int gx = 0; gx < G; ++gx) con[gx] = SeamConstraint::absent;
+                continue;
+            }
+            const bool ring_row = gy == 0 || gy == G - 1;
+            for (int gx = 0; gx < G; ++gx) {
+                const int x = tx - r - 1 + gx;
+                con[gx] = SeamConstraint::absent;
+                if (x < 0 || x >= w) continue;
+                const bool ring = ring_row || gx == 0 || gx == G - 1;
+                const std::size_t lc = st.li(x, y);
+                if (!st.region[lc]) {
+                    con[gx] = SeamConstraint::force_a;
+                } else if (st.prov[lc] < 0) {  // unknown region pixel
+                    if (!ring) con[gx] = SeamConstraint::force_b;
+                } else if (ring) {
+                    con[gx] = SeamConstraint::force_a;
+                } else if (std::int64_t(st.prov[lc]) == std::int64_t(st.gi(x, y)) + off) {
+                    con[gx] = SeamConstraint::force_b;
+                } else {
+                    con[gx] = o.seams ? SeamConstraint::free : SeamConstraint::force_a;
+                    any_free = any_free || o.seams;
+                }
+            }
+        }
+        return any_free;
+    }
+
+    /// The differences |A - B| of the seam grid, only where a pair with a free pixel reads them.
+    void seam_differences(int tx, int ty, int sx, int sy) {
+        const int G = P + 2;
+        auto is_free = [&](int gx, int gy) {
+            return gx >= 0 && gy >= 0 && gx < G && gy < G &&
+                   seam_con[std::size_t(gy) * std::size_t(G) + std::size_t(gx)] == SeamConstraint::free;
+        };
+        for (int gy = 0; gy < G; ++gy)
+            for (int gx = 0; gx < G; ++gx) {
+                const std::size_t k = std::size_t(gy) * std::size_t(G) + std::size_t(gx);
+                if (seam_con[k] == SeamConstraint::absent) continue;
+                if (!is_free(gx, gy) && !is_free(gx - 1, gy) && !is_free(gx + 1, gy) && !is_free(gx, gy - 1) &&
+                    !is_free(gx, gy + 1))
+                    continue;
+                const int x = tx - r - 1 + gx, y = ty - r - 1 + gy;
+                const std::size_t lc = st.li(x, y);
+                const float* a = !st.region[lc] ? st.lab + 3 * st.gi(x, y)
+                                                : (st.prov[lc] < 0 ? nullptr : st.lab + 3 * std::size_t(st.prov[lc]));
+                const int bx = x + (sx - tx), by = y + (sy - ty);
+                const bool b_in = bx >= 0 && by >= 0 && bx < w && by < h;
+                const float* b = b_in ? st.lab + 3 * st.gi(bx, by) : a;
+                // as min_cut_seam_into on the grids A = a (0 if unknown), B = b (0 if none)
+                double d2 = 0;
+                for (int ch = 0; ch < 3; ++ch) {
+                    const double t = double(a ? a[ch] : 0.0f) - double(b ? b[ch] : 0.0f);
+                    d2 += t * t;
+                }
+                seam_diff[k] = std::sqrt(d2);
+            }
+    }
+
+    /// Pastes the source window centred at (sx, sy) onto the target window centred at (tx, ty):
+    /// the unknown pixels take it, the known ones where the min-cut seam says so.
+    Status paste(int tx, int ty, int sx, int sy, bool scaffold_phase) {
+        const std::int64_t off = std::int64_t(sy - ty) * w + (sx - tx);
+        const int G = P + 2;
+        // the constraints first (they need no pixel values) ...
+        const bool any_free = seam_constraints(tx, ty, off);
+        // ... the differences |A - B| only when there is a seam to cut
+        if (any_free) {
+            seam_differences(tx, ty, sx, sy);
+            CAMO_DETAIL_CHECK(detail::min_cut_seam_graph(seam_diff.data(), seam_con.data(), G, G, graph, seam_scratch));
+        }
+        for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r); ++y)
+            for (int x = std::max(0, tx - r); x <= std::min(w - 1, tx + r); ++x) {
+                const std::size_t lc = st.li(x, y);
+                if (!st.region[lc]) continue;
+                const std::size_t k = std::size_t(y - ty + r + 1) * std::size_t(G) + std::size_t(x - tx + r + 1);
+                if (st.prov[lc] < 0) {
+                    st.set_source(lc, x, y, sx - tx, sy - ty);
+                    --todo;
+                    mark_known(x, y);
+                    if (scaffold_phase) mark[lc] |= 2;
+                } else if (any_free && seam_con[k] == SeamConstraint::free && seam_scratch.out[k]) {
+                    st.set_source(lc, x, y, sx - tx, sy - ty);
+                }
+            }
+        return Status();
+    }
+
+    /// The best coherence candidate of the query at (tx, ty) (Ashikhmin 2001): the windows
+    /// continuing the sources of up to 8 known neighbours, with their bias. Returns its centre
+    /// (-1: none) and its distance in coh_d.
+    int coherence_candidate(int tx, int ty, double& coh_d) {
+        int coh = -1;
+        int tried[8];
+        int ntried = 0;
+        const int cxa = std::max(0, tx - r), cxb = std::min(w - 1, tx + r);
+        for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r) && ntried < 8; ++y)
+            for (int x = cxa; x <= cxb && ntried < 8; ++x) {
+                const std::size_t c = st.li(x, y);
+                if (!st.region[c] || st.prov[c] < 0) continue;
+                // the window continuing this pixel's source: the centre moved by its offset
+                const int sx = tx + st.offx[c], sy = ty + st.offy[c];
+                if (sx < r || sy < r || sx >= w - r || sy >= h - r) continue;
+                const int cs = sy * w + sx;
+                bool seen = false;
+                for (int t = 0; t < ntried; ++t) seen = seen || tried[t] == cs;
+                if (seen) continue;
+                tried[ntried++] = cs;
+                // d = (distance - covered bonus) + penalty grows with the distance: a candidate
+                // is dropped as soon as it cannot come below the best one
+                const bool covered = in.region.at(sx, sy) != 0;
+                const double pen = double(near_pen(std::size_t(cs)));
+                auto with_bias = [&](double sum) {
+                    double d = sum;
+                    if (covered) d -= o.covered_bonus;
+                    d += pen;
+                    return d;
+                };
+                bool complete = false;
+                const double sum = detail::window_distance(st, sx, sy, query.data(), wts.data(),
+                                                           [&](double part) { return coh >= 0 && with_bias(part) >= coh_d; }, complete);
+                if (!complete) continue;
+                const double d = with_bias(sum);
+                if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
+            }
+        return coh;
+    }
+
+    /// One query: coherence candidates first (continue the sources of known neighbours, Ashikhmin
+    /// 2001); if the best of them is at least as good as the matches found so far, take it
+    /// without searching, else search the database and keep the candidate only if it is within
+    /// (1 + coherence) of the database match. Then the paste.
+    Status process(int tx, int ty, bool scaffold_phase) {
+        const int nk = detail::build_query(st, tx, ty, o.alpha_known, query.data(), wts.data());
+        int best = -1;
+        double best_d = 0;
+        bool coherent = false;
+        int coh = -1;
+        double coh_d = 0;
+        if (nk > 0 && o.coherence > 0) coh = coherence_candidate(tx, ty, coh_d);
+        const double mean_db = db_count ? db_sum / double(db_count) : -1e300;
+        if (coh >= 0 && coh_d <= mean_db) {
+            best = coh;
+            best_d = coh_d;
+            coherent = true;
+        } else {
+            const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), bias.data());
+            best = db->centres[m.index];
+            best_d = double(m.distance);
+            db_sum += best_d;
+            ++db_count;
+            const double unbiased = double(m.distance) - double(bias[m.index]);
+            if (coh >= 0 && coh_d <= double(m.distance) + o.coherence * unbiased) {
+                best = coh;
+                best_d = coh_d;
+                coherent = true;
+            }
+        }
+        match_sum += best_d;
+        ++matches;
+        if (coherent) ++res.coherent_patches;
+        (scaffold_phase ? res.scaffold_patches : res.interior_patches)++;
+        pastes.push_back(detail::PasteRecord{tx, ty, best % w - tx, best / w - ty});
+        return paste(tx, ty, best % w, best / w, scaffold_phase);
+    }
+
+    /// Phase 0 (the scaffold: the marked centres) or 1 (the interiors): processes the windows
+    /// with the most known pixels first; a stale entry is re-queued.
+    Status fill_phase(int phase) {
+        for (auto& b : bucket) b.clear();
+        for (std::size_t c = 0; c < B; ++c)
+            if (st.region[c] && st.prov[c] < 0 && (phase == 1 || (mark[c] & 1))) push(c);
+        int top = maxk;
+        std::size_t steps = 0;
+        while (top >= 0) {
+            if (bucket[std::size_t(top)].empty()) {
+                --top;
+                continue;
+            }
+            const std::size_t c = static_cast<std::size_t>(bucket[std::size_t(top)].back());
+            bucket[std::size_t(top)].pop_back();
+            if (known[c] >= window_size[c]) continue;  // window complete
+            if (known[c] != top) {                       // stale: re-queue at its current count
+                push(c);
+                top = std::max(top, int(known[c]));
+                continue;
+            }
+            // a centre whose own pixel is known but whose window is not: still useful in phase 1
+            // (the boundary must be drawn), in phase 2 only unknown centres are queued
+            if (phase == 1 && st.prov[c] >= 0) continue;
+            const int x = bx0 + int(c % std::size_t(bw)), y = by0 + int(c / std::size_t(bw));
+            CAMO_DETAIL_CHECK(process(x, y, phase == 0));
+            // the window's centres gained known pixels: re-queue them at their new counts
+            const int qxa = std::max(0, x - r), qxb = std::min(w - 1, x + r);
+            for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) {
+                const std::size_t q0 = st.li(qxa, yy);
+                for (std::size_t q = q0; q <= q0 + std::size_t(qxb - qxa); ++q) {
+                    if (!st.region[q] || known[q] >= window_size[q]) continue;
+                    if (phase == 0 && !(mark[q] & 1)) continue;
+                    if (phase == 1 && st.prov[q] >= 0) continue;
+                    push(q);
+                    top = std::max(top, int(known[q]));
+                }
+            }
+            if ((++steps & 63) == 0) {
+                const double f = total ? double(total - todo) / double(total) : 1.0;
+                CAMO_DETAIL_CHECK(progress.report("synthesis", f));
+            }
+        }
+        return Status();
+    }
+
+    /// The outputs: the background everywhere, the region from its sources.
+    Status composite() {
+        const int bc = in.background_rgb.channels();
+        const ConstImageView<std::uint8_t>& bg = in.background_rgb;
+        // (of the size of background_lab, which has 12 bytes a pixel)
+        res.image = detail::image_like<std::uint8_t>(in.background_lab, 3);
+        res.provenance = detail::image_like<std::int32_t>(in.background_lab, 1, -1);
+        return detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+            for (int y = int(y0); y < int(y1); ++y) {
+                const std::uint8_t* s = bg.row(y);
+                std::uint8_t* d = res.image.row(y);
+                if (bc == 3) {
+                    std::memcpy(d, s, std::size_t(w) * 3);
+                } else if (bc > 3) {
+                    for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = s[0], d[1] = s[1], d[2] = s[2];
+                } else {
+                    for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = d[1] = d[2] = s[0];
+                }
+                if (y < by0 || y >= by0 + bh) continue;
+                for (int x = bx0; x < bx0 + bw; ++x) {
+                    const std::size_t c = st.li(x, y);
+                    if (!st.region[c]) continue;
+                    const int src = st.prov[c];
+                    const std::uint8_t* p = bg.px(x + st.offx[c], y + st.offy[c]);
+                    std::uint8_t* q = res.image.px(x, y);
+                    for (int ch = 0; ch < 3; ++ch) q[ch] = p[bc >= 3 ? ch : 0];
+                    res.provenance.at(x, y) = src;
+                }
+            }
+        });
+    }
+
+    /// The stage images: the scaffold alone over a dimmed background, and the seams in red.
+    Status stage_images() {
+        const int bc = in.background_rgb.channels();
+        const ConstImageView<std::uint8_t>& bg = in.background_rgb;
+        auto in_box = [&](int x, int y) { return x >= bx0 && y >= by0 && x < bx0 + bw && y < by0 + bh; };
+        res.scaffold = detail::image_like<std::uint8_t>(in.background_lab, 3);
+        res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+            for (int y = int(y0); y < int(y1); ++y)
+                for (int x = 0; x < w; ++x) {
+                    const std::uint8_t* orig = bg.px(x, y);
+                    std::uint8_t* sc = res.scaffold.px(x, y);
+                    const bool reg = in_box(x, y) && st.region[st.li(x, y)];
+                    if (!reg) {
+                        for (int ch = 0; ch < 3; ++ch) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
+                        continue;
+                    }
+                    const std::uint8_t* d = res.image.px(x, y);
+                    const bool scaffold = (mark[st.li(x, y)] & 2) != 0;
+                    for (int ch = 0; ch < 3; ++ch) sc[ch] = scaffold ? d[ch] : 128;
+                }
+        }));
+        // seams: region pixels whose right or lower neighbour comes from a different source offset
+        for (int y = by0; y < by0 + bh; ++y)
+            for (int x = bx0; x < bx0 + bw; ++x) {
+                const std::size_t c = st.li(x, y);
+                if (!st.region[c]) continue;
+                const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(st.gi(x, y));
+                bool seam = false;
+                if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(st.gi(x + 1, y)) != oc;
+                if (y + 1 < h && st.region[c + std::size_t(bw)])
+                    seam = seam || std::int64_t(st.prov[c + std::size_t(bw)]) - std::int64_t(st.gi(x, y + 1)) != oc;
+                if (seam) {
+                    std::uint8_t* se = res.seams.px(x, y);
+                    se[0] = 255;
+                    se[1] = 0;
+                    se[2] = 0;
+                }
+            }
+        return Status();
+    }
+
+    Expected<SynthesisResult> run() {
+        set_up();
+        count_window_pixels();
+        mark_scaffold_centres();
+        res.database_rows = db->centres.size();
+        res.clusters = db->index.clusters();
+        query.assign(static_cast<std::size_t>(dim), 0.0f);
+        wts.assign(static_cast<std::size_t>(dim), 0.0f);
+        distance_to_region();
+        source_bias();
+        const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
+        seam_diff.assign(G2, 0.0);
+        seam_con.assign(G2, SeamConstraint{});
+        maxk = n;
+        bucket.assign(std::size_t(maxk + 1), std::vector<std::int32_t>());
+        for (int phase = 0; phase < 2; ++phase) CAMO_DETAIL_CHECK(fill_phase(phase));
+        if (todo != 0) return detail::error(Errc::internal, "synthesis left ", todo, " pixels unfilled");
+        if (o.seams && o.seam_sweeps > 0) {
+            CAMO_DETAIL_CHECK(progress.report("seams", 0.0));
+            detail::refine_seams(st, pastes, o);
+            CAMO_DETAIL_CHECK(progress.report("seams", 1.0));
+        }
+        CAMO_DETAIL_CHECK(progress.report("synthesis", 1.0));
+        res.mean_match_distance = matches ? match_sum / double(matches) : 0.0;
+        CAMO_DETAIL_CHECK(composite());
+        if (o.stage_images) CAMO_DETAIL_CHECK(stage_images());
+        return std::move(res);
+    }
+};
+
+/// synthesize() on validated arguments (`db` fits the input, or nullptr to build it here).
+inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const SynthesisOptions& o,
+                                                 const PatchDatabase* db) {
+    PatchDatabase own;
+    if (!db) {
+        CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_impl(in, o));
+        db = &own;
+    }
+    Synthesizer s(in, o, *db);
+    return s.run();
+}
+
+}  // namespace detail
+
+/// Synthesises the region (see the file comment). `db` must come from build_patch_database()
+/// on the same background; pass nullptr to build it here.
+inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
+                                            const PatchDatabase* db = nullptr) {
+    CAMO_TRY(validate(in, o));
+    // (a database built here always fits)
+    if (db && (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
+               db->height != in.background_rgb.height()))
+        return detail::raise(detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
+                                           " with patch_size ", db->patch_size, " does not fit this input"));
+    return detail::raise(detail::synthesize_impl(in, o, db));
+}
+
+/// The energy the seam refinement lowers, for a given provenance map: map_weight times the
+/// segment-map mismatch |S_B(source) - T(p)| summed over the region, plus the seam cost of every
+/// 4-neighbour pair with different offsets (pixels outside the region have offset 0).
+inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                         double map_weight) {
+    CAMO_TRY(detail::check_view("background_lab", in.background_lab, 1u << 3));
+    CAMO_TRY(detail::check_same_size("background_lab", in.background_lab, "provenance", provenance));
+    Image<float> lab = Image<float>::copy_of(in.background_lab);
+    detail::SynthState st;
+    st.w = lab.width();
+    st.h = lab.height();
+    st.lab = lab.data();
+    const int w = st.w, h = st.h;
+    auto off = [&](int x, int y, int& ox, int& oy) {
+        const std::int32_t p = in.region.at(x, y) ? provenance.at(x, y) : -1;
+        if (p < 0) {
+            ox = oy = 0;
+            return;
+        }
+        ox = p % w - x;
+        oy = p / w - y;
+    };
+    double e = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            int ox, oy;
+            off(x, y, ox, oy);
+            if (in.region.at(x, y))
+                e += map_weight * std::fabs(double(in.background_map.at(x + ox, y + oy)) - double(in.target_map.at(x, y)));
+            if (x + 1 < w) {
+                int qx, qy;
+                off(x + 1, y, qx, qy);
+                e += detail::seam_cost(st, x, y, x + 1, y, ox, oy, qx, qy);
+            }
+            if (y + 1 < h) {
+                int qx, qy;
+                off(x, y + 1, qx, qy);
+                e += detail::seam_cost(st, x, y, x, y + 1, ox, oy, qx, qy);
+            }
+        }
+    return e;
+}
+
+CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_SYNTHESIS_HPP
+// #include "distractors.hpp" (amalgamated)
+// camo - distracting segments (paper section 5, "Adding distracting segments").
+// SPDX-License-Identifier: MIT
+//
+// After the luminance optimisation, background segments that lie wholly or partly under a figure
+// are copied onto the figure's optimised map: inside the figure, the pixels of a chosen segment
+// take that segment's background level. Their outlines cut across the figure's own segment
+// boundaries, so the figure's shape is harder to find.
+//
+// Which segments are candidates. The segmentation must be of the whole background (not cropped
+// by the figures): a segment's "footprint" is the set of its pixels inside the figure mask. A
+// segment is a candidate when
+//  * its paintable footprint (footprint minus critical pixels) has at least
+//    max(min_overlap_pixels, ceil(min_overlap_fraction * figure pixels)) pixels: specks are
+//    ignored, they would only add noise the synthesis cannot follow;
+//  * its footprint is at most max_segment_fraction_of_figure * figure pixels: a segment that
+//    covers most of the figure would replace the figure's map wholesale (the paper notes that
+//    "larger-area segments" change the result noticeably), not distract from it;
+//  * with skip_segments_touching_critical, its footprint does not touch the critical mask.
+// Both wholly covered segments and segments that reach out of the figure qualify.
+//
+// Nesting. The candidates (in ascending id order) are shuffled by a Fisher-Yates shuffle driven
+// by camo::Rng(seed); the chosen ones are the first round(ratio * n) of that order. The order does
+// not depend on the ratio, so with the same seed the easy (0.5), medium (0.8) and hard (1.0) sets
+// are nested: each is a prefix of the next.
+//
+// Critical regions. Pixels of the critical mask are never painted (the rest of a segment that
+// reaches into the critical region is still painted, unless skip_segments_touching_critical is
+// set, which drops such segments altogether). Background segments are disjoint, so the painted
+// pixels of different segments never compete and the painting order is irrelevant.
+#ifndef CAMO_DISTRACTORS_HPP
+#define CAMO_DISTRACTORS_HPP
+
+// #include "error.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+// #include "detail/random.hpp" (amalgamated)
+// #include "segment.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+// #include "detail/macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+struct DistractorOptions {
+    double ratio = 0.8;                          ///< share of the candidates pasted, in [0, 1]
+    std::uint64_t seed = 1;                      ///< drives the candidate order
+    double min_overlap_fraction = 0.002;         ///< smallest paintable footprint, share of the figure's pixels
+    int min_overlap_pixels = 16;                 ///< smallest paintable footprint in pixels
+    /// Largest footprint, share of the figure's pixels. On the bundled sample (85 background
+    /// segments, 12 under the cat) 0.35 let a 31% and an 18% segment in, and ratio 0.5 repainted
+    /// half the figure; 0.15 keeps the distractors to breaking boundaries.
+    double max_segment_fraction_of_figure = 0.15;
+    bool skip_segments_touching_critical = false;  ///< drop segments whose footprint meets the critical mask
+};
+
+struct DistractorPlan {
+    /// Candidate background segment ids in the seeded order (see the top of this file).
+    std::vector<std::int32_t> candidates;
+    /// Footprint (pixels inside the figure) of each candidate, parallel to `candidates`.
+    std::vector<std::size_t> footprint;
+    /// The chosen ids: the first round(ratio * candidates.size()) candidates, in the same order.
+    std::vector<std::int32_t> chosen;
+    /// 255 where a pixel is to be painted (figure pixel of a chosen segment, not critical).
+    Mask painted;
+    std::size_t pixels_painted = 0;
+    std::size_t figure_pixels = 0;
+};
+
+namespace detail {
+
+inline Status check_distractor_options(const DistractorOptions& o) {
+    CAMO_DETAIL_CHECK(check_range("ratio", o.ratio, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(check_range("min_overlap_fraction", o.min_overlap_fraction, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(check_range("max_segment_fraction_of_figure", o.max_segment_fraction_of_figure, 0.0, 1.0));
+    if (o.min_overlap_pixels < 0)
+        return error(Errc::invalid_argument, "min_overlap_pixels = ", o.min_overlap_pixels,
+                     " is not allowed: must be >= 0");
+    return Status();
+}
+
+}  // namespace detail
+
+/// Checks every rule of DistractorOptions (returns the error, never raises); the fields are
+/// named "prefix.field" for a non-empty prefix (the pipeline's "distractors").
+inline Status check(const DistractorOptions& o, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::check_distractor_options(o));
+}
+
+namespace detail {
+
+/// Number of the first candidates chosen for a ratio: round(ratio * n), monotone in ratio.
+inline std::size_t distractor_count(double ratio, std::size_t n) {
+    const double k = std::floor(ratio * static_cast<double>(n) + 0.5);
+    if (!(k > 0)) return 0;
+    return std::min(n, static_cast<std::size_t>(k));
+}
+
+}  // namespace detail
+
+/// Plans the distracting segments of one figure: the candidates of `background_full` (the
+/// segmentation of the whole, uncut background) under `figure_mask`, their seeded order and the
+/// chosen prefix (see the top of this file). `critical` (same frame, may be empty) is never
+/// painted. All images are in the background frame.
+/// Errors: a bad segmentation, masks that are empty, multi-channel or of another size, a figure
+/// mask without a pixel or with a pixel the segmentation does not label, options out of range
+/// (ratio NaN or outside [0, 1], fractions outside [0, 1], min_overlap_pixels < 0).
+inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_full,
+                                                 const ConstImageView<std::uint8_t>& figure_mask,
+                                                 const ConstImageView<std::uint8_t>& critical,
+                                                 const DistractorOptions& options = {}) {
+    CAMO_TRY(detail::check_distractor_options(options));
+    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+    const ConstImageView<std::int32_t> labels = background_full.labels.cview();
+    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_TRY(detail::check_same_size("background_full labels", labels, "figure_mask", figure_mask));
+    if (!critical.empty()) {
+        CAMO_TRY(detail::check_view("critical", critical, 1u << 1));
+        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "critical", critical));
+    }
+    const Rect box = mask_bbox(figure_mask);
+    if (box.empty())
+        return detail::raise(detail::error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to distract from"));
+    CAMO_TRY(detail::check_labels("background_full", background_full, box));
+    const std::size_t ns = background_full.size();
+    std::vector<std::size_t> foot(ns, 0), paintable(ns, 0);
+    std::vector<std::uint8_t> touches(ns, 0);
+    std::size_t nf = 0;
+    for (int y = box.y; y < box.bottom(); ++y) {
+        const std::uint8_t* m = figure_mask.row(y);
+        const std::int32_t* l = labels.row(y);
+        const std::uint8_t* c = critical.empty() ? nullptr : critical.row(y);
+        for (int x = box.x; x < box.right(); ++x) {
+            if (!m[x]) continue;
+            const std::int32_t id = l[x];
+            if (id < 0)
+                return detail::raise(detail::error(
+                    Errc::invalid_argument, "background_full has label -1 at figure pixel (", x, ", ", y,
+                    "): pass the segmentation of the whole background, not one cropped by the figures"));
+            ++nf;
+            const std::size_t s = static_cast<std::size_t>(id);
+            ++foot[s];
+            if (c && c[x]) touches[s] = 1;
+            else ++paintable[s];
+        }
+    }
+    const double fnf = static_cast<double>(nf);
+    const double min_px = std::max(static_cast<double>(options.min_overlap_pixels),
+                                   std::ceil(options.min_overlap_fraction * fnf));
+    const double max_px = options.max_segment_fraction_of_figure * fnf;
+    DistractorPlan plan;
+    plan.figure_pixels = nf;
+    for (std::size_t s = 0; s < ns; ++s) {
+        if (foot[s] == 0) continue;
+        if (static_cast<double>(paintable[s]) < min_px || paintable[s] == 0) continue;
+        if (static_cast<double>(foot[s]) > max_px) continue;
+        if (options.skip_segments_touching_critical && touches[s]) continue;
+        plan.candidates.push_back(static_cast<std::int32_t>(s));
+    }
+    Rng rng(options.seed);
+    for (std::size_t i = plan.candidates.size(); i > 1; --i) {
+        const std::size_t j = static_cast<std::size_t>(rng.below(i));
+        std::swap(plan.candidates[i - 1], plan.candidates[j]);
+    }
+    for (std::int32_t id : plan.candidates) plan.footprint.push_back(foot[static_cast<std::size_t>(id)]);
+    const std::size_t k = detail::distractor_count(options.ratio, plan.candidates.size());
+    plan.chosen.assign(plan.candidates.begin(), plan.candidates.begin() + static_cast<std::ptrdiff_t>(k));
+    std::vector<std::uint8_t> is_chosen(ns, 0);
+    for (std::int32_t id : plan.chosen) is_chosen[static_cast<std::size_t>(id)] = 1;
+    plan.painted = detail::image_like<std::uint8_t>(figure_mask, 1, 0);
+    for (int y = box.y; y < box.bottom(); ++y) {
+        const std::uint8_t* m = figure_mask.row(y);
+        const std::int32_t* l = labels.row(y);
+        const std::uint8_t* c = critical.empty() ? nullptr : critical.row(y);
+        std::uint8_t* p = plan.painted.row(y);
+        for (int x = box.x; x < box.right(); ++x) {
+            if (!m[x] || (c && c[x]) || !is_chosen[static_cast<std::size_t>(l[x])]) continue;
+            p[x] = 255;
+            ++plan.pixels_painted;
+        }
+    }
+    return plan;
+}
+
+/// Paints a plan onto the optimised target map (L*, background frame): every painted pixel takes
+/// the level value (Segment::value) of its background segment. Returns the number of pixels whose
+/// value changed. Errors: a bad segmentation, an empty or multi-channel target map, a plan or map
+/// of another size than the segmentation, a painted pixel the segmentation does not label.
+inline Expected<std::size_t> apply_distractors(const DistractorPlan& plan, const Segmentation& background_full,
+                                               const ImageView<float>& target_map) {
+    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+    const ConstImageView<std::int32_t> labels = background_full.labels.cview();
+    CAMO_TRY(detail::check_view("target_map", target_map, 1u << 1));
+    CAMO_TRY(detail::check_same_size("background_full labels", labels, "target_map", ConstImageView<float>(target_map)));
+    CAMO_TRY(detail::check_view("plan.painted", plan.painted.cview(), 1u << 1));
+    CAMO_TRY(detail::check_same_size("background_full labels", labels, "plan.painted", plan.painted.cview()));
+    const Rect box = mask_bbox(plan.painted.cview());
+    if (box.empty()) return std::size_t(0);
+    CAMO_TRY(detail::check_labels("background_full", background_full, box));
+    for (int y = box.y; y < box.bottom(); ++y) {  // check first: nothing is written on an error
+        const std::uint8_t* p = plan.painted.row(y);
+        const std::int32_t* l = labels.row(y);
+        for (int x = box.x; x < box.right(); ++x)
+            if (p[x] && l[x] < 0)
+                return detail::raise(detail::error(Errc::invalid_argument, "plan.painted marks pixel (", x, ", ", y,
+                                                   ") which background_full does not label: the plan was made for "
+                                                   "another segmentation"));
+    }
+    std::size_t changed = 0;
+    for (int y = box.y; y < box.bottom(); ++y) {
+        const std::uint8_t* p = plan.painted.row(y);
+        const std::int32_t* l = labels.row(y);
+        float* t = target_map.row(y);
+        for (int x = box.x; x < box.right(); ++x) {
+            if (!p[x]) continue;
+            const float v = background_full.segments[static_cast<std::size_t>(l[x])].value;
+            changed += t[x] != v;
+            t[x] = v;
+        }
+    }
+    return changed;
+}
+
+CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DISTRACTORS_HPP
+// #include "background_warp.hpp" (amalgamated)
+// camo - background warping (paper section 5, "Background warping", Figure 9).
+// SPDX-License-Identifier: MIT
+//
+// A figure placed near the silhouette of a background object (the contour of a mountain against
+// the sky) may protrude across it: its ear sticks out into the sky and gives it away. The paper
+// warps the background border "to fit the figure contour" with Moving Least Squares (Schaefer et
+// al. 2006). Here:
+//
+// 1. Strong contour. Around the figure (its bounding box grown by R = radius_fraction x its
+//    diagonal: the window, the only part of the image that may change) the level values of the
+//    full background segmentation are split into a dark and a bright class at the threshold that
+//    maximises the between-class variance (Otsu, exact over the few level values). The split is a
+//    strong contour only if the two class means differ by at least min_contrast L*; otherwise
+//    nothing is warped. The figure's home class is the class of most of the background under it,
+//    the other one is the minor class.
+// 2. Protrusion. A connected component (4-neighbours, inside the window) of the minor class is a
+//    region the figure protrudes into when its pixels outside the figure are at least as many as
+//    those under it, and at least min_region_fraction x the figure's pixels (so a dark rock hidden
+//    under the figure, or a speck next to it, is not one). The figure's outline pixels (figure
+//    pixels with a 4-neighbour outside it) that lie in such a region lie across the contour:
+//    outline_crossing_share() is their share of all outline pixels. It is what the warp lowers.
+// 3. Handles. The figure grown by `margin` (a square) meets the protruded-into regions in one or
+//    more protrusions (8-connected). Contour points are home-class pixels next to such a region;
+//    each has a normal into the region (from the classes in a 7x7 neighbourhood), and each
+//    protrusion takes the mean normal of its contour points as its direction. From every contour
+//    point of a protrusion a ray runs in that direction; if it reaches the grown figure through
+//    the region, the point is moved to where the ray leaves the grown figure (moves are capped
+//    at R/2). Parallel rays never cross, so the moved handles (handle_spacing apart) cannot fold
+//    the warp; they pull the home region over the protrusion and `margin` pixels beyond. Fixed
+//    handles (from == to) keep the warp local: contour points and figure-outline points at least
+//    a taper distance (1.5 x the largest move, and 2 handle spacings) from every moved handle,
+//    and a ring on the window's border.
+// 4. Warp. The MLS map of the handles (backward: to -> from, as mls_warp) is evaluated at every
+//    window pixel (or on a grid_step grid and interpolated); its displacement fades to zero over
+//    the outer half of R towards the window's sides that lie inside the image (a smoothstep), so
+//    every pixel outside the window is unchanged, bit for bit. The background is resampled bilinearly through that map
+//    (BackgroundWarp::source_map; remap() with it gives exactly BackgroundWarp::warped).
+//
+// crossing_after is measured on the warped class map (each window pixel takes the class of the
+// source pixel the map points into, same threshold and home class): a figure that protruded and
+// now lies inside its home region has a share near 0. The pipeline should re-segment the warped
+// background before anything else runs (luminance, distractors, synthesis).
+//
+// Determinism: + - * / sqrt and comparisons only (MLS with alpha 1), fixed raster orders.
+#ifndef CAMO_BACKGROUND_WARP_HPP
+#define CAMO_BACKGROUND_WARP_HPP
+
+// #include "error.hpp" (amalgamated)
+// #include "detail/geometry.hpp" (amalgamated)
+// #include "image.hpp" (amalgamated)
+// #include "detail/bilinear.hpp" (amalgamated)
+// #include "segment.hpp" (amalgamated)
+// #include "detail/mls.hpp" (amalgamated)
 // camo - Moving Least Squares image deformation with point handles: affine, similarity and rigid
 // (Schaefer, McPhail, Warren, "Image Deformation Using Moving Least Squares", SIGGRAPH 2006).
 // SPDX-License-Identifier: MIT
@@ -6058,15 +8532,15 @@ CAMO_NAMESPACE_END
 //
 // Determinism: only +, -, *, /, sqrt and comparisons are used for alpha in {0.5, 1, 1.5, 2};
 // other alpha values call std::pow.
-#ifndef CAMO_WARP_HPP
-#define CAMO_WARP_HPP
+#ifndef CAMO_DETAIL_MLS_HPP
+#define CAMO_DETAIL_MLS_HPP
 
-// #include "error.hpp" (amalgamated)
+// #include "../error.hpp" (amalgamated)
 // #include "geometry.hpp" (amalgamated)
-// #include "image.hpp" (amalgamated)
+// #include "../image.hpp" (amalgamated)
 // #include "parallel.hpp" (amalgamated)
 // #include "progress.hpp" (amalgamated)
-// #include "sample.hpp" (amalgamated)
+// #include "bilinear.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
@@ -6077,6 +8551,8 @@ CAMO_NAMESPACE_END
 #include <type_traits>
 #include <utility>
 #include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -6102,7 +8578,7 @@ struct MlsOptions {
     int grid_step = 0;
     Border border = Border::clamp;  ///< how the source is sampled outside its bounds
     ProgressFn progress;            ///< optional; stage names "mls_warp" / "mls_source_map"
-    /// Optional parallel-for hook (parallel.hpp) for the rows of mls_warp and mls_source_map;
+    /// Optional parallel-for hook (hooks.hpp) for the rows of mls_warp and mls_source_map;
     /// the result is the same bytes with or without it. With a hook, progress is reported
     /// between batches of rows (on the calling thread).
     ParallelFor parallel;
@@ -6411,6 +8887,16 @@ inline Status mls_check_options(const MlsOptions& opt) {
     return Status();
 }
 
+}  // namespace detail
+
+/// Checks every rule of MlsOptions (returns the error, never raises), naming the fields
+/// "prefix.field" for a non-empty prefix.
+inline Status check(const MlsOptions& o, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::mls_check_options(o));
+}
+
+namespace detail {
+
 /// The backward map of a warp that moves from -> to: validates both directions (names refer to
 /// the caller's arguments), then builds the MLS map to -> from.
 inline Status mls_backward(MlsDeformation& out, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
@@ -6684,7 +9170,7 @@ inline Expected<Image<float>> mls_source_map(int width, int height, const std::v
 /// Resamples src through a source-coordinate map (2 channels: source x, source y in pixel units,
 /// as made by mls_source_map): out(x, y) = bilinear sample of src at map(x, y). The output has the
 /// map's size and src's channels; map values must be finite. `parallel` (optional) spreads the
-/// rows over a job system (parallel.hpp); the result is the same bytes with or without it.
+/// rows over a job system (hooks.hpp); the result is the same bytes with or without it.
 template <class T>
 Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map,
                          Border border = Border::clamp, const ParallelFor& parallel = {}) {
@@ -6727,2169 +9213,19 @@ Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, 
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_WARP_HPP
-// #include "json.hpp" (amalgamated)
-// camo - a minimal JSON writer for reports (no I/O: builds a std::string).
-// SPDX-License-Identifier: MIT
-#ifndef CAMO_JSON_HPP
-#define CAMO_JSON_HPP
+#endif  // CAMO_DETAIL_MLS_HPP
 
-// #include "config.hpp" (amalgamated)
-
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
-#include <cstdio>
 #include <string>
-#include <vector>
-
-CAMO_NAMESPACE_BEGIN
-
-/// Streaming JSON writer with two-space indentation. Numbers are written with up to 10
-/// significant digits; NaN and infinities become null (JSON has no such numbers).
-class JsonWriter {
-public:
-    JsonWriter& begin_object() { return open('{'); }
-    JsonWriter& end_object() { return close('}'); }
-    JsonWriter& begin_array() { return open('['); }
-    JsonWriter& end_array() { return close(']'); }
-    JsonWriter& key(const std::string& k) {
-        comma();
-        newline();
-        string_literal(k);
-        out_ += ": ";
-        after_key_ = true;
-        return *this;
-    }
-    JsonWriter& value(double v) {
-        item();
-        if (!std::isfinite(v)) {
-            out_ += "null";
-        } else {
-            char buf[40];
-            if (v == std::floor(v) && std::fabs(v) < 1e15)
-                std::snprintf(buf, sizeof buf, "%.0f", v);
-            else
-                std::snprintf(buf, sizeof buf, "%.10g", v);
-            out_ += buf;
-        }
-        return *this;
-    }
-    JsonWriter& value(int v) { return value(static_cast<double>(v)); }
-    JsonWriter& value(long long v) { return value(static_cast<double>(v)); }
-    JsonWriter& value(std::size_t v) { return value(static_cast<double>(v)); }
-    /// An unsigned 64-bit integer, written exactly (value(double) rounds above 2^53): seeds.
-    JsonWriter& integer(std::uint64_t v) {
-        item();
-        out_ += std::to_string(v);
-        return *this;
-    }
-    JsonWriter& value(bool v) {
-        item();
-        out_ += v ? "true" : "false";
-        return *this;
-    }
-    JsonWriter& value(const std::string& v) {
-        item();
-        string_literal(v);
-        return *this;
-    }
-    JsonWriter& value(const char* v) { return value(std::string(v)); }
-    template <class T>
-    JsonWriter& kv(const std::string& k, const T& v) {
-        key(k);
-        return value(v);
-    }
-    /// An array of numbers on one line.
-    template <class T>
-    JsonWriter& numbers(const std::vector<T>& v) {
-        item();
-        out_ += '[';
-        for (std::size_t i = 0; i < v.size(); ++i) {
-            if (i) out_ += ", ";
-            JsonWriter w;
-            w.value(static_cast<double>(v[i]));
-            out_ += w.str();
-        }
-        out_ += ']';
-        return *this;
-    }
-    const std::string& str() const { return out_; }
-
-private:
-    JsonWriter& open(char c) {
-        item();
-        out_ += c;
-        first_.push_back(true);
-        return *this;
-    }
-    JsonWriter& close(char c) {
-        const bool empty = first_.empty() || first_.back();
-        if (!first_.empty()) first_.pop_back();
-        if (!empty) newline();
-        out_ += c;
-        return *this;
-    }
-    void comma() {
-        if (!first_.empty()) {
-            if (!first_.back()) out_ += ',';
-            first_.back() = false;
-        }
-    }
-    void item() {
-        if (after_key_) {
-            after_key_ = false;
-            return;
-        }
-        if (!first_.empty()) {
-            comma();
-            newline();
-        }
-    }
-    void newline() {
-        out_ += '\n';
-        out_.append(2 * first_.size(), ' ');
-    }
-    void string_literal(const std::string& s) {
-        out_ += '"';
-        for (char ch : s) {
-            const unsigned char c = static_cast<unsigned char>(ch);
-            if (c == '"' || c == '\\') {
-                out_ += '\\';
-                out_ += ch;
-            } else if (c < 0x20) {
-                char buf[8];
-                std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
-                out_ += buf;
-            } else {
-                out_ += ch;
-            }
-        }
-        out_ += '"';
-    }
-    std::string out_;
-    std::vector<bool> first_;
-    bool after_key_ = false;
-};
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_JSON_HPP
-// #include "draw.hpp" (amalgamated)
-// camo - tiny raster drawing for stage images and answer overlays (lines, discs, digits).
-// SPDX-License-Identifier: MIT
-#ifndef CAMO_DRAW_HPP
-#define CAMO_DRAW_HPP
-
-// #include "image.hpp" (amalgamated)
-
-#include <algorithm>
-#include <cmath>
-#include <cstdint>
-
-CAMO_NAMESPACE_BEGIN
-
-/// An 8-bit RGB colour.
-struct Rgb {
-    std::uint8_t r = 0, g = 0, b = 0;
-};
-
-/// Blends `c` into pixel (x, y) of an RGB(A) image with opacity a in [0, 1] (clipped to the image).
-inline void blend_pixel(ImageView<std::uint8_t> img, int x, int y, Rgb c, float a = 1.0f) {
-    if (!img.contains(x, y) || img.channels() < 3) return;
-    std::uint8_t* p = img.px(x, y);
-    const float col[3] = {static_cast<float>(c.r), static_cast<float>(c.g), static_cast<float>(c.b)};
-    for (int k = 0; k < 3; ++k) p[k] = static_cast<std::uint8_t>(float(p[k]) + (col[k] - float(p[k])) * a + 0.5f);
-}
-
-/// A filled disc of radius r centred at (cx, cy).
-inline void fill_disc(ImageView<std::uint8_t> img, double cx, double cy, double r, Rgb c, float a = 1.0f) {
-    const int x0 = static_cast<int>(std::floor(cx - r)), x1 = static_cast<int>(std::ceil(cx + r));
-    const int y0 = static_cast<int>(std::floor(cy - r)), y1 = static_cast<int>(std::ceil(cy + r));
-    for (int y = y0; y <= y1; ++y)
-        for (int x = x0; x <= x1; ++x) {
-            const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
-            if (dx * dx + dy * dy <= r * r) blend_pixel(img, x, y, c, a);
-        }
-}
-
-/// A line of the given width from (x0, y0) to (x1, y1) (pixel-centre coordinates).
-inline void draw_line(ImageView<std::uint8_t> img, double x0, double y0, double x1, double y1, double width, Rgb c,
-                      float a = 1.0f) {
-    const double r = std::max(0.5, width * 0.5);
-    const int bx0 = static_cast<int>(std::floor(std::min(x0, x1) - r)), bx1 = static_cast<int>(std::ceil(std::max(x0, x1) + r));
-    const int by0 = static_cast<int>(std::floor(std::min(y0, y1) - r)), by1 = static_cast<int>(std::ceil(std::max(y0, y1) + r));
-    const double vx = x1 - x0, vy = y1 - y0, len2 = vx * vx + vy * vy;
-    for (int y = std::max(0, by0); y <= std::min(img.height() - 1, by1); ++y)
-        for (int x = std::max(0, bx0); x <= std::min(img.width() - 1, bx1); ++x) {
-            const double px = x + 0.5 - x0, py = y + 0.5 - y0;
-            double t = len2 > 0 ? (px * vx + py * vy) / len2 : 0;
-            t = std::min(1.0, std::max(0.0, t));
-            const double dx = px - t * vx, dy = py - t * vy;
-            if (dx * dx + dy * dy <= r * r) blend_pixel(img, x, y, c, a);
-        }
-}
-
-/// Draws decimal digits with a 3x5 pixel font scaled by `scale` (top-left at x, y).
-inline void draw_number(ImageView<std::uint8_t> img, int x, int y, int number, int scale, Rgb c) {
-    static constexpr std::uint16_t glyph[10] = {0x7B6F, 0x2492, 0x73E7, 0x73CF, 0x5BC9,
-                                                0x79CF, 0x79EF, 0x7249, 0x7BEF, 0x7BCF};
-    char buf[16];
-    int n = 0;
-    unsigned v = number < 0 ? 0u : static_cast<unsigned>(number);
-    do {
-        buf[n++] = static_cast<char>('0' + v % 10);
-        v /= 10;
-    } while (v && n < 15);
-    for (int i = 0; i < n; ++i) {
-        const int d = buf[n - 1 - i] - '0';
-        for (int gy = 0; gy < 5; ++gy)
-            for (int gx = 0; gx < 3; ++gx)
-                if ((glyph[d] >> (14 - (gy * 3 + gx))) & 1)
-                    for (int sy = 0; sy < scale; ++sy)
-                        for (int sx = 0; sx < scale; ++sx)
-                            blend_pixel(img, x + (i * 4 + gx) * scale + sx, y + gy * scale + sy, c);
-    }
-}
-
-/// A deterministic, well-spread colour for an integer id (false-colour maps).
-inline Rgb id_colour(std::uint32_t id) {
-    std::uint32_t h = id * 2654435761u + 0x9E3779B9u;
-    h ^= h >> 15;
-    h *= 2246822519u;
-    h ^= h >> 13;
-    return Rgb{static_cast<std::uint8_t>(64 + (h & 0xBF)), static_cast<std::uint8_t>(64 + ((h >> 8) & 0xBF)),
-               static_cast<std::uint8_t>(64 + ((h >> 16) & 0xBF))};
-}
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_DRAW_HPP
-// #include "outline.hpp" (amalgamated)
-// camo - outlines of masks: exact pixel-boundary tracing and polygon simplification.
-// SPDX-License-Identifier: MIT
-#ifndef CAMO_OUTLINE_HPP
-#define CAMO_OUTLINE_HPP
-
-// #include "geometry.hpp" (amalgamated)
-// #include "image.hpp" (amalgamated)
-
-#include <cmath>
-#include <cstdint>
-#include <vector>
-
-CAMO_NAMESPACE_BEGIN
-
-namespace detail {
-
-/// Douglas-Peucker simplification of a closed polygon (keeps vertex 0 and the farthest one).
-inline void simplify_closed(const std::vector<Vec2>& in, double tol, std::vector<Vec2>& out) {
-    out.clear();
-    const std::size_t n = in.size();
-    if (n < 4 || tol <= 0) {
-        out = in;
-        return;
-    }
-    std::size_t far = 0;
-    double best = -1;
-    for (std::size_t i = 1; i < n; ++i) {
-        const double d = norm2(in[i] - in[0]);
-        if (d > best) best = d, far = i;
-    }
-    std::vector<std::uint8_t> keep(n, 0);
-    keep[0] = keep[far] = 1;
-    struct Span {
-        std::size_t a, b;
-    };
-    std::vector<Span> stack{{0, far}, {far, n}};
-    while (!stack.empty()) {
-        const Span s = stack.back();
-        stack.pop_back();
-        if (s.b - s.a < 2) continue;
-        const Vec2 A = in[s.a], B = in[s.b % n];
-        const Vec2 AB = B - A;
-        const double len = norm(AB);
-        double dmax = -1;
-        std::size_t imax = s.a;
-        for (std::size_t i = s.a + 1; i < s.b; ++i) {
-            const double d = len > 0 ? std::fabs(cross(AB, in[i] - A)) / len : norm(in[i] - A);
-            if (d > dmax) dmax = d, imax = i;
-        }
-        if (dmax > tol) {
-            keep[imax] = 1;
-            stack.push_back({s.a, imax});
-            stack.push_back({imax, s.b});
-        }
-    }
-    for (std::size_t i = 0; i < n; ++i)
-        if (keep[i]) out.push_back(in[i]);
-}
-
-}  // namespace detail
-
-/// The outer outline of the largest (by enclosed area) component of a mask, as a closed
-/// polygon on pixel corners (clockwise on screen), simplified to within `tolerance` pixels
-/// (0 = the exact staircase). Empty if the mask is empty.
-inline std::vector<Vec2> trace_outline(const ConstImageView<std::uint8_t>& mask, double tolerance = 1.0) {
-    const int w = mask.width(), h = mask.height();
-    std::vector<Vec2> best;
-    if (mask.empty()) return best;
-    auto in = [&](int x, int y) { return x >= 0 && y >= 0 && x < w && y < h && mask.at(x, y) != 0; };
-    // Directed boundary edges with the inside on the right; at most 4 per corner. Corner id:
-    // y * (w + 1) + x. Each corner keeps up to two outgoing edges (pinch corners have two).
-    const std::size_t W = std::size_t(w) + 1, H = std::size_t(h) + 1;
-    std::vector<std::int32_t> out1(W * H, -1), out2(W * H, -1);
-    std::vector<std::uint8_t> used1(W * H, 0), used2(W * H, 0);
-    auto cid = [&](int x, int y) { return std::size_t(y) * W + std::size_t(x); };
-    auto add = [&](int x0, int y0, int x1, int y1) {
-        const std::size_t a = cid(x0, y0);
-        const std::int32_t b = static_cast<std::int32_t>(cid(x1, y1));
-        if (out1[a] < 0) out1[a] = b;
-        else out2[a] = b;
-    };
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            if (!in(x, y)) continue;
-            if (!in(x, y - 1)) add(x, y, x + 1, y);
-            if (!in(x + 1, y)) add(x + 1, y, x + 1, y + 1);
-            if (!in(x, y + 1)) add(x + 1, y + 1, x, y + 1);
-            if (!in(x - 1, y)) add(x, y + 1, x, y);
-        }
-    double best_area = 0;
-    std::vector<Vec2> loop;
-    for (std::size_t s = 0; s < W * H; ++s) {
-        if (out1[s] < 0 || used1[s]) continue;
-        loop.clear();
-        std::size_t cur = s;
-        int dx_prev = 0, dy_prev = 0;
-        bool first = true;
-        for (;;) {
-            // choose the outgoing edge: at a pinch corner, turn right (keeps components apart)
-            std::int32_t next = -1;
-            const int cx = int(cur % W), cy = int(cur / W);
-            if (out2[cur] >= 0 && !first) {
-                const std::int32_t c1 = out1[cur], c2 = out2[cur];
-                const int d1x = int(std::size_t(c1) % W) - cx, d1y = int(std::size_t(c1) / W) - cy;
-                // right turn of (dx, dy) in the y-down frame is (-dy, dx)
-                const bool c1_right = d1x == -dy_prev && d1y == dx_prev;
-                if ((c1_right && !used1[cur]) || used2[cur]) next = c1, used1[cur] = 1;
-                else next = c2, used2[cur] = 1;
-            } else if (!used1[cur]) {
-                next = out1[cur];
-                used1[cur] = 1;
-            } else if (out2[cur] >= 0 && !used2[cur]) {
-                next = out2[cur];
-                used2[cur] = 1;
-            }
-            if (next < 0) break;
-            first = false;
-            loop.push_back(Vec2(cx, cy));
-            dx_prev = int(std::size_t(next) % W) - cx;
-            dy_prev = int(std::size_t(next) / W) - cy;
-            cur = std::size_t(next);
-            if (cur == s) break;
-        }
-        // signed area (shoelace); outer loops run clockwise on screen = positive in y-down
-        double area = 0;
-        for (std::size_t i = 0; i < loop.size(); ++i) {
-            const Vec2 a = loop[i], b = loop[(i + 1) % loop.size()];
-            area += a.x * b.y - b.x * a.y;
-        }
-        area *= 0.5;
-        if (area > best_area) {
-            best_area = area;
-            best = loop;
-        }
-    }
-    // drop collinear staircase points, then simplify
-    std::vector<Vec2> corners;
-    for (std::size_t i = 0; i < best.size(); ++i) {
-        const Vec2 a = best[(i + best.size() - 1) % best.size()], b = best[i], c = best[(i + 1) % best.size()];
-        if (cross(b - a, c - b) != 0) corners.push_back(b);
-    }
-    std::vector<Vec2> simple;
-    detail::simplify_closed(corners, tolerance, simple);
-    return simple;
-}
-
-/// Twice the signed area of a polygon (positive when clockwise on screen, y down).
-inline double polygon_area(const std::vector<Vec2>& p) {
-    double a = 0;
-    for (std::size_t i = 0; i < p.size(); ++i) a += cross(p[i], p[(i + 1) % p.size()]);
-    return 0.5 * a;
-}
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_OUTLINE_HPP
-// #include "luminance.hpp" (amalgamated)
-// camo - the luminance assignment stage of one figure (paper section 4, first half):
-// segment the placed figure, build its luminance graph against the background segments, and
-// pick new luminances from the background's by alpha-beta swap on equation (3).
-// SPDX-License-Identifier: MIT
-#ifndef CAMO_LUMINANCE_HPP
-#define CAMO_LUMINANCE_HPP
-
-// #include "draw.hpp" (amalgamated)
-// #include "geometry.hpp" (amalgamated)
-// #include "graph.hpp" (amalgamated)
-// #include "labeling.hpp" (amalgamated)
-// #include "sample.hpp" (amalgamated)
-// #include "segment.hpp" (amalgamated)
-
-#include <algorithm>
-#include <cmath>
-#include <cstdint>
-#include <vector>
-
-CAMO_NAMESPACE_BEGIN
-
-struct LuminanceOptions {
-    /// Immersion weight of equation (3), in [0, 1]. With `balanced` it is a balance t instead
-    /// and the paper's lambda is derived per figure (see balanced_lambda()).
-    double lambda = 0.6;
-    /// Equation (3)'s two sums have very different scales: w_I carries background segment areas,
-    /// w_S figure segment areas, so E_S is typically 100 times smaller and any lambda above
-    /// ~0.05 means pure immersion. Balanced mode maps a balance t to
-    ///   lambda = t Z_S / (t Z_S + (1 - t) Z_I),   Z_I = sum of w_I, Z_S = sum of w_S,
-    /// which makes t = 0.5 weigh both terms' mean squared luminance errors equally.
-    bool balanced = false;
-    /// Local areas: a(q_B) in w_I counts only the part of q_B within local_area_radius sigmas
-    /// of the figure's bounding box, instead of the whole segment (the paper). Without it a
-    /// huge segment such as the sky, 1 sigma away, outweighs the cliff the figure sits on.
-    bool local_area = false;
-    double local_area_radius = 3.0;
-    /// Contrast stretch: the figure's levels (fitted to its own histogram) take the background's
-    /// level values of the same rank as l^F, so the standout term keeps the figure's luminance
-    /// layout at the background's contrast. Without it a dark, low-contrast figure (a tabby cat
-    /// on a dark photo) has level differences of 2-4 L*, which no standout weight can keep
-    /// against immersion: the figure vanishes completely (the paper's Figure 12 limitation).
-    bool stretch = false;
-    /// Local labels: only background luminances that cover at least 3% of the figure's
-    /// surroundings (local_area_radius sigmas around its box) are offered, so a figure on a
-    /// mountain is not dressed in the sky's texture. The paper offers every background level.
-    bool local_labels = false;
-    GraphOptions graph;          ///< k nearest background segments, sigma
-    SegmentOptions segmentation; ///< how the figure is quantized and segmented
-    int max_sweeps = 100;        ///< alpha-beta swap sweeps at most
-    double low_contrast = 12.0;  ///< L* spread (5th..95th percentile) below which a warning is due
-    ProgressFn progress;
-};
-
-struct FigureLuminance {
-    Segmentation segmentation;   ///< the figure's segments (background frame)
-    LuminanceGraph graph;
-    LabelingResult labeling;
-    std::vector<float> assigned; ///< l'_i per figure segment (values from graph.labels)
-    EnergyTerms energy_original; ///< at l' = l^F (the figure's own luminances)
-    EnergyTerms energy_initial;  ///< at the swap's starting point
-    EnergyTerms energy_final;
-    std::size_t background_segments_used = 0;  ///< distinct background segments on immersion edges
-    double lambda = 0;           ///< the lambda of equation (3) that was used
-    double contrast = 0;         ///< L* spread of the figure (5th..95th percentile)
-    bool low_contrast = false;
-};
-
-/// The lambda of equation (3) that weighs the two terms' mean errors as t : (1 - t).
-inline double balanced_lambda(const LuminanceGraph& g, double t) {
-    double zi = 0, zs = 0;
-    for (const ImmersionEdge& e : g.immersion) zi += e.weight;
-    for (const StandoutEdge& e : g.standout) zs += e.weight;
-    if (!(zi > 0) || !(zs > 0)) return t;
-    const double num = t * zs, den = t * zs + (1.0 - t) * zi;
-    return den > 0 ? num / den : t;
-}
-
-/// Pixel counts of each background segment within `radius` sigmas of the figure's bounding box.
-inline std::vector<std::size_t> local_counts(const LuminanceGraph& g, const Segmentation& figure,
-                                             const Segmentation& background, double radius) {
-    std::vector<std::size_t> count(background.size(), 0);
-    Rect fb;
-    bool first = true;
-    for (const Segment& sg : figure.segments) {
-        if (sg.pixels == 0) continue;
-        if (first) {
-            fb = sg.bbox;
-            first = false;
-            continue;
-        }
-        const int x0 = std::min(fb.x, sg.bbox.x), y0 = std::min(fb.y, sg.bbox.y);
-        const int x1 = std::max(fb.right(), sg.bbox.right()), y1 = std::max(fb.bottom(), sg.bbox.bottom());
-        fb = Rect{x0, y0, x1 - x0, y1 - y0};
-    }
-    if (first || background.labels.empty()) return count;
-    const int W = background.labels.width(), H = background.labels.height();
-    const int R = static_cast<int>(std::ceil(radius * g.sigma));
-    const int x0 = std::max(0, fb.x - R), y0 = std::max(0, fb.y - R);
-    const int x1 = std::min(W, fb.right() + R), y1 = std::min(H, fb.bottom() + R);
-    for (int y = y0; y < y1; ++y)
-        for (int x = x0; x < x1; ++x) {
-            const std::int32_t id = background.labels.at(x, y);
-            if (id >= 0) ++count[std::size_t(id)];
-        }
-    return count;
-}
-
-/// Recomputes the immersion weights with local areas: a(q_B) becomes the share of the image
-/// covered by q_B near the figure (local_counts). b(f, q_B) and the distances are unchanged, so
-/// w_I = b * a_local if touching, a_local * exp(-d / sigma) otherwise.
-inline void localise_areas(LuminanceGraph& g, const Segmentation& background, const std::vector<std::size_t>& count) {
-    if (background.labels.empty()) return;
-    const double total = double(background.labels.width()) * double(background.labels.height());
-    for (ImmersionEdge& e : g.immersion) {
-        const Segment& sb = background.segments[std::size_t(e.b)];
-        const double a_paper = sb.area, a_local = double(count[std::size_t(e.b)]) / total;
-        e.weight = a_paper > 0 ? e.weight * (a_local / a_paper) : 0.0;
-    }
-}
-
-/// The part of the stage that does not depend on lambda: segments the figure whose L*
-/// (background frame) and mask are given, builds its luminance graph against the background
-/// segmentation (cropped by all figures), applies local areas, local labels and the contrast
-/// stretch, and measures the figure's contrast. solve_luminance() finishes the stage.
-inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& figure_L,
-                                                   const ConstImageView<std::uint8_t>& figure_mask,
-                                                   const Segmentation& background, const LuminanceOptions& o) {
-    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
-    if (o.max_sweeps < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
-    CAMO_TRY(detail::check_range("local_area_radius", o.local_area_radius, 0.0, 1000.0));
-    CAMO_TRY(detail::check_range("graph.sigma_fraction", o.graph.sigma_fraction, 1e-6, 100.0));
-    CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
-    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-    CAMO_TRY(detail::check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
-    FigureLuminance r;
-    CAMO_TRY_ASSIGN(r.segmentation, segment(figure_L, figure_mask, o.segmentation));
-    CAMO_TRY_ASSIGN(r.graph, build_luminance_graph(r.segmentation, background, o.graph));
-    if (o.local_area || o.local_labels) {
-        const std::vector<std::size_t> count = local_counts(r.graph, r.segmentation, background, o.local_area_radius);
-        if (o.local_area) localise_areas(r.graph, background, count);
-        if (o.local_labels) {
-            // keep the luminances that cover at least 3% of the figure's surroundings
-            std::size_t total = 0;
-            for (std::size_t c : count) total += c;
-            std::vector<double> share(r.graph.labels.size(), 0.0);
-            for (std::size_t b = 0; b < count.size(); ++b) {
-                const float v = background.segments[b].value;
-                for (std::size_t l = 0; l < r.graph.labels.size(); ++l)
-                    if (r.graph.labels[l] == v) share[l] += total ? double(count[b]) / double(total) : 0.0;
-            }
-            std::vector<float> kept;
-            for (std::size_t l = 0; l < share.size(); ++l)
-                if (share[l] >= 0.03) kept.push_back(r.graph.labels[l]);
-            if (!kept.empty()) r.graph.labels = kept;
-        }
-    }
-    if (o.stretch && !r.graph.labels.empty()) {
-        const int m = r.segmentation.quant.levels(), L = static_cast<int>(r.graph.labels.size());
-        for (std::size_t i = 0; i < r.graph.figure_values.size(); ++i) {
-            const int lev = r.segmentation.segments[i].level;
-            const int k = m > 1 ? static_cast<int>(std::lround(double(lev) * double(L - 1) / double(m - 1))) : L / 2;
-            r.graph.figure_values[i] = r.graph.labels[std::size_t(std::min(std::max(k, 0), L - 1))];
-        }
-    }
-    // contrast: 5th..95th percentile of L* inside the mask (histogram of 0.1 L* bins)
-    std::vector<std::size_t> hist(1001, 0);
-    std::size_t n = 0;
-    for (int y = 0; y < figure_L.height(); ++y)
-        for (int x = 0; x < figure_L.width(); ++x)
-            if (figure_mask.at(x, y)) {
-                const float v = std::min(100.0f, std::max(0.0f, figure_L.at(x, y)));
-                ++hist[std::size_t(v * 10.0f + 0.5f)];
-                ++n;
-            }
-    std::size_t acc = 0;
-    int p5 = -1, p95 = -1;
-    for (int b = 0; b <= 1000; ++b) {
-        acc += hist[std::size_t(b)];
-        if (p5 < 0 && double(acc) >= 0.05 * double(n)) p5 = b;
-        if (p95 < 0 && double(acc) >= 0.95 * double(n)) p95 = b;
-    }
-    r.contrast = (p95 - p5) / 10.0;
-    r.low_contrast = r.contrast < o.low_contrast || r.segmentation.size() < 2;
-    return r;
-}
-
-/// The lambda-dependent part: equation (3)'s lambda (balanced or given), the alpha-beta swap,
-/// the assigned luminances and the energies. `r` comes from prepare_luminance() with the same
-/// graph options; only lambda, balanced, max_sweeps and progress of `o` are read.
-inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
-    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
-    if (o.max_sweeps < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
-    r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
-    LabelingProblem p;
-    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, r.lambda));
-    SwapOptions so;
-    so.max_sweeps = o.max_sweeps;
-    so.progress = o.progress;
-    CAMO_TRY_ASSIGN(r.labeling, alpha_beta_swap(p, so));
-    r.assigned.resize(r.labeling.label.size());
-    for (std::size_t i = 0; i < r.assigned.size(); ++i) r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
-    std::vector<float> init(r.assigned.size());
-    const std::vector<int> x0 = detail::unary_argmin(p);
-    for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
-    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, r.lambda));
-    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, r.lambda));
-    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, r.lambda));
-    std::vector<int> used;
-    for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
-    std::sort(used.begin(), used.end());
-    r.background_segments_used = std::size_t(std::unique(used.begin(), used.end()) - used.begin());
-    return Status();
-}
-
-/// Runs the stage for one figure: prepare_luminance() then solve_luminance().
-inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
-                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                  const Segmentation& background, const LuminanceOptions& o) {
-    FigureLuminance r;
-    CAMO_TRY_ASSIGN(r, prepare_luminance(figure_L, figure_mask, background, o));
-    CAMO_TRY(solve_luminance(r, o));
-    return r;
-}
-
-/// The luminance graph drawn over the background like the paper's Figure 5: figure segments
-/// (blue nodes) over their quantized grey map, background segments (green nodes), immersion
-/// edges in orange and standout edges in light blue, thickness by relative weight.
-inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_t>& background, const FigureLuminance& fl,
-                                                const Segmentation& bg_seg) {
-    const int W = background.width(), H = background.height();
-    // (the figure's label map has the background's size and 4 bytes a pixel)
-    Image<std::uint8_t> out = detail::image_like<std::uint8_t>(fl.segmentation.labels, 3);
-    const int bc = background.channels();
-    for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x) {
-            const std::int32_t id = fl.segmentation.labels.at(x, y);
-            std::uint8_t* d = out.px(x, y);
-            if (id >= 0) {
-                const std::uint8_t v = to_u8(fl.segmentation.segments[std::size_t(id)].value * 2.55f);
-                d[0] = d[1] = d[2] = v;
-            } else {
-                const std::uint8_t* s = background.px(x, y);
-                for (int c = 0; c < 3; ++c) d[c] = static_cast<std::uint8_t>(s[bc >= 3 ? c : 0] / 2);
-            }
-        }
-    auto centroids = [](const Segmentation& s) {
-        std::vector<Vec2> c(s.size(), Vec2(0, 0));
-        std::vector<double> n(s.size(), 0);
-        for (int y = 0; y < s.labels.height(); ++y)
-            for (int x = 0; x < s.labels.width(); ++x) {
-                const std::int32_t id = s.labels.at(x, y);
-                if (id < 0) continue;
-                c[std::size_t(id)] = c[std::size_t(id)] + Vec2(x + 0.5, y + 0.5);
-                n[std::size_t(id)] += 1;
-            }
-        for (std::size_t i = 0; i < c.size(); ++i)
-            if (n[i] > 0) c[i] = c[i] * (1.0 / n[i]);
-        return c;
-    };
-    const std::vector<Vec2> cf = centroids(fl.segmentation), cb = centroids(bg_seg);
-    double wi = 0, ws = 0;
-    for (const ImmersionEdge& e : fl.graph.immersion) wi = std::max(wi, e.weight);
-    for (const StandoutEdge& e : fl.graph.standout) ws = std::max(ws, e.weight);
-    ImageView<std::uint8_t> v = out.view();
-    for (const ImmersionEdge& e : fl.graph.immersion) {
-        const Vec2 a = cf[std::size_t(e.f)], b = cb[std::size_t(e.b)];
-        draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (wi > 0 ? e.weight / wi : 0), Rgb{255, 150, 30}, 0.85f);
-    }
-    for (const StandoutEdge& e : fl.graph.standout) {
-        const Vec2 a = cf[std::size_t(e.i)], b = cf[std::size_t(e.j)];
-        draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (ws > 0 ? e.weight / ws : 0), Rgb{120, 200, 255}, 0.9f);
-    }
-    std::vector<std::uint8_t> used(bg_seg.size(), 0);
-    for (const ImmersionEdge& e : fl.graph.immersion) used[std::size_t(e.b)] = 1;
-    for (std::size_t i = 0; i < cb.size(); ++i)
-        if (used[i]) fill_disc(v, cb[i].x, cb[i].y, 2.5, Rgb{40, 200, 60});
-    for (const Vec2& c : cf) fill_disc(v, c.x, c.y, 2.5, Rgb{40, 80, 255});
-    return out;
-}
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_LUMINANCE_HPP
-// #include "synthesis.hpp" (amalgamated)
-// camo - camouflaged foreground synthesis (paper section 4, second half).
-// SPDX-License-Identifier: MIT
-//
-// The figure region is dressed in background texture so that its luminance layout follows the
-// optimised segment map (the only clue left). It is the analogy of Hertzmann et al. 2001: a
-// database of patch pairs (t, s) -- t the CIELab texture patch, s the segment-map luminance patch
-// -- is taken from the background; for each query position in the figure we form (t_q, s_q) from
-// what is known (the target map everywhere, texture where it already exists) and paste the texture
-// of the best pair under
-//     alpha * D(s, s_q) + (1 - alpha) * D(t, t_q),   alpha = 1 if t_q is empty, 0.7 otherwise,
-// D the mean squared difference over the pixels that count (all of s, the known pixels of t).
-//
-// Order (what makes it work): a bucket queue always takes the query window with the most known
-// pixels. Phase 1, the scaffold, only takes windows centred on the boundaries of the target map
-// (including the figure's outer outline, whose windows see the real background around it: that is
-// how the outline is matched to its surroundings). Phase 2 fills the interiors in the same order.
-// Overlaps are joined along min-cut seams (Kwatra et al. 2003) computed with camo::MaxFlow, and a
-// coherence candidate (continue a neighbour's source, Ashikhmin 2001) is taken when it is nearly as
-// good as the database match, so whole structures are copied at their own scale.
-//
-// Every output pixel of the region records its provenance: the index y*width+x of the background
-// pixel it was copied from. The composite copies the original background bytes, so the figure
-// wears nothing but background pixels.
-#ifndef CAMO_SYNTHESIS_HPP
-#define CAMO_SYNTHESIS_HPP
-
-// #include "image.hpp" (amalgamated)
-// #include "maxflow.hpp" (amalgamated)
-// #include "nnsearch.hpp" (amalgamated)
-// #include "parallel.hpp" (amalgamated)
-// #include "progress.hpp" (amalgamated)
-// #include "random.hpp" (amalgamated)
-
-#include <algorithm>
-#include <cmath>
-#include <cstdint>
-#include <cstring>
-#include <limits>
-#include <type_traits>
-#include <vector>
-
-CAMO_NAMESPACE_BEGIN
-
-struct SynthesisOptions {
-    int patch_size = 7;                    ///< odd, >= 3: the side of the patch pairs
-    SearchMode search = SearchMode::accelerated;  ///< exact brute force or PCA + k-means
-    int clusters = 1000;                   ///< k-means clusters of the accelerated search (capped by database size)
-    double pca_energy = 0.8;               ///< share of the variance the PCA keeps
-    double alpha_known = 0.7;              ///< segment-map weight when the query has texture
-    double covered_bonus = 4.0;            ///< prefer sources under the figures: subtracted from their distance
-    /// Prefer sources near the figures: added to a source's distance, per image diagonal of its
-    /// distance to the nearest figure pixel (0: anywhere is as good; the sky across the image
-    /// then dresses a figure on a cliff in the sky's texture).
-    double distance_penalty = 24.0;
-    double coherence = 0.25;               ///< take a neighbour-continuing source if within (1 + c) of the best match
-    std::size_t max_database_rows = 24000; ///< database size cap (rows are subsampled evenly beyond it)
-    int boundary_stride = 1;               ///< sampling step along background segment boundaries
-    int interior_stride = 4;               ///< sampling step inside background segments
-    bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
-    bool stage_images = true;              ///< fill SynthesisResult::scaffold and ::seams (false: leave them empty)
-    int seam_sweeps = 1;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off; a second sweep lowers the energy by only 2-4% more)
-    double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
-    std::uint64_t seed = 1;
-    ProgressFn progress;
-    /// Optional parallel-for hook (parallel.hpp): build_patch_database() spreads its rows (and the
-    /// search index build its PCA projection) over it, synthesize() its output rows. The same
-    /// bytes with or without it.
-    ParallelFor parallel;
-};
-
-struct SynthesisInput {
-    ConstImageView<std::uint8_t> background_rgb;  ///< 3 or 4 channels (sources are copied from here)
-    ConstImageView<float> background_lab;         ///< 3 channels, same size
-    ConstImageView<float> background_map;         ///< segment-map luminance of the whole background (uncovered)
-    ConstImageView<float> target_map;             ///< wanted map: optimised figure map inside region, background map outside
-    ConstImageView<std::uint8_t> region;          ///< nonzero: pixels to synthesise (all figures)
-};
-
-struct SynthesisResult {
-    Image<std::uint8_t> image;      ///< composite: background with the region synthesised (3 channels)
-    Image<std::int32_t> provenance; ///< source pixel index y*width+x for region pixels, -1 elsewhere
-    Image<std::uint8_t> scaffold;   ///< stage image: the scaffold alone over a dimmed background
-    Image<std::uint8_t> seams;      ///< stage image: seams between copied pieces, drawn in red
-    std::size_t database_rows = 0;
-    int clusters = 0;
-    std::size_t scaffold_patches = 0, interior_patches = 0, coherent_patches = 0;
-    double mean_match_distance = 0;
-};
-
-namespace detail {
-
-/// The state of one synthesis run. The per-pixel state of the target lives in a box: the
-/// region's bounding box grown by r + 2 pixels and clamped to the image. It holds every pixel
-/// that a query window, a seam grid (window + ring) or a seam-refinement move (windows grown by
-/// 2) around a region pixel can touch, so a lookup at such a pixel never leaves it; pixels
-/// outside the box are never region pixels. Image-wide data (lab, maps) is indexed y*w+x.
-struct SynthState {
-    int w = 0, h = 0, P = 7, r = 3;
-    const float* lab = nullptr;   // packed 3 channels, whole image
-    const float* bmap = nullptr;  // packed, whole image
-    const float* tmap = nullptr;  // packed, whole image
-    int bx = 0, by = 0, bw = 0, bh = 0;  // the box [bx, bx + bw) x [by, by + bh)
-    std::vector<std::uint8_t> region;    // box: 1 = to synthesise
-    std::vector<std::int32_t> prov;      // box: source index y*w+x, -1 unknown / outside the region
-    std::vector<std::int32_t> offx, offy;  // box: source offset (prov - pixel) of known region pixels, else 0
-
-    std::size_t gi(int x, int y) const { return std::size_t(y) * std::size_t(w) + std::size_t(x); }
-    std::size_t li(int x, int y) const { return std::size_t(y - by) * std::size_t(bw) + std::size_t(x - bx); }
-    /// Sets the box to the bounding box [x0, x1] x [y0, y1] grown by `margin` (clamped) and clears
-    /// region and prov.
-    void set_box(int x0, int y0, int x1, int y1, int margin) {
-        bx = std::max(0, x0 - margin);
-        by = std::max(0, y0 - margin);
-        bw = std::min(w - 1, x1 + margin) - bx + 1;
-        bh = std::min(h - 1, y1 + margin) - by + 1;
-        const std::size_t n = std::size_t(bw) * std::size_t(bh);
-        region.assign(n, 0);
-        prov.assign(n, -1);
-        offx.assign(n, 0);
-        offy.assign(n, 0);
-    }
-    /// Gives region pixel (x, y) the source at offset (ox, oy).
-    void set_source(std::size_t l, int x, int y, int ox, int oy) {
-        prov[l] = static_cast<std::int32_t>(gi(x + ox, y + oy));
-        offx[l] = ox;
-        offy[l] = oy;
-    }
-};
-
-/// Builds the query vector and weights of the window centred at region pixel (cx, cy): the
-/// target map everywhere, the known texture (outside the region: the background itself) where it
-/// exists. Layout: P*P segment-map values, then P*P*3 Lab values. Returns the number of known
-/// pixels.
-inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, float* q, float* wts) {
-    const int P = s.P, r = s.r, n = P * P;
-    // where each window pixel's texture comes from: nullptr = unknown or outside the image
-    const float* tex[15 * 15];
-    int known = 0, inside = 0;
-    const int xa = std::max(0, cx - r) - (cx - r), xb = std::min(s.w - 1, cx + r) - (cx - r);  // in-image columns
-    for (int gy = 0; gy < P; ++gy) {
-        const int y = cy - r + gy;
-        const bool row_in = y >= 0 && y < s.h;
-        for (int gx = 0; gx < P; ++gx) tex[gy * P + gx] = nullptr;
-        if (!row_in) continue;
-        inside += xb - xa + 1;
-        const std::size_t l0 = s.li(cx - r + xa, y);
-        for (int gx = xa; gx <= xb; ++gx) {
-            const std::size_t l = l0 + std::size_t(gx - xa);
-            const float* t = !s.region[l] ? s.lab + 3 * s.gi(cx - r + gx, y)
-                                          : (s.prov[l] < 0 ? nullptr : s.lab + 3 * std::size_t(s.prov[l]));
-            tex[gy * P + gx] = t;
-            known += t != nullptr;
-        }
-    }
-    // the weights as the unit weights (1 where there is a value, else 0) times these
-    const double alpha = known ? alpha_known : 1.0;
-    const float ws = static_cast<float>(alpha / std::max(1, inside));
-    const float wt = known ? static_cast<float>((1.0 - alpha) / (3.0 * known)) : 0.0f;
-    for (int gy = 0; gy < P; ++gy) {
-        const int y = cy - r + gy;
-        const bool row_in = y >= 0 && y < s.h;
-        for (int gx = 0; gx < P; ++gx) {
-            const int k = gy * P + gx;
-            float* qt = q + n + 3 * k;
-            float* wk = wts + n + 3 * k;
-            const bool in = row_in && gx >= xa && gx <= xb;
-            q[k] = in ? s.tmap[s.gi(cx - r + gx, y)] : 0.0f;
-            wts[k] = in ? 1.0f * ws : 0.0f * ws;
-            const float* t = tex[k];
-            if (t) {
-                qt[0] = t[0], qt[1] = t[1], qt[2] = t[2];
-                wk[0] = wk[1] = wk[2] = 1.0f * wt;
-            } else {
-                qt[0] = qt[1] = qt[2] = 0;
-                wk[0] = wk[1] = wk[2] = 0.0f * wt;
-            }
-        }
-    }
-    return known;
-}
-
-/// The patch-pair vector of the background window centred at (cx, cy) (fully inside).
-inline void build_row(const SynthState& s, int cx, int cy, float* v) {
-    const int P = s.P, r = s.r, n = P * P;
-    for (int dy = -r; dy <= r; ++dy) {
-        const std::size_t i0 = s.gi(cx - r, cy + dy);
-        const float* bm = s.bmap + i0;
-        const float* lb = s.lab + 3 * i0;
-        float* vm = v + (dy + r) * P;
-        float* vl = v + n + 3 * (dy + r) * P;
-        for (int k = 0; k < P; ++k) vm[k] = bm[k];
-        for (int k = 0; k < 3 * P; ++k) vl[k] = lb[k];
-    }
-}
-
-/// The weighted distance sum_k w_k (v_k - q_k)^2 (in double, k in order) of the patch-pair vector
-/// v of the background window centred at (cx, cy) (fully inside; build_row's layout, read from
-/// the images). The partial sums only grow (every term is >= 0 or NaN); once stop(partial) holds
-/// the sum so far is returned with `complete` false.
-template <class Stop>
-double window_distance(const SynthState& s, int cx, int cy, const float* q, const float* w, Stop&& stop, bool& complete) {
-    const int P = s.P, r = s.r, n = P * P;
-    double d = 0;
-    complete = false;
-    for (int dy = -r; dy <= r; ++dy) {
-        const float* bm = s.bmap + s.gi(cx - r, cy + dy);
-        const int k0 = (dy + r) * P;
-        for (int k = 0; k < P; ++k) {
-            const double t = double(bm[k]) - double(q[k0 + k]);
-            d += double(w[k0 + k]) * t * t;
-        }
-    }
-    if (stop(d)) return d;
-    for (int dy = -r; dy <= r; ++dy) {
-        const float* lb = s.lab + 3 * s.gi(cx - r, cy + dy);
-        const int k0 = n + 3 * (dy + r) * P;
-        for (int k = 0; k < 3 * P; ++k) {
-            const double t = double(lb[k]) - double(q[k0 + k]);
-            d += double(w[k0 + k]) * t * t;
-        }
-        if (dy < r && stop(d)) return d;
-    }
-    complete = true;
-    return d;
-}
-
-struct PasteRecord {
-    int tx, ty;  ///< window centre in the target
-    int ox, oy;  ///< source offset
-};
-
-/// |I(p + a) - I(p + b)| in CIELab (Euclidean), or 1e3 when p + a or p + b is outside the image.
-inline double seam_term(const SynthState& s, int px, int py, int ax, int ay, int bx, int by) {
-    const int xa = px + ax, ya = py + ay, xb = px + bx, yb = py + by;
-    if (xa < 0 || ya < 0 || xa >= s.w || ya >= s.h || xb < 0 || yb < 0 || xb >= s.w || yb >= s.h) return 1e3;
-    const float* A = s.lab + 3 * s.gi(xa, ya);
-    const float* B = s.lab + 3 * s.gi(xb, yb);
-    double d2 = 0;
-    for (int ch = 0; ch < 3; ++ch) d2 += double(A[ch] - B[ch]) * double(A[ch] - B[ch]);
-    return std::sqrt(d2);
-}
-
-/// Seam cost of neighbours p, q (pixel indices) carrying offsets a and b (Kwatra et al. 2003):
-/// |I(p+a) - I(p+b)| + |I(q+a) - I(q+b)| in CIELab; 0 when a == b.
-inline double seam_cost(const SynthState& s, int px, int py, int qx, int qy, int ax, int ay, int bx, int by) {
-    if (ax == bx && ay == by) return 0.0;
-    double c = 1e-3;
-    c += seam_term(s, px, py, ax, ay, bx, by);
-    c += seam_term(s, qx, qy, ax, ay, bx, by);
-    return c;
-}
-
-/// Global seam optimisation after the greedy fill: alpha-expansion over the offsets that were
-/// pasted, each move restricted to the windows that used that offset (dilated by the patch
-/// radius). Energy: sum over region pixels of map_weight * |S_B(p + o_p) - T(p)| plus the seam
-/// cost of every 4-neighbour pair (pixels outside the region keep offset 0: the real background).
-/// The seam cost obeys the triangle inequality, so every expansion move is an exact min-cut and
-/// the energy never rises.
-inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, const SynthesisOptions& o) {
-    const int w = s.w, h = s.h, r = s.r;
-    // distinct offsets in first-use order, with their windows
-    std::vector<std::pair<int, int>> labels;
-    std::vector<std::vector<int>> windows;  // indices into pastes
-    {
-        std::vector<std::pair<std::pair<int, int>, int>> keyed;
-        keyed.reserve(pastes.size());
-        for (std::size_t i = 0; i < pastes.size(); ++i) keyed.push_back({{pastes[i].ox, pastes[i].oy}, int(i)});
-        std::stable_sort(keyed.begin(), keyed.end(),
-                         [](const std::pair<std::pair<int, int>, int>& a, const std::pair<std::pair<int, int>, int>& b) {
-                             return a.first < b.first;
-                         });
-        std::vector<std::pair<int, int>> first_use;  // (first paste index, group index)
-        std::vector<std::vector<int>> groups;
-        for (std::size_t i = 0; i < keyed.size();) {
-            std::size_t j = i;
-            std::vector<int> group;
-            while (j < keyed.size() && keyed[j].first == keyed[i].first) group.push_back(keyed[j++].second);
-            first_use.push_back({group.front(), int(labels.size())});
-            labels.push_back(keyed[i].first);
-            groups.push_back(std::move(group));
-            i = j;
-        }
-        std::sort(first_use.begin(), first_use.end());
-        std::vector<std::pair<int, int>> l2;
-        l2.reserve(labels.size());
-        windows.reserve(labels.size());
-        for (const auto& f : first_use) {
-            l2.push_back(labels[std::size_t(f.second)]);
-            windows.push_back(std::move(groups[std::size_t(f.second)]));
-        }
-        labels.swap(l2);
-    }
-    // the current offset of every box pixel (0 outside the region and where nothing is known)
-    const std::size_t B = s.region.size();
-    const std::vector<std::int32_t>& offx = s.offx;
-    const std::vector<std::int32_t>& offy = s.offy;
-    std::vector<int> node(B, -1);
-    // Per label: the region pixels its windows (grown by 2) reach whose source at that label's
-    // offset is inside the image, in first-visit order (windows in order, each in raster order).
-    // A move takes those whose offset is not already the label, in that order. The lists depend
-    // on nothing that changes, so they are collected once.
-    std::vector<std::int32_t> cand_start(labels.size() + 1, 0), cand, cand_x, cand_y;  // box index, coordinates
-    {
-        std::vector<std::uint32_t> seen(B, 0);
-        const int reach = r + 2;
-        for (std::size_t L = 0; L < labels.size(); ++L) {
-            const int ax = labels[L].first, ay = labels[L].second;
-            const std::uint32_t tag = static_cast<std::uint32_t>(L + 1);
-            for (int pi : windows[L]) {
-                const PasteRecord& pr = pastes[std::size_t(pi)];
-                const int xa = std::max({0, pr.tx - reach, -ax}), xb = std::min({w - 1, pr.tx + reach, w - 1 - ax});
-                const int ya = std::max({0, pr.ty - reach, -ay}), yb = std::min({h - 1, pr.ty + reach, h - 1 - ay});
-                for (int y = ya; y <= yb; ++y) {
-                    std::size_t l = s.li(xa, y);
-                    for (int x = xa; x <= xb; ++x, ++l) {
-                        if (!s.region[l] || seen[l] == tag) continue;
-                        seen[l] = tag;
-                        cand.push_back(static_cast<std::int32_t>(l));
-                        cand_x.push_back(x);
-                        cand_y.push_back(y);
-                    }
-                }
-            }
-            cand_start[L + 1] = static_cast<std::int32_t>(cand.size());
-        }
-    }
-    std::vector<std::int32_t> members, mx, my;  // box index and coordinates of each node
-    std::vector<double> sterm;                  // per node: |I(p + c_p) - I(p + a)|
-    MaxFlow<double> g;
-    auto data_cost = [&](int x, int y, int ox, int oy) {
-        const int sx = x + ox, sy = y + oy;
-        if (sx < 0 || sy < 0 || sx >= w || sy >= h) return 1e9;
-        return o.map_weight * std::fabs(double(s.bmap[s.gi(sx, sy)]) - double(s.tmap[s.gi(x, y)]));
-    };
-    const std::ptrdiff_t bws = s.bw;
-    for (int sweep = 0; sweep < o.seam_sweeps; ++sweep) {
-        for (std::size_t L = 0; L < labels.size(); ++L) {
-            const int ax = labels[L].first, ay = labels[L].second;
-            members.clear();
-            mx.clear();
-            my.clear();
-            sterm.clear();
-            for (std::int32_t k = cand_start[L]; k < cand_start[L + 1]; ++k) {
-                const std::size_t l = std::size_t(cand[std::size_t(k)]);
-                if (offx[l] == ax && offy[l] == ay) continue;
-                node[l] = int(members.size());
-                members.push_back(static_cast<std::int32_t>(l));
-                const int x = cand_x[std::size_t(k)], y = cand_y[std::size_t(k)];
-                mx.push_back(x);
-                my.push_back(y);
-                sterm.push_back(seam_term(s, x, y, offx[l], offy[l], ax, ay));
-            }
-            if (members.empty()) continue;
-            g.clear();
-            g.add_node(int(members.size()));
-            // x = 0 keeps the current offset (source side), x = 1 switches to alpha (sink side).
-            // Seam costs as seam_cost() computes them (1e-3 + the term at p + the term at q), with
-            // the terms that are known already taken from sterm (the terms are symmetric in the
-            // two offsets, bit for bit).
-            for (std::size_t m = 0; m < members.size(); ++m) {
-                const std::size_t i = std::size_t(members[m]);
-                const int x = mx[m], y = my[m];
-                const int cx = offx[i], cy = offy[i];
-                const double sp = sterm[m];
-                double keep = data_cost(x, y, cx, cy), sw = data_cost(x, y, ax, ay);
-                const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-                for (const auto& d : nb) {
-                    const int qx = x + d[0], qy = y + d[1];
-                    if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
-                    const std::size_t q = std::size_t(std::ptrdiff_t(i) + d[0] + d[1] * bws);
-                    const int dx = offx[q], dy = offy[q];
-                    const bool same = dx == cx && dy == cy;
-                    if (node[q] >= 0) {
-                        if (node[q] < int(m)) continue;  // each pair once
-                        const double sq = sterm[std::size_t(node[q])];
-                        // E00 = V(c_p, c_q), E01 = V(c_p, a), E10 = V(a, c_q), E11 = 0
-                        double A = 0.0, Bc = 1e-3, C = 1e-3;
-                        if (!same) {
-                            A += 1e-3;
-                            A += seam_term(s, x, y, cx, cy, dx, dy);
-                            A += seam_term(s, qx, qy, cx, cy, dx, dy);
-                        }
-                        Bc += sp;
-                        Bc += same ? sq : seam_term(s, qx, qy, cx, cy, ax, ay);
-                        C += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
-                        C += sq;
-                        const int u = int(m), v = node[q];
-                        // E = A + (C - A) x_u + (0 - C) x_v + (B + C - A) (1 - x_u) x_v
-                        if (C - A > 0) g.add_tweights(u, C - A, 0.0); else g.add_tweights(u, 0.0, A - C);
-                        g.add_tweights(v, 0.0, C);  // -C x_v == C (1 - x_v) - C
-                        const double e = Bc + C - A;
-                        g.add_edge(u, v, e > 0 ? e : 0.0, 0.0);
-                        continue;
-                    }
-                    // fixed neighbour
-                    if (!same) {
-                        double c = 1e-3;
-                        c += seam_term(s, x, y, cx, cy, dx, dy);
-                        c += seam_term(s, qx, qy, cx, cy, dx, dy);
-                        keep += c;
-                    }
-                    if (dx != ax || dy != ay) {
-                        double c = 1e-3;
-                        c += same ? sp : seam_term(s, x, y, ax, ay, dx, dy);
-                        c += seam_term(s, qx, qy, ax, ay, dx, dy);
-                        sw += c;
-                    }
-                }
-                g.add_tweights(int(m), sw, keep);  // (paid if switched, paid if kept)
-            }
-            Expected<double> f = g.solve();
-            const bool solved = f.ok();
-            for (std::size_t m = 0; m < members.size(); ++m) {
-                const std::size_t i = std::size_t(members[m]);
-                if (solved && !g.on_source_side(int(m))) s.set_source(i, mx[m], my[m], ax, ay);
-                node[i] = -1;
-            }
-        }
-    }
-}
-
-}  // namespace detail
-
-/// What a pixel of a seam grid may do.
-enum class SeamConstraint : std::uint8_t {
-    free,     ///< the cut decides: old (A) or new (B)
-    force_a,  ///< keeps A (already there and fixed)
-    force_b,  ///< takes B (nothing there yet)
-    absent    ///< not part of the grid (no pixel, no cost)
-};
-
-namespace detail {
-
-/// Reusable buffers of min_cut_seam_into.
-struct SeamScratch {
-    std::vector<double> diff;
-    std::vector<int> node;
-    std::vector<std::uint8_t> out;  ///< the labels of the last call
-};
-
-/// The cut of min_cut_seam_into from the differences |A(p) - B(p)| (`diff`, read only where a
-/// free pixel or a neighbour of one is).
-inline Status min_cut_seam_graph(const double* diff, const SeamConstraint* con, int w, int h, MaxFlow<double>& g,
-                                 SeamScratch& sc) {
-    const std::size_t n = std::size_t(w) * std::size_t(h);
-    sc.out.assign(n, 0);
-    sc.node.assign(n, -1);
-    int* node = sc.node.data();
-    std::uint8_t* out = sc.out.data();
-    int nodes = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-        if (con[i] == SeamConstraint::force_b) out[i] = 1;
-        if (con[i] == SeamConstraint::free) node[i] = nodes++;
-    }
-    if (nodes == 0) return Status();
-    g.clear();
-    g.add_node(nodes);
-    // source side = A, sink side = B; the 1e-9 keeps ties deterministic (prefer A)
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t p = std::size_t(y) * std::size_t(w) + std::size_t(x);
-            if (con[p] == SeamConstraint::absent) continue;
-            const std::size_t nb[2] = {x + 1 < w ? p + 1 : p, y + 1 < h ? p + std::size_t(w) : p};
-            for (const std::size_t q : nb) {
-                if (q == p || con[q] == SeamConstraint::absent) continue;
-                const int u = node[p], v = node[q];
-                if (u < 0 && v < 0) continue;  // two forced pixels: no cost to cut
-                const double cost = diff[p] + diff[q];
-                if (u >= 0 && v >= 0) {
-                    g.add_edge(u, v, cost, cost);
-                } else {
-                    const int f = u >= 0 ? u : v;
-                    const SeamConstraint other = u >= 0 ? con[q] : con[p];
-                    // a free pixel next to a forced one pays the cost if it takes the other label
-                    if (other == SeamConstraint::force_a) g.add_tweights(f, cost, 0.0);
-                    else g.add_tweights(f, 0.0, cost);
-                }
-            }
-        }
-    for (std::size_t i = 0; i < n; ++i)
-        if (node[i] >= 0) g.add_tweights(node[i], 1e-9, 0.0);
-    Expected<double> f = g.solve();
-    if (!f.ok()) return f.status();
-    for (std::size_t i = 0; i < n; ++i)
-        if (node[i] >= 0) out[i] = g.on_source_side(node[i]) ? 0 : 1;
-    return Status();
-}
-
-/// min_cut_seam (below) on checked arguments, into sc.out, with the graph g (cleared first).
-inline Status min_cut_seam_into(const float* a, const float* b, const SeamConstraint* con, int w, int h, int channels,
-                                MaxFlow<double>& g, SeamScratch& sc) {
-    const std::size_t n = std::size_t(w) * std::size_t(h);
-    sc.diff.assign(n, 0.0);
-    for (std::size_t i = 0; i < n; ++i) {
-        if (con[i] == SeamConstraint::absent) continue;  // its difference is never used
-        double d2 = 0;
-        for (int c = 0; c < channels; ++c) {
-            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) - double(b[i * std::size_t(channels) + std::size_t(c)]);
-            d2 += t * t;
-        }
-        sc.diff[i] = std::sqrt(d2);
-    }
-    return min_cut_seam_graph(sc.diff.data(), con, w, h, g, sc);
-}
-
-}  // namespace detail
-
-/// The min-cut seam of Kwatra et al. 2003 between an old patch A and a new patch B over a
-/// w x h grid of `channels`-channel pixels (row-major, a and b hold w*h*channels floats): a
-/// labelling (0 = A, 1 = B) of the free pixels that minimises the sum, over 4-neighbour pairs
-/// (p, q) that end up with different labels, of |A(p) - B(p)| + |A(q) - B(q)| (Euclidean norm
-/// over the channels). Forced pixels keep their label; absent ones take no part. Returns one
-/// label per grid pixel (forced and absent pixels: their label, absent = 0). `scratch` may
-/// pass a MaxFlow to reuse its memory.
-inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con, int w,
-                                                       int h, int channels, MaxFlow<double>* scratch = nullptr) {
-    if (w < 1 || h < 1 || channels < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
-                                           " is not allowed: all sizes must be at least 1"));
-    if (!a || !b || !con)
-        return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
-    MaxFlow<double> own;
-    detail::SeamScratch sc;
-    const Status s = detail::min_cut_seam_into(a, b, con, w, h, channels, scratch ? *scratch : own, sc);
-    if (!s.ok()) return s;
-    return std::move(sc.out);
-}
-
-/// Checks the inputs of synthesize().
-inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
-    CAMO_DETAIL_CHECK(detail::check_view("background_rgb", in.background_rgb, (1u << 3) | (1u << 4)));
-    CAMO_DETAIL_CHECK(detail::check_view("background_lab", in.background_lab, 1u << 3));
-    CAMO_DETAIL_CHECK(detail::check_view("background_map", in.background_map, 1u << 1));
-    CAMO_DETAIL_CHECK(detail::check_view("target_map", in.target_map, 1u << 1));
-    CAMO_DETAIL_CHECK(detail::check_view("region", in.region, 1u << 1));
-    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
-    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
-    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
-    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
-    if (o.patch_size < 3 || o.patch_size % 2 == 0 || o.patch_size > 15)
-        return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size,
-                             " is not allowed: must be odd and in [3, 15]");
-    if (o.patch_size > in.background_rgb.width() || o.patch_size > in.background_rgb.height())
-        return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size, " is larger than the ",
-                             in.background_rgb.width(), "x", in.background_rgb.height(), " background");
-    CAMO_DETAIL_CHECK(detail::check_range("alpha_known", o.alpha_known, 0.0, 1.0));
-    CAMO_DETAIL_CHECK(detail::check_range("covered_bonus", o.covered_bonus, 0.0, 1e6));
-    CAMO_DETAIL_CHECK(detail::check_range("distance_penalty", o.distance_penalty, 0.0, 1e6));
-    CAMO_DETAIL_CHECK(detail::check_range("map_weight", o.map_weight, 0.0, 1e6));
-    if (o.seam_sweeps < 0)
-        return detail::error(Errc::invalid_argument, "seam_sweeps = ", o.seam_sweeps, " is not allowed: must be >= 0");
-    CAMO_DETAIL_CHECK(detail::check_range("coherence", o.coherence, 0.0, 10.0));
-    if (o.clusters < 1)
-        return detail::error(Errc::invalid_argument, "clusters = ", o.clusters, " is not allowed: must be at least 1");
-    if (o.boundary_stride < 1 || o.interior_stride < 1)
-        return detail::error(Errc::invalid_argument, "boundary_stride = ", o.boundary_stride, ", interior_stride = ",
-                             o.interior_stride, " are not allowed: sampling strides must be at least 1");
-    if (o.max_database_rows < 16)
-        return detail::error(Errc::invalid_argument, "max_database_rows = ", o.max_database_rows,
-                             " is not allowed: must be at least 16");
-    if (count_nonzero(in.region) == 0)
-        return detail::error(Errc::empty_input, "region has no pixel: nothing to synthesise");
-    return Status();
-}
-
-/// A patch-pair database over the background with its search index (reusable across runs
-/// that share the background and its segment map).
-struct PatchDatabase {
-    int patch_size = 0;
-    int width = 0, height = 0;
-    std::vector<std::int32_t> centres;  ///< background pixel index of each row's window centre
-    std::vector<std::uint8_t> covered;  ///< per row: centre lies under a figure
-    SearchIndex index;
-};
-
-namespace detail {
-
-/// Image rows per parallel chunk, and database rows per parallel chunk (fixed: the chunk
-/// boundaries never depend on the hook).
-inline constexpr std::size_t synth_grain_rows = 32;
-inline constexpr std::size_t synth_grain_db = 512;
-
-/// A packed pointer to the view's floats: the view itself when packed, else a copy kept in `copy`.
-inline const float* packed_floats(const ConstImageView<float>& v, Image<float>& copy) {
-    if (v.stride() == std::ptrdiff_t(v.width()) * v.channels()) return v.data();
-    copy = Image<float>::copy_of(v);
-    return copy.data();
-}
-
-/// row[x] = min(row[x], nb[x] + 3, nb[x - 1] + 4, nb[x + 1] + 4) for the pixels x of a row whose
-/// neighbours in the adjacent row nb lie in the image (min is exact and order-free).
-template <class T>
-void chamfer_from_row(T* row, const T* nb, int w) {
-    auto relax = [](T& d, std::int32_t v) {
-        if (v < std::int32_t(d)) d = static_cast<T>(v);
-    };
-    relax(row[0], std::int32_t(nb[0]) + 3);
-    if (w == 1) return;
-    relax(row[0], std::int32_t(nb[1]) + 4);
-    int x = 1;
-#if defined(__GNUC__)
-    if constexpr (std::is_same<T, std::uint16_t>::value) {  // 8 at a time (inf <= 65531: no sum wraps)
-        typedef std::uint16_t u16x8 __attribute__((vector_size(16)));
-        const u16x8 three = {3, 3, 3, 3, 3, 3, 3, 3}, four = {4, 4, 4, 4, 4, 4, 4, 4};
-        auto load = [](const T* p) {
-            u16x8 v;
-            std::memcpy(&v, p, sizeof v);
-            return v;
-        };
-        for (; x + 8 < w; x += 8) {
-            const u16x8 a = load(nb + x) + three, b = load(nb + x - 1) + four, c = load(nb + x + 1) + four;
-            u16x8 m = b < c ? b : c;
-            m = a < m ? a : m;
-            u16x8 d = load(row + x);
-            d = m < d ? m : d;
-            std::memcpy(row + x, &d, sizeof d);
-        }
-    }
-#endif
-    for (; x + 1 < w; ++x) {
-        relax(row[x], std::int32_t(nb[x]) + 3);
-        relax(row[x], std::int32_t(nb[x - 1]) + 4);
-        relax(row[x], std::int32_t(nb[x + 1]) + 4);
-    }
-    relax(row[w - 1], std::int32_t(nb[w - 1]) + 3);
-    relax(row[w - 1], std::int32_t(nb[w - 2]) + 4);
-}
-
-/// Chamfer 3-4 distance (within 8% of Euclid) of every image pixel to the nearest region pixel
-/// of the box, in `dist` (w*h values; `inf` must exceed every distance by more than 4, and for
-/// 16-bit values be at most 65531 so that inf + 4 fits).
-template <class T>
-void chamfer_to_region(const SynthState& st, T inf, std::vector<T>& dist) {
-    const int w = st.w, h = st.h;
-    dist.assign(std::size_t(w) * std::size_t(h), inf);
-    for (int y = st.by; y < st.by + st.bh; ++y)
-        for (int x = st.bx; x < st.bx + st.bw; ++x)
-            if (st.region[st.li(x, y)]) dist[st.gi(x, y)] = 0;
-    // the two passes of the 3-4 mask; per row first the three neighbours of the previous row
-    // (free of dependencies), then the running one along the row
-    auto relax = [](T& d, std::int32_t v) {
-        if (v < std::int32_t(d)) d = static_cast<T>(v);
-    };
-    for (int y = 0; y < h; ++y) {
-        T* row = dist.data() + std::size_t(y) * std::size_t(w);
-        if (y > 0) chamfer_from_row(row, row - w, w);
-        for (int x = 1; x < w; ++x) relax(row[x], std::int32_t(row[x - 1]) + 3);
-    }
-    for (int y = h - 1; y >= 0; --y) {
-        T* row = dist.data() + std::size_t(y) * std::size_t(w);
-        if (y + 1 < h) chamfer_from_row(row, row + w, w);
-        for (int x = w - 2; x >= 0; --x) relax(row[x], std::int32_t(row[x + 1]) + 3);
-    }
-}
-
-}  // namespace detail
-
-/// Builds the database: windows centred densely on background segment boundaries
-/// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
-inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
-    CAMO_TRY(validate(in, o));
-    detail::Progress progress(&o.progress);
-    CAMO_TRY(progress.report("patch database", 0.0));
-    const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
-    Image<float> lab, bmap;  // copies only of views that are not packed
-    detail::SynthState st;
-    st.w = w;
-    st.h = h;
-    st.P = P;
-    st.r = r;
-    st.lab = detail::packed_floats(in.background_lab, lab);
-    st.bmap = detail::packed_floats(in.background_map, bmap);
-    PatchDatabase db;
-    db.patch_size = P;
-    db.width = w;
-    db.height = h;
-    {
-        // centres row by row (rows in parallel, joined in row order)
-        const std::size_t rows = std::size_t(std::max(0, h - 2 * r));
-        const detail::Chunks ch(rows, detail::synth_grain_rows);
-        std::vector<std::vector<std::int32_t>> part(ch.count());
-        const float* bm = st.bmap;
-        CAMO_TRY(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_rows,
-                                         [&](std::size_t c, std::size_t b0, std::size_t b1) {
-            std::vector<std::int32_t>& out = part[c];
-            for (int y = r + int(b0); y < r + int(b1); ++y)
-                for (int x = r; x < w - r; ++x) {
-                    const std::size_t i = st.gi(x, y);
-                    const float v = bm[i];
-                    const bool boundary = bm[i - 1] != v || bm[i + 1] != v || bm[i - std::size_t(w)] != v ||
-                                          bm[i + std::size_t(w)] != v;
-                    const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
-                                               : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
-                    if (take) out.push_back(y * w + x);
-                }
-        }));
-        std::size_t total = 0;
-        for (const auto& p : part) total += p.size();
-        db.centres.reserve(total);
-        for (const auto& p : part) db.centres.insert(db.centres.end(), p.begin(), p.end());
-    }
-    if (db.centres.empty())
-        return detail::raise(detail::error(Errc::invalid_argument, "background of ", w, "x", h,
-                                           " is too small for patch_size = ", P));
-    if (db.centres.size() > o.max_database_rows) {  // even subsampling, deterministic
-        std::vector<std::int32_t> kept;
-        kept.reserve(o.max_database_rows);
-        const double step = double(db.centres.size()) / double(o.max_database_rows);
-        for (std::size_t k = 0; k < o.max_database_rows; ++k) kept.push_back(db.centres[std::size_t(double(k) * step)]);
-        db.centres.swap(kept);
-    }
-    const int dim = 4 * P * P;
-    const std::size_t rows = db.centres.size();
-    std::vector<float> data(rows * std::size_t(dim));
-    db.covered.resize(rows);
-    CAMO_TRY(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
-        for (std::size_t k = k0; k < k1; ++k) {
-            const int c = db.centres[k];
-            detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
-            db.covered[k] = in.region.at(c % w, c / w) != 0;
-        }
-    }));
-    CAMO_TRY(progress.report("patch database", 0.3));
-    SearchIndexOptions so;
-    so.mode = o.search;
-    so.clusters = o.clusters;
-    so.pca_energy = o.pca_energy;
-    so.seed = o.seed;
-    so.parallel = o.parallel;
-    CAMO_TRY_ASSIGN(db.index, SearchIndex::build(std::move(data), rows, dim, so));
-    CAMO_TRY(progress.report("patch database", 1.0));
-    return db;
-}
-
-/// Synthesises the region (see the file comment). `db` must come from build_patch_database()
-/// on the same background; pass nullptr to build it here.
-inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
-                                            const PatchDatabase* db = nullptr) {
-    CAMO_TRY(validate(in, o));
-    PatchDatabase own;
-    if (!db) {
-        CAMO_TRY_ASSIGN(own, build_patch_database(in, o));
-        db = &own;
-    }
-    if (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
-        db->height != in.background_rgb.height())
-        return detail::raise(detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
-                                           " with patch_size ", db->patch_size, " does not fit this input"));
-    detail::Progress progress(&o.progress);
-    const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
-    const int n = P * P, dim = 4 * n;
-    // packed views are read in place; others are copied once
-    Image<float> lab, bmap, tmap;
-    detail::SynthState st;
-    st.w = w;
-    st.h = h;
-    st.P = P;
-    st.r = r;
-    st.lab = detail::packed_floats(in.background_lab, lab);
-    st.bmap = detail::packed_floats(in.background_map, bmap);
-    st.tmap = detail::packed_floats(in.target_map, tmap);
-    // the region's bounding box and the box of the per-pixel state around it
-    std::size_t todo = 0;
-    {
-        int x0 = w, y0 = h, x1 = -1, y1 = -1;
-        for (int y = 0; y < h; ++y) {
-            const std::uint8_t* m = in.region.row(y);
-            for (int x = 0; x < w; ++x)
-                if (m[x]) {
-                    x0 = std::min(x0, x);
-                    x1 = std::max(x1, x);
-                    y0 = std::min(y0, y);
-                    y1 = y;
-                    ++todo;
-                }
-        }
-        st.set_box(x0, y0, x1, y1, r + 2);
-        for (int y = y0; y <= y1; ++y) {
-            const std::uint8_t* m = in.region.row(y);
-            for (int x = x0; x <= x1; ++x)
-                if (m[x]) st.region[st.li(x, y)] = 1;
-        }
-    }
-    const std::size_t total = todo;
-    const int bx0 = st.bx, by0 = st.by, bw = st.bw, bh = st.bh;
-    const std::size_t B = std::size_t(bw) * std::size_t(bh);
-
-    // known[c]: known pixels in the window centred at c (only maintained for region pixels);
-    // window_size[c]: its pixels inside the image. Box indices.
-    std::vector<std::int16_t> known(B, 0), window_size(B, 0);
-    {
-        // region pixels per window from a summed-area table of the box (every window of a region
-        // pixel, clamped to the image, lies inside the box)
-        const std::size_t W1 = std::size_t(bw) + 1;
-        std::vector<std::int32_t> sat(W1 * (std::size_t(bh) + 1), 0);
-        for (int y = 0; y < bh; ++y) {
-            std::int32_t run = 0;
-            for (int x = 0; x < bw; ++x) {
-                run += st.region[std::size_t(y) * std::size_t(bw) + std::size_t(x)];
-                sat[std::size_t(y + 1) * W1 + std::size_t(x + 1)] = sat[std::size_t(y) * W1 + std::size_t(x + 1)] + run;
-            }
-        }
-        for (int y = by0; y < by0 + bh; ++y)
-            for (int x = bx0; x < bx0 + bw; ++x) {
-                const std::size_t c = st.li(x, y);
-                if (!st.region[c]) continue;
-                const int xa = std::max(x - r, 0) - bx0, xb = std::min(x + r, w - 1) - bx0 + 1;
-                const int ya = std::max(y - r, 0) - by0, yb = std::min(y + r, h - 1) - by0 + 1;
-                const int ws = (xb - xa) * (yb - ya);
-                const std::int32_t inside = sat[std::size_t(yb) * W1 + std::size_t(xb)] - sat[std::size_t(ya) * W1 + std::size_t(xb)] -
-                                            sat[std::size_t(yb) * W1 + std::size_t(xa)] + sat[std::size_t(ya) * W1 + std::size_t(xa)];
-                known[c] = static_cast<std::int16_t>(ws - inside);
-                window_size[c] = static_cast<std::int16_t>(ws);
-            }
-    }
-    // mark: bit 0 = scaffold centre (a region pixel on a boundary of the target map or on the
-    // region outline), bit 1 = filled by the scaffold. Box indices.
-    std::vector<std::uint8_t> mark(B, 0);
-    for (int y = by0; y < by0 + bh; ++y)
-        for (int x = bx0; x < bx0 + bw; ++x) {
-            const std::size_t c = st.li(x, y);
-            if (!st.region[c]) continue;
-            const float v = st.tmap[st.gi(x, y)];
-            const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
-            for (const auto& d : nb) {
-                const int xx = x + d[0], yy = y + d[1];
-                if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                if (!st.region[st.li(xx, yy)] || st.tmap[st.gi(xx, yy)] != v) mark[c] = 1;
-            }
-        }
-
-    SynthesisResult res;
-    res.database_rows = db->centres.size();
-    res.clusters = db->index.clusters();
-    std::vector<float> query(static_cast<std::size_t>(dim)), wts(static_cast<std::size_t>(dim));
-    // distance of every pixel to the nearest region pixel (chamfer 3-4, within 8% of Euclid), as
-    // a penalty per image diagonal; 16-bit distances when they fit (they are at most 4 (w + h))
-    std::vector<std::uint16_t> dist16;
-    std::vector<std::int32_t> dist32;
-    const bool use_penalty = o.distance_penalty > 0;
-    const bool small = 4 * (std::int64_t(w) + std::int64_t(h)) < 65000;
-    if (use_penalty) {
-        if (small) detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
-        else detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
-    }
-    const double diag = std::sqrt(double(w) * w + double(h) * h);
-    auto near_pen = [&](std::size_t c) -> float {
-        if (!use_penalty) return 0.0f;
-        const std::int32_t d = small ? std::int32_t(dist16[c]) : dist32[c];
-        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag);
-    };
-    std::vector<float> bias(db->centres.size());
-    for (std::size_t k = 0; k < bias.size(); ++k)
-        bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(db->centres[k]));
-    // Seam scratch: the (P+2)^2 grid of the window and its ring.
-    const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
-    std::vector<double> seam_diff(G2, 0.0);
-    std::vector<SeamConstraint> seam_con(G2);
-    detail::SeamScratch seam_scratch;
-    MaxFlow<double> graph;
-    double match_sum = 0;
-    std::size_t matches = 0;
-
-    std::vector<detail::PasteRecord> pastes;
-    // Bucket queue keyed by the known count (box indices).
-    const int maxk = n;
-    std::vector<std::vector<std::int32_t>> bucket(std::size_t(maxk + 1));
-    auto push = [&](std::size_t c) { bucket[std::size_t(known[c])].push_back(static_cast<std::int32_t>(c)); };
-
-    // (known is read for region pixels only, so the whole window is counted: it lies in the box)
-    auto mark_known = [&](int x, int y) {
-        const int xa = std::max(0, x - r), xb = std::min(w - 1, x + r);
-        for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) {
-            std::int16_t* k = known.data() + st.li(xa, yy);
-            for (int xx = xa; xx <= xb; ++xx) ++*k++;
-        }
-    };
-
-    // Pastes the source window centred at (sx, sy) onto the target window centred at (tx, ty).
-    auto paste = [&](int tx, int ty, int sx, int sy, bool scaffold_phase) -> Status {
-        const std::int64_t off = std::int64_t(sy - ty) * w + (sx - tx);
-        // The seam grid: the window plus a one-pixel ring. A = what is there (old), B = the new
-        // patch. In the window: unknown region pixels must take B, pixels outside the region
-        // keep A, known region pixels are free; on the ring everything known keeps A.
-        const int G = P + 2;
-        bool any_free = false;
-        // the constraints first (they need no pixel values) ...
-        for (int gy = 0; gy < G; ++gy) {
-            const int y = ty - r - 1 + gy;
-            SeamConstraint* con = seam_con.data() + std::size_t(gy) * std::size_t(G);
-            if (y < 0 || y >= h) {
-                for (int gx = 0; gx < G; ++gx) con[gx] = SeamConstraint::absent;
-                continue;
-            }
-            const bool ring_row = gy == 0 || gy == G - 1;
-            for (int gx = 0; gx < G; ++gx) {
-                const int x = tx - r - 1 + gx;
-                con[gx] = SeamConstraint::absent;
-                if (x < 0 || x >= w) continue;
-                const bool ring = ring_row || gx == 0 || gx == G - 1;
-                const std::size_t lc = st.li(x, y);
-                if (!st.region[lc]) {
-                    con[gx] = SeamConstraint::force_a;
-                } else if (st.prov[lc] < 0) {  // unknown region pixel
-                    if (!ring) con[gx] = SeamConstraint::force_b;
-                } else if (ring) {
-                    con[gx] = SeamConstraint::force_a;
-                } else if (std::int64_t(st.prov[lc]) == std::int64_t(st.gi(x, y)) + off) {
-                    con[gx] = SeamConstraint::force_b;
-                } else {
-                    con[gx] = o.seams ? SeamConstraint::free : SeamConstraint::force_a;
-                    any_free = any_free || o.seams;
-                }
-            }
-        }
-        // ... the differences |A - B| only when there is a seam to cut, and only where a pair with a
-        // free pixel reads them
-        if (any_free) {
-            auto is_free = [&](int gx, int gy) {
-                return gx >= 0 && gy >= 0 && gx < G && gy < G &&
-                       seam_con[std::size_t(gy) * std::size_t(G) + std::size_t(gx)] == SeamConstraint::free;
-            };
-            for (int gy = 0; gy < G; ++gy)
-                for (int gx = 0; gx < G; ++gx) {
-                    const std::size_t k = std::size_t(gy) * std::size_t(G) + std::size_t(gx);
-                    if (seam_con[k] == SeamConstraint::absent) continue;
-                    if (!is_free(gx, gy) && !is_free(gx - 1, gy) && !is_free(gx + 1, gy) && !is_free(gx, gy - 1) &&
-                        !is_free(gx, gy + 1))
-                        continue;
-                    const int x = tx - r - 1 + gx, y = ty - r - 1 + gy;
-                    const std::size_t lc = st.li(x, y);
-                    const float* a = !st.region[lc] ? st.lab + 3 * st.gi(x, y)
-                                                    : (st.prov[lc] < 0 ? nullptr : st.lab + 3 * std::size_t(st.prov[lc]));
-                    const int bx = x + (sx - tx), by = y + (sy - ty);
-                    const bool b_in = bx >= 0 && by >= 0 && bx < w && by < h;
-                    const float* b = b_in ? st.lab + 3 * st.gi(bx, by) : a;
-                    // as min_cut_seam_into on the grids A = a (0 if unknown), B = b (0 if none)
-                    double d2 = 0;
-                    for (int ch = 0; ch < 3; ++ch) {
-                        const double t = double(a ? a[ch] : 0.0f) - double(b ? b[ch] : 0.0f);
-                        d2 += t * t;
-                    }
-                    seam_diff[k] = std::sqrt(d2);
-                }
-            CAMO_TRY(detail::min_cut_seam_graph(seam_diff.data(), seam_con.data(), G, G, graph, seam_scratch));
-        }
-        for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r); ++y)
-            for (int x = std::max(0, tx - r); x <= std::min(w - 1, tx + r); ++x) {
-                const std::size_t lc = st.li(x, y);
-                if (!st.region[lc]) continue;
-                const std::size_t k = std::size_t(y - ty + r + 1) * std::size_t(G) + std::size_t(x - tx + r + 1);
-                if (st.prov[lc] < 0) {
-                    st.set_source(lc, x, y, sx - tx, sy - ty);
-                    --todo;
-                    mark_known(x, y);
-                    if (scaffold_phase) mark[lc] |= 2;
-                } else if (any_free && seam_con[k] == SeamConstraint::free && seam_scratch.out[k]) {
-                    st.set_source(lc, x, y, sx - tx, sy - ty);
-                }
-            }
-        return Status();
-    };
-
-    // One query: coherence candidates first (continue the sources of known neighbours, Ashikhmin
-    // 2001); if the best of them is at least as good as the matches found so far, take it
-    // without searching, else search the database and keep the candidate only if it is within
-    // (1 + coherence) of the database match.
-    double db_sum = 0;
-    std::size_t db_count = 0;
-    auto process = [&](int tx, int ty, bool scaffold_phase) -> Status {
-        const int nk = detail::build_query(st, tx, ty, o.alpha_known, query.data(), wts.data());
-        int best = -1;
-        double best_d = 0;
-        bool coherent = false;
-        int coh = -1;
-        double coh_d = 0;
-        if (nk > 0 && o.coherence > 0) {
-            int tried[8];
-            int ntried = 0;
-            const int cxa = std::max(0, tx - r), cxb = std::min(w - 1, tx + r);
-            for (int y = std::max(0, ty - r); y <= std::min(h - 1, ty + r) && ntried < 8; ++y)
-                for (int x = cxa; x <= cxb && ntried < 8; ++x) {
-                    const std::size_t c = st.li(x, y);
-                    if (!st.region[c] || st.prov[c] < 0) continue;
-                    // the window continuing this pixel's source: the centre moved by its offset
-                    const int sx = tx + st.offx[c], sy = ty + st.offy[c];
-                    if (sx < r || sy < r || sx >= w - r || sy >= h - r) continue;
-                    const int cs = sy * w + sx;
-                    bool seen = false;
-                    for (int t = 0; t < ntried; ++t) seen = seen || tried[t] == cs;
-                    if (seen) continue;
-                    tried[ntried++] = cs;
-                    // d = (distance - covered bonus) + penalty grows with the distance: a candidate
-                    // is dropped as soon as it cannot come below the best one
-                    const bool covered = in.region.at(sx, sy) != 0;
-                    const double pen = double(near_pen(std::size_t(cs)));
-                    auto with_bias = [&](double sum) {
-                        double d = sum;
-                        if (covered) d -= o.covered_bonus;
-                        d += pen;
-                        return d;
-                    };
-                    bool complete = false;
-                    const double sum = detail::window_distance(st, sx, sy, query.data(), wts.data(),
-                                                               [&](double part) { return coh >= 0 && with_bias(part) >= coh_d; }, complete);
-                    if (!complete) continue;
-                    const double d = with_bias(sum);
-                    if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
-                }
-        }
-        const double mean_db = db_count ? db_sum / double(db_count) : -1e300;
-        if (coh >= 0 && coh_d <= mean_db) {
-            best = coh;
-            best_d = coh_d;
-            coherent = true;
-        } else {
-            const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), bias.data());
-            best = db->centres[m.index];
-            best_d = double(m.distance);
-            db_sum += best_d;
-            ++db_count;
-            const double unbiased = double(m.distance) - double(bias[m.index]);
-            if (coh >= 0 && coh_d <= double(m.distance) + o.coherence * unbiased) {
-                best = coh;
-                best_d = coh_d;
-                coherent = true;
-            }
-        }
-        match_sum += best_d;
-        ++matches;
-        if (coherent) ++res.coherent_patches;
-        (scaffold_phase ? res.scaffold_patches : res.interior_patches)++;
-        pastes.push_back(detail::PasteRecord{tx, ty, best % w - tx, best / w - ty});
-        return paste(tx, ty, best % w, best / w, scaffold_phase);
-    };
-
-    for (int phase = 0; phase < 2; ++phase) {
-        for (auto& b : bucket) b.clear();
-        for (std::size_t c = 0; c < B; ++c)
-            if (st.region[c] && st.prov[c] < 0 && (phase == 1 || (mark[c] & 1))) push(c);
-        // process windows with the most known pixels first; a stale entry is re-queued
-        int top = maxk;
-        std::size_t steps = 0;
-        while (top >= 0) {
-            if (bucket[std::size_t(top)].empty()) {
-                --top;
-                continue;
-            }
-            const std::size_t c = static_cast<std::size_t>(bucket[std::size_t(top)].back());
-            bucket[std::size_t(top)].pop_back();
-            if (known[c] >= window_size[c]) continue;  // window complete
-            if (known[c] != top) {                       // stale: re-queue at its current count
-                push(c);
-                top = std::max(top, int(known[c]));
-                continue;
-            }
-            // a centre whose own pixel is known but whose window is not: still useful in phase 1
-            // (the boundary must be drawn), in phase 2 only unknown centres are queued
-            if (phase == 1 && st.prov[c] >= 0) continue;
-            const int x = bx0 + int(c % std::size_t(bw)), y = by0 + int(c / std::size_t(bw));
-            CAMO_TRY(process(x, y, phase == 0));
-            // the window's centres gained known pixels: re-queue them at their new counts
-            const int qxa = std::max(0, x - r), qxb = std::min(w - 1, x + r);
-            for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) {
-                const std::size_t q0 = st.li(qxa, yy);
-                for (std::size_t q = q0; q <= q0 + std::size_t(qxb - qxa); ++q) {
-                    if (!st.region[q] || known[q] >= window_size[q]) continue;
-                    if (phase == 0 && !(mark[q] & 1)) continue;
-                    if (phase == 1 && st.prov[q] >= 0) continue;
-                    push(q);
-                    top = std::max(top, int(known[q]));
-                }
-            }
-            if ((++steps & 63) == 0) {
-                const double f = total ? double(total - todo) / double(total) : 1.0;
-                CAMO_TRY(progress.report("synthesis", f));
-            }
-        }
-    }
-    if (todo != 0) return detail::raise(detail::error(Errc::internal, "synthesis left ", todo, " pixels unfilled"));
-    if (o.seams && o.seam_sweeps > 0) {
-        CAMO_TRY(progress.report("seams", 0.0));
-        detail::refine_seams(st, pastes, o);
-        CAMO_TRY(progress.report("seams", 1.0));
-    }
-    CAMO_TRY(progress.report("synthesis", 1.0));
-    res.mean_match_distance = matches ? match_sum / double(matches) : 0.0;
-
-    // Outputs: the background everywhere, the region from its sources.
-    const int bc = in.background_rgb.channels();
-    const ConstImageView<std::uint8_t>& bg = in.background_rgb;
-    auto in_box = [&](int x, int y) { return x >= bx0 && y >= by0 && x < bx0 + bw && y < by0 + bh; };
-    // (of the size of background_lab, which has 12 bytes a pixel)
-    res.image = detail::image_like<std::uint8_t>(in.background_lab, 3);
-    res.provenance = detail::image_like<std::int32_t>(in.background_lab, 1, -1);
-    CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
-        for (int y = int(y0); y < int(y1); ++y) {
-            const std::uint8_t* s = bg.row(y);
-            std::uint8_t* d = res.image.row(y);
-            if (bc == 3) {
-                std::memcpy(d, s, std::size_t(w) * 3);
-            } else if (bc > 3) {
-                for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = s[0], d[1] = s[1], d[2] = s[2];
-            } else {
-                for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = d[1] = d[2] = s[0];
-            }
-            if (y < by0 || y >= by0 + bh) continue;
-            for (int x = bx0; x < bx0 + bw; ++x) {
-                const std::size_t c = st.li(x, y);
-                if (!st.region[c]) continue;
-                const int src = st.prov[c];
-                const std::uint8_t* p = bg.px(x + st.offx[c], y + st.offy[c]);
-                std::uint8_t* q = res.image.px(x, y);
-                for (int ch = 0; ch < 3; ++ch) q[ch] = p[bc >= 3 ? ch : 0];
-                res.provenance.at(x, y) = src;
-            }
-        }
-    }));
-    if (!o.stage_images) return res;
-    res.scaffold = detail::image_like<std::uint8_t>(in.background_lab, 3);
-    res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
-    CAMO_TRY(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
-        for (int y = int(y0); y < int(y1); ++y)
-            for (int x = 0; x < w; ++x) {
-                const std::uint8_t* orig = bg.px(x, y);
-                std::uint8_t* sc = res.scaffold.px(x, y);
-                const bool reg = in_box(x, y) && st.region[st.li(x, y)];
-                if (!reg) {
-                    for (int ch = 0; ch < 3; ++ch) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
-                    continue;
-                }
-                const std::uint8_t* d = res.image.px(x, y);
-                const bool scaffold = (mark[st.li(x, y)] & 2) != 0;
-                for (int ch = 0; ch < 3; ++ch) sc[ch] = scaffold ? d[ch] : 128;
-            }
-    }));
-    // seams: region pixels whose right or lower neighbour comes from a different source offset
-    for (int y = by0; y < by0 + bh; ++y)
-        for (int x = bx0; x < bx0 + bw; ++x) {
-            const std::size_t c = st.li(x, y);
-            if (!st.region[c]) continue;
-            const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(st.gi(x, y));
-            bool seam = false;
-            if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(st.gi(x + 1, y)) != oc;
-            if (y + 1 < h && st.region[c + std::size_t(bw)])
-                seam = seam || std::int64_t(st.prov[c + std::size_t(bw)]) - std::int64_t(st.gi(x, y + 1)) != oc;
-            if (seam) {
-                std::uint8_t* se = res.seams.px(x, y);
-                se[0] = 255;
-                se[1] = 0;
-                se[2] = 0;
-            }
-        }
-    return res;
-}
-
-/// The energy the seam refinement lowers, for a given provenance map: map_weight times the
-/// segment-map mismatch |S_B(source) - T(p)| summed over the region, plus the seam cost of every
-/// 4-neighbour pair with different offsets (pixels outside the region have offset 0).
-inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
-                                         double map_weight) {
-    CAMO_TRY(detail::check_view("background_lab", in.background_lab, 1u << 3));
-    CAMO_TRY(detail::check_same_size("background_lab", in.background_lab, "provenance", provenance));
-    Image<float> lab = Image<float>::copy_of(in.background_lab);
-    detail::SynthState st;
-    st.w = lab.width();
-    st.h = lab.height();
-    st.lab = lab.data();
-    const int w = st.w, h = st.h;
-    auto off = [&](int x, int y, int& ox, int& oy) {
-        const std::int32_t p = in.region.at(x, y) ? provenance.at(x, y) : -1;
-        if (p < 0) {
-            ox = oy = 0;
-            return;
-        }
-        ox = p % w - x;
-        oy = p / w - y;
-    };
-    double e = 0;
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            int ox, oy;
-            off(x, y, ox, oy);
-            if (in.region.at(x, y))
-                e += map_weight * std::fabs(double(in.background_map.at(x + ox, y + oy)) - double(in.target_map.at(x, y)));
-            if (x + 1 < w) {
-                int qx, qy;
-                off(x + 1, y, qx, qy);
-                e += detail::seam_cost(st, x, y, x + 1, y, ox, oy, qx, qy);
-            }
-            if (y + 1 < h) {
-                int qx, qy;
-                off(x, y + 1, qx, qy);
-                e += detail::seam_cost(st, x, y, x, y + 1, ox, oy, qx, qy);
-            }
-        }
-    return e;
-}
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_SYNTHESIS_HPP
-// #include "distractors.hpp" (amalgamated)
-// camo - distracting segments (paper section 5, "Adding distracting segments").
-// SPDX-License-Identifier: MIT
-//
-// After the luminance optimisation, background segments that lie wholly or partly under a figure
-// are copied onto the figure's optimised map: inside the figure, the pixels of a chosen segment
-// take that segment's background level. Their outlines cut across the figure's own segment
-// boundaries, so the figure's shape is harder to find.
-//
-// Which segments are candidates. The segmentation must be of the whole background (not cropped
-// by the figures): a segment's "footprint" is the set of its pixels inside the figure mask. A
-// segment is a candidate when
-//  * its paintable footprint (footprint minus critical pixels) has at least
-//    max(min_overlap_pixels, ceil(min_overlap_fraction * figure pixels)) pixels: specks are
-//    ignored, they would only add noise the synthesis cannot follow;
-//  * its footprint is at most max_segment_fraction_of_figure * figure pixels: a segment that
-//    covers most of the figure would replace the figure's map wholesale (the paper notes that
-//    "larger-area segments" change the result noticeably), not distract from it;
-//  * with skip_segments_touching_critical, its footprint does not touch the critical mask.
-// Both wholly covered segments and segments that reach out of the figure qualify.
-//
-// Nesting. The candidates (in ascending id order) are shuffled by a Fisher-Yates shuffle driven
-// by camo::Rng(seed); the chosen ones are the first round(ratio * n) of that order. The order does
-// not depend on the ratio, so with the same seed the easy (0.5), medium (0.8) and hard (1.0) sets
-// are nested: each is a prefix of the next.
-//
-// Critical regions. Pixels of the critical mask are never painted (the rest of a segment that
-// reaches into the critical region is still painted, unless skip_segments_touching_critical is
-// set, which drops such segments altogether). Background segments are disjoint, so the painted
-// pixels of different segments never compete and the painting order is irrelevant.
-#ifndef CAMO_DISTRACTORS_HPP
-#define CAMO_DISTRACTORS_HPP
-
-// #include "error.hpp" (amalgamated)
-// #include "image.hpp" (amalgamated)
-// #include "random.hpp" (amalgamated)
-// #include "segment.hpp" (amalgamated)
-
-#include <algorithm>
-#include <cmath>
-#include <cstddef>
-#include <cstdint>
-#include <vector>
-
-CAMO_NAMESPACE_BEGIN
-
-struct DistractorOptions {
-    double ratio = 0.8;                          ///< share of the candidates pasted, in [0, 1]
-    std::uint64_t seed = 1;                      ///< drives the candidate order
-    double min_overlap_fraction = 0.002;         ///< smallest paintable footprint, share of the figure's pixels
-    int min_overlap_pixels = 16;                 ///< smallest paintable footprint in pixels
-    /// Largest footprint, share of the figure's pixels. On the bundled sample (85 background
-    /// segments, 12 under the cat) 0.35 let a 31% and an 18% segment in, and ratio 0.5 repainted
-    /// half the figure; 0.15 keeps the distractors to breaking boundaries.
-    double max_segment_fraction_of_figure = 0.15;
-    bool skip_segments_touching_critical = false;  ///< drop segments whose footprint meets the critical mask
-};
-
-struct DistractorPlan {
-    /// Candidate background segment ids in the seeded order (see the top of this file).
-    std::vector<std::int32_t> candidates;
-    /// Footprint (pixels inside the figure) of each candidate, parallel to `candidates`.
-    std::vector<std::size_t> footprint;
-    /// The chosen ids: the first round(ratio * candidates.size()) candidates, in the same order.
-    std::vector<std::int32_t> chosen;
-    /// 255 where a pixel is to be painted (figure pixel of a chosen segment, not critical).
-    Mask painted;
-    std::size_t pixels_painted = 0;
-    std::size_t figure_pixels = 0;
-};
-
-namespace detail {
-
-inline Status check_distractor_options(const DistractorOptions& o) {
-    CAMO_DETAIL_CHECK(check_range("ratio", o.ratio, 0.0, 1.0));
-    CAMO_DETAIL_CHECK(check_range("min_overlap_fraction", o.min_overlap_fraction, 0.0, 1.0));
-    CAMO_DETAIL_CHECK(check_range("max_segment_fraction_of_figure", o.max_segment_fraction_of_figure, 0.0, 1.0));
-    if (o.min_overlap_pixels < 0)
-        return error(Errc::invalid_argument, "min_overlap_pixels = ", o.min_overlap_pixels,
-                     " is not allowed: must be >= 0");
-    return Status();
-}
-
-/// Number of the first candidates chosen for a ratio: round(ratio * n), monotone in ratio.
-inline std::size_t distractor_count(double ratio, std::size_t n) {
-    const double k = std::floor(ratio * static_cast<double>(n) + 0.5);
-    if (!(k > 0)) return 0;
-    return std::min(n, static_cast<std::size_t>(k));
-}
-
-}  // namespace detail
-
-/// Plans the distracting segments of one figure: the candidates of `background_full` (the
-/// segmentation of the whole, uncut background) under `figure_mask`, their seeded order and the
-/// chosen prefix (see the top of this file). `critical` (same frame, may be empty) is never
-/// painted. All images are in the background frame.
-/// Errors: a bad segmentation, masks that are empty, multi-channel or of another size, a figure
-/// mask without a pixel or with a pixel the segmentation does not label, options out of range
-/// (ratio NaN or outside [0, 1], fractions outside [0, 1], min_overlap_pixels < 0).
-inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_full,
-                                                 const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<std::uint8_t>& critical,
-                                                 const DistractorOptions& options = {}) {
-    CAMO_TRY(detail::check_distractor_options(options));
-    CAMO_TRY(detail::check_segmentation("background_full", background_full));
-    const ConstImageView<std::int32_t> labels = background_full.labels.cview();
-    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_full labels", labels, "figure_mask", figure_mask));
-    if (!critical.empty()) {
-        CAMO_TRY(detail::check_view("critical", critical, 1u << 1));
-        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "critical", critical));
-    }
-    const Rect box = mask_bbox(figure_mask);
-    if (box.empty())
-        return detail::raise(detail::error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to distract from"));
-    CAMO_TRY(detail::check_labels("background_full", background_full, box));
-    const std::size_t ns = background_full.size();
-    std::vector<std::size_t> foot(ns, 0), paintable(ns, 0);
-    std::vector<std::uint8_t> touches(ns, 0);
-    std::size_t nf = 0;
-    for (int y = box.y; y < box.bottom(); ++y) {
-        const std::uint8_t* m = figure_mask.row(y);
-        const std::int32_t* l = labels.row(y);
-        const std::uint8_t* c = critical.empty() ? nullptr : critical.row(y);
-        for (int x = box.x; x < box.right(); ++x) {
-            if (!m[x]) continue;
-            const std::int32_t id = l[x];
-            if (id < 0)
-                return detail::raise(detail::error(
-                    Errc::invalid_argument, "background_full has label -1 at figure pixel (", x, ", ", y,
-                    "): pass the segmentation of the whole background, not one cropped by the figures"));
-            ++nf;
-            const std::size_t s = static_cast<std::size_t>(id);
-            ++foot[s];
-            if (c && c[x]) touches[s] = 1;
-            else ++paintable[s];
-        }
-    }
-    const double fnf = static_cast<double>(nf);
-    const double min_px = std::max(static_cast<double>(options.min_overlap_pixels),
-                                   std::ceil(options.min_overlap_fraction * fnf));
-    const double max_px = options.max_segment_fraction_of_figure * fnf;
-    DistractorPlan plan;
-    plan.figure_pixels = nf;
-    for (std::size_t s = 0; s < ns; ++s) {
-        if (foot[s] == 0) continue;
-        if (static_cast<double>(paintable[s]) < min_px || paintable[s] == 0) continue;
-        if (static_cast<double>(foot[s]) > max_px) continue;
-        if (options.skip_segments_touching_critical && touches[s]) continue;
-        plan.candidates.push_back(static_cast<std::int32_t>(s));
-    }
-    Rng rng(options.seed);
-    for (std::size_t i = plan.candidates.size(); i > 1; --i) {
-        const std::size_t j = static_cast<std::size_t>(rng.below(i));
-        std::swap(plan.candidates[i - 1], plan.candidates[j]);
-    }
-    for (std::int32_t id : plan.candidates) plan.footprint.push_back(foot[static_cast<std::size_t>(id)]);
-    const std::size_t k = detail::distractor_count(options.ratio, plan.candidates.size());
-    plan.chosen.assign(plan.candidates.begin(), plan.candidates.begin() + static_cast<std::ptrdiff_t>(k));
-    std::vector<std::uint8_t> is_chosen(ns, 0);
-    for (std::int32_t id : plan.chosen) is_chosen[static_cast<std::size_t>(id)] = 1;
-    plan.painted = detail::image_like<std::uint8_t>(figure_mask, 1, 0);
-    for (int y = box.y; y < box.bottom(); ++y) {
-        const std::uint8_t* m = figure_mask.row(y);
-        const std::int32_t* l = labels.row(y);
-        const std::uint8_t* c = critical.empty() ? nullptr : critical.row(y);
-        std::uint8_t* p = plan.painted.row(y);
-        for (int x = box.x; x < box.right(); ++x) {
-            if (!m[x] || (c && c[x]) || !is_chosen[static_cast<std::size_t>(l[x])]) continue;
-            p[x] = 255;
-            ++plan.pixels_painted;
-        }
-    }
-    return plan;
-}
-
-/// Paints a plan onto the optimised target map (L*, background frame): every painted pixel takes
-/// the level value (Segment::value) of its background segment. Returns the number of pixels whose
-/// value changed. Errors: a bad segmentation, an empty or multi-channel target map, a plan or map
-/// of another size than the segmentation, a painted pixel the segmentation does not label.
-inline Expected<std::size_t> apply_distractors(const DistractorPlan& plan, const Segmentation& background_full,
-                                               const ImageView<float>& target_map) {
-    CAMO_TRY(detail::check_segmentation("background_full", background_full));
-    const ConstImageView<std::int32_t> labels = background_full.labels.cview();
-    CAMO_TRY(detail::check_view("target_map", target_map, 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_full labels", labels, "target_map", ConstImageView<float>(target_map)));
-    CAMO_TRY(detail::check_view("plan.painted", plan.painted.cview(), 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_full labels", labels, "plan.painted", plan.painted.cview()));
-    const Rect box = mask_bbox(plan.painted.cview());
-    if (box.empty()) return std::size_t(0);
-    CAMO_TRY(detail::check_labels("background_full", background_full, box));
-    for (int y = box.y; y < box.bottom(); ++y) {  // check first: nothing is written on an error
-        const std::uint8_t* p = plan.painted.row(y);
-        const std::int32_t* l = labels.row(y);
-        for (int x = box.x; x < box.right(); ++x)
-            if (p[x] && l[x] < 0)
-                return detail::raise(detail::error(Errc::invalid_argument, "plan.painted marks pixel (", x, ", ", y,
-                                                   ") which background_full does not label: the plan was made for "
-                                                   "another segmentation"));
-    }
-    std::size_t changed = 0;
-    for (int y = box.y; y < box.bottom(); ++y) {
-        const std::uint8_t* p = plan.painted.row(y);
-        const std::int32_t* l = labels.row(y);
-        float* t = target_map.row(y);
-        for (int x = box.x; x < box.right(); ++x) {
-            if (!p[x]) continue;
-            const float v = background_full.segments[static_cast<std::size_t>(l[x])].value;
-            changed += t[x] != v;
-            t[x] = v;
-        }
-    }
-    return changed;
-}
-
-CAMO_NAMESPACE_END
-
-#endif  // CAMO_DISTRACTORS_HPP
-// #include "bgwarp.hpp" (amalgamated)
-// camo - background warping (paper section 5, "Background warping", Figure 9).
-// SPDX-License-Identifier: MIT
-//
-// A figure placed near the silhouette of a background object (the contour of a mountain against
-// the sky) may protrude across it: its ear sticks out into the sky and gives it away. The paper
-// warps the background border "to fit the figure contour" with Moving Least Squares (Schaefer et
-// al. 2006). Here:
-//
-// 1. Strong contour. Around the figure (its bounding box grown by R = radius_fraction x its
-//    diagonal: the window, the only part of the image that may change) the level values of the
-//    full background segmentation are split into a dark and a bright class at the threshold that
-//    maximises the between-class variance (Otsu, exact over the few level values). The split is a
-//    strong contour only if the two class means differ by at least min_contrast L*; otherwise
-//    nothing is warped. The figure's home class is the class of most of the background under it,
-//    the other one is the minor class.
-// 2. Protrusion. A connected component (4-neighbours, inside the window) of the minor class is a
-//    region the figure protrudes into when its pixels outside the figure are at least as many as
-//    those under it, and at least min_region_fraction x the figure's pixels (so a dark rock hidden
-//    under the figure, or a speck next to it, is not one). The figure's outline pixels (figure
-//    pixels with a 4-neighbour outside it) that lie in such a region lie across the contour:
-//    outline_crossing_share() is their share of all outline pixels. It is what the warp lowers.
-// 3. Handles. The figure grown by `margin` (a square) meets the protruded-into regions in one or
-//    more protrusions (8-connected). Contour points are home-class pixels next to such a region;
-//    each has a normal into the region (from the classes in a 7x7 neighbourhood), and each
-//    protrusion takes the mean normal of its contour points as its direction. From every contour
-//    point of a protrusion a ray runs in that direction; if it reaches the grown figure through
-//    the region, the point is moved to where the ray leaves the grown figure (moves are capped
-//    at R/2). Parallel rays never cross, so the moved handles (handle_spacing apart) cannot fold
-//    the warp; they pull the home region over the protrusion and `margin` pixels beyond. Fixed
-//    handles (from == to) keep the warp local: contour points and figure-outline points at least
-//    a taper distance (1.5 x the largest move, and 2 handle spacings) from every moved handle,
-//    and a ring on the window's border.
-// 4. Warp. The MLS map of the handles (backward: to -> from, as mls_warp) is evaluated at every
-//    window pixel (or on a grid_step grid and interpolated); its displacement fades to zero over
-//    the outer half of R towards the window's sides that lie inside the image (a smoothstep), so
-//    every pixel outside the window is unchanged, bit for bit. The background is resampled bilinearly through that map
-//    (BackgroundWarp::source_map; remap() with it gives exactly BackgroundWarp::warped).
-//
-// crossing_after is measured on the warped class map (each window pixel takes the class of the
-// source pixel the map points into, same threshold and home class): a figure that protruded and
-// now lies inside its home region has a share near 0. The pipeline should re-segment the warped
-// background before anything else runs (luminance, distractors, synthesis).
-//
-// Determinism: + - * / sqrt and comparisons only (MLS with alpha 1), fixed raster orders.
-#ifndef CAMO_BGWARP_HPP
-#define CAMO_BGWARP_HPP
-
-// #include "error.hpp" (amalgamated)
-// #include "geometry.hpp" (amalgamated)
-// #include "image.hpp" (amalgamated)
-// #include "sample.hpp" (amalgamated)
-// #include "segment.hpp" (amalgamated)
-// #include "warp.hpp" (amalgamated)
-
-#include <algorithm>
-#include <cmath>
-#include <cstddef>
-#include <cstdint>
 #include <utility>
 #include <vector>
+
+// #include "detail/macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -8926,29 +9262,36 @@ struct BackgroundWarp {
     bool home_bright = false;    ///< the figure's home class is the bright one
 };
 
-namespace detail {
-
-inline Status check_bgwarp_options(const BackgroundWarpOptions& o) {
+/// Checks every rule of BackgroundWarpOptions (the ranges listed at warp_background) and returns
+/// the first broken one (never raises). With a prefix p the fields are named "p.field".
+inline Status check(const BackgroundWarpOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
     if (!std::isfinite(o.radius_fraction) || !(o.radius_fraction > 0) || o.radius_fraction > 4)
-        return error(Errc::invalid_argument, "radius_fraction = ", num(o.radius_fraction),
-                     " is not allowed: must be a finite number in (0, 4]");
-    CAMO_DETAIL_CHECK(check_range("min_contrast", o.min_contrast, 0.0, 100.0));
-    CAMO_DETAIL_CHECK(check_range("min_region_fraction", o.min_region_fraction, 0.0, 1000.0));
-    CAMO_DETAIL_CHECK(check_range("margin", o.margin, 0.0, 64.0));
-    CAMO_DETAIL_CHECK(check_range("handle_spacing", o.handle_spacing, 1.0, 256.0));
+        return detail::error(Errc::invalid_argument, p, "radius_fraction = ", detail::num(o.radius_fraction),
+                             " is not allowed: must be a finite number in (0, 4]");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "min_contrast").c_str(), o.min_contrast, 0.0, 100.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "min_region_fraction").c_str(), o.min_region_fraction, 0.0, 1000.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "margin").c_str(), o.margin, 0.0, 64.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "handle_spacing").c_str(), o.handle_spacing, 1.0, 256.0));
     if (o.max_handles < 16 || o.max_handles > 100000)
-        return error(Errc::invalid_argument, "max_handles = ", o.max_handles,
-                     " is not allowed: must be an integer in [16, 100000]");
+        return detail::error(Errc::invalid_argument, p, "max_handles = ", o.max_handles,
+                             " is not allowed: must be an integer in [16, 100000]");
     if (o.kind != MlsKind::affine && o.kind != MlsKind::similarity && o.kind != MlsKind::rigid)
-        return error(Errc::invalid_argument, "kind = ", static_cast<int>(o.kind),
-                     " is not allowed: must be MlsKind::affine, MlsKind::similarity or MlsKind::rigid");
+        return detail::error(Errc::invalid_argument, p, "kind = ", static_cast<int>(o.kind),
+                             " is not allowed: must be MlsKind::affine, MlsKind::similarity or MlsKind::rigid");
     if (o.grid_step < 0 || o.grid_step > 64)
-        return error(Errc::invalid_argument, "grid_step = ", o.grid_step,
-                     " is not allowed: must be 0 (every pixel) or a grid spacing in [1, 64] pixels");
+        return detail::error(Errc::invalid_argument, p, "grid_step = ", o.grid_step,
+                             " is not allowed: must be 0 (every pixel) or a grid spacing in [1, 64] pixels");
     if (!std::isfinite(o.alpha) || !(o.alpha > 0) || o.alpha > 16)
-        return error(Errc::invalid_argument, "alpha = ", num(o.alpha), " is not allowed: must be a finite number in (0, 16]");
+        return detail::error(Errc::invalid_argument, p, "alpha = ", detail::num(o.alpha),
+                             " is not allowed: must be a finite number in (0, 16]");
     return Status();
 }
+
+namespace detail {
+
+/// check(o) (kept for the callers of this name).
+inline Status check_bgwarp_options(const BackgroundWarpOptions& o) { return ::camo::check(o); }
 
 /// The classes, masks and regions of one figure in its window (local coordinates).
 struct ContourFrame {
@@ -8970,7 +9313,7 @@ struct ContourFrame {
 /// Validates the shared arguments; fills the window, the figure and the labels' class values.
 inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<std::uint8_t>& mask,
                                   const BackgroundWarpOptions& o, ContourFrame& f) {
-    CAMO_DETAIL_CHECK(check_bgwarp_options(o));
+    CAMO_DETAIL_CHECK(::camo::check(o));
     CAMO_DETAIL_CHECK(check_segmentation("background_full", seg));
     const ConstImageView<std::int32_t> labels = seg.labels.cview();
     CAMO_DETAIL_CHECK(check_view("figure_mask", mask, 1u << 1));
@@ -9163,106 +9506,140 @@ inline bool far_from_all(const std::vector<Vec2>& pts, Vec2 p, double d) {
     return true;
 }
 
-}  // namespace detail
-
-/// The share of the figure's outline pixels that lie across a strong background contour, i.e.
-/// inside a region of the other class that the figure protrudes into (see the top of this file).
-/// 0 when there is no strong contour around the figure. `background_full` must be the
-/// segmentation of the whole background (not cropped by the figures); images in its frame.
-/// Errors: as warp_background.
-inline Expected<double> outline_crossing_share(const Segmentation& background_full,
-                                               const ConstImageView<std::uint8_t>& figure_mask,
-                                               const BackgroundWarpOptions& options = {}) {
-    detail::ContourFrame f;
-    CAMO_TRY(detail::contour_frame_setup(background_full, figure_mask, options, f));
-    detail::contour_classes(background_full, f, options);
-    if (!f.active) return 0.0;
+/// The window's classes under the frame's threshold, the home class and the protruded-into
+/// regions (after contour_classes found a strong contour).
+inline void contour_mark_regions(const Segmentation& seg, ContourFrame& f, const BackgroundWarpOptions& o) {
     for (int y = 0; y < f.win.h; ++y) {
-        const std::int32_t* l = background_full.labels.row(f.win.y + y) + f.win.x;
-        for (int x = 0; x < f.win.w; ++x) f.cls[f.idx(x, y)] = detail::class_of_label(background_full, l[x], f.threshold);
+        const std::int32_t* l = seg.labels.row(f.win.y + y) + f.win.x;
+        for (int x = 0; x < f.win.w; ++x) f.cls[f.idx(x, y)] = class_of_label(seg, l[x], f.threshold);
     }
-    detail::contour_home(f);
-    detail::contour_regions(f, options);
-    return detail::contour_share(f);
+    contour_home(f);
+    contour_regions(f, o);
 }
 
-/// Warps the background so that strong contours the figure protrudes across go around it (see the
-/// top of this file). `background` (1..4 channels), `background_full` (its segmentation, whole
-/// image, not cropped) and `figure_mask` share one frame. Without a strong contour crossing the
-/// figure the result is an unchanged copy with an empty window and no handles.
-/// Errors: empty or mismatched images, a background larger than options.limits, a multi-channel
-/// mask, a mask without a pixel or with a pixel the segmentation does not label, a bad
-/// segmentation, options out of range
-/// (radius_fraction in (0, 4], min_contrast in [0, 100], min_region_fraction in [0, 1000],
-/// margin in [0, 64], handle_spacing in [1, 256], max_handles in [16, 100000], a valid kind,
-/// alpha in (0, 16], grid_step in [0, 64]).
-inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_t>& background,
-                                                const Segmentation& background_full,
-                                                const ConstImageView<std::uint8_t>& figure_mask,
-                                                const BackgroundWarpOptions& options = {}) {
-    CAMO_TRY(detail::check_view("background", background));
-    CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
-    CAMO_TRY(detail::check_bgwarp_options(options));
-    CAMO_TRY(detail::check_segmentation("background_full", background_full));
-    CAMO_TRY(detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
-    detail::ContourFrame f;
-    CAMO_TRY(detail::contour_frame_setup(background_full, figure_mask, options, f));
-    const int W = background.width(), H = background.height();
-    BackgroundWarp out;
-    out.warped = Image<std::uint8_t>::copy_of(background);
-    CAMO_TRY_ASSIGN(out.source_map, Image<float>::create(W, H, 2, 0.0f, options.limits));
-    for (int y = 0; y < H; ++y) {
-        float* m = out.source_map.row(y);
-        for (int x = 0; x < W; ++x) {
-            m[2 * std::ptrdiff_t(x)] = static_cast<float>(x) + 0.5f;
-            m[2 * std::ptrdiff_t(x) + 1] = static_cast<float>(y) + 0.5f;
-        }
-    }
-    detail::contour_classes(background_full, f, options);
-    out.threshold = f.threshold;
-    out.contrast = f.contrast;
-    if (!f.active) return out;
-    const ConstImageView<std::int32_t> labels = background_full.labels.cview();
-    for (int y = 0; y < f.win.h; ++y) {
-        const std::int32_t* l = labels.row(f.win.y + y) + f.win.x;
-        for (int x = 0; x < f.win.w; ++x) f.cls[f.idx(x, y)] = detail::class_of_label(background_full, l[x], f.threshold);
-    }
-    detail::contour_home(f);
-    out.home_bright = f.home == 1;
-    detail::contour_regions(f, options);
-    out.crossing_before = detail::contour_share(f, &out.protruding_pixels);
-    out.crossing_after = out.crossing_before;
-    if (out.protruding_pixels == 0) return out;
+/// The engine of outline_crossing_share (returns its error, never raises).
+inline Expected<double> outline_crossing_share_impl(const Segmentation& background_full,
+                                                    const ConstImageView<std::uint8_t>& figure_mask,
+                                                    const BackgroundWarpOptions& options) {
+    ContourFrame f;
+    CAMO_DETAIL_CHECK(contour_frame_setup(background_full, figure_mask, options, f));
+    contour_classes(background_full, f, options);
+    if (!f.active) return 0.0;
+    contour_mark_regions(background_full, f, options);
+    return contour_share(f);
+}
 
-    const int w = f.win.w, h = f.win.h;
-    const double R = f.R, feather = 0.5 * R, max_move = 0.5 * R;
-    // falloff towards the window sides inside the image
-    const bool side_l = f.win.x > 0, side_t = f.win.y > 0, side_r = f.win.right() < W, side_b = f.win.bottom() < H;
-    auto falloff = [&](Vec2 p) {
+/// The steps of warp_background (the numbers at the top of this file), one member function each,
+/// over the state they share: the frame, the protrusions, the handles and the output.
+/// Coordinates are local to the window unless noted.
+struct BackgroundWarper {
+    /// A contour point: its centre, its normal into the region, its protrusion (-1: none).
+    struct Contour {
+        Vec2 c, n;
+        std::int32_t k;
+    };
+    /// A handle candidate of a contour point: moved (from != to) or fixed.
+    struct Cand {
+        Vec2 from, to;
+        bool moved;
+    };
+
+    const ConstImageView<std::uint8_t>& background;
+    const Segmentation& background_full;
+    const BackgroundWarpOptions& options;
+    const ConstImageView<std::int32_t> labels;
+    int W = 0, H = 0;  ///< the image
+    ContourFrame f;
+    BackgroundWarp out;
+    // the window (set_geometry)
+    int w = 0, h = 0;
+    double R = 0, feather = 0, max_move = 0;
+    bool side_l = false, side_t = false, side_r = false, side_b = false;  ///< window sides inside the image
+    std::vector<std::uint8_t> grown;  ///< the figure grown by the margin
+    // step 3 (handles)
+    std::vector<std::int32_t> comp;   ///< protrusion of each pixel (-1: none)
+    std::int32_t ncomp = 0;
+    std::vector<Contour> contour;
+    std::vector<Vec2> dir;            ///< per protrusion: the mean normal of its contour points
+    std::vector<Cand> cands;
+    double largest = 0;               ///< the largest move
+    std::vector<Vec2> mf, mt;         ///< moved handles (from, to)
+    double taper = 0;
+    std::vector<Vec2> ring, anchors;  ///< border ring; all fixed handles (ring last)
+
+    BackgroundWarper(const ConstImageView<std::uint8_t>& bg, const Segmentation& seg, const BackgroundWarpOptions& o)
+        : background(bg), background_full(seg), options(o), labels(seg.labels.cview()) {}
+
+    /// The frame, and the output as an unchanged copy with the identity source map.
+    Status start(const ConstImageView<std::uint8_t>& figure_mask) {
+        CAMO_DETAIL_CHECK(contour_frame_setup(background_full, figure_mask, options, f));
+        W = background.width();
+        H = background.height();
+        out.warped = Image<std::uint8_t>::copy_of(background);
+        CAMO_DETAIL_ASSIGN(out.source_map, Image<float>::create(W, H, 2, 0.0f, options.limits));
+        for (int y = 0; y < H; ++y) {
+            float* m = out.source_map.row(y);
+            for (int x = 0; x < W; ++x) {
+                m[2 * std::ptrdiff_t(x)] = static_cast<float>(x) + 0.5f;
+                m[2 * std::ptrdiff_t(x) + 1] = static_cast<float>(y) + 0.5f;
+            }
+        }
+        return Status();
+    }
+
+    /// Steps 1 and 2: the strong contour and the protrusion. False: nothing to warp.
+    bool find_protrusion() {
+        contour_classes(background_full, f, options);
+        out.threshold = f.threshold;
+        out.contrast = f.contrast;
+        if (!f.active) return false;
+        contour_mark_regions(background_full, f, options);
+        out.home_bright = f.home == 1;
+        out.crossing_before = contour_share(f, &out.protruding_pixels);
+        out.crossing_after = out.crossing_before;
+        return out.protruding_pixels != 0;
+    }
+
+    /// The window's sizes, reach and sides, and the figure grown by the margin.
+    void set_geometry() {
+        w = f.win.w;
+        h = f.win.h;
+        R = f.R;
+        feather = 0.5 * R;
+        max_move = 0.5 * R;
+        // falloff towards the window sides inside the image
+        side_l = f.win.x > 0;
+        side_t = f.win.y > 0;
+        side_r = f.win.right() < W;
+        side_b = f.win.bottom() < H;
+        // the figure grown by the margin (a square of side 2m+1: at least m pixels in x and in y)
+        const int mg = static_cast<int>(std::ceil(options.margin));
+        grown = dilate_square(f.fig, w, h, mg);
+    }
+
+    /// The share of the warp's displacement at image point p (1 inside, 0 at the sides inside the image).
+    double falloff(Vec2 p) const {
         double d = 1e300;
         if (side_l) d = std::min(d, p.x - f.win.x);
         if (side_t) d = std::min(d, p.y - f.win.y);
         if (side_r) d = std::min(d, f.win.right() - p.x);
         if (side_b) d = std::min(d, f.win.bottom() - p.y);
-        return d >= feather ? 1.0 : detail::smoothstep01(d / feather);
-    };
-    auto in_win = [&](double x, double y) { return x >= 0 && y >= 0 && x < w && y < h; };
-    auto minor_at = [&](Vec2 p) {
+        return d >= feather ? 1.0 : smoothstep01(d / feather);
+    }
+    bool in_win(double x, double y) const { return x >= 0 && y >= 0 && x < w && y < h; }
+    bool minor_at(Vec2 p) const {
         if (!in_win(p.x, p.y)) return false;
         return f.minor[f.idx(static_cast<int>(p.x), static_cast<int>(p.y))] != 0;
-    };
-
-    // the figure grown by the margin (a square of side 2m+1: at least m pixels in x and in y)
-    const int mg = static_cast<int>(std::ceil(options.margin));
-    const std::vector<std::uint8_t> grown = detail::dilate_square(f.fig, w, h, mg);
-    auto grown_at = [&](Vec2 p) {
+    }
+    bool grown_at(Vec2 p) const {
         if (!in_win(p.x, p.y)) return false;
         return grown[f.idx(static_cast<int>(p.x), static_cast<int>(p.y))] != 0;
-    };
-    // protrusions: 8-connected components of (grown figure) x (protruded-into region)
-    std::vector<std::int32_t> comp(f.fig.size(), -1);
-    std::int32_t ncomp = 0;
-    {
+    }
+
+    /// Protrusions: 8-connected components of (grown figure) x (protruded-into region).
+    void label_protrusions() {
+        comp.assign(f.fig.size(), -1);
+        ncomp = 0;
         std::vector<std::size_t> stack;
         for (std::size_t s0 = 0; s0 < comp.size(); ++s0) {
             if (!grown[s0] || !f.minor[s0] || comp[s0] >= 0) continue;
@@ -9285,116 +9662,119 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
             ++ncomp;
         }
     }
-    // contour points: home pixels with a 4-neighbour in a protruded-into region; each belongs to
-    // the protrusion of such a neighbour (if any), and has a normal into the region
-    struct Contour {
-        Vec2 c, n;
-        std::int32_t k;
-    };
-    std::vector<Contour> contour;
-    std::vector<Vec2> dir(static_cast<std::size_t>(ncomp), Vec2(0, 0));
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t s = f.idx(x, y);
-            if (f.cls[s] != f.home || f.minor[s]) continue;
-            std::int32_t k = -1;
-            bool touch = false;
-            const int nx4[4] = {x - 1, x + 1, x, x}, ny4[4] = {y, y, y - 1, y + 1};
-            for (int e = 0; e < 4; ++e) {
-                if (nx4[e] < 0 || ny4[e] < 0 || nx4[e] >= w || ny4[e] >= h) continue;
-                const std::size_t q = f.idx(nx4[e], ny4[e]);
-                if (!f.minor[q]) continue;
-                touch = true;
-                if (comp[q] >= 0 && (k < 0 || comp[q] < k)) k = comp[q];
-            }
-            if (!touch) continue;
-            // normal into the region: sum of +-(q - c) over a 7x7 neighbourhood
-            double nx = 0, ny = 0;
-            for (int dy = -3; dy <= 3; ++dy)
-                for (int dx = -3; dx <= 3; ++dx) {
-                    const int qx = x + dx, qy = y + dy;
-                    if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
-                    const std::size_t q = f.idx(qx, qy);
-                    const double sgn = f.minor[q] ? 1.0 : (f.cls[q] == f.home ? -1.0 : 0.0);
-                    nx += sgn * dx;
-                    ny += sgn * dy;
+
+    /// Contour points: home pixels with a 4-neighbour in a protruded-into region; each belongs to
+    /// the protrusion of such a neighbour (if any), and has a normal into the region. Then every
+    /// protrusion's direction: the mean normal of its contour points.
+    void find_contour_points() {
+        dir.assign(static_cast<std::size_t>(ncomp), Vec2(0, 0));
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t s = f.idx(x, y);
+                if (f.cls[s] != f.home || f.minor[s]) continue;
+                std::int32_t k = -1;
+                bool touch = false;
+                const int nx4[4] = {x - 1, x + 1, x, x}, ny4[4] = {y, y, y - 1, y + 1};
+                for (int e = 0; e < 4; ++e) {
+                    if (nx4[e] < 0 || ny4[e] < 0 || nx4[e] >= w || ny4[e] >= h) continue;
+                    const std::size_t q = f.idx(nx4[e], ny4[e]);
+                    if (!f.minor[q]) continue;
+                    touch = true;
+                    if (comp[q] >= 0 && (k < 0 || comp[q] < k)) k = comp[q];
                 }
-            const double len = std::sqrt(nx * nx + ny * ny);
-            const Vec2 n = len > 0 ? Vec2(nx / len, ny / len) : Vec2(0, 0);
-            contour.push_back(Contour{Vec2(x + 0.5, y + 0.5), n, k});
-            if (k >= 0) dir[static_cast<std::size_t>(k)] = dir[static_cast<std::size_t>(k)] + n;
-        }
-    for (Vec2& d : dir) {
-        const double len = norm(d);
-        d = len > 0 ? (1.0 / len) * d : Vec2(0, 0);
-    }
-    // moves: every contour point of a protrusion runs along the protrusion's mean normal (parallel
-    // rays never cross, so the warp does not fold) through the region into the grown figure and
-    // is moved to where the ray leaves it
-    struct Cand {
-        Vec2 from, to;
-        bool moved;
-    };
-    std::vector<Cand> cands;
-    double largest = 0;
-    for (const Contour& ct : contour) {
-        if (ct.k < 0 || norm2(dir[static_cast<std::size_t>(ct.k)]) == 0) {
-            cands.push_back(Cand{ct.c, ct.c, false});
-            continue;
-        }
-        const Vec2 n = dir[static_cast<std::size_t>(ct.k)], c = ct.c;
-        double t = 0;
-        bool hit = false;
-        for (; t <= max_move; t += 0.5) {
-            const Vec2 p = c + t * n;
-            if (grown_at(p)) {
-                hit = true;
-                break;
+                if (!touch) continue;
+                const Vec2 n = normal_into_region(x, y);
+                contour.push_back(Contour{Vec2(x + 0.5, y + 0.5), n, k});
+                if (k >= 0) dir[static_cast<std::size_t>(k)] = dir[static_cast<std::size_t>(k)] + n;
             }
-            if (t > 1.5 && !minor_at(p)) break;  // the first samples may still be in c's pixel
+        for (Vec2& d : dir) {
+            const double len = norm(d);
+            d = len > 0 ? (1.0 / len) * d : Vec2(0, 0);
         }
-        if (!hit) {
-            cands.push_back(Cand{c, c, false});
-            continue;
-        }
-        bool left = false;
-        for (; t <= 2.0 * R; t += 0.5) {
-            const Vec2 p = c + t * n;
-            if (!grown_at(p)) {
-                left = minor_at(p);
-                break;
-            }
-        }
-        if (!left) continue;
-        // moves longer than max_move are shortened to it: a protrusion too tall for a subtle
-        // warp is still lowered evenly, not fixed in some places and left in others
-        const double move = std::min(t, max_move);
-        const Vec2 target = c + move * n;
-        if (falloff(target + Vec2(f.win.x, f.win.y)) < 1.0) continue;
-        cands.push_back(Cand{c, target, true});
-        largest = std::max(largest, move);
     }
 
-    // moved handles: at least `spacing` apart (both ends), at most half of max_handles
-    const std::size_t cap = static_cast<std::size_t>(options.max_handles);
-    std::vector<Vec2> mf, mt;
-    for (double sp = options.handle_spacing;; sp *= 1.25) {
-        mf.clear();
-        mt.clear();
-        for (const Cand& c : cands)
-            if (c.moved && detail::far_from_all(mf, c.from, sp) && detail::far_from_all(mt, c.to, 1.0)) {
-                mf.push_back(c.from);
-                mt.push_back(c.to);
+    /// The unit normal into the region at pixel (x, y): sum of +-(q - c) over a 7x7 neighbourhood.
+    Vec2 normal_into_region(int x, int y) const {
+        double nx = 0, ny = 0;
+        for (int dy = -3; dy <= 3; ++dy)
+            for (int dx = -3; dx <= 3; ++dx) {
+                const int qx = x + dx, qy = y + dy;
+                if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+                const std::size_t q = f.idx(qx, qy);
+                const double sgn = f.minor[q] ? 1.0 : (f.cls[q] == f.home ? -1.0 : 0.0);
+                nx += sgn * dx;
+                ny += sgn * dy;
             }
-        if (mf.size() <= cap / 2) break;
+        const double len = std::sqrt(nx * nx + ny * ny);
+        return len > 0 ? Vec2(nx / len, ny / len) : Vec2(0, 0);
     }
-    if (mf.empty()) return out;
-    const double taper = std::max(1.5 * largest, 2.0 * options.handle_spacing);
-    auto far_from_moved = [&](Vec2 p) { return detail::far_from_all(mf, p, taper) && detail::far_from_all(mt, p, taper); };
 
-    // ring anchors on the window border (local coordinates)
-    std::vector<Vec2> ring;
-    {
+    /// Moves: every contour point of a protrusion runs along the protrusion's mean normal
+    /// (parallel rays never cross, so the warp does not fold) through the region into the grown
+    /// figure and is moved to where the ray leaves it.
+    void propose_moves() {
+        for (const Contour& ct : contour) {
+            if (ct.k < 0 || norm2(dir[static_cast<std::size_t>(ct.k)]) == 0) {
+                cands.push_back(Cand{ct.c, ct.c, false});
+                continue;
+            }
+            const Vec2 n = dir[static_cast<std::size_t>(ct.k)], c = ct.c;
+            double t = 0;
+            bool hit = false;
+            for (; t <= max_move; t += 0.5) {
+                const Vec2 p = c + t * n;
+                if (grown_at(p)) {
+                    hit = true;
+                    break;
+                }
+                if (t > 1.5 && !minor_at(p)) break;  // the first samples may still be in c's pixel
+            }
+            if (!hit) {
+                cands.push_back(Cand{c, c, false});
+                continue;
+            }
+            bool left = false;
+            for (; t <= 2.0 * R; t += 0.5) {
+                const Vec2 p = c + t * n;
+                if (!grown_at(p)) {
+                    left = minor_at(p);
+                    break;
+                }
+            }
+            if (!left) continue;
+            // moves longer than max_move are shortened to it: a protrusion too tall for a subtle
+            // warp is still lowered evenly, not fixed in some places and left in others
+            const double move = std::min(t, max_move);
+            const Vec2 target = c + move * n;
+            if (falloff(target + Vec2(f.win.x, f.win.y)) < 1.0) continue;
+            cands.push_back(Cand{c, target, true});
+            largest = std::max(largest, move);
+        }
+    }
+
+    /// Moved handles: at least `spacing` apart (both ends), at most half of max_handles; and the
+    /// taper distance. False: no moved handle.
+    bool space_moved_handles() {
+        const std::size_t cap = static_cast<std::size_t>(options.max_handles);
+        for (double sp = options.handle_spacing;; sp *= 1.25) {
+            mf.clear();
+            mt.clear();
+            for (const Cand& c : cands)
+                if (c.moved && far_from_all(mf, c.from, sp) && far_from_all(mt, c.to, 1.0)) {
+                    mf.push_back(c.from);
+                    mt.push_back(c.to);
+                }
+            if (mf.size() <= cap / 2) break;
+        }
+        if (mf.empty()) return false;
+        taper = std::max(1.5 * largest, 2.0 * options.handle_spacing);
+        return true;
+    }
+    bool far_from_moved(Vec2 p) const { return far_from_all(mf, p, taper) && far_from_all(mt, p, taper); }
+
+    /// Ring anchors on the window border.
+    void ring_anchors() {
+        const std::size_t cap = static_cast<std::size_t>(options.max_handles);
         const double ex = w, ey = h;
         const double sp = std::max(std::max(4.0, R / 3.0), 2.0 * (ex + ey) / (0.25 * static_cast<double>(cap)));
         const int nxs = std::max(1, static_cast<int>(std::ceil(ex / sp))), nys = std::max(1, static_cast<int>(std::ceil(ey / sp)));
@@ -9409,88 +9789,174 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
             ring.push_back(Vec2(ex, py));
         }
     }
-    // fixed contour and outline points beyond the taper distance
-    std::vector<Vec2> fixed_c;
-    for (const Cand& c : cands)
-        if (!c.moved && far_from_moved(c.from)) fixed_c.push_back(c.from);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const std::size_t s = f.idx(x, y);
-            if (!f.fig[s] || f.minor[s]) continue;
-            const bool edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h || !f.fig[s - 1] || !f.fig[s + 1] ||
-                              !f.fig[s - static_cast<std::size_t>(w)] || !f.fig[s + static_cast<std::size_t>(w)];
-            if (edge && far_from_moved(Vec2(x + 0.5, y + 0.5))) fixed_c.push_back(Vec2(x + 0.5, y + 0.5));
-        }
-    std::vector<Vec2> anchors;
-    const std::size_t budget = cap > mf.size() + ring.size() ? cap - mf.size() - ring.size() : 0;
-    for (double sp = 2.0 * options.handle_spacing;; sp *= 1.25) {
-        anchors.clear();
-        for (const Vec2& p : fixed_c)
-            if (detail::far_from_all(anchors, p, sp) && detail::far_from_all(ring, p, sp)) anchors.push_back(p);
-        if (anchors.size() <= budget) break;
-    }
-    for (const Vec2& p : ring)
-        if (detail::far_from_all(mt, p, 1.0) && detail::far_from_all(mf, p, 1.0)) anchors.push_back(p);
 
-    const Vec2 off(f.win.x, f.win.y);
-    for (std::size_t i = 0; i < mf.size(); ++i) {
-        out.from.push_back(mf[i] + off);
-        out.to.push_back(mt[i] + off);
+    /// Fixed handles: contour and outline points beyond the taper distance (spaced to fit the
+    /// handle budget), then the ring points not on a moved handle.
+    void fixed_anchors() {
+        const std::size_t cap = static_cast<std::size_t>(options.max_handles);
+        std::vector<Vec2> fixed_c;
+        for (const Cand& c : cands)
+            if (!c.moved && far_from_moved(c.from)) fixed_c.push_back(c.from);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t s = f.idx(x, y);
+                if (!f.fig[s] || f.minor[s]) continue;
+                const bool edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h || !f.fig[s - 1] || !f.fig[s + 1] ||
+                                  !f.fig[s - static_cast<std::size_t>(w)] || !f.fig[s + static_cast<std::size_t>(w)];
+                if (edge && far_from_moved(Vec2(x + 0.5, y + 0.5))) fixed_c.push_back(Vec2(x + 0.5, y + 0.5));
+            }
+        const std::size_t budget = cap > mf.size() + ring.size() ? cap - mf.size() - ring.size() : 0;
+        for (double sp = 2.0 * options.handle_spacing;; sp *= 1.25) {
+            anchors.clear();
+            for (const Vec2& p : fixed_c)
+                if (far_from_all(anchors, p, sp) && far_from_all(ring, p, sp)) anchors.push_back(p);
+            if (anchors.size() <= budget) break;
+        }
+        for (const Vec2& p : ring)
+            if (far_from_all(mt, p, 1.0) && far_from_all(mf, p, 1.0)) anchors.push_back(p);
     }
-    out.moved = mf.size();
-    for (const Vec2& p : anchors) {
-        out.from.push_back(p + off);
-        out.to.push_back(p + off);
+
+    /// The handles in image coordinates into the output: the moved ones first, then the fixed.
+    void emit_handles() {
+        const Vec2 off(f.win.x, f.win.y);
+        for (std::size_t i = 0; i < mf.size(); ++i) {
+            out.from.push_back(mf[i] + off);
+            out.to.push_back(mt[i] + off);
+        }
+        out.moved = mf.size();
+        for (const Vec2& p : anchors) {
+            out.from.push_back(p + off);
+            out.to.push_back(p + off);
+        }
     }
-    MlsDeformation g;  // backward map (to -> from) in window coordinates
-    {
-        MlsDeformation forward;  // the forward map must be valid as well (as mls_warp checks)
-        CAMO_TRY_ASSIGN(forward, MlsDeformation::create(out.from, out.to, options.kind, options.alpha));
+
+    /// Step 4's MLS map: backward (to -> from) in window coordinates; the forward map must be
+    /// valid as well (as mls_warp checks).
+    Expected<MlsDeformation> backward_map() const {
+        MlsDeformation forward;
+        CAMO_DETAIL_ASSIGN(forward, MlsDeformation::create(out.from, out.to, options.kind, options.alpha));
         std::vector<Vec2> lf(mf), lt(mt);
         lf.insert(lf.end(), anchors.begin(), anchors.end());
         lt.insert(lt.end(), anchors.begin(), anchors.end());
-        CAMO_TRY_ASSIGN(g, MlsDeformation::create(lt, lf, options.kind, options.alpha));
+        return MlsDeformation::create(lt, lf, options.kind, options.alpha);
     }
-    out.window = f.win;
-    detail::MlsRows rows(g, w, h, options.grid_step);
-    std::vector<float> rx(static_cast<std::size_t>(w)), ry(static_cast<std::size_t>(w));
-    std::vector<signed char> cls_after(f.cls.size(), -1);
-    const int ch = background.channels();
-    float pix[4];
-    for (int y = 0; y < h; ++y) {
-        const int gy = f.win.y + y;
-        rows.row(y, rx.data(), ry.data());
-        float* m = out.source_map.row(gy);
-        std::uint8_t* o = out.warped.row(gy);
-        for (int x = 0; x < w; ++x) {
-            const int gx = f.win.x + x;
-            const Vec2 v(gx + 0.5, gy + 0.5);
-            const double k = falloff(v);
-            const Vec2 src(static_cast<double>(rx[static_cast<std::size_t>(x)]) + f.win.x,
-                           static_cast<double>(ry[static_cast<std::size_t>(x)]) + f.win.y);
-            const Vec2 s = v + k * (src - v);
-            const float sx = detail::mls_map_value(s.x), sy = detail::mls_map_value(s.y);
-            m[2 * std::ptrdiff_t(x + f.win.x)] = sx;
-            m[2 * std::ptrdiff_t(x + f.win.x) + 1] = sy;
-            detail::mls_sample(background, sx, sy, pix, Border::clamp);
-            for (int c = 0; c < ch; ++c) o[std::ptrdiff_t(gx) * ch + c] = detail::mls_from_float<std::uint8_t>(pix[c]);
-            // nearest source pixel's class
-            int ix = static_cast<int>(std::floor(static_cast<double>(sx))), iy = static_cast<int>(std::floor(static_cast<double>(sy)));
-            ix = std::min(std::max(ix, 0), W - 1);
-            iy = std::min(std::max(iy, 0), H - 1);
-            cls_after[f.idx(x, y)] = detail::class_of_label(background_full, labels.at(ix, iy), f.threshold);
+
+    /// Step 4: every window pixel resampled through the faded map g; then crossing_after on the
+    /// warped class map.
+    void resample(const MlsDeformation& g) {
+        out.window = f.win;
+        MlsRows rows(g, w, h, options.grid_step);
+        std::vector<float> rx(static_cast<std::size_t>(w)), ry(static_cast<std::size_t>(w));
+        std::vector<signed char> cls_after(f.cls.size(), -1);
+        const int ch = background.channels();
+        float pix[4];
+        for (int y = 0; y < h; ++y) {
+            const int gy = f.win.y + y;
+            rows.row(y, rx.data(), ry.data());
+            float* m = out.source_map.row(gy);
+            std::uint8_t* o = out.warped.row(gy);
+            for (int x = 0; x < w; ++x) {
+                const int gx = f.win.x + x;
+                const Vec2 v(gx + 0.5, gy + 0.5);
+                const double k = falloff(v);
+                const Vec2 src(static_cast<double>(rx[static_cast<std::size_t>(x)]) + f.win.x,
+                               static_cast<double>(ry[static_cast<std::size_t>(x)]) + f.win.y);
+                const Vec2 s = v + k * (src - v);
+                const float sx = mls_map_value(s.x), sy = mls_map_value(s.y);
+                m[2 * std::ptrdiff_t(x + f.win.x)] = sx;
+                m[2 * std::ptrdiff_t(x + f.win.x) + 1] = sy;
+                mls_sample(background, sx, sy, pix, Border::clamp);
+                for (int c = 0; c < ch; ++c) o[std::ptrdiff_t(gx) * ch + c] = mls_from_float<std::uint8_t>(pix[c]);
+                // nearest source pixel's class
+                int ix = static_cast<int>(std::floor(static_cast<double>(sx))), iy = static_cast<int>(std::floor(static_cast<double>(sy)));
+                ix = std::min(std::max(ix, 0), W - 1);
+                iy = std::min(std::max(iy, 0), H - 1);
+                cls_after[f.idx(x, y)] = class_of_label(background_full, labels.at(ix, iy), f.threshold);
+            }
         }
+        f.cls = std::move(cls_after);
+        contour_regions(f, options);
+        out.crossing_after = contour_share(f);
     }
-    f.cls = std::move(cls_after);
-    detail::contour_regions(f, options);
-    out.crossing_after = detail::contour_share(f);
-    return out;
+};
+
+/// The engine of warp_background (returns its error, never raises): the steps of BackgroundWarper.
+inline Expected<BackgroundWarp> warp_background_impl(const ConstImageView<std::uint8_t>& background,
+                                                     const Segmentation& background_full,
+                                                     const ConstImageView<std::uint8_t>& figure_mask,
+                                                     const BackgroundWarpOptions& options) {
+    BackgroundWarper wk(background, background_full, options);
+    CAMO_DETAIL_CHECK(wk.start(figure_mask));
+    if (!wk.find_protrusion()) return std::move(wk.out);
+    wk.set_geometry();
+    wk.label_protrusions();
+    wk.find_contour_points();
+    wk.propose_moves();
+    if (!wk.space_moved_handles()) return std::move(wk.out);
+    wk.ring_anchors();
+    wk.fixed_anchors();
+    wk.emit_handles();
+    MlsDeformation g;
+    CAMO_DETAIL_ASSIGN(g, wk.backward_map());
+    wk.resample(g);
+    return std::move(wk.out);
+}
+
+}  // namespace detail
+
+/// The share of the figure's outline pixels that lie across a strong background contour, i.e.
+/// inside a region of the other class that the figure protrudes into (see the top of this file).
+/// 0 when there is no strong contour around the figure. `background_full` must be the
+/// segmentation of the whole background (not cropped by the figures); images in its frame.
+/// Errors: as warp_background.
+inline Expected<double> outline_crossing_share(const Segmentation& background_full,
+                                               const ConstImageView<std::uint8_t>& figure_mask,
+                                               const BackgroundWarpOptions& options = {}) {
+    CAMO_TRY(check(options));
+    return detail::raise(detail::outline_crossing_share_impl(background_full, figure_mask, options));
+}
+
+/// Warps the background so that strong contours the figure protrudes across go around it (see the
+/// top of this file). `background` (1..4 channels), `background_full` (its segmentation, whole
+/// image, not cropped) and `figure_mask` share one frame. Without a strong contour crossing the
+/// figure the result is an unchanged copy with an empty window and no handles.
+/// Errors: empty or mismatched images, a background larger than options.limits, a multi-channel
+/// mask, a mask without a pixel or with a pixel the segmentation does not label, a bad
+/// segmentation, options out of range
+/// (radius_fraction in (0, 4], min_contrast in [0, 100], min_region_fraction in [0, 1000],
+/// margin in [0, 64], handle_spacing in [1, 256], max_handles in [16, 100000], a valid kind,
+/// alpha in (0, 16], grid_step in [0, 64]).
+inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_t>& background,
+                                                const Segmentation& background_full,
+                                                const ConstImageView<std::uint8_t>& figure_mask,
+                                                const BackgroundWarpOptions& options = {}) {
+    CAMO_TRY(detail::check_view("background", background));
+    CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
+    CAMO_TRY(check(options));
+    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+    CAMO_TRY(detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
+    return detail::raise(detail::warp_background_impl(background, background_full, figure_mask, options));
 }
 
 CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_BGWARP_HPP
-// #include "quality.hpp" (amalgamated)
+#endif  // CAMO_BACKGROUND_WARP_HPP
+// #include "scores.hpp" (amalgamated)
+// camo - how well a figure is hidden and how findable it is: the measures of the report.
+// SPDX-License-Identifier: MIT
+//
+//  * quality (detail/quality.hpp): QualityOptions, QualityScores, score_figure() and the reusable
+//    QualityContext: immersion (texture against the ring around the figure), outline (the edge
+//    across it) and recognisability (the figure's layout kept).
+//  * findability (detail/findability.hpp): FindabilityOptions, Findability, score_findability()
+//    and FindabilityContext / ClueLayout: how strongly the figure's layout stands out at its place
+//    against everywhere else, normalised between nothing pasted (0) and the figure pasted (1),
+//    the score difficulty aims at.
+#ifndef CAMO_SCORES_HPP
+#define CAMO_SCORES_HPP
+
+// #include "detail/quality.hpp" (amalgamated)
 // camo - quality scores of one hidden figure: immersion, outline, recognisability.
 // SPDX-License-Identifier: MIT
 //
@@ -9539,11 +10005,11 @@ CAMO_NAMESPACE_END
 // outside the figure leaks in; sigma = 0: no smoothing). 1 for a result whose L* inside F is an
 // increasing affine function of the original, about 0 for unrelated content, negative for an
 // inverted figure. If either smoothed luminance is constant over F it is 0.
-#ifndef CAMO_QUALITY_HPP
-#define CAMO_QUALITY_HPP
+#ifndef CAMO_DETAIL_QUALITY_HPP
+#define CAMO_DETAIL_QUALITY_HPP
 
-// #include "color.hpp" (amalgamated)
-// #include "image.hpp" (amalgamated)
+// #include "../color.hpp" (amalgamated)
+// #include "../image.hpp" (amalgamated)
 // #include "parallel.hpp" (amalgamated)
 
 #include <algorithm>
@@ -9551,7 +10017,10 @@ CAMO_NAMESPACE_END
 #include <cstdint>
 #include <cstdlib>
 #include <limits>
+#include <string>
 #include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -9563,11 +10032,31 @@ struct QualityOptions {
     int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
     double jnd = 2.3;             ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable difference of CIELab
     Limits limits;
-    /// Optional parallel-for hook (parallel.hpp) for the colour conversion, the distance
+    /// Optional parallel-for hook (hooks.hpp) for the colour conversion, the distance
     /// transforms, the gradients, the nearest-sample searches and the smoothing. The scores are
     /// the same bits with or without it.
     ParallelFor parallel;
 };
+
+/// Checks every rule of QualityOptions (returns the error, never raises). The field is named
+/// "prefix.field" (just "field" for an empty prefix); score_figure() and QualityContext::create()
+/// check with "options".
+inline Status check(const QualityOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    CAMO_DETAIL_CHECK(detail::check_range((p + "ring_width").c_str(), o.ring_width, 0.0, 100.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "min_ring_width").c_str(), o.min_ring_width, 1.0, 10000.0));
+    if (o.window < 3 || o.window > 101 || o.window % 2 == 0)
+        return detail::error(Errc::invalid_argument, p, "window = ", o.window,
+                             " is not allowed: must be an odd number in [3, 101]");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "sigma").c_str(), o.sigma, 0.0, 1000.0));
+    if (o.max_samples < 16)
+        return detail::error(Errc::invalid_argument, p, "max_samples = ", o.max_samples,
+                             " is not allowed: must be at least 16");
+    if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
+        return detail::error(Errc::invalid_argument, p, "jnd = ", detail::num(o.jnd),
+                             " is not allowed: must be a finite number in (0, 1e6]");
+    return Status();
+}
 
 struct QualityScores {
     double immersion = 0;          ///< (0, 1]; 1 = as close to the ring as the ring is to itself
@@ -9775,20 +10264,9 @@ inline double masked_pearson(const std::vector<double>& a, const std::vector<dou
     return std::max(-1.0, std::min(1.0, r));
 }
 
-inline Status check_quality_options(const QualityOptions& o) {
-    CAMO_DETAIL_CHECK(check_range("options.ring_width", o.ring_width, 0.0, 100.0));
-    CAMO_DETAIL_CHECK(check_range("options.min_ring_width", o.min_ring_width, 1.0, 10000.0));
-    if (o.window < 3 || o.window > 101 || o.window % 2 == 0)
-        return error(Errc::invalid_argument, "options.window = ", o.window,
-                     " is not allowed: must be an odd number in [3, 101]");
-    CAMO_DETAIL_CHECK(check_range("options.sigma", o.sigma, 0.0, 1000.0));
-    if (o.max_samples < 16)
-        return error(Errc::invalid_argument, "options.max_samples = ", o.max_samples, " is not allowed: must be at least 16");
-    if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
-        return error(Errc::invalid_argument, "options.jnd = ", num(o.jnd),
-                     " is not allowed: must be a finite number in (0, 1e6]");
-    return Status();
-}
+/// Forwards to check(o, "options") (today's messages, "options.window = ..."), for callers
+/// that prefix them.
+inline Status check_quality_options(const QualityOptions& o) { return check(o, "options"); }
 
 }  // namespace detail
 
@@ -9817,6 +10295,15 @@ inline Rect quality_crop(const Rect& bb, std::size_t area, int W, int H, const Q
 }
 }  // namespace detail
 
+class QualityContext;
+
+namespace detail {
+/// The engine of score_figure() (arguments checked by score_figure; never raises).
+inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
+                                                 const ConstImageView<std::uint8_t>& figure_mask,
+                                                 const ConstImageView<float>& original_L, const QualityOptions& options);
+}  // namespace detail
+
 /// What score_figure() derives from the figure's mask and its own luminance alone (the crop,
 /// the figure and ring sets, the sample boxes, rho and the smoothed original L*), kept for
 /// scoring several results of the same figure: a Session's re-runs score each new result with
@@ -9835,106 +10322,8 @@ public:
         CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "original_L", original_L));
         CAMO_TRY(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3,
                                     sizeof(double) * 4, options.limits));
-        CAMO_TRY(detail::check_quality_options(options));
-        const int W = figure_mask.width(), H = figure_mask.height();
-        const std::size_t area = count_nonzero(figure_mask);
-        if (area == 0)
-            return detail::raise(
-                detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to score"));
-        if (area == figure_mask.pixel_count())
-            return detail::raise(detail::error(Errc::invalid_argument,
-                                               "figure_mask covers the whole image: there is no background around the "
-                                               "figure to compare it with"));
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x)
-                if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
-                    return detail::raise(detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y,
-                                                       ") = ", detail::num(original_L.at(x, y)),
-                                                       " is not allowed: must be finite inside figure_mask"));
-        QualityContext q;
-        q.W_ = W;
-        q.H_ = H;
-        q.opt_ = options;
-        q.area_ = area;
-        q.ring_radius_ = detail::quality_ring_radius(area, options);
-        q.bb_ = mask_bbox(figure_mask);
-        q.crop_ = detail::quality_crop(q.bb_, area, W, H, options);
-        const int cx0 = q.crop_.x, cy0 = q.crop_.y, cw = q.crop_.w, ch = q.crop_.h;
-        const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
-        auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
-        const ParallelFor& hook = options.parallel;
-        std::vector<std::uint8_t> inF(N, 0);
-        for (int y = 0; y < ch; ++y)
-            for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
-        q.sets_.assign(N, 0);
-        {
-            std::vector<double> d2;
-            CAMO_TRY(detail::distance_transform_sq(d2, inF, cw, ch, hook));
-            const double r2 = q.ring_radius_ * q.ring_radius_;
-            for (std::size_t i = 0; i < N; ++i) {
-                q.sets_[i] = inF[i] ? kF : 0;
-                if (!inF[i] && d2[i] <= r2) {
-                    q.sets_[i] = kR;
-                    ++q.ring_pixels_;
-                }
-            }
-        }
-        if (q.ring_pixels_ == 0)
-            return detail::raise(
-                detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image"));
-        // The sample boxes: the tiles wholly in the set (the crop origin is a multiple of the
-        // stride in image coordinates), or every pixel of the set when no tile is.
-        const int half = options.window / 2, stride = detail::quality_stride(area, options);
-        auto positions = [&](std::uint8_t bit, std::vector<std::pair<int, int>>& out) {
-            for (int y = half; y < ch; y += stride)
-                for (int x = half; x < cw; x += stride) {
-                    if (x - half < 0 || y - half < 0 || x + half + 1 > cw || y + half + 1 > ch) continue;
-                    bool full = true;
-                    for (int v = y - half; v <= y + half && full; ++v)
-                        for (int u = x - half; u <= x + half; ++u)
-                            if (!(q.sets_[at(u, v)] & bit)) {
-                                full = false;
-                                break;
-                            }
-                    if (full) out.push_back({x, y});
-                }
-            if (out.empty())
-                for (int y = 0; y < ch; ++y)
-                    for (int x = 0; x < cw; ++x)
-                        if (q.sets_[at(x, y)] & bit) out.push_back({x, y});
-        };
-        positions(kF, q.fig_pos_);
-        positions(kR, q.ring_pos_);
-        // rho: mean depth of the figure samples (distance from their centre to the nearest
-        // pixel outside F), so the ring is compared with itself at the distances the figure is
-        // compared at.
-        {
-            std::vector<std::uint8_t> outF(N);
-            for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
-            std::vector<double> d2;
-            CAMO_TRY(detail::distance_transform_sq(d2, outF, cw, ch, hook));
-            for (const auto& p : q.fig_pos_) q.rho_ += std::sqrt(d2[at(p.first, p.second)]);
-            q.rho_ /= static_cast<double>(q.fig_pos_.size());
-        }
-        // the original's smoothed L* over the figure's box
-        {
-            const Rect bb = q.bb_;
-            const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
-            std::vector<std::uint8_t> m(BN, 0);
-            std::vector<double> lo(BN, 0.0);
-            for (int y = 0; y < bb.h; ++y)
-                for (int x = 0; x < bb.w; ++x) {
-                    const int gx = bb.x + x, gy = bb.y + y;
-                    if (!figure_mask.at(gx, gy)) continue;
-                    const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
-                    m[i] = 1;
-                    lo[i] = original_L.at(gx, gy);
-                }
-            CAMO_TRY(detail::masked_gaussian_weights(q.smooth_weights_, m, bb.w, bb.h, options.sigma, hook));
-            CAMO_TRY(detail::masked_gaussian(q.smooth_original_, lo, m, bb.w, bb.h, options.sigma, hook, &q.smooth_weights_));
-            q.box_mask_ = std::move(m);
-        }
-        return q;
+        CAMO_TRY(check(options, "options"));
+        return detail::raise(create_impl(figure_mask, original_L, options));
     }
 
     int width() const noexcept { return W_; }
@@ -9965,183 +10354,14 @@ public:
             CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_rgb", reference_rgb));
             CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_lab", reference_lab));
         }
-        const QualityOptions& options = opt_;
-        const ParallelFor& hook = options.parallel;
-        QualityScores s;
-        s.figure_pixels = area_;
-        s.ring_radius = ring_radius_;
-        s.ring_pixels = ring_pixels_;
-        s.reference_distance = rho_;
-        const int half = options.window / 2;
-        const int cx0 = crop_.x, cy0 = crop_.y, cw = crop_.w, ch = crop_.h;
-        const std::size_t CW = static_cast<std::size_t>(cw), N = CW * static_cast<std::size_t>(ch);
-        auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * CW + static_cast<std::size_t>(x); };
-        const std::uint8_t* sets = sets_.data();
-
-        Image<float> lab;
-        if (!use_ref) {
-            CAMO_TRY_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), options.limits, hook));
-        } else {
-            const detail::LinearTable lut;
-            CAMO_TRY_ASSIGN(lab, Image<float>::create(cw, ch, 3, 0.0f, options.limits));
-            const int rc = result_rgb.channels(), fc = reference_rgb.channels();
-            CAMO_TRY(detail::parallel_chunks(
-                hook, static_cast<std::size_t>(ch), detail::color_grain_rows,
-                [&](std::size_t, std::size_t y0, std::size_t y1) {
-                    for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                        const std::uint8_t* p = result_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(rc);
-                        const std::uint8_t* r = reference_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(fc);
-                        const float* rl = reference_lab.row(cy0 + y) + std::size_t(cx0) * 3;
-                        float* d = lab.row(y);
-                        for (int x = 0; x < cw; ++x, p += rc, r += fc, rl += 3, d += 3) {
-                            if (p[0] == r[0] && p[1] == r[1] && p[2] == r[2]) {
-                                d[0] = rl[0];
-                                d[1] = rl[1];
-                                d[2] = rl[2];
-                            } else {
-                                detail::linear_rgb_to_lab(lut.v[p[0]], lut.v[p[1]], lut.v[p[2]], d);
-                            }
-                        }
-                    }
-                }));
-        }
-
-        // --- immersion: box features over the crop
-        std::vector<double> grad(N);
-        CAMO_TRY(detail::parallel_chunks(hook, static_cast<std::size_t>(ch), detail::quality_grain,
-                                         [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                             for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
-                                                 for (int x = 0; x < cw; ++x) {
-                                                     // clamp at the image border (the crop edge is an
-                                                     // image edge or beyond every box)
-                                                     const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
-                                                     const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
-                                                     const double gx =
-                                                         0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
-                                                     const double gy =
-                                                         0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
-                                                     grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
-                                                 }
-                                         }));
-        // the box centred on (x, y), clipped to the image, summed directly
-        auto box = [&](int x, int y) {
-            const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
-            const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
-            double sum[5] = {0, 0, 0, 0, 0};
-            for (int v = y0; v < y1; ++v)
-                for (int u = x0; u < x1; ++u) {
-                    const float* p = lab.px(u, v);
-                    sum[0] += p[0];
-                    sum[1] += double(p[0]) * double(p[0]);
-                    sum[2] += p[1];
-                    sum[3] += p[2];
-                    sum[4] += grad[at(u, v)];
-                }
-            const double n = static_cast<double>((x1 - x0) * (y1 - y0));
-            Sample smp{x, y, {0, 0, 0, 0, 0}};
-            const double mL = sum[0] / n, var = std::max(0.0, sum[1] / n - mL * mL);
-            smp.f[0] = mL;
-            smp.f[1] = std::sqrt(var);
-            smp.f[2] = sum[2] / n;
-            smp.f[3] = sum[3] / n;
-            smp.f[4] = sum[4] / n;
-            return smp;
-        };
-        auto samples = [&](const std::vector<std::pair<int, int>>& pos) {
-            std::vector<Sample> out;
-            out.reserve(pos.size());
-            for (const auto& p : pos) out.push_back(box(p.first, p.second));
-            return out;
-        };
-        const std::vector<Sample> fig_s = samples(fig_pos_), ring_s = samples(ring_pos_);
-        s.figure_samples = fig_s.size();
-        s.ring_samples = ring_s.size();
-        auto nearest = [&](const Sample& a, double exclude, double& d) {
-            double best = std::numeric_limits<double>::infinity();
-            for (const Sample& b : ring_s) {
-                if (std::abs(a.x - b.x) <= options.window && std::abs(a.y - b.y) <= options.window) continue;
-                const double ex = a.x - b.x, ey = a.y - b.y;
-                if (ex * ex + ey * ey < exclude * exclude) continue;
-                double e = 0;
-                for (int k = 0; k < kFeatures; ++k) e += (a.f[k] - b.f[k]) * (a.f[k] - b.f[k]);
-                best = std::min(best, e);
-            }
-            if (!(best < std::numeric_limits<double>::infinity())) return false;
-            d = std::sqrt(best);
-            return true;
-        };
-        // the nearest distances per sample (through the hook), then summed in sample order
-        auto mean_nn = [&](const std::vector<Sample>& set, double exclude, double& mean) {
-            std::vector<double> dist(set.size(), 0.0);
-            std::vector<std::uint8_t> found(set.size(), 0);
-            CAMO_TRY(detail::parallel_chunks(hook, set.size(), detail::quality_grain,
-                                             [&](std::size_t, std::size_t i0, std::size_t i1) {
-                                                 for (std::size_t i = i0; i < i1; ++i)
-                                                     found[i] = nearest(set[i], exclude, dist[i]) ? 1 : 0;
-                                             }));
-            double sum = 0;
-            std::size_t n = 0;
-            for (std::size_t i = 0; i < set.size(); ++i)
-                if (found[i]) {
-                    sum += dist[i];
-                    ++n;
-                }
-            mean = n ? sum / static_cast<double>(n) : 0.0;
-            return Status();
-        };
-        CAMO_TRY(mean_nn(fig_s, 0.0, s.texture_distance));
-        CAMO_TRY(mean_nn(ring_s, rho_, s.texture_reference));
-        s.immersion =
-            (s.texture_reference + options.jnd) / (std::max(s.texture_distance, s.texture_reference) + options.jnd);
-
-        // --- outline: contrast across the outline vs between ring neighbours
-        {
-            double so = 0, sr = 0;
-            std::size_t no = 0, nr = 0;
-            auto pair = [&](std::size_t p, std::size_t q) {
-                const bool fp = (sets[p] & kF) != 0, fq = (sets[q] & kF) != 0;
-                if (fp == fq && !((sets[p] & kR) && (sets[q] & kR))) return;
-                const float* a = lab.data() + p * 3;
-                const float* b = lab.data() + q * 3;
-                const double d0 = double(a[0]) - b[0], d1 = double(a[1]) - b[1], d2 = double(a[2]) - b[2];
-                const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-                if (fp != fq) {
-                    so += e;
-                    ++no;
-                } else {
-                    sr += e;
-                    ++nr;
-                }
-            };
-            for (int y = 0; y < ch; ++y)
-                for (int x = 0; x < cw; ++x) {
-                    if (x + 1 < cw) pair(at(x, y), at(x + 1, y));
-                    if (y + 1 < ch) pair(at(x, y), at(x, y + 1));
-                }
-            s.outline_contrast = no ? so / static_cast<double>(no) : 0.0;
-            s.ring_contrast = nr ? sr / static_cast<double>(nr) : 0.0;
-            s.outline = (s.outline_contrast + options.jnd) / (s.ring_contrast + options.jnd);
-        }
-
-        // --- recognisability: correlation of smoothed L* inside the figure
-        {
-            const Rect bb = bb_;
-            const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
-            const std::vector<std::uint8_t>& m = box_mask_;
-            std::vector<double> lr(BN, 0.0);
-            for (int y = 0; y < bb.h; ++y)
-                for (int x = 0; x < bb.w; ++x) {
-                    const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
-                    if (m[i]) lr[i] = lab.at(bb.x + x - cx0, bb.y + y - cy0, 0);
-                }
-            std::vector<double> sr;
-            CAMO_TRY(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, options.sigma, hook, &smooth_weights_));
-            s.recognisability = detail::masked_pearson(sr, smooth_original_, m);
-        }
-        return s;
+        return detail::raise(score_impl(result_rgb, reference_rgb, reference_lab, use_ref));
     }
 
 private:
+    friend Expected<QualityScores> detail::score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
+                                                             const ConstImageView<std::uint8_t>& figure_mask,
+                                                             const ConstImageView<float>& original_L,
+                                                             const QualityOptions& options);
     static constexpr std::uint8_t kF = 1, kR = 2;  // bits of sets_
     static constexpr int kFeatures = 5;
     struct Sample {
@@ -10158,7 +10378,357 @@ private:
     std::vector<std::uint8_t> box_mask_;                    // bb_: 1 = in F
     std::vector<double> smooth_weights_;                    // bb_: G * (F), the smoothing's denominator
     std::vector<double> smooth_original_;                   // bb_: G * original L* restricted to F
+
+    /// Index of crop pixel (x, y).
+    std::size_t at(int x, int y) const {
+        return static_cast<std::size_t>(y) * static_cast<std::size_t>(crop_.w) + static_cast<std::size_t>(x);
+    }
+
+    // --- create() steps
+
+    /// The engine of create() (arguments checked by create): the checks that read the mask and
+    /// the original L*, then the steps below in order.
+    static Expected<QualityContext> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
+                                                const ConstImageView<float>& original_L, const QualityOptions& options) {
+        const int W = figure_mask.width(), H = figure_mask.height();
+        const std::size_t area = count_nonzero(figure_mask);
+        if (area == 0)
+            return detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to score");
+        if (area == figure_mask.pixel_count())
+            return detail::error(Errc::invalid_argument,
+                                 "figure_mask covers the whole image: there is no background around the "
+                                 "figure to compare it with");
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
+                    return detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y, ") = ",
+                                         detail::num(original_L.at(x, y)),
+                                         " is not allowed: must be finite inside figure_mask");
+        QualityContext q;
+        q.W_ = W;
+        q.H_ = H;
+        q.opt_ = options;
+        q.area_ = area;
+        q.ring_radius_ = detail::quality_ring_radius(area, options);
+        q.bb_ = mask_bbox(figure_mask);
+        q.crop_ = detail::quality_crop(q.bb_, area, W, H, options);
+        const ParallelFor& hook = options.parallel;
+        std::vector<std::uint8_t> inF;
+        CAMO_DETAIL_CHECK(q.mark_sets(figure_mask, hook, inF));
+        if (q.ring_pixels_ == 0)
+            return detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image");
+        q.sample_positions(kF, q.fig_pos_);
+        q.sample_positions(kR, q.ring_pos_);
+        CAMO_DETAIL_CHECK(q.reference_depth(inF, hook));
+        CAMO_DETAIL_CHECK(q.smooth_original(figure_mask, original_L, hook));
+        return q;
+    }
+
+    /// 1. The figure (inF, kF) and the ring (kR: outside F, within ring_radius_ of it) over the crop.
+    Status mark_sets(const ConstImageView<std::uint8_t>& figure_mask, const ParallelFor& hook,
+                     std::vector<std::uint8_t>& inF) {
+        const int cx0 = crop_.x, cy0 = crop_.y, cw = crop_.w, ch = crop_.h;
+        const std::size_t N = static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch);
+        inF.assign(N, 0);
+        for (int y = 0; y < ch; ++y)
+            for (int x = 0; x < cw; ++x) inF[at(x, y)] = figure_mask.at(cx0 + x, cy0 + y) != 0;
+        sets_.assign(N, 0);
+        std::vector<double> d2;
+        CAMO_DETAIL_CHECK(detail::distance_transform_sq(d2, inF, cw, ch, hook));
+        const double r2 = ring_radius_ * ring_radius_;
+        for (std::size_t i = 0; i < N; ++i) {
+            sets_[i] = inF[i] ? kF : 0;
+            if (!inF[i] && d2[i] <= r2) {
+                sets_[i] = kR;
+                ++ring_pixels_;
+            }
+        }
+        return Status();
+    }
+
+    /// 2. The sample boxes of a set: the tiles wholly in the set (the crop origin is a multiple
+    /// of the stride in image coordinates), or every pixel of the set when no tile is.
+    void sample_positions(std::uint8_t bit, std::vector<std::pair<int, int>>& out) const {
+        const int cw = crop_.w, ch = crop_.h;
+        const int half = opt_.window / 2, stride = detail::quality_stride(area_, opt_);
+        for (int y = half; y < ch; y += stride)
+            for (int x = half; x < cw; x += stride) {
+                if (x - half < 0 || y - half < 0 || x + half + 1 > cw || y + half + 1 > ch) continue;
+                bool full = true;
+                for (int v = y - half; v <= y + half && full; ++v)
+                    for (int u = x - half; u <= x + half; ++u)
+                        if (!(sets_[at(u, v)] & bit)) {
+                            full = false;
+                            break;
+                        }
+                if (full) out.push_back({x, y});
+            }
+        if (out.empty())
+            for (int y = 0; y < ch; ++y)
+                for (int x = 0; x < cw; ++x)
+                    if (sets_[at(x, y)] & bit) out.push_back({x, y});
+    }
+
+    /// 3. rho: mean depth of the figure samples (distance from their centre to the nearest
+    /// pixel outside F), so the ring is compared with itself at the distances the figure is
+    /// compared at.
+    Status reference_depth(const std::vector<std::uint8_t>& inF, const ParallelFor& hook) {
+        const int cw = crop_.w, ch = crop_.h;
+        const std::size_t N = static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch);
+        std::vector<std::uint8_t> outF(N);
+        for (std::size_t i = 0; i < N; ++i) outF[i] = !inF[i];
+        std::vector<double> d2;
+        CAMO_DETAIL_CHECK(detail::distance_transform_sq(d2, outF, cw, ch, hook));
+        for (const auto& p : fig_pos_) rho_ += std::sqrt(d2[at(p.first, p.second)]);
+        rho_ /= static_cast<double>(fig_pos_.size());
+        return Status();
+    }
+
+    /// 4. The original's smoothed L* over the figure's box (and the smoothing's weights).
+    Status smooth_original(const ConstImageView<std::uint8_t>& figure_mask, const ConstImageView<float>& original_L,
+                           const ParallelFor& hook) {
+        const Rect bb = bb_;
+        const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
+        std::vector<std::uint8_t> m(BN, 0);
+        std::vector<double> lo(BN, 0.0);
+        for (int y = 0; y < bb.h; ++y)
+            for (int x = 0; x < bb.w; ++x) {
+                const int gx = bb.x + x, gy = bb.y + y;
+                if (!figure_mask.at(gx, gy)) continue;
+                const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
+                m[i] = 1;
+                lo[i] = original_L.at(gx, gy);
+            }
+        CAMO_DETAIL_CHECK(detail::masked_gaussian_weights(smooth_weights_, m, bb.w, bb.h, opt_.sigma, hook));
+        CAMO_DETAIL_CHECK(
+            detail::masked_gaussian(smooth_original_, lo, m, bb.w, bb.h, opt_.sigma, hook, &smooth_weights_));
+        box_mask_ = std::move(m);
+        return Status();
+    }
+
+    // --- score() steps
+
+    /// The engine of score() (arguments checked by score): the crop's Lab, then the three scores.
+    Expected<QualityScores> score_impl(const ConstImageView<std::uint8_t>& result_rgb,
+                                       const ConstImageView<std::uint8_t>& reference_rgb,
+                                       const ConstImageView<float>& reference_lab, bool use_ref) const {
+        QualityScores s;
+        s.figure_pixels = area_;
+        s.ring_radius = ring_radius_;
+        s.ring_pixels = ring_pixels_;
+        s.reference_distance = rho_;
+        Image<float> lab;
+        CAMO_DETAIL_ASSIGN(lab, crop_lab(result_rgb, reference_rgb, reference_lab, use_ref));
+        CAMO_DETAIL_CHECK(score_immersion(lab, s));
+        score_outline(lab, s);
+        CAMO_DETAIL_CHECK(score_recognisability(lab, s));
+        return s;
+    }
+
+    /// 1. The result's Lab over the crop (with use_ref: the reference's Lab where the result's
+    /// colour equals the reference's).
+    Expected<Image<float>> crop_lab(const ConstImageView<std::uint8_t>& result_rgb,
+                                    const ConstImageView<std::uint8_t>& reference_rgb,
+                                    const ConstImageView<float>& reference_lab, bool use_ref) const {
+        const ParallelFor& hook = opt_.parallel;
+        const int cx0 = crop_.x, cy0 = crop_.y, cw = crop_.w, ch = crop_.h;
+        Image<float> lab;
+        if (!use_ref) {
+            CAMO_DETAIL_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), opt_.limits, hook));
+            return Expected<Image<float>>(std::move(lab));
+        }
+        const detail::LinearTable lut;
+        CAMO_DETAIL_ASSIGN(lab, Image<float>::create(cw, ch, 3, 0.0f, opt_.limits));
+        const int rc = result_rgb.channels(), fc = reference_rgb.channels();
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(
+            hook, static_cast<std::size_t>(ch), detail::color_grain_rows,
+            [&](std::size_t, std::size_t y0, std::size_t y1) {
+                for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                    const std::uint8_t* p = result_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(rc);
+                    const std::uint8_t* r = reference_rgb.row(cy0 + y) + std::size_t(cx0) * std::size_t(fc);
+                    const float* rl = reference_lab.row(cy0 + y) + std::size_t(cx0) * 3;
+                    float* d = lab.row(y);
+                    for (int x = 0; x < cw; ++x, p += rc, r += fc, rl += 3, d += 3) {
+                        if (p[0] == r[0] && p[1] == r[1] && p[2] == r[2]) {
+                            d[0] = rl[0];
+                            d[1] = rl[1];
+                            d[2] = rl[2];
+                        } else {
+                            detail::linear_rgb_to_lab(lut.v[p[0]], lut.v[p[1]], lut.v[p[2]], d);
+                        }
+                    }
+                }
+            }));
+        return Expected<Image<float>>(std::move(lab));
+    }
+
+    /// 2a. |grad L*| over the crop (central differences, clamped at the crop edge).
+    Status gradient_magnitude(const Image<float>& lab, std::vector<double>& grad) const {
+        const int cw = crop_.w, ch = crop_.h;
+        grad.assign(static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), 0.0);
+        return detail::parallel_chunks(opt_.parallel, static_cast<std::size_t>(ch), detail::quality_grain,
+                                       [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                           for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+                                               for (int x = 0; x < cw; ++x) {
+                                                   // clamp at the image border (the crop edge is an
+                                                   // image edge or beyond every box)
+                                                   const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
+                                                   const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
+                                                   const double gx =
+                                                       0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
+                                                   const double gy =
+                                                       0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
+                                                   grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
+                                               }
+                                       });
+    }
+
+    /// 2b. The features of the box centred on (x, y), clipped to the image, summed directly.
+    Sample box_sample(const Image<float>& lab, const std::vector<double>& grad, int x, int y) const {
+        const int half = opt_.window / 2, cw = crop_.w, ch = crop_.h;
+        const int x0 = std::max(0, x - half), x1 = std::min(cw, x + half + 1);
+        const int y0 = std::max(0, y - half), y1 = std::min(ch, y + half + 1);
+        double sum[5] = {0, 0, 0, 0, 0};
+        for (int v = y0; v < y1; ++v)
+            for (int u = x0; u < x1; ++u) {
+                const float* p = lab.px(u, v);
+                sum[0] += p[0];
+                sum[1] += double(p[0]) * double(p[0]);
+                sum[2] += p[1];
+                sum[3] += p[2];
+                sum[4] += grad[at(u, v)];
+            }
+        const double n = static_cast<double>((x1 - x0) * (y1 - y0));
+        Sample smp{x, y, {0, 0, 0, 0, 0}};
+        const double mL = sum[0] / n, var = std::max(0.0, sum[1] / n - mL * mL);
+        smp.f[0] = mL;
+        smp.f[1] = std::sqrt(var);
+        smp.f[2] = sum[2] / n;
+        smp.f[3] = sum[3] / n;
+        smp.f[4] = sum[4] / n;
+        return smp;
+    }
+
+    std::vector<Sample> box_samples(const Image<float>& lab, const std::vector<double>& grad,
+                                    const std::vector<std::pair<int, int>>& pos) const {
+        std::vector<Sample> out;
+        out.reserve(pos.size());
+        for (const auto& p : pos) out.push_back(box_sample(lab, grad, p.first, p.second));
+        return out;
+    }
+
+    /// 2c. The feature distance d from a to the nearest non-neighbouring ring sample at least
+    /// `exclude` pixels away; false if there is none.
+    bool nearest_ring(const std::vector<Sample>& ring_s, const Sample& a, double exclude, double& d) const {
+        double best = std::numeric_limits<double>::infinity();
+        for (const Sample& b : ring_s) {
+            if (std::abs(a.x - b.x) <= opt_.window && std::abs(a.y - b.y) <= opt_.window) continue;
+            const double ex = a.x - b.x, ey = a.y - b.y;
+            if (ex * ex + ey * ey < exclude * exclude) continue;
+            double e = 0;
+            for (int k = 0; k < kFeatures; ++k) e += (a.f[k] - b.f[k]) * (a.f[k] - b.f[k]);
+            best = std::min(best, e);
+        }
+        if (!(best < std::numeric_limits<double>::infinity())) return false;
+        d = std::sqrt(best);
+        return true;
+    }
+
+    /// 2d. The nearest distances per sample of `set` (through the hook), then their mean in
+    /// sample order (over the samples that have one).
+    Status mean_nearest(const std::vector<Sample>& ring_s, const std::vector<Sample>& set, double exclude,
+                        double& mean) const {
+        std::vector<double> dist(set.size(), 0.0);
+        std::vector<std::uint8_t> found(set.size(), 0);
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(opt_.parallel, set.size(), detail::quality_grain,
+                                                  [&](std::size_t, std::size_t i0, std::size_t i1) {
+                                                      for (std::size_t i = i0; i < i1; ++i)
+                                                          found[i] = nearest_ring(ring_s, set[i], exclude, dist[i]) ? 1 : 0;
+                                                  }));
+        double sum = 0;
+        std::size_t n = 0;
+        for (std::size_t i = 0; i < set.size(); ++i)
+            if (found[i]) {
+                sum += dist[i];
+                ++n;
+            }
+        mean = n ? sum / static_cast<double>(n) : 0.0;
+        return Status();
+    }
+
+    /// 2. immersion: box features over the crop, nearest-sample distances.
+    Status score_immersion(const Image<float>& lab, QualityScores& s) const {
+        std::vector<double> grad;
+        CAMO_DETAIL_CHECK(gradient_magnitude(lab, grad));
+        const std::vector<Sample> fig_s = box_samples(lab, grad, fig_pos_), ring_s = box_samples(lab, grad, ring_pos_);
+        s.figure_samples = fig_s.size();
+        s.ring_samples = ring_s.size();
+        CAMO_DETAIL_CHECK(mean_nearest(ring_s, fig_s, 0.0, s.texture_distance));
+        CAMO_DETAIL_CHECK(mean_nearest(ring_s, ring_s, rho_, s.texture_reference));
+        s.immersion =
+            (s.texture_reference + opt_.jnd) / (std::max(s.texture_distance, s.texture_reference) + opt_.jnd);
+        return Status();
+    }
+
+    /// 3. outline: contrast across the outline vs between ring neighbours.
+    void score_outline(const Image<float>& lab, QualityScores& s) const {
+        const int cw = crop_.w, ch = crop_.h;
+        const std::uint8_t* sets = sets_.data();
+        double so = 0, sr = 0;
+        std::size_t no = 0, nr = 0;
+        auto pair = [&](std::size_t p, std::size_t q) {
+            const bool fp = (sets[p] & kF) != 0, fq = (sets[q] & kF) != 0;
+            if (fp == fq && !((sets[p] & kR) && (sets[q] & kR))) return;
+            const float* a = lab.data() + p * 3;
+            const float* b = lab.data() + q * 3;
+            const double d0 = double(a[0]) - b[0], d1 = double(a[1]) - b[1], d2 = double(a[2]) - b[2];
+            const double e = std::sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+            if (fp != fq) {
+                so += e;
+                ++no;
+            } else {
+                sr += e;
+                ++nr;
+            }
+        };
+        for (int y = 0; y < ch; ++y)
+            for (int x = 0; x < cw; ++x) {
+                if (x + 1 < cw) pair(at(x, y), at(x + 1, y));
+                if (y + 1 < ch) pair(at(x, y), at(x, y + 1));
+            }
+        s.outline_contrast = no ? so / static_cast<double>(no) : 0.0;
+        s.ring_contrast = nr ? sr / static_cast<double>(nr) : 0.0;
+        s.outline = (s.outline_contrast + opt_.jnd) / (s.ring_contrast + opt_.jnd);
+    }
+
+    /// 4. recognisability: correlation of smoothed L* inside the figure.
+    Status score_recognisability(const Image<float>& lab, QualityScores& s) const {
+        const Rect bb = bb_;
+        const int cx0 = crop_.x, cy0 = crop_.y;
+        const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
+        const std::vector<std::uint8_t>& m = box_mask_;
+        std::vector<double> lr(BN, 0.0);
+        for (int y = 0; y < bb.h; ++y)
+            for (int x = 0; x < bb.w; ++x) {
+                const std::size_t i = static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x);
+                if (m[i]) lr[i] = lab.at(bb.x + x - cx0, bb.y + y - cy0, 0);
+            }
+        std::vector<double> sr;
+        CAMO_DETAIL_CHECK(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, opt_.sigma, opt_.parallel, &smooth_weights_));
+        s.recognisability = detail::masked_pearson(sr, smooth_original_, m);
+        return Status();
+    }
 };
+
+namespace detail {
+inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
+                                                 const ConstImageView<std::uint8_t>& figure_mask,
+                                                 const ConstImageView<float>& original_L, const QualityOptions& options) {
+    QualityContext ctx;
+    CAMO_DETAIL_ASSIGN(ctx, QualityContext::create_impl(figure_mask, original_L, options));
+    return ctx.score_impl(result_rgb, {}, {}, false);
+}
+}  // namespace detail
 
 /// Scores one hidden figure (definitions in the header comment).
 ///  result_rgb:  the composite, 3 or 4 channels (alpha ignored).
@@ -10176,15 +10746,16 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
     CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
     CAMO_TRY(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
                                 options.limits));
-    QualityContext ctx;
-    CAMO_TRY_ASSIGN(ctx, QualityContext::create(figure_mask, original_L, options));
-    return ctx.score(result_rgb);
+    // QualityContext::create()'s checks of the same views pass when these do
+    CAMO_TRY(check(options, "options"));
+    return detail::raise(detail::score_figure_impl(result_rgb, figure_mask, original_L, options));
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_QUALITY_HPP
-// #include "findability.hpp" (amalgamated)
+#endif  // CAMO_DETAIL_QUALITY_HPP
+// #include "detail/findability.hpp" (amalgamated)
 // camo - findability: does the figure's luminance layout stand out at its place?
 // SPDX-License-Identifier: MIT
 //
@@ -10219,11 +10790,11 @@ CAMO_NAMESPACE_END
 // pasted as is (the top), gives
 //     normalised  = (prominence - none) / (pasted - none)
 // about 0 for an erased figure, 1 for one as findable as the pasted figure (it may exceed 1).
-#ifndef CAMO_FINDABILITY_HPP
-#define CAMO_FINDABILITY_HPP
+#ifndef CAMO_DETAIL_FINDABILITY_HPP
+#define CAMO_DETAIL_FINDABILITY_HPP
 
-// #include "color.hpp" (amalgamated)
-// #include "image.hpp" (amalgamated)
+// #include "../color.hpp" (amalgamated)
+// #include "../image.hpp" (amalgamated)
 // #include "quality.hpp" (amalgamated)
 
 #include <algorithm>
@@ -10231,6 +10802,8 @@ CAMO_NAMESPACE_END
 #include <cstdint>
 #include <limits>
 #include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -10318,18 +10891,29 @@ inline void blur_grid(std::vector<double>& v, int w, int h, double sigma, const 
         }
 }
 
-inline Status check_findability_options(const FindabilityOptions& o) {
+inline Status check_findability_rules(const FindabilityOptions& o) {
     if (o.cells < 4 || o.cells > 256)
-        return error(Errc::invalid_argument, "findability.cells = ", o.cells, " is not allowed: must be in [4, 256]");
-    CAMO_DETAIL_CHECK(check_range("findability.blur", o.blur, 0.0, 16.0));
+        return error(Errc::invalid_argument, "cells = ", o.cells, " is not allowed: must be in [4, 256]");
+    CAMO_DETAIL_CHECK(check_range("blur", o.blur, 0.0, 16.0));
     if (!(o.exclusion > 0) || !(o.exclusion <= 1))
-        return error(Errc::invalid_argument, "findability.exclusion = ", num(o.exclusion),
-                     " is not allowed: must be in (0, 1]");
+        return error(Errc::invalid_argument, "exclusion = ", num(o.exclusion), " is not allowed: must be in (0, 1]");
     if (!(o.max_work >= 1e4) || !std::isfinite(o.max_work))
-        return error(Errc::invalid_argument, "findability.max_work = ", num(o.max_work),
+        return error(Errc::invalid_argument, "max_work = ", num(o.max_work),
                      " is not allowed: must be a finite number >= 10000");
     return Status();
 }
+
+}  // namespace detail
+
+/// Checks every rule of FindabilityOptions (returns the error, never raises), naming the fields
+/// "prefix.field"; the library's own calls use the prefix "findability" (Options::findability).
+inline Status check(const FindabilityOptions& o, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::check_findability_rules(o));
+}
+
+namespace detail {
+/// (the messages of the pipeline and of FindabilityContext::create: "findability.cells = ...")
+inline Status check_findability_options(const FindabilityOptions& o) { return check(o, "findability"); }
 
 }  // namespace detail
 
@@ -10917,8 +11501,11 @@ inline Expected<Findability> score_findability(const ConstImageView<float>& resu
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_FINDABILITY_HPP
+#endif  // CAMO_DETAIL_FINDABILITY_HPP
+
+#endif  // CAMO_SCORES_HPP
 // #include "baselines.hpp" (amalgamated)
 // camo - the baselines of the paper's Figure 3: alpha blending, Poisson cloning, texture transfer,
 // and Poisson cloning followed by texture transfer.
@@ -10961,8 +11548,8 @@ CAMO_NAMESPACE_END
 
 // #include "color.hpp" (amalgamated)
 // #include "image.hpp" (amalgamated)
-// #include "random.hpp" (amalgamated)
-// #include "sample.hpp" (amalgamated)
+// #include "detail/random.hpp" (amalgamated)
+// #include "detail/bilinear.hpp" (amalgamated)
 
 #include <algorithm>
 #include <cmath>
@@ -10970,6 +11557,8 @@ CAMO_NAMESPACE_END
 #include <limits>
 #include <string>
 #include <vector>
+
+// #include "detail/macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -11004,6 +11593,19 @@ struct PoissonOptions {
     Limits limits;               ///< the background's size is checked against these
 };
 
+/// Checks every rule of PoissonOptions (returns the error, never raises). The field is named
+/// "prefix.field" (just "field" for an empty prefix); poisson_clone() checks with "options".
+inline Status check(const PoissonOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    if (o.max_iterations < 1)
+        return detail::error(Errc::invalid_argument, p, "max_iterations = ", o.max_iterations,
+                             " is not allowed: must be at least 1");
+    if (!std::isfinite(o.tolerance) || !(o.tolerance > 0) || !(o.tolerance < 1))
+        return detail::error(Errc::invalid_argument, p, "tolerance = ", detail::num(o.tolerance),
+                             " is not allowed: must be a finite number in (0, 1)");
+    return Status();
+}
+
 struct TextureTransferOptions {
     int patch = 15;                      ///< block side, 3..64
     int overlap = 5;                     ///< overlap of neighbouring blocks, 0..patch/2
@@ -11013,6 +11615,25 @@ struct TextureTransferOptions {
     std::uint64_t seed = 1;
     Limits limits;                       ///< the background's size is checked against these
 };
+
+/// Checks every rule of TextureTransferOptions that does not depend on the images (returns the
+/// error, never raises; texture_transfer() also needs a background of at least patch x patch).
+/// The field is named "prefix.field" (just "field" for an empty prefix); texture_transfer()
+/// checks with "options".
+inline Status check(const TextureTransferOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    if (o.patch < 3 || o.patch > 64)
+        return detail::error(Errc::invalid_argument, p, "patch = ", o.patch, " is not allowed: must be in [3, 64]");
+    if (o.overlap < 0 || o.overlap > o.patch / 2)
+        return detail::error(Errc::invalid_argument, p, "overlap = ", o.overlap,
+                             " is not allowed: must be in [0, patch/2] = [0, ", o.patch / 2, "]");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "correspondence_weight").c_str(), o.correspondence_weight, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "tolerance").c_str(), o.tolerance, 0.0, 10.0));
+    if (o.max_candidates < 1)
+        return detail::error(Errc::invalid_argument, p, "max_candidates = ", o.max_candidates,
+                             " is not allowed: must be at least 1");
+    return Status();
+}
 
 namespace detail {
 
@@ -11251,15 +11872,21 @@ inline float boundary_cut(const std::vector<float>& cost, int len, int band, std
 
 }  // namespace detail
 
-/// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask. The background's
-/// size is checked against `lim`.
-inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8_t>& background,
-                                                 const ConstImageView<std::uint8_t>& figure,
-                                                 const ConstImageView<std::uint8_t>& mask, double alpha = 0.5,
-                                                 const Limits& lim = Limits()) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, lim));
-    CAMO_TRY(detail::check_range("alpha", alpha, 0.0, 1.0));
-    Image<std::uint8_t> out = detail::rgb_copy(background);
+namespace detail {
+
+/// The argument checks of alpha_blend() (returned, never raised).
+inline Status check_alpha_blend_args(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+                                     const ConstImageView<std::uint8_t>& mask, double alpha, const Limits& lim) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, lim));
+    CAMO_DETAIL_CHECK(check_range("alpha", alpha, 0.0, 1.0));
+    return Status();
+}
+
+/// The engine of alpha_blend() (arguments checked by check_alpha_blend_args).
+inline Expected<Image<std::uint8_t>> alpha_blend_impl(const ConstImageView<std::uint8_t>& background,
+                                                      const ConstImageView<std::uint8_t>& figure,
+                                                      const ConstImageView<std::uint8_t>& mask, double alpha) {
+    Image<std::uint8_t> out = rgb_copy(background);
     const float a = static_cast<float>(alpha);
     for (int y = 0; y < background.height(); ++y)
         for (int x = 0; x < background.width(); ++x) {
@@ -11271,22 +11898,23 @@ inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8
     return out;
 }
 
-/// Seamless cloning (Perez et al. 2003); see the header comment for the equations.
-inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uint8_t>& background,
-                                                   const ConstImageView<std::uint8_t>& figure,
-                                                   const ConstImageView<std::uint8_t>& mask,
-                                                   const PoissonOptions& options = {}) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, options.limits));
-    CAMO_TRY(detail::check_not_full(mask));
-    if (options.max_iterations < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.max_iterations = ", options.max_iterations,
-                                           " is not allowed: must be at least 1"));
-    if (!std::isfinite(options.tolerance) || !(options.tolerance > 0) || !(options.tolerance < 1))
-        return detail::raise(detail::error(Errc::invalid_argument, "options.tolerance = ", detail::num(options.tolerance),
-                                           " is not allowed: must be a finite number in (0, 1)"));
+/// The argument checks of poisson_clone() (returned, never raised).
+inline Status check_poisson_clone_args(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+                                       const ConstImageView<std::uint8_t>& mask, const PoissonOptions& options) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, options.limits));
+    CAMO_DETAIL_CHECK(check_not_full(mask));
+    CAMO_DETAIL_CHECK(check(options, "options"));
+    return Status();
+}
+
+/// The engine of poisson_clone() (arguments checked by check_poisson_clone_args).
+inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std::uint8_t>& background,
+                                                        const ConstImageView<std::uint8_t>& figure,
+                                                        const ConstImageView<std::uint8_t>& mask,
+                                                        const PoissonOptions& options) {
     const int W = background.width(), H = background.height();
-    const detail::PoissonSystem sys = detail::poisson_system(mask);
-    Image<std::uint8_t> out = detail::rgb_copy(background);
+    const PoissonSystem sys = poisson_system(mask);
+    Image<std::uint8_t> out = rgb_copy(background);
     const std::size_t N = background.pixel_count();
     std::vector<double> guide(N), bnd(N), x;
     for (int c = 0; c < 3; ++c) {
@@ -11296,13 +11924,368 @@ inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uin
                 guide[i] = figure.at(xx, y, c);
                 bnd[i] = background.at(xx, y, c);
             }
-        (void)detail::poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
+        (void)poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
         for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
             const int p = sys.pixel[k];
             out.at(p % W, p / W, c) = to_u8(static_cast<float>(x[k]));
         }
     }
     return out;
+}
+
+/// The argument checks of texture_transfer() (returned, never raised): the images, the options
+/// and a background of at least patch x patch.
+inline Status check_texture_transfer_args(const ConstImageView<std::uint8_t>& background,
+                                          const ConstImageView<std::uint8_t>& figure,
+                                          const ConstImageView<std::uint8_t>& mask, const TextureTransferOptions& o) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, o.limits));
+    CAMO_DETAIL_CHECK(check_not_full(mask));
+    CAMO_DETAIL_CHECK(check(o, "options"));
+    const int W = background.width(), H = background.height(), P = o.patch;
+    if (P > W || P > H)
+        return error(Errc::invalid_argument, "options.patch = ", P, " is not allowed: the ", W, "x", H,
+                     " background has no window of that size");
+    return Status();
+}
+
+/// The state of one texture_transfer() run (image quilting; see the header comment), its steps
+/// in the order run() calls them. Arguments checked by check_texture_transfer_args.
+struct TextureTransferEngine {
+    const ConstImageView<std::uint8_t>& background;
+    const ConstImageView<std::uint8_t>& figure;
+    const ConstImageView<std::uint8_t>& mask;
+    const TextureTransferOptions& o;
+    const int W, H, P;
+    const std::size_t UW;
+    std::vector<std::int32_t> mi;    // mask integral image, (W + 1) x (H + 1)
+    std::vector<std::int32_t> cand;  // top-left corners y*W+x of the candidate source windows
+    Image<float> bglab;              // background Lab
+    std::vector<float> bgL;          // background L*
+    Rect bb;                         // the figure's box
+    std::size_t BW = 0, BN = 0;
+    std::vector<float> tgt, canvas;  // over bb: target L*, canvas Lab
+    std::vector<std::uint8_t> filled;
+    std::vector<std::int32_t> prov;
+    // per block
+    std::vector<int> fdx, fdy;        // filled pixels of the block (offsets)
+    std::vector<float> fval;          // their canvas Lab
+    std::vector<std::pair<float, std::int32_t>> near;
+    std::vector<float> err, cost, cum;
+    std::vector<int> vseam, hseam;
+
+    TextureTransferEngine(const ConstImageView<std::uint8_t>& background_, const ConstImageView<std::uint8_t>& figure_,
+                          const ConstImageView<std::uint8_t>& mask_, const TextureTransferOptions& o_)
+        : background(background_), figure(figure_), mask(mask_), o(o_), W(background_.width()),
+          H(background_.height()), P(o_.patch), UW(static_cast<std::size_t>(background_.width())) {}
+
+    std::int32_t& mref(int x, int y) { return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)]; }
+    std::int32_t mask_sum(int x, int y, int w, int h) {
+        return mref(x + w, y + h) - mref(x, y + h) - mref(x + w, y) + mref(x, y);
+    }
+
+    Expected<Image<std::uint8_t>> run(Image<std::int32_t>* provenance) {
+        build_mask_integral();
+        CAMO_DETAIL_CHECK(choose_candidates());
+        CAMO_DETAIL_CHECK(build_planes());
+        CAMO_DETAIL_CHECK(fill_blocks());
+        return compose(provenance);
+    }
+
+    /// 1. Mask integral image: source windows must not touch the mask.
+    void build_mask_integral() {
+        mi.assign((UW + 1) * (static_cast<std::size_t>(H) + 1), 0);
+        for (int y = 0; y < H; ++y) {
+            std::int32_t row = 0;
+            for (int x = 0; x < W; ++x) {
+                row += mask.at(x, y) ? 1 : 0;
+                mref(x + 1, y + 1) = mref(x + 1, y) + row;
+            }
+        }
+    }
+
+    /// 2. The candidate windows: those outside the mask whose corner lies on the smallest
+    /// stride grid that leaves at most max_candidates of them.
+    Status choose_candidates() {
+        std::vector<std::int32_t> valid;  // top-left corners y*W+x of windows outside the mask
+        for (int y = 0; y + P <= H; ++y)
+            for (int x = 0; x + P <= W; ++x)
+                if (mask_sum(x, y, P, P) == 0) valid.push_back(y * W + x);
+        if (valid.empty())
+            return error(Errc::empty_input, "no ", P, "x", P,
+                         " window of the background lies outside the mask: there is no texture to "
+                         "transfer (use a smaller options.patch or a smaller figure)");
+        for (int stride = 1;; ++stride) {
+            cand.clear();
+            for (const std::int32_t v : valid)
+                if ((v % W) % stride == 0 && (v / W) % stride == 0) cand.push_back(v);
+            if (cand.size() <= static_cast<std::size_t>(o.max_candidates) || cand.size() <= 1) break;
+        }
+        if (cand.empty()) cand.push_back(valid.front());
+        return Status();
+    }
+
+    /// 3. Planes: background Lab, background L*, target L* over the figure's box.
+    Status build_planes() {
+        CAMO_DETAIL_ASSIGN(bglab, to_lab(background, o.limits));
+        bgL.resize(background.pixel_count());
+        for (std::size_t i = 0; i < bgL.size(); ++i) bgL[i] = bglab.data()[3 * i];
+        bb = mask_bbox(mask);
+        BW = static_cast<std::size_t>(bb.w);
+        BN = BW * static_cast<std::size_t>(bb.h);
+        Image<float> figL;
+        CAMO_DETAIL_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits));
+        tgt.assign(BN, 0.0f);
+        canvas.assign(3 * BN, 0.0f);
+        filled.assign(BN, 0);
+        prov.assign(BN, -1);
+        for (int y = 0; y < bb.h; ++y)
+            for (int x = 0; x < bb.w; ++x) {
+                const int gx = bb.x + x, gy = bb.y + y;
+                tgt[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)] =
+                    mask.at(gx, gy) ? figL.at(x, y) : bgL[static_cast<std::size_t>(gy) * UW + static_cast<std::size_t>(gx)];
+            }
+        return Status();
+    }
+
+    /// 4. The blocks in raster order, patch - overlap apart (blocks without a mask pixel are
+    /// skipped): each one's source window chosen, cut along the overlaps and pasted.
+    Status fill_blocks() {
+        Rng rng(o.seed);
+        const int step = P - o.overlap;
+        for (int ty = bb.y; ty < bb.bottom(); ty += step)
+            for (int tx = bb.x; tx < bb.right(); tx += step) {
+                const int pw = std::min(P, bb.right() - tx), ph = std::min(P, bb.bottom() - ty);
+                if (mask_sum(tx, ty, pw, ph) == 0) continue;
+                const int ox = tx - bb.x, oy = ty - bb.y;  // block origin in the box
+                gather_filled(ox, oy, pw, ph);
+                std::int32_t chosen = 0;
+                CAMO_DETAIL_CHECK(choose_source(ox, oy, pw, ph, rng, chosen));
+                const int sx = chosen % W, sy = chosen / W;
+                const std::size_t nf = fdx.size();
+                const bool left = tx > bb.x && o.overlap > 0 && nf > 0;
+                const bool top = ty > bb.y && o.overlap > 0 && nf > 0;
+                boundary_cuts(pw, ph, sx, sy, left, top);
+                paste(ox, oy, pw, ph, sx, sy, left, top);
+            }
+        return Status();
+    }
+
+    /// 4a. The already-filled pixels of the block at (ox, oy) in the box and their canvas Lab.
+    void gather_filled(int ox, int oy, int pw, int ph) {
+        fdx.clear();
+        fdy.clear();
+        fval.clear();
+        for (int dy = 0; dy < ph; ++dy)
+            for (int dx = 0; dx < pw; ++dx) {
+                const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
+                if (!filled[i]) continue;
+                fdx.push_back(dx);
+                fdy.push_back(dy);
+                fval.insert(fval.end(), canvas.begin() + static_cast<std::ptrdiff_t>(3 * i),
+                            canvas.begin() + static_cast<std::ptrdiff_t>(3 * i + 3));
+            }
+    }
+
+    /// 4b. The error of every candidate (stopping early above (1 + tolerance) times the best so
+    /// far), then one drawn uniformly among those within (1 + tolerance) of the best.
+    Status choose_source(int ox, int oy, int pw, int ph, Rng& rng, std::int32_t& chosen) {
+        const float wcorr = static_cast<float>(o.correspondence_weight);
+        const float tol = static_cast<float>(1.0 + o.tolerance);
+        const std::size_t nf = fdx.size();
+        const float wc = (nf ? wcorr : 1.0f) / static_cast<float>(pw * ph);
+        const float wo = nf ? (1.0f - wcorr) / static_cast<float>(nf) : 0.0f;
+        float best = std::numeric_limits<float>::infinity();
+        near.clear();
+        for (const std::int32_t c : cand) {
+            const int sx = c % W, sy = c / W;
+            const float thr = tol * best;
+            float e = 0;
+            bool out = false;
+            for (int dy = 0; dy < ph && !out; ++dy) {
+                const float* s = bgL.data() + static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx);
+                const float* t = tgt.data() + static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox);
+                float r = 0;
+                for (int dx = 0; dx < pw; ++dx) {
+                    const float d = s[dx] - t[dx];
+                    r += d * d;
+                }
+                e += wc * r;
+                out = e > thr;
+            }
+            for (std::size_t k = 0; k < nf && !out; k += 16) {
+                float r = 0;
+                const std::size_t kend = std::min(nf, k + 16);
+                for (std::size_t m = k; m < kend; ++m) {
+                    const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW +
+                                                         static_cast<std::size_t>(sx + fdx[m]));
+                    const float* v = fval.data() + 3 * m;
+                    const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
+                    r += d0 * d0 + d1 * d1 + d2 * d2;
+                }
+                e += wo * r;
+                out = e > thr;
+            }
+            if (out) continue;
+            near.emplace_back(e, c);
+            best = std::min(best, e);
+        }
+        std::size_t keep = 0;
+        for (const auto& q : near)
+            if (q.first <= tol * best) near[keep++] = q;
+        if (keep == 0) return error(Errc::internal, "texture_transfer: no candidate kept for a block");
+        chosen = near[static_cast<std::size_t>(rng.below(keep))].second;
+        return Status();
+    }
+
+    /// 4c. Minimum-error boundary cuts through the overlaps (squared Lab error; unfilled = 0):
+    /// vseam in the left one, hseam in the top one.
+    void boundary_cuts(int pw, int ph, int sx, int sy, bool left, bool top) {
+        const std::size_t nf = fdx.size();
+        const std::size_t upw = static_cast<std::size_t>(pw), uph = static_cast<std::size_t>(ph);
+        err.assign(upw * uph, 0.0f);
+        for (std::size_t m = 0; m < nf; ++m) {
+            const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW + static_cast<std::size_t>(sx + fdx[m]));
+            const float* v = fval.data() + 3 * m;
+            const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
+            err[static_cast<std::size_t>(fdy[m]) * upw + static_cast<std::size_t>(fdx[m])] = d0 * d0 + d1 * d1 + d2 * d2;
+        }
+        if (left) {
+            const int band = std::min(o.overlap, pw);
+            cost.resize(uph * static_cast<std::size_t>(band));
+            for (int i = 0; i < ph; ++i)
+                for (int j = 0; j < band; ++j)
+                    cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(i) * upw + static_cast<std::size_t>(j)];
+            boundary_cut(cost, ph, band, cum, vseam);
+        }
+        if (top) {
+            const int band = std::min(o.overlap, ph);
+            cost.resize(upw * static_cast<std::size_t>(band));
+            for (int i = 0; i < pw; ++i)
+                for (int j = 0; j < band; ++j)
+                    cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(j) * upw + static_cast<std::size_t>(i)];
+            boundary_cut(cost, pw, band, cum, hseam);
+        }
+    }
+
+    /// 4d. Copies the source window (sx, sy) onto the block's unfilled pixels and onto its
+    /// filled ones beyond the cuts.
+    void paste(int ox, int oy, int pw, int ph, int sx, int sy, bool left, bool top) {
+        for (int dy = 0; dy < ph; ++dy)
+            for (int dx = 0; dx < pw; ++dx) {
+                const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
+                const bool take = !filled[i] || ((!left || dx >= vseam[static_cast<std::size_t>(dy)]) &&
+                                                 (!top || dy >= hseam[static_cast<std::size_t>(dx)]));
+                if (!take) continue;
+                const std::size_t src = static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx + dx);
+                for (int k = 0; k < 3; ++k) canvas[3 * i + static_cast<std::size_t>(k)] = bglab.data()[3 * src + static_cast<std::size_t>(k)];
+                prov[i] = static_cast<std::int32_t>(src);
+                filled[i] = 1;
+            }
+    }
+
+    /// 5. The composite: the background with every mask pixel copied from its source pixel;
+    /// the provenance image if asked for.
+    Expected<Image<std::uint8_t>> compose(Image<std::int32_t>* provenance) {
+        Image<std::uint8_t> out = rgb_copy(background);
+        Image<std::int32_t> pv;
+        if (provenance) {
+            CAMO_DETAIL_ASSIGN(pv, Image<std::int32_t>::create(W, H, 1, -1, o.limits));
+        }
+        for (int y = 0; y < bb.h; ++y)
+            for (int x = 0; x < bb.w; ++x) {
+                const int gx = bb.x + x, gy = bb.y + y;
+                if (!mask.at(gx, gy)) continue;
+                const std::int32_t src = prov[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)];
+                if (src < 0)
+                    return error(Errc::internal, "texture_transfer: mask pixel (", gx, ", ", gy, ") left unfilled");
+                for (int c = 0; c < 3; ++c) out.at(gx, gy, c) = background.at(src % W, src / W, c);
+                if (provenance) pv.at(gx, gy) = src;
+            }
+        if (provenance) *provenance = std::move(pv);
+        return out;
+    }
+};
+
+/// The engine of texture_transfer() (arguments checked by check_texture_transfer_args).
+inline Expected<Image<std::uint8_t>> texture_transfer_impl(const ConstImageView<std::uint8_t>& background,
+                                                           const ConstImageView<std::uint8_t>& figure,
+                                                           const ConstImageView<std::uint8_t>& mask,
+                                                           const TextureTransferOptions& options,
+                                                           Image<std::int32_t>* provenance) {
+    TextureTransferEngine e(background, figure, mask, options);
+    return e.run(provenance);
+}
+
+/// The argument checks of poisson_texture(): poisson_clone()'s, then texture_transfer()'s
+/// (the cloned composite passes the figure's checks whenever the figure does).
+inline Status check_poisson_texture_args(const ConstImageView<std::uint8_t>& background,
+                                         const ConstImageView<std::uint8_t>& figure,
+                                         const ConstImageView<std::uint8_t>& mask, const PoissonOptions& poisson,
+                                         const TextureTransferOptions& transfer) {
+    CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, poisson));
+    CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, transfer));
+    return Status();
+}
+
+/// The engine of poisson_texture() (arguments checked by check_poisson_texture_args).
+inline Expected<Image<std::uint8_t>> poisson_texture_impl(const ConstImageView<std::uint8_t>& background,
+                                                          const ConstImageView<std::uint8_t>& figure,
+                                                          const ConstImageView<std::uint8_t>& mask,
+                                                          const PoissonOptions& poisson,
+                                                          const TextureTransferOptions& transfer,
+                                                          Image<std::int32_t>* provenance) {
+    Image<std::uint8_t> cloned;
+    CAMO_DETAIL_ASSIGN(cloned, poisson_clone_impl(background, figure, mask, poisson));
+    return texture_transfer_impl(background, cloned.cview(), mask, transfer, provenance);
+}
+
+/// The engine of run_baseline(): the chosen baseline's argument checks, then its engine.
+inline Expected<Image<std::uint8_t>> run_baseline_impl(Baseline which, const ConstImageView<std::uint8_t>& background,
+                                                       const ConstImageView<std::uint8_t>& figure,
+                                                       const ConstImageView<std::uint8_t>& mask, std::uint64_t seed,
+                                                       const Limits& lim) {
+    TextureTransferOptions t;
+    t.seed = seed;
+    t.limits = lim;
+    PoissonOptions p;
+    p.limits = lim;
+    switch (which) {
+        case Baseline::alpha:
+            CAMO_DETAIL_CHECK(check_alpha_blend_args(background, figure, mask, 0.5, lim));
+            return alpha_blend_impl(background, figure, mask, 0.5);
+        case Baseline::poisson:
+            CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, p));
+            return poisson_clone_impl(background, figure, mask, p);
+        case Baseline::texture_transfer:
+            CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, t));
+            return texture_transfer_impl(background, figure, mask, t, nullptr);
+        case Baseline::poisson_texture:
+            CAMO_DETAIL_CHECK(check_poisson_texture_args(background, figure, mask, p, t));
+            return poisson_texture_impl(background, figure, mask, p, t, nullptr);
+    }
+    return error(Errc::invalid_argument, "baseline = ", static_cast<int>(which),
+                 " is not allowed: must be a camo::Baseline value");
+}
+
+}  // namespace detail
+
+/// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask. The background's
+/// size is checked against `lim`.
+inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8_t>& background,
+                                                 const ConstImageView<std::uint8_t>& figure,
+                                                 const ConstImageView<std::uint8_t>& mask, double alpha = 0.5,
+                                                 const Limits& lim = Limits()) {
+    CAMO_TRY(detail::check_alpha_blend_args(background, figure, mask, alpha, lim));
+    return detail::raise(detail::alpha_blend_impl(background, figure, mask, alpha));
+}
+
+/// Seamless cloning (Perez et al. 2003); see the header comment for the equations.
+inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uint8_t>& background,
+                                                   const ConstImageView<std::uint8_t>& figure,
+                                                   const ConstImageView<std::uint8_t>& mask,
+                                                   const PoissonOptions& options = {}) {
+    CAMO_TRY(detail::check_poisson_clone_args(background, figure, mask, options));
+    return detail::raise(detail::poisson_clone_impl(background, figure, mask, options));
 }
 
 /// Image quilting texture transfer (Efros and Freeman 2001); see the header comment. If
@@ -11313,204 +12296,8 @@ inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::
                                                       const ConstImageView<std::uint8_t>& mask,
                                                       const TextureTransferOptions& options = {},
                                                       Image<std::int32_t>* provenance = nullptr) {
-    CAMO_TRY(detail::check_baseline_inputs(background, figure, mask, options.limits));
-    CAMO_TRY(detail::check_not_full(mask));
-    const TextureTransferOptions& o = options;
-    if (o.patch < 3 || o.patch > 64)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.patch = ", o.patch,
-                                           " is not allowed: must be in [3, 64]"));
-    if (o.overlap < 0 || o.overlap > o.patch / 2)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.overlap = ", o.overlap,
-                                           " is not allowed: must be in [0, patch/2] = [0, ", o.patch / 2, "]"));
-    CAMO_TRY(detail::check_range("options.correspondence_weight", o.correspondence_weight, 0.0, 1.0));
-    CAMO_TRY(detail::check_range("options.tolerance", o.tolerance, 0.0, 10.0));
-    if (o.max_candidates < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.max_candidates = ", o.max_candidates,
-                                           " is not allowed: must be at least 1"));
-    const int W = background.width(), H = background.height(), P = o.patch;
-    if (P > W || P > H)
-        return detail::raise(detail::error(Errc::invalid_argument, "options.patch = ", P, " is not allowed: the ", W, "x",
-                                           H, " background has no window of that size"));
-    const std::size_t UW = static_cast<std::size_t>(W);
-
-    // Mask integral image: source windows must not touch the mask.
-    std::vector<std::int32_t> mi((UW + 1) * (static_cast<std::size_t>(H) + 1), 0);
-    auto mref = [&](int x, int y) -> std::int32_t& { return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)]; };
-    for (int y = 0; y < H; ++y) {
-        std::int32_t row = 0;
-        for (int x = 0; x < W; ++x) {
-            row += mask.at(x, y) ? 1 : 0;
-            mref(x + 1, y + 1) = mref(x + 1, y) + row;
-        }
-    }
-    auto mask_sum = [&](int x, int y, int w, int h) {
-        return mref(x + w, y + h) - mref(x, y + h) - mref(x + w, y) + mref(x, y);
-    };
-    std::vector<std::int32_t> valid;  // top-left corners y*W+x of windows outside the mask
-    for (int y = 0; y + P <= H; ++y)
-        for (int x = 0; x + P <= W; ++x)
-            if (mask_sum(x, y, P, P) == 0) valid.push_back(y * W + x);
-    if (valid.empty())
-        return detail::raise(detail::error(Errc::empty_input, "no ", P, "x", P,
-                                           " window of the background lies outside the mask: there is no texture to "
-                                           "transfer (use a smaller options.patch or a smaller figure)"));
-    std::vector<std::int32_t> cand;
-    for (int stride = 1;; ++stride) {
-        cand.clear();
-        for (const std::int32_t v : valid)
-            if ((v % W) % stride == 0 && (v / W) % stride == 0) cand.push_back(v);
-        if (cand.size() <= static_cast<std::size_t>(o.max_candidates) || cand.size() <= 1) break;
-    }
-    if (cand.empty()) cand.push_back(valid.front());
-
-    // Planes: background Lab, background L*, target L* over the figure's box.
-    Image<float> bglab;
-    CAMO_TRY_ASSIGN(bglab, to_lab(background, o.limits));
-    std::vector<float> bgL(background.pixel_count());
-    for (std::size_t i = 0; i < bgL.size(); ++i) bgL[i] = bglab.data()[3 * i];
-    const Rect bb = mask_bbox(mask);
-    const std::size_t BW = static_cast<std::size_t>(bb.w), BN = BW * static_cast<std::size_t>(bb.h);
-    Image<float> figL;
-    CAMO_TRY_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits));
-    std::vector<float> tgt(BN), canvas(3 * BN, 0.0f);
-    std::vector<std::uint8_t> filled(BN, 0);
-    std::vector<std::int32_t> prov(BN, -1);
-    for (int y = 0; y < bb.h; ++y)
-        for (int x = 0; x < bb.w; ++x) {
-            const int gx = bb.x + x, gy = bb.y + y;
-            tgt[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)] =
-                mask.at(gx, gy) ? figL.at(x, y) : bgL[static_cast<std::size_t>(gy) * UW + static_cast<std::size_t>(gx)];
-        }
-
-    Rng rng(o.seed);
-    const int step = P - o.overlap;
-    const float wcorr = static_cast<float>(o.correspondence_weight);
-    const float tol = static_cast<float>(1.0 + o.tolerance);
-    std::vector<int> fdx, fdy;        // filled pixels of the block (offsets)
-    std::vector<float> fval;          // their canvas Lab
-    std::vector<std::pair<float, std::int32_t>> near;
-    std::vector<float> err, cost, cum;
-    std::vector<int> vseam, hseam;
-    for (int ty = bb.y; ty < bb.bottom(); ty += step)
-        for (int tx = bb.x; tx < bb.right(); tx += step) {
-            const int pw = std::min(P, bb.right() - tx), ph = std::min(P, bb.bottom() - ty);
-            if (mask_sum(tx, ty, pw, ph) == 0) continue;
-            const int ox = tx - bb.x, oy = ty - bb.y;  // block origin in the box
-            fdx.clear();
-            fdy.clear();
-            fval.clear();
-            for (int dy = 0; dy < ph; ++dy)
-                for (int dx = 0; dx < pw; ++dx) {
-                    const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
-                    if (!filled[i]) continue;
-                    fdx.push_back(dx);
-                    fdy.push_back(dy);
-                    fval.insert(fval.end(), canvas.begin() + static_cast<std::ptrdiff_t>(3 * i),
-                                canvas.begin() + static_cast<std::ptrdiff_t>(3 * i + 3));
-                }
-            const std::size_t nf = fdx.size();
-            const float wc = (nf ? wcorr : 1.0f) / static_cast<float>(pw * ph);
-            const float wo = nf ? (1.0f - wcorr) / static_cast<float>(nf) : 0.0f;
-            float best = std::numeric_limits<float>::infinity();
-            near.clear();
-            for (const std::int32_t c : cand) {
-                const int sx = c % W, sy = c / W;
-                const float thr = tol * best;
-                float e = 0;
-                bool out = false;
-                for (int dy = 0; dy < ph && !out; ++dy) {
-                    const float* s = bgL.data() + static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx);
-                    const float* t = tgt.data() + static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox);
-                    float r = 0;
-                    for (int dx = 0; dx < pw; ++dx) {
-                        const float d = s[dx] - t[dx];
-                        r += d * d;
-                    }
-                    e += wc * r;
-                    out = e > thr;
-                }
-                for (std::size_t k = 0; k < nf && !out; k += 16) {
-                    float r = 0;
-                    const std::size_t kend = std::min(nf, k + 16);
-                    for (std::size_t m = k; m < kend; ++m) {
-                        const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW +
-                                                             static_cast<std::size_t>(sx + fdx[m]));
-                        const float* v = fval.data() + 3 * m;
-                        const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
-                        r += d0 * d0 + d1 * d1 + d2 * d2;
-                    }
-                    e += wo * r;
-                    out = e > thr;
-                }
-                if (out) continue;
-                near.emplace_back(e, c);
-                best = std::min(best, e);
-            }
-            std::size_t keep = 0;
-            for (const auto& q : near)
-                if (q.first <= tol * best) near[keep++] = q;
-            if (keep == 0)
-                return detail::raise(detail::error(Errc::internal, "texture_transfer: no candidate kept for a block"));
-            const std::int32_t chosen = near[static_cast<std::size_t>(rng.below(keep))].second;
-            const int sx = chosen % W, sy = chosen / W;
-
-            // Minimum-error boundary cuts through the overlaps (squared Lab error; unfilled = 0).
-            const std::size_t upw = static_cast<std::size_t>(pw), uph = static_cast<std::size_t>(ph);
-            err.assign(upw * uph, 0.0f);
-            for (std::size_t m = 0; m < nf; ++m) {
-                const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW + static_cast<std::size_t>(sx + fdx[m]));
-                const float* v = fval.data() + 3 * m;
-                const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
-                err[static_cast<std::size_t>(fdy[m]) * upw + static_cast<std::size_t>(fdx[m])] = d0 * d0 + d1 * d1 + d2 * d2;
-            }
-            const bool left = tx > bb.x && o.overlap > 0 && nf > 0;
-            const bool top = ty > bb.y && o.overlap > 0 && nf > 0;
-            if (left) {
-                const int band = std::min(o.overlap, pw);
-                cost.resize(uph * static_cast<std::size_t>(band));
-                for (int i = 0; i < ph; ++i)
-                    for (int j = 0; j < band; ++j)
-                        cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(i) * upw + static_cast<std::size_t>(j)];
-                detail::boundary_cut(cost, ph, band, cum, vseam);
-            }
-            if (top) {
-                const int band = std::min(o.overlap, ph);
-                cost.resize(upw * static_cast<std::size_t>(band));
-                for (int i = 0; i < pw; ++i)
-                    for (int j = 0; j < band; ++j)
-                        cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(j) * upw + static_cast<std::size_t>(i)];
-                detail::boundary_cut(cost, pw, band, cum, hseam);
-            }
-            for (int dy = 0; dy < ph; ++dy)
-                for (int dx = 0; dx < pw; ++dx) {
-                    const std::size_t i = static_cast<std::size_t>(oy + dy) * BW + static_cast<std::size_t>(ox + dx);
-                    const bool take = !filled[i] || ((!left || dx >= vseam[static_cast<std::size_t>(dy)]) &&
-                                                     (!top || dy >= hseam[static_cast<std::size_t>(dx)]));
-                    if (!take) continue;
-                    const std::size_t src = static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx + dx);
-                    for (int k = 0; k < 3; ++k) canvas[3 * i + static_cast<std::size_t>(k)] = bglab.data()[3 * src + static_cast<std::size_t>(k)];
-                    prov[i] = static_cast<std::int32_t>(src);
-                    filled[i] = 1;
-                }
-        }
-
-    Image<std::uint8_t> out = detail::rgb_copy(background);
-    Image<std::int32_t> pv;
-    if (provenance) {
-        CAMO_TRY_ASSIGN(pv, Image<std::int32_t>::create(W, H, 1, -1, o.limits));
-    }
-    for (int y = 0; y < bb.h; ++y)
-        for (int x = 0; x < bb.w; ++x) {
-            const int gx = bb.x + x, gy = bb.y + y;
-            if (!mask.at(gx, gy)) continue;
-            const std::int32_t src = prov[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)];
-            if (src < 0)
-                return detail::raise(detail::error(Errc::internal, "texture_transfer: mask pixel (", gx, ", ", gy, ") left unfilled"));
-            for (int c = 0; c < 3; ++c) out.at(gx, gy, c) = background.at(src % W, src / W, c);
-            if (provenance) pv.at(gx, gy) = src;
-        }
-    if (provenance) *provenance = std::move(pv);
-    return out;
+    CAMO_TRY(detail::check_texture_transfer_args(background, figure, mask, options));
+    return detail::raise(detail::texture_transfer_impl(background, figure, mask, options, provenance));
 }
 
 /// Poisson cloning followed by texture transfer with the cloned composite as the target.
@@ -11520,9 +12307,8 @@ inline Expected<Image<std::uint8_t>> poisson_texture(const ConstImageView<std::u
                                                      const PoissonOptions& poisson = {},
                                                      const TextureTransferOptions& transfer = {},
                                                      Image<std::int32_t>* provenance = nullptr) {
-    Image<std::uint8_t> cloned;
-    CAMO_TRY_ASSIGN(cloned, poisson_clone(background, figure, mask, poisson));
-    return texture_transfer(background, cloned.cview(), mask, transfer, provenance);
+    CAMO_TRY(detail::check_poisson_texture_args(background, figure, mask, poisson, transfer));
+    return detail::raise(detail::poisson_texture_impl(background, figure, mask, poisson, transfer, provenance));
 }
 
 /// One baseline with its default options (texture transfer seeded with `seed`; sizes checked
@@ -11531,22 +12317,11 @@ inline Expected<Image<std::uint8_t>> run_baseline(Baseline which, const ConstIma
                                                   const ConstImageView<std::uint8_t>& figure,
                                                   const ConstImageView<std::uint8_t>& mask, std::uint64_t seed = 1,
                                                   const Limits& lim = Limits()) {
-    TextureTransferOptions t;
-    t.seed = seed;
-    t.limits = lim;
-    PoissonOptions p;
-    p.limits = lim;
-    switch (which) {
-        case Baseline::alpha: return alpha_blend(background, figure, mask, 0.5, lim);
-        case Baseline::poisson: return poisson_clone(background, figure, mask, p);
-        case Baseline::texture_transfer: return texture_transfer(background, figure, mask, t);
-        case Baseline::poisson_texture: return poisson_texture(background, figure, mask, p, t);
-    }
-    return detail::raise(detail::error(Errc::invalid_argument, "baseline = ", static_cast<int>(which),
-                                       " is not allowed: must be a camo::Baseline value"));
+    return detail::raise(detail::run_baseline_impl(which, background, figure, mask, seed, lim));
 }
 
 CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_BASELINES_HPP
 // #include "pipeline.hpp" (amalgamated)
@@ -11560,21 +12335,328 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #define CAMO_PIPELINE_HPP
 
-// #include "bgwarp.hpp" (amalgamated)
+// #include "background_warp.hpp" (amalgamated)
 // #include "baselines.hpp" (amalgamated)
 // #include "color.hpp" (amalgamated)
 // #include "distractors.hpp" (amalgamated)
-// #include "draw.hpp" (amalgamated)
-// #include "findability.hpp" (amalgamated)
-// #include "json.hpp" (amalgamated)
+// #include "detail/draw.hpp" (amalgamated)
+// #include "detail/findability.hpp" (amalgamated)
+// #include "detail/json.hpp" (amalgamated)
+// camo - a minimal JSON writer for reports (no I/O: builds a std::string).
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_DETAIL_JSON_HPP
+#define CAMO_DETAIL_JSON_HPP
+
+// #include "../config.hpp" (amalgamated)
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+/// Streaming JSON writer with two-space indentation. Numbers are written with up to 10
+/// significant digits; NaN and infinities become null (JSON has no such numbers).
+class JsonWriter {
+public:
+    JsonWriter& begin_object() { return open('{'); }
+    JsonWriter& end_object() { return close('}'); }
+    JsonWriter& begin_array() { return open('['); }
+    JsonWriter& end_array() { return close(']'); }
+    JsonWriter& key(const std::string& k) {
+        comma();
+        newline();
+        string_literal(k);
+        out_ += ": ";
+        after_key_ = true;
+        return *this;
+    }
+    JsonWriter& value(double v) {
+        item();
+        if (!std::isfinite(v)) {
+            out_ += "null";
+        } else {
+            char buf[40];
+            if (v == std::floor(v) && std::fabs(v) < 1e15)
+                std::snprintf(buf, sizeof buf, "%.0f", v);
+            else
+                std::snprintf(buf, sizeof buf, "%.10g", v);
+            out_ += buf;
+        }
+        return *this;
+    }
+    JsonWriter& value(int v) { return value(static_cast<double>(v)); }
+    JsonWriter& value(long long v) { return value(static_cast<double>(v)); }
+    JsonWriter& value(std::size_t v) { return value(static_cast<double>(v)); }
+    /// An unsigned 64-bit integer, written exactly (value(double) rounds above 2^53): seeds.
+    JsonWriter& integer(std::uint64_t v) {
+        item();
+        out_ += std::to_string(v);
+        return *this;
+    }
+    JsonWriter& value(bool v) {
+        item();
+        out_ += v ? "true" : "false";
+        return *this;
+    }
+    JsonWriter& value(const std::string& v) {
+        item();
+        string_literal(v);
+        return *this;
+    }
+    JsonWriter& value(const char* v) { return value(std::string(v)); }
+    template <class T>
+    JsonWriter& kv(const std::string& k, const T& v) {
+        key(k);
+        return value(v);
+    }
+    /// An array of numbers on one line.
+    template <class T>
+    JsonWriter& numbers(const std::vector<T>& v) {
+        item();
+        out_ += '[';
+        for (std::size_t i = 0; i < v.size(); ++i) {
+            if (i) out_ += ", ";
+            JsonWriter w;
+            w.value(static_cast<double>(v[i]));
+            out_ += w.str();
+        }
+        out_ += ']';
+        return *this;
+    }
+    const std::string& str() const { return out_; }
+
+private:
+    JsonWriter& open(char c) {
+        item();
+        out_ += c;
+        first_.push_back(true);
+        return *this;
+    }
+    JsonWriter& close(char c) {
+        const bool empty = first_.empty() || first_.back();
+        if (!first_.empty()) first_.pop_back();
+        if (!empty) newline();
+        out_ += c;
+        return *this;
+    }
+    void comma() {
+        if (!first_.empty()) {
+            if (!first_.back()) out_ += ',';
+            first_.back() = false;
+        }
+    }
+    void item() {
+        if (after_key_) {
+            after_key_ = false;
+            return;
+        }
+        if (!first_.empty()) {
+            comma();
+            newline();
+        }
+    }
+    void newline() {
+        out_ += '\n';
+        out_.append(2 * first_.size(), ' ');
+    }
+    void string_literal(const std::string& s) {
+        out_ += '"';
+        for (char ch : s) {
+            const unsigned char c = static_cast<unsigned char>(ch);
+            if (c == '"' || c == '\\') {
+                out_ += '\\';
+                out_ += ch;
+            } else if (c < 0x20) {
+                char buf[8];
+                std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
+                out_ += buf;
+            } else {
+                out_ += ch;
+            }
+        }
+        out_ += '"';
+    }
+    std::string out_;
+    std::vector<bool> first_;
+    bool after_key_ = false;
+};
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_JSON_HPP
 // #include "luminance.hpp" (amalgamated)
-// #include "outline.hpp" (amalgamated)
-// #include "parallel.hpp" (amalgamated)
-// #include "progress.hpp" (amalgamated)
-// #include "quality.hpp" (amalgamated)
+// #include "detail/outline.hpp" (amalgamated)
+// camo - outlines of masks: exact pixel-boundary tracing and polygon simplification.
+// SPDX-License-Identifier: MIT
+#ifndef CAMO_DETAIL_OUTLINE_HPP
+#define CAMO_DETAIL_OUTLINE_HPP
+
+// #include "geometry.hpp" (amalgamated)
+// #include "../image.hpp" (amalgamated)
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+namespace detail {
+
+/// Douglas-Peucker simplification of a closed polygon (keeps vertex 0 and the farthest one).
+inline void simplify_closed(const std::vector<Vec2>& in, double tol, std::vector<Vec2>& out) {
+    out.clear();
+    const std::size_t n = in.size();
+    if (n < 4 || tol <= 0) {
+        out = in;
+        return;
+    }
+    std::size_t far = 0;
+    double best = -1;
+    for (std::size_t i = 1; i < n; ++i) {
+        const double d = norm2(in[i] - in[0]);
+        if (d > best) best = d, far = i;
+    }
+    std::vector<std::uint8_t> keep(n, 0);
+    keep[0] = keep[far] = 1;
+    struct Span {
+        std::size_t a, b;
+    };
+    std::vector<Span> stack{{0, far}, {far, n}};
+    while (!stack.empty()) {
+        const Span s = stack.back();
+        stack.pop_back();
+        if (s.b - s.a < 2) continue;
+        const Vec2 A = in[s.a], B = in[s.b % n];
+        const Vec2 AB = B - A;
+        const double len = norm(AB);
+        double dmax = -1;
+        std::size_t imax = s.a;
+        for (std::size_t i = s.a + 1; i < s.b; ++i) {
+            const double d = len > 0 ? std::fabs(cross(AB, in[i] - A)) / len : norm(in[i] - A);
+            if (d > dmax) dmax = d, imax = i;
+        }
+        if (dmax > tol) {
+            keep[imax] = 1;
+            stack.push_back({s.a, imax});
+            stack.push_back({imax, s.b});
+        }
+    }
+    for (std::size_t i = 0; i < n; ++i)
+        if (keep[i]) out.push_back(in[i]);
+}
+
+}  // namespace detail
+
+/// The outer outline of the largest (by enclosed area) component of a mask, as a closed
+/// polygon on pixel corners (clockwise on screen), simplified to within `tolerance` pixels
+/// (0 = the exact staircase). Empty if the mask is empty.
+inline std::vector<Vec2> trace_outline(const ConstImageView<std::uint8_t>& mask, double tolerance = 1.0) {
+    const int w = mask.width(), h = mask.height();
+    std::vector<Vec2> best;
+    if (mask.empty()) return best;
+    auto in = [&](int x, int y) { return x >= 0 && y >= 0 && x < w && y < h && mask.at(x, y) != 0; };
+    // Directed boundary edges with the inside on the right; at most 4 per corner. Corner id:
+    // y * (w + 1) + x. Each corner keeps up to two outgoing edges (pinch corners have two).
+    const std::size_t W = std::size_t(w) + 1, H = std::size_t(h) + 1;
+    std::vector<std::int32_t> out1(W * H, -1), out2(W * H, -1);
+    std::vector<std::uint8_t> used1(W * H, 0), used2(W * H, 0);
+    auto cid = [&](int x, int y) { return std::size_t(y) * W + std::size_t(x); };
+    auto add = [&](int x0, int y0, int x1, int y1) {
+        const std::size_t a = cid(x0, y0);
+        const std::int32_t b = static_cast<std::int32_t>(cid(x1, y1));
+        if (out1[a] < 0) out1[a] = b;
+        else out2[a] = b;
+    };
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (!in(x, y)) continue;
+            if (!in(x, y - 1)) add(x, y, x + 1, y);
+            if (!in(x + 1, y)) add(x + 1, y, x + 1, y + 1);
+            if (!in(x, y + 1)) add(x + 1, y + 1, x, y + 1);
+            if (!in(x - 1, y)) add(x, y + 1, x, y);
+        }
+    double best_area = 0;
+    std::vector<Vec2> loop;
+    for (std::size_t s = 0; s < W * H; ++s) {
+        if (out1[s] < 0 || used1[s]) continue;
+        loop.clear();
+        std::size_t cur = s;
+        int dx_prev = 0, dy_prev = 0;
+        bool first = true;
+        for (;;) {
+            // choose the outgoing edge: at a pinch corner, turn right (keeps components apart)
+            std::int32_t next = -1;
+            const int cx = int(cur % W), cy = int(cur / W);
+            if (out2[cur] >= 0 && !first) {
+                const std::int32_t c1 = out1[cur], c2 = out2[cur];
+                const int d1x = int(std::size_t(c1) % W) - cx, d1y = int(std::size_t(c1) / W) - cy;
+                // right turn of (dx, dy) in the y-down frame is (-dy, dx)
+                const bool c1_right = d1x == -dy_prev && d1y == dx_prev;
+                if ((c1_right && !used1[cur]) || used2[cur]) next = c1, used1[cur] = 1;
+                else next = c2, used2[cur] = 1;
+            } else if (!used1[cur]) {
+                next = out1[cur];
+                used1[cur] = 1;
+            } else if (out2[cur] >= 0 && !used2[cur]) {
+                next = out2[cur];
+                used2[cur] = 1;
+            }
+            if (next < 0) break;
+            first = false;
+            loop.push_back(Vec2(cx, cy));
+            dx_prev = int(std::size_t(next) % W) - cx;
+            dy_prev = int(std::size_t(next) / W) - cy;
+            cur = std::size_t(next);
+            if (cur == s) break;
+        }
+        // signed area (shoelace); outer loops run clockwise on screen = positive in y-down
+        double area = 0;
+        for (std::size_t i = 0; i < loop.size(); ++i) {
+            const Vec2 a = loop[i], b = loop[(i + 1) % loop.size()];
+            area += a.x * b.y - b.x * a.y;
+        }
+        area *= 0.5;
+        if (area > best_area) {
+            best_area = area;
+            best = loop;
+        }
+    }
+    // drop collinear staircase points, then simplify
+    std::vector<Vec2> corners;
+    for (std::size_t i = 0; i < best.size(); ++i) {
+        const Vec2 a = best[(i + best.size() - 1) % best.size()], b = best[i], c = best[(i + 1) % best.size()];
+        if (cross(b - a, c - b) != 0) corners.push_back(b);
+    }
+    std::vector<Vec2> simple;
+    detail::simplify_closed(corners, tolerance, simple);
+    return simple;
+}
+
+/// Twice the signed area of a polygon (positive when clockwise on screen, y down).
+inline double polygon_area(const std::vector<Vec2>& p) {
+    double a = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) a += cross(p[i], p[(i + 1) % p.size()]);
+    return 0.5 * a;
+}
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_OUTLINE_HPP
+// #include "detail/parallel.hpp" (amalgamated)
+// #include "detail/progress.hpp" (amalgamated)
+// #include "detail/quality.hpp" (amalgamated)
 // #include "segment.hpp" (amalgamated)
 // #include "synthesis.hpp" (amalgamated)
-// #include "transform.hpp" (amalgamated)
+// #include "placement.hpp" (amalgamated)
 
 #include <cmath>
 #include <cstdint>
@@ -11595,6 +12677,8 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_NO_CLOCK
 #include <chrono>
 #endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -11626,8 +12710,11 @@ private:
 }  // namespace detail
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_STAGE_CLOCK_HPP
+
+// #include "detail/macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -11645,7 +12732,7 @@ inline const char* difficulty_name(Difficulty d) {
 
 /// What a difficulty means. The balance t (share of immersion in equation (3), see README) and
 /// the share of distracting segments give the texture its character; the findability band is the
-/// target: the pipeline measures the normalised findability (findability.hpp) of each figure and
+/// target: the pipeline measures the normalised findability (scores.hpp) of each figure and
 /// turns its clue amplitude (ClueLayout) until the score lands in the band, within 0.04 of the
 /// target (detail::clue_tolerance) where the tries allow (closed loop, see
 /// Options::closed_loop). `rank` 1: the figure must be the best response in the image; -1: it
@@ -11761,7 +12848,7 @@ struct Options {
     /// quality), so a raised limit holds end to end.
     Limits limits;
     ProgressFn progress;                     ///< (stage, fraction); return false to cancel
-    /// Optional parallel-for hook (parallel.hpp): your job system runs the heavy stages' chunks
+    /// Optional parallel-for hook (hooks.hpp): your job system runs the heavy stages' chunks
     /// (colour conversion, segmentation smoothing, patch database, k-means, quality scores).
     /// The result is byte-identical with and without it. Replaces the stages' own `parallel`.
     ParallelFor parallel;
@@ -11830,7 +12917,7 @@ struct FigureReport {
     std::size_t critical_pixels = 0;      ///< pixels kept clear of distractors
     bool critical_auto = false;           ///< they were chosen automatically (Options::auto_critical)
     bool has_findability = false;
-    Findability findability;              ///< of the final image (findability.hpp)
+    Findability findability;              ///< of the final image (scores.hpp)
     bool closed_loop = false;             ///< the clue amplitude was chosen by the findability loop
     double band_low = 0, band_target = 0, band_high = 0;  ///< the difficulty's band (closed loop)
     int band_rank = 0;
@@ -12030,6 +13117,7 @@ private:
 };
 
 CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
 
 // the implementation, by concern
 // #include "detail/report_json.hpp" (amalgamated)
@@ -12043,6 +13131,8 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #error "camo/detail/report_json.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -12111,6 +13201,7 @@ inline std::string Report::to_json() const {
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_REPORT_JSON_HPP
 // #include "detail/pipeline_checks.hpp" (amalgamated)
@@ -12124,6 +13215,8 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #error "camo/detail/pipeline_checks.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -12144,68 +13237,25 @@ inline bool valid_difficulty(Difficulty d) {
 
 /// validate(): the synthesis options (those its stages check only after the work before them).
 inline Status check_pipeline_synthesis(const Scene& scene, const Options& opt) {
+    CAMO_DETAIL_CHECK(check(opt.synthesis, "synthesis"));
     const int P = opt.synthesis.patch_size;
-    if (P < 3 || P % 2 == 0 || P > 15)
-        return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is not allowed: must be odd and in [3, 15]");
     if (P > scene.background.width() || P > scene.background.height())
         return detail::error(Errc::invalid_argument, "synthesis.patch_size = ", P, " is larger than the ",
                              scene.background.width(), "x", scene.background.height(), " background");
-    const SynthesisOptions& so = opt.synthesis;
-    if (so.search != SearchMode::exact && so.search != SearchMode::accelerated)
-        return detail::error(Errc::invalid_argument, "synthesis.search = ", static_cast<int>(so.search),
-                             " is not allowed: must be SearchMode::exact or SearchMode::accelerated");
-    if (!std::isfinite(so.pca_energy) || !(so.pca_energy > 0) || so.pca_energy > 1)
-        return detail::error(Errc::invalid_argument, "synthesis.pca_energy = ", detail::num(so.pca_energy),
-                             " is not allowed: must be a finite number in (0, 1]");
-    CAMO_DETAIL_CHECK(detail::check_range("synthesis.alpha_known", so.alpha_known, 0.0, 1.0));
-    CAMO_DETAIL_CHECK(detail::check_range("synthesis.covered_bonus", so.covered_bonus, 0.0, 1e6));
-    CAMO_DETAIL_CHECK(detail::check_range("synthesis.distance_penalty", so.distance_penalty, 0.0, 1e6));
-    CAMO_DETAIL_CHECK(detail::check_range("synthesis.map_weight", so.map_weight, 0.0, 1e6));
-    CAMO_DETAIL_CHECK(detail::check_range("synthesis.coherence", so.coherence, 0.0, 10.0));
-    if (so.seam_sweeps < 0)
-        return detail::error(Errc::invalid_argument, "synthesis.seam_sweeps = ", so.seam_sweeps,
-                             " is not allowed: must be >= 0");
-    if (so.clusters < 1)
-        return detail::error(Errc::invalid_argument, "synthesis.clusters = ", so.clusters,
-                             " is not allowed: must be at least 1");
-    if (so.boundary_stride < 1 || so.interior_stride < 1)
-        return detail::error(Errc::invalid_argument, "synthesis.boundary_stride = ", so.boundary_stride,
-                             ", synthesis.interior_stride = ", so.interior_stride,
-                             " are not allowed: sampling strides must be at least 1");
-    if (so.max_database_rows < 16)
-        return detail::error(Errc::invalid_argument, "synthesis.max_database_rows = ", so.max_database_rows,
-                             " is not allowed: must be at least 16");
     return Status();
 }
 
 /// validate(): the segmentations' and later stages' options, prefixed with their Options member.
 inline Status check_pipeline_stages(const Options& opt) {
     // the segmentations' options (their `levels` is Options::levels, checked below)
-    const auto check_segment_options = [](const char* what, const SegmentOptions& so) -> Status {
-        const std::string w = what;
-        CAMO_DETAIL_CHECK(detail::check_range((w + ".smooth_sigma").c_str(), so.smooth_sigma, 0.0, detail::max_smooth_sigma));
-        CAMO_DETAIL_CHECK(detail::check_range((w + ".min_segment_fraction").c_str(), so.min_segment_fraction, 0.0, 1.0));
-        if (so.min_segment_pixels < 0)
-            return detail::error(Errc::invalid_argument, w, ".min_segment_pixels = ", so.min_segment_pixels,
-                                 " is not allowed: must be >= 0");
-        if (so.connectivity != Connectivity::four && so.connectivity != Connectivity::eight)
-            return detail::error(Errc::invalid_argument, w, ".connectivity = ", static_cast<int>(so.connectivity),
-                                 " is not allowed: must be Connectivity::four or Connectivity::eight");
-        return Status();
-    };
-    CAMO_DETAIL_CHECK(check_segment_options("segmentation", opt.segmentation));
-    CAMO_DETAIL_CHECK(check_segment_options("figure_segmentation", opt.figure_segmentation));
+    CAMO_DETAIL_CHECK(check(opt.segmentation, "segmentation"));
+    CAMO_DETAIL_CHECK(check(opt.figure_segmentation, "figure_segmentation"));
     // the later stages' own option checks, prefixed with the Options member they come from
-    const auto prefixed = [](const char* what, const Status& st) -> Status {
-        return st.ok() ? st : detail::error(st.code(), what, st.message());
-    };
     DistractorOptions d = opt.distractors;
     d.ratio = 0;  // (replaced per figure: Options::distractor_ratio or the difficulty's)
-    CAMO_DETAIL_CHECK(prefixed("distractors.", detail::check_distractor_options(d)));
-    if (opt.warp_background)
-        CAMO_DETAIL_CHECK(prefixed("warp.", detail::check_bgwarp_options(opt.warp)));
-    if (opt.quality_scores)
-        CAMO_DETAIL_CHECK(prefixed("quality ", detail::check_quality_options(opt.quality)));
+    CAMO_DETAIL_CHECK(check(d, "distractors"));
+    if (opt.warp_background) CAMO_DETAIL_CHECK(check(opt.warp, "warp"));
+    if (opt.quality_scores) CAMO_DETAIL_CHECK(check(opt.quality, "quality"));
     return Status();
 }
 
@@ -12274,7 +13324,7 @@ inline Status validate(const Scene& scene, const Options& opt) {
     if (!std::isnan(opt.clue)) CAMO_DETAIL_CHECK(detail::check_range("clue", opt.clue, 0.0, 100.0));
     if (opt.max_tries < 1 || opt.max_tries > 32)
         return detail::error(Errc::invalid_argument, "max_tries = ", opt.max_tries, " is not allowed: must be in [1, 32]");
-    CAMO_DETAIL_CHECK(detail::check_findability_options(opt.findability));
+    CAMO_DETAIL_CHECK(check(opt.findability, "findability"));
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
@@ -12289,6 +13339,7 @@ inline Status validate(const Scene& scene, const Options& opt) {
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_PIPELINE_CHECKS_HPP
 // #include "detail/outline_blend.hpp" (amalgamated)
@@ -12302,6 +13353,8 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #error "camo/detail/outline_blend.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -12392,6 +13445,7 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
 }  // namespace detail
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_OUTLINE_BLEND_HPP
 // #include "detail/key_features.hpp" (amalgamated)
@@ -12405,6 +13459,8 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #error "camo/detail/key_features.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -12508,6 +13564,7 @@ inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
 }  // namespace detail
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_KEY_FEATURES_HPP
 // #include "detail/session_prepare.hpp" (amalgamated)
@@ -12521,6 +13578,8 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #error "camo/detail/session_prepare.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -12738,6 +13797,7 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_SESSION_PREPARE_HPP
 // #include "detail/difficulty_loop.hpp" (amalgamated)
@@ -12751,6 +13811,8 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #error "camo/detail/difficulty_loop.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -13038,6 +14100,7 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_DIFFICULTY_LOOP_HPP
 // #include "detail/stage_images.hpp" (amalgamated)
@@ -13051,6 +14114,8 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #error "camo/detail/stage_images.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -13150,6 +14215,7 @@ inline Image<std::uint8_t> answer_overlay(const Result& r) {
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_STAGE_IMAGES_HPP
 // #include "detail/session_run.hpp" (amalgamated)
@@ -13163,6 +14229,8 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #error "camo/detail/session_run.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -13394,6 +14462,7 @@ inline Expected<Result> try_camouflage(const Scene& scene, const Options& opt) {
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_SESSION_RUN_HPP
 // #include "detail/baseline_pipeline.hpp" (amalgamated)
@@ -13407,6 +14476,8 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_PIPELINE_HPP
 #error "camo/detail/baseline_pipeline.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
+
+// #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -13472,11 +14543,12 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
 }
 
 CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_BASELINE_PIPELINE_HPP
 
 #endif  // CAMO_PIPELINE_HPP
-// #include "search.hpp" (amalgamated)
+// #include "placement_search.hpp" (amalgamated)
 // camo - embedding location search (paper section 5): where in the background a figure hides
 // best, by equation (3)'s energy after the luminance optimisation.
 // SPDX-License-Identifier: MIT
@@ -13502,8 +14574,8 @@ CAMO_NAMESPACE_END
 // Global mode: the figure's centre sampled on a grid (spacing `grid_spacing` of the figure's box
 // size), the best samples, at least half a figure apart, refined locally; the `top` best
 // placements returned with their energies, ascending.
-#ifndef CAMO_SEARCH_HPP
-#define CAMO_SEARCH_HPP
+#ifndef CAMO_PLACEMENT_SEARCH_HPP
+#define CAMO_PLACEMENT_SEARCH_HPP
 
 // #include "pipeline.hpp" (amalgamated)
 
@@ -13511,6 +14583,8 @@ CAMO_NAMESPACE_END
 #include <cmath>
 #include <limits>
 #include <vector>
+
+// #include "detail/macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
 
@@ -13523,6 +14597,26 @@ struct SearchOptions {
     int refine = 0;                ///< global: samples refined (0: top + top / 2)
     double window_margin = 0.3;    ///< background window around the figure, in box diagonals (3 sigma)
 };
+
+namespace detail {
+inline Status check_search_rules(const SearchOptions& so) {
+    CAMO_DETAIL_CHECK(detail::check_range("position_range", so.position_range, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range("angle_range", so.angle_range, 0.0, 180.0));
+    CAMO_DETAIL_CHECK(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
+    CAMO_DETAIL_CHECK(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
+    if (so.max_evaluations < 1)
+        return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations, " is not allowed: must be at least 1");
+    if (so.top < 1) return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
+    if (so.refine < 0) return detail::error(Errc::invalid_argument, "refine = ", so.refine, " is not allowed: must be >= 0");
+    return Status();
+}
+}  // namespace detail
+
+/// Checks every rule of SearchOptions (returns the error, never raises), naming the fields
+/// "prefix.field" for a non-empty prefix.
+inline Status check(const SearchOptions& so, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::check_search_rules(so));
+}
 
 struct PlacementScore {
     Placement at;
@@ -13776,17 +14870,7 @@ public:
     }
 
 private:
-    static Status check_search_options(const SearchOptions& so) {
-        CAMO_DETAIL_CHECK(detail::check_range("position_range", so.position_range, 0.0, 1.0));
-        CAMO_DETAIL_CHECK(detail::check_range("angle_range", so.angle_range, 0.0, 180.0));
-        CAMO_DETAIL_CHECK(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
-        CAMO_DETAIL_CHECK(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
-        if (so.max_evaluations < 1)
-            return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations, " is not allowed: must be at least 1");
-        if (so.top < 1) return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
-        if (so.refine < 0) return detail::error(Errc::invalid_argument, "refine = ", so.refine, " is not allowed: must be >= 0");
-        return Status();
-    }
+    static Status check_search_options(const SearchOptions& so) { return check(so); }
 
     Expected<PlacementScore> refine_unchecked(const Placement& start, const SearchOptions& so, int budget,
                                               double start_energy = std::numeric_limits<double>::quiet_NaN()) const {
@@ -13847,7 +14931,22 @@ private:
 };
 
 CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
 
-#endif  // CAMO_SEARCH_HPP
+#endif  // CAMO_PLACEMENT_SEARCH_HPP
 
 #endif  // CAMO_CAMO_HPP
+
+// camo - undefines the internal macros of macro_scope.hpp at the end of a header's body (no
+// include guard on purpose).
+// SPDX-License-Identifier: MIT
+#undef CAMO_TRY
+#undef CAMO_TRY_ASSIGN
+#undef CAMO_DETAIL_TRY_ASSIGN
+#undef CAMO_DETAIL_CHECK
+#undef CAMO_DETAIL_ASSIGN
+#undef CAMO_DETAIL_ASSIGN_
+#undef CAMO_DETAIL_CAT
+#undef CAMO_DETAIL_CAT2
+#undef CAMO_RESTRICT
+#undef CAMO_DETAIL_NN_VECTOR

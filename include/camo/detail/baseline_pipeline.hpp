@@ -9,6 +9,8 @@
 #error "camo/detail/baseline_pipeline.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 /// The scene made by one of the paper's Figure 3 baselines instead of camo (figures one after
@@ -73,5 +75,6 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
 #endif  // CAMO_DETAIL_BASELINE_PIPELINE_HPP

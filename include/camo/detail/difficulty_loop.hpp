@@ -9,6 +9,8 @@
 #error "camo/detail/difficulty_loop.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 inline Status Session::prepare_findability(std::size_t i, const Image<float>& fig_L) {
@@ -295,5 +297,6 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
 #endif  // CAMO_DETAIL_DIFFICULTY_LOOP_HPP

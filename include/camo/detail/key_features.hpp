@@ -9,6 +9,8 @@
 #error "camo/detail/key_features.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 namespace detail {
@@ -111,5 +113,6 @@ inline Mask auto_critical(const FigureLuminance& fl, const Mask& figure_mask) {
 }  // namespace detail
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
 #endif  // CAMO_DETAIL_KEY_FEATURES_HPP

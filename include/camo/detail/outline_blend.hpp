@@ -9,6 +9,8 @@
 #error "camo/detail/outline_blend.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 namespace detail {
@@ -98,5 +100,6 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
 }  // namespace detail
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
 #endif  // CAMO_DETAIL_OUTLINE_BLEND_HPP

@@ -9,6 +9,8 @@
 #error "camo/detail/pipeline_checks.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
@@ -130,5 +132,6 @@ inline Status validate(const Scene& scene, const Options& opt) {
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
 #endif  // CAMO_DETAIL_PIPELINE_CHECKS_HPP

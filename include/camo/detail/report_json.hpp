@@ -9,6 +9,8 @@
 #error "camo/detail/report_json.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 inline std::string Report::to_json() const {
@@ -76,5 +78,6 @@ inline std::string Report::to_json() const {
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
 #endif  // CAMO_DETAIL_REPORT_JSON_HPP

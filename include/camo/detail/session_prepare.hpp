@@ -9,6 +9,8 @@
 #error "camo/detail/session_prepare.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 namespace detail {
@@ -225,5 +227,6 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
 #endif  // CAMO_DETAIL_SESSION_PREPARE_HPP

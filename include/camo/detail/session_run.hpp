@@ -9,6 +9,8 @@
 #error "camo/detail/session_run.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 inline Expected<Result> Session::run() { return detail::raise(run_impl()); }
@@ -239,5 +241,6 @@ inline Expected<Result> try_camouflage(const Scene& scene, const Options& opt) {
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
 #endif  // CAMO_DETAIL_SESSION_RUN_HPP

@@ -11,6 +11,8 @@
 #include <chrono>
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 namespace detail {
@@ -41,5 +43,6 @@ private:
 }  // namespace detail
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
 #endif  // CAMO_DETAIL_STAGE_CLOCK_HPP

@@ -9,6 +9,8 @@
 #error "camo/detail/stage_images.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 namespace detail {
@@ -107,5 +109,6 @@ inline Image<std::uint8_t> answer_overlay(const Result& r) {
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
 #endif  // CAMO_DETAIL_STAGE_IMAGES_HPP

@@ -1,11 +1,13 @@
 // camo - small geometry types: 2-D points and the similarity transform of a figure placement.
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_GEOMETRY_HPP
-#define CAMO_GEOMETRY_HPP
+#ifndef CAMO_DETAIL_GEOMETRY_HPP
+#define CAMO_DETAIL_GEOMETRY_HPP
 
-#include "config.hpp"
+#include "../config.hpp"
 
 #include <cmath>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -46,5 +48,6 @@ struct Affine2 {
 };
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_GEOMETRY_HPP
+#endif  // CAMO_DETAIL_GEOMETRY_HPP

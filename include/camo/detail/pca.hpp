@@ -7,10 +7,10 @@
 // then implicit QR steps with Wilkinson shifts (Golub & Van Loan, section 8.3), all in double.
 // Deterministic: no random choices, fixed summation orders, and a fixed sign for every
 // eigenvector (its component of largest magnitude, the first one on a tie, is positive).
-#ifndef CAMO_PCA_HPP
-#define CAMO_PCA_HPP
+#ifndef CAMO_DETAIL_PCA_HPP
+#define CAMO_DETAIL_PCA_HPP
 
-#include "error.hpp"
+#include "../error.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -18,6 +18,8 @@
 #include <limits>
 #include <numeric>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -372,5 +374,6 @@ inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, doubl
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_PCA_HPP
+#endif  // CAMO_DETAIL_PCA_HPP

@@ -23,10 +23,10 @@
 // Results are deterministic (the same bits with GCC and Clang at any -O level; note that
 // -march flags allowing FMA contraction change float results everywhere unless
 // -ffp-contract=off): ties go to the lower original row index in both modes.
-#ifndef CAMO_NNSEARCH_HPP
-#define CAMO_NNSEARCH_HPP
+#ifndef CAMO_DETAIL_PATCH_INDEX_HPP
+#define CAMO_DETAIL_PATCH_INDEX_HPP
 
-#include "error.hpp"
+#include "../error.hpp"
 #include "kmeans.hpp"
 #include "parallel.hpp"
 #include "pca.hpp"
@@ -43,6 +43,8 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -62,7 +64,7 @@ struct SearchIndexOptions {
                                  ///< each group into a share proportional to its rows (much faster)
     std::uint64_t seed = 1;      ///< k-means++ seed
     ProgressFn progress;         ///< optional; stages "pca" and "kmeans"
-    /// Optional parallel-for hook (parallel.hpp) for build(): the PCA projection of the rows and
+    /// Optional parallel-for hook (hooks.hpp) for build(): the PCA projection of the rows and
     /// the cluster boxes (and, in exact mode, kept for nearest() / nearest_k(), which then scan
     /// the rows in parallel chunks). The same results with or without it.
     ParallelFor parallel;
@@ -973,5 +975,6 @@ private:
 };
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_NNSEARCH_HPP
+#endif  // CAMO_DETAIL_PATCH_INDEX_HPP

@@ -1,37 +1,10 @@
-// camo - the optional parallel-for hook (game engines bring their own job systems).
-//
-// The library never starts threads. A caller that wants the heavy stages spread over cores sets
-// Options::parallel (or a stage's own `parallel` option) to a ParallelFor: a function that runs
-// `task(i)` once for every i in [0, count), in any order and on any threads, and returns when all
-// have finished. An engine forwards that to its job system; tests use a plain loop or std::thread.
-//
-// Same pixels with and without the hook: the library cuts every parallel loop into chunks whose
-// boundaries depend only on the problem size (never on the hook, the thread count or timing),
-// each chunk writes only its own outputs, and every reduction (sums, minima) is done per chunk and
-// then combined in chunk order on the calling thread, or kept in the serial order altogether
-// (each output's floating-point sum is formed in the same order as without the hook). A loop run
-// through the hook therefore gives bit-identical results to the same loop run serially.
-//
-// Requirements on the hook: every task is run exactly once before the hook returns, and the
-// hook's return happens after every task (a join, a wait on a counter: any synchronisation that
-// makes the tasks' writes visible to the caller). Tasks may run concurrently, so they must not be
-// run re-entrantly on a thread already inside one of its tasks unless the job system supports
-// nested waits. Tasks do not throw: a chunk's failure is recorded (a Status; in exceptions mode
-// an exception such as std::bad_alloc is caught on the worker) and reported by the library on
-// the calling thread after the hook returns, the first failing chunk in chunk order. A hook that
-// returns without running some task is reported as Errc::internal. Progress callbacks are only
-// ever called on the calling thread, between hook calls. Under -fno-exceptions nothing changes.
-//
-// Cost: a loop of one chunk runs without the hook, and loops that repeat many times with little
-// work each (the k-means++ seeding steps) call the hook only while a step is worth about 0.2 ms
-// of serial work, so a hook costing some microseconds per call (a job system, a thread pool)
-// pays off; a hook that starts threads on every call (tens of microseconds) gains less.
+// camo - the parallel-for hook's chunking (the hook itself and its contract: hooks.hpp).
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_PARALLEL_HPP
-#define CAMO_PARALLEL_HPP
+#ifndef CAMO_DETAIL_PARALLEL_HPP
+#define CAMO_DETAIL_PARALLEL_HPP
 
-#include "config.hpp"
-#include "error.hpp"
+#include "../error.hpp"
+#include "../hooks.hpp"
 
 #include <cstddef>
 #include <functional>
@@ -42,11 +15,10 @@
 #include <exception>
 #endif
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
-/// Runs task(0) ... task(count - 1), each exactly once, possibly concurrently, and returns when
-/// all are done. Empty = serial (the library runs the tasks itself, in order).
-using ParallelFor = std::function<void(std::size_t count, const std::function<void(std::size_t)>& task)>;
 
 namespace detail {
 
@@ -138,5 +110,6 @@ Status parallel_reduce(const ParallelFor& hook, std::size_t n, std::size_t grain
 }  // namespace detail
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_PARALLEL_HPP
+#endif  // CAMO_DETAIL_PARALLEL_HPP

@@ -1,9 +1,9 @@
 // camo - multi-label optimisation of the luminance assignment: alpha-beta swap and exact solver.
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_LABELING_HPP
-#define CAMO_LABELING_HPP
+#ifndef CAMO_DETAIL_LABELING_HPP
+#define CAMO_DETAIL_LABELING_HPP
 
-#include "error.hpp"
+#include "../error.hpp"
 #include "maxflow.hpp"
 #include "progress.hpp"
 
@@ -13,6 +13,8 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -446,5 +448,6 @@ inline Expected<LabelingResult> solve_exact(const LabelingProblem& problem,
 
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_LABELING_HPP
+#endif  // CAMO_DETAIL_LABELING_HPP

@@ -1,15 +1,17 @@
 // camo - a minimal JSON writer for reports (no I/O: builds a std::string).
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_JSON_HPP
-#define CAMO_JSON_HPP
+#ifndef CAMO_DETAIL_JSON_HPP
+#define CAMO_DETAIL_JSON_HPP
 
-#include "config.hpp"
+#include "../config.hpp"
 
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <string>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -141,5 +143,6 @@ private:
 };
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_JSON_HPP
+#endif  // CAMO_DETAIL_JSON_HPP

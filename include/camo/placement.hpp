@@ -1,15 +1,17 @@
 // camo - placing a figure (image + mask) into background coordinates, and alpha -> binary mask.
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_TRANSFORM_HPP
-#define CAMO_TRANSFORM_HPP
+#ifndef CAMO_PLACEMENT_HPP
+#define CAMO_PLACEMENT_HPP
 
-#include "geometry.hpp"
+#include "detail/geometry.hpp"
 #include "image.hpp"
-#include "sample.hpp"
+#include "detail/bilinear.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+
+#include "detail/macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -193,5 +195,6 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
 }
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
-#endif  // CAMO_TRANSFORM_HPP
+#endif  // CAMO_PLACEMENT_HPP

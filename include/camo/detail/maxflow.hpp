@@ -25,15 +25,17 @@
 // 0 and no residual ever becomes negative: there is no epsilon and no drift into endless tiny
 // augmentations. The returned flow is the sum of the pushed amounts (it can differ from the
 // cut capacity recomputed from the inputs by rounding).
-#ifndef CAMO_MAXFLOW_HPP
-#define CAMO_MAXFLOW_HPP
+#ifndef CAMO_DETAIL_MAXFLOW_HPP
+#define CAMO_DETAIL_MAXFLOW_HPP
 
-#include "error.hpp"
+#include "../error.hpp"
 
 #include <cstddef>
 #include <limits>
 #include <type_traits>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -468,5 +470,6 @@ private:
 };
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_MAXFLOW_HPP
+#endif  // CAMO_DETAIL_MAXFLOW_HPP

@@ -32,11 +32,11 @@
 // pasted as is (the top), gives
 //     normalised  = (prominence - none) / (pasted - none)
 // about 0 for an erased figure, 1 for one as findable as the pasted figure (it may exceed 1).
-#ifndef CAMO_FINDABILITY_HPP
-#define CAMO_FINDABILITY_HPP
+#ifndef CAMO_DETAIL_FINDABILITY_HPP
+#define CAMO_DETAIL_FINDABILITY_HPP
 
-#include "color.hpp"
-#include "image.hpp"
+#include "../color.hpp"
+#include "../image.hpp"
 #include "quality.hpp"
 
 #include <algorithm>
@@ -44,6 +44,8 @@
 #include <cstdint>
 #include <limits>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -741,5 +743,6 @@ inline Expected<Findability> score_findability(const ConstImageView<float>& resu
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_FINDABILITY_HPP
+#endif  // CAMO_DETAIL_FINDABILITY_HPP

@@ -4,13 +4,15 @@
 // std::uniform_int_distribution and friends differ between standard libraries, so the library
 // never uses them: every random choice goes through Rng, whose draws are defined here bit for bit
 // (xoshiro256** seeded by splitmix64, Lemire's unbiased bounded integers, 53-bit doubles).
-#ifndef CAMO_RANDOM_HPP
-#define CAMO_RANDOM_HPP
+#ifndef CAMO_DETAIL_RANDOM_HPP
+#define CAMO_DETAIL_RANDOM_HPP
 
-#include "config.hpp"
+#include "../config.hpp"
 
 #include <cmath>
 #include <cstdint>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -102,5 +104,6 @@ private:
 };
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_RANDOM_HPP
+#endif  // CAMO_DETAIL_RANDOM_HPP

@@ -26,12 +26,12 @@
 // Only the `to` pixels in a window around S's map are indexed at first; a segment whose k-th
 // distance D is not below the distance to the outside of the window (so that something outside
 // might be nearer) is searched again in a window grown by D + 1, which is then exact.
-#ifndef CAMO_DISTANCE_HPP
-#define CAMO_DISTANCE_HPP
+#ifndef CAMO_DETAIL_DISTANCE_HPP
+#define CAMO_DETAIL_DISTANCE_HPP
 
-#include "error.hpp"
-#include "image.hpp"
-#include "segment.hpp"
+#include "../error.hpp"
+#include "../image.hpp"
+#include "../segment.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -40,6 +40,8 @@
 #include <limits>
 #include <utility>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -547,5 +549,6 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_DISTANCE_HPP
+#endif  // CAMO_DETAIL_DISTANCE_HPP

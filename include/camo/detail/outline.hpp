@@ -1,14 +1,16 @@
 // camo - outlines of masks: exact pixel-boundary tracing and polygon simplification.
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_OUTLINE_HPP
-#define CAMO_OUTLINE_HPP
+#ifndef CAMO_DETAIL_OUTLINE_HPP
+#define CAMO_DETAIL_OUTLINE_HPP
 
 #include "geometry.hpp"
-#include "image.hpp"
+#include "../image.hpp"
 
 #include <cmath>
 #include <cstdint>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -152,5 +154,6 @@ inline double polygon_area(const std::vector<Vec2>& p) {
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_OUTLINE_HPP
+#endif  // CAMO_DETAIL_OUTLINE_HPP

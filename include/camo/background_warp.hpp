@@ -42,15 +42,15 @@
 // background before anything else runs (luminance, distractors, synthesis).
 //
 // Determinism: + - * / sqrt and comparisons only (MLS with alpha 1), fixed raster orders.
-#ifndef CAMO_BGWARP_HPP
-#define CAMO_BGWARP_HPP
+#ifndef CAMO_BACKGROUND_WARP_HPP
+#define CAMO_BACKGROUND_WARP_HPP
 
 #include "error.hpp"
-#include "geometry.hpp"
+#include "detail/geometry.hpp"
 #include "image.hpp"
-#include "sample.hpp"
+#include "detail/bilinear.hpp"
 #include "segment.hpp"
-#include "warp.hpp"
+#include "detail/mls.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -59,6 +59,8 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "detail/macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -772,5 +774,6 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
 }
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
-#endif  // CAMO_BGWARP_HPP
+#endif  // CAMO_BACKGROUND_WARP_HPP

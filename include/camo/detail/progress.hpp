@@ -1,18 +1,17 @@
-// camo - progress reporting and cancellation for long stages.
+// camo - progress reporting and cancellation for long stages (the callback: hooks.hpp).
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_PROGRESS_HPP
-#define CAMO_PROGRESS_HPP
+#ifndef CAMO_DETAIL_PROGRESS_HPP
+#define CAMO_DETAIL_PROGRESS_HPP
 
-#include "error.hpp"
+#include "../error.hpp"
+#include "../hooks.hpp"
 
 #include <functional>
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
-/// Called by long stages with the stage name and the fraction done in [0, 1] of that stage.
-/// Return false to cancel: the running call then stops and reports Errc::cancelled, leaving no
-/// partial result. May be called from the thread that runs the stage only.
-using ProgressFn = std::function<bool(const char* stage, double fraction)>;
 
 namespace detail {
 
@@ -42,5 +41,6 @@ private:
 }  // namespace detail
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_PROGRESS_HPP
+#endif  // CAMO_DETAIL_PROGRESS_HPP

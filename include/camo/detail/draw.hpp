@@ -1,13 +1,15 @@
 // camo - tiny raster drawing for stage images and answer overlays (lines, discs, digits).
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_DRAW_HPP
-#define CAMO_DRAW_HPP
+#ifndef CAMO_DETAIL_DRAW_HPP
+#define CAMO_DETAIL_DRAW_HPP
 
-#include "image.hpp"
+#include "../image.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -85,5 +87,6 @@ inline Rgb id_colour(std::uint32_t id) {
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_DRAW_HPP
+#endif  // CAMO_DETAIL_DRAW_HPP

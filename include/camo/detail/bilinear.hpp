@@ -1,13 +1,15 @@
 // camo - bilinear sampling of images at real coordinates.
 // SPDX-License-Identifier: MIT
-#ifndef CAMO_SAMPLE_HPP
-#define CAMO_SAMPLE_HPP
+#ifndef CAMO_DETAIL_BILINEAR_HPP
+#define CAMO_DETAIL_BILINEAR_HPP
 
-#include "image.hpp"
+#include "../image.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <type_traits>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -51,5 +53,6 @@ inline std::uint8_t to_u8(float v) {
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_SAMPLE_HPP
+#endif  // CAMO_DETAIL_BILINEAR_HPP

@@ -11,19 +11,21 @@
 //   w_S(i, j) = (b(i, j) a(i) + b(j, i) a(j)) / 2;
 //   E_I = sum w_I (l'_f - l_b)^2,  E_S = sum w_S ((l'_i - l'_j) - (l_i - l_j))^2,
 //   E = lambda E_I + (1 - lambda) E_S.
-#ifndef CAMO_GRAPH_HPP
-#define CAMO_GRAPH_HPP
+#ifndef CAMO_DETAIL_GRAPH_HPP
+#define CAMO_DETAIL_GRAPH_HPP
 
 #include "distance.hpp"
-#include "error.hpp"
+#include "../error.hpp"
 #include "labeling.hpp"
-#include "segment.hpp"
+#include "../segment.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -256,5 +258,6 @@ inline Expected<LabelingProblem> to_labeling_problem(const LuminanceGraph& g, do
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_GRAPH_HPP
+#endif  // CAMO_DETAIL_GRAPH_HPP

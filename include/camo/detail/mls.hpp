@@ -33,15 +33,15 @@
 //
 // Determinism: only +, -, *, /, sqrt and comparisons are used for alpha in {0.5, 1, 1.5, 2};
 // other alpha values call std::pow.
-#ifndef CAMO_WARP_HPP
-#define CAMO_WARP_HPP
+#ifndef CAMO_DETAIL_MLS_HPP
+#define CAMO_DETAIL_MLS_HPP
 
-#include "error.hpp"
+#include "../error.hpp"
 #include "geometry.hpp"
-#include "image.hpp"
+#include "../image.hpp"
 #include "parallel.hpp"
 #include "progress.hpp"
-#include "sample.hpp"
+#include "bilinear.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -52,6 +52,8 @@
 #include <type_traits>
 #include <utility>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -77,7 +79,7 @@ struct MlsOptions {
     int grid_step = 0;
     Border border = Border::clamp;  ///< how the source is sampled outside its bounds
     ProgressFn progress;            ///< optional; stage names "mls_warp" / "mls_source_map"
-    /// Optional parallel-for hook (parallel.hpp) for the rows of mls_warp and mls_source_map;
+    /// Optional parallel-for hook (hooks.hpp) for the rows of mls_warp and mls_source_map;
     /// the result is the same bytes with or without it. With a hook, progress is reported
     /// between batches of rows (on the calling thread).
     ParallelFor parallel;
@@ -669,7 +671,7 @@ inline Expected<Image<float>> mls_source_map(int width, int height, const std::v
 /// Resamples src through a source-coordinate map (2 channels: source x, source y in pixel units,
 /// as made by mls_source_map): out(x, y) = bilinear sample of src at map(x, y). The output has the
 /// map's size and src's channels; map values must be finite. `parallel` (optional) spreads the
-/// rows over a job system (parallel.hpp); the result is the same bytes with or without it.
+/// rows over a job system (hooks.hpp); the result is the same bytes with or without it.
 template <class T>
 Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map,
                          Border border = Border::clamp, const ParallelFor& parallel = {}) {
@@ -712,5 +714,6 @@ Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, 
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_WARP_HPP
+#endif  // CAMO_DETAIL_MLS_HPP

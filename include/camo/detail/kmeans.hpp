@@ -16,10 +16,10 @@
 // compared 8 at a time from a transposed table). Every skip is a proof (with a relative margin
 // of 1e-5 against float rounding), so the result is that of plain Lloyd iterations (up to the
 // float rounding of near ties).
-#ifndef CAMO_KMEANS_HPP
-#define CAMO_KMEANS_HPP
+#ifndef CAMO_DETAIL_KMEANS_HPP
+#define CAMO_DETAIL_KMEANS_HPP
 
-#include "error.hpp"
+#include "../error.hpp"
 #include "parallel.hpp"
 #include "progress.hpp"
 #include "random.hpp"
@@ -33,6 +33,8 @@
 #include <utility>
 #include <vector>
 
+#include "macro_scope.hpp"
+
 CAMO_NAMESPACE_BEGIN
 
 struct KMeansOptions {
@@ -41,7 +43,7 @@ struct KMeansOptions {
     std::uint64_t seed = 1;     ///< seed of the k-means++ draws
     double tolerance = 1e-4;    ///< stop when an iteration lowers the objective by less than this fraction
     ProgressFn progress;        ///< optional; called once per iteration with stage "kmeans"
-    /// Optional parallel-for hook (parallel.hpp) for the row loops (seeding, assignment, own
+    /// Optional parallel-for hook (hooks.hpp) for the row loops (seeding, assignment, own
     /// distances), the mean update and the centroid neighbour lists. The result is the same bytes
     /// with or without it.
     ParallelFor parallel;
@@ -552,5 +554,6 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_KMEANS_HPP
+#endif  // CAMO_DETAIL_KMEANS_HPP

@@ -46,11 +46,11 @@
 // outside the figure leaks in; sigma = 0: no smoothing). 1 for a result whose L* inside F is an
 // increasing affine function of the original, about 0 for unrelated content, negative for an
 // inverted figure. If either smoothed luminance is constant over F it is 0.
-#ifndef CAMO_QUALITY_HPP
-#define CAMO_QUALITY_HPP
+#ifndef CAMO_DETAIL_QUALITY_HPP
+#define CAMO_DETAIL_QUALITY_HPP
 
-#include "color.hpp"
-#include "image.hpp"
+#include "../color.hpp"
+#include "../image.hpp"
 #include "parallel.hpp"
 
 #include <algorithm>
@@ -60,6 +60,8 @@
 #include <limits>
 #include <string>
 #include <vector>
+
+#include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -71,7 +73,7 @@ struct QualityOptions {
     int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
     double jnd = 2.3;             ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable difference of CIELab
     Limits limits;
-    /// Optional parallel-for hook (parallel.hpp) for the colour conversion, the distance
+    /// Optional parallel-for hook (hooks.hpp) for the colour conversion, the distance
     /// transforms, the gradients, the nearest-sample searches and the smoothing. The scores are
     /// the same bits with or without it.
     ParallelFor parallel;
@@ -791,5 +793,6 @@ inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& 
 }
 
 CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
 
-#endif  // CAMO_QUALITY_HPP
+#endif  // CAMO_DETAIL_QUALITY_HPP

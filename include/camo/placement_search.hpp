@@ -23,8 +23,8 @@
 // Global mode: the figure's centre sampled on a grid (spacing `grid_spacing` of the figure's box
 // size), the best samples, at least half a figure apart, refined locally; the `top` best
 // placements returned with their energies, ascending.
-#ifndef CAMO_SEARCH_HPP
-#define CAMO_SEARCH_HPP
+#ifndef CAMO_PLACEMENT_SEARCH_HPP
+#define CAMO_PLACEMENT_SEARCH_HPP
 
 #include "pipeline.hpp"
 
@@ -32,6 +32,8 @@
 #include <cmath>
 #include <limits>
 #include <vector>
+
+#include "detail/macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
 
@@ -378,5 +380,6 @@ private:
 };
 
 CAMO_NAMESPACE_END
+#include "detail/macro_unscope.hpp"
 
-#endif  // CAMO_SEARCH_HPP
+#endif  // CAMO_PLACEMENT_SEARCH_HPP
