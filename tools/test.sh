@@ -30,7 +30,7 @@ STEPS=(
     "asan-ubsan:step_sanitize:clang++ -fsanitize=address,undefined (-O1, Debug), leak checks; ctest"
     "no-exceptions:step_noexcept:g++ -fno-exceptions -fno-rtti; build + ctest"
     "single-header:step_single_header:amalgamate.py --check, then the tests against the single header"
-    "header-hygiene:step_hygiene:single header alone (g++/clang++ -pedantic -Werror), forbidden includes, no I/O"
+    "header-hygiene:step_hygiene:single header alone (g++/clang++ -pedantic -Werror), forbidden includes, no I/O, function lengths, clang-format"
     "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory and FetchContent consumers"
     "compile-time:step_compile_time:time to compile #include <camo/camo.hpp> (g++ -O2), informational"
     "wasm:step_wasm:emscripten and node - test suite via ctest, g++/clang++/em++ sample hashes, wasm vs native time"
@@ -227,6 +227,13 @@ step_hygiene() {
             fail=1
         fi
     done < <(find include/camo -type f -name '*.hpp' | LC_ALL=C sort)
+
+    note "no function in include/camo is over 120 lines (tools/function_lengths.sh)"
+    tools/function_lengths.sh 120 || fail=1
+    note "include/camo laid out by .clang-format (clang-format --dry-run -Werror)"
+    local headers
+    mapfile -t headers < <(find include/camo -type f -name '*.hpp' | LC_ALL=C sort)
+    clang-format --dry-run -Werror "${headers[@]}" || fail=1
     return $fail
 }
 
