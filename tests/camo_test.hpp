@@ -27,6 +27,16 @@ auto expected_of(F&& f) -> decltype(f()) {
     return f();
 #endif
 }
+/// A disc of 255 in a w x h mask (pixel centres within r of (cx, cy)), 0 elsewhere.
+inline camo::Mask disc_mask(int w, int h, double cx, double cy, double r) {
+    camo::Mask m(w, h, 1, 0);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
+            if (dx * dx + dy * dy <= r * r) m.at(x, y) = 255;
+        }
+    return m;
+}
 }  // namespace camo_test
 
 #if CAMO_NOEXCEPTION

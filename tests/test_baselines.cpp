@@ -24,15 +24,7 @@ Image<std::uint8_t> random_rgb(int w, int h, std::uint64_t seed, int lo = 0, int
     return img;
 }
 
-Mask disc_mask(int w, int h, double cx, double cy, double r) {
-    Mask m(w, h, 1, 0);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
-            if (dx * dx + dy * dy <= r * r) m.at(x, y) = 255;
-        }
-    return m;
-}
+using camo_test::disc_mask;
 
 Mask rect_mask(int w, int h, camo::Rect r) {
     Mask m(w, h, 1, 0);
