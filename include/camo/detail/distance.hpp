@@ -420,26 +420,15 @@ inline void nearest_of(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B
     }
 }
 
-}  // namespace detail
-
-/// For every segment of `from` (index = its id), the k segments of `to` with the smallest closest
-/// distance, ascending, ties to the lower id, each with its distance. Exact. Fewer than k when
-/// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
-/// the same segmentation (each segment is then its own nearest, at distance 0).
-/// The search first looks only at the `to` pixels in a window around `from`'s domain (grown by
-/// a quarter of its larger side, at least 24 pixels); a segment whose k-th distance D there is
-/// not below the distance to the outside of the window is searched again in the window of its
-/// boundary box grown by D + 1 (exact, since D bounds the true k-th distance from above).
-/// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1.
-inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(const Segmentation& from,
-                                                                             const Segmentation& to, int k) {
-    CAMO_TRY(detail::check_pair(from, to));
+/// The engine of nearest_segments(), its argument checks included: returns its error, never raises.
+inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments_impl(const Segmentation& from,
+                                                                                  const Segmentation& to, int k) {
+    CAMO_DETAIL_CHECK(detail::check_pair(from, to));
     if (k < 1)
-        return detail::raise(
-            detail::error(Errc::invalid_argument, "k = ", k, " is not allowed: must be at least 1"));
+        return detail::error(Errc::invalid_argument, "k = ", k, " is not allowed: must be at least 1");
     const Rect fr = detail::label_rect(from), tr = detail::label_rect(to);
-    CAMO_TRY(detail::check_labels("from", from, fr));
-    CAMO_TRY(detail::check_labels("to", to, tr));
+    CAMO_DETAIL_CHECK(detail::check_labels("from", from, fr));
+    CAMO_DETAIL_CHECK(detail::check_labels("to", to, tr));
     detail::BoundaryPixels A = detail::extract_boundary(from, fr);
     detail::make_chunks(A);
     std::vector<std::size_t> ooff;
@@ -518,20 +507,36 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
     return result;
 }
 
-/// The closest Euclidean distance between segment i of `a` and segment j of `b` (which may be
-/// the same segmentation): 0 if they share a pixel, 1 if they touch; +infinity if either has no
-/// pixel. Errors: empty segmentations, different sizes, labels or ids out of range.
-inline Expected<double> closest_distance(const Segmentation& a, int i, const Segmentation& b, int j) {
-    CAMO_TRY(detail::check_pair(a, b));
+}  // namespace detail
+
+/// For every segment of `from` (index = its id), the k segments of `to` with the smallest closest
+/// distance, ascending, ties to the lower id, each with its distance. Exact. Fewer than k when
+/// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
+/// the same segmentation (each segment is then its own nearest, at distance 0).
+/// The search first looks only at the `to` pixels in a window around `from`'s domain (grown by
+/// a quarter of its larger side, at least 24 pixels); a segment whose k-th distance D there is
+/// not below the distance to the outside of the window is searched again in the window of its
+/// boundary box grown by D + 1 (exact, since D bounds the true k-th distance from above).
+/// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1.
+inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(const Segmentation& from,
+                                                                             const Segmentation& to, int k) {
+    return detail::raise(detail::nearest_segments_impl(from, to, k));
+}
+
+namespace detail {
+
+/// The engine of closest_distance(), its argument checks included: returns its error, never raises.
+inline Expected<double> closest_distance_impl(const Segmentation& a, int i, const Segmentation& b, int j) {
+    CAMO_DETAIL_CHECK(detail::check_pair(a, b));
     if (i < 0 || static_cast<std::size_t>(i) >= a.segments.size())
-        return detail::raise(detail::error(Errc::out_of_bounds, "i = ", i, " is not allowed: must be a segment id in [0, ",
-                                           a.segments.size(), ")"));
+        return detail::error(Errc::out_of_bounds, "i = ", i, " is not allowed: must be a segment id in [0, ",
+                             a.segments.size(), ")");
     if (j < 0 || static_cast<std::size_t>(j) >= b.segments.size())
-        return detail::raise(detail::error(Errc::out_of_bounds, "j = ", j, " is not allowed: must be a segment id in [0, ",
-                                           b.segments.size(), ")"));
+        return detail::error(Errc::out_of_bounds, "j = ", j, " is not allowed: must be a segment id in [0, ",
+                             b.segments.size(), ")");
     const Rect ar = detail::label_rect(a), br = detail::label_rect(b);
-    CAMO_TRY(detail::check_labels("a", a, ar));
-    CAMO_TRY(detail::check_labels("b", b, br));
+    CAMO_DETAIL_CHECK(detail::check_labels("a", a, ar));
+    CAMO_DETAIL_CHECK(detail::check_labels("b", b, br));
     const int x0 = std::max(ar.x, br.x), x1 = std::min(ar.right(), br.right());
     const int y0 = std::max(ar.y, br.y), y1 = std::min(ar.bottom(), br.bottom());
     for (int y = y0; y < y1; ++y) {
@@ -546,6 +551,15 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
     const std::int64_t d = detail::closest_sq(A, 0, B, 0, detail::no_distance);
     if (d == detail::no_distance) return std::numeric_limits<double>::infinity();
     return std::sqrt(static_cast<double>(d));
+}
+
+}  // namespace detail
+
+/// The closest Euclidean distance between segment i of `a` and segment j of `b` (which may be
+/// the same segmentation): 0 if they share a pixel, 1 if they touch; +infinity if either has no
+/// pixel. Errors: empty segmentations, different sizes, labels or ids out of range.
+inline Expected<double> closest_distance(const Segmentation& a, int i, const Segmentation& b, int j) {
+    return detail::raise(detail::closest_distance_impl(a, i, b, j));
 }
 
 CAMO_NAMESPACE_END

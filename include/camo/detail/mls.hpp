@@ -96,6 +96,8 @@ inline constexpr double mls_map_limit = 16777216.0;
 
 inline Status mls_build(MlsDeformation& out, std::vector<Vec2> p, std::vector<Vec2> q, MlsKind kind, double alpha,
                         const char* pname, const char* qname);
+inline Expected<MlsDeformation> mls_create_impl(std::vector<Vec2> from, std::vector<Vec2> to, MlsKind kind,
+                                                double alpha);
 
 inline std::string mls_point_text(Vec2 v) { return cat("(", num(v.x), ", ", num(v.y), ")"); }
 
@@ -113,9 +115,7 @@ public:
     /// rigid >= 2 distinct handles.
     static Expected<MlsDeformation> create(std::vector<Vec2> from, std::vector<Vec2> to, MlsKind kind,
                                            double alpha = 1.0) {
-        MlsDeformation d;
-        CAMO_TRY(detail::mls_build(d, std::move(from), std::move(to), kind, alpha, "from", "to"));
-        return d;
+        return detail::raise(detail::mls_create_impl(std::move(from), std::move(to), kind, alpha));
     }
 
     /// f(v). Exact at the handles (returns to[i] when v == from[i]); finite for every finite v.
@@ -378,6 +378,14 @@ inline Status mls_build(MlsDeformation& out, std::vector<Vec2> p, std::vector<Ve
     return Status();
 }
 
+/// The engine of MlsDeformation::create(), its checks included: returns its error, never raises.
+inline Expected<MlsDeformation> mls_create_impl(std::vector<Vec2> from, std::vector<Vec2> to, MlsKind kind,
+                                                double alpha) {
+    MlsDeformation d;
+    CAMO_DETAIL_CHECK(detail::mls_build(d, std::move(from), std::move(to), kind, alpha, "from", "to"));
+    return d;
+}
+
 inline Status mls_check_options(const MlsOptions& opt) {
     if (opt.grid_step < 0)
         return error(Errc::invalid_argument, "grid_step = ", opt.grid_step,
@@ -606,6 +614,36 @@ Status mls_for_rows(const ParallelFor& hook, Progress& prog, const char* stage, 
 
 }  // namespace detail
 
+namespace detail {
+
+/// The engine of mls_warp(), its argument checks included: returns its error, never raises.
+template <class T>
+Expected<Image<T>> mls_warp_impl(const ConstImageView<T>& src, const std::vector<Vec2>& from,
+                                 const std::vector<Vec2>& to, const MlsOptions& opt) {
+    CAMO_DETAIL_CHECK(detail::check_view("src", src));
+    CAMO_DETAIL_CHECK(detail::mls_check_options(opt));
+    MlsDeformation g;
+    CAMO_DETAIL_CHECK(detail::mls_backward(g, from, to, opt));
+    CAMO_DETAIL_ASSIGN(Image<T> out, Image<T>::create(src.width(), src.height(), src.channels()));
+    detail::Progress prog(&opt.progress);
+    const int w = src.width(), h = src.height(), c = src.channels();
+    CAMO_DETAIL_CHECK(detail::mls_for_rows(opt.parallel, prog, "mls_warp", g, w, h, opt.grid_step,
+                                           [&](int y, const float* sx, const float* sy) {
+                                               float pix[4];
+                                               T* o = out.row(y);
+                                               for (int x = 0; x < w; ++x) {
+                                                   detail::mls_sample(src, sx[x], sy[x], pix, opt.border);
+                                                   for (int ch = 0; ch < c; ++ch)
+                                                       o[std::ptrdiff_t(x) * c + ch] =
+                                                           detail::mls_from_float<T>(pix[ch]);
+                                               }
+                                           }));
+    CAMO_DETAIL_CHECK(prog.report("mls_warp", 1.0));
+    return out;
+}
+
+}  // namespace detail
+
 /// Warps src so that the content at from[i] moves to to[i] (see the top of this file: backward
 /// mapping with the MLS map to -> from, which approximates the inverse of the forward map and is
 /// exact at the handles). The output has the size and channels of src. T = std::uint8_t (rounded
@@ -613,32 +651,42 @@ Status mls_for_rows(const ParallelFor& hook, Progress& prog, const char* stage, 
 template <class T>
 Expected<Image<T>> mls_warp(const ConstImageView<T>& src, const std::vector<Vec2>& from,
                             const std::vector<Vec2>& to, const MlsOptions& opt = {}) {
-    CAMO_TRY(detail::check_view("src", src));
-    CAMO_TRY(detail::mls_check_options(opt));
-    MlsDeformation g;
-    CAMO_TRY(detail::mls_backward(g, from, to, opt));
-    CAMO_TRY_ASSIGN(Image<T> out, Image<T>::create(src.width(), src.height(), src.channels()));
-    detail::Progress prog(&opt.progress);
-    const int w = src.width(), h = src.height(), c = src.channels();
-    CAMO_TRY(detail::mls_for_rows(opt.parallel, prog, "mls_warp", g, w, h, opt.grid_step,
-                                  [&](int y, const float* sx, const float* sy) {
-                                      float pix[4];
-                                      T* o = out.row(y);
-                                      for (int x = 0; x < w; ++x) {
-                                          detail::mls_sample(src, sx[x], sy[x], pix, opt.border);
-                                          for (int ch = 0; ch < c; ++ch)
-                                              o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
-                                      }
-                                  }));
-    CAMO_TRY(prog.report("mls_warp", 1.0));
-    return out;
+    return detail::raise(detail::mls_warp_impl(src, from, to, opt));
 }
 
 template <class T>
 Expected<Image<T>> mls_warp(const Image<T>& src, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
                             const MlsOptions& opt = {}) {
-    return mls_warp(src.cview(), from, to, opt);
+    return detail::raise(detail::mls_warp_impl(src.cview(), from, to, opt));
 }
+
+namespace detail {
+
+/// The engine of mls_source_map(), its argument checks included: returns its error, never raises.
+inline Expected<Image<float>> mls_source_map_impl(int width, int height, const std::vector<Vec2>& from,
+                                                  const std::vector<Vec2>& to, const MlsOptions& opt) {
+    if (width <= 0 || height <= 0)
+        return detail::error(Errc::empty_input, "width x height = ", width, " x ", height,
+                             " is not allowed: the map needs at least 1 x 1 pixels");
+    CAMO_DETAIL_CHECK(detail::check_dims("source map", width, height, 2, sizeof(float)));
+    CAMO_DETAIL_CHECK(detail::mls_check_options(opt));
+    MlsDeformation g;
+    CAMO_DETAIL_CHECK(detail::mls_backward(g, from, to, opt));
+    CAMO_DETAIL_ASSIGN(Image<float> map, Image<float>::create(width, height, 2));
+    detail::Progress prog(&opt.progress);
+    CAMO_DETAIL_CHECK(detail::mls_for_rows(opt.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
+                                           [&](int y, const float* sx, const float* sy) {
+                                               float* o = map.row(y);
+                                               for (int x = 0; x < width; ++x) {
+                                                   o[2 * std::ptrdiff_t(x)] = sx[x];
+                                                   o[2 * std::ptrdiff_t(x) + 1] = sy[x];
+                                               }
+                                           }));
+    CAMO_DETAIL_CHECK(prog.report("mls_source_map", 1.0));
+    return map;
+}
+
+}  // namespace detail
 
 /// The source-coordinate map of mls_warp for a width x height output: a 2-channel float image
 /// whose pixel (x, y) holds the source position (pixel units, centre of pixel i at i + 0.5) that
@@ -647,26 +695,49 @@ Expected<Image<T>> mls_warp(const Image<T>& src, const std::vector<Vec2>& from, 
 /// images (an image and its mask) identically. opt.border is not used here.
 inline Expected<Image<float>> mls_source_map(int width, int height, const std::vector<Vec2>& from,
                                              const std::vector<Vec2>& to, const MlsOptions& opt = {}) {
-    if (width <= 0 || height <= 0)
-        return detail::raise(detail::error(Errc::empty_input, "width x height = ", width, " x ", height,
-                                           " is not allowed: the map needs at least 1 x 1 pixels"));
-    CAMO_TRY(detail::check_dims("source map", width, height, 2, sizeof(float)));
-    CAMO_TRY(detail::mls_check_options(opt));
-    MlsDeformation g;
-    CAMO_TRY(detail::mls_backward(g, from, to, opt));
-    CAMO_TRY_ASSIGN(Image<float> map, Image<float>::create(width, height, 2));
-    detail::Progress prog(&opt.progress);
-    CAMO_TRY(detail::mls_for_rows(opt.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
-                                  [&](int y, const float* sx, const float* sy) {
-                                      float* o = map.row(y);
-                                      for (int x = 0; x < width; ++x) {
-                                          o[2 * std::ptrdiff_t(x)] = sx[x];
-                                          o[2 * std::ptrdiff_t(x) + 1] = sy[x];
-                                      }
-                                  }));
-    CAMO_TRY(prog.report("mls_source_map", 1.0));
-    return map;
+    return detail::raise(detail::mls_source_map_impl(width, height, from, to, opt));
 }
+
+namespace detail {
+
+/// The engine of remap(), its argument checks included: returns its error, never raises.
+template <class T>
+Expected<Image<T>> remap_impl(const ConstImageView<T>& src, const ConstImageView<float>& map, Border border,
+                              const ParallelFor& parallel) {
+    CAMO_DETAIL_CHECK(detail::check_view("src", src));
+    CAMO_DETAIL_CHECK(detail::check_view("map", map, 1u << 2));
+    if (border != Border::clamp && border != Border::zero)
+        return detail::error(Errc::invalid_argument, "border = ", static_cast<int>(border),
+                             " is not allowed: must be Border::clamp or Border::zero");
+    for (int y = 0; y < map.height(); ++y) {
+        const float* m = map.row(y);
+        for (int x = 0; x < map.width(); ++x)
+            if (!std::isfinite(m[2 * std::ptrdiff_t(x)]) || !std::isfinite(m[2 * std::ptrdiff_t(x) + 1]))
+                return detail::error(
+                    Errc::invalid_argument, "map(", x, ", ", y, ") = (", detail::num(m[2 * std::ptrdiff_t(x)]), ", ",
+                    detail::num(m[2 * std::ptrdiff_t(x) + 1]), ") is not allowed: source coordinates must be finite");
+    }
+    CAMO_DETAIL_ASSIGN(Image<T> out, Image<T>::create(map.width(), map.height(), src.channels()));
+    const int c = src.channels();
+    CAMO_DETAIL_CHECK(detail::parallel_chunks(parallel, static_cast<std::size_t>(map.height()), 16,
+                                              [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                                  float pix[4];
+                                                  for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                                      const float* m = map.row(y);
+                                                      T* o = out.row(y);
+                                                      for (int x = 0; x < map.width(); ++x) {
+                                                          detail::mls_sample(src, m[2 * std::ptrdiff_t(x)],
+                                                                             m[2 * std::ptrdiff_t(x) + 1], pix, border);
+                                                          for (int ch = 0; ch < c; ++ch)
+                                                              o[std::ptrdiff_t(x) * c + ch] =
+                                                                  detail::mls_from_float<T>(pix[ch]);
+                                                      }
+                                                  }
+                                              }));
+    return out;
+}
+
+}  // namespace detail
 
 /// Resamples src through a source-coordinate map (2 channels: source x, source y in pixel units,
 /// as made by mls_source_map): out(x, y) = bilinear sample of src at map(x, y). The output has the
@@ -675,42 +746,13 @@ inline Expected<Image<float>> mls_source_map(int width, int height, const std::v
 template <class T>
 Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map,
                          Border border = Border::clamp, const ParallelFor& parallel = {}) {
-    CAMO_TRY(detail::check_view("src", src));
-    CAMO_TRY(detail::check_view("map", map, 1u << 2));
-    if (border != Border::clamp && border != Border::zero)
-        return detail::raise(detail::error(Errc::invalid_argument, "border = ", static_cast<int>(border),
-                                           " is not allowed: must be Border::clamp or Border::zero"));
-    for (int y = 0; y < map.height(); ++y) {
-        const float* m = map.row(y);
-        for (int x = 0; x < map.width(); ++x)
-            if (!std::isfinite(m[2 * std::ptrdiff_t(x)]) || !std::isfinite(m[2 * std::ptrdiff_t(x) + 1]))
-                return detail::raise(detail::error(
-                    Errc::invalid_argument, "map(", x, ", ", y, ") = (", detail::num(m[2 * std::ptrdiff_t(x)]), ", ",
-                    detail::num(m[2 * std::ptrdiff_t(x) + 1]), ") is not allowed: source coordinates must be finite"));
-    }
-    CAMO_TRY_ASSIGN(Image<T> out, Image<T>::create(map.width(), map.height(), src.channels()));
-    const int c = src.channels();
-    CAMO_TRY(detail::parallel_chunks(parallel, static_cast<std::size_t>(map.height()), 16,
-                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                         float pix[4];
-                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                                             const float* m = map.row(y);
-                                             T* o = out.row(y);
-                                             for (int x = 0; x < map.width(); ++x) {
-                                                 detail::mls_sample(src, m[2 * std::ptrdiff_t(x)],
-                                                                    m[2 * std::ptrdiff_t(x) + 1], pix, border);
-                                                 for (int ch = 0; ch < c; ++ch)
-                                                     o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
-                                             }
-                                         }
-                                     }));
-    return out;
+    return detail::raise(detail::remap_impl(src, map, border, parallel));
 }
 
 template <class T>
 Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, Border border = Border::clamp,
                          const ParallelFor& parallel = {}) {
-    return remap(src.cview(), map, border, parallel);
+    return detail::raise(detail::remap_impl(src.cview(), map, border, parallel));
 }
 
 CAMO_NAMESPACE_END

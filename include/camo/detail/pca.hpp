@@ -206,37 +206,30 @@ inline bool tridiagonal_qr(std::vector<double>& a, std::vector<double>& b, std::
     return true;
 }
 
-}  // namespace detail
-
-/// Eigen-decomposition of a real symmetric n x n matrix A (row-major, n*n values):
-/// A = V diag(values) V^T. On success `values` holds the n eigenvalues in descending order and
-/// `vectors` the n x n row-major matrix whose row i is the unit eigenvector of values[i]
-/// (vectors[i*n + j] = its component j); each row's component of largest magnitude (the first
-/// one on a tie) is positive. A must be symmetric up to 1e-9 of its largest entry (its mean with
-/// the transpose is used). Runs in O(n^3): about 10 ms for n = 200.
-inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<double>& values,
-                              std::vector<double>& vectors) {
+/// The engine of symmetric_eigen(), its argument checks included: returns its error, never raises.
+inline Status symmetric_eigen_impl(const std::vector<double>& A, int n, std::vector<double>& values,
+                                   std::vector<double>& vectors) {
     if (n < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "n = ", n, " is not allowed: must be at least 1"));
+        return detail::error(Errc::invalid_argument, "n = ", n, " is not allowed: must be at least 1");
     if (n > 46340)
-        return detail::raise(detail::error(Errc::limit_exceeded, "n = ", n, " is too large: at most 46340 is allowed"));
+        return detail::error(Errc::limit_exceeded, "n = ", n, " is too large: at most 46340 is allowed");
     const std::size_t N = std::size_t(n);
     if (A.size() != N * N)
-        return detail::raise(detail::error(Errc::size_mismatch, "A has ", A.size(), " values but n = ", n,
-                                           " requires n*n = ", N * N));
+        return detail::error(Errc::size_mismatch, "A has ", A.size(), " values but n = ", n,
+                             " requires n*n = ", N * N);
     double amax = 0;
     for (std::size_t i = 0; i < N * N; ++i) {
         if (!std::isfinite(A[i]))
-            return detail::raise(detail::error(Errc::invalid_argument, "A[", i, "] = ", A[i],
-                                               " is not allowed: every entry must be finite"));
+            return detail::error(Errc::invalid_argument, "A[", i, "] = ", A[i],
+                                 " is not allowed: every entry must be finite");
         amax = std::max(amax, std::fabs(A[i]));
     }
     for (std::size_t i = 0; i < N; ++i)
         for (std::size_t j = i + 1; j < N; ++j)
             if (std::fabs(A[i * N + j] - A[j * N + i]) > 1e-9 * amax)
-                return detail::raise(detail::error(Errc::invalid_argument, "A is not symmetric: A[", i, ",", j, "] = ",
-                                                   A[i * N + j], " but A[", j, ",", i, "] = ", A[j * N + i],
-                                                   "; a symmetric matrix is required"));
+                return detail::error(Errc::invalid_argument, "A is not symmetric: A[", i, ",", j, "] = ",
+                                     A[i * N + j], " but A[", j, ",", i, "] = ", A[j * N + i],
+                                     "; a symmetric matrix is required");
     // The work is done on A / 2^e with its largest entry in [0.5, 1): squares of the
     // couplings neither overflow (A ~ 1e300) nor underflow (A ~ 1e-300), and scaling by a power
     // of two is exact, so for a matrix of ordinary size the results are the unscaled ones, bit
@@ -254,7 +247,7 @@ inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<d
     for (std::size_t i = 0; i < N; ++i)
         for (std::size_t j = 0; j < N; ++j) vt[j * N + i] = q[i * N + j];
     if (N > 1 && !detail::tridiagonal_qr(a, b, vt, N))
-        return detail::raise(detail::error(Errc::internal, "symmetric_eigen: the QR iteration did not converge for n = ", n));
+        return detail::error(Errc::internal, "symmetric_eigen: the QR iteration did not converge for n = ", n);
     std::vector<std::size_t> order(N);
     std::iota(order.begin(), order.end(), std::size_t(0));
     std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return a[x] > a[y] || (a[x] == a[y] && x < y); });
@@ -270,6 +263,19 @@ inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<d
         for (std::size_t j = 0; j < N; ++j) vectors[r * N + j] = sign * src[j] + 0.0;
     }
     return Status();
+}
+
+}  // namespace detail
+
+/// Eigen-decomposition of a real symmetric n x n matrix A (row-major, n*n values):
+/// A = V diag(values) V^T. On success `values` holds the n eigenvalues in descending order and
+/// `vectors` the n x n row-major matrix whose row i is the unit eigenvector of values[i]
+/// (vectors[i*n + j] = its component j); each row's component of largest magnitude (the first
+/// one on a tie) is positive. A must be symmetric up to 1e-9 of its largest entry (its mean with
+/// the transpose is used). Runs in O(n^3): about 10 ms for n = 200.
+inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<double>& values,
+                              std::vector<double>& vectors) {
+    return detail::raise(detail::symmetric_eigen_impl(A, n, values, vectors));
 }
 
 namespace detail {
@@ -304,36 +310,29 @@ inline void accumulate_covariance(const float* data, std::size_t rows, std::size
     }
 }
 
-}  // namespace detail
-
-/// Fits a PCA to `rows` row vectors of `dim` floats (row-major). The covariance (divided by
-/// rows - 1, or by 1 for a single row) is computed in double; the kept components are the fewest
-/// leading ones whose eigenvalues sum to at least `energy` (in (0, 1]) of the total, capped at
-/// `max_components` when that is positive (then retained_energy may be below `energy`).
-/// At least one component is kept; if the data has no variance, retained_energy is 1.
-inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, double energy = 0.8,
-                             int max_components = 0) {
-    if (rows == 0) return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
+/// The engine of fit_pca(), its argument checks included: returns its error, never raises.
+inline Expected<Pca> fit_pca_impl(const float* data, std::size_t rows, int dim, double energy, int max_components) {
+    if (rows == 0) return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
     if (data == nullptr)
-        return detail::raise(detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced"));
+        return detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced");
     if (dim < 1 || dim > 46340)
-        return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 46340]"));
+        return detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 46340]");
     if (!std::isfinite(energy) || energy <= 0 || energy > 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "energy = ", energy,
-                                           " is not allowed: must be a finite number in (0, 1]"));
+        return detail::error(Errc::invalid_argument, "energy = ", energy,
+                             " is not allowed: must be a finite number in (0, 1]");
     if (max_components < 0)
-        return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", max_components,
-                                           " is not allowed: must be 0 (no cap) or positive"));
+        return detail::error(Errc::invalid_argument, "max_components = ", max_components,
+                             " is not allowed: must be 0 (no cap) or positive");
     const std::size_t D = std::size_t(dim);
     if (rows > std::numeric_limits<std::size_t>::max() / D)
-        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
+        return detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows");
     std::vector<double> mean(D, 0.0);
     for (std::size_t r = 0; r < rows; ++r) {
         const float* x = data + r * D;
         for (std::size_t j = 0; j < D; ++j) {
             if (!std::isfinite(x[j]))
-                return detail::raise(detail::error(Errc::invalid_argument, "data[", r * D + j, "] = ", x[j],
-                                                   " is not allowed: every value must be finite"));
+                return detail::error(Errc::invalid_argument, "data[", r * D + j, "] = ", x[j],
+                                     " is not allowed: every value must be finite");
             mean[j] += double(x[j]);
         }
     }
@@ -348,7 +347,7 @@ inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, doubl
             cov[j * D + i] = v;
         }
     std::vector<double> values, vectors;
-    CAMO_TRY(symmetric_eigen(cov, dim, values, vectors));
+    CAMO_DETAIL_CHECK(detail::symmetric_eigen_impl(cov, dim, values, vectors));
     Pca p;
     p.dim = dim;
     p.eigenvalues = values;
@@ -371,6 +370,18 @@ inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, doubl
     p.basis.resize(std::size_t(keep) * D);
     for (std::size_t i = 0; i < std::size_t(keep) * D; ++i) p.basis[i] = static_cast<float>(vectors[i]);
     return p;
+}
+
+}  // namespace detail
+
+/// Fits a PCA to `rows` row vectors of `dim` floats (row-major). The covariance (divided by
+/// rows - 1, or by 1 for a single row) is computed in double; the kept components are the fewest
+/// leading ones whose eigenvalues sum to at least `energy` (in (0, 1]) of the total, capped at
+/// `max_components` when that is positive (then retained_energy may be below `energy`).
+/// At least one component is kept; if the data has no variance, retained_energy is 1.
+inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, double energy = 0.8,
+                             int max_components = 0) {
+    return detail::raise(detail::fit_pca_impl(data, rows, dim, energy, max_components));
 }
 
 CAMO_NAMESPACE_END
