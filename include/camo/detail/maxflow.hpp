@@ -17,8 +17,8 @@
 // call (node id out of range, a negative / NaN / infinite capacity, a total capacity that
 // would overflow Cap) is ignored and recorded: status() returns the first such failure, later
 // calls are still validated but do not replace it, and solve() then reports that Status through
-// the error scheme (throws camo::Error, or returns it inside Expected under CAMO_NOEXCEPTION).
-// clear() resets the status.
+// the error scheme (throws camo::Error, or returns it inside Expected under CAMO_NOEXCEPTION);
+// try_solve() returns it without raising (for the engines). clear() resets the status.
 //
 // Floating-point capacities: an arc is saturated when its residual is <= 0 and usable when it
 // is > 0. Every augmentation pushes the exact bottleneck, so the bottleneck arc becomes exactly
@@ -133,8 +133,12 @@ public:
 
     /// Computes the maximum flow (total, including the flow of previous solve() calls and the
     /// common parts of the terminal links). Fails with the first recorded bad call, if any.
-    Expected<Cap> solve() {
-        if (!status_.ok()) return detail::raise(status_);
+    Expected<Cap> solve() { return detail::raise(try_solve()); }
+
+    /// solve() for the library's engines: the same computation, but a recorded bad call comes
+    /// back inside the Expected and is never raised (solve() raises it once at the boundary).
+    Expected<Cap> try_solve() {
+        if (!status_.ok()) return status_;
         init_trees();
         int cur = -1;
         for (;;) {
