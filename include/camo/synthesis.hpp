@@ -464,7 +464,7 @@ struct SeamRefiner {
         // the terms that are known already taken from sterm (the terms are symmetric in the
         // two offsets, bit for bit).
         for (std::size_t m = 0; m < members.size(); ++m) add_member_terms(m, ax, ay);
-        Expected<double> f = g.solve();
+        Expected<double> f = g.try_solve();
         const bool solved = f.ok();
         for (std::size_t m = 0; m < members.size(); ++m) {
             const std::size_t i = std::size_t(members[m]);
@@ -552,7 +552,7 @@ inline Status min_cut_seam_graph(const double* diff, const SeamConstraint* con, 
         }
     for (std::size_t i = 0; i < n; ++i)
         if (node[i] >= 0) g.add_tweights(node[i], 1e-9, 0.0);
-    Expected<double> f = g.solve();
+    Expected<double> f = g.try_solve();
     if (!f.ok()) return f.status();
     for (std::size_t i = 0; i < n; ++i)
         if (node[i] >= 0) out[i] = g.on_source_side(node[i]) ? 0 : 1;
@@ -787,7 +787,7 @@ inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& i
     so.pca_energy = o.pca_energy;
     so.seed = o.seed;
     so.parallel = o.parallel;
-    CAMO_DETAIL_ASSIGN(db.index, SearchIndex::build(std::move(data), rows, dim, so));
+    CAMO_DETAIL_ASSIGN(db.index, SearchIndex::try_build(std::move(data), rows, dim, so));
     CAMO_DETAIL_CHECK(progress.report("patch database", 1.0));
     return db;
 }

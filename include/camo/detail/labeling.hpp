@@ -283,7 +283,7 @@ private:
     Status try_swap(int alpha, int beta, bool& improved) {
         if (!collect_move_nodes(alpha, beta)) return Status();
         build_move_graph(alpha, beta);
-        auto flow = g.solve();
+        auto flow = g.try_solve();
         if (!flow.ok()) return flow.status();
         std::vector<int>& x = res.label;
         const int m = int(act.size());

@@ -359,7 +359,7 @@ inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows
     const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
     Pca pca;
     if (sample == rows) {
-        CAMO_DETAIL_ASSIGN(pca, ::camo::fit_pca(data.data(), rows, dim, 1.0, cap));
+        CAMO_DETAIL_ASSIGN(pca, detail::fit_pca_impl(data.data(), rows, dim, 1.0, cap));
     } else {
         std::vector<float> sub(sample * D);
         for (std::size_t s = 0; s < sample; ++s) {
@@ -367,7 +367,7 @@ inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows
             std::copy(data.begin() + std::ptrdiff_t(r * D), data.begin() + std::ptrdiff_t(r * D + D),
                       sub.begin() + std::ptrdiff_t(s * D));
         }
-        CAMO_DETAIL_ASSIGN(pca, ::camo::fit_pca(sub.data(), sample, dim, 1.0, cap));
+        CAMO_DETAIL_ASSIGN(pca, detail::fit_pca_impl(sub.data(), sample, dim, 1.0, cap));
     }
     // the fewest components holding pca_energy of the variance, but at least min_components
     double total = 0, kept = 0;
@@ -469,7 +469,7 @@ inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, 
         so.max_iterations = opt.kmeans_iterations;
         so.seed = seeds.fork(t).next();
         KMeans part;
-        CAMO_DETAIL_ASSIGN(part, ::camo::kmeans(sub.data(), cnt, int(P), so));
+        CAMO_DETAIL_ASSIGN(part, detail::kmeans_impl(sub.data(), cnt, int(P), so));
         for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
         nlabels += std::size_t(part.k);
         CAMO_DETAIL_CHECK(progress.report("kmeans", double(t + 1) / double(ktop)));
@@ -490,7 +490,7 @@ inline Status nn_cluster_rows(const std::vector<float>& proj, std::size_t rows, 
     ko.k = int(top);
     if (top == want) ko.progress = opt.progress;
     KMeans km;
-    CAMO_DETAIL_ASSIGN(km, ::camo::kmeans(proj.data(), rows, int(P), ko));
+    CAMO_DETAIL_ASSIGN(km, detail::kmeans_impl(proj.data(), rows, int(P), ko));
     label = std::move(km.assignment);
     nlabels = std::size_t(km.k);
     if (top != want) CAMO_DETAIL_CHECK(nn_split_groups(proj, rows, P, want, opt, progress, label, nlabels));
@@ -540,27 +540,35 @@ public:
     /// cluster empty (empty clusters are dropped).
     static Expected<SearchIndex> build(std::vector<float> data, std::size_t rows, int dim,
                                        const SearchIndexOptions& opt = SearchIndexOptions()) {
+        return detail::raise(try_build(std::move(data), rows, dim, opt));
+    }
+
+    /// build() for the library's engines: the same checks (same order, same messages) and the
+    /// same index, but a failure comes back inside the Expected and is never raised (build()
+    /// raises it once at the boundary).
+    static Expected<SearchIndex> try_build(std::vector<float> data, std::size_t rows, int dim,
+                                           const SearchIndexOptions& opt = SearchIndexOptions()) {
         if (rows == 0)
-            return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
+            return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
         if (dim < 1 || dim > (1 << 24))
-            return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 2^24]"));
+            return detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 2^24]");
         if (rows > std::size_t(std::numeric_limits<std::uint32_t>::max() / 2))
-            return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
+            return detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows");
         const std::size_t D = std::size_t(dim);
         if (rows > std::numeric_limits<std::size_t>::max() / D / sizeof(float))
-            return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
+            return detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows");
         if (data.size() != rows * D)
-            return detail::raise(detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
-                                               " and dim = ", dim, " require rows*dim = ", rows * D));
-        CAMO_TRY(::camo::check(opt));
+            return detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
+                                 " and dim = ", dim, " require rows*dim = ", rows * D);
+        CAMO_DETAIL_CHECK(::camo::check(opt));
         double max_abs = 0;
         for (std::size_t i = 0; i < data.size(); ++i) {
             if (!std::isfinite(data[i]))
-                return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
-                                                   " is not allowed: every value must be finite"));
+                return detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
+                                     " is not allowed: every value must be finite");
             max_abs = std::max(max_abs, double(std::fabs(data[i])));
         }
-        return detail::raise(build_impl(std::move(data), rows, dim, opt, max_abs));
+        return build_impl(std::move(data), rows, dim, opt, max_abs);
     }
 
     std::size_t rows() const noexcept { return rows_; }
