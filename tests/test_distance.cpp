@@ -289,4 +289,21 @@ TEST_CASE("distance: invalid arguments") {
     CAMO_CHECK_ERROR(camo::closest_distance(corrupt, 0, A, 0), Errc::invalid_argument);
 }
 
+TEST_CASE("distance: the engines return the entry points' errors without raising") {
+    using camo::Errc;
+    Segmentation A, empty;
+    A.labels = Image<std::int32_t>(4, 3, 1, 0);
+    A.segments.resize(1);
+    const auto nn = camo::detail::nearest_segments_impl(A, A, 0);
+    CHECK(nn.status().code() == Errc::invalid_argument);
+    CHECK(nn.status().message() == "k = 0 is not allowed: must be at least 1");
+    CHECK(camo::detail::nearest_segments_impl(empty, A, 1).status().code() == Errc::empty_input);
+    const auto cd = camo::detail::closest_distance_impl(A, 0, A, 3);
+    CHECK(cd.status().code() == Errc::out_of_bounds);
+    CHECK(cd.status().message() == "j = 3 is not allowed: must be a segment id in [0, 1)");
+    CHECK(camo::detail::closest_distance_impl(A, 0, A, 0).value() == 0.0);
+    CHECK(camo::detail::nearest_segments_impl(A, A, 2).value().size() == 1);
+    CAMO_CHECK_ERROR(camo::closest_distance(empty, 0, A, 0), Errc::empty_input);
+}
+
 }  // namespace unit_distance

@@ -472,4 +472,28 @@ TEST_CASE("maxflow: bad calls are recorded and reported by solve()") {
     }
 }
 
+TEST_CASE("maxflow: try_solve() returns the recorded error without raising, else what solve() returns") {
+    camo::MaxFlow<double> g(2);
+    g.add_edge(0, 1, 1, std::nan(""));
+    const camo::Expected<double> r = g.try_solve();  // never throws, in either mode
+    CHECK(r.status().code() == camo::Errc::invalid_argument);
+    CHECK(r.status().message() == g.status().message());
+    CAMO_CHECK_ERROR(g.solve(), camo::Errc::invalid_argument);
+    g.clear();
+    g.add_node(2);
+    g.add_edge(0, 1, 2.5, 0);
+    g.add_tweights(0, 4, 0);
+    g.add_tweights(1, 0, 3);
+    const camo::Expected<double> f = g.try_solve();
+    REQUIRE(f.ok());
+    CHECK(*f == 2.5);
+    CHECK(g.on_source_side(0));
+    CHECK(!g.on_source_side(1));
+    camo::MaxFlow<double> h(2);
+    h.add_edge(0, 1, 2.5, 0);
+    h.add_tweights(0, 4, 0);
+    h.add_tweights(1, 0, 3);
+    CHECK(h.solve().value() == *f);
+}
+
 }  // namespace unit_maxflow

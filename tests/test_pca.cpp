@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
 
 // (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
 namespace unit_pca {
@@ -594,6 +595,27 @@ TEST_CASE("fit_pca: rows taking two or three distinct values (rank-deficient cov
         CHECK(r.value().eigenvalues[1] > 1e-3 * trace);
         CHECK(r.value().components == 2);
     }
+}
+
+TEST_CASE("pca: the engines return the entry points' errors without raising") {
+    std::vector<double> values, vectors;
+    const camo::Status eig = camo::detail::symmetric_eigen_impl(std::vector<double>(5, 1.0), 2, values, vectors);
+    CHECK(eig.code() == camo::Errc::size_mismatch);
+    CHECK(eig.message() == "A has 5 values but n = 2 requires n*n = 4");
+    CHECK(camo::detail::symmetric_eigen_impl(std::vector<double>{2, 1, 1, 2}, 2, values, vectors).ok());
+    REQUIRE(values.size() == 2);
+    CHECK(std::fabs(values[0] - 3.0) < 1e-12);
+    CHECK(std::fabs(values[1] - 1.0) < 1e-12);
+    CAMO_TEST_CHECK_STATUS(camo::symmetric_eigen(std::vector<double>{1, 2}, 50000, values, vectors),
+                           camo::Errc::limit_exceeded);
+    std::vector<float> data(12, 1.0f);
+    const camo::Status pca = camo::detail::fit_pca_impl(data.data(), 4, 3, 2.0, 0).status();
+    CHECK(pca.code() == camo::Errc::invalid_argument);
+    CHECK(pca.message() == "energy = 2 is not allowed: must be a finite number in (0, 1]");
+    data[5] = INFINITY;
+    CHECK(camo::detail::fit_pca_impl(data.data(), 4, 3, 0.8, 0).status().code() == camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::fit_pca(data.data(), 4, 3), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::fit_pca(data.data(), std::numeric_limits<std::size_t>::max(), 3), camo::Errc::limit_exceeded);
 }
 
 }  // namespace unit_pca

@@ -564,4 +564,42 @@ TEST_CASE("mls_warp: progress is reported and cancelling stops the call") {
     CAMO_CHECK_ERROR(camo::mls_source_map(40, 70, from, to, opt), camo::Errc::cancelled);
 }
 
+TEST_CASE("mls: a bad border of remap is refused; the engines return the entry points' errors without raising") {
+    using camo::Errc;
+    using camo::MlsDeformation;
+    const std::vector<Vec2> tri = {{0, 0}, {10, 0}, {0, 10}}, tri2 = {{1, 1}, {11, 0}, {0, 12}};
+    const camo::Image<std::uint8_t> img(16, 16, 3, 9);
+    const camo::Image<float> map(16, 16, 2, 0.5f);
+    const camo::Border bad_border = static_cast<camo::Border>(9);
+    CAMO_CHECK_ERROR(camo::remap(img, map, bad_border), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::remap(img.cview(), map.cview(), bad_border), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::mls_warp(img.cview(), tri, {{1, 1}}), Errc::size_mismatch);
+    // The detail:: engines return (never raise) the very Status the entry points report.
+    const camo::Status create_s = status_of([&]() { return MlsDeformation::create(tri, {{1, 1}}, MlsKind::rigid); });
+    const camo::Status create_e = camo::detail::mls_create_impl(tri, {{1, 1}}, MlsKind::rigid, 1.0).status();
+    CHECK(create_e.code() == Errc::size_mismatch);
+    CHECK(create_e.message() == create_s.message());
+    CHECK(camo::detail::mls_create_impl(tri, tri2, MlsKind::affine, 1.0).ok());
+    camo::MlsOptions opt;
+    opt.alpha = 0;
+    const camo::Status warp_s = status_of([&]() { return camo::mls_warp(img, tri, tri2, opt); });
+    const camo::Status warp_e = camo::detail::mls_warp_impl(img.cview(), tri, tri2, opt).status();
+    CHECK(warp_e.code() == Errc::invalid_argument);
+    CHECK(warp_e.message() == warp_s.message());
+    const camo::Status map_s = status_of([&]() { return camo::mls_source_map(0, 4, tri, tri2); });
+    const camo::Status map_e = camo::detail::mls_source_map_impl(0, 4, tri, tri2, camo::MlsOptions()).status();
+    CHECK(map_e.code() == Errc::empty_input);
+    CHECK(map_e.message() == map_s.message());
+    const camo::Status remap_s = status_of([&]() { return camo::remap(img, map, bad_border); });
+    const camo::Status remap_e = camo::detail::remap_impl(img.cview(), map.cview(), bad_border, camo::ParallelFor()).status();
+    CHECK(remap_e.code() == Errc::invalid_argument);
+    CHECK(remap_e.message() == remap_s.message());
+    CHECK(contains(remap_e.message(), "border = 9"));
+    // and on good arguments the same bytes as the entry points
+    opt.alpha = 1;
+    CHECK(camo::detail::mls_warp_impl(img.cview(), tri, tri2, opt).value() == camo::mls_warp(img, tri, tri2, opt).value());
+    CHECK(camo::detail::remap_impl(img.cview(), map.cview(), camo::Border::zero, camo::ParallelFor()).value() ==
+          camo::remap(img, map, camo::Border::zero).value());
+}
+
 }  // namespace unit_warp
