@@ -669,11 +669,11 @@ struct BackgroundWarper {
     /// valid as well (as mls_warp checks).
     Expected<MlsDeformation> backward_map() const {
         MlsDeformation forward;
-        CAMO_DETAIL_ASSIGN(forward, MlsDeformation::create(out.from, out.to, options.kind, options.alpha));
+        CAMO_DETAIL_ASSIGN(forward, detail::mls_create_impl(out.from, out.to, options.kind, options.alpha));
         std::vector<Vec2> lf(mf), lt(mt);
         lf.insert(lf.end(), anchors.begin(), anchors.end());
         lt.insert(lt.end(), anchors.begin(), anchors.end());
-        return MlsDeformation::create(lt, lf, options.kind, options.alpha);
+        return detail::mls_create_impl(lt, lf, options.kind, options.alpha);
     }
 
     /// Step 4: every window pixel resampled through the faded map g; then crossing_after on the

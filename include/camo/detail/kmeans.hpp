@@ -523,8 +523,22 @@ private:
     }
 };
 
-/// The engine of kmeans(): its arguments checked, returns its error (never raises).
+/// The engine of kmeans(): checks its arguments and returns its error (never raises).
 inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
+    if (rows == 0) return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
+    if (data == nullptr)
+        return detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced");
+    if (dim < 1) return detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be at least 1");
+    if (rows > std::size_t(std::numeric_limits<int>::max()))
+        return detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows");
+    CAMO_DETAIL_CHECK(check(opt));
+    const std::size_t D = std::size_t(dim);
+    if (rows > std::numeric_limits<std::size_t>::max() / D / 8)
+        return detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows");
+    for (std::size_t i = 0; i < rows * D; ++i)
+        if (!std::isfinite(data[i]))
+            return detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
+                                 " is not allowed: every value must be finite");
     return KMeansSolver(data, rows, dim, opt).run();
 }
 
@@ -536,20 +550,6 @@ inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim
 /// objective falls by less than `tolerance` of its value. The objective never rises from one
 /// entry of objective_history to the next (up to float rounding of the centroids).
 inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
-    if (rows == 0) return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
-    if (data == nullptr)
-        return detail::raise(detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced"));
-    if (dim < 1) return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be at least 1"));
-    if (rows > std::size_t(std::numeric_limits<int>::max()))
-        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
-    CAMO_TRY(check(opt));
-    const std::size_t D = std::size_t(dim);
-    if (rows > std::numeric_limits<std::size_t>::max() / D / 8)
-        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
-    for (std::size_t i = 0; i < rows * D; ++i)
-        if (!std::isfinite(data[i]))
-            return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
-                                               " is not allowed: every value must be finite"));
     return detail::raise(detail::kmeans_impl(data, rows, dim, opt));
 }
 
