@@ -99,32 +99,24 @@ inline std::size_t distractor_count(double ratio, std::size_t n) {
     return std::min(n, static_cast<std::size_t>(k));
 }
 
-}  // namespace detail
-
-/// Plans the distracting segments of one figure: the candidates of `background_full` (the
-/// segmentation of the whole, uncut background) under `figure_mask`, their seeded order and the
-/// chosen prefix (see the top of this file). `critical` (same frame, may be empty) is never
-/// painted. All images are in the background frame.
-/// Errors: a bad segmentation, masks that are empty, multi-channel or of another size, a figure
-/// mask without a pixel or with a pixel the segmentation does not label, options out of range
-/// (ratio NaN or outside [0, 1], fractions outside [0, 1], min_overlap_pixels < 0).
-inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_full,
-                                                 const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<std::uint8_t>& critical,
-                                                 const DistractorOptions& options = {}) {
-    CAMO_TRY(detail::check_distractor_options(options));
-    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+/// The engine of plan_distractors(): checks its arguments, returns its error (never raises).
+inline Expected<DistractorPlan> plan_distractors_impl(const Segmentation& background_full,
+                                                      const ConstImageView<std::uint8_t>& figure_mask,
+                                                      const ConstImageView<std::uint8_t>& critical,
+                                                      const DistractorOptions& options) {
+    CAMO_DETAIL_CHECK(check_distractor_options(options));
+    CAMO_DETAIL_CHECK(check_segmentation("background_full", background_full));
     const ConstImageView<std::int32_t> labels = background_full.labels.cview();
-    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_full labels", labels, "figure_mask", figure_mask));
+    CAMO_DETAIL_CHECK(check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_full labels", labels, "figure_mask", figure_mask));
     if (!critical.empty()) {
-        CAMO_TRY(detail::check_view("critical", critical, 1u << 1));
-        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "critical", critical));
+        CAMO_DETAIL_CHECK(check_view("critical", critical, 1u << 1));
+        CAMO_DETAIL_CHECK(check_same_size("figure_mask", figure_mask, "critical", critical));
     }
     const Rect box = mask_bbox(figure_mask);
     if (box.empty())
-        return detail::raise(detail::error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to distract from"));
-    CAMO_TRY(detail::check_labels("background_full", background_full, box));
+        return error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to distract from");
+    CAMO_DETAIL_CHECK(check_labels("background_full", background_full, box));
     const std::size_t ns = background_full.size();
     std::vector<std::size_t> foot(ns, 0), paintable(ns, 0);
     std::vector<std::uint8_t> touches(ns, 0);
@@ -137,9 +129,8 @@ inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_
             if (!m[x]) continue;
             const std::int32_t id = l[x];
             if (id < 0)
-                return detail::raise(detail::error(
-                    Errc::invalid_argument, "background_full has label -1 at figure pixel (", x, ", ", y,
-                    "): pass the segmentation of the whole background, not one cropped by the figures"));
+                return error(Errc::invalid_argument, "background_full has label -1 at figure pixel (", x, ", ", y,
+                             "): pass the segmentation of the whole background, not one cropped by the figures");
             ++nf;
             const std::size_t s = static_cast<std::size_t>(id);
             ++foot[s];
@@ -166,11 +157,11 @@ inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_
         std::swap(plan.candidates[i - 1], plan.candidates[j]);
     }
     for (std::int32_t id : plan.candidates) plan.footprint.push_back(foot[static_cast<std::size_t>(id)]);
-    const std::size_t k = detail::distractor_count(options.ratio, plan.candidates.size());
+    const std::size_t k = distractor_count(options.ratio, plan.candidates.size());
     plan.chosen.assign(plan.candidates.begin(), plan.candidates.begin() + static_cast<std::ptrdiff_t>(k));
     std::vector<std::uint8_t> is_chosen(ns, 0);
     for (std::int32_t id : plan.chosen) is_chosen[static_cast<std::size_t>(id)] = 1;
-    plan.painted = detail::image_like<std::uint8_t>(figure_mask, 1, 0);
+    plan.painted = image_like<std::uint8_t>(figure_mask, 1, 0);
     for (int y = box.y; y < box.bottom(); ++y) {
         const std::uint8_t* m = figure_mask.row(y);
         const std::int32_t* l = labels.row(y);
@@ -185,29 +176,25 @@ inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_
     return plan;
 }
 
-/// Paints a plan onto the optimised target map (L*, background frame): every painted pixel takes
-/// the level value (Segment::value) of its background segment. Returns the number of pixels whose
-/// value changed. Errors: a bad segmentation, an empty or multi-channel target map, a plan or map
-/// of another size than the segmentation, a painted pixel the segmentation does not label.
-inline Expected<std::size_t> apply_distractors(const DistractorPlan& plan, const Segmentation& background_full,
-                                               const ImageView<float>& target_map) {
-    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+/// The engine of apply_distractors(): checks its arguments, returns its error (never raises).
+inline Expected<std::size_t> apply_distractors_impl(const DistractorPlan& plan, const Segmentation& background_full,
+                                                    const ImageView<float>& target_map) {
+    CAMO_DETAIL_CHECK(check_segmentation("background_full", background_full));
     const ConstImageView<std::int32_t> labels = background_full.labels.cview();
-    CAMO_TRY(detail::check_view("target_map", target_map, 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_full labels", labels, "target_map", ConstImageView<float>(target_map)));
-    CAMO_TRY(detail::check_view("plan.painted", plan.painted.cview(), 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_full labels", labels, "plan.painted", plan.painted.cview()));
+    CAMO_DETAIL_CHECK(check_view("target_map", target_map, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_full labels", labels, "target_map", ConstImageView<float>(target_map)));
+    CAMO_DETAIL_CHECK(check_view("plan.painted", plan.painted.cview(), 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_full labels", labels, "plan.painted", plan.painted.cview()));
     const Rect box = mask_bbox(plan.painted.cview());
     if (box.empty()) return std::size_t(0);
-    CAMO_TRY(detail::check_labels("background_full", background_full, box));
+    CAMO_DETAIL_CHECK(check_labels("background_full", background_full, box));
     for (int y = box.y; y < box.bottom(); ++y) {  // check first: nothing is written on an error
         const std::uint8_t* p = plan.painted.row(y);
         const std::int32_t* l = labels.row(y);
         for (int x = box.x; x < box.right(); ++x)
             if (p[x] && l[x] < 0)
-                return detail::raise(detail::error(Errc::invalid_argument, "plan.painted marks pixel (", x, ", ", y,
-                                                   ") which background_full does not label: the plan was made for "
-                                                   "another segmentation"));
+                return error(Errc::invalid_argument, "plan.painted marks pixel (", x, ", ", y,
+                             ") which background_full does not label: the plan was made for another segmentation");
     }
     std::size_t changed = 0;
     for (int y = box.y; y < box.bottom(); ++y) {
@@ -222,6 +209,31 @@ inline Expected<std::size_t> apply_distractors(const DistractorPlan& plan, const
         }
     }
     return changed;
+}
+
+}  // namespace detail
+
+/// Plans the distracting segments of one figure: the candidates of `background_full` (the
+/// segmentation of the whole, uncut background) under `figure_mask`, their seeded order and the
+/// chosen prefix (see the top of this file). `critical` (same frame, may be empty) is never
+/// painted. All images are in the background frame.
+/// Errors: a bad segmentation, masks that are empty, multi-channel or of another size, a figure
+/// mask without a pixel or with a pixel the segmentation does not label, options out of range
+/// (ratio NaN or outside [0, 1], fractions outside [0, 1], min_overlap_pixels < 0).
+inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_full,
+                                                 const ConstImageView<std::uint8_t>& figure_mask,
+                                                 const ConstImageView<std::uint8_t>& critical,
+                                                 const DistractorOptions& options = {}) {
+    return detail::raise(detail::plan_distractors_impl(background_full, figure_mask, critical, options));
+}
+
+/// Paints a plan onto the optimised target map (L*, background frame): every painted pixel takes
+/// the level value (Segment::value) of its background segment. Returns the number of pixels whose
+/// value changed. Errors: a bad segmentation, an empty or multi-channel target map, a plan or map
+/// of another size than the segmentation, a painted pixel the segmentation does not label.
+inline Expected<std::size_t> apply_distractors(const DistractorPlan& plan, const Segmentation& background_full,
+                                               const ImageView<float>& target_map) {
+    return detail::raise(detail::apply_distractors_impl(plan, background_full, target_map));
 }
 
 CAMO_NAMESPACE_END

@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "detail/macro_scope.hpp"
@@ -52,6 +53,33 @@ struct LuminanceOptions {
     double low_contrast = 12.0;  ///< L* spread (5th..95th percentile) below which a warning is due
     ProgressFn progress;
 };
+
+namespace detail {
+
+/// The rules solve_luminance() reads: lambda in [0, 1], max_sweeps >= 1.
+inline Status check_luminance_solve_rules(const LuminanceOptions& o) {
+    CAMO_DETAIL_CHECK(check_range("lambda", o.lambda, 0.0, 1.0));
+    if (o.max_sweeps < 1)
+        return error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1");
+    return Status();
+}
+
+inline Status check_luminance_rules(const LuminanceOptions& o) {
+    CAMO_DETAIL_CHECK(check_luminance_solve_rules(o));
+    CAMO_DETAIL_CHECK(check_range("local_area_radius", o.local_area_radius, 0.0, 1000.0));
+    CAMO_DETAIL_CHECK(check_range("graph.sigma_fraction", o.graph.sigma_fraction, 1e-6, 100.0));
+    return Status();
+}
+
+}  // namespace detail
+
+/// Checks the rules of LuminanceOptions that prepare_luminance() checks before its inputs
+/// (lambda in [0, 1], max_sweeps >= 1, local_area_radius in [0, 1000], graph.sigma_fraction in
+/// [1e-6, 100]; the other graph and segmentation rules are checked by their stages), returning
+/// the error (never raising), with the fields named "prefix.field" for a non-empty prefix.
+inline Status check(const LuminanceOptions& o, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::check_luminance_rules(o));
+}
 
 struct FigureLuminance {
     Segmentation segmentation;   ///< the figure's segments (background frame)
@@ -120,24 +148,24 @@ inline void localise_areas(LuminanceGraph& g, const Segmentation& background, co
     }
 }
 
-/// The part of the stage that does not depend on lambda: segments the figure whose L*
-/// (background frame) and mask are given, builds its luminance graph against the background
-/// segmentation (cropped by all figures), applies local areas, local labels and the contrast
-/// stretch, and measures the figure's contrast. solve_luminance() finishes the stage.
-inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& figure_L,
-                                                   const ConstImageView<std::uint8_t>& figure_mask,
-                                                   const Segmentation& background, const LuminanceOptions& o) {
-    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
-    if (o.max_sweeps < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
-    CAMO_TRY(detail::check_range("local_area_radius", o.local_area_radius, 0.0, 1000.0));
-    CAMO_TRY(detail::check_range("graph.sigma_fraction", o.graph.sigma_fraction, 1e-6, 100.0));
-    CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
-    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-    CAMO_TRY(detail::check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
+namespace detail {
+
+/// The engine of prepare_luminance(): checks its arguments, returns its error (never raises).
+inline Expected<FigureLuminance> prepare_luminance_impl(const ConstImageView<float>& figure_L,
+                                                        const ConstImageView<std::uint8_t>& figure_mask,
+                                                        const Segmentation& background, const LuminanceOptions& o) {
+    CAMO_DETAIL_CHECK(check(o));
+    CAMO_DETAIL_CHECK(check_view("figure_L", figure_L, 1u << 1));
+    CAMO_DETAIL_CHECK(check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
+    // segment()'s own checks that the ones above do not cover (segment_impl() assumes them)
+    CAMO_DETAIL_CHECK(check_dims("L", figure_L.width(), figure_L.height(), 1, sizeof(std::int32_t) * 4,
+                                 o.segmentation.limits));
+    CAMO_DETAIL_CHECK(check_levels(o.segmentation.levels));
+    CAMO_DETAIL_CHECK(check(o.segmentation));
     FigureLuminance r;
-    CAMO_TRY_ASSIGN(r.segmentation, segment(figure_L, figure_mask, o.segmentation));
-    CAMO_TRY_ASSIGN(r.graph, build_luminance_graph(r.segmentation, background, o.graph));
+    CAMO_DETAIL_ASSIGN(r.segmentation, segment_impl(figure_L, figure_mask, o.segmentation, nullptr));
+    CAMO_DETAIL_ASSIGN(r.graph, build_luminance_graph_impl(r.segmentation, background, o.graph));
     if (o.local_area || o.local_labels) {
         const std::vector<std::size_t> count = local_counts(r.graph, r.segmentation, background, o.local_area_radius);
         if (o.local_area) localise_areas(r.graph, background, count);
@@ -187,28 +215,27 @@ inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& 
     return r;
 }
 
-/// The lambda-dependent part: equation (3)'s lambda (balanced or given), the alpha-beta swap,
-/// the assigned luminances and the energies. `r` comes from prepare_luminance() with the same
-/// graph options; only lambda, balanced, max_sweeps and progress of `o` are read.
-inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
-    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
-    if (o.max_sweeps < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
+/// The engine of solve_luminance(): checks its options, returns its error (never raises).
+inline Status solve_luminance_impl(FigureLuminance& r, const LuminanceOptions& o) {
+    CAMO_DETAIL_CHECK(check_luminance_solve_rules(o));
     r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
     LabelingProblem p;
-    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, r.lambda));
+    CAMO_DETAIL_ASSIGN(p, to_labeling_problem_impl(r.graph, r.lambda));
     SwapOptions so;
     so.max_sweeps = o.max_sweeps;
     so.progress = o.progress;
-    CAMO_TRY_ASSIGN(r.labeling, alpha_beta_swap(p, so));
+    // alpha_beta_swap()'s own checks (alpha_beta_swap_impl() assumes them; `r` may come from a caller)
+    CAMO_DETAIL_CHECK(validate(p));
+    CAMO_DETAIL_CHECK(check(so));
+    CAMO_DETAIL_ASSIGN(r.labeling, alpha_beta_swap_impl(p, so));
     r.assigned.resize(r.labeling.label.size());
     for (std::size_t i = 0; i < r.assigned.size(); ++i) r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
     std::vector<float> init(r.assigned.size());
-    const std::vector<int> x0 = detail::unary_argmin(p);
+    const std::vector<int> x0 = unary_argmin(p);
     for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
-    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, r.lambda));
-    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, r.lambda));
-    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, r.lambda));
+    CAMO_DETAIL_ASSIGN(r.energy_original, luminance_energy_impl(r.graph, r.graph.figure_values, r.lambda));
+    CAMO_DETAIL_ASSIGN(r.energy_initial, luminance_energy_impl(r.graph, init, r.lambda));
+    CAMO_DETAIL_ASSIGN(r.energy_final, luminance_energy_impl(r.graph, r.assigned, r.lambda));
     std::vector<int> used;
     for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
     std::sort(used.begin(), used.end());
@@ -216,14 +243,40 @@ inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
     return Status();
 }
 
+/// The engine of assign_luminance(): prepare_luminance_impl() then solve_luminance_impl().
+inline Expected<FigureLuminance> assign_luminance_impl(const ConstImageView<float>& figure_L,
+                                                       const ConstImageView<std::uint8_t>& figure_mask,
+                                                       const Segmentation& background, const LuminanceOptions& o) {
+    FigureLuminance r;
+    CAMO_DETAIL_ASSIGN(r, prepare_luminance_impl(figure_L, figure_mask, background, o));
+    CAMO_DETAIL_CHECK(solve_luminance_impl(r, o));
+    return r;
+}
+
+}  // namespace detail
+
+/// The part of the stage that does not depend on lambda: segments the figure whose L*
+/// (background frame) and mask are given, builds its luminance graph against the background
+/// segmentation (cropped by all figures), applies local areas, local labels and the contrast
+/// stretch, and measures the figure's contrast. solve_luminance() finishes the stage.
+inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& figure_L,
+                                                   const ConstImageView<std::uint8_t>& figure_mask,
+                                                   const Segmentation& background, const LuminanceOptions& o) {
+    return detail::raise(detail::prepare_luminance_impl(figure_L, figure_mask, background, o));
+}
+
+/// The lambda-dependent part: equation (3)'s lambda (balanced or given), the alpha-beta swap,
+/// the assigned luminances and the energies. `r` comes from prepare_luminance() with the same
+/// graph options; only lambda, balanced, max_sweeps and progress of `o` are read.
+inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
+    return detail::raise(detail::solve_luminance_impl(r, o));
+}
+
 /// Runs the stage for one figure: prepare_luminance() then solve_luminance().
 inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
                                                   const ConstImageView<std::uint8_t>& figure_mask,
                                                   const Segmentation& background, const LuminanceOptions& o) {
-    FigureLuminance r;
-    CAMO_TRY_ASSIGN(r, prepare_luminance(figure_L, figure_mask, background, o));
-    CAMO_TRY(solve_luminance(r, o));
-    return r;
+    return detail::raise(detail::assign_luminance_impl(figure_L, figure_mask, background, o));
 }
 
 /// The luminance graph drawn over the background like the paper's Figure 5: figure segments

@@ -159,6 +159,15 @@ inline Status check_findability_options(const FindabilityOptions& o) { return ch
 
 }  // namespace detail
 
+namespace detail {
+/// The engine of score_findability(): checks its arguments, returns its error (never raises).
+inline Expected<Findability> score_findability_impl(const ConstImageView<float>& result_L,
+                                                    const ConstImageView<std::uint8_t>& figure_mask,
+                                                    const ConstImageView<float>& figure_L,
+                                                    const ConstImageView<float>& background_L,
+                                                    const FindabilityOptions& options);
+}  // namespace detail
+
 /// What the findability score derives from the figure's mask and own L* alone (the template and
 /// the grid), made once per figure; score() then measures any result of the same size.
 class FindabilityContext {
@@ -170,34 +179,7 @@ public:
     static Expected<FindabilityContext> create(const ConstImageView<std::uint8_t>& figure_mask,
                                                const ConstImageView<float>& figure_L,
                                                const FindabilityOptions& options = {}) {
-        CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-        CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
-        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
-        CAMO_TRY(detail::check_findability_options(options));
-        const Rect bb = mask_bbox(figure_mask);
-        if (bb.empty())
-            return detail::raise(detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to find"));
-        for (int y = bb.y; y < bb.bottom(); ++y)
-            for (int x = bb.x; x < bb.right(); ++x)
-                if (figure_mask.at(x, y) && !std::isfinite(figure_L.at(x, y)))
-                    return detail::raise(detail::error(Errc::invalid_argument, "figure_L at (", x, ", ", y, ") = ",
-                                                       detail::num(figure_L.at(x, y)),
-                                                       " is not allowed: must be finite inside figure_mask"));
-        FindabilityContext f;
-        f.W_ = figure_mask.width();
-        f.H_ = figure_mask.height();
-        f.opt_ = options;
-        f.bb_ = bb;
-        int c = std::max(1, (std::max(bb.w, bb.h) + options.cells - 1) / options.cells);
-        for (;;) {
-            f.set_grid(c);
-            f.make_template(figure_mask, figure_L);
-            const double places = double(f.GW_ - f.TW_ + 1) * double(f.GH_ - f.TH_ + 1);
-            if (places * double(f.tk_.size()) <= options.max_work || f.tk_.size() <= 16) break;
-            c = std::max(c + 1, int(std::ceil(double(c) * 1.25)));
-        }
-        f.flat_ = f.tk_.size() < 2 || !(f.tnorm_ > 1e-9);
-        return f;
+        return detail::raise(create_impl(figure_mask, figure_L, options));
     }
 
     bool empty() const noexcept { return tk_.empty(); }
@@ -208,43 +190,24 @@ public:
 
     /// Scores a result given as its L* (the result's size).
     Expected<Findability> score(const ConstImageView<float>& L) const {
-        CAMO_TRY(check_input("L", L.width(), L.height(), L.channels()));
-        std::vector<double> g = cells_of([&](int x, int y) { return double(L.at(x, y)); }, Rect{0, 0, W_, H_}, nullptr);
-        return finish(std::move(g));
+        return detail::raise(score_impl(L));
     }
 
     /// The L* the pixels of score_rgb() outside its `changed` box take (usually the background).
     Status set_base(const ConstImageView<float>& base_L) {
-        CAMO_TRY(check_input("base_L", base_L.width(), base_L.height(), base_L.channels()));
-        base_ = cells_sums([&](int x, int y) { return double(base_L.at(x, y)); }, Rect{0, 0, W_, H_});
-        return Status();
+        return detail::raise(set_base_impl(base_L));
     }
 
     /// Scores an 8-bit sRGB result (3 or 4 channels) of which only the pixels inside `changed`
     /// may differ from the base given to set_base(): only the cells touching it are converted.
     Expected<Findability> score_rgb(const ConstImageView<std::uint8_t>& rgb, const Rect& changed) const {
-        CAMO_TRY(check_input("rgb", rgb.width(), rgb.height(), 1));
-        if (rgb.channels() < 3)
-            return detail::raise(detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
-                                               " channels: must have 3 or 4 (sRGB)"));
-        if (base_.empty())
-            return detail::raise(detail::error(Errc::invalid_argument, "score_rgb needs set_base() first"));
-        std::vector<double> g = cells_of(detail::RgbLuminance{rgb}, changed, &base_);
-        return finish(std::move(g));
+        return detail::raise(score_rgb_impl(rgb, changed));
     }
 
     /// Per grid cell (sum of L*, pixel count) of an 8-bit sRGB result whose pixels outside
     /// `changed` equal the base (set_base()): the state score_sums() and replace_sums() work on.
     Expected<std::vector<double>> sums_rgb(const ConstImageView<std::uint8_t>& rgb, const Rect& changed) const {
-        CAMO_TRY(check_input("rgb", rgb.width(), rgb.height(), 1));
-        if (rgb.channels() < 3)
-            return detail::raise(detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
-                                               " channels: must have 3 or 4 (sRGB)"));
-        if (base_.empty())
-            return detail::raise(detail::error(Errc::invalid_argument, "sums_rgb needs set_base() first"));
-        std::vector<double> s = base_;
-        replace_sums(s, detail::RgbLuminance{rgb}, changed);
-        return s;
+        return detail::raise(sums_rgb_impl(rgb, changed));
     }
     /// The pixel box of the whole cells that `r` touches (clipped to the image).
     Rect cells_box(const Rect& r) const {
@@ -278,25 +241,13 @@ public:
     }
     /// Scores cell sums (from sums_rgb(), possibly changed by replace_sums()).
     Expected<Findability> score_sums(const std::vector<double>& s) const {
-        const std::size_t G = std::size_t(GW_) * std::size_t(GH_);
-        if (empty() || s.size() != 2 * G)
-            return detail::raise(detail::error(Errc::invalid_argument, "score_sums: ", s.size(), " values given, ",
-                                               2 * G, " expected (2 per grid cell)"));
-        std::vector<double> g(G, 0.0);
-        for (std::size_t i = 0; i < G; ++i) g[i] = s[2 * i + 1] > 0 ? s[2 * i] / s[2 * i + 1] : 0.0;
-        return finish(std::move(g));
+        return detail::raise(score_sums_impl(s));
     }
 
     /// Sets the two ends of the normalised score from the L* of the background alone (no clue)
     /// and of the figure pasted as is.
     Status calibrate(const ConstImageView<float>& none_L, const ConstImageView<float>& pasted_L) {
-        Findability a, b;
-        CAMO_TRY_ASSIGN(a, score(none_L));
-        CAMO_TRY_ASSIGN(b, score(pasted_L));
-        none_ = a.prominence;
-        pasted_ = b.prominence;
-        calibrated_ = true;
-        return Status();
+        return detail::raise(calibrate_impl(none_L, pasted_L));
     }
     /// The ends directly (prominences), e.g. kept from an earlier context.
     void calibrate(double none, double pasted) {
@@ -309,16 +260,118 @@ public:
     double pasted() const noexcept { return pasted_; }
 
 private:
+    friend class Session;
+    friend Expected<Findability> detail::score_findability_impl(const ConstImageView<float>& result_L,
+                                                                const ConstImageView<std::uint8_t>& figure_mask,
+                                                                const ConstImageView<float>& figure_L,
+                                                                const ConstImageView<float>& background_L,
+                                                                const FindabilityOptions& options);
+
+    /// The engine of create(): checks its arguments, returns its error (never raises).
+    static Expected<FindabilityContext> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
+                                                    const ConstImageView<float>& figure_L,
+                                                    const FindabilityOptions& options) {
+        CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_view("figure_L", figure_L, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
+        CAMO_DETAIL_CHECK(detail::check_findability_options(options));
+        const Rect bb = mask_bbox(figure_mask);
+        if (bb.empty())
+            return detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to find");
+        for (int y = bb.y; y < bb.bottom(); ++y)
+            for (int x = bb.x; x < bb.right(); ++x)
+                if (figure_mask.at(x, y) && !std::isfinite(figure_L.at(x, y)))
+                    return detail::error(Errc::invalid_argument, "figure_L at (", x, ", ", y, ") = ",
+                                         detail::num(figure_L.at(x, y)),
+                                         " is not allowed: must be finite inside figure_mask");
+        FindabilityContext f;
+        f.W_ = figure_mask.width();
+        f.H_ = figure_mask.height();
+        f.opt_ = options;
+        f.bb_ = bb;
+        int c = std::max(1, (std::max(bb.w, bb.h) + options.cells - 1) / options.cells);
+        for (;;) {
+            f.set_grid(c);
+            f.make_template(figure_mask, figure_L);
+            const double places = double(f.GW_ - f.TW_ + 1) * double(f.GH_ - f.TH_ + 1);
+            if (places * double(f.tk_.size()) <= options.max_work || f.tk_.size() <= 16) break;
+            c = std::max(c + 1, int(std::ceil(double(c) * 1.25)));
+        }
+        f.flat_ = f.tk_.size() < 2 || !(f.tnorm_ > 1e-9);
+        return f;
+    }
+
+    /// The engine of score() (never raises).
+    Expected<Findability> score_impl(const ConstImageView<float>& L) const {
+        CAMO_DETAIL_CHECK(check_input("L", L.width(), L.height(), L.channels()));
+        std::vector<double> g = cells_of([&](int x, int y) { return double(L.at(x, y)); }, Rect{0, 0, W_, H_}, nullptr);
+        return finish(std::move(g));
+    }
+
+    /// The engine of set_base() (never raises).
+    Status set_base_impl(const ConstImageView<float>& base_L) {
+        CAMO_DETAIL_CHECK(check_input("base_L", base_L.width(), base_L.height(), base_L.channels()));
+        base_ = cells_sums([&](int x, int y) { return double(base_L.at(x, y)); }, Rect{0, 0, W_, H_});
+        return Status();
+    }
+
+    /// The engine of score_rgb() (never raises).
+    Expected<Findability> score_rgb_impl(const ConstImageView<std::uint8_t>& rgb, const Rect& changed) const {
+        CAMO_DETAIL_CHECK(check_input("rgb", rgb.width(), rgb.height(), 1));
+        if (rgb.channels() < 3)
+            return detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
+                                 " channels: must have 3 or 4 (sRGB)");
+        if (base_.empty())
+            return detail::error(Errc::invalid_argument, "score_rgb needs set_base() first");
+        std::vector<double> g = cells_of(detail::RgbLuminance{rgb}, changed, &base_);
+        return finish(std::move(g));
+    }
+
+    /// The engine of sums_rgb() (never raises).
+    Expected<std::vector<double>> sums_rgb_impl(const ConstImageView<std::uint8_t>& rgb, const Rect& changed) const {
+        CAMO_DETAIL_CHECK(check_input("rgb", rgb.width(), rgb.height(), 1));
+        if (rgb.channels() < 3)
+            return detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
+                                 " channels: must have 3 or 4 (sRGB)");
+        if (base_.empty())
+            return detail::error(Errc::invalid_argument, "sums_rgb needs set_base() first");
+        std::vector<double> s = base_;
+        replace_sums(s, detail::RgbLuminance{rgb}, changed);
+        return s;
+    }
+
+    /// The engine of score_sums() (never raises).
+    Expected<Findability> score_sums_impl(const std::vector<double>& s) const {
+        const std::size_t G = std::size_t(GW_) * std::size_t(GH_);
+        if (empty() || s.size() != 2 * G)
+            return detail::error(Errc::invalid_argument, "score_sums: ", s.size(), " values given, ",
+                                 2 * G, " expected (2 per grid cell)");
+        std::vector<double> g(G, 0.0);
+        for (std::size_t i = 0; i < G; ++i) g[i] = s[2 * i + 1] > 0 ? s[2 * i] / s[2 * i + 1] : 0.0;
+        return finish(std::move(g));
+    }
+
+    /// The engine of calibrate() (never raises).
+    Status calibrate_impl(const ConstImageView<float>& none_L, const ConstImageView<float>& pasted_L) {
+        Findability a, b;
+        CAMO_DETAIL_ASSIGN(a, score_impl(none_L));
+        CAMO_DETAIL_ASSIGN(b, score_impl(pasted_L));
+        none_ = a.prominence;
+        pasted_ = b.prominence;
+        calibrated_ = true;
+        return Status();
+    }
+
     Status check_input(const char* name, int w, int h, int ch) const {
         if (empty())
-            return detail::raise(detail::error(Errc::invalid_argument, "FindabilityContext is empty: make it with create()"));
+            return detail::error(Errc::invalid_argument, "FindabilityContext is empty: make it with create()");
         if (flat_)
-            return detail::raise(detail::error(Errc::invalid_argument, "the figure's L* is flat over its mask at the findability scale (",
-                                               tk_.size(), " cells of ", c_, " px): there is no layout to find"));
+            return detail::error(Errc::invalid_argument, "the figure's L* is flat over its mask at the findability scale (",
+                                 tk_.size(), " cells of ", c_, " px): there is no layout to find");
         if (w != W_ || h != H_)
-            return detail::raise(detail::error(Errc::invalid_argument, name, " is ", w, "x", h, ": must be ", W_, "x",
-                                               H_, ", the size of the figure mask the context was made with"));
-        if (ch < 1) return detail::raise(detail::error(Errc::invalid_argument, name, " has no channel"));
+            return detail::error(Errc::invalid_argument, name, " is ", w, "x", h, ": must be ", W_, "x",
+                                 H_, ", the size of the figure mask the context was made with");
+        if (ch < 1) return detail::error(Errc::invalid_argument, name, " has no channel");
         return Status();
     }
 
@@ -539,58 +592,7 @@ public:
 
     static Expected<ClueLayout> create(const ConstImageView<std::uint8_t>& figure_mask, const ConstImageView<float>& figure_L,
                                        double sigma, double taper) {
-        CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-        CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
-        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
-        CAMO_TRY(detail::check_range("clue sigma", sigma, 0.0, 1000.0));
-        CAMO_TRY(detail::check_range("clue taper", taper, 0.0, 1000.0));
-        const Rect bb = mask_bbox(figure_mask);
-        if (bb.empty())
-            return detail::raise(detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no layout"));
-        ClueLayout c;
-        c.sigma_ = sigma;
-        const int W = figure_mask.width(), H = figure_mask.height();
-        const int x0 = std::max(0, bb.x - 1), y0 = std::max(0, bb.y - 1);
-        c.box_ = Rect{x0, y0, std::min(W, bb.right() + 1) - x0, std::min(H, bb.bottom() + 1) - y0};
-        const std::size_t N = std::size_t(c.box_.w) * std::size_t(c.box_.h);
-        c.m_.assign(N, 0);
-        std::vector<double> v(N, 0.0);
-        std::vector<std::uint8_t> outside(N, 0);
-        for (int y = 0; y < c.box_.h; ++y)
-            for (int x = 0; x < c.box_.w; ++x) {
-                const std::size_t i = std::size_t(y) * std::size_t(c.box_.w) + std::size_t(x);
-                const bool in = figure_mask.at(c.box_.x + x, c.box_.y + y) != 0;
-                c.m_[i] = in ? 1 : 0;
-                outside[i] = in ? 0 : 1;
-                if (in) {
-                    v[i] = figure_L.at(c.box_.x + x, c.box_.y + y);
-                    ++c.n_;
-                }
-            }
-        std::vector<double> den, g;
-        CAMO_TRY(detail::masked_gaussian_weights(den, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor()));
-        CAMO_TRY(detail::masked_gaussian(g, v, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor(), &den));
-        c.den_.assign(den.begin(), den.end());  // (kept in float: per-pixel fields of a large figure add up)
-        double mean = 0, ss = 0;
-        for (std::size_t i = 0; i < N; ++i)
-            if (c.m_[i]) mean += g[i];
-        mean /= double(c.n_);
-        for (std::size_t i = 0; i < N; ++i)
-            if (c.m_[i]) ss += (g[i] - mean) * (g[i] - mean);
-        c.sd_ = std::sqrt(ss / double(c.n_));
-        c.u_.assign(N, 0.0f);
-        c.w_.assign(N, 0.0f);
-        // the box has a frame of outside pixels except where the figure touches the image border
-        bool any_outside = false;
-        for (std::uint8_t o : outside) any_outside = any_outside || o;
-        std::vector<double> d2 = any_outside ? detail::distance_transform_sq(outside, c.box_.w, c.box_.h)
-                                             : std::vector<double>(N, 1e30);
-        for (std::size_t i = 0; i < N; ++i) {
-            if (!c.m_[i]) continue;
-            c.u_[i] = static_cast<float>(c.sd_ > 1e-9 ? (g[i] - mean) / c.sd_ : 0.0);
-            c.w_[i] = static_cast<float>(taper > 0 ? std::min(1.0, std::sqrt(d2[i]) / taper) : 1.0);
-        }
-        return c;
+        return detail::raise(create_impl(figure_mask, figure_L, sigma, taper));
     }
 
     bool empty() const noexcept { return m_.empty(); }
@@ -717,12 +719,89 @@ public:
     }
 
 private:
+    friend class Session;
+
+    /// The engine of create(): checks its arguments, returns its error (never raises).
+    static Expected<ClueLayout> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
+                                            const ConstImageView<float>& figure_L, double sigma, double taper) {
+        CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_view("figure_L", figure_L, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
+        CAMO_DETAIL_CHECK(detail::check_range("clue sigma", sigma, 0.0, 1000.0));
+        CAMO_DETAIL_CHECK(detail::check_range("clue taper", taper, 0.0, 1000.0));
+        const Rect bb = mask_bbox(figure_mask);
+        if (bb.empty())
+            return detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no layout");
+        ClueLayout c;
+        c.sigma_ = sigma;
+        const int W = figure_mask.width(), H = figure_mask.height();
+        const int x0 = std::max(0, bb.x - 1), y0 = std::max(0, bb.y - 1);
+        c.box_ = Rect{x0, y0, std::min(W, bb.right() + 1) - x0, std::min(H, bb.bottom() + 1) - y0};
+        const std::size_t N = std::size_t(c.box_.w) * std::size_t(c.box_.h);
+        c.m_.assign(N, 0);
+        std::vector<double> v(N, 0.0);
+        std::vector<std::uint8_t> outside(N, 0);
+        for (int y = 0; y < c.box_.h; ++y)
+            for (int x = 0; x < c.box_.w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(c.box_.w) + std::size_t(x);
+                const bool in = figure_mask.at(c.box_.x + x, c.box_.y + y) != 0;
+                c.m_[i] = in ? 1 : 0;
+                outside[i] = in ? 0 : 1;
+                if (in) {
+                    v[i] = figure_L.at(c.box_.x + x, c.box_.y + y);
+                    ++c.n_;
+                }
+            }
+        std::vector<double> den, g;
+        CAMO_DETAIL_CHECK(detail::masked_gaussian_weights(den, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor()));
+        CAMO_DETAIL_CHECK(detail::masked_gaussian(g, v, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor(), &den));
+        c.den_.assign(den.begin(), den.end());  // (kept in float: per-pixel fields of a large figure add up)
+        double mean = 0, ss = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            if (c.m_[i]) mean += g[i];
+        mean /= double(c.n_);
+        for (std::size_t i = 0; i < N; ++i)
+            if (c.m_[i]) ss += (g[i] - mean) * (g[i] - mean);
+        c.sd_ = std::sqrt(ss / double(c.n_));
+        c.u_.assign(N, 0.0f);
+        c.w_.assign(N, 0.0f);
+        // the box has a frame of outside pixels except where the figure touches the image border
+        bool any_outside = false;
+        for (std::uint8_t o : outside) any_outside = any_outside || o;
+        std::vector<double> d2 = any_outside ? detail::distance_transform_sq(outside, c.box_.w, c.box_.h)
+                                             : std::vector<double>(N, 1e30);
+        for (std::size_t i = 0; i < N; ++i) {
+            if (!c.m_[i]) continue;
+            c.u_[i] = static_cast<float>(c.sd_ > 1e-9 ? (g[i] - mean) / c.sd_ : 0.0);
+            c.w_[i] = static_cast<float>(taper > 0 ? std::min(1.0, std::sqrt(d2[i]) / taper) : 1.0);
+        }
+        return c;
+    }
+
     Rect box_;
     double sigma_ = 0, sd_ = 0, lo_ = 0, hi_ = 100, da_ = 0, db_ = 0;
     std::size_t n_ = 0;
     std::vector<std::uint8_t> m_;
     std::vector<float> den_, u_, w_, f_;
 };
+
+namespace detail {
+inline Expected<Findability> score_findability_impl(const ConstImageView<float>& result_L,
+                                                    const ConstImageView<std::uint8_t>& figure_mask,
+                                                    const ConstImageView<float>& figure_L,
+                                                    const ConstImageView<float>& background_L,
+                                                    const FindabilityOptions& options) {
+    FindabilityContext ctx;
+    CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create_impl(figure_mask, figure_L, options));
+    CAMO_DETAIL_CHECK(check_same_size("figure_mask", figure_mask, "background_L", background_L));
+    Image<float> pasted = Image<float>::copy_of(background_L);
+    for (int y = 0; y < pasted.height(); ++y)
+        for (int x = 0; x < pasted.width(); ++x)
+            if (figure_mask.at(x, y)) pasted.at(x, y) = figure_L.at(x, y);
+    CAMO_DETAIL_CHECK(ctx.calibrate_impl(background_L, pasted.cview()));
+    return ctx.score_impl(result_L);
+}
+}  // namespace detail
 
 /// One-shot findability of a figure in a result (all views the same size): the context made from
 /// figure_mask and figure_L, calibrated with background_L (no clue) and the figure pasted into it.
@@ -731,15 +810,7 @@ inline Expected<Findability> score_findability(const ConstImageView<float>& resu
                                                const ConstImageView<float>& figure_L,
                                                const ConstImageView<float>& background_L,
                                                const FindabilityOptions& options = {}) {
-    FindabilityContext ctx;
-    CAMO_TRY_ASSIGN(ctx, FindabilityContext::create(figure_mask, figure_L, options));
-    CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "background_L", background_L));
-    Image<float> pasted = Image<float>::copy_of(background_L);
-    for (int y = 0; y < pasted.height(); ++y)
-        for (int x = 0; x < pasted.width(); ++x)
-            if (figure_mask.at(x, y)) pasted.at(x, y) = figure_L.at(x, y);
-    CAMO_TRY(ctx.calibrate(background_L, pasted.cview()));
-    return ctx.score(result_L);
+    return detail::raise(detail::score_findability_impl(result_L, figure_mask, figure_L, background_L, options));
 }
 
 CAMO_NAMESPACE_END

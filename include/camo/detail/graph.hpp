@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "macro_scope.hpp"
@@ -57,28 +58,36 @@ struct LuminanceGraph {
     std::vector<float> labels;  ///< distinct background luminances L_B, ascending
 };
 
-/// Builds the luminance graph of a figure map and a background map in the same frame (they
-/// should not overlap: the background is segmented with the figures cut out). Immersion edges go
-/// to the k nearest background segments by closest distance; among segments at the same
-/// distance (notably the touching ones, all at distance 1) a longer shared boundary goes first,
-/// then the lower id. Fewer than k when the background has fewer segments.
-/// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1,
-/// sigma_fraction not a finite number > 0.
-inline Expected<LuminanceGraph> build_luminance_graph(const Segmentation& figure, const Segmentation& background,
-                                                      const GraphOptions& options = {}) {
-    CAMO_TRY(detail::check_segmentation("figure", figure));
-    CAMO_TRY(detail::check_segmentation("background", background));
-    CAMO_TRY(detail::check_same_size("figure labels", figure.labels.cview(), "background labels",
-                                     background.labels.cview()));
-    if (options.k < 1)
-        return detail::raise(
-            detail::error(Errc::invalid_argument, "k = ", options.k, " is not allowed: must be at least 1"));
-    if (!std::isfinite(options.sigma_fraction) || !(options.sigma_fraction > 0))
-        return detail::raise(detail::error(Errc::invalid_argument, "sigma_fraction = ",
-                                           detail::num(options.sigma_fraction),
-                                           " is not allowed: must be a finite number > 0"));
-    CAMO_TRY_ASSIGN(const BoundaryStats stats, boundary_stats(figure, background));
-    CAMO_TRY_ASSIGN(const auto nearest, nearest_segments(figure, background, options.k));
+namespace detail {
+
+inline Status check_graph_rules(const GraphOptions& o) {
+    if (o.k < 1) return error(Errc::invalid_argument, "k = ", o.k, " is not allowed: must be at least 1");
+    if (!std::isfinite(o.sigma_fraction) || !(o.sigma_fraction > 0))
+        return error(Errc::invalid_argument, "sigma_fraction = ", num(o.sigma_fraction),
+                     " is not allowed: must be a finite number > 0");
+    return Status();
+}
+
+}  // namespace detail
+
+/// Checks every rule of GraphOptions (k >= 1, sigma_fraction a finite number > 0; returns the
+/// error, never raises), naming the fields "prefix.field" for a non-empty prefix.
+inline Status check(const GraphOptions& o, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::check_graph_rules(o));
+}
+
+namespace detail {
+
+/// The engine of build_luminance_graph(): checks its arguments, returns its error (never raises).
+inline Expected<LuminanceGraph> build_luminance_graph_impl(const Segmentation& figure, const Segmentation& background,
+                                                           const GraphOptions& options) {
+    CAMO_DETAIL_CHECK(check_segmentation("figure", figure));
+    CAMO_DETAIL_CHECK(check_segmentation("background", background));
+    CAMO_DETAIL_CHECK(check_same_size("figure labels", figure.labels.cview(), "background labels",
+                                      background.labels.cview()));
+    CAMO_DETAIL_CHECK(check(options));
+    CAMO_DETAIL_ASSIGN(const BoundaryStats stats, boundary_stats(figure, background));
+    CAMO_DETAIL_ASSIGN(const auto nearest, nearest_segments(figure, background, options.k));
 
     LuminanceGraph g;
     const std::size_t nf = figure.segments.size(), nb = background.segments.size();
@@ -106,8 +115,7 @@ inline Expected<LuminanceGraph> build_luminance_graph(const Segmentation& figure
         }
         const double bw = x1 >= x0 ? x1 - x0 + 1 : 0, bh = y1 >= y0 ? y1 - y0 + 1 : 0;
         g.sigma = options.sigma_fraction * std::sqrt(bw * bw + bh * bh);
-        if (!(g.sigma > 0))
-            return detail::raise(detail::error(Errc::empty_input, "figure has no labelled pixel"));
+        if (!(g.sigma > 0)) return error(Errc::empty_input, "figure has no labelled pixel");
     }
 
     // Immersion edges: touching background segments plus the k nearest, ranked by
@@ -168,6 +176,20 @@ inline Expected<LuminanceGraph> build_luminance_graph(const Segmentation& figure
     return g;
 }
 
+}  // namespace detail
+
+/// Builds the luminance graph of a figure map and a background map in the same frame (they
+/// should not overlap: the background is segmented with the figures cut out). Immersion edges go
+/// to the k nearest background segments by closest distance; among segments at the same
+/// distance (notably the touching ones, all at distance 1) a longer shared boundary goes first,
+/// then the lower id. Fewer than k when the background has fewer segments.
+/// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1,
+/// sigma_fraction not a finite number > 0.
+inline Expected<LuminanceGraph> build_luminance_graph(const Segmentation& figure, const Segmentation& background,
+                                                      const GraphOptions& options = {}) {
+    return detail::raise(detail::build_luminance_graph_impl(figure, background, options));
+}
+
 struct EnergyTerms {
     double immersion = 0;  ///< E_I
     double standout = 0;   ///< E_S
@@ -187,23 +209,19 @@ inline Status check_graph_nodes(const LuminanceGraph& g) {
                          " figure nodes");
     return Status();
 }
-}  // namespace detail
 
-/// The energies of an assignment of new luminances l'_i (one per figure segment).
-/// Errors: assigned.size() != number of figure segments, a non-finite value, lambda outside
-/// [0, 1] or NaN, edges referring to missing nodes.
-inline Expected<EnergyTerms> luminance_energy(const LuminanceGraph& g, const std::vector<float>& assigned,
-                                              double lambda) {
+/// The engine of luminance_energy(): checks its arguments, returns its error (never raises).
+inline Expected<EnergyTerms> luminance_energy_impl(const LuminanceGraph& g, const std::vector<float>& assigned,
+                                                   double lambda) {
     if (assigned.size() != g.figure_values.size())
-        return detail::raise(detail::error(Errc::size_mismatch, "assigned has ", assigned.size(),
-                                           " values but the graph has ", g.figure_values.size(),
-                                           " figure segments: one value per figure segment is required"));
+        return error(Errc::size_mismatch, "assigned has ", assigned.size(), " values but the graph has ",
+                     g.figure_values.size(), " figure segments: one value per figure segment is required");
     for (std::size_t i = 0; i < assigned.size(); ++i)
         if (!std::isfinite(assigned[i]))
-            return detail::raise(detail::error(Errc::invalid_argument, "assigned[", i, "] = ", detail::num(assigned[i]),
-                                               " is not allowed: must be finite"));
-    CAMO_TRY(detail::check_range("lambda", lambda, 0.0, 1.0));
-    CAMO_TRY(detail::check_graph_nodes(g));
+            return error(Errc::invalid_argument, "assigned[", i, "] = ", num(assigned[i]),
+                         " is not allowed: must be finite");
+    CAMO_DETAIL_CHECK(check_range("lambda", lambda, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(check_graph_nodes(g));
     EnergyTerms t;
     for (const ImmersionEdge& e : g.immersion) {
         const double d = static_cast<double>(assigned[static_cast<std::size_t>(e.f)]) -
@@ -220,17 +238,12 @@ inline Expected<EnergyTerms> luminance_energy(const LuminanceGraph& g, const std
     return t;
 }
 
-/// The graph as a LabelingProblem (labeling.hpp) over the labels L_B: unary[i][l] =
-/// lambda * sum over i's immersion edges of w_I (labels[l] - l_b)^2, and one pairwise edge per
-/// standout edge with w = (1 - lambda) w_S and d = l_i^F - l_j^F. labeling_energy of an
-/// assignment x equals luminance_energy(...).total of the values labels[x_i].
-/// Errors: lambda outside [0, 1] or NaN, a graph without labels, edges referring to missing nodes.
-inline Expected<LabelingProblem> to_labeling_problem(const LuminanceGraph& g, double lambda) {
-    CAMO_TRY(detail::check_range("lambda", lambda, 0.0, 1.0));
+/// The engine of to_labeling_problem(): checks its arguments, returns its error (never raises).
+inline Expected<LabelingProblem> to_labeling_problem_impl(const LuminanceGraph& g, double lambda) {
+    CAMO_DETAIL_CHECK(check_range("lambda", lambda, 0.0, 1.0));
     if (g.labels.empty())
-        return detail::raise(
-            detail::error(Errc::empty_input, "graph has no labels: the background has no segment"));
-    CAMO_TRY(detail::check_graph_nodes(g));
+        return error(Errc::empty_input, "graph has no labels: the background has no segment");
+    CAMO_DETAIL_CHECK(check_graph_nodes(g));
     LabelingProblem p;
     const std::size_t L = g.labels.size();
     p.labels.assign(g.labels.begin(), g.labels.end());
@@ -255,6 +268,25 @@ inline Expected<LabelingProblem> to_labeling_problem(const LuminanceGraph& g, do
         p.edges.push_back(ed);
     }
     return p;
+}
+
+}  // namespace detail
+
+/// The energies of an assignment of new luminances l'_i (one per figure segment).
+/// Errors: assigned.size() != number of figure segments, a non-finite value, lambda outside
+/// [0, 1] or NaN, edges referring to missing nodes.
+inline Expected<EnergyTerms> luminance_energy(const LuminanceGraph& g, const std::vector<float>& assigned,
+                                              double lambda) {
+    return detail::raise(detail::luminance_energy_impl(g, assigned, lambda));
+}
+
+/// The graph as a LabelingProblem (labeling.hpp) over the labels L_B: unary[i][l] =
+/// lambda * sum over i's immersion edges of w_I (labels[l] - l_b)^2, and one pairwise edge per
+/// standout edge with w = (1 - lambda) w_S and d = l_i^F - l_j^F. labeling_energy of an
+/// assignment x equals luminance_energy(...).total of the values labels[x_i].
+/// Errors: lambda outside [0, 1] or NaN, a graph without labels, edges referring to missing nodes.
+inline Expected<LabelingProblem> to_labeling_problem(const LuminanceGraph& g, double lambda) {
+    return detail::raise(detail::to_labeling_problem_impl(g, lambda));
 }
 
 CAMO_NAMESPACE_END
