@@ -228,6 +228,46 @@ TEST_CASE("findability: errors name the argument") {
     CAMO_CHECK_ERROR(g.score_rgb(rgb.cview(), camo::Rect{0, 0, 4, 4}), camo::Errc::invalid_argument);  // no base yet
 }
 
+TEST_CASE("findability: every entry point reports a bad argument with its code") {
+    FaceScene s;
+    Image<float> small(10, 10, 1, 0.0f);
+    camo::FindabilityContext g = camo::FindabilityContext::create(s.mask.cview(), s.fig.cview());
+    Image<std::uint8_t> rgb(s.W, s.H, 3, 0), grey(s.W, s.H, 1, 0);
+    CAMO_CHECK_ERROR(g.sums_rgb(rgb.cview(), camo::Rect{0, 0, 4, 4}), camo::Errc::invalid_argument);  // no base yet
+    CAMO_CHECK_ERROR(g.set_base(small.cview()), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::FindabilityContext().set_base(s.bg.cview()), camo::Errc::invalid_argument);  // empty
+    REQUIRE(g.set_base(s.bg.cview()).ok());
+    CAMO_CHECK_ERROR(g.score_rgb(grey.cview(), camo::Rect{0, 0, 4, 4}), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(g.sums_rgb(grey.cview(), camo::Rect{0, 0, 4, 4}), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(g.score_sums(std::vector<double>(3, 0.0)), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(g.calibrate(small.cview(), s.bg.cview()), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(g.calibrate(s.bg.cview(), small.cview()), camo::Errc::invalid_argument);
+    CHECK(!g.calibrated());  // a failed calibration leaves the context as it was
+    // the one-shot score: the context's errors, then background_L's size
+    camo::Mask none(s.W, s.H, 1, 0);
+    CAMO_CHECK_ERROR(camo::score_findability(s.bg.cview(), none.cview(), s.fig.cview(), s.bg.cview()),
+                     camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::score_findability(s.bg.cview(), s.mask.cview(), s.fig.cview(), small.cview()),
+                     camo::Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::score_findability(small.cview(), s.mask.cview(), s.fig.cview(), s.bg.cview()),
+                     camo::Errc::invalid_argument);
+    camo::FindabilityOptions o;
+    o.blur = -1;
+    const camo::Status st = camo_test::status_of(camo_test::expected_of(
+        [&] { return camo::score_findability(s.bg.cview(), s.mask.cview(), s.fig.cview(), s.bg.cview(), o); }));
+    CHECK(st.code() == camo::Errc::invalid_argument);
+    CHECK(st.message().find("findability.blur") == 0);
+    // the clue layout
+    CAMO_CHECK_ERROR(camo::ClueLayout::create(none.cview(), s.fig.cview(), 4.0, 8.0), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::ClueLayout::create(s.mask.cview(), small.cview(), 4.0, 8.0), camo::Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::ClueLayout::create(s.mask.cview(), s.fig.cview(), -1.0, 8.0), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::ClueLayout::create(s.mask.cview(), s.fig.cview(), 4.0, std::nan("")),
+                     camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::ClueLayout::create(camo::ConstImageView<std::uint8_t>(), s.fig.cview(), 4.0, 8.0),
+                     camo::Errc::empty_input);
+    CHECK(camo::ClueLayout::create(s.mask.cview(), s.fig.cview(), 4.0, 8.0).ok());
+}
+
 TEST_CASE("clue layout: the pasted figure has its own amplitude, apply() moves it monotonically within the range") {
     FaceScene s;
     // the figure as grey sRGB, its L* from the same conversion

@@ -428,4 +428,85 @@ TEST_CASE("graph: invalid arguments") {
     CAMO_CHECK_ERROR(camo::to_labeling_problem(nolabels, 0.5), Errc::empty_input);
 }
 
+TEST_CASE("graph: check(GraphOptions) names the field, with the prefix") {
+    using camo::Errc;
+    camo::GraphOptions o;
+    CHECK(camo::check(o).ok());
+    o.k = 0;
+    CHECK(camo::check(o).code() == Errc::invalid_argument);
+    CHECK(camo::check(o).message().find("k = 0 is not allowed") == 0);
+    CHECK(camo::check(o, "graph").message().find("graph.k = 0 is not allowed") == 0);
+    o = camo::GraphOptions();
+    o.sigma_fraction = std::numeric_limits<double>::quiet_NaN();
+    CHECK(camo::check(o).code() == Errc::invalid_argument);
+    CHECK(camo::check(o).message().find("sigma_fraction = NaN") == 0);
+    CHECK(camo::check(o, "luminance.graph").message().find("luminance.graph.sigma_fraction = NaN") == 0);
+}
+
+// (the luminance stage, luminance.hpp, is built on the graph: its entry points' errors are here)
+TEST_CASE("luminance: check(LuminanceOptions) and every entry point report a bad argument") {
+    using camo::Errc;
+    camo::LuminanceOptions lo;
+    CHECK(camo::check(lo).ok());
+    lo.lambda = 2;
+    CHECK(camo::check(lo).code() == Errc::invalid_argument);
+    CHECK(camo::check(lo).message().find("lambda = 2") == 0);
+    CHECK(camo::check(lo, "luminance").message().find("luminance.lambda = 2") == 0);
+    lo = camo::LuminanceOptions();
+    lo.max_sweeps = 0;
+    CHECK(camo::check(lo).message().find("max_sweeps = 0") == 0);
+    lo = camo::LuminanceOptions();
+    lo.local_area_radius = -1;
+    CHECK(camo::check(lo).message().find("local_area_radius = -1") == 0);
+    lo = camo::LuminanceOptions();
+    lo.graph.sigma_fraction = 1e300;
+    CHECK(camo::check(lo, "p").message().find("p.graph.sigma_fraction = ") == 0);
+
+    // a 16 x 16 scene: four vertical bands, the figure a square in the middle
+    Image<float> L(16, 16, 1);
+    for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) L.at(x, y) = static_cast<float>((x / 4) * 20 + (y / 8) * 7);
+    Mask fig(16, 16, 1, 0), out(16, 16, 1, 255);
+    for (int y = 4; y < 12; ++y)
+        for (int x = 4; x < 12; ++x) fig.at(x, y) = 255, out.at(x, y) = 0;
+    const Segmentation bg = camo::segment(L.cview(), out.cview());
+    camo::LuminanceOptions ok;
+    REQUIRE(camo::assign_luminance(L.cview(), fig.cview(), bg, ok).ok());
+    const Image<float> small(8, 8, 1, 10.0f);
+    lo = camo::LuminanceOptions();
+    lo.lambda = -0.5;
+    CAMO_CHECK_ERROR(camo::prepare_luminance(L.cview(), fig.cview(), bg, lo), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::assign_luminance(L.cview(), fig.cview(), bg, lo), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::prepare_luminance(small.cview(), fig.cview(), bg, ok), Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::prepare_luminance(L.cview(), camo::ConstImageView<std::uint8_t>(), bg, ok),
+                     Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::assign_luminance(L.cview(), fig.cview(), Segmentation(), ok), Errc::empty_input);
+    // the figure's segmentation options are checked as segment() checks them
+    lo = camo::LuminanceOptions();
+    lo.segmentation.levels = 1;
+    CAMO_CHECK_ERROR(camo::prepare_luminance(L.cview(), fig.cview(), bg, lo), Errc::invalid_argument);
+    lo = camo::LuminanceOptions();
+    lo.segmentation.smooth_sigma = -1;
+    CAMO_CHECK_ERROR(camo::assign_luminance(L.cview(), fig.cview(), bg, lo), Errc::invalid_argument);
+    lo = camo::LuminanceOptions();
+    lo.graph.k = 0;
+    CAMO_CHECK_ERROR(camo::prepare_luminance(L.cview(), fig.cview(), bg, lo), Errc::invalid_argument);
+    // solve_luminance: its options, then the prepared graph
+    camo::FigureLuminance fl = camo::prepare_luminance(L.cview(), fig.cview(), bg, ok);
+    lo = camo::LuminanceOptions();
+    lo.max_sweeps = 0;
+    CAMO_CHECK_ERROR(camo::solve_luminance(fl, lo), Errc::invalid_argument);
+    lo = camo::LuminanceOptions();
+    lo.lambda = std::numeric_limits<double>::quiet_NaN();
+    CAMO_CHECK_ERROR(camo::solve_luminance(fl, lo), Errc::invalid_argument);
+    camo::FigureLuminance nolabels = fl;
+    nolabels.graph.labels.clear();
+    CAMO_CHECK_ERROR(camo::solve_luminance(nolabels, ok), Errc::empty_input);
+    camo::FigureLuminance nan_weight = fl;
+    REQUIRE(!nan_weight.graph.immersion.empty());
+    nan_weight.graph.immersion[0].weight = std::numeric_limits<double>::quiet_NaN();
+    CAMO_CHECK_ERROR(camo::solve_luminance(nan_weight, ok), Errc::invalid_argument);  // validate(problem)
+    CHECK(camo::solve_luminance(fl, ok).ok());
+}
+
 }  // namespace unit_graph
