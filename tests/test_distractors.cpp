@@ -46,15 +46,7 @@ Segmentation blocks(int w, int h, int bw, int bh) {
     return s;
 }
 
-Mask disc(int w, int h, double cx, double cy, double r) {
-    Mask m(w, h, 1, 0);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
-            if (dx * dx + dy * dy <= r * r) m.at(x, y) = 255;
-        }
-    return m;
-}
+Mask disc(int w, int h, double cx, double cy, double r) { return camo_test::disc_mask(w, h, cx, cy, r); }
 
 // Brute-force eligibility: the rules of the file comment, recounted independently.
 std::vector<std::int32_t> expected_candidates(const Segmentation& s, const Mask& fig, const Mask& crit,

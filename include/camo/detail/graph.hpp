@@ -87,7 +87,7 @@ inline Expected<LuminanceGraph> build_luminance_graph_impl(const Segmentation& f
                                       background.labels.cview()));
     CAMO_DETAIL_CHECK(check(options));
     CAMO_DETAIL_ASSIGN(const BoundaryStats stats, boundary_stats(figure, background));
-    CAMO_DETAIL_ASSIGN(const auto nearest, nearest_segments(figure, background, options.k));
+    CAMO_DETAIL_ASSIGN(const auto nearest, detail::nearest_segments_impl(figure, background, options.k));
 
     LuminanceGraph g;
     const std::size_t nf = figure.segments.size(), nb = background.segments.size();
