@@ -43,6 +43,19 @@ TEST_CASE("image: sizes are checked for overflow and limits before allocating") 
     auto ok = camo::Image<float>::create(10, 10, 1, 1.5f, lim);
     REQUIRE(ok.ok());
     CHECK(ok->at(9, 9) == 1.5f);
+    CAMO_CHECK_ERROR(camo::Image<float>::create(0, 10), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::Image<std::uint8_t>::create(4, 4, 5), camo::Errc::invalid_argument);
+    // the engine's form returns the same Status and never raises (in both modes)
+    const camo::Expected<camo::Image<float>> e = camo::detail::create_image<float>(20, 10, 1, 0.0f, lim);
+    CHECK(e.status().code() == camo::Errc::limit_exceeded);
+    CHECK(e.status().message() == camo_test::expected_of([&] { return camo::Image<float>::create(20, 10, 1, 0.0f, lim); })
+                                      .status()
+                                      .message());
+    const camo::Expected<camo::Mask> m = camo::detail::create_image<std::uint8_t>(3, 2, 1, 9, camo::Limits());
+    REQUIRE(m.ok());
+    CHECK(m->width() == 3);
+    CHECK(m->height() == 2);
+    CHECK(m->at(2, 1) == 9);
 }
 
 TEST_CASE("image: view validation names the argument") {

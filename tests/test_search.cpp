@@ -235,4 +235,45 @@ TEST_CASE("search: bad input") {
     CAMO_CHECK_ERROR(ps.global(like, so), camo::Errc::invalid_argument);
 }
 
+TEST_CASE("search: create checks its options and energy its window margin, in both modes") {
+    const camo::Image<std::uint8_t> bg = halves_background(100, 100, 50), fig = halves_disc(40);
+    CAMO_CHECK_ERROR(camo::PlacementSearch::create(camo::ConstImageView<std::uint8_t>(), fig.cview(), {}, camo::Options()),
+                     camo::Errc::empty_input);
+    camo::Options o;
+    o.levels = 1;
+    CAMO_CHECK_ERROR(camo::PlacementSearch::create(bg.cview(), fig.cview(), {}, o), camo::Errc::invalid_argument);
+    o = camo::Options();
+    o.k = 0;
+    CAMO_CHECK_ERROR(camo::PlacementSearch::create(bg.cview(), fig.cview(), {}, o), camo::Errc::invalid_argument);
+    o = camo::Options();
+    o.lambda = 1.5;
+    CAMO_CHECK_ERROR(camo::PlacementSearch::create(bg.cview(), fig.cview(), {}, o), camo::Errc::invalid_argument);
+    const camo::Mask none(40, 40, 1, 0);
+    CAMO_CHECK_ERROR(camo::PlacementSearch::create(bg.cview(), fig.cview(), none.cview(), camo::Options()),
+                     camo::Errc::empty_input);
+    const camo::Mask wrong(39, 40, 1, 255);
+    CAMO_CHECK_ERROR(camo::PlacementSearch::create(bg.cview(), fig.cview(), wrong.cview(), camo::Options()),
+                     camo::Errc::size_mismatch);
+    camo::PlacementSearch ps = camo::PlacementSearch::create(bg.cview(), fig.cview(), {}, camo::Options());
+    camo::Placement at;
+    at.x = 50;
+    at.y = 50;
+    CAMO_CHECK_ERROR(ps.energy(at, -1.0), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(ps.energy(at, std::nan("")), camo::Errc::invalid_argument);
+    at.scale = 0;
+    CAMO_CHECK_ERROR(ps.refine(at), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(ps.global(at), camo::Errc::invalid_argument);
+}
+
+TEST_CASE("camouflage_baseline: bad arguments give their Errc, in both modes") {
+    const camo::Image<std::uint8_t> bg = halves_background(40, 40, 20);
+    const camo::Scene empty_scene(bg.cview());  // no figure
+    CAMO_CHECK_ERROR(camo::camouflage_baseline(empty_scene, camo::Baseline::alpha, fast()), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::camouflage_baseline(sample_scene(), static_cast<camo::Baseline>(99), fast()),
+                     camo::Errc::invalid_argument);
+    camo::Scene outside = sample_scene();
+    outside.figures[0].at.x = 1e6;
+    CAMO_CHECK_ERROR(camo::camouflage_baseline(outside, camo::Baseline::alpha, fast()), camo::Errc::out_of_bounds);
+}
+
 }  // namespace unit_search

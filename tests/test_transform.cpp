@@ -91,6 +91,21 @@ TEST_CASE("transform: bad placements get specific errors") {
     CHECK(camo::count_nonzero(rect.mask.cview()) == 100);
     camo::Mask wrong(9, 10, 1, 255);
     CAMO_CHECK_ERROR(camo::place_figure(rgb.cview(), wrong.cview(), at, 40, 40), camo::Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::place_figure(camo::ConstImageView<std::uint8_t>(), {}, at, 40, 40), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::place_figure(fig.cview(), {}, at, 0, 40), camo::Errc::empty_input);  // no background
+}
+
+TEST_CASE("transform: binarize refuses a bad image, channel or threshold, in both modes") {
+    const auto fig = make_figure(10, 10);
+    CAMO_CHECK_ERROR(camo::binarize(camo::ConstImageView<std::uint8_t>(), 0), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::binarize(fig.cview(), 4), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::binarize(fig.cview(), -1), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::binarize(fig.cview(), 3, 0), camo::Errc::invalid_argument);
+    camo::Limits lim;
+    lim.max_pixels = 99;
+    CAMO_CHECK_ERROR(camo::binarize(fig.cview(), 3, 128, lim), camo::Errc::limit_exceeded);
+    const camo::Mask m = camo::binarize(fig.cview(), 3);
+    CHECK(camo::count_nonzero(m.cview()) > 0);
 }
 
 }  // namespace unit_transform

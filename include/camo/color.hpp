@@ -150,28 +150,25 @@ inline constexpr std::size_t color_grain_rows = 16;  // rows per parallel chunk 
 template <int OutC, class PixelFn>
 Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, const Limits& lim,
                                        const ParallelFor& parallel, const PixelFn& px) {
-    CAMO_TRY(check_view("image", img));
-    CAMO_TRY(check_dims("image", img.width(), img.height(), OutC, sizeof(float), lim));
+    CAMO_DETAIL_CHECK(check_view("image", img));
+    CAMO_DETAIL_CHECK(check_dims("image", img.width(), img.height(), OutC, sizeof(float), lim));
     const LinearTable lut;
-    CAMO_TRY_ASSIGN(Image<float> out, Image<float>::create(img.width(), img.height(), OutC, 0.0f, lim));
+    CAMO_DETAIL_ASSIGN(Image<float> out, create_image<float>(img.width(), img.height(), OutC, 0.0f, lim));
     const int c = img.channels(), w = img.width();
-    CAMO_TRY(parallel_chunks(parallel, static_cast<std::size_t>(img.height()), color_grain_rows,
-                             [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                 for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                                     const std::uint8_t* s = img.row(y);
-                                     float* d = out.row(y);
-                                     for (int x = 0; x < w; ++x, s += c, d += OutC) px(lut, s, c, d);
-                                 }
-                             }));
+    CAMO_DETAIL_CHECK(parallel_chunks(parallel, static_cast<std::size_t>(img.height()), color_grain_rows,
+                                      [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                          for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                              const std::uint8_t* s = img.row(y);
+                                              float* d = out.row(y);
+                                              for (int x = 0; x < w; ++x, s += c, d += OutC) px(lut, s, c, d);
+                                          }
+                                      }));
     return out;
 }
-}  // namespace detail
 
-/// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
-/// float CIELab image. `parallel` (optional) spreads the rows over a job system (hooks.hpp);
-/// the result is the same bytes with or without it.
-inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
-                                     const ParallelFor& parallel = {}) {
+/// The engine of to_lab(): returns its error (never raises).
+inline Expected<Image<float>> to_lab_impl(const ConstImageView<std::uint8_t>& img, const Limits& lim,
+                                          const ParallelFor& parallel) {
     return detail::convert_rows_u8<3>(
         img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
             if (c >= 3)
@@ -181,9 +178,9 @@ inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, co
         });
 }
 
-/// L* only (1-channel float image in [0, 100]). `parallel` as for to_lab.
-inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
-                                           const ParallelFor& parallel = {}) {
+/// The engine of to_luminance(): returns its error (never raises).
+inline Expected<Image<float>> to_luminance_impl(const ConstImageView<std::uint8_t>& img, const Limits& lim,
+                                                const ParallelFor& parallel) {
     // L* depends on Y only: tabulate per 8-bit channel value.
     return detail::convert_rows_u8<1>(
         img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
@@ -193,21 +190,42 @@ inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& i
         });
 }
 
-/// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `parallel` as for to_lab.
-inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const ParallelFor& parallel = {}) {
-    CAMO_TRY(detail::check_view("lab", lab, 1u << 3));
-    CAMO_TRY(detail::check_dims("lab", lab.width(), lab.height(), 3, 1));
+/// The engine of lab_to_srgb(): returns its error (never raises).
+inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float>& lab, const ParallelFor& parallel) {
+    CAMO_DETAIL_CHECK(detail::check_view("lab", lab, 1u << 3));
+    CAMO_DETAIL_CHECK(detail::check_dims("lab", lab.width(), lab.height(), 3, 1));
     Image<std::uint8_t> out = detail::image_like<std::uint8_t>(lab, 3);  // (3 bytes a pixel, lab has 12)
     const int w = lab.width();
-    CAMO_TRY(detail::parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), detail::color_grain_rows,
-                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                                             const float* s = lab.row(y);
-                                             std::uint8_t* d = out.row(y);
-                                             for (int x = 0; x < w; ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
-                                         }
-                                     }));
+    CAMO_DETAIL_CHECK(detail::parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), detail::color_grain_rows,
+                                              [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                                  for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                                      const float* s = lab.row(y);
+                                                      std::uint8_t* d = out.row(y);
+                                                      for (int x = 0; x < w; ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
+                                                  }
+                                              }));
     return out;
+}
+
+}  // namespace detail
+
+/// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
+/// float CIELab image. `parallel` (optional) spreads the rows over a job system (hooks.hpp);
+/// the result is the same bytes with or without it.
+inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
+                                     const ParallelFor& parallel = {}) {
+    return detail::raise(detail::to_lab_impl(img, lim, parallel));
+}
+
+/// L* only (1-channel float image in [0, 100]). `parallel` as for to_lab.
+inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
+                                           const ParallelFor& parallel = {}) {
+    return detail::raise(detail::to_luminance_impl(img, lim, parallel));
+}
+
+/// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `parallel` as for to_lab.
+inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const ParallelFor& parallel = {}) {
+    return detail::raise(detail::lab_to_srgb_impl(lab, parallel));
 }
 
 CAMO_NAMESPACE_END

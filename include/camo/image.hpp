@@ -125,6 +125,16 @@ Status check_same_size(const char* na, const ImageView<A>& a, const char* nb, co
 
 }  // namespace detail
 
+template <class T>
+class Image;
+
+namespace detail {
+/// The engine of Image<T>::create(): the size checked against `lim` (and only against it),
+/// returns its error (never raises); never ok() with an empty image.
+template <class T>
+Expected<Image<T>> create_image(int width, int height, int channels, T fill, const Limits& lim);
+}  // namespace detail
+
 /// An owning image (std::vector-backed, rows packed: stride == width*channels).
 template <class T>
 class Image {
@@ -148,13 +158,7 @@ public:
     /// Allocation with the size check (against `lim`, and only against it) reported as a
     /// Status: never ok() with an empty image.
     static Expected<Image> create(int width, int height, int channels = 1, T fill = T(), const Limits& lim = Limits()) {
-        CAMO_TRY(detail::check_dims("image", width, height, channels, sizeof(T), lim));
-        Image r;
-        r.w_ = width;
-        r.h_ = height;
-        r.c_ = channels;
-        r.data_.assign(std::size_t(width) * std::size_t(height) * std::size_t(channels), fill);
-        return r;
+        return detail::raise(detail::create_image<T>(width, height, channels, fill, lim));
     }
     /// Deep copy of a view (any stride) into a packed image.
     static Image copy_of(const ConstImageView<T>& v) {
@@ -201,6 +205,9 @@ public:
     friend bool operator!=(const Image& a, const Image& b) { return !(a == b); }
 
 private:
+    template <class U>
+    friend Expected<Image<U>> detail::create_image(int width, int height, int channels, U fill, const Limits& lim);
+
     int w_ = 0, h_ = 0, c_ = 0;
     std::vector<T> data_;
 };
@@ -208,6 +215,17 @@ private:
 using Mask = Image<std::uint8_t>;
 
 namespace detail {
+
+template <class T>
+Expected<Image<T>> create_image(int width, int height, int channels, T fill, const Limits& lim) {
+    CAMO_DETAIL_CHECK(detail::check_dims("image", width, height, channels, sizeof(T), lim));
+    Image<T> r;
+    r.w_ = width;
+    r.h_ = height;
+    r.c_ = channels;
+    r.data_.assign(std::size_t(width) * std::size_t(height) * std::size_t(channels), fill);
+    return r;
+}
 
 /// How the library allocates its images, so that a caller's Limits hold end to end (issue 13):
 ///  * a size the caller's Limits must admit (an entry point's input, a size given as numbers):
@@ -223,7 +241,7 @@ Image<T> image_like(const ConstImageView<U>& like, int channels, T fill = T()) {
     if (like.empty()) return Image<T>();
     Limits lim;
     lim.max_pixels = std::max(lim.max_pixels, like.pixel_count());
-    Expected<Image<T>> r = Image<T>::create(like.width(), like.height(), channels, fill, lim);
+    Expected<Image<T>> r = create_image<T>(like.width(), like.height(), channels, fill, lim);
     return std::move(r).value();  // (valid by the contract above: channels 1..4, no overflow)
 }
 template <class T, class U>

@@ -53,26 +53,34 @@ inline Status check_placement(const Placement& p, const char* what = "placement"
     return Status();
 }
 
-/// Soft alpha (or any single channel) to a binary mask: 255 where value >= threshold, else 0.
-/// The image's size is checked against `lim`.
-inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold = 128,
-                               const Limits& lim = Limits()) {
-    CAMO_TRY(detail::check_view("image", img));
-    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, 1, lim));
-    CAMO_TRY(detail::check_view("image", img));
+namespace detail {
+/// The engine of binarize(): returns its error (never raises).
+inline Expected<Mask> binarize_impl(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold,
+                                    const Limits& lim) {
+    CAMO_DETAIL_CHECK(detail::check_view("image", img));
+    CAMO_DETAIL_CHECK(detail::check_dims("image", img.width(), img.height(), 1, 1, lim));
+    CAMO_DETAIL_CHECK(detail::check_view("image", img));
     if (channel < 0 || channel >= img.channels())
-        return detail::raise(detail::error(Errc::invalid_argument, "channel = ", channel,
-                                           " is not allowed: the image has channels 0..", img.channels() - 1));
+        return detail::error(Errc::invalid_argument, "channel = ", channel,
+                             " is not allowed: the image has channels 0..", img.channels() - 1);
     if (threshold == 0)
-        return detail::raise(detail::error(Errc::invalid_argument,
-                                           "threshold = 0 is not allowed: must be in [1, 255] (0 would select every pixel)"));
-    Mask m = detail::image_like<std::uint8_t>(img, 1);
+        return detail::error(Errc::invalid_argument,
+                             "threshold = 0 is not allowed: must be in [1, 255] (0 would select every pixel)");
+    Mask m = image_like<std::uint8_t>(img, 1);
     for (int y = 0; y < img.height(); ++y) {
         const std::uint8_t* s = img.row(y);
         std::uint8_t* d = m.row(y);
         for (int x = 0; x < img.width(); ++x) d[x] = s[std::ptrdiff_t(x) * img.channels() + channel] >= threshold ? 255 : 0;
     }
     return m;
+}
+}  // namespace detail
+
+/// Soft alpha (or any single channel) to a binary mask: 255 where value >= threshold, else 0.
+/// The image's size is checked against `lim`.
+inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold = 128,
+                               const Limits& lim = Limits()) {
+    return detail::raise(detail::binarize_impl(img, channel, threshold, lim));
 }
 
 /// A figure resampled into background coordinates (full background size).
@@ -83,33 +91,30 @@ struct PlacedFigure {
     Affine2 figure_to_background;
 };
 
-/// Resamples a figure (1..4 channels; its mask is `mask`, or its alpha channel if `mask` is
-/// empty and the figure has 2 or 4 channels) into a background of bg_width x bg_height by inverse
-/// mapping with bilinear interpolation. Colours are averaged over inside pixels only (no dark
-/// fringe). A figure partly or entirely outside the background is an error. The figure's and
-/// the background's sizes are checked against `lim`.
-inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure, const ConstImageView<std::uint8_t>& mask,
-                                           const Placement& at, int bg_width, int bg_height, const char* name = "figure",
-                                           const Limits& lim = Limits()) {
-    CAMO_TRY(detail::check_view(name, figure));
-    CAMO_TRY(detail::check_dims(name, figure.width(), figure.height(), figure.channels(), 1, lim));
-    CAMO_TRY(check_placement(at, name));
-    CAMO_TRY(detail::check_dims("background", bg_width, bg_height, 3, 1, lim));
+namespace detail {
+/// The engine of place_figure(): returns its error (never raises).
+inline Expected<PlacedFigure> place_figure_impl(const ConstImageView<std::uint8_t>& figure,
+                                                const ConstImageView<std::uint8_t>& mask, const Placement& at,
+                                                int bg_width, int bg_height, const char* name, const Limits& lim) {
+    CAMO_DETAIL_CHECK(detail::check_view(name, figure));
+    CAMO_DETAIL_CHECK(detail::check_dims(name, figure.width(), figure.height(), figure.channels(), 1, lim));
+    CAMO_DETAIL_CHECK(check_placement(at, name));
+    CAMO_DETAIL_CHECK(detail::check_dims("background", bg_width, bg_height, 3, 1, lim));
     Mask own;
     ConstImageView<std::uint8_t> m = mask;
     if (m.empty()) {
         if (figure.channels() != 2 && figure.channels() != 4)
-            return detail::raise(detail::error(Errc::invalid_argument, name, " has ", figure.channels(),
-                                               " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
-        CAMO_TRY_ASSIGN(own, binarize(figure, figure.channels() - 1, 128, lim));
+            return detail::error(Errc::invalid_argument, name, " has ", figure.channels(),
+                                 " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
+        CAMO_DETAIL_ASSIGN(own, binarize_impl(figure, figure.channels() - 1, 128, lim));
         m = own.cview();
     } else {
-        CAMO_TRY(detail::check_view("mask", m, 1u << 1));
-        CAMO_TRY(detail::check_same_size(name, figure, "mask", m));
+        CAMO_DETAIL_CHECK(detail::check_view("mask", m, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size(name, figure, "mask", m));
     }
     const std::size_t inside = count_nonzero(m);
     if (inside == 0)
-        return detail::raise(detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide"));
+        return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
 
     const Affine2 fwd = placement_transform(at, figure.width(), figure.height());
     const Affine2 inv = fwd.inverse();
@@ -126,13 +131,13 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
             y1 = std::max(y1, q.y);
         }
     if (x1 <= 0 || y1 <= 0 || x0 >= bg_width || y0 >= bg_height)
-        return detail::raise(detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ",
-                                           detail::num(at.y), ") with scale ", detail::num(at.scale),
-                                           " lies entirely outside the ", bg_width, "x", bg_height, " background"));
+        return detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ",
+                             detail::num(at.y), ") with scale ", detail::num(at.scale),
+                             " lies entirely outside the ", bg_width, "x", bg_height, " background");
     PlacedFigure out;
     out.figure_to_background = fwd;
-    CAMO_TRY_ASSIGN(out.rgb, Image<std::uint8_t>::create(bg_width, bg_height, 3, 0, lim));
-    CAMO_TRY_ASSIGN(out.mask, Mask::create(bg_width, bg_height, 1, 0, lim));
+    CAMO_DETAIL_ASSIGN(out.rgb, create_image<std::uint8_t>(bg_width, bg_height, 3, 0, lim));
+    CAMO_DETAIL_ASSIGN(out.mask, create_image<std::uint8_t>(bg_width, bg_height, 1, 0, lim));
     // (clamped to the background before the casts: a huge figure's box may exceed int)
     auto clampd = [](double v, int lo, int hi) { return std::max(double(lo), std::min(double(hi), v)); };
     const int px0 = std::max(0, static_cast<int>(std::floor(clampd(x0, -2, bg_width + 2))) - 1);
@@ -182,16 +187,28 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
                 }
         }
         if (any_out)
-            return detail::raise(detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ",
-                                               detail::num(at.y), ") with scale ", detail::num(at.scale), " and angle ",
-                                               detail::num(at.angle_deg), " extends past the edge of the ", bg_width, "x",
-                                               bg_height, " background: move it inside or scale it down"));
+            return detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ",
+                                 detail::num(at.y), ") with scale ", detail::num(at.scale), " and angle ",
+                                 detail::num(at.angle_deg), " extends past the edge of the ", bg_width, "x",
+                                 bg_height, " background: move it inside or scale it down");
     }
     out.bbox = mask_bbox(out.mask.cview());
     if (out.bbox.empty())
-        return detail::raise(detail::error(Errc::empty_input, name, " at scale ", detail::num(at.scale),
-                                           " covers no background pixel: scale it up"));
+        return detail::error(Errc::empty_input, name, " at scale ", detail::num(at.scale),
+                             " covers no background pixel: scale it up");
     return out;
+}
+}  // namespace detail
+
+/// Resamples a figure (1..4 channels; its mask is `mask`, or its alpha channel if `mask` is
+/// empty and the figure has 2 or 4 channels) into a background of bg_width x bg_height by inverse
+/// mapping with bilinear interpolation. Colours are averaged over inside pixels only (no dark
+/// fringe). A figure partly or entirely outside the background is an error. The figure's and
+/// the background's sizes are checked against `lim`.
+inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure, const ConstImageView<std::uint8_t>& mask,
+                                           const Placement& at, int bg_width, int bg_height, const char* name = "figure",
+                                           const Limits& lim = Limits()) {
+    return detail::raise(detail::place_figure_impl(figure, mask, at, bg_width, bg_height, name, lim));
 }
 
 CAMO_NAMESPACE_END

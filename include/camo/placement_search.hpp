@@ -100,44 +100,82 @@ public:
                                             const ConstImageView<std::uint8_t>& figure,
                                             const ConstImageView<std::uint8_t>& mask, const Options& opt,
                                             const FigureSpec& settings = FigureSpec()) {
-        CAMO_TRY(detail::check_view("background", background, (1u << 1) | (1u << 3) | (1u << 4)));
-        CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 4, sizeof(float), opt.limits));
-        CAMO_TRY(detail::check_view("figure", figure));
+        return detail::raise(create_impl(background, figure, mask, opt, settings));
+    }
+
+    int background_width() const noexcept { return W_; }
+    int background_height() const noexcept { return H_; }
+
+    /// True when the figure at `p` lies inside the background (a pixel margin all round).
+    bool fits(const Placement& p) const {
+        if (!check_placement(p).ok()) return false;
+        double x0, y0, x1, y1;
+        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
+        return x0 >= 1 && y0 >= 1 && x1 <= W_ - 1 && y1 <= H_ - 1;
+    }
+
+    /// The normalised energy at `p` (+infinity where the figure does not fit). Errors only for
+    /// a malformed placement (NaN, scale <= 0).
+    Expected<double> energy(const Placement& p, double window_margin = 0.3) const {
+        return detail::raise(energy_impl(p, window_margin));
+    }
+
+    /// Local mode: the best placement found from `start` (see the file comment).
+    Expected<PlacementScore> refine(const Placement& start, const SearchOptions& so = SearchOptions()) const {
+        return detail::raise(refine_impl(start, so));
+    }
+
+    /// Global mode: the `top` best placements over the whole background at the scale and angle
+    /// of `like` (its position is ignored), ascending by energy.
+    Expected<std::vector<PlacementScore>> global(const Placement& like, const SearchOptions& so = SearchOptions(),
+                                                 const ProgressFn& progress = ProgressFn()) const {
+        return detail::raise(global_impl(like, so, progress));
+    }
+
+private:
+    /// The engine of create(): returns its error (never raises).
+    static Expected<PlacementSearch> create_impl(const ConstImageView<std::uint8_t>& background,
+                                                 const ConstImageView<std::uint8_t>& figure,
+                                                 const ConstImageView<std::uint8_t>& mask, const Options& opt,
+                                                 const FigureSpec& settings) {
+        CAMO_DETAIL_CHECK(detail::check_view("background", background, (1u << 1) | (1u << 3) | (1u << 4)));
+        CAMO_DETAIL_CHECK(detail::check_dims("background", background.width(), background.height(), 4, sizeof(float), opt.limits));
+        CAMO_DETAIL_CHECK(detail::check_view("figure", figure));
         if (opt.levels < 2 || opt.levels > 64)
-            return detail::raise(detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]"));
-        if (opt.k < 1) return detail::raise(detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1"));
-        if (!std::isnan(opt.lambda)) CAMO_TRY(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+            return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
+        if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+        if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
         PlacementSearch s;
         s.W_ = background.width();
         s.H_ = background.height();
         if (mask.empty()) {
             if (figure.channels() != 2 && figure.channels() != 4)
-                return detail::raise(detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
-                                                   " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
-            CAMO_TRY_ASSIGN(s.mask_, binarize(figure, figure.channels() - 1, 128, opt.limits));
+                return detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
+                                     " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
+            CAMO_DETAIL_ASSIGN(s.mask_, detail::binarize_impl(figure, figure.channels() - 1, 128, opt.limits));
         } else {
-            CAMO_TRY(detail::check_view("mask", mask, 1u << 1));
-            CAMO_TRY(detail::check_same_size("figure", figure, "mask", mask));
+            CAMO_DETAIL_CHECK(detail::check_view("mask", mask, 1u << 1));
+            CAMO_DETAIL_CHECK(detail::check_same_size("figure", figure, "mask", mask));
             s.mask_ = Image<std::uint8_t>::copy_of(mask);
         }
         s.mask_box_ = mask_bbox(s.mask_.cview());
         if (s.mask_box_.empty())
-            return detail::raise(detail::error(Errc::empty_input, "figure's mask has no pixel inside: nothing to hide"));
+            return detail::error(Errc::empty_input, "figure's mask has no pixel inside: nothing to hide");
         if (s.mask_box_.w > s.W_ || s.mask_box_.h > s.H_)
-            return detail::raise(detail::error(Errc::invalid_argument, "figure (", s.mask_box_.w, "x", s.mask_box_.h,
-                                               " pixels inside its mask) is larger than the ", s.W_, "x", s.H_,
-                                               " background: nothing to search"));
+            return detail::error(Errc::invalid_argument, "figure (", s.mask_box_.w, "x", s.mask_box_.h,
+                                 " pixels inside its mask) is larger than the ", s.W_, "x", s.H_,
+                                 " background: nothing to search");
         s.opt_ = opt;
         s.lum_ = detail::luminance_options(choose_preset(settings, opt), opt);
         s.balance_ = s.lum_.lambda;
         s.lum_.local_labels = false;
-        CAMO_TRY_ASSIGN(s.L_, to_luminance(background, opt.limits));
+        CAMO_DETAIL_ASSIGN(s.L_, detail::to_luminance_impl(background, opt.limits, ParallelFor()));
         SegmentOptions so = opt.segmentation;
         so.levels = opt.levels;
         so.limits = opt.limits;
         // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
         Segmentation full;
-        CAMO_TRY_ASSIGN(full, segment(s.L_.cview(), ConstImageView<std::uint8_t>(), so));
+        CAMO_DETAIL_ASSIGN(full, detail::segment_impl(s.L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
         s.quant_ = std::move(full.quant);
         // The background smoothed once: each window is then segmented without smoothing (the
         // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
@@ -169,22 +207,10 @@ public:
         return s;
     }
 
-    int background_width() const noexcept { return W_; }
-    int background_height() const noexcept { return H_; }
-
-    /// True when the figure at `p` lies inside the background (a pixel margin all round).
-    bool fits(const Placement& p) const {
-        if (!check_placement(p).ok()) return false;
-        double x0, y0, x1, y1;
-        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
-        return x0 >= 1 && y0 >= 1 && x1 <= W_ - 1 && y1 <= H_ - 1;
-    }
-
-    /// The normalised energy at `p` (+infinity where the figure does not fit). Errors only for
-    /// a malformed placement (NaN, scale <= 0).
-    Expected<double> energy(const Placement& p, double window_margin = 0.3) const {
-        CAMO_TRY(check_placement(p));
-        CAMO_TRY(detail::check_range("window_margin", window_margin, 0.0, 10.0));
+    /// The engine of energy(): returns its error (never raises).
+    Expected<double> energy_impl(const Placement& p, double window_margin) const {
+        CAMO_DETAIL_CHECK(check_placement(p));
+        CAMO_DETAIL_CHECK(detail::check_range("window_margin", window_margin, 0.0, 10.0));
         if (!fits(p)) return std::numeric_limits<double>::infinity();
         double x0, y0, x1, y1;
         detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
@@ -197,15 +223,15 @@ public:
         local.x -= wx0;
         local.y -= wy0;
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(figure_.cview(), mask_.cview(), local, ww, wh, "figure", opt_.limits));
+        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, ww, wh, "figure", opt_.limits));
         const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
         Mask outside = detail::image_like<std::uint8_t>(pf.mask, 1, 0);
         for (int y = 0; y < wh; ++y)
             for (int x = 0; x < ww; ++x) outside.at(x, y) = pf.mask.at(x, y) ? 0 : 255;
         Segmentation bg;
-        CAMO_TRY_ASSIGN(bg, segment(Lw, outside.cview(), seg_, &quant_));
+        CAMO_DETAIL_ASSIGN(bg, detail::segment_impl(Lw, outside.cview(), seg_, &quant_));
         Image<float> fig_L;
-        CAMO_TRY_ASSIGN(fig_L, Image<float>::create(ww, wh, 1, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(fig_L, detail::create_image<float>(ww, wh, 1, 0.0f, opt_.limits));
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
             for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
                 if (!pf.mask.at(x, y)) continue;
@@ -214,13 +240,13 @@ public:
                 fig_L.at(x, y) = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
             }
         FigureLuminance fl;
-        CAMO_TRY_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
+        CAMO_DETAIL_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
         // Scored against the figure's own luminances l: what the pipeline makes of the figure
         // there (local labels, stretch: luminances a) against what the figure looked like.
         std::vector<float> own(fl.segmentation.size());
         for (std::size_t i = 0; i < own.size(); ++i) own[i] = fl.segmentation.segments[i].value;
         EnergyTerms e_now;
-        CAMO_TRY_ASSIGN(e_now, luminance_energy(fl.graph, fl.assigned, fl.lambda));
+        CAMO_DETAIL_ASSIGN(e_now, luminance_energy(fl.graph, fl.assigned, fl.lambda));
         // immersion: the mean squared luminance error to the neighbouring background segments
         // over the background's own L* variance (0 immersed; 1 as far off as the background varies)
         double zi = 0;
@@ -241,33 +267,32 @@ public:
         return balance_ * ei + (1.0 - balance_) * es;
     }
 
-    /// Local mode: the best placement found from `start` (see the file comment).
-    Expected<PlacementScore> refine(const Placement& start, const SearchOptions& so = SearchOptions()) const {
-        CAMO_TRY(check_search_options(so));
-        CAMO_TRY(check_placement(start, "start placement"));
+    /// The engine of refine(): returns its error (never raises).
+    Expected<PlacementScore> refine_impl(const Placement& start, const SearchOptions& so) const {
+        CAMO_DETAIL_CHECK(check_search_options(so));
+        CAMO_DETAIL_CHECK(check_placement(start, "start placement"));
         if (!fits(start))
-            return detail::raise(detail::error(Errc::out_of_bounds, "start placement (", detail::num(start.x), ", ",
-                                               detail::num(start.y), ") with scale ", detail::num(start.scale),
-                                               " puts the figure past the edge of the ", W_, "x", H_, " background"));
+            return detail::error(Errc::out_of_bounds, "start placement (", detail::num(start.x), ", ",
+                                 detail::num(start.y), ") with scale ", detail::num(start.scale),
+                                 " puts the figure past the edge of the ", W_, "x", H_, " background");
         return refine_unchecked(start, so, so.max_evaluations);
     }
 
-    /// Global mode: the `top` best placements over the whole background at the scale and angle
-    /// of `like` (its position is ignored), ascending by energy.
-    Expected<std::vector<PlacementScore>> global(const Placement& like, const SearchOptions& so = SearchOptions(),
-                                                 const ProgressFn& progress = ProgressFn()) const {
-        CAMO_TRY(check_search_options(so));
+    /// The engine of global(): returns its error (never raises).
+    Expected<std::vector<PlacementScore>> global_impl(const Placement& like, const SearchOptions& so,
+                                                      const ProgressFn& progress) const {
+        CAMO_DETAIL_CHECK(check_search_options(so));
         Placement probe = like;
         probe.x = W_ * 0.5;
         probe.y = H_ * 0.5;
-        CAMO_TRY(check_placement(probe, "placement"));
+        CAMO_DETAIL_CHECK(check_placement(probe, "placement"));
         double x0, y0, x1, y1;
         detail::placed_box(placement_transform(probe, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
         const double bw = x1 - x0, bh = y1 - y0;
         if (bw > W_ - 2 || bh > H_ - 2)
-            return detail::raise(detail::error(Errc::invalid_argument, "figure at scale ", detail::num(like.scale), " is ",
-                                               detail::num(bw), "x", detail::num(bh), " pixels: it does not fit the ", W_, "x",
-                                               H_, " background with a pixel to spare"));
+            return detail::error(Errc::invalid_argument, "figure at scale ", detail::num(like.scale), " is ",
+                                 detail::num(bw), "x", detail::num(bh), " pixels: it does not fit the ", W_, "x",
+                                 H_, " background with a pixel to spare");
         detail::Progress prog(&progress);
         const double step = std::max(2.0, so.grid_spacing * std::max(bw, bh));
         // grid of centres where the whole box fits, centred in the free range
@@ -281,13 +306,13 @@ public:
         const double total_work = double(nx) * ny + double(n_refine) * so.max_evaluations / 3.0;
         for (int j = 0; j < ny; ++j)
             for (int i = 0; i < nx; ++i) {
-                CAMO_TRY(prog.report("placement search", double(j * nx + i) / total_work));
+                CAMO_DETAIL_CHECK(prog.report("placement search", double(j * nx + i) / total_work));
                 PlacementScore s;
                 s.at = like;
                 s.at.x = ox + i * step;
                 s.at.y = oy + j * step;
                 if (!fits(s.at)) continue;
-                CAMO_TRY_ASSIGN(s.energy, energy(s.at, so.window_margin));
+                CAMO_DETAIL_ASSIGN(s.energy, energy_impl(s.at, so.window_margin));
                 s.evaluations = 1;
                 samples.push_back(s);
             }
@@ -305,20 +330,19 @@ public:
         }
         const double done = double(nx) * ny;
         for (std::size_t i = 0; i < picked.size(); ++i) {
-            CAMO_TRY(prog.report("placement search", (done + double(i) * so.max_evaluations / 3.0) / total_work));
+            CAMO_DETAIL_CHECK(prog.report("placement search", (done + double(i) * so.max_evaluations / 3.0) / total_work));
             PlacementScore r;
-            CAMO_TRY_ASSIGN(r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 3), picked[i].energy));
+            CAMO_DETAIL_ASSIGN(r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 3), picked[i].energy));
             r.evaluations += picked[i].evaluations;
             picked[i] = r;
         }
         std::stable_sort(picked.begin(), picked.end(),
                          [](const PlacementScore& a, const PlacementScore& b) { return a.energy < b.energy; });
         if (int(picked.size()) > so.top) picked.resize(std::size_t(so.top));
-        CAMO_TRY(prog.report("placement search", 1.0));
+        CAMO_DETAIL_CHECK(prog.report("placement search", 1.0));
         return picked;
     }
 
-private:
     static Status check_search_options(const SearchOptions& so) { return check(so); }
 
     Expected<PlacementScore> refine_unchecked(const Placement& start, const SearchOptions& so, int budget,
@@ -328,7 +352,7 @@ private:
         PlacementScore best;
         best.at = start;
         if (std::isnan(start_energy)) {
-            CAMO_TRY_ASSIGN(best.energy, energy(start, so.window_margin));
+            CAMO_DETAIL_ASSIGN(best.energy, energy_impl(start, so.window_margin));
             best.evaluations = 1;
         } else {
             best.energy = start_energy;
@@ -349,7 +373,7 @@ private:
                     std::fabs(q.angle_deg - start.angle_deg) > rang + 1e-9 || !fits(q))
                     continue;
                 double e;
-                CAMO_TRY_ASSIGN(e, energy(q, so.window_margin));
+                CAMO_DETAIL_ASSIGN(e, energy_impl(q, so.window_margin));
                 ++best.evaluations;
                 if (e < best.energy) {
                     best.at = q;

@@ -13,21 +13,20 @@
 
 CAMO_NAMESPACE_BEGIN
 
-/// The scene made by one of the paper's Figure 3 baselines instead of camo (figures one after
-/// another, each into the result of the previous): the image, the answer key, the figure keys and
-/// a report with the quality scores, for comparison with camouflage().
-inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method, const Options& opt) {
-    CAMO_TRY(validate(scene, opt));
+namespace detail {
+/// The engine of camouflage_baseline(): returns its error (never raises).
+inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline method, const Options& opt) {
+    CAMO_DETAIL_CHECK(validate(scene, opt));
     detail::Progress progress(&opt.progress);
     detail::StageClock clock;
     const int W = scene.background.width(), H = scene.background.height();
     const ConstImageView<std::uint8_t> bg = scene.background.cview();
     Result res;
-    CAMO_TRY_ASSIGN(res.image, Image<std::uint8_t>::create(W, H, 3, 0, opt.limits));
+    CAMO_DETAIL_ASSIGN(res.image, detail::create_image<std::uint8_t>(W, H, 3, 0, opt.limits));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) res.image.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
-    CAMO_TRY_ASSIGN(res.answer_key, Mask::create(W, H, 1, 0, opt.limits));
+    CAMO_DETAIL_ASSIGN(res.answer_key, detail::create_image<std::uint8_t>(W, H, 1, 0, opt.limits));
     res.report.width = W;
     res.report.height = H;
     res.report.seed = opt.seed;
@@ -35,12 +34,12 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = detail::figure_name(f, i);
-        CAMO_TRY(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
+        CAMO_DETAIL_CHECK(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), opt.limits));
-        CAMO_TRY(detail::mark_figure(res.answer_key, pf, i, scene));
+        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), opt.limits));
+        CAMO_DETAIL_CHECK(detail::mark_figure(res.answer_key, pf, i, scene));
         Image<std::uint8_t> out;
-        CAMO_TRY_ASSIGN(out, run_baseline(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(), opt.seed + i, opt.limits));
+        CAMO_DETAIL_ASSIGN(out, detail::run_baseline_impl(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(), opt.seed + i, opt.limits));
         res.image = std::move(out);
         FigureKey k;
         k.id = int(i + 1);
@@ -61,17 +60,25 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
         qo.limits = opt.limits;
         for (std::size_t i = 0; i < placed.size(); ++i) {
             Image<float> L;
-            CAMO_TRY_ASSIGN(L, to_luminance(placed[i].rgb.cview(), opt.limits));
+            CAMO_DETAIL_ASSIGN(L, detail::to_luminance_impl(placed[i].rgb.cview(), opt.limits, ParallelFor()));
             QualityScores q;
-            CAMO_TRY_ASSIGN(q, score_figure(res.image.cview(), placed[i].mask.cview(), L.cview(), qo));
+            CAMO_DETAIL_ASSIGN(q, detail::score_figure_impl(res.image.cview(), placed[i].mask.cview(), L.cview(), qo));
             res.report.figures[i].has_quality = true;
             res.report.figures[i].quality = q;
         }
         res.report.timings_ms.push_back({"quality", clock.lap()});
     }
     res.report.total_ms = clock.total();
-    CAMO_TRY(progress.report("done", 1.0));
+    CAMO_DETAIL_CHECK(progress.report("done", 1.0));
     return res;
+}
+}  // namespace detail
+
+/// The scene made by one of the paper's Figure 3 baselines instead of camo (figures one after
+/// another, each into the result of the previous): the image, the answer key, the figure keys and
+/// a report with the quality scores, for comparison with camouflage().
+inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method, const Options& opt) {
+    return detail::raise(detail::camouflage_baseline_impl(scene, method, opt));
 }
 
 CAMO_NAMESPACE_END
