@@ -192,18 +192,18 @@ inline Expected<Image<float>> to_luminance_impl(const ConstImageView<std::uint8_
 
 /// The engine of lab_to_srgb(): returns its error (never raises).
 inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float>& lab, const ParallelFor& parallel) {
-    CAMO_DETAIL_CHECK(detail::check_view("lab", lab, 1u << 3));
-    CAMO_DETAIL_CHECK(detail::check_dims("lab", lab.width(), lab.height(), 3, 1));
-    Image<std::uint8_t> out = detail::image_like<std::uint8_t>(lab, 3);  // (3 bytes a pixel, lab has 12)
+    CAMO_DETAIL_CHECK(check_view("lab", lab, 1u << 3));
+    CAMO_DETAIL_CHECK(check_dims("lab", lab.width(), lab.height(), 3, 1));
+    Image<std::uint8_t> out = image_like<std::uint8_t>(lab, 3);  // (3 bytes a pixel, lab has 12)
     const int w = lab.width();
-    CAMO_DETAIL_CHECK(detail::parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), detail::color_grain_rows,
-                                              [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                                  for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                                                      const float* s = lab.row(y);
-                                                      std::uint8_t* d = out.row(y);
-                                                      for (int x = 0; x < w; ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
-                                                  }
-                                              }));
+    CAMO_DETAIL_CHECK(parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), color_grain_rows,
+                                      [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                          for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                              const float* s = lab.row(y);
+                                              std::uint8_t* d = out.row(y);
+                                              for (int x = 0; x < w; ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
+                                          }
+                                      }));
     return out;
 }
 
