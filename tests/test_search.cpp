@@ -248,6 +248,15 @@ TEST_CASE("search: create checks its options and energy its window margin, in bo
     o = camo::Options();
     o.lambda = 1.5;
     CAMO_CHECK_ERROR(camo::PlacementSearch::create(bg.cview(), fig.cview(), {}, o), camo::Errc::invalid_argument);
+    // the background's segmentation options, checked by the segmentation engine create() calls
+    o = camo::Options();
+    o.segmentation.smooth_sigma = -1;
+    {
+        const camo::Status st =
+            camo_test::status_of(camo_test::expected_of([&] { return camo::PlacementSearch::create(bg.cview(), fig.cview(), {}, o); }));
+        CHECK(st.code() == camo::Errc::invalid_argument);
+        CHECK(st.message().find("smooth_sigma = -1") != std::string::npos);
+    }
     const camo::Mask none(40, 40, 1, 0);
     CAMO_CHECK_ERROR(camo::PlacementSearch::create(bg.cview(), fig.cview(), none.cview(), camo::Options()),
                      camo::Errc::empty_input);

@@ -1104,9 +1104,15 @@ private:
     }
 };
 
-/// The engine of segment(): its arguments checked, returns its error (never raises).
+/// The engine of segment(): checks its arguments, returns its error (never raises).
 inline Expected<Segmentation> segment_impl(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain,
                                            const SegmentOptions& options, const Quantization* given) {
+    CAMO_DETAIL_CHECK(detail::check_view("L", L, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
+    CAMO_DETAIL_CHECK(detail::check_mask_arg("domain", domain, "L", L));
+    if (!given) CAMO_DETAIL_CHECK(detail::check_levels(options.levels));
+    CAMO_DETAIL_CHECK(check(options));
+    if (given) CAMO_DETAIL_CHECK(detail::check_given_quantization(*given));
     return Segmenter(L, domain, options, given).run();
 }
 
@@ -1126,12 +1132,6 @@ inline Expected<Segmentation> segment_impl(const ConstImageView<float>& L, const
 /// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain.
 inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
                                       const SegmentOptions& options = {}, const Quantization* given = nullptr) {
-    CAMO_TRY(detail::check_view("L", L, 1u << 1));
-    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
-    CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
-    if (!given) CAMO_TRY(detail::check_levels(options.levels));
-    CAMO_TRY(check(options));
-    if (given) CAMO_TRY(detail::check_given_quantization(*given));
     return detail::raise(detail::segment_impl(L, domain, options, given));
 }
 

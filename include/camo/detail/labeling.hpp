@@ -39,7 +39,8 @@ inline double labeling_energy(const LabelingProblem& p, const std::vector<int>& 
     double e = 0;
     for (int i = 0; i < p.num_nodes; ++i) e += p.unary[std::size_t(i) * L + std::size_t(x[std::size_t(i)])];
     for (const auto& ed : p.edges) {
-        const double t = (p.labels[std::size_t(x[std::size_t(ed.a)])] - p.labels[std::size_t(x[std::size_t(ed.b)])]) - ed.d;
+        const double t =
+            (p.labels[std::size_t(x[std::size_t(ed.a)])] - p.labels[std::size_t(x[std::size_t(ed.b)])]) - ed.d;
         e += ed.w * t * t;
     }
     return e;
@@ -70,11 +71,11 @@ inline Status check(const SwapOptions& o, const std::string& prefix = "") {
 
 /// An assignment and its energy.
 struct LabelingResult {
-    std::vector<int> label;    ///< one label index per node
-    double energy = 0;         ///< labeling_energy(problem, label)
-    int sweeps = 0;            ///< sweeps run (the last one made no improvement unless max_sweeps stopped it)
-    int moves_accepted = 0;    ///< swap moves that lowered the energy
-    double initial_energy = 0; ///< energy of the starting assignment
+    std::vector<int> label;     ///< one label index per node
+    double energy = 0;          ///< labeling_energy(problem, label)
+    int sweeps = 0;             ///< sweeps run (the last one made no improvement unless max_sweeps stopped it)
+    int moves_accepted = 0;     ///< swap moves that lowered the energy
+    double initial_energy = 0;  ///< energy of the starting assignment
 };
 
 /// Checks that a problem is well formed: at least one label, finite label values,
@@ -176,7 +177,8 @@ public:
         energy = labeling_energy(problem, res.label);
         res.initial_energy = energy;
 
-        g.reserve(n, int(problem.edges.size() < (std::size_t(1) << 24) ? problem.edges.size() : (std::size_t(1) << 24)));
+        g.reserve(n,
+                  int(problem.edges.size() < (std::size_t(1) << 24) ? problem.edges.size() : (std::size_t(1) << 24)));
         loc.assign(std::size_t(n), -1);
         act.reserve(std::size_t(n));
         du.reserve(std::size_t(n));
@@ -209,10 +211,10 @@ private:
     LabelingResult res;
     double energy = 0;
     MaxFlow<double> g;
-    std::vector<int> loc;     // local id in the current move, -1 if not in it
-    std::vector<int> act;     // nodes of the current move
-    std::vector<double> du;   // cost(beta) - cost(alpha) per move node
-    std::vector<int> saved;   // labels before the move, to undo it
+    std::vector<int> loc;    // local id in the current move, -1 if not in it
+    std::vector<int> act;    // nodes of the current move
+    std::vector<double> du;  // cost(beta) - cost(alpha) per move node
+    std::vector<int> saved;  // labels before the move, to undo it
 
     /// The nodes labelled alpha or beta (act, their local ids in loc); false if there is none.
     bool collect_move_nodes(int alpha, int beta) {
@@ -311,6 +313,19 @@ private:
 
 /// The engine of alpha_beta_swap(): its arguments checked, returns its error (never raises).
 inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& problem, const SwapOptions& options) {
+    CAMO_DETAIL_CHECK(validate(problem));
+    CAMO_DETAIL_CHECK(check(options));
+    const int L = int(problem.labels.size());
+    const int n = problem.num_nodes;
+    if (!options.initial.empty()) {
+        if (options.initial.size() != std::size_t(n))
+            return detail::error(Errc::size_mismatch, "options.initial.size() = ", double(options.initial.size()),
+                                 " is not allowed: must be 0 or problem.num_nodes = ", n);
+        for (std::size_t i = 0; i < options.initial.size(); ++i)
+            if (options.initial[i] < 0 || options.initial[i] >= L)
+                return detail::error(Errc::invalid_argument, "options.initial[", double(i), "] = ", options.initial[i],
+                                     " is not allowed: must be a label in [0, ", L, ")");
+    }
     return SwapSolver(problem, options).run();
 }
 
@@ -325,21 +340,6 @@ inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& prob
 /// ..., (L-2,L-1) in this order until a sweep improves nothing or max_sweeps is reached.
 /// Deterministic. The result is a local minimum: no single swap move lowers its energy.
 inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, const SwapOptions& options = {}) {
-    CAMO_TRY(validate(problem));
-    CAMO_TRY(check(options));
-    const int L = int(problem.labels.size());
-    const int n = problem.num_nodes;
-    if (!options.initial.empty()) {
-        if (options.initial.size() != std::size_t(n))
-            return detail::raise(detail::error(Errc::size_mismatch, "options.initial.size() = ",
-                                               double(options.initial.size()),
-                                               " is not allowed: must be 0 or problem.num_nodes = ", n));
-        for (std::size_t i = 0; i < options.initial.size(); ++i)
-            if (options.initial[i] < 0 || options.initial[i] >= L)
-                return detail::raise(detail::error(Errc::invalid_argument, "options.initial[", double(i),
-                                                   "] = ", options.initial[i], " is not allowed: must be a label in [0, ",
-                                                   L, ")"));
-    }
     return detail::raise(detail::alpha_beta_swap_impl(problem, options));
 }
 
@@ -349,8 +349,8 @@ inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, 
 /// max_states. Among assignments of equal energy the lexicographically first is returned;
 /// optimal up to floating-point rounding of the sums. sweeps and moves_accepted are 0,
 /// initial_energy equals energy.
-inline Expected<LabelingResult> solve_exact(const LabelingProblem& problem,
-                                            std::size_t max_states = std::size_t(1) << 22) {
+inline Expected<LabelingResult> solve_exact(const LabelingProblem& problem, std::size_t max_states = std::size_t(1)
+                                                                                                     << 22) {
     CAMO_TRY(validate(problem));
     const std::size_t L = problem.labels.size();
     const std::size_t n = std::size_t(problem.num_nodes);
@@ -445,7 +445,6 @@ inline Expected<LabelingResult> solve_exact(const LabelingProblem& problem,
     res.energy = res.initial_energy = labeling_energy(problem, res.label);
     return res;
 }
-
 
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"

@@ -765,6 +765,15 @@ namespace detail {
 inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                  const ConstImageView<std::uint8_t>& figure_mask,
                                                  const ConstImageView<float>& original_L, const QualityOptions& options) {
+    CAMO_DETAIL_CHECK(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_view("original_L", original_L, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "figure_mask", figure_mask));
+    CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
+    CAMO_DETAIL_CHECK(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
+                                options.limits));
+    // QualityContext::create()'s checks of the same views pass when these do
+    CAMO_DETAIL_CHECK(check(options, "options"));
     QualityContext ctx;
     CAMO_DETAIL_ASSIGN(ctx, QualityContext::create_impl(figure_mask, original_L, options));
     return ctx.score_impl(result_rgb, {}, {}, false);
@@ -780,15 +789,6 @@ inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8
 inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& result_rgb,
                                             const ConstImageView<std::uint8_t>& figure_mask,
                                             const ConstImageView<float>& original_L, const QualityOptions& options = {}) {
-    CAMO_TRY(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
-    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-    CAMO_TRY(detail::check_view("original_L", original_L, 1u << 1));
-    CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "figure_mask", figure_mask));
-    CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
-    CAMO_TRY(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
-                                options.limits));
-    // QualityContext::create()'s checks of the same views pass when these do
-    CAMO_TRY(check(options, "options"));
     return detail::raise(detail::score_figure_impl(result_rgb, figure_mask, original_L, options));
 }
 
