@@ -68,13 +68,13 @@ struct BackgroundWarpOptions {
     /// Reach of the warp: the window is the figure's bounding box grown by this share of the box
     /// diagonal (at least 4 margins + 8 pixels). Moves longer than half of it are not made.
     double radius_fraction = 0.5;
-    double min_contrast = 25.0;        ///< L* between the two class means for a contour to be strong
-    double min_region_fraction = 0.05; ///< smallest protruded-into region outside the figure, share of figure pixels
-    double margin = 3.0;               ///< pixels the contour is pushed beyond the figure's outline
-    double handle_spacing = 4.0;       ///< pixels between moved handles on the contour
-    int max_handles = 400;             ///< all handles (moved + fixed); spacings grow to fit
+    double min_contrast = 25.0;         ///< L* between the two class means for a contour to be strong
+    double min_region_fraction = 0.05;  ///< smallest protruded-into region outside the figure, share of figure pixels
+    double margin = 3.0;                ///< pixels the contour is pushed beyond the figure's outline
+    double handle_spacing = 4.0;        ///< pixels between moved handles on the contour
+    int max_handles = 400;              ///< all handles (moved + fixed); spacings grow to fit
     MlsKind kind = MlsKind::rigid;
-    double alpha = 1.0;                ///< MLS weight falloff exponent
+    double alpha = 1.0;  ///< MLS weight falloff exponent
     /// 0 = evaluate the MLS map at every window pixel; n > 0 = on every n-th pixel, displacement
     /// interpolated bilinearly in between (as MlsOptions::grid_step; 4 is invisible and faster).
     int grid_step = 4;
@@ -89,12 +89,12 @@ struct BackgroundWarp {
     Rect window;                 ///< pixels that may differ from the input (empty: nothing warped)
     std::vector<Vec2> from, to;  ///< the handles: first `moved` are moved contour points, then fixed ones
     std::size_t moved = 0;
-    double crossing_before = 0;  ///< outline_crossing_share before the warp
-    double crossing_after = 0;   ///< the same share on the warped class map (see the top of this file)
+    double crossing_before = 0;         ///< outline_crossing_share before the warp
+    double crossing_after = 0;          ///< the same share on the warped class map (see the top of this file)
     std::size_t protruding_pixels = 0;  ///< figure pixels inside protruded-into regions, before
-    float threshold = 0;         ///< L* level split of the two classes
-    double contrast = 0;         ///< difference of the two class means (L*)
-    bool home_bright = false;    ///< the figure's home class is the bright one
+    float threshold = 0;                ///< L* level split of the two classes
+    double contrast = 0;                ///< difference of the two class means (L*)
+    bool home_bright = false;           ///< the figure's home class is the bright one
 };
 
 /// Checks every rule of BackgroundWarpOptions (the ranges listed at warp_background) and returns
@@ -136,10 +136,10 @@ struct ContourFrame {
     bool active = false;  ///< a strong contour exists in the window
     float threshold = 0;
     double contrast = 0;
-    signed char home = 0;            ///< 0 dark, 1 bright
-    std::vector<signed char> cls;    ///< -1 unknown, 0 dark, 1 bright
-    std::vector<std::uint8_t> fig;   ///< 1 inside the figure
-    std::vector<std::uint8_t> minor; ///< 1 in a protruded-into minor region
+    signed char home = 0;             ///< 0 dark, 1 bright
+    std::vector<signed char> cls;     ///< -1 unknown, 0 dark, 1 bright
+    std::vector<std::uint8_t> fig;    ///< 1 inside the figure
+    std::vector<std::uint8_t> minor;  ///< 1 in a protruded-into minor region
     std::size_t idx(int x, int y) const {
         return static_cast<std::size_t>(y) * static_cast<std::size_t>(win.w) + static_cast<std::size_t>(x);
     }
@@ -157,7 +157,8 @@ inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<
     if (box.empty()) return error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to fit");
     const int W = labels.width(), H = labels.height();
     const double diag = std::sqrt(double(box.w) * box.w + double(box.h) * box.h);
-    f.R = std::max(static_cast<int>(std::ceil(o.radius_fraction * diag)), static_cast<int>(std::ceil(4 * o.margin)) + 8);
+    f.R =
+        std::max(static_cast<int>(std::ceil(o.radius_fraction * diag)), static_cast<int>(std::ceil(4 * o.margin)) + 8);
     const int x0 = std::max(0, box.x - f.R), y0 = std::max(0, box.y - f.R);
     const int x1 = std::min(W, box.right() + f.R), y1 = std::min(H, box.bottom() + f.R);
     f.win = Rect{x0, y0, x1 - x0, y1 - y0};
@@ -173,8 +174,9 @@ inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<
         for (int x = 0; x < f.win.w; ++x) {
             if (!m[x]) continue;
             if (l[x] < 0)
-                return error(Errc::invalid_argument, "background_full has label -1 at figure pixel (", f.win.x + x, ", ",
-                             f.win.y + y, "): pass the segmentation of the whole background, not one cropped by the figures");
+                return error(Errc::invalid_argument, "background_full has label -1 at figure pixel (", f.win.x + x,
+                             ", ", f.win.y + y,
+                             "): pass the segmentation of the whole background, not one cropped by the figures");
             f.fig[f.idx(x, y)] = 1;
             ++f.figure_pixels;
         }
@@ -196,8 +198,10 @@ inline void contour_classes(const Segmentation& seg, ContourFrame& f, const Back
     std::sort(vc.begin(), vc.end());
     std::vector<std::pair<float, double>> merged;
     for (const auto& p : vc) {
-        if (!merged.empty() && merged.back().first == p.first) merged.back().second += p.second;
-        else merged.push_back(p);
+        if (!merged.empty() && merged.back().first == p.first)
+            merged.back().second += p.second;
+        else
+            merged.push_back(p);
     }
     f.active = false;
     if (merged.size() < 2) return;
@@ -254,9 +258,12 @@ inline void contour_regions(ContourFrame& f, const BackgroundWarpOptions& o) {
                 const std::size_t p = stack.back();
                 stack.pop_back();
                 members.push_back(p);
-                if (f.fig[p]) ++inside;
-                else ++outside;
-                const int px = static_cast<int>(p % static_cast<std::size_t>(w)), py = static_cast<int>(p / static_cast<std::size_t>(w));
+                if (f.fig[p])
+                    ++inside;
+                else
+                    ++outside;
+                const int px = static_cast<int>(p % static_cast<std::size_t>(w)),
+                          py = static_cast<int>(p / static_cast<std::size_t>(w));
                 const int nx[4] = {px - 1, px + 1, px, px}, ny[4] = {py, py, py - 1, py + 1};
                 for (int k = 0; k < 4; ++k) {
                     if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h) continue;
@@ -318,7 +325,8 @@ inline std::vector<std::uint8_t> dilate_square(const std::vector<std::uint8_t>& 
     }
     for (int x = 0; x < w; ++x) {
         int cnt = 0;
-        for (int y = 0; y < std::min(r, h); ++y) cnt += tmp[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x)];
+        for (int y = 0; y < std::min(r, h); ++y)
+            cnt += tmp[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x)];
         for (int y = 0; y < h; ++y) {
             if (y + r < h) cnt += tmp[static_cast<std::size_t>(y + r) * W + static_cast<std::size_t>(x)];
             if (y - r - 1 >= 0) cnt -= tmp[static_cast<std::size_t>(y - r - 1) * W + static_cast<std::size_t>(x)];
@@ -390,15 +398,15 @@ struct BackgroundWarper {
     int w = 0, h = 0;
     double R = 0, feather = 0, max_move = 0;
     bool side_l = false, side_t = false, side_r = false, side_b = false;  ///< window sides inside the image
-    std::vector<std::uint8_t> grown;  ///< the figure grown by the margin
+    std::vector<std::uint8_t> grown;                                      ///< the figure grown by the margin
     // step 3 (handles)
-    std::vector<std::int32_t> comp;   ///< protrusion of each pixel (-1: none)
+    std::vector<std::int32_t> comp;  ///< protrusion of each pixel (-1: none)
     std::int32_t ncomp = 0;
     std::vector<Contour> contour;
-    std::vector<Vec2> dir;            ///< per protrusion: the mean normal of its contour points
+    std::vector<Vec2> dir;  ///< per protrusion: the mean normal of its contour points
     std::vector<Cand> cands;
-    double largest = 0;               ///< the largest move
-    std::vector<Vec2> mf, mt;         ///< moved handles (from, to)
+    double largest = 0;        ///< the largest move
+    std::vector<Vec2> mf, mt;  ///< moved handles (from, to)
     double taper = 0;
     std::vector<Vec2> ring, anchors;  ///< border ring; all fixed handles (ring last)
 
@@ -483,7 +491,8 @@ struct BackgroundWarper {
             while (!stack.empty()) {
                 const std::size_t p = stack.back();
                 stack.pop_back();
-                const int px = static_cast<int>(p % static_cast<std::size_t>(w)), py = static_cast<int>(p / static_cast<std::size_t>(w));
+                const int px = static_cast<int>(p % static_cast<std::size_t>(w)),
+                          py = static_cast<int>(p / static_cast<std::size_t>(w));
                 for (int dy = -1; dy <= 1; ++dy)
                     for (int dx = -1; dx <= 1; ++dx) {
                         const int qx = px + dx, qy = py + dy;
@@ -612,7 +621,8 @@ struct BackgroundWarper {
         const std::size_t cap = static_cast<std::size_t>(options.max_handles);
         const double ex = w, ey = h;
         const double sp = std::max(std::max(4.0, R / 3.0), 2.0 * (ex + ey) / (0.25 * static_cast<double>(cap)));
-        const int nxs = std::max(1, static_cast<int>(std::ceil(ex / sp))), nys = std::max(1, static_cast<int>(std::ceil(ey / sp)));
+        const int nxs = std::max(1, static_cast<int>(std::ceil(ex / sp))),
+                  nys = std::max(1, static_cast<int>(std::ceil(ey / sp)));
         for (int i = 0; i <= nxs; ++i) {
             const double px = ex * i / nxs;
             ring.push_back(Vec2(px, 0));
@@ -703,7 +713,8 @@ struct BackgroundWarper {
                 mls_sample(background, sx, sy, pix, Border::clamp);
                 for (int c = 0; c < ch; ++c) o[std::ptrdiff_t(gx) * ch + c] = mls_from_float<std::uint8_t>(pix[c]);
                 // nearest source pixel's class
-                int ix = static_cast<int>(std::floor(static_cast<double>(sx))), iy = static_cast<int>(std::floor(static_cast<double>(sy)));
+                int ix = static_cast<int>(std::floor(static_cast<double>(sx))),
+                    iy = static_cast<int>(std::floor(static_cast<double>(sy)));
                 ix = std::min(std::max(ix, 0), W - 1);
                 iy = std::min(std::max(iy, 0), H - 1);
                 cls_after[f.idx(x, y)] = class_of_label(background_full, labels.at(ix, iy), f.threshold);
@@ -766,10 +777,12 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
                                                 const ConstImageView<std::uint8_t>& figure_mask,
                                                 const BackgroundWarpOptions& options = {}) {
     CAMO_TRY(detail::check_view("background", background));
-    CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
+    CAMO_TRY(
+        detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
     CAMO_TRY(check(options));
     CAMO_TRY(detail::check_segmentation("background_full", background_full));
-    CAMO_TRY(detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
+    CAMO_TRY(
+        detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
     return detail::raise(detail::warp_background_impl(background, background_full, figure_mask, options));
 }
 

@@ -14,7 +14,8 @@
 // poisson_clone: seamless cloning (Perez et al. 2003), per RGB channel: the f on the mask that
 //   minimises sum over 4-neighbour pairs (p, q) touching the mask of (f_p - f_q - v_pq)^2 with
 //   f = background outside the mask, i.e. for each mask pixel p
-//       |N_p| f_p - sum_{q in N_p, in mask} f_q = sum_{q in N_p, in mask} (g_p - g_q) + sum_{q in N_p, not in mask} bg_q,
+//       |N_p| f_p - sum_{q in N_p, in mask} f_q = sum_{q in N_p, in mask} (g_p - g_q) + sum_{q in N_p, not in mask}
+//       bg_q,
 //   g the figure, N_p the 4-neighbours of p inside the image (the image border is a free,
 //   Neumann, boundary). The guidance across the outline is 0 (v_pq = 0 when q is outside the
 //   mask: the placed figure has no colours there). Solved by the library's own conjugate
@@ -104,7 +105,7 @@ struct TextureTransferOptions {
     double tolerance = 0.1;              ///< choose among candidates within (1 + tolerance) of the best, in [0, 10]
     int max_candidates = 6000;           ///< source windows tried per block (a stride grid), >= 1
     std::uint64_t seed = 1;
-    Limits limits;                       ///< the background's size is checked against these
+    Limits limits;  ///< the background's size is checked against these
 };
 
 /// Checks every rule of TextureTransferOptions that does not depend on the images (returns the
@@ -128,7 +129,8 @@ inline Status check(const TextureTransferOptions& o, const std::string& prefix =
 
 namespace detail {
 
-inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& background,
+                                    const ConstImageView<std::uint8_t>& figure,
                                     const ConstImageView<std::uint8_t>& mask, const Limits& lim = Limits()) {
     CAMO_DETAIL_CHECK(check_view("background", background, (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(check_view("figure", figure, (1u << 3) | (1u << 4)));
@@ -136,7 +138,8 @@ inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& backgrou
     CAMO_DETAIL_CHECK(check_same_size("background", background, "figure", figure));
     CAMO_DETAIL_CHECK(check_same_size("background", background, "mask", mask));
     CAMO_DETAIL_CHECK(check_dims("background", background.width(), background.height(), 3, 1, lim));
-    if (count_nonzero(mask) == 0) return error(Errc::empty_input, "mask has no pixel inside: there is no figure to blend");
+    if (count_nonzero(mask) == 0)
+        return error(Errc::empty_input, "mask has no pixel inside: there is no figure to blend");
     return Status();
 }
 
@@ -191,8 +194,10 @@ inline PoissonSystem poisson_system(const ConstImageView<std::uint8_t>& mask) {
             const int q = qy * W + qx;
             s.diag[k] += 1.0;
             const std::int32_t u = index[static_cast<std::size_t>(q)];
-            if (u >= 0) s.nbr[4 * k + static_cast<std::size_t>(j)] = u;
-            else s.fixed[4 * k + static_cast<std::size_t>(j)] = q;
+            if (u >= 0)
+                s.nbr[4 * k + static_cast<std::size_t>(j)] = u;
+            else
+                s.fixed[4 * k + static_cast<std::size_t>(j)] = q;
         }
     }
     s.inv_diag.resize(n);
@@ -222,7 +227,8 @@ inline void poisson_ssor(const PoissonSystem& s, double omega, const std::vector
     const std::size_t n = s.diag.size();
     for (std::size_t k = 0; k < n; ++k) {
         const std::int32_t* nb = s.nbr.data() + 4 * k;
-        z[k] = (r[k] + omega * (z[static_cast<std::size_t>(nb[0])] + z[static_cast<std::size_t>(nb[2])])) * s.inv_diag[k];
+        z[k] =
+            (r[k] + omega * (z[static_cast<std::size_t>(nb[0])] + z[static_cast<std::size_t>(nb[2])])) * s.inv_diag[k];
     }
     for (std::size_t k = n; k-- > 0;) {
         const std::int32_t* nb = s.nbr.data() + 4 * k;
@@ -295,8 +301,9 @@ inline PoissonStats poisson_pcg(const PoissonSystem& s, const std::vector<double
 
 /// One channel of poisson_clone: guide and boundary are full-image planes (width*height values,
 /// row-major); returns the solution on the unknowns (order of s.pixel).
-inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<double>& guide, const std::vector<double>& boundary,
-                                  std::vector<double>& x, int max_iterations, double tolerance, double omega = 1.9) {
+inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<double>& guide,
+                                  const std::vector<double>& boundary, std::vector<double>& x, int max_iterations,
+                                  double tolerance, double omega = 1.9) {
     const std::size_t n = s.pixel.size();
     std::vector<double> b(n, 0.0);
     double offset = 0;
@@ -306,7 +313,8 @@ inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<doub
         double v = 0;
         for (std::size_t j = 0; j < 4; ++j) {
             const std::int32_t u = s.nbr[4 * k + j], q = s.fixed[4 * k + j];
-            if (static_cast<std::size_t>(u) < n) v += gp - guide[static_cast<std::size_t>(s.pixel[static_cast<std::size_t>(u)])];
+            if (static_cast<std::size_t>(u) < n)
+                v += gp - guide[static_cast<std::size_t>(s.pixel[static_cast<std::size_t>(u)])];
             if (q >= 0) {
                 const double bq = boundary[static_cast<std::size_t>(q)];
                 v += bq;
@@ -328,7 +336,8 @@ inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<doub
 /// <= 1 that minimises sum_i cost[i*band + seam[i]] (dynamic programming; ties go to the smaller
 /// offset at the last line, then to the straight continuation, then to the smaller offset).
 /// Returns the path's cost. `cum` is scratch.
-inline float boundary_cut(const std::vector<float>& cost, int len, int band, std::vector<float>& cum, std::vector<int>& seam) {
+inline float boundary_cut(const std::vector<float>& cost, int len, int band, std::vector<float>& cum,
+                          std::vector<int>& seam) {
     const std::size_t ub = static_cast<std::size_t>(band);
     cum.assign(static_cast<std::size_t>(len) * ub, 0.0f);
     for (int i = 0; i < len; ++i)
@@ -366,7 +375,8 @@ inline float boundary_cut(const std::vector<float>& cost, int len, int band, std
 namespace detail {
 
 /// The argument checks of alpha_blend() (returned, never raised).
-inline Status check_alpha_blend_args(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+inline Status check_alpha_blend_args(const ConstImageView<std::uint8_t>& background,
+                                     const ConstImageView<std::uint8_t>& figure,
                                      const ConstImageView<std::uint8_t>& mask, double alpha, const Limits& lim) {
     CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, lim));
     CAMO_DETAIL_CHECK(check_range("alpha", alpha, 0.0, 1.0));
@@ -390,7 +400,8 @@ inline Expected<Image<std::uint8_t>> alpha_blend_impl(const ConstImageView<std::
 }
 
 /// The argument checks of poisson_clone() (returned, never raised).
-inline Status check_poisson_clone_args(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+inline Status check_poisson_clone_args(const ConstImageView<std::uint8_t>& background,
+                                       const ConstImageView<std::uint8_t>& figure,
                                        const ConstImageView<std::uint8_t>& mask, const PoissonOptions& options) {
     CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, options.limits));
     CAMO_DETAIL_CHECK(check_not_full(mask));
@@ -411,7 +422,8 @@ inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std
     for (int c = 0; c < 3; ++c) {
         for (int y = 0; y < H; ++y)
             for (int xx = 0; xx < W; ++xx) {
-                const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(xx);
+                const std::size_t i =
+                    static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(xx);
                 guide[i] = figure.at(xx, y, c);
                 bnd[i] = background.at(xx, y, c);
             }
@@ -458,18 +470,20 @@ struct TextureTransferEngine {
     std::vector<std::uint8_t> filled;
     std::vector<std::int32_t> prov;
     // per block
-    std::vector<int> fdx, fdy;        // filled pixels of the block (offsets)
-    std::vector<float> fval;          // their canvas Lab
+    std::vector<int> fdx, fdy;  // filled pixels of the block (offsets)
+    std::vector<float> fval;    // their canvas Lab
     std::vector<std::pair<float, std::int32_t>> near;
     std::vector<float> err, cost, cum;
     std::vector<int> vseam, hseam;
 
     TextureTransferEngine(const ConstImageView<std::uint8_t>& background_, const ConstImageView<std::uint8_t>& figure_,
                           const ConstImageView<std::uint8_t>& mask_, const TextureTransferOptions& o_)
-        : background(background_), figure(figure_), mask(mask_), o(o_), W(background_.width()),
-          H(background_.height()), P(o_.patch), UW(static_cast<std::size_t>(background_.width())) {}
+        : background(background_), figure(figure_), mask(mask_), o(o_), W(background_.width()), H(background_.height()),
+          P(o_.patch), UW(static_cast<std::size_t>(background_.width())) {}
 
-    std::int32_t& mref(int x, int y) { return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)]; }
+    std::int32_t& mref(int x, int y) {
+        return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)];
+    }
     std::int32_t mask_sum(int x, int y, int w, int h) {
         return mref(x + w, y + h) - mref(x, y + h) - mref(x + w, y) + mref(x, y);
     }
@@ -533,7 +547,8 @@ struct TextureTransferEngine {
             for (int x = 0; x < bb.w; ++x) {
                 const int gx = bb.x + x, gy = bb.y + y;
                 tgt[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)] =
-                    mask.at(gx, gy) ? figL.at(x, y) : bgL[static_cast<std::size_t>(gy) * UW + static_cast<std::size_t>(gx)];
+                    mask.at(gx, gy) ? figL.at(x, y)
+                                    : bgL[static_cast<std::size_t>(gy) * UW + static_cast<std::size_t>(gx)];
             }
         return Status();
     }
@@ -635,17 +650,20 @@ struct TextureTransferEngine {
         const std::size_t upw = static_cast<std::size_t>(pw), uph = static_cast<std::size_t>(ph);
         err.assign(upw * uph, 0.0f);
         for (std::size_t m = 0; m < nf; ++m) {
-            const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW + static_cast<std::size_t>(sx + fdx[m]));
+            const float* s =
+                bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW + static_cast<std::size_t>(sx + fdx[m]));
             const float* v = fval.data() + 3 * m;
             const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
-            err[static_cast<std::size_t>(fdy[m]) * upw + static_cast<std::size_t>(fdx[m])] = d0 * d0 + d1 * d1 + d2 * d2;
+            err[static_cast<std::size_t>(fdy[m]) * upw + static_cast<std::size_t>(fdx[m])] =
+                d0 * d0 + d1 * d1 + d2 * d2;
         }
         if (left) {
             const int band = std::min(o.overlap, pw);
             cost.resize(uph * static_cast<std::size_t>(band));
             for (int i = 0; i < ph; ++i)
                 for (int j = 0; j < band; ++j)
-                    cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(i) * upw + static_cast<std::size_t>(j)];
+                    cost[static_cast<std::size_t>(i * band + j)] =
+                        err[static_cast<std::size_t>(i) * upw + static_cast<std::size_t>(j)];
             boundary_cut(cost, ph, band, cum, vseam);
         }
         if (top) {
@@ -653,7 +671,8 @@ struct TextureTransferEngine {
             cost.resize(upw * static_cast<std::size_t>(band));
             for (int i = 0; i < pw; ++i)
                 for (int j = 0; j < band; ++j)
-                    cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(j) * upw + static_cast<std::size_t>(i)];
+                    cost[static_cast<std::size_t>(i * band + j)] =
+                        err[static_cast<std::size_t>(j) * upw + static_cast<std::size_t>(i)];
             boundary_cut(cost, pw, band, cum, hseam);
         }
     }
@@ -668,7 +687,8 @@ struct TextureTransferEngine {
                                                  (!top || dy >= hseam[static_cast<std::size_t>(dx)]));
                 if (!take) continue;
                 const std::size_t src = static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx + dx);
-                for (int k = 0; k < 3; ++k) canvas[3 * i + static_cast<std::size_t>(k)] = bglab.data()[3 * src + static_cast<std::size_t>(k)];
+                for (int k = 0; k < 3; ++k)
+                    canvas[3 * i + static_cast<std::size_t>(k)] = bglab.data()[3 * src + static_cast<std::size_t>(k)];
                 prov[i] = static_cast<std::int32_t>(src);
                 filled[i] = 1;
             }

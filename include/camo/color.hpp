@@ -27,7 +27,7 @@ namespace detail {
 inline double nth_root(double x, int n) {
     if (!(x > 0)) return 0.0;
     int e = 0;
-    (void)std::frexp(x, &e);  // x < 2^e
+    (void)std::frexp(x, &e);                               // x < 2^e
     const int q = e >= 0 ? (e + n - 1) / n : -((-e) / n);  // ceil(e / n)
     double y = std::ldexp(1.0, q);                         // y >= x^(1/n)
     for (int it = 0; it < 400; ++it) {
@@ -169,13 +169,13 @@ Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, 
 /// The engine of to_lab(): returns its error (never raises).
 inline Expected<Image<float>> to_lab_impl(const ConstImageView<std::uint8_t>& img, const Limits& lim,
                                           const ParallelFor& parallel) {
-    return detail::convert_rows_u8<3>(
-        img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
-            if (c >= 3)
-                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
-            else
-                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
-        });
+    return detail::convert_rows_u8<3>(img, lim, parallel,
+                                      [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
+                                          if (c >= 3)
+                                              detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
+                                          else
+                                              detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
+                                      });
 }
 
 /// The engine of to_luminance(): returns its error (never raises).
@@ -201,7 +201,8 @@ inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float
                                           for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
                                               const float* s = lab.row(y);
                                               std::uint8_t* d = out.row(y);
-                                              for (int x = 0; x < w; ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
+                                              for (int x = 0; x < w; ++x, s += 3, d += 3)
+                                                  lab_to_srgb8(s[0], s[1], s[2], d);
                                           }
                                       }));
     return out;

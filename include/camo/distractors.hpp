@@ -46,10 +46,10 @@
 CAMO_NAMESPACE_BEGIN
 
 struct DistractorOptions {
-    double ratio = 0.8;                          ///< share of the candidates pasted, in [0, 1]
-    std::uint64_t seed = 1;                      ///< drives the candidate order
-    double min_overlap_fraction = 0.002;         ///< smallest paintable footprint, share of the figure's pixels
-    int min_overlap_pixels = 16;                 ///< smallest paintable footprint in pixels
+    double ratio = 0.8;                   ///< share of the candidates pasted, in [0, 1]
+    std::uint64_t seed = 1;               ///< drives the candidate order
+    double min_overlap_fraction = 0.002;  ///< smallest paintable footprint, share of the figure's pixels
+    int min_overlap_pixels = 16;          ///< smallest paintable footprint in pixels
     /// Largest footprint, share of the figure's pixels. On the bundled sample (85 background
     /// segments, 12 under the cat) 0.35 let a 31% and an 18% segment in, and ratio 0.5 repainted
     /// half the figure; 0.15 keeps the distractors to breaking boundaries.
@@ -114,8 +114,7 @@ inline Expected<DistractorPlan> plan_distractors_impl(const Segmentation& backgr
         CAMO_DETAIL_CHECK(check_same_size("figure_mask", figure_mask, "critical", critical));
     }
     const Rect box = mask_bbox(figure_mask);
-    if (box.empty())
-        return error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to distract from");
+    if (box.empty()) return error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to distract from");
     CAMO_DETAIL_CHECK(check_labels("background_full", background_full, box));
     const std::size_t ns = background_full.size();
     std::vector<std::size_t> foot(ns, 0), paintable(ns, 0);
@@ -134,13 +133,15 @@ inline Expected<DistractorPlan> plan_distractors_impl(const Segmentation& backgr
             ++nf;
             const std::size_t s = static_cast<std::size_t>(id);
             ++foot[s];
-            if (c && c[x]) touches[s] = 1;
-            else ++paintable[s];
+            if (c && c[x])
+                touches[s] = 1;
+            else
+                ++paintable[s];
         }
     }
     const double fnf = static_cast<double>(nf);
-    const double min_px = std::max(static_cast<double>(options.min_overlap_pixels),
-                                   std::ceil(options.min_overlap_fraction * fnf));
+    const double min_px =
+        std::max(static_cast<double>(options.min_overlap_pixels), std::ceil(options.min_overlap_fraction * fnf));
     const double max_px = options.max_segment_fraction_of_figure * fnf;
     DistractorPlan plan;
     plan.figure_pixels = nf;
@@ -182,7 +183,8 @@ inline Expected<std::size_t> apply_distractors_impl(const DistractorPlan& plan, 
     CAMO_DETAIL_CHECK(check_segmentation("background_full", background_full));
     const ConstImageView<std::int32_t> labels = background_full.labels.cview();
     CAMO_DETAIL_CHECK(check_view("target_map", target_map, 1u << 1));
-    CAMO_DETAIL_CHECK(check_same_size("background_full labels", labels, "target_map", ConstImageView<float>(target_map)));
+    CAMO_DETAIL_CHECK(
+        check_same_size("background_full labels", labels, "target_map", ConstImageView<float>(target_map)));
     CAMO_DETAIL_CHECK(check_view("plan.painted", plan.painted.cview(), 1u << 1));
     CAMO_DETAIL_CHECK(check_same_size("background_full labels", labels, "plan.painted", plan.painted.cview()));
     const Rect box = mask_bbox(plan.painted.cview());

@@ -23,7 +23,7 @@ CAMO_NAMESPACE_BEGIN
 
 /// Size limits checked before any allocation (Options carries one).
 struct Limits {
-    std::size_t max_pixels = CAMO_DEFAULT_MAX_PIXELS;     ///< per image
+    std::size_t max_pixels = CAMO_DEFAULT_MAX_PIXELS;  ///< per image
     /// estimated peak of one call: 4 GiB, or all of a 32-bit address space
     std::size_t max_memory_bytes =
         static_cast<std::size_t>(std::min<unsigned long long>(4ull << 30, std::numeric_limits<std::size_t>::max()));
@@ -196,7 +196,7 @@ public:
     ConstImageView<T> cview() const noexcept {
         return ConstImageView<T>(data_.empty() ? nullptr : data_.data(), w_, h_, c_);
     }
-    operator ImageView<T>() noexcept { return view(); }         // NOLINT: implicit by design
+    operator ImageView<T>() noexcept { return view(); }              // NOLINT: implicit by design
     operator ConstImageView<T>() const noexcept { return cview(); }  // NOLINT: implicit by design
 
     friend bool operator==(const Image& a, const Image& b) {
@@ -257,7 +257,9 @@ struct Rect {
     bool empty() const noexcept { return w <= 0 || h <= 0; }
     int right() const noexcept { return x + w; }
     int bottom() const noexcept { return y + h; }
-    friend bool operator==(const Rect& a, const Rect& b) { return a.x == b.x && a.y == b.y && a.w == b.w && a.h == b.h; }
+    friend bool operator==(const Rect& a, const Rect& b) {
+        return a.x == b.x && a.y == b.y && a.w == b.w && a.h == b.h;
+    }
 };
 
 /// Bounding box of the nonzero pixels of a mask (empty Rect if none).

@@ -47,10 +47,10 @@ struct LuminanceOptions {
     /// surroundings (local_area_radius sigmas around its box) are offered, so a figure on a
     /// mountain is not dressed in the sky's texture. The paper offers every background level.
     bool local_labels = false;
-    GraphOptions graph;          ///< k nearest background segments, sigma
-    SegmentOptions segmentation; ///< how the figure is quantized and segmented
-    int max_sweeps = 100;        ///< alpha-beta swap sweeps at most
-    double low_contrast = 12.0;  ///< L* spread (5th..95th percentile) below which a warning is due
+    GraphOptions graph;           ///< k nearest background segments, sigma
+    SegmentOptions segmentation;  ///< how the figure is quantized and segmented
+    int max_sweeps = 100;         ///< alpha-beta swap sweeps at most
+    double low_contrast = 12.0;   ///< L* spread (5th..95th percentile) below which a warning is due
     ProgressFn progress;
 };
 
@@ -82,16 +82,16 @@ inline Status check(const LuminanceOptions& o, const std::string& prefix = "") {
 }
 
 struct FigureLuminance {
-    Segmentation segmentation;   ///< the figure's segments (background frame)
+    Segmentation segmentation;  ///< the figure's segments (background frame)
     LuminanceGraph graph;
     LabelingResult labeling;
-    std::vector<float> assigned; ///< l'_i per figure segment (values from graph.labels)
-    EnergyTerms energy_original; ///< at l' = l^F (the figure's own luminances)
-    EnergyTerms energy_initial;  ///< at the swap's starting point
+    std::vector<float> assigned;  ///< l'_i per figure segment (values from graph.labels)
+    EnergyTerms energy_original;  ///< at l' = l^F (the figure's own luminances)
+    EnergyTerms energy_initial;   ///< at the swap's starting point
     EnergyTerms energy_final;
     std::size_t background_segments_used = 0;  ///< distinct background segments on immersion edges
-    double lambda = 0;           ///< the lambda of equation (3) that was used
-    double contrast = 0;         ///< L* spread of the figure (5th..95th percentile)
+    double lambda = 0;                         ///< the lambda of equation (3) that was used
+    double contrast = 0;                       ///< L* spread of the figure (5th..95th percentile)
     bool low_contrast = false;
 };
 
@@ -159,8 +159,8 @@ inline Expected<FigureLuminance> prepare_luminance_impl(const ConstImageView<flo
     CAMO_DETAIL_CHECK(check_view("figure_mask", figure_mask, 1u << 1));
     CAMO_DETAIL_CHECK(check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
     // segment()'s own checks that the ones above do not cover (segment_impl() assumes them)
-    CAMO_DETAIL_CHECK(check_dims("L", figure_L.width(), figure_L.height(), 1, sizeof(std::int32_t) * 4,
-                                 o.segmentation.limits));
+    CAMO_DETAIL_CHECK(
+        check_dims("L", figure_L.width(), figure_L.height(), 1, sizeof(std::int32_t) * 4, o.segmentation.limits));
     CAMO_DETAIL_CHECK(check_levels(o.segmentation.levels));
     CAMO_DETAIL_CHECK(check(o.segmentation));
     FigureLuminance r;
@@ -229,7 +229,8 @@ inline Status solve_luminance_impl(FigureLuminance& r, const LuminanceOptions& o
     CAMO_DETAIL_CHECK(check(so));
     CAMO_DETAIL_ASSIGN(r.labeling, alpha_beta_swap_impl(p, so));
     r.assigned.resize(r.labeling.label.size());
-    for (std::size_t i = 0; i < r.assigned.size(); ++i) r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
+    for (std::size_t i = 0; i < r.assigned.size(); ++i)
+        r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
     std::vector<float> init(r.assigned.size());
     const std::vector<int> x0 = unary_argmin(p);
     for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
@@ -282,8 +283,8 @@ inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& f
 /// The luminance graph drawn over the background like the paper's Figure 5: figure segments
 /// (blue nodes) over their quantized grey map, background segments (green nodes), immersion
 /// edges in orange and standout edges in light blue, thickness by relative weight.
-inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_t>& background, const FigureLuminance& fl,
-                                                const Segmentation& bg_seg) {
+inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_t>& background,
+                                                const FigureLuminance& fl, const Segmentation& bg_seg) {
     const int W = background.width(), H = background.height();
     // (the figure's label map has the background's size and 4 bytes a pixel)
     Image<std::uint8_t> out = detail::image_like<std::uint8_t>(fl.segmentation.labels, 3);

@@ -56,8 +56,8 @@ inline const char* difficulty_name(Difficulty d) {
 /// Options::closed_loop). `rank` 1: the figure must be the best response in the image; -1: it
 /// must not be; 0: either.
 struct DifficultyPreset {
-    double balance;           ///< t of LuminanceOptions::balanced: share of immersion in [0, 1]
-    double distractor_ratio;  ///< share of the candidate distracting segments pasted
+    double balance;                      ///< t of LuminanceOptions::balanced: share of immersion in [0, 1]
+    double distractor_ratio;             ///< share of the candidate distracting segments pasted
     double band_low, target, band_high;  ///< normalised findability band and the value aimed at
     int rank;
 };
@@ -77,11 +77,11 @@ inline constexpr double clue_tolerance = 0.04;
 
 /// A figure to hide.
 struct FigureSpec {
-    Image<std::uint8_t> image;     ///< 1..4 channels
-    Mask mask;                     ///< empty: the image's alpha channel (2 or 4 channels) is the mask
-    Mask critical;                 ///< optional, figure frame: never covered by distractors
-    Placement at;                  ///< centre in background pixels, angle, scale
-    bool has_difficulty = false;   ///< true: `difficulty` overrides Options::difficulty
+    Image<std::uint8_t> image;    ///< 1..4 channels
+    Mask mask;                    ///< empty: the image's alpha channel (2 or 4 channels) is the mask
+    Mask critical;                ///< optional, figure frame: never covered by distractors
+    Placement at;                 ///< centre in background pixels, angle, scale
+    bool has_difficulty = false;  ///< true: `difficulty` overrides Options::difficulty
     Difficulty difficulty = Difficulty::medium;
     double lambda = std::nan("");  ///< finite: overrides the difficulty's lambda
     std::string name;              ///< used in messages and the report
@@ -128,8 +128,8 @@ struct Options {
     /// the score), the pipeline is the paper's open loop.
     bool closed_loop = true;
     double findability_target = std::nan("");  ///< finite: aim at this normalised findability (band +-0.05, any rank)
-    double clue = std::nan("");              ///< finite: the clue amplitude in L* (open loop; ClueLayout)
-    int max_tries = 8;                       ///< findability evaluations per figure in the closed loop, in [1, 32]
+    double clue = std::nan("");                ///< finite: the clue amplitude in L* (open loop; ClueLayout)
+    int max_tries = 8;                         ///< findability evaluations per figure in the closed loop, in [1, 32]
     /// Distractors keep off the figure's distinguishing features: its small segments of the
     /// highest contrast to their neighbours (eyes, nose and mouth on a face). A figure's own
     /// critical mask replaces this.
@@ -138,19 +138,19 @@ struct Options {
     /// background, predicted findability), so the texture follows the clue's luminance; the pixel
     /// clue after synthesis then only closes the rest.
     bool map_clue = true;
-    bool findability_scores = true;          ///< score every figure's findability (FigureReport::findability)
+    bool findability_scores = true;  ///< score every figure's findability (FigureReport::findability)
     FindabilityOptions findability;
     std::uint64_t seed = 1;
-    int levels = 5;                          ///< quantization levels of L*
-    int k = 6;                               ///< immersion edges per figure segment
-    bool local_area = true;                  ///< local segment areas in w_I (LuminanceOptions::local_area)
-    bool stretch = true;                     ///< figure levels at the background's contrast (LuminanceOptions::stretch)
-    bool local_labels = true;                ///< only luminances found around the figure (LuminanceOptions::local_labels)
-    SegmentOptions segmentation;             ///< background segmentation (its `levels` is replaced by `levels`)
+    int levels = 5;               ///< quantization levels of L*
+    int k = 6;                    ///< immersion edges per figure segment
+    bool local_area = true;       ///< local segment areas in w_I (LuminanceOptions::local_area)
+    bool stretch = true;          ///< figure levels at the background's contrast (LuminanceOptions::stretch)
+    bool local_labels = true;     ///< only luminances found around the figure (LuminanceOptions::local_labels)
+    SegmentOptions segmentation;  ///< background segmentation (its `levels` is replaced by `levels`)
     SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation (same)
-    SynthesisOptions synthesis;              ///< (its seed and progress are replaced)
-    DistractorOptions distractors;           ///< (its ratio and seed are replaced per figure)
-    bool warp_background = false;            ///< MLS-warp background contours the figures protrude across
+    SynthesisOptions synthesis;                                          ///< (its seed and progress are replaced)
+    DistractorOptions distractors;  ///< (its ratio and seed are replaced per figure)
+    bool warp_background = false;   ///< MLS-warp background contours the figures protrude across
     BackgroundWarpOptions warp;
     /// Gradient-domain outline blend: within this many pixels inside each figure's outline the
     /// synthesised texture gets the harmonic offset that meets the background across the outline
@@ -158,14 +158,14 @@ struct Options {
     /// outline leaves no luminance step. 0 = off (then every figure pixel is a background pixel's
     /// bytes exactly, see Result::provenance).
     int outline_blend = 6;
-    bool quality_scores = true;              ///< score every figure (FigureReport::quality)
+    bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
-    bool stage_images = false;               ///< fill Result::stages
+    bool stage_images = false;  ///< fill Result::stages
     /// Size limits: validate() checks the scene against them once, and every stage the pipeline
     /// runs gets them (they replace the `limits` of segmentation, figure_segmentation, warp and
     /// quality), so a raised limit holds end to end.
     Limits limits;
-    ProgressFn progress;                     ///< (stage, fraction); return false to cancel
+    ProgressFn progress;  ///< (stage, fraction); return false to cancel
     /// Optional parallel-for hook (hooks.hpp): your job system runs the heavy stages' chunks
     /// (colour conversion, segmentation smoothing, patch database, k-means, quality scores).
     /// The result is byte-identical with and without it. Replaces the stages' own `parallel`.
@@ -215,8 +215,8 @@ struct FigureReport {
     std::string name;
     Rect bbox;
     std::string difficulty;
-    double lambda = 0;        ///< equation (3)'s lambda as used
-    double balance = -1;      ///< the preset's balance t (-1: the user gave lambda)
+    double lambda = 0;    ///< equation (3)'s lambda as used
+    double balance = -1;  ///< the preset's balance t (-1: the user gave lambda)
     double distractor_ratio = 0;
     std::size_t figure_segments = 0;
     std::size_t background_segments = 0;  ///< background segments reached by its immersion edges
@@ -226,22 +226,22 @@ struct FigureReport {
     EnergyTerms energy_final;     ///< after the swap
     int swap_sweeps = 0;
     int swap_moves = 0;
-    Placement placement;                  ///< as used (after any refinement by the caller)
+    Placement placement;  ///< as used (after any refinement by the caller)
     std::size_t distractor_candidates = 0, distractors_chosen = 0, distractor_pixels = 0;
-    bool warped = false;                  ///< the background was warped around this figure
+    bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
     QualityScores quality;
-    std::size_t critical_pixels = 0;      ///< pixels kept clear of distractors
-    bool critical_auto = false;           ///< they were chosen automatically (Options::auto_critical)
+    std::size_t critical_pixels = 0;  ///< pixels kept clear of distractors
+    bool critical_auto = false;       ///< they were chosen automatically (Options::auto_critical)
     bool has_findability = false;
-    Findability findability;              ///< of the final image (scores.hpp)
-    bool closed_loop = false;             ///< the clue amplitude was chosen by the findability loop
+    Findability findability;                              ///< of the final image (scores.hpp)
+    bool closed_loop = false;                             ///< the clue amplitude was chosen by the findability loop
     double band_low = 0, band_target = 0, band_high = 0;  ///< the difficulty's band (closed loop)
     int band_rank = 0;
-    bool band_reached = false;            ///< the final findability lies in the band (closed loop)
+    bool band_reached = false;               ///< the final findability lies in the band (closed loop)
     double clue_before = 0, clue_after = 0;  ///< the layout amplitude (L*) synthesis gave and the one chosen
-    int findability_tries = 0;            ///< findability evaluations made
+    int findability_tries = 0;               ///< findability evaluations made
 };
 
 struct Report {
@@ -262,7 +262,7 @@ struct Report {
 
 /// Where each figure ended up (the answer key in vector form).
 struct FigureKey {
-    int id = 0;                 ///< 1-based, the value in Result::answer_key
+    int id = 0;  ///< 1-based, the value in Result::answer_key
     Rect bbox;
     std::vector<Vec2> outline;  ///< closed polygon on pixel corners, background coordinates
 };
@@ -273,9 +273,9 @@ struct StageImage {
 };
 
 struct Result {
-    Image<std::uint8_t> image;   ///< the camouflage image (3 channels, background size)
-    Mask answer_key;             ///< 0 background, k for the pixels of figure k
-    Image<float> target_map;     ///< the optimised luminance map the synthesis followed (L*)
+    Image<std::uint8_t> image;       ///< the camouflage image (3 channels, background size)
+    Mask answer_key;                 ///< 0 background, k for the pixels of figure k
+    Image<float> target_map;         ///< the optimised luminance map the synthesis followed (L*)
     Image<std::int32_t> provenance;  ///< per figure pixel the background pixel (y*width+x) it came from, -1 elsewhere
     std::vector<FigureKey> figures;
     std::vector<StageImage> stages;
@@ -416,17 +416,17 @@ private:
     Mask region_, answer_key_;
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
-    std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
-    std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
-    std::vector<ClueLayout> clue_;          // per figure, beside find_
-    std::vector<Rect> cells_box_;            // per figure: the findability cells around its clue box
+    std::vector<QualityContext> quality_;      // per figure (with quality_scores): made from its mask and own L*
+    std::vector<FindabilityContext> find_;     // per figure (with findability_scores; empty: no layout to find)
+    std::vector<ClueLayout> clue_;             // per figure, beside find_
+    std::vector<Rect> cells_box_;              // per figure: the findability cells around its clue box
     std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
     std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
     std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
     Rect region_box_;                          // mask_bbox(region_)
     std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
-    Image<std::uint8_t> warp_stage_;      // the handles drawn on the warped background
+    Image<std::uint8_t> warp_stage_;                                // the handles drawn on the warped background
     std::vector<std::pair<std::string, double>> prepare_ms_;
     std::vector<std::string> prepare_warnings_;
     bool first_run_ = true;

@@ -70,7 +70,8 @@ inline Expected<Mask> binarize_impl(const ConstImageView<std::uint8_t>& img, int
     for (int y = 0; y < img.height(); ++y) {
         const std::uint8_t* s = img.row(y);
         std::uint8_t* d = m.row(y);
-        for (int x = 0; x < img.width(); ++x) d[x] = s[std::ptrdiff_t(x) * img.channels() + channel] >= threshold ? 255 : 0;
+        for (int x = 0; x < img.width(); ++x)
+            d[x] = s[std::ptrdiff_t(x) * img.channels() + channel] >= threshold ? 255 : 0;
     }
     return m;
 }
@@ -113,8 +114,7 @@ inline Expected<PlacedFigure> place_figure_impl(const ConstImageView<std::uint8_
         CAMO_DETAIL_CHECK(detail::check_same_size(name, figure, "mask", m));
     }
     const std::size_t inside = count_nonzero(m);
-    if (inside == 0)
-        return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
+    if (inside == 0) return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
 
     const Affine2 fwd = placement_transform(at, figure.width(), figure.height());
     const Affine2 inv = fwd.inverse();
@@ -131,9 +131,9 @@ inline Expected<PlacedFigure> place_figure_impl(const ConstImageView<std::uint8_
             y1 = std::max(y1, q.y);
         }
     if (x1 <= 0 || y1 <= 0 || x0 >= bg_width || y0 >= bg_height)
-        return detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ",
-                             detail::num(at.y), ") with scale ", detail::num(at.scale),
-                             " lies entirely outside the ", bg_width, "x", bg_height, " background");
+        return detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ", detail::num(at.y),
+                             ") with scale ", detail::num(at.scale), " lies entirely outside the ", bg_width, "x",
+                             bg_height, " background");
     PlacedFigure out;
     out.figure_to_background = fwd;
     CAMO_DETAIL_ASSIGN(out.rgb, create_image<std::uint8_t>(bg_width, bg_height, 3, 0, lim));
@@ -187,10 +187,10 @@ inline Expected<PlacedFigure> place_figure_impl(const ConstImageView<std::uint8_
                 }
         }
         if (any_out)
-            return detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ",
-                                 detail::num(at.y), ") with scale ", detail::num(at.scale), " and angle ",
-                                 detail::num(at.angle_deg), " extends past the edge of the ", bg_width, "x",
-                                 bg_height, " background: move it inside or scale it down");
+            return detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ", detail::num(at.y),
+                                 ") with scale ", detail::num(at.scale), " and angle ", detail::num(at.angle_deg),
+                                 " extends past the edge of the ", bg_width, "x", bg_height,
+                                 " background: move it inside or scale it down");
     }
     out.bbox = mask_bbox(out.mask.cview());
     if (out.bbox.empty())
@@ -205,9 +205,9 @@ inline Expected<PlacedFigure> place_figure_impl(const ConstImageView<std::uint8_
 /// mapping with bilinear interpolation. Colours are averaged over inside pixels only (no dark
 /// fringe). A figure partly or entirely outside the background is an error. The figure's and
 /// the background's sizes are checked against `lim`.
-inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure, const ConstImageView<std::uint8_t>& mask,
-                                           const Placement& at, int bg_width, int bg_height, const char* name = "figure",
-                                           const Limits& lim = Limits()) {
+inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure,
+                                           const ConstImageView<std::uint8_t>& mask, const Placement& at, int bg_width,
+                                           int bg_height, const char* name = "figure", const Limits& lim = Limits()) {
     return detail::raise(detail::place_figure_impl(figure, mask, at, bg_width, bg_height, name, lim));
 }
 

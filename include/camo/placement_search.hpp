@@ -54,9 +54,12 @@ inline Status check_search_rules(const SearchOptions& so) {
     CAMO_DETAIL_CHECK(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
     CAMO_DETAIL_CHECK(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
     if (so.max_evaluations < 1)
-        return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations, " is not allowed: must be at least 1");
-    if (so.top < 1) return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
-    if (so.refine < 0) return detail::error(Errc::invalid_argument, "refine = ", so.refine, " is not allowed: must be >= 0");
+        return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations,
+                             " is not allowed: must be at least 1");
+    if (so.top < 1)
+        return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
+    if (so.refine < 0)
+        return detail::error(Errc::invalid_argument, "refine = ", so.refine, " is not allowed: must be >= 0");
     return Status();
 }
 }  // namespace detail
@@ -139,11 +142,14 @@ private:
                                                  const ConstImageView<std::uint8_t>& mask, const Options& opt,
                                                  const FigureSpec& settings) {
         CAMO_DETAIL_CHECK(detail::check_view("background", background, (1u << 1) | (1u << 3) | (1u << 4)));
-        CAMO_DETAIL_CHECK(detail::check_dims("background", background.width(), background.height(), 4, sizeof(float), opt.limits));
+        CAMO_DETAIL_CHECK(
+            detail::check_dims("background", background.width(), background.height(), 4, sizeof(float), opt.limits));
         CAMO_DETAIL_CHECK(detail::check_view("figure", figure));
         if (opt.levels < 2 || opt.levels > 64)
-            return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
-        if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+            return detail::error(Errc::invalid_argument, "levels = ", opt.levels,
+                                 " is not allowed: must be in [2, 64]");
+        if (opt.k < 1)
+            return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
         if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
         PlacementSearch s;
         s.W_ = background.width();
@@ -216,14 +222,17 @@ private:
         detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
         const double diag = std::sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0));
         const int m = static_cast<int>(std::ceil(window_margin * diag)) + 2;
-        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - m), wy0 = std::max(0, static_cast<int>(std::floor(y0)) - m);
-        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + m), wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + m);
+        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - m),
+                  wy0 = std::max(0, static_cast<int>(std::floor(y0)) - m);
+        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + m),
+                  wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + m);
         const int ww = wx1 - wx0, wh = wy1 - wy0;
         Placement local = p;
         local.x -= wx0;
         local.y -= wy0;
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, ww, wh, "figure", opt_.limits));
+        CAMO_DETAIL_ASSIGN(
+            pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, ww, wh, "figure", opt_.limits));
         const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
         Mask outside = detail::image_like<std::uint8_t>(pf.mask, 1, 0);
         for (int y = 0; y < wh; ++y)
@@ -291,8 +300,8 @@ private:
         const double bw = x1 - x0, bh = y1 - y0;
         if (bw > W_ - 2 || bh > H_ - 2)
             return detail::error(Errc::invalid_argument, "figure at scale ", detail::num(like.scale), " is ",
-                                 detail::num(bw), "x", detail::num(bh), " pixels: it does not fit the ", W_, "x",
-                                 H_, " background with a pixel to spare");
+                                 detail::num(bw), "x", detail::num(bh), " pixels: it does not fit the ", W_, "x", H_,
+                                 " background with a pixel to spare");
         detail::Progress prog(&progress);
         const double step = std::max(2.0, so.grid_spacing * std::max(bw, bh));
         // grid of centres where the whole box fits, centred in the free range
@@ -330,9 +339,11 @@ private:
         }
         const double done = double(nx) * ny;
         for (std::size_t i = 0; i < picked.size(); ++i) {
-            CAMO_DETAIL_CHECK(prog.report("placement search", (done + double(i) * so.max_evaluations / 3.0) / total_work));
+            CAMO_DETAIL_CHECK(
+                prog.report("placement search", (done + double(i) * so.max_evaluations / 3.0) / total_work));
             PlacementScore r;
-            CAMO_DETAIL_ASSIGN(r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 3), picked[i].energy));
+            CAMO_DETAIL_ASSIGN(
+                r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 3), picked[i].energy));
             r.evaluations += picked[i].evaluations;
             picked[i] = r;
         }

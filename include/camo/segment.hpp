@@ -55,9 +55,9 @@ struct Quantization {
 
 namespace detail {
 
-inline constexpr int quant_bins = 1000;            // histogram bins over [0, 100]: 0.1 L* each
-inline constexpr int max_quant_levels = 64;        // levels are stored in 8 bits (254, 255 are markers)
-inline constexpr double max_smooth_sigma = 64.0;   // pre-smoothing radius limit (pixels)
+inline constexpr int quant_bins = 1000;                // histogram bins over [0, 100]: 0.1 L* each
+inline constexpr int max_quant_levels = 64;            // levels are stored in 8 bits (254, 255 are markers)
+inline constexpr double max_smooth_sigma = 64.0;       // pre-smoothing radius limit (pixels)
 inline constexpr std::size_t segment_grain_rows = 64;  // rows per parallel chunk of the row checks
 
 inline int quant_bin(float v) noexcept {
@@ -252,8 +252,8 @@ inline Expected<Quantization> fit_quantization(const ConstImageView<float>& L,
             if (mrow && !mrow[x]) continue;
             const float v = row[x];
             if (!std::isfinite(v))
-                return detail::raise(detail::error(Errc::invalid_argument, "L at (", x, ", ", y, ") = ",
-                                                   detail::num(v), " is not allowed: must be a finite L* value"));
+                return detail::raise(detail::error(Errc::invalid_argument, "L at (", x, ", ", y, ") = ", detail::num(v),
+                                                   " is not allowed: must be a finite L* value"));
             hist.add(v);
         }
     }
@@ -263,7 +263,7 @@ inline Expected<Quantization> fit_quantization(const ConstImageView<float>& L,
 enum class Connectivity { four, eight };
 
 struct SegmentOptions {
-    int levels = 5;  ///< quantization levels (ignored when a Quantization is given)
+    int levels = 5;                                  ///< quantization levels (ignored when a Quantization is given)
     Connectivity connectivity = Connectivity::four;  ///< flood-fill neighbourhood
     /// Gaussian pre-smoothing of L* before quantizing (pixels; 0 = none). Only domain pixels
     /// contribute (normalised convolution), so values outside the domain never leak in.
@@ -297,11 +297,11 @@ inline Status check(const SegmentOptions& o, const std::string& prefix = "") {
 }
 
 struct Segment {
-    int level = 0;      ///< quantization level
-    float value = 0;    ///< the level's representative L* (the paper's luminance l_i)
-    float mean_L = 0;   ///< mean of the original (unsmoothed) L* over the segment
+    int level = 0;     ///< quantization level
+    float value = 0;   ///< the level's representative L* (the paper's luminance l_i)
+    float mean_L = 0;  ///< mean of the original (unsmoothed) L* over the segment
     std::size_t pixels = 0;
-    double area = 0;    ///< pixels / pixel count of the whole image (the paper's a(q))
+    double area = 0;  ///< pixels / pixel count of the whole image (the paper's a(q))
     /// 4-neighbour pixel edges between this segment and any different label of this map,
     /// including -1 (outside the domain), not counting the image border.
     double boundary_length = 0;
@@ -404,7 +404,8 @@ private:
         std::vector<float> s(static_cast<std::size_t>(n), 0.0f);
         for (int i = 0; i < n; ++i)
             for (int k = -R; k <= R; ++k)
-                if (i + k >= 0 && i + k < n) s[static_cast<std::size_t>(i)] += g[static_cast<std::size_t>(k < 0 ? -k : k)];
+                if (i + k >= 0 && i + k < n)
+                    s[static_cast<std::size_t>(i)] += g[static_cast<std::size_t>(k < 0 ? -k : k)];
         return s;
     }
 };
@@ -706,9 +707,9 @@ private:
     int ext = 0;                         // 1 with Connectivity::eight (diagonal contacts)
     std::vector<std::size_t> size;       // pixels per flood-fill segment
     std::vector<std::uint8_t> seg_level;
-    std::vector<int> parent;        // the speck merge's union-find over the flood-fill segments
-    std::vector<int> root_of_final; // the root of each final id
-    std::size_t ns = 0;             // final segments
+    std::vector<int> parent;         // the speck merge's union-find over the flood-fill segments
+    std::vector<int> root_of_final;  // the root of each final id
+    std::size_t ns = 0;              // final segments
 
     const std::uint8_t* mrow(int y) const { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; }
     const float* lrow(int y) const { return L.row(r.y + y) + r.x; }
@@ -897,7 +898,8 @@ private:
             std::vector<std::uint8_t> lut_store(static_cast<std::size_t>(quant_bins) + 1, 255);
             const std::uint8_t* lut = lut_store.data() + 1;  // lut[-1] = 255: outside the domain
             if (given)
-                for (int l = 0; l < q.levels(); ++l) lut_store[static_cast<std::size_t>(l) + 1] = static_cast<std::uint8_t>(l);
+                for (int l = 0; l < q.levels(); ++l)
+                    lut_store[static_cast<std::size_t>(l) + 1] = static_cast<std::uint8_t>(l);
             else
                 for (std::size_t b = 0; b < level_of_code.size(); ++b) lut_store[b + 1] = level_of_code[b];
             std::vector<std::uint8_t> lev(W);
@@ -927,27 +929,28 @@ private:
     // For each run, the first run of the row above and of the row below that can touch it
     // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
     Status find_touching_runs(std::vector<std::uint32_t>& first_up, std::vector<std::uint32_t>& first_dn) {
-        return parallel_chunks(
-            hook, static_cast<std::size_t>(h), segment_grain_rows, [&](std::size_t, std::size_t ya, std::size_t yb) {
-                for (int y = static_cast<int>(ya); y < static_cast<int>(yb); ++y) {
-                    const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
-                    if (y > 0) {
-                        std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
-                        for (std::size_t i = b; i < e; ++i) {
-                            while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
-                            first_up[i] = static_cast<std::uint32_t>(t);
-                        }
-                    }
-                    if (y + 1 < h) {
-                        const std::size_t nb = row_start[static_cast<std::size_t>(y) + 2];
-                        std::size_t t = e;
-                        for (std::size_t i = b; i < e; ++i) {
-                            while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
-                            first_dn[i] = static_cast<std::uint32_t>(t);
-                        }
-                    }
-                }
-            });
+        return parallel_chunks(hook, static_cast<std::size_t>(h), segment_grain_rows,
+                               [&](std::size_t, std::size_t ya, std::size_t yb) {
+                                   for (int y = static_cast<int>(ya); y < static_cast<int>(yb); ++y) {
+                                       const std::size_t b = row_start[static_cast<std::size_t>(y)],
+                                                         e = row_start[static_cast<std::size_t>(y) + 1];
+                                       if (y > 0) {
+                                           std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
+                                           for (std::size_t i = b; i < e; ++i) {
+                                               while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
+                                               first_up[i] = static_cast<std::uint32_t>(t);
+                                           }
+                                       }
+                                       if (y + 1 < h) {
+                                           const std::size_t nb = row_start[static_cast<std::size_t>(y) + 2];
+                                           std::size_t t = e;
+                                           for (std::size_t i = b; i < e; ++i) {
+                                               while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
+                                               first_dn[i] = static_cast<std::uint32_t>(t);
+                                           }
+                                       }
+                                   }
+                               });
     }
     // Connected segments of equal level (an explicit stack): label, size and level per segment.
     Status flood_fill_labels() {
@@ -1062,7 +1065,8 @@ private:
                                               }));
         }
         for (int y = 0; y < h; ++y) {
-            const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
+            const std::size_t b = row_start[static_cast<std::size_t>(y)],
+                              e = row_start[static_cast<std::size_t>(y) + 1];
             const bool has_up = r.y + y > 0, has_down = r.y + y + 1 < IH;
             for (std::size_t t = b; t < e; ++t) {
                 const Run& run = runs[t];
@@ -1200,7 +1204,8 @@ inline Status check_labels(const char* name, const Segmentation& s, const Rect& 
     for (int y = r.y; y < r.bottom(); ++y) {
         const std::int32_t* row = s.labels.row(y);
         std::uint32_t bad = 0;  // label + 1 must lie in [0, n]
-        for (int x = r.x; x < r.right(); ++x) bad |= static_cast<std::uint32_t>(static_cast<std::uint32_t>(row[x]) + 1u >= n1);
+        for (int x = r.x; x < r.right(); ++x)
+            bad |= static_cast<std::uint32_t>(static_cast<std::uint32_t>(row[x]) + 1u >= n1);
         if (!bad) continue;
         for (int x = r.x; x < r.right(); ++x)
             if (static_cast<std::uint32_t>(row[x]) + 1u >= n1)
@@ -1213,8 +1218,7 @@ inline Status check_labels(const char* name, const Segmentation& s, const Rect& 
 inline Status check_segmentation(const char* name, const Segmentation& s) {
     if (s.labels.empty() || s.labels.channels() != 1)
         return error(Errc::empty_input, name, " has an empty label image: segment() it first");
-    if (s.segments.empty())
-        return error(Errc::empty_input, name, " has no segment: at least one is required");
+    if (s.segments.empty()) return error(Errc::empty_input, name, " has no segment: at least one is required");
     if (s.segments.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
         return error(Errc::limit_exceeded, name, " has too many segments");
     return Status();

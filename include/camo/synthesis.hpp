@@ -45,24 +45,25 @@
 CAMO_NAMESPACE_BEGIN
 
 struct SynthesisOptions {
-    int patch_size = 7;                    ///< odd, >= 3: the side of the patch pairs
+    int patch_size = 7;                           ///< odd, >= 3: the side of the patch pairs
     SearchMode search = SearchMode::accelerated;  ///< exact brute force or PCA + k-means
-    int clusters = 1000;                   ///< k-means clusters of the accelerated search (capped by database size)
-    double pca_energy = 0.8;               ///< share of the variance the PCA keeps
-    double alpha_known = 0.7;              ///< segment-map weight when the query has texture
-    double covered_bonus = 4.0;            ///< prefer sources under the figures: subtracted from their distance
+    int clusters = 1000;         ///< k-means clusters of the accelerated search (capped by database size)
+    double pca_energy = 0.8;     ///< share of the variance the PCA keeps
+    double alpha_known = 0.7;    ///< segment-map weight when the query has texture
+    double covered_bonus = 4.0;  ///< prefer sources under the figures: subtracted from their distance
     /// Prefer sources near the figures: added to a source's distance, per image diagonal of its
     /// distance to the nearest figure pixel (0: anywhere is as good; the sky across the image
     /// then dresses a figure on a cliff in the sky's texture).
     double distance_penalty = 24.0;
-    double coherence = 0.25;               ///< take a neighbour-continuing source if within (1 + c) of the best match
-    std::size_t max_database_rows = 24000; ///< database size cap (rows are subsampled evenly beyond it)
-    int boundary_stride = 1;               ///< sampling step along background segment boundaries
-    int interior_stride = 4;               ///< sampling step inside background segments
-    bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
-    bool stage_images = true;              ///< fill SynthesisResult::scaffold and ::seams (false: leave them empty)
-    int seam_sweeps = 1;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off; a second sweep lowers the energy by only 2-4% more)
-    double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
+    double coherence = 0.25;                ///< take a neighbour-continuing source if within (1 + c) of the best match
+    std::size_t max_database_rows = 24000;  ///< database size cap (rows are subsampled evenly beyond it)
+    int boundary_stride = 1;                ///< sampling step along background segment boundaries
+    int interior_stride = 4;                ///< sampling step inside background segments
+    bool seams = true;                      ///< min-cut seams (false: new pixels only, no seam optimisation)
+    bool stage_images = true;               ///< fill SynthesisResult::scaffold and ::seams (false: leave them empty)
+    int seam_sweeps = 1;  ///< global seam refinement: expansion sweeps over the pasted offsets (0: off; a second sweep
+                          ///< lowers the energy by only 2-4% more)
+    double map_weight = 2.0;  ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
     ProgressFn progress;
     /// Optional parallel-for hook (hooks.hpp): build_patch_database() spreads its rows (and the
@@ -84,10 +85,12 @@ inline Status check(const SynthesisOptions& o, const std::string& prefix = "") {
     CAMO_DETAIL_CHECK(detail::check_range((p + "distance_penalty").c_str(), o.distance_penalty, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "map_weight").c_str(), o.map_weight, 0.0, 1e6));
     if (o.seam_sweeps < 0)
-        return detail::error(Errc::invalid_argument, p, "seam_sweeps = ", o.seam_sweeps, " is not allowed: must be >= 0");
+        return detail::error(Errc::invalid_argument, p, "seam_sweeps = ", o.seam_sweeps,
+                             " is not allowed: must be >= 0");
     CAMO_DETAIL_CHECK(detail::check_range((p + "coherence").c_str(), o.coherence, 0.0, 10.0));
     if (o.clusters < 1)
-        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters, " is not allowed: must be at least 1");
+        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters,
+                             " is not allowed: must be at least 1");
     if (o.boundary_stride < 1 || o.interior_stride < 1)
         return detail::error(Errc::invalid_argument, p, "boundary_stride = ", o.boundary_stride, ", ", p,
                              "interior_stride = ", o.interior_stride,
@@ -108,15 +111,15 @@ struct SynthesisInput {
     ConstImageView<std::uint8_t> background_rgb;  ///< 3 or 4 channels (sources are copied from here)
     ConstImageView<float> background_lab;         ///< 3 channels, same size
     ConstImageView<float> background_map;         ///< segment-map luminance of the whole background (uncovered)
-    ConstImageView<float> target_map;             ///< wanted map: optimised figure map inside region, background map outside
-    ConstImageView<std::uint8_t> region;          ///< nonzero: pixels to synthesise (all figures)
+    ConstImageView<float> target_map;     ///< wanted map: optimised figure map inside region, background map outside
+    ConstImageView<std::uint8_t> region;  ///< nonzero: pixels to synthesise (all figures)
 };
 
 struct SynthesisResult {
-    Image<std::uint8_t> image;      ///< composite: background with the region synthesised (3 channels)
-    Image<std::int32_t> provenance; ///< source pixel index y*width+x for region pixels, -1 elsewhere
-    Image<std::uint8_t> scaffold;   ///< stage image: the scaffold alone over a dimmed background
-    Image<std::uint8_t> seams;      ///< stage image: seams between copied pieces, drawn in red
+    Image<std::uint8_t> image;       ///< composite: background with the region synthesised (3 channels)
+    Image<std::int32_t> provenance;  ///< source pixel index y*width+x for region pixels, -1 elsewhere
+    Image<std::uint8_t> scaffold;    ///< stage image: the scaffold alone over a dimmed background
+    Image<std::uint8_t> seams;       ///< stage image: seams between copied pieces, drawn in red
     std::size_t database_rows = 0;
     int clusters = 0;
     std::size_t scaffold_patches = 0, interior_patches = 0, coherent_patches = 0;
@@ -132,12 +135,12 @@ namespace detail {
 /// outside the box are never region pixels. Image-wide data (lab, maps) is indexed y*w+x.
 struct SynthState {
     int w = 0, h = 0, P = 7, r = 3;
-    const float* lab = nullptr;   // packed 3 channels, whole image
-    const float* bmap = nullptr;  // packed, whole image
-    const float* tmap = nullptr;  // packed, whole image
-    int bx = 0, by = 0, bw = 0, bh = 0;  // the box [bx, bx + bw) x [by, by + bh)
-    std::vector<std::uint8_t> region;    // box: 1 = to synthesise
-    std::vector<std::int32_t> prov;      // box: source index y*w+x, -1 unknown / outside the region
+    const float* lab = nullptr;            // packed 3 channels, whole image
+    const float* bmap = nullptr;           // packed, whole image
+    const float* tmap = nullptr;           // packed, whole image
+    int bx = 0, by = 0, bw = 0, bh = 0;    // the box [bx, bx + bw) x [by, by + bh)
+    std::vector<std::uint8_t> region;      // box: 1 = to synthesise
+    std::vector<std::int32_t> prov;        // box: source index y*w+x, -1 unknown / outside the region
     std::vector<std::int32_t> offx, offy;  // box: source offset (prov - pixel) of known region pixels, else 0
 
     std::size_t gi(int x, int y) const { return std::size_t(y) * std::size_t(w) + std::size_t(x); }
@@ -234,7 +237,8 @@ inline void build_row(const SynthState& s, int cx, int cy, float* v) {
 /// the images). The partial sums only grow (every term is >= 0 or NaN); once stop(partial) holds
 /// the sum so far is returned with `complete` false.
 template <class Stop>
-double window_distance(const SynthState& s, int cx, int cy, const float* q, const float* w, Stop&& stop, bool& complete) {
+double window_distance(const SynthState& s, int cx, int cy, const float* q, const float* w, Stop&& stop,
+                       bool& complete) {
     const int P = s.P, r = s.r, n = P * P;
     double d = 0;
     complete = false;
@@ -317,9 +321,8 @@ struct SeamRefiner {
         keyed.reserve(pastes.size());
         for (std::size_t i = 0; i < pastes.size(); ++i) keyed.push_back({{pastes[i].ox, pastes[i].oy}, int(i)});
         std::stable_sort(keyed.begin(), keyed.end(),
-                         [](const std::pair<std::pair<int, int>, int>& a, const std::pair<std::pair<int, int>, int>& b) {
-                             return a.first < b.first;
-                         });
+                         [](const std::pair<std::pair<int, int>, int>& a,
+                            const std::pair<std::pair<int, int>, int>& b) { return a.first < b.first; });
         std::vector<std::pair<int, int>> first_use;  // (first paste index, group index)
         std::vector<std::vector<int>> groups;
         for (std::size_t i = 0; i < keyed.size();) {
@@ -430,7 +433,10 @@ struct SeamRefiner {
                 C += sq;
                 const int u = int(m), v = node[q];
                 // E = A + (C - A) x_u + (0 - C) x_v + (B + C - A) (1 - x_u) x_v
-                if (C - A > 0) g.add_tweights(u, C - A, 0.0); else g.add_tweights(u, 0.0, A - C);
+                if (C - A > 0)
+                    g.add_tweights(u, C - A, 0.0);
+                else
+                    g.add_tweights(u, 0.0, A - C);
                 g.add_tweights(v, 0.0, C);  // -C x_v == C (1 - x_v) - C
                 const double e = Bc + C - A;
                 g.add_edge(u, v, e > 0 ? e : 0.0, 0.0);
@@ -545,8 +551,10 @@ inline Status min_cut_seam_graph(const double* diff, const SeamConstraint* con, 
                     const int f = u >= 0 ? u : v;
                     const SeamConstraint other = u >= 0 ? con[q] : con[p];
                     // a free pixel next to a forced one pays the cost if it takes the other label
-                    if (other == SeamConstraint::force_a) g.add_tweights(f, cost, 0.0);
-                    else g.add_tweights(f, 0.0, cost);
+                    if (other == SeamConstraint::force_a)
+                        g.add_tweights(f, cost, 0.0);
+                    else
+                        g.add_tweights(f, 0.0, cost);
                 }
             }
         }
@@ -568,7 +576,8 @@ inline Status min_cut_seam_into(const float* a, const float* b, const SeamConstr
         if (con[i] == SeamConstraint::absent) continue;  // its difference is never used
         double d2 = 0;
         for (int c = 0; c < channels; ++c) {
-            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) - double(b[i * std::size_t(channels) + std::size_t(c)]);
+            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) -
+                             double(b[i * std::size_t(channels) + std::size_t(c)]);
             d2 += t * t;
         }
         sc.diff[i] = std::sqrt(d2);
@@ -578,7 +587,7 @@ inline Status min_cut_seam_into(const float* a, const float* b, const SeamConstr
 
 /// min_cut_seam (below) on checked arguments (returns its error, never raises).
 inline Expected<std::vector<std::uint8_t>> min_cut_seam_impl(const float* a, const float* b, const SeamConstraint* con,
-                                                            int w, int h, int channels, MaxFlow<double>* scratch) {
+                                                             int w, int h, int channels, MaxFlow<double>* scratch) {
     MaxFlow<double> own;
     SeamScratch sc;
     CAMO_DETAIL_CHECK(min_cut_seam_into(a, b, con, w, h, channels, scratch ? *scratch : own, sc));
@@ -594,13 +603,13 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam_impl(const float* a, con
 /// over the channels). Forced pixels keep their label; absent ones take no part. Returns one
 /// label per grid pixel (forced and absent pixels: their label, absent = 0). `scratch` may
 /// pass a MaxFlow to reuse its memory.
-inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con, int w,
-                                                       int h, int channels, MaxFlow<double>* scratch = nullptr) {
+inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con,
+                                                        int w, int h, int channels,
+                                                        MaxFlow<double>* scratch = nullptr) {
     if (w < 1 || h < 1 || channels < 1)
         return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
                                            " is not allowed: all sizes must be at least 1"));
-    if (!a || !b || !con)
-        return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
+    if (!a || !b || !con) return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
     return detail::raise(detail::min_cut_seam_impl(a, b, con, w, h, channels, scratch));
 }
 
@@ -611,8 +620,10 @@ inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
     CAMO_DETAIL_CHECK(detail::check_view("background_map", in.background_map, 1u << 1));
     CAMO_DETAIL_CHECK(detail::check_view("target_map", in.target_map, 1u << 1));
     CAMO_DETAIL_CHECK(detail::check_view("region", in.region, 1u << 1));
-    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
-    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
+    CAMO_DETAIL_CHECK(
+        detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
+    CAMO_DETAIL_CHECK(
+        detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
     CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
     CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
     CAMO_DETAIL_CHECK(check(o));
@@ -741,20 +752,20 @@ inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& i
         const detail::Chunks ch(rows, detail::synth_grain_rows);
         std::vector<std::vector<std::int32_t>> part(ch.count());
         const float* bm = st.bmap;
-        CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_rows,
-                                                  [&](std::size_t c, std::size_t b0, std::size_t b1) {
-            std::vector<std::int32_t>& out = part[c];
-            for (int y = r + int(b0); y < r + int(b1); ++y)
-                for (int x = r; x < w - r; ++x) {
-                    const std::size_t i = st.gi(x, y);
-                    const float v = bm[i];
-                    const bool boundary = bm[i - 1] != v || bm[i + 1] != v || bm[i - std::size_t(w)] != v ||
-                                          bm[i + std::size_t(w)] != v;
-                    const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
-                                               : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
-                    if (take) out.push_back(y * w + x);
-                }
-        }));
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(
+            o.parallel, rows, detail::synth_grain_rows, [&](std::size_t c, std::size_t b0, std::size_t b1) {
+                std::vector<std::int32_t>& out = part[c];
+                for (int y = r + int(b0); y < r + int(b1); ++y)
+                    for (int x = r; x < w - r; ++x) {
+                        const std::size_t i = st.gi(x, y);
+                        const float v = bm[i];
+                        const bool boundary = bm[i - 1] != v || bm[i + 1] != v || bm[i - std::size_t(w)] != v ||
+                                              bm[i + std::size_t(w)] != v;
+                        const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
+                                                   : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
+                        if (take) out.push_back(y * w + x);
+                    }
+            }));
         std::size_t total = 0;
         for (const auto& p : part) total += p.size();
         db.centres.reserve(total);
@@ -773,13 +784,14 @@ inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& i
     const std::size_t rows = db.centres.size();
     std::vector<float> data(rows * std::size_t(dim));
     db.covered.resize(rows);
-    CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
-        for (std::size_t k = k0; k < k1; ++k) {
-            const int c = db.centres[k];
-            detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
-            db.covered[k] = in.region.at(c % w, c / w) != 0;
-        }
-    }));
+    CAMO_DETAIL_CHECK(detail::parallel_chunks(
+        o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
+            for (std::size_t k = k0; k < k1; ++k) {
+                const int c = db.centres[k];
+                detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
+                db.covered[k] = in.region.at(c % w, c / w) != 0;
+            }
+        }));
     CAMO_DETAIL_CHECK(progress.report("patch database", 0.3));
     SearchIndexOptions so;
     so.mode = o.search;
@@ -913,8 +925,9 @@ struct Synthesizer {
                 const int xa = std::max(x - r, 0) - bx0, xb = std::min(x + r, w - 1) - bx0 + 1;
                 const int ya = std::max(y - r, 0) - by0, yb = std::min(y + r, h - 1) - by0 + 1;
                 const int ws = (xb - xa) * (yb - ya);
-                const std::int32_t inside = sat[std::size_t(yb) * W1 + std::size_t(xb)] - sat[std::size_t(ya) * W1 + std::size_t(xb)] -
-                                            sat[std::size_t(yb) * W1 + std::size_t(xa)] + sat[std::size_t(ya) * W1 + std::size_t(xa)];
+                const std::int32_t inside =
+                    sat[std::size_t(yb) * W1 + std::size_t(xb)] - sat[std::size_t(ya) * W1 + std::size_t(xb)] -
+                    sat[std::size_t(yb) * W1 + std::size_t(xa)] + sat[std::size_t(ya) * W1 + std::size_t(xa)];
                 known[c] = static_cast<std::int16_t>(ws - inside);
                 window_size[c] = static_cast<std::int16_t>(ws);
             }
@@ -942,8 +955,10 @@ struct Synthesizer {
         use_penalty = o.distance_penalty > 0;
         small = 4 * (std::int64_t(w) + std::int64_t(h)) < 65000;
         if (use_penalty) {
-            if (small) detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
-            else detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
+            if (small)
+                detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
+            else
+                detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
         }
         diag = std::sqrt(double(w) * w + double(h) * h);
     }
@@ -1103,8 +1118,9 @@ struct Synthesizer {
                     return d;
                 };
                 bool complete = false;
-                const double sum = detail::window_distance(st, sx, sy, query.data(), wts.data(),
-                                                           [&](double part) { return coh >= 0 && with_bias(part) >= coh_d; }, complete);
+                const double sum = detail::window_distance(
+                    st, sx, sy, query.data(), wts.data(),
+                    [&](double part) { return coh >= 0 && with_bias(part) >= coh_d; }, complete);
                 if (!complete) continue;
                 const double d = with_bias(sum);
                 if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
@@ -1166,7 +1182,7 @@ struct Synthesizer {
             const std::size_t c = static_cast<std::size_t>(bucket[std::size_t(top)].back());
             bucket[std::size_t(top)].pop_back();
             if (known[c] >= window_size[c]) continue;  // window complete
-            if (known[c] != top) {                       // stale: re-queue at its current count
+            if (known[c] != top) {                     // stale: re-queue at its current count
                 push(c);
                 top = std::max(top, int(known[c]));
                 continue;
@@ -1203,29 +1219,32 @@ struct Synthesizer {
         // (of the size of background_lab, which has 12 bytes a pixel)
         res.image = detail::image_like<std::uint8_t>(in.background_lab, 3);
         res.provenance = detail::image_like<std::int32_t>(in.background_lab, 1, -1);
-        return detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
-            for (int y = int(y0); y < int(y1); ++y) {
-                const std::uint8_t* s = bg.row(y);
-                std::uint8_t* d = res.image.row(y);
-                if (bc == 3) {
-                    std::memcpy(d, s, std::size_t(w) * 3);
-                } else if (bc > 3) {
-                    for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = s[0], d[1] = s[1], d[2] = s[2];
-                } else {
-                    for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = d[1] = d[2] = s[0];
-                }
-                if (y < by0 || y >= by0 + bh) continue;
-                for (int x = bx0; x < bx0 + bw; ++x) {
-                    const std::size_t c = st.li(x, y);
-                    if (!st.region[c]) continue;
-                    const int src = st.prov[c];
-                    const std::uint8_t* p = bg.px(x + st.offx[c], y + st.offy[c]);
-                    std::uint8_t* q = res.image.px(x, y);
-                    for (int ch = 0; ch < 3; ++ch) q[ch] = p[bc >= 3 ? ch : 0];
-                    res.provenance.at(x, y) = src;
-                }
-            }
-        });
+        return detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows,
+                                       [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                           for (int y = int(y0); y < int(y1); ++y) {
+                                               const std::uint8_t* s = bg.row(y);
+                                               std::uint8_t* d = res.image.row(y);
+                                               if (bc == 3) {
+                                                   std::memcpy(d, s, std::size_t(w) * 3);
+                                               } else if (bc > 3) {
+                                                   for (int x = 0; x < w; ++x, s += bc, d += 3)
+                                                       d[0] = s[0], d[1] = s[1], d[2] = s[2];
+                                               } else {
+                                                   for (int x = 0; x < w; ++x, s += bc, d += 3)
+                                                       d[0] = d[1] = d[2] = s[0];
+                                               }
+                                               if (y < by0 || y >= by0 + bh) continue;
+                                               for (int x = bx0; x < bx0 + bw; ++x) {
+                                                   const std::size_t c = st.li(x, y);
+                                                   if (!st.region[c]) continue;
+                                                   const int src = st.prov[c];
+                                                   const std::uint8_t* p = bg.px(x + st.offx[c], y + st.offy[c]);
+                                                   std::uint8_t* q = res.image.px(x, y);
+                                                   for (int ch = 0; ch < 3; ++ch) q[ch] = p[bc >= 3 ? ch : 0];
+                                                   res.provenance.at(x, y) = src;
+                                               }
+                                           }
+                                       });
     }
 
     /// The stage images: the scaffold alone over a dimmed background, and the seams in red.
@@ -1235,21 +1254,23 @@ struct Synthesizer {
         auto in_box = [&](int x, int y) { return x >= bx0 && y >= by0 && x < bx0 + bw && y < by0 + bh; };
         res.scaffold = detail::image_like<std::uint8_t>(in.background_lab, 3);
         res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
-        CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
-            for (int y = int(y0); y < int(y1); ++y)
-                for (int x = 0; x < w; ++x) {
-                    const std::uint8_t* orig = bg.px(x, y);
-                    std::uint8_t* sc = res.scaffold.px(x, y);
-                    const bool reg = in_box(x, y) && st.region[st.li(x, y)];
-                    if (!reg) {
-                        for (int ch = 0; ch < 3; ++ch) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
-                        continue;
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(
+            o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+                for (int y = int(y0); y < int(y1); ++y)
+                    for (int x = 0; x < w; ++x) {
+                        const std::uint8_t* orig = bg.px(x, y);
+                        std::uint8_t* sc = res.scaffold.px(x, y);
+                        const bool reg = in_box(x, y) && st.region[st.li(x, y)];
+                        if (!reg) {
+                            for (int ch = 0; ch < 3; ++ch)
+                                sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
+                            continue;
+                        }
+                        const std::uint8_t* d = res.image.px(x, y);
+                        const bool scaffold = (mark[st.li(x, y)] & 2) != 0;
+                        for (int ch = 0; ch < 3; ++ch) sc[ch] = scaffold ? d[ch] : 128;
                     }
-                    const std::uint8_t* d = res.image.px(x, y);
-                    const bool scaffold = (mark[st.li(x, y)] & 2) != 0;
-                    for (int ch = 0; ch < 3; ++ch) sc[ch] = scaffold ? d[ch] : 128;
-                }
-        }));
+            }));
         // seams: region pixels whose right or lower neighbour comes from a different source offset
         for (int y = by0; y < by0 + bh; ++y)
             for (int x = bx0; x < bx0 + bw; ++x) {
@@ -1257,7 +1278,8 @@ struct Synthesizer {
                 if (!st.region[c]) continue;
                 const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(st.gi(x, y));
                 bool seam = false;
-                if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(st.gi(x + 1, y)) != oc;
+                if (x + 1 < w && st.region[c + 1])
+                    seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(st.gi(x + 1, y)) != oc;
                 if (y + 1 < h && st.region[c + std::size_t(bw)])
                     seam = seam || std::int64_t(st.prov[c + std::size_t(bw)]) - std::int64_t(st.gi(x, y + 1)) != oc;
                 if (seam) {
@@ -1355,7 +1377,8 @@ inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstIm
             int ox, oy;
             off(x, y, ox, oy);
             if (in.region.at(x, y))
-                e += map_weight * std::fabs(double(in.background_map.at(x + ox, y + oy)) - double(in.target_map.at(x, y)));
+                e += map_weight *
+                     std::fabs(double(in.background_map.at(x + ox, y + oy)) - double(in.target_map.at(x, y)));
             if (x + 1 < w) {
                 int qx, qy;
                 off(x + 1, y, qx, qy);

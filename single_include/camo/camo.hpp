@@ -107,9 +107,9 @@
 
 /// Returns (after raising) the Status of `expr` from the enclosing function if it is an error.
 #undef CAMO_TRY
-#define CAMO_TRY(expr)                                                                       \
-    do {                                                                                     \
-        ::camo::Status camo_try_status_ = (expr);                                            \
+#define CAMO_TRY(expr)                                                                         \
+    do {                                                                                       \
+        ::camo::Status camo_try_status_ = (expr);                                              \
         if (!camo_try_status_.ok()) return ::camo::detail::raise(std::move(camo_try_status_)); \
     } while (0)
 
@@ -423,7 +423,7 @@ CAMO_NAMESPACE_BEGIN
 
 /// Size limits checked before any allocation (Options carries one).
 struct Limits {
-    std::size_t max_pixels = CAMO_DEFAULT_MAX_PIXELS;     ///< per image
+    std::size_t max_pixels = CAMO_DEFAULT_MAX_PIXELS;  ///< per image
     /// estimated peak of one call: 4 GiB, or all of a 32-bit address space
     std::size_t max_memory_bytes =
         static_cast<std::size_t>(std::min<unsigned long long>(4ull << 30, std::numeric_limits<std::size_t>::max()));
@@ -525,6 +525,16 @@ Status check_same_size(const char* na, const ImageView<A>& a, const char* nb, co
 
 }  // namespace detail
 
+template <class T>
+class Image;
+
+namespace detail {
+/// The engine of Image<T>::create(): the size checked against `lim` (and only against it),
+/// returns its error (never raises); never ok() with an empty image.
+template <class T>
+Expected<Image<T>> create_image(int width, int height, int channels, T fill, const Limits& lim);
+}  // namespace detail
+
 /// An owning image (std::vector-backed, rows packed: stride == width*channels).
 template <class T>
 class Image {
@@ -548,13 +558,7 @@ public:
     /// Allocation with the size check (against `lim`, and only against it) reported as a
     /// Status: never ok() with an empty image.
     static Expected<Image> create(int width, int height, int channels = 1, T fill = T(), const Limits& lim = Limits()) {
-        CAMO_TRY(detail::check_dims("image", width, height, channels, sizeof(T), lim));
-        Image r;
-        r.w_ = width;
-        r.h_ = height;
-        r.c_ = channels;
-        r.data_.assign(std::size_t(width) * std::size_t(height) * std::size_t(channels), fill);
-        return r;
+        return detail::raise(detail::create_image<T>(width, height, channels, fill, lim));
     }
     /// Deep copy of a view (any stride) into a packed image.
     static Image copy_of(const ConstImageView<T>& v) {
@@ -592,7 +596,7 @@ public:
     ConstImageView<T> cview() const noexcept {
         return ConstImageView<T>(data_.empty() ? nullptr : data_.data(), w_, h_, c_);
     }
-    operator ImageView<T>() noexcept { return view(); }         // NOLINT: implicit by design
+    operator ImageView<T>() noexcept { return view(); }              // NOLINT: implicit by design
     operator ConstImageView<T>() const noexcept { return cview(); }  // NOLINT: implicit by design
 
     friend bool operator==(const Image& a, const Image& b) {
@@ -601,6 +605,9 @@ public:
     friend bool operator!=(const Image& a, const Image& b) { return !(a == b); }
 
 private:
+    template <class U>
+    friend Expected<Image<U>> detail::create_image(int width, int height, int channels, U fill, const Limits& lim);
+
     int w_ = 0, h_ = 0, c_ = 0;
     std::vector<T> data_;
 };
@@ -608,6 +615,17 @@ private:
 using Mask = Image<std::uint8_t>;
 
 namespace detail {
+
+template <class T>
+Expected<Image<T>> create_image(int width, int height, int channels, T fill, const Limits& lim) {
+    CAMO_DETAIL_CHECK(detail::check_dims("image", width, height, channels, sizeof(T), lim));
+    Image<T> r;
+    r.w_ = width;
+    r.h_ = height;
+    r.c_ = channels;
+    r.data_.assign(std::size_t(width) * std::size_t(height) * std::size_t(channels), fill);
+    return r;
+}
 
 /// How the library allocates its images, so that a caller's Limits hold end to end (issue 13):
 ///  * a size the caller's Limits must admit (an entry point's input, a size given as numbers):
@@ -623,7 +641,7 @@ Image<T> image_like(const ConstImageView<U>& like, int channels, T fill = T()) {
     if (like.empty()) return Image<T>();
     Limits lim;
     lim.max_pixels = std::max(lim.max_pixels, like.pixel_count());
-    Expected<Image<T>> r = Image<T>::create(like.width(), like.height(), channels, fill, lim);
+    Expected<Image<T>> r = create_image<T>(like.width(), like.height(), channels, fill, lim);
     return std::move(r).value();  // (valid by the contract above: channels 1..4, no overflow)
 }
 template <class T, class U>
@@ -639,7 +657,9 @@ struct Rect {
     bool empty() const noexcept { return w <= 0 || h <= 0; }
     int right() const noexcept { return x + w; }
     int bottom() const noexcept { return y + h; }
-    friend bool operator==(const Rect& a, const Rect& b) { return a.x == b.x && a.y == b.y && a.w == b.w && a.h == b.h; }
+    friend bool operator==(const Rect& a, const Rect& b) {
+        return a.x == b.x && a.y == b.y && a.w == b.w && a.h == b.h;
+    }
 };
 
 /// Bounding box of the nonzero pixels of a mask (empty Rect if none).
@@ -707,7 +727,6 @@ CAMO_NAMESPACE_END
 // #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
-
 
 namespace detail {
 
@@ -790,7 +809,8 @@ Status parallel_chunks(const ParallelFor& hook, std::size_t n, std::size_t grain
 template <class T, class Part, class Fold>
 Status parallel_reduce(const ParallelFor& hook, std::size_t n, std::size_t grain, T& acc, Part&& part, Fold&& fold) {
     std::vector<T> values(Chunks(n, grain).count());
-    Status s = parallel_chunks(hook, n, grain, [&](std::size_t c, std::size_t b, std::size_t e) { values[c] = part(c, b, e); });
+    Status s = parallel_chunks(hook, n, grain,
+                               [&](std::size_t c, std::size_t b, std::size_t e) { values[c] = part(c, b, e); });
     if (!s.ok()) return s;
     for (T& v : values) acc = fold(std::move(acc), std::move(v));
     return Status();
@@ -878,7 +898,7 @@ namespace detail {
 inline double nth_root(double x, int n) {
     if (!(x > 0)) return 0.0;
     int e = 0;
-    (void)std::frexp(x, &e);  // x < 2^e
+    (void)std::frexp(x, &e);                               // x < 2^e
     const int q = e >= 0 ? (e + n - 1) / n : -((-e) / n);  // ceil(e / n)
     double y = std::ldexp(1.0, q);                         // y >= x^(1/n)
     for (int it = 0; it < 400; ++it) {
@@ -1001,40 +1021,37 @@ inline constexpr std::size_t color_grain_rows = 16;  // rows per parallel chunk 
 template <int OutC, class PixelFn>
 Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, const Limits& lim,
                                        const ParallelFor& parallel, const PixelFn& px) {
-    CAMO_TRY(check_view("image", img));
-    CAMO_TRY(check_dims("image", img.width(), img.height(), OutC, sizeof(float), lim));
+    CAMO_DETAIL_CHECK(check_view("image", img));
+    CAMO_DETAIL_CHECK(check_dims("image", img.width(), img.height(), OutC, sizeof(float), lim));
     const LinearTable lut;
-    CAMO_TRY_ASSIGN(Image<float> out, Image<float>::create(img.width(), img.height(), OutC, 0.0f, lim));
+    CAMO_DETAIL_ASSIGN(Image<float> out, create_image<float>(img.width(), img.height(), OutC, 0.0f, lim));
     const int c = img.channels(), w = img.width();
-    CAMO_TRY(parallel_chunks(parallel, static_cast<std::size_t>(img.height()), color_grain_rows,
-                             [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                 for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                                     const std::uint8_t* s = img.row(y);
-                                     float* d = out.row(y);
-                                     for (int x = 0; x < w; ++x, s += c, d += OutC) px(lut, s, c, d);
-                                 }
-                             }));
+    CAMO_DETAIL_CHECK(parallel_chunks(parallel, static_cast<std::size_t>(img.height()), color_grain_rows,
+                                      [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                          for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                              const std::uint8_t* s = img.row(y);
+                                              float* d = out.row(y);
+                                              for (int x = 0; x < w; ++x, s += c, d += OutC) px(lut, s, c, d);
+                                          }
+                                      }));
     return out;
 }
-}  // namespace detail
 
-/// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
-/// float CIELab image. `parallel` (optional) spreads the rows over a job system (hooks.hpp);
-/// the result is the same bytes with or without it.
-inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
-                                     const ParallelFor& parallel = {}) {
-    return detail::convert_rows_u8<3>(
-        img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
-            if (c >= 3)
-                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
-            else
-                detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
-        });
+/// The engine of to_lab(): returns its error (never raises).
+inline Expected<Image<float>> to_lab_impl(const ConstImageView<std::uint8_t>& img, const Limits& lim,
+                                          const ParallelFor& parallel) {
+    return detail::convert_rows_u8<3>(img, lim, parallel,
+                                      [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
+                                          if (c >= 3)
+                                              detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
+                                          else
+                                              detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[0]], lut.v[s[0]], d);
+                                      });
 }
 
-/// L* only (1-channel float image in [0, 100]). `parallel` as for to_lab.
-inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
-                                           const ParallelFor& parallel = {}) {
+/// The engine of to_luminance(): returns its error (never raises).
+inline Expected<Image<float>> to_luminance_impl(const ConstImageView<std::uint8_t>& img, const Limits& lim,
+                                                const ParallelFor& parallel) {
     // L* depends on Y only: tabulate per 8-bit channel value.
     return detail::convert_rows_u8<1>(
         img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
@@ -1044,21 +1061,43 @@ inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& i
         });
 }
 
+/// The engine of lab_to_srgb(): returns its error (never raises).
+inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float>& lab, const ParallelFor& parallel) {
+    CAMO_DETAIL_CHECK(check_view("lab", lab, 1u << 3));
+    CAMO_DETAIL_CHECK(check_dims("lab", lab.width(), lab.height(), 3, 1));
+    Image<std::uint8_t> out = image_like<std::uint8_t>(lab, 3);  // (3 bytes a pixel, lab has 12)
+    const int w = lab.width();
+    CAMO_DETAIL_CHECK(parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), color_grain_rows,
+                                      [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                          for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                                              const float* s = lab.row(y);
+                                              std::uint8_t* d = out.row(y);
+                                              for (int x = 0; x < w; ++x, s += 3, d += 3)
+                                                  lab_to_srgb8(s[0], s[1], s[2], d);
+                                          }
+                                      }));
+    return out;
+}
+
+}  // namespace detail
+
+/// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
+/// float CIELab image. `parallel` (optional) spreads the rows over a job system (hooks.hpp);
+/// the result is the same bytes with or without it.
+inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
+                                     const ParallelFor& parallel = {}) {
+    return detail::raise(detail::to_lab_impl(img, lim, parallel));
+}
+
+/// L* only (1-channel float image in [0, 100]). `parallel` as for to_lab.
+inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
+                                           const ParallelFor& parallel = {}) {
+    return detail::raise(detail::to_luminance_impl(img, lim, parallel));
+}
+
 /// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `parallel` as for to_lab.
 inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const ParallelFor& parallel = {}) {
-    CAMO_TRY(detail::check_view("lab", lab, 1u << 3));
-    CAMO_TRY(detail::check_dims("lab", lab.width(), lab.height(), 3, 1));
-    Image<std::uint8_t> out = detail::image_like<std::uint8_t>(lab, 3);  // (3 bytes a pixel, lab has 12)
-    const int w = lab.width();
-    CAMO_TRY(detail::parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), detail::color_grain_rows,
-                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                                             const float* s = lab.row(y);
-                                             std::uint8_t* d = out.row(y);
-                                             for (int x = 0; x < w; ++x, s += 3, d += 3) lab_to_srgb8(s[0], s[1], s[2], d);
-                                         }
-                                     }));
-    return out;
+    return detail::raise(detail::lab_to_srgb_impl(lab, parallel));
 }
 
 CAMO_NAMESPACE_END
@@ -1174,26 +1213,35 @@ inline Status check_placement(const Placement& p, const char* what = "placement"
     return Status();
 }
 
+namespace detail {
+/// The engine of binarize(): returns its error (never raises).
+inline Expected<Mask> binarize_impl(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold,
+                                    const Limits& lim) {
+    CAMO_DETAIL_CHECK(detail::check_view("image", img));
+    CAMO_DETAIL_CHECK(detail::check_dims("image", img.width(), img.height(), 1, 1, lim));
+    CAMO_DETAIL_CHECK(detail::check_view("image", img));
+    if (channel < 0 || channel >= img.channels())
+        return detail::error(Errc::invalid_argument, "channel = ", channel,
+                             " is not allowed: the image has channels 0..", img.channels() - 1);
+    if (threshold == 0)
+        return detail::error(Errc::invalid_argument,
+                             "threshold = 0 is not allowed: must be in [1, 255] (0 would select every pixel)");
+    Mask m = image_like<std::uint8_t>(img, 1);
+    for (int y = 0; y < img.height(); ++y) {
+        const std::uint8_t* s = img.row(y);
+        std::uint8_t* d = m.row(y);
+        for (int x = 0; x < img.width(); ++x)
+            d[x] = s[std::ptrdiff_t(x) * img.channels() + channel] >= threshold ? 255 : 0;
+    }
+    return m;
+}
+}  // namespace detail
+
 /// Soft alpha (or any single channel) to a binary mask: 255 where value >= threshold, else 0.
 /// The image's size is checked against `lim`.
 inline Expected<Mask> binarize(const ConstImageView<std::uint8_t>& img, int channel, std::uint8_t threshold = 128,
                                const Limits& lim = Limits()) {
-    CAMO_TRY(detail::check_view("image", img));
-    CAMO_TRY(detail::check_dims("image", img.width(), img.height(), 1, 1, lim));
-    CAMO_TRY(detail::check_view("image", img));
-    if (channel < 0 || channel >= img.channels())
-        return detail::raise(detail::error(Errc::invalid_argument, "channel = ", channel,
-                                           " is not allowed: the image has channels 0..", img.channels() - 1));
-    if (threshold == 0)
-        return detail::raise(detail::error(Errc::invalid_argument,
-                                           "threshold = 0 is not allowed: must be in [1, 255] (0 would select every pixel)"));
-    Mask m = detail::image_like<std::uint8_t>(img, 1);
-    for (int y = 0; y < img.height(); ++y) {
-        const std::uint8_t* s = img.row(y);
-        std::uint8_t* d = m.row(y);
-        for (int x = 0; x < img.width(); ++x) d[x] = s[std::ptrdiff_t(x) * img.channels() + channel] >= threshold ? 255 : 0;
-    }
-    return m;
+    return detail::raise(detail::binarize_impl(img, channel, threshold, lim));
 }
 
 /// A figure resampled into background coordinates (full background size).
@@ -1204,33 +1252,29 @@ struct PlacedFigure {
     Affine2 figure_to_background;
 };
 
-/// Resamples a figure (1..4 channels; its mask is `mask`, or its alpha channel if `mask` is
-/// empty and the figure has 2 or 4 channels) into a background of bg_width x bg_height by inverse
-/// mapping with bilinear interpolation. Colours are averaged over inside pixels only (no dark
-/// fringe). A figure partly or entirely outside the background is an error. The figure's and
-/// the background's sizes are checked against `lim`.
-inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure, const ConstImageView<std::uint8_t>& mask,
-                                           const Placement& at, int bg_width, int bg_height, const char* name = "figure",
-                                           const Limits& lim = Limits()) {
-    CAMO_TRY(detail::check_view(name, figure));
-    CAMO_TRY(detail::check_dims(name, figure.width(), figure.height(), figure.channels(), 1, lim));
-    CAMO_TRY(check_placement(at, name));
-    CAMO_TRY(detail::check_dims("background", bg_width, bg_height, 3, 1, lim));
+namespace detail {
+/// The engine of place_figure(): returns its error (never raises).
+inline Expected<PlacedFigure> place_figure_impl(const ConstImageView<std::uint8_t>& figure,
+                                                const ConstImageView<std::uint8_t>& mask, const Placement& at,
+                                                int bg_width, int bg_height, const char* name, const Limits& lim) {
+    CAMO_DETAIL_CHECK(detail::check_view(name, figure));
+    CAMO_DETAIL_CHECK(detail::check_dims(name, figure.width(), figure.height(), figure.channels(), 1, lim));
+    CAMO_DETAIL_CHECK(check_placement(at, name));
+    CAMO_DETAIL_CHECK(detail::check_dims("background", bg_width, bg_height, 3, 1, lim));
     Mask own;
     ConstImageView<std::uint8_t> m = mask;
     if (m.empty()) {
         if (figure.channels() != 2 && figure.channels() != 4)
-            return detail::raise(detail::error(Errc::invalid_argument, name, " has ", figure.channels(),
-                                               " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
-        CAMO_TRY_ASSIGN(own, binarize(figure, figure.channels() - 1, 128, lim));
+            return detail::error(Errc::invalid_argument, name, " has ", figure.channels(),
+                                 " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
+        CAMO_DETAIL_ASSIGN(own, binarize_impl(figure, figure.channels() - 1, 128, lim));
         m = own.cview();
     } else {
-        CAMO_TRY(detail::check_view("mask", m, 1u << 1));
-        CAMO_TRY(detail::check_same_size(name, figure, "mask", m));
+        CAMO_DETAIL_CHECK(detail::check_view("mask", m, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size(name, figure, "mask", m));
     }
     const std::size_t inside = count_nonzero(m);
-    if (inside == 0)
-        return detail::raise(detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide"));
+    if (inside == 0) return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
 
     const Affine2 fwd = placement_transform(at, figure.width(), figure.height());
     const Affine2 inv = fwd.inverse();
@@ -1247,13 +1291,13 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
             y1 = std::max(y1, q.y);
         }
     if (x1 <= 0 || y1 <= 0 || x0 >= bg_width || y0 >= bg_height)
-        return detail::raise(detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ",
-                                           detail::num(at.y), ") with scale ", detail::num(at.scale),
-                                           " lies entirely outside the ", bg_width, "x", bg_height, " background"));
+        return detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ", detail::num(at.y),
+                             ") with scale ", detail::num(at.scale), " lies entirely outside the ", bg_width, "x",
+                             bg_height, " background");
     PlacedFigure out;
     out.figure_to_background = fwd;
-    CAMO_TRY_ASSIGN(out.rgb, Image<std::uint8_t>::create(bg_width, bg_height, 3, 0, lim));
-    CAMO_TRY_ASSIGN(out.mask, Mask::create(bg_width, bg_height, 1, 0, lim));
+    CAMO_DETAIL_ASSIGN(out.rgb, create_image<std::uint8_t>(bg_width, bg_height, 3, 0, lim));
+    CAMO_DETAIL_ASSIGN(out.mask, create_image<std::uint8_t>(bg_width, bg_height, 1, 0, lim));
     // (clamped to the background before the casts: a huge figure's box may exceed int)
     auto clampd = [](double v, int lo, int hi) { return std::max(double(lo), std::min(double(hi), v)); };
     const int px0 = std::max(0, static_cast<int>(std::floor(clampd(x0, -2, bg_width + 2))) - 1);
@@ -1303,16 +1347,28 @@ inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& f
                 }
         }
         if (any_out)
-            return detail::raise(detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ",
-                                               detail::num(at.y), ") with scale ", detail::num(at.scale), " and angle ",
-                                               detail::num(at.angle_deg), " extends past the edge of the ", bg_width, "x",
-                                               bg_height, " background: move it inside or scale it down"));
+            return detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ", detail::num(at.y),
+                                 ") with scale ", detail::num(at.scale), " and angle ", detail::num(at.angle_deg),
+                                 " extends past the edge of the ", bg_width, "x", bg_height,
+                                 " background: move it inside or scale it down");
     }
     out.bbox = mask_bbox(out.mask.cview());
     if (out.bbox.empty())
-        return detail::raise(detail::error(Errc::empty_input, name, " at scale ", detail::num(at.scale),
-                                           " covers no background pixel: scale it up"));
+        return detail::error(Errc::empty_input, name, " at scale ", detail::num(at.scale),
+                             " covers no background pixel: scale it up");
     return out;
+}
+}  // namespace detail
+
+/// Resamples a figure (1..4 channels; its mask is `mask`, or its alpha channel if `mask` is
+/// empty and the figure has 2 or 4 channels) into a background of bg_width x bg_height by inverse
+/// mapping with bilinear interpolation. Colours are averaged over inside pixels only (no dark
+/// fringe). A figure partly or entirely outside the background is an error. The figure's and
+/// the background's sizes are checked against `lim`.
+inline Expected<PlacedFigure> place_figure(const ConstImageView<std::uint8_t>& figure,
+                                           const ConstImageView<std::uint8_t>& mask, const Placement& at, int bg_width,
+                                           int bg_height, const char* name = "figure", const Limits& lim = Limits()) {
+    return detail::raise(detail::place_figure_impl(figure, mask, at, bg_width, bg_height, name, lim));
 }
 
 CAMO_NAMESPACE_END
@@ -1377,9 +1433,9 @@ struct Quantization {
 
 namespace detail {
 
-inline constexpr int quant_bins = 1000;            // histogram bins over [0, 100]: 0.1 L* each
-inline constexpr int max_quant_levels = 64;        // levels are stored in 8 bits (254, 255 are markers)
-inline constexpr double max_smooth_sigma = 64.0;   // pre-smoothing radius limit (pixels)
+inline constexpr int quant_bins = 1000;                // histogram bins over [0, 100]: 0.1 L* each
+inline constexpr int max_quant_levels = 64;            // levels are stored in 8 bits (254, 255 are markers)
+inline constexpr double max_smooth_sigma = 64.0;       // pre-smoothing radius limit (pixels)
 inline constexpr std::size_t segment_grain_rows = 64;  // rows per parallel chunk of the row checks
 
 inline int quant_bin(float v) noexcept {
@@ -1574,8 +1630,8 @@ inline Expected<Quantization> fit_quantization(const ConstImageView<float>& L,
             if (mrow && !mrow[x]) continue;
             const float v = row[x];
             if (!std::isfinite(v))
-                return detail::raise(detail::error(Errc::invalid_argument, "L at (", x, ", ", y, ") = ",
-                                                   detail::num(v), " is not allowed: must be a finite L* value"));
+                return detail::raise(detail::error(Errc::invalid_argument, "L at (", x, ", ", y, ") = ", detail::num(v),
+                                                   " is not allowed: must be a finite L* value"));
             hist.add(v);
         }
     }
@@ -1585,7 +1641,7 @@ inline Expected<Quantization> fit_quantization(const ConstImageView<float>& L,
 enum class Connectivity { four, eight };
 
 struct SegmentOptions {
-    int levels = 5;  ///< quantization levels (ignored when a Quantization is given)
+    int levels = 5;                                  ///< quantization levels (ignored when a Quantization is given)
     Connectivity connectivity = Connectivity::four;  ///< flood-fill neighbourhood
     /// Gaussian pre-smoothing of L* before quantizing (pixels; 0 = none). Only domain pixels
     /// contribute (normalised convolution), so values outside the domain never leak in.
@@ -1619,11 +1675,11 @@ inline Status check(const SegmentOptions& o, const std::string& prefix = "") {
 }
 
 struct Segment {
-    int level = 0;      ///< quantization level
-    float value = 0;    ///< the level's representative L* (the paper's luminance l_i)
-    float mean_L = 0;   ///< mean of the original (unsmoothed) L* over the segment
+    int level = 0;     ///< quantization level
+    float value = 0;   ///< the level's representative L* (the paper's luminance l_i)
+    float mean_L = 0;  ///< mean of the original (unsmoothed) L* over the segment
     std::size_t pixels = 0;
-    double area = 0;    ///< pixels / pixel count of the whole image (the paper's a(q))
+    double area = 0;  ///< pixels / pixel count of the whole image (the paper's a(q))
     /// 4-neighbour pixel edges between this segment and any different label of this map,
     /// including -1 (outside the domain), not counting the image border.
     double boundary_length = 0;
@@ -1726,7 +1782,8 @@ private:
         std::vector<float> s(static_cast<std::size_t>(n), 0.0f);
         for (int i = 0; i < n; ++i)
             for (int k = -R; k <= R; ++k)
-                if (i + k >= 0 && i + k < n) s[static_cast<std::size_t>(i)] += g[static_cast<std::size_t>(k < 0 ? -k : k)];
+                if (i + k >= 0 && i + k < n)
+                    s[static_cast<std::size_t>(i)] += g[static_cast<std::size_t>(k < 0 ? -k : k)];
         return s;
     }
 };
@@ -2028,9 +2085,9 @@ private:
     int ext = 0;                         // 1 with Connectivity::eight (diagonal contacts)
     std::vector<std::size_t> size;       // pixels per flood-fill segment
     std::vector<std::uint8_t> seg_level;
-    std::vector<int> parent;        // the speck merge's union-find over the flood-fill segments
-    std::vector<int> root_of_final; // the root of each final id
-    std::size_t ns = 0;             // final segments
+    std::vector<int> parent;         // the speck merge's union-find over the flood-fill segments
+    std::vector<int> root_of_final;  // the root of each final id
+    std::size_t ns = 0;              // final segments
 
     const std::uint8_t* mrow(int y) const { return domain.empty() ? nullptr : domain.row(r.y + y) + r.x; }
     const float* lrow(int y) const { return L.row(r.y + y) + r.x; }
@@ -2219,7 +2276,8 @@ private:
             std::vector<std::uint8_t> lut_store(static_cast<std::size_t>(quant_bins) + 1, 255);
             const std::uint8_t* lut = lut_store.data() + 1;  // lut[-1] = 255: outside the domain
             if (given)
-                for (int l = 0; l < q.levels(); ++l) lut_store[static_cast<std::size_t>(l) + 1] = static_cast<std::uint8_t>(l);
+                for (int l = 0; l < q.levels(); ++l)
+                    lut_store[static_cast<std::size_t>(l) + 1] = static_cast<std::uint8_t>(l);
             else
                 for (std::size_t b = 0; b < level_of_code.size(); ++b) lut_store[b + 1] = level_of_code[b];
             std::vector<std::uint8_t> lev(W);
@@ -2249,27 +2307,28 @@ private:
     // For each run, the first run of the row above and of the row below that can touch it
     // (ends at or after x0 - ext), found by one merge-like sweep per pair of rows.
     Status find_touching_runs(std::vector<std::uint32_t>& first_up, std::vector<std::uint32_t>& first_dn) {
-        return parallel_chunks(
-            hook, static_cast<std::size_t>(h), segment_grain_rows, [&](std::size_t, std::size_t ya, std::size_t yb) {
-                for (int y = static_cast<int>(ya); y < static_cast<int>(yb); ++y) {
-                    const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
-                    if (y > 0) {
-                        std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
-                        for (std::size_t i = b; i < e; ++i) {
-                            while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
-                            first_up[i] = static_cast<std::uint32_t>(t);
-                        }
-                    }
-                    if (y + 1 < h) {
-                        const std::size_t nb = row_start[static_cast<std::size_t>(y) + 2];
-                        std::size_t t = e;
-                        for (std::size_t i = b; i < e; ++i) {
-                            while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
-                            first_dn[i] = static_cast<std::uint32_t>(t);
-                        }
-                    }
-                }
-            });
+        return parallel_chunks(hook, static_cast<std::size_t>(h), segment_grain_rows,
+                               [&](std::size_t, std::size_t ya, std::size_t yb) {
+                                   for (int y = static_cast<int>(ya); y < static_cast<int>(yb); ++y) {
+                                       const std::size_t b = row_start[static_cast<std::size_t>(y)],
+                                                         e = row_start[static_cast<std::size_t>(y) + 1];
+                                       if (y > 0) {
+                                           std::size_t t = row_start[static_cast<std::size_t>(y) - 1];
+                                           for (std::size_t i = b; i < e; ++i) {
+                                               while (t < b && runs[t].x1 < runs[i].x0 - ext) ++t;
+                                               first_up[i] = static_cast<std::uint32_t>(t);
+                                           }
+                                       }
+                                       if (y + 1 < h) {
+                                           const std::size_t nb = row_start[static_cast<std::size_t>(y) + 2];
+                                           std::size_t t = e;
+                                           for (std::size_t i = b; i < e; ++i) {
+                                               while (t < nb && runs[t].x1 < runs[i].x0 - ext) ++t;
+                                               first_dn[i] = static_cast<std::uint32_t>(t);
+                                           }
+                                       }
+                                   }
+                               });
     }
     // Connected segments of equal level (an explicit stack): label, size and level per segment.
     Status flood_fill_labels() {
@@ -2384,7 +2443,8 @@ private:
                                               }));
         }
         for (int y = 0; y < h; ++y) {
-            const std::size_t b = row_start[static_cast<std::size_t>(y)], e = row_start[static_cast<std::size_t>(y) + 1];
+            const std::size_t b = row_start[static_cast<std::size_t>(y)],
+                              e = row_start[static_cast<std::size_t>(y) + 1];
             const bool has_up = r.y + y > 0, has_down = r.y + y + 1 < IH;
             for (std::size_t t = b; t < e; ++t) {
                 const Run& run = runs[t];
@@ -2426,9 +2486,15 @@ private:
     }
 };
 
-/// The engine of segment(): its arguments checked, returns its error (never raises).
+/// The engine of segment(): checks its arguments, returns its error (never raises).
 inline Expected<Segmentation> segment_impl(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain,
                                            const SegmentOptions& options, const Quantization* given) {
+    CAMO_DETAIL_CHECK(detail::check_view("L", L, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
+    CAMO_DETAIL_CHECK(detail::check_mask_arg("domain", domain, "L", L));
+    if (!given) CAMO_DETAIL_CHECK(detail::check_levels(options.levels));
+    CAMO_DETAIL_CHECK(check(options));
+    if (given) CAMO_DETAIL_CHECK(detail::check_given_quantization(*given));
     return Segmenter(L, domain, options, given).run();
 }
 
@@ -2448,12 +2514,6 @@ inline Expected<Segmentation> segment_impl(const ConstImageView<float>& L, const
 /// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain.
 inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
                                       const SegmentOptions& options = {}, const Quantization* given = nullptr) {
-    CAMO_TRY(detail::check_view("L", L, 1u << 1));
-    CAMO_TRY(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
-    CAMO_TRY(detail::check_mask_arg("domain", domain, "L", L));
-    if (!given) CAMO_TRY(detail::check_levels(options.levels));
-    CAMO_TRY(check(options));
-    if (given) CAMO_TRY(detail::check_given_quantization(*given));
     return detail::raise(detail::segment_impl(L, domain, options, given));
 }
 
@@ -2522,7 +2582,8 @@ inline Status check_labels(const char* name, const Segmentation& s, const Rect& 
     for (int y = r.y; y < r.bottom(); ++y) {
         const std::int32_t* row = s.labels.row(y);
         std::uint32_t bad = 0;  // label + 1 must lie in [0, n]
-        for (int x = r.x; x < r.right(); ++x) bad |= static_cast<std::uint32_t>(static_cast<std::uint32_t>(row[x]) + 1u >= n1);
+        for (int x = r.x; x < r.right(); ++x)
+            bad |= static_cast<std::uint32_t>(static_cast<std::uint32_t>(row[x]) + 1u >= n1);
         if (!bad) continue;
         for (int x = r.x; x < r.right(); ++x)
             if (static_cast<std::uint32_t>(row[x]) + 1u >= n1)
@@ -2535,8 +2596,7 @@ inline Status check_labels(const char* name, const Segmentation& s, const Rect& 
 inline Status check_segmentation(const char* name, const Segmentation& s) {
     if (s.labels.empty() || s.labels.channels() != 1)
         return error(Errc::empty_input, name, " has an empty label image: segment() it first");
-    if (s.segments.empty())
-        return error(Errc::empty_input, name, " has no segment: at least one is required");
+    if (s.segments.empty()) return error(Errc::empty_input, name, " has no segment: at least one is required");
     if (s.segments.size() > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
         return error(Errc::limit_exceeded, name, " has too many segments");
     return Status();
@@ -2688,8 +2748,10 @@ inline void fill_disc(ImageView<std::uint8_t> img, double cx, double cy, double 
 inline void draw_line(ImageView<std::uint8_t> img, double x0, double y0, double x1, double y1, double width, Rgb c,
                       float a = 1.0f) {
     const double r = std::max(0.5, width * 0.5);
-    const int bx0 = static_cast<int>(std::floor(std::min(x0, x1) - r)), bx1 = static_cast<int>(std::ceil(std::max(x0, x1) + r));
-    const int by0 = static_cast<int>(std::floor(std::min(y0, y1) - r)), by1 = static_cast<int>(std::ceil(std::max(y0, y1) + r));
+    const int bx0 = static_cast<int>(std::floor(std::min(x0, x1) - r)),
+              bx1 = static_cast<int>(std::ceil(std::max(x0, x1) + r));
+    const int by0 = static_cast<int>(std::floor(std::min(y0, y1) - r)),
+              by1 = static_cast<int>(std::ceil(std::max(y0, y1) + r));
     const double vx = x1 - x0, vy = y1 - y0, len2 = vx * vx + vy * vy;
     for (int y = std::max(0, by0); y <= std::min(img.height() - 1, by1); ++y)
         for (int x = std::max(0, bx0); x <= std::min(img.width() - 1, bx1); ++x) {
@@ -2867,8 +2929,7 @@ inline void make_chunks(BoundaryPixels& A) {
 /// up and dn are the row itself at the image border), for x in [x0, x1) of a row of width w.
 /// Blocks of 8 with a fixed trip count, so compilers vectorize it at -O2.
 inline void boundary_flags(const std::int32_t* CAMO_RESTRICT row, const std::int32_t* CAMO_RESTRICT up,
-                           const std::int32_t* CAMO_RESTRICT dn, int x0, int x1, int w,
-                           std::uint8_t* CAMO_RESTRICT f) {
+                           const std::int32_t* CAMO_RESTRICT dn, int x0, int x1, int w, std::uint8_t* CAMO_RESTRICT f) {
     auto one = [&](int x) {
         const std::int32_t a = row[x];
         const std::int32_t l = x > 0 ? row[x - 1] : a, r = x + 1 < w ? row[x + 1] : a;
@@ -2880,8 +2941,8 @@ inline void boundary_flags(const std::int32_t* CAMO_RESTRICT row, const std::int
     for (; x + 8 <= xe; x += 8)
         for (int i = 0; i < 8; ++i) {
             const std::int32_t a = row[x + i];
-            f[x + i - x0] = static_cast<std::uint8_t>((row[x + i - 1] != a) | (row[x + i + 1] != a) |
-                                                      (up[x + i] != a) | (dn[x + i] != a));
+            f[x + i - x0] = static_cast<std::uint8_t>((row[x + i - 1] != a) | (row[x + i + 1] != a) | (up[x + i] != a) |
+                                                      (dn[x + i] != a));
         }
     for (; x < x1; ++x) one(x);
 }
@@ -2987,8 +3048,14 @@ inline void build_tree(BoundaryPixels& B, std::size_t j) {
         std::int32_t child[2];
         const std::size_t range[3] = {nd.lo, mid, nd.hi};
         for (int c = 0; c < 2; ++c) {
-            BoundaryPixels::Node k{std::numeric_limits<std::int32_t>::max(), -1, std::numeric_limits<std::int32_t>::max(),
-                                   -1, range[c], range[c + 1], -1, -1};
+            BoundaryPixels::Node k{std::numeric_limits<std::int32_t>::max(),
+                                   -1,
+                                   std::numeric_limits<std::int32_t>::max(),
+                                   -1,
+                                   range[c],
+                                   range[c + 1],
+                                   -1,
+                                   -1};
             for (std::size_t t = k.lo; t < k.hi; ++t) {
                 const auto& p = pts[t - lo];
                 k.x0 = std::min(k.x0, p.first);
@@ -3055,12 +3122,14 @@ inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, BoundaryP
     const std::int64_t ylo = std::int64_t(B.by0[j]) - rad, yhi = std::int64_t(B.by1[j]) + rad;
     const std::int32_t* ay = A.y.data();
     const std::int32_t* ax = A.x.data();
-    const std::size_t b = static_cast<std::size_t>(
-        std::lower_bound(ay + A.start[i], ay + A.start[i + 1], static_cast<std::int32_t>(std::max<std::int64_t>(ylo, -1))) -
-        ay);
+    const std::size_t b =
+        static_cast<std::size_t>(std::lower_bound(ay + A.start[i], ay + A.start[i + 1],
+                                                  static_cast<std::int32_t>(std::max<std::int64_t>(ylo, -1))) -
+                                 ay);
     const std::size_t e = static_cast<std::size_t>(
-        std::upper_bound(ay + A.start[i], ay + A.start[i + 1],
-                         static_cast<std::int32_t>(std::min<std::int64_t>(yhi, std::numeric_limits<std::int32_t>::max()))) -
+        std::upper_bound(
+            ay + A.start[i], ay + A.start[i + 1],
+            static_cast<std::int32_t>(std::min<std::int64_t>(yhi, std::numeric_limits<std::int32_t>::max()))) -
         ay);
     if (b >= e) return cutoff;
     const std::int64_t x0 = B.bx0[j], x1 = B.bx1[j], y0 = B.by0[j], y1 = B.by1[j];
@@ -3178,26 +3247,14 @@ inline void nearest_of(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B
     }
 }
 
-}  // namespace detail
-
-/// For every segment of `from` (index = its id), the k segments of `to` with the smallest closest
-/// distance, ascending, ties to the lower id, each with its distance. Exact. Fewer than k when
-/// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
-/// the same segmentation (each segment is then its own nearest, at distance 0).
-/// The search first looks only at the `to` pixels in a window around `from`'s domain (grown by
-/// a quarter of its larger side, at least 24 pixels); a segment whose k-th distance D there is
-/// not below the distance to the outside of the window is searched again in the window of its
-/// boundary box grown by D + 1 (exact, since D bounds the true k-th distance from above).
-/// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1.
-inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(const Segmentation& from,
-                                                                             const Segmentation& to, int k) {
-    CAMO_TRY(detail::check_pair(from, to));
-    if (k < 1)
-        return detail::raise(
-            detail::error(Errc::invalid_argument, "k = ", k, " is not allowed: must be at least 1"));
+/// The engine of nearest_segments(), its argument checks included: returns its error, never raises.
+inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments_impl(const Segmentation& from,
+                                                                                 const Segmentation& to, int k) {
+    CAMO_DETAIL_CHECK(detail::check_pair(from, to));
+    if (k < 1) return detail::error(Errc::invalid_argument, "k = ", k, " is not allowed: must be at least 1");
     const Rect fr = detail::label_rect(from), tr = detail::label_rect(to);
-    CAMO_TRY(detail::check_labels("from", from, fr));
-    CAMO_TRY(detail::check_labels("to", to, tr));
+    CAMO_DETAIL_CHECK(detail::check_labels("from", from, fr));
+    CAMO_DETAIL_CHECK(detail::check_labels("to", to, tr));
     detail::BoundaryPixels A = detail::extract_boundary(from, fr);
     detail::make_chunks(A);
     std::vector<std::size_t> ooff;
@@ -3276,20 +3333,36 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
     return result;
 }
 
-/// The closest Euclidean distance between segment i of `a` and segment j of `b` (which may be
-/// the same segmentation): 0 if they share a pixel, 1 if they touch; +infinity if either has no
-/// pixel. Errors: empty segmentations, different sizes, labels or ids out of range.
-inline Expected<double> closest_distance(const Segmentation& a, int i, const Segmentation& b, int j) {
-    CAMO_TRY(detail::check_pair(a, b));
+}  // namespace detail
+
+/// For every segment of `from` (index = its id), the k segments of `to` with the smallest closest
+/// distance, ascending, ties to the lower id, each with its distance. Exact. Fewer than k when
+/// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
+/// the same segmentation (each segment is then its own nearest, at distance 0).
+/// The search first looks only at the `to` pixels in a window around `from`'s domain (grown by
+/// a quarter of its larger side, at least 24 pixels); a segment whose k-th distance D there is
+/// not below the distance to the outside of the window is searched again in the window of its
+/// boundary box grown by D + 1 (exact, since D bounds the true k-th distance from above).
+/// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1.
+inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(const Segmentation& from,
+                                                                            const Segmentation& to, int k) {
+    return detail::raise(detail::nearest_segments_impl(from, to, k));
+}
+
+namespace detail {
+
+/// The engine of closest_distance(), its argument checks included: returns its error, never raises.
+inline Expected<double> closest_distance_impl(const Segmentation& a, int i, const Segmentation& b, int j) {
+    CAMO_DETAIL_CHECK(detail::check_pair(a, b));
     if (i < 0 || static_cast<std::size_t>(i) >= a.segments.size())
-        return detail::raise(detail::error(Errc::out_of_bounds, "i = ", i, " is not allowed: must be a segment id in [0, ",
-                                           a.segments.size(), ")"));
+        return detail::error(Errc::out_of_bounds, "i = ", i, " is not allowed: must be a segment id in [0, ",
+                             a.segments.size(), ")");
     if (j < 0 || static_cast<std::size_t>(j) >= b.segments.size())
-        return detail::raise(detail::error(Errc::out_of_bounds, "j = ", j, " is not allowed: must be a segment id in [0, ",
-                                           b.segments.size(), ")"));
+        return detail::error(Errc::out_of_bounds, "j = ", j, " is not allowed: must be a segment id in [0, ",
+                             b.segments.size(), ")");
     const Rect ar = detail::label_rect(a), br = detail::label_rect(b);
-    CAMO_TRY(detail::check_labels("a", a, ar));
-    CAMO_TRY(detail::check_labels("b", b, br));
+    CAMO_DETAIL_CHECK(detail::check_labels("a", a, ar));
+    CAMO_DETAIL_CHECK(detail::check_labels("b", b, br));
     const int x0 = std::max(ar.x, br.x), x1 = std::min(ar.right(), br.right());
     const int y0 = std::max(ar.y, br.y), y1 = std::min(ar.bottom(), br.bottom());
     for (int y = y0; y < y1; ++y) {
@@ -3304,6 +3377,15 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
     const std::int64_t d = detail::closest_sq(A, 0, B, 0, detail::no_distance);
     if (d == detail::no_distance) return std::numeric_limits<double>::infinity();
     return std::sqrt(static_cast<double>(d));
+}
+
+}  // namespace detail
+
+/// The closest Euclidean distance between segment i of `a` and segment j of `b` (which may be
+/// the same segmentation): 0 if they share a pixel, 1 if they touch; +infinity if either has no
+/// pixel. Errors: empty segmentations, different sizes, labels or ids out of range.
+inline Expected<double> closest_distance(const Segmentation& a, int i, const Segmentation& b, int j) {
+    return detail::raise(detail::closest_distance_impl(a, i, b, j));
 }
 
 CAMO_NAMESPACE_END
@@ -3338,8 +3420,8 @@ CAMO_NAMESPACE_END
 // call (node id out of range, a negative / NaN / infinite capacity, a total capacity that
 // would overflow Cap) is ignored and recorded: status() returns the first such failure, later
 // calls are still validated but do not replace it, and solve() then reports that Status through
-// the error scheme (throws camo::Error, or returns it inside Expected under CAMO_NOEXCEPTION).
-// clear() resets the status.
+// the error scheme (throws camo::Error, or returns it inside Expected under CAMO_NOEXCEPTION);
+// try_solve() returns it without raising (for the engines). clear() resets the status.
 //
 // Floating-point capacities: an arc is saturated when its residual is <= 0 and usable when it
 // is > 0. Every augmentation pushes the exact bottleneck, so the bottleneck arc becomes exactly
@@ -3397,8 +3479,8 @@ public:
     int add_node(int n = 1) {
         const int first = node_count();
         if (n < 0) {
-            record(detail::error(Errc::invalid_argument, "MaxFlow::add_node: n = ", n,
-                                 " is not allowed: must be >= 0"));
+            record(
+                detail::error(Errc::invalid_argument, "MaxFlow::add_node: n = ", n, " is not allowed: must be >= 0"));
             return first;
         }
         if (n > std::numeric_limits<int>::max() - first) {
@@ -3415,7 +3497,8 @@ public:
     /// terminal link; the common part min(source, sink) is flow that every cut pays and goes
     /// straight into the flow value.
     void add_tweights(int i, Cap cap_source, Cap cap_sink) {
-        if (!check_node("MaxFlow::add_tweights", "i", i) || !check_cap("MaxFlow::add_tweights", "cap_source", cap_source) ||
+        if (!check_node("MaxFlow::add_tweights", "i", i) ||
+            !check_cap("MaxFlow::add_tweights", "cap_source", cap_source) ||
             !check_cap("MaxFlow::add_tweights", "cap_sink", cap_sink) ||
             !check_total("MaxFlow::add_tweights", cap_source, cap_sink))
             return;
@@ -3454,8 +3537,12 @@ public:
 
     /// Computes the maximum flow (total, including the flow of previous solve() calls and the
     /// common parts of the terminal links). Fails with the first recorded bad call, if any.
-    Expected<Cap> solve() {
-        if (!status_.ok()) return detail::raise(status_);
+    Expected<Cap> solve() { return detail::raise(try_solve()); }
+
+    /// solve() for the library's engines: the same computation, but a recorded bad call comes
+    /// back inside the Expected and is never raised (solve() raises it once at the boundary).
+    Expected<Cap> try_solve() {
+        if (!status_.ok()) return status_;
         init_trees();
         int cur = -1;
         for (;;) {
@@ -3509,13 +3596,13 @@ private:
     static constexpr int kOrphan = -3;    // parent of a node cut off from its tree
 
     struct Node {
-        int first = -1;     // first outgoing arc (linked through Arc::next), -1 if none
-        int parent = kNone; // arc from this node to its parent in its tree, or kNone/kTerminal/kOrphan
-        int next = -1;      // next node in the active queue; itself if last; -1 if not queued
-        int ts = 0;         // time stamp of the last check that this node leads to its terminal
-        int dist = 0;       // distance to the terminal along the tree (valid when ts is recent)
-        int tree = 0;       // 0: source tree, 1: sink tree (meaningful when parent != kNone)
-        Cap tr = 0;         // residual terminal link: > 0 from the source, < 0 to the sink
+        int first = -1;      // first outgoing arc (linked through Arc::next), -1 if none
+        int parent = kNone;  // arc from this node to its parent in its tree, or kNone/kTerminal/kOrphan
+        int next = -1;       // next node in the active queue; itself if last; -1 if not queued
+        int ts = 0;          // time stamp of the last check that this node leads to its terminal
+        int dist = 0;        // distance to the terminal along the tree (valid when ts is recent)
+        int tree = 0;        // 0: source tree, 1: sink tree (meaningful when parent != kNone)
+        Cap tr = 0;          // residual terminal link: > 0 from the source, < 0 to the sink
     };
     struct Arc {
         int head;  // node the arc points to
@@ -3531,8 +3618,8 @@ private:
         return bad_node(fn, name, i);
     }
     bool bad_node(const char* fn, const char* name, int i) {
-        record(detail::error(Errc::out_of_bounds, fn, ": ", name, " = ", i, " is not allowed: must be a node id in [0, ",
-                             node_count(), ")"));
+        record(detail::error(Errc::out_of_bounds, fn, ": ", name, " = ", i,
+                             " is not allowed: must be a node id in [0, ", node_count(), ")"));
         return false;
     }
     // (the checks are small enough to inline into the hot loops; the messages are built apart)
@@ -3757,7 +3844,8 @@ private:
                 best_arc = a;
             }
             // Stamp the path so that later walks in this round stop early.
-            for (k = j; nodes_[std::size_t(k)].ts != time_; k = arcs_[std::size_t(nodes_[std::size_t(k)].parent)].head) {
+            for (k = j; nodes_[std::size_t(k)].ts != time_;
+                 k = arcs_[std::size_t(nodes_[std::size_t(k)].parent)].head) {
                 nodes_[std::size_t(k)].ts = time_;
                 nodes_[std::size_t(k)].dist = d--;
             }
@@ -3808,7 +3896,6 @@ CAMO_NAMESPACE_END
 // #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
-
 
 namespace detail {
 
@@ -3874,7 +3961,8 @@ inline double labeling_energy(const LabelingProblem& p, const std::vector<int>& 
     double e = 0;
     for (int i = 0; i < p.num_nodes; ++i) e += p.unary[std::size_t(i) * L + std::size_t(x[std::size_t(i)])];
     for (const auto& ed : p.edges) {
-        const double t = (p.labels[std::size_t(x[std::size_t(ed.a)])] - p.labels[std::size_t(x[std::size_t(ed.b)])]) - ed.d;
+        const double t =
+            (p.labels[std::size_t(x[std::size_t(ed.a)])] - p.labels[std::size_t(x[std::size_t(ed.b)])]) - ed.d;
         e += ed.w * t * t;
     }
     return e;
@@ -3905,11 +3993,11 @@ inline Status check(const SwapOptions& o, const std::string& prefix = "") {
 
 /// An assignment and its energy.
 struct LabelingResult {
-    std::vector<int> label;    ///< one label index per node
-    double energy = 0;         ///< labeling_energy(problem, label)
-    int sweeps = 0;            ///< sweeps run (the last one made no improvement unless max_sweeps stopped it)
-    int moves_accepted = 0;    ///< swap moves that lowered the energy
-    double initial_energy = 0; ///< energy of the starting assignment
+    std::vector<int> label;     ///< one label index per node
+    double energy = 0;          ///< labeling_energy(problem, label)
+    int sweeps = 0;             ///< sweeps run (the last one made no improvement unless max_sweeps stopped it)
+    int moves_accepted = 0;     ///< swap moves that lowered the energy
+    double initial_energy = 0;  ///< energy of the starting assignment
 };
 
 /// Checks that a problem is well formed: at least one label, finite label values,
@@ -4011,7 +4099,8 @@ public:
         energy = labeling_energy(problem, res.label);
         res.initial_energy = energy;
 
-        g.reserve(n, int(problem.edges.size() < (std::size_t(1) << 24) ? problem.edges.size() : (std::size_t(1) << 24)));
+        g.reserve(n,
+                  int(problem.edges.size() < (std::size_t(1) << 24) ? problem.edges.size() : (std::size_t(1) << 24)));
         loc.assign(std::size_t(n), -1);
         act.reserve(std::size_t(n));
         du.reserve(std::size_t(n));
@@ -4044,10 +4133,10 @@ private:
     LabelingResult res;
     double energy = 0;
     MaxFlow<double> g;
-    std::vector<int> loc;     // local id in the current move, -1 if not in it
-    std::vector<int> act;     // nodes of the current move
-    std::vector<double> du;   // cost(beta) - cost(alpha) per move node
-    std::vector<int> saved;   // labels before the move, to undo it
+    std::vector<int> loc;    // local id in the current move, -1 if not in it
+    std::vector<int> act;    // nodes of the current move
+    std::vector<double> du;  // cost(beta) - cost(alpha) per move node
+    std::vector<int> saved;  // labels before the move, to undo it
 
     /// The nodes labelled alpha or beta (act, their local ids in loc); false if there is none.
     bool collect_move_nodes(int alpha, int beta) {
@@ -4118,7 +4207,7 @@ private:
     Status try_swap(int alpha, int beta, bool& improved) {
         if (!collect_move_nodes(alpha, beta)) return Status();
         build_move_graph(alpha, beta);
-        auto flow = g.solve();
+        auto flow = g.try_solve();
         if (!flow.ok()) return flow.status();
         std::vector<int>& x = res.label;
         const int m = int(act.size());
@@ -4146,6 +4235,19 @@ private:
 
 /// The engine of alpha_beta_swap(): its arguments checked, returns its error (never raises).
 inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& problem, const SwapOptions& options) {
+    CAMO_DETAIL_CHECK(validate(problem));
+    CAMO_DETAIL_CHECK(check(options));
+    const int L = int(problem.labels.size());
+    const int n = problem.num_nodes;
+    if (!options.initial.empty()) {
+        if (options.initial.size() != std::size_t(n))
+            return detail::error(Errc::size_mismatch, "options.initial.size() = ", double(options.initial.size()),
+                                 " is not allowed: must be 0 or problem.num_nodes = ", n);
+        for (std::size_t i = 0; i < options.initial.size(); ++i)
+            if (options.initial[i] < 0 || options.initial[i] >= L)
+                return detail::error(Errc::invalid_argument, "options.initial[", double(i), "] = ", options.initial[i],
+                                     " is not allowed: must be a label in [0, ", L, ")");
+    }
     return SwapSolver(problem, options).run();
 }
 
@@ -4160,21 +4262,6 @@ inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& prob
 /// ..., (L-2,L-1) in this order until a sweep improves nothing or max_sweeps is reached.
 /// Deterministic. The result is a local minimum: no single swap move lowers its energy.
 inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, const SwapOptions& options = {}) {
-    CAMO_TRY(validate(problem));
-    CAMO_TRY(check(options));
-    const int L = int(problem.labels.size());
-    const int n = problem.num_nodes;
-    if (!options.initial.empty()) {
-        if (options.initial.size() != std::size_t(n))
-            return detail::raise(detail::error(Errc::size_mismatch, "options.initial.size() = ",
-                                               double(options.initial.size()),
-                                               " is not allowed: must be 0 or problem.num_nodes = ", n));
-        for (std::size_t i = 0; i < options.initial.size(); ++i)
-            if (options.initial[i] < 0 || options.initial[i] >= L)
-                return detail::raise(detail::error(Errc::invalid_argument, "options.initial[", double(i),
-                                                   "] = ", options.initial[i], " is not allowed: must be a label in [0, ",
-                                                   L, ")"));
-    }
     return detail::raise(detail::alpha_beta_swap_impl(problem, options));
 }
 
@@ -4184,8 +4271,8 @@ inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, 
 /// max_states. Among assignments of equal energy the lexicographically first is returned;
 /// optimal up to floating-point rounding of the sums. sweeps and moves_accepted are 0,
 /// initial_energy equals energy.
-inline Expected<LabelingResult> solve_exact(const LabelingProblem& problem,
-                                            std::size_t max_states = std::size_t(1) << 22) {
+inline Expected<LabelingResult> solve_exact(const LabelingProblem& problem, std::size_t max_states = std::size_t(1)
+                                                                                                     << 22) {
     CAMO_TRY(validate(problem));
     const std::size_t L = problem.labels.size();
     const std::size_t n = std::size_t(problem.num_nodes);
@@ -4281,7 +4368,6 @@ inline Expected<LabelingResult> solve_exact(const LabelingProblem& problem,
     return res;
 }
 
-
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -4292,6 +4378,7 @@ CAMO_NAMESPACE_END
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 // #include "macro_scope.hpp" (amalgamated)
@@ -4326,28 +4413,36 @@ struct LuminanceGraph {
     std::vector<float> labels;  ///< distinct background luminances L_B, ascending
 };
 
-/// Builds the luminance graph of a figure map and a background map in the same frame (they
-/// should not overlap: the background is segmented with the figures cut out). Immersion edges go
-/// to the k nearest background segments by closest distance; among segments at the same
-/// distance (notably the touching ones, all at distance 1) a longer shared boundary goes first,
-/// then the lower id. Fewer than k when the background has fewer segments.
-/// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1,
-/// sigma_fraction not a finite number > 0.
-inline Expected<LuminanceGraph> build_luminance_graph(const Segmentation& figure, const Segmentation& background,
-                                                      const GraphOptions& options = {}) {
-    CAMO_TRY(detail::check_segmentation("figure", figure));
-    CAMO_TRY(detail::check_segmentation("background", background));
-    CAMO_TRY(detail::check_same_size("figure labels", figure.labels.cview(), "background labels",
-                                     background.labels.cview()));
-    if (options.k < 1)
-        return detail::raise(
-            detail::error(Errc::invalid_argument, "k = ", options.k, " is not allowed: must be at least 1"));
-    if (!std::isfinite(options.sigma_fraction) || !(options.sigma_fraction > 0))
-        return detail::raise(detail::error(Errc::invalid_argument, "sigma_fraction = ",
-                                           detail::num(options.sigma_fraction),
-                                           " is not allowed: must be a finite number > 0"));
-    CAMO_TRY_ASSIGN(const BoundaryStats stats, boundary_stats(figure, background));
-    CAMO_TRY_ASSIGN(const auto nearest, nearest_segments(figure, background, options.k));
+namespace detail {
+
+inline Status check_graph_rules(const GraphOptions& o) {
+    if (o.k < 1) return error(Errc::invalid_argument, "k = ", o.k, " is not allowed: must be at least 1");
+    if (!std::isfinite(o.sigma_fraction) || !(o.sigma_fraction > 0))
+        return error(Errc::invalid_argument, "sigma_fraction = ", num(o.sigma_fraction),
+                     " is not allowed: must be a finite number > 0");
+    return Status();
+}
+
+}  // namespace detail
+
+/// Checks every rule of GraphOptions (k >= 1, sigma_fraction a finite number > 0; returns the
+/// error, never raises), naming the fields "prefix.field" for a non-empty prefix.
+inline Status check(const GraphOptions& o, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::check_graph_rules(o));
+}
+
+namespace detail {
+
+/// The engine of build_luminance_graph(): checks its arguments, returns its error (never raises).
+inline Expected<LuminanceGraph> build_luminance_graph_impl(const Segmentation& figure, const Segmentation& background,
+                                                           const GraphOptions& options) {
+    CAMO_DETAIL_CHECK(check_segmentation("figure", figure));
+    CAMO_DETAIL_CHECK(check_segmentation("background", background));
+    CAMO_DETAIL_CHECK(
+        check_same_size("figure labels", figure.labels.cview(), "background labels", background.labels.cview()));
+    CAMO_DETAIL_CHECK(check(options));
+    CAMO_DETAIL_ASSIGN(const BoundaryStats stats, boundary_stats(figure, background));
+    CAMO_DETAIL_ASSIGN(const auto nearest, detail::nearest_segments_impl(figure, background, options.k));
 
     LuminanceGraph g;
     const std::size_t nf = figure.segments.size(), nb = background.segments.size();
@@ -4375,8 +4470,7 @@ inline Expected<LuminanceGraph> build_luminance_graph(const Segmentation& figure
         }
         const double bw = x1 >= x0 ? x1 - x0 + 1 : 0, bh = y1 >= y0 ? y1 - y0 + 1 : 0;
         g.sigma = options.sigma_fraction * std::sqrt(bw * bw + bh * bh);
-        if (!(g.sigma > 0))
-            return detail::raise(detail::error(Errc::empty_input, "figure has no labelled pixel"));
+        if (!(g.sigma > 0)) return error(Errc::empty_input, "figure has no labelled pixel");
     }
 
     // Immersion edges: touching background segments plus the k nearest, ranked by
@@ -4437,6 +4531,20 @@ inline Expected<LuminanceGraph> build_luminance_graph(const Segmentation& figure
     return g;
 }
 
+}  // namespace detail
+
+/// Builds the luminance graph of a figure map and a background map in the same frame (they
+/// should not overlap: the background is segmented with the figures cut out). Immersion edges go
+/// to the k nearest background segments by closest distance; among segments at the same
+/// distance (notably the touching ones, all at distance 1) a longer shared boundary goes first,
+/// then the lower id. Fewer than k when the background has fewer segments.
+/// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1,
+/// sigma_fraction not a finite number > 0.
+inline Expected<LuminanceGraph> build_luminance_graph(const Segmentation& figure, const Segmentation& background,
+                                                      const GraphOptions& options = {}) {
+    return detail::raise(detail::build_luminance_graph_impl(figure, background, options));
+}
+
 struct EnergyTerms {
     double immersion = 0;  ///< E_I
     double standout = 0;   ///< E_S
@@ -4448,31 +4556,27 @@ inline Status check_graph_nodes(const LuminanceGraph& g) {
     const std::size_t nf = g.figure_values.size(), nb = g.background_values.size();
     for (const ImmersionEdge& e : g.immersion)
         if (e.f < 0 || static_cast<std::size_t>(e.f) >= nf || e.b < 0 || static_cast<std::size_t>(e.b) >= nb)
-            return error(Errc::invalid_argument, "graph has an immersion edge (", e.f, ", ", e.b,
-                         ") outside its ", nf, " figure and ", nb, " background nodes");
+            return error(Errc::invalid_argument, "graph has an immersion edge (", e.f, ", ", e.b, ") outside its ", nf,
+                         " figure and ", nb, " background nodes");
     for (const StandoutEdge& e : g.standout)
         if (e.i < 0 || static_cast<std::size_t>(e.i) >= nf || e.j < 0 || static_cast<std::size_t>(e.j) >= nf)
             return error(Errc::invalid_argument, "graph has a standout edge (", e.i, ", ", e.j, ") outside its ", nf,
                          " figure nodes");
     return Status();
 }
-}  // namespace detail
 
-/// The energies of an assignment of new luminances l'_i (one per figure segment).
-/// Errors: assigned.size() != number of figure segments, a non-finite value, lambda outside
-/// [0, 1] or NaN, edges referring to missing nodes.
-inline Expected<EnergyTerms> luminance_energy(const LuminanceGraph& g, const std::vector<float>& assigned,
-                                              double lambda) {
+/// The engine of luminance_energy(): checks its arguments, returns its error (never raises).
+inline Expected<EnergyTerms> luminance_energy_impl(const LuminanceGraph& g, const std::vector<float>& assigned,
+                                                   double lambda) {
     if (assigned.size() != g.figure_values.size())
-        return detail::raise(detail::error(Errc::size_mismatch, "assigned has ", assigned.size(),
-                                           " values but the graph has ", g.figure_values.size(),
-                                           " figure segments: one value per figure segment is required"));
+        return error(Errc::size_mismatch, "assigned has ", assigned.size(), " values but the graph has ",
+                     g.figure_values.size(), " figure segments: one value per figure segment is required");
     for (std::size_t i = 0; i < assigned.size(); ++i)
         if (!std::isfinite(assigned[i]))
-            return detail::raise(detail::error(Errc::invalid_argument, "assigned[", i, "] = ", detail::num(assigned[i]),
-                                               " is not allowed: must be finite"));
-    CAMO_TRY(detail::check_range("lambda", lambda, 0.0, 1.0));
-    CAMO_TRY(detail::check_graph_nodes(g));
+            return error(Errc::invalid_argument, "assigned[", i, "] = ", num(assigned[i]),
+                         " is not allowed: must be finite");
+    CAMO_DETAIL_CHECK(check_range("lambda", lambda, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(check_graph_nodes(g));
     EnergyTerms t;
     for (const ImmersionEdge& e : g.immersion) {
         const double d = static_cast<double>(assigned[static_cast<std::size_t>(e.f)]) -
@@ -4489,17 +4593,11 @@ inline Expected<EnergyTerms> luminance_energy(const LuminanceGraph& g, const std
     return t;
 }
 
-/// The graph as a LabelingProblem (labeling.hpp) over the labels L_B: unary[i][l] =
-/// lambda * sum over i's immersion edges of w_I (labels[l] - l_b)^2, and one pairwise edge per
-/// standout edge with w = (1 - lambda) w_S and d = l_i^F - l_j^F. labeling_energy of an
-/// assignment x equals luminance_energy(...).total of the values labels[x_i].
-/// Errors: lambda outside [0, 1] or NaN, a graph without labels, edges referring to missing nodes.
-inline Expected<LabelingProblem> to_labeling_problem(const LuminanceGraph& g, double lambda) {
-    CAMO_TRY(detail::check_range("lambda", lambda, 0.0, 1.0));
-    if (g.labels.empty())
-        return detail::raise(
-            detail::error(Errc::empty_input, "graph has no labels: the background has no segment"));
-    CAMO_TRY(detail::check_graph_nodes(g));
+/// The engine of to_labeling_problem(): checks its arguments, returns its error (never raises).
+inline Expected<LabelingProblem> to_labeling_problem_impl(const LuminanceGraph& g, double lambda) {
+    CAMO_DETAIL_CHECK(check_range("lambda", lambda, 0.0, 1.0));
+    if (g.labels.empty()) return error(Errc::empty_input, "graph has no labels: the background has no segment");
+    CAMO_DETAIL_CHECK(check_graph_nodes(g));
     LabelingProblem p;
     const std::size_t L = g.labels.size();
     p.labels.assign(g.labels.begin(), g.labels.end());
@@ -4526,6 +4624,25 @@ inline Expected<LabelingProblem> to_labeling_problem(const LuminanceGraph& g, do
     return p;
 }
 
+}  // namespace detail
+
+/// The energies of an assignment of new luminances l'_i (one per figure segment).
+/// Errors: assigned.size() != number of figure segments, a non-finite value, lambda outside
+/// [0, 1] or NaN, edges referring to missing nodes.
+inline Expected<EnergyTerms> luminance_energy(const LuminanceGraph& g, const std::vector<float>& assigned,
+                                              double lambda) {
+    return detail::raise(detail::luminance_energy_impl(g, assigned, lambda));
+}
+
+/// The graph as a LabelingProblem (labeling.hpp) over the labels L_B: unary[i][l] =
+/// lambda * sum over i's immersion edges of w_I (labels[l] - l_b)^2, and one pairwise edge per
+/// standout edge with w = (1 - lambda) w_S and d = l_i^F - l_j^F. labeling_energy of an
+/// assignment x equals luminance_energy(...).total of the values labels[x_i].
+/// Errors: lambda outside [0, 1] or NaN, a graph without labels, edges referring to missing nodes.
+inline Expected<LabelingProblem> to_labeling_problem(const LuminanceGraph& g, double lambda) {
+    return detail::raise(detail::to_labeling_problem_impl(g, lambda));
+}
+
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -4537,6 +4654,7 @@ CAMO_NAMESPACE_END
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 // #include "detail/macro_scope.hpp" (amalgamated)
@@ -4568,24 +4686,51 @@ struct LuminanceOptions {
     /// surroundings (local_area_radius sigmas around its box) are offered, so a figure on a
     /// mountain is not dressed in the sky's texture. The paper offers every background level.
     bool local_labels = false;
-    GraphOptions graph;          ///< k nearest background segments, sigma
-    SegmentOptions segmentation; ///< how the figure is quantized and segmented
-    int max_sweeps = 100;        ///< alpha-beta swap sweeps at most
-    double low_contrast = 12.0;  ///< L* spread (5th..95th percentile) below which a warning is due
+    GraphOptions graph;           ///< k nearest background segments, sigma
+    SegmentOptions segmentation;  ///< how the figure is quantized and segmented
+    int max_sweeps = 100;         ///< alpha-beta swap sweeps at most
+    double low_contrast = 12.0;   ///< L* spread (5th..95th percentile) below which a warning is due
     ProgressFn progress;
 };
 
+namespace detail {
+
+/// The rules solve_luminance() reads: lambda in [0, 1], max_sweeps >= 1.
+inline Status check_luminance_solve_rules(const LuminanceOptions& o) {
+    CAMO_DETAIL_CHECK(check_range("lambda", o.lambda, 0.0, 1.0));
+    if (o.max_sweeps < 1)
+        return error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1");
+    return Status();
+}
+
+inline Status check_luminance_rules(const LuminanceOptions& o) {
+    CAMO_DETAIL_CHECK(check_luminance_solve_rules(o));
+    CAMO_DETAIL_CHECK(check_range("local_area_radius", o.local_area_radius, 0.0, 1000.0));
+    CAMO_DETAIL_CHECK(check_range("graph.sigma_fraction", o.graph.sigma_fraction, 1e-6, 100.0));
+    return Status();
+}
+
+}  // namespace detail
+
+/// Checks the rules of LuminanceOptions that prepare_luminance() checks before its inputs
+/// (lambda in [0, 1], max_sweeps >= 1, local_area_radius in [0, 1000], graph.sigma_fraction in
+/// [1e-6, 100]; the other graph and segmentation rules are checked by their stages), returning
+/// the error (never raising), with the fields named "prefix.field" for a non-empty prefix.
+inline Status check(const LuminanceOptions& o, const std::string& prefix = "") {
+    return detail::prefixed(prefix, detail::check_luminance_rules(o));
+}
+
 struct FigureLuminance {
-    Segmentation segmentation;   ///< the figure's segments (background frame)
+    Segmentation segmentation;  ///< the figure's segments (background frame)
     LuminanceGraph graph;
     LabelingResult labeling;
-    std::vector<float> assigned; ///< l'_i per figure segment (values from graph.labels)
-    EnergyTerms energy_original; ///< at l' = l^F (the figure's own luminances)
-    EnergyTerms energy_initial;  ///< at the swap's starting point
+    std::vector<float> assigned;  ///< l'_i per figure segment (values from graph.labels)
+    EnergyTerms energy_original;  ///< at l' = l^F (the figure's own luminances)
+    EnergyTerms energy_initial;   ///< at the swap's starting point
     EnergyTerms energy_final;
     std::size_t background_segments_used = 0;  ///< distinct background segments on immersion edges
-    double lambda = 0;           ///< the lambda of equation (3) that was used
-    double contrast = 0;         ///< L* spread of the figure (5th..95th percentile)
+    double lambda = 0;                         ///< the lambda of equation (3) that was used
+    double contrast = 0;                       ///< L* spread of the figure (5th..95th percentile)
     bool low_contrast = false;
 };
 
@@ -4642,24 +4787,24 @@ inline void localise_areas(LuminanceGraph& g, const Segmentation& background, co
     }
 }
 
-/// The part of the stage that does not depend on lambda: segments the figure whose L*
-/// (background frame) and mask are given, builds its luminance graph against the background
-/// segmentation (cropped by all figures), applies local areas, local labels and the contrast
-/// stretch, and measures the figure's contrast. solve_luminance() finishes the stage.
-inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& figure_L,
-                                                   const ConstImageView<std::uint8_t>& figure_mask,
-                                                   const Segmentation& background, const LuminanceOptions& o) {
-    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
-    if (o.max_sweeps < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
-    CAMO_TRY(detail::check_range("local_area_radius", o.local_area_radius, 0.0, 1000.0));
-    CAMO_TRY(detail::check_range("graph.sigma_fraction", o.graph.sigma_fraction, 1e-6, 100.0));
-    CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
-    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-    CAMO_TRY(detail::check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
+namespace detail {
+
+/// The engine of prepare_luminance(): checks its arguments, returns its error (never raises).
+inline Expected<FigureLuminance> prepare_luminance_impl(const ConstImageView<float>& figure_L,
+                                                        const ConstImageView<std::uint8_t>& figure_mask,
+                                                        const Segmentation& background, const LuminanceOptions& o) {
+    CAMO_DETAIL_CHECK(check(o));
+    CAMO_DETAIL_CHECK(check_view("figure_L", figure_L, 1u << 1));
+    CAMO_DETAIL_CHECK(check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
+    // segment()'s own checks that the ones above do not cover (segment_impl() assumes them)
+    CAMO_DETAIL_CHECK(
+        check_dims("L", figure_L.width(), figure_L.height(), 1, sizeof(std::int32_t) * 4, o.segmentation.limits));
+    CAMO_DETAIL_CHECK(check_levels(o.segmentation.levels));
+    CAMO_DETAIL_CHECK(check(o.segmentation));
     FigureLuminance r;
-    CAMO_TRY_ASSIGN(r.segmentation, segment(figure_L, figure_mask, o.segmentation));
-    CAMO_TRY_ASSIGN(r.graph, build_luminance_graph(r.segmentation, background, o.graph));
+    CAMO_DETAIL_ASSIGN(r.segmentation, segment_impl(figure_L, figure_mask, o.segmentation, nullptr));
+    CAMO_DETAIL_ASSIGN(r.graph, build_luminance_graph_impl(r.segmentation, background, o.graph));
     if (o.local_area || o.local_labels) {
         const std::vector<std::size_t> count = local_counts(r.graph, r.segmentation, background, o.local_area_radius);
         if (o.local_area) localise_areas(r.graph, background, count);
@@ -4709,28 +4854,28 @@ inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& 
     return r;
 }
 
-/// The lambda-dependent part: equation (3)'s lambda (balanced or given), the alpha-beta swap,
-/// the assigned luminances and the energies. `r` comes from prepare_luminance() with the same
-/// graph options; only lambda, balanced, max_sweeps and progress of `o` are read.
-inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
-    CAMO_TRY(detail::check_range("lambda", o.lambda, 0.0, 1.0));
-    if (o.max_sweeps < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "max_sweeps = ", o.max_sweeps, " is not allowed: must be at least 1"));
+/// The engine of solve_luminance(): checks its options, returns its error (never raises).
+inline Status solve_luminance_impl(FigureLuminance& r, const LuminanceOptions& o) {
+    CAMO_DETAIL_CHECK(check_luminance_solve_rules(o));
     r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
     LabelingProblem p;
-    CAMO_TRY_ASSIGN(p, to_labeling_problem(r.graph, r.lambda));
+    CAMO_DETAIL_ASSIGN(p, to_labeling_problem_impl(r.graph, r.lambda));
     SwapOptions so;
     so.max_sweeps = o.max_sweeps;
     so.progress = o.progress;
-    CAMO_TRY_ASSIGN(r.labeling, alpha_beta_swap(p, so));
+    // alpha_beta_swap()'s own checks (alpha_beta_swap_impl() assumes them; `r` may come from a caller)
+    CAMO_DETAIL_CHECK(validate(p));
+    CAMO_DETAIL_CHECK(check(so));
+    CAMO_DETAIL_ASSIGN(r.labeling, alpha_beta_swap_impl(p, so));
     r.assigned.resize(r.labeling.label.size());
-    for (std::size_t i = 0; i < r.assigned.size(); ++i) r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
+    for (std::size_t i = 0; i < r.assigned.size(); ++i)
+        r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
     std::vector<float> init(r.assigned.size());
-    const std::vector<int> x0 = detail::unary_argmin(p);
+    const std::vector<int> x0 = unary_argmin(p);
     for (std::size_t i = 0; i < init.size(); ++i) init[i] = r.graph.labels[std::size_t(x0[i])];
-    CAMO_TRY_ASSIGN(r.energy_original, luminance_energy(r.graph, r.graph.figure_values, r.lambda));
-    CAMO_TRY_ASSIGN(r.energy_initial, luminance_energy(r.graph, init, r.lambda));
-    CAMO_TRY_ASSIGN(r.energy_final, luminance_energy(r.graph, r.assigned, r.lambda));
+    CAMO_DETAIL_ASSIGN(r.energy_original, luminance_energy_impl(r.graph, r.graph.figure_values, r.lambda));
+    CAMO_DETAIL_ASSIGN(r.energy_initial, luminance_energy_impl(r.graph, init, r.lambda));
+    CAMO_DETAIL_ASSIGN(r.energy_final, luminance_energy_impl(r.graph, r.assigned, r.lambda));
     std::vector<int> used;
     for (const ImmersionEdge& e : r.graph.immersion) used.push_back(e.b);
     std::sort(used.begin(), used.end());
@@ -4738,21 +4883,47 @@ inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
     return Status();
 }
 
+/// The engine of assign_luminance(): prepare_luminance_impl() then solve_luminance_impl().
+inline Expected<FigureLuminance> assign_luminance_impl(const ConstImageView<float>& figure_L,
+                                                       const ConstImageView<std::uint8_t>& figure_mask,
+                                                       const Segmentation& background, const LuminanceOptions& o) {
+    FigureLuminance r;
+    CAMO_DETAIL_ASSIGN(r, prepare_luminance_impl(figure_L, figure_mask, background, o));
+    CAMO_DETAIL_CHECK(solve_luminance_impl(r, o));
+    return r;
+}
+
+}  // namespace detail
+
+/// The part of the stage that does not depend on lambda: segments the figure whose L*
+/// (background frame) and mask are given, builds its luminance graph against the background
+/// segmentation (cropped by all figures), applies local areas, local labels and the contrast
+/// stretch, and measures the figure's contrast. solve_luminance() finishes the stage.
+inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& figure_L,
+                                                   const ConstImageView<std::uint8_t>& figure_mask,
+                                                   const Segmentation& background, const LuminanceOptions& o) {
+    return detail::raise(detail::prepare_luminance_impl(figure_L, figure_mask, background, o));
+}
+
+/// The lambda-dependent part: equation (3)'s lambda (balanced or given), the alpha-beta swap,
+/// the assigned luminances and the energies. `r` comes from prepare_luminance() with the same
+/// graph options; only lambda, balanced, max_sweeps and progress of `o` are read.
+inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
+    return detail::raise(detail::solve_luminance_impl(r, o));
+}
+
 /// Runs the stage for one figure: prepare_luminance() then solve_luminance().
 inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
                                                   const ConstImageView<std::uint8_t>& figure_mask,
                                                   const Segmentation& background, const LuminanceOptions& o) {
-    FigureLuminance r;
-    CAMO_TRY_ASSIGN(r, prepare_luminance(figure_L, figure_mask, background, o));
-    CAMO_TRY(solve_luminance(r, o));
-    return r;
+    return detail::raise(detail::assign_luminance_impl(figure_L, figure_mask, background, o));
 }
 
 /// The luminance graph drawn over the background like the paper's Figure 5: figure segments
 /// (blue nodes) over their quantized grey map, background segments (green nodes), immersion
 /// edges in orange and standout edges in light blue, thickness by relative weight.
-inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_t>& background, const FigureLuminance& fl,
-                                                const Segmentation& bg_seg) {
+inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_t>& background,
+                                                const FigureLuminance& fl, const Segmentation& bg_seg) {
     const int W = background.width(), H = background.height();
     // (the figure's label map has the background's size and 4 bytes a pixel)
     Image<std::uint8_t> out = detail::image_like<std::uint8_t>(fl.segmentation.labels, 3);
@@ -5017,11 +5188,11 @@ CAMO_NAMESPACE_END
 CAMO_NAMESPACE_BEGIN
 
 struct KMeansOptions {
-    int k = 1000;               ///< clusters requested (>= 1); see KMeans::k for the number made
-    int max_iterations = 20;    ///< Lloyd iterations after the seeding (>= 0)
-    std::uint64_t seed = 1;     ///< seed of the k-means++ draws
-    double tolerance = 1e-4;    ///< stop when an iteration lowers the objective by less than this fraction
-    ProgressFn progress;        ///< optional; called once per iteration with stage "kmeans"
+    int k = 1000;             ///< clusters requested (>= 1); see KMeans::k for the number made
+    int max_iterations = 20;  ///< Lloyd iterations after the seeding (>= 0)
+    std::uint64_t seed = 1;   ///< seed of the k-means++ draws
+    double tolerance = 1e-4;  ///< stop when an iteration lowers the objective by less than this fraction
+    ProgressFn progress;      ///< optional; called once per iteration with stage "kmeans"
     /// Optional parallel-for hook (hooks.hpp) for the row loops (seeding, assignment, own
     /// distances), the mean update and the centroid neighbour lists. The result is the same bytes
     /// with or without it.
@@ -5502,8 +5673,22 @@ private:
     }
 };
 
-/// The engine of kmeans(): its arguments checked, returns its error (never raises).
+/// The engine of kmeans(): checks its arguments and returns its error (never raises).
 inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
+    if (rows == 0) return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
+    if (data == nullptr)
+        return detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced");
+    if (dim < 1) return detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be at least 1");
+    if (rows > std::size_t(std::numeric_limits<int>::max()))
+        return detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows");
+    CAMO_DETAIL_CHECK(check(opt));
+    const std::size_t D = std::size_t(dim);
+    if (rows > std::numeric_limits<std::size_t>::max() / D / 8)
+        return detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows");
+    for (std::size_t i = 0; i < rows * D; ++i)
+        if (!std::isfinite(data[i]))
+            return detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
+                                 " is not allowed: every value must be finite");
     return KMeansSolver(data, rows, dim, opt).run();
 }
 
@@ -5515,20 +5700,6 @@ inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim
 /// objective falls by less than `tolerance` of its value. The objective never rises from one
 /// entry of objective_history to the next (up to float rounding of the centroids).
 inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
-    if (rows == 0) return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
-    if (data == nullptr)
-        return detail::raise(detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced"));
-    if (dim < 1) return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be at least 1"));
-    if (rows > std::size_t(std::numeric_limits<int>::max()))
-        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
-    CAMO_TRY(check(opt));
-    const std::size_t D = std::size_t(dim);
-    if (rows > std::numeric_limits<std::size_t>::max() / D / 8)
-        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
-    for (std::size_t i = 0; i < rows * D; ++i)
-        if (!std::isfinite(data[i]))
-            return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
-                                               " is not allowed: every value must be finite"));
     return detail::raise(detail::kmeans_impl(data, rows, dim, opt));
 }
 
@@ -5565,12 +5736,12 @@ CAMO_NAMESPACE_BEGIN
 
 /// A fitted PCA: x ~ mean + sum_c coeff_c * basis_row_c.
 struct Pca {
-    int dim = 0;                       ///< input dimension
-    int components = 0;                ///< rows of `basis` (kept components), 1 <= components <= dim
-    std::vector<float> mean;           ///< dim values
-    std::vector<float> basis;          ///< components x dim, row-major, rows orthonormal
-    std::vector<double> eigenvalues;   ///< all dim covariance eigenvalues, descending
-    double retained_energy = 0;        ///< sum of the kept eigenvalues / sum of all (1 if all are 0)
+    int dim = 0;                      ///< input dimension
+    int components = 0;               ///< rows of `basis` (kept components), 1 <= components <= dim
+    std::vector<float> mean;          ///< dim values
+    std::vector<float> basis;         ///< components x dim, row-major, rows orthonormal
+    std::vector<double> eigenvalues;  ///< all dim covariance eigenvalues, descending
+    double retained_energy = 0;       ///< sum of the kept eigenvalues / sum of all (1 if all are 0)
 
     /// Coefficients of x (dim values) in the basis: out[c] = basis_c . (x - mean), `components` values.
     void project(const float* x, float* out) const {
@@ -5746,37 +5917,26 @@ inline bool tridiagonal_qr(std::vector<double>& a, std::vector<double>& b, std::
     return true;
 }
 
-}  // namespace detail
-
-/// Eigen-decomposition of a real symmetric n x n matrix A (row-major, n*n values):
-/// A = V diag(values) V^T. On success `values` holds the n eigenvalues in descending order and
-/// `vectors` the n x n row-major matrix whose row i is the unit eigenvector of values[i]
-/// (vectors[i*n + j] = its component j); each row's component of largest magnitude (the first
-/// one on a tie) is positive. A must be symmetric up to 1e-9 of its largest entry (its mean with
-/// the transpose is used). Runs in O(n^3): about 10 ms for n = 200.
-inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<double>& values,
-                              std::vector<double>& vectors) {
-    if (n < 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "n = ", n, " is not allowed: must be at least 1"));
-    if (n > 46340)
-        return detail::raise(detail::error(Errc::limit_exceeded, "n = ", n, " is too large: at most 46340 is allowed"));
+/// The engine of symmetric_eigen(), its argument checks included: returns its error, never raises.
+inline Status symmetric_eigen_impl(const std::vector<double>& A, int n, std::vector<double>& values,
+                                   std::vector<double>& vectors) {
+    if (n < 1) return detail::error(Errc::invalid_argument, "n = ", n, " is not allowed: must be at least 1");
+    if (n > 46340) return detail::error(Errc::limit_exceeded, "n = ", n, " is too large: at most 46340 is allowed");
     const std::size_t N = std::size_t(n);
     if (A.size() != N * N)
-        return detail::raise(detail::error(Errc::size_mismatch, "A has ", A.size(), " values but n = ", n,
-                                           " requires n*n = ", N * N));
+        return detail::error(Errc::size_mismatch, "A has ", A.size(), " values but n = ", n, " requires n*n = ", N * N);
     double amax = 0;
     for (std::size_t i = 0; i < N * N; ++i) {
         if (!std::isfinite(A[i]))
-            return detail::raise(detail::error(Errc::invalid_argument, "A[", i, "] = ", A[i],
-                                               " is not allowed: every entry must be finite"));
+            return detail::error(Errc::invalid_argument, "A[", i, "] = ", A[i],
+                                 " is not allowed: every entry must be finite");
         amax = std::max(amax, std::fabs(A[i]));
     }
     for (std::size_t i = 0; i < N; ++i)
         for (std::size_t j = i + 1; j < N; ++j)
             if (std::fabs(A[i * N + j] - A[j * N + i]) > 1e-9 * amax)
-                return detail::raise(detail::error(Errc::invalid_argument, "A is not symmetric: A[", i, ",", j, "] = ",
-                                                   A[i * N + j], " but A[", j, ",", i, "] = ", A[j * N + i],
-                                                   "; a symmetric matrix is required"));
+                return detail::error(Errc::invalid_argument, "A is not symmetric: A[", i, ",", j, "] = ", A[i * N + j],
+                                     " but A[", j, ",", i, "] = ", A[j * N + i], "; a symmetric matrix is required");
     // The work is done on A / 2^e with its largest entry in [0.5, 1): squares of the
     // couplings neither overflow (A ~ 1e300) nor underflow (A ~ 1e-300), and scaling by a power
     // of two is exact, so for a matrix of ordinary size the results are the unscaled ones, bit
@@ -5794,10 +5954,11 @@ inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<d
     for (std::size_t i = 0; i < N; ++i)
         for (std::size_t j = 0; j < N; ++j) vt[j * N + i] = q[i * N + j];
     if (N > 1 && !detail::tridiagonal_qr(a, b, vt, N))
-        return detail::raise(detail::error(Errc::internal, "symmetric_eigen: the QR iteration did not converge for n = ", n));
+        return detail::error(Errc::internal, "symmetric_eigen: the QR iteration did not converge for n = ", n);
     std::vector<std::size_t> order(N);
     std::iota(order.begin(), order.end(), std::size_t(0));
-    std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return a[x] > a[y] || (a[x] == a[y] && x < y); });
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t x, std::size_t y) { return a[x] > a[y] || (a[x] == a[y] && x < y); });
     values.assign(N, 0.0);
     vectors.assign(N * N, 0.0);
     for (std::size_t r = 0; r < N; ++r) {
@@ -5810,6 +5971,19 @@ inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<d
         for (std::size_t j = 0; j < N; ++j) vectors[r * N + j] = sign * src[j] + 0.0;
     }
     return Status();
+}
+
+}  // namespace detail
+
+/// Eigen-decomposition of a real symmetric n x n matrix A (row-major, n*n values):
+/// A = V diag(values) V^T. On success `values` holds the n eigenvalues in descending order and
+/// `vectors` the n x n row-major matrix whose row i is the unit eigenvector of values[i]
+/// (vectors[i*n + j] = its component j); each row's component of largest magnitude (the first
+/// one on a tie) is positive. A must be symmetric up to 1e-9 of its largest entry (its mean with
+/// the transpose is used). Runs in O(n^3): about 10 ms for n = 200.
+inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<double>& values,
+                              std::vector<double>& vectors) {
+    return detail::raise(detail::symmetric_eigen_impl(A, n, values, vectors));
 }
 
 namespace detail {
@@ -5844,36 +6018,29 @@ inline void accumulate_covariance(const float* data, std::size_t rows, std::size
     }
 }
 
-}  // namespace detail
-
-/// Fits a PCA to `rows` row vectors of `dim` floats (row-major). The covariance (divided by
-/// rows - 1, or by 1 for a single row) is computed in double; the kept components are the fewest
-/// leading ones whose eigenvalues sum to at least `energy` (in (0, 1]) of the total, capped at
-/// `max_components` when that is positive (then retained_energy may be below `energy`).
-/// At least one component is kept; if the data has no variance, retained_energy is 1.
-inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, double energy = 0.8,
-                             int max_components = 0) {
-    if (rows == 0) return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
+/// The engine of fit_pca(), its argument checks included: returns its error, never raises.
+inline Expected<Pca> fit_pca_impl(const float* data, std::size_t rows, int dim, double energy, int max_components) {
+    if (rows == 0) return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
     if (data == nullptr)
-        return detail::raise(detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced"));
+        return detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced");
     if (dim < 1 || dim > 46340)
-        return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 46340]"));
+        return detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 46340]");
     if (!std::isfinite(energy) || energy <= 0 || energy > 1)
-        return detail::raise(detail::error(Errc::invalid_argument, "energy = ", energy,
-                                           " is not allowed: must be a finite number in (0, 1]"));
+        return detail::error(Errc::invalid_argument, "energy = ", energy,
+                             " is not allowed: must be a finite number in (0, 1]");
     if (max_components < 0)
-        return detail::raise(detail::error(Errc::invalid_argument, "max_components = ", max_components,
-                                           " is not allowed: must be 0 (no cap) or positive"));
+        return detail::error(Errc::invalid_argument, "max_components = ", max_components,
+                             " is not allowed: must be 0 (no cap) or positive");
     const std::size_t D = std::size_t(dim);
     if (rows > std::numeric_limits<std::size_t>::max() / D)
-        return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
+        return detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows");
     std::vector<double> mean(D, 0.0);
     for (std::size_t r = 0; r < rows; ++r) {
         const float* x = data + r * D;
         for (std::size_t j = 0; j < D; ++j) {
             if (!std::isfinite(x[j]))
-                return detail::raise(detail::error(Errc::invalid_argument, "data[", r * D + j, "] = ", x[j],
-                                                   " is not allowed: every value must be finite"));
+                return detail::error(Errc::invalid_argument, "data[", r * D + j, "] = ", x[j],
+                                     " is not allowed: every value must be finite");
             mean[j] += double(x[j]);
         }
     }
@@ -5888,7 +6055,7 @@ inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, doubl
             cov[j * D + i] = v;
         }
     std::vector<double> values, vectors;
-    CAMO_TRY(symmetric_eigen(cov, dim, values, vectors));
+    CAMO_DETAIL_CHECK(detail::symmetric_eigen_impl(cov, dim, values, vectors));
     Pca p;
     p.dim = dim;
     p.eigenvalues = values;
@@ -5911,6 +6078,18 @@ inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, doubl
     p.basis.resize(std::size_t(keep) * D);
     for (std::size_t i = 0; i < std::size_t(keep) * D; ++i) p.basis[i] = static_cast<float>(vectors[i]);
     return p;
+}
+
+}  // namespace detail
+
+/// Fits a PCA to `rows` row vectors of `dim` floats (row-major). The covariance (divided by
+/// rows - 1, or by 1 for a single row) is computed in double; the kept components are the fewest
+/// leading ones whose eigenvalues sum to at least `energy` (in (0, 1]) of the total, capped at
+/// `max_components` when that is positive (then retained_energy may be below `energy`).
+/// At least one component is kept; if the data has no variance, retained_energy is 1.
+inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, double energy = 0.8,
+                             int max_components = 0) {
+    return detail::raise(detail::fit_pca_impl(data, rows, dim, energy, max_components));
 }
 
 CAMO_NAMESPACE_END
@@ -5980,7 +6159,8 @@ inline Status check(const SearchIndexOptions& o, const std::string& prefix = "")
         return detail::error(Errc::invalid_argument, p, "pca_sample_rows = ", o.pca_sample_rows,
                              " is not allowed: must be 0 (all rows) or positive");
     if (o.clusters < 1)
-        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters, " is not allowed: must be at least 1");
+        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters,
+                             " is not allowed: must be at least 1");
     if (o.min_cluster_rows < 1)
         return detail::error(Errc::invalid_argument, p, "min_cluster_rows = ", o.min_cluster_rows,
                              " is not allowed: must be at least 1");
@@ -6025,7 +6205,9 @@ inline void nn_store8(const nn_f4& lo, const nn_f4& hi, float* out) {
     std::memcpy(out, &lo, sizeof lo);
     std::memcpy(out + 4, &hi, sizeof hi);
 }
-inline float nn_sum8(const nn_f4& a, const nn_f4& b) { return ((a[0] + a[1]) + (a[2] + a[3])) + ((b[0] + b[1]) + (b[2] + b[3])); }
+inline float nn_sum8(const nn_f4& a, const nn_f4& b) {
+    return ((a[0] + a[1]) + (a[2] + a[3])) + ((b[0] + b[1]) + (b[2] + b[3]));
+}
 #else
 #define CAMO_DETAIL_NN_VECTOR 0
 #endif
@@ -6215,7 +6397,6 @@ inline float nn_cluster_key(const NnBoxes& bx, std::size_t cl, const float* q, c
     return nn_key_finish(bx, cl, q, w, ch, lanes, lb);
 }
 
-
 // The steps of SearchIndex::build in accelerated mode (SearchIndex::build_impl runs them).
 
 /// Per dimension: the mean squared difference of two rows (2 x variance, on at most 4096 evenly
@@ -6240,13 +6421,14 @@ inline std::vector<double> nn_row_spread(const std::vector<float>& data, std::si
 
 /// PCA on evenly spaced rows (opt.pca_sample_rows), keeping at most max_components, then cut to
 /// the fewest components holding pca_energy of the variance, but at least min_components.
-inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows, int dim, const SearchIndexOptions& opt) {
+inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows, int dim,
+                                const SearchIndexOptions& opt) {
     const std::size_t D = std::size_t(dim);
     const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
     const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
     Pca pca;
     if (sample == rows) {
-        CAMO_DETAIL_ASSIGN(pca, ::camo::fit_pca(data.data(), rows, dim, 1.0, cap));
+        CAMO_DETAIL_ASSIGN(pca, detail::fit_pca_impl(data.data(), rows, dim, 1.0, cap));
     } else {
         std::vector<float> sub(sample * D);
         for (std::size_t s = 0; s < sample; ++s) {
@@ -6254,7 +6436,7 @@ inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows
             std::copy(data.begin() + std::ptrdiff_t(r * D), data.begin() + std::ptrdiff_t(r * D + D),
                       sub.begin() + std::ptrdiff_t(s * D));
         }
-        CAMO_DETAIL_ASSIGN(pca, ::camo::fit_pca(sub.data(), sample, dim, 1.0, cap));
+        CAMO_DETAIL_ASSIGN(pca, detail::fit_pca_impl(sub.data(), sample, dim, 1.0, cap));
     }
     // the fewest components holding pca_energy of the variance, but at least min_components
     double total = 0, kept = 0;
@@ -6300,7 +6482,8 @@ inline Status nn_project_rows(const std::vector<float>& data, std::size_t rows, 
 /// The two-level clustering's shares: for the groups [first[t], first[t+1]) of `rows` rows,
 /// want * rows_t / rows rounded by largest remainder (sum exactly `want`), and at least 1 for a
 /// non-empty group (taken from the largest share).
-inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& first, std::size_t want, std::size_t rows) {
+inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& first, std::size_t want,
+                                                std::size_t rows) {
     const std::size_t ktop = first.size() - 1;
     std::vector<std::size_t> share(ktop, 0);
     std::vector<std::pair<unsigned long long, std::size_t>> rem;
@@ -6311,10 +6494,11 @@ inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& 
         given += share[t];
         rem.emplace_back(q % rows, t);
     }
-    std::sort(rem.begin(), rem.end(), [](const std::pair<unsigned long long, std::size_t>& x,
-                                         const std::pair<unsigned long long, std::size_t>& y) {
-        return x.first > y.first || (x.first == y.first && x.second < y.second);
-    });
+    std::sort(
+        rem.begin(), rem.end(),
+        [](const std::pair<unsigned long long, std::size_t>& x, const std::pair<unsigned long long, std::size_t>& y) {
+            return x.first > y.first || (x.first == y.first && x.second < y.second);
+        });
     for (std::size_t r = 0; given < want && r < rem.size(); ++r, ++given) ++share[rem[r].second];
     for (std::size_t t = 0; t < ktop; ++t) {
         if (share[t] > 0 || first[t + 1] == first[t]) continue;
@@ -6356,7 +6540,7 @@ inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, 
         so.max_iterations = opt.kmeans_iterations;
         so.seed = seeds.fork(t).next();
         KMeans part;
-        CAMO_DETAIL_ASSIGN(part, ::camo::kmeans(sub.data(), cnt, int(P), so));
+        CAMO_DETAIL_ASSIGN(part, detail::kmeans_impl(sub.data(), cnt, int(P), so));
         for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
         nlabels += std::size_t(part.k);
         CAMO_DETAIL_CHECK(progress.report("kmeans", double(t + 1) / double(ktop)));
@@ -6377,7 +6561,7 @@ inline Status nn_cluster_rows(const std::vector<float>& proj, std::size_t rows, 
     ko.k = int(top);
     if (top == want) ko.progress = opt.progress;
     KMeans km;
-    CAMO_DETAIL_ASSIGN(km, ::camo::kmeans(proj.data(), rows, int(P), ko));
+    CAMO_DETAIL_ASSIGN(km, detail::kmeans_impl(proj.data(), rows, int(P), ko));
     label = std::move(km.assignment);
     nlabels = std::size_t(km.k);
     if (top != want) CAMO_DETAIL_CHECK(nn_split_groups(proj, rows, P, want, opt, progress, label, nlabels));
@@ -6427,27 +6611,34 @@ public:
     /// cluster empty (empty clusters are dropped).
     static Expected<SearchIndex> build(std::vector<float> data, std::size_t rows, int dim,
                                        const SearchIndexOptions& opt = SearchIndexOptions()) {
-        if (rows == 0)
-            return detail::raise(detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required"));
+        return detail::raise(try_build(std::move(data), rows, dim, opt));
+    }
+
+    /// build() for the library's engines: the same checks (same order, same messages) and the
+    /// same index, but a failure comes back inside the Expected and is never raised (build()
+    /// raises it once at the boundary).
+    static Expected<SearchIndex> try_build(std::vector<float> data, std::size_t rows, int dim,
+                                           const SearchIndexOptions& opt = SearchIndexOptions()) {
+        if (rows == 0) return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
         if (dim < 1 || dim > (1 << 24))
-            return detail::raise(detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 2^24]"));
+            return detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 2^24]");
         if (rows > std::size_t(std::numeric_limits<std::uint32_t>::max() / 2))
-            return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows"));
+            return detail::error(Errc::limit_exceeded, "rows = ", rows, " is too large: at most 2^31-1 rows");
         const std::size_t D = std::size_t(dim);
         if (rows > std::numeric_limits<std::size_t>::max() / D / sizeof(float))
-            return detail::raise(detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows"));
+            return detail::error(Errc::limit_exceeded, "rows = ", rows, " times dim = ", dim, " overflows");
         if (data.size() != rows * D)
-            return detail::raise(detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
-                                               " and dim = ", dim, " require rows*dim = ", rows * D));
-        CAMO_TRY(::camo::check(opt));
+            return detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
+                                 " and dim = ", dim, " require rows*dim = ", rows * D);
+        CAMO_DETAIL_CHECK(::camo::check(opt));
         double max_abs = 0;
         for (std::size_t i = 0; i < data.size(); ++i) {
             if (!std::isfinite(data[i]))
-                return detail::raise(detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
-                                                   " is not allowed: every value must be finite"));
+                return detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
+                                     " is not allowed: every value must be finite");
             max_abs = std::max(max_abs, double(std::fabs(data[i])));
         }
-        return detail::raise(build_impl(std::move(data), rows, dim, opt, max_abs));
+        return build_impl(std::move(data), rows, dim, opt, max_abs);
     }
 
     std::size_t rows() const noexcept { return rows_; }
@@ -6474,7 +6665,8 @@ public:
     /// The weighted distance of row i to the query (no bias); weights as for nearest().
     float distance(std::size_t i, const float* query, const float* weights = nullptr) const {
         const Query qr(*this, query, weights);
-        return detail::nn_weighted_distance(row(i), qr.q.data(), qr.w, qr.ch, 0.0f, std::numeric_limits<float>::infinity());
+        return detail::nn_weighted_distance(row(i), qr.q.data(), qr.w, qr.ch, 0.0f,
+                                            std::numeric_limits<float>::infinity());
     }
 
     /// The row nearest to `query` (dim() floats) under `weights` (dim() floats, or null for all
@@ -6571,7 +6763,8 @@ private:
             const std::size_t idx = order_.empty() ? p : std::size_t(order_[p]);
             const float b = bias ? bias[idx] : 0.0f;
             if (b == std::numeric_limits<float>::infinity()) continue;
-            const float d = detail::nn_weighted_distance(data_.data() + p * D, qr.q.data(), qr.w, qr.ch, b, best.limit());
+            const float d =
+                detail::nn_weighted_distance(data_.data() + p * D, qr.q.data(), qr.w, qr.ch, b, best.limit());
             best.offer(d, idx);
         }
     }
@@ -6633,7 +6826,8 @@ private:
         std::unique_ptr<detail::NnLanes[]> lanes(new detail::NnLanes[K]);  // after the first pf chunks
         std::vector<Candidate> bound(K);
         for (std::size_t c = 0; c < K; ++c) {
-            detail::nn_key_chunks(boxes_, c, qr.q.data(), qr.w, qr.ch, 0, pf, std::max<std::size_t>(pf, 1), inf, lanes[c], true);
+            detail::nn_key_chunks(boxes_, c, qr.q.data(), qr.w, qr.ch, 0, pf, std::max<std::size_t>(pf, 1), inf,
+                                  lanes[c], true);
             bound[c] = Candidate{lanes[c].key(), 0.0f, c};
         }
         // the ncand smallest bounds (by bound, then cluster): their complete keys fill the list
@@ -6709,10 +6903,9 @@ private:
         // that cannot enter a chunk's list, hence not the merged one)
         const detail::Chunks chunks(rows_, detail::nn_grain_scan);
         std::vector<Best> part(chunks.count(), Best(count));
-        const Status st = detail::parallel_chunks(parallel_, rows_, detail::nn_grain_scan,
-                                                  [&](std::size_t c, std::size_t r0, std::size_t r1) {
-                                                      scan(qr, r0, r1, bias, part[c]);
-                                                  });
+        const Status st = detail::parallel_chunks(
+            parallel_, rows_, detail::nn_grain_scan,
+            [&](std::size_t c, std::size_t r0, std::size_t r1) { scan(qr, r0, r1, bias, part[c]); });
         if (!st.ok()) {  // a broken hook: the serial scan
             scan(qr, 0, rows_, bias, best);
             return best.m;
@@ -6772,8 +6965,8 @@ private:
         const std::size_t P = std::size_t(pca.components);
         std::vector<float> proj;
         CAMO_DETAIL_CHECK(detail::nn_project_rows(data, rows, D, pca, opt.parallel, proj));
-        const std::size_t want = std::max<std::size_t>(
-            1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
+        const std::size_t want =
+            std::max<std::size_t>(1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
         std::vector<int> label;
         std::size_t nlabels = 0;
         CAMO_DETAIL_CHECK(detail::nn_cluster_rows(proj, rows, P, want, opt, progress, label, nlabels));
@@ -6818,29 +7011,30 @@ private:
         const std::size_t D = std::size_t(dim_);
         centroids_.assign(K * D, 0.0f);
         boxes_.reset(K, D);
-        return detail::parallel_chunks(parallel, K, detail::nn_grain_clusters, [&](std::size_t, std::size_t c0, std::size_t c1) {
-            std::vector<double> sum(D);
-            std::vector<float> lov(D), hiv(D);
-            for (std::size_t c = c0; c < c1; ++c) {
-                float* lo = lov.data();
-                float* hi = hiv.data();
-                const float* first = data_.data() + start_[c] * D;
-                std::copy(first, first + D, lo);
-                std::copy(first, first + D, hi);
-                std::fill(sum.begin(), sum.end(), 0.0);
-                for (std::size_t p = start_[c]; p < start_[c + 1]; ++p) {
-                    const float* x = data_.data() + p * D;
-                    for (std::size_t d = 0; d < D; ++d) {
-                        sum[d] += double(x[d]);
-                        lo[d] = std::min(lo[d], x[d]);
-                        hi[d] = std::max(hi[d], x[d]);
+        return detail::parallel_chunks(
+            parallel, K, detail::nn_grain_clusters, [&](std::size_t, std::size_t c0, std::size_t c1) {
+                std::vector<double> sum(D);
+                std::vector<float> lov(D), hiv(D);
+                for (std::size_t c = c0; c < c1; ++c) {
+                    float* lo = lov.data();
+                    float* hi = hiv.data();
+                    const float* first = data_.data() + start_[c] * D;
+                    std::copy(first, first + D, lo);
+                    std::copy(first, first + D, hi);
+                    std::fill(sum.begin(), sum.end(), 0.0);
+                    for (std::size_t p = start_[c]; p < start_[c + 1]; ++p) {
+                        const float* x = data_.data() + p * D;
+                        for (std::size_t d = 0; d < D; ++d) {
+                            sum[d] += double(x[d]);
+                            lo[d] = std::min(lo[d], x[d]);
+                            hi[d] = std::max(hi[d], x[d]);
+                        }
                     }
+                    const double cnt = double(start_[c + 1] - start_[c]);
+                    for (std::size_t d = 0; d < D; ++d) centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
+                    boxes_.set(c, lo, hi, centroids_.data() + c * D);  // each chunk writes its own clusters
                 }
-                const double cnt = double(start_[c + 1] - start_[c]);
-                for (std::size_t d = 0; d < D; ++d) centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
-                boxes_.set(c, lo, hi, centroids_.data() + c * D);  // each chunk writes its own clusters
-            }
-        });
+            });
     }
 
     SearchMode mode_ = SearchMode::exact;
@@ -6858,7 +7052,7 @@ private:
     detail::NnBoxes boxes_;                // bounding boxes and means of the clusters (chunk-major)
     double max_abs_ = 0;                   // the largest |value| of the rows
     Pca pca_;
-    ParallelFor parallel_;                 // exact mode: the hook of the row scan (SearchIndexOptions::parallel)
+    ParallelFor parallel_;  // exact mode: the hook of the row scan (SearchIndexOptions::parallel)
 };
 
 CAMO_NAMESPACE_END
@@ -6883,24 +7077,25 @@ CAMO_NAMESPACE_END
 CAMO_NAMESPACE_BEGIN
 
 struct SynthesisOptions {
-    int patch_size = 7;                    ///< odd, >= 3: the side of the patch pairs
+    int patch_size = 7;                           ///< odd, >= 3: the side of the patch pairs
     SearchMode search = SearchMode::accelerated;  ///< exact brute force or PCA + k-means
-    int clusters = 1000;                   ///< k-means clusters of the accelerated search (capped by database size)
-    double pca_energy = 0.8;               ///< share of the variance the PCA keeps
-    double alpha_known = 0.7;              ///< segment-map weight when the query has texture
-    double covered_bonus = 4.0;            ///< prefer sources under the figures: subtracted from their distance
+    int clusters = 1000;         ///< k-means clusters of the accelerated search (capped by database size)
+    double pca_energy = 0.8;     ///< share of the variance the PCA keeps
+    double alpha_known = 0.7;    ///< segment-map weight when the query has texture
+    double covered_bonus = 4.0;  ///< prefer sources under the figures: subtracted from their distance
     /// Prefer sources near the figures: added to a source's distance, per image diagonal of its
     /// distance to the nearest figure pixel (0: anywhere is as good; the sky across the image
     /// then dresses a figure on a cliff in the sky's texture).
     double distance_penalty = 24.0;
-    double coherence = 0.25;               ///< take a neighbour-continuing source if within (1 + c) of the best match
-    std::size_t max_database_rows = 24000; ///< database size cap (rows are subsampled evenly beyond it)
-    int boundary_stride = 1;               ///< sampling step along background segment boundaries
-    int interior_stride = 4;               ///< sampling step inside background segments
-    bool seams = true;                     ///< min-cut seams (false: new pixels only, no seam optimisation)
-    bool stage_images = true;              ///< fill SynthesisResult::scaffold and ::seams (false: leave them empty)
-    int seam_sweeps = 1;                   ///< global seam refinement: expansion sweeps over the pasted offsets (0: off; a second sweep lowers the energy by only 2-4% more)
-    double map_weight = 2.0;               ///< refinement: cost per pixel and L* unit of segment-map mismatch
+    double coherence = 0.25;                ///< take a neighbour-continuing source if within (1 + c) of the best match
+    std::size_t max_database_rows = 24000;  ///< database size cap (rows are subsampled evenly beyond it)
+    int boundary_stride = 1;                ///< sampling step along background segment boundaries
+    int interior_stride = 4;                ///< sampling step inside background segments
+    bool seams = true;                      ///< min-cut seams (false: new pixels only, no seam optimisation)
+    bool stage_images = true;               ///< fill SynthesisResult::scaffold and ::seams (false: leave them empty)
+    int seam_sweeps = 1;  ///< global seam refinement: expansion sweeps over the pasted offsets (0: off; a second sweep
+                          ///< lowers the energy by only 2-4% more)
+    double map_weight = 2.0;  ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
     ProgressFn progress;
     /// Optional parallel-for hook (hooks.hpp): build_patch_database() spreads its rows (and the
@@ -6922,10 +7117,12 @@ inline Status check(const SynthesisOptions& o, const std::string& prefix = "") {
     CAMO_DETAIL_CHECK(detail::check_range((p + "distance_penalty").c_str(), o.distance_penalty, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "map_weight").c_str(), o.map_weight, 0.0, 1e6));
     if (o.seam_sweeps < 0)
-        return detail::error(Errc::invalid_argument, p, "seam_sweeps = ", o.seam_sweeps, " is not allowed: must be >= 0");
+        return detail::error(Errc::invalid_argument, p, "seam_sweeps = ", o.seam_sweeps,
+                             " is not allowed: must be >= 0");
     CAMO_DETAIL_CHECK(detail::check_range((p + "coherence").c_str(), o.coherence, 0.0, 10.0));
     if (o.clusters < 1)
-        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters, " is not allowed: must be at least 1");
+        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters,
+                             " is not allowed: must be at least 1");
     if (o.boundary_stride < 1 || o.interior_stride < 1)
         return detail::error(Errc::invalid_argument, p, "boundary_stride = ", o.boundary_stride, ", ", p,
                              "interior_stride = ", o.interior_stride,
@@ -6946,15 +7143,15 @@ struct SynthesisInput {
     ConstImageView<std::uint8_t> background_rgb;  ///< 3 or 4 channels (sources are copied from here)
     ConstImageView<float> background_lab;         ///< 3 channels, same size
     ConstImageView<float> background_map;         ///< segment-map luminance of the whole background (uncovered)
-    ConstImageView<float> target_map;             ///< wanted map: optimised figure map inside region, background map outside
-    ConstImageView<std::uint8_t> region;          ///< nonzero: pixels to synthesise (all figures)
+    ConstImageView<float> target_map;     ///< wanted map: optimised figure map inside region, background map outside
+    ConstImageView<std::uint8_t> region;  ///< nonzero: pixels to synthesise (all figures)
 };
 
 struct SynthesisResult {
-    Image<std::uint8_t> image;      ///< composite: background with the region synthesised (3 channels)
-    Image<std::int32_t> provenance; ///< source pixel index y*width+x for region pixels, -1 elsewhere
-    Image<std::uint8_t> scaffold;   ///< stage image: the scaffold alone over a dimmed background
-    Image<std::uint8_t> seams;      ///< stage image: seams between copied pieces, drawn in red
+    Image<std::uint8_t> image;       ///< composite: background with the region synthesised (3 channels)
+    Image<std::int32_t> provenance;  ///< source pixel index y*width+x for region pixels, -1 elsewhere
+    Image<std::uint8_t> scaffold;    ///< stage image: the scaffold alone over a dimmed background
+    Image<std::uint8_t> seams;       ///< stage image: seams between copied pieces, drawn in red
     std::size_t database_rows = 0;
     int clusters = 0;
     std::size_t scaffold_patches = 0, interior_patches = 0, coherent_patches = 0;
@@ -6970,12 +7167,12 @@ namespace detail {
 /// outside the box are never region pixels. Image-wide data (lab, maps) is indexed y*w+x.
 struct SynthState {
     int w = 0, h = 0, P = 7, r = 3;
-    const float* lab = nullptr;   // packed 3 channels, whole image
-    const float* bmap = nullptr;  // packed, whole image
-    const float* tmap = nullptr;  // packed, whole image
-    int bx = 0, by = 0, bw = 0, bh = 0;  // the box [bx, bx + bw) x [by, by + bh)
-    std::vector<std::uint8_t> region;    // box: 1 = to synthesise
-    std::vector<std::int32_t> prov;      // box: source index y*w+x, -1 unknown / outside the region
+    const float* lab = nullptr;            // packed 3 channels, whole image
+    const float* bmap = nullptr;           // packed, whole image
+    const float* tmap = nullptr;           // packed, whole image
+    int bx = 0, by = 0, bw = 0, bh = 0;    // the box [bx, bx + bw) x [by, by + bh)
+    std::vector<std::uint8_t> region;      // box: 1 = to synthesise
+    std::vector<std::int32_t> prov;        // box: source index y*w+x, -1 unknown / outside the region
     std::vector<std::int32_t> offx, offy;  // box: source offset (prov - pixel) of known region pixels, else 0
 
     std::size_t gi(int x, int y) const { return std::size_t(y) * std::size_t(w) + std::size_t(x); }
@@ -7072,7 +7269,8 @@ inline void build_row(const SynthState& s, int cx, int cy, float* v) {
 /// the images). The partial sums only grow (every term is >= 0 or NaN); once stop(partial) holds
 /// the sum so far is returned with `complete` false.
 template <class Stop>
-double window_distance(const SynthState& s, int cx, int cy, const float* q, const float* w, Stop&& stop, bool& complete) {
+double window_distance(const SynthState& s, int cx, int cy, const float* q, const float* w, Stop&& stop,
+                       bool& complete) {
     const int P = s.P, r = s.r, n = P * P;
     double d = 0;
     complete = false;
@@ -7155,9 +7353,8 @@ struct SeamRefiner {
         keyed.reserve(pastes.size());
         for (std::size_t i = 0; i < pastes.size(); ++i) keyed.push_back({{pastes[i].ox, pastes[i].oy}, int(i)});
         std::stable_sort(keyed.begin(), keyed.end(),
-                         [](const std::pair<std::pair<int, int>, int>& a, const std::pair<std::pair<int, int>, int>& b) {
-                             return a.first < b.first;
-                         });
+                         [](const std::pair<std::pair<int, int>, int>& a,
+                            const std::pair<std::pair<int, int>, int>& b) { return a.first < b.first; });
         std::vector<std::pair<int, int>> first_use;  // (first paste index, group index)
         std::vector<std::vector<int>> groups;
         for (std::size_t i = 0; i < keyed.size();) {
@@ -7268,7 +7465,10 @@ struct SeamRefiner {
                 C += sq;
                 const int u = int(m), v = node[q];
                 // E = A + (C - A) x_u + (0 - C) x_v + (B + C - A) (1 - x_u) x_v
-                if (C - A > 0) g.add_tweights(u, C - A, 0.0); else g.add_tweights(u, 0.0, A - C);
+                if (C - A > 0)
+                    g.add_tweights(u, C - A, 0.0);
+                else
+                    g.add_tweights(u, 0.0, A - C);
                 g.add_tweights(v, 0.0, C);  // -C x_v == C (1 - x_v) - C
                 const double e = Bc + C - A;
                 g.add_edge(u, v, e > 0 ? e : 0.0, 0.0);
@@ -7302,7 +7502,7 @@ struct SeamRefiner {
         // the terms that are known already taken from sterm (the terms are symmetric in the
         // two offsets, bit for bit).
         for (std::size_t m = 0; m < members.size(); ++m) add_member_terms(m, ax, ay);
-        Expected<double> f = g.solve();
+        Expected<double> f = g.try_solve();
         const bool solved = f.ok();
         for (std::size_t m = 0; m < members.size(); ++m) {
             const std::size_t i = std::size_t(members[m]);
@@ -7383,14 +7583,16 @@ inline Status min_cut_seam_graph(const double* diff, const SeamConstraint* con, 
                     const int f = u >= 0 ? u : v;
                     const SeamConstraint other = u >= 0 ? con[q] : con[p];
                     // a free pixel next to a forced one pays the cost if it takes the other label
-                    if (other == SeamConstraint::force_a) g.add_tweights(f, cost, 0.0);
-                    else g.add_tweights(f, 0.0, cost);
+                    if (other == SeamConstraint::force_a)
+                        g.add_tweights(f, cost, 0.0);
+                    else
+                        g.add_tweights(f, 0.0, cost);
                 }
             }
         }
     for (std::size_t i = 0; i < n; ++i)
         if (node[i] >= 0) g.add_tweights(node[i], 1e-9, 0.0);
-    Expected<double> f = g.solve();
+    Expected<double> f = g.try_solve();
     if (!f.ok()) return f.status();
     for (std::size_t i = 0; i < n; ++i)
         if (node[i] >= 0) out[i] = g.on_source_side(node[i]) ? 0 : 1;
@@ -7406,7 +7608,8 @@ inline Status min_cut_seam_into(const float* a, const float* b, const SeamConstr
         if (con[i] == SeamConstraint::absent) continue;  // its difference is never used
         double d2 = 0;
         for (int c = 0; c < channels; ++c) {
-            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) - double(b[i * std::size_t(channels) + std::size_t(c)]);
+            const double t = double(a[i * std::size_t(channels) + std::size_t(c)]) -
+                             double(b[i * std::size_t(channels) + std::size_t(c)]);
             d2 += t * t;
         }
         sc.diff[i] = std::sqrt(d2);
@@ -7416,7 +7619,7 @@ inline Status min_cut_seam_into(const float* a, const float* b, const SeamConstr
 
 /// min_cut_seam (below) on checked arguments (returns its error, never raises).
 inline Expected<std::vector<std::uint8_t>> min_cut_seam_impl(const float* a, const float* b, const SeamConstraint* con,
-                                                            int w, int h, int channels, MaxFlow<double>* scratch) {
+                                                             int w, int h, int channels, MaxFlow<double>* scratch) {
     MaxFlow<double> own;
     SeamScratch sc;
     CAMO_DETAIL_CHECK(min_cut_seam_into(a, b, con, w, h, channels, scratch ? *scratch : own, sc));
@@ -7432,13 +7635,13 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam_impl(const float* a, con
 /// over the channels). Forced pixels keep their label; absent ones take no part. Returns one
 /// label per grid pixel (forced and absent pixels: their label, absent = 0). `scratch` may
 /// pass a MaxFlow to reuse its memory.
-inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con, int w,
-                                                       int h, int channels, MaxFlow<double>* scratch = nullptr) {
+inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con,
+                                                        int w, int h, int channels,
+                                                        MaxFlow<double>* scratch = nullptr) {
     if (w < 1 || h < 1 || channels < 1)
         return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
                                            " is not allowed: all sizes must be at least 1"));
-    if (!a || !b || !con)
-        return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
+    if (!a || !b || !con) return detail::raise(detail::error(Errc::invalid_argument, "seam grid data is null"));
     return detail::raise(detail::min_cut_seam_impl(a, b, con, w, h, channels, scratch));
 }
 
@@ -7449,8 +7652,10 @@ inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
     CAMO_DETAIL_CHECK(detail::check_view("background_map", in.background_map, 1u << 1));
     CAMO_DETAIL_CHECK(detail::check_view("target_map", in.target_map, 1u << 1));
     CAMO_DETAIL_CHECK(detail::check_view("region", in.region, 1u << 1));
-    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
-    CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
+    CAMO_DETAIL_CHECK(
+        detail::check_same_size("background_rgb", in.background_rgb, "background_lab", in.background_lab));
+    CAMO_DETAIL_CHECK(
+        detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
     CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
     CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
     CAMO_DETAIL_CHECK(check(o));
@@ -7579,20 +7784,20 @@ inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& i
         const detail::Chunks ch(rows, detail::synth_grain_rows);
         std::vector<std::vector<std::int32_t>> part(ch.count());
         const float* bm = st.bmap;
-        CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_rows,
-                                                  [&](std::size_t c, std::size_t b0, std::size_t b1) {
-            std::vector<std::int32_t>& out = part[c];
-            for (int y = r + int(b0); y < r + int(b1); ++y)
-                for (int x = r; x < w - r; ++x) {
-                    const std::size_t i = st.gi(x, y);
-                    const float v = bm[i];
-                    const bool boundary = bm[i - 1] != v || bm[i + 1] != v || bm[i - std::size_t(w)] != v ||
-                                          bm[i + std::size_t(w)] != v;
-                    const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
-                                               : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
-                    if (take) out.push_back(y * w + x);
-                }
-        }));
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(
+            o.parallel, rows, detail::synth_grain_rows, [&](std::size_t c, std::size_t b0, std::size_t b1) {
+                std::vector<std::int32_t>& out = part[c];
+                for (int y = r + int(b0); y < r + int(b1); ++y)
+                    for (int x = r; x < w - r; ++x) {
+                        const std::size_t i = st.gi(x, y);
+                        const float v = bm[i];
+                        const bool boundary = bm[i - 1] != v || bm[i + 1] != v || bm[i - std::size_t(w)] != v ||
+                                              bm[i + std::size_t(w)] != v;
+                        const bool take = boundary ? (x % o.boundary_stride == 0 && y % o.boundary_stride == 0)
+                                                   : (x % o.interior_stride == 0 && y % o.interior_stride == 0);
+                        if (take) out.push_back(y * w + x);
+                    }
+            }));
         std::size_t total = 0;
         for (const auto& p : part) total += p.size();
         db.centres.reserve(total);
@@ -7611,13 +7816,14 @@ inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& i
     const std::size_t rows = db.centres.size();
     std::vector<float> data(rows * std::size_t(dim));
     db.covered.resize(rows);
-    CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
-        for (std::size_t k = k0; k < k1; ++k) {
-            const int c = db.centres[k];
-            detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
-            db.covered[k] = in.region.at(c % w, c / w) != 0;
-        }
-    }));
+    CAMO_DETAIL_CHECK(detail::parallel_chunks(
+        o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
+            for (std::size_t k = k0; k < k1; ++k) {
+                const int c = db.centres[k];
+                detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
+                db.covered[k] = in.region.at(c % w, c / w) != 0;
+            }
+        }));
     CAMO_DETAIL_CHECK(progress.report("patch database", 0.3));
     SearchIndexOptions so;
     so.mode = o.search;
@@ -7625,7 +7831,7 @@ inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& i
     so.pca_energy = o.pca_energy;
     so.seed = o.seed;
     so.parallel = o.parallel;
-    CAMO_DETAIL_ASSIGN(db.index, SearchIndex::build(std::move(data), rows, dim, so));
+    CAMO_DETAIL_ASSIGN(db.index, SearchIndex::try_build(std::move(data), rows, dim, so));
     CAMO_DETAIL_CHECK(progress.report("patch database", 1.0));
     return db;
 }
@@ -7751,8 +7957,9 @@ struct Synthesizer {
                 const int xa = std::max(x - r, 0) - bx0, xb = std::min(x + r, w - 1) - bx0 + 1;
                 const int ya = std::max(y - r, 0) - by0, yb = std::min(y + r, h - 1) - by0 + 1;
                 const int ws = (xb - xa) * (yb - ya);
-                const std::int32_t inside = sat[std::size_t(yb) * W1 + std::size_t(xb)] - sat[std::size_t(ya) * W1 + std::size_t(xb)] -
-                                            sat[std::size_t(yb) * W1 + std::size_t(xa)] + sat[std::size_t(ya) * W1 + std::size_t(xa)];
+                const std::int32_t inside =
+                    sat[std::size_t(yb) * W1 + std::size_t(xb)] - sat[std::size_t(ya) * W1 + std::size_t(xb)] -
+                    sat[std::size_t(yb) * W1 + std::size_t(xa)] + sat[std::size_t(ya) * W1 + std::size_t(xa)];
                 known[c] = static_cast<std::int16_t>(ws - inside);
                 window_size[c] = static_cast<std::int16_t>(ws);
             }
@@ -7780,8 +7987,10 @@ struct Synthesizer {
         use_penalty = o.distance_penalty > 0;
         small = 4 * (std::int64_t(w) + std::int64_t(h)) < 65000;
         if (use_penalty) {
-            if (small) detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
-            else detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
+            if (small)
+                detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
+            else
+                detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
         }
         diag = std::sqrt(double(w) * w + double(h) * h);
     }
@@ -7941,8 +8150,9 @@ struct Synthesizer {
                     return d;
                 };
                 bool complete = false;
-                const double sum = detail::window_distance(st, sx, sy, query.data(), wts.data(),
-                                                           [&](double part) { return coh >= 0 && with_bias(part) >= coh_d; }, complete);
+                const double sum = detail::window_distance(
+                    st, sx, sy, query.data(), wts.data(),
+                    [&](double part) { return coh >= 0 && with_bias(part) >= coh_d; }, complete);
                 if (!complete) continue;
                 const double d = with_bias(sum);
                 if (coh < 0 || d < coh_d) coh = cs, coh_d = d;
@@ -8004,7 +8214,7 @@ struct Synthesizer {
             const std::size_t c = static_cast<std::size_t>(bucket[std::size_t(top)].back());
             bucket[std::size_t(top)].pop_back();
             if (known[c] >= window_size[c]) continue;  // window complete
-            if (known[c] != top) {                       // stale: re-queue at its current count
+            if (known[c] != top) {                     // stale: re-queue at its current count
                 push(c);
                 top = std::max(top, int(known[c]));
                 continue;
@@ -8041,29 +8251,32 @@ struct Synthesizer {
         // (of the size of background_lab, which has 12 bytes a pixel)
         res.image = detail::image_like<std::uint8_t>(in.background_lab, 3);
         res.provenance = detail::image_like<std::int32_t>(in.background_lab, 1, -1);
-        return detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
-            for (int y = int(y0); y < int(y1); ++y) {
-                const std::uint8_t* s = bg.row(y);
-                std::uint8_t* d = res.image.row(y);
-                if (bc == 3) {
-                    std::memcpy(d, s, std::size_t(w) * 3);
-                } else if (bc > 3) {
-                    for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = s[0], d[1] = s[1], d[2] = s[2];
-                } else {
-                    for (int x = 0; x < w; ++x, s += bc, d += 3) d[0] = d[1] = d[2] = s[0];
-                }
-                if (y < by0 || y >= by0 + bh) continue;
-                for (int x = bx0; x < bx0 + bw; ++x) {
-                    const std::size_t c = st.li(x, y);
-                    if (!st.region[c]) continue;
-                    const int src = st.prov[c];
-                    const std::uint8_t* p = bg.px(x + st.offx[c], y + st.offy[c]);
-                    std::uint8_t* q = res.image.px(x, y);
-                    for (int ch = 0; ch < 3; ++ch) q[ch] = p[bc >= 3 ? ch : 0];
-                    res.provenance.at(x, y) = src;
-                }
-            }
-        });
+        return detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows,
+                                       [&](std::size_t, std::size_t y0, std::size_t y1) {
+                                           for (int y = int(y0); y < int(y1); ++y) {
+                                               const std::uint8_t* s = bg.row(y);
+                                               std::uint8_t* d = res.image.row(y);
+                                               if (bc == 3) {
+                                                   std::memcpy(d, s, std::size_t(w) * 3);
+                                               } else if (bc > 3) {
+                                                   for (int x = 0; x < w; ++x, s += bc, d += 3)
+                                                       d[0] = s[0], d[1] = s[1], d[2] = s[2];
+                                               } else {
+                                                   for (int x = 0; x < w; ++x, s += bc, d += 3)
+                                                       d[0] = d[1] = d[2] = s[0];
+                                               }
+                                               if (y < by0 || y >= by0 + bh) continue;
+                                               for (int x = bx0; x < bx0 + bw; ++x) {
+                                                   const std::size_t c = st.li(x, y);
+                                                   if (!st.region[c]) continue;
+                                                   const int src = st.prov[c];
+                                                   const std::uint8_t* p = bg.px(x + st.offx[c], y + st.offy[c]);
+                                                   std::uint8_t* q = res.image.px(x, y);
+                                                   for (int ch = 0; ch < 3; ++ch) q[ch] = p[bc >= 3 ? ch : 0];
+                                                   res.provenance.at(x, y) = src;
+                                               }
+                                           }
+                                       });
     }
 
     /// The stage images: the scaffold alone over a dimmed background, and the seams in red.
@@ -8073,21 +8286,23 @@ struct Synthesizer {
         auto in_box = [&](int x, int y) { return x >= bx0 && y >= by0 && x < bx0 + bw && y < by0 + bh; };
         res.scaffold = detail::image_like<std::uint8_t>(in.background_lab, 3);
         res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
-        CAMO_DETAIL_CHECK(detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
-            for (int y = int(y0); y < int(y1); ++y)
-                for (int x = 0; x < w; ++x) {
-                    const std::uint8_t* orig = bg.px(x, y);
-                    std::uint8_t* sc = res.scaffold.px(x, y);
-                    const bool reg = in_box(x, y) && st.region[st.li(x, y)];
-                    if (!reg) {
-                        for (int ch = 0; ch < 3; ++ch) sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
-                        continue;
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(
+            o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+                for (int y = int(y0); y < int(y1); ++y)
+                    for (int x = 0; x < w; ++x) {
+                        const std::uint8_t* orig = bg.px(x, y);
+                        std::uint8_t* sc = res.scaffold.px(x, y);
+                        const bool reg = in_box(x, y) && st.region[st.li(x, y)];
+                        if (!reg) {
+                            for (int ch = 0; ch < 3; ++ch)
+                                sc[ch] = static_cast<std::uint8_t>(orig[bc >= 3 ? ch : 0] / 3);
+                            continue;
+                        }
+                        const std::uint8_t* d = res.image.px(x, y);
+                        const bool scaffold = (mark[st.li(x, y)] & 2) != 0;
+                        for (int ch = 0; ch < 3; ++ch) sc[ch] = scaffold ? d[ch] : 128;
                     }
-                    const std::uint8_t* d = res.image.px(x, y);
-                    const bool scaffold = (mark[st.li(x, y)] & 2) != 0;
-                    for (int ch = 0; ch < 3; ++ch) sc[ch] = scaffold ? d[ch] : 128;
-                }
-        }));
+            }));
         // seams: region pixels whose right or lower neighbour comes from a different source offset
         for (int y = by0; y < by0 + bh; ++y)
             for (int x = bx0; x < bx0 + bw; ++x) {
@@ -8095,7 +8310,8 @@ struct Synthesizer {
                 if (!st.region[c]) continue;
                 const std::int64_t oc = std::int64_t(st.prov[c]) - std::int64_t(st.gi(x, y));
                 bool seam = false;
-                if (x + 1 < w && st.region[c + 1]) seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(st.gi(x + 1, y)) != oc;
+                if (x + 1 < w && st.region[c + 1])
+                    seam = seam || std::int64_t(st.prov[c + 1]) - std::int64_t(st.gi(x + 1, y)) != oc;
                 if (y + 1 < h && st.region[c + std::size_t(bw)])
                     seam = seam || std::int64_t(st.prov[c + std::size_t(bw)]) - std::int64_t(st.gi(x, y + 1)) != oc;
                 if (seam) {
@@ -8193,7 +8409,8 @@ inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstIm
             int ox, oy;
             off(x, y, ox, oy);
             if (in.region.at(x, y))
-                e += map_weight * std::fabs(double(in.background_map.at(x + ox, y + oy)) - double(in.target_map.at(x, y)));
+                e += map_weight *
+                     std::fabs(double(in.background_map.at(x + ox, y + oy)) - double(in.target_map.at(x, y)));
             if (x + 1 < w) {
                 int qx, qy;
                 off(x + 1, y, qx, qy);
@@ -8261,10 +8478,10 @@ CAMO_NAMESPACE_END
 CAMO_NAMESPACE_BEGIN
 
 struct DistractorOptions {
-    double ratio = 0.8;                          ///< share of the candidates pasted, in [0, 1]
-    std::uint64_t seed = 1;                      ///< drives the candidate order
-    double min_overlap_fraction = 0.002;         ///< smallest paintable footprint, share of the figure's pixels
-    int min_overlap_pixels = 16;                 ///< smallest paintable footprint in pixels
+    double ratio = 0.8;                   ///< share of the candidates pasted, in [0, 1]
+    std::uint64_t seed = 1;               ///< drives the candidate order
+    double min_overlap_fraction = 0.002;  ///< smallest paintable footprint, share of the figure's pixels
+    int min_overlap_pixels = 16;          ///< smallest paintable footprint in pixels
     /// Largest footprint, share of the figure's pixels. On the bundled sample (85 background
     /// segments, 12 under the cat) 0.35 let a 31% and an 18% segment in, and ratio 0.5 repainted
     /// half the figure; 0.15 keeps the distractors to breaking boundaries.
@@ -8314,32 +8531,23 @@ inline std::size_t distractor_count(double ratio, std::size_t n) {
     return std::min(n, static_cast<std::size_t>(k));
 }
 
-}  // namespace detail
-
-/// Plans the distracting segments of one figure: the candidates of `background_full` (the
-/// segmentation of the whole, uncut background) under `figure_mask`, their seeded order and the
-/// chosen prefix (see the top of this file). `critical` (same frame, may be empty) is never
-/// painted. All images are in the background frame.
-/// Errors: a bad segmentation, masks that are empty, multi-channel or of another size, a figure
-/// mask without a pixel or with a pixel the segmentation does not label, options out of range
-/// (ratio NaN or outside [0, 1], fractions outside [0, 1], min_overlap_pixels < 0).
-inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_full,
-                                                 const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<std::uint8_t>& critical,
-                                                 const DistractorOptions& options = {}) {
-    CAMO_TRY(detail::check_distractor_options(options));
-    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+/// The engine of plan_distractors(): checks its arguments, returns its error (never raises).
+inline Expected<DistractorPlan> plan_distractors_impl(const Segmentation& background_full,
+                                                      const ConstImageView<std::uint8_t>& figure_mask,
+                                                      const ConstImageView<std::uint8_t>& critical,
+                                                      const DistractorOptions& options) {
+    CAMO_DETAIL_CHECK(check_distractor_options(options));
+    CAMO_DETAIL_CHECK(check_segmentation("background_full", background_full));
     const ConstImageView<std::int32_t> labels = background_full.labels.cview();
-    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_full labels", labels, "figure_mask", figure_mask));
+    CAMO_DETAIL_CHECK(check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_full labels", labels, "figure_mask", figure_mask));
     if (!critical.empty()) {
-        CAMO_TRY(detail::check_view("critical", critical, 1u << 1));
-        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "critical", critical));
+        CAMO_DETAIL_CHECK(check_view("critical", critical, 1u << 1));
+        CAMO_DETAIL_CHECK(check_same_size("figure_mask", figure_mask, "critical", critical));
     }
     const Rect box = mask_bbox(figure_mask);
-    if (box.empty())
-        return detail::raise(detail::error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to distract from"));
-    CAMO_TRY(detail::check_labels("background_full", background_full, box));
+    if (box.empty()) return error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to distract from");
+    CAMO_DETAIL_CHECK(check_labels("background_full", background_full, box));
     const std::size_t ns = background_full.size();
     std::vector<std::size_t> foot(ns, 0), paintable(ns, 0);
     std::vector<std::uint8_t> touches(ns, 0);
@@ -8352,19 +8560,20 @@ inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_
             if (!m[x]) continue;
             const std::int32_t id = l[x];
             if (id < 0)
-                return detail::raise(detail::error(
-                    Errc::invalid_argument, "background_full has label -1 at figure pixel (", x, ", ", y,
-                    "): pass the segmentation of the whole background, not one cropped by the figures"));
+                return error(Errc::invalid_argument, "background_full has label -1 at figure pixel (", x, ", ", y,
+                             "): pass the segmentation of the whole background, not one cropped by the figures");
             ++nf;
             const std::size_t s = static_cast<std::size_t>(id);
             ++foot[s];
-            if (c && c[x]) touches[s] = 1;
-            else ++paintable[s];
+            if (c && c[x])
+                touches[s] = 1;
+            else
+                ++paintable[s];
         }
     }
     const double fnf = static_cast<double>(nf);
-    const double min_px = std::max(static_cast<double>(options.min_overlap_pixels),
-                                   std::ceil(options.min_overlap_fraction * fnf));
+    const double min_px =
+        std::max(static_cast<double>(options.min_overlap_pixels), std::ceil(options.min_overlap_fraction * fnf));
     const double max_px = options.max_segment_fraction_of_figure * fnf;
     DistractorPlan plan;
     plan.figure_pixels = nf;
@@ -8381,11 +8590,11 @@ inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_
         std::swap(plan.candidates[i - 1], plan.candidates[j]);
     }
     for (std::int32_t id : plan.candidates) plan.footprint.push_back(foot[static_cast<std::size_t>(id)]);
-    const std::size_t k = detail::distractor_count(options.ratio, plan.candidates.size());
+    const std::size_t k = distractor_count(options.ratio, plan.candidates.size());
     plan.chosen.assign(plan.candidates.begin(), plan.candidates.begin() + static_cast<std::ptrdiff_t>(k));
     std::vector<std::uint8_t> is_chosen(ns, 0);
     for (std::int32_t id : plan.chosen) is_chosen[static_cast<std::size_t>(id)] = 1;
-    plan.painted = detail::image_like<std::uint8_t>(figure_mask, 1, 0);
+    plan.painted = image_like<std::uint8_t>(figure_mask, 1, 0);
     for (int y = box.y; y < box.bottom(); ++y) {
         const std::uint8_t* m = figure_mask.row(y);
         const std::int32_t* l = labels.row(y);
@@ -8400,29 +8609,26 @@ inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_
     return plan;
 }
 
-/// Paints a plan onto the optimised target map (L*, background frame): every painted pixel takes
-/// the level value (Segment::value) of its background segment. Returns the number of pixels whose
-/// value changed. Errors: a bad segmentation, an empty or multi-channel target map, a plan or map
-/// of another size than the segmentation, a painted pixel the segmentation does not label.
-inline Expected<std::size_t> apply_distractors(const DistractorPlan& plan, const Segmentation& background_full,
-                                               const ImageView<float>& target_map) {
-    CAMO_TRY(detail::check_segmentation("background_full", background_full));
+/// The engine of apply_distractors(): checks its arguments, returns its error (never raises).
+inline Expected<std::size_t> apply_distractors_impl(const DistractorPlan& plan, const Segmentation& background_full,
+                                                    const ImageView<float>& target_map) {
+    CAMO_DETAIL_CHECK(check_segmentation("background_full", background_full));
     const ConstImageView<std::int32_t> labels = background_full.labels.cview();
-    CAMO_TRY(detail::check_view("target_map", target_map, 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_full labels", labels, "target_map", ConstImageView<float>(target_map)));
-    CAMO_TRY(detail::check_view("plan.painted", plan.painted.cview(), 1u << 1));
-    CAMO_TRY(detail::check_same_size("background_full labels", labels, "plan.painted", plan.painted.cview()));
+    CAMO_DETAIL_CHECK(check_view("target_map", target_map, 1u << 1));
+    CAMO_DETAIL_CHECK(
+        check_same_size("background_full labels", labels, "target_map", ConstImageView<float>(target_map)));
+    CAMO_DETAIL_CHECK(check_view("plan.painted", plan.painted.cview(), 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_full labels", labels, "plan.painted", plan.painted.cview()));
     const Rect box = mask_bbox(plan.painted.cview());
     if (box.empty()) return std::size_t(0);
-    CAMO_TRY(detail::check_labels("background_full", background_full, box));
+    CAMO_DETAIL_CHECK(check_labels("background_full", background_full, box));
     for (int y = box.y; y < box.bottom(); ++y) {  // check first: nothing is written on an error
         const std::uint8_t* p = plan.painted.row(y);
         const std::int32_t* l = labels.row(y);
         for (int x = box.x; x < box.right(); ++x)
             if (p[x] && l[x] < 0)
-                return detail::raise(detail::error(Errc::invalid_argument, "plan.painted marks pixel (", x, ", ", y,
-                                                   ") which background_full does not label: the plan was made for "
-                                                   "another segmentation"));
+                return error(Errc::invalid_argument, "plan.painted marks pixel (", x, ", ", y,
+                             ") which background_full does not label: the plan was made for another segmentation");
     }
     std::size_t changed = 0;
     for (int y = box.y; y < box.bottom(); ++y) {
@@ -8437,6 +8643,31 @@ inline Expected<std::size_t> apply_distractors(const DistractorPlan& plan, const
         }
     }
     return changed;
+}
+
+}  // namespace detail
+
+/// Plans the distracting segments of one figure: the candidates of `background_full` (the
+/// segmentation of the whole, uncut background) under `figure_mask`, their seeded order and the
+/// chosen prefix (see the top of this file). `critical` (same frame, may be empty) is never
+/// painted. All images are in the background frame.
+/// Errors: a bad segmentation, masks that are empty, multi-channel or of another size, a figure
+/// mask without a pixel or with a pixel the segmentation does not label, options out of range
+/// (ratio NaN or outside [0, 1], fractions outside [0, 1], min_overlap_pixels < 0).
+inline Expected<DistractorPlan> plan_distractors(const Segmentation& background_full,
+                                                 const ConstImageView<std::uint8_t>& figure_mask,
+                                                 const ConstImageView<std::uint8_t>& critical,
+                                                 const DistractorOptions& options = {}) {
+    return detail::raise(detail::plan_distractors_impl(background_full, figure_mask, critical, options));
+}
+
+/// Paints a plan onto the optimised target map (L*, background frame): every painted pixel takes
+/// the level value (Segment::value) of its background segment. Returns the number of pixels whose
+/// value changed. Errors: a bad segmentation, an empty or multi-channel target map, a plan or map
+/// of another size than the segmentation, a painted pixel the segmentation does not label.
+inline Expected<std::size_t> apply_distractors(const DistractorPlan& plan, const Segmentation& background_full,
+                                               const ImageView<float>& target_map) {
+    return detail::raise(detail::apply_distractors_impl(plan, background_full, target_map));
 }
 
 CAMO_NAMESPACE_END
@@ -8595,6 +8826,8 @@ inline constexpr double mls_map_limit = 16777216.0;
 
 inline Status mls_build(MlsDeformation& out, std::vector<Vec2> p, std::vector<Vec2> q, MlsKind kind, double alpha,
                         const char* pname, const char* qname);
+inline Expected<MlsDeformation> mls_create_impl(std::vector<Vec2> from, std::vector<Vec2> to, MlsKind kind,
+                                                double alpha);
 
 inline std::string mls_point_text(Vec2 v) { return cat("(", num(v.x), ", ", num(v.y), ")"); }
 
@@ -8612,9 +8845,7 @@ public:
     /// rigid >= 2 distinct handles.
     static Expected<MlsDeformation> create(std::vector<Vec2> from, std::vector<Vec2> to, MlsKind kind,
                                            double alpha = 1.0) {
-        MlsDeformation d;
-        CAMO_TRY(detail::mls_build(d, std::move(from), std::move(to), kind, alpha, "from", "to"));
-        return d;
+        return detail::raise(detail::mls_create_impl(std::move(from), std::move(to), kind, alpha));
     }
 
     /// f(v). Exact at the handles (returns to[i] when v == from[i]); finite for every finite v.
@@ -8642,8 +8873,8 @@ public:
     Vec2 to(std::size_t i) const noexcept { return {qx_[i], qy_[i]}; }
 
 private:
-    friend Status detail::mls_build(MlsDeformation&, std::vector<Vec2>, std::vector<Vec2>, MlsKind, double,
-                                    const char*, const char*);
+    friend Status detail::mls_build(MlsDeformation&, std::vector<Vec2>, std::vector<Vec2>, MlsKind, double, const char*,
+                                    const char*);
 
     enum class WeightMode { one, two, half, three_halves, general };
 
@@ -8691,9 +8922,9 @@ private:
             stx += w * tx[i];
             sty += w * ty[i];
         }
-        const double cx = spx / sw, cy = spy / sw;  // p* - v
+        const double cx = spx / sw, cy = spy / sw;      // p* - v
         const double ts_x = stx / sw, ts_y = sty / sw;  // t* = q* - p*
-        const double xx = -cx, xy = -cy;  // v - p*
+        const double xx = -cx, xy = -cy;                // v - p*
         // pass 3: weighted moments of the hat vectors p^ and t^ = q^ - p^
         double dxv = 0, dyv = 0;  // displacement beyond t*
         if (kind_ == MlsKind::affine) {
@@ -8827,7 +9058,8 @@ inline Status mls_build(MlsDeformation& out, std::vector<Vec2> p, std::vector<Ve
     if (ps.size() < need)
         return error(Errc::invalid_argument, pname, " has ", static_cast<double>(ps.size()), " distinct handles (",
                      static_cast<double>(n), " given): ", mls_kind_name(kind), " MLS needs at least ",
-                     static_cast<double>(need), kind == MlsKind::affine ? " distinct, non-collinear handles" : " distinct handles");
+                     static_cast<double>(need),
+                     kind == MlsKind::affine ? " distinct, non-collinear handles" : " distinct handles");
     if (kind == MlsKind::affine) {
         // the line through ps[0] and the handle farthest from it; collinear if all lie within
         // 1e-6 of that distance from the line
@@ -8875,6 +9107,14 @@ inline Status mls_build(MlsDeformation& out, std::vector<Vec2> p, std::vector<Ve
                               : MlsDeformation::WeightMode::general;
     out = std::move(d);
     return Status();
+}
+
+/// The engine of MlsDeformation::create(), its checks included: returns its error, never raises.
+inline Expected<MlsDeformation> mls_create_impl(std::vector<Vec2> from, std::vector<Vec2> to, MlsKind kind,
+                                                double alpha) {
+    MlsDeformation d;
+    CAMO_DETAIL_CHECK(detail::mls_build(d, std::move(from), std::move(to), kind, alpha, "from", "to"));
+    return d;
 }
 
 inline Status mls_check_options(const MlsOptions& opt) {
@@ -9105,39 +9345,77 @@ Status mls_for_rows(const ParallelFor& hook, Progress& prog, const char* stage, 
 
 }  // namespace detail
 
+namespace detail {
+
+/// The engine of mls_warp(), its argument checks included: returns its error, never raises.
+template <class T>
+Expected<Image<T>> mls_warp_impl(const ConstImageView<T>& src, const std::vector<Vec2>& from,
+                                 const std::vector<Vec2>& to, const MlsOptions& opt) {
+    CAMO_DETAIL_CHECK(detail::check_view("src", src));
+    CAMO_DETAIL_CHECK(detail::mls_check_options(opt));
+    MlsDeformation g;
+    CAMO_DETAIL_CHECK(detail::mls_backward(g, from, to, opt));
+    CAMO_DETAIL_ASSIGN(Image<T> out, Image<T>::create(src.width(), src.height(), src.channels()));
+    detail::Progress prog(&opt.progress);
+    const int w = src.width(), h = src.height(), c = src.channels();
+    CAMO_DETAIL_CHECK(detail::mls_for_rows(
+        opt.parallel, prog, "mls_warp", g, w, h, opt.grid_step, [&](int y, const float* sx, const float* sy) {
+            float pix[4];
+            T* o = out.row(y);
+            for (int x = 0; x < w; ++x) {
+                detail::mls_sample(src, sx[x], sy[x], pix, opt.border);
+                for (int ch = 0; ch < c; ++ch) o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
+            }
+        }));
+    CAMO_DETAIL_CHECK(prog.report("mls_warp", 1.0));
+    return out;
+}
+
+}  // namespace detail
+
 /// Warps src so that the content at from[i] moves to to[i] (see the top of this file: backward
 /// mapping with the MLS map to -> from, which approximates the inverse of the forward map and is
 /// exact at the handles). The output has the size and channels of src. T = std::uint8_t (rounded
 /// and clamped), float, or another arithmetic type.
 template <class T>
-Expected<Image<T>> mls_warp(const ConstImageView<T>& src, const std::vector<Vec2>& from,
-                            const std::vector<Vec2>& to, const MlsOptions& opt = {}) {
-    CAMO_TRY(detail::check_view("src", src));
-    CAMO_TRY(detail::mls_check_options(opt));
-    MlsDeformation g;
-    CAMO_TRY(detail::mls_backward(g, from, to, opt));
-    CAMO_TRY_ASSIGN(Image<T> out, Image<T>::create(src.width(), src.height(), src.channels()));
-    detail::Progress prog(&opt.progress);
-    const int w = src.width(), h = src.height(), c = src.channels();
-    CAMO_TRY(detail::mls_for_rows(opt.parallel, prog, "mls_warp", g, w, h, opt.grid_step,
-                                  [&](int y, const float* sx, const float* sy) {
-                                      float pix[4];
-                                      T* o = out.row(y);
-                                      for (int x = 0; x < w; ++x) {
-                                          detail::mls_sample(src, sx[x], sy[x], pix, opt.border);
-                                          for (int ch = 0; ch < c; ++ch)
-                                              o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
-                                      }
-                                  }));
-    CAMO_TRY(prog.report("mls_warp", 1.0));
-    return out;
+Expected<Image<T>> mls_warp(const ConstImageView<T>& src, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
+                            const MlsOptions& opt = {}) {
+    return detail::raise(detail::mls_warp_impl(src, from, to, opt));
 }
 
 template <class T>
 Expected<Image<T>> mls_warp(const Image<T>& src, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
                             const MlsOptions& opt = {}) {
-    return mls_warp(src.cview(), from, to, opt);
+    return detail::raise(detail::mls_warp_impl(src.cview(), from, to, opt));
 }
+
+namespace detail {
+
+/// The engine of mls_source_map(), its argument checks included: returns its error, never raises.
+inline Expected<Image<float>> mls_source_map_impl(int width, int height, const std::vector<Vec2>& from,
+                                                  const std::vector<Vec2>& to, const MlsOptions& opt) {
+    if (width <= 0 || height <= 0)
+        return detail::error(Errc::empty_input, "width x height = ", width, " x ", height,
+                             " is not allowed: the map needs at least 1 x 1 pixels");
+    CAMO_DETAIL_CHECK(detail::check_dims("source map", width, height, 2, sizeof(float)));
+    CAMO_DETAIL_CHECK(detail::mls_check_options(opt));
+    MlsDeformation g;
+    CAMO_DETAIL_CHECK(detail::mls_backward(g, from, to, opt));
+    CAMO_DETAIL_ASSIGN(Image<float> map, Image<float>::create(width, height, 2));
+    detail::Progress prog(&opt.progress);
+    CAMO_DETAIL_CHECK(detail::mls_for_rows(opt.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
+                                           [&](int y, const float* sx, const float* sy) {
+                                               float* o = map.row(y);
+                                               for (int x = 0; x < width; ++x) {
+                                                   o[2 * std::ptrdiff_t(x)] = sx[x];
+                                                   o[2 * std::ptrdiff_t(x) + 1] = sy[x];
+                                               }
+                                           }));
+    CAMO_DETAIL_CHECK(prog.report("mls_source_map", 1.0));
+    return map;
+}
+
+}  // namespace detail
 
 /// The source-coordinate map of mls_warp for a width x height output: a 2-channel float image
 /// whose pixel (x, y) holds the source position (pixel units, centre of pixel i at i + 0.5) that
@@ -9146,70 +9424,61 @@ Expected<Image<T>> mls_warp(const Image<T>& src, const std::vector<Vec2>& from, 
 /// images (an image and its mask) identically. opt.border is not used here.
 inline Expected<Image<float>> mls_source_map(int width, int height, const std::vector<Vec2>& from,
                                              const std::vector<Vec2>& to, const MlsOptions& opt = {}) {
-    if (width <= 0 || height <= 0)
-        return detail::raise(detail::error(Errc::empty_input, "width x height = ", width, " x ", height,
-                                           " is not allowed: the map needs at least 1 x 1 pixels"));
-    CAMO_TRY(detail::check_dims("source map", width, height, 2, sizeof(float)));
-    CAMO_TRY(detail::mls_check_options(opt));
-    MlsDeformation g;
-    CAMO_TRY(detail::mls_backward(g, from, to, opt));
-    CAMO_TRY_ASSIGN(Image<float> map, Image<float>::create(width, height, 2));
-    detail::Progress prog(&opt.progress);
-    CAMO_TRY(detail::mls_for_rows(opt.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
-                                  [&](int y, const float* sx, const float* sy) {
-                                      float* o = map.row(y);
-                                      for (int x = 0; x < width; ++x) {
-                                          o[2 * std::ptrdiff_t(x)] = sx[x];
-                                          o[2 * std::ptrdiff_t(x) + 1] = sy[x];
-                                      }
-                                  }));
-    CAMO_TRY(prog.report("mls_source_map", 1.0));
-    return map;
+    return detail::raise(detail::mls_source_map_impl(width, height, from, to, opt));
 }
+
+namespace detail {
+
+/// The engine of remap(), its argument checks included: returns its error, never raises.
+template <class T>
+Expected<Image<T>> remap_impl(const ConstImageView<T>& src, const ConstImageView<float>& map, Border border,
+                              const ParallelFor& parallel) {
+    CAMO_DETAIL_CHECK(detail::check_view("src", src));
+    CAMO_DETAIL_CHECK(detail::check_view("map", map, 1u << 2));
+    if (border != Border::clamp && border != Border::zero)
+        return detail::error(Errc::invalid_argument, "border = ", static_cast<int>(border),
+                             " is not allowed: must be Border::clamp or Border::zero");
+    for (int y = 0; y < map.height(); ++y) {
+        const float* m = map.row(y);
+        for (int x = 0; x < map.width(); ++x)
+            if (!std::isfinite(m[2 * std::ptrdiff_t(x)]) || !std::isfinite(m[2 * std::ptrdiff_t(x) + 1]))
+                return detail::error(
+                    Errc::invalid_argument, "map(", x, ", ", y, ") = (", detail::num(m[2 * std::ptrdiff_t(x)]), ", ",
+                    detail::num(m[2 * std::ptrdiff_t(x) + 1]), ") is not allowed: source coordinates must be finite");
+    }
+    CAMO_DETAIL_ASSIGN(Image<T> out, Image<T>::create(map.width(), map.height(), src.channels()));
+    const int c = src.channels();
+    CAMO_DETAIL_CHECK(detail::parallel_chunks(
+        parallel, static_cast<std::size_t>(map.height()), 16, [&](std::size_t, std::size_t y0, std::size_t y1) {
+            float pix[4];
+            for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                const float* m = map.row(y);
+                T* o = out.row(y);
+                for (int x = 0; x < map.width(); ++x) {
+                    detail::mls_sample(src, m[2 * std::ptrdiff_t(x)], m[2 * std::ptrdiff_t(x) + 1], pix, border);
+                    for (int ch = 0; ch < c; ++ch) o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
+                }
+            }
+        }));
+    return out;
+}
+
+}  // namespace detail
 
 /// Resamples src through a source-coordinate map (2 channels: source x, source y in pixel units,
 /// as made by mls_source_map): out(x, y) = bilinear sample of src at map(x, y). The output has the
 /// map's size and src's channels; map values must be finite. `parallel` (optional) spreads the
 /// rows over a job system (hooks.hpp); the result is the same bytes with or without it.
 template <class T>
-Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map,
-                         Border border = Border::clamp, const ParallelFor& parallel = {}) {
-    CAMO_TRY(detail::check_view("src", src));
-    CAMO_TRY(detail::check_view("map", map, 1u << 2));
-    if (border != Border::clamp && border != Border::zero)
-        return detail::raise(detail::error(Errc::invalid_argument, "border = ", static_cast<int>(border),
-                                           " is not allowed: must be Border::clamp or Border::zero"));
-    for (int y = 0; y < map.height(); ++y) {
-        const float* m = map.row(y);
-        for (int x = 0; x < map.width(); ++x)
-            if (!std::isfinite(m[2 * std::ptrdiff_t(x)]) || !std::isfinite(m[2 * std::ptrdiff_t(x) + 1]))
-                return detail::raise(detail::error(
-                    Errc::invalid_argument, "map(", x, ", ", y, ") = (", detail::num(m[2 * std::ptrdiff_t(x)]), ", ",
-                    detail::num(m[2 * std::ptrdiff_t(x) + 1]), ") is not allowed: source coordinates must be finite"));
-    }
-    CAMO_TRY_ASSIGN(Image<T> out, Image<T>::create(map.width(), map.height(), src.channels()));
-    const int c = src.channels();
-    CAMO_TRY(detail::parallel_chunks(parallel, static_cast<std::size_t>(map.height()), 16,
-                                     [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                         float pix[4];
-                                         for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                                             const float* m = map.row(y);
-                                             T* o = out.row(y);
-                                             for (int x = 0; x < map.width(); ++x) {
-                                                 detail::mls_sample(src, m[2 * std::ptrdiff_t(x)],
-                                                                    m[2 * std::ptrdiff_t(x) + 1], pix, border);
-                                                 for (int ch = 0; ch < c; ++ch)
-                                                     o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
-                                             }
-                                         }
-                                     }));
-    return out;
+Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map, Border border = Border::clamp,
+                         const ParallelFor& parallel = {}) {
+    return detail::raise(detail::remap_impl(src, map, border, parallel));
 }
 
 template <class T>
 Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, Border border = Border::clamp,
                          const ParallelFor& parallel = {}) {
-    return remap(src.cview(), map, border, parallel);
+    return detail::raise(detail::remap_impl(src.cview(), map, border, parallel));
 }
 
 CAMO_NAMESPACE_END
@@ -9233,13 +9502,13 @@ struct BackgroundWarpOptions {
     /// Reach of the warp: the window is the figure's bounding box grown by this share of the box
     /// diagonal (at least 4 margins + 8 pixels). Moves longer than half of it are not made.
     double radius_fraction = 0.5;
-    double min_contrast = 25.0;        ///< L* between the two class means for a contour to be strong
-    double min_region_fraction = 0.05; ///< smallest protruded-into region outside the figure, share of figure pixels
-    double margin = 3.0;               ///< pixels the contour is pushed beyond the figure's outline
-    double handle_spacing = 4.0;       ///< pixels between moved handles on the contour
-    int max_handles = 400;             ///< all handles (moved + fixed); spacings grow to fit
+    double min_contrast = 25.0;         ///< L* between the two class means for a contour to be strong
+    double min_region_fraction = 0.05;  ///< smallest protruded-into region outside the figure, share of figure pixels
+    double margin = 3.0;                ///< pixels the contour is pushed beyond the figure's outline
+    double handle_spacing = 4.0;        ///< pixels between moved handles on the contour
+    int max_handles = 400;              ///< all handles (moved + fixed); spacings grow to fit
     MlsKind kind = MlsKind::rigid;
-    double alpha = 1.0;                ///< MLS weight falloff exponent
+    double alpha = 1.0;  ///< MLS weight falloff exponent
     /// 0 = evaluate the MLS map at every window pixel; n > 0 = on every n-th pixel, displacement
     /// interpolated bilinearly in between (as MlsOptions::grid_step; 4 is invisible and faster).
     int grid_step = 4;
@@ -9254,12 +9523,12 @@ struct BackgroundWarp {
     Rect window;                 ///< pixels that may differ from the input (empty: nothing warped)
     std::vector<Vec2> from, to;  ///< the handles: first `moved` are moved contour points, then fixed ones
     std::size_t moved = 0;
-    double crossing_before = 0;  ///< outline_crossing_share before the warp
-    double crossing_after = 0;   ///< the same share on the warped class map (see the top of this file)
+    double crossing_before = 0;         ///< outline_crossing_share before the warp
+    double crossing_after = 0;          ///< the same share on the warped class map (see the top of this file)
     std::size_t protruding_pixels = 0;  ///< figure pixels inside protruded-into regions, before
-    float threshold = 0;         ///< L* level split of the two classes
-    double contrast = 0;         ///< difference of the two class means (L*)
-    bool home_bright = false;    ///< the figure's home class is the bright one
+    float threshold = 0;                ///< L* level split of the two classes
+    double contrast = 0;                ///< difference of the two class means (L*)
+    bool home_bright = false;           ///< the figure's home class is the bright one
 };
 
 /// Checks every rule of BackgroundWarpOptions (the ranges listed at warp_background) and returns
@@ -9301,10 +9570,10 @@ struct ContourFrame {
     bool active = false;  ///< a strong contour exists in the window
     float threshold = 0;
     double contrast = 0;
-    signed char home = 0;            ///< 0 dark, 1 bright
-    std::vector<signed char> cls;    ///< -1 unknown, 0 dark, 1 bright
-    std::vector<std::uint8_t> fig;   ///< 1 inside the figure
-    std::vector<std::uint8_t> minor; ///< 1 in a protruded-into minor region
+    signed char home = 0;             ///< 0 dark, 1 bright
+    std::vector<signed char> cls;     ///< -1 unknown, 0 dark, 1 bright
+    std::vector<std::uint8_t> fig;    ///< 1 inside the figure
+    std::vector<std::uint8_t> minor;  ///< 1 in a protruded-into minor region
     std::size_t idx(int x, int y) const {
         return static_cast<std::size_t>(y) * static_cast<std::size_t>(win.w) + static_cast<std::size_t>(x);
     }
@@ -9322,7 +9591,8 @@ inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<
     if (box.empty()) return error(Errc::empty_input, "figure_mask has no nonzero pixel: no figure to fit");
     const int W = labels.width(), H = labels.height();
     const double diag = std::sqrt(double(box.w) * box.w + double(box.h) * box.h);
-    f.R = std::max(static_cast<int>(std::ceil(o.radius_fraction * diag)), static_cast<int>(std::ceil(4 * o.margin)) + 8);
+    f.R =
+        std::max(static_cast<int>(std::ceil(o.radius_fraction * diag)), static_cast<int>(std::ceil(4 * o.margin)) + 8);
     const int x0 = std::max(0, box.x - f.R), y0 = std::max(0, box.y - f.R);
     const int x1 = std::min(W, box.right() + f.R), y1 = std::min(H, box.bottom() + f.R);
     f.win = Rect{x0, y0, x1 - x0, y1 - y0};
@@ -9338,8 +9608,9 @@ inline Status contour_frame_setup(const Segmentation& seg, const ConstImageView<
         for (int x = 0; x < f.win.w; ++x) {
             if (!m[x]) continue;
             if (l[x] < 0)
-                return error(Errc::invalid_argument, "background_full has label -1 at figure pixel (", f.win.x + x, ", ",
-                             f.win.y + y, "): pass the segmentation of the whole background, not one cropped by the figures");
+                return error(Errc::invalid_argument, "background_full has label -1 at figure pixel (", f.win.x + x,
+                             ", ", f.win.y + y,
+                             "): pass the segmentation of the whole background, not one cropped by the figures");
             f.fig[f.idx(x, y)] = 1;
             ++f.figure_pixels;
         }
@@ -9361,8 +9632,10 @@ inline void contour_classes(const Segmentation& seg, ContourFrame& f, const Back
     std::sort(vc.begin(), vc.end());
     std::vector<std::pair<float, double>> merged;
     for (const auto& p : vc) {
-        if (!merged.empty() && merged.back().first == p.first) merged.back().second += p.second;
-        else merged.push_back(p);
+        if (!merged.empty() && merged.back().first == p.first)
+            merged.back().second += p.second;
+        else
+            merged.push_back(p);
     }
     f.active = false;
     if (merged.size() < 2) return;
@@ -9419,9 +9692,12 @@ inline void contour_regions(ContourFrame& f, const BackgroundWarpOptions& o) {
                 const std::size_t p = stack.back();
                 stack.pop_back();
                 members.push_back(p);
-                if (f.fig[p]) ++inside;
-                else ++outside;
-                const int px = static_cast<int>(p % static_cast<std::size_t>(w)), py = static_cast<int>(p / static_cast<std::size_t>(w));
+                if (f.fig[p])
+                    ++inside;
+                else
+                    ++outside;
+                const int px = static_cast<int>(p % static_cast<std::size_t>(w)),
+                          py = static_cast<int>(p / static_cast<std::size_t>(w));
                 const int nx[4] = {px - 1, px + 1, px, px}, ny[4] = {py, py, py - 1, py + 1};
                 for (int k = 0; k < 4; ++k) {
                     if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h) continue;
@@ -9483,7 +9759,8 @@ inline std::vector<std::uint8_t> dilate_square(const std::vector<std::uint8_t>& 
     }
     for (int x = 0; x < w; ++x) {
         int cnt = 0;
-        for (int y = 0; y < std::min(r, h); ++y) cnt += tmp[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x)];
+        for (int y = 0; y < std::min(r, h); ++y)
+            cnt += tmp[static_cast<std::size_t>(y) * W + static_cast<std::size_t>(x)];
         for (int y = 0; y < h; ++y) {
             if (y + r < h) cnt += tmp[static_cast<std::size_t>(y + r) * W + static_cast<std::size_t>(x)];
             if (y - r - 1 >= 0) cnt -= tmp[static_cast<std::size_t>(y - r - 1) * W + static_cast<std::size_t>(x)];
@@ -9555,15 +9832,15 @@ struct BackgroundWarper {
     int w = 0, h = 0;
     double R = 0, feather = 0, max_move = 0;
     bool side_l = false, side_t = false, side_r = false, side_b = false;  ///< window sides inside the image
-    std::vector<std::uint8_t> grown;  ///< the figure grown by the margin
+    std::vector<std::uint8_t> grown;                                      ///< the figure grown by the margin
     // step 3 (handles)
-    std::vector<std::int32_t> comp;   ///< protrusion of each pixel (-1: none)
+    std::vector<std::int32_t> comp;  ///< protrusion of each pixel (-1: none)
     std::int32_t ncomp = 0;
     std::vector<Contour> contour;
-    std::vector<Vec2> dir;            ///< per protrusion: the mean normal of its contour points
+    std::vector<Vec2> dir;  ///< per protrusion: the mean normal of its contour points
     std::vector<Cand> cands;
-    double largest = 0;               ///< the largest move
-    std::vector<Vec2> mf, mt;         ///< moved handles (from, to)
+    double largest = 0;        ///< the largest move
+    std::vector<Vec2> mf, mt;  ///< moved handles (from, to)
     double taper = 0;
     std::vector<Vec2> ring, anchors;  ///< border ring; all fixed handles (ring last)
 
@@ -9648,7 +9925,8 @@ struct BackgroundWarper {
             while (!stack.empty()) {
                 const std::size_t p = stack.back();
                 stack.pop_back();
-                const int px = static_cast<int>(p % static_cast<std::size_t>(w)), py = static_cast<int>(p / static_cast<std::size_t>(w));
+                const int px = static_cast<int>(p % static_cast<std::size_t>(w)),
+                          py = static_cast<int>(p / static_cast<std::size_t>(w));
                 for (int dy = -1; dy <= 1; ++dy)
                     for (int dx = -1; dx <= 1; ++dx) {
                         const int qx = px + dx, qy = py + dy;
@@ -9777,7 +10055,8 @@ struct BackgroundWarper {
         const std::size_t cap = static_cast<std::size_t>(options.max_handles);
         const double ex = w, ey = h;
         const double sp = std::max(std::max(4.0, R / 3.0), 2.0 * (ex + ey) / (0.25 * static_cast<double>(cap)));
-        const int nxs = std::max(1, static_cast<int>(std::ceil(ex / sp))), nys = std::max(1, static_cast<int>(std::ceil(ey / sp)));
+        const int nxs = std::max(1, static_cast<int>(std::ceil(ex / sp))),
+                  nys = std::max(1, static_cast<int>(std::ceil(ey / sp)));
         for (int i = 0; i <= nxs; ++i) {
             const double px = ex * i / nxs;
             ring.push_back(Vec2(px, 0));
@@ -9834,11 +10113,11 @@ struct BackgroundWarper {
     /// valid as well (as mls_warp checks).
     Expected<MlsDeformation> backward_map() const {
         MlsDeformation forward;
-        CAMO_DETAIL_ASSIGN(forward, MlsDeformation::create(out.from, out.to, options.kind, options.alpha));
+        CAMO_DETAIL_ASSIGN(forward, detail::mls_create_impl(out.from, out.to, options.kind, options.alpha));
         std::vector<Vec2> lf(mf), lt(mt);
         lf.insert(lf.end(), anchors.begin(), anchors.end());
         lt.insert(lt.end(), anchors.begin(), anchors.end());
-        return MlsDeformation::create(lt, lf, options.kind, options.alpha);
+        return detail::mls_create_impl(lt, lf, options.kind, options.alpha);
     }
 
     /// Step 4: every window pixel resampled through the faded map g; then crossing_after on the
@@ -9868,7 +10147,8 @@ struct BackgroundWarper {
                 mls_sample(background, sx, sy, pix, Border::clamp);
                 for (int c = 0; c < ch; ++c) o[std::ptrdiff_t(gx) * ch + c] = mls_from_float<std::uint8_t>(pix[c]);
                 // nearest source pixel's class
-                int ix = static_cast<int>(std::floor(static_cast<double>(sx))), iy = static_cast<int>(std::floor(static_cast<double>(sy)));
+                int ix = static_cast<int>(std::floor(static_cast<double>(sx))),
+                    iy = static_cast<int>(std::floor(static_cast<double>(sy)));
                 ix = std::min(std::max(ix, 0), W - 1);
                 iy = std::min(std::max(iy, 0), H - 1);
                 cls_after[f.idx(x, y)] = class_of_label(background_full, labels.at(ix, iy), f.threshold);
@@ -9931,10 +10211,12 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
                                                 const ConstImageView<std::uint8_t>& figure_mask,
                                                 const BackgroundWarpOptions& options = {}) {
     CAMO_TRY(detail::check_view("background", background));
-    CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
+    CAMO_TRY(
+        detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
     CAMO_TRY(check(options));
     CAMO_TRY(detail::check_segmentation("background_full", background_full));
-    CAMO_TRY(detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
+    CAMO_TRY(
+        detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
     return detail::raise(detail::warp_background_impl(background, background_full, figure_mask, options));
 }
 
@@ -10030,7 +10312,8 @@ struct QualityOptions {
     int window = 7;               ///< side of the local-statistics box (odd, 3..101)
     double sigma = 2.5;           ///< recognisability smoothing (pixels, in [0, 1000]; 0 = none)
     int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
-    double jnd = 2.3;             ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable difference of CIELab
+    double jnd = 2.3;  ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable
+                       ///< difference of CIELab
     Limits limits;
     /// Optional parallel-for hook (hooks.hpp) for the colour conversion, the distance
     /// transforms, the gradients, the nearest-sample searches and the smoothing. The scores are
@@ -10059,15 +10342,15 @@ inline Status check(const QualityOptions& o, const std::string& prefix = "") {
 }
 
 struct QualityScores {
-    double immersion = 0;          ///< (0, 1]; 1 = as close to the ring as the ring is to itself
-    double outline = 0;            ///< >= 0; ~1 = no visible outline, > 1 = visible edge (lower is better)
-    double recognisability = 0;    ///< [-1, 1]; Pearson correlation of smoothed L* with the original
-    double texture_distance = 0;   ///< D of the immersion score: mean nearest-ring distance of figure samples
-    double texture_reference = 0;  ///< D_ref of the immersion score: the same for the ring samples
-    double outline_contrast = 0;   ///< mean |delta Lab| across the outline
-    double ring_contrast = 0;      ///< mean |delta Lab| between neighbours in the ring
-    double ring_radius = 0;        ///< r used (pixels)
-    double reference_distance = 0; ///< rho of the immersion reference (pixels)
+    double immersion = 0;           ///< (0, 1]; 1 = as close to the ring as the ring is to itself
+    double outline = 0;             ///< >= 0; ~1 = no visible outline, > 1 = visible edge (lower is better)
+    double recognisability = 0;     ///< [-1, 1]; Pearson correlation of smoothed L* with the original
+    double texture_distance = 0;    ///< D of the immersion score: mean nearest-ring distance of figure samples
+    double texture_reference = 0;   ///< D_ref of the immersion score: the same for the ring samples
+    double outline_contrast = 0;    ///< mean |delta Lab| across the outline
+    double ring_contrast = 0;       ///< mean |delta Lab| between neighbours in the ring
+    double ring_radius = 0;         ///< r used (pixels)
+    double reference_distance = 0;  ///< rho of the immersion reference (pixels)
     std::size_t figure_pixels = 0, ring_pixels = 0;
     std::size_t figure_samples = 0, ring_samples = 0;  ///< immersion samples (boxes)
 };
@@ -10150,7 +10433,8 @@ inline Status distance_transform_sq(std::vector<double>& d2, const std::vector<s
     });
 }
 
-inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>& site, int w, int h, double inf = 1e30) {
+inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>& site, int w, int h,
+                                                 double inf = 1e30) {
     std::vector<double> d2;
     (void)distance_transform_sq(d2, site, w, h, ParallelFor(), inf);  // serially nothing fails
     return d2;
@@ -10191,7 +10475,8 @@ Status masked_gaussian_sum(std::vector<double>& out, const F& f, const std::vect
                 for (int k = -R; k <= R; ++k) {
                     const int yy = y + k;
                     if (yy < 0 || yy >= h) continue;
-                    sum += g[static_cast<std::size_t>(k + R)] * t[static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x)];
+                    sum += g[static_cast<std::size_t>(k + R)] *
+                           t[static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x)];
                 }
                 out[i] = sum;
             }
@@ -10205,15 +10490,16 @@ inline Status masked_gaussian_weights(std::vector<double>& den, const std::vecto
         den.assign(m.size(), 0.0);
         return Status();
     }
-    return masked_gaussian_sum(den, [](std::size_t) { return 1.0; }, m, w, h, sigma, hook);
+    return masked_gaussian_sum(
+        den, [](std::size_t) { return 1.0; }, m, w, h, sigma, hook);
 }
 
 /// Normalised Gaussian smoothing restricted to m (m in {0, 1}) over a w x h grid: out = G*(v m) / G*m
 /// where m = 1 (0 elsewhere). sigma <= 0 copies v. Rows in chunks through the hook (the same
 /// result with or without it). `den` (optional): masked_gaussian_weights() of the same m, w, h
 /// and sigma, for smoothing several images under one mask (the same result, less work).
-inline Status masked_gaussian(std::vector<double>& out, const std::vector<double>& v, const std::vector<std::uint8_t>& m,
-                              int w, int h, double sigma, const ParallelFor& hook,
+inline Status masked_gaussian(std::vector<double>& out, const std::vector<double>& v,
+                              const std::vector<std::uint8_t>& m, int w, int h, double sigma, const ParallelFor& hook,
                               const std::vector<double>* den = nullptr) {
     if (!(sigma > 0)) {
         out.assign(v.size(), 0.0);
@@ -10225,21 +10511,23 @@ inline Status masked_gaussian(std::vector<double>& out, const std::vector<double
         CAMO_DETAIL_CHECK(masked_gaussian_weights(own, m, w, h, sigma, hook));
         den = &own;
     }
-    CAMO_DETAIL_CHECK(masked_gaussian_sum(out, [&](std::size_t j) { return v[j]; }, m, w, h, sigma, hook));
+    CAMO_DETAIL_CHECK(masked_gaussian_sum(
+        out, [&](std::size_t j) { return v[j]; }, m, w, h, sigma, hook));
     for (std::size_t i = 0; i < out.size(); ++i)
         if (m[i]) out[i] = (*den)[i] > 0 ? out[i] / (*den)[i] : v[i];
     return Status();
 }
 
-inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w, int h,
-                                           double sigma) {
+inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w,
+                                           int h, double sigma) {
     std::vector<double> out;
     (void)masked_gaussian(out, v, m, w, h, sigma, ParallelFor());  // serially nothing fails
     return out;
 }
 
 /// Pearson correlation of a and b over the indices where m != 0 (0 if either is constant there).
-inline double masked_pearson(const std::vector<double>& a, const std::vector<double>& b, const std::vector<std::uint8_t>& m) {
+inline double masked_pearson(const std::vector<double>& a, const std::vector<double>& b,
+                             const std::vector<std::uint8_t>& m) {
     double n = 0, sa = 0, sb = 0;
     for (std::size_t i = 0; i < m.size(); ++i)
         if (m[i]) {
@@ -10301,7 +10589,8 @@ namespace detail {
 /// The engine of score_figure() (arguments checked by score_figure; never raises).
 inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<float>& original_L, const QualityOptions& options);
+                                                 const ConstImageView<float>& original_L,
+                                                 const QualityOptions& options);
 }  // namespace detail
 
 /// What score_figure() derives from the figure's mask and its own luminance alone (the crop,
@@ -10320,8 +10609,8 @@ public:
         CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
         CAMO_TRY(detail::check_view("original_L", original_L, 1u << 1));
         CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "original_L", original_L));
-        CAMO_TRY(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3,
-                                    sizeof(double) * 4, options.limits));
+        CAMO_TRY(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3, sizeof(double) * 4,
+                                    options.limits));
         CAMO_TRY(check(options, "options"));
         return detail::raise(create_impl(figure_mask, original_L, options));
     }
@@ -10345,8 +10634,8 @@ public:
         CAMO_TRY(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
         if (result_rgb.width() != W_ || result_rgb.height() != H_)
             return detail::raise(detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x",
-                                               result_rgb.height(), " but the figure mask of this context is ", W_,
-                                               "x", H_, ": they must be the same size"));
+                                               result_rgb.height(), " but the figure mask of this context is ", W_, "x",
+                                               H_, ": they must be the same size"));
         const bool use_ref = !reference_rgb.empty() || !reference_lab.empty();
         if (use_ref) {
             CAMO_TRY(detail::check_view("reference_rgb", reference_rgb, (1u << 3) | (1u << 4)));
@@ -10372,12 +10661,12 @@ private:
     QualityOptions opt_;
     std::size_t area_ = 0, ring_pixels_ = 0;
     double ring_radius_ = 0, rho_ = 0;
-    Rect bb_, crop_;                                        // bb_ in image coordinates, inside crop_
-    std::vector<std::uint8_t> sets_;                        // per crop pixel: kF, kR or 0
-    std::vector<std::pair<int, int>> fig_pos_, ring_pos_;   // sample box centres (crop coordinates)
-    std::vector<std::uint8_t> box_mask_;                    // bb_: 1 = in F
-    std::vector<double> smooth_weights_;                    // bb_: G * (F), the smoothing's denominator
-    std::vector<double> smooth_original_;                   // bb_: G * original L* restricted to F
+    Rect bb_, crop_;                                       // bb_ in image coordinates, inside crop_
+    std::vector<std::uint8_t> sets_;                       // per crop pixel: kF, kR or 0
+    std::vector<std::pair<int, int>> fig_pos_, ring_pos_;  // sample box centres (crop coordinates)
+    std::vector<std::uint8_t> box_mask_;                   // bb_: 1 = in F
+    std::vector<double> smooth_weights_;                   // bb_: G * (F), the smoothing's denominator
+    std::vector<double> smooth_original_;                  // bb_: G * original L* restricted to F
 
     /// Index of crop pixel (x, y).
     std::size_t at(int x, int y) const {
@@ -10389,7 +10678,8 @@ private:
     /// The engine of create() (arguments checked by create): the checks that read the mask and
     /// the original L*, then the steps below in order.
     static Expected<QualityContext> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
-                                                const ConstImageView<float>& original_L, const QualityOptions& options) {
+                                                const ConstImageView<float>& original_L,
+                                                const QualityOptions& options) {
         const int W = figure_mask.width(), H = figure_mask.height();
         const std::size_t area = count_nonzero(figure_mask);
         if (area == 0)
@@ -10401,8 +10691,8 @@ private:
         for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x)
                 if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
-                    return detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y, ") = ",
-                                         detail::num(original_L.at(x, y)),
+                    return detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y,
+                                         ") = ", detail::num(original_L.at(x, y)),
                                          " is not allowed: must be finite inside figure_mask");
         QualityContext q;
         q.W_ = W;
@@ -10416,7 +10706,8 @@ private:
         std::vector<std::uint8_t> inF;
         CAMO_DETAIL_CHECK(q.mark_sets(figure_mask, hook, inF));
         if (q.ring_pixels_ == 0)
-            return detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image");
+            return detail::error(Errc::internal,
+                                 "score_figure: empty ring around a figure that is not the whole image");
         q.sample_positions(kF, q.fig_pos_);
         q.sample_positions(kR, q.ring_pos_);
         CAMO_DETAIL_CHECK(q.reference_depth(inF, hook));
@@ -10566,21 +10857,20 @@ private:
     Status gradient_magnitude(const Image<float>& lab, std::vector<double>& grad) const {
         const int cw = crop_.w, ch = crop_.h;
         grad.assign(static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), 0.0);
-        return detail::parallel_chunks(opt_.parallel, static_cast<std::size_t>(ch), detail::quality_grain,
-                                       [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                           for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
-                                               for (int x = 0; x < cw; ++x) {
-                                                   // clamp at the image border (the crop edge is an
-                                                   // image edge or beyond every box)
-                                                   const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
-                                                   const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
-                                                   const double gx =
-                                                       0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
-                                                   const double gy =
-                                                       0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
-                                                   grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
-                                               }
-                                       });
+        return detail::parallel_chunks(
+            opt_.parallel, static_cast<std::size_t>(ch), detail::quality_grain,
+            [&](std::size_t, std::size_t y0, std::size_t y1) {
+                for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+                    for (int x = 0; x < cw; ++x) {
+                        // clamp at the image border (the crop edge is an
+                        // image edge or beyond every box)
+                        const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
+                        const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
+                        const double gx = 0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
+                        const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
+                        grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
+                    }
+            });
     }
 
     /// 2b. The features of the box centred on (x, y), clipped to the image, summed directly.
@@ -10640,11 +10930,10 @@ private:
                         double& mean) const {
         std::vector<double> dist(set.size(), 0.0);
         std::vector<std::uint8_t> found(set.size(), 0);
-        CAMO_DETAIL_CHECK(detail::parallel_chunks(opt_.parallel, set.size(), detail::quality_grain,
-                                                  [&](std::size_t, std::size_t i0, std::size_t i1) {
-                                                      for (std::size_t i = i0; i < i1; ++i)
-                                                          found[i] = nearest_ring(ring_s, set[i], exclude, dist[i]) ? 1 : 0;
-                                                  }));
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(
+            opt_.parallel, set.size(), detail::quality_grain, [&](std::size_t, std::size_t i0, std::size_t i1) {
+                for (std::size_t i = i0; i < i1; ++i) found[i] = nearest_ring(ring_s, set[i], exclude, dist[i]) ? 1 : 0;
+            }));
         double sum = 0;
         std::size_t n = 0;
         for (std::size_t i = 0; i < set.size(); ++i)
@@ -10665,8 +10954,7 @@ private:
         s.ring_samples = ring_s.size();
         CAMO_DETAIL_CHECK(mean_nearest(ring_s, fig_s, 0.0, s.texture_distance));
         CAMO_DETAIL_CHECK(mean_nearest(ring_s, ring_s, rho_, s.texture_reference));
-        s.immersion =
-            (s.texture_reference + opt_.jnd) / (std::max(s.texture_distance, s.texture_reference) + opt_.jnd);
+        s.immersion = (s.texture_reference + opt_.jnd) / (std::max(s.texture_distance, s.texture_reference) + opt_.jnd);
         return Status();
     }
 
@@ -10723,7 +11011,17 @@ private:
 namespace detail {
 inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<float>& original_L, const QualityOptions& options) {
+                                                 const ConstImageView<float>& original_L,
+                                                 const QualityOptions& options) {
+    CAMO_DETAIL_CHECK(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
+    CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_view("original_L", original_L, 1u << 1));
+    CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "figure_mask", figure_mask));
+    CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
+    CAMO_DETAIL_CHECK(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
+                                         options.limits));
+    // QualityContext::create()'s checks of the same views pass when these do
+    CAMO_DETAIL_CHECK(check(options, "options"));
     QualityContext ctx;
     CAMO_DETAIL_ASSIGN(ctx, QualityContext::create_impl(figure_mask, original_L, options));
     return ctx.score_impl(result_rgb, {}, {}, false);
@@ -10738,16 +11036,8 @@ inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8
 /// Scoring several results of one figure: QualityContext (the same scores).
 inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& result_rgb,
                                             const ConstImageView<std::uint8_t>& figure_mask,
-                                            const ConstImageView<float>& original_L, const QualityOptions& options = {}) {
-    CAMO_TRY(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
-    CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-    CAMO_TRY(detail::check_view("original_L", original_L, 1u << 1));
-    CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "figure_mask", figure_mask));
-    CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
-    CAMO_TRY(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
-                                options.limits));
-    // QualityContext::create()'s checks of the same views pass when these do
-    CAMO_TRY(check(options, "options"));
+                                            const ConstImageView<float>& original_L,
+                                            const QualityOptions& options = {}) {
     return detail::raise(detail::score_figure_impl(result_rgb, figure_mask, original_L, options));
 }
 
@@ -10808,10 +11098,10 @@ CAMO_NAMESPACE_END
 CAMO_NAMESPACE_BEGIN
 
 struct FindabilityOptions {
-    int cells = 32;           ///< cells along the figure box's longer side, in [4, 256]
-    double blur = 1.0;        ///< Gaussian sigma of the layout blur in cells, in [0, 16] (0 = none)
-    double exclusion = 0.5;   ///< share of the template's size an offset must be away to count as elsewhere, in (0, 1]
-    double max_work = 4e7;    ///< places x template cells at most (cells grow beyond it), >= 1e4
+    int cells = 32;          ///< cells along the figure box's longer side, in [4, 256]
+    double blur = 1.0;       ///< Gaussian sigma of the layout blur in cells, in [0, 16] (0 = none)
+    double exclusion = 0.5;  ///< share of the template's size an offset must be away to count as elsewhere, in (0, 1]
+    double max_work = 4e7;   ///< places x template cells at most (cells grow beyond it), >= 1e4
     Limits limits;
 };
 
@@ -10819,13 +11109,13 @@ struct Findability {
     double response = 0;        ///< NCC at the figure's place, [-1, 1]
     double best_elsewhere = 0;  ///< the largest NCC elsewhere
     double mean_elsewhere = 0, sd_elsewhere = 0;
-    double prominence = 0;      ///< (response - mean elsewhere) / sd elsewhere
-    std::size_t rank = 0;       ///< 1 + places elsewhere with a higher response
-    std::size_t places = 0;     ///< places elsewhere
-    bool calibrated = false;    ///< the two ends are known (FindabilityContext::calibrate)
+    double prominence = 0;        ///< (response - mean elsewhere) / sd elsewhere
+    std::size_t rank = 0;         ///< 1 + places elsewhere with a higher response
+    std::size_t places = 0;       ///< places elsewhere
+    bool calibrated = false;      ///< the two ends are known (FindabilityContext::calibrate)
     double none = 0, pasted = 0;  ///< the prominences of the ends (when calibrated)
-    double normalised = 0;      ///< (prominence - none) / (pasted - none) when calibrated, else 0
-    int cell = 0;               ///< cell side c in pixels
+    double normalised = 0;        ///< (prominence - none) / (pasted - none) when calibrated, else 0
+    int cell = 0;                 ///< cell side c in pixels
 };
 
 namespace detail {
@@ -10917,6 +11207,15 @@ inline Status check_findability_options(const FindabilityOptions& o) { return ch
 
 }  // namespace detail
 
+namespace detail {
+/// The engine of score_findability(): checks its arguments, returns its error (never raises).
+inline Expected<Findability> score_findability_impl(const ConstImageView<float>& result_L,
+                                                    const ConstImageView<std::uint8_t>& figure_mask,
+                                                    const ConstImageView<float>& figure_L,
+                                                    const ConstImageView<float>& background_L,
+                                                    const FindabilityOptions& options);
+}  // namespace detail
+
 /// What the findability score derives from the figure's mask and own L* alone (the template and
 /// the grid), made once per figure; score() then measures any result of the same size.
 class FindabilityContext {
@@ -10928,34 +11227,7 @@ public:
     static Expected<FindabilityContext> create(const ConstImageView<std::uint8_t>& figure_mask,
                                                const ConstImageView<float>& figure_L,
                                                const FindabilityOptions& options = {}) {
-        CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-        CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
-        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
-        CAMO_TRY(detail::check_findability_options(options));
-        const Rect bb = mask_bbox(figure_mask);
-        if (bb.empty())
-            return detail::raise(detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to find"));
-        for (int y = bb.y; y < bb.bottom(); ++y)
-            for (int x = bb.x; x < bb.right(); ++x)
-                if (figure_mask.at(x, y) && !std::isfinite(figure_L.at(x, y)))
-                    return detail::raise(detail::error(Errc::invalid_argument, "figure_L at (", x, ", ", y, ") = ",
-                                                       detail::num(figure_L.at(x, y)),
-                                                       " is not allowed: must be finite inside figure_mask"));
-        FindabilityContext f;
-        f.W_ = figure_mask.width();
-        f.H_ = figure_mask.height();
-        f.opt_ = options;
-        f.bb_ = bb;
-        int c = std::max(1, (std::max(bb.w, bb.h) + options.cells - 1) / options.cells);
-        for (;;) {
-            f.set_grid(c);
-            f.make_template(figure_mask, figure_L);
-            const double places = double(f.GW_ - f.TW_ + 1) * double(f.GH_ - f.TH_ + 1);
-            if (places * double(f.tk_.size()) <= options.max_work || f.tk_.size() <= 16) break;
-            c = std::max(c + 1, int(std::ceil(double(c) * 1.25)));
-        }
-        f.flat_ = f.tk_.size() < 2 || !(f.tnorm_ > 1e-9);
-        return f;
+        return detail::raise(create_impl(figure_mask, figure_L, options));
     }
 
     bool empty() const noexcept { return tk_.empty(); }
@@ -10965,44 +11237,21 @@ public:
     int cell() const noexcept { return c_; }
 
     /// Scores a result given as its L* (the result's size).
-    Expected<Findability> score(const ConstImageView<float>& L) const {
-        CAMO_TRY(check_input("L", L.width(), L.height(), L.channels()));
-        std::vector<double> g = cells_of([&](int x, int y) { return double(L.at(x, y)); }, Rect{0, 0, W_, H_}, nullptr);
-        return finish(std::move(g));
-    }
+    Expected<Findability> score(const ConstImageView<float>& L) const { return detail::raise(score_impl(L)); }
 
     /// The L* the pixels of score_rgb() outside its `changed` box take (usually the background).
-    Status set_base(const ConstImageView<float>& base_L) {
-        CAMO_TRY(check_input("base_L", base_L.width(), base_L.height(), base_L.channels()));
-        base_ = cells_sums([&](int x, int y) { return double(base_L.at(x, y)); }, Rect{0, 0, W_, H_});
-        return Status();
-    }
+    Status set_base(const ConstImageView<float>& base_L) { return detail::raise(set_base_impl(base_L)); }
 
     /// Scores an 8-bit sRGB result (3 or 4 channels) of which only the pixels inside `changed`
     /// may differ from the base given to set_base(): only the cells touching it are converted.
     Expected<Findability> score_rgb(const ConstImageView<std::uint8_t>& rgb, const Rect& changed) const {
-        CAMO_TRY(check_input("rgb", rgb.width(), rgb.height(), 1));
-        if (rgb.channels() < 3)
-            return detail::raise(detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
-                                               " channels: must have 3 or 4 (sRGB)"));
-        if (base_.empty())
-            return detail::raise(detail::error(Errc::invalid_argument, "score_rgb needs set_base() first"));
-        std::vector<double> g = cells_of(detail::RgbLuminance{rgb}, changed, &base_);
-        return finish(std::move(g));
+        return detail::raise(score_rgb_impl(rgb, changed));
     }
 
     /// Per grid cell (sum of L*, pixel count) of an 8-bit sRGB result whose pixels outside
     /// `changed` equal the base (set_base()): the state score_sums() and replace_sums() work on.
     Expected<std::vector<double>> sums_rgb(const ConstImageView<std::uint8_t>& rgb, const Rect& changed) const {
-        CAMO_TRY(check_input("rgb", rgb.width(), rgb.height(), 1));
-        if (rgb.channels() < 3)
-            return detail::raise(detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
-                                               " channels: must have 3 or 4 (sRGB)"));
-        if (base_.empty())
-            return detail::raise(detail::error(Errc::invalid_argument, "sums_rgb needs set_base() first"));
-        std::vector<double> s = base_;
-        replace_sums(s, detail::RgbLuminance{rgb}, changed);
-        return s;
+        return detail::raise(sums_rgb_impl(rgb, changed));
     }
     /// The pixel box of the whole cells that `r` touches (clipped to the image).
     Rect cells_box(const Rect& r) const {
@@ -11035,26 +11284,12 @@ public:
             }
     }
     /// Scores cell sums (from sums_rgb(), possibly changed by replace_sums()).
-    Expected<Findability> score_sums(const std::vector<double>& s) const {
-        const std::size_t G = std::size_t(GW_) * std::size_t(GH_);
-        if (empty() || s.size() != 2 * G)
-            return detail::raise(detail::error(Errc::invalid_argument, "score_sums: ", s.size(), " values given, ",
-                                               2 * G, " expected (2 per grid cell)"));
-        std::vector<double> g(G, 0.0);
-        for (std::size_t i = 0; i < G; ++i) g[i] = s[2 * i + 1] > 0 ? s[2 * i] / s[2 * i + 1] : 0.0;
-        return finish(std::move(g));
-    }
+    Expected<Findability> score_sums(const std::vector<double>& s) const { return detail::raise(score_sums_impl(s)); }
 
     /// Sets the two ends of the normalised score from the L* of the background alone (no clue)
     /// and of the figure pasted as is.
     Status calibrate(const ConstImageView<float>& none_L, const ConstImageView<float>& pasted_L) {
-        Findability a, b;
-        CAMO_TRY_ASSIGN(a, score(none_L));
-        CAMO_TRY_ASSIGN(b, score(pasted_L));
-        none_ = a.prominence;
-        pasted_ = b.prominence;
-        calibrated_ = true;
-        return Status();
+        return detail::raise(calibrate_impl(none_L, pasted_L));
     }
     /// The ends directly (prominences), e.g. kept from an earlier context.
     void calibrate(double none, double pasted) {
@@ -11067,16 +11302,116 @@ public:
     double pasted() const noexcept { return pasted_; }
 
 private:
+    friend class Session;
+    friend Expected<Findability> detail::score_findability_impl(const ConstImageView<float>& result_L,
+                                                                const ConstImageView<std::uint8_t>& figure_mask,
+                                                                const ConstImageView<float>& figure_L,
+                                                                const ConstImageView<float>& background_L,
+                                                                const FindabilityOptions& options);
+
+    /// The engine of create(): checks its arguments, returns its error (never raises).
+    static Expected<FindabilityContext> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
+                                                    const ConstImageView<float>& figure_L,
+                                                    const FindabilityOptions& options) {
+        CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_view("figure_L", figure_L, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
+        CAMO_DETAIL_CHECK(detail::check_findability_options(options));
+        const Rect bb = mask_bbox(figure_mask);
+        if (bb.empty())
+            return detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no figure to find");
+        for (int y = bb.y; y < bb.bottom(); ++y)
+            for (int x = bb.x; x < bb.right(); ++x)
+                if (figure_mask.at(x, y) && !std::isfinite(figure_L.at(x, y)))
+                    return detail::error(Errc::invalid_argument, "figure_L at (", x, ", ", y,
+                                         ") = ", detail::num(figure_L.at(x, y)),
+                                         " is not allowed: must be finite inside figure_mask");
+        FindabilityContext f;
+        f.W_ = figure_mask.width();
+        f.H_ = figure_mask.height();
+        f.opt_ = options;
+        f.bb_ = bb;
+        int c = std::max(1, (std::max(bb.w, bb.h) + options.cells - 1) / options.cells);
+        for (;;) {
+            f.set_grid(c);
+            f.make_template(figure_mask, figure_L);
+            const double places = double(f.GW_ - f.TW_ + 1) * double(f.GH_ - f.TH_ + 1);
+            if (places * double(f.tk_.size()) <= options.max_work || f.tk_.size() <= 16) break;
+            c = std::max(c + 1, int(std::ceil(double(c) * 1.25)));
+        }
+        f.flat_ = f.tk_.size() < 2 || !(f.tnorm_ > 1e-9);
+        return f;
+    }
+
+    /// The engine of score() (never raises).
+    Expected<Findability> score_impl(const ConstImageView<float>& L) const {
+        CAMO_DETAIL_CHECK(check_input("L", L.width(), L.height(), L.channels()));
+        std::vector<double> g = cells_of([&](int x, int y) { return double(L.at(x, y)); }, Rect{0, 0, W_, H_}, nullptr);
+        return finish(std::move(g));
+    }
+
+    /// The engine of set_base() (never raises).
+    Status set_base_impl(const ConstImageView<float>& base_L) {
+        CAMO_DETAIL_CHECK(check_input("base_L", base_L.width(), base_L.height(), base_L.channels()));
+        base_ = cells_sums([&](int x, int y) { return double(base_L.at(x, y)); }, Rect{0, 0, W_, H_});
+        return Status();
+    }
+
+    /// The engine of score_rgb() (never raises).
+    Expected<Findability> score_rgb_impl(const ConstImageView<std::uint8_t>& rgb, const Rect& changed) const {
+        CAMO_DETAIL_CHECK(check_input("rgb", rgb.width(), rgb.height(), 1));
+        if (rgb.channels() < 3)
+            return detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
+                                 " channels: must have 3 or 4 (sRGB)");
+        if (base_.empty()) return detail::error(Errc::invalid_argument, "score_rgb needs set_base() first");
+        std::vector<double> g = cells_of(detail::RgbLuminance{rgb}, changed, &base_);
+        return finish(std::move(g));
+    }
+
+    /// The engine of sums_rgb() (never raises).
+    Expected<std::vector<double>> sums_rgb_impl(const ConstImageView<std::uint8_t>& rgb, const Rect& changed) const {
+        CAMO_DETAIL_CHECK(check_input("rgb", rgb.width(), rgb.height(), 1));
+        if (rgb.channels() < 3)
+            return detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
+                                 " channels: must have 3 or 4 (sRGB)");
+        if (base_.empty()) return detail::error(Errc::invalid_argument, "sums_rgb needs set_base() first");
+        std::vector<double> s = base_;
+        replace_sums(s, detail::RgbLuminance{rgb}, changed);
+        return s;
+    }
+
+    /// The engine of score_sums() (never raises).
+    Expected<Findability> score_sums_impl(const std::vector<double>& s) const {
+        const std::size_t G = std::size_t(GW_) * std::size_t(GH_);
+        if (empty() || s.size() != 2 * G)
+            return detail::error(Errc::invalid_argument, "score_sums: ", s.size(), " values given, ", 2 * G,
+                                 " expected (2 per grid cell)");
+        std::vector<double> g(G, 0.0);
+        for (std::size_t i = 0; i < G; ++i) g[i] = s[2 * i + 1] > 0 ? s[2 * i] / s[2 * i + 1] : 0.0;
+        return finish(std::move(g));
+    }
+
+    /// The engine of calibrate() (never raises).
+    Status calibrate_impl(const ConstImageView<float>& none_L, const ConstImageView<float>& pasted_L) {
+        Findability a, b;
+        CAMO_DETAIL_ASSIGN(a, score_impl(none_L));
+        CAMO_DETAIL_ASSIGN(b, score_impl(pasted_L));
+        none_ = a.prominence;
+        pasted_ = b.prominence;
+        calibrated_ = true;
+        return Status();
+    }
+
     Status check_input(const char* name, int w, int h, int ch) const {
-        if (empty())
-            return detail::raise(detail::error(Errc::invalid_argument, "FindabilityContext is empty: make it with create()"));
+        if (empty()) return detail::error(Errc::invalid_argument, "FindabilityContext is empty: make it with create()");
         if (flat_)
-            return detail::raise(detail::error(Errc::invalid_argument, "the figure's L* is flat over its mask at the findability scale (",
-                                               tk_.size(), " cells of ", c_, " px): there is no layout to find"));
+            return detail::error(Errc::invalid_argument,
+                                 "the figure's L* is flat over its mask at the findability scale (", tk_.size(),
+                                 " cells of ", c_, " px): there is no layout to find");
         if (w != W_ || h != H_)
-            return detail::raise(detail::error(Errc::invalid_argument, name, " is ", w, "x", h, ": must be ", W_, "x",
-                                               H_, ", the size of the figure mask the context was made with"));
-        if (ch < 1) return detail::raise(detail::error(Errc::invalid_argument, name, " has no channel"));
+            return detail::error(Errc::invalid_argument, name, " is ", w, "x", h, ": must be ", W_, "x", H_,
+                                 ", the size of the figure mask the context was made with");
+        if (ch < 1) return detail::error(Errc::invalid_argument, name, " has no channel");
         return Status();
     }
 
@@ -11263,7 +11598,7 @@ private:
     std::vector<int> tu_off_, tv_off_;  // their cell offsets in the template box
     double tnorm_ = 0;
     bool flat_ = false;
-    std::vector<double> base_;          // set_base(): per cell (sum, count)
+    std::vector<double> base_;  // set_base(): per cell (sum, count)
     bool calibrated_ = false;
     double none_ = 0, pasted_ = 0;
 };
@@ -11295,60 +11630,9 @@ class ClueLayout {
 public:
     ClueLayout() = default;
 
-    static Expected<ClueLayout> create(const ConstImageView<std::uint8_t>& figure_mask, const ConstImageView<float>& figure_L,
-                                       double sigma, double taper) {
-        CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-        CAMO_TRY(detail::check_view("figure_L", figure_L, 1u << 1));
-        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
-        CAMO_TRY(detail::check_range("clue sigma", sigma, 0.0, 1000.0));
-        CAMO_TRY(detail::check_range("clue taper", taper, 0.0, 1000.0));
-        const Rect bb = mask_bbox(figure_mask);
-        if (bb.empty())
-            return detail::raise(detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no layout"));
-        ClueLayout c;
-        c.sigma_ = sigma;
-        const int W = figure_mask.width(), H = figure_mask.height();
-        const int x0 = std::max(0, bb.x - 1), y0 = std::max(0, bb.y - 1);
-        c.box_ = Rect{x0, y0, std::min(W, bb.right() + 1) - x0, std::min(H, bb.bottom() + 1) - y0};
-        const std::size_t N = std::size_t(c.box_.w) * std::size_t(c.box_.h);
-        c.m_.assign(N, 0);
-        std::vector<double> v(N, 0.0);
-        std::vector<std::uint8_t> outside(N, 0);
-        for (int y = 0; y < c.box_.h; ++y)
-            for (int x = 0; x < c.box_.w; ++x) {
-                const std::size_t i = std::size_t(y) * std::size_t(c.box_.w) + std::size_t(x);
-                const bool in = figure_mask.at(c.box_.x + x, c.box_.y + y) != 0;
-                c.m_[i] = in ? 1 : 0;
-                outside[i] = in ? 0 : 1;
-                if (in) {
-                    v[i] = figure_L.at(c.box_.x + x, c.box_.y + y);
-                    ++c.n_;
-                }
-            }
-        std::vector<double> den, g;
-        CAMO_TRY(detail::masked_gaussian_weights(den, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor()));
-        CAMO_TRY(detail::masked_gaussian(g, v, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor(), &den));
-        c.den_.assign(den.begin(), den.end());  // (kept in float: per-pixel fields of a large figure add up)
-        double mean = 0, ss = 0;
-        for (std::size_t i = 0; i < N; ++i)
-            if (c.m_[i]) mean += g[i];
-        mean /= double(c.n_);
-        for (std::size_t i = 0; i < N; ++i)
-            if (c.m_[i]) ss += (g[i] - mean) * (g[i] - mean);
-        c.sd_ = std::sqrt(ss / double(c.n_));
-        c.u_.assign(N, 0.0f);
-        c.w_.assign(N, 0.0f);
-        // the box has a frame of outside pixels except where the figure touches the image border
-        bool any_outside = false;
-        for (std::uint8_t o : outside) any_outside = any_outside || o;
-        std::vector<double> d2 = any_outside ? detail::distance_transform_sq(outside, c.box_.w, c.box_.h)
-                                             : std::vector<double>(N, 1e30);
-        for (std::size_t i = 0; i < N; ++i) {
-            if (!c.m_[i]) continue;
-            c.u_[i] = static_cast<float>(c.sd_ > 1e-9 ? (g[i] - mean) / c.sd_ : 0.0);
-            c.w_[i] = static_cast<float>(taper > 0 ? std::min(1.0, std::sqrt(d2[i]) / taper) : 1.0);
-        }
-        return c;
+    static Expected<ClueLayout> create(const ConstImageView<std::uint8_t>& figure_mask,
+                                       const ConstImageView<float>& figure_L, double sigma, double taper) {
+        return detail::raise(create_impl(figure_mask, figure_L, sigma, taper));
     }
 
     bool empty() const noexcept { return m_.empty(); }
@@ -11431,7 +11715,8 @@ public:
             }
         {
             const std::vector<double> den(den_.begin(), den_.end());
-            (void)detail::masked_gaussian(g, v, m_, box_.w, box_.h, sigma_, ParallelFor(), &den);  // serial: cannot fail
+            (void)detail::masked_gaussian(g, v, m_, box_.w, box_.h, sigma_, ParallelFor(),
+                                          &den);  // serial: cannot fail
         }
         double mean = 0, dot = 0;
         for (std::size_t i = 0; i < N; ++i)
@@ -11470,17 +11755,94 @@ public:
                     continue;
                 }
                 const double dL = L - double(lab[0]);
-                lab_to_srgb8(static_cast<float>(L), static_cast<float>(lab[1] + da_ * dL), static_cast<float>(lab[2] + db_ * dL), q);
+                lab_to_srgb8(static_cast<float>(L), static_cast<float>(lab[1] + da_ * dL),
+                             static_cast<float>(lab[2] + db_ * dL), q);
             }
     }
 
 private:
+    friend class Session;
+
+    /// The engine of create(): checks its arguments, returns its error (never raises).
+    static Expected<ClueLayout> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
+                                            const ConstImageView<float>& figure_L, double sigma, double taper) {
+        CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_view("figure_L", figure_L, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
+        CAMO_DETAIL_CHECK(detail::check_range("clue sigma", sigma, 0.0, 1000.0));
+        CAMO_DETAIL_CHECK(detail::check_range("clue taper", taper, 0.0, 1000.0));
+        const Rect bb = mask_bbox(figure_mask);
+        if (bb.empty()) return detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no layout");
+        ClueLayout c;
+        c.sigma_ = sigma;
+        const int W = figure_mask.width(), H = figure_mask.height();
+        const int x0 = std::max(0, bb.x - 1), y0 = std::max(0, bb.y - 1);
+        c.box_ = Rect{x0, y0, std::min(W, bb.right() + 1) - x0, std::min(H, bb.bottom() + 1) - y0};
+        const std::size_t N = std::size_t(c.box_.w) * std::size_t(c.box_.h);
+        c.m_.assign(N, 0);
+        std::vector<double> v(N, 0.0);
+        std::vector<std::uint8_t> outside(N, 0);
+        for (int y = 0; y < c.box_.h; ++y)
+            for (int x = 0; x < c.box_.w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(c.box_.w) + std::size_t(x);
+                const bool in = figure_mask.at(c.box_.x + x, c.box_.y + y) != 0;
+                c.m_[i] = in ? 1 : 0;
+                outside[i] = in ? 0 : 1;
+                if (in) {
+                    v[i] = figure_L.at(c.box_.x + x, c.box_.y + y);
+                    ++c.n_;
+                }
+            }
+        std::vector<double> den, g;
+        CAMO_DETAIL_CHECK(detail::masked_gaussian_weights(den, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor()));
+        CAMO_DETAIL_CHECK(detail::masked_gaussian(g, v, c.m_, c.box_.w, c.box_.h, sigma, ParallelFor(), &den));
+        c.den_.assign(den.begin(), den.end());  // (kept in float: per-pixel fields of a large figure add up)
+        double mean = 0, ss = 0;
+        for (std::size_t i = 0; i < N; ++i)
+            if (c.m_[i]) mean += g[i];
+        mean /= double(c.n_);
+        for (std::size_t i = 0; i < N; ++i)
+            if (c.m_[i]) ss += (g[i] - mean) * (g[i] - mean);
+        c.sd_ = std::sqrt(ss / double(c.n_));
+        c.u_.assign(N, 0.0f);
+        c.w_.assign(N, 0.0f);
+        // the box has a frame of outside pixels except where the figure touches the image border
+        bool any_outside = false;
+        for (std::uint8_t o : outside) any_outside = any_outside || o;
+        std::vector<double> d2 =
+            any_outside ? detail::distance_transform_sq(outside, c.box_.w, c.box_.h) : std::vector<double>(N, 1e30);
+        for (std::size_t i = 0; i < N; ++i) {
+            if (!c.m_[i]) continue;
+            c.u_[i] = static_cast<float>(c.sd_ > 1e-9 ? (g[i] - mean) / c.sd_ : 0.0);
+            c.w_[i] = static_cast<float>(taper > 0 ? std::min(1.0, std::sqrt(d2[i]) / taper) : 1.0);
+        }
+        return c;
+    }
+
     Rect box_;
     double sigma_ = 0, sd_ = 0, lo_ = 0, hi_ = 100, da_ = 0, db_ = 0;
     std::size_t n_ = 0;
     std::vector<std::uint8_t> m_;
     std::vector<float> den_, u_, w_, f_;
 };
+
+namespace detail {
+inline Expected<Findability> score_findability_impl(const ConstImageView<float>& result_L,
+                                                    const ConstImageView<std::uint8_t>& figure_mask,
+                                                    const ConstImageView<float>& figure_L,
+                                                    const ConstImageView<float>& background_L,
+                                                    const FindabilityOptions& options) {
+    FindabilityContext ctx;
+    CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create_impl(figure_mask, figure_L, options));
+    CAMO_DETAIL_CHECK(check_same_size("figure_mask", figure_mask, "background_L", background_L));
+    Image<float> pasted = Image<float>::copy_of(background_L);
+    for (int y = 0; y < pasted.height(); ++y)
+        for (int x = 0; x < pasted.width(); ++x)
+            if (figure_mask.at(x, y)) pasted.at(x, y) = figure_L.at(x, y);
+    CAMO_DETAIL_CHECK(ctx.calibrate_impl(background_L, pasted.cview()));
+    return ctx.score_impl(result_L);
+}
+}  // namespace detail
 
 /// One-shot findability of a figure in a result (all views the same size): the context made from
 /// figure_mask and figure_L, calibrated with background_L (no clue) and the figure pasted into it.
@@ -11489,15 +11851,7 @@ inline Expected<Findability> score_findability(const ConstImageView<float>& resu
                                                const ConstImageView<float>& figure_L,
                                                const ConstImageView<float>& background_L,
                                                const FindabilityOptions& options = {}) {
-    FindabilityContext ctx;
-    CAMO_TRY_ASSIGN(ctx, FindabilityContext::create(figure_mask, figure_L, options));
-    CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "background_L", background_L));
-    Image<float> pasted = Image<float>::copy_of(background_L);
-    for (int y = 0; y < pasted.height(); ++y)
-        for (int x = 0; x < pasted.width(); ++x)
-            if (figure_mask.at(x, y)) pasted.at(x, y) = figure_L.at(x, y);
-    CAMO_TRY(ctx.calibrate(background_L, pasted.cview()));
-    return ctx.score(result_L);
+    return detail::raise(detail::score_findability_impl(result_L, figure_mask, figure_L, background_L, options));
 }
 
 CAMO_NAMESPACE_END
@@ -11523,7 +11877,8 @@ CAMO_NAMESPACE_END
 // poisson_clone: seamless cloning (Perez et al. 2003), per RGB channel: the f on the mask that
 //   minimises sum over 4-neighbour pairs (p, q) touching the mask of (f_p - f_q - v_pq)^2 with
 //   f = background outside the mask, i.e. for each mask pixel p
-//       |N_p| f_p - sum_{q in N_p, in mask} f_q = sum_{q in N_p, in mask} (g_p - g_q) + sum_{q in N_p, not in mask} bg_q,
+//       |N_p| f_p - sum_{q in N_p, in mask} f_q = sum_{q in N_p, in mask} (g_p - g_q) + sum_{q in N_p, not in mask}
+//       bg_q,
 //   g the figure, N_p the 4-neighbours of p inside the image (the image border is a free,
 //   Neumann, boundary). The guidance across the outline is 0 (v_pq = 0 when q is outside the
 //   mask: the placed figure has no colours there). Solved by the library's own conjugate
@@ -11613,7 +11968,7 @@ struct TextureTransferOptions {
     double tolerance = 0.1;              ///< choose among candidates within (1 + tolerance) of the best, in [0, 10]
     int max_candidates = 6000;           ///< source windows tried per block (a stride grid), >= 1
     std::uint64_t seed = 1;
-    Limits limits;                       ///< the background's size is checked against these
+    Limits limits;  ///< the background's size is checked against these
 };
 
 /// Checks every rule of TextureTransferOptions that does not depend on the images (returns the
@@ -11637,7 +11992,8 @@ inline Status check(const TextureTransferOptions& o, const std::string& prefix =
 
 namespace detail {
 
-inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& background,
+                                    const ConstImageView<std::uint8_t>& figure,
                                     const ConstImageView<std::uint8_t>& mask, const Limits& lim = Limits()) {
     CAMO_DETAIL_CHECK(check_view("background", background, (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(check_view("figure", figure, (1u << 3) | (1u << 4)));
@@ -11645,7 +12001,8 @@ inline Status check_baseline_inputs(const ConstImageView<std::uint8_t>& backgrou
     CAMO_DETAIL_CHECK(check_same_size("background", background, "figure", figure));
     CAMO_DETAIL_CHECK(check_same_size("background", background, "mask", mask));
     CAMO_DETAIL_CHECK(check_dims("background", background.width(), background.height(), 3, 1, lim));
-    if (count_nonzero(mask) == 0) return error(Errc::empty_input, "mask has no pixel inside: there is no figure to blend");
+    if (count_nonzero(mask) == 0)
+        return error(Errc::empty_input, "mask has no pixel inside: there is no figure to blend");
     return Status();
 }
 
@@ -11700,8 +12057,10 @@ inline PoissonSystem poisson_system(const ConstImageView<std::uint8_t>& mask) {
             const int q = qy * W + qx;
             s.diag[k] += 1.0;
             const std::int32_t u = index[static_cast<std::size_t>(q)];
-            if (u >= 0) s.nbr[4 * k + static_cast<std::size_t>(j)] = u;
-            else s.fixed[4 * k + static_cast<std::size_t>(j)] = q;
+            if (u >= 0)
+                s.nbr[4 * k + static_cast<std::size_t>(j)] = u;
+            else
+                s.fixed[4 * k + static_cast<std::size_t>(j)] = q;
         }
     }
     s.inv_diag.resize(n);
@@ -11731,7 +12090,8 @@ inline void poisson_ssor(const PoissonSystem& s, double omega, const std::vector
     const std::size_t n = s.diag.size();
     for (std::size_t k = 0; k < n; ++k) {
         const std::int32_t* nb = s.nbr.data() + 4 * k;
-        z[k] = (r[k] + omega * (z[static_cast<std::size_t>(nb[0])] + z[static_cast<std::size_t>(nb[2])])) * s.inv_diag[k];
+        z[k] =
+            (r[k] + omega * (z[static_cast<std::size_t>(nb[0])] + z[static_cast<std::size_t>(nb[2])])) * s.inv_diag[k];
     }
     for (std::size_t k = n; k-- > 0;) {
         const std::int32_t* nb = s.nbr.data() + 4 * k;
@@ -11804,8 +12164,9 @@ inline PoissonStats poisson_pcg(const PoissonSystem& s, const std::vector<double
 
 /// One channel of poisson_clone: guide and boundary are full-image planes (width*height values,
 /// row-major); returns the solution on the unknowns (order of s.pixel).
-inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<double>& guide, const std::vector<double>& boundary,
-                                  std::vector<double>& x, int max_iterations, double tolerance, double omega = 1.9) {
+inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<double>& guide,
+                                  const std::vector<double>& boundary, std::vector<double>& x, int max_iterations,
+                                  double tolerance, double omega = 1.9) {
     const std::size_t n = s.pixel.size();
     std::vector<double> b(n, 0.0);
     double offset = 0;
@@ -11815,7 +12176,8 @@ inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<doub
         double v = 0;
         for (std::size_t j = 0; j < 4; ++j) {
             const std::int32_t u = s.nbr[4 * k + j], q = s.fixed[4 * k + j];
-            if (static_cast<std::size_t>(u) < n) v += gp - guide[static_cast<std::size_t>(s.pixel[static_cast<std::size_t>(u)])];
+            if (static_cast<std::size_t>(u) < n)
+                v += gp - guide[static_cast<std::size_t>(s.pixel[static_cast<std::size_t>(u)])];
             if (q >= 0) {
                 const double bq = boundary[static_cast<std::size_t>(q)];
                 v += bq;
@@ -11837,7 +12199,8 @@ inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<doub
 /// <= 1 that minimises sum_i cost[i*band + seam[i]] (dynamic programming; ties go to the smaller
 /// offset at the last line, then to the straight continuation, then to the smaller offset).
 /// Returns the path's cost. `cum` is scratch.
-inline float boundary_cut(const std::vector<float>& cost, int len, int band, std::vector<float>& cum, std::vector<int>& seam) {
+inline float boundary_cut(const std::vector<float>& cost, int len, int band, std::vector<float>& cum,
+                          std::vector<int>& seam) {
     const std::size_t ub = static_cast<std::size_t>(band);
     cum.assign(static_cast<std::size_t>(len) * ub, 0.0f);
     for (int i = 0; i < len; ++i)
@@ -11875,7 +12238,8 @@ inline float boundary_cut(const std::vector<float>& cost, int len, int band, std
 namespace detail {
 
 /// The argument checks of alpha_blend() (returned, never raised).
-inline Status check_alpha_blend_args(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+inline Status check_alpha_blend_args(const ConstImageView<std::uint8_t>& background,
+                                     const ConstImageView<std::uint8_t>& figure,
                                      const ConstImageView<std::uint8_t>& mask, double alpha, const Limits& lim) {
     CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, lim));
     CAMO_DETAIL_CHECK(check_range("alpha", alpha, 0.0, 1.0));
@@ -11899,7 +12263,8 @@ inline Expected<Image<std::uint8_t>> alpha_blend_impl(const ConstImageView<std::
 }
 
 /// The argument checks of poisson_clone() (returned, never raised).
-inline Status check_poisson_clone_args(const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+inline Status check_poisson_clone_args(const ConstImageView<std::uint8_t>& background,
+                                       const ConstImageView<std::uint8_t>& figure,
                                        const ConstImageView<std::uint8_t>& mask, const PoissonOptions& options) {
     CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, options.limits));
     CAMO_DETAIL_CHECK(check_not_full(mask));
@@ -11920,7 +12285,8 @@ inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std
     for (int c = 0; c < 3; ++c) {
         for (int y = 0; y < H; ++y)
             for (int xx = 0; xx < W; ++xx) {
-                const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(xx);
+                const std::size_t i =
+                    static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(xx);
                 guide[i] = figure.at(xx, y, c);
                 bnd[i] = background.at(xx, y, c);
             }
@@ -11967,18 +12333,20 @@ struct TextureTransferEngine {
     std::vector<std::uint8_t> filled;
     std::vector<std::int32_t> prov;
     // per block
-    std::vector<int> fdx, fdy;        // filled pixels of the block (offsets)
-    std::vector<float> fval;          // their canvas Lab
+    std::vector<int> fdx, fdy;  // filled pixels of the block (offsets)
+    std::vector<float> fval;    // their canvas Lab
     std::vector<std::pair<float, std::int32_t>> near;
     std::vector<float> err, cost, cum;
     std::vector<int> vseam, hseam;
 
     TextureTransferEngine(const ConstImageView<std::uint8_t>& background_, const ConstImageView<std::uint8_t>& figure_,
                           const ConstImageView<std::uint8_t>& mask_, const TextureTransferOptions& o_)
-        : background(background_), figure(figure_), mask(mask_), o(o_), W(background_.width()),
-          H(background_.height()), P(o_.patch), UW(static_cast<std::size_t>(background_.width())) {}
+        : background(background_), figure(figure_), mask(mask_), o(o_), W(background_.width()), H(background_.height()),
+          P(o_.patch), UW(static_cast<std::size_t>(background_.width())) {}
 
-    std::int32_t& mref(int x, int y) { return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)]; }
+    std::int32_t& mref(int x, int y) {
+        return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)];
+    }
     std::int32_t mask_sum(int x, int y, int w, int h) {
         return mref(x + w, y + h) - mref(x, y + h) - mref(x + w, y) + mref(x, y);
     }
@@ -12042,7 +12410,8 @@ struct TextureTransferEngine {
             for (int x = 0; x < bb.w; ++x) {
                 const int gx = bb.x + x, gy = bb.y + y;
                 tgt[static_cast<std::size_t>(y) * BW + static_cast<std::size_t>(x)] =
-                    mask.at(gx, gy) ? figL.at(x, y) : bgL[static_cast<std::size_t>(gy) * UW + static_cast<std::size_t>(gx)];
+                    mask.at(gx, gy) ? figL.at(x, y)
+                                    : bgL[static_cast<std::size_t>(gy) * UW + static_cast<std::size_t>(gx)];
             }
         return Status();
     }
@@ -12144,17 +12513,20 @@ struct TextureTransferEngine {
         const std::size_t upw = static_cast<std::size_t>(pw), uph = static_cast<std::size_t>(ph);
         err.assign(upw * uph, 0.0f);
         for (std::size_t m = 0; m < nf; ++m) {
-            const float* s = bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW + static_cast<std::size_t>(sx + fdx[m]));
+            const float* s =
+                bglab.data() + 3 * (static_cast<std::size_t>(sy + fdy[m]) * UW + static_cast<std::size_t>(sx + fdx[m]));
             const float* v = fval.data() + 3 * m;
             const float d0 = s[0] - v[0], d1 = s[1] - v[1], d2 = s[2] - v[2];
-            err[static_cast<std::size_t>(fdy[m]) * upw + static_cast<std::size_t>(fdx[m])] = d0 * d0 + d1 * d1 + d2 * d2;
+            err[static_cast<std::size_t>(fdy[m]) * upw + static_cast<std::size_t>(fdx[m])] =
+                d0 * d0 + d1 * d1 + d2 * d2;
         }
         if (left) {
             const int band = std::min(o.overlap, pw);
             cost.resize(uph * static_cast<std::size_t>(band));
             for (int i = 0; i < ph; ++i)
                 for (int j = 0; j < band; ++j)
-                    cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(i) * upw + static_cast<std::size_t>(j)];
+                    cost[static_cast<std::size_t>(i * band + j)] =
+                        err[static_cast<std::size_t>(i) * upw + static_cast<std::size_t>(j)];
             boundary_cut(cost, ph, band, cum, vseam);
         }
         if (top) {
@@ -12162,7 +12534,8 @@ struct TextureTransferEngine {
             cost.resize(upw * static_cast<std::size_t>(band));
             for (int i = 0; i < pw; ++i)
                 for (int j = 0; j < band; ++j)
-                    cost[static_cast<std::size_t>(i * band + j)] = err[static_cast<std::size_t>(j) * upw + static_cast<std::size_t>(i)];
+                    cost[static_cast<std::size_t>(i * band + j)] =
+                        err[static_cast<std::size_t>(j) * upw + static_cast<std::size_t>(i)];
             boundary_cut(cost, pw, band, cum, hseam);
         }
     }
@@ -12177,7 +12550,8 @@ struct TextureTransferEngine {
                                                  (!top || dy >= hseam[static_cast<std::size_t>(dx)]));
                 if (!take) continue;
                 const std::size_t src = static_cast<std::size_t>(sy + dy) * UW + static_cast<std::size_t>(sx + dx);
-                for (int k = 0; k < 3; ++k) canvas[3 * i + static_cast<std::size_t>(k)] = bglab.data()[3 * src + static_cast<std::size_t>(k)];
+                for (int k = 0; k < 3; ++k)
+                    canvas[3 * i + static_cast<std::size_t>(k)] = bglab.data()[3 * src + static_cast<std::size_t>(k)];
                 prov[i] = static_cast<std::int32_t>(src);
                 filled[i] = 1;
             }
@@ -12572,8 +12946,10 @@ inline std::vector<Vec2> trace_outline(const ConstImageView<std::uint8_t>& mask,
     auto add = [&](int x0, int y0, int x1, int y1) {
         const std::size_t a = cid(x0, y0);
         const std::int32_t b = static_cast<std::int32_t>(cid(x1, y1));
-        if (out1[a] < 0) out1[a] = b;
-        else out2[a] = b;
+        if (out1[a] < 0)
+            out1[a] = b;
+        else
+            out2[a] = b;
     };
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
@@ -12600,8 +12976,10 @@ inline std::vector<Vec2> trace_outline(const ConstImageView<std::uint8_t>& mask,
                 const int d1x = int(std::size_t(c1) % W) - cx, d1y = int(std::size_t(c1) / W) - cy;
                 // right turn of (dx, dy) in the y-down frame is (-dy, dx)
                 const bool c1_right = d1x == -dy_prev && d1y == dx_prev;
-                if ((c1_right && !used1[cur]) || used2[cur]) next = c1, used1[cur] = 1;
-                else next = c2, used2[cur] = 1;
+                if ((c1_right && !used1[cur]) || used2[cur])
+                    next = c1, used1[cur] = 1;
+                else
+                    next = c2, used2[cur] = 1;
             } else if (!used1[cur]) {
                 next = out1[cur];
                 used1[cur] = 1;
@@ -12738,8 +13116,8 @@ inline const char* difficulty_name(Difficulty d) {
 /// Options::closed_loop). `rank` 1: the figure must be the best response in the image; -1: it
 /// must not be; 0: either.
 struct DifficultyPreset {
-    double balance;           ///< t of LuminanceOptions::balanced: share of immersion in [0, 1]
-    double distractor_ratio;  ///< share of the candidate distracting segments pasted
+    double balance;                      ///< t of LuminanceOptions::balanced: share of immersion in [0, 1]
+    double distractor_ratio;             ///< share of the candidate distracting segments pasted
     double band_low, target, band_high;  ///< normalised findability band and the value aimed at
     int rank;
 };
@@ -12759,11 +13137,11 @@ inline constexpr double clue_tolerance = 0.04;
 
 /// A figure to hide.
 struct FigureSpec {
-    Image<std::uint8_t> image;     ///< 1..4 channels
-    Mask mask;                     ///< empty: the image's alpha channel (2 or 4 channels) is the mask
-    Mask critical;                 ///< optional, figure frame: never covered by distractors
-    Placement at;                  ///< centre in background pixels, angle, scale
-    bool has_difficulty = false;   ///< true: `difficulty` overrides Options::difficulty
+    Image<std::uint8_t> image;    ///< 1..4 channels
+    Mask mask;                    ///< empty: the image's alpha channel (2 or 4 channels) is the mask
+    Mask critical;                ///< optional, figure frame: never covered by distractors
+    Placement at;                 ///< centre in background pixels, angle, scale
+    bool has_difficulty = false;  ///< true: `difficulty` overrides Options::difficulty
     Difficulty difficulty = Difficulty::medium;
     double lambda = std::nan("");  ///< finite: overrides the difficulty's lambda
     std::string name;              ///< used in messages and the report
@@ -12810,8 +13188,8 @@ struct Options {
     /// the score), the pipeline is the paper's open loop.
     bool closed_loop = true;
     double findability_target = std::nan("");  ///< finite: aim at this normalised findability (band +-0.05, any rank)
-    double clue = std::nan("");              ///< finite: the clue amplitude in L* (open loop; ClueLayout)
-    int max_tries = 8;                       ///< findability evaluations per figure in the closed loop, in [1, 32]
+    double clue = std::nan("");                ///< finite: the clue amplitude in L* (open loop; ClueLayout)
+    int max_tries = 8;                         ///< findability evaluations per figure in the closed loop, in [1, 32]
     /// Distractors keep off the figure's distinguishing features: its small segments of the
     /// highest contrast to their neighbours (eyes, nose and mouth on a face). A figure's own
     /// critical mask replaces this.
@@ -12820,19 +13198,19 @@ struct Options {
     /// background, predicted findability), so the texture follows the clue's luminance; the pixel
     /// clue after synthesis then only closes the rest.
     bool map_clue = true;
-    bool findability_scores = true;          ///< score every figure's findability (FigureReport::findability)
+    bool findability_scores = true;  ///< score every figure's findability (FigureReport::findability)
     FindabilityOptions findability;
     std::uint64_t seed = 1;
-    int levels = 5;                          ///< quantization levels of L*
-    int k = 6;                               ///< immersion edges per figure segment
-    bool local_area = true;                  ///< local segment areas in w_I (LuminanceOptions::local_area)
-    bool stretch = true;                     ///< figure levels at the background's contrast (LuminanceOptions::stretch)
-    bool local_labels = true;                ///< only luminances found around the figure (LuminanceOptions::local_labels)
-    SegmentOptions segmentation;             ///< background segmentation (its `levels` is replaced by `levels`)
+    int levels = 5;               ///< quantization levels of L*
+    int k = 6;                    ///< immersion edges per figure segment
+    bool local_area = true;       ///< local segment areas in w_I (LuminanceOptions::local_area)
+    bool stretch = true;          ///< figure levels at the background's contrast (LuminanceOptions::stretch)
+    bool local_labels = true;     ///< only luminances found around the figure (LuminanceOptions::local_labels)
+    SegmentOptions segmentation;  ///< background segmentation (its `levels` is replaced by `levels`)
     SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation (same)
-    SynthesisOptions synthesis;              ///< (its seed and progress are replaced)
-    DistractorOptions distractors;           ///< (its ratio and seed are replaced per figure)
-    bool warp_background = false;            ///< MLS-warp background contours the figures protrude across
+    SynthesisOptions synthesis;                                          ///< (its seed and progress are replaced)
+    DistractorOptions distractors;  ///< (its ratio and seed are replaced per figure)
+    bool warp_background = false;   ///< MLS-warp background contours the figures protrude across
     BackgroundWarpOptions warp;
     /// Gradient-domain outline blend: within this many pixels inside each figure's outline the
     /// synthesised texture gets the harmonic offset that meets the background across the outline
@@ -12840,14 +13218,14 @@ struct Options {
     /// outline leaves no luminance step. 0 = off (then every figure pixel is a background pixel's
     /// bytes exactly, see Result::provenance).
     int outline_blend = 6;
-    bool quality_scores = true;              ///< score every figure (FigureReport::quality)
+    bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
-    bool stage_images = false;               ///< fill Result::stages
+    bool stage_images = false;  ///< fill Result::stages
     /// Size limits: validate() checks the scene against them once, and every stage the pipeline
     /// runs gets them (they replace the `limits` of segmentation, figure_segmentation, warp and
     /// quality), so a raised limit holds end to end.
     Limits limits;
-    ProgressFn progress;                     ///< (stage, fraction); return false to cancel
+    ProgressFn progress;  ///< (stage, fraction); return false to cancel
     /// Optional parallel-for hook (hooks.hpp): your job system runs the heavy stages' chunks
     /// (colour conversion, segmentation smoothing, patch database, k-means, quality scores).
     /// The result is byte-identical with and without it. Replaces the stages' own `parallel`.
@@ -12897,8 +13275,8 @@ struct FigureReport {
     std::string name;
     Rect bbox;
     std::string difficulty;
-    double lambda = 0;        ///< equation (3)'s lambda as used
-    double balance = -1;      ///< the preset's balance t (-1: the user gave lambda)
+    double lambda = 0;    ///< equation (3)'s lambda as used
+    double balance = -1;  ///< the preset's balance t (-1: the user gave lambda)
     double distractor_ratio = 0;
     std::size_t figure_segments = 0;
     std::size_t background_segments = 0;  ///< background segments reached by its immersion edges
@@ -12908,22 +13286,22 @@ struct FigureReport {
     EnergyTerms energy_final;     ///< after the swap
     int swap_sweeps = 0;
     int swap_moves = 0;
-    Placement placement;                  ///< as used (after any refinement by the caller)
+    Placement placement;  ///< as used (after any refinement by the caller)
     std::size_t distractor_candidates = 0, distractors_chosen = 0, distractor_pixels = 0;
-    bool warped = false;                  ///< the background was warped around this figure
+    bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
     QualityScores quality;
-    std::size_t critical_pixels = 0;      ///< pixels kept clear of distractors
-    bool critical_auto = false;           ///< they were chosen automatically (Options::auto_critical)
+    std::size_t critical_pixels = 0;  ///< pixels kept clear of distractors
+    bool critical_auto = false;       ///< they were chosen automatically (Options::auto_critical)
     bool has_findability = false;
-    Findability findability;              ///< of the final image (scores.hpp)
-    bool closed_loop = false;             ///< the clue amplitude was chosen by the findability loop
+    Findability findability;                              ///< of the final image (scores.hpp)
+    bool closed_loop = false;                             ///< the clue amplitude was chosen by the findability loop
     double band_low = 0, band_target = 0, band_high = 0;  ///< the difficulty's band (closed loop)
     int band_rank = 0;
-    bool band_reached = false;            ///< the final findability lies in the band (closed loop)
+    bool band_reached = false;               ///< the final findability lies in the band (closed loop)
     double clue_before = 0, clue_after = 0;  ///< the layout amplitude (L*) synthesis gave and the one chosen
-    int findability_tries = 0;            ///< findability evaluations made
+    int findability_tries = 0;               ///< findability evaluations made
 };
 
 struct Report {
@@ -12944,7 +13322,7 @@ struct Report {
 
 /// Where each figure ended up (the answer key in vector form).
 struct FigureKey {
-    int id = 0;                 ///< 1-based, the value in Result::answer_key
+    int id = 0;  ///< 1-based, the value in Result::answer_key
     Rect bbox;
     std::vector<Vec2> outline;  ///< closed polygon on pixel corners, background coordinates
 };
@@ -12955,9 +13333,9 @@ struct StageImage {
 };
 
 struct Result {
-    Image<std::uint8_t> image;   ///< the camouflage image (3 channels, background size)
-    Mask answer_key;             ///< 0 background, k for the pixels of figure k
-    Image<float> target_map;     ///< the optimised luminance map the synthesis followed (L*)
+    Image<std::uint8_t> image;       ///< the camouflage image (3 channels, background size)
+    Mask answer_key;                 ///< 0 background, k for the pixels of figure k
+    Image<float> target_map;         ///< the optimised luminance map the synthesis followed (L*)
     Image<std::int32_t> provenance;  ///< per figure pixel the background pixel (y*width+x) it came from, -1 elsewhere
     std::vector<FigureKey> figures;
     std::vector<StageImage> stages;
@@ -13098,17 +13476,17 @@ private:
     Mask region_, answer_key_;
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
-    std::vector<QualityContext> quality_;  // per figure (with quality_scores): made from its mask and own L*
-    std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
-    std::vector<ClueLayout> clue_;          // per figure, beside find_
-    std::vector<Rect> cells_box_;            // per figure: the findability cells around its clue box
+    std::vector<QualityContext> quality_;      // per figure (with quality_scores): made from its mask and own L*
+    std::vector<FindabilityContext> find_;     // per figure (with findability_scores; empty: no layout to find)
+    std::vector<ClueLayout> clue_;             // per figure, beside find_
+    std::vector<Rect> cells_box_;              // per figure: the findability cells around its clue box
     std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
     std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
     std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
     Rect region_box_;                          // mask_bbox(region_)
     std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
-    Image<std::uint8_t> warp_stage_;      // the handles drawn on the warped background
+    Image<std::uint8_t> warp_stage_;                                // the handles drawn on the warped background
     std::vector<std::pair<std::string, double>> prepare_ms_;
     std::vector<std::string> prepare_warnings_;
     bool first_run_ = true;
@@ -13139,7 +13517,11 @@ CAMO_NAMESPACE_BEGIN
 inline std::string Report::to_json() const {
     JsonWriter j;
     j.begin_object();
-    j.key("library").begin_object().kv("name", "camo").kv("version", detail::cat(CAMO_VERSION_MAJOR, ".", CAMO_VERSION_MINOR, ".", CAMO_VERSION_PATCH)).end_object();
+    j.key("library")
+        .begin_object()
+        .kv("name", "camo")
+        .kv("version", detail::cat(CAMO_VERSION_MAJOR, ".", CAMO_VERSION_MINOR, ".", CAMO_VERSION_PATCH))
+        .end_object();
     j.key("image").begin_object().kv("width", width).kv("height", height).end_object();
     j.key("seed").integer(seed);
     j.key("timings_ms").begin_object();
@@ -13149,9 +13531,15 @@ inline std::string Report::to_json() const {
     j.key("background").begin_object().kv("segments", background_segments);
     j.key("levels").numbers(background_levels);
     j.end_object();
-    j.key("synthesis").begin_object().kv("database_rows", database_rows).kv("clusters", clusters)
-        .kv("mean_match_distance", mean_match_distance).kv("scaffold_patches", scaffold_patches)
-        .kv("interior_patches", interior_patches).kv("coherent_patches", coherent_patches).end_object();
+    j.key("synthesis")
+        .begin_object()
+        .kv("database_rows", database_rows)
+        .kv("clusters", clusters)
+        .kv("mean_match_distance", mean_match_distance)
+        .kv("scaffold_patches", scaffold_patches)
+        .kv("interior_patches", interior_patches)
+        .kv("coherent_patches", coherent_patches)
+        .end_object();
     j.key("figures").begin_array();
     for (const FigureReport& f : figures) {
         j.begin_object();
@@ -13163,31 +13551,66 @@ inline std::string Report::to_json() const {
         j.kv("figure_segments", f.figure_segments).kv("background_segments", f.background_segments);
         j.kv("immersion_edges", f.immersion_edges).kv("standout_edges", f.standout_edges);
         auto energy = [&](const char* k, const EnergyTerms& e) {
-            j.key(k).begin_object().kv("immersion", e.immersion).kv("standout", e.standout).kv("total", e.total).end_object();
+            j.key(k)
+                .begin_object()
+                .kv("immersion", e.immersion)
+                .kv("standout", e.standout)
+                .kv("total", e.total)
+                .end_object();
         };
         energy("energy_original", f.energy_original);
         energy("energy_initial", f.energy_initial);
         energy("energy_final", f.energy_final);
         j.kv("swap_sweeps", f.swap_sweeps).kv("swap_moves", f.swap_moves);
-        j.key("placement").begin_object().kv("x", f.placement.x).kv("y", f.placement.y)
-            .kv("angle", f.placement.angle_deg).kv("scale", f.placement.scale).end_object();
-        j.key("distractors").begin_object().kv("candidates", f.distractor_candidates).kv("chosen", f.distractors_chosen)
-            .kv("pixels", f.distractor_pixels).end_object();
-        j.key("background_warp").begin_object().kv("warped", f.warped).kv("crossing_before", f.crossing_before)
-            .kv("crossing_after", f.crossing_after).end_object();
+        j.key("placement")
+            .begin_object()
+            .kv("x", f.placement.x)
+            .kv("y", f.placement.y)
+            .kv("angle", f.placement.angle_deg)
+            .kv("scale", f.placement.scale)
+            .end_object();
+        j.key("distractors")
+            .begin_object()
+            .kv("candidates", f.distractor_candidates)
+            .kv("chosen", f.distractors_chosen)
+            .kv("pixels", f.distractor_pixels)
+            .end_object();
+        j.key("background_warp")
+            .begin_object()
+            .kv("warped", f.warped)
+            .kv("crossing_before", f.crossing_before)
+            .kv("crossing_after", f.crossing_after)
+            .end_object();
         if (f.has_quality)
-            j.key("quality").begin_object().kv("immersion", f.quality.immersion).kv("outline", f.quality.outline)
-                .kv("recognisability", f.quality.recognisability).end_object();
+            j.key("quality")
+                .begin_object()
+                .kv("immersion", f.quality.immersion)
+                .kv("outline", f.quality.outline)
+                .kv("recognisability", f.quality.recognisability)
+                .end_object();
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;
-            j.key("findability").begin_object().kv("normalised", q.normalised).kv("rank", q.rank).kv("places", q.places)
-                .kv("prominence", q.prominence).kv("response", q.response).kv("best_elsewhere", q.best_elsewhere)
-                .kv("none", q.none).kv("pasted", q.pasted).kv("cell", q.cell).end_object();
+            j.key("findability")
+                .begin_object()
+                .kv("normalised", q.normalised)
+                .kv("rank", q.rank)
+                .kv("places", q.places)
+                .kv("prominence", q.prominence)
+                .kv("response", q.response)
+                .kv("best_elsewhere", q.best_elsewhere)
+                .kv("none", q.none)
+                .kv("pasted", q.pasted)
+                .kv("cell", q.cell)
+                .end_object();
             j.key("difficulty_loop").begin_object().kv("closed", f.closed_loop);
             if (f.closed_loop)
-                j.kv("band_low", f.band_low).kv("target", f.band_target).kv("band_high", f.band_high)
-                    .kv("rank", f.band_rank).kv("reached", f.band_reached).kv("tries", f.findability_tries);
+                j.kv("band_low", f.band_low)
+                    .kv("target", f.band_target)
+                    .kv("band_high", f.band_high)
+                    .kv("rank", f.band_rank)
+                    .kv("reached", f.band_reached)
+                    .kv("tries", f.findability_tries);
             j.kv("clue_before", f.clue_before).kv("clue_after", f.clue_after).end_object();
         }
         j.end_object();
@@ -13226,7 +13649,8 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     const double rows = double(opt.synthesis.max_database_rows);
     const double database = rows * (P * P * 4.0) * 4.0 * 3.0;  // rows, their projections, k-means
     double figures = 0;
-    for (const FigureSpec& f : scene.figures) figures += 12.0 * px + 16.0 * double(f.image.width()) * double(f.image.height());
+    for (const FigureSpec& f : scene.figures)
+        figures += 12.0 * px + 16.0 * double(f.image.width()) * double(f.image.height());
     return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
 }
 
@@ -13263,7 +13687,8 @@ inline Status check_pipeline_stages(const Options& opt) {
 inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Options& opt) {
     const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
     CAMO_DETAIL_CHECK(detail::check_view(name.c_str(), f.image.cview()));
-    CAMO_DETAIL_CHECK(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
+    CAMO_DETAIL_CHECK(
+        detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
     CAMO_DETAIL_CHECK(check_placement(f.at, name.c_str()));
     if (!std::isnan(f.lambda)) CAMO_DETAIL_CHECK(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
     if (f.has_difficulty && !detail::valid_difficulty(f.difficulty))
@@ -13271,7 +13696,8 @@ inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Op
                              " is not allowed: must be Difficulty::easy, medium or hard");
     if (!f.critical.empty()) {
         CAMO_DETAIL_CHECK(detail::check_view((name + "'s critical mask").c_str(), f.critical.cview()));
-        CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+        CAMO_DETAIL_CHECK(
+            detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
     }
     // the mask (or the alpha channel place_figure binarizes at 128) has a pixel inside
     std::size_t inside = 0;
@@ -13291,17 +13717,17 @@ inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Op
                     break;
                 }
     }
-    if (inside == 0)
-        return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
+    if (inside == 0) return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
     return Status();
 }
 }  // namespace detail
 
 inline Status validate(const Scene& scene, const Options& opt) {
     CAMO_DETAIL_CHECK(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
-    CAMO_DETAIL_CHECK(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
-                                opt.limits));
-    if (scene.figures.empty()) return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
+    CAMO_DETAIL_CHECK(detail::check_dims("background", scene.background.width(), scene.background.height(), 4,
+                                         sizeof(float), opt.limits));
+    if (scene.figures.empty())
+        return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
     if (!detail::valid_difficulty(opt.difficulty))
         return detail::error(Errc::invalid_argument, "difficulty = ", static_cast<int>(opt.difficulty),
                              " is not allowed: must be Difficulty::easy, medium or hard");
@@ -13317,19 +13743,22 @@ inline Status validate(const Scene& scene, const Options& opt) {
                                  " MB (Limits::max_memory_bytes)");
     }
     if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
-    if (!std::isnan(opt.distractor_ratio)) CAMO_DETAIL_CHECK(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
+    if (!std::isnan(opt.distractor_ratio))
+        CAMO_DETAIL_CHECK(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
     if (!std::isnan(opt.balance)) CAMO_DETAIL_CHECK(detail::check_range("balance", opt.balance, 0.0, 1.0));
     if (!std::isnan(opt.findability_target))
         CAMO_DETAIL_CHECK(detail::check_range("findability_target", opt.findability_target, -1.0, 2.0));
     if (!std::isnan(opt.clue)) CAMO_DETAIL_CHECK(detail::check_range("clue", opt.clue, 0.0, 100.0));
     if (opt.max_tries < 1 || opt.max_tries > 32)
-        return detail::error(Errc::invalid_argument, "max_tries = ", opt.max_tries, " is not allowed: must be in [1, 32]");
+        return detail::error(Errc::invalid_argument, "max_tries = ", opt.max_tries,
+                             " is not allowed: must be in [1, 32]");
     CAMO_DETAIL_CHECK(check(opt.findability, "findability"));
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
     if (opt.outline_blend < 0 || opt.outline_blend > 64)
-        return detail::error(Errc::invalid_argument, "outline_blend = ", opt.outline_blend, " is not allowed: must be in [0, 64] pixels");
+        return detail::error(Errc::invalid_argument, "outline_blend = ", opt.outline_blend,
+                             " is not allowed: must be in [0, 64] pixels");
     if (scene.figures.size() > 255)
         return detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
                              " figures: at most 255 fit the 8-bit answer key");
@@ -13697,7 +14126,8 @@ inline Status Session::prepare_placement(detail::Progress& progress, detail::Sta
         settings.name = name;
         specs_.push_back(std::move(settings));
     }
-    for (std::size_t k = 0; k < region_.storage().size(); ++k) region_.storage()[k] = answer_key_.storage()[k] ? 255 : 0;
+    for (std::size_t k = 0; k < region_.storage().size(); ++k)
+        region_.storage()[k] = answer_key_.storage()[k] ? 255 : 0;
     region_box_ = mask_bbox(region_.cview());
     for (const PlacedFigure& pf : placed_) outlines_.push_back(trace_outline(pf.mask.cview(), 1.0));
     prepare_ms_.push_back({"placement", clock.lap()});
@@ -13786,9 +14216,10 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         cells_L_.emplace_back();
         if (opt_.findability_scores) CAMO_DETAIL_CHECK(prepare_findability(i, fig_L));
         if (fl.low_contrast)
-            prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
-                                        " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
-                                        "plainly visible (the paper's stated limitation)");
+            prepare_warnings_.push_back(
+                specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
+                " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
+                "plainly visible (the paper's stated limitation)");
         critical_count_.push_back(critical_[i].empty() ? 0 : count_nonzero(critical_[i].cview()));
         prepared_.push_back(std::move(fl));
     }
@@ -13821,7 +14252,8 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
     FindabilityContext ctx;
     CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability));
     if (ctx.flat()) {
-        prepare_warnings_.push_back(specs_[i].name + " has no findability score: its L* is flat at the figure's scale (" +
+        prepare_warnings_.push_back(specs_[i].name +
+                                    " has no findability score: its L* is flat at the figure's scale (" +
                                     detail::num(ctx.cell()) + " px cells), there is no layout to find or to keep");
         return Status();
     }
@@ -13845,11 +14277,13 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
     pasted = top.value();
     ctx.calibrate(none.prominence, pasted.prominence);
     if (!(pasted.prominence - none.prominence > 0.5))
-        prepare_warnings_.push_back(specs_[i].name + ": its luminance layout hardly stands out even pasted as is (prominence " +
+        prepare_warnings_.push_back(specs_[i].name +
+                                    ": its luminance layout hardly stands out even pasted as is (prominence " +
                                     detail::num(pasted.prominence) + " against " + detail::num(none.prominence) +
                                     " for the background alone): the findability scale is unreliable for it");
     ClueLayout cl;
-    CAMO_DETAIL_ASSIGN(cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), 2.0 * double(ctx.cell())));
+    CAMO_DETAIL_ASSIGN(
+        cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), 2.0 * double(ctx.cell())));
     {
         // the clue stays within the background's own L* around the figure (2nd..98th percentile
         // of the pixels outside it within a quarter of its size): no foreign black or white
@@ -13874,8 +14308,7 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                 slb += double(lab[0]) * lab[2];
             }
         const double N = double(n), var = N > 1 ? sll - sl * sl / N : 0.0;
-        if (var > 1e-6 * N)
-            cl.set_chroma_slopes((sla - sl * sa / N) / var, (slb - sl * sb / N) / var);
+        if (var > 1e-6 * N) cl.set_chroma_slopes((sla - sl * sa / N) / var, (slb - sl * sb / N) / var);
         if (n > 0) {
             std::size_t acc = 0;
             int p2 = -1, p98 = -1;
@@ -13893,7 +14326,8 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
         const Rect& P = cells_box_[i];
         cells_L_[i].resize(std::size_t(P.w) * std::size_t(P.h));
         for (int y = 0; y < P.h; ++y)
-            for (int x = 0; x < P.w; ++x) cells_L_[i][std::size_t(y) * std::size_t(P.w) + std::size_t(x)] = bg_L_.at(P.x + x, P.y + y);
+            for (int x = 0; x < P.w; ++x)
+                cells_L_[i][std::size_t(y) * std::size_t(P.w) + std::size_t(x)] = bg_L_.at(P.x + x, P.y + y);
     }
     find_[i] = std::move(ctx);
     clue_[i] = std::move(cl);
@@ -13919,12 +14353,15 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
     std::vector<double> sums;
     auto predict = [&](double delta) -> Expected<double> {
         sums = sums0;
-        fc.replace_sums(sums, [&](int x, int y) {
-            const double L = cells_L_[i][std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)];
-            if (!placed_[i].mask.at(x, y)) return L;
-            const double t = target.at(x, y), moved = level_of(t + cl.offset(x, y, delta));
-            return L + (moved - double(bg_map_.at(x, y)));
-        }, P);
+        fc.replace_sums(
+            sums,
+            [&](int x, int y) {
+                const double L = cells_L_[i][std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)];
+                if (!placed_[i].mask.at(x, y)) return L;
+                const double t = target.at(x, y), moved = level_of(t + cl.offset(x, y, delta));
+                return L + (moved - double(bg_map_.at(x, y)));
+            },
+            P);
         Findability f;
         CAMO_DETAIL_ASSIGN(f, fc.score_sums(sums));
         return f.normalised;
@@ -13958,8 +14395,10 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
                 CAMO_DETAIL_ASSIGN(fd, predict(d));
                 best = d;
                 if (std::fabs(fd - p.target) <= 0.05) break;
-                if (fd < p.target) lo = d, flo = fd;
-                else hi = d, fhi = fd;
+                if (fd < p.target)
+                    lo = d, flo = fd;
+                else
+                    hi = d, fhi = fd;
             }
         }
     }
@@ -13972,21 +14411,21 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
 }
 
 inline std::string Session::clue_warning(std::size_t i, const PresetChoice& choice, double a, const Findability& f,
-                                        int need) const {
+                                         int need) const {
     const DifficultyPreset& p = choice.preset;
-    const char* why = need > 0
-                          ? "even at the largest clue amplitude the background around it varies as much at the figure's "
-                            "scale as the figure's own layout: try another place (camo search) or a larger figure"
-                          : "even with its layout taken out, the background at that place already carries it: try another "
-                            "place or a harder figure";
+    const char* why =
+        need > 0 ? "even at the largest clue amplitude the background around it varies as much at the figure's "
+                   "scale as the figure's own layout: try another place (camo search) or a larger figure"
+                 : "even with its layout taken out, the background at that place already carries it: try another "
+                   "place or a harder figure";
     return detail::cat(specs_[i].name, ": ", choice.name, " wants a normalised findability in [",
                        detail::num(p.band_low), ", ", detail::num(p.band_high), "]",
                        p.rank > 0 ? " at rank 1" : (p.rank < 0 ? " below rank 1" : ""), "; reached ",
                        detail::num(f.normalised), " at rank ", f.rank, " (clue ", detail::num(a), " L*): ", why);
 }
 
-inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img, FigureReport& fr,
-                                   std::vector<std::string>& warnings) {
+inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img,
+                                   FigureReport& fr, std::vector<std::string>& warnings) {
     const FindabilityContext& fc = find_[i];
     const ClueLayout& cl = clue_[i];
     const DifficultyPreset& p = choice.preset;
@@ -14033,9 +14472,12 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
     auto eval = [&](double a) -> Expected<Try> {
         sums = sums0;
         const double delta = a - beta;
-        fc.replace_sums(sums, [&](int x, int y) {
-            return cl.shifted(x, y, Lp[std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)], delta, &ms);
-        }, P);
+        fc.replace_sums(
+            sums,
+            [&](int x, int y) {
+                return cl.shifted(x, y, Lp[std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)], delta, &ms);
+            },
+            P);
         Findability f;
         CAMO_DETAIL_ASSIGN(f, fc.score_sums(sums));
         ++tries;
@@ -14121,7 +14563,8 @@ CAMO_NAMESPACE_BEGIN
 
 namespace detail {
 
-inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region, std::uint8_t outside) {
+inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region,
+                                    std::uint8_t outside) {
     Image<std::uint8_t> out = image_like<std::uint8_t>(m, 3, outside);
     for (int y = 0; y < m.height(); ++y)
         for (int x = 0; x < m.width(); ++x) {
@@ -14138,7 +14581,9 @@ inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstI
 inline Status Session::add_stage_images(const Image<float>& target, SynthesisResult& sr, Result& res) const {
     const int W = W_, H = H_;
     const ConstImageView<std::uint8_t> bg = bg_rgb_.cview();
-    auto add = [&](const char* name, Image<std::uint8_t> img) { res.stages.push_back(StageImage{name, std::move(img)}); };
+    auto add = [&](const char* name, Image<std::uint8_t> img) {
+        res.stages.push_back(StageImage{name, std::move(img)});
+    };
     if (!warp_stage_.empty()) add("00_background_warped", Image<std::uint8_t>::copy_of(warp_stage_.cview()));
     add("01_background_quantized", detail::grey_map(bg_map_.cview(), ConstImageView<std::uint8_t>(), 0));
     add("02_background_segments", false_colour(bg_seg_));
@@ -14481,21 +14926,20 @@ CAMO_NAMESPACE_END
 
 CAMO_NAMESPACE_BEGIN
 
-/// The scene made by one of the paper's Figure 3 baselines instead of camo (figures one after
-/// another, each into the result of the previous): the image, the answer key, the figure keys and
-/// a report with the quality scores, for comparison with camouflage().
-inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method, const Options& opt) {
-    CAMO_TRY(validate(scene, opt));
+namespace detail {
+/// The engine of camouflage_baseline(): returns its error (never raises).
+inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline method, const Options& opt) {
+    CAMO_DETAIL_CHECK(validate(scene, opt));
     detail::Progress progress(&opt.progress);
     detail::StageClock clock;
     const int W = scene.background.width(), H = scene.background.height();
     const ConstImageView<std::uint8_t> bg = scene.background.cview();
     Result res;
-    CAMO_TRY_ASSIGN(res.image, Image<std::uint8_t>::create(W, H, 3, 0, opt.limits));
+    CAMO_DETAIL_ASSIGN(res.image, detail::create_image<std::uint8_t>(W, H, 3, 0, opt.limits));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) res.image.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
-    CAMO_TRY_ASSIGN(res.answer_key, Mask::create(W, H, 1, 0, opt.limits));
+    CAMO_DETAIL_ASSIGN(res.answer_key, detail::create_image<std::uint8_t>(W, H, 1, 0, opt.limits));
     res.report.width = W;
     res.report.height = H;
     res.report.seed = opt.seed;
@@ -14503,12 +14947,14 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = detail::figure_name(f, i);
-        CAMO_TRY(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
+        CAMO_DETAIL_CHECK(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), opt.limits));
-        CAMO_TRY(detail::mark_figure(res.answer_key, pf, i, scene));
+        CAMO_DETAIL_ASSIGN(
+            pf, detail::place_figure_impl(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), opt.limits));
+        CAMO_DETAIL_CHECK(detail::mark_figure(res.answer_key, pf, i, scene));
         Image<std::uint8_t> out;
-        CAMO_TRY_ASSIGN(out, run_baseline(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(), opt.seed + i, opt.limits));
+        CAMO_DETAIL_ASSIGN(out, detail::run_baseline_impl(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(),
+                                                          opt.seed + i, opt.limits));
         res.image = std::move(out);
         FigureKey k;
         k.id = int(i + 1);
@@ -14529,17 +14975,25 @@ inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method,
         qo.limits = opt.limits;
         for (std::size_t i = 0; i < placed.size(); ++i) {
             Image<float> L;
-            CAMO_TRY_ASSIGN(L, to_luminance(placed[i].rgb.cview(), opt.limits));
+            CAMO_DETAIL_ASSIGN(L, detail::to_luminance_impl(placed[i].rgb.cview(), opt.limits, ParallelFor()));
             QualityScores q;
-            CAMO_TRY_ASSIGN(q, score_figure(res.image.cview(), placed[i].mask.cview(), L.cview(), qo));
+            CAMO_DETAIL_ASSIGN(q, detail::score_figure_impl(res.image.cview(), placed[i].mask.cview(), L.cview(), qo));
             res.report.figures[i].has_quality = true;
             res.report.figures[i].quality = q;
         }
         res.report.timings_ms.push_back({"quality", clock.lap()});
     }
     res.report.total_ms = clock.total();
-    CAMO_TRY(progress.report("done", 1.0));
+    CAMO_DETAIL_CHECK(progress.report("done", 1.0));
     return res;
+}
+}  // namespace detail
+
+/// The scene made by one of the paper's Figure 3 baselines instead of camo (figures one after
+/// another, each into the result of the previous): the image, the answer key, the figure keys and
+/// a report with the quality scores, for comparison with camouflage().
+inline Expected<Result> camouflage_baseline(const Scene& scene, Baseline method, const Options& opt) {
+    return detail::raise(detail::camouflage_baseline_impl(scene, method, opt));
 }
 
 CAMO_NAMESPACE_END
@@ -14605,9 +15059,12 @@ inline Status check_search_rules(const SearchOptions& so) {
     CAMO_DETAIL_CHECK(detail::check_range("grid_spacing", so.grid_spacing, 0.01, 10.0));
     CAMO_DETAIL_CHECK(detail::check_range("window_margin", so.window_margin, 0.0, 10.0));
     if (so.max_evaluations < 1)
-        return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations, " is not allowed: must be at least 1");
-    if (so.top < 1) return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
-    if (so.refine < 0) return detail::error(Errc::invalid_argument, "refine = ", so.refine, " is not allowed: must be >= 0");
+        return detail::error(Errc::invalid_argument, "max_evaluations = ", so.max_evaluations,
+                             " is not allowed: must be at least 1");
+    if (so.top < 1)
+        return detail::error(Errc::invalid_argument, "top = ", so.top, " is not allowed: must be at least 1");
+    if (so.refine < 0)
+        return detail::error(Errc::invalid_argument, "refine = ", so.refine, " is not allowed: must be >= 0");
     return Status();
 }
 }  // namespace detail
@@ -14651,44 +15108,85 @@ public:
                                             const ConstImageView<std::uint8_t>& figure,
                                             const ConstImageView<std::uint8_t>& mask, const Options& opt,
                                             const FigureSpec& settings = FigureSpec()) {
-        CAMO_TRY(detail::check_view("background", background, (1u << 1) | (1u << 3) | (1u << 4)));
-        CAMO_TRY(detail::check_dims("background", background.width(), background.height(), 4, sizeof(float), opt.limits));
-        CAMO_TRY(detail::check_view("figure", figure));
+        return detail::raise(create_impl(background, figure, mask, opt, settings));
+    }
+
+    int background_width() const noexcept { return W_; }
+    int background_height() const noexcept { return H_; }
+
+    /// True when the figure at `p` lies inside the background (a pixel margin all round).
+    bool fits(const Placement& p) const {
+        if (!check_placement(p).ok()) return false;
+        double x0, y0, x1, y1;
+        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
+        return x0 >= 1 && y0 >= 1 && x1 <= W_ - 1 && y1 <= H_ - 1;
+    }
+
+    /// The normalised energy at `p` (+infinity where the figure does not fit). Errors only for
+    /// a malformed placement (NaN, scale <= 0).
+    Expected<double> energy(const Placement& p, double window_margin = 0.3) const {
+        return detail::raise(energy_impl(p, window_margin));
+    }
+
+    /// Local mode: the best placement found from `start` (see the file comment).
+    Expected<PlacementScore> refine(const Placement& start, const SearchOptions& so = SearchOptions()) const {
+        return detail::raise(refine_impl(start, so));
+    }
+
+    /// Global mode: the `top` best placements over the whole background at the scale and angle
+    /// of `like` (its position is ignored), ascending by energy.
+    Expected<std::vector<PlacementScore>> global(const Placement& like, const SearchOptions& so = SearchOptions(),
+                                                 const ProgressFn& progress = ProgressFn()) const {
+        return detail::raise(global_impl(like, so, progress));
+    }
+
+private:
+    /// The engine of create(): returns its error (never raises).
+    static Expected<PlacementSearch> create_impl(const ConstImageView<std::uint8_t>& background,
+                                                 const ConstImageView<std::uint8_t>& figure,
+                                                 const ConstImageView<std::uint8_t>& mask, const Options& opt,
+                                                 const FigureSpec& settings) {
+        CAMO_DETAIL_CHECK(detail::check_view("background", background, (1u << 1) | (1u << 3) | (1u << 4)));
+        CAMO_DETAIL_CHECK(
+            detail::check_dims("background", background.width(), background.height(), 4, sizeof(float), opt.limits));
+        CAMO_DETAIL_CHECK(detail::check_view("figure", figure));
         if (opt.levels < 2 || opt.levels > 64)
-            return detail::raise(detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]"));
-        if (opt.k < 1) return detail::raise(detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1"));
-        if (!std::isnan(opt.lambda)) CAMO_TRY(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+            return detail::error(Errc::invalid_argument, "levels = ", opt.levels,
+                                 " is not allowed: must be in [2, 64]");
+        if (opt.k < 1)
+            return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+        if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
         PlacementSearch s;
         s.W_ = background.width();
         s.H_ = background.height();
         if (mask.empty()) {
             if (figure.channels() != 2 && figure.channels() != 4)
-                return detail::raise(detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
-                                                   " channels and no mask: give a mask or an image with alpha (2 or 4 channels)"));
-            CAMO_TRY_ASSIGN(s.mask_, binarize(figure, figure.channels() - 1, 128, opt.limits));
+                return detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
+                                     " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
+            CAMO_DETAIL_ASSIGN(s.mask_, detail::binarize_impl(figure, figure.channels() - 1, 128, opt.limits));
         } else {
-            CAMO_TRY(detail::check_view("mask", mask, 1u << 1));
-            CAMO_TRY(detail::check_same_size("figure", figure, "mask", mask));
+            CAMO_DETAIL_CHECK(detail::check_view("mask", mask, 1u << 1));
+            CAMO_DETAIL_CHECK(detail::check_same_size("figure", figure, "mask", mask));
             s.mask_ = Image<std::uint8_t>::copy_of(mask);
         }
         s.mask_box_ = mask_bbox(s.mask_.cview());
         if (s.mask_box_.empty())
-            return detail::raise(detail::error(Errc::empty_input, "figure's mask has no pixel inside: nothing to hide"));
+            return detail::error(Errc::empty_input, "figure's mask has no pixel inside: nothing to hide");
         if (s.mask_box_.w > s.W_ || s.mask_box_.h > s.H_)
-            return detail::raise(detail::error(Errc::invalid_argument, "figure (", s.mask_box_.w, "x", s.mask_box_.h,
-                                               " pixels inside its mask) is larger than the ", s.W_, "x", s.H_,
-                                               " background: nothing to search"));
+            return detail::error(Errc::invalid_argument, "figure (", s.mask_box_.w, "x", s.mask_box_.h,
+                                 " pixels inside its mask) is larger than the ", s.W_, "x", s.H_,
+                                 " background: nothing to search");
         s.opt_ = opt;
         s.lum_ = detail::luminance_options(choose_preset(settings, opt), opt);
         s.balance_ = s.lum_.lambda;
         s.lum_.local_labels = false;
-        CAMO_TRY_ASSIGN(s.L_, to_luminance(background, opt.limits));
+        CAMO_DETAIL_ASSIGN(s.L_, detail::to_luminance_impl(background, opt.limits, ParallelFor()));
         SegmentOptions so = opt.segmentation;
         so.levels = opt.levels;
         so.limits = opt.limits;
         // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
         Segmentation full;
-        CAMO_TRY_ASSIGN(full, segment(s.L_.cview(), ConstImageView<std::uint8_t>(), so));
+        CAMO_DETAIL_ASSIGN(full, detail::segment_impl(s.L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
         s.quant_ = std::move(full.quant);
         // The background smoothed once: each window is then segmented without smoothing (the
         // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
@@ -14720,43 +15218,34 @@ public:
         return s;
     }
 
-    int background_width() const noexcept { return W_; }
-    int background_height() const noexcept { return H_; }
-
-    /// True when the figure at `p` lies inside the background (a pixel margin all round).
-    bool fits(const Placement& p) const {
-        if (!check_placement(p).ok()) return false;
-        double x0, y0, x1, y1;
-        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
-        return x0 >= 1 && y0 >= 1 && x1 <= W_ - 1 && y1 <= H_ - 1;
-    }
-
-    /// The normalised energy at `p` (+infinity where the figure does not fit). Errors only for
-    /// a malformed placement (NaN, scale <= 0).
-    Expected<double> energy(const Placement& p, double window_margin = 0.3) const {
-        CAMO_TRY(check_placement(p));
-        CAMO_TRY(detail::check_range("window_margin", window_margin, 0.0, 10.0));
+    /// The engine of energy(): returns its error (never raises).
+    Expected<double> energy_impl(const Placement& p, double window_margin) const {
+        CAMO_DETAIL_CHECK(check_placement(p));
+        CAMO_DETAIL_CHECK(detail::check_range("window_margin", window_margin, 0.0, 10.0));
         if (!fits(p)) return std::numeric_limits<double>::infinity();
         double x0, y0, x1, y1;
         detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
         const double diag = std::sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0));
         const int m = static_cast<int>(std::ceil(window_margin * diag)) + 2;
-        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - m), wy0 = std::max(0, static_cast<int>(std::floor(y0)) - m);
-        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + m), wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + m);
+        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - m),
+                  wy0 = std::max(0, static_cast<int>(std::floor(y0)) - m);
+        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + m),
+                  wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + m);
         const int ww = wx1 - wx0, wh = wy1 - wy0;
         Placement local = p;
         local.x -= wx0;
         local.y -= wy0;
         PlacedFigure pf;
-        CAMO_TRY_ASSIGN(pf, place_figure(figure_.cview(), mask_.cview(), local, ww, wh, "figure", opt_.limits));
+        CAMO_DETAIL_ASSIGN(
+            pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, ww, wh, "figure", opt_.limits));
         const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
         Mask outside = detail::image_like<std::uint8_t>(pf.mask, 1, 0);
         for (int y = 0; y < wh; ++y)
             for (int x = 0; x < ww; ++x) outside.at(x, y) = pf.mask.at(x, y) ? 0 : 255;
         Segmentation bg;
-        CAMO_TRY_ASSIGN(bg, segment(Lw, outside.cview(), seg_, &quant_));
+        CAMO_DETAIL_ASSIGN(bg, detail::segment_impl(Lw, outside.cview(), seg_, &quant_));
         Image<float> fig_L;
-        CAMO_TRY_ASSIGN(fig_L, Image<float>::create(ww, wh, 1, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(fig_L, detail::create_image<float>(ww, wh, 1, 0.0f, opt_.limits));
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
             for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
                 if (!pf.mask.at(x, y)) continue;
@@ -14765,13 +15254,13 @@ public:
                 fig_L.at(x, y) = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
             }
         FigureLuminance fl;
-        CAMO_TRY_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
+        CAMO_DETAIL_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
         // Scored against the figure's own luminances l: what the pipeline makes of the figure
         // there (local labels, stretch: luminances a) against what the figure looked like.
         std::vector<float> own(fl.segmentation.size());
         for (std::size_t i = 0; i < own.size(); ++i) own[i] = fl.segmentation.segments[i].value;
         EnergyTerms e_now;
-        CAMO_TRY_ASSIGN(e_now, luminance_energy(fl.graph, fl.assigned, fl.lambda));
+        CAMO_DETAIL_ASSIGN(e_now, luminance_energy(fl.graph, fl.assigned, fl.lambda));
         // immersion: the mean squared luminance error to the neighbouring background segments
         // over the background's own L* variance (0 immersed; 1 as far off as the background varies)
         double zi = 0;
@@ -14792,33 +15281,32 @@ public:
         return balance_ * ei + (1.0 - balance_) * es;
     }
 
-    /// Local mode: the best placement found from `start` (see the file comment).
-    Expected<PlacementScore> refine(const Placement& start, const SearchOptions& so = SearchOptions()) const {
-        CAMO_TRY(check_search_options(so));
-        CAMO_TRY(check_placement(start, "start placement"));
+    /// The engine of refine(): returns its error (never raises).
+    Expected<PlacementScore> refine_impl(const Placement& start, const SearchOptions& so) const {
+        CAMO_DETAIL_CHECK(check_search_options(so));
+        CAMO_DETAIL_CHECK(check_placement(start, "start placement"));
         if (!fits(start))
-            return detail::raise(detail::error(Errc::out_of_bounds, "start placement (", detail::num(start.x), ", ",
-                                               detail::num(start.y), ") with scale ", detail::num(start.scale),
-                                               " puts the figure past the edge of the ", W_, "x", H_, " background"));
+            return detail::error(Errc::out_of_bounds, "start placement (", detail::num(start.x), ", ",
+                                 detail::num(start.y), ") with scale ", detail::num(start.scale),
+                                 " puts the figure past the edge of the ", W_, "x", H_, " background");
         return refine_unchecked(start, so, so.max_evaluations);
     }
 
-    /// Global mode: the `top` best placements over the whole background at the scale and angle
-    /// of `like` (its position is ignored), ascending by energy.
-    Expected<std::vector<PlacementScore>> global(const Placement& like, const SearchOptions& so = SearchOptions(),
-                                                 const ProgressFn& progress = ProgressFn()) const {
-        CAMO_TRY(check_search_options(so));
+    /// The engine of global(): returns its error (never raises).
+    Expected<std::vector<PlacementScore>> global_impl(const Placement& like, const SearchOptions& so,
+                                                      const ProgressFn& progress) const {
+        CAMO_DETAIL_CHECK(check_search_options(so));
         Placement probe = like;
         probe.x = W_ * 0.5;
         probe.y = H_ * 0.5;
-        CAMO_TRY(check_placement(probe, "placement"));
+        CAMO_DETAIL_CHECK(check_placement(probe, "placement"));
         double x0, y0, x1, y1;
         detail::placed_box(placement_transform(probe, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
         const double bw = x1 - x0, bh = y1 - y0;
         if (bw > W_ - 2 || bh > H_ - 2)
-            return detail::raise(detail::error(Errc::invalid_argument, "figure at scale ", detail::num(like.scale), " is ",
-                                               detail::num(bw), "x", detail::num(bh), " pixels: it does not fit the ", W_, "x",
-                                               H_, " background with a pixel to spare"));
+            return detail::error(Errc::invalid_argument, "figure at scale ", detail::num(like.scale), " is ",
+                                 detail::num(bw), "x", detail::num(bh), " pixels: it does not fit the ", W_, "x", H_,
+                                 " background with a pixel to spare");
         detail::Progress prog(&progress);
         const double step = std::max(2.0, so.grid_spacing * std::max(bw, bh));
         // grid of centres where the whole box fits, centred in the free range
@@ -14832,13 +15320,13 @@ public:
         const double total_work = double(nx) * ny + double(n_refine) * so.max_evaluations / 3.0;
         for (int j = 0; j < ny; ++j)
             for (int i = 0; i < nx; ++i) {
-                CAMO_TRY(prog.report("placement search", double(j * nx + i) / total_work));
+                CAMO_DETAIL_CHECK(prog.report("placement search", double(j * nx + i) / total_work));
                 PlacementScore s;
                 s.at = like;
                 s.at.x = ox + i * step;
                 s.at.y = oy + j * step;
                 if (!fits(s.at)) continue;
-                CAMO_TRY_ASSIGN(s.energy, energy(s.at, so.window_margin));
+                CAMO_DETAIL_ASSIGN(s.energy, energy_impl(s.at, so.window_margin));
                 s.evaluations = 1;
                 samples.push_back(s);
             }
@@ -14856,20 +15344,21 @@ public:
         }
         const double done = double(nx) * ny;
         for (std::size_t i = 0; i < picked.size(); ++i) {
-            CAMO_TRY(prog.report("placement search", (done + double(i) * so.max_evaluations / 3.0) / total_work));
+            CAMO_DETAIL_CHECK(
+                prog.report("placement search", (done + double(i) * so.max_evaluations / 3.0) / total_work));
             PlacementScore r;
-            CAMO_TRY_ASSIGN(r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 3), picked[i].energy));
+            CAMO_DETAIL_ASSIGN(
+                r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 3), picked[i].energy));
             r.evaluations += picked[i].evaluations;
             picked[i] = r;
         }
         std::stable_sort(picked.begin(), picked.end(),
                          [](const PlacementScore& a, const PlacementScore& b) { return a.energy < b.energy; });
         if (int(picked.size()) > so.top) picked.resize(std::size_t(so.top));
-        CAMO_TRY(prog.report("placement search", 1.0));
+        CAMO_DETAIL_CHECK(prog.report("placement search", 1.0));
         return picked;
     }
 
-private:
     static Status check_search_options(const SearchOptions& so) { return check(so); }
 
     Expected<PlacementScore> refine_unchecked(const Placement& start, const SearchOptions& so, int budget,
@@ -14879,7 +15368,7 @@ private:
         PlacementScore best;
         best.at = start;
         if (std::isnan(start_energy)) {
-            CAMO_TRY_ASSIGN(best.energy, energy(start, so.window_margin));
+            CAMO_DETAIL_ASSIGN(best.energy, energy_impl(start, so.window_margin));
             best.evaluations = 1;
         } else {
             best.energy = start_energy;
@@ -14900,7 +15389,7 @@ private:
                     std::fabs(q.angle_deg - start.angle_deg) > rang + 1e-9 || !fits(q))
                     continue;
                 double e;
-                CAMO_TRY_ASSIGN(e, energy(q, so.window_margin));
+                CAMO_DETAIL_ASSIGN(e, energy_impl(q, so.window_margin));
                 ++best.evaluations;
                 if (e < best.energy) {
                     best.at = q;

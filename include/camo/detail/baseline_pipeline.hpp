@@ -36,8 +36,8 @@ inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline me
         const std::string name = detail::figure_name(f, i);
         CAMO_DETAIL_CHECK(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(),
-                                                         opt.limits));
+        CAMO_DETAIL_ASSIGN(
+            pf, detail::place_figure_impl(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), opt.limits));
         CAMO_DETAIL_CHECK(detail::mark_figure(res.answer_key, pf, i, scene));
         Image<std::uint8_t> out;
         CAMO_DETAIL_ASSIGN(out, detail::run_baseline_impl(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(),

@@ -18,7 +18,8 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
     FindabilityContext ctx;
     CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability));
     if (ctx.flat()) {
-        prepare_warnings_.push_back(specs_[i].name + " has no findability score: its L* is flat at the figure's scale (" +
+        prepare_warnings_.push_back(specs_[i].name +
+                                    " has no findability score: its L* is flat at the figure's scale (" +
                                     detail::num(ctx.cell()) + " px cells), there is no layout to find or to keep");
         return Status();
     }
@@ -42,11 +43,13 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
     pasted = top.value();
     ctx.calibrate(none.prominence, pasted.prominence);
     if (!(pasted.prominence - none.prominence > 0.5))
-        prepare_warnings_.push_back(specs_[i].name + ": its luminance layout hardly stands out even pasted as is (prominence " +
+        prepare_warnings_.push_back(specs_[i].name +
+                                    ": its luminance layout hardly stands out even pasted as is (prominence " +
                                     detail::num(pasted.prominence) + " against " + detail::num(none.prominence) +
                                     " for the background alone): the findability scale is unreliable for it");
     ClueLayout cl;
-    CAMO_DETAIL_ASSIGN(cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), 2.0 * double(ctx.cell())));
+    CAMO_DETAIL_ASSIGN(
+        cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), 2.0 * double(ctx.cell())));
     {
         // the clue stays within the background's own L* around the figure (2nd..98th percentile
         // of the pixels outside it within a quarter of its size): no foreign black or white
@@ -71,8 +74,7 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                 slb += double(lab[0]) * lab[2];
             }
         const double N = double(n), var = N > 1 ? sll - sl * sl / N : 0.0;
-        if (var > 1e-6 * N)
-            cl.set_chroma_slopes((sla - sl * sa / N) / var, (slb - sl * sb / N) / var);
+        if (var > 1e-6 * N) cl.set_chroma_slopes((sla - sl * sa / N) / var, (slb - sl * sb / N) / var);
         if (n > 0) {
             std::size_t acc = 0;
             int p2 = -1, p98 = -1;
@@ -90,7 +92,8 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
         const Rect& P = cells_box_[i];
         cells_L_[i].resize(std::size_t(P.w) * std::size_t(P.h));
         for (int y = 0; y < P.h; ++y)
-            for (int x = 0; x < P.w; ++x) cells_L_[i][std::size_t(y) * std::size_t(P.w) + std::size_t(x)] = bg_L_.at(P.x + x, P.y + y);
+            for (int x = 0; x < P.w; ++x)
+                cells_L_[i][std::size_t(y) * std::size_t(P.w) + std::size_t(x)] = bg_L_.at(P.x + x, P.y + y);
     }
     find_[i] = std::move(ctx);
     clue_[i] = std::move(cl);
@@ -116,12 +119,15 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
     std::vector<double> sums;
     auto predict = [&](double delta) -> Expected<double> {
         sums = sums0;
-        fc.replace_sums(sums, [&](int x, int y) {
-            const double L = cells_L_[i][std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)];
-            if (!placed_[i].mask.at(x, y)) return L;
-            const double t = target.at(x, y), moved = level_of(t + cl.offset(x, y, delta));
-            return L + (moved - double(bg_map_.at(x, y)));
-        }, P);
+        fc.replace_sums(
+            sums,
+            [&](int x, int y) {
+                const double L = cells_L_[i][std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)];
+                if (!placed_[i].mask.at(x, y)) return L;
+                const double t = target.at(x, y), moved = level_of(t + cl.offset(x, y, delta));
+                return L + (moved - double(bg_map_.at(x, y)));
+            },
+            P);
         Findability f;
         CAMO_DETAIL_ASSIGN(f, fc.score_sums(sums));
         return f.normalised;
@@ -155,8 +161,10 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
                 CAMO_DETAIL_ASSIGN(fd, predict(d));
                 best = d;
                 if (std::fabs(fd - p.target) <= 0.05) break;
-                if (fd < p.target) lo = d, flo = fd;
-                else hi = d, fhi = fd;
+                if (fd < p.target)
+                    lo = d, flo = fd;
+                else
+                    hi = d, fhi = fd;
             }
         }
     }
@@ -169,21 +177,21 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
 }
 
 inline std::string Session::clue_warning(std::size_t i, const PresetChoice& choice, double a, const Findability& f,
-                                        int need) const {
+                                         int need) const {
     const DifficultyPreset& p = choice.preset;
-    const char* why = need > 0
-                          ? "even at the largest clue amplitude the background around it varies as much at the figure's "
-                            "scale as the figure's own layout: try another place (camo search) or a larger figure"
-                          : "even with its layout taken out, the background at that place already carries it: try another "
-                            "place or a harder figure";
+    const char* why =
+        need > 0 ? "even at the largest clue amplitude the background around it varies as much at the figure's "
+                   "scale as the figure's own layout: try another place (camo search) or a larger figure"
+                 : "even with its layout taken out, the background at that place already carries it: try another "
+                   "place or a harder figure";
     return detail::cat(specs_[i].name, ": ", choice.name, " wants a normalised findability in [",
                        detail::num(p.band_low), ", ", detail::num(p.band_high), "]",
                        p.rank > 0 ? " at rank 1" : (p.rank < 0 ? " below rank 1" : ""), "; reached ",
                        detail::num(f.normalised), " at rank ", f.rank, " (clue ", detail::num(a), " L*): ", why);
 }
 
-inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img, FigureReport& fr,
-                                   std::vector<std::string>& warnings) {
+inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img,
+                                   FigureReport& fr, std::vector<std::string>& warnings) {
     const FindabilityContext& fc = find_[i];
     const ClueLayout& cl = clue_[i];
     const DifficultyPreset& p = choice.preset;
@@ -230,9 +238,12 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
     auto eval = [&](double a) -> Expected<Try> {
         sums = sums0;
         const double delta = a - beta;
-        fc.replace_sums(sums, [&](int x, int y) {
-            return cl.shifted(x, y, Lp[std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)], delta, &ms);
-        }, P);
+        fc.replace_sums(
+            sums,
+            [&](int x, int y) {
+                return cl.shifted(x, y, Lp[std::size_t(y - P.y) * std::size_t(P.w) + std::size_t(x - P.x)], delta, &ms);
+            },
+            P);
         Findability f;
         CAMO_DETAIL_ASSIGN(f, fc.score_sums(sums));
         ++tries;

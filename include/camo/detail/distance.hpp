@@ -109,8 +109,7 @@ inline void make_chunks(BoundaryPixels& A) {
 /// up and dn are the row itself at the image border), for x in [x0, x1) of a row of width w.
 /// Blocks of 8 with a fixed trip count, so compilers vectorize it at -O2.
 inline void boundary_flags(const std::int32_t* CAMO_RESTRICT row, const std::int32_t* CAMO_RESTRICT up,
-                           const std::int32_t* CAMO_RESTRICT dn, int x0, int x1, int w,
-                           std::uint8_t* CAMO_RESTRICT f) {
+                           const std::int32_t* CAMO_RESTRICT dn, int x0, int x1, int w, std::uint8_t* CAMO_RESTRICT f) {
     auto one = [&](int x) {
         const std::int32_t a = row[x];
         const std::int32_t l = x > 0 ? row[x - 1] : a, r = x + 1 < w ? row[x + 1] : a;
@@ -122,8 +121,8 @@ inline void boundary_flags(const std::int32_t* CAMO_RESTRICT row, const std::int
     for (; x + 8 <= xe; x += 8)
         for (int i = 0; i < 8; ++i) {
             const std::int32_t a = row[x + i];
-            f[x + i - x0] = static_cast<std::uint8_t>((row[x + i - 1] != a) | (row[x + i + 1] != a) |
-                                                      (up[x + i] != a) | (dn[x + i] != a));
+            f[x + i - x0] = static_cast<std::uint8_t>((row[x + i - 1] != a) | (row[x + i + 1] != a) | (up[x + i] != a) |
+                                                      (dn[x + i] != a));
         }
     for (; x < x1; ++x) one(x);
 }
@@ -229,8 +228,14 @@ inline void build_tree(BoundaryPixels& B, std::size_t j) {
         std::int32_t child[2];
         const std::size_t range[3] = {nd.lo, mid, nd.hi};
         for (int c = 0; c < 2; ++c) {
-            BoundaryPixels::Node k{std::numeric_limits<std::int32_t>::max(), -1, std::numeric_limits<std::int32_t>::max(),
-                                   -1, range[c], range[c + 1], -1, -1};
+            BoundaryPixels::Node k{std::numeric_limits<std::int32_t>::max(),
+                                   -1,
+                                   std::numeric_limits<std::int32_t>::max(),
+                                   -1,
+                                   range[c],
+                                   range[c + 1],
+                                   -1,
+                                   -1};
             for (std::size_t t = k.lo; t < k.hi; ++t) {
                 const auto& p = pts[t - lo];
                 k.x0 = std::min(k.x0, p.first);
@@ -297,12 +302,14 @@ inline std::int64_t closest_sq(const BoundaryPixels& A, std::size_t i, BoundaryP
     const std::int64_t ylo = std::int64_t(B.by0[j]) - rad, yhi = std::int64_t(B.by1[j]) + rad;
     const std::int32_t* ay = A.y.data();
     const std::int32_t* ax = A.x.data();
-    const std::size_t b = static_cast<std::size_t>(
-        std::lower_bound(ay + A.start[i], ay + A.start[i + 1], static_cast<std::int32_t>(std::max<std::int64_t>(ylo, -1))) -
-        ay);
+    const std::size_t b =
+        static_cast<std::size_t>(std::lower_bound(ay + A.start[i], ay + A.start[i + 1],
+                                                  static_cast<std::int32_t>(std::max<std::int64_t>(ylo, -1))) -
+                                 ay);
     const std::size_t e = static_cast<std::size_t>(
-        std::upper_bound(ay + A.start[i], ay + A.start[i + 1],
-                         static_cast<std::int32_t>(std::min<std::int64_t>(yhi, std::numeric_limits<std::int32_t>::max()))) -
+        std::upper_bound(
+            ay + A.start[i], ay + A.start[i + 1],
+            static_cast<std::int32_t>(std::min<std::int64_t>(yhi, std::numeric_limits<std::int32_t>::max()))) -
         ay);
     if (b >= e) return cutoff;
     const std::int64_t x0 = B.bx0[j], x1 = B.bx1[j], y0 = B.by0[j], y1 = B.by1[j];
@@ -422,10 +429,9 @@ inline void nearest_of(const BoundaryPixels& A, std::size_t i, BoundaryPixels& B
 
 /// The engine of nearest_segments(), its argument checks included: returns its error, never raises.
 inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments_impl(const Segmentation& from,
-                                                                                  const Segmentation& to, int k) {
+                                                                                 const Segmentation& to, int k) {
     CAMO_DETAIL_CHECK(detail::check_pair(from, to));
-    if (k < 1)
-        return detail::error(Errc::invalid_argument, "k = ", k, " is not allowed: must be at least 1");
+    if (k < 1) return detail::error(Errc::invalid_argument, "k = ", k, " is not allowed: must be at least 1");
     const Rect fr = detail::label_rect(from), tr = detail::label_rect(to);
     CAMO_DETAIL_CHECK(detail::check_labels("from", from, fr));
     CAMO_DETAIL_CHECK(detail::check_labels("to", to, tr));
@@ -519,7 +525,7 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments_impl
 /// boundary box grown by D + 1 (exact, since D bounds the true k-th distance from above).
 /// Errors: empty segmentations, label images of different sizes, labels out of range, k < 1.
 inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(const Segmentation& from,
-                                                                             const Segmentation& to, int k) {
+                                                                            const Segmentation& to, int k) {
     return detail::raise(detail::nearest_segments_impl(from, to, k));
 }
 

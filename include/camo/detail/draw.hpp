@@ -41,8 +41,10 @@ inline void fill_disc(ImageView<std::uint8_t> img, double cx, double cy, double 
 inline void draw_line(ImageView<std::uint8_t> img, double x0, double y0, double x1, double y1, double width, Rgb c,
                       float a = 1.0f) {
     const double r = std::max(0.5, width * 0.5);
-    const int bx0 = static_cast<int>(std::floor(std::min(x0, x1) - r)), bx1 = static_cast<int>(std::ceil(std::max(x0, x1) + r));
-    const int by0 = static_cast<int>(std::floor(std::min(y0, y1) - r)), by1 = static_cast<int>(std::ceil(std::max(y0, y1) + r));
+    const int bx0 = static_cast<int>(std::floor(std::min(x0, x1) - r)),
+              bx1 = static_cast<int>(std::ceil(std::max(x0, x1) + r));
+    const int by0 = static_cast<int>(std::floor(std::min(y0, y1) - r)),
+              by1 = static_cast<int>(std::ceil(std::max(y0, y1) + r));
     const double vx = x1 - x0, vy = y1 - y0, len2 = vx * vx + vy * vy;
     for (int y = std::max(0, by0); y <= std::min(img.height() - 1, by1); ++y)
         for (int x = std::max(0, bx0); x <= std::min(img.width() - 1, bx1); ++x) {

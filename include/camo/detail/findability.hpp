@@ -50,10 +50,10 @@
 CAMO_NAMESPACE_BEGIN
 
 struct FindabilityOptions {
-    int cells = 32;           ///< cells along the figure box's longer side, in [4, 256]
-    double blur = 1.0;        ///< Gaussian sigma of the layout blur in cells, in [0, 16] (0 = none)
-    double exclusion = 0.5;   ///< share of the template's size an offset must be away to count as elsewhere, in (0, 1]
-    double max_work = 4e7;    ///< places x template cells at most (cells grow beyond it), >= 1e4
+    int cells = 32;          ///< cells along the figure box's longer side, in [4, 256]
+    double blur = 1.0;       ///< Gaussian sigma of the layout blur in cells, in [0, 16] (0 = none)
+    double exclusion = 0.5;  ///< share of the template's size an offset must be away to count as elsewhere, in (0, 1]
+    double max_work = 4e7;   ///< places x template cells at most (cells grow beyond it), >= 1e4
     Limits limits;
 };
 
@@ -61,13 +61,13 @@ struct Findability {
     double response = 0;        ///< NCC at the figure's place, [-1, 1]
     double best_elsewhere = 0;  ///< the largest NCC elsewhere
     double mean_elsewhere = 0, sd_elsewhere = 0;
-    double prominence = 0;      ///< (response - mean elsewhere) / sd elsewhere
-    std::size_t rank = 0;       ///< 1 + places elsewhere with a higher response
-    std::size_t places = 0;     ///< places elsewhere
-    bool calibrated = false;    ///< the two ends are known (FindabilityContext::calibrate)
+    double prominence = 0;        ///< (response - mean elsewhere) / sd elsewhere
+    std::size_t rank = 0;         ///< 1 + places elsewhere with a higher response
+    std::size_t places = 0;       ///< places elsewhere
+    bool calibrated = false;      ///< the two ends are known (FindabilityContext::calibrate)
     double none = 0, pasted = 0;  ///< the prominences of the ends (when calibrated)
-    double normalised = 0;      ///< (prominence - none) / (pasted - none) when calibrated, else 0
-    int cell = 0;               ///< cell side c in pixels
+    double normalised = 0;        ///< (prominence - none) / (pasted - none) when calibrated, else 0
+    int cell = 0;                 ///< cell side c in pixels
 };
 
 namespace detail {
@@ -189,14 +189,10 @@ public:
     int cell() const noexcept { return c_; }
 
     /// Scores a result given as its L* (the result's size).
-    Expected<Findability> score(const ConstImageView<float>& L) const {
-        return detail::raise(score_impl(L));
-    }
+    Expected<Findability> score(const ConstImageView<float>& L) const { return detail::raise(score_impl(L)); }
 
     /// The L* the pixels of score_rgb() outside its `changed` box take (usually the background).
-    Status set_base(const ConstImageView<float>& base_L) {
-        return detail::raise(set_base_impl(base_L));
-    }
+    Status set_base(const ConstImageView<float>& base_L) { return detail::raise(set_base_impl(base_L)); }
 
     /// Scores an 8-bit sRGB result (3 or 4 channels) of which only the pixels inside `changed`
     /// may differ from the base given to set_base(): only the cells touching it are converted.
@@ -240,9 +236,7 @@ public:
             }
     }
     /// Scores cell sums (from sums_rgb(), possibly changed by replace_sums()).
-    Expected<Findability> score_sums(const std::vector<double>& s) const {
-        return detail::raise(score_sums_impl(s));
-    }
+    Expected<Findability> score_sums(const std::vector<double>& s) const { return detail::raise(score_sums_impl(s)); }
 
     /// Sets the two ends of the normalised score from the L* of the background alone (no clue)
     /// and of the figure pasted as is.
@@ -281,8 +275,8 @@ private:
         for (int y = bb.y; y < bb.bottom(); ++y)
             for (int x = bb.x; x < bb.right(); ++x)
                 if (figure_mask.at(x, y) && !std::isfinite(figure_L.at(x, y)))
-                    return detail::error(Errc::invalid_argument, "figure_L at (", x, ", ", y, ") = ",
-                                         detail::num(figure_L.at(x, y)),
+                    return detail::error(Errc::invalid_argument, "figure_L at (", x, ", ", y,
+                                         ") = ", detail::num(figure_L.at(x, y)),
                                          " is not allowed: must be finite inside figure_mask");
         FindabilityContext f;
         f.W_ = figure_mask.width();
@@ -321,8 +315,7 @@ private:
         if (rgb.channels() < 3)
             return detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
                                  " channels: must have 3 or 4 (sRGB)");
-        if (base_.empty())
-            return detail::error(Errc::invalid_argument, "score_rgb needs set_base() first");
+        if (base_.empty()) return detail::error(Errc::invalid_argument, "score_rgb needs set_base() first");
         std::vector<double> g = cells_of(detail::RgbLuminance{rgb}, changed, &base_);
         return finish(std::move(g));
     }
@@ -333,8 +326,7 @@ private:
         if (rgb.channels() < 3)
             return detail::error(Errc::invalid_argument, "rgb has ", rgb.channels(),
                                  " channels: must have 3 or 4 (sRGB)");
-        if (base_.empty())
-            return detail::error(Errc::invalid_argument, "sums_rgb needs set_base() first");
+        if (base_.empty()) return detail::error(Errc::invalid_argument, "sums_rgb needs set_base() first");
         std::vector<double> s = base_;
         replace_sums(s, detail::RgbLuminance{rgb}, changed);
         return s;
@@ -344,8 +336,8 @@ private:
     Expected<Findability> score_sums_impl(const std::vector<double>& s) const {
         const std::size_t G = std::size_t(GW_) * std::size_t(GH_);
         if (empty() || s.size() != 2 * G)
-            return detail::error(Errc::invalid_argument, "score_sums: ", s.size(), " values given, ",
-                                 2 * G, " expected (2 per grid cell)");
+            return detail::error(Errc::invalid_argument, "score_sums: ", s.size(), " values given, ", 2 * G,
+                                 " expected (2 per grid cell)");
         std::vector<double> g(G, 0.0);
         for (std::size_t i = 0; i < G; ++i) g[i] = s[2 * i + 1] > 0 ? s[2 * i] / s[2 * i + 1] : 0.0;
         return finish(std::move(g));
@@ -363,14 +355,14 @@ private:
     }
 
     Status check_input(const char* name, int w, int h, int ch) const {
-        if (empty())
-            return detail::error(Errc::invalid_argument, "FindabilityContext is empty: make it with create()");
+        if (empty()) return detail::error(Errc::invalid_argument, "FindabilityContext is empty: make it with create()");
         if (flat_)
-            return detail::error(Errc::invalid_argument, "the figure's L* is flat over its mask at the findability scale (",
-                                 tk_.size(), " cells of ", c_, " px): there is no layout to find");
+            return detail::error(Errc::invalid_argument,
+                                 "the figure's L* is flat over its mask at the findability scale (", tk_.size(),
+                                 " cells of ", c_, " px): there is no layout to find");
         if (w != W_ || h != H_)
-            return detail::error(Errc::invalid_argument, name, " is ", w, "x", h, ": must be ", W_, "x",
-                                 H_, ", the size of the figure mask the context was made with");
+            return detail::error(Errc::invalid_argument, name, " is ", w, "x", h, ": must be ", W_, "x", H_,
+                                 ", the size of the figure mask the context was made with");
         if (ch < 1) return detail::error(Errc::invalid_argument, name, " has no channel");
         return Status();
     }
@@ -558,7 +550,7 @@ private:
     std::vector<int> tu_off_, tv_off_;  // their cell offsets in the template box
     double tnorm_ = 0;
     bool flat_ = false;
-    std::vector<double> base_;          // set_base(): per cell (sum, count)
+    std::vector<double> base_;  // set_base(): per cell (sum, count)
     bool calibrated_ = false;
     double none_ = 0, pasted_ = 0;
 };
@@ -590,8 +582,8 @@ class ClueLayout {
 public:
     ClueLayout() = default;
 
-    static Expected<ClueLayout> create(const ConstImageView<std::uint8_t>& figure_mask, const ConstImageView<float>& figure_L,
-                                       double sigma, double taper) {
+    static Expected<ClueLayout> create(const ConstImageView<std::uint8_t>& figure_mask,
+                                       const ConstImageView<float>& figure_L, double sigma, double taper) {
         return detail::raise(create_impl(figure_mask, figure_L, sigma, taper));
     }
 
@@ -675,7 +667,8 @@ public:
             }
         {
             const std::vector<double> den(den_.begin(), den_.end());
-            (void)detail::masked_gaussian(g, v, m_, box_.w, box_.h, sigma_, ParallelFor(), &den);  // serial: cannot fail
+            (void)detail::masked_gaussian(g, v, m_, box_.w, box_.h, sigma_, ParallelFor(),
+                                          &den);  // serial: cannot fail
         }
         double mean = 0, dot = 0;
         for (std::size_t i = 0; i < N; ++i)
@@ -714,7 +707,8 @@ public:
                     continue;
                 }
                 const double dL = L - double(lab[0]);
-                lab_to_srgb8(static_cast<float>(L), static_cast<float>(lab[1] + da_ * dL), static_cast<float>(lab[2] + db_ * dL), q);
+                lab_to_srgb8(static_cast<float>(L), static_cast<float>(lab[1] + da_ * dL),
+                             static_cast<float>(lab[2] + db_ * dL), q);
             }
     }
 
@@ -730,8 +724,7 @@ private:
         CAMO_DETAIL_CHECK(detail::check_range("clue sigma", sigma, 0.0, 1000.0));
         CAMO_DETAIL_CHECK(detail::check_range("clue taper", taper, 0.0, 1000.0));
         const Rect bb = mask_bbox(figure_mask);
-        if (bb.empty())
-            return detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no layout");
+        if (bb.empty()) return detail::error(Errc::empty_input, "figure_mask has no pixel inside: there is no layout");
         ClueLayout c;
         c.sigma_ = sigma;
         const int W = figure_mask.width(), H = figure_mask.height();
@@ -768,8 +761,8 @@ private:
         // the box has a frame of outside pixels except where the figure touches the image border
         bool any_outside = false;
         for (std::uint8_t o : outside) any_outside = any_outside || o;
-        std::vector<double> d2 = any_outside ? detail::distance_transform_sq(outside, c.box_.w, c.box_.h)
-                                             : std::vector<double>(N, 1e30);
+        std::vector<double> d2 =
+            any_outside ? detail::distance_transform_sq(outside, c.box_.w, c.box_.h) : std::vector<double>(N, 1e30);
         for (std::size_t i = 0; i < N; ++i) {
             if (!c.m_[i]) continue;
             c.u_[i] = static_cast<float>(c.sd_ > 1e-9 ? (g[i] - mean) / c.sd_ : 0.0);

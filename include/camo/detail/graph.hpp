@@ -83,8 +83,8 @@ inline Expected<LuminanceGraph> build_luminance_graph_impl(const Segmentation& f
                                                            const GraphOptions& options) {
     CAMO_DETAIL_CHECK(check_segmentation("figure", figure));
     CAMO_DETAIL_CHECK(check_segmentation("background", background));
-    CAMO_DETAIL_CHECK(check_same_size("figure labels", figure.labels.cview(), "background labels",
-                                      background.labels.cview()));
+    CAMO_DETAIL_CHECK(
+        check_same_size("figure labels", figure.labels.cview(), "background labels", background.labels.cview()));
     CAMO_DETAIL_CHECK(check(options));
     CAMO_DETAIL_ASSIGN(const BoundaryStats stats, boundary_stats(figure, background));
     CAMO_DETAIL_ASSIGN(const auto nearest, detail::nearest_segments_impl(figure, background, options.k));
@@ -201,8 +201,8 @@ inline Status check_graph_nodes(const LuminanceGraph& g) {
     const std::size_t nf = g.figure_values.size(), nb = g.background_values.size();
     for (const ImmersionEdge& e : g.immersion)
         if (e.f < 0 || static_cast<std::size_t>(e.f) >= nf || e.b < 0 || static_cast<std::size_t>(e.b) >= nb)
-            return error(Errc::invalid_argument, "graph has an immersion edge (", e.f, ", ", e.b,
-                         ") outside its ", nf, " figure and ", nb, " background nodes");
+            return error(Errc::invalid_argument, "graph has an immersion edge (", e.f, ", ", e.b, ") outside its ", nf,
+                         " figure and ", nb, " background nodes");
     for (const StandoutEdge& e : g.standout)
         if (e.i < 0 || static_cast<std::size_t>(e.i) >= nf || e.j < 0 || static_cast<std::size_t>(e.j) >= nf)
             return error(Errc::invalid_argument, "graph has a standout edge (", e.i, ", ", e.j, ") outside its ", nf,
@@ -241,8 +241,7 @@ inline Expected<EnergyTerms> luminance_energy_impl(const LuminanceGraph& g, cons
 /// The engine of to_labeling_problem(): checks its arguments, returns its error (never raises).
 inline Expected<LabelingProblem> to_labeling_problem_impl(const LuminanceGraph& g, double lambda) {
     CAMO_DETAIL_CHECK(check_range("lambda", lambda, 0.0, 1.0));
-    if (g.labels.empty())
-        return error(Errc::empty_input, "graph has no labels: the background has no segment");
+    if (g.labels.empty()) return error(Errc::empty_input, "graph has no labels: the background has no segment");
     CAMO_DETAIL_CHECK(check_graph_nodes(g));
     LabelingProblem p;
     const std::size_t L = g.labels.size();

@@ -38,11 +38,11 @@
 CAMO_NAMESPACE_BEGIN
 
 struct KMeansOptions {
-    int k = 1000;               ///< clusters requested (>= 1); see KMeans::k for the number made
-    int max_iterations = 20;    ///< Lloyd iterations after the seeding (>= 0)
-    std::uint64_t seed = 1;     ///< seed of the k-means++ draws
-    double tolerance = 1e-4;    ///< stop when an iteration lowers the objective by less than this fraction
-    ProgressFn progress;        ///< optional; called once per iteration with stage "kmeans"
+    int k = 1000;             ///< clusters requested (>= 1); see KMeans::k for the number made
+    int max_iterations = 20;  ///< Lloyd iterations after the seeding (>= 0)
+    std::uint64_t seed = 1;   ///< seed of the k-means++ draws
+    double tolerance = 1e-4;  ///< stop when an iteration lowers the objective by less than this fraction
+    ProgressFn progress;      ///< optional; called once per iteration with stage "kmeans"
     /// Optional parallel-for hook (hooks.hpp) for the row loops (seeding, assignment, own
     /// distances), the mean update and the centroid neighbour lists. The result is the same bytes
     /// with or without it.

@@ -14,9 +14,9 @@
 
 /// Returns (after raising) the Status of `expr` from the enclosing function if it is an error.
 #undef CAMO_TRY
-#define CAMO_TRY(expr)                                                                       \
-    do {                                                                                     \
-        ::camo::Status camo_try_status_ = (expr);                                            \
+#define CAMO_TRY(expr)                                                                         \
+    do {                                                                                       \
+        ::camo::Status camo_try_status_ = (expr);                                              \
         if (!camo_try_status_.ok()) return ::camo::detail::raise(std::move(camo_try_status_)); \
     } while (0)
 

@@ -76,8 +76,8 @@ public:
     int add_node(int n = 1) {
         const int first = node_count();
         if (n < 0) {
-            record(detail::error(Errc::invalid_argument, "MaxFlow::add_node: n = ", n,
-                                 " is not allowed: must be >= 0"));
+            record(
+                detail::error(Errc::invalid_argument, "MaxFlow::add_node: n = ", n, " is not allowed: must be >= 0"));
             return first;
         }
         if (n > std::numeric_limits<int>::max() - first) {
@@ -94,7 +94,8 @@ public:
     /// terminal link; the common part min(source, sink) is flow that every cut pays and goes
     /// straight into the flow value.
     void add_tweights(int i, Cap cap_source, Cap cap_sink) {
-        if (!check_node("MaxFlow::add_tweights", "i", i) || !check_cap("MaxFlow::add_tweights", "cap_source", cap_source) ||
+        if (!check_node("MaxFlow::add_tweights", "i", i) ||
+            !check_cap("MaxFlow::add_tweights", "cap_source", cap_source) ||
             !check_cap("MaxFlow::add_tweights", "cap_sink", cap_sink) ||
             !check_total("MaxFlow::add_tweights", cap_source, cap_sink))
             return;
@@ -192,13 +193,13 @@ private:
     static constexpr int kOrphan = -3;    // parent of a node cut off from its tree
 
     struct Node {
-        int first = -1;     // first outgoing arc (linked through Arc::next), -1 if none
-        int parent = kNone; // arc from this node to its parent in its tree, or kNone/kTerminal/kOrphan
-        int next = -1;      // next node in the active queue; itself if last; -1 if not queued
-        int ts = 0;         // time stamp of the last check that this node leads to its terminal
-        int dist = 0;       // distance to the terminal along the tree (valid when ts is recent)
-        int tree = 0;       // 0: source tree, 1: sink tree (meaningful when parent != kNone)
-        Cap tr = 0;         // residual terminal link: > 0 from the source, < 0 to the sink
+        int first = -1;      // first outgoing arc (linked through Arc::next), -1 if none
+        int parent = kNone;  // arc from this node to its parent in its tree, or kNone/kTerminal/kOrphan
+        int next = -1;       // next node in the active queue; itself if last; -1 if not queued
+        int ts = 0;          // time stamp of the last check that this node leads to its terminal
+        int dist = 0;        // distance to the terminal along the tree (valid when ts is recent)
+        int tree = 0;        // 0: source tree, 1: sink tree (meaningful when parent != kNone)
+        Cap tr = 0;          // residual terminal link: > 0 from the source, < 0 to the sink
     };
     struct Arc {
         int head;  // node the arc points to
@@ -214,8 +215,8 @@ private:
         return bad_node(fn, name, i);
     }
     bool bad_node(const char* fn, const char* name, int i) {
-        record(detail::error(Errc::out_of_bounds, fn, ": ", name, " = ", i, " is not allowed: must be a node id in [0, ",
-                             node_count(), ")"));
+        record(detail::error(Errc::out_of_bounds, fn, ": ", name, " = ", i,
+                             " is not allowed: must be a node id in [0, ", node_count(), ")"));
         return false;
     }
     // (the checks are small enough to inline into the hot loops; the messages are built apart)
@@ -440,7 +441,8 @@ private:
                 best_arc = a;
             }
             // Stamp the path so that later walks in this round stop early.
-            for (k = j; nodes_[std::size_t(k)].ts != time_; k = arcs_[std::size_t(nodes_[std::size_t(k)].parent)].head) {
+            for (k = j; nodes_[std::size_t(k)].ts != time_;
+                 k = arcs_[std::size_t(nodes_[std::size_t(k)].parent)].head) {
                 nodes_[std::size_t(k)].ts = time_;
                 nodes_[std::size_t(k)].dist = d--;
             }

@@ -143,8 +143,8 @@ public:
     Vec2 to(std::size_t i) const noexcept { return {qx_[i], qy_[i]}; }
 
 private:
-    friend Status detail::mls_build(MlsDeformation&, std::vector<Vec2>, std::vector<Vec2>, MlsKind, double,
-                                    const char*, const char*);
+    friend Status detail::mls_build(MlsDeformation&, std::vector<Vec2>, std::vector<Vec2>, MlsKind, double, const char*,
+                                    const char*);
 
     enum class WeightMode { one, two, half, three_halves, general };
 
@@ -192,9 +192,9 @@ private:
             stx += w * tx[i];
             sty += w * ty[i];
         }
-        const double cx = spx / sw, cy = spy / sw;  // p* - v
+        const double cx = spx / sw, cy = spy / sw;      // p* - v
         const double ts_x = stx / sw, ts_y = sty / sw;  // t* = q* - p*
-        const double xx = -cx, xy = -cy;  // v - p*
+        const double xx = -cx, xy = -cy;                // v - p*
         // pass 3: weighted moments of the hat vectors p^ and t^ = q^ - p^
         double dxv = 0, dyv = 0;  // displacement beyond t*
         if (kind_ == MlsKind::affine) {
@@ -328,7 +328,8 @@ inline Status mls_build(MlsDeformation& out, std::vector<Vec2> p, std::vector<Ve
     if (ps.size() < need)
         return error(Errc::invalid_argument, pname, " has ", static_cast<double>(ps.size()), " distinct handles (",
                      static_cast<double>(n), " given): ", mls_kind_name(kind), " MLS needs at least ",
-                     static_cast<double>(need), kind == MlsKind::affine ? " distinct, non-collinear handles" : " distinct handles");
+                     static_cast<double>(need),
+                     kind == MlsKind::affine ? " distinct, non-collinear handles" : " distinct handles");
     if (kind == MlsKind::affine) {
         // the line through ps[0] and the handle farthest from it; collinear if all lie within
         // 1e-6 of that distance from the line
@@ -627,17 +628,15 @@ Expected<Image<T>> mls_warp_impl(const ConstImageView<T>& src, const std::vector
     CAMO_DETAIL_ASSIGN(Image<T> out, Image<T>::create(src.width(), src.height(), src.channels()));
     detail::Progress prog(&opt.progress);
     const int w = src.width(), h = src.height(), c = src.channels();
-    CAMO_DETAIL_CHECK(detail::mls_for_rows(opt.parallel, prog, "mls_warp", g, w, h, opt.grid_step,
-                                           [&](int y, const float* sx, const float* sy) {
-                                               float pix[4];
-                                               T* o = out.row(y);
-                                               for (int x = 0; x < w; ++x) {
-                                                   detail::mls_sample(src, sx[x], sy[x], pix, opt.border);
-                                                   for (int ch = 0; ch < c; ++ch)
-                                                       o[std::ptrdiff_t(x) * c + ch] =
-                                                           detail::mls_from_float<T>(pix[ch]);
-                                               }
-                                           }));
+    CAMO_DETAIL_CHECK(detail::mls_for_rows(
+        opt.parallel, prog, "mls_warp", g, w, h, opt.grid_step, [&](int y, const float* sx, const float* sy) {
+            float pix[4];
+            T* o = out.row(y);
+            for (int x = 0; x < w; ++x) {
+                detail::mls_sample(src, sx[x], sy[x], pix, opt.border);
+                for (int ch = 0; ch < c; ++ch) o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
+            }
+        }));
     CAMO_DETAIL_CHECK(prog.report("mls_warp", 1.0));
     return out;
 }
@@ -649,8 +648,8 @@ Expected<Image<T>> mls_warp_impl(const ConstImageView<T>& src, const std::vector
 /// exact at the handles). The output has the size and channels of src. T = std::uint8_t (rounded
 /// and clamped), float, or another arithmetic type.
 template <class T>
-Expected<Image<T>> mls_warp(const ConstImageView<T>& src, const std::vector<Vec2>& from,
-                            const std::vector<Vec2>& to, const MlsOptions& opt = {}) {
+Expected<Image<T>> mls_warp(const ConstImageView<T>& src, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
+                            const MlsOptions& opt = {}) {
     return detail::raise(detail::mls_warp_impl(src, from, to, opt));
 }
 
@@ -719,21 +718,18 @@ Expected<Image<T>> remap_impl(const ConstImageView<T>& src, const ConstImageView
     }
     CAMO_DETAIL_ASSIGN(Image<T> out, Image<T>::create(map.width(), map.height(), src.channels()));
     const int c = src.channels();
-    CAMO_DETAIL_CHECK(detail::parallel_chunks(parallel, static_cast<std::size_t>(map.height()), 16,
-                                              [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                                  float pix[4];
-                                                  for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
-                                                      const float* m = map.row(y);
-                                                      T* o = out.row(y);
-                                                      for (int x = 0; x < map.width(); ++x) {
-                                                          detail::mls_sample(src, m[2 * std::ptrdiff_t(x)],
-                                                                             m[2 * std::ptrdiff_t(x) + 1], pix, border);
-                                                          for (int ch = 0; ch < c; ++ch)
-                                                              o[std::ptrdiff_t(x) * c + ch] =
-                                                                  detail::mls_from_float<T>(pix[ch]);
-                                                      }
-                                                  }
-                                              }));
+    CAMO_DETAIL_CHECK(detail::parallel_chunks(
+        parallel, static_cast<std::size_t>(map.height()), 16, [&](std::size_t, std::size_t y0, std::size_t y1) {
+            float pix[4];
+            for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
+                const float* m = map.row(y);
+                T* o = out.row(y);
+                for (int x = 0; x < map.width(); ++x) {
+                    detail::mls_sample(src, m[2 * std::ptrdiff_t(x)], m[2 * std::ptrdiff_t(x) + 1], pix, border);
+                    for (int ch = 0; ch < c; ++ch) o[std::ptrdiff_t(x) * c + ch] = detail::mls_from_float<T>(pix[ch]);
+                }
+            }
+        }));
     return out;
 }
 
@@ -744,8 +740,8 @@ Expected<Image<T>> remap_impl(const ConstImageView<T>& src, const ConstImageView
 /// map's size and src's channels; map values must be finite. `parallel` (optional) spreads the
 /// rows over a job system (hooks.hpp); the result is the same bytes with or without it.
 template <class T>
-Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map,
-                         Border border = Border::clamp, const ParallelFor& parallel = {}) {
+Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map, Border border = Border::clamp,
+                         const ParallelFor& parallel = {}) {
     return detail::raise(detail::remap_impl(src, map, border, parallel));
 }
 

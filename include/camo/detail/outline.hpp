@@ -78,8 +78,10 @@ inline std::vector<Vec2> trace_outline(const ConstImageView<std::uint8_t>& mask,
     auto add = [&](int x0, int y0, int x1, int y1) {
         const std::size_t a = cid(x0, y0);
         const std::int32_t b = static_cast<std::int32_t>(cid(x1, y1));
-        if (out1[a] < 0) out1[a] = b;
-        else out2[a] = b;
+        if (out1[a] < 0)
+            out1[a] = b;
+        else
+            out2[a] = b;
     };
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
@@ -106,8 +108,10 @@ inline std::vector<Vec2> trace_outline(const ConstImageView<std::uint8_t>& mask,
                 const int d1x = int(std::size_t(c1) % W) - cx, d1y = int(std::size_t(c1) / W) - cy;
                 // right turn of (dx, dy) in the y-down frame is (-dy, dx)
                 const bool c1_right = d1x == -dy_prev && d1y == dx_prev;
-                if ((c1_right && !used1[cur]) || used2[cur]) next = c1, used1[cur] = 1;
-                else next = c2, used2[cur] = 1;
+                if ((c1_right && !used1[cur]) || used2[cur])
+                    next = c1, used1[cur] = 1;
+                else
+                    next = c2, used2[cur] = 1;
             } else if (!used1[cur]) {
                 next = out1[cur];
                 used1[cur] = 1;

@@ -19,7 +19,6 @@
 
 CAMO_NAMESPACE_BEGIN
 
-
 namespace detail {
 
 /// Chunks of [0, n) of `grain` items each (the last may be shorter): boundaries depend on n and
@@ -101,7 +100,8 @@ Status parallel_chunks(const ParallelFor& hook, std::size_t n, std::size_t grain
 template <class T, class Part, class Fold>
 Status parallel_reduce(const ParallelFor& hook, std::size_t n, std::size_t grain, T& acc, Part&& part, Fold&& fold) {
     std::vector<T> values(Chunks(n, grain).count());
-    Status s = parallel_chunks(hook, n, grain, [&](std::size_t c, std::size_t b, std::size_t e) { values[c] = part(c, b, e); });
+    Status s = parallel_chunks(hook, n, grain,
+                               [&](std::size_t c, std::size_t b, std::size_t e) { values[c] = part(c, b, e); });
     if (!s.ok()) return s;
     for (T& v : values) acc = fold(std::move(acc), std::move(v));
     return Status();

@@ -93,7 +93,8 @@ inline Status check(const SearchIndexOptions& o, const std::string& prefix = "")
         return detail::error(Errc::invalid_argument, p, "pca_sample_rows = ", o.pca_sample_rows,
                              " is not allowed: must be 0 (all rows) or positive");
     if (o.clusters < 1)
-        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters, " is not allowed: must be at least 1");
+        return detail::error(Errc::invalid_argument, p, "clusters = ", o.clusters,
+                             " is not allowed: must be at least 1");
     if (o.min_cluster_rows < 1)
         return detail::error(Errc::invalid_argument, p, "min_cluster_rows = ", o.min_cluster_rows,
                              " is not allowed: must be at least 1");
@@ -138,7 +139,9 @@ inline void nn_store8(const nn_f4& lo, const nn_f4& hi, float* out) {
     std::memcpy(out, &lo, sizeof lo);
     std::memcpy(out + 4, &hi, sizeof hi);
 }
-inline float nn_sum8(const nn_f4& a, const nn_f4& b) { return ((a[0] + a[1]) + (a[2] + a[3])) + ((b[0] + b[1]) + (b[2] + b[3])); }
+inline float nn_sum8(const nn_f4& a, const nn_f4& b) {
+    return ((a[0] + a[1]) + (a[2] + a[3])) + ((b[0] + b[1]) + (b[2] + b[3]));
+}
 #else
 #define CAMO_DETAIL_NN_VECTOR 0
 #endif
@@ -328,7 +331,6 @@ inline float nn_cluster_key(const NnBoxes& bx, std::size_t cl, const float* q, c
     return nn_key_finish(bx, cl, q, w, ch, lanes, lb);
 }
 
-
 // The steps of SearchIndex::build in accelerated mode (SearchIndex::build_impl runs them).
 
 /// Per dimension: the mean squared difference of two rows (2 x variance, on at most 4096 evenly
@@ -353,7 +355,8 @@ inline std::vector<double> nn_row_spread(const std::vector<float>& data, std::si
 
 /// PCA on evenly spaced rows (opt.pca_sample_rows), keeping at most max_components, then cut to
 /// the fewest components holding pca_energy of the variance, but at least min_components.
-inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows, int dim, const SearchIndexOptions& opt) {
+inline Expected<Pca> nn_fit_pca(const std::vector<float>& data, std::size_t rows, int dim,
+                                const SearchIndexOptions& opt) {
     const std::size_t D = std::size_t(dim);
     const std::size_t sample = opt.pca_sample_rows == 0 ? rows : std::min(rows, std::size_t(opt.pca_sample_rows));
     const int cap = opt.max_components > 0 ? std::min(opt.max_components, dim) : dim;
@@ -413,7 +416,8 @@ inline Status nn_project_rows(const std::vector<float>& data, std::size_t rows, 
 /// The two-level clustering's shares: for the groups [first[t], first[t+1]) of `rows` rows,
 /// want * rows_t / rows rounded by largest remainder (sum exactly `want`), and at least 1 for a
 /// non-empty group (taken from the largest share).
-inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& first, std::size_t want, std::size_t rows) {
+inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& first, std::size_t want,
+                                                std::size_t rows) {
     const std::size_t ktop = first.size() - 1;
     std::vector<std::size_t> share(ktop, 0);
     std::vector<std::pair<unsigned long long, std::size_t>> rem;
@@ -424,10 +428,11 @@ inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& 
         given += share[t];
         rem.emplace_back(q % rows, t);
     }
-    std::sort(rem.begin(), rem.end(), [](const std::pair<unsigned long long, std::size_t>& x,
-                                         const std::pair<unsigned long long, std::size_t>& y) {
-        return x.first > y.first || (x.first == y.first && x.second < y.second);
-    });
+    std::sort(
+        rem.begin(), rem.end(),
+        [](const std::pair<unsigned long long, std::size_t>& x, const std::pair<unsigned long long, std::size_t>& y) {
+            return x.first > y.first || (x.first == y.first && x.second < y.second);
+        });
     for (std::size_t r = 0; given < want && r < rem.size(); ++r, ++given) ++share[rem[r].second];
     for (std::size_t t = 0; t < ktop; ++t) {
         if (share[t] > 0 || first[t + 1] == first[t]) continue;
@@ -548,8 +553,7 @@ public:
     /// raises it once at the boundary).
     static Expected<SearchIndex> try_build(std::vector<float> data, std::size_t rows, int dim,
                                            const SearchIndexOptions& opt = SearchIndexOptions()) {
-        if (rows == 0)
-            return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
+        if (rows == 0) return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
         if (dim < 1 || dim > (1 << 24))
             return detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 2^24]");
         if (rows > std::size_t(std::numeric_limits<std::uint32_t>::max() / 2))
@@ -595,7 +599,8 @@ public:
     /// The weighted distance of row i to the query (no bias); weights as for nearest().
     float distance(std::size_t i, const float* query, const float* weights = nullptr) const {
         const Query qr(*this, query, weights);
-        return detail::nn_weighted_distance(row(i), qr.q.data(), qr.w, qr.ch, 0.0f, std::numeric_limits<float>::infinity());
+        return detail::nn_weighted_distance(row(i), qr.q.data(), qr.w, qr.ch, 0.0f,
+                                            std::numeric_limits<float>::infinity());
     }
 
     /// The row nearest to `query` (dim() floats) under `weights` (dim() floats, or null for all
@@ -692,7 +697,8 @@ private:
             const std::size_t idx = order_.empty() ? p : std::size_t(order_[p]);
             const float b = bias ? bias[idx] : 0.0f;
             if (b == std::numeric_limits<float>::infinity()) continue;
-            const float d = detail::nn_weighted_distance(data_.data() + p * D, qr.q.data(), qr.w, qr.ch, b, best.limit());
+            const float d =
+                detail::nn_weighted_distance(data_.data() + p * D, qr.q.data(), qr.w, qr.ch, b, best.limit());
             best.offer(d, idx);
         }
     }
@@ -754,7 +760,8 @@ private:
         std::unique_ptr<detail::NnLanes[]> lanes(new detail::NnLanes[K]);  // after the first pf chunks
         std::vector<Candidate> bound(K);
         for (std::size_t c = 0; c < K; ++c) {
-            detail::nn_key_chunks(boxes_, c, qr.q.data(), qr.w, qr.ch, 0, pf, std::max<std::size_t>(pf, 1), inf, lanes[c], true);
+            detail::nn_key_chunks(boxes_, c, qr.q.data(), qr.w, qr.ch, 0, pf, std::max<std::size_t>(pf, 1), inf,
+                                  lanes[c], true);
             bound[c] = Candidate{lanes[c].key(), 0.0f, c};
         }
         // the ncand smallest bounds (by bound, then cluster): their complete keys fill the list
@@ -830,10 +837,9 @@ private:
         // that cannot enter a chunk's list, hence not the merged one)
         const detail::Chunks chunks(rows_, detail::nn_grain_scan);
         std::vector<Best> part(chunks.count(), Best(count));
-        const Status st = detail::parallel_chunks(parallel_, rows_, detail::nn_grain_scan,
-                                                  [&](std::size_t c, std::size_t r0, std::size_t r1) {
-                                                      scan(qr, r0, r1, bias, part[c]);
-                                                  });
+        const Status st = detail::parallel_chunks(
+            parallel_, rows_, detail::nn_grain_scan,
+            [&](std::size_t c, std::size_t r0, std::size_t r1) { scan(qr, r0, r1, bias, part[c]); });
         if (!st.ok()) {  // a broken hook: the serial scan
             scan(qr, 0, rows_, bias, best);
             return best.m;
@@ -893,8 +899,8 @@ private:
         const std::size_t P = std::size_t(pca.components);
         std::vector<float> proj;
         CAMO_DETAIL_CHECK(detail::nn_project_rows(data, rows, D, pca, opt.parallel, proj));
-        const std::size_t want = std::max<std::size_t>(
-            1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
+        const std::size_t want =
+            std::max<std::size_t>(1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
         std::vector<int> label;
         std::size_t nlabels = 0;
         CAMO_DETAIL_CHECK(detail::nn_cluster_rows(proj, rows, P, want, opt, progress, label, nlabels));
@@ -939,29 +945,30 @@ private:
         const std::size_t D = std::size_t(dim_);
         centroids_.assign(K * D, 0.0f);
         boxes_.reset(K, D);
-        return detail::parallel_chunks(parallel, K, detail::nn_grain_clusters, [&](std::size_t, std::size_t c0, std::size_t c1) {
-            std::vector<double> sum(D);
-            std::vector<float> lov(D), hiv(D);
-            for (std::size_t c = c0; c < c1; ++c) {
-                float* lo = lov.data();
-                float* hi = hiv.data();
-                const float* first = data_.data() + start_[c] * D;
-                std::copy(first, first + D, lo);
-                std::copy(first, first + D, hi);
-                std::fill(sum.begin(), sum.end(), 0.0);
-                for (std::size_t p = start_[c]; p < start_[c + 1]; ++p) {
-                    const float* x = data_.data() + p * D;
-                    for (std::size_t d = 0; d < D; ++d) {
-                        sum[d] += double(x[d]);
-                        lo[d] = std::min(lo[d], x[d]);
-                        hi[d] = std::max(hi[d], x[d]);
+        return detail::parallel_chunks(
+            parallel, K, detail::nn_grain_clusters, [&](std::size_t, std::size_t c0, std::size_t c1) {
+                std::vector<double> sum(D);
+                std::vector<float> lov(D), hiv(D);
+                for (std::size_t c = c0; c < c1; ++c) {
+                    float* lo = lov.data();
+                    float* hi = hiv.data();
+                    const float* first = data_.data() + start_[c] * D;
+                    std::copy(first, first + D, lo);
+                    std::copy(first, first + D, hi);
+                    std::fill(sum.begin(), sum.end(), 0.0);
+                    for (std::size_t p = start_[c]; p < start_[c + 1]; ++p) {
+                        const float* x = data_.data() + p * D;
+                        for (std::size_t d = 0; d < D; ++d) {
+                            sum[d] += double(x[d]);
+                            lo[d] = std::min(lo[d], x[d]);
+                            hi[d] = std::max(hi[d], x[d]);
+                        }
                     }
+                    const double cnt = double(start_[c + 1] - start_[c]);
+                    for (std::size_t d = 0; d < D; ++d) centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
+                    boxes_.set(c, lo, hi, centroids_.data() + c * D);  // each chunk writes its own clusters
                 }
-                const double cnt = double(start_[c + 1] - start_[c]);
-                for (std::size_t d = 0; d < D; ++d) centroids_[c * D + d] = static_cast<float>(sum[d] / cnt);
-                boxes_.set(c, lo, hi, centroids_.data() + c * D);  // each chunk writes its own clusters
-            }
-        });
+            });
     }
 
     SearchMode mode_ = SearchMode::exact;
@@ -979,7 +986,7 @@ private:
     detail::NnBoxes boxes_;                // bounding boxes and means of the clusters (chunk-major)
     double max_abs_ = 0;                   // the largest |value| of the rows
     Pca pca_;
-    ParallelFor parallel_;                 // exact mode: the hook of the row scan (SearchIndexOptions::parallel)
+    ParallelFor parallel_;  // exact mode: the hook of the row scan (SearchIndexOptions::parallel)
 };
 
 CAMO_NAMESPACE_END

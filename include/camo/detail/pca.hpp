@@ -25,12 +25,12 @@ CAMO_NAMESPACE_BEGIN
 
 /// A fitted PCA: x ~ mean + sum_c coeff_c * basis_row_c.
 struct Pca {
-    int dim = 0;                       ///< input dimension
-    int components = 0;                ///< rows of `basis` (kept components), 1 <= components <= dim
-    std::vector<float> mean;           ///< dim values
-    std::vector<float> basis;          ///< components x dim, row-major, rows orthonormal
-    std::vector<double> eigenvalues;   ///< all dim covariance eigenvalues, descending
-    double retained_energy = 0;        ///< sum of the kept eigenvalues / sum of all (1 if all are 0)
+    int dim = 0;                      ///< input dimension
+    int components = 0;               ///< rows of `basis` (kept components), 1 <= components <= dim
+    std::vector<float> mean;          ///< dim values
+    std::vector<float> basis;         ///< components x dim, row-major, rows orthonormal
+    std::vector<double> eigenvalues;  ///< all dim covariance eigenvalues, descending
+    double retained_energy = 0;       ///< sum of the kept eigenvalues / sum of all (1 if all are 0)
 
     /// Coefficients of x (dim values) in the basis: out[c] = basis_c . (x - mean), `components` values.
     void project(const float* x, float* out) const {
@@ -209,14 +209,11 @@ inline bool tridiagonal_qr(std::vector<double>& a, std::vector<double>& b, std::
 /// The engine of symmetric_eigen(), its argument checks included: returns its error, never raises.
 inline Status symmetric_eigen_impl(const std::vector<double>& A, int n, std::vector<double>& values,
                                    std::vector<double>& vectors) {
-    if (n < 1)
-        return detail::error(Errc::invalid_argument, "n = ", n, " is not allowed: must be at least 1");
-    if (n > 46340)
-        return detail::error(Errc::limit_exceeded, "n = ", n, " is too large: at most 46340 is allowed");
+    if (n < 1) return detail::error(Errc::invalid_argument, "n = ", n, " is not allowed: must be at least 1");
+    if (n > 46340) return detail::error(Errc::limit_exceeded, "n = ", n, " is too large: at most 46340 is allowed");
     const std::size_t N = std::size_t(n);
     if (A.size() != N * N)
-        return detail::error(Errc::size_mismatch, "A has ", A.size(), " values but n = ", n,
-                             " requires n*n = ", N * N);
+        return detail::error(Errc::size_mismatch, "A has ", A.size(), " values but n = ", n, " requires n*n = ", N * N);
     double amax = 0;
     for (std::size_t i = 0; i < N * N; ++i) {
         if (!std::isfinite(A[i]))
@@ -227,9 +224,8 @@ inline Status symmetric_eigen_impl(const std::vector<double>& A, int n, std::vec
     for (std::size_t i = 0; i < N; ++i)
         for (std::size_t j = i + 1; j < N; ++j)
             if (std::fabs(A[i * N + j] - A[j * N + i]) > 1e-9 * amax)
-                return detail::error(Errc::invalid_argument, "A is not symmetric: A[", i, ",", j, "] = ",
-                                     A[i * N + j], " but A[", j, ",", i, "] = ", A[j * N + i],
-                                     "; a symmetric matrix is required");
+                return detail::error(Errc::invalid_argument, "A is not symmetric: A[", i, ",", j, "] = ", A[i * N + j],
+                                     " but A[", j, ",", i, "] = ", A[j * N + i], "; a symmetric matrix is required");
     // The work is done on A / 2^e with its largest entry in [0.5, 1): squares of the
     // couplings neither overflow (A ~ 1e300) nor underflow (A ~ 1e-300), and scaling by a power
     // of two is exact, so for a matrix of ordinary size the results are the unscaled ones, bit
@@ -250,7 +246,8 @@ inline Status symmetric_eigen_impl(const std::vector<double>& A, int n, std::vec
         return detail::error(Errc::internal, "symmetric_eigen: the QR iteration did not converge for n = ", n);
     std::vector<std::size_t> order(N);
     std::iota(order.begin(), order.end(), std::size_t(0));
-    std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return a[x] > a[y] || (a[x] == a[y] && x < y); });
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t x, std::size_t y) { return a[x] > a[y] || (a[x] == a[y] && x < y); });
     values.assign(N, 0.0);
     vectors.assign(N * N, 0.0);
     for (std::size_t r = 0; r < N; ++r) {

@@ -19,7 +19,8 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     const double rows = double(opt.synthesis.max_database_rows);
     const double database = rows * (P * P * 4.0) * 4.0 * 3.0;  // rows, their projections, k-means
     double figures = 0;
-    for (const FigureSpec& f : scene.figures) figures += 12.0 * px + 16.0 * double(f.image.width()) * double(f.image.height());
+    for (const FigureSpec& f : scene.figures)
+        figures += 12.0 * px + 16.0 * double(f.image.width()) * double(f.image.height());
     return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
 }
 
@@ -56,7 +57,8 @@ inline Status check_pipeline_stages(const Options& opt) {
 inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Options& opt) {
     const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
     CAMO_DETAIL_CHECK(detail::check_view(name.c_str(), f.image.cview()));
-    CAMO_DETAIL_CHECK(detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
+    CAMO_DETAIL_CHECK(
+        detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
     CAMO_DETAIL_CHECK(check_placement(f.at, name.c_str()));
     if (!std::isnan(f.lambda)) CAMO_DETAIL_CHECK(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
     if (f.has_difficulty && !detail::valid_difficulty(f.difficulty))
@@ -64,7 +66,8 @@ inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Op
                              " is not allowed: must be Difficulty::easy, medium or hard");
     if (!f.critical.empty()) {
         CAMO_DETAIL_CHECK(detail::check_view((name + "'s critical mask").c_str(), f.critical.cview()));
-        CAMO_DETAIL_CHECK(detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
+        CAMO_DETAIL_CHECK(
+            detail::check_same_size(name.c_str(), f.image.cview(), "its critical mask", f.critical.cview()));
     }
     // the mask (or the alpha channel place_figure binarizes at 128) has a pixel inside
     std::size_t inside = 0;
@@ -84,17 +87,17 @@ inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Op
                     break;
                 }
     }
-    if (inside == 0)
-        return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
+    if (inside == 0) return detail::error(Errc::empty_input, name, "'s mask has no pixel inside: nothing to hide");
     return Status();
 }
 }  // namespace detail
 
 inline Status validate(const Scene& scene, const Options& opt) {
     CAMO_DETAIL_CHECK(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
-    CAMO_DETAIL_CHECK(detail::check_dims("background", scene.background.width(), scene.background.height(), 4, sizeof(float),
-                                opt.limits));
-    if (scene.figures.empty()) return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
+    CAMO_DETAIL_CHECK(detail::check_dims("background", scene.background.width(), scene.background.height(), 4,
+                                         sizeof(float), opt.limits));
+    if (scene.figures.empty())
+        return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
     if (!detail::valid_difficulty(opt.difficulty))
         return detail::error(Errc::invalid_argument, "difficulty = ", static_cast<int>(opt.difficulty),
                              " is not allowed: must be Difficulty::easy, medium or hard");
@@ -110,19 +113,22 @@ inline Status validate(const Scene& scene, const Options& opt) {
                                  " MB (Limits::max_memory_bytes)");
     }
     if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
-    if (!std::isnan(opt.distractor_ratio)) CAMO_DETAIL_CHECK(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
+    if (!std::isnan(opt.distractor_ratio))
+        CAMO_DETAIL_CHECK(detail::check_range("distractor_ratio", opt.distractor_ratio, 0.0, 1.0));
     if (!std::isnan(opt.balance)) CAMO_DETAIL_CHECK(detail::check_range("balance", opt.balance, 0.0, 1.0));
     if (!std::isnan(opt.findability_target))
         CAMO_DETAIL_CHECK(detail::check_range("findability_target", opt.findability_target, -1.0, 2.0));
     if (!std::isnan(opt.clue)) CAMO_DETAIL_CHECK(detail::check_range("clue", opt.clue, 0.0, 100.0));
     if (opt.max_tries < 1 || opt.max_tries > 32)
-        return detail::error(Errc::invalid_argument, "max_tries = ", opt.max_tries, " is not allowed: must be in [1, 32]");
+        return detail::error(Errc::invalid_argument, "max_tries = ", opt.max_tries,
+                             " is not allowed: must be in [1, 32]");
     CAMO_DETAIL_CHECK(check(opt.findability, "findability"));
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
     if (opt.outline_blend < 0 || opt.outline_blend > 64)
-        return detail::error(Errc::invalid_argument, "outline_blend = ", opt.outline_blend, " is not allowed: must be in [0, 64] pixels");
+        return detail::error(Errc::invalid_argument, "outline_blend = ", opt.outline_blend,
+                             " is not allowed: must be in [0, 64] pixels");
     if (scene.figures.size() > 255)
         return detail::error(Errc::invalid_argument, "scene has ", scene.figures.size(),
                              " figures: at most 255 fit the 8-bit answer key");

@@ -12,7 +12,6 @@
 
 CAMO_NAMESPACE_BEGIN
 
-
 namespace detail {
 
 /// Wraps an optional ProgressFn; report() returns a cancelled Status once the callback says stop.

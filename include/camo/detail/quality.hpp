@@ -71,7 +71,8 @@ struct QualityOptions {
     int window = 7;               ///< side of the local-statistics box (odd, 3..101)
     double sigma = 2.5;           ///< recognisability smoothing (pixels, in [0, 1000]; 0 = none)
     int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
-    double jnd = 2.3;             ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable difference of CIELab
+    double jnd = 2.3;  ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable
+                       ///< difference of CIELab
     Limits limits;
     /// Optional parallel-for hook (hooks.hpp) for the colour conversion, the distance
     /// transforms, the gradients, the nearest-sample searches and the smoothing. The scores are
@@ -100,15 +101,15 @@ inline Status check(const QualityOptions& o, const std::string& prefix = "") {
 }
 
 struct QualityScores {
-    double immersion = 0;          ///< (0, 1]; 1 = as close to the ring as the ring is to itself
-    double outline = 0;            ///< >= 0; ~1 = no visible outline, > 1 = visible edge (lower is better)
-    double recognisability = 0;    ///< [-1, 1]; Pearson correlation of smoothed L* with the original
-    double texture_distance = 0;   ///< D of the immersion score: mean nearest-ring distance of figure samples
-    double texture_reference = 0;  ///< D_ref of the immersion score: the same for the ring samples
-    double outline_contrast = 0;   ///< mean |delta Lab| across the outline
-    double ring_contrast = 0;      ///< mean |delta Lab| between neighbours in the ring
-    double ring_radius = 0;        ///< r used (pixels)
-    double reference_distance = 0; ///< rho of the immersion reference (pixels)
+    double immersion = 0;           ///< (0, 1]; 1 = as close to the ring as the ring is to itself
+    double outline = 0;             ///< >= 0; ~1 = no visible outline, > 1 = visible edge (lower is better)
+    double recognisability = 0;     ///< [-1, 1]; Pearson correlation of smoothed L* with the original
+    double texture_distance = 0;    ///< D of the immersion score: mean nearest-ring distance of figure samples
+    double texture_reference = 0;   ///< D_ref of the immersion score: the same for the ring samples
+    double outline_contrast = 0;    ///< mean |delta Lab| across the outline
+    double ring_contrast = 0;       ///< mean |delta Lab| between neighbours in the ring
+    double ring_radius = 0;         ///< r used (pixels)
+    double reference_distance = 0;  ///< rho of the immersion reference (pixels)
     std::size_t figure_pixels = 0, ring_pixels = 0;
     std::size_t figure_samples = 0, ring_samples = 0;  ///< immersion samples (boxes)
 };
@@ -191,7 +192,8 @@ inline Status distance_transform_sq(std::vector<double>& d2, const std::vector<s
     });
 }
 
-inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>& site, int w, int h, double inf = 1e30) {
+inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>& site, int w, int h,
+                                                 double inf = 1e30) {
     std::vector<double> d2;
     (void)distance_transform_sq(d2, site, w, h, ParallelFor(), inf);  // serially nothing fails
     return d2;
@@ -232,7 +234,8 @@ Status masked_gaussian_sum(std::vector<double>& out, const F& f, const std::vect
                 for (int k = -R; k <= R; ++k) {
                     const int yy = y + k;
                     if (yy < 0 || yy >= h) continue;
-                    sum += g[static_cast<std::size_t>(k + R)] * t[static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x)];
+                    sum += g[static_cast<std::size_t>(k + R)] *
+                           t[static_cast<std::size_t>(yy) * W + static_cast<std::size_t>(x)];
                 }
                 out[i] = sum;
             }
@@ -246,15 +249,16 @@ inline Status masked_gaussian_weights(std::vector<double>& den, const std::vecto
         den.assign(m.size(), 0.0);
         return Status();
     }
-    return masked_gaussian_sum(den, [](std::size_t) { return 1.0; }, m, w, h, sigma, hook);
+    return masked_gaussian_sum(
+        den, [](std::size_t) { return 1.0; }, m, w, h, sigma, hook);
 }
 
 /// Normalised Gaussian smoothing restricted to m (m in {0, 1}) over a w x h grid: out = G*(v m) / G*m
 /// where m = 1 (0 elsewhere). sigma <= 0 copies v. Rows in chunks through the hook (the same
 /// result with or without it). `den` (optional): masked_gaussian_weights() of the same m, w, h
 /// and sigma, for smoothing several images under one mask (the same result, less work).
-inline Status masked_gaussian(std::vector<double>& out, const std::vector<double>& v, const std::vector<std::uint8_t>& m,
-                              int w, int h, double sigma, const ParallelFor& hook,
+inline Status masked_gaussian(std::vector<double>& out, const std::vector<double>& v,
+                              const std::vector<std::uint8_t>& m, int w, int h, double sigma, const ParallelFor& hook,
                               const std::vector<double>* den = nullptr) {
     if (!(sigma > 0)) {
         out.assign(v.size(), 0.0);
@@ -266,21 +270,23 @@ inline Status masked_gaussian(std::vector<double>& out, const std::vector<double
         CAMO_DETAIL_CHECK(masked_gaussian_weights(own, m, w, h, sigma, hook));
         den = &own;
     }
-    CAMO_DETAIL_CHECK(masked_gaussian_sum(out, [&](std::size_t j) { return v[j]; }, m, w, h, sigma, hook));
+    CAMO_DETAIL_CHECK(masked_gaussian_sum(
+        out, [&](std::size_t j) { return v[j]; }, m, w, h, sigma, hook));
     for (std::size_t i = 0; i < out.size(); ++i)
         if (m[i]) out[i] = (*den)[i] > 0 ? out[i] / (*den)[i] : v[i];
     return Status();
 }
 
-inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w, int h,
-                                           double sigma) {
+inline std::vector<double> masked_gaussian(const std::vector<double>& v, const std::vector<std::uint8_t>& m, int w,
+                                           int h, double sigma) {
     std::vector<double> out;
     (void)masked_gaussian(out, v, m, w, h, sigma, ParallelFor());  // serially nothing fails
     return out;
 }
 
 /// Pearson correlation of a and b over the indices where m != 0 (0 if either is constant there).
-inline double masked_pearson(const std::vector<double>& a, const std::vector<double>& b, const std::vector<std::uint8_t>& m) {
+inline double masked_pearson(const std::vector<double>& a, const std::vector<double>& b,
+                             const std::vector<std::uint8_t>& m) {
     double n = 0, sa = 0, sb = 0;
     for (std::size_t i = 0; i < m.size(); ++i)
         if (m[i]) {
@@ -342,7 +348,8 @@ namespace detail {
 /// The engine of score_figure() (arguments checked by score_figure; never raises).
 inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<float>& original_L, const QualityOptions& options);
+                                                 const ConstImageView<float>& original_L,
+                                                 const QualityOptions& options);
 }  // namespace detail
 
 /// What score_figure() derives from the figure's mask and its own luminance alone (the crop,
@@ -361,8 +368,8 @@ public:
         CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
         CAMO_TRY(detail::check_view("original_L", original_L, 1u << 1));
         CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "original_L", original_L));
-        CAMO_TRY(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3,
-                                    sizeof(double) * 4, options.limits));
+        CAMO_TRY(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3, sizeof(double) * 4,
+                                    options.limits));
         CAMO_TRY(check(options, "options"));
         return detail::raise(create_impl(figure_mask, original_L, options));
     }
@@ -386,8 +393,8 @@ public:
         CAMO_TRY(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
         if (result_rgb.width() != W_ || result_rgb.height() != H_)
             return detail::raise(detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x",
-                                               result_rgb.height(), " but the figure mask of this context is ", W_,
-                                               "x", H_, ": they must be the same size"));
+                                               result_rgb.height(), " but the figure mask of this context is ", W_, "x",
+                                               H_, ": they must be the same size"));
         const bool use_ref = !reference_rgb.empty() || !reference_lab.empty();
         if (use_ref) {
             CAMO_TRY(detail::check_view("reference_rgb", reference_rgb, (1u << 3) | (1u << 4)));
@@ -413,12 +420,12 @@ private:
     QualityOptions opt_;
     std::size_t area_ = 0, ring_pixels_ = 0;
     double ring_radius_ = 0, rho_ = 0;
-    Rect bb_, crop_;                                        // bb_ in image coordinates, inside crop_
-    std::vector<std::uint8_t> sets_;                        // per crop pixel: kF, kR or 0
-    std::vector<std::pair<int, int>> fig_pos_, ring_pos_;   // sample box centres (crop coordinates)
-    std::vector<std::uint8_t> box_mask_;                    // bb_: 1 = in F
-    std::vector<double> smooth_weights_;                    // bb_: G * (F), the smoothing's denominator
-    std::vector<double> smooth_original_;                   // bb_: G * original L* restricted to F
+    Rect bb_, crop_;                                       // bb_ in image coordinates, inside crop_
+    std::vector<std::uint8_t> sets_;                       // per crop pixel: kF, kR or 0
+    std::vector<std::pair<int, int>> fig_pos_, ring_pos_;  // sample box centres (crop coordinates)
+    std::vector<std::uint8_t> box_mask_;                   // bb_: 1 = in F
+    std::vector<double> smooth_weights_;                   // bb_: G * (F), the smoothing's denominator
+    std::vector<double> smooth_original_;                  // bb_: G * original L* restricted to F
 
     /// Index of crop pixel (x, y).
     std::size_t at(int x, int y) const {
@@ -430,7 +437,8 @@ private:
     /// The engine of create() (arguments checked by create): the checks that read the mask and
     /// the original L*, then the steps below in order.
     static Expected<QualityContext> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
-                                                const ConstImageView<float>& original_L, const QualityOptions& options) {
+                                                const ConstImageView<float>& original_L,
+                                                const QualityOptions& options) {
         const int W = figure_mask.width(), H = figure_mask.height();
         const std::size_t area = count_nonzero(figure_mask);
         if (area == 0)
@@ -442,8 +450,8 @@ private:
         for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x)
                 if (figure_mask.at(x, y) && !std::isfinite(original_L.at(x, y)))
-                    return detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y, ") = ",
-                                         detail::num(original_L.at(x, y)),
+                    return detail::error(Errc::invalid_argument, "original_L at (", x, ", ", y,
+                                         ") = ", detail::num(original_L.at(x, y)),
                                          " is not allowed: must be finite inside figure_mask");
         QualityContext q;
         q.W_ = W;
@@ -457,7 +465,8 @@ private:
         std::vector<std::uint8_t> inF;
         CAMO_DETAIL_CHECK(q.mark_sets(figure_mask, hook, inF));
         if (q.ring_pixels_ == 0)
-            return detail::error(Errc::internal, "score_figure: empty ring around a figure that is not the whole image");
+            return detail::error(Errc::internal,
+                                 "score_figure: empty ring around a figure that is not the whole image");
         q.sample_positions(kF, q.fig_pos_);
         q.sample_positions(kR, q.ring_pos_);
         CAMO_DETAIL_CHECK(q.reference_depth(inF, hook));
@@ -607,21 +616,20 @@ private:
     Status gradient_magnitude(const Image<float>& lab, std::vector<double>& grad) const {
         const int cw = crop_.w, ch = crop_.h;
         grad.assign(static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), 0.0);
-        return detail::parallel_chunks(opt_.parallel, static_cast<std::size_t>(ch), detail::quality_grain,
-                                       [&](std::size_t, std::size_t y0, std::size_t y1) {
-                                           for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
-                                               for (int x = 0; x < cw; ++x) {
-                                                   // clamp at the image border (the crop edge is an
-                                                   // image edge or beyond every box)
-                                                   const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
-                                                   const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
-                                                   const double gx =
-                                                       0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
-                                                   const double gy =
-                                                       0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
-                                                   grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
-                                               }
-                                       });
+        return detail::parallel_chunks(
+            opt_.parallel, static_cast<std::size_t>(ch), detail::quality_grain,
+            [&](std::size_t, std::size_t y0, std::size_t y1) {
+                for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+                    for (int x = 0; x < cw; ++x) {
+                        // clamp at the image border (the crop edge is an
+                        // image edge or beyond every box)
+                        const int xl = std::max(0, x - 1), xr = std::min(cw - 1, x + 1);
+                        const int yu = std::max(0, y - 1), yd = std::min(ch - 1, y + 1);
+                        const double gx = 0.5 * (double(lab.at(xr, y, 0)) - double(lab.at(xl, y, 0)));
+                        const double gy = 0.5 * (double(lab.at(x, yd, 0)) - double(lab.at(x, yu, 0)));
+                        grad[at(x, y)] = std::sqrt(gx * gx + gy * gy);
+                    }
+            });
     }
 
     /// 2b. The features of the box centred on (x, y), clipped to the image, summed directly.
@@ -681,11 +689,10 @@ private:
                         double& mean) const {
         std::vector<double> dist(set.size(), 0.0);
         std::vector<std::uint8_t> found(set.size(), 0);
-        CAMO_DETAIL_CHECK(detail::parallel_chunks(opt_.parallel, set.size(), detail::quality_grain,
-                                                  [&](std::size_t, std::size_t i0, std::size_t i1) {
-                                                      for (std::size_t i = i0; i < i1; ++i)
-                                                          found[i] = nearest_ring(ring_s, set[i], exclude, dist[i]) ? 1 : 0;
-                                                  }));
+        CAMO_DETAIL_CHECK(detail::parallel_chunks(
+            opt_.parallel, set.size(), detail::quality_grain, [&](std::size_t, std::size_t i0, std::size_t i1) {
+                for (std::size_t i = i0; i < i1; ++i) found[i] = nearest_ring(ring_s, set[i], exclude, dist[i]) ? 1 : 0;
+            }));
         double sum = 0;
         std::size_t n = 0;
         for (std::size_t i = 0; i < set.size(); ++i)
@@ -706,8 +713,7 @@ private:
         s.ring_samples = ring_s.size();
         CAMO_DETAIL_CHECK(mean_nearest(ring_s, fig_s, 0.0, s.texture_distance));
         CAMO_DETAIL_CHECK(mean_nearest(ring_s, ring_s, rho_, s.texture_reference));
-        s.immersion =
-            (s.texture_reference + opt_.jnd) / (std::max(s.texture_distance, s.texture_reference) + opt_.jnd);
+        s.immersion = (s.texture_reference + opt_.jnd) / (std::max(s.texture_distance, s.texture_reference) + opt_.jnd);
         return Status();
     }
 
@@ -764,14 +770,15 @@ private:
 namespace detail {
 inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<float>& original_L, const QualityOptions& options) {
+                                                 const ConstImageView<float>& original_L,
+                                                 const QualityOptions& options) {
     CAMO_DETAIL_CHECK(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
     CAMO_DETAIL_CHECK(detail::check_view("original_L", original_L, 1u << 1));
     CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "figure_mask", figure_mask));
     CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
     CAMO_DETAIL_CHECK(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
-                                options.limits));
+                                         options.limits));
     // QualityContext::create()'s checks of the same views pass when these do
     CAMO_DETAIL_CHECK(check(options, "options"));
     QualityContext ctx;
@@ -788,7 +795,8 @@ inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8
 /// Scoring several results of one figure: QualityContext (the same scores).
 inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& result_rgb,
                                             const ConstImageView<std::uint8_t>& figure_mask,
-                                            const ConstImageView<float>& original_L, const QualityOptions& options = {}) {
+                                            const ConstImageView<float>& original_L,
+                                            const QualityOptions& options = {}) {
     return detail::raise(detail::score_figure_impl(result_rgb, figure_mask, original_L, options));
 }
 

@@ -16,7 +16,11 @@ CAMO_NAMESPACE_BEGIN
 inline std::string Report::to_json() const {
     JsonWriter j;
     j.begin_object();
-    j.key("library").begin_object().kv("name", "camo").kv("version", detail::cat(CAMO_VERSION_MAJOR, ".", CAMO_VERSION_MINOR, ".", CAMO_VERSION_PATCH)).end_object();
+    j.key("library")
+        .begin_object()
+        .kv("name", "camo")
+        .kv("version", detail::cat(CAMO_VERSION_MAJOR, ".", CAMO_VERSION_MINOR, ".", CAMO_VERSION_PATCH))
+        .end_object();
     j.key("image").begin_object().kv("width", width).kv("height", height).end_object();
     j.key("seed").integer(seed);
     j.key("timings_ms").begin_object();
@@ -26,9 +30,15 @@ inline std::string Report::to_json() const {
     j.key("background").begin_object().kv("segments", background_segments);
     j.key("levels").numbers(background_levels);
     j.end_object();
-    j.key("synthesis").begin_object().kv("database_rows", database_rows).kv("clusters", clusters)
-        .kv("mean_match_distance", mean_match_distance).kv("scaffold_patches", scaffold_patches)
-        .kv("interior_patches", interior_patches).kv("coherent_patches", coherent_patches).end_object();
+    j.key("synthesis")
+        .begin_object()
+        .kv("database_rows", database_rows)
+        .kv("clusters", clusters)
+        .kv("mean_match_distance", mean_match_distance)
+        .kv("scaffold_patches", scaffold_patches)
+        .kv("interior_patches", interior_patches)
+        .kv("coherent_patches", coherent_patches)
+        .end_object();
     j.key("figures").begin_array();
     for (const FigureReport& f : figures) {
         j.begin_object();
@@ -40,31 +50,66 @@ inline std::string Report::to_json() const {
         j.kv("figure_segments", f.figure_segments).kv("background_segments", f.background_segments);
         j.kv("immersion_edges", f.immersion_edges).kv("standout_edges", f.standout_edges);
         auto energy = [&](const char* k, const EnergyTerms& e) {
-            j.key(k).begin_object().kv("immersion", e.immersion).kv("standout", e.standout).kv("total", e.total).end_object();
+            j.key(k)
+                .begin_object()
+                .kv("immersion", e.immersion)
+                .kv("standout", e.standout)
+                .kv("total", e.total)
+                .end_object();
         };
         energy("energy_original", f.energy_original);
         energy("energy_initial", f.energy_initial);
         energy("energy_final", f.energy_final);
         j.kv("swap_sweeps", f.swap_sweeps).kv("swap_moves", f.swap_moves);
-        j.key("placement").begin_object().kv("x", f.placement.x).kv("y", f.placement.y)
-            .kv("angle", f.placement.angle_deg).kv("scale", f.placement.scale).end_object();
-        j.key("distractors").begin_object().kv("candidates", f.distractor_candidates).kv("chosen", f.distractors_chosen)
-            .kv("pixels", f.distractor_pixels).end_object();
-        j.key("background_warp").begin_object().kv("warped", f.warped).kv("crossing_before", f.crossing_before)
-            .kv("crossing_after", f.crossing_after).end_object();
+        j.key("placement")
+            .begin_object()
+            .kv("x", f.placement.x)
+            .kv("y", f.placement.y)
+            .kv("angle", f.placement.angle_deg)
+            .kv("scale", f.placement.scale)
+            .end_object();
+        j.key("distractors")
+            .begin_object()
+            .kv("candidates", f.distractor_candidates)
+            .kv("chosen", f.distractors_chosen)
+            .kv("pixels", f.distractor_pixels)
+            .end_object();
+        j.key("background_warp")
+            .begin_object()
+            .kv("warped", f.warped)
+            .kv("crossing_before", f.crossing_before)
+            .kv("crossing_after", f.crossing_after)
+            .end_object();
         if (f.has_quality)
-            j.key("quality").begin_object().kv("immersion", f.quality.immersion).kv("outline", f.quality.outline)
-                .kv("recognisability", f.quality.recognisability).end_object();
+            j.key("quality")
+                .begin_object()
+                .kv("immersion", f.quality.immersion)
+                .kv("outline", f.quality.outline)
+                .kv("recognisability", f.quality.recognisability)
+                .end_object();
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;
-            j.key("findability").begin_object().kv("normalised", q.normalised).kv("rank", q.rank).kv("places", q.places)
-                .kv("prominence", q.prominence).kv("response", q.response).kv("best_elsewhere", q.best_elsewhere)
-                .kv("none", q.none).kv("pasted", q.pasted).kv("cell", q.cell).end_object();
+            j.key("findability")
+                .begin_object()
+                .kv("normalised", q.normalised)
+                .kv("rank", q.rank)
+                .kv("places", q.places)
+                .kv("prominence", q.prominence)
+                .kv("response", q.response)
+                .kv("best_elsewhere", q.best_elsewhere)
+                .kv("none", q.none)
+                .kv("pasted", q.pasted)
+                .kv("cell", q.cell)
+                .end_object();
             j.key("difficulty_loop").begin_object().kv("closed", f.closed_loop);
             if (f.closed_loop)
-                j.kv("band_low", f.band_low).kv("target", f.band_target).kv("band_high", f.band_high)
-                    .kv("rank", f.band_rank).kv("reached", f.band_reached).kv("tries", f.findability_tries);
+                j.kv("band_low", f.band_low)
+                    .kv("target", f.band_target)
+                    .kv("band_high", f.band_high)
+                    .kv("rank", f.band_rank)
+                    .kv("reached", f.band_reached)
+                    .kv("tries", f.findability_tries);
             j.kv("clue_before", f.clue_before).kv("clue_after", f.clue_after).end_object();
         }
         j.end_object();

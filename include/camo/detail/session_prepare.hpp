@@ -127,7 +127,8 @@ inline Status Session::prepare_placement(detail::Progress& progress, detail::Sta
         settings.name = name;
         specs_.push_back(std::move(settings));
     }
-    for (std::size_t k = 0; k < region_.storage().size(); ++k) region_.storage()[k] = answer_key_.storage()[k] ? 255 : 0;
+    for (std::size_t k = 0; k < region_.storage().size(); ++k)
+        region_.storage()[k] = answer_key_.storage()[k] ? 255 : 0;
     region_box_ = mask_bbox(region_.cview());
     for (const PlacedFigure& pf : placed_) outlines_.push_back(trace_outline(pf.mask.cview(), 1.0));
     prepare_ms_.push_back({"placement", clock.lap()});
@@ -216,9 +217,10 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         cells_L_.emplace_back();
         if (opt_.findability_scores) CAMO_DETAIL_CHECK(prepare_findability(i, fig_L));
         if (fl.low_contrast)
-            prepare_warnings_.push_back(specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
-                                        " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
-                                        "plainly visible (the paper's stated limitation)");
+            prepare_warnings_.push_back(
+                specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
+                " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
+                "plainly visible (the paper's stated limitation)");
         critical_count_.push_back(critical_[i].empty() ? 0 : count_nonzero(critical_[i].cview()));
         prepared_.push_back(std::move(fl));
     }

@@ -15,7 +15,8 @@ CAMO_NAMESPACE_BEGIN
 
 namespace detail {
 
-inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region, std::uint8_t outside) {
+inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstImageView<std::uint8_t>& region,
+                                    std::uint8_t outside) {
     Image<std::uint8_t> out = image_like<std::uint8_t>(m, 3, outside);
     for (int y = 0; y < m.height(); ++y)
         for (int x = 0; x < m.width(); ++x) {
@@ -32,7 +33,9 @@ inline Image<std::uint8_t> grey_map(const ConstImageView<float>& m, const ConstI
 inline Status Session::add_stage_images(const Image<float>& target, SynthesisResult& sr, Result& res) const {
     const int W = W_, H = H_;
     const ConstImageView<std::uint8_t> bg = bg_rgb_.cview();
-    auto add = [&](const char* name, Image<std::uint8_t> img) { res.stages.push_back(StageImage{name, std::move(img)}); };
+    auto add = [&](const char* name, Image<std::uint8_t> img) {
+        res.stages.push_back(StageImage{name, std::move(img)});
+    };
     if (!warp_stage_.empty()) add("00_background_warped", Image<std::uint8_t>::copy_of(warp_stage_.cview()));
     add("01_background_quantized", detail::grey_map(bg_map_.cview(), ConstImageView<std::uint8_t>(), 0));
     add("02_background_segments", false_colour(bg_seg_));
