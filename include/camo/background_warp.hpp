@@ -419,7 +419,7 @@ struct BackgroundWarper {
         W = background.width();
         H = background.height();
         out.warped = Image<std::uint8_t>::copy_of(background);
-        CAMO_DETAIL_ASSIGN(out.source_map, Image<float>::create(W, H, 2, 0.0f, options.limits));
+        CAMO_DETAIL_ASSIGN(out.source_map, detail::create_image<float>(W, H, 2, 0.0f, options.limits));
         for (int y = 0; y < H; ++y) {
             float* m = out.source_map.row(y);
             for (int x = 0; x < W; ++x) {
@@ -731,6 +731,13 @@ inline Expected<BackgroundWarp> warp_background_impl(const ConstImageView<std::u
                                                      const Segmentation& background_full,
                                                      const ConstImageView<std::uint8_t>& figure_mask,
                                                      const BackgroundWarpOptions& options) {
+    CAMO_DETAIL_CHECK(detail::check_view("background", background));
+    CAMO_DETAIL_CHECK(
+        detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
+    CAMO_DETAIL_CHECK(check(options));
+    CAMO_DETAIL_CHECK(detail::check_segmentation("background_full", background_full));
+    CAMO_DETAIL_CHECK(
+        detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
     BackgroundWarper wk(background, background_full, options);
     CAMO_DETAIL_CHECK(wk.start(figure_mask));
     if (!wk.find_protrusion()) return std::move(wk.out);
@@ -776,13 +783,6 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
                                                 const Segmentation& background_full,
                                                 const ConstImageView<std::uint8_t>& figure_mask,
                                                 const BackgroundWarpOptions& options = {}) {
-    CAMO_TRY(detail::check_view("background", background));
-    CAMO_TRY(
-        detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
-    CAMO_TRY(check(options));
-    CAMO_TRY(detail::check_segmentation("background_full", background_full));
-    CAMO_TRY(
-        detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
     return detail::raise(detail::warp_background_impl(background, background_full, figure_mask, options));
 }
 

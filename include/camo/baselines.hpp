@@ -538,7 +538,8 @@ struct TextureTransferEngine {
         BW = static_cast<std::size_t>(bb.w);
         BN = BW * static_cast<std::size_t>(bb.h);
         Image<float> figL;
-        CAMO_DETAIL_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits));
+        CAMO_DETAIL_ASSIGN(figL,
+                           detail::to_luminance_impl(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits, ParallelFor()));
         tgt.assign(BN, 0.0f);
         canvas.assign(3 * BN, 0.0f);
         filled.assign(BN, 0);
@@ -700,7 +701,7 @@ struct TextureTransferEngine {
         Image<std::uint8_t> out = rgb_copy(background);
         Image<std::int32_t> pv;
         if (provenance) {
-            CAMO_DETAIL_ASSIGN(pv, Image<std::int32_t>::create(W, H, 1, -1, o.limits));
+            CAMO_DETAIL_ASSIGN(pv, detail::create_image<std::int32_t>(W, H, 1, -1, o.limits));
         }
         for (int y = 0; y < bb.h; ++y)
             for (int x = 0; x < bb.w; ++x) {

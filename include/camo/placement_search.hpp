@@ -249,13 +249,13 @@ private:
                 fig_L.at(x, y) = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
             }
         FigureLuminance fl;
-        CAMO_DETAIL_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
+        CAMO_DETAIL_ASSIGN(fl, detail::assign_luminance_impl(fig_L.cview(), pf.mask.cview(), bg, lum_));
         // Scored against the figure's own luminances l: what the pipeline makes of the figure
         // there (local labels, stretch: luminances a) against what the figure looked like.
         std::vector<float> own(fl.segmentation.size());
         for (std::size_t i = 0; i < own.size(); ++i) own[i] = fl.segmentation.segments[i].value;
         EnergyTerms e_now;
-        CAMO_DETAIL_ASSIGN(e_now, luminance_energy(fl.graph, fl.assigned, fl.lambda));
+        CAMO_DETAIL_ASSIGN(e_now, detail::luminance_energy_impl(fl.graph, fl.assigned, fl.lambda));
         // immersion: the mean squared luminance error to the neighbouring background segments
         // over the background's own L* variance (0 immersed; 1 as far off as the background varies)
         double zi = 0;

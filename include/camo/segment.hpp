@@ -671,7 +671,8 @@ public:
         h = r.h;
         W = static_cast<std::size_t>(w);
         full.assign(static_cast<std::size_t>(h), 1);
-        CAMO_DETAIL_ASSIGN(out.labels, Image<std::int32_t>::create(L.width(), L.height(), 1, -1, options.limits));
+        CAMO_DETAIL_ASSIGN(out.labels,
+                           detail::create_image<std::int32_t>(L.width(), L.height(), 1, -1, options.limits));
         out.domain = r;
         CAMO_DETAIL_CHECK(code_rows());
         fit_levels();

@@ -730,7 +730,7 @@ void chamfer_to_region(const SynthState& st, T inf, std::vector<T>& dist) {
 namespace detail {
 
 /// build_patch_database() on validated arguments (returns its error, never raises).
-inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o) {
+inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in, const SynthesisOptions& o) {
     detail::Progress progress(&o.progress);
     CAMO_DETAIL_CHECK(progress.report("patch database", 0.0));
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
@@ -808,8 +808,15 @@ inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& i
 
 /// Builds the database: windows centred densely on background segment boundaries
 /// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
+namespace detail {
+/// The engine of build_patch_database(): checks its arguments, returns its error (never raises).
+inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o) {
+    CAMO_DETAIL_CHECK(validate(in, o));
+    return build_patch_database_run(in, o);
+}
+}  // namespace detail
+
 inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
-    CAMO_TRY(validate(in, o));
     return detail::raise(detail::build_patch_database_impl(in, o));
 }
 
@@ -1325,9 +1332,15 @@ struct Synthesizer {
 /// synthesize() on validated arguments (`db` fits the input, or nullptr to build it here).
 inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const SynthesisOptions& o,
                                                  const PatchDatabase* db) {
+    CAMO_DETAIL_CHECK(validate(in, o));
+    // (a database built here always fits)
+    if (db && (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
+               db->height != in.background_rgb.height()))
+        return detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
+                             " with patch_size ", db->patch_size, " does not fit this input");
     PatchDatabase own;
     if (!db) {
-        CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_impl(in, o));
+        CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_run(in, o));
         db = &own;
     }
     Synthesizer s(in, o, *db);
@@ -1340,12 +1353,6 @@ inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const
 /// on the same background; pass nullptr to build it here.
 inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
                                             const PatchDatabase* db = nullptr) {
-    CAMO_TRY(validate(in, o));
-    // (a database built here always fits)
-    if (db && (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
-               db->height != in.background_rgb.height()))
-        return detail::raise(detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
-                                           " with patch_size ", db->patch_size, " does not fit this input"));
     return detail::raise(detail::synthesize_impl(in, o, db));
 }
 

@@ -2049,7 +2049,8 @@ public:
         h = r.h;
         W = static_cast<std::size_t>(w);
         full.assign(static_cast<std::size_t>(h), 1);
-        CAMO_DETAIL_ASSIGN(out.labels, Image<std::int32_t>::create(L.width(), L.height(), 1, -1, options.limits));
+        CAMO_DETAIL_ASSIGN(out.labels,
+                           detail::create_image<std::int32_t>(L.width(), L.height(), 1, -1, options.limits));
         out.domain = r;
         CAMO_DETAIL_CHECK(code_rows());
         fit_levels();
@@ -7762,7 +7763,7 @@ void chamfer_to_region(const SynthState& st, T inf, std::vector<T>& dist) {
 namespace detail {
 
 /// build_patch_database() on validated arguments (returns its error, never raises).
-inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o) {
+inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in, const SynthesisOptions& o) {
     detail::Progress progress(&o.progress);
     CAMO_DETAIL_CHECK(progress.report("patch database", 0.0));
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
@@ -7840,8 +7841,15 @@ inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& i
 
 /// Builds the database: windows centred densely on background segment boundaries
 /// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
+namespace detail {
+/// The engine of build_patch_database(): checks its arguments, returns its error (never raises).
+inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o) {
+    CAMO_DETAIL_CHECK(validate(in, o));
+    return build_patch_database_run(in, o);
+}
+}  // namespace detail
+
 inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
-    CAMO_TRY(validate(in, o));
     return detail::raise(detail::build_patch_database_impl(in, o));
 }
 
@@ -8357,9 +8365,15 @@ struct Synthesizer {
 /// synthesize() on validated arguments (`db` fits the input, or nullptr to build it here).
 inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const SynthesisOptions& o,
                                                  const PatchDatabase* db) {
+    CAMO_DETAIL_CHECK(validate(in, o));
+    // (a database built here always fits)
+    if (db && (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
+               db->height != in.background_rgb.height()))
+        return detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
+                             " with patch_size ", db->patch_size, " does not fit this input");
     PatchDatabase own;
     if (!db) {
-        CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_impl(in, o));
+        CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_run(in, o));
         db = &own;
     }
     Synthesizer s(in, o, *db);
@@ -8372,12 +8386,6 @@ inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const
 /// on the same background; pass nullptr to build it here.
 inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
                                             const PatchDatabase* db = nullptr) {
-    CAMO_TRY(validate(in, o));
-    // (a database built here always fits)
-    if (db && (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
-               db->height != in.background_rgb.height()))
-        return detail::raise(detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
-                                           " with patch_size ", db->patch_size, " does not fit this input"));
     return detail::raise(detail::synthesize_impl(in, o, db));
 }
 
@@ -9401,7 +9409,7 @@ inline Expected<Image<float>> mls_source_map_impl(int width, int height, const s
     CAMO_DETAIL_CHECK(detail::mls_check_options(opt));
     MlsDeformation g;
     CAMO_DETAIL_CHECK(detail::mls_backward(g, from, to, opt));
-    CAMO_DETAIL_ASSIGN(Image<float> map, Image<float>::create(width, height, 2));
+    CAMO_DETAIL_ASSIGN(Image<float> map, detail::create_image<float>(width, height, 2, 0.0f, Limits()));
     detail::Progress prog(&opt.progress);
     CAMO_DETAIL_CHECK(detail::mls_for_rows(opt.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
                                            [&](int y, const float* sx, const float* sy) {
@@ -9853,7 +9861,7 @@ struct BackgroundWarper {
         W = background.width();
         H = background.height();
         out.warped = Image<std::uint8_t>::copy_of(background);
-        CAMO_DETAIL_ASSIGN(out.source_map, Image<float>::create(W, H, 2, 0.0f, options.limits));
+        CAMO_DETAIL_ASSIGN(out.source_map, detail::create_image<float>(W, H, 2, 0.0f, options.limits));
         for (int y = 0; y < H; ++y) {
             float* m = out.source_map.row(y);
             for (int x = 0; x < W; ++x) {
@@ -10165,6 +10173,13 @@ inline Expected<BackgroundWarp> warp_background_impl(const ConstImageView<std::u
                                                      const Segmentation& background_full,
                                                      const ConstImageView<std::uint8_t>& figure_mask,
                                                      const BackgroundWarpOptions& options) {
+    CAMO_DETAIL_CHECK(detail::check_view("background", background));
+    CAMO_DETAIL_CHECK(
+        detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
+    CAMO_DETAIL_CHECK(check(options));
+    CAMO_DETAIL_CHECK(detail::check_segmentation("background_full", background_full));
+    CAMO_DETAIL_CHECK(
+        detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
     BackgroundWarper wk(background, background_full, options);
     CAMO_DETAIL_CHECK(wk.start(figure_mask));
     if (!wk.find_protrusion()) return std::move(wk.out);
@@ -10210,13 +10225,6 @@ inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_
                                                 const Segmentation& background_full,
                                                 const ConstImageView<std::uint8_t>& figure_mask,
                                                 const BackgroundWarpOptions& options = {}) {
-    CAMO_TRY(detail::check_view("background", background));
-    CAMO_TRY(
-        detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
-    CAMO_TRY(check(options));
-    CAMO_TRY(detail::check_segmentation("background_full", background_full));
-    CAMO_TRY(
-        detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
     return detail::raise(detail::warp_background_impl(background, background_full, figure_mask, options));
 }
 
@@ -10829,7 +10837,7 @@ private:
             return Expected<Image<float>>(std::move(lab));
         }
         const detail::LinearTable lut;
-        CAMO_DETAIL_ASSIGN(lab, Image<float>::create(cw, ch, 3, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(lab, detail::create_image<float>(cw, ch, 3, 0.0f, opt_.limits));
         const int rc = result_rgb.channels(), fc = reference_rgb.channels();
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
             hook, static_cast<std::size_t>(ch), detail::color_grain_rows,
@@ -12401,7 +12409,8 @@ struct TextureTransferEngine {
         BW = static_cast<std::size_t>(bb.w);
         BN = BW * static_cast<std::size_t>(bb.h);
         Image<float> figL;
-        CAMO_DETAIL_ASSIGN(figL, to_luminance(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits));
+        CAMO_DETAIL_ASSIGN(figL,
+                           detail::to_luminance_impl(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits, ParallelFor()));
         tgt.assign(BN, 0.0f);
         canvas.assign(3 * BN, 0.0f);
         filled.assign(BN, 0);
@@ -12563,7 +12572,7 @@ struct TextureTransferEngine {
         Image<std::uint8_t> out = rgb_copy(background);
         Image<std::int32_t> pv;
         if (provenance) {
-            CAMO_DETAIL_ASSIGN(pv, Image<std::int32_t>::create(W, H, 1, -1, o.limits));
+            CAMO_DETAIL_ASSIGN(pv, detail::create_image<std::int32_t>(W, H, 1, -1, o.limits));
         }
         for (int y = 0; y < bb.h; ++y)
             for (int x = 0; x < bb.w; ++x) {
@@ -14074,15 +14083,15 @@ inline Status Session::prepare_colour(detail::Progress& progress, detail::StageC
     // (validate() checked W x H against opt_.limits; every image of that size below is allocated
     // with them, not with the default Limits)
     const Limits& lim = opt_.limits;
-    CAMO_DETAIL_ASSIGN(bg_rgb_, Image<std::uint8_t>::create(W, H, 3, 0, lim));
+    CAMO_DETAIL_ASSIGN(bg_rgb_, detail::create_image<std::uint8_t>(W, H, 3, 0, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) bg_rgb_.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
 
     // colour
     CAMO_DETAIL_CHECK(progress.report("colour", 0.0));
-    CAMO_DETAIL_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
-    CAMO_DETAIL_ASSIGN(bg_L_, Image<float>::create(W, H, 1, 0.0f, lim));
+    CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.limits, opt_.parallel));
+    CAMO_DETAIL_ASSIGN(bg_L_, detail::create_image<float>(W, H, 1, 0.0f, lim));
     for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
     prepare_ms_.push_back({"colour", clock.lap()});
     return Status();
@@ -14093,26 +14102,28 @@ inline Status Session::prepare_placement(detail::Progress& progress, detail::Sta
     const int W = W_, H = H_;
     const Limits& lim = opt_.limits;
     CAMO_DETAIL_CHECK(progress.report("placement", 0.0));
-    CAMO_DETAIL_ASSIGN(region_, Mask::create(W, H, 1, 0, lim));
-    CAMO_DETAIL_ASSIGN(answer_key_, Mask::create(W, H, 1, 0, lim));
+    CAMO_DETAIL_ASSIGN(region_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
+    CAMO_DETAIL_ASSIGN(answer_key_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = detail::figure_name(f, i);
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), lim));
+        CAMO_DETAIL_ASSIGN(pf,
+                           detail::place_figure_impl(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), lim));
         CAMO_DETAIL_CHECK(detail::mark_figure(answer_key_, pf, i, scene));
         Mask crit;
         if (!f.critical.empty()) {
             // the critical mask resampled like the figure's colours, thresholded at half
             Mask fm;
             if (f.mask.empty()) {
-                CAMO_DETAIL_ASSIGN(fm, binarize(f.image.cview(), f.image.channels() - 1, 128, lim));
+                CAMO_DETAIL_ASSIGN(fm, detail::binarize_impl(f.image.cview(), f.image.channels() - 1, 128, lim));
             } else {
                 fm = Image<std::uint8_t>::copy_of(f.mask.cview());
             }
             PlacedFigure pc;
-            CAMO_DETAIL_ASSIGN(pc, place_figure(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str(), lim));
-            CAMO_DETAIL_ASSIGN(crit, Mask::create(W, H, 1, 0, lim));
+            CAMO_DETAIL_ASSIGN(
+                pc, detail::place_figure_impl(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str(), lim));
+            CAMO_DETAIL_ASSIGN(crit, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
             for (int y = 0; y < H; ++y)
                 for (int x = 0; x < W; ++x) crit.at(x, y) = (pf.mask.at(x, y) && pc.rgb.at(x, y, 0) >= 128) ? 255 : 0;
         }
@@ -14140,14 +14151,14 @@ inline Status Session::prepare_segmentation(detail::Progress& progress, detail::
     const int W = W_, H = H_;
     const Limits& lim = opt_.limits;
     CAMO_DETAIL_CHECK(progress.report("segmentation", 0.0));
-    CAMO_DETAIL_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
+    CAMO_DETAIL_ASSIGN(bg_full_, detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
     warp_.assign(placed_.size(), {false, {0.0, 0.0}});
     if (opt_.warp_background) CAMO_DETAIL_CHECK(prepare_warp(progress, clock, so));
     Mask outside;
-    CAMO_DETAIL_ASSIGN(outside, Mask::create(W, H, 1, 0, lim));
+    CAMO_DETAIL_ASSIGN(outside, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
-    CAMO_DETAIL_ASSIGN(bg_seg_, segment(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
-    CAMO_DETAIL_ASSIGN(bg_map_, Image<float>::create(W, H, 1, 0.0f, lim));
+    CAMO_DETAIL_ASSIGN(bg_seg_, detail::segment_impl(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
+    CAMO_DETAIL_ASSIGN(bg_map_, detail::create_image<float>(W, H, 1, 0.0f, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             const std::int32_t id = bg_full_.labels.at(x, y);
@@ -14166,15 +14177,15 @@ inline Status Session::prepare_warp(detail::Progress& progress, detail::StageClo
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         CAMO_DETAIL_CHECK(progress.report("background warp", double(i) / double(placed_.size())));
         BackgroundWarp bw;
-        CAMO_DETAIL_ASSIGN(bw, warp_background(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo));
+        CAMO_DETAIL_ASSIGN(bw, detail::warp_background_impl(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo));
         warp_[i] = {!bw.window.empty(), {bw.crossing_before, bw.crossing_after}};
         if (bw.window.empty()) continue;
         any = true;
         for (std::size_t h = 0; h < bw.moved; ++h) handles.push_back({bw.from[h], bw.to[h]});
         bg_rgb_ = std::move(bw.warped);
-        CAMO_DETAIL_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
+        CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.limits, opt_.parallel));
         for (std::size_t k = 0; k < bg_L_.storage().size(); ++k) bg_L_.storage()[k] = bg_lab_.storage()[3 * k];
-        CAMO_DETAIL_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
+        CAMO_DETAIL_ASSIGN(bg_full_, detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
     }
     if (any && opt_.stage_images) {
         warp_stage_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
@@ -14194,9 +14205,9 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         CAMO_DETAIL_CHECK(progress.report("graph", double(i) / double(placed_.size())));
         LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
         Image<float> fig_L;
-        CAMO_DETAIL_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
+        CAMO_DETAIL_ASSIGN(fig_L, detail::to_luminance_impl(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
         FigureLuminance fl;
-        CAMO_DETAIL_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
+        CAMO_DETAIL_ASSIGN(fl, detail::prepare_luminance_impl(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
         if (opt_.quality_scores) {
             // what the scores need of the figure's mask and own L* (the context keeps only its crop)
             QualityOptions qo = opt_.quality;
@@ -14591,7 +14602,7 @@ inline Status Session::add_stage_images(const Image<float>& target, SynthesisRes
         const std::string p = "03_figure" + detail::num(double(i + 1));
         const Segmentation& fs = prepared_[i].segmentation;
         Image<float> own;
-        CAMO_DETAIL_ASSIGN(own, Image<float>::create(W, H, 1, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(own, detail::create_image<float>(W, H, 1, 0.0f, opt_.limits));
         for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x) {
                 const std::int32_t id = fs.labels.at(x, y);
@@ -14618,7 +14629,7 @@ inline Status Session::add_stage_images(const Image<float>& target, SynthesisRes
     add("05_scaffold", std::move(sr.scaffold));
     add("06_seams", std::move(sr.seams));
     Image<std::uint8_t> prov;  // source x in red, source y in green
-    CAMO_DETAIL_ASSIGN(prov, Image<std::uint8_t>::create(W, H, 3, 0, opt_.limits));
+    CAMO_DETAIL_ASSIGN(prov, detail::create_image<std::uint8_t>(W, H, 3, 0, opt_.limits));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             const std::int32_t p = res.provenance.at(x, y);
@@ -14745,7 +14756,7 @@ inline Status Session::run_luminance(detail::Progress& progress, Image<float>& t
         const PresetChoice choice = choose_preset(specs_[i], opt_);
         LuminanceOptions lo = detail::luminance_options(choice, opt_);
         lo.progress = opt_.progress;
-        CAMO_DETAIL_CHECK(solve_luminance(lum[i], lo));
+        CAMO_DETAIL_CHECK(detail::solve_luminance_impl(lum[i], lo));
         const FigureLuminance& fl = lum[i];
         const PlacedFigure& pf = placed_[i];
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
@@ -14764,9 +14775,9 @@ inline Status Session::run_luminance(detail::Progress& progress, Image<float>& t
         // harder levels keep only the features' own pixels clear
         if (critical_auto_[i] && choice.preset.rank > 0) d.skip_segments_touching_critical = true;
         DistractorPlan plan;
-        CAMO_DETAIL_ASSIGN(plan, plan_distractors(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
+        CAMO_DETAIL_ASSIGN(plan, detail::plan_distractors_impl(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
         std::size_t changed = 0;
-        CAMO_DETAIL_ASSIGN(changed, apply_distractors(plan, bg_full_, target.view()));
+        CAMO_DETAIL_ASSIGN(changed, detail::apply_distractors_impl(plan, bg_full_, target.view()));
         rep.figures.push_back(figure_report(i, choice, plan, changed));
     }
     if (opt_.map_clue)
@@ -14824,12 +14835,12 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
     sin.target_map = target.cview();
     sin.region = region_.cview();
     if (!db_valid_) {
-        CAMO_DETAIL_ASSIGN(db_, build_patch_database(sin, syo));
+        CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo));
         db_valid_ = true;
         rep.timings_ms.push_back({"database", clock.lap()});
     }
     SynthesisResult sr;
-    CAMO_DETAIL_ASSIGN(sr, synthesize(sin, syo, &db_));
+    CAMO_DETAIL_ASSIGN(sr, detail::synthesize_impl(sin, syo, &db_));
     rep.timings_ms.push_back({"synthesis", clock.lap()});
     rep.database_rows = sr.database_rows;
     rep.clusters = sr.clusters;
@@ -15254,13 +15265,13 @@ private:
                 fig_L.at(x, y) = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
             }
         FigureLuminance fl;
-        CAMO_DETAIL_ASSIGN(fl, assign_luminance(fig_L.cview(), pf.mask.cview(), bg, lum_));
+        CAMO_DETAIL_ASSIGN(fl, detail::assign_luminance_impl(fig_L.cview(), pf.mask.cview(), bg, lum_));
         // Scored against the figure's own luminances l: what the pipeline makes of the figure
         // there (local labels, stretch: luminances a) against what the figure looked like.
         std::vector<float> own(fl.segmentation.size());
         for (std::size_t i = 0; i < own.size(); ++i) own[i] = fl.segmentation.segments[i].value;
         EnergyTerms e_now;
-        CAMO_DETAIL_ASSIGN(e_now, luminance_energy(fl.graph, fl.assigned, fl.lambda));
+        CAMO_DETAIL_ASSIGN(e_now, detail::luminance_energy_impl(fl.graph, fl.assigned, fl.lambda));
         // immersion: the mean squared luminance error to the neighbouring background segments
         // over the background's own L* variance (0 immersed; 1 as far off as the background varies)
         double zi = 0;

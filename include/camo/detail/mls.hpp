@@ -671,7 +671,7 @@ inline Expected<Image<float>> mls_source_map_impl(int width, int height, const s
     CAMO_DETAIL_CHECK(detail::mls_check_options(opt));
     MlsDeformation g;
     CAMO_DETAIL_CHECK(detail::mls_backward(g, from, to, opt));
-    CAMO_DETAIL_ASSIGN(Image<float> map, Image<float>::create(width, height, 2));
+    CAMO_DETAIL_ASSIGN(Image<float> map, detail::create_image<float>(width, height, 2, 0.0f, Limits()));
     detail::Progress prog(&opt.progress);
     CAMO_DETAIL_CHECK(detail::mls_for_rows(opt.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
                                            [&](int y, const float* sx, const float* sy) {

@@ -588,7 +588,7 @@ private:
             return Expected<Image<float>>(std::move(lab));
         }
         const detail::LinearTable lut;
-        CAMO_DETAIL_ASSIGN(lab, Image<float>::create(cw, ch, 3, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(lab, detail::create_image<float>(cw, ch, 3, 0.0f, opt_.limits));
         const int rc = result_rgb.channels(), fc = reference_rgb.channels();
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
             hook, static_cast<std::size_t>(ch), detail::color_grain_rows,

@@ -75,15 +75,15 @@ inline Status Session::prepare_colour(detail::Progress& progress, detail::StageC
     // (validate() checked W x H against opt_.limits; every image of that size below is allocated
     // with them, not with the default Limits)
     const Limits& lim = opt_.limits;
-    CAMO_DETAIL_ASSIGN(bg_rgb_, Image<std::uint8_t>::create(W, H, 3, 0, lim));
+    CAMO_DETAIL_ASSIGN(bg_rgb_, detail::create_image<std::uint8_t>(W, H, 3, 0, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) bg_rgb_.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
 
     // colour
     CAMO_DETAIL_CHECK(progress.report("colour", 0.0));
-    CAMO_DETAIL_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
-    CAMO_DETAIL_ASSIGN(bg_L_, Image<float>::create(W, H, 1, 0.0f, lim));
+    CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.limits, opt_.parallel));
+    CAMO_DETAIL_ASSIGN(bg_L_, detail::create_image<float>(W, H, 1, 0.0f, lim));
     for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
     prepare_ms_.push_back({"colour", clock.lap()});
     return Status();
@@ -94,26 +94,28 @@ inline Status Session::prepare_placement(detail::Progress& progress, detail::Sta
     const int W = W_, H = H_;
     const Limits& lim = opt_.limits;
     CAMO_DETAIL_CHECK(progress.report("placement", 0.0));
-    CAMO_DETAIL_ASSIGN(region_, Mask::create(W, H, 1, 0, lim));
-    CAMO_DETAIL_ASSIGN(answer_key_, Mask::create(W, H, 1, 0, lim));
+    CAMO_DETAIL_ASSIGN(region_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
+    CAMO_DETAIL_ASSIGN(answer_key_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < scene.figures.size(); ++i) {
         const FigureSpec& f = scene.figures[i];
         const std::string name = detail::figure_name(f, i);
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(pf, place_figure(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), lim));
+        CAMO_DETAIL_ASSIGN(pf,
+                           detail::place_figure_impl(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), lim));
         CAMO_DETAIL_CHECK(detail::mark_figure(answer_key_, pf, i, scene));
         Mask crit;
         if (!f.critical.empty()) {
             // the critical mask resampled like the figure's colours, thresholded at half
             Mask fm;
             if (f.mask.empty()) {
-                CAMO_DETAIL_ASSIGN(fm, binarize(f.image.cview(), f.image.channels() - 1, 128, lim));
+                CAMO_DETAIL_ASSIGN(fm, detail::binarize_impl(f.image.cview(), f.image.channels() - 1, 128, lim));
             } else {
                 fm = Image<std::uint8_t>::copy_of(f.mask.cview());
             }
             PlacedFigure pc;
-            CAMO_DETAIL_ASSIGN(pc, place_figure(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str(), lim));
-            CAMO_DETAIL_ASSIGN(crit, Mask::create(W, H, 1, 0, lim));
+            CAMO_DETAIL_ASSIGN(
+                pc, detail::place_figure_impl(f.critical.cview(), fm.cview(), f.at, W, H, name.c_str(), lim));
+            CAMO_DETAIL_ASSIGN(crit, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
             for (int y = 0; y < H; ++y)
                 for (int x = 0; x < W; ++x) crit.at(x, y) = (pf.mask.at(x, y) && pc.rgb.at(x, y, 0) >= 128) ? 255 : 0;
         }
@@ -141,14 +143,14 @@ inline Status Session::prepare_segmentation(detail::Progress& progress, detail::
     const int W = W_, H = H_;
     const Limits& lim = opt_.limits;
     CAMO_DETAIL_CHECK(progress.report("segmentation", 0.0));
-    CAMO_DETAIL_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
+    CAMO_DETAIL_ASSIGN(bg_full_, detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
     warp_.assign(placed_.size(), {false, {0.0, 0.0}});
     if (opt_.warp_background) CAMO_DETAIL_CHECK(prepare_warp(progress, clock, so));
     Mask outside;
-    CAMO_DETAIL_ASSIGN(outside, Mask::create(W, H, 1, 0, lim));
+    CAMO_DETAIL_ASSIGN(outside, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
-    CAMO_DETAIL_ASSIGN(bg_seg_, segment(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
-    CAMO_DETAIL_ASSIGN(bg_map_, Image<float>::create(W, H, 1, 0.0f, lim));
+    CAMO_DETAIL_ASSIGN(bg_seg_, detail::segment_impl(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
+    CAMO_DETAIL_ASSIGN(bg_map_, detail::create_image<float>(W, H, 1, 0.0f, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             const std::int32_t id = bg_full_.labels.at(x, y);
@@ -167,15 +169,15 @@ inline Status Session::prepare_warp(detail::Progress& progress, detail::StageClo
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         CAMO_DETAIL_CHECK(progress.report("background warp", double(i) / double(placed_.size())));
         BackgroundWarp bw;
-        CAMO_DETAIL_ASSIGN(bw, warp_background(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo));
+        CAMO_DETAIL_ASSIGN(bw, detail::warp_background_impl(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo));
         warp_[i] = {!bw.window.empty(), {bw.crossing_before, bw.crossing_after}};
         if (bw.window.empty()) continue;
         any = true;
         for (std::size_t h = 0; h < bw.moved; ++h) handles.push_back({bw.from[h], bw.to[h]});
         bg_rgb_ = std::move(bw.warped);
-        CAMO_DETAIL_ASSIGN(bg_lab_, to_lab(bg_rgb_.cview(), opt_.limits, opt_.parallel));
+        CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.limits, opt_.parallel));
         for (std::size_t k = 0; k < bg_L_.storage().size(); ++k) bg_L_.storage()[k] = bg_lab_.storage()[3 * k];
-        CAMO_DETAIL_ASSIGN(bg_full_, segment(bg_L_.cview(), ConstImageView<std::uint8_t>(), so));
+        CAMO_DETAIL_ASSIGN(bg_full_, detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
     }
     if (any && opt_.stage_images) {
         warp_stage_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
@@ -195,9 +197,9 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         CAMO_DETAIL_CHECK(progress.report("graph", double(i) / double(placed_.size())));
         LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
         Image<float> fig_L;
-        CAMO_DETAIL_ASSIGN(fig_L, to_luminance(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
+        CAMO_DETAIL_ASSIGN(fig_L, detail::to_luminance_impl(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
         FigureLuminance fl;
-        CAMO_DETAIL_ASSIGN(fl, prepare_luminance(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
+        CAMO_DETAIL_ASSIGN(fl, detail::prepare_luminance_impl(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
         if (opt_.quality_scores) {
             // what the scores need of the figure's mask and own L* (the context keeps only its crop)
             QualityOptions qo = opt_.quality;

@@ -79,7 +79,7 @@ inline Status Session::run_luminance(detail::Progress& progress, Image<float>& t
         const PresetChoice choice = choose_preset(specs_[i], opt_);
         LuminanceOptions lo = detail::luminance_options(choice, opt_);
         lo.progress = opt_.progress;
-        CAMO_DETAIL_CHECK(solve_luminance(lum[i], lo));
+        CAMO_DETAIL_CHECK(detail::solve_luminance_impl(lum[i], lo));
         const FigureLuminance& fl = lum[i];
         const PlacedFigure& pf = placed_[i];
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
@@ -98,9 +98,9 @@ inline Status Session::run_luminance(detail::Progress& progress, Image<float>& t
         // harder levels keep only the features' own pixels clear
         if (critical_auto_[i] && choice.preset.rank > 0) d.skip_segments_touching_critical = true;
         DistractorPlan plan;
-        CAMO_DETAIL_ASSIGN(plan, plan_distractors(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
+        CAMO_DETAIL_ASSIGN(plan, detail::plan_distractors_impl(bg_full_, pf.mask.cview(), critical_[i].cview(), d));
         std::size_t changed = 0;
-        CAMO_DETAIL_ASSIGN(changed, apply_distractors(plan, bg_full_, target.view()));
+        CAMO_DETAIL_ASSIGN(changed, detail::apply_distractors_impl(plan, bg_full_, target.view()));
         rep.figures.push_back(figure_report(i, choice, plan, changed));
     }
     if (opt_.map_clue)
@@ -158,12 +158,12 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
     sin.target_map = target.cview();
     sin.region = region_.cview();
     if (!db_valid_) {
-        CAMO_DETAIL_ASSIGN(db_, build_patch_database(sin, syo));
+        CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo));
         db_valid_ = true;
         rep.timings_ms.push_back({"database", clock.lap()});
     }
     SynthesisResult sr;
-    CAMO_DETAIL_ASSIGN(sr, synthesize(sin, syo, &db_));
+    CAMO_DETAIL_ASSIGN(sr, detail::synthesize_impl(sin, syo, &db_));
     rep.timings_ms.push_back({"synthesis", clock.lap()});
     rep.database_rows = sr.database_rows;
     rep.clusters = sr.clusters;
