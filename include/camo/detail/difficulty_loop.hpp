@@ -34,12 +34,12 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                 keep.push_back(bg_L_.at(x, y));
                 bg_L_.at(x, y) = fig_L.at(x, y);
             }
-    Expected<Findability> top = ctx.score(bg_L_.cview());
+    Expected<Findability> top = ctx.score_impl(bg_L_.cview());  // (returns its error: bg_L_ is restored below)
     std::size_t k = 0;
     for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
         for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
             if (pf.mask.at(x, y)) bg_L_.at(x, y) = keep[k++];
-    if (!top.ok()) return detail::raise(top.status());
+    if (!top.ok()) return top.status();
     pasted = top.value();
     ctx.calibrate(none.prominence, pasted.prominence);
     if (!(pasted.prominence - none.prominence > 0.5))
