@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace camo_test {
@@ -27,6 +28,19 @@ auto expected_of(F&& f) -> decltype(f()) {
     return f();
 #endif
 }
+/// check(o) refuses o with invalid_argument and a message starting "field = ", and check(o, "p")
+/// with one starting "p.field = "; returns check(o) for further checks.
+template <class Options>
+camo::Status check_refuses(const Options& o, const std::string& field) {
+    const camo::Status plain = camo::check(o);
+    CHECK(plain.code() == camo::Errc::invalid_argument);
+    CHECK_MESSAGE(plain.message().rfind(field + " = ", 0) == 0, plain.message());
+    const camo::Status pre = camo::check(o, "p");
+    CHECK(pre.code() == camo::Errc::invalid_argument);
+    CHECK_MESSAGE(pre.message().rfind("p." + field + " = ", 0) == 0, pre.message());
+    return plain;
+}
+
 /// A disc of 255 in a w x h mask (pixel centres within r of (cx, cy)), 0 elsewhere.
 inline camo::Mask disc_mask(int w, int h, double cx, double cy, double r) {
     camo::Mask m(w, h, 1, 0);

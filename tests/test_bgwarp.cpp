@@ -303,12 +303,7 @@ TEST_CASE("bgwarp: check(BackgroundWarpOptions) reports every bad field, named w
     auto bad = [&](const std::string& field, void (*set)(BackgroundWarpOptions&)) {
         BackgroundWarpOptions o;
         set(o);
-        const camo::Status plain = camo::check(o);
-        CHECK(plain.code() == Errc::invalid_argument);
-        CHECK_MESSAGE(plain.message().rfind(field + " = ", 0) == 0, plain.message());
-        const camo::Status pre = camo_test::expected_of([&] { return camo::check(o, "p"); });
-        CHECK(pre.code() == Errc::invalid_argument);
-        CHECK_MESSAGE(pre.message().rfind("p." + field + " = ", 0) == 0, pre.message());
+        const camo::Status plain = camo_test::check_refuses(o, field);
         // the same message with "warp" as the pipeline's "warp." + the plain one
         CHECK(camo::check(o, "warp").message() == "warp." + plain.message());
         CHECK(camo::detail::check_bgwarp_options(o).message() == plain.message());

@@ -484,13 +484,8 @@ TEST_CASE("nnsearch: check(SearchIndexOptions) reports every bad field, named wi
     auto bad = [&](const std::string& field, void (*set)(SearchIndexOptions&)) {
         SearchIndexOptions o;
         set(o);
-        const camo::Status plain = camo::check(o);
-        CHECK(plain.code() == Errc::invalid_argument);
-        CHECK_MESSAGE(plain.message().rfind(field + " = ", 0) == 0, plain.message());
-        const camo::Status pre = camo_test::expected_of([&] { return camo::check(o, "p"); });
-        CHECK(pre.code() == Errc::invalid_argument);
-        CHECK_MESSAGE(pre.message().rfind("p." + field + " = ", 0) == 0, pre.message());
-        CHECK(pre.message() == "p." + plain.message());
+        const camo::Status plain = camo_test::check_refuses(o, field);
+        CHECK(camo::check(o, "p").message() == "p." + plain.message());
         // build() reports exactly the check's error, in both modes
         CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), Errc::invalid_argument);
         const camo::Status built = camo_test::expected_of([&] { return camo::SearchIndex::build(data, 10, 4, o); }).status();

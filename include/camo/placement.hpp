@@ -93,6 +93,22 @@ struct PlacedFigure {
 };
 
 namespace detail {
+
+/// Bounding box in background coordinates of the mask's box under a placement.
+inline void placed_box(const Affine2& fwd, const Rect& mb, double& x0, double& y0, double& x1, double& y1) {
+    x0 = y0 = 1e300;
+    x1 = y1 = -1e300;
+    const double cx[2] = {double(mb.x), double(mb.right())}, cy[2] = {double(mb.y), double(mb.bottom())};
+    for (double u : cx)
+        for (double v : cy) {
+            const Vec2 q = fwd(Vec2(u, v));
+            x0 = std::min(x0, q.x);
+            y0 = std::min(y0, q.y);
+            x1 = std::max(x1, q.x);
+            y1 = std::max(y1, q.y);
+        }
+}
+
 /// The engine of place_figure(): returns its error (never raises).
 inline Expected<PlacedFigure> place_figure_impl(const ConstImageView<std::uint8_t>& figure,
                                                 const ConstImageView<std::uint8_t>& mask, const Placement& at,
@@ -120,16 +136,8 @@ inline Expected<PlacedFigure> place_figure_impl(const ConstImageView<std::uint8_
     const Affine2 inv = fwd.inverse();
     // Bounding box of the mask's box corners in the background.
     const Rect mb = mask_bbox(m);
-    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-    const double cx[2] = {double(mb.x), double(mb.right())}, cy[2] = {double(mb.y), double(mb.bottom())};
-    for (double u : cx)
-        for (double v : cy) {
-            const Vec2 q = fwd(Vec2(u, v));
-            x0 = std::min(x0, q.x);
-            y0 = std::min(y0, q.y);
-            x1 = std::max(x1, q.x);
-            y1 = std::max(y1, q.y);
-        }
+    double x0, y0, x1, y1;
+    placed_box(fwd, mb, x0, y0, x1, y1);
     if (x1 <= 0 || y1 <= 0 || x0 >= bg_width || y0 >= bg_height)
         return detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ", detail::num(at.y),
                              ") with scale ", detail::num(at.scale), " lies entirely outside the ", bg_width, "x",

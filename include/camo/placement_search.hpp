@@ -76,22 +76,7 @@ struct PlacementScore {
     int evaluations = 0;  ///< energy evaluations spent on it
 };
 
-namespace detail {
-/// Bounding box in background coordinates of the mask's box under a placement.
-inline void placed_box(const Affine2& fwd, const Rect& mb, double& x0, double& y0, double& x1, double& y1) {
-    x0 = y0 = 1e300;
-    x1 = y1 = -1e300;
-    const double cx[2] = {double(mb.x), double(mb.right())}, cy[2] = {double(mb.y), double(mb.bottom())};
-    for (double u : cx)
-        for (double v : cy) {
-            const Vec2 q = fwd(Vec2(u, v));
-            x0 = std::min(x0, q.x);
-            y0 = std::min(y0, q.y);
-            x1 = std::max(x1, q.x);
-            y1 = std::max(y1, q.y);
-        }
-}
-}  // namespace detail
+namespace detail {}  // namespace detail
 
 /// Evaluates and searches placements of one figure in one background. Keeps the background's
 /// L* and quantization, so each evaluation costs only the window around the figure.

@@ -659,6 +659,18 @@ inline const float* packed_floats(const ConstImageView<float>& v, Image<float>& 
     return copy.data();
 }
 
+/// The state's frame (size, patch, radius) and its packed background L*a*b* and segment map
+/// (`lab`, `bmap` keep copies of views that are not packed).
+inline void set_up_state(SynthState& st, const SynthesisInput& in, int patch_size, Image<float>& lab,
+                         Image<float>& bmap) {
+    st.w = in.background_rgb.width();
+    st.h = in.background_rgb.height();
+    st.P = patch_size;
+    st.r = patch_size / 2;
+    st.lab = packed_floats(in.background_lab, lab);
+    st.bmap = packed_floats(in.background_map, bmap);
+}
+
 /// row[x] = min(row[x], nb[x] + 3, nb[x - 1] + 4, nb[x + 1] + 4) for the pixels x of a row whose
 /// neighbours in the adjacent row nb lie in the image (min is exact and order-free).
 template <class T>
@@ -736,12 +748,7 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
     Image<float> lab, bmap;  // copies only of views that are not packed
     detail::SynthState st;
-    st.w = w;
-    st.h = h;
-    st.P = P;
-    st.r = r;
-    st.lab = detail::packed_floats(in.background_lab, lab);
-    st.bmap = detail::packed_floats(in.background_map, bmap);
+    detail::set_up_state(st, in, P, lab, bmap);
     PatchDatabase db;
     db.patch_size = P;
     db.width = w;
@@ -878,12 +885,7 @@ struct Synthesizer {
 
     /// The packed views, the region's bounding box and the box of the per-pixel state around it.
     void set_up() {
-        st.w = w;
-        st.h = h;
-        st.P = P;
-        st.r = r;
-        st.lab = detail::packed_floats(in.background_lab, lab);
-        st.bmap = detail::packed_floats(in.background_map, bmap);
+        detail::set_up_state(st, in, P, lab, bmap);
         st.tmap = detail::packed_floats(in.target_map, tmap);
         {
             int x0 = w, y0 = h, x1 = -1, y1 = -1;

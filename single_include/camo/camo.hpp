@@ -1253,6 +1253,22 @@ struct PlacedFigure {
 };
 
 namespace detail {
+
+/// Bounding box in background coordinates of the mask's box under a placement.
+inline void placed_box(const Affine2& fwd, const Rect& mb, double& x0, double& y0, double& x1, double& y1) {
+    x0 = y0 = 1e300;
+    x1 = y1 = -1e300;
+    const double cx[2] = {double(mb.x), double(mb.right())}, cy[2] = {double(mb.y), double(mb.bottom())};
+    for (double u : cx)
+        for (double v : cy) {
+            const Vec2 q = fwd(Vec2(u, v));
+            x0 = std::min(x0, q.x);
+            y0 = std::min(y0, q.y);
+            x1 = std::max(x1, q.x);
+            y1 = std::max(y1, q.y);
+        }
+}
+
 /// The engine of place_figure(): returns its error (never raises).
 inline Expected<PlacedFigure> place_figure_impl(const ConstImageView<std::uint8_t>& figure,
                                                 const ConstImageView<std::uint8_t>& mask, const Placement& at,
@@ -1280,16 +1296,8 @@ inline Expected<PlacedFigure> place_figure_impl(const ConstImageView<std::uint8_
     const Affine2 inv = fwd.inverse();
     // Bounding box of the mask's box corners in the background.
     const Rect mb = mask_bbox(m);
-    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-    const double cx[2] = {double(mb.x), double(mb.right())}, cy[2] = {double(mb.y), double(mb.bottom())};
-    for (double u : cx)
-        for (double v : cy) {
-            const Vec2 q = fwd(Vec2(u, v));
-            x0 = std::min(x0, q.x);
-            y0 = std::min(y0, q.y);
-            x1 = std::max(x1, q.x);
-            y1 = std::max(y1, q.y);
-        }
+    double x0, y0, x1, y1;
+    placed_box(fwd, mb, x0, y0, x1, y1);
     if (x1 <= 0 || y1 <= 0 || x0 >= bg_width || y0 >= bg_height)
         return detail::error(Errc::out_of_bounds, name, " placed at (", detail::num(at.x), ", ", detail::num(at.y),
                              ") with scale ", detail::num(at.scale), " lies entirely outside the ", bg_width, "x",
@@ -7692,6 +7700,18 @@ inline const float* packed_floats(const ConstImageView<float>& v, Image<float>& 
     return copy.data();
 }
 
+/// The state's frame (size, patch, radius) and its packed background L*a*b* and segment map
+/// (`lab`, `bmap` keep copies of views that are not packed).
+inline void set_up_state(SynthState& st, const SynthesisInput& in, int patch_size, Image<float>& lab,
+                         Image<float>& bmap) {
+    st.w = in.background_rgb.width();
+    st.h = in.background_rgb.height();
+    st.P = patch_size;
+    st.r = patch_size / 2;
+    st.lab = packed_floats(in.background_lab, lab);
+    st.bmap = packed_floats(in.background_map, bmap);
+}
+
 /// row[x] = min(row[x], nb[x] + 3, nb[x - 1] + 4, nb[x + 1] + 4) for the pixels x of a row whose
 /// neighbours in the adjacent row nb lie in the image (min is exact and order-free).
 template <class T>
@@ -7769,12 +7789,7 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
     Image<float> lab, bmap;  // copies only of views that are not packed
     detail::SynthState st;
-    st.w = w;
-    st.h = h;
-    st.P = P;
-    st.r = r;
-    st.lab = detail::packed_floats(in.background_lab, lab);
-    st.bmap = detail::packed_floats(in.background_map, bmap);
+    detail::set_up_state(st, in, P, lab, bmap);
     PatchDatabase db;
     db.patch_size = P;
     db.width = w;
@@ -7911,12 +7926,7 @@ struct Synthesizer {
 
     /// The packed views, the region's bounding box and the box of the per-pixel state around it.
     void set_up() {
-        st.w = w;
-        st.h = h;
-        st.P = P;
-        st.r = r;
-        st.lab = detail::packed_floats(in.background_lab, lab);
-        st.bmap = detail::packed_floats(in.background_map, bmap);
+        detail::set_up_state(st, in, P, lab, bmap);
         st.tmap = detail::packed_floats(in.target_map, tmap);
         {
             int x0 = w, y0 = h, x1 = -1, y1 = -1;
@@ -15092,22 +15102,7 @@ struct PlacementScore {
     int evaluations = 0;  ///< energy evaluations spent on it
 };
 
-namespace detail {
-/// Bounding box in background coordinates of the mask's box under a placement.
-inline void placed_box(const Affine2& fwd, const Rect& mb, double& x0, double& y0, double& x1, double& y1) {
-    x0 = y0 = 1e300;
-    x1 = y1 = -1e300;
-    const double cx[2] = {double(mb.x), double(mb.right())}, cy[2] = {double(mb.y), double(mb.bottom())};
-    for (double u : cx)
-        for (double v : cy) {
-            const Vec2 q = fwd(Vec2(u, v));
-            x0 = std::min(x0, q.x);
-            y0 = std::min(y0, q.y);
-            x1 = std::max(x1, q.x);
-            y1 = std::max(y1, q.y);
-        }
-}
-}  // namespace detail
+namespace detail {}  // namespace detail
 
 /// Evaluates and searches placements of one figure in one background. Keeps the background's
 /// L* and quantization, so each evaluation costs only the window around the figure.
