@@ -436,7 +436,7 @@ void parallel_benchmarks(int reps, std::vector<Micro>& out) {
             double t0 = now_ms();
             camo::Expected<camo::Result> a = camo::try_camouflage(c.scene, o);
             serial.push_back(now_ms() - t0);
-            o.parallel = [&pool](std::size_t count, const std::function<void(std::size_t)>& task) { pool.run(count, task); };
+            o.context.parallel = [&pool](std::size_t count, const std::function<void(std::size_t)>& task) { pool.run(count, task); };
             t0 = now_ms();
             camo::Expected<camo::Result> b = camo::try_camouflage(c.scene, o);
             hooked.push_back(now_ms() - t0);

@@ -455,7 +455,7 @@ int load_scene(const Args& a, camo::Scene& scene, bool check_memory) {
         if (bytes[k].empty()) return fail(input_error, ins[k].path + ": the file is empty");
         int w = 0, h = 0, c = 0;
         if (!camo_io::image_info(bytes[k].data(), bytes[k].size(), ins[k].path, w, h, c, err)) return fail(input_error, err);
-        const camo::Status big = camo::detail::check_dims(ins[k].path.c_str(), w, h, c, 1, a.options.limits);
+        const camo::Status big = camo::detail::check_dims(ins[k].path.c_str(), w, h, c, 1, a.options.context.limits);
         if (!big.ok()) return fail(input_error, cli_names(big.message()));
         dims[k] = {w, h};
     }
@@ -464,12 +464,12 @@ int load_scene(const Args& a, camo::Scene& scene, bool check_memory) {
         for (std::size_t k = 0; k < ins.size(); ++k)
             if (std::strcmp(ins[k].flag, "--figure") == 0) figs.push_back(dims[k]);
         const double need = estimate_peak_bytes(dims[0].first, dims[0].second, figs, a.options);
-        if (need > double(a.options.limits.max_memory_bytes))
+        if (need > double(a.options.context.limits.max_memory_bytes))
             return fail(input_error, a.background + ": the " + std::to_string(dims[0].first) + "x" +
                                          std::to_string(dims[0].second) + " background with " + std::to_string(figs.size()) +
                                          " figure(s) needs about " + camo::detail::num(need / 1048576.0) +
                                          " MB at its peak; the limit is " +
-                                         camo::detail::num(double(a.options.limits.max_memory_bytes) / 1048576.0) +
+                                         camo::detail::num(double(a.options.context.limits.max_memory_bytes) / 1048576.0) +
                                          " MB (refused from the image headers, before decoding)");
     }
     std::size_t next = 0;
@@ -537,7 +537,6 @@ int run_generate(Args& a) {
     camo::Scene scene;
     const int lc = load_scene(a, scene, true);
     if (lc != ok) return lc;
-    if (!a.quiet) a.options.progress = progress_printer;
     if (a.refine) {
         for (camo::FigureSpec& spec : scene.figures) {
             camo::Expected<camo::PlacementSearch> ps =
@@ -551,7 +550,7 @@ int run_generate(Args& a) {
             spec.at = best->at;
         }
     }
-    if (!a.quiet) a.options.progress = progress_printer;
+    if (!a.quiet) a.options.context.progress = progress_printer;
     a.options.stage_images = !a.stages.empty();
     camo::Expected<camo::Result> r = [&]() -> camo::Expected<camo::Result> {
         if (!a.use_baseline) return camo::try_camouflage(scene, a.options);
@@ -591,6 +590,7 @@ int run_search(Args& a) {
     const int lc = load_scene(a, scene, false);
     if (lc != ok) return lc;
     const camo::FigureSpec& spec = scene.figures[0];
+    if (!a.quiet) a.options.context.progress = progress_printer;  // (the global search reports to it)
     camo::Expected<camo::PlacementSearch> ps =
         camo::PlacementSearch::create(scene.background.cview(), spec.image.cview(), spec.mask.cview(), a.options, spec);
     if (!ps.ok()) return fail_status(ps.status());
@@ -602,9 +602,7 @@ int run_search(Args& a) {
         if (!r.ok()) return fail_status(r.status());
         found.push_back(r.value());
     } else {
-        camo::ProgressFn progress;
-        if (!a.quiet) progress = progress_printer;
-        camo::Expected<std::vector<camo::PlacementScore>> r = ps->global(spec.at, so, progress);
+        camo::Expected<std::vector<camo::PlacementScore>> r = ps->global(spec.at, so);
         if (!r.ok()) return fail_status(r.status());
         found = std::move(r).value();
     }

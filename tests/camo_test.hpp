@@ -42,6 +42,23 @@ camo::Status check_refuses(const Options& o, const std::string& field) {
 }
 
 /// A disc of 255 in a w x h mask (pixel centres within r of (cx, cy)), 0 elsewhere.
+/// Contexts with one member set (the others default).
+inline camo::Context with_limits(const camo::Limits& l) {
+    camo::Context c;
+    c.limits = l;
+    return c;
+}
+inline camo::Context with_parallel(camo::ParallelFor p) {
+    camo::Context c;
+    c.parallel = std::move(p);
+    return c;
+}
+inline camo::Context with_progress(camo::ProgressFn f) {
+    camo::Context c;
+    c.progress = std::move(f);
+    return c;
+}
+
 inline camo::Mask disc_mask(int w, int h, double cx, double cy, double r) {
     camo::Mask m(w, h, 1, 0);
     for (int y = 0; y < h; ++y)

@@ -77,11 +77,11 @@ TEST_CASE("color: the conversions refuse bad images with their Errc, in both mod
     std::vector<std::uint8_t> buf(64, 7);
     camo::Limits lim;
     lim.max_pixels = 3;
-    CAMO_CHECK_ERROR(camo::to_lab(camo::ConstImageView<std::uint8_t>(buf.data(), 2, 2, 3), lim), camo::Errc::limit_exceeded);
+    CAMO_CHECK_ERROR(camo::to_lab(camo::ConstImageView<std::uint8_t>(buf.data(), 2, 2, 3), camo_test::with_limits(lim)), camo::Errc::limit_exceeded);
     CAMO_CHECK_ERROR(camo::to_luminance(camo::ConstImageView<std::uint8_t>()), camo::Errc::empty_input);
     CAMO_CHECK_ERROR(camo::to_luminance(camo::ConstImageView<std::uint8_t>(buf.data(), 2, 2, 3, 4)),
                      camo::Errc::invalid_argument);  // stride < width*channels
-    CAMO_CHECK_ERROR(camo::to_luminance(camo::ConstImageView<std::uint8_t>(buf.data(), 2, 2, 3), lim),
+    CAMO_CHECK_ERROR(camo::to_luminance(camo::ConstImageView<std::uint8_t>(buf.data(), 2, 2, 3), camo_test::with_limits(lim)),
                      camo::Errc::limit_exceeded);
     std::vector<float> fbuf(64, 50.0f);
     CAMO_CHECK_ERROR(camo::lab_to_srgb(camo::ConstImageView<float>()), camo::Errc::empty_input);

@@ -280,8 +280,8 @@ TEST_CASE("kmeans: bad input and cancellation") {
     const float bad[] = {0, 1, INFINITY, 3};
     CAMO_CHECK_ERROR(camo::kmeans(bad, 4, 1, o), camo::Errc::invalid_argument);
     int calls = 0;
-    o.progress = [&](const char*, double) { return ++calls < 2; };
-    CAMO_CHECK_ERROR(camo::kmeans(x, 4, 1, o), camo::Errc::cancelled);
+    const camo::Context stop = camo_test::with_progress([&](const char*, double) { return ++calls < 2; });
+    CAMO_CHECK_ERROR(camo::kmeans(x, 4, 1, o, stop), camo::Errc::cancelled);
     CHECK(calls == 2);
 }
 

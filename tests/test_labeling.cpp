@@ -337,13 +337,13 @@ TEST_CASE("labeling: progress and cancellation") {
     while (p.labels.size() < 3) p = random_problem(r, 30, 5);
     std::vector<double> seen;
     bool stage_ok = true;
-    camo::SwapOptions o;
-    o.progress = [&](const char* stage, double f) {
+    const camo::SwapOptions o;
+    const camo::Context watch = camo_test::with_progress([&](const char* stage, double f) {
         stage_ok = stage_ok && std::string(stage) == "labeling";
         seen.push_back(f);
         return true;
-    };
-    const camo::LabelingResult res = camo::alpha_beta_swap(p, o).value();
+    });
+    const camo::LabelingResult res = camo::alpha_beta_swap(p, o, watch).value();
     CHECK(stage_ok);
     CHECK(seen.size() == std::size_t(res.sweeps) + 1);
     CHECK(std::is_sorted(seen.begin(), seen.end()));
@@ -352,8 +352,8 @@ TEST_CASE("labeling: progress and cancellation") {
 
     for (int stop_at = 0; stop_at < 2; ++stop_at) {
         int calls = 0;
-        o.progress = [&](const char*, double) { return calls++ < stop_at; };
-        CAMO_CHECK_ERROR(camo::alpha_beta_swap(p, o), camo::Errc::cancelled);
+        const camo::Context stop = camo_test::with_progress([&](const char*, double) { return calls++ < stop_at; });
+        CAMO_CHECK_ERROR(camo::alpha_beta_swap(p, o, stop), camo::Errc::cancelled);
         CHECK(calls == stop_at + 1);
     }
 }

@@ -378,9 +378,8 @@ TEST_CASE("nnsearch: the same results with a threaded parallel hook (exact scan,
         o.clusters = 50;
         o.probe_clusters = 4;
         const camo::SearchIndex serial = camo::SearchIndex::build(data, rows, dim, o);
-        o.parallel = hook;
         const int before = calls.load();
-        const camo::SearchIndex par = camo::SearchIndex::build(data, rows, dim, o);
+        const camo::SearchIndex par = camo::SearchIndex::build(data, rows, dim, o, camo_test::with_parallel(hook));
         if (mode == camo::SearchMode::accelerated) {
             CHECK(calls.load() >= before + 2);  // projection and cluster boxes
             REQUIRE(par.clusters() == serial.clusters());

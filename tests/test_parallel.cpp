@@ -46,6 +46,7 @@ struct HookCount {
 
 using camo_test::strided_hook;
 using camo_test::thread_hook;
+using camo_test::with_parallel;
 
 camo::ParallelFor reverse_hook() {
     return [](std::size_t count, const std::function<void(std::size_t)>& task) {
@@ -266,9 +267,9 @@ TEST_CASE("parallel: colour conversion of a 300x200 image") {
         const camo::Image<std::uint8_t> img = test_rgb(300, 200, channels, 7 + std::uint64_t(channels));
         check_same_bytes([&](const camo::ParallelFor& hook) {
             Bytes b;
-            const camo::Image<float> lab = camo::to_lab(img.cview(), camo::Limits(), hook);
-            const camo::Image<float> L = camo::to_luminance(img.cview(), camo::Limits(), hook);
-            const camo::Image<std::uint8_t> back = camo::lab_to_srgb(lab.cview(), hook);
+            const camo::Image<float> lab = camo::to_lab(img.cview(), with_parallel(hook));
+            const camo::Image<float> L = camo::to_luminance(img.cview(), with_parallel(hook));
+            const camo::Image<std::uint8_t> back = camo::lab_to_srgb(lab.cview(), with_parallel(hook));
             append(b, lab.storage());
             append(b, L.storage());
             append(b, back.storage());
@@ -277,7 +278,7 @@ TEST_CASE("parallel: colour conversion of a 300x200 image") {
     }
     // the chunked conversion agrees with the per-pixel conversion
     const camo::Image<std::uint8_t> img = test_rgb(300, 200, 3, 1);
-    const camo::Image<float> lab = camo::to_lab(img.cview(), camo::Limits(), thread_hook(3));
+    const camo::Image<float> lab = camo::to_lab(img.cview(), with_parallel(thread_hook(3)));
     bool same = true;
     for (int y = 0; y < 200; ++y)
         for (int x = 0; x < 300; ++x) {
@@ -286,8 +287,8 @@ TEST_CASE("parallel: colour conversion of a 300x200 image") {
             same = same && std::memcmp(ref, lab.px(x, y), sizeof ref) == 0;
         }
     CHECK(same);
-    CAMO_CHECK_ERROR(camo::to_lab(img.cview(), camo::Limits(), skipping_hook()), camo::Errc::internal);
-    CAMO_CHECK_ERROR(camo::to_luminance(img.cview(), camo::Limits(), skipping_hook()), camo::Errc::internal);
+    CAMO_CHECK_ERROR(camo::to_lab(img.cview(), with_parallel(skipping_hook())), camo::Errc::internal);
+    CAMO_CHECK_ERROR(camo::to_luminance(img.cview(), with_parallel(skipping_hook())), camo::Errc::internal);
 }
 
 TEST_CASE("parallel: k-means with many points and clusters") {
@@ -299,8 +300,7 @@ TEST_CASE("parallel: k-means with many points and clusters") {
         o.k = k;
         o.max_iterations = 12;
         o.seed = 5;
-        o.parallel = hook;
-        return kmeans_bytes(camo::kmeans(x.data(), n, dim, o));
+        return kmeans_bytes(camo::kmeans(x.data(), n, dim, o, with_parallel(hook)));
     };
     check_same_bytes([&](const camo::ParallelFor& hook) { return run(hook, 300); });
     check_same_bytes([&](const camo::ParallelFor& hook) { return run(hook, 40); });
@@ -313,16 +313,14 @@ TEST_CASE("parallel: k-means with many points and clusters") {
         camo::KMeansOptions o;
         o.k = 200;
         o.max_iterations = 0;
-        o.parallel = hook;
-        return kmeans_bytes(camo::kmeans(x.data(), n, dim, o));
+        return kmeans_bytes(camo::kmeans(x.data(), n, dim, o, with_parallel(hook)));
     });
     {
         HookCount count;
         camo::KMeansOptions o;
         o.k = 200;
         o.max_iterations = 0;
-        o.parallel = counting_hook(&count);
-        (void)camo::kmeans(x.data(), n, dim, o);
+        (void)camo::kmeans(x.data(), n, dim, o, with_parallel(counting_hook(&count)));
         CHECK(count.calls >= 2);  // the first distances, then at least one seeding step
     }
     // duplicated rows: fewer distinct rows than clusters asked for
@@ -331,8 +329,7 @@ TEST_CASE("parallel: k-means with many points and clusters") {
     check_same_bytes([&](const camo::ParallelFor& hook) {
         camo::KMeansOptions o;
         o.k = 80;
-        o.parallel = hook;
-        return kmeans_bytes(camo::kmeans(dup.data(), dup.size() / std::size_t(dim), dim, o));
+        return kmeans_bytes(camo::kmeans(dup.data(), dup.size() / std::size_t(dim), dim, o, with_parallel(hook)));
     });
     // progress is reported on the calling thread only
     {
@@ -341,20 +338,19 @@ TEST_CASE("parallel: k-means with many points and clusters") {
         int calls = 0;
         camo::KMeansOptions o;
         o.k = 100;
-        o.parallel = thread_hook(2);
-        o.progress = [&](const char*, double) {
+        camo::Context c = with_parallel(thread_hook(2));
+        c.progress = [&](const char*, double) {
             same_thread = same_thread && std::this_thread::get_id() == me;
             ++calls;
             return true;
         };
-        (void)camo::kmeans(x.data(), n, dim, o);
+        (void)camo::kmeans(x.data(), n, dim, o, c);
         CHECK(calls > 2);
         CHECK(same_thread);
     }
     camo::KMeansOptions o;
     o.k = 50;
-    o.parallel = skipping_hook();
-    CAMO_CHECK_ERROR(camo::kmeans(x.data(), n, dim, o), camo::Errc::internal);
+    CAMO_CHECK_ERROR(camo::kmeans(x.data(), n, dim, o, with_parallel(skipping_hook())), camo::Errc::internal);
 }
 
 TEST_CASE("parallel: segmentation") {
@@ -377,10 +373,9 @@ TEST_CASE("parallel: segmentation") {
                     camo::SegmentOptions o;
                     o.smooth_sigma = sigma;
                     o.connectivity = masked ? camo::Connectivity::eight : camo::Connectivity::four;
-                    o.parallel = hook;
                     const camo::Segmentation s =
                         camo::segment(L.cview(), masked ? domain.cview() : camo::ConstImageView<std::uint8_t>(), o,
-                                      use_given ? &given : nullptr);
+                                      use_given ? &given : nullptr, with_parallel(hook));
                     return segmentation_bytes(s);
                 });
             }
@@ -412,15 +407,12 @@ TEST_CASE("parallel: segmentation") {
     CHECK(ref.code() == camo::Errc::invalid_argument);
     CHECK(ref.message().find("(250, 100)") != std::string::npos);
     for (const camo::ParallelFor& hook : {thread_hook(2), reverse_hook()}) {
-        camo::SegmentOptions o;
-        o.parallel = hook;
-        const camo::Status s = status_of_call([&] { return camo::segment(bad.cview(), {}, o); });
+        const camo::Status s =
+            status_of_call([&] { return camo::segment(bad.cview(), {}, {}, nullptr, with_parallel(hook)); });
         CHECK(s.code() == ref.code());
         CHECK(s.message() == ref.message());
     }
-    camo::SegmentOptions o;
-    o.parallel = skipping_hook();
-    CAMO_CHECK_ERROR(camo::segment(L.cview(), {}, o), camo::Errc::internal);
+    CAMO_CHECK_ERROR(camo::segment(L.cview(), {}, {}, nullptr, with_parallel(skipping_hook())), camo::Errc::internal);
 }
 
 TEST_CASE("parallel: MLS warp, source map and remap") {
@@ -437,47 +429,46 @@ TEST_CASE("parallel: MLS warp, source map and remap") {
                 camo::MlsOptions o;
                 o.kind = kind;
                 o.grid_step = step;
-                o.parallel = hook;
+                const camo::Context c = with_parallel(hook);
                 Bytes b;
-                append(b, camo::mls_warp(img.cview(), from, to, o).value().storage());
-                append(b, camo::mls_warp(imgf.cview(), from, to, o).value().storage());
-                const camo::Image<float> map = camo::mls_source_map(300, 200, from, to, o);
+                append(b, camo::mls_warp(img.cview(), from, to, o, c).value().storage());
+                append(b, camo::mls_warp(imgf.cview(), from, to, o, c).value().storage());
+                const camo::Image<float> map = camo::mls_source_map(300, 200, from, to, o, c);
                 append(b, map.storage());
-                append(b, camo::remap(img.cview(), map.cview(), camo::Border::zero, hook).value().storage());
+                append(b, camo::remap(img.cview(), map.cview(), camo::Border::zero, c).value().storage());
                 return b;
             });
         }
     // remap with the map gives mls_warp (through hooks as well)
     camo::MlsOptions o;
     o.grid_step = 8;
-    o.parallel = thread_hook(2);
-    const camo::Image<float> map = camo::mls_source_map(300, 200, from, to, o);
-    CHECK(camo::remap(img.cview(), map.cview(), camo::Border::clamp, thread_hook(3)).value().storage() ==
-          camo::mls_warp(img.cview(), from, to, o).value().storage());
+    const camo::Image<float> map = camo::mls_source_map(300, 200, from, to, o, with_parallel(thread_hook(2)));
+    CHECK(camo::remap(img.cview(), map.cview(), camo::Border::clamp, with_parallel(thread_hook(3))).value().storage() ==
+          camo::mls_warp(img.cview(), from, to, o, with_parallel(thread_hook(2))).value().storage());
     // progress: on the calling thread, between batches; cancelling works through the hook
     {
         const camo::Image<std::uint8_t> tall = test_rgb(40, 700, 3, 4);
         const std::thread::id me = std::this_thread::get_id();
         bool same_thread = true;
         int calls = 0;
-        camo::MlsOptions p;
-        p.parallel = thread_hook(2);
-        p.progress = [&](const char*, double) {
+        const camo::MlsOptions p;
+        camo::Context c = with_parallel(thread_hook(2));
+        c.progress = [&](const char*, double) {
             same_thread = same_thread && std::this_thread::get_id() == me;
             ++calls;
             return true;
         };
-        (void)camo::mls_warp(tall.cview(), from, to, p);
+        (void)camo::mls_warp(tall.cview(), from, to, p, c);
         CHECK(calls >= 3);  // batches of 256 rows: 0, 256, 512, then done
         CHECK(same_thread);
-        p.progress = [&](const char*, double f) { return f < 0.3; };
-        CAMO_CHECK_ERROR(camo::mls_warp(tall.cview(), from, to, p), camo::Errc::cancelled);
+        c.progress = [&](const char*, double f) { return f < 0.3; };
+        CAMO_CHECK_ERROR(camo::mls_warp(tall.cview(), from, to, p, c), camo::Errc::cancelled);
     }
-    camo::MlsOptions s;
-    s.parallel = skipping_hook();
-    CAMO_CHECK_ERROR(camo::mls_warp(img.cview(), from, to, s), camo::Errc::internal);
-    CAMO_CHECK_ERROR(camo::mls_source_map(300, 200, from, to, s), camo::Errc::internal);
-    CAMO_CHECK_ERROR(camo::remap(img.cview(), map.cview(), camo::Border::clamp, skipping_hook()), camo::Errc::internal);
+    const camo::MlsOptions s;
+    const camo::Context skip = with_parallel(skipping_hook());
+    CAMO_CHECK_ERROR(camo::mls_warp(img.cview(), from, to, s, skip), camo::Errc::internal);
+    CAMO_CHECK_ERROR(camo::mls_source_map(300, 200, from, to, s, skip), camo::Errc::internal);
+    CAMO_CHECK_ERROR(camo::remap(img.cview(), map.cview(), camo::Border::clamp, skip), camo::Errc::internal);
 }
 
 TEST_CASE("parallel: quality scores") {
@@ -497,8 +488,8 @@ TEST_CASE("parallel: quality scores") {
                 camo::QualityOptions o;
                 o.window = window;
                 o.sigma = sigma;
-                o.parallel = hook;
-                const camo::QualityScores q = camo::score_figure(res.cview(), mask.cview(), orig.cview(), o);
+                const camo::QualityScores q =
+                    camo::score_figure(res.cview(), mask.cview(), orig.cview(), o, with_parallel(hook));
                 Bytes b;
                 for (double v : {q.immersion, q.outline, q.recognisability, q.texture_distance, q.texture_reference,
                                  q.outline_contrast, q.ring_contrast, q.ring_radius, q.reference_distance})
@@ -520,9 +511,8 @@ TEST_CASE("parallel: quality scores") {
     std::vector<double> g;
     CHECK(camo::detail::masked_gaussian(g, v, site, w, h, 1.5, thread_hook(2)).ok());
     CHECK(g == camo::detail::masked_gaussian(v, site, w, h, 1.5));
-    camo::QualityOptions o;
-    o.parallel = skipping_hook();
-    CAMO_CHECK_ERROR(camo::score_figure(res.cview(), mask.cview(), orig.cview(), o), camo::Errc::internal);
+    CAMO_CHECK_ERROR(camo::score_figure(res.cview(), mask.cview(), orig.cview(), {}, with_parallel(skipping_hook())),
+                     camo::Errc::internal);
 }
 
 TEST_CASE("parallel: the whole pipeline gives the golden bytes through the hook") {
@@ -531,7 +521,7 @@ TEST_CASE("parallel: the whole pipeline gives the golden bytes through the hook"
     HookCount count;
     for (int variant = 0; variant < 3; ++variant) {
         camo::Options o = camo_test::golden_options();
-        o.parallel = variant == 0 ? thread_hook(2) : variant == 1 ? strided_hook(3) : counting_hook(&count);
+        o.context.parallel = variant == 0 ? thread_hook(2) : variant == 1 ? strided_hook(3) : counting_hook(&count);
         const camo::Expected<camo::Result> r = camo::try_camouflage(camo_test::sample_scene(), o);
         REQUIRE(r.ok());
         INFO("variant " << variant);

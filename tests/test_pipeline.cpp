@@ -161,7 +161,7 @@ TEST_CASE("pipeline: bad scenes and options get specific errors, cancellation le
     CAMO_CHECK_ERROR(camo::camouflage(out, o), camo::Errc::out_of_bounds);
     // cancellation midway
     int calls = 0;
-    o.progress = [&](const char*, double) { return ++calls < 5; };
+    o.context.progress = [&](const char*, double) { return ++calls < 5; };
     camo::Expected<camo::Result> c = camo::try_camouflage(scene, o);
     CHECK(!c.ok());
     CHECK(c.status().code() == camo::Errc::cancelled);

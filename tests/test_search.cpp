@@ -126,7 +126,7 @@ TEST_CASE("session: a cancelled run returns cancelled and leaves the session usa
     bool cancel = true;
     s.set_progress([&](const char* stage, double) { return !(cancel && std::string(stage) == "synthesis"); });
     camo::Options oc = fast();
-    oc.progress = [](const char* stage, double) { return std::string(stage) != "segmentation"; };
+    oc.context.progress = [](const char* stage, double) { return std::string(stage) != "segmentation"; };
     CHECK(camo::try_camouflage(scene, oc).status().code() == camo::Errc::cancelled);
     CAMO_CHECK_ERROR(s.run(), camo::Errc::cancelled);
     cancel = false;
@@ -212,8 +212,22 @@ TEST_CASE("search: global mode finds the edge and returns sorted, separated plac
             if (ps.fits(p)) brute = std::min(brute, ps.energy(p).value());
         }
     CHECK(top[0].energy <= brute + 1e-3);
-    // cancellation through the callback
-    CAMO_CHECK_ERROR(ps.global(like, so, [](const char*, double f) { return f < 0.3; }), camo::Errc::cancelled);
+    // cancellation through the callback of the Options' context
+    camo::Options cancelling;
+    cancelling.context.progress = [](const char*, double f) { return f < 0.3; };
+    const camo::PlacementSearch pc = camo::PlacementSearch::create(bg.cview(), fig.cview(), {}, cancelling);
+    CAMO_CHECK_ERROR(pc.global(like, so), camo::Errc::cancelled);
+    // the evaluations inside a search do not report (only the search's own "placement search")
+    std::vector<std::string> stages;
+    camo::Options watched;
+    watched.context.progress = [&](const char* stage, double) {
+        stages.push_back(stage);
+        return true;
+    };
+    const camo::PlacementSearch pw = camo::PlacementSearch::create(bg.cview(), fig.cview(), {}, watched);
+    CHECK(pw.global(like, so).value().size() == top.size());
+    REQUIRE(!stages.empty());
+    for (const std::string& st : stages) CHECK(st == "placement search");
 }
 
 TEST_CASE("search: bad input") {

@@ -320,18 +320,17 @@ TEST_CASE("synthesis: the same bytes with a threaded parallel hook") {
         const camo::PatchDatabase serial_db = camo::build_patch_database(in, o);
         const camo::SynthesisResult serial = camo::synthesize(in, o, &serial_db);
         std::atomic<int> calls{0};
-        o.parallel = thread_hook(calls);
-        const camo::PatchDatabase par_db = camo::build_patch_database(in, o);
+        const camo::Context hooked = camo_test::with_parallel(thread_hook(calls));
+        const camo::PatchDatabase par_db = camo::build_patch_database(in, o, hooked);
         const int db_calls = calls.load();
         CHECK(db_calls >= 2);  // the centres and the rows (and the projection and boxes when accelerated)
         if (mode == camo::SearchMode::accelerated) CHECK(db_calls >= 4);
         CHECK(serial_db.index.rows() > 4096);  // the exact scan is spread too
         CHECK(same_db(serial_db, par_db));
-        const camo::SynthesisResult par = camo::synthesize(in, o, &par_db);
+        const camo::SynthesisResult par = camo::synthesize(in, o, &par_db, hooked);
         CHECK(calls.load() > db_calls);
         CHECK(same_result(serial, par));
         // and the serial result of the database built in parallel
-        o.parallel = nullptr;
         CHECK(same_result(serial, camo::synthesize(in, o, &par_db)));
     }
 }

@@ -263,20 +263,23 @@ TEST_CASE("validation: sizes whose byte count overflows are refused before anyth
     const camo::Image<std::uint8_t> img = texture(8, 8, 3);
     camo::Limits lim;
     lim.max_pixels = 63;
-    CHECK_ERROR_NAMING(camo::to_lab(img.cview(), lim), Errc::limit_exceeded, "Limits::max_pixels", "63");
+    CHECK_ERROR_NAMING(camo::to_lab(img.cview(), camo_test::with_limits(lim)), Errc::limit_exceeded,
+                       "Limits::max_pixels", "63");
+    CHECK_ERROR_NAMING(camo::lab_to_srgb(camo::to_lab(img.cview()).value().cview(), camo_test::with_limits(lim)),
+                       Errc::limit_exceeded, "Limits::max_pixels", "63");
     lim.max_pixels = 64;
-    CHECK(camo::to_lab(img.cview(), lim).ok());
-    // through the pipeline: the background, then a figure, over Options::limits
+    CHECK(camo::to_lab(img.cview(), camo_test::with_limits(lim)).ok());
+    // through the pipeline: the background, then a figure, over Options::context.limits
     camo::Options o = fast_options();
-    o.limits.max_pixels = 64 * 64 - 1;
+    o.context.limits.max_pixels = 64 * 64 - 1;
     CHECK_ERROR_NAMING(camo::camouflage(small_scene(), o), Errc::limit_exceeded, "background", "Limits::max_pixels");
     CHECK_VALIDATE_NAMING(small_scene(), o, Errc::limit_exceeded, "background");
-    o.limits.max_pixels = 64 * 64;
+    o.context.limits.max_pixels = 64 * 64;
     camo::Scene s(texture(64, 64, 3).cview());
     s.add_figure(ellipse_figure(80, 70).cview(), at_xy(32, 32, 0.5));  // 5600 pixels, 40x35 when placed
     s.figures[0].name = "big figure";
     CHECK_ERROR_NAMING(camo::camouflage(s, o), Errc::limit_exceeded, "big figure", "Limits::max_pixels");
-    o.limits = camo::Limits();
+    o.context.limits = camo::Limits();
     CHECK(camo::try_camouflage(s, o).ok());  // within the default limits it is a valid figure
 }
 
@@ -647,7 +650,7 @@ TEST_CASE("validation: cancelling through Options::progress gives Errc::cancelle
     camo::Options o = fast_options();
     int total = 0;
     bool fractions_ok = true;
-    o.progress = [&](const char* stage, double f) {
+    o.context.progress = [&](const char* stage, double f) {
         fractions_ok = fractions_ok && stage != nullptr && f >= 0.0 && f <= 1.0;
         ++total;
         return true;
@@ -659,7 +662,7 @@ TEST_CASE("validation: cancelling through Options::progress gives Errc::cancelle
     // stop at every call in turn, the last one included
     for (int stop = 0; stop < total; ++stop) {
         int calls = 0;
-        o.progress = [&](const char*, double) { return calls++ < stop; };
+        o.context.progress = [&](const char*, double) { return calls++ < stop; };
         const camo::Expected<camo::Result> r = camo::try_camouflage(s, o);
         INFO("stopped at call " << stop + 1 << " of " << total);
         REQUIRE(!r.ok());
@@ -673,31 +676,30 @@ TEST_CASE("validation: cancelling through Options::progress gives Errc::cancelle
     }
     {
         int calls = 0;
-        o.progress = [&](const char*, double) { return calls++ < total / 2; };
+        o.context.progress = [&](const char*, double) { return calls++ < total / 2; };
         CAMO_CHECK_ERROR(camo::camouflage(s, o), Errc::cancelled);
     }
     // nothing is left behind: the same bytes with and without a callback
-    o.progress = nullptr;
+    o.context.progress = nullptr;
     const camo::Expected<camo::Result> again = camo::try_camouflage(s, o);
     REQUIRE(again.ok());
     CHECK(again.value().image == full.value().image);
     // the stage functions
     const camo::Image<std::uint8_t> img = texture(40, 40, 1);
     const std::vector<camo::Vec2> p{camo::Vec2(1, 1), camo::Vec2(30, 20)}, q{camo::Vec2(2, 1), camo::Vec2(28, 22)};
-    camo::MlsOptions mo;
-    mo.progress = [](const char*, double f) { return f < 0.3; };
-    CHECK_ERROR_NAMING(camo::mls_warp(img.cview(), p, q, mo), Errc::cancelled, "mls_warp");
+    const camo::MlsOptions mo;
+    const camo::Context early = camo_test::with_progress([](const char*, double f) { return f < 0.3; });
+    const camo::Context never = camo_test::with_progress([](const char*, double) { return false; });
+    CHECK_ERROR_NAMING(camo::mls_warp(img.cview(), p, q, mo, early), Errc::cancelled, "mls_warp");
     SmallSynthesis ss;
-    camo::SynthesisOptions so = SmallSynthesis::options();
-    so.progress = [](const char*, double) { return false; };
-    CHECK_ERROR_NAMING(camo::build_patch_database(ss.input(), so), Errc::cancelled, "cancelled");
-    CHECK_ERROR_NAMING(camo::synthesize(ss.input(), so), Errc::cancelled, "cancelled");
+    const camo::SynthesisOptions so = SmallSynthesis::options();
+    CHECK_ERROR_NAMING(camo::build_patch_database(ss.input(), so, never), Errc::cancelled, "cancelled");
+    CHECK_ERROR_NAMING(camo::synthesize(ss.input(), so, nullptr, never), Errc::cancelled, "cancelled");
     std::vector<float> rows(64);
     for (std::size_t i = 0; i < rows.size(); ++i) rows[i] = static_cast<float>(i % 7);
     camo::KMeansOptions ko;
     ko.k = 3;
-    ko.progress = [](const char*, double) { return false; };
-    CHECK_ERROR_NAMING(camo::kmeans(rows.data(), 32, 2, ko), Errc::cancelled, "cancelled");
+    CHECK_ERROR_NAMING(camo::kmeans(rows.data(), 32, 2, ko, never), Errc::cancelled, "cancelled");
 }
 
 TEST_CASE("validation: fuzz scene decoder smoke run (no crash, no internal error, invariants hold)") {
@@ -764,7 +766,7 @@ TEST_CASE("fixed: validate() returns its verdict, never throws, and checks every
     o = base;
     o.synthesis.patch_size = 8;
     int calls = 0;
-    o.progress = [&](const char*, double) {
+    o.context.progress = [&](const char*, double) {
         ++calls;
         return true;
     };
@@ -783,7 +785,7 @@ TEST_CASE("fixed: validate() returns its verdict, never throws, and checks every
 #endif
         CHECK_VALIDATE_NAMING(small_scene(), bad, code, word, word2);
         int runs = 0;
-        bad.progress = [&](const char*, double) {
+        bad.context.progress = [&](const char*, double) {
             ++runs;
             return true;
         };
@@ -837,9 +839,29 @@ TEST_CASE("fixed: validate() returns its verdict, never throws, and checks every
     o.warp_background = false;
     o.warp.alpha = 0;
     CHECK(camo_fuzz::validate_status(small_scene(), o).ok());
-    o = base;
-    o.distractors.ratio = kNaN;  // replaced per figure
-    CHECK(camo_fuzz::validate_status(small_scene(), o).ok());
+    // the stage fields the pipeline sets from its own members: refused unless at their default
+    // or at the member's value (nothing is silently replaced)
+    refused([](camo::Options& x) { x.distractors.ratio = kNaN; }, Errc::invalid_argument, "distractors.ratio",
+            "distractor_ratio instead");
+    refused([](camo::Options& x) { x.distractors.ratio = 0.3; }, Errc::invalid_argument, "distractors.ratio = 0.3",
+            "its default 0.8");
+    refused([](camo::Options& x) { x.distractors.seed = 9; }, Errc::invalid_argument, "distractors.seed = 9",
+            "set seed instead");
+    refused([](camo::Options& x) { x.segmentation.levels = 7; }, Errc::invalid_argument, "segmentation.levels = 7",
+            "levels = 5");
+    refused([](camo::Options& x) { x.figure_segmentation.levels = 3; }, Errc::invalid_argument,
+            "figure_segmentation.levels = 3", "set levels instead");
+    refused([](camo::Options& x) { x.synthesis.seed = 4; }, Errc::invalid_argument, "synthesis.seed = 4",
+            "seed = 1");
+    for (const int same : {0, 1}) {  // the default, or the member's own value: accepted
+        o = base;
+        o.levels = 6;
+        o.seed = 4;
+        o.segmentation.levels = same ? 6 : camo::SegmentOptions().levels;
+        o.figure_segmentation.levels = same ? 6 : camo::SegmentOptions().levels;
+        o.synthesis.seed = same ? 4 : 1;
+        CHECK(camo_fuzz::validate_status(small_scene(), o).ok());
+    }
 
     // the figures' masks: of the image's size, one channel, a pixel inside; without a mask an
     // alpha channel with a pixel of at least 128 (what place_figure binarizes)
@@ -924,7 +946,7 @@ TEST_CASE("fixed: an absurd patch size is invalid_argument, not limit_exceeded")
 
 TEST_CASE("fixed: Limits::max_memory_bytes is enforced") {
     camo::Options o = fast_options();
-    o.limits.max_memory_bytes = 4096;  // today: not read anywhere
+    o.context.limits.max_memory_bytes = 4096;  // today: not read anywhere
     CHECK_ERROR_NAMING(camo::camouflage(small_scene(), o), Errc::limit_exceeded, "max_memory_bytes");
 }
 

@@ -545,23 +545,32 @@ TEST_CASE("mls: invalid arguments are reported with the argument and its value")
 TEST_CASE("mls_warp: progress is reported and cancelling stops the call") {
     const camo::Image<std::uint8_t> img(40, 70, 1, 3);
     const std::vector<Vec2> from = {{0, 0}, {30, 5}, {10, 60}}, to = {{2, 1}, {29, 8}, {12, 58}};
-    camo::MlsOptions opt;
+    const camo::MlsOptions opt;
     int calls = 0;
     double last = -1;
     bool increasing = true;
-    opt.progress = [&](const char* stage, double fr) {
+    const camo::Context watch = camo_test::with_progress([&](const char* stage, double fr) {
         ++calls;
         increasing = increasing && fr >= last && std::string(stage) == "mls_warp";
         last = fr;
         return true;
-    };
-    CHECK(camo::mls_warp(img, from, to, opt).ok());
+    });
+    CHECK(camo::mls_warp(img, from, to, opt, watch).ok());
     CHECK(calls >= 5);
     CHECK(increasing);
     CHECK(last == 1.0);
-    opt.progress = [&](const char*, double fr) { return fr < 0.3; };
-    CAMO_CHECK_ERROR(camo::mls_warp(img, from, to, opt), camo::Errc::cancelled);
-    CAMO_CHECK_ERROR(camo::mls_source_map(40, 70, from, to, opt), camo::Errc::cancelled);
+    const camo::Context stop = camo_test::with_progress([&](const char*, double fr) { return fr < 0.3; });
+    CAMO_CHECK_ERROR(camo::mls_warp(img, from, to, opt, stop), camo::Errc::cancelled);
+    CAMO_CHECK_ERROR(camo::mls_source_map(40, 70, from, to, opt, stop), camo::Errc::cancelled);
+    // the output is checked against the context's limits
+    camo::Limits small;
+    small.max_pixels = 40 * 70 - 1;
+    CAMO_CHECK_ERROR(camo::mls_warp(img, from, to, opt, camo_test::with_limits(small)), camo::Errc::limit_exceeded);
+    CAMO_CHECK_ERROR(camo::mls_source_map(40, 70, from, to, opt, camo_test::with_limits(small)),
+                     camo::Errc::limit_exceeded);
+    const camo::Image<float> map(40, 70, 2, 1.0f);
+    CAMO_CHECK_ERROR(camo::remap(img, map.cview(), camo::Border::clamp, camo_test::with_limits(small)),
+                     camo::Errc::limit_exceeded);
 }
 
 TEST_CASE("mls: a bad border of remap is refused; the engines return the entry points' errors without raising") {
@@ -583,22 +592,23 @@ TEST_CASE("mls: a bad border of remap is refused; the engines return the entry p
     camo::MlsOptions opt;
     opt.alpha = 0;
     const camo::Status warp_s = status_of([&]() { return camo::mls_warp(img, tri, tri2, opt); });
-    const camo::Status warp_e = camo::detail::mls_warp_impl(img.cview(), tri, tri2, opt).status();
+    const camo::Status warp_e = camo::detail::mls_warp_impl(img.cview(), tri, tri2, opt, camo::Context()).status();
     CHECK(warp_e.code() == Errc::invalid_argument);
     CHECK(warp_e.message() == warp_s.message());
     const camo::Status map_s = status_of([&]() { return camo::mls_source_map(0, 4, tri, tri2); });
-    const camo::Status map_e = camo::detail::mls_source_map_impl(0, 4, tri, tri2, camo::MlsOptions()).status();
+    const camo::Status map_e = camo::detail::mls_source_map_impl(0, 4, tri, tri2, camo::MlsOptions(), camo::Context()).status();
     CHECK(map_e.code() == Errc::empty_input);
     CHECK(map_e.message() == map_s.message());
     const camo::Status remap_s = status_of([&]() { return camo::remap(img, map, bad_border); });
-    const camo::Status remap_e = camo::detail::remap_impl(img.cview(), map.cview(), bad_border, camo::ParallelFor()).status();
+    const camo::Status remap_e = camo::detail::remap_impl(img.cview(), map.cview(), bad_border, camo::Context()).status();
     CHECK(remap_e.code() == Errc::invalid_argument);
     CHECK(remap_e.message() == remap_s.message());
     CHECK(contains(remap_e.message(), "border = 9"));
     // and on good arguments the same bytes as the entry points
     opt.alpha = 1;
-    CHECK(camo::detail::mls_warp_impl(img.cview(), tri, tri2, opt).value() == camo::mls_warp(img, tri, tri2, opt).value());
-    CHECK(camo::detail::remap_impl(img.cview(), map.cview(), camo::Border::zero, camo::ParallelFor()).value() ==
+    CHECK(camo::detail::mls_warp_impl(img.cview(), tri, tri2, opt, camo::Context()).value() ==
+          camo::mls_warp(img, tri, tri2, opt).value());
+    CHECK(camo::detail::remap_impl(img.cview(), map.cview(), camo::Border::zero, camo::Context()).value() ==
           camo::remap(img, map, camo::Border::zero).value());
 }
 

@@ -129,7 +129,7 @@ extern "C" int camo_baremetal_run() {
     // Limits::max_memory_bytes is compared with the library's estimate of the peak, which for this
     // scene is about 27 MB while the measured peak (g_heap_peak_bytes) is about 1.7 MB: the limit
     // has to admit the estimate. (Its default, 4 GiB, is 0 where size_t has 32 bits.)
-    opt.limits.max_memory_bytes = 32u << 20;
+    opt.context.limits.max_memory_bytes = 32u << 20;
 
     std::uint32_t status = 0;
     {

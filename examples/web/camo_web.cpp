@@ -121,7 +121,7 @@ EMSCRIPTEN_KEEPALIVE int camo_web_warmup(int bw, int bh) {
     at.y = bh * 0.6;
     scene.add_figure(fig.cview(), at);
     camo::Options opt;
-    opt.limits.max_memory_bytes = std::size_t(3) << 30;  // as in camo_web_run()
+    opt.context.limits.max_memory_bytes = std::size_t(3) << 30;  // as in camo_web_run()
     const camo::Expected<camo::Result> r = camo::try_camouflage(scene, opt);
     return r.ok() ? 0 : static_cast<int>(r.status().code());
 }
@@ -163,8 +163,8 @@ EMSCRIPTEN_KEEPALIVE int camo_web_run(const std::uint8_t* bg, int bw, int bh, in
     opt.seed = static_cast<std::uint64_t>(seed);
     // The module's memory can grow to 4 GB (-sMAXIMUM_MEMORY): refuse scenes estimated above 3 GB
     // up front instead of running out of memory half-way.
-    opt.limits.max_memory_bytes = std::size_t(3) << 30;
-    opt.progress = [](const char* stage, double fraction) { return camo_web_progress_js(stage, fraction) != 0; };
+    opt.context.limits.max_memory_bytes = std::size_t(3) << 30;
+    opt.context.progress = [](const char* stage, double fraction) { return camo_web_progress_js(stage, fraction) != 0; };
 
     camo::Expected<camo::Result> r = camo::try_camouflage(scene, opt);
     if (!r.ok()) return fail(s, r.status().code(), r.status().message());

@@ -78,7 +78,8 @@ struct BackgroundWarpOptions {
     /// 0 = evaluate the MLS map at every window pixel; n > 0 = on every n-th pixel, displacement
     /// interpolated bilinearly in between (as MlsOptions::grid_step; 4 is invisible and faster).
     int grid_step = 4;
-    Limits limits;  ///< the background's size is checked against these (the pipeline gives its Options::limits)
+    // The background's size is checked against the limits of the Context, warp_background()'s
+    // last argument.
 };
 
 struct BackgroundWarp {
@@ -390,6 +391,7 @@ struct BackgroundWarper {
     const ConstImageView<std::uint8_t>& background;
     const Segmentation& background_full;
     const BackgroundWarpOptions& options;
+    const Context& ctx;
     const ConstImageView<std::int32_t> labels;
     int W = 0, H = 0;  ///< the image
     ContourFrame f;
@@ -410,8 +412,9 @@ struct BackgroundWarper {
     double taper = 0;
     std::vector<Vec2> ring, anchors;  ///< border ring; all fixed handles (ring last)
 
-    BackgroundWarper(const ConstImageView<std::uint8_t>& bg, const Segmentation& seg, const BackgroundWarpOptions& o)
-        : background(bg), background_full(seg), options(o), labels(seg.labels.cview()) {}
+    BackgroundWarper(const ConstImageView<std::uint8_t>& bg, const Segmentation& seg, const BackgroundWarpOptions& o,
+                     const Context& context)
+        : background(bg), background_full(seg), options(o), ctx(context), labels(seg.labels.cview()) {}
 
     /// The frame, and the output as an unchanged copy with the identity source map.
     Status start(const ConstImageView<std::uint8_t>& figure_mask) {
@@ -419,7 +422,7 @@ struct BackgroundWarper {
         W = background.width();
         H = background.height();
         out.warped = Image<std::uint8_t>::copy_of(background);
-        CAMO_DETAIL_ASSIGN(out.source_map, detail::create_image<float>(W, H, 2, 0.0f, options.limits));
+        CAMO_DETAIL_ASSIGN(out.source_map, detail::create_image<float>(W, H, 2, 0.0f, ctx.limits));
         for (int y = 0; y < H; ++y) {
             float* m = out.source_map.row(y);
             for (int x = 0; x < W; ++x) {
@@ -730,15 +733,15 @@ struct BackgroundWarper {
 inline Expected<BackgroundWarp> warp_background_impl(const ConstImageView<std::uint8_t>& background,
                                                      const Segmentation& background_full,
                                                      const ConstImageView<std::uint8_t>& figure_mask,
-                                                     const BackgroundWarpOptions& options) {
+                                                     const BackgroundWarpOptions& options, const Context& ctx) {
     CAMO_DETAIL_CHECK(detail::check_view("background", background));
     CAMO_DETAIL_CHECK(
-        detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
+        detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), ctx.limits));
     CAMO_DETAIL_CHECK(check(options));
     CAMO_DETAIL_CHECK(detail::check_segmentation("background_full", background_full));
     CAMO_DETAIL_CHECK(
         detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
-    BackgroundWarper wk(background, background_full, options);
+    BackgroundWarper wk(background, background_full, options, ctx);
     CAMO_DETAIL_CHECK(wk.start(figure_mask));
     if (!wk.find_protrusion()) return std::move(wk.out);
     wk.set_geometry();
@@ -773,7 +776,7 @@ inline Expected<double> outline_crossing_share(const Segmentation& background_fu
 /// top of this file). `background` (1..4 channels), `background_full` (its segmentation, whole
 /// image, not cropped) and `figure_mask` share one frame. Without a strong contour crossing the
 /// figure the result is an unchanged copy with an empty window and no handles.
-/// Errors: empty or mismatched images, a background larger than options.limits, a multi-channel
+/// Errors: empty or mismatched images, a background larger than ctx.limits, a multi-channel
 /// mask, a mask without a pixel or with a pixel the segmentation does not label, a bad
 /// segmentation, options out of range
 /// (radius_fraction in (0, 4], min_contrast in [0, 100], min_region_fraction in [0, 1000],
@@ -782,8 +785,8 @@ inline Expected<double> outline_crossing_share(const Segmentation& background_fu
 inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_t>& background,
                                                 const Segmentation& background_full,
                                                 const ConstImageView<std::uint8_t>& figure_mask,
-                                                const BackgroundWarpOptions& options = {}) {
-    return detail::raise(detail::warp_background_impl(background, background_full, figure_mask, options));
+                                                const BackgroundWarpOptions& options = {}, const Context& ctx = {}) {
+    return detail::raise(detail::warp_background_impl(background, background_full, figure_mask, options, ctx));
 }
 
 CAMO_NAMESPACE_END

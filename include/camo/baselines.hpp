@@ -82,7 +82,7 @@ inline bool parse_baseline(const std::string& s, Baseline& out) {
 struct PoissonOptions {
     int max_iterations = 20000;  ///< conjugate-gradient iterations per channel, >= 1
     double tolerance = 1e-6;     ///< stop when |residual| <= tolerance |right-hand side| (2-norm), in (0, 1)
-    Limits limits;               ///< the background's size is checked against these
+    // The background's size is checked against the limits of the Context (the last argument).
 };
 
 /// Checks every rule of PoissonOptions (returns the error, never raises). The field is named
@@ -105,7 +105,7 @@ struct TextureTransferOptions {
     double tolerance = 0.1;              ///< choose among candidates within (1 + tolerance) of the best, in [0, 10]
     int max_candidates = 6000;           ///< source windows tried per block (a stride grid), >= 1
     std::uint64_t seed = 1;
-    Limits limits;  ///< the background's size is checked against these
+    // The background's size is checked against the limits of the Context (the last argument).
 };
 
 /// Checks every rule of TextureTransferOptions that does not depend on the images (returns the
@@ -377,16 +377,18 @@ namespace detail {
 /// The argument checks of alpha_blend() (returned, never raised).
 inline Status check_alpha_blend_args(const ConstImageView<std::uint8_t>& background,
                                      const ConstImageView<std::uint8_t>& figure,
-                                     const ConstImageView<std::uint8_t>& mask, double alpha, const Limits& lim) {
-    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, lim));
+                                     const ConstImageView<std::uint8_t>& mask, double alpha, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, ctx.limits));
     CAMO_DETAIL_CHECK(check_range("alpha", alpha, 0.0, 1.0));
     return Status();
 }
 
-/// The engine of alpha_blend() (arguments checked by check_alpha_blend_args).
+/// The engine of alpha_blend(): its argument checks, then the blend (never raises).
 inline Expected<Image<std::uint8_t>> alpha_blend_impl(const ConstImageView<std::uint8_t>& background,
                                                       const ConstImageView<std::uint8_t>& figure,
-                                                      const ConstImageView<std::uint8_t>& mask, double alpha) {
+                                                      const ConstImageView<std::uint8_t>& mask, double alpha,
+                                                      const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_alpha_blend_args(background, figure, mask, alpha, ctx));
     Image<std::uint8_t> out = rgb_copy(background);
     const float a = static_cast<float>(alpha);
     for (int y = 0; y < background.height(); ++y)
@@ -402,18 +404,19 @@ inline Expected<Image<std::uint8_t>> alpha_blend_impl(const ConstImageView<std::
 /// The argument checks of poisson_clone() (returned, never raised).
 inline Status check_poisson_clone_args(const ConstImageView<std::uint8_t>& background,
                                        const ConstImageView<std::uint8_t>& figure,
-                                       const ConstImageView<std::uint8_t>& mask, const PoissonOptions& options) {
-    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, options.limits));
+                                       const ConstImageView<std::uint8_t>& mask, const PoissonOptions& options,
+                                       const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, ctx.limits));
     CAMO_DETAIL_CHECK(check_not_full(mask));
     CAMO_DETAIL_CHECK(check(options, "options"));
     return Status();
 }
 
-/// The engine of poisson_clone() (arguments checked by check_poisson_clone_args).
-inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std::uint8_t>& background,
-                                                        const ConstImageView<std::uint8_t>& figure,
-                                                        const ConstImageView<std::uint8_t>& mask,
-                                                        const PoissonOptions& options) {
+/// poisson_clone() on arguments checked by check_poisson_clone_args.
+inline Expected<Image<std::uint8_t>> poisson_clone_run(const ConstImageView<std::uint8_t>& background,
+                                                       const ConstImageView<std::uint8_t>& figure,
+                                                       const ConstImageView<std::uint8_t>& mask,
+                                                       const PoissonOptions& options) {
     const int W = background.width(), H = background.height();
     const PoissonSystem sys = poisson_system(mask);
     Image<std::uint8_t> out = rgb_copy(background);
@@ -440,8 +443,9 @@ inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std
 /// and a background of at least patch x patch.
 inline Status check_texture_transfer_args(const ConstImageView<std::uint8_t>& background,
                                           const ConstImageView<std::uint8_t>& figure,
-                                          const ConstImageView<std::uint8_t>& mask, const TextureTransferOptions& o) {
-    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, o.limits));
+                                          const ConstImageView<std::uint8_t>& mask, const TextureTransferOptions& o,
+                                          const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, ctx.limits));
     CAMO_DETAIL_CHECK(check_not_full(mask));
     CAMO_DETAIL_CHECK(check(o, "options"));
     const int W = background.width(), H = background.height(), P = o.patch;
@@ -458,6 +462,7 @@ struct TextureTransferEngine {
     const ConstImageView<std::uint8_t>& figure;
     const ConstImageView<std::uint8_t>& mask;
     const TextureTransferOptions& o;
+    const Context& ctx;
     const int W, H, P;
     const std::size_t UW;
     std::vector<std::int32_t> mi;    // mask integral image, (W + 1) x (H + 1)
@@ -477,9 +482,10 @@ struct TextureTransferEngine {
     std::vector<int> vseam, hseam;
 
     TextureTransferEngine(const ConstImageView<std::uint8_t>& background_, const ConstImageView<std::uint8_t>& figure_,
-                          const ConstImageView<std::uint8_t>& mask_, const TextureTransferOptions& o_)
-        : background(background_), figure(figure_), mask(mask_), o(o_), W(background_.width()), H(background_.height()),
-          P(o_.patch), UW(static_cast<std::size_t>(background_.width())) {}
+                          const ConstImageView<std::uint8_t>& mask_, const TextureTransferOptions& o_,
+                          const Context& ctx_)
+        : background(background_), figure(figure_), mask(mask_), o(o_), ctx(ctx_), W(background_.width()),
+          H(background_.height()), P(o_.patch), UW(static_cast<std::size_t>(background_.width())) {}
 
     std::int32_t& mref(int x, int y) {
         return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)];
@@ -531,15 +537,14 @@ struct TextureTransferEngine {
 
     /// 3. Planes: background Lab, background L*, target L* over the figure's box.
     Status build_planes() {
-        CAMO_DETAIL_ASSIGN(bglab, to_lab(background, o.limits));
+        CAMO_DETAIL_ASSIGN(bglab, detail::to_lab_impl(background, ctx));
         bgL.resize(background.pixel_count());
         for (std::size_t i = 0; i < bgL.size(); ++i) bgL[i] = bglab.data()[3 * i];
         bb = mask_bbox(mask);
         BW = static_cast<std::size_t>(bb.w);
         BN = BW * static_cast<std::size_t>(bb.h);
         Image<float> figL;
-        CAMO_DETAIL_ASSIGN(figL,
-                           detail::to_luminance_impl(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits, ParallelFor()));
+        CAMO_DETAIL_ASSIGN(figL, detail::to_luminance_impl(figure.sub(bb.x, bb.y, bb.w, bb.h), ctx));
         tgt.assign(BN, 0.0f);
         canvas.assign(3 * BN, 0.0f);
         filled.assign(BN, 0);
@@ -701,7 +706,7 @@ struct TextureTransferEngine {
         Image<std::uint8_t> out = rgb_copy(background);
         Image<std::int32_t> pv;
         if (provenance) {
-            CAMO_DETAIL_ASSIGN(pv, detail::create_image<std::int32_t>(W, H, 1, -1, o.limits));
+            CAMO_DETAIL_ASSIGN(pv, detail::create_image<std::int32_t>(W, H, 1, -1, ctx.limits));
         }
         for (int y = 0; y < bb.h; ++y)
             for (int x = 0; x < bb.w; ++x) {
@@ -718,13 +723,24 @@ struct TextureTransferEngine {
     }
 };
 
-/// The engine of texture_transfer() (arguments checked by check_texture_transfer_args).
+/// The engine of poisson_clone(): its argument checks, then the clone (never raises).
+inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std::uint8_t>& background,
+                                                        const ConstImageView<std::uint8_t>& figure,
+                                                        const ConstImageView<std::uint8_t>& mask,
+                                                        const PoissonOptions& options, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, options, ctx));
+    return poisson_clone_run(background, figure, mask, options);
+}
+
+/// The engine of texture_transfer(): its argument checks, then TextureTransferEngine (never
+/// raises).
 inline Expected<Image<std::uint8_t>> texture_transfer_impl(const ConstImageView<std::uint8_t>& background,
                                                            const ConstImageView<std::uint8_t>& figure,
                                                            const ConstImageView<std::uint8_t>& mask,
                                                            const TextureTransferOptions& options,
-                                                           Image<std::int32_t>* provenance) {
-    TextureTransferEngine e(background, figure, mask, options);
+                                                           Image<std::int32_t>* provenance, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, options, ctx));
+    TextureTransferEngine e(background, figure, mask, options, ctx);
     return e.run(provenance);
 }
 
@@ -733,47 +749,39 @@ inline Expected<Image<std::uint8_t>> texture_transfer_impl(const ConstImageView<
 inline Status check_poisson_texture_args(const ConstImageView<std::uint8_t>& background,
                                          const ConstImageView<std::uint8_t>& figure,
                                          const ConstImageView<std::uint8_t>& mask, const PoissonOptions& poisson,
-                                         const TextureTransferOptions& transfer) {
-    CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, poisson));
-    CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, transfer));
+                                         const TextureTransferOptions& transfer, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, poisson, ctx));
+    CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, transfer, ctx));
     return Status();
 }
 
-/// The engine of poisson_texture() (arguments checked by check_poisson_texture_args).
+/// The engine of poisson_texture(): both stages' argument checks first, then the clone and the
+/// transfer (never raises).
 inline Expected<Image<std::uint8_t>> poisson_texture_impl(const ConstImageView<std::uint8_t>& background,
                                                           const ConstImageView<std::uint8_t>& figure,
                                                           const ConstImageView<std::uint8_t>& mask,
                                                           const PoissonOptions& poisson,
                                                           const TextureTransferOptions& transfer,
-                                                          Image<std::int32_t>* provenance) {
+                                                          Image<std::int32_t>* provenance, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_poisson_texture_args(background, figure, mask, poisson, transfer, ctx));
     Image<std::uint8_t> cloned;
-    CAMO_DETAIL_ASSIGN(cloned, poisson_clone_impl(background, figure, mask, poisson));
-    return texture_transfer_impl(background, cloned.cview(), mask, transfer, provenance);
+    CAMO_DETAIL_ASSIGN(cloned, poisson_clone_run(background, figure, mask, poisson));
+    return texture_transfer_impl(background, cloned.cview(), mask, transfer, provenance, ctx);
 }
 
 /// The engine of run_baseline(): the chosen baseline's argument checks, then its engine.
 inline Expected<Image<std::uint8_t>> run_baseline_impl(Baseline which, const ConstImageView<std::uint8_t>& background,
                                                        const ConstImageView<std::uint8_t>& figure,
                                                        const ConstImageView<std::uint8_t>& mask, std::uint64_t seed,
-                                                       const Limits& lim) {
+                                                       const Context& ctx) {
     TextureTransferOptions t;
     t.seed = seed;
-    t.limits = lim;
-    PoissonOptions p;
-    p.limits = lim;
+    const PoissonOptions p;
     switch (which) {
-        case Baseline::alpha:
-            CAMO_DETAIL_CHECK(check_alpha_blend_args(background, figure, mask, 0.5, lim));
-            return alpha_blend_impl(background, figure, mask, 0.5);
-        case Baseline::poisson:
-            CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, p));
-            return poisson_clone_impl(background, figure, mask, p);
-        case Baseline::texture_transfer:
-            CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, t));
-            return texture_transfer_impl(background, figure, mask, t, nullptr);
-        case Baseline::poisson_texture:
-            CAMO_DETAIL_CHECK(check_poisson_texture_args(background, figure, mask, p, t));
-            return poisson_texture_impl(background, figure, mask, p, t, nullptr);
+        case Baseline::alpha: return alpha_blend_impl(background, figure, mask, 0.5, ctx);
+        case Baseline::poisson: return poisson_clone_impl(background, figure, mask, p, ctx);
+        case Baseline::texture_transfer: return texture_transfer_impl(background, figure, mask, t, nullptr, ctx);
+        case Baseline::poisson_texture: return poisson_texture_impl(background, figure, mask, p, t, nullptr, ctx);
     }
     return error(Errc::invalid_argument, "baseline = ", static_cast<int>(which),
                  " is not allowed: must be a camo::Baseline value");
@@ -782,22 +790,20 @@ inline Expected<Image<std::uint8_t>> run_baseline_impl(Baseline which, const Con
 }  // namespace detail
 
 /// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask. The background's
-/// size is checked against `lim`.
+/// size is checked against ctx.limits (as in every baseline).
 inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8_t>& background,
                                                  const ConstImageView<std::uint8_t>& figure,
                                                  const ConstImageView<std::uint8_t>& mask, double alpha = 0.5,
-                                                 const Limits& lim = Limits()) {
-    CAMO_TRY(detail::check_alpha_blend_args(background, figure, mask, alpha, lim));
-    return detail::raise(detail::alpha_blend_impl(background, figure, mask, alpha));
+                                                 const Context& ctx = {}) {
+    return detail::raise(detail::alpha_blend_impl(background, figure, mask, alpha, ctx));
 }
 
 /// Seamless cloning (Perez et al. 2003); see the header comment for the equations.
 inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uint8_t>& background,
                                                    const ConstImageView<std::uint8_t>& figure,
                                                    const ConstImageView<std::uint8_t>& mask,
-                                                   const PoissonOptions& options = {}) {
-    CAMO_TRY(detail::check_poisson_clone_args(background, figure, mask, options));
-    return detail::raise(detail::poisson_clone_impl(background, figure, mask, options));
+                                                   const PoissonOptions& options = {}, const Context& ctx = {}) {
+    return detail::raise(detail::poisson_clone_impl(background, figure, mask, options, ctx));
 }
 
 /// Image quilting texture transfer (Efros and Freeman 2001); see the header comment. If
@@ -807,29 +813,26 @@ inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::
                                                       const ConstImageView<std::uint8_t>& figure,
                                                       const ConstImageView<std::uint8_t>& mask,
                                                       const TextureTransferOptions& options = {},
-                                                      Image<std::int32_t>* provenance = nullptr) {
-    CAMO_TRY(detail::check_texture_transfer_args(background, figure, mask, options));
-    return detail::raise(detail::texture_transfer_impl(background, figure, mask, options, provenance));
+                                                      Image<std::int32_t>* provenance = nullptr,
+                                                      const Context& ctx = {}) {
+    return detail::raise(detail::texture_transfer_impl(background, figure, mask, options, provenance, ctx));
 }
 
 /// Poisson cloning followed by texture transfer with the cloned composite as the target.
-inline Expected<Image<std::uint8_t>> poisson_texture(const ConstImageView<std::uint8_t>& background,
-                                                     const ConstImageView<std::uint8_t>& figure,
-                                                     const ConstImageView<std::uint8_t>& mask,
-                                                     const PoissonOptions& poisson = {},
-                                                     const TextureTransferOptions& transfer = {},
-                                                     Image<std::int32_t>* provenance = nullptr) {
-    CAMO_TRY(detail::check_poisson_texture_args(background, figure, mask, poisson, transfer));
-    return detail::raise(detail::poisson_texture_impl(background, figure, mask, poisson, transfer, provenance));
+inline Expected<Image<std::uint8_t>> poisson_texture(
+    const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+    const ConstImageView<std::uint8_t>& mask, const PoissonOptions& poisson = {},
+    const TextureTransferOptions& transfer = {}, Image<std::int32_t>* provenance = nullptr, const Context& ctx = {}) {
+    return detail::raise(detail::poisson_texture_impl(background, figure, mask, poisson, transfer, provenance, ctx));
 }
 
 /// One baseline with its default options (texture transfer seeded with `seed`; sizes checked
-/// against `lim`).
+/// against ctx.limits).
 inline Expected<Image<std::uint8_t>> run_baseline(Baseline which, const ConstImageView<std::uint8_t>& background,
                                                   const ConstImageView<std::uint8_t>& figure,
                                                   const ConstImageView<std::uint8_t>& mask, std::uint64_t seed = 1,
-                                                  const Limits& lim = Limits()) {
-    return detail::raise(detail::run_baseline_impl(which, background, figure, mask, seed, lim));
+                                                  const Context& ctx = {}) {
+    return detail::raise(detail::run_baseline_impl(which, background, figure, mask, seed, ctx));
 }
 
 CAMO_NAMESPACE_END

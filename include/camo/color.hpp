@@ -7,6 +7,7 @@
 #ifndef CAMO_COLOR_HPP
 #define CAMO_COLOR_HPP
 
+#include "hooks.hpp"
 #include "image.hpp"
 #include "detail/parallel.hpp"
 #include "detail/bilinear.hpp"
@@ -167,9 +168,8 @@ Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, 
 }
 
 /// The engine of to_lab(): returns its error (never raises).
-inline Expected<Image<float>> to_lab_impl(const ConstImageView<std::uint8_t>& img, const Limits& lim,
-                                          const ParallelFor& parallel) {
-    return detail::convert_rows_u8<3>(img, lim, parallel,
+inline Expected<Image<float>> to_lab_impl(const ConstImageView<std::uint8_t>& img, const Context& ctx) {
+    return detail::convert_rows_u8<3>(img, ctx.limits, ctx.parallel,
                                       [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
                                           if (c >= 3)
                                               detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
@@ -179,11 +179,10 @@ inline Expected<Image<float>> to_lab_impl(const ConstImageView<std::uint8_t>& im
 }
 
 /// The engine of to_luminance(): returns its error (never raises).
-inline Expected<Image<float>> to_luminance_impl(const ConstImageView<std::uint8_t>& img, const Limits& lim,
-                                                const ParallelFor& parallel) {
+inline Expected<Image<float>> to_luminance_impl(const ConstImageView<std::uint8_t>& img, const Context& ctx) {
     // L* depends on Y only: tabulate per 8-bit channel value.
     return detail::convert_rows_u8<1>(
-        img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
+        img, ctx.limits, ctx.parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
             const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
                                     : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
             d[0] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
@@ -191,12 +190,13 @@ inline Expected<Image<float>> to_luminance_impl(const ConstImageView<std::uint8_
 }
 
 /// The engine of lab_to_srgb(): returns its error (never raises).
-inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float>& lab, const ParallelFor& parallel) {
+inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float>& lab, const Context& ctx) {
     CAMO_DETAIL_CHECK(check_view("lab", lab, 1u << 3));
-    CAMO_DETAIL_CHECK(check_dims("lab", lab.width(), lab.height(), 3, 1));
-    Image<std::uint8_t> out = image_like<std::uint8_t>(lab, 3);  // (3 bytes a pixel, lab has 12)
+    CAMO_DETAIL_CHECK(check_dims("lab", lab.width(), lab.height(), 3, 1, ctx.limits));
+    CAMO_DETAIL_ASSIGN(Image<std::uint8_t> out,
+                       create_image<std::uint8_t>(lab.width(), lab.height(), 3, 0, ctx.limits));
     const int w = lab.width();
-    CAMO_DETAIL_CHECK(parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), color_grain_rows,
+    CAMO_DETAIL_CHECK(parallel_chunks(ctx.parallel, static_cast<std::size_t>(lab.height()), color_grain_rows,
                                       [&](std::size_t, std::size_t y0, std::size_t y1) {
                                           for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
                                               const float* s = lab.row(y);
@@ -211,22 +211,20 @@ inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float
 }  // namespace detail
 
 /// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
-/// float CIELab image. `parallel` (optional) spreads the rows over a job system (hooks.hpp);
-/// the result is the same bytes with or without it.
-inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
-                                     const ParallelFor& parallel = {}) {
-    return detail::raise(detail::to_lab_impl(img, lim, parallel));
+/// float CIELab image. The image is checked against ctx.limits; ctx.parallel (optional) spreads
+/// the rows over a job system (hooks.hpp): the result is the same bytes with or without it.
+inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Context& ctx = {}) {
+    return detail::raise(detail::to_lab_impl(img, ctx));
 }
 
-/// L* only (1-channel float image in [0, 100]). `parallel` as for to_lab.
-inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
-                                           const ParallelFor& parallel = {}) {
-    return detail::raise(detail::to_luminance_impl(img, lim, parallel));
+/// L* only (1-channel float image in [0, 100]). `ctx` as for to_lab.
+inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Context& ctx = {}) {
+    return detail::raise(detail::to_luminance_impl(img, ctx));
 }
 
-/// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `parallel` as for to_lab.
-inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const ParallelFor& parallel = {}) {
-    return detail::raise(detail::lab_to_srgb_impl(lab, parallel));
+/// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `ctx` as for to_lab.
+inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const Context& ctx = {}) {
+    return detail::raise(detail::lab_to_srgb_impl(lab, ctx));
 }
 
 CAMO_NAMESPACE_END

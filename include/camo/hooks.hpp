@@ -1,8 +1,9 @@
-// camo - the caller's hooks: a parallel-for (game engines bring their own job systems) and a
-// progress callback that can cancel.
+// camo - the caller's hooks: a parallel-for (game engines bring their own job systems), a
+// progress callback that can cancel, and the size limits; together they are the Context that
+// every stage takes as its last argument (and Options::context for the pipeline).
 //
 // The library never starts threads. A caller that wants the heavy stages spread over cores sets
-// Options::parallel (or a stage's own `parallel` option) to a ParallelFor: a function that runs
+// Context::parallel to a ParallelFor: a function that runs
 // `task(i)` once for every i in [0, count), in any order and on any threads, and returns when all
 // have finished. An engine forwards that to its job system; tests use a plain loop or std::thread.
 //
@@ -32,6 +33,7 @@
 #define CAMO_HOOKS_HPP
 
 #include "config.hpp"
+#include "image.hpp"
 
 #include <cstddef>
 #include <functional>
@@ -48,6 +50,23 @@ using ParallelFor = std::function<void(std::size_t count, const std::function<vo
 /// Return false to cancel: the running call then stops and reports Errc::cancelled, leaving no
 /// partial result. May be called from the thread that runs the stage only.
 using ProgressFn = std::function<bool(const char* stage, double fraction)>;
+
+/// What a call runs with, as opposed to what it computes: one value for every stage (the last
+/// argument of each, defaulted) and the pipeline (Options::context), passed down unchanged to
+/// every stage a call runs, so a hook, a callback or a raised limit holds end to end. None of it
+/// changes a result: the same inputs give the same bytes with any hook and any callback that
+/// does not cancel; a limit either admits the inputs or refuses them. (Calls that only allocate,
+/// Image::create, binarize and place_figure, take the Limits alone.)
+struct Context {
+    /// Optional parallel-for (above) for the heavy loops: colour conversion, segmentation
+    /// smoothing, patch database and index, k-means, MLS maps, quality scores. Empty = serial.
+    ParallelFor parallel;
+    /// Optional progress callback (above); return false to cancel. Stage names are the ones the
+    /// report's timings use ("colour", "segmentation", "synthesis", "kmeans", ...).
+    ProgressFn progress;
+    /// Size limits every input and every image a call allocates is checked against.
+    Limits limits;
+};
 
 CAMO_NAMESPACE_END
 #include "detail/macro_unscope.hpp"

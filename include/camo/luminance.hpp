@@ -51,7 +51,6 @@ struct LuminanceOptions {
     SegmentOptions segmentation;  ///< how the figure is quantized and segmented
     int max_sweeps = 100;         ///< alpha-beta swap sweeps at most
     double low_contrast = 12.0;   ///< L* spread (5th..95th percentile) below which a warning is due
-    ProgressFn progress;
 };
 
 namespace detail {
@@ -153,18 +152,18 @@ namespace detail {
 /// The engine of prepare_luminance(): checks its arguments, returns its error (never raises).
 inline Expected<FigureLuminance> prepare_luminance_impl(const ConstImageView<float>& figure_L,
                                                         const ConstImageView<std::uint8_t>& figure_mask,
-                                                        const Segmentation& background, const LuminanceOptions& o) {
+                                                        const Segmentation& background, const LuminanceOptions& o,
+                                                        const Context& ctx) {
     CAMO_DETAIL_CHECK(check(o));
     CAMO_DETAIL_CHECK(check_view("figure_L", figure_L, 1u << 1));
     CAMO_DETAIL_CHECK(check_view("figure_mask", figure_mask, 1u << 1));
     CAMO_DETAIL_CHECK(check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
     // segment()'s own checks that the ones above do not cover (segment_impl() assumes them)
-    CAMO_DETAIL_CHECK(
-        check_dims("L", figure_L.width(), figure_L.height(), 1, sizeof(std::int32_t) * 4, o.segmentation.limits));
+    CAMO_DETAIL_CHECK(check_dims("L", figure_L.width(), figure_L.height(), 1, sizeof(std::int32_t) * 4, ctx.limits));
     CAMO_DETAIL_CHECK(check_levels(o.segmentation.levels));
     CAMO_DETAIL_CHECK(check(o.segmentation));
     FigureLuminance r;
-    CAMO_DETAIL_ASSIGN(r.segmentation, segment_impl(figure_L, figure_mask, o.segmentation, nullptr));
+    CAMO_DETAIL_ASSIGN(r.segmentation, segment_impl(figure_L, figure_mask, o.segmentation, nullptr, ctx));
     CAMO_DETAIL_ASSIGN(r.graph, build_luminance_graph_impl(r.segmentation, background, o.graph));
     if (o.local_area || o.local_labels) {
         const std::vector<std::size_t> count = local_counts(r.graph, r.segmentation, background, o.local_area_radius);
@@ -216,18 +215,17 @@ inline Expected<FigureLuminance> prepare_luminance_impl(const ConstImageView<flo
 }
 
 /// The engine of solve_luminance(): checks its options, returns its error (never raises).
-inline Status solve_luminance_impl(FigureLuminance& r, const LuminanceOptions& o) {
+inline Status solve_luminance_impl(FigureLuminance& r, const LuminanceOptions& o, const Context& ctx) {
     CAMO_DETAIL_CHECK(check_luminance_solve_rules(o));
     r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
     LabelingProblem p;
     CAMO_DETAIL_ASSIGN(p, to_labeling_problem_impl(r.graph, r.lambda));
     SwapOptions so;
     so.max_sweeps = o.max_sweeps;
-    so.progress = o.progress;
     // alpha_beta_swap()'s own checks (alpha_beta_swap_impl() assumes them; `r` may come from a caller)
     CAMO_DETAIL_CHECK(validate(p));
     CAMO_DETAIL_CHECK(check(so));
-    CAMO_DETAIL_ASSIGN(r.labeling, alpha_beta_swap_impl(p, so));
+    CAMO_DETAIL_ASSIGN(r.labeling, alpha_beta_swap_impl(p, so, ctx));
     r.assigned.resize(r.labeling.label.size());
     for (std::size_t i = 0; i < r.assigned.size(); ++i)
         r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
@@ -247,10 +245,11 @@ inline Status solve_luminance_impl(FigureLuminance& r, const LuminanceOptions& o
 /// The engine of assign_luminance(): prepare_luminance_impl() then solve_luminance_impl().
 inline Expected<FigureLuminance> assign_luminance_impl(const ConstImageView<float>& figure_L,
                                                        const ConstImageView<std::uint8_t>& figure_mask,
-                                                       const Segmentation& background, const LuminanceOptions& o) {
+                                                       const Segmentation& background, const LuminanceOptions& o,
+                                                       const Context& ctx) {
     FigureLuminance r;
-    CAMO_DETAIL_ASSIGN(r, prepare_luminance_impl(figure_L, figure_mask, background, o));
-    CAMO_DETAIL_CHECK(solve_luminance_impl(r, o));
+    CAMO_DETAIL_ASSIGN(r, prepare_luminance_impl(figure_L, figure_mask, background, o, ctx));
+    CAMO_DETAIL_CHECK(solve_luminance_impl(r, o, ctx));
     return r;
 }
 
@@ -260,24 +259,28 @@ inline Expected<FigureLuminance> assign_luminance_impl(const ConstImageView<floa
 /// (background frame) and mask are given, builds its luminance graph against the background
 /// segmentation (cropped by all figures), applies local areas, local labels and the contrast
 /// stretch, and measures the figure's contrast. solve_luminance() finishes the stage.
+/// ctx.limits bound the figure's size; ctx.parallel runs its segmentation's row loops.
 inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& figure_L,
                                                    const ConstImageView<std::uint8_t>& figure_mask,
-                                                   const Segmentation& background, const LuminanceOptions& o) {
-    return detail::raise(detail::prepare_luminance_impl(figure_L, figure_mask, background, o));
+                                                   const Segmentation& background, const LuminanceOptions& o,
+                                                   const Context& ctx = {}) {
+    return detail::raise(detail::prepare_luminance_impl(figure_L, figure_mask, background, o, ctx));
 }
 
 /// The lambda-dependent part: equation (3)'s lambda (balanced or given), the alpha-beta swap,
 /// the assigned luminances and the energies. `r` comes from prepare_luminance() with the same
-/// graph options; only lambda, balanced, max_sweeps and progress of `o` are read.
-inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
-    return detail::raise(detail::solve_luminance_impl(r, o));
+/// graph options; only lambda, balanced and max_sweeps of `o` are read. ctx.progress (optional)
+/// is called before every sweep of the swap and can cancel.
+inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o, const Context& ctx = {}) {
+    return detail::raise(detail::solve_luminance_impl(r, o, ctx));
 }
 
 /// Runs the stage for one figure: prepare_luminance() then solve_luminance().
 inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
                                                   const ConstImageView<std::uint8_t>& figure_mask,
-                                                  const Segmentation& background, const LuminanceOptions& o) {
-    return detail::raise(detail::assign_luminance_impl(figure_L, figure_mask, background, o));
+                                                  const Segmentation& background, const LuminanceOptions& o,
+                                                  const Context& ctx = {}) {
+    return detail::raise(detail::assign_luminance_impl(figure_L, figure_mask, background, o, ctx));
 }
 
 /// The luminance graph drawn over the background like the paper's Figure 5: figure segments

@@ -141,16 +141,23 @@ struct Options {
     bool findability_scores = true;  ///< score every figure's findability (FigureReport::findability)
     FindabilityOptions findability;
     std::uint64_t seed = 1;
-    int levels = 5;               ///< quantization levels of L*
-    int k = 6;                    ///< immersion edges per figure segment
-    bool local_area = true;       ///< local segment areas in w_I (LuminanceOptions::local_area)
-    bool stretch = true;          ///< figure levels at the background's contrast (LuminanceOptions::stretch)
-    bool local_labels = true;     ///< only luminances found around the figure (LuminanceOptions::local_labels)
-    SegmentOptions segmentation;  ///< background segmentation (its `levels` is replaced by `levels`)
-    SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation (same)
-    SynthesisOptions synthesis;                                          ///< (its seed and progress are replaced)
-    DistractorOptions distractors;  ///< (its ratio and seed are replaced per figure)
-    bool warp_background = false;   ///< MLS-warp background contours the figures protrude across
+    int levels = 5;            ///< quantization levels of L*
+    int k = 6;                 ///< immersion edges per figure segment
+    bool local_area = true;    ///< local segment areas in w_I (LuminanceOptions::local_area)
+    bool stretch = true;       ///< figure levels at the background's contrast (LuminanceOptions::stretch)
+    bool local_labels = true;  ///< only luminances found around the figure (LuminanceOptions::local_labels)
+    // The stage options below are used as given, except for the fields the pipeline sets from its
+    // own members: segmentation.levels and figure_segmentation.levels (from `levels`),
+    // synthesis.seed (from `seed`), distractors.ratio (per figure, from the preset or
+    // `distractor_ratio`) and distractors.seed (per figure, from `seed`). validate() refuses any
+    // of these set to something other than its default or the member's own value, so nothing
+    // the caller sets is silently replaced. synthesis.stage_images is honoured together with
+    // `stage_images` (both must be on for the scaffold and seam images).
+    SegmentOptions segmentation;                                         ///< background segmentation
+    SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation
+    SynthesisOptions synthesis;
+    DistractorOptions distractors;
+    bool warp_background = false;  ///< MLS-warp background contours the figures protrude across
     BackgroundWarpOptions warp;
     /// Gradient-domain outline blend: within this many pixels inside each figure's outline the
     /// synthesised texture gets the harmonic offset that meets the background across the outline
@@ -161,15 +168,13 @@ struct Options {
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
-    /// Size limits: validate() checks the scene against them once, and every stage the pipeline
-    /// runs gets them (they replace the `limits` of segmentation, figure_segmentation, warp and
-    /// quality), so a raised limit holds end to end.
-    Limits limits;
-    ProgressFn progress;  ///< (stage, fraction); return false to cancel
-    /// Optional parallel-for hook (hooks.hpp): your job system runs the heavy stages' chunks
-    /// (colour conversion, segmentation smoothing, patch database, k-means, quality scores).
-    /// The result is byte-identical with and without it. Replaces the stages' own `parallel`.
-    ParallelFor parallel;
+    /// What the run runs with (hooks.hpp), given unchanged to every stage it runs: the size
+    /// limits (validate() checks the scene against them once; every image a stage allocates is
+    /// checked too, so a raised limit holds end to end), the progress callback ((stage,
+    /// fraction); return false to cancel) and the parallel-for hook of your job system (colour
+    /// conversion, segmentation smoothing, patch database, k-means, quality scores; the result is
+    /// byte-identical with and without it). The stages' options hold none of these.
+    Context context;
 };
 
 /// The lambda and distractor share a figure gets (its own settings, else the options').
@@ -370,7 +375,7 @@ public:
         opt_.seed = seed;
     }
     void set_stage_images(bool on) { opt_.stage_images = on; }
-    void set_progress(ProgressFn fn) { opt_.progress = std::move(fn); }
+    void set_progress(ProgressFn fn) { opt_.context.progress = std::move(fn); }
 
     /// Generates the image with the current settings. A cancelled run returns Errc::cancelled
     /// and leaves the session usable.

@@ -114,10 +114,11 @@ public:
     }
 
     /// Global mode: the `top` best placements over the whole background at the scale and angle
-    /// of `like` (its position is ignored), ascending by energy.
-    Expected<std::vector<PlacementScore>> global(const Placement& like, const SearchOptions& so = SearchOptions(),
-                                                 const ProgressFn& progress = ProgressFn()) const {
-        return detail::raise(global_impl(like, so, progress));
+    /// of `like` (its position is ignored), ascending by energy. Progress goes to the callback
+    /// of the Options' context given to create() (stage "placement search"), which can cancel.
+    Expected<std::vector<PlacementScore>> global(const Placement& like,
+                                                 const SearchOptions& so = SearchOptions()) const {
+        return detail::raise(global_impl(like, so));
     }
 
 private:
@@ -127,8 +128,8 @@ private:
                                                  const ConstImageView<std::uint8_t>& mask, const Options& opt,
                                                  const FigureSpec& settings) {
         CAMO_DETAIL_CHECK(detail::check_view("background", background, (1u << 1) | (1u << 3) | (1u << 4)));
-        CAMO_DETAIL_CHECK(
-            detail::check_dims("background", background.width(), background.height(), 4, sizeof(float), opt.limits));
+        CAMO_DETAIL_CHECK(detail::check_dims("background", background.width(), background.height(), 4, sizeof(float),
+                                             opt.context.limits));
         CAMO_DETAIL_CHECK(detail::check_view("figure", figure));
         if (opt.levels < 2 || opt.levels > 64)
             return detail::error(Errc::invalid_argument, "levels = ", opt.levels,
@@ -143,7 +144,7 @@ private:
             if (figure.channels() != 2 && figure.channels() != 4)
                 return detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
                                      " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
-            CAMO_DETAIL_ASSIGN(s.mask_, detail::binarize_impl(figure, figure.channels() - 1, 128, opt.limits));
+            CAMO_DETAIL_ASSIGN(s.mask_, detail::binarize_impl(figure, figure.channels() - 1, 128, opt.context.limits));
         } else {
             CAMO_DETAIL_CHECK(detail::check_view("mask", mask, 1u << 1));
             CAMO_DETAIL_CHECK(detail::check_same_size("figure", figure, "mask", mask));
@@ -157,16 +158,18 @@ private:
                                  " pixels inside its mask) is larger than the ", s.W_, "x", s.H_,
                                  " background: nothing to search");
         s.opt_ = opt;
+        s.quiet_ = opt.context;
+        s.quiet_.progress = nullptr;
         s.lum_ = detail::luminance_options(choose_preset(settings, opt), opt);
         s.balance_ = s.lum_.lambda;
         s.lum_.local_labels = false;
-        CAMO_DETAIL_ASSIGN(s.L_, detail::to_luminance_impl(background, opt.limits, ParallelFor()));
+        CAMO_DETAIL_ASSIGN(s.L_, detail::to_luminance_impl(background, opt.context));
         SegmentOptions so = opt.segmentation;
         so.levels = opt.levels;
-        so.limits = opt.limits;
         // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
         Segmentation full;
-        CAMO_DETAIL_ASSIGN(full, detail::segment_impl(s.L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
+        CAMO_DETAIL_ASSIGN(
+            full, detail::segment_impl(s.L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr, opt.context));
         s.quant_ = std::move(full.quant);
         // The background smoothed once: each window is then segmented without smoothing (the
         // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
@@ -216,16 +219,16 @@ private:
         local.x -= wx0;
         local.y -= wy0;
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(
-            pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, ww, wh, "figure", opt_.limits));
+        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, ww, wh, "figure",
+                                                         opt_.context.limits));
         const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
         Mask outside = detail::image_like<std::uint8_t>(pf.mask, 1, 0);
         for (int y = 0; y < wh; ++y)
             for (int x = 0; x < ww; ++x) outside.at(x, y) = pf.mask.at(x, y) ? 0 : 255;
         Segmentation bg;
-        CAMO_DETAIL_ASSIGN(bg, detail::segment_impl(Lw, outside.cview(), seg_, &quant_));
+        CAMO_DETAIL_ASSIGN(bg, detail::segment_impl(Lw, outside.cview(), seg_, &quant_, quiet_));
         Image<float> fig_L;
-        CAMO_DETAIL_ASSIGN(fig_L, detail::create_image<float>(ww, wh, 1, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(fig_L, detail::create_image<float>(ww, wh, 1, 0.0f, opt_.context.limits));
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
             for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
                 if (!pf.mask.at(x, y)) continue;
@@ -234,7 +237,7 @@ private:
                 fig_L.at(x, y) = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
             }
         FigureLuminance fl;
-        CAMO_DETAIL_ASSIGN(fl, detail::assign_luminance_impl(fig_L.cview(), pf.mask.cview(), bg, lum_));
+        CAMO_DETAIL_ASSIGN(fl, detail::assign_luminance_impl(fig_L.cview(), pf.mask.cview(), bg, lum_, quiet_));
         // Scored against the figure's own luminances l: what the pipeline makes of the figure
         // there (local labels, stretch: luminances a) against what the figure looked like.
         std::vector<float> own(fl.segmentation.size());
@@ -273,8 +276,7 @@ private:
     }
 
     /// The engine of global(): returns its error (never raises).
-    Expected<std::vector<PlacementScore>> global_impl(const Placement& like, const SearchOptions& so,
-                                                      const ProgressFn& progress) const {
+    Expected<std::vector<PlacementScore>> global_impl(const Placement& like, const SearchOptions& so) const {
         CAMO_DETAIL_CHECK(check_search_options(so));
         Placement probe = like;
         probe.x = W_ * 0.5;
@@ -287,7 +289,7 @@ private:
             return detail::error(Errc::invalid_argument, "figure at scale ", detail::num(like.scale), " is ",
                                  detail::num(bw), "x", detail::num(bh), " pixels: it does not fit the ", W_, "x", H_,
                                  " background with a pixel to spare");
-        detail::Progress prog(&progress);
+        detail::Progress prog(&opt_.context.progress);
         const double step = std::max(2.0, so.grid_spacing * std::max(bw, bh));
         // grid of centres where the whole box fits, centred in the free range
         const double cx0 = probe.x - x0 + 1, cx1 = W_ - 1 - (x1 - probe.x);
@@ -390,6 +392,7 @@ private:
     Mask mask_;
     Rect mask_box_;
     Options opt_;
+    Context quiet_;  // opt_.context without its progress callback (for the evaluations inside a search)
     LuminanceOptions lum_;
     SegmentOptions seg_;
     Quantization quant_;

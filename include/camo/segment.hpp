@@ -21,6 +21,7 @@
 #define CAMO_SEGMENT_HPP
 
 #include "error.hpp"
+#include "hooks.hpp"
 #include "image.hpp"
 #include "detail/parallel.hpp"
 
@@ -273,15 +274,13 @@ struct SegmentOptions {
     /// 100-400 segments on ~512-pixel-wide photos (fewer on smooth ones, more on grass or bark).
     double min_segment_fraction = 0.00025;
     int min_segment_pixels = 16;
-    /// Optional parallel-for hook (hooks.hpp) for the row checks, the smoothing and the
-    /// per-pixel level codes. The result is the same bytes with or without it.
-    ParallelFor parallel;
-    Limits limits;  ///< L's size is checked against these (the pipeline gives its Options::limits)
+    // The parallel hook (row checks, smoothing, per-pixel level codes) and the size limits L is
+    // checked against are the Context, segment()'s last argument.
 };
 
 /// Checks the rules of SegmentOptions that do not depend on the inputs: smooth_sigma in
 /// [0, 64], min_segment_fraction in [0, 1], min_segment_pixels >= 0, a valid connectivity.
-/// (`levels` is checked by segment() only when no Quantization is given; `limits` against L.)
+/// (`levels` is checked by segment() only when no Quantization is given.)
 /// Returns the first violation (never raises); a nonempty prefix p names the fields "p.field".
 inline Status check(const SegmentOptions& o, const std::string& prefix = "") {
     const std::string p = prefix.empty() ? std::string() : prefix + ".";
@@ -661,8 +660,8 @@ struct SegmentBadValue {
 class Segmenter {
 public:
     Segmenter(const ConstImageView<float>& L_in, const ConstImageView<std::uint8_t>& domain_in,
-              const SegmentOptions& options_in, const Quantization* given_in)
-        : L(L_in), domain(domain_in), options(options_in), given(given_in), hook(options_in.parallel) {}
+              const SegmentOptions& options_in, const Quantization* given_in, const Context& ctx_in)
+        : L(L_in), domain(domain_in), options(options_in), given(given_in), ctx(ctx_in), hook(ctx_in.parallel) {}
 
     Expected<Segmentation> run() {
         r = domain_bbox(domain, L.width(), L.height(), count);
@@ -671,8 +670,7 @@ public:
         h = r.h;
         W = static_cast<std::size_t>(w);
         full.assign(static_cast<std::size_t>(h), 1);
-        CAMO_DETAIL_ASSIGN(out.labels,
-                           detail::create_image<std::int32_t>(L.width(), L.height(), 1, -1, options.limits));
+        CAMO_DETAIL_ASSIGN(out.labels, detail::create_image<std::int32_t>(L.width(), L.height(), 1, -1, ctx.limits));
         out.domain = r;
         CAMO_DETAIL_CHECK(code_rows());
         fit_levels();
@@ -689,6 +687,7 @@ private:
     const ConstImageView<std::uint8_t>& domain;
     const SegmentOptions& options;
     const Quantization* given;
+    const Context& ctx;
     const ParallelFor& hook;
 
     Rect r;                 // the domain's bounding box
@@ -1111,14 +1110,15 @@ private:
 
 /// The engine of segment(): checks its arguments, returns its error (never raises).
 inline Expected<Segmentation> segment_impl(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain,
-                                           const SegmentOptions& options, const Quantization* given) {
+                                           const SegmentOptions& options, const Quantization* given,
+                                           const Context& ctx) {
     CAMO_DETAIL_CHECK(detail::check_view("L", L, 1u << 1));
-    CAMO_DETAIL_CHECK(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
+    CAMO_DETAIL_CHECK(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, ctx.limits));
     CAMO_DETAIL_CHECK(detail::check_mask_arg("domain", domain, "L", L));
     if (!given) CAMO_DETAIL_CHECK(detail::check_levels(options.levels));
     CAMO_DETAIL_CHECK(check(options));
     if (given) CAMO_DETAIL_CHECK(detail::check_given_quantization(*given));
-    return Segmenter(L, domain, options, given).run();
+    return Segmenter(L, domain, options, given, ctx).run();
 }
 
 }  // namespace detail
@@ -1134,10 +1134,12 @@ inline Expected<Segmentation> segment_impl(const ConstImageView<float>& L, const
 /// value from the quantization, Segment::mean_L the mean of the unsmoothed L*.
 /// Errors: empty or multi-channel L, domain of another size, a domain without a pixel, levels
 /// outside [2, 64], smooth_sigma outside [0, 64], min_segment_fraction outside [0, 1],
-/// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain.
+/// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain, an L
+/// over ctx.limits. ctx.parallel (optional) runs the row loops: the same bytes with or without it.
 inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
-                                      const SegmentOptions& options = {}, const Quantization* given = nullptr) {
-    return detail::raise(detail::segment_impl(L, domain, options, given));
+                                      const SegmentOptions& options = {}, const Quantization* given = nullptr,
+                                      const Context& ctx = {}) {
+    return detail::raise(detail::segment_impl(L, domain, options, given, ctx));
 }
 
 /// An RGB picture of a segmentation for stage images: a fixed colour per id (from a hash of the

@@ -65,11 +65,10 @@ struct SynthesisOptions {
                           ///< lowers the energy by only 2-4% more)
     double map_weight = 2.0;  ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
-    ProgressFn progress;
-    /// Optional parallel-for hook (hooks.hpp): build_patch_database() spreads its rows (and the
-    /// search index build its PCA projection) over it, synthesize() its output rows. The same
-    /// bytes with or without it.
-    ParallelFor parallel;
+    // The Context (the last argument of build_patch_database() and synthesize()): its progress
+    // gets the stages "patch database", "pca", "kmeans", "synthesis" and "seams"; its parallel
+    // hook runs the database's rows and search index, and synthesize()'s output rows. The same
+    // bytes with or without it.
 };
 
 /// Checks every rule of the options (returns the error, never raises): those synthesize() and
@@ -742,8 +741,9 @@ void chamfer_to_region(const SynthState& st, T inf, std::vector<T>& dist) {
 namespace detail {
 
 /// build_patch_database() on validated arguments (returns its error, never raises).
-inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in, const SynthesisOptions& o) {
-    detail::Progress progress(&o.progress);
+inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in, const SynthesisOptions& o,
+                                                        const Context& ctx) {
+    detail::Progress progress(&ctx.progress);
     CAMO_DETAIL_CHECK(progress.report("patch database", 0.0));
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
     Image<float> lab, bmap;  // copies only of views that are not packed
@@ -760,7 +760,7 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
         std::vector<std::vector<std::int32_t>> part(ch.count());
         const float* bm = st.bmap;
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
-            o.parallel, rows, detail::synth_grain_rows, [&](std::size_t c, std::size_t b0, std::size_t b1) {
+            ctx.parallel, rows, detail::synth_grain_rows, [&](std::size_t c, std::size_t b0, std::size_t b1) {
                 std::vector<std::int32_t>& out = part[c];
                 for (int y = r + int(b0); y < r + int(b1); ++y)
                     for (int x = r; x < w - r; ++x) {
@@ -792,7 +792,7 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
     std::vector<float> data(rows * std::size_t(dim));
     db.covered.resize(rows);
     CAMO_DETAIL_CHECK(detail::parallel_chunks(
-        o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
+        ctx.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
             for (std::size_t k = k0; k < k1; ++k) {
                 const int c = db.centres[k];
                 detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
@@ -805,8 +805,7 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
     so.clusters = o.clusters;
     so.pca_energy = o.pca_energy;
     so.seed = o.seed;
-    so.parallel = o.parallel;
-    CAMO_DETAIL_ASSIGN(db.index, SearchIndex::try_build(std::move(data), rows, dim, so));
+    CAMO_DETAIL_ASSIGN(db.index, SearchIndex::try_build(std::move(data), rows, dim, so, ctx));
     CAMO_DETAIL_CHECK(progress.report("patch database", 1.0));
     return db;
 }
@@ -817,14 +816,16 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
 /// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
 namespace detail {
 /// The engine of build_patch_database(): checks its arguments, returns its error (never raises).
-inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o) {
+inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o,
+                                                         const Context& ctx) {
     CAMO_DETAIL_CHECK(validate(in, o));
-    return build_patch_database_run(in, o);
+    return build_patch_database_run(in, o, ctx);
 }
 }  // namespace detail
 
-inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
-    return detail::raise(detail::build_patch_database_impl(in, o));
+inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o,
+                                                    const Context& ctx = {}) {
+    return detail::raise(detail::build_patch_database_impl(in, o, ctx));
 }
 
 namespace detail {
@@ -838,6 +839,7 @@ namespace detail {
 struct Synthesizer {
     const SynthesisInput& in;
     const SynthesisOptions& o;
+    const Context& ctx;
     const PatchDatabase* db;
     detail::Progress progress;
     const int w, h, P, r;
@@ -878,10 +880,12 @@ struct Synthesizer {
     double db_sum = 0;
     std::size_t db_count = 0;
 
-    Synthesizer(const SynthesisInput& input, const SynthesisOptions& options, const PatchDatabase& database)
-        : in(input), o(options), db(&database), progress(&options.progress), w(input.background_rgb.width()),
-          h(input.background_rgb.height()), P(options.patch_size), r(options.patch_size / 2),
-          n(options.patch_size * options.patch_size), dim(4 * options.patch_size * options.patch_size) {}
+    Synthesizer(const SynthesisInput& input, const SynthesisOptions& options, const Context& context,
+                const PatchDatabase& database)
+        : in(input), o(options), ctx(context), db(&database), progress(&context.progress),
+          w(input.background_rgb.width()), h(input.background_rgb.height()), P(options.patch_size),
+          r(options.patch_size / 2), n(options.patch_size * options.patch_size),
+          dim(4 * options.patch_size * options.patch_size) {}
 
     /// The packed views, the region's bounding box and the box of the per-pixel state around it.
     void set_up() {
@@ -1228,7 +1232,7 @@ struct Synthesizer {
         // (of the size of background_lab, which has 12 bytes a pixel)
         res.image = detail::image_like<std::uint8_t>(in.background_lab, 3);
         res.provenance = detail::image_like<std::int32_t>(in.background_lab, 1, -1);
-        return detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows,
+        return detail::parallel_chunks(ctx.parallel, std::size_t(h), detail::synth_grain_rows,
                                        [&](std::size_t, std::size_t y0, std::size_t y1) {
                                            for (int y = int(y0); y < int(y1); ++y) {
                                                const std::uint8_t* s = bg.row(y);
@@ -1264,7 +1268,7 @@ struct Synthesizer {
         res.scaffold = detail::image_like<std::uint8_t>(in.background_lab, 3);
         res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
-            o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+            ctx.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
                 for (int y = int(y0); y < int(y1); ++y)
                     for (int x = 0; x < w; ++x) {
                         const std::uint8_t* orig = bg.px(x, y);
@@ -1333,7 +1337,7 @@ struct Synthesizer {
 
 /// synthesize() on validated arguments (`db` fits the input, or nullptr to build it here).
 inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const SynthesisOptions& o,
-                                                 const PatchDatabase* db) {
+                                                 const PatchDatabase* db, const Context& ctx) {
     CAMO_DETAIL_CHECK(validate(in, o));
     // (a database built here always fits)
     if (db && (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
@@ -1342,20 +1346,20 @@ inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const
                              " with patch_size ", db->patch_size, " does not fit this input");
     PatchDatabase own;
     if (!db) {
-        CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_run(in, o));
+        CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_run(in, o, ctx));
         db = &own;
     }
-    Synthesizer s(in, o, *db);
+    Synthesizer s(in, o, ctx, *db);
     return s.run();
 }
 
 }  // namespace detail
 
 /// Synthesises the region (see the file comment). `db` must come from build_patch_database()
-/// on the same background; pass nullptr to build it here.
+/// on the same background; pass nullptr to build it here. ctx: see SynthesisOptions.
 inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
-                                            const PatchDatabase* db = nullptr) {
-    return detail::raise(detail::synthesize_impl(in, o, db));
+                                            const PatchDatabase* db = nullptr, const Context& ctx = {}) {
+    return detail::raise(detail::synthesize_impl(in, o, db, ctx));
 }
 
 /// The energy the seam refinement lowers, for a given provenance map: map_weight times the

@@ -342,11 +342,12 @@ CAMO_NAMESPACE_END
 
 #endif  // CAMO_ERROR_HPP
 // #include "hooks.hpp" (amalgamated)
-// camo - the caller's hooks: a parallel-for (game engines bring their own job systems) and a
-// progress callback that can cancel.
+// camo - the caller's hooks: a parallel-for (game engines bring their own job systems), a
+// progress callback that can cancel, and the size limits; together they are the Context that
+// every stage takes as its last argument (and Options::context for the pipeline).
 //
 // The library never starts threads. A caller that wants the heavy stages spread over cores sets
-// Options::parallel (or a stage's own `parallel` option) to a ParallelFor: a function that runs
+// Context::parallel to a ParallelFor: a function that runs
 // `task(i)` once for every i in [0, count), in any order and on any threads, and returns when all
 // have finished. An engine forwards that to its job system; tests use a plain loop or std::thread.
 //
@@ -376,27 +377,6 @@ CAMO_NAMESPACE_END
 #define CAMO_HOOKS_HPP
 
 // #include "config.hpp" (amalgamated)
-
-#include <cstddef>
-#include <functional>
-
-// #include "detail/macro_scope.hpp" (amalgamated)
-
-CAMO_NAMESPACE_BEGIN
-
-/// Runs task(0) ... task(count - 1), each exactly once, possibly concurrently, and returns when
-/// all are done. Empty = serial (the library runs the tasks itself, in order).
-using ParallelFor = std::function<void(std::size_t count, const std::function<void(std::size_t)>& task)>;
-
-/// Called by long stages with the stage name and the fraction done in [0, 1] of that stage.
-/// Return false to cancel: the running call then stops and reports Errc::cancelled, leaving no
-/// partial result. May be called from the thread that runs the stage only.
-using ProgressFn = std::function<bool(const char* stage, double fraction)>;
-
-CAMO_NAMESPACE_END
-// #include "detail/macro_unscope.hpp" (amalgamated)
-
-#endif  // CAMO_HOOKS_HPP
 // #include "image.hpp" (amalgamated)
 // camo - images: owning Image<T> and non-owning ImageView<T> over caller memory.
 // SPDX-License-Identifier: MIT
@@ -695,6 +675,45 @@ CAMO_NAMESPACE_END
 // #include "detail/macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_IMAGE_HPP
+
+#include <cstddef>
+#include <functional>
+
+// #include "detail/macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+/// Runs task(0) ... task(count - 1), each exactly once, possibly concurrently, and returns when
+/// all are done. Empty = serial (the library runs the tasks itself, in order).
+using ParallelFor = std::function<void(std::size_t count, const std::function<void(std::size_t)>& task)>;
+
+/// Called by long stages with the stage name and the fraction done in [0, 1] of that stage.
+/// Return false to cancel: the running call then stops and reports Errc::cancelled, leaving no
+/// partial result. May be called from the thread that runs the stage only.
+using ProgressFn = std::function<bool(const char* stage, double fraction)>;
+
+/// What a call runs with, as opposed to what it computes: one value for every stage (the last
+/// argument of each, defaulted) and the pipeline (Options::context), passed down unchanged to
+/// every stage a call runs, so a hook, a callback or a raised limit holds end to end. None of it
+/// changes a result: the same inputs give the same bytes with any hook and any callback that
+/// does not cancel; a limit either admits the inputs or refuses them. (Calls that only allocate,
+/// Image::create, binarize and place_figure, take the Limits alone.)
+struct Context {
+    /// Optional parallel-for (above) for the heavy loops: colour conversion, segmentation
+    /// smoothing, patch database and index, k-means, MLS maps, quality scores. Empty = serial.
+    ParallelFor parallel;
+    /// Optional progress callback (above); return false to cancel. Stage names are the ones the
+    /// report's timings use ("colour", "segmentation", "synthesis", "kmeans", ...).
+    ProgressFn progress;
+    /// Size limits every input and every image a call allocates is checked against.
+    Limits limits;
+};
+
+CAMO_NAMESPACE_END
+// #include "detail/macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_HOOKS_HPP
+// #include "image.hpp" (amalgamated)
 // #include "color.hpp" (amalgamated)
 // camo - sRGB <-> CIELab (D65, 2 degree observer). L* is "luminance" everywhere in camo.
 // SPDX-License-Identifier: MIT
@@ -705,6 +724,7 @@ CAMO_NAMESPACE_END
 #ifndef CAMO_COLOR_HPP
 #define CAMO_COLOR_HPP
 
+// #include "hooks.hpp" (amalgamated)
 // #include "image.hpp" (amalgamated)
 // #include "detail/parallel.hpp" (amalgamated)
 // camo - the parallel-for hook's chunking (the hook itself and its contract: hooks.hpp).
@@ -1038,9 +1058,8 @@ Expected<Image<float>> convert_rows_u8(const ConstImageView<std::uint8_t>& img, 
 }
 
 /// The engine of to_lab(): returns its error (never raises).
-inline Expected<Image<float>> to_lab_impl(const ConstImageView<std::uint8_t>& img, const Limits& lim,
-                                          const ParallelFor& parallel) {
-    return detail::convert_rows_u8<3>(img, lim, parallel,
+inline Expected<Image<float>> to_lab_impl(const ConstImageView<std::uint8_t>& img, const Context& ctx) {
+    return detail::convert_rows_u8<3>(img, ctx.limits, ctx.parallel,
                                       [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
                                           if (c >= 3)
                                               detail::linear_rgb_to_lab(lut.v[s[0]], lut.v[s[1]], lut.v[s[2]], d);
@@ -1050,11 +1069,10 @@ inline Expected<Image<float>> to_lab_impl(const ConstImageView<std::uint8_t>& im
 }
 
 /// The engine of to_luminance(): returns its error (never raises).
-inline Expected<Image<float>> to_luminance_impl(const ConstImageView<std::uint8_t>& img, const Limits& lim,
-                                                const ParallelFor& parallel) {
+inline Expected<Image<float>> to_luminance_impl(const ConstImageView<std::uint8_t>& img, const Context& ctx) {
     // L* depends on Y only: tabulate per 8-bit channel value.
     return detail::convert_rows_u8<1>(
-        img, lim, parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
+        img, ctx.limits, ctx.parallel, [](const detail::LinearTable& lut, const std::uint8_t* s, int c, float* d) {
             const double Y = c >= 3 ? 0.2126729 * lut.v[s[0]] + 0.7151522 * lut.v[s[1]] + 0.0721750 * lut.v[s[2]]
                                     : (0.2126729 + 0.7151522 + 0.0721750) * lut.v[s[0]];
             d[0] = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
@@ -1062,12 +1080,13 @@ inline Expected<Image<float>> to_luminance_impl(const ConstImageView<std::uint8_
 }
 
 /// The engine of lab_to_srgb(): returns its error (never raises).
-inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float>& lab, const ParallelFor& parallel) {
+inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float>& lab, const Context& ctx) {
     CAMO_DETAIL_CHECK(check_view("lab", lab, 1u << 3));
-    CAMO_DETAIL_CHECK(check_dims("lab", lab.width(), lab.height(), 3, 1));
-    Image<std::uint8_t> out = image_like<std::uint8_t>(lab, 3);  // (3 bytes a pixel, lab has 12)
+    CAMO_DETAIL_CHECK(check_dims("lab", lab.width(), lab.height(), 3, 1, ctx.limits));
+    CAMO_DETAIL_ASSIGN(Image<std::uint8_t> out,
+                       create_image<std::uint8_t>(lab.width(), lab.height(), 3, 0, ctx.limits));
     const int w = lab.width();
-    CAMO_DETAIL_CHECK(parallel_chunks(parallel, static_cast<std::size_t>(lab.height()), color_grain_rows,
+    CAMO_DETAIL_CHECK(parallel_chunks(ctx.parallel, static_cast<std::size_t>(lab.height()), color_grain_rows,
                                       [&](std::size_t, std::size_t y0, std::size_t y1) {
                                           for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
                                               const float* s = lab.row(y);
@@ -1082,22 +1101,20 @@ inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float
 }  // namespace detail
 
 /// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
-/// float CIELab image. `parallel` (optional) spreads the rows over a job system (hooks.hpp);
-/// the result is the same bytes with or without it.
-inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
-                                     const ParallelFor& parallel = {}) {
-    return detail::raise(detail::to_lab_impl(img, lim, parallel));
+/// float CIELab image. The image is checked against ctx.limits; ctx.parallel (optional) spreads
+/// the rows over a job system (hooks.hpp): the result is the same bytes with or without it.
+inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Context& ctx = {}) {
+    return detail::raise(detail::to_lab_impl(img, ctx));
 }
 
-/// L* only (1-channel float image in [0, 100]). `parallel` as for to_lab.
-inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Limits& lim = Limits(),
-                                           const ParallelFor& parallel = {}) {
-    return detail::raise(detail::to_luminance_impl(img, lim, parallel));
+/// L* only (1-channel float image in [0, 100]). `ctx` as for to_lab.
+inline Expected<Image<float>> to_luminance(const ConstImageView<std::uint8_t>& img, const Context& ctx = {}) {
+    return detail::raise(detail::to_luminance_impl(img, ctx));
 }
 
-/// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `parallel` as for to_lab.
-inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const ParallelFor& parallel = {}) {
-    return detail::raise(detail::lab_to_srgb_impl(lab, parallel));
+/// A 3-channel float CIELab image to 8-bit sRGB (3 channels). `ctx` as for to_lab.
+inline Expected<Image<std::uint8_t>> lab_to_srgb(const ConstImageView<float>& lab, const Context& ctx = {}) {
+    return detail::raise(detail::lab_to_srgb_impl(lab, ctx));
 }
 
 CAMO_NAMESPACE_END
@@ -1407,6 +1424,7 @@ CAMO_NAMESPACE_END
 #define CAMO_SEGMENT_HPP
 
 // #include "error.hpp" (amalgamated)
+// #include "hooks.hpp" (amalgamated)
 // #include "image.hpp" (amalgamated)
 // #include "detail/parallel.hpp" (amalgamated)
 
@@ -1659,15 +1677,13 @@ struct SegmentOptions {
     /// 100-400 segments on ~512-pixel-wide photos (fewer on smooth ones, more on grass or bark).
     double min_segment_fraction = 0.00025;
     int min_segment_pixels = 16;
-    /// Optional parallel-for hook (hooks.hpp) for the row checks, the smoothing and the
-    /// per-pixel level codes. The result is the same bytes with or without it.
-    ParallelFor parallel;
-    Limits limits;  ///< L's size is checked against these (the pipeline gives its Options::limits)
+    // The parallel hook (row checks, smoothing, per-pixel level codes) and the size limits L is
+    // checked against are the Context, segment()'s last argument.
 };
 
 /// Checks the rules of SegmentOptions that do not depend on the inputs: smooth_sigma in
 /// [0, 64], min_segment_fraction in [0, 1], min_segment_pixels >= 0, a valid connectivity.
-/// (`levels` is checked by segment() only when no Quantization is given; `limits` against L.)
+/// (`levels` is checked by segment() only when no Quantization is given.)
 /// Returns the first violation (never raises); a nonempty prefix p names the fields "p.field".
 inline Status check(const SegmentOptions& o, const std::string& prefix = "") {
     const std::string p = prefix.empty() ? std::string() : prefix + ".";
@@ -2047,8 +2063,8 @@ struct SegmentBadValue {
 class Segmenter {
 public:
     Segmenter(const ConstImageView<float>& L_in, const ConstImageView<std::uint8_t>& domain_in,
-              const SegmentOptions& options_in, const Quantization* given_in)
-        : L(L_in), domain(domain_in), options(options_in), given(given_in), hook(options_in.parallel) {}
+              const SegmentOptions& options_in, const Quantization* given_in, const Context& ctx_in)
+        : L(L_in), domain(domain_in), options(options_in), given(given_in), ctx(ctx_in), hook(ctx_in.parallel) {}
 
     Expected<Segmentation> run() {
         r = domain_bbox(domain, L.width(), L.height(), count);
@@ -2057,8 +2073,7 @@ public:
         h = r.h;
         W = static_cast<std::size_t>(w);
         full.assign(static_cast<std::size_t>(h), 1);
-        CAMO_DETAIL_ASSIGN(out.labels,
-                           detail::create_image<std::int32_t>(L.width(), L.height(), 1, -1, options.limits));
+        CAMO_DETAIL_ASSIGN(out.labels, detail::create_image<std::int32_t>(L.width(), L.height(), 1, -1, ctx.limits));
         out.domain = r;
         CAMO_DETAIL_CHECK(code_rows());
         fit_levels();
@@ -2075,6 +2090,7 @@ private:
     const ConstImageView<std::uint8_t>& domain;
     const SegmentOptions& options;
     const Quantization* given;
+    const Context& ctx;
     const ParallelFor& hook;
 
     Rect r;                 // the domain's bounding box
@@ -2497,14 +2513,15 @@ private:
 
 /// The engine of segment(): checks its arguments, returns its error (never raises).
 inline Expected<Segmentation> segment_impl(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain,
-                                           const SegmentOptions& options, const Quantization* given) {
+                                           const SegmentOptions& options, const Quantization* given,
+                                           const Context& ctx) {
     CAMO_DETAIL_CHECK(detail::check_view("L", L, 1u << 1));
-    CAMO_DETAIL_CHECK(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, options.limits));
+    CAMO_DETAIL_CHECK(detail::check_dims("L", L.width(), L.height(), 1, sizeof(std::int32_t) * 4, ctx.limits));
     CAMO_DETAIL_CHECK(detail::check_mask_arg("domain", domain, "L", L));
     if (!given) CAMO_DETAIL_CHECK(detail::check_levels(options.levels));
     CAMO_DETAIL_CHECK(check(options));
     if (given) CAMO_DETAIL_CHECK(detail::check_given_quantization(*given));
-    return Segmenter(L, domain, options, given).run();
+    return Segmenter(L, domain, options, given, ctx).run();
 }
 
 }  // namespace detail
@@ -2520,10 +2537,12 @@ inline Expected<Segmentation> segment_impl(const ConstImageView<float>& L, const
 /// value from the quantization, Segment::mean_L the mean of the unsmoothed L*.
 /// Errors: empty or multi-channel L, domain of another size, a domain without a pixel, levels
 /// outside [2, 64], smooth_sigma outside [0, 64], min_segment_fraction outside [0, 1],
-/// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain.
+/// min_segment_pixels < 0, a malformed given quantization, a non-finite L* in the domain, an L
+/// over ctx.limits. ctx.parallel (optional) runs the row loops: the same bytes with or without it.
 inline Expected<Segmentation> segment(const ConstImageView<float>& L, const ConstImageView<std::uint8_t>& domain = {},
-                                      const SegmentOptions& options = {}, const Quantization* given = nullptr) {
-    return detail::raise(detail::segment_impl(L, domain, options, given));
+                                      const SegmentOptions& options = {}, const Quantization* given = nullptr,
+                                      const Context& ctx = {}) {
+    return detail::raise(detail::segment_impl(L, domain, options, given, ctx));
 }
 
 /// An RGB picture of a segmentation for stage images: a fixed colour per id (from a hash of the
@@ -3409,6 +3428,7 @@ CAMO_NAMESPACE_END
 #define CAMO_DETAIL_LABELING_HPP
 
 // #include "../error.hpp" (amalgamated)
+// #include "../hooks.hpp" (amalgamated)
 // #include "maxflow.hpp" (amalgamated)
 // camo - max-flow / min-cut (Boykov-Kolmogorov search trees) for swap moves and seams.
 // SPDX-License-Identifier: MIT
@@ -3984,9 +4004,8 @@ struct SwapOptions {
     /// Starting assignment (num_nodes labels in [0, L)); empty: each node's unary argmin
     /// (lowest label index on ties).
     std::vector<int> initial;
-    /// Called as ("labeling", fraction) before every sweep and once at the end; returning
-    /// false cancels (Errc::cancelled).
-    ProgressFn progress;
+    // Context::progress is called as ("labeling", fraction) before every sweep and once at the
+    // end; returning false cancels (Errc::cancelled).
 };
 
 /// Checks the rules of SwapOptions that do not depend on the problem (max_sweeps >= 0; the
@@ -4099,9 +4118,9 @@ namespace detail {
 /// its graph), solved and kept only if it lowers the energy.
 class SwapSolver {
 public:
-    SwapSolver(const LabelingProblem& problem_in, const SwapOptions& options_in)
+    SwapSolver(const LabelingProblem& problem_in, const SwapOptions& options_in, const Context& ctx)
         : problem(problem_in), options(options_in), L(int(problem_in.labels.size())), n(problem_in.num_nodes),
-          Ls(std::size_t(L)), lv(problem_in.labels), progress(&options_in.progress) {}
+          Ls(std::size_t(L)), lv(problem_in.labels), progress(&ctx.progress) {}
 
     Expected<LabelingResult> run() {
         res.label = options.initial.empty() ? unary_argmin(problem) : options.initial;
@@ -4243,7 +4262,8 @@ private:
 };
 
 /// The engine of alpha_beta_swap(): its arguments checked, returns its error (never raises).
-inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& problem, const SwapOptions& options) {
+inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& problem, const SwapOptions& options,
+                                                     const Context& ctx) {
     CAMO_DETAIL_CHECK(validate(problem));
     CAMO_DETAIL_CHECK(check(options));
     const int L = int(problem.labels.size());
@@ -4257,7 +4277,7 @@ inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& prob
                 return detail::error(Errc::invalid_argument, "options.initial[", double(i), "] = ", options.initial[i],
                                      " is not allowed: must be a label in [0, ", L, ")");
     }
-    return SwapSolver(problem, options).run();
+    return SwapSolver(problem, options, ctx).run();
 }
 
 }  // namespace detail
@@ -4270,8 +4290,10 @@ inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& prob
 /// if it lowers the energy by more than 1e-12 relative. Sweeps go over the pairs (0,1), (0,2),
 /// ..., (L-2,L-1) in this order until a sweep improves nothing or max_sweeps is reached.
 /// Deterministic. The result is a local minimum: no single swap move lowers its energy.
-inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, const SwapOptions& options = {}) {
-    return detail::raise(detail::alpha_beta_swap_impl(problem, options));
+/// ctx.progress (optional) is called before every sweep and can cancel.
+inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, const SwapOptions& options = {},
+                                                const Context& ctx = {}) {
+    return detail::raise(detail::alpha_beta_swap_impl(problem, options, ctx));
 }
 
 /// The exact minimum of `problem` by depth-first branch and bound over all L^num_nodes
@@ -4699,7 +4721,6 @@ struct LuminanceOptions {
     SegmentOptions segmentation;  ///< how the figure is quantized and segmented
     int max_sweeps = 100;         ///< alpha-beta swap sweeps at most
     double low_contrast = 12.0;   ///< L* spread (5th..95th percentile) below which a warning is due
-    ProgressFn progress;
 };
 
 namespace detail {
@@ -4801,18 +4822,18 @@ namespace detail {
 /// The engine of prepare_luminance(): checks its arguments, returns its error (never raises).
 inline Expected<FigureLuminance> prepare_luminance_impl(const ConstImageView<float>& figure_L,
                                                         const ConstImageView<std::uint8_t>& figure_mask,
-                                                        const Segmentation& background, const LuminanceOptions& o) {
+                                                        const Segmentation& background, const LuminanceOptions& o,
+                                                        const Context& ctx) {
     CAMO_DETAIL_CHECK(check(o));
     CAMO_DETAIL_CHECK(check_view("figure_L", figure_L, 1u << 1));
     CAMO_DETAIL_CHECK(check_view("figure_mask", figure_mask, 1u << 1));
     CAMO_DETAIL_CHECK(check_same_size("figure_L", figure_L, "figure_mask", figure_mask));
     // segment()'s own checks that the ones above do not cover (segment_impl() assumes them)
-    CAMO_DETAIL_CHECK(
-        check_dims("L", figure_L.width(), figure_L.height(), 1, sizeof(std::int32_t) * 4, o.segmentation.limits));
+    CAMO_DETAIL_CHECK(check_dims("L", figure_L.width(), figure_L.height(), 1, sizeof(std::int32_t) * 4, ctx.limits));
     CAMO_DETAIL_CHECK(check_levels(o.segmentation.levels));
     CAMO_DETAIL_CHECK(check(o.segmentation));
     FigureLuminance r;
-    CAMO_DETAIL_ASSIGN(r.segmentation, segment_impl(figure_L, figure_mask, o.segmentation, nullptr));
+    CAMO_DETAIL_ASSIGN(r.segmentation, segment_impl(figure_L, figure_mask, o.segmentation, nullptr, ctx));
     CAMO_DETAIL_ASSIGN(r.graph, build_luminance_graph_impl(r.segmentation, background, o.graph));
     if (o.local_area || o.local_labels) {
         const std::vector<std::size_t> count = local_counts(r.graph, r.segmentation, background, o.local_area_radius);
@@ -4864,18 +4885,17 @@ inline Expected<FigureLuminance> prepare_luminance_impl(const ConstImageView<flo
 }
 
 /// The engine of solve_luminance(): checks its options, returns its error (never raises).
-inline Status solve_luminance_impl(FigureLuminance& r, const LuminanceOptions& o) {
+inline Status solve_luminance_impl(FigureLuminance& r, const LuminanceOptions& o, const Context& ctx) {
     CAMO_DETAIL_CHECK(check_luminance_solve_rules(o));
     r.lambda = o.balanced ? balanced_lambda(r.graph, o.lambda) : o.lambda;
     LabelingProblem p;
     CAMO_DETAIL_ASSIGN(p, to_labeling_problem_impl(r.graph, r.lambda));
     SwapOptions so;
     so.max_sweeps = o.max_sweeps;
-    so.progress = o.progress;
     // alpha_beta_swap()'s own checks (alpha_beta_swap_impl() assumes them; `r` may come from a caller)
     CAMO_DETAIL_CHECK(validate(p));
     CAMO_DETAIL_CHECK(check(so));
-    CAMO_DETAIL_ASSIGN(r.labeling, alpha_beta_swap_impl(p, so));
+    CAMO_DETAIL_ASSIGN(r.labeling, alpha_beta_swap_impl(p, so, ctx));
     r.assigned.resize(r.labeling.label.size());
     for (std::size_t i = 0; i < r.assigned.size(); ++i)
         r.assigned[i] = r.graph.labels[std::size_t(r.labeling.label[i])];
@@ -4895,10 +4915,11 @@ inline Status solve_luminance_impl(FigureLuminance& r, const LuminanceOptions& o
 /// The engine of assign_luminance(): prepare_luminance_impl() then solve_luminance_impl().
 inline Expected<FigureLuminance> assign_luminance_impl(const ConstImageView<float>& figure_L,
                                                        const ConstImageView<std::uint8_t>& figure_mask,
-                                                       const Segmentation& background, const LuminanceOptions& o) {
+                                                       const Segmentation& background, const LuminanceOptions& o,
+                                                       const Context& ctx) {
     FigureLuminance r;
-    CAMO_DETAIL_ASSIGN(r, prepare_luminance_impl(figure_L, figure_mask, background, o));
-    CAMO_DETAIL_CHECK(solve_luminance_impl(r, o));
+    CAMO_DETAIL_ASSIGN(r, prepare_luminance_impl(figure_L, figure_mask, background, o, ctx));
+    CAMO_DETAIL_CHECK(solve_luminance_impl(r, o, ctx));
     return r;
 }
 
@@ -4908,24 +4929,28 @@ inline Expected<FigureLuminance> assign_luminance_impl(const ConstImageView<floa
 /// (background frame) and mask are given, builds its luminance graph against the background
 /// segmentation (cropped by all figures), applies local areas, local labels and the contrast
 /// stretch, and measures the figure's contrast. solve_luminance() finishes the stage.
+/// ctx.limits bound the figure's size; ctx.parallel runs its segmentation's row loops.
 inline Expected<FigureLuminance> prepare_luminance(const ConstImageView<float>& figure_L,
                                                    const ConstImageView<std::uint8_t>& figure_mask,
-                                                   const Segmentation& background, const LuminanceOptions& o) {
-    return detail::raise(detail::prepare_luminance_impl(figure_L, figure_mask, background, o));
+                                                   const Segmentation& background, const LuminanceOptions& o,
+                                                   const Context& ctx = {}) {
+    return detail::raise(detail::prepare_luminance_impl(figure_L, figure_mask, background, o, ctx));
 }
 
 /// The lambda-dependent part: equation (3)'s lambda (balanced or given), the alpha-beta swap,
 /// the assigned luminances and the energies. `r` comes from prepare_luminance() with the same
-/// graph options; only lambda, balanced, max_sweeps and progress of `o` are read.
-inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o) {
-    return detail::raise(detail::solve_luminance_impl(r, o));
+/// graph options; only lambda, balanced and max_sweeps of `o` are read. ctx.progress (optional)
+/// is called before every sweep of the swap and can cancel.
+inline Status solve_luminance(FigureLuminance& r, const LuminanceOptions& o, const Context& ctx = {}) {
+    return detail::raise(detail::solve_luminance_impl(r, o, ctx));
 }
 
 /// Runs the stage for one figure: prepare_luminance() then solve_luminance().
 inline Expected<FigureLuminance> assign_luminance(const ConstImageView<float>& figure_L,
                                                   const ConstImageView<std::uint8_t>& figure_mask,
-                                                  const Segmentation& background, const LuminanceOptions& o) {
-    return detail::raise(detail::assign_luminance_impl(figure_L, figure_mask, background, o));
+                                                  const Segmentation& background, const LuminanceOptions& o,
+                                                  const Context& ctx = {}) {
+    return detail::raise(detail::assign_luminance_impl(figure_L, figure_mask, background, o, ctx));
 }
 
 /// The luminance graph drawn over the background like the paper's Figure 5: figure segments
@@ -5201,11 +5226,9 @@ struct KMeansOptions {
     int max_iterations = 20;  ///< Lloyd iterations after the seeding (>= 0)
     std::uint64_t seed = 1;   ///< seed of the k-means++ draws
     double tolerance = 1e-4;  ///< stop when an iteration lowers the objective by less than this fraction
-    ProgressFn progress;      ///< optional; called once per iteration with stage "kmeans"
-    /// Optional parallel-for hook (hooks.hpp) for the row loops (seeding, assignment, own
-    /// distances), the mean update and the centroid neighbour lists. The result is the same bytes
-    /// with or without it.
-    ParallelFor parallel;
+    // The Context (kmeans()'s last argument): its progress is called once per iteration with
+    // stage "kmeans"; its parallel hook runs the row loops (seeding, assignment, own distances),
+    // the mean update and the centroid neighbour lists, with the same bytes with or without it.
 };
 
 /// Checks the rules of KMeansOptions: k >= 1, max_iterations >= 0, a finite tolerance >= 0.
@@ -5341,9 +5364,9 @@ struct NeighbourLists {
 /// reassign), each a member over the shared state.
 class KMeansSolver {
 public:
-    KMeansSolver(const float* data_in, std::size_t rows, int dim_in, const KMeansOptions& opt_in)
-        : data(data_in), n(rows), dim(dim_in), D(std::size_t(dim_in)), opt(opt_in), hook(opt_in.parallel),
-          progress(&opt_in.progress), kmax(std::min(std::size_t(opt_in.k), rows)), rng(opt_in.seed),
+    KMeansSolver(const float* data_in, std::size_t rows, int dim_in, const KMeansOptions& opt_in, const Context& ctx)
+        : data(data_in), n(rows), dim(dim_in), D(std::size_t(dim_in)), opt(opt_in), hook(ctx.parallel),
+          progress(&ctx.progress), kmax(std::min(std::size_t(opt_in.k), rows)), rng(opt_in.seed),
           nblocks((rows + B - 1) / B) {}
 
     Expected<KMeans> run() {
@@ -5683,7 +5706,8 @@ private:
 };
 
 /// The engine of kmeans(): checks its arguments and returns its error (never raises).
-inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
+inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim, const KMeansOptions& opt,
+                                    const Context& ctx) {
     if (rows == 0) return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
     if (data == nullptr)
         return detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced");
@@ -5698,7 +5722,7 @@ inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim
         if (!std::isfinite(data[i]))
             return detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
                                  " is not allowed: every value must be finite");
-    return KMeansSolver(data, rows, dim, opt).run();
+    return KMeansSolver(data, rows, dim, opt, ctx).run();
 }
 
 }  // namespace detail
@@ -5708,8 +5732,11 @@ inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim
 /// iterations (mean update, reassignment), stopping early when no row changes cluster or the
 /// objective falls by less than `tolerance` of its value. The objective never rises from one
 /// entry of objective_history to the next (up to float rounding of the centroids).
-inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
-    return detail::raise(detail::kmeans_impl(data, rows, dim, opt));
+/// ctx.progress (optional) is called once per iteration and can cancel; ctx.parallel runs the
+/// row loops (the same bytes with or without it).
+inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, const KMeansOptions& opt,
+                               const Context& ctx = {}) {
+    return detail::raise(detail::kmeans_impl(data, rows, dim, opt, ctx));
 }
 
 CAMO_NAMESPACE_END
@@ -6138,11 +6165,10 @@ struct SearchIndexOptions {
     bool two_level = true;       ///< over 64 clusters: k-means into sqrt(clusters) groups first, then
                                  ///< each group into a share proportional to its rows (much faster)
     std::uint64_t seed = 1;      ///< k-means++ seed
-    ProgressFn progress;         ///< optional; stages "pca" and "kmeans"
-    /// Optional parallel-for hook (hooks.hpp) for build(): the PCA projection of the rows and
-    /// the cluster boxes (and, in exact mode, kept for nearest() / nearest_k(), which then scan
-    /// the rows in parallel chunks). The same results with or without it.
-    ParallelFor parallel;
+    // The Context (build()'s last argument): its progress gets the stages "pca" and "kmeans";
+    // its parallel hook runs the PCA projection of the rows, the k-means and the cluster boxes
+    // (and, in exact mode, is kept for nearest() / nearest_k(), which then scan the rows in
+    // parallel chunks). The same results with or without it.
 };
 // Why min_components: when one direction dominates the variance (flat segment-map levels that
 // are large next to the texture values), 80% of the energy is a single component, and k-means
@@ -6521,8 +6547,8 @@ inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& 
 /// The second level: every top cluster (the `nlabels` labels of `label`) split by k-means into
 /// its share of the `want` clusters; the labels are renumbered group by group.
 inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, std::size_t P, std::size_t want,
-                              const SearchIndexOptions& opt, Progress& progress, std::vector<int>& label,
-                              std::size_t& nlabels) {
+                              const SearchIndexOptions& opt, const Context& ctx, Progress& progress,
+                              std::vector<int>& label, std::size_t& nlabels) {
     // split every top cluster into a share of the clusters proportional to its rows
     const std::size_t ktop = nlabels;
     std::vector<std::size_t> first(ktop + 1, 0), members(rows);
@@ -6536,6 +6562,8 @@ inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, 
     std::vector<float> sub;
     nlabels = 0;
     const Rng seeds(opt.seed);
+    Context quiet = ctx;  // the groups' k-means report through `progress`, once per group
+    quiet.progress = nullptr;
     for (std::size_t t = 0; t < ktop; ++t) {
         const std::size_t m0 = first[t], cnt = first[t + 1] - m0;
         if (cnt == 0) continue;
@@ -6544,12 +6572,11 @@ inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, 
             std::copy(proj.begin() + std::ptrdiff_t(members[m0 + m] * P),
                       proj.begin() + std::ptrdiff_t(members[m0 + m] * P + P), sub.begin() + std::ptrdiff_t(m * P));
         KMeansOptions so;
-        so.parallel = opt.parallel;
         so.k = int(share[t]);
         so.max_iterations = opt.kmeans_iterations;
         so.seed = seeds.fork(t).next();
         KMeans part;
-        CAMO_DETAIL_ASSIGN(part, detail::kmeans_impl(sub.data(), cnt, int(P), so));
+        CAMO_DETAIL_ASSIGN(part, detail::kmeans_impl(sub.data(), cnt, int(P), so, quiet));
         for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
         nlabels += std::size_t(part.k);
         CAMO_DETAIL_CHECK(progress.report("kmeans", double(t + 1) / double(ktop)));
@@ -6560,20 +6587,20 @@ inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, 
 /// k-means on the reduced vectors (rows x P in `proj`) into `want` clusters, two-level over 64
 /// when opt.two_level: each row's label in [0, nlabels).
 inline Status nn_cluster_rows(const std::vector<float>& proj, std::size_t rows, std::size_t P, std::size_t want,
-                              const SearchIndexOptions& opt, Progress& progress, std::vector<int>& label,
-                              std::size_t& nlabels) {
+                              const SearchIndexOptions& opt, const Context& ctx, Progress& progress,
+                              std::vector<int>& label, std::size_t& nlabels) {
     KMeansOptions ko;
     ko.max_iterations = opt.kmeans_iterations;
     ko.seed = opt.seed;
-    ko.parallel = opt.parallel;
     const std::size_t top = opt.two_level && want > 64 ? std::size_t(std::lround(std::sqrt(double(want)))) : want;
     ko.k = int(top);
-    if (top == want) ko.progress = opt.progress;
+    Context top_ctx = ctx;  // one level: its iterations report; two levels: the groups do
+    if (top != want) top_ctx.progress = nullptr;
     KMeans km;
-    CAMO_DETAIL_ASSIGN(km, detail::kmeans_impl(proj.data(), rows, int(P), ko));
+    CAMO_DETAIL_ASSIGN(km, detail::kmeans_impl(proj.data(), rows, int(P), ko, top_ctx));
     label = std::move(km.assignment);
     nlabels = std::size_t(km.k);
-    if (top != want) CAMO_DETAIL_CHECK(nn_split_groups(proj, rows, P, want, opt, progress, label, nlabels));
+    if (top != want) CAMO_DETAIL_CHECK(nn_split_groups(proj, rows, P, want, opt, ctx, progress, label, nlabels));
     return Status();
 }
 
@@ -6617,17 +6644,19 @@ public:
     /// taken over: pass it with std::move to avoid a copy; it is reordered in place). In
     /// accelerated mode the number of clusters is at most max(1, min(clusters, rows /
     /// min_cluster_rows)), fewer only when there are fewer distinct rows or k-means leaves a
-    /// cluster empty (empty clusters are dropped).
+    /// cluster empty (empty clusters are dropped). ctx.progress gets the stages "pca" and
+    /// "kmeans"; ctx.parallel runs the build's loops (and, in exact mode, the queries' scans).
     static Expected<SearchIndex> build(std::vector<float> data, std::size_t rows, int dim,
-                                       const SearchIndexOptions& opt = SearchIndexOptions()) {
-        return detail::raise(try_build(std::move(data), rows, dim, opt));
+                                       const SearchIndexOptions& opt = SearchIndexOptions(), const Context& ctx = {}) {
+        return detail::raise(try_build(std::move(data), rows, dim, opt, ctx));
     }
 
     /// build() for the library's engines: the same checks (same order, same messages) and the
     /// same index, but a failure comes back inside the Expected and is never raised (build()
     /// raises it once at the boundary).
     static Expected<SearchIndex> try_build(std::vector<float> data, std::size_t rows, int dim,
-                                           const SearchIndexOptions& opt = SearchIndexOptions()) {
+                                           const SearchIndexOptions& opt = SearchIndexOptions(),
+                                           const Context& ctx = {}) {
         if (rows == 0) return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
         if (dim < 1 || dim > (1 << 24))
             return detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 2^24]");
@@ -6647,7 +6676,7 @@ public:
                                      " is not allowed: every value must be finite");
             max_abs = std::max(max_abs, double(std::fabs(data[i])));
         }
-        return build_impl(std::move(data), rows, dim, opt, max_abs);
+        return build_impl(std::move(data), rows, dim, opt, ctx, max_abs);
     }
 
     std::size_t rows() const noexcept { return rows_; }
@@ -6950,7 +6979,7 @@ private:
     /// The engine of build() (returns its error, never raises), after its argument checks:
     /// `max_abs` is the largest |value| of the (finite) data.
     static Expected<SearchIndex> build_impl(std::vector<float> data, std::size_t rows, int dim,
-                                            const SearchIndexOptions& opt, double max_abs) {
+                                            const SearchIndexOptions& opt, const Context& ctx, double max_abs) {
         const std::size_t D = std::size_t(dim);
         SearchIndex ix;
         ix.mode_ = opt.mode;
@@ -6962,29 +6991,29 @@ private:
         ix.spread_ = detail::nn_row_spread(data, rows, D);
         if (opt.mode == SearchMode::exact) {
             ix.data_ = std::move(data);
-            ix.parallel_ = opt.parallel;
+            ix.parallel_ = ctx.parallel;
             return ix;
         }
 
-        detail::Progress progress(&opt.progress);
+        detail::Progress progress(&ctx.progress);
         CAMO_DETAIL_CHECK(progress.report("pca", 0.0));
         Pca pca;
         CAMO_DETAIL_ASSIGN(pca, detail::nn_fit_pca(data, rows, dim, opt));
         CAMO_DETAIL_CHECK(progress.report("pca", 1.0));
         const std::size_t P = std::size_t(pca.components);
         std::vector<float> proj;
-        CAMO_DETAIL_CHECK(detail::nn_project_rows(data, rows, D, pca, opt.parallel, proj));
+        CAMO_DETAIL_CHECK(detail::nn_project_rows(data, rows, D, pca, ctx.parallel, proj));
         const std::size_t want =
             std::max<std::size_t>(1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
         std::vector<int> label;
         std::size_t nlabels = 0;
-        CAMO_DETAIL_CHECK(detail::nn_cluster_rows(proj, rows, P, want, opt, progress, label, nlabels));
+        CAMO_DETAIL_CHECK(detail::nn_cluster_rows(proj, rows, P, want, opt, ctx, progress, label, nlabels));
         proj.clear();
         proj.shrink_to_fit();
         const std::size_t K = ix.order_clusters(label, nlabels);
         detail::nn_permute_rows(data, ix.order_, D);
         ix.data_ = std::move(data);
-        CAMO_DETAIL_CHECK(ix.set_cluster_boxes(K, opt.parallel));
+        CAMO_DETAIL_CHECK(ix.set_cluster_boxes(K, ctx.parallel));
         ix.clusters_ = int(K);
         ix.pca_ = std::move(pca);
         return ix;
@@ -7061,7 +7090,7 @@ private:
     detail::NnBoxes boxes_;                // bounding boxes and means of the clusters (chunk-major)
     double max_abs_ = 0;                   // the largest |value| of the rows
     Pca pca_;
-    ParallelFor parallel_;  // exact mode: the hook of the row scan (SearchIndexOptions::parallel)
+    ParallelFor parallel_;  // exact mode: the hook of the row scan (the build's Context::parallel)
 };
 
 CAMO_NAMESPACE_END
@@ -7106,11 +7135,10 @@ struct SynthesisOptions {
                           ///< lowers the energy by only 2-4% more)
     double map_weight = 2.0;  ///< refinement: cost per pixel and L* unit of segment-map mismatch
     std::uint64_t seed = 1;
-    ProgressFn progress;
-    /// Optional parallel-for hook (hooks.hpp): build_patch_database() spreads its rows (and the
-    /// search index build its PCA projection) over it, synthesize() its output rows. The same
-    /// bytes with or without it.
-    ParallelFor parallel;
+    // The Context (the last argument of build_patch_database() and synthesize()): its progress
+    // gets the stages "patch database", "pca", "kmeans", "synthesis" and "seams"; its parallel
+    // hook runs the database's rows and search index, and synthesize()'s output rows. The same
+    // bytes with or without it.
 };
 
 /// Checks every rule of the options (returns the error, never raises): those synthesize() and
@@ -7783,8 +7811,9 @@ void chamfer_to_region(const SynthState& st, T inf, std::vector<T>& dist) {
 namespace detail {
 
 /// build_patch_database() on validated arguments (returns its error, never raises).
-inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in, const SynthesisOptions& o) {
-    detail::Progress progress(&o.progress);
+inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in, const SynthesisOptions& o,
+                                                        const Context& ctx) {
+    detail::Progress progress(&ctx.progress);
     CAMO_DETAIL_CHECK(progress.report("patch database", 0.0));
     const int w = in.background_rgb.width(), h = in.background_rgb.height(), P = o.patch_size, r = P / 2;
     Image<float> lab, bmap;  // copies only of views that are not packed
@@ -7801,7 +7830,7 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
         std::vector<std::vector<std::int32_t>> part(ch.count());
         const float* bm = st.bmap;
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
-            o.parallel, rows, detail::synth_grain_rows, [&](std::size_t c, std::size_t b0, std::size_t b1) {
+            ctx.parallel, rows, detail::synth_grain_rows, [&](std::size_t c, std::size_t b0, std::size_t b1) {
                 std::vector<std::int32_t>& out = part[c];
                 for (int y = r + int(b0); y < r + int(b1); ++y)
                     for (int x = r; x < w - r; ++x) {
@@ -7833,7 +7862,7 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
     std::vector<float> data(rows * std::size_t(dim));
     db.covered.resize(rows);
     CAMO_DETAIL_CHECK(detail::parallel_chunks(
-        o.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
+        ctx.parallel, rows, detail::synth_grain_db, [&](std::size_t, std::size_t k0, std::size_t k1) {
             for (std::size_t k = k0; k < k1; ++k) {
                 const int c = db.centres[k];
                 detail::build_row(st, c % w, c / w, data.data() + k * std::size_t(dim));
@@ -7846,8 +7875,7 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
     so.clusters = o.clusters;
     so.pca_energy = o.pca_energy;
     so.seed = o.seed;
-    so.parallel = o.parallel;
-    CAMO_DETAIL_ASSIGN(db.index, SearchIndex::try_build(std::move(data), rows, dim, so));
+    CAMO_DETAIL_ASSIGN(db.index, SearchIndex::try_build(std::move(data), rows, dim, so, ctx));
     CAMO_DETAIL_CHECK(progress.report("patch database", 1.0));
     return db;
 }
@@ -7858,14 +7886,16 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
 /// (boundary_stride) and sparsely inside segments (interior_stride), all fully inside the image.
 namespace detail {
 /// The engine of build_patch_database(): checks its arguments, returns its error (never raises).
-inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o) {
+inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o,
+                                                         const Context& ctx) {
     CAMO_DETAIL_CHECK(validate(in, o));
-    return build_patch_database_run(in, o);
+    return build_patch_database_run(in, o, ctx);
 }
 }  // namespace detail
 
-inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o) {
-    return detail::raise(detail::build_patch_database_impl(in, o));
+inline Expected<PatchDatabase> build_patch_database(const SynthesisInput& in, const SynthesisOptions& o,
+                                                    const Context& ctx = {}) {
+    return detail::raise(detail::build_patch_database_impl(in, o, ctx));
 }
 
 namespace detail {
@@ -7879,6 +7909,7 @@ namespace detail {
 struct Synthesizer {
     const SynthesisInput& in;
     const SynthesisOptions& o;
+    const Context& ctx;
     const PatchDatabase* db;
     detail::Progress progress;
     const int w, h, P, r;
@@ -7919,10 +7950,12 @@ struct Synthesizer {
     double db_sum = 0;
     std::size_t db_count = 0;
 
-    Synthesizer(const SynthesisInput& input, const SynthesisOptions& options, const PatchDatabase& database)
-        : in(input), o(options), db(&database), progress(&options.progress), w(input.background_rgb.width()),
-          h(input.background_rgb.height()), P(options.patch_size), r(options.patch_size / 2),
-          n(options.patch_size * options.patch_size), dim(4 * options.patch_size * options.patch_size) {}
+    Synthesizer(const SynthesisInput& input, const SynthesisOptions& options, const Context& context,
+                const PatchDatabase& database)
+        : in(input), o(options), ctx(context), db(&database), progress(&context.progress),
+          w(input.background_rgb.width()), h(input.background_rgb.height()), P(options.patch_size),
+          r(options.patch_size / 2), n(options.patch_size * options.patch_size),
+          dim(4 * options.patch_size * options.patch_size) {}
 
     /// The packed views, the region's bounding box and the box of the per-pixel state around it.
     void set_up() {
@@ -8269,7 +8302,7 @@ struct Synthesizer {
         // (of the size of background_lab, which has 12 bytes a pixel)
         res.image = detail::image_like<std::uint8_t>(in.background_lab, 3);
         res.provenance = detail::image_like<std::int32_t>(in.background_lab, 1, -1);
-        return detail::parallel_chunks(o.parallel, std::size_t(h), detail::synth_grain_rows,
+        return detail::parallel_chunks(ctx.parallel, std::size_t(h), detail::synth_grain_rows,
                                        [&](std::size_t, std::size_t y0, std::size_t y1) {
                                            for (int y = int(y0); y < int(y1); ++y) {
                                                const std::uint8_t* s = bg.row(y);
@@ -8305,7 +8338,7 @@ struct Synthesizer {
         res.scaffold = detail::image_like<std::uint8_t>(in.background_lab, 3);
         res.seams = Image<std::uint8_t>::copy_of(res.image.cview());
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
-            o.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
+            ctx.parallel, std::size_t(h), detail::synth_grain_rows, [&](std::size_t, std::size_t y0, std::size_t y1) {
                 for (int y = int(y0); y < int(y1); ++y)
                     for (int x = 0; x < w; ++x) {
                         const std::uint8_t* orig = bg.px(x, y);
@@ -8374,7 +8407,7 @@ struct Synthesizer {
 
 /// synthesize() on validated arguments (`db` fits the input, or nullptr to build it here).
 inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const SynthesisOptions& o,
-                                                 const PatchDatabase* db) {
+                                                 const PatchDatabase* db, const Context& ctx) {
     CAMO_DETAIL_CHECK(validate(in, o));
     // (a database built here always fits)
     if (db && (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
@@ -8383,20 +8416,20 @@ inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const
                              " with patch_size ", db->patch_size, " does not fit this input");
     PatchDatabase own;
     if (!db) {
-        CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_run(in, o));
+        CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_run(in, o, ctx));
         db = &own;
     }
-    Synthesizer s(in, o, *db);
+    Synthesizer s(in, o, ctx, *db);
     return s.run();
 }
 
 }  // namespace detail
 
 /// Synthesises the region (see the file comment). `db` must come from build_patch_database()
-/// on the same background; pass nullptr to build it here.
+/// on the same background; pass nullptr to build it here. ctx: see SynthesisOptions.
 inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
-                                            const PatchDatabase* db = nullptr) {
-    return detail::raise(detail::synthesize_impl(in, o, db));
+                                            const PatchDatabase* db = nullptr, const Context& ctx = {}) {
+    return detail::raise(detail::synthesize_impl(in, o, db, ctx));
 }
 
 /// The energy the seam refinement lowers, for a given provenance map: map_weight times the
@@ -8826,11 +8859,10 @@ struct MlsOptions {
     /// and interpolate the displacement bilinearly (fast mode; 8 or 16 is usually invisible).
     int grid_step = 0;
     Border border = Border::clamp;  ///< how the source is sampled outside its bounds
-    ProgressFn progress;            ///< optional; stage names "mls_warp" / "mls_source_map"
-    /// Optional parallel-for hook (hooks.hpp) for the rows of mls_warp and mls_source_map;
-    /// the result is the same bytes with or without it. With a hook, progress is reported
-    /// between batches of rows (on the calling thread).
-    ParallelFor parallel;
+    // The Context (the warps' last argument): its progress gets the stages "mls_warp" /
+    // "mls_source_map"; its parallel hook runs the rows (the same bytes with or without it; with
+    // a hook, progress is reported between batches of rows, on the calling thread); the output
+    // is checked against its limits.
 };
 
 class MlsDeformation;
@@ -9368,16 +9400,17 @@ namespace detail {
 /// The engine of mls_warp(), its argument checks included: returns its error, never raises.
 template <class T>
 Expected<Image<T>> mls_warp_impl(const ConstImageView<T>& src, const std::vector<Vec2>& from,
-                                 const std::vector<Vec2>& to, const MlsOptions& opt) {
+                                 const std::vector<Vec2>& to, const MlsOptions& opt, const Context& ctx) {
     CAMO_DETAIL_CHECK(detail::check_view("src", src));
     CAMO_DETAIL_CHECK(detail::mls_check_options(opt));
     MlsDeformation g;
     CAMO_DETAIL_CHECK(detail::mls_backward(g, from, to, opt));
-    CAMO_DETAIL_ASSIGN(Image<T> out, Image<T>::create(src.width(), src.height(), src.channels()));
-    detail::Progress prog(&opt.progress);
+    CAMO_DETAIL_ASSIGN(Image<T> out,
+                       detail::create_image<T>(src.width(), src.height(), src.channels(), T(), ctx.limits));
+    detail::Progress prog(&ctx.progress);
     const int w = src.width(), h = src.height(), c = src.channels();
     CAMO_DETAIL_CHECK(detail::mls_for_rows(
-        opt.parallel, prog, "mls_warp", g, w, h, opt.grid_step, [&](int y, const float* sx, const float* sy) {
+        ctx.parallel, prog, "mls_warp", g, w, h, opt.grid_step, [&](int y, const float* sx, const float* sy) {
             float pix[4];
             T* o = out.row(y);
             for (int x = 0; x < w; ++x) {
@@ -9394,34 +9427,35 @@ Expected<Image<T>> mls_warp_impl(const ConstImageView<T>& src, const std::vector
 /// Warps src so that the content at from[i] moves to to[i] (see the top of this file: backward
 /// mapping with the MLS map to -> from, which approximates the inverse of the forward map and is
 /// exact at the handles). The output has the size and channels of src. T = std::uint8_t (rounded
-/// and clamped), float, or another arithmetic type.
+/// and clamped), float, or another arithmetic type. ctx: see MlsOptions.
 template <class T>
 Expected<Image<T>> mls_warp(const ConstImageView<T>& src, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
-                            const MlsOptions& opt = {}) {
-    return detail::raise(detail::mls_warp_impl(src, from, to, opt));
+                            const MlsOptions& opt = {}, const Context& ctx = {}) {
+    return detail::raise(detail::mls_warp_impl(src, from, to, opt, ctx));
 }
 
 template <class T>
 Expected<Image<T>> mls_warp(const Image<T>& src, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
-                            const MlsOptions& opt = {}) {
-    return detail::raise(detail::mls_warp_impl(src.cview(), from, to, opt));
+                            const MlsOptions& opt = {}, const Context& ctx = {}) {
+    return detail::raise(detail::mls_warp_impl(src.cview(), from, to, opt, ctx));
 }
 
 namespace detail {
 
 /// The engine of mls_source_map(), its argument checks included: returns its error, never raises.
 inline Expected<Image<float>> mls_source_map_impl(int width, int height, const std::vector<Vec2>& from,
-                                                  const std::vector<Vec2>& to, const MlsOptions& opt) {
+                                                  const std::vector<Vec2>& to, const MlsOptions& opt,
+                                                  const Context& ctx) {
     if (width <= 0 || height <= 0)
         return detail::error(Errc::empty_input, "width x height = ", width, " x ", height,
                              " is not allowed: the map needs at least 1 x 1 pixels");
-    CAMO_DETAIL_CHECK(detail::check_dims("source map", width, height, 2, sizeof(float)));
+    CAMO_DETAIL_CHECK(detail::check_dims("source map", width, height, 2, sizeof(float), ctx.limits));
     CAMO_DETAIL_CHECK(detail::mls_check_options(opt));
     MlsDeformation g;
     CAMO_DETAIL_CHECK(detail::mls_backward(g, from, to, opt));
-    CAMO_DETAIL_ASSIGN(Image<float> map, detail::create_image<float>(width, height, 2, 0.0f, Limits()));
-    detail::Progress prog(&opt.progress);
-    CAMO_DETAIL_CHECK(detail::mls_for_rows(opt.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
+    CAMO_DETAIL_ASSIGN(Image<float> map, detail::create_image<float>(width, height, 2, 0.0f, ctx.limits));
+    detail::Progress prog(&ctx.progress);
+    CAMO_DETAIL_CHECK(detail::mls_for_rows(ctx.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
                                            [&](int y, const float* sx, const float* sy) {
                                                float* o = map.row(y);
                                                for (int x = 0; x < width; ++x) {
@@ -9439,10 +9473,11 @@ inline Expected<Image<float>> mls_source_map_impl(int width, int height, const s
 /// whose pixel (x, y) holds the source position (pixel units, centre of pixel i at i + 0.5) that
 /// mls_warp samples for output pixel (x, y), clamped to +-2^24. remap(img, map, border) then
 /// gives exactly mls_warp(img, from, to, opt) for any image of that size; use it to warp several
-/// images (an image and its mask) identically. opt.border is not used here.
+/// images (an image and its mask) identically. opt.border is not used here. ctx: see MlsOptions.
 inline Expected<Image<float>> mls_source_map(int width, int height, const std::vector<Vec2>& from,
-                                             const std::vector<Vec2>& to, const MlsOptions& opt = {}) {
-    return detail::raise(detail::mls_source_map_impl(width, height, from, to, opt));
+                                             const std::vector<Vec2>& to, const MlsOptions& opt = {},
+                                             const Context& ctx = {}) {
+    return detail::raise(detail::mls_source_map_impl(width, height, from, to, opt, ctx));
 }
 
 namespace detail {
@@ -9450,7 +9485,7 @@ namespace detail {
 /// The engine of remap(), its argument checks included: returns its error, never raises.
 template <class T>
 Expected<Image<T>> remap_impl(const ConstImageView<T>& src, const ConstImageView<float>& map, Border border,
-                              const ParallelFor& parallel) {
+                              const Context& ctx) {
     CAMO_DETAIL_CHECK(detail::check_view("src", src));
     CAMO_DETAIL_CHECK(detail::check_view("map", map, 1u << 2));
     if (border != Border::clamp && border != Border::zero)
@@ -9464,10 +9499,11 @@ Expected<Image<T>> remap_impl(const ConstImageView<T>& src, const ConstImageView
                     Errc::invalid_argument, "map(", x, ", ", y, ") = (", detail::num(m[2 * std::ptrdiff_t(x)]), ", ",
                     detail::num(m[2 * std::ptrdiff_t(x) + 1]), ") is not allowed: source coordinates must be finite");
     }
-    CAMO_DETAIL_ASSIGN(Image<T> out, Image<T>::create(map.width(), map.height(), src.channels()));
+    CAMO_DETAIL_ASSIGN(Image<T> out,
+                       detail::create_image<T>(map.width(), map.height(), src.channels(), T(), ctx.limits));
     const int c = src.channels();
     CAMO_DETAIL_CHECK(detail::parallel_chunks(
-        parallel, static_cast<std::size_t>(map.height()), 16, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        ctx.parallel, static_cast<std::size_t>(map.height()), 16, [&](std::size_t, std::size_t y0, std::size_t y1) {
             float pix[4];
             for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
                 const float* m = map.row(y);
@@ -9485,18 +9521,19 @@ Expected<Image<T>> remap_impl(const ConstImageView<T>& src, const ConstImageView
 
 /// Resamples src through a source-coordinate map (2 channels: source x, source y in pixel units,
 /// as made by mls_source_map): out(x, y) = bilinear sample of src at map(x, y). The output has the
-/// map's size and src's channels; map values must be finite. `parallel` (optional) spreads the
-/// rows over a job system (hooks.hpp); the result is the same bytes with or without it.
+/// map's size and src's channels; map values must be finite. ctx.parallel (optional) spreads the
+/// rows over a job system (hooks.hpp): the same bytes with or without it; the output is checked
+/// against ctx.limits.
 template <class T>
 Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map, Border border = Border::clamp,
-                         const ParallelFor& parallel = {}) {
-    return detail::raise(detail::remap_impl(src, map, border, parallel));
+                         const Context& ctx = {}) {
+    return detail::raise(detail::remap_impl(src, map, border, ctx));
 }
 
 template <class T>
 Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, Border border = Border::clamp,
-                         const ParallelFor& parallel = {}) {
-    return detail::raise(detail::remap_impl(src.cview(), map, border, parallel));
+                         const Context& ctx = {}) {
+    return detail::raise(detail::remap_impl(src.cview(), map, border, ctx));
 }
 
 CAMO_NAMESPACE_END
@@ -9530,7 +9567,8 @@ struct BackgroundWarpOptions {
     /// 0 = evaluate the MLS map at every window pixel; n > 0 = on every n-th pixel, displacement
     /// interpolated bilinearly in between (as MlsOptions::grid_step; 4 is invisible and faster).
     int grid_step = 4;
-    Limits limits;  ///< the background's size is checked against these (the pipeline gives its Options::limits)
+    // The background's size is checked against the limits of the Context, warp_background()'s
+    // last argument.
 };
 
 struct BackgroundWarp {
@@ -9842,6 +9880,7 @@ struct BackgroundWarper {
     const ConstImageView<std::uint8_t>& background;
     const Segmentation& background_full;
     const BackgroundWarpOptions& options;
+    const Context& ctx;
     const ConstImageView<std::int32_t> labels;
     int W = 0, H = 0;  ///< the image
     ContourFrame f;
@@ -9862,8 +9901,9 @@ struct BackgroundWarper {
     double taper = 0;
     std::vector<Vec2> ring, anchors;  ///< border ring; all fixed handles (ring last)
 
-    BackgroundWarper(const ConstImageView<std::uint8_t>& bg, const Segmentation& seg, const BackgroundWarpOptions& o)
-        : background(bg), background_full(seg), options(o), labels(seg.labels.cview()) {}
+    BackgroundWarper(const ConstImageView<std::uint8_t>& bg, const Segmentation& seg, const BackgroundWarpOptions& o,
+                     const Context& context)
+        : background(bg), background_full(seg), options(o), ctx(context), labels(seg.labels.cview()) {}
 
     /// The frame, and the output as an unchanged copy with the identity source map.
     Status start(const ConstImageView<std::uint8_t>& figure_mask) {
@@ -9871,7 +9911,7 @@ struct BackgroundWarper {
         W = background.width();
         H = background.height();
         out.warped = Image<std::uint8_t>::copy_of(background);
-        CAMO_DETAIL_ASSIGN(out.source_map, detail::create_image<float>(W, H, 2, 0.0f, options.limits));
+        CAMO_DETAIL_ASSIGN(out.source_map, detail::create_image<float>(W, H, 2, 0.0f, ctx.limits));
         for (int y = 0; y < H; ++y) {
             float* m = out.source_map.row(y);
             for (int x = 0; x < W; ++x) {
@@ -10182,15 +10222,15 @@ struct BackgroundWarper {
 inline Expected<BackgroundWarp> warp_background_impl(const ConstImageView<std::uint8_t>& background,
                                                      const Segmentation& background_full,
                                                      const ConstImageView<std::uint8_t>& figure_mask,
-                                                     const BackgroundWarpOptions& options) {
+                                                     const BackgroundWarpOptions& options, const Context& ctx) {
     CAMO_DETAIL_CHECK(detail::check_view("background", background));
     CAMO_DETAIL_CHECK(
-        detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), options.limits));
+        detail::check_dims("background", background.width(), background.height(), 2, sizeof(float), ctx.limits));
     CAMO_DETAIL_CHECK(check(options));
     CAMO_DETAIL_CHECK(detail::check_segmentation("background_full", background_full));
     CAMO_DETAIL_CHECK(
         detail::check_same_size("background", background, "background_full labels", background_full.labels.cview()));
-    BackgroundWarper wk(background, background_full, options);
+    BackgroundWarper wk(background, background_full, options, ctx);
     CAMO_DETAIL_CHECK(wk.start(figure_mask));
     if (!wk.find_protrusion()) return std::move(wk.out);
     wk.set_geometry();
@@ -10225,7 +10265,7 @@ inline Expected<double> outline_crossing_share(const Segmentation& background_fu
 /// top of this file). `background` (1..4 channels), `background_full` (its segmentation, whole
 /// image, not cropped) and `figure_mask` share one frame. Without a strong contour crossing the
 /// figure the result is an unchanged copy with an empty window and no handles.
-/// Errors: empty or mismatched images, a background larger than options.limits, a multi-channel
+/// Errors: empty or mismatched images, a background larger than ctx.limits, a multi-channel
 /// mask, a mask without a pixel or with a pixel the segmentation does not label, a bad
 /// segmentation, options out of range
 /// (radius_fraction in (0, 4], min_contrast in [0, 100], min_region_fraction in [0, 1000],
@@ -10234,8 +10274,8 @@ inline Expected<double> outline_crossing_share(const Segmentation& background_fu
 inline Expected<BackgroundWarp> warp_background(const ConstImageView<std::uint8_t>& background,
                                                 const Segmentation& background_full,
                                                 const ConstImageView<std::uint8_t>& figure_mask,
-                                                const BackgroundWarpOptions& options = {}) {
-    return detail::raise(detail::warp_background_impl(background, background_full, figure_mask, options));
+                                                const BackgroundWarpOptions& options = {}, const Context& ctx = {}) {
+    return detail::raise(detail::warp_background_impl(background, background_full, figure_mask, options, ctx));
 }
 
 CAMO_NAMESPACE_END
@@ -10332,11 +10372,10 @@ struct QualityOptions {
     int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
     double jnd = 2.3;  ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable
                        ///< difference of CIELab
-    Limits limits;
-    /// Optional parallel-for hook (hooks.hpp) for the colour conversion, the distance
-    /// transforms, the gradients, the nearest-sample searches and the smoothing. The scores are
-    /// the same bits with or without it.
-    ParallelFor parallel;
+    // The Context (the last argument of score_figure() and QualityContext::create()): the
+    // images are checked against its limits; its parallel hook runs the colour conversion, the
+    // distance transforms, the gradients, the nearest-sample searches and the smoothing (the
+    // scores are the same bits with or without it).
 };
 
 /// Checks every rule of QualityOptions (returns the error, never raises). The field is named
@@ -10607,8 +10646,8 @@ namespace detail {
 /// The engine of score_figure() (arguments checked by score_figure; never raises).
 inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<float>& original_L,
-                                                 const QualityOptions& options);
+                                                 const ConstImageView<float>& original_L, const QualityOptions& options,
+                                                 const Context& ctx);
 }  // namespace detail
 
 /// What score_figure() derives from the figure's mask and its own luminance alone (the crop,
@@ -10621,16 +10660,25 @@ public:
 
     /// figure_mask and original_L as for score_figure() (both copied where needed; the views
     /// may go away). Errors as score_figure()'s for these arguments.
+    /// ctx: see QualityOptions (the context keeps a copy for score()).
     static Expected<QualityContext> create(const ConstImageView<std::uint8_t>& figure_mask,
-                                           const ConstImageView<float>& original_L,
-                                           const QualityOptions& options = {}) {
-        CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-        CAMO_TRY(detail::check_view("original_L", original_L, 1u << 1));
-        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "original_L", original_L));
-        CAMO_TRY(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3, sizeof(double) * 4,
-                                    options.limits));
-        CAMO_TRY(check(options, "options"));
-        return detail::raise(create_impl(figure_mask, original_L, options));
+                                           const ConstImageView<float>& original_L, const QualityOptions& options = {},
+                                           const Context& ctx = {}) {
+        return detail::raise(try_create(figure_mask, original_L, options, ctx));
+    }
+
+    /// create() for the library's engines: the same checks and context, but a failure comes back
+    /// inside the Expected and is never raised.
+    static Expected<QualityContext> try_create(const ConstImageView<std::uint8_t>& figure_mask,
+                                               const ConstImageView<float>& original_L,
+                                               const QualityOptions& options = {}, const Context& ctx = {}) {
+        CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_view("original_L", original_L, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size("figure_mask", figure_mask, "original_L", original_L));
+        CAMO_DETAIL_CHECK(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3,
+                                             sizeof(double) * 4, ctx.limits));
+        CAMO_DETAIL_CHECK(check(options, "options"));
+        return create_impl(figure_mask, original_L, options, ctx);
     }
 
     int width() const noexcept { return W_; }
@@ -10646,29 +10694,36 @@ public:
     Expected<QualityScores> score(const ConstImageView<std::uint8_t>& result_rgb,
                                   const ConstImageView<std::uint8_t>& reference_rgb = {},
                                   const ConstImageView<float>& reference_lab = {}) const {
+        return detail::raise(try_score(result_rgb, reference_rgb, reference_lab));
+    }
+
+    /// score() for the library's engines: the same checks and scores, never raising.
+    Expected<QualityScores> try_score(const ConstImageView<std::uint8_t>& result_rgb,
+                                      const ConstImageView<std::uint8_t>& reference_rgb = {},
+                                      const ConstImageView<float>& reference_lab = {}) const {
         if (W_ == 0)
-            return detail::raise(detail::error(Errc::invalid_argument,
-                                               "QualityContext is empty: make it with QualityContext::create()"));
-        CAMO_TRY(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
+            return detail::error(Errc::invalid_argument,
+                                 "QualityContext is empty: make it with QualityContext::create()");
+        CAMO_DETAIL_CHECK(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
         if (result_rgb.width() != W_ || result_rgb.height() != H_)
-            return detail::raise(detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x",
-                                               result_rgb.height(), " but the figure mask of this context is ", W_, "x",
-                                               H_, ": they must be the same size"));
+            return detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x", result_rgb.height(),
+                                 " but the figure mask of this context is ", W_, "x", H_,
+                                 ": they must be the same size");
         const bool use_ref = !reference_rgb.empty() || !reference_lab.empty();
         if (use_ref) {
-            CAMO_TRY(detail::check_view("reference_rgb", reference_rgb, (1u << 3) | (1u << 4)));
-            CAMO_TRY(detail::check_view("reference_lab", reference_lab, 1u << 3));
-            CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_rgb", reference_rgb));
-            CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_lab", reference_lab));
+            CAMO_DETAIL_CHECK(detail::check_view("reference_rgb", reference_rgb, (1u << 3) | (1u << 4)));
+            CAMO_DETAIL_CHECK(detail::check_view("reference_lab", reference_lab, 1u << 3));
+            CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "reference_rgb", reference_rgb));
+            CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "reference_lab", reference_lab));
         }
-        return detail::raise(score_impl(result_rgb, reference_rgb, reference_lab, use_ref));
+        return score_impl(result_rgb, reference_rgb, reference_lab, use_ref);
     }
 
 private:
     friend Expected<QualityScores> detail::score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                              const ConstImageView<std::uint8_t>& figure_mask,
                                                              const ConstImageView<float>& original_L,
-                                                             const QualityOptions& options);
+                                                             const QualityOptions& options, const Context& ctx);
     static constexpr std::uint8_t kF = 1, kR = 2;  // bits of sets_
     static constexpr int kFeatures = 5;
     struct Sample {
@@ -10677,6 +10732,7 @@ private:
     };
     int W_ = 0, H_ = 0;
     QualityOptions opt_;
+    Context ctx_;  // a copy: the hook, the callback and the limits of create()
     std::size_t area_ = 0, ring_pixels_ = 0;
     double ring_radius_ = 0, rho_ = 0;
     Rect bb_, crop_;                                       // bb_ in image coordinates, inside crop_
@@ -10696,8 +10752,8 @@ private:
     /// The engine of create() (arguments checked by create): the checks that read the mask and
     /// the original L*, then the steps below in order.
     static Expected<QualityContext> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
-                                                const ConstImageView<float>& original_L,
-                                                const QualityOptions& options) {
+                                                const ConstImageView<float>& original_L, const QualityOptions& options,
+                                                const Context& ctx) {
         const int W = figure_mask.width(), H = figure_mask.height();
         const std::size_t area = count_nonzero(figure_mask);
         if (area == 0)
@@ -10716,11 +10772,12 @@ private:
         q.W_ = W;
         q.H_ = H;
         q.opt_ = options;
+        q.ctx_ = ctx;
         q.area_ = area;
         q.ring_radius_ = detail::quality_ring_radius(area, options);
         q.bb_ = mask_bbox(figure_mask);
         q.crop_ = detail::quality_crop(q.bb_, area, W, H, options);
-        const ParallelFor& hook = options.parallel;
+        const ParallelFor& hook = ctx.parallel;
         std::vector<std::uint8_t> inF;
         CAMO_DETAIL_CHECK(q.mark_sets(figure_mask, hook, inF));
         if (q.ring_pixels_ == 0)
@@ -10839,15 +10896,15 @@ private:
     Expected<Image<float>> crop_lab(const ConstImageView<std::uint8_t>& result_rgb,
                                     const ConstImageView<std::uint8_t>& reference_rgb,
                                     const ConstImageView<float>& reference_lab, bool use_ref) const {
-        const ParallelFor& hook = opt_.parallel;
+        const ParallelFor& hook = ctx_.parallel;
         const int cx0 = crop_.x, cy0 = crop_.y, cw = crop_.w, ch = crop_.h;
         Image<float> lab;
         if (!use_ref) {
-            CAMO_DETAIL_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), opt_.limits, hook));
+            CAMO_DETAIL_ASSIGN(lab, detail::to_lab_impl(result_rgb.sub(cx0, cy0, cw, ch), ctx_));
             return Expected<Image<float>>(std::move(lab));
         }
         const detail::LinearTable lut;
-        CAMO_DETAIL_ASSIGN(lab, detail::create_image<float>(cw, ch, 3, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(lab, detail::create_image<float>(cw, ch, 3, 0.0f, ctx_.limits));
         const int rc = result_rgb.channels(), fc = reference_rgb.channels();
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
             hook, static_cast<std::size_t>(ch), detail::color_grain_rows,
@@ -10876,7 +10933,7 @@ private:
         const int cw = crop_.w, ch = crop_.h;
         grad.assign(static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), 0.0);
         return detail::parallel_chunks(
-            opt_.parallel, static_cast<std::size_t>(ch), detail::quality_grain,
+            ctx_.parallel, static_cast<std::size_t>(ch), detail::quality_grain,
             [&](std::size_t, std::size_t y0, std::size_t y1) {
                 for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
                     for (int x = 0; x < cw; ++x) {
@@ -10949,7 +11006,7 @@ private:
         std::vector<double> dist(set.size(), 0.0);
         std::vector<std::uint8_t> found(set.size(), 0);
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
-            opt_.parallel, set.size(), detail::quality_grain, [&](std::size_t, std::size_t i0, std::size_t i1) {
+            ctx_.parallel, set.size(), detail::quality_grain, [&](std::size_t, std::size_t i0, std::size_t i1) {
                 for (std::size_t i = i0; i < i1; ++i) found[i] = nearest_ring(ring_s, set[i], exclude, dist[i]) ? 1 : 0;
             }));
         double sum = 0;
@@ -11020,7 +11077,7 @@ private:
                 if (m[i]) lr[i] = lab.at(bb.x + x - cx0, bb.y + y - cy0, 0);
             }
         std::vector<double> sr;
-        CAMO_DETAIL_CHECK(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, opt_.sigma, opt_.parallel, &smooth_weights_));
+        CAMO_DETAIL_CHECK(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, opt_.sigma, ctx_.parallel, &smooth_weights_));
         s.recognisability = detail::masked_pearson(sr, smooth_original_, m);
         return Status();
     }
@@ -11029,20 +11086,20 @@ private:
 namespace detail {
 inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<float>& original_L,
-                                                 const QualityOptions& options) {
+                                                 const ConstImageView<float>& original_L, const QualityOptions& options,
+                                                 const Context& ctx) {
     CAMO_DETAIL_CHECK(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
     CAMO_DETAIL_CHECK(detail::check_view("original_L", original_L, 1u << 1));
     CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "figure_mask", figure_mask));
     CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
-    CAMO_DETAIL_CHECK(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
-                                         options.limits));
+    CAMO_DETAIL_CHECK(
+        detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4, ctx.limits));
     // QualityContext::create()'s checks of the same views pass when these do
     CAMO_DETAIL_CHECK(check(options, "options"));
-    QualityContext ctx;
-    CAMO_DETAIL_ASSIGN(ctx, QualityContext::create_impl(figure_mask, original_L, options));
-    return ctx.score_impl(result_rgb, {}, {}, false);
+    QualityContext q;
+    CAMO_DETAIL_ASSIGN(q, QualityContext::create_impl(figure_mask, original_L, options, ctx));
+    return q.score_impl(result_rgb, {}, {}, false);
 }
 }  // namespace detail
 
@@ -11054,9 +11111,9 @@ inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8
 /// Scoring several results of one figure: QualityContext (the same scores).
 inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& result_rgb,
                                             const ConstImageView<std::uint8_t>& figure_mask,
-                                            const ConstImageView<float>& original_L,
-                                            const QualityOptions& options = {}) {
-    return detail::raise(detail::score_figure_impl(result_rgb, figure_mask, original_L, options));
+                                            const ConstImageView<float>& original_L, const QualityOptions& options = {},
+                                            const Context& ctx = {}) {
+    return detail::raise(detail::score_figure_impl(result_rgb, figure_mask, original_L, options, ctx));
 }
 
 CAMO_NAMESPACE_END
@@ -11120,7 +11177,8 @@ struct FindabilityOptions {
     double blur = 1.0;       ///< Gaussian sigma of the layout blur in cells, in [0, 16] (0 = none)
     double exclusion = 0.5;  ///< share of the template's size an offset must be away to count as elsewhere, in (0, 1]
     double max_work = 4e7;   ///< places x template cells at most (cells grow beyond it), >= 1e4
-    Limits limits;
+    // The figure's frame is checked against the limits of the Context, the last argument of
+    // FindabilityContext::create() and score_findability().
 };
 
 struct Findability {
@@ -11231,7 +11289,7 @@ inline Expected<Findability> score_findability_impl(const ConstImageView<float>&
                                                     const ConstImageView<std::uint8_t>& figure_mask,
                                                     const ConstImageView<float>& figure_L,
                                                     const ConstImageView<float>& background_L,
-                                                    const FindabilityOptions& options);
+                                                    const FindabilityOptions& options, const Context& ctx);
 }  // namespace detail
 
 /// What the findability score derives from the figure's mask and own L* alone (the template and
@@ -11244,8 +11302,8 @@ public:
     /// in the same frame (read inside the mask only).
     static Expected<FindabilityContext> create(const ConstImageView<std::uint8_t>& figure_mask,
                                                const ConstImageView<float>& figure_L,
-                                               const FindabilityOptions& options = {}) {
-        return detail::raise(create_impl(figure_mask, figure_L, options));
+                                               const FindabilityOptions& options = {}, const Context& ctx = {}) {
+        return detail::raise(create_impl(figure_mask, figure_L, options, ctx));
     }
 
     bool empty() const noexcept { return tk_.empty(); }
@@ -11325,15 +11383,17 @@ private:
                                                                 const ConstImageView<std::uint8_t>& figure_mask,
                                                                 const ConstImageView<float>& figure_L,
                                                                 const ConstImageView<float>& background_L,
-                                                                const FindabilityOptions& options);
+                                                                const FindabilityOptions& options, const Context& ctx);
 
     /// The engine of create(): checks its arguments, returns its error (never raises).
     static Expected<FindabilityContext> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
                                                     const ConstImageView<float>& figure_L,
-                                                    const FindabilityOptions& options) {
+                                                    const FindabilityOptions& options, const Context& ctx) {
         CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
         CAMO_DETAIL_CHECK(detail::check_view("figure_L", figure_L, 1u << 1));
         CAMO_DETAIL_CHECK(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
+        CAMO_DETAIL_CHECK(
+            detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 1, sizeof(float), ctx.limits));
         CAMO_DETAIL_CHECK(detail::check_findability_options(options));
         const Rect bb = mask_bbox(figure_mask);
         if (bb.empty())
@@ -11849,9 +11909,9 @@ inline Expected<Findability> score_findability_impl(const ConstImageView<float>&
                                                     const ConstImageView<std::uint8_t>& figure_mask,
                                                     const ConstImageView<float>& figure_L,
                                                     const ConstImageView<float>& background_L,
-                                                    const FindabilityOptions& options) {
+                                                    const FindabilityOptions& options, const Context& context) {
     FindabilityContext ctx;
-    CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create_impl(figure_mask, figure_L, options));
+    CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create_impl(figure_mask, figure_L, options, context));
     CAMO_DETAIL_CHECK(check_same_size("figure_mask", figure_mask, "background_L", background_L));
     Image<float> pasted = Image<float>::copy_of(background_L);
     for (int y = 0; y < pasted.height(); ++y)
@@ -11868,8 +11928,8 @@ inline Expected<Findability> score_findability(const ConstImageView<float>& resu
                                                const ConstImageView<std::uint8_t>& figure_mask,
                                                const ConstImageView<float>& figure_L,
                                                const ConstImageView<float>& background_L,
-                                               const FindabilityOptions& options = {}) {
-    return detail::raise(detail::score_findability_impl(result_L, figure_mask, figure_L, background_L, options));
+                                               const FindabilityOptions& options = {}, const Context& ctx = {}) {
+    return detail::raise(detail::score_findability_impl(result_L, figure_mask, figure_L, background_L, options, ctx));
 }
 
 CAMO_NAMESPACE_END
@@ -11963,7 +12023,7 @@ inline bool parse_baseline(const std::string& s, Baseline& out) {
 struct PoissonOptions {
     int max_iterations = 20000;  ///< conjugate-gradient iterations per channel, >= 1
     double tolerance = 1e-6;     ///< stop when |residual| <= tolerance |right-hand side| (2-norm), in (0, 1)
-    Limits limits;               ///< the background's size is checked against these
+    // The background's size is checked against the limits of the Context (the last argument).
 };
 
 /// Checks every rule of PoissonOptions (returns the error, never raises). The field is named
@@ -11986,7 +12046,7 @@ struct TextureTransferOptions {
     double tolerance = 0.1;              ///< choose among candidates within (1 + tolerance) of the best, in [0, 10]
     int max_candidates = 6000;           ///< source windows tried per block (a stride grid), >= 1
     std::uint64_t seed = 1;
-    Limits limits;  ///< the background's size is checked against these
+    // The background's size is checked against the limits of the Context (the last argument).
 };
 
 /// Checks every rule of TextureTransferOptions that does not depend on the images (returns the
@@ -12258,16 +12318,18 @@ namespace detail {
 /// The argument checks of alpha_blend() (returned, never raised).
 inline Status check_alpha_blend_args(const ConstImageView<std::uint8_t>& background,
                                      const ConstImageView<std::uint8_t>& figure,
-                                     const ConstImageView<std::uint8_t>& mask, double alpha, const Limits& lim) {
-    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, lim));
+                                     const ConstImageView<std::uint8_t>& mask, double alpha, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, ctx.limits));
     CAMO_DETAIL_CHECK(check_range("alpha", alpha, 0.0, 1.0));
     return Status();
 }
 
-/// The engine of alpha_blend() (arguments checked by check_alpha_blend_args).
+/// The engine of alpha_blend(): its argument checks, then the blend (never raises).
 inline Expected<Image<std::uint8_t>> alpha_blend_impl(const ConstImageView<std::uint8_t>& background,
                                                       const ConstImageView<std::uint8_t>& figure,
-                                                      const ConstImageView<std::uint8_t>& mask, double alpha) {
+                                                      const ConstImageView<std::uint8_t>& mask, double alpha,
+                                                      const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_alpha_blend_args(background, figure, mask, alpha, ctx));
     Image<std::uint8_t> out = rgb_copy(background);
     const float a = static_cast<float>(alpha);
     for (int y = 0; y < background.height(); ++y)
@@ -12283,18 +12345,19 @@ inline Expected<Image<std::uint8_t>> alpha_blend_impl(const ConstImageView<std::
 /// The argument checks of poisson_clone() (returned, never raised).
 inline Status check_poisson_clone_args(const ConstImageView<std::uint8_t>& background,
                                        const ConstImageView<std::uint8_t>& figure,
-                                       const ConstImageView<std::uint8_t>& mask, const PoissonOptions& options) {
-    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, options.limits));
+                                       const ConstImageView<std::uint8_t>& mask, const PoissonOptions& options,
+                                       const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, ctx.limits));
     CAMO_DETAIL_CHECK(check_not_full(mask));
     CAMO_DETAIL_CHECK(check(options, "options"));
     return Status();
 }
 
-/// The engine of poisson_clone() (arguments checked by check_poisson_clone_args).
-inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std::uint8_t>& background,
-                                                        const ConstImageView<std::uint8_t>& figure,
-                                                        const ConstImageView<std::uint8_t>& mask,
-                                                        const PoissonOptions& options) {
+/// poisson_clone() on arguments checked by check_poisson_clone_args.
+inline Expected<Image<std::uint8_t>> poisson_clone_run(const ConstImageView<std::uint8_t>& background,
+                                                       const ConstImageView<std::uint8_t>& figure,
+                                                       const ConstImageView<std::uint8_t>& mask,
+                                                       const PoissonOptions& options) {
     const int W = background.width(), H = background.height();
     const PoissonSystem sys = poisson_system(mask);
     Image<std::uint8_t> out = rgb_copy(background);
@@ -12321,8 +12384,9 @@ inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std
 /// and a background of at least patch x patch.
 inline Status check_texture_transfer_args(const ConstImageView<std::uint8_t>& background,
                                           const ConstImageView<std::uint8_t>& figure,
-                                          const ConstImageView<std::uint8_t>& mask, const TextureTransferOptions& o) {
-    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, o.limits));
+                                          const ConstImageView<std::uint8_t>& mask, const TextureTransferOptions& o,
+                                          const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_baseline_inputs(background, figure, mask, ctx.limits));
     CAMO_DETAIL_CHECK(check_not_full(mask));
     CAMO_DETAIL_CHECK(check(o, "options"));
     const int W = background.width(), H = background.height(), P = o.patch;
@@ -12339,6 +12403,7 @@ struct TextureTransferEngine {
     const ConstImageView<std::uint8_t>& figure;
     const ConstImageView<std::uint8_t>& mask;
     const TextureTransferOptions& o;
+    const Context& ctx;
     const int W, H, P;
     const std::size_t UW;
     std::vector<std::int32_t> mi;    // mask integral image, (W + 1) x (H + 1)
@@ -12358,9 +12423,10 @@ struct TextureTransferEngine {
     std::vector<int> vseam, hseam;
 
     TextureTransferEngine(const ConstImageView<std::uint8_t>& background_, const ConstImageView<std::uint8_t>& figure_,
-                          const ConstImageView<std::uint8_t>& mask_, const TextureTransferOptions& o_)
-        : background(background_), figure(figure_), mask(mask_), o(o_), W(background_.width()), H(background_.height()),
-          P(o_.patch), UW(static_cast<std::size_t>(background_.width())) {}
+                          const ConstImageView<std::uint8_t>& mask_, const TextureTransferOptions& o_,
+                          const Context& ctx_)
+        : background(background_), figure(figure_), mask(mask_), o(o_), ctx(ctx_), W(background_.width()),
+          H(background_.height()), P(o_.patch), UW(static_cast<std::size_t>(background_.width())) {}
 
     std::int32_t& mref(int x, int y) {
         return mi[static_cast<std::size_t>(y) * (UW + 1) + static_cast<std::size_t>(x)];
@@ -12412,15 +12478,14 @@ struct TextureTransferEngine {
 
     /// 3. Planes: background Lab, background L*, target L* over the figure's box.
     Status build_planes() {
-        CAMO_DETAIL_ASSIGN(bglab, to_lab(background, o.limits));
+        CAMO_DETAIL_ASSIGN(bglab, detail::to_lab_impl(background, ctx));
         bgL.resize(background.pixel_count());
         for (std::size_t i = 0; i < bgL.size(); ++i) bgL[i] = bglab.data()[3 * i];
         bb = mask_bbox(mask);
         BW = static_cast<std::size_t>(bb.w);
         BN = BW * static_cast<std::size_t>(bb.h);
         Image<float> figL;
-        CAMO_DETAIL_ASSIGN(figL,
-                           detail::to_luminance_impl(figure.sub(bb.x, bb.y, bb.w, bb.h), o.limits, ParallelFor()));
+        CAMO_DETAIL_ASSIGN(figL, detail::to_luminance_impl(figure.sub(bb.x, bb.y, bb.w, bb.h), ctx));
         tgt.assign(BN, 0.0f);
         canvas.assign(3 * BN, 0.0f);
         filled.assign(BN, 0);
@@ -12582,7 +12647,7 @@ struct TextureTransferEngine {
         Image<std::uint8_t> out = rgb_copy(background);
         Image<std::int32_t> pv;
         if (provenance) {
-            CAMO_DETAIL_ASSIGN(pv, detail::create_image<std::int32_t>(W, H, 1, -1, o.limits));
+            CAMO_DETAIL_ASSIGN(pv, detail::create_image<std::int32_t>(W, H, 1, -1, ctx.limits));
         }
         for (int y = 0; y < bb.h; ++y)
             for (int x = 0; x < bb.w; ++x) {
@@ -12599,13 +12664,24 @@ struct TextureTransferEngine {
     }
 };
 
-/// The engine of texture_transfer() (arguments checked by check_texture_transfer_args).
+/// The engine of poisson_clone(): its argument checks, then the clone (never raises).
+inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std::uint8_t>& background,
+                                                        const ConstImageView<std::uint8_t>& figure,
+                                                        const ConstImageView<std::uint8_t>& mask,
+                                                        const PoissonOptions& options, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, options, ctx));
+    return poisson_clone_run(background, figure, mask, options);
+}
+
+/// The engine of texture_transfer(): its argument checks, then TextureTransferEngine (never
+/// raises).
 inline Expected<Image<std::uint8_t>> texture_transfer_impl(const ConstImageView<std::uint8_t>& background,
                                                            const ConstImageView<std::uint8_t>& figure,
                                                            const ConstImageView<std::uint8_t>& mask,
                                                            const TextureTransferOptions& options,
-                                                           Image<std::int32_t>* provenance) {
-    TextureTransferEngine e(background, figure, mask, options);
+                                                           Image<std::int32_t>* provenance, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, options, ctx));
+    TextureTransferEngine e(background, figure, mask, options, ctx);
     return e.run(provenance);
 }
 
@@ -12614,47 +12690,39 @@ inline Expected<Image<std::uint8_t>> texture_transfer_impl(const ConstImageView<
 inline Status check_poisson_texture_args(const ConstImageView<std::uint8_t>& background,
                                          const ConstImageView<std::uint8_t>& figure,
                                          const ConstImageView<std::uint8_t>& mask, const PoissonOptions& poisson,
-                                         const TextureTransferOptions& transfer) {
-    CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, poisson));
-    CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, transfer));
+                                         const TextureTransferOptions& transfer, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, poisson, ctx));
+    CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, transfer, ctx));
     return Status();
 }
 
-/// The engine of poisson_texture() (arguments checked by check_poisson_texture_args).
+/// The engine of poisson_texture(): both stages' argument checks first, then the clone and the
+/// transfer (never raises).
 inline Expected<Image<std::uint8_t>> poisson_texture_impl(const ConstImageView<std::uint8_t>& background,
                                                           const ConstImageView<std::uint8_t>& figure,
                                                           const ConstImageView<std::uint8_t>& mask,
                                                           const PoissonOptions& poisson,
                                                           const TextureTransferOptions& transfer,
-                                                          Image<std::int32_t>* provenance) {
+                                                          Image<std::int32_t>* provenance, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_poisson_texture_args(background, figure, mask, poisson, transfer, ctx));
     Image<std::uint8_t> cloned;
-    CAMO_DETAIL_ASSIGN(cloned, poisson_clone_impl(background, figure, mask, poisson));
-    return texture_transfer_impl(background, cloned.cview(), mask, transfer, provenance);
+    CAMO_DETAIL_ASSIGN(cloned, poisson_clone_run(background, figure, mask, poisson));
+    return texture_transfer_impl(background, cloned.cview(), mask, transfer, provenance, ctx);
 }
 
 /// The engine of run_baseline(): the chosen baseline's argument checks, then its engine.
 inline Expected<Image<std::uint8_t>> run_baseline_impl(Baseline which, const ConstImageView<std::uint8_t>& background,
                                                        const ConstImageView<std::uint8_t>& figure,
                                                        const ConstImageView<std::uint8_t>& mask, std::uint64_t seed,
-                                                       const Limits& lim) {
+                                                       const Context& ctx) {
     TextureTransferOptions t;
     t.seed = seed;
-    t.limits = lim;
-    PoissonOptions p;
-    p.limits = lim;
+    const PoissonOptions p;
     switch (which) {
-        case Baseline::alpha:
-            CAMO_DETAIL_CHECK(check_alpha_blend_args(background, figure, mask, 0.5, lim));
-            return alpha_blend_impl(background, figure, mask, 0.5);
-        case Baseline::poisson:
-            CAMO_DETAIL_CHECK(check_poisson_clone_args(background, figure, mask, p));
-            return poisson_clone_impl(background, figure, mask, p);
-        case Baseline::texture_transfer:
-            CAMO_DETAIL_CHECK(check_texture_transfer_args(background, figure, mask, t));
-            return texture_transfer_impl(background, figure, mask, t, nullptr);
-        case Baseline::poisson_texture:
-            CAMO_DETAIL_CHECK(check_poisson_texture_args(background, figure, mask, p, t));
-            return poisson_texture_impl(background, figure, mask, p, t, nullptr);
+        case Baseline::alpha: return alpha_blend_impl(background, figure, mask, 0.5, ctx);
+        case Baseline::poisson: return poisson_clone_impl(background, figure, mask, p, ctx);
+        case Baseline::texture_transfer: return texture_transfer_impl(background, figure, mask, t, nullptr, ctx);
+        case Baseline::poisson_texture: return poisson_texture_impl(background, figure, mask, p, t, nullptr, ctx);
     }
     return error(Errc::invalid_argument, "baseline = ", static_cast<int>(which),
                  " is not allowed: must be a camo::Baseline value");
@@ -12663,22 +12731,20 @@ inline Expected<Image<std::uint8_t>> run_baseline_impl(Baseline which, const Con
 }  // namespace detail
 
 /// Alpha blending: round((1 - alpha) background + alpha figure) inside the mask. The background's
-/// size is checked against `lim`.
+/// size is checked against ctx.limits (as in every baseline).
 inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8_t>& background,
                                                  const ConstImageView<std::uint8_t>& figure,
                                                  const ConstImageView<std::uint8_t>& mask, double alpha = 0.5,
-                                                 const Limits& lim = Limits()) {
-    CAMO_TRY(detail::check_alpha_blend_args(background, figure, mask, alpha, lim));
-    return detail::raise(detail::alpha_blend_impl(background, figure, mask, alpha));
+                                                 const Context& ctx = {}) {
+    return detail::raise(detail::alpha_blend_impl(background, figure, mask, alpha, ctx));
 }
 
 /// Seamless cloning (Perez et al. 2003); see the header comment for the equations.
 inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uint8_t>& background,
                                                    const ConstImageView<std::uint8_t>& figure,
                                                    const ConstImageView<std::uint8_t>& mask,
-                                                   const PoissonOptions& options = {}) {
-    CAMO_TRY(detail::check_poisson_clone_args(background, figure, mask, options));
-    return detail::raise(detail::poisson_clone_impl(background, figure, mask, options));
+                                                   const PoissonOptions& options = {}, const Context& ctx = {}) {
+    return detail::raise(detail::poisson_clone_impl(background, figure, mask, options, ctx));
 }
 
 /// Image quilting texture transfer (Efros and Freeman 2001); see the header comment. If
@@ -12688,29 +12754,26 @@ inline Expected<Image<std::uint8_t>> texture_transfer(const ConstImageView<std::
                                                       const ConstImageView<std::uint8_t>& figure,
                                                       const ConstImageView<std::uint8_t>& mask,
                                                       const TextureTransferOptions& options = {},
-                                                      Image<std::int32_t>* provenance = nullptr) {
-    CAMO_TRY(detail::check_texture_transfer_args(background, figure, mask, options));
-    return detail::raise(detail::texture_transfer_impl(background, figure, mask, options, provenance));
+                                                      Image<std::int32_t>* provenance = nullptr,
+                                                      const Context& ctx = {}) {
+    return detail::raise(detail::texture_transfer_impl(background, figure, mask, options, provenance, ctx));
 }
 
 /// Poisson cloning followed by texture transfer with the cloned composite as the target.
-inline Expected<Image<std::uint8_t>> poisson_texture(const ConstImageView<std::uint8_t>& background,
-                                                     const ConstImageView<std::uint8_t>& figure,
-                                                     const ConstImageView<std::uint8_t>& mask,
-                                                     const PoissonOptions& poisson = {},
-                                                     const TextureTransferOptions& transfer = {},
-                                                     Image<std::int32_t>* provenance = nullptr) {
-    CAMO_TRY(detail::check_poisson_texture_args(background, figure, mask, poisson, transfer));
-    return detail::raise(detail::poisson_texture_impl(background, figure, mask, poisson, transfer, provenance));
+inline Expected<Image<std::uint8_t>> poisson_texture(
+    const ConstImageView<std::uint8_t>& background, const ConstImageView<std::uint8_t>& figure,
+    const ConstImageView<std::uint8_t>& mask, const PoissonOptions& poisson = {},
+    const TextureTransferOptions& transfer = {}, Image<std::int32_t>* provenance = nullptr, const Context& ctx = {}) {
+    return detail::raise(detail::poisson_texture_impl(background, figure, mask, poisson, transfer, provenance, ctx));
 }
 
 /// One baseline with its default options (texture transfer seeded with `seed`; sizes checked
-/// against `lim`).
+/// against ctx.limits).
 inline Expected<Image<std::uint8_t>> run_baseline(Baseline which, const ConstImageView<std::uint8_t>& background,
                                                   const ConstImageView<std::uint8_t>& figure,
                                                   const ConstImageView<std::uint8_t>& mask, std::uint64_t seed = 1,
-                                                  const Limits& lim = Limits()) {
-    return detail::raise(detail::run_baseline_impl(which, background, figure, mask, seed, lim));
+                                                  const Context& ctx = {}) {
+    return detail::raise(detail::run_baseline_impl(which, background, figure, mask, seed, ctx));
 }
 
 CAMO_NAMESPACE_END
@@ -13220,16 +13283,23 @@ struct Options {
     bool findability_scores = true;  ///< score every figure's findability (FigureReport::findability)
     FindabilityOptions findability;
     std::uint64_t seed = 1;
-    int levels = 5;               ///< quantization levels of L*
-    int k = 6;                    ///< immersion edges per figure segment
-    bool local_area = true;       ///< local segment areas in w_I (LuminanceOptions::local_area)
-    bool stretch = true;          ///< figure levels at the background's contrast (LuminanceOptions::stretch)
-    bool local_labels = true;     ///< only luminances found around the figure (LuminanceOptions::local_labels)
-    SegmentOptions segmentation;  ///< background segmentation (its `levels` is replaced by `levels`)
-    SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation (same)
-    SynthesisOptions synthesis;                                          ///< (its seed and progress are replaced)
-    DistractorOptions distractors;  ///< (its ratio and seed are replaced per figure)
-    bool warp_background = false;   ///< MLS-warp background contours the figures protrude across
+    int levels = 5;            ///< quantization levels of L*
+    int k = 6;                 ///< immersion edges per figure segment
+    bool local_area = true;    ///< local segment areas in w_I (LuminanceOptions::local_area)
+    bool stretch = true;       ///< figure levels at the background's contrast (LuminanceOptions::stretch)
+    bool local_labels = true;  ///< only luminances found around the figure (LuminanceOptions::local_labels)
+    // The stage options below are used as given, except for the fields the pipeline sets from its
+    // own members: segmentation.levels and figure_segmentation.levels (from `levels`),
+    // synthesis.seed (from `seed`), distractors.ratio (per figure, from the preset or
+    // `distractor_ratio`) and distractors.seed (per figure, from `seed`). validate() refuses any
+    // of these set to something other than its default or the member's own value, so nothing
+    // the caller sets is silently replaced. synthesis.stage_images is honoured together with
+    // `stage_images` (both must be on for the scaffold and seam images).
+    SegmentOptions segmentation;                                         ///< background segmentation
+    SegmentOptions figure_segmentation = default_figure_segmentation();  ///< figure segmentation
+    SynthesisOptions synthesis;
+    DistractorOptions distractors;
+    bool warp_background = false;  ///< MLS-warp background contours the figures protrude across
     BackgroundWarpOptions warp;
     /// Gradient-domain outline blend: within this many pixels inside each figure's outline the
     /// synthesised texture gets the harmonic offset that meets the background across the outline
@@ -13240,15 +13310,13 @@ struct Options {
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
-    /// Size limits: validate() checks the scene against them once, and every stage the pipeline
-    /// runs gets them (they replace the `limits` of segmentation, figure_segmentation, warp and
-    /// quality), so a raised limit holds end to end.
-    Limits limits;
-    ProgressFn progress;  ///< (stage, fraction); return false to cancel
-    /// Optional parallel-for hook (hooks.hpp): your job system runs the heavy stages' chunks
-    /// (colour conversion, segmentation smoothing, patch database, k-means, quality scores).
-    /// The result is byte-identical with and without it. Replaces the stages' own `parallel`.
-    ParallelFor parallel;
+    /// What the run runs with (hooks.hpp), given unchanged to every stage it runs: the size
+    /// limits (validate() checks the scene against them once; every image a stage allocates is
+    /// checked too, so a raised limit holds end to end), the progress callback ((stage,
+    /// fraction); return false to cancel) and the parallel-for hook of your job system (colour
+    /// conversion, segmentation smoothing, patch database, k-means, quality scores; the result is
+    /// byte-identical with and without it). The stages' options hold none of these.
+    Context context;
 };
 
 /// The lambda and distractor share a figure gets (its own settings, else the options').
@@ -13449,7 +13517,7 @@ public:
         opt_.seed = seed;
     }
     void set_stage_images(bool on) { opt_.stage_images = on; }
-    void set_progress(ProgressFn fn) { opt_.progress = std::move(fn); }
+    void set_progress(ProgressFn fn) { opt_.context.progress = std::move(fn); }
 
     /// Generates the image with the current settings. A cancelled run returns Errc::cancelled
     /// and leaves the session usable.
@@ -13688,8 +13756,44 @@ inline Status check_pipeline_synthesis(const Scene& scene, const Options& opt) {
     return Status();
 }
 
+/// A stage option the pipeline sets from an Options member of its own: left at its default it
+/// takes that member's value; set to that same value it is kept; anything else is refused
+/// (nothing the caller sets is silently replaced).
+template <class T>
+Status check_not_overridden(const char* field, const T& value, const T& default_value, const char* member,
+                            const T& member_value) {
+    if (value == default_value || value == member_value) return Status();
+    return error(Errc::invalid_argument, field, " = ", value, " is not allowed: the pipeline sets it from ", member,
+                 " = ", member_value, "; set ", member, " instead (or leave ", field, " at its default ", default_value,
+                 ")");
+}
+
+/// validate(): the stage options the pipeline sets from its own members (check_not_overridden).
+inline Status check_pipeline_overrides(const Options& opt) {
+    const SegmentOptions seg;
+    CAMO_DETAIL_CHECK(
+        check_not_overridden("segmentation.levels", opt.segmentation.levels, seg.levels, "levels", opt.levels));
+    CAMO_DETAIL_CHECK(check_not_overridden("figure_segmentation.levels", opt.figure_segmentation.levels, seg.levels,
+                                           "levels", opt.levels));
+    const SynthesisOptions syn;
+    CAMO_DETAIL_CHECK(check_not_overridden("synthesis.seed", opt.synthesis.seed, syn.seed, "seed", opt.seed));
+    const DistractorOptions dis;
+    if (opt.distractors.ratio != dis.ratio)
+        return error(Errc::invalid_argument, "distractors.ratio = ", num(opt.distractors.ratio),
+                     " is not allowed: the pipeline sets each figure's share from the difficulty preset or from "
+                     "distractor_ratio; set distractor_ratio instead (or leave distractors.ratio at its default ",
+                     num(dis.ratio), ")");
+    if (opt.distractors.seed != dis.seed)
+        return error(Errc::invalid_argument, "distractors.seed = ", opt.distractors.seed,
+                     " is not allowed: the pipeline derives each figure's distractor seed from seed; set seed "
+                     "instead (or leave distractors.seed at its default ",
+                     dis.seed, ")");
+    return Status();
+}
+
 /// validate(): the segmentations' and later stages' options, prefixed with their Options member.
 inline Status check_pipeline_stages(const Options& opt) {
+    CAMO_DETAIL_CHECK(check_pipeline_overrides(opt));
     // the segmentations' options (their `levels` is Options::levels, checked below)
     CAMO_DETAIL_CHECK(check(opt.segmentation, "segmentation"));
     CAMO_DETAIL_CHECK(check(opt.figure_segmentation, "figure_segmentation"));
@@ -13707,7 +13811,7 @@ inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Op
     const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
     CAMO_DETAIL_CHECK(detail::check_view(name.c_str(), f.image.cview()));
     CAMO_DETAIL_CHECK(
-        detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
+        detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.context.limits));
     CAMO_DETAIL_CHECK(check_placement(f.at, name.c_str()));
     if (!std::isnan(f.lambda)) CAMO_DETAIL_CHECK(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
     if (f.has_difficulty && !detail::valid_difficulty(f.difficulty))
@@ -13744,7 +13848,7 @@ inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Op
 inline Status validate(const Scene& scene, const Options& opt) {
     CAMO_DETAIL_CHECK(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(detail::check_dims("background", scene.background.width(), scene.background.height(), 4,
-                                         sizeof(float), opt.limits));
+                                         sizeof(float), opt.context.limits));
     if (scene.figures.empty())
         return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
     if (!detail::valid_difficulty(opt.difficulty))
@@ -13754,11 +13858,11 @@ inline Status validate(const Scene& scene, const Options& opt) {
     CAMO_DETAIL_CHECK(detail::check_pipeline_stages(opt));
     {
         const double need = estimate_peak_bytes(scene, opt);
-        if (need > double(opt.limits.max_memory_bytes))
+        if (need > double(opt.context.limits.max_memory_bytes))
             return detail::error(Errc::limit_exceeded, "the ", scene.background.width(), "x", scene.background.height(),
                                  " background with ", scene.figures.size(), " figure(s) needs about ",
                                  detail::num(need / 1048576.0), " MB at its peak; the limit is ",
-                                 detail::num(double(opt.limits.max_memory_bytes) / 1048576.0),
+                                 detail::num(double(opt.context.limits.max_memory_bytes) / 1048576.0),
                                  " MB (Limits::max_memory_bytes)");
     }
     if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
@@ -14042,9 +14146,7 @@ inline LuminanceOptions luminance_options(const PresetChoice& c, const Options& 
     lo.local_labels = o.local_labels;
     lo.graph.k = o.k;
     lo.segmentation = o.figure_segmentation;
-    lo.segmentation.parallel = o.parallel;
     lo.segmentation.levels = o.levels;
-    lo.segmentation.limits = o.limits;
     return lo;
 }
 
@@ -14069,16 +14171,14 @@ inline Status mark_figure(Mask& key, const PlacedFigure& pf, std::size_t i, cons
 }  // namespace detail
 
 inline Status Session::prepare() {
-    detail::Progress progress(&opt_.progress);
+    detail::Progress progress(&opt_.context.progress);
     detail::StageClock clock;
     W_ = scene_->background.width();
     H_ = scene_->background.height();
     CAMO_DETAIL_CHECK(prepare_colour(progress, clock));
     CAMO_DETAIL_CHECK(prepare_placement(progress, clock));
     SegmentOptions so = opt_.segmentation;
-    so.parallel = opt_.parallel;
     so.levels = opt_.levels;
-    so.limits = opt_.limits;
     CAMO_DETAIL_CHECK(prepare_segmentation(progress, clock, so));
     CAMO_DETAIL_CHECK(prepare_figures(progress, clock));
     bg_L_ = Image<float>();  // not needed by the runs
@@ -14090,9 +14190,9 @@ inline Status Session::prepare() {
 inline Status Session::prepare_colour(detail::Progress& progress, detail::StageClock& clock) {
     const int W = W_, H = H_;
     const ConstImageView<std::uint8_t> bg = scene_->background.cview();
-    // (validate() checked W x H against opt_.limits; every image of that size below is allocated
+    // (validate() checked W x H against opt_.context.limits; every image of that size below is allocated
     // with them, not with the default Limits)
-    const Limits& lim = opt_.limits;
+    const Limits& lim = opt_.context.limits;
     CAMO_DETAIL_ASSIGN(bg_rgb_, detail::create_image<std::uint8_t>(W, H, 3, 0, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
@@ -14100,7 +14200,7 @@ inline Status Session::prepare_colour(detail::Progress& progress, detail::StageC
 
     // colour
     CAMO_DETAIL_CHECK(progress.report("colour", 0.0));
-    CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.limits, opt_.parallel));
+    CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.context));
     CAMO_DETAIL_ASSIGN(bg_L_, detail::create_image<float>(W, H, 1, 0.0f, lim));
     for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
     prepare_ms_.push_back({"colour", clock.lap()});
@@ -14110,7 +14210,7 @@ inline Status Session::prepare_colour(detail::Progress& progress, detail::StageC
 inline Status Session::prepare_placement(detail::Progress& progress, detail::StageClock& clock) {
     const Scene& scene = *scene_;
     const int W = W_, H = H_;
-    const Limits& lim = opt_.limits;
+    const Limits& lim = opt_.context.limits;
     CAMO_DETAIL_CHECK(progress.report("placement", 0.0));
     CAMO_DETAIL_ASSIGN(region_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
     CAMO_DETAIL_ASSIGN(answer_key_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
@@ -14159,15 +14259,17 @@ inline Status Session::prepare_segmentation(detail::Progress& progress, detail::
                                             const SegmentOptions& so) {
     // segmentation: the whole background (for the patch database), then cropped by the figures
     const int W = W_, H = H_;
-    const Limits& lim = opt_.limits;
+    const Limits& lim = opt_.context.limits;
     CAMO_DETAIL_CHECK(progress.report("segmentation", 0.0));
-    CAMO_DETAIL_ASSIGN(bg_full_, detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
+    CAMO_DETAIL_ASSIGN(bg_full_,
+                       detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr, opt_.context));
     warp_.assign(placed_.size(), {false, {0.0, 0.0}});
     if (opt_.warp_background) CAMO_DETAIL_CHECK(prepare_warp(progress, clock, so));
     Mask outside;
     CAMO_DETAIL_ASSIGN(outside, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
-    CAMO_DETAIL_ASSIGN(bg_seg_, detail::segment_impl(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
+    CAMO_DETAIL_ASSIGN(bg_seg_,
+                       detail::segment_impl(bg_L_.cview(), outside.cview(), so, &bg_full_.quant, opt_.context));
     CAMO_DETAIL_ASSIGN(bg_map_, detail::create_image<float>(W, H, 1, 0.0f, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
@@ -14182,20 +14284,21 @@ inline Status Session::prepare_warp(detail::Progress& progress, detail::StageClo
     // background contours the figures protrude across bend around them (paper Figure 9)
     bool any = false;
     std::vector<std::pair<Vec2, Vec2>> handles;
-    BackgroundWarpOptions wo = opt_.warp;
-    wo.limits = opt_.limits;
+    const BackgroundWarpOptions& wo = opt_.warp;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         CAMO_DETAIL_CHECK(progress.report("background warp", double(i) / double(placed_.size())));
         BackgroundWarp bw;
-        CAMO_DETAIL_ASSIGN(bw, detail::warp_background_impl(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo));
+        CAMO_DETAIL_ASSIGN(
+            bw, detail::warp_background_impl(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo, opt_.context));
         warp_[i] = {!bw.window.empty(), {bw.crossing_before, bw.crossing_after}};
         if (bw.window.empty()) continue;
         any = true;
         for (std::size_t h = 0; h < bw.moved; ++h) handles.push_back({bw.from[h], bw.to[h]});
         bg_rgb_ = std::move(bw.warped);
-        CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.limits, opt_.parallel));
+        CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.context));
         for (std::size_t k = 0; k < bg_L_.storage().size(); ++k) bg_L_.storage()[k] = bg_lab_.storage()[3 * k];
-        CAMO_DETAIL_ASSIGN(bg_full_, detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
+        CAMO_DETAIL_ASSIGN(
+            bg_full_, detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr, opt_.context));
     }
     if (any && opt_.stage_images) {
         warp_stage_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
@@ -14215,16 +14318,15 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         CAMO_DETAIL_CHECK(progress.report("graph", double(i) / double(placed_.size())));
         LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
         Image<float> fig_L;
-        CAMO_DETAIL_ASSIGN(fig_L, detail::to_luminance_impl(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
+        CAMO_DETAIL_ASSIGN(fig_L, detail::to_luminance_impl(placed_[i].rgb.cview(), opt_.context));
         FigureLuminance fl;
-        CAMO_DETAIL_ASSIGN(fl, detail::prepare_luminance_impl(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
+        CAMO_DETAIL_ASSIGN(
+            fl, detail::prepare_luminance_impl(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo, opt_.context));
         if (opt_.quality_scores) {
             // what the scores need of the figure's mask and own L* (the context keeps only its crop)
-            QualityOptions qo = opt_.quality;
-            qo.parallel = opt_.parallel;
-            qo.limits = opt_.limits;
             QualityContext ctx;
-            CAMO_DETAIL_ASSIGN(ctx, QualityContext::create(placed_[i].mask.cview(), fig_L.cview(), qo));
+            CAMO_DETAIL_ASSIGN(
+                ctx, QualityContext::try_create(placed_[i].mask.cview(), fig_L.cview(), opt_.quality, opt_.context));
             quality_.push_back(std::move(ctx));
         }
         if (critical_[i].empty() && opt_.auto_critical) {
@@ -14271,17 +14373,18 @@ CAMO_NAMESPACE_BEGIN
 inline Status Session::prepare_findability(std::size_t i, const Image<float>& fig_L) {
     const PlacedFigure& pf = placed_[i];
     FindabilityContext ctx;
-    CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability));
+    CAMO_DETAIL_ASSIGN(ctx,
+                       FindabilityContext::create_impl(pf.mask.cview(), fig_L.cview(), opt_.findability, opt_.context));
     if (ctx.flat()) {
         prepare_warnings_.push_back(specs_[i].name +
                                     " has no findability score: its L* is flat at the figure's scale (" +
                                     detail::num(ctx.cell()) + " px cells), there is no layout to find or to keep");
         return Status();
     }
-    CAMO_DETAIL_CHECK(ctx.set_base(bg_L_.cview()));
+    CAMO_DETAIL_CHECK(ctx.set_base_impl(bg_L_.cview()));
     // the two ends: the background alone, and the figure pasted into it (in place, then undone)
     Findability none, pasted;
-    CAMO_DETAIL_ASSIGN(none, ctx.score(bg_L_.cview()));
+    CAMO_DETAIL_ASSIGN(none, ctx.score_impl(bg_L_.cview()));
     std::vector<float> keep;
     for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
         for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
@@ -14370,7 +14473,7 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
         return best;
     };
     std::vector<double> sums0;
-    CAMO_DETAIL_ASSIGN(sums0, fc.sums_rgb(bg_rgb_.cview(), Rect{}));  // the background's own cells
+    CAMO_DETAIL_ASSIGN(sums0, fc.sums_rgb_impl(bg_rgb_.cview(), Rect{}));  // the background's own cells
     std::vector<double> sums;
     auto predict = [&](double delta) -> Expected<double> {
         sums = sums0;
@@ -14384,7 +14487,7 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
             },
             P);
         Findability f;
-        CAMO_DETAIL_ASSIGN(f, fc.score_sums(sums));
+        CAMO_DETAIL_ASSIGN(f, fc.score_sums_impl(sums));
         return f.normalised;
     };
     // regula falsi on the predicted findability over delta in [-own, 3 own + 10]
@@ -14478,7 +14581,7 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
     // each try changes only the L* of the cells around the figure: their pixels' L* are
     // converted once, the try shifts them (ClueLayout::shifted) and scores the grid
     std::vector<double> sums0;
-    CAMO_DETAIL_ASSIGN(sums0, fc.sums_rgb(img.cview(), region_box_));
+    CAMO_DETAIL_ASSIGN(sums0, fc.sums_rgb_impl(img.cview(), region_box_));
     const Rect P = fc.cells_box(cl.box());
     std::vector<double> Lp(std::size_t(P.w) * std::size_t(P.h));
     for (int y = 0; y < P.h; ++y)
@@ -14500,7 +14603,7 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
             },
             P);
         Findability f;
-        CAMO_DETAIL_ASSIGN(f, fc.score_sums(sums));
+        CAMO_DETAIL_ASSIGN(f, fc.score_sums_impl(sums));
         ++tries;
         return Try{a, f, need(f)};
     };
@@ -14612,7 +14715,7 @@ inline Status Session::add_stage_images(const Image<float>& target, SynthesisRes
         const std::string p = "03_figure" + detail::num(double(i + 1));
         const Segmentation& fs = prepared_[i].segmentation;
         Image<float> own;
-        CAMO_DETAIL_ASSIGN(own, detail::create_image<float>(W, H, 1, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(own, detail::create_image<float>(W, H, 1, 0.0f, opt_.context.limits));
         for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x) {
                 const std::int32_t id = fs.labels.at(x, y);
@@ -14639,7 +14742,7 @@ inline Status Session::add_stage_images(const Image<float>& target, SynthesisRes
     add("05_scaffold", std::move(sr.scaffold));
     add("06_seams", std::move(sr.seams));
     Image<std::uint8_t> prov;  // source x in red, source y in green
-    CAMO_DETAIL_ASSIGN(prov, detail::create_image<std::uint8_t>(W, H, 3, 0, opt_.limits));
+    CAMO_DETAIL_ASSIGN(prov, detail::create_image<std::uint8_t>(W, H, 3, 0, opt_.context.limits));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             const std::int32_t p = res.provenance.at(x, y);
@@ -14703,7 +14806,7 @@ CAMO_NAMESPACE_BEGIN
 inline Expected<Result> Session::run() { return detail::raise(run_impl()); }
 
 inline Expected<Result> Session::run_impl() {
-    detail::Progress progress(&opt_.progress);
+    detail::Progress progress(&opt_.context.progress);
     detail::StageClock clock;
     Result res;
     Report& rep = res.report;
@@ -14764,9 +14867,8 @@ inline Status Session::run_luminance(detail::Progress& progress, Image<float>& t
     for (std::size_t i = 0; i < lum.size(); ++i) {
         CAMO_DETAIL_CHECK(progress.report("luminance", double(i) / double(lum.size())));
         const PresetChoice choice = choose_preset(specs_[i], opt_);
-        LuminanceOptions lo = detail::luminance_options(choice, opt_);
-        lo.progress = opt_.progress;
-        CAMO_DETAIL_CHECK(detail::solve_luminance_impl(lum[i], lo));
+        const LuminanceOptions lo = detail::luminance_options(choice, opt_);
+        CAMO_DETAIL_CHECK(detail::solve_luminance_impl(lum[i], lo, opt_.context));
         const FigureLuminance& fl = lum[i];
         const PlacedFigure& pf = placed_[i];
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
@@ -14834,10 +14936,8 @@ inline FigureReport Session::figure_report(std::size_t i, const PresetChoice& ch
 inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& target, detail::StageClock& clock,
                                                         Report& rep) {
     SynthesisOptions syo = opt_.synthesis;
-    syo.parallel = opt_.parallel;
     syo.seed = opt_.seed;
-    syo.progress = opt_.progress;
-    syo.stage_images = opt_.stage_images;
+    syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
     SynthesisInput sin;
     sin.background_rgb = bg_rgb_.cview();
     sin.background_lab = bg_lab_.cview();
@@ -14845,12 +14945,12 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
     sin.target_map = target.cview();
     sin.region = region_.cview();
     if (!db_valid_) {
-        CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo));
+        CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo, opt_.context));
         db_valid_ = true;
         rep.timings_ms.push_back({"database", clock.lap()});
     }
     SynthesisResult sr;
-    CAMO_DETAIL_ASSIGN(sr, detail::synthesize_impl(sin, syo, &db_));
+    CAMO_DETAIL_ASSIGN(sr, detail::synthesize_impl(sin, syo, &db_, opt_.context));
     rep.timings_ms.push_back({"synthesis", clock.lap()});
     rep.database_rows = sr.database_rows;
     rep.clusters = sr.clusters;
@@ -14878,7 +14978,7 @@ inline Status Session::run_difficulty(detail::Progress& progress, detail::StageC
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         FigureReport& fr = rep.figures[i];
         if (find_[i].empty()) continue;
-        CAMO_DETAIL_ASSIGN(fr.findability, find_[i].score_rgb(img.cview(), region_box_));
+        CAMO_DETAIL_ASSIGN(fr.findability, find_[i].score_rgb_impl(img.cview(), region_box_));
         fr.has_findability = true;
         if (fr.closed_loop) {
             const Findability& f = fr.findability;
@@ -14898,7 +14998,7 @@ inline Status Session::run_quality(detail::Progress& progress, detail::StageCloc
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         // (reads only its crop; the pixels the synthesis left as they were take the background's Lab)
         QualityScores q;
-        CAMO_DETAIL_ASSIGN(q, quality_[i].score(img.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(img.cview(), bg_rgb_.cview(), bg_lab_.cview()));
         rep.figures[i].has_quality = true;
         rep.figures[i].quality = q;
     }
@@ -14951,16 +15051,16 @@ namespace detail {
 /// The engine of camouflage_baseline(): returns its error (never raises).
 inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline method, const Options& opt) {
     CAMO_DETAIL_CHECK(validate(scene, opt));
-    detail::Progress progress(&opt.progress);
+    detail::Progress progress(&opt.context.progress);
     detail::StageClock clock;
     const int W = scene.background.width(), H = scene.background.height();
     const ConstImageView<std::uint8_t> bg = scene.background.cview();
     Result res;
-    CAMO_DETAIL_ASSIGN(res.image, detail::create_image<std::uint8_t>(W, H, 3, 0, opt.limits));
+    CAMO_DETAIL_ASSIGN(res.image, detail::create_image<std::uint8_t>(W, H, 3, 0, opt.context.limits));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) res.image.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
-    CAMO_DETAIL_ASSIGN(res.answer_key, detail::create_image<std::uint8_t>(W, H, 1, 0, opt.limits));
+    CAMO_DETAIL_ASSIGN(res.answer_key, detail::create_image<std::uint8_t>(W, H, 1, 0, opt.context.limits));
     res.report.width = W;
     res.report.height = H;
     res.report.seed = opt.seed;
@@ -14970,12 +15070,12 @@ inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline me
         const std::string name = detail::figure_name(f, i);
         CAMO_DETAIL_CHECK(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(
-            pf, detail::place_figure_impl(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), opt.limits));
+        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(),
+                                                         opt.context.limits));
         CAMO_DETAIL_CHECK(detail::mark_figure(res.answer_key, pf, i, scene));
         Image<std::uint8_t> out;
         CAMO_DETAIL_ASSIGN(out, detail::run_baseline_impl(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(),
-                                                          opt.seed + i, opt.limits));
+                                                          opt.seed + i, opt.context));
         res.image = std::move(out);
         FigureKey k;
         k.id = int(i + 1);
@@ -14992,13 +15092,13 @@ inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline me
     }
     res.report.timings_ms.push_back({baseline_name(method), clock.lap()});
     if (opt.quality_scores) {
-        QualityOptions qo = opt.quality;
-        qo.limits = opt.limits;
+        const QualityOptions& qo = opt.quality;
         for (std::size_t i = 0; i < placed.size(); ++i) {
             Image<float> L;
-            CAMO_DETAIL_ASSIGN(L, detail::to_luminance_impl(placed[i].rgb.cview(), opt.limits, ParallelFor()));
+            CAMO_DETAIL_ASSIGN(L, detail::to_luminance_impl(placed[i].rgb.cview(), opt.context));
             QualityScores q;
-            CAMO_DETAIL_ASSIGN(q, detail::score_figure_impl(res.image.cview(), placed[i].mask.cview(), L.cview(), qo));
+            CAMO_DETAIL_ASSIGN(
+                q, detail::score_figure_impl(res.image.cview(), placed[i].mask.cview(), L.cview(), qo, opt.context));
             res.report.figures[i].has_quality = true;
             res.report.figures[i].quality = q;
         }
@@ -15140,10 +15240,11 @@ public:
     }
 
     /// Global mode: the `top` best placements over the whole background at the scale and angle
-    /// of `like` (its position is ignored), ascending by energy.
-    Expected<std::vector<PlacementScore>> global(const Placement& like, const SearchOptions& so = SearchOptions(),
-                                                 const ProgressFn& progress = ProgressFn()) const {
-        return detail::raise(global_impl(like, so, progress));
+    /// of `like` (its position is ignored), ascending by energy. Progress goes to the callback
+    /// of the Options' context given to create() (stage "placement search"), which can cancel.
+    Expected<std::vector<PlacementScore>> global(const Placement& like,
+                                                 const SearchOptions& so = SearchOptions()) const {
+        return detail::raise(global_impl(like, so));
     }
 
 private:
@@ -15153,8 +15254,8 @@ private:
                                                  const ConstImageView<std::uint8_t>& mask, const Options& opt,
                                                  const FigureSpec& settings) {
         CAMO_DETAIL_CHECK(detail::check_view("background", background, (1u << 1) | (1u << 3) | (1u << 4)));
-        CAMO_DETAIL_CHECK(
-            detail::check_dims("background", background.width(), background.height(), 4, sizeof(float), opt.limits));
+        CAMO_DETAIL_CHECK(detail::check_dims("background", background.width(), background.height(), 4, sizeof(float),
+                                             opt.context.limits));
         CAMO_DETAIL_CHECK(detail::check_view("figure", figure));
         if (opt.levels < 2 || opt.levels > 64)
             return detail::error(Errc::invalid_argument, "levels = ", opt.levels,
@@ -15169,7 +15270,7 @@ private:
             if (figure.channels() != 2 && figure.channels() != 4)
                 return detail::error(Errc::invalid_argument, "figure has ", figure.channels(),
                                      " channels and no mask: give a mask or an image with alpha (2 or 4 channels)");
-            CAMO_DETAIL_ASSIGN(s.mask_, detail::binarize_impl(figure, figure.channels() - 1, 128, opt.limits));
+            CAMO_DETAIL_ASSIGN(s.mask_, detail::binarize_impl(figure, figure.channels() - 1, 128, opt.context.limits));
         } else {
             CAMO_DETAIL_CHECK(detail::check_view("mask", mask, 1u << 1));
             CAMO_DETAIL_CHECK(detail::check_same_size("figure", figure, "mask", mask));
@@ -15183,16 +15284,18 @@ private:
                                  " pixels inside its mask) is larger than the ", s.W_, "x", s.H_,
                                  " background: nothing to search");
         s.opt_ = opt;
+        s.quiet_ = opt.context;
+        s.quiet_.progress = nullptr;
         s.lum_ = detail::luminance_options(choose_preset(settings, opt), opt);
         s.balance_ = s.lum_.lambda;
         s.lum_.local_labels = false;
-        CAMO_DETAIL_ASSIGN(s.L_, detail::to_luminance_impl(background, opt.limits, ParallelFor()));
+        CAMO_DETAIL_ASSIGN(s.L_, detail::to_luminance_impl(background, opt.context));
         SegmentOptions so = opt.segmentation;
         so.levels = opt.levels;
-        so.limits = opt.limits;
         // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
         Segmentation full;
-        CAMO_DETAIL_ASSIGN(full, detail::segment_impl(s.L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
+        CAMO_DETAIL_ASSIGN(
+            full, detail::segment_impl(s.L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr, opt.context));
         s.quant_ = std::move(full.quant);
         // The background smoothed once: each window is then segmented without smoothing (the
         // pipeline smooths outside the figures only, which differs within 3 sigma of the outline).
@@ -15242,16 +15345,16 @@ private:
         local.x -= wx0;
         local.y -= wy0;
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(
-            pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, ww, wh, "figure", opt_.limits));
+        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, ww, wh, "figure",
+                                                         opt_.context.limits));
         const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
         Mask outside = detail::image_like<std::uint8_t>(pf.mask, 1, 0);
         for (int y = 0; y < wh; ++y)
             for (int x = 0; x < ww; ++x) outside.at(x, y) = pf.mask.at(x, y) ? 0 : 255;
         Segmentation bg;
-        CAMO_DETAIL_ASSIGN(bg, detail::segment_impl(Lw, outside.cview(), seg_, &quant_));
+        CAMO_DETAIL_ASSIGN(bg, detail::segment_impl(Lw, outside.cview(), seg_, &quant_, quiet_));
         Image<float> fig_L;
-        CAMO_DETAIL_ASSIGN(fig_L, detail::create_image<float>(ww, wh, 1, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(fig_L, detail::create_image<float>(ww, wh, 1, 0.0f, opt_.context.limits));
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
             for (int x = pf.bbox.x; x < pf.bbox.right(); ++x) {
                 if (!pf.mask.at(x, y)) continue;
@@ -15260,7 +15363,7 @@ private:
                 fig_L.at(x, y) = static_cast<float>(116.0 * detail::lab_f(Y) - 16.0);
             }
         FigureLuminance fl;
-        CAMO_DETAIL_ASSIGN(fl, detail::assign_luminance_impl(fig_L.cview(), pf.mask.cview(), bg, lum_));
+        CAMO_DETAIL_ASSIGN(fl, detail::assign_luminance_impl(fig_L.cview(), pf.mask.cview(), bg, lum_, quiet_));
         // Scored against the figure's own luminances l: what the pipeline makes of the figure
         // there (local labels, stretch: luminances a) against what the figure looked like.
         std::vector<float> own(fl.segmentation.size());
@@ -15299,8 +15402,7 @@ private:
     }
 
     /// The engine of global(): returns its error (never raises).
-    Expected<std::vector<PlacementScore>> global_impl(const Placement& like, const SearchOptions& so,
-                                                      const ProgressFn& progress) const {
+    Expected<std::vector<PlacementScore>> global_impl(const Placement& like, const SearchOptions& so) const {
         CAMO_DETAIL_CHECK(check_search_options(so));
         Placement probe = like;
         probe.x = W_ * 0.5;
@@ -15313,7 +15415,7 @@ private:
             return detail::error(Errc::invalid_argument, "figure at scale ", detail::num(like.scale), " is ",
                                  detail::num(bw), "x", detail::num(bh), " pixels: it does not fit the ", W_, "x", H_,
                                  " background with a pixel to spare");
-        detail::Progress prog(&progress);
+        detail::Progress prog(&opt_.context.progress);
         const double step = std::max(2.0, so.grid_spacing * std::max(bw, bh));
         // grid of centres where the whole box fits, centred in the free range
         const double cx0 = probe.x - x0 + 1, cx1 = W_ - 1 - (x1 - probe.x);
@@ -15416,6 +15518,7 @@ private:
     Mask mask_;
     Rect mask_box_;
     Options opt_;
+    Context quiet_;  // opt_.context without its progress callback (for the evaluations inside a search)
     LuminanceOptions lum_;
     SegmentOptions seg_;
     Quantization quant_;

@@ -205,7 +205,7 @@ inline Case decode(const std::uint8_t* data, std::size_t size) {
     o.segmentation.min_segment_pixels = b.rare(8) ? special_int(b) : 16 - b.range(0, 16);
     o.figure_segmentation.min_segment_pixels = b.rare(8) ? special_int(b) : 24 - b.range(0, 24);
     if (b.rare(8)) o.segmentation.min_segment_fraction = special_double(b);
-    if (b.rare(6)) o.limits.max_pixels = std::size_t(b.u16());
+    if (b.rare(6)) o.context.limits.max_pixels = std::size_t(b.u16());
     if (b.rare(12)) k.cancel_after = b.u8() % 64;
 
     // background
@@ -300,7 +300,7 @@ inline std::string run(const std::uint8_t* data, std::size_t size, camo::Status*
     bool bad_fraction = false;
     if (k.cancel_after >= 0) {
         const int stop = k.cancel_after;
-        k.options.progress = [&calls, &bad_fraction, stop](const char*, double f) {
+        k.options.context.progress = [&calls, &bad_fraction, stop](const char*, double f) {
             if (!(f >= 0.0 && f <= 1.0)) bad_fraction = true;
             return calls++ < stop;
         };

@@ -78,7 +78,7 @@ camo::Options all_stages(std::size_t max_pixels) {
     o.warp_background = true;
     o.quality_scores = true;
     o.findability_scores = true;
-    o.limits.max_pixels = max_pixels;
+    o.context.limits.max_pixels = max_pixels;
     return o;
 }
 
@@ -183,11 +183,11 @@ TEST_CASE("limits: camouflage_baseline() and PlacementSearch with a raised max_p
         CHECK(camo::count_nonzero(r->answer_key.cview()) > 0);
         CHECK(r->report.figures[0].has_quality);
     }
-    o.limits.max_pixels = std::size_t(kW) * kH - 1;
+    o.context.limits.max_pixels = std::size_t(kW) * kH - 1;
     check_refused(expected_of([&] { return camo::camouflage_baseline(s, camo::Baseline::alpha, o); }),
                   {"background", "Limits::max_pixels"});
 
-    o.limits.max_pixels = std::size_t(kW) * kH;
+    o.context.limits.max_pixels = std::size_t(kW) * kH;
     const camo::Expected<camo::PlacementSearch> ps = expected_of([&] {
         return camo::PlacementSearch::create(s.background.cview(), s.figures[0].image.cview(), camo::ConstImageView<std::uint8_t>(), o);
     });
@@ -197,7 +197,7 @@ TEST_CASE("limits: camouflage_baseline() and PlacementSearch with a raised max_p
     INFO("energy: " << e.status().message());
     REQUIRE(e.ok());
     CHECK(std::isfinite(e.value()));
-    o.limits.max_pixels = std::size_t(kW) * kH - 1;
+    o.context.limits.max_pixels = std::size_t(kW) * kH - 1;
     check_refused(expected_of([&] {
                       return camo::PlacementSearch::create(s.background.cview(), s.figures[0].image.cview(),
                                                            camo::ConstImageView<std::uint8_t>(), o);
@@ -208,27 +208,29 @@ TEST_CASE("limits: camouflage_baseline() and PlacementSearch with a raised max_p
 TEST_CASE("limits: stages on their own take the caller's limits, and refuse above them") {
     const camo::Image<std::uint8_t> bg = texture(kW, kH, 3);
     const camo::Limits raised = limits_of(std::size_t(kW) * kH), lowered = limits_of(std::size_t(kW) * kH - 1);
+    const camo::Context up = camo_test::with_limits(raised), down = camo_test::with_limits(lowered);
     // colour: to_lab and to_luminance with the caller's limits, the default refuses
-    const camo::Expected<camo::Image<float>> lab = expected_of([&] { return camo::to_lab(bg.cview(), raised); });
+    const camo::Expected<camo::Image<float>> lab = expected_of([&] { return camo::to_lab(bg.cview(), up); });
     REQUIRE(lab.ok());
     CHECK(lab->storage().size() == std::size_t(kW) * kH * 3);
     check_refused(expected_of([&] { return camo::to_lab(bg.cview()); }), {"image", "Limits::max_pixels"});
-    const camo::Expected<camo::Image<float>> L = expected_of([&] { return camo::to_luminance(bg.cview(), raised); });
+    const camo::Expected<camo::Image<float>> L = expected_of([&] { return camo::to_luminance(bg.cview(), up); });
     REQUIRE(L.ok());
-    // lab_to_srgb has no Limits: it checks the default ones
+    // lab_to_srgb: the same (it used to have no limits and checked the default ones)
+    const camo::Expected<camo::Image<std::uint8_t>> back = expected_of([&] { return camo::lab_to_srgb(lab->cview(), up); });
+    REQUIRE(back.ok());
+    CHECK(back->storage() == bg.storage());  // 8 bits -> Lab -> 8 bits is exact
     check_refused(expected_of([&] { return camo::lab_to_srgb(lab->cview()); }), {"lab", "Limits::max_pixels"});
 
-    // segmentation: SegmentOptions::limits
-    camo::SegmentOptions so;
-    so.limits = raised;
+    // segmentation: its context's limits
+    const camo::SegmentOptions so;
     const camo::Expected<camo::Segmentation> seg =
-        expected_of([&] { return camo::segment(L->cview(), camo::ConstImageView<std::uint8_t>(), so); });
+        expected_of([&] { return camo::segment(L->cview(), camo::ConstImageView<std::uint8_t>(), so, nullptr, up); });
     INFO("segment: " << seg.status().message());
     REQUIRE(seg.ok());
     CHECK(seg->labels.storage().size() == std::size_t(kW) * kH);
     CHECK(seg->size() > 1);
-    so.limits = lowered;
-    check_refused(expected_of([&] { return camo::segment(L->cview(), camo::ConstImageView<std::uint8_t>(), so); }),
+    check_refused(expected_of([&] { return camo::segment(L->cview(), camo::ConstImageView<std::uint8_t>(), so, nullptr, down); }),
                   {"L has", "11999", "Limits::max_pixels"});
     // images drawn from one that exists are never refused
     const camo::Image<std::uint8_t> fc = camo::false_colour(seg.value());
@@ -253,28 +255,26 @@ TEST_CASE("limits: stages on their own take the caller's limits, and refuse abov
     CHECK(m->storage().size() == std::size_t(kW) * kH);
     check_refused(expected_of([&] { return camo::binarize(bg.cview(), 0, 128, lowered); }), {"image", "11999"});
 
-    // background warp: BackgroundWarpOptions::limits
-    camo::BackgroundWarpOptions wo;
-    wo.limits = raised;
+    // background warp: its context's limits
+    const camo::BackgroundWarpOptions wo;
     const camo::Expected<camo::BackgroundWarp> bw =
-        expected_of([&] { return camo::warp_background(bg.cview(), seg.value(), pf->mask.cview(), wo); });
+        expected_of([&] { return camo::warp_background(bg.cview(), seg.value(), pf->mask.cview(), wo, up); });
     INFO("warp_background: " << bw.status().message());
     REQUIRE(bw.ok());
     CHECK(bw->source_map.storage().size() == std::size_t(kW) * kH * 2);
     CHECK(bw->warped.storage().size() == std::size_t(kW) * kH * 3);
-    wo.limits = lowered;
-    check_refused(expected_of([&] { return camo::warp_background(bg.cview(), seg.value(), pf->mask.cview(), wo); }),
+    check_refused(expected_of([&] { return camo::warp_background(bg.cview(), seg.value(), pf->mask.cview(), wo, down); }),
                   {"background", "Limits::max_pixels"});
 
-    // baselines: their options' limits (run_baseline's `lim`)
+    // baselines: their context's limits
     const camo::Expected<camo::Image<std::uint8_t>> tt = expected_of([&] {
-        return camo::run_baseline(camo::Baseline::texture_transfer, bg.cview(), pf->rgb.cview(), pf->mask.cview(), 1, raised);
+        return camo::run_baseline(camo::Baseline::texture_transfer, bg.cview(), pf->rgb.cview(), pf->mask.cview(), 1, up);
     });
     INFO("run_baseline: " << tt.status().message());
     REQUIRE(tt.ok());
     CHECK(tt->storage().size() == std::size_t(kW) * kH * 3);
     check_refused(expected_of([&] {
-                      return camo::run_baseline(camo::Baseline::alpha, bg.cview(), pf->rgb.cview(), pf->mask.cview(), 1, lowered);
+                      return camo::run_baseline(camo::Baseline::alpha, bg.cview(), pf->rgb.cview(), pf->mask.cview(), 1, down);
                   }),
                   {"background", "Limits::max_pixels"});
 }

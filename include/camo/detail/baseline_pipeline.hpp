@@ -17,16 +17,16 @@ namespace detail {
 /// The engine of camouflage_baseline(): returns its error (never raises).
 inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline method, const Options& opt) {
     CAMO_DETAIL_CHECK(validate(scene, opt));
-    detail::Progress progress(&opt.progress);
+    detail::Progress progress(&opt.context.progress);
     detail::StageClock clock;
     const int W = scene.background.width(), H = scene.background.height();
     const ConstImageView<std::uint8_t> bg = scene.background.cview();
     Result res;
-    CAMO_DETAIL_ASSIGN(res.image, detail::create_image<std::uint8_t>(W, H, 3, 0, opt.limits));
+    CAMO_DETAIL_ASSIGN(res.image, detail::create_image<std::uint8_t>(W, H, 3, 0, opt.context.limits));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) res.image.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
-    CAMO_DETAIL_ASSIGN(res.answer_key, detail::create_image<std::uint8_t>(W, H, 1, 0, opt.limits));
+    CAMO_DETAIL_ASSIGN(res.answer_key, detail::create_image<std::uint8_t>(W, H, 1, 0, opt.context.limits));
     res.report.width = W;
     res.report.height = H;
     res.report.seed = opt.seed;
@@ -36,12 +36,12 @@ inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline me
         const std::string name = detail::figure_name(f, i);
         CAMO_DETAIL_CHECK(progress.report(baseline_name(method), double(i) / double(scene.figures.size())));
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(
-            pf, detail::place_figure_impl(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(), opt.limits));
+        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(f.image.cview(), f.mask.cview(), f.at, W, H, name.c_str(),
+                                                         opt.context.limits));
         CAMO_DETAIL_CHECK(detail::mark_figure(res.answer_key, pf, i, scene));
         Image<std::uint8_t> out;
         CAMO_DETAIL_ASSIGN(out, detail::run_baseline_impl(method, res.image.cview(), pf.rgb.cview(), pf.mask.cview(),
-                                                          opt.seed + i, opt.limits));
+                                                          opt.seed + i, opt.context));
         res.image = std::move(out);
         FigureKey k;
         k.id = int(i + 1);
@@ -58,13 +58,13 @@ inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline me
     }
     res.report.timings_ms.push_back({baseline_name(method), clock.lap()});
     if (opt.quality_scores) {
-        QualityOptions qo = opt.quality;
-        qo.limits = opt.limits;
+        const QualityOptions& qo = opt.quality;
         for (std::size_t i = 0; i < placed.size(); ++i) {
             Image<float> L;
-            CAMO_DETAIL_ASSIGN(L, detail::to_luminance_impl(placed[i].rgb.cview(), opt.limits, ParallelFor()));
+            CAMO_DETAIL_ASSIGN(L, detail::to_luminance_impl(placed[i].rgb.cview(), opt.context));
             QualityScores q;
-            CAMO_DETAIL_ASSIGN(q, detail::score_figure_impl(res.image.cview(), placed[i].mask.cview(), L.cview(), qo));
+            CAMO_DETAIL_ASSIGN(
+                q, detail::score_figure_impl(res.image.cview(), placed[i].mask.cview(), L.cview(), qo, opt.context));
             res.report.figures[i].has_quality = true;
             res.report.figures[i].quality = q;
         }

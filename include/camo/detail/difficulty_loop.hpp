@@ -16,17 +16,18 @@ CAMO_NAMESPACE_BEGIN
 inline Status Session::prepare_findability(std::size_t i, const Image<float>& fig_L) {
     const PlacedFigure& pf = placed_[i];
     FindabilityContext ctx;
-    CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create(pf.mask.cview(), fig_L.cview(), opt_.findability));
+    CAMO_DETAIL_ASSIGN(ctx,
+                       FindabilityContext::create_impl(pf.mask.cview(), fig_L.cview(), opt_.findability, opt_.context));
     if (ctx.flat()) {
         prepare_warnings_.push_back(specs_[i].name +
                                     " has no findability score: its L* is flat at the figure's scale (" +
                                     detail::num(ctx.cell()) + " px cells), there is no layout to find or to keep");
         return Status();
     }
-    CAMO_DETAIL_CHECK(ctx.set_base(bg_L_.cview()));
+    CAMO_DETAIL_CHECK(ctx.set_base_impl(bg_L_.cview()));
     // the two ends: the background alone, and the figure pasted into it (in place, then undone)
     Findability none, pasted;
-    CAMO_DETAIL_ASSIGN(none, ctx.score(bg_L_.cview()));
+    CAMO_DETAIL_ASSIGN(none, ctx.score_impl(bg_L_.cview()));
     std::vector<float> keep;
     for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
         for (int x = pf.bbox.x; x < pf.bbox.right(); ++x)
@@ -115,7 +116,7 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
         return best;
     };
     std::vector<double> sums0;
-    CAMO_DETAIL_ASSIGN(sums0, fc.sums_rgb(bg_rgb_.cview(), Rect{}));  // the background's own cells
+    CAMO_DETAIL_ASSIGN(sums0, fc.sums_rgb_impl(bg_rgb_.cview(), Rect{}));  // the background's own cells
     std::vector<double> sums;
     auto predict = [&](double delta) -> Expected<double> {
         sums = sums0;
@@ -129,7 +130,7 @@ inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image
             },
             P);
         Findability f;
-        CAMO_DETAIL_ASSIGN(f, fc.score_sums(sums));
+        CAMO_DETAIL_ASSIGN(f, fc.score_sums_impl(sums));
         return f.normalised;
     };
     // regula falsi on the predicted findability over delta in [-own, 3 own + 10]
@@ -223,7 +224,7 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
     // each try changes only the L* of the cells around the figure: their pixels' L* are
     // converted once, the try shifts them (ClueLayout::shifted) and scores the grid
     std::vector<double> sums0;
-    CAMO_DETAIL_ASSIGN(sums0, fc.sums_rgb(img.cview(), region_box_));
+    CAMO_DETAIL_ASSIGN(sums0, fc.sums_rgb_impl(img.cview(), region_box_));
     const Rect P = fc.cells_box(cl.box());
     std::vector<double> Lp(std::size_t(P.w) * std::size_t(P.h));
     for (int y = 0; y < P.h; ++y)
@@ -245,7 +246,7 @@ inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Im
             },
             P);
         Findability f;
-        CAMO_DETAIL_ASSIGN(f, fc.score_sums(sums));
+        CAMO_DETAIL_ASSIGN(f, fc.score_sums_impl(sums));
         ++tries;
         return Try{a, f, need(f)};
     };

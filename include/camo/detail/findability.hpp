@@ -54,7 +54,8 @@ struct FindabilityOptions {
     double blur = 1.0;       ///< Gaussian sigma of the layout blur in cells, in [0, 16] (0 = none)
     double exclusion = 0.5;  ///< share of the template's size an offset must be away to count as elsewhere, in (0, 1]
     double max_work = 4e7;   ///< places x template cells at most (cells grow beyond it), >= 1e4
-    Limits limits;
+    // The figure's frame is checked against the limits of the Context, the last argument of
+    // FindabilityContext::create() and score_findability().
 };
 
 struct Findability {
@@ -165,7 +166,7 @@ inline Expected<Findability> score_findability_impl(const ConstImageView<float>&
                                                     const ConstImageView<std::uint8_t>& figure_mask,
                                                     const ConstImageView<float>& figure_L,
                                                     const ConstImageView<float>& background_L,
-                                                    const FindabilityOptions& options);
+                                                    const FindabilityOptions& options, const Context& ctx);
 }  // namespace detail
 
 /// What the findability score derives from the figure's mask and own L* alone (the template and
@@ -178,8 +179,8 @@ public:
     /// in the same frame (read inside the mask only).
     static Expected<FindabilityContext> create(const ConstImageView<std::uint8_t>& figure_mask,
                                                const ConstImageView<float>& figure_L,
-                                               const FindabilityOptions& options = {}) {
-        return detail::raise(create_impl(figure_mask, figure_L, options));
+                                               const FindabilityOptions& options = {}, const Context& ctx = {}) {
+        return detail::raise(create_impl(figure_mask, figure_L, options, ctx));
     }
 
     bool empty() const noexcept { return tk_.empty(); }
@@ -259,15 +260,17 @@ private:
                                                                 const ConstImageView<std::uint8_t>& figure_mask,
                                                                 const ConstImageView<float>& figure_L,
                                                                 const ConstImageView<float>& background_L,
-                                                                const FindabilityOptions& options);
+                                                                const FindabilityOptions& options, const Context& ctx);
 
     /// The engine of create(): checks its arguments, returns its error (never raises).
     static Expected<FindabilityContext> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
                                                     const ConstImageView<float>& figure_L,
-                                                    const FindabilityOptions& options) {
+                                                    const FindabilityOptions& options, const Context& ctx) {
         CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
         CAMO_DETAIL_CHECK(detail::check_view("figure_L", figure_L, 1u << 1));
         CAMO_DETAIL_CHECK(detail::check_same_size("figure_mask", figure_mask, "figure_L", figure_L));
+        CAMO_DETAIL_CHECK(
+            detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 1, sizeof(float), ctx.limits));
         CAMO_DETAIL_CHECK(detail::check_findability_options(options));
         const Rect bb = mask_bbox(figure_mask);
         if (bb.empty())
@@ -783,9 +786,9 @@ inline Expected<Findability> score_findability_impl(const ConstImageView<float>&
                                                     const ConstImageView<std::uint8_t>& figure_mask,
                                                     const ConstImageView<float>& figure_L,
                                                     const ConstImageView<float>& background_L,
-                                                    const FindabilityOptions& options) {
+                                                    const FindabilityOptions& options, const Context& context) {
     FindabilityContext ctx;
-    CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create_impl(figure_mask, figure_L, options));
+    CAMO_DETAIL_ASSIGN(ctx, FindabilityContext::create_impl(figure_mask, figure_L, options, context));
     CAMO_DETAIL_CHECK(check_same_size("figure_mask", figure_mask, "background_L", background_L));
     Image<float> pasted = Image<float>::copy_of(background_L);
     for (int y = 0; y < pasted.height(); ++y)
@@ -802,8 +805,8 @@ inline Expected<Findability> score_findability(const ConstImageView<float>& resu
                                                const ConstImageView<std::uint8_t>& figure_mask,
                                                const ConstImageView<float>& figure_L,
                                                const ConstImageView<float>& background_L,
-                                               const FindabilityOptions& options = {}) {
-    return detail::raise(detail::score_findability_impl(result_L, figure_mask, figure_L, background_L, options));
+                                               const FindabilityOptions& options = {}, const Context& ctx = {}) {
+    return detail::raise(detail::score_findability_impl(result_L, figure_mask, figure_L, background_L, options, ctx));
 }
 
 CAMO_NAMESPACE_END

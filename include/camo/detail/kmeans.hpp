@@ -42,11 +42,9 @@ struct KMeansOptions {
     int max_iterations = 20;  ///< Lloyd iterations after the seeding (>= 0)
     std::uint64_t seed = 1;   ///< seed of the k-means++ draws
     double tolerance = 1e-4;  ///< stop when an iteration lowers the objective by less than this fraction
-    ProgressFn progress;      ///< optional; called once per iteration with stage "kmeans"
-    /// Optional parallel-for hook (hooks.hpp) for the row loops (seeding, assignment, own
-    /// distances), the mean update and the centroid neighbour lists. The result is the same bytes
-    /// with or without it.
-    ParallelFor parallel;
+    // The Context (kmeans()'s last argument): its progress is called once per iteration with
+    // stage "kmeans"; its parallel hook runs the row loops (seeding, assignment, own distances),
+    // the mean update and the centroid neighbour lists, with the same bytes with or without it.
 };
 
 /// Checks the rules of KMeansOptions: k >= 1, max_iterations >= 0, a finite tolerance >= 0.
@@ -182,9 +180,9 @@ struct NeighbourLists {
 /// reassign), each a member over the shared state.
 class KMeansSolver {
 public:
-    KMeansSolver(const float* data_in, std::size_t rows, int dim_in, const KMeansOptions& opt_in)
-        : data(data_in), n(rows), dim(dim_in), D(std::size_t(dim_in)), opt(opt_in), hook(opt_in.parallel),
-          progress(&opt_in.progress), kmax(std::min(std::size_t(opt_in.k), rows)), rng(opt_in.seed),
+    KMeansSolver(const float* data_in, std::size_t rows, int dim_in, const KMeansOptions& opt_in, const Context& ctx)
+        : data(data_in), n(rows), dim(dim_in), D(std::size_t(dim_in)), opt(opt_in), hook(ctx.parallel),
+          progress(&ctx.progress), kmax(std::min(std::size_t(opt_in.k), rows)), rng(opt_in.seed),
           nblocks((rows + B - 1) / B) {}
 
     Expected<KMeans> run() {
@@ -524,7 +522,8 @@ private:
 };
 
 /// The engine of kmeans(): checks its arguments and returns its error (never raises).
-inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
+inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim, const KMeansOptions& opt,
+                                    const Context& ctx) {
     if (rows == 0) return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
     if (data == nullptr)
         return detail::error(Errc::invalid_argument, "data = null is not allowed: ", rows, " rows were announced");
@@ -539,7 +538,7 @@ inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim
         if (!std::isfinite(data[i]))
             return detail::error(Errc::invalid_argument, "data[", i, "] = ", data[i],
                                  " is not allowed: every value must be finite");
-    return KMeansSolver(data, rows, dim, opt).run();
+    return KMeansSolver(data, rows, dim, opt, ctx).run();
 }
 
 }  // namespace detail
@@ -549,8 +548,11 @@ inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim
 /// iterations (mean update, reassignment), stopping early when no row changes cluster or the
 /// objective falls by less than `tolerance` of its value. The objective never rises from one
 /// entry of objective_history to the next (up to float rounding of the centroids).
-inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, const KMeansOptions& opt) {
-    return detail::raise(detail::kmeans_impl(data, rows, dim, opt));
+/// ctx.progress (optional) is called once per iteration and can cancel; ctx.parallel runs the
+/// row loops (the same bytes with or without it).
+inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, const KMeansOptions& opt,
+                               const Context& ctx = {}) {
+    return detail::raise(detail::kmeans_impl(data, rows, dim, opt, ctx));
 }
 
 CAMO_NAMESPACE_END

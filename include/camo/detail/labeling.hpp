@@ -4,6 +4,7 @@
 #define CAMO_DETAIL_LABELING_HPP
 
 #include "../error.hpp"
+#include "../hooks.hpp"
 #include "maxflow.hpp"
 #include "progress.hpp"
 
@@ -53,9 +54,8 @@ struct SwapOptions {
     /// Starting assignment (num_nodes labels in [0, L)); empty: each node's unary argmin
     /// (lowest label index on ties).
     std::vector<int> initial;
-    /// Called as ("labeling", fraction) before every sweep and once at the end; returning
-    /// false cancels (Errc::cancelled).
-    ProgressFn progress;
+    // Context::progress is called as ("labeling", fraction) before every sweep and once at the
+    // end; returning false cancels (Errc::cancelled).
 };
 
 /// Checks the rules of SwapOptions that do not depend on the problem (max_sweeps >= 0; the
@@ -168,9 +168,9 @@ namespace detail {
 /// its graph), solved and kept only if it lowers the energy.
 class SwapSolver {
 public:
-    SwapSolver(const LabelingProblem& problem_in, const SwapOptions& options_in)
+    SwapSolver(const LabelingProblem& problem_in, const SwapOptions& options_in, const Context& ctx)
         : problem(problem_in), options(options_in), L(int(problem_in.labels.size())), n(problem_in.num_nodes),
-          Ls(std::size_t(L)), lv(problem_in.labels), progress(&options_in.progress) {}
+          Ls(std::size_t(L)), lv(problem_in.labels), progress(&ctx.progress) {}
 
     Expected<LabelingResult> run() {
         res.label = options.initial.empty() ? unary_argmin(problem) : options.initial;
@@ -312,7 +312,8 @@ private:
 };
 
 /// The engine of alpha_beta_swap(): its arguments checked, returns its error (never raises).
-inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& problem, const SwapOptions& options) {
+inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& problem, const SwapOptions& options,
+                                                     const Context& ctx) {
     CAMO_DETAIL_CHECK(validate(problem));
     CAMO_DETAIL_CHECK(check(options));
     const int L = int(problem.labels.size());
@@ -326,7 +327,7 @@ inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& prob
                 return detail::error(Errc::invalid_argument, "options.initial[", double(i), "] = ", options.initial[i],
                                      " is not allowed: must be a label in [0, ", L, ")");
     }
-    return SwapSolver(problem, options).run();
+    return SwapSolver(problem, options, ctx).run();
 }
 
 }  // namespace detail
@@ -339,8 +340,10 @@ inline Expected<LabelingResult> alpha_beta_swap_impl(const LabelingProblem& prob
 /// if it lowers the energy by more than 1e-12 relative. Sweeps go over the pairs (0,1), (0,2),
 /// ..., (L-2,L-1) in this order until a sweep improves nothing or max_sweeps is reached.
 /// Deterministic. The result is a local minimum: no single swap move lowers its energy.
-inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, const SwapOptions& options = {}) {
-    return detail::raise(detail::alpha_beta_swap_impl(problem, options));
+/// ctx.progress (optional) is called before every sweep and can cancel.
+inline Expected<LabelingResult> alpha_beta_swap(const LabelingProblem& problem, const SwapOptions& options = {},
+                                                const Context& ctx = {}) {
+    return detail::raise(detail::alpha_beta_swap_impl(problem, options, ctx));
 }
 
 /// The exact minimum of `problem` by depth-first branch and bound over all L^num_nodes

@@ -78,11 +78,10 @@ struct MlsOptions {
     /// and interpolate the displacement bilinearly (fast mode; 8 or 16 is usually invisible).
     int grid_step = 0;
     Border border = Border::clamp;  ///< how the source is sampled outside its bounds
-    ProgressFn progress;            ///< optional; stage names "mls_warp" / "mls_source_map"
-    /// Optional parallel-for hook (hooks.hpp) for the rows of mls_warp and mls_source_map;
-    /// the result is the same bytes with or without it. With a hook, progress is reported
-    /// between batches of rows (on the calling thread).
-    ParallelFor parallel;
+    // The Context (the warps' last argument): its progress gets the stages "mls_warp" /
+    // "mls_source_map"; its parallel hook runs the rows (the same bytes with or without it; with
+    // a hook, progress is reported between batches of rows, on the calling thread); the output
+    // is checked against its limits.
 };
 
 class MlsDeformation;
@@ -620,16 +619,17 @@ namespace detail {
 /// The engine of mls_warp(), its argument checks included: returns its error, never raises.
 template <class T>
 Expected<Image<T>> mls_warp_impl(const ConstImageView<T>& src, const std::vector<Vec2>& from,
-                                 const std::vector<Vec2>& to, const MlsOptions& opt) {
+                                 const std::vector<Vec2>& to, const MlsOptions& opt, const Context& ctx) {
     CAMO_DETAIL_CHECK(detail::check_view("src", src));
     CAMO_DETAIL_CHECK(detail::mls_check_options(opt));
     MlsDeformation g;
     CAMO_DETAIL_CHECK(detail::mls_backward(g, from, to, opt));
-    CAMO_DETAIL_ASSIGN(Image<T> out, Image<T>::create(src.width(), src.height(), src.channels()));
-    detail::Progress prog(&opt.progress);
+    CAMO_DETAIL_ASSIGN(Image<T> out,
+                       detail::create_image<T>(src.width(), src.height(), src.channels(), T(), ctx.limits));
+    detail::Progress prog(&ctx.progress);
     const int w = src.width(), h = src.height(), c = src.channels();
     CAMO_DETAIL_CHECK(detail::mls_for_rows(
-        opt.parallel, prog, "mls_warp", g, w, h, opt.grid_step, [&](int y, const float* sx, const float* sy) {
+        ctx.parallel, prog, "mls_warp", g, w, h, opt.grid_step, [&](int y, const float* sx, const float* sy) {
             float pix[4];
             T* o = out.row(y);
             for (int x = 0; x < w; ++x) {
@@ -646,34 +646,35 @@ Expected<Image<T>> mls_warp_impl(const ConstImageView<T>& src, const std::vector
 /// Warps src so that the content at from[i] moves to to[i] (see the top of this file: backward
 /// mapping with the MLS map to -> from, which approximates the inverse of the forward map and is
 /// exact at the handles). The output has the size and channels of src. T = std::uint8_t (rounded
-/// and clamped), float, or another arithmetic type.
+/// and clamped), float, or another arithmetic type. ctx: see MlsOptions.
 template <class T>
 Expected<Image<T>> mls_warp(const ConstImageView<T>& src, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
-                            const MlsOptions& opt = {}) {
-    return detail::raise(detail::mls_warp_impl(src, from, to, opt));
+                            const MlsOptions& opt = {}, const Context& ctx = {}) {
+    return detail::raise(detail::mls_warp_impl(src, from, to, opt, ctx));
 }
 
 template <class T>
 Expected<Image<T>> mls_warp(const Image<T>& src, const std::vector<Vec2>& from, const std::vector<Vec2>& to,
-                            const MlsOptions& opt = {}) {
-    return detail::raise(detail::mls_warp_impl(src.cview(), from, to, opt));
+                            const MlsOptions& opt = {}, const Context& ctx = {}) {
+    return detail::raise(detail::mls_warp_impl(src.cview(), from, to, opt, ctx));
 }
 
 namespace detail {
 
 /// The engine of mls_source_map(), its argument checks included: returns its error, never raises.
 inline Expected<Image<float>> mls_source_map_impl(int width, int height, const std::vector<Vec2>& from,
-                                                  const std::vector<Vec2>& to, const MlsOptions& opt) {
+                                                  const std::vector<Vec2>& to, const MlsOptions& opt,
+                                                  const Context& ctx) {
     if (width <= 0 || height <= 0)
         return detail::error(Errc::empty_input, "width x height = ", width, " x ", height,
                              " is not allowed: the map needs at least 1 x 1 pixels");
-    CAMO_DETAIL_CHECK(detail::check_dims("source map", width, height, 2, sizeof(float)));
+    CAMO_DETAIL_CHECK(detail::check_dims("source map", width, height, 2, sizeof(float), ctx.limits));
     CAMO_DETAIL_CHECK(detail::mls_check_options(opt));
     MlsDeformation g;
     CAMO_DETAIL_CHECK(detail::mls_backward(g, from, to, opt));
-    CAMO_DETAIL_ASSIGN(Image<float> map, detail::create_image<float>(width, height, 2, 0.0f, Limits()));
-    detail::Progress prog(&opt.progress);
-    CAMO_DETAIL_CHECK(detail::mls_for_rows(opt.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
+    CAMO_DETAIL_ASSIGN(Image<float> map, detail::create_image<float>(width, height, 2, 0.0f, ctx.limits));
+    detail::Progress prog(&ctx.progress);
+    CAMO_DETAIL_CHECK(detail::mls_for_rows(ctx.parallel, prog, "mls_source_map", g, width, height, opt.grid_step,
                                            [&](int y, const float* sx, const float* sy) {
                                                float* o = map.row(y);
                                                for (int x = 0; x < width; ++x) {
@@ -691,10 +692,11 @@ inline Expected<Image<float>> mls_source_map_impl(int width, int height, const s
 /// whose pixel (x, y) holds the source position (pixel units, centre of pixel i at i + 0.5) that
 /// mls_warp samples for output pixel (x, y), clamped to +-2^24. remap(img, map, border) then
 /// gives exactly mls_warp(img, from, to, opt) for any image of that size; use it to warp several
-/// images (an image and its mask) identically. opt.border is not used here.
+/// images (an image and its mask) identically. opt.border is not used here. ctx: see MlsOptions.
 inline Expected<Image<float>> mls_source_map(int width, int height, const std::vector<Vec2>& from,
-                                             const std::vector<Vec2>& to, const MlsOptions& opt = {}) {
-    return detail::raise(detail::mls_source_map_impl(width, height, from, to, opt));
+                                             const std::vector<Vec2>& to, const MlsOptions& opt = {},
+                                             const Context& ctx = {}) {
+    return detail::raise(detail::mls_source_map_impl(width, height, from, to, opt, ctx));
 }
 
 namespace detail {
@@ -702,7 +704,7 @@ namespace detail {
 /// The engine of remap(), its argument checks included: returns its error, never raises.
 template <class T>
 Expected<Image<T>> remap_impl(const ConstImageView<T>& src, const ConstImageView<float>& map, Border border,
-                              const ParallelFor& parallel) {
+                              const Context& ctx) {
     CAMO_DETAIL_CHECK(detail::check_view("src", src));
     CAMO_DETAIL_CHECK(detail::check_view("map", map, 1u << 2));
     if (border != Border::clamp && border != Border::zero)
@@ -716,10 +718,11 @@ Expected<Image<T>> remap_impl(const ConstImageView<T>& src, const ConstImageView
                     Errc::invalid_argument, "map(", x, ", ", y, ") = (", detail::num(m[2 * std::ptrdiff_t(x)]), ", ",
                     detail::num(m[2 * std::ptrdiff_t(x) + 1]), ") is not allowed: source coordinates must be finite");
     }
-    CAMO_DETAIL_ASSIGN(Image<T> out, Image<T>::create(map.width(), map.height(), src.channels()));
+    CAMO_DETAIL_ASSIGN(Image<T> out,
+                       detail::create_image<T>(map.width(), map.height(), src.channels(), T(), ctx.limits));
     const int c = src.channels();
     CAMO_DETAIL_CHECK(detail::parallel_chunks(
-        parallel, static_cast<std::size_t>(map.height()), 16, [&](std::size_t, std::size_t y0, std::size_t y1) {
+        ctx.parallel, static_cast<std::size_t>(map.height()), 16, [&](std::size_t, std::size_t y0, std::size_t y1) {
             float pix[4];
             for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y) {
                 const float* m = map.row(y);
@@ -737,18 +740,19 @@ Expected<Image<T>> remap_impl(const ConstImageView<T>& src, const ConstImageView
 
 /// Resamples src through a source-coordinate map (2 channels: source x, source y in pixel units,
 /// as made by mls_source_map): out(x, y) = bilinear sample of src at map(x, y). The output has the
-/// map's size and src's channels; map values must be finite. `parallel` (optional) spreads the
-/// rows over a job system (hooks.hpp); the result is the same bytes with or without it.
+/// map's size and src's channels; map values must be finite. ctx.parallel (optional) spreads the
+/// rows over a job system (hooks.hpp): the same bytes with or without it; the output is checked
+/// against ctx.limits.
 template <class T>
 Expected<Image<T>> remap(const ConstImageView<T>& src, const ConstImageView<float>& map, Border border = Border::clamp,
-                         const ParallelFor& parallel = {}) {
-    return detail::raise(detail::remap_impl(src, map, border, parallel));
+                         const Context& ctx = {}) {
+    return detail::raise(detail::remap_impl(src, map, border, ctx));
 }
 
 template <class T>
 Expected<Image<T>> remap(const Image<T>& src, const ConstImageView<float>& map, Border border = Border::clamp,
-                         const ParallelFor& parallel = {}) {
-    return detail::raise(detail::remap_impl(src.cview(), map, border, parallel));
+                         const Context& ctx = {}) {
+    return detail::raise(detail::remap_impl(src.cview(), map, border, ctx));
 }
 
 CAMO_NAMESPACE_END

@@ -63,11 +63,10 @@ struct SearchIndexOptions {
     bool two_level = true;       ///< over 64 clusters: k-means into sqrt(clusters) groups first, then
                                  ///< each group into a share proportional to its rows (much faster)
     std::uint64_t seed = 1;      ///< k-means++ seed
-    ProgressFn progress;         ///< optional; stages "pca" and "kmeans"
-    /// Optional parallel-for hook (hooks.hpp) for build(): the PCA projection of the rows and
-    /// the cluster boxes (and, in exact mode, kept for nearest() / nearest_k(), which then scan
-    /// the rows in parallel chunks). The same results with or without it.
-    ParallelFor parallel;
+    // The Context (build()'s last argument): its progress gets the stages "pca" and "kmeans";
+    // its parallel hook runs the PCA projection of the rows, the k-means and the cluster boxes
+    // (and, in exact mode, is kept for nearest() / nearest_k(), which then scan the rows in
+    // parallel chunks). The same results with or without it.
 };
 // Why min_components: when one direction dominates the variance (flat segment-map levels that
 // are large next to the texture values), 80% of the energy is a single component, and k-means
@@ -446,8 +445,8 @@ inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& 
 /// The second level: every top cluster (the `nlabels` labels of `label`) split by k-means into
 /// its share of the `want` clusters; the labels are renumbered group by group.
 inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, std::size_t P, std::size_t want,
-                              const SearchIndexOptions& opt, Progress& progress, std::vector<int>& label,
-                              std::size_t& nlabels) {
+                              const SearchIndexOptions& opt, const Context& ctx, Progress& progress,
+                              std::vector<int>& label, std::size_t& nlabels) {
     // split every top cluster into a share of the clusters proportional to its rows
     const std::size_t ktop = nlabels;
     std::vector<std::size_t> first(ktop + 1, 0), members(rows);
@@ -461,6 +460,8 @@ inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, 
     std::vector<float> sub;
     nlabels = 0;
     const Rng seeds(opt.seed);
+    Context quiet = ctx;  // the groups' k-means report through `progress`, once per group
+    quiet.progress = nullptr;
     for (std::size_t t = 0; t < ktop; ++t) {
         const std::size_t m0 = first[t], cnt = first[t + 1] - m0;
         if (cnt == 0) continue;
@@ -469,12 +470,11 @@ inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, 
             std::copy(proj.begin() + std::ptrdiff_t(members[m0 + m] * P),
                       proj.begin() + std::ptrdiff_t(members[m0 + m] * P + P), sub.begin() + std::ptrdiff_t(m * P));
         KMeansOptions so;
-        so.parallel = opt.parallel;
         so.k = int(share[t]);
         so.max_iterations = opt.kmeans_iterations;
         so.seed = seeds.fork(t).next();
         KMeans part;
-        CAMO_DETAIL_ASSIGN(part, detail::kmeans_impl(sub.data(), cnt, int(P), so));
+        CAMO_DETAIL_ASSIGN(part, detail::kmeans_impl(sub.data(), cnt, int(P), so, quiet));
         for (std::size_t m = 0; m < cnt; ++m) label[members[m0 + m]] = int(nlabels) + part.assignment[m];
         nlabels += std::size_t(part.k);
         CAMO_DETAIL_CHECK(progress.report("kmeans", double(t + 1) / double(ktop)));
@@ -485,20 +485,20 @@ inline Status nn_split_groups(const std::vector<float>& proj, std::size_t rows, 
 /// k-means on the reduced vectors (rows x P in `proj`) into `want` clusters, two-level over 64
 /// when opt.two_level: each row's label in [0, nlabels).
 inline Status nn_cluster_rows(const std::vector<float>& proj, std::size_t rows, std::size_t P, std::size_t want,
-                              const SearchIndexOptions& opt, Progress& progress, std::vector<int>& label,
-                              std::size_t& nlabels) {
+                              const SearchIndexOptions& opt, const Context& ctx, Progress& progress,
+                              std::vector<int>& label, std::size_t& nlabels) {
     KMeansOptions ko;
     ko.max_iterations = opt.kmeans_iterations;
     ko.seed = opt.seed;
-    ko.parallel = opt.parallel;
     const std::size_t top = opt.two_level && want > 64 ? std::size_t(std::lround(std::sqrt(double(want)))) : want;
     ko.k = int(top);
-    if (top == want) ko.progress = opt.progress;
+    Context top_ctx = ctx;  // one level: its iterations report; two levels: the groups do
+    if (top != want) top_ctx.progress = nullptr;
     KMeans km;
-    CAMO_DETAIL_ASSIGN(km, detail::kmeans_impl(proj.data(), rows, int(P), ko));
+    CAMO_DETAIL_ASSIGN(km, detail::kmeans_impl(proj.data(), rows, int(P), ko, top_ctx));
     label = std::move(km.assignment);
     nlabels = std::size_t(km.k);
-    if (top != want) CAMO_DETAIL_CHECK(nn_split_groups(proj, rows, P, want, opt, progress, label, nlabels));
+    if (top != want) CAMO_DETAIL_CHECK(nn_split_groups(proj, rows, P, want, opt, ctx, progress, label, nlabels));
     return Status();
 }
 
@@ -542,17 +542,19 @@ public:
     /// taken over: pass it with std::move to avoid a copy; it is reordered in place). In
     /// accelerated mode the number of clusters is at most max(1, min(clusters, rows /
     /// min_cluster_rows)), fewer only when there are fewer distinct rows or k-means leaves a
-    /// cluster empty (empty clusters are dropped).
+    /// cluster empty (empty clusters are dropped). ctx.progress gets the stages "pca" and
+    /// "kmeans"; ctx.parallel runs the build's loops (and, in exact mode, the queries' scans).
     static Expected<SearchIndex> build(std::vector<float> data, std::size_t rows, int dim,
-                                       const SearchIndexOptions& opt = SearchIndexOptions()) {
-        return detail::raise(try_build(std::move(data), rows, dim, opt));
+                                       const SearchIndexOptions& opt = SearchIndexOptions(), const Context& ctx = {}) {
+        return detail::raise(try_build(std::move(data), rows, dim, opt, ctx));
     }
 
     /// build() for the library's engines: the same checks (same order, same messages) and the
     /// same index, but a failure comes back inside the Expected and is never raised (build()
     /// raises it once at the boundary).
     static Expected<SearchIndex> try_build(std::vector<float> data, std::size_t rows, int dim,
-                                           const SearchIndexOptions& opt = SearchIndexOptions()) {
+                                           const SearchIndexOptions& opt = SearchIndexOptions(),
+                                           const Context& ctx = {}) {
         if (rows == 0) return detail::error(Errc::empty_input, "rows = 0 is not allowed: at least one row is required");
         if (dim < 1 || dim > (1 << 24))
             return detail::error(Errc::invalid_argument, "dim = ", dim, " is not allowed: must be in [1, 2^24]");
@@ -572,7 +574,7 @@ public:
                                      " is not allowed: every value must be finite");
             max_abs = std::max(max_abs, double(std::fabs(data[i])));
         }
-        return build_impl(std::move(data), rows, dim, opt, max_abs);
+        return build_impl(std::move(data), rows, dim, opt, ctx, max_abs);
     }
 
     std::size_t rows() const noexcept { return rows_; }
@@ -875,7 +877,7 @@ private:
     /// The engine of build() (returns its error, never raises), after its argument checks:
     /// `max_abs` is the largest |value| of the (finite) data.
     static Expected<SearchIndex> build_impl(std::vector<float> data, std::size_t rows, int dim,
-                                            const SearchIndexOptions& opt, double max_abs) {
+                                            const SearchIndexOptions& opt, const Context& ctx, double max_abs) {
         const std::size_t D = std::size_t(dim);
         SearchIndex ix;
         ix.mode_ = opt.mode;
@@ -887,29 +889,29 @@ private:
         ix.spread_ = detail::nn_row_spread(data, rows, D);
         if (opt.mode == SearchMode::exact) {
             ix.data_ = std::move(data);
-            ix.parallel_ = opt.parallel;
+            ix.parallel_ = ctx.parallel;
             return ix;
         }
 
-        detail::Progress progress(&opt.progress);
+        detail::Progress progress(&ctx.progress);
         CAMO_DETAIL_CHECK(progress.report("pca", 0.0));
         Pca pca;
         CAMO_DETAIL_ASSIGN(pca, detail::nn_fit_pca(data, rows, dim, opt));
         CAMO_DETAIL_CHECK(progress.report("pca", 1.0));
         const std::size_t P = std::size_t(pca.components);
         std::vector<float> proj;
-        CAMO_DETAIL_CHECK(detail::nn_project_rows(data, rows, D, pca, opt.parallel, proj));
+        CAMO_DETAIL_CHECK(detail::nn_project_rows(data, rows, D, pca, ctx.parallel, proj));
         const std::size_t want =
             std::max<std::size_t>(1, std::min(std::size_t(opt.clusters), rows / std::size_t(opt.min_cluster_rows)));
         std::vector<int> label;
         std::size_t nlabels = 0;
-        CAMO_DETAIL_CHECK(detail::nn_cluster_rows(proj, rows, P, want, opt, progress, label, nlabels));
+        CAMO_DETAIL_CHECK(detail::nn_cluster_rows(proj, rows, P, want, opt, ctx, progress, label, nlabels));
         proj.clear();
         proj.shrink_to_fit();
         const std::size_t K = ix.order_clusters(label, nlabels);
         detail::nn_permute_rows(data, ix.order_, D);
         ix.data_ = std::move(data);
-        CAMO_DETAIL_CHECK(ix.set_cluster_boxes(K, opt.parallel));
+        CAMO_DETAIL_CHECK(ix.set_cluster_boxes(K, ctx.parallel));
         ix.clusters_ = int(K);
         ix.pca_ = std::move(pca);
         return ix;
@@ -986,7 +988,7 @@ private:
     detail::NnBoxes boxes_;                // bounding boxes and means of the clusters (chunk-major)
     double max_abs_ = 0;                   // the largest |value| of the rows
     Pca pca_;
-    ParallelFor parallel_;  // exact mode: the hook of the row scan (SearchIndexOptions::parallel)
+    ParallelFor parallel_;  // exact mode: the hook of the row scan (the build's Context::parallel)
 };
 
 CAMO_NAMESPACE_END

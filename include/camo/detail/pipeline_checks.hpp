@@ -39,8 +39,44 @@ inline Status check_pipeline_synthesis(const Scene& scene, const Options& opt) {
     return Status();
 }
 
+/// A stage option the pipeline sets from an Options member of its own: left at its default it
+/// takes that member's value; set to that same value it is kept; anything else is refused
+/// (nothing the caller sets is silently replaced).
+template <class T>
+Status check_not_overridden(const char* field, const T& value, const T& default_value, const char* member,
+                            const T& member_value) {
+    if (value == default_value || value == member_value) return Status();
+    return error(Errc::invalid_argument, field, " = ", value, " is not allowed: the pipeline sets it from ", member,
+                 " = ", member_value, "; set ", member, " instead (or leave ", field, " at its default ", default_value,
+                 ")");
+}
+
+/// validate(): the stage options the pipeline sets from its own members (check_not_overridden).
+inline Status check_pipeline_overrides(const Options& opt) {
+    const SegmentOptions seg;
+    CAMO_DETAIL_CHECK(
+        check_not_overridden("segmentation.levels", opt.segmentation.levels, seg.levels, "levels", opt.levels));
+    CAMO_DETAIL_CHECK(check_not_overridden("figure_segmentation.levels", opt.figure_segmentation.levels, seg.levels,
+                                           "levels", opt.levels));
+    const SynthesisOptions syn;
+    CAMO_DETAIL_CHECK(check_not_overridden("synthesis.seed", opt.synthesis.seed, syn.seed, "seed", opt.seed));
+    const DistractorOptions dis;
+    if (opt.distractors.ratio != dis.ratio)
+        return error(Errc::invalid_argument, "distractors.ratio = ", num(opt.distractors.ratio),
+                     " is not allowed: the pipeline sets each figure's share from the difficulty preset or from "
+                     "distractor_ratio; set distractor_ratio instead (or leave distractors.ratio at its default ",
+                     num(dis.ratio), ")");
+    if (opt.distractors.seed != dis.seed)
+        return error(Errc::invalid_argument, "distractors.seed = ", opt.distractors.seed,
+                     " is not allowed: the pipeline derives each figure's distractor seed from seed; set seed "
+                     "instead (or leave distractors.seed at its default ",
+                     dis.seed, ")");
+    return Status();
+}
+
 /// validate(): the segmentations' and later stages' options, prefixed with their Options member.
 inline Status check_pipeline_stages(const Options& opt) {
+    CAMO_DETAIL_CHECK(check_pipeline_overrides(opt));
     // the segmentations' options (their `levels` is Options::levels, checked below)
     CAMO_DETAIL_CHECK(check(opt.segmentation, "segmentation"));
     CAMO_DETAIL_CHECK(check(opt.figure_segmentation, "figure_segmentation"));
@@ -58,7 +94,7 @@ inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Op
     const std::string name = f.name.empty() ? detail::cat("figure ", i + 1) : f.name;
     CAMO_DETAIL_CHECK(detail::check_view(name.c_str(), f.image.cview()));
     CAMO_DETAIL_CHECK(
-        detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.limits));
+        detail::check_dims(name.c_str(), f.image.width(), f.image.height(), 4, sizeof(float), opt.context.limits));
     CAMO_DETAIL_CHECK(check_placement(f.at, name.c_str()));
     if (!std::isnan(f.lambda)) CAMO_DETAIL_CHECK(detail::check_range((name + " lambda").c_str(), f.lambda, 0.0, 1.0));
     if (f.has_difficulty && !detail::valid_difficulty(f.difficulty))
@@ -95,7 +131,7 @@ inline Status check_pipeline_figure(const FigureSpec& f, std::size_t i, const Op
 inline Status validate(const Scene& scene, const Options& opt) {
     CAMO_DETAIL_CHECK(detail::check_view("background", scene.background.cview(), (1u << 1) | (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(detail::check_dims("background", scene.background.width(), scene.background.height(), 4,
-                                         sizeof(float), opt.limits));
+                                         sizeof(float), opt.context.limits));
     if (scene.figures.empty())
         return detail::error(Errc::empty_input, "scene has no figure: add one with Scene::add_figure");
     if (!detail::valid_difficulty(opt.difficulty))
@@ -105,11 +141,11 @@ inline Status validate(const Scene& scene, const Options& opt) {
     CAMO_DETAIL_CHECK(detail::check_pipeline_stages(opt));
     {
         const double need = estimate_peak_bytes(scene, opt);
-        if (need > double(opt.limits.max_memory_bytes))
+        if (need > double(opt.context.limits.max_memory_bytes))
             return detail::error(Errc::limit_exceeded, "the ", scene.background.width(), "x", scene.background.height(),
                                  " background with ", scene.figures.size(), " figure(s) needs about ",
                                  detail::num(need / 1048576.0), " MB at its peak; the limit is ",
-                                 detail::num(double(opt.limits.max_memory_bytes) / 1048576.0),
+                                 detail::num(double(opt.context.limits.max_memory_bytes) / 1048576.0),
                                  " MB (Limits::max_memory_bytes)");
     }
     if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));

@@ -73,11 +73,10 @@ struct QualityOptions {
     int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
     double jnd = 2.3;  ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable
                        ///< difference of CIELab
-    Limits limits;
-    /// Optional parallel-for hook (hooks.hpp) for the colour conversion, the distance
-    /// transforms, the gradients, the nearest-sample searches and the smoothing. The scores are
-    /// the same bits with or without it.
-    ParallelFor parallel;
+    // The Context (the last argument of score_figure() and QualityContext::create()): the
+    // images are checked against its limits; its parallel hook runs the colour conversion, the
+    // distance transforms, the gradients, the nearest-sample searches and the smoothing (the
+    // scores are the same bits with or without it).
 };
 
 /// Checks every rule of QualityOptions (returns the error, never raises). The field is named
@@ -348,8 +347,8 @@ namespace detail {
 /// The engine of score_figure() (arguments checked by score_figure; never raises).
 inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<float>& original_L,
-                                                 const QualityOptions& options);
+                                                 const ConstImageView<float>& original_L, const QualityOptions& options,
+                                                 const Context& ctx);
 }  // namespace detail
 
 /// What score_figure() derives from the figure's mask and its own luminance alone (the crop,
@@ -362,16 +361,25 @@ public:
 
     /// figure_mask and original_L as for score_figure() (both copied where needed; the views
     /// may go away). Errors as score_figure()'s for these arguments.
+    /// ctx: see QualityOptions (the context keeps a copy for score()).
     static Expected<QualityContext> create(const ConstImageView<std::uint8_t>& figure_mask,
-                                           const ConstImageView<float>& original_L,
-                                           const QualityOptions& options = {}) {
-        CAMO_TRY(detail::check_view("figure_mask", figure_mask, 1u << 1));
-        CAMO_TRY(detail::check_view("original_L", original_L, 1u << 1));
-        CAMO_TRY(detail::check_same_size("figure_mask", figure_mask, "original_L", original_L));
-        CAMO_TRY(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3, sizeof(double) * 4,
-                                    options.limits));
-        CAMO_TRY(check(options, "options"));
-        return detail::raise(create_impl(figure_mask, original_L, options));
+                                           const ConstImageView<float>& original_L, const QualityOptions& options = {},
+                                           const Context& ctx = {}) {
+        return detail::raise(try_create(figure_mask, original_L, options, ctx));
+    }
+
+    /// create() for the library's engines: the same checks and context, but a failure comes back
+    /// inside the Expected and is never raised.
+    static Expected<QualityContext> try_create(const ConstImageView<std::uint8_t>& figure_mask,
+                                               const ConstImageView<float>& original_L,
+                                               const QualityOptions& options = {}, const Context& ctx = {}) {
+        CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_view("original_L", original_L, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size("figure_mask", figure_mask, "original_L", original_L));
+        CAMO_DETAIL_CHECK(detail::check_dims("figure_mask", figure_mask.width(), figure_mask.height(), 3,
+                                             sizeof(double) * 4, ctx.limits));
+        CAMO_DETAIL_CHECK(check(options, "options"));
+        return create_impl(figure_mask, original_L, options, ctx);
     }
 
     int width() const noexcept { return W_; }
@@ -387,29 +395,36 @@ public:
     Expected<QualityScores> score(const ConstImageView<std::uint8_t>& result_rgb,
                                   const ConstImageView<std::uint8_t>& reference_rgb = {},
                                   const ConstImageView<float>& reference_lab = {}) const {
+        return detail::raise(try_score(result_rgb, reference_rgb, reference_lab));
+    }
+
+    /// score() for the library's engines: the same checks and scores, never raising.
+    Expected<QualityScores> try_score(const ConstImageView<std::uint8_t>& result_rgb,
+                                      const ConstImageView<std::uint8_t>& reference_rgb = {},
+                                      const ConstImageView<float>& reference_lab = {}) const {
         if (W_ == 0)
-            return detail::raise(detail::error(Errc::invalid_argument,
-                                               "QualityContext is empty: make it with QualityContext::create()"));
-        CAMO_TRY(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
+            return detail::error(Errc::invalid_argument,
+                                 "QualityContext is empty: make it with QualityContext::create()");
+        CAMO_DETAIL_CHECK(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
         if (result_rgb.width() != W_ || result_rgb.height() != H_)
-            return detail::raise(detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x",
-                                               result_rgb.height(), " but the figure mask of this context is ", W_, "x",
-                                               H_, ": they must be the same size"));
+            return detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x", result_rgb.height(),
+                                 " but the figure mask of this context is ", W_, "x", H_,
+                                 ": they must be the same size");
         const bool use_ref = !reference_rgb.empty() || !reference_lab.empty();
         if (use_ref) {
-            CAMO_TRY(detail::check_view("reference_rgb", reference_rgb, (1u << 3) | (1u << 4)));
-            CAMO_TRY(detail::check_view("reference_lab", reference_lab, 1u << 3));
-            CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_rgb", reference_rgb));
-            CAMO_TRY(detail::check_same_size("result_rgb", result_rgb, "reference_lab", reference_lab));
+            CAMO_DETAIL_CHECK(detail::check_view("reference_rgb", reference_rgb, (1u << 3) | (1u << 4)));
+            CAMO_DETAIL_CHECK(detail::check_view("reference_lab", reference_lab, 1u << 3));
+            CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "reference_rgb", reference_rgb));
+            CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "reference_lab", reference_lab));
         }
-        return detail::raise(score_impl(result_rgb, reference_rgb, reference_lab, use_ref));
+        return score_impl(result_rgb, reference_rgb, reference_lab, use_ref);
     }
 
 private:
     friend Expected<QualityScores> detail::score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                              const ConstImageView<std::uint8_t>& figure_mask,
                                                              const ConstImageView<float>& original_L,
-                                                             const QualityOptions& options);
+                                                             const QualityOptions& options, const Context& ctx);
     static constexpr std::uint8_t kF = 1, kR = 2;  // bits of sets_
     static constexpr int kFeatures = 5;
     struct Sample {
@@ -418,6 +433,7 @@ private:
     };
     int W_ = 0, H_ = 0;
     QualityOptions opt_;
+    Context ctx_;  // a copy: the hook, the callback and the limits of create()
     std::size_t area_ = 0, ring_pixels_ = 0;
     double ring_radius_ = 0, rho_ = 0;
     Rect bb_, crop_;                                       // bb_ in image coordinates, inside crop_
@@ -437,8 +453,8 @@ private:
     /// The engine of create() (arguments checked by create): the checks that read the mask and
     /// the original L*, then the steps below in order.
     static Expected<QualityContext> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
-                                                const ConstImageView<float>& original_L,
-                                                const QualityOptions& options) {
+                                                const ConstImageView<float>& original_L, const QualityOptions& options,
+                                                const Context& ctx) {
         const int W = figure_mask.width(), H = figure_mask.height();
         const std::size_t area = count_nonzero(figure_mask);
         if (area == 0)
@@ -457,11 +473,12 @@ private:
         q.W_ = W;
         q.H_ = H;
         q.opt_ = options;
+        q.ctx_ = ctx;
         q.area_ = area;
         q.ring_radius_ = detail::quality_ring_radius(area, options);
         q.bb_ = mask_bbox(figure_mask);
         q.crop_ = detail::quality_crop(q.bb_, area, W, H, options);
-        const ParallelFor& hook = options.parallel;
+        const ParallelFor& hook = ctx.parallel;
         std::vector<std::uint8_t> inF;
         CAMO_DETAIL_CHECK(q.mark_sets(figure_mask, hook, inF));
         if (q.ring_pixels_ == 0)
@@ -580,15 +597,15 @@ private:
     Expected<Image<float>> crop_lab(const ConstImageView<std::uint8_t>& result_rgb,
                                     const ConstImageView<std::uint8_t>& reference_rgb,
                                     const ConstImageView<float>& reference_lab, bool use_ref) const {
-        const ParallelFor& hook = opt_.parallel;
+        const ParallelFor& hook = ctx_.parallel;
         const int cx0 = crop_.x, cy0 = crop_.y, cw = crop_.w, ch = crop_.h;
         Image<float> lab;
         if (!use_ref) {
-            CAMO_DETAIL_ASSIGN(lab, to_lab(result_rgb.sub(cx0, cy0, cw, ch), opt_.limits, hook));
+            CAMO_DETAIL_ASSIGN(lab, detail::to_lab_impl(result_rgb.sub(cx0, cy0, cw, ch), ctx_));
             return Expected<Image<float>>(std::move(lab));
         }
         const detail::LinearTable lut;
-        CAMO_DETAIL_ASSIGN(lab, detail::create_image<float>(cw, ch, 3, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(lab, detail::create_image<float>(cw, ch, 3, 0.0f, ctx_.limits));
         const int rc = result_rgb.channels(), fc = reference_rgb.channels();
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
             hook, static_cast<std::size_t>(ch), detail::color_grain_rows,
@@ -617,7 +634,7 @@ private:
         const int cw = crop_.w, ch = crop_.h;
         grad.assign(static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), 0.0);
         return detail::parallel_chunks(
-            opt_.parallel, static_cast<std::size_t>(ch), detail::quality_grain,
+            ctx_.parallel, static_cast<std::size_t>(ch), detail::quality_grain,
             [&](std::size_t, std::size_t y0, std::size_t y1) {
                 for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
                     for (int x = 0; x < cw; ++x) {
@@ -690,7 +707,7 @@ private:
         std::vector<double> dist(set.size(), 0.0);
         std::vector<std::uint8_t> found(set.size(), 0);
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
-            opt_.parallel, set.size(), detail::quality_grain, [&](std::size_t, std::size_t i0, std::size_t i1) {
+            ctx_.parallel, set.size(), detail::quality_grain, [&](std::size_t, std::size_t i0, std::size_t i1) {
                 for (std::size_t i = i0; i < i1; ++i) found[i] = nearest_ring(ring_s, set[i], exclude, dist[i]) ? 1 : 0;
             }));
         double sum = 0;
@@ -761,7 +778,7 @@ private:
                 if (m[i]) lr[i] = lab.at(bb.x + x - cx0, bb.y + y - cy0, 0);
             }
         std::vector<double> sr;
-        CAMO_DETAIL_CHECK(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, opt_.sigma, opt_.parallel, &smooth_weights_));
+        CAMO_DETAIL_CHECK(detail::masked_gaussian(sr, lr, m, bb.w, bb.h, opt_.sigma, ctx_.parallel, &smooth_weights_));
         s.recognisability = detail::masked_pearson(sr, smooth_original_, m);
         return Status();
     }
@@ -770,20 +787,20 @@ private:
 namespace detail {
 inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                  const ConstImageView<std::uint8_t>& figure_mask,
-                                                 const ConstImageView<float>& original_L,
-                                                 const QualityOptions& options) {
+                                                 const ConstImageView<float>& original_L, const QualityOptions& options,
+                                                 const Context& ctx) {
     CAMO_DETAIL_CHECK(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
     CAMO_DETAIL_CHECK(detail::check_view("figure_mask", figure_mask, 1u << 1));
     CAMO_DETAIL_CHECK(detail::check_view("original_L", original_L, 1u << 1));
     CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "figure_mask", figure_mask));
     CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "original_L", original_L));
-    CAMO_DETAIL_CHECK(detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4,
-                                         options.limits));
+    CAMO_DETAIL_CHECK(
+        detail::check_dims("result_rgb", result_rgb.width(), result_rgb.height(), 3, sizeof(double) * 4, ctx.limits));
     // QualityContext::create()'s checks of the same views pass when these do
     CAMO_DETAIL_CHECK(check(options, "options"));
-    QualityContext ctx;
-    CAMO_DETAIL_ASSIGN(ctx, QualityContext::create_impl(figure_mask, original_L, options));
-    return ctx.score_impl(result_rgb, {}, {}, false);
+    QualityContext q;
+    CAMO_DETAIL_ASSIGN(q, QualityContext::create_impl(figure_mask, original_L, options, ctx));
+    return q.score_impl(result_rgb, {}, {}, false);
 }
 }  // namespace detail
 
@@ -795,9 +812,9 @@ inline Expected<QualityScores> score_figure_impl(const ConstImageView<std::uint8
 /// Scoring several results of one figure: QualityContext (the same scores).
 inline Expected<QualityScores> score_figure(const ConstImageView<std::uint8_t>& result_rgb,
                                             const ConstImageView<std::uint8_t>& figure_mask,
-                                            const ConstImageView<float>& original_L,
-                                            const QualityOptions& options = {}) {
-    return detail::raise(detail::score_figure_impl(result_rgb, figure_mask, original_L, options));
+                                            const ConstImageView<float>& original_L, const QualityOptions& options = {},
+                                            const Context& ctx = {}) {
+    return detail::raise(detail::score_figure_impl(result_rgb, figure_mask, original_L, options, ctx));
 }
 
 CAMO_NAMESPACE_END

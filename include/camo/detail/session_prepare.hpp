@@ -24,9 +24,7 @@ inline LuminanceOptions luminance_options(const PresetChoice& c, const Options& 
     lo.local_labels = o.local_labels;
     lo.graph.k = o.k;
     lo.segmentation = o.figure_segmentation;
-    lo.segmentation.parallel = o.parallel;
     lo.segmentation.levels = o.levels;
-    lo.segmentation.limits = o.limits;
     return lo;
 }
 
@@ -51,16 +49,14 @@ inline Status mark_figure(Mask& key, const PlacedFigure& pf, std::size_t i, cons
 }  // namespace detail
 
 inline Status Session::prepare() {
-    detail::Progress progress(&opt_.progress);
+    detail::Progress progress(&opt_.context.progress);
     detail::StageClock clock;
     W_ = scene_->background.width();
     H_ = scene_->background.height();
     CAMO_DETAIL_CHECK(prepare_colour(progress, clock));
     CAMO_DETAIL_CHECK(prepare_placement(progress, clock));
     SegmentOptions so = opt_.segmentation;
-    so.parallel = opt_.parallel;
     so.levels = opt_.levels;
-    so.limits = opt_.limits;
     CAMO_DETAIL_CHECK(prepare_segmentation(progress, clock, so));
     CAMO_DETAIL_CHECK(prepare_figures(progress, clock));
     bg_L_ = Image<float>();  // not needed by the runs
@@ -72,9 +68,9 @@ inline Status Session::prepare() {
 inline Status Session::prepare_colour(detail::Progress& progress, detail::StageClock& clock) {
     const int W = W_, H = H_;
     const ConstImageView<std::uint8_t> bg = scene_->background.cview();
-    // (validate() checked W x H against opt_.limits; every image of that size below is allocated
+    // (validate() checked W x H against opt_.context.limits; every image of that size below is allocated
     // with them, not with the default Limits)
-    const Limits& lim = opt_.limits;
+    const Limits& lim = opt_.context.limits;
     CAMO_DETAIL_ASSIGN(bg_rgb_, detail::create_image<std::uint8_t>(W, H, 3, 0, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
@@ -82,7 +78,7 @@ inline Status Session::prepare_colour(detail::Progress& progress, detail::StageC
 
     // colour
     CAMO_DETAIL_CHECK(progress.report("colour", 0.0));
-    CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.limits, opt_.parallel));
+    CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.context));
     CAMO_DETAIL_ASSIGN(bg_L_, detail::create_image<float>(W, H, 1, 0.0f, lim));
     for (std::size_t i = 0; i < bg_L_.storage().size(); ++i) bg_L_.storage()[i] = bg_lab_.storage()[3 * i];
     prepare_ms_.push_back({"colour", clock.lap()});
@@ -92,7 +88,7 @@ inline Status Session::prepare_colour(detail::Progress& progress, detail::StageC
 inline Status Session::prepare_placement(detail::Progress& progress, detail::StageClock& clock) {
     const Scene& scene = *scene_;
     const int W = W_, H = H_;
-    const Limits& lim = opt_.limits;
+    const Limits& lim = opt_.context.limits;
     CAMO_DETAIL_CHECK(progress.report("placement", 0.0));
     CAMO_DETAIL_ASSIGN(region_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
     CAMO_DETAIL_ASSIGN(answer_key_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
@@ -141,15 +137,17 @@ inline Status Session::prepare_segmentation(detail::Progress& progress, detail::
                                             const SegmentOptions& so) {
     // segmentation: the whole background (for the patch database), then cropped by the figures
     const int W = W_, H = H_;
-    const Limits& lim = opt_.limits;
+    const Limits& lim = opt_.context.limits;
     CAMO_DETAIL_CHECK(progress.report("segmentation", 0.0));
-    CAMO_DETAIL_ASSIGN(bg_full_, detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
+    CAMO_DETAIL_ASSIGN(bg_full_,
+                       detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr, opt_.context));
     warp_.assign(placed_.size(), {false, {0.0, 0.0}});
     if (opt_.warp_background) CAMO_DETAIL_CHECK(prepare_warp(progress, clock, so));
     Mask outside;
     CAMO_DETAIL_ASSIGN(outside, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
     for (std::size_t i = 0; i < outside.storage().size(); ++i) outside.storage()[i] = region_.storage()[i] ? 0 : 255;
-    CAMO_DETAIL_ASSIGN(bg_seg_, detail::segment_impl(bg_L_.cview(), outside.cview(), so, &bg_full_.quant));
+    CAMO_DETAIL_ASSIGN(bg_seg_,
+                       detail::segment_impl(bg_L_.cview(), outside.cview(), so, &bg_full_.quant, opt_.context));
     CAMO_DETAIL_ASSIGN(bg_map_, detail::create_image<float>(W, H, 1, 0.0f, lim));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
@@ -164,20 +162,21 @@ inline Status Session::prepare_warp(detail::Progress& progress, detail::StageClo
     // background contours the figures protrude across bend around them (paper Figure 9)
     bool any = false;
     std::vector<std::pair<Vec2, Vec2>> handles;
-    BackgroundWarpOptions wo = opt_.warp;
-    wo.limits = opt_.limits;
+    const BackgroundWarpOptions& wo = opt_.warp;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         CAMO_DETAIL_CHECK(progress.report("background warp", double(i) / double(placed_.size())));
         BackgroundWarp bw;
-        CAMO_DETAIL_ASSIGN(bw, detail::warp_background_impl(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo));
+        CAMO_DETAIL_ASSIGN(
+            bw, detail::warp_background_impl(bg_rgb_.cview(), bg_full_, placed_[i].mask.cview(), wo, opt_.context));
         warp_[i] = {!bw.window.empty(), {bw.crossing_before, bw.crossing_after}};
         if (bw.window.empty()) continue;
         any = true;
         for (std::size_t h = 0; h < bw.moved; ++h) handles.push_back({bw.from[h], bw.to[h]});
         bg_rgb_ = std::move(bw.warped);
-        CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.limits, opt_.parallel));
+        CAMO_DETAIL_ASSIGN(bg_lab_, detail::to_lab_impl(bg_rgb_.cview(), opt_.context));
         for (std::size_t k = 0; k < bg_L_.storage().size(); ++k) bg_L_.storage()[k] = bg_lab_.storage()[3 * k];
-        CAMO_DETAIL_ASSIGN(bg_full_, detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr));
+        CAMO_DETAIL_ASSIGN(
+            bg_full_, detail::segment_impl(bg_L_.cview(), ConstImageView<std::uint8_t>(), so, nullptr, opt_.context));
     }
     if (any && opt_.stage_images) {
         warp_stage_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
@@ -197,16 +196,15 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         CAMO_DETAIL_CHECK(progress.report("graph", double(i) / double(placed_.size())));
         LuminanceOptions lo = detail::luminance_options(choose_preset(specs_[i], opt_), opt_);
         Image<float> fig_L;
-        CAMO_DETAIL_ASSIGN(fig_L, detail::to_luminance_impl(placed_[i].rgb.cview(), opt_.limits, opt_.parallel));
+        CAMO_DETAIL_ASSIGN(fig_L, detail::to_luminance_impl(placed_[i].rgb.cview(), opt_.context));
         FigureLuminance fl;
-        CAMO_DETAIL_ASSIGN(fl, detail::prepare_luminance_impl(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo));
+        CAMO_DETAIL_ASSIGN(
+            fl, detail::prepare_luminance_impl(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo, opt_.context));
         if (opt_.quality_scores) {
             // what the scores need of the figure's mask and own L* (the context keeps only its crop)
-            QualityOptions qo = opt_.quality;
-            qo.parallel = opt_.parallel;
-            qo.limits = opt_.limits;
             QualityContext ctx;
-            CAMO_DETAIL_ASSIGN(ctx, QualityContext::create(placed_[i].mask.cview(), fig_L.cview(), qo));
+            CAMO_DETAIL_ASSIGN(
+                ctx, QualityContext::try_create(placed_[i].mask.cview(), fig_L.cview(), opt_.quality, opt_.context));
             quality_.push_back(std::move(ctx));
         }
         if (critical_[i].empty() && opt_.auto_critical) {

@@ -16,7 +16,7 @@ CAMO_NAMESPACE_BEGIN
 inline Expected<Result> Session::run() { return detail::raise(run_impl()); }
 
 inline Expected<Result> Session::run_impl() {
-    detail::Progress progress(&opt_.progress);
+    detail::Progress progress(&opt_.context.progress);
     detail::StageClock clock;
     Result res;
     Report& rep = res.report;
@@ -77,9 +77,8 @@ inline Status Session::run_luminance(detail::Progress& progress, Image<float>& t
     for (std::size_t i = 0; i < lum.size(); ++i) {
         CAMO_DETAIL_CHECK(progress.report("luminance", double(i) / double(lum.size())));
         const PresetChoice choice = choose_preset(specs_[i], opt_);
-        LuminanceOptions lo = detail::luminance_options(choice, opt_);
-        lo.progress = opt_.progress;
-        CAMO_DETAIL_CHECK(detail::solve_luminance_impl(lum[i], lo));
+        const LuminanceOptions lo = detail::luminance_options(choice, opt_);
+        CAMO_DETAIL_CHECK(detail::solve_luminance_impl(lum[i], lo, opt_.context));
         const FigureLuminance& fl = lum[i];
         const PlacedFigure& pf = placed_[i];
         for (int y = pf.bbox.y; y < pf.bbox.bottom(); ++y)
@@ -147,10 +146,8 @@ inline FigureReport Session::figure_report(std::size_t i, const PresetChoice& ch
 inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& target, detail::StageClock& clock,
                                                         Report& rep) {
     SynthesisOptions syo = opt_.synthesis;
-    syo.parallel = opt_.parallel;
     syo.seed = opt_.seed;
-    syo.progress = opt_.progress;
-    syo.stage_images = opt_.stage_images;
+    syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
     SynthesisInput sin;
     sin.background_rgb = bg_rgb_.cview();
     sin.background_lab = bg_lab_.cview();
@@ -158,12 +155,12 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
     sin.target_map = target.cview();
     sin.region = region_.cview();
     if (!db_valid_) {
-        CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo));
+        CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo, opt_.context));
         db_valid_ = true;
         rep.timings_ms.push_back({"database", clock.lap()});
     }
     SynthesisResult sr;
-    CAMO_DETAIL_ASSIGN(sr, detail::synthesize_impl(sin, syo, &db_));
+    CAMO_DETAIL_ASSIGN(sr, detail::synthesize_impl(sin, syo, &db_, opt_.context));
     rep.timings_ms.push_back({"synthesis", clock.lap()});
     rep.database_rows = sr.database_rows;
     rep.clusters = sr.clusters;
@@ -191,7 +188,7 @@ inline Status Session::run_difficulty(detail::Progress& progress, detail::StageC
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         FigureReport& fr = rep.figures[i];
         if (find_[i].empty()) continue;
-        CAMO_DETAIL_ASSIGN(fr.findability, find_[i].score_rgb(img.cview(), region_box_));
+        CAMO_DETAIL_ASSIGN(fr.findability, find_[i].score_rgb_impl(img.cview(), region_box_));
         fr.has_findability = true;
         if (fr.closed_loop) {
             const Findability& f = fr.findability;
@@ -211,7 +208,7 @@ inline Status Session::run_quality(detail::Progress& progress, detail::StageCloc
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         // (reads only its crop; the pixels the synthesis left as they were take the background's Lab)
         QualityScores q;
-        CAMO_DETAIL_ASSIGN(q, quality_[i].score(img.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(img.cview(), bg_rgb_.cview(), bg_lab_.cview()));
         rep.figures[i].has_quality = true;
         rep.figures[i].quality = q;
     }

@@ -43,7 +43,7 @@ inline Status Session::add_stage_images(const Image<float>& target, SynthesisRes
         const std::string p = "03_figure" + detail::num(double(i + 1));
         const Segmentation& fs = prepared_[i].segmentation;
         Image<float> own;
-        CAMO_DETAIL_ASSIGN(own, detail::create_image<float>(W, H, 1, 0.0f, opt_.limits));
+        CAMO_DETAIL_ASSIGN(own, detail::create_image<float>(W, H, 1, 0.0f, opt_.context.limits));
         for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x) {
                 const std::int32_t id = fs.labels.at(x, y);
@@ -70,7 +70,7 @@ inline Status Session::add_stage_images(const Image<float>& target, SynthesisRes
     add("05_scaffold", std::move(sr.scaffold));
     add("06_seams", std::move(sr.seams));
     Image<std::uint8_t> prov;  // source x in red, source y in green
-    CAMO_DETAIL_ASSIGN(prov, detail::create_image<std::uint8_t>(W, H, 3, 0, opt_.limits));
+    CAMO_DETAIL_ASSIGN(prov, detail::create_image<std::uint8_t>(W, H, 3, 0, opt_.context.limits));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             const std::int32_t p = res.provenance.at(x, y);
