@@ -308,6 +308,77 @@ TEST_CASE("synthesis: bad input gets specific errors") {
     CHECK(st.message().find("patch_size = 4") != std::string::npos);
 }
 
+TEST_CASE("synthesis: synthesis_energy refuses images of another size and provenance outside the background") {
+    const Scene s = make_scene(40, 30, 1);
+    const camo::SynthesisInput in = input_of(s);
+    camo::SynthesisOptions o;
+    const camo::SynthesisResult r = camo::synthesize(in, o);
+    const double energy = camo::synthesis_energy(in, r.provenance.cview(), o.map_weight);
+    CHECK(std::isfinite(energy));
+    CHECK(energy > 0);
+    // the status of synthesis_energy(bad, prov, weight), raised or returned
+    auto status = [&](const camo::SynthesisInput& bad, const camo::Image<std::int32_t>& prov, double weight) {
+        return camo_test::status_of(
+            camo_test::expected_of([&] { return camo::synthesis_energy(bad, prov.cview(), weight); }));
+    };
+    auto refuses = [&](const camo::SynthesisInput& bad, const camo::Image<std::int32_t>& prov, camo::Errc code,
+                       const std::string& starts) {
+        const camo::Status st = status(bad, prov, o.map_weight);
+        CHECK(st.code() == code);
+        CHECK_MESSAGE(st.message().rfind(starts, 0) == 0, st.message());
+        CAMO_CHECK_ERROR(camo::synthesis_energy(bad, prov.cview(), o.map_weight), code);
+    };
+    // each image the energy reads, smaller than the background (read past its end before)
+    const camo::Mask small_region(20, 15, 1, 255);
+    const camo::Image<float> small_map(20, 15, 1, 50.0f);
+    camo::SynthesisInput bad = in;
+    bad.region = small_region.cview();
+    refuses(bad, r.provenance, camo::Errc::size_mismatch, "region is 20x15 but background_lab is 40x30");
+    bad = in;
+    bad.background_map = small_map.cview();
+    refuses(bad, r.provenance, camo::Errc::size_mismatch, "background_map is 20x15 but background_lab is 40x30");
+    bad = in;
+    bad.target_map = small_map.cview();
+    refuses(bad, r.provenance, camo::Errc::size_mismatch, "target_map is 20x15 but background_lab is 40x30");
+    bad = in;
+    bad.region = camo::ConstImageView<std::uint8_t>();
+    refuses(bad, r.provenance, camo::Errc::empty_input, "region is empty");
+    const camo::Image<float> map3(40, 30, 3, 50.0f);
+    bad = in;
+    bad.target_map = map3.cview();
+    refuses(bad, r.provenance, camo::Errc::invalid_argument, "target_map has 3 channels: 1 allowed");
+    // a region pixel's provenance: -1 or an index inside the 40x30 background
+    int rx = -1, ry = -1;
+    for (int y = 0; y < 30 && rx < 0; ++y)
+        for (int x = 0; x < 40 && rx < 0; ++x)
+            if (s.region.at(x, y)) rx = x, ry = y;
+    REQUIRE(rx >= 0);
+    const std::string at = "provenance at (" + std::to_string(rx) + ", " + std::to_string(ry) + ") = ";
+    for (const std::int32_t v : {40 * 30, 40 * 30 + 7, -2, std::numeric_limits<std::int32_t>::min(),
+                                 std::numeric_limits<std::int32_t>::max()}) {
+        camo::Image<std::int32_t> prov = camo::Image<std::int32_t>::copy_of(r.provenance.cview());
+        prov.at(rx, ry) = v;
+        refuses(in, prov, camo::Errc::out_of_bounds, at + std::to_string(v) + " is not allowed");
+        CHECK(status(in, prov, o.map_weight).message().find("-1 or a background pixel index y*width+x in [0, 1200)") !=
+              std::string::npos);
+    }
+    // the edges of what is allowed, and values outside the region (never read)
+    camo::Image<std::int32_t> prov = camo::Image<std::int32_t>::copy_of(r.provenance.cview());
+    prov.at(rx, ry) = -1;
+    CHECK(status(in, prov, o.map_weight).ok());
+    prov.at(rx, ry) = 40 * 30 - 1;
+    CHECK(status(in, prov, o.map_weight).ok());
+    prov = camo::Image<std::int32_t>::copy_of(r.provenance.cview());
+    for (int y = 0; y < 30; ++y)
+        for (int x = 0; x < 40; ++x)
+            if (!s.region.at(x, y)) prov.at(x, y) = 1 << 30;
+    CHECK(camo::synthesis_energy(in, prov.cview(), o.map_weight).value() == energy);
+    // map_weight
+    const camo::Status nan_weight = status(in, r.provenance, std::nan(""));
+    CHECK(nan_weight.code() == camo::Errc::invalid_argument);
+    CHECK_MESSAGE(nan_weight.message().rfind("map_weight = NaN is not allowed", 0) == 0, nan_weight.message());
+}
+
 TEST_CASE("synthesis: the same bytes with a threaded parallel hook") {
     const Scene s = make_scene(160, 120, 21);
     const camo::SynthesisInput in = input_of(s);

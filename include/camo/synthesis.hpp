@@ -1358,15 +1358,43 @@ inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const Synt
     return detail::raise(detail::synthesize_impl(in, o, db));
 }
 
-/// The energy the seam refinement lowers, for a given provenance map: map_weight times the
-/// segment-map mismatch |S_B(source) - T(p)| summed over the region, plus the seam cost of every
-/// 4-neighbour pair with different offsets (pixels outside the region have offset 0).
-inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
-                                         double map_weight) {
-    CAMO_TRY(detail::check_view("background_lab", in.background_lab, 1u << 3));
-    CAMO_TRY(detail::check_same_size("background_lab", in.background_lab, "provenance", provenance));
+namespace detail {
+
+/// synthesis_energy()'s checks: the four images it reads (background_lab, background_map,
+/// target_map, region) and the provenance of one size, every provenance value it reads (at a
+/// region pixel) -1 or a pixel index inside the background, map_weight finite.
+inline Status check_energy_input(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                 double map_weight) {
+    CAMO_DETAIL_CHECK(check_view("background_lab", in.background_lab, 1u << 3));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "provenance", provenance));
+    CAMO_DETAIL_CHECK(check_view("provenance", provenance, 1u << 1));
+    CAMO_DETAIL_CHECK(check_view("background_map", in.background_map, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "background_map", in.background_map));
+    CAMO_DETAIL_CHECK(check_view("target_map", in.target_map, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "target_map", in.target_map));
+    CAMO_DETAIL_CHECK(check_view("region", in.region, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "region", in.region));
+    CAMO_DETAIL_CHECK(check_finite("map_weight", map_weight));
+    const int w = provenance.width(), h = provenance.height();
+    const std::int64_t n = std::int64_t(w) * std::int64_t(h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::int32_t p = provenance.at(x, y);
+            if (in.region.at(x, y) && (p < -1 || p >= n))
+                return error(Errc::out_of_bounds, "provenance at (", x, ", ", y, ") = ", p,
+                             " is not allowed: a region pixel's provenance must be -1 or a background pixel index "
+                             "y*width+x in [0, ",
+                             static_cast<double>(n), ")");
+        }
+    return Status();
+}
+
+/// synthesis_energy() (returns its error, never raises).
+inline Expected<double> synthesis_energy_impl(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                              double map_weight) {
+    CAMO_DETAIL_CHECK(check_energy_input(in, provenance, map_weight));
     Image<float> lab = Image<float>::copy_of(in.background_lab);
-    detail::SynthState st;
+    SynthState st;
     st.w = lab.width();
     st.h = lab.height();
     st.lab = lab.data();
@@ -1391,15 +1419,28 @@ inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstIm
             if (x + 1 < w) {
                 int qx, qy;
                 off(x + 1, y, qx, qy);
-                e += detail::seam_cost(st, x, y, x + 1, y, ox, oy, qx, qy);
+                e += seam_cost(st, x, y, x + 1, y, ox, oy, qx, qy);
             }
             if (y + 1 < h) {
                 int qx, qy;
                 off(x, y + 1, qx, qy);
-                e += detail::seam_cost(st, x, y, x, y + 1, ox, oy, qx, qy);
+                e += seam_cost(st, x, y, x, y + 1, ox, oy, qx, qy);
             }
         }
     return e;
+}
+
+}  // namespace detail
+
+/// The energy the seam refinement lowers, for a given provenance map: map_weight times the
+/// segment-map mismatch |S_B(source) - T(p)| summed over the region, plus the seam cost of every
+/// 4-neighbour pair with different offsets (pixels outside the region have offset 0).
+/// background_lab (3 channels), background_map, target_map, region and provenance (1 channel)
+/// must have one size; the provenance of a region pixel must be -1 (no source) or a pixel index
+/// y*width+x of the background (values outside the region are not read); map_weight finite.
+inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                         double map_weight) {
+    return detail::raise(detail::synthesis_energy_impl(in, provenance, map_weight));
 }
 
 CAMO_NAMESPACE_END
