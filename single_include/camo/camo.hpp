@@ -293,10 +293,24 @@ inline Status check_finite(const char* name, double v) {
 
 }  // namespace detail
 
+namespace detail {
+/// Expected<T>'s implicit conversion to T (from an rvalue: it moves the value out). Expected<bool>
+/// has none: it would clash with `explicit operator bool()` (which is ok(), not the value), so an
+/// Expected<bool>'s value is read with value() or `*`.
+template <class E, class T>
+struct ExpectedConversion {
+    operator T() && { return std::move(static_cast<E&>(*this)).value(); }  // NOLINT: implicit by design
+};
+template <class E>
+struct ExpectedConversion<E, bool> {};
+}  // namespace detail
+
 /// A value or the Status of why there is none. In exceptions mode a function returning
 /// Expected<T> throws instead of returning an error, so the value is always there.
+/// On an rvalue (a call's result) value() and `*` return the value itself, moved out, not a
+/// reference into the temporary: `for (auto& x : f().value())` iterates over a live object.
 template <class T>
-class Expected {
+class Expected : public detail::ExpectedConversion<Expected<T>, T> {
 public:
     Expected(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
     Expected(Status s) : status_(std::move(s)) {     // NOLINT: implicit by design
@@ -315,7 +329,7 @@ public:
         check();
         return value_;
     }
-    T&& value() && {
+    T value() && {
         check();
         return std::move(value_);
     }
@@ -323,7 +337,7 @@ public:
     const T* operator->() const { return &value(); }
     T& operator*() & { return value(); }
     const T& operator*() const& { return value(); }
-    operator T() && { return std::move(*this).value(); }  // NOLINT: implicit by design
+    T operator*() && { return std::move(*this).value(); }
 
 private:
     void check() const {
