@@ -479,6 +479,39 @@ TEST_CASE("baselines: bad arguments are reported") {
     CAMO_CHECK_ERROR(camo::texture_transfer(bg.cview(), fig.cview(), wide.cview()), Errc::empty_input);
 }
 
+TEST_CASE("baselines: poisson_clone reports a solve that stops at max_iterations above the tolerance") {
+    using camo::Errc;
+    const auto bg = structured(64, 50, 4), fig = random_rgb(64, 50, 8, 30, 200);
+    const Mask m = disc_mask(64, 50, 30, 26, 15);
+    camo::PoissonOptions po;
+    po.max_iterations = 1;  // far too few for 1e-6 on a noisy figure
+    const std::string expected =
+        "options.max_iterations = 1 conjugate-gradient iterations did not reach options.tolerance = 1e-06 "
+        "(relative residual ";
+    const camo::Status clone =
+        camo_test::status_of(camo_test::expected_of([&] { return camo::poisson_clone(bg.cview(), fig.cview(), m.cview(), po); }));
+    CHECK(clone.code() == Errc::limit_exceeded);
+    CHECK_MESSAGE(clone.message().rfind(expected, 0) == 0, clone.message());
+    CHECK_MESSAGE(clone.message().find(" on channel 0): raise options.max_iterations or options.tolerance") != std::string::npos,
+                  clone.message());
+    CAMO_CHECK_ERROR(camo::poisson_clone(bg.cview(), fig.cview(), m.cview(), po), Errc::limit_exceeded);
+    const camo::Status pt =
+        camo_test::status_of(camo_test::expected_of([&] { return camo::poisson_texture(bg.cview(), fig.cview(), m.cview(), po); }));
+    CHECK(pt.code() == Errc::limit_exceeded);
+    CHECK(pt.message() == clone.message());
+    // enough iterations: the default result
+    const Image<std::uint8_t> def = camo::poisson_clone(bg.cview(), fig.cview(), m.cview());
+    po.max_iterations = 500;
+    CHECK(camo::poisson_clone(bg.cview(), fig.cview(), m.cview(), po).value() == def);
+    // a start that already solves the system needs no iteration
+    po.max_iterations = 1;
+    const Image<std::uint8_t> flat(64, 50, 3, 120), flat_fig(64, 50, 3, 40);
+    CHECK(camo::poisson_clone(flat.cview(), flat_fig.cview(), m.cview(), po).value() == flat);
+    // a loose tolerance is met in one iteration (or the error says so)
+    po.tolerance = 0.9;
+    CHECK(camo_test::status_of(camo_test::expected_of([&] { return camo::poisson_clone(bg.cview(), fig.cview(), m.cview(), po); })).ok());
+}
+
 TEST_CASE("baselines: check(PoissonOptions) and check(TextureTransferOptions) report a bad value of every field, named with the prefix") {
     using camo::Errc;
     const auto bg = random_rgb(40, 30, 1), fig = random_rgb(40, 30, 2);

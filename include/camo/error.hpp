@@ -35,7 +35,7 @@ enum class Errc : int {
     size_mismatch,     ///< two inputs that must agree in size do not
     empty_input,       ///< an empty image, an empty mask, no figure
     out_of_bounds,     ///< a placement or coordinate outside the image
-    limit_exceeded,    ///< an input larger than the configured limits
+    limit_exceeded,    ///< an input larger than the configured limits, or an iteration limit reached first
     overlap,           ///< two figures cover the same pixels
     cancelled,         ///< the progress callback asked to stop
     internal           ///< a broken invariant inside the library (a bug: please report)

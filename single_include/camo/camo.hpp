@@ -163,7 +163,7 @@ enum class Errc : int {
     size_mismatch,     ///< two inputs that must agree in size do not
     empty_input,       ///< an empty image, an empty mask, no figure
     out_of_bounds,     ///< a placement or coordinate outside the image
-    limit_exceeded,    ///< an input larger than the configured limits
+    limit_exceeded,    ///< an input larger than the configured limits, or an iteration limit reached first
     overlap,           ///< two figures cover the same pixels
     cancelled,         ///< the progress callback asked to stop
     internal           ///< a broken invariant inside the library (a bug: please report)
@@ -11970,6 +11970,8 @@ CAMO_NAMESPACE_END
 //   are joined along minimum-error boundary cuts (dynamic programming, vertical in the left
 //   overlap, horizontal in the top one). The composite copies background bytes: every pixel in
 //   the mask is a background pixel from outside the mask (its index y*width+x is the provenance).
+//   When the solve does not reach PoissonOptions::tolerance within max_iterations on a channel,
+//   poisson_clone returns Errc::limit_exceeded instead of an unconverged composite.
 // poisson_texture: poisson_clone, then texture_transfer with the cloned composite as the target.
 #ifndef CAMO_BASELINES_HPP
 #define CAMO_BASELINES_HPP
@@ -12363,7 +12365,12 @@ inline Expected<Image<std::uint8_t>> poisson_clone_impl(const ConstImageView<std
                 guide[i] = figure.at(xx, y, c);
                 bnd[i] = background.at(xx, y, c);
             }
-        (void)poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
+        const PoissonStats st = poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
+        if (!st.converged && !(st.residual <= options.tolerance))
+            return error(Errc::limit_exceeded, "options.max_iterations = ", options.max_iterations,
+                         " conjugate-gradient iterations did not reach options.tolerance = ", num(options.tolerance),
+                         " (relative residual ", num(st.residual), " on channel ", c,
+                         "): raise options.max_iterations or options.tolerance");
         for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
             const int p = sys.pixel[k];
             out.at(p % W, p / W, c) = to_u8(static_cast<float>(x[k]));
@@ -12727,7 +12734,9 @@ inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8
     return detail::raise(detail::alpha_blend_impl(background, figure, mask, alpha));
 }
 
-/// Seamless cloning (Perez et al. 2003); see the header comment for the equations.
+/// Seamless cloning (Perez et al. 2003); see the header comment for the equations. A solve that
+/// stops at options.max_iterations with a relative residual above options.tolerance (on any
+/// channel) is Errc::limit_exceeded, naming both; the defaults converge well within the limit.
 inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uint8_t>& background,
                                                    const ConstImageView<std::uint8_t>& figure,
                                                    const ConstImageView<std::uint8_t>& mask,
