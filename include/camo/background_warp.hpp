@@ -66,7 +66,8 @@ CAMO_NAMESPACE_BEGIN
 
 struct BackgroundWarpOptions {
     /// Reach of the warp: the window is the figure's bounding box grown by this share of the box
-    /// diagonal (at least 4 margins + 8 pixels). Moves longer than half of it are not made.
+    /// diagonal (at least 4 margins + 8 pixels), R. Moves are capped at R/2: a contour point whose
+    /// ray does not reach the grown figure within R/2 stays, and a longer move is shortened to R/2.
     double radius_fraction = 0.5;
     double min_contrast = 25.0;         ///< L* between the two class means for a contour to be strong
     double min_region_fraction = 0.05;  ///< smallest protruded-into region outside the figure, share of figure pixels
