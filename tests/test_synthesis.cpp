@@ -379,6 +379,32 @@ TEST_CASE("synthesis: synthesis_energy refuses images of another size and proven
     CHECK_MESSAGE(nan_weight.message().rfind("map_weight = NaN is not allowed", 0) == 0, nan_weight.message());
 }
 
+TEST_CASE("synthesis: a database built with another region gives the covered bonus of this input's region") {
+    const Scene s = make_scene(96, 64, 5);
+    // region A on the left, region B on the right (the scene's target map is kept)
+    const camo::Mask a = camo_test::disc_mask(96, 64, 24, 32, 12), b = camo_test::disc_mask(96, 64, 70, 32, 14);
+    camo::SynthesisInput in_a = input_of(s), in_b = input_of(s);
+    in_a.region = a.cview();
+    in_b.region = b.cview();
+    for (const camo::SearchMode mode : {camo::SearchMode::accelerated, camo::SearchMode::exact}) {
+        camo::SynthesisOptions o;
+        o.clusters = 20;
+        o.search = mode;
+        o.covered_bonus = 1e3;  // a bonus that decides the sources
+        const camo::PatchDatabase db_a = camo::build_patch_database(in_a, o);
+        const camo::PatchDatabase db_b = camo::build_patch_database(in_b, o);
+        CHECK(db_a.covered != db_b.covered);  // the databases differ only there
+        const camo::SynthesisResult own = camo::synthesize(in_b, o);
+        CHECK(same_result(own, camo::synthesize(in_b, o, &db_b).value()));
+        // before, the rows under region A kept the bonus and region B's lost it
+        CHECK(same_result(own, camo::synthesize(in_b, o, &db_a).value()));
+        // and the bonus matters here: without it the result differs
+        camo::SynthesisOptions none = o;
+        none.covered_bonus = 0;
+        CHECK_FALSE(same_result(own, camo::synthesize(in_b, none, &db_b).value()));
+    }
+}
+
 TEST_CASE("synthesis: the same bytes with a threaded parallel hook") {
     const Scene s = make_scene(160, 120, 21);
     const camo::SynthesisInput in = input_of(s);

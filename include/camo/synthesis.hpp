@@ -641,7 +641,10 @@ struct PatchDatabase {
     int patch_size = 0;
     int width = 0, height = 0;
     std::vector<std::int32_t> centres;  ///< background pixel index of each row's window centre
-    std::vector<std::uint8_t> covered;  ///< per row: centre lies under a figure
+    /// per row: centre lies under a figure of the region it was built with (informational:
+    /// synthesize() takes the covered bonus from its own input's region, so a database is reused
+    /// with another region safely)
+    std::vector<std::uint8_t> covered;
     SearchIndex index;
 };
 
@@ -979,12 +982,16 @@ struct Synthesizer {
         return static_cast<float>(o.distance_penalty * (d / 3.0) / diag);
     }
 
-    /// The bias of every database row: minus the covered bonus under the figures, plus the
+    /// The bias of every database row: minus the covered bonus under the figures of this input's
+    /// region (not the database's `covered`, which holds the region it was built with), plus the
     /// distance penalty.
     void source_bias() {
         bias.resize(db->centres.size());
-        for (std::size_t k = 0; k < bias.size(); ++k)
-            bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(db->centres[k]));
+        for (std::size_t k = 0; k < bias.size(); ++k) {
+            const int c = db->centres[k];
+            const bool covered = in.region.at(c % w, c / w) != 0;
+            bias[k] = (covered ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(c));
+        }
     }
 
     void push(std::size_t c) { bucket[std::size_t(known[c])].push_back(static_cast<std::int32_t>(c)); }
@@ -1352,7 +1359,8 @@ inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const
 }  // namespace detail
 
 /// Synthesises the region (see the file comment). `db` must come from build_patch_database()
-/// on the same background; pass nullptr to build it here.
+/// on the same background (with any region: the covered bonus follows `in.region`); pass
+/// nullptr to build it here.
 inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
                                             const PatchDatabase* db = nullptr) {
     return detail::raise(detail::synthesize_impl(in, o, db));
