@@ -475,6 +475,73 @@ TEST_CASE("nnsearch accelerated: the probed clusters are those of smallest rank 
     CHECK(checked >= 50);
 }
 
+TEST_CASE("nnsearch: the two-level shares sum to want whenever the non-empty groups are at most want (brute force)") {
+    std::size_t combos = 0, over = 0;
+    // one (sizes, want) case against the rules of nn_group_shares
+    auto check_case = [&](const std::vector<std::size_t>& sizes, std::size_t want) {
+        std::vector<std::size_t> first(1, 0);
+        std::size_t nonempty = 0;
+        for (std::size_t v : sizes) {
+            first.push_back(first.back() + v);
+            nonempty += v > 0;
+        }
+        const std::size_t rows = first.back();
+        if (rows == 0) return;
+        ++combos;
+        const std::vector<std::size_t> share = camo::detail::nn_group_shares(first, want, rows);
+        REQUIRE(share.size() == sizes.size());
+        std::size_t sum = 0;
+        bool ok = true;
+        for (std::size_t t = 0; t < sizes.size(); ++t) {
+            sum += share[t];
+            const unsigned long long q = static_cast<unsigned long long>(want) * sizes[t];
+            const std::size_t ceil_share = std::size_t((q + rows - 1) / rows);
+            if (sizes[t] == 0 && share[t] != 0) ok = false;                   // an empty group gets nothing
+            if (sizes[t] > 0 && share[t] < 1) ok = false;                     // a non-empty one at least 1
+            if (share[t] > std::max<std::size_t>(1, ceil_share)) ok = false;  // never above its rounded-up share
+            if (want <= rows && share[t] > sizes[t]) ok = false;              // never more clusters than rows
+        }
+        if (nonempty <= want) {
+            if (sum != want) ok = false;
+        } else {
+            ++over;  // one each: more than want (the caller never asks for this)
+            if (sum != nonempty) ok = false;
+        }
+        if (!ok) {
+            std::string text;
+            for (std::size_t v : sizes) text += std::to_string(v) + " ";
+            FAIL_CHECK("sizes " << text << "want " << want << ": sum " << sum);
+        }
+    };
+    // every size vector of up to 4 groups of 0..5 rows, want 0..30
+    for (std::size_t g = 1; g <= 4; ++g) {
+        std::vector<std::size_t> sizes(g, 0);
+        for (;;) {
+            for (std::size_t want = 0; want <= 30; ++want) check_case(sizes, want);
+            std::size_t k = 0;
+            while (k < g && ++sizes[k] == 6) sizes[k++] = 0;
+            if (k == g) break;
+        }
+    }
+    // random larger ones: up to 70 groups, skewed sizes, want up to 5000
+    camo::Rng rng(77);
+    for (int it = 0; it < 3000; ++it) {
+        std::vector<std::size_t> sizes(1 + std::size_t(rng.below(70)));
+        for (auto& v : sizes) v = std::size_t(rng.below(4)) == 0 ? 0 : (std::size_t(rng.below(8)) == 0 ? std::size_t(rng.below(20000)) : std::size_t(rng.below(50)));
+        check_case(sizes, std::size_t(rng.below(5001)));
+    }
+    // the caller's case: at most round(sqrt(want)) groups for want > 64
+    for (std::size_t want = 65; want <= 2000; want += 7) {
+        const std::size_t top = std::size_t(std::lround(std::sqrt(double(want))));
+        CHECK(top < want);
+        std::vector<std::size_t> sizes(top);
+        for (auto& v : sizes) v = 1 + std::size_t(rng.below(400));
+        check_case(sizes, want);
+    }
+    CHECK(combos > 40000);
+    CHECK(over > 0);  // the cases above want were reached
+}
+
 TEST_CASE("nnsearch: check(SearchIndexOptions) reports every bad field, named with the prefix") {
     using camo::Errc;
     using camo::SearchIndexOptions;

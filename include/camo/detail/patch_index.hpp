@@ -415,7 +415,9 @@ inline Status nn_project_rows(const std::vector<float>& data, std::size_t rows, 
 
 /// The two-level clustering's shares: for the groups [first[t], first[t+1]) of `rows` rows,
 /// want * rows_t / rows rounded by largest remainder (sum exactly `want`), and at least 1 for a
-/// non-empty group (taken from the largest share).
+/// non-empty group (taken from the largest share). The sum is exactly `want` whenever there are
+/// at most `want` non-empty groups (nn_split_groups: at most round(sqrt(want)) < want); with more,
+/// every non-empty group gets 1 and the sum is their number, more than `want`.
 inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& first, std::size_t want,
                                                 std::size_t rows) {
     const std::size_t ktop = first.size() - 1;
