@@ -640,7 +640,10 @@ struct PatchDatabase {
     int patch_size = 0;
     int width = 0, height = 0;
     std::vector<std::int32_t> centres;  ///< background pixel index of each row's window centre
-    std::vector<std::uint8_t> covered;  ///< per row: centre lies under a figure
+    /// per row: centre lies under a figure of the region it was built with (informational:
+    /// synthesize() takes the covered bonus from its own input's region, so a database is reused
+    /// with another region safely)
+    std::vector<std::uint8_t> covered;
     SearchIndex index;
 };
 
@@ -983,12 +986,16 @@ struct Synthesizer {
         return static_cast<float>(o.distance_penalty * (d / 3.0) / diag);
     }
 
-    /// The bias of every database row: minus the covered bonus under the figures, plus the
+    /// The bias of every database row: minus the covered bonus under the figures of this input's
+    /// region (not the database's `covered`, which holds the region it was built with), plus the
     /// distance penalty.
     void source_bias() {
         bias.resize(db->centres.size());
-        for (std::size_t k = 0; k < bias.size(); ++k)
-            bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(db->centres[k]));
+        for (std::size_t k = 0; k < bias.size(); ++k) {
+            const int c = db->centres[k];
+            const bool covered = in.region.at(c % w, c / w) != 0;
+            bias[k] = (covered ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(c));
+        }
     }
 
     void push(std::size_t c) { bucket[std::size_t(known[c])].push_back(static_cast<std::int32_t>(c)); }
@@ -1356,21 +1363,50 @@ inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const
 }  // namespace detail
 
 /// Synthesises the region (see the file comment). `db` must come from build_patch_database()
-/// on the same background; pass nullptr to build it here. ctx: see SynthesisOptions.
+/// on the same background (with any region: the covered bonus follows `in.region`); pass
+/// nullptr to build it here. ctx: see SynthesisOptions.
 inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
                                             const PatchDatabase* db = nullptr, const Context& ctx = {}) {
     return detail::raise(detail::synthesize_impl(in, o, db, ctx));
 }
 
-/// The energy the seam refinement lowers, for a given provenance map: map_weight times the
-/// segment-map mismatch |S_B(source) - T(p)| summed over the region, plus the seam cost of every
-/// 4-neighbour pair with different offsets (pixels outside the region have offset 0).
-inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
-                                         double map_weight) {
-    CAMO_TRY(detail::check_view("background_lab", in.background_lab, 1u << 3));
-    CAMO_TRY(detail::check_same_size("background_lab", in.background_lab, "provenance", provenance));
+namespace detail {
+
+/// synthesis_energy()'s checks: the four images it reads (background_lab, background_map,
+/// target_map, region) and the provenance of one size, every provenance value it reads (at a
+/// region pixel) -1 or a pixel index inside the background, map_weight finite.
+inline Status check_energy_input(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                 double map_weight) {
+    CAMO_DETAIL_CHECK(check_view("background_lab", in.background_lab, 1u << 3));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "provenance", provenance));
+    CAMO_DETAIL_CHECK(check_view("provenance", provenance, 1u << 1));
+    CAMO_DETAIL_CHECK(check_view("background_map", in.background_map, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "background_map", in.background_map));
+    CAMO_DETAIL_CHECK(check_view("target_map", in.target_map, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "target_map", in.target_map));
+    CAMO_DETAIL_CHECK(check_view("region", in.region, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "region", in.region));
+    CAMO_DETAIL_CHECK(check_finite("map_weight", map_weight));
+    const int w = provenance.width(), h = provenance.height();
+    const std::int64_t n = std::int64_t(w) * std::int64_t(h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::int32_t p = provenance.at(x, y);
+            if (in.region.at(x, y) && (p < -1 || p >= n))
+                return error(Errc::out_of_bounds, "provenance at (", x, ", ", y, ") = ", p,
+                             " is not allowed: a region pixel's provenance must be -1 or a background pixel index "
+                             "y*width+x in [0, ",
+                             static_cast<double>(n), ")");
+        }
+    return Status();
+}
+
+/// synthesis_energy() (returns its error, never raises).
+inline Expected<double> synthesis_energy_impl(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                              double map_weight) {
+    CAMO_DETAIL_CHECK(check_energy_input(in, provenance, map_weight));
     Image<float> lab = Image<float>::copy_of(in.background_lab);
-    detail::SynthState st;
+    SynthState st;
     st.w = lab.width();
     st.h = lab.height();
     st.lab = lab.data();
@@ -1395,15 +1431,28 @@ inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstIm
             if (x + 1 < w) {
                 int qx, qy;
                 off(x + 1, y, qx, qy);
-                e += detail::seam_cost(st, x, y, x + 1, y, ox, oy, qx, qy);
+                e += seam_cost(st, x, y, x + 1, y, ox, oy, qx, qy);
             }
             if (y + 1 < h) {
                 int qx, qy;
                 off(x, y + 1, qx, qy);
-                e += detail::seam_cost(st, x, y, x, y + 1, ox, oy, qx, qy);
+                e += seam_cost(st, x, y, x, y + 1, ox, oy, qx, qy);
             }
         }
     return e;
+}
+
+}  // namespace detail
+
+/// The energy the seam refinement lowers, for a given provenance map: map_weight times the
+/// segment-map mismatch |S_B(source) - T(p)| summed over the region, plus the seam cost of every
+/// 4-neighbour pair with different offsets (pixels outside the region have offset 0).
+/// background_lab (3 channels), background_map, target_map, region and provenance (1 channel)
+/// must have one size; the provenance of a region pixel must be -1 (no source) or a pixel index
+/// y*width+x of the background (values outside the region are not read); map_weight finite.
+inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                         double map_weight) {
+    return detail::raise(detail::synthesis_energy_impl(in, provenance, map_weight));
 }
 
 CAMO_NAMESPACE_END

@@ -163,7 +163,7 @@ enum class Errc : int {
     size_mismatch,     ///< two inputs that must agree in size do not
     empty_input,       ///< an empty image, an empty mask, no figure
     out_of_bounds,     ///< a placement or coordinate outside the image
-    limit_exceeded,    ///< an input larger than the configured limits
+    limit_exceeded,    ///< an input larger than the configured limits, or an iteration limit reached first
     overlap,           ///< two figures cover the same pixels
     cancelled,         ///< the progress callback asked to stop
     internal           ///< a broken invariant inside the library (a bug: please report)
@@ -293,10 +293,24 @@ inline Status check_finite(const char* name, double v) {
 
 }  // namespace detail
 
+namespace detail {
+/// Expected<T>'s implicit conversion to T (from an rvalue: it moves the value out). Expected<bool>
+/// has none: it would clash with `explicit operator bool()` (which is ok(), not the value), so an
+/// Expected<bool>'s value is read with value() or `*`.
+template <class E, class T>
+struct ExpectedConversion {
+    operator T() && { return std::move(static_cast<E&>(*this)).value(); }  // NOLINT: implicit by design
+};
+template <class E>
+struct ExpectedConversion<E, bool> {};
+}  // namespace detail
+
 /// A value or the Status of why there is none. In exceptions mode a function returning
 /// Expected<T> throws instead of returning an error, so the value is always there.
+/// On an rvalue (a call's result) value() and `*` return the value itself, moved out, not a
+/// reference into the temporary: `for (auto& x : f().value())` iterates over a live object.
 template <class T>
-class Expected {
+class Expected : public detail::ExpectedConversion<Expected<T>, T> {
 public:
     Expected(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
     Expected(Status s) : status_(std::move(s)) {     // NOLINT: implicit by design
@@ -315,7 +329,7 @@ public:
         check();
         return value_;
     }
-    T&& value() && {
+    T value() && {
         check();
         return std::move(value_);
     }
@@ -323,7 +337,7 @@ public:
     const T* operator->() const { return &value(); }
     T& operator*() & { return value(); }
     const T& operator*() const& { return value(); }
-    operator T() && { return std::move(*this).value(); }  // NOLINT: implicit by design
+    T operator*() && { return std::move(*this).value(); }
 
 private:
     void check() const {
@@ -6516,7 +6530,9 @@ inline Status nn_project_rows(const std::vector<float>& data, std::size_t rows, 
 
 /// The two-level clustering's shares: for the groups [first[t], first[t+1]) of `rows` rows,
 /// want * rows_t / rows rounded by largest remainder (sum exactly `want`), and at least 1 for a
-/// non-empty group (taken from the largest share).
+/// non-empty group (taken from the largest share). The sum is exactly `want` whenever there are
+/// at most `want` non-empty groups (nn_split_groups: at most round(sqrt(want)) < want); with more,
+/// every non-empty group gets 1 and the sum is their number, more than `want`.
 inline std::vector<std::size_t> nn_group_shares(const std::vector<std::size_t>& first, std::size_t want,
                                                 std::size_t rows) {
     const std::size_t ktop = first.size() - 1;
@@ -7710,7 +7726,10 @@ struct PatchDatabase {
     int patch_size = 0;
     int width = 0, height = 0;
     std::vector<std::int32_t> centres;  ///< background pixel index of each row's window centre
-    std::vector<std::uint8_t> covered;  ///< per row: centre lies under a figure
+    /// per row: centre lies under a figure of the region it was built with (informational:
+    /// synthesize() takes the covered bonus from its own input's region, so a database is reused
+    /// with another region safely)
+    std::vector<std::uint8_t> covered;
     SearchIndex index;
 };
 
@@ -8053,12 +8072,16 @@ struct Synthesizer {
         return static_cast<float>(o.distance_penalty * (d / 3.0) / diag);
     }
 
-    /// The bias of every database row: minus the covered bonus under the figures, plus the
+    /// The bias of every database row: minus the covered bonus under the figures of this input's
+    /// region (not the database's `covered`, which holds the region it was built with), plus the
     /// distance penalty.
     void source_bias() {
         bias.resize(db->centres.size());
-        for (std::size_t k = 0; k < bias.size(); ++k)
-            bias[k] = (db->covered[k] ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(db->centres[k]));
+        for (std::size_t k = 0; k < bias.size(); ++k) {
+            const int c = db->centres[k];
+            const bool covered = in.region.at(c % w, c / w) != 0;
+            bias[k] = (covered ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(c));
+        }
     }
 
     void push(std::size_t c) { bucket[std::size_t(known[c])].push_back(static_cast<std::int32_t>(c)); }
@@ -8426,21 +8449,50 @@ inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const
 }  // namespace detail
 
 /// Synthesises the region (see the file comment). `db` must come from build_patch_database()
-/// on the same background; pass nullptr to build it here. ctx: see SynthesisOptions.
+/// on the same background (with any region: the covered bonus follows `in.region`); pass
+/// nullptr to build it here. ctx: see SynthesisOptions.
 inline Expected<SynthesisResult> synthesize(const SynthesisInput& in, const SynthesisOptions& o,
                                             const PatchDatabase* db = nullptr, const Context& ctx = {}) {
     return detail::raise(detail::synthesize_impl(in, o, db, ctx));
 }
 
-/// The energy the seam refinement lowers, for a given provenance map: map_weight times the
-/// segment-map mismatch |S_B(source) - T(p)| summed over the region, plus the seam cost of every
-/// 4-neighbour pair with different offsets (pixels outside the region have offset 0).
-inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
-                                         double map_weight) {
-    CAMO_TRY(detail::check_view("background_lab", in.background_lab, 1u << 3));
-    CAMO_TRY(detail::check_same_size("background_lab", in.background_lab, "provenance", provenance));
+namespace detail {
+
+/// synthesis_energy()'s checks: the four images it reads (background_lab, background_map,
+/// target_map, region) and the provenance of one size, every provenance value it reads (at a
+/// region pixel) -1 or a pixel index inside the background, map_weight finite.
+inline Status check_energy_input(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                 double map_weight) {
+    CAMO_DETAIL_CHECK(check_view("background_lab", in.background_lab, 1u << 3));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "provenance", provenance));
+    CAMO_DETAIL_CHECK(check_view("provenance", provenance, 1u << 1));
+    CAMO_DETAIL_CHECK(check_view("background_map", in.background_map, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "background_map", in.background_map));
+    CAMO_DETAIL_CHECK(check_view("target_map", in.target_map, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "target_map", in.target_map));
+    CAMO_DETAIL_CHECK(check_view("region", in.region, 1u << 1));
+    CAMO_DETAIL_CHECK(check_same_size("background_lab", in.background_lab, "region", in.region));
+    CAMO_DETAIL_CHECK(check_finite("map_weight", map_weight));
+    const int w = provenance.width(), h = provenance.height();
+    const std::int64_t n = std::int64_t(w) * std::int64_t(h);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::int32_t p = provenance.at(x, y);
+            if (in.region.at(x, y) && (p < -1 || p >= n))
+                return error(Errc::out_of_bounds, "provenance at (", x, ", ", y, ") = ", p,
+                             " is not allowed: a region pixel's provenance must be -1 or a background pixel index "
+                             "y*width+x in [0, ",
+                             static_cast<double>(n), ")");
+        }
+    return Status();
+}
+
+/// synthesis_energy() (returns its error, never raises).
+inline Expected<double> synthesis_energy_impl(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                              double map_weight) {
+    CAMO_DETAIL_CHECK(check_energy_input(in, provenance, map_weight));
     Image<float> lab = Image<float>::copy_of(in.background_lab);
-    detail::SynthState st;
+    SynthState st;
     st.w = lab.width();
     st.h = lab.height();
     st.lab = lab.data();
@@ -8465,15 +8517,28 @@ inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstIm
             if (x + 1 < w) {
                 int qx, qy;
                 off(x + 1, y, qx, qy);
-                e += detail::seam_cost(st, x, y, x + 1, y, ox, oy, qx, qy);
+                e += seam_cost(st, x, y, x + 1, y, ox, oy, qx, qy);
             }
             if (y + 1 < h) {
                 int qx, qy;
                 off(x, y + 1, qx, qy);
-                e += detail::seam_cost(st, x, y, x, y + 1, ox, oy, qx, qy);
+                e += seam_cost(st, x, y, x, y + 1, ox, oy, qx, qy);
             }
         }
     return e;
+}
+
+}  // namespace detail
+
+/// The energy the seam refinement lowers, for a given provenance map: map_weight times the
+/// segment-map mismatch |S_B(source) - T(p)| summed over the region, plus the seam cost of every
+/// 4-neighbour pair with different offsets (pixels outside the region have offset 0).
+/// background_lab (3 channels), background_map, target_map, region and provenance (1 channel)
+/// must have one size; the provenance of a region pixel must be -1 (no source) or a pixel index
+/// y*width+x of the background (values outside the region are not read); map_weight finite.
+inline Expected<double> synthesis_energy(const SynthesisInput& in, const ConstImageView<std::int32_t>& provenance,
+                                         double map_weight) {
+    return detail::raise(detail::synthesis_energy_impl(in, provenance, map_weight));
 }
 
 CAMO_NAMESPACE_END
@@ -9555,7 +9620,8 @@ CAMO_NAMESPACE_BEGIN
 
 struct BackgroundWarpOptions {
     /// Reach of the warp: the window is the figure's bounding box grown by this share of the box
-    /// diagonal (at least 4 margins + 8 pixels). Moves longer than half of it are not made.
+    /// diagonal (at least 4 margins + 8 pixels), R. Moves are capped at R/2: a contour point whose
+    /// ray does not reach the grown figure within R/2 stays, and a longer move is shortened to R/2.
     double radius_fraction = 0.5;
     double min_contrast = 25.0;         ///< L* between the two class means for a contour to be strong
     double min_region_fraction = 0.05;  ///< smallest protruded-into region outside the figure, share of figure pixels
@@ -11975,6 +12041,8 @@ CAMO_NAMESPACE_END
 //   are joined along minimum-error boundary cuts (dynamic programming, vertical in the left
 //   overlap, horizontal in the top one). The composite copies background bytes: every pixel in
 //   the mask is a background pixel from outside the mask (its index y*width+x is the provenance).
+//   When the solve does not reach PoissonOptions::tolerance within max_iterations on a channel,
+//   poisson_clone returns Errc::limit_exceeded instead of an unconverged composite.
 // poisson_texture: poisson_clone, then texture_transfer with the cloned composite as the target.
 #ifndef CAMO_BASELINES_HPP
 #define CAMO_BASELINES_HPP
@@ -12371,7 +12439,12 @@ inline Expected<Image<std::uint8_t>> poisson_clone_run(const ConstImageView<std:
                 guide[i] = figure.at(xx, y, c);
                 bnd[i] = background.at(xx, y, c);
             }
-        (void)poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
+        const PoissonStats st = poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
+        if (!st.converged && !(st.residual <= options.tolerance))
+            return error(Errc::limit_exceeded, "options.max_iterations = ", options.max_iterations,
+                         " conjugate-gradient iterations did not reach options.tolerance = ", num(options.tolerance),
+                         " (relative residual ", num(st.residual), " on channel ", c,
+                         "): raise options.max_iterations or options.tolerance");
         for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
             const int p = sys.pixel[k];
             out.at(p % W, p / W, c) = to_u8(static_cast<float>(x[k]));
@@ -12739,7 +12812,9 @@ inline Expected<Image<std::uint8_t>> alpha_blend(const ConstImageView<std::uint8
     return detail::raise(detail::alpha_blend_impl(background, figure, mask, alpha, ctx));
 }
 
-/// Seamless cloning (Perez et al. 2003); see the header comment for the equations.
+/// Seamless cloning (Perez et al. 2003); see the header comment for the equations. A solve that
+/// stops at options.max_iterations with a relative residual above options.tolerance (on any
+/// channel) is Errc::limit_exceeded, naming both; the defaults converge well within the limit.
 inline Expected<Image<std::uint8_t>> poisson_clone(const ConstImageView<std::uint8_t>& background,
                                                    const ConstImageView<std::uint8_t>& figure,
                                                    const ConstImageView<std::uint8_t>& mask,
