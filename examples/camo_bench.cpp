@@ -43,7 +43,7 @@ double median(std::vector<double> v) {
 
 // Value noise with a few octaves: a stand-in for a textured photograph.
 camo::Image<std::uint8_t> noise_image(int w, int h, std::uint64_t seed, int channels) {
-    camo::Rng rng(seed);
+    camo::detail::Rng rng(seed);
     camo::Image<std::uint8_t> img(w, h, channels, 0);
     std::vector<double> acc(std::size_t(w) * std::size_t(h), 0.0);
     double amp = 1.0, total = 0;
@@ -68,10 +68,10 @@ camo::Image<std::uint8_t> noise_image(int w, int h, std::uint64_t seed, int chan
         for (int x = 0; x < w; ++x) {
             const double v = acc[std::size_t(y) * std::size_t(w) + std::size_t(x)] / total;
             std::uint8_t* p = img.px(x, y);
-            p[0] = camo::to_u8(float(255 * v));
+            p[0] = camo::detail::to_u8(float(255 * v));
             if (channels >= 3) {
-                p[1] = camo::to_u8(float(235 * v));
-                p[2] = camo::to_u8(float(200 * v));
+                p[1] = camo::detail::to_u8(float(235 * v));
+                p[2] = camo::detail::to_u8(float(200 * v));
             }
         }
     return img;
@@ -202,7 +202,7 @@ std::vector<Micro> micro_benchmarks(int reps) {
     {
         camo::Image<std::uint8_t> img = noise_image(1024, 1024, 3, 3);
         std::vector<camo::Vec2> from, to;
-        camo::Rng rng(4);
+        camo::detail::Rng rng(4);
         for (int j = 0; j < 8; ++j)
             for (int i = 0; i < 8; ++i) {
                 const camo::Vec2 p(64 + i * 128 + rng.uniform(-20, 20), 64 + j * 128 + rng.uniform(-20, 20));
@@ -331,7 +331,7 @@ std::vector<Micro> micro_benchmarks(int reps) {
             // queries: real patch rows with half the texture unknown
             const int dim = db.index.dim();
             std::vector<float> q(static_cast<std::size_t>(dim)), wt(static_cast<std::size_t>(dim));
-            camo::Rng rng(11);
+            camo::detail::Rng rng(11);
             const int nq = 400;
             double dsum = 0;
             const double t2 = now_ms();
@@ -473,7 +473,7 @@ int main(int argc, char** argv) {
     std::vector<Micro> micro = micro_benchmarks(reps);
     parallel_benchmarks(reps, micro);
     if (json) {
-        camo::JsonWriter j;
+        camo::detail::JsonWriter j;
         j.begin_object().key("pipeline").begin_array();
         for (const auto& r : results) {
             j.begin_object().kv("case", r.first).kv("reps", r.second.reps).kv("peak_mb", r.second.peak_mb);

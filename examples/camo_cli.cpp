@@ -606,7 +606,7 @@ int run_search(Args& a) {
         if (!r.ok()) return fail_status(r.status());
         found = std::move(r).value();
     }
-    camo::JsonWriter j;
+    camo::detail::JsonWriter j;
     j.begin_object();
     j.kv("background", a.background).kv("figure", a.figures[0].path);
     j.kv("mode", a.figures[0].has_at ? "local" : "global");

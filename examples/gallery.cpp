@@ -52,8 +52,8 @@ camo::Image<std::uint8_t> crop_scale(const camo::Image<std::uint8_t>& img, camo:
     for (int y = 0; y < th; ++y)
         for (int x = 0; x < tw; ++x) {
             float px[4];
-            camo::sample_bilinear(img.cview(), r.x + (x + 0.5) * r.w / tw, r.y + (y + 0.5) * r.h / th, px, camo::Border::clamp);
-            for (int c = 0; c < 3; ++c) out.at(x, y, c) = camo::to_u8(px[c]);
+            camo::detail::sample_bilinear(img.cview(), r.x + (x + 0.5) * r.w / tw, r.y + (y + 0.5) * r.h / th, px, camo::Border::clamp);
+            for (int c = 0; c < 3; ++c) out.at(x, y, c) = camo::detail::to_u8(px[c]);
         }
     return out;
 }
@@ -263,7 +263,7 @@ int main(int argc, char** argv) {
                        "luminance with the figure's own), findability (how much the figure's blurred luminance "
                        "layout stands out at its place against every other place: 0 = the background alone, "
                        "1 = the figure pasted as is; rank 1 = the best response in the image).</p>\n";
-    camo::JsonWriter j;
+    camo::detail::JsonWriter j;
     j.begin_object().kv("seed", double(seed)).key("scenes").begin_array();
     std::vector<double> mi(cols.size(), 0), mo(cols.size(), 0), mr(cols.size(), 0), mf(cols.size(), 0);
     std::vector<int> first(cols.size(), 0);

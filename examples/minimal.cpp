@@ -12,11 +12,12 @@ int main() {
     // figure (a disc, darker on one side). Any source will do: a decoded PNG, a render target.
     const int W = 320, H = 240, F = 96;
     std::vector<std::uint8_t> bg(W * H * 3), fig(F * F * 4, 0);
-    camo::Rng rng(3);
+    std::uint32_t noise = 3;  // a small LCG: any texture will do
+    auto next = [&noise](std::uint32_t n) { return ((noise = noise * 1664525u + 1013904223u) >> 16) % n; };
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c)
-                bg[(y * W + x) * 3 + c] = std::uint8_t(70 + 60 * ((x / 23 + y / 31) % 3) + rng.below(40) - c * 10);
+                bg[(y * W + x) * 3 + c] = std::uint8_t(70 + 60 * ((x / 23 + y / 31) % 3) + int(next(40)) - c * 10);
     for (int y = 0; y < F; ++y)
         for (int x = 0; x < F; ++x)
             if ((x - 48) * (x - 48) + (y - 48) * (y - 48) < 44 * 44) {

@@ -114,7 +114,7 @@ int main(int argc, char** argv) {
     camo::Expected<camo::Result> res = camo::try_camouflage(scene, options);
     if (!res.ok()) return std::fprintf(stderr, "camo-puzzle: %s\n", res.status().message().c_str()), 4;
     // 4. the puzzle, its answer key and the hit regions
-    camo::JsonWriter j;
+    camo::detail::JsonWriter j;
     j.begin_object().kv("image", "puzzle.png").kv("answer_key", "answer_key.png");
     j.kv("width", res->image.width()).kv("height", res->image.height());
     j.kv("difficulty", camo::difficulty_name(options.difficulty)).kv("seed", double(options.seed));

@@ -32,10 +32,11 @@ auto expected_of(F&& f) -> decltype(f()) {
 /// with one starting "p.field = "; returns check(o) for further checks.
 template <class Options>
 camo::Status check_refuses(const Options& o, const std::string& field) {
-    const camo::Status plain = camo::check(o);
+    using camo::check;  // (and the engine's own, camo::detail::check, by argument-dependent lookup)
+    const camo::Status plain = check(o);
     CHECK(plain.code() == camo::Errc::invalid_argument);
     CHECK_MESSAGE(plain.message().rfind(field + " = ", 0) == 0, plain.message());
-    const camo::Status pre = camo::check(o, "p");
+    const camo::Status pre = check(o, "p");
     CHECK(pre.code() == camo::Errc::invalid_argument);
     CHECK_MESSAGE(pre.message().rfind("p." + field + " = ", 0) == 0, pre.message());
     return plain;

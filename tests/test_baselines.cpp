@@ -18,7 +18,7 @@ using camo::Image;
 using camo::Mask;
 
 Image<std::uint8_t> random_rgb(int w, int h, std::uint64_t seed, int lo = 0, int hi = 255) {
-    camo::Rng rng(seed);
+    camo::detail::Rng rng(seed);
     Image<std::uint8_t> img(w, h, 3);
     for (auto& v : img.storage()) v = static_cast<std::uint8_t>(rng.between(lo, hi));
     return img;
@@ -35,15 +35,15 @@ Mask rect_mask(int w, int h, camo::Rect r) {
 
 // A smooth, structured background (texture-transfer tests need more than noise).
 Image<std::uint8_t> structured(int w, int h, std::uint64_t seed) {
-    camo::Rng rng(seed);
+    camo::detail::Rng rng(seed);
     Image<std::uint8_t> img(w, h, 3);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             const double v = 120 + 60 * std::sin(x * 0.21) * std::cos(y * 0.17) + 30 * std::sin((x - 2 * y) * 0.05) +
                              rng.uniform(-10, 10);
-            img.at(x, y, 0) = camo::to_u8(static_cast<float>(v));
-            img.at(x, y, 1) = camo::to_u8(static_cast<float>(v * 0.9));
-            img.at(x, y, 2) = camo::to_u8(static_cast<float>(v * 0.7 + 20));
+            img.at(x, y, 0) = camo::detail::to_u8(static_cast<float>(v));
+            img.at(x, y, 1) = camo::detail::to_u8(static_cast<float>(v * 0.9));
+            img.at(x, y, 2) = camo::detail::to_u8(static_cast<float>(v * 0.7 + 20));
         }
     return img;
 }
@@ -132,7 +132,7 @@ TEST_CASE("baselines: alpha_blend is the rounded convex combination inside the m
 }
 
 TEST_CASE("baselines: the Poisson conjugate gradient agrees with dense Gaussian elimination") {
-    camo::Rng rng(5);
+    camo::detail::Rng rng(5);
     for (int trial = 0; trial < 12; ++trial) {
         const int W = 3 + static_cast<int>(rng.below(7)), H = 3 + static_cast<int>(rng.below(6));
         Mask m(W, H, 1, 0);
@@ -204,7 +204,7 @@ TEST_CASE("baselines: poisson_clone of the background, or of the background plus
     const Mask m = disc_mask(W, H, 24, 20, 14);
     const Mask core = disc_mask(W, H, 24, 20, 10);
     Image<std::uint8_t> bg(W, H, 3, 0);
-    camo::Rng rng(3);
+    camo::detail::Rng rng(3);
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c)
@@ -249,7 +249,7 @@ TEST_CASE("baselines: poisson_clone depends only on the figure's gradients and l
 }
 
 TEST_CASE("baselines: the boundary cut is the cheapest 8-connected path (brute force)") {
-    camo::Rng rng(12);
+    camo::detail::Rng rng(12);
     for (int trial = 0; trial < 30; ++trial) {
         const int len = 1 + static_cast<int>(rng.below(6)), band = 1 + static_cast<int>(rng.below(4));
         std::vector<float> cost(std::size_t(len * band));

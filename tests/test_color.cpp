@@ -39,7 +39,7 @@ TEST_CASE("color: Lab round trip returns every grey and random colours exactly")
         CHECK(int(out[2]) == v);
         CHECK(std::fabs(lab[1]) < 1e-3);
     }
-    camo::Rng rng(11);
+    camo::detail::Rng rng(11);
     for (int k = 0; k < 2000; ++k) {
         const std::uint8_t c[3] = {std::uint8_t(rng.below(256)), std::uint8_t(rng.below(256)), std::uint8_t(rng.below(256))};
         float lab[3];
@@ -51,7 +51,7 @@ TEST_CASE("color: Lab round trip returns every grey and random colours exactly")
 }
 
 TEST_CASE("color: own n-th root agrees with libm and image conversions agree with the pixel function") {
-    camo::Rng rng(2);
+    camo::detail::Rng rng(2);
     for (int k = 0; k < 500; ++k) {
         const double x = std::ldexp(rng.uniform(0.5, 1.0), int(rng.between(-40, 40)));
         CHECK(camo::detail::nth_root(x, 3) == doctest::Approx(std::cbrt(x)).epsilon(1e-15));

@@ -14,7 +14,7 @@
 namespace unit_core {
 
 TEST_CASE("rng: deterministic stream and unbiased bounded draws") {
-    camo::Rng a(42), b(42), c(43);
+    camo::detail::Rng a(42), b(42), c(43);
     int differ = 0;
     for (int i = 0; i < 100; ++i) {
         const auto x = a.next();
@@ -22,7 +22,7 @@ TEST_CASE("rng: deterministic stream and unbiased bounded draws") {
         differ += x != c.next();  // a neighbouring seed gives another stream
     }
     CHECK(differ == 100);
-    camo::Rng r(7);
+    camo::detail::Rng r(7);
     int counts[6] = {0, 0, 0, 0, 0, 0};
     for (int i = 0; i < 60000; ++i) counts[r.below(6)]++;
     for (int k = 0; k < 6; ++k) CHECK(std::abs(counts[k] - 10000) < 500);

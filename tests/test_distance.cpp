@@ -43,7 +43,7 @@ inline std::vector<std::int64_t> brute_all_pairs(const Segmentation& a, const Se
     return d;
 }
 
-inline Image<float> pattern(camo::Rng& rng, int w, int h, bool many_small) {
+inline Image<float> pattern(camo::detail::Rng& rng, int w, int h, bool many_small) {
     Image<float> L(w, h, 1, 0.0f);
     const double fx = 0.05 + 0.3 * rng.uniform(), fy = 0.05 + 0.3 * rng.uniform(), ph = 6.3 * rng.uniform();
     for (int y = 0; y < h; ++y)
@@ -61,7 +61,7 @@ inline camo::Quantization levels() {
 }
 
 // A figure map (inside a random disc) and a background map (outside it, with a few holes).
-inline void random_pair(camo::Rng& rng, int w, int h, Segmentation& F, Segmentation& B) {
+inline void random_pair(camo::detail::Rng& rng, int w, int h, Segmentation& F, Segmentation& B) {
     const bool many_small = rng.below(2) == 0;
     const Image<float> L1 = pattern(rng, w, h, many_small), L2 = pattern(rng, w, h, rng.below(2) == 0);
     Mask fig(w, h, 1, 0), bg(w, h, 1, 0);
@@ -97,7 +97,7 @@ inline void check_against_brute(const Segmentation& F, const Segmentation& B, st
     std::size_t bad_pairs = 0;
     for (std::size_t i = 0; i < nf; ++i)
         for (std::size_t j = i % pair_stride; j < nb; j += pair_stride) {
-            auto c = camo::closest_distance(F, static_cast<int>(i), B, static_cast<int>(j));
+            auto c = camo::detail::closest_distance(F, static_cast<int>(i), B, static_cast<int>(j));
             REQUIRE(c.ok());
             const std::int64_t e = d[i * nb + j];
             const double want = e == std::numeric_limits<std::int64_t>::max()  // a segment without pixels
@@ -108,7 +108,7 @@ inline void check_against_brute(const Segmentation& F, const Segmentation& B, st
     CHECK(bad_pairs == 0);
     const int ks[] = {1, 2, 6, 1000};
     for (int k : ks) {
-        auto nn = camo::nearest_segments(F, B, k);
+        auto nn = camo::detail::nearest_segments(F, B, k);
         REQUIRE(nn.ok());
         REQUIRE(nn->size() == nf);
         std::size_t bad_lists = 0;
@@ -134,7 +134,7 @@ inline void check_against_brute(const Segmentation& F, const Segmentation& B, st
 using namespace dist_test;
 
 TEST_CASE("distance: closest distances and k nearest segments equal brute force (small maps)") {
-    camo::Rng rng(101);
+    camo::detail::Rng rng(101);
     for (int iter = 0; iter < 80; ++iter) {
         const int w = 2 + static_cast<int>(rng.below(22)), h = 2 + static_cast<int>(rng.below(16));
         Segmentation F, B;
@@ -146,7 +146,7 @@ TEST_CASE("distance: closest distances and k nearest segments equal brute force 
 }
 
 TEST_CASE("distance: brute force on larger maps with many segments (pruning paths)") {
-    camo::Rng rng(102);
+    camo::detail::Rng rng(102);
     for (int iter = 0; iter < 6; ++iter) {
         const int w = 50 + static_cast<int>(rng.below(20)), h = 36 + static_cast<int>(rng.below(14));
         Segmentation F, B;
@@ -156,7 +156,7 @@ TEST_CASE("distance: brute force on larger maps with many segments (pruning path
 }
 
 TEST_CASE("distance: a small figure in a large frame (windowed search rounds) equals brute force") {
-    camo::Rng rng(103);
+    camo::detail::Rng rng(103);
     const camo::Quantization q = levels();
     for (int iter = 0; iter < 8; ++iter) {
         const int w = 160 + static_cast<int>(rng.below(60)), h = 120 + static_cast<int>(rng.below(40));
@@ -203,9 +203,9 @@ TEST_CASE("distance: overlapping maps, touching and diagonal segments") {
     B.labels.at(3, 1) = 0;  // overlaps both segments of A
     B.labels.at(5, 3) = 1;  // inside A's segment 1; 3 columns from segment 0
     B.segments.resize(2);
-    auto d00 = camo::closest_distance(A, 0, B, 0);
-    auto d01 = camo::closest_distance(A, 0, B, 1);
-    auto d11 = camo::closest_distance(A, 1, B, 1);
+    auto d00 = camo::detail::closest_distance(A, 0, B, 0);
+    auto d01 = camo::detail::closest_distance(A, 0, B, 1);
+    auto d11 = camo::detail::closest_distance(A, 1, B, 1);
     REQUIRE(d00.ok());
     CHECK(*d00 == 0.0);
     CHECK(*d01 == 3.0);
@@ -221,13 +221,13 @@ TEST_CASE("distance: overlapping maps, touching and diagonal segments") {
     C.labels.at(1, 0) = 1;
     C.labels.at(2, 1) = 2;
     C.segments.resize(3);
-    CHECK(*camo::closest_distance(C, 0, C, 1) == 1.0);
-    CHECK(*camo::closest_distance(C, 1, C, 2) == std::sqrt(2.0));
-    CHECK(*camo::closest_distance(C, 0, C, 2) == std::sqrt(5.0));
+    CHECK(*camo::detail::closest_distance(C, 0, C, 1) == 1.0);
+    CHECK(*camo::detail::closest_distance(C, 1, C, 2) == std::sqrt(2.0));
+    CHECK(*camo::detail::closest_distance(C, 0, C, 2) == std::sqrt(5.0));
     // A segment id without pixels is infinitely far and never a neighbour.
     C.segments.resize(4);
-    CHECK(*camo::closest_distance(C, 0, C, 3) == std::numeric_limits<double>::infinity());
-    auto nn = camo::nearest_segments(C, C, 10);
+    CHECK(*camo::detail::closest_distance(C, 0, C, 3) == std::numeric_limits<double>::infinity());
+    auto nn = camo::detail::nearest_segments(C, C, 10);
     REQUIRE(nn.ok());
     CHECK((*nn)[0].size() == 3);
     CHECK((*nn)[3].empty());
@@ -238,7 +238,7 @@ TEST_CASE("distance: overlapping maps, touching and diagonal segments") {
     Segmentation D;
     D.labels = Image<std::int32_t>(4, 4, 1, 0);
     D.segments.resize(1);
-    CHECK(*camo::closest_distance(D, 0, D, 0) == 0.0);
+    CHECK(*camo::detail::closest_distance(D, 0, D, 0) == 0.0);
     check_against_brute(D, D);
     check_against_brute(D, C);
     check_against_brute(C, D);
@@ -257,7 +257,7 @@ TEST_CASE("distance: ties go to the lower id") {
     B.labels.at(2, 4) = 2;
     B.labels.at(4, 4) = 4;
     B.segments.resize(5);
-    auto nn = camo::nearest_segments(F, B, 3);
+    auto nn = camo::detail::nearest_segments(F, B, 3);
     REQUIRE(nn.ok());
     REQUIRE((*nn)[0].size() == 3);
     CHECK((*nn)[0][0].id == 0);
@@ -274,19 +274,19 @@ TEST_CASE("distance: invalid arguments") {
     Segmentation other;
     other.labels = Image<std::int32_t>(5, 3, 1, 0);
     other.segments.resize(1);
-    CAMO_CHECK_ERROR(camo::nearest_segments(A, A, 0), Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::nearest_segments(A, other, 3), Errc::size_mismatch);
-    CAMO_CHECK_ERROR(camo::nearest_segments(empty, A, 3), Errc::empty_input);
-    CAMO_CHECK_ERROR(camo::nearest_segments(A, empty, 3), Errc::empty_input);
-    CAMO_CHECK_ERROR(camo::closest_distance(A, 1, A, 0), Errc::out_of_bounds);
-    CAMO_CHECK_ERROR(camo::closest_distance(A, 0, A, -1), Errc::out_of_bounds);
-    CAMO_CHECK_ERROR(camo::closest_distance(A, 0, other, 0), Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::detail::nearest_segments(A, A, 0), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::nearest_segments(A, other, 3), Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::detail::nearest_segments(empty, A, 3), Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::detail::nearest_segments(A, empty, 3), Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::detail::closest_distance(A, 1, A, 0), Errc::out_of_bounds);
+    CAMO_CHECK_ERROR(camo::detail::closest_distance(A, 0, A, -1), Errc::out_of_bounds);
+    CAMO_CHECK_ERROR(camo::detail::closest_distance(A, 0, other, 0), Errc::size_mismatch);
     Segmentation corrupt = A;
     corrupt.labels.at(2, 1) = 5;
-    CAMO_CHECK_ERROR(camo::nearest_segments(corrupt, A, 1), Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::nearest_segments(A, corrupt, 1), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::nearest_segments(corrupt, A, 1), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::nearest_segments(A, corrupt, 1), Errc::invalid_argument);
     corrupt.labels.at(2, 1) = -2;
-    CAMO_CHECK_ERROR(camo::closest_distance(corrupt, 0, A, 0), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::closest_distance(corrupt, 0, A, 0), Errc::invalid_argument);
 }
 
 TEST_CASE("distance: the engines return the entry points' errors without raising") {
@@ -303,7 +303,7 @@ TEST_CASE("distance: the engines return the entry points' errors without raising
     CHECK(cd.status().message() == "j = 3 is not allowed: must be a segment id in [0, 1)");
     CHECK(camo::detail::closest_distance_impl(A, 0, A, 0).value() == 0.0);
     CHECK(camo::detail::nearest_segments_impl(A, A, 2).value().size() == 1);
-    CAMO_CHECK_ERROR(camo::closest_distance(empty, 0, A, 0), Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::detail::closest_distance(empty, 0, A, 0), Errc::empty_input);
 }
 
 }  // namespace unit_distance

@@ -258,7 +258,7 @@ TEST_CASE("distractors: deterministic, and on a real segmentation") {
     // a segmentation made by segment() on a smooth random field
     const int w = 120, h = 90;
     Image<float> L(w, h, 1);
-    camo::Rng rng(5);
+    camo::detail::Rng rng(5);
     double ph[6];
     for (double& v : ph) v = rng.uniform(0, 6.28);
     for (int y = 0; y < h; ++y)
@@ -283,7 +283,7 @@ TEST_CASE("distractors: deterministic, and on a real segmentation") {
     CHECK(got == want);
     {
         // the order for seed 42 on the block fixture is pinned: the same on every compiler and
-        // platform (camo::Rng, no std distributions, no libm in the fixture)
+        // platform (camo::detail::Rng, no std distributions, no libm in the fixture)
         Fixture f;
         DistractorPlan q = camo::plan_distractors(f.seg, f.fig.cview(), f.crit.cview(), o);
         const std::vector<std::int32_t> pinned = {73, 47, 16, 93, 94, 39, 46, 36, 48, 28, 26, 80, 57, 82,

@@ -13,7 +13,7 @@ using camo::Image;
 /// A W x H L* image of deterministic noise around `base` (amplitude `amp`).
 Image<float> noise_L(int W, int H, std::uint64_t seed, double base, double amp) {
     Image<float> L(W, H, 1, 0.0f);
-    camo::Rng rng(seed);
+    camo::detail::Rng rng(seed);
     for (float& v : L.storage()) v = static_cast<float>(base + amp * (rng.uniform() - 0.5));
     return L;
 }
@@ -181,7 +181,7 @@ TEST_CASE("findability: a figure pasted elsewhere is found there, not at its own
 TEST_CASE("findability: scoring from sRGB with a base equals scoring the converted image") {
     FaceScene s;
     Image<std::uint8_t> bg(s.W, s.H, 3), res(s.W, s.H, 3);
-    camo::Rng rng(9);
+    camo::detail::Rng rng(9);
     for (std::uint8_t& v : bg.storage()) v = static_cast<std::uint8_t>(60 + rng.uniform() * 120);
     res = Image<std::uint8_t>::copy_of(bg.cview());
     const camo::Rect bb = camo::mask_bbox(s.mask.cview());
@@ -272,7 +272,7 @@ TEST_CASE("clue layout: the pasted figure has its own amplitude, apply() moves i
     FaceScene s;
     // the figure as grey sRGB, its L* from the same conversion
     Image<std::uint8_t> fig_rgb(s.W, s.H, 3, 0), bg_rgb(s.W, s.H, 3, 0);
-    camo::Rng rng(3);
+    camo::detail::Rng rng(3);
     for (int y = 0; y < s.H; ++y)
         for (int x = 0; x < s.W; ++x) {
             const std::uint8_t g = static_cast<std::uint8_t>(s.mask.at(x, y) ? s.fig.at(x, y) * 2.5f : 0.0f);
@@ -334,7 +334,7 @@ TEST_CASE("auto critical regions: a face's eyes and mouth, not its outline") {
             face.at(x, y, 3) = 255;
         }
     Image<std::uint8_t> bg(W, H, 3);
-    camo::Rng rng(11);
+    camo::detail::Rng rng(11);
     for (std::uint8_t& v : bg.storage()) v = static_cast<std::uint8_t>(70 + rng.uniform() * 100);
     camo::Scene scene(bg.cview());
     camo::Placement at;

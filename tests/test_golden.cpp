@@ -196,11 +196,11 @@ TEST_CASE("golden: stages on their own (segmentation, k-means)") {
 
     Digest km;
     std::vector<float> rows;
-    camo::Rng rng(11);
+    camo::detail::Rng rng(11);
     for (int i = 0; i < 3000 * 6; ++i) rows.push_back(float(rng.uniform()) + float(i % 7) * 0.3f);
-    camo::KMeansOptions ko;
+    camo::detail::KMeansOptions ko;
     ko.k = 40;
-    const camo::KMeans k = camo::kmeans(rows.data(), 3000, 6, ko);
+    const camo::detail::KMeans k = camo::detail::kmeans(rows.data(), 3000, 6, ko);
     for (int a : k.assignment) km.num(a);
     for (float c : k.centroids) km.num(c);
     km.num(k.iterations);

@@ -261,7 +261,7 @@ TEST_CASE("graph: hand-made maps, weights computed by hand") {
 }
 
 TEST_CASE("graph: weights and energies equal the definitions on random maps") {
-    camo::Rng rng(201);
+    camo::detail::Rng rng(201);
     camo::Quantization q;
     q.thresholds = std::vector<float>{25.0f, 50.0f, 75.0f};
     q.values = std::vector<float>{12.0f, 37.0f, 62.0f, 87.0f};
@@ -333,7 +333,7 @@ TEST_CASE("graph: weights and energies equal the definitions on random maps") {
 }
 
 TEST_CASE("graph: labeling problem energy equals luminance energy for every assignment") {
-    camo::Rng rng(202);
+    camo::detail::Rng rng(202);
     camo::Quantization q;
     q.thresholds = std::vector<float>{33.0f, 66.0f};
     q.values = std::vector<float>{15.0f, 50.0f, 85.0f};

@@ -71,7 +71,7 @@ TEST_CASE("image: view validation names the argument") {
 }
 
 TEST_CASE("image: mask bbox and counts against direct enumeration") {
-    camo::Rng rng(3);
+    camo::detail::Rng rng(3);
     for (int t = 0; t < 50; ++t) {
         const int w = int(1 + rng.below(12)), h = int(1 + rng.below(12));
         camo::Mask m(w, h, 1, 0);
@@ -98,19 +98,19 @@ TEST_CASE("sampling: bilinear is exact on affine ramps and at pixel centres") {
     camo::Image<float> img(6, 5, 1);
     for (int y = 0; y < 5; ++y)
         for (int x = 0; x < 6; ++x) img.at(x, y) = float(3 * x - 2 * y + 1);
-    camo::Rng rng(5);
+    camo::detail::Rng rng(5);
     for (int k = 0; k < 200; ++k) {
         const double x = rng.uniform(0.5, 5.5), y = rng.uniform(0.5, 4.5);
         float v = 0;
-        camo::sample_bilinear(img.cview(), x, y, &v);
+        camo::detail::sample_bilinear(img.cview(), x, y, &v);
         CHECK(v == doctest::Approx(3 * (x - 0.5) - 2 * (y - 0.5) + 1).epsilon(1e-5));
     }
     float v = 0;
-    camo::sample_bilinear(img.cview(), 2.5, 3.5, &v);
+    camo::detail::sample_bilinear(img.cview(), 2.5, 3.5, &v);
     CHECK(v == img.at(2, 3));
-    camo::sample_bilinear(img.cview(), -10, 2.5, &v);  // clamped to column 0
+    camo::detail::sample_bilinear(img.cview(), -10, 2.5, &v);  // clamped to column 0
     CHECK(v == img.at(0, 2));
-    camo::sample_bilinear(img.cview(), -10, 2.5, &v, camo::Border::zero);
+    camo::detail::sample_bilinear(img.cview(), -10, 2.5, &v, camo::Border::zero);
     CHECK(v == 0.0f);
 }
 

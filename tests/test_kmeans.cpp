@@ -45,7 +45,7 @@ double optimal_cost(const std::vector<float>& x, int dim, int k) {
 }
 
 // Objective of (centroids, assignment) recomputed in double.
-double objective(const std::vector<float>& x, int dim, const camo::KMeans& r) {
+double objective(const std::vector<float>& x, int dim, const camo::detail::KMeans& r) {
     const std::size_t D = std::size_t(dim);
     double s = 0;
     for (std::size_t i = 0; i < r.assignment.size(); ++i)
@@ -62,7 +62,7 @@ double sq(const float* a, const float* b, std::size_t n) {
     return s;
 }
 
-std::vector<float> blobs(std::size_t n, int dim, int centres, double spread, camo::Rng& rng) {
+std::vector<float> blobs(std::size_t n, int dim, int centres, double spread, camo::detail::Rng& rng) {
     std::vector<float> c(std::size_t(centres * dim)), x(n * std::size_t(dim));
     for (auto& v : c) v = static_cast<float>(rng.normal() * 4.0);
     for (std::size_t i = 0; i < n; ++i) {
@@ -77,7 +77,7 @@ std::vector<float> blobs(std::size_t n, int dim, int centres, double spread, cam
 }  // namespace
 
 TEST_CASE("kmeans: on 7 points the best of 40 seeds equals the brute-force optimum (1-D, 2-D, k = 2, 3)") {
-    camo::Rng rng(31);
+    camo::detail::Rng rng(31);
     for (int dim : {1, 2}) {
         for (int trial = 0; trial < 12; ++trial) {
             std::vector<float> x(std::size_t(7 * dim));
@@ -86,11 +86,11 @@ TEST_CASE("kmeans: on 7 points the best of 40 seeds equals the brute-force optim
                 const double opt = optimal_cost(x, dim, k);
                 double best = std::numeric_limits<double>::infinity();
                 for (std::uint64_t seed = 1; seed <= 40; ++seed) {
-                    camo::KMeansOptions o;
+                    camo::detail::KMeansOptions o;
                     o.k = k;
                     o.seed = seed;
                     o.tolerance = 0;
-                    const camo::KMeans r = camo::kmeans(x.data(), 7, dim, o);
+                    const camo::detail::KMeans r = camo::detail::kmeans(x.data(), 7, dim, o);
                     REQUIRE(r.k == k);
                     const double obj = objective(x, dim, r);
                     // the history sums float distances in double: agreement to float precision
@@ -107,7 +107,7 @@ TEST_CASE("kmeans: on 7 points the best of 40 seeds equals the brute-force optim
 }
 
 TEST_CASE("kmeans: matches a naive Lloyd run from the same seeds, objective never rises") {
-    camo::Rng rng(32);
+    camo::detail::Rng rng(32);
     struct Case {
         std::size_t n;
         int dim, k, iters;
@@ -115,16 +115,16 @@ TEST_CASE("kmeans: matches a naive Lloyd run from the same seeds, objective neve
     for (const Case cs : {Case{600, 1, 7, 30}, Case{2000, 5, 37, 25}, Case{3000, 8, 64, 20}, Case{1500, 13, 150, 15}}) {
         const auto x = blobs(cs.n, cs.dim, 12, 1.0, rng);
         const std::size_t D = std::size_t(cs.dim);
-        camo::KMeansOptions o;
+        camo::detail::KMeansOptions o;
         o.k = cs.k;
         o.seed = 7;
         o.tolerance = 0;
         o.max_iterations = 0;
-        const camo::KMeans seeds = camo::kmeans(x.data(), cs.n, cs.dim, o);
+        const camo::detail::KMeans seeds = camo::detail::kmeans(x.data(), cs.n, cs.dim, o);
         REQUIRE(seeds.k == cs.k);
         REQUIRE(seeds.objective_history.size() == 1);
         o.max_iterations = cs.iters;
-        const camo::KMeans r = camo::kmeans(x.data(), cs.n, cs.dim, o);
+        const camo::detail::KMeans r = camo::detail::kmeans(x.data(), cs.n, cs.dim, o);
         REQUIRE(r.k == cs.k);
         // the objective never rises from entry to entry (float centroids: 1e-6 slack)
         for (std::size_t t = 1; t < r.objective_history.size(); ++t)
@@ -184,20 +184,20 @@ TEST_CASE("kmeans: matches a naive Lloyd run from the same seeds, objective neve
 }
 
 TEST_CASE("kmeans: deterministic for a fixed seed, k = 1, few distinct rows") {
-    camo::Rng rng(33);
+    camo::detail::Rng rng(33);
     const auto x = blobs(2500, 6, 20, 1.5, rng);
-    camo::KMeansOptions o;
+    camo::detail::KMeansOptions o;
     o.k = 40;
     o.seed = 99;
-    const camo::KMeans a = camo::kmeans(x.data(), 2500, 6, o);
-    const camo::KMeans b = camo::kmeans(x.data(), 2500, 6, o);
+    const camo::detail::KMeans a = camo::detail::kmeans(x.data(), 2500, 6, o);
+    const camo::detail::KMeans b = camo::detail::kmeans(x.data(), 2500, 6, o);
     CHECK(a.assignment == b.assignment);
     CHECK(std::memcmp(a.centroids.data(), b.centroids.data(), a.centroids.size() * sizeof(float)) == 0);
     CHECK(a.objective_history == b.objective_history);
 
     // k = 1: the centroid is the mean
     o.k = 1;
-    const camo::KMeans one = camo::kmeans(x.data(), 2500, 6, o);
+    const camo::detail::KMeans one = camo::detail::kmeans(x.data(), 2500, 6, o);
     REQUIRE(one.k == 1);
     for (std::size_t d = 0; d < 6; ++d) {
         double m = 0;
@@ -213,7 +213,7 @@ TEST_CASE("kmeans: deterministic for a fixed seed, k = 1, few distinct rows") {
     }
     for (int k : {3, 5, 100}) {
         o.k = k;
-        const camo::KMeans r = camo::kmeans(few.data(), 12, 2, o);
+        const camo::detail::KMeans r = camo::detail::kmeans(few.data(), 12, 2, o);
         CHECK(r.k == 3);
         CHECK(r.objective_history.back() == 0.0);
         for (int i = 3; i < 12; ++i) CHECK(r.assignment[std::size_t(i)] == r.assignment[std::size_t(i % 3)]);
@@ -224,19 +224,19 @@ TEST_CASE("kmeans: deterministic for a fixed seed, k = 1, few distinct rows") {
     // k > rows: one cluster per row
     o.k = 10;
     const float four[] = {0, 1, 5, 9};
-    const camo::KMeans r4 = camo::kmeans(four, 4, 1, o);
+    const camo::detail::KMeans r4 = camo::detail::kmeans(four, 4, 1, o);
     CHECK(r4.k == 4);
     CHECK(r4.objective_history.back() == 0.0);
     // all rows identical
     const float same[] = {3, 3, 3, 3, 3};
-    const camo::KMeans r1 = camo::kmeans(same, 5, 1, o);
+    const camo::detail::KMeans r1 = camo::detail::kmeans(same, 5, 1, o);
     CHECK(r1.k == 1);
     CHECK(r1.centroids[0] == 3.0f);
 }
 
 TEST_CASE("kmeans: duplicated rows and heavy clusters keep the invariants") {
     // many duplicates around few sites stress the empty-cluster rule
-    camo::Rng rng(34);
+    camo::detail::Rng rng(34);
     for (int trial = 0; trial < 4; ++trial) {
         std::vector<float> x;
         const int sites = 9;
@@ -245,11 +245,11 @@ TEST_CASE("kmeans: duplicated rows and heavy clusters keep the invariants") {
             x.push_back(float(s));
             x.push_back(float(s * s % 7) + (i % 50 == 0 ? float(rng.uniform()) : 0.0f));
         }
-        camo::KMeansOptions o;
+        camo::detail::KMeansOptions o;
         o.k = 12 + trial;
         o.seed = std::uint64_t(trial + 1);
         o.tolerance = 0;
-        const camo::KMeans r = camo::kmeans(x.data(), 400, 2, o);
+        const camo::detail::KMeans r = camo::detail::kmeans(x.data(), 400, 2, o);
         CHECK(r.k <= o.k);
         for (std::size_t t = 1; t < r.objective_history.size(); ++t)
             CHECK(r.objective_history[t] <= r.objective_history[t - 1] * (1 + 1e-6) + 1e-9);
@@ -263,57 +263,57 @@ TEST_CASE("kmeans: duplicated rows and heavy clusters keep the invariants") {
 
 TEST_CASE("kmeans: bad input and cancellation") {
     const float x[] = {0, 1, 2, 3};
-    camo::KMeansOptions o;
+    camo::detail::KMeansOptions o;
     o.k = 2;
-    CAMO_CHECK_ERROR(camo::kmeans(x, 0, 1, o), camo::Errc::empty_input);
-    CAMO_CHECK_ERROR(camo::kmeans(nullptr, 4, 1, o), camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::kmeans(x, 4, 0, o), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::kmeans(x, 0, 1, o), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::detail::kmeans(nullptr, 4, 1, o), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::kmeans(x, 4, 0, o), camo::Errc::invalid_argument);
     o.k = 0;
-    CAMO_CHECK_ERROR(camo::kmeans(x, 4, 1, o), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::kmeans(x, 4, 1, o), camo::Errc::invalid_argument);
     o.k = 2;
     o.max_iterations = -1;
-    CAMO_CHECK_ERROR(camo::kmeans(x, 4, 1, o), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::kmeans(x, 4, 1, o), camo::Errc::invalid_argument);
     o.max_iterations = 5;
     o.tolerance = -1;
-    CAMO_CHECK_ERROR(camo::kmeans(x, 4, 1, o), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::kmeans(x, 4, 1, o), camo::Errc::invalid_argument);
     o.tolerance = 0;
     const float bad[] = {0, 1, INFINITY, 3};
-    CAMO_CHECK_ERROR(camo::kmeans(bad, 4, 1, o), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::kmeans(bad, 4, 1, o), camo::Errc::invalid_argument);
     int calls = 0;
     const camo::Context stop = camo_test::with_progress([&](const char*, double) { return ++calls < 2; });
-    CAMO_CHECK_ERROR(camo::kmeans(x, 4, 1, o, stop), camo::Errc::cancelled);
+    CAMO_CHECK_ERROR(camo::detail::kmeans(x, 4, 1, o, stop), camo::Errc::cancelled);
     CHECK(calls == 2);
 }
 
 TEST_CASE("kmeans: check(KMeansOptions) reports every bad field, named with the caller's prefix") {
-    CHECK(camo::check(camo::KMeansOptions()).ok());
-    CHECK(camo::check(camo::KMeansOptions(), "synthesis").ok());
+    CHECK(camo::detail::check(camo::detail::KMeansOptions()).ok());
+    CHECK(camo::detail::check(camo::detail::KMeansOptions(), "synthesis").ok());
     struct Case {
         const char* message;  // the message without a prefix
-        void (*set)(camo::KMeansOptions&);
+        void (*set)(camo::detail::KMeansOptions&);
     };
     const Case cases[] = {
-        {"k = 0 is not allowed: must be at least 1", [](camo::KMeansOptions& o) { o.k = 0; }},
-        {"max_iterations = -1 is not allowed: must be 0 or more", [](camo::KMeansOptions& o) { o.max_iterations = -1; }},
-        {"tolerance = -1 is not allowed: must be a finite number >= 0", [](camo::KMeansOptions& o) { o.tolerance = -1; }},
+        {"k = 0 is not allowed: must be at least 1", [](camo::detail::KMeansOptions& o) { o.k = 0; }},
+        {"max_iterations = -1 is not allowed: must be 0 or more", [](camo::detail::KMeansOptions& o) { o.max_iterations = -1; }},
+        {"tolerance = -1 is not allowed: must be a finite number >= 0", [](camo::detail::KMeansOptions& o) { o.tolerance = -1; }},
         {"tolerance = inf is not allowed: must be a finite number >= 0",
-         [](camo::KMeansOptions& o) { o.tolerance = std::numeric_limits<double>::infinity(); }},
+         [](camo::detail::KMeansOptions& o) { o.tolerance = std::numeric_limits<double>::infinity(); }},
         {"tolerance = NaN is not allowed: must be a finite number >= 0",
-         [](camo::KMeansOptions& o) { o.tolerance = std::numeric_limits<double>::quiet_NaN(); }},
+         [](camo::detail::KMeansOptions& o) { o.tolerance = std::numeric_limits<double>::quiet_NaN(); }},
     };
     const float x[] = {0, 1, 2, 3};
     for (const Case& c : cases) {
         CAPTURE(c.message);
-        camo::KMeansOptions o;
+        camo::detail::KMeansOptions o;
         c.set(o);
-        const camo::Status s = camo::check(o);
+        const camo::Status s = camo::detail::check(o);
         CHECK(s.code() == camo::Errc::invalid_argument);
         CHECK(s.message() == c.message);
-        const camo::Status sp = camo::check(o, "p");
+        const camo::Status sp = camo::detail::check(o, "p");
         CHECK(sp.code() == camo::Errc::invalid_argument);
         CHECK(sp.message() == std::string("p.") + c.message);
-        CAMO_CHECK_ERROR(camo::kmeans(x, 4, 1, o), camo::Errc::invalid_argument);
-        CHECK(camo_test::expected_of([&] { return camo::kmeans(x, 4, 1, o); }).status().message() == c.message);
+        CAMO_CHECK_ERROR(camo::detail::kmeans(x, 4, 1, o), camo::Errc::invalid_argument);
+        CHECK(camo_test::expected_of([&] { return camo::detail::kmeans(x, 4, 1, o); }).status().message() == c.message);
     }
 }
 

@@ -13,7 +13,7 @@ namespace {
 // self-loops. Unary: `paper_like` gives each node u*(label - target)^2 (the immersion term of
 // eq. 3 against a fixed background value, on the same scale as the pairwise terms); otherwise
 // independent values in [-5, 60), so that the pairwise terms (up to ~2e4) dominate.
-camo::LabelingProblem random_problem(camo::Rng& r, int max_nodes, int max_labels, bool paper_like = false) {
+camo::LabelingProblem random_problem(camo::detail::Rng& r, int max_nodes, int max_labels, bool paper_like = false) {
     camo::LabelingProblem p;
     const int L = int(r.between(1, max_labels));
     p.num_nodes = int(r.between(1, max_nodes));
@@ -81,7 +81,7 @@ bool has_improving_swap(const camo::LabelingProblem& p, const std::vector<int>& 
 }  // namespace
 
 TEST_CASE("labeling: solve_exact matches naive enumeration") {
-    camo::Rng r(101);
+    camo::detail::Rng r(101);
     for (int it = 0; it < 150; ++it) {
         const camo::LabelingProblem p = random_problem(r, 7, 4);
         const camo::LabelingResult ex = camo::solve_exact(p).value();
@@ -94,7 +94,7 @@ TEST_CASE("labeling: solve_exact matches naive enumeration") {
 }
 
 TEST_CASE("labeling: alpha-beta swap vs the exact optimum, and swap local optimality") {
-    camo::Rng r(202);
+    camo::detail::Rng r(202);
     for (int kind = 0; kind < 2; ++kind) {
         const bool paper_like = kind == 0;
         int optimal = 0, total = 0;
@@ -120,7 +120,7 @@ TEST_CASE("labeling: alpha-beta swap vs the exact optimum, and swap local optima
 }
 
 TEST_CASE("labeling: energy never rises from sweep to sweep") {
-    camo::Rng r(303);
+    camo::detail::Rng r(303);
     for (int it = 0; it < 20; ++it) {
         // Larger problems so that several sweeps happen.
         camo::LabelingProblem p = random_problem(r, 40, 6);
@@ -147,7 +147,7 @@ TEST_CASE("labeling: energy never rises from sweep to sweep") {
 }
 
 TEST_CASE("labeling: limits of the energy") {
-    camo::Rng r(404);
+    camo::detail::Rng r(404);
     for (int it = 0; it < 30; ++it) {
         camo::LabelingProblem p = random_problem(r, 30, 5);
         // All weights 0: each node takes its unary argmin (lowest index on ties), no moves.
@@ -229,7 +229,7 @@ TEST_CASE("labeling: degenerate problems") {
 
     // Parallel edges with opposite targets and a large problem: local optimality under
     // single-node changes (each is a swap move) and determinism.
-    camo::Rng r(505);
+    camo::detail::Rng r(505);
     camo::LabelingProblem big;
     big.num_nodes = 300;
     big.labels = {10, 25, 40, 60, 85};
@@ -332,7 +332,7 @@ TEST_CASE("labeling: invalid problems and options") {
 }
 
 TEST_CASE("labeling: progress and cancellation") {
-    camo::Rng r(606);
+    camo::detail::Rng r(606);
     camo::LabelingProblem p = random_problem(r, 30, 5);
     while (p.labels.size() < 3) p = random_problem(r, 30, 5);
     std::vector<double> seen;

@@ -130,7 +130,7 @@ struct RandGraph {
 };
 
 template <class T>
-T draw_cap(camo::Rng& r, int kind) {
+T draw_cap(camo::detail::Rng& r, int kind) {
     // kind 0: small integers with many zeros, 1: large (sums stay below 2^31), 2: fractional
     // (floating types only), 3: very large (long long only)
     if (r.below(4) == 0) return T(0);
@@ -141,7 +141,7 @@ T draw_cap(camo::Rng& r, int kind) {
 }
 
 template <class T>
-RandGraph<T> random_graph(camo::Rng& r, int kind) {
+RandGraph<T> random_graph(camo::detail::Rng& r, int kind) {
     RandGraph<T> g;
     g.n = int(r.between(2, 30));
     const double density = std::vector<double>{0.05, 0.2, 0.5, 0.9}[static_cast<std::size_t>(r.below(4))];
@@ -163,7 +163,7 @@ RandGraph<T> random_graph(camo::Rng& r, int kind) {
 }
 
 template <class T>
-void load(camo::MaxFlow<T>& mf, const RandGraph<T>& g) {
+void load(camo::detail::MaxFlow<T>& mf, const RandGraph<T>& g) {
     mf.add_node(g.n);
     for (const auto& e : g.edges) mf.add_edge(e.i, e.j, e.cij, e.cji);
     for (const auto& t : g.tws) mf.add_tweights(t.i, t.cs, t.ct);
@@ -185,7 +185,7 @@ DenseEK<T> dense_of(const RandGraph<T>& g) {
 
 // Capacity of the cut (S = nodes with on_source_side) computed from the input capacities.
 template <class T>
-T cut_capacity(const RandGraph<T>& g, const camo::MaxFlow<T>& mf) {
+T cut_capacity(const RandGraph<T>& g, const camo::detail::MaxFlow<T>& mf) {
     T c = 0;
     for (const auto& e : g.edges) {
         const bool si = mf.on_source_side(e.i), sj = mf.on_source_side(e.j);
@@ -200,9 +200,9 @@ T cut_capacity(const RandGraph<T>& g, const camo::MaxFlow<T>& mf) {
 // nodes on both sides (so agreeing with the oracle says something).
 template <class T>
 int check_random_graphs(std::uint64_t seed, int count, int kind, bool exact) {
-    camo::Rng r(seed);
+    camo::detail::Rng r(seed);
     int nontrivial = 0;
-    camo::MaxFlow<T> mf;
+    camo::detail::MaxFlow<T> mf;
     for (int it = 0; it < count; ++it) {
         const RandGraph<T> g = random_graph<T>(r, kind);
         mf.clear();
@@ -249,7 +249,7 @@ TEST_CASE("maxflow: random graphs vs dense Edmonds-Karp (int, long long, float, 
 TEST_CASE("maxflow: fractional doubles terminate and saturate without epsilon drift") {
     // Capacities like 0.1, 0.2, 1/3 do not add up exactly; the solver must still stop and
     // agree with the oracle. A chain with many parallel near-equal paths stresses this.
-    camo::Rng r(11);
+    camo::detail::Rng r(11);
     for (int rep = 0; rep < 20; ++rep) {
         const int n = 12;
         RandGraph<double> g;
@@ -259,7 +259,7 @@ TEST_CASE("maxflow: fractional doubles terminate and saturate without epsilon dr
                 if (i != j && r.below(3) == 0) g.edges.push_back({i, j, 0.1 * double(1 + r.below(5)), 1.0 / 3.0});
         for (int i = 0; i < n; ++i) g.tws.push_back({i, 0.1 + 0.2 * double(r.below(3)), 0.3 * double(r.below(3))});
         g.tws.push_back({0, 1e-300, 0.0});  // a tiny capacity is still a capacity
-        camo::MaxFlow<double> mf;
+        camo::detail::MaxFlow<double> mf;
         load(mf, g);
         const double flow = mf.solve().value();
         DenseEK<double> ek = dense_of(g);
@@ -268,7 +268,7 @@ TEST_CASE("maxflow: fractional doubles terminate and saturate without epsilon dr
         CHECK(std::fabs(cut_capacity(g, mf) - ref) <= 1e-12);
     }
     // Exact saturation: 0.1 + 0.2 on the source side against 0.3 on the sink side.
-    camo::MaxFlow<double> mf(2);
+    camo::detail::MaxFlow<double> mf(2);
     mf.add_tweights(0, 0.1, 0);
     mf.add_tweights(0, 0.2, 0);
     mf.add_edge(0, 1, 0.3, 0);
@@ -279,10 +279,10 @@ TEST_CASE("maxflow: fractional doubles terminate and saturate without epsilon dr
 
 TEST_CASE("maxflow: 40x40 grid with random weights vs Edmonds-Karp") {
     const int W = 40, H = 40;
-    camo::Rng r(21);
+    camo::detail::Rng r(21);
     for (int rep = 0; rep < 2; ++rep) {
-        camo::MaxFlow<long long> mf(W * H, 2 * W * H);
-        camo::MaxFlow<double> md(W * H, 2 * W * H);
+        camo::detail::MaxFlow<long long> mf(W * H, 2 * W * H);
+        camo::detail::MaxFlow<double> md(W * H, 2 * W * H);
         SparseEK ek(W * H);
         const int s = W * H, t = W * H + 1;
         std::vector<long long> cs(std::size_t(W * H), 0), ct(std::size_t(W * H), 0);
@@ -332,7 +332,7 @@ TEST_CASE("maxflow: 40x40 grid with random weights vs Edmonds-Karp") {
 }
 
 TEST_CASE("maxflow: the sparse oracle agrees with the dense one") {
-    camo::Rng r(31);
+    camo::detail::Rng r(31);
     for (int it = 0; it < 30; ++it) {
         const RandGraph<long long> g = random_graph<long long>(r, 0);
         SparseEK sp(g.n);
@@ -349,10 +349,10 @@ TEST_CASE("maxflow: the sparse oracle agrees with the dense one") {
 }
 
 TEST_CASE("maxflow: clear() and reuse, incremental solve, small cases") {
-    camo::Rng r(41);
+    camo::detail::Rng r(41);
     const RandGraph<int> g1 = random_graph<int>(r, 0);
     const RandGraph<int> g2 = random_graph<int>(r, 0);
-    camo::MaxFlow<int> a;
+    camo::detail::MaxFlow<int> a;
     load(a, g1);
     const int f1 = a.solve().value();
     std::vector<char> side1;
@@ -361,7 +361,7 @@ TEST_CASE("maxflow: clear() and reuse, incremental solve, small cases") {
     CHECK(a.node_count() == 0);
     CHECK(a.edge_count() == 0);
     load(a, g2);
-    camo::MaxFlow<int> fresh;
+    camo::detail::MaxFlow<int> fresh;
     load(fresh, g2);
     CHECK(a.solve().value() == fresh.solve().value());
     for (int i = 0; i < g2.n; ++i) CHECK(a.on_source_side(i) == fresh.on_source_side(i));
@@ -376,7 +376,7 @@ TEST_CASE("maxflow: clear() and reuse, incremental solve, small cases") {
     rest.edges.erase(rest.edges.begin(), rest.edges.begin() + std::ptrdiff_t(g2.edges.size() / 2));
     first.tws.resize(g2.tws.size() / 2);
     rest.tws.erase(rest.tws.begin(), rest.tws.begin() + std::ptrdiff_t(g2.tws.size() / 2));
-    camo::MaxFlow<int> inc;
+    camo::detail::MaxFlow<int> inc;
     load(inc, first);
     (void)inc.solve();
     for (const auto& e : rest.edges) inc.add_edge(e.i, e.j, e.cij, e.cji);
@@ -384,16 +384,16 @@ TEST_CASE("maxflow: clear() and reuse, incremental solve, small cases") {
     CHECK(inc.solve().value() == dense_of(g2).run());
 
     // Closed forms.
-    camo::MaxFlow<int> empty;
+    camo::detail::MaxFlow<int> empty;
     CHECK(empty.solve().value() == 0);
-    camo::MaxFlow<int> one(1);
+    camo::detail::MaxFlow<int> one(1);
     one.add_tweights(0, 5, 3);  // min(5, 3) is paid by every cut
     CHECK(one.solve().value() == 3);
     CHECK(one.on_source_side(0));  // residual 2 from the source
     one.add_tweights(0, 0, 4);     // now 5 vs 7
     CHECK(one.solve().value() == 5);
     CHECK(!one.on_source_side(0));
-    camo::MaxFlow<int> chain(3);
+    camo::detail::MaxFlow<int> chain(3);
     CHECK(chain.add_node(2) == 3);
     CHECK(chain.node_count() == 5);
     chain.add_tweights(0, 10, 0);
@@ -408,7 +408,7 @@ TEST_CASE("maxflow: clear() and reuse, incremental solve, small cases") {
 
 TEST_CASE("maxflow: bad calls are recorded and reported by solve()") {
     {
-        camo::MaxFlow<int> g(3);
+        camo::detail::MaxFlow<int> g(3);
         g.add_edge(0, 3, 1, 1);
         CHECK(g.status().code() == camo::Errc::out_of_bounds);
         CHECK(g.status().message().find("j = 3") != std::string::npos);
@@ -425,40 +425,40 @@ TEST_CASE("maxflow: bad calls are recorded and reported by solve()") {
         CHECK(g.solve().value() == 3);
     }
     {
-        camo::MaxFlow<int> g(2);
+        camo::detail::MaxFlow<int> g(2);
         g.add_edge(-1, 1, 1, 1);
         CAMO_CHECK_ERROR(g.solve(), camo::Errc::out_of_bounds);
     }
     {
-        camo::MaxFlow<int> g(2);
+        camo::detail::MaxFlow<int> g(2);
         g.add_tweights(2, 1, 1);
         CHECK(g.status().message().find("i = 2") != std::string::npos);
         CAMO_CHECK_ERROR(g.solve(), camo::Errc::out_of_bounds);
     }
     {
-        camo::MaxFlow<int> g(2);
+        camo::detail::MaxFlow<int> g(2);
         g.add_edge(0, 1, 1, -2);
         CHECK(g.status().message().find("cap_ji = -2") != std::string::npos);
         CAMO_CHECK_ERROR(g.solve(), camo::Errc::invalid_argument);
     }
     {
-        camo::MaxFlow<double> g(2);
+        camo::detail::MaxFlow<double> g(2);
         g.add_tweights(0, std::nan(""), 0);
         CHECK(g.status().message().find("cap_source = NaN") != std::string::npos);
         CAMO_CHECK_ERROR(g.solve(), camo::Errc::invalid_argument);
     }
     {
-        camo::MaxFlow<double> g(2);
+        camo::detail::MaxFlow<double> g(2);
         g.add_edge(0, 1, 1, std::numeric_limits<double>::infinity());
         CAMO_CHECK_ERROR(g.solve(), camo::Errc::invalid_argument);
     }
     {
-        camo::MaxFlow<float> g(2);
+        camo::detail::MaxFlow<float> g(2);
         g.add_tweights(1, 0, -0.5f);
         CAMO_CHECK_ERROR(g.solve(), camo::Errc::invalid_argument);
     }
     {
-        camo::MaxFlow<int> g(2);
+        camo::detail::MaxFlow<int> g(2);
         g.add_tweights(0, std::numeric_limits<int>::max(), 0);
         CHECK(g.status().ok());
         g.add_tweights(1, 0, 1);  // the total would overflow int
@@ -466,14 +466,14 @@ TEST_CASE("maxflow: bad calls are recorded and reported by solve()") {
         CAMO_CHECK_ERROR(g.solve(), camo::Errc::limit_exceeded);
     }
     {
-        camo::MaxFlow<int> g(1);
+        camo::detail::MaxFlow<int> g(1);
         CHECK(g.add_node(-1) == 1);
         CAMO_CHECK_ERROR(g.solve(), camo::Errc::invalid_argument);
     }
 }
 
 TEST_CASE("maxflow: try_solve() returns the recorded error without raising, else what solve() returns") {
-    camo::MaxFlow<double> g(2);
+    camo::detail::MaxFlow<double> g(2);
     g.add_edge(0, 1, 1, std::nan(""));
     const camo::Expected<double> r = g.try_solve();  // never throws, in either mode
     CHECK(r.status().code() == camo::Errc::invalid_argument);
@@ -489,7 +489,7 @@ TEST_CASE("maxflow: try_solve() returns the recorded error without raising, else
     CHECK(*f == 2.5);
     CHECK(g.on_source_side(0));
     CHECK(!g.on_source_side(1));
-    camo::MaxFlow<double> h(2);
+    camo::detail::MaxFlow<double> h(2);
     h.add_edge(0, 1, 2.5, 0);
     h.add_tweights(0, 4, 0);
     h.add_tweights(1, 0, 3);

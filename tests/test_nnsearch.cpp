@@ -12,7 +12,7 @@ namespace unit_nnsearch {
 
 namespace {
 
-using Match = camo::SearchIndex::Match;
+using Match = camo::detail::SearchIndex::Match;
 
 double wdist(const float* x, const float* q, const float* w, int dim) {
     double s = 0;
@@ -43,7 +43,7 @@ std::vector<std::pair<double, std::size_t>> brute(const std::vector<float>& data
 struct Mixture {
     int dim, comps, intrinsic;
     std::vector<float> centre, dirs;
-    Mixture(int d, int c, int in, camo::Rng& rng) : dim(d), comps(c), intrinsic(in) {
+    Mixture(int d, int c, int in, camo::detail::Rng& rng) : dim(d), comps(c), intrinsic(in) {
         centre.resize(std::size_t(c * d));
         dirs.resize(std::size_t(c * in * d));
         for (auto& v : centre) v = static_cast<float>(rng.normal() * 3.0);
@@ -52,7 +52,7 @@ struct Mixture {
                 for (int j = 0; j < d; ++j)
                     dirs[std::size_t((k * in + a) * d + j)] = static_cast<float>(rng.normal() * 1.5 / (1 + a));
     }
-    std::vector<float> draw(std::size_t n, camo::Rng& rng, double noise) const {
+    std::vector<float> draw(std::size_t n, camo::detail::Rng& rng, double noise) const {
         std::vector<float> out(n * std::size_t(dim));
         for (std::size_t i = 0; i < n; ++i) {
             const std::size_t k = std::size_t(rng.below(std::uint64_t(comps)));
@@ -73,7 +73,7 @@ struct Mixture {
 struct PatchImage {
     int w;
     std::vector<float> seg, tex;
-    PatchImage(int size, camo::Rng& rng) : w(size) {
+    PatchImage(int size, camo::detail::Rng& rng) : w(size) {
         struct Wave {
             double fx, fy, ph, amp;
         };
@@ -93,7 +93,7 @@ struct PatchImage {
                 tex[std::size_t(y * size + x)] = static_cast<float>(0.6 * c + f * (1 + 0.5 * std::sin(c * 3)));
             }
     }
-    std::vector<float> patches(int step, double noise, camo::Rng& rng, std::size_t& n) const {
+    std::vector<float> patches(int step, double noise, camo::detail::Rng& rng, std::size_t& n) const {
         std::vector<float> out;
         n = 0;
         for (int y = 0; y + 7 <= w; y += step)
@@ -109,12 +109,12 @@ struct PatchImage {
 
 // Accelerated vs exact on `nq` queries under full weights and under 2 zero-weight patterns:
 // >= 90% of the queries get the nearest distance, the mean distance is within 5% of the exact one.
-void compare_modes(const camo::SearchIndex& acc, const std::vector<float>& data, std::size_t rows, int dim,
+void compare_modes(const camo::detail::SearchIndex& acc, const std::vector<float>& data, std::size_t rows, int dim,
                    const std::vector<float>& queries, std::size_t nq) {
-    camo::SearchIndexOptions eo;
+    camo::detail::SearchIndexOptions eo;
     eo.mode = camo::SearchMode::exact;
-    const camo::SearchIndex ex = camo::SearchIndex::build(data, rows, dim, eo);
-    camo::Rng wr(5);
+    const camo::detail::SearchIndex ex = camo::detail::SearchIndex::build(data, rows, dim, eo);
+    camo::detail::Rng wr(5);
     std::vector<float> w(static_cast<std::size_t>(dim));
     for (int pattern = 0; pattern < 3; ++pattern) {
         std::size_t hits = 0;
@@ -151,15 +151,15 @@ void compare_modes(const camo::SearchIndex& acc, const std::vector<float>& data,
     }
 }
 
-void check_same_as_brute(const camo::SearchIndex& ix, const std::vector<float>& data, int dim, const float* q,
+void check_same_as_brute(const camo::detail::SearchIndex& ix, const std::vector<float>& data, int dim, const float* q,
                          const float* w, const float* bias) {
     const auto all = brute(data, dim, q, w, bias);
     const Match m = ix.nearest(q, w, bias);
     if (all.empty()) {
-        CHECK(m.index == camo::SearchIndex::npos);
+        CHECK(m.index == camo::detail::SearchIndex::npos);
         return;
     }
-    REQUIRE(m.index != camo::SearchIndex::npos);
+    REQUIRE(m.index != camo::detail::SearchIndex::npos);
     const double best = all[0].first;
     const double tol = 1e-5 * (1 + std::fabs(best));
     CHECK(std::fabs(double(m.distance) - best) < tol);
@@ -179,14 +179,14 @@ void check_same_as_brute(const camo::SearchIndex& ix, const std::vector<float>& 
 }  // namespace
 
 TEST_CASE("nnsearch exact: equals brute force for every weighting, bias and row filter") {
-    camo::Rng rng(41);
+    camo::detail::Rng rng(41);
     for (int dim : {1, 7, 8, 37}) {
         const std::size_t rows = 1500;
         std::vector<float> data(rows * std::size_t(dim));
         for (auto& v : data) v = static_cast<float>(rng.uniform(-1, 1));
-        camo::SearchIndexOptions o;
+        camo::detail::SearchIndexOptions o;
         o.mode = camo::SearchMode::exact;
-        const camo::SearchIndex ix = camo::SearchIndex::build(data, rows, dim, o);
+        const camo::detail::SearchIndex ix = camo::detail::SearchIndex::build(data, rows, dim, o);
         REQUIRE(ix.rows() == rows);
         REQUIRE(ix.dim() == dim);
         CHECK(ix.clusters() == 0);
@@ -219,7 +219,7 @@ TEST_CASE("nnsearch exact: equals brute force for every weighting, bias and row 
         // everything excluded: no match
         std::fill(bias.begin(), bias.end(), std::numeric_limits<float>::infinity());
         const Match none = ix.nearest(q.data(), nullptr, bias.data());
-        CHECK(none.index == camo::SearchIndex::npos);
+        CHECK(none.index == camo::detail::SearchIndex::npos);
         CHECK(ix.nearest_k(q.data(), nullptr, 3, bias.data()).empty());
     }
 }
@@ -231,9 +231,9 @@ TEST_CASE("nnsearch exact: ties go to the lower row index, k-nearest ordering") 
         data.push_back(float(i % 5));
         data.push_back(0.0f);
     }
-    camo::SearchIndexOptions o;
+    camo::detail::SearchIndexOptions o;
     o.mode = camo::SearchMode::exact;
-    const camo::SearchIndex ix = camo::SearchIndex::build(data, 10, 2, o);
+    const camo::detail::SearchIndex ix = camo::detail::SearchIndex::build(data, 10, 2, o);
     const float q[] = {2.0f, 0.0f};
     const Match m = ix.nearest(q);
     CHECK(m.index == 2);
@@ -249,14 +249,14 @@ TEST_CASE("nnsearch exact: ties go to the lower row index, k-nearest ordering") 
 }
 
 TEST_CASE("nnsearch accelerated: >= 90% exact hits and mean distance within 5% (mixture, 20000 x 98)") {
-    camo::Rng rng(42);
+    camo::detail::Rng rng(42);
     const int dim = 98;
     const std::size_t rows = 20000, nq = 100;
     const Mixture mix(dim, 40, 6, rng);
     const auto data = mix.draw(rows, rng, 0.3);
     const auto queries = mix.draw(nq, rng, 0.3);
-    camo::SearchIndexOptions o;
-    const camo::SearchIndex acc = camo::SearchIndex::build(data, rows, dim, o);
+    camo::detail::SearchIndexOptions o;
+    const camo::detail::SearchIndex acc = camo::detail::SearchIndex::build(data, rows, dim, o);
     REQUIRE(acc.clusters() > 100);
     CHECK(acc.clusters() <= int(rows / 32));
     std::size_t total = 0;
@@ -275,28 +275,28 @@ TEST_CASE("nnsearch accelerated: >= 90% exact hits and mean distance within 5% (
 }
 
 TEST_CASE("nnsearch accelerated: >= 90% exact hits and mean distance within 5% (image patches, 19600 x 98)") {
-    camo::Rng rng(44);
+    camo::detail::Rng rng(44);
     const PatchImage img(146, rng);
     std::size_t rows = 0, nq = 0;
     const auto data = img.patches(1, 0.15, rng, rows);
     const auto queries = img.patches(14, 0.15, rng, nq);
     REQUIRE(rows == 19600);
-    const camo::SearchIndex acc = camo::SearchIndex::build(data, rows, 98);
+    const camo::detail::SearchIndex acc = camo::detail::SearchIndex::build(data, rows, 98);
     compare_modes(acc, data, rows, 98, queries, nq);
 }
 
 TEST_CASE("nnsearch accelerated: bias, exclusion, k-nearest, small databases, determinism") {
-    camo::Rng rng(43);
+    camo::detail::Rng rng(43);
     const int dim = 20;
     const std::size_t rows = 3000;
     const Mixture mix(dim, 10, 3, rng);
     const auto data = mix.draw(rows, rng, 0.2);
-    camo::SearchIndexOptions o;
+    camo::detail::SearchIndexOptions o;
     o.clusters = 60;
     o.probe_clusters = 3;
-    const camo::SearchIndex acc = camo::SearchIndex::build(data, rows, dim, o);
+    const camo::detail::SearchIndex acc = camo::detail::SearchIndex::build(data, rows, dim, o);
     REQUIRE(acc.clusters() > 3);
-    const camo::SearchIndex again = camo::SearchIndex::build(data, rows, dim, o);
+    const camo::detail::SearchIndex again = camo::detail::SearchIndex::build(data, rows, dim, o);
     REQUIRE(again.clusters() == acc.clusters());
     for (int c = 0; c < acc.clusters(); ++c) CHECK(again.cluster_size(c) == acc.cluster_size(c));
     const auto q = mix.draw(1, rng, 0.2);
@@ -313,7 +313,7 @@ TEST_CASE("nnsearch accelerated: bias, exclusion, k-nearest, small databases, de
     CHECK(std::fabs(double(only.distance) - wdist(&data[(rows - 1) * std::size_t(dim)], q.data(), nullptr, dim)) <
           1e-4 * (1 + double(only.distance)));
     bias[rows - 1] = std::numeric_limits<float>::infinity();
-    CHECK(acc.nearest(q.data(), nullptr, bias.data()).index == camo::SearchIndex::npos);
+    CHECK(acc.nearest(q.data(), nullptr, bias.data()).index == camo::detail::SearchIndex::npos);
     // a strongly negative bias wins inside the probed clusters
     std::fill(bias.begin(), bias.end(), 0.0f);
     const auto k = acc.nearest_k(q.data(), nullptr, 4);
@@ -329,57 +329,57 @@ TEST_CASE("nnsearch accelerated: bias, exclusion, k-nearest, small databases, de
     // a database smaller than min_cluster_rows is one cluster: accelerated == exact
     const std::size_t tiny = 20;
     std::vector<float> small(data.begin(), data.begin() + std::ptrdiff_t(tiny * std::size_t(dim)));
-    const camo::SearchIndex one = camo::SearchIndex::build(small, tiny, dim, o);
+    const camo::detail::SearchIndex one = camo::detail::SearchIndex::build(small, tiny, dim, o);
     CHECK(one.clusters() == 1);
     check_same_as_brute(one, small, dim, q.data(), nullptr, nullptr);
 }
 
 TEST_CASE("nnsearch: bad input is reported") {
     std::vector<float> data(40, 1.0f);
-    camo::SearchIndexOptions o;
-    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 0, 4, o), camo::Errc::empty_input);
-    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 0, o), camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 11, 4, o), camo::Errc::size_mismatch);
+    camo::detail::SearchIndexOptions o;
+    CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 0, 4, o), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 10, 0, o), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 11, 4, o), camo::Errc::size_mismatch);
     o.clusters = 0;
-    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
-    o = camo::SearchIndexOptions();
+    CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    o = camo::detail::SearchIndexOptions();
     o.probe_clusters = 0;
-    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
-    o = camo::SearchIndexOptions();
+    CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    o = camo::detail::SearchIndexOptions();
     o.pca_energy = 0;
-    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
-    o = camo::SearchIndexOptions();
+    CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    o = camo::detail::SearchIndexOptions();
     o.kmeans_iterations = -2;
-    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
-    o = camo::SearchIndexOptions();
+    CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    o = camo::detail::SearchIndexOptions();
     o.min_cluster_rows = 0;
-    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
-    o = camo::SearchIndexOptions();
+    CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    o = camo::detail::SearchIndexOptions();
     data[3] = NAN;
-    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
-    const camo::SearchIndex empty;
+    CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 10, 4, o), camo::Errc::invalid_argument);
+    const camo::detail::SearchIndex empty;
     CHECK(empty.rows() == 0);
     const float q[4] = {0, 0, 0, 0};
-    CHECK(empty.nearest(q).index == camo::SearchIndex::npos);
+    CHECK(empty.nearest(q).index == camo::detail::SearchIndex::npos);
 }
 
 TEST_CASE("nnsearch: the same results with a threaded parallel hook (exact scan, accelerated build)") {
     std::atomic<int> calls{0};
     const camo::ParallelFor hook = camo_test::thread_hook(3, &calls);
-    camo::Rng rng(77);
+    camo::detail::Rng rng(77);
     const int dim = 21;
     const std::size_t rows = 9000;  // three chunks of the exact scan, nine of the projection
     const Mixture mix(dim, 12, 3, rng);
     std::vector<float> data = mix.draw(rows, rng, 0.3);
     for (std::size_t i = 0; i < data.size(); i += 7) data[i] = std::round(data[i]);  // ties
     for (const camo::SearchMode mode : {camo::SearchMode::exact, camo::SearchMode::accelerated}) {
-        camo::SearchIndexOptions o;
+        camo::detail::SearchIndexOptions o;
         o.mode = mode;
         o.clusters = 50;
         o.probe_clusters = 4;
-        const camo::SearchIndex serial = camo::SearchIndex::build(data, rows, dim, o);
+        const camo::detail::SearchIndex serial = camo::detail::SearchIndex::build(data, rows, dim, o);
         const int before = calls.load();
-        const camo::SearchIndex par = camo::SearchIndex::build(data, rows, dim, o, camo_test::with_parallel(hook));
+        const camo::detail::SearchIndex par = camo::detail::SearchIndex::build(data, rows, dim, o, camo_test::with_parallel(hook));
         if (mode == camo::SearchMode::accelerated) {
             CHECK(calls.load() >= before + 2);  // projection and cluster boxes
             REQUIRE(par.clusters() == serial.clusters());
@@ -414,7 +414,7 @@ TEST_CASE("nnsearch accelerated: the probed clusters are those of smallest rank 
     // Integer data and queries, weights 1 and 0 (exact sums in float and double, so no near-ties
     // are decided by rounding): with probe_clusters = 1 the answer is the nearest row of the
     // cluster of smallest key lb + mean distance / 8, ties to the lower cluster.
-    camo::Rng rng(5);
+    camo::detail::Rng rng(5);
     const int dim = 19;
     const std::size_t rows = 4000;
     std::vector<float> data(rows * std::size_t(dim));
@@ -422,10 +422,10 @@ TEST_CASE("nnsearch accelerated: the probed clusters are those of smallest rank 
         const int centre = int(rng.below(9)) * 8;
         for (int d = 0; d < dim; ++d) data[i * std::size_t(dim) + std::size_t(d)] = float(centre + int(rng.below(5)));
     }
-    camo::SearchIndexOptions o;
+    camo::detail::SearchIndexOptions o;
     o.clusters = 40;
     o.probe_clusters = 1;
-    const camo::SearchIndex ix = camo::SearchIndex::build(data, rows, dim, o);
+    const camo::detail::SearchIndex ix = camo::detail::SearchIndex::build(data, rows, dim, o);
     const int K = ix.clusters();
     REQUIRE(K > 4);
     // boxes from the rows of each cluster; means as stored (the index's own floats)
@@ -523,7 +523,7 @@ TEST_CASE("nnsearch: the two-level shares sum to want whenever the non-empty gro
         }
     }
     // random larger ones: up to 70 groups, skewed sizes, want up to 5000
-    camo::Rng rng(77);
+    camo::detail::Rng rng(77);
     for (int it = 0; it < 3000; ++it) {
         std::vector<std::size_t> sizes(1 + std::size_t(rng.below(70)));
         for (auto& v : sizes) v = std::size_t(rng.below(4)) == 0 ? 0 : (std::size_t(rng.below(8)) == 0 ? std::size_t(rng.below(20000)) : std::size_t(rng.below(50)));
@@ -543,18 +543,18 @@ TEST_CASE("nnsearch: the two-level shares sum to want whenever the non-empty gro
 
 TEST_CASE("nnsearch: check(SearchIndexOptions) reports every bad field, named with the prefix") {
     using camo::Errc;
-    using camo::SearchIndexOptions;
-    CHECK(camo::check(SearchIndexOptions()).ok());
-    CHECK(camo::check(SearchIndexOptions(), "synthesis").ok());
+    using camo::detail::SearchIndexOptions;
+    CHECK(camo::detail::check(SearchIndexOptions()).ok());
+    CHECK(camo::detail::check(SearchIndexOptions(), "synthesis").ok());
     const std::vector<float> data(40, 1.0f);
     auto bad = [&](const std::string& field, void (*set)(SearchIndexOptions&)) {
         SearchIndexOptions o;
         set(o);
         const camo::Status plain = camo_test::check_refuses(o, field);
-        CHECK(camo::check(o, "p").message() == "p." + plain.message());
+        CHECK(camo::detail::check(o, "p").message() == "p." + plain.message());
         // build() reports exactly the check's error, in both modes
-        CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 10, 4, o), Errc::invalid_argument);
-        const camo::Status built = camo_test::expected_of([&] { return camo::SearchIndex::build(data, 10, 4, o); }).status();
+        CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 10, 4, o), Errc::invalid_argument);
+        const camo::Status built = camo_test::expected_of([&] { return camo::detail::SearchIndex::build(data, 10, 4, o); }).status();
         CHECK(built.message() == plain.message());
     };
     bad("mode", [](SearchIndexOptions& o) { o.mode = static_cast<camo::SearchMode>(7); });
@@ -571,10 +571,10 @@ TEST_CASE("nnsearch: check(SearchIndexOptions) reports every bad field, named wi
     // the input checks come before the options' (rows, dim and size), the data's after them
     SearchIndexOptions o;
     o.clusters = 0;
-    CAMO_CHECK_ERROR(camo::SearchIndex::build(data, 11, 4, o), Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::detail::SearchIndex::build(data, 11, 4, o), Errc::size_mismatch);
     std::vector<float> nan_data(data);
     nan_data[3] = NAN;
-    const camo::Status first = camo_test::expected_of([&] { return camo::SearchIndex::build(nan_data, 10, 4, o); }).status();
+    const camo::Status first = camo_test::expected_of([&] { return camo::detail::SearchIndex::build(nan_data, 10, 4, o); }).status();
     CHECK(first.message().rfind("clusters = ", 0) == 0);
 }
 

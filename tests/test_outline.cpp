@@ -12,7 +12,7 @@ TEST_CASE("outline: exact tracing encloses the pixel count of hole-free shapes")
     const std::vector<camo::Vec2> p = camo::trace_outline(rect.cview(), 0.0);
     CHECK(p.size() == 4);
     CHECK(camo::polygon_area(p) == doctest::Approx(24.0));
-    camo::Rng rng(8);
+    camo::detail::Rng rng(8);
     for (int t = 0; t < 40; ++t) {
         const int w = 30, h = 25;
         camo::Mask m(w, h, 1, 0);
@@ -35,7 +35,7 @@ TEST_CASE("outline: exact tracing encloses the pixel count of hole-free shapes")
 }
 
 TEST_CASE("json: nested objects, arrays, escapes and non-finite numbers") {
-    camo::JsonWriter j;
+    camo::detail::JsonWriter j;
     j.begin_object();
     j.kv("a", 1.5).kv("s", "q\"uote\\\n").kv("nan", std::nan("")).kv("yes", true);
     j.key("list").begin_array().value(1).value(2).end_array();
@@ -59,9 +59,9 @@ TEST_CASE("json: nested objects, arrays, escapes and non-finite numbers") {
 
 TEST_CASE("draw: lines, discs and digits stay inside the image") {
     camo::Image<std::uint8_t> img(20, 10, 3, 0);
-    camo::draw_line(img.view(), -5, -5, 40, 40, 3, camo::Rgb{255, 0, 0});
-    camo::fill_disc(img.view(), 10, 5, 2, camo::Rgb{0, 255, 0});
-    camo::draw_number(img.view(), 1, 1, 42, 1, camo::Rgb{0, 0, 255});
+    camo::detail::draw_line(img.view(), -5, -5, 40, 40, 3, camo::Rgb{255, 0, 0});
+    camo::detail::fill_disc(img.view(), 10, 5, 2, camo::Rgb{0, 255, 0});
+    camo::detail::draw_number(img.view(), 1, 1, 42, 1, camo::Rgb{0, 0, 255});
     CHECK(img.at(10, 5, 1) == 255);
     CHECK(img.at(1, 1, 2) == 255);  // top-left of the '4'
     std::size_t red = 0;

@@ -103,7 +103,7 @@ camo::Status status_of_call(F&& f) {
 
 camo::Image<std::uint8_t> test_rgb(int w, int h, int channels, std::uint64_t seed) {
     camo::Image<std::uint8_t> img(w, h, channels);
-    camo::Rng rng(seed);
+    camo::detail::Rng rng(seed);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x)
             for (int c = 0; c < channels; ++c) {
@@ -115,7 +115,7 @@ camo::Image<std::uint8_t> test_rgb(int w, int h, int channels, std::uint64_t see
 
 camo::Image<float> test_L(int w, int h, std::uint64_t seed) {
     camo::Image<float> L(w, h, 1);
-    camo::Rng rng(seed);
+    camo::detail::Rng rng(seed);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x)
             L.at(x, y) = static_cast<float>(50 + 30 * std::sin(x / 17.0) * std::cos(y / 23.0) + 12 * (rng.uniform() - 0.5));
@@ -124,7 +124,7 @@ camo::Image<float> test_L(int w, int h, std::uint64_t seed) {
 
 // Blobs in `dim` dimensions: n rows around `centres` random centres.
 std::vector<float> blobs(std::size_t n, int dim, int centres, std::uint64_t seed) {
-    camo::Rng rng(seed);
+    camo::detail::Rng rng(seed);
     const std::size_t D = std::size_t(dim);
     std::vector<float> c(std::size_t(centres) * D), x(n * D);
     for (float& v : c) v = static_cast<float>(100 * rng.uniform());
@@ -135,7 +135,7 @@ std::vector<float> blobs(std::size_t n, int dim, int centres, std::uint64_t seed
     return x;
 }
 
-Bytes kmeans_bytes(const camo::KMeans& km) {
+Bytes kmeans_bytes(const camo::detail::KMeans& km) {
     Bytes b;
     append_value(b, km.k);
     append_value(b, km.iterations);
@@ -296,11 +296,11 @@ TEST_CASE("parallel: k-means with many points and clusters") {
     const int dim = 48;
     const std::vector<float> x = blobs(n, dim, 150, 11);
     auto run = [&](const camo::ParallelFor& hook, int k) {
-        camo::KMeansOptions o;
+        camo::detail::KMeansOptions o;
         o.k = k;
         o.max_iterations = 12;
         o.seed = 5;
-        return kmeans_bytes(camo::kmeans(x.data(), n, dim, o, with_parallel(hook)));
+        return kmeans_bytes(camo::detail::kmeans(x.data(), n, dim, o, with_parallel(hook)));
     };
     check_same_bytes([&](const camo::ParallelFor& hook) { return run(hook, 300); });
     check_same_bytes([&](const camo::ParallelFor& hook) { return run(hook, 40); });
@@ -310,33 +310,33 @@ TEST_CASE("parallel: k-means with many points and clusters") {
     CHECK(fnv1a(run(camo::ParallelFor(), 40)) == 0x56a4b14d1e77adc7ull);
     // the seeding alone goes through the hook too (its first steps are large enough)
     check_same_bytes([&](const camo::ParallelFor& hook) {
-        camo::KMeansOptions o;
+        camo::detail::KMeansOptions o;
         o.k = 200;
         o.max_iterations = 0;
-        return kmeans_bytes(camo::kmeans(x.data(), n, dim, o, with_parallel(hook)));
+        return kmeans_bytes(camo::detail::kmeans(x.data(), n, dim, o, with_parallel(hook)));
     });
     {
         HookCount count;
-        camo::KMeansOptions o;
+        camo::detail::KMeansOptions o;
         o.k = 200;
         o.max_iterations = 0;
-        (void)camo::kmeans(x.data(), n, dim, o, with_parallel(counting_hook(&count)));
+        (void)camo::detail::kmeans(x.data(), n, dim, o, with_parallel(counting_hook(&count)));
         CHECK(count.calls >= 2);  // the first distances, then at least one seeding step
     }
     // duplicated rows: fewer distinct rows than clusters asked for
     std::vector<float> dup;
     for (int r = 0; r < 40; ++r) dup.insert(dup.end(), x.begin(), x.begin() + 60 * dim);
     check_same_bytes([&](const camo::ParallelFor& hook) {
-        camo::KMeansOptions o;
+        camo::detail::KMeansOptions o;
         o.k = 80;
-        return kmeans_bytes(camo::kmeans(dup.data(), dup.size() / std::size_t(dim), dim, o, with_parallel(hook)));
+        return kmeans_bytes(camo::detail::kmeans(dup.data(), dup.size() / std::size_t(dim), dim, o, with_parallel(hook)));
     });
     // progress is reported on the calling thread only
     {
         const std::thread::id me = std::this_thread::get_id();
         bool same_thread = true;
         int calls = 0;
-        camo::KMeansOptions o;
+        camo::detail::KMeansOptions o;
         o.k = 100;
         camo::Context c = with_parallel(thread_hook(2));
         c.progress = [&](const char*, double) {
@@ -344,13 +344,13 @@ TEST_CASE("parallel: k-means with many points and clusters") {
             ++calls;
             return true;
         };
-        (void)camo::kmeans(x.data(), n, dim, o, c);
+        (void)camo::detail::kmeans(x.data(), n, dim, o, c);
         CHECK(calls > 2);
         CHECK(same_thread);
     }
-    camo::KMeansOptions o;
+    camo::detail::KMeansOptions o;
     o.k = 50;
-    CAMO_CHECK_ERROR(camo::kmeans(x.data(), n, dim, o, with_parallel(skipping_hook())), camo::Errc::internal);
+    CAMO_CHECK_ERROR(camo::detail::kmeans(x.data(), n, dim, o, with_parallel(skipping_hook())), camo::Errc::internal);
 }
 
 TEST_CASE("parallel: segmentation") {

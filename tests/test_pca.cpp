@@ -17,7 +17,7 @@ namespace unit_pca {
 namespace {
 
 // Random orthogonal n x n matrix (rows orthonormal) by Gram-Schmidt on Gaussian rows, twice.
-std::vector<double> random_orthogonal(int n, camo::Rng& rng) {
+std::vector<double> random_orthogonal(int n, camo::detail::Rng& rng) {
     const std::size_t N = std::size_t(n);
     std::vector<double> q(N * N);
     for (auto& v : q) v = rng.normal();
@@ -98,14 +98,14 @@ void check_eigen(const std::vector<double>& a, int n, const std::vector<double>&
 }  // namespace
 
 TEST_CASE("symmetric_eigen: random symmetric matrices up to 60x60 satisfy every eigen invariant") {
-    camo::Rng rng(11);
+    camo::detail::Rng rng(11);
     for (int n : {1, 2, 3, 5, 8, 17, 33, 60}) {
         const std::size_t N = std::size_t(n);
         std::vector<double> a(N * N);
         for (std::size_t i = 0; i < N; ++i)
             for (std::size_t j = 0; j <= i; ++j) a[i * N + j] = a[j * N + i] = rng.uniform(-3.0, 3.0);
         std::vector<double> values, vectors;
-        REQUIRE(camo::symmetric_eigen(a, n, values, vectors).ok());
+        REQUIRE(camo::detail::symmetric_eigen(a, n, values, vectors).ok());
         check_eigen(a, n, values, vectors);
         // trace and Frobenius norm are spectral invariants
         double tr = 0, fro = 0, sv = 0, sv2 = 0;
@@ -121,7 +121,7 @@ TEST_CASE("symmetric_eigen: random symmetric matrices up to 60x60 satisfy every 
 }
 
 TEST_CASE("symmetric_eigen: known spectra with repeated eigenvalues are recovered") {
-    camo::Rng rng(12);
+    camo::detail::Rng rng(12);
     const std::vector<std::vector<double>> spectra = {
         {4, 4},
         {2, 2, 2},
@@ -134,7 +134,7 @@ TEST_CASE("symmetric_eigen: known spectra with repeated eigenvalues are recovere
         const auto q = random_orthogonal(n, rng);
         const auto a = with_spectrum(lam, q);
         std::vector<double> values, vectors;
-        REQUIRE(camo::symmetric_eigen(a, n, values, vectors).ok());
+        REQUIRE(camo::detail::symmetric_eigen(a, n, values, vectors).ok());
         check_eigen(a, n, values, vectors);
         std::vector<double> sorted = lam;
         std::sort(sorted.begin(), sorted.end(), [](double x, double y) { return x > y; });
@@ -146,7 +146,7 @@ TEST_CASE("symmetric_eigen: known spectra with repeated eigenvalues are recovere
     const auto q = random_orthogonal(60, rng);
     const auto a = with_spectrum(lam, q);
     std::vector<double> values, vectors;
-    REQUIRE(camo::symmetric_eigen(a, 60, values, vectors).ok());
+    REQUIRE(camo::detail::symmetric_eigen(a, 60, values, vectors).ok());
     check_eigen(a, 60, values, vectors);
     for (int i = 0; i < 60; ++i) CHECK(std::fabs(values[std::size_t(i)] - (3.0 - double(i / 10))) < 1e-10);
 }
@@ -155,25 +155,25 @@ TEST_CASE("symmetric_eigen: diagonal, zero and graded matrices") {
     {
         const std::vector<double> a = {1, 0, 0, 0, 3, 0, 0, 0, 2};
         std::vector<double> values, vectors;
-        REQUIRE(camo::symmetric_eigen(a, 3, values, vectors).ok());
+        REQUIRE(camo::detail::symmetric_eigen(a, 3, values, vectors).ok());
         CHECK(values == std::vector<double>{3, 2, 1});
         CHECK(vectors == std::vector<double>{0, 1, 0, 0, 0, 1, 1, 0, 0});
     }
     {
         const std::vector<double> a(16, 0.0);
         std::vector<double> values, vectors;
-        REQUIRE(camo::symmetric_eigen(a, 4, values, vectors).ok());
+        REQUIRE(camo::detail::symmetric_eigen(a, 4, values, vectors).ok());
         check_eigen(a, 4, values, vectors);
         for (double v : values) CHECK(v == 0.0);
     }
     {
         // entries spanning many orders of magnitude
-        camo::Rng rng(13);
+        camo::detail::Rng rng(13);
         std::vector<double> lam = {1e6, 1e3, 1, 1e-3, 1e-6, -1e2};
         const auto q = random_orthogonal(6, rng);
         const auto a = with_spectrum(lam, q);
         std::vector<double> values, vectors;
-        REQUIRE(camo::symmetric_eigen(a, 6, values, vectors).ok());
+        REQUIRE(camo::detail::symmetric_eigen(a, 6, values, vectors).ok());
         check_eigen(a, 6, values, vectors);
         CHECK(std::fabs(values[0] - 1e6) < 1e-8);
         CHECK(std::fabs(values[5] + 1e2) < 1e-8);
@@ -182,10 +182,10 @@ TEST_CASE("symmetric_eigen: diagonal, zero and graded matrices") {
 
 TEST_CASE("symmetric_eigen: bad input is reported") {
     std::vector<double> values, vectors;
-    CAMO_TEST_CHECK_STATUS(camo::symmetric_eigen(std::vector<double>{}, 0, values, vectors), camo::Errc::invalid_argument);
-    CAMO_TEST_CHECK_STATUS(camo::symmetric_eigen(std::vector<double>(5, 1.0), 2, values, vectors), camo::Errc::size_mismatch);
-    CAMO_TEST_CHECK_STATUS(camo::symmetric_eigen(std::vector<double>{1, 2, 3, 4}, 2, values, vectors), camo::Errc::invalid_argument);
-    CAMO_TEST_CHECK_STATUS(camo::symmetric_eigen(std::vector<double>{1, NAN, NAN, 4}, 2, values, vectors),
+    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>{}, 0, values, vectors), camo::Errc::invalid_argument);
+    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>(5, 1.0), 2, values, vectors), camo::Errc::size_mismatch);
+    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>{1, 2, 3, 4}, 2, values, vectors), camo::Errc::invalid_argument);
+    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>{1, NAN, NAN, 4}, 2, values, vectors),
                      camo::Errc::invalid_argument);
 }
 
@@ -193,7 +193,7 @@ namespace {
 
 // rows of mean + R^T diag(sqrt(var)) z, z standard normal; R rows are the axes.
 std::vector<float> gaussian_rows(std::size_t rows, const std::vector<double>& var, const std::vector<double>& axes,
-                                 const std::vector<double>& mean, camo::Rng& rng) {
+                                 const std::vector<double>& mean, camo::detail::Rng& rng) {
     const std::size_t D = var.size();
     std::vector<float> data(rows * D);
     std::vector<double> z(D);
@@ -211,7 +211,7 @@ std::vector<float> gaussian_rows(std::size_t rows, const std::vector<double>& va
 }  // namespace
 
 TEST_CASE("fit_pca: recovers the axes and variances of rotated anisotropic Gaussians (3-D and 10-D)") {
-    camo::Rng rng(21);
+    camo::detail::Rng rng(21);
     struct Case {
         std::vector<double> var;
         double axis_tol;
@@ -226,7 +226,7 @@ TEST_CASE("fit_pca: recovers the axes and variances of rotated anisotropic Gauss
         for (auto& m : mean) m = rng.uniform(-5, 5);
         const std::size_t rows = 20000;
         const auto data = gaussian_rows(rows, cs.var, axes, mean, rng);
-        const camo::Pca p = camo::fit_pca(data.data(), rows, D, 1.0);
+        const camo::detail::Pca p = camo::detail::fit_pca(data.data(), rows, D, 1.0);
         REQUIRE(p.dim == D);
         REQUIRE(p.eigenvalues.size() == std::size_t(D));
         for (int k = 0; k < D; ++k) {
@@ -244,7 +244,7 @@ TEST_CASE("fit_pca: recovers the axes and variances of rotated anisotropic Gauss
 }
 
 TEST_CASE("fit_pca: equals the eigen-decomposition of a naive covariance, energy rule") {
-    camo::Rng rng(22);
+    camo::detail::Rng rng(22);
     for (std::size_t rows : {std::size_t(2), std::size_t(7), std::size_t(63), std::size_t(64), std::size_t(130)}) {
         const int D = 9;
         std::vector<float> data(rows * std::size_t(D));
@@ -266,11 +266,11 @@ TEST_CASE("fit_pca: equals the eigen-decomposition of a naive covariance, energy
                 cov[std::size_t(i * D + j)] = static_cast<double>(s / static_cast<long double>(rows - 1));
             }
         std::vector<double> values, vectors;
-        REQUIRE(camo::symmetric_eigen(cov, D, values, vectors).ok());
+        REQUIRE(camo::detail::symmetric_eigen(cov, D, values, vectors).ok());
         double total = 0;
         for (double v : values) total += std::max(0.0, v);
         for (double energy : {0.3, 0.5, 0.8, 0.95, 0.999, 1.0}) {
-            const camo::Pca p = camo::fit_pca(data.data(), rows, D, energy);
+            const camo::detail::Pca p = camo::detail::fit_pca(data.data(), rows, D, energy);
             for (int k = 0; k < D; ++k)
                 CHECK(std::fabs(p.eigenvalues[std::size_t(k)] - values[std::size_t(k)]) < 1e-9 * (1 + std::fabs(values[0])));
             CHECK(p.retained_energy >= energy - 1e-12);
@@ -279,7 +279,7 @@ TEST_CASE("fit_pca: equals the eigen-decomposition of a naive covariance, energy
             for (int k = 0; k + 1 < p.components; ++k) kept += std::max(0.0, values[std::size_t(k)]);
             CHECK(kept / total < energy + 1e-9);
             // a cap wins over the energy
-            const camo::Pca capped = camo::fit_pca(data.data(), rows, D, energy, 1);
+            const camo::detail::Pca capped = camo::detail::fit_pca(data.data(), rows, D, energy, 1);
             CHECK(capped.components == 1);
             CHECK(capped.basis.size() == std::size_t(D));
         }
@@ -287,12 +287,12 @@ TEST_CASE("fit_pca: equals the eigen-decomposition of a naive covariance, energy
 }
 
 TEST_CASE("fit_pca: basis is orthonormal, project and reconstruct are inverse on the span") {
-    camo::Rng rng(23);
+    camo::detail::Rng rng(23);
     const int D = 13;
     const std::size_t rows = 500;
     std::vector<float> data(rows * std::size_t(D));
     for (auto& v : data) v = static_cast<float>(rng.uniform(-1, 1));
-    const camo::Pca all = camo::fit_pca(data.data(), rows, D, 1.0);
+    const camo::detail::Pca all = camo::detail::fit_pca(data.data(), rows, D, 1.0);
     REQUIRE(all.components == D);
     for (int i = 0; i < D; ++i)
         for (int j = 0; j < D; ++j) {
@@ -310,7 +310,7 @@ TEST_CASE("fit_pca: basis is orthonormal, project and reconstruct are inverse on
     all.project(all.mean.data(), coeff.data());
     for (float c : coeff) CHECK(std::fabs(c) < 1e-6);
     // a truncated PCA reconstructs the projection onto its span: the residual is orthogonal to it
-    const camo::Pca few = camo::fit_pca(data.data(), rows, D, 0.5);
+    const camo::detail::Pca few = camo::detail::fit_pca(data.data(), rows, D, 0.5);
     REQUIRE(few.components < D);
     std::vector<float> c2(static_cast<std::size_t>(few.components));
     few.project(&data[0], c2.data());
@@ -324,11 +324,11 @@ TEST_CASE("fit_pca: basis is orthonormal, project and reconstruct are inverse on
 }
 
 TEST_CASE("fit_pca: deterministic, degenerate inputs, bad input") {
-    camo::Rng rng(24);
+    camo::detail::Rng rng(24);
     std::vector<float> data(300 * 6);
     for (auto& v : data) v = static_cast<float>(rng.normal());
-    const camo::Pca a = camo::fit_pca(data.data(), 300, 6, 0.8);
-    const camo::Pca b = camo::fit_pca(data.data(), 300, 6, 0.8);
+    const camo::detail::Pca a = camo::detail::fit_pca(data.data(), 300, 6, 0.8);
+    const camo::detail::Pca b = camo::detail::fit_pca(data.data(), 300, 6, 0.8);
     CHECK(a.components == b.components);
     CHECK(std::memcmp(a.basis.data(), b.basis.data(), a.basis.size() * sizeof(float)) == 0);
     CHECK(a.eigenvalues == b.eigenvalues);
@@ -336,7 +336,7 @@ TEST_CASE("fit_pca: deterministic, degenerate inputs, bad input") {
     // one row, and constant rows: no variance, one component, retained energy 1
     for (std::size_t rows : {std::size_t(1), std::size_t(5)}) {
         std::vector<float> c(rows * 4, 2.5f);
-        const camo::Pca p = camo::fit_pca(c.data(), rows, 4, 0.8);
+        const camo::detail::Pca p = camo::detail::fit_pca(c.data(), rows, 4, 0.8);
         CHECK(p.components == 1);
         CHECK(p.retained_energy == 1.0);
         for (double v : p.eigenvalues) CHECK(v == 0.0);
@@ -346,18 +346,18 @@ TEST_CASE("fit_pca: deterministic, degenerate inputs, bad input") {
     std::vector<float> line(100 * 3);
     for (std::size_t r = 0; r < 100; ++r)
         for (std::size_t j = 0; j < 3; ++j) line[r * 3 + j] = static_cast<float>(double(r) * double(j + 1));
-    const camo::Pca l = camo::fit_pca(line.data(), 100, 3, 0.99);
+    const camo::detail::Pca l = camo::detail::fit_pca(line.data(), 100, 3, 0.99);
     CHECK(l.components == 1);
     CHECK(l.retained_energy > 0.999999);
 
-    CAMO_CHECK_ERROR(camo::fit_pca(data.data(), 0, 6), camo::Errc::empty_input);
-    CAMO_CHECK_ERROR(camo::fit_pca(nullptr, 10, 6), camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::fit_pca(data.data(), 300, 0), camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::fit_pca(data.data(), 300, 6, 0.0), camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::fit_pca(data.data(), 300, 6, 1.5), camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::fit_pca(data.data(), 300, 6, 0.8, -1), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), 0, 6), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::detail::fit_pca(nullptr, 10, 6), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), 300, 0), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), 300, 6, 0.0), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), 300, 6, 1.5), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), 300, 6, 0.8, -1), camo::Errc::invalid_argument);
     data[17] = NAN;
-    CAMO_CHECK_ERROR(camo::fit_pca(data.data(), 300, 6), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), 300, 6), camo::Errc::invalid_argument);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -374,7 +374,7 @@ void check_spectrum(const std::vector<double>& a, int n, std::vector<double> wan
     INFO(what << ", n = " << n);
     const std::size_t N = std::size_t(n);
     std::vector<double> values, vectors;
-    const camo::Status st = camo::symmetric_eigen(a, n, values, vectors);
+    const camo::Status st = camo::detail::symmetric_eigen(a, n, values, vectors);
     INFO(st.message());
     REQUIRE(st.ok());
     REQUIRE(values.size() == N);
@@ -435,7 +435,7 @@ TEST_CASE("symmetric_eigen: rank 0, the zero matrix of any size") {
         const std::vector<double> a(std::size_t(n * n), 0.0);
         check_spectrum(a, n, std::vector<double>(std::size_t(n), 0.0), "zero matrix");
         std::vector<double> values, vectors;
-        REQUIRE(camo::symmetric_eigen(a, n, values, vectors).ok());
+        REQUIRE(camo::detail::symmetric_eigen(a, n, values, vectors).ok());
         for (double v : values) CHECK(v == 0.0);
     }
 }
@@ -443,7 +443,7 @@ TEST_CASE("symmetric_eigen: rank 0, the zero matrix of any size") {
 TEST_CASE("symmetric_eigen: rank 1, w w^T has eigenvalues |w|^2, 0, ..., 0 and eigenvector w / |w|") {
     // the fuzz reproducer's pattern (a checkerboard's patch difference), every n to 64
     const double base[4] = {7.43695831, 32.0836983, -37.8062286, 0.0};
-    camo::Rng rng(31);
+    camo::detail::Rng rng(31);
     for (int kind = 0; kind < 3; ++kind)
         for (int n = 1; n <= 64; ++n) {
             std::vector<double> w(static_cast<std::size_t>(n));
@@ -460,7 +460,7 @@ TEST_CASE("symmetric_eigen: rank 1, w w^T has eigenvalues |w|^2, 0, ..., 0 and e
             const std::vector<double> a = outer(w);
             check_spectrum(a, n, want, kind == 0 ? "rank 1, fuzz pattern" : kind == 1 ? "rank 1, normal" : "rank 1, integers");
             std::vector<double> values, vectors;
-            REQUIRE(camo::symmetric_eigen(a, n, values, vectors).ok());
+            REQUIRE(camo::detail::symmetric_eigen(a, n, values, vectors).ok());
             double dot = 0;
             for (int j = 0; j < n; ++j) dot += vectors[std::size_t(j)] * w[std::size_t(j)];
             CHECK(std::fabs(dot) == doctest::Approx(std::sqrt(norm2(w))).epsilon(1e-12));
@@ -470,7 +470,7 @@ TEST_CASE("symmetric_eigen: rank 1, w w^T has eigenvalues |w|^2, 0, ..., 0 and e
 TEST_CASE("symmetric_eigen: rank k < n, sums of k orthogonal outer products") {
     // A = sum_c lambda_c q_c q_c^T over k rows of a random orthogonal matrix: eigenvalues
     // lambda_1..lambda_k and n - k zeros; also with repeated nonzero eigenvalues
-    camo::Rng rng(32);
+    camo::detail::Rng rng(32);
     for (int n : {3, 8, 31, 36, 50, 90})
         for (int k : {1, 2, 3, n / 4, n / 2, n - 1}) {
             if (k < 1 || k >= n) continue;
@@ -504,7 +504,7 @@ TEST_CASE("symmetric_eigen: rank k < n, sums of k orthogonal outer products") {
 }
 
 TEST_CASE("symmetric_eigen: the scale of the matrix does not matter (1e-300 to 1e300)") {
-    camo::Rng rng(33);
+    camo::detail::Rng rng(33);
     const std::vector<double> lam = {5, 5, 3, 1, 0, 0, 0, -2, -2, 7, 0.25, 0, 1, 1, 9, 0, 0, 0, 0, 4, 4, 4, 0, 0, 0, 0, 0, 0, 0, 0,
                                      0, 0, 0, 6, 0, 0};
     const int n = int(lam.size());
@@ -536,7 +536,7 @@ TEST_CASE("fit_pca: rows taking two or three distinct values (rank-deficient cov
     // Two points a, b taken n1 and n2 times (N = n1 + n2 rows): the covariance is
     // n1 n2 / (N (N - 1)) (a - b)(a - b)^T, one eigenvalue, the rest 0. A checkerboard
     // background's patches are exactly this (the fuzz reproducer open-pca-qr-no-convergence).
-    camo::Rng rng(34);
+    camo::detail::Rng rng(34);
     const double base[4] = {7.43695831, 32.0836983, -37.8062286, 0.0};  // the fuzz reproducer's difference
     for (int dim : {4, 27, 36, 75, 100})
         for (std::size_t n1 : {std::size_t(1), std::size_t(17), std::size_t(500)})
@@ -556,10 +556,10 @@ TEST_CASE("fit_pca: rows taking two or three distinct values (rank-deficient cov
                 double d2 = 0;
                 for (std::size_t j = 0; j < D; ++j) d2 += (double(pa[j]) - double(pb[j])) * (double(pa[j]) - double(pb[j]));
                 const double want = double(n1) * double(n2) / (double(N) * double(N - 1)) * d2;
-                const camo::Expected<camo::Pca> r = camo::fit_pca(data.data(), N, dim, 1.0);
+                const camo::Expected<camo::detail::Pca> r = camo::detail::fit_pca(data.data(), N, dim, 1.0);
                 INFO("dim " << dim << ", n1 " << n1 << (fuzz ? ", fuzz pattern: " : ": ") << r.status().message());
                 REQUIRE(r.ok());
-                const camo::Pca& p = r.value();
+                const camo::detail::Pca& p = r.value();
                 CHECK(p.eigenvalues[0] == doctest::Approx(want).epsilon(1e-9));
                 double rest = 0;
                 for (std::size_t k = 1; k < D; ++k) rest = std::max(rest, std::fabs(p.eigenvalues[k]));
@@ -568,7 +568,7 @@ TEST_CASE("fit_pca: rows taking two or three distinct values (rank-deficient cov
                 double dot = 0;
                 for (std::size_t j = 0; j < D; ++j) dot += double(p.basis[j]) * (double(pa[j]) - double(pb[j]));
                 CHECK(std::fabs(dot) == doctest::Approx(std::sqrt(d2)).epsilon(1e-6));
-                const camo::Pca q = camo::fit_pca(data.data(), N, dim, 0.999).value();
+                const camo::detail::Pca q = camo::detail::fit_pca(data.data(), N, dim, 0.999).value();
                 CHECK(q.components == 1);
             }
     // three points in general position: rank 2; eigenvalues sum to the trace of the covariance
@@ -584,7 +584,7 @@ TEST_CASE("fit_pca: rows taking two or three distinct values (rank-deficient cov
         for (std::size_t j = 0; j < D; ++j)
             for (std::size_t c = 0; c < 3; ++c) trace += 30.0 * (double(pts[c * D + j]) - mean[j]) * (double(pts[c * D + j]) - mean[j]);
         trace /= double(N - 1);
-        const camo::Expected<camo::Pca> r = camo::fit_pca(data.data(), N, dim, 0.999999);
+        const camo::Expected<camo::detail::Pca> r = camo::detail::fit_pca(data.data(), N, dim, 0.999999);
         INFO(r.status().message());
         REQUIRE(r.ok());
         double sum = 0, rest = 0;
@@ -606,7 +606,7 @@ TEST_CASE("pca: the engines return the entry points' errors without raising") {
     REQUIRE(values.size() == 2);
     CHECK(std::fabs(values[0] - 3.0) < 1e-12);
     CHECK(std::fabs(values[1] - 1.0) < 1e-12);
-    CAMO_TEST_CHECK_STATUS(camo::symmetric_eigen(std::vector<double>{1, 2}, 50000, values, vectors),
+    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>{1, 2}, 50000, values, vectors),
                            camo::Errc::limit_exceeded);
     std::vector<float> data(12, 1.0f);
     const camo::Status pca = camo::detail::fit_pca_impl(data.data(), 4, 3, 2.0, 0).status();
@@ -614,8 +614,8 @@ TEST_CASE("pca: the engines return the entry points' errors without raising") {
     CHECK(pca.message() == "energy = 2 is not allowed: must be a finite number in (0, 1]");
     data[5] = INFINITY;
     CHECK(camo::detail::fit_pca_impl(data.data(), 4, 3, 0.8, 0).status().code() == camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::fit_pca(data.data(), 4, 3), camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::fit_pca(data.data(), std::numeric_limits<std::size_t>::max(), 3), camo::Errc::limit_exceeded);
+    CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), 4, 3), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), std::numeric_limits<std::size_t>::max(), 3), camo::Errc::limit_exceeded);
 }
 
 }  // namespace unit_pca

@@ -18,7 +18,7 @@ using camo::Mask;
 
 // A busy, stationary texture: i.i.d. grey noise with a little colour.
 Image<std::uint8_t> noise_texture(int w, int h, std::uint64_t seed, int lo = 40, int hi = 215) {
-    camo::Rng rng(seed);
+    camo::detail::Rng rng(seed);
     Image<std::uint8_t> img(w, h, 3);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
@@ -61,7 +61,7 @@ double pearson_brute(const Image<float>& a, const Image<float>& b, const Mask& m
 }  // namespace
 
 TEST_CASE("quality: the distance transform is the exact squared distance to the nearest site") {
-    camo::Rng rng(7);
+    camo::detail::Rng rng(7);
     for (int trial = 0; trial < 40; ++trial) {
         const int w = 1 + static_cast<int>(rng.below(17)), h = 1 + static_cast<int>(rng.below(13));
         const double density = trial % 4 == 0 ? 0.02 : 0.2;
@@ -170,11 +170,11 @@ TEST_CASE("quality: recognisability is the smoothed-L* correlation: 1, about 0, 
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             const double v = 128 + 80 * std::sin(x * 0.07) * std::cos(y * 0.05) + 20 * std::sin((x + y) * 0.3);
-            for (int c = 0; c < 3; ++c) res.at(x, y, c) = camo::to_u8(static_cast<float>(v));
+            for (int c = 0; c < 3; ++c) res.at(x, y, c) = camo::detail::to_u8(static_cast<float>(v));
         }
     const Image<float> L = luminance(res);
     Image<float> affine = L, inverted = L, unrelated(W, H, 1);
-    camo::Rng rng(99);
+    camo::detail::Rng rng(99);
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             affine.at(x, y) = 0.3f * L.at(x, y) + 17.0f;
@@ -316,7 +316,7 @@ TEST_CASE("quality: check(QualityOptions) reports a bad value of every field, na
 TEST_CASE("quality: large figures are sampled sparsely, with scores close to the dense ones") {
     const int n = 240;
     camo::Image<std::uint8_t> img(n, n, 3);
-    camo::Rng rng(5);
+    camo::detail::Rng rng(5);
     for (int y = 0; y < n; ++y)
         for (int x = 0; x < n; ++x) {
             const int v = 80 + 40 * (((x / 9) + (y / 13)) % 3) + static_cast<int>(rng.below(30));
@@ -460,7 +460,7 @@ TEST_CASE("quality: QualityContext errors name the argument") {
 }
 
 TEST_CASE("quality: the masked smoothing equals the brute-force 2-D normalised sum, with or without cached weights") {
-    camo::Rng rng(77);
+    camo::detail::Rng rng(77);
     for (const double sigma : {0.0, 0.8, 2.5}) {
         const int w = 23, h = 17;
         std::vector<double> v(std::size_t(w * h));

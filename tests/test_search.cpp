@@ -36,7 +36,7 @@ bool same_pixels(const camo::Image<std::uint8_t>& a, const camo::Image<std::uint
 // and a disc figure dark on the left, bright on the right: it hides best across the edge.
 camo::Image<std::uint8_t> halves_background(int w, int h, int edge_x) {
     camo::Image<std::uint8_t> bg(w, h, 3);
-    camo::Rng rng(7);
+    camo::detail::Rng rng(7);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             const int base = x < edge_x ? 60 : 200;

@@ -204,7 +204,7 @@ inline void check_stats(const Segmentation& s, const Image<float>& L) {
 }
 
 // Random L* image: either noise (many small segments) or a smooth blob pattern (few large).
-inline Image<float> random_L(camo::Rng& rng, int w, int h, bool smooth) {
+inline Image<float> random_L(camo::detail::Rng& rng, int w, int h, bool smooth) {
     Image<float> L(w, h, 1, 0.0f);
     if (!smooth) {
         for (int y = 0; y < h; ++y)
@@ -220,7 +220,7 @@ inline Image<float> random_L(camo::Rng& rng, int w, int h, bool smooth) {
     return L;
 }
 
-inline Mask random_domain(camo::Rng& rng, int w, int h, int mode) {
+inline Mask random_domain(camo::detail::Rng& rng, int w, int h, int mode) {
     Mask m(w, h, 1, 1);
     if (mode == 0) return m;
     if (mode == 1) {  // random pixels
@@ -306,7 +306,7 @@ inline std::vector<int> reference_merge(std::vector<int> lab, int w, int h, std:
 using namespace seg_test;
 
 TEST_CASE("segment: quantization is the optimal 1-D k-means (brute force over all assignments)") {
-    camo::Rng rng(11);
+    camo::detail::Rng rng(11);
     for (int iter = 0; iter < 120; ++iter) {
         const int m = 1 + static_cast<int>(rng.below(6));  // distinct values
         const int k = 2 + static_cast<int>(rng.below(4));  // levels 2..5
@@ -338,7 +338,7 @@ TEST_CASE("segment: quantization is the optimal 1-D k-means (brute force over al
 }
 
 TEST_CASE("segment: quantization matches the best contiguous partition on larger histograms") {
-    camo::Rng rng(12);
+    camo::detail::Rng rng(12);
     for (int iter = 0; iter < 60; ++iter) {
         const int m = 6 + static_cast<int>(rng.below(7));  // 6..12 distinct values
         const int k = 2 + static_cast<int>(rng.below(4));
@@ -386,7 +386,7 @@ TEST_CASE("segment: quantization with fewer distinct values than levels, masks, 
     CHECK(q1->level_of(0.0f) == 0);
 
     // A mask: pixels outside it (here huge values) do not count.
-    camo::Rng rng(3);
+    camo::detail::Rng rng(3);
     Image<float> L(40, 30, 1, 0.0f);
     Mask m(40, 30, 1, 0);
     std::vector<float> inside;
@@ -417,7 +417,7 @@ TEST_CASE("segment: quantization with fewer distinct values than levels, masks, 
 }
 
 TEST_CASE("segment: flood fill gives the same partition as a union-find labelling") {
-    camo::Rng rng(21);
+    camo::detail::Rng rng(21);
     const Quantization q = fixed_levels();
     for (int iter = 0; iter < 160; ++iter) {
         const int w = 1 + static_cast<int>(rng.below(28)), h = 1 + static_cast<int>(rng.below(20));
@@ -448,7 +448,7 @@ TEST_CASE("segment: flood fill gives the same partition as a union-find labellin
 }
 
 TEST_CASE("segment: speck merging matches a reference merge recomputed from the pixels") {
-    camo::Rng rng(31);
+    camo::detail::Rng rng(31);
     const Quantization q = fixed_levels();
     for (int iter = 0; iter < 120; ++iter) {
         const int w = 2 + static_cast<int>(rng.below(26)), h = 2 + static_cast<int>(rng.below(18));
@@ -520,7 +520,7 @@ TEST_CASE("segment: hand-made specks go to the neighbour with the longest shared
 }
 
 TEST_CASE("segment: smoothing is the normalised Gaussian over the domain pixels") {
-    camo::Rng rng(41);
+    camo::detail::Rng rng(41);
     const double sigmas[] = {0.6, 1.0, 1.5, 2.7};
     for (int iter = 0; iter < 24; ++iter) {
         const int w = 3 + static_cast<int>(rng.below(30)), h = 3 + static_cast<int>(rng.below(22));
@@ -571,7 +571,7 @@ TEST_CASE("segment: smoothing is the normalised Gaussian over the domain pixels"
 }
 
 TEST_CASE("segment: a small domain in a large frame equals the same domain in a crop") {
-    camo::Rng rng(51);
+    camo::detail::Rng rng(51);
     for (int iter = 0; iter < 10; ++iter) {
         const int W = 90, H = 70;
         const int cx = 5 + static_cast<int>(rng.below(40)), cy = 5 + static_cast<int>(rng.below(30));
@@ -635,7 +635,7 @@ TEST_CASE("segment: background cropped by a figure splits into separate segments
 }
 
 TEST_CASE("segment: real-photo-like statistics on a larger random image") {
-    camo::Rng rng(61);
+    camo::detail::Rng rng(61);
     const Image<float> L = random_L(rng, 160, 120, true);
     auto s = camo::segment(L);
     REQUIRE(s.ok());
@@ -671,7 +671,7 @@ TEST_CASE("segment: false colour") {
 }
 
 TEST_CASE("segment: boundary statistics of a figure map against a background map") {
-    camo::Rng rng(71);
+    camo::detail::Rng rng(71);
     const Quantization q = fixed_levels();
     for (int iter = 0; iter < 60; ++iter) {
         const int w = 4 + static_cast<int>(rng.below(24)), h = 4 + static_cast<int>(rng.below(18));

@@ -71,7 +71,7 @@ struct Scene {
 
 Scene make_scene(int w, int h, std::uint64_t seed) {
     Scene s;
-    camo::Rng rng(seed);
+    camo::detail::Rng rng(seed);
     s.rgb = camo::Image<std::uint8_t>(w, h, 3);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
@@ -157,7 +157,7 @@ int chamfer_metric(int dx, int dy) {
 }  // namespace
 
 TEST_CASE("synthesis: min-cut seam is optimal against brute force and respects constraints") {
-    camo::Rng rng(17);
+    camo::detail::Rng rng(17);
     int beats_both_trivial = 0;  // cases where the best seam mixes the two sources among the free pixels
     for (int t = 0; t < 300; ++t) {
         const int w = int(1 + rng.below(4)), h = int(1 + rng.below(4));
@@ -200,7 +200,7 @@ TEST_CASE("synthesis: min-cut seam is optimal against brute force and respects c
 }
 
 TEST_CASE("synthesis: the seam separates the two sources (no island without an anchor)") {
-    camo::Rng rng(5);
+    camo::detail::Rng rng(5);
     for (int t = 0; t < 100; ++t) {
         const int w = 9, h = 9;
         std::vector<float> a(81 * 3), b(81 * 3);
@@ -476,7 +476,7 @@ TEST_CASE("synthesis: regions at the image border and a one-pixel region") {
 }
 
 TEST_CASE("synthesis: the distance penalty's transform is the chamfer 3-4 distance to the region (brute force)") {
-    camo::Rng rng(8);
+    camo::detail::Rng rng(8);
     for (int t = 0; t < 40; ++t) {
         camo::detail::SynthState st;
         st.w = int(1 + rng.below(t < 20 ? 23 : 70));  // (wide rows: the 8-wide path)

@@ -72,7 +72,7 @@ const double kInf = std::numeric_limits<double>::infinity();
 /// A deterministic background: blocks of grey levels (some segments) with mild noise.
 camo::Image<std::uint8_t> texture(int w, int h, int c, std::uint64_t seed = 3) {
     camo::Image<std::uint8_t> img(w, h, c);
-    camo::Rng rng(seed);
+    camo::detail::Rng rng(seed);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             const int block = ((x / 11) * 7 + (y / 9) * 3) % 5;
@@ -555,9 +555,9 @@ TEST_CASE("validation: zero or too many levels, k < 1, patch sizes even, tiny or
         CHECK_ERROR_NAMING(camo::camouflage(small_scene(), o), Errc::invalid_argument, "k = ");
         CHECK_VALIDATE_NAMING(small_scene(), o, Errc::invalid_argument, "k = ");
         std::vector<float> rows(8, 1.0f);
-        camo::KMeansOptions ko;
+        camo::detail::KMeansOptions ko;
         ko.k = k;
-        CHECK_ERROR_NAMING(camo::kmeans(rows.data(), 4, 2, ko), Errc::invalid_argument, "k");
+        CHECK_ERROR_NAMING(camo::detail::kmeans(rows.data(), 4, 2, ko), Errc::invalid_argument, "k");
     }
     {
         camo::Options o = base;  // more immersion edges than background segments: fine
@@ -697,15 +697,15 @@ TEST_CASE("validation: cancelling through Options::progress gives Errc::cancelle
     CHECK_ERROR_NAMING(camo::synthesize(ss.input(), so, nullptr, never), Errc::cancelled, "cancelled");
     std::vector<float> rows(64);
     for (std::size_t i = 0; i < rows.size(); ++i) rows[i] = static_cast<float>(i % 7);
-    camo::KMeansOptions ko;
+    camo::detail::KMeansOptions ko;
     ko.k = 3;
-    CHECK_ERROR_NAMING(camo::kmeans(rows.data(), 32, 2, ko, never), Errc::cancelled, "cancelled");
+    CHECK_ERROR_NAMING(camo::detail::kmeans(rows.data(), 32, 2, ko, never), Errc::cancelled, "cancelled");
 }
 
 TEST_CASE("validation: fuzz scene decoder smoke run (no crash, no internal error, invariants hold)") {
     // The libFuzzer harness's checks (tests/fuzz/fuzz_scene.hpp) on deterministic inputs, in
     // every build of the test suite.
-    camo::Rng rng(2024);
+    camo::detail::Rng rng(2024);
     int ok = 0;
     for (int i = 0; i < 48; ++i) {
         std::vector<std::uint8_t> bytes(16 + static_cast<std::size_t>(rng.below(300)));
@@ -1043,9 +1043,9 @@ TEST_CASE("fixed: a denormal scale is refused without UB (fuzz: regressions/pipe
     CHECK(!camo::try_camouflage(s, fast_options()).ok());
     const camo::Image<std::uint8_t> img(4, 4, 1, 7);
     float out[1] = {0};
-    camo::sample_bilinear(img.cview(), kNaN, 1.0, out);
+    camo::detail::sample_bilinear(img.cview(), kNaN, 1.0, out);
     CHECK(std::isfinite(out[0]));
-    camo::sample_bilinear(img.cview(), 1e300, -1e300, out);
+    camo::detail::sample_bilinear(img.cview(), 1e300, -1e300, out);
     CHECK(out[0] == 7.0f);  // clamp border: the corner pixel
 }
 
@@ -1066,7 +1066,7 @@ TEST_CASE("fixed: the PCA of a rank-deficient covariance converges (fuzz: open-p
     for (int i = 0; i < n; ++i)
         for (int j = 0; j < n; ++j) A[std::size_t(i * n + j)] = w[std::size_t(i)] * w[std::size_t(j)];
     std::vector<double> values, vectors;
-    const camo::Status st = status_of_call([&] { return camo::symmetric_eigen(A, n, values, vectors); });
+    const camo::Status st = status_of_call([&] { return camo::detail::symmetric_eigen(A, n, values, vectors); });
     INFO(st.message());
     CHECK(st.ok());
     if (st.ok()) {

@@ -67,7 +67,7 @@ Vec2 oracle(const std::vector<Vec2>& p, const std::vector<Vec2>& q, MlsKind kind
     return (camo::norm(x) / camo::norm(f)) * f + qs;
 }
 
-std::vector<Vec2> random_points(camo::Rng& rng, int n, double lo, double hi) {
+std::vector<Vec2> random_points(camo::detail::Rng& rng, int n, double lo, double hi) {
     std::vector<Vec2> r;
     for (int i = 0; i < n; ++i) r.emplace_back(rng.uniform(lo, hi), rng.uniform(lo, hi));
     return r;
@@ -99,7 +99,7 @@ camo::Status status_of(F&& f) {
 
 bool contains(const std::string& s, const char* part) { return s.find(part) != std::string::npos; }
 
-camo::Image<std::uint8_t> random_image(camo::Rng& rng, int w, int h, int c) {
+camo::Image<std::uint8_t> random_image(camo::detail::Rng& rng, int w, int h, int c) {
     camo::Image<std::uint8_t> img(w, h, c);
     for (auto& v : img.storage()) v = static_cast<std::uint8_t>(rng.below(256));
     return img;
@@ -110,7 +110,7 @@ camo::Image<std::uint8_t> random_image(camo::Rng& rng, int w, int h, int c) {
 using namespace warp_test;
 
 TEST_CASE("mls: identical handles give exactly the identity map and reproduce the image") {
-    camo::Rng rng(1);
+    camo::detail::Rng rng(1);
     const auto from = random_points(rng, 7, 0, 64);
     for (MlsKind kind : kinds)
         for (double alpha : {1.0, 0.7, 2.0}) {
@@ -141,7 +141,7 @@ TEST_CASE("mls: identical handles give exactly the identity map and reproduce th
 }
 
 TEST_CASE("mls: every handle maps exactly onto its target") {
-    camo::Rng rng(2);
+    camo::detail::Rng rng(2);
     for (int trial = 0; trial < 5; ++trial) {
         const auto from = random_points(rng, 3 + trial * 4, 0, 300);
         auto to = from;
@@ -165,7 +165,7 @@ TEST_CASE("mls: every handle maps exactly onto its target") {
 }
 
 TEST_CASE("mls: agrees with a literal transcription of the paper's formulas") {
-    camo::Rng rng(3);
+    camo::detail::Rng rng(3);
     for (int trial = 0; trial < 4; ++trial) {
         const auto from = random_points(rng, 4 + 3 * trial, 0, 200);
         auto to = from;
@@ -189,7 +189,7 @@ TEST_CASE("mls: agrees with a literal transcription of the paper's formulas") {
 }
 
 TEST_CASE("mls: each variant reproduces its own transform class everywhere") {
-    camo::Rng rng(4);
+    camo::detail::Rng rng(4);
     for (int trial = 0; trial < 6; ++trial) {
         const auto from = random_points(rng, 3 + trial, 0, 200);
         const auto pts = random_points(rng, 300, -100, 300);
@@ -245,7 +245,7 @@ TEST_CASE("mls: each variant reproduces its own transform class everywhere") {
 }
 
 TEST_CASE("mls: no NaN at or between handles, also for clustered handles") {
-    camo::Rng rng(5);
+    camo::detail::Rng rng(5);
     std::vector<std::vector<Vec2>> sets;
     {  // a tight cluster plus spread handles
         std::vector<Vec2> s = {{50, 50}, {50 + 1e-7, 50}, {50, 50 + 1e-7}, {50 + 1e-7, 50 + 1e-7}, {0, 0}, {100, 10}, {30, 90}};
@@ -289,7 +289,7 @@ TEST_CASE("mls: no NaN at or between handles, also for clustered handles") {
 }
 
 TEST_CASE("mls: repeated handles with equal targets are merged, default deformation is the identity") {
-    camo::Rng rng(6);
+    camo::detail::Rng rng(6);
     const std::vector<Vec2> from = {{1, 2}, {40, 5}, {20, 30}, {1, 2}, {40, 5}};
     const std::vector<Vec2> to = {{3, 2}, {41, 9}, {18, 33}, {3, 2}, {41, 9}};
     const std::vector<Vec2> from3(from.begin(), from.begin() + 3), to3(to.begin(), to.begin() + 3);
@@ -348,7 +348,7 @@ TEST_CASE("mls_warp: shifting every handle by (+5, +3) moves a drawn square by e
 }
 
 TEST_CASE("mls_source_map: grid mode is close to exact mode, remap reproduces mls_warp") {
-    camo::Rng rng(7);
+    camo::detail::Rng rng(7);
     // a smooth deformation; the grid nodes (every 4, 8, 16 pixels) end on the last pixel
     const int w = 161, h = 129;
     const double tau = 6.283185307179586;
@@ -424,7 +424,7 @@ TEST_CASE("mls_source_map: grid mode is close to exact mode, remap reproduces ml
 }
 
 TEST_CASE("remap: identity and integer-shift maps, bad maps are rejected") {
-    camo::Rng rng(8);
+    camo::detail::Rng rng(8);
     const auto img = random_image(rng, 20, 15, 3);
     camo::Image<float> map(20, 15, 2);
     for (int y = 0; y < 15; ++y)

@@ -81,7 +81,7 @@ int fail(State& s, camo::Errc code, const std::string& message) {
 // A small procedural scene (textured hills under a sky, an elliptic figure with darker eyes)
 // for camo_web_warmup().
 void synthetic_scene(int bw, int bh, int fw, int fh, camo::Image<std::uint8_t>& bg, camo::Image<std::uint8_t>& fig) {
-    camo::Rng rng(7);
+    camo::detail::Rng rng(7);
     bg = camo::Image<std::uint8_t>(bw, bh, 3, 0);
     for (int y = 0; y < bh; ++y)
         for (int x = 0; x < bw; ++x) {

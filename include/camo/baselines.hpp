@@ -28,7 +28,7 @@
 //   it. Each block is copied from a background window that does not touch the mask, chosen by
 //       w * mean (L*_source - L*_target)^2 + (1 - w) * mean over already-filled pixels |Lab_source - Lab_canvas|^2
 //   (w = correspondence_weight; a block with no filled pixel yet uses the first term alone, with
-//   weight 1), uniformly (camo::Rng) among the candidates within (1 + tolerance) of the best. The
+//   weight 1), uniformly (detail::Rng) among the candidates within (1 + tolerance) of the best. The
 //   candidates are the windows whose corner has x and y divisible by the smallest stride that
 //   leaves at most max_candidates of them (about 0.25 s for a 200 x 200 figure in 512 x 512). Blocks
 //   are joined along minimum-error boundary cuts (dynamic programming, vertical in the left

@@ -137,7 +137,7 @@ inline void lab_to_srgb8(float L, float a, float b, std::uint8_t* rgb) {
                            0.0556434 * X - 0.2040259 * Y + 1.0572252 * Z};
     for (int k = 0; k < 3; ++k) {
         double c = lin[k] < 0 ? 0 : (lin[k] > 1 ? 1 : lin[k]);
-        rgb[k] = to_u8(static_cast<float>(detail::linear_to_srgb(c) * 255.0));
+        rgb[k] = detail::to_u8(static_cast<float>(detail::linear_to_srgb(c) * 255.0));
     }
 }
 

@@ -19,7 +19,7 @@
 // Both wholly covered segments and segments that reach out of the figure qualify.
 //
 // Nesting. The candidates (in ascending id order) are shuffled by a Fisher-Yates shuffle driven
-// by camo::Rng(seed); the chosen ones are the first round(ratio * n) of that order. The order does
+// by detail::Rng(seed); the chosen ones are the first round(ratio * n) of that order. The order does
 // not depend on the ratio, so with the same seed the easy (0.5), medium (0.8) and hard (1.0) sets
 // are nested: each is a prefix of the next.
 //

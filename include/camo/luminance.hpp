@@ -297,7 +297,7 @@ inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_
             const std::int32_t id = fl.segmentation.labels.at(x, y);
             std::uint8_t* d = out.px(x, y);
             if (id >= 0) {
-                const std::uint8_t v = to_u8(fl.segmentation.segments[std::size_t(id)].value * 2.55f);
+                const std::uint8_t v = detail::to_u8(fl.segmentation.segments[std::size_t(id)].value * 2.55f);
                 d[0] = d[1] = d[2] = v;
             } else {
                 const std::uint8_t* s = background.px(x, y);
@@ -325,17 +325,17 @@ inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_
     ImageView<std::uint8_t> v = out.view();
     for (const ImmersionEdge& e : fl.graph.immersion) {
         const Vec2 a = cf[std::size_t(e.f)], b = cb[std::size_t(e.b)];
-        draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (wi > 0 ? e.weight / wi : 0), Rgb{255, 150, 30}, 0.85f);
+        detail::draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (wi > 0 ? e.weight / wi : 0), Rgb{255, 150, 30}, 0.85f);
     }
     for (const StandoutEdge& e : fl.graph.standout) {
         const Vec2 a = cf[std::size_t(e.i)], b = cf[std::size_t(e.j)];
-        draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (ws > 0 ? e.weight / ws : 0), Rgb{120, 200, 255}, 0.9f);
+        detail::draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (ws > 0 ? e.weight / ws : 0), Rgb{120, 200, 255}, 0.9f);
     }
     std::vector<std::uint8_t> used(bg_seg.size(), 0);
     for (const ImmersionEdge& e : fl.graph.immersion) used[std::size_t(e.b)] = 1;
     for (std::size_t i = 0; i < cb.size(); ++i)
-        if (used[i]) fill_disc(v, cb[i].x, cb[i].y, 2.5, Rgb{40, 200, 60});
-    for (const Vec2& c : cf) fill_disc(v, c.x, c.y, 2.5, Rgb{40, 80, 255});
+        if (used[i]) detail::fill_disc(v, cb[i].x, cb[i].y, 2.5, Rgb{40, 200, 60});
+    for (const Vec2& c : cf) detail::fill_disc(v, c.x, c.y, 2.5, Rgb{40, 80, 255});
     return out;
 }
 

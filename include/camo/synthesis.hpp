@@ -14,7 +14,7 @@
 // pixels. Phase 1, the scaffold, only takes windows centred on the boundaries of the target map
 // (including the figure's outer outline, whose windows see the real background around it: that is
 // how the outline is matched to its surroundings). Phase 2 fills the interiors in the same order.
-// Overlaps are joined along min-cut seams (Kwatra et al. 2003) computed with camo::MaxFlow, and a
+// Overlaps are joined along min-cut seams (Kwatra et al. 2003) computed with detail::MaxFlow, and a
 // coherence candidate (continue a neighbour's source, Ashikhmin 2001) is taken when it is nearly as
 // good as the database match, so whole structures are copied at their own scale.
 //
@@ -604,7 +604,7 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam_impl(const float* a, con
 /// pass a MaxFlow to reuse its memory.
 inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con,
                                                         int w, int h, int channels,
-                                                        MaxFlow<double>* scratch = nullptr) {
+                                                        detail::MaxFlow<double>* scratch = nullptr) {
     if (w < 1 || h < 1 || channels < 1)
         return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
                                            " is not allowed: all sizes must be at least 1"));
@@ -644,7 +644,7 @@ struct PatchDatabase {
     /// synthesize() takes the covered bonus from its own input's region, so a database is reused
     /// with another region safely)
     std::vector<std::uint8_t> covered;
-    SearchIndex index;
+    detail::SearchIndex index;
 };
 
 namespace detail {

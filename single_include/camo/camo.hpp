@@ -875,6 +875,8 @@ CAMO_NAMESPACE_BEGIN
 /// How samples outside the image are treated.
 enum class Border { clamp, zero };
 
+namespace detail {
+
 /// Bilinear sample of all channels at real position (x, y) in pixel units, where the centre of
 /// pixel (i, j) is (i + 0.5, j + 0.5). Writes channels() floats to `out`.
 /// Border::clamp repeats the edge pixels; Border::zero treats outside pixels as 0.
@@ -911,6 +913,7 @@ inline std::uint8_t to_u8(float v) {
     return static_cast<std::uint8_t>(v + 0.5f);
 }
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -1041,7 +1044,7 @@ inline void lab_to_srgb8(float L, float a, float b, std::uint8_t* rgb) {
                            0.0556434 * X - 0.2040259 * Y + 1.0572252 * Z};
     for (int k = 0; k < 3; ++k) {
         double c = lin[k] < 0 ? 0 : (lin[k] > 1 ? 1 : lin[k]);
-        rgb[k] = to_u8(static_cast<float>(detail::linear_to_srgb(c) * 255.0));
+        rgb[k] = detail::to_u8(static_cast<float>(detail::linear_to_srgb(c) * 255.0));
     }
 }
 
@@ -2767,6 +2770,8 @@ struct Rgb {
     std::uint8_t r = 0, g = 0, b = 0;
 };
 
+namespace detail {
+
 /// Blends `c` into pixel (x, y) of an RGB(A) image with opacity a in [0, 1] (clipped to the image).
 inline void blend_pixel(ImageView<std::uint8_t> img, int x, int y, Rgb c, float a = 1.0f) {
     if (!img.contains(x, y) || img.channels() < 3) return;
@@ -2837,6 +2842,7 @@ inline Rgb id_colour(std::uint32_t id) {
                static_cast<std::uint8_t>(64 + ((h >> 16) & 0xBF))};
 }
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -2906,6 +2912,7 @@ CAMO_NAMESPACE_END
 // #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 /// One neighbour in the result of nearest_segments.
 struct SegmentDistance {
@@ -2913,8 +2920,6 @@ struct SegmentDistance {
     double distance = 0;           ///< closest Euclidean distance (pixel centres)
     std::int64_t distance_sq = 0;  ///< its exact square (an integer)
 };
-
-namespace detail {
 
 inline constexpr std::int64_t no_distance = std::numeric_limits<std::int64_t>::max();
 
@@ -3375,8 +3380,6 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments_impl
     return result;
 }
 
-}  // namespace detail
-
 /// For every segment of `from` (index = its id), the k segments of `to` with the smallest closest
 /// distance, ascending, ties to the lower id, each with its distance. Exact. Fewer than k when
 /// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
@@ -3390,8 +3393,6 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
                                                                             const Segmentation& to, int k) {
     return detail::raise(detail::nearest_segments_impl(from, to, k));
 }
-
-namespace detail {
 
 /// The engine of closest_distance(), its argument checks included: returns its error, never raises.
 inline Expected<double> closest_distance_impl(const Segmentation& a, int i, const Segmentation& b, int j) {
@@ -3421,8 +3422,6 @@ inline Expected<double> closest_distance_impl(const Segmentation& a, int i, cons
     return std::sqrt(static_cast<double>(d));
 }
 
-}  // namespace detail
-
 /// The closest Euclidean distance between segment i of `a` and segment j of `b` (which may be
 /// the same segmentation): 0 if they share a pixel, 1 if they touch; +infinity if either has no
 /// pixel. Errors: empty segmentations, different sizes, labels or ids out of range.
@@ -3430,6 +3429,7 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
     return detail::raise(detail::closest_distance_impl(a, i, b, j));
 }
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -3484,6 +3484,7 @@ CAMO_NAMESPACE_END
 // #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 /// Max-flow / min-cut on a graph with terminal links. Cap is the capacity type: int,
 /// long long, float or double. The caller keeps the total of all capacities it adds within
@@ -3491,7 +3492,7 @@ CAMO_NAMESPACE_BEGIN
 /// Errc::limit_exceeded error), which guarantees that no flow or residual value overflows.
 ///
 /// Typical use:
-///   camo::MaxFlow<double> g(n, m);
+///   detail::MaxFlow<double> g(n, m);
 ///   g.add_tweights(i, cost_if_sink_side, cost_if_source_side);
 ///   g.add_edge(i, j, cost_if_i_source_j_sink, cost_if_j_source_i_sink);
 ///   double cut = g.solve();      // Expected<double>
@@ -3921,6 +3922,7 @@ private:
     Status status_;
 };
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -4981,7 +4983,7 @@ inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_
             const std::int32_t id = fl.segmentation.labels.at(x, y);
             std::uint8_t* d = out.px(x, y);
             if (id >= 0) {
-                const std::uint8_t v = to_u8(fl.segmentation.segments[std::size_t(id)].value * 2.55f);
+                const std::uint8_t v = detail::to_u8(fl.segmentation.segments[std::size_t(id)].value * 2.55f);
                 d[0] = d[1] = d[2] = v;
             } else {
                 const std::uint8_t* s = background.px(x, y);
@@ -5009,17 +5011,17 @@ inline Image<std::uint8_t> draw_luminance_graph(const ConstImageView<std::uint8_
     ImageView<std::uint8_t> v = out.view();
     for (const ImmersionEdge& e : fl.graph.immersion) {
         const Vec2 a = cf[std::size_t(e.f)], b = cb[std::size_t(e.b)];
-        draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (wi > 0 ? e.weight / wi : 0), Rgb{255, 150, 30}, 0.85f);
+        detail::draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (wi > 0 ? e.weight / wi : 0), Rgb{255, 150, 30}, 0.85f);
     }
     for (const StandoutEdge& e : fl.graph.standout) {
         const Vec2 a = cf[std::size_t(e.i)], b = cf[std::size_t(e.j)];
-        draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (ws > 0 ? e.weight / ws : 0), Rgb{120, 200, 255}, 0.9f);
+        detail::draw_line(v, a.x, a.y, b.x, b.y, 0.6 + 3.4 * (ws > 0 ? e.weight / ws : 0), Rgb{120, 200, 255}, 0.9f);
     }
     std::vector<std::uint8_t> used(bg_seg.size(), 0);
     for (const ImmersionEdge& e : fl.graph.immersion) used[std::size_t(e.b)] = 1;
     for (std::size_t i = 0; i < cb.size(); ++i)
-        if (used[i]) fill_disc(v, cb[i].x, cb[i].y, 2.5, Rgb{40, 200, 60});
-    for (const Vec2& c : cf) fill_disc(v, c.x, c.y, 2.5, Rgb{40, 80, 255});
+        if (used[i]) detail::fill_disc(v, cb[i].x, cb[i].y, 2.5, Rgb{40, 200, 60});
+    for (const Vec2& c : cf) detail::fill_disc(v, c.x, c.y, 2.5, Rgb{40, 80, 255});
     return out;
 }
 
@@ -5044,7 +5046,7 @@ CAMO_NAMESPACE_END
 // pixels. Phase 1, the scaffold, only takes windows centred on the boundaries of the target map
 // (including the figure's outer outline, whose windows see the real background around it: that is
 // how the outline is matched to its surroundings). Phase 2 fills the interiors in the same order.
-// Overlaps are joined along min-cut seams (Kwatra et al. 2003) computed with camo::MaxFlow, and a
+// Overlaps are joined along min-cut seams (Kwatra et al. 2003) computed with detail::MaxFlow, and a
 // coherence candidate (continue a neighbour's source, Ashikhmin 2001) is taken when it is nearly as
 // good as the database match, so whole structures are copied at their own scale.
 //
@@ -5092,7 +5094,7 @@ CAMO_NAMESPACE_END
 //
 // Used by the search index of the synthesis stage (paper section 4: the PCA coefficients of the
 // patch database are clustered into about 1000 clusters). Everything is deterministic for a
-// fixed seed: draws come from camo::Rng, sums run in a fixed order, ties go to the lower index.
+// fixed seed: draws come from detail::Rng, sums run in a fixed order, ties go to the lower index.
 //
 // Speed. Seeding: a new seed c can take a row only if |c - c_a| < 2 |row - c_a| (c_a its
 // current seed), an O(1) test per row before any distance; D^2 sampling walks sums of 64-row
@@ -5129,6 +5131,7 @@ CAMO_NAMESPACE_END
 // #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 class Rng {
 public:
@@ -5217,6 +5220,7 @@ private:
     std::uint64_t s_[4];
 };
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -5234,6 +5238,7 @@ CAMO_NAMESPACE_END
 // #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 struct KMeansOptions {
     int k = 1000;             ///< clusters requested (>= 1); see KMeans::k for the number made
@@ -5271,8 +5276,6 @@ struct KMeans {
     std::vector<double> objective_history;  ///< sum of squared distances: [0] after seeding, [t] after iteration t
     int iterations = 0;                     ///< Lloyd iterations run
 };
-
-namespace detail {
 
 /// Rows per parallel chunk (a multiple of the seeding's 64-row blocks) and centroids per chunk;
 /// fixed, so chunk boundaries depend on the problem size only.
@@ -5739,10 +5742,8 @@ inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim
     return KMeansSolver(data, rows, dim, opt, ctx).run();
 }
 
-}  // namespace detail
-
 /// Clusters `rows` row vectors of `dim` floats (row-major) into at most options.k clusters.
-/// Seeding is k-means++ (D^2 sampling with camo::Rng); then up to max_iterations Lloyd
+/// Seeding is k-means++ (D^2 sampling with detail::Rng); then up to max_iterations Lloyd
 /// iterations (mean update, reassignment), stopping early when no row changes cluster or the
 /// objective falls by less than `tolerance` of its value. The objective never rises from one
 /// entry of objective_history to the next (up to float rounding of the centroids).
@@ -5753,6 +5754,7 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
     return detail::raise(detail::kmeans_impl(data, rows, dim, opt, ctx));
 }
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -5783,6 +5785,7 @@ CAMO_NAMESPACE_END
 // #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 /// A fitted PCA: x ~ mean + sum_c coeff_c * basis_row_c.
 struct Pca {
@@ -5815,8 +5818,6 @@ struct Pca {
         for (std::size_t j = 0; j < d; ++j) out[j] = static_cast<float>(acc[j]);
     }
 };
-
-namespace detail {
 
 /// Householder reduction of the symmetric n x n matrix `m` (row-major, destroyed) to tridiagonal
 /// form T = Q^T A Q: diagonal `a` (n), off-diagonal `b` (n-1, b[i] couples i and i+1), and Q
@@ -6023,8 +6024,6 @@ inline Status symmetric_eigen_impl(const std::vector<double>& A, int n, std::vec
     return Status();
 }
 
-}  // namespace detail
-
 /// Eigen-decomposition of a real symmetric n x n matrix A (row-major, n*n values):
 /// A = V diag(values) V^T. On success `values` holds the n eigenvalues in descending order and
 /// `vectors` the n x n row-major matrix whose row i is the unit eigenvector of values[i]
@@ -6035,8 +6034,6 @@ inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<d
                               std::vector<double>& vectors) {
     return detail::raise(detail::symmetric_eigen_impl(A, n, values, vectors));
 }
-
-namespace detail {
 
 /// Adds the outer products of `rows` centred rows to the upper triangle of cov (dim x dim):
 /// blocks of rows are transposed into double so that every entry is a contiguous dot product.
@@ -6130,8 +6127,6 @@ inline Expected<Pca> fit_pca_impl(const float* data, std::size_t rows, int dim, 
     return p;
 }
 
-}  // namespace detail
-
 /// Fits a PCA to `rows` row vectors of `dim` floats (row-major). The covariance (divided by
 /// rows - 1, or by 1 for a single row) is computed in double; the kept components are the fewest
 /// leading ones whose eigenvalues sum to at least `energy` (in (0, 1]) of the total, capped at
@@ -6142,6 +6137,7 @@ inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, doubl
     return detail::raise(detail::fit_pca_impl(data, rows, dim, energy, max_components));
 }
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -6165,6 +6161,8 @@ CAMO_NAMESPACE_END
 CAMO_NAMESPACE_BEGIN
 
 enum class SearchMode { exact, accelerated };
+
+namespace detail {
 
 struct SearchIndexOptions {
     SearchMode mode = SearchMode::accelerated;
@@ -6221,8 +6219,6 @@ inline Status check(const SearchIndexOptions& o, const std::string& prefix = "")
                              " is not allowed: must be 0 or more");
     return Status();
 }
-
-namespace detail {
 
 /// Rows and clusters per parallel chunk (fixed: the chunk boundaries never depend on the hook).
 inline constexpr std::size_t nn_grain_rows = 1024;
@@ -6643,7 +6639,6 @@ inline void nn_permute_rows(std::vector<float>& data, const std::vector<std::uin
         }
     }
 }
-}  // namespace detail
 
 class SearchIndex {
 public:
@@ -6684,7 +6679,7 @@ public:
         if (data.size() != rows * D)
             return detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
                                  " and dim = ", dim, " require rows*dim = ", rows * D);
-        CAMO_DETAIL_CHECK(::camo::check(opt));
+        CAMO_DETAIL_CHECK(detail::check(opt));
         double max_abs = 0;
         for (std::size_t i = 0; i < data.size(); ++i) {
             if (!std::isfinite(data[i]))
@@ -7109,6 +7104,7 @@ private:
     ParallelFor parallel_;  // exact mode: the hook of the row scan (the build's Context::parallel)
 };
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -7690,7 +7686,7 @@ inline Expected<std::vector<std::uint8_t>> min_cut_seam_impl(const float* a, con
 /// pass a MaxFlow to reuse its memory.
 inline Expected<std::vector<std::uint8_t>> min_cut_seam(const float* a, const float* b, const SeamConstraint* con,
                                                         int w, int h, int channels,
-                                                        MaxFlow<double>* scratch = nullptr) {
+                                                        detail::MaxFlow<double>* scratch = nullptr) {
     if (w < 1 || h < 1 || channels < 1)
         return detail::raise(detail::error(Errc::invalid_argument, "seam grid of ", w, "x", h, "x", channels,
                                            " is not allowed: all sizes must be at least 1"));
@@ -7730,7 +7726,7 @@ struct PatchDatabase {
     /// synthesize() takes the covered bonus from its own input's region, so a database is reused
     /// with another region safely)
     std::vector<std::uint8_t> covered;
-    SearchIndex index;
+    detail::SearchIndex index;
 };
 
 namespace detail {
@@ -8567,7 +8563,7 @@ CAMO_NAMESPACE_END
 // Both wholly covered segments and segments that reach out of the figure qualify.
 //
 // Nesting. The candidates (in ascending id order) are shuffled by a Fisher-Yates shuffle driven
-// by camo::Rng(seed); the chosen ones are the first round(ratio * n) of that order. The order does
+// by detail::Rng(seed); the chosen ones are the first round(ratio * n) of that order. The order does
 // not depend on the ratio, so with the same seed the easy (0.5), medium (0.8) and hard (1.0) sets
 // are nested: each is a prefix of the next.
 //
@@ -12035,7 +12031,7 @@ CAMO_NAMESPACE_END
 //   it. Each block is copied from a background window that does not touch the mask, chosen by
 //       w * mean (L*_source - L*_target)^2 + (1 - w) * mean over already-filled pixels |Lab_source - Lab_canvas|^2
 //   (w = correspondence_weight; a block with no filled pixel yet uses the first term alone, with
-//   weight 1), uniformly (camo::Rng) among the candidates within (1 + tolerance) of the best. The
+//   weight 1), uniformly (detail::Rng) among the candidates within (1 + tolerance) of the best. The
 //   candidates are the windows whose corner has x and y divisible by the smallest stride that
 //   leaves at most max_candidates of them (about 0.25 s for a 200 x 200 figure in 512 x 512). Blocks
 //   are joined along minimum-error boundary cuts (dynamic programming, vertical in the left
@@ -12889,6 +12885,7 @@ CAMO_NAMESPACE_END
 // #include "macro_scope.hpp" (amalgamated)
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 /// Streaming JSON writer with two-space indentation. Numbers are written with up to 10
 /// significant digits; NaN and infinities become null (JSON has no such numbers).
@@ -13017,6 +13014,7 @@ private:
     bool after_key_ = false;
 };
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -13677,7 +13675,7 @@ CAMO_NAMESPACE_END
 CAMO_NAMESPACE_BEGIN
 
 inline std::string Report::to_json() const {
-    JsonWriter j;
+    detail::JsonWriter j;
     j.begin_object();
     j.key("library")
         .begin_object()
@@ -14378,8 +14376,8 @@ inline Status Session::prepare_warp(detail::Progress& progress, detail::StageClo
     if (any && opt_.stage_images) {
         warp_stage_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
         for (const auto& h : handles) {
-            draw_line(warp_stage_.view(), h.first.x, h.first.y, h.second.x, h.second.y, 1.0, Rgb{255, 60, 60});
-            fill_disc(warp_stage_.view(), h.second.x, h.second.y, 1.5, Rgb{255, 220, 0});
+            detail::draw_line(warp_stage_.view(), h.first.x, h.first.y, h.second.x, h.second.y, 1.0, Rgb{255, 60, 60});
+            detail::fill_disc(warp_stage_.view(), h.second.x, h.second.y, 1.5, Rgb{255, 220, 0});
         }
     }
     prepare_ms_.push_back({"background warp", clock.lap()});
@@ -14851,9 +14849,9 @@ inline Image<std::uint8_t> answer_overlay(const Result& r) {
         const Rgb c = Rgb{255, 220, 0};
         for (std::size_t i = 0; i < k.outline.size(); ++i) {
             const Vec2 a = k.outline[i], b = k.outline[(i + 1) % k.outline.size()];
-            draw_line(ov, a.x, a.y, b.x, b.y, 2.0, c);
+            detail::draw_line(ov, a.x, a.y, b.x, b.y, 2.0, c);
         }
-        draw_number(ov, k.bbox.x, std::max(0, k.bbox.y - 14), k.id, 2, c);
+        detail::draw_number(ov, k.bbox.x, std::max(0, k.bbox.y - 14), k.id, 2, c);
     }
     return out;
 }

@@ -93,7 +93,7 @@ inline std::uint8_t clamp_u8(double v) {
 inline void fill_pixels(Bytes& b, camo::Image<std::uint8_t>& img) {
     const int W = img.width(), H = img.height(), C = img.channels();
     const int pattern = b.u8() % 4;
-    camo::Rng rng(b.u16());
+    camo::detail::Rng rng(b.u16());
     if (pattern == 0) {  // blocks of random colours
         const int cell = 1 + b.u8() % 12;
         const int cw = (W + cell - 1) / cell, ch = (H + cell - 1) / cell;
@@ -126,7 +126,7 @@ inline void fill_pixels(Bytes& b, camo::Image<std::uint8_t>& img) {
 inline camo::Mask make_mask(Bytes& b, int w, int h) {
     camo::Mask m(w, h, 1, 0);
     const int shape = b.u8() % 8;
-    camo::Rng rng(b.u16());
+    camo::detail::Rng rng(b.u16());
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             const double dx = (x + 0.5 - w * 0.5) / (w * 0.5), dy = (y + 0.5 - h * 0.5) / (h * 0.5);

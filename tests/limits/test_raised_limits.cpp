@@ -35,7 +35,7 @@ camo::Image<std::uint8_t> texture(int w, int h, int c) {
         expected_of([&] { return camo::Image<std::uint8_t>::create(w, h, c, 0, limits_of(std::size_t(w) * std::size_t(h))); });
     REQUIRE(e.ok());
     camo::Image<std::uint8_t> img = std::move(e).value();
-    camo::Rng rng(3);
+    camo::detail::Rng rng(3);
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
             const int block = ((x / 11) * 7 + (y / 9) * 3) % 5;

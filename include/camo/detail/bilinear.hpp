@@ -16,6 +16,8 @@ CAMO_NAMESPACE_BEGIN
 /// How samples outside the image are treated.
 enum class Border { clamp, zero };
 
+namespace detail {
+
 /// Bilinear sample of all channels at real position (x, y) in pixel units, where the centre of
 /// pixel (i, j) is (i + 0.5, j + 0.5). Writes channels() floats to `out`.
 /// Border::clamp repeats the edge pixels; Border::zero treats outside pixels as 0.
@@ -52,6 +54,7 @@ inline std::uint8_t to_u8(float v) {
     return static_cast<std::uint8_t>(v + 0.5f);
 }
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"
 

@@ -44,6 +44,7 @@
 #include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 /// One neighbour in the result of nearest_segments.
 struct SegmentDistance {
@@ -51,8 +52,6 @@ struct SegmentDistance {
     double distance = 0;           ///< closest Euclidean distance (pixel centres)
     std::int64_t distance_sq = 0;  ///< its exact square (an integer)
 };
-
-namespace detail {
 
 inline constexpr std::int64_t no_distance = std::numeric_limits<std::int64_t>::max();
 
@@ -513,8 +512,6 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments_impl
     return result;
 }
 
-}  // namespace detail
-
 /// For every segment of `from` (index = its id), the k segments of `to` with the smallest closest
 /// distance, ascending, ties to the lower id, each with its distance. Exact. Fewer than k when
 /// `to` has fewer segments (segments without pixels are never returned). `from` and `to` may be
@@ -528,8 +525,6 @@ inline Expected<std::vector<std::vector<SegmentDistance>>> nearest_segments(cons
                                                                             const Segmentation& to, int k) {
     return detail::raise(detail::nearest_segments_impl(from, to, k));
 }
-
-namespace detail {
 
 /// The engine of closest_distance(), its argument checks included: returns its error, never raises.
 inline Expected<double> closest_distance_impl(const Segmentation& a, int i, const Segmentation& b, int j) {
@@ -559,8 +554,6 @@ inline Expected<double> closest_distance_impl(const Segmentation& a, int i, cons
     return std::sqrt(static_cast<double>(d));
 }
 
-}  // namespace detail
-
 /// The closest Euclidean distance between segment i of `a` and segment j of `b` (which may be
 /// the same segmentation): 0 if they share a pixel, 1 if they touch; +infinity if either has no
 /// pixel. Errors: empty segmentations, different sizes, labels or ids out of range.
@@ -568,6 +561,7 @@ inline Expected<double> closest_distance(const Segmentation& a, int i, const Seg
     return detail::raise(detail::closest_distance_impl(a, i, b, j));
 }
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"
 

@@ -18,6 +18,8 @@ struct Rgb {
     std::uint8_t r = 0, g = 0, b = 0;
 };
 
+namespace detail {
+
 /// Blends `c` into pixel (x, y) of an RGB(A) image with opacity a in [0, 1] (clipped to the image).
 inline void blend_pixel(ImageView<std::uint8_t> img, int x, int y, Rgb c, float a = 1.0f) {
     if (!img.contains(x, y) || img.channels() < 3) return;
@@ -88,6 +90,7 @@ inline Rgb id_colour(std::uint32_t id) {
                static_cast<std::uint8_t>(64 + ((h >> 16) & 0xBF))};
 }
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"
 

@@ -14,6 +14,7 @@
 #include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 /// Streaming JSON writer with two-space indentation. Numbers are written with up to 10
 /// significant digits; NaN and infinities become null (JSON has no such numbers).
@@ -142,6 +143,7 @@ private:
     bool after_key_ = false;
 };
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"
 

@@ -3,7 +3,7 @@
 //
 // Used by the search index of the synthesis stage (paper section 4: the PCA coefficients of the
 // patch database are clustered into about 1000 clusters). Everything is deterministic for a
-// fixed seed: draws come from camo::Rng, sums run in a fixed order, ties go to the lower index.
+// fixed seed: draws come from detail::Rng, sums run in a fixed order, ties go to the lower index.
 //
 // Speed. Seeding: a new seed c can take a row only if |c - c_a| < 2 |row - c_a| (c_a its
 // current seed), an O(1) test per row before any distance; D^2 sampling walks sums of 64-row
@@ -36,6 +36,7 @@
 #include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 struct KMeansOptions {
     int k = 1000;             ///< clusters requested (>= 1); see KMeans::k for the number made
@@ -73,8 +74,6 @@ struct KMeans {
     std::vector<double> objective_history;  ///< sum of squared distances: [0] after seeding, [t] after iteration t
     int iterations = 0;                     ///< Lloyd iterations run
 };
-
-namespace detail {
 
 /// Rows per parallel chunk (a multiple of the seeding's 64-row blocks) and centroids per chunk;
 /// fixed, so chunk boundaries depend on the problem size only.
@@ -541,10 +540,8 @@ inline Expected<KMeans> kmeans_impl(const float* data, std::size_t rows, int dim
     return KMeansSolver(data, rows, dim, opt, ctx).run();
 }
 
-}  // namespace detail
-
 /// Clusters `rows` row vectors of `dim` floats (row-major) into at most options.k clusters.
-/// Seeding is k-means++ (D^2 sampling with camo::Rng); then up to max_iterations Lloyd
+/// Seeding is k-means++ (D^2 sampling with detail::Rng); then up to max_iterations Lloyd
 /// iterations (mean update, reassignment), stopping early when no row changes cluster or the
 /// objective falls by less than `tolerance` of its value. The objective never rises from one
 /// entry of objective_history to the next (up to float rounding of the centroids).
@@ -555,6 +552,7 @@ inline Expected<KMeans> kmeans(const float* data, std::size_t rows, int dim, con
     return detail::raise(detail::kmeans_impl(data, rows, dim, opt, ctx));
 }
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"
 

@@ -38,6 +38,7 @@
 #include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 /// Max-flow / min-cut on a graph with terminal links. Cap is the capacity type: int,
 /// long long, float or double. The caller keeps the total of all capacities it adds within
@@ -45,7 +46,7 @@ CAMO_NAMESPACE_BEGIN
 /// Errc::limit_exceeded error), which guarantees that no flow or residual value overflows.
 ///
 /// Typical use:
-///   camo::MaxFlow<double> g(n, m);
+///   detail::MaxFlow<double> g(n, m);
 ///   g.add_tweights(i, cost_if_sink_side, cost_if_source_side);
 ///   g.add_edge(i, j, cost_if_i_source_j_sink, cost_if_j_source_i_sink);
 ///   double cut = g.solve();      // Expected<double>
@@ -475,6 +476,7 @@ private:
     Status status_;
 };
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"
 

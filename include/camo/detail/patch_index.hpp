@@ -50,6 +50,8 @@ CAMO_NAMESPACE_BEGIN
 
 enum class SearchMode { exact, accelerated };
 
+namespace detail {
+
 struct SearchIndexOptions {
     SearchMode mode = SearchMode::accelerated;
     double pca_energy = 0.8;     ///< fraction of the variance kept by the PCA, in (0, 1] ...
@@ -105,8 +107,6 @@ inline Status check(const SearchIndexOptions& o, const std::string& prefix = "")
                              " is not allowed: must be 0 or more");
     return Status();
 }
-
-namespace detail {
 
 /// Rows and clusters per parallel chunk (fixed: the chunk boundaries never depend on the hook).
 inline constexpr std::size_t nn_grain_rows = 1024;
@@ -527,7 +527,6 @@ inline void nn_permute_rows(std::vector<float>& data, const std::vector<std::uin
         }
     }
 }
-}  // namespace detail
 
 class SearchIndex {
 public:
@@ -568,7 +567,7 @@ public:
         if (data.size() != rows * D)
             return detail::error(Errc::size_mismatch, "data has ", data.size(), " values but rows = ", rows,
                                  " and dim = ", dim, " require rows*dim = ", rows * D);
-        CAMO_DETAIL_CHECK(::camo::check(opt));
+        CAMO_DETAIL_CHECK(detail::check(opt));
         double max_abs = 0;
         for (std::size_t i = 0; i < data.size(); ++i) {
             if (!std::isfinite(data[i]))
@@ -993,6 +992,7 @@ private:
     ParallelFor parallel_;  // exact mode: the hook of the row scan (the build's Context::parallel)
 };
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"
 

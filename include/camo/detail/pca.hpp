@@ -22,6 +22,7 @@
 #include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 /// A fitted PCA: x ~ mean + sum_c coeff_c * basis_row_c.
 struct Pca {
@@ -54,8 +55,6 @@ struct Pca {
         for (std::size_t j = 0; j < d; ++j) out[j] = static_cast<float>(acc[j]);
     }
 };
-
-namespace detail {
 
 /// Householder reduction of the symmetric n x n matrix `m` (row-major, destroyed) to tridiagonal
 /// form T = Q^T A Q: diagonal `a` (n), off-diagonal `b` (n-1, b[i] couples i and i+1), and Q
@@ -262,8 +261,6 @@ inline Status symmetric_eigen_impl(const std::vector<double>& A, int n, std::vec
     return Status();
 }
 
-}  // namespace detail
-
 /// Eigen-decomposition of a real symmetric n x n matrix A (row-major, n*n values):
 /// A = V diag(values) V^T. On success `values` holds the n eigenvalues in descending order and
 /// `vectors` the n x n row-major matrix whose row i is the unit eigenvector of values[i]
@@ -274,8 +271,6 @@ inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<d
                               std::vector<double>& vectors) {
     return detail::raise(detail::symmetric_eigen_impl(A, n, values, vectors));
 }
-
-namespace detail {
 
 /// Adds the outer products of `rows` centred rows to the upper triangle of cov (dim x dim):
 /// blocks of rows are transposed into double so that every entry is a contiguous dot product.
@@ -369,8 +364,6 @@ inline Expected<Pca> fit_pca_impl(const float* data, std::size_t rows, int dim, 
     return p;
 }
 
-}  // namespace detail
-
 /// Fits a PCA to `rows` row vectors of `dim` floats (row-major). The covariance (divided by
 /// rows - 1, or by 1 for a single row) is computed in double; the kept components are the fewest
 /// leading ones whose eigenvalues sum to at least `energy` (in (0, 1]) of the total, capped at
@@ -381,6 +374,7 @@ inline Expected<Pca> fit_pca(const float* data, std::size_t rows, int dim, doubl
     return detail::raise(detail::fit_pca_impl(data, rows, dim, energy, max_components));
 }
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"
 

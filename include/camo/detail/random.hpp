@@ -15,6 +15,7 @@
 #include "macro_scope.hpp"
 
 CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 class Rng {
 public:
@@ -103,6 +104,7 @@ private:
     std::uint64_t s_[4];
 };
 
+}  // namespace detail
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"
 

@@ -14,7 +14,7 @@
 CAMO_NAMESPACE_BEGIN
 
 inline std::string Report::to_json() const {
-    JsonWriter j;
+    detail::JsonWriter j;
     j.begin_object();
     j.key("library")
         .begin_object()

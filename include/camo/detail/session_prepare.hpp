@@ -181,8 +181,8 @@ inline Status Session::prepare_warp(detail::Progress& progress, detail::StageClo
     if (any && opt_.stage_images) {
         warp_stage_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
         for (const auto& h : handles) {
-            draw_line(warp_stage_.view(), h.first.x, h.first.y, h.second.x, h.second.y, 1.0, Rgb{255, 60, 60});
-            fill_disc(warp_stage_.view(), h.second.x, h.second.y, 1.5, Rgb{255, 220, 0});
+            detail::draw_line(warp_stage_.view(), h.first.x, h.first.y, h.second.x, h.second.y, 1.0, Rgb{255, 60, 60});
+            detail::fill_disc(warp_stage_.view(), h.second.x, h.second.y, 1.5, Rgb{255, 220, 0});
         }
     }
     prepare_ms_.push_back({"background warp", clock.lap()});

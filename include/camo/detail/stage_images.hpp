@@ -104,9 +104,9 @@ inline Image<std::uint8_t> answer_overlay(const Result& r) {
         const Rgb c = Rgb{255, 220, 0};
         for (std::size_t i = 0; i < k.outline.size(); ++i) {
             const Vec2 a = k.outline[i], b = k.outline[(i + 1) % k.outline.size()];
-            draw_line(ov, a.x, a.y, b.x, b.y, 2.0, c);
+            detail::draw_line(ov, a.x, a.y, b.x, b.y, 2.0, c);
         }
-        draw_number(ov, k.bbox.x, std::max(0, k.bbox.y - 14), k.id, 2, c);
+        detail::draw_number(ov, k.bbox.x, std::max(0, k.bbox.y - 14), k.id, 2, c);
     }
     return out;
 }
