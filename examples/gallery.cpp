@@ -30,7 +30,24 @@ struct SceneDef {
     double figure_share;    // figure box side / background's shorter side (photo scenes)
     bool fixed = false;     // the sample: fixed placement
     camo::Placement at;
+    camo::Rect crop;  // of the background file (empty: all of it)
+    int upscale = 1;  // the background (after the crop) shown this many times larger
 };
+
+/// The background of a scene: the crop of the file, scaled up (bilinear), as RGB.
+camo::Image<std::uint8_t> scene_background(const camo::Image<std::uint8_t>& file, const SceneDef& sd) {
+    const camo::Rect r = sd.crop.empty() ? camo::Rect{0, 0, file.width(), file.height()} : sd.crop;
+    const int f = std::max(1, sd.upscale);
+    camo::Image<std::uint8_t> out(r.w * f, r.h * f, 3);
+    for (int y = 0; y < out.height(); ++y)
+        for (int x = 0; x < out.width(); ++x) {
+            float px[4];
+            camo::detail::sample_bilinear(file.cview(), r.x + (x + 0.5) / f, r.y + (y + 0.5) / f, px,
+                                          camo::Border::clamp);
+            for (int c = 0; c < 3; ++c) out.at(x, y, c) = camo::detail::to_u8(px[std::min(c, file.channels() - 1)]);
+        }
+    return out;
+}
 
 struct Column {
     std::string name;
@@ -114,6 +131,23 @@ int main(int argc, char** argv) {
             s.figure_share = 0.3;
             scenes.push_back(s);
         }
+        // large structures: stones about 50 px across (the bundled CC0 gravel at 2x)
+        SceneDef gravel;
+        gravel.name = "gravel + dog";
+        gravel.background = std::string(CAMO_ASSET_DIR) + "/gravel.png";
+        gravel.figure = data + "/fg_dog.png";
+        gravel.figure_share = 0.3;
+        gravel.upscale = 2;
+        scenes.push_back(gravel);
+        // a smooth background: the out-of-focus leaves left of the squirrel, at 2x
+        SceneDef bokeh;
+        bokeh.name = "bokeh + horse";
+        bokeh.background = data + "/fg_squirrel.jpg";
+        bokeh.figure = data + "/fg_horse.png";
+        bokeh.figure_share = 0.3;
+        bokeh.crop = camo::Rect{0, 0, 300, 426};
+        bokeh.upscale = 2;
+        scenes.push_back(bokeh);
     }
     const std::vector<Column> cols = {
         {"pasted", true, camo::Baseline::alpha, camo::Difficulty::easy},
@@ -129,11 +163,13 @@ int main(int argc, char** argv) {
     std::vector<std::string> names;
     std::string err;
     for (const SceneDef& sd : scenes) {
-        camo::Image<std::uint8_t> bg, fg;
-        if (!camo_io::load_image(sd.background, bg, err) || !camo_io::load_image(sd.figure, fg, err)) {
+        camo::Image<std::uint8_t> bg_file, fg;
+        if (!camo_io::load_image(sd.background, bg_file, err) || !camo_io::load_image(sd.figure, fg, err)) {
             std::fprintf(stderr, "camo-gallery: skipping %s: %s\n", sd.name.c_str(), err.c_str());
             continue;
         }
+        const camo::Image<std::uint8_t> bg =
+            sd.crop.empty() && sd.upscale == 1 ? std::move(bg_file) : scene_background(bg_file, sd);
         camo::Placement at = sd.at;
         camo::Options opt;
         opt.seed = seed;
@@ -200,8 +236,11 @@ int main(int argc, char** argv) {
                         if (pf->mask.at(x, y))
                             for (int ch = 0; ch < 3; ++ch) img.at(x, y, ch) = pf->rgb.at(x, y, ch);
                 camo::Expected<camo::Image<float>> L = camo::to_luminance(pf->rgb.cview());
-                camo::Expected<camo::QualityScores> q = camo::score_figure(img.cview(), pf->mask.cview(), L->cview());
-                if (q.ok()) cell.q = q.value();
+                camo::Expected<camo::QualityContext> qc = camo::QualityContext::try_create(pf->mask.cview(), L->cview());
+                if (qc.ok() && qc->try_set_background(r->image.cview()).ok()) {
+                    camo::Expected<camo::QualityScores> q = qc->try_score(img.cview());
+                    if (q.ok()) cell.q = q.value();
+                }
                 r->image = std::move(img);
             }
             cell.f = find_of(r->image);
@@ -214,9 +253,11 @@ int main(int argc, char** argv) {
                 box.h = std::min(bg.height(), b.bottom() + m) - box.y;
             }
             cell.tile = crop_scale(r->image, box, th);
-            std::fprintf(stderr, "  %-17s immersion %.3f outline %.3f recognisability %.3f findability %.3f rank %zu (%.0f ms)\n",
+            std::fprintf(stderr,
+                         "  %-17s immersion %.3f outline %.3f recognisability %.3f findability %.3f rank %zu texture %.2f "
+                         "outline/own %.2f (%.0f ms)\n",
                          c.name.c_str(), cell.q.immersion, cell.q.outline, cell.q.recognisability, cell.f.normalised,
-                         cell.f.rank, cell.ms);
+                         cell.f.rank, cell.q.texture_ratio, cell.q.outline_ratio, cell.ms);
             row.push_back(std::move(cell));
         }
         grid.push_back(std::move(row));
@@ -281,7 +322,8 @@ int main(int argc, char** argv) {
             const camo::Findability& f = grid[r][c].f;
             j.begin_object().kv("method", cols[c].name).kv("immersion", q.immersion).kv("outline", q.outline)
                 .kv("recognisability", q.recognisability).kv("findability", f.normalised).kv("rank", f.rank)
-                .kv("ms", grid[r][c].ms).end_object();
+                .kv("multiscale_immersion", q.multiscale_immersion).kv("texture_ratio", q.texture_ratio)
+                .kv("outline_ratio", q.outline_ratio).kv("ms", grid[r][c].ms).end_object();
             mf[c] += f.normalised / double(grid.size());
             first[c] += f.rank == 1;
             mi[c] += q.immersion / double(grid.size());
@@ -293,6 +335,7 @@ int main(int argc, char** argv) {
         for (std::size_t c = 0; c < cols.size(); ++c) {
             const camo::QualityScores& q = grid[r][c].q;
             html += "<td>imm " + fmt(q.immersion) + "<br>outl " + fmt(q.outline) + "<br>rec " + fmt(q.recognisability) +
+                    "<br>tex/own " + fmt(q.texture_ratio) + "<br>outl/own " + fmt(q.outline_ratio) +
                     "<br>find " + fmt(grid[r][c].f.normalised) + " (rank " + std::to_string(grid[r][c].f.rank) + ")</td>";
         }
         html += "</tr></table>\n";

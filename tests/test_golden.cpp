@@ -156,11 +156,12 @@ TEST_CASE("golden: session re-runs") {
     CAMO_GOLDEN(d, "373dd9f85c9a5573");
 }
 
-TEST_CASE("golden: placement search") {
+namespace {
+Digest placement_search_digest(const camo::Options& o) {
     const camo::Scene scene = sample_scene();
     const camo::FigureSpec& f = scene.figures[0];
     const camo::PlacementSearch ps =
-        camo::PlacementSearch::create(scene.background.cview(), f.image.cview(), f.mask.cview(), camo_test::golden_options(), f);
+        camo::PlacementSearch::create(scene.background.cview(), f.image.cview(), f.mask.cview(), o, f);
     Digest d;
     const std::vector<camo::PlacementScore> top = ps.global(f.at);  // (not a range-for over a temporary's value())
     CHECK(top.size() == 10);
@@ -169,7 +170,17 @@ TEST_CASE("golden: placement search") {
     }
     const camo::PlacementScore local = ps.refine(f.at);
     for (double v : {local.at.x, local.at.y, local.at.angle_deg, local.energy, double(local.evaluations)}) d.num(v);
-    CAMO_GOLDEN(d, "db0a6ade29e1ab75");
+    return d;
+}
+}  // namespace
+
+TEST_CASE("golden: placement search") {
+    // The global search leaves out places that cannot hide the figure (issue #18: the sample's
+    // sky); with that off it gives the digest it gave before hideability existed.
+    CAMO_GOLDEN(placement_search_digest(camo_test::golden_options()), "fe6b0a52255dfb29");
+    camo::Options all = camo_test::golden_options();
+    all.hideability.min_hideability = 0;
+    CAMO_GOLDEN(placement_search_digest(all), "db0a6ade29e1ab75");
 }
 
 TEST_CASE("golden: the baselines") {

@@ -502,3 +502,221 @@ TEST_CASE("quality: the masked smoothing equals the brute-force 2-D normalised s
 }
 
 }  // namespace unit_quality
+
+namespace unit_quality_scales {
+namespace {
+using camo::Image;
+using camo::Mask;
+
+// Pebbles: Voronoi cells about `cell` px across, each of its own grey, darker towards its rim,
+// with dark gaps between them and a little pixel noise (the large structures of gravel).
+Image<std::uint8_t> pebbles(int w, int h, int cell, std::uint64_t seed, std::uint64_t noise_seed = 0) {
+    camo::detail::Rng rng(seed), noise(noise_seed ? noise_seed : seed + 1000);
+    const int gx = w / cell + 2, gy = h / cell + 2;
+    std::vector<double> px, py;
+    std::vector<int> grey;
+    for (int j = 0; j < gy; ++j)
+        for (int i = 0; i < gx; ++i) {
+            px.push_back((i - 0.5 + rng.uniform()) * cell);
+            py.push_back((j - 0.5 + rng.uniform()) * cell);
+            grey.push_back(70 + int(rng.below(130)));
+        }
+    Image<std::uint8_t> img(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double b1 = 1e30, b2 = 1e30;
+            int k1 = 0;
+            for (int dj = -2; dj <= 2; ++dj)
+                for (int di = -2; di <= 2; ++di) {
+                    const int i = x / cell + 1 + di, j = y / cell + 1 + dj;
+                    if (i < 0 || j < 0 || i >= gx || j >= gy) continue;
+                    const int k = j * gx + i;
+                    const double d = std::hypot(x - px[std::size_t(k)], y - py[std::size_t(k)]);
+                    if (d < b1) {
+                        b2 = b1;
+                        b1 = d;
+                        k1 = k;
+                    } else if (d < b2) {
+                        b2 = d;
+                    }
+                }
+            double v = grey[std::size_t(k1)] * (0.75 + 0.25 * std::min(1.0, (b2 - b1) / 8.0)) - 12.0 * b1 / cell;
+            if (b2 - b1 < 2.0) v = 35;
+            v += noise.uniform() * 10 - 5;
+            for (int c = 0; c < 3; ++c) img.at(x, y, c) = camo::detail::to_u8(float(v + (c - 1) * 4));
+        }
+    return img;
+}
+
+camo::QualityScores scores_against(const Image<std::uint8_t>& result, const Image<std::uint8_t>& background,
+                                   const Mask& m) {
+    const Image<float> L = camo::to_luminance(background.cview());
+    camo::QualityContext q = camo::QualityContext::create(m.cview(), L.cview());
+    q.set_background(background.cview());
+    return q.score(result.cview()).value();
+}
+}  // namespace
+
+TEST_CASE("quality scales: the LBP code is the rotation-invariant uniform pattern (brute force over all 256)") {
+    std::vector<int> count(10, 0);
+    for (int pattern = 0; pattern < 256; ++pattern) {
+        // the 3x3 grid, neighbours in the code's circular order from the top left
+        std::vector<double> L(9, 0.5);
+        const std::size_t ring[8] = {0, 1, 2, 5, 8, 7, 6, 3};
+        int ones = 0, changes = 0;
+        for (int k = 0; k < 8; ++k) {
+            L[ring[k]] = (pattern >> k) & 1 ? 1.0 : 0.0;
+            ones += (pattern >> k) & 1;
+            changes += ((pattern >> k) & 1) != ((pattern >> ((k + 1) % 8)) & 1);
+        }
+        const int code = camo::detail::TextureScales::lbp_code(L, 4, 3);
+        CHECK(code == (changes <= 2 ? ones : 9));
+        ++count[std::size_t(code)];
+        // a rotation of the pattern keeps its code
+        const int rot = ((pattern << 3) | (pattern >> 5)) & 255;
+        std::vector<double> R(9, 0.5);
+        for (int k = 0; k < 8; ++k) R[ring[k]] = (rot >> k) & 1 ? 1.0 : 0.0;
+        CHECK(camo::detail::TextureScales::lbp_code(R, 4, 3) == code);
+    }
+    // 58 uniform patterns: one each with 0 and 8 ones, eight each with 1..7; 198 others
+    CHECK(count[0] == 1);
+    CHECK(count[8] == 1);
+    for (int k = 1; k <= 7; ++k) CHECK(count[std::size_t(k)] == 8);
+    CHECK(count[9] == 198);
+    // equal to the centre counts as >=
+    CHECK(camo::detail::TextureScales::lbp_code(std::vector<double>(9, 2.0), 4, 3) == 8);
+}
+
+TEST_CASE("quality scales: chi^2 of the code histograms (closed forms)") {
+    double a[10] = {1, 0, 0, 0, 0, 0, 0, 0, 0, 0}, b[10] = {0, 1, 0, 0, 0, 0, 0, 0, 0, 0};
+    CHECK(camo::detail::TextureScales::chi2(a, a) == 0.0);
+    CHECK(camo::detail::TextureScales::chi2(a, b) == doctest::Approx(1.0));
+    double c[10] = {0.5, 0.5, 0, 0, 0, 0, 0, 0, 0, 0};
+    // 1/2 ((0.5)^2 / 1.5 + (0.5)^2 / 0.5)
+    CHECK(camo::detail::TextureScales::chi2(a, c) == doctest::Approx(0.5 * (0.25 / 1.5 + 0.25 / 0.5)));
+}
+
+TEST_CASE("quality scales: the background itself scores 1 at every scale; no background, no ratios") {
+    const Image<std::uint8_t> bg = pebbles(360, 360, 44, 7);
+    const Mask m = camo_test::disc_mask(360, 360, 180, 180, 75);
+    const camo::QualityScores s = scores_against(bg, bg, m);
+    REQUIRE(s.scales.size() == 4);  // blocks 1, 2, 4, 8 (the default QualityOptions::scales = 3)
+    for (std::size_t k = 0; k < s.scales.size(); ++k) {
+        CHECK(s.scales[k].block == 1 << k);
+        CHECK(s.scales[k].ratio == 1.0);
+        CHECK(s.scales[k].distance == s.scales[k].background_distance);
+        CHECK(s.scales[k].contrast == s.scales[k].background_contrast);
+        CHECK(s.scales[k].figure_blocks >= camo::detail::TextureScales::kMinBlocks);
+        CHECK(s.scales[k].ring_blocks >= camo::detail::TextureScales::kMinBlocks);
+    }
+    CHECK(s.texture_ratio == 1.0);
+    CHECK(s.outline_ratio == 1.0);
+    CHECK(s.multiscale_immersion == s.immersion);
+    // without a background: the distances, no ratios
+    const Image<float> L = camo::to_luminance(bg.cview());
+    const camo::QualityScores n = camo::score_figure(bg.cview(), m.cview(), L.cview()).value();
+    REQUIRE(n.scales.size() == 4);
+    for (const camo::TextureScale& t : n.scales) {
+        CHECK(t.ratio == 0.0);
+        CHECK(t.background_distance == -1.0);
+    }
+    CHECK(n.texture_ratio == 0.0);
+    CHECK(n.outline_ratio == 0.0);
+    CHECK(n.multiscale_immersion == n.immersion);
+    CHECK(n.scales[2].distance == s.scales[2].distance);
+    // scales = 0: the fine level alone; a small figure skips the coarse levels it cannot fill
+    camo::QualityOptions o;
+    o.scales = 0;
+    CHECK(camo::score_figure(bg.cview(), m.cview(), L.cview(), o).value().scales.size() == 1);
+    const Mask small = camo_test::disc_mask(360, 360, 180, 180, 14);
+    const camo::QualityScores ss = camo::score_figure(bg.cview(), small.cview(), L.cview()).value();
+    CHECK(ss.scales.size() >= 1);
+    CHECK(ss.scales.size() < 4);
+    for (const camo::TextureScale& t : ss.scales) CHECK(t.figure_blocks >= camo::detail::TextureScales::kMinBlocks);
+}
+
+TEST_CASE("quality scales: a smudge of fragments and a blurred patch among pebbles fail the texture measure") {
+    const int W = 360, H = 360;
+    const Image<std::uint8_t> bg = pebbles(W, H, 44, 7);
+    const Mask m = camo_test::disc_mask(W, H, 180, 180, 75);
+    // fragments: 8x8 blocks copied from random places outside the figure (each block a piece of
+    // real pebble, their arrangement no longer pebbles)
+    Image<std::uint8_t> smudge = bg;
+    camo::detail::Rng rng(3);
+    for (int y = 100; y < 260; y += 8)
+        for (int x = 100; x < 260; x += 8) {
+            int sx = 0, sy = 0;
+            do {
+                sx = int(rng.below(std::uint64_t(W - 9)));
+                sy = int(rng.below(std::uint64_t(H - 9)));
+            } while (std::hypot(sx - 180.0, sy - 180.0) < 90);
+            for (int v = 0; v < 8; ++v)
+                for (int u = 0; u < 8; ++u)
+                    if (m.at(x + u, y + v))
+                        for (int c = 0; c < 3; ++c) smudge.at(x + u, y + v, c) = bg.at(sx + u, sy + v, c);
+        }
+    const camo::QualityScores s = scores_against(smudge, bg, m);
+    INFO("texture ratio " << s.texture_ratio);
+    CHECK(s.texture_ratio > 1.3);
+    CHECK(s.multiscale_immersion < s.immersion);
+    CHECK(s.multiscale_immersion < 0.77);
+    // the blurry patch: a 5x5 box blur of the pebbles inside the figure
+    Image<std::uint8_t> blur = bg;
+    for (int y = 2; y < H - 2; ++y)
+        for (int x = 2; x < W - 2; ++x)
+            if (m.at(x, y))
+                for (int c = 0; c < 3; ++c) {
+                    int sum = 0;
+                    for (int v = -2; v <= 2; ++v)
+                        for (int u = -2; u <= 2; ++u) sum += bg.at(x + u, y + v, c);
+                    blur.at(x, y, c) = std::uint8_t((sum + 12) / 25);
+                }
+    const camo::QualityScores b = scores_against(blur, bg, m);
+    INFO("blurred texture ratio " << b.texture_ratio << ", contrast at block 1 " << b.scales[0].contrast);
+    CHECK(b.texture_ratio > 1.3);
+    CHECK(b.scales[0].contrast < 0.8 * b.scales[0].background_contrast);
+    // the same pebbles with new pixel noise (every pixel changed, the structures kept) stay at 1
+    const Image<std::uint8_t> renoised = pebbles(W, H, 44, 7, 4242);
+    Image<std::uint8_t> same = bg;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (m.at(x, y))
+                for (int c = 0; c < 3; ++c) same.at(x, y, c) = renoised.at(x, y, c);
+    const camo::QualityScores o = scores_against(same, bg, m);
+    INFO("new noise: texture ratio " << o.texture_ratio);
+    CHECK(o.texture_ratio < 1.1);
+    // (another arrangement of pebbles cut off at the outline lies between: its half pebbles are
+    // a seam)
+    const Image<std::uint8_t> other = pebbles(W, H, 44, 99);
+    Image<std::uint8_t> cut = bg;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (m.at(x, y))
+                for (int c = 0; c < 3; ++c) cut.at(x, y, c) = other.at(x, y, c);
+    const double cut_ratio = scores_against(cut, bg, m).texture_ratio;
+    CHECK(cut_ratio > o.texture_ratio);
+    CHECK(cut_ratio < s.texture_ratio);
+}
+
+TEST_CASE("quality scales: set_background refuses what does not fit, in both modes") {
+    const Image<std::uint8_t> bg = pebbles(120, 100, 20, 1);
+    const Mask m = camo_test::disc_mask(120, 100, 60, 50, 20);
+    const Image<float> L = camo::to_luminance(bg.cview());
+    camo::QualityContext q = camo::QualityContext::create(m.cview(), L.cview());
+    const Image<std::uint8_t> small(60, 50, 3, 0), grey(120, 100, 1, 0);
+    CAMO_CHECK_ERROR(q.set_background(small.cview()), camo::Errc::size_mismatch);
+    CAMO_CHECK_ERROR(q.set_background(grey.cview()), camo::Errc::invalid_argument);
+    CHECK(q.try_set_background(small.cview()).message().find("background_rgb is 60x50") != std::string::npos);
+    CHECK(!q.has_background());
+    camo::QualityContext empty;
+    CAMO_CHECK_ERROR(empty.set_background(bg.cview()), camo::Errc::invalid_argument);
+    CHECK(q.try_set_background(bg.cview()).ok());
+    CHECK(q.has_background());
+    camo::QualityOptions o;
+    o.scales = 5;
+    camo_test::check_refuses(o, "scales");
+    o.scales = -1;
+    camo_test::check_refuses(o, "scales");
+}
+
+}  // namespace unit_quality_scales

@@ -20,6 +20,7 @@
 #include "detail/parallel.hpp"
 #include "detail/progress.hpp"
 #include "detail/quality.hpp"
+#include "detail/hideability.hpp"
 #include "segment.hpp"
 #include "synthesis.hpp"
 #include "placement.hpp"
@@ -168,6 +169,9 @@ struct Options {
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
+    /// Hideability (scores.hpp): each figure's place is measured and the report warns below
+    /// min_hideability; the global placement search skips such places when others exist.
+    HideabilityOptions hideability;
     /// What the run runs with (hooks.hpp), given unchanged to every stage it runs: the size
     /// limits (validate() checks the scene against them once; every image a stage allocates is
     /// checked too, so a raised limit holds end to end), the progress callback ((stage,
@@ -233,6 +237,9 @@ struct FigureReport {
     int swap_moves = 0;
     Placement placement;  ///< as used (after any refinement by the caller)
     std::size_t distractor_candidates = 0, distractors_chosen = 0, distractor_pixels = 0;
+    /// The background's hideability at the figure's place (hideability_at() of its box, in
+    /// [0, 1); below Options::hideability.min_hideability the report warns); -1 for baselines.
+    double hideability = -1;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
@@ -427,6 +434,7 @@ private:
     std::vector<Rect> cells_box_;              // per figure: the findability cells around its clue box
     std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
+    std::vector<double> hide_;                 // per figure: the background's hideability at its place
     std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
     std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
     Rect region_box_;                          // mask_bbox(region_)

@@ -164,6 +164,7 @@ private:
         s.balance_ = s.lum_.lambda;
         s.lum_.local_labels = false;
         CAMO_DETAIL_ASSIGN(s.L_, detail::to_luminance_impl(background, opt.context));
+        if (opt.hideability.min_hideability > 0) s.raw_L_ = Image<float>::copy_of(s.L_.cview());
         SegmentOptions so = opt.segmentation;
         so.levels = opt.levels;
         // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
@@ -297,7 +298,16 @@ private:
         const int nx = 1 + static_cast<int>(std::floor((cx1 - cx0) / step));
         const int ny = 1 + static_cast<int>(std::floor((cy1 - cy0) / step));
         const double ox = cx0 + 0.5 * ((cx1 - cx0) - (nx - 1) * step), oy = cy0 + 0.5 * ((cy1 - cy0) - (ny - 1) * step);
-        std::vector<PlacementScore> samples;
+        // places that cannot hide the figure (hideability below Options::hideability's minimum)
+        // are left out when any other place fits
+        Image<float> hide;
+        if (!raw_L_.empty()) {
+            CAMO_DETAIL_ASSIGN(hide,
+                               detail::hideability_map_impl(raw_L_.cview(), static_cast<int>(std::ceil(bw)),
+                                                            static_cast<int>(std::ceil(bh)), opt_.hideability, quiet_));
+        }
+        const double box_dx = 0.5 * (x0 + x1) - probe.x, box_dy = 0.5 * (y0 + y1) - probe.y;
+        std::vector<PlacementScore> samples, unhideable;
         const int n_refine = so.refine > 0 ? so.refine : so.top + so.top / 2;
         const double total_work = double(nx) * ny + double(n_refine) * so.max_evaluations / 3.0;
         for (int j = 0; j < ny; ++j)
@@ -310,8 +320,14 @@ private:
                 if (!fits(s.at)) continue;
                 CAMO_DETAIL_ASSIGN(s.energy, energy_impl(s.at, so.window_margin));
                 s.evaluations = 1;
-                samples.push_back(s);
+                const int hx = std::min(W_ - 1, std::max(0, static_cast<int>(std::floor(s.at.x + box_dx))));
+                const int hy = std::min(H_ - 1, std::max(0, static_cast<int>(std::floor(s.at.y + box_dy))));
+                if (!hide.empty() && hide.at(hx, hy) < opt_.hideability.min_hideability)
+                    unhideable.push_back(s);
+                else
+                    samples.push_back(s);
             }
+        if (samples.empty()) samples = std::move(unhideable);  // nowhere can hide it: the best of all
         std::stable_sort(samples.begin(), samples.end(),
                          [](const PlacementScore& a, const PlacementScore& b) { return a.energy < b.energy; });
         // the best samples, at least half a figure apart
@@ -392,7 +408,8 @@ private:
     Mask mask_;
     Rect mask_box_;
     Options opt_;
-    Context quiet_;  // opt_.context without its progress callback (for the evaluations inside a search)
+    Context quiet_;       // opt_.context without its progress callback (for the evaluations inside a search)
+    Image<float> raw_L_;  // the background's L* before smoothing (for the hideability map; empty: not used)
     LuminanceOptions lum_;
     SegmentOptions seg_;
     Quantization quant_;

@@ -8,10 +8,14 @@
 //    and FindabilityContext / ClueLayout: how strongly the figure's layout stands out at its place
 //    against everywhere else, normalised between nothing pasted (0) and the figure pasted (1),
 //    the score difficulty aims at.
+//  * hideability (detail/hideability.hpp): HideabilityOptions, hideability_map(),
+//    hideability_at(): how much texture the background has at a figure's feature scale, i.e.
+//    whether a place can hide the figure at all.
 #ifndef CAMO_SCORES_HPP
 #define CAMO_SCORES_HPP
 
 #include "detail/quality.hpp"
 #include "detail/findability.hpp"
+#include "detail/hideability.hpp"
 
 #endif  // CAMO_SCORES_HPP

@@ -10355,6 +10355,9 @@ CAMO_NAMESPACE_END
 //    and FindabilityContext / ClueLayout: how strongly the figure's layout stands out at its place
 //    against everywhere else, normalised between nothing pasted (0) and the figure pasted (1),
 //    the score difficulty aims at.
+//  * hideability (detail/hideability.hpp): HideabilityOptions, hideability_map(),
+//    hideability_at(): how much texture the background has at a figure's feature scale, i.e.
+//    whether a place can hide the figure at all.
 #ifndef CAMO_SCORES_HPP
 #define CAMO_SCORES_HPP
 
@@ -10434,6 +10437,9 @@ struct QualityOptions {
     int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
     double jnd = 2.3;  ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable
                        ///< difference of CIELab
+    /// Scales of the texture measure (QualityScores::scales, detail/texture_scales.hpp): levels
+    /// k = 0 .. scales look at L* through 2^k x 2^k box averages (1, 2, 4, 8 px), in [0, 4].
+    int scales = 3;
     // The Context (the last argument of score_figure() and QualityContext::create()): the
     // images are checked against its limits; its parallel hook runs the colour conversion, the
     // distance transforms, the gradients, the nearest-sample searches and the smoothing (the
@@ -10454,11 +10460,27 @@ inline Status check(const QualityOptions& o, const std::string& prefix = "") {
     if (o.max_samples < 16)
         return detail::error(Errc::invalid_argument, p, "max_samples = ", o.max_samples,
                              " is not allowed: must be at least 16");
+    if (o.scales < 0 || o.scales > 4)
+        return detail::error(Errc::invalid_argument, p, "scales = ", o.scales, " is not allowed: must be in [0, 4]");
     if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
         return detail::error(Errc::invalid_argument, p, "jnd = ", detail::num(o.jnd),
                              " is not allowed: must be a finite number in (0, 1e6]");
     return Status();
 }
+
+/// The texture of the figure against its ring at one scale (detail/texture_scales.hpp).
+struct TextureScale {
+    int block = 0;                    ///< side of the box average in pixels (1, 2, 4, 8, 16)
+    double distance = 0;              ///< chi^2 of the figure's and the ring's LBP code histograms
+    double background_distance = -1;  ///< the same on the background alone (-1: none given)
+    /// sqrt((distance + n) / (background_distance + n)), n the larger of the chi^2 of sampling
+    /// noise and a just-visible difference: 1 = the figure differs from its ring as much as the
+    /// background did there; 0 without a background.
+    double ratio = 0;
+    double contrast = 0;             ///< the figure's mean 3x3 contrast / the ring's
+    double background_contrast = 0;  ///< the same on the background alone (0: none given)
+    std::size_t figure_blocks = 0, ring_blocks = 0;
+};
 
 struct QualityScores {
     double immersion = 0;           ///< (0, 1]; 1 = as close to the ring as the ring is to itself
@@ -10472,6 +10494,20 @@ struct QualityScores {
     double reference_distance = 0;  ///< rho of the immersion reference (pixels)
     std::size_t figure_pixels = 0, ring_pixels = 0;
     std::size_t figure_samples = 0, ring_samples = 0;  ///< immersion samples (boxes)
+    /// The texture at the scales QualityOptions::scales asks for and the figure can fill (a
+    /// small figure skips the coarsest), finest first.
+    std::vector<TextureScale> scales;
+    /// Against the background's own values (QualityContext::set_background; the pipeline sets
+    /// it; 0 without): texture_ratio = the largest TextureScale::ratio, outline_ratio = outline
+    /// over the background's own outline score for the same mask. About 1: the figure's region
+    /// looks as it did; a smudge of fragments among pebbles or blocks in bokeh: well above 1.
+    double texture_ratio = 0;
+    double background_outline = 0;  ///< the outline score of the background alone (0: none given)
+    double outline_ratio = 0;
+    /// min(immersion, 1 / texture_ratio) with a background, else immersion: the immersion
+    /// score at several scales. A fill that keeps the 7x7 statistics but not the background's
+    /// large structures scores low here while `immersion` stays high.
+    double multiscale_immersion = 0;
 };
 
 namespace detail {
@@ -10558,6 +10594,261 @@ inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>
     (void)distance_transform_sq(d2, site, w, h, ParallelFor(), inf);  // serially nothing fails
     return d2;
 }
+
+}  // namespace detail
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+// #include "texture_scales.hpp" (amalgamated)
+// camo - the texture of a hidden figure at several scales, against the background's own: does
+// the fill carry the background's large structures (pebble outlines, leaf veins) and its
+// smoothness (bokeh), not only its 7x7 statistics?
+// SPDX-License-Identifier: MIT
+//
+// Part of detail/quality.hpp, which includes it after its distance transform: not a header of
+// its own.
+//
+// Level k = 0 .. QualityOptions::scales looks at L* through a box average of f x f pixels,
+// f = 2^k: coarse pixel (u, v) is the mean L* of the block [x0 + u f, x0 + (u + 1) f) x
+// [y0 + v f, y0 + (v + 1) f) of the level's crop (x0, y0 multiples of f). On that grid:
+//   F_k = the blocks wholly inside the figure whose 8 neighbours are too; R_k = the blocks
+//   wholly outside it, their 8 neighbours too, within r_k = max(R, 10 f) fine pixels of a block
+//   of F_k (R: QualityScores::ring_radius), so the ring holds enough blocks for a small figure;
+//   each block's code is the rotation-invariant uniform local binary pattern of its 8
+//   neighbours (Ojala et al. 2002: 10 codes; a neighbour counts when its L* >= the centre's);
+//   h_F, h_R are the code histograms of F_k and R_k (shares), and
+//       distance_k = chi^2(h_F, h_R) = 1/2 sum_c (h_F(c) - h_R(c))^2 / (h_F(c) + h_R(c)),
+//       contrast_k = mean over F_k of the 3x3 standard deviation of coarse L* / the same over R_k.
+// A level is scored when F_k and R_k each hold at least kMinBlocks blocks (a small figure skips
+// the coarse levels it cannot fill). The same numbers for the background alone (the figure's
+// pixels as they were: QualityContext::set_background) are its own values, and
+//       ratio_k = sqrt((distance_k + n_k) / (background distance_k + n_k)),
+// n_k = max(kVisible, 9/4 (1/|F_k| + 1/|R_k|)): the chi^2 of two samples of these sizes from one
+// distribution (so a level of few blocks is not read as a difference) or a just-visible one
+// (so a background that matches itself to 1e-4 does not turn an invisible change of single
+// pixels into a large ratio), whichever is larger. ratio_k is the texture measure: 1 = the
+// figure's texture differs from its surroundings as much as the background did there; a smudge
+// of 7x7 fragments among pebbles 50 px across scores well above 1 at 8 to 32 px, a blocky fill
+// of bokeh at 1 to 4 px.
+#ifndef CAMO_DETAIL_TEXTURE_SCALES_HPP
+#define CAMO_DETAIL_TEXTURE_SCALES_HPP
+
+#ifndef CAMO_DETAIL_QUALITY_HPP
+#error "camo/detail/texture_scales.hpp is a part of camo/detail/quality.hpp: include <camo/detail/quality.hpp>"
+#endif
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+namespace detail {
+
+/// The geometry of the levels of one figure (made once, from its mask), and the code histograms
+/// of a result at every level.
+class TextureScales {
+public:
+    static constexpr std::size_t kMinBlocks = 24;
+    static constexpr int kCodes = 10;
+
+    /// One level's numbers for one image: the code histograms of F and R and the mean 3x3
+    /// contrast of each.
+    struct Measure {
+        int block = 0;
+        double hist_f[kCodes] = {}, hist_r[kCodes] = {};
+        double contrast_f = 0, contrast_r = 0;
+        std::size_t blocks_f = 0, blocks_r = 0;
+    };
+
+    /// Sets up levels 0 .. levels for the figure `mask` with box `bb` and fine ring radius R.
+    void create(const ConstImageView<std::uint8_t>& mask, const Rect& bb, double R, int levels) {
+        levels_.clear();
+        for (int k = 0; k <= levels; ++k) {
+            Level lv;
+            if (make_level(mask, bb, R, 1 << k, lv)) levels_.push_back(std::move(lv));
+        }
+        if (levels_.empty()) return;
+        int x0 = mask.width(), y0 = mask.height(), x1 = 0, y1 = 0;
+        for (const Level& lv : levels_) {
+            x0 = std::min(x0, lv.crop.x);
+            y0 = std::min(y0, lv.crop.y);
+            x1 = std::max(x1, lv.crop.right());
+            y1 = std::max(y1, lv.crop.bottom());
+        }
+        union_ = Rect{x0, y0, x1 - x0, y1 - y0};
+    }
+
+    bool empty() const noexcept { return levels_.empty(); }
+
+    /// The measures of an sRGB image (3 or 4 channels, the mask's size) at every level.
+    std::vector<Measure> measure(const ConstImageView<std::uint8_t>& rgb) const {
+        std::vector<Measure> out;
+        if (levels_.empty()) return out;
+        const LinearTable lut;
+        const std::size_t UW = static_cast<std::size_t>(union_.w);
+        std::vector<double> L(UW * static_cast<std::size_t>(union_.h));
+        const int c = rgb.channels();
+        for (int y = 0; y < union_.h; ++y) {
+            const std::uint8_t* p = rgb.row(union_.y + y) + std::size_t(union_.x) * std::size_t(c);
+            double* d = L.data() + static_cast<std::size_t>(y) * UW;
+            for (int x = 0; x < union_.w; ++x, p += c) {
+                const double Y = 0.2126729 * lut.v[p[0]] + 0.7151522 * lut.v[p[1]] + 0.0721750 * lut.v[p[2]];
+                d[x] = 116.0 * lab_f(Y) - 16.0;  // as to_luminance()
+            }
+        }
+        for (const Level& lv : levels_) out.push_back(measure_level(lv, L));
+        return out;
+    }
+
+    /// chi^2 distance of two code histograms.
+    static double chi2(const double* a, const double* b) {
+        double s = 0;
+        for (int i = 0; i < kCodes; ++i)
+            if (a[i] + b[i] > 0) s += (a[i] - b[i]) * (a[i] - b[i]) / (a[i] + b[i]);
+        return 0.5 * s;
+    }
+    /// The floor of a ratio's distances: the chi^2 of two samples of one distribution of the
+    /// measure's sizes, or kVisible, whichever is larger.
+    static double noise(const Measure& m) {
+        return std::max(kVisible, 2.25 * (1.0 / double(std::max<std::size_t>(1, m.blocks_f)) +
+                                          1.0 / double(std::max<std::size_t>(1, m.blocks_r))));
+    }
+    /// A chi^2 below this is not read as a difference (code shares differing by about 5% of
+    /// themselves): without it a background that matches itself to 1e-4 would make any
+    /// invisible change of single pixels a large ratio.
+    static constexpr double kVisible = 0.002;
+
+private:
+    static constexpr std::uint8_t kF = 1, kR = 2;
+    struct Level {
+        int f = 1;
+        Rect crop;  // fine pixels; origin a multiple of f (image coordinates), size a multiple of f
+        int cw = 0, ch = 0;
+        std::vector<std::uint8_t> sets;  // kF, kR or 0 per coarse pixel
+    };
+    std::vector<Level> levels_;
+    Rect union_;
+
+    static bool make_level(const ConstImageView<std::uint8_t>& mask, const Rect& bb, double R, int f, Level& lv) {
+        const int W = mask.width(), H = mask.height();
+        const double rk = std::max(R, 10.0 * f);
+        const int margin = static_cast<int>(std::ceil(rk)) + 2 * f;
+        const int x0 = std::max(0, (bb.x - margin) / f * f), y0 = std::max(0, (bb.y - margin) / f * f);
+        const int cw = (std::min(W, bb.right() + margin) - x0) / f, ch = (std::min(H, bb.bottom() + margin) - y0) / f;
+        if (cw < 3 || ch < 3) return false;
+        lv.f = f;
+        lv.crop = Rect{x0, y0, cw * f, ch * f};
+        lv.cw = cw;
+        lv.ch = ch;
+        const std::size_t N = static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch);
+        std::vector<std::uint8_t> full(N, 0), none(N, 0);
+        for (int v = 0; v < ch; ++v)
+            for (int u = 0; u < cw; ++u) {
+                int n = 0;
+                for (int y = y0 + v * f; y < y0 + (v + 1) * f; ++y)
+                    for (int x = x0 + u * f; x < x0 + (u + 1) * f; ++x) n += mask.at(x, y) != 0;
+                const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(cw) + std::size_t(u);
+                full[i] = n == f * f;
+                none[i] = n == 0;
+            }
+        const std::vector<double> d2 = distance_transform_sq(full, cw, ch);
+        const double rc = rk / f;
+        lv.sets.assign(N, 0);
+        std::size_t nf = 0, nr = 0;
+        for (int v = 1; v + 1 < ch; ++v)
+            for (int u = 1; u + 1 < cw; ++u) {
+                bool all_f = true, all_o = true;
+                for (int dv = -1; dv <= 1; ++dv)
+                    for (int du = -1; du <= 1; ++du) {
+                        const std::size_t j = static_cast<std::size_t>(v + dv) * std::size_t(cw) + std::size_t(u + du);
+                        all_f = all_f && full[j];
+                        all_o = all_o && none[j];
+                    }
+                const std::size_t i = static_cast<std::size_t>(v) * std::size_t(cw) + std::size_t(u);
+                if (all_f) {
+                    lv.sets[i] = kF;
+                    ++nf;
+                } else if (all_o && d2[i] <= rc * rc) {
+                    lv.sets[i] = kR;
+                    ++nr;
+                }
+            }
+        return nf >= kMinBlocks && nr >= kMinBlocks;
+    }
+
+public:
+    /// The rotation-invariant uniform LBP code (0..9) of coarse pixel i of a cw-wide grid: the
+    /// number of neighbours >= the centre when the circular pattern of the 8 has at most two
+    /// 0/1 transitions, else 9.
+    static int lbp_code(const std::vector<double>& L, std::size_t i, std::size_t cw) {
+        const double c = L[i];
+        const std::size_t n[8] = {i - cw - 1, i - cw, i - cw + 1, i + 1, i + cw + 1, i + cw, i + cw - 1, i - 1};
+        int bits[8], ones = 0, changes = 0;
+        for (int k = 0; k < 8; ++k) {
+            bits[k] = L[n[k]] >= c ? 1 : 0;
+            ones += bits[k];
+        }
+        for (int k = 0; k < 8; ++k) changes += bits[k] != bits[(k + 1) % 8];
+        return changes <= 2 ? ones : 9;
+    }
+
+private:
+    /// Level `lv` of an image whose fine L* over union_ is `fine`.
+    Measure measure_level(const Level& lv, const std::vector<double>& fine) const {
+        const int f = lv.f, cw = lv.cw, ch = lv.ch;
+        const std::size_t N = static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), W = std::size_t(cw);
+        const std::size_t UW = static_cast<std::size_t>(union_.w);
+        std::vector<double> L(N);
+        for (int v = 0; v < ch; ++v)
+            for (int u = 0; u < cw; ++u) {
+                double s = 0;
+                const int fy0 = lv.crop.y - union_.y + v * f, fx0 = lv.crop.x - union_.x + u * f;
+                for (int y = fy0; y < fy0 + f; ++y) {
+                    const double* p = fine.data() + static_cast<std::size_t>(y) * UW + std::size_t(fx0);
+                    for (int x = 0; x < f; ++x) s += p[x];
+                }
+                L[static_cast<std::size_t>(v) * W + std::size_t(u)] = s / double(f * f);
+            }
+        Measure m;
+        m.block = f;
+        for (int v = 1; v + 1 < ch; ++v)
+            for (int u = 1; u + 1 < cw; ++u) {
+                const std::size_t i = static_cast<std::size_t>(v) * W + std::size_t(u);
+                if (!lv.sets[i]) continue;
+                double s = 0, s2 = 0;
+                for (int dv = -1; dv <= 1; ++dv)
+                    for (int du = -1; du <= 1; ++du) {
+                        const double x = L[static_cast<std::size_t>(v + dv) * W + std::size_t(u + du)];
+                        s += x;
+                        s2 += x * x;
+                    }
+                const double sd = std::sqrt(std::max(0.0, s2 / 9.0 - (s / 9.0) * (s / 9.0)));
+                const int code = lbp_code(L, i, W);
+                if (lv.sets[i] == kF) {
+                    m.hist_f[code] += 1;
+                    m.contrast_f += sd;
+                    ++m.blocks_f;
+                } else {
+                    m.hist_r[code] += 1;
+                    m.contrast_r += sd;
+                    ++m.blocks_r;
+                }
+            }
+        for (int k = 0; k < kCodes; ++k) {
+            m.hist_f[k] /= double(m.blocks_f);
+            m.hist_r[k] /= double(m.blocks_r);
+        }
+        m.contrast_f /= double(m.blocks_f);
+        m.contrast_r /= double(m.blocks_r);
+        return m;
+    }
+};
+
+}  // namespace detail
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_TEXTURE_SCALES_HPP
+// #include "macro_scope.hpp" (amalgamated)
+CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 /// The separable Gaussian sum of masked_gaussian(): out[i] = sum over the window of g * f(j)
 /// restricted to m, for the pixels of m (0 elsewhere); rows, then columns, in chunks through the
@@ -10781,6 +11072,33 @@ public:
         return score_impl(result_rgb, reference_rgb, reference_lab, use_ref);
     }
 
+    /// Gives the background alone (3 or 4 channels, the mask's size: the figure's pixels as they
+    /// were), whose own texture and outline numbers every later score is compared with
+    /// (QualityScores::texture_ratio, outline_ratio, multiscale_immersion).
+    Status set_background(const ConstImageView<std::uint8_t>& background_rgb) {
+        return detail::raise(try_set_background(background_rgb));
+    }
+    /// set_background() for the library's engines (never raises).
+    Status try_set_background(const ConstImageView<std::uint8_t>& background_rgb) {
+        if (W_ == 0)
+            return detail::error(Errc::invalid_argument,
+                                 "QualityContext is empty: make it with QualityContext::create()");
+        CAMO_DETAIL_CHECK(detail::check_view("background_rgb", background_rgb, (1u << 3) | (1u << 4)));
+        if (background_rgb.width() != W_ || background_rgb.height() != H_)
+            return detail::error(Errc::size_mismatch, "background_rgb is ", background_rgb.width(), "x",
+                                 background_rgb.height(), " but the figure mask of this context is ", W_, "x", H_,
+                                 ": they must be the same size");
+        background_scales_ = scales_.measure(background_rgb);
+        Image<float> lab;
+        CAMO_DETAIL_ASSIGN(lab, crop_lab(background_rgb, {}, {}, false));
+        QualityScores s;
+        score_outline(lab, s);
+        background_outline_ = s.outline;
+        has_background_ = true;
+        return Status();
+    }
+    bool has_background() const noexcept { return has_background_; }
+
 private:
     friend Expected<QualityScores> detail::score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                              const ConstImageView<std::uint8_t>& figure_mask,
@@ -10803,6 +11121,10 @@ private:
     std::vector<std::uint8_t> box_mask_;                   // bb_: 1 = in F
     std::vector<double> smooth_weights_;                   // bb_: G * (F), the smoothing's denominator
     std::vector<double> smooth_original_;                  // bb_: G * original L* restricted to F
+    detail::TextureScales scales_;                         // the scales' geometry
+    bool has_background_ = false;                          // set_background() was called
+    std::vector<detail::TextureScales::Measure> background_scales_;
+    double background_outline_ = 0;
 
     /// Index of crop pixel (x, y).
     std::size_t at(int x, int y) const {
@@ -10847,6 +11169,8 @@ private:
                                  "score_figure: empty ring around a figure that is not the whole image");
         q.sample_positions(kF, q.fig_pos_);
         q.sample_positions(kR, q.ring_pos_);
+        q.scales_.create(figure_mask, q.bb_, q.ring_radius_, options.scales);
+        q.has_background_ = false;
         CAMO_DETAIL_CHECK(q.reference_depth(inF, hook));
         CAMO_DETAIL_CHECK(q.smooth_original(figure_mask, original_L, hook));
         return q;
@@ -10949,6 +11273,7 @@ private:
         CAMO_DETAIL_ASSIGN(lab, crop_lab(result_rgb, reference_rgb, reference_lab, use_ref));
         CAMO_DETAIL_CHECK(score_immersion(lab, s));
         score_outline(lab, s);
+        score_scales(result_rgb, s);
         CAMO_DETAIL_CHECK(score_recognisability(lab, s));
         return s;
     }
@@ -11093,6 +11418,37 @@ private:
         CAMO_DETAIL_CHECK(mean_nearest(ring_s, ring_s, rho_, s.texture_reference));
         s.immersion = (s.texture_reference + opt_.jnd) / (std::max(s.texture_distance, s.texture_reference) + opt_.jnd);
         return Status();
+    }
+
+    /// 2e. The texture at every scale, against the background's own numbers when given.
+    void score_scales(const ConstImageView<std::uint8_t>& result_rgb, QualityScores& s) const {
+        const std::vector<detail::TextureScales::Measure> ms = scales_.measure(result_rgb);
+        s.scales.clear();
+        s.texture_ratio = 0;
+        for (std::size_t k = 0; k < ms.size(); ++k) {
+            const detail::TextureScales::Measure& m = ms[k];
+            TextureScale t;
+            t.block = m.block;
+            t.distance = detail::TextureScales::chi2(m.hist_f, m.hist_r);
+            t.contrast = m.contrast_r > 0 ? m.contrast_f / m.contrast_r : 1.0;
+            t.figure_blocks = m.blocks_f;
+            t.ring_blocks = m.blocks_r;
+            if (has_background_) {
+                const detail::TextureScales::Measure& b = background_scales_[k];
+                t.background_distance = detail::TextureScales::chi2(b.hist_f, b.hist_r);
+                const double n = detail::TextureScales::noise(m);
+                t.ratio = std::sqrt((t.distance + n) / (t.background_distance + n));
+                t.background_contrast = b.contrast_r > 0 ? b.contrast_f / b.contrast_r : 1.0;
+                s.texture_ratio = std::max(s.texture_ratio, t.ratio);
+            }
+            s.scales.push_back(t);
+        }
+        s.multiscale_immersion = s.immersion;
+        if (has_background_) {
+            s.background_outline = background_outline_;
+            s.outline_ratio = s.outline / background_outline_;
+            if (s.texture_ratio > 1) s.multiscale_immersion = std::min(s.immersion, 1.0 / s.texture_ratio);
+        }
     }
 
     /// 3. outline: contrast across the outline vs between ring neighbours.
@@ -11998,6 +12354,197 @@ CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_FINDABILITY_HPP
+// #include "detail/hideability.hpp" (amalgamated)
+// camo - hideability: how well the background can hide a figure of a given size at each place.
+// SPDX-License-Identifier: MIT
+//
+// A figure is hidden by the background's texture at the scale of the figure's own details: on a
+// smooth background (sky, water, bokeh) whatever the synthesis does, the figure's layout or the
+// patches' joins show. For a figure whose box is bw x bh pixels the feature scale is
+//     s = max(1, min(bw, bh) * feature_fraction)  pixels (default 1/16 of the shorter side),
+// the band-pass of L* around it is D = G_{s/2} * L - G_s * L (G_sigma: a Gaussian of standard
+// deviation sigma, approximated by three box filters, borders clamped), and the texture energy
+// at a place p is the RMS of D over the bw x bh box centred on p:
+//     E(p) = sqrt(mean over the box of D^2)  (L* units),
+//     hideability(p) = E(p) / (E(p) + jnd)   in [0, 1)   (jnd: one just-noticeable difference).
+// 0.5 = one JND of texture at the figure's scale. Below HideabilityOptions::min_hideability
+// (0.5) a place cannot hide the figure: the global placement search skips such places when it
+// can, and the pipeline's report warns.
+#ifndef CAMO_DETAIL_HIDEABILITY_HPP
+#define CAMO_DETAIL_HIDEABILITY_HPP
+
+// #include "../error.hpp" (amalgamated)
+// #include "../hooks.hpp" (amalgamated)
+// #include "../image.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+struct HideabilityOptions {
+    double feature_fraction = 1.0 / 16.0;  ///< feature scale as a share of the box's shorter side, in (0, 1]
+    double jnd = 2.3;                      ///< L* of texture that counts as one JND, > 0
+    double min_hideability = 0.4;          ///< below this a place cannot hide the figure, in [0, 1]
+};
+
+/// Checks every rule of HideabilityOptions (returns the error, never raises), naming the fields
+/// "prefix.field" for a non-empty prefix.
+inline Status check(const HideabilityOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    if (!std::isfinite(o.feature_fraction) || !(o.feature_fraction > 0) || o.feature_fraction > 1)
+        return detail::error(Errc::invalid_argument, p, "feature_fraction = ", detail::num(o.feature_fraction),
+                             " is not allowed: must be in (0, 1]");
+    if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 100)
+        return detail::error(Errc::invalid_argument, p, "jnd = ", detail::num(o.jnd),
+                             " is not allowed: must be in (0, 100]");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "min_hideability").c_str(), o.min_hideability, 0.0, 1.0));
+    return Status();
+}
+
+namespace detail {
+
+/// The part of `a` inside `b` (empty if none).
+inline Rect clip_rect(const Rect& a, const Rect& b) {
+    const int x0 = std::max(a.x, b.x), y0 = std::max(a.y, b.y);
+    const int x1 = std::min(a.right(), b.right()), y1 = std::min(a.bottom(), b.bottom());
+    return x1 > x0 && y1 > y0 ? Rect{x0, y0, x1 - x0, y1 - y0} : Rect{};
+}
+
+/// One box filter of odd width 2r+1 along rows (horizontal) or columns, borders clamped, in place.
+inline void box_pass(std::vector<double>& v, int w, int h, int r, bool horizontal) {
+    if (r <= 0) return;
+    const int n = horizontal ? w : h, lines = horizontal ? h : w;
+    const std::size_t step = horizontal ? 1 : std::size_t(w);
+    std::vector<double> line(static_cast<std::size_t>(n)), pre(static_cast<std::size_t>(n) + 1);
+    for (int l = 0; l < lines; ++l) {
+        const std::size_t base = horizontal ? std::size_t(l) * std::size_t(w) : std::size_t(l);
+        for (int i = 0; i < n; ++i) line[std::size_t(i)] = v[base + std::size_t(i) * step];
+        pre[0] = 0;
+        for (int i = 0; i < n; ++i) pre[std::size_t(i) + 1] = pre[std::size_t(i)] + line[std::size_t(i)];
+        for (int i = 0; i < n; ++i) {
+            // clamped border: the samples past an edge repeat the edge value
+            const int a = i - r, b = i + r;
+            double s = pre[std::size_t(std::min(b, n - 1)) + 1] - pre[std::size_t(std::max(a, 0))];
+            if (a < 0) s += double(-a) * line[0];
+            if (b > n - 1) s += double(b - (n - 1)) * line[std::size_t(n - 1)];
+            v[base + std::size_t(i) * step] = s / double(2 * r + 1);
+        }
+    }
+}
+
+/// A Gaussian of standard deviation sigma approximated by three box filters per axis (their
+/// variances sum to about sigma^2).
+inline void gaussian3(std::vector<double>& v, int w, int h, double sigma) {
+    // three boxes of width 2r+1: variance 3 ((2r+1)^2 - 1) / 12 = r (r + 1)
+    const int r = std::max(0, static_cast<int>(std::lround((std::sqrt(1.0 + 4.0 * sigma * sigma) - 1.0) / 2.0)));
+    for (int k = 0; k < 3; ++k) {
+        box_pass(v, w, h, r, true);
+        box_pass(v, w, h, r, false);
+    }
+}
+
+/// The feature scale s of a bw x bh figure box.
+inline double hideability_scale(int bw, int bh, const HideabilityOptions& o) {
+    return std::max(1.0, double(std::min(bw, bh)) * o.feature_fraction);
+}
+
+/// The squared band-pass D^2 of L over the w x h grid of `L` (row-major).
+inline std::vector<double> band_energy(std::vector<double> L, int w, int h, double s) {
+    std::vector<double> fine = L;
+    gaussian3(fine, w, h, 0.5 * s);
+    gaussian3(L, w, h, s);
+    for (std::size_t i = 0; i < L.size(); ++i) {
+        const double d = fine[i] - L[i];
+        L[i] = d * d;
+    }
+    return L;
+}
+
+/// The hideability map (see the file comment) of an L* image for a bw x bh figure box; through
+/// ctx.limits for its size. Never raises.
+inline Expected<Image<float>> hideability_map_impl(const ConstImageView<float>& L, int bw, int bh,
+                                                   const HideabilityOptions& o, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_view("L", L, 1u << 1));
+    CAMO_DETAIL_CHECK(check_dims("L", L.width(), L.height(), 1, sizeof(double) * 4, ctx.limits));
+    CAMO_DETAIL_CHECK(check(o, "options"));
+    if (bw < 1 || bh < 1)
+        return error(Errc::invalid_argument, "figure box ", bw, "x", bh, " is not allowed: must be at least 1x1");
+    const int w = L.width(), h = L.height();
+    std::vector<double> v(std::size_t(w) * std::size_t(h));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float p = L.at(x, y);
+            if (!std::isfinite(p))
+                return error(Errc::invalid_argument, "L at (", x, ", ", y, ") = ", num(p),
+                             " is not allowed: must be finite");
+            v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = p;
+        }
+    std::vector<double> e = band_energy(std::move(v), w, h, hideability_scale(bw, bh, o));
+    // the mean over the figure's box centred on each place (clamped borders: near an edge the
+    // box repeats the edge's texture)
+    box_pass(e, w, h, bw / 2, true);
+    box_pass(e, w, h, bh / 2, false);
+    CAMO_DETAIL_ASSIGN(Image<float> out, create_image<float>(w, h, 1, 0.0f, ctx.limits));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double E = std::sqrt(std::max(0.0, e[std::size_t(y) * std::size_t(w) + std::size_t(x)]));
+            out.at(x, y) = static_cast<float>(E / (E + o.jnd));
+        }
+    return out;
+}
+
+/// The hideability of the place whose figure box is `box` (the mean of D^2 over exactly that
+/// box, the band-pass computed on the box and a margin of 3 s around it). Never raises.
+inline Expected<double> hideability_at_impl(const ConstImageView<float>& L, const Rect& box,
+                                            const HideabilityOptions& o) {
+    CAMO_DETAIL_CHECK(check_view("L", L, 1u << 1));
+    CAMO_DETAIL_CHECK(check(o, "options"));
+    const Rect b = clip_rect(box, Rect{0, 0, L.width(), L.height()});
+    if (b.empty())
+        return error(Errc::invalid_argument, "box (", box.x, ", ", box.y, ", ", box.w, "x", box.h,
+                     ") is not allowed: it must overlap the ", L.width(), "x", L.height(), " image");
+    const double s = hideability_scale(box.w, box.h, o);
+    const int m = static_cast<int>(std::ceil(3.0 * s)) + 2;
+    const Rect c = clip_rect(Rect{b.x - m, b.y - m, b.w + 2 * m, b.h + 2 * m}, Rect{0, 0, L.width(), L.height()});
+    std::vector<double> v(std::size_t(c.w) * std::size_t(c.h));
+    for (int y = 0; y < c.h; ++y)
+        for (int x = 0; x < c.w; ++x) {
+            const float p = L.at(c.x + x, c.y + y);
+            v[std::size_t(y) * std::size_t(c.w) + std::size_t(x)] = std::isfinite(p) ? double(p) : 0.0;
+        }
+    const std::vector<double> e = band_energy(std::move(v), c.w, c.h, s);
+    double sum = 0;
+    for (int y = b.y - c.y; y < b.bottom() - c.y; ++y)
+        for (int x = b.x - c.x; x < b.right() - c.x; ++x) sum += e[std::size_t(y) * std::size_t(c.w) + std::size_t(x)];
+    const double E = std::sqrt(sum / double(b.w) / double(b.h));
+    return E / (E + o.jnd);
+}
+
+}  // namespace detail
+
+/// The hideability map of a background's L* for a figure whose box is bw x bh pixels: in [0, 1),
+/// 0.5 = one JND of texture at the figure's feature scale (see detail/hideability.hpp).
+inline Expected<Image<float>> hideability_map(const ConstImageView<float>& L, int bw, int bh,
+                                              const HideabilityOptions& options = {}, const Context& ctx = {}) {
+    return detail::raise(detail::hideability_map_impl(L, bw, bh, options, ctx));
+}
+
+/// The hideability of one place: the figure's box `box` (image coordinates) on the L* image.
+inline Expected<double> hideability_at(const ConstImageView<float>& L, const Rect& box,
+                                       const HideabilityOptions& options = {}) {
+    return detail::raise(detail::hideability_at_impl(L, box, options));
+}
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_HIDEABILITY_HPP
 
 #endif  // CAMO_SCORES_HPP
 // #include "baselines.hpp" (amalgamated)
@@ -13187,6 +13734,7 @@ CAMO_NAMESPACE_END
 // #include "detail/parallel.hpp" (amalgamated)
 // #include "detail/progress.hpp" (amalgamated)
 // #include "detail/quality.hpp" (amalgamated)
+// #include "detail/hideability.hpp" (amalgamated)
 // #include "segment.hpp" (amalgamated)
 // #include "synthesis.hpp" (amalgamated)
 // #include "placement.hpp" (amalgamated)
@@ -13383,6 +13931,9 @@ struct Options {
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
+    /// Hideability (scores.hpp): each figure's place is measured and the report warns below
+    /// min_hideability; the global placement search skips such places when others exist.
+    HideabilityOptions hideability;
     /// What the run runs with (hooks.hpp), given unchanged to every stage it runs: the size
     /// limits (validate() checks the scene against them once; every image a stage allocates is
     /// checked too, so a raised limit holds end to end), the progress callback ((stage,
@@ -13448,6 +13999,9 @@ struct FigureReport {
     int swap_moves = 0;
     Placement placement;  ///< as used (after any refinement by the caller)
     std::size_t distractor_candidates = 0, distractors_chosen = 0, distractor_pixels = 0;
+    /// The background's hideability at the figure's place (hideability_at() of its box, in
+    /// [0, 1); below Options::hideability.min_hideability the report warns); -1 for baselines.
+    double hideability = -1;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
@@ -13642,6 +14196,7 @@ private:
     std::vector<Rect> cells_box_;              // per figure: the findability cells around its clue box
     std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
+    std::vector<double> hide_;                 // per figure: the background's hideability at its place
     std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
     std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
     Rect region_box_;                          // mask_bbox(region_)
@@ -13741,13 +14296,27 @@ inline std::string Report::to_json() const {
             .kv("crossing_before", f.crossing_before)
             .kv("crossing_after", f.crossing_after)
             .end_object();
-        if (f.has_quality)
+        if (f.has_quality) {
+            const QualityScores& q = f.quality;
             j.key("quality")
                 .begin_object()
-                .kv("immersion", f.quality.immersion)
-                .kv("outline", f.quality.outline)
-                .kv("recognisability", f.quality.recognisability)
-                .end_object();
+                .kv("immersion", q.immersion)
+                .kv("outline", q.outline)
+                .kv("recognisability", q.recognisability)
+                .kv("multiscale_immersion", q.multiscale_immersion)
+                .kv("texture_ratio", q.texture_ratio)
+                .kv("outline_ratio", q.outline_ratio);
+            j.key("scales").begin_array();
+            for (const TextureScale& t : q.scales)
+                j.begin_object()
+                    .kv("block", t.block)
+                    .kv("ratio", t.ratio)
+                    .kv("contrast", t.contrast)
+                    .kv("background_contrast", t.background_contrast)
+                    .end_object();
+            j.end_array().end_object();
+        }
+        j.kv("hideability", f.hideability);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;
@@ -13876,6 +14445,7 @@ inline Status check_pipeline_stages(const Options& opt) {
     CAMO_DETAIL_CHECK(check(d, "distractors"));
     if (opt.warp_background) CAMO_DETAIL_CHECK(check(opt.warp, "warp"));
     if (opt.quality_scores) CAMO_DETAIL_CHECK(check(opt.quality, "quality"));
+    CAMO_DETAIL_CHECK(check(opt.hideability, "hideability"));
     return Status();
 }
 
@@ -14400,6 +14970,7 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
             QualityContext ctx;
             CAMO_DETAIL_ASSIGN(
                 ctx, QualityContext::try_create(placed_[i].mask.cview(), fig_L.cview(), opt_.quality, opt_.context));
+            CAMO_DETAIL_CHECK(ctx.try_set_background(bg_rgb_.cview()));  // its own numbers, for the ratios
             quality_.push_back(std::move(ctx));
         }
         if (critical_[i].empty() && opt_.auto_critical) {
@@ -14411,6 +14982,19 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         cells_box_.emplace_back();
         cells_L_.emplace_back();
         if (opt_.findability_scores) CAMO_DETAIL_CHECK(prepare_findability(i, fig_L));
+        {
+            // can the background hide it here at all? (its texture at the figure's feature scale)
+            double hv = 0;
+            CAMO_DETAIL_ASSIGN(hv, detail::hideability_at_impl(bg_L_.cview(), placed_[i].bbox, opt_.hideability));
+            hide_.push_back(hv);
+            if (hv < opt_.hideability.min_hideability)
+                prepare_warnings_.push_back(
+                    specs_[i].name + " sits where the background cannot hide it (hideability " + detail::num(hv) +
+                    " < " + detail::num(opt_.hideability.min_hideability) +
+                    ": too little texture at the figure's scale of " +
+                    detail::num(detail::hideability_scale(placed_[i].bbox.w, placed_[i].bbox.h, opt_.hideability)) +
+                    " px); its shape or the fill's joins will show: choose a busier place (camo search)");
+        }
         if (fl.low_contrast)
             prepare_warnings_.push_back(
                 specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +
@@ -14987,6 +15571,7 @@ inline FigureReport Session::figure_report(std::size_t i, const PresetChoice& ch
     fr.distractor_pixels = changed;
     fr.critical_pixels = critical_count_[i];
     fr.critical_auto = critical_auto_[i] != 0;
+    fr.hideability = hide_[i];
     fr.warped = warp_[i].first;
     fr.crossing_before = warp_[i].second.first;
     fr.crossing_after = warp_[i].second.second;
@@ -15165,13 +15750,20 @@ inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline me
     }
     res.report.timings_ms.push_back({baseline_name(method), clock.lap()});
     if (opt.quality_scores) {
-        const QualityOptions& qo = opt.quality;
+        Image<std::uint8_t> bg_rgb;  // the background alone, for the scores' own-value ratios
+        CAMO_DETAIL_ASSIGN(bg_rgb, detail::create_image<std::uint8_t>(W, H, 3, 0, opt.context.limits));
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                for (int c = 0; c < 3; ++c) bg_rgb.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
         for (std::size_t i = 0; i < placed.size(); ++i) {
             Image<float> L;
             CAMO_DETAIL_ASSIGN(L, detail::to_luminance_impl(placed[i].rgb.cview(), opt.context));
+            QualityContext qc;
+            CAMO_DETAIL_ASSIGN(qc,
+                               QualityContext::try_create(placed[i].mask.cview(), L.cview(), opt.quality, opt.context));
+            CAMO_DETAIL_CHECK(qc.try_set_background(bg_rgb.cview()));
             QualityScores q;
-            CAMO_DETAIL_ASSIGN(
-                q, detail::score_figure_impl(res.image.cview(), placed[i].mask.cview(), L.cview(), qo, opt.context));
+            CAMO_DETAIL_ASSIGN(q, qc.try_score(res.image.cview()));
             res.report.figures[i].has_quality = true;
             res.report.figures[i].quality = q;
         }
@@ -15363,6 +15955,7 @@ private:
         s.balance_ = s.lum_.lambda;
         s.lum_.local_labels = false;
         CAMO_DETAIL_ASSIGN(s.L_, detail::to_luminance_impl(background, opt.context));
+        if (opt.hideability.min_hideability > 0) s.raw_L_ = Image<float>::copy_of(s.L_.cview());
         SegmentOptions so = opt.segmentation;
         so.levels = opt.levels;
         // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
@@ -15496,7 +16089,16 @@ private:
         const int nx = 1 + static_cast<int>(std::floor((cx1 - cx0) / step));
         const int ny = 1 + static_cast<int>(std::floor((cy1 - cy0) / step));
         const double ox = cx0 + 0.5 * ((cx1 - cx0) - (nx - 1) * step), oy = cy0 + 0.5 * ((cy1 - cy0) - (ny - 1) * step);
-        std::vector<PlacementScore> samples;
+        // places that cannot hide the figure (hideability below Options::hideability's minimum)
+        // are left out when any other place fits
+        Image<float> hide;
+        if (!raw_L_.empty()) {
+            CAMO_DETAIL_ASSIGN(hide,
+                               detail::hideability_map_impl(raw_L_.cview(), static_cast<int>(std::ceil(bw)),
+                                                            static_cast<int>(std::ceil(bh)), opt_.hideability, quiet_));
+        }
+        const double box_dx = 0.5 * (x0 + x1) - probe.x, box_dy = 0.5 * (y0 + y1) - probe.y;
+        std::vector<PlacementScore> samples, unhideable;
         const int n_refine = so.refine > 0 ? so.refine : so.top + so.top / 2;
         const double total_work = double(nx) * ny + double(n_refine) * so.max_evaluations / 3.0;
         for (int j = 0; j < ny; ++j)
@@ -15509,8 +16111,14 @@ private:
                 if (!fits(s.at)) continue;
                 CAMO_DETAIL_ASSIGN(s.energy, energy_impl(s.at, so.window_margin));
                 s.evaluations = 1;
-                samples.push_back(s);
+                const int hx = std::min(W_ - 1, std::max(0, static_cast<int>(std::floor(s.at.x + box_dx))));
+                const int hy = std::min(H_ - 1, std::max(0, static_cast<int>(std::floor(s.at.y + box_dy))));
+                if (!hide.empty() && hide.at(hx, hy) < opt_.hideability.min_hideability)
+                    unhideable.push_back(s);
+                else
+                    samples.push_back(s);
             }
+        if (samples.empty()) samples = std::move(unhideable);  // nowhere can hide it: the best of all
         std::stable_sort(samples.begin(), samples.end(),
                          [](const PlacementScore& a, const PlacementScore& b) { return a.energy < b.energy; });
         // the best samples, at least half a figure apart
@@ -15591,7 +16199,8 @@ private:
     Mask mask_;
     Rect mask_box_;
     Options opt_;
-    Context quiet_;  // opt_.context without its progress callback (for the evaluations inside a search)
+    Context quiet_;       // opt_.context without its progress callback (for the evaluations inside a search)
+    Image<float> raw_L_;  // the background's L* before smoothing (for the hideability map; empty: not used)
     LuminanceOptions lum_;
     SegmentOptions seg_;
     Quantization quant_;

@@ -58,13 +58,20 @@ inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline me
     }
     res.report.timings_ms.push_back({baseline_name(method), clock.lap()});
     if (opt.quality_scores) {
-        const QualityOptions& qo = opt.quality;
+        Image<std::uint8_t> bg_rgb;  // the background alone, for the scores' own-value ratios
+        CAMO_DETAIL_ASSIGN(bg_rgb, detail::create_image<std::uint8_t>(W, H, 3, 0, opt.context.limits));
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                for (int c = 0; c < 3; ++c) bg_rgb.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
         for (std::size_t i = 0; i < placed.size(); ++i) {
             Image<float> L;
             CAMO_DETAIL_ASSIGN(L, detail::to_luminance_impl(placed[i].rgb.cview(), opt.context));
+            QualityContext qc;
+            CAMO_DETAIL_ASSIGN(qc,
+                               QualityContext::try_create(placed[i].mask.cview(), L.cview(), opt.quality, opt.context));
+            CAMO_DETAIL_CHECK(qc.try_set_background(bg_rgb.cview()));
             QualityScores q;
-            CAMO_DETAIL_ASSIGN(
-                q, detail::score_figure_impl(res.image.cview(), placed[i].mask.cview(), L.cview(), qo, opt.context));
+            CAMO_DETAIL_ASSIGN(q, qc.try_score(res.image.cview()));
             res.report.figures[i].has_quality = true;
             res.report.figures[i].quality = q;
         }

@@ -86,6 +86,7 @@ inline Status check_pipeline_stages(const Options& opt) {
     CAMO_DETAIL_CHECK(check(d, "distractors"));
     if (opt.warp_background) CAMO_DETAIL_CHECK(check(opt.warp, "warp"));
     if (opt.quality_scores) CAMO_DETAIL_CHECK(check(opt.quality, "quality"));
+    CAMO_DETAIL_CHECK(check(opt.hideability, "hideability"));
     return Status();
 }
 

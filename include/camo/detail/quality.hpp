@@ -73,6 +73,9 @@ struct QualityOptions {
     int max_samples = 1500;       ///< about this many figure boxes at most (larger figures: sparser tiles), >= 16
     double jnd = 2.3;  ///< Lab units added to both sides of the immersion and outline ratios (> 0): one just-noticeable
                        ///< difference of CIELab
+    /// Scales of the texture measure (QualityScores::scales, detail/texture_scales.hpp): levels
+    /// k = 0 .. scales look at L* through 2^k x 2^k box averages (1, 2, 4, 8 px), in [0, 4].
+    int scales = 3;
     // The Context (the last argument of score_figure() and QualityContext::create()): the
     // images are checked against its limits; its parallel hook runs the colour conversion, the
     // distance transforms, the gradients, the nearest-sample searches and the smoothing (the
@@ -93,11 +96,27 @@ inline Status check(const QualityOptions& o, const std::string& prefix = "") {
     if (o.max_samples < 16)
         return detail::error(Errc::invalid_argument, p, "max_samples = ", o.max_samples,
                              " is not allowed: must be at least 16");
+    if (o.scales < 0 || o.scales > 4)
+        return detail::error(Errc::invalid_argument, p, "scales = ", o.scales, " is not allowed: must be in [0, 4]");
     if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 1e6)
         return detail::error(Errc::invalid_argument, p, "jnd = ", detail::num(o.jnd),
                              " is not allowed: must be a finite number in (0, 1e6]");
     return Status();
 }
+
+/// The texture of the figure against its ring at one scale (detail/texture_scales.hpp).
+struct TextureScale {
+    int block = 0;                    ///< side of the box average in pixels (1, 2, 4, 8, 16)
+    double distance = 0;              ///< chi^2 of the figure's and the ring's LBP code histograms
+    double background_distance = -1;  ///< the same on the background alone (-1: none given)
+    /// sqrt((distance + n) / (background_distance + n)), n the larger of the chi^2 of sampling
+    /// noise and a just-visible difference: 1 = the figure differs from its ring as much as the
+    /// background did there; 0 without a background.
+    double ratio = 0;
+    double contrast = 0;             ///< the figure's mean 3x3 contrast / the ring's
+    double background_contrast = 0;  ///< the same on the background alone (0: none given)
+    std::size_t figure_blocks = 0, ring_blocks = 0;
+};
 
 struct QualityScores {
     double immersion = 0;           ///< (0, 1]; 1 = as close to the ring as the ring is to itself
@@ -111,6 +130,20 @@ struct QualityScores {
     double reference_distance = 0;  ///< rho of the immersion reference (pixels)
     std::size_t figure_pixels = 0, ring_pixels = 0;
     std::size_t figure_samples = 0, ring_samples = 0;  ///< immersion samples (boxes)
+    /// The texture at the scales QualityOptions::scales asks for and the figure can fill (a
+    /// small figure skips the coarsest), finest first.
+    std::vector<TextureScale> scales;
+    /// Against the background's own values (QualityContext::set_background; the pipeline sets
+    /// it; 0 without): texture_ratio = the largest TextureScale::ratio, outline_ratio = outline
+    /// over the background's own outline score for the same mask. About 1: the figure's region
+    /// looks as it did; a smudge of fragments among pebbles or blocks in bokeh: well above 1.
+    double texture_ratio = 0;
+    double background_outline = 0;  ///< the outline score of the background alone (0: none given)
+    double outline_ratio = 0;
+    /// min(immersion, 1 / texture_ratio) with a background, else immersion: the immersion
+    /// score at several scales. A fill that keeps the 7x7 statistics but not the background's
+    /// large structures scores low here while `immersion` stays high.
+    double multiscale_immersion = 0;
 };
 
 namespace detail {
@@ -197,6 +230,14 @@ inline std::vector<double> distance_transform_sq(const std::vector<std::uint8_t>
     (void)distance_transform_sq(d2, site, w, h, ParallelFor(), inf);  // serially nothing fails
     return d2;
 }
+
+}  // namespace detail
+CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
+#include "texture_scales.hpp"
+#include "macro_scope.hpp"
+CAMO_NAMESPACE_BEGIN
+namespace detail {
 
 /// The separable Gaussian sum of masked_gaussian(): out[i] = sum over the window of g * f(j)
 /// restricted to m, for the pixels of m (0 elsewhere); rows, then columns, in chunks through the
@@ -420,6 +461,33 @@ public:
         return score_impl(result_rgb, reference_rgb, reference_lab, use_ref);
     }
 
+    /// Gives the background alone (3 or 4 channels, the mask's size: the figure's pixels as they
+    /// were), whose own texture and outline numbers every later score is compared with
+    /// (QualityScores::texture_ratio, outline_ratio, multiscale_immersion).
+    Status set_background(const ConstImageView<std::uint8_t>& background_rgb) {
+        return detail::raise(try_set_background(background_rgb));
+    }
+    /// set_background() for the library's engines (never raises).
+    Status try_set_background(const ConstImageView<std::uint8_t>& background_rgb) {
+        if (W_ == 0)
+            return detail::error(Errc::invalid_argument,
+                                 "QualityContext is empty: make it with QualityContext::create()");
+        CAMO_DETAIL_CHECK(detail::check_view("background_rgb", background_rgb, (1u << 3) | (1u << 4)));
+        if (background_rgb.width() != W_ || background_rgb.height() != H_)
+            return detail::error(Errc::size_mismatch, "background_rgb is ", background_rgb.width(), "x",
+                                 background_rgb.height(), " but the figure mask of this context is ", W_, "x", H_,
+                                 ": they must be the same size");
+        background_scales_ = scales_.measure(background_rgb);
+        Image<float> lab;
+        CAMO_DETAIL_ASSIGN(lab, crop_lab(background_rgb, {}, {}, false));
+        QualityScores s;
+        score_outline(lab, s);
+        background_outline_ = s.outline;
+        has_background_ = true;
+        return Status();
+    }
+    bool has_background() const noexcept { return has_background_; }
+
 private:
     friend Expected<QualityScores> detail::score_figure_impl(const ConstImageView<std::uint8_t>& result_rgb,
                                                              const ConstImageView<std::uint8_t>& figure_mask,
@@ -442,6 +510,10 @@ private:
     std::vector<std::uint8_t> box_mask_;                   // bb_: 1 = in F
     std::vector<double> smooth_weights_;                   // bb_: G * (F), the smoothing's denominator
     std::vector<double> smooth_original_;                  // bb_: G * original L* restricted to F
+    detail::TextureScales scales_;                         // the scales' geometry
+    bool has_background_ = false;                          // set_background() was called
+    std::vector<detail::TextureScales::Measure> background_scales_;
+    double background_outline_ = 0;
 
     /// Index of crop pixel (x, y).
     std::size_t at(int x, int y) const {
@@ -486,6 +558,8 @@ private:
                                  "score_figure: empty ring around a figure that is not the whole image");
         q.sample_positions(kF, q.fig_pos_);
         q.sample_positions(kR, q.ring_pos_);
+        q.scales_.create(figure_mask, q.bb_, q.ring_radius_, options.scales);
+        q.has_background_ = false;
         CAMO_DETAIL_CHECK(q.reference_depth(inF, hook));
         CAMO_DETAIL_CHECK(q.smooth_original(figure_mask, original_L, hook));
         return q;
@@ -588,6 +662,7 @@ private:
         CAMO_DETAIL_ASSIGN(lab, crop_lab(result_rgb, reference_rgb, reference_lab, use_ref));
         CAMO_DETAIL_CHECK(score_immersion(lab, s));
         score_outline(lab, s);
+        score_scales(result_rgb, s);
         CAMO_DETAIL_CHECK(score_recognisability(lab, s));
         return s;
     }
@@ -732,6 +807,37 @@ private:
         CAMO_DETAIL_CHECK(mean_nearest(ring_s, ring_s, rho_, s.texture_reference));
         s.immersion = (s.texture_reference + opt_.jnd) / (std::max(s.texture_distance, s.texture_reference) + opt_.jnd);
         return Status();
+    }
+
+    /// 2e. The texture at every scale, against the background's own numbers when given.
+    void score_scales(const ConstImageView<std::uint8_t>& result_rgb, QualityScores& s) const {
+        const std::vector<detail::TextureScales::Measure> ms = scales_.measure(result_rgb);
+        s.scales.clear();
+        s.texture_ratio = 0;
+        for (std::size_t k = 0; k < ms.size(); ++k) {
+            const detail::TextureScales::Measure& m = ms[k];
+            TextureScale t;
+            t.block = m.block;
+            t.distance = detail::TextureScales::chi2(m.hist_f, m.hist_r);
+            t.contrast = m.contrast_r > 0 ? m.contrast_f / m.contrast_r : 1.0;
+            t.figure_blocks = m.blocks_f;
+            t.ring_blocks = m.blocks_r;
+            if (has_background_) {
+                const detail::TextureScales::Measure& b = background_scales_[k];
+                t.background_distance = detail::TextureScales::chi2(b.hist_f, b.hist_r);
+                const double n = detail::TextureScales::noise(m);
+                t.ratio = std::sqrt((t.distance + n) / (t.background_distance + n));
+                t.background_contrast = b.contrast_r > 0 ? b.contrast_f / b.contrast_r : 1.0;
+                s.texture_ratio = std::max(s.texture_ratio, t.ratio);
+            }
+            s.scales.push_back(t);
+        }
+        s.multiscale_immersion = s.immersion;
+        if (has_background_) {
+            s.background_outline = background_outline_;
+            s.outline_ratio = s.outline / background_outline_;
+            if (s.texture_ratio > 1) s.multiscale_immersion = std::min(s.immersion, 1.0 / s.texture_ratio);
+        }
     }
 
     /// 3. outline: contrast across the outline vs between ring neighbours.

@@ -80,13 +80,27 @@ inline std::string Report::to_json() const {
             .kv("crossing_before", f.crossing_before)
             .kv("crossing_after", f.crossing_after)
             .end_object();
-        if (f.has_quality)
+        if (f.has_quality) {
+            const QualityScores& q = f.quality;
             j.key("quality")
                 .begin_object()
-                .kv("immersion", f.quality.immersion)
-                .kv("outline", f.quality.outline)
-                .kv("recognisability", f.quality.recognisability)
-                .end_object();
+                .kv("immersion", q.immersion)
+                .kv("outline", q.outline)
+                .kv("recognisability", q.recognisability)
+                .kv("multiscale_immersion", q.multiscale_immersion)
+                .kv("texture_ratio", q.texture_ratio)
+                .kv("outline_ratio", q.outline_ratio);
+            j.key("scales").begin_array();
+            for (const TextureScale& t : q.scales)
+                j.begin_object()
+                    .kv("block", t.block)
+                    .kv("ratio", t.ratio)
+                    .kv("contrast", t.contrast)
+                    .kv("background_contrast", t.background_contrast)
+                    .end_object();
+            j.end_array().end_object();
+        }
+        j.kv("hideability", f.hideability);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;

@@ -205,6 +205,7 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
             QualityContext ctx;
             CAMO_DETAIL_ASSIGN(
                 ctx, QualityContext::try_create(placed_[i].mask.cview(), fig_L.cview(), opt_.quality, opt_.context));
+            CAMO_DETAIL_CHECK(ctx.try_set_background(bg_rgb_.cview()));  // its own numbers, for the ratios
             quality_.push_back(std::move(ctx));
         }
         if (critical_[i].empty() && opt_.auto_critical) {
@@ -216,6 +217,19 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         cells_box_.emplace_back();
         cells_L_.emplace_back();
         if (opt_.findability_scores) CAMO_DETAIL_CHECK(prepare_findability(i, fig_L));
+        {
+            // can the background hide it here at all? (its texture at the figure's feature scale)
+            double hv = 0;
+            CAMO_DETAIL_ASSIGN(hv, detail::hideability_at_impl(bg_L_.cview(), placed_[i].bbox, opt_.hideability));
+            hide_.push_back(hv);
+            if (hv < opt_.hideability.min_hideability)
+                prepare_warnings_.push_back(
+                    specs_[i].name + " sits where the background cannot hide it (hideability " + detail::num(hv) +
+                    " < " + detail::num(opt_.hideability.min_hideability) +
+                    ": too little texture at the figure's scale of " +
+                    detail::num(detail::hideability_scale(placed_[i].bbox.w, placed_[i].bbox.h, opt_.hideability)) +
+                    " px); its shape or the fill's joins will show: choose a busier place (camo search)");
+        }
         if (fl.low_contrast)
             prepare_warnings_.push_back(
                 specs_[i].name + " has low luminance contrast (" + detail::num(fl.contrast) +

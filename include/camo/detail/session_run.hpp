@@ -124,6 +124,7 @@ inline FigureReport Session::figure_report(std::size_t i, const PresetChoice& ch
     fr.distractor_pixels = changed;
     fr.critical_pixels = critical_count_[i];
     fr.critical_auto = critical_auto_[i] != 0;
+    fr.hideability = hide_[i];
     fr.warped = warp_[i].first;
     fr.crossing_before = warp_[i].second.first;
     fr.crossing_after = warp_[i].second.second;
