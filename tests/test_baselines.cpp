@@ -576,4 +576,7 @@ TEST_CASE("baselines: check(PoissonOptions) and check(TextureTransferOptions) re
     CHECK(e.message() == "options.patch = 31 is not allowed: the 40x30 background has no window of that size");
 }
 
+// (the regression "fixed: the background warp and baseline checks return a Status (issue 13)",
+// check_baseline_inputs and alpha_blend among them, is in test_bgwarp.cpp)
+
 }  // namespace unit_baselines

@@ -333,4 +333,50 @@ TEST_CASE("bgwarp: check(BackgroundWarpOptions) reports every bad field, named w
     CHECK(camo::check(two).message().rfind("margin = ", 0) == 0);
 }
 
+// ---------------------------------------------------------------------------------------------
+// Regressions (issues #8 and 13; moved from test_validation.cpp, where the pipeline-level ones
+// stay): each "fixed: ..." case says what went wrong before. Helpers from camo_test.hpp.
+
+using camo::Errc;
+using camo_test::contains;
+using camo_test::kNaN;
+using camo_test::texture;
+
+TEST_CASE("fixed: the background warp and baseline checks return a Status (issue 13)") {
+    camo::Image<float> L(16, 16, 1);
+    for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) L.at(x, y) = static_cast<float>((x / 4) * 20);
+    const camo::Segmentation seg = camo::segment(L.cview());
+    camo::Mask fig(16, 16, 1, 0);
+    for (int y = 4; y < 12; ++y)
+        for (int x = 4; x < 12; ++x) fig.at(x, y) = 255;
+    camo::Status st;
+    camo::detail::ContourFrame f;
+    CHECK_RETURNS_STATUS(st, camo::detail::contour_frame_setup(seg, fig.cview(), {}, f));
+    CHECK(st.ok());
+    camo::BackgroundWarpOptions bo;
+    bo.margin = kNaN;  // a check_range inside contour_frame_setup (was CAMO_TRY: threw)
+    CHECK_RETURNS_STATUS(st, camo::detail::contour_frame_setup(seg, fig.cview(), bo, f));
+    CHECK(st.code() == Errc::invalid_argument);
+    CHECK(contains(st.message(), "margin"));
+    CHECK_ERROR_NAMING(camo::outline_crossing_share(seg, fig.cview(), bo), Errc::invalid_argument, "margin");
+    CHECK_RETURNS_STATUS(st, camo::detail::contour_frame_setup(seg, camo::ConstImageView<std::uint8_t>(), {}, f));
+    CHECK(st.code() == Errc::empty_input);
+    CHECK(contains(st.message(), "figure_mask"));
+    CHECK_ERROR_NAMING(camo::outline_crossing_share(seg, camo::ConstImageView<std::uint8_t>()), Errc::empty_input,
+                       "figure_mask");
+
+    const camo::Image<std::uint8_t> bg = texture(16, 16, 3), fg = texture(16, 16, 3, 9);
+    CHECK_RETURNS_STATUS(st, camo::detail::check_baseline_inputs(bg.cview(), fg.cview(), fig.cview()));
+    CHECK(st.ok());
+    CHECK_RETURNS_STATUS(st, camo::detail::check_baseline_inputs(camo::ConstImageView<std::uint8_t>(), fg.cview(),
+                                                                 fig.cview()));
+    CHECK(st.code() == Errc::empty_input);
+    CHECK(contains(st.message(), "background"));
+    const camo::Mask small(8, 8, 1, 255);
+    CHECK_RETURNS_STATUS(st, camo::detail::check_baseline_inputs(bg.cview(), fg.cview(), small.cview()));
+    CHECK(st.code() == Errc::size_mismatch);
+    CHECK_ERROR_NAMING(camo::alpha_blend(bg.cview(), fg.cview(), small.cview()), Errc::size_mismatch, "mask");
+}
+
 }  // namespace unit_bgwarp

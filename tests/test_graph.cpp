@@ -509,4 +509,46 @@ TEST_CASE("luminance: check(LuminanceOptions) and every entry point report a bad
     CHECK(camo::solve_luminance(fl, ok).ok());
 }
 
+// ---------------------------------------------------------------------------------------------
+// Regressions (issues #8 and 13; moved from test_validation.cpp, where the pipeline-level ones
+// stay): each "fixed: ..." case says what went wrong before. Helpers from camo_test.hpp.
+
+using camo::Errc;
+using camo_test::kNaN;
+using camo_test::status_of_call;
+
+TEST_CASE("fixed: local_area_radius and sigma_fraction are range-checked") {
+    // prepare_luminance (luminance.hpp, local_counts): static_cast<int>(std::ceil(radius * g.sigma))
+    // with radius NaN, infinite or huge (or sigma_fraction = 1e300) is undefined behaviour.
+    camo::Image<float> L(16, 16, 1);
+    for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) L.at(x, y) = static_cast<float>((x / 4) * 20);
+    camo::Mask fig(16, 16, 1, 0), out(16, 16, 1, 255);
+    for (int y = 4; y < 12; ++y)
+        for (int x = 4; x < 12; ++x) fig.at(x, y) = 255, out.at(x, y) = 0;
+    const camo::Segmentation bg = camo::segment(L.cview(), out.cview());
+    camo::LuminanceOptions lo;
+    lo.local_area = true;
+    lo.local_area_radius = kNaN;
+    CHECK_ERROR_NAMING(camo::assign_luminance(L.cview(), fig.cview(), bg, lo), Errc::invalid_argument,
+                       "local_area_radius");
+    lo.local_area_radius = 3;
+    lo.graph.sigma_fraction = 1e300;
+    CHECK_ERROR_NAMING(camo::assign_luminance(L.cview(), fig.cview(), bg, lo), Errc::invalid_argument,
+                       "sigma_fraction");
+}
+
+TEST_CASE("fixed: assign_luminance with an empty figure mask") {
+    // prepare_luminance: segment() takes an empty mask as "all pixels", then the contrast loop
+    // reads figure_mask.at(x, y) on the empty view: a null pointer dereference. Either refuse an
+    // empty mask (empty_input naming figure_mask) or treat it as all pixels there too.
+    camo::Image<float> L(16, 16, 1);
+    for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) L.at(x, y) = static_cast<float>((x / 4) * 20);
+    const camo::Segmentation bg = camo::segment(L.cview());
+    const camo::Status st =
+        status_of_call([&] { return camo::assign_luminance(L.cview(), {}, bg, camo::LuminanceOptions()); });
+    CHECK((st.ok() || st.code() == Errc::empty_input));
+}
+
 }  // namespace unit_graph

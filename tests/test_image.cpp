@@ -114,4 +114,38 @@ TEST_CASE("sampling: bilinear is exact on affine ramps and at pixel centres") {
     CHECK(v == 0.0f);
 }
 
+// ---------------------------------------------------------------------------------------------
+// Regressions (issues #8 and 13; moved from test_validation.cpp, where the pipeline-level ones
+// stay): each "fixed: ..." case says what went wrong before. Helpers from camo_test.hpp.
+
+using camo::Errc;
+using camo_test::expected_of;
+
+TEST_CASE("fixed: Image::create honours the caller's Limits, never ok() with an empty image (issue 13)") {
+    // create() checked `lim`, then called the constructor, which checked the default Limits
+    // again: a raised max_pixels threw (exceptions) or gave ok() with an empty image (without).
+    camo::Limits raised;
+    raised.max_pixels = std::size_t(1) << 28;
+    const int n = 8193;  // 8193^2 > 2^26, the default limit
+    REQUIRE(std::size_t(n) * std::size_t(n) > camo::Limits().max_pixels);
+    const camo::Expected<camo::Image<std::uint8_t>> big =
+        expected_of([&] { return camo::Image<std::uint8_t>::create(n, n, 1, 3, raised); });
+    INFO(big.status().message());
+    REQUIRE(big.ok());
+    CHECK(!big->empty());
+    CHECK(big->width() == n);
+    CHECK(big->height() == n);
+    CHECK(big->storage().size() == std::size_t(n) * std::size_t(n));
+    CHECK(big->at(n - 1, n - 1) == 3);
+    CHECK_ERROR_NAMING(camo::Image<std::uint8_t>::create(n, n, 1, 0), Errc::limit_exceeded, "max_pixels");
+    camo::Limits lowered;
+    lowered.max_pixels = 100;
+    CHECK_ERROR_NAMING(camo::Image<float>::create(11, 10, 1, 0.0f, lowered), Errc::limit_exceeded, "limit is 100");
+    const camo::Expected<camo::Image<float>> fits =
+        expected_of([&] { return camo::Image<float>::create(10, 10, 2, 1.5f, lowered); });
+    REQUIRE(fits.ok());
+    CHECK(fits->storage().size() == 200);
+    CHECK(fits->at(9, 9, 1) == 1.5f);
+}
+
 }  // namespace unit_image

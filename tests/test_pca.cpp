@@ -618,5 +618,62 @@ TEST_CASE("pca: the engines return the entry points' errors without raising") {
     CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), std::numeric_limits<std::size_t>::max(), 3), camo::Errc::limit_exceeded);
 }
 
+// ---------------------------------------------------------------------------------------------
+// Regressions (issues #8 and 13; moved from test_validation.cpp, where the pipeline-level ones
+// stay): each "fixed: ..." case says what went wrong before. Helpers from camo_test.hpp.
+
+using camo_test::at_xy;
+using camo_test::ellipse_figure;
+using camo_test::fast_options;
+using camo_test::status_of_call;
+
+TEST_CASE("fixed: the PCA of a rank-deficient covariance converges (fuzz: open-pca-qr-no-convergence)") {
+    // pca.hpp: the Householder reduction shrinks the trailing columns of w w^T by about eps per
+    // step; from n = 31 on a column of ~1e-155 had v^T v underflow to 0, beta = 2 / v^T v = inf,
+    // and the NaN tridiagonal never converged (Errc::internal after 40n+40 QR steps). Fixed:
+    // v is kept scaled by a power of two, the matrix is scaled to entries <= 1 (both exact), and
+    // the QR deflates also against the matrix norm. Oracle: w w^T has eigenvalues |w|^2, 0, ..., 0.
+    const double base[4] = {7.43695831, 32.0836983, -37.8062286, 0.0};
+    const int n = 36;  // fails for every n >= 31 with this w
+    std::vector<double> w(static_cast<std::size_t>(n)), A(static_cast<std::size_t>(n * n));
+    double w2 = 0;
+    for (int j = 0; j < n; ++j) {
+        w[std::size_t(j)] = base[j % 4] * ((j / 4) % 2 ? 1.0 : -1.0);
+        w2 += w[std::size_t(j)] * w[std::size_t(j)];
+    }
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) A[std::size_t(i * n + j)] = w[std::size_t(i)] * w[std::size_t(j)];
+    std::vector<double> values, vectors;
+    const camo::Status st = status_of_call([&] { return camo::detail::symmetric_eigen(A, n, values, vectors); });
+    INFO(st.message());
+    CHECK(st.ok());
+    if (st.ok()) {
+        CHECK(values[0] == doctest::Approx(w2).epsilon(1e-12));
+        for (std::size_t k = 1; k < values.size(); ++k) CHECK(std::fabs(values[k]) <= 1e-9 * w2);
+        double dot = 0;
+        for (int j = 0; j < n; ++j) dot += vectors[std::size_t(j)] * w[std::size_t(j)];
+        CHECK(std::fabs(dot) == doctest::Approx(std::sqrt(w2)).epsilon(1e-9));
+    }
+    // the pipeline on a checkerboard background of two colours: today Errc::internal
+    camo::Image<std::uint8_t> bg(32, 32, 3);
+    for (int y = 0; y < 32; ++y)
+        for (int x = 0; x < 32; ++x) {
+            const bool a = (x + y) % 2 != 0;
+            bg.at(x, y, 0) = a ? 18 : 7;
+            bg.at(x, y, 1) = a ? 96 : 92;
+            bg.at(x, y, 2) = a ? 240 : 154;
+        }
+    camo::Scene s(bg.cview());
+    s.add_figure(ellipse_figure(12, 10).cview(), at_xy(16, 16));
+    camo::Options o = fast_options();  // no smoothing, so that the checkerboard stays one
+    o.levels = 2;
+    o.segmentation.smooth_sigma = 0;
+    o.segmentation.min_segment_pixels = 2;
+    o.synthesis.interior_stride = 1;
+    const camo::Expected<camo::Result> r = camo::try_camouflage(s, o);
+    INFO(r.status().message());
+    CHECK(r.ok());
+}
+
 }  // namespace unit_pca
 #undef CAMO_TEST_CHECK_STATUS

@@ -299,4 +299,30 @@ TEST_CASE("camouflage_baseline: bad arguments give their Errc, in both modes") {
     CAMO_CHECK_ERROR(camo::camouflage_baseline(outside, camo::Baseline::alpha, fast()), camo::Errc::out_of_bounds);
 }
 
+// ---------------------------------------------------------------------------------------------
+// Regressions (issues #8 and 13; moved from test_validation.cpp, where the pipeline-level ones
+// stay): each "fixed: ..." case says what went wrong before. Helpers from camo_test.hpp.
+
+using camo::Errc;
+using camo_test::alpha_mask;
+using camo_test::at_xy;
+using camo_test::expected_of;
+using camo_test::fast_options;
+using camo_test::kNaN;
+using camo_test::small_scene;
+
+TEST_CASE("fixed: placement search options are refused by the entry point, once (issue 13)") {
+    const camo::Scene s = small_scene();
+    const camo::Mask m = alpha_mask(s.figures[0].image);
+    const camo::Expected<camo::PlacementSearch> ps = expected_of(
+        [&] { return camo::PlacementSearch::create(s.background.cview(), s.figures[0].image.cview(), m.cview(), fast_options(), s.figures[0]); });
+    REQUIRE(ps.ok());
+    camo::SearchOptions so;
+    so.position_range = kNaN;
+    CHECK_ERROR_NAMING(ps->refine(at_xy(32, 32), so), Errc::invalid_argument, "position_range");
+    so = camo::SearchOptions();
+    so.grid_spacing = 0;
+    CHECK_ERROR_NAMING(ps->global(at_xy(32, 32), so), Errc::invalid_argument, "grid_spacing");
+}
+
 }  // namespace unit_search

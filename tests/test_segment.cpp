@@ -870,4 +870,39 @@ TEST_CASE("segment: check(SegmentOptions) reports every bad field, named with th
     CHECK(camo::segment(L, {}, o, &q).ok());
 }
 
+// ---------------------------------------------------------------------------------------------
+// Regressions (issues #8 and 13; moved from test_validation.cpp, where the pipeline-level ones
+// stay): each "fixed: ..." case says what went wrong before. Helpers from camo_test.hpp.
+
+using camo::Errc;
+using camo_test::fast_options;
+using camo_test::small_scene;
+
+TEST_CASE("fixed: a tiny smooth_sigma means no smoothing, not NaN levels") {
+    // segment(): smooth_rows computes exp(-0.5 k^2 / sigma^2) with sigma^2 = 0 for sigma < ~1e-162:
+    // g[0] = exp(0/0) = NaN, every smoothed value is NaN and segment() succeeds with one NaN level.
+    camo::Image<float> L(16, 16, 1);
+    for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) L.at(x, y) = static_cast<float>(x * 6);
+    camo::SegmentOptions so;
+    so.smooth_sigma = 1e-300;
+    const camo::Expected<camo::Segmentation> r = camo::segment(L.cview(), {}, so);
+    REQUIRE(r.ok());
+    CHECK(r.value().quant.levels() == 5);
+    for (float v : r.value().quant.values) CHECK(std::isfinite(v));
+    camo::Options o = fast_options();  // through the pipeline: today "given quantization value[0] = NaN"
+    o.segmentation.smooth_sigma = 1e-300;
+    const camo::Expected<camo::Result> p = camo::try_camouflage(small_scene(), o);
+    INFO(p.status().message());
+    CHECK(p.ok());
+}
+
+TEST_CASE("fixed: a huge L view is refused before allocating") {
+    // segment() checks no size before allocating a vector of `height` flags: a (2^30+1)^2 view
+    // allocates 1 GB and takes seconds before Image::create refuses the labels ("image of ...").
+    static float fbuf[16] = {};
+    const int n = (1 << 30) + 1;
+    CHECK_ERROR_NAMING(camo::segment(camo::ConstImageView<float>(fbuf, n, n, 1)), Errc::limit_exceeded, "L of");
+}
+
 }  // namespace unit_segment

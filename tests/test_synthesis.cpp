@@ -582,4 +582,43 @@ TEST_CASE("synthesis: check(SynthesisOptions, \"synthesis\") gives camouflage()'
     }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Regressions (issues #8 and 13; moved from test_validation.cpp, where the pipeline-level ones
+// stay): each "fixed: ..." case says what went wrong before. Helpers from camo_test.hpp.
+
+using camo::Errc;
+using camo_test::contains;
+using camo_test::SmallSynthesis;
+
+TEST_CASE("fixed: synthesis validate() returns every error, synthesize() raises it once (issue 13)") {
+    // validate(SynthesisInput, SynthesisOptions) threw for an empty view or alpha_known = 2
+    // (CAMO_TRY inside) and returned a Status for patch_size = 4.
+    const SmallSynthesis s;
+    camo::Status st;
+    CHECK_RETURNS_STATUS(st, camo::validate(s.input(), s.options()));
+    CHECK(st.ok());
+    CHECK_RETURNS_STATUS(st, camo::validate(camo::SynthesisInput(), s.options()));
+    CHECK(st.code() == Errc::empty_input);
+    CHECK(contains(st.message(), "background_rgb"));
+    camo::SynthesisOptions o = s.options();
+    o.alpha_known = 2;
+    CHECK_RETURNS_STATUS(st, camo::validate(s.input(), o));
+    CHECK(st.code() == Errc::invalid_argument);
+    CHECK(contains(st.message(), "alpha_known"));
+    CHECK_ERROR_NAMING(camo::synthesize(s.input(), o), Errc::invalid_argument, "alpha_known");
+    CHECK_ERROR_NAMING(camo::build_patch_database(s.input(), o), Errc::invalid_argument, "alpha_known");
+    o = s.options();
+    o.patch_size = 4;
+    CHECK_RETURNS_STATUS(st, camo::validate(s.input(), o));
+    CHECK(st.code() == Errc::invalid_argument);
+    CHECK(contains(st.message(), "patch_size"));
+    CHECK_ERROR_NAMING(camo::synthesize(s.input(), o), Errc::invalid_argument, "patch_size");
+    camo::SynthesisInput in = s.input();
+    const camo::Mask small(8, 8, 1, 255);
+    in.region = small.cview();
+    CHECK_RETURNS_STATUS(st, camo::validate(in, s.options()));
+    CHECK(st.code() == Errc::size_mismatch);
+    CHECK_ERROR_NAMING(camo::synthesize(in, s.options()), Errc::size_mismatch, "region");
+}
+
 }  // namespace unit_synthesis

@@ -108,4 +108,57 @@ TEST_CASE("transform: binarize refuses a bad image, channel or threshold, in bot
     CHECK(camo::count_nonzero(m.cview()) > 0);
 }
 
+// ---------------------------------------------------------------------------------------------
+// Regressions (issues #8 and 13; moved from test_validation.cpp, where the pipeline-level ones
+// stay): each "fixed: ..." case says what went wrong before. Helpers from camo_test.hpp.
+
+using camo::Errc;
+using camo_test::at_xy;
+using camo_test::contains;
+using camo_test::ellipse_figure;
+using camo_test::fast_options;
+using camo_test::kNaN;
+using camo_test::small_scene;
+using camo_test::status_of_call;
+
+TEST_CASE("fixed: a placement extending past 2^31 pixels is refused without UB") {
+    // place_figure: static_cast<int>(std::ceil(x1)) with x1 = 2.3e9 (placement.hpp, px1) was
+    // undefined (UBSan: "outside the range of representable values of type 'int'"); the box is
+    // clamped to [-2, bg + 2] before the casts now. The scale is at most 64, so the box spans
+    // 2^31 pixels only for a figure of more than 2^25 pixels in a row: one 34 MB buffer serves as
+    // the figure and as its mask, placed so that its left end is inside the background.
+    const int w = (1 << 25) + (1 << 21);
+    camo::Mask m(w, 1, 1, 255);
+    m.at(0, 0) = 0;
+    camo::Placement at;
+    at.scale = 64;
+    at.x = 32 + (0.5 * w - 1) * 64;  // the box from x0 = 32 to x1 = 32 + (w - 1) * 64 > 2^31
+    at.y = 32;
+    CHECK(32.0 + (w - 1) * 64.0 > 2147483648.0);
+    CHECK_ERROR_NAMING(camo::place_figure(m.cview(), m.cview(), at, 64, 64, "long figure"), Errc::out_of_bounds,
+                       "long figure", "extends past the edge");
+}
+
+TEST_CASE("fixed: a denormal scale is refused without UB (fuzz: regressions/pipeline/open-tiny-scale-ub)") {
+    // check_placement accepts any scale > 0. Below ~1e-154 the determinant of the placement
+    // underflows, Affine2::inverse() is infinite, and place_figure passes NaN coordinates to
+    // sample_bilinear, whose static_cast<int>(std::floor(NaN)) is UB (bilinear.hpp:25; UBSan in
+    // fuzz_pipeline). Today's answer without sanitizers: "covers no background pixel".
+    // Fix: a lower bound for the scale in check_placement (say 1e-6, or 1 / the figure's
+    // larger side), and sample_bilinear clamping non-finite or far coordinates as mls_sample does.
+    const camo::Image<std::uint8_t> fig = ellipse_figure(6, 11);
+    const camo::Status st = status_of_call([&] { return camo::place_figure(fig.cview(), {}, at_xy(8, 8, 4.9e-324), 16, 16); });
+    CHECK((st.code() == Errc::invalid_argument || st.code() == Errc::empty_input));
+    CHECK(contains(st.message(), "scale"));
+    camo::Scene s = small_scene();  // the fuzz reproducer, by hand
+    s.figures[0].at.scale = 4.9e-324;
+    CHECK(!camo::try_camouflage(s, fast_options()).ok());
+    const camo::Image<std::uint8_t> img(4, 4, 1, 7);
+    float out[1] = {0};
+    camo::detail::sample_bilinear(img.cview(), kNaN, 1.0, out);
+    CHECK(std::isfinite(out[0]));
+    camo::detail::sample_bilinear(img.cview(), 1e300, -1e300, out);
+    CHECK(out[0] == 7.0f);  // clamp border: the corner pixel
+}
+
 }  // namespace unit_transform

@@ -1,8 +1,12 @@
 // Argument validation through the public entry points (issue #8): every bad input is refused
 // with the right code and a message that names the argument; odd but valid inputs give a result.
-// The problems issue #8 found are at the end ("fixed: ..."), each with what went wrong before.
+// The problems issue #8 found are at the end ("fixed: ..."), each with what went wrong before:
+// here those of the pipeline (validate(), camouflage(), Options across stages); those of one
+// stage at the end of its own test file (test_segment.cpp, test_transform.cpp, test_graph.cpp,
+// test_pca.cpp, test_synthesis.cpp, test_bgwarp.cpp, test_search.cpp, test_image.cpp).
 // A case the library does not pass yet goes there as "known problem: ...", marked may_fail (a
 // wrong answer) or skip (a crash or UB under the sanitizers), until it is fixed.
+// The small scenes, CHECK_ERROR_NAMING and CHECK_RETURNS_STATUS are in camo_test.hpp.
 #include "camo_test.hpp"
 #include "fuzz/fuzz_scene.hpp"
 
@@ -19,38 +23,20 @@ namespace unit_validation {
 namespace {
 
 using camo::Errc;
-
-/// The Status of a call, whether it throws it (exceptions mode) or returns it.
-template <class F>
-camo::Status status_of_call(F&& f) {
-#if !CAMO_NOEXCEPTION
-    try {
-        return camo_test::status_of(f());
-    } catch (const camo::Error& e) {
-        return e.status();
-    }
-#else
-    return camo_test::status_of(f());
-#endif
-}
-
+using camo_test::alpha_mask;
+using camo_test::at_xy;
+using camo_test::contains;
+using camo_test::ellipse_figure;
 using camo_test::expected_of;
+using camo_test::fast_options;
+using camo_test::kInf;
+using camo_test::kNaN;
+using camo_test::small_scene;
+using camo_test::SmallSynthesis;
+using camo_test::status_of_call;
+using camo_test::texture;
 
 }  // namespace
-
-/// `expr` fails with `errc` (CAMO_CHECK_ERROR: thrown, or returned without exceptions) and its
-/// message contains every given word. Evaluates `expr` twice.
-#define CHECK_ERROR_NAMING(expr, errc, ...)                                   \
-    do {                                                                      \
-        CAMO_CHECK_ERROR(expr, errc);                                         \
-        const camo::Status check_st_ = status_of_call([&] { return (expr); }); \
-        INFO("message: " << check_st_.message());                             \
-        CHECK(check_st_.code() == (errc));                                    \
-        for (const char* check_w_ : {__VA_ARGS__}) {                          \
-            INFO("expected in the message: " << std::string(check_w_));                    \
-            CHECK(check_st_.message().find(check_w_) != std::string::npos);   \
-        }                                                                     \
-    } while (0)
 
 /// validate(scene, opt) reports `errc` (returned or thrown) naming every given word.
 #define CHECK_VALIDATE_NAMING(scene, opt, errc, ...)                                   \
@@ -63,104 +49,6 @@ using camo_test::expected_of;
             CHECK(check_st_.message().find(check_w_) != std::string::npos);            \
         }                                                                              \
     } while (0)
-
-namespace {
-
-const double kNaN = std::numeric_limits<double>::quiet_NaN();
-const double kInf = std::numeric_limits<double>::infinity();
-
-/// A deterministic background: blocks of grey levels (some segments) with mild noise.
-camo::Image<std::uint8_t> texture(int w, int h, int c, std::uint64_t seed = 3) {
-    camo::Image<std::uint8_t> img(w, h, c);
-    camo::detail::Rng rng(seed);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const int block = ((x / 11) * 7 + (y / 9) * 3) % 5;
-            for (int ch = 0; ch < c; ++ch)
-                img.at(x, y, ch) = static_cast<std::uint8_t>(30 + 45 * block + ch * 6 + static_cast<int>(rng.below(12)));
-        }
-    return img;
-}
-
-/// A w x h RGBA figure: dark left half, light right half, elliptical alpha.
-camo::Image<std::uint8_t> ellipse_figure(int w, int h, bool flat = false) {
-    camo::Image<std::uint8_t> f(w, h, 4, 0);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            std::uint8_t* p = f.px(x, y);
-            const std::uint8_t v = flat ? std::uint8_t(90) : (x < w / 2 ? std::uint8_t(40) : std::uint8_t(210));
-            p[0] = p[1] = p[2] = v;
-            const double dx = (x + 0.5 - w * 0.5) / (w * 0.5), dy = (y + 0.5 - h * 0.5) / (h * 0.5);
-            p[3] = dx * dx + dy * dy <= 1.0 ? 255 : 0;
-        }
-    return f;
-}
-
-camo::Placement at_xy(double x, double y, double scale = 1.0, double angle = 0.0) {
-    camo::Placement p;
-    p.x = x;
-    p.y = y;
-    p.scale = scale;
-    p.angle_deg = angle;
-    return p;
-}
-
-/// 64x64 background, one 20x16 figure in the middle (default name "figure 1").
-camo::Scene small_scene() {
-    camo::Scene s(texture(64, 64, 3).cview());
-    s.add_figure(ellipse_figure(20, 16).cview(), at_xy(32, 32));
-    return s;
-}
-
-camo::Options fast_options() {
-    camo::Options o;
-    o.synthesis.clusters = 16;
-    o.synthesis.max_database_rows = 1000;
-    o.synthesis.patch_size = 5;
-    return o;
-}
-
-bool contains(const std::string& s, const char* w) { return s.find(w) != std::string::npos; }
-
-/// The mask of an RGBA figure's alpha channel (255 where alpha >= 128).
-camo::Mask alpha_mask(const camo::Image<std::uint8_t>& f) {
-    camo::Mask m(f.width(), f.height(), 1, 0);
-    for (int y = 0; y < f.height(); ++y)
-        for (int x = 0; x < f.width(); ++x) m.at(x, y) = f.at(x, y, 3) >= 128 ? 255 : 0;
-    return m;
-}
-
-/// A valid synthesis input over a 16x16 background with a 4x4 region in the middle.
-struct SmallSynthesis {
-    camo::Image<std::uint8_t> rgb = texture(16, 16, 3);
-    camo::Image<float> lab, map;
-    camo::Mask region = camo::Mask(16, 16, 1, 0);
-    SmallSynthesis() {
-        lab = camo::to_lab(rgb.cview());
-        map = camo::Image<float>(16, 16, 1);
-        for (int y = 0; y < 16; ++y)
-            for (int x = 0; x < 16; ++x) map.at(x, y) = std::floor(lab.at(x, y, 0) / 20.0f) * 20.0f;
-        for (int y = 6; y < 10; ++y)
-            for (int x = 6; x < 10; ++x) region.at(x, y) = 255;
-    }
-    camo::SynthesisInput input() const {
-        camo::SynthesisInput in;
-        in.background_rgb = rgb.cview();
-        in.background_lab = lab.cview();
-        in.background_map = map.cview();
-        in.target_map = map.cview();
-        in.region = region.cview();
-        return in;
-    }
-    static camo::SynthesisOptions options() {
-        camo::SynthesisOptions o;
-        o.patch_size = 3;
-        o.clusters = 4;
-        return o;
-    }
-};
-
-}  // namespace
 
 TEST_CASE("validation: the small scene used by these tests runs") {
     const camo::Scene s = small_scene();
@@ -893,25 +781,6 @@ TEST_CASE("fixed: validate() returns its verdict, never throws, and checks every
     CHECK_VALIDATE_NAMING(s, base, Errc::size_mismatch, "its critical mask");
 }
 
-TEST_CASE("fixed: a tiny smooth_sigma means no smoothing, not NaN levels") {
-    // segment(): smooth_rows computes exp(-0.5 k^2 / sigma^2) with sigma^2 = 0 for sigma < ~1e-162:
-    // g[0] = exp(0/0) = NaN, every smoothed value is NaN and segment() succeeds with one NaN level.
-    camo::Image<float> L(16, 16, 1);
-    for (int y = 0; y < 16; ++y)
-        for (int x = 0; x < 16; ++x) L.at(x, y) = static_cast<float>(x * 6);
-    camo::SegmentOptions so;
-    so.smooth_sigma = 1e-300;
-    const camo::Expected<camo::Segmentation> r = camo::segment(L.cview(), {}, so);
-    REQUIRE(r.ok());
-    CHECK(r.value().quant.levels() == 5);
-    for (float v : r.value().quant.values) CHECK(std::isfinite(v));
-    camo::Options o = fast_options();  // through the pipeline: today "given quantization value[0] = NaN"
-    o.segmentation.smooth_sigma = 1e-300;
-    const camo::Expected<camo::Result> p = camo::try_camouflage(small_scene(), o);
-    INFO(p.status().message());
-    CHECK(p.ok());
-}
-
 TEST_CASE("fixed: messages name the argument (map_weight, the figure, L)") {
     camo::Options o = fast_options();
     o.synthesis.map_weight = kNaN;  // today: "MaxFlow::add_tweights: cap_source = NaN ..." after the work
@@ -967,253 +836,5 @@ TEST_CASE("fixed: oversized views are refused, also without exceptions") {
                        Errc::limit_exceeded, "huge figure");
 }
 
-TEST_CASE("fixed: a huge L view is refused before allocating") {
-    // segment() checks no size before allocating a vector of `height` flags: a (2^30+1)^2 view
-    // allocates 1 GB and takes seconds before Image::create refuses the labels ("image of ...").
-    static float fbuf[16] = {};
-    const int n = (1 << 30) + 1;
-    CHECK_ERROR_NAMING(camo::segment(camo::ConstImageView<float>(fbuf, n, n, 1)), Errc::limit_exceeded, "L of");
-}
-
-TEST_CASE("fixed: a placement extending past 2^31 pixels is refused without UB") {
-    // place_figure: static_cast<int>(std::ceil(x1)) with x1 = 2.3e9 (placement.hpp, px1) was
-    // undefined (UBSan: "outside the range of representable values of type 'int'"); the box is
-    // clamped to [-2, bg + 2] before the casts now. The scale is at most 64, so the box spans
-    // 2^31 pixels only for a figure of more than 2^25 pixels in a row: one 34 MB buffer serves as
-    // the figure and as its mask, placed so that its left end is inside the background.
-    const int w = (1 << 25) + (1 << 21);
-    camo::Mask m(w, 1, 1, 255);
-    m.at(0, 0) = 0;
-    camo::Placement at;
-    at.scale = 64;
-    at.x = 32 + (0.5 * w - 1) * 64;  // the box from x0 = 32 to x1 = 32 + (w - 1) * 64 > 2^31
-    at.y = 32;
-    CHECK(32.0 + (w - 1) * 64.0 > 2147483648.0);
-    CHECK_ERROR_NAMING(camo::place_figure(m.cview(), m.cview(), at, 64, 64, "long figure"), Errc::out_of_bounds,
-                       "long figure", "extends past the edge");
-}
-
-TEST_CASE("fixed: local_area_radius and sigma_fraction are range-checked") {
-    // prepare_luminance (luminance.hpp, local_counts): static_cast<int>(std::ceil(radius * g.sigma))
-    // with radius NaN, infinite or huge (or sigma_fraction = 1e300) is undefined behaviour.
-    camo::Image<float> L(16, 16, 1);
-    for (int y = 0; y < 16; ++y)
-        for (int x = 0; x < 16; ++x) L.at(x, y) = static_cast<float>((x / 4) * 20);
-    camo::Mask fig(16, 16, 1, 0), out(16, 16, 1, 255);
-    for (int y = 4; y < 12; ++y)
-        for (int x = 4; x < 12; ++x) fig.at(x, y) = 255, out.at(x, y) = 0;
-    const camo::Segmentation bg = camo::segment(L.cview(), out.cview());
-    camo::LuminanceOptions lo;
-    lo.local_area = true;
-    lo.local_area_radius = kNaN;
-    CHECK_ERROR_NAMING(camo::assign_luminance(L.cview(), fig.cview(), bg, lo), Errc::invalid_argument,
-                       "local_area_radius");
-    lo.local_area_radius = 3;
-    lo.graph.sigma_fraction = 1e300;
-    CHECK_ERROR_NAMING(camo::assign_luminance(L.cview(), fig.cview(), bg, lo), Errc::invalid_argument,
-                       "sigma_fraction");
-}
-
-TEST_CASE("fixed: assign_luminance with an empty figure mask") {
-    // prepare_luminance: segment() takes an empty mask as "all pixels", then the contrast loop
-    // reads figure_mask.at(x, y) on the empty view: a null pointer dereference. Either refuse an
-    // empty mask (empty_input naming figure_mask) or treat it as all pixels there too.
-    camo::Image<float> L(16, 16, 1);
-    for (int y = 0; y < 16; ++y)
-        for (int x = 0; x < 16; ++x) L.at(x, y) = static_cast<float>((x / 4) * 20);
-    const camo::Segmentation bg = camo::segment(L.cview());
-    const camo::Status st =
-        status_of_call([&] { return camo::assign_luminance(L.cview(), {}, bg, camo::LuminanceOptions()); });
-    CHECK((st.ok() || st.code() == Errc::empty_input));
-}
-
-TEST_CASE("fixed: a denormal scale is refused without UB (fuzz: regressions/pipeline/open-tiny-scale-ub)") {
-    // check_placement accepts any scale > 0. Below ~1e-154 the determinant of the placement
-    // underflows, Affine2::inverse() is infinite, and place_figure passes NaN coordinates to
-    // sample_bilinear, whose static_cast<int>(std::floor(NaN)) is UB (bilinear.hpp:25; UBSan in
-    // fuzz_pipeline). Today's answer without sanitizers: "covers no background pixel".
-    // Fix: a lower bound for the scale in check_placement (say 1e-6, or 1 / the figure's
-    // larger side), and sample_bilinear clamping non-finite or far coordinates as mls_sample does.
-    const camo::Image<std::uint8_t> fig = ellipse_figure(6, 11);
-    const camo::Status st = status_of_call([&] { return camo::place_figure(fig.cview(), {}, at_xy(8, 8, 4.9e-324), 16, 16); });
-    CHECK((st.code() == Errc::invalid_argument || st.code() == Errc::empty_input));
-    CHECK(contains(st.message(), "scale"));
-    camo::Scene s = small_scene();  // the fuzz reproducer, by hand
-    s.figures[0].at.scale = 4.9e-324;
-    CHECK(!camo::try_camouflage(s, fast_options()).ok());
-    const camo::Image<std::uint8_t> img(4, 4, 1, 7);
-    float out[1] = {0};
-    camo::detail::sample_bilinear(img.cview(), kNaN, 1.0, out);
-    CHECK(std::isfinite(out[0]));
-    camo::detail::sample_bilinear(img.cview(), 1e300, -1e300, out);
-    CHECK(out[0] == 7.0f);  // clamp border: the corner pixel
-}
-
-TEST_CASE("fixed: the PCA of a rank-deficient covariance converges (fuzz: open-pca-qr-no-convergence)") {
-    // pca.hpp: the Householder reduction shrinks the trailing columns of w w^T by about eps per
-    // step; from n = 31 on a column of ~1e-155 had v^T v underflow to 0, beta = 2 / v^T v = inf,
-    // and the NaN tridiagonal never converged (Errc::internal after 40n+40 QR steps). Fixed:
-    // v is kept scaled by a power of two, the matrix is scaled to entries <= 1 (both exact), and
-    // the QR deflates also against the matrix norm. Oracle: w w^T has eigenvalues |w|^2, 0, ..., 0.
-    const double base[4] = {7.43695831, 32.0836983, -37.8062286, 0.0};
-    const int n = 36;  // fails for every n >= 31 with this w
-    std::vector<double> w(static_cast<std::size_t>(n)), A(static_cast<std::size_t>(n * n));
-    double w2 = 0;
-    for (int j = 0; j < n; ++j) {
-        w[std::size_t(j)] = base[j % 4] * ((j / 4) % 2 ? 1.0 : -1.0);
-        w2 += w[std::size_t(j)] * w[std::size_t(j)];
-    }
-    for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) A[std::size_t(i * n + j)] = w[std::size_t(i)] * w[std::size_t(j)];
-    std::vector<double> values, vectors;
-    const camo::Status st = status_of_call([&] { return camo::detail::symmetric_eigen(A, n, values, vectors); });
-    INFO(st.message());
-    CHECK(st.ok());
-    if (st.ok()) {
-        CHECK(values[0] == doctest::Approx(w2).epsilon(1e-12));
-        for (std::size_t k = 1; k < values.size(); ++k) CHECK(std::fabs(values[k]) <= 1e-9 * w2);
-        double dot = 0;
-        for (int j = 0; j < n; ++j) dot += vectors[std::size_t(j)] * w[std::size_t(j)];
-        CHECK(std::fabs(dot) == doctest::Approx(std::sqrt(w2)).epsilon(1e-9));
-    }
-    // the pipeline on a checkerboard background of two colours: today Errc::internal
-    camo::Image<std::uint8_t> bg(32, 32, 3);
-    for (int y = 0; y < 32; ++y)
-        for (int x = 0; x < 32; ++x) {
-            const bool a = (x + y) % 2 != 0;
-            bg.at(x, y, 0) = a ? 18 : 7;
-            bg.at(x, y, 1) = a ? 96 : 92;
-            bg.at(x, y, 2) = a ? 240 : 154;
-        }
-    camo::Scene s(bg.cview());
-    s.add_figure(ellipse_figure(12, 10).cview(), at_xy(16, 16));
-    camo::Options o = fast_options();  // no smoothing, so that the checkerboard stays one
-    o.levels = 2;
-    o.segmentation.smooth_sigma = 0;
-    o.segmentation.min_segment_pixels = 2;
-    o.synthesis.interior_stride = 1;
-    const camo::Expected<camo::Result> r = camo::try_camouflage(s, o);
-    INFO(r.status().message());
-    CHECK(r.ok());
-}
-
-/// `expr` (a Status-returning check) returns its verdict without throwing, in both modes.
-#if !CAMO_NOEXCEPTION
-#define CHECK_RETURNS_STATUS(st, expr) CHECK_NOTHROW(st = (expr))
-#else
-#define CHECK_RETURNS_STATUS(st, expr) st = (expr)
-#endif
-
-TEST_CASE("fixed: synthesis validate() returns every error, synthesize() raises it once (issue 13)") {
-    // validate(SynthesisInput, SynthesisOptions) threw for an empty view or alpha_known = 2
-    // (CAMO_TRY inside) and returned a Status for patch_size = 4.
-    const SmallSynthesis s;
-    camo::Status st;
-    CHECK_RETURNS_STATUS(st, camo::validate(s.input(), s.options()));
-    CHECK(st.ok());
-    CHECK_RETURNS_STATUS(st, camo::validate(camo::SynthesisInput(), s.options()));
-    CHECK(st.code() == Errc::empty_input);
-    CHECK(contains(st.message(), "background_rgb"));
-    camo::SynthesisOptions o = s.options();
-    o.alpha_known = 2;
-    CHECK_RETURNS_STATUS(st, camo::validate(s.input(), o));
-    CHECK(st.code() == Errc::invalid_argument);
-    CHECK(contains(st.message(), "alpha_known"));
-    CHECK_ERROR_NAMING(camo::synthesize(s.input(), o), Errc::invalid_argument, "alpha_known");
-    CHECK_ERROR_NAMING(camo::build_patch_database(s.input(), o), Errc::invalid_argument, "alpha_known");
-    o = s.options();
-    o.patch_size = 4;
-    CHECK_RETURNS_STATUS(st, camo::validate(s.input(), o));
-    CHECK(st.code() == Errc::invalid_argument);
-    CHECK(contains(st.message(), "patch_size"));
-    CHECK_ERROR_NAMING(camo::synthesize(s.input(), o), Errc::invalid_argument, "patch_size");
-    camo::SynthesisInput in = s.input();
-    const camo::Mask small(8, 8, 1, 255);
-    in.region = small.cview();
-    CHECK_RETURNS_STATUS(st, camo::validate(in, s.options()));
-    CHECK(st.code() == Errc::size_mismatch);
-    CHECK_ERROR_NAMING(camo::synthesize(in, s.options()), Errc::size_mismatch, "region");
-}
-
-TEST_CASE("fixed: the background warp and baseline checks return a Status (issue 13)") {
-    camo::Image<float> L(16, 16, 1);
-    for (int y = 0; y < 16; ++y)
-        for (int x = 0; x < 16; ++x) L.at(x, y) = static_cast<float>((x / 4) * 20);
-    const camo::Segmentation seg = camo::segment(L.cview());
-    camo::Mask fig(16, 16, 1, 0);
-    for (int y = 4; y < 12; ++y)
-        for (int x = 4; x < 12; ++x) fig.at(x, y) = 255;
-    camo::Status st;
-    camo::detail::ContourFrame f;
-    CHECK_RETURNS_STATUS(st, camo::detail::contour_frame_setup(seg, fig.cview(), {}, f));
-    CHECK(st.ok());
-    camo::BackgroundWarpOptions bo;
-    bo.margin = kNaN;  // a check_range inside contour_frame_setup (was CAMO_TRY: threw)
-    CHECK_RETURNS_STATUS(st, camo::detail::contour_frame_setup(seg, fig.cview(), bo, f));
-    CHECK(st.code() == Errc::invalid_argument);
-    CHECK(contains(st.message(), "margin"));
-    CHECK_ERROR_NAMING(camo::outline_crossing_share(seg, fig.cview(), bo), Errc::invalid_argument, "margin");
-    CHECK_RETURNS_STATUS(st, camo::detail::contour_frame_setup(seg, camo::ConstImageView<std::uint8_t>(), {}, f));
-    CHECK(st.code() == Errc::empty_input);
-    CHECK(contains(st.message(), "figure_mask"));
-    CHECK_ERROR_NAMING(camo::outline_crossing_share(seg, camo::ConstImageView<std::uint8_t>()), Errc::empty_input,
-                       "figure_mask");
-
-    const camo::Image<std::uint8_t> bg = texture(16, 16, 3), fg = texture(16, 16, 3, 9);
-    CHECK_RETURNS_STATUS(st, camo::detail::check_baseline_inputs(bg.cview(), fg.cview(), fig.cview()));
-    CHECK(st.ok());
-    CHECK_RETURNS_STATUS(st, camo::detail::check_baseline_inputs(camo::ConstImageView<std::uint8_t>(), fg.cview(),
-                                                                 fig.cview()));
-    CHECK(st.code() == Errc::empty_input);
-    CHECK(contains(st.message(), "background"));
-    const camo::Mask small(8, 8, 1, 255);
-    CHECK_RETURNS_STATUS(st, camo::detail::check_baseline_inputs(bg.cview(), fg.cview(), small.cview()));
-    CHECK(st.code() == Errc::size_mismatch);
-    CHECK_ERROR_NAMING(camo::alpha_blend(bg.cview(), fg.cview(), small.cview()), Errc::size_mismatch, "mask");
-}
-
-TEST_CASE("fixed: placement search options are refused by the entry point, once (issue 13)") {
-    const camo::Scene s = small_scene();
-    const camo::Mask m = alpha_mask(s.figures[0].image);
-    const camo::Expected<camo::PlacementSearch> ps = expected_of(
-        [&] { return camo::PlacementSearch::create(s.background.cview(), s.figures[0].image.cview(), m.cview(), fast_options(), s.figures[0]); });
-    REQUIRE(ps.ok());
-    camo::SearchOptions so;
-    so.position_range = kNaN;
-    CHECK_ERROR_NAMING(ps->refine(at_xy(32, 32), so), Errc::invalid_argument, "position_range");
-    so = camo::SearchOptions();
-    so.grid_spacing = 0;
-    CHECK_ERROR_NAMING(ps->global(at_xy(32, 32), so), Errc::invalid_argument, "grid_spacing");
-}
-
-TEST_CASE("fixed: Image::create honours the caller's Limits, never ok() with an empty image (issue 13)") {
-    // create() checked `lim`, then called the constructor, which checked the default Limits
-    // again: a raised max_pixels threw (exceptions) or gave ok() with an empty image (without).
-    camo::Limits raised;
-    raised.max_pixels = std::size_t(1) << 28;
-    const int n = 8193;  // 8193^2 > 2^26, the default limit
-    REQUIRE(std::size_t(n) * std::size_t(n) > camo::Limits().max_pixels);
-    const camo::Expected<camo::Image<std::uint8_t>> big =
-        expected_of([&] { return camo::Image<std::uint8_t>::create(n, n, 1, 3, raised); });
-    INFO(big.status().message());
-    REQUIRE(big.ok());
-    CHECK(!big->empty());
-    CHECK(big->width() == n);
-    CHECK(big->height() == n);
-    CHECK(big->storage().size() == std::size_t(n) * std::size_t(n));
-    CHECK(big->at(n - 1, n - 1) == 3);
-    CHECK_ERROR_NAMING(camo::Image<std::uint8_t>::create(n, n, 1, 0), Errc::limit_exceeded, "max_pixels");
-    camo::Limits lowered;
-    lowered.max_pixels = 100;
-    CHECK_ERROR_NAMING(camo::Image<float>::create(11, 10, 1, 0.0f, lowered), Errc::limit_exceeded, "limit is 100");
-    const camo::Expected<camo::Image<float>> fits =
-        expected_of([&] { return camo::Image<float>::create(10, 10, 2, 1.5f, lowered); });
-    REQUIRE(fits.ok());
-    CHECK(fits->storage().size() == 200);
-    CHECK(fits->at(9, 9, 1) == 1.5f);
-}
-
 }  // namespace unit_validation
-#undef CHECK_ERROR_NAMING
 #undef CHECK_VALIDATE_NAMING
-#undef CHECK_RETURNS_STATUS

@@ -3,7 +3,7 @@
 // deterministic smoke run in tests/test_validation.cpp, so a reproducer means the same scene in
 // both. Changing the decoding changes what the saved inputs in tests/fuzz/regressions/ mean: add
 // new reads at the end of decode() only (0 bytes = the previous behaviour), and keep a
-// hand-written test of every crash in test_validation.cpp as well.
+// hand-written test of every crash in test_validation.cpp (or in its stage's test file) as well.
 //
 // Shape of a scene: background 8..64 px each side, 1..4 channels (2 is invalid: a quick error),
 // 1 or 2 figures of 2..40 px, 1..4 channels, with masks from their alpha or explicit (ellipse,
