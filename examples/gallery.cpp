@@ -147,6 +147,12 @@ int main(int argc, char** argv) {
         bokeh.figure_share = 0.3;
         bokeh.crop = camo::Rect{0, 0, 300, 426};
         bokeh.upscale = 2;
+        // (placed by hand on the smoothest part: the search would keep off it, rightly, and the
+        // scene is here to show what the fill does on a smooth background; the report warns)
+        bokeh.fixed = true;
+        bokeh.at.x = 212;
+        bokeh.at.y = 428;
+        bokeh.at.scale = 0.9;
         scenes.push_back(bokeh);
     }
     const std::vector<Column> cols = {
@@ -237,7 +243,7 @@ int main(int argc, char** argv) {
                             for (int ch = 0; ch < 3; ++ch) img.at(x, y, ch) = pf->rgb.at(x, y, ch);
                 camo::Expected<camo::Image<float>> L = camo::to_luminance(pf->rgb.cview());
                 camo::Expected<camo::QualityContext> qc = camo::QualityContext::try_create(pf->mask.cview(), L->cview());
-                if (qc.ok() && qc->try_set_background(r->image.cview()).ok()) {
+                if (qc.ok() && qc->try_set_background(bg.cview()).ok()) {
                     camo::Expected<camo::QualityScores> q = qc->try_score(img.cview());
                     if (q.ok()) cell.q = q.value();
                 }

@@ -181,7 +181,9 @@ TEST_CASE("pipeline: a single-colour figure still gives an image, with a warning
     at.x = 60;
     at.y = 120;
     scene.add_figure(flat.cview(), at);
-    camo::Result r = camo::camouflage(scene, fast_options());
+    camo::Options o = fast_options();
+    o.hideability.min_hideability = 0;  // (whatever the place: this is about the figure)
+    camo::Result r = camo::camouflage(scene, o);
     CHECK(r.image.width() == 256);
     // a flat figure: low contrast, and no layout for the findability score to find
     REQUIRE(r.report.warnings.size() == 2);
@@ -292,6 +294,49 @@ TEST_CASE("pipeline: golden hash of the bundled sample") {
     std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
     MESSAGE("image hash ", hex);
     CHECK(h == camo_test::golden_sample_hash);
+}
+
+
+TEST_CASE("pipeline: each figure's place is measured for hideability; a smooth place warns") {
+    // a textured half (grey noise) and a flat half: the same figure on each
+    const int W = 240, H = 160;
+    camo::Image<std::uint8_t> bg(W, H, 3);
+    camo::detail::Rng rng(5);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const int v = x < W / 2 ? 60 + int(rng.below(120)) : 128;
+            for (int c = 0; c < 3; ++c) bg.at(x, y, c) = std::uint8_t(v);
+        }
+    const camo::Image<std::uint8_t> fig = camo_test::ellipse_figure(50, 40);
+    for (const bool busy : {true, false}) {
+        camo::Scene scene(bg.cview());
+        scene.add_figure(fig.cview(), camo_test::at_xy(busy ? 60 : 180, 80));
+        scene.figures[0].name = "owl";
+        const camo::Result r = camo::camouflage(scene, fast_options());
+        const camo::FigureReport& fr = r.report.figures[0];
+        // the report's value is hideability_at() of the figure's box on the background's L*
+        const camo::Image<float> L = camo::to_luminance(bg.cview());
+        CHECK(fr.hideability == doctest::Approx(camo::hideability_at(L.cview(), fr.bbox).value()).epsilon(1e-12));
+        bool warned = false;
+        for (const std::string& w : r.report.warnings) warned = warned || w.find("owl sits where the background cannot hide it") != std::string::npos;
+        INFO("hideability " << fr.hideability);
+        if (busy) {
+            CHECK(fr.hideability > 0.4);
+            CHECK(!warned);
+        } else {
+            CHECK(fr.hideability < 0.05);
+            CHECK(warned);
+        }
+        CHECK(r.report.to_json().find("\"hideability\"") != std::string::npos);
+    }
+    // and validate() checks the options, naming them
+    camo::Options bad = fast_options();
+    bad.hideability.min_hideability = 2;
+    camo::Scene scene(bg.cview());
+    scene.add_figure(fig.cview(), camo_test::at_xy(60, 80));
+    const camo::Status st = camo::validate(scene, bad);
+    CHECK(st.code() == camo::Errc::invalid_argument);
+    CHECK(st.message().find("hideability.min_hideability") != std::string::npos);
 }
 
 }  // namespace unit_pipeline

@@ -720,3 +720,98 @@ TEST_CASE("quality scales: set_background refuses what does not fit, in both mod
 }
 
 }  // namespace unit_quality_scales
+
+namespace unit_hideability {
+
+TEST_CASE("hideability: the box filter is the clamped moving mean (brute force)") {
+    camo::detail::Rng rng(11);
+    const int w = 13, h = 7;
+    std::vector<double> v(std::size_t(w * h));
+    for (double& x : v) x = rng.uniform() * 100;
+    for (int r : {0, 1, 3, 9})
+        for (const bool horizontal : {true, false}) {
+            std::vector<double> got = v;
+            camo::detail::box_pass(got, w, h, r, horizontal);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    double s = 0;
+                    for (int k = -r; k <= r; ++k) {
+                        const int xx = horizontal ? std::min(w - 1, std::max(0, x + k)) : x;
+                        const int yy = horizontal ? y : std::min(h - 1, std::max(0, y + k));
+                        s += v[std::size_t(yy * w + xx)];
+                    }
+                    CHECK(got[std::size_t(y * w + x)] == doctest::Approx(s / (2 * r + 1)).epsilon(1e-12));
+                }
+        }
+}
+
+TEST_CASE("hideability: flat is 0, texture energy is linear in contrast, the map agrees with hideability_at") {
+    const int W = 200, H = 160;
+    camo::Image<float> flat(W, H, 1, 42.0f);
+    const camo::Image<float> m0 = camo::hideability_map(flat.cview(), 64, 48);
+    for (float v : m0.storage()) CHECK(v == doctest::Approx(0.0).epsilon(1e-9));
+    CHECK(camo::hideability_at(flat.cview(), camo::Rect{60, 50, 64, 48}).value() == doctest::Approx(0.0));
+    // ripples at the figure's feature scale: E doubles with the amplitude (linear filters)
+    auto ripples = [&](double a) {
+        camo::Image<float> L(W, H, 1);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) L.at(x, y) = static_cast<float>(50 + a * std::sin(x * 0.5) * std::cos(y * 0.4));
+        return L;
+    };
+    const camo::Rect box{60, 50, 64, 48};
+    const camo::HideabilityOptions o;
+    auto energy = [&](double hv) { return o.jnd * hv / (1 - hv); };
+    const double h1 = camo::hideability_at(ripples(2).cview(), box).value();
+    const double h2 = camo::hideability_at(ripples(4).cview(), box).value();
+    CHECK(h1 > 0.1);
+    CHECK(h2 > h1);
+    CHECK(energy(h2) == doctest::Approx(2 * energy(h1)).epsilon(1e-4));
+    // the map at the box's centre: the mean over a box of odd sides (65 x 49) centred there
+    const camo::Image<float> L = ripples(3);
+    const camo::Image<float> m = camo::hideability_map(L.cview(), 64, 48);
+    const double at = camo::hideability_at(L.cview(), camo::Rect{60, 52, 65, 49}).value();
+    CHECK(m.at(92, 76) == doctest::Approx(at).epsilon(1e-4));
+    // errors name the argument
+    CAMO_CHECK_ERROR(camo::hideability_map(camo::ConstImageView<float>(), 10, 10), camo::Errc::empty_input);
+    CAMO_CHECK_ERROR(camo::hideability_map(L.cview(), 0, 10), camo::Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::hideability_at(L.cview(), camo::Rect{500, 500, 10, 10}), camo::Errc::invalid_argument);
+    camo::HideabilityOptions bad;
+    bad.feature_fraction = 0;
+    camo_test::check_refuses(bad, "feature_fraction");
+    bad = camo::HideabilityOptions();
+    bad.jnd = -1;
+    camo_test::check_refuses(bad, "jnd");
+    bad = camo::HideabilityOptions();
+    bad.min_hideability = 1.5;
+    camo_test::check_refuses(bad, "min_hideability");
+    CAMO_CHECK_ERROR(camo::hideability_map(L.cview(), 10, 10, bad), camo::Errc::invalid_argument);
+}
+
+TEST_CASE("hideability: the global placement search keeps off places that cannot hide the figure") {
+    // grey noise on the left, flat grey on the right
+    const int W = 320, H = 160;
+    camo::Image<std::uint8_t> bg(W, H, 3);
+    camo::detail::Rng rng(9);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const int v = x < 130 ? 60 + int(rng.below(120)) : 120;
+            for (int c = 0; c < 3; ++c) bg.at(x, y, c) = std::uint8_t(v);
+        }
+    // a flat figure: the luminance energy alone likes the flat half best
+    const camo::Image<std::uint8_t> fig = camo_test::ellipse_figure(40, 32, true);
+    camo::SearchOptions so;
+    so.top = 4;
+    for (const double minimum : {0.4, 0.0}) {
+        camo::Options o;
+        o.hideability.min_hideability = minimum;
+        const camo::PlacementSearch ps = camo::PlacementSearch::create(bg.cview(), fig.cview(), {}, o);
+        const std::vector<camo::PlacementScore> top = ps.global(camo::Placement(), so);
+        REQUIRE(!top.empty());
+        std::size_t on_flat = 0;
+        for (const camo::PlacementScore& p : top) on_flat += p.at.x > 150;
+        if (minimum > 0) CHECK(on_flat == 0);
+        else CHECK(on_flat > 0);  // (a flat place is the lowest-energy one when hideability is off)
+    }
+}
+
+}  // namespace unit_hideability

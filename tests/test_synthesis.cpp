@@ -621,4 +621,100 @@ TEST_CASE("fixed: synthesis validate() returns every error, synthesize() raises 
     CHECK_ERROR_NAMING(camo::synthesize(in, s.options()), Errc::size_mismatch, "region");
 }
 
+
+TEST_CASE("synthesis: texture energy (texture_weight) keeps a busy region busy") {
+    // the window energy: the L* standard deviation of the clipped P x P window (brute force)
+    camo::detail::Rng rng(21);
+    const int w = 11, h = 9;
+    std::vector<float> lab(std::size_t(w * h * 3), 0.0f);
+    for (std::size_t i = 0; i < lab.size(); i += 3) lab[i] = float(rng.uniform() * 100);
+    const std::vector<float> en5 = camo::detail::window_energy(lab.data(), w, h, 5);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double s1 = 0, s2 = 0, n = 0;
+            for (int v = std::max(0, y - 2); v <= std::min(h - 1, y + 2); ++v)
+                for (int u = std::max(0, x - 2); u <= std::min(w - 1, x + 2); ++u) {
+                    const double L = lab[std::size_t(3 * (v * w + u))];
+                    s1 += L;
+                    s2 += L * L;
+                    n += 1;
+                }
+            CHECK(en5[std::size_t(y * w + x)] == doctest::Approx(std::sqrt(s2 / n - (s1 / n) * (s1 / n))).epsilon(1e-4));
+        }
+    // the wanted energy: a constant outside is carried in unchanged
+    {
+        const int W = 60, H = 40;
+        const std::vector<float> c(std::size_t(W * H), 7.5f);
+        const camo::Mask m = camo_test::disc_mask(W, H, 30, 20, 12);
+        const std::vector<float> t = camo::detail::wanted_energy(c, m.cview(), W, H, 14, 30);
+        for (float v : t) CHECK(v == doctest::Approx(7.5).epsilon(1e-5));
+    }
+    // busy on the left, smooth on the right, one map level everywhere; the region in the busy part
+    const int W = 120, H = 80;
+    camo::Image<std::uint8_t> rgb(W, H, 3);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const int v = x < 60 ? 60 + int(rng.below(120)) : 118 + int(rng.below(5));
+            for (int c = 0; c < 3; ++c) rgb.at(x, y, c) = std::uint8_t(v);
+        }
+    const camo::Image<float> labi = camo::to_lab(rgb.cview());
+    const camo::Image<float> map(W, H, 1, 50.0f);
+    const camo::Mask region = camo_test::disc_mask(W, H, 30, 40, 16);
+    camo::SynthesisInput in;
+    in.background_rgb = rgb.cview();
+    in.background_lab = labi.cview();
+    in.background_map = map.cview();
+    in.target_map = map.cview();
+    in.region = region.cview();
+    auto inside_energy = [&](const camo::Image<std::uint8_t>& img) {
+        const camo::Image<float> l = camo::to_lab(img.cview());
+        std::vector<float> packed(l.storage().begin(), l.storage().end());
+        const std::vector<float> en = camo::detail::window_energy(packed.data(), W, H, 7);
+        double s = 0, n = 0;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                if (region.at(x, y)) {
+                    s += en[std::size_t(y * W + x)];
+                    n += 1;
+                }
+        return s / n;
+    };
+    const camo::Image<float> bl = camo::to_lab(rgb.cview());
+    std::vector<float> packed(bl.storage().begin(), bl.storage().end());
+    const std::vector<float> own = camo::detail::window_energy(packed.data(), W, H, 7);
+    double ring = 0, rn = 0;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (!region.at(x, y) && x < 50) {
+                ring += own[std::size_t(y * W + x)];
+                rn += 1;
+            }
+    ring /= rn;
+    camo::SynthesisOptions o;
+    o.search = camo::SearchMode::exact;
+    o.distance_penalty = 0;  // anywhere is as good: only the texture term keeps to the busy half
+    o.covered_bonus = 0;
+    const double plain = inside_energy(camo::synthesize(in, o).value().image);
+    o.texture_weight = 0.7;
+    const camo::SynthesisResult kept = camo::synthesize(in, o).value();
+    const double with = inside_energy(kept.image);
+    INFO("ring energy " << ring << ", without the term " << plain << ", with it " << with);
+    CHECK(std::fabs(with - ring) < std::fabs(plain - ring));
+    CHECK(with > 0.7 * ring);
+    // the same bytes through a parallel hook
+    std::atomic<int> calls{0};
+    CHECK(camo::synthesize(in, o, nullptr, camo_test::with_parallel(camo_test::thread_hook(calls))).value().image ==
+          kept.image);
+    // a database built without the energies does not fit, and says so
+    camo::SynthesisOptions plain_o = o;
+    plain_o.texture_weight = 0;
+    const camo::PatchDatabase db = camo::build_patch_database(in, plain_o);
+    CHECK_ERROR_NAMING(camo::synthesize(in, o, &db), Errc::invalid_argument, "texture energies");
+    camo_test::check_refuses([] {
+        camo::SynthesisOptions bad;
+        bad.texture_weight = -1;
+        return bad;
+    }(), "texture_weight");
+}
+
 }  // namespace unit_synthesis

@@ -25,6 +25,7 @@
 #define CAMO_SYNTHESIS_HPP
 
 #include "image.hpp"
+#include "detail/hideability.hpp"
 #include "detail/maxflow.hpp"
 #include "detail/patch_index.hpp"
 #include "detail/parallel.hpp"
@@ -64,6 +65,12 @@ struct SynthesisOptions {
     int seam_sweeps = 1;  ///< global seam refinement: expansion sweeps over the pasted offsets (0: off; a second sweep
                           ///< lowers the energy by only 2-4% more)
     double map_weight = 2.0;  ///< refinement: cost per pixel and L* unit of segment-map mismatch
+    /// Texture energy kept (issue #18): each source window's L* standard deviation is compared
+    /// with the one the background has around the region (interpolated inwards), at this cost
+    /// per squared L* unit (the segment map's mismatch costs alpha_known per squared L* unit).
+    /// Without it the fill drifts to smooth sources, whose uniform map level matches a figure
+    /// segment's uniform target best: a blurry patch among sharp stones. 0 = off (the paper).
+    double texture_weight = 0.0;
     std::uint64_t seed = 1;
     // The Context (the last argument of build_patch_database() and synthesize()): its progress
     // gets the stages "patch database", "pca", "kmeans", "synthesis" and "seams"; its parallel
@@ -83,6 +90,7 @@ inline Status check(const SynthesisOptions& o, const std::string& prefix = "") {
     CAMO_DETAIL_CHECK(detail::check_range((p + "covered_bonus").c_str(), o.covered_bonus, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "distance_penalty").c_str(), o.distance_penalty, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "map_weight").c_str(), o.map_weight, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "texture_weight").c_str(), o.texture_weight, 0.0, 1e3));
     if (o.seam_sweeps < 0)
         return detail::error(Errc::invalid_argument, p, "seam_sweeps = ", o.seam_sweeps,
                              " is not allowed: must be >= 0");
@@ -137,6 +145,8 @@ struct SynthState {
     const float* lab = nullptr;            // packed 3 channels, whole image
     const float* bmap = nullptr;           // packed, whole image
     const float* tmap = nullptr;           // packed, whole image
+    const float* energy = nullptr;         // whole image: L* sd of the window centred there (texture_weight > 0)
+    const float* tenergy = nullptr;        // whole image: the energy wanted there (inside the region)
     int bx = 0, by = 0, bw = 0, bh = 0;    // the box [bx, bx + bw) x [by, by + bh)
     std::vector<std::uint8_t> region;      // box: 1 = to synthesise
     std::vector<std::int32_t> prov;        // box: source index y*w+x, -1 unknown / outside the region
@@ -169,7 +179,8 @@ struct SynthState {
 /// target map everywhere, the known texture (outside the region: the background itself) where it
 /// exists. Layout: P*P segment-map values, then P*P*3 Lab values. Returns the number of known
 /// pixels.
-inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, float* q, float* wts) {
+inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, float* q, float* wts,
+                       double texture_weight = 0) {
     const int P = s.P, r = s.r, n = P * P;
     // where each window pixel's texture comes from: nullptr = unknown or outside the image
     const float* tex[15 * 15];
@@ -214,6 +225,10 @@ inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, 
             }
         }
     }
+    if (s.energy) {  // the texture energy wanted at the window's centre
+        q[4 * n] = s.tenergy[s.gi(cx, cy)];
+        wts[4 * n] = static_cast<float>(texture_weight);
+    }
     return known;
 }
 
@@ -228,6 +243,7 @@ inline void build_row(const SynthState& s, int cx, int cy, float* v) {
         float* vl = v + n + 3 * (dy + r) * P;
         for (int k = 0; k < P; ++k) vm[k] = bm[k];
         for (int k = 0; k < 3 * P; ++k) vl[k] = lb[k];
+        if (s.energy) v[4 * n] = s.energy[s.gi(cx, cy)];
     }
 }
 
@@ -258,6 +274,10 @@ double window_distance(const SynthState& s, int cx, int cy, const float* q, cons
             d += double(w[k0 + k]) * t * t;
         }
         if (dy < r && stop(d)) return d;
+    }
+    if (s.energy) {
+        const double t = double(s.energy[s.gi(cx, cy)]) - double(q[4 * n]);
+        d += double(w[4 * n]) * t * t;
     }
     complete = true;
     return d;
@@ -663,6 +683,85 @@ inline const float* packed_floats(const ConstImageView<float>& v, Image<float>& 
 
 /// The state's frame (size, patch, radius) and its packed background L*a*b* and segment map
 /// (`lab`, `bmap` keep copies of views that are not packed).
+/// The L* standard deviation of the P x P window centred on every pixel (clipped to the image).
+inline std::vector<float> window_energy(const float* lab, int w, int h, int P) {
+    const std::size_t W1 = std::size_t(w) + 1;
+    std::vector<double> s1(W1 * (std::size_t(h) + 1), 0.0), s2(s1.size(), 0.0);
+    for (int y = 0; y < h; ++y) {
+        double a = 0, b = 0;
+        for (int x = 0; x < w; ++x) {
+            const double L = lab[3 * (std::size_t(y) * std::size_t(w) + std::size_t(x))];
+            a += L;
+            b += L * L;
+            s1[(std::size_t(y) + 1) * W1 + std::size_t(x) + 1] = s1[std::size_t(y) * W1 + std::size_t(x) + 1] + a;
+            s2[(std::size_t(y) + 1) * W1 + std::size_t(x) + 1] = s2[std::size_t(y) * W1 + std::size_t(x) + 1] + b;
+        }
+    }
+    const int r = P / 2;
+    std::vector<float> e(std::size_t(w) * std::size_t(h));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t x0 = std::size_t(std::max(0, x - r)), x1 = std::size_t(std::min(w, x + r + 1));
+            const std::size_t y0 = std::size_t(std::max(0, y - r)), y1 = std::size_t(std::min(h, y + r + 1));
+            auto box = [&](const std::vector<double>& s) {
+                return s[y1 * W1 + x1] - s[y0 * W1 + x1] - s[y1 * W1 + x0] + s[y0 * W1 + x0];
+            };
+            const double n = double((x1 - x0) * (y1 - y0)), m = box(s1) / n;
+            e[std::size_t(y) * std::size_t(w) + std::size_t(x)] =
+                static_cast<float>(std::sqrt(std::max(0.0, box(s2) / n - m * m)));
+        }
+    return e;
+}
+
+/// The energy wanted inside the region: the background's own energy outside it, carried inwards
+/// by normalised convolution (a Gaussian of `sigma` over the outside pixels, divided by its
+/// weight); where even a wider one (sigma_far) has little weight, the mean outside. Smooth by
+/// construction, so it is computed on a grid of 4 x 4 blocks and interpolated bilinearly.
+inline std::vector<float> wanted_energy(const std::vector<float>& e, const ConstImageView<std::uint8_t>& region, int w,
+                                        int h, double sigma, double sigma_far) {
+    constexpr int F = 4;
+    const int cw = (w + F - 1) / F, ch = (h + F - 1) / F;
+    const std::size_t CN = std::size_t(cw) * std::size_t(ch);
+    std::vector<double> num(CN, 0.0), den(CN, 0.0);
+    double all = 0, cnt = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            if (!region.at(x, y)) {
+                const std::size_t c = std::size_t(y / F) * std::size_t(cw) + std::size_t(x / F);
+                const double v = e[std::size_t(y) * std::size_t(w) + std::size_t(x)];
+                num[c] += v;
+                den[c] += 1.0;
+                all += v;
+                cnt += 1.0;
+            }
+    const double mean = cnt > 0 ? all / cnt : 0.0;
+    std::vector<double> n1 = num, d1 = den, n2 = std::move(num), d2 = std::move(den);
+    gaussian3(n1, cw, ch, sigma / F);
+    gaussian3(d1, cw, ch, sigma / F);
+    gaussian3(n2, cw, ch, sigma_far / F);
+    gaussian3(d2, cw, ch, sigma_far / F);
+    const double full = double(F * F);  // a block's weight when all of it is outside
+    std::vector<float> t(e);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (!region.at(x, y)) continue;
+            // bilinear in the grid of block centres
+            const double gx = std::min(double(cw - 1), std::max(0.0, (x + 0.5) / F - 0.5));
+            const double gy = std::min(double(ch - 1), std::max(0.0, (y + 0.5) / F - 0.5));
+            const int x0 = int(gx), y0 = int(gy), x1 = std::min(cw - 1, x0 + 1), y1 = std::min(ch - 1, y0 + 1);
+            const double ax = gx - x0, ay = gy - y0;
+            auto lerp = [&](const std::vector<double>& g) {
+                auto at = [&](int u, int v) { return g[std::size_t(v) * std::size_t(cw) + std::size_t(u)]; };
+                return (1 - ay) * ((1 - ax) * at(x0, y0) + ax * at(x1, y0)) +
+                       ay * ((1 - ax) * at(x0, y1) + ax * at(x1, y1));
+            };
+            const double a1 = lerp(d1), a2 = lerp(d2);
+            const double v = a1 > 0.05 * full ? lerp(n1) / a1 : (a2 > 1e-3 * full ? lerp(n2) / a2 : mean);
+            t[std::size_t(y) * std::size_t(w) + std::size_t(x)] = static_cast<float>(v);
+        }
+    return t;
+}
+
 inline void set_up_state(SynthState& st, const SynthesisInput& in, int patch_size, Image<float>& lab,
                          Image<float>& bmap) {
     st.w = in.background_rgb.width();
@@ -671,6 +770,18 @@ inline void set_up_state(SynthState& st, const SynthesisInput& in, int patch_siz
     st.r = patch_size / 2;
     st.lab = packed_floats(in.background_lab, lab);
     st.bmap = packed_floats(in.background_map, bmap);
+}
+
+/// The window energies (and, with a region, the energies wanted in it) when texture_weight > 0.
+inline void set_up_energy(SynthState& st, const SynthesisInput& in, std::vector<float>& energy,
+                          std::vector<float>* wanted) {
+    energy = window_energy(st.lab, st.w, st.h, st.P);
+    st.energy = energy.data();
+    if (!wanted) return;
+    const Rect b = mask_bbox(in.region);
+    const double far = std::max(2.0 * st.P, 0.5 * double(std::max(b.w, b.h)));
+    *wanted = wanted_energy(energy, in.region, st.w, st.h, 2.0 * st.P, far);
+    st.tenergy = wanted->data();
 }
 
 /// row[x] = min(row[x], nb[x] + 3, nb[x - 1] + 4, nb[x + 1] + 4) for the pixels x of a row whose
@@ -790,7 +901,9 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
         for (std::size_t k = 0; k < o.max_database_rows; ++k) kept.push_back(db.centres[std::size_t(double(k) * step)]);
         db.centres.swap(kept);
     }
-    const int dim = 4 * P * P;
+    std::vector<float> energy;
+    if (o.texture_weight > 0) detail::set_up_energy(st, in, energy, nullptr);
+    const int dim = 4 * P * P + (o.texture_weight > 0 ? 1 : 0);
     const std::size_t rows = db.centres.size();
     std::vector<float> data(rows * std::size_t(dim));
     db.covered.resize(rows);
@@ -849,6 +962,7 @@ struct Synthesizer {
     const int n, dim;
     // packed views are read in place; others are copied once
     Image<float> lab, bmap, tmap;
+    std::vector<float> energy, wanted;  // texture_weight > 0: window energies, and those wanted in the region
     detail::SynthState st;
     std::size_t todo = 0, total = 0;  // region pixels still unknown, and in all
     int bx0 = 0, by0 = 0, bw = 0, bh = 0;
@@ -888,12 +1002,13 @@ struct Synthesizer {
         : in(input), o(options), ctx(context), db(&database), progress(&context.progress),
           w(input.background_rgb.width()), h(input.background_rgb.height()), P(options.patch_size),
           r(options.patch_size / 2), n(options.patch_size * options.patch_size),
-          dim(4 * options.patch_size * options.patch_size) {}
+          dim(4 * options.patch_size * options.patch_size + (options.texture_weight > 0 ? 1 : 0)) {}
 
     /// The packed views, the region's bounding box and the box of the per-pixel state around it.
     void set_up() {
         detail::set_up_state(st, in, P, lab, bmap);
         st.tmap = detail::packed_floats(in.target_map, tmap);
+        if (o.texture_weight > 0) detail::set_up_energy(st, in, energy, &wanted);
         {
             int x0 = w, y0 = h, x1 = -1, y1 = -1;
             for (int y = 0; y < h; ++y) {
@@ -1153,7 +1268,7 @@ struct Synthesizer {
     /// without searching, else search the database and keep the candidate only if it is within
     /// (1 + coherence) of the database match. Then the paste.
     Status process(int tx, int ty, bool scaffold_phase) {
-        const int nk = detail::build_query(st, tx, ty, o.alpha_known, query.data(), wts.data());
+        const int nk = detail::build_query(st, tx, ty, o.alpha_known, query.data(), wts.data(), o.texture_weight);
         int best = -1;
         double best_d = 0;
         bool coherent = false;
@@ -1351,6 +1466,10 @@ inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const
                db->height != in.background_rgb.height()))
         return detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
                              " with patch_size ", db->patch_size, " does not fit this input");
+    if (db && db->index.rows() > 0 && (db->index.dim() > 4 * o.patch_size * o.patch_size) != (o.texture_weight > 0))
+        return detail::error(Errc::invalid_argument, "patch database built with", o.texture_weight > 0 ? "out" : "",
+                             " texture energies does not fit texture_weight = ", detail::num(o.texture_weight),
+                             ": build it with the same options");
     PatchDatabase own;
     if (!db) {
         CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_run(in, o, ctx));

@@ -5057,6 +5057,197 @@ CAMO_NAMESPACE_END
 #define CAMO_SYNTHESIS_HPP
 
 // #include "image.hpp" (amalgamated)
+// #include "detail/hideability.hpp" (amalgamated)
+// camo - hideability: how well the background can hide a figure of a given size at each place.
+// SPDX-License-Identifier: MIT
+//
+// A figure is hidden by the background's texture at the scale of the figure's own details: on a
+// smooth background (sky, water, bokeh) whatever the synthesis does, the figure's layout or the
+// patches' joins show. For a figure whose box is bw x bh pixels the feature scale is
+//     s = max(1, min(bw, bh) * feature_fraction)  pixels (default 1/16 of the shorter side),
+// the band-pass of L* around it is D = G_{s/2} * L - G_s * L (G_sigma: a Gaussian of standard
+// deviation sigma, approximated by three box filters, borders clamped), and the texture energy
+// at a place p is the RMS of D over the bw x bh box centred on p:
+//     E(p) = sqrt(mean over the box of D^2)  (L* units),
+//     hideability(p) = E(p) / (E(p) + jnd)   in [0, 1)   (jnd: one just-noticeable difference).
+// 0.5 = one JND of texture at the figure's scale. Below HideabilityOptions::min_hideability
+// (0.5) a place cannot hide the figure: the global placement search skips such places when it
+// can, and the pipeline's report warns.
+#ifndef CAMO_DETAIL_HIDEABILITY_HPP
+#define CAMO_DETAIL_HIDEABILITY_HPP
+
+// #include "../error.hpp" (amalgamated)
+// #include "../hooks.hpp" (amalgamated)
+// #include "../image.hpp" (amalgamated)
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+struct HideabilityOptions {
+    double feature_fraction = 1.0 / 16.0;  ///< feature scale as a share of the box's shorter side, in (0, 1]
+    double jnd = 2.3;                      ///< L* of texture that counts as one JND, > 0
+    double min_hideability = 0.4;          ///< below this a place cannot hide the figure, in [0, 1]
+};
+
+/// Checks every rule of HideabilityOptions (returns the error, never raises), naming the fields
+/// "prefix.field" for a non-empty prefix.
+inline Status check(const HideabilityOptions& o, const std::string& prefix = "") {
+    const std::string p = prefix.empty() ? std::string() : prefix + ".";
+    if (!std::isfinite(o.feature_fraction) || !(o.feature_fraction > 0) || o.feature_fraction > 1)
+        return detail::error(Errc::invalid_argument, p, "feature_fraction = ", detail::num(o.feature_fraction),
+                             " is not allowed: must be in (0, 1]");
+    if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 100)
+        return detail::error(Errc::invalid_argument, p, "jnd = ", detail::num(o.jnd),
+                             " is not allowed: must be in (0, 100]");
+    CAMO_DETAIL_CHECK(detail::check_range((p + "min_hideability").c_str(), o.min_hideability, 0.0, 1.0));
+    return Status();
+}
+
+namespace detail {
+
+/// The part of `a` inside `b` (empty if none).
+inline Rect clip_rect(const Rect& a, const Rect& b) {
+    const int x0 = std::max(a.x, b.x), y0 = std::max(a.y, b.y);
+    const int x1 = std::min(a.right(), b.right()), y1 = std::min(a.bottom(), b.bottom());
+    return x1 > x0 && y1 > y0 ? Rect{x0, y0, x1 - x0, y1 - y0} : Rect{};
+}
+
+/// One box filter of odd width 2r+1 along rows (horizontal) or columns, borders clamped, in place.
+inline void box_pass(std::vector<double>& v, int w, int h, int r, bool horizontal) {
+    if (r <= 0) return;
+    const int n = horizontal ? w : h, lines = horizontal ? h : w;
+    const std::size_t step = horizontal ? 1 : std::size_t(w);
+    std::vector<double> line(static_cast<std::size_t>(n)), pre(static_cast<std::size_t>(n) + 1);
+    for (int l = 0; l < lines; ++l) {
+        const std::size_t base = horizontal ? std::size_t(l) * std::size_t(w) : std::size_t(l);
+        for (int i = 0; i < n; ++i) line[std::size_t(i)] = v[base + std::size_t(i) * step];
+        pre[0] = 0;
+        for (int i = 0; i < n; ++i) pre[std::size_t(i) + 1] = pre[std::size_t(i)] + line[std::size_t(i)];
+        for (int i = 0; i < n; ++i) {
+            // clamped border: the samples past an edge repeat the edge value
+            const int a = i - r, b = i + r;
+            double s = pre[std::size_t(std::min(b, n - 1)) + 1] - pre[std::size_t(std::max(a, 0))];
+            if (a < 0) s += double(-a) * line[0];
+            if (b > n - 1) s += double(b - (n - 1)) * line[std::size_t(n - 1)];
+            v[base + std::size_t(i) * step] = s / double(2 * r + 1);
+        }
+    }
+}
+
+/// A Gaussian of standard deviation sigma approximated by three box filters per axis (their
+/// variances sum to about sigma^2).
+inline void gaussian3(std::vector<double>& v, int w, int h, double sigma) {
+    // three boxes of width 2r+1: variance 3 ((2r+1)^2 - 1) / 12 = r (r + 1)
+    const int r = std::max(0, static_cast<int>(std::lround((std::sqrt(1.0 + 4.0 * sigma * sigma) - 1.0) / 2.0)));
+    for (int k = 0; k < 3; ++k) {
+        box_pass(v, w, h, r, true);
+        box_pass(v, w, h, r, false);
+    }
+}
+
+/// The feature scale s of a bw x bh figure box.
+inline double hideability_scale(int bw, int bh, const HideabilityOptions& o) {
+    return std::max(1.0, double(std::min(bw, bh)) * o.feature_fraction);
+}
+
+/// The squared band-pass D^2 of L over the w x h grid of `L` (row-major).
+inline std::vector<double> band_energy(std::vector<double> L, int w, int h, double s) {
+    std::vector<double> fine = L;
+    gaussian3(fine, w, h, 0.5 * s);
+    gaussian3(L, w, h, s);
+    for (std::size_t i = 0; i < L.size(); ++i) {
+        const double d = fine[i] - L[i];
+        L[i] = d * d;
+    }
+    return L;
+}
+
+/// The hideability map (see the file comment) of an L* image for a bw x bh figure box; through
+/// ctx.limits for its size. Never raises.
+inline Expected<Image<float>> hideability_map_impl(const ConstImageView<float>& L, int bw, int bh,
+                                                   const HideabilityOptions& o, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_view("L", L, 1u << 1));
+    CAMO_DETAIL_CHECK(check_dims("L", L.width(), L.height(), 1, sizeof(double) * 4, ctx.limits));
+    CAMO_DETAIL_CHECK(check(o, "options"));
+    if (bw < 1 || bh < 1)
+        return error(Errc::invalid_argument, "figure box ", bw, "x", bh, " is not allowed: must be at least 1x1");
+    const int w = L.width(), h = L.height();
+    std::vector<double> v(std::size_t(w) * std::size_t(h));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const float p = L.at(x, y);
+            if (!std::isfinite(p))
+                return error(Errc::invalid_argument, "L at (", x, ", ", y, ") = ", num(p),
+                             " is not allowed: must be finite");
+            v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = p;
+        }
+    std::vector<double> e = band_energy(std::move(v), w, h, hideability_scale(bw, bh, o));
+    // the mean over the figure's box centred on each place (clamped borders: near an edge the
+    // box repeats the edge's texture)
+    box_pass(e, w, h, bw / 2, true);
+    box_pass(e, w, h, bh / 2, false);
+    CAMO_DETAIL_ASSIGN(Image<float> out, create_image<float>(w, h, 1, 0.0f, ctx.limits));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double E = std::sqrt(std::max(0.0, e[std::size_t(y) * std::size_t(w) + std::size_t(x)]));
+            out.at(x, y) = static_cast<float>(E / (E + o.jnd));
+        }
+    return out;
+}
+
+/// The hideability of the place whose figure box is `box` (the mean of D^2 over exactly that
+/// box, the band-pass computed on the box and a margin of 3 s around it). Never raises.
+inline Expected<double> hideability_at_impl(const ConstImageView<float>& L, const Rect& box,
+                                            const HideabilityOptions& o) {
+    CAMO_DETAIL_CHECK(check_view("L", L, 1u << 1));
+    CAMO_DETAIL_CHECK(check(o, "options"));
+    const Rect b = clip_rect(box, Rect{0, 0, L.width(), L.height()});
+    if (b.empty())
+        return error(Errc::invalid_argument, "box (", box.x, ", ", box.y, ", ", box.w, "x", box.h,
+                     ") is not allowed: it must overlap the ", L.width(), "x", L.height(), " image");
+    const double s = hideability_scale(box.w, box.h, o);
+    const int m = static_cast<int>(std::ceil(3.0 * s)) + 2;
+    const Rect c = clip_rect(Rect{b.x - m, b.y - m, b.w + 2 * m, b.h + 2 * m}, Rect{0, 0, L.width(), L.height()});
+    std::vector<double> v(std::size_t(c.w) * std::size_t(c.h));
+    for (int y = 0; y < c.h; ++y)
+        for (int x = 0; x < c.w; ++x) {
+            const float p = L.at(c.x + x, c.y + y);
+            v[std::size_t(y) * std::size_t(c.w) + std::size_t(x)] = std::isfinite(p) ? double(p) : 0.0;
+        }
+    const std::vector<double> e = band_energy(std::move(v), c.w, c.h, s);
+    double sum = 0;
+    for (int y = b.y - c.y; y < b.bottom() - c.y; ++y)
+        for (int x = b.x - c.x; x < b.right() - c.x; ++x) sum += e[std::size_t(y) * std::size_t(c.w) + std::size_t(x)];
+    const double E = std::sqrt(sum / double(b.w) / double(b.h));
+    return E / (E + o.jnd);
+}
+
+}  // namespace detail
+
+/// The hideability map of a background's L* for a figure whose box is bw x bh pixels: in [0, 1),
+/// 0.5 = one JND of texture at the figure's feature scale (see detail/hideability.hpp).
+inline Expected<Image<float>> hideability_map(const ConstImageView<float>& L, int bw, int bh,
+                                              const HideabilityOptions& options = {}, const Context& ctx = {}) {
+    return detail::raise(detail::hideability_map_impl(L, bw, bh, options, ctx));
+}
+
+/// The hideability of one place: the figure's box `box` (image coordinates) on the L* image.
+inline Expected<double> hideability_at(const ConstImageView<float>& L, const Rect& box,
+                                       const HideabilityOptions& options = {}) {
+    return detail::raise(detail::hideability_at_impl(L, box, options));
+}
+
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_HIDEABILITY_HPP
 // #include "detail/maxflow.hpp" (amalgamated)
 // #include "detail/patch_index.hpp" (amalgamated)
 // camo - nearest-neighbour search over row vectors with per-dimension weights.
@@ -7146,6 +7337,12 @@ struct SynthesisOptions {
     int seam_sweeps = 1;  ///< global seam refinement: expansion sweeps over the pasted offsets (0: off; a second sweep
                           ///< lowers the energy by only 2-4% more)
     double map_weight = 2.0;  ///< refinement: cost per pixel and L* unit of segment-map mismatch
+    /// Texture energy kept (issue #18): each source window's L* standard deviation is compared
+    /// with the one the background has around the region (interpolated inwards), at this cost
+    /// per squared L* unit (the segment map's mismatch costs alpha_known per squared L* unit).
+    /// Without it the fill drifts to smooth sources, whose uniform map level matches a figure
+    /// segment's uniform target best: a blurry patch among sharp stones. 0 = off (the paper).
+    double texture_weight = 0.0;
     std::uint64_t seed = 1;
     // The Context (the last argument of build_patch_database() and synthesize()): its progress
     // gets the stages "patch database", "pca", "kmeans", "synthesis" and "seams"; its parallel
@@ -7165,6 +7362,7 @@ inline Status check(const SynthesisOptions& o, const std::string& prefix = "") {
     CAMO_DETAIL_CHECK(detail::check_range((p + "covered_bonus").c_str(), o.covered_bonus, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "distance_penalty").c_str(), o.distance_penalty, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "map_weight").c_str(), o.map_weight, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "texture_weight").c_str(), o.texture_weight, 0.0, 1e3));
     if (o.seam_sweeps < 0)
         return detail::error(Errc::invalid_argument, p, "seam_sweeps = ", o.seam_sweeps,
                              " is not allowed: must be >= 0");
@@ -7219,6 +7417,8 @@ struct SynthState {
     const float* lab = nullptr;            // packed 3 channels, whole image
     const float* bmap = nullptr;           // packed, whole image
     const float* tmap = nullptr;           // packed, whole image
+    const float* energy = nullptr;         // whole image: L* sd of the window centred there (texture_weight > 0)
+    const float* tenergy = nullptr;        // whole image: the energy wanted there (inside the region)
     int bx = 0, by = 0, bw = 0, bh = 0;    // the box [bx, bx + bw) x [by, by + bh)
     std::vector<std::uint8_t> region;      // box: 1 = to synthesise
     std::vector<std::int32_t> prov;        // box: source index y*w+x, -1 unknown / outside the region
@@ -7251,7 +7451,8 @@ struct SynthState {
 /// target map everywhere, the known texture (outside the region: the background itself) where it
 /// exists. Layout: P*P segment-map values, then P*P*3 Lab values. Returns the number of known
 /// pixels.
-inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, float* q, float* wts) {
+inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, float* q, float* wts,
+                       double texture_weight = 0) {
     const int P = s.P, r = s.r, n = P * P;
     // where each window pixel's texture comes from: nullptr = unknown or outside the image
     const float* tex[15 * 15];
@@ -7296,6 +7497,10 @@ inline int build_query(const SynthState& s, int cx, int cy, double alpha_known, 
             }
         }
     }
+    if (s.energy) {  // the texture energy wanted at the window's centre
+        q[4 * n] = s.tenergy[s.gi(cx, cy)];
+        wts[4 * n] = static_cast<float>(texture_weight);
+    }
     return known;
 }
 
@@ -7310,6 +7515,7 @@ inline void build_row(const SynthState& s, int cx, int cy, float* v) {
         float* vl = v + n + 3 * (dy + r) * P;
         for (int k = 0; k < P; ++k) vm[k] = bm[k];
         for (int k = 0; k < 3 * P; ++k) vl[k] = lb[k];
+        if (s.energy) v[4 * n] = s.energy[s.gi(cx, cy)];
     }
 }
 
@@ -7340,6 +7546,10 @@ double window_distance(const SynthState& s, int cx, int cy, const float* q, cons
             d += double(w[k0 + k]) * t * t;
         }
         if (dy < r && stop(d)) return d;
+    }
+    if (s.energy) {
+        const double t = double(s.energy[s.gi(cx, cy)]) - double(q[4 * n]);
+        d += double(w[4 * n]) * t * t;
     }
     complete = true;
     return d;
@@ -7745,6 +7955,85 @@ inline const float* packed_floats(const ConstImageView<float>& v, Image<float>& 
 
 /// The state's frame (size, patch, radius) and its packed background L*a*b* and segment map
 /// (`lab`, `bmap` keep copies of views that are not packed).
+/// The L* standard deviation of the P x P window centred on every pixel (clipped to the image).
+inline std::vector<float> window_energy(const float* lab, int w, int h, int P) {
+    const std::size_t W1 = std::size_t(w) + 1;
+    std::vector<double> s1(W1 * (std::size_t(h) + 1), 0.0), s2(s1.size(), 0.0);
+    for (int y = 0; y < h; ++y) {
+        double a = 0, b = 0;
+        for (int x = 0; x < w; ++x) {
+            const double L = lab[3 * (std::size_t(y) * std::size_t(w) + std::size_t(x))];
+            a += L;
+            b += L * L;
+            s1[(std::size_t(y) + 1) * W1 + std::size_t(x) + 1] = s1[std::size_t(y) * W1 + std::size_t(x) + 1] + a;
+            s2[(std::size_t(y) + 1) * W1 + std::size_t(x) + 1] = s2[std::size_t(y) * W1 + std::size_t(x) + 1] + b;
+        }
+    }
+    const int r = P / 2;
+    std::vector<float> e(std::size_t(w) * std::size_t(h));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::size_t x0 = std::size_t(std::max(0, x - r)), x1 = std::size_t(std::min(w, x + r + 1));
+            const std::size_t y0 = std::size_t(std::max(0, y - r)), y1 = std::size_t(std::min(h, y + r + 1));
+            auto box = [&](const std::vector<double>& s) {
+                return s[y1 * W1 + x1] - s[y0 * W1 + x1] - s[y1 * W1 + x0] + s[y0 * W1 + x0];
+            };
+            const double n = double((x1 - x0) * (y1 - y0)), m = box(s1) / n;
+            e[std::size_t(y) * std::size_t(w) + std::size_t(x)] =
+                static_cast<float>(std::sqrt(std::max(0.0, box(s2) / n - m * m)));
+        }
+    return e;
+}
+
+/// The energy wanted inside the region: the background's own energy outside it, carried inwards
+/// by normalised convolution (a Gaussian of `sigma` over the outside pixels, divided by its
+/// weight); where even a wider one (sigma_far) has little weight, the mean outside. Smooth by
+/// construction, so it is computed on a grid of 4 x 4 blocks and interpolated bilinearly.
+inline std::vector<float> wanted_energy(const std::vector<float>& e, const ConstImageView<std::uint8_t>& region, int w,
+                                        int h, double sigma, double sigma_far) {
+    constexpr int F = 4;
+    const int cw = (w + F - 1) / F, ch = (h + F - 1) / F;
+    const std::size_t CN = std::size_t(cw) * std::size_t(ch);
+    std::vector<double> num(CN, 0.0), den(CN, 0.0);
+    double all = 0, cnt = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            if (!region.at(x, y)) {
+                const std::size_t c = std::size_t(y / F) * std::size_t(cw) + std::size_t(x / F);
+                const double v = e[std::size_t(y) * std::size_t(w) + std::size_t(x)];
+                num[c] += v;
+                den[c] += 1.0;
+                all += v;
+                cnt += 1.0;
+            }
+    const double mean = cnt > 0 ? all / cnt : 0.0;
+    std::vector<double> n1 = num, d1 = den, n2 = std::move(num), d2 = std::move(den);
+    gaussian3(n1, cw, ch, sigma / F);
+    gaussian3(d1, cw, ch, sigma / F);
+    gaussian3(n2, cw, ch, sigma_far / F);
+    gaussian3(d2, cw, ch, sigma_far / F);
+    const double full = double(F * F);  // a block's weight when all of it is outside
+    std::vector<float> t(e);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (!region.at(x, y)) continue;
+            // bilinear in the grid of block centres
+            const double gx = std::min(double(cw - 1), std::max(0.0, (x + 0.5) / F - 0.5));
+            const double gy = std::min(double(ch - 1), std::max(0.0, (y + 0.5) / F - 0.5));
+            const int x0 = int(gx), y0 = int(gy), x1 = std::min(cw - 1, x0 + 1), y1 = std::min(ch - 1, y0 + 1);
+            const double ax = gx - x0, ay = gy - y0;
+            auto lerp = [&](const std::vector<double>& g) {
+                auto at = [&](int u, int v) { return g[std::size_t(v) * std::size_t(cw) + std::size_t(u)]; };
+                return (1 - ay) * ((1 - ax) * at(x0, y0) + ax * at(x1, y0)) +
+                       ay * ((1 - ax) * at(x0, y1) + ax * at(x1, y1));
+            };
+            const double a1 = lerp(d1), a2 = lerp(d2);
+            const double v = a1 > 0.05 * full ? lerp(n1) / a1 : (a2 > 1e-3 * full ? lerp(n2) / a2 : mean);
+            t[std::size_t(y) * std::size_t(w) + std::size_t(x)] = static_cast<float>(v);
+        }
+    return t;
+}
+
 inline void set_up_state(SynthState& st, const SynthesisInput& in, int patch_size, Image<float>& lab,
                          Image<float>& bmap) {
     st.w = in.background_rgb.width();
@@ -7753,6 +8042,18 @@ inline void set_up_state(SynthState& st, const SynthesisInput& in, int patch_siz
     st.r = patch_size / 2;
     st.lab = packed_floats(in.background_lab, lab);
     st.bmap = packed_floats(in.background_map, bmap);
+}
+
+/// The window energies (and, with a region, the energies wanted in it) when texture_weight > 0.
+inline void set_up_energy(SynthState& st, const SynthesisInput& in, std::vector<float>& energy,
+                          std::vector<float>* wanted) {
+    energy = window_energy(st.lab, st.w, st.h, st.P);
+    st.energy = energy.data();
+    if (!wanted) return;
+    const Rect b = mask_bbox(in.region);
+    const double far = std::max(2.0 * st.P, 0.5 * double(std::max(b.w, b.h)));
+    *wanted = wanted_energy(energy, in.region, st.w, st.h, 2.0 * st.P, far);
+    st.tenergy = wanted->data();
 }
 
 /// row[x] = min(row[x], nb[x] + 3, nb[x - 1] + 4, nb[x + 1] + 4) for the pixels x of a row whose
@@ -7872,7 +8173,9 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
         for (std::size_t k = 0; k < o.max_database_rows; ++k) kept.push_back(db.centres[std::size_t(double(k) * step)]);
         db.centres.swap(kept);
     }
-    const int dim = 4 * P * P;
+    std::vector<float> energy;
+    if (o.texture_weight > 0) detail::set_up_energy(st, in, energy, nullptr);
+    const int dim = 4 * P * P + (o.texture_weight > 0 ? 1 : 0);
     const std::size_t rows = db.centres.size();
     std::vector<float> data(rows * std::size_t(dim));
     db.covered.resize(rows);
@@ -7931,6 +8234,7 @@ struct Synthesizer {
     const int n, dim;
     // packed views are read in place; others are copied once
     Image<float> lab, bmap, tmap;
+    std::vector<float> energy, wanted;  // texture_weight > 0: window energies, and those wanted in the region
     detail::SynthState st;
     std::size_t todo = 0, total = 0;  // region pixels still unknown, and in all
     int bx0 = 0, by0 = 0, bw = 0, bh = 0;
@@ -7970,12 +8274,13 @@ struct Synthesizer {
         : in(input), o(options), ctx(context), db(&database), progress(&context.progress),
           w(input.background_rgb.width()), h(input.background_rgb.height()), P(options.patch_size),
           r(options.patch_size / 2), n(options.patch_size * options.patch_size),
-          dim(4 * options.patch_size * options.patch_size) {}
+          dim(4 * options.patch_size * options.patch_size + (options.texture_weight > 0 ? 1 : 0)) {}
 
     /// The packed views, the region's bounding box and the box of the per-pixel state around it.
     void set_up() {
         detail::set_up_state(st, in, P, lab, bmap);
         st.tmap = detail::packed_floats(in.target_map, tmap);
+        if (o.texture_weight > 0) detail::set_up_energy(st, in, energy, &wanted);
         {
             int x0 = w, y0 = h, x1 = -1, y1 = -1;
             for (int y = 0; y < h; ++y) {
@@ -8235,7 +8540,7 @@ struct Synthesizer {
     /// without searching, else search the database and keep the candidate only if it is within
     /// (1 + coherence) of the database match. Then the paste.
     Status process(int tx, int ty, bool scaffold_phase) {
-        const int nk = detail::build_query(st, tx, ty, o.alpha_known, query.data(), wts.data());
+        const int nk = detail::build_query(st, tx, ty, o.alpha_known, query.data(), wts.data(), o.texture_weight);
         int best = -1;
         double best_d = 0;
         bool coherent = false;
@@ -8433,6 +8738,10 @@ inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const
                db->height != in.background_rgb.height()))
         return detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
                              " with patch_size ", db->patch_size, " does not fit this input");
+    if (db && db->index.rows() > 0 && (db->index.dim() > 4 * o.patch_size * o.patch_size) != (o.texture_weight > 0))
+        return detail::error(Errc::invalid_argument, "patch database built with", o.texture_weight > 0 ? "out" : "",
+                             " texture energies does not fit texture_weight = ", detail::num(o.texture_weight),
+                             ": build it with the same options");
     PatchDatabase own;
     if (!db) {
         CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_run(in, o, ctx));
@@ -12355,196 +12664,6 @@ CAMO_NAMESPACE_END
 
 #endif  // CAMO_DETAIL_FINDABILITY_HPP
 // #include "detail/hideability.hpp" (amalgamated)
-// camo - hideability: how well the background can hide a figure of a given size at each place.
-// SPDX-License-Identifier: MIT
-//
-// A figure is hidden by the background's texture at the scale of the figure's own details: on a
-// smooth background (sky, water, bokeh) whatever the synthesis does, the figure's layout or the
-// patches' joins show. For a figure whose box is bw x bh pixels the feature scale is
-//     s = max(1, min(bw, bh) * feature_fraction)  pixels (default 1/16 of the shorter side),
-// the band-pass of L* around it is D = G_{s/2} * L - G_s * L (G_sigma: a Gaussian of standard
-// deviation sigma, approximated by three box filters, borders clamped), and the texture energy
-// at a place p is the RMS of D over the bw x bh box centred on p:
-//     E(p) = sqrt(mean over the box of D^2)  (L* units),
-//     hideability(p) = E(p) / (E(p) + jnd)   in [0, 1)   (jnd: one just-noticeable difference).
-// 0.5 = one JND of texture at the figure's scale. Below HideabilityOptions::min_hideability
-// (0.5) a place cannot hide the figure: the global placement search skips such places when it
-// can, and the pipeline's report warns.
-#ifndef CAMO_DETAIL_HIDEABILITY_HPP
-#define CAMO_DETAIL_HIDEABILITY_HPP
-
-// #include "../error.hpp" (amalgamated)
-// #include "../hooks.hpp" (amalgamated)
-// #include "../image.hpp" (amalgamated)
-
-#include <algorithm>
-#include <cmath>
-#include <cstddef>
-#include <string>
-#include <vector>
-
-// #include "macro_scope.hpp" (amalgamated)
-
-CAMO_NAMESPACE_BEGIN
-
-struct HideabilityOptions {
-    double feature_fraction = 1.0 / 16.0;  ///< feature scale as a share of the box's shorter side, in (0, 1]
-    double jnd = 2.3;                      ///< L* of texture that counts as one JND, > 0
-    double min_hideability = 0.4;          ///< below this a place cannot hide the figure, in [0, 1]
-};
-
-/// Checks every rule of HideabilityOptions (returns the error, never raises), naming the fields
-/// "prefix.field" for a non-empty prefix.
-inline Status check(const HideabilityOptions& o, const std::string& prefix = "") {
-    const std::string p = prefix.empty() ? std::string() : prefix + ".";
-    if (!std::isfinite(o.feature_fraction) || !(o.feature_fraction > 0) || o.feature_fraction > 1)
-        return detail::error(Errc::invalid_argument, p, "feature_fraction = ", detail::num(o.feature_fraction),
-                             " is not allowed: must be in (0, 1]");
-    if (!std::isfinite(o.jnd) || !(o.jnd > 0) || o.jnd > 100)
-        return detail::error(Errc::invalid_argument, p, "jnd = ", detail::num(o.jnd),
-                             " is not allowed: must be in (0, 100]");
-    CAMO_DETAIL_CHECK(detail::check_range((p + "min_hideability").c_str(), o.min_hideability, 0.0, 1.0));
-    return Status();
-}
-
-namespace detail {
-
-/// The part of `a` inside `b` (empty if none).
-inline Rect clip_rect(const Rect& a, const Rect& b) {
-    const int x0 = std::max(a.x, b.x), y0 = std::max(a.y, b.y);
-    const int x1 = std::min(a.right(), b.right()), y1 = std::min(a.bottom(), b.bottom());
-    return x1 > x0 && y1 > y0 ? Rect{x0, y0, x1 - x0, y1 - y0} : Rect{};
-}
-
-/// One box filter of odd width 2r+1 along rows (horizontal) or columns, borders clamped, in place.
-inline void box_pass(std::vector<double>& v, int w, int h, int r, bool horizontal) {
-    if (r <= 0) return;
-    const int n = horizontal ? w : h, lines = horizontal ? h : w;
-    const std::size_t step = horizontal ? 1 : std::size_t(w);
-    std::vector<double> line(static_cast<std::size_t>(n)), pre(static_cast<std::size_t>(n) + 1);
-    for (int l = 0; l < lines; ++l) {
-        const std::size_t base = horizontal ? std::size_t(l) * std::size_t(w) : std::size_t(l);
-        for (int i = 0; i < n; ++i) line[std::size_t(i)] = v[base + std::size_t(i) * step];
-        pre[0] = 0;
-        for (int i = 0; i < n; ++i) pre[std::size_t(i) + 1] = pre[std::size_t(i)] + line[std::size_t(i)];
-        for (int i = 0; i < n; ++i) {
-            // clamped border: the samples past an edge repeat the edge value
-            const int a = i - r, b = i + r;
-            double s = pre[std::size_t(std::min(b, n - 1)) + 1] - pre[std::size_t(std::max(a, 0))];
-            if (a < 0) s += double(-a) * line[0];
-            if (b > n - 1) s += double(b - (n - 1)) * line[std::size_t(n - 1)];
-            v[base + std::size_t(i) * step] = s / double(2 * r + 1);
-        }
-    }
-}
-
-/// A Gaussian of standard deviation sigma approximated by three box filters per axis (their
-/// variances sum to about sigma^2).
-inline void gaussian3(std::vector<double>& v, int w, int h, double sigma) {
-    // three boxes of width 2r+1: variance 3 ((2r+1)^2 - 1) / 12 = r (r + 1)
-    const int r = std::max(0, static_cast<int>(std::lround((std::sqrt(1.0 + 4.0 * sigma * sigma) - 1.0) / 2.0)));
-    for (int k = 0; k < 3; ++k) {
-        box_pass(v, w, h, r, true);
-        box_pass(v, w, h, r, false);
-    }
-}
-
-/// The feature scale s of a bw x bh figure box.
-inline double hideability_scale(int bw, int bh, const HideabilityOptions& o) {
-    return std::max(1.0, double(std::min(bw, bh)) * o.feature_fraction);
-}
-
-/// The squared band-pass D^2 of L over the w x h grid of `L` (row-major).
-inline std::vector<double> band_energy(std::vector<double> L, int w, int h, double s) {
-    std::vector<double> fine = L;
-    gaussian3(fine, w, h, 0.5 * s);
-    gaussian3(L, w, h, s);
-    for (std::size_t i = 0; i < L.size(); ++i) {
-        const double d = fine[i] - L[i];
-        L[i] = d * d;
-    }
-    return L;
-}
-
-/// The hideability map (see the file comment) of an L* image for a bw x bh figure box; through
-/// ctx.limits for its size. Never raises.
-inline Expected<Image<float>> hideability_map_impl(const ConstImageView<float>& L, int bw, int bh,
-                                                   const HideabilityOptions& o, const Context& ctx) {
-    CAMO_DETAIL_CHECK(check_view("L", L, 1u << 1));
-    CAMO_DETAIL_CHECK(check_dims("L", L.width(), L.height(), 1, sizeof(double) * 4, ctx.limits));
-    CAMO_DETAIL_CHECK(check(o, "options"));
-    if (bw < 1 || bh < 1)
-        return error(Errc::invalid_argument, "figure box ", bw, "x", bh, " is not allowed: must be at least 1x1");
-    const int w = L.width(), h = L.height();
-    std::vector<double> v(std::size_t(w) * std::size_t(h));
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const float p = L.at(x, y);
-            if (!std::isfinite(p))
-                return error(Errc::invalid_argument, "L at (", x, ", ", y, ") = ", num(p),
-                             " is not allowed: must be finite");
-            v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = p;
-        }
-    std::vector<double> e = band_energy(std::move(v), w, h, hideability_scale(bw, bh, o));
-    // the mean over the figure's box centred on each place (clamped borders: near an edge the
-    // box repeats the edge's texture)
-    box_pass(e, w, h, bw / 2, true);
-    box_pass(e, w, h, bh / 2, false);
-    CAMO_DETAIL_ASSIGN(Image<float> out, create_image<float>(w, h, 1, 0.0f, ctx.limits));
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            const double E = std::sqrt(std::max(0.0, e[std::size_t(y) * std::size_t(w) + std::size_t(x)]));
-            out.at(x, y) = static_cast<float>(E / (E + o.jnd));
-        }
-    return out;
-}
-
-/// The hideability of the place whose figure box is `box` (the mean of D^2 over exactly that
-/// box, the band-pass computed on the box and a margin of 3 s around it). Never raises.
-inline Expected<double> hideability_at_impl(const ConstImageView<float>& L, const Rect& box,
-                                            const HideabilityOptions& o) {
-    CAMO_DETAIL_CHECK(check_view("L", L, 1u << 1));
-    CAMO_DETAIL_CHECK(check(o, "options"));
-    const Rect b = clip_rect(box, Rect{0, 0, L.width(), L.height()});
-    if (b.empty())
-        return error(Errc::invalid_argument, "box (", box.x, ", ", box.y, ", ", box.w, "x", box.h,
-                     ") is not allowed: it must overlap the ", L.width(), "x", L.height(), " image");
-    const double s = hideability_scale(box.w, box.h, o);
-    const int m = static_cast<int>(std::ceil(3.0 * s)) + 2;
-    const Rect c = clip_rect(Rect{b.x - m, b.y - m, b.w + 2 * m, b.h + 2 * m}, Rect{0, 0, L.width(), L.height()});
-    std::vector<double> v(std::size_t(c.w) * std::size_t(c.h));
-    for (int y = 0; y < c.h; ++y)
-        for (int x = 0; x < c.w; ++x) {
-            const float p = L.at(c.x + x, c.y + y);
-            v[std::size_t(y) * std::size_t(c.w) + std::size_t(x)] = std::isfinite(p) ? double(p) : 0.0;
-        }
-    const std::vector<double> e = band_energy(std::move(v), c.w, c.h, s);
-    double sum = 0;
-    for (int y = b.y - c.y; y < b.bottom() - c.y; ++y)
-        for (int x = b.x - c.x; x < b.right() - c.x; ++x) sum += e[std::size_t(y) * std::size_t(c.w) + std::size_t(x)];
-    const double E = std::sqrt(sum / double(b.w) / double(b.h));
-    return E / (E + o.jnd);
-}
-
-}  // namespace detail
-
-/// The hideability map of a background's L* for a figure whose box is bw x bh pixels: in [0, 1),
-/// 0.5 = one JND of texture at the figure's feature scale (see detail/hideability.hpp).
-inline Expected<Image<float>> hideability_map(const ConstImageView<float>& L, int bw, int bh,
-                                              const HideabilityOptions& options = {}, const Context& ctx = {}) {
-    return detail::raise(detail::hideability_map_impl(L, bw, bh, options, ctx));
-}
-
-/// The hideability of one place: the figure's box `box` (image coordinates) on the L* image.
-inline Expected<double> hideability_at(const ConstImageView<float>& L, const Rect& box,
-                                       const HideabilityOptions& options = {}) {
-    return detail::raise(detail::hideability_at_impl(L, box, options));
-}
-
-CAMO_NAMESPACE_END
-// #include "macro_unscope.hpp" (amalgamated)
-
-#endif  // CAMO_DETAIL_HIDEABILITY_HPP
 
 #endif  // CAMO_SCORES_HPP
 // #include "baselines.hpp" (amalgamated)
@@ -14229,6 +14348,21 @@ CAMO_NAMESPACE_END
 
 CAMO_NAMESPACE_BEGIN
 
+namespace detail {
+/// The texture scales of a quality report, as a "scales" array.
+inline void write_scales(detail::JsonWriter& j, const std::vector<TextureScale>& scales) {
+    j.key("scales").begin_array();
+    for (const TextureScale& t : scales)
+        j.begin_object()
+            .kv("block", t.block)
+            .kv("ratio", t.ratio)
+            .kv("contrast", t.contrast)
+            .kv("background_contrast", t.background_contrast)
+            .end_object();
+    j.end_array();
+}
+}  // namespace detail
+
 inline std::string Report::to_json() const {
     detail::JsonWriter j;
     j.begin_object();
@@ -14306,15 +14440,8 @@ inline std::string Report::to_json() const {
                 .kv("multiscale_immersion", q.multiscale_immersion)
                 .kv("texture_ratio", q.texture_ratio)
                 .kv("outline_ratio", q.outline_ratio);
-            j.key("scales").begin_array();
-            for (const TextureScale& t : q.scales)
-                j.begin_object()
-                    .kv("block", t.block)
-                    .kv("ratio", t.ratio)
-                    .kv("contrast", t.contrast)
-                    .kv("background_contrast", t.background_contrast)
-                    .end_object();
-            j.end_array().end_object();
+            detail::write_scales(j, q.scales);
+            j.end_object();
         }
         j.kv("hideability", f.hideability);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();

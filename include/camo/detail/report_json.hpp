@@ -13,6 +13,21 @@
 
 CAMO_NAMESPACE_BEGIN
 
+namespace detail {
+/// The texture scales of a quality report, as a "scales" array.
+inline void write_scales(detail::JsonWriter& j, const std::vector<TextureScale>& scales) {
+    j.key("scales").begin_array();
+    for (const TextureScale& t : scales)
+        j.begin_object()
+            .kv("block", t.block)
+            .kv("ratio", t.ratio)
+            .kv("contrast", t.contrast)
+            .kv("background_contrast", t.background_contrast)
+            .end_object();
+    j.end_array();
+}
+}  // namespace detail
+
 inline std::string Report::to_json() const {
     detail::JsonWriter j;
     j.begin_object();
@@ -90,15 +105,8 @@ inline std::string Report::to_json() const {
                 .kv("multiscale_immersion", q.multiscale_immersion)
                 .kv("texture_ratio", q.texture_ratio)
                 .kv("outline_ratio", q.outline_ratio);
-            j.key("scales").begin_array();
-            for (const TextureScale& t : q.scales)
-                j.begin_object()
-                    .kv("block", t.block)
-                    .kv("ratio", t.ratio)
-                    .kv("contrast", t.contrast)
-                    .kv("background_contrast", t.background_contrast)
-                    .end_object();
-            j.end_array().end_object();
+            detail::write_scales(j, q.scales);
+            j.end_object();
         }
         j.kv("hideability", f.hideability);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
