@@ -328,6 +328,20 @@ TEST_CASE("pipeline: each figure's place is measured for hideability; a smooth p
             CHECK(warned);
         }
         CHECK(r.report.to_json().find("\"hideability\"") != std::string::npos);
+        // the quality scores come against the background's own numbers
+        REQUIRE(fr.has_quality);
+        CHECK(!fr.quality.scales.empty());
+        CHECK(fr.quality.texture_ratio > 0);
+        CHECK(fr.quality.outline_ratio > 0);
+        CHECK(fr.quality.multiscale_immersion <= fr.quality.immersion);
+        CHECK(r.report.to_json().find("\"texture_ratio\"") != std::string::npos);
+    }
+    {  // and so do the baselines'
+        camo::Scene scene(bg.cview());
+        scene.add_figure(fig.cview(), camo_test::at_xy(180, 80));
+        const camo::Result b = camo::camouflage_baseline(scene, camo::Baseline::alpha, fast_options());
+        CHECK(b.report.figures[0].quality.texture_ratio > 0);
+        CHECK(b.report.figures[0].quality.outline_ratio > 1.5);  // on the flat half alpha blending leaves an edge
     }
     // and validate() checks the options, naming them
     camo::Options bad = fast_options();

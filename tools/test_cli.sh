@@ -59,6 +59,11 @@ before=$(md5sum <"$T/bg.png")
 check "output equal to an input" 2 "$CAMO" generate --background "$T/bg.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --output "$T/bg.png" --quiet
 expect_in_err "refusal says why" "refusing to overwrite an input"
 [[ $(md5sum <"$T/bg.png") == "$before" ]] && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: input changed"; }
+# a figure on the sample's flat sky cannot hide: the CLI warns (and on the rock it does not)
+check "figure in the sky" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 80,40 --scale 0.3 --output "$T/o_sky.png"
+expect_in_err "sky warns it cannot hide" "sits where the background cannot hide it"
+check "figure on the rock" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 150,182 --scale 0.6 --output "$T/o_rock.png"
+if grep -q "cannot hide" "$T/err.txt"; then fail=$((fail + 1)); echo "FAIL: the rock warned it cannot hide"; else pass=$((pass + 1)); fi
 check "figure outside" 4 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --at 5000,182 --output "$T/o.png" --quiet
 expect_in_err "outside message" "outside the"
 [[ ! -e $T/o.png ]] && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: a failed run left an output file"; }
