@@ -139,9 +139,17 @@ TEST_CASE("golden: two figures with background warping") {
     const camo::Result r = camo::camouflage(scene, o);
     CHECK(r.report.figures.size() == 2);
     CHECK(r.report.figures[0].warped);  // the warp ran, so the digest covers it
+    // the second figure sits on the smooth water, where the background cannot hide it: the seam
+    // blend (issue #18) runs for it; without it the digest is the one from before that existed
+    CHECK(r.report.figures[0].hideability >= o.seam_blend_below);
+    CHECK(r.report.figures[1].hideability < o.seam_blend_below);
     Digest d;
     d.result(r);
-    CAMO_GOLDEN(d, "12ae4d11a77f95c6");
+    CAMO_GOLDEN(d, "56a3710d894af8fa");
+    o.seam_blend_below = 0;
+    Digest before;
+    before.result(camo::camouflage(scene, o));
+    CAMO_GOLDEN(before, "12ae4d11a77f95c6");
 }
 
 TEST_CASE("golden: session re-runs") {

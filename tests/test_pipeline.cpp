@@ -353,4 +353,77 @@ TEST_CASE("pipeline: each figure's place is measured for hideability; a smooth p
     CHECK(st.message().find("hideability.min_hideability") != std::string::npos);
 }
 
+
+TEST_CASE("pipeline: the seam blend takes the jump out of a join and keeps a single piece as it is") {
+    // a horizontal ramp, 2 levels per pixel, as the source
+    const int W = 80, H = 40;
+    camo::Image<std::uint8_t> src(W, H, 3);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            for (int c = 0; c < 3; ++c) src.at(x, y, c) = std::uint8_t(40 + 2 * x);
+    const camo::Mask region = camo_test::disc_mask(W, H, 40, 20, 12);
+    camo::Image<std::int32_t> prov(W, H, 1, -1);
+    // one piece: the region copied from itself (offset 0): nothing changes
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (region.at(x, y)) prov.at(x, y) = y * W + x;
+    camo::Image<std::uint8_t> img = camo::Image<std::uint8_t>::copy_of(src.cview());
+    camo::detail::blend_seams(img.view(), region.cview(), prov.cview(), src.cview());
+    CHECK(img.storage() == src.storage());
+    // two pieces: the left half of the disc copied from 10 px further right (20 levels brighter:
+    // a jump at the outline and at the join), the right half from itself
+    img = camo::Image<std::uint8_t>::copy_of(src.cview());
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (region.at(x, y) && x < 40) {
+                prov.at(x, y) = y * W + x + 10;
+                for (int c = 0; c < 3; ++c) img.at(x, y, c) = src.at(x + 10, y, c);
+            }
+    auto worst_step = [&](const camo::Image<std::uint8_t>& im) {
+        int worst = 0;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x + 1 < W; ++x) worst = std::max(worst, std::abs(int(im.at(x + 1, y, 0)) - int(im.at(x, y, 0))));
+        return worst;
+    };
+    CHECK(worst_step(img) >= 18);  // the jumps
+    camo::detail::blend_seams(img.view(), region.cview(), prov.cview(), src.cview());
+    CHECK(worst_step(img) <= 3);   // the ramp's own steps (2) carried across, up to rounding
+    // and the result stays the ramp outside the region
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (!region.at(x, y)) CHECK(img.at(x, y, 1) == src.at(x, y, 1));
+}
+
+TEST_CASE("pipeline: the seam blend runs for the figures on smooth places only") {
+    const int W = 240, H = 160;
+    camo::Image<std::uint8_t> bg(W, H, 3);
+    camo::detail::Rng rng(5);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const int v = x < W / 2 ? 60 + int(rng.below(120)) : 100 + x / 4;  // busy | a smooth ramp
+            for (int c = 0; c < 3; ++c) bg.at(x, y, c) = std::uint8_t(v);
+        }
+    const camo::Image<std::uint8_t> fig = camo_test::ellipse_figure(50, 40);
+    for (const double x : {60.0, 180.0}) {
+        camo::Scene scene(bg.cview());
+        scene.add_figure(fig.cview(), camo_test::at_xy(x, 80));
+        camo::Options o = fast_options();
+        const camo::Result with = camo::camouflage(scene, o);
+        o.seam_blend_below = 0;
+        const camo::Result without = camo::camouflage(scene, o);
+        bool timed = false;
+        for (const auto& t : with.report.timings_ms) timed = timed || t.first == "seam blend";
+        const bool smooth = with.report.figures[0].hideability < 0.4;
+        CHECK(smooth == (x > 120));
+        CHECK(timed == smooth);
+        CHECK((with.image.storage() == without.image.storage()) == !smooth);
+        if (smooth) CHECK(with.report.figures[0].quality.outline <= without.report.figures[0].quality.outline + 1e-9);
+    }
+    camo::Options bad = fast_options();
+    bad.seam_blend_below = 1.5;
+    camo::Scene scene(bg.cview());
+    scene.add_figure(fig.cview(), camo_test::at_xy(60, 80));
+    CHECK(camo::validate(scene, bad).message().find("seam_blend_below") != std::string::npos);
+}
+
 }  // namespace unit_pipeline

@@ -166,6 +166,15 @@ struct Options {
     /// outline leaves no luminance step. 0 = off (then every figure pixel is a background pixel's
     /// bytes exactly, see Result::provenance).
     int outline_blend = 6;
+    /// Gradient-domain seam blend for smooth backgrounds (issue #18): for every figure whose
+    /// place has a hideability below this, the joins of the pasted pieces and the outline carry
+    /// the texture's own steps instead of the jump between two pieces (a Poisson solve over the
+    /// figure that keeps every piece's own gradients, detail::blend_seams; before the outline
+    /// blend). On bokeh it takes the blocky patchwork out (outline 1.3-1.7 -> 1.0); on busy
+    /// backgrounds it can take fine texture off the joins, so by default it runs where the
+    /// background cannot hide the figure (below min_hideability's default, 0.4).
+    /// 0 = never, 1 = for every figure; in [0, 1].
+    double seam_blend_below = 0.4;
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
@@ -401,6 +410,7 @@ private:
     Expected<Result> run_impl();
     double start_report(Report& rep) const;
     Status run_luminance(detail::Progress& progress, Image<float>& target, Report& rep);
+    Status blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
                                std::size_t changed) const;
     Expected<SynthesisResult> run_synthesis(const Image<float>& target, detail::StageClock& clock, Report& rep);

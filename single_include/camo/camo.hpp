@@ -14047,6 +14047,15 @@ struct Options {
     /// outline leaves no luminance step. 0 = off (then every figure pixel is a background pixel's
     /// bytes exactly, see Result::provenance).
     int outline_blend = 6;
+    /// Gradient-domain seam blend for smooth backgrounds (issue #18): for every figure whose
+    /// place has a hideability below this, the joins of the pasted pieces and the outline carry
+    /// the texture's own steps instead of the jump between two pieces (a Poisson solve over the
+    /// figure that keeps every piece's own gradients, detail::blend_seams; before the outline
+    /// blend). On bokeh it takes the blocky patchwork out (outline 1.3-1.7 -> 1.0); on busy
+    /// backgrounds it can take fine texture off the joins, so by default it runs where the
+    /// background cannot hide the figure (below min_hideability's default, 0.4).
+    /// 0 = never, 1 = for every figure; in [0, 1].
+    double seam_blend_below = 0.4;
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
@@ -14282,6 +14291,7 @@ private:
     Expected<Result> run_impl();
     double start_report(Report& rep) const;
     Status run_luminance(detail::Progress& progress, Image<float>& target, Report& rep);
+    Status blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
                                std::size_t changed) const;
     Expected<SynthesisResult> run_synthesis(const Image<float>& target, detail::StageClock& clock, Report& rep);
@@ -14573,6 +14583,7 @@ inline Status check_pipeline_stages(const Options& opt) {
     if (opt.warp_background) CAMO_DETAIL_CHECK(check(opt.warp, "warp"));
     if (opt.quality_scores) CAMO_DETAIL_CHECK(check(opt.quality, "quality"));
     CAMO_DETAIL_CHECK(check(opt.hideability, "hideability"));
+    CAMO_DETAIL_CHECK(detail::check_range("seam_blend_below", opt.seam_blend_below, 0.0, 1.0));
     return Status();
 }
 
@@ -14758,6 +14769,68 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
             }
         (void)poisson_solve(sys, guide, bnd, x, 2000, 1e-6);
         for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
+            const int p = sys.pixel[k];
+            std::uint8_t& v = img.at(p % W, p / W, c);
+            v = to_u8(static_cast<float>(double(v) + x[k]));
+        }
+    }
+}
+
+/// The seam blend of Options::seam_blend on `img` (3 channels), whose region pixels were
+/// copied from `source` (the background) at the pixels in `provenance` (y*width+x, -1 outside
+/// the region): over all region pixels, the offset o minimising the sum over 4-neighbour pairs
+/// (p, q) of
+///     (o_p - o_q - (t_pq - (img_p - img_q)))^2,
+///     t_pq = img_p - img_q                          inside one pasted piece (same source offset),
+///     t_pq = (step of p's piece + step of q's) / 2  across a join or the outline,
+/// where a piece's step is the source's own difference across the same edge at the piece's place
+/// (outside the region, q's piece is the background itself), with o = 0 outside the region, is
+/// added (a Poisson equation, Perez et al. 2003). The joins then carry the texture's own steps
+/// instead of the jump between two pieces: on a smooth background (bokeh) the blocky patchwork
+/// goes, and the texture inside every piece stays.
+inline void blend_seams(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region,
+                        const ConstImageView<std::int32_t>& provenance, const ConstImageView<std::uint8_t>& source) {
+    const int W = img.width(), H = img.height();
+    const PoissonSystem sys = poisson_system(region);
+    const std::size_t n = sys.pixel.size();
+    if (n == 0) return;
+    auto src_of = [&](int x, int y) {  // the source pixel of (x, y): its provenance, or itself outside
+        return region.at(x, y) ? int(provenance.at(x, y)) : y * W + x;
+    };
+    auto value = [&](int s, int c) { return double(source.at(s % W, s / W, std::min(c, source.channels() - 1))); };
+    const int dx[4] = {-1, 1, 0, 0}, dy[4] = {0, 0, -1, 1};
+    std::vector<double> b(n), x(n);
+    for (int c = 0; c < 3; ++c) {
+        for (std::size_t k = 0; k < n; ++k) {
+            const int p = sys.pixel[k], px = p % W, py = p / W, sp = src_of(px, py);
+            double sum = 0;
+            for (int j = 0; j < 4; ++j) {
+                const int qx = px + dx[j], qy = py + dy[j];
+                if (qx < 0 || qy < 0 || qx >= W || qy >= H) continue;
+                const int sq = src_of(qx, qy);
+                const int spx = sp % W + dx[j], spy = sp / W + dy[j];  // p's piece, one step on
+                const int sqx = sq % W - dx[j], sqy = sq / W - dy[j];  // q's piece, one step back
+                if (spx == sq % W && spy == sq / W) continue;          // one piece: t = img_p - img_q
+                const bool a_in = spx >= 0 && spy >= 0 && spx < W && spy < H;
+                const bool b_in = sqx >= 0 && sqy >= 0 && sqx < W && sqy < H;
+                double t = 0;
+                int m = 0;
+                if (a_in) {
+                    t += value(sp, c) - value(spy * W + spx, c);
+                    ++m;
+                }
+                if (b_in) {
+                    t += value(sqy * W + sqx, c) - value(sq, c);
+                    ++m;
+                }
+                if (m) t /= m;
+                sum += t - (double(img.at(px, py, c)) - double(img.at(qx, qy, c)));
+            }
+            b[k] = sum;
+            x[k] = 0;
+        }
+        (void)poisson_pcg(sys, b, x, 4000, 1e-6);
+        for (std::size_t k = 0; k < n; ++k) {
             const int p = sys.pixel[k];
             std::uint8_t& v = img.at(p % W, p / W, c);
             v = to_u8(static_cast<float>(double(v) + x[k]));
@@ -15600,6 +15673,7 @@ inline Expected<Result> Session::run_impl() {
     rep.timings_ms.push_back({"luminance", clock.lap()});
     SynthesisResult sr;
     CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
+    CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
     if (opt_.outline_blend > 0) {
         CAMO_DETAIL_CHECK(progress.report("blend", 0.0));
         detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
@@ -15642,6 +15716,27 @@ inline double Session::start_report(Report& rep) const {
     rep.background_levels = bg_full_.quant.values;
     rep.warnings = prepare_warnings_;
     return pre_ms;
+}
+
+inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock) {
+    // the seam blend, for the figures placed where the background is smooth
+    std::vector<std::uint8_t> smooth(placed_.size(), 0);
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        smooth[i] = hide_[i] < opt_.seam_blend_below;
+        any = any || smooth[i];
+    }
+    if (!any) return Status();
+    Mask part;
+    CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
+    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+        for (int x = region_box_.x; x < region_box_.right(); ++x) {
+            const int id = answer_key_.at(x, y);
+            if (id > 0 && smooth[std::size_t(id - 1)]) part.at(x, y) = 255;
+        }
+    detail::blend_seams(sr.image.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
+    rep.timings_ms.push_back({"seam blend", clock.lap()});
+    return Status();
 }
 
 inline Status Session::run_luminance(detail::Progress& progress, Image<float>& target, Report& rep) {

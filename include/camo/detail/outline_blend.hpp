@@ -97,6 +97,68 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
         }
     }
 }
+
+/// The seam blend of Options::seam_blend on `img` (3 channels), whose region pixels were
+/// copied from `source` (the background) at the pixels in `provenance` (y*width+x, -1 outside
+/// the region): over all region pixels, the offset o minimising the sum over 4-neighbour pairs
+/// (p, q) of
+///     (o_p - o_q - (t_pq - (img_p - img_q)))^2,
+///     t_pq = img_p - img_q                          inside one pasted piece (same source offset),
+///     t_pq = (step of p's piece + step of q's) / 2  across a join or the outline,
+/// where a piece's step is the source's own difference across the same edge at the piece's place
+/// (outside the region, q's piece is the background itself), with o = 0 outside the region, is
+/// added (a Poisson equation, Perez et al. 2003). The joins then carry the texture's own steps
+/// instead of the jump between two pieces: on a smooth background (bokeh) the blocky patchwork
+/// goes, and the texture inside every piece stays.
+inline void blend_seams(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region,
+                        const ConstImageView<std::int32_t>& provenance, const ConstImageView<std::uint8_t>& source) {
+    const int W = img.width(), H = img.height();
+    const PoissonSystem sys = poisson_system(region);
+    const std::size_t n = sys.pixel.size();
+    if (n == 0) return;
+    auto src_of = [&](int x, int y) {  // the source pixel of (x, y): its provenance, or itself outside
+        return region.at(x, y) ? int(provenance.at(x, y)) : y * W + x;
+    };
+    auto value = [&](int s, int c) { return double(source.at(s % W, s / W, std::min(c, source.channels() - 1))); };
+    const int dx[4] = {-1, 1, 0, 0}, dy[4] = {0, 0, -1, 1};
+    std::vector<double> b(n), x(n);
+    for (int c = 0; c < 3; ++c) {
+        for (std::size_t k = 0; k < n; ++k) {
+            const int p = sys.pixel[k], px = p % W, py = p / W, sp = src_of(px, py);
+            double sum = 0;
+            for (int j = 0; j < 4; ++j) {
+                const int qx = px + dx[j], qy = py + dy[j];
+                if (qx < 0 || qy < 0 || qx >= W || qy >= H) continue;
+                const int sq = src_of(qx, qy);
+                const int spx = sp % W + dx[j], spy = sp / W + dy[j];  // p's piece, one step on
+                const int sqx = sq % W - dx[j], sqy = sq / W - dy[j];  // q's piece, one step back
+                if (spx == sq % W && spy == sq / W) continue;          // one piece: t = img_p - img_q
+                const bool a_in = spx >= 0 && spy >= 0 && spx < W && spy < H;
+                const bool b_in = sqx >= 0 && sqy >= 0 && sqx < W && sqy < H;
+                double t = 0;
+                int m = 0;
+                if (a_in) {
+                    t += value(sp, c) - value(spy * W + spx, c);
+                    ++m;
+                }
+                if (b_in) {
+                    t += value(sqy * W + sqx, c) - value(sq, c);
+                    ++m;
+                }
+                if (m) t /= m;
+                sum += t - (double(img.at(px, py, c)) - double(img.at(qx, qy, c)));
+            }
+            b[k] = sum;
+            x[k] = 0;
+        }
+        (void)poisson_pcg(sys, b, x, 4000, 1e-6);
+        for (std::size_t k = 0; k < n; ++k) {
+            const int p = sys.pixel[k];
+            std::uint8_t& v = img.at(p % W, p / W, c);
+            v = to_u8(static_cast<float>(double(v) + x[k]));
+        }
+    }
+}
 }  // namespace detail
 
 CAMO_NAMESPACE_END

@@ -87,6 +87,7 @@ inline Status check_pipeline_stages(const Options& opt) {
     if (opt.warp_background) CAMO_DETAIL_CHECK(check(opt.warp, "warp"));
     if (opt.quality_scores) CAMO_DETAIL_CHECK(check(opt.quality, "quality"));
     CAMO_DETAIL_CHECK(check(opt.hideability, "hideability"));
+    CAMO_DETAIL_CHECK(detail::check_range("seam_blend_below", opt.seam_blend_below, 0.0, 1.0));
     return Status();
 }
 

@@ -26,6 +26,7 @@ inline Expected<Result> Session::run_impl() {
     rep.timings_ms.push_back({"luminance", clock.lap()});
     SynthesisResult sr;
     CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
+    CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
     if (opt_.outline_blend > 0) {
         CAMO_DETAIL_CHECK(progress.report("blend", 0.0));
         detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
@@ -68,6 +69,27 @@ inline double Session::start_report(Report& rep) const {
     rep.background_levels = bg_full_.quant.values;
     rep.warnings = prepare_warnings_;
     return pre_ms;
+}
+
+inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock) {
+    // the seam blend, for the figures placed where the background is smooth
+    std::vector<std::uint8_t> smooth(placed_.size(), 0);
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        smooth[i] = hide_[i] < opt_.seam_blend_below;
+        any = any || smooth[i];
+    }
+    if (!any) return Status();
+    Mask part;
+    CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
+    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+        for (int x = region_box_.x; x < region_box_.right(); ++x) {
+            const int id = answer_key_.at(x, y);
+            if (id > 0 && smooth[std::size_t(id - 1)]) part.at(x, y) = 255;
+        }
+    detail::blend_seams(sr.image.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
+    rep.timings_ms.push_back({"seam blend", clock.lap()});
+    return Status();
 }
 
 inline Status Session::run_luminance(detail::Progress& progress, Image<float>& target, Report& rep) {
