@@ -5,7 +5,7 @@
 //                x, y, angle, scale, difficulty, seed}      (data: RGBA Uint8Array)
 // Messages out: {type: 'ready', ms}                          the module is compiled
 //               {type: 'warm', ms, rc}                       the warm-up run is done
-//               {type: 'progress', id, stage, fraction}      from Options::progress
+//               {type: 'progress', id, stage, fraction}      from Options::context.progress
 //               {type: 'result', id, width, height, image, overlay, key, hash, report, ms}
 //               {type: 'error', id, message}
 /* global createCamo */

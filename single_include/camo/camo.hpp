@@ -537,7 +537,7 @@ public:
     /// Allocates width x height x channels filled with `fill`. Invalid or too large sizes (the
     /// default Limits) throw camo::Error (exceptions mode) or leave the image empty (see create()
     /// to get the Status and to give your own Limits). The library itself never allocates with
-    /// this constructor: it would undo a raised Options::limits (see detail::image_like).
+    /// this constructor: it would undo a raised Options::context.limits (see detail::image_like).
     Image(int width, int height, int channels = 1, T fill = T()) {
         Status s = detail::check_dims("image", width, height, channels, sizeof(T));
         if (!s.ok()) {
