@@ -703,8 +703,9 @@ TEST_CASE("synthesis: texture energy (texture_weight) keeps a busy region busy")
     CHECK(with > 0.7 * ring);
     // the same bytes through a parallel hook
     std::atomic<int> calls{0};
-    CHECK(camo::synthesize(in, o, nullptr, camo_test::with_parallel(camo_test::thread_hook(calls))).value().image ==
+    CHECK(camo::synthesize(in, o, nullptr, camo_test::with_parallel(thread_hook(calls))).value().image ==
           kept.image);
+    CHECK(calls.load() > 0);
     // a database built without the energies does not fit, and says so
     camo::SynthesisOptions plain_o = o;
     plain_o.texture_weight = 0;
