@@ -14045,7 +14045,7 @@ struct Options {
     /// synthesised texture gets the harmonic offset that meets the background across the outline
     /// (Perez et al. 2003 with zero guidance on the offset: the texture itself is kept), so the
     /// outline leaves no luminance step. 0 = off (then every figure pixel is a background pixel's
-    /// bytes exactly, see Result::provenance).
+    /// bytes exactly, see Result::provenance, unless the seam blend or a clue shading ran for it).
     int outline_blend = 6;
     /// Gradient-domain seam blend for smooth backgrounds (issue #18): for every figure whose
     /// place has a hideability below this, the joins of the pasted pieces and the outline carry

@@ -335,11 +335,12 @@ inline std::string run(const std::uint8_t* data, std::size_t size, camo::Status*
     if (res.provenance.width() != W || res.provenance.height() != H) return "provenance size";
     if (res.figures.size() != k.scene.figures.size() || res.report.figures.size() != k.scene.figures.size())
         return "figure count";
-    // without the outline blend, the background warp and a clue shading (the findability loop
-    // changes L* where it raises or lowers a figure's layout), figure pixels are background bytes
+    // without the outline blend, the background warp, a clue shading (the findability loop
+    // changes L* where it raises or lowers a figure's layout) and the seam blend (figures where
+    // the background cannot hide them), figure pixels are background bytes
     bool exact = k.options.outline_blend == 0 && !k.options.warp_background;
     for (const camo::FigureReport& f : res.report.figures)
-        if (f.clue_after != f.clue_before) exact = false;
+        if (f.clue_after != f.clue_before || f.hideability < k.options.seam_blend_below) exact = false;
     std::vector<std::size_t> count(k.scene.figures.size() + 1, 0);
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
