@@ -15940,6 +15940,9 @@ inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline me
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             for (int c = 0; c < 3; ++c) res.image.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
+    // the background alone, for the scores' own values
+    const Image<std::uint8_t> bg_rgb =
+        opt.quality_scores ? Image<std::uint8_t>::copy_of(res.image.cview()) : Image<std::uint8_t>();
     CAMO_DETAIL_ASSIGN(res.answer_key, detail::create_image<std::uint8_t>(W, H, 1, 0, opt.context.limits));
     res.report.width = W;
     res.report.height = H;
@@ -15972,11 +15975,6 @@ inline Expected<Result> camouflage_baseline_impl(const Scene& scene, Baseline me
     }
     res.report.timings_ms.push_back({baseline_name(method), clock.lap()});
     if (opt.quality_scores) {
-        Image<std::uint8_t> bg_rgb;  // the background alone, for the scores' own-value ratios
-        CAMO_DETAIL_ASSIGN(bg_rgb, detail::create_image<std::uint8_t>(W, H, 3, 0, opt.context.limits));
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x)
-                for (int c = 0; c < 3; ++c) bg_rgb.at(x, y, c) = bg.at(x, y, bg.channels() >= 3 ? c : 0);
         for (std::size_t i = 0; i < placed.size(); ++i) {
             Image<float> L;
             CAMO_DETAIL_ASSIGN(L, detail::to_luminance_impl(placed[i].rgb.cview(), opt.context));
