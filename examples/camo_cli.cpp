@@ -78,7 +78,8 @@ const char* kHelp =
     "  --quiet             no progress on stderr\n"
     "\n"
     "search: the best places to hide FG in BG by the luminance energy (global placement search),\n"
-    "  printed as JSON (or written to --output): [{x, y, angle, scale, energy}, ...] ascending.\n"
+    "  printed as JSON (or written to --output): [{x, y, angle, scale, energy, hideability}, ...]\n"
+    "  ascending by energy.\n"
     "  With --at, only the local refinement around that placement is run.\n"
     "  --top N             how many placements (default 10)\n"
     "\n"
@@ -613,7 +614,7 @@ int run_search(Args& a) {
     j.key("placements").begin_array();
     for (const camo::PlacementScore& p : found) {
         j.begin_object().kv("x", p.at.x).kv("y", p.at.y).kv("angle", p.at.angle_deg).kv("scale", p.at.scale);
-        j.kv("energy", p.energy).kv("evaluations", p.evaluations).end_object();
+        j.kv("energy", p.energy).kv("evaluations", p.evaluations).kv("hideability", p.hideability).end_object();
     }
     j.end_array();
     j.end_object();

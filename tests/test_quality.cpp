@@ -801,6 +801,7 @@ TEST_CASE("hideability: the global placement search keeps off places that cannot
     const camo::Image<std::uint8_t> fig = camo_test::ellipse_figure(40, 32, true);
     camo::SearchOptions so;
     so.top = 4;
+    int flat_checked = 0, noise_checked = 0;
     for (const double minimum : {0.4, 0.0}) {
         camo::Options o;
         o.hideability.min_hideability = minimum;
@@ -811,7 +812,34 @@ TEST_CASE("hideability: the global placement search keeps off places that cannot
         for (const camo::PlacementScore& p : top) on_flat += p.at.x > 150;
         if (minimum > 0) CHECK(on_flat == 0);
         else CHECK(on_flat > 0);  // (a flat place is the lowest-energy one when hideability is off)
+        // every placement carries its hideability: the value camouflage() reports there
+        for (const camo::PlacementScore& p : top) {
+            CAPTURE(p.at.x);
+            CAPTURE(p.at.y);
+            if (p.at.x - 25 > 132) {  // wholly on the flat half
+                CHECK(p.hideability < 0.05);
+                ++flat_checked;
+            }
+            if (p.at.x + 25 < 128) {  // wholly on the noise
+                CHECK(p.hideability > 0.4);
+                ++noise_checked;
+            }
+            camo::Scene scene(bg.cview());
+            scene.add_figure(fig.cview(), p.at);
+            camo::Options fast = camo_test::fast_options();
+            fast.hideability.min_hideability = minimum;
+            const camo::Result r = camo::camouflage(scene, fast);
+            CHECK(r.report.figures[0].hideability == doctest::Approx(p.hideability).epsilon(1e-12));
+        }
+        // and the local refinement's result too
+        const camo::PlacementScore local = ps.refine(top[0].at, so);
+        camo::Scene scene(bg.cview());
+        scene.add_figure(fig.cview(), local.at);
+        const camo::Result r = camo::camouflage(scene, camo_test::fast_options());
+        CHECK(r.report.figures[0].hideability == doctest::Approx(local.hideability).epsilon(1e-12));
     }
+    CHECK(flat_checked > 0);
+    CHECK(noise_checked > 0);
 }
 
 }  // namespace unit_hideability

@@ -107,9 +107,10 @@ p = r['placements']
 assert r['mode'] == 'global' and 1 <= len(p) <= 3, r
 assert all(p[i]['energy'] <= p[i + 1]['energy'] for i in range(len(p) - 1))
 assert all(0 < q['x'] < 512 and 0 < q['y'] < 375 and q['scale'] == 0.5 for q in p)
+assert all(0 <= q['hideability'] <= 1 for q in p), p  # how well each place hides the figure
 PY
 check "search local" 0 "$CAMO" search --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" --scale 0.6 --at 150,182 --output "$T/search.json"
-py -c "import json,sys; r=json.load(open('$T/search.json')); q=r['placements'][0]; assert r['mode']=='local' and abs(q['x']-150)<=6.4 and abs(q['y']-182)<=6.4 and abs(q['angle'])<=10" \
+py -c "import json,sys; r=json.load(open('$T/search.json')); q=r['placements'][0]; assert r['mode']=='local' and 0 <= q['hideability'] <= 1 and abs(q['x']-150)<=6.4 and abs(q['y']-182)<=6.4 and abs(q['angle'])<=10" \
     && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: local search stays within 1% of the diagonal and 10 degrees"; }
 check "search: figure larger than background" 4 "$CAMO" search --background "$ASSETS/cat_face.png" --figure "$ASSETS/background.png" --mask "$ASSETS/background.png"
 check "search needs one figure" 2 "$CAMO" search --background "$ASSETS/background.png"

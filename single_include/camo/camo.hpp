@@ -16085,6 +16085,10 @@ struct PlacementScore {
     Placement at;
     double energy = std::numeric_limits<double>::infinity();
     int evaluations = 0;  ///< energy evaluations spent on it
+    /// How well the background there can hide the figure: hideability_at() of the placed
+    /// figure's box on the background's L*, the value camouflage() reports for a figure at this
+    /// placement (FigureReport::hideability; below Options::hideability.min_hideability it warns).
+    double hideability = 0;
 };
 
 namespace detail {}  // namespace detail
@@ -16175,7 +16179,7 @@ private:
         s.balance_ = s.lum_.lambda;
         s.lum_.local_labels = false;
         CAMO_DETAIL_ASSIGN(s.L_, detail::to_luminance_impl(background, opt.context));
-        if (opt.hideability.min_hideability > 0) s.raw_L_ = Image<float>::copy_of(s.L_.cview());
+        s.raw_L_ = Image<float>::copy_of(s.L_.cview());
         SegmentOptions so = opt.segmentation;
         so.levels = opt.levels;
         // the levels of the whole background, as the pipeline fits them (on the smoothed L*)
@@ -16284,7 +16288,31 @@ private:
             return detail::error(Errc::out_of_bounds, "start placement (", detail::num(start.x), ", ",
                                  detail::num(start.y), ") with scale ", detail::num(start.scale),
                                  " puts the figure past the edge of the ", W_, "x", H_, " background");
-        return refine_unchecked(start, so, so.max_evaluations);
+        PlacementScore r;
+        CAMO_DETAIL_ASSIGN(r, refine_unchecked(start, so, so.max_evaluations));
+        CAMO_DETAIL_ASSIGN(r.hideability, hideability_impl(r.at));
+        return r;
+    }
+
+    /// PlacementScore::hideability of a placement that fits: the placed figure's box (rasterised
+    /// as the pipeline does, in a window around it) on the unsmoothed L*.
+    Expected<double> hideability_impl(const Placement& p) const {
+        double x0, y0, x1, y1;
+        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
+        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - 2),
+                  wy0 = std::max(0, static_cast<int>(std::floor(y0)) - 2);
+        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + 2),
+                  wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + 2);
+        Placement local = p;
+        local.x -= wx0;
+        local.y -= wy0;
+        PlacedFigure pf;
+        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, wx1 - wx0, wy1 - wy0,
+                                                         "figure", opt_.context.limits));
+        Rect box = pf.bbox;
+        box.x += wx0;
+        box.y += wy0;
+        return detail::hideability_at_impl(raw_L_.cview(), box, opt_.hideability);
     }
 
     /// The engine of global(): returns its error (never raises).
@@ -16312,7 +16340,7 @@ private:
         // places that cannot hide the figure (hideability below Options::hideability's minimum)
         // are left out when any other place fits
         Image<float> hide;
-        if (!raw_L_.empty()) {
+        if (opt_.hideability.min_hideability > 0) {
             CAMO_DETAIL_ASSIGN(hide,
                                detail::hideability_map_impl(raw_L_.cview(), static_cast<int>(std::ceil(bw)),
                                                             static_cast<int>(std::ceil(bh)), opt_.hideability, quiet_));
@@ -16359,6 +16387,7 @@ private:
             CAMO_DETAIL_ASSIGN(
                 r, refine_unchecked(picked[i].at, so, std::max(8, so.max_evaluations / 3), picked[i].energy));
             r.evaluations += picked[i].evaluations;
+            CAMO_DETAIL_ASSIGN(r.hideability, hideability_impl(r.at));
             picked[i] = r;
         }
         std::stable_sort(picked.begin(), picked.end(),
@@ -16420,7 +16449,7 @@ private:
     Rect mask_box_;
     Options opt_;
     Context quiet_;       // opt_.context without its progress callback (for the evaluations inside a search)
-    Image<float> raw_L_;  // the background's L* before smoothing (for the hideability map; empty: not used)
+    Image<float> raw_L_;  // the background's L* before smoothing (for hideability)
     LuminanceOptions lum_;
     SegmentOptions seg_;
     Quantization quant_;
