@@ -120,7 +120,13 @@ TEST_CASE("golden: the open loop (explicit lambda and clue, no outline blend, no
     o.distractor_ratio = 0.5;
     Digest d;
     d.result(camo::camouflage(sample_scene(), o));
-    CAMO_GOLDEN(d, "ad7957e0252b58e1");
+    // without the outline blend the pieces' joins show, and the seam blend scores better here
+    // (issue #18: Options::seam_blend_by_score); without it, the digest from before it existed
+    CAMO_GOLDEN(d, "ba881d58c41543b8");
+    o.seam_blend_by_score = false;
+    Digest before;
+    before.result(camo::camouflage(sample_scene(), o));
+    CAMO_GOLDEN(before, "ad7957e0252b58e1");
 }
 
 TEST_CASE("golden: two figures with background warping") {
@@ -147,6 +153,7 @@ TEST_CASE("golden: two figures with background warping") {
     d.result(r);
     CAMO_GOLDEN(d, "56a3710d894af8fa");
     o.seam_blend_below = 0;
+    o.seam_blend_by_score = false;
     Digest before;
     before.result(camo::camouflage(scene, o));
     CAMO_GOLDEN(before, "12ae4d11a77f95c6");

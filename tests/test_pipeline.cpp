@@ -16,6 +16,7 @@ camo::Options fast_options() {
     o.synthesis.clusters = 64;
     o.outline_blend = 0;  // every figure pixel is then a background pixel's bytes (provenance)
     o.closed_loop = false;  // (so is the clue's shading: the paper's open loop)
+    o.seam_blend_by_score = false;  // (and the seam blend's: it runs where a test asks for it)
     return o;
 }
 
@@ -408,9 +409,12 @@ TEST_CASE("pipeline: the seam blend runs for the figures on smooth places only")
         camo::Scene scene(bg.cview());
         scene.add_figure(fig.cview(), camo_test::at_xy(x, 80));
         camo::Options o = fast_options();
+        o.seam_blend_by_score = false;  // (hideability alone decides here; by score: the next test)
         const camo::Result with = camo::camouflage(scene, o);
+        CHECK(with.report.figures[0].seam_blended == (with.report.figures[0].hideability < 0.4));
         o.seam_blend_below = 0;
         const camo::Result without = camo::camouflage(scene, o);
+        CHECK(!without.report.figures[0].seam_blended);
         bool timed = false;
         for (const auto& t : with.report.timings_ms) timed = timed || t.first == "seam blend";
         const bool smooth = with.report.figures[0].hideability < 0.4;
@@ -424,6 +428,58 @@ TEST_CASE("pipeline: the seam blend runs for the figures on smooth places only")
     camo::Scene scene(bg.cview());
     scene.add_figure(fig.cview(), camo_test::at_xy(60, 80));
     CHECK(camo::validate(scene, bad).message().find("seam_blend_below") != std::string::npos);
+}
+
+TEST_CASE("pipeline: the seam blend is kept for a figure where it scores better (seam_blend_by_score)") {
+    // blurred blobs with fine noise (pieces' joins show) and plain noise (the blend would smooth
+    // it); no clue, so the report's scores are those of the image the choice was made on
+    const int W = 320, H = 200;
+    camo::Image<std::uint8_t> bg(W, H, 3);
+    camo::detail::Rng rng(8);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const double blobs = 40 * std::sin(x / 9.0) * std::cos(y / 7.0) + 25 * std::sin((x + 2 * y) / 13.0);
+            const int v = x < W / 2 ? 128 + int(blobs) + int(rng.below(7)) : 60 + int(rng.below(130));
+            for (int c = 0; c < 3; ++c) bg.at(x, y, c) = std::uint8_t(std::min(255, std::max(0, v + 6 * c)));
+        }
+    const camo::Image<std::uint8_t> fig = camo_test::ellipse_figure(70, 56);
+    auto worse = [](const camo::QualityScores& q) {
+        return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15);
+    };
+    int blended = 0, kept = 0;
+    for (const double x : {70.0, 100.0, 230.0, 260.0}) {
+        CAPTURE(x);
+        camo::Scene scene(bg.cview());
+        scene.add_figure(fig.cview(), camo_test::at_xy(x, 100));
+        camo::Options o = fast_options();
+        o.clue = 0;
+        o.seam_blend_below = 0;  // (no figure blended for its place: the score alone decides)
+        o.seam_blend_by_score = true;
+        const camo::Result on = camo::camouflage(scene, o);
+        o.seam_blend_by_score = false;
+        const camo::Result off = camo::camouflage(scene, o);
+        const camo::FigureReport& f = on.report.figures[0];
+        REQUIRE(f.has_quality);
+        INFO("blended " << f.seam_blended << ": " << worse(f.quality) << " against " << worse(off.report.figures[0].quality));
+        CHECK(worse(f.quality) <= worse(off.report.figures[0].quality) + 1e-12);
+        CHECK((on.image.storage() == off.image.storage()) == !f.seam_blended);
+        CHECK(!off.report.figures[0].seam_blended);
+        bool timed = false;
+        for (const auto& t : on.report.timings_ms) timed = timed || t.first == "seam blend test";
+        CHECK(timed);
+        CHECK(on.report.to_json().find(f.seam_blended ? "\"seam_blended\": true" : "\"seam_blended\": false") !=
+              std::string::npos);
+        (f.seam_blended ? blended : kept)++;
+    }
+    CHECK(blended > 0);  // (both outcomes happen, so neither check above is vacuous)
+    CHECK(kept > 0);
+    // without quality scores there is nothing to decide by: only seam_blend_below blends
+    camo::Scene scene(bg.cview());
+    scene.add_figure(fig.cview(), camo_test::at_xy(70, 100));
+    camo::Options o = fast_options();
+    o.quality_scores = false;
+    o.seam_blend_below = 0;
+    CHECK(!camo::camouflage(scene, o).value().report.figures[0].seam_blended);
 }
 
 }  // namespace unit_pipeline

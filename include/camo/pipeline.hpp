@@ -175,6 +175,13 @@ struct Options {
     /// background cannot hide the figure (below min_hideability's default, 0.4).
     /// 0 = never, 1 = for every figure; in [0, 1].
     double seam_blend_below = 0.4;
+    /// Also try the seam blend on every other figure, and keep it where it brings the figure's
+    /// texture and outline closer to the background's own: where max(texture_ratio / 1.3,
+    /// outline_ratio / 1.15) (QualityScores, after the outline blend) comes out lower with it.
+    /// Among grass blades and pebbles the blend takes out the patchwork of pasted pieces (meadow
+    /// texture 5.0 -> 3.9 at easy, gravel 2.1 -> 1.5); on bark or rock it would smooth the
+    /// texture, and is left off. Needs quality_scores (without them only seam_blend_below decides).
+    bool seam_blend_by_score = true;
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
@@ -249,6 +256,9 @@ struct FigureReport {
     /// The background's hideability at the figure's place (hideability_at() of its box, in
     /// [0, 1); below Options::hideability.min_hideability the report warns); -1 for baselines.
     double hideability = -1;
+    /// The seam blend ran for it (its place is smooth: Options::seam_blend_below, or it scored
+    /// better so: Options::seam_blend_by_score).
+    bool seam_blended = false;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
@@ -411,6 +421,8 @@ private:
     double start_report(Report& rep) const;
     Status run_luminance(detail::Progress& progress, Image<float>& target, Report& rep);
     Status blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock);
+    Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
+    Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
                                std::size_t changed) const;
     Expected<SynthesisResult> run_synthesis(const Image<float>& target, detail::StageClock& clock, Report& rep);

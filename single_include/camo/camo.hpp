@@ -14056,6 +14056,13 @@ struct Options {
     /// background cannot hide the figure (below min_hideability's default, 0.4).
     /// 0 = never, 1 = for every figure; in [0, 1].
     double seam_blend_below = 0.4;
+    /// Also try the seam blend on every other figure, and keep it where it brings the figure's
+    /// texture and outline closer to the background's own: where max(texture_ratio / 1.3,
+    /// outline_ratio / 1.15) (QualityScores, after the outline blend) comes out lower with it.
+    /// Among grass blades and pebbles the blend takes out the patchwork of pasted pieces (meadow
+    /// texture 5.0 -> 3.9 at easy, gravel 2.1 -> 1.5); on bark or rock it would smooth the
+    /// texture, and is left off. Needs quality_scores (without them only seam_blend_below decides).
+    bool seam_blend_by_score = true;
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
@@ -14130,6 +14137,9 @@ struct FigureReport {
     /// The background's hideability at the figure's place (hideability_at() of its box, in
     /// [0, 1); below Options::hideability.min_hideability the report warns); -1 for baselines.
     double hideability = -1;
+    /// The seam blend ran for it (its place is smooth: Options::seam_blend_below, or it scored
+    /// better so: Options::seam_blend_by_score).
+    bool seam_blended = false;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
@@ -14292,6 +14302,8 @@ private:
     double start_report(Report& rep) const;
     Status run_luminance(detail::Progress& progress, Image<float>& target, Report& rep);
     Status blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock);
+    Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
+    Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
                                std::size_t changed) const;
     Expected<SynthesisResult> run_synthesis(const Image<float>& target, detail::StageClock& clock, Report& rep);
@@ -14454,6 +14466,7 @@ inline std::string Report::to_json() const {
             j.end_object();
         }
         j.kv("hideability", f.hideability);
+        j.kv("seam_blended", f.seam_blended);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;
@@ -15674,11 +15687,7 @@ inline Expected<Result> Session::run_impl() {
     SynthesisResult sr;
     CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
     CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
-    if (opt_.outline_blend > 0) {
-        CAMO_DETAIL_CHECK(progress.report("blend", 0.0));
-        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
-        rep.timings_ms.push_back({"blend", clock.lap()});
-    }
+    CAMO_DETAIL_CHECK(blend_outlines(sr, rep, clock, progress));
     CAMO_DETAIL_CHECK(run_difficulty(progress, clock, sr.image, rep));
     CAMO_DETAIL_CHECK(run_quality(progress, clock, sr.image, rep));
 
@@ -15724,6 +15733,7 @@ inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, de
     bool any = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         smooth[i] = hide_[i] < opt_.seam_blend_below;
+        rep.figures[i].seam_blended = smooth[i] != 0;
         any = any || smooth[i];
     }
     if (!any) return Status();
@@ -15736,6 +15746,61 @@ inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, de
         }
     detail::blend_seams(sr.image.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
     rep.timings_ms.push_back({"seam blend", clock.lap()});
+    return Status();
+}
+
+inline Status Session::blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
+                                      detail::Progress& progress) {
+    // the figures the seam blend may still help: scored with and without it (seam_blend_by_score)
+    bool any = false;
+    for (const FigureReport& f : rep.figures) any = any || !f.seam_blended;
+    const bool by_score = opt_.seam_blend_by_score && opt_.quality_scores && any;
+    Image<std::uint8_t> unblended;
+    if (by_score) unblended = Image<std::uint8_t>::copy_of(sr.image.cview());
+    if (opt_.outline_blend > 0) {
+        CAMO_DETAIL_CHECK(progress.report("blend", 0.0));
+        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
+        rep.timings_ms.push_back({"blend", clock.lap()});
+    }
+    if (!by_score) return Status();
+    CAMO_DETAIL_CHECK(blend_where_better(sr, unblended, rep));
+    rep.timings_ms.push_back({"seam blend test", clock.lap()});
+    return Status();
+}
+
+inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep) {
+    // the seam blend over every figure not blended yet, then the outline blend as on the result
+    Mask part;
+    CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
+    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+        for (int x = region_box_.x; x < region_box_.right(); ++x) {
+            const int id = answer_key_.at(x, y);
+            if (id > 0 && !rep.figures[std::size_t(id - 1)].seam_blended) part.at(x, y) = 255;
+        }
+    Image<std::uint8_t> blended = Image<std::uint8_t>::copy_of(unblended.cview());
+    detail::blend_seams(blended.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
+    if (opt_.outline_blend > 0)
+        detail::blend_outline(blended.view(), region_.cview(), opt_.outline_blend, &region_box_);
+    // per figure: the one nearer the background's own texture and outline
+    auto worse = [](const QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
+    std::vector<std::uint8_t> take(placed_.size(), 0);
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        if (rep.figures[i].seam_blended) continue;
+        QualityScores a, b;
+        CAMO_DETAIL_ASSIGN(a, quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        CAMO_DETAIL_ASSIGN(b, quality_[i].try_score(blended.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        take[i] = worse(b) < worse(a);
+        rep.figures[i].seam_blended = take[i] != 0;
+        any = any || take[i];
+    }
+    if (!any) return Status();
+    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+        for (int x = region_box_.x; x < region_box_.right(); ++x) {
+            const int id = answer_key_.at(x, y);
+            if (id > 0 && take[std::size_t(id - 1)])
+                for (int c = 0; c < 3; ++c) sr.image.at(x, y, c) = blended.at(x, y, c);
+        }
     return Status();
 }
 

@@ -109,6 +109,7 @@ inline std::string Report::to_json() const {
             j.end_object();
         }
         j.kv("hideability", f.hideability);
+        j.kv("seam_blended", f.seam_blended);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;

@@ -27,11 +27,7 @@ inline Expected<Result> Session::run_impl() {
     SynthesisResult sr;
     CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
     CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
-    if (opt_.outline_blend > 0) {
-        CAMO_DETAIL_CHECK(progress.report("blend", 0.0));
-        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
-        rep.timings_ms.push_back({"blend", clock.lap()});
-    }
+    CAMO_DETAIL_CHECK(blend_outlines(sr, rep, clock, progress));
     CAMO_DETAIL_CHECK(run_difficulty(progress, clock, sr.image, rep));
     CAMO_DETAIL_CHECK(run_quality(progress, clock, sr.image, rep));
 
@@ -77,6 +73,7 @@ inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, de
     bool any = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         smooth[i] = hide_[i] < opt_.seam_blend_below;
+        rep.figures[i].seam_blended = smooth[i] != 0;
         any = any || smooth[i];
     }
     if (!any) return Status();
@@ -89,6 +86,61 @@ inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, de
         }
     detail::blend_seams(sr.image.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
     rep.timings_ms.push_back({"seam blend", clock.lap()});
+    return Status();
+}
+
+inline Status Session::blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
+                                      detail::Progress& progress) {
+    // the figures the seam blend may still help: scored with and without it (seam_blend_by_score)
+    bool any = false;
+    for (const FigureReport& f : rep.figures) any = any || !f.seam_blended;
+    const bool by_score = opt_.seam_blend_by_score && opt_.quality_scores && any;
+    Image<std::uint8_t> unblended;
+    if (by_score) unblended = Image<std::uint8_t>::copy_of(sr.image.cview());
+    if (opt_.outline_blend > 0) {
+        CAMO_DETAIL_CHECK(progress.report("blend", 0.0));
+        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
+        rep.timings_ms.push_back({"blend", clock.lap()});
+    }
+    if (!by_score) return Status();
+    CAMO_DETAIL_CHECK(blend_where_better(sr, unblended, rep));
+    rep.timings_ms.push_back({"seam blend test", clock.lap()});
+    return Status();
+}
+
+inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep) {
+    // the seam blend over every figure not blended yet, then the outline blend as on the result
+    Mask part;
+    CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
+    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+        for (int x = region_box_.x; x < region_box_.right(); ++x) {
+            const int id = answer_key_.at(x, y);
+            if (id > 0 && !rep.figures[std::size_t(id - 1)].seam_blended) part.at(x, y) = 255;
+        }
+    Image<std::uint8_t> blended = Image<std::uint8_t>::copy_of(unblended.cview());
+    detail::blend_seams(blended.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
+    if (opt_.outline_blend > 0)
+        detail::blend_outline(blended.view(), region_.cview(), opt_.outline_blend, &region_box_);
+    // per figure: the one nearer the background's own texture and outline
+    auto worse = [](const QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
+    std::vector<std::uint8_t> take(placed_.size(), 0);
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        if (rep.figures[i].seam_blended) continue;
+        QualityScores a, b;
+        CAMO_DETAIL_ASSIGN(a, quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        CAMO_DETAIL_ASSIGN(b, quality_[i].try_score(blended.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        take[i] = worse(b) < worse(a);
+        rep.figures[i].seam_blended = take[i] != 0;
+        any = any || take[i];
+    }
+    if (!any) return Status();
+    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+        for (int x = region_box_.x; x < region_box_.right(); ++x) {
+            const int id = answer_key_.at(x, y);
+            if (id > 0 && take[std::size_t(id - 1)])
+                for (int c = 0; c < 3; ++c) sr.image.at(x, y, c) = blended.at(x, y, c);
+        }
     return Status();
 }
 
