@@ -105,8 +105,8 @@ int main(int argc, char** argv) {
         }
         if (!pick) return std::fprintf(stderr, "camo-puzzle: no free place left for %s\n", f.path.c_str()), 4;
         if (!quiet)
-            std::fprintf(stderr, "%s: hiding at (%.0f, %.0f), angle %.1f, energy %.2f\n", f.path.c_str(), pick->at.x,
-                         pick->at.y, pick->at.angle_deg, pick->energy);
+            std::fprintf(stderr, "%s: hiding at (%.0f, %.0f), angle %.1f, energy %.2f, hideability %.2f\n", f.path.c_str(),
+                         pick->at.x, pick->at.y, pick->at.angle_deg, pick->energy, pick->hideability);
         taken.push_back({pick->at, r});
         scene.add_figure(img.cview(), pick->at).name = f.path;
     }
