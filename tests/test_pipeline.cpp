@@ -482,4 +482,70 @@ TEST_CASE("pipeline: the seam blend is kept for a figure where it scores better 
     CHECK(!camo::camouflage(scene, o).value().report.figures[0].seam_blended);
 }
 
+TEST_CASE("pipeline: a fill smoother than its surroundings is synthesised again with the texture kept") {
+    // the bundled sample: at hard its fill comes out a little smoother than the canyon's own
+    // (finest contrast 0.96 of the background's 1.06), at easy and medium busier. A threshold of
+    // 1 retries any fill smoother than the background's own.
+    auto excess = [](const camo::QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
+    int retried = 0, kept = 0;
+    for (const camo::Difficulty d : {camo::Difficulty::easy, camo::Difficulty::medium, camo::Difficulty::hard}) {
+        CAPTURE(camo::difficulty_name(d));
+        camo::Options o = fast_options();  // (no outline blend, open loop)
+        o.difficulty = d;
+        // (the open loop with no clue of its own: the output is the fill itself, so the report
+        // scores what was compared)
+        o.seam_blend_below = 0;
+        o.seam_blend_by_score = false;
+        o.texture_retry_below = 1.0;
+        const camo::Result on = camo::camouflage(sample_scene(), o);
+        o.texture_retry_below = 0;
+        const camo::Result off = camo::camouflage(sample_scene(), o);
+        const camo::FigureReport& f = on.report.figures[0];
+        REQUIRE(f.has_quality);
+        REQUIRE(!f.quality.scales.empty());
+        INFO("retried " << f.texture_retried << ": " << excess(f.quality) << " against "
+                        << excess(off.report.figures[0].quality));
+        CHECK(!off.report.figures[0].texture_retried);
+        const camo::TextureScale& t = off.report.figures[0].quality.scales.front();
+        if (t.contrast >= t.background_contrast) CHECK(!f.texture_retried);  // not smoother: not tried
+        CHECK(excess(f.quality) <= excess(off.report.figures[0].quality) + 1e-12);
+        CHECK((on.image.storage() == off.image.storage()) == !f.texture_retried);
+        // either way every figure pixel is a background pixel's bytes, as its provenance says
+        const int W = on.image.width();
+        for (int y = 0; y < on.image.height(); ++y)
+            for (int x = 0; x < W; ++x) {
+                const std::int32_t p = on.provenance.at(x, y);
+                if (!on.answer_key.at(x, y)) continue;
+                REQUIRE(p >= 0);
+                for (int c = 0; c < 3; ++c) CHECK(on.image.at(x, y, c) == sample().bg.at(p % W, p / W, c));
+            }
+        bool timed = false;
+        for (const auto& tm : on.report.timings_ms) timed = timed || tm.first == "texture retry";
+        CHECK(timed);
+        CHECK(on.report.to_json().find(f.texture_retried ? "\"texture_retried\": true"
+                                                         : "\"texture_retried\": false") != std::string::npos);
+        (f.texture_retried ? retried : kept)++;
+    }
+    CHECK(retried > 0);  // (both outcomes happen)
+    CHECK(kept > 0);
+    // a texture_weight of the caller's own: no retry; nor without quality scores
+    camo::Options o = fast_options();
+    o.difficulty = camo::Difficulty::hard;
+    o.texture_retry_below = 1.0;
+    o.synthesis.texture_weight = 0.3;
+    CHECK(!camo::camouflage(sample_scene(), o).value().report.figures[0].texture_retried);
+    o.synthesis.texture_weight = 0;
+    o.quality_scores = false;
+    CHECK(!camo::camouflage(sample_scene(), o).value().report.figures[0].texture_retried);
+    // bad values are refused by name
+    camo::Options bad = fast_options();
+    bad.texture_retry_below = 1.5;
+    CHECK(camo::validate(sample_scene(), bad).message().find("texture_retry_below") != std::string::npos);
+    bad = fast_options();
+    bad.retry_texture_weight = 0;
+    CHECK(camo::validate(sample_scene(), bad).message().find("retry_texture_weight = 0") != std::string::npos);
+    bad.texture_retry_below = 0;  // (no retry: any weight will do)
+    CHECK(camo::validate(sample_scene(), bad).ok());
+}
+
 }  // namespace unit_pipeline

@@ -182,7 +182,17 @@ struct Options {
     /// texture 5.0 -> 3.9 at easy, gravel 2.1 -> 1.5); on bark or rock it would smooth the
     /// texture, and is left off. Needs quality_scores (without them only seam_blend_below decides).
     bool seam_blend_by_score = true;
-    bool quality_scores = true;  ///< score every figure (FigureReport::quality)
+    /// A fill that came out smoother than the background around it is synthesised again with the
+    /// texture energy kept (SynthesisOptions::texture_weight = retry_texture_weight) and the
+    /// retry kept where it scores better (the worse of texture_ratio / 1.3 and outline_ratio /
+    /// 1.15, as seam_blend_by_score). Smoother: the fill's finest-scale contrast against its
+    /// ring, over the same on the background alone, below this (QualityScores::scales[0]).
+    /// A figure segment's uniform map draws the fill to the smoothest sources: on the alps' snow
+    /// a grey smudge of sky (texture 3.4 -> 1.6 at easy). 0 = never; needs quality_scores; not
+    /// when synthesis.texture_weight is set already.
+    double texture_retry_below = 0.75;
+    double retry_texture_weight = 0.3;  ///< the texture_weight of the retry (> 0)
+    bool quality_scores = true;         ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
     /// Hideability (scores.hpp): each figure's place is measured and the report warns below
@@ -259,6 +269,9 @@ struct FigureReport {
     /// The seam blend ran for it (its place is smooth: Options::seam_blend_below, or it scored
     /// better so: Options::seam_blend_by_score).
     bool seam_blended = false;
+    /// Its fill was synthesised again with the texture energy kept, and that was kept
+    /// (Options::texture_retry_below).
+    bool texture_retried = false;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
@@ -397,7 +410,7 @@ public:
     }
     /// A new seed: the patch database is rebuilt on the next run.
     void set_seed(std::uint64_t seed) {
-        if (seed != opt_.seed) db_valid_ = false;
+        if (seed != opt_.seed) db_valid_ = retry_db_valid_ = false;
         opt_.seed = seed;
     }
     void set_stage_images(bool on) { opt_.stage_images = on; }
@@ -421,6 +434,7 @@ private:
     double start_report(Report& rep) const;
     Status run_luminance(detail::Progress& progress, Image<float>& target, Report& rep);
     Status blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock);
+    Status retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock, Report& rep);
     Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
     Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
@@ -467,6 +481,8 @@ private:
     bool first_run_ = true;
     PatchDatabase db_;
     bool db_valid_ = false;
+    PatchDatabase retry_db_;  // with the texture energies (Options::texture_retry_below)
+    bool retry_db_valid_ = false;
 };
 
 CAMO_NAMESPACE_END

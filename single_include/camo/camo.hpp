@@ -14063,7 +14063,17 @@ struct Options {
     /// texture 5.0 -> 3.9 at easy, gravel 2.1 -> 1.5); on bark or rock it would smooth the
     /// texture, and is left off. Needs quality_scores (without them only seam_blend_below decides).
     bool seam_blend_by_score = true;
-    bool quality_scores = true;  ///< score every figure (FigureReport::quality)
+    /// A fill that came out smoother than the background around it is synthesised again with the
+    /// texture energy kept (SynthesisOptions::texture_weight = retry_texture_weight) and the
+    /// retry kept where it scores better (the worse of texture_ratio / 1.3 and outline_ratio /
+    /// 1.15, as seam_blend_by_score). Smoother: the fill's finest-scale contrast against its
+    /// ring, over the same on the background alone, below this (QualityScores::scales[0]).
+    /// A figure segment's uniform map draws the fill to the smoothest sources: on the alps' snow
+    /// a grey smudge of sky (texture 3.4 -> 1.6 at easy). 0 = never; needs quality_scores; not
+    /// when synthesis.texture_weight is set already.
+    double texture_retry_below = 0.75;
+    double retry_texture_weight = 0.3;  ///< the texture_weight of the retry (> 0)
+    bool quality_scores = true;         ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
     /// Hideability (scores.hpp): each figure's place is measured and the report warns below
@@ -14140,6 +14150,9 @@ struct FigureReport {
     /// The seam blend ran for it (its place is smooth: Options::seam_blend_below, or it scored
     /// better so: Options::seam_blend_by_score).
     bool seam_blended = false;
+    /// Its fill was synthesised again with the texture energy kept, and that was kept
+    /// (Options::texture_retry_below).
+    bool texture_retried = false;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
@@ -14278,7 +14291,7 @@ public:
     }
     /// A new seed: the patch database is rebuilt on the next run.
     void set_seed(std::uint64_t seed) {
-        if (seed != opt_.seed) db_valid_ = false;
+        if (seed != opt_.seed) db_valid_ = retry_db_valid_ = false;
         opt_.seed = seed;
     }
     void set_stage_images(bool on) { opt_.stage_images = on; }
@@ -14302,6 +14315,7 @@ private:
     double start_report(Report& rep) const;
     Status run_luminance(detail::Progress& progress, Image<float>& target, Report& rep);
     Status blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock);
+    Status retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock, Report& rep);
     Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
     Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
@@ -14348,6 +14362,8 @@ private:
     bool first_run_ = true;
     PatchDatabase db_;
     bool db_valid_ = false;
+    PatchDatabase retry_db_;  // with the texture energies (Options::texture_retry_below)
+    bool retry_db_valid_ = false;
 };
 
 CAMO_NAMESPACE_END
@@ -14467,6 +14483,7 @@ inline std::string Report::to_json() const {
         }
         j.kv("hideability", f.hideability);
         j.kv("seam_blended", f.seam_blended);
+        j.kv("texture_retried", f.texture_retried);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;
@@ -14597,6 +14614,13 @@ inline Status check_pipeline_stages(const Options& opt) {
     if (opt.quality_scores) CAMO_DETAIL_CHECK(check(opt.quality, "quality"));
     CAMO_DETAIL_CHECK(check(opt.hideability, "hideability"));
     CAMO_DETAIL_CHECK(detail::check_range("seam_blend_below", opt.seam_blend_below, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range("texture_retry_below", opt.texture_retry_below, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range("retry_texture_weight", opt.retry_texture_weight, 0.0, 1e3));
+    if (opt.texture_retry_below > 0 && !(opt.retry_texture_weight > 0))
+        return detail::error(
+            Errc::invalid_argument, "retry_texture_weight = ", detail::num(opt.retry_texture_weight),
+            " is not allowed with texture_retry_below = ", detail::num(opt.texture_retry_below),
+            ": the retry keeps the texture energy, so it must be > 0 (or set texture_retry_below = 0)");
     return Status();
 }
 
@@ -15686,6 +15710,7 @@ inline Expected<Result> Session::run_impl() {
     rep.timings_ms.push_back({"luminance", clock.lap()});
     SynthesisResult sr;
     CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
+    CAMO_DETAIL_CHECK(retry_smooth_fills(sr, target, clock, rep));
     CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
     CAMO_DETAIL_CHECK(blend_outlines(sr, rep, clock, progress));
     CAMO_DETAIL_CHECK(run_difficulty(progress, clock, sr.image, rep));
@@ -15749,6 +15774,75 @@ inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, de
     return Status();
 }
 
+/// The worse of a figure's texture and outline against the background's own, each over its bound
+/// (issue #18: 1.3 and 1.15): below 1 both are met.
+inline double texture_outline_excess(const QualityScores& q) {
+    return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15);
+}
+
+inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock,
+                                          Report& rep) {
+    if (!(opt_.texture_retry_below > 0) || !opt_.quality_scores || opt_.synthesis.texture_weight > 0) return Status();
+    // the figures whose fill is smoother than the background around them
+    std::vector<QualityScores> first(placed_.size());
+    std::vector<std::uint8_t> smooth(placed_.size(), 0);
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        CAMO_DETAIL_ASSIGN(first[i], quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        if (first[i].scales.empty()) continue;
+        const TextureScale& t = first[i].scales.front();
+        smooth[i] = t.background_contrast > 0 && t.contrast < opt_.texture_retry_below * t.background_contrast;
+        any = any || smooth[i];
+    }
+    if (!any) {
+        rep.timings_ms.push_back({"texture retry", clock.lap()});  // (the scores it took to know)
+        return Status();
+    }
+    SynthesisOptions syo = opt_.synthesis;
+    syo.seed = opt_.seed;
+    syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
+    syo.texture_weight = opt_.retry_texture_weight;
+    SynthesisInput sin;
+    sin.background_rgb = bg_rgb_.cview();
+    sin.background_lab = bg_lab_.cview();
+    sin.background_map = bg_map_.cview();
+    sin.target_map = target.cview();
+    sin.region = region_.cview();
+    if (!retry_db_valid_) {
+        CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, opt_.context));
+        retry_db_valid_ = true;
+    }
+    SynthesisResult again;
+    CAMO_DETAIL_ASSIGN(again, detail::synthesize_impl(sin, syo, &retry_db_, opt_.context));
+    std::vector<std::uint8_t> take(placed_.size(), 0);
+    bool taken = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        if (!smooth[i]) continue;
+        QualityScores q;
+        CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(again.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        take[i] = texture_outline_excess(q) < texture_outline_excess(first[i]);
+        rep.figures[i].texture_retried = take[i] != 0;
+        taken = taken || take[i];
+    }
+    if (taken) {
+        // the retried figures' pixels (and their provenance and stage images) from the retry
+        const bool stages = !sr.scaffold.empty() && !again.scaffold.empty();
+        for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+            for (int x = region_box_.x; x < region_box_.right(); ++x) {
+                const int id = answer_key_.at(x, y);
+                if (id <= 0 || !take[std::size_t(id - 1)]) continue;
+                for (int c = 0; c < 3; ++c) {
+                    sr.image.at(x, y, c) = again.image.at(x, y, c);
+                    if (stages) sr.scaffold.at(x, y, c) = again.scaffold.at(x, y, c);
+                    if (stages) sr.seams.at(x, y, c) = again.seams.at(x, y, c);
+                }
+                sr.provenance.at(x, y) = again.provenance.at(x, y);
+            }
+    }
+    rep.timings_ms.push_back({"texture retry", clock.lap()});
+    return Status();
+}
+
 inline Status Session::blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
                                       detail::Progress& progress) {
     // the figures the seam blend may still help: scored with and without it (seam_blend_by_score)
@@ -15782,7 +15876,6 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
     if (opt_.outline_blend > 0)
         detail::blend_outline(blended.view(), region_.cview(), opt_.outline_blend, &region_box_);
     // per figure: the one nearer the background's own texture and outline
-    auto worse = [](const QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
     std::vector<std::uint8_t> take(placed_.size(), 0);
     bool any = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
@@ -15790,7 +15883,7 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
         QualityScores a, b;
         CAMO_DETAIL_ASSIGN(a, quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
         CAMO_DETAIL_ASSIGN(b, quality_[i].try_score(blended.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        take[i] = worse(b) < worse(a);
+        take[i] = texture_outline_excess(b) < texture_outline_excess(a);
         rep.figures[i].seam_blended = take[i] != 0;
         any = any || take[i];
     }

@@ -88,6 +88,13 @@ inline Status check_pipeline_stages(const Options& opt) {
     if (opt.quality_scores) CAMO_DETAIL_CHECK(check(opt.quality, "quality"));
     CAMO_DETAIL_CHECK(check(opt.hideability, "hideability"));
     CAMO_DETAIL_CHECK(detail::check_range("seam_blend_below", opt.seam_blend_below, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range("texture_retry_below", opt.texture_retry_below, 0.0, 1.0));
+    CAMO_DETAIL_CHECK(detail::check_range("retry_texture_weight", opt.retry_texture_weight, 0.0, 1e3));
+    if (opt.texture_retry_below > 0 && !(opt.retry_texture_weight > 0))
+        return detail::error(
+            Errc::invalid_argument, "retry_texture_weight = ", detail::num(opt.retry_texture_weight),
+            " is not allowed with texture_retry_below = ", detail::num(opt.texture_retry_below),
+            ": the retry keeps the texture energy, so it must be > 0 (or set texture_retry_below = 0)");
     return Status();
 }
 

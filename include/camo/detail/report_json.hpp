@@ -110,6 +110,7 @@ inline std::string Report::to_json() const {
         }
         j.kv("hideability", f.hideability);
         j.kv("seam_blended", f.seam_blended);
+        j.kv("texture_retried", f.texture_retried);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;

@@ -26,6 +26,7 @@ inline Expected<Result> Session::run_impl() {
     rep.timings_ms.push_back({"luminance", clock.lap()});
     SynthesisResult sr;
     CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
+    CAMO_DETAIL_CHECK(retry_smooth_fills(sr, target, clock, rep));
     CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
     CAMO_DETAIL_CHECK(blend_outlines(sr, rep, clock, progress));
     CAMO_DETAIL_CHECK(run_difficulty(progress, clock, sr.image, rep));
@@ -89,6 +90,75 @@ inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, de
     return Status();
 }
 
+/// The worse of a figure's texture and outline against the background's own, each over its bound
+/// (issue #18: 1.3 and 1.15): below 1 both are met.
+inline double texture_outline_excess(const QualityScores& q) {
+    return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15);
+}
+
+inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock,
+                                          Report& rep) {
+    if (!(opt_.texture_retry_below > 0) || !opt_.quality_scores || opt_.synthesis.texture_weight > 0) return Status();
+    // the figures whose fill is smoother than the background around them
+    std::vector<QualityScores> first(placed_.size());
+    std::vector<std::uint8_t> smooth(placed_.size(), 0);
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        CAMO_DETAIL_ASSIGN(first[i], quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        if (first[i].scales.empty()) continue;
+        const TextureScale& t = first[i].scales.front();
+        smooth[i] = t.background_contrast > 0 && t.contrast < opt_.texture_retry_below * t.background_contrast;
+        any = any || smooth[i];
+    }
+    if (!any) {
+        rep.timings_ms.push_back({"texture retry", clock.lap()});  // (the scores it took to know)
+        return Status();
+    }
+    SynthesisOptions syo = opt_.synthesis;
+    syo.seed = opt_.seed;
+    syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
+    syo.texture_weight = opt_.retry_texture_weight;
+    SynthesisInput sin;
+    sin.background_rgb = bg_rgb_.cview();
+    sin.background_lab = bg_lab_.cview();
+    sin.background_map = bg_map_.cview();
+    sin.target_map = target.cview();
+    sin.region = region_.cview();
+    if (!retry_db_valid_) {
+        CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, opt_.context));
+        retry_db_valid_ = true;
+    }
+    SynthesisResult again;
+    CAMO_DETAIL_ASSIGN(again, detail::synthesize_impl(sin, syo, &retry_db_, opt_.context));
+    std::vector<std::uint8_t> take(placed_.size(), 0);
+    bool taken = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        if (!smooth[i]) continue;
+        QualityScores q;
+        CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(again.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        take[i] = texture_outline_excess(q) < texture_outline_excess(first[i]);
+        rep.figures[i].texture_retried = take[i] != 0;
+        taken = taken || take[i];
+    }
+    if (taken) {
+        // the retried figures' pixels (and their provenance and stage images) from the retry
+        const bool stages = !sr.scaffold.empty() && !again.scaffold.empty();
+        for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+            for (int x = region_box_.x; x < region_box_.right(); ++x) {
+                const int id = answer_key_.at(x, y);
+                if (id <= 0 || !take[std::size_t(id - 1)]) continue;
+                for (int c = 0; c < 3; ++c) {
+                    sr.image.at(x, y, c) = again.image.at(x, y, c);
+                    if (stages) sr.scaffold.at(x, y, c) = again.scaffold.at(x, y, c);
+                    if (stages) sr.seams.at(x, y, c) = again.seams.at(x, y, c);
+                }
+                sr.provenance.at(x, y) = again.provenance.at(x, y);
+            }
+    }
+    rep.timings_ms.push_back({"texture retry", clock.lap()});
+    return Status();
+}
+
 inline Status Session::blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
                                       detail::Progress& progress) {
     // the figures the seam blend may still help: scored with and without it (seam_blend_by_score)
@@ -122,7 +192,6 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
     if (opt_.outline_blend > 0)
         detail::blend_outline(blended.view(), region_.cview(), opt_.outline_blend, &region_box_);
     // per figure: the one nearer the background's own texture and outline
-    auto worse = [](const QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
     std::vector<std::uint8_t> take(placed_.size(), 0);
     bool any = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
@@ -130,7 +199,7 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
         QualityScores a, b;
         CAMO_DETAIL_ASSIGN(a, quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
         CAMO_DETAIL_ASSIGN(b, quality_[i].try_score(blended.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        take[i] = worse(b) < worse(a);
+        take[i] = texture_outline_excess(b) < texture_outline_excess(a);
         rep.figures[i].seam_blended = take[i] != 0;
         any = any || take[i];
     }
