@@ -488,10 +488,13 @@ TEST_CASE("pipeline: a fill smoother than its surroundings is synthesised again 
     // 1 retries any fill smoother than the background's own.
     auto excess = [](const camo::QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
     int retried = 0, kept = 0;
+    for (const int blend : {0, 6})
     for (const camo::Difficulty d : {camo::Difficulty::easy, camo::Difficulty::medium, camo::Difficulty::hard}) {
         CAPTURE(camo::difficulty_name(d));
-        camo::Options o = fast_options();  // (no outline blend, open loop)
+        CAPTURE(blend);
+        camo::Options o = fast_options();  // (open loop)
         o.difficulty = d;
+        o.outline_blend = blend;  // (the retry is judged after it, as the output has it)
         // (the open loop with no clue of its own: the output is the fill itself, so the report
         // scores what was compared)
         o.seam_blend_below = 0;
@@ -512,7 +515,7 @@ TEST_CASE("pipeline: a fill smoother than its surroundings is synthesised again 
         CHECK((on.image.storage() == off.image.storage()) == !f.texture_retried);
         // either way every figure pixel is a background pixel's bytes, as its provenance says
         const int W = on.image.width();
-        for (int y = 0; y < on.image.height(); ++y)
+        for (int y = 0; y < (blend == 0 ? on.image.height() : 0); ++y)
             for (int x = 0; x < W; ++x) {
                 const std::int32_t p = on.provenance.at(x, y);
                 if (!on.answer_key.at(x, y)) continue;
@@ -532,8 +535,14 @@ TEST_CASE("pipeline: a fill smoother than its surroundings is synthesised again 
     camo::Options o = fast_options();
     o.difficulty = camo::Difficulty::hard;
     o.texture_retry_below = 1.0;
-    o.synthesis.texture_weight = 0.3;
-    CHECK(!camo::camouflage(sample_scene(), o).value().report.figures[0].texture_retried);
+    o.synthesis.texture_weight = 0.5;  // (not the retry's own 0.3)
+    {
+        const camo::Result r = camo::camouflage(sample_scene(), o).value();
+        CHECK(!r.report.figures[0].texture_retried);
+        bool timed = false;
+        for (const auto& tm : r.report.timings_ms) timed = timed || tm.first == "texture retry";
+        CHECK(!timed);  // not even tried
+    }
     o.synthesis.texture_weight = 0;
     o.quality_scores = false;
     CHECK(!camo::camouflage(sample_scene(), o).value().report.figures[0].texture_retried);

@@ -181,15 +181,18 @@ struct Options {
     /// Among grass blades and pebbles the blend takes out the patchwork of pasted pieces (meadow
     /// texture 5.0 -> 3.9 at easy, gravel 2.1 -> 1.5); on bark or rock it would smooth the
     /// texture, and is left off. Needs quality_scores (without them only seam_blend_below decides).
+    /// Each figure is chosen on its own score (with figures close together, approximately: a
+    /// figure's ring can hold a near one's pixels).
     bool seam_blend_by_score = true;
     /// A fill that came out smoother than the background around it is synthesised again with the
     /// texture energy kept (SynthesisOptions::texture_weight = retry_texture_weight) and the
     /// retry kept where it scores better (the worse of texture_ratio / 1.3 and outline_ratio /
-    /// 1.15, as seam_blend_by_score). Smoother: the fill's finest-scale contrast against its
-    /// ring, over the same on the background alone, below this (QualityScores::scales[0]).
-    /// A figure segment's uniform map draws the fill to the smoothest sources: on the alps' snow
-    /// a grey smudge of sky (texture 3.4 -> 1.6 at easy). 0 = never; needs quality_scores; not
-    /// when synthesis.texture_weight is set already.
+    /// 1.15, both after the seam blend of smooth places and the outline blend, as
+    /// seam_blend_by_score). Each figure is chosen on its own score; a figure's ring can hold a
+    /// near one's pixels, so with figures close together the choice is approximate. Smoother: the fill's finest-scale
+    /// contrast against its ring, over the same on the background alone, below this (QualityScores::scales[0]). A
+    /// figure segment's uniform map draws the fill to the smoothest sources: on the alps' snow a grey smudge of sky
+    /// (texture 3.4 -> 1.6 at easy). 0 = never; needs quality_scores; not when synthesis.texture_weight is set already.
     double texture_retry_below = 0.75;
     double retry_texture_weight = 0.3;  ///< the texture_weight of the retry (> 0)
     bool quality_scores = true;         ///< score every figure (FigureReport::quality)
@@ -270,7 +273,8 @@ struct FigureReport {
     /// better so: Options::seam_blend_by_score).
     bool seam_blended = false;
     /// Its fill was synthesised again with the texture energy kept, and that was kept
-    /// (Options::texture_retry_below).
+    /// (Options::texture_retry_below). (Report::database_rows, mean_match_distance and the patch
+    /// counts describe the first synthesis.)
     bool texture_retried = false;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
@@ -434,7 +438,9 @@ private:
     double start_report(Report& rep) const;
     Status run_luminance(detail::Progress& progress, Image<float>& target, Report& rep);
     Status blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock);
-    Status retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock, Report& rep);
+    Status retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock, Report& rep,
+                              detail::Progress& progress);
+    Expected<Image<std::uint8_t>> finished_copy(const SynthesisResult& r) const;
     Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
     Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,

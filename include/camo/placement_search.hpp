@@ -76,7 +76,8 @@ struct PlacementScore {
     int evaluations = 0;  ///< energy evaluations spent on it
     /// How well the background there can hide the figure: hideability_at() of the placed
     /// figure's box on the background's L*, the value camouflage() reports for a figure at this
-    /// placement (FigureReport::hideability; below Options::hideability.min_hideability it warns).
+    /// placement without warp_background (FigureReport::hideability, measured on the warped
+    /// background with it; below Options::hideability.min_hideability it warns).
     double hideability = 0;
 };
 
@@ -141,6 +142,7 @@ private:
         if (opt.k < 1)
             return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
         if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+        CAMO_DETAIL_CHECK(check(opt.hideability, "hideability"));  // (every result measures it)
         PlacementSearch s;
         s.W_ = background.width();
         s.H_ = background.height();

@@ -14062,15 +14062,18 @@ struct Options {
     /// Among grass blades and pebbles the blend takes out the patchwork of pasted pieces (meadow
     /// texture 5.0 -> 3.9 at easy, gravel 2.1 -> 1.5); on bark or rock it would smooth the
     /// texture, and is left off. Needs quality_scores (without them only seam_blend_below decides).
+    /// Each figure is chosen on its own score (with figures close together, approximately: a
+    /// figure's ring can hold a near one's pixels).
     bool seam_blend_by_score = true;
     /// A fill that came out smoother than the background around it is synthesised again with the
     /// texture energy kept (SynthesisOptions::texture_weight = retry_texture_weight) and the
     /// retry kept where it scores better (the worse of texture_ratio / 1.3 and outline_ratio /
-    /// 1.15, as seam_blend_by_score). Smoother: the fill's finest-scale contrast against its
-    /// ring, over the same on the background alone, below this (QualityScores::scales[0]).
-    /// A figure segment's uniform map draws the fill to the smoothest sources: on the alps' snow
-    /// a grey smudge of sky (texture 3.4 -> 1.6 at easy). 0 = never; needs quality_scores; not
-    /// when synthesis.texture_weight is set already.
+    /// 1.15, both after the seam blend of smooth places and the outline blend, as
+    /// seam_blend_by_score). Each figure is chosen on its own score; a figure's ring can hold a
+    /// near one's pixels, so with figures close together the choice is approximate. Smoother: the fill's finest-scale
+    /// contrast against its ring, over the same on the background alone, below this (QualityScores::scales[0]). A
+    /// figure segment's uniform map draws the fill to the smoothest sources: on the alps' snow a grey smudge of sky
+    /// (texture 3.4 -> 1.6 at easy). 0 = never; needs quality_scores; not when synthesis.texture_weight is set already.
     double texture_retry_below = 0.75;
     double retry_texture_weight = 0.3;  ///< the texture_weight of the retry (> 0)
     bool quality_scores = true;         ///< score every figure (FigureReport::quality)
@@ -14151,7 +14154,8 @@ struct FigureReport {
     /// better so: Options::seam_blend_by_score).
     bool seam_blended = false;
     /// Its fill was synthesised again with the texture energy kept, and that was kept
-    /// (Options::texture_retry_below).
+    /// (Options::texture_retry_below). (Report::database_rows, mean_match_distance and the patch
+    /// counts describe the first synthesis.)
     bool texture_retried = false;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
@@ -14315,7 +14319,9 @@ private:
     double start_report(Report& rep) const;
     Status run_luminance(detail::Progress& progress, Image<float>& target, Report& rep);
     Status blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock);
-    Status retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock, Report& rep);
+    Status retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock, Report& rep,
+                              detail::Progress& progress);
+    Expected<Image<std::uint8_t>> finished_copy(const SynthesisResult& r) const;
     Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
     Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
@@ -14547,7 +14553,11 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     double figures = 0;
     for (const FigureSpec& f : scene.figures)
         figures += 12.0 * px + 16.0 * double(f.image.width()) * double(f.image.height());
-    return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
+    double trials = 0;
+    const bool retry = opt.quality_scores && opt.texture_retry_below > 0 && !(opt.synthesis.texture_weight > 0);
+    if (retry) trials += database + 13.0 * px;                              // the retry's database and second result
+    if (opt.quality_scores && opt.seam_blend_by_score) trials += 7.0 * px;  // the trial blend's copies
+    return 100.0 * px + figures + database + trials + 24.0 * 1024 * 1024;
 }
 
 namespace detail {
@@ -15710,7 +15720,7 @@ inline Expected<Result> Session::run_impl() {
     rep.timings_ms.push_back({"luminance", clock.lap()});
     SynthesisResult sr;
     CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
-    CAMO_DETAIL_CHECK(retry_smooth_fills(sr, target, clock, rep));
+    CAMO_DETAIL_CHECK(retry_smooth_fills(sr, target, clock, rep, progress));
     CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
     CAMO_DETAIL_CHECK(blend_outlines(sr, rep, clock, progress));
     CAMO_DETAIL_CHECK(run_difficulty(progress, clock, sr.image, rep));
@@ -15780,8 +15790,30 @@ inline double texture_outline_excess(const QualityScores& q) {
     return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15);
 }
 
+/// A synthesis result's image as the run would finish it before the difficulty loop: the seam
+/// blend for the figures on smooth places (seam_blend_below), then the outline blend.
+inline Expected<Image<std::uint8_t>> Session::finished_copy(const SynthesisResult& r) const {
+    Image<std::uint8_t> img;
+    CAMO_DETAIL_ASSIGN(img, detail::create_image<std::uint8_t>(W_, H_, 3, 0, opt_.context.limits));
+    std::copy(r.image.storage().begin(), r.image.storage().end(), img.storage().begin());
+    bool any = false;
+    for (double h : hide_) any = any || h < opt_.seam_blend_below;
+    if (any) {
+        Mask part;
+        CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
+        for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+            for (int x = region_box_.x; x < region_box_.right(); ++x) {
+                const int id = answer_key_.at(x, y);
+                if (id > 0 && hide_[std::size_t(id - 1)] < opt_.seam_blend_below) part.at(x, y) = 255;
+            }
+        detail::blend_seams(img.view(), part.cview(), r.provenance.cview(), bg_rgb_.cview());
+    }
+    if (opt_.outline_blend > 0) detail::blend_outline(img.view(), region_.cview(), opt_.outline_blend, &region_box_);
+    return img;
+}
+
 inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock,
-                                          Report& rep) {
+                                          Report& rep, detail::Progress& progress) {
     if (!(opt_.texture_retry_below > 0) || !opt_.quality_scores || opt_.synthesis.texture_weight > 0) return Status();
     // the figures whose fill is smoother than the background around them
     std::vector<QualityScores> first(placed_.size());
@@ -15798,6 +15830,9 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
         rep.timings_ms.push_back({"texture retry", clock.lap()});  // (the scores it took to know)
         return Status();
     }
+    CAMO_DETAIL_CHECK(progress.report("texture retry", 0.0));
+    Context quiet = opt_.context;  // (the database and synthesis stages have reported already)
+    quiet.progress = nullptr;
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
     syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
@@ -15809,18 +15844,23 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
     sin.target_map = target.cview();
     sin.region = region_.cview();
     if (!retry_db_valid_) {
-        CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, opt_.context));
+        CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, quiet));
         retry_db_valid_ = true;
     }
     SynthesisResult again;
-    CAMO_DETAIL_ASSIGN(again, detail::synthesize_impl(sin, syo, &retry_db_, opt_.context));
+    CAMO_DETAIL_ASSIGN(again, detail::synthesize_impl(sin, syo, &retry_db_, quiet));
+    // both compared as the run goes on with them: blended where it would blend them
+    Image<std::uint8_t> a, b;
+    CAMO_DETAIL_ASSIGN(a, finished_copy(sr));
+    CAMO_DETAIL_ASSIGN(b, finished_copy(again));
     std::vector<std::uint8_t> take(placed_.size(), 0);
     bool taken = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         if (!smooth[i]) continue;
-        QualityScores q;
-        CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(again.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        take[i] = texture_outline_excess(q) < texture_outline_excess(first[i]);
+        QualityScores qa, qb;
+        CAMO_DETAIL_ASSIGN(qa, quality_[i].try_score(a.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        CAMO_DETAIL_ASSIGN(qb, quality_[i].try_score(b.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        take[i] = texture_outline_excess(qb) < texture_outline_excess(qa);
         rep.figures[i].texture_retried = take[i] != 0;
         taken = taken || take[i];
     }
@@ -15839,6 +15879,7 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
                 sr.provenance.at(x, y) = again.provenance.at(x, y);
             }
     }
+    CAMO_DETAIL_CHECK(progress.report("texture retry", 1.0));
     rep.timings_ms.push_back({"texture retry", clock.lap()});
     return Status();
 }
@@ -16245,7 +16286,8 @@ struct PlacementScore {
     int evaluations = 0;  ///< energy evaluations spent on it
     /// How well the background there can hide the figure: hideability_at() of the placed
     /// figure's box on the background's L*, the value camouflage() reports for a figure at this
-    /// placement (FigureReport::hideability; below Options::hideability.min_hideability it warns).
+    /// placement without warp_background (FigureReport::hideability, measured on the warped
+    /// background with it; below Options::hideability.min_hideability it warns).
     double hideability = 0;
 };
 
@@ -16310,6 +16352,7 @@ private:
         if (opt.k < 1)
             return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
         if (!std::isnan(opt.lambda)) CAMO_DETAIL_CHECK(detail::check_range("lambda", opt.lambda, 0.0, 1.0));
+        CAMO_DETAIL_CHECK(check(opt.hideability, "hideability"));  // (every result measures it)
         PlacementSearch s;
         s.W_ = background.width();
         s.H_ = background.height();

@@ -21,7 +21,11 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     double figures = 0;
     for (const FigureSpec& f : scene.figures)
         figures += 12.0 * px + 16.0 * double(f.image.width()) * double(f.image.height());
-    return 100.0 * px + figures + database + 24.0 * 1024 * 1024;
+    double trials = 0;
+    const bool retry = opt.quality_scores && opt.texture_retry_below > 0 && !(opt.synthesis.texture_weight > 0);
+    if (retry) trials += database + 13.0 * px;                              // the retry's database and second result
+    if (opt.quality_scores && opt.seam_blend_by_score) trials += 7.0 * px;  // the trial blend's copies
+    return 100.0 * px + figures + database + trials + 24.0 * 1024 * 1024;
 }
 
 namespace detail {

@@ -26,7 +26,7 @@ inline Expected<Result> Session::run_impl() {
     rep.timings_ms.push_back({"luminance", clock.lap()});
     SynthesisResult sr;
     CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
-    CAMO_DETAIL_CHECK(retry_smooth_fills(sr, target, clock, rep));
+    CAMO_DETAIL_CHECK(retry_smooth_fills(sr, target, clock, rep, progress));
     CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
     CAMO_DETAIL_CHECK(blend_outlines(sr, rep, clock, progress));
     CAMO_DETAIL_CHECK(run_difficulty(progress, clock, sr.image, rep));
@@ -96,8 +96,30 @@ inline double texture_outline_excess(const QualityScores& q) {
     return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15);
 }
 
+/// A synthesis result's image as the run would finish it before the difficulty loop: the seam
+/// blend for the figures on smooth places (seam_blend_below), then the outline blend.
+inline Expected<Image<std::uint8_t>> Session::finished_copy(const SynthesisResult& r) const {
+    Image<std::uint8_t> img;
+    CAMO_DETAIL_ASSIGN(img, detail::create_image<std::uint8_t>(W_, H_, 3, 0, opt_.context.limits));
+    std::copy(r.image.storage().begin(), r.image.storage().end(), img.storage().begin());
+    bool any = false;
+    for (double h : hide_) any = any || h < opt_.seam_blend_below;
+    if (any) {
+        Mask part;
+        CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
+        for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+            for (int x = region_box_.x; x < region_box_.right(); ++x) {
+                const int id = answer_key_.at(x, y);
+                if (id > 0 && hide_[std::size_t(id - 1)] < opt_.seam_blend_below) part.at(x, y) = 255;
+            }
+        detail::blend_seams(img.view(), part.cview(), r.provenance.cview(), bg_rgb_.cview());
+    }
+    if (opt_.outline_blend > 0) detail::blend_outline(img.view(), region_.cview(), opt_.outline_blend, &region_box_);
+    return img;
+}
+
 inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock,
-                                          Report& rep) {
+                                          Report& rep, detail::Progress& progress) {
     if (!(opt_.texture_retry_below > 0) || !opt_.quality_scores || opt_.synthesis.texture_weight > 0) return Status();
     // the figures whose fill is smoother than the background around them
     std::vector<QualityScores> first(placed_.size());
@@ -114,6 +136,9 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
         rep.timings_ms.push_back({"texture retry", clock.lap()});  // (the scores it took to know)
         return Status();
     }
+    CAMO_DETAIL_CHECK(progress.report("texture retry", 0.0));
+    Context quiet = opt_.context;  // (the database and synthesis stages have reported already)
+    quiet.progress = nullptr;
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
     syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
@@ -125,18 +150,23 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
     sin.target_map = target.cview();
     sin.region = region_.cview();
     if (!retry_db_valid_) {
-        CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, opt_.context));
+        CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, quiet));
         retry_db_valid_ = true;
     }
     SynthesisResult again;
-    CAMO_DETAIL_ASSIGN(again, detail::synthesize_impl(sin, syo, &retry_db_, opt_.context));
+    CAMO_DETAIL_ASSIGN(again, detail::synthesize_impl(sin, syo, &retry_db_, quiet));
+    // both compared as the run goes on with them: blended where it would blend them
+    Image<std::uint8_t> a, b;
+    CAMO_DETAIL_ASSIGN(a, finished_copy(sr));
+    CAMO_DETAIL_ASSIGN(b, finished_copy(again));
     std::vector<std::uint8_t> take(placed_.size(), 0);
     bool taken = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         if (!smooth[i]) continue;
-        QualityScores q;
-        CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(again.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        take[i] = texture_outline_excess(q) < texture_outline_excess(first[i]);
+        QualityScores qa, qb;
+        CAMO_DETAIL_ASSIGN(qa, quality_[i].try_score(a.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        CAMO_DETAIL_ASSIGN(qb, quality_[i].try_score(b.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        take[i] = texture_outline_excess(qb) < texture_outline_excess(qa);
         rep.figures[i].texture_retried = take[i] != 0;
         taken = taken || take[i];
     }
@@ -155,6 +185,7 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
                 sr.provenance.at(x, y) = again.provenance.at(x, y);
             }
     }
+    CAMO_DETAIL_CHECK(progress.report("texture retry", 1.0));
     rep.timings_ms.push_back({"texture retry", clock.lap()});
     return Status();
 }
