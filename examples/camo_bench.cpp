@@ -180,7 +180,7 @@ Timing run_case(const std::string& name, int reps) {
     while (pos < buf.size()) {
         const std::size_t e = buf.find('\n', pos);
         const std::string line = buf.substr(pos, e - pos);
-        const std::size_t sp = line.find(' ');
+        const std::size_t sp = line.rfind(' ');  // (stage names hold spaces: "seam blend test 12.5")
         if (sp != std::string::npos) {
             t.order.push_back(line.substr(0, sp));
             t.stages[line.substr(0, sp)] = std::atof(line.c_str() + sp + 1);
@@ -492,14 +492,15 @@ int main(int argc, char** argv) {
     for (const auto& r : results)
         for (const std::string& k : r.second.order)
             if (std::find(cols.begin(), cols.end(), k) == cols.end()) cols.push_back(k);
+    auto width = [](const std::string& k) { return std::max(12, int(k.size())); };
     std::printf("%-8s", "case");
-    for (const std::string& k : cols) std::printf(" %12s", k.c_str());
+    for (const std::string& k : cols) std::printf(" %*s", width(k), k.c_str());
     std::printf(" %9s\n", "peak MB");
     for (const auto& r : results) {
         std::printf("%-8s", r.first.c_str());
         for (const std::string& k : cols) {
             auto it = r.second.stages.find(k);
-            std::printf(" %12.1f", it == r.second.stages.end() ? 0.0 : it->second);
+            std::printf(" %*.1f", width(k), it == r.second.stages.end() ? 0.0 : it->second);
         }
         std::printf(" %9.1f\n", r.second.peak_mb);
     }
