@@ -25,6 +25,7 @@
 #include "synthesis.hpp"
 #include "placement.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -441,6 +442,12 @@ private:
     Status retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock, Report& rep,
                               detail::Progress& progress);
     Expected<Image<std::uint8_t>> finished_copy(const SynthesisResult& r) const;
+    SynthesisOptions synthesis_options() const;
+    SynthesisInput synthesis_input(const Image<float>& target) const;
+    std::vector<std::uint8_t> smooth_places() const;
+    Expected<Mask> figures_mask(const std::vector<std::uint8_t>& which) const;
+    template <class T>
+    void take_figures(Image<T>& dst, const Image<T>& src, const std::vector<std::uint8_t>& which) const;
     Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
     Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,

@@ -213,21 +213,10 @@ private:
         CAMO_DETAIL_CHECK(check_placement(p));
         CAMO_DETAIL_CHECK(detail::check_range("window_margin", window_margin, 0.0, 10.0));
         if (!fits(p)) return std::numeric_limits<double>::infinity();
-        double x0, y0, x1, y1;
-        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
-        const double diag = std::sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0));
-        const int m = static_cast<int>(std::ceil(window_margin * diag)) + 2;
-        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - m),
-                  wy0 = std::max(0, static_cast<int>(std::floor(y0)) - m);
-        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + m),
-                  wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + m);
-        const int ww = wx1 - wx0, wh = wy1 - wy0;
-        Placement local = p;
-        local.x -= wx0;
-        local.y -= wy0;
+        Rect win;
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, ww, wh, "figure",
-                                                         opt_.context.limits));
+        CAMO_DETAIL_ASSIGN(pf, place_in_window(p, window_margin, win));
+        const int wx0 = win.x, wy0 = win.y, ww = win.w, wh = win.h;
         const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
         Mask outside = detail::image_like<std::uint8_t>(pf.mask, 1, 0);
         for (int y = 0; y < wh; ++y)
@@ -285,24 +274,34 @@ private:
         return r;
     }
 
-    /// PlacementScore::hideability of a placement that fits: the placed figure's box (rasterised
-    /// as the pipeline does, in a window around it) on the unsmoothed L*.
-    Expected<double> hideability_impl(const Placement& p) const {
+    /// The figure placed at p (which fits) in the window around its box grown by window_margin
+    /// times its diagonal plus 2 pixels (clamped to the background), in the window's coordinates.
+    Expected<PlacedFigure> place_in_window(const Placement& p, double window_margin, Rect& win) const {
         double x0, y0, x1, y1;
         detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
-        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - 2),
-                  wy0 = std::max(0, static_cast<int>(std::floor(y0)) - 2);
-        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + 2),
-                  wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + 2);
+        const double diag = std::sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0));
+        const int m = static_cast<int>(std::ceil(window_margin * diag)) + 2;
+        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - m),
+                  wy0 = std::max(0, static_cast<int>(std::floor(y0)) - m);
+        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + m),
+                  wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + m);
+        win = Rect{wx0, wy0, wx1 - wx0, wy1 - wy0};
         Placement local = p;
         local.x -= wx0;
         local.y -= wy0;
+        return detail::place_figure_impl(figure_.cview(), mask_.cview(), local, win.w, win.h, "figure",
+                                         opt_.context.limits);
+    }
+
+    /// PlacementScore::hideability of a placement that fits: the placed figure's box (rasterised
+    /// as the pipeline does, in a window around it) on the unsmoothed L*.
+    Expected<double> hideability_impl(const Placement& p) const {
+        Rect win;
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, wx1 - wx0, wy1 - wy0,
-                                                         "figure", opt_.context.limits));
+        CAMO_DETAIL_ASSIGN(pf, place_in_window(p, 0.0, win));
         Rect box = pf.bbox;
-        box.x += wx0;
-        box.y += wy0;
+        box.x += win.x;
+        box.y += win.y;
         return detail::hideability_at_impl(raw_L_.cview(), box, opt_.hideability);
     }
 

@@ -13858,6 +13858,7 @@ CAMO_NAMESPACE_END
 // #include "synthesis.hpp" (amalgamated)
 // #include "placement.hpp" (amalgamated)
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -14322,6 +14323,12 @@ private:
     Status retry_smooth_fills(SynthesisResult& sr, const Image<float>& target, detail::StageClock& clock, Report& rep,
                               detail::Progress& progress);
     Expected<Image<std::uint8_t>> finished_copy(const SynthesisResult& r) const;
+    SynthesisOptions synthesis_options() const;
+    SynthesisInput synthesis_input(const Image<float>& target) const;
+    std::vector<std::uint8_t> smooth_places() const;
+    Expected<Mask> figures_mask(const std::vector<std::uint8_t>& which) const;
+    template <class T>
+    void take_figures(Image<T>& dst, const Image<T>& src, const std::vector<std::uint8_t>& which) const;
     Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
     Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
@@ -15762,23 +15769,65 @@ inline double Session::start_report(Report& rep) const {
     return pre_ms;
 }
 
-inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock) {
-    // the seam blend, for the figures placed where the background is smooth
+/// The synthesis options of a run (the stage's, with the pipeline's seed and stage images).
+inline SynthesisOptions Session::synthesis_options() const {
+    SynthesisOptions syo = opt_.synthesis;
+    syo.seed = opt_.seed;
+    syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
+    return syo;
+}
+
+inline SynthesisInput Session::synthesis_input(const Image<float>& target) const {
+    SynthesisInput sin;
+    sin.background_rgb = bg_rgb_.cview();
+    sin.background_lab = bg_lab_.cview();
+    sin.background_map = bg_map_.cview();
+    sin.target_map = target.cview();
+    sin.region = region_.cview();
+    return sin;
+}
+
+/// Per figure: its place is smooth (hideability below seam_blend_below).
+inline std::vector<std::uint8_t> Session::smooth_places() const {
     std::vector<std::uint8_t> smooth(placed_.size(), 0);
-    bool any = false;
-    for (std::size_t i = 0; i < placed_.size(); ++i) {
-        smooth[i] = hide_[i] < opt_.seam_blend_below;
-        rep.figures[i].seam_blended = smooth[i] != 0;
-        any = any || smooth[i];
-    }
-    if (!any) return Status();
+    for (std::size_t i = 0; i < placed_.size(); ++i) smooth[i] = hide_[i] < opt_.seam_blend_below;
+    return smooth;
+}
+
+/// 255 on the pixels of the figures with which[i] set (by the answer key), 0 elsewhere.
+inline Expected<Mask> Session::figures_mask(const std::vector<std::uint8_t>& which) const {
     Mask part;
     CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
     for (int y = region_box_.y; y < region_box_.bottom(); ++y)
         for (int x = region_box_.x; x < region_box_.right(); ++x) {
             const int id = answer_key_.at(x, y);
-            if (id > 0 && smooth[std::size_t(id - 1)]) part.at(x, y) = 255;
+            if (id > 0 && which[std::size_t(id - 1)]) part.at(x, y) = 255;
         }
+    return part;
+}
+
+/// dst takes src's values on the pixels of the figures with which[i] set (same size and channels).
+template <class T>
+inline void Session::take_figures(Image<T>& dst, const Image<T>& src, const std::vector<std::uint8_t>& which) const {
+    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+        for (int x = region_box_.x; x < region_box_.right(); ++x) {
+            const int id = answer_key_.at(x, y);
+            if (id > 0 && which[std::size_t(id - 1)])
+                for (int c = 0; c < dst.channels(); ++c) dst.at(x, y, c) = src.at(x, y, c);
+        }
+}
+
+inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock) {
+    // the seam blend, for the figures placed where the background is smooth
+    const std::vector<std::uint8_t> smooth = smooth_places();
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        rep.figures[i].seam_blended = smooth[i] != 0;
+        any = any || smooth[i];
+    }
+    if (!any) return Status();
+    Mask part;
+    CAMO_DETAIL_ASSIGN(part, figures_mask(smooth));
     detail::blend_seams(sr.image.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
     rep.timings_ms.push_back({"seam blend", clock.lap()});
     return Status();
@@ -15796,16 +15845,10 @@ inline Expected<Image<std::uint8_t>> Session::finished_copy(const SynthesisResul
     Image<std::uint8_t> img;
     CAMO_DETAIL_ASSIGN(img, detail::create_image<std::uint8_t>(W_, H_, 3, 0, opt_.context.limits));
     std::copy(r.image.storage().begin(), r.image.storage().end(), img.storage().begin());
-    bool any = false;
-    for (double h : hide_) any = any || h < opt_.seam_blend_below;
-    if (any) {
+    const std::vector<std::uint8_t> smooth = smooth_places();
+    if (std::find(smooth.begin(), smooth.end(), std::uint8_t(1)) != smooth.end()) {
         Mask part;
-        CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
-        for (int y = region_box_.y; y < region_box_.bottom(); ++y)
-            for (int x = region_box_.x; x < region_box_.right(); ++x) {
-                const int id = answer_key_.at(x, y);
-                if (id > 0 && hide_[std::size_t(id - 1)] < opt_.seam_blend_below) part.at(x, y) = 255;
-            }
+        CAMO_DETAIL_ASSIGN(part, figures_mask(smooth));
         detail::blend_seams(img.view(), part.cview(), r.provenance.cview(), bg_rgb_.cview());
     }
     if (opt_.outline_blend > 0) detail::blend_outline(img.view(), region_.cview(), opt_.outline_blend, &region_box_);
@@ -15833,16 +15876,9 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
     CAMO_DETAIL_CHECK(progress.report("texture retry", 0.0));
     Context quiet = opt_.context;  // (the database and synthesis stages have reported already)
     quiet.progress = nullptr;
-    SynthesisOptions syo = opt_.synthesis;
-    syo.seed = opt_.seed;
-    syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
+    SynthesisOptions syo = synthesis_options();
     syo.texture_weight = opt_.retry_texture_weight;
-    SynthesisInput sin;
-    sin.background_rgb = bg_rgb_.cview();
-    sin.background_lab = bg_lab_.cview();
-    sin.background_map = bg_map_.cview();
-    sin.target_map = target.cview();
-    sin.region = region_.cview();
+    const SynthesisInput sin = synthesis_input(target);
     if (!retry_db_valid_) {
         CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, quiet));
         retry_db_valid_ = true;
@@ -15864,20 +15900,13 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
         rep.figures[i].texture_retried = take[i] != 0;
         taken = taken || take[i];
     }
-    if (taken) {
-        // the retried figures' pixels (and their provenance and stage images) from the retry
-        const bool stages = !sr.scaffold.empty() && !again.scaffold.empty();
-        for (int y = region_box_.y; y < region_box_.bottom(); ++y)
-            for (int x = region_box_.x; x < region_box_.right(); ++x) {
-                const int id = answer_key_.at(x, y);
-                if (id <= 0 || !take[std::size_t(id - 1)]) continue;
-                for (int c = 0; c < 3; ++c) {
-                    sr.image.at(x, y, c) = again.image.at(x, y, c);
-                    if (stages) sr.scaffold.at(x, y, c) = again.scaffold.at(x, y, c);
-                    if (stages) sr.seams.at(x, y, c) = again.seams.at(x, y, c);
-                }
-                sr.provenance.at(x, y) = again.provenance.at(x, y);
-            }
+    if (taken) {  // the retried figures' pixels, provenance and stage images from the retry
+        take_figures(sr.image, again.image, take);
+        take_figures(sr.provenance, again.provenance, take);
+        if (!sr.scaffold.empty() && !again.scaffold.empty()) {
+            take_figures(sr.scaffold, again.scaffold, take);
+            take_figures(sr.seams, again.seams, take);
+        }
     }
     CAMO_DETAIL_CHECK(progress.report("texture retry", 1.0));
     rep.timings_ms.push_back({"texture retry", clock.lap()});
@@ -15905,13 +15934,10 @@ inline Status Session::blend_outlines(SynthesisResult& sr, Report& rep, detail::
 
 inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep) {
     // the seam blend over every figure not blended yet, then the outline blend as on the result
+    std::vector<std::uint8_t> trial(placed_.size(), 0);
+    for (std::size_t i = 0; i < placed_.size(); ++i) trial[i] = !rep.figures[i].seam_blended;
     Mask part;
-    CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
-    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
-        for (int x = region_box_.x; x < region_box_.right(); ++x) {
-            const int id = answer_key_.at(x, y);
-            if (id > 0 && !rep.figures[std::size_t(id - 1)].seam_blended) part.at(x, y) = 255;
-        }
+    CAMO_DETAIL_ASSIGN(part, figures_mask(trial));
     Image<std::uint8_t> blended = Image<std::uint8_t>::copy_of(unblended.cview());
     detail::blend_seams(blended.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
     if (opt_.outline_blend > 0)
@@ -15920,7 +15946,7 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
     std::vector<std::uint8_t> take(placed_.size(), 0);
     bool any = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
-        if (rep.figures[i].seam_blended) continue;
+        if (!trial[i]) continue;
         QualityScores a, b;
         CAMO_DETAIL_ASSIGN(a, quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
         CAMO_DETAIL_ASSIGN(b, quality_[i].try_score(blended.cview(), bg_rgb_.cview(), bg_lab_.cview()));
@@ -15928,13 +15954,7 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
         rep.figures[i].seam_blended = take[i] != 0;
         any = any || take[i];
     }
-    if (!any) return Status();
-    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
-        for (int x = region_box_.x; x < region_box_.right(); ++x) {
-            const int id = answer_key_.at(x, y);
-            if (id > 0 && take[std::size_t(id - 1)])
-                for (int c = 0; c < 3; ++c) sr.image.at(x, y, c) = blended.at(x, y, c);
-        }
+    if (any) take_figures(sr.image, blended, take);
     return Status();
 }
 
@@ -16014,15 +16034,8 @@ inline FigureReport Session::figure_report(std::size_t i, const PresetChoice& ch
 
 inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& target, detail::StageClock& clock,
                                                         Report& rep) {
-    SynthesisOptions syo = opt_.synthesis;
-    syo.seed = opt_.seed;
-    syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
-    SynthesisInput sin;
-    sin.background_rgb = bg_rgb_.cview();
-    sin.background_lab = bg_lab_.cview();
-    sin.background_map = bg_map_.cview();
-    sin.target_map = target.cview();
-    sin.region = region_.cview();
+    const SynthesisOptions syo = synthesis_options();
+    const SynthesisInput sin = synthesis_input(target);
     if (!db_valid_) {
         CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo, opt_.context));
         db_valid_ = true;
@@ -16423,21 +16436,10 @@ private:
         CAMO_DETAIL_CHECK(check_placement(p));
         CAMO_DETAIL_CHECK(detail::check_range("window_margin", window_margin, 0.0, 10.0));
         if (!fits(p)) return std::numeric_limits<double>::infinity();
-        double x0, y0, x1, y1;
-        detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
-        const double diag = std::sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0));
-        const int m = static_cast<int>(std::ceil(window_margin * diag)) + 2;
-        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - m),
-                  wy0 = std::max(0, static_cast<int>(std::floor(y0)) - m);
-        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + m),
-                  wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + m);
-        const int ww = wx1 - wx0, wh = wy1 - wy0;
-        Placement local = p;
-        local.x -= wx0;
-        local.y -= wy0;
+        Rect win;
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, ww, wh, "figure",
-                                                         opt_.context.limits));
+        CAMO_DETAIL_ASSIGN(pf, place_in_window(p, window_margin, win));
+        const int wx0 = win.x, wy0 = win.y, ww = win.w, wh = win.h;
         const ConstImageView<float> Lw = L_.cview().sub(wx0, wy0, ww, wh);
         Mask outside = detail::image_like<std::uint8_t>(pf.mask, 1, 0);
         for (int y = 0; y < wh; ++y)
@@ -16495,24 +16497,34 @@ private:
         return r;
     }
 
-    /// PlacementScore::hideability of a placement that fits: the placed figure's box (rasterised
-    /// as the pipeline does, in a window around it) on the unsmoothed L*.
-    Expected<double> hideability_impl(const Placement& p) const {
+    /// The figure placed at p (which fits) in the window around its box grown by window_margin
+    /// times its diagonal plus 2 pixels (clamped to the background), in the window's coordinates.
+    Expected<PlacedFigure> place_in_window(const Placement& p, double window_margin, Rect& win) const {
         double x0, y0, x1, y1;
         detail::placed_box(placement_transform(p, figure_.width(), figure_.height()), mask_box_, x0, y0, x1, y1);
-        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - 2),
-                  wy0 = std::max(0, static_cast<int>(std::floor(y0)) - 2);
-        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + 2),
-                  wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + 2);
+        const double diag = std::sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0));
+        const int m = static_cast<int>(std::ceil(window_margin * diag)) + 2;
+        const int wx0 = std::max(0, static_cast<int>(std::floor(x0)) - m),
+                  wy0 = std::max(0, static_cast<int>(std::floor(y0)) - m);
+        const int wx1 = std::min(W_, static_cast<int>(std::ceil(x1)) + m),
+                  wy1 = std::min(H_, static_cast<int>(std::ceil(y1)) + m);
+        win = Rect{wx0, wy0, wx1 - wx0, wy1 - wy0};
         Placement local = p;
         local.x -= wx0;
         local.y -= wy0;
+        return detail::place_figure_impl(figure_.cview(), mask_.cview(), local, win.w, win.h, "figure",
+                                         opt_.context.limits);
+    }
+
+    /// PlacementScore::hideability of a placement that fits: the placed figure's box (rasterised
+    /// as the pipeline does, in a window around it) on the unsmoothed L*.
+    Expected<double> hideability_impl(const Placement& p) const {
+        Rect win;
         PlacedFigure pf;
-        CAMO_DETAIL_ASSIGN(pf, detail::place_figure_impl(figure_.cview(), mask_.cview(), local, wx1 - wx0, wy1 - wy0,
-                                                         "figure", opt_.context.limits));
+        CAMO_DETAIL_ASSIGN(pf, place_in_window(p, 0.0, win));
         Rect box = pf.bbox;
-        box.x += wx0;
-        box.y += wy0;
+        box.x += win.x;
+        box.y += win.y;
         return detail::hideability_at_impl(raw_L_.cview(), box, opt_.hideability);
     }
 

@@ -68,23 +68,65 @@ inline double Session::start_report(Report& rep) const {
     return pre_ms;
 }
 
-inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock) {
-    // the seam blend, for the figures placed where the background is smooth
+/// The synthesis options of a run (the stage's, with the pipeline's seed and stage images).
+inline SynthesisOptions Session::synthesis_options() const {
+    SynthesisOptions syo = opt_.synthesis;
+    syo.seed = opt_.seed;
+    syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
+    return syo;
+}
+
+inline SynthesisInput Session::synthesis_input(const Image<float>& target) const {
+    SynthesisInput sin;
+    sin.background_rgb = bg_rgb_.cview();
+    sin.background_lab = bg_lab_.cview();
+    sin.background_map = bg_map_.cview();
+    sin.target_map = target.cview();
+    sin.region = region_.cview();
+    return sin;
+}
+
+/// Per figure: its place is smooth (hideability below seam_blend_below).
+inline std::vector<std::uint8_t> Session::smooth_places() const {
     std::vector<std::uint8_t> smooth(placed_.size(), 0);
-    bool any = false;
-    for (std::size_t i = 0; i < placed_.size(); ++i) {
-        smooth[i] = hide_[i] < opt_.seam_blend_below;
-        rep.figures[i].seam_blended = smooth[i] != 0;
-        any = any || smooth[i];
-    }
-    if (!any) return Status();
+    for (std::size_t i = 0; i < placed_.size(); ++i) smooth[i] = hide_[i] < opt_.seam_blend_below;
+    return smooth;
+}
+
+/// 255 on the pixels of the figures with which[i] set (by the answer key), 0 elsewhere.
+inline Expected<Mask> Session::figures_mask(const std::vector<std::uint8_t>& which) const {
     Mask part;
     CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
     for (int y = region_box_.y; y < region_box_.bottom(); ++y)
         for (int x = region_box_.x; x < region_box_.right(); ++x) {
             const int id = answer_key_.at(x, y);
-            if (id > 0 && smooth[std::size_t(id - 1)]) part.at(x, y) = 255;
+            if (id > 0 && which[std::size_t(id - 1)]) part.at(x, y) = 255;
         }
+    return part;
+}
+
+/// dst takes src's values on the pixels of the figures with which[i] set (same size and channels).
+template <class T>
+inline void Session::take_figures(Image<T>& dst, const Image<T>& src, const std::vector<std::uint8_t>& which) const {
+    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
+        for (int x = region_box_.x; x < region_box_.right(); ++x) {
+            const int id = answer_key_.at(x, y);
+            if (id > 0 && which[std::size_t(id - 1)])
+                for (int c = 0; c < dst.channels(); ++c) dst.at(x, y, c) = src.at(x, y, c);
+        }
+}
+
+inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, detail::StageClock& clock) {
+    // the seam blend, for the figures placed where the background is smooth
+    const std::vector<std::uint8_t> smooth = smooth_places();
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        rep.figures[i].seam_blended = smooth[i] != 0;
+        any = any || smooth[i];
+    }
+    if (!any) return Status();
+    Mask part;
+    CAMO_DETAIL_ASSIGN(part, figures_mask(smooth));
     detail::blend_seams(sr.image.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
     rep.timings_ms.push_back({"seam blend", clock.lap()});
     return Status();
@@ -102,16 +144,10 @@ inline Expected<Image<std::uint8_t>> Session::finished_copy(const SynthesisResul
     Image<std::uint8_t> img;
     CAMO_DETAIL_ASSIGN(img, detail::create_image<std::uint8_t>(W_, H_, 3, 0, opt_.context.limits));
     std::copy(r.image.storage().begin(), r.image.storage().end(), img.storage().begin());
-    bool any = false;
-    for (double h : hide_) any = any || h < opt_.seam_blend_below;
-    if (any) {
+    const std::vector<std::uint8_t> smooth = smooth_places();
+    if (std::find(smooth.begin(), smooth.end(), std::uint8_t(1)) != smooth.end()) {
         Mask part;
-        CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
-        for (int y = region_box_.y; y < region_box_.bottom(); ++y)
-            for (int x = region_box_.x; x < region_box_.right(); ++x) {
-                const int id = answer_key_.at(x, y);
-                if (id > 0 && hide_[std::size_t(id - 1)] < opt_.seam_blend_below) part.at(x, y) = 255;
-            }
+        CAMO_DETAIL_ASSIGN(part, figures_mask(smooth));
         detail::blend_seams(img.view(), part.cview(), r.provenance.cview(), bg_rgb_.cview());
     }
     if (opt_.outline_blend > 0) detail::blend_outline(img.view(), region_.cview(), opt_.outline_blend, &region_box_);
@@ -139,16 +175,9 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
     CAMO_DETAIL_CHECK(progress.report("texture retry", 0.0));
     Context quiet = opt_.context;  // (the database and synthesis stages have reported already)
     quiet.progress = nullptr;
-    SynthesisOptions syo = opt_.synthesis;
-    syo.seed = opt_.seed;
-    syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
+    SynthesisOptions syo = synthesis_options();
     syo.texture_weight = opt_.retry_texture_weight;
-    SynthesisInput sin;
-    sin.background_rgb = bg_rgb_.cview();
-    sin.background_lab = bg_lab_.cview();
-    sin.background_map = bg_map_.cview();
-    sin.target_map = target.cview();
-    sin.region = region_.cview();
+    const SynthesisInput sin = synthesis_input(target);
     if (!retry_db_valid_) {
         CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, quiet));
         retry_db_valid_ = true;
@@ -170,20 +199,13 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
         rep.figures[i].texture_retried = take[i] != 0;
         taken = taken || take[i];
     }
-    if (taken) {
-        // the retried figures' pixels (and their provenance and stage images) from the retry
-        const bool stages = !sr.scaffold.empty() && !again.scaffold.empty();
-        for (int y = region_box_.y; y < region_box_.bottom(); ++y)
-            for (int x = region_box_.x; x < region_box_.right(); ++x) {
-                const int id = answer_key_.at(x, y);
-                if (id <= 0 || !take[std::size_t(id - 1)]) continue;
-                for (int c = 0; c < 3; ++c) {
-                    sr.image.at(x, y, c) = again.image.at(x, y, c);
-                    if (stages) sr.scaffold.at(x, y, c) = again.scaffold.at(x, y, c);
-                    if (stages) sr.seams.at(x, y, c) = again.seams.at(x, y, c);
-                }
-                sr.provenance.at(x, y) = again.provenance.at(x, y);
-            }
+    if (taken) {  // the retried figures' pixels, provenance and stage images from the retry
+        take_figures(sr.image, again.image, take);
+        take_figures(sr.provenance, again.provenance, take);
+        if (!sr.scaffold.empty() && !again.scaffold.empty()) {
+            take_figures(sr.scaffold, again.scaffold, take);
+            take_figures(sr.seams, again.seams, take);
+        }
     }
     CAMO_DETAIL_CHECK(progress.report("texture retry", 1.0));
     rep.timings_ms.push_back({"texture retry", clock.lap()});
@@ -211,13 +233,10 @@ inline Status Session::blend_outlines(SynthesisResult& sr, Report& rep, detail::
 
 inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep) {
     // the seam blend over every figure not blended yet, then the outline blend as on the result
+    std::vector<std::uint8_t> trial(placed_.size(), 0);
+    for (std::size_t i = 0; i < placed_.size(); ++i) trial[i] = !rep.figures[i].seam_blended;
     Mask part;
-    CAMO_DETAIL_ASSIGN(part, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
-    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
-        for (int x = region_box_.x; x < region_box_.right(); ++x) {
-            const int id = answer_key_.at(x, y);
-            if (id > 0 && !rep.figures[std::size_t(id - 1)].seam_blended) part.at(x, y) = 255;
-        }
+    CAMO_DETAIL_ASSIGN(part, figures_mask(trial));
     Image<std::uint8_t> blended = Image<std::uint8_t>::copy_of(unblended.cview());
     detail::blend_seams(blended.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
     if (opt_.outline_blend > 0)
@@ -226,7 +245,7 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
     std::vector<std::uint8_t> take(placed_.size(), 0);
     bool any = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
-        if (rep.figures[i].seam_blended) continue;
+        if (!trial[i]) continue;
         QualityScores a, b;
         CAMO_DETAIL_ASSIGN(a, quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
         CAMO_DETAIL_ASSIGN(b, quality_[i].try_score(blended.cview(), bg_rgb_.cview(), bg_lab_.cview()));
@@ -234,13 +253,7 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
         rep.figures[i].seam_blended = take[i] != 0;
         any = any || take[i];
     }
-    if (!any) return Status();
-    for (int y = region_box_.y; y < region_box_.bottom(); ++y)
-        for (int x = region_box_.x; x < region_box_.right(); ++x) {
-            const int id = answer_key_.at(x, y);
-            if (id > 0 && take[std::size_t(id - 1)])
-                for (int c = 0; c < 3; ++c) sr.image.at(x, y, c) = blended.at(x, y, c);
-        }
+    if (any) take_figures(sr.image, blended, take);
     return Status();
 }
 
@@ -320,15 +333,8 @@ inline FigureReport Session::figure_report(std::size_t i, const PresetChoice& ch
 
 inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& target, detail::StageClock& clock,
                                                         Report& rep) {
-    SynthesisOptions syo = opt_.synthesis;
-    syo.seed = opt_.seed;
-    syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
-    SynthesisInput sin;
-    sin.background_rgb = bg_rgb_.cview();
-    sin.background_lab = bg_lab_.cview();
-    sin.background_map = bg_map_.cview();
-    sin.target_map = target.cview();
-    sin.region = region_.cview();
+    const SynthesisOptions syo = synthesis_options();
+    const SynthesisInput sin = synthesis_input(target);
     if (!db_valid_) {
         CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo, opt_.context));
         db_valid_ = true;
