@@ -8,6 +8,7 @@
 #include "io.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <chrono>
@@ -221,6 +222,39 @@ std::vector<Micro> micro_benchmarks(int reps) {
             }
             out.push_back({step ? "mls_warp 1024^2, 64 handles, grid 8" : "mls_warp 1024^2, 64 handles, exact", median(ts), "rigid"});
         }
+    }
+    // the Poisson solve of the seam and outline blends and the poisson baseline: three channels
+    // as three solves against the three lanes of one (the same bits), discs of 60, 150 px radius
+    for (const int R : {60, 150}) {
+        const int W = 2 * R + 20;
+        camo::Mask m(W, W, 1, 0);
+        for (int y = 0; y < W; ++y)
+            for (int x = 0; x < W; ++x) m.at(x, y) = (x - W / 2) * (x - W / 2) + (y - W / 2) * (y - W / 2) < R * R ? 255 : 0;
+        const camo::detail::PoissonSystem sys = camo::detail::poisson_system(m.cview());
+        const std::size_t n = sys.pixel.size();
+        camo::detail::Rng rng(7);
+        std::array<std::vector<double>, 3> b;
+        for (auto& v : b) {
+            v.resize(n);
+            for (double& e : v) e = rng.uniform(-3, 3);
+        }
+        std::vector<double> apart, together;
+        bool same = true;
+        for (int r = 0; r < reps; ++r) {
+            std::array<std::vector<double>, 3> x1, x3;
+            for (int c = 0; c < 3; ++c) x1[std::size_t(c)] = x3[std::size_t(c)] = std::vector<double>(n, 0.0);
+            double t0 = now_ms();
+            for (std::size_t c = 0; c < 3; ++c) (void)camo::detail::poisson_pcg(sys, b[c], x1[c], 4000, 1e-6);
+            apart.push_back(now_ms() - t0);
+            t0 = now_ms();
+            (void)camo::detail::poisson_pcg_lanes<3>(sys, {&b[0], &b[1], &b[2]}, {&x3[0], &x3[1], &x3[2]}, 4000, 1e-6);
+            together.push_back(now_ms() - t0);
+            same = same && x1 == x3;
+        }
+        char note[160];
+        std::snprintf(note, sizeof note, "%zu unknowns; one channel at a time %.2f ms: %.2fx faster, %s", n, median(apart),
+                      median(together) > 0 ? median(apart) / median(together) : 0.0, same ? "same bits" : "BITS DIFFER");
+        out.push_back({"poisson 3 channels, disc r " + std::to_string(R) + " (lanes)", median(together), note});
     }
     // fast re-runs: a Session's first run vs a difficulty change (the sample and the 512 case)
     for (const char* name : {"sample", "512"}) {

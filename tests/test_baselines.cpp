@@ -2,8 +2,10 @@
 
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <set>
 #include <string>
@@ -176,6 +178,69 @@ TEST_CASE("baselines: the Poisson conjugate gradient agrees with dense Gaussian 
         CHECK(st.iterations <= n + 1);  // CG: at most n steps in exact arithmetic
         for (int k = 0; k < n; ++k) CHECK(x[std::size_t(k)] == doctest::Approx(want[std::size_t(k)]).epsilon(1e-8));
     }
+}
+
+TEST_CASE("baselines: the lanes solver gives every lane the bits of its own poisson_pcg, whatever stops it") {
+    // masks touching the image border, with a hole, with empty rows and far from x = 0 (the
+    // wavefront order of the sweeps, poisson_wavefront, must put every neighbour it reads first);
+    // per lane a random system, a zero
+    // right-hand side (x set to 0 at once), a start that is already the solution (no iteration),
+    // and caps that stop a lane before it converges
+    camo::detail::Rng rng(11);
+    int stopped = 0, converged = 0;
+    for (int trial = 0; trial < 6; ++trial) {
+        const int W = 23 + trial * 7, H = 17 + trial * 5;
+        Mask m(W, H, 1, 0);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                m.at(x, y) = (rng.uniform() < 0.85 && !(x > W / 3 && x < W / 2 && y > H / 3 && y < H / 2)) ? 255 : 0;
+        if (trial >= 3)  // rows without unknowns, and nothing near x = 0 (the wavefront's jumps)
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x)
+                    if (y % 5 == 2 || (y % 7 == 3 && trial == 4) || x < W / 3) m.at(x, y) = 0;
+        const camo::detail::PoissonSystem sys = camo::detail::poisson_system(m.cview());
+        const std::size_t n = sys.pixel.size();
+        REQUIRE(n > 10);
+        std::array<std::vector<double>, 4> b, x0;
+        for (std::size_t c = 0; c < 4; ++c) {
+            b[c].assign(n, 0.0);
+            x0[c].assign(n, 0.0);
+            for (std::size_t k = 0; k < n; ++k) {
+                b[c][k] = rng.uniform(-50, 50);
+                x0[c][k] = rng.uniform(-5, 5);
+            }
+        }
+        if (trial % 3 == 1) std::fill(b[1].begin(), b[1].end(), 0.0);
+        if (trial % 3 == 2) {  // lane 2 starts at b's solution: b = A x0
+            std::vector<double> xs(n + 1, 0.0), ax(n);
+            std::copy(x0[2].begin(), x0[2].end(), xs.begin());
+            camo::detail::poisson_apply(sys, xs, ax);
+            b[2] = ax;
+        }
+        const int cap = trial < 2 ? 5 : 4000;
+        std::array<std::vector<double>, 4> x = x0;
+        const std::array<camo::detail::PoissonStats, 4> st = camo::detail::poisson_pcg_lanes<4>(
+            sys, {&b[0], &b[1], &b[2], &b[3]}, {&x[0], &x[1], &x[2], &x[3]}, cap, 1e-9);
+        for (std::size_t c = 0; c < 4; ++c) {
+            CAPTURE(trial);
+            CAPTURE(c);
+            std::vector<double> alone = x0[c];
+            const camo::detail::PoissonStats one = camo::detail::poisson_pcg(sys, b[c], alone, cap, 1e-9);
+            CHECK(st[c].iterations == one.iterations);
+            CHECK(st[c].converged == one.converged);
+            CHECK(std::memcmp(&st[c].residual, &one.residual, sizeof(double)) == 0);
+            REQUIRE(x[c].size() == alone.size());
+            CHECK(std::memcmp(x[c].data(), alone.data(), n * sizeof(double)) == 0);
+            (one.converged ? converged : stopped)++;
+        }
+    }
+    CHECK(stopped > 0);  // (both ways of ending happen)
+    CHECK(converged > 0);
+    // no unknowns: every lane converged, nothing touched
+    const camo::detail::PoissonSystem none = camo::detail::poisson_system(Mask(5, 4, 1, 0).cview());
+    std::vector<double> e1, e2;
+    const auto st0 = camo::detail::poisson_pcg_lanes<2>(none, {&e1, &e2}, {&e1, &e2}, 10, 1e-6);
+    CHECK((st0[0].converged && st0[1].converged && st0[0].iterations == 0));
 }
 
 TEST_CASE("baselines: with zero guidance the Poisson solution is the harmonic interpolation (linear, x^2 - y^2)") {

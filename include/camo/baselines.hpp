@@ -46,6 +46,7 @@
 #include "detail/bilinear.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -301,13 +302,238 @@ inline PoissonStats poisson_pcg(const PoissonSystem& s, const std::vector<double
     return st;
 }
 
-/// One channel of poisson_clone: guide and boundary are full-image planes (width*height values,
-/// row-major); returns the solution on the unknowns (order of s.pixel).
-inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<double>& guide,
-                                  const std::vector<double>& boundary, std::vector<double>& x, int max_iterations,
-                                  double tolerance, double omega = 1.9) {
+/// An order of the unknowns for the SSOR sweeps that computes every value from the same inputs
+/// as raster order, with independent chains side by side. The forward sweep's value at an
+/// unknown reads its left and upper neighbours' values of the same sweep, so any order that puts
+/// both before it gives the same bits. This one takes the rows in bands of `band`, and in a band
+/// the unknowns of row j at column x at step x + j (a wavefront): the left neighbour came at the
+/// step before, the upper one at the step before too (or in the band above). Each step holds up
+/// to `band` independent values. Its reverse puts the right and lower neighbours first, as the
+/// backward sweep needs.
+inline std::vector<std::int32_t> poisson_wavefront(const PoissonSystem& s, int band = 4) {
     const std::size_t n = s.pixel.size();
-    std::vector<double> b(n, 0.0);
+    std::vector<std::int32_t> order;
+    order.reserve(n);
+    std::size_t k0 = 0;
+    while (k0 < n) {
+        // the rows y0 .. y0 + band - 1 (of the image): their unknowns are k0 .. k1 in raster order
+        const int y0 = s.pixel[k0] / s.width;
+        std::size_t k1 = k0;
+        while (k1 < n && s.pixel[k1] / s.width < y0 + band) ++k1;
+        // row j of the band holds the unknowns [next[j], end[j]) (empty: k1, k1)
+        std::vector<std::size_t> next(static_cast<std::size_t>(band), k1), end(static_cast<std::size_t>(band), k1);
+        for (std::size_t k = k0; k < k1; ++k) {
+            const std::size_t j = static_cast<std::size_t>(s.pixel[k] / s.width - y0);
+            if (next[j] == k1) next[j] = k;
+            end[j] = k + 1;
+        }
+        // step t: each row j emits its next unknown if that one's column + j <= t; a step where none
+        // can jumps to the first that can (a figure far from x = 0, a gap in the rows)
+        std::size_t left = k1 - k0;
+        int t = 0;
+        while (left > 0) {
+            int first = std::numeric_limits<int>::max();
+            for (int j = 0; j < band; ++j) {
+                std::size_t& q = next[static_cast<std::size_t>(j)];
+                if (q >= end[static_cast<std::size_t>(j)]) continue;
+                const int at = s.pixel[q] % s.width + j;
+                if (at <= t) {
+                    order.push_back(static_cast<std::int32_t>(q++));
+                    --left;
+                    first = std::min(first, t + 1);
+                } else {
+                    first = std::min(first, at);
+                }
+            }
+            t = std::max(t + 1, first);
+        }
+        k0 = k1;
+    }
+    return order;
+}
+
+/// poisson_pcg on K systems A x_c = b_c at once, the lanes interleaved: each lane runs
+/// poisson_pcg's arithmetic in poisson_pcg's order (its sums, its stopping rules), so its x and
+/// stats are the bits poisson_pcg gives it alone. The lanes share the index loads of every
+/// sweep, the sweeps run in poisson_wavefront's order, and the independent chains of both fill
+/// each other's latency (in raster order a sweep is one chain of dependent loads and
+/// multiplies). Every b_c holds s.diag.size() values; every x_c holds them and the start value.
+template <std::size_t K>
+class PoissonLanes {
+public:
+    PoissonLanes(const PoissonSystem& s, double omega)
+        : s_(s), n_(s.diag.size()), omega_(omega), f_(omega * (2.0 - omega)), order_(poisson_wavefront(s)) {
+        // lane c of unknown k at k * K + c; slot n stays 0
+        const std::size_t nk = (n_ + 1) * K;
+        for (std::vector<double>* v : {&B_, &r_, &z_, &p_, &ap_, &X_}) v->assign(nk, 0.0);
+    }
+
+    std::array<PoissonStats, K> run(const std::array<const std::vector<double>*, K>& b,
+                                    const std::array<std::vector<double>*, K>& x, int max_iterations,
+                                    double tolerance) {
+        tol_ = tolerance;
+        for (std::size_t c = 0; c < K; ++c)
+            for (std::size_t i = 0; i < n_; ++i) {
+                B_[i * K + c] = (*b[c])[i];
+                X_[i * K + c] = (*x[c])[i];
+            }
+        start(x);
+        for (int it = 1; it <= max_iterations && any(); ++it)
+            if (!step(it)) break;
+        // the lanes' solutions (a lane with b = 0 was set to 0 at the start and stays so)
+        for (std::size_t c = 0; c < K; ++c)
+            if (bn_[c] > 0) {
+                for (std::size_t i = 0; i < n_; ++i) (*x[c])[i] = X_[i * K + c];
+                st_[c].residual = rn_[c] / bn_[c];
+            }
+        return st_;
+    }
+
+private:
+    const PoissonSystem& s_;
+    std::size_t n_;
+    double omega_, f_, tol_ = 0;
+    std::vector<std::int32_t> order_;
+    std::vector<double> B_, r_, z_, p_, ap_, X_;
+    std::array<double, K> bn_{}, rn_{}, rz_{}, d_{};
+    std::array<bool, K> on_{};
+    std::array<PoissonStats, K> st_{};
+
+    bool any() const { return std::find(on_.begin(), on_.end(), true) != on_.end(); }
+
+    /// poisson_pcg up to its loop: |b|, r = b - A x, the lanes already done, z, p and r.z.
+    void start(const std::array<std::vector<double>*, K>& x) {
+        d_.fill(0.0);
+        for (std::size_t k = 0; k < n_; ++k)
+            for (std::size_t c = 0; c < K; ++c) d_[c] += B_[k * K + c] * B_[k * K + c];
+        for (std::size_t c = 0; c < K; ++c) {
+            bn_[c] = std::sqrt(d_[c]);
+            on_[c] = bn_[c] > 0;
+            if (!on_[c]) {
+                std::fill(x[c]->begin(), x[c]->end(), 0.0);
+                st_[c].converged = true;
+            }
+        }
+        apply(X_, ap_);
+        d_.fill(0.0);
+        for (std::size_t k = 0; k < n_; ++k)
+            for (std::size_t c = 0; c < K; ++c) {
+                r_[k * K + c] = B_[k * K + c] - ap_[k * K + c];
+                d_[c] += r_[k * K + c] * r_[k * K + c];
+            }
+        stop_converged();
+        ssor();
+        rz_ = d_;
+        std::copy(z_.begin(), z_.begin() + static_cast<std::ptrdiff_t>(n_ * K), p_.begin());
+    }
+
+    /// Iteration `it` of poisson_pcg's loop for the lanes still on; false once none is.
+    bool step(int it) {
+        std::array<double, K> a{}, beta{};
+        apply(p_, ap_);
+        for (std::size_t c = 0; c < K; ++c) {
+            if (!on_[c]) continue;
+            if (!(d_[c] > 0)) {  // exact solution reached (p = 0)
+                on_[c] = false;
+                continue;
+            }
+            a[c] = rz_[c] / d_[c];
+            st_[c].iterations = it;
+        }
+        d_.fill(0.0);
+        for (std::size_t k = 0; k < n_; ++k)
+            for (std::size_t c = 0; c < K; ++c) {
+                if (!on_[c]) continue;
+                X_[k * K + c] += a[c] * p_[k * K + c];
+                r_[k * K + c] -= a[c] * ap_[k * K + c];
+                d_[c] += r_[k * K + c] * r_[k * K + c];
+            }
+        stop_converged();
+        if (!any()) return false;
+        ssor();
+        for (std::size_t c = 0; c < K; ++c) {
+            if (!on_[c]) continue;
+            beta[c] = d_[c] / rz_[c];
+            rz_[c] = d_[c];
+        }
+        for (std::size_t k = 0; k < n_; ++k)
+            for (std::size_t c = 0; c < K; ++c)
+                if (on_[c]) p_[k * K + c] = z_[k * K + c] + beta[c] * p_[k * K + c];
+        return true;
+    }
+
+    /// rn = sqrt(d) for the lanes on; those within the tolerance are done.
+    void stop_converged() {
+        for (std::size_t c = 0; c < K; ++c) {
+            if (!on_[c]) continue;
+            rn_[c] = std::sqrt(d_[c]);
+            if (rn_[c] <= tol_ * bn_[c]) {
+                st_[c].converged = true;
+                on_[c] = false;
+            }
+        }
+    }
+
+    /// y = A u as poisson_apply, and d = the lanes' dot(u, y).
+    void apply(const std::vector<double>& u, std::vector<double>& y) {
+        d_.fill(0.0);
+        const std::int32_t* nb = s_.nbr.data();
+        for (std::size_t k = 0; k < n_; ++k, nb += 4) {
+            const std::size_t i0 = static_cast<std::size_t>(nb[0]) * K, i1 = static_cast<std::size_t>(nb[1]) * K;
+            const std::size_t i2 = static_cast<std::size_t>(nb[2]) * K, i3 = static_cast<std::size_t>(nb[3]) * K;
+            for (std::size_t c = 0; c < K; ++c) {
+                const double v = s_.diag[k] * u[k * K + c] - ((u[i0 + c] + u[i1 + c]) + (u[i2 + c] + u[i3 + c]));
+                y[k * K + c] = v;
+                d_[c] += u[k * K + c] * v;
+            }
+        }
+    }
+
+    /// z = M^-1 r as poisson_ssor (the same values, in wavefront order), and d = dot(r, z).
+    void ssor() {
+        for (const std::int32_t o : order_) {
+            const std::size_t k = static_cast<std::size_t>(o);
+            const std::int32_t* nb = s_.nbr.data() + 4 * k;
+            const std::size_t i0 = static_cast<std::size_t>(nb[0]) * K, i2 = static_cast<std::size_t>(nb[2]) * K;
+            for (std::size_t c = 0; c < K; ++c)
+                z_[k * K + c] = (r_[k * K + c] + omega_ * (z_[i0 + c] + z_[i2 + c])) * s_.inv_diag[k];
+        }
+        for (std::size_t m = n_; m-- > 0;) {
+            const std::size_t k = static_cast<std::size_t>(order_[m]);
+            const std::int32_t* nb = s_.nbr.data() + 4 * k;
+            const std::size_t i1 = static_cast<std::size_t>(nb[1]) * K, i3 = static_cast<std::size_t>(nb[3]) * K;
+            for (std::size_t c = 0; c < K; ++c) z_[k * K + c] += omega_ * (z_[i1 + c] + z_[i3 + c]) * s_.inv_diag[k];
+        }
+        d_.fill(0.0);
+        for (std::size_t k = 0; k < n_; ++k)
+            for (std::size_t c = 0; c < K; ++c) {
+                z_[k * K + c] *= f_;
+                d_[c] += r_[k * K + c] * z_[k * K + c];
+            }
+    }
+};
+
+template <std::size_t K>
+inline std::array<PoissonStats, K> poisson_pcg_lanes(const PoissonSystem& s,
+                                                     const std::array<const std::vector<double>*, K>& b,
+                                                     const std::array<std::vector<double>*, K>& x, int max_iterations,
+                                                     double tolerance, double omega = 1.9) {
+    if (s.diag.empty()) {
+        std::array<PoissonStats, K> st{};
+        for (PoissonStats& t : st) t.converged = true;
+        return st;
+    }
+    // (each sum of poisson_pcg's is taken in its order, k = 0, 1, ..., in the pass that makes its
+    // terms where it can: the same bits, fewer passes over memory)
+    PoissonLanes<K> lanes(s, omega);
+    return lanes.run(b, x, max_iterations, tolerance);
+}
+
+/// The right-hand side b and the start x of poisson_solve (below) for one channel.
+inline void poisson_rhs(const PoissonSystem& s, const std::vector<double>& guide, const std::vector<double>& boundary,
+                        std::vector<double>& b, std::vector<double>& x) {
+    const std::size_t n = s.pixel.size();
+    b.assign(n, 0.0);
     double offset = 0;
     std::size_t pairs = 0;
     for (std::size_t k = 0; k < n; ++k) {
@@ -330,6 +556,15 @@ inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<doub
     if (pairs) offset /= static_cast<double>(pairs);
     x.assign(n, 0.0);
     for (std::size_t k = 0; k < n; ++k) x[k] = guide[static_cast<std::size_t>(s.pixel[k])] + offset;
+}
+
+/// One channel of poisson_clone: guide and boundary are full-image planes (width*height values,
+/// row-major); returns the solution on the unknowns (order of s.pixel).
+inline PoissonStats poisson_solve(const PoissonSystem& s, const std::vector<double>& guide,
+                                  const std::vector<double>& boundary, std::vector<double>& x, int max_iterations,
+                                  double tolerance, double omega = 1.9) {
+    std::vector<double> b;
+    poisson_rhs(s, guide, boundary, b, x);
     return poisson_pcg(s, b, x, max_iterations, tolerance, omega);
 }
 
@@ -423,7 +658,8 @@ inline Expected<Image<std::uint8_t>> poisson_clone_run(const ConstImageView<std:
     const PoissonSystem sys = poisson_system(mask);
     Image<std::uint8_t> out = rgb_copy(background);
     const std::size_t N = background.pixel_count();
-    std::vector<double> guide(N), bnd(N), x;
+    std::vector<double> guide(N), bnd(N);
+    std::array<std::vector<double>, 3> b, x;
     for (int c = 0; c < 3; ++c) {
         for (int y = 0; y < H; ++y)
             for (int xx = 0; xx < W; ++xx) {
@@ -432,17 +668,24 @@ inline Expected<Image<std::uint8_t>> poisson_clone_run(const ConstImageView<std:
                 guide[i] = figure.at(xx, y, c);
                 bnd[i] = background.at(xx, y, c);
             }
-        const PoissonStats st = poisson_solve(sys, guide, bnd, x, options.max_iterations, options.tolerance);
-        if (!st.converged && !(st.residual <= options.tolerance))
+        poisson_rhs(sys, guide, bnd, b[std::size_t(c)], x[std::size_t(c)]);
+    }
+    // the three channels solved together (each lane the bits of its own poisson_solve)
+    const std::array<PoissonStats, 3> st = poisson_pcg_lanes<3>(sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]},
+                                                                options.max_iterations, options.tolerance);
+    for (int c = 0; c < 3; ++c) {
+        const PoissonStats& t = st[std::size_t(c)];
+        if (!t.converged && !(t.residual <= options.tolerance))
             return error(Errc::limit_exceeded, "options.max_iterations = ", options.max_iterations,
                          " conjugate-gradient iterations did not reach options.tolerance = ", num(options.tolerance),
-                         " (relative residual ", num(st.residual), " on channel ", c,
+                         " (relative residual ", num(t.residual), " on channel ", c,
                          "): raise options.max_iterations or options.tolerance");
+    }
+    for (int c = 0; c < 3; ++c)
         for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
             const int p = sys.pixel[k];
-            out.at(p % W, p / W, c) = to_u8(static_cast<float>(x[k]));
+            out.at(p % W, p / W, c) = to_u8(static_cast<float>(x[std::size_t(c)][k]));
         }
-    }
     return out;
 }
 

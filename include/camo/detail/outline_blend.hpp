@@ -71,7 +71,8 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
         }
     if (nb == 0) return;
     const PoissonSystem sys = poisson_system(bandm.cview());
-    std::vector<double> guide(N, 0.0), bnd(N, 0.0), x;
+    std::vector<double> guide(N, 0.0), bnd(N, 0.0);
+    std::array<std::vector<double>, 3> b, x;
     for (int c = 0; c < 3; ++c) {
         // boundary values of the offset: outside the region, background minus the mean of its
         // region neighbours; deeper inside, 0
@@ -89,13 +90,17 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
                 }
                 if (n) bnd[std::size_t(y) * std::size_t(W) + std::size_t(xx)] = double(img.at(xx, y, c)) - sum / n;
             }
-        (void)poisson_solve(sys, guide, bnd, x, 2000, 1e-6);
+        poisson_rhs(sys, guide, bnd, b[std::size_t(c)], x[std::size_t(c)]);
+    }
+    // (each channel's offset reads only its own channel: the three are solved together, each
+    // lane the bits of its own poisson_solve)
+    (void)poisson_pcg_lanes<3>(sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]}, 2000, 1e-6);
+    for (int c = 0; c < 3; ++c)
         for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
             const int p = sys.pixel[k];
             std::uint8_t& v = img.at(p % W, p / W, c);
-            v = to_u8(static_cast<float>(double(v) + x[k]));
+            v = to_u8(static_cast<float>(double(v) + x[std::size_t(c)][k]));
         }
-    }
 }
 
 /// The seam blend of Options::seam_blend on `img` (3 channels), whose region pixels were
@@ -121,8 +126,12 @@ inline void blend_seams(ImageView<std::uint8_t> img, const ConstImageView<std::u
     };
     auto value = [&](int s, int c) { return double(source.at(s % W, s / W, std::min(c, source.channels() - 1))); };
     const int dx[4] = {-1, 1, 0, 0}, dy[4] = {0, 0, -1, 1};
-    std::vector<double> b(n), x(n);
+    std::array<std::vector<double>, 3> bs, xs;
     for (int c = 0; c < 3; ++c) {
+        std::vector<double>& b = bs[std::size_t(c)];
+        std::vector<double>& x = xs[std::size_t(c)];
+        b.assign(n, 0.0);
+        x.assign(n, 0.0);
         for (std::size_t k = 0; k < n; ++k) {
             const int p = sys.pixel[k], px = p % W, py = p / W, sp = src_of(px, py);
             double sum = 0;
@@ -149,15 +158,17 @@ inline void blend_seams(ImageView<std::uint8_t> img, const ConstImageView<std::u
                 sum += t - (double(img.at(px, py, c)) - double(img.at(qx, qy, c)));
             }
             b[k] = sum;
-            x[k] = 0;
         }
-        (void)poisson_pcg(sys, b, x, 4000, 1e-6);
+    }
+    // (each channel's right-hand side reads only its own channel: solved together, each lane the
+    // bits of its own poisson_pcg)
+    (void)poisson_pcg_lanes<3>(sys, {&bs[0], &bs[1], &bs[2]}, {&xs[0], &xs[1], &xs[2]}, 4000, 1e-6);
+    for (int c = 0; c < 3; ++c)
         for (std::size_t k = 0; k < n; ++k) {
             const int p = sys.pixel[k];
             std::uint8_t& v = img.at(p % W, p / W, c);
-            v = to_u8(static_cast<float>(double(v) + x[k]));
+            v = to_u8(static_cast<float>(double(v) + xs[std::size_t(c)][k]));
         }
-    }
 }
 }  // namespace detail
 
