@@ -194,7 +194,7 @@ struct Options {
     /// contrast against its ring, over the same on the background alone, below this (QualityScores::scales[0]). A
     /// figure segment's uniform map draws the fill to the smoothest sources: on the alps' snow a grey smudge of sky
     /// (texture 3.4 -> 1.6 at easy). 0 = never; needs quality_scores; not when synthesis.texture_weight is set already.
-    double texture_retry_below = 0.75;
+    double texture_retry_below = 0.9;
     double retry_texture_weight = 0.3;  ///< the texture_weight of the retry (> 0)
     bool quality_scores = true;         ///< score every figure (FigureReport::quality)
     QualityOptions quality;
