@@ -323,6 +323,33 @@ TEST_CASE("fit_pca: basis is orthonormal, project and reconstruct are inverse on
     }
 }
 
+TEST_CASE("Pca::project: each coefficient is the double sum over j = 0, 1, ... bit for bit (any dim, any count)") {
+    // four components are summed side by side; the sums must stay those of one at a time
+    camo::detail::Rng rng(31);
+    for (const int D : {3, 13, 49, 64, 65, 90}) {
+        const std::size_t rows = 400;
+        std::vector<float> data(rows * std::size_t(D));
+        for (auto& v : data) v = static_cast<float>(rng.uniform(-3, 3));
+        for (const double energy : {0.3, 0.8, 1.0}) {
+            const camo::detail::Pca p = camo::detail::fit_pca(data.data(), rows, D, energy);
+            CAPTURE(D);
+            CAPTURE(p.components);
+            std::vector<float> got(std::size_t(p.components));
+            for (std::size_t r = 0; r < rows; r += 37) {
+                const float* x = &data[r * std::size_t(D)];
+                p.project(x, got.data());
+                for (int c = 0; c < p.components; ++c) {
+                    double s = 0;
+                    for (int j = 0; j < D; ++j)
+                        s += double(p.basis[std::size_t(c * D + j)]) * (double(x[j]) - double(p.mean[std::size_t(j)]));
+                    const float want = static_cast<float>(s);
+                    CHECK(std::memcmp(&got[std::size_t(c)], &want, sizeof want) == 0);
+                }
+            }
+        }
+    }
+}
+
 TEST_CASE("fit_pca: deterministic, degenerate inputs, bad input") {
     camo::detail::Rng rng(24);
     std::vector<float> data(300 * 6);

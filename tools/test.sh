@@ -6,6 +6,7 @@
 #   tools/test.sh gcc consumers   run only the named steps (deps still runs first)
 #   tools/test.sh --list          list the steps
 #   tools/test.sh judge           the optional face judge (never run unless named or CAMO_JUDGE=1)
+#   tools/test.sh peers           the optional OpenCV peers benchmark (named only; installs libopencv-dev)
 #
 # Options: --no-deps (skip tools/deps.sh), --clean (delete build-test/ first), --help.
 # Environment: CAMO_TEST_BUILD_ROOT (default <repo>/build-test), CAMO_TEST_JOBS (default 2),
@@ -39,9 +40,10 @@ STEPS=(
     "fuzz:step_fuzz:tools/test_fuzz.sh: libFuzzer+ASan/UBSan on the pipeline and the CLI's image loading, 60 s each"
     "extra:step_extra:tools/test_extra.sh, if present"
     "judge:step_judge:optional (named or CAMO_JUDGE=1): OpenCV face detectors vs camo easy/medium/hard, --check"
+    "peers:step_peers:optional (named only): tools/peers_bench.sh, camo's kernels over OpenCV's, interleaved (figures, no pass/fail)"
 )
 # Steps that run only when named on the command line (or, for judge, with CAMO_JUDGE=1).
-OPTIONAL_STEPS=(quick judge)
+OPTIONAL_STEPS=(quick judge peers)
 
 usage() {
     sed -n '2,13p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
@@ -331,6 +333,9 @@ step_judge() {
     CAMO_JUDGE_BUILD_DIR=$BUILD_ROOT/judge CAMO_JUDGE_BUILD_JOBS=$JOBS bash tools/judge_faces.sh \
         --check --json "$BUILD_ROOT/judge/judge_faces.json" "${extra[@]}"
 }
+
+# The peers benchmark (tools/peers_bench.sh): installs libopencv-dev, prints the ratios.
+step_peers() { CAMO_PEERS_BUILD_DIR=$BUILD_ROOT/peers bash tools/peers_bench.sh --install; }
 
 step_fuzz() {
     CAMO_FUZZ_BUILD_DIR=$BUILD_ROOT/fuzz bash tools/test_fuzz.sh

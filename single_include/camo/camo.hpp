@@ -5988,12 +5988,38 @@ struct Pca {
     double retained_energy = 0;       ///< sum of the kept eigenvalues / sum of all (1 if all are 0)
 
     /// Coefficients of x (dim values) in the basis: out[c] = basis_c . (x - mean), `components` values.
+    /// Each sum runs over j = 0, 1, ... in double; four components are summed side by side (four
+    /// independent chains, the same bits as one at a time).
     void project(const float* x, float* out) const {
-        const std::size_t d = std::size_t(dim);
-        for (int c = 0; c < components; ++c) {
-            const float* b = basis.data() + std::size_t(c) * d;
+        const std::size_t d = std::size_t(dim), nc = std::size_t(components);
+        double xc_small[64];
+        std::vector<double> xc_big;
+        double* xc = xc_small;
+        if (d > 64) {
+            xc_big.resize(d);
+            xc = xc_big.data();
+        }
+        for (std::size_t j = 0; j < d; ++j) xc[j] = double(x[j]) - double(mean[j]);
+        std::size_t c = 0;
+        for (; c + 4 <= nc; c += 4) {
+            const float* b0 = basis.data() + c * d;
+            const float *b1 = b0 + d, *b2 = b1 + d, *b3 = b2 + d;
+            double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+            for (std::size_t j = 0; j < d; ++j) {
+                s0 += double(b0[j]) * xc[j];
+                s1 += double(b1[j]) * xc[j];
+                s2 += double(b2[j]) * xc[j];
+                s3 += double(b3[j]) * xc[j];
+            }
+            out[c] = static_cast<float>(s0);
+            out[c + 1] = static_cast<float>(s1);
+            out[c + 2] = static_cast<float>(s2);
+            out[c + 3] = static_cast<float>(s3);
+        }
+        for (; c < nc; ++c) {
+            const float* b = basis.data() + c * d;
             double s = 0;
-            for (std::size_t j = 0; j < d; ++j) s += double(b[j]) * (double(x[j]) - double(mean[j]));
+            for (std::size_t j = 0; j < d; ++j) s += double(b[j]) * xc[j];
             out[c] = static_cast<float>(s);
         }
     }
