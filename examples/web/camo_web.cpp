@@ -20,6 +20,10 @@
 //   camo_web_report() / camo_web_error()            the report (JSON) / the last error message
 //   camo_web_release()                              frees the result
 //   camo_web_warmup(w, h)                           one throw-away run on a small procedural scene
+// Several figures (the npm package, examples/npm/): a scene is built, then run:
+//   camo_web_scene(bg, bw, bh, bc) -> 0              starts a scene (the pixels are copied)
+//   camo_web_scene_figure(fig, fw, fh, fc, x, y, angle, scale) -> the figure's id (1, 2, ...) or < 0
+//   camo_web_scene_run(difficulty, seed) -> 0 or the camo::Errc code, as camo_web_run
 // SPDX-License-Identifier: MIT
 #include <camo/camo.hpp>
 
@@ -46,6 +50,8 @@ struct State {
     int width = 0, height = 0;
     std::vector<std::uint8_t> image, overlay, key;  // RGBA, RGBA, 1 channel
     std::string report, error, hash;
+    camo::Scene pending;  // camo_web_scene(): the scene camo_web_scene_run() runs
+    bool has_pending = false;
 };
 State& state() {
     static State s;
@@ -134,28 +140,45 @@ EMSCRIPTEN_KEEPALIVE void camo_web_release() {
     s = State();
 }
 
-EMSCRIPTEN_KEEPALIVE int camo_web_run(const std::uint8_t* bg, int bw, int bh, int bc, const std::uint8_t* fig, int fw, int fh,
-                                      int fc, double x, double y, double angle_deg, double scale, int difficulty,
-                                      double seed) {
+EMSCRIPTEN_KEEPALIVE int camo_web_scene(const std::uint8_t* bg, int bw, int bh, int bc) {
     camo_web_release();
     State& s = state();
-    if (!bg || !fig) return fail(s, camo::Errc::invalid_argument, "no background or figure pixels");
-    if (bw <= 0 || bh <= 0 || fw <= 0 || fh <= 0 || bc < 1 || bc > 4 || fc < 1 || fc > 4)
-        return fail(s, camo::Errc::invalid_argument, "bad image size");
-    if (difficulty < 0 || difficulty > 2)
+    if (!bg) return fail(s, camo::Errc::invalid_argument, "no background pixels");
+    if (bw <= 0 || bh <= 0 || bc < 1 || bc > 4)
         return fail(s, camo::Errc::invalid_argument,
-                    "difficulty = " + std::to_string(difficulty) + " is not allowed: must be 0 (easy), 1 (medium) or 2 (hard)");
-    if (!(seed >= 0 && seed <= 9007199254740992.0))
-        return fail(s, camo::Errc::invalid_argument, "seed is not allowed: must be an integer in [0, 2^53]");
+                    "background of " + std::to_string(bw) + "x" + std::to_string(bh) + "x" + std::to_string(bc) +
+                        " is not allowed: width and height must be at least 1, channels 1 to 4");
+    s.pending = camo::Scene(camo::ConstImageView<std::uint8_t>(bg, bw, bh, bc));
+    s.has_pending = true;
+    return 0;
+}
 
-    camo::Scene scene(camo::ConstImageView<std::uint8_t>(bg, bw, bh, bc));
+EMSCRIPTEN_KEEPALIVE int camo_web_scene_figure(const std::uint8_t* fig, int fw, int fh, int fc, double x, double y,
+                                               double angle_deg, double scale) {
+    State& s = state();
+    if (!s.has_pending) return -fail(s, camo::Errc::invalid_argument, "no scene: call camo_web_scene first");
+    if (!fig) return -fail(s, camo::Errc::invalid_argument, "no figure pixels");
+    if (fw <= 0 || fh <= 0 || fc < 1 || fc > 4)
+        return -fail(s, camo::Errc::invalid_argument,
+                     "figure of " + std::to_string(fw) + "x" + std::to_string(fh) + "x" + std::to_string(fc) +
+                         " is not allowed: width and height must be at least 1, channels 1 to 4");
     camo::Placement at;
     at.x = x;
     at.y = y;
     at.angle_deg = angle_deg;
     at.scale = scale;
-    scene.add_figure(camo::ConstImageView<std::uint8_t>(fig, fw, fh, fc), at);
+    s.pending.add_figure(camo::ConstImageView<std::uint8_t>(fig, fw, fh, fc), at);
+    return static_cast<int>(s.pending.figures.size());
+}
 
+EMSCRIPTEN_KEEPALIVE int camo_web_scene_run(int difficulty, double seed) {
+    State& s = state();
+    if (!s.has_pending) return fail(s, camo::Errc::invalid_argument, "no scene: call camo_web_scene first");
+    if (difficulty < 0 || difficulty > 2)
+        return fail(s, camo::Errc::invalid_argument,
+                    "difficulty = " + std::to_string(difficulty) + " is not allowed: must be 0 (easy), 1 (medium) or 2 (hard)");
+    if (!(seed >= 0 && seed <= 9007199254740992.0) || seed != static_cast<double>(static_cast<std::uint64_t>(seed)))
+        return fail(s, camo::Errc::invalid_argument, "seed is not allowed: must be an integer in [0, 2^53]");
     camo::Options opt;
     opt.difficulty = difficulty == 0 ? camo::Difficulty::easy
                      : difficulty == 1 ? camo::Difficulty::medium
@@ -166,6 +189,9 @@ EMSCRIPTEN_KEEPALIVE int camo_web_run(const std::uint8_t* bg, int bw, int bh, in
     opt.context.limits.max_memory_bytes = std::size_t(3) << 30;
     opt.context.progress = [](const char* stage, double fraction) { return camo_web_progress_js(stage, fraction) != 0; };
 
+    const camo::Scene scene = std::move(s.pending);
+    s.pending = camo::Scene();
+    s.has_pending = false;
     camo::Expected<camo::Result> r = camo::try_camouflage(scene, opt);
     if (!r.ok()) return fail(s, r.status().code(), r.status().message());
     const camo::Result& res = r.value();
@@ -177,6 +203,16 @@ EMSCRIPTEN_KEEPALIVE int camo_web_run(const std::uint8_t* bg, int bw, int bh, in
     s.report = res.report.to_json();
     s.hash = fnv1a64_hex(res.image.storage());
     return 0;
+}
+
+EMSCRIPTEN_KEEPALIVE int camo_web_run(const std::uint8_t* bg, int bw, int bh, int bc, const std::uint8_t* fig, int fw, int fh,
+                                      int fc, double x, double y, double angle_deg, double scale, int difficulty,
+                                      double seed) {
+    int rc = camo_web_scene(bg, bw, bh, bc);
+    if (rc != 0) return rc;
+    rc = camo_web_scene_figure(fig, fw, fh, fc, x, y, angle_deg, scale);
+    if (rc < 0) return -rc;
+    return camo_web_scene_run(difficulty, seed);
 }
 
 EMSCRIPTEN_KEEPALIVE int camo_web_width() { return state().width; }
