@@ -37,6 +37,7 @@ STEPS=(
     "wasm:step_wasm:emscripten and node - test suite via ctest, g++/clang++/em++ sample hashes, wasm vs native time"
     "web:step_web:browser demo - em++ build, headless chromium via playwright-core, screenshot"
     "npm:step_npm:npm package camo-wasm - em++ ES module, npm pack, offline install, node test, hash vs native"
+    "game:step_game:SDL2 game (examples/game) - offscreen driver, scripted round with a hint, screenshot vs answer key, cancel"
     "baremetal:step_baremetal:arm-none-eabi Cortex-M4 -Os build, code size, QEMU run vs native hash"
     "fuzz:step_fuzz:tools/test_fuzz.sh: libFuzzer+ASan/UBSan on the pipeline and the CLI's image loading, 60 s each"
     "extra:step_extra:tools/test_extra.sh, if present"
@@ -324,6 +325,7 @@ step_compile_time() {
 step_wasm() { CAMO_WASM_BUILD_DIR=$BUILD_ROOT/wasm CAMO_TEST_JOBS=$JOBS bash tools/test_wasm.sh; }
 step_web() { CAMO_WEB_BUILD_DIR=$BUILD_ROOT/web bash tools/test_web.sh; }
 step_npm() { CAMO_NPM_BUILD_DIR=$BUILD_ROOT/npm bash tools/test_npm.sh; }
+step_game() { CAMO_GAME_BUILD_DIR=$BUILD_ROOT/game bash tools/test_game.sh; }
 step_baremetal() { CAMO_BAREMETAL_BUILD_DIR=$BUILD_ROOT/baremetal bash tools/test_baremetal.sh; }
 
 # The face judge (tools/judge_faces.sh): installs python3-opencv, opencv-data and python3-skimage,
