@@ -53,7 +53,7 @@ mkdir -p "$SITE/assets"
 note "$(em++ --version 2>/dev/null | sed -n 1p)"
 note "em++ examples/web/camo_web.cpp -> $SITE/camo_web.{js,wasm}"
 t0=$(now_ms)
-EXPORTS=_malloc,_free,_camo_web_alloc,_camo_web_free,_camo_web_run,_camo_web_release,_camo_web_width,_camo_web_height,_camo_web_image,_camo_web_overlay,_camo_web_key,_camo_web_hash,_camo_web_report,_camo_web_error,_camo_web_warmup
+EXPORTS=_malloc,_free,_camo_web_alloc,_camo_web_free,_camo_web_run,_camo_web_release,_camo_web_width,_camo_web_height,_camo_web_image,_camo_web_overlay,_camo_web_key,_camo_web_hash,_camo_web_report,_camo_web_error,_camo_web_warmup,_camo_web_play,_camo_web_play_run,_camo_web_play_figures,_camo_web_play_at
 WASM=$SITE/camo_web.wasm
 if [[ -f $WASM && -f $SITE/camo_web.js ]] &&
    [[ -z $(find include examples/web/camo_web.cpp "${BASH_SOURCE[0]}" -newer "$WASM" -print -quit) ]]; then

@@ -23,6 +23,7 @@
     workerReady: false, busy: false, runId: 0,
     result: null,      // {width, height, image, overlay, key, hash, report, ms}
     revealed: false,
+    game: null,        // Play mode: {count, found: [bool], misses, hints, difficulty, startMs, solvedMs}
   };
   const app = { state, lastResult: null, lastError: null, progress: [], timings: {} };
   window.camoApp = app;
@@ -37,6 +38,10 @@
   }
   function updateButtons() {
     $('generate').disabled = !(state.workerReady && state.background && state.figure) || state.busy;
+    $('play').disabled = $('generate').disabled;
+    const g = state.game;
+    $('hint').disabled = !g || state.busy || g.difficulty === 0 || g.found.every((f) => f);
+    resultCanvas.classList.toggle('playing', !!g && !state.busy);
     $('reveal').disabled = !state.result;
     $('reveal').setAttribute('aria-pressed', String(state.revealed));
     $('reveal').textContent = state.revealed ? 'Hide answer' : 'Reveal answer';
@@ -272,8 +277,76 @@
       resultCanvas.height = r.height;
     }
     const px = state.revealed ? r.overlay : r.image;
-    rctx.putImageData(new ImageData(new Uint8ClampedArray(px.buffer, px.byteOffset, px.byteLength), r.width, r.height), 0, 0);
+    const shown = new Uint8ClampedArray(px);  // (a copy: the found figures' outlines go on it)
+    const g = state.game;
+    if (g && r.mode === 'play') {
+      const w = r.width, h = r.height, k = r.key;
+      for (let y = 0; y < h; ++y)
+        for (let x = 0; x < w; ++x) {
+          const id = k[y * w + x];
+          if (!id || !g.found[id - 1]) continue;
+          const edge = x === 0 || y === 0 || x === w - 1 || y === h - 1 || k[y * w + x - 1] !== id ||
+                       k[y * w + x + 1] !== id || k[(y - 1) * w + x] !== id || k[(y + 1) * w + x] !== id;
+          if (edge) shown.set([255, 230, 0, 255], 4 * (y * w + x));
+        }
+    }
+    rctx.putImageData(new ImageData(shown, r.width, r.height), 0, 0);
   }
+
+  // ------------------------------------------------------------------------------------------
+  // Play mode: the game's line, clicks on the result, hints
+  function gameLine() {
+    const g = state.game;
+    if (!g) { $('game').textContent = ''; return; }
+    const found = g.found.filter((f) => f).length;
+    const secs = ((g.solvedMs || performance.now()) - g.startMs) / 1000;
+    $('game').textContent = found === g.count
+      ? `Solved: ${g.count} of ${g.count} found in ${secs.toFixed(0)} s, ${g.misses} misses, ${g.hints} hints.`
+      : `${found} of ${g.count} found, ${g.misses} misses, ${g.hints} hints, ${DIFFICULTIES[g.difficulty]}, ${secs.toFixed(0)} s`;
+  }
+  setInterval(() => { if (state.game && !state.game.solvedMs) gameLine(); }, 500);
+  resultCanvas.addEventListener('pointerdown', (ev) => {
+    const g = state.game, r = state.result;
+    if (!g || !r || r.mode !== 'play' || state.busy || g.solvedMs || ev.button !== 0) return;
+    const b = resultCanvas.getBoundingClientRect();
+    const x = Math.floor((ev.clientX - b.left) * r.width / b.width), y = Math.floor((ev.clientY - b.top) * r.height / b.height);
+    if (x < 0 || y < 0 || x >= r.width || y >= r.height) return;
+    const id = r.key[y * r.width + x];
+    if (id > 0 && !g.found[id - 1]) {
+      g.found[id - 1] = true;
+      if (g.found.every((f) => f)) g.solvedMs = performance.now();
+    } else if (id === 0) {
+      g.misses += 1;
+    }
+    showResult();
+    gameLine();
+    updateButtons();
+  });
+  function startPlayRun(msg) {
+    state.busy = true;
+    state.runId += 1;
+    app.progress = [];
+    app.lastError = null;
+    $('progress').value = 0;
+    setStatus('Starting\u2026');
+    updateButtons();
+    msg.id = state.runId;
+    worker.postMessage(msg, msg.background ? [msg.background.data.buffer, msg.figure.data.buffer] : []);
+  }
+  $('play').addEventListener('click', () => {
+    if (!state.background || !state.figure || state.busy) return;
+    const count = Math.min(4, Math.max(1, Math.floor(Number($('count').value)) || 2));
+    state.game = { count, found: [], misses: 0, hints: 0, difficulty: 2, startMs: 0, solvedMs: 0, pending: true };
+    const copy = (img) => ({ width: img.width, height: img.height, data: img.data.slice() });
+    startPlayRun({ type: 'play', background: copy(state.background), figure: copy(state.figure), count,
+                   scale: state.scale, seed: state.seed });
+  });
+  $('hint').addEventListener('click', () => {
+    const g = state.game;
+    if (!g || state.busy || g.difficulty === 0 || g.found.every((f) => f)) return;
+    g.hints += 1;
+    startPlayRun({ type: 'hint', difficulty: g.difficulty - 1 });
+  });
   function onWorkerMessage(m) {
     if (m.type === 'ready') {
       state.workerReady = true;
@@ -295,7 +368,20 @@
       state.busy = false;
       state.result = m;
       state.revealed = false;
+      if (m.mode === 'play') {
+        const g = state.game;
+        g.difficulty = m.difficulty;
+        if (g.pending) {  // a new game: as many figures as were placed
+          g.count = m.centres.length;
+          g.found = new Array(g.count).fill(false);
+          g.startMs = performance.now();
+          g.pending = false;
+        }
+      } else {
+        state.game = null;
+      }
       app.lastResult = { width: m.width, height: m.height, hash: m.hash, ms: m.ms, report: m.report,
+                         mode: m.mode || 'generate', difficulty: m.difficulty, centres: m.centres,
                          sinceLoadMs: performance.now() - tStart };
       $('progress').value = 1;
       showResult();
@@ -305,10 +391,14 @@
         a.href = URL.createObjectURL(b);
         a.setAttribute('aria-disabled', 'false');
       }, 'image/png');
-      setStatus(`Done in ${(m.ms / 1000).toFixed(2)} s (${m.width}x${m.height}). Can you find the figure?`);
+      setStatus(m.mode === 'play'
+        ? `Done in ${(m.ms / 1000).toFixed(2)} s: ${state.game.count} figures hidden (${DIFFICULTIES[m.difficulty]}). Click where you see one.`
+        : `Done in ${(m.ms / 1000).toFixed(2)} s (${m.width}x${m.height}). Can you find the figure?`);
+      gameLine();
       updateButtons();
     } else if (m.type === 'error') {
       state.busy = false;
+      if (state.game && state.game.pending) state.game = null;
       $('progress').value = 0;
       setStatus(`camo: ${m.message}`, true);
       updateButtons();

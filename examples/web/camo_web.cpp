@@ -5,7 +5,8 @@
 //   em++ -std=c++17 -O2 -msimd128 -fno-exceptions -fno-rtti -Iinclude examples/web/camo_web.cpp \
 //        -sMODULARIZE=1 -sEXPORT_NAME=createCamo -sALLOW_MEMORY_GROWTH=1 ... -o camo_web.js
 //
-// Built without exceptions, camo reports every error as a Status (camo::try_camouflage), so a
+// Built without exceptions, camo reports every error as a Status (camo::try_camouflage; the
+// other entry points return theirs in the Expected when exceptions are off), so a
 // bad argument comes back as a message instead of aborting the module.
 //
 // Interface (all pixel buffers are interleaved 8-bit, rows packed):
@@ -24,13 +25,22 @@
 //   camo_web_scene(bg, bw, bh, bc) -> 0              starts a scene (the pixels are copied)
 //   camo_web_scene_figure(fig, fw, fh, fc, x, y, angle, scale) -> the figure's id (1, 2, ...) or < 0
 //   camo_web_scene_run(difficulty, seed) -> 0 or the camo::Errc code, as camo_web_run
+// The game (the demo's Play mode): the figure hidden `count` times where the placement search
+// finds it hides best, in a Session kept for the hints:
+//   camo_web_play(bg, bw, bh, bc, fig, fw, fh, fc, count, scale, seed) -> 0 or the Errc code:
+//       places the copies (clear of each other) and prepares the Session
+//   camo_web_play_run(difficulty) -> 0 or the Errc code: runs the Session at that difficulty
+//       (a hint: only the luminance, distractors and synthesis run again); the result as above
+//   camo_web_play_figures() / camo_web_play_at(i, xy) -> the copies placed, figure i's centre
 // SPDX-License-Identifier: MIT
 #include <camo/camo.hpp>
 
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
+#include <cmath>
 #include <cstdlib>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -53,6 +63,16 @@ struct State {
     camo::Scene pending;  // camo_web_scene(): the scene camo_web_scene_run() runs
     bool has_pending = false;
 };
+
+/// The Play mode's scene and Session (kept across runs: a hint re-runs it).
+struct Play {
+    camo::Scene scene;
+    std::unique_ptr<camo::Session> session;
+};
+Play& play() {
+    static Play p;
+    return p;
+}
 State& state() {
     static State s;
     return s;
@@ -107,6 +127,30 @@ void synthetic_scene(int bw, int bh, int fw, int fh, camo::Image<std::uint8_t>& 
             for (int c = 0; c < 3; ++c) fig.at(x, y, c) = static_cast<std::uint8_t>(l);
             fig.at(x, y, 3) = 255;
         }
+}
+
+/// Fills the state from a result (RGBA copies, the key, the report and the hash).
+void take_result(State& s, const camo::Result& res) {
+    s.width = res.image.width();
+    s.height = res.image.height();
+    s.image = to_rgba(res.image);
+    s.overlay = to_rgba(camo::answer_overlay(res));
+    s.key = res.answer_key.storage();
+    s.report = res.report.to_json();
+    s.hash = fnv1a64_hex(res.image.storage());
+}
+
+camo::Options web_options(int difficulty, std::uint64_t seed) {
+    camo::Options opt;
+    opt.difficulty = difficulty == 0 ? camo::Difficulty::easy
+                     : difficulty == 1 ? camo::Difficulty::medium
+                                       : camo::Difficulty::hard;
+    opt.seed = seed;
+    // The module's memory can grow to 4 GB (-sMAXIMUM_MEMORY): refuse scenes estimated above 3 GB
+    // up front instead of running out of memory half-way.
+    opt.context.limits.max_memory_bytes = std::size_t(3) << 30;
+    opt.context.progress = [](const char* stage, double fraction) { return camo_web_progress_js(stage, fraction) != 0; };
+    return opt;
 }
 
 }  // namespace
@@ -179,30 +223,85 @@ EMSCRIPTEN_KEEPALIVE int camo_web_scene_run(int difficulty, double seed) {
                     "difficulty = " + std::to_string(difficulty) + " is not allowed: must be 0 (easy), 1 (medium) or 2 (hard)");
     if (!(seed >= 0 && seed <= 9007199254740992.0) || seed != static_cast<double>(static_cast<std::uint64_t>(seed)))
         return fail(s, camo::Errc::invalid_argument, "seed is not allowed: must be an integer in [0, 2^53]");
-    camo::Options opt;
-    opt.difficulty = difficulty == 0 ? camo::Difficulty::easy
-                     : difficulty == 1 ? camo::Difficulty::medium
-                                       : camo::Difficulty::hard;
-    opt.seed = static_cast<std::uint64_t>(seed);
-    // The module's memory can grow to 4 GB (-sMAXIMUM_MEMORY): refuse scenes estimated above 3 GB
-    // up front instead of running out of memory half-way.
-    opt.context.limits.max_memory_bytes = std::size_t(3) << 30;
-    opt.context.progress = [](const char* stage, double fraction) { return camo_web_progress_js(stage, fraction) != 0; };
-
+    const camo::Options opt = web_options(difficulty, static_cast<std::uint64_t>(seed));
     const camo::Scene scene = std::move(s.pending);
     s.pending = camo::Scene();
     s.has_pending = false;
     camo::Expected<camo::Result> r = camo::try_camouflage(scene, opt);
     if (!r.ok()) return fail(s, r.status().code(), r.status().message());
-    const camo::Result& res = r.value();
-    s.width = res.image.width();
-    s.height = res.image.height();
-    s.image = to_rgba(res.image);
-    s.overlay = to_rgba(camo::answer_overlay(res));
-    s.key = res.answer_key.storage();
-    s.report = res.report.to_json();
-    s.hash = fnv1a64_hex(res.image.storage());
+    take_result(s, r.value());
     return 0;
+}
+
+EMSCRIPTEN_KEEPALIVE int camo_web_play(const std::uint8_t* bg, int bw, int bh, int bc, const std::uint8_t* fig, int fw,
+                                       int fh, int fc, int count, double scale, double seed) {
+    camo_web_release();
+    State& s = state();
+    Play& p = play();
+    p = Play();
+    if (!bg || !fig) return fail(s, camo::Errc::invalid_argument, "no background or figure pixels");
+    if (bw <= 0 || bh <= 0 || fw <= 0 || fh <= 0 || bc < 1 || bc > 4 || fc < 1 || fc > 4)
+        return fail(s, camo::Errc::invalid_argument, "bad image size");
+    if (count < 1 || count > 8)
+        return fail(s, camo::Errc::invalid_argument,
+                    "count = " + std::to_string(count) + " is not allowed: must be 1 to 8 copies of the figure");
+    if (!(scale > 0) || !std::isfinite(scale))
+        return fail(s, camo::Errc::invalid_argument, "scale is not allowed: must be a finite number > 0");
+    if (!(seed >= 0 && seed <= 9007199254740992.0) || seed != static_cast<double>(static_cast<std::uint64_t>(seed)))
+        return fail(s, camo::Errc::invalid_argument, "seed is not allowed: must be an integer in [0, 2^53]");
+    const camo::ConstImageView<std::uint8_t> bgv(bg, bw, bh, bc), figv(fig, fw, fh, fc);
+    const camo::Options opt = web_options(2, static_cast<std::uint64_t>(seed));
+    // where the figure hides best (the ten best placements of the global search), each copy
+    // clear of those placed before it
+    camo::Expected<camo::PlacementSearch> ps = camo::PlacementSearch::create(bgv, figv, {}, opt);
+    if (!ps.ok()) return fail(s, ps.status().code(), ps.status().message());
+    camo::Placement like;
+    like.scale = scale;
+    camo::Expected<std::vector<camo::PlacementScore>> top = ps->global(like);
+    if (!top.ok()) return fail(s, top.status().code(), top.status().message());
+    camo::Expected<camo::Mask> m = camo::binarize(figv, fc - 1);
+    const camo::Rect b = m.ok() && fc == 4 ? camo::mask_bbox(m->cview()) : camo::Rect{0, 0, fw, fh};
+    const double r = 0.5 * scale * std::sqrt(double(b.w) * b.w + double(b.h) * b.h);
+    p.scene = camo::Scene(bgv);
+    std::vector<camo::Placement> taken;
+    for (const camo::PlacementScore& c : top.value()) {
+        if (int(taken.size()) == count) break;
+        bool clear = true;
+        for (const camo::Placement& t : taken) clear = clear && std::hypot(c.at.x - t.x, c.at.y - t.y) > 2 * r + 4;
+        if (!clear) continue;
+        taken.push_back(c.at);
+        p.scene.add_figure(figv, c.at);
+    }
+    if (taken.empty()) return fail(s, camo::Errc::invalid_argument, "no place found for the figure");
+    camo::Expected<camo::Session> session = camo::Session::create(p.scene, opt);
+    if (!session.ok()) return fail(s, session.status().code(), session.status().message());
+    p.session = std::make_unique<camo::Session>(std::move(session.value()));
+    return 0;
+}
+
+EMSCRIPTEN_KEEPALIVE int camo_web_play_run(int difficulty) {
+    State& s = state();
+    s = State();
+    Play& p = play();
+    if (!p.session) return fail(s, camo::Errc::invalid_argument, "no game: call camo_web_play first");
+    if (difficulty < 0 || difficulty > 2)
+        return fail(s, camo::Errc::invalid_argument,
+                    "difficulty = " + std::to_string(difficulty) + " is not allowed: must be 0 (easy), 1 (medium) or 2 (hard)");
+    const camo::Status st = p.session->set_difficulty(difficulty == 0 ? camo::Difficulty::easy
+                                                          : difficulty == 1 ? camo::Difficulty::medium
+                                                                            : camo::Difficulty::hard);
+    if (!st.ok()) return fail(s, st.code(), st.message());
+    camo::Expected<camo::Result> r = p.session->run();
+    if (!r.ok()) return fail(s, r.status().code(), r.status().message());
+    take_result(s, r.value());
+    return 0;
+}
+
+EMSCRIPTEN_KEEPALIVE int camo_web_play_figures() { return static_cast<int>(play().scene.figures.size()); }
+EMSCRIPTEN_KEEPALIVE double camo_web_play_at(int i, int xy) {
+    const Play& p = play();
+    if (i < 0 || i >= static_cast<int>(p.scene.figures.size())) return -1;
+    return xy == 0 ? p.scene.figures[std::size_t(i)].at.x : p.scene.figures[std::size_t(i)].at.y;
 }
 
 EMSCRIPTEN_KEEPALIVE int camo_web_run(const std::uint8_t* bg, int bw, int bh, int bc, const std::uint8_t* fig, int fw, int fh,

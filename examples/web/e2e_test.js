@@ -4,7 +4,9 @@
 // playwright-core (NODE_PATH must find it), and checks: the page loads without errors, the
 // figure can be dragged, rotated and scaled, Generate produces an image of the background's
 // size that differs from the background inside the figure (and nowhere else), progress arrives
-// from the worker, and "Reveal answer" shows the overlay. Writes OUT_DIR/screenshot.png (answer
+// from the worker, and "Reveal answer" shows the overlay; then a round of the Play mode: two
+// copies hidden, a miss, a hit (its outline shown), a hint (one difficulty easier, a new image),
+// the last hit solves it. Writes OUT_DIR/screenshot.png (answer
 // shown), OUT_DIR/result.png, OUT_DIR/browser_bg.rgba, OUT_DIR/browser_fig.rgba and prints
 // `e2e: {...}` (JSON: times, hash, placement) for the shell to compare with a native run.
 'use strict';
@@ -182,6 +184,80 @@ async function main() {
     fs.writeFileSync(path.join(outDir, 'browser_bg.rgba'), Buffer.from(raw.bg, 'base64'));
     fs.writeFileSync(path.join(outDir, 'browser_fig.rgba'), Buffer.from(raw.fig, 'base64'));
 
+    // Play mode: two copies hidden where they hide best, hard first; a miss, a hit, a hint (one
+    // difficulty easier, a new image, the found figure stays found), the last hit: solved.
+    const waitRun = async (prevHash) => {
+      await page.waitForFunction((h) => (camoApp.lastResult && camoApp.lastResult.mode === 'play' &&
+                                         camoApp.lastResult.hash !== h && !camoApp.state.busy) || camoApp.lastError,
+                                 prevHash, { timeout: TIMEOUT_MS });
+      const e = await page.evaluate(() => camoApp.lastError);
+      check(!e, `play run finished without error${e ? ': ' + e : ''}`);
+      return page.evaluate(() => camoApp.lastResult);
+    };
+    const tPlay = Date.now();
+    await page.click('#play');
+    const p1 = await waitRun(res.hash);
+    const tPlayed = Date.now();
+    const game = await page.evaluate(() => ({ count: camoApp.state.game.count, difficulty: camoApp.state.game.difficulty }));
+    check(game.count === 2 && p1.centres.length === 2 && game.difficulty === 2, `Play hid ${game.count} figures at ${game.difficulty}`);
+    const clickAt = async (x, y) => {
+      const b = await page.locator('#result').boundingBox();
+      await page.mouse.click(b.x + (x + 0.5) * b.width / p1.width, b.y + (y + 0.5) * b.height / p1.height);
+    };
+    const spots = await page.evaluate(() => {
+      const r = camoApp.state.result, w = r.width, h = r.height, k = r.key;
+      let miss = null;
+      for (let y = 12; y + 12 < h && !miss; y += 7)
+        for (let x = 12; x + 12 < w && !miss; x += 7) {
+          let clear = true;
+          for (let v = -12; v <= 12 && clear; ++v) for (let u = -12; u <= 12 && clear; ++u) clear = k[(y + v) * w + x + u] === 0;
+          if (clear) miss = [x, y];
+        }
+      const centres = [];
+      for (let id = 1; id <= camoApp.state.game.count; ++id) {
+        let sx = 0, sy = 0, n = 0;
+        for (let i = 0; i < w * h; ++i) if (k[i] === id) { sx += i % w; sy += (i / w) | 0; ++n; }
+        let best = null, bd = Infinity;
+        for (let i = 0; i < w * h; ++i) {
+          if (k[i] !== id) continue;
+          const d = (i % w - sx / n) ** 2 + (((i / w) | 0) - sy / n) ** 2;
+          if (d < bd) { bd = d; best = [i % w, (i / w) | 0]; }
+        }
+        centres.push(best);
+      }
+      return { miss, centres };
+    });
+    await clickAt(spots.miss[0], spots.miss[1]);
+    let g = await page.evaluate(() => ({ misses: camoApp.state.game.misses, found: camoApp.state.game.found.slice() }));
+    check(g.misses === 1 && !g.found.includes(true), `a click on the background (${spots.miss.join(', ')}) is a miss`);
+    await clickAt(spots.centres[0][0], spots.centres[0][1]);
+    g = await page.evaluate(() => ({ misses: camoApp.state.game.misses, found: camoApp.state.game.found.slice() }));
+    check(g.found[0] && !g.found[1] && g.misses === 1, `a click on figure 1's centre (${spots.centres[0].join(', ')}) is a hit`);
+    const outlined = await page.evaluate(() => {
+      const r = camoApp.state.result, w = r.width, k = r.key, c = document.getElementById('result');
+      const shown = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+      let edge = 0, yellow = 0;
+      for (let i = w; i < k.length - w; ++i) {
+        if (k[i] !== 1 || (k[i - 1] === 1 && k[i + 1] === 1 && k[i - w] === 1 && k[i + w] === 1)) continue;
+        ++edge;
+        if (shown[4 * i] === 255 && shown[4 * i + 1] === 230 && shown[4 * i + 2] === 0) ++yellow;
+      }
+      return { edge, yellow };
+    });
+    check(outlined.edge > 50 && outlined.yellow === outlined.edge, `the found figure's outline is shown (${outlined.yellow}/${outlined.edge} pixels)`);
+    await page.click('#hint');
+    const p2 = await waitRun(p1.hash);
+    g = await page.evaluate(() => ({ difficulty: camoApp.state.game.difficulty, hints: camoApp.state.game.hints,
+                                     found: camoApp.state.game.found.slice() }));
+    check(g.difficulty === 1 && g.hints === 1 && g.found[0] && p2.hash !== p1.hash,
+          `the hint re-ran one difficulty easier (${g.difficulty}) with a new image, figure 1 still found`);
+    await clickAt(spots.centres[1][0], spots.centres[1][1]);
+    const solved = await page.evaluate(() => ({ found: camoApp.state.game.found.slice(), line: document.getElementById('game').textContent,
+                                                hintDisabled: document.getElementById('hint').disabled }));
+    check(solved.found.every((f) => f) && solved.line.startsWith('Solved') && solved.hintDisabled,
+          `the last hit solves the round: "${solved.line}"`);
+    await page.screenshot({ path: path.join(outDir, 'screenshot_play.png') });
+
     check(problems.length === 0, `no page errors${problems.length ? ': ' + problems.join('; ') : ''}`);
     summary = {
       page_ready_ms: tReady - t0, wasm_ready_ms: Math.round(info.timings.wasmReadyMs),
@@ -189,7 +265,7 @@ async function main() {
       first_image_ms: tDone - t0 - (tGen - tReady),  // load + generate, without the scripted UI steps
       hash: res.hash, x: at[0], y: at[1], angle: st.angle, scale: st.scale,
       difficulty: ['easy', 'medium', 'hard'][st.difficulty], seed: st.seed,
-      bg: info.bg, fig: info.fig,
+      bg: info.bg, fig: info.fig, play_ms: tPlayed - tPlay,
     };
   } finally {
     await browser.close();

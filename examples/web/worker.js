@@ -3,6 +3,8 @@
 //
 // Messages in:  {type: 'generate', id, background: {width, height, data}, figure: {...},
 //                x, y, angle, scale, difficulty, seed}      (data: RGBA Uint8Array)
+//               {type: 'play', id, background, figure, count, scale, seed}, {type: 'hint', id,
+//                difficulty}                                 the Play mode (playRun below)
 // Messages out: {type: 'ready', ms}                          the module is compiled
 //               {type: 'warm', ms, rc}                       the warm-up run is done
 //               {type: 'progress', id, stage, fraction}      from Options::context.progress
@@ -79,7 +81,11 @@ async function generate(msg) {
       if (figPtr) M._camo_web_free(figPtr);
     }
   }
-  const ms = performance.now() - start;
+  postResult(M, id, rc, performance.now() - start, {});
+}
+
+// The result of the last run (or its error) to the page.
+function postResult(M, id, rc, ms, extra) {
   if (rc !== 0) {
     self.postMessage({ type: 'error', id, code: rc, message: M.UTF8ToString(M._camo_web_error()) });
     M._camo_web_release();
@@ -93,13 +99,52 @@ async function generate(msg) {
   const hash = M.UTF8ToString(M._camo_web_hash());
   const report = M.UTF8ToString(M._camo_web_report());
   M._camo_web_release();
-  self.postMessage({ type: 'result', id, width: w, height: h, image, overlay, key, hash, report, ms },
+  self.postMessage(Object.assign({ type: 'result', id, width: w, height: h, image, overlay, key, hash, report, ms }, extra),
                    [image.buffer, overlay.buffer, key.buffer]);
+}
+
+// Play mode: {type: 'play', id, background, figure, count, scale, seed} hides `count` copies of
+// the figure where the placement search finds it hides best and runs the game's Session at hard;
+// {type: 'hint', id, difficulty} runs the same Session again at that difficulty (only the
+// luminance, distractors and synthesis run again). Results carry mode 'play', the difficulty
+// and the figures' centres.
+async function playRun(msg) {
+  generated = true;
+  const M = await camoModule();
+  const id = msg.id;
+  M.onCamoProgress = (stage, fraction) => { self.postMessage({ type: 'progress', id, stage, fraction }); return true; };
+  const start = performance.now();
+  let rc = 0, bgPtr = 0, figPtr = 0;
+  try {
+    if (msg.type === 'play') {
+      const bg = msg.background, fig = msg.figure;
+      bgPtr = copyIn(M, bg.data);
+      figPtr = copyIn(M, fig.data);
+      rc = M._camo_web_play(bgPtr, bg.width, bg.height, 4, figPtr, fig.width, fig.height, 4, msg.count, msg.scale, msg.seed);
+    }
+    if (rc === 0) rc = M._camo_web_play_run(msg.type === 'play' ? 2 : msg.difficulty);
+  } catch (e) {
+    modulePromise = null;
+    self.postMessage({ type: 'error', id, message: 'the WebAssembly module stopped: ' + e });
+    return;
+  } finally {
+    M.onCamoProgress = null;
+    if (modulePromise) {
+      if (bgPtr) M._camo_web_free(bgPtr);
+      if (figPtr) M._camo_web_free(figPtr);
+    }
+  }
+  const centres = [];
+  for (let i = 0; i < M._camo_web_play_figures(); ++i) centres.push([M._camo_web_play_at(i, 0), M._camo_web_play_at(i, 1)]);
+  postResult(M, id, rc, performance.now() - start,
+             { mode: 'play', difficulty: msg.type === 'play' ? 2 : msg.difficulty, centres });
 }
 
 self.onmessage = (ev) => {
   const msg = ev.data;
   if (msg && msg.type === 'generate') {
     generate(msg).catch((e) => self.postMessage({ type: 'error', id: msg.id, message: String(e) }));
+  } else if (msg && (msg.type === 'play' || msg.type === 'hint')) {
+    playRun(msg).catch((e) => self.postMessage({ type: 'error', id: msg.id, message: String(e) }));
   }
 };
