@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Install what camo's build and tests need on Debian/Ubuntu, and nothing that is already there:
 # g++, clang++ (with its sanitizer runtime), cmake, ninja, stb, doctest,
-# python3, pkg-config, Universal Ctags and clang-format (the hygiene step). Runs apt-get (as root, or through sudo) only when something is missing,
+# python3, pkg-config, Universal Ctags and clang-format (the hygiene step), meson (a consumer). Runs apt-get (as root, or through sudo) only when something is missing,
 # and `apt-get update` once at most. Non-interactive.
 set -euo pipefail
 
@@ -43,6 +43,8 @@ need doctest-dev have_header doctest/doctest.h
 have_universal_ctags() { ctags --version 2>/dev/null | grep -q "Universal Ctags"; }
 need universal-ctags have_universal_ctags
 need clang-format    have_cmd clang-format
+# the consumers step's Meson consumer
+need meson           have_cmd meson
 # clang's sanitizer runtime is only a Recommends of clang on Debian; ask for it explicitly.
 need_clang_rt=0
 if ! clang_has_asan && ! have_pkg libclang-rt-dev; then

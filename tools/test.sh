@@ -32,7 +32,7 @@ STEPS=(
     "no-exceptions:step_noexcept:g++ -fno-exceptions -fno-rtti; build + ctest"
     "single-header:step_single_header:amalgamate.py --check, then the tests against the single header"
     "header-hygiene:step_hygiene:single header alone (g++/clang++ -pedantic -Werror), forbidden includes, no I/O, function lengths, clang-format"
-    "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory and FetchContent consumers"
+    "consumers:step_consumers:install + find_package consumer, pkg-config, add_subdirectory, FetchContent and Meson (pkg-config, wrap) consumers"
     "compile-time:step_compile_time:time to compile #include <camo/camo.hpp> (g++ -O2), informational"
     "wasm:step_wasm:emscripten and node - test suite via ctest, g++/clang++/em++ sample hashes, wasm vs native time"
     "web:step_web:browser demo - em++ build, headless chromium via playwright-core, screenshot"
@@ -300,6 +300,45 @@ step_consumers() {
     build "$BUILD_ROOT/consumer_fetchcontent/build"
     "$BUILD_ROOT/consumer_fetchcontent/build/consumer"
     note "consumer_fetchcontent: ok"
+
+    # Meson: dependency('camo') from pkg-config (the install above), then from a wrap subproject
+    # (the same source archive, tools/meson/meson.build as its overlay, from the package cache:
+    # offline)
+    local mver
+    mver=$(sed -nE "s/^project\('camo', 'cpp', version: '([0-9.]+)'.*/\1/p" tools/meson/meson.build)
+    [[ $mver == "$version" ]] || {
+        echo "tools/meson/meson.build says version '$mver', include/camo/config.hpp $version"
+        return 1
+    }
+    local msrc=$BUILD_ROOT/consumer_meson/src
+    rm -rf "$BUILD_ROOT/consumer_meson"
+    mkdir -p "$msrc/subprojects/packagecache" "$msrc/subprojects/packagefiles/camo"
+    cp tests/consumer_meson/meson.build tests/consumer_meson/main.cpp "$msrc/"
+    cp "$archive" "$msrc/subprojects/packagecache/"
+    cp tools/meson/meson.build "$msrc/subprojects/packagefiles/camo/"
+    printf '[wrap-file]\ndirectory = camo-%s\nsource_url = https://example.invalid/camo-%s.tar.gz\nsource_filename = camo-%s.tar.gz\nsource_hash = %s\npatch_directory = camo\n\n[provide]\ncamo = camo_dep\n' \
+        "$version" "$version" "$version" "$sha" >"$msrc/subprojects/camo.wrap"
+    note "tests/consumer_meson: dependency('camo') from pkg-config ($prefix)"
+    PKG_CONFIG_PATH=$pcdir meson setup "$BUILD_ROOT/consumer_meson/pc" "$msrc" --wrap-mode=nodownload >/dev/null
+    grep -q "Run-time dependency camo found: YES $version" "$BUILD_ROOT/consumer_meson/pc/meson-logs/meson-log.txt" || {
+        echo "meson did not find camo $version through pkg-config"
+        return 1
+    }
+    meson compile -C "$BUILD_ROOT/consumer_meson/pc" >/dev/null
+    "$BUILD_ROOT/consumer_meson/pc/consumer"
+    note "tests/consumer_meson: dependency('camo') from the wrap subproject (offline, overlay tools/meson/meson.build)"
+    meson setup "$BUILD_ROOT/consumer_meson/wrap" "$msrc" --wrap-mode=forcefallback >/dev/null
+    [[ -f $msrc/subprojects/camo-$version/meson.build && -f $msrc/subprojects/camo-$version/include/camo/camo.hpp ]] || {
+        echo "the wrap did not unpack the archive with its overlay"
+        return 1
+    }
+    meson compile -C "$BUILD_ROOT/consumer_meson/wrap" >/dev/null
+    "$BUILD_ROOT/consumer_meson/wrap/consumer"
+    [[ $("$BUILD_ROOT/consumer_meson/wrap/consumer" --version) == "$version" ]] || {
+        echo "the wrap consumer was built against another camo"
+        return 1
+    }
+    note "consumer_meson: ok (pkg-config and wrap)"
 }
 
 step_compile_time() {
