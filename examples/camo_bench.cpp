@@ -133,6 +133,7 @@ struct Timing {
     std::map<std::string, double> stages;  // medians
     std::vector<std::string> order;
     double peak_mb = 0;
+    double faults = 0;  // median minor page faults per run
     int reps = 0;
 };
 
@@ -148,8 +149,13 @@ Timing run_case(const std::string& name, int reps) {
         camo::Options o;
         std::map<std::string, std::vector<double>> all;
         std::vector<std::string> order;
+        std::vector<double> faults;  // minor page faults of each run (first touches of fresh pages)
         for (int r = 0; r < reps; ++r) {
+            struct rusage before, after;
+            getrusage(RUSAGE_SELF, &before);
             camo::Expected<camo::Result> res = camo::try_camouflage(c.scene, o);
+            getrusage(RUSAGE_SELF, &after);
+            faults.push_back(double(after.ru_minflt - before.ru_minflt));
             if (!res.ok()) {
                 std::fprintf(stderr, "camo-bench %s: %s\n", name.c_str(), res.status().message().c_str());
                 _exit(1);
@@ -162,6 +168,7 @@ Timing run_case(const std::string& name, int reps) {
         order.push_back("total");
         std::string out;
         for (const std::string& k : order) out += k + " " + std::to_string(median(all[k])) + "\n";
+        out += "@faults " + std::to_string(median(faults)) + "\n";
         if (write(fd[1], out.data(), out.size()) < 0) _exit(1);
         close(fd[1]);
         _exit(0);
@@ -182,7 +189,9 @@ Timing run_case(const std::string& name, int reps) {
         const std::size_t e = buf.find('\n', pos);
         const std::string line = buf.substr(pos, e - pos);
         const std::size_t sp = line.rfind(' ');  // (stage names hold spaces: "seam blend test 12.5")
-        if (sp != std::string::npos) {
+        if (sp != std::string::npos && line.compare(0, sp, "@faults") == 0) {
+            t.faults = std::atof(line.c_str() + sp + 1);
+        } else if (sp != std::string::npos) {
             t.order.push_back(line.substr(0, sp));
             t.stages[line.substr(0, sp)] = std::atof(line.c_str() + sp + 1);
         }
@@ -511,6 +520,7 @@ int main(int argc, char** argv) {
         j.begin_object().key("pipeline").begin_array();
         for (const auto& r : results) {
             j.begin_object().kv("case", r.first).kv("reps", r.second.reps).kv("peak_mb", r.second.peak_mb);
+            j.kv("minor_faults_per_run", r.second.faults);
             j.key("median_ms").begin_object();
             for (const std::string& k : r.second.order) j.kv(k, r.second.stages.at(k));
             j.end_object().end_object();
@@ -521,7 +531,8 @@ int main(int argc, char** argv) {
         std::printf("%s\n", j.str().c_str());
         return 0;
     }
-    std::printf("camo-bench: median milliseconds per stage (one thread), peak resident memory per case\n\n");
+    std::printf("camo-bench: median milliseconds per stage (one thread), peak resident memory per case, median minor\n"
+                "page faults per run (first touches of fresh pages)\n\n");
     std::vector<std::string> cols;
     for (const auto& r : results)
         for (const std::string& k : r.second.order)
@@ -529,14 +540,14 @@ int main(int argc, char** argv) {
     auto width = [](const std::string& k) { return std::max(12, int(k.size())); };
     std::printf("%-8s", "case");
     for (const std::string& k : cols) std::printf(" %*s", width(k), k.c_str());
-    std::printf(" %9s\n", "peak MB");
+    std::printf(" %9s %12s\n", "peak MB", "faults/run");
     for (const auto& r : results) {
         std::printf("%-8s", r.first.c_str());
         for (const std::string& k : cols) {
             auto it = r.second.stages.find(k);
             std::printf(" %*.1f", width(k), it == r.second.stages.end() ? 0.0 : it->second);
         }
-        std::printf(" %9.1f\n", r.second.peak_mb);
+        std::printf(" %9.1f %12.0f\n", r.second.peak_mb, r.second.faults);
     }
     std::printf("\n");
     for (const Micro& m : micro) std::printf("%-45s %9.3f ms  %s\n", m.name.c_str(), m.ms, m.note.c_str());
