@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The npm package of the WebAssembly build (examples/npm/): builds camo_core.mjs with em++ from
-# examples/web/camo_web.cpp (ES module, the wasm embedded, for browsers, workers and node),
+# examples/web/camo_web.cpp (tools/build_wasm_module.sh: one ES module, the wasm embedded),
 # assembles the package, packs it (npm pack), installs the tarball into a fresh project offline,
 # runs examples/npm/test_package.mjs there under node, then runs the same scene natively (g++,
 # examples/web/camo_sample.cpp, from the pixels the test wrote) and checks the bytes are equal.
@@ -36,22 +36,9 @@ version=$(sed -n 's/^#define CAMO_VERSION_\(MAJOR\|MINOR\|PATCH\) \([0-9]*\)$/\2
 # build and assemble
 rm -rf "$PKG"
 mkdir -p "$PKG"
-EXPORTS=_malloc,_free,_camo_web_alloc,_camo_web_free,_camo_web_scene,_camo_web_scene_figure,_camo_web_scene_run,_camo_web_release,_camo_web_width,_camo_web_height,_camo_web_image,_camo_web_overlay,_camo_web_key,_camo_web_hash,_camo_web_report,_camo_web_error
 CORE=$BUILD/camo_core.mjs
 t0=$(now_ms)
-if [[ -f $CORE ]] && [[ -z $(find include examples/web/camo_web.cpp "${BASH_SOURCE[0]}" -newer "$CORE" -print -quit) ]]; then
-    note "camo_core.mjs is up to date"
-else
-    note "$(em++ --version 2>/dev/null | sed -n 1p): examples/web/camo_web.cpp -> camo_core.mjs"
-    # the browser demo's flags (-msimd128: the same bytes as native, tools/test_web.sh checks it)
-    em++ -std=c++17 -O2 -msimd128 -fno-exceptions -fno-rtti \
-        -Wall -Wextra -Wshadow -Wconversion -pedantic -Werror -Iinclude examples/web/camo_web.cpp \
-        -sMODULARIZE=1 -sEXPORT_ES6=1 -sEXPORT_NAME=createCamoCore -sSINGLE_FILE=1 \
-        -sENVIRONMENT=web,worker -sALLOW_MEMORY_GROWTH=1 -sMAXIMUM_MEMORY=4GB -sTOTAL_STACK=8MB \
-        -sEXPORTED_FUNCTIONS=$EXPORTS -sEXPORTED_RUNTIME_METHODS=UTF8ToString,HEAPU8 \
-        -o "$CORE.tmp.mjs" || die "em++ camo_web.cpp"
-    mv "$CORE.tmp.mjs" "$CORE"
-fi
+bash tools/build_wasm_module.sh "$CORE"
 BUILD_MS=$(($(now_ms) - t0))
 cp "$CORE" examples/npm/camo.d.ts examples/npm/worker.mjs examples/npm/worker_client.mjs \
     examples/npm/worker_client.d.ts examples/npm/README.md LICENSE "$PKG/"

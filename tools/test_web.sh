@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The browser demo (examples/web/): builds camo_web.cpp with em++ into a static site, serves it on
+# The browser demo (examples/web/): builds camo_web.cpp with em++ (the npm package's module,
+# tools/build_wasm_module.sh) into a static site with the package's camo.mjs, serves it on
 # 127.0.0.1 and drives Debian's chromium headless with npm playwright-core
 # (examples/web/e2e_test.js): load, drag the figure, rotate/scale, generate, check the result,
 # reveal the answer, screenshot. Then runs the same scene natively (g++, from the pixels the
@@ -50,26 +51,16 @@ export NODE_PATH=/usr/share/nodejs${NODE_PATH:+:$NODE_PATH}
 # ---------------------------------------------------------------------------------------------
 # build the site
 mkdir -p "$SITE/assets"
-note "$(em++ --version 2>/dev/null | sed -n 1p)"
-note "em++ examples/web/camo_web.cpp -> $SITE/camo_web.{js,wasm}"
+# the npm package's module (examples/npm/camo.mjs over camo_core.mjs): the page's worker imports it
 t0=$(now_ms)
-EXPORTS=_malloc,_free,_camo_web_alloc,_camo_web_free,_camo_web_run,_camo_web_release,_camo_web_width,_camo_web_height,_camo_web_image,_camo_web_overlay,_camo_web_key,_camo_web_hash,_camo_web_report,_camo_web_error,_camo_web_warmup,_camo_web_play,_camo_web_play_run,_camo_web_play_figures,_camo_web_play_at
-WASM=$SITE/camo_web.wasm
-if [[ -f $WASM && -f $SITE/camo_web.js ]] &&
-   [[ -z $(find include examples/web/camo_web.cpp "${BASH_SOURCE[0]}" -newer "$WASM" -print -quit) ]]; then
-    note "camo_web.wasm is up to date"
-else
-    em++ -std=c++17 -O2 -msimd128 -fno-exceptions -fno-rtti \
-        -Wall -Wextra -Wshadow -Wconversion -pedantic -Werror -Iinclude examples/web/camo_web.cpp \
-        -sMODULARIZE=1 -sEXPORT_NAME=createCamo -sENVIRONMENT=web,worker \
-        -sALLOW_MEMORY_GROWTH=1 -sMAXIMUM_MEMORY=4GB -sTOTAL_STACK=8MB \
-        -sEXPORTED_FUNCTIONS=$EXPORTS -sEXPORTED_RUNTIME_METHODS=UTF8ToString \
-        -o "$SITE/camo_web.js" || die "em++ camo_web.cpp"
-fi
+rm -f "$SITE/camo_web.js" "$SITE/camo_web.wasm"  # (the classic build of earlier versions)
+bash tools/build_wasm_module.sh "$SITE/camo_core.mjs"
+version=$(sed -n 's/^#define CAMO_VERSION_\(MAJOR\|MINOR\|PATCH\) \([0-9]*\)$/\2/p' include/camo/config.hpp | paste -sd.)
+sed "s/@CAMO_VERSION@/$version/" examples/npm/camo.mjs >"$SITE/camo.mjs"
 BUILD_MS=$(($(now_ms) - t0))
 cp examples/web/index.html examples/web/app.js examples/web/worker.js "$SITE/"
 cp examples/assets/background.png examples/assets/cat_face.png "$SITE/assets/"
-note "site in $SITE ($(du -sh "$SITE" | cut -f1); camo_web.wasm $(stat -c %s "$SITE/camo_web.wasm") bytes), built in $(fmt_s $BUILD_MS)"
+note "site in $SITE ($(du -sh "$SITE" | cut -f1); camo_core.mjs $(stat -c %s "$SITE/camo_core.mjs") bytes), built in $(fmt_s $BUILD_MS)"
 
 if [[ $serve -eq 1 ]]; then
     note "serving $SITE on http://127.0.0.1:8000/ (Ctrl-C to stop)"

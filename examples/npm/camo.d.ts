@@ -45,6 +45,32 @@ export interface GenerateResult {
 }
 
 export function generate(options: GenerateOptions): Promise<GenerateResult>;
+
+export interface GameOptions {
+  background: RgbaImage;
+  /** Hidden `count` times (default 2, at most 8) where it hides best; alpha = mask. */
+  figure: RgbaImage;
+  count?: number;
+  /** The figure's scale (default 1). */
+  scale?: number;
+  seed?: number;
+  onProgress?: (stage: string, fraction: number) => boolean | void;
+}
+
+export interface Game {
+  /** The copies placed (fewer than asked when the background has no room). */
+  count: number;
+  /** Their centres in background pixels, in answer-key order (figure k is centres[k - 1]). */
+  centres: [number, number][];
+  /** The image at a difficulty: hard first, easier as hints (a fast re-run of the same Session). */
+  run(difficulty: Difficulty, options?: { onProgress?: (stage: string, fraction: number) => boolean | void }):
+    Promise<GenerateResult & { difficulty: Difficulty }>;
+}
+
+/** A hidden-object game (one per module: a new one replaces the last). */
+export function createGame(options: GameOptions): Promise<Game>;
+/** One throw-away run on a small procedural scene (browsers optimise WebAssembly once it has run). */
+export function warmup(width?: number, height?: number): Promise<boolean>;
 /** The WebAssembly module (instantiated once, on the first call). */
 export function core(): Promise<unknown>;
 /** The version of the C++ library inside. */

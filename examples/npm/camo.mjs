@@ -84,21 +84,86 @@ export async function generate(options) {
       if (id < 0) throw failed();
     }
     if (M._camo_web_scene_run(DIFFICULTIES[difficulty], seed) !== 0) throw failed();
-    const width = M._camo_web_width(), height = M._camo_web_height(), n = width * height;
-    const copy = (ptr, bytes, Type) => new Type(M.HEAPU8.slice(ptr, ptr + bytes).buffer);
-    const result = {
-      image: { width, height, data: copy(M._camo_web_image(), 4 * n, Uint8ClampedArray) },
-      overlay: { width, height, data: copy(M._camo_web_overlay(), 4 * n, Uint8ClampedArray) },
-      answerKey: { width, height, data: copy(M._camo_web_key(), n, Uint8Array) },
-      report: JSON.parse(M.UTF8ToString(M._camo_web_report())),
-      hash: M.UTF8ToString(M._camo_web_hash()),
-    };
-    return result;
+    return takeResult(M);
   } finally {
     for (const p of owned) M._camo_web_free(p);
     M._camo_web_release();
     M.onCamoProgress = undefined;
   }
+}
+
+// The module's last result as generate() returns it.
+function takeResult(M) {
+  const width = M._camo_web_width(), height = M._camo_web_height(), n = width * height;
+  const copy = (ptr, bytes, Type) => new Type(M.HEAPU8.slice(ptr, ptr + bytes).buffer);
+  return {
+    image: { width, height, data: copy(M._camo_web_image(), 4 * n, Uint8ClampedArray) },
+    overlay: { width, height, data: copy(M._camo_web_overlay(), 4 * n, Uint8ClampedArray) },
+    answerKey: { width, height, data: copy(M._camo_web_key(), n, Uint8Array) },
+    report: JSON.parse(M.UTF8ToString(M._camo_web_report())),
+    hash: M.UTF8ToString(M._camo_web_hash()),
+  };
+}
+
+/**
+ * A hidden-object game: `count` copies of the figure hidden where the placement search finds it
+ * hides best (clear of each other), in a Session kept for re-runs. game.run(difficulty) makes
+ * the image ('hard' first, then easier as hints: a re-run is fast, only the luminance,
+ * distractors and synthesis run again); game.centres are the copies' centres. One game per
+ * module: a new createGame() replaces the last.
+ */
+export async function createGame(options) {
+  const o = options || {};
+  checkImage(o.background, 'background');
+  checkImage(o.figure, 'figure');
+  const count = o.count === undefined ? 2 : o.count;
+  if (!Number.isInteger(count) || count < 1 || count > 8) throw new RangeError(`count = ${count} is not allowed: must be an integer in [1, 8]`);
+  const scale = o.scale === undefined ? 1 : o.scale;
+  if (!Number.isFinite(scale) || !(scale > 0)) throw new RangeError(`scale = ${scale} is not allowed: must be a finite number > 0`);
+  const seed = o.seed === undefined ? 1 : o.seed;
+  if (!Number.isSafeInteger(seed) || seed < 0) throw new RangeError(`seed = ${seed} is not allowed: must be an integer in [0, 2^53 - 1]`);
+  const M = await core();
+  const owned = [];
+  M.onCamoProgress = o.onProgress ? (stage, fraction) => o.onProgress(stage, fraction) !== false : undefined;
+  let centres;
+  try {
+    const bg = o.background, fig = o.figure;
+    const rc = M._camo_web_play(copyIn(M, bg.data, owned), bg.width, bg.height, 4, copyIn(M, fig.data, owned), fig.width,
+      fig.height, 4, count, scale, seed);
+    if (rc !== 0) throw new Error(M.UTF8ToString(M._camo_web_error()));
+    centres = [];
+    for (let i = 0; i < M._camo_web_play_figures(); ++i) centres.push([M._camo_web_play_at(i, 0), M._camo_web_play_at(i, 1)]);
+  } finally {
+    for (const p of owned) M._camo_web_free(p);
+    M.onCamoProgress = undefined;
+  }
+  return {
+    count: centres.length,
+    centres,
+    /** The image at this difficulty ('easy' | 'medium' | 'hard'): generate()'s result and `difficulty`. */
+    async run(difficulty, runOptions) {
+      if (!(difficulty in DIFFICULTIES))
+        throw new RangeError(`difficulty = ${JSON.stringify(difficulty)} is not allowed: must be 'easy', 'medium' or 'hard'`);
+      const onProgress = runOptions && runOptions.onProgress;
+      M.onCamoProgress = onProgress ? (stage, fraction) => onProgress(stage, fraction) !== false : undefined;
+      try {
+        if (M._camo_web_play_run(DIFFICULTIES[difficulty]) !== 0) throw new Error(M.UTF8ToString(M._camo_web_error()));
+        return Object.assign(takeResult(M), { difficulty });
+      } finally {
+        M._camo_web_release();
+        M.onCamoProgress = undefined;
+      }
+    },
+  };
+}
+
+/**
+ * One throw-away run on a small procedural scene. Browsers compile WebAssembly in tiers, so a
+ * first real run is several times slower than the next: call this while the user is busy.
+ */
+export async function warmup(width = 112, height = 84) {
+  const M = await core();
+  return M._camo_web_warmup(width, height) === 0;
 }
 
 /** The version of the C++ library inside. */

@@ -4,7 +4,7 @@
 // script can run the same scene natively, and prints one line `npm-test: {json}` with the hash.
 //   node test_package.mjs OUT_DIR
 // SPDX-License-Identifier: MIT
-import { generate, version } from 'camo-wasm';
+import { generate, createGame, warmup, version } from 'camo-wasm';
 import { createWorker } from 'camo-wasm/worker';
 import { writeFileSync } from 'node:fs';
 import { join } from 'node:path';
@@ -92,6 +92,29 @@ await assert.rejects(generate({ background: bg, figures: [{ image: fig, x: NaN, 
 await assert.rejects(generate({ background: bg, figures: [{ image: fig, x: 110, y: 110 }], seed: -1 }), /seed = -1/);
 await assert.rejects(generate({ background: bg, figures: [{ image: fig, x: 110, y: 110, scale: 0 }] }), /scale/);
 
+// the game: the copies where they hide best, hard first, a hint a fast re-run at medium
+assert.equal(await warmup(), true);
+const gameBg = background(320, 200);
+const game = await createGame({ background: gameBg, figure: fig, count: 2, scale: 0.6, seed: 3 });
+assert.equal(game.count, 2);
+assert.equal(game.centres.length, 2);
+const hard = await game.run('hard');
+assert.equal(hard.difficulty, 'hard');
+assert.equal(hard.report.figures.length, 2);
+for (const id of [1, 2]) {
+  const [cx, cy] = game.centres[id - 1];
+  let n = 0, near = 0;
+  for (let y = 0; y < 200; ++y)
+    for (let x = 0; x < 320; ++x)
+      if (hard.answerKey.data[y * 320 + x] === id) { ++n; if (Math.hypot(x - cx, y - cy) < 60) ++near; }
+  assert.ok(n > 100 && near === n, `figure ${id}: ${n} pixels, ${near} near its centre`);
+}
+const medium = await game.run('medium');
+assert.notEqual(medium.hash, hard.hash, 'the hint gives another image');
+assert.deepEqual(Array.from(medium.answerKey.data), Array.from(hard.answerKey.data), 'the figures stay where they are');
+await assert.rejects(game.run('trivial'), /difficulty = "trivial" is not allowed/);
+await assert.rejects(createGame({ background: gameBg, figure: fig, count: 9 }), /count = 9 is not allowed/);
+
 // the Worker wrapper: the same bytes off the main thread, with progress
 const w = await createWorker();
 let progress = 0;
@@ -104,4 +127,4 @@ assert.equal(viaWorker.hash, one.hash, 'the worker gives the same image');
 assert.ok(progress > 0, 'the worker reports progress');
 
 console.log('npm-test: ' + JSON.stringify({ version, hash: one.hash, bg: [240, 180], fig: [90, 70], ...scene,
-  stages: stages.size, two: [left, right], worker_progress: progress }));
+  stages: stages.size, two: [left, right], worker_progress: progress, game: [hard.hash, medium.hash] }));

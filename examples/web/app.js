@@ -261,7 +261,7 @@
   let readyResolve;
   const workerReady = new Promise((r) => { readyResolve = r; });
   function startWorker() {
-    worker = new Worker('worker.js');
+    worker = new Worker('worker.js', { type: 'module' });
     worker.onmessage = (ev) => onWorkerMessage(ev.data);
     worker.onerror = (ev) => {
       setStatus(`worker error: ${ev.message || 'cannot start the worker'}`, true);

@@ -31,6 +31,7 @@ function check(cond, what) {
 }
 
 const TYPES = { '.html': 'text/html; charset=utf-8', '.js': 'text/javascript; charset=utf-8',
+                '.mjs': 'text/javascript; charset=utf-8',
                 '.wasm': 'application/wasm', '.png': 'image/png', '.css': 'text/css' };
 function serve(root) {
   const server = http.createServer((req, res) => {
