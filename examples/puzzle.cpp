@@ -9,6 +9,7 @@
 #include <camo/camo.hpp>
 
 #include "io.hpp"
+#include "spots.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -32,13 +33,6 @@ int usage(const char* msg) {
     std::fprintf(stderr, "camo-puzzle: %s\nusage: camo-puzzle [--background BG] [--figure FG [--scale S]]... "
                          "[--difficulty easy|medium|hard] [--seed N] [--output-dir DIR] [--quiet]\n", msg);
     return 2;
-}
-
-// Radius of the circle around a figure's mask box at a scale (for keeping figures apart).
-double radius(const camo::Image<std::uint8_t>& fig, double scale) {
-    camo::Expected<camo::Mask> m = camo::binarize(fig.cview(), fig.channels() - 1);
-    const camo::Rect b = m.ok() ? camo::mask_bbox(m->cview()) : camo::Rect{0, 0, fig.width(), fig.height()};
-    return 0.5 * scale * std::sqrt(double(b.w) * b.w + double(b.h) * b.h);
 }
 
 }  // namespace
@@ -80,7 +74,7 @@ int main(int argc, char** argv) {
     camo::Image<std::uint8_t> bg;
     if (!camo_io::load_image(background, bg, err)) return std::fprintf(stderr, "camo-puzzle: %s\n", err.c_str()), 3;
     camo::Scene scene(bg.cview());
-    std::vector<std::pair<camo::Placement, double>> taken;  // centre and radius of placed figures
+    camo_spots::Taken taken;
     for (const FigureArg& f : figures) {
         camo::Image<std::uint8_t> img;
         if (!camo_io::load_image(f.path, img, err)) return std::fprintf(stderr, "camo-puzzle: %s\n", err.c_str()), 3;
@@ -92,17 +86,8 @@ int main(int argc, char** argv) {
         camo::Expected<std::vector<camo::PlacementScore>> top = ps->global(like);
         if (!top.ok()) return std::fprintf(stderr, "camo-puzzle: %s: %s\n", f.path.c_str(), top.status().message().c_str()), 4;
         // 2. the best one that keeps clear of the figures already placed
-        const double r = radius(img, f.scale);
-        const camo::PlacementScore* pick = nullptr;
-        for (const camo::PlacementScore& p : top.value()) {
-            bool clear = true;
-            for (const auto& t : taken)
-                clear = clear && std::hypot(p.at.x - t.first.x, p.at.y - t.first.y) > r + t.second + 4;
-            if (clear) {
-                pick = &p;
-                break;
-            }
-        }
+        const double r = camo_spots::figure_radius(img, f.scale);
+        const camo::PlacementScore* pick = camo_spots::pick_clear(top.value(), r, taken);
         if (!pick) return std::fprintf(stderr, "camo-puzzle: no free place left for %s\n", f.path.c_str()), 4;
         if (!quiet)
             std::fprintf(stderr, "%s: hiding at (%.0f, %.0f), angle %.1f, energy %.2f, hideability %.2f\n", f.path.c_str(),

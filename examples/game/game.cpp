@@ -20,6 +20,7 @@
 #include <camo/camo.hpp>
 
 #include "../io.hpp"
+#include "../spots.hpp"
 
 #include <SDL.h>
 
@@ -125,12 +126,6 @@ int usage(const char* msg) {
                  "[--difficulty easy|medium|hard] [--seed N] [--threads N] [--autoplay SHOT.bmp] [--cancel-test]\n",
                  msg);
     return 2;
-}
-
-double figure_radius(const camo::Image<std::uint8_t>& fig, double scale) {
-    camo::Expected<camo::Mask> m = camo::binarize(fig.cview(), fig.channels() - 1);
-    const camo::Rect b = m.ok() ? camo::mask_bbox(m->cview()) : camo::Rect{0, 0, fig.width(), fig.height()};
-    return 0.5 * scale * std::sqrt(double(b.w) * b.w + double(b.h) * b.h);
 }
 
 std::uint64_t fnv1a(const std::vector<std::uint8_t>& bytes) {
@@ -472,12 +467,12 @@ int main(int argc, char** argv) {
     if (figures.empty())
         figures = {{std::string(CAMO_ASSET_DIR) + "/cat_face.png", 0.45}, {std::string(CAMO_ASSET_DIR) + "/cat_face.png", 0.35}};
 
-    // the scene: each figure where it hides best, clear of the others (as camo-puzzle)
+    // the scene: each figure where it hides best, clear of the others (examples/spots.hpp)
     std::string err;
     camo::Image<std::uint8_t> bg;
     if (!camo_io::load_image(background, bg, err)) return std::fprintf(stderr, "camo-game: %s\n", err.c_str()), 3;
     camo::Scene scene(bg.cview());
-    std::vector<std::pair<camo::Placement, double>> taken;
+    camo_spots::Taken taken;
     for (const FigureArg& f : figures) {
         camo::Image<std::uint8_t> img;
         if (!camo_io::load_image(f.path, img, err)) return std::fprintf(stderr, "camo-game: %s\n", err.c_str()), 3;
@@ -487,16 +482,8 @@ int main(int argc, char** argv) {
         camo::Expected<std::vector<camo::PlacementScore>> top =
             ps.ok() ? ps->global(like) : camo::Expected<std::vector<camo::PlacementScore>>(ps.status());
         if (!top.ok()) return std::fprintf(stderr, "camo-game: %s: %s\n", f.path.c_str(), top.status().message().c_str()), 4;
-        const double r = figure_radius(img, f.scale);
-        const camo::PlacementScore* pick = nullptr;
-        for (const camo::PlacementScore& p : top.value()) {
-            bool clear = true;
-            for (const auto& t : taken) clear = clear && std::hypot(p.at.x - t.first.x, p.at.y - t.first.y) > r + t.second + 4;
-            if (clear) {
-                pick = &p;
-                break;
-            }
-        }
+        const double r = camo_spots::figure_radius(img, f.scale);
+        const camo::PlacementScore* pick = camo_spots::pick_clear(top.value(), r, taken);
         if (!pick) return std::fprintf(stderr, "camo-game: no free place left for %s\n", f.path.c_str()), 4;
         taken.push_back({pick->at, r});
         scene.add_figure(img.cview(), pick->at).name = f.path;

@@ -322,7 +322,9 @@
     gameLine();
     updateButtons();
   });
-  function startPlayRun(msg) {
+  // a run in the worker: the page busy, its progress and status reset; the images move over
+  const copyImage = (img) => ({ width: img.width, height: img.height, data: img.data.slice() });
+  function startRun(msg) {
     state.busy = true;
     state.runId += 1;
     app.progress = [];
@@ -337,15 +339,14 @@
     if (!state.background || !state.figure || state.busy) return;
     const count = Math.min(4, Math.max(1, Math.floor(Number($('count').value)) || 2));
     state.game = { count, found: [], misses: 0, hints: 0, difficulty: 2, startMs: 0, solvedMs: 0, pending: true };
-    const copy = (img) => ({ width: img.width, height: img.height, data: img.data.slice() });
-    startPlayRun({ type: 'play', background: copy(state.background), figure: copy(state.figure), count,
+    startRun({ type: 'play', background: copyImage(state.background), figure: copyImage(state.figure), count,
                    scale: state.scale, seed: state.seed });
   });
   $('hint').addEventListener('click', () => {
     const g = state.game;
     if (!g || state.busy || g.difficulty === 0 || g.found.every((f) => f)) return;
     g.hints += 1;
-    startPlayRun({ type: 'hint', difficulty: g.difficulty - 1 });
+    startRun({ type: 'hint', difficulty: g.difficulty - 1 });
   });
   function onWorkerMessage(m) {
     if (m.type === 'ready') {
@@ -407,18 +408,9 @@
 
   $('generate').addEventListener('click', () => {
     if (!state.background || !state.figure || state.busy) return;
-    state.busy = true;
-    state.runId += 1;
-    app.progress = [];
-    app.lastError = null;
-    $('progress').value = 0;
-    setStatus('Starting\u2026');
-    updateButtons();
-    const copy = (img) => ({ width: img.width, height: img.height, data: img.data.slice() });
-    const msg = { type: 'generate', id: state.runId, background: copy(state.background), figure: copy(state.figure),
-                  x: state.x, y: state.y, angle: state.angle, scale: state.scale,
-                  difficulty: state.difficulty, seed: state.seed };
-    worker.postMessage(msg, [msg.background.data.buffer, msg.figure.data.buffer]);
+    startRun({ type: 'generate', background: copyImage(state.background), figure: copyImage(state.figure),
+               x: state.x, y: state.y, angle: state.angle, scale: state.scale,
+               difficulty: state.difficulty, seed: state.seed });
   });
   $('reveal').addEventListener('click', () => {
     if (!state.result) return;
