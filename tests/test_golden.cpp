@@ -121,8 +121,14 @@ TEST_CASE("golden: the open loop (explicit lambda and clue, no outline blend, no
     Digest d;
     d.result(camo::camouflage(sample_scene(), o));
     // without the outline blend the pieces' joins show, and the seam blend scores better here
-    // (issue #18: Options::seam_blend_by_score); without it, the digest from before it existed
-    CAMO_GOLDEN(d, "ba881d58c41543b8");
+    // (issue #18: Options::seam_blend_by_score), and so does the band match (Options::band_match);
+    // without the band match, the digest from before it existed, and without both the one from
+    // before the seam blend by score
+    CAMO_GOLDEN(d, "0c44d412dd5818f8");
+    o.band_match = false;
+    Digest unmatched;
+    unmatched.result(camo::camouflage(sample_scene(), o));
+    CAMO_GOLDEN(unmatched, "ba881d58c41543b8");
     o.seam_blend_by_score = false;
     Digest before;
     before.result(camo::camouflage(sample_scene(), o));
@@ -146,12 +152,18 @@ TEST_CASE("golden: two figures with background warping") {
     CHECK(r.report.figures.size() == 2);
     CHECK(r.report.figures[0].warped);  // the warp ran, so the digest covers it
     // the second figure sits on the smooth water, where the background cannot hide it: the seam
-    // blend (issue #18) runs for it; without it the digest is the one from before that existed
+    // blend and the band match (issue #18) run for it; without the band match the digest is the
+    // one from before it existed, and without both the one from before the seam blend
     CHECK(r.report.figures[0].hideability >= o.seam_blend_below);
     CHECK(r.report.figures[1].hideability < o.seam_blend_below);
+    CHECK(r.report.figures[1].band_matched);
     Digest d;
     d.result(r);
-    CAMO_GOLDEN(d, "56a3710d894af8fa");
+    CAMO_GOLDEN(d, "cb7e5b59903dad7f");
+    o.band_match = false;
+    Digest unmatched;
+    unmatched.result(camo::camouflage(scene, o));
+    CAMO_GOLDEN(unmatched, "56a3710d894af8fa");
     o.seam_blend_below = 0;
     o.seam_blend_by_score = false;
     Digest before;

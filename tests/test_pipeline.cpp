@@ -17,6 +17,7 @@ camo::Options fast_options() {
     o.outline_blend = 0;  // every figure pixel is then a background pixel's bytes (provenance)
     o.closed_loop = false;  // (so is the clue's shading: the paper's open loop)
     o.seam_blend_by_score = false;  // (and the seam blend's: it runs where a test asks for it)
+    o.band_match = false;  // (and the band match's: the fill keeps its bytes)
     return o;
 }
 

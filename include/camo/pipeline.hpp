@@ -165,7 +165,8 @@ struct Options {
     /// synthesised texture gets the harmonic offset that meets the background across the outline
     /// (Perez et al. 2003 with zero guidance on the offset: the texture itself is kept), so the
     /// outline leaves no luminance step. 0 = off (then every figure pixel is a background pixel's
-    /// bytes exactly, see Result::provenance, unless the seam blend or a clue shading ran for it).
+    /// bytes exactly, see Result::provenance, unless the seam blend, the band match or a clue
+    /// shading ran for it).
     int outline_blend = 6;
     /// Gradient-domain seam blend for smooth backgrounds (issue #18): for every figure whose
     /// place has a hideability below this, the joins of the pasted pieces and the outline carry
@@ -196,7 +197,16 @@ struct Options {
     /// (texture 3.4 -> 1.6 at easy). 0 = never; needs quality_scores; not when synthesis.texture_weight is set already.
     double texture_retry_below = 0.9;
     double retry_texture_weight = 0.3;  ///< the texture_weight of the retry (> 0)
-    bool quality_scores = true;         ///< score every figure (FigureReport::quality)
+    /// The band match (detail/band_match.hpp): after the difficulty loop, each figure's fill keeps
+    /// no more detail at 0.7-5.6 px than the background had where the figure lies (per band of
+    /// differences of Gaussians, the gain that gives the fill the background's energy there, at
+    /// most 1), and that is kept where it scores better (the worse of texture_ratio / 1.3 and
+    /// outline_ratio / 1.15, as seam_blend_by_score) and a figure in its difficulty's band stays
+    /// in it. On a background out of focus it takes out
+    /// the sharp steps and speckle of pasted pieces and segment edges (bokeh texture 3.1 -> 1.9
+    /// at medium); on sharp texture the gains are 1 and nothing changes. Needs quality_scores.
+    bool band_match = true;
+    bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
     /// Hideability (scores.hpp): each figure's place is measured and the report warns below
@@ -277,6 +287,9 @@ struct FigureReport {
     /// (Options::texture_retry_below). (Report::database_rows, mean_match_distance and the patch
     /// counts describe the first synthesis.)
     bool texture_retried = false;
+    /// Its fill's fine detail was taken down to the background's own there, and that was kept
+    /// (Options::band_match).
+    bool band_matched = false;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
@@ -450,6 +463,11 @@ private:
     void take_figures(Image<T>& dst, const Image<T>& src, const std::vector<std::uint8_t>& which) const;
     Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
     Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
+    Status score_findability(std::size_t i, const Image<std::uint8_t>& img, FigureReport& fr) const;
+    /// The band match (Options::band_match) of every figure, kept where it scores better (after
+    /// the difficulty loop; the findability of a figure in its band stays in it).
+    Status match_bands_where_better(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
+                                    detail::Progress& progress);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
                                std::size_t changed) const;
     Expected<SynthesisResult> run_synthesis(const Image<float>& target, detail::StageClock& clock, Report& rep);
@@ -505,6 +523,7 @@ CAMO_NAMESPACE_END
 #include "detail/report_json.hpp"
 #include "detail/pipeline_checks.hpp"
 #include "detail/outline_blend.hpp"
+#include "detail/band_match.hpp"
 #include "detail/key_features.hpp"
 #include "detail/session_prepare.hpp"
 #include "detail/difficulty_loop.hpp"

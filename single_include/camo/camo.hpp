@@ -14315,7 +14315,8 @@ struct Options {
     /// synthesised texture gets the harmonic offset that meets the background across the outline
     /// (Perez et al. 2003 with zero guidance on the offset: the texture itself is kept), so the
     /// outline leaves no luminance step. 0 = off (then every figure pixel is a background pixel's
-    /// bytes exactly, see Result::provenance, unless the seam blend or a clue shading ran for it).
+    /// bytes exactly, see Result::provenance, unless the seam blend, the band match or a clue
+    /// shading ran for it).
     int outline_blend = 6;
     /// Gradient-domain seam blend for smooth backgrounds (issue #18): for every figure whose
     /// place has a hideability below this, the joins of the pasted pieces and the outline carry
@@ -14346,7 +14347,16 @@ struct Options {
     /// (texture 3.4 -> 1.6 at easy). 0 = never; needs quality_scores; not when synthesis.texture_weight is set already.
     double texture_retry_below = 0.9;
     double retry_texture_weight = 0.3;  ///< the texture_weight of the retry (> 0)
-    bool quality_scores = true;         ///< score every figure (FigureReport::quality)
+    /// The band match (detail/band_match.hpp): after the difficulty loop, each figure's fill keeps
+    /// no more detail at 0.7-5.6 px than the background had where the figure lies (per band of
+    /// differences of Gaussians, the gain that gives the fill the background's energy there, at
+    /// most 1), and that is kept where it scores better (the worse of texture_ratio / 1.3 and
+    /// outline_ratio / 1.15, as seam_blend_by_score) and a figure in its difficulty's band stays
+    /// in it. On a background out of focus it takes out
+    /// the sharp steps and speckle of pasted pieces and segment edges (bokeh texture 3.1 -> 1.9
+    /// at medium); on sharp texture the gains are 1 and nothing changes. Needs quality_scores.
+    bool band_match = true;
+    bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
     /// Hideability (scores.hpp): each figure's place is measured and the report warns below
@@ -14427,6 +14437,9 @@ struct FigureReport {
     /// (Options::texture_retry_below). (Report::database_rows, mean_match_distance and the patch
     /// counts describe the first synthesis.)
     bool texture_retried = false;
+    /// Its fill's fine detail was taken down to the background's own there, and that was kept
+    /// (Options::band_match).
+    bool band_matched = false;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
@@ -14600,6 +14613,11 @@ private:
     void take_figures(Image<T>& dst, const Image<T>& src, const std::vector<std::uint8_t>& which) const;
     Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
     Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
+    Status score_findability(std::size_t i, const Image<std::uint8_t>& img, FigureReport& fr) const;
+    /// The band match (Options::band_match) of every figure, kept where it scores better (after
+    /// the difficulty loop; the findability of a figure in its band stays in it).
+    Status match_bands_where_better(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
+                                    detail::Progress& progress);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
                                std::size_t changed) const;
     Expected<SynthesisResult> run_synthesis(const Image<float>& target, detail::StageClock& clock, Report& rep);
@@ -14766,6 +14784,7 @@ inline std::string Report::to_json() const {
         j.kv("hideability", f.hideability);
         j.kv("seam_blended", f.seam_blended);
         j.kv("texture_retried", f.texture_retried);
+        j.kv("band_matched", f.band_matched);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;
@@ -14833,6 +14852,7 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     const bool retry = opt.quality_scores && opt.texture_retry_below > 0 && !(opt.synthesis.texture_weight > 0);
     if (retry) trials += database + 13.0 * px;                              // the retry's database and second result
     if (opt.quality_scores && opt.seam_blend_by_score) trials += 7.0 * px;  // the trial blend's copies
+    if (opt.quality_scores && opt.band_match) trials += 3.0 * px;           // the band match's trial copy
     return 100.0 * px + figures + database + trials + 24.0 * 1024 * 1024;
 }
 
@@ -15177,6 +15197,176 @@ CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
 #endif  // CAMO_DETAIL_OUTLINE_BLEND_HPP
+// #include "detail/band_match.hpp" (amalgamated)
+// camo - the band match: a figure's fill gets no more detail at each fine scale than the
+// background had where the figure lies (issue #18: bokeh and out-of-focus grass).
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+//
+// The texture synthesis copies 7x7 pieces, and the figure's luminance layout has segment edges:
+// on a background out of focus both give the fill sharp steps and speckle that the background
+// nowhere has. The band match takes them down to the background's own level, scale by scale,
+// and leaves the coarse layout (the clue a viewer searches for) as it is.
+//
+// On a crop C (the figure's box grown by kMargin, clamped), with G_s a Gaussian of standard
+// deviation s (borders clamped) and s_0 .. s_3 = 0.7, 1.4, 2.8, 5.6 px (s_{-1} = 0: G_0 I = I),
+// the bands of an image I are the differences of Gaussians
+//     B_k(I) = G_{s_{k-1}} I - G_{s_k} I,   k = 0 .. 3,   I = G_{s_3} I + sum_k B_k(I).
+// Over the figure's pixels F, with L the result's L* and L_b the background's L* (the pixels the
+// figure covers, as they were):
+//     g_k = min(1, sqrt(sum_F B_k(L_b)^2 / sum_F B_k(L)^2))   (1 when the sum for L is 0),
+// the gain that gives band k of the fill the background's energy there, never more detail than
+// the fill has. Every colour channel c of every pixel p of F then becomes
+//     I'_c(p) = I_c(p) - w(p) sum_k (1 - g_k) B_k(I_c)(p),
+//     w(p) = clamp(2 (G_2 1_F)(p) - 1, 0, 1),
+// a weight that is 1 deep inside the figure and falls to about 0.1 on its outline pixels, so the
+// outline blend that ran before keeps its seam. Pixels outside F are never changed. Nothing changes when every
+// g_k >= kMinChange (match_bands returns false).
+#ifndef CAMO_DETAIL_BAND_MATCH_HPP
+#define CAMO_DETAIL_BAND_MATCH_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/band_match.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+// #include "macro_scope.hpp" (amalgamated)
+
+CAMO_NAMESPACE_BEGIN
+
+namespace detail {
+
+struct BandMatch {
+    static constexpr int kBands = 4;
+    static constexpr double kSigma[kBands] = {0.7, 1.4, 2.8, 5.6};
+    static constexpr int kMargin = 18;          ///< crop margin: past 3 sigma of the coarsest Gaussian
+    static constexpr double kMinChange = 0.98;  ///< gains at or above this: the fill is left as it is
+    double gain[kBands] = {1, 1, 1, 1};
+};
+
+/// Separable Gaussian blur of a w x h grid, borders clamped (gaussian_taps(sigma)), into `out`.
+inline void gauss_clamped(const std::vector<double>& in, int w, int h, double sigma, std::vector<double>& out,
+                          std::vector<double>& tmp) {
+    const std::vector<double> g = gaussian_taps(sigma);
+    const int r = static_cast<int>(g.size() / 2);
+    const std::size_t W = std::size_t(w);
+    tmp.assign(in.size(), 0.0);
+    out.assign(in.size(), 0.0);
+    for (int y = 0; y < h; ++y) {
+        const double* row = in.data() + std::size_t(y) * W;
+        double* t = tmp.data() + std::size_t(y) * W;
+        for (int x = 0; x < w; ++x) {
+            double a = 0;
+            for (int k = -r; k <= r; ++k) a += g[std::size_t(k + r)] * row[std::min(w - 1, std::max(0, x + k))];
+            t[x] = a;
+        }
+    }
+    for (int y = 0; y < h; ++y) {
+        double* o = out.data() + std::size_t(y) * W;
+        for (int k = -r; k <= r; ++k) {
+            const double* t = tmp.data() + std::size_t(std::min(h - 1, std::max(0, y + k))) * W;
+            const double gk = g[std::size_t(k + r)];
+            for (int x = 0; x < w; ++x) o[x] += gk * t[x];
+        }
+    }
+}
+
+/// The bands B_0 .. B_3 of a grid (see the top of this file), each w x h.
+inline void band_split(const std::vector<double>& v, int w, int h, std::vector<std::vector<double>>& bands) {
+    bands.resize(BandMatch::kBands);
+    std::vector<double> prev = v, next, tmp;
+    for (int k = 0; k < BandMatch::kBands; ++k) {
+        gauss_clamped(v, w, h, BandMatch::kSigma[k], next, tmp);
+        std::vector<double>& b = bands[std::size_t(k)];
+        b.resize(v.size());
+        for (std::size_t i = 0; i < v.size(); ++i) b[i] = prev[i] - next[i];
+        prev.swap(next);
+    }
+}
+
+/// The band gains of figure `id` (the pixels where `key` is id; `bbox` holds them) of `img`
+/// against the background L* `bg_lab` (channel 0) it covers, and the crop they are taken on.
+inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const ConstImageView<float>& bg_lab,
+                            const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox, Rect& crop) {
+    BandMatch bm;
+    const int m = BandMatch::kMargin;
+    const int x0 = std::max(0, bbox.x - m), y0 = std::max(0, bbox.y - m);
+    const int x1 = std::min(img.width(), bbox.right() + m), y1 = std::min(img.height(), bbox.bottom() + m);
+    crop = Rect{x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
+    if (crop.empty()) return bm;
+    const int w = crop.w, h = crop.h;
+    const std::size_t N = std::size_t(w) * std::size_t(h);
+    std::vector<double> L(N), Lb(N);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            float lab[3];
+            srgb8_to_lab(img.at(x0 + x, y0 + y, 0), img.at(x0 + x, y0 + y, 1), img.at(x0 + x, y0 + y, 2), lab);
+            L[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(lab[0]);
+            Lb[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(bg_lab.at(x0 + x, y0 + y, 0));
+        }
+    std::vector<std::vector<double>> br, bb;
+    band_split(L, w, h, br);
+    band_split(Lb, w, h, bb);
+    for (int k = 0; k < BandMatch::kBands; ++k) {
+        double er = 0, eb = 0;
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                if (key.at(x0 + x, y0 + y) != id) continue;
+                const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+                er += br[std::size_t(k)][i] * br[std::size_t(k)][i];
+                eb += bb[std::size_t(k)][i] * bb[std::size_t(k)][i];
+            }
+        bm.gain[k] = er > 0 ? std::min(1.0, std::sqrt(eb / er)) : 1.0;
+    }
+    return bm;
+}
+
+/// The band match of figure `id` of `img` (3 channels; see the top of this file) against
+/// the background's Lab `bg_lab`. Returns whether any pixel was changed (false: no band of the
+/// fill has more than the background's energy, by kMinChange).
+inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>& bg_lab,
+                        const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox) {
+    Rect crop;
+    const BandMatch bm = band_gains(img, bg_lab, key, id, bbox, crop);
+    bool any = false;
+    for (double g : bm.gain) any = any || g < BandMatch::kMinChange;
+    if (!any) return false;
+    const int w = crop.w, h = crop.h;
+    const std::size_t N = std::size_t(w) * std::size_t(h);
+    std::vector<double> inside(N), wt, tmp;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            inside[std::size_t(y) * std::size_t(w) + std::size_t(x)] = key.at(crop.x + x, crop.y + y) == id ? 1.0 : 0.0;
+    gauss_clamped(inside, w, h, 2.0, wt, tmp);
+    for (std::size_t i = 0; i < N; ++i) wt[i] = inside[i] > 0 ? std::min(1.0, std::max(0.0, 2.0 * wt[i] - 1.0)) : 0.0;
+    std::vector<double> v(N);
+    std::vector<std::vector<double>> bands;
+    bool changed = false;
+    for (int c = 0; c < 3; ++c) {
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x)
+                v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(img.at(crop.x + x, crop.y + y, c));
+        band_split(v, w, h, bands);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+                if (!(wt[i] > 0)) continue;
+                double d = 0;
+                for (int k = 0; k < BandMatch::kBands; ++k) d += (1.0 - bm.gain[k]) * bands[std::size_t(k)][i];
+                std::uint8_t& p = img.at(crop.x + x, crop.y + y, c);
+                const std::uint8_t q = to_u8(static_cast<float>(v[i] - wt[i] * d));
+                changed = changed || q != p;
+                p = q;
+            }
+    }
+    return changed;
+}
+
+}  // namespace detail
+CAMO_NAMESPACE_END
+// #include "macro_unscope.hpp" (amalgamated)
+
+#endif  // CAMO_DETAIL_BAND_MATCH_HPP
 // #include "detail/key_features.hpp" (amalgamated)
 // camo - the automatic key features (Options::auto_critical).
 // SPDX-License-Identifier: MIT
@@ -16011,6 +16201,7 @@ inline Expected<Result> Session::run_impl() {
     CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
     CAMO_DETAIL_CHECK(blend_outlines(sr, rep, clock, progress));
     CAMO_DETAIL_CHECK(run_difficulty(progress, clock, sr.image, rep));
+    CAMO_DETAIL_CHECK(match_bands_where_better(sr, rep, clock, progress));
     CAMO_DETAIL_CHECK(run_quality(progress, clock, sr.image, rep));
 
     // result
@@ -16238,6 +16429,44 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
     return Status();
 }
 
+inline Status Session::match_bands_where_better(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
+                                                detail::Progress& progress) {
+    if (!opt_.band_match || !opt_.quality_scores) return Status();
+    CAMO_DETAIL_CHECK(progress.report("band match", 0.0));
+    Image<std::uint8_t> matched = Image<std::uint8_t>::copy_of(sr.image.cview());
+    std::vector<std::uint8_t> take(placed_.size(), 0);
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i)
+        take[i] =
+            detail::match_bands(matched.view(), bg_lab_.cview(), answer_key_.cview(), int(i + 1), placed_[i].bbox);
+    // per figure: kept where its texture and outline come out nearer the background's own, and
+    // a figure in its difficulty's band stays in it
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        if (!take[i]) continue;
+        QualityScores a, b;
+        CAMO_DETAIL_ASSIGN(a, quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        CAMO_DETAIL_ASSIGN(b, quality_[i].try_score(matched.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        // (on a smooth place always: there the finest texture level reads any smooth fill as
+        // foreign against the background's own noise, which no eye sees)
+        take[i] = hide_[i] < opt_.seam_blend_below || texture_outline_excess(b) < texture_outline_excess(a);
+        if (take[i] && rep.figures[i].band_reached) {
+            FigureReport trial = rep.figures[i];
+            CAMO_DETAIL_CHECK(score_findability(i, matched, trial));
+            take[i] = trial.band_reached;
+        }
+        rep.figures[i].band_matched = take[i] != 0;
+        any = any || take[i];
+    }
+    if (any) {
+        take_figures(sr.image, matched, take);
+        for (std::size_t i = 0; i < placed_.size(); ++i)
+            CAMO_DETAIL_CHECK(score_findability(i, sr.image, rep.figures[i]));
+    }
+    CAMO_DETAIL_CHECK(progress.report("band match", 1.0));
+    rep.timings_ms.push_back({"band match", clock.lap()});
+    return Status();
+}
+
 inline Status Session::run_luminance(detail::Progress& progress, Image<float>& target, Report& rep) {
     // luminance optimisation per figure
     // (solved in place: the swap reads only the prepared graph and overwrites its own results)
@@ -16346,19 +16575,21 @@ inline Status Session::run_difficulty(detail::Progress& progress, detail::StageC
         CAMO_DETAIL_CHECK(choose_clue(i, choose_preset(specs_[i], opt_), img, rep.figures[i], rep.warnings));
     }
     rep.timings_ms.push_back({"difficulty loop", clock.lap()});
-
-    for (std::size_t i = 0; i < placed_.size(); ++i) {
-        FigureReport& fr = rep.figures[i];
-        if (find_[i].empty()) continue;
-        CAMO_DETAIL_ASSIGN(fr.findability, find_[i].score_rgb_impl(img.cview(), region_box_));
-        fr.has_findability = true;
-        if (fr.closed_loop) {
-            const Findability& f = fr.findability;
-            fr.band_reached = f.normalised >= fr.band_low && f.normalised <= fr.band_high &&
-                              !(fr.band_rank > 0 && f.rank > 1) && !(fr.band_rank < 0 && f.rank == 1);
-        }
-    }
+    for (std::size_t i = 0; i < placed_.size(); ++i) CAMO_DETAIL_CHECK(score_findability(i, img, rep.figures[i]));
     rep.timings_ms.push_back({"findability", clock.lap()});
+    return Status();
+}
+
+/// A figure's findability in `img`, and whether it is in its difficulty's band (closed loop).
+inline Status Session::score_findability(std::size_t i, const Image<std::uint8_t>& img, FigureReport& fr) const {
+    if (find_[i].empty()) return Status();
+    CAMO_DETAIL_ASSIGN(fr.findability, find_[i].score_rgb_impl(img.cview(), region_box_));
+    fr.has_findability = true;
+    if (fr.closed_loop) {
+        const Findability& f = fr.findability;
+        fr.band_reached = f.normalised >= fr.band_low && f.normalised <= fr.band_high &&
+                          !(fr.band_rank > 0 && f.rank > 1) && !(fr.band_rank < 0 && f.rank == 1);
+    }
     return Status();
 }
 

@@ -337,11 +337,11 @@ inline std::string run(const std::uint8_t* data, std::size_t size, camo::Status*
         return "figure count";
     // without the outline blend, the background warp, a clue shading (the findability loop
     // changes L* where it raises or lowers a figure's layout) and the seam blend (figures where
-    // the background cannot hide them, or that score better with it: FigureReport::seam_blended),
-    // figure pixels are background bytes
+    // the background cannot hide them, or that score better with it: FigureReport::seam_blended)
+    // and the band match (FigureReport::band_matched), figure pixels are background bytes
     bool exact = k.options.outline_blend == 0 && !k.options.warp_background;
     for (const camo::FigureReport& f : res.report.figures) {
-        if (f.clue_after != f.clue_before || f.seam_blended) exact = false;
+        if (f.clue_after != f.clue_before || f.seam_blended || f.band_matched) exact = false;
         if (f.hideability < k.options.seam_blend_below && !f.seam_blended) return "smooth place not seam-blended";
     }
     std::vector<std::size_t> count(k.scene.figures.size() + 1, 0);

@@ -25,6 +25,7 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     const bool retry = opt.quality_scores && opt.texture_retry_below > 0 && !(opt.synthesis.texture_weight > 0);
     if (retry) trials += database + 13.0 * px;                              // the retry's database and second result
     if (opt.quality_scores && opt.seam_blend_by_score) trials += 7.0 * px;  // the trial blend's copies
+    if (opt.quality_scores && opt.band_match) trials += 3.0 * px;           // the band match's trial copy
     return 100.0 * px + figures + database + trials + 24.0 * 1024 * 1024;
 }
 

@@ -30,6 +30,7 @@ inline Expected<Result> Session::run_impl() {
     CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
     CAMO_DETAIL_CHECK(blend_outlines(sr, rep, clock, progress));
     CAMO_DETAIL_CHECK(run_difficulty(progress, clock, sr.image, rep));
+    CAMO_DETAIL_CHECK(match_bands_where_better(sr, rep, clock, progress));
     CAMO_DETAIL_CHECK(run_quality(progress, clock, sr.image, rep));
 
     // result
@@ -257,6 +258,44 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
     return Status();
 }
 
+inline Status Session::match_bands_where_better(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
+                                                detail::Progress& progress) {
+    if (!opt_.band_match || !opt_.quality_scores) return Status();
+    CAMO_DETAIL_CHECK(progress.report("band match", 0.0));
+    Image<std::uint8_t> matched = Image<std::uint8_t>::copy_of(sr.image.cview());
+    std::vector<std::uint8_t> take(placed_.size(), 0);
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i)
+        take[i] =
+            detail::match_bands(matched.view(), bg_lab_.cview(), answer_key_.cview(), int(i + 1), placed_[i].bbox);
+    // per figure: kept where its texture and outline come out nearer the background's own, and
+    // a figure in its difficulty's band stays in it
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        if (!take[i]) continue;
+        QualityScores a, b;
+        CAMO_DETAIL_ASSIGN(a, quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        CAMO_DETAIL_ASSIGN(b, quality_[i].try_score(matched.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        // (on a smooth place always: there the finest texture level reads any smooth fill as
+        // foreign against the background's own noise, which no eye sees)
+        take[i] = hide_[i] < opt_.seam_blend_below || texture_outline_excess(b) < texture_outline_excess(a);
+        if (take[i] && rep.figures[i].band_reached) {
+            FigureReport trial = rep.figures[i];
+            CAMO_DETAIL_CHECK(score_findability(i, matched, trial));
+            take[i] = trial.band_reached;
+        }
+        rep.figures[i].band_matched = take[i] != 0;
+        any = any || take[i];
+    }
+    if (any) {
+        take_figures(sr.image, matched, take);
+        for (std::size_t i = 0; i < placed_.size(); ++i)
+            CAMO_DETAIL_CHECK(score_findability(i, sr.image, rep.figures[i]));
+    }
+    CAMO_DETAIL_CHECK(progress.report("band match", 1.0));
+    rep.timings_ms.push_back({"band match", clock.lap()});
+    return Status();
+}
+
 inline Status Session::run_luminance(detail::Progress& progress, Image<float>& target, Report& rep) {
     // luminance optimisation per figure
     // (solved in place: the swap reads only the prepared graph and overwrites its own results)
@@ -365,19 +404,21 @@ inline Status Session::run_difficulty(detail::Progress& progress, detail::StageC
         CAMO_DETAIL_CHECK(choose_clue(i, choose_preset(specs_[i], opt_), img, rep.figures[i], rep.warnings));
     }
     rep.timings_ms.push_back({"difficulty loop", clock.lap()});
-
-    for (std::size_t i = 0; i < placed_.size(); ++i) {
-        FigureReport& fr = rep.figures[i];
-        if (find_[i].empty()) continue;
-        CAMO_DETAIL_ASSIGN(fr.findability, find_[i].score_rgb_impl(img.cview(), region_box_));
-        fr.has_findability = true;
-        if (fr.closed_loop) {
-            const Findability& f = fr.findability;
-            fr.band_reached = f.normalised >= fr.band_low && f.normalised <= fr.band_high &&
-                              !(fr.band_rank > 0 && f.rank > 1) && !(fr.band_rank < 0 && f.rank == 1);
-        }
-    }
+    for (std::size_t i = 0; i < placed_.size(); ++i) CAMO_DETAIL_CHECK(score_findability(i, img, rep.figures[i]));
     rep.timings_ms.push_back({"findability", clock.lap()});
+    return Status();
+}
+
+/// A figure's findability in `img`, and whether it is in its difficulty's band (closed loop).
+inline Status Session::score_findability(std::size_t i, const Image<std::uint8_t>& img, FigureReport& fr) const {
+    if (find_[i].empty()) return Status();
+    CAMO_DETAIL_ASSIGN(fr.findability, find_[i].score_rgb_impl(img.cview(), region_box_));
+    fr.has_findability = true;
+    if (fr.closed_loop) {
+        const Findability& f = fr.findability;
+        fr.band_reached = f.normalised >= fr.band_low && f.normalised <= fr.band_high &&
+                          !(fr.band_rank > 0 && f.rank > 1) && !(fr.band_rank < 0 && f.rank == 1);
+    }
     return Status();
 }
 

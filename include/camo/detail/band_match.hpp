@@ -1,0 +1,169 @@
+// camo - the band match: a figure's fill gets no more detail at each fine scale than the
+// background had where the figure lies (issue #18: bokeh and out-of-focus grass).
+// SPDX-License-Identifier: MIT
+//
+// Part of pipeline.hpp, which includes it at its end: not a header of its own.
+//
+// The texture synthesis copies 7x7 pieces, and the figure's luminance layout has segment edges:
+// on a background out of focus both give the fill sharp steps and speckle that the background
+// nowhere has. The band match takes them down to the background's own level, scale by scale,
+// and leaves the coarse layout (the clue a viewer searches for) as it is.
+//
+// On a crop C (the figure's box grown by kMargin, clamped), with G_s a Gaussian of standard
+// deviation s (borders clamped) and s_0 .. s_3 = 0.7, 1.4, 2.8, 5.6 px (s_{-1} = 0: G_0 I = I),
+// the bands of an image I are the differences of Gaussians
+//     B_k(I) = G_{s_{k-1}} I - G_{s_k} I,   k = 0 .. 3,   I = G_{s_3} I + sum_k B_k(I).
+// Over the figure's pixels F, with L the result's L* and L_b the background's L* (the pixels the
+// figure covers, as they were):
+//     g_k = min(1, sqrt(sum_F B_k(L_b)^2 / sum_F B_k(L)^2))   (1 when the sum for L is 0),
+// the gain that gives band k of the fill the background's energy there, never more detail than
+// the fill has. Every colour channel c of every pixel p of F then becomes
+//     I'_c(p) = I_c(p) - w(p) sum_k (1 - g_k) B_k(I_c)(p),
+//     w(p) = clamp(2 (G_2 1_F)(p) - 1, 0, 1),
+// a weight that is 1 deep inside the figure and falls to about 0.1 on its outline pixels, so the
+// outline blend that ran before keeps its seam. Pixels outside F are never changed. Nothing changes when every
+// g_k >= kMinChange (match_bands returns false).
+#ifndef CAMO_DETAIL_BAND_MATCH_HPP
+#define CAMO_DETAIL_BAND_MATCH_HPP
+
+#ifndef CAMO_PIPELINE_HPP
+#error "camo/detail/band_match.hpp is a part of camo/pipeline.hpp: include <camo/pipeline.hpp>"
+#endif
+
+#include "macro_scope.hpp"
+
+CAMO_NAMESPACE_BEGIN
+
+namespace detail {
+
+struct BandMatch {
+    static constexpr int kBands = 4;
+    static constexpr double kSigma[kBands] = {0.7, 1.4, 2.8, 5.6};
+    static constexpr int kMargin = 18;          ///< crop margin: past 3 sigma of the coarsest Gaussian
+    static constexpr double kMinChange = 0.98;  ///< gains at or above this: the fill is left as it is
+    double gain[kBands] = {1, 1, 1, 1};
+};
+
+/// Separable Gaussian blur of a w x h grid, borders clamped (gaussian_taps(sigma)), into `out`.
+inline void gauss_clamped(const std::vector<double>& in, int w, int h, double sigma, std::vector<double>& out,
+                          std::vector<double>& tmp) {
+    const std::vector<double> g = gaussian_taps(sigma);
+    const int r = static_cast<int>(g.size() / 2);
+    const std::size_t W = std::size_t(w);
+    tmp.assign(in.size(), 0.0);
+    out.assign(in.size(), 0.0);
+    for (int y = 0; y < h; ++y) {
+        const double* row = in.data() + std::size_t(y) * W;
+        double* t = tmp.data() + std::size_t(y) * W;
+        for (int x = 0; x < w; ++x) {
+            double a = 0;
+            for (int k = -r; k <= r; ++k) a += g[std::size_t(k + r)] * row[std::min(w - 1, std::max(0, x + k))];
+            t[x] = a;
+        }
+    }
+    for (int y = 0; y < h; ++y) {
+        double* o = out.data() + std::size_t(y) * W;
+        for (int k = -r; k <= r; ++k) {
+            const double* t = tmp.data() + std::size_t(std::min(h - 1, std::max(0, y + k))) * W;
+            const double gk = g[std::size_t(k + r)];
+            for (int x = 0; x < w; ++x) o[x] += gk * t[x];
+        }
+    }
+}
+
+/// The bands B_0 .. B_3 of a grid (see the top of this file), each w x h.
+inline void band_split(const std::vector<double>& v, int w, int h, std::vector<std::vector<double>>& bands) {
+    bands.resize(BandMatch::kBands);
+    std::vector<double> prev = v, next, tmp;
+    for (int k = 0; k < BandMatch::kBands; ++k) {
+        gauss_clamped(v, w, h, BandMatch::kSigma[k], next, tmp);
+        std::vector<double>& b = bands[std::size_t(k)];
+        b.resize(v.size());
+        for (std::size_t i = 0; i < v.size(); ++i) b[i] = prev[i] - next[i];
+        prev.swap(next);
+    }
+}
+
+/// The band gains of figure `id` (the pixels where `key` is id; `bbox` holds them) of `img`
+/// against the background L* `bg_lab` (channel 0) it covers, and the crop they are taken on.
+inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const ConstImageView<float>& bg_lab,
+                            const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox, Rect& crop) {
+    BandMatch bm;
+    const int m = BandMatch::kMargin;
+    const int x0 = std::max(0, bbox.x - m), y0 = std::max(0, bbox.y - m);
+    const int x1 = std::min(img.width(), bbox.right() + m), y1 = std::min(img.height(), bbox.bottom() + m);
+    crop = Rect{x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
+    if (crop.empty()) return bm;
+    const int w = crop.w, h = crop.h;
+    const std::size_t N = std::size_t(w) * std::size_t(h);
+    std::vector<double> L(N), Lb(N);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            float lab[3];
+            srgb8_to_lab(img.at(x0 + x, y0 + y, 0), img.at(x0 + x, y0 + y, 1), img.at(x0 + x, y0 + y, 2), lab);
+            L[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(lab[0]);
+            Lb[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(bg_lab.at(x0 + x, y0 + y, 0));
+        }
+    std::vector<std::vector<double>> br, bb;
+    band_split(L, w, h, br);
+    band_split(Lb, w, h, bb);
+    for (int k = 0; k < BandMatch::kBands; ++k) {
+        double er = 0, eb = 0;
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                if (key.at(x0 + x, y0 + y) != id) continue;
+                const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+                er += br[std::size_t(k)][i] * br[std::size_t(k)][i];
+                eb += bb[std::size_t(k)][i] * bb[std::size_t(k)][i];
+            }
+        bm.gain[k] = er > 0 ? std::min(1.0, std::sqrt(eb / er)) : 1.0;
+    }
+    return bm;
+}
+
+/// The band match of figure `id` of `img` (3 channels; see the top of this file) against
+/// the background's Lab `bg_lab`. Returns whether any pixel was changed (false: no band of the
+/// fill has more than the background's energy, by kMinChange).
+inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>& bg_lab,
+                        const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox) {
+    Rect crop;
+    const BandMatch bm = band_gains(img, bg_lab, key, id, bbox, crop);
+    bool any = false;
+    for (double g : bm.gain) any = any || g < BandMatch::kMinChange;
+    if (!any) return false;
+    const int w = crop.w, h = crop.h;
+    const std::size_t N = std::size_t(w) * std::size_t(h);
+    std::vector<double> inside(N), wt, tmp;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            inside[std::size_t(y) * std::size_t(w) + std::size_t(x)] = key.at(crop.x + x, crop.y + y) == id ? 1.0 : 0.0;
+    gauss_clamped(inside, w, h, 2.0, wt, tmp);
+    for (std::size_t i = 0; i < N; ++i) wt[i] = inside[i] > 0 ? std::min(1.0, std::max(0.0, 2.0 * wt[i] - 1.0)) : 0.0;
+    std::vector<double> v(N);
+    std::vector<std::vector<double>> bands;
+    bool changed = false;
+    for (int c = 0; c < 3; ++c) {
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x)
+                v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(img.at(crop.x + x, crop.y + y, c));
+        band_split(v, w, h, bands);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+                if (!(wt[i] > 0)) continue;
+                double d = 0;
+                for (int k = 0; k < BandMatch::kBands; ++k) d += (1.0 - bm.gain[k]) * bands[std::size_t(k)][i];
+                std::uint8_t& p = img.at(crop.x + x, crop.y + y, c);
+                const std::uint8_t q = to_u8(static_cast<float>(v[i] - wt[i] * d));
+                changed = changed || q != p;
+                p = q;
+            }
+    }
+    return changed;
+}
+
+}  // namespace detail
+CAMO_NAMESPACE_END
+#include "macro_unscope.hpp"
+
+#endif  // CAMO_DETAIL_BAND_MATCH_HPP
