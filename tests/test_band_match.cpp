@@ -168,14 +168,13 @@ TEST_CASE("band match: a busy fill on a smooth place takes the background's ener
     CHECK(edge_change / edges < 0.3 * deep_change / deep);
 }
 
-TEST_CASE("band match: a fill no busier than the background is left as it is") {
-    // the fill is the background itself, then the background smoothed (less detail than its
-    // own): every gain is 1 (it never adds detail), nothing changes, and it says so
+TEST_CASE("band match: a fill like the background is left as it is, a smoother one gets detail back") {
+    // the fill is the background itself: every gain is 1, nothing changes, and it says so
     Case same = smooth_case(90, 80, 44, 40, 18, 0, 0);
     camo::Image<std::uint8_t> out = camo::Image<std::uint8_t>::copy_of(same.img.cview());
     CHECK(!camo::detail::match_bands(out.view(), same.bg_lab.cview(), same.key.cview(), 1, same.box));
     CHECK(out.storage() == same.img.storage());
-    // a noisy background, the fill its 5x5 mean
+    // a noisy background, the fill its 5x5 mean: a smudge, whose bands are raised
     Case c = smooth_case(90, 80, 44, 40, 18, 0, 0);
     camo::detail::Rng rng(5);
     for (std::uint8_t& v : c.bg.storage()) v = std::uint8_t(60 + rng.below(120));
@@ -198,10 +197,23 @@ TEST_CASE("band match: a fill no busier than the background is left as it is") {
     camo::Rect crop;
     const camo::detail::BandMatch bm =
         camo::detail::band_gains(c.img.cview(), c.bg_lab.cview(), c.key.cview(), 1, c.box, crop);
-    for (double g : bm.gain) CHECK(g == 1.0);
     out = camo::Image<std::uint8_t>::copy_of(c.img.cview());
-    CHECK(!camo::detail::match_bands(out.view(), c.bg_lab.cview(), c.key.cview(), 1, c.box));
-    CHECK(out.storage() == c.img.storage());
+    REQUIRE(camo::detail::match_bands(out.view(), c.bg_lab.cview(), c.key.cview(), 1, c.box));
+    for (int k = 0; k < camo::detail::BandMatch::kBands; ++k) {
+        CAPTURE(k);
+        const double before = band_energy(c.img, c.key, crop, k), own = band_energy(c.bg, c.key, crop, k);
+        const double after = band_energy(out, c.key, crop, k);
+        REQUIRE(before > 0);
+        // the gain raises the band towards the background's, at most kMaxGain times
+        CHECK(bm.gain[k] ==
+              doctest::Approx(std::min(camo::detail::BandMatch::kMaxGain, std::sqrt(own / before))).epsilon(1e-9));
+        CHECK(bm.gain[k] > 1.0);
+        CHECK(after > before);
+        CHECK(after < camo::detail::BandMatch::kMaxGain * camo::detail::BandMatch::kMaxGain * before * 1.05);
+        // nearer the background's own (the coarsest band gets some of the raised finer ones
+        // through the feathered weight and L*'s curve: 346 -> 526 for 399 here)
+        if (k + 1 < camo::detail::BandMatch::kBands) CHECK(std::fabs(after - own) < std::fabs(before - own));
+    }
 }
 
 }  // namespace unit_band_match

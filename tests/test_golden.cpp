@@ -124,7 +124,7 @@ TEST_CASE("golden: the open loop (explicit lambda and clue, no outline blend, no
     // (issue #18: Options::seam_blend_by_score), and so does the band match (Options::band_match);
     // without the band match, the digest from before it existed, and without both the one from
     // before the seam blend by score
-    CAMO_GOLDEN(d, "0c44d412dd5818f8");
+    CAMO_GOLDEN(d, "c52692ff72e8f8fb");
     o.band_match = false;
     Digest unmatched;
     unmatched.result(camo::camouflage(sample_scene(), o));
@@ -159,7 +159,7 @@ TEST_CASE("golden: two figures with background warping") {
     CHECK(r.report.figures[1].band_matched);
     Digest d;
     d.result(r);
-    CAMO_GOLDEN(d, "cb7e5b59903dad7f");
+    CAMO_GOLDEN(d, "1267a6d94927e289");
     o.band_match = false;
     Digest unmatched;
     unmatched.result(camo::camouflage(scene, o));

@@ -197,14 +197,14 @@ struct Options {
     /// (texture 3.4 -> 1.6 at easy). 0 = never; needs quality_scores; not when synthesis.texture_weight is set already.
     double texture_retry_below = 0.9;
     double retry_texture_weight = 0.3;  ///< the texture_weight of the retry (> 0)
-    /// The band match (detail/band_match.hpp): after the difficulty loop, each figure's fill keeps
-    /// no more detail at 0.7-5.6 px than the background had where the figure lies (per band of
+    /// The band match (detail/band_match.hpp): after the difficulty loop, each figure's fill gets
+    /// the detail at 0.7-5.6 px that the background had where the figure lies (per band of
     /// differences of Gaussians, the gain that gives the fill the background's energy there, at
-    /// most 1), and that is kept where it scores better (the worse of texture_ratio / 1.3 and
-    /// outline_ratio / 1.15, as seam_blend_by_score) and a figure in its difficulty's band stays
-    /// in it. On a background out of focus it takes out
-    /// the sharp steps and speckle of pasted pieces and segment edges (bokeh texture 3.1 -> 1.9
-    /// at medium); on sharp texture the gains are 1 and nothing changes. Needs quality_scores.
+    /// most 2). Kept always on smooth places (hideability below seam_blend_below), elsewhere
+    /// where it scores better (the worse of texture_ratio / 1.3 and outline_ratio / 1.15, as
+    /// seam_blend_by_score), and never where it takes a figure out of its difficulty's band. On
+    /// a background out of focus it takes out the sharp steps and speckle of pasted pieces and
+    /// segment edges; a smudge among sharp stones gets its detail back. Needs quality_scores.
     bool band_match = true;
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     QualityOptions quality;

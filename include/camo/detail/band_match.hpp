@@ -1,13 +1,15 @@
-// camo - the band match: a figure's fill gets no more detail at each fine scale than the
-// background had where the figure lies (issue #18: bokeh and out-of-focus grass).
+// camo - the band match: a figure's fill gets the detail at each fine scale that the background
+// had where the figure lies (issue #18: bokeh, out-of-focus grass, smudges among stones).
 // SPDX-License-Identifier: MIT
 //
 // Part of pipeline.hpp, which includes it at its end: not a header of its own.
 //
 // The texture synthesis copies 7x7 pieces, and the figure's luminance layout has segment edges:
 // on a background out of focus both give the fill sharp steps and speckle that the background
-// nowhere has. The band match takes them down to the background's own level, scale by scale,
-// and leaves the coarse layout (the clue a viewer searches for) as it is.
+// nowhere has. The band match brings them to the background's own level, scale by scale, and
+// leaves the coarse layout (the clue a viewer searches for) as it is. The other way too: a fill
+// smoother than the background there (a smudge of fragments among sharp stones, grey blots on
+// snow) gets its detail raised, at most kMaxGain times.
 //
 // On a crop C (the figure's box grown by kMargin, clamped), with G_s a Gaussian of standard
 // deviation s (borders clamped) and s_0 .. s_3 = 0.7, 1.4, 2.8, 5.6 px (s_{-1} = 0: G_0 I = I),
@@ -15,14 +17,14 @@
 //     B_k(I) = G_{s_{k-1}} I - G_{s_k} I,   k = 0 .. 3,   I = G_{s_3} I + sum_k B_k(I).
 // Over the figure's pixels F, with L the result's L* and L_b the background's L* (the pixels the
 // figure covers, as they were):
-//     g_k = min(1, sqrt(sum_F B_k(L_b)^2 / sum_F B_k(L)^2))   (1 when the sum for L is 0),
-// the gain that gives band k of the fill the background's energy there, never more detail than
-// the fill has. Every colour channel c of every pixel p of F then becomes
+//     g_k = min(kMaxGain, sqrt(sum_F B_k(L_b)^2 / sum_F B_k(L)^2))   (1 when the sum for L is 0),
+// the gain that gives band k of the fill the background's energy there. Every colour channel c
+// of every pixel p of F then becomes
 //     I'_c(p) = I_c(p) - w(p) sum_k (1 - g_k) B_k(I_c)(p),
 //     w(p) = clamp(2 (G_2 1_F)(p) - 1, 0, 1),
 // a weight that is 1 deep inside the figure and falls to about 0.1 on its outline pixels, so the
-// outline blend that ran before keeps its seam. Pixels outside F are never changed. Nothing changes when every
-// g_k >= kMinChange (match_bands returns false).
+// outline blend that ran before keeps its seam. Pixels outside F are never changed. Nothing
+// changes when every g_k is within kMinChange of 1 (match_bands returns false).
 #ifndef CAMO_DETAIL_BAND_MATCH_HPP
 #define CAMO_DETAIL_BAND_MATCH_HPP
 
@@ -40,7 +42,8 @@ struct BandMatch {
     static constexpr int kBands = 4;
     static constexpr double kSigma[kBands] = {0.7, 1.4, 2.8, 5.6};
     static constexpr int kMargin = 18;          ///< crop margin: past 3 sigma of the coarsest Gaussian
-    static constexpr double kMinChange = 0.98;  ///< gains at or above this: the fill is left as it is
+    static constexpr double kMaxGain = 2.0;     ///< the most a band of the fill is raised
+    static constexpr double kMinChange = 0.02;  ///< gains within this of 1: the fill is left as it is
     double gain[kBands] = {1, 1, 1, 1};
 };
 
@@ -116,20 +119,20 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
                 er += br[std::size_t(k)][i] * br[std::size_t(k)][i];
                 eb += bb[std::size_t(k)][i] * bb[std::size_t(k)][i];
             }
-        bm.gain[k] = er > 0 ? std::min(1.0, std::sqrt(eb / er)) : 1.0;
+        bm.gain[k] = er > 0 ? std::min(BandMatch::kMaxGain, std::sqrt(eb / er)) : 1.0;
     }
     return bm;
 }
 
 /// The band match of figure `id` of `img` (3 channels; see the top of this file) against
-/// the background's Lab `bg_lab`. Returns whether any pixel was changed (false: no band of the
-/// fill has more than the background's energy, by kMinChange).
+/// the background's Lab `bg_lab`. Returns whether any pixel was changed (false: every band of
+/// the fill has the background's energy, within kMinChange).
 inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>& bg_lab,
                         const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox) {
     Rect crop;
     const BandMatch bm = band_gains(img, bg_lab, key, id, bbox, crop);
     bool any = false;
-    for (double g : bm.gain) any = any || g < BandMatch::kMinChange;
+    for (double g : bm.gain) any = any || std::fabs(g - 1.0) > BandMatch::kMinChange;
     if (!any) return false;
     const int w = crop.w, h = crop.h;
     const std::size_t N = std::size_t(w) * std::size_t(h);
