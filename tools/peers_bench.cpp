@@ -106,6 +106,33 @@ Row colour(int reps, int n) {
     return r;
 }
 
+Row colour_fast(int reps, int n) {
+    const camo::Image<std::uint8_t> img = test_image(n, n, 1);
+    const cv::Mat rgb = as_mat(img);
+    cv::Mat rgbf;
+    rgb.convertTo(rgbf, CV_32FC3, 1.0 / 255.0);
+    cv::Mat lab;
+    Row r;
+    r.kernel = "colour sRGB -> CIELab " + std::to_string(n) + "^2 (float path: to_lab_fast)";
+    camo::Image<float> fast(n, n, 3);  // (both write into an output they reuse)
+    interleave(
+        reps, [&] { (void)camo::to_lab_fast(img.cview(), fast.view()); },
+        [&] { cv::cvtColor(rgbf, lab, cv::COLOR_RGB2Lab); }, r.camo_ms, r.cv_ms);
+    const camo::Image<float> exact = camo::to_lab(img.cview()).value();
+    double e_fast = 0, e_cv = 0;
+    for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+            e_fast = std::max(e_fast, std::fabs(double(fast.at(x, y, 0)) - double(exact.at(x, y, 0))));
+            e_cv = std::max(e_cv, std::fabs(double(lab.at<cv::Vec3f>(y, x)[0]) - double(exact.at(x, y, 0))));
+        }
+    char note[200];
+    std::snprintf(note, sizeof note,
+                  "camo single precision from 8-bit into its buffer, OpenCV from float [0, 1]; max L* off to_lab's %.1e vs %.1e",
+                  e_fast, e_cv);
+    r.note = note;
+    return r;
+}
+
 Row colour_u8(int reps, int n) {
     const camo::Image<std::uint8_t> img = test_image(n, n, 2);
     const cv::Mat rgb = as_mat(img);
@@ -271,6 +298,8 @@ int main(int argc, char** argv) {
     std::vector<Row> rows;
     rows.push_back(colour(reps, 1024));
     rows.push_back(colour(reps, 2048));
+    rows.push_back(colour_fast(reps, 1024));
+    rows.push_back(colour_fast(reps, 2048));
     rows.push_back(colour_u8(reps, 2048));
     rows.push_back(poisson(reps, 512, 100));
     rows.push_back(poisson(reps, 1024, 250));

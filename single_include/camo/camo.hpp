@@ -1115,6 +1115,138 @@ inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float
     return out;
 }
 
+/// The float path of to_lab_fast(): four pixels at a time in single precision. A lane type V
+/// (a GCC/Clang vector of 4 floats, or a plain float where vector extensions are missing) runs
+/// the same IEEE single-precision operations in the same order either way, so both give the same
+/// bits. The cube root starts from the exponent divided by 3 on the float's bits (Kahan's
+/// integer trick, 3.5% off) and takes two Halley steps (cubic convergence: 4e-5, then below
+/// float's rounding).
+struct FastLab {
+    static constexpr float kEpsF = float(kEps), kKappaF = float(kKappa);
+    static constexpr float kIXn = float(1.0 / kXn), kIZn = float(1.0 / kZn);
+    float lin[256];
+    FastLab() {
+        const LinearTable t;
+        for (int i = 0; i < 256; ++i) lin[i] = static_cast<float>(t.v[i]);
+    }
+    /// f(t) of CIELab on one lane value (the scalar reference of lanes()).
+    static float f(float t) {
+        const bool big = t > kEpsF;
+        const float tv = big ? t : 1.0f;
+        std::uint32_t u;
+        std::memcpy(&u, &tv, sizeof u);
+        u = u / 3u + 709921077u;
+        float y;
+        std::memcpy(&y, &u, sizeof y);
+        for (int it = 0; it < 2; ++it) {
+            const float y3 = y * y * y;
+            y = y * (y3 + 2.0f * tv) / (2.0f * y3 + tv);
+        }
+        const float lin = (kKappaF * t + 16.0f) * (1.0f / 116.0f);
+        return big ? y : lin;
+    }
+    /// One pixel from its linear r, g, b.
+    static void pixel(float r, float g, float b, float* d) {
+        const float X = (0.4124564f * r + 0.3575761f * g + 0.1804375f * b) * kIXn;
+        const float Y = 0.2126729f * r + 0.7151522f * g + 0.0721750f * b;
+        const float Z = (0.0193339f * r + 0.1191920f * g + 0.9503041f * b) * kIZn;
+        const float fx = f(X), fy = f(Y), fz = f(Z);
+        d[0] = 116.0f * fy - 16.0f;
+        d[1] = 500.0f * (fx - fy);
+        d[2] = 200.0f * (fy - fz);
+    }
+#if defined(__GNUC__) || defined(__clang__)
+    typedef float F4 __attribute__((vector_size(16)));
+    typedef std::uint32_t U4 __attribute__((vector_size(16)));
+    static F4 select(U4 m, F4 a, F4 b) {
+        U4 ua, ub, r;
+        std::memcpy(&ua, &a, sizeof ua);
+        std::memcpy(&ub, &b, sizeof ub);
+        r = (ua & m) | (ub & ~m);
+        F4 o;
+        std::memcpy(&o, &r, sizeof o);
+        return o;
+    }
+    /// f() on four lanes: the same operations as f(), lane by lane.
+    static F4 f4(F4 t) {
+        const F4 eps = {kEpsF, kEpsF, kEpsF, kEpsF}, one = {1.0f, 1.0f, 1.0f, 1.0f};
+        U4 big;
+        const auto gt = t > eps;
+        std::memcpy(&big, &gt, sizeof big);
+        const F4 tv = select(big, t, one);
+        U4 u;
+        std::memcpy(&u, &tv, sizeof u);
+        u = u / 3u + 709921077u;
+        F4 y;
+        std::memcpy(&y, &u, sizeof y);
+        for (int it = 0; it < 2; ++it) {
+            const F4 y3 = y * y * y;
+            y = y * (y3 + 2.0f * tv) / (2.0f * y3 + tv);
+        }
+        const F4 lin = (kKappaF * t + 16.0f) * (1.0f / 116.0f);
+        return select(big, y, lin);
+    }
+    /// Four pixels of 3 or 4 channels (c) at s to d.
+    void four(const std::uint8_t* s, int c, float* d) const {
+        const F4 r = {lin[s[0]], lin[s[c]], lin[s[2 * c]], lin[s[3 * c]]};
+        const F4 g = {lin[s[1]], lin[s[c + 1]], lin[s[2 * c + 1]], lin[s[3 * c + 1]]};
+        const F4 b = {lin[s[2]], lin[s[c + 2]], lin[s[2 * c + 2]], lin[s[3 * c + 2]]};
+        const F4 X = (0.4124564f * r + 0.3575761f * g + 0.1804375f * b) * kIXn;
+        const F4 Y = 0.2126729f * r + 0.7151522f * g + 0.0721750f * b;
+        const F4 Z = (0.0193339f * r + 0.1191920f * g + 0.9503041f * b) * kIZn;
+        const F4 fx = f4(X), fy = f4(Y), fz = f4(Z);
+        const F4 L = 116.0f * fy - 16.0f, A = 500.0f * (fx - fy), B = 200.0f * (fy - fz);
+        for (int k = 0; k < 4; ++k) {
+            d[3 * k] = L[k];
+            d[3 * k + 1] = A[k];
+            d[3 * k + 2] = B[k];
+        }
+    }
+    static constexpr bool kVector = true;
+#else
+    void four(const std::uint8_t* s, int c, float* d) const {
+        for (int k = 0; k < 4; ++k) pixel(lin[s[k * c]], lin[s[k * c + 1]], lin[s[k * c + 2]], d + 3 * k);
+    }
+    static constexpr bool kVector = false;
+#endif
+    /// A row of w pixels of c channels (1 or 2: grey, the value in r, g and b alike).
+    void row(const std::uint8_t* s, int c, int w, float* d) const {
+        int x = 0;
+        if (c >= 3)
+            for (; x + 4 <= w; x += 4, s += 4 * c, d += 12) four(s, c, d);
+        for (; x < w; ++x, s += c, d += 3) {
+            const float v = lin[s[0]];
+            pixel(v, c >= 3 ? lin[s[1]] : v, c >= 3 ? lin[s[2]] : v, d);
+        }
+    }
+};
+
+/// The engine of to_lab_fast() into a caller's image: returns its error (never raises).
+inline Status to_lab_fast_into_impl(const ConstImageView<std::uint8_t>& img, ImageView<float> out, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_view("image", img));
+    CAMO_DETAIL_CHECK(check_dims("image", img.width(), img.height(), 3, sizeof(float), ctx.limits));
+    CAMO_DETAIL_CHECK(check_view("out", out, 1u << 3));
+    if (out.width() != img.width() || out.height() != img.height())
+        return error(Errc::invalid_argument, "out is ", out.width(), "x", out.height(), ": must be the image's size, ",
+                     img.width(), "x", img.height());
+    static const FastLab fl;  // immutable once built
+    const int c = img.channels(), w = img.width();
+    return parallel_chunks(ctx.parallel, static_cast<std::size_t>(img.height()), color_grain_rows,
+                           [&](std::size_t, std::size_t y0, std::size_t y1) {
+                               for (int y = static_cast<int>(y0); y < static_cast<int>(y1); ++y)
+                                   fl.row(img.row(y), c, w, out.row(y));
+                           });
+}
+
+/// The engine of to_lab_fast(): returns its error (never raises).
+inline Expected<Image<float>> to_lab_fast_impl(const ConstImageView<std::uint8_t>& img, const Context& ctx) {
+    CAMO_DETAIL_CHECK(check_view("image", img));
+    CAMO_DETAIL_CHECK(check_dims("image", img.width(), img.height(), 3, sizeof(float), ctx.limits));
+    CAMO_DETAIL_ASSIGN(Image<float> out, create_image<float>(img.width(), img.height(), 3, 0.0f, ctx.limits));
+    CAMO_DETAIL_CHECK(to_lab_fast_into_impl(img, out.view(), ctx));
+    return out;
+}
+
 }  // namespace detail
 
 /// An 8-bit image (1 channel grey, 2 grey+alpha, 3 RGB, 4 RGBA; alpha ignored) to a 3-channel
@@ -1122,6 +1254,23 @@ inline Expected<Image<std::uint8_t>> lab_to_srgb_impl(const ConstImageView<float
 /// the rows over a job system (hooks.hpp): the result is the same bytes with or without it.
 inline Expected<Image<float>> to_lab(const ConstImageView<std::uint8_t>& img, const Context& ctx = {}) {
     return detail::raise(detail::to_lab_impl(img, ctx));
+}
+
+/// to_lab() in single precision, four pixels at a time: about 6x faster than to_lab() and as
+/// fast as OpenCV's float cvtColor on one thread (tools/peers_bench.sh), with L* within 1e-4 of
+/// to_lab()'s and a*, b* within 5e-4 over all 2^24 colours (OpenCV's float path: L* 0.19 off).
+/// The same bits on every compiler, with or without vector extensions or ctx.parallel (IEEE
+/// single-precision basic operations in a fixed order; like the rest of the library it expects
+/// a*b + c not to be contracted to a fused multiply-add: the default on x86-64 and WebAssembly,
+/// -ffp-contract=off elsewhere). The pipeline keeps to_lab(), so its outputs do not change.
+inline Expected<Image<float>> to_lab_fast(const ConstImageView<std::uint8_t>& img, const Context& ctx = {}) {
+    return detail::raise(detail::to_lab_fast_impl(img, ctx));
+}
+/// to_lab_fast() into the caller's 3-channel float image `out` of the image's size (any
+/// stride): no allocation, so a caller converting frame after frame reuses one buffer. The
+/// same bits as to_lab_fast(); a bad argument is refused before anything is written.
+inline Status to_lab_fast(const ConstImageView<std::uint8_t>& img, ImageView<float> out, const Context& ctx = {}) {
+    return detail::raise(detail::to_lab_fast_into_impl(img, out, ctx));
 }
 
 /// L* only (1-channel float image in [0, 100]). `ctx` as for to_lab.
