@@ -300,6 +300,8 @@ TEST_CASE("kmeans: check(KMeansOptions) reports every bad field, named with the 
          [](camo::detail::KMeansOptions& o) { o.tolerance = std::numeric_limits<double>::infinity(); }},
         {"tolerance = NaN is not allowed: must be a finite number >= 0",
          [](camo::detail::KMeansOptions& o) { o.tolerance = std::numeric_limits<double>::quiet_NaN(); }},
+        {"seed_candidates = 0 is not allowed: must be in [1, 64]", [](camo::detail::KMeansOptions& o) { o.seed_candidates = 0; }},
+        {"seed_candidates = 65 is not allowed: must be in [1, 64]", [](camo::detail::KMeansOptions& o) { o.seed_candidates = 65; }},
     };
     const float x[] = {0, 1, 2, 3};
     for (const Case& c : cases) {
@@ -314,6 +316,65 @@ TEST_CASE("kmeans: check(KMeansOptions) reports every bad field, named with the 
         CHECK(sp.message() == std::string("p.") + c.message);
         CAMO_CHECK_ERROR(camo::detail::kmeans(x, 4, 1, o), camo::Errc::invalid_argument);
         CHECK(camo_test::expected_of([&] { return camo::detail::kmeans(x, 4, 1, o); }).status().message() == c.message);
+    }
+}
+
+TEST_CASE("kmeans: greedy seeding takes the best of its draws (brute force on 12 points), and lowers the objective") {
+    // 12 points on a line in three groups; k = 2, no iterations: the centroids are the seeds. The
+    // second seed of the greedy seeding with 64 draws is, by brute force over every row, the one
+    // that lowers the sum of squared distances most given the first (D^2 sampling draws every
+    // far point among 64 draws; the near ones cannot win)
+    const std::vector<float> x = {0, 0.5f, 1, 1.5f, 10, 10.5f, 11, 30, 30.5f, 31, 31.5f, 32};
+    const std::size_t n = x.size();
+    int checked = 0;
+    for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+        CAPTURE(seed);
+        camo::detail::KMeansOptions o;
+        o.k = 2;
+        o.max_iterations = 0;
+        o.seed = seed;
+        o.seed_candidates = 64;
+        const camo::detail::KMeans km = camo::detail::kmeans(x.data(), n, 1, o).value();
+        REQUIRE(km.k == 2);
+        const float c0 = km.centroids[0], c1 = km.centroids[1];
+        double best = -1;
+        float want = 0;
+        for (std::size_t j = 0; j < n; ++j) {
+            double cost = 0;
+            for (float v : x) cost += std::min((v - c0) * (v - c0), (v - x[j]) * (v - x[j]));
+            if (best < 0 || cost < best) {
+                best = cost;
+                want = x[j];
+            }
+        }
+        CHECK(c1 == want);
+        ++checked;
+    }
+    CHECK(checked == 12);
+    // on clustered rows the greedy seeding's objective is lower than plain k-means++'s, for
+    // every one of 6 seeds; with seed_candidates = 1 the bytes are plain k-means++'s
+    const int dim = 4;
+    const std::size_t rows = 3000;
+    std::vector<float> data(rows * std::size_t(dim)), ctr(40 * std::size_t(dim));
+    camo::detail::Rng rng(9);
+    for (float& v : ctr) v = float(rng.uniform(-50, 50));
+    for (std::size_t i = 0; i < rows; ++i) {
+        const std::size_t c = std::size_t(rng.below(40));
+        for (int d = 0; d < dim; ++d)
+            data[i * std::size_t(dim) + std::size_t(d)] = ctr[c * std::size_t(dim) + std::size_t(d)] + float(rng.uniform(-6, 6));
+    }
+    for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+        CAPTURE(seed);
+        camo::detail::KMeansOptions o;
+        o.k = 60;
+        o.max_iterations = 0;
+        o.seed = seed;
+        const camo::detail::KMeans plain = camo::detail::kmeans(data.data(), rows, dim, o).value();
+        o.seed_candidates = 1;
+        CHECK(camo::detail::kmeans(data.data(), rows, dim, o).value().centroids == plain.centroids);
+        o.seed_candidates = 4;
+        const camo::detail::KMeans greedy = camo::detail::kmeans(data.data(), rows, dim, o).value();
+        CHECK(greedy.objective_history.front() < plain.objective_history.front());
     }
 }
 

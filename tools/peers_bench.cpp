@@ -180,16 +180,18 @@ std::vector<float> rows_data(std::size_t rows, int dim, std::uint64_t seed) {
     return data;
 }
 
-Row kmeans(int reps, std::size_t rows, int dim, int k) {
+Row kmeans(int reps, std::size_t rows, int dim, int k, int candidates) {
     const std::vector<float> data = rows_data(rows, dim, 5);
     const cv::Mat m(int(rows), dim, CV_32F, const_cast<float*>(data.data()));
     camo::detail::KMeansOptions o;
     o.k = k;
     o.max_iterations = 10;
     o.tolerance = 0;
+    o.seed_candidates = candidates;
     double camo_obj = 0, cv_obj = 0;
     Row r;
-    r.kernel = "k-means " + std::to_string(rows) + " x " + std::to_string(dim) + ", k = " + std::to_string(k);
+    r.kernel = "k-means " + std::to_string(rows) + " x " + std::to_string(dim) + ", k = " + std::to_string(k) +
+               (candidates > 1 ? ", greedy " + std::to_string(candidates) : "");
     interleave(
         reps,
         [&] {
@@ -204,8 +206,10 @@ Row kmeans(int reps, std::size_t rows, int dim, int k) {
         },
         r.camo_ms, r.cv_ms);
     char note[200];
-    std::snprintf(note, sizeof note, "k-means++ then 10 Lloyd iterations each; objective camo / OpenCV %.4f",
-                  camo_obj / cv_obj);
+    std::snprintf(note, sizeof note,
+                  "k-means++ (camo: best of %d draws per seed; OpenCV: of 3) then 10 Lloyd iterations each; "
+                  "objective camo / OpenCV %.4f",
+                  candidates, camo_obj / cv_obj);
     r.note = note;
     return r;
 }
@@ -303,7 +307,8 @@ int main(int argc, char** argv) {
     rows.push_back(colour_u8(reps, 2048));
     rows.push_back(poisson(reps, 512, 100));
     rows.push_back(poisson(reps, 1024, 250));
-    rows.push_back(kmeans(std::max(1, reps / 2), 24000, 16, 1000));
+    rows.push_back(kmeans(std::max(1, reps / 2), 24000, 16, 1000, 1));
+    rows.push_back(kmeans(std::max(1, reps / 2), 24000, 16, 1000, 3));
     rows.push_back(pca_fit(reps, 24000, 49));
     rows.push_back(pca_project(reps, 24000, 49));
     rows.push_back(segments(reps, 1024));
