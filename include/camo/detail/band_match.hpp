@@ -55,13 +55,17 @@ inline void gauss_clamped(const std::vector<double>& in, int w, int h, double si
     const std::size_t W = std::size_t(w);
     tmp.assign(in.size(), 0.0);
     out.assign(in.size(), 0.0);
+    // per pixel the taps are summed from -r to r, in that order, in both passes (tap by tap over
+    // the row, so the loops run over contiguous pixels; a sample past an edge is the edge's)
     for (int y = 0; y < h; ++y) {
         const double* row = in.data() + std::size_t(y) * W;
         double* t = tmp.data() + std::size_t(y) * W;
-        for (int x = 0; x < w; ++x) {
-            double a = 0;
-            for (int k = -r; k <= r; ++k) a += g[std::size_t(k + r)] * row[std::min(w - 1, std::max(0, x + k))];
-            t[x] = a;
+        for (int k = -r; k <= r; ++k) {
+            const double gk = g[std::size_t(k + r)];
+            const int lo = std::min(w, std::max(0, -k)), hi = std::max(lo, std::min(w, w - k));
+            for (int x = 0; x < lo; ++x) t[x] += gk * row[0];
+            for (int x = lo; x < hi; ++x) t[x] += gk * row[x + k];
+            for (int x = hi; x < w; ++x) t[x] += gk * row[w - 1];
         }
     }
     for (int y = 0; y < h; ++y) {
