@@ -1129,22 +1129,39 @@ struct FastLab {
         const LinearTable t;
         for (int i = 0; i < 256; ++i) lin[i] = static_cast<float>(t.v[i]);
     }
-    /// f(t) of CIELab on one lane value (the scalar reference of lanes()).
-    static float f(float t) {
-        const bool big = t > kEpsF;
-        const float tv = big ? t : 1.0f;
-        std::uint32_t u;
-        std::memcpy(&u, &tv, sizeof u);
-        u = u / 3u + 709921077u;
-        float y;
-        std::memcpy(&y, &u, sizeof y);
+    // The lane operations f() needs, for one float and (below) for four: t > eps as a mask, and
+    // the choice by a mask.
+    static bool above(float t, float e) { return t > e; }
+    static float select(bool m, float a, float b) { return m ? a : b; }
+    template <class V>
+    static void cube_root_start(const V& t, V& y) {  // y ~ t^(1/3), 3.5% off: exponent / 3 on the bits
+        static_assert(sizeof(V) % 4 == 0, "lanes of 32 bits");
+        std::uint32_t u[sizeof(V) / 4];
+        std::memcpy(u, &t, sizeof u);
+        for (std::uint32_t& v : u) v = v / 3u + 709921077u;
+        std::memcpy(&y, u, sizeof u);
+    }
+    /// f(t) of CIELab, on one float or on four lanes: the same operations either way.
+    template <class V>
+    static V f(V t) {
+        const auto big = above(t, splat<V>(kEpsF));
+        const V tv = select(big, t, splat<V>(1.0f));
+        V y;
+        cube_root_start(tv, y);
         for (int it = 0; it < 2; ++it) {
-            const float y3 = y * y * y;
+            const V y3 = y * y * y;
             y = y * (y3 + 2.0f * tv) / (2.0f * y3 + tv);
         }
-        const float lin = (kKappaF * t + 16.0f) * (1.0f / 116.0f);
-        return big ? y : lin;
+        const V lin = (kKappaF * t + 16.0f) * (1.0f / 116.0f);
+        return select(big, y, lin);
     }
+    template <class V>
+    static V splat(float v) {
+        V r;
+        set_all(r, v);
+        return r;
+    }
+    static void set_all(float& r, float v) { r = v; }
     /// One pixel from its linear r, g, b.
     static void pixel(float r, float g, float b, float* d) {
         const float X = (0.4124564f * r + 0.3575761f * g + 0.1804375f * b) * kIXn;
@@ -1158,6 +1175,13 @@ struct FastLab {
 #if defined(__GNUC__) || defined(__clang__)
     typedef float F4 __attribute__((vector_size(16)));
     typedef std::uint32_t U4 __attribute__((vector_size(16)));
+    static void set_all(F4& r, float v) { r = F4{v, v, v, v}; }
+    static U4 above(F4 t, F4 e) {
+        const auto gt = t > e;  // (a vector of int: all ones where true)
+        U4 m;
+        std::memcpy(&m, &gt, sizeof m);
+        return m;
+    }
     static F4 select(U4 m, F4 a, F4 b) {
         U4 ua, ub, r;
         std::memcpy(&ua, &a, sizeof ua);
@@ -1167,25 +1191,6 @@ struct FastLab {
         std::memcpy(&o, &r, sizeof o);
         return o;
     }
-    /// f() on four lanes: the same operations as f(), lane by lane.
-    static F4 f4(F4 t) {
-        const F4 eps = {kEpsF, kEpsF, kEpsF, kEpsF}, one = {1.0f, 1.0f, 1.0f, 1.0f};
-        U4 big;
-        const auto gt = t > eps;
-        std::memcpy(&big, &gt, sizeof big);
-        const F4 tv = select(big, t, one);
-        U4 u;
-        std::memcpy(&u, &tv, sizeof u);
-        u = u / 3u + 709921077u;
-        F4 y;
-        std::memcpy(&y, &u, sizeof y);
-        for (int it = 0; it < 2; ++it) {
-            const F4 y3 = y * y * y;
-            y = y * (y3 + 2.0f * tv) / (2.0f * y3 + tv);
-        }
-        const F4 lin = (kKappaF * t + 16.0f) * (1.0f / 116.0f);
-        return select(big, y, lin);
-    }
     /// Four pixels of 3 or 4 channels (c) at s to d.
     void four(const std::uint8_t* s, int c, float* d) const {
         const F4 r = {lin[s[0]], lin[s[c]], lin[s[2 * c]], lin[s[3 * c]]};
@@ -1194,7 +1199,7 @@ struct FastLab {
         const F4 X = (0.4124564f * r + 0.3575761f * g + 0.1804375f * b) * kIXn;
         const F4 Y = 0.2126729f * r + 0.7151522f * g + 0.0721750f * b;
         const F4 Z = (0.0193339f * r + 0.1191920f * g + 0.9503041f * b) * kIZn;
-        const F4 fx = f4(X), fy = f4(Y), fz = f4(Z);
+        const F4 fx = f(X), fy = f(Y), fz = f(Z);
         const F4 L = 116.0f * fy - 16.0f, A = 500.0f * (fx - fy), B = 200.0f * (fy - fz);
         for (int k = 0; k < 4; ++k) {
             d[3 * k] = L[k];
