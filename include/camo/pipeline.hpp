@@ -521,9 +521,9 @@ CAMO_NAMESPACE_END
 
 // the implementation, by concern
 #include "detail/report_json.hpp"
+#include "detail/band_match.hpp"
 #include "detail/pipeline_checks.hpp"
 #include "detail/outline_blend.hpp"
-#include "detail/band_match.hpp"
 #include "detail/key_features.hpp"
 #include "detail/session_prepare.hpp"
 #include "detail/difficulty_loop.hpp"

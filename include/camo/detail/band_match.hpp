@@ -78,15 +78,16 @@ inline void gauss_clamped(const std::vector<double>& in, int w, int h, double si
     }
 }
 
-/// The bands B_0 .. B_3 of a grid (see the top of this file), each w x h.
-inline void band_split(const std::vector<double>& v, int w, int h, std::vector<std::vector<double>>& bands) {
-    bands.resize(BandMatch::kBands);
-    std::vector<double> prev = v, next, tmp;
+/// Calls visit(k, band) for the bands B_0 .. B_3 of a w x h grid (see the top of this file),
+/// one at a time: a band's storage is reused for the next, so the memory is 4 grids whatever
+/// the number of bands.
+template <class Visit>
+void for_each_band(const std::vector<double>& v, int w, int h, Visit&& visit) {
+    std::vector<double> prev = v, next, tmp, band(v.size());
     for (int k = 0; k < BandMatch::kBands; ++k) {
         gauss_clamped(v, w, h, BandMatch::kSigma[k], next, tmp);
-        std::vector<double>& b = bands[std::size_t(k)];
-        b.resize(v.size());
-        for (std::size_t i = 0; i < v.size(); ++i) b[i] = prev[i] - next[i];
+        for (std::size_t i = 0; i < v.size(); ++i) band[i] = prev[i] - next[i];
+        visit(k, band);
         prev.swap(next);
     }
 }
@@ -103,26 +104,35 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     if (crop.empty()) return bm;
     const int w = crop.w, h = crop.h;
     const std::size_t N = std::size_t(w) * std::size_t(h);
-    std::vector<double> L(N), Lb(N);
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-            float lab[3];
-            srgb8_to_lab(img.at(x0 + x, y0 + y, 0), img.at(x0 + x, y0 + y, 1), img.at(x0 + x, y0 + y, 2), lab);
-            L[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(lab[0]);
-            Lb[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(bg_lab.at(x0 + x, y0 + y, 0));
-        }
-    std::vector<std::vector<double>> br, bb;
-    band_split(L, w, h, br);
-    band_split(Lb, w, h, bb);
-    for (int k = 0; k < BandMatch::kBands; ++k) {
-        double er = 0, eb = 0;
+    // the result's L*, then the background's: each band's energy over the figure's pixels
+    double e[2][BandMatch::kBands] = {};
+    for (int which = 0; which < 2; ++which) {
+        std::vector<double> L(N);
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
-                if (key.at(x0 + x, y0 + y) != id) continue;
-                const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
-                er += br[std::size_t(k)][i] * br[std::size_t(k)][i];
-                eb += bb[std::size_t(k)][i] * bb[std::size_t(k)][i];
+                double v = 0;
+                if (which == 0) {
+                    float lab[3];
+                    srgb8_to_lab(img.at(x0 + x, y0 + y, 0), img.at(x0 + x, y0 + y, 1), img.at(x0 + x, y0 + y, 2), lab);
+                    v = double(lab[0]);
+                } else {
+                    v = double(bg_lab.at(x0 + x, y0 + y, 0));
+                }
+                L[std::size_t(y) * std::size_t(w) + std::size_t(x)] = v;
             }
+        for_each_band(L, w, h, [&](int k, const std::vector<double>& b) {
+            double s = 0;
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    if (key.at(x0 + x, y0 + y) != id) continue;
+                    const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+                    s += b[i] * b[i];
+                }
+            e[which][k] = s;
+        });
+    }
+    for (int k = 0; k < BandMatch::kBands; ++k) {
+        const double er = e[0][k], eb = e[1][k];
         bm.gain[k] = er > 0 ? std::min(BandMatch::kMaxGain, std::sqrt(eb / er)) : 1.0;
     }
     return bm;
@@ -146,22 +156,26 @@ inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>
             inside[std::size_t(y) * std::size_t(w) + std::size_t(x)] = key.at(crop.x + x, crop.y + y) == id ? 1.0 : 0.0;
     gauss_clamped(inside, w, h, 2.0, wt, tmp);
     for (std::size_t i = 0; i < N; ++i) wt[i] = inside[i] > 0 ? std::min(1.0, std::max(0.0, 2.0 * wt[i] - 1.0)) : 0.0;
-    std::vector<double> v(N);
-    std::vector<std::vector<double>> bands;
+    inside = std::vector<double>();  // (the weight is all that is needed of it now)
+    std::vector<double> v(N), d(N);
     bool changed = false;
     for (int c = 0; c < 3; ++c) {
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x)
                 v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(img.at(crop.x + x, crop.y + y, c));
-        band_split(v, w, h, bands);
+        // d = sum over k of (1 - g_k) B_k, the bands added in order
+        std::fill(d.begin(), d.end(), 0.0);
+        for_each_band(v, w, h, [&](int k, const std::vector<double>& b) {
+            const double f = 1.0 - bm.gain[k];
+            for (std::size_t i = 0; i < N; ++i)
+                if (wt[i] > 0) d[i] += f * b[i];
+        });
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
                 const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
                 if (!(wt[i] > 0)) continue;
-                double d = 0;
-                for (int k = 0; k < BandMatch::kBands; ++k) d += (1.0 - bm.gain[k]) * bands[std::size_t(k)][i];
                 std::uint8_t& p = img.at(crop.x + x, crop.y + y, c);
-                const std::uint8_t q = to_u8(static_cast<float>(v[i] - wt[i] * d));
+                const std::uint8_t q = to_u8(static_cast<float>(v[i] - wt[i] * d[i]));
                 changed = changed || q != p;
                 p = q;
             }

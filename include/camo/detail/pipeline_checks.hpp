@@ -25,7 +25,17 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     const bool retry = opt.quality_scores && opt.texture_retry_below > 0 && !(opt.synthesis.texture_weight > 0);
     if (retry) trials += database + 13.0 * px;                              // the retry's database and second result
     if (opt.quality_scores && opt.seam_blend_by_score) trials += 7.0 * px;  // the trial blend's copies
-    if (opt.quality_scores && opt.band_match) trials += 3.0 * px;           // the band match's trial copy
+    if (opt.quality_scores && opt.band_match) {
+        // the trial copy, and the band match's 7 grids of doubles on the crop of the largest
+        // figure (its box at any angle within its scaled diagonal, and the margin)
+        double crop = 0;
+        for (const FigureSpec& f : scene.figures) {
+            const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale) +
+                             2.0 * detail::BandMatch::kMargin;
+            crop = std::max(crop, std::min(px, d * d));
+        }
+        trials += 3.0 * px + 56.0 * crop;
+    }
     return 100.0 * px + figures + database + trials + 24.0 * 1024 * 1024;
 }
 
