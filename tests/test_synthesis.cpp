@@ -518,6 +518,7 @@ const BadSynthesisOption bad_synthesis_options[] = {
     {"alpha_known = ", [](camo::SynthesisOptions& o) { o.alpha_known = 1.5; }},
     {"covered_bonus = ", [](camo::SynthesisOptions& o) { o.covered_bonus = -1; }},
     {"distance_penalty = ", [](camo::SynthesisOptions& o) { o.distance_penalty = std::nan(""); }},
+    {"foreign_penalty = ", [](camo::SynthesisOptions& o) { o.foreign_penalty = -1; }},
     {"map_weight = ", [](camo::SynthesisOptions& o) { o.map_weight = -0.5; }},
     {"seam_sweeps = ", [](camo::SynthesisOptions& o) { o.seam_sweeps = -1; }},
     {"coherence = ", [](camo::SynthesisOptions& o) { o.coherence = 11; }},
@@ -716,6 +717,135 @@ TEST_CASE("synthesis: texture energy (texture_weight) keeps a busy region busy")
         bad.texture_weight = -1;
         return bad;
     }(), "texture_weight");
+}
+
+TEST_CASE("synthesis: ForeignColours marks the colours the ring around the region lacks (brute force)") {
+    camo::detail::Rng rng(5);
+    const int w = 40, h = 30;
+    std::vector<float> lab(std::size_t(w * h * 3));
+    for (std::size_t i = 0; i < lab.size(); i += 3) {
+        lab[i] = float(rng.uniform() * 100);
+        // two clusters of colour and a few strays, some beyond the bins' range
+        const bool stray = rng.below(20) == 0;
+        lab[i + 1] = float(stray ? rng.uniform() * 160 - 80 : (i % 2 ? -10 : 12) + rng.uniform() * 6);
+        lab[i + 2] = float(stray ? rng.uniform() * 160 - 80 : (i % 2 ? 20 : -3) + rng.uniform() * 6);
+    }
+    const camo::Mask region = camo_test::disc_mask(w, h, 20, 15, 6);
+    // the distance functor: Euclidean distance to the region in chamfer units (3 per pixel)
+    std::vector<double> dist(std::size_t(w * h), 1e9);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            for (int v = 0; v < h; ++v)
+                for (int u = 0; u < w; ++u)
+                    if (region.at(u, v))
+                        dist[std::size_t(y * w + x)] =
+                            std::min(dist[std::size_t(y * w + x)], 3.0 * std::hypot(double(x - u), double(y - v)));
+    const double radius = 7;
+    camo::detail::ForeignColours fc;
+    fc.build(lab.data(), w, 0, 0, w, h, radius, [&](std::size_t i) { return dist[i]; });
+    auto bin = [](double v) { return std::min(31, std::max(0, int(std::floor((v + 64) / 4)))); };
+    std::size_t ring = 0;
+    for (int i = 0; i < w * h; ++i) ring += dist[std::size_t(i)] > 0 && dist[std::size_t(i)] <= 3 * radius;
+    REQUIRE(ring > 100);
+    int foreign = 0, native = 0;
+    for (int t = 0; t < 400; ++t) {
+        const float p[3] = {50.0f, float(rng.uniform() * 160 - 80), float(rng.uniform() * 160 - 80)};
+        std::size_t near = 0;
+        for (int i = 0; i < w * h; ++i) {
+            const double d = dist[std::size_t(i)];
+            if (d <= 0 || d > 3 * radius) continue;
+            const float* q = lab.data() + 3 * std::size_t(i);
+            near += std::abs(bin(q[1]) - bin(p[1])) <= 1 && std::abs(bin(q[2]) - bin(p[2])) <= 1;
+        }
+        const bool want = double(near) < camo::detail::ForeignColours::kRare * double(ring);
+        CHECK(fc.foreign(p) == want);
+        (want ? foreign : native)++;
+    }
+    CHECK(foreign > 50);  // both answers are tried
+    CHECK(native > 10);
+    // the share of a window: its foreign pixels counted one by one
+    for (int t = 0; t < 20; ++t) {
+        const int cx = 2 + int(rng.below(std::uint64_t(w - 4))), cy = 2 + int(rng.below(std::uint64_t(h - 4)));
+        int k = 0;
+        for (int y = cy - 2; y <= cy + 2; ++y)
+            for (int x = cx - 2; x <= cx + 2; ++x) k += fc.foreign(lab.data() + 3 * std::size_t(y * w + x));
+        CHECK(fc.share(lab.data(), w, cx, cy, 5) == doctest::Approx(k / 25.0));
+    }
+    // no ring at all: nothing is foreign
+    camo::detail::ForeignColours none;
+    none.build(lab.data(), w, 0, 0, w, h, radius, [](std::size_t) { return 0.0; });
+    const float sky[3] = {80, -20, -40};
+    CHECK_FALSE(none.foreign(sky));
+}
+
+TEST_CASE("synthesis: the foreign-colour penalty keeps a patch of sky out of a grey cliff") {
+    // grey rock around the region, a brighter grey band far below it, and a patch of blue sky
+    // whose map level is the bright target's exactly: without the penalty the sky wins
+    camo::detail::Rng rng(8);
+    const int W = 120, H = 90;
+    camo::Image<std::uint8_t> rgb(W, H, 3);
+    camo::Image<float> bmap(W, H, 1);
+    auto sky = [](int x, int y) { return x >= 85 && y < 25; };
+    auto band = [](int, int y) { return y >= 72; };
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const int n = int(rng.below(40)) - 20;
+            if (sky(x, y)) {
+                rgb.at(x, y, 0) = std::uint8_t(110 + n / 4);
+                rgb.at(x, y, 1) = std::uint8_t(165 + n / 4);
+                rgb.at(x, y, 2) = std::uint8_t(235 + n / 4);
+                bmap.at(x, y) = 68;
+            } else {
+                const int v = (band(x, y) ? 165 : 100) + n;
+                for (int c = 0; c < 3; ++c) rgb.at(x, y, c) = std::uint8_t(v);
+                bmap.at(x, y) = band(x, y) ? 62.0f : 45.0f;
+            }
+        }
+    const camo::Image<float> lab = camo::to_lab(rgb.cview());
+    const camo::Mask region = camo_test::disc_mask(W, H, 35, 35, 13);
+    camo::Image<float> tmap = camo::Image<float>::copy_of(bmap.cview());
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (region.at(x, y)) tmap.at(x, y) = 68;
+    camo::SynthesisInput in;
+    in.background_rgb = rgb.cview();
+    in.background_lab = lab.cview();
+    in.background_map = bmap.cview();
+    in.target_map = tmap.cview();
+    in.region = region.cview();
+    auto sky_share = [&](const camo::SynthesisResult& r) {
+        double k = 0, n = 0;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                if (region.at(x, y)) {
+                    const std::int32_t s = r.provenance.at(x, y);
+                    k += sky(s % W, s / W);
+                    n += 1;
+                }
+        return k / n;
+    };
+    camo::SynthesisOptions o;
+    o.search = camo::SearchMode::exact;
+    o.distance_penalty = 0;  // near and far are alike: only the colour tells the sky from the band
+    CHECK(o.foreign_penalty > 0);  // on by default
+    const double by_default = sky_share(camo::synthesize(in, o).value());
+    o.foreign_penalty = 0;
+    const double plain = sky_share(camo::synthesize(in, o).value());
+    // a window of sky costs the penalty; the band's windows cost their map mismatch (6 L* off
+    // the target): once the penalty outweighs it, the sky is left out
+    o.foreign_penalty = 200;
+    const double strong = sky_share(camo::synthesize(in, o).value());
+    INFO("sky share without the penalty " << plain << ", by default " << by_default << ", at 200 " << strong);
+    CHECK(plain > 0.5);
+    CHECK(by_default < 0.75 * plain);
+    CHECK(strong < 0.05);
+    // the accelerated search too, and the same bytes through a parallel hook
+    o.search = camo::SearchMode::accelerated;
+    o.clusters = 64;
+    const camo::SynthesisResult fast = camo::synthesize(in, o).value();
+    CHECK(sky_share(fast) < 0.05);
+    std::atomic<int> calls{0};
+    CHECK(camo::synthesize(in, o, nullptr, camo_test::with_parallel(thread_hook(calls))).value().image == fast.image);
 }
 
 }  // namespace unit_synthesis

@@ -71,6 +71,13 @@ struct SynthesisOptions {
     /// Without it the fill drifts to smooth sources, whose uniform map level matches a figure
     /// segment's uniform target best: a blurry patch among sharp stones. 0 = off (the paper).
     double texture_weight = 0.0;
+    /// Keep foreign colours out: added to a source's distance, per share of its window's pixels
+    /// whose colour (a*, b*) the background around the region does not have (ForeignColours).
+    /// Without it a bright target on a grey cliff takes the brightest source whatever its colour:
+    /// a piece of blue sky or green leaves in the rock (issue #18: on the cliff at easy the share of
+    /// foreign pixels in the fill went from 0.7-2.4% to 0.3-0.5% over four seeds, the texture
+    /// unchanged on the other scenes). 0 = off (the paper).
+    double foreign_penalty = 60.0;
     std::uint64_t seed = 1;
     // The Context (the last argument of build_patch_database() and synthesize()): its progress
     // gets the stages "patch database", "pca", "kmeans", "synthesis" and "seams"; its parallel
@@ -91,6 +98,7 @@ inline Status check(const SynthesisOptions& o, const std::string& prefix = "") {
     CAMO_DETAIL_CHECK(detail::check_range((p + "distance_penalty").c_str(), o.distance_penalty, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "map_weight").c_str(), o.map_weight, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "texture_weight").c_str(), o.texture_weight, 0.0, 1e3));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "foreign_penalty").c_str(), o.foreign_penalty, 0.0, 1e6));
     if (o.seam_sweeps < 0)
         return detail::error(Errc::invalid_argument, p, "seam_sweeps = ", o.seam_sweeps,
                              " is not allowed: must be >= 0");
@@ -762,6 +770,70 @@ inline std::vector<float> wanted_energy(const std::vector<float>& e, const Const
     return t;
 }
 
+/// The colours the background around a region has: a histogram of a* and b* in bins of 4 units
+/// over [-64, 64) (clamped) of the pixels outside the region within `radius` of it (chamfer 3-4
+/// units: 3 per pixel). A colour is foreign when its bin and the 8 around it hold less than
+/// kRare of those pixels: the tolerance of a bin either side keeps the ring's own variation in.
+class ForeignColours {
+public:
+    static constexpr int kBins = 32;
+    static constexpr double kRare = 0.002;
+
+    /// lab: packed 3 channels, whole image (w x h); dist(i): the chamfer distance of image pixel
+    /// i to the region (0 inside it); the pixels of box [x0, x1) x [y0, y1) are looked at.
+    template <class Dist>
+    void build(const float* lab, int w, int x0, int y0, int x1, int y1, double radius, Dist&& dist) {
+        std::vector<double> hist(std::size_t(kBins) * kBins, 0.0);
+        double n = 0;
+        for (int y = y0; y < y1; ++y)
+            for (int x = x0; x < x1; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+                const double d = double(dist(i));
+                if (d <= 0 || d > 3.0 * radius) continue;
+                hist[bin(lab + 3 * i)] += 1;
+                n += 1;
+            }
+        rare_.assign(hist.size(), 1);
+        if (n <= 0) {  // no ring: nothing is foreign
+            rare_.assign(hist.size(), 0);
+            return;
+        }
+        for (int a = 0; a < kBins; ++a)
+            for (int b = 0; b < kBins; ++b) {
+                double s = 0;
+                for (int da = std::max(0, a - 1); da <= std::min(kBins - 1, a + 1); ++da)
+                    for (int db = std::max(0, b - 1); db <= std::min(kBins - 1, b + 1); ++db)
+                        s += hist[std::size_t(da) * kBins + std::size_t(db)];
+                rare_[std::size_t(a) * kBins + std::size_t(b)] = s < kRare * n ? 1 : 0;
+            }
+    }
+    bool empty() const noexcept { return rare_.empty(); }
+    /// Whether the colour of the Lab pixel p is foreign.
+    bool foreign(const float* p) const { return rare_[bin(p)] != 0; }
+    /// The share of foreign pixels in the P x P window centred at (cx, cy) (fully inside).
+    double share(const float* lab, int w, int cx, int cy, int P) const {
+        const int r = P / 2;
+        int k = 0;
+        for (int y = cy - r; y <= cy + r; ++y) {
+            const float* p = lab + 3 * (std::size_t(y) * std::size_t(w) + std::size_t(cx - r));
+            for (int x = 0; x < P; ++x, p += 3) k += rare_[bin(p)];
+        }
+        return double(k) / double(P * P);
+    }
+
+private:
+    std::vector<std::uint8_t> rare_;
+    static std::size_t bin(const float* p) {
+        // floor((v + 64) / 4) clamped to the bins (truncation is the floor of a positive value;
+        // NaN goes to bin 0)
+        auto q = [](float v) {
+            const float t = (v + 64.0f) * 0.25f;
+            return !(t > 0.0f) ? std::size_t(0) : (t >= float(kBins - 1) ? std::size_t(kBins - 1) : std::size_t(t));
+        };
+        return q(p[1]) * kBins + q(p[2]);
+    }
+};
+
 inline void set_up_state(SynthState& st, const SynthesisInput& in, int patch_size, Image<float>& lab,
                          Image<float>& bmap) {
     st.w = in.background_rgb.width();
@@ -980,8 +1052,9 @@ struct Synthesizer {
     std::vector<std::uint16_t> dist16;
     std::vector<std::int32_t> dist32;
     bool use_penalty = false, small = false;
-    double diag = 0;
-    std::vector<float> bias;  // per database row: the covered bonus and the distance penalty
+    double diag = 0, foreign_w = 0;
+    detail::ForeignColours foreign;  // foreign_penalty > 0: the colours around the region
+    std::vector<float> bias;         // per database row: the covered bonus and the distance penalty
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
     std::vector<double> seam_diff;
     std::vector<SeamConstraint> seam_con;
@@ -1081,24 +1154,43 @@ struct Synthesizer {
             }
     }
 
-    /// dist16 or dist32 (when there is a distance penalty).
+    /// dist16 or dist32 (when there is a distance penalty or a foreign-colour penalty), and the
+    /// colours around the region (ForeignColours: within max(2 P, 15% of the region's larger
+    /// side) of it).
     void distance_to_region() {
         use_penalty = o.distance_penalty > 0;
+        const double foreign_penalty = o.foreign_penalty;
         small = 4 * (std::int64_t(w) + std::int64_t(h)) < 65000;
-        if (use_penalty) {
+        if (use_penalty || foreign_penalty > 0) {
             if (small)
                 detail::chamfer_to_region<std::uint16_t>(st, std::uint16_t(65531), dist16);
             else
                 detail::chamfer_to_region<std::int32_t>(st, std::numeric_limits<std::int32_t>::max() / 2, dist32);
         }
         diag = std::sqrt(double(w) * w + double(h) * h);
+        foreign_w = foreign_penalty;
+        if (foreign_penalty > 0) {
+            const Rect b = mask_bbox(in.region);
+            const double radius = std::max(2.0 * P, 0.15 * double(std::max(b.w, b.h)));
+            const int m = static_cast<int>(std::ceil(radius)) + 1;
+            foreign.build(st.lab, w, std::max(0, b.x - m), std::max(0, b.y - m), std::min(w, b.right() + m),
+                          std::min(h, b.bottom() + m), radius,
+                          [&](std::size_t i) { return small ? std::int32_t(dist16[i]) : dist32[i]; });
+        }
     }
 
-    /// The distance penalty of a source centred at image pixel c.
+    /// The foreign-colour penalty of a source centred at image pixel c (its window fully inside).
+    float foreign_pen(std::size_t c) const {
+        if (foreign.empty()) return 0.0f;
+        return static_cast<float>(foreign_w *
+                                  foreign.share(st.lab, w, int(c % std::size_t(w)), int(c / std::size_t(w)), P));
+    }
+
+    /// The distance penalty of a source centred at image pixel c, plus its foreign-colour penalty.
     float near_pen(std::size_t c) const {
-        if (!use_penalty) return 0.0f;
+        if (!use_penalty) return foreign_pen(c);
         const std::int32_t d = small ? std::int32_t(dist16[c]) : dist32[c];
-        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag);
+        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag) + foreign_pen(c);
     }
 
     /// The bias of every database row: minus the covered bonus under the figures of this input's

@@ -266,6 +266,7 @@ inline Case decode(const std::uint8_t* data, std::size_t size) {
     if (b.rare(8)) o.distractors.min_overlap_pixels = special_int(b);
     if (b.rare(8)) o.distractors.max_segment_fraction_of_figure = special_double(b);
     o.distractors.skip_segments_touching_critical = b.rare(64);
+    if (b.rare(8)) o.synthesis.foreign_penalty = special_double(b);
     return k;
 }
 
