@@ -75,7 +75,7 @@ struct SynthesisOptions {
     /// whose colour (a*, b*) the background around the region does not have (ForeignColours).
     /// Without it a bright target on a grey cliff takes the brightest source whatever its colour:
     /// a piece of blue sky or green leaves in the rock (issue #18: on the cliff at easy the share of
-    /// foreign pixels in the fill went from 0.7-2.4% to 0.3-0.5% over four seeds, the texture
+    /// foreign pixels in the fill went from 0.5-2.3% to 0.1-0.3% over four seeds, the texture
     /// unchanged on the other scenes). 0 = off (the paper).
     double foreign_penalty = 60.0;
     std::uint64_t seed = 1;
