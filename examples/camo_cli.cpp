@@ -657,7 +657,31 @@ int run_demo(Args& a) {
 
 }  // namespace
 
+/// A run that starts cold faults in every page it touches: some 14,700 first touches of 4 KB
+/// for a 512 x 512 scene with a 200 px figure (about 10 us each on a virtual machine), and a
+/// process that runs once has nothing to reuse (issue #15). With glibc 2.35 or later the tunable
+/// glibc.malloc.hugetlb=1 makes malloc advise transparent huge pages for its heap and its large
+/// blocks, which then fault in 2 MB at a time; blocks up to 32 MB come from the heap
+/// (mmap_threshold), which is kept (trim_threshold) rather than given back and faulted in again.
+/// The same run: 830-1,080 faults, 48-49 MB resident instead of 46, the same bytes out.
+/// Tunables are read when a process starts, so the CLI sets them and runs itself again, once;
+/// it leaves a GLIBC_TUNABLES of the caller's as it is, and goes on as it is if the exec fails.
+/// Off with CAMO_CLI_NO_HUGE_PAGES=1 (and where glibc is not the C library).
+void use_huge_pages(char** argv) {
+#if defined(__linux__) && defined(__GLIBC__)
+    if (std::getenv("GLIBC_TUNABLES") != nullptr || std::getenv("CAMO_CLI_NO_HUGE_PAGES") != nullptr) return;
+    const char* tunables =
+        "glibc.malloc.hugetlb=1:glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=268435456";
+    if (setenv("GLIBC_TUNABLES", tunables, 1) != 0) return;
+    execv("/proc/self/exe", argv);
+    unsetenv("GLIBC_TUNABLES");  // the exec failed: go on as we are
+#else
+    (void)argv;
+#endif
+}
+
 int main(int argc, char** argv) {
+    use_huge_pages(argv);
     camo_io::install_signal_handlers();
     std::string err;
     if (argc >= 2 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0 ||
