@@ -152,14 +152,19 @@ TEST_CASE("golden: two figures with background warping") {
     CHECK(r.report.figures.size() == 2);
     CHECK(r.report.figures[0].warped);  // the warp ran, so the digest covers it
     // the second figure sits on the smooth water, where the background cannot hide it: the seam
-    // blend and the band match (issue #18) run for it; without the band match the digest is the
-    // one from before it existed, and without both the one from before the seam blend
+    // blend and the band match (issue #18) run for it; without textured labels (issue #18) the
+    // digest is the one from before them, without the band match too the one from before it
+    // existed, and without the seam blend as well the one from before the seam blend
     CHECK(r.report.figures[0].hideability >= o.seam_blend_below);
     CHECK(r.report.figures[1].hideability < o.seam_blend_below);
     CHECK(r.report.figures[1].band_matched);
     Digest d;
     d.result(r);
-    CAMO_GOLDEN(d, "1267a6d94927e289");
+    CAMO_GOLDEN(d, "52ee01c25054a9db");
+    o.textured_labels = false;
+    Digest untextured;
+    untextured.result(camo::camouflage(scene, o));
+    CAMO_GOLDEN(untextured, "1267a6d94927e289");
     o.band_match = false;
     Digest unmatched;
     unmatched.result(camo::camouflage(scene, o));

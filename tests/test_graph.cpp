@@ -551,4 +551,114 @@ TEST_CASE("fixed: assign_luminance with an empty figure mask") {
     CHECK((st.ok() || st.code() == Errc::empty_input));
 }
 
+TEST_CASE("luminance: textured labels leave out a smooth level that is not under the figure") {
+    // a smooth bright sky above textured rock; the figure (bright left half, dark right half)
+    // sits on the rock, near enough to the sky that the local labels offer the sky's level
+    const int W = 160, H = 120;
+    camo::detail::Rng rng(31);
+    camo::Image<std::uint8_t> bg(W, H, 3);
+    auto sky = [](int, int y) { return y < 30; };
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const int v = sky(x, y) ? 232 + int(rng.below(2)) : 50 + int(rng.below(130));
+            for (int c = 0; c < 3; ++c) bg.at(x, y, c) = std::uint8_t(v);
+        }
+    camo::Image<std::uint8_t> fig(50, 50, 4, 0);
+    for (int y = 0; y < 50; ++y)
+        for (int x = 0; x < 50; ++x)
+            if ((x - 24.5) * (x - 24.5) + (y - 24.5) * (y - 24.5) <= 22.0 * 22.0) {
+                for (int c = 0; c < 3; ++c) fig.at(x, y, c) = std::uint8_t(x < 25 ? 240 : 30);
+                fig.at(x, y, 3) = 255;
+            }
+    camo::Placement at;
+    at.x = 80;
+    at.y = 62;
+    // the stage: the labels with and without the background's L*, and the brute force
+    const camo::Image<float> bgL = camo::to_luminance(bg.cview());
+    const camo::PlacedFigure pf = camo::place_figure(fig.cview(), {}, at, W, H).value();
+    const camo::Image<float> figL = camo::to_luminance(pf.rgb.cview());
+    camo::Mask outside(W, H, 1, 0);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) outside.at(x, y) = pf.mask.at(x, y) ? 0 : 255;
+    const camo::Segmentation seg = camo::segment(bgL.cview(), outside.cview());
+    camo::LuminanceOptions lo;
+    lo.local_labels = true;
+    const camo::ConstImageView<float> bgv = bgL.cview();
+    const camo::FigureLuminance plain =
+        camo::detail::prepare_luminance_impl(figL.cview(), pf.mask.cview(), seg, lo, {}).value();
+    const camo::FigureLuminance textured =
+        camo::detail::prepare_luminance_impl(figL.cview(), pf.mask.cview(), seg, lo, {}, &bgv).value();
+    float sky_level = 0;
+    for (const camo::Segment& s : seg.segments)
+        if (s.pixels > 0 && s.bbox.y < 5) sky_level = s.value;
+    auto offers = [](const camo::FigureLuminance& f, float v) {
+        return std::find(f.graph.labels.begin(), f.graph.labels.end(), v) != f.graph.labels.end();
+    };
+    REQUIRE(offers(plain, sky_level));  // the local labels keep it: the sky is near
+    CHECK_FALSE(offers(textured, sky_level));
+    CHECK(textured.graph.labels.size() == plain.graph.labels.size() - 1);
+    {
+        // label_textures against a brute force: per label, its pixels of the local box one by one
+        const camo::detail::LabelTextures t = camo::detail::label_textures(
+            plain.graph, plain.segmentation, seg, bgv, pf.mask.cview(), lo.local_area_radius);
+        const camo::Rect fb = camo::mask_bbox(pf.mask.cview());
+        const int R = int(std::ceil(lo.local_area_radius * plain.graph.sigma));
+        auto fine = [&](int x, int y) {
+            double m = 0;
+            for (int v = y - 1; v <= y + 1; ++v)
+                for (int u = x - 1; u <= x + 1; ++u) m += bgL.at(u, v);
+            return std::fabs(bgL.at(x, y) - m / 9);
+        };
+        double su = 0, nu = 0, pixels = 0;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) pixels += pf.mask.at(x, y) != 0;
+        for (std::size_t l = 0; l < plain.graph.labels.size(); ++l) {
+            double s = 0, n = 0, foot = 0;
+            for (int y = std::max(1, fb.y - R); y < std::min(H - 1, fb.bottom() + R); ++y)
+                for (int x = std::max(1, fb.x - R); x < std::min(W - 1, fb.right() + R); ++x) {
+                    if (l == 0 && pf.mask.at(x, y)) {
+                        su += fine(x, y);
+                        nu += 1;
+                    }
+                    if (pf.mask.at(x, y) &&
+                        seg.quant.values[std::size_t(seg.quant.level_of(bgL.at(x, y)))] == plain.graph.labels[l])
+                        foot += 1;
+                    const int id = seg.labels.at(x, y);
+                    if (id >= 0 && seg.segments[std::size_t(id)].value == plain.graph.labels[l]) {
+                        s += fine(x, y);
+                        n += 1;
+                    }
+                }
+            CHECK(t.texture[l] == doctest::Approx(n > 0 ? s / n : 0.0).epsilon(1e-9));
+            CHECK(t.footprint[l] * pixels == doctest::Approx(foot).epsilon(1e-9));
+        }
+        CHECK(t.under == doctest::Approx(su / nu).epsilon(1e-9));
+        CHECK(t.texture[std::size_t(std::find(plain.graph.labels.begin(), plain.graph.labels.end(), sky_level) -
+                                    plain.graph.labels.begin())] < camo::detail::kSmoothLabel * t.under);
+    }
+    // the pipeline: with textured labels no figure pixel is synthesised from the sky
+    camo::Scene scene(bg.cview());
+    scene.add_figure(fig.cview(), at);
+    camo::Options o;
+    o.difficulty = camo::Difficulty::easy;
+    CHECK(o.textured_labels);  // on by default
+    auto from_sky = [&](const camo::Result& r) {
+        double k = 0, n = 0;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                if (r.answer_key.at(x, y)) {
+                    const std::int32_t p = r.provenance.at(x, y);
+                    k += p >= 0 && sky(p % W, p / W);
+                    n += 1;
+                }
+        return k / n;
+    };
+    const double with = from_sky(camo::camouflage(scene, o).value());
+    o.textured_labels = false;
+    const double without = from_sky(camo::camouflage(scene, o).value());
+    INFO("share of the figure from the sky: with textured labels " << with << ", without " << without);
+    CHECK(without > 0.1);
+    CHECK(with < 0.02);
+}
+
 }  // namespace unit_graph

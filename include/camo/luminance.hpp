@@ -134,6 +134,91 @@ inline std::vector<std::size_t> local_counts(const LuminanceGraph& g, const Segm
     return count;
 }
 
+namespace detail {
+
+/// What textured labels (Options::textured_labels) read of each label l near the figure:
+/// texture[l] = the mean over the background pixels of its segments within `radius` sigmas of the
+/// figure's box of |L* - the mean of its 3 x 3|; footprint[l] = the share of the pixels under the
+/// figure whose background L* falls in l's level; `under` = the mean |L* - the mean of its 3 x 3|
+/// over the pixels under the figure.
+struct LabelTextures {
+    std::vector<double> texture, footprint;
+    double under = 0;
+};
+
+inline LabelTextures label_textures(const LuminanceGraph& g, const Segmentation& figure, const Segmentation& background,
+                                    const ConstImageView<float>& bg_L, const ConstImageView<std::uint8_t>& mask,
+                                    double radius) {
+    LabelTextures t;
+    const std::size_t L = g.labels.size();
+    t.texture.assign(L, 0.0);
+    t.footprint.assign(L, 0.0);
+    Rect fb;
+    bool first = true;
+    for (const Segment& sg : figure.segments) {
+        if (sg.pixels == 0) continue;
+        if (!first) {
+            const int x0 = std::min(fb.x, sg.bbox.x), y0 = std::min(fb.y, sg.bbox.y);
+            fb = Rect{x0, y0, std::max(fb.right(), sg.bbox.right()) - x0, std::max(fb.bottom(), sg.bbox.bottom()) - y0};
+        } else {
+            fb = sg.bbox;
+        }
+        first = false;
+    }
+    if (first || background.labels.empty() || L == 0) return t;
+    auto label_of_value = [&](float v) {
+        for (std::size_t l = 0; l < L; ++l)
+            if (g.labels[l] == v) return l;
+        return L;
+    };
+    const int W = bg_L.width(), H = bg_L.height();
+    const int R = static_cast<int>(std::ceil(radius * g.sigma));
+    const int x0 = std::max(1, fb.x - R), y0 = std::max(1, fb.y - R);
+    const int x1 = std::min(W - 1, fb.right() + R), y1 = std::min(H - 1, fb.bottom() + R);
+    std::vector<double> sum(L, 0.0), cnt(L, 0.0), foot(L, 0.0);
+    double su = 0, nu = 0;
+    for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x) {
+            double m = 0;
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) m += double(bg_L.at(x + dx, y + dy));
+            const double d = std::fabs(double(bg_L.at(x, y)) - m / 9.0);
+            if (mask.at(x, y)) {
+                su += d;
+                nu += 1;
+                const int lev = background.quant.level_of(bg_L.at(x, y));
+                const std::size_t l = label_of_value(background.quant.values[std::size_t(lev)]);
+                if (l < L) foot[l] += 1;
+            }
+            const std::int32_t id = background.labels.at(x, y);
+            if (id < 0) continue;
+            const std::size_t l = label_of_value(background.segments[std::size_t(id)].value);
+            if (l < L) {
+                sum[l] += d;
+                cnt[l] += 1;
+            }
+        }
+    for (std::size_t l = 0; l < L; ++l) {
+        t.texture[l] = cnt[l] > 0 ? sum[l] / cnt[l] : 0.0;
+        t.footprint[l] = nu > 0 ? foot[l] / nu : 0.0;
+    }
+    t.under = nu > 0 ? su / nu : 0.0;
+    return t;
+}
+
+/// Textured labels: drops the labels that are smooth near the figure (texture below
+/// kSmoothLabel of the texture under it) and absent from its footprint (less than
+/// kForeignLabel of it), keeping at least two labels.
+inline constexpr double kSmoothLabel = 0.4, kForeignLabel = 0.02;
+inline void keep_textured_labels(LuminanceGraph& g, const LabelTextures& t) {
+    std::vector<float> kept;
+    for (std::size_t l = 0; l < g.labels.size(); ++l)
+        if (t.texture[l] >= kSmoothLabel * t.under || t.footprint[l] >= kForeignLabel) kept.push_back(g.labels[l]);
+    if (kept.size() >= 2) g.labels = kept;
+}
+
+}  // namespace detail
+
 /// Recomputes the immersion weights with local areas: a(q_B) becomes the share of the image
 /// covered by q_B near the figure (local_counts). b(f, q_B) and the distances are unchanged, so
 /// w_I = b * a_local if touching, a_local * exp(-d / sigma) otherwise.
@@ -150,10 +235,13 @@ inline void localise_areas(LuminanceGraph& g, const Segmentation& background, co
 namespace detail {
 
 /// The engine of prepare_luminance(): checks its arguments, returns its error (never raises).
+/// With background_L (the background's L*, its size), textured labels (keep_textured_labels)
+/// after the local labels.
 inline Expected<FigureLuminance> prepare_luminance_impl(const ConstImageView<float>& figure_L,
                                                         const ConstImageView<std::uint8_t>& figure_mask,
                                                         const Segmentation& background, const LuminanceOptions& o,
-                                                        const Context& ctx) {
+                                                        const Context& ctx,
+                                                        const ConstImageView<float>* background_L = nullptr) {
     CAMO_DETAIL_CHECK(check(o));
     CAMO_DETAIL_CHECK(check_view("figure_L", figure_L, 1u << 1));
     CAMO_DETAIL_CHECK(check_view("figure_mask", figure_mask, 1u << 1));
@@ -184,6 +272,9 @@ inline Expected<FigureLuminance> prepare_luminance_impl(const ConstImageView<flo
             if (!kept.empty()) r.graph.labels = kept;
         }
     }
+    if (background_L && background_L->width() == figure_mask.width() && background_L->height() == figure_mask.height())
+        keep_textured_labels(r.graph, label_textures(r.graph, r.segmentation, background, *background_L, figure_mask,
+                                                     o.local_area_radius));
     if (o.stretch && !r.graph.labels.empty()) {
         const int m = r.segmentation.quant.levels(), L = static_cast<int>(r.graph.labels.size());
         for (std::size_t i = 0; i < r.graph.figure_values.size(); ++i) {

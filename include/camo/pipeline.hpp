@@ -148,6 +148,13 @@ struct Options {
     bool local_area = true;    ///< local segment areas in w_I (LuminanceOptions::local_area)
     bool stretch = true;       ///< figure levels at the background's contrast (LuminanceOptions::stretch)
     bool local_labels = true;  ///< only luminances found around the figure (LuminanceOptions::local_labels)
+    /// Textured labels (issue #18): a luminance level whose segments around the figure are
+    /// smooth (a mean |L* - its 3 x 3 mean| below 0.4 of the one under the figure) and which is
+    /// not under the figure (less than 2% of its footprint) is not offered: on the bundled
+    /// sample the cat's bright parts took the cream sky's level and were synthesised from the
+    /// sky, smooth cream patches in the canyon's rock (texture 1.83 -> 1.42 at easy, 1.49 ->
+    /// 1.30 at hard over seeds 1-4). At least two levels stay.
+    bool textured_labels = true;
     // The stage options below are used as given, except for the fields the pipeline sets from its
     // own members: segmentation.levels and figure_segmentation.levels (from `levels`),
     // synthesis.seed (from `seed`), distractors.ratio (per figure, from the preset or

@@ -198,8 +198,9 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         Image<float> fig_L;
         CAMO_DETAIL_ASSIGN(fig_L, detail::to_luminance_impl(placed_[i].rgb.cview(), opt_.context));
         FigureLuminance fl;
-        CAMO_DETAIL_ASSIGN(
-            fl, detail::prepare_luminance_impl(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo, opt_.context));
+        const ConstImageView<float> bg_L = bg_L_.cview();
+        CAMO_DETAIL_ASSIGN(fl, detail::prepare_luminance_impl(fig_L.cview(), placed_[i].mask.cview(), bg_seg_, lo,
+                                                              opt_.context, opt_.textured_labels ? &bg_L : nullptr));
         if (opt_.quality_scores) {
             // what the scores need of the figure's mask and own L* (the context keeps only its crop)
             QualityContext ctx;
