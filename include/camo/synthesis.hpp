@@ -1054,6 +1054,7 @@ struct Synthesizer {
     bool use_penalty = false, small = false;
     double diag = 0, foreign_w = 0;
     detail::ForeignColours foreign;  // foreign_penalty > 0: the colours around the region
+    Rect region_box;                 // the region's bounding box (set_up())
     std::vector<float> bias;         // per database row: the covered bonus and the distance penalty
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
     std::vector<double> seam_diff;
@@ -1096,6 +1097,7 @@ struct Synthesizer {
                     }
             }
             st.set_box(x0, y0, x1, y1, r + 2);
+            region_box = x1 >= x0 ? Rect{x0, y0, x1 - x0 + 1, y1 - y0 + 1} : Rect{};
             for (int y = y0; y <= y1; ++y) {
                 const std::uint8_t* m = in.region.row(y);
                 for (int x = x0; x <= x1; ++x)
@@ -1170,7 +1172,7 @@ struct Synthesizer {
         diag = std::sqrt(double(w) * w + double(h) * h);
         foreign_w = foreign_penalty;
         if (foreign_penalty > 0) {
-            const Rect b = mask_bbox(in.region);
+            const Rect b = region_box;
             const double radius = std::max(2.0 * P, 0.15 * double(std::max(b.w, b.h)));
             const int m = static_cast<int>(std::ceil(radius)) + 1;
             foreign.build(st.lab, w, std::max(0, b.x - m), std::max(0, b.y - m), std::min(w, b.right() + m),

@@ -4944,10 +4944,9 @@ inline double balanced_lambda(const LuminanceGraph& g, double t) {
     return den > 0 ? num / den : t;
 }
 
-/// Pixel counts of each background segment within `radius` sigmas of the figure's bounding box.
-inline std::vector<std::size_t> local_counts(const LuminanceGraph& g, const Segmentation& figure,
-                                             const Segmentation& background, double radius) {
-    std::vector<std::size_t> count(background.size(), 0);
+namespace detail {
+/// The bounding box of the figure's non-empty segments (empty when there is none).
+inline Rect figure_box(const Segmentation& figure) {
     Rect fb;
     bool first = true;
     for (const Segment& sg : figure.segments) {
@@ -4961,7 +4960,16 @@ inline std::vector<std::size_t> local_counts(const LuminanceGraph& g, const Segm
         const int x1 = std::max(fb.right(), sg.bbox.right()), y1 = std::max(fb.bottom(), sg.bbox.bottom());
         fb = Rect{x0, y0, x1 - x0, y1 - y0};
     }
-    if (first || background.labels.empty()) return count;
+    return fb;
+}
+}  // namespace detail
+
+/// Pixel counts of each background segment within `radius` sigmas of the figure's bounding box.
+inline std::vector<std::size_t> local_counts(const LuminanceGraph& g, const Segmentation& figure,
+                                             const Segmentation& background, double radius) {
+    std::vector<std::size_t> count(background.size(), 0);
+    const Rect fb = detail::figure_box(figure);
+    if (fb.empty() || background.labels.empty()) return count;
     const int W = background.labels.width(), H = background.labels.height();
     const int R = static_cast<int>(std::ceil(radius * g.sigma));
     const int x0 = std::max(0, fb.x - R), y0 = std::max(0, fb.y - R);
@@ -4993,24 +5001,15 @@ inline LabelTextures label_textures(const LuminanceGraph& g, const Segmentation&
     const std::size_t L = g.labels.size();
     t.texture.assign(L, 0.0);
     t.footprint.assign(L, 0.0);
-    Rect fb;
-    bool first = true;
-    for (const Segment& sg : figure.segments) {
-        if (sg.pixels == 0) continue;
-        if (!first) {
-            const int x0 = std::min(fb.x, sg.bbox.x), y0 = std::min(fb.y, sg.bbox.y);
-            fb = Rect{x0, y0, std::max(fb.right(), sg.bbox.right()) - x0, std::max(fb.bottom(), sg.bbox.bottom()) - y0};
-        } else {
-            fb = sg.bbox;
-        }
-        first = false;
-    }
-    if (first || background.labels.empty() || L == 0) return t;
-    auto label_of_value = [&](float v) {
-        for (std::size_t l = 0; l < L; ++l)
-            if (g.labels[l] == v) return l;
-        return L;
+    const Rect fb = figure_box(figure);
+    if (fb.empty() || background.labels.empty() || L == 0) return t;
+    auto label_of_value = [&](float v) {  // L when no label has this value
+        return std::size_t(std::find(g.labels.begin(), g.labels.end(), v) - g.labels.begin());
     };
+    // the label of every background segment and of every quantization level, looked up once
+    std::vector<std::size_t> of_segment(background.size()), of_level(background.quant.values.size());
+    for (std::size_t b = 0; b < background.size(); ++b) of_segment[b] = label_of_value(background.segments[b].value);
+    for (std::size_t q = 0; q < of_level.size(); ++q) of_level[q] = label_of_value(background.quant.values[q]);
     const int W = bg_L.width(), H = bg_L.height();
     const int R = static_cast<int>(std::ceil(radius * g.sigma));
     const int x0 = std::max(1, fb.x - R), y0 = std::max(1, fb.y - R);
@@ -5026,13 +5025,12 @@ inline LabelTextures label_textures(const LuminanceGraph& g, const Segmentation&
             if (mask.at(x, y)) {
                 su += d;
                 nu += 1;
-                const int lev = background.quant.level_of(bg_L.at(x, y));
-                const std::size_t l = label_of_value(background.quant.values[std::size_t(lev)]);
+                const std::size_t l = of_level[std::size_t(background.quant.level_of(bg_L.at(x, y)))];
                 if (l < L) foot[l] += 1;
             }
             const std::int32_t id = background.labels.at(x, y);
             if (id < 0) continue;
-            const std::size_t l = label_of_value(background.segments[std::size_t(id)].value);
+            const std::size_t l = of_segment[std::size_t(id)];
             if (l < L) {
                 sum[l] += d;
                 cnt[l] += 1;
@@ -8650,6 +8648,7 @@ struct Synthesizer {
     bool use_penalty = false, small = false;
     double diag = 0, foreign_w = 0;
     detail::ForeignColours foreign;  // foreign_penalty > 0: the colours around the region
+    Rect region_box;                 // the region's bounding box (set_up())
     std::vector<float> bias;         // per database row: the covered bonus and the distance penalty
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
     std::vector<double> seam_diff;
@@ -8692,6 +8691,7 @@ struct Synthesizer {
                     }
             }
             st.set_box(x0, y0, x1, y1, r + 2);
+            region_box = x1 >= x0 ? Rect{x0, y0, x1 - x0 + 1, y1 - y0 + 1} : Rect{};
             for (int y = y0; y <= y1; ++y) {
                 const std::uint8_t* m = in.region.row(y);
                 for (int x = x0; x <= x1; ++x)
@@ -8766,7 +8766,7 @@ struct Synthesizer {
         diag = std::sqrt(double(w) * w + double(h) * h);
         foreign_w = foreign_penalty;
         if (foreign_penalty > 0) {
-            const Rect b = mask_bbox(in.region);
+            const Rect b = region_box;
             const double radius = std::max(2.0 * P, 0.15 * double(std::max(b.w, b.h)));
             const int m = static_cast<int>(std::ceil(radius)) + 1;
             foreign.build(st.lab, w, std::max(0, b.x - m), std::max(0, b.y - m), std::min(w, b.right() + m),
