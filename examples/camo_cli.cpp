@@ -573,6 +573,11 @@ int run_generate(Args& a) {
                              f.band_low, f.band_high, f.band_rank > 0 ? " at rank 1" : (f.band_rank < 0 ? " below rank 1" : ""),
                              f.band_reached ? "reached" : "NOT reached", f.findability_tries, f.clue_after);
             std::fprintf(stderr, "\n");
+            if (f.has_quality && f.layout_texture_ratio > 0)
+                std::fprintf(stderr,
+                             "camo: %s: texture %.2f of the background's own there (its layout alone %.2f, the fill "
+                             "%.2f beyond it; about 1 = none)\n",
+                             f.name.c_str(), f.quality.texture_ratio, f.layout_texture_ratio, f.fill_texture_ratio);
         }
         for (const std::string& w : r->report.warnings) std::fprintf(stderr, "camo: warning: %s\n", w.c_str());
         std::fprintf(stderr, "wrote %s\n", a.output.c_str());

@@ -59,6 +59,7 @@ struct Column {
 struct Cell {
     camo::QualityScores q;
     camo::Findability f;
+    double layout_texture = 0, fill_texture = 0;  // camo's columns (FigureReport)
     double ms = 0;
     camo::Image<std::uint8_t> tile;
 };
@@ -226,6 +227,8 @@ int main(int argc, char** argv) {
             }
             Cell cell;
             cell.q = r->report.figures[0].quality;
+            cell.layout_texture = r->report.figures[0].layout_texture_ratio;
+            cell.fill_texture = r->report.figures[0].fill_texture_ratio;
             const auto find_of = [&](const camo::Image<std::uint8_t>& img) {
                 camo::Expected<camo::Image<float>> L = camo::to_luminance(img.cview());
                 camo::Expected<camo::Findability> f =
@@ -246,6 +249,7 @@ int main(int argc, char** argv) {
                 if (qc.ok() && qc->try_set_background(bg.cview()).ok()) {
                     camo::Expected<camo::QualityScores> q = qc->try_score(img.cview());
                     if (q.ok()) cell.q = q.value();
+                    cell.layout_texture = cell.fill_texture = 0;  // (the camo run's, not this image's)
                 }
                 r->image = std::move(img);
             }
@@ -261,9 +265,10 @@ int main(int argc, char** argv) {
             cell.tile = crop_scale(r->image, box, th);
             std::fprintf(stderr,
                          "  %-17s immersion %.3f outline %.3f recognisability %.3f findability %.3f rank %zu texture %.2f "
-                         "outline/own %.2f (%.0f ms)\n",
+                         "outline/own %.2f layout %.2f fill %.2f (%.0f ms)\n",
                          c.name.c_str(), cell.q.immersion, cell.q.outline, cell.q.recognisability, cell.f.normalised,
-                         cell.f.rank, cell.q.texture_ratio, cell.q.outline_ratio, cell.ms);
+                         cell.f.rank, cell.q.texture_ratio, cell.q.outline_ratio, cell.layout_texture, cell.fill_texture,
+                         cell.ms);
             row.push_back(std::move(cell));
         }
         grid.push_back(std::move(row));
@@ -329,7 +334,8 @@ int main(int argc, char** argv) {
             j.begin_object().kv("method", cols[c].name).kv("immersion", q.immersion).kv("outline", q.outline)
                 .kv("recognisability", q.recognisability).kv("findability", f.normalised).kv("rank", f.rank)
                 .kv("multiscale_immersion", q.multiscale_immersion).kv("texture_ratio", q.texture_ratio)
-                .kv("outline_ratio", q.outline_ratio).kv("ms", grid[r][c].ms).end_object();
+                .kv("outline_ratio", q.outline_ratio).kv("layout_texture_ratio", grid[r][c].layout_texture)
+                .kv("fill_texture_ratio", grid[r][c].fill_texture).kv("ms", grid[r][c].ms).end_object();
             mf[c] += f.normalised / double(grid.size());
             first[c] += f.rank == 1;
             mi[c] += q.immersion / double(grid.size());
@@ -342,6 +348,7 @@ int main(int argc, char** argv) {
             const camo::QualityScores& q = grid[r][c].q;
             html += "<td>imm " + fmt(q.immersion) + "<br>outl " + fmt(q.outline) + "<br>rec " + fmt(q.recognisability) +
                     "<br>tex/own " + fmt(q.texture_ratio) + "<br>outl/own " + fmt(q.outline_ratio) +
+                    (grid[r][c].fill_texture > 0 ? "<br>tex/layout " + fmt(grid[r][c].fill_texture) : std::string()) +
                     "<br>find " + fmt(grid[r][c].f.normalised) + " (rank " + std::to_string(grid[r][c].f.rank) + ")</td>";
         }
         html += "</tr></table>\n";

@@ -318,6 +318,70 @@ TEST_CASE("clue layout: the pasted figure has its own amplitude, apply() moves i
     CHECK(cl.shifted(0, 0, 33.0, 50.0) == 33.0);  // outside the mask
 }
 
+TEST_CASE("layout texture: a findable layout costs texture on a smooth background, not on a busy one") {
+    FaceScene s;
+    Image<std::uint8_t> fig_rgb(s.W, s.H, 3, 0), smooth(s.W, s.H, 3, 0), busy(s.W, s.H, 3, 0);
+    // busy: noise at every scale from 1 to 16 px (a random grid per octave, bilinear), so its
+    // block averages are busy too
+    std::vector<double> noise(std::size_t(s.W) * std::size_t(s.H), 0.0);
+    camo::detail::Rng rng(7);
+    for (int o = 1; o <= 16; o *= 2) {
+        const int gw = s.W / o + 2, gh = s.H / o + 2;
+        std::vector<double> grid(std::size_t(gw) * std::size_t(gh));
+        for (double& g : grid) g = rng.uniform() - 0.5;
+        for (int y = 0; y < s.H; ++y)
+            for (int x = 0; x < s.W; ++x) {
+                const double u = double(x) / o, v = double(y) / o, fu = u - std::floor(u), fv = v - std::floor(v);
+                const std::size_t i = std::size_t(v) * std::size_t(gw) + std::size_t(u);
+                noise[std::size_t(y) * std::size_t(s.W) + std::size_t(x)] +=
+                    40.0 * ((1 - fv) * ((1 - fu) * grid[i] + fu * grid[i + 1]) +
+                            fv * ((1 - fu) * grid[i + std::size_t(gw)] + fu * grid[i + std::size_t(gw) + 1]));
+            }
+    }
+    for (int y = 0; y < s.H; ++y)
+        for (int x = 0; x < s.W; ++x) {
+            const std::uint8_t g = static_cast<std::uint8_t>(s.mask.at(x, y) ? s.fig.at(x, y) * 2.5f : 0.0f);
+            const double n = 120.0 + noise[std::size_t(y) * std::size_t(s.W) + std::size_t(x)];
+            const std::uint8_t b = static_cast<std::uint8_t>(std::min(250.0, std::max(5.0, n)));
+            const std::uint8_t r = static_cast<std::uint8_t>(110 + (x * 20) / s.W);  // a gentle ramp
+            for (int c = 0; c < 3; ++c) fig_rgb.at(x, y, c) = g, busy.at(x, y, c) = b, smooth.at(x, y, c) = r;
+        }
+    const Image<float> figL = camo::to_luminance(fig_rgb.cview());
+    const camo::ClueLayout cl = camo::ClueLayout::create(s.mask.cview(), figL.cview(), 3.0, 4.0);
+    const double amplitudes[3] = {2.0, 6.0, 20.0};
+    double ratios[2][3] = {};
+    for (int b = 0; b < 2; ++b) {
+        const Image<std::uint8_t>& bg = b == 0 ? smooth : busy;
+        camo::QualityContext q = camo::QualityContext::create(s.mask.cview(), figL.cview());
+        q.set_background(bg.cview());
+        Image<std::uint8_t> scratch = Image<std::uint8_t>::copy_of(bg.cview());
+        // the background itself: its reference is the background, so the ratio is exactly 1
+        const double none = camo::detail::layout_texture_ratio(q, cl, bg.cview(), {}, bg.cview(), scratch).value();
+        CHECK(none == 1.0);
+        CHECK(scratch == bg);
+        for (int k = 0; k < 3; ++k) {
+            // a result that carries the figure's layout (and nothing else) at amplitude d
+            Image<std::uint8_t> img = Image<std::uint8_t>::copy_of(bg.cview());
+            cl.apply(bg.cview(), img.view(), amplitudes[k]);
+            ratios[b][k] = camo::detail::layout_texture_ratio(q, cl, bg.cview(), {}, img.cview(), scratch).value();
+            CHECK(scratch == bg);  // put back as it was
+            // its reference is that image again, up to the 8-bit rounding of the amplitude it
+            // matches: the same texture ratio within a few per cent
+            const double own = q.score(img.cview()).value().texture_ratio;
+            INFO(std::string(b == 0 ? "smooth" : "busy") << " d " << amplitudes[k] << ": reference " << ratios[b][k]
+                                                          << ", image " << own);
+            CHECK(ratios[b][k] == doctest::Approx(own).epsilon(0.05));
+        }
+    }
+    for (int k = 0; k < 3; ++k) {
+        INFO("d " << amplitudes[k] << ": smooth " << ratios[0][k] << ", busy " << ratios[1][k]);
+        CHECK(ratios[0][k] > 1.3);           // on a smooth background a faint layout is a texture change already
+        CHECK(ratios[0][k] > ratios[1][k]);  // a busy one hides more of it
+        if (k > 0) CHECK(ratios[1][k] > ratios[1][k - 1]);
+    }
+    CHECK(ratios[1][0] < 1.3);
+}
+
 TEST_CASE("auto critical regions: a face's eyes and mouth, not its outline") {
     // a synthetic face as a 3-channel image: the pipeline segments it and picks the features
     const int W = 200, H = 160;
@@ -395,8 +459,13 @@ TEST_CASE("difficulty loop: on the sample each difficulty lands in its findabili
                 CHECK(f.findability.normalised >= 0.08);
             }
             last = f.findability.normalised;
+            // the texture the layout alone costs, and the part the fill adds beyond it
+            CHECK(f.layout_texture_ratio > 0.5);
+            CHECK(f.fill_texture_ratio ==
+                  doctest::Approx(f.quality.texture_ratio / std::max(1.0, f.layout_texture_ratio)).epsilon(1e-12));
             const std::string js = r.report.to_json();
-            for (const char* key : {"\"findability\"", "\"normalised\"", "\"difficulty_loop\"", "\"reached\"", "\"critical\""})
+            for (const char* key : {"\"findability\"", "\"normalised\"", "\"difficulty_loop\"", "\"reached\"", "\"critical\"",
+                                    "\"layout_texture_ratio\"", "\"fill_texture_ratio\""})
                 CHECK(js.find(key) != std::string::npos);
         }
     }

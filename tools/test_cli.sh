@@ -119,6 +119,7 @@ check "bad --top" 2 "$CAMO" search --background "$ASSETS/background.png" --figur
 check "generate easy prints its findability" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" \
     --at 150,182 --scale 0.6 --difficulty easy --output "$T/f_easy.png" --report "$T/f_easy.json"
 expect_in_err "the findability line" "cat_face.png: findability 0\.[6-9]"
+expect_in_err "the texture line" "cat_face.png: texture [0-9.]* of the background's own there (its layout alone [0-9.]*, the fill [0-9.]* beyond it"
 expect_in_err "the band and whether it was reached" "easy band \[0.60, 1.00\] at rank 1 reached"
 check "generate --target 0.5" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" \
     --at 150,182 --scale 0.6 --target 0.5 --output "$T/f_target.png" --report "$T/f_target.json" --quiet
@@ -129,6 +130,9 @@ t = json.load(open(sys.argv[2]))['figures'][0]
 assert e['difficulty_loop']['closed'] and e['difficulty_loop']['reached'], e
 assert e['findability']['normalised'] >= 0.6 and e['findability']['rank'] == 1, e
 assert abs(t['findability']['normalised'] - 0.5) <= 0.05 + 1e-9, t
+# the texture the layout alone costs, and the fill's part beyond it
+lt, ft, tr = e['layout_texture_ratio'], e['fill_texture_ratio'], e['quality']['texture_ratio']
+assert lt > 0.5 and abs(ft - tr / max(1.0, lt)) <= 1e-6 * tr, (lt, ft, tr)
 PY
 check "generate --open-loop" 0 "$CAMO" generate --background "$ASSETS/background.png" --figure "$ASSETS/cat_face.png" \
     --at 150,182 --scale 0.6 --open-loop --output "$T/f_open.png" --report "$T/f_open.json" --quiet

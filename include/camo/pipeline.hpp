@@ -301,6 +301,16 @@ struct FigureReport {
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
     QualityScores quality;
+    /// The texture the figure's layout alone costs (issue #18), at the layout amplitude the
+    /// result has: QualityScores::texture_ratio of the background with the figure's smoothed
+    /// layout added as the pixel clue adds it (ClueLayout at the findability cell), nothing else
+    /// changed. On a smooth background a findable layout is itself a texture change (the bokeh
+    /// at easy: 2.9), on a busy one it hides (about 1). 0: not scored (no quality scores, no
+    /// findability context, or a baseline).
+    double layout_texture_ratio = 0;
+    /// quality.texture_ratio / max(1, layout_texture_ratio): the texture the fill adds beyond
+    /// what its layout costs (1 = none; a smudge of fragments or a blocky fill: well above 1).
+    double fill_texture_ratio = 0;
     std::size_t critical_pixels = 0;  ///< pixels kept clear of distractors
     bool critical_auto = false;       ///< they were chosen automatically (Options::auto_critical)
     bool has_findability = false;
@@ -482,6 +492,8 @@ private:
     Status run_difficulty(detail::Progress& progress, detail::StageClock& clock, Image<std::uint8_t>& img, Report& rep);
     Status run_quality(detail::Progress& progress, detail::StageClock& clock, const Image<std::uint8_t>& img,
                        Report& rep);
+    // per figure: FigureReport::layout_texture_ratio and fill_texture_ratio (detail::layout_texture_ratio)
+    Status score_layout_texture(const Image<std::uint8_t>& img, Report& rep) const;
     Status add_stage_images(const Image<float>& target, SynthesisResult& sr, Result& res) const;
     /// The warning of a figure whose closed loop ended outside its band.
     std::string clue_warning(std::size_t i, const PresetChoice& choice, double a, const Findability& f, int need) const;

@@ -14841,6 +14841,16 @@ struct FigureReport {
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
     QualityScores quality;
+    /// The texture the figure's layout alone costs (issue #18), at the layout amplitude the
+    /// result has: QualityScores::texture_ratio of the background with the figure's smoothed
+    /// layout added as the pixel clue adds it (ClueLayout at the findability cell), nothing else
+    /// changed. On a smooth background a findable layout is itself a texture change (the bokeh
+    /// at easy: 2.9), on a busy one it hides (about 1). 0: not scored (no quality scores, no
+    /// findability context, or a baseline).
+    double layout_texture_ratio = 0;
+    /// quality.texture_ratio / max(1, layout_texture_ratio): the texture the fill adds beyond
+    /// what its layout costs (1 = none; a smudge of fragments or a blocky fill: well above 1).
+    double fill_texture_ratio = 0;
     std::size_t critical_pixels = 0;  ///< pixels kept clear of distractors
     bool critical_auto = false;       ///< they were chosen automatically (Options::auto_critical)
     bool has_findability = false;
@@ -15022,6 +15032,8 @@ private:
     Status run_difficulty(detail::Progress& progress, detail::StageClock& clock, Image<std::uint8_t>& img, Report& rep);
     Status run_quality(detail::Progress& progress, detail::StageClock& clock, const Image<std::uint8_t>& img,
                        Report& rep);
+    // per figure: FigureReport::layout_texture_ratio and fill_texture_ratio (detail::layout_texture_ratio)
+    Status score_layout_texture(const Image<std::uint8_t>& img, Report& rep) const;
     Status add_stage_images(const Image<float>& target, SynthesisResult& sr, Result& res) const;
     /// The warning of a figure whose closed loop ended outside its band.
     std::string clue_warning(std::size_t i, const PresetChoice& choice, double a, const Findability& f, int need) const;
@@ -15178,6 +15190,8 @@ inline std::string Report::to_json() const {
                 .kv("outline_ratio", q.outline_ratio);
             detail::write_scales(j, q.scales);
             j.end_object();
+            j.kv("layout_texture_ratio", f.layout_texture_ratio);
+            j.kv("fill_texture_ratio", f.fill_texture_ratio);
         }
         j.kv("hideability", f.hideability);
         j.kv("seam_blended", f.seam_blended);
@@ -17035,7 +17049,62 @@ inline Status Session::run_quality(detail::Progress& progress, detail::StageCloc
         rep.figures[i].has_quality = true;
         rep.figures[i].quality = q;
     }
+    CAMO_DETAIL_CHECK(score_layout_texture(img, rep));
     rep.timings_ms.push_back({"quality", clock.lap()});
+    return Status();
+}
+
+/// Per figure with a clue layout and a background to compare with: the texture its layout alone
+/// costs at the layout amplitude `img` has (FigureReport::layout_texture_ratio), and the part
+/// the fill adds beyond it (fill_texture_ratio). The reference is the background with the
+/// figure's smoothed layout added by the clue's own shading (ClueLayout::apply, its range and
+/// chroma slopes), amplitude(img) - amplitude(background) in L*: one copy of the background,
+/// each figure's box written and put back.
+namespace detail {
+
+/// The texture ratio of the layout reference of `img` for one figure: `scratch` (a copy of
+/// `background`, which this leaves as it found it) with the figure's smoothed layout added by
+/// the clue's own shading (ClueLayout::apply with its range and chroma slopes), as much of it
+/// as gives the reference the layout amplitude `img` has (ClueLayout::amplitude), scored by `q` (which has the
+/// background: QualityContext::set_background). background_lab: to_lab() of background (or empty).
+inline Expected<double> layout_texture_ratio(const QualityContext& q, const ClueLayout& cl,
+                                             const ConstImageView<std::uint8_t>& background,
+                                             const ConstImageView<float>& background_lab,
+                                             const ConstImageView<std::uint8_t>& img, Image<std::uint8_t>& scratch) {
+    // the shading's taper and range give less than delta: a few secant steps on delta until the
+    // reference's amplitude is the image's (within 2%; it grows monotonically with delta)
+    const double a_bg = cl.amplitude(background), need = cl.amplitude(img) - a_bg;
+    double delta = need;
+    cl.apply(background, scratch.view(), delta);
+    for (int it = 0; it < 4 && delta != 0.0; ++it) {
+        const double got = cl.amplitude(scratch.cview()) - a_bg;
+        if (!(got * need > 0) || std::fabs(got - need) <= 0.02 * std::fabs(need)) break;
+        delta *= std::min(4.0, need / got);
+        cl.apply(background, scratch.view(), delta);
+    }
+    Expected<QualityScores> s = background_lab.empty() ? q.try_score(scratch.cview())
+                                                       : q.try_score(scratch.cview(), background, background_lab);
+    const Rect& b = cl.box();
+    const int c = background.channels();
+    for (int y = b.y; y < b.bottom(); ++y)
+        std::copy(background.row(y) + std::ptrdiff_t(b.x) * c, background.row(y) + std::ptrdiff_t(b.right()) * c,
+                  scratch.row(y) + std::ptrdiff_t(b.x) * c);
+    if (!s.ok()) return s.status();  // (scratch is restored either way)
+    return s->texture_ratio;
+}
+
+}  // namespace detail
+
+inline Status Session::score_layout_texture(const Image<std::uint8_t>& img, Report& rep) const {
+    Image<std::uint8_t> ref;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        FigureReport& fr = rep.figures[i];
+        if (!fr.has_quality || clue_[i].empty() || !quality_[i].has_background()) continue;
+        if (ref.empty()) ref = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
+        CAMO_DETAIL_ASSIGN(fr.layout_texture_ratio, detail::layout_texture_ratio(quality_[i], clue_[i], bg_rgb_.cview(),
+                                                                                 bg_lab_.cview(), img.cview(), ref));
+        fr.fill_texture_ratio = fr.quality.texture_ratio / std::max(1.0, fr.layout_texture_ratio);
+    }
     return Status();
 }
 

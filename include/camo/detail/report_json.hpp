@@ -107,6 +107,8 @@ inline std::string Report::to_json() const {
                 .kv("outline_ratio", q.outline_ratio);
             detail::write_scales(j, q.scales);
             j.end_object();
+            j.kv("layout_texture_ratio", f.layout_texture_ratio);
+            j.kv("fill_texture_ratio", f.fill_texture_ratio);
         }
         j.kv("hideability", f.hideability);
         j.kv("seam_blended", f.seam_blended);
