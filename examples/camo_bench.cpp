@@ -1,7 +1,7 @@
 // camo-bench: times each stage of the pipeline on the bundled sample and on generated scenes of
 // 512^2, 1024^2 and 2048^2 pixels (median of several runs, each case in its own process so its
 // peak memory is its own), plus a few stage micro-benchmarks. Prints a table, or JSON with --json.
-//   camo-bench [--json] [--reps N] [--quick]
+//   camo-bench [--json] [--reps N] [--quick] [--cases A,B,...] [--poisson-solver ssor|multigrid]
 // SPDX-License-Identifier: MIT
 #include <camo/camo.hpp>
 
@@ -92,6 +92,9 @@ camo::Image<std::uint8_t> figure_image(int w, int h, std::uint64_t seed) {
     return f;
 }
 
+// --poisson-solver: the blends' preconditioner in every case's run (Options::poisson_solver)
+camo::PoissonSolver g_poisson_solver = camo::PoissonSolver::ssor;
+
 struct Case {
     std::string name;
     camo::Scene scene;
@@ -147,6 +150,7 @@ Timing run_case(const std::string& name, int reps) {
         close(fd[0]);
         Case c = make_case(name);
         camo::Options o;
+        o.poisson_solver = g_poisson_solver;
         std::map<std::string, std::vector<double>> all;
         std::vector<std::string> order;
         std::vector<double> faults;  // minor page faults of each run (first touches of fresh pages)
@@ -497,24 +501,46 @@ void parallel_benchmarks(int reps, std::vector<Micro>& out) {
 int main(int argc, char** argv) {
     bool json = false, quick = false;
     int reps = 5;
+    std::string only;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--json")) json = true;
         else if (!std::strcmp(argv[i], "--quick")) quick = true;
         else if (!std::strcmp(argv[i], "--reps") && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
-        else {
-            std::fprintf(stderr, "usage: camo-bench [--json] [--reps N] [--quick]\n");
+        else if (!std::strcmp(argv[i], "--cases") && i + 1 < argc) only = argv[++i];
+        else if (!std::strcmp(argv[i], "--poisson-solver") && i + 1 < argc && !std::strcmp(argv[i + 1], "ssor")) ++i;
+        else if (!std::strcmp(argv[i], "--poisson-solver") && i + 1 < argc && !std::strcmp(argv[i + 1], "multigrid")) {
+            g_poisson_solver = camo::PoissonSolver::multigrid;
+            ++i;
+        } else {
+            std::fprintf(stderr,
+                         "usage: camo-bench [--json] [--reps N] [--quick] [--cases A,B,...] "
+                         "[--poisson-solver ssor|multigrid]\n"
+                         "  cases: sample, 512, 1024x3, 2048\n");
             return 2;
         }
     }
     std::vector<std::string> cases = {"sample", "512", "1024x3", "2048"};
     if (quick) cases = {"sample", "512"};
+    if (!only.empty()) {
+        std::vector<std::string> picked;
+        for (const std::string& c : cases)
+            if (("," + only + ",").find("," + c + ",") != std::string::npos) picked.push_back(c);
+        if (picked.empty()) {
+            std::fprintf(stderr, "camo-bench: --cases %s names none of sample, 512, 1024x3, 2048\n", only.c_str());
+            return 2;
+        }
+        cases = picked;
+    }
     std::vector<std::pair<std::string, Timing>> results;
     for (const std::string& c : cases) {
         if (!json) std::fprintf(stderr, "running %s ...\n", c.c_str());
         results.push_back({c, run_case(c, c == "2048" ? std::max(1, reps / 2) : reps)});
     }
-    std::vector<Micro> micro = micro_benchmarks(reps);
-    parallel_benchmarks(reps, micro);
+    std::vector<Micro> micro;  // (not with --cases: the cases alone)
+    if (only.empty()) {
+        micro = micro_benchmarks(reps);
+        parallel_benchmarks(reps, micro);
+    }
     if (json) {
         camo::detail::JsonWriter j;
         j.begin_object().key("pipeline").begin_array();

@@ -553,6 +553,7 @@ int run_generate(Args& a) {
     }
     if (!a.quiet) a.options.context.progress = progress_printer;
     a.options.stage_images = !a.stages.empty();
+    a.options.layout_texture_scores = true;  // (the summary prints them)
     camo::Expected<camo::Result> r = [&]() -> camo::Expected<camo::Result> {
         if (!a.use_baseline) return camo::try_camouflage(scene, a.options);
         try {

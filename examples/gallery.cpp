@@ -179,6 +179,7 @@ int main(int argc, char** argv) {
             sd.crop.empty() && sd.upscale == 1 ? std::move(bg_file) : scene_background(bg_file, sd);
         camo::Placement at = sd.at;
         camo::Options opt;
+        opt.layout_texture_scores = true;  // (FigureReport::layout_texture_ratio, fill_texture_ratio)
         opt.seed = seed;
         if (!sd.fixed) {
             camo::Expected<camo::Mask> m = camo::binarize(fg.cview(), fg.channels() - 1);

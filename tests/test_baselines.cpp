@@ -180,6 +180,111 @@ TEST_CASE("baselines: the Poisson conjugate gradient agrees with dense Gaussian 
     }
 }
 
+TEST_CASE("baselines: multigrid-preconditioned CG agrees with dense elimination; its V-cycle is symmetric and positive") {
+    camo::detail::Rng rng(17);
+    for (int trial = 0; trial < 4; ++trial) {
+        // 500-900 unknowns: a hierarchy of 2-4 levels above the exact coarsest one; masks that touch
+        // the image border, with a hole, in pieces (trial 3: columns cut out)
+        const int W = 30 + trial * 4, H = 22 + trial * 2;
+        Mask m(W, H, 1, 0);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                m.at(x, y) = (rng.uniform() < 0.8 && !(x > W / 3 && x < W / 2 && y > H / 3 && y < H / 2) &&
+                              !(trial == 3 && x % 9 == 4))
+                                 ? 255
+                                 : 0;
+        const camo::detail::PoissonSystem sys = camo::detail::poisson_system(m.cview());
+        const std::size_t n = sys.pixel.size();
+        // the matrix from its definition (as the test above): |N_p| on the diagonal, -1 per unknown neighbour
+        std::vector<std::vector<double>> A(n, std::vector<double>(n, 0.0));
+        std::vector<int> id(m.pixel_count(), -1);
+        for (std::size_t k = 0; k < n; ++k) id[std::size_t(sys.pixel[k])] = int(k);
+        for (std::size_t k = 0; k < n; ++k) {
+            const int x = sys.pixel[k] % W, y = sys.pixel[k] / W;
+            const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+            for (int j = 0; j < 4; ++j) {
+                if (nx[j] < 0 || ny[j] < 0 || nx[j] >= W || ny[j] >= H) continue;
+                A[k][k] += 1;
+                const int q = id[std::size_t(ny[j] * W + nx[j])];
+                if (q >= 0) A[k][std::size_t(q)] -= 1;
+            }
+        }
+        std::array<std::vector<double>, 3> b, x;
+        for (std::size_t c = 0; c < 3; ++c) {
+            b[c].resize(n);
+            for (double& v : b[c]) v = rng.uniform(-100, 100);
+            x[c].assign(n, 0.0);
+        }
+        CAPTURE(trial);
+        CAPTURE(n);
+        camo::detail::PoissonMultigrid<1> mg(sys);
+        CHECK(mg.levels() >= 3);
+        // the preconditioner: <M a, c> = <a, M c> and <M a, a> > 0 for random a, c
+        for (int k = 0; k < 3; ++k) {
+            std::vector<double> a(n + 1, 0.0), cc(n + 1, 0.0), ma(n + 1, 0.0), mc(n + 1, 0.0);
+            for (std::size_t i = 0; i < n; ++i) a[i] = rng.uniform(-1, 1), cc[i] = rng.uniform(-1, 1);
+            mg.precondition(a, ma);
+            mg.precondition(cc, mc);
+            double l = 0, r = 0, p = 0;
+            for (std::size_t i = 0; i < n; ++i) l += ma[i] * cc[i], r += a[i] * mc[i], p += ma[i] * a[i];
+            CHECK(l == doctest::Approx(r).epsilon(1e-10));
+            CHECK(p > 0);
+        }
+        // the solve against dense elimination, and each lane the bits of its own solve
+        const std::array<camo::detail::PoissonStats, 3> st =
+            camo::detail::poisson_mgcg_lanes<3>(sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]}, 500, 1e-13);
+        for (std::size_t c = 0; c < 3; ++c) {
+            CAPTURE(c);
+            CHECK(st[c].converged);
+            CHECK(st[c].iterations <= 40);
+            const std::vector<double> want = dense_solve(A, b[c]);
+            double worst = 0, scale = 0;
+            for (std::size_t k = 0; k < n; ++k) {
+                worst = std::max(worst, std::fabs(x[c][k] - want[k]));
+                scale = std::max(scale, std::fabs(want[k]));
+            }
+            CHECK(worst <= 1e-8 * scale);
+            std::vector<double> alone(n, 0.0);
+            const std::array<camo::detail::PoissonStats, 1> one =
+                camo::detail::poisson_mgcg_lanes<1>(sys, {&b[c]}, {&alone}, 500, 1e-13);
+            CHECK(one[0].iterations == st[c].iterations);
+            CHECK(std::memcmp(alone.data(), x[c].data(), n * sizeof(double)) == 0);
+        }
+    }
+}
+
+TEST_CASE("baselines: multigrid takes a fraction of SSOR's iterations; poisson_clone with it is within one 8-bit step") {
+    // the iterations to 1e-6 on a disc of 11k unknowns (a property of the preconditioners, not a timing)
+    const Mask disc = disc_mask(160, 150, 80, 75, 60);
+    const camo::detail::PoissonSystem sys = camo::detail::poisson_system(disc.cview());
+    camo::detail::Rng rng(3);
+    std::vector<double> g(disc.pixel_count()), bnd(g.size()), b, x0;
+    for (std::size_t i = 0; i < g.size(); ++i) {
+        g[i] = 128 + 60 * std::sin(double(i % 160) * 0.07) + rng.uniform(-10, 10);
+        bnd[i] = 90 + 30 * std::cos(double(i / 160) * 0.05) + rng.uniform(-10, 10);
+    }
+    camo::detail::poisson_rhs(sys, g, bnd, b, x0);
+    std::vector<double> xs = x0, xm = x0;
+    const auto ss = camo::detail::poisson_pcg_lanes<1>(sys, {&b}, {&xs}, 5000, 1e-6);
+    const auto sm = camo::detail::poisson_mgcg_lanes<1>(sys, {&b}, {&xm}, 5000, 1e-6);
+    INFO("ssor " << ss[0].iterations << ", multigrid " << sm[0].iterations);
+    CHECK((ss[0].converged && sm[0].converged));
+    CHECK(sm[0].iterations * 3 <= ss[0].iterations);
+    CHECK(sm[0].iterations <= 15);
+    // poisson_clone: the same image within one step per value, and the options say which
+    const auto bg = random_rgb(160, 150, 1), fig = random_rgb(160, 150, 2);
+    camo::PoissonOptions po;
+    const Image<std::uint8_t> a = camo::poisson_clone(bg.cview(), fig.cview(), disc.cview(), po).value();
+    po.solver = camo::PoissonSolver::multigrid;
+    const Image<std::uint8_t> c = camo::poisson_clone(bg.cview(), fig.cview(), disc.cview(), po).value();
+    const Image<std::uint8_t> c2 = camo::poisson_clone(bg.cview(), fig.cview(), disc.cview(), po).value();
+    CHECK(c == c2);
+    int worst = 0;
+    for (std::size_t i = 0; i < a.storage().size(); ++i)
+        worst = std::max(worst, std::abs(int(a.storage()[i]) - int(c.storage()[i])));
+    CHECK(worst <= 1);
+}
+
 TEST_CASE("baselines: the lanes solver gives every lane the bits of its own poisson_pcg, whatever stops it") {
     // masks touching the image border, with a hole, with empty rows and far from x = 0 (the
     // wavefront order of the sweeps, poisson_wavefront, must put every neighbour it reads first);
@@ -611,6 +716,7 @@ TEST_CASE("baselines: check(PoissonOptions) and check(TextureTransferOptions) re
     poisson([](camo::PoissonOptions& o) { o.tolerance = 0; }, "tolerance", "0");
     poisson([](camo::PoissonOptions& o) { o.tolerance = 1; }, "tolerance", "1");
     poisson([](camo::PoissonOptions& o) { o.tolerance = std::numeric_limits<double>::quiet_NaN(); }, "tolerance", "NaN");
+    poisson([](camo::PoissonOptions& o) { o.solver = static_cast<camo::PoissonSolver>(7); }, "solver", "7");
     const auto transfer = [&](void (*change)(camo::TextureTransferOptions&), const char* field, const char* value) {
         camo::TextureTransferOptions o;
         change(o);

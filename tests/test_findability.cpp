@@ -290,6 +290,10 @@ TEST_CASE("clue layout: the pasted figure has its own amplitude, apply() moves i
     // (to the float precision the layout is kept in)
     CHECK(cl.amplitude(pasted.cview()) == doctest::Approx(cl.own_amplitude()).epsilon(1e-5));
     CHECK(cl.own_amplitude() > 5.0);
+    // the amplitude as one weighted sum of L* (the blur moved onto the layout) is the same number
+    const std::vector<double> wts = cl.amplitude_weights();
+    for (const Image<std::uint8_t>* im : {&pasted, &bg_rgb, &fig_rgb})
+        CHECK(cl.amplitude_with(im->cview(), wts) == doctest::Approx(cl.amplitude(im->cview())).epsilon(1e-6));
     // apply(0) changes nothing; growing delta grows the amplitude
     Image<std::uint8_t> out = Image<std::uint8_t>::copy_of(bg_rgb.cview());
     cl.apply(bg_rgb.cview(), out.view(), 0.0);
@@ -355,15 +359,17 @@ TEST_CASE("layout texture: a findable layout costs texture on a smooth backgroun
         camo::QualityContext q = camo::QualityContext::create(s.mask.cview(), figL.cview());
         q.set_background(bg.cview());
         Image<std::uint8_t> scratch = Image<std::uint8_t>::copy_of(bg.cview());
+        const camo::detail::LayoutReference ref = camo::detail::layout_reference(cl, bg.cview());
+        CHECK(ref.gain > 0.1);  // the shading adds to the layout amplitude
         // the background itself: its reference is the background, so the ratio is exactly 1
-        const double none = camo::detail::layout_texture_ratio(q, cl, bg.cview(), {}, bg.cview(), scratch).value();
+        const double none = camo::detail::layout_texture_ratio(q, cl, ref, bg.cview(), {}, bg.cview(), scratch).value();
         CHECK(none == 1.0);
         CHECK(scratch == bg);
         for (int k = 0; k < 3; ++k) {
             // a result that carries the figure's layout (and nothing else) at amplitude d
             Image<std::uint8_t> img = Image<std::uint8_t>::copy_of(bg.cview());
             cl.apply(bg.cview(), img.view(), amplitudes[k]);
-            ratios[b][k] = camo::detail::layout_texture_ratio(q, cl, bg.cview(), {}, img.cview(), scratch).value();
+            ratios[b][k] = camo::detail::layout_texture_ratio(q, cl, ref, bg.cview(), {}, img.cview(), scratch).value();
             CHECK(scratch == bg);  // put back as it was
             // its reference is that image again, up to the 8-bit rounding of the amplitude it
             // matches: the same texture ratio within a few per cent
@@ -431,6 +437,7 @@ TEST_CASE("difficulty loop: on the sample each difficulty lands in its findabili
     const camo::Scene scene = camo_test::sample_scene();
     camo::Options o;
     o.synthesis.clusters = 64;
+    o.layout_texture_scores = true;
     // three seeds: with seeds 2 and 5 a search that stops at its first try inside the band lands
     // 0.05 to 0.09 away from the target (easy at 0.76, medium at 0.41 and 0.45)
     for (const std::uint64_t seed : {std::uint64_t(1), std::uint64_t(2), std::uint64_t(5)}) {
@@ -469,12 +476,19 @@ TEST_CASE("difficulty loop: on the sample each difficulty lands in its findabili
                 CHECK(js.find(key) != std::string::npos);
         }
     }
-    // a target of its own
+    // a target of its own (and without layout_texture_scores: not scored, the same image)
     o.seed = 1;
     camo::Session s = camo::Session::create(scene, o);
     REQUIRE(s.set_findability_target(0.5).ok());
     const camo::Result t = s.run();
     CHECK(t.report.figures[0].findability.normalised == doctest::Approx(0.5).epsilon(0.11));
+    o.layout_texture_scores = false;
+    camo::Session s2 = camo::Session::create(scene, o);
+    REQUIRE(s2.set_findability_target(0.5).ok());
+    const camo::Result t2 = s2.run();
+    CHECK(t2.report.figures[0].layout_texture_ratio == 0.0);
+    CHECK(t2.report.figures[0].fill_texture_ratio == 0.0);
+    CHECK(t2.image == t.image);
 }
 
 TEST_CASE("difficulty loop: an explicit lambda, balance, distractor share or clue is the open loop") {

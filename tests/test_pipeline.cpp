@@ -423,12 +423,31 @@ TEST_CASE("pipeline: the seam blend runs for the figures on smooth places only")
         CHECK(timed == smooth);
         CHECK((with.image.storage() == without.image.storage()) == !smooth);
         if (smooth) CHECK(with.report.figures[0].quality.outline <= without.report.figures[0].quality.outline + 1e-9);
+        // the blends' Poisson solves by multigrid: the same choices, the image within one 8-bit
+        // step per value (both solve to the same tolerance), every run the same bytes
+        o.seam_blend_below = 0.4;
+        o.poisson_solver = camo::PoissonSolver::multigrid;
+        const camo::Result mg = camo::camouflage(scene, o), mg2 = camo::camouflage(scene, o);
+        CHECK(mg.image == mg2.image);
+        CHECK(mg.report.figures[0].seam_blended == with.report.figures[0].seam_blended);
+        int worst = 0;
+        std::size_t differ = 0;
+        for (std::size_t i = 0; i < mg.image.storage().size(); ++i) {
+            const int d = std::abs(int(mg.image.storage()[i]) - int(with.image.storage()[i]));
+            worst = std::max(worst, d);
+            differ += d > 0;
+        }
+        INFO("x " << x << ": " << differ << " values differ");
+        CHECK(worst <= 1);
     }
     camo::Options bad = fast_options();
     bad.seam_blend_below = 1.5;
     camo::Scene scene(bg.cview());
     scene.add_figure(fig.cview(), camo_test::at_xy(60, 80));
     CHECK(camo::validate(scene, bad).message().find("seam_blend_below") != std::string::npos);
+    bad = fast_options();
+    bad.poisson_solver = static_cast<camo::PoissonSolver>(9);
+    CHECK(camo::validate(scene, bad).message().rfind("poisson_solver = 9 is not allowed", 0) == 0);
 }
 
 TEST_CASE("pipeline: the seam blend is kept for a figure where it scores better (seam_blend_by_score)") {

@@ -146,7 +146,7 @@ Row colour_u8(int reps, int n) {
     return r;
 }
 
-Row poisson(int reps, int n, int radius) {
+Row poisson(int reps, int n, int radius, camo::PoissonSolver solver = camo::PoissonSolver::ssor) {
     const camo::Image<std::uint8_t> bg = test_image(n, n, 3), fig = test_image(n, n, 4);
     camo::Mask mask(n, n, 1, 0);
     const int c = n / 2;
@@ -158,11 +158,15 @@ Row poisson(int reps, int n, int radius) {
     const camo::Rect b = camo::mask_bbox(mask.cview());
     const cv::Point p(b.x + b.w / 2, b.y + b.h / 2);
     Row r;
-    r.kernel = "poisson clone, disc r " + std::to_string(radius) + " in " + std::to_string(n) + "^2";
+    const bool mg = solver == camo::PoissonSolver::multigrid;
+    r.kernel = "poisson clone, disc r " + std::to_string(radius) + " in " + std::to_string(n) + "^2" + (mg ? ", multigrid" : "");
+    camo::PoissonOptions po;
+    po.solver = solver;
     interleave(
-        reps, [&] { (void)camo::poisson_clone(bg.cview(), fig.cview(), mask.cview()).value(); },
+        reps, [&] { (void)camo::poisson_clone(bg.cview(), fig.cview(), mask.cview(), po).value(); },
         [&] { cv::seamlessClone(src, dst, m, p, out, cv::NORMAL_CLONE); }, r.camo_ms, r.cv_ms);
-    r.note = "camo: SSOR-PCG to 1e-6 on the mask, 3 channels together; OpenCV: NORMAL_CLONE (DST solver on the box)";
+    r.note = mg ? "camo: multigrid-preconditioned CG to 1e-6 (PoissonSolver::multigrid)"
+                : "camo: SSOR-PCG to 1e-6 on the mask, 3 channels together; OpenCV: NORMAL_CLONE (DST solver on the box)";
     return r;
 }
 
@@ -307,6 +311,8 @@ int main(int argc, char** argv) {
     rows.push_back(colour_u8(reps, 2048));
     rows.push_back(poisson(reps, 512, 100));
     rows.push_back(poisson(reps, 1024, 250));
+    rows.push_back(poisson(reps, 512, 100, camo::PoissonSolver::multigrid));
+    rows.push_back(poisson(reps, 1024, 250, camo::PoissonSolver::multigrid));
     rows.push_back(kmeans(std::max(1, reps / 2), 24000, 16, 1000, 1));
     rows.push_back(kmeans(std::max(1, reps / 2), 24000, 16, 1000, 3));
     rows.push_back(pca_fit(reps, 24000, 49));

@@ -82,9 +82,23 @@ inline bool parse_baseline(const std::string& s, Baseline& out) {
     return false;
 }
 
+/// The preconditioner of the Poisson solves' conjugate gradient (poisson_clone, and the
+/// pipeline's seam and outline blends through Options::poisson_solver).
+enum class PoissonSolver {
+    /// symmetric successive over-relaxation (omega 1.9): the default, and the bits every golden
+    /// hash was made with
+    ssor,
+    /// a multigrid V-cycle (aggregation of 2 x 2 blocks, Gauss-Seidel sweeps): the same
+    /// tolerance in about a tenth of the iterations, 2-4x faster on 31k-503k unknowns; a result
+    /// differs from ssor's by less than the tolerance (a few 8-bit steps of one where it rounds
+    /// the other way)
+    multigrid
+};
+
 struct PoissonOptions {
     int max_iterations = 20000;  ///< conjugate-gradient iterations per channel, >= 1
     double tolerance = 1e-6;     ///< stop when |residual| <= tolerance |right-hand side| (2-norm), in (0, 1)
+    PoissonSolver solver = PoissonSolver::ssor;  ///< the preconditioner
     // The background's size is checked against the limits of the Context (the last argument).
 };
 
@@ -98,6 +112,9 @@ inline Status check(const PoissonOptions& o, const std::string& prefix = "") {
     if (!std::isfinite(o.tolerance) || !(o.tolerance > 0) || !(o.tolerance < 1))
         return detail::error(Errc::invalid_argument, p, "tolerance = ", detail::num(o.tolerance),
                              " is not allowed: must be a finite number in (0, 1)");
+    if (o.solver != PoissonSolver::ssor && o.solver != PoissonSolver::multigrid)
+        return detail::error(Errc::invalid_argument, p, "solver = ", static_cast<int>(o.solver),
+                             " is not allowed: must be PoissonSolver::ssor or PoissonSolver::multigrid");
     return Status();
 }
 
@@ -352,6 +369,221 @@ inline std::vector<std::int32_t> poisson_wavefront(const PoissonSystem& s, int b
     return order;
 }
 
+/// A multigrid V-cycle for a PoissonSystem, as the preconditioner of conjugate gradient
+/// (PoissonSolver::multigrid). Level 0 is the system; level l + 1 aggregates the 2 x 2 blocks of
+/// level l's grid that hold an unknown: the prolongation P is piecewise constant, the
+/// restriction P^T, the coarse operator P^T A P (a 5-point stencil with weights: a fine pair in
+/// one block adds to the diagonal only). The coarsening stops at kCoarsest unknowns, which are
+/// solved exactly (dense Cholesky). A V-cycle on r: z = 0, a forward Gauss-Seidel sweep, the
+/// residual restricted, the coarse V-cycle, its correction prolonged and scaled by kOver, a
+/// backward sweep. That is symmetric, and positive definite for a scale in (0, 2), as conjugate
+/// gradient needs. The scale: constant prolongation undershoots smooth errors by about half;
+/// 1.8 takes the iterations to 1e-6 from 19-32 to 10-12 (discs of 31k-503k unknowns). K lanes
+/// (systems with one matrix) run side by side, lane c of unknown k at k * K + c, each with the
+/// arithmetic of its own: its bits do not depend on the other lanes.
+template <std::size_t K>
+class PoissonMultigrid {
+public:
+    static constexpr std::size_t kCoarsest = 64;
+    static constexpr double kOver = 1.8;
+
+    explicit PoissonMultigrid(const PoissonSystem& s) {
+        Level a;
+        a.n = s.diag.size();
+        a.gw = s.width;
+        a.gh = s.height;
+        a.nbr.assign(4 * a.n, static_cast<std::int32_t>(a.n));
+        a.w.assign(4 * a.n, 0.0);
+        for (std::size_t k = 0; k < 4 * a.n; ++k)
+            if (static_cast<std::size_t>(s.nbr[k]) < a.n) {
+                a.nbr[k] = s.nbr[k];
+                a.w[k] = 1.0;
+            }
+        a.diag = s.diag;
+        a.xy.resize(2 * a.n);
+        for (std::size_t k = 0; k < a.n; ++k) {
+            a.xy[2 * k] = s.pixel[k] % s.width;
+            a.xy[2 * k + 1] = s.pixel[k] / s.width;
+        }
+        L_.push_back(std::move(a));
+        while (L_.back().n > kCoarsest && L_.back().gw * L_.back().gh > 1) L_.push_back(coarsen(L_.back()));
+        for (Level& l : L_) {
+            l.inv.resize(l.n);
+            for (std::size_t k = 0; k < l.n; ++k) l.inv[k] = 1.0 / l.diag[k];
+            l.r.assign((l.n + 1) * K, 0.0);
+            l.z.assign((l.n + 1) * K, 0.0);
+        }
+        factor(L_.back());
+        order_ = poisson_wavefront(s);
+    }
+
+    std::size_t levels() const noexcept { return L_.size(); }
+
+    /// z = M^-1 r for the K lanes (both (n + 1) * K values, slot n of z left 0).
+    void precondition(const std::vector<double>& r, std::vector<double>& z) {
+        std::copy(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(L_[0].n * K), L_[0].r.begin());
+        vcycle(0);
+        std::copy(L_[0].z.begin(), L_[0].z.begin() + static_cast<std::ptrdiff_t>(L_[0].n * K), z.begin());
+    }
+
+private:
+    struct Level {
+        std::size_t n = 0;
+        int gw = 0, gh = 0;                // the grid of this level
+        std::vector<std::int32_t> nbr;     // 4 per unknown (left, right, up, down), n = none
+        std::vector<double> w;             // 4 per unknown: the off-diagonal's magnitude
+        std::vector<double> diag, inv;     // the diagonal and its inverse
+        std::vector<std::int32_t> xy;      // 2 per unknown: its grid cell
+        std::vector<std::int32_t> parent;  // per unknown: its unknown at the next level
+        std::vector<double> chol;          // the coarsest level: lower Cholesky factor, n x n
+        std::vector<double> r, z;          // (n + 1) * K: the V-cycle's right-hand side and result
+    };
+    std::vector<Level> L_;
+    std::vector<std::int32_t> order_;  // level 0's sweep order (poisson_wavefront)
+
+    /// The next level of f (and f.parent).
+    static Level coarsen(Level& f) {
+        Level c;
+        c.gw = (f.gw + 1) / 2;
+        c.gh = (f.gh + 1) / 2;
+        const std::size_t cw = static_cast<std::size_t>(c.gw);
+        std::vector<std::int32_t> grid(cw * static_cast<std::size_t>(c.gh), -1);
+        const auto cell = [&](std::size_t k) {
+            return static_cast<std::size_t>(f.xy[2 * k + 1] / 2) * cw + static_cast<std::size_t>(f.xy[2 * k] / 2);
+        };
+        for (std::size_t k = 0; k < f.n; ++k) grid[cell(k)] = 0;
+        for (int y = 0; y < c.gh; ++y)  // the coarse unknowns in raster order
+            for (int x = 0; x < c.gw; ++x) {
+                std::int32_t& g = grid[static_cast<std::size_t>(y) * cw + static_cast<std::size_t>(x)];
+                if (g != 0) continue;
+                g = static_cast<std::int32_t>(c.n++);
+                c.xy.push_back(x);
+                c.xy.push_back(y);
+            }
+        c.nbr.assign(4 * c.n, static_cast<std::int32_t>(c.n));
+        c.w.assign(4 * c.n, 0.0);
+        c.diag.assign(c.n, 0.0);
+        f.parent.resize(f.n);
+        for (std::size_t k = 0; k < f.n; ++k) f.parent[k] = grid[cell(k)];
+        for (std::size_t k = 0; k < f.n; ++k) {
+            const std::size_t I = static_cast<std::size_t>(f.parent[k]);
+            c.diag[I] += f.diag[k];
+            for (std::size_t j = 0; j < 4; ++j) {
+                const std::size_t u = static_cast<std::size_t>(f.nbr[4 * k + j]);
+                if (u >= f.n) continue;
+                const std::size_t J = static_cast<std::size_t>(f.parent[u]);
+                if (J == I) {
+                    c.diag[I] -= f.w[4 * k + j];
+                    continue;
+                }
+                const int dx = c.xy[2 * J] - c.xy[2 * I], dy = c.xy[2 * J + 1] - c.xy[2 * I + 1];
+                const std::size_t d = dx < 0 ? 0 : dx > 0 ? 1 : dy < 0 ? 2 : 3;
+                c.nbr[4 * I + d] = static_cast<std::int32_t>(J);
+                c.w[4 * I + d] += f.w[4 * k + j];
+            }
+        }
+        return c;
+    }
+
+    /// The dense Cholesky factor of the coarsest level's matrix.
+    static void factor(Level& c) {
+        const std::size_t n = c.n;
+        c.chol.assign(n * n, 0.0);
+        for (std::size_t k = 0; k < n; ++k) {
+            c.chol[k * n + k] = c.diag[k];
+            for (std::size_t j = 0; j < 4; ++j) {
+                const std::size_t u = static_cast<std::size_t>(c.nbr[4 * k + j]);
+                if (u < n) c.chol[k * n + u] -= c.w[4 * k + j];
+            }
+        }
+        for (std::size_t j = 0; j < n; ++j) {
+            double d = c.chol[j * n + j];
+            for (std::size_t k = 0; k < j; ++k) d -= c.chol[j * n + k] * c.chol[j * n + k];
+            d = std::sqrt(std::max(d, 1e-300));
+            c.chol[j * n + j] = d;
+            for (std::size_t i = j + 1; i < n; ++i) {
+                double v = c.chol[i * n + j];
+                for (std::size_t k = 0; k < j; ++k) v -= c.chol[i * n + k] * c.chol[j * n + k];
+                c.chol[i * n + j] = v / d;
+            }
+        }
+    }
+
+    /// One Gauss-Seidel sweep of level l on l.z for l.r, forward (raster order, from l.z = 0) or
+    /// backward. Level 0 (unit weights) runs in poisson_wavefront's order, which gives raster
+    /// order's values (left and upper neighbours first, and the reverse for the backward sweep)
+    /// with independent chains side by side.
+    void sweep(Level& l, bool forward) const {
+        const bool fine = &l == &L_[0];
+        for (std::size_t t = 0; t < l.n; ++t) {
+            const std::size_t m = forward ? t : l.n - 1 - t;
+            const std::size_t k = fine ? static_cast<std::size_t>(order_[m]) : m;
+            const std::int32_t* nb = l.nbr.data() + 4 * k;
+            const std::size_t i0 = static_cast<std::size_t>(nb[0]) * K, i1 = static_cast<std::size_t>(nb[1]) * K;
+            const std::size_t i2 = static_cast<std::size_t>(nb[2]) * K, i3 = static_cast<std::size_t>(nb[3]) * K;
+            if (fine && forward) {  // from z = 0: the right and lower neighbours are still 0 (the same sums)
+                for (std::size_t c = 0; c < K; ++c)
+                    l.z[k * K + c] = (l.r[k * K + c] + (l.z[i0 + c] + l.z[i2 + c])) * l.inv[k];
+                continue;
+            }
+            if (fine) {
+                for (std::size_t c = 0; c < K; ++c)
+                    l.z[k * K + c] =
+                        (l.r[k * K + c] + ((l.z[i0 + c] + l.z[i1 + c]) + (l.z[i2 + c] + l.z[i3 + c]))) * l.inv[k];
+                continue;
+            }
+            const double* w = l.w.data() + 4 * k;
+            for (std::size_t c = 0; c < K; ++c)
+                l.z[k * K + c] = (l.r[k * K + c] + ((w[0] * l.z[i0 + c] + w[1] * l.z[i1 + c]) +
+                                                    (w[2] * l.z[i2 + c] + w[3] * l.z[i3 + c]))) *
+                                 l.inv[k];
+        }
+    }
+
+    /// The V-cycle of level li on its r, into its z.
+    void vcycle(std::size_t li) {
+        Level& l = L_[li];
+        const std::size_t n = l.n;
+        if (li + 1 == L_.size()) {  // exact: L L^T z = r
+            const double* C = l.chol.data();
+            for (std::size_t c = 0; c < K; ++c) {
+                for (std::size_t i = 0; i < n; ++i) {
+                    double v = l.r[i * K + c];
+                    for (std::size_t k = 0; k < i; ++k) v -= C[i * n + k] * l.z[k * K + c];
+                    l.z[i * K + c] = v / C[i * n + i];
+                }
+                for (std::size_t i = n; i-- > 0;) {
+                    double v = l.z[i * K + c];
+                    for (std::size_t k = i + 1; k < n; ++k) v -= C[k * n + i] * l.z[k * K + c];
+                    l.z[i * K + c] = v / C[i * n + i];
+                }
+            }
+            return;
+        }
+        std::fill(l.z.begin(), l.z.end(), 0.0);
+        sweep(l, true);
+        Level& c = L_[li + 1];
+        std::fill(c.r.begin(), c.r.end(), 0.0);
+        for (std::size_t k = 0; k < n; ++k) {
+            const std::int32_t* nb = l.nbr.data() + 4 * k;
+            const double* w = l.w.data() + 4 * k;
+            const std::size_t i0 = static_cast<std::size_t>(nb[0]) * K, i1 = static_cast<std::size_t>(nb[1]) * K;
+            const std::size_t i2 = static_cast<std::size_t>(nb[2]) * K, i3 = static_cast<std::size_t>(nb[3]) * K;
+            const std::size_t P = static_cast<std::size_t>(l.parent[k]) * K;
+            for (std::size_t q = 0; q < K; ++q)
+                c.r[P + q] += l.r[k * K + q] -
+                              (l.diag[k] * l.z[k * K + q] -
+                               ((w[0] * l.z[i0 + q] + w[1] * l.z[i1 + q]) + (w[2] * l.z[i2 + q] + w[3] * l.z[i3 + q])));
+        }
+        vcycle(li + 1);
+        for (std::size_t k = 0; k < n; ++k) {
+            const std::size_t P = static_cast<std::size_t>(l.parent[k]) * K;
+            for (std::size_t q = 0; q < K; ++q) l.z[k * K + q] += kOver * c.z[P + q];
+        }
+        sweep(l, false);
+    }
+};
+
 /// poisson_pcg on K systems A x_c = b_c at once, the lanes interleaved: each lane runs
 /// poisson_pcg's arithmetic in poisson_pcg's order (its sums, its stopping rules), so its x and
 /// stats are the bits poisson_pcg gives it alone. The lanes share the index loads of every
@@ -361,8 +593,10 @@ inline std::vector<std::int32_t> poisson_wavefront(const PoissonSystem& s, int b
 template <std::size_t K>
 class PoissonLanes {
 public:
-    PoissonLanes(const PoissonSystem& s, double omega)
-        : s_(s), n_(s.diag.size()), omega_(omega), f_(omega * (2.0 - omega)), order_(poisson_wavefront(s)) {
+    /// mg: the multigrid preconditioner instead of SSOR (nullptr: SSOR of relaxation omega).
+    PoissonLanes(const PoissonSystem& s, double omega, PoissonMultigrid<K>* mg = nullptr)
+        : s_(s), n_(s.diag.size()), omega_(omega), f_(omega * (2.0 - omega)), mg_(mg) {
+        if (!mg_) order_ = poisson_wavefront(s);
         // lane c of unknown k at k * K + c; slot n stays 0
         const std::size_t nk = (n_ + 1) * K;
         for (std::vector<double>* v : {&B_, &r_, &z_, &p_, &ap_, &X_}) v->assign(nk, 0.0);
@@ -393,6 +627,7 @@ private:
     const PoissonSystem& s_;
     std::size_t n_;
     double omega_, f_, tol_ = 0;
+    PoissonMultigrid<K>* mg_;
     std::vector<std::int32_t> order_;
     std::vector<double> B_, r_, z_, p_, ap_, X_;
     std::array<double, K> bn_{}, rn_{}, rz_{}, d_{};
@@ -489,8 +724,16 @@ private:
         }
     }
 
-    /// z = M^-1 r as poisson_ssor (the same values, in wavefront order), and d = dot(r, z).
+    /// z = M^-1 r as poisson_ssor (the same values, in wavefront order) or by the multigrid
+    /// V-cycle, and d = dot(r, z).
     void ssor() {
+        if (mg_) {
+            mg_->precondition(r_, z_);
+            d_.fill(0.0);
+            for (std::size_t k = 0; k < n_; ++k)
+                for (std::size_t c = 0; c < K; ++c) d_[c] += r_[k * K + c] * z_[k * K + c];
+            return;
+        }
         for (const std::int32_t o : order_) {
             const std::size_t k = static_cast<std::size_t>(o);
             const std::int32_t* nb = s_.nbr.data() + 4 * k;
@@ -529,22 +772,50 @@ inline std::array<PoissonStats, K> poisson_pcg_lanes(const PoissonSystem& s,
     return lanes.run(b, x, max_iterations, tolerance);
 }
 
-/// The right-hand side b and the start x of poisson_solve (below) for one channel.
-inline void poisson_rhs(const PoissonSystem& s, const std::vector<double>& guide, const std::vector<double>& boundary,
-                        std::vector<double>& b, std::vector<double>& x) {
+/// poisson_pcg_lanes with the multigrid V-cycle as the preconditioner (PoissonSolver::multigrid):
+/// the same conjugate gradient and stopping rule, about a tenth of the iterations.
+template <std::size_t K>
+inline std::array<PoissonStats, K> poisson_mgcg_lanes(const PoissonSystem& s,
+                                                      const std::array<const std::vector<double>*, K>& b,
+                                                      const std::array<std::vector<double>*, K>& x, int max_iterations,
+                                                      double tolerance) {
+    if (s.diag.empty()) {
+        std::array<PoissonStats, K> st{};
+        for (PoissonStats& t : st) t.converged = true;
+        return st;
+    }
+    PoissonMultigrid<K> mg(s);
+    PoissonLanes<K> lanes(s, 1.0, &mg);
+    return lanes.run(b, x, max_iterations, tolerance);
+}
+
+/// The solver's lanes: poisson_pcg_lanes (SSOR) or poisson_mgcg_lanes (multigrid).
+template <std::size_t K>
+inline std::array<PoissonStats, K> poisson_solve_lanes(PoissonSolver solver, const PoissonSystem& s,
+                                                       const std::array<const std::vector<double>*, K>& b,
+                                                       const std::array<std::vector<double>*, K>& x, int max_iterations,
+                                                       double tolerance) {
+    return solver == PoissonSolver::multigrid ? poisson_mgcg_lanes<K>(s, b, x, max_iterations, tolerance)
+                                              : poisson_pcg_lanes<K>(s, b, x, max_iterations, tolerance);
+}
+
+/// The right-hand side b and the start x of poisson_solve (below) for one channel, the guide
+/// and the boundary read through guide(p) and boundary(p) for pixel index p = y*width+x.
+template <class Guide, class Boundary>
+inline void poisson_rhs_by(const PoissonSystem& s, const Guide& guide, const Boundary& boundary, std::vector<double>& b,
+                           std::vector<double>& x) {
     const std::size_t n = s.pixel.size();
     b.assign(n, 0.0);
     double offset = 0;
     std::size_t pairs = 0;
     for (std::size_t k = 0; k < n; ++k) {
-        const double gp = guide[static_cast<std::size_t>(s.pixel[k])];
+        const double gp = guide(s.pixel[k]);
         double v = 0;
         for (std::size_t j = 0; j < 4; ++j) {
             const std::int32_t u = s.nbr[4 * k + j], q = s.fixed[4 * k + j];
-            if (static_cast<std::size_t>(u) < n)
-                v += gp - guide[static_cast<std::size_t>(s.pixel[static_cast<std::size_t>(u)])];
+            if (static_cast<std::size_t>(u) < n) v += gp - guide(s.pixel[static_cast<std::size_t>(u)]);
             if (q >= 0) {
-                const double bq = boundary[static_cast<std::size_t>(q)];
+                const double bq = boundary(q);
                 v += bq;
                 offset += bq - gp;
                 ++pairs;
@@ -555,7 +826,15 @@ inline void poisson_rhs(const PoissonSystem& s, const std::vector<double>& guide
     // start: the guide shifted by its mean offset to the boundary
     if (pairs) offset /= static_cast<double>(pairs);
     x.assign(n, 0.0);
-    for (std::size_t k = 0; k < n; ++k) x[k] = guide[static_cast<std::size_t>(s.pixel[k])] + offset;
+    for (std::size_t k = 0; k < n; ++k) x[k] = guide(s.pixel[k]) + offset;
+}
+
+/// poisson_rhs_by on full-image planes (width*height values, row-major).
+inline void poisson_rhs(const PoissonSystem& s, const std::vector<double>& guide, const std::vector<double>& boundary,
+                        std::vector<double>& b, std::vector<double>& x) {
+    poisson_rhs_by(
+        s, [&](std::int32_t p) { return guide[static_cast<std::size_t>(p)]; },
+        [&](std::int32_t p) { return boundary[static_cast<std::size_t>(p)]; }, b, x);
 }
 
 /// One channel of poisson_clone: guide and boundary are full-image planes (width*height values,
@@ -654,25 +933,18 @@ inline Expected<Image<std::uint8_t>> poisson_clone_run(const ConstImageView<std:
                                                        const ConstImageView<std::uint8_t>& figure,
                                                        const ConstImageView<std::uint8_t>& mask,
                                                        const PoissonOptions& options) {
-    const int W = background.width(), H = background.height();
+    const int W = background.width();
     const PoissonSystem sys = poisson_system(mask);
     Image<std::uint8_t> out = rgb_copy(background);
-    const std::size_t N = background.pixel_count();
-    std::vector<double> guide(N), bnd(N);
     std::array<std::vector<double>, 3> b, x;
-    for (int c = 0; c < 3; ++c) {
-        for (int y = 0; y < H; ++y)
-            for (int xx = 0; xx < W; ++xx) {
-                const std::size_t i =
-                    static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(xx);
-                guide[i] = figure.at(xx, y, c);
-                bnd[i] = background.at(xx, y, c);
-            }
-        poisson_rhs(sys, guide, bnd, b[std::size_t(c)], x[std::size_t(c)]);
-    }
+    for (int c = 0; c < 3; ++c)  // (the bytes' values as poisson_rhs would read them from planes)
+        poisson_rhs_by(
+            sys, [&](std::int32_t p) { return double(figure.at(p % W, p / W, c)); },
+            [&](std::int32_t p) { return double(background.at(p % W, p / W, c)); }, b[std::size_t(c)],
+            x[std::size_t(c)]);
     // the three channels solved together (each lane the bits of its own poisson_solve)
-    const std::array<PoissonStats, 3> st = poisson_pcg_lanes<3>(sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]},
-                                                                options.max_iterations, options.tolerance);
+    const std::array<PoissonStats, 3> st = poisson_solve_lanes<3>(
+        options.solver, sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]}, options.max_iterations, options.tolerance);
     for (int c = 0; c < 3; ++c) {
         const PoissonStats& t = st[std::size_t(c)];
         if (!t.converged && !(t.residual <= options.tolerance))

@@ -175,6 +175,11 @@ struct Options {
     /// bytes exactly, see Result::provenance, unless the seam blend, the band match or a clue
     /// shading ran for it).
     int outline_blend = 6;
+    /// The preconditioner of the Poisson solves of the seam and outline blends (issue #15):
+    /// PoissonSolver::ssor is the default and the bits every golden hash was made with;
+    /// PoissonSolver::multigrid solves to the same tolerance 2-4x faster, and an image may then
+    /// differ from ssor's by one 8-bit step at some pixels of the blends.
+    PoissonSolver poisson_solver = PoissonSolver::ssor;
     /// Gradient-domain seam blend for smooth backgrounds (issue #18): for every figure whose
     /// place has a hideability below this, the joins of the pasted pieces and the outline carry
     /// the texture's own steps instead of the jump between two pieces (a Poisson solve over the
@@ -214,6 +219,10 @@ struct Options {
     /// segment edges; a smudge among sharp stones gets its detail back. Needs quality_scores.
     bool band_match = true;
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
+    /// Also score the texture each figure's layout alone costs (FigureReport::layout_texture_ratio
+    /// and fill_texture_ratio; with quality_scores and findability_scores). Off by default: its
+    /// reference image costs about 10-15% of a run (the CLI and the gallery turn it on).
+    bool layout_texture_scores = false;
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
     /// Hideability (scores.hpp): each figure's place is measured and the report warns below
@@ -305,8 +314,8 @@ struct FigureReport {
     /// result has: QualityScores::texture_ratio of the background with the figure's smoothed
     /// layout added as the pixel clue adds it (ClueLayout at the findability cell), nothing else
     /// changed. On a smooth background a findable layout is itself a texture change (the bokeh
-    /// at easy: 2.9), on a busy one it hides (about 1). 0: not scored (no quality scores, no
-    /// findability context, or a baseline).
+    /// at easy: 2.9), on a busy one it hides (about 1). 0: not scored (Options::layout_texture_scores
+    /// off, no quality scores, no findability context, or a baseline).
     double layout_texture_ratio = 0;
     /// quality.texture_ratio / max(1, layout_texture_ratio): the texture the fill adds beyond
     /// what its layout costs (1 = none; a smudge of fragments or a blocky fill: well above 1).
@@ -515,10 +524,12 @@ private:
     Mask region_, answer_key_;
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
-    std::vector<QualityContext> quality_;      // per figure (with quality_scores): made from its mask and own L*
-    std::vector<FindabilityContext> find_;     // per figure (with findability_scores; empty: no layout to find)
-    std::vector<ClueLayout> clue_;             // per figure, beside find_
-    std::vector<Rect> cells_box_;              // per figure: the findability cells around its clue box
+    std::vector<QualityContext> quality_;   // per figure (with quality_scores): made from its mask and own L*
+    std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
+    std::vector<ClueLayout> clue_;          // per figure, beside find_
+    std::vector<detail::LayoutReference> layout_ref_;  // per figure, beside clue_ (score_layout_texture)
+    mutable Image<std::uint8_t> layout_scratch_;       // a copy of bg_rgb_ (score_layout_texture), kept between runs
+    std::vector<Rect> cells_box_;                      // per figure: the findability cells around its clue box
     std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
     std::vector<double> hide_;                 // per figure: the background's hideability at its place

@@ -12922,6 +12922,40 @@ public:
 
     /// The layout amplitude of an 8-bit sRGB result (3 or 4 channels, the mask's frame).
     double amplitude(const ConstImageView<std::uint8_t>& rgb) const { return measure(rgb).amplitude; }
+    /// The weights v (per box pixel, 0 outside the mask) with amplitude(rgb) = the sum of v * L*
+    /// over the box (amplitude_with()): the masked blur is linear and its kernel symmetric, so the
+    /// projection of the smoothed L* on the layout is that of L* itself on the layout smoothed
+    /// back through the blur's denominator (the same up to rounding, without a blur per image).
+    std::vector<double> amplitude_weights() const {
+        const std::size_t N = m_.size();
+        double ub = 0;  // (u has zero mean over the mask but for its float rounding)
+        for (std::size_t i = 0; i < N; ++i)
+            if (m_[i]) ub += double(u_[i]);
+        ub /= double(std::max<std::size_t>(1, n_));
+        std::vector<double> v(N, 0.0);
+        if (sigma_ > 0)
+            (void)detail::masked_gaussian_sum(
+                v, [&](std::size_t i) { return (double(u_[i]) - ub) / double(den_[i]); }, m_, box_.w, box_.h, sigma_,
+                ParallelFor());  // serial: cannot fail
+        else
+            for (std::size_t i = 0; i < N; ++i) v[i] = m_[i] ? double(u_[i]) - ub : 0.0;
+        for (std::size_t i = 0; i < N; ++i) v[i] = m_[i] ? v[i] / double(n_) : 0.0;
+        return v;
+    }
+    /// amplitude(rgb) through amplitude_weights() `v`: one pass over the box, no blur.
+    double amplitude_with(const ConstImageView<std::uint8_t>& rgb, const std::vector<double>& v) const {
+        double a = 0;
+        for (int y = 0; y < box_.h; ++y)
+            for (int x = 0; x < box_.w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(box_.w) + std::size_t(x);
+                if (!m_[i]) continue;
+                const std::uint8_t* p = rgb.px(box_.x + x, box_.y + y);
+                float lab[3];
+                srgb8_to_lab(p[0], p[1], p[2], lab);
+                a += v[i] * double(lab[0]);
+            }
+        return a;
+    }
     Measure measure(const ConstImageView<std::uint8_t>& rgb) const {
         const std::size_t N = m_.size();
         std::vector<double> v(N, 0.0), g;
@@ -13075,6 +13109,54 @@ inline Expected<Findability> score_findability(const ConstImageView<float>& resu
     return detail::raise(detail::score_findability_impl(result_L, figure_mask, figure_L, background_L, options, ctx));
 }
 
+namespace detail {
+
+/// What layout_texture_ratio needs of a figure's clue layout and background, made once: the
+/// clue's amplitude weights (ClueLayout::amplitude_weights), the layout amplitude of the
+/// background alone, and the amplitude one L* of the clue's shading adds to it (sum of weight *
+/// u * taper: the shading's L* offset per unit, before its range and 8-bit rounding).
+struct LayoutReference {
+    std::vector<double> weights;
+    double background_amplitude = 0, gain = 0;
+};
+
+inline LayoutReference layout_reference(const ClueLayout& cl, const ConstImageView<std::uint8_t>& background) {
+    LayoutReference r;
+    if (cl.empty()) return r;
+    r.weights = cl.amplitude_weights();
+    r.background_amplitude = cl.amplitude_with(background, r.weights);
+    const Rect& b = cl.box();
+    for (int y = 0; y < b.h; ++y)
+        for (int x = 0; x < b.w; ++x)
+            r.gain += r.weights[std::size_t(y) * std::size_t(b.w) + std::size_t(x)] * cl.offset(b.x + x, b.y + y, 1.0);
+    return r;
+}
+
+/// The texture ratio of the layout reference of `img` for one figure: `scratch` (a copy of
+/// `background`, which this leaves as it found it) with the figure's smoothed layout added by
+/// the clue's own shading (ClueLayout::apply with its range and chroma slopes), as much of it as
+/// gives the reference the layout amplitude `img` has (by ref.gain: to within the shading's
+/// clamping and 8-bit rounding), scored by `q` (which has the background:
+/// QualityContext::set_background). background_lab: to_lab() of background (or empty).
+inline Expected<double> layout_texture_ratio(const QualityContext& q, const ClueLayout& cl, const LayoutReference& ref,
+                                             const ConstImageView<std::uint8_t>& background,
+                                             const ConstImageView<float>& background_lab,
+                                             const ConstImageView<std::uint8_t>& img, Image<std::uint8_t>& scratch) {
+    const double need = cl.amplitude_with(img, ref.weights) - ref.background_amplitude;
+    cl.apply(background, scratch.view(), ref.gain > 0 ? need / ref.gain : need);
+    Expected<QualityScores> s = background_lab.empty() ? q.try_score(scratch.cview())
+                                                       : q.try_score(scratch.cview(), background, background_lab);
+    const Rect& b = cl.box();
+    const int c = background.channels();
+    for (int y = b.y; y < b.bottom(); ++y)
+        std::copy(background.row(y) + std::ptrdiff_t(b.x) * c, background.row(y) + std::ptrdiff_t(b.right()) * c,
+                  scratch.row(y) + std::ptrdiff_t(b.x) * c);
+    if (!s.ok()) return s.status();  // (scratch is restored either way)
+    return s->texture_ratio;
+}
+
+}  // namespace detail
+
 CAMO_NAMESPACE_END
 // #include "macro_unscope.hpp" (amalgamated)
 
@@ -13167,9 +13249,23 @@ inline bool parse_baseline(const std::string& s, Baseline& out) {
     return false;
 }
 
+/// The preconditioner of the Poisson solves' conjugate gradient (poisson_clone, and the
+/// pipeline's seam and outline blends through Options::poisson_solver).
+enum class PoissonSolver {
+    /// symmetric successive over-relaxation (omega 1.9): the default, and the bits every golden
+    /// hash was made with
+    ssor,
+    /// a multigrid V-cycle (aggregation of 2 x 2 blocks, Gauss-Seidel sweeps): the same
+    /// tolerance in about a tenth of the iterations, 2-4x faster on 31k-503k unknowns; a result
+    /// differs from ssor's by less than the tolerance (a few 8-bit steps of one where it rounds
+    /// the other way)
+    multigrid
+};
+
 struct PoissonOptions {
     int max_iterations = 20000;  ///< conjugate-gradient iterations per channel, >= 1
     double tolerance = 1e-6;     ///< stop when |residual| <= tolerance |right-hand side| (2-norm), in (0, 1)
+    PoissonSolver solver = PoissonSolver::ssor;  ///< the preconditioner
     // The background's size is checked against the limits of the Context (the last argument).
 };
 
@@ -13183,6 +13279,9 @@ inline Status check(const PoissonOptions& o, const std::string& prefix = "") {
     if (!std::isfinite(o.tolerance) || !(o.tolerance > 0) || !(o.tolerance < 1))
         return detail::error(Errc::invalid_argument, p, "tolerance = ", detail::num(o.tolerance),
                              " is not allowed: must be a finite number in (0, 1)");
+    if (o.solver != PoissonSolver::ssor && o.solver != PoissonSolver::multigrid)
+        return detail::error(Errc::invalid_argument, p, "solver = ", static_cast<int>(o.solver),
+                             " is not allowed: must be PoissonSolver::ssor or PoissonSolver::multigrid");
     return Status();
 }
 
@@ -13437,6 +13536,221 @@ inline std::vector<std::int32_t> poisson_wavefront(const PoissonSystem& s, int b
     return order;
 }
 
+/// A multigrid V-cycle for a PoissonSystem, as the preconditioner of conjugate gradient
+/// (PoissonSolver::multigrid). Level 0 is the system; level l + 1 aggregates the 2 x 2 blocks of
+/// level l's grid that hold an unknown: the prolongation P is piecewise constant, the
+/// restriction P^T, the coarse operator P^T A P (a 5-point stencil with weights: a fine pair in
+/// one block adds to the diagonal only). The coarsening stops at kCoarsest unknowns, which are
+/// solved exactly (dense Cholesky). A V-cycle on r: z = 0, a forward Gauss-Seidel sweep, the
+/// residual restricted, the coarse V-cycle, its correction prolonged and scaled by kOver, a
+/// backward sweep. That is symmetric, and positive definite for a scale in (0, 2), as conjugate
+/// gradient needs. The scale: constant prolongation undershoots smooth errors by about half;
+/// 1.8 takes the iterations to 1e-6 from 19-32 to 10-12 (discs of 31k-503k unknowns). K lanes
+/// (systems with one matrix) run side by side, lane c of unknown k at k * K + c, each with the
+/// arithmetic of its own: its bits do not depend on the other lanes.
+template <std::size_t K>
+class PoissonMultigrid {
+public:
+    static constexpr std::size_t kCoarsest = 64;
+    static constexpr double kOver = 1.8;
+
+    explicit PoissonMultigrid(const PoissonSystem& s) {
+        Level a;
+        a.n = s.diag.size();
+        a.gw = s.width;
+        a.gh = s.height;
+        a.nbr.assign(4 * a.n, static_cast<std::int32_t>(a.n));
+        a.w.assign(4 * a.n, 0.0);
+        for (std::size_t k = 0; k < 4 * a.n; ++k)
+            if (static_cast<std::size_t>(s.nbr[k]) < a.n) {
+                a.nbr[k] = s.nbr[k];
+                a.w[k] = 1.0;
+            }
+        a.diag = s.diag;
+        a.xy.resize(2 * a.n);
+        for (std::size_t k = 0; k < a.n; ++k) {
+            a.xy[2 * k] = s.pixel[k] % s.width;
+            a.xy[2 * k + 1] = s.pixel[k] / s.width;
+        }
+        L_.push_back(std::move(a));
+        while (L_.back().n > kCoarsest && L_.back().gw * L_.back().gh > 1) L_.push_back(coarsen(L_.back()));
+        for (Level& l : L_) {
+            l.inv.resize(l.n);
+            for (std::size_t k = 0; k < l.n; ++k) l.inv[k] = 1.0 / l.diag[k];
+            l.r.assign((l.n + 1) * K, 0.0);
+            l.z.assign((l.n + 1) * K, 0.0);
+        }
+        factor(L_.back());
+        order_ = poisson_wavefront(s);
+    }
+
+    std::size_t levels() const noexcept { return L_.size(); }
+
+    /// z = M^-1 r for the K lanes (both (n + 1) * K values, slot n of z left 0).
+    void precondition(const std::vector<double>& r, std::vector<double>& z) {
+        std::copy(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(L_[0].n * K), L_[0].r.begin());
+        vcycle(0);
+        std::copy(L_[0].z.begin(), L_[0].z.begin() + static_cast<std::ptrdiff_t>(L_[0].n * K), z.begin());
+    }
+
+private:
+    struct Level {
+        std::size_t n = 0;
+        int gw = 0, gh = 0;                // the grid of this level
+        std::vector<std::int32_t> nbr;     // 4 per unknown (left, right, up, down), n = none
+        std::vector<double> w;             // 4 per unknown: the off-diagonal's magnitude
+        std::vector<double> diag, inv;     // the diagonal and its inverse
+        std::vector<std::int32_t> xy;      // 2 per unknown: its grid cell
+        std::vector<std::int32_t> parent;  // per unknown: its unknown at the next level
+        std::vector<double> chol;          // the coarsest level: lower Cholesky factor, n x n
+        std::vector<double> r, z;          // (n + 1) * K: the V-cycle's right-hand side and result
+    };
+    std::vector<Level> L_;
+    std::vector<std::int32_t> order_;  // level 0's sweep order (poisson_wavefront)
+
+    /// The next level of f (and f.parent).
+    static Level coarsen(Level& f) {
+        Level c;
+        c.gw = (f.gw + 1) / 2;
+        c.gh = (f.gh + 1) / 2;
+        const std::size_t cw = static_cast<std::size_t>(c.gw);
+        std::vector<std::int32_t> grid(cw * static_cast<std::size_t>(c.gh), -1);
+        const auto cell = [&](std::size_t k) {
+            return static_cast<std::size_t>(f.xy[2 * k + 1] / 2) * cw + static_cast<std::size_t>(f.xy[2 * k] / 2);
+        };
+        for (std::size_t k = 0; k < f.n; ++k) grid[cell(k)] = 0;
+        for (int y = 0; y < c.gh; ++y)  // the coarse unknowns in raster order
+            for (int x = 0; x < c.gw; ++x) {
+                std::int32_t& g = grid[static_cast<std::size_t>(y) * cw + static_cast<std::size_t>(x)];
+                if (g != 0) continue;
+                g = static_cast<std::int32_t>(c.n++);
+                c.xy.push_back(x);
+                c.xy.push_back(y);
+            }
+        c.nbr.assign(4 * c.n, static_cast<std::int32_t>(c.n));
+        c.w.assign(4 * c.n, 0.0);
+        c.diag.assign(c.n, 0.0);
+        f.parent.resize(f.n);
+        for (std::size_t k = 0; k < f.n; ++k) f.parent[k] = grid[cell(k)];
+        for (std::size_t k = 0; k < f.n; ++k) {
+            const std::size_t I = static_cast<std::size_t>(f.parent[k]);
+            c.diag[I] += f.diag[k];
+            for (std::size_t j = 0; j < 4; ++j) {
+                const std::size_t u = static_cast<std::size_t>(f.nbr[4 * k + j]);
+                if (u >= f.n) continue;
+                const std::size_t J = static_cast<std::size_t>(f.parent[u]);
+                if (J == I) {
+                    c.diag[I] -= f.w[4 * k + j];
+                    continue;
+                }
+                const int dx = c.xy[2 * J] - c.xy[2 * I], dy = c.xy[2 * J + 1] - c.xy[2 * I + 1];
+                const std::size_t d = dx < 0 ? 0 : dx > 0 ? 1 : dy < 0 ? 2 : 3;
+                c.nbr[4 * I + d] = static_cast<std::int32_t>(J);
+                c.w[4 * I + d] += f.w[4 * k + j];
+            }
+        }
+        return c;
+    }
+
+    /// The dense Cholesky factor of the coarsest level's matrix.
+    static void factor(Level& c) {
+        const std::size_t n = c.n;
+        c.chol.assign(n * n, 0.0);
+        for (std::size_t k = 0; k < n; ++k) {
+            c.chol[k * n + k] = c.diag[k];
+            for (std::size_t j = 0; j < 4; ++j) {
+                const std::size_t u = static_cast<std::size_t>(c.nbr[4 * k + j]);
+                if (u < n) c.chol[k * n + u] -= c.w[4 * k + j];
+            }
+        }
+        for (std::size_t j = 0; j < n; ++j) {
+            double d = c.chol[j * n + j];
+            for (std::size_t k = 0; k < j; ++k) d -= c.chol[j * n + k] * c.chol[j * n + k];
+            d = std::sqrt(std::max(d, 1e-300));
+            c.chol[j * n + j] = d;
+            for (std::size_t i = j + 1; i < n; ++i) {
+                double v = c.chol[i * n + j];
+                for (std::size_t k = 0; k < j; ++k) v -= c.chol[i * n + k] * c.chol[j * n + k];
+                c.chol[i * n + j] = v / d;
+            }
+        }
+    }
+
+    /// One Gauss-Seidel sweep of level l on l.z for l.r, forward (raster order, from l.z = 0) or
+    /// backward. Level 0 (unit weights) runs in poisson_wavefront's order, which gives raster
+    /// order's values (left and upper neighbours first, and the reverse for the backward sweep)
+    /// with independent chains side by side.
+    void sweep(Level& l, bool forward) const {
+        const bool fine = &l == &L_[0];
+        for (std::size_t t = 0; t < l.n; ++t) {
+            const std::size_t m = forward ? t : l.n - 1 - t;
+            const std::size_t k = fine ? static_cast<std::size_t>(order_[m]) : m;
+            const std::int32_t* nb = l.nbr.data() + 4 * k;
+            const std::size_t i0 = static_cast<std::size_t>(nb[0]) * K, i1 = static_cast<std::size_t>(nb[1]) * K;
+            const std::size_t i2 = static_cast<std::size_t>(nb[2]) * K, i3 = static_cast<std::size_t>(nb[3]) * K;
+            if (fine && forward) {  // from z = 0: the right and lower neighbours are still 0 (the same sums)
+                for (std::size_t c = 0; c < K; ++c)
+                    l.z[k * K + c] = (l.r[k * K + c] + (l.z[i0 + c] + l.z[i2 + c])) * l.inv[k];
+                continue;
+            }
+            if (fine) {
+                for (std::size_t c = 0; c < K; ++c)
+                    l.z[k * K + c] =
+                        (l.r[k * K + c] + ((l.z[i0 + c] + l.z[i1 + c]) + (l.z[i2 + c] + l.z[i3 + c]))) * l.inv[k];
+                continue;
+            }
+            const double* w = l.w.data() + 4 * k;
+            for (std::size_t c = 0; c < K; ++c)
+                l.z[k * K + c] = (l.r[k * K + c] + ((w[0] * l.z[i0 + c] + w[1] * l.z[i1 + c]) +
+                                                    (w[2] * l.z[i2 + c] + w[3] * l.z[i3 + c]))) *
+                                 l.inv[k];
+        }
+    }
+
+    /// The V-cycle of level li on its r, into its z.
+    void vcycle(std::size_t li) {
+        Level& l = L_[li];
+        const std::size_t n = l.n;
+        if (li + 1 == L_.size()) {  // exact: L L^T z = r
+            const double* C = l.chol.data();
+            for (std::size_t c = 0; c < K; ++c) {
+                for (std::size_t i = 0; i < n; ++i) {
+                    double v = l.r[i * K + c];
+                    for (std::size_t k = 0; k < i; ++k) v -= C[i * n + k] * l.z[k * K + c];
+                    l.z[i * K + c] = v / C[i * n + i];
+                }
+                for (std::size_t i = n; i-- > 0;) {
+                    double v = l.z[i * K + c];
+                    for (std::size_t k = i + 1; k < n; ++k) v -= C[k * n + i] * l.z[k * K + c];
+                    l.z[i * K + c] = v / C[i * n + i];
+                }
+            }
+            return;
+        }
+        std::fill(l.z.begin(), l.z.end(), 0.0);
+        sweep(l, true);
+        Level& c = L_[li + 1];
+        std::fill(c.r.begin(), c.r.end(), 0.0);
+        for (std::size_t k = 0; k < n; ++k) {
+            const std::int32_t* nb = l.nbr.data() + 4 * k;
+            const double* w = l.w.data() + 4 * k;
+            const std::size_t i0 = static_cast<std::size_t>(nb[0]) * K, i1 = static_cast<std::size_t>(nb[1]) * K;
+            const std::size_t i2 = static_cast<std::size_t>(nb[2]) * K, i3 = static_cast<std::size_t>(nb[3]) * K;
+            const std::size_t P = static_cast<std::size_t>(l.parent[k]) * K;
+            for (std::size_t q = 0; q < K; ++q)
+                c.r[P + q] += l.r[k * K + q] -
+                              (l.diag[k] * l.z[k * K + q] -
+                               ((w[0] * l.z[i0 + q] + w[1] * l.z[i1 + q]) + (w[2] * l.z[i2 + q] + w[3] * l.z[i3 + q])));
+        }
+        vcycle(li + 1);
+        for (std::size_t k = 0; k < n; ++k) {
+            const std::size_t P = static_cast<std::size_t>(l.parent[k]) * K;
+            for (std::size_t q = 0; q < K; ++q) l.z[k * K + q] += kOver * c.z[P + q];
+        }
+        sweep(l, false);
+    }
+};
+
 /// poisson_pcg on K systems A x_c = b_c at once, the lanes interleaved: each lane runs
 /// poisson_pcg's arithmetic in poisson_pcg's order (its sums, its stopping rules), so its x and
 /// stats are the bits poisson_pcg gives it alone. The lanes share the index loads of every
@@ -13446,8 +13760,10 @@ inline std::vector<std::int32_t> poisson_wavefront(const PoissonSystem& s, int b
 template <std::size_t K>
 class PoissonLanes {
 public:
-    PoissonLanes(const PoissonSystem& s, double omega)
-        : s_(s), n_(s.diag.size()), omega_(omega), f_(omega * (2.0 - omega)), order_(poisson_wavefront(s)) {
+    /// mg: the multigrid preconditioner instead of SSOR (nullptr: SSOR of relaxation omega).
+    PoissonLanes(const PoissonSystem& s, double omega, PoissonMultigrid<K>* mg = nullptr)
+        : s_(s), n_(s.diag.size()), omega_(omega), f_(omega * (2.0 - omega)), mg_(mg) {
+        if (!mg_) order_ = poisson_wavefront(s);
         // lane c of unknown k at k * K + c; slot n stays 0
         const std::size_t nk = (n_ + 1) * K;
         for (std::vector<double>* v : {&B_, &r_, &z_, &p_, &ap_, &X_}) v->assign(nk, 0.0);
@@ -13478,6 +13794,7 @@ private:
     const PoissonSystem& s_;
     std::size_t n_;
     double omega_, f_, tol_ = 0;
+    PoissonMultigrid<K>* mg_;
     std::vector<std::int32_t> order_;
     std::vector<double> B_, r_, z_, p_, ap_, X_;
     std::array<double, K> bn_{}, rn_{}, rz_{}, d_{};
@@ -13574,8 +13891,16 @@ private:
         }
     }
 
-    /// z = M^-1 r as poisson_ssor (the same values, in wavefront order), and d = dot(r, z).
+    /// z = M^-1 r as poisson_ssor (the same values, in wavefront order) or by the multigrid
+    /// V-cycle, and d = dot(r, z).
     void ssor() {
+        if (mg_) {
+            mg_->precondition(r_, z_);
+            d_.fill(0.0);
+            for (std::size_t k = 0; k < n_; ++k)
+                for (std::size_t c = 0; c < K; ++c) d_[c] += r_[k * K + c] * z_[k * K + c];
+            return;
+        }
         for (const std::int32_t o : order_) {
             const std::size_t k = static_cast<std::size_t>(o);
             const std::int32_t* nb = s_.nbr.data() + 4 * k;
@@ -13614,22 +13939,50 @@ inline std::array<PoissonStats, K> poisson_pcg_lanes(const PoissonSystem& s,
     return lanes.run(b, x, max_iterations, tolerance);
 }
 
-/// The right-hand side b and the start x of poisson_solve (below) for one channel.
-inline void poisson_rhs(const PoissonSystem& s, const std::vector<double>& guide, const std::vector<double>& boundary,
-                        std::vector<double>& b, std::vector<double>& x) {
+/// poisson_pcg_lanes with the multigrid V-cycle as the preconditioner (PoissonSolver::multigrid):
+/// the same conjugate gradient and stopping rule, about a tenth of the iterations.
+template <std::size_t K>
+inline std::array<PoissonStats, K> poisson_mgcg_lanes(const PoissonSystem& s,
+                                                      const std::array<const std::vector<double>*, K>& b,
+                                                      const std::array<std::vector<double>*, K>& x, int max_iterations,
+                                                      double tolerance) {
+    if (s.diag.empty()) {
+        std::array<PoissonStats, K> st{};
+        for (PoissonStats& t : st) t.converged = true;
+        return st;
+    }
+    PoissonMultigrid<K> mg(s);
+    PoissonLanes<K> lanes(s, 1.0, &mg);
+    return lanes.run(b, x, max_iterations, tolerance);
+}
+
+/// The solver's lanes: poisson_pcg_lanes (SSOR) or poisson_mgcg_lanes (multigrid).
+template <std::size_t K>
+inline std::array<PoissonStats, K> poisson_solve_lanes(PoissonSolver solver, const PoissonSystem& s,
+                                                       const std::array<const std::vector<double>*, K>& b,
+                                                       const std::array<std::vector<double>*, K>& x, int max_iterations,
+                                                       double tolerance) {
+    return solver == PoissonSolver::multigrid ? poisson_mgcg_lanes<K>(s, b, x, max_iterations, tolerance)
+                                              : poisson_pcg_lanes<K>(s, b, x, max_iterations, tolerance);
+}
+
+/// The right-hand side b and the start x of poisson_solve (below) for one channel, the guide
+/// and the boundary read through guide(p) and boundary(p) for pixel index p = y*width+x.
+template <class Guide, class Boundary>
+inline void poisson_rhs_by(const PoissonSystem& s, const Guide& guide, const Boundary& boundary, std::vector<double>& b,
+                           std::vector<double>& x) {
     const std::size_t n = s.pixel.size();
     b.assign(n, 0.0);
     double offset = 0;
     std::size_t pairs = 0;
     for (std::size_t k = 0; k < n; ++k) {
-        const double gp = guide[static_cast<std::size_t>(s.pixel[k])];
+        const double gp = guide(s.pixel[k]);
         double v = 0;
         for (std::size_t j = 0; j < 4; ++j) {
             const std::int32_t u = s.nbr[4 * k + j], q = s.fixed[4 * k + j];
-            if (static_cast<std::size_t>(u) < n)
-                v += gp - guide[static_cast<std::size_t>(s.pixel[static_cast<std::size_t>(u)])];
+            if (static_cast<std::size_t>(u) < n) v += gp - guide(s.pixel[static_cast<std::size_t>(u)]);
             if (q >= 0) {
-                const double bq = boundary[static_cast<std::size_t>(q)];
+                const double bq = boundary(q);
                 v += bq;
                 offset += bq - gp;
                 ++pairs;
@@ -13640,7 +13993,15 @@ inline void poisson_rhs(const PoissonSystem& s, const std::vector<double>& guide
     // start: the guide shifted by its mean offset to the boundary
     if (pairs) offset /= static_cast<double>(pairs);
     x.assign(n, 0.0);
-    for (std::size_t k = 0; k < n; ++k) x[k] = guide[static_cast<std::size_t>(s.pixel[k])] + offset;
+    for (std::size_t k = 0; k < n; ++k) x[k] = guide(s.pixel[k]) + offset;
+}
+
+/// poisson_rhs_by on full-image planes (width*height values, row-major).
+inline void poisson_rhs(const PoissonSystem& s, const std::vector<double>& guide, const std::vector<double>& boundary,
+                        std::vector<double>& b, std::vector<double>& x) {
+    poisson_rhs_by(
+        s, [&](std::int32_t p) { return guide[static_cast<std::size_t>(p)]; },
+        [&](std::int32_t p) { return boundary[static_cast<std::size_t>(p)]; }, b, x);
 }
 
 /// One channel of poisson_clone: guide and boundary are full-image planes (width*height values,
@@ -13739,25 +14100,18 @@ inline Expected<Image<std::uint8_t>> poisson_clone_run(const ConstImageView<std:
                                                        const ConstImageView<std::uint8_t>& figure,
                                                        const ConstImageView<std::uint8_t>& mask,
                                                        const PoissonOptions& options) {
-    const int W = background.width(), H = background.height();
+    const int W = background.width();
     const PoissonSystem sys = poisson_system(mask);
     Image<std::uint8_t> out = rgb_copy(background);
-    const std::size_t N = background.pixel_count();
-    std::vector<double> guide(N), bnd(N);
     std::array<std::vector<double>, 3> b, x;
-    for (int c = 0; c < 3; ++c) {
-        for (int y = 0; y < H; ++y)
-            for (int xx = 0; xx < W; ++xx) {
-                const std::size_t i =
-                    static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(xx);
-                guide[i] = figure.at(xx, y, c);
-                bnd[i] = background.at(xx, y, c);
-            }
-        poisson_rhs(sys, guide, bnd, b[std::size_t(c)], x[std::size_t(c)]);
-    }
+    for (int c = 0; c < 3; ++c)  // (the bytes' values as poisson_rhs would read them from planes)
+        poisson_rhs_by(
+            sys, [&](std::int32_t p) { return double(figure.at(p % W, p / W, c)); },
+            [&](std::int32_t p) { return double(background.at(p % W, p / W, c)); }, b[std::size_t(c)],
+            x[std::size_t(c)]);
     // the three channels solved together (each lane the bits of its own poisson_solve)
-    const std::array<PoissonStats, 3> st = poisson_pcg_lanes<3>(sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]},
-                                                                options.max_iterations, options.tolerance);
+    const std::array<PoissonStats, 3> st = poisson_solve_lanes<3>(
+        options.solver, sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]}, options.max_iterations, options.tolerance);
     for (int c = 0; c < 3; ++c) {
         const PoissonStats& t = st[std::size_t(c)];
         if (!t.converged && !(t.residual <= options.tolerance))
@@ -14715,6 +15069,11 @@ struct Options {
     /// bytes exactly, see Result::provenance, unless the seam blend, the band match or a clue
     /// shading ran for it).
     int outline_blend = 6;
+    /// The preconditioner of the Poisson solves of the seam and outline blends (issue #15):
+    /// PoissonSolver::ssor is the default and the bits every golden hash was made with;
+    /// PoissonSolver::multigrid solves to the same tolerance 2-4x faster, and an image may then
+    /// differ from ssor's by one 8-bit step at some pixels of the blends.
+    PoissonSolver poisson_solver = PoissonSolver::ssor;
     /// Gradient-domain seam blend for smooth backgrounds (issue #18): for every figure whose
     /// place has a hideability below this, the joins of the pasted pieces and the outline carry
     /// the texture's own steps instead of the jump between two pieces (a Poisson solve over the
@@ -14754,6 +15113,10 @@ struct Options {
     /// segment edges; a smudge among sharp stones gets its detail back. Needs quality_scores.
     bool band_match = true;
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
+    /// Also score the texture each figure's layout alone costs (FigureReport::layout_texture_ratio
+    /// and fill_texture_ratio; with quality_scores and findability_scores). Off by default: its
+    /// reference image costs about 10-15% of a run (the CLI and the gallery turn it on).
+    bool layout_texture_scores = false;
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
     /// Hideability (scores.hpp): each figure's place is measured and the report warns below
@@ -14845,8 +15208,8 @@ struct FigureReport {
     /// result has: QualityScores::texture_ratio of the background with the figure's smoothed
     /// layout added as the pixel clue adds it (ClueLayout at the findability cell), nothing else
     /// changed. On a smooth background a findable layout is itself a texture change (the bokeh
-    /// at easy: 2.9), on a busy one it hides (about 1). 0: not scored (no quality scores, no
-    /// findability context, or a baseline).
+    /// at easy: 2.9), on a busy one it hides (about 1). 0: not scored (Options::layout_texture_scores
+    /// off, no quality scores, no findability context, or a baseline).
     double layout_texture_ratio = 0;
     /// quality.texture_ratio / max(1, layout_texture_ratio): the texture the fill adds beyond
     /// what its layout costs (1 = none; a smudge of fragments or a blocky fill: well above 1).
@@ -15055,10 +15418,12 @@ private:
     Mask region_, answer_key_;
     Segmentation bg_full_, bg_seg_;
     std::vector<FigureLuminance> prepared_;
-    std::vector<QualityContext> quality_;      // per figure (with quality_scores): made from its mask and own L*
-    std::vector<FindabilityContext> find_;     // per figure (with findability_scores; empty: no layout to find)
-    std::vector<ClueLayout> clue_;             // per figure, beside find_
-    std::vector<Rect> cells_box_;              // per figure: the findability cells around its clue box
+    std::vector<QualityContext> quality_;   // per figure (with quality_scores): made from its mask and own L*
+    std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
+    std::vector<ClueLayout> clue_;          // per figure, beside find_
+    std::vector<detail::LayoutReference> layout_ref_;  // per figure, beside clue_ (score_layout_texture)
+    mutable Image<std::uint8_t> layout_scratch_;       // a copy of bg_rgb_ (score_layout_texture), kept between runs
+    std::vector<Rect> cells_box_;                      // per figure: the findability cells around its clue box
     std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
     std::vector<double> hide_;                 // per figure: the background's hideability at its place
@@ -15616,6 +15981,9 @@ inline Status validate(const Scene& scene, const Options& opt) {
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+    if (opt.poisson_solver != PoissonSolver::ssor && opt.poisson_solver != PoissonSolver::multigrid)
+        return detail::error(Errc::invalid_argument, "poisson_solver = ", static_cast<int>(opt.poisson_solver),
+                             " is not allowed: must be PoissonSolver::ssor or PoissonSolver::multigrid");
     if (opt.outline_blend < 0 || opt.outline_blend > 64)
         return detail::error(Errc::invalid_argument, "outline_blend = ", opt.outline_blend,
                              " is not allowed: must be in [0, 64] pixels");
@@ -15652,18 +16020,20 @@ namespace detail {
 /// within `band` pixels (4-neighbour steps) of a non-region pixel, solves Laplace(o) = 0 with
 /// o = background - img across the outline (img taken from the region side) and o = 0 deeper
 /// inside, and adds o. Pixels outside the band are untouched.
-inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band);
+inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band,
+                             PoissonSolver solver = PoissonSolver::ssor);
 /// (works on the box around the region grown by one pixel: the same result, less memory)
 /// `box`: the region's bounding box when the caller knows it (mask_bbox(region)).
 inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band,
-                          const Rect* box = nullptr) {
+                          const Rect* box = nullptr, PoissonSolver solver = PoissonSolver::ssor) {
     const Rect b = box ? *box : mask_bbox(region);
     if (b.empty()) return;
     const int x0 = std::max(0, b.x - 1), y0 = std::max(0, b.y - 1);
     const int x1 = std::min(img.width(), b.right() + 1), y1 = std::min(img.height(), b.bottom() + 1);
-    blend_outline_in(img.sub(x0, y0, x1 - x0, y1 - y0), region.sub(x0, y0, x1 - x0, y1 - y0), band);
+    blend_outline_in(img.sub(x0, y0, x1 - x0, y1 - y0), region.sub(x0, y0, x1 - x0, y1 - y0), band, solver);
 }
-inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
+inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band,
+                             PoissonSolver solver) {
     const int W = img.width(), H = img.height();
     const std::size_t N = std::size_t(W) * std::size_t(H);
     std::vector<int> depth(N, 0);  // 4-neighbour steps to the nearest non-region pixel (0 outside)
@@ -15728,7 +16098,7 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
     }
     // (each channel's offset reads only its own channel: the three are solved together, each
     // lane the bits of its own poisson_solve)
-    (void)poisson_pcg_lanes<3>(sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]}, 2000, 1e-6);
+    (void)poisson_solve_lanes<3>(solver, sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]}, 2000, 1e-6);
     for (int c = 0; c < 3; ++c)
         for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
             const int p = sys.pixel[k];
@@ -15750,7 +16120,8 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
 /// instead of the jump between two pieces: on a smooth background (bokeh) the blocky patchwork
 /// goes, and the texture inside every piece stays.
 inline void blend_seams(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region,
-                        const ConstImageView<std::int32_t>& provenance, const ConstImageView<std::uint8_t>& source) {
+                        const ConstImageView<std::int32_t>& provenance, const ConstImageView<std::uint8_t>& source,
+                        PoissonSolver solver = PoissonSolver::ssor) {
     const int W = img.width(), H = img.height();
     const PoissonSystem sys = poisson_system(region);
     const std::size_t n = sys.pixel.size();
@@ -15796,7 +16167,7 @@ inline void blend_seams(ImageView<std::uint8_t> img, const ConstImageView<std::u
     }
     // (each channel's right-hand side reads only its own channel: solved together, each lane the
     // bits of its own poisson_pcg)
-    (void)poisson_pcg_lanes<3>(sys, {&bs[0], &bs[1], &bs[2]}, {&xs[0], &xs[1], &xs[2]}, 4000, 1e-6);
+    (void)poisson_solve_lanes<3>(solver, sys, {&bs[0], &bs[1], &bs[2]}, {&xs[0], &xs[1], &xs[2]}, 4000, 1e-6);
     for (int c = 0; c < 3; ++c)
         for (std::size_t k = 0; k < n; ++k) {
             const int p = sys.pixel[k];
@@ -16147,6 +16518,7 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         }
         find_.emplace_back();
         clue_.emplace_back();
+        layout_ref_.emplace_back();
         cells_box_.emplace_back();
         cells_L_.emplace_back();
         if (opt_.findability_scores) CAMO_DETAIL_CHECK(prepare_findability(i, fig_L));
@@ -16280,6 +16652,7 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
     }
     find_[i] = std::move(ctx);
     clue_[i] = std::move(cl);
+    if (opt_.layout_texture_scores) layout_ref_[i] = detail::layout_reference(clue_[i], bg_rgb_.cview());
     return Status();
 }
 
@@ -16743,7 +17116,7 @@ inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, de
     if (!any) return Status();
     Mask part;
     CAMO_DETAIL_ASSIGN(part, figures_mask(smooth));
-    detail::blend_seams(sr.image.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
+    detail::blend_seams(sr.image.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview(), opt_.poisson_solver);
     rep.timings_ms.push_back({"seam blend", clock.lap()});
     return Status();
 }
@@ -16764,9 +17137,10 @@ inline Expected<Image<std::uint8_t>> Session::finished_copy(const SynthesisResul
     if (std::find(smooth.begin(), smooth.end(), std::uint8_t(1)) != smooth.end()) {
         Mask part;
         CAMO_DETAIL_ASSIGN(part, figures_mask(smooth));
-        detail::blend_seams(img.view(), part.cview(), r.provenance.cview(), bg_rgb_.cview());
+        detail::blend_seams(img.view(), part.cview(), r.provenance.cview(), bg_rgb_.cview(), opt_.poisson_solver);
     }
-    if (opt_.outline_blend > 0) detail::blend_outline(img.view(), region_.cview(), opt_.outline_blend, &region_box_);
+    if (opt_.outline_blend > 0)
+        detail::blend_outline(img.view(), region_.cview(), opt_.outline_blend, &region_box_, opt_.poisson_solver);
     return img;
 }
 
@@ -16838,7 +17212,7 @@ inline Status Session::blend_outlines(SynthesisResult& sr, Report& rep, detail::
     if (by_score) unblended = Image<std::uint8_t>::copy_of(sr.image.cview());
     if (opt_.outline_blend > 0) {
         CAMO_DETAIL_CHECK(progress.report("blend", 0.0));
-        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
+        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_, opt_.poisson_solver);
         rep.timings_ms.push_back({"blend", clock.lap()});
     }
     if (!by_score) return Status();
@@ -16854,9 +17228,9 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
     Mask part;
     CAMO_DETAIL_ASSIGN(part, figures_mask(trial));
     Image<std::uint8_t> blended = Image<std::uint8_t>::copy_of(unblended.cview());
-    detail::blend_seams(blended.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
+    detail::blend_seams(blended.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview(), opt_.poisson_solver);
     if (opt_.outline_blend > 0)
-        detail::blend_outline(blended.view(), region_.cview(), opt_.outline_blend, &region_box_);
+        detail::blend_outline(blended.view(), region_.cview(), opt_.outline_blend, &region_box_, opt_.poisson_solver);
     // per figure: the one nearer the background's own texture and outline
     std::vector<std::uint8_t> take(placed_.size(), 0);
     bool any = false;
@@ -17049,7 +17423,7 @@ inline Status Session::run_quality(detail::Progress& progress, detail::StageCloc
         rep.figures[i].has_quality = true;
         rep.figures[i].quality = q;
     }
-    CAMO_DETAIL_CHECK(score_layout_texture(img, rep));
+    if (opt_.layout_texture_scores) CAMO_DETAIL_CHECK(score_layout_texture(img, rep));
     rep.timings_ms.push_back({"quality", clock.lap()});
     return Status();
 }
@@ -17060,49 +17434,14 @@ inline Status Session::run_quality(detail::Progress& progress, detail::StageCloc
 /// figure's smoothed layout added by the clue's own shading (ClueLayout::apply, its range and
 /// chroma slopes), amplitude(img) - amplitude(background) in L*: one copy of the background,
 /// each figure's box written and put back.
-namespace detail {
-
-/// The texture ratio of the layout reference of `img` for one figure: `scratch` (a copy of
-/// `background`, which this leaves as it found it) with the figure's smoothed layout added by
-/// the clue's own shading (ClueLayout::apply with its range and chroma slopes), as much of it
-/// as gives the reference the layout amplitude `img` has (ClueLayout::amplitude), scored by `q` (which has the
-/// background: QualityContext::set_background). background_lab: to_lab() of background (or empty).
-inline Expected<double> layout_texture_ratio(const QualityContext& q, const ClueLayout& cl,
-                                             const ConstImageView<std::uint8_t>& background,
-                                             const ConstImageView<float>& background_lab,
-                                             const ConstImageView<std::uint8_t>& img, Image<std::uint8_t>& scratch) {
-    // the shading's taper and range give less than delta: a few secant steps on delta until the
-    // reference's amplitude is the image's (within 2%; it grows monotonically with delta)
-    const double a_bg = cl.amplitude(background), need = cl.amplitude(img) - a_bg;
-    double delta = need;
-    cl.apply(background, scratch.view(), delta);
-    for (int it = 0; it < 4 && delta != 0.0; ++it) {
-        const double got = cl.amplitude(scratch.cview()) - a_bg;
-        if (!(got * need > 0) || std::fabs(got - need) <= 0.02 * std::fabs(need)) break;
-        delta *= std::min(4.0, need / got);
-        cl.apply(background, scratch.view(), delta);
-    }
-    Expected<QualityScores> s = background_lab.empty() ? q.try_score(scratch.cview())
-                                                       : q.try_score(scratch.cview(), background, background_lab);
-    const Rect& b = cl.box();
-    const int c = background.channels();
-    for (int y = b.y; y < b.bottom(); ++y)
-        std::copy(background.row(y) + std::ptrdiff_t(b.x) * c, background.row(y) + std::ptrdiff_t(b.right()) * c,
-                  scratch.row(y) + std::ptrdiff_t(b.x) * c);
-    if (!s.ok()) return s.status();  // (scratch is restored either way)
-    return s->texture_ratio;
-}
-
-}  // namespace detail
-
 inline Status Session::score_layout_texture(const Image<std::uint8_t>& img, Report& rep) const {
-    Image<std::uint8_t> ref;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         FigureReport& fr = rep.figures[i];
         if (!fr.has_quality || clue_[i].empty() || !quality_[i].has_background()) continue;
-        if (ref.empty()) ref = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
-        CAMO_DETAIL_ASSIGN(fr.layout_texture_ratio, detail::layout_texture_ratio(quality_[i], clue_[i], bg_rgb_.cview(),
-                                                                                 bg_lab_.cview(), img.cview(), ref));
+        if (layout_scratch_.empty()) layout_scratch_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
+        CAMO_DETAIL_ASSIGN(fr.layout_texture_ratio,
+                           detail::layout_texture_ratio(quality_[i], clue_[i], layout_ref_[i], bg_rgb_.cview(),
+                                                        bg_lab_.cview(), img.cview(), layout_scratch_));
         fr.fill_texture_ratio = fr.quality.texture_ratio / std::max(1.0, fr.layout_texture_ratio);
     }
     return Status();

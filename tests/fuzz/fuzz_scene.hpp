@@ -267,6 +267,8 @@ inline Case decode(const std::uint8_t* data, std::size_t size) {
     if (b.rare(8)) o.distractors.max_segment_fraction_of_figure = special_double(b);
     o.distractors.skip_segments_touching_critical = b.rare(64);
     if (b.rare(8)) o.synthesis.foreign_penalty = special_double(b);
+    if (b.rare(4)) o.poisson_solver = b.rare(16) ? static_cast<camo::PoissonSolver>(b.u8()) : camo::PoissonSolver::multigrid;
+    o.layout_texture_scores = b.rare(4);
     return k;
 }
 

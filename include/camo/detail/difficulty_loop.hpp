@@ -98,6 +98,7 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
     }
     find_[i] = std::move(ctx);
     clue_[i] = std::move(cl);
+    if (opt_.layout_texture_scores) layout_ref_[i] = detail::layout_reference(clue_[i], bg_rgb_.cview());
     return Status();
 }
 

@@ -656,6 +656,40 @@ public:
 
     /// The layout amplitude of an 8-bit sRGB result (3 or 4 channels, the mask's frame).
     double amplitude(const ConstImageView<std::uint8_t>& rgb) const { return measure(rgb).amplitude; }
+    /// The weights v (per box pixel, 0 outside the mask) with amplitude(rgb) = the sum of v * L*
+    /// over the box (amplitude_with()): the masked blur is linear and its kernel symmetric, so the
+    /// projection of the smoothed L* on the layout is that of L* itself on the layout smoothed
+    /// back through the blur's denominator (the same up to rounding, without a blur per image).
+    std::vector<double> amplitude_weights() const {
+        const std::size_t N = m_.size();
+        double ub = 0;  // (u has zero mean over the mask but for its float rounding)
+        for (std::size_t i = 0; i < N; ++i)
+            if (m_[i]) ub += double(u_[i]);
+        ub /= double(std::max<std::size_t>(1, n_));
+        std::vector<double> v(N, 0.0);
+        if (sigma_ > 0)
+            (void)detail::masked_gaussian_sum(
+                v, [&](std::size_t i) { return (double(u_[i]) - ub) / double(den_[i]); }, m_, box_.w, box_.h, sigma_,
+                ParallelFor());  // serial: cannot fail
+        else
+            for (std::size_t i = 0; i < N; ++i) v[i] = m_[i] ? double(u_[i]) - ub : 0.0;
+        for (std::size_t i = 0; i < N; ++i) v[i] = m_[i] ? v[i] / double(n_) : 0.0;
+        return v;
+    }
+    /// amplitude(rgb) through amplitude_weights() `v`: one pass over the box, no blur.
+    double amplitude_with(const ConstImageView<std::uint8_t>& rgb, const std::vector<double>& v) const {
+        double a = 0;
+        for (int y = 0; y < box_.h; ++y)
+            for (int x = 0; x < box_.w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(box_.w) + std::size_t(x);
+                if (!m_[i]) continue;
+                const std::uint8_t* p = rgb.px(box_.x + x, box_.y + y);
+                float lab[3];
+                srgb8_to_lab(p[0], p[1], p[2], lab);
+                a += v[i] * double(lab[0]);
+            }
+        return a;
+    }
     Measure measure(const ConstImageView<std::uint8_t>& rgb) const {
         const std::size_t N = m_.size();
         std::vector<double> v(N, 0.0), g;
@@ -808,6 +842,54 @@ inline Expected<Findability> score_findability(const ConstImageView<float>& resu
                                                const FindabilityOptions& options = {}, const Context& ctx = {}) {
     return detail::raise(detail::score_findability_impl(result_L, figure_mask, figure_L, background_L, options, ctx));
 }
+
+namespace detail {
+
+/// What layout_texture_ratio needs of a figure's clue layout and background, made once: the
+/// clue's amplitude weights (ClueLayout::amplitude_weights), the layout amplitude of the
+/// background alone, and the amplitude one L* of the clue's shading adds to it (sum of weight *
+/// u * taper: the shading's L* offset per unit, before its range and 8-bit rounding).
+struct LayoutReference {
+    std::vector<double> weights;
+    double background_amplitude = 0, gain = 0;
+};
+
+inline LayoutReference layout_reference(const ClueLayout& cl, const ConstImageView<std::uint8_t>& background) {
+    LayoutReference r;
+    if (cl.empty()) return r;
+    r.weights = cl.amplitude_weights();
+    r.background_amplitude = cl.amplitude_with(background, r.weights);
+    const Rect& b = cl.box();
+    for (int y = 0; y < b.h; ++y)
+        for (int x = 0; x < b.w; ++x)
+            r.gain += r.weights[std::size_t(y) * std::size_t(b.w) + std::size_t(x)] * cl.offset(b.x + x, b.y + y, 1.0);
+    return r;
+}
+
+/// The texture ratio of the layout reference of `img` for one figure: `scratch` (a copy of
+/// `background`, which this leaves as it found it) with the figure's smoothed layout added by
+/// the clue's own shading (ClueLayout::apply with its range and chroma slopes), as much of it as
+/// gives the reference the layout amplitude `img` has (by ref.gain: to within the shading's
+/// clamping and 8-bit rounding), scored by `q` (which has the background:
+/// QualityContext::set_background). background_lab: to_lab() of background (or empty).
+inline Expected<double> layout_texture_ratio(const QualityContext& q, const ClueLayout& cl, const LayoutReference& ref,
+                                             const ConstImageView<std::uint8_t>& background,
+                                             const ConstImageView<float>& background_lab,
+                                             const ConstImageView<std::uint8_t>& img, Image<std::uint8_t>& scratch) {
+    const double need = cl.amplitude_with(img, ref.weights) - ref.background_amplitude;
+    cl.apply(background, scratch.view(), ref.gain > 0 ? need / ref.gain : need);
+    Expected<QualityScores> s = background_lab.empty() ? q.try_score(scratch.cview())
+                                                       : q.try_score(scratch.cview(), background, background_lab);
+    const Rect& b = cl.box();
+    const int c = background.channels();
+    for (int y = b.y; y < b.bottom(); ++y)
+        std::copy(background.row(y) + std::ptrdiff_t(b.x) * c, background.row(y) + std::ptrdiff_t(b.right()) * c,
+                  scratch.row(y) + std::ptrdiff_t(b.x) * c);
+    if (!s.ok()) return s.status();  // (scratch is restored either way)
+    return s->texture_ratio;
+}
+
+}  // namespace detail
 
 CAMO_NAMESPACE_END
 #include "macro_unscope.hpp"

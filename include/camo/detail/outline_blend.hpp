@@ -18,18 +18,20 @@ namespace detail {
 /// within `band` pixels (4-neighbour steps) of a non-region pixel, solves Laplace(o) = 0 with
 /// o = background - img across the outline (img taken from the region side) and o = 0 deeper
 /// inside, and adds o. Pixels outside the band are untouched.
-inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band);
+inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band,
+                             PoissonSolver solver = PoissonSolver::ssor);
 /// (works on the box around the region grown by one pixel: the same result, less memory)
 /// `box`: the region's bounding box when the caller knows it (mask_bbox(region)).
 inline void blend_outline(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band,
-                          const Rect* box = nullptr) {
+                          const Rect* box = nullptr, PoissonSolver solver = PoissonSolver::ssor) {
     const Rect b = box ? *box : mask_bbox(region);
     if (b.empty()) return;
     const int x0 = std::max(0, b.x - 1), y0 = std::max(0, b.y - 1);
     const int x1 = std::min(img.width(), b.right() + 1), y1 = std::min(img.height(), b.bottom() + 1);
-    blend_outline_in(img.sub(x0, y0, x1 - x0, y1 - y0), region.sub(x0, y0, x1 - x0, y1 - y0), band);
+    blend_outline_in(img.sub(x0, y0, x1 - x0, y1 - y0), region.sub(x0, y0, x1 - x0, y1 - y0), band, solver);
 }
-inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band) {
+inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region, int band,
+                             PoissonSolver solver) {
     const int W = img.width(), H = img.height();
     const std::size_t N = std::size_t(W) * std::size_t(H);
     std::vector<int> depth(N, 0);  // 4-neighbour steps to the nearest non-region pixel (0 outside)
@@ -94,7 +96,7 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
     }
     // (each channel's offset reads only its own channel: the three are solved together, each
     // lane the bits of its own poisson_solve)
-    (void)poisson_pcg_lanes<3>(sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]}, 2000, 1e-6);
+    (void)poisson_solve_lanes<3>(solver, sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]}, 2000, 1e-6);
     for (int c = 0; c < 3; ++c)
         for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
             const int p = sys.pixel[k];
@@ -116,7 +118,8 @@ inline void blend_outline_in(ImageView<std::uint8_t> img, const ConstImageView<s
 /// instead of the jump between two pieces: on a smooth background (bokeh) the blocky patchwork
 /// goes, and the texture inside every piece stays.
 inline void blend_seams(ImageView<std::uint8_t> img, const ConstImageView<std::uint8_t>& region,
-                        const ConstImageView<std::int32_t>& provenance, const ConstImageView<std::uint8_t>& source) {
+                        const ConstImageView<std::int32_t>& provenance, const ConstImageView<std::uint8_t>& source,
+                        PoissonSolver solver = PoissonSolver::ssor) {
     const int W = img.width(), H = img.height();
     const PoissonSystem sys = poisson_system(region);
     const std::size_t n = sys.pixel.size();
@@ -162,7 +165,7 @@ inline void blend_seams(ImageView<std::uint8_t> img, const ConstImageView<std::u
     }
     // (each channel's right-hand side reads only its own channel: solved together, each lane the
     // bits of its own poisson_pcg)
-    (void)poisson_pcg_lanes<3>(sys, {&bs[0], &bs[1], &bs[2]}, {&xs[0], &xs[1], &xs[2]}, 4000, 1e-6);
+    (void)poisson_solve_lanes<3>(solver, sys, {&bs[0], &bs[1], &bs[2]}, {&xs[0], &xs[1], &xs[2]}, 4000, 1e-6);
     for (int c = 0; c < 3; ++c)
         for (std::size_t k = 0; k < n; ++k) {
             const int p = sys.pixel[k];

@@ -186,6 +186,9 @@ inline Status validate(const Scene& scene, const Options& opt) {
     if (opt.levels < 2 || opt.levels > 64)
         return detail::error(Errc::invalid_argument, "levels = ", opt.levels, " is not allowed: must be in [2, 64]");
     if (opt.k < 1) return detail::error(Errc::invalid_argument, "k = ", opt.k, " is not allowed: must be at least 1");
+    if (opt.poisson_solver != PoissonSolver::ssor && opt.poisson_solver != PoissonSolver::multigrid)
+        return detail::error(Errc::invalid_argument, "poisson_solver = ", static_cast<int>(opt.poisson_solver),
+                             " is not allowed: must be PoissonSolver::ssor or PoissonSolver::multigrid");
     if (opt.outline_blend < 0 || opt.outline_blend > 64)
         return detail::error(Errc::invalid_argument, "outline_blend = ", opt.outline_blend,
                              " is not allowed: must be in [0, 64] pixels");

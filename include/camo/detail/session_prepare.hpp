@@ -215,6 +215,7 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
         }
         find_.emplace_back();
         clue_.emplace_back();
+        layout_ref_.emplace_back();
         cells_box_.emplace_back();
         cells_L_.emplace_back();
         if (opt_.findability_scores) CAMO_DETAIL_CHECK(prepare_findability(i, fig_L));

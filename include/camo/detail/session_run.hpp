@@ -128,7 +128,7 @@ inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, de
     if (!any) return Status();
     Mask part;
     CAMO_DETAIL_ASSIGN(part, figures_mask(smooth));
-    detail::blend_seams(sr.image.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
+    detail::blend_seams(sr.image.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview(), opt_.poisson_solver);
     rep.timings_ms.push_back({"seam blend", clock.lap()});
     return Status();
 }
@@ -149,9 +149,10 @@ inline Expected<Image<std::uint8_t>> Session::finished_copy(const SynthesisResul
     if (std::find(smooth.begin(), smooth.end(), std::uint8_t(1)) != smooth.end()) {
         Mask part;
         CAMO_DETAIL_ASSIGN(part, figures_mask(smooth));
-        detail::blend_seams(img.view(), part.cview(), r.provenance.cview(), bg_rgb_.cview());
+        detail::blend_seams(img.view(), part.cview(), r.provenance.cview(), bg_rgb_.cview(), opt_.poisson_solver);
     }
-    if (opt_.outline_blend > 0) detail::blend_outline(img.view(), region_.cview(), opt_.outline_blend, &region_box_);
+    if (opt_.outline_blend > 0)
+        detail::blend_outline(img.view(), region_.cview(), opt_.outline_blend, &region_box_, opt_.poisson_solver);
     return img;
 }
 
@@ -223,7 +224,7 @@ inline Status Session::blend_outlines(SynthesisResult& sr, Report& rep, detail::
     if (by_score) unblended = Image<std::uint8_t>::copy_of(sr.image.cview());
     if (opt_.outline_blend > 0) {
         CAMO_DETAIL_CHECK(progress.report("blend", 0.0));
-        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_);
+        detail::blend_outline(sr.image.view(), region_.cview(), opt_.outline_blend, &region_box_, opt_.poisson_solver);
         rep.timings_ms.push_back({"blend", clock.lap()});
     }
     if (!by_score) return Status();
@@ -239,9 +240,9 @@ inline Status Session::blend_where_better(SynthesisResult& sr, const Image<std::
     Mask part;
     CAMO_DETAIL_ASSIGN(part, figures_mask(trial));
     Image<std::uint8_t> blended = Image<std::uint8_t>::copy_of(unblended.cview());
-    detail::blend_seams(blended.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview());
+    detail::blend_seams(blended.view(), part.cview(), sr.provenance.cview(), bg_rgb_.cview(), opt_.poisson_solver);
     if (opt_.outline_blend > 0)
-        detail::blend_outline(blended.view(), region_.cview(), opt_.outline_blend, &region_box_);
+        detail::blend_outline(blended.view(), region_.cview(), opt_.outline_blend, &region_box_, opt_.poisson_solver);
     // per figure: the one nearer the background's own texture and outline
     std::vector<std::uint8_t> take(placed_.size(), 0);
     bool any = false;
@@ -434,7 +435,7 @@ inline Status Session::run_quality(detail::Progress& progress, detail::StageCloc
         rep.figures[i].has_quality = true;
         rep.figures[i].quality = q;
     }
-    CAMO_DETAIL_CHECK(score_layout_texture(img, rep));
+    if (opt_.layout_texture_scores) CAMO_DETAIL_CHECK(score_layout_texture(img, rep));
     rep.timings_ms.push_back({"quality", clock.lap()});
     return Status();
 }
@@ -445,49 +446,14 @@ inline Status Session::run_quality(detail::Progress& progress, detail::StageCloc
 /// figure's smoothed layout added by the clue's own shading (ClueLayout::apply, its range and
 /// chroma slopes), amplitude(img) - amplitude(background) in L*: one copy of the background,
 /// each figure's box written and put back.
-namespace detail {
-
-/// The texture ratio of the layout reference of `img` for one figure: `scratch` (a copy of
-/// `background`, which this leaves as it found it) with the figure's smoothed layout added by
-/// the clue's own shading (ClueLayout::apply with its range and chroma slopes), as much of it
-/// as gives the reference the layout amplitude `img` has (ClueLayout::amplitude), scored by `q` (which has the
-/// background: QualityContext::set_background). background_lab: to_lab() of background (or empty).
-inline Expected<double> layout_texture_ratio(const QualityContext& q, const ClueLayout& cl,
-                                             const ConstImageView<std::uint8_t>& background,
-                                             const ConstImageView<float>& background_lab,
-                                             const ConstImageView<std::uint8_t>& img, Image<std::uint8_t>& scratch) {
-    // the shading's taper and range give less than delta: a few secant steps on delta until the
-    // reference's amplitude is the image's (within 2%; it grows monotonically with delta)
-    const double a_bg = cl.amplitude(background), need = cl.amplitude(img) - a_bg;
-    double delta = need;
-    cl.apply(background, scratch.view(), delta);
-    for (int it = 0; it < 4 && delta != 0.0; ++it) {
-        const double got = cl.amplitude(scratch.cview()) - a_bg;
-        if (!(got * need > 0) || std::fabs(got - need) <= 0.02 * std::fabs(need)) break;
-        delta *= std::min(4.0, need / got);
-        cl.apply(background, scratch.view(), delta);
-    }
-    Expected<QualityScores> s = background_lab.empty() ? q.try_score(scratch.cview())
-                                                       : q.try_score(scratch.cview(), background, background_lab);
-    const Rect& b = cl.box();
-    const int c = background.channels();
-    for (int y = b.y; y < b.bottom(); ++y)
-        std::copy(background.row(y) + std::ptrdiff_t(b.x) * c, background.row(y) + std::ptrdiff_t(b.right()) * c,
-                  scratch.row(y) + std::ptrdiff_t(b.x) * c);
-    if (!s.ok()) return s.status();  // (scratch is restored either way)
-    return s->texture_ratio;
-}
-
-}  // namespace detail
-
 inline Status Session::score_layout_texture(const Image<std::uint8_t>& img, Report& rep) const {
-    Image<std::uint8_t> ref;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         FigureReport& fr = rep.figures[i];
         if (!fr.has_quality || clue_[i].empty() || !quality_[i].has_background()) continue;
-        if (ref.empty()) ref = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
-        CAMO_DETAIL_ASSIGN(fr.layout_texture_ratio, detail::layout_texture_ratio(quality_[i], clue_[i], bg_rgb_.cview(),
-                                                                                 bg_lab_.cview(), img.cview(), ref));
+        if (layout_scratch_.empty()) layout_scratch_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
+        CAMO_DETAIL_ASSIGN(fr.layout_texture_ratio,
+                           detail::layout_texture_ratio(quality_[i], clue_[i], layout_ref_[i], bg_rgb_.cview(),
+                                                        bg_lab_.cview(), img.cview(), layout_scratch_));
         fr.fill_texture_ratio = fr.quality.texture_ratio / std::max(1.0, fr.layout_texture_ratio);
     }
     return Status();
