@@ -362,14 +362,14 @@ TEST_CASE("layout texture: a findable layout costs texture on a smooth backgroun
         const camo::detail::LayoutReference ref = camo::detail::layout_reference(cl, bg.cview());
         CHECK(ref.gain > 0.1);  // the shading adds to the layout amplitude
         // the background itself: its reference is the background, so the ratio is exactly 1
-        const double none = camo::detail::layout_texture_ratio(q, cl, ref, bg.cview(), {}, bg.cview(), scratch).value();
+        const double none = camo::detail::layout_texture_ratio(q, ref, bg.cview(), {}, bg.cview(), scratch).value();
         CHECK(none == 1.0);
         CHECK(scratch == bg);
         for (int k = 0; k < 3; ++k) {
             // a result that carries the figure's layout (and nothing else) at amplitude d
             Image<std::uint8_t> img = Image<std::uint8_t>::copy_of(bg.cview());
             cl.apply(bg.cview(), img.view(), amplitudes[k]);
-            ratios[b][k] = camo::detail::layout_texture_ratio(q, cl, ref, bg.cview(), {}, img.cview(), scratch).value();
+            ratios[b][k] = camo::detail::layout_texture_ratio(q, ref, bg.cview(), {}, img.cview(), scratch).value();
             CHECK(scratch == bg);  // put back as it was
             // its reference is that image again, up to the 8-bit rounding of the amplitude it
             // matches: the same texture ratio within a few per cent

@@ -846,10 +846,13 @@ inline Expected<Findability> score_findability(const ConstImageView<float>& resu
 namespace detail {
 
 /// What layout_texture_ratio needs of a figure's clue layout and background, made once: the
-/// clue's amplitude weights (ClueLayout::amplitude_weights), the layout amplitude of the
-/// background alone, and the amplitude one L* of the clue's shading adds to it (sum of weight *
-/// u * taper: the shading's L* offset per unit, before its range and 8-bit rounding).
+/// clue's shading without its range (`shading`: a copy with the range [0, 100], so the reference
+/// keeps the background's texture where the pipeline's clue would clamp it flat), its amplitude
+/// weights (ClueLayout::amplitude_weights), the layout amplitude of the background alone, and the
+/// amplitude one L* of the shading adds to it (the sum of weight * u * taper, before 8-bit
+/// rounding).
 struct LayoutReference {
+    ClueLayout shading;
     std::vector<double> weights;
     double background_amplitude = 0, gain = 0;
 };
@@ -857,6 +860,8 @@ struct LayoutReference {
 inline LayoutReference layout_reference(const ClueLayout& cl, const ConstImageView<std::uint8_t>& background) {
     LayoutReference r;
     if (cl.empty()) return r;
+    r.shading = cl;
+    r.shading.set_range(0.0, 100.0);
     r.weights = cl.amplitude_weights();
     r.background_amplitude = cl.amplitude_with(background, r.weights);
     const Rect& b = cl.box();
@@ -868,14 +873,16 @@ inline LayoutReference layout_reference(const ClueLayout& cl, const ConstImageVi
 
 /// The texture ratio of the layout reference of `img` for one figure: `scratch` (a copy of
 /// `background`, which this leaves as it found it) with the figure's smoothed layout added by
-/// the clue's own shading (ClueLayout::apply with its range and chroma slopes), as much of it as
-/// gives the reference the layout amplitude `img` has (by ref.gain: to within the shading's
-/// clamping and 8-bit rounding), scored by `q` (which has the background:
-/// QualityContext::set_background). background_lab: to_lab() of background (or empty).
-inline Expected<double> layout_texture_ratio(const QualityContext& q, const ClueLayout& cl, const LayoutReference& ref,
+/// ref.shading (ClueLayout::apply, the clue's chroma slopes, no range), as much of it as gives the
+/// reference the layout amplitude `img` has (by ref.gain: to within 8-bit rounding and the ends
+/// of L*), scored by `q` (which has the background: QualityContext::set_background).
+/// background_lab: to_lab() of background (or empty).
+inline Expected<double> layout_texture_ratio(const QualityContext& q, const LayoutReference& ref,
                                              const ConstImageView<std::uint8_t>& background,
                                              const ConstImageView<float>& background_lab,
                                              const ConstImageView<std::uint8_t>& img, Image<std::uint8_t>& scratch) {
+    const ClueLayout& cl = ref.shading;
+    if (cl.empty()) return 0.0;
     const double need = cl.amplitude_with(img, ref.weights) - ref.background_amplitude;
     cl.apply(background, scratch.view(), ref.gain > 0 ? need / ref.gain : need);
     Expected<QualityScores> s = background_lab.empty() ? q.try_score(scratch.cview())
