@@ -502,7 +502,7 @@ private:
     Status run_quality(detail::Progress& progress, detail::StageClock& clock, const Image<std::uint8_t>& img,
                        Report& rep);
     // per figure: FigureReport::layout_texture_ratio and fill_texture_ratio (detail::layout_texture_ratio)
-    Status score_layout_texture(const Image<std::uint8_t>& img, Report& rep) const;
+    Status score_layout_texture(const Image<std::uint8_t>& img, Report& rep);
     Status add_stage_images(const Image<float>& target, SynthesisResult& sr, Result& res) const;
     /// The warning of a figure whose closed loop ended outside its band.
     std::string clue_warning(std::size_t i, const PresetChoice& choice, double a, const Findability& f, int need) const;
@@ -528,7 +528,7 @@ private:
     std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
     std::vector<ClueLayout> clue_;          // per figure, beside find_
     std::vector<detail::LayoutReference> layout_ref_;  // per figure, beside clue_ (score_layout_texture)
-    mutable Image<std::uint8_t> layout_scratch_;       // a copy of bg_rgb_ (score_layout_texture), kept between runs
+    Image<std::uint8_t> layout_scratch_;               // a copy of bg_rgb_ (score_layout_texture), kept between runs
     std::vector<Rect> cells_box_;                      // per figure: the findability cells around its clue box
     std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically

@@ -446,7 +446,7 @@ inline Status Session::run_quality(detail::Progress& progress, detail::StageCloc
 /// figure's smoothed layout added by the clue's own shading (ClueLayout::apply, its range and
 /// chroma slopes), amplitude(img) - amplitude(background) in L*: one copy of the background,
 /// each figure's box written and put back.
-inline Status Session::score_layout_texture(const Image<std::uint8_t>& img, Report& rep) const {
+inline Status Session::score_layout_texture(const Image<std::uint8_t>& img, Report& rep) {
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         FigureReport& fr = rep.figures[i];
         if (!fr.has_quality || clue_[i].empty() || !quality_[i].has_background()) continue;
