@@ -253,6 +253,26 @@ TEST_CASE("baselines: multigrid-preconditioned CG agrees with dense elimination;
     }
 }
 
+TEST_CASE("baselines: a singular system (no pixel outside the mask) makes multigrid fall back to SSOR") {
+    const Mask full(20, 24, 1, 255);
+    const camo::detail::PoissonSystem sys = camo::detail::poisson_system(full.cview());
+    camo::detail::PoissonMultigrid<1> mg(sys);
+    CHECK(!mg.positive());
+    // a consistent right-hand side: b = A x for some x
+    camo::detail::Rng rng(2);
+    std::vector<double> xs(sys.pixel.size() + 1, 0.0), b(sys.pixel.size());
+    for (std::size_t k = 0; k < sys.pixel.size(); ++k) xs[k] = rng.uniform(-9, 9);
+    camo::detail::poisson_apply(sys, xs, b);
+    std::vector<double> x1(sys.pixel.size(), 0.0), x2 = x1;
+    const auto a = camo::detail::poisson_mgcg_lanes<1>(sys, {&b}, {&x1}, 2000, 1e-9);
+    const auto c = camo::detail::poisson_pcg_lanes<1>(sys, {&b}, {&x2}, 2000, 1e-9);
+    CHECK(a[0].converged);
+    CHECK(a[0].iterations == c[0].iterations);
+    CHECK(std::memcmp(x1.data(), x2.data(), x1.size() * sizeof(double)) == 0);
+    // a regular one is positive
+    CHECK(camo::detail::PoissonMultigrid<1>(camo::detail::poisson_system(disc_mask(40, 30, 20, 15, 12).cview())).positive());
+}
+
 TEST_CASE("baselines: multigrid takes a fraction of SSOR's iterations; poisson_clone with it is within one 8-bit step") {
     // the iterations to 1e-6 on a disc of 11k unknowns (a property of the preconditioners, not a timing)
     const Mask disc = disc_mask(160, 150, 80, 75, 60);

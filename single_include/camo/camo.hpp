@@ -13592,6 +13592,9 @@ public:
     }
 
     std::size_t levels() const noexcept { return L_.size(); }
+    /// False when the system is singular (a piece of the mask with no pixel outside it next to
+    /// it): the V-cycle is then no preconditioner, and poisson_mgcg_lanes uses SSOR instead.
+    bool positive() const noexcept { return positive_; }
 
     /// z = M^-1 r for the K lanes (both (n + 1) * K values, slot n of z left 0).
     void precondition(const std::vector<double>& r, std::vector<double>& z) {
@@ -13614,6 +13617,7 @@ private:
     };
     std::vector<Level> L_;
     std::vector<std::int32_t> order_;  // level 0's sweep order (poisson_wavefront)
+    bool positive_ = true;             // the coarsest level's Cholesky factor exists
 
     /// The next level of f (and f.parent).
     static Level coarsen(Level& f) {
@@ -13659,8 +13663,8 @@ private:
         return c;
     }
 
-    /// The dense Cholesky factor of the coarsest level's matrix.
-    static void factor(Level& c) {
+    /// The dense Cholesky factor of the coarsest level's matrix (positive_ false if it has none).
+    void factor(Level& c) {
         const std::size_t n = c.n;
         c.chol.assign(n * n, 0.0);
         for (std::size_t k = 0; k < n; ++k) {
@@ -13673,7 +13677,11 @@ private:
         for (std::size_t j = 0; j < n; ++j) {
             double d = c.chol[j * n + j];
             for (std::size_t k = 0; k < j; ++k) d -= c.chol[j * n + k] * c.chol[j * n + k];
-            d = std::sqrt(std::max(d, 1e-300));
+            if (!(d > 1e-9 * c.diag[j])) {  // singular (a piece with no fixed neighbour): not positive definite
+                positive_ = false;
+                d = 1.0;
+            }
+            d = std::sqrt(d);
             c.chol[j * n + j] = d;
             for (std::size_t i = j + 1; i < n; ++i) {
                 double v = c.chol[i * n + j];
@@ -13959,6 +13967,7 @@ inline std::array<PoissonStats, K> poisson_mgcg_lanes(const PoissonSystem& s,
         return st;
     }
     PoissonMultigrid<K> mg(s);
+    if (!mg.positive()) return poisson_pcg_lanes<K>(s, b, x, max_iterations, tolerance);
     PoissonLanes<K> lanes(s, 1.0, &mg);
     return lanes.run(b, x, max_iterations, tolerance);
 }
@@ -15837,6 +15846,14 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
             crop = std::max(crop, std::min(px, d * d));
         }
         trials += 3.0 * px + 56.0 * crop;
+    }
+    if (opt.quality_scores && opt.findability_scores && opt.layout_texture_scores) {
+        // the reference image, and per figure its shading's copy and weights (25 bytes a box pixel)
+        trials += 3.0 * px;
+        for (const FigureSpec& f : scene.figures) {
+            const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale);
+            trials += 25.0 * std::min(px, d * d);
+        }
     }
     return 100.0 * px + figures + database + trials + 24.0 * 1024 * 1024;
 }

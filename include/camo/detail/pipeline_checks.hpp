@@ -36,6 +36,14 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
         }
         trials += 3.0 * px + 56.0 * crop;
     }
+    if (opt.quality_scores && opt.findability_scores && opt.layout_texture_scores) {
+        // the reference image, and per figure its shading's copy and weights (25 bytes a box pixel)
+        trials += 3.0 * px;
+        for (const FigureSpec& f : scene.figures) {
+            const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale);
+            trials += 25.0 * std::min(px, d * d);
+        }
+    }
     return 100.0 * px + figures + database + trials + 24.0 * 1024 * 1024;
 }
 
