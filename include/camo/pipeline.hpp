@@ -221,7 +221,8 @@ struct Options {
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     /// Also score the texture each figure's layout alone costs (FigureReport::layout_texture_ratio
     /// and fill_texture_ratio; with quality_scores and findability_scores). Off by default: its
-    /// reference image costs about 10-15% of a run (the CLI and the gallery turn it on).
+    /// reference image and one more quality score per figure cost about 3% of a run (the
+    /// CLI and the gallery turn it on).
     bool layout_texture_scores = false;
     QualityOptions quality;
     bool stage_images = false;  ///< fill Result::stages
