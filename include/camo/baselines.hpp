@@ -89,9 +89,9 @@ enum class PoissonSolver {
     /// hash was made with
     ssor,
     /// a multigrid V-cycle (aggregation of 2 x 2 blocks, Gauss-Seidel sweeps): the same
-    /// tolerance in about a tenth of the iterations, 2-4x faster on 31k-503k unknowns; a result
-    /// differs from ssor's by less than the tolerance (a few 8-bit steps of one where it rounds
-    /// the other way)
+    /// tolerance in a quarter to a tenth of the iterations, 1.6-3x faster on 31k-503k unknowns;
+    /// an image differs from ssor's by at most one 8-bit step, at the few pixels whose solution
+    /// rounds the other way
     multigrid
 };
 

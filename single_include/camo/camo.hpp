@@ -13263,9 +13263,9 @@ enum class PoissonSolver {
     /// hash was made with
     ssor,
     /// a multigrid V-cycle (aggregation of 2 x 2 blocks, Gauss-Seidel sweeps): the same
-    /// tolerance in about a tenth of the iterations, 2-4x faster on 31k-503k unknowns; a result
-    /// differs from ssor's by less than the tolerance (a few 8-bit steps of one where it rounds
-    /// the other way)
+    /// tolerance in a quarter to a tenth of the iterations, 1.6-3x faster on 31k-503k unknowns;
+    /// an image differs from ssor's by at most one 8-bit step, at the few pixels whose solution
+    /// rounds the other way
     multigrid
 };
 
@@ -15087,8 +15087,9 @@ struct Options {
     int outline_blend = 6;
     /// The preconditioner of the Poisson solves of the seam and outline blends (issue #15):
     /// PoissonSolver::ssor is the default and the bits every golden hash was made with;
-    /// PoissonSolver::multigrid solves to the same tolerance 2-4x faster, and an image may then
-    /// differ from ssor's by one 8-bit step at some pixels of the blends.
+    /// PoissonSolver::multigrid solves to the same tolerance 1.6-3x faster (the seam blend at
+    /// 2048^2: 1.68 -> 0.6 s; peak memory +18% there), and an image may then differ from ssor's
+    /// by one 8-bit step at some pixels of the blends.
     PoissonSolver poisson_solver = PoissonSolver::ssor;
     /// Gradient-domain seam blend for smooth backgrounds (issue #18): for every figure whose
     /// place has a hideability below this, the joins of the pasted pieces and the outline carry
