@@ -764,16 +764,20 @@ private:
     }
 };
 
+/// The stats of K lanes of a system without unknowns: every lane converged at once.
+template <std::size_t K>
+inline std::array<PoissonStats, K> poisson_nothing() {
+    std::array<PoissonStats, K> st{};
+    for (PoissonStats& t : st) t.converged = true;
+    return st;
+}
+
 template <std::size_t K>
 inline std::array<PoissonStats, K> poisson_pcg_lanes(const PoissonSystem& s,
                                                      const std::array<const std::vector<double>*, K>& b,
                                                      const std::array<std::vector<double>*, K>& x, int max_iterations,
                                                      double tolerance, double omega = 1.9) {
-    if (s.diag.empty()) {
-        std::array<PoissonStats, K> st{};
-        for (PoissonStats& t : st) t.converged = true;
-        return st;
-    }
+    if (s.diag.empty()) return poisson_nothing<K>();
     // (each sum of poisson_pcg's is taken in its order, k = 0, 1, ..., in the pass that makes its
     // terms where it can: the same bits, fewer passes over memory)
     PoissonLanes<K> lanes(s, omega);
@@ -787,11 +791,7 @@ inline std::array<PoissonStats, K> poisson_mgcg_lanes(const PoissonSystem& s,
                                                       const std::array<const std::vector<double>*, K>& b,
                                                       const std::array<std::vector<double>*, K>& x, int max_iterations,
                                                       double tolerance) {
-    if (s.diag.empty()) {
-        std::array<PoissonStats, K> st{};
-        for (PoissonStats& t : st) t.converged = true;
-        return st;
-    }
+    if (s.diag.empty()) return poisson_nothing<K>();
     PoissonMultigrid<K> mg(s);
     if (!mg.positive()) return poisson_pcg_lanes<K>(s, b, x, max_iterations, tolerance);
     PoissonLanes<K> lanes(s, 1.0, &mg);

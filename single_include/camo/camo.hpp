@@ -12945,29 +12945,13 @@ public:
     /// amplitude(rgb) through amplitude_weights() `v`: one pass over the box, no blur.
     double amplitude_with(const ConstImageView<std::uint8_t>& rgb, const std::vector<double>& v) const {
         double a = 0;
-        for (int y = 0; y < box_.h; ++y)
-            for (int x = 0; x < box_.w; ++x) {
-                const std::size_t i = std::size_t(y) * std::size_t(box_.w) + std::size_t(x);
-                if (!m_[i]) continue;
-                const std::uint8_t* p = rgb.px(box_.x + x, box_.y + y);
-                float lab[3];
-                srgb8_to_lab(p[0], p[1], p[2], lab);
-                a += v[i] * double(lab[0]);
-            }
+        for_mask_L(rgb, [&](std::size_t i, float L) { a += v[i] * double(L); });
         return a;
     }
     Measure measure(const ConstImageView<std::uint8_t>& rgb) const {
         const std::size_t N = m_.size();
         std::vector<double> v(N, 0.0), g;
-        for (int y = 0; y < box_.h; ++y)
-            for (int x = 0; x < box_.w; ++x) {
-                const std::size_t i = std::size_t(y) * std::size_t(box_.w) + std::size_t(x);
-                if (!m_[i]) continue;
-                const std::uint8_t* p = rgb.px(box_.x + x, box_.y + y);
-                float lab[3];
-                srgb8_to_lab(p[0], p[1], p[2], lab);
-                v[i] = lab[0];
-            }
+        for_mask_L(rgb, [&](std::size_t i, float L) { v[i] = L; });
         {
             const std::vector<double> den(den_.begin(), den_.end());
             (void)detail::masked_gaussian(g, v, m_, box_.w, box_.h, sigma_, ParallelFor(),
@@ -13017,6 +13001,21 @@ public:
 
 private:
     friend class Session;
+
+    /// f(i, L*) for every mask pixel of the box (i: its box index) of an 8-bit sRGB image, in
+    /// raster order.
+    template <class F>
+    void for_mask_L(const ConstImageView<std::uint8_t>& rgb, const F& f) const {
+        for (int y = 0; y < box_.h; ++y)
+            for (int x = 0; x < box_.w; ++x) {
+                const std::size_t i = std::size_t(y) * std::size_t(box_.w) + std::size_t(x);
+                if (!m_[i]) continue;
+                const std::uint8_t* p = rgb.px(box_.x + x, box_.y + y);
+                float lab[3];
+                srgb8_to_lab(p[0], p[1], p[2], lab);
+                f(i, lab[0]);
+            }
+    }
 
     /// The engine of create(): checks its arguments, returns its error (never raises).
     static Expected<ClueLayout> create_impl(const ConstImageView<std::uint8_t>& figure_mask,
@@ -13938,16 +13937,20 @@ private:
     }
 };
 
+/// The stats of K lanes of a system without unknowns: every lane converged at once.
+template <std::size_t K>
+inline std::array<PoissonStats, K> poisson_nothing() {
+    std::array<PoissonStats, K> st{};
+    for (PoissonStats& t : st) t.converged = true;
+    return st;
+}
+
 template <std::size_t K>
 inline std::array<PoissonStats, K> poisson_pcg_lanes(const PoissonSystem& s,
                                                      const std::array<const std::vector<double>*, K>& b,
                                                      const std::array<std::vector<double>*, K>& x, int max_iterations,
                                                      double tolerance, double omega = 1.9) {
-    if (s.diag.empty()) {
-        std::array<PoissonStats, K> st{};
-        for (PoissonStats& t : st) t.converged = true;
-        return st;
-    }
+    if (s.diag.empty()) return poisson_nothing<K>();
     // (each sum of poisson_pcg's is taken in its order, k = 0, 1, ..., in the pass that makes its
     // terms where it can: the same bits, fewer passes over memory)
     PoissonLanes<K> lanes(s, omega);
@@ -13961,11 +13964,7 @@ inline std::array<PoissonStats, K> poisson_mgcg_lanes(const PoissonSystem& s,
                                                       const std::array<const std::vector<double>*, K>& b,
                                                       const std::array<std::vector<double>*, K>& x, int max_iterations,
                                                       double tolerance) {
-    if (s.diag.empty()) {
-        std::array<PoissonStats, K> st{};
-        for (PoissonStats& t : st) t.converged = true;
-        return st;
-    }
+    if (s.diag.empty()) return poisson_nothing<K>();
     PoissonMultigrid<K> mg(s);
     if (!mg.positive()) return poisson_pcg_lanes<K>(s, b, x, max_iterations, tolerance);
     PoissonLanes<K> lanes(s, 1.0, &mg);
