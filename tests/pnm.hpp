@@ -60,16 +60,21 @@ inline const Sample& sample() {
     }();
     return s;
 }
-/// The sample scene: the face at (75, 92), scale 0.6.
-inline camo::Scene sample_scene() {
+/// The sample's background with its face at (x, y), at this scale.
+inline camo::Scene face_scene(double x, double y, double scale) {
     camo::Scene scene(sample().bg.cview());
     camo::Placement at;
-    at.x = 75;
-    at.y = 92;
-    at.scale = 0.6;
+    at.x = x;
+    at.y = y;
+    at.scale = scale;
     scene.add_figure(sample().face.cview(), at);
     return scene;
 }
+/// The sample scene: the face at (75, 92), scale 0.6.
+inline camo::Scene sample_scene() { return face_scene(75, 92, 0.6); }
+/// The face at scale 2.2 (a box of about 211 x 163): a figure large enough for the synthesis at
+/// its own scale (Options::scale_synthesis: findability cell 7, structure scale 3).
+inline camo::Scene large_face_scene() { return face_scene(128, 94, 2.2); }
 
 /// FNV-1a of a byte vector (the golden hashes).
 inline std::uint64_t fnv1a(const std::vector<std::uint8_t>& bytes) {

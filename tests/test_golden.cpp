@@ -135,6 +135,21 @@ TEST_CASE("golden: the open loop (explicit lambda and clue, no outline blend, no
     CAMO_GOLDEN(before, "ad7957e0252b58e1");
 }
 
+TEST_CASE("golden: a large figure synthesised at its own scale (Options::scale_synthesis)") {
+    // the face at scale 2.2: structure scale 3, the map blurred by the findability cell (7 px)
+    // at medium and by half of it at easy, the key features filled again at full resolution
+    const camo::Scene scene = camo_test::large_face_scene();
+    Digest medium, easy;
+    const camo::Result r = camo::camouflage(scene, opts(camo::Difficulty::medium));
+    REQUIRE(r.report.structure_scale == 3);
+    medium.result(r);
+    medium.num(r.report.structure_scale);
+    medium.num(r.report.map_sigma);
+    easy.result(camo::camouflage(scene, opts(camo::Difficulty::easy)));
+    CAMO_GOLDEN(medium, "7703145d2d0df7cd");
+    CAMO_GOLDEN(easy, "26a49ccc57f5c2bc");
+}
+
 TEST_CASE("golden: two figures with background warping") {
     camo::Scene scene = sample_scene();
     scene.figures[0].at.y = 70;  // up against the skyline: the warp has contours to move

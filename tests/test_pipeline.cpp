@@ -577,4 +577,59 @@ TEST_CASE("pipeline: a fill smoother than its surroundings is synthesised again 
     CHECK(camo::validate(sample_scene(), bad).ok());
 }
 
+TEST_CASE("pipeline: a large figure is synthesised at its own scale (Options::scale_synthesis)") {
+    // the face at scale 2.2: a box of about 211 x 163, findability cell c = ceil(211 / 32) = 7,
+    // pieces of f = floor(3 c / 7) = 3 patches; the sample's own face (scale 0.6, 58 px: c = 2,
+    // f = 0) keeps the paper's matching
+    const camo::Scene big = camo_test::large_face_scene();
+    camo::Options o = fast_options();
+    REQUIRE(o.scale_synthesis);  // (the default)
+    for (const camo::Difficulty d : {camo::Difficulty::easy, camo::Difficulty::medium}) {
+        CAPTURE(camo::difficulty_name(d));
+        o.difficulty = d;
+        const camo::Result r = camo::camouflage(big, o).value();
+        const camo::Rect b = r.report.figures[0].bbox;
+        const int cell = (std::max(b.w, b.h) + 31) / 32;
+        REQUIRE(std::min(4, 3 * cell / 7) == 3);
+        CHECK(r.report.structure_scale == 3);
+        // at easy the map is followed at half the cell, so the figure's features stay findable
+        CHECK(r.report.map_sigma == (d == camo::Difficulty::easy ? 0.5 * cell : double(cell)));
+        CHECK(r.report.to_json().find("\"structure_scale\": 3") != std::string::npos);
+        // the key features (automatic here) get their own full-resolution database, once
+        bool timed = false;
+        for (const auto& tm : r.report.timings_ms) timed = timed || tm.first == "detail database";
+        CHECK(timed == (r.report.figures[0].critical_pixels > 0));
+        // every figure pixel is a background pixel's bytes, as its provenance says
+        const int W = r.image.width();
+        for (int y = 0; y < r.image.height(); ++y)
+            for (int x = 0; x < W; ++x) {
+                if (!r.answer_key.at(x, y)) continue;
+                const std::int32_t p = r.provenance.at(x, y);
+                REQUIRE(p >= 0);
+                for (int c = 0; c < 3; ++c) REQUIRE(r.image.at(x, y, c) == sample().bg.at(p % W, p / W, c));
+            }
+        // a session's second run reuses its databases and gives the same bytes
+        camo::Session session = camo::Session::create(big, o).value();
+        const camo::Result first = session.run().value();
+        CHECK(first.image.storage() == r.image.storage());
+        CHECK(session.run().value().image.storage() == r.image.storage());
+    }
+    o.difficulty = camo::Difficulty::medium;
+    const camo::Result small = camo::camouflage(sample_scene(), o).value();
+    CHECK(small.report.structure_scale == 1);
+    CHECK(small.report.map_sigma == 0.0);
+    o.scale_synthesis = false;
+    const camo::Result off = camo::camouflage(big, o).value();
+    CHECK(off.report.structure_scale == 1);
+    CHECK(off.report.map_sigma == 0.0);
+    // the caller's own synthesis settings are kept as they are
+    o.scale_synthesis = true;
+    o.synthesis.structure_scale = 2;
+    const camo::Result own = camo::camouflage(big, o).value();
+    CHECK(own.report.structure_scale == 2);
+    CHECK(own.report.map_sigma == 0.0);
+    o.synthesis.structure_scale = 9;
+    CHECK(camo::validate(big, o).message().find("synthesis.structure_scale = 9") != std::string::npos);
+}
+
 }  // namespace unit_pipeline

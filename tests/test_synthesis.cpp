@@ -520,6 +520,10 @@ const BadSynthesisOption bad_synthesis_options[] = {
     {"distance_penalty = ", [](camo::SynthesisOptions& o) { o.distance_penalty = std::nan(""); }},
     {"foreign_penalty = ", [](camo::SynthesisOptions& o) { o.foreign_penalty = -1; }},
     {"map_weight = ", [](camo::SynthesisOptions& o) { o.map_weight = -0.5; }},
+    {"structure_scale = ", [](camo::SynthesisOptions& o) { o.structure_scale = 0; }},
+    {"structure_scale = ", [](camo::SynthesisOptions& o) { o.structure_scale = 9; }},
+    {"map_sigma = ", [](camo::SynthesisOptions& o) { o.map_sigma = -1; }},
+    {"map_sigma = ", [](camo::SynthesisOptions& o) { o.map_sigma = std::nan(""); }},
     {"seam_sweeps = ", [](camo::SynthesisOptions& o) { o.seam_sweeps = -1; }},
     {"coherence = ", [](camo::SynthesisOptions& o) { o.coherence = 11; }},
     {"clusters = ", [](camo::SynthesisOptions& o) { o.clusters = 0; }},
@@ -846,6 +850,225 @@ TEST_CASE("synthesis: the foreign-colour penalty keeps a patch of sky out of a g
     CHECK(sky_share(fast) < 0.05);
     std::atomic<int> calls{0};
     CHECK(camo::synthesize(in, o, nullptr, camo_test::with_parallel(thread_hook(calls))).value().image == fast.image);
+}
+
+
+namespace {
+
+// The offsets (source - pixel) of the region pixels of a result.
+struct Offsets {
+    std::vector<int> x, y, ox, oy;
+};
+Offsets offsets_of(const camo::SynthesisResult& r, const camo::Mask& region) {
+    Offsets o;
+    const int w = region.width();
+    for (int y = 0; y < region.height(); ++y)
+        for (int x = 0; x < w; ++x) {
+            if (!region.at(x, y)) continue;
+            const std::int32_t p = r.provenance.at(x, y);
+            o.x.push_back(x);
+            o.y.push_back(y);
+            o.ox.push_back(p % w - x);
+            o.oy.push_back(p / w - y);
+        }
+    return o;
+}
+
+// Pairs of 4-neighbours in the region whose offsets differ (the seams' length).
+std::size_t seam_pairs(const camo::SynthesisResult& r, const camo::Mask& region) {
+    const int w = region.width(), h = region.height();
+    std::size_t n = 0;
+    auto off = [&](int x, int y) { return std::int64_t(r.provenance.at(x, y)) - (std::int64_t(y) * w + x); };
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (!region.at(x, y)) continue;
+            if (x + 1 < w && region.at(x + 1, y) && off(x + 1, y) != off(x, y)) ++n;
+            if (y + 1 < h && region.at(x, y + 1) && off(x, y + 1) != off(x, y)) ++n;
+        }
+    return n;
+}
+
+// The result copies background pixels at its provenance, and only in the region.
+void check_wears_background(const camo::SynthesisResult& r, const Scene& s) {
+    const int w = s.rgb.width(), h = s.rgb.height();
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const std::int32_t p = r.provenance.at(x, y);
+            if (!s.region.at(x, y)) {
+                REQUIRE(p == -1);
+                continue;
+            }
+            REQUIRE(p >= 0);
+            REQUIRE(p < w * h);
+            for (int c = 0; c < 3; ++c) REQUIRE(r.image.at(x, y, c) == s.rgb.at(p % w, p / w, c));
+        }
+}
+
+}  // namespace
+
+TEST_CASE("synthesis: structure_scale's coarse images are the box averages of each block (brute force)") {
+    const Scene s = make_scene(23, 17, 5);  // sides not divisible by 3: the last blocks are partial
+    const camo::SynthesisInput in = input_of(s);
+    for (int f : {2, 3}) {
+        CAPTURE(f);
+        const camo::detail::CoarseInput ci(in, f);
+        const int W = (23 + f - 1) / f, H = (17 + f - 1) / f;
+        REQUIRE(ci.rgb.width() == W);
+        REQUIRE(ci.rgb.height() == H);
+        for (int Y = 0; Y < H; ++Y)
+            for (int X = 0; X < W; ++X) {
+                double rgb[3] = {0, 0, 0}, lab[3] = {0, 0, 0}, bm = 0, tm = 0;
+                int n = 0;
+                bool any = false;
+                for (int y = Y * f; y < std::min(17, Y * f + f); ++y)
+                    for (int x = X * f; x < std::min(23, X * f + f); ++x) {
+                        for (int c = 0; c < 3; ++c) rgb[c] += s.rgb.at(x, y, c), lab[c] += s.lab.at(x, y, c);
+                        bm += s.map.at(x, y);
+                        tm += s.target.at(x, y);
+                        any = any || s.region.at(x, y) != 0;
+                        ++n;
+                    }
+                for (int c = 0; c < 3; ++c) {
+                    CHECK(ci.rgb.at(X, Y, c) == std::lround(rgb[c] / n));
+                    CHECK(ci.lab.at(X, Y, c) == doctest::Approx(lab[c] / n).epsilon(1e-6));
+                }
+                CHECK(ci.bmap.at(X, Y) == doctest::Approx(bm / n).epsilon(1e-6));
+                CHECK(ci.tmap.at(X, Y) == doctest::Approx(tm / n).epsilon(1e-6));
+                CHECK((ci.region.at(X, Y) != 0) == any);
+            }
+    }
+}
+
+TEST_CASE("synthesis: structure_scale copies larger pieces at full resolution, by offsets of whole blocks") {
+    const Scene s = make_scene(144, 108, 11);
+    const camo::SynthesisInput in = input_of(s);
+    camo::SynthesisOptions o;
+    o.clusters = 40;
+    const camo::SynthesisResult r1 = camo::synthesize(in, o);
+    std::size_t seams1 = seam_pairs(r1, s.region);
+    for (int f : {2, 3}) {
+        CAPTURE(f);
+        o.structure_scale = f;
+        const camo::SynthesisResult rf = camo::synthesize(in, o);
+        check_wears_background(rf, s);
+        CHECK(same_result(rf, camo::synthesize(in, o).value()));  // deterministic
+        // every offset is f times a coarse one (the disc keeps off the image border, so no source
+        // was clamped), and the seam refinement only chooses among them
+        const Offsets of = offsets_of(rf, s.region);
+        for (std::size_t i = 0; i < of.x.size(); ++i) {
+            REQUIRE(of.ox[i] % f == 0);
+            REQUIRE(of.oy[i] % f == 0);
+        }
+        // larger pieces: fewer seams than the paper's 7x7 fill
+        const std::size_t seams = seam_pairs(rf, s.region);
+        MESSAGE("seam pairs: f = 1 " << seams1 << ", f = " << f << " " << seams);
+        CHECK(seams < seams1);
+        // a database of the coarse images fits it; one of the full resolution does not
+        const camo::PatchDatabase db = camo::build_patch_database(in, o);
+        CHECK(db.width == (144 + f - 1) / f);
+        CHECK(same_result(rf, camo::synthesize(in, o, &db).value()));
+        camo::SynthesisOptions full = o;
+        full.structure_scale = 1;
+        const camo::PatchDatabase db1 = camo::build_patch_database(in, full);
+        CAMO_CHECK_ERROR(camo::synthesize(in, o, &db1), camo::Errc::invalid_argument);
+        std::atomic<int> calls{0};
+        camo::Context ctx;
+        ctx.parallel = thread_hook(calls);
+        CHECK(same_result(rf, camo::synthesize(in, o, nullptr, ctx).value()));
+        CHECK(calls.load() > 0);
+    }
+}
+
+TEST_CASE("synthesis: map_sigma blurs both maps before the matching (database rows = the blurred map)") {
+    const Scene s = make_scene(60, 44, 4);
+    const camo::SynthesisInput in = input_of(s);
+    camo::SynthesisOptions o;
+    o.clusters = 16;
+    o.map_sigma = 3;
+    const camo::PatchDatabase db = camo::build_patch_database(in, o);
+    // the blur: three box passes of radius 3 (variance r (r + 1) = 12 ~ sigma^2 = 9) per axis,
+    // borders clamped, by brute force
+    const int w = 60, h = 44, R = 3;
+    std::vector<double> v(std::size_t(w * h));
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) v[std::size_t(y * w + x)] = s.map.at(x, y);
+    for (int pass = 0; pass < 3; ++pass)
+        for (int axis = 0; axis < 2; ++axis) {
+            std::vector<double> out(v.size());
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    double sum = 0;
+                    for (int k = -R; k <= R; ++k) {
+                        const int xx = axis == 0 ? std::min(w - 1, std::max(0, x + k)) : x;
+                        const int yy = axis == 1 ? std::min(h - 1, std::max(0, y + k)) : y;
+                        sum += v[std::size_t(yy * w + xx)];
+                    }
+                    out[std::size_t(y * w + x)] = sum / (2 * R + 1);
+                }
+            v.swap(out);
+        }
+    const int P = o.patch_size, r = P / 2;
+    REQUIRE(db.index.rows() > 0);
+    for (std::size_t k = 0; k < db.index.rows(); k += 7) {
+        const int c = db.centres[k], cx = c % w, cy = c / w;
+        const float* row = db.index.row(k);
+        for (int dy = -r; dy <= r; ++dy)
+            for (int dx = -r; dx <= r; ++dx)
+                REQUIRE(row[(dy + r) * P + dx + r] ==
+                        doctest::Approx(v[std::size_t((cy + dy) * w + cx + dx)]).epsilon(1e-5));
+    }
+    // a synthesis with it wears the background and is deterministic
+    const camo::SynthesisResult rs = camo::synthesize(in, o);
+    check_wears_background(rs, s);
+    CHECK(same_result(rs, camo::synthesize(in, o, &db).value()));
+}
+
+TEST_CASE("synthesis: the detail pixels are filled again at full resolution against the map as it is") {
+    Scene s = make_scene(144, 108, 13);
+    // in a square in the disc's middle the target map has stripes 4 px wide of the dark and the
+    // light level: finer than the coarse fill (3 x 7 px pieces, the map blurred by 4 px) follows
+    const float dark = s.map.at(5, 5), light = s.map.at(140, 5);
+    camo::Mask detail(144, 108, 1, 0);
+    for (int y = 42; y < 66; ++y)
+        for (int x = 60; x < 84; ++x) {
+            detail.at(x, y) = 255;
+            s.target.at(x, y) = (x / 4) % 2 ? dark : light;
+        }
+    camo::SynthesisInput in = input_of(s);
+    camo::SynthesisOptions o;
+    o.clusters = 40;
+    o.structure_scale = 3;
+    o.map_sigma = 4;
+    // the mean |map(source) - target| over the square
+    auto mismatch = [&](const camo::SynthesisResult& r) {
+        double sum = 0;
+        for (int y = 42; y < 66; ++y)
+            for (int x = 60; x < 84; ++x) {
+                const std::int32_t p = r.provenance.at(x, y);
+                sum += std::fabs(double(s.map.at(p % 144, p / 144)) - double(s.target.at(x, y)));
+            }
+        return sum / (24.0 * 24.0);
+    };
+    const camo::SynthesisResult coarse = camo::synthesize(in, o);
+    in.detail = detail.cview();
+    const camo::SynthesisResult r = camo::synthesize(in, o);
+    check_wears_background(r, s);
+    CHECK(same_result(r, camo::synthesize(in, o).value()));
+    MESSAGE("map mismatch in the square: coarse fill " << mismatch(coarse) << ", with the detail pass "
+                                                       << mismatch(r));
+    CHECK(mismatch(r) < 0.6 * mismatch(coarse));
+    // far from the square (beyond the seam refinement's reach) the coarse fill is untouched
+    const int reach = 3 * (o.patch_size / 2 + 1) + 2 + o.patch_size;
+    for (int y = 0; y < 108; ++y)
+        for (int x = 0; x < 144; ++x)
+            if (s.region.at(x, y) && (x < 60 - reach || x >= 84 + reach || y < 42 - reach || y >= 66 + reach))
+                REQUIRE(r.provenance.at(x, y) == coarse.provenance.at(x, y));
+    // a detail mask of another size is refused, naming it
+    camo::Mask small(40, 30, 1, 0);
+    in.detail = small.cview();
+    const camo::Status st = camo::validate(in, o);
+    CHECK(st.code() == camo::Errc::size_mismatch);
+    CHECK(st.message().find("detail") != std::string::npos);
 }
 
 }  // namespace unit_synthesis

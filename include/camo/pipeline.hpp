@@ -219,6 +219,16 @@ struct Options {
     /// a background out of focus it takes out the sharp steps and speckle of pasted pieces and
     /// segment edges; a smudge among sharp stones gets its detail back. Needs quality_scores.
     bool band_match = true;
+    /// Synthesis at the figure's scale (issue #18): the texture follows the luminance map only as
+    /// finely as the findability score reads the layout, the cell c of the smallest figure
+    /// (FindabilityOptions::cells; SynthesisOptions::map_sigma = c), and copies pieces f times
+    /// the patch size, the largest f <= 4 with f * patch_size <= 3 c (structure_scale), so a
+    /// stone or a tuft of grass 20-30 px across is copied whole instead of as a smudge of 7x7
+    /// fragments. Over seeds 1-4 of the gallery: gravel texture at easy / medium 1.9 / 1.5 ->
+    /// 1.3 / 1.2, meadow at hard 2.1 -> 1.2, the findability ladder unchanged. Off (or
+    /// synthesis.structure_scale or map_sigma set by the caller): the paper's 7x7 matching of
+    /// the map pixel by pixel. Report::structure_scale and map_sigma give what a run used.
+    bool scale_synthesis = true;
     bool quality_scores = true;  ///< score every figure (FigureReport::quality)
     /// Also score the texture each figure's layout alone costs (FigureReport::layout_texture_ratio
     /// and fill_texture_ratio; with quality_scores and findability_scores). Off by default: its
@@ -346,6 +356,8 @@ struct Report {
     int clusters = 0;
     double mean_match_distance = 0;
     std::size_t scaffold_patches = 0, interior_patches = 0, coherent_patches = 0;
+    int structure_scale = 1;  ///< the synthesis' SynthesisOptions::structure_scale (Options::scale_synthesis)
+    double map_sigma = 0;     ///< the synthesis' SynthesisOptions::map_sigma
     std::vector<std::string> warnings;
     std::string to_json() const;
 };
@@ -457,7 +469,7 @@ public:
     }
     /// A new seed: the patch database is rebuilt on the next run.
     void set_seed(std::uint64_t seed) {
-        if (seed != opt_.seed) db_valid_ = retry_db_valid_ = false;
+        if (seed != opt_.seed) db_valid_ = retry_db_valid_ = detail_db_valid_ = false;
         opt_.seed = seed;
     }
     void set_stage_images(bool on) { opt_.stage_images = on; }
@@ -545,6 +557,9 @@ private:
     bool first_run_ = true;
     PatchDatabase db_;
     bool db_valid_ = false;
+    Mask detail_;              // the figures' critical masks together (SynthesisInput::detail; empty if none)
+    PatchDatabase detail_db_;  // its full-resolution database (Options::scale_synthesis)
+    bool detail_db_valid_ = false;
     PatchDatabase retry_db_;  // with the texture energies (Options::texture_retry_below)
     bool retry_db_valid_ = false;
 };

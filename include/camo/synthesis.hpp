@@ -78,6 +78,19 @@ struct SynthesisOptions {
     /// foreign pixels in the fill went from 0.5-2.3% to 0.1-0.3% over four seeds, the texture
     /// unchanged on the other scenes). 0 = off (the paper).
     double foreign_penalty = 60.0;
+    /// Structure scale (issue #18), in [1, 8]: 1 = the paper (pieces of patch_size pixels). f > 1
+    /// runs the fill on the background and maps box-averaged f x f (pieces of f * patch_size
+    /// pixels, so a stone or a tuft of grass is copied whole, not as a smudge of 7x7 fragments),
+    /// copies every pixel at full resolution from the source its block took, fills the pixels of
+    /// SynthesisInput::detail again at full resolution, and refines the seams at full resolution
+    /// among the pieces' offsets. The database is built on the coarse images then (and a second
+    /// one at full resolution for the detail pixels).
+    int structure_scale = 1;
+    /// The luminance map matched at this scale (issue #18): both maps blurred by a Gaussian of this
+    /// standard deviation in pixels before the matching and the seam refinement's map term (three
+    /// box passes per axis). 0 = the paper: pixel by pixel, which on stones or grass draws the fill
+    /// to pieces of one map level and so to a smudge without the gaps between them. In [0, 256].
+    double map_sigma = 0;
     std::uint64_t seed = 1;
     // The Context (the last argument of build_patch_database() and synthesize()): its progress
     // gets the stages "patch database", "pca", "kmeans", "synthesis" and "seams"; its parallel
@@ -99,6 +112,10 @@ inline Status check(const SynthesisOptions& o, const std::string& prefix = "") {
     CAMO_DETAIL_CHECK(detail::check_range((p + "map_weight").c_str(), o.map_weight, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "texture_weight").c_str(), o.texture_weight, 0.0, 1e3));
     CAMO_DETAIL_CHECK(detail::check_range((p + "foreign_penalty").c_str(), o.foreign_penalty, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "map_sigma").c_str(), o.map_sigma, 0.0, 256.0));
+    if (o.structure_scale < 1 || o.structure_scale > 8)
+        return detail::error(Errc::invalid_argument, p, "structure_scale = ", o.structure_scale,
+                             " is not allowed: must be in [1, 8]");
     if (o.seam_sweeps < 0)
         return detail::error(Errc::invalid_argument, p, "seam_sweeps = ", o.seam_sweeps,
                              " is not allowed: must be >= 0");
@@ -128,6 +145,11 @@ struct SynthesisInput {
     ConstImageView<float> background_map;         ///< segment-map luminance of the whole background (uncovered)
     ConstImageView<float> target_map;     ///< wanted map: optimised figure map inside region, background map outside
     ConstImageView<std::uint8_t> region;  ///< nonzero: pixels to synthesise (all figures)
+    /// Optional, same size: region pixels that keep the full resolution and the map as it is
+    /// when structure_scale > 1 (a figure's key features: eyes, nose and mouth on a face). After
+    /// the coarse fill they are synthesised again with patch_size pieces against the unblurred
+    /// map. Empty: none.
+    ConstImageView<std::uint8_t> detail;
 };
 
 struct SynthesisResult {
@@ -159,6 +181,11 @@ struct SynthState {
     std::vector<std::uint8_t> region;      // box: 1 = to synthesise
     std::vector<std::int32_t> prov;        // box: source index y*w+x, -1 unknown / outside the region
     std::vector<std::int32_t> offx, offy;  // box: source offset (prov - pixel) of known region pixels, else 0
+    // Structure scale with detail pixels (SynthesisInput::detail): box, 1 = a detail pixel, whose
+    // seam refinement reads the maps as they are (sharp_bmap, sharp_tmap) instead of bmap, tmap.
+    std::vector<std::uint8_t> detail;
+    const float* sharp_bmap = nullptr;
+    const float* sharp_tmap = nullptr;
 
     std::size_t gi(int x, int y) const { return std::size_t(y) * std::size_t(w) + std::size_t(x); }
     std::size_t li(int x, int y) const { return std::size_t(y - by) * std::size_t(bw) + std::size_t(x - bx); }
@@ -402,7 +429,10 @@ struct SeamRefiner {
     double data_cost(int x, int y, int ox, int oy) const {
         const int sx = x + ox, sy = y + oy;
         if (sx < 0 || sy < 0 || sx >= w || sy >= h) return 1e9;
-        return o.map_weight * std::fabs(double(s.bmap[s.gi(sx, sy)]) - double(s.tmap[s.gi(x, y)]));
+        const bool sharp = !s.detail.empty() && s.detail[s.li(x, y)];
+        const float* bm = sharp ? s.sharp_bmap : s.bmap;
+        const float* tm = sharp ? s.sharp_tmap : s.tmap;
+        return o.map_weight * std::fabs(double(bm[s.gi(sx, sy)]) - double(tm[s.gi(x, y)]));
     }
 
     /// The members of label L's move: its candidates whose offset is not (ax, ay) yet, numbered in
@@ -653,6 +683,10 @@ inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
         detail::check_same_size("background_rgb", in.background_rgb, "background_map", in.background_map));
     CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "target_map", in.target_map));
     CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "region", in.region));
+    if (!in.detail.empty()) {
+        CAMO_DETAIL_CHECK(detail::check_view("detail", in.detail, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "detail", in.detail));
+    }
     CAMO_DETAIL_CHECK(check(o));
     if (o.patch_size > in.background_rgb.width() || o.patch_size > in.background_rgb.height())
         return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size, " is larger than the ",
@@ -926,6 +960,61 @@ void chamfer_to_region(const SynthState& st, T inf, std::vector<T>& dist) {
 
 namespace detail {
 
+/// A copy of the packed w x h plane `src` blurred by a Gaussian of standard deviation sigma
+/// (three box passes per axis, borders clamped).
+inline std::vector<float> blurred_plane(const float* src, int w, int h, double sigma) {
+    std::vector<double> v(src, src + std::size_t(w) * std::size_t(h));
+    gaussian3(v, w, h, sigma);
+    return std::vector<float>(v.begin(), v.end());
+}
+
+/// The images of a structure-scale run: background, maps and region box-averaged f x f (the
+/// last blocks of a side not divisible by f average the pixels they have); a coarse pixel is in
+/// the region when any of its block is.
+struct CoarseInput {
+    Image<std::uint8_t> rgb;
+    Image<float> lab, bmap, tmap;
+    Image<std::uint8_t> region;
+    SynthesisInput in;
+
+    CoarseInput(const SynthesisInput& fine, int f) {
+        const int w = fine.background_rgb.width(), h = fine.background_rgb.height();
+        const int W = (w + f - 1) / f, H = (h + f - 1) / f, bc = fine.background_rgb.channels();
+        rgb = Image<std::uint8_t>(W, H, 3);
+        lab = Image<float>(W, H, 3);
+        bmap = Image<float>(W, H, 1);
+        tmap = Image<float>(W, H, 1);
+        region = Image<std::uint8_t>(W, H, 1);
+        for (int Y = 0; Y < H; ++Y)
+            for (int X = 0; X < W; ++X) {
+                double a[3] = {0, 0, 0}, l[3] = {0, 0, 0}, bm = 0, tm = 0;
+                int n = 0;
+                std::uint8_t any = 0;
+                for (int y = Y * f; y < std::min(h, Y * f + f); ++y)
+                    for (int x = X * f; x < std::min(w, X * f + f); ++x, ++n) {
+                        const std::uint8_t* p = fine.background_rgb.px(x, y);
+                        const float* q = fine.background_lab.px(x, y);
+                        for (int ch = 0; ch < 3; ++ch) a[ch] += p[bc >= 3 ? ch : 0], l[ch] += q[ch];
+                        bm += fine.background_map.at(x, y);
+                        tm += fine.target_map.at(x, y);
+                        any = any || fine.region.at(x, y) != 0;
+                    }
+                for (int ch = 0; ch < 3; ++ch) {
+                    rgb.at(X, Y, ch) = static_cast<std::uint8_t>(std::lround(a[ch] / n));
+                    lab.at(X, Y, ch) = static_cast<float>(l[ch] / n);
+                }
+                bmap.at(X, Y) = static_cast<float>(bm / n);
+                tmap.at(X, Y) = static_cast<float>(tm / n);
+                region.at(X, Y) = any ? 255 : 0;
+            }
+        in.background_rgb = rgb.cview();
+        in.background_lab = lab.cview();
+        in.background_map = bmap.cview();
+        in.target_map = tmap.cview();
+        in.region = region.cview();
+    }
+};
+
 /// build_patch_database() on validated arguments (returns its error, never raises).
 inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in, const SynthesisOptions& o,
                                                         const Context& ctx) {
@@ -944,7 +1033,7 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
         const std::size_t rows = std::size_t(std::max(0, h - 2 * r));
         const detail::Chunks ch(rows, detail::synth_grain_rows);
         std::vector<std::vector<std::int32_t>> part(ch.count());
-        const float* bm = st.bmap;
+        const float* bm = st.bmap;  // (the boundaries of the map as it is)
         CAMO_DETAIL_CHECK(detail::parallel_chunks(
             ctx.parallel, rows, detail::synth_grain_rows, [&](std::size_t c, std::size_t b0, std::size_t b1) {
                 std::vector<std::int32_t>& out = part[c];
@@ -973,8 +1062,12 @@ inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in
         for (std::size_t k = 0; k < o.max_database_rows; ++k) kept.push_back(db.centres[std::size_t(double(k) * step)]);
         db.centres.swap(kept);
     }
-    std::vector<float> energy;
+    std::vector<float> energy, blurred;
     if (o.texture_weight > 0) detail::set_up_energy(st, in, energy, nullptr);
+    if (o.map_sigma > 0) {
+        blurred = detail::blurred_plane(st.bmap, w, h, o.map_sigma);
+        st.bmap = blurred.data();
+    }
     const int dim = 4 * P * P + (o.texture_weight > 0 ? 1 : 0);
     const std::size_t rows = db.centres.size();
     std::vector<float> data(rows * std::size_t(dim));
@@ -1007,6 +1100,14 @@ namespace detail {
 inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o,
                                                          const Context& ctx) {
     CAMO_DETAIL_CHECK(validate(in, o));
+    if (o.structure_scale > 1) {
+        const CoarseInput ci(in, o.structure_scale);
+        SynthesisOptions oc = o;
+        oc.structure_scale = 1;
+        oc.map_sigma = o.map_sigma / o.structure_scale;
+        CAMO_DETAIL_CHECK(validate(ci.in, oc));
+        return build_patch_database_run(ci.in, oc, ctx);
+    }
     return build_patch_database_run(in, o, ctx);
 }
 }  // namespace detail
@@ -1070,6 +1171,11 @@ struct Synthesizer {
     // the database matches so far (their mean is the bar of a coherence candidate)
     double db_sum = 0;
     std::size_t db_count = 0;
+    int box_margin = 0;  // the state box's margin around the region (0: r + 2)
+    // map_sigma > 0: both maps blurred (what the matching reads); the target map as it is (its
+    // boundaries are the scaffold's centres)
+    std::vector<float> bmap_blur, tmap_blur;
+    const float* tmap_cut = nullptr;
 
     Synthesizer(const SynthesisInput& input, const SynthesisOptions& options, const Context& context,
                 const PatchDatabase& database)
@@ -1079,9 +1185,16 @@ struct Synthesizer {
           dim(4 * options.patch_size * options.patch_size + (options.texture_weight > 0 ? 1 : 0)) {}
 
     /// The packed views, the region's bounding box and the box of the per-pixel state around it.
-    void set_up() {
+    void set_up(bool blur_maps = true) {
         detail::set_up_state(st, in, P, lab, bmap);
         st.tmap = detail::packed_floats(in.target_map, tmap);
+        tmap_cut = st.tmap;
+        if (o.map_sigma > 0 && blur_maps) {
+            bmap_blur = detail::blurred_plane(st.bmap, w, h, o.map_sigma);
+            tmap_blur = detail::blurred_plane(st.tmap, w, h, o.map_sigma);
+            st.bmap = bmap_blur.data();
+            st.tmap = tmap_blur.data();
+        }
         if (o.texture_weight > 0) detail::set_up_energy(st, in, energy, &wanted);
         {
             int x0 = w, y0 = h, x1 = -1, y1 = -1;
@@ -1096,7 +1209,7 @@ struct Synthesizer {
                         ++todo;
                     }
             }
-            st.set_box(x0, y0, x1, y1, r + 2);
+            st.set_box(x0, y0, x1, y1, box_margin > 0 ? box_margin : r + 2);
             region_box = x1 >= x0 ? Rect{x0, y0, x1 - x0 + 1, y1 - y0 + 1} : Rect{};
             for (int y = y0; y <= y1; ++y) {
                 const std::uint8_t* m = in.region.row(y);
@@ -1109,7 +1222,8 @@ struct Synthesizer {
         B = std::size_t(bw) * std::size_t(bh);
     }
 
-    /// known and window_size of every region pixel.
+    /// known and window_size of every region pixel (known: the window's pixels outside the region
+    /// or with a source already).
     void count_window_pixels() {
         known.assign(B, 0);
         window_size.assign(B, 0);
@@ -1120,7 +1234,8 @@ struct Synthesizer {
         for (int y = 0; y < bh; ++y) {
             std::int32_t run = 0;
             for (int x = 0; x < bw; ++x) {
-                run += st.region[std::size_t(y) * std::size_t(bw) + std::size_t(x)];
+                const std::size_t l = std::size_t(y) * std::size_t(bw) + std::size_t(x);
+                run += st.region[l] && st.prov[l] < 0;  // (the unknown pixels)
                 sat[std::size_t(y + 1) * W1 + std::size_t(x + 1)] = sat[std::size_t(y) * W1 + std::size_t(x + 1)] + run;
             }
         }
@@ -1146,12 +1261,12 @@ struct Synthesizer {
             for (int x = bx0; x < bx0 + bw; ++x) {
                 const std::size_t c = st.li(x, y);
                 if (!st.region[c]) continue;
-                const float v = st.tmap[st.gi(x, y)];
+                const float v = tmap_cut[st.gi(x, y)];
                 const int nb[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
                 for (const auto& d : nb) {
                     const int xx = x + d[0], yy = y + d[1];
                     if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-                    if (!st.region[st.li(xx, yy)] || st.tmap[st.gi(xx, yy)] != v) mark[c] = 1;
+                    if (!st.region[st.li(xx, yy)] || tmap_cut[st.gi(xx, yy)] != v) mark[c] = 1;
                 }
             }
     }
@@ -1527,17 +1642,7 @@ struct Synthesizer {
         mark_scaffold_centres();
         res.database_rows = db->centres.size();
         res.clusters = db->index.clusters();
-        query.assign(static_cast<std::size_t>(dim), 0.0f);
-        wts.assign(static_cast<std::size_t>(dim), 0.0f);
-        distance_to_region();
-        source_bias();
-        const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
-        seam_diff.assign(G2, 0.0);
-        seam_con.assign(G2, SeamConstraint{});
-        maxk = n;
-        bucket.assign(std::size_t(maxk + 1), std::vector<std::int32_t>());
-        for (int phase = 0; phase < 2; ++phase) CAMO_DETAIL_CHECK(fill_phase(phase));
-        if (todo != 0) return detail::error(Errc::internal, "synthesis left ", todo, " pixels unfilled");
+        CAMO_DETAIL_CHECK(fill_unknown());
         if (o.seams && o.seam_sweeps > 0) {
             CAMO_DETAIL_CHECK(progress.report("seams", 0.0));
             detail::refine_seams(st, pastes, o);
@@ -1549,22 +1654,164 @@ struct Synthesizer {
         if (o.stage_images) CAMO_DETAIL_CHECK(stage_images());
         return std::move(res);
     }
+
+    /// The fill of the unknown region pixels (known, window_size and mark set): the scratch, the
+    /// penalties and the bias of this database, then the scaffold and the interior phases.
+    Status fill_unknown() {
+        query.assign(static_cast<std::size_t>(dim), 0.0f);
+        wts.assign(static_cast<std::size_t>(dim), 0.0f);
+        distance_to_region();
+        source_bias();
+        const std::size_t G2 = std::size_t(P + 2) * std::size_t(P + 2);
+        seam_diff.assign(G2, 0.0);
+        seam_con.assign(G2, SeamConstraint{});
+        maxk = n;
+        bucket.assign(std::size_t(maxk + 1), std::vector<std::int32_t>());
+        for (int phase = 0; phase < 2; ++phase) CAMO_DETAIL_CHECK(fill_phase(phase));
+        if (todo != 0) return detail::error(Errc::internal, "synthesis left ", todo, " pixels unfilled");
+        return Status();
+    }
+
+    /// The detail pixels of the input, filled again at full resolution (the fill of run() on
+    /// them, the other region pixels known) from database `fine` against the maps `b`, `t` as
+    /// they are; st.r is the refinement's reach on entry and on return.
+    Status fill_detail(const PatchDatabase& fine, const float* b, const float* t) {
+        const int reach = st.r;
+        const float* rb = st.bmap;
+        const float* rt = st.tmap;
+        st.r = r;
+        st.bmap = b;
+        st.tmap = t;
+        tmap_cut = t;
+        for (int y = by0; y < by0 + bh; ++y)
+            for (int x = bx0; x < bx0 + bw; ++x) {
+                const std::size_t l = st.li(x, y);
+                if (!st.region[l] || !in.detail.at(x, y)) continue;
+                if (st.detail.empty()) st.detail.assign(B, 0);
+                st.detail[l] = 1;
+                st.prov[l] = -1;
+                st.offx[l] = st.offy[l] = 0;
+                ++todo;
+            }
+        total = todo;
+        if (todo > 0) {
+            db = &fine;
+            count_window_pixels();
+            for (std::size_t l = 0; l < B; ++l) mark[l] &= 2;  // (the scaffold bits of the coarse fill)
+            std::vector<std::uint8_t> coarse_marks = mark;
+            mark_scaffold_centres();
+            for (std::size_t l = 0; l < B; ++l) mark[l] |= coarse_marks[l];
+            CAMO_DETAIL_CHECK(fill_unknown());
+        }
+        st.r = reach;
+        st.bmap = rb;
+        st.tmap = rt;
+        st.sharp_bmap = b;
+        st.sharp_tmap = t;
+        return Status();
+    }
+
+    /// The structure-scale run at full resolution from the coarse run `c` (factor f): every
+    /// region pixel takes the source of its block, the offset scaled by f (clamped to the image),
+    /// then the seams are refined among the scaled offsets with windows f times larger.
+    Expected<SynthesisResult> run_from(const Synthesizer& c, int f, const PatchDatabase* detail_db) {
+        box_margin = f * (r + 2) + 2;  // reach beyond a block f - 1 before the region
+        set_up(false);
+        const float* sharp_b = st.bmap;
+        const float* sharp_t = st.tmap;
+        if (o.map_sigma > 0) {  // the coarse run's blurred maps, each block's value on its pixels
+            bmap_blur.resize(std::size_t(w) * std::size_t(h));
+            tmap_blur.resize(bmap_blur.size());
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    const std::size_t k = std::size_t(y) * std::size_t(w) + std::size_t(x);
+                    bmap_blur[k] = c.st.bmap[c.st.gi(x / f, y / f)];
+                    tmap_blur[k] = c.st.tmap[c.st.gi(x / f, y / f)];
+                }
+            st.bmap = bmap_blur.data();
+            st.tmap = tmap_blur.data();
+        }
+        st.r = f * (r + 1);  // the refinement's reach: a coarse window grown by 2 fine pixels
+        mark.assign(B, 0);
+        for (int y = by0; y < by0 + bh; ++y)
+            for (int x = bx0; x < bx0 + bw; ++x) {
+                const std::size_t l = st.li(x, y);
+                if (!st.region[l]) continue;
+                const std::size_t lc = c.st.li(x / f, y / f);
+                const int sx = std::min(w - 1, std::max(0, x + f * c.st.offx[lc]));
+                const int sy = std::min(h - 1, std::max(0, y + f * c.st.offy[lc]));
+                st.set_source(l, x, y, sx - x, sy - y);
+                mark[l] = c.mark[lc];
+            }
+        todo = 0;
+        pastes.clear();
+        pastes.reserve(c.pastes.size());
+        for (const detail::PasteRecord& p : c.pastes)
+            pastes.push_back(detail::PasteRecord{f * p.tx + (f - 1) / 2, f * p.ty + (f - 1) / 2, f * p.ox, f * p.oy});
+        res.database_rows = c.res.database_rows;
+        res.clusters = c.res.clusters;
+        res.scaffold_patches = c.res.scaffold_patches;
+        res.interior_patches = c.res.interior_patches;
+        res.coherent_patches = c.res.coherent_patches;
+        res.mean_match_distance = c.res.mean_match_distance;
+        if (detail_db) CAMO_DETAIL_CHECK(fill_detail(*detail_db, sharp_b, sharp_t));
+        if (o.seams && o.seam_sweeps > 0) detail::refine_seams(st, pastes, o);
+        CAMO_DETAIL_CHECK(composite());
+        if (o.stage_images) CAMO_DETAIL_CHECK(stage_images());
+        return std::move(res);
+    }
 };
 
 /// synthesize() on validated arguments (`db` fits the input, or nullptr to build it here).
+/// The options of the full-resolution database of SynthesisInput::detail: the paper's matching.
+inline SynthesisOptions detail_options(const SynthesisOptions& o) {
+    SynthesisOptions d = o;
+    d.structure_scale = 1;
+    d.map_sigma = 0;
+    return d;
+}
+
 inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const SynthesisOptions& o,
-                                                 const PatchDatabase* db, const Context& ctx) {
+                                                 const PatchDatabase* db, const Context& ctx,
+                                                 const PatchDatabase* detail_db = nullptr) {
     CAMO_DETAIL_CHECK(validate(in, o));
     // (a database built here always fits)
-    if (db && (db->patch_size != o.patch_size || db->width != in.background_rgb.width() ||
-               db->height != in.background_rgb.height()))
+    const int f = o.structure_scale;
+    if (db && (db->patch_size != o.patch_size || db->width != (in.background_rgb.width() + f - 1) / f ||
+               db->height != (in.background_rgb.height() + f - 1) / f))
         return detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
-                             " with patch_size ", db->patch_size, " does not fit this input");
+                             " with patch_size ", db->patch_size, " does not fit this input with structure_scale ", f);
     if (db && db->index.rows() > 0 && (db->index.dim() > 4 * o.patch_size * o.patch_size) != (o.texture_weight > 0))
         return detail::error(Errc::invalid_argument, "patch database built with", o.texture_weight > 0 ? "out" : "",
                              " texture energies does not fit texture_weight = ", detail::num(o.texture_weight),
                              ": build it with the same options");
     PatchDatabase own;
+    if (o.structure_scale > 1) {
+        const CoarseInput ci(in, o.structure_scale);
+        SynthesisOptions oc = o;
+        oc.structure_scale = 1;
+        oc.map_sigma = o.map_sigma / o.structure_scale;
+        oc.stage_images = false;
+        CAMO_DETAIL_CHECK(validate(ci.in, oc));
+        if (!db) {
+            CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_run(ci.in, oc, ctx));
+            db = &own;
+        }
+        Synthesizer coarse(ci.in, oc, ctx, *db);
+        SynthesisResult cr;
+        CAMO_DETAIL_ASSIGN(cr, coarse.run());
+        if (detail_db && (detail_db->patch_size != o.patch_size || detail_db->width != in.background_rgb.width() ||
+                          detail_db->height != in.background_rgb.height()))
+            return detail::error(Errc::invalid_argument, "detail patch database of ", detail_db->width, "x",
+                                 detail_db->height, " does not fit this input");
+        PatchDatabase own_detail;
+        if (!in.detail.empty() && !detail_db) {
+            CAMO_DETAIL_ASSIGN(own_detail, detail::build_patch_database_run(in, detail_options(o), ctx));
+            detail_db = &own_detail;
+        }
+        Synthesizer fine(in, o, ctx, *db);
+        return fine.run_from(coarse, o.structure_scale, in.detail.empty() ? nullptr : detail_db);
+    }
     if (!db) {
         CAMO_DETAIL_ASSIGN(own, detail::build_patch_database_run(in, o, ctx));
         db = &own;

@@ -269,6 +269,9 @@ inline Case decode(const std::uint8_t* data, std::size_t size) {
     if (b.rare(8)) o.synthesis.foreign_penalty = special_double(b);
     if (b.rare(4)) o.poisson_solver = b.rare(16) ? static_cast<camo::PoissonSolver>(b.u8()) : camo::PoissonSolver::multigrid;
     o.layout_texture_scores = b.rare(4);
+    o.scale_synthesis = !b.rare(4);
+    if (b.rare(8)) o.synthesis.structure_scale = b.rare(8) ? special_int(b) : 1 + b.u8() % 4;
+    if (b.rare(8)) o.synthesis.map_sigma = b.rare(8) ? special_double(b) : double(b.u8() % 12);
     return k;
 }
 

@@ -44,6 +44,11 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
             trials += 25.0 * std::min(px, d * d);
         }
     }
+    if (opt.scale_synthesis || opt.synthesis.structure_scale > 1 || opt.synthesis.map_sigma > 0) {
+        // the coarse images (24 bytes a coarse pixel at f >= 2), the blurred and upsampled maps,
+        // the full-resolution detail database and the blur's double planes
+        trials += 6.0 * px + 8.0 * px + database + 16.0 * px;
+    }
     return 100.0 * px + figures + database + trials + 24.0 * 1024 * 1024;
 }
 

@@ -45,15 +45,10 @@ inline std::string Report::to_json() const {
     j.key("background").begin_object().kv("segments", background_segments);
     j.key("levels").numbers(background_levels);
     j.end_object();
-    j.key("synthesis")
-        .begin_object()
-        .kv("database_rows", database_rows)
-        .kv("clusters", clusters)
-        .kv("mean_match_distance", mean_match_distance)
-        .kv("scaffold_patches", scaffold_patches)
-        .kv("interior_patches", interior_patches)
-        .kv("coherent_patches", coherent_patches)
-        .end_object();
+    j.key("synthesis").begin_object().kv("database_rows", database_rows).kv("clusters", clusters);
+    j.kv("mean_match_distance", mean_match_distance).kv("scaffold_patches", scaffold_patches);
+    j.kv("interior_patches", interior_patches).kv("coherent_patches", coherent_patches);
+    j.kv("structure_scale", structure_scale).kv("map_sigma", map_sigma).end_object();
     j.key("figures").begin_array();
     for (const FigureReport& f : figures) {
         j.begin_object();

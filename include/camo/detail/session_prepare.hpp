@@ -239,6 +239,16 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
                 "plainly visible (the paper's stated limitation)");
         critical_count_.push_back(critical_[i].empty() ? 0 : count_nonzero(critical_[i].cview()));
         prepared_.push_back(std::move(fl));
+        if (!critical_[i].empty()) {  // (the synthesis keeps them at full resolution)
+            const int W = bg_rgb_.width(), H = bg_rgb_.height();
+            const Limits& lim = opt_.context.limits;
+            if (detail_.empty()) {
+                CAMO_DETAIL_ASSIGN(detail_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
+            }
+            for (int y = 0; y < detail_.height(); ++y)
+                for (int x = 0; x < detail_.width(); ++x)
+                    if (critical_[i].at(x, y)) detail_.at(x, y) = 255;
+        }
     }
     prepare_ms_.push_back({"graph", clock.lap()});
     return Status();

@@ -74,6 +74,24 @@ inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
     syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
+    if (opt_.scale_synthesis && syo.structure_scale == 1 && !(syo.map_sigma > 0) && !placed_.empty()) {
+        // the findability cell of the smallest figure (FindabilityContext's c, before max_work)
+        int c = std::numeric_limits<int>::max();
+        bool easy = false;  // (a figure at easy: the map at half the cell, so its features stay)
+        for (std::size_t i = 0; i < placed_.size(); ++i) {
+            const Rect& b = placed_[i].bbox;
+            c = std::min(c, std::max(1, (std::max(b.w, b.h) + opt_.findability.cells - 1) / opt_.findability.cells));
+            easy = easy || (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+        }
+        const int P = syo.patch_size;
+        const int side = std::min(bg_rgb_.width(), bg_rgb_.height());
+        int f = std::min(4, 3 * c / P);
+        while (f > 1 && side / f < 2 * P) --f;  // the coarse background holds the patches
+        if (f >= 3) {  // (at f <= 2 the sample's and the bokeh's fills came out worse, see Options)
+            syo.structure_scale = f;
+            syo.map_sigma = easy ? 0.5 * c : double(c);
+        }
+    }
     return syo;
 }
 
@@ -84,6 +102,7 @@ inline SynthesisInput Session::synthesis_input(const Image<float>& target) const
     sin.background_map = bg_map_.cview();
     sin.target_map = target.cview();
     sin.region = region_.cview();
+    if (!detail_.empty()) sin.detail = detail_.cview();
     return sin;
 }
 
@@ -380,8 +399,15 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
         db_valid_ = true;
         rep.timings_ms.push_back({"database", clock.lap()});
     }
+    if (syo.structure_scale > 1 && !detail_.empty() && !detail_db_valid_) {
+        CAMO_DETAIL_ASSIGN(detail_db_,
+                           detail::build_patch_database_impl(sin, detail::detail_options(syo), opt_.context));
+        detail_db_valid_ = true;
+        rep.timings_ms.push_back({"detail database", clock.lap()});
+    }
     SynthesisResult sr;
-    CAMO_DETAIL_ASSIGN(sr, detail::synthesize_impl(sin, syo, &db_, opt_.context));
+    CAMO_DETAIL_ASSIGN(sr,
+                       detail::synthesize_impl(sin, syo, &db_, opt_.context, detail_db_valid_ ? &detail_db_ : nullptr));
     rep.timings_ms.push_back({"synthesis", clock.lap()});
     rep.database_rows = sr.database_rows;
     rep.clusters = sr.clusters;
@@ -389,6 +415,8 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
     rep.scaffold_patches = sr.scaffold_patches;
     rep.interior_patches = sr.interior_patches;
     rep.coherent_patches = sr.coherent_patches;
+    rep.structure_scale = syo.structure_scale;
+    rep.map_sigma = syo.map_sigma;
     return sr;
 }
 
