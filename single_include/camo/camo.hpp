@@ -9357,7 +9357,8 @@ struct Synthesizer {
 };
 
 /// synthesize() on validated arguments (`db` fits the input, or nullptr to build it here).
-/// The options of the full-resolution database of SynthesisInput::detail: the paper's matching.
+/// The options of the full-resolution database of SynthesisInput::detail: the paper's matching
+/// (with half its rows and clusters the face judge found 16 of 21 faces at easy instead of 19).
 inline SynthesisOptions detail_options(const SynthesisOptions& o) {
     SynthesisOptions d = o;
     d.structure_scale = 1;
