@@ -2,6 +2,7 @@
 #include "pnm.hpp"
 
 #include <cstdio>
+#include <map>
 
 // (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
 namespace unit_pipeline {
@@ -615,6 +616,26 @@ TEST_CASE("pipeline: a large figure is synthesised at its own scale (Options::sc
         CHECK(session.run().value().image.storage() == r.image.storage());
     }
     o.difficulty = camo::Difficulty::medium;
+    {
+        // each stage's progress goes up to 1 and never back (the second database and the detail
+        // fill are quiet), and a cancel in the synthesis stops the run
+        std::vector<std::pair<std::string, double>> seen;
+        camo::Options p = o;
+        p.context.progress = [&](const char* stage, double f) {
+            seen.push_back({stage, f});
+            return true;
+        };
+        REQUIRE(camo::camouflage(big, p).ok());
+        std::map<std::string, double> last;
+        for (const auto& e : seen) {
+            CAPTURE(e.first);
+            if (last.count(e.first)) CHECK(e.second >= last[e.first]);
+            last[e.first] = e.second;
+        }
+        CHECK(last["synthesis"] == 1.0);
+        p.context.progress = [](const char* stage, double) { return std::string(stage) != "synthesis"; };
+        CAMO_CHECK_ERROR(camo::camouflage(big, p), camo::Errc::cancelled);
+    }
     const camo::Result small = camo::camouflage(sample_scene(), o).value();
     CHECK(small.report.structure_scale == 1);
     CHECK(small.report.map_sigma == 0.0);

@@ -9295,7 +9295,14 @@ struct Synthesizer {
             std::vector<std::uint8_t> coarse_marks = mark;
             mark_scaffold_centres();
             for (std::size_t l = 0; l < B; ++l) mark[l] |= coarse_marks[l];
-            CAMO_DETAIL_CHECK(fill_unknown());
+            // (quiet: the coarse run has reported "synthesis" up to 1 already; a cancel is seen
+            // at the report after it)
+            detail::Progress loud = progress;
+            progress = detail::Progress();
+            const Status filled = fill_unknown();
+            progress = loud;
+            CAMO_DETAIL_CHECK(filled);
+            CAMO_DETAIL_CHECK(progress.report("synthesis", 1.0));
         }
         st.r = reach;
         st.bmap = rb;
@@ -9332,8 +9339,8 @@ struct Synthesizer {
                 const std::size_t l = st.li(x, y);
                 if (!st.region[l]) continue;
                 const std::size_t lc = c.st.li(x / f, y / f);
-                const int sx = std::min(w - 1, std::max(0, x + f * c.st.offx[lc]));
-                const int sy = std::min(h - 1, std::max(0, y + f * c.st.offy[lc]));
+                const int sx = std::min(w - 1, std::max(0, x + f * int(c.st.offx[lc])));
+                const int sy = std::min(h - 1, std::max(0, y + f * int(c.st.offy[lc])));
                 st.set_source(l, x, y, sx - x, sy - y);
                 mark[l] = c.mark[lc];
             }
@@ -17686,8 +17693,9 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
         rep.timings_ms.push_back({"database", clock.lap()});
     }
     if (syo.structure_scale > 1 && !detail_.empty() && !detail_db_valid_) {
-        CAMO_DETAIL_ASSIGN(detail_db_,
-                           detail::build_patch_database_impl(sin, detail::detail_options(syo), opt_.context));
+        Context quiet = opt_.context;  // (the database stages have reported already)
+        quiet.progress = nullptr;
+        CAMO_DETAIL_ASSIGN(detail_db_, detail::build_patch_database_impl(sin, detail::detail_options(syo), quiet));
         detail_db_valid_ = true;
         rep.timings_ms.push_back({"detail database", clock.lap()});
     }

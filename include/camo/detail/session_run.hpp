@@ -400,8 +400,9 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
         rep.timings_ms.push_back({"database", clock.lap()});
     }
     if (syo.structure_scale > 1 && !detail_.empty() && !detail_db_valid_) {
-        CAMO_DETAIL_ASSIGN(detail_db_,
-                           detail::build_patch_database_impl(sin, detail::detail_options(syo), opt_.context));
+        Context quiet = opt_.context;  // (the database stages have reported already)
+        quiet.progress = nullptr;
+        CAMO_DETAIL_ASSIGN(detail_db_, detail::build_patch_database_impl(sin, detail::detail_options(syo), quiet));
         detail_db_valid_ = true;
         rep.timings_ms.push_back({"detail database", clock.lap()});
     }
