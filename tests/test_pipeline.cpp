@@ -614,6 +614,13 @@ TEST_CASE("pipeline: a large figure is synthesised at its own scale (Options::sc
         const camo::Result first = session.run().value();
         CHECK(first.image.storage() == r.image.storage());
         CHECK(session.run().value().image.storage() == r.image.storage());
+        // easy blurs the map by half as much: a session moved to the other difficulty rebuilds
+        // its database and gives what a fresh run gives
+        const camo::Difficulty other = d == camo::Difficulty::easy ? camo::Difficulty::medium : camo::Difficulty::easy;
+        REQUIRE(session.set_difficulty(other).ok());
+        camo::Options fresh = o;
+        fresh.difficulty = other;
+        CHECK(session.run().value().image.storage() == camo::camouflage(big, fresh).value().image.storage());
     }
     o.difficulty = camo::Difficulty::medium;
     {

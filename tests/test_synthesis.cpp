@@ -1021,6 +1021,12 @@ TEST_CASE("synthesis: map_sigma blurs both maps before the matching (database ro
     const camo::SynthesisResult rs = camo::synthesize(in, o);
     check_wears_background(rs, s);
     CHECK(same_result(rs, camo::synthesize(in, o, &db).value()));
+    // a database of another blur does not fit, and says why
+    camo::SynthesisOptions other = o;
+    other.map_sigma = 2;
+    const camo::Status st = camo_test::status_of_call([&] { return camo::synthesize(in, other, &db); });
+    CHECK(st.code() == camo::Errc::invalid_argument);
+    CHECK(st.message().find("map_sigma = 3") != std::string::npos);
 }
 
 TEST_CASE("synthesis: the detail pixels are filled again at full resolution against the map as it is") {

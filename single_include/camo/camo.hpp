@@ -8301,6 +8301,8 @@ struct PatchDatabase {
     /// with another region safely)
     std::vector<std::uint8_t> covered;
     detail::SearchIndex index;
+    int structure_scale = 1;  ///< the options it was built with (its rows are the coarse images' then)
+    double map_sigma = 0;     ///< ... and the blur of the map its rows carry
 };
 
 namespace detail {
@@ -8609,6 +8611,15 @@ struct CoarseInput {
     }
 };
 
+/// The options of a structure-scale run's coarse fill: the paper's scale on the coarse images,
+/// the map blurred by the same amount in their pixels.
+inline SynthesisOptions coarse_options(const SynthesisOptions& o) {
+    SynthesisOptions oc = o;
+    oc.structure_scale = 1;
+    oc.map_sigma = o.map_sigma / o.structure_scale;
+    return oc;
+}
+
 /// build_patch_database() on validated arguments (returns its error, never raises).
 inline Expected<PatchDatabase> build_patch_database_run(const SynthesisInput& in, const SynthesisOptions& o,
                                                         const Context& ctx) {
@@ -8694,15 +8705,18 @@ namespace detail {
 inline Expected<PatchDatabase> build_patch_database_impl(const SynthesisInput& in, const SynthesisOptions& o,
                                                          const Context& ctx) {
     CAMO_DETAIL_CHECK(validate(in, o));
+    PatchDatabase db;
     if (o.structure_scale > 1) {
         const CoarseInput ci(in, o.structure_scale);
-        SynthesisOptions oc = o;
-        oc.structure_scale = 1;
-        oc.map_sigma = o.map_sigma / o.structure_scale;
+        const SynthesisOptions oc = coarse_options(o);
         CAMO_DETAIL_CHECK(validate(ci.in, oc));
-        return build_patch_database_run(ci.in, oc, ctx);
+        CAMO_DETAIL_ASSIGN(db, build_patch_database_run(ci.in, oc, ctx));
+    } else {
+        CAMO_DETAIL_ASSIGN(db, build_patch_database_run(in, o, ctx));
     }
-    return build_patch_database_run(in, o, ctx);
+    db.structure_scale = o.structure_scale;
+    db.map_sigma = o.map_sigma;
+    return db;
 }
 }  // namespace detail
 
@@ -9363,7 +9377,6 @@ struct Synthesizer {
     }
 };
 
-/// synthesize() on validated arguments (`db` fits the input, or nullptr to build it here).
 /// The options of the full-resolution database of SynthesisInput::detail: the paper's matching
 /// (with half its rows and clusters the face judge found 16 of 21 faces at easy instead of 19).
 inline SynthesisOptions detail_options(const SynthesisOptions& o) {
@@ -9373,26 +9386,40 @@ inline SynthesisOptions detail_options(const SynthesisOptions& o) {
     return d;
 }
 
+/// Whether database `db` (called `what` in the message) was built for this input with options
+/// `o`: its patch size, its size (of the coarse images with a structure scale), the blur of its
+/// map and whether its rows carry texture energies.
+inline Status check_database_fits(const char* what, const PatchDatabase& db, const SynthesisInput& in,
+                                  const SynthesisOptions& o) {
+    const int f = o.structure_scale;
+    if (db.patch_size != o.patch_size || db.width != (in.background_rgb.width() + f - 1) / f ||
+        db.height != (in.background_rgb.height() + f - 1) / f || db.structure_scale != f)
+        return detail::error(Errc::invalid_argument, what, " of ", db.width, "x", db.height, " with patch_size ",
+                             db.patch_size, " and structure_scale ", db.structure_scale,
+                             " does not fit this input with structure_scale ", f);
+    if (db.map_sigma != o.map_sigma)
+        return detail::error(Errc::invalid_argument, what, " built with map_sigma = ", detail::num(db.map_sigma),
+                             " does not fit map_sigma = ", detail::num(o.map_sigma),
+                             ": build it with the same options");
+    if (db.index.rows() > 0 && (db.index.dim() > 4 * o.patch_size * o.patch_size) != (o.texture_weight > 0))
+        return detail::error(Errc::invalid_argument, what, " built with", o.texture_weight > 0 ? "out" : "",
+                             " texture energies does not fit texture_weight = ", detail::num(o.texture_weight),
+                             ": build it with the same options");
+    return Status();
+}
+
+/// synthesize() on validated arguments (`db` fits the input, or nullptr to build it here).
 inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const SynthesisOptions& o,
                                                  const PatchDatabase* db, const Context& ctx,
                                                  const PatchDatabase* detail_db = nullptr) {
     CAMO_DETAIL_CHECK(validate(in, o));
     // (a database built here always fits)
-    const int f = o.structure_scale;
-    if (db && (db->patch_size != o.patch_size || db->width != (in.background_rgb.width() + f - 1) / f ||
-               db->height != (in.background_rgb.height() + f - 1) / f))
-        return detail::error(Errc::invalid_argument, "patch database of ", db->width, "x", db->height,
-                             " with patch_size ", db->patch_size, " does not fit this input with structure_scale ", f);
-    if (db && db->index.rows() > 0 && (db->index.dim() > 4 * o.patch_size * o.patch_size) != (o.texture_weight > 0))
-        return detail::error(Errc::invalid_argument, "patch database built with", o.texture_weight > 0 ? "out" : "",
-                             " texture energies does not fit texture_weight = ", detail::num(o.texture_weight),
-                             ": build it with the same options");
+    if (db) CAMO_DETAIL_CHECK(check_database_fits("patch database", *db, in, o));
+    if (detail_db) CAMO_DETAIL_CHECK(check_database_fits("detail patch database", *detail_db, in, detail_options(o)));
     PatchDatabase own;
     if (o.structure_scale > 1) {
         const CoarseInput ci(in, o.structure_scale);
-        SynthesisOptions oc = o;
-        oc.structure_scale = 1;
-        oc.map_sigma = o.map_sigma / o.structure_scale;
+        SynthesisOptions oc = coarse_options(o);
         oc.stage_images = false;
         CAMO_DETAIL_CHECK(validate(ci.in, oc));
         if (!db) {
@@ -9402,10 +9429,6 @@ inline Expected<SynthesisResult> synthesize_impl(const SynthesisInput& in, const
         Synthesizer coarse(ci.in, oc, ctx, *db);
         SynthesisResult cr;
         CAMO_DETAIL_ASSIGN(cr, coarse.run());
-        if (detail_db && (detail_db->patch_size != o.patch_size || detail_db->width != in.background_rgb.width() ||
-                          detail_db->height != in.background_rgb.height()))
-            return detail::error(Errc::invalid_argument, "detail patch database of ", detail_db->width, "x",
-                                 detail_db->height, " does not fit this input");
         PatchDatabase own_detail;
         if (!in.detail.empty() && !detail_db) {
             CAMO_DETAIL_ASSIGN(own_detail, detail::build_patch_database_run(in, detail_options(o), ctx));
@@ -16843,8 +16866,9 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
             if (detail_.empty()) {
                 CAMO_DETAIL_ASSIGN(detail_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
             }
-            for (int y = 0; y < detail_.height(); ++y)
-                for (int x = 0; x < detail_.width(); ++x)
+            const Rect& b = placed_[i].bbox;  // (a critical mask lies in its figure)
+            for (int y = b.y; y < b.bottom(); ++y)
+                for (int x = b.x; x < b.right(); ++x)
                     if (critical_[i].at(x, y)) detail_.at(x, y) = 255;
         }
     }
@@ -17363,6 +17387,14 @@ inline double Session::start_report(Report& rep) const {
 }
 
 /// The synthesis options of a run (the stage's, with the pipeline's seed and stage images).
+namespace detail {
+/// A Session's database still fits the run's synthesis options: the structure scale and the map
+/// blur it was built with (Options::scale_synthesis blurs by half as much at easy).
+inline bool database_fits(const PatchDatabase& db, const SynthesisOptions& o) {
+    return db.structure_scale == o.structure_scale && db.map_sigma == o.map_sigma;
+}
+}  // namespace detail
+
 inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
@@ -17492,7 +17524,7 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
     SynthesisOptions syo = synthesis_options();
     syo.texture_weight = opt_.retry_texture_weight;
     const SynthesisInput sin = synthesis_input(target);
-    if (!retry_db_valid_) {
+    if (!retry_db_valid_ || !detail::database_fits(retry_db_, syo)) {
         CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, quiet));
         retry_db_valid_ = true;
     }
@@ -17687,7 +17719,7 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
                                                         Report& rep) {
     const SynthesisOptions syo = synthesis_options();
     const SynthesisInput sin = synthesis_input(target);
-    if (!db_valid_) {
+    if (!db_valid_ || !detail::database_fits(db_, syo)) {  // (easy's map blur is half the others')
         CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo, opt_.context));
         db_valid_ = true;
         rep.timings_ms.push_back({"database", clock.lap()});

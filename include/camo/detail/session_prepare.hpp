@@ -245,8 +245,9 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
             if (detail_.empty()) {
                 CAMO_DETAIL_ASSIGN(detail_, detail::create_image<std::uint8_t>(W, H, 1, 0, lim));
             }
-            for (int y = 0; y < detail_.height(); ++y)
-                for (int x = 0; x < detail_.width(); ++x)
+            const Rect& b = placed_[i].bbox;  // (a critical mask lies in its figure)
+            for (int y = b.y; y < b.bottom(); ++y)
+                for (int x = b.x; x < b.right(); ++x)
                     if (critical_[i].at(x, y)) detail_.at(x, y) = 255;
         }
     }

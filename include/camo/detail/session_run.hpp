@@ -70,6 +70,14 @@ inline double Session::start_report(Report& rep) const {
 }
 
 /// The synthesis options of a run (the stage's, with the pipeline's seed and stage images).
+namespace detail {
+/// A Session's database still fits the run's synthesis options: the structure scale and the map
+/// blur it was built with (Options::scale_synthesis blurs by half as much at easy).
+inline bool database_fits(const PatchDatabase& db, const SynthesisOptions& o) {
+    return db.structure_scale == o.structure_scale && db.map_sigma == o.map_sigma;
+}
+}  // namespace detail
+
 inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
@@ -199,7 +207,7 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
     SynthesisOptions syo = synthesis_options();
     syo.texture_weight = opt_.retry_texture_weight;
     const SynthesisInput sin = synthesis_input(target);
-    if (!retry_db_valid_) {
+    if (!retry_db_valid_ || !detail::database_fits(retry_db_, syo)) {
         CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, quiet));
         retry_db_valid_ = true;
     }
@@ -394,7 +402,7 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
                                                         Report& rep) {
     const SynthesisOptions syo = synthesis_options();
     const SynthesisInput sin = synthesis_input(target);
-    if (!db_valid_) {
+    if (!db_valid_ || !detail::database_fits(db_, syo)) {  // (easy's map blur is half the others')
         CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo, opt_.context));
         db_valid_ = true;
         rep.timings_ms.push_back({"database", clock.lap()});
