@@ -15,10 +15,10 @@ using camo_test::sample_scene;
 camo::Options fast_options() {
     camo::Options o;
     o.synthesis.clusters = 64;
-    o.outline_blend = 0;  // every figure pixel is then a background pixel's bytes (provenance)
-    o.closed_loop = false;  // (so is the clue's shading: the paper's open loop)
+    o.outline_blend = 0;            // every figure pixel is then a background pixel's bytes (provenance)
+    o.closed_loop = false;          // (so is the clue's shading: the paper's open loop)
     o.seam_blend_by_score = false;  // (and the seam blend's: it runs where a test asks for it)
-    o.band_match = false;  // (and the band match's: the fill keeps its bytes)
+    o.band_match = false;           // (and the band match's: the fill keeps its bytes)
     return o;
 }
 
@@ -51,8 +51,10 @@ TEST_CASE("pipeline: the bundled sample gives an image, an answer key and a repo
         for (int x = 0; x < r.image.width(); ++x) {
             bool same = true;
             for (int c = 0; c < 3; ++c) same = same && r.image.at(x, y, c) == sample().bg.at(x, y, c);
-            if (!r.answer_key.at(x, y)) CHECK(same);
-            else changed_inside += !same;
+            if (!r.answer_key.at(x, y))
+                CHECK(same);
+            else
+                changed_inside += !same;
         }
     CHECK(changed_inside > 0);
     // the report
@@ -221,7 +223,7 @@ TEST_CASE("pipeline: the outline blend changes only a band inside the outline an
                                  plain.image.at(x, y, 2) != blended.image.at(x, y, 2);
             if (differs) {
                 ++changed;
-                REQUIRE(key.at(x, y));  // never outside the figure
+                REQUIRE(key.at(x, y));                           // never outside the figure
                 if (changed % 97 == 0) CHECK(depth(x, y) <= 5);  // (a sample: depth is brute force)
             }
             if (key.at(x, y) && !key.at(x + 1, y)) {  // a horizontal step across the outline
@@ -288,7 +290,6 @@ TEST_CASE("pipeline: background warping lowers the outline's crossing of backgro
     }
 }
 
-
 // The same image everywhere (camo_test::golden_sample_hash, pnm.hpp).
 TEST_CASE("pipeline: golden hash of the bundled sample") {
     const camo::Result r = camo::camouflage(sample_scene(), camo_test::golden_options());
@@ -298,7 +299,6 @@ TEST_CASE("pipeline: golden hash of the bundled sample") {
     MESSAGE("image hash ", hex);
     CHECK(h == camo_test::golden_sample_hash);
 }
-
 
 TEST_CASE("pipeline: each figure's place is measured for hideability; a smooth place warns") {
     // a textured half (grey noise) and a flat half: the same figure on each
@@ -321,7 +321,8 @@ TEST_CASE("pipeline: each figure's place is measured for hideability; a smooth p
         const camo::Image<float> L = camo::to_luminance(bg.cview());
         CHECK(fr.hideability == doctest::Approx(camo::hideability_at(L.cview(), fr.bbox).value()).epsilon(1e-12));
         bool warned = false;
-        for (const std::string& w : r.report.warnings) warned = warned || w.find("owl sits where the background cannot hide it") != std::string::npos;
+        for (const std::string& w : r.report.warnings)
+            warned = warned || w.find("owl sits where the background cannot hide it") != std::string::npos;
         INFO("hideability " << fr.hideability);
         if (busy) {
             CHECK(fr.hideability > 0.4);
@@ -356,7 +357,6 @@ TEST_CASE("pipeline: each figure's place is measured for hideability; a smooth p
     CHECK(st.message().find("hideability.min_hideability") != std::string::npos);
 }
 
-
 TEST_CASE("pipeline: the seam blend takes the jump out of a join and keeps a single piece as it is") {
     // a horizontal ramp, 2 levels per pixel, as the source
     const int W = 80, H = 40;
@@ -385,12 +385,13 @@ TEST_CASE("pipeline: the seam blend takes the jump out of a join and keeps a sin
     auto worst_step = [&](const camo::Image<std::uint8_t>& im) {
         int worst = 0;
         for (int y = 0; y < H; ++y)
-            for (int x = 0; x + 1 < W; ++x) worst = std::max(worst, std::abs(int(im.at(x + 1, y, 0)) - int(im.at(x, y, 0))));
+            for (int x = 0; x + 1 < W; ++x)
+                worst = std::max(worst, std::abs(int(im.at(x + 1, y, 0)) - int(im.at(x, y, 0))));
         return worst;
     };
     CHECK(worst_step(img) >= 18);  // the jumps
     camo::detail::blend_seams(img.view(), region.cview(), prov.cview(), src.cview());
-    CHECK(worst_step(img) <= 3);   // the ramp's own steps (2) carried across, up to rounding
+    CHECK(worst_step(img) <= 3);  // the ramp's own steps (2) carried across, up to rounding
     // and the result stays the ramp outside the region
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
@@ -464,9 +465,7 @@ TEST_CASE("pipeline: the seam blend is kept for a figure where it scores better 
             for (int c = 0; c < 3; ++c) bg.at(x, y, c) = std::uint8_t(std::min(255, std::max(0, v + 6 * c)));
         }
     const camo::Image<std::uint8_t> fig = camo_test::ellipse_figure(70, 56);
-    auto worse = [](const camo::QualityScores& q) {
-        return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15);
-    };
+    auto worse = [](const camo::QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
     int blended = 0, kept = 0;
     for (const double x : {70.0, 100.0, 230.0, 260.0}) {
         CAPTURE(x);
@@ -481,7 +480,8 @@ TEST_CASE("pipeline: the seam blend is kept for a figure where it scores better 
         const camo::Result off = camo::camouflage(scene, o);
         const camo::FigureReport& f = on.report.figures[0];
         REQUIRE(f.has_quality);
-        INFO("blended " << f.seam_blended << ": " << worse(f.quality) << " against " << worse(off.report.figures[0].quality));
+        INFO("blended " << f.seam_blended << ": " << worse(f.quality) << " against "
+                        << worse(off.report.figures[0].quality));
         CHECK(worse(f.quality) <= worse(off.report.figures[0].quality) + 1e-12);
         CHECK((on.image.storage() == off.image.storage()) == !f.seam_blended);
         CHECK(!off.report.figures[0].seam_blended);
@@ -510,46 +510,46 @@ TEST_CASE("pipeline: a fill smoother than its surroundings is synthesised again 
     auto excess = [](const camo::QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
     int retried = 0, kept = 0;
     for (const int blend : {0, 6})
-    for (const camo::Difficulty d : {camo::Difficulty::easy, camo::Difficulty::medium, camo::Difficulty::hard}) {
-        CAPTURE(camo::difficulty_name(d));
-        CAPTURE(blend);
-        camo::Options o = fast_options();  // (open loop)
-        o.difficulty = d;
-        o.outline_blend = blend;  // (the retry is judged after it, as the output has it)
-        // (the open loop with no clue of its own: the output is the fill itself, so the report
-        // scores what was compared)
-        o.seam_blend_below = 0;
-        o.seam_blend_by_score = false;
-        o.texture_retry_below = 1.0;
-        const camo::Result on = camo::camouflage(sample_scene(), o);
-        o.texture_retry_below = 0;
-        const camo::Result off = camo::camouflage(sample_scene(), o);
-        const camo::FigureReport& f = on.report.figures[0];
-        REQUIRE(f.has_quality);
-        REQUIRE(!f.quality.scales.empty());
-        INFO("retried " << f.texture_retried << ": " << excess(f.quality) << " against "
-                        << excess(off.report.figures[0].quality));
-        CHECK(!off.report.figures[0].texture_retried);
-        const camo::TextureScale& t = off.report.figures[0].quality.scales.front();
-        if (t.contrast >= t.background_contrast) CHECK(!f.texture_retried);  // not smoother: not tried
-        CHECK(excess(f.quality) <= excess(off.report.figures[0].quality) + 1e-12);
-        CHECK((on.image.storage() == off.image.storage()) == !f.texture_retried);
-        // either way every figure pixel is a background pixel's bytes, as its provenance says
-        const int W = on.image.width();
-        for (int y = 0; y < (blend == 0 ? on.image.height() : 0); ++y)
-            for (int x = 0; x < W; ++x) {
-                const std::int32_t p = on.provenance.at(x, y);
-                if (!on.answer_key.at(x, y)) continue;
-                REQUIRE(p >= 0);
-                for (int c = 0; c < 3; ++c) CHECK(on.image.at(x, y, c) == sample().bg.at(p % W, p / W, c));
-            }
-        bool timed = false;
-        for (const auto& tm : on.report.timings_ms) timed = timed || tm.first == "texture retry";
-        CHECK(timed);
-        CHECK(on.report.to_json().find(f.texture_retried ? "\"texture_retried\": true"
-                                                         : "\"texture_retried\": false") != std::string::npos);
-        (f.texture_retried ? retried : kept)++;
-    }
+        for (const camo::Difficulty d : {camo::Difficulty::easy, camo::Difficulty::medium, camo::Difficulty::hard}) {
+            CAPTURE(camo::difficulty_name(d));
+            CAPTURE(blend);
+            camo::Options o = fast_options();  // (open loop)
+            o.difficulty = d;
+            o.outline_blend = blend;  // (the retry is judged after it, as the output has it)
+            // (the open loop with no clue of its own: the output is the fill itself, so the report
+            // scores what was compared)
+            o.seam_blend_below = 0;
+            o.seam_blend_by_score = false;
+            o.texture_retry_below = 1.0;
+            const camo::Result on = camo::camouflage(sample_scene(), o);
+            o.texture_retry_below = 0;
+            const camo::Result off = camo::camouflage(sample_scene(), o);
+            const camo::FigureReport& f = on.report.figures[0];
+            REQUIRE(f.has_quality);
+            REQUIRE(!f.quality.scales.empty());
+            INFO("retried " << f.texture_retried << ": " << excess(f.quality) << " against "
+                            << excess(off.report.figures[0].quality));
+            CHECK(!off.report.figures[0].texture_retried);
+            const camo::TextureScale& t = off.report.figures[0].quality.scales.front();
+            if (t.contrast >= t.background_contrast) CHECK(!f.texture_retried);  // not smoother: not tried
+            CHECK(excess(f.quality) <= excess(off.report.figures[0].quality) + 1e-12);
+            CHECK((on.image.storage() == off.image.storage()) == !f.texture_retried);
+            // either way every figure pixel is a background pixel's bytes, as its provenance says
+            const int W = on.image.width();
+            for (int y = 0; y < (blend == 0 ? on.image.height() : 0); ++y)
+                for (int x = 0; x < W; ++x) {
+                    const std::int32_t p = on.provenance.at(x, y);
+                    if (!on.answer_key.at(x, y)) continue;
+                    REQUIRE(p >= 0);
+                    for (int c = 0; c < 3; ++c) CHECK(on.image.at(x, y, c) == sample().bg.at(p % W, p / W, c));
+                }
+            bool timed = false;
+            for (const auto& tm : on.report.timings_ms) timed = timed || tm.first == "texture retry";
+            CHECK(timed);
+            CHECK(on.report.to_json().find(f.texture_retried ? "\"texture_retried\": true"
+                                                             : "\"texture_retried\": false") != std::string::npos);
+            (f.texture_retried ? retried : kept)++;
+        }
     CHECK(retried > 0);  // (both outcomes happen)
     CHECK(kept > 0);
     // a texture_weight of the caller's own: no retry; nor without quality scores
@@ -593,7 +593,12 @@ TEST_CASE("pipeline: a large figure is synthesised at its own scale (Options::sc
         const int cell = (std::max(b.w, b.h) + 31) / 32;
         REQUIRE(std::min(4, 3 * cell / 7) == 3);
         CHECK(r.report.structure_scale == 3);
-        // at easy the map is followed at half the cell, so the figure's features stay findable
+        // at easy the map of a figure rich in key features (the face's eyes, nose and mouth are
+        // more than 8% of it) is followed at half the cell, so the layout around them stays
+        const double share =
+            double(r.report.figures[0].critical_pixels) / double(camo::count_nonzero(r.answer_key.cview()));
+        CAPTURE(share);
+        REQUIRE(share >= 0.08);
         CHECK(r.report.map_sigma == (d == camo::Difficulty::easy ? 0.5 * cell : double(cell)));
         CHECK(r.report.to_json().find("\"structure_scale\": 3") != std::string::npos);
         // the key features (automatic here) get their own full-resolution database, once
@@ -621,6 +626,23 @@ TEST_CASE("pipeline: a large figure is synthesised at its own scale (Options::sc
         camo::Options fresh = o;
         fresh.difficulty = other;
         CHECK(session.run().value().image.storage() == camo::camouflage(big, fresh).value().image.storage());
+    }
+    {
+        // a figure whose key features are a small share of it (an animal's eye: here a 6 x 6
+        // critical mask of its own) keeps the whole cell's blur at easy too
+        camo::Scene few = big;
+        const camo::FigureSpec& spec = few.figures[0];
+        camo::Mask eye(spec.image.width(), spec.image.height(), 1);
+        for (int y = 0; y < 6; ++y)
+            for (int x = 0; x < 6; ++x) eye.at(eye.width() / 2 - 3 + x, eye.height() / 2 - 3 + y) = 255;
+        few.figures[0].critical = eye;
+        o.difficulty = camo::Difficulty::easy;
+        const camo::Result r = camo::camouflage(few, o).value();
+        const int cell = (std::max(r.report.figures[0].bbox.w, r.report.figures[0].bbox.h) + 31) / 32;
+        REQUIRE(r.report.figures[0].critical_pixels > 0);
+        REQUIRE(double(r.report.figures[0].critical_pixels) < 0.08 * double(camo::count_nonzero(r.answer_key.cview())));
+        CHECK(r.report.structure_scale == 3);
+        CHECK(r.report.map_sigma == double(cell));
     }
     o.difficulty = camo::Difficulty::medium;
     {

@@ -225,7 +225,10 @@ struct Options {
     /// the patch size, the largest f <= 4 with f * patch_size <= 3 c (structure_scale), so a
     /// stone or a tuft of grass 20-30 px across is copied whole instead of as a smudge of 7x7
     /// fragments. Over seeds 1-4 of the gallery: gravel texture at easy / medium 1.9 / 1.5 ->
-    /// 1.3 / 1.2, meadow at hard 2.1 -> 1.2, the findability ladder unchanged. Off (or
+    /// 1.3 / 1.2, meadow at hard 2.1 -> 1.2, the findability ladder unchanged. At easy a figure
+    /// whose key features (critical mask) are 8% of it or more, as a face's eyes, nose and mouth
+    /// are, has its map blurred by c / 2 only, so the layout around them stays; the key features
+    /// themselves are filled again at full resolution (SynthesisInput::detail). Off (or
     /// synthesis.structure_scale or map_sigma set by the caller): the paper's 7x7 matching of
     /// the map pixel by pixel. Report::structure_scale and map_sigma give what a run used.
     bool scale_synthesis = true;
@@ -548,6 +551,7 @@ private:
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
     std::vector<double> hide_;                 // per figure: the background's hideability at its place
     std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
+    std::vector<double> feature_share_;        // per figure: its critical pixels over its pixels
     std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
     Rect region_box_;                          // mask_bbox(region_)
     std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after

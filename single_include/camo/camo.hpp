@@ -15412,7 +15412,10 @@ struct Options {
     /// the patch size, the largest f <= 4 with f * patch_size <= 3 c (structure_scale), so a
     /// stone or a tuft of grass 20-30 px across is copied whole instead of as a smudge of 7x7
     /// fragments. Over seeds 1-4 of the gallery: gravel texture at easy / medium 1.9 / 1.5 ->
-    /// 1.3 / 1.2, meadow at hard 2.1 -> 1.2, the findability ladder unchanged. Off (or
+    /// 1.3 / 1.2, meadow at hard 2.1 -> 1.2, the findability ladder unchanged. At easy a figure
+    /// whose key features (critical mask) are 8% of it or more, as a face's eyes, nose and mouth
+    /// are, has its map blurred by c / 2 only, so the layout around them stays; the key features
+    /// themselves are filled again at full resolution (SynthesisInput::detail). Off (or
     /// synthesis.structure_scale or map_sigma set by the caller): the paper's 7x7 matching of
     /// the map pixel by pixel. Report::structure_scale and map_sigma give what a run used.
     bool scale_synthesis = true;
@@ -15735,6 +15738,7 @@ private:
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
     std::vector<double> hide_;                 // per figure: the background's hideability at its place
     std::vector<std::size_t> critical_count_;  // per figure: pixels of its critical mask
+    std::vector<double> feature_share_;        // per figure: its critical pixels over its pixels
     std::vector<std::vector<Vec2>> outlines_;  // per figure: its traced outline (FigureKey::outline)
     Rect region_box_;                          // mask_bbox(region_)
     std::vector<std::pair<bool, std::pair<double, double>>> warp_;  // per figure: warped, crossing before/after
@@ -16859,6 +16863,8 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
                 " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
                 "plainly visible (the paper's stated limitation)");
         critical_count_.push_back(critical_[i].empty() ? 0 : count_nonzero(critical_[i].cview()));
+        feature_share_.push_back(double(critical_count_.back()) /
+                                 double(std::max<std::size_t>(1, count_nonzero(placed_[i].mask.cview()))));
         prepared_.push_back(std::move(fl));
         if (!critical_[i].empty()) {  // (the synthesis keeps them at full resolution)
             const int W = bg_rgb_.width(), H = bg_rgb_.height();
@@ -17395,6 +17401,13 @@ inline bool database_fits(const PatchDatabase& db, const SynthesisOptions& o) {
 }
 }  // namespace detail
 
+namespace detail {
+/// The share of a figure's pixels its key features (critical mask) must reach for
+/// Options::scale_synthesis to blur the map by half the cell at easy: a face's eyes, nose and
+/// mouth are 11-17% of it, an animal's eyes and markings 0-5% (the gallery's figures).
+constexpr double feature_rich_share = 0.08;
+}  // namespace detail
+
 inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
@@ -17402,11 +17415,14 @@ inline SynthesisOptions Session::synthesis_options() const {
     if (opt_.scale_synthesis && syo.structure_scale == 1 && !(syo.map_sigma > 0) && !placed_.empty()) {
         // the findability cell of the smallest figure (FindabilityContext's c, before max_work)
         int c = std::numeric_limits<int>::max();
-        bool easy = false;  // (a figure at easy: the map at half the cell, so its features stay)
+        // (a figure at easy whose key features are a large share of it, a face's eyes, nose and
+        // mouth: the map at half the cell, so the layout around them stays)
+        bool features = false;
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             const Rect& b = placed_[i].bbox;
             c = std::min(c, std::max(1, (std::max(b.w, b.h) + opt_.findability.cells - 1) / opt_.findability.cells));
-            easy = easy || (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+            const bool easy = (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+            features = features || (easy && feature_share_[i] >= detail::feature_rich_share);
         }
         const int P = syo.patch_size;
         const int side = std::min(bg_rgb_.width(), bg_rgb_.height());
@@ -17414,7 +17430,7 @@ inline SynthesisOptions Session::synthesis_options() const {
         while (f > 1 && side / f < 2 * P) --f;  // the coarse background holds the patches
         if (f >= 3) {  // (at f <= 2 the sample's and the bokeh's fills came out worse, see Options)
             syo.structure_scale = f;
-            syo.map_sigma = easy ? 0.5 * c : double(c);
+            syo.map_sigma = features ? 0.5 * c : double(c);
         }
     }
     return syo;

@@ -238,6 +238,8 @@ inline Status Session::prepare_figures(detail::Progress& progress, detail::Stage
                 " L* between its 5th and 95th percentiles): it may end up either fully hidden or "
                 "plainly visible (the paper's stated limitation)");
         critical_count_.push_back(critical_[i].empty() ? 0 : count_nonzero(critical_[i].cview()));
+        feature_share_.push_back(double(critical_count_.back()) /
+                                 double(std::max<std::size_t>(1, count_nonzero(placed_[i].mask.cview()))));
         prepared_.push_back(std::move(fl));
         if (!critical_[i].empty()) {  // (the synthesis keeps them at full resolution)
             const int W = bg_rgb_.width(), H = bg_rgb_.height();

@@ -78,6 +78,13 @@ inline bool database_fits(const PatchDatabase& db, const SynthesisOptions& o) {
 }
 }  // namespace detail
 
+namespace detail {
+/// The share of a figure's pixels its key features (critical mask) must reach for
+/// Options::scale_synthesis to blur the map by half the cell at easy: a face's eyes, nose and
+/// mouth are 11-17% of it, an animal's eyes and markings 0-5% (the gallery's figures).
+constexpr double feature_rich_share = 0.08;
+}  // namespace detail
+
 inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
@@ -85,11 +92,14 @@ inline SynthesisOptions Session::synthesis_options() const {
     if (opt_.scale_synthesis && syo.structure_scale == 1 && !(syo.map_sigma > 0) && !placed_.empty()) {
         // the findability cell of the smallest figure (FindabilityContext's c, before max_work)
         int c = std::numeric_limits<int>::max();
-        bool easy = false;  // (a figure at easy: the map at half the cell, so its features stay)
+        // (a figure at easy whose key features are a large share of it, a face's eyes, nose and
+        // mouth: the map at half the cell, so the layout around them stays)
+        bool features = false;
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             const Rect& b = placed_[i].bbox;
             c = std::min(c, std::max(1, (std::max(b.w, b.h) + opt_.findability.cells - 1) / opt_.findability.cells));
-            easy = easy || (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+            const bool easy = (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+            features = features || (easy && feature_share_[i] >= detail::feature_rich_share);
         }
         const int P = syo.patch_size;
         const int side = std::min(bg_rgb_.width(), bg_rgb_.height());
@@ -97,7 +107,7 @@ inline SynthesisOptions Session::synthesis_options() const {
         while (f > 1 && side / f < 2 * P) --f;  // the coarse background holds the patches
         if (f >= 3) {  // (at f <= 2 the sample's and the bokeh's fills came out worse, see Options)
             syo.structure_scale = f;
-            syo.map_sigma = easy ? 0.5 * c : double(c);
+            syo.map_sigma = features ? 0.5 * c : double(c);
         }
     }
     return syo;
