@@ -8581,28 +8581,48 @@ struct CoarseInput {
         bmap = Image<float>(W, H, 1);
         tmap = Image<float>(W, H, 1);
         region = Image<std::uint8_t>(W, H, 1);
-        for (int Y = 0; Y < H; ++Y)
-            for (int X = 0; X < W; ++X) {
-                double a[3] = {0, 0, 0}, l[3] = {0, 0, 0}, bm = 0, tm = 0;
-                int n = 0;
-                std::uint8_t any = 0;
-                for (int y = Y * f; y < std::min(h, Y * f + f); ++y)
-                    for (int x = X * f; x < std::min(w, X * f + f); ++x, ++n) {
-                        const std::uint8_t* p = fine.background_rgb.px(x, y);
-                        const float* q = fine.background_lab.px(x, y);
-                        for (int ch = 0; ch < 3; ++ch) a[ch] += p[bc >= 3 ? ch : 0], l[ch] += q[ch];
-                        bm += fine.background_map.at(x, y);
-                        tm += fine.target_map.at(x, y);
-                        any = any || fine.region.at(x, y) != 0;
+        // a row of blocks at a time, row by row: each block's sums in the order of its pixels
+        // (rows, then columns), as a loop over the block alone would add them
+        const std::size_t Wn = std::size_t(W);
+        std::vector<double> sum(Wn * 8);
+        std::vector<std::uint8_t> any(Wn);
+        const int bmc = fine.background_map.channels(), tmc = fine.target_map.channels(), rc = fine.region.channels(),
+                  lc = fine.background_lab.channels();
+        for (int Y = 0; Y < H; ++Y) {
+            std::fill(sum.begin(), sum.end(), 0.0);
+            std::fill(any.begin(), any.end(), std::uint8_t(0));
+            const int y1 = std::min(h, Y * f + f);
+            for (int y = Y * f; y < y1; ++y) {
+                const std::uint8_t* p = fine.background_rgb.row(y);
+                const float* q = fine.background_lab.row(y);
+                const float* bm = fine.background_map.row(y);
+                const float* tm = fine.target_map.row(y);
+                const std::uint8_t* rg = fine.region.row(y);
+                for (int X = 0; X < W; ++X) {
+                    double* a = &sum[std::size_t(X) * 8];
+                    const int x1 = std::min(w, X * f + f);
+                    for (int x = X * f; x < x1; ++x) {
+                        const std::uint8_t* px = p + std::ptrdiff_t(x) * bc;
+                        const float* lx = q + std::ptrdiff_t(x) * lc;
+                        for (int ch = 0; ch < 3; ++ch) a[ch] += px[bc >= 3 ? ch : 0], a[3 + ch] += lx[ch];
+                        a[6] += bm[std::ptrdiff_t(x) * bmc];
+                        a[7] += tm[std::ptrdiff_t(x) * tmc];
+                        any[std::size_t(X)] = any[std::size_t(X)] || rg[std::ptrdiff_t(x) * rc] != 0;
                     }
+                }
+            }
+            for (int X = 0; X < W; ++X) {
+                const double* a = &sum[std::size_t(X) * 8];
+                const double n = double((y1 - Y * f) * (std::min(w, X * f + f) - X * f));
                 for (int ch = 0; ch < 3; ++ch) {
                     rgb.at(X, Y, ch) = static_cast<std::uint8_t>(std::lround(a[ch] / n));
-                    lab.at(X, Y, ch) = static_cast<float>(l[ch] / n);
+                    lab.at(X, Y, ch) = static_cast<float>(a[3 + ch] / n);
                 }
-                bmap.at(X, Y) = static_cast<float>(bm / n);
-                tmap.at(X, Y) = static_cast<float>(tm / n);
-                region.at(X, Y) = any ? 255 : 0;
+                bmap.at(X, Y) = static_cast<float>(a[6] / n);
+                tmap.at(X, Y) = static_cast<float>(a[7] / n);
+                region.at(X, Y) = any[std::size_t(X)] ? 255 : 0;
             }
+        }
         in.background_rgb = rgb.cview();
         in.background_lab = lab.cview();
         in.background_map = bmap.cview();
