@@ -69,15 +69,6 @@ inline double Session::start_report(Report& rep) const {
     return pre_ms;
 }
 
-/// The synthesis options of a run (the stage's, with the pipeline's seed and stage images).
-namespace detail {
-/// A Session's database still fits the run's synthesis options: the structure scale and the map
-/// blur it was built with (Options::scale_synthesis blurs by half as much at easy).
-inline bool database_fits(const PatchDatabase& db, const SynthesisOptions& o) {
-    return db.structure_scale == o.structure_scale && db.map_sigma == o.map_sigma;
-}
-}  // namespace detail
-
 namespace detail {
 /// The share of a figure's pixels its key features (critical mask) must reach for
 /// Options::scale_synthesis to blur the map by half the cell at easy: a face's eyes, nose and
@@ -85,6 +76,7 @@ namespace detail {
 constexpr double feature_rich_share = 0.08;
 }  // namespace detail
 
+/// The synthesis options of a run (the stage's, with the pipeline's seed and stage images).
 inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
@@ -217,7 +209,7 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
     SynthesisOptions syo = synthesis_options();
     syo.texture_weight = opt_.retry_texture_weight;
     const SynthesisInput sin = synthesis_input(target);
-    if (!retry_db_valid_ || !detail::database_fits(retry_db_, syo)) {
+    if (!retry_db_valid_ || !detail::check_database_fits("", retry_db_, sin, syo).ok()) {
         CAMO_DETAIL_ASSIGN(retry_db_, detail::build_patch_database_impl(sin, syo, quiet));
         retry_db_valid_ = true;
     }
@@ -412,7 +404,8 @@ inline Expected<SynthesisResult> Session::run_synthesis(const Image<float>& targ
                                                         Report& rep) {
     const SynthesisOptions syo = synthesis_options();
     const SynthesisInput sin = synthesis_input(target);
-    if (!db_valid_ || !detail::database_fits(db_, syo)) {  // (easy's map blur is half the others')
+    // (a face at easy blurs the map by half as much: its database does not fit the other levels)
+    if (!db_valid_ || !detail::check_database_fits("", db_, sin, syo).ok()) {
         CAMO_DETAIL_ASSIGN(db_, detail::build_patch_database_impl(sin, syo, opt_.context));
         db_valid_ = true;
         rep.timings_ms.push_back({"database", clock.lap()});
