@@ -59,7 +59,8 @@ double max_abs(const std::vector<double>& a) {
 
 // Checks every invariant of an eigen-decomposition: descending values, orthonormal rows,
 // A v = lambda v, V^T diag V = A, sign convention.
-void check_eigen(const std::vector<double>& a, int n, const std::vector<double>& values, const std::vector<double>& vectors) {
+void check_eigen(const std::vector<double>& a, int n, const std::vector<double>& values,
+                 const std::vector<double>& vectors) {
     const std::size_t N = std::size_t(n);
     REQUIRE(values.size() == N);
     REQUIRE(vectors.size() == N * N);
@@ -151,6 +152,67 @@ TEST_CASE("symmetric_eigen: known spectra with repeated eigenvalues are recovere
     for (int i = 0; i < 60; ++i) CHECK(std::fabs(values[std::size_t(i)] - (3.0 - double(i / 10))) < 1e-10);
 }
 
+TEST_CASE("symmetric_eigen with k: the leading k eigenvectors of the full run, to rounding") {
+    // Oracle: the full decomposition (every vector rotated by the QR steps) and the invariants
+    // (unit rows, orthogonal rows, A v = lambda v). The k path replays the same rotations on k
+    // vectors, so the values are the same bits and the vectors the same up to rounding, even
+    // where eigenvalues repeat and a vector is not unique.
+    camo::detail::Rng rng(21);
+    std::vector<std::vector<double>> mats;
+    std::vector<int> sizes;
+    for (int n : {1, 2, 3, 5, 17, 40, 60}) {
+        const std::size_t N = std::size_t(n);
+        std::vector<double> a(N * N);
+        for (std::size_t i = 0; i < N; ++i)
+            for (std::size_t j = 0; j <= i; ++j) a[i * N + j] = a[j * N + i] = rng.uniform(-3.0, 3.0);
+        mats.push_back(a);
+        sizes.push_back(n);
+    }
+    std::vector<double> lam;  // a 48 x 48 matrix with 6 values, each 8 times
+    for (int i = 0; i < 48; ++i) lam.push_back(double(i % 6) - 2.0);
+    mats.push_back(with_spectrum(lam, random_orthogonal(48, rng)));
+    sizes.push_back(48);
+    for (std::size_t m = 0; m < mats.size(); ++m) {
+        const int n = sizes[m];
+        const std::size_t N = std::size_t(n);
+        const std::vector<double>& a = mats[m];
+        std::vector<double> values, vectors;
+        REQUIRE(camo::detail::symmetric_eigen(a, n, values, vectors).ok());
+        for (int k : {1, 2, n / 3, n - 1, n, n + 5}) {
+            if (k < 1) continue;
+            CAPTURE(n);
+            CAPTURE(k);
+            std::vector<double> kv, kvec;
+            REQUIRE(camo::detail::symmetric_eigen(a, n, kv, kvec, k).ok());
+            const std::size_t K = std::min(std::size_t(k), N);
+            REQUIRE(kvec.size() == K * N);
+            CHECK(kv == values);  // the same QR steps: the same bits
+            double worst = 0, worst_orth = 0, worst_res = 0;
+            for (std::size_t i = 0; i < K; ++i) {
+                for (std::size_t j = 0; j < N; ++j)
+                    worst = std::max(worst, std::fabs(kvec[i * N + j] - vectors[i * N + j]));
+                for (std::size_t i2 = 0; i2 < K; ++i2) {
+                    double d = 0;
+                    for (std::size_t j = 0; j < N; ++j) d += kvec[i * N + j] * kvec[i2 * N + j];
+                    worst_orth = std::max(worst_orth, std::fabs(d - (i == i2 ? 1.0 : 0.0)));
+                }
+                for (std::size_t r = 0; r < N; ++r) {
+                    double av = 0;
+                    for (std::size_t j = 0; j < N; ++j) av += a[r * N + j] * kvec[i * N + j];
+                    worst_res = std::max(worst_res, std::fabs(av - kv[i] * kvec[i * N + r]));
+                }
+            }
+            CHECK(worst < 1e-12 * double(n));
+            CHECK(worst_orth < 1e-12 * double(n));
+            CHECK(worst_res < 1e-11 * double(n));
+            if (std::size_t(k) >= N) CHECK(kvec == vectors);  // k >= n is the full run
+        }
+    }
+    std::vector<double> values, vectors;
+    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(mats[2], 3, values, vectors, -1),
+                           camo::Errc::invalid_argument);
+}
+
 TEST_CASE("symmetric_eigen: diagonal, zero and graded matrices") {
     {
         const std::vector<double> a = {1, 0, 0, 0, 3, 0, 0, 0, 2};
@@ -182,11 +244,14 @@ TEST_CASE("symmetric_eigen: diagonal, zero and graded matrices") {
 
 TEST_CASE("symmetric_eigen: bad input is reported") {
     std::vector<double> values, vectors;
-    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>{}, 0, values, vectors), camo::Errc::invalid_argument);
-    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>(5, 1.0), 2, values, vectors), camo::Errc::size_mismatch);
-    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>{1, 2, 3, 4}, 2, values, vectors), camo::Errc::invalid_argument);
+    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>{}, 0, values, vectors),
+                           camo::Errc::invalid_argument);
+    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>(5, 1.0), 2, values, vectors),
+                           camo::Errc::size_mismatch);
+    CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>{1, 2, 3, 4}, 2, values, vectors),
+                           camo::Errc::invalid_argument);
     CAMO_TEST_CHECK_STATUS(camo::detail::symmetric_eigen(std::vector<double>{1, NAN, NAN, 4}, 2, values, vectors),
-                     camo::Errc::invalid_argument);
+                           camo::Errc::invalid_argument);
 }
 
 namespace {
@@ -217,8 +282,7 @@ TEST_CASE("fit_pca: recovers the axes and variances of rotated anisotropic Gauss
         double axis_tol;
         int axes_checked;
     };
-    const Case cases[] = {{{9.0, 4.0, 0.25}, 0.999, 3},
-                          {{10, 7, 5, 3, 2, 1.2, 0.8, 0.5, 0.3, 0.1}, 0.98, 10}};
+    const Case cases[] = {{{9.0, 4.0, 0.25}, 0.999, 3}, {{10, 7, 5, 3, 2, 1.2, 0.8, 0.5, 0.3, 0.1}, 0.98, 10}};
     for (const Case& cs : cases) {
         const int D = int(cs.var.size());
         const auto axes = random_orthogonal(D, rng);
@@ -236,8 +300,7 @@ TEST_CASE("fit_pca: recovers the axes and variances of rotated anisotropic Gauss
         }
         for (int k = 0; k < cs.axes_checked; ++k) {
             double dot = 0;
-            for (int j = 0; j < D; ++j)
-                dot += double(p.basis[std::size_t(k * D + j)]) * axes[std::size_t(k * D + j)];
+            for (int j = 0; j < D; ++j) dot += double(p.basis[std::size_t(k * D + j)]) * axes[std::size_t(k * D + j)];
             CHECK(std::fabs(dot) > cs.axis_tol);
         }
     }
@@ -250,7 +313,8 @@ TEST_CASE("fit_pca: equals the eigen-decomposition of a naive covariance, energy
         std::vector<float> data(rows * std::size_t(D));
         for (std::size_t r = 0; r < rows; ++r)
             for (int j = 0; j < D; ++j)
-                data[r * std::size_t(D) + std::size_t(j)] = static_cast<float>(rng.normal() * (1.0 + j) + 3.0 * double(j));
+                data[r * std::size_t(D) + std::size_t(j)] =
+                    static_cast<float>(rng.normal() * (1.0 + j) + 3.0 * double(j));
         // oracle: two-pass covariance in long double
         std::vector<long double> mean(std::size_t(D), 0.0L);
         for (std::size_t r = 0; r < rows; ++r)
@@ -272,7 +336,8 @@ TEST_CASE("fit_pca: equals the eigen-decomposition of a naive covariance, energy
         for (double energy : {0.3, 0.5, 0.8, 0.95, 0.999, 1.0}) {
             const camo::detail::Pca p = camo::detail::fit_pca(data.data(), rows, D, energy);
             for (int k = 0; k < D; ++k)
-                CHECK(std::fabs(p.eigenvalues[std::size_t(k)] - values[std::size_t(k)]) < 1e-9 * (1 + std::fabs(values[0])));
+                CHECK(std::fabs(p.eigenvalues[std::size_t(k)] - values[std::size_t(k)]) <
+                      1e-9 * (1 + std::fabs(values[0])));
             CHECK(p.retained_energy >= energy - 1e-12);
             // the fewest components: one less would not reach the energy
             double kept = 0;
@@ -282,6 +347,13 @@ TEST_CASE("fit_pca: equals the eigen-decomposition of a naive covariance, energy
             const camo::detail::Pca capped = camo::detail::fit_pca(data.data(), rows, D, energy, 1);
             CHECK(capped.components == 1);
             CHECK(capped.basis.size() == std::size_t(D));
+            // computed for the cap only (symmetric_eigen with k), the kept vectors are the full fit's
+            const camo::detail::Pca full = camo::detail::fit_pca(data.data(), rows, D, 1.0);
+            const camo::detail::Pca four = camo::detail::fit_pca(data.data(), rows, D, 1.0, 4);
+            REQUIRE(four.components == std::min(4, full.components));
+            for (std::size_t j = 0; j < four.basis.size(); ++j) CHECK(std::fabs(four.basis[j] - full.basis[j]) < 1e-6f);
+            for (int j = 0; j < D; ++j)
+                CHECK(std::fabs(capped.basis[std::size_t(j)] - full.basis[std::size_t(j)]) < 1e-6f);
         }
     }
 }
@@ -305,7 +377,8 @@ TEST_CASE("fit_pca: basis is orthonormal, project and reconstruct are inverse on
     for (std::size_t r = 0; r < 20; ++r) {
         all.project(&data[r * std::size_t(D)], coeff.data());
         all.reconstruct(coeff.data(), back.data());
-        for (int j = 0; j < D; ++j) CHECK(std::fabs(back[std::size_t(j)] - data[r * std::size_t(D) + std::size_t(j)]) < 1e-5);
+        for (int j = 0; j < D; ++j)
+            CHECK(std::fabs(back[std::size_t(j)] - data[r * std::size_t(D) + std::size_t(j)]) < 1e-5);
     }
     all.project(all.mean.data(), coeff.data());
     for (float c : coeff) CHECK(std::fabs(c) < 1e-6);
@@ -318,7 +391,8 @@ TEST_CASE("fit_pca: basis is orthonormal, project and reconstruct are inverse on
     for (int c = 0; c < few.components; ++c) {
         double d = 0;
         for (int j = 0; j < D; ++j)
-            d += double(few.basis[std::size_t(c * D + j)]) * (double(data[std::size_t(j)]) - double(back[std::size_t(j)]));
+            d += double(few.basis[std::size_t(c * D + j)]) *
+                 (double(data[std::size_t(j)]) - double(back[std::size_t(j)]));
         CHECK(std::fabs(d) < 1e-5);
     }
 }
@@ -485,7 +559,10 @@ TEST_CASE("symmetric_eigen: rank 1, w w^T has eigenvalues |w|^2, 0, ..., 0 and e
             std::vector<double> want(static_cast<std::size_t>(n), 0.0);
             want[0] = norm2(w);
             const std::vector<double> a = outer(w);
-            check_spectrum(a, n, want, kind == 0 ? "rank 1, fuzz pattern" : kind == 1 ? "rank 1, normal" : "rank 1, integers");
+            check_spectrum(a, n, want,
+                           kind == 0   ? "rank 1, fuzz pattern"
+                           : kind == 1 ? "rank 1, normal"
+                                       : "rank 1, integers");
             std::vector<double> values, vectors;
             REQUIRE(camo::detail::symmetric_eigen(a, n, values, vectors).ok());
             double dot = 0;
@@ -532,8 +609,8 @@ TEST_CASE("symmetric_eigen: rank k < n, sums of k orthogonal outer products") {
 
 TEST_CASE("symmetric_eigen: the scale of the matrix does not matter (1e-300 to 1e300)") {
     camo::detail::Rng rng(33);
-    const std::vector<double> lam = {5, 5, 3, 1, 0, 0, 0, -2, -2, 7, 0.25, 0, 1, 1, 9, 0, 0, 0, 0, 4, 4, 4, 0, 0, 0, 0, 0, 0, 0, 0,
-                                     0, 0, 0, 6, 0, 0};
+    const std::vector<double> lam = {5, 5, 3, 1, 0, 0, 0, -2, -2, 7, 0.25, 0, 1, 1, 9, 0, 0, 0,
+                                     0, 4, 4, 4, 0, 0, 0, 0,  0,  0, 0,    0, 0, 0, 0, 6, 0, 0};
     const int n = int(lam.size());
     const auto q = random_orthogonal(n, rng);
     for (double c : {1e-300, 1e-200, 1e-150, 1e-20, 1.0, 1e20, 1e150, 1e200, 1e300}) {
@@ -581,7 +658,8 @@ TEST_CASE("fit_pca: rows taking two or three distinct values (rank-deficient cov
                 for (std::size_t r = 0; r < N; ++r)
                     for (std::size_t j = 0; j < D; ++j) data[r * D + j] = is_a[r] ? pa[j] : pb[j];
                 double d2 = 0;
-                for (std::size_t j = 0; j < D; ++j) d2 += (double(pa[j]) - double(pb[j])) * (double(pa[j]) - double(pb[j]));
+                for (std::size_t j = 0; j < D; ++j)
+                    d2 += (double(pa[j]) - double(pb[j])) * (double(pa[j]) - double(pb[j]));
                 const double want = double(n1) * double(n2) / (double(N) * double(N - 1)) * d2;
                 const camo::Expected<camo::detail::Pca> r = camo::detail::fit_pca(data.data(), N, dim, 1.0);
                 INFO("dim " << dim << ", n1 " << n1 << (fuzz ? ", fuzz pattern: " : ": ") << r.status().message());
@@ -606,10 +684,12 @@ TEST_CASE("fit_pca: rows taking two or three distinct values (rank-deficient cov
         for (std::size_t r = 0; r < N; ++r)
             for (std::size_t j = 0; j < D; ++j) data[r * D + j] = pts[(r % 3) * D + j];
         std::vector<double> mean(D, 0.0);
-        for (std::size_t j = 0; j < D; ++j) mean[j] = (double(pts[j]) + double(pts[D + j]) + double(pts[2 * D + j])) / 3.0;
+        for (std::size_t j = 0; j < D; ++j)
+            mean[j] = (double(pts[j]) + double(pts[D + j]) + double(pts[2 * D + j])) / 3.0;
         double trace = 0;
         for (std::size_t j = 0; j < D; ++j)
-            for (std::size_t c = 0; c < 3; ++c) trace += 30.0 * (double(pts[c * D + j]) - mean[j]) * (double(pts[c * D + j]) - mean[j]);
+            for (std::size_t c = 0; c < 3; ++c)
+                trace += 30.0 * (double(pts[c * D + j]) - mean[j]) * (double(pts[c * D + j]) - mean[j]);
         trace /= double(N - 1);
         const camo::Expected<camo::detail::Pca> r = camo::detail::fit_pca(data.data(), N, dim, 0.999999);
         INFO(r.status().message());
@@ -642,7 +722,8 @@ TEST_CASE("pca: the engines return the entry points' errors without raising") {
     data[5] = INFINITY;
     CHECK(camo::detail::fit_pca_impl(data.data(), 4, 3, 0.8, 0).status().code() == camo::Errc::invalid_argument);
     CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), 4, 3), camo::Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), std::numeric_limits<std::size_t>::max(), 3), camo::Errc::limit_exceeded);
+    CAMO_CHECK_ERROR(camo::detail::fit_pca(data.data(), std::numeric_limits<std::size_t>::max(), 3),
+                     camo::Errc::limit_exceeded);
 }
 
 // ---------------------------------------------------------------------------------------------

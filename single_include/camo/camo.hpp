@@ -6332,14 +6332,16 @@ struct Pca {
     }
 };
 
-/// Householder reduction of the symmetric n x n matrix `m` (row-major, destroyed) to tridiagonal
-/// form T = Q^T A Q: diagonal `a` (n), off-diagonal `b` (n-1, b[i] couples i and i+1), and Q
-/// (row-major n x n) in `q`.
-inline void tridiagonalize(std::vector<double>& m, std::size_t n, std::vector<double>& a, std::vector<double>& b,
-                           std::vector<double>& q) {
+/// Householder reduction of the symmetric n x n matrix `m` (row-major) to tridiagonal form
+/// T = Q^T A Q: diagonal `a` (n), off-diagonal `b` (n-1, b[i] couples i and i+1). Q = H_0 H_1 ...
+/// H_{n-3} is kept as its reflectors H_k = I - betas[k] v v^T, v in row k of `m` (columns k+1..);
+/// the rest of `m` is destroyed. form_q() and apply_q() below use them.
+inline void tridiagonal_reduce(std::vector<double>& m, std::size_t n, std::vector<double>& a, std::vector<double>& b,
+                               std::vector<double>& betas) {
     a.assign(n, 0.0);
     b.assign(n > 1 ? n - 1 : 0, 0.0);
-    std::vector<double> betas(n, 0.0), p(n), w(n);
+    betas.assign(n, 0.0);
+    std::vector<double> p(n), w(n);
     // Step k reflects x = A[k+1.., k] onto alpha * e_1; v is kept in row k of m (columns k+1..).
     for (std::size_t k = 0; k + 2 < n; ++k) {
         double* x = &m[k * n + k + 1];
@@ -6395,7 +6397,12 @@ inline void tridiagonalize(std::vector<double>& m, std::size_t n, std::vector<do
     } else {
         a[0] = m[0];
     }
-    // Q = H_0 H_1 ... H_{n-3}, accumulated backwards so every step touches its trailing block only.
+}
+
+/// Q = H_0 H_1 ... H_{n-3} of tridiagonal_reduce() (row-major n x n into `q`), accumulated
+/// backwards so every step touches its trailing block only.
+inline void form_q(const std::vector<double>& m, std::size_t n, const std::vector<double>& betas,
+                   std::vector<double>& q) {
     q.assign(n * n, 0.0);
     for (std::size_t i = 0; i < n; ++i) q[i * n + i] = 1.0;
     std::vector<double> u(n);
@@ -6418,9 +6425,33 @@ inline void tridiagonalize(std::vector<double>& m, std::size_t n, std::vector<do
     }
 }
 
+/// y = Q y for the Q of tridiagonal_reduce() (n values): H_{n-3} first, the order form_q()
+/// accumulates in, so y = e_j gives column j of form_q()'s Q bit for bit.
+inline void apply_q(const std::vector<double>& m, std::size_t n, const std::vector<double>& betas, double* y) {
+    for (std::size_t kk = n >= 3 ? n - 2 : 0; kk-- > 0;) {
+        const double beta = betas[kk];
+        if (beta == 0) continue;
+        const double* v = &m[kk * n + kk + 1];
+        double* yo = y + kk + 1;
+        const std::size_t len = n - kk - 1;
+        double s = 0;
+        for (std::size_t i = 0; i < len; ++i) s += v[i] * yo[i];
+        for (std::size_t i = 0; i < len; ++i) yo[i] -= (beta * v[i]) * s;
+    }
+}
+
+/// One Givens rotation of tridiagonal_qr(): rows p and p + 1 of its `vt` became c f + s g and
+/// c g - s f.
+struct Rotation {
+    std::size_t p;
+    double c, s;
+};
+
 /// Diagonalises the tridiagonal (a, b) by implicit symmetric QR steps with Wilkinson shifts,
-/// rotating the rows of `vt` (row r = column r of the accumulated orthogonal matrix).
-inline bool tridiagonal_qr(std::vector<double>& a, std::vector<double>& b, std::vector<double>& vt, std::size_t n) {
+/// rotating the rows of `vt` (row r = column r of the accumulated orthogonal matrix), or, with
+/// `rotations`, appending every rotation there in order instead (vt is not read).
+inline bool tridiagonal_qr(std::vector<double>& a, std::vector<double>& b, std::vector<double>& vt, std::size_t n,
+                           std::vector<Rotation>* rotations = nullptr) {
     const double eps = std::numeric_limits<double>::epsilon();
     std::size_t hi = n - 1;
     std::size_t steps = 0;
@@ -6469,6 +6500,10 @@ inline bool tridiagonal_qr(std::vector<double>& a, std::vector<double>& b, std::
                 b[qn] = c * b[qn];
                 x = b[p];
             }
+            if (rotations) {
+                rotations->push_back(Rotation{p, c, s});
+                continue;
+            }
             double* vp = &vt[p * n];
             double* vq = &vt[qn * n];
             for (std::size_t j = 0; j < n; ++j) {
@@ -6483,9 +6518,10 @@ inline bool tridiagonal_qr(std::vector<double>& a, std::vector<double>& b, std::
 
 /// The engine of symmetric_eigen(), its argument checks included: returns its error, never raises.
 inline Status symmetric_eigen_impl(const std::vector<double>& A, int n, std::vector<double>& values,
-                                   std::vector<double>& vectors) {
+                                   std::vector<double>& vectors, int k = 0) {
     if (n < 1) return detail::error(Errc::invalid_argument, "n = ", n, " is not allowed: must be at least 1");
     if (n > 46340) return detail::error(Errc::limit_exceeded, "n = ", n, " is too large: at most 46340 is allowed");
+    if (k < 0) return detail::error(Errc::invalid_argument, "k = ", k, " is not allowed: must be 0 (all) or positive");
     const std::size_t N = std::size_t(n);
     if (A.size() != N * N)
         return detail::error(Errc::size_mismatch, "A has ", A.size(), " values but n = ", n, " requires n*n = ", N * N);
@@ -6511,27 +6547,45 @@ inline Status symmetric_eigen_impl(const std::vector<double>& A, int n, std::vec
     for (std::size_t i = 0; i < N; ++i)
         for (std::size_t j = 0; j < N; ++j)
             m[i * N + j] = 0.5 * (std::ldexp(A[i * N + j], -e) + std::ldexp(A[j * N + i], -e));
-    std::vector<double> a, b, q;
-    detail::tridiagonalize(m, N, a, b, q);
-    // vt = Q^T: row r is column r of Q.
-    std::vector<double> vt(N * N);
-    for (std::size_t i = 0; i < N; ++i)
-        for (std::size_t j = 0; j < N; ++j) vt[j * N + i] = q[i * N + j];
-    if (N > 1 && !detail::tridiagonal_qr(a, b, vt, N))
+    std::vector<double> a, b, betas;
+    detail::tridiagonal_reduce(m, N, a, b, betas);
+    const std::size_t K = k > 0 && std::size_t(k) < N ? std::size_t(k) : N;
+    std::vector<double> vt;           // K < N: empty
+    std::vector<Rotation> rotations;  // K = N: empty
+    if (K == N) {                     // vt = Q^T (row r is column r of Q), rotated by the QR steps
+        std::vector<double> q;
+        detail::form_q(m, N, betas, q);
+        vt.resize(N * N);
+        for (std::size_t i = 0; i < N; ++i)
+            for (std::size_t j = 0; j < N; ++j) vt[j * N + i] = q[i * N + j];
+    }
+    if (N > 1 && !detail::tridiagonal_qr(a, b, vt, N, K < N ? &rotations : nullptr))
         return detail::error(Errc::internal, "symmetric_eigen: the QR iteration did not converge for n = ", n);
     std::vector<std::size_t> order(N);
     std::iota(order.begin(), order.end(), std::size_t(0));
     std::sort(order.begin(), order.end(),
               [&](std::size_t x, std::size_t y) { return a[x] > a[y] || (a[x] == a[y] && x < y); });
     values.assign(N, 0.0);
-    vectors.assign(N * N, 0.0);
-    for (std::size_t r = 0; r < N; ++r) {
-        const double* src = &vt[order[r] * N];
+    for (std::size_t r = 0; r < N; ++r) values[r] = std::ldexp(a[order[r]], e);
+    vectors.assign(K * N, 0.0);
+    std::vector<double> y(K < N ? N : 0);
+    for (std::size_t r = 0; r < K; ++r) {
+        const double* src = K == N ? &vt[order[r] * N] : y.data();
+        if (K < N) {  // column order[r] of the rotations' product, then Q times it
+            std::fill(y.begin(), y.end(), 0.0);
+            y[order[r]] = 1.0;
+            for (std::size_t t = rotations.size(); t-- > 0;) {
+                const Rotation& g = rotations[t];
+                const double f = y[g.p], h = y[g.p + 1];
+                y[g.p] = g.c * f - g.s * h;
+                y[g.p + 1] = g.s * f + g.c * h;
+            }
+            detail::apply_q(m, N, betas, y.data());
+        }
         std::size_t big = 0;
         for (std::size_t j = 1; j < N; ++j)
             if (std::fabs(src[j]) > std::fabs(src[big])) big = j;
         const double sign = src[big] < 0 ? -1.0 : 1.0;
-        values[r] = std::ldexp(a[order[r]], e);
         for (std::size_t j = 0; j < N; ++j) vectors[r * N + j] = sign * src[j] + 0.0;
     }
     return Status();
@@ -6542,10 +6596,14 @@ inline Status symmetric_eigen_impl(const std::vector<double>& A, int n, std::vec
 /// `vectors` the n x n row-major matrix whose row i is the unit eigenvector of values[i]
 /// (vectors[i*n + j] = its component j); each row's component of largest magnitude (the first
 /// one on a tie) is positive. A must be symmetric up to 1e-9 of its largest entry (its mean with
-/// the transpose is used). Runs in O(n^3): about 10 ms for n = 200.
+/// the transpose is used). Runs in O(n^3): about 10 ms for n = 200. With 0 < k < n only the
+/// eigenvectors of the k largest eigenvalues are computed (`vectors` is k x n, `values` still
+/// holds all n): the QR steps' rotations are recorded and replayed on k vectors instead of n,
+/// and Q is applied to those k vectors instead of formed (for n = 196 and k = 32, the synthesis's
+/// PCA, two thirds of the time). These vectors equal the full run's to rounding, not bit for bit.
 inline Status symmetric_eigen(const std::vector<double>& A, int n, std::vector<double>& values,
-                              std::vector<double>& vectors) {
-    return detail::raise(detail::symmetric_eigen_impl(A, n, values, vectors));
+                              std::vector<double>& vectors, int k = 0) {
+    return detail::raise(detail::symmetric_eigen_impl(A, n, values, vectors, k));
 }
 
 /// Adds the outer products of `rows` centred rows to the upper triangle of cov (dim x dim):
@@ -6615,7 +6673,7 @@ inline Expected<Pca> fit_pca_impl(const float* data, std::size_t rows, int dim, 
             cov[j * D + i] = v;
         }
     std::vector<double> values, vectors;
-    CAMO_DETAIL_CHECK(detail::symmetric_eigen_impl(cov, dim, values, vectors));
+    CAMO_DETAIL_CHECK(detail::symmetric_eigen_impl(cov, dim, values, vectors, max_components));
     Pca p;
     p.dim = dim;
     p.eigenvalues = values;
