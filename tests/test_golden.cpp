@@ -146,8 +146,17 @@ TEST_CASE("golden: a large figure synthesised at its own scale (Options::scale_s
     medium.num(r.report.structure_scale);
     medium.num(r.report.map_sigma);
     easy.result(camo::camouflage(scene, opts(camo::Difficulty::easy)));
-    CAMO_GOLDEN(medium, "7703145d2d0df7cd");
-    CAMO_GOLDEN(easy, "26a49ccc57f5c2bc");
+    CAMO_GOLDEN(medium, "d57ad92cfae8ffd5");
+    CAMO_GOLDEN(easy, "c611d70ab3cb0743");
+    // the digests before SynthesisOptions::seam_band (the refinement free over every pixel)
+    camo::Options free_seams = opts(camo::Difficulty::medium);
+    free_seams.synthesis.seam_band = 0;
+    Digest before;
+    const camo::Result rb = camo::camouflage(scene, free_seams);
+    before.result(rb);
+    before.num(rb.report.structure_scale);
+    before.num(rb.report.map_sigma);
+    CAMO_GOLDEN(before, "7703145d2d0df7cd");
 }
 
 TEST_CASE("golden: two figures with background warping") {

@@ -13,8 +13,8 @@ namespace unit_synthesis {
 namespace {
 
 // Cost of a seam labelling recomputed from the definition (the oracle).
-double seam_cost_of(const std::vector<float>& a, const std::vector<float>& b, const std::vector<camo::SeamConstraint>& con,
-                    const std::vector<std::uint8_t>& lab, int w, int h) {
+double seam_cost_of(const std::vector<float>& a, const std::vector<float>& b,
+                    const std::vector<camo::SeamConstraint>& con, const std::vector<std::uint8_t>& lab, int w, int h) {
     double c = 0;
     auto present = [&](int i) { return con[std::size_t(i)] != camo::SeamConstraint::absent; };
     for (int y = 0; y < h; ++y)
@@ -24,14 +24,16 @@ double seam_cost_of(const std::vector<float>& a, const std::vector<float>& b, co
             const int qs[2] = {x + 1 < w ? p + 1 : -1, y + 1 < h ? p + w : -1};
             for (int q : qs) {
                 if (q < 0 || !present(q) || lab[std::size_t(p)] == lab[std::size_t(q)]) continue;
-                c += std::fabs(a[std::size_t(p)] - b[std::size_t(p)]) + std::fabs(a[std::size_t(q)] - b[std::size_t(q)]);
+                c +=
+                    std::fabs(a[std::size_t(p)] - b[std::size_t(p)]) + std::fabs(a[std::size_t(q)] - b[std::size_t(q)]);
             }
         }
     return c;
 }
 
 // Components of equal labels (4-connected, present pixels): each must hold a forced pixel.
-bool islands_have_anchor(const std::vector<camo::SeamConstraint>& con, const std::vector<std::uint8_t>& lab, int w, int h) {
+bool islands_have_anchor(const std::vector<camo::SeamConstraint>& con, const std::vector<std::uint8_t>& lab, int w,
+                         int h) {
     std::vector<int> comp(std::size_t(w * h), -1);
     for (int s = 0; s < w * h; ++s) {
         if (comp[std::size_t(s)] >= 0 || con[std::size_t(s)] == camo::SeamConstraint::absent) continue;
@@ -236,8 +238,10 @@ TEST_CASE("synthesis: the figure wears only background pixels and follows the ta
             REQUIRE(p < w * h);
             for (int c = 0; c < 3; ++c) CHECK(r.image.at(x, y, c) == s.rgb.at(p % w, p / w, c));
             const float L = s.lab.at(p % w, p / w, 0);
-            if (s.target.at(x, y) < 50) sum_top += L, n_top += 1;
-            else sum_bot += L, n_bot += 1;
+            if (s.target.at(x, y) < 50)
+                sum_top += L, n_top += 1;
+            else
+                sum_bot += L, n_bot += 1;
         }
     // mean L* of each target segment within a few units of its assigned level
     const double want_top = s.target.at(w / 2, h / 2 - 10), want_bot = s.target.at(w / 2, h / 2 + 10);
@@ -272,11 +276,14 @@ TEST_CASE("synthesis: deterministic, both search modes, seam refinement never ra
         o.seam_sweeps = sw;
         e[sw] = camo::synthesis_energy(in, camo::synthesize(in, o).value().provenance.cview(), o.map_weight);
     }
-    CHECK(r1.provenance == camo::synthesize(in, [&] {
-              camo::SynthesisOptions d = o;
-              d.seam_sweeps = camo::SynthesisOptions().seam_sweeps;
-              return d;
-          }()).value().provenance);
+    CHECK(r1.provenance == camo::synthesize(in,
+                                            [&] {
+                                                camo::SynthesisOptions d = o;
+                                                d.seam_sweeps = camo::SynthesisOptions().seam_sweeps;
+                                                return d;
+                                            }())
+                               .value()
+                               .provenance);
     MESSAGE("synthesis energy without refinement " << e[0] << ", 1 sweep " << e[1] << ", 2 sweeps " << e[2]);
     CHECK(e[1] < e[0]);
     CHECK(e[2] <= e[1] + 1e-6);
@@ -441,9 +448,10 @@ TEST_CASE("synthesis: regions at the image border and a one-pixel region") {
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
                 bool in = false;
-                if (shape == 0) in = x < 20 && y >= 30;                                   // left and bottom edges
-                if (shape == 1) in = (x - w + 1) * (x - w + 1) + y * y < 300 || x == 45;  // top right corner + a full column
-                if (shape == 2) in = x == 0 && y == h - 1;                                // one corner pixel
+                if (shape == 0) in = x < 20 && y >= 30;  // left and bottom edges
+                if (shape == 1)
+                    in = (x - w + 1) * (x - w + 1) + y * y < 300 || x == 45;  // top right corner + a full column
+                if (shape == 2) in = x == 0 && y == h - 1;                    // one corner pixel
                 if (!in) continue;
                 s.region.at(x, y) = 255;
                 s.target.at(x, y) = s.map.at(std::min(w - 1, x + 30), y);
@@ -483,7 +491,8 @@ TEST_CASE("synthesis: the distance penalty's transform is the chamfer 3-4 distan
         st.h = int(1 + rng.below(17));
         std::vector<std::pair<int, int>> px;
         const int n = int(1 + rng.below(4));
-        for (int k = 0; k < n; ++k) px.push_back({int(rng.below(std::uint64_t(st.w))), int(rng.below(std::uint64_t(st.h)))});
+        for (int k = 0; k < n; ++k)
+            px.push_back({int(rng.below(std::uint64_t(st.w))), int(rng.below(std::uint64_t(st.h)))});
         int x0 = st.w, y0 = st.h, x1 = -1, y1 = -1;
         for (const auto& p : px) {
             x0 = std::min(x0, p.first), x1 = std::max(x1, p.first);
@@ -524,6 +533,8 @@ const BadSynthesisOption bad_synthesis_options[] = {
     {"structure_scale = ", [](camo::SynthesisOptions& o) { o.structure_scale = 9; }},
     {"map_sigma = ", [](camo::SynthesisOptions& o) { o.map_sigma = -1; }},
     {"map_sigma = ", [](camo::SynthesisOptions& o) { o.map_sigma = std::nan(""); }},
+    {"seam_band = ", [](camo::SynthesisOptions& o) { o.seam_band = -1; }},
+    {"seam_band = ", [](camo::SynthesisOptions& o) { o.seam_band = 1025; }},
     {"seam_sweeps = ", [](camo::SynthesisOptions& o) { o.seam_sweeps = -1; }},
     {"coherence = ", [](camo::SynthesisOptions& o) { o.coherence = 11; }},
     {"clusters = ", [](camo::SynthesisOptions& o) { o.clusters = 0; }},
@@ -626,7 +637,6 @@ TEST_CASE("fixed: synthesis validate() returns every error, synthesize() raises 
     CHECK_ERROR_NAMING(camo::synthesize(in, s.options()), Errc::size_mismatch, "region");
 }
 
-
 TEST_CASE("synthesis: texture energy (texture_weight) keeps a busy region busy") {
     // the window energy: the L* standard deviation of the clipped P x P window (brute force)
     camo::detail::Rng rng(21);
@@ -644,7 +654,8 @@ TEST_CASE("synthesis: texture energy (texture_weight) keeps a busy region busy")
                     s2 += L * L;
                     n += 1;
                 }
-            CHECK(en5[std::size_t(y * w + x)] == doctest::Approx(std::sqrt(s2 / n - (s1 / n) * (s1 / n))).epsilon(1e-4));
+            CHECK(en5[std::size_t(y * w + x)] ==
+                  doctest::Approx(std::sqrt(s2 / n - (s1 / n) * (s1 / n))).epsilon(1e-4));
         }
     // the wanted energy: a constant outside is carried in unchanged
     {
@@ -708,19 +719,20 @@ TEST_CASE("synthesis: texture energy (texture_weight) keeps a busy region busy")
     CHECK(with > 0.7 * ring);
     // the same bytes through a parallel hook
     std::atomic<int> calls{0};
-    CHECK(camo::synthesize(in, o, nullptr, camo_test::with_parallel(thread_hook(calls))).value().image ==
-          kept.image);
+    CHECK(camo::synthesize(in, o, nullptr, camo_test::with_parallel(thread_hook(calls))).value().image == kept.image);
     CHECK(calls.load() > 0);
     // a database built without the energies does not fit, and says so
     camo::SynthesisOptions plain_o = o;
     plain_o.texture_weight = 0;
     const camo::PatchDatabase db = camo::build_patch_database(in, plain_o);
     CHECK_ERROR_NAMING(camo::synthesize(in, o, &db), Errc::invalid_argument, "texture energies");
-    camo_test::check_refuses([] {
-        camo::SynthesisOptions bad;
-        bad.texture_weight = -1;
-        return bad;
-    }(), "texture_weight");
+    camo_test::check_refuses(
+        [] {
+            camo::SynthesisOptions bad;
+            bad.texture_weight = -1;
+            return bad;
+        }(),
+        "texture_weight");
 }
 
 TEST_CASE("synthesis: ForeignColours marks the colours the ring around the region lacks (brute force)") {
@@ -830,7 +842,7 @@ TEST_CASE("synthesis: the foreign-colour penalty keeps a patch of sky out of a g
     };
     camo::SynthesisOptions o;
     o.search = camo::SearchMode::exact;
-    o.distance_penalty = 0;  // near and far are alike: only the colour tells the sky from the band
+    o.distance_penalty = 0;        // near and far are alike: only the colour tells the sky from the band
     CHECK(o.foreign_penalty > 0);  // on by default
     const double by_default = sky_share(camo::synthesize(in, o).value());
     o.foreign_penalty = 0;
@@ -851,7 +863,6 @@ TEST_CASE("synthesis: the foreign-colour penalty keeps a patch of sky out of a g
     std::atomic<int> calls{0};
     CHECK(camo::synthesize(in, o, nullptr, camo_test::with_parallel(thread_hook(calls))).value().image == fast.image);
 }
-
 
 namespace {
 
@@ -979,6 +990,72 @@ TEST_CASE("synthesis: structure_scale copies larger pieces at full resolution, b
     }
 }
 
+TEST_CASE("synthesis: seam_band is the box pixels within Chebyshev distance d of a seam (brute force)") {
+    camo::detail::Rng rng(31);
+    for (int t = 0; t < 30; ++t) {
+        camo::detail::SynthState st;
+        st.w = int(4 + rng.below(30));
+        st.h = int(4 + rng.below(20));
+        const int x0 = int(rng.below(std::uint64_t(st.w))), y0 = int(rng.below(std::uint64_t(st.h)));
+        const int x1 = std::min(st.w - 1, x0 + int(rng.below(12))), y1 = std::min(st.h - 1, y0 + int(rng.below(9)));
+        st.set_box(x0, y0, x1, y1, int(rng.below(4)));
+        // region pixels take one of three offsets, in blocks (or pixel by pixel); outside: 0
+        const int blk = int(1 + rng.below(4));
+        for (int y = st.by; y < st.by + st.bh; ++y)
+            for (int x = st.bx; x < st.bx + st.bw; ++x) {
+                const std::size_t l = st.li(x, y);
+                if (x < x0 || x > x1 || y < y0 || y > y1 || rng.below(8) == 0) continue;
+                st.region[l] = 1;
+                const int k = ((x / blk) * 7 + (y / blk) * 3) % 3;
+                st.offx[l] = k == 0 ? 0 : k == 1 ? 5 : -2;
+                st.offy[l] = k == 2 ? 4 : 0;
+            }
+        for (int d : {0, 1, 2, 3, 5}) {
+            CAPTURE(t);
+            CAPTURE(d);
+            const std::vector<std::uint8_t> band = camo::detail::seam_band(st, d);
+            REQUIRE(band.size() == st.region.size());
+            auto differs = [&](int ax, int ay, int bx, int by) {
+                const std::size_t a = st.li(ax, ay), b = st.li(bx, by);
+                return st.offx[a] != st.offx[b] || st.offy[a] != st.offy[b];
+            };
+            for (int y = st.by; y < st.by + st.bh; ++y)
+                for (int x = st.bx; x < st.bx + st.bw; ++x) {
+                    bool near = false;  // some pixel within d has a 4-neighbour in the box with another offset
+                    for (int v = std::max(st.by, y - d); v <= std::min(st.by + st.bh - 1, y + d) && !near; ++v)
+                        for (int u = std::max(st.bx, x - d); u <= std::min(st.bx + st.bw - 1, x + d) && !near; ++u)
+                            near = (u + 1 < st.bx + st.bw && differs(u, v, u + 1, v)) ||
+                                   (u > st.bx && differs(u, v, u - 1, v)) ||
+                                   (v + 1 < st.by + st.bh && differs(u, v, u, v + 1)) ||
+                                   (v > st.by && differs(u, v, u, v - 1));
+                    CHECK(band[st.li(x, y)] == (near ? 1 : 0));
+                }
+        }
+    }
+}
+
+TEST_CASE("synthesis: seam_band limits the full-resolution refinement; a band over every pixel is no band") {
+    const Scene s = make_scene(120, 90, 12);
+    const camo::SynthesisInput in = input_of(s);
+    camo::SynthesisOptions o;
+    o.clusters = 30;
+    o.structure_scale = 2;
+    o.seam_band = 0;
+    const camo::SynthesisResult all = camo::synthesize(in, o);
+    o.seam_band = 1024;  // wider than the box: every pixel may switch, in the same order
+    CHECK(same_result(all, camo::synthesize(in, o).value()));
+    // a narrow band: fewer pixels may switch (another fill), still whole blocks' offsets
+    o.seam_band = 1;
+    const camo::SynthesisResult narrow = camo::synthesize(in, o);
+    check_wears_background(narrow, s);
+    const Offsets of = offsets_of(narrow, s.region);
+    for (std::size_t i = 0; i < of.x.size(); ++i) {
+        REQUIRE(of.ox[i] % 2 == 0);
+        REQUIRE(of.oy[i] % 2 == 0);
+    }
+    CHECK(!same_result(all, narrow));
+}
+
 TEST_CASE("synthesis: map_sigma blurs both maps before the matching (database rows = the blurred map)") {
     const Scene s = make_scene(60, 44, 4);
     const camo::SynthesisInput in = input_of(s);
@@ -1060,8 +1137,7 @@ TEST_CASE("synthesis: the detail pixels are filled again at full resolution agai
     const camo::SynthesisResult r = camo::synthesize(in, o);
     check_wears_background(r, s);
     CHECK(same_result(r, camo::synthesize(in, o).value()));
-    MESSAGE("map mismatch in the square: coarse fill " << mismatch(coarse) << ", with the detail pass "
-                                                       << mismatch(r));
+    MESSAGE("map mismatch in the square: coarse fill " << mismatch(coarse) << ", with the detail pass " << mismatch(r));
     CHECK(mismatch(r) < 0.6 * mismatch(coarse));
     // far from the square (beyond the seam refinement's reach) the coarse fill is untouched
     const int reach = 3 * (o.patch_size / 2 + 1) + 2 + o.patch_size;

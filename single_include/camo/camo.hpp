@@ -7743,6 +7743,13 @@ struct SynthesisOptions {
     /// box passes per axis). 0 = the paper: pixel by pixel, which on stones or grass draws the fill
     /// to pieces of one map level and so to a smudge without the gaps between them. In [0, 256].
     double map_sigma = 0;
+    /// With structure_scale > 1 (issue #18): the full-resolution seam refinement switches only
+    /// pixels within this many pixels (Chebyshev) of a seam of the scaled fill; the rest keep the
+    /// piece they were copied from. 0: every pixel a move reaches. On the gallery's five scenes at
+    /// scale (seeds 1-4, 60 results) 3 made the fill's texture score better by over 0.05 on 20 and
+    /// worse on 7 (the mean of the gravel at easy 1.27 -> 1.18), the refinement's work 15% less at
+    /// 512^2; 2 loosened the cliff's outline at easy (1.17), 6 and f won less. In [0, 1024].
+    int seam_band = 3;
     std::uint64_t seed = 1;
     // The Context (the last argument of build_patch_database() and synthesize()): its progress
     // gets the stages "patch database", "pca", "kmeans", "synthesis" and "seams"; its parallel
@@ -7765,6 +7772,9 @@ inline Status check(const SynthesisOptions& o, const std::string& prefix = "") {
     CAMO_DETAIL_CHECK(detail::check_range((p + "texture_weight").c_str(), o.texture_weight, 0.0, 1e3));
     CAMO_DETAIL_CHECK(detail::check_range((p + "foreign_penalty").c_str(), o.foreign_penalty, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "map_sigma").c_str(), o.map_sigma, 0.0, 256.0));
+    if (o.seam_band < 0 || o.seam_band > 1024)
+        return detail::error(Errc::invalid_argument, p, "seam_band = ", o.seam_band,
+                             " is not allowed: must be in [0, 1024]");
     if (o.structure_scale < 1 || o.structure_scale > 8)
         return detail::error(Errc::invalid_argument, p, "structure_scale = ", o.structure_scale,
                              " is not allowed: must be in [1, 8]");
@@ -8018,8 +8028,10 @@ struct SeamRefiner {
     std::vector<double> sterm;                  // per node: |I(p + c_p) - I(p + a)|
     MaxFlow<double> g;
 
-    SeamRefiner(SynthState& state, const SynthesisOptions& options)
-        : s(state), o(options), w(state.w), h(state.h), r(state.r) {}
+    const std::vector<std::uint8_t>* band;  // box: the pixels a move may switch (null: all)
+
+    SeamRefiner(SynthState& state, const SynthesisOptions& options, const std::vector<std::uint8_t>* b)
+        : s(state), o(options), w(state.w), h(state.h), r(state.r), band(b) {}
 
     /// labels: the distinct pasted offsets in first-use order; windows: the pastes of each.
     void group_offsets(const std::vector<PasteRecord>& pastes) {
@@ -8066,7 +8078,7 @@ struct SeamRefiner {
                 for (int y = ya; y <= yb; ++y) {
                     std::size_t l = s.li(xa, y);
                     for (int x = xa; x <= xb; ++x, ++l) {
-                        if (!s.region[l] || seen[l] == tag) continue;
+                        if (!s.region[l] || seen[l] == tag || (band && !(*band)[l])) continue;
                         seen[l] = tag;
                         cand.push_back(static_cast<std::int32_t>(l));
                         cand_x.push_back(x);
@@ -8203,8 +8215,52 @@ struct SeamRefiner {
 /// cost of every 4-neighbour pair (pixels outside the region keep offset 0: the real background).
 /// The seam cost obeys the triangle inequality, so every expansion move is an exact min-cut and
 /// the energy never rises.
-inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, const SynthesisOptions& o) {
-    SeamRefiner(s, o).run(pastes);
+inline void refine_seams(SynthState& s, const std::vector<PasteRecord>& pastes, const SynthesisOptions& o,
+                         const std::vector<std::uint8_t>* band = nullptr) {
+    SeamRefiner(s, o, band).run(pastes);
+}
+
+/// The box pixels within Chebyshev distance d of a seam of s's labelling: a 4-neighbour pair of
+/// box pixels with different offsets (pixels outside the region have offset 0, the background).
+inline std::vector<std::uint8_t> seam_band(const SynthState& s, int d) {
+    const int bw = s.bw, bh = s.bh;
+    const std::size_t n = std::size_t(bw) * std::size_t(bh);
+    std::vector<std::uint8_t> seam(n, 0), row(n, 0), band(n, 0);
+    for (int y = 0; y < bh; ++y)
+        for (int x = 0; x < bw; ++x) {
+            const std::size_t l = std::size_t(y) * std::size_t(bw) + std::size_t(x);
+            if (x + 1 < bw && (s.offx[l] != s.offx[l + 1] || s.offy[l] != s.offy[l + 1])) seam[l] = seam[l + 1] = 1;
+            const std::size_t u = l + std::size_t(bw);
+            if (y + 1 < bh && (s.offx[l] != s.offx[u] || s.offy[l] != s.offy[u])) seam[l] = seam[u] = 1;
+        }
+    for (int y = 0; y < bh; ++y) {  // dilation: rows, then columns, by running distances
+        const std::size_t l0 = std::size_t(y) * std::size_t(bw);
+        int last = -(1 << 20);
+        for (int x = 0; x < bw; ++x) {
+            if (seam[l0 + std::size_t(x)]) last = x;
+            if (x - last <= d) row[l0 + std::size_t(x)] = 1;
+        }
+        last = 1 << 20;
+        for (int x = bw - 1; x >= 0; --x) {
+            if (seam[l0 + std::size_t(x)]) last = x;
+            if (last - x <= d) row[l0 + std::size_t(x)] = 1;
+        }
+    }
+    for (int x = 0; x < bw; ++x) {
+        int last = -(1 << 20);
+        for (int y = 0; y < bh; ++y) {
+            const std::size_t l = std::size_t(y) * std::size_t(bw) + std::size_t(x);
+            if (row[l]) last = y;
+            if (y - last <= d) band[l] = 1;
+        }
+        last = 1 << 20;
+        for (int y = bh - 1; y >= 0; --y) {
+            const std::size_t l = std::size_t(y) * std::size_t(bw) + std::size_t(x);
+            if (row[l]) last = y;
+            if (last - y <= d) band[l] = 1;
+        }
+    }
+    return band;
 }
 
 }  // namespace detail
@@ -8646,6 +8702,7 @@ struct CoarseInput {
         std::vector<std::uint8_t> any(Wn);
         const int bmc = fine.background_map.channels(), tmc = fine.target_map.channels(), rc = fine.region.channels(),
                   lc = fine.background_lab.channels();
+        const int g1 = bc >= 3 ? 1 : 0, g2 = bc >= 3 ? 2 : 0;  // grey: its one channel three times
         for (int Y = 0; Y < H; ++Y) {
             std::fill(sum.begin(), sum.end(), 0.0);
             std::fill(any.begin(), any.end(), std::uint8_t(0));
@@ -8657,16 +8714,34 @@ struct CoarseInput {
                 const float* tm = fine.target_map.row(y);
                 const std::uint8_t* rg = fine.region.row(y);
                 for (int X = 0; X < W; ++X) {
+                    // the running sums in registers, each added to in pixel order (the colour
+                    // sums are of integers: exact in any order)
                     double* a = &sum[std::size_t(X) * 8];
+                    double l0 = a[3], l1 = a[4], l2 = a[5], m0 = a[6], m1 = a[7];
+                    unsigned c0 = 0, c1 = 0, c2 = 0, hit = 0;
                     const int x1 = std::min(w, X * f + f);
                     for (int x = X * f; x < x1; ++x) {
                         const std::uint8_t* px = p + std::ptrdiff_t(x) * bc;
                         const float* lx = q + std::ptrdiff_t(x) * lc;
-                        for (int ch = 0; ch < 3; ++ch) a[ch] += px[bc >= 3 ? ch : 0], a[3 + ch] += lx[ch];
-                        a[6] += bm[std::ptrdiff_t(x) * bmc];
-                        a[7] += tm[std::ptrdiff_t(x) * tmc];
-                        any[std::size_t(X)] = any[std::size_t(X)] || rg[std::ptrdiff_t(x) * rc] != 0;
+                        c0 += px[0];
+                        c1 += px[g1];
+                        c2 += px[g2];
+                        l0 += lx[0];
+                        l1 += lx[1];
+                        l2 += lx[2];
+                        m0 += bm[std::ptrdiff_t(x) * bmc];
+                        m1 += tm[std::ptrdiff_t(x) * tmc];
+                        hit |= rg[std::ptrdiff_t(x) * rc];
                     }
+                    a[0] += double(c0);
+                    a[1] += double(c1);
+                    a[2] += double(c2);
+                    a[3] = l0;
+                    a[4] = l1;
+                    a[5] = l2;
+                    a[6] = m0;
+                    a[7] = m1;
+                    any[std::size_t(X)] = any[std::size_t(X)] || hit != 0;
                 }
             }
             for (int X = 0; X < W; ++X) {
@@ -9448,7 +9523,14 @@ struct Synthesizer {
         res.coherent_patches = c.res.coherent_patches;
         res.mean_match_distance = c.res.mean_match_distance;
         if (detail_db) CAMO_DETAIL_CHECK(fill_detail(*detail_db, sharp_b, sharp_t));
-        if (o.seams && o.seam_sweeps > 0) detail::refine_seams(st, pastes, o);
+        if (o.seams && o.seam_sweeps > 0) {
+            if (o.seam_band > 0) {
+                const std::vector<std::uint8_t> band = detail::seam_band(st, o.seam_band);
+                detail::refine_seams(st, pastes, o, &band);
+            } else {
+                detail::refine_seams(st, pastes, o);
+            }
+        }
         CAMO_DETAIL_CHECK(composite());
         if (o.stage_images) CAMO_DETAIL_CHECK(stage_images());
         return std::move(res);
