@@ -1,6 +1,5 @@
 #include "camo_test.hpp"
 
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -78,8 +77,10 @@ TEST_CASE("quality: the distance transform is the exact squared distance to the 
                         if (site[static_cast<std::size_t>(v * w + u)])
                             best = std::min(best, static_cast<long long>((u - x) * (u - x) + (v - y) * (v - y)));
                 const double got = d2[static_cast<std::size_t>(y * w + x)];
-                if (any) CHECK(got == static_cast<double>(best));
-                else CHECK(got >= 1e29);
+                if (any)
+                    CHECK(got == static_cast<double>(best));
+                else
+                    CHECK(got >= 1e29);
             }
     }
 }
@@ -182,8 +183,10 @@ TEST_CASE("quality: recognisability is the smoothed-L* correlation: 1, about 0, 
             unrelated.at(x, y) = static_cast<float>(rng.uniform(0, 100));
         }
     CHECK(camo::score_figure(res.cview(), m.cview(), L.cview())->recognisability == doctest::Approx(1.0).epsilon(1e-9));
-    CHECK(camo::score_figure(res.cview(), m.cview(), affine.cview())->recognisability == doctest::Approx(1.0).epsilon(1e-6));
-    CHECK(camo::score_figure(res.cview(), m.cview(), inverted.cview())->recognisability == doctest::Approx(-1.0).epsilon(1e-6));
+    CHECK(camo::score_figure(res.cview(), m.cview(), affine.cview())->recognisability ==
+          doctest::Approx(1.0).epsilon(1e-6));
+    CHECK(camo::score_figure(res.cview(), m.cview(), inverted.cview())->recognisability ==
+          doctest::Approx(-1.0).epsilon(1e-6));
     const double r0 = camo::score_figure(res.cview(), m.cview(), unrelated.cview())->recognisability;
     CHECK(std::fabs(r0) < 0.15);
     // unsmoothed: equals a brute-force Pearson correlation
@@ -243,11 +246,14 @@ TEST_CASE("quality: bad arguments are reported") {
     const Image<float> L = luminance(bg);
     CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), Mask(40, 30, 1, 0).cview(), L.cview()), Errc::empty_input);
     CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), Mask(40, 30, 1, 255).cview(), L.cview()), Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), disc_mask(41, 30, 20, 15, 6).cview(), L.cview()), Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), disc_mask(41, 30, 20, 15, 6).cview(), L.cview()),
+                     Errc::size_mismatch);
     CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), Image<float>(40, 31, 1).cview()), Errc::size_mismatch);
-    CAMO_CHECK_ERROR(camo::score_figure(Image<std::uint8_t>(40, 30, 1).cview(), m.cview(), L.cview()), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::score_figure(Image<std::uint8_t>(40, 30, 1).cview(), m.cview(), L.cview()),
+                     Errc::invalid_argument);
     CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), Mask(40, 30, 3, 255).cview(), L.cview()), Errc::invalid_argument);
-    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), Image<float>(40, 30, 3).cview()), Errc::invalid_argument);
+    CAMO_CHECK_ERROR(camo::score_figure(bg.cview(), m.cview(), Image<float>(40, 30, 3).cview()),
+                     Errc::invalid_argument);
     CAMO_CHECK_ERROR(camo::score_figure(camo::ConstImageView<std::uint8_t>(), m.cview(), L.cview()), Errc::empty_input);
     Image<float> bad = L;
     bad.at(20, 15) = std::numeric_limits<float>::infinity();
@@ -299,7 +305,8 @@ TEST_CASE("quality: check(QualityOptions) reports a bad value of every field, na
     };
     refused([](camo::QualityOptions& o) { o.ring_width = -1; }, "ring_width", "-1");
     refused([](camo::QualityOptions& o) { o.ring_width = 101; }, "ring_width", "101");
-    refused([](camo::QualityOptions& o) { o.ring_width = std::numeric_limits<double>::quiet_NaN(); }, "ring_width", "NaN");
+    refused([](camo::QualityOptions& o) { o.ring_width = std::numeric_limits<double>::quiet_NaN(); }, "ring_width",
+            "NaN");
     refused([](camo::QualityOptions& o) { o.min_ring_width = 0.5; }, "min_ring_width", "0.5");
     refused([](camo::QualityOptions& o) { o.min_ring_width = 10001; }, "min_ring_width", "10001");
     refused([](camo::QualityOptions& o) { o.window = 4; }, "window", "4");
@@ -339,7 +346,7 @@ TEST_CASE("quality: large figures are sampled sparsely, with scores close to the
     CHECK(b.figure_samples <= 90);
     CHECK(b.figure_samples >= 30);
     CHECK(b.immersion == doctest::Approx(a.immersion).epsilon(0.15));
-    CHECK(b.outline == doctest::Approx(a.outline));          // the outline score does not sample
+    CHECK(b.outline == doctest::Approx(a.outline));  // the outline score does not sample
     CHECK(b.recognisability == doctest::Approx(a.recognisability));
     sparse.max_samples = 8;
     CAMO_CHECK_ERROR(camo::score_figure(img.cview(), m.cview(), L.cview(), sparse), camo::Errc::invalid_argument);
@@ -359,10 +366,12 @@ TEST_CASE("quality: scoring views cropped to quality_crop gives exactly the whol
         camo::QualityOptions o;
         o.max_samples = 64;  // large figures: stride above the window
         const camo::QualityScores full = camo::score_figure(bg.cview(), m.cview(), L.cview(), o);
-        const camo::Rect c = camo::detail::quality_crop(camo::mask_bbox(m.cview()), camo::count_nonzero(m.cview()), 260, 210, o);
+        const camo::Rect c =
+            camo::detail::quality_crop(camo::mask_bbox(m.cview()), camo::count_nonzero(m.cview()), 260, 210, o);
         if (d.r < 50) CHECK((c.w < 260 && c.h < 210));  // (the large disc crop is the whole image)
-        const camo::QualityScores crop = camo::score_figure(bg.cview().sub(c.x, c.y, c.w, c.h), m.cview().sub(c.x, c.y, c.w, c.h),
-                                                            L.cview().sub(c.x, c.y, c.w, c.h), o);
+        const camo::QualityScores crop =
+            camo::score_figure(bg.cview().sub(c.x, c.y, c.w, c.h), m.cview().sub(c.x, c.y, c.w, c.h),
+                               L.cview().sub(c.x, c.y, c.w, c.h), o);
         CHECK(crop.immersion == full.immersion);
         CHECK(crop.outline == full.outline);
         CHECK(crop.recognisability == full.recognisability);
@@ -444,7 +453,7 @@ TEST_CASE("quality: QualityContext errors name the argument") {
     CAMO_CHECK_ERROR(ctx.score(m.cview()), camo::Errc::invalid_argument);  // 1 channel
     const Image<float> lab = camo::to_lab(bg.cview());
     CAMO_CHECK_ERROR(ctx.score(bg.cview(), bg.cview(), L.cview()), camo::Errc::invalid_argument);  // L*, not Lab
-    CAMO_CHECK_ERROR(ctx.score(bg.cview(), bg.cview()), camo::Errc::empty_input);  // no Lab
+    CAMO_CHECK_ERROR(ctx.score(bg.cview(), bg.cview()), camo::Errc::empty_input);                  // no Lab
     CAMO_CHECK_ERROR(ctx.score(bg.cview(), noise_texture(80, 59, 46).cview(), lab.cview()), camo::Errc::size_mismatch);
     std::string msg;
 #if CAMO_NOEXCEPTION
@@ -698,6 +707,49 @@ TEST_CASE("quality scales: a smudge of fragments and a blurred patch among pebbl
     CHECK(cut_ratio < s.texture_ratio);
 }
 
+TEST_CASE("quality scales: finest_scale is score()'s first scale, bit for bit, with or without a background") {
+    const int W = 200, H = 170;
+    const Image<std::uint8_t> bg = pebbles(W, H, 30, 5);
+    const Image<float> L = camo::to_luminance(bg.cview());
+    camo::detail::Rng rng(17);
+    for (int t = 0; t < 6; ++t) {
+        CAPTURE(t);
+        // a disc anywhere (at the border too), and a result changed inside it: blurred or noisy
+        const int cx = int(rng.below(W)), cy = int(rng.below(H)), r = int(12 + rng.below(50));
+        const Mask m = camo_test::disc_mask(W, H, cx, cy, r);
+        Image<std::uint8_t> res = bg;
+        for (int y = 1; y + 1 < H; ++y)
+            for (int x = 1; x + 1 < W; ++x)
+                if (m.at(x, y))
+                    for (int c = 0; c < 3; ++c)
+                        res.at(x, y, c) = t % 2 ? std::uint8_t((bg.at(x - 1, y, c) + bg.at(x + 1, y, c) + 1) / 2)
+                                                : std::uint8_t(std::min(255, bg.at(x, y, c) + int(rng.below(40))));
+        camo::QualityOptions o;
+        o.scales = t % 3 == 2 ? 0 : 3;
+        camo::QualityContext q = camo::QualityContext::create(m.cview(), L.cview(), o);
+        for (int with_bg = 0; with_bg < 2; ++with_bg) {
+            if (with_bg) q.set_background(bg.cview());
+            const camo::QualityScores full = q.score(res.cview()).value();
+            const camo::TextureScale f = q.finest_scale(res.cview()).value();
+            REQUIRE(!full.scales.empty());
+            const camo::TextureScale& e = full.scales.front();
+            CHECK(f.block == e.block);
+            CHECK(f.distance == e.distance);
+            CHECK(f.background_distance == e.background_distance);
+            CHECK(f.ratio == e.ratio);
+            CHECK(f.contrast == e.contrast);
+            CHECK(f.background_contrast == e.background_contrast);
+            CHECK(f.figure_blocks == e.figure_blocks);
+            CHECK(f.ring_blocks == e.ring_blocks);
+        }
+    }
+    const Mask m = camo_test::disc_mask(W, H, 100, 80, 30);
+    const camo::QualityContext q = camo::QualityContext::create(m.cview(), L.cview());
+    const Image<std::uint8_t> small(W - 1, H, 3);
+    CAMO_CHECK_ERROR(q.finest_scale(small.cview()), camo::Errc::size_mismatch);
+    CAMO_CHECK_ERROR(camo::QualityContext().finest_scale(bg.cview()), camo::Errc::invalid_argument);
+}
+
 TEST_CASE("quality scales: set_background refuses what does not fit, in both modes") {
     const Image<std::uint8_t> bg = pebbles(120, 100, 20, 1);
     const Mask m = camo_test::disc_mask(120, 100, 60, 50, 20);
@@ -810,8 +862,10 @@ TEST_CASE("hideability: the global placement search keeps off places that cannot
         REQUIRE(!top.empty());
         std::size_t on_flat = 0;
         for (const camo::PlacementScore& p : top) on_flat += p.at.x > 150;
-        if (minimum > 0) CHECK(on_flat == 0);
-        else CHECK(on_flat > 0);  // (a flat place is the lowest-energy one when hideability is off)
+        if (minimum > 0)
+            CHECK(on_flat == 0);
+        else
+            CHECK(on_flat > 0);  // (a flat place is the lowest-energy one when hideability is off)
         // every placement carries its hideability: the value camouflage() reports there
         for (const camo::PlacementScore& p : top) {
             CAPTURE(p.at.x);

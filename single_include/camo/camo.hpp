@@ -11844,20 +11844,16 @@ public:
     std::vector<Measure> measure(const ConstImageView<std::uint8_t>& rgb) const {
         std::vector<Measure> out;
         if (levels_.empty()) return out;
-        const LinearTable lut;
-        const std::size_t UW = static_cast<std::size_t>(union_.w);
-        std::vector<double> L(UW * static_cast<std::size_t>(union_.h));
-        const int c = rgb.channels();
-        for (int y = 0; y < union_.h; ++y) {
-            const std::uint8_t* p = rgb.row(union_.y + y) + std::size_t(union_.x) * std::size_t(c);
-            double* d = L.data() + static_cast<std::size_t>(y) * UW;
-            for (int x = 0; x < union_.w; ++x, p += c) {
-                const double Y = 0.2126729 * lut.v[p[0]] + 0.7151522 * lut.v[p[1]] + 0.0721750 * lut.v[p[2]];
-                d[x] = 116.0 * lab_f(Y) - 16.0;  // as to_luminance()
-            }
-        }
-        for (const Level& lv : levels_) out.push_back(measure_level(lv, L));
+        const std::vector<double> L = fine_luminance(rgb, union_);
+        for (const Level& lv : levels_) out.push_back(measure_level(lv, L, union_));
         return out;
+    }
+
+    /// measure()'s first level alone (the finest), the same bits, reading that level's crop only.
+    /// Requires !empty().
+    Measure measure_finest(const ConstImageView<std::uint8_t>& rgb) const {
+        const Level& lv = levels_.front();
+        return measure_level(lv, fine_luminance(rgb, lv.crop), lv.crop);
     }
 
     /// chi^2 distance of two code histograms.
@@ -11953,16 +11949,33 @@ public:
     }
 
 private:
-    /// Level `lv` of an image whose fine L* over union_ is `fine`.
-    Measure measure_level(const Level& lv, const std::vector<double>& fine) const {
+    /// The L* of rgb's pixels in rectangle r, row-major.
+    static std::vector<double> fine_luminance(const ConstImageView<std::uint8_t>& rgb, const Rect& r) {
+        const LinearTable lut;
+        const std::size_t UW = static_cast<std::size_t>(r.w);
+        std::vector<double> L(UW * static_cast<std::size_t>(r.h));
+        const int c = rgb.channels();
+        for (int y = 0; y < r.h; ++y) {
+            const std::uint8_t* p = rgb.row(r.y + y) + std::size_t(r.x) * std::size_t(c);
+            double* d = L.data() + static_cast<std::size_t>(y) * UW;
+            for (int x = 0; x < r.w; ++x, p += c) {
+                const double Y = 0.2126729 * lut.v[p[0]] + 0.7151522 * lut.v[p[1]] + 0.0721750 * lut.v[p[2]];
+                d[x] = 116.0 * lab_f(Y) - 16.0;  // as to_luminance()
+            }
+        }
+        return L;
+    }
+
+    /// Level `lv` of an image whose fine L* over `area` (which holds lv.crop) is `fine`.
+    Measure measure_level(const Level& lv, const std::vector<double>& fine, const Rect& area) const {
         const int f = lv.f, cw = lv.cw, ch = lv.ch;
         const std::size_t N = static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), W = std::size_t(cw);
-        const std::size_t UW = static_cast<std::size_t>(union_.w);
+        const std::size_t UW = static_cast<std::size_t>(area.w);
         std::vector<double> L(N);
         for (int v = 0; v < ch; ++v)
             for (int u = 0; u < cw; ++u) {
                 double s = 0;
-                const int fy0 = lv.crop.y - union_.y + v * f, fx0 = lv.crop.x - union_.x + u * f;
+                const int fy0 = lv.crop.y - area.y + v * f, fx0 = lv.crop.x - area.x + u * f;
                 for (int y = fy0; y < fy0 + f; ++y) {
                     const double* p = fine.data() + static_cast<std::size_t>(y) * UW + std::size_t(fx0);
                     for (int x = 0; x < f; ++x) s += p[x];
@@ -12233,6 +12246,26 @@ public:
             CAMO_DETAIL_CHECK(detail::check_same_size("result_rgb", result_rgb, "reference_lab", reference_lab));
         }
         return score_impl(result_rgb, reference_rgb, reference_lab, use_ref);
+    }
+
+    /// The finest of QualityScores::scales alone, as score() gives it (the same bits), for a
+    /// fraction of its work: only that scale's pixels are read. Empty (block 0) where score()
+    /// gives no scale.
+    Expected<TextureScale> finest_scale(const ConstImageView<std::uint8_t>& result_rgb) const {
+        return detail::raise(try_finest_scale(result_rgb));
+    }
+    /// finest_scale() for the library's engines (never raises).
+    Expected<TextureScale> try_finest_scale(const ConstImageView<std::uint8_t>& result_rgb) const {
+        if (W_ == 0)
+            return detail::error(Errc::invalid_argument,
+                                 "QualityContext is empty: make it with QualityContext::create()");
+        CAMO_DETAIL_CHECK(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
+        if (result_rgb.width() != W_ || result_rgb.height() != H_)
+            return detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x", result_rgb.height(),
+                                 " but the figure mask of this context is ", W_, "x", H_,
+                                 ": they must be the same size");
+        if (scales_.empty()) return TextureScale();
+        return texture_scale(0, scales_.measure_finest(result_rgb));
     }
 
     /// Gives the background alone (3 or 4 channels, the mask's size: the figure's pixels as they
@@ -12584,26 +12617,31 @@ private:
     }
 
     /// 2e. The texture at every scale, against the background's own numbers when given.
+    /// The TextureScale of level k from its measure m.
+    TextureScale texture_scale(std::size_t k, const detail::TextureScales::Measure& m) const {
+        TextureScale t;
+        t.block = m.block;
+        t.distance = detail::TextureScales::chi2(m.hist_f, m.hist_r);
+        t.contrast = m.contrast_r > 0 ? m.contrast_f / m.contrast_r : 1.0;
+        t.figure_blocks = m.blocks_f;
+        t.ring_blocks = m.blocks_r;
+        if (has_background_) {
+            const detail::TextureScales::Measure& b = background_scales_[k];
+            t.background_distance = detail::TextureScales::chi2(b.hist_f, b.hist_r);
+            const double n = detail::TextureScales::noise(m);
+            t.ratio = std::sqrt((t.distance + n) / (t.background_distance + n));
+            t.background_contrast = b.contrast_r > 0 ? b.contrast_f / b.contrast_r : 1.0;
+        }
+        return t;
+    }
+
     void score_scales(const ConstImageView<std::uint8_t>& result_rgb, QualityScores& s) const {
         const std::vector<detail::TextureScales::Measure> ms = scales_.measure(result_rgb);
         s.scales.clear();
         s.texture_ratio = 0;
         for (std::size_t k = 0; k < ms.size(); ++k) {
-            const detail::TextureScales::Measure& m = ms[k];
-            TextureScale t;
-            t.block = m.block;
-            t.distance = detail::TextureScales::chi2(m.hist_f, m.hist_r);
-            t.contrast = m.contrast_r > 0 ? m.contrast_f / m.contrast_r : 1.0;
-            t.figure_blocks = m.blocks_f;
-            t.ring_blocks = m.blocks_r;
-            if (has_background_) {
-                const detail::TextureScales::Measure& b = background_scales_[k];
-                t.background_distance = detail::TextureScales::chi2(b.hist_f, b.hist_r);
-                const double n = detail::TextureScales::noise(m);
-                t.ratio = std::sqrt((t.distance + n) / (t.background_distance + n));
-                t.background_contrast = b.contrast_r > 0 ? b.contrast_f / b.contrast_r : 1.0;
-                s.texture_ratio = std::max(s.texture_ratio, t.ratio);
-            }
+            const TextureScale t = texture_scale(k, ms[k]);
+            if (has_background_) s.texture_ratio = std::max(s.texture_ratio, t.ratio);
             s.scales.push_back(t);
         }
         s.multiscale_immersion = s.immersion;
@@ -17672,13 +17710,12 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
                                           Report& rep, detail::Progress& progress) {
     if (!(opt_.texture_retry_below > 0) || !opt_.quality_scores || opt_.synthesis.texture_weight > 0) return Status();
     // the figures whose fill is smoother than the background around them
-    std::vector<QualityScores> first(placed_.size());
     std::vector<std::uint8_t> smooth(placed_.size(), 0);
     bool any = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
-        CAMO_DETAIL_ASSIGN(first[i], quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        if (first[i].scales.empty()) continue;
-        const TextureScale& t = first[i].scales.front();
+        TextureScale t;  // (the finest scale only: a whole score took 1.6 G instructions at 2048^2)
+        CAMO_DETAIL_ASSIGN(t, quality_[i].try_finest_scale(sr.image.cview()));
+        if (t.block == 0) continue;
         smooth[i] = t.background_contrast > 0 && t.contrast < opt_.texture_retry_below * t.background_contrast;
         any = any || smooth[i];
     }

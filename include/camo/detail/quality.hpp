@@ -461,6 +461,26 @@ public:
         return score_impl(result_rgb, reference_rgb, reference_lab, use_ref);
     }
 
+    /// The finest of QualityScores::scales alone, as score() gives it (the same bits), for a
+    /// fraction of its work: only that scale's pixels are read. Empty (block 0) where score()
+    /// gives no scale.
+    Expected<TextureScale> finest_scale(const ConstImageView<std::uint8_t>& result_rgb) const {
+        return detail::raise(try_finest_scale(result_rgb));
+    }
+    /// finest_scale() for the library's engines (never raises).
+    Expected<TextureScale> try_finest_scale(const ConstImageView<std::uint8_t>& result_rgb) const {
+        if (W_ == 0)
+            return detail::error(Errc::invalid_argument,
+                                 "QualityContext is empty: make it with QualityContext::create()");
+        CAMO_DETAIL_CHECK(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
+        if (result_rgb.width() != W_ || result_rgb.height() != H_)
+            return detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x", result_rgb.height(),
+                                 " but the figure mask of this context is ", W_, "x", H_,
+                                 ": they must be the same size");
+        if (scales_.empty()) return TextureScale();
+        return texture_scale(0, scales_.measure_finest(result_rgb));
+    }
+
     /// Gives the background alone (3 or 4 channels, the mask's size: the figure's pixels as they
     /// were), whose own texture and outline numbers every later score is compared with
     /// (QualityScores::texture_ratio, outline_ratio, multiscale_immersion).
@@ -810,26 +830,31 @@ private:
     }
 
     /// 2e. The texture at every scale, against the background's own numbers when given.
+    /// The TextureScale of level k from its measure m.
+    TextureScale texture_scale(std::size_t k, const detail::TextureScales::Measure& m) const {
+        TextureScale t;
+        t.block = m.block;
+        t.distance = detail::TextureScales::chi2(m.hist_f, m.hist_r);
+        t.contrast = m.contrast_r > 0 ? m.contrast_f / m.contrast_r : 1.0;
+        t.figure_blocks = m.blocks_f;
+        t.ring_blocks = m.blocks_r;
+        if (has_background_) {
+            const detail::TextureScales::Measure& b = background_scales_[k];
+            t.background_distance = detail::TextureScales::chi2(b.hist_f, b.hist_r);
+            const double n = detail::TextureScales::noise(m);
+            t.ratio = std::sqrt((t.distance + n) / (t.background_distance + n));
+            t.background_contrast = b.contrast_r > 0 ? b.contrast_f / b.contrast_r : 1.0;
+        }
+        return t;
+    }
+
     void score_scales(const ConstImageView<std::uint8_t>& result_rgb, QualityScores& s) const {
         const std::vector<detail::TextureScales::Measure> ms = scales_.measure(result_rgb);
         s.scales.clear();
         s.texture_ratio = 0;
         for (std::size_t k = 0; k < ms.size(); ++k) {
-            const detail::TextureScales::Measure& m = ms[k];
-            TextureScale t;
-            t.block = m.block;
-            t.distance = detail::TextureScales::chi2(m.hist_f, m.hist_r);
-            t.contrast = m.contrast_r > 0 ? m.contrast_f / m.contrast_r : 1.0;
-            t.figure_blocks = m.blocks_f;
-            t.ring_blocks = m.blocks_r;
-            if (has_background_) {
-                const detail::TextureScales::Measure& b = background_scales_[k];
-                t.background_distance = detail::TextureScales::chi2(b.hist_f, b.hist_r);
-                const double n = detail::TextureScales::noise(m);
-                t.ratio = std::sqrt((t.distance + n) / (t.background_distance + n));
-                t.background_contrast = b.contrast_r > 0 ? b.contrast_f / b.contrast_r : 1.0;
-                s.texture_ratio = std::max(s.texture_ratio, t.ratio);
-            }
+            const TextureScale t = texture_scale(k, ms[k]);
+            if (has_background_) s.texture_ratio = std::max(s.texture_ratio, t.ratio);
             s.scales.push_back(t);
         }
         s.multiscale_immersion = s.immersion;

@@ -189,13 +189,12 @@ inline Status Session::retry_smooth_fills(SynthesisResult& sr, const Image<float
                                           Report& rep, detail::Progress& progress) {
     if (!(opt_.texture_retry_below > 0) || !opt_.quality_scores || opt_.synthesis.texture_weight > 0) return Status();
     // the figures whose fill is smoother than the background around them
-    std::vector<QualityScores> first(placed_.size());
     std::vector<std::uint8_t> smooth(placed_.size(), 0);
     bool any = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
-        CAMO_DETAIL_ASSIGN(first[i], quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        if (first[i].scales.empty()) continue;
-        const TextureScale& t = first[i].scales.front();
+        TextureScale t;  // (the finest scale only: a whole score took 1.6 G instructions at 2048^2)
+        CAMO_DETAIL_ASSIGN(t, quality_[i].try_finest_scale(sr.image.cview()));
+        if (t.block == 0) continue;
         smooth[i] = t.background_contrast > 0 && t.contrast < opt_.texture_retry_below * t.background_contrast;
         any = any || smooth[i];
     }

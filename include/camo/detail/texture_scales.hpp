@@ -80,20 +80,16 @@ public:
     std::vector<Measure> measure(const ConstImageView<std::uint8_t>& rgb) const {
         std::vector<Measure> out;
         if (levels_.empty()) return out;
-        const LinearTable lut;
-        const std::size_t UW = static_cast<std::size_t>(union_.w);
-        std::vector<double> L(UW * static_cast<std::size_t>(union_.h));
-        const int c = rgb.channels();
-        for (int y = 0; y < union_.h; ++y) {
-            const std::uint8_t* p = rgb.row(union_.y + y) + std::size_t(union_.x) * std::size_t(c);
-            double* d = L.data() + static_cast<std::size_t>(y) * UW;
-            for (int x = 0; x < union_.w; ++x, p += c) {
-                const double Y = 0.2126729 * lut.v[p[0]] + 0.7151522 * lut.v[p[1]] + 0.0721750 * lut.v[p[2]];
-                d[x] = 116.0 * lab_f(Y) - 16.0;  // as to_luminance()
-            }
-        }
-        for (const Level& lv : levels_) out.push_back(measure_level(lv, L));
+        const std::vector<double> L = fine_luminance(rgb, union_);
+        for (const Level& lv : levels_) out.push_back(measure_level(lv, L, union_));
         return out;
+    }
+
+    /// measure()'s first level alone (the finest), the same bits, reading that level's crop only.
+    /// Requires !empty().
+    Measure measure_finest(const ConstImageView<std::uint8_t>& rgb) const {
+        const Level& lv = levels_.front();
+        return measure_level(lv, fine_luminance(rgb, lv.crop), lv.crop);
     }
 
     /// chi^2 distance of two code histograms.
@@ -189,16 +185,33 @@ public:
     }
 
 private:
-    /// Level `lv` of an image whose fine L* over union_ is `fine`.
-    Measure measure_level(const Level& lv, const std::vector<double>& fine) const {
+    /// The L* of rgb's pixels in rectangle r, row-major.
+    static std::vector<double> fine_luminance(const ConstImageView<std::uint8_t>& rgb, const Rect& r) {
+        const LinearTable lut;
+        const std::size_t UW = static_cast<std::size_t>(r.w);
+        std::vector<double> L(UW * static_cast<std::size_t>(r.h));
+        const int c = rgb.channels();
+        for (int y = 0; y < r.h; ++y) {
+            const std::uint8_t* p = rgb.row(r.y + y) + std::size_t(r.x) * std::size_t(c);
+            double* d = L.data() + static_cast<std::size_t>(y) * UW;
+            for (int x = 0; x < r.w; ++x, p += c) {
+                const double Y = 0.2126729 * lut.v[p[0]] + 0.7151522 * lut.v[p[1]] + 0.0721750 * lut.v[p[2]];
+                d[x] = 116.0 * lab_f(Y) - 16.0;  // as to_luminance()
+            }
+        }
+        return L;
+    }
+
+    /// Level `lv` of an image whose fine L* over `area` (which holds lv.crop) is `fine`.
+    Measure measure_level(const Level& lv, const std::vector<double>& fine, const Rect& area) const {
         const int f = lv.f, cw = lv.cw, ch = lv.ch;
         const std::size_t N = static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch), W = std::size_t(cw);
-        const std::size_t UW = static_cast<std::size_t>(union_.w);
+        const std::size_t UW = static_cast<std::size_t>(area.w);
         std::vector<double> L(N);
         for (int v = 0; v < ch; ++v)
             for (int u = 0; u < cw; ++u) {
                 double s = 0;
-                const int fy0 = lv.crop.y - union_.y + v * f, fx0 = lv.crop.x - union_.x + u * f;
+                const int fy0 = lv.crop.y - area.y + v * f, fx0 = lv.crop.x - area.x + u * f;
                 for (int y = fy0; y < fy0 + f; ++y) {
                     const double* p = fine.data() + static_cast<std::size_t>(y) * UW + std::size_t(fx0);
                     for (int x = 0; x < f; ++x) s += p[x];
