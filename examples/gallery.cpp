@@ -266,10 +266,10 @@ int main(int argc, char** argv) {
             cell.tile = crop_scale(r->image, box, th);
             std::fprintf(stderr,
                          "  %-17s immersion %.3f outline %.3f recognisability %.3f findability %.3f rank %zu texture %.2f "
-                         "outline/own %.2f layout %.2f fill %.2f (%.0f ms)\n",
+                         "outline/own %.2f layout %.2f fill %.2f smooth %.2f busy %.2f (%.0f ms)\n",
                          c.name.c_str(), cell.q.immersion, cell.q.outline, cell.q.recognisability, cell.f.normalised,
                          cell.f.rank, cell.q.texture_ratio, cell.q.outline_ratio, cell.layout_texture, cell.fill_texture,
-                         cell.ms);
+                         cell.q.smooth_share, cell.q.busy_share, cell.ms);
             row.push_back(std::move(cell));
         }
         grid.push_back(std::move(row));

@@ -750,6 +750,108 @@ TEST_CASE("quality scales: finest_scale is score()'s first scale, bit for bit, w
     CAMO_CHECK_ERROR(camo::QualityContext().finest_scale(bg.cview()), camo::Errc::invalid_argument);
 }
 
+namespace {
+// The oracle of QualityScores::smooth_share and busy_share, from their definition: cells of
+// max(8, ceil(longer side / 16)) px from the figure's box corner, at least half figure; per cell
+// the mean over its figure pixels of the 3x3 L* standard deviation (neighbours clamped to the
+// image); (r + 1) / (b + 1) below 0.5 or above 2.
+struct CellShares {
+    double smooth = 0, busy = 0;
+    std::size_t cells = 0;
+};
+CellShares cell_shares(const Image<std::uint8_t>& res, const Image<std::uint8_t>& bg, const Mask& m) {
+    const int W = m.width(), H = m.height();
+    const camo::Rect b = camo::mask_bbox(m.cview());
+    const int S = std::max(8, (std::max(b.w, b.h) + 15) / 16);
+    auto sd_at = [&](const std::vector<double>& L, int x, int y) {
+        double a = 0, a2 = 0;
+        for (int v = y - 1; v <= y + 1; ++v)
+            for (int u = x - 1; u <= x + 1; ++u) {
+                const double l = L[std::size_t(std::min(H - 1, std::max(0, v))) * std::size_t(W) +
+                                   std::size_t(std::min(W - 1, std::max(0, u)))];
+                a += l;
+                a2 += l * l;
+            }
+        return std::sqrt(std::max(0.0, a2 / 9.0 - (a / 9.0) * (a / 9.0)));
+    };
+    const camo::Rect all{0, 0, W, H};
+    const std::vector<double> Lr = camo::detail::TextureScales::fine_luminance(res.cview(), all);
+    const std::vector<double> Lb = camo::detail::TextureScales::fine_luminance(bg.cview(), all);
+    CellShares out;
+    std::size_t smooth = 0, busy = 0;
+    for (int cy = b.y; cy < b.y + b.h; cy += S)
+        for (int cx = b.x; cx < b.x + b.w; cx += S) {
+            double r = 0, g = 0;
+            int n = 0;
+            for (int y = cy; y < std::min(cy + S, b.y + b.h); ++y)
+                for (int x = cx; x < std::min(cx + S, b.x + b.w); ++x)
+                    if (m.at(x, y)) {
+                        r += sd_at(Lr, x, y);
+                        g += sd_at(Lb, x, y);
+                        ++n;
+                    }
+            if (2 * n < S * S) continue;
+            const double q = (r / n + 1.0) / (g / n + 1.0);
+            ++out.cells;
+            smooth += q < 0.5;
+            busy += q > 2.0;
+        }
+    out.smooth = out.cells ? double(smooth) / double(out.cells) : 0.0;
+    out.busy = out.cells ? double(busy) / double(out.cells) : 0.0;
+    return out;
+}
+}  // namespace
+
+TEST_CASE("quality scales: smooth_share and busy_share are the cells that lost or gained grain (oracle)") {
+    const int W = 300, H = 240;
+    const Image<std::uint8_t> bg = pebbles(W, H, 30, 9);
+    const Mask m = camo_test::disc_mask(W, H, 150, 120, 80);
+    // the background itself: no cell changed
+    const camo::QualityScores same = scores_against(bg, bg, m);
+    CHECK(same.cells > 50);
+    CHECK(same.smooth_share == 0.0);
+    CHECK(same.busy_share == 0.0);
+    // a flat blob (the background's colour at the disc's centre, +-1 of noise) over the left half
+    // of the disc: about half its cells are smooth
+    Image<std::uint8_t> half = bg;
+    camo::detail::Rng noise(4);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < 150; ++x)
+            if (m.at(x, y))
+                for (int c = 0; c < 3; ++c)
+                    half.at(x, y, c) = std::uint8_t(bg.at(150, 120, c) + int(noise.below(3)) - 1);
+    const camo::QualityScores hs = scores_against(half, bg, m);
+    const CellShares ho = cell_shares(half, bg, m);
+    INFO("blurred half: smooth " << hs.smooth_share << " of " << hs.cells);
+    CHECK(hs.cells == ho.cells);
+    CHECK(hs.smooth_share == ho.smooth);
+    CHECK(hs.busy_share == ho.busy);
+    CHECK(hs.smooth_share > 0.3);
+    CHECK(hs.smooth_share < 0.65);
+    CHECK(hs.busy_share < 0.05);  // (a few cells on the blob's edge, where a smooth pebble now has a seam)
+    // the whole texture measure barely sees a half: its finest contrast stays above half
+    CHECK(hs.scales[0].contrast > 0.5 * hs.scales[0].background_contrast);
+    // noise on a smooth ramp: every cell busy
+    Image<std::uint8_t> ramp(W, H, 3), noisy(W, H, 3);
+    camo::detail::Rng rng(5);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            for (int c = 0; c < 3; ++c) {
+                ramp.at(x, y, c) = std::uint8_t(60 + x / 3);
+                noisy.at(x, y, c) = m.at(x, y) ? std::uint8_t(40 + x / 3 + int(rng.below(40))) : ramp.at(x, y, c);
+            }
+    const camo::QualityScores ns = scores_against(noisy, ramp, m);
+    const CellShares no = cell_shares(noisy, ramp, m);
+    CHECK(ns.busy_share == no.busy);
+    CHECK(ns.busy_share > 0.95);
+    CHECK(ns.smooth_share == 0.0);
+    // without a background: none
+    const Image<float> L = camo::to_luminance(bg.cview());
+    const camo::QualityScores nb = camo::score_figure(half.cview(), m.cview(), L.cview()).value();
+    CHECK(nb.cells == 0);
+    CHECK(nb.smooth_share == 0.0);
+}
+
 TEST_CASE("quality scales: set_background refuses what does not fit, in both modes") {
     const Image<std::uint8_t> bg = pebbles(120, 100, 20, 1);
     const Mask m = camo_test::disc_mask(120, 100, 60, 50, 20);

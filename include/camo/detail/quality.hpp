@@ -144,6 +144,16 @@ struct QualityScores {
     /// score at several scales. A fill that keeps the 7x7 statistics but not the background's
     /// large structures scores low here while `immersion` stays high.
     double multiscale_immersion = 0;
+    /// Against the background's own too (0 without): the figure's box in square cells of about a
+    /// 16th of its longer side (at least 8 px), each cell at least half figure; per cell the mean
+    /// 3x3 standard deviation of L* over its figure pixels, in the result (r) and the background
+    /// (b). smooth_share = the share of cells with (r + 1) / (b + 1) < 0.5: places that lost half
+    /// their grain, a smudge or a smooth blob in one part of the figure that the whole figure's
+    /// texture measures average away (the canyon's lion at easy). busy_share: the share above 2
+    /// (seams or blocks on a smooth place).
+    double smooth_share = 0;
+    double busy_share = 0;
+    std::size_t cells = 0;  ///< the cells counted
 };
 
 namespace detail {
@@ -498,6 +508,7 @@ public:
                                  background_rgb.height(), " but the figure mask of this context is ", W_, "x", H_,
                                  ": they must be the same size");
         background_scales_ = scales_.measure(background_rgb);
+        background_cells_ = cell_contrasts(background_rgb);
         Image<float> lab;
         CAMO_DETAIL_ASSIGN(lab, crop_lab(background_rgb, {}, {}, false));
         QualityScores s;
@@ -533,6 +544,7 @@ private:
     detail::TextureScales scales_;                         // the scales' geometry
     bool has_background_ = false;                          // set_background() was called
     std::vector<detail::TextureScales::Measure> background_scales_;
+    std::vector<double> background_cells_;  // cell_contrasts() of the background
     double background_outline_ = 0;
 
     /// Index of crop pixel (x, y).
@@ -848,6 +860,58 @@ private:
         return t;
     }
 
+    /// The side of the cells of QualityScores::smooth_share.
+    int cell_side() const { return std::max(8, (std::max(bb_.w, bb_.h) + 15) / 16); }
+
+    /// Per cell of the figure's box (cell_side(), row-major from bb_'s corner): the mean 3x3
+    /// standard deviation of L* (neighbours clamped to the image) over the cell's figure pixels,
+    /// or -1 where fewer than half the cell's pixels are figure.
+    std::vector<double> cell_contrasts(const ConstImageView<std::uint8_t>& rgb) const {
+        const int S = cell_side(), nx = (bb_.w + S - 1) / S, ny = (bb_.h + S - 1) / S;
+        const Rect g{std::max(0, bb_.x - 1), std::max(0, bb_.y - 1), 0, 0};
+        const Rect grown{g.x, g.y, std::min(W_, bb_.x + bb_.w + 1) - g.x, std::min(H_, bb_.y + bb_.h + 1) - g.y};
+        const std::vector<double> L = detail::TextureScales::fine_luminance(rgb, grown);
+        const std::size_t GW = std::size_t(grown.w), BW = std::size_t(bb_.w);
+        std::vector<double> sum(std::size_t(nx) * std::size_t(ny), 0.0);
+        std::vector<std::size_t> count(sum.size(), 0);
+        for (int y = 0; y < bb_.h; ++y)
+            for (int x = 0; x < bb_.w; ++x) {
+                if (!box_mask_[std::size_t(y) * BW + std::size_t(x)]) continue;
+                const int gx = bb_.x + x - grown.x, gy = bb_.y + y - grown.y;
+                double a = 0, a2 = 0;
+                for (int dv = -1; dv <= 1; ++dv)
+                    for (int du = -1; du <= 1; ++du) {
+                        const int u = std::min(grown.w - 1, std::max(0, gx + du));
+                        const int v = std::min(grown.h - 1, std::max(0, gy + dv));
+                        const double l = L[std::size_t(v) * GW + std::size_t(u)];
+                        a += l;
+                        a2 += l * l;
+                    }
+                const std::size_t c = std::size_t(y / S) * std::size_t(nx) + std::size_t(x / S);
+                sum[c] += std::sqrt(std::max(0.0, a2 / 9.0 - (a / 9.0) * (a / 9.0)));
+                ++count[c];
+            }
+        for (std::size_t c = 0; c < sum.size(); ++c)
+            sum[c] = 2 * count[c] >= std::size_t(S) * std::size_t(S) ? sum[c] / double(count[c]) : -1.0;
+        return sum;
+    }
+
+    /// QualityScores::smooth_share, busy_share and cells from the result's cell contrasts.
+    void score_cells(const ConstImageView<std::uint8_t>& result_rgb, QualityScores& s) const {
+        const std::vector<double> r = cell_contrasts(result_rgb);
+        std::size_t n = 0, smooth = 0, busy = 0;
+        for (std::size_t c = 0; c < r.size(); ++c) {
+            if (r[c] < 0) continue;
+            const double q = (r[c] + 1.0) / (background_cells_[c] + 1.0);
+            ++n;
+            smooth += q < 0.5;
+            busy += q > 2.0;
+        }
+        s.cells = n;
+        s.smooth_share = n > 0 ? double(smooth) / double(n) : 0.0;
+        s.busy_share = n > 0 ? double(busy) / double(n) : 0.0;
+    }
+
     void score_scales(const ConstImageView<std::uint8_t>& result_rgb, QualityScores& s) const {
         const std::vector<detail::TextureScales::Measure> ms = scales_.measure(result_rgb);
         s.scales.clear();
@@ -859,6 +923,7 @@ private:
         }
         s.multiscale_immersion = s.immersion;
         if (has_background_) {
+            score_cells(result_rgb, s);
             s.background_outline = background_outline_;
             s.outline_ratio = s.outline / background_outline_;
             if (s.texture_ratio > 1) s.multiscale_immersion = std::min(s.immersion, 1.0 / s.texture_ratio);

@@ -99,7 +99,9 @@ inline std::string Report::to_json() const {
                 .kv("recognisability", q.recognisability)
                 .kv("multiscale_immersion", q.multiscale_immersion)
                 .kv("texture_ratio", q.texture_ratio)
-                .kv("outline_ratio", q.outline_ratio);
+                .kv("outline_ratio", q.outline_ratio)
+                .kv("smooth_share", q.smooth_share)
+                .kv("busy_share", q.busy_share);
             detail::write_scales(j, q.scales);
             j.end_object();
             j.kv("layout_texture_ratio", f.layout_texture_ratio);

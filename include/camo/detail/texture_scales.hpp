@@ -184,7 +184,7 @@ public:
         return changes <= 2 ? ones : 9;
     }
 
-private:
+public:
     /// The L* of rgb's pixels in rectangle r, row-major.
     static std::vector<double> fine_luminance(const ConstImageView<std::uint8_t>& rgb, const Rect& r) {
         const LinearTable lut;
@@ -202,6 +202,7 @@ private:
         return L;
     }
 
+private:
     /// Level `lv` of an image whose fine L* over `area` (which holds lv.crop) is `fine`.
     Measure measure_level(const Level& lv, const std::vector<double>& fine, const Rect& area) const {
         const int f = lv.f, cw = lv.cw, ch = lv.ch;
