@@ -449,10 +449,8 @@ public:
         return detail::raise(try_score(result_rgb, reference_rgb, reference_lab));
     }
 
-    /// score() for the library's engines: the same checks and scores, never raising.
-    Expected<QualityScores> try_score(const ConstImageView<std::uint8_t>& result_rgb,
-                                      const ConstImageView<std::uint8_t>& reference_rgb = {},
-                                      const ConstImageView<float>& reference_lab = {}) const {
+    /// The checks of a result to score: a context made by create(), 3 or 4 channels, its size.
+    Status check_result(const ConstImageView<std::uint8_t>& result_rgb) const {
         if (W_ == 0)
             return detail::error(Errc::invalid_argument,
                                  "QualityContext is empty: make it with QualityContext::create()");
@@ -461,6 +459,14 @@ public:
             return detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x", result_rgb.height(),
                                  " but the figure mask of this context is ", W_, "x", H_,
                                  ": they must be the same size");
+        return Status();
+    }
+
+    /// score() for the library's engines: the same checks and scores, never raising.
+    Expected<QualityScores> try_score(const ConstImageView<std::uint8_t>& result_rgb,
+                                      const ConstImageView<std::uint8_t>& reference_rgb = {},
+                                      const ConstImageView<float>& reference_lab = {}) const {
+        CAMO_DETAIL_CHECK(check_result(result_rgb));
         const bool use_ref = !reference_rgb.empty() || !reference_lab.empty();
         if (use_ref) {
             CAMO_DETAIL_CHECK(detail::check_view("reference_rgb", reference_rgb, (1u << 3) | (1u << 4)));
@@ -479,14 +485,7 @@ public:
     }
     /// finest_scale() for the library's engines (never raises).
     Expected<TextureScale> try_finest_scale(const ConstImageView<std::uint8_t>& result_rgb) const {
-        if (W_ == 0)
-            return detail::error(Errc::invalid_argument,
-                                 "QualityContext is empty: make it with QualityContext::create()");
-        CAMO_DETAIL_CHECK(detail::check_view("result_rgb", result_rgb, (1u << 3) | (1u << 4)));
-        if (result_rgb.width() != W_ || result_rgb.height() != H_)
-            return detail::error(Errc::size_mismatch, "result_rgb is ", result_rgb.width(), "x", result_rgb.height(),
-                                 " but the figure mask of this context is ", W_, "x", H_,
-                                 ": they must be the same size");
+        CAMO_DETAIL_CHECK(check_result(result_rgb));
         if (scales_.empty()) return TextureScale();
         return texture_scale(0, scales_.measure_finest(result_rgb));
     }
@@ -868,8 +867,8 @@ private:
     /// or -1 where fewer than half the cell's pixels are figure.
     std::vector<double> cell_contrasts(const ConstImageView<std::uint8_t>& rgb) const {
         const int S = cell_side(), nx = (bb_.w + S - 1) / S, ny = (bb_.h + S - 1) / S;
-        const Rect g{std::max(0, bb_.x - 1), std::max(0, bb_.y - 1), 0, 0};
-        const Rect grown{g.x, g.y, std::min(W_, bb_.x + bb_.w + 1) - g.x, std::min(H_, bb_.y + bb_.h + 1) - g.y};
+        const int gx0 = std::max(0, bb_.x - 1), gy0 = std::max(0, bb_.y - 1);
+        const Rect grown{gx0, gy0, std::min(W_, bb_.x + bb_.w + 1) - gx0, std::min(H_, bb_.y + bb_.h + 1) - gy0};
         const std::vector<double> L = detail::TextureScales::fine_luminance(rgb, grown);
         const std::size_t GW = std::size_t(grown.w), BW = std::size_t(bb_.w);
         std::vector<double> sum(std::size_t(nx) * std::size_t(ny), 0.0);
