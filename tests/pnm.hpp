@@ -103,6 +103,21 @@ inline camo::Options golden_options() {
     return o;
 }
 
+/// golden_options() at medium in the open loop (explicit lambda and clue), with no outline blend
+/// and no automatic key features, and distractors: the pieces' joins show, so the seam blend by
+/// score, the band match and the detail transfer all run on the sample.
+inline camo::Options open_loop_options() {
+    camo::Options o = golden_options();
+    o.difficulty = camo::Difficulty::medium;
+    o.closed_loop = false;
+    o.lambda = 0.3;
+    o.clue = 12.0;
+    o.auto_critical = false;
+    o.outline_blend = 0;
+    o.distractor_ratio = 0.5;
+    return o;
+}
+
 }  // namespace camo_test
 
 #endif

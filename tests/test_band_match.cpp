@@ -1,4 +1,5 @@
 #include "camo_test.hpp"
+#include "pnm.hpp"
 
 // (a namespace of its own: the unity batches of tools/test.sh quick keep each file's helpers apart)
 namespace unit_band_match {
@@ -234,7 +235,7 @@ TEST_CASE("pipeline: the band match is kept where the place is smooth or it scor
         }
     const camo::Image<std::uint8_t> fig = camo_test::ellipse_figure(70, 56);
     auto excess = [](const camo::QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
-    int matched = 0, kept = 0;
+    int matched = 0, kept = 0, transferred = 0;
     for (const bool closed : {false, true})
         for (const double x : {80.0, 240.0}) {
             CAPTURE(x);
@@ -247,6 +248,9 @@ TEST_CASE("pipeline: the band match is kept where the place is smooth or it scor
             o.difficulty = camo::Difficulty::medium;
             o.band_match = true;
             const camo::Result on = camo::camouflage(scene, o);
+            o.detail_transfer = false;
+            const camo::Result plain = camo::camouflage(scene, o);
+            o.detail_transfer = true;
             o.band_match = false;
             const camo::Result off = camo::camouflage(scene, o);
             const camo::FigureReport& f = on.report.figures[0];
@@ -255,6 +259,18 @@ TEST_CASE("pipeline: the band match is kept where the place is smooth or it scor
             INFO("matched " << f.band_matched << ", hideability " << f.hideability << ": " << excess(f.quality)
                             << " against " << excess(g.quality));
             CHECK(!g.band_matched);
+            CHECK(!g.detail_transferred);
+            // the detail transfer: a third candidate, kept only where it scores better than the
+            // band gains alone (and the result as it was), never without the band match
+            const camo::FigureReport& p = plain.report.figures[0];
+            CHECK(!p.detail_transferred);
+            if (f.detail_transferred) {
+                CHECK(f.band_matched);
+                CHECK(excess(f.quality) < excess(p.quality));
+                ++transferred;
+            } else {
+                CHECK(on.image.storage() == plain.image.storage());
+            }
             CHECK((on.image.storage() == off.image.storage()) == !f.band_matched);
             const bool smooth = f.hideability < o.seam_blend_below;
             CHECK(smooth == (x < W / 2));
@@ -288,6 +304,216 @@ TEST_CASE("pipeline: the band match is kept where the place is smooth or it scor
     const camo::Result r = camo::camouflage(scene, o).value();
     CHECK(!r.report.figures[0].band_matched);
     for (const auto& t : r.report.timings_ms) CHECK(t.first != "band match");
+}
+
+}  // namespace unit_band_match
+
+namespace unit_band_match {
+
+namespace {
+
+/// A background of pixel noise (each channel 60 .. 179) and a disk of radius R at (cx, cy) whose
+/// fill is the background itself left of cx and the background's mean colour (flat) right of it:
+/// a smooth blob in one half of a figure.
+Case half_flat_case(int W, int H, int cx, int cy, int R) {
+    Case c;
+    c.bg = camo::Image<std::uint8_t>(W, H, 3);
+    c.key = camo::Mask(W, H, 1);
+    camo::detail::Rng rng(11);
+    for (std::uint8_t& v : c.bg.storage()) v = std::uint8_t(60 + rng.below(120));
+    c.img = camo::Image<std::uint8_t>::copy_of(c.bg.cview());
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            if ((x - cx) * (x - cx) + (y - cy) * (y - cy) > R * R) continue;
+            c.key.at(x, y) = 1;
+            if (x > cx)
+                for (int ch = 0; ch < 3; ++ch) c.img.at(x, y, ch) = 120;
+        }
+    c.bg_lab = camo::to_lab(c.bg.cview()).value();
+    c.box = camo::mask_bbox(c.key.cview());
+    return c;
+}
+
+/// The energy of band k of the L* of `img` over the key's pixels of `part` (by the oracle, the
+/// bands taken on `crop`).
+double part_energy(const camo::Image<std::uint8_t>& img, const camo::Mask& key, const camo::Rect& crop,
+                   const camo::Rect& part, int k) {
+    camo::Mask sub(key.width(), key.height(), 1);
+    for (int y = part.y; y < part.bottom(); ++y)
+        for (int x = part.x; x < part.right(); ++x) sub.at(x, y) = key.at(x, y);
+    return band_energy(img, sub, crop, k);
+}
+
+}  // namespace
+
+TEST_CASE("band match: window sums are the brute-force sums over clipped windows") {
+    camo::detail::Rng rng(4);
+    for (const int w : {1, 7, 23})
+        for (const int h : {1, 5, 18})
+            for (const int r : {0, 1, 4, 30}) {
+                CAPTURE(w);
+                CAPTURE(h);
+                CAPTURE(r);
+                Grid v(std::size_t(w) * std::size_t(h));
+                for (double& x : v) x = double(rng.below(1000)) / 7.0 - 40.0;
+                const Grid s = camo::detail::window_sums(v, w, h, r);
+                REQUIRE(s.size() == v.size());
+                for (int y = 0; y < h; ++y)
+                    for (int x = 0; x < w; ++x) {
+                        double want = 0;
+                        for (int j = std::max(0, y - r); j <= std::min(h - 1, y + r); ++j)
+                            for (int i = std::max(0, x - r); i <= std::min(w - 1, x + r); ++i)
+                                want += v[std::size_t(j * w + i)];
+                        CHECK(s[std::size_t(y * w + x)] == doctest::Approx(want).epsilon(1e-12).scale(100));
+                    }
+            }
+}
+
+TEST_CASE("band match: the detail transfer's shares are the oracle's window energies") {
+    const Case c = half_flat_case(96, 84, 46, 42, 30);
+    camo::Rect crop;
+    const camo::detail::BandMatch bm =
+        camo::detail::band_gains(c.img.cview(), c.bg_lab.cview(), c.key.cview(), 1, c.box, crop);
+    bool any = false;
+    const std::vector<std::vector<float>> share = camo::detail::transfer_shares(
+        c.img.cview(), c.bg_lab.cview(), c.key.cview(), 1, c.box, crop, bm, any);
+    CHECK(any);
+    REQUIRE(share.size() == std::size_t(camo::detail::BandMatch::kBands));
+    const int w = crop.w, h = crop.h;
+    const int r = std::max(8, (std::max(c.box.w, c.box.h) + 15) / 16) / 2;  // the cells of smooth_share
+    Grid Lr(std::size_t(w) * std::size_t(h)), Lb(Lr.size());
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            float lab[3];
+            const std::uint8_t* p = c.img.px(crop.x + x, crop.y + y);
+            camo::srgb8_to_lab(p[0], p[1], p[2], lab);
+            Lr[std::size_t(y * w + x)] = lab[0];
+            Lb[std::size_t(y * w + x)] = c.bg_lab.at(crop.x + x, crop.y + y, 0);
+        }
+    for (int k = 0; k < camo::detail::BandMatch::kBands; ++k) {
+        CAPTURE(k);
+        const Grid br = band_2d(Lr, w, h, k), bb = band_2d(Lb, w, h, k);
+        double flat_share = 0, kept_share = 0;
+        int flat_n = 0, kept_n = 0;
+        for (int y = 0; y < h; y += 3)
+            for (int x = 0; x < w; x += 3) {
+                const std::size_t i = std::size_t(y * w + x);
+                const float got = share[std::size_t(k)][i];
+                if (!c.key.at(crop.x + x, crop.y + y)) {
+                    CHECK(got == 0.0f);
+                    continue;
+                }
+                double er = 0, eb = 0;
+                for (int j = std::max(0, y - r); j <= std::min(h - 1, y + r); ++j)
+                    for (int u = std::max(0, x - r); u <= std::min(w - 1, x + r); ++u) {
+                        if (!c.key.at(crop.x + u, crop.y + j)) continue;
+                        const std::size_t q = std::size_t(j * w + u);
+                        er += br[q] * br[q];
+                        eb += bb[q] * bb[q];
+                    }
+                REQUIRE(eb > 0);
+                const double want = std::sqrt(std::max(0.0, 1.0 - bm.gain[k] * bm.gain[k] * er / eb));
+                CHECK(double(got) == doctest::Approx(want).epsilon(1e-4).scale(1e-4));
+                // far into the flat half (beyond a window and the bands' reach) nearly all of the
+                // background's band is missing; far into the kept half none is
+                const int fx = crop.x + x - 46;
+                if (fx > r + 18) flat_share += got, ++flat_n;
+                if (fx < -r - 18) kept_share += got, ++kept_n;
+            }
+        REQUIRE(flat_n > 0);
+        REQUIRE(kept_n > 0);
+        // (band 3 of pixel noise is weak, and the noise past the outline spills into it)
+        CHECK(flat_share / flat_n > (k < 3 ? 0.9 : 0.7));
+        CHECK(kept_share / kept_n < 0.1);
+    }
+}
+
+TEST_CASE("band match: a smooth half of a fill gets the background's grain, the other half keeps its own") {
+    const Case c = half_flat_case(96, 84, 46, 42, 30);
+    camo::Rect crop;
+    camo::detail::band_gains(c.img.cview(), c.bg_lab.cview(), c.key.cview(), 1, c.box, crop);
+    const camo::ConstImageView<std::uint8_t> bg = c.bg.cview();
+    camo::Image<std::uint8_t> gained = camo::Image<std::uint8_t>::copy_of(c.img.cview());
+    camo::Image<std::uint8_t> moved = camo::Image<std::uint8_t>::copy_of(c.img.cview());
+    REQUIRE(camo::detail::match_bands(gained.view(), c.bg_lab.cview(), c.key.cview(), 1, c.box));
+    REQUIRE(camo::detail::match_bands(moved.view(), c.bg_lab.cview(), c.key.cview(), 1, c.box, &bg));
+    const camo::Rect flat{46 + 17, 0, 96 - 63, 84}, kept{0, 0, 46 - 17, 84};  // (3 sigma of band 3 off)
+    for (int k = 0; k < camo::detail::BandMatch::kBands; ++k) {
+        CAPTURE(k);
+        const double own = part_energy(c.bg, c.key, crop, flat, k);
+        const double before = part_energy(c.img, c.key, crop, flat, k);
+        const double by_gain = part_energy(gained, c.key, crop, flat, k);
+        const double by_transfer = part_energy(moved, c.key, crop, flat, k);
+        REQUIRE(own > 0);
+        CHECK(before < (k < 3 ? 0.1 : 0.3) * own);  // (only the bands' spill from around)
+        CHECK(by_gain < 0.3 * own);  // a gain of at most 2 cannot raise what is not there
+        CHECK(by_transfer > 0.6 * own);
+        CHECK(by_transfer < 1.4 * own);
+        // the half that kept the background's detail keeps near its energy either way
+        const double kept_own = part_energy(c.bg, c.key, crop, kept, k);
+        const double kept_moved = part_energy(moved, c.key, crop, kept, k);
+        CHECK(kept_moved > 0.6 * kept_own);
+        CHECK(kept_moved < 2.5 * kept_own);
+    }
+    // pixels outside the figure are never changed, and the flat half's mean stays (its layout)
+    double before = 0, after = 0, n = 0;
+    for (int y = 0; y < 84; ++y)
+        for (int x = 0; x < 96; ++x)
+            for (int ch = 0; ch < 3; ++ch) {
+                if (!c.key.at(x, y)) {
+                    CHECK(moved.at(x, y, ch) == c.img.at(x, y, ch));
+                    continue;
+                }
+                if (x < 46 + 17) continue;
+                before += c.img.at(x, y, ch);
+                after += moved.at(x, y, ch);
+                n += 1;
+            }
+    REQUIRE(n > 0);
+    CHECK(std::fabs(after - before) / n < 3.0);
+    // a fill that is the background: nothing lacks, nothing changes, with the transfer too
+    Case same = half_flat_case(96, 84, 46, 42, 30);
+    same.img = camo::Image<std::uint8_t>::copy_of(same.bg.cview());
+    camo::Image<std::uint8_t> out = camo::Image<std::uint8_t>::copy_of(same.img.cview());
+    const camo::ConstImageView<std::uint8_t> sbg = same.bg.cview();
+    CHECK(!camo::detail::match_bands(out.view(), same.bg_lab.cview(), same.key.cview(), 1, same.box, &sbg));
+    CHECK(out.storage() == same.img.storage());
+}
+
+}  // namespace unit_band_match
+
+namespace unit_band_match {
+
+TEST_CASE("pipeline: the detail transfer is kept where it scores better, and takes grain to smooth parts") {
+    // the sample in the open loop without the outline blend (as golden: the open loop): the band
+    // gains help, the transfer more
+    camo::Options o = camo_test::open_loop_options();
+    const camo::Scene scene = camo_test::sample_scene();
+    const camo::Result on = camo::camouflage(scene, o);
+    o.detail_transfer = false;
+    const camo::Result plain = camo::camouflage(scene, o);
+    const camo::FigureReport& f = on.report.figures[0];
+    const camo::FigureReport& p = plain.report.figures[0];
+    auto excess = [](const camo::QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
+    INFO("texture " << f.quality.texture_ratio << " against " << p.quality.texture_ratio << ", smooth share "
+                    << f.quality.smooth_share << " against " << p.quality.smooth_share);
+    REQUIRE(f.detail_transferred);
+    CHECK(f.band_matched);
+    CHECK(p.band_matched);
+    CHECK(!p.detail_transferred);
+    CHECK(excess(f.quality) < excess(p.quality));
+    CHECK(f.quality.smooth_share <= p.quality.smooth_share);
+    CHECK(on.report.to_json().find("\"detail_transferred\": true") != std::string::npos);
+    CHECK(plain.report.to_json().find("\"detail_transferred\": false") != std::string::npos);
+    std::size_t inside = 0, outside = 0;
+    for (int y = 0; y < on.image.height(); ++y)
+        for (int x = 0; x < on.image.width(); ++x)
+            for (int c = 0; c < 3; ++c) {
+                const bool d = on.image.at(x, y, c) != plain.image.at(x, y, c);
+                (on.answer_key.at(x, y) ? inside : outside) += d;
+            }
+    CHECK(inside > 0);
+    CHECK(outside == 0);
 }
 
 }  // namespace unit_band_match

@@ -111,20 +111,25 @@ TEST_CASE("golden: each difficulty with its stage images") {
 }
 
 TEST_CASE("golden: the open loop (explicit lambda and clue, no outline blend, no automatic key features)") {
-    camo::Options o = opts(camo::Difficulty::medium);
-    o.closed_loop = false;
-    o.lambda = 0.3;
-    o.clue = 12.0;
-    o.auto_critical = false;
-    o.outline_blend = 0;
-    o.distractor_ratio = 0.5;
+    camo::Options o = camo_test::open_loop_options();
+    o.stage_images = true;
     Digest d;
-    d.result(camo::camouflage(sample_scene(), o));
+    const camo::Result r = camo::camouflage(sample_scene(), o);
+    d.result(r);
     // without the outline blend the pieces' joins show, and the seam blend scores better here
-    // (issue #18: Options::seam_blend_by_score), and so does the band match (Options::band_match);
-    // without the band match, the digest from before it existed, and without both the one from
-    // before the seam blend by score
-    CAMO_GOLDEN(d, "c52692ff72e8f8fb");
+    // (issue #18: Options::seam_blend_by_score), and so does the band match (Options::band_match)
+    // with the detail transfer (Options::detail_transfer); without the transfer, the digest from
+    // before it existed; without the band match, the one from before that, and without both the
+    // one from before the seam blend by score
+    CAMO_GOLDEN(d, "95f6db62a287358a");
+    CHECK(r.report.figures[0].detail_transferred);
+    o.detail_transfer = false;
+    Digest untransferred;
+    const camo::Result u = camo::camouflage(sample_scene(), o);
+    untransferred.result(u);
+    CAMO_GOLDEN(untransferred, "c52692ff72e8f8fb");
+    CHECK(!u.report.figures[0].detail_transferred);
+    CHECK(u.report.figures[0].band_matched);
     o.band_match = false;
     Digest unmatched;
     unmatched.result(camo::camouflage(sample_scene(), o));

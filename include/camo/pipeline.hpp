@@ -219,6 +219,12 @@ struct Options {
     /// a background out of focus it takes out the sharp steps and speckle of pasted pieces and
     /// segment edges; a smudge among sharp stones gets its detail back. Needs quality_scores.
     bool band_match = true;
+    /// With the band match: where a part of a fill (a window of a 16th of the figure's box)
+    /// lacks the detail the background had there, the background's own detail at 0.7-5.6 px is
+    /// carried over in the share that makes up the difference (the detail transfer,
+    /// detail/band_match.hpp). A smooth blob in one part of a figure, which a gain for the whole
+    /// figure cannot raise, gets the background's grain; the coarse layout stays the fill's.
+    bool detail_transfer = true;
     /// Synthesis at the figure's scale (issue #18): the texture follows the luminance map only as
     /// finely as the findability score reads the layout, the cell c of the smallest figure
     /// (FindabilityOptions::cells; SynthesisOptions::map_sigma = c), and copies pieces f times
@@ -321,6 +327,9 @@ struct FigureReport {
     /// Its fill's fine detail was taken down to the background's own there, and that was kept
     /// (Options::band_match).
     bool band_matched = false;
+    /// The band match kept carried the background's own detail over where a part of the fill
+    /// lacked it (Options::detail_transfer).
+    bool detail_transferred = false;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
@@ -510,6 +519,10 @@ private:
     Status score_findability(std::size_t i, const Image<std::uint8_t>& img, FigureReport& fr) const;
     /// The band match (Options::band_match) of every figure, kept where it scores better (after
     /// the difficulty loop; the findability of a figure in its band stays in it).
+    /// Which of the band match's candidates (Options::band_match, detail_transfer) figure i
+    /// keeps: 0 the result as it is, 1 the gains alone, 2 with the detail transfer (null: none).
+    Status choose_band_match(std::size_t i, const Image<std::uint8_t>& now, const Image<std::uint8_t>* gained,
+                             const Image<std::uint8_t>* moved, const FigureReport& fr, std::uint8_t& take) const;
     Status match_bands_where_better(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
                                     detail::Progress& progress);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,

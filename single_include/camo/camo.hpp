@@ -15669,6 +15669,12 @@ struct Options {
     /// a background out of focus it takes out the sharp steps and speckle of pasted pieces and
     /// segment edges; a smudge among sharp stones gets its detail back. Needs quality_scores.
     bool band_match = true;
+    /// With the band match: where a part of a fill (a window of a 16th of the figure's box)
+    /// lacks the detail the background had there, the background's own detail at 0.7-5.6 px is
+    /// carried over in the share that makes up the difference (the detail transfer,
+    /// detail/band_match.hpp). A smooth blob in one part of a figure, which a gain for the whole
+    /// figure cannot raise, gets the background's grain; the coarse layout stays the fill's.
+    bool detail_transfer = true;
     /// Synthesis at the figure's scale (issue #18): the texture follows the luminance map only as
     /// finely as the findability score reads the layout, the cell c of the smallest figure
     /// (FindabilityOptions::cells; SynthesisOptions::map_sigma = c), and copies pieces f times
@@ -15771,6 +15777,9 @@ struct FigureReport {
     /// Its fill's fine detail was taken down to the background's own there, and that was kept
     /// (Options::band_match).
     bool band_matched = false;
+    /// The band match kept carried the background's own detail over where a part of the fill
+    /// lacked it (Options::detail_transfer).
+    bool detail_transferred = false;
     bool warped = false;                             ///< the background was warped around this figure
     double crossing_before = 0, crossing_after = 0;  ///< outline_crossing_share (with warp_background)
     bool has_quality = false;
@@ -15960,6 +15969,10 @@ private:
     Status score_findability(std::size_t i, const Image<std::uint8_t>& img, FigureReport& fr) const;
     /// The band match (Options::band_match) of every figure, kept where it scores better (after
     /// the difficulty loop; the findability of a figure in its band stays in it).
+    /// Which of the band match's candidates (Options::band_match, detail_transfer) figure i
+    /// keeps: 0 the result as it is, 1 the gains alone, 2 with the detail transfer (null: none).
+    Status choose_band_match(std::size_t i, const Image<std::uint8_t>& now, const Image<std::uint8_t>* gained,
+                             const Image<std::uint8_t>* moved, const FigureReport& fr, std::uint8_t& take) const;
     Status match_bands_where_better(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
                                     detail::Progress& progress);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,
@@ -16136,6 +16149,7 @@ inline std::string Report::to_json() const {
         j.kv("seam_blended", f.seam_blended);
         j.kv("texture_retried", f.texture_retried);
         j.kv("band_matched", f.band_matched);
+        j.kv("detail_transferred", f.detail_transferred);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;
@@ -16203,6 +16217,29 @@ CAMO_NAMESPACE_END
 // a weight that is 1 deep inside the figure and falls to about 0.1 on its outline pixels, so the
 // outline blend that ran before keeps its seam. Pixels outside F are never changed. Nothing
 // changes when every g_k is within kMinChange of 1 (match_bands returns false).
+//
+// A gain cannot raise what a part of the fill does not have: a smooth blob in one part of the
+// figure (the canyon's lion at easy: its dark mane filled from the shadowed water) has next to no
+// detail to raise, and the other parts keep the figure's g_k near 1. With the background's colours
+// given, the band match also carries the background's own detail over where the fill lacks it,
+// part by part (the detail transfer). Per band k and figure pixel p, over the window Q(p) of side
+// S = max(8, ceil(longest side of the box / 16)) px centred on p (the cells of
+// QualityScores::smooth_share; clamped to the crop), with e_r and e_b the sums over the figure's
+// pixels in Q(p) of B_k(L)^2 and B_k(L_b)^2,
+//     a_k(p) = sqrt(max(0, 1 - g_k^2 e_r / e_b))   (0 where e_b = 0),
+// the share of the background's band that, added to the fill's (uncorrelated with it), gives the
+// part the background's energy there; the colour channels become
+//     I'_c(p) = I_c(p) - w(p) (sum_k (1 - g_k) B_k(I_c)(p) - sum_k a_k(p) B_k(I_b)(p)),
+// with I_b the background's luma (0.2126 R + 0.7152 G + 0.0722 B of its sRGB values, the
+// weights of L*'s Y): the detail comes over grey, so the background's colour edges there (the
+// grey and orange of burnt bark) do not come into the fill's colours. Over the gallery's scenes,
+// seeds 1-4, luma did as well as per channel or better: the bokeh at easy texture 3.63 -> 3.43,
+// the meadow at easy 3.05 -> 2.98, every other mean within 0.02. The coarse layout (G_{s_3}) is
+// the fill's still; a part whose detail is the background's energy or more is left as the
+// gains make it (a_k = 0). The transfer runs only for a figure with a part that lacks much
+// (transfer_shares): a window's worth of pixels missing half the background's energy or more.
+// band_match_candidates() makes both candidates, the gains alone and with the transfer, from the
+// same bands; the pipeline keeps the one that scores better (Session::choose_band_match).
 #ifndef CAMO_DETAIL_BAND_MATCH_HPP
 #define CAMO_DETAIL_BAND_MATCH_HPP
 
@@ -16222,8 +16259,14 @@ struct BandMatch {
     static constexpr int kMargin = 18;          ///< crop margin: past 3 sigma of the coarsest Gaussian
     static constexpr double kMaxGain = 2.0;     ///< the most a band of the fill is raised
     static constexpr double kMinChange = 0.02;  ///< gains within this of 1: the fill is left as it is
+    static constexpr double kLacking = 0.5;     ///< the detail transfer: the energy share a part lacks
     double gain[kBands] = {1, 1, 1, 1};
 };
+
+/// t[x] += g s[x] for x < n (apart arrays: the loop vectorises; each t[x] is summed as before).
+inline void add_scaled(double* CAMO_RESTRICT t, const double* CAMO_RESTRICT s, double g, int n) {
+    for (int x = 0; x < n; ++x) t[x] += g * s[x];
+}
 
 /// Separable Gaussian blur of a w x h grid, borders clamped (gaussian_taps(sigma)), into `out`.
 inline void gauss_clamped(const std::vector<double>& in, int w, int h, double sigma, std::vector<double>& out,
@@ -16242,7 +16285,7 @@ inline void gauss_clamped(const std::vector<double>& in, int w, int h, double si
             const double gk = g[std::size_t(k + r)];
             const int lo = std::min(w, std::max(0, -k)), hi = std::max(lo, std::min(w, w - k));
             for (int x = 0; x < lo; ++x) t[x] += gk * row[0];
-            for (int x = lo; x < hi; ++x) t[x] += gk * row[x + k];
+            add_scaled(t + lo, row + lo + k, gk, hi - lo);
             for (int x = hi; x < w; ++x) t[x] += gk * row[w - 1];
         }
     }
@@ -16251,7 +16294,7 @@ inline void gauss_clamped(const std::vector<double>& in, int w, int h, double si
         for (int k = -r; k <= r; ++k) {
             const double* t = tmp.data() + std::size_t(std::min(h - 1, std::max(0, y + k))) * W;
             const double gk = g[std::size_t(k + r)];
-            for (int x = 0; x < w; ++x) o[x] += gk * t[x];
+            add_scaled(o, t, gk, w);
         }
     }
 }
@@ -16270,10 +16313,70 @@ void for_each_band(const std::vector<double>& v, int w, int h, Visit&& visit) {
     }
 }
 
+/// The L* of `img` (sRGB, 3 channels) over `crop`, row-major.
+inline std::vector<double> crop_luminance(const ConstImageView<std::uint8_t>& img, const Rect& crop) {
+    std::vector<double> L(std::size_t(crop.w) * std::size_t(crop.h));
+    for (int y = 0; y < crop.h; ++y)
+        for (int x = 0; x < crop.w; ++x) {
+            float lab[3];
+            srgb8_to_lab(img.at(crop.x + x, crop.y + y, 0), img.at(crop.x + x, crop.y + y, 1),
+                         img.at(crop.x + x, crop.y + y, 2), lab);
+            L[std::size_t(y) * std::size_t(crop.w) + std::size_t(x)] = double(lab[0]);
+        }
+    return L;
+}
+
+/// Channel 0 of `lab` (L*) over `crop`, row-major.
+inline std::vector<double> crop_luminance(const ConstImageView<float>& lab, const Rect& crop) {
+    std::vector<double> L(std::size_t(crop.w) * std::size_t(crop.h));
+    for (int y = 0; y < crop.h; ++y)
+        for (int x = 0; x < crop.w; ++x)
+            L[std::size_t(y) * std::size_t(crop.w) + std::size_t(x)] = double(lab.at(crop.x + x, crop.y + y, 0));
+    return L;
+}
+
+/// The detail transfer's window energies (see the top of this file): per band and crop pixel,
+/// the sums over the window Q(p) (of half side r) of B_k(L)^2 (fill) and B_k(L_b)^2
+/// (background) over the figure's pixels.
+struct BandWindows {
+    int r = 0;
+    std::vector<std::vector<float>> fill, background;
+};
+
+/// The sums of a w x h grid over the windows of side 2 r + 1 centred on each cell, clipped to
+/// the grid (a summed-area table: the same sums in the same order on every target).
+inline std::vector<double> window_sums(const std::vector<double>& v, int w, int h, int r) {
+    const std::size_t W1 = std::size_t(w) + 1;
+    std::vector<double> t(W1 * (std::size_t(h) + 1), 0.0);
+    for (int y = 0; y < h; ++y) {
+        double row = 0;
+        for (int x = 0; x < w; ++x) {
+            row += v[std::size_t(y) * std::size_t(w) + std::size_t(x)];
+            t[std::size_t(y + 1) * W1 + std::size_t(x + 1)] = t[std::size_t(y) * W1 + std::size_t(x + 1)] + row;
+        }
+    }
+    std::vector<double> out(v.size());
+    for (int y = 0; y < h; ++y) {
+        const std::size_t ya = std::size_t(std::max(0, y - r)), yb = std::size_t(std::min(h, y + r + 1));
+        for (int x = 0; x < w; ++x) {
+            const std::size_t xa = std::size_t(std::max(0, x - r)), xb = std::size_t(std::min(w, x + r + 1));
+            out[std::size_t(y) * std::size_t(w) + std::size_t(x)] =
+                (t[yb * W1 + xb] - t[ya * W1 + xb]) - (t[yb * W1 + xa] - t[ya * W1 + xa]);
+        }
+    }
+    return out;
+}
+
+/// The side S of the detail transfer's windows for a figure's box: its cells' of
+/// QualityScores::smooth_share.
+inline int transfer_window(const Rect& bbox) { return std::max(8, (std::max(bbox.w, bbox.h) + 15) / 16); }
+
 /// The band gains of figure `id` (the pixels where `key` is id; `bbox` holds them) of `img`
-/// against the background L* `bg_lab` (channel 0) it covers, and the crop they are taken on.
+/// against the background L* `bg_lab` (channel 0) it covers, and the crop they are taken on;
+/// with `windows`, the detail transfer's window energies too (from the same bands).
 inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const ConstImageView<float>& bg_lab,
-                            const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox, Rect& crop) {
+                            const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox, Rect& crop,
+                            BandWindows* windows = nullptr) {
     BandMatch bm;
     const int m = BandMatch::kMargin;
     const int x0 = std::max(0, bbox.x - m), y0 = std::max(0, bbox.y - m);
@@ -16282,31 +16385,30 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     if (crop.empty()) return bm;
     const int w = crop.w, h = crop.h;
     const std::size_t N = std::size_t(w) * std::size_t(h);
+    std::vector<double> sq;
+    if (windows) {
+        windows->r = transfer_window(bbox) / 2;
+        windows->fill.assign(BandMatch::kBands, {});
+        windows->background.assign(BandMatch::kBands, {});
+        sq.resize(N);
+    }
     // the result's L*, then the background's: each band's energy over the figure's pixels
     double e[2][BandMatch::kBands] = {};
     for (int which = 0; which < 2; ++which) {
-        std::vector<double> L(N);
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) {
-                double v = 0;
-                if (which == 0) {
-                    float lab[3];
-                    srgb8_to_lab(img.at(x0 + x, y0 + y, 0), img.at(x0 + x, y0 + y, 1), img.at(x0 + x, y0 + y, 2), lab);
-                    v = double(lab[0]);
-                } else {
-                    v = double(bg_lab.at(x0 + x, y0 + y, 0));
-                }
-                L[std::size_t(y) * std::size_t(w) + std::size_t(x)] = v;
-            }
+        const std::vector<double> L = which == 0 ? crop_luminance(img, crop) : crop_luminance(bg_lab, crop);
         for_each_band(L, w, h, [&](int k, const std::vector<double>& b) {
             double s = 0;
             for (int y = 0; y < h; ++y)
                 for (int x = 0; x < w; ++x) {
-                    if (key.at(x0 + x, y0 + y) != id) continue;
                     const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
-                    s += b[i] * b[i];
+                    const bool in = key.at(x0 + x, y0 + y) == id;
+                    if (windows) sq[i] = in ? b[i] * b[i] : 0.0;
+                    if (in) s += b[i] * b[i];
                 }
             e[which][k] = s;
+            if (!windows) return;
+            const std::vector<double> ws = window_sums(sq, w, h, windows->r);
+            (which == 0 ? windows->fill : windows->background)[std::size_t(k)].assign(ws.begin(), ws.end());
         });
     }
     for (int k = 0; k < BandMatch::kBands; ++k) {
@@ -16316,16 +16418,81 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     return bm;
 }
 
-/// The band match of figure `id` of `img` (3 channels; see the top of this file) against
-/// the background's Lab `bg_lab`. Returns whether any pixel was changed (false: every band of
-/// the fill has the background's energy, within kMinChange).
-inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>& bg_lab,
-                        const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox) {
+/// The detail transfer's shares a_k (see the top of this file) per band, per pixel of `crop`
+/// (0 outside the figure), from the window energies `win` and the gains `bm`; `any` says whether
+/// the transfer is worth a try: whether at least S^2 figure pixels (a window's worth) lack
+/// kLacking of the background's energy or more, on the mean over the bands (mean a_k^2 >=
+/// kLacking).
+inline std::vector<std::vector<float>> transfer_shares(const BandWindows& win, const BandMatch& bm,
+                                                       const ConstImageView<std::uint8_t>& key, int id,
+                                                       const Rect& bbox, const Rect& crop, bool& any) {
+    const int w = crop.w, h = crop.h;
+    const std::size_t N = std::size_t(w) * std::size_t(h);
+    std::vector<std::vector<float>> share(BandMatch::kBands, std::vector<float>(N, 0.0f));
+    std::size_t lacking = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (key.at(crop.x + x, crop.y + y) != id) continue;
+            const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+            double m = 0;
+            for (int k = 0; k < BandMatch::kBands; ++k) {
+                const double eb = double(win.background[std::size_t(k)][i]);
+                const double er = double(win.fill[std::size_t(k)][i]);
+                const double g2 = bm.gain[k] * bm.gain[k];
+                const double a = eb > 0 ? std::sqrt(std::max(0.0, 1.0 - g2 * er / eb)) : 0.0;
+                share[std::size_t(k)][i] = static_cast<float>(a);
+                m += a * a;
+            }
+            lacking += m >= BandMatch::kLacking * BandMatch::kBands;
+        }
+    const std::size_t S = std::size_t(transfer_window(bbox));
+    any = lacking >= S * S;
+    return share;
+}
+
+/// transfer_shares() of figure `id` of `img` against `bg_lab` for the gains `bm` (the window
+/// energies computed afresh).
+inline std::vector<std::vector<float>> transfer_shares(const ConstImageView<std::uint8_t>& img,
+                                                       const ConstImageView<float>& bg_lab,
+                                                       const ConstImageView<std::uint8_t>& key, int id,
+                                                       const Rect& bbox, const Rect& crop, const BandMatch& bm,
+                                                       bool& any) {
+    BandWindows win;
+    Rect c;
+    band_gains(img, bg_lab, key, id, bbox, c, &win);
+    return transfer_shares(win, bm, key, id, bbox, crop, any);
+}
+
+/// Which of band_match_candidates()'s outputs were written.
+struct BandMatchOutcome {
+    bool gained = false;  ///< `gained` changed: a band's gain is off 1 by more than kMinChange
+    bool moved = false;   ///< `moved` changed: a part of the figure lacked detail (the transfer ran)
+};
+
+/// The band match's two candidates for figure `id` of `src` (3 channels; see the top of this
+/// file) against the background's Lab `bg_lab`: into `gained` (if given) the gains alone, into
+/// `moved` (if given, with the background's colours `bg_rgb`) the gains and the detail
+/// transfer, written only when the transfer is worth a try (transfer_shares). Only the figure's
+/// pixels are written; src may be either output (each channel of it is read before it is
+/// written, `gained` first), and what changed is told against src.
+inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>& src,
+                                              const ConstImageView<float>& bg_lab,
+                                              const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox,
+                                              ImageView<std::uint8_t>* gained, ImageView<std::uint8_t>* moved,
+                                              const ConstImageView<std::uint8_t>* bg_rgb) {
+    BandMatchOutcome out;
     Rect crop;
-    const BandMatch bm = band_gains(img, bg_lab, key, id, bbox, crop);
-    bool any = false;
-    for (double g : bm.gain) any = any || std::fabs(g - 1.0) > BandMatch::kMinChange;
-    if (!any) return false;
+    BandWindows win;
+    const bool try_transfer = moved && bg_rgb;
+    const BandMatch bm = band_gains(src, bg_lab, key, id, bbox, crop, try_transfer ? &win : nullptr);
+    bool gains = false;
+    for (double g : bm.gain) gains = gains || std::fabs(g - 1.0) > BandMatch::kMinChange;
+    bool transfer = false;
+    std::vector<std::vector<float>> share;
+    if (try_transfer && !crop.empty()) share = transfer_shares(win, bm, key, id, bbox, crop, transfer);
+    win = BandWindows();
+    const bool write_gained = gained && gains;
+    if (!write_gained && !transfer) return out;
     const int w = crop.w, h = crop.h;
     const std::size_t N = std::size_t(w) * std::size_t(h);
     std::vector<double> inside(N), wt, tmp;
@@ -16335,30 +16502,63 @@ inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>
     gauss_clamped(inside, w, h, 2.0, wt, tmp);
     for (std::size_t i = 0; i < N; ++i) wt[i] = inside[i] > 0 ? std::min(1.0, std::max(0.0, 2.0 * wt[i] - 1.0)) : 0.0;
     inside = std::vector<double>();  // (the weight is all that is needed of it now)
-    std::vector<double> v(N), d(N);
-    bool changed = false;
-    for (int c = 0; c < 3; ++c) {
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x)
-                v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(img.at(crop.x + x, crop.y + y, c));
-        // d = sum over k of (1 - g_k) B_k, the bands added in order
-        std::fill(d.begin(), d.end(), 0.0);
-        for_each_band(v, w, h, [&](int k, const std::vector<double>& b) {
-            const double f = 1.0 - bm.gain[k];
-            for (std::size_t i = 0; i < N; ++i)
-                if (wt[i] > 0) d[i] += f * b[i];
-        });
+    std::vector<double> v(N), d(N), t(transfer ? N : 0), vb(transfer ? N : 0);
+    // writes dst = v - w (d - t) over the figure's pixels of channel c; true if one changed
+    const auto write = [&](ImageView<std::uint8_t>& dst, int c, bool with_transfer) {
+        bool changed = false;
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
                 const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
                 if (!(wt[i] > 0)) continue;
-                std::uint8_t& p = img.at(crop.x + x, crop.y + y, c);
-                const std::uint8_t q = to_u8(static_cast<float>(v[i] - wt[i] * d[i]));
-                changed = changed || q != p;
-                p = q;
+                const double dd = with_transfer ? d[i] - t[i] : d[i];
+                const std::uint8_t q = to_u8(static_cast<float>(v[i] - wt[i] * dd));
+                changed = changed || q != std::uint8_t(v[i]);
+                dst.at(crop.x + x, crop.y + y, c) = q;
             }
+        return changed;
+    };
+    for (int c = 0; c < 3; ++c) {
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x)
+                v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(src.at(crop.x + x, crop.y + y, c));
+        // d = sum over k of (1 - g_k) B_k (none when every gain is within kMinChange of 1), the
+        // bands added in order; t = sum over k of a_k B_k(I_b), I_b the background's luma
+        std::fill(d.begin(), d.end(), 0.0);
+        if (gains)
+            for_each_band(v, w, h, [&](int k, const std::vector<double>& b) {
+                const double f = 1.0 - bm.gain[k];
+                for (std::size_t i = 0; i < N; ++i)
+                    if (wt[i] > 0) d[i] += f * b[i];
+            });
+        if (transfer && c == 0) {  // (the same for every channel)
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    const std::uint8_t* p = bg_rgb->px(crop.x + x, crop.y + y);
+                    vb[std::size_t(y) * std::size_t(w) + std::size_t(x)] =
+                        0.2126 * double(p[0]) + 0.7152 * double(p[1]) + 0.0722 * double(p[2]);
+                }
+            for_each_band(vb, w, h, [&](int k, const std::vector<double>& b) {
+                const std::vector<float>& a = share[std::size_t(k)];
+                for (std::size_t i = 0; i < N; ++i)
+                    if (wt[i] > 0) t[i] += double(a[i]) * b[i];
+            });
+        }
+        if (write_gained) out.gained = write(*gained, c, false) || out.gained;
+        if (transfer) out.moved = write(*moved, c, true) || out.moved;
     }
-    return changed;
+    return out;
+}
+
+/// The band match of figure `id` of `img` (3 channels; see the top of this file) against
+/// the background's Lab `bg_lab`, with the detail transfer when the background's colours
+/// `bg_rgb` (3 channels) are given and a part lacks detail. Returns whether any pixel was
+/// changed (false: every band of the fill has the background's energy, within kMinChange, and
+/// no part lacks much).
+inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>& bg_lab,
+                        const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox,
+                        const ConstImageView<std::uint8_t>* bg_rgb = nullptr) {
+    const BandMatchOutcome o = band_match_candidates(img, bg_lab, key, id, bbox, &img, bg_rgb ? &img : nullptr, bg_rgb);
+    return o.gained || o.moved;
 }
 
 }  // namespace detail
@@ -16395,15 +16595,16 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     if (retry) trials += database + 13.0 * px;                              // the retry's database and second result
     if (opt.quality_scores && opt.seam_blend_by_score) trials += 7.0 * px;  // the trial blend's copies
     if (opt.quality_scores && opt.band_match) {
-        // the trial copy, and the band match's 7 grids of doubles on the crop of the largest
-        // figure (its box at any angle within its scaled diagonal, and the margin)
+        // the trial copy (two with the detail transfer), and the band match's 7 grids of doubles
+        // on the crop of the largest figure (its box at any angle within its scaled diagonal, and
+        // the margin; 12 with the transfer's shares and window sums)
         double crop = 0;
         for (const FigureSpec& f : scene.figures) {
             const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale) +
                              2.0 * detail::BandMatch::kMargin;
             crop = std::max(crop, std::min(px, d * d));
         }
-        trials += 3.0 * px + 56.0 * crop;
+        trials += opt.detail_transfer ? 6.0 * px + 96.0 * crop : 3.0 * px + 56.0 * crop;
     }
     if (opt.quality_scores && opt.findability_scores && opt.layout_texture_scores) {
         // the reference image, and per figure its shading's copy and weights (25 bytes a box pixel)
@@ -17879,37 +18080,77 @@ inline Status Session::match_bands_where_better(SynthesisResult& sr, Report& rep
                                                 detail::Progress& progress) {
     if (!opt_.band_match || !opt_.quality_scores) return Status();
     CAMO_DETAIL_CHECK(progress.report("band match", 0.0));
+    // two candidates per figure: the band gains alone (in place, one figure after another, each
+    // against the gains of those before it), and with the detail transfer
     Image<std::uint8_t> matched = Image<std::uint8_t>::copy_of(sr.image.cview());
-    std::vector<std::uint8_t> take(placed_.size(), 0);
-    bool any = false;
-    for (std::size_t i = 0; i < placed_.size(); ++i)
-        take[i] =
-            detail::match_bands(matched.view(), bg_lab_.cview(), answer_key_.cview(), int(i + 1), placed_[i].bbox);
-    // per figure: kept where its texture and outline come out nearer the background's own, and
-    // a figure in its difficulty's band stays in it
+    Image<std::uint8_t> moved;
+    if (opt_.detail_transfer) moved = Image<std::uint8_t>::copy_of(sr.image.cview());
+    const ConstImageView<std::uint8_t> bg = bg_rgb_.cview();
+    std::vector<std::uint8_t> gained(placed_.size(), 0), transferred(placed_.size(), 0);
+    ImageView<std::uint8_t> gv = matched.view(), mv = moved.view();
     for (std::size_t i = 0; i < placed_.size(); ++i) {
-        if (!take[i]) continue;
-        QualityScores a, b;
-        CAMO_DETAIL_ASSIGN(a, quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        CAMO_DETAIL_ASSIGN(b, quality_[i].try_score(matched.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        // (on a smooth place always: there the finest texture level reads any smooth fill as
-        // foreign against the background's own noise, which no eye sees)
-        take[i] = hide_[i] < opt_.seam_blend_below || texture_outline_excess(b) < texture_outline_excess(a);
-        if (take[i] && rep.figures[i].band_reached) {
-            FigureReport trial = rep.figures[i];
-            CAMO_DETAIL_CHECK(score_findability(i, matched, trial));
-            take[i] = trial.band_reached;
-        }
+        const detail::BandMatchOutcome o =
+            detail::band_match_candidates(matched.cview(), bg_lab_.cview(), answer_key_.cview(), int(i + 1),
+                                          placed_[i].bbox, &gv, opt_.detail_transfer ? &mv : nullptr, &bg);
+        gained[i] = o.gained;
+        transferred[i] = o.moved;
+    }
+    // per figure: the one whose texture and outline come out nearest the background's own, the
+    // result as it is too (on a smooth place only the two candidates: there the finest texture
+    // level reads any smooth fill as foreign against the background's own noise, which no eye
+    // sees), and a figure in its difficulty's band stays in it
+    std::vector<std::uint8_t> take(placed_.size(), 0);  // 0: as it is, 1: gains, 2: with the transfer
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        if (!gained[i] && !transferred[i]) continue;
+        CAMO_DETAIL_CHECK(choose_band_match(i, sr.image, gained[i] ? &matched : nullptr,
+                                            transferred[i] ? &moved : nullptr, rep.figures[i], take[i]));
         rep.figures[i].band_matched = take[i] != 0;
+        rep.figures[i].detail_transferred = take[i] == 2;
         any = any || take[i];
     }
     if (any) {
-        take_figures(sr.image, matched, take);
+        std::vector<std::uint8_t> pick(placed_.size(), 0);
+        for (int which = 1; which <= 2; ++which) {
+            for (std::size_t i = 0; i < placed_.size(); ++i) pick[i] = take[i] == which;
+            if (std::find(pick.begin(), pick.end(), std::uint8_t(1)) != pick.end())
+                take_figures(sr.image, which == 1 ? matched : moved, pick);
+        }
         for (std::size_t i = 0; i < placed_.size(); ++i)
             CAMO_DETAIL_CHECK(score_findability(i, sr.image, rep.figures[i]));
     }
     CAMO_DETAIL_CHECK(progress.report("band match", 1.0));
     rep.timings_ms.push_back({"band match", clock.lap()});
+    return Status();
+}
+
+inline Status Session::choose_band_match(std::size_t i, const Image<std::uint8_t>& now,
+                                         const Image<std::uint8_t>* gained, const Image<std::uint8_t>* moved,
+                                         const FigureReport& fr, std::uint8_t& take) const {
+    const bool smooth = hide_[i] < opt_.seam_blend_below;
+    double best = 0;
+    take = 0;
+    if (!smooth) {
+        QualityScores q;
+        CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(now.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        best = texture_outline_excess(q);
+    }
+    const Image<std::uint8_t>* cand[2] = {gained, moved};
+    for (int c = 0; c < 2; ++c) {
+        if (!cand[c]) continue;
+        QualityScores q;
+        CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(cand[c]->cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        const double e = texture_outline_excess(q);
+        const bool first_on_smooth = smooth && take == 0;  // (kept there unless the other is better)
+        if (!first_on_smooth && !(e < best)) continue;
+        if (fr.band_reached) {
+            FigureReport trial = fr;
+            CAMO_DETAIL_CHECK(score_findability(i, *cand[c], trial));
+            if (!trial.band_reached) continue;
+        }
+        best = e;
+        take = std::uint8_t(c + 1);
+    }
     return Status();
 }
 

@@ -25,6 +25,29 @@
 // a weight that is 1 deep inside the figure and falls to about 0.1 on its outline pixels, so the
 // outline blend that ran before keeps its seam. Pixels outside F are never changed. Nothing
 // changes when every g_k is within kMinChange of 1 (match_bands returns false).
+//
+// A gain cannot raise what a part of the fill does not have: a smooth blob in one part of the
+// figure (the canyon's lion at easy: its dark mane filled from the shadowed water) has next to no
+// detail to raise, and the other parts keep the figure's g_k near 1. With the background's colours
+// given, the band match also carries the background's own detail over where the fill lacks it,
+// part by part (the detail transfer). Per band k and figure pixel p, over the window Q(p) of side
+// S = max(8, ceil(longest side of the box / 16)) px centred on p (the cells of
+// QualityScores::smooth_share; clamped to the crop), with e_r and e_b the sums over the figure's
+// pixels in Q(p) of B_k(L)^2 and B_k(L_b)^2,
+//     a_k(p) = sqrt(max(0, 1 - g_k^2 e_r / e_b))   (0 where e_b = 0),
+// the share of the background's band that, added to the fill's (uncorrelated with it), gives the
+// part the background's energy there; the colour channels become
+//     I'_c(p) = I_c(p) - w(p) (sum_k (1 - g_k) B_k(I_c)(p) - sum_k a_k(p) B_k(I_b)(p)),
+// with I_b the background's luma (0.2126 R + 0.7152 G + 0.0722 B of its sRGB values, the
+// weights of L*'s Y): the detail comes over grey, so the background's colour edges there (the
+// grey and orange of burnt bark) do not come into the fill's colours. Over the gallery's scenes,
+// seeds 1-4, luma did as well as per channel or better: the bokeh at easy texture 3.63 -> 3.43,
+// the meadow at easy 3.05 -> 2.98, every other mean within 0.02. The coarse layout (G_{s_3}) is
+// the fill's still; a part whose detail is the background's energy or more is left as the
+// gains make it (a_k = 0). The transfer runs only for a figure with a part that lacks much
+// (transfer_shares): a window's worth of pixels missing half the background's energy or more.
+// band_match_candidates() makes both candidates, the gains alone and with the transfer, from the
+// same bands; the pipeline keeps the one that scores better (Session::choose_band_match).
 #ifndef CAMO_DETAIL_BAND_MATCH_HPP
 #define CAMO_DETAIL_BAND_MATCH_HPP
 
@@ -44,8 +67,14 @@ struct BandMatch {
     static constexpr int kMargin = 18;          ///< crop margin: past 3 sigma of the coarsest Gaussian
     static constexpr double kMaxGain = 2.0;     ///< the most a band of the fill is raised
     static constexpr double kMinChange = 0.02;  ///< gains within this of 1: the fill is left as it is
+    static constexpr double kLacking = 0.5;     ///< the detail transfer: the energy share a part lacks
     double gain[kBands] = {1, 1, 1, 1};
 };
+
+/// t[x] += g s[x] for x < n (apart arrays: the loop vectorises; each t[x] is summed as before).
+inline void add_scaled(double* CAMO_RESTRICT t, const double* CAMO_RESTRICT s, double g, int n) {
+    for (int x = 0; x < n; ++x) t[x] += g * s[x];
+}
 
 /// Separable Gaussian blur of a w x h grid, borders clamped (gaussian_taps(sigma)), into `out`.
 inline void gauss_clamped(const std::vector<double>& in, int w, int h, double sigma, std::vector<double>& out,
@@ -64,7 +93,7 @@ inline void gauss_clamped(const std::vector<double>& in, int w, int h, double si
             const double gk = g[std::size_t(k + r)];
             const int lo = std::min(w, std::max(0, -k)), hi = std::max(lo, std::min(w, w - k));
             for (int x = 0; x < lo; ++x) t[x] += gk * row[0];
-            for (int x = lo; x < hi; ++x) t[x] += gk * row[x + k];
+            add_scaled(t + lo, row + lo + k, gk, hi - lo);
             for (int x = hi; x < w; ++x) t[x] += gk * row[w - 1];
         }
     }
@@ -73,7 +102,7 @@ inline void gauss_clamped(const std::vector<double>& in, int w, int h, double si
         for (int k = -r; k <= r; ++k) {
             const double* t = tmp.data() + std::size_t(std::min(h - 1, std::max(0, y + k))) * W;
             const double gk = g[std::size_t(k + r)];
-            for (int x = 0; x < w; ++x) o[x] += gk * t[x];
+            add_scaled(o, t, gk, w);
         }
     }
 }
@@ -92,10 +121,70 @@ void for_each_band(const std::vector<double>& v, int w, int h, Visit&& visit) {
     }
 }
 
+/// The L* of `img` (sRGB, 3 channels) over `crop`, row-major.
+inline std::vector<double> crop_luminance(const ConstImageView<std::uint8_t>& img, const Rect& crop) {
+    std::vector<double> L(std::size_t(crop.w) * std::size_t(crop.h));
+    for (int y = 0; y < crop.h; ++y)
+        for (int x = 0; x < crop.w; ++x) {
+            float lab[3];
+            srgb8_to_lab(img.at(crop.x + x, crop.y + y, 0), img.at(crop.x + x, crop.y + y, 1),
+                         img.at(crop.x + x, crop.y + y, 2), lab);
+            L[std::size_t(y) * std::size_t(crop.w) + std::size_t(x)] = double(lab[0]);
+        }
+    return L;
+}
+
+/// Channel 0 of `lab` (L*) over `crop`, row-major.
+inline std::vector<double> crop_luminance(const ConstImageView<float>& lab, const Rect& crop) {
+    std::vector<double> L(std::size_t(crop.w) * std::size_t(crop.h));
+    for (int y = 0; y < crop.h; ++y)
+        for (int x = 0; x < crop.w; ++x)
+            L[std::size_t(y) * std::size_t(crop.w) + std::size_t(x)] = double(lab.at(crop.x + x, crop.y + y, 0));
+    return L;
+}
+
+/// The detail transfer's window energies (see the top of this file): per band and crop pixel,
+/// the sums over the window Q(p) (of half side r) of B_k(L)^2 (fill) and B_k(L_b)^2
+/// (background) over the figure's pixels.
+struct BandWindows {
+    int r = 0;
+    std::vector<std::vector<float>> fill, background;
+};
+
+/// The sums of a w x h grid over the windows of side 2 r + 1 centred on each cell, clipped to
+/// the grid (a summed-area table: the same sums in the same order on every target).
+inline std::vector<double> window_sums(const std::vector<double>& v, int w, int h, int r) {
+    const std::size_t W1 = std::size_t(w) + 1;
+    std::vector<double> t(W1 * (std::size_t(h) + 1), 0.0);
+    for (int y = 0; y < h; ++y) {
+        double row = 0;
+        for (int x = 0; x < w; ++x) {
+            row += v[std::size_t(y) * std::size_t(w) + std::size_t(x)];
+            t[std::size_t(y + 1) * W1 + std::size_t(x + 1)] = t[std::size_t(y) * W1 + std::size_t(x + 1)] + row;
+        }
+    }
+    std::vector<double> out(v.size());
+    for (int y = 0; y < h; ++y) {
+        const std::size_t ya = std::size_t(std::max(0, y - r)), yb = std::size_t(std::min(h, y + r + 1));
+        for (int x = 0; x < w; ++x) {
+            const std::size_t xa = std::size_t(std::max(0, x - r)), xb = std::size_t(std::min(w, x + r + 1));
+            out[std::size_t(y) * std::size_t(w) + std::size_t(x)] =
+                (t[yb * W1 + xb] - t[ya * W1 + xb]) - (t[yb * W1 + xa] - t[ya * W1 + xa]);
+        }
+    }
+    return out;
+}
+
+/// The side S of the detail transfer's windows for a figure's box: its cells' of
+/// QualityScores::smooth_share.
+inline int transfer_window(const Rect& bbox) { return std::max(8, (std::max(bbox.w, bbox.h) + 15) / 16); }
+
 /// The band gains of figure `id` (the pixels where `key` is id; `bbox` holds them) of `img`
-/// against the background L* `bg_lab` (channel 0) it covers, and the crop they are taken on.
+/// against the background L* `bg_lab` (channel 0) it covers, and the crop they are taken on;
+/// with `windows`, the detail transfer's window energies too (from the same bands).
 inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const ConstImageView<float>& bg_lab,
-                            const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox, Rect& crop) {
+                            const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox, Rect& crop,
+                            BandWindows* windows = nullptr) {
     BandMatch bm;
     const int m = BandMatch::kMargin;
     const int x0 = std::max(0, bbox.x - m), y0 = std::max(0, bbox.y - m);
@@ -104,31 +193,30 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     if (crop.empty()) return bm;
     const int w = crop.w, h = crop.h;
     const std::size_t N = std::size_t(w) * std::size_t(h);
+    std::vector<double> sq;
+    if (windows) {
+        windows->r = transfer_window(bbox) / 2;
+        windows->fill.assign(BandMatch::kBands, {});
+        windows->background.assign(BandMatch::kBands, {});
+        sq.resize(N);
+    }
     // the result's L*, then the background's: each band's energy over the figure's pixels
     double e[2][BandMatch::kBands] = {};
     for (int which = 0; which < 2; ++which) {
-        std::vector<double> L(N);
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x) {
-                double v = 0;
-                if (which == 0) {
-                    float lab[3];
-                    srgb8_to_lab(img.at(x0 + x, y0 + y, 0), img.at(x0 + x, y0 + y, 1), img.at(x0 + x, y0 + y, 2), lab);
-                    v = double(lab[0]);
-                } else {
-                    v = double(bg_lab.at(x0 + x, y0 + y, 0));
-                }
-                L[std::size_t(y) * std::size_t(w) + std::size_t(x)] = v;
-            }
+        const std::vector<double> L = which == 0 ? crop_luminance(img, crop) : crop_luminance(bg_lab, crop);
         for_each_band(L, w, h, [&](int k, const std::vector<double>& b) {
             double s = 0;
             for (int y = 0; y < h; ++y)
                 for (int x = 0; x < w; ++x) {
-                    if (key.at(x0 + x, y0 + y) != id) continue;
                     const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
-                    s += b[i] * b[i];
+                    const bool in = key.at(x0 + x, y0 + y) == id;
+                    if (windows) sq[i] = in ? b[i] * b[i] : 0.0;
+                    if (in) s += b[i] * b[i];
                 }
             e[which][k] = s;
+            if (!windows) return;
+            const std::vector<double> ws = window_sums(sq, w, h, windows->r);
+            (which == 0 ? windows->fill : windows->background)[std::size_t(k)].assign(ws.begin(), ws.end());
         });
     }
     for (int k = 0; k < BandMatch::kBands; ++k) {
@@ -138,16 +226,81 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     return bm;
 }
 
-/// The band match of figure `id` of `img` (3 channels; see the top of this file) against
-/// the background's Lab `bg_lab`. Returns whether any pixel was changed (false: every band of
-/// the fill has the background's energy, within kMinChange).
-inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>& bg_lab,
-                        const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox) {
+/// The detail transfer's shares a_k (see the top of this file) per band, per pixel of `crop`
+/// (0 outside the figure), from the window energies `win` and the gains `bm`; `any` says whether
+/// the transfer is worth a try: whether at least S^2 figure pixels (a window's worth) lack
+/// kLacking of the background's energy or more, on the mean over the bands (mean a_k^2 >=
+/// kLacking).
+inline std::vector<std::vector<float>> transfer_shares(const BandWindows& win, const BandMatch& bm,
+                                                       const ConstImageView<std::uint8_t>& key, int id,
+                                                       const Rect& bbox, const Rect& crop, bool& any) {
+    const int w = crop.w, h = crop.h;
+    const std::size_t N = std::size_t(w) * std::size_t(h);
+    std::vector<std::vector<float>> share(BandMatch::kBands, std::vector<float>(N, 0.0f));
+    std::size_t lacking = 0;
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            if (key.at(crop.x + x, crop.y + y) != id) continue;
+            const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+            double m = 0;
+            for (int k = 0; k < BandMatch::kBands; ++k) {
+                const double eb = double(win.background[std::size_t(k)][i]);
+                const double er = double(win.fill[std::size_t(k)][i]);
+                const double g2 = bm.gain[k] * bm.gain[k];
+                const double a = eb > 0 ? std::sqrt(std::max(0.0, 1.0 - g2 * er / eb)) : 0.0;
+                share[std::size_t(k)][i] = static_cast<float>(a);
+                m += a * a;
+            }
+            lacking += m >= BandMatch::kLacking * BandMatch::kBands;
+        }
+    const std::size_t S = std::size_t(transfer_window(bbox));
+    any = lacking >= S * S;
+    return share;
+}
+
+/// transfer_shares() of figure `id` of `img` against `bg_lab` for the gains `bm` (the window
+/// energies computed afresh).
+inline std::vector<std::vector<float>> transfer_shares(const ConstImageView<std::uint8_t>& img,
+                                                       const ConstImageView<float>& bg_lab,
+                                                       const ConstImageView<std::uint8_t>& key, int id,
+                                                       const Rect& bbox, const Rect& crop, const BandMatch& bm,
+                                                       bool& any) {
+    BandWindows win;
+    Rect c;
+    band_gains(img, bg_lab, key, id, bbox, c, &win);
+    return transfer_shares(win, bm, key, id, bbox, crop, any);
+}
+
+/// Which of band_match_candidates()'s outputs were written.
+struct BandMatchOutcome {
+    bool gained = false;  ///< `gained` changed: a band's gain is off 1 by more than kMinChange
+    bool moved = false;   ///< `moved` changed: a part of the figure lacked detail (the transfer ran)
+};
+
+/// The band match's two candidates for figure `id` of `src` (3 channels; see the top of this
+/// file) against the background's Lab `bg_lab`: into `gained` (if given) the gains alone, into
+/// `moved` (if given, with the background's colours `bg_rgb`) the gains and the detail
+/// transfer, written only when the transfer is worth a try (transfer_shares). Only the figure's
+/// pixels are written; src may be either output (each channel of it is read before it is
+/// written, `gained` first), and what changed is told against src.
+inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>& src,
+                                              const ConstImageView<float>& bg_lab,
+                                              const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox,
+                                              ImageView<std::uint8_t>* gained, ImageView<std::uint8_t>* moved,
+                                              const ConstImageView<std::uint8_t>* bg_rgb) {
+    BandMatchOutcome out;
     Rect crop;
-    const BandMatch bm = band_gains(img, bg_lab, key, id, bbox, crop);
-    bool any = false;
-    for (double g : bm.gain) any = any || std::fabs(g - 1.0) > BandMatch::kMinChange;
-    if (!any) return false;
+    BandWindows win;
+    const bool try_transfer = moved && bg_rgb;
+    const BandMatch bm = band_gains(src, bg_lab, key, id, bbox, crop, try_transfer ? &win : nullptr);
+    bool gains = false;
+    for (double g : bm.gain) gains = gains || std::fabs(g - 1.0) > BandMatch::kMinChange;
+    bool transfer = false;
+    std::vector<std::vector<float>> share;
+    if (try_transfer && !crop.empty()) share = transfer_shares(win, bm, key, id, bbox, crop, transfer);
+    win = BandWindows();
+    const bool write_gained = gained && gains;
+    if (!write_gained && !transfer) return out;
     const int w = crop.w, h = crop.h;
     const std::size_t N = std::size_t(w) * std::size_t(h);
     std::vector<double> inside(N), wt, tmp;
@@ -157,30 +310,63 @@ inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>
     gauss_clamped(inside, w, h, 2.0, wt, tmp);
     for (std::size_t i = 0; i < N; ++i) wt[i] = inside[i] > 0 ? std::min(1.0, std::max(0.0, 2.0 * wt[i] - 1.0)) : 0.0;
     inside = std::vector<double>();  // (the weight is all that is needed of it now)
-    std::vector<double> v(N), d(N);
-    bool changed = false;
-    for (int c = 0; c < 3; ++c) {
-        for (int y = 0; y < h; ++y)
-            for (int x = 0; x < w; ++x)
-                v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(img.at(crop.x + x, crop.y + y, c));
-        // d = sum over k of (1 - g_k) B_k, the bands added in order
-        std::fill(d.begin(), d.end(), 0.0);
-        for_each_band(v, w, h, [&](int k, const std::vector<double>& b) {
-            const double f = 1.0 - bm.gain[k];
-            for (std::size_t i = 0; i < N; ++i)
-                if (wt[i] > 0) d[i] += f * b[i];
-        });
+    std::vector<double> v(N), d(N), t(transfer ? N : 0), vb(transfer ? N : 0);
+    // writes dst = v - w (d - t) over the figure's pixels of channel c; true if one changed
+    const auto write = [&](ImageView<std::uint8_t>& dst, int c, bool with_transfer) {
+        bool changed = false;
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
                 const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
                 if (!(wt[i] > 0)) continue;
-                std::uint8_t& p = img.at(crop.x + x, crop.y + y, c);
-                const std::uint8_t q = to_u8(static_cast<float>(v[i] - wt[i] * d[i]));
-                changed = changed || q != p;
-                p = q;
+                const double dd = with_transfer ? d[i] - t[i] : d[i];
+                const std::uint8_t q = to_u8(static_cast<float>(v[i] - wt[i] * dd));
+                changed = changed || q != std::uint8_t(v[i]);
+                dst.at(crop.x + x, crop.y + y, c) = q;
             }
+        return changed;
+    };
+    for (int c = 0; c < 3; ++c) {
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x)
+                v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(src.at(crop.x + x, crop.y + y, c));
+        // d = sum over k of (1 - g_k) B_k (none when every gain is within kMinChange of 1), the
+        // bands added in order; t = sum over k of a_k B_k(I_b), I_b the background's luma
+        std::fill(d.begin(), d.end(), 0.0);
+        if (gains)
+            for_each_band(v, w, h, [&](int k, const std::vector<double>& b) {
+                const double f = 1.0 - bm.gain[k];
+                for (std::size_t i = 0; i < N; ++i)
+                    if (wt[i] > 0) d[i] += f * b[i];
+            });
+        if (transfer && c == 0) {  // (the same for every channel)
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x) {
+                    const std::uint8_t* p = bg_rgb->px(crop.x + x, crop.y + y);
+                    vb[std::size_t(y) * std::size_t(w) + std::size_t(x)] =
+                        0.2126 * double(p[0]) + 0.7152 * double(p[1]) + 0.0722 * double(p[2]);
+                }
+            for_each_band(vb, w, h, [&](int k, const std::vector<double>& b) {
+                const std::vector<float>& a = share[std::size_t(k)];
+                for (std::size_t i = 0; i < N; ++i)
+                    if (wt[i] > 0) t[i] += double(a[i]) * b[i];
+            });
+        }
+        if (write_gained) out.gained = write(*gained, c, false) || out.gained;
+        if (transfer) out.moved = write(*moved, c, true) || out.moved;
     }
-    return changed;
+    return out;
+}
+
+/// The band match of figure `id` of `img` (3 channels; see the top of this file) against
+/// the background's Lab `bg_lab`, with the detail transfer when the background's colours
+/// `bg_rgb` (3 channels) are given and a part lacks detail. Returns whether any pixel was
+/// changed (false: every band of the fill has the background's energy, within kMinChange, and
+/// no part lacks much).
+inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>& bg_lab,
+                        const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox,
+                        const ConstImageView<std::uint8_t>* bg_rgb = nullptr) {
+    const BandMatchOutcome o = band_match_candidates(img, bg_lab, key, id, bbox, &img, bg_rgb ? &img : nullptr, bg_rgb);
+    return o.gained || o.moved;
 }
 
 }  // namespace detail

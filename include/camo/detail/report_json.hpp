@@ -111,6 +111,7 @@ inline std::string Report::to_json() const {
         j.kv("seam_blended", f.seam_blended);
         j.kv("texture_retried", f.texture_retried);
         j.kv("band_matched", f.band_matched);
+        j.kv("detail_transferred", f.detail_transferred);
         j.key("critical").begin_object().kv("pixels", f.critical_pixels).kv("automatic", f.critical_auto).end_object();
         if (f.has_findability) {
             const Findability& q = f.findability;

@@ -291,37 +291,77 @@ inline Status Session::match_bands_where_better(SynthesisResult& sr, Report& rep
                                                 detail::Progress& progress) {
     if (!opt_.band_match || !opt_.quality_scores) return Status();
     CAMO_DETAIL_CHECK(progress.report("band match", 0.0));
+    // two candidates per figure: the band gains alone (in place, one figure after another, each
+    // against the gains of those before it), and with the detail transfer
     Image<std::uint8_t> matched = Image<std::uint8_t>::copy_of(sr.image.cview());
-    std::vector<std::uint8_t> take(placed_.size(), 0);
-    bool any = false;
-    for (std::size_t i = 0; i < placed_.size(); ++i)
-        take[i] =
-            detail::match_bands(matched.view(), bg_lab_.cview(), answer_key_.cview(), int(i + 1), placed_[i].bbox);
-    // per figure: kept where its texture and outline come out nearer the background's own, and
-    // a figure in its difficulty's band stays in it
+    Image<std::uint8_t> moved;
+    if (opt_.detail_transfer) moved = Image<std::uint8_t>::copy_of(sr.image.cview());
+    const ConstImageView<std::uint8_t> bg = bg_rgb_.cview();
+    std::vector<std::uint8_t> gained(placed_.size(), 0), transferred(placed_.size(), 0);
+    ImageView<std::uint8_t> gv = matched.view(), mv = moved.view();
     for (std::size_t i = 0; i < placed_.size(); ++i) {
-        if (!take[i]) continue;
-        QualityScores a, b;
-        CAMO_DETAIL_ASSIGN(a, quality_[i].try_score(sr.image.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        CAMO_DETAIL_ASSIGN(b, quality_[i].try_score(matched.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        // (on a smooth place always: there the finest texture level reads any smooth fill as
-        // foreign against the background's own noise, which no eye sees)
-        take[i] = hide_[i] < opt_.seam_blend_below || texture_outline_excess(b) < texture_outline_excess(a);
-        if (take[i] && rep.figures[i].band_reached) {
-            FigureReport trial = rep.figures[i];
-            CAMO_DETAIL_CHECK(score_findability(i, matched, trial));
-            take[i] = trial.band_reached;
-        }
+        const detail::BandMatchOutcome o =
+            detail::band_match_candidates(matched.cview(), bg_lab_.cview(), answer_key_.cview(), int(i + 1),
+                                          placed_[i].bbox, &gv, opt_.detail_transfer ? &mv : nullptr, &bg);
+        gained[i] = o.gained;
+        transferred[i] = o.moved;
+    }
+    // per figure: the one whose texture and outline come out nearest the background's own, the
+    // result as it is too (on a smooth place only the two candidates: there the finest texture
+    // level reads any smooth fill as foreign against the background's own noise, which no eye
+    // sees), and a figure in its difficulty's band stays in it
+    std::vector<std::uint8_t> take(placed_.size(), 0);  // 0: as it is, 1: gains, 2: with the transfer
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        if (!gained[i] && !transferred[i]) continue;
+        CAMO_DETAIL_CHECK(choose_band_match(i, sr.image, gained[i] ? &matched : nullptr,
+                                            transferred[i] ? &moved : nullptr, rep.figures[i], take[i]));
         rep.figures[i].band_matched = take[i] != 0;
+        rep.figures[i].detail_transferred = take[i] == 2;
         any = any || take[i];
     }
     if (any) {
-        take_figures(sr.image, matched, take);
+        std::vector<std::uint8_t> pick(placed_.size(), 0);
+        for (int which = 1; which <= 2; ++which) {
+            for (std::size_t i = 0; i < placed_.size(); ++i) pick[i] = take[i] == which;
+            if (std::find(pick.begin(), pick.end(), std::uint8_t(1)) != pick.end())
+                take_figures(sr.image, which == 1 ? matched : moved, pick);
+        }
         for (std::size_t i = 0; i < placed_.size(); ++i)
             CAMO_DETAIL_CHECK(score_findability(i, sr.image, rep.figures[i]));
     }
     CAMO_DETAIL_CHECK(progress.report("band match", 1.0));
     rep.timings_ms.push_back({"band match", clock.lap()});
+    return Status();
+}
+
+inline Status Session::choose_band_match(std::size_t i, const Image<std::uint8_t>& now,
+                                         const Image<std::uint8_t>* gained, const Image<std::uint8_t>* moved,
+                                         const FigureReport& fr, std::uint8_t& take) const {
+    const bool smooth = hide_[i] < opt_.seam_blend_below;
+    double best = 0;
+    take = 0;
+    if (!smooth) {
+        QualityScores q;
+        CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(now.cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        best = texture_outline_excess(q);
+    }
+    const Image<std::uint8_t>* cand[2] = {gained, moved};
+    for (int c = 0; c < 2; ++c) {
+        if (!cand[c]) continue;
+        QualityScores q;
+        CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(cand[c]->cview(), bg_rgb_.cview(), bg_lab_.cview()));
+        const double e = texture_outline_excess(q);
+        const bool first_on_smooth = smooth && take == 0;  // (kept there unless the other is better)
+        if (!first_on_smooth && !(e < best)) continue;
+        if (fr.band_reached) {
+            FigureReport trial = fr;
+            CAMO_DETAIL_CHECK(score_findability(i, *cand[c], trial));
+            if (!trial.band_reached) continue;
+        }
+        best = e;
+        take = std::uint8_t(c + 1);
+    }
     return Status();
 }
 
