@@ -36,6 +36,18 @@ Grid band_2d(const Grid& v, int w, int h, int k) {
     return d;
 }
 
+/// What the band match chooses by (camo::grain_excess), written out: the worse of the texture
+/// over 1.3 and the outline over 1.15, the texture being the largest of texture_ratio and, at
+/// the 1 and 2 px scales, the figure's 3x3 contrast over the background's own or its inverse.
+double grain_excess_oracle(const camo::QualityScores& q) {
+    double t = q.texture_ratio;
+    for (const camo::TextureScale& s : q.scales) {
+        if (s.block > 2 || !(s.contrast > 0) || !(s.background_contrast > 0)) continue;
+        t = std::max({t, s.contrast / s.background_contrast, s.background_contrast / s.contrast});
+    }
+    return std::max(t / 1.3, q.outline_ratio / 1.15);
+}
+
 struct Case {
     camo::Image<std::uint8_t> img, bg;
     camo::Image<float> bg_lab;
@@ -234,7 +246,7 @@ TEST_CASE("pipeline: the band match is kept where the place is smooth or it scor
             for (int c = 0; c < 3; ++c) bg.at(x, y, c) = std::uint8_t(std::min(255, std::max(0, v + 6 * c)));
         }
     const camo::Image<std::uint8_t> fig = camo_test::ellipse_figure(70, 56);
-    auto excess = [](const camo::QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
+    auto excess = grain_excess_oracle;
     int matched = 0, kept = 0, transferred = 0;
     for (const bool closed : {false, true})
         for (const double x : {80.0, 240.0}) {
@@ -375,10 +387,11 @@ TEST_CASE("band match: the detail transfer's shares are the oracle's window ener
     const camo::detail::BandMatch bm =
         camo::detail::band_gains(c.img.cview(), c.bg_lab.cview(), c.key.cview(), 1, c.box, crop);
     bool any = false;
-    const std::vector<std::vector<float>> share = camo::detail::transfer_shares(
+    const camo::detail::TransferShares ts = camo::detail::transfer_shares(
         c.img.cview(), c.bg_lab.cview(), c.key.cview(), 1, c.box, crop, bm, any);
     CHECK(any);
-    REQUIRE(share.size() == std::size_t(camo::detail::BandMatch::kBands));
+    REQUIRE(ts.share.size() == std::size_t(camo::detail::BandMatch::kBands));
+    REQUIRE(ts.gain.size() == std::size_t(camo::detail::BandMatch::kBands));
     const int w = crop.w, h = crop.h;
     const int r = std::max(8, (std::max(c.box.w, c.box.h) + 15) / 16) / 2;  // the cells of smooth_share
     Grid Lr(std::size_t(w) * std::size_t(h)), Lb(Lr.size());
@@ -398,22 +411,42 @@ TEST_CASE("band match: the detail transfer's shares are the oracle's window ener
         for (int y = 0; y < h; y += 3)
             for (int x = 0; x < w; x += 3) {
                 const std::size_t i = std::size_t(y * w + x);
-                const float got = share[std::size_t(k)][i];
+                const float got = ts.share[std::size_t(k)][i], got_gain = ts.gain[std::size_t(k)][i];
                 if (!c.key.at(crop.x + x, crop.y + y)) {
                     CHECK(got == 0.0f);
+                    CHECK(got_gain == 1.0f);
                     continue;
                 }
-                double er = 0, eb = 0;
+                double er = 0, eb = 0, ec = 0;
                 for (int j = std::max(0, y - r); j <= std::min(h - 1, y + r); ++j)
                     for (int u = std::max(0, x - r); u <= std::min(w - 1, x + r); ++u) {
                         if (!c.key.at(crop.x + u, crop.y + j)) continue;
                         const std::size_t q = std::size_t(j * w + u);
                         er += br[q] * br[q];
                         eb += bb[q] * bb[q];
+                        ec += br[q] * bb[q];
                     }
                 REQUIRE(eb > 0);
-                const double want = std::sqrt(std::max(0.0, 1.0 - bm.gain[k] * bm.gain[k] * er / eb));
-                CHECK(double(got) == doctest::Approx(want).epsilon(1e-4).scale(1e-4));
+                // the local gain: the figure's, a raising one only up to the background's energy
+                double g = bm.gain[k];
+                if (g > 1) g = er > 0 ? std::min(g, std::max(1.0, std::sqrt(eb / er))) : 1.0;
+                if (er > 1e-6 * eb) CHECK(double(got_gain) == doctest::Approx(g).epsilon(1e-4));
+                // (no detail at all: the gain does not matter, and the window sums' rounding
+                // decides whether it is read as 0)
+                // the share: ||g B(L) + a B(L_b)||^2 = ||B(L_b)||^2 over the window, solved by
+                // bisection (the left side grows with a for a >= 0 here), at most 1
+                const double ef = g * g * er, cr = std::max(0.0, g * ec);  // (anti-correlated: as none)
+                double want = 0;
+                if (ef < eb) {
+                    double lo = 0, hi = 1;
+                    if (ef + 2 * hi * cr + hi * hi * eb <= eb) lo = hi;
+                    for (int it = 0; it < 60 && lo < hi; ++it) {
+                        const double mid = 0.5 * (lo + hi);
+                        (ef + 2 * mid * cr + mid * mid * eb < eb ? lo : hi) = mid;
+                    }
+                    want = lo;
+                }
+                CHECK(double(got) == doctest::Approx(want).epsilon(1e-3).scale(1e-3));
                 // far into the flat half (beyond a window and the bands' reach) nearly all of the
                 // background's band is missing; far into the kept half none is
                 const int fx = crop.x + x - 46;
@@ -422,8 +455,9 @@ TEST_CASE("band match: the detail transfer's shares are the oracle's window ener
             }
         REQUIRE(flat_n > 0);
         REQUIRE(kept_n > 0);
-        // (band 3 of pixel noise is weak, and the noise past the outline spills into it)
-        CHECK(flat_share / flat_n > (k < 3 ? 0.9 : 0.7));
+        // (bands 2 and 3 of pixel noise are weak, and the kept half and the noise past the outline
+        // spill into them: detail the background's own, so it is counted as had)
+        CHECK(flat_share / flat_n > (k < 2 ? 0.9 : 0.6));
         CHECK(kept_share / kept_n < 0.1);
     }
 }
@@ -447,7 +481,7 @@ TEST_CASE("band match: a smooth half of a fill gets the background's grain, the 
         REQUIRE(own > 0);
         CHECK(before < (k < 3 ? 0.1 : 0.3) * own);  // (only the bands' spill from around)
         CHECK(by_gain < 0.3 * own);  // a gain of at most 2 cannot raise what is not there
-        CHECK(by_transfer > 0.6 * own);
+        CHECK(by_transfer > (k < 3 ? 0.6 : 0.5) * own);
         CHECK(by_transfer < 1.4 * own);
         // the half that kept the background's detail keeps near its energy either way
         const double kept_own = part_energy(c.bg, c.key, crop, kept, k);
@@ -494,7 +528,7 @@ TEST_CASE("pipeline: the detail transfer is kept where it scores better, and tak
     const camo::Result plain = camo::camouflage(scene, o);
     const camo::FigureReport& f = on.report.figures[0];
     const camo::FigureReport& p = plain.report.figures[0];
-    auto excess = [](const camo::QualityScores& q) { return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15); };
+    auto excess = grain_excess_oracle;
     INFO("texture " << f.quality.texture_ratio << " against " << p.quality.texture_ratio << ", smooth share "
                     << f.quality.smooth_share << " against " << p.quality.smooth_share);
     REQUIRE(f.detail_transferred);
@@ -514,6 +548,43 @@ TEST_CASE("pipeline: the detail transfer is kept where it scores better, and tak
             }
     CHECK(inside > 0);
     CHECK(outside == 0);
+}
+
+}  // namespace unit_band_match
+
+namespace unit_band_match {
+
+namespace {
+camo::TextureScale grain_scale(int block, double contrast, double background_contrast) {
+    camo::TextureScale s;
+    s.block = block;
+    s.contrast = contrast;
+    s.background_contrast = background_contrast;
+    return s;
+}
+}  // namespace
+
+TEST_CASE("band match: it chooses by texture, outline and the grain at 1 and 2 px") {
+    camo::QualityScores q;
+    q.texture_ratio = 1.04;
+    q.outline_ratio = 0.9;
+    CHECK(camo::grain_excess(q) == doctest::Approx(1.04 / 1.3));
+    CHECK(camo::grain_excess(q) == doctest::Approx(camo::texture_outline_excess(q)));
+    // a smooth fill at 1 px: 3x3 contrast 0.8 against the ring where the background had 1.04
+    q.scales.push_back(grain_scale(1, 0.8, 1.04));
+    CHECK(camo::grain_excess(q) == doctest::Approx(1.3 / 1.3));
+    // busier than the background at 2 px counts the same way
+    q.scales.push_back(grain_scale(2, 1.5, 1.0));
+    CHECK(camo::grain_excess(q) == doctest::Approx(1.5 / 1.3));
+    // the coarser scales' contrast is the figure's layout: not counted; nor a scale without the
+    // background's own (0)
+    q.scales.push_back(grain_scale(8, 3.0, 1.0));
+    q.scales.push_back(grain_scale(1, 5.0, 0.0));
+    CHECK(camo::grain_excess(q) == doctest::Approx(1.5 / 1.3));
+    // and the outline still bounds it from the other side
+    q.outline_ratio = 2.3;
+    CHECK(camo::grain_excess(q) == doctest::Approx(2.0));
+    CHECK(camo::grain_excess(q) == doctest::Approx(grain_excess_oracle(q)));
 }
 
 }  // namespace unit_band_match

@@ -121,7 +121,7 @@ TEST_CASE("golden: the open loop (explicit lambda and clue, no outline blend, no
     // with the detail transfer (Options::detail_transfer); without the transfer, the digest from
     // before it existed; without the band match, the one from before that, and without both the
     // one from before the seam blend by score
-    CAMO_GOLDEN(d, "95f6db62a287358a");
+    CAMO_GOLDEN(d, "78f4add16982bb9e");
     CHECK(r.report.figures[0].detail_transferred);
     o.detail_transfer = false;
     Digest untransferred;
@@ -181,15 +181,24 @@ TEST_CASE("golden: two figures with background warping") {
     CHECK(r.report.figures.size() == 2);
     CHECK(r.report.figures[0].warped);  // the warp ran, so the digest covers it
     // the second figure sits on the smooth water, where the background cannot hide it: the seam
-    // blend and the band match (issue #18) run for it; without textured labels (issue #18) the
-    // digest is the one from before them, without the band match too the one from before it
+    // blend and the band match (issue #18) run for it, the detail transfer for one of them;
+    // without the transfer the digest is the one from before it; without textured labels (issue
+    // #18) too the one from before them, without the band match too the one from before it
     // existed, and without the seam blend as well the one from before the seam blend
     CHECK(r.report.figures[0].hideability >= o.seam_blend_below);
     CHECK(r.report.figures[1].hideability < o.seam_blend_below);
     CHECK(r.report.figures[1].band_matched);
     Digest d;
     d.result(r);
-    CAMO_GOLDEN(d, "52ee01c25054a9db");
+    CAMO_GOLDEN(d, "bde87a6546e46af0");
+    o.detail_transfer = false;
+    Digest untransferred;
+    const camo::Result u = camo::camouflage(scene, o);
+    untransferred.result(u);
+    CAMO_GOLDEN(untransferred, "52ee01c25054a9db");
+    CHECK((r.report.figures[0].detail_transferred || r.report.figures[1].detail_transferred));
+    CHECK(!u.report.figures[0].detail_transferred);
+    CHECK(!u.report.figures[1].detail_transferred);
     o.textured_labels = false;
     Digest untextured;
     untextured.result(camo::camouflage(scene, o));

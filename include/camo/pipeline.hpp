@@ -215,15 +215,19 @@ struct Options {
     /// differences of Gaussians, the gain that gives the fill the background's energy there, at
     /// most 2). Kept always on smooth places (hideability below seam_blend_below), elsewhere
     /// where it scores better (the worse of texture_ratio / 1.3 and outline_ratio / 1.15, as
-    /// seam_blend_by_score), and never where it takes a figure out of its difficulty's band. On
+    /// seam_blend_by_score, with the 3x3 contrast at 1 and 2 px against the background's own
+    /// counted as texture too: grain_excess), and never where it takes a figure out of its
+    /// difficulty's band. On
     /// a background out of focus it takes out the sharp steps and speckle of pasted pieces and
     /// segment edges; a smudge among sharp stones gets its detail back. Needs quality_scores.
     bool band_match = true;
     /// With the band match: where a part of a fill (a window of a 16th of the figure's box)
     /// lacks the detail the background had there, the background's own detail at 0.7-5.6 px is
-    /// carried over in the share that makes up the difference (the detail transfer,
-    /// detail/band_match.hpp). A smooth blob in one part of a figure, which a gain for the whole
-    /// figure cannot raise, gets the background's grain; the coarse layout stays the fill's.
+    /// carried over, as luma, in the share that makes up the difference (the detail transfer,
+    /// detail/band_match.hpp), and the gains raise no part beyond the background's energy there.
+    /// A smooth blob in one part of a figure, which a gain for the whole figure cannot raise,
+    /// gets the background's grain; the coarse layout stays the fill's. It is a second candidate
+    /// beside the gains alone, chosen the same way.
     bool detail_transfer = true;
     /// Synthesis at the figure's scale (issue #18): the texture follows the luminance map only as
     /// finely as the findability score reads the layout, the cell c of the smallest figure

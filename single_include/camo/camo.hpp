@@ -15665,15 +15665,19 @@ struct Options {
     /// differences of Gaussians, the gain that gives the fill the background's energy there, at
     /// most 2). Kept always on smooth places (hideability below seam_blend_below), elsewhere
     /// where it scores better (the worse of texture_ratio / 1.3 and outline_ratio / 1.15, as
-    /// seam_blend_by_score), and never where it takes a figure out of its difficulty's band. On
+    /// seam_blend_by_score, with the 3x3 contrast at 1 and 2 px against the background's own
+    /// counted as texture too: grain_excess), and never where it takes a figure out of its
+    /// difficulty's band. On
     /// a background out of focus it takes out the sharp steps and speckle of pasted pieces and
     /// segment edges; a smudge among sharp stones gets its detail back. Needs quality_scores.
     bool band_match = true;
     /// With the band match: where a part of a fill (a window of a 16th of the figure's box)
     /// lacks the detail the background had there, the background's own detail at 0.7-5.6 px is
-    /// carried over in the share that makes up the difference (the detail transfer,
-    /// detail/band_match.hpp). A smooth blob in one part of a figure, which a gain for the whole
-    /// figure cannot raise, gets the background's grain; the coarse layout stays the fill's.
+    /// carried over, as luma, in the share that makes up the difference (the detail transfer,
+    /// detail/band_match.hpp), and the gains raise no part beyond the background's energy there.
+    /// A smooth blob in one part of a figure, which a gain for the whole figure cannot raise,
+    /// gets the background's grain; the coarse layout stays the fill's. It is a second candidate
+    /// beside the gains alone, chosen the same way.
     bool detail_transfer = true;
     /// Synthesis at the figure's scale (issue #18): the texture follows the luminance map only as
     /// finely as the findability score reads the layout, the cell c of the smallest figure
@@ -16225,11 +16229,22 @@ CAMO_NAMESPACE_END
 // part by part (the detail transfer). Per band k and figure pixel p, over the window Q(p) of side
 // S = max(8, ceil(longest side of the box / 16)) px centred on p (the cells of
 // QualityScores::smooth_share; clamped to the crop), with e_r and e_b the sums over the figure's
-// pixels in Q(p) of B_k(L)^2 and B_k(L_b)^2,
-//     a_k(p) = sqrt(max(0, 1 - g_k^2 e_r / e_b))   (0 where e_b = 0),
-// the share of the background's band that, added to the fill's (uncorrelated with it), gives the
-// part the background's energy there; the colour channels become
-//     I'_c(p) = I_c(p) - w(p) (sum_k (1 - g_k) B_k(I_c)(p) - sum_k a_k(p) B_k(I_b)(p)),
+// pixels in Q(p) of B_k(L)^2, B_k(L_b)^2 and B_k(L) B_k(L_b), the part takes a local gain
+//     gamma_k(p) = g_k where g_k <= 1, else min(g_k, max(1, sqrt(e_b / e_r)))
+// (a gain that raises the figure's detail raises no part beyond the background's energy there:
+// with a smooth part pulling g_k up, the figure's other parts would otherwise come out busier
+// than the background; on the mudstone at hard its 3x3 contrast came out 1.27 times the ring's
+// where the background's is 1.06), and with e_f = gamma_k^2 e_r, c = gamma_k e_c the fill's
+// energy and its cross sum with the background after that gain (c = max(0, gamma_k e_c): an
+// anti-correlated part is taken as uncorrelated, so a_k falls to 0 as e_f nears e_b whatever
+// the sign), a_k(p) is the share
+// of the background's band that, added to the fill's, gives the part the background's energy
+// there: the root of e_f + 2 a c + a^2 e_b = e_b,
+//     a_k(p) = min(1, (sqrt(c^2 + e_b (e_b - e_f)) - c) / e_b)   (0 where e_f >= e_b),
+// sqrt(1 - e_f / e_b) for a fill uncorrelated with the background, less for one that is a
+// blurred copy of the background's own detail there (a smudge of the pieces the synthesis took
+// from under the figure); the colour channels become
+//     I'_c(p) = I_c(p) - w(p) (sum_k (1 - gamma_k(p)) B_k(I_c)(p) - sum_k a_k(p) B_k(I_b)(p)),
 // with I_b the background's luma (0.2126 R + 0.7152 G + 0.0722 B of its sRGB values, the
 // weights of L*'s Y): the detail comes over grey, so the background's colour edges there (the
 // grey and orange of burnt bark) do not come into the fill's colours. Over the gallery's scenes,
@@ -16335,12 +16350,12 @@ inline std::vector<double> crop_luminance(const ConstImageView<float>& lab, cons
     return L;
 }
 
-/// The detail transfer's window energies (see the top of this file): per band and crop pixel,
-/// the sums over the window Q(p) (of half side r) of B_k(L)^2 (fill) and B_k(L_b)^2
-/// (background) over the figure's pixels.
+/// The detail transfer's window sums (see the top of this file): per band and crop pixel, the
+/// sums over the window Q(p) (of half side r) of B_k(L)^2 (fill), B_k(L_b)^2 (background) and
+/// B_k(L) B_k(L_b) (cross) over the figure's pixels.
 struct BandWindows {
     int r = 0;
-    std::vector<std::vector<float>> fill, background;
+    std::vector<std::vector<float>> fill, background, cross;
 };
 
 /// The sums of a w x h grid over the windows of side 2 r + 1 centred on each cell, clipped to
@@ -16385,12 +16400,16 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     if (crop.empty()) return bm;
     const int w = crop.w, h = crop.h;
     const std::size_t N = std::size_t(w) * std::size_t(h);
-    std::vector<double> sq;
+    std::vector<double> sq, cr;
+    std::vector<std::vector<float>> fill_band;  // (windows: the fill's bands, for the cross sums)
     if (windows) {
         windows->r = transfer_window(bbox) / 2;
         windows->fill.assign(BandMatch::kBands, {});
         windows->background.assign(BandMatch::kBands, {});
+        windows->cross.assign(BandMatch::kBands, {});
+        fill_band.assign(BandMatch::kBands, {});
         sq.resize(N);
+        cr.resize(N);
     }
     // the result's L*, then the background's: each band's energy over the figure's pixels
     double e[2][BandMatch::kBands] = {};
@@ -16402,13 +16421,23 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
                 for (int x = 0; x < w; ++x) {
                     const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
                     const bool in = key.at(x0 + x, y0 + y) == id;
-                    if (windows) sq[i] = in ? b[i] * b[i] : 0.0;
                     if (in) s += b[i] * b[i];
+                    if (!windows) continue;
+                    sq[i] = in ? b[i] * b[i] : 0.0;
+                    if (which == 1) cr[i] = in ? double(fill_band[std::size_t(k)][i]) * b[i] : 0.0;
                 }
             e[which][k] = s;
             if (!windows) return;
+            const std::size_t kk = std::size_t(k);
             const std::vector<double> ws = window_sums(sq, w, h, windows->r);
-            (which == 0 ? windows->fill : windows->background)[std::size_t(k)].assign(ws.begin(), ws.end());
+            (which == 0 ? windows->fill : windows->background)[kk].assign(ws.begin(), ws.end());
+            if (which == 0) {
+                fill_band[kk].assign(b.begin(), b.end());
+            } else {
+                const std::vector<double> wc = window_sums(cr, w, h, windows->r);
+                windows->cross[kk].assign(wc.begin(), wc.end());
+                fill_band[kk] = std::vector<float>();
+            }
         });
     }
     for (int k = 0; k < BandMatch::kBands; ++k) {
@@ -16418,17 +16447,25 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     return bm;
 }
 
-/// The detail transfer's shares a_k (see the top of this file) per band, per pixel of `crop`
-/// (0 outside the figure), from the window energies `win` and the gains `bm`; `any` says whether
-/// the transfer is worth a try: whether at least S^2 figure pixels (a window's worth) lack
-/// kLacking of the background's energy or more, on the mean over the bands (mean a_k^2 >=
-/// kLacking).
-inline std::vector<std::vector<float>> transfer_shares(const BandWindows& win, const BandMatch& bm,
-                                                       const ConstImageView<std::uint8_t>& key, int id,
-                                                       const Rect& bbox, const Rect& crop, bool& any) {
+/// The detail transfer's local gains gamma_k and shares a_k (see the top of this file) per band,
+/// per pixel of a crop (gain 1 and share 0 outside the figure).
+struct TransferShares {
+    std::vector<std::vector<float>> gain, share;
+};
+
+/// transfer_shares() from the window sums `win` and the gains `bm` (`gains`: whether they are
+/// applied at all, i.e. one is off 1 by more than kMinChange); `any` says whether the transfer is
+/// worth a try: whether at least S^2 figure pixels (a window's worth) lack kLacking of the
+/// background's energy or more, on the mean over the bands (mean over k of
+/// max(0, 1 - gamma_k^2 e_r / e_b) >= kLacking).
+inline TransferShares transfer_shares(const BandWindows& win, const BandMatch& bm, bool gains,
+                                      const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox,
+                                      const Rect& crop, bool& any) {
     const int w = crop.w, h = crop.h;
     const std::size_t N = std::size_t(w) * std::size_t(h);
-    std::vector<std::vector<float>> share(BandMatch::kBands, std::vector<float>(N, 0.0f));
+    TransferShares ts;
+    ts.gain.assign(BandMatch::kBands, std::vector<float>(N, 1.0f));
+    ts.share.assign(BandMatch::kBands, std::vector<float>(N, 0.0f));
     std::size_t lacking = 0;
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
@@ -16436,31 +16473,38 @@ inline std::vector<std::vector<float>> transfer_shares(const BandWindows& win, c
             const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
             double m = 0;
             for (int k = 0; k < BandMatch::kBands; ++k) {
-                const double eb = double(win.background[std::size_t(k)][i]);
-                const double er = double(win.fill[std::size_t(k)][i]);
-                const double g2 = bm.gain[k] * bm.gain[k];
-                const double a = eb > 0 ? std::sqrt(std::max(0.0, 1.0 - g2 * er / eb)) : 0.0;
-                share[std::size_t(k)][i] = static_cast<float>(a);
-                m += a * a;
+                const std::size_t kk = std::size_t(k);
+                // (a window sum of nothing may round below 0)
+                const double eb = std::max(0.0, double(win.background[kk][i]));
+                const double er = std::max(0.0, double(win.fill[kk][i]));
+                // the figure's gain, but a raising one only up to the background's energy here
+                double g = gains ? bm.gain[k] : 1.0;
+                if (g > 1.0) g = er > 0 ? std::min(g, std::max(1.0, std::sqrt(eb / er))) : 1.0;
+                const double ef = g * g * er, c = std::max(0.0, g * double(win.cross[kk][i]));
+                double a = 0;
+                if (eb > 0 && ef < eb) {  // the root of ef + 2 a c + a^2 eb = eb, at most 1
+                    a = std::min(1.0, std::max(0.0, (std::sqrt(c * c + eb * (eb - ef)) - c) / eb));
+                    m += 1.0 - ef / eb;
+                }
+                ts.gain[kk][i] = static_cast<float>(g);
+                ts.share[kk][i] = static_cast<float>(a);
             }
             lacking += m >= BandMatch::kLacking * BandMatch::kBands;
         }
     const std::size_t S = std::size_t(transfer_window(bbox));
     any = lacking >= S * S;
-    return share;
+    return ts;
 }
 
-/// transfer_shares() of figure `id` of `img` against `bg_lab` for the gains `bm` (the window
-/// energies computed afresh).
-inline std::vector<std::vector<float>> transfer_shares(const ConstImageView<std::uint8_t>& img,
-                                                       const ConstImageView<float>& bg_lab,
-                                                       const ConstImageView<std::uint8_t>& key, int id,
-                                                       const Rect& bbox, const Rect& crop, const BandMatch& bm,
-                                                       bool& any) {
+/// transfer_shares() of figure `id` of `img` against `bg_lab` for the gains `bm` (applied; the
+/// window sums computed afresh).
+inline TransferShares transfer_shares(const ConstImageView<std::uint8_t>& img, const ConstImageView<float>& bg_lab,
+                                      const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox,
+                                      const Rect& crop, const BandMatch& bm, bool& any) {
     BandWindows win;
     Rect c;
     band_gains(img, bg_lab, key, id, bbox, c, &win);
-    return transfer_shares(win, bm, key, id, bbox, crop, any);
+    return transfer_shares(win, bm, true, key, id, bbox, crop, any);
 }
 
 /// Which of band_match_candidates()'s outputs were written.
@@ -16488,8 +16532,8 @@ inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>
     bool gains = false;
     for (double g : bm.gain) gains = gains || std::fabs(g - 1.0) > BandMatch::kMinChange;
     bool transfer = false;
-    std::vector<std::vector<float>> share;
-    if (try_transfer && !crop.empty()) share = transfer_shares(win, bm, key, id, bbox, crop, transfer);
+    TransferShares ts;
+    if (try_transfer && !crop.empty()) ts = transfer_shares(win, bm, gains, key, id, bbox, crop, transfer);
     win = BandWindows();
     const bool write_gained = gained && gains;
     if (!write_gained && !transfer) return out;
@@ -16502,15 +16546,16 @@ inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>
     gauss_clamped(inside, w, h, 2.0, wt, tmp);
     for (std::size_t i = 0; i < N; ++i) wt[i] = inside[i] > 0 ? std::min(1.0, std::max(0.0, 2.0 * wt[i] - 1.0)) : 0.0;
     inside = std::vector<double>();  // (the weight is all that is needed of it now)
-    std::vector<double> v(N), d(N), t(transfer ? N : 0), vb(transfer ? N : 0);
-    // writes dst = v - w (d - t) over the figure's pixels of channel c; true if one changed
+    std::vector<double> v(N), d(N), dm(transfer ? N : 0), t(transfer ? N : 0), vb(transfer ? N : 0);
+    // writes dst = v - w d (the gains) or v - w (dm - t) (the transfer) over the figure's pixels
+    // of channel c; true if one changed
     const auto write = [&](ImageView<std::uint8_t>& dst, int c, bool with_transfer) {
         bool changed = false;
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
                 const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
                 if (!(wt[i] > 0)) continue;
-                const double dd = with_transfer ? d[i] - t[i] : d[i];
+                const double dd = with_transfer ? dm[i] - t[i] : d[i];
                 const std::uint8_t q = to_u8(static_cast<float>(v[i] - wt[i] * dd));
                 changed = changed || q != std::uint8_t(v[i]);
                 dst.at(crop.x + x, crop.y + y, c) = q;
@@ -16521,14 +16566,20 @@ inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x)
                 v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(src.at(crop.x + x, crop.y + y, c));
-        // d = sum over k of (1 - g_k) B_k (none when every gain is within kMinChange of 1), the
-        // bands added in order; t = sum over k of a_k B_k(I_b), I_b the background's luma
+        // d = sum over k of (1 - g_k) B_k (none when every gain is within kMinChange of 1) and
+        // dm the same with the local gains, the bands added in order; t = sum over k of
+        // a_k B_k(I_b), I_b the background's luma
         std::fill(d.begin(), d.end(), 0.0);
+        std::fill(dm.begin(), dm.end(), 0.0);
         if (gains)
             for_each_band(v, w, h, [&](int k, const std::vector<double>& b) {
                 const double f = 1.0 - bm.gain[k];
                 for (std::size_t i = 0; i < N; ++i)
                     if (wt[i] > 0) d[i] += f * b[i];
+                if (!transfer) return;
+                const std::vector<float>& g = ts.gain[std::size_t(k)];
+                for (std::size_t i = 0; i < N; ++i)
+                    if (wt[i] > 0) dm[i] += (1.0 - double(g[i])) * b[i];
             });
         if (transfer && c == 0) {  // (the same for every channel)
             for (int y = 0; y < h; ++y)
@@ -16538,7 +16589,7 @@ inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>
                         0.2126 * double(p[0]) + 0.7152 * double(p[1]) + 0.0722 * double(p[2]);
                 }
             for_each_band(vb, w, h, [&](int k, const std::vector<double>& b) {
-                const std::vector<float>& a = share[std::size_t(k)];
+                const std::vector<float>& a = ts.share[std::size_t(k)];
                 for (std::size_t i = 0; i < N; ++i)
                     if (wt[i] > 0) t[i] += double(a[i]) * b[i];
             });
@@ -17957,6 +18008,23 @@ inline double texture_outline_excess(const QualityScores& q) {
     return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15);
 }
 
+/// texture_outline_excess() with the texture read for its grain too: at the scales of grain (1
+/// and 2 px) the figure's mean 3x3 contrast against the ring's, over the background's own (r),
+/// counts as a texture ratio of max(r, 1 / r). The LBP codes of the texture measure are blind to
+/// a fill with the background's patterns and less of its contrast: on the mudstone at hard a
+/// grey haze over the dog's head and tail (3x3 contrast 0.77 of the background's own at 1 px)
+/// scored 1.05 there. (Not the coarser scales: there the contrast is the figure's layout, which
+/// at easy is meant to show.) The band match chooses by this.
+inline double grain_excess(const QualityScores& q) {
+    double t = q.texture_ratio;
+    for (const TextureScale& s : q.scales)
+        if (s.block <= 2 && s.contrast > 0 && s.background_contrast > 0) {
+            const double r = s.contrast / s.background_contrast;
+            t = std::max(t, std::max(r, 1.0 / r));
+        }
+    return std::max(t / 1.3, q.outline_ratio / 1.15);
+}
+
 /// A synthesis result's image as the run would finish it before the difficulty loop: the seam
 /// blend for the figures on smooth places (seam_blend_below), then the outline blend.
 inline Expected<Image<std::uint8_t>> Session::finished_copy(const SynthesisResult& r) const {
@@ -18133,14 +18201,14 @@ inline Status Session::choose_band_match(std::size_t i, const Image<std::uint8_t
     if (!smooth) {
         QualityScores q;
         CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(now.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        best = texture_outline_excess(q);
+        best = grain_excess(q);
     }
     const Image<std::uint8_t>* cand[2] = {gained, moved};
     for (int c = 0; c < 2; ++c) {
         if (!cand[c]) continue;
         QualityScores q;
         CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(cand[c]->cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        const double e = texture_outline_excess(q);
+        const double e = grain_excess(q);
         const bool first_on_smooth = smooth && take == 0;  // (kept there unless the other is better)
         if (!first_on_smooth && !(e < best)) continue;
         if (fr.band_reached) {

@@ -33,11 +33,22 @@
 // part by part (the detail transfer). Per band k and figure pixel p, over the window Q(p) of side
 // S = max(8, ceil(longest side of the box / 16)) px centred on p (the cells of
 // QualityScores::smooth_share; clamped to the crop), with e_r and e_b the sums over the figure's
-// pixels in Q(p) of B_k(L)^2 and B_k(L_b)^2,
-//     a_k(p) = sqrt(max(0, 1 - g_k^2 e_r / e_b))   (0 where e_b = 0),
-// the share of the background's band that, added to the fill's (uncorrelated with it), gives the
-// part the background's energy there; the colour channels become
-//     I'_c(p) = I_c(p) - w(p) (sum_k (1 - g_k) B_k(I_c)(p) - sum_k a_k(p) B_k(I_b)(p)),
+// pixels in Q(p) of B_k(L)^2, B_k(L_b)^2 and B_k(L) B_k(L_b), the part takes a local gain
+//     gamma_k(p) = g_k where g_k <= 1, else min(g_k, max(1, sqrt(e_b / e_r)))
+// (a gain that raises the figure's detail raises no part beyond the background's energy there:
+// with a smooth part pulling g_k up, the figure's other parts would otherwise come out busier
+// than the background; on the mudstone at hard its 3x3 contrast came out 1.27 times the ring's
+// where the background's is 1.06), and with e_f = gamma_k^2 e_r, c = gamma_k e_c the fill's
+// energy and its cross sum with the background after that gain (c = max(0, gamma_k e_c): an
+// anti-correlated part is taken as uncorrelated, so a_k falls to 0 as e_f nears e_b whatever
+// the sign), a_k(p) is the share
+// of the background's band that, added to the fill's, gives the part the background's energy
+// there: the root of e_f + 2 a c + a^2 e_b = e_b,
+//     a_k(p) = min(1, (sqrt(c^2 + e_b (e_b - e_f)) - c) / e_b)   (0 where e_f >= e_b),
+// sqrt(1 - e_f / e_b) for a fill uncorrelated with the background, less for one that is a
+// blurred copy of the background's own detail there (a smudge of the pieces the synthesis took
+// from under the figure); the colour channels become
+//     I'_c(p) = I_c(p) - w(p) (sum_k (1 - gamma_k(p)) B_k(I_c)(p) - sum_k a_k(p) B_k(I_b)(p)),
 // with I_b the background's luma (0.2126 R + 0.7152 G + 0.0722 B of its sRGB values, the
 // weights of L*'s Y): the detail comes over grey, so the background's colour edges there (the
 // grey and orange of burnt bark) do not come into the fill's colours. Over the gallery's scenes,
@@ -143,12 +154,12 @@ inline std::vector<double> crop_luminance(const ConstImageView<float>& lab, cons
     return L;
 }
 
-/// The detail transfer's window energies (see the top of this file): per band and crop pixel,
-/// the sums over the window Q(p) (of half side r) of B_k(L)^2 (fill) and B_k(L_b)^2
-/// (background) over the figure's pixels.
+/// The detail transfer's window sums (see the top of this file): per band and crop pixel, the
+/// sums over the window Q(p) (of half side r) of B_k(L)^2 (fill), B_k(L_b)^2 (background) and
+/// B_k(L) B_k(L_b) (cross) over the figure's pixels.
 struct BandWindows {
     int r = 0;
-    std::vector<std::vector<float>> fill, background;
+    std::vector<std::vector<float>> fill, background, cross;
 };
 
 /// The sums of a w x h grid over the windows of side 2 r + 1 centred on each cell, clipped to
@@ -193,12 +204,16 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     if (crop.empty()) return bm;
     const int w = crop.w, h = crop.h;
     const std::size_t N = std::size_t(w) * std::size_t(h);
-    std::vector<double> sq;
+    std::vector<double> sq, cr;
+    std::vector<std::vector<float>> fill_band;  // (windows: the fill's bands, for the cross sums)
     if (windows) {
         windows->r = transfer_window(bbox) / 2;
         windows->fill.assign(BandMatch::kBands, {});
         windows->background.assign(BandMatch::kBands, {});
+        windows->cross.assign(BandMatch::kBands, {});
+        fill_band.assign(BandMatch::kBands, {});
         sq.resize(N);
+        cr.resize(N);
     }
     // the result's L*, then the background's: each band's energy over the figure's pixels
     double e[2][BandMatch::kBands] = {};
@@ -210,13 +225,23 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
                 for (int x = 0; x < w; ++x) {
                     const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
                     const bool in = key.at(x0 + x, y0 + y) == id;
-                    if (windows) sq[i] = in ? b[i] * b[i] : 0.0;
                     if (in) s += b[i] * b[i];
+                    if (!windows) continue;
+                    sq[i] = in ? b[i] * b[i] : 0.0;
+                    if (which == 1) cr[i] = in ? double(fill_band[std::size_t(k)][i]) * b[i] : 0.0;
                 }
             e[which][k] = s;
             if (!windows) return;
+            const std::size_t kk = std::size_t(k);
             const std::vector<double> ws = window_sums(sq, w, h, windows->r);
-            (which == 0 ? windows->fill : windows->background)[std::size_t(k)].assign(ws.begin(), ws.end());
+            (which == 0 ? windows->fill : windows->background)[kk].assign(ws.begin(), ws.end());
+            if (which == 0) {
+                fill_band[kk].assign(b.begin(), b.end());
+            } else {
+                const std::vector<double> wc = window_sums(cr, w, h, windows->r);
+                windows->cross[kk].assign(wc.begin(), wc.end());
+                fill_band[kk] = std::vector<float>();
+            }
         });
     }
     for (int k = 0; k < BandMatch::kBands; ++k) {
@@ -226,17 +251,25 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     return bm;
 }
 
-/// The detail transfer's shares a_k (see the top of this file) per band, per pixel of `crop`
-/// (0 outside the figure), from the window energies `win` and the gains `bm`; `any` says whether
-/// the transfer is worth a try: whether at least S^2 figure pixels (a window's worth) lack
-/// kLacking of the background's energy or more, on the mean over the bands (mean a_k^2 >=
-/// kLacking).
-inline std::vector<std::vector<float>> transfer_shares(const BandWindows& win, const BandMatch& bm,
-                                                       const ConstImageView<std::uint8_t>& key, int id,
-                                                       const Rect& bbox, const Rect& crop, bool& any) {
+/// The detail transfer's local gains gamma_k and shares a_k (see the top of this file) per band,
+/// per pixel of a crop (gain 1 and share 0 outside the figure).
+struct TransferShares {
+    std::vector<std::vector<float>> gain, share;
+};
+
+/// transfer_shares() from the window sums `win` and the gains `bm` (`gains`: whether they are
+/// applied at all, i.e. one is off 1 by more than kMinChange); `any` says whether the transfer is
+/// worth a try: whether at least S^2 figure pixels (a window's worth) lack kLacking of the
+/// background's energy or more, on the mean over the bands (mean over k of
+/// max(0, 1 - gamma_k^2 e_r / e_b) >= kLacking).
+inline TransferShares transfer_shares(const BandWindows& win, const BandMatch& bm, bool gains,
+                                      const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox,
+                                      const Rect& crop, bool& any) {
     const int w = crop.w, h = crop.h;
     const std::size_t N = std::size_t(w) * std::size_t(h);
-    std::vector<std::vector<float>> share(BandMatch::kBands, std::vector<float>(N, 0.0f));
+    TransferShares ts;
+    ts.gain.assign(BandMatch::kBands, std::vector<float>(N, 1.0f));
+    ts.share.assign(BandMatch::kBands, std::vector<float>(N, 0.0f));
     std::size_t lacking = 0;
     for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
@@ -244,31 +277,38 @@ inline std::vector<std::vector<float>> transfer_shares(const BandWindows& win, c
             const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
             double m = 0;
             for (int k = 0; k < BandMatch::kBands; ++k) {
-                const double eb = double(win.background[std::size_t(k)][i]);
-                const double er = double(win.fill[std::size_t(k)][i]);
-                const double g2 = bm.gain[k] * bm.gain[k];
-                const double a = eb > 0 ? std::sqrt(std::max(0.0, 1.0 - g2 * er / eb)) : 0.0;
-                share[std::size_t(k)][i] = static_cast<float>(a);
-                m += a * a;
+                const std::size_t kk = std::size_t(k);
+                // (a window sum of nothing may round below 0)
+                const double eb = std::max(0.0, double(win.background[kk][i]));
+                const double er = std::max(0.0, double(win.fill[kk][i]));
+                // the figure's gain, but a raising one only up to the background's energy here
+                double g = gains ? bm.gain[k] : 1.0;
+                if (g > 1.0) g = er > 0 ? std::min(g, std::max(1.0, std::sqrt(eb / er))) : 1.0;
+                const double ef = g * g * er, c = std::max(0.0, g * double(win.cross[kk][i]));
+                double a = 0;
+                if (eb > 0 && ef < eb) {  // the root of ef + 2 a c + a^2 eb = eb, at most 1
+                    a = std::min(1.0, std::max(0.0, (std::sqrt(c * c + eb * (eb - ef)) - c) / eb));
+                    m += 1.0 - ef / eb;
+                }
+                ts.gain[kk][i] = static_cast<float>(g);
+                ts.share[kk][i] = static_cast<float>(a);
             }
             lacking += m >= BandMatch::kLacking * BandMatch::kBands;
         }
     const std::size_t S = std::size_t(transfer_window(bbox));
     any = lacking >= S * S;
-    return share;
+    return ts;
 }
 
-/// transfer_shares() of figure `id` of `img` against `bg_lab` for the gains `bm` (the window
-/// energies computed afresh).
-inline std::vector<std::vector<float>> transfer_shares(const ConstImageView<std::uint8_t>& img,
-                                                       const ConstImageView<float>& bg_lab,
-                                                       const ConstImageView<std::uint8_t>& key, int id,
-                                                       const Rect& bbox, const Rect& crop, const BandMatch& bm,
-                                                       bool& any) {
+/// transfer_shares() of figure `id` of `img` against `bg_lab` for the gains `bm` (applied; the
+/// window sums computed afresh).
+inline TransferShares transfer_shares(const ConstImageView<std::uint8_t>& img, const ConstImageView<float>& bg_lab,
+                                      const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox,
+                                      const Rect& crop, const BandMatch& bm, bool& any) {
     BandWindows win;
     Rect c;
     band_gains(img, bg_lab, key, id, bbox, c, &win);
-    return transfer_shares(win, bm, key, id, bbox, crop, any);
+    return transfer_shares(win, bm, true, key, id, bbox, crop, any);
 }
 
 /// Which of band_match_candidates()'s outputs were written.
@@ -296,8 +336,8 @@ inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>
     bool gains = false;
     for (double g : bm.gain) gains = gains || std::fabs(g - 1.0) > BandMatch::kMinChange;
     bool transfer = false;
-    std::vector<std::vector<float>> share;
-    if (try_transfer && !crop.empty()) share = transfer_shares(win, bm, key, id, bbox, crop, transfer);
+    TransferShares ts;
+    if (try_transfer && !crop.empty()) ts = transfer_shares(win, bm, gains, key, id, bbox, crop, transfer);
     win = BandWindows();
     const bool write_gained = gained && gains;
     if (!write_gained && !transfer) return out;
@@ -310,15 +350,16 @@ inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>
     gauss_clamped(inside, w, h, 2.0, wt, tmp);
     for (std::size_t i = 0; i < N; ++i) wt[i] = inside[i] > 0 ? std::min(1.0, std::max(0.0, 2.0 * wt[i] - 1.0)) : 0.0;
     inside = std::vector<double>();  // (the weight is all that is needed of it now)
-    std::vector<double> v(N), d(N), t(transfer ? N : 0), vb(transfer ? N : 0);
-    // writes dst = v - w (d - t) over the figure's pixels of channel c; true if one changed
+    std::vector<double> v(N), d(N), dm(transfer ? N : 0), t(transfer ? N : 0), vb(transfer ? N : 0);
+    // writes dst = v - w d (the gains) or v - w (dm - t) (the transfer) over the figure's pixels
+    // of channel c; true if one changed
     const auto write = [&](ImageView<std::uint8_t>& dst, int c, bool with_transfer) {
         bool changed = false;
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x) {
                 const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
                 if (!(wt[i] > 0)) continue;
-                const double dd = with_transfer ? d[i] - t[i] : d[i];
+                const double dd = with_transfer ? dm[i] - t[i] : d[i];
                 const std::uint8_t q = to_u8(static_cast<float>(v[i] - wt[i] * dd));
                 changed = changed || q != std::uint8_t(v[i]);
                 dst.at(crop.x + x, crop.y + y, c) = q;
@@ -329,14 +370,20 @@ inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x)
                 v[std::size_t(y) * std::size_t(w) + std::size_t(x)] = double(src.at(crop.x + x, crop.y + y, c));
-        // d = sum over k of (1 - g_k) B_k (none when every gain is within kMinChange of 1), the
-        // bands added in order; t = sum over k of a_k B_k(I_b), I_b the background's luma
+        // d = sum over k of (1 - g_k) B_k (none when every gain is within kMinChange of 1) and
+        // dm the same with the local gains, the bands added in order; t = sum over k of
+        // a_k B_k(I_b), I_b the background's luma
         std::fill(d.begin(), d.end(), 0.0);
+        std::fill(dm.begin(), dm.end(), 0.0);
         if (gains)
             for_each_band(v, w, h, [&](int k, const std::vector<double>& b) {
                 const double f = 1.0 - bm.gain[k];
                 for (std::size_t i = 0; i < N; ++i)
                     if (wt[i] > 0) d[i] += f * b[i];
+                if (!transfer) return;
+                const std::vector<float>& g = ts.gain[std::size_t(k)];
+                for (std::size_t i = 0; i < N; ++i)
+                    if (wt[i] > 0) dm[i] += (1.0 - double(g[i])) * b[i];
             });
         if (transfer && c == 0) {  // (the same for every channel)
             for (int y = 0; y < h; ++y)
@@ -346,7 +393,7 @@ inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>
                         0.2126 * double(p[0]) + 0.7152 * double(p[1]) + 0.0722 * double(p[2]);
                 }
             for_each_band(vb, w, h, [&](int k, const std::vector<double>& b) {
-                const std::vector<float>& a = share[std::size_t(k)];
+                const std::vector<float>& a = ts.share[std::size_t(k)];
                 for (std::size_t i = 0; i < N; ++i)
                     if (wt[i] > 0) t[i] += double(a[i]) * b[i];
             });

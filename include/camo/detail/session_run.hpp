@@ -168,6 +168,23 @@ inline double texture_outline_excess(const QualityScores& q) {
     return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15);
 }
 
+/// texture_outline_excess() with the texture read for its grain too: at the scales of grain (1
+/// and 2 px) the figure's mean 3x3 contrast against the ring's, over the background's own (r),
+/// counts as a texture ratio of max(r, 1 / r). The LBP codes of the texture measure are blind to
+/// a fill with the background's patterns and less of its contrast: on the mudstone at hard a
+/// grey haze over the dog's head and tail (3x3 contrast 0.77 of the background's own at 1 px)
+/// scored 1.05 there. (Not the coarser scales: there the contrast is the figure's layout, which
+/// at easy is meant to show.) The band match chooses by this.
+inline double grain_excess(const QualityScores& q) {
+    double t = q.texture_ratio;
+    for (const TextureScale& s : q.scales)
+        if (s.block <= 2 && s.contrast > 0 && s.background_contrast > 0) {
+            const double r = s.contrast / s.background_contrast;
+            t = std::max(t, std::max(r, 1.0 / r));
+        }
+    return std::max(t / 1.3, q.outline_ratio / 1.15);
+}
+
 /// A synthesis result's image as the run would finish it before the difficulty loop: the seam
 /// blend for the figures on smooth places (seam_blend_below), then the outline blend.
 inline Expected<Image<std::uint8_t>> Session::finished_copy(const SynthesisResult& r) const {
@@ -344,14 +361,14 @@ inline Status Session::choose_band_match(std::size_t i, const Image<std::uint8_t
     if (!smooth) {
         QualityScores q;
         CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(now.cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        best = texture_outline_excess(q);
+        best = grain_excess(q);
     }
     const Image<std::uint8_t>* cand[2] = {gained, moved};
     for (int c = 0; c < 2; ++c) {
         if (!cand[c]) continue;
         QualityScores q;
         CAMO_DETAIL_ASSIGN(q, quality_[i].try_score(cand[c]->cview(), bg_rgb_.cview(), bg_lab_.cview()));
-        const double e = texture_outline_excess(q);
+        const double e = grain_excess(q);
         const bool first_on_smooth = smooth && take == 0;  // (kept there unless the other is better)
         if (!first_on_smooth && !(e < best)) continue;
         if (fr.band_reached) {
