@@ -42,8 +42,9 @@ Grid band_2d(const Grid& v, int w, int h, int k) {
 double grain_excess_oracle(const camo::QualityScores& q) {
     double t = q.texture_ratio;
     for (const camo::TextureScale& s : q.scales) {
-        if (s.block > 2 || !(s.contrast > 0) || !(s.background_contrast > 0)) continue;
-        t = std::max({t, s.contrast / s.background_contrast, s.background_contrast / s.contrast});
+        if (s.block > 2 || !(s.background_contrast > 0)) continue;
+        const double r = s.contrast / s.background_contrast;  // (none at all: 1000 times too smooth)
+        t = std::max({t, r, r > 1e-3 ? 1.0 / r : 1e3});
     }
     return std::max(t / 1.3, q.outline_ratio / 1.15);
 }
@@ -247,7 +248,7 @@ TEST_CASE("pipeline: the band match is kept where the place is smooth or it scor
         }
     const camo::Image<std::uint8_t> fig = camo_test::ellipse_figure(70, 56);
     auto excess = grain_excess_oracle;
-    int matched = 0, kept = 0, transferred = 0;
+    int matched = 0, kept = 0;
     for (const bool closed : {false, true})
         for (const double x : {80.0, 240.0}) {
             CAPTURE(x);
@@ -278,8 +279,9 @@ TEST_CASE("pipeline: the band match is kept where the place is smooth or it scor
             CHECK(!p.detail_transferred);
             if (f.detail_transferred) {
                 CHECK(f.band_matched);
-                CHECK(excess(f.quality) < excess(p.quality));
-                ++transferred;
+                // (on a smooth place a candidate is kept without a score to beat when the gains
+                // alone leave the band)
+                if (f.hideability >= o.seam_blend_below) CHECK(excess(f.quality) < excess(p.quality));
             } else {
                 CHECK(on.image.storage() == plain.image.storage());
             }
@@ -580,7 +582,13 @@ TEST_CASE("band match: it chooses by texture, outline and the grain at 1 and 2 p
     // background's own (0)
     q.scales.push_back(grain_scale(8, 3.0, 1.0));
     q.scales.push_back(grain_scale(1, 5.0, 0.0));
+    q.scales.push_back(grain_scale(4, 0.0, 1.0));
     CHECK(camo::grain_excess(q) == doctest::Approx(1.5 / 1.3));
+    // a fill with no grain at all at 2 px: as smooth as can be
+    camo::QualityScores flat = q;
+    flat.scales.push_back(grain_scale(2, 0.0, 1.0));
+    CHECK(camo::grain_excess(flat) == doctest::Approx(1e3 / 1.3));
+    CHECK(camo::grain_excess(flat) == doctest::Approx(grain_excess_oracle(flat)));
     // and the outline still bounds it from the other side
     q.outline_ratio = 2.3;
     CHECK(camo::grain_excess(q) == doctest::Approx(2.0));

@@ -521,12 +521,12 @@ private:
     Status blend_outlines(SynthesisResult& sr, Report& rep, detail::StageClock& clock, detail::Progress& progress);
     Status blend_where_better(SynthesisResult& sr, const Image<std::uint8_t>& unblended, Report& rep);
     Status score_findability(std::size_t i, const Image<std::uint8_t>& img, FigureReport& fr) const;
-    /// The band match (Options::band_match) of every figure, kept where it scores better (after
-    /// the difficulty loop; the findability of a figure in its band stays in it).
     /// Which of the band match's candidates (Options::band_match, detail_transfer) figure i
     /// keeps: 0 the result as it is, 1 the gains alone, 2 with the detail transfer (null: none).
     Status choose_band_match(std::size_t i, const Image<std::uint8_t>& now, const Image<std::uint8_t>* gained,
                              const Image<std::uint8_t>* moved, const FigureReport& fr, std::uint8_t& take) const;
+    /// The band match (Options::band_match) of every figure, kept where it scores better (after
+    /// the difficulty loop; the findability of a figure in its band stays in it).
     Status match_bands_where_better(SynthesisResult& sr, Report& rep, detail::StageClock& clock,
                                     detail::Progress& progress);
     FigureReport figure_report(std::size_t i, const PresetChoice& choice, const DistractorPlan& plan,

@@ -31,10 +31,11 @@
 // detail to raise, and the other parts keep the figure's g_k near 1. With the background's colours
 // given, the band match also carries the background's own detail over where the fill lacks it,
 // part by part (the detail transfer). Per band k and figure pixel p, over the window Q(p) of side
-// S = max(8, ceil(longest side of the box / 16)) px centred on p (the cells of
-// QualityScores::smooth_share; clamped to the crop), with e_r and e_b the sums over the figure's
-// pixels in Q(p) of B_k(L)^2, B_k(L_b)^2 and B_k(L) B_k(L_b), the part takes a local gain
-//     gamma_k(p) = g_k where g_k <= 1, else min(g_k, max(1, sqrt(e_b / e_r)))
+// 2 floor(S / 2) + 1 px centred on p, S = max(8, ceil(longest side of the box / 16)) (about the
+// cells of QualityScores::smooth_share; clamped to the crop), with e_r, e_b and e_c the sums over
+// the figure's pixels in Q(p) of B_k(L)^2, B_k(L_b)^2 and B_k(L) B_k(L_b), the part takes a
+// local gain
+//     gamma_k(p) = g_k where g_k <= 1, else min(g_k, max(1, sqrt(e_b / e_r)))   (1 where e_r = 0)
 // (a gain that raises the figure's detail raises no part beyond the background's energy there:
 // with a smooth part pulling g_k up, the figure's other parts would otherwise come out busier
 // than the background; on the mudstone at hard its 3x3 contrast came out 1.27 times the ring's
@@ -104,7 +105,7 @@ inline void gauss_clamped(const std::vector<double>& in, int w, int h, double si
             const double gk = g[std::size_t(k + r)];
             const int lo = std::min(w, std::max(0, -k)), hi = std::max(lo, std::min(w, w - k));
             for (int x = 0; x < lo; ++x) t[x] += gk * row[0];
-            add_scaled(t + lo, row + lo + k, gk, hi - lo);
+            if (hi > lo) add_scaled(t + lo, row + lo + k, gk, hi - lo);
             for (int x = hi; x < w; ++x) t[x] += gk * row[w - 1];
         }
     }
@@ -308,13 +309,18 @@ inline TransferShares transfer_shares(const ConstImageView<std::uint8_t>& img, c
     BandWindows win;
     Rect c;
     band_gains(img, bg_lab, key, id, bbox, c, &win);
-    return transfer_shares(win, bm, true, key, id, bbox, crop, any);
+    if (!(c.x == crop.x && c.y == crop.y && c.w == crop.w && c.h == crop.h)) {  // (not band_gains' crop)
+        any = false;
+        return TransferShares();
+    }
+    return transfer_shares(win, bm, true, key, id, bbox, c, any);
 }
 
 /// Which of band_match_candidates()'s outputs were written.
 struct BandMatchOutcome {
-    bool gained = false;  ///< `gained` changed: a band's gain is off 1 by more than kMinChange
-    bool moved = false;   ///< `moved` changed: a part of the figure lacked detail (the transfer ran)
+    bool gained = false;       ///< `gained` changed: a band's gain is off 1 by more than kMinChange
+    bool moved = false;        ///< `moved` changed: a part of the figure lacked detail (the transfer ran)
+    bool transferred = false;  ///< the transfer ran and `moved` was written
 };
 
 /// The band match's two candidates for figure `id` of `src` (3 channels; see the top of this
@@ -350,6 +356,7 @@ inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>
     gauss_clamped(inside, w, h, 2.0, wt, tmp);
     for (std::size_t i = 0; i < N; ++i) wt[i] = inside[i] > 0 ? std::min(1.0, std::max(0.0, 2.0 * wt[i] - 1.0)) : 0.0;
     inside = std::vector<double>();  // (the weight is all that is needed of it now)
+    tmp = std::vector<double>();
     std::vector<double> v(N), d(N), dm(transfer ? N : 0), t(transfer ? N : 0), vb(transfer ? N : 0);
     // writes dst = v - w d (the gains) or v - w (dm - t) (the transfer) over the figure's pixels
     // of channel c; true if one changed
@@ -401,6 +408,7 @@ inline BandMatchOutcome band_match_candidates(const ConstImageView<std::uint8_t>
         if (write_gained) out.gained = write(*gained, c, false) || out.gained;
         if (transfer) out.moved = write(*moved, c, true) || out.moved;
     }
+    out.transferred = transfer;
     return out;
 }
 
@@ -413,7 +421,7 @@ inline bool match_bands(ImageView<std::uint8_t> img, const ConstImageView<float>
                         const ConstImageView<std::uint8_t>& key, int id, const Rect& bbox,
                         const ConstImageView<std::uint8_t>* bg_rgb = nullptr) {
     const BandMatchOutcome o = band_match_candidates(img, bg_lab, key, id, bbox, &img, bg_rgb ? &img : nullptr, bg_rgb);
-    return o.gained || o.moved;
+    return o.transferred ? o.moved : o.gained;  // (the transfer, when it ran, overwrote the gains)
 }
 
 }  // namespace detail

@@ -26,16 +26,16 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     if (retry) trials += database + 13.0 * px;                              // the retry's database and second result
     if (opt.quality_scores && opt.seam_blend_by_score) trials += 7.0 * px;  // the trial blend's copies
     if (opt.quality_scores && opt.band_match) {
-        // the trial copy (two with the detail transfer), and the band match's 7 grids of doubles
+        // the trial copy (two with the detail transfer), and the band match's 8 grids of doubles
         // on the crop of the largest figure (its box at any angle within its scaled diagonal, and
-        // the margin; 12 with the transfer's shares and window sums)
+        // the margin; 15 with the transfer's shares, local gains and window sums)
         double crop = 0;
         for (const FigureSpec& f : scene.figures) {
             const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale) +
                              2.0 * detail::BandMatch::kMargin;
             crop = std::max(crop, std::min(px, d * d));
         }
-        trials += opt.detail_transfer ? 6.0 * px + 96.0 * crop : 3.0 * px + 56.0 * crop;
+        trials += opt.detail_transfer ? 6.0 * px + 120.0 * crop : 3.0 * px + 64.0 * crop;
     }
     if (opt.quality_scores && opt.findability_scores && opt.layout_texture_scores) {
         // the reference image, and per figure its shading's copy and weights (25 bytes a box pixel)

@@ -178,9 +178,9 @@ inline double texture_outline_excess(const QualityScores& q) {
 inline double grain_excess(const QualityScores& q) {
     double t = q.texture_ratio;
     for (const TextureScale& s : q.scales)
-        if (s.block <= 2 && s.contrast > 0 && s.background_contrast > 0) {
+        if (s.block <= 2 && s.background_contrast > 0) {  // (a flat fill: contrast 0, as 1e3)
             const double r = s.contrast / s.background_contrast;
-            t = std::max(t, std::max(r, 1.0 / r));
+            t = std::max(t, r > 1e-3 ? std::max(r, 1.0 / r) : 1e3);
         }
     return std::max(t / 1.3, q.outline_ratio / 1.15);
 }
