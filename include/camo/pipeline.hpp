@@ -403,9 +403,9 @@ struct Result {
 /// An upper estimate of the peak memory (bytes) camouflage() needs for a scene: per background
 /// pixel the colour planes, segmentations, maps and synthesis state (about 90 bytes), per figure
 /// and background pixel its placed planes (12 bytes), the patch database, and a fixed part.
-/// Measured peaks (camo-bench, resident set, the caller's images included): 46 MB at 512x512
-/// and 372 MB at 2048x2048 with one figure of 200 / 800 px; this estimate gives 172 and 754 MB
-/// there (the trials and the band match counted as if all were alive at once).
+/// Measured peaks (camo-bench, resident set, the caller's images included): 57 MiB at 512x512
+/// and 403 MiB at 2048x2048 with one figure of 200 / 800 px; this estimate gives 239 and
+/// 1023 MiB there (the trials and the band match counted as if all were alive at once).
 inline double estimate_peak_bytes(const Scene& scene, const Options& opt);
 
 /// Checks a scene and options without running anything (returns the error, never throws).
