@@ -11688,6 +11688,10 @@ namespace detail {
 /// Lines per parallel chunk of the distance transform and the masked smoothing (fixed).
 inline constexpr std::size_t quality_grain = 16;
 
+/// The side of the cells of QualityScores::smooth_share for a figure's box: a 16th of its
+/// longer side, at least 8 px (also the band match's detail-transfer windows).
+inline int smooth_cell_side(const Rect& bb) { return std::max(8, (std::max(bb.w, bb.h) + 15) / 16); }
+
 /// The 1-D pass of the distance transform (lower envelope of parabolas) with its own buffers.
 struct EnvelopePass {
     std::vector<double> f, d, z;
@@ -12648,7 +12652,7 @@ private:
     }
 
     /// The side of the cells of QualityScores::smooth_share.
-    int cell_side() const { return std::max(8, (std::max(bb_.w, bb_.h) + 15) / 16); }
+    int cell_side() const { return detail::smooth_cell_side(bb_); }
 
     /// Per cell of the figure's box (cell_side(), row-major from bb_'s corner): the mean 3x3
     /// standard deviation of L* (neighbours clamped to the image) over the cell's figure pixels,
@@ -16383,10 +16387,6 @@ inline std::vector<double> window_sums(const std::vector<double>& v, int w, int 
     return out;
 }
 
-/// The side S of the detail transfer's windows for a figure's box: its cells' of
-/// QualityScores::smooth_share.
-inline int transfer_window(const Rect& bbox) { return std::max(8, (std::max(bbox.w, bbox.h) + 15) / 16); }
-
 /// The band gains of figure `id` (the pixels where `key` is id; `bbox` holds them) of `img`
 /// against the background L* `bg_lab` (channel 0) it covers, and the crop they are taken on;
 /// with `windows`, the detail transfer's window energies too (from the same bands).
@@ -16404,7 +16404,7 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     std::vector<double> sq, cr;
     std::vector<std::vector<float>> fill_band;  // (windows: the fill's bands, for the cross sums)
     if (windows) {
-        windows->r = transfer_window(bbox) / 2;
+        windows->r = smooth_cell_side(bbox) / 2;
         windows->fill.assign(BandMatch::kBands, {});
         windows->background.assign(BandMatch::kBands, {});
         windows->cross.assign(BandMatch::kBands, {});
@@ -16492,7 +16492,7 @@ inline TransferShares transfer_shares(const BandWindows& win, const BandMatch& b
             }
             lacking += m >= BandMatch::kLacking * BandMatch::kBands;
         }
-    const std::size_t S = std::size_t(transfer_window(bbox));
+    const std::size_t S = std::size_t(smooth_cell_side(bbox));
     any = lacking >= S * S;
     return ts;
 }
@@ -18012,8 +18012,9 @@ inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, de
 
 /// The worse of a figure's texture and outline against the background's own, each over its bound
 /// (issue #18: 1.3 and 1.15): below 1 both are met.
+inline double texture_outline_excess(double texture, double outline) { return std::max(texture / 1.3, outline / 1.15); }
 inline double texture_outline_excess(const QualityScores& q) {
-    return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15);
+    return texture_outline_excess(q.texture_ratio, q.outline_ratio);
 }
 
 /// texture_outline_excess() with the texture read for its grain too: at the scales of grain (1
@@ -18030,7 +18031,7 @@ inline double grain_excess(const QualityScores& q) {
             const double r = s.contrast / s.background_contrast;
             t = std::max(t, r > 1e-3 ? std::max(r, 1.0 / r) : 1e3);
         }
-    return std::max(t / 1.3, q.outline_ratio / 1.15);
+    return texture_outline_excess(t, q.outline_ratio);
 }
 
 /// A synthesis result's image as the run would finish it before the difficulty loop: the seam

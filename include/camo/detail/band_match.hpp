@@ -187,10 +187,6 @@ inline std::vector<double> window_sums(const std::vector<double>& v, int w, int 
     return out;
 }
 
-/// The side S of the detail transfer's windows for a figure's box: its cells' of
-/// QualityScores::smooth_share.
-inline int transfer_window(const Rect& bbox) { return std::max(8, (std::max(bbox.w, bbox.h) + 15) / 16); }
-
 /// The band gains of figure `id` (the pixels where `key` is id; `bbox` holds them) of `img`
 /// against the background L* `bg_lab` (channel 0) it covers, and the crop they are taken on;
 /// with `windows`, the detail transfer's window energies too (from the same bands).
@@ -208,7 +204,7 @@ inline BandMatch band_gains(const ConstImageView<std::uint8_t>& img, const Const
     std::vector<double> sq, cr;
     std::vector<std::vector<float>> fill_band;  // (windows: the fill's bands, for the cross sums)
     if (windows) {
-        windows->r = transfer_window(bbox) / 2;
+        windows->r = smooth_cell_side(bbox) / 2;
         windows->fill.assign(BandMatch::kBands, {});
         windows->background.assign(BandMatch::kBands, {});
         windows->cross.assign(BandMatch::kBands, {});
@@ -296,7 +292,7 @@ inline TransferShares transfer_shares(const BandWindows& win, const BandMatch& b
             }
             lacking += m >= BandMatch::kLacking * BandMatch::kBands;
         }
-    const std::size_t S = std::size_t(transfer_window(bbox));
+    const std::size_t S = std::size_t(smooth_cell_side(bbox));
     any = lacking >= S * S;
     return ts;
 }

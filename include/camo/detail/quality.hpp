@@ -161,6 +161,10 @@ namespace detail {
 /// Lines per parallel chunk of the distance transform and the masked smoothing (fixed).
 inline constexpr std::size_t quality_grain = 16;
 
+/// The side of the cells of QualityScores::smooth_share for a figure's box: a 16th of its
+/// longer side, at least 8 px (also the band match's detail-transfer windows).
+inline int smooth_cell_side(const Rect& bb) { return std::max(8, (std::max(bb.w, bb.h) + 15) / 16); }
+
 /// The 1-D pass of the distance transform (lower envelope of parabolas) with its own buffers.
 struct EnvelopePass {
     std::vector<double> f, d, z;
@@ -860,7 +864,7 @@ private:
     }
 
     /// The side of the cells of QualityScores::smooth_share.
-    int cell_side() const { return std::max(8, (std::max(bb_.w, bb_.h) + 15) / 16); }
+    int cell_side() const { return detail::smooth_cell_side(bb_); }
 
     /// Per cell of the figure's box (cell_side(), row-major from bb_'s corner): the mean 3x3
     /// standard deviation of L* (neighbours clamped to the image) over the cell's figure pixels,

@@ -164,8 +164,9 @@ inline Status Session::blend_smooth_figures(SynthesisResult& sr, Report& rep, de
 
 /// The worse of a figure's texture and outline against the background's own, each over its bound
 /// (issue #18: 1.3 and 1.15): below 1 both are met.
+inline double texture_outline_excess(double texture, double outline) { return std::max(texture / 1.3, outline / 1.15); }
 inline double texture_outline_excess(const QualityScores& q) {
-    return std::max(q.texture_ratio / 1.3, q.outline_ratio / 1.15);
+    return texture_outline_excess(q.texture_ratio, q.outline_ratio);
 }
 
 /// texture_outline_excess() with the texture read for its grain too: at the scales of grain (1
@@ -182,7 +183,7 @@ inline double grain_excess(const QualityScores& q) {
             const double r = s.contrast / s.background_contrast;
             t = std::max(t, r > 1e-3 ? std::max(r, 1.0 / r) : 1e3);
         }
-    return std::max(t / 1.3, q.outline_ratio / 1.15);
+    return texture_outline_excess(t, q.outline_ratio);
 }
 
 /// A synthesis result's image as the run would finish it before the difficulty loop: the seam
