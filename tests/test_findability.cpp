@@ -491,6 +491,46 @@ TEST_CASE("difficulty loop: on the sample each difficulty lands in its findabili
     CHECK(t2.image == t.image);
 }
 
+TEST_CASE("difficulty loop: the clue at half the cell at easy, except where the place is smooth") {
+    const camo::Scene scene = camo_test::sample_scene();
+    camo::Options o;
+    o.synthesis.clusters = 64;
+    o.difficulty = camo::Difficulty::easy;
+    auto sigma_over_cell = [&](const camo::Options& opt, camo::Result* out = nullptr) {
+        camo::Result r = camo::camouflage(scene, opt);
+        const camo::FigureReport& f = r.report.figures[0];
+        REQUIRE(f.has_findability);
+        REQUIRE(f.findability.cell > 0);
+        const double q = f.clue_sigma / f.findability.cell;
+        if (out) *out = std::move(r);
+        return q;
+    };
+    camo::Result easy;
+    CHECK(sigma_over_cell(o, &easy) == doctest::Approx(0.5));
+    REQUIRE(easy.report.figures[0].hideability >= o.seam_blend_below);  // (the sample's place is not smooth)
+    CHECK(easy.report.figures[0].band_reached);
+    CHECK(easy.report.figures[0].findability.rank == 1);
+    camo::Options off = o;
+    off.sharp_easy_clue = false;
+    camo::Result coarse;
+    CHECK(sigma_over_cell(off, &coarse) == doctest::Approx(1.0));
+    CHECK(coarse.image != easy.image);
+    camo::Options smooth = o;  // every place counts as smooth
+    smooth.seam_blend_below = 1.0;
+    CHECK(sigma_over_cell(smooth) == doctest::Approx(1.0));
+    camo::Options medium = o;
+    medium.difficulty = camo::Difficulty::medium;
+    camo::Result med;
+    CHECK(sigma_over_cell(medium, &med) == doctest::Approx(1.0));
+    // chosen per run: a session moved from medium to easy gives camouflage()'s bytes at easy
+    camo::Session s = camo::Session::create(scene, medium);
+    CHECK(s.run().value().image == med.image);
+    REQUIRE(s.set_difficulty(camo::Difficulty::easy).ok());
+    const camo::Result again = s.run();
+    CHECK(again.image == easy.image);
+    CHECK(again.report.figures[0].clue_sigma == easy.report.figures[0].clue_sigma);
+}
+
 TEST_CASE("difficulty loop: an explicit lambda, balance, distractor share or clue is the open loop") {
     const camo::Scene scene = camo_test::sample_scene();
     camo::Options o;

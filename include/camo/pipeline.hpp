@@ -26,6 +26,7 @@
 #include "placement.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -140,6 +141,14 @@ struct Options {
     /// background, predicted findability), so the texture follows the clue's luminance; the pixel
     /// clue after synthesis then only closes the rest.
     bool map_clue = true;
+    /// At easy, the clue follows the figure's layout at half the findability cell, tapering to
+    /// the outline over one cell (elsewhere a cell and two cells), except where the figure's place
+    /// is smooth (hideability below seam_blend_below). A strong clue at the coarse scale shows as a
+    /// blurred blob with a soft rim, a smudge at first glance, where the background's own shapes
+    /// are sharp (the mudstone's dog, the canyon's lion face a pale glow); at half the scale it
+    /// reads as the figure's shape, as the background's shadows do. On an out-of-focus
+    /// background a soft shape is the background's own, and the coarse clue stays.
+    bool sharp_easy_clue = true;
     bool findability_scores = true;  ///< score every figure's findability (FigureReport::findability)
     FindabilityOptions findability;
     std::uint64_t seed = 1;
@@ -357,7 +366,9 @@ struct FigureReport {
     int band_rank = 0;
     bool band_reached = false;               ///< the final findability lies in the band (closed loop)
     double clue_before = 0, clue_after = 0;  ///< the layout amplitude (L*) synthesis gave and the one chosen
-    int findability_tries = 0;               ///< findability evaluations made
+    /// The clue's Gaussian in pixels: the findability cell, or half of it (Options::sharp_easy_clue)
+    double clue_sigma = 0;
+    int findability_tries = 0;  ///< findability evaluations made
 };
 
 struct Report {
@@ -504,6 +515,9 @@ private:
     Status prepare_warp(detail::Progress& progress, detail::StageClock& clock, const SegmentOptions& so);
     Status prepare_figures(detail::Progress& progress, detail::StageClock& clock);
     Status prepare_findability(std::size_t i, const Image<float>& fig_L);
+    /// Which of a figure's clues a run uses (Options::sharp_easy_clue): 0 or 1.
+    std::size_t clue_kind(std::size_t i) const;
+    const ClueLayout& clue(std::size_t i) const { return clue_[i][clue_kind(i)]; }
     // run(): the steps of a run, in order (each returns its error; run() raises it once)
     Expected<Result> run_impl();
     double start_report(Report& rep) const;
@@ -560,10 +574,12 @@ private:
     std::vector<FigureLuminance> prepared_;
     std::vector<QualityContext> quality_;   // per figure (with quality_scores): made from its mask and own L*
     std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
-    std::vector<ClueLayout> clue_;          // per figure, beside find_
-    std::vector<detail::LayoutReference> layout_ref_;  // per figure, beside clue_ (score_layout_texture)
-    Image<std::uint8_t> layout_scratch_;               // a copy of bg_rgb_ (score_layout_texture), kept between runs
-    std::vector<Rect> cells_box_;                      // per figure: the findability cells around its clue box
+    // per figure, beside find_: the clue at the findability cell [0] and at half of it [1]
+    // (Options::sharp_easy_clue; clue() chooses), each with its reference (score_layout_texture)
+    std::vector<std::array<ClueLayout, 2>> clue_;
+    std::vector<std::array<detail::LayoutReference, 2>> layout_ref_;
+    Image<std::uint8_t> layout_scratch_;       // a copy of bg_rgb_ (score_layout_texture), kept between runs
+    std::vector<Rect> cells_box_;              // per figure: the findability cells around its clue box
     std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
     std::vector<double> hide_;                 // per figure: the background's hideability at its place

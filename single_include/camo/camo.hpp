@@ -13463,6 +13463,8 @@ public:
     }
     /// The figure's own layout amplitude (sd of its smoothed L* over the mask).
     double own_amplitude() const noexcept { return sd_; }
+    /// The Gaussian of the layout, in pixels (create()'s sigma).
+    double sigma() const noexcept { return sigma_; }
     const Rect& box() const noexcept { return box_; }
 
     /// The layout amplitude of an 8-bit sRGB result (3 or 4 channels, the mask's frame).
@@ -15432,6 +15434,7 @@ CAMO_NAMESPACE_END
 // #include "placement.hpp" (amalgamated)
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -15594,6 +15597,14 @@ struct Options {
     /// background, predicted findability), so the texture follows the clue's luminance; the pixel
     /// clue after synthesis then only closes the rest.
     bool map_clue = true;
+    /// At easy, the clue follows the figure's layout at half the findability cell, tapering to
+    /// the outline over one cell (elsewhere a cell and two cells), except where the figure's place
+    /// is smooth (hideability below seam_blend_below). A strong clue at the coarse scale shows as a
+    /// blurred blob with a soft rim, a smudge at first glance, where the background's own shapes
+    /// are sharp (the mudstone's dog, the canyon's lion face a pale glow); at half the scale it
+    /// reads as the figure's shape, as the background's shadows do. On an out-of-focus
+    /// background a soft shape is the background's own, and the coarse clue stays.
+    bool sharp_easy_clue = true;
     bool findability_scores = true;  ///< score every figure's findability (FigureReport::findability)
     FindabilityOptions findability;
     std::uint64_t seed = 1;
@@ -15811,7 +15822,9 @@ struct FigureReport {
     int band_rank = 0;
     bool band_reached = false;               ///< the final findability lies in the band (closed loop)
     double clue_before = 0, clue_after = 0;  ///< the layout amplitude (L*) synthesis gave and the one chosen
-    int findability_tries = 0;               ///< findability evaluations made
+    /// The clue's Gaussian in pixels: the findability cell, or half of it (Options::sharp_easy_clue)
+    double clue_sigma = 0;
+    int findability_tries = 0;  ///< findability evaluations made
 };
 
 struct Report {
@@ -15958,6 +15971,9 @@ private:
     Status prepare_warp(detail::Progress& progress, detail::StageClock& clock, const SegmentOptions& so);
     Status prepare_figures(detail::Progress& progress, detail::StageClock& clock);
     Status prepare_findability(std::size_t i, const Image<float>& fig_L);
+    /// Which of a figure's clues a run uses (Options::sharp_easy_clue): 0 or 1.
+    std::size_t clue_kind(std::size_t i) const;
+    const ClueLayout& clue(std::size_t i) const { return clue_[i][clue_kind(i)]; }
     // run(): the steps of a run, in order (each returns its error; run() raises it once)
     Expected<Result> run_impl();
     double start_report(Report& rep) const;
@@ -16014,10 +16030,12 @@ private:
     std::vector<FigureLuminance> prepared_;
     std::vector<QualityContext> quality_;   // per figure (with quality_scores): made from its mask and own L*
     std::vector<FindabilityContext> find_;  // per figure (with findability_scores; empty: no layout to find)
-    std::vector<ClueLayout> clue_;          // per figure, beside find_
-    std::vector<detail::LayoutReference> layout_ref_;  // per figure, beside clue_ (score_layout_texture)
-    Image<std::uint8_t> layout_scratch_;               // a copy of bg_rgb_ (score_layout_texture), kept between runs
-    std::vector<Rect> cells_box_;                      // per figure: the findability cells around its clue box
+    // per figure, beside find_: the clue at the findability cell [0] and at half of it [1]
+    // (Options::sharp_easy_clue; clue() chooses), each with its reference (score_layout_texture)
+    std::vector<std::array<ClueLayout, 2>> clue_;
+    std::vector<std::array<detail::LayoutReference, 2>> layout_ref_;
+    Image<std::uint8_t> layout_scratch_;       // a copy of bg_rgb_ (score_layout_texture), kept between runs
+    std::vector<Rect> cells_box_;              // per figure: the findability cells around its clue box
     std::vector<std::vector<float>> cells_L_;  // ... and the background's L* over them (the map clue's prediction)
     std::vector<std::uint8_t> critical_auto_;  // per figure: its critical mask was chosen automatically
     std::vector<double> hide_;                 // per figure: the background's hideability at its place
@@ -16060,6 +16078,19 @@ CAMO_NAMESPACE_END
 CAMO_NAMESPACE_BEGIN
 
 namespace detail {
+/// A figure's difficulty loop, as a "difficulty_loop" object.
+inline void write_difficulty_loop(detail::JsonWriter& j, const FigureReport& f) {
+    j.key("difficulty_loop").begin_object().kv("closed", f.closed_loop);
+    if (f.closed_loop)
+        j.kv("band_low", f.band_low)
+            .kv("target", f.band_target)
+            .kv("band_high", f.band_high)
+            .kv("rank", f.band_rank)
+            .kv("reached", f.band_reached)
+            .kv("tries", f.findability_tries);
+    j.kv("clue_before", f.clue_before).kv("clue_after", f.clue_after).kv("clue_sigma", f.clue_sigma).end_object();
+}
+
 /// The texture scales of a quality report, as a "scales" array.
 inline void write_scales(detail::JsonWriter& j, const std::vector<TextureScale>& scales) {
     j.key("scales").begin_array();
@@ -16173,15 +16204,7 @@ inline std::string Report::to_json() const {
                 .kv("pasted", q.pasted)
                 .kv("cell", q.cell)
                 .end_object();
-            j.key("difficulty_loop").begin_object().kv("closed", f.closed_loop);
-            if (f.closed_loop)
-                j.kv("band_low", f.band_low)
-                    .kv("target", f.band_target)
-                    .kv("band_high", f.band_high)
-                    .kv("rank", f.band_rank)
-                    .kv("reached", f.band_reached)
-                    .kv("tries", f.findability_tries);
-            j.kv("clue_before", f.clue_before).kv("clue_after", f.clue_after).end_object();
+            write_difficulty_loop(j, f);
         }
         j.end_object();
     }
@@ -17462,9 +17485,12 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                                     ": its luminance layout hardly stands out even pasted as is (prominence " +
                                     detail::num(pasted.prominence) + " against " + detail::num(none.prominence) +
                                     " for the background alone): the findability scale is unreliable for it");
-    ClueLayout cl;
-    CAMO_DETAIL_ASSIGN(
-        cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), 2.0 * double(ctx.cell())));
+    // the clue at the findability cell, and at half of it tapering over one cell
+    // (Options::sharp_easy_clue)
+    std::array<ClueLayout, 2> cl;
+    const double c = double(ctx.cell());
+    CAMO_DETAIL_ASSIGN(cl[0], ClueLayout::create(pf.mask.cview(), fig_L.cview(), c, 2.0 * c));
+    CAMO_DETAIL_ASSIGN(cl[1], ClueLayout::create(pf.mask.cview(), fig_L.cview(), 0.5 * c, c));
     {
         // the clue stays within the background's own L* around the figure (2nd..98th percentile
         // of the pixels outside it within a quarter of its size): no foreign black or white
@@ -17489,7 +17515,8 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                 slb += double(lab[0]) * lab[2];
             }
         const double N = double(n), var = N > 1 ? sll - sl * sl / N : 0.0;
-        if (var > 1e-6 * N) cl.set_chroma_slopes((sla - sl * sa / N) / var, (slb - sl * sb / N) / var);
+        if (var > 1e-6 * N)
+            for (ClueLayout& one : cl) one.set_chroma_slopes((sla - sl * sa / N) / var, (slb - sl * sb / N) / var);
         if (n > 0) {
             std::size_t acc = 0;
             int p2 = -1, p98 = -1;
@@ -17498,11 +17525,12 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                 if (p2 < 0 && double(acc) >= 0.02 * double(n)) p2 = b;
                 if (p98 < 0 && double(acc) >= 0.98 * double(n)) p98 = b;
             }
-            cl.set_range(p2 / 10.0, p98 / 10.0);
+            for (ClueLayout& one : cl) one.set_range(p2 / 10.0, p98 / 10.0);
         }
     }
-    if (!critical_[i].empty()) cl.set_features(critical_[i].cview());
-    cells_box_[i] = ctx.cells_box(cl.box());
+    if (!critical_[i].empty())
+        for (ClueLayout& one : cl) one.set_features(critical_[i].cview());
+    cells_box_[i] = ctx.cells_box(cl[0].box());  // (both clues have the figure's box)
     {
         const Rect& P = cells_box_[i];
         cells_L_[i].resize(std::size_t(P.w) * std::size_t(P.h));
@@ -17512,13 +17540,19 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
     }
     find_[i] = std::move(ctx);
     clue_[i] = std::move(cl);
-    if (opt_.layout_texture_scores) layout_ref_[i] = detail::layout_reference(clue_[i], bg_rgb_.cview());
+    if (opt_.layout_texture_scores)
+        for (std::size_t s = 0; s < 2; ++s) layout_ref_[i][s] = detail::layout_reference(clue_[i][s], bg_rgb_.cview());
     return Status();
+}
+
+inline std::size_t Session::clue_kind(std::size_t i) const {
+    const bool easy = (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+    return opt_.sharp_easy_clue && easy && !(hide_[i] < opt_.seam_blend_below) ? 1 : 0;
 }
 
 inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image<float>& target) {
     const FindabilityContext& fc = find_[i];
-    const ClueLayout& cl = clue_[i];
+    const ClueLayout& cl = clue(i);
     const DifficultyPreset& p = choice.preset;
     const Rect& P = cells_box_[i];
     const std::vector<float>& levels = bg_full_.quant.values;
@@ -17609,11 +17643,12 @@ inline std::string Session::clue_warning(std::size_t i, const PresetChoice& choi
 inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img,
                                    FigureReport& fr, std::vector<std::string>& warnings) {
     const FindabilityContext& fc = find_[i];
-    const ClueLayout& cl = clue_[i];
+    const ClueLayout& cl = clue(i);
     const DifficultyPreset& p = choice.preset;
     const ClueLayout::Measure ms = cl.measure(img.cview());
     const double beta = ms.amplitude;
     fr.clue_before = fr.clue_after = beta;
+    fr.clue_sigma = cl.sigma();
     fr.closed_loop = choice.closed_loop;
     if (!choice.closed_loop) {
         if (std::isfinite(opt_.clue)) {
@@ -18394,11 +18429,11 @@ inline Status Session::run_quality(detail::Progress& progress, detail::StageCloc
 inline Status Session::score_layout_texture(const Image<std::uint8_t>& img, Report& rep) {
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         FigureReport& fr = rep.figures[i];
-        if (!fr.has_quality || clue_[i].empty() || !quality_[i].has_background()) continue;
+        if (!fr.has_quality || clue(i).empty() || !quality_[i].has_background()) continue;
         if (layout_scratch_.empty()) layout_scratch_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
         CAMO_DETAIL_ASSIGN(fr.layout_texture_ratio,
-                           detail::layout_texture_ratio(quality_[i], layout_ref_[i], bg_rgb_.cview(), bg_lab_.cview(),
-                                                        img.cview(), layout_scratch_));
+                           detail::layout_texture_ratio(quality_[i], layout_ref_[i][clue_kind(i)], bg_rgb_.cview(),
+                                                        bg_lab_.cview(), img.cview(), layout_scratch_));
         fr.fill_texture_ratio = fr.quality.texture_ratio / std::max(1.0, fr.layout_texture_ratio);
     }
     return Status();

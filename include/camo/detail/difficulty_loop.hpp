@@ -48,9 +48,12 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                                     ": its luminance layout hardly stands out even pasted as is (prominence " +
                                     detail::num(pasted.prominence) + " against " + detail::num(none.prominence) +
                                     " for the background alone): the findability scale is unreliable for it");
-    ClueLayout cl;
-    CAMO_DETAIL_ASSIGN(
-        cl, ClueLayout::create(pf.mask.cview(), fig_L.cview(), double(ctx.cell()), 2.0 * double(ctx.cell())));
+    // the clue at the findability cell, and at half of it tapering over one cell
+    // (Options::sharp_easy_clue)
+    std::array<ClueLayout, 2> cl;
+    const double c = double(ctx.cell());
+    CAMO_DETAIL_ASSIGN(cl[0], ClueLayout::create(pf.mask.cview(), fig_L.cview(), c, 2.0 * c));
+    CAMO_DETAIL_ASSIGN(cl[1], ClueLayout::create(pf.mask.cview(), fig_L.cview(), 0.5 * c, c));
     {
         // the clue stays within the background's own L* around the figure (2nd..98th percentile
         // of the pixels outside it within a quarter of its size): no foreign black or white
@@ -75,7 +78,8 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                 slb += double(lab[0]) * lab[2];
             }
         const double N = double(n), var = N > 1 ? sll - sl * sl / N : 0.0;
-        if (var > 1e-6 * N) cl.set_chroma_slopes((sla - sl * sa / N) / var, (slb - sl * sb / N) / var);
+        if (var > 1e-6 * N)
+            for (ClueLayout& one : cl) one.set_chroma_slopes((sla - sl * sa / N) / var, (slb - sl * sb / N) / var);
         if (n > 0) {
             std::size_t acc = 0;
             int p2 = -1, p98 = -1;
@@ -84,11 +88,12 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                 if (p2 < 0 && double(acc) >= 0.02 * double(n)) p2 = b;
                 if (p98 < 0 && double(acc) >= 0.98 * double(n)) p98 = b;
             }
-            cl.set_range(p2 / 10.0, p98 / 10.0);
+            for (ClueLayout& one : cl) one.set_range(p2 / 10.0, p98 / 10.0);
         }
     }
-    if (!critical_[i].empty()) cl.set_features(critical_[i].cview());
-    cells_box_[i] = ctx.cells_box(cl.box());
+    if (!critical_[i].empty())
+        for (ClueLayout& one : cl) one.set_features(critical_[i].cview());
+    cells_box_[i] = ctx.cells_box(cl[0].box());  // (both clues have the figure's box)
     {
         const Rect& P = cells_box_[i];
         cells_L_[i].resize(std::size_t(P.w) * std::size_t(P.h));
@@ -98,13 +103,19 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
     }
     find_[i] = std::move(ctx);
     clue_[i] = std::move(cl);
-    if (opt_.layout_texture_scores) layout_ref_[i] = detail::layout_reference(clue_[i], bg_rgb_.cview());
+    if (opt_.layout_texture_scores)
+        for (std::size_t s = 0; s < 2; ++s) layout_ref_[i][s] = detail::layout_reference(clue_[i][s], bg_rgb_.cview());
     return Status();
+}
+
+inline std::size_t Session::clue_kind(std::size_t i) const {
+    const bool easy = (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+    return opt_.sharp_easy_clue && easy && !(hide_[i] < opt_.seam_blend_below) ? 1 : 0;
 }
 
 inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image<float>& target) {
     const FindabilityContext& fc = find_[i];
-    const ClueLayout& cl = clue_[i];
+    const ClueLayout& cl = clue(i);
     const DifficultyPreset& p = choice.preset;
     const Rect& P = cells_box_[i];
     const std::vector<float>& levels = bg_full_.quant.values;
@@ -195,11 +206,12 @@ inline std::string Session::clue_warning(std::size_t i, const PresetChoice& choi
 inline Status Session::choose_clue(std::size_t i, const PresetChoice& choice, Image<std::uint8_t>& img,
                                    FigureReport& fr, std::vector<std::string>& warnings) {
     const FindabilityContext& fc = find_[i];
-    const ClueLayout& cl = clue_[i];
+    const ClueLayout& cl = clue(i);
     const DifficultyPreset& p = choice.preset;
     const ClueLayout::Measure ms = cl.measure(img.cview());
     const double beta = ms.amplitude;
     fr.clue_before = fr.clue_after = beta;
+    fr.clue_sigma = cl.sigma();
     fr.closed_loop = choice.closed_loop;
     if (!choice.closed_loop) {
         if (std::isfinite(opt_.clue)) {

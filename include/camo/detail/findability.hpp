@@ -652,6 +652,8 @@ public:
     }
     /// The figure's own layout amplitude (sd of its smoothed L* over the mask).
     double own_amplitude() const noexcept { return sd_; }
+    /// The Gaussian of the layout, in pixels (create()'s sigma).
+    double sigma() const noexcept { return sigma_; }
     const Rect& box() const noexcept { return box_; }
 
     /// The layout amplitude of an 8-bit sRGB result (3 or 4 channels, the mask's frame).

@@ -14,6 +14,19 @@
 CAMO_NAMESPACE_BEGIN
 
 namespace detail {
+/// A figure's difficulty loop, as a "difficulty_loop" object.
+inline void write_difficulty_loop(detail::JsonWriter& j, const FigureReport& f) {
+    j.key("difficulty_loop").begin_object().kv("closed", f.closed_loop);
+    if (f.closed_loop)
+        j.kv("band_low", f.band_low)
+            .kv("target", f.band_target)
+            .kv("band_high", f.band_high)
+            .kv("rank", f.band_rank)
+            .kv("reached", f.band_reached)
+            .kv("tries", f.findability_tries);
+    j.kv("clue_before", f.clue_before).kv("clue_after", f.clue_after).kv("clue_sigma", f.clue_sigma).end_object();
+}
+
 /// The texture scales of a quality report, as a "scales" array.
 inline void write_scales(detail::JsonWriter& j, const std::vector<TextureScale>& scales) {
     j.key("scales").begin_array();
@@ -127,15 +140,7 @@ inline std::string Report::to_json() const {
                 .kv("pasted", q.pasted)
                 .kv("cell", q.cell)
                 .end_object();
-            j.key("difficulty_loop").begin_object().kv("closed", f.closed_loop);
-            if (f.closed_loop)
-                j.kv("band_low", f.band_low)
-                    .kv("target", f.band_target)
-                    .kv("band_high", f.band_high)
-                    .kv("rank", f.band_rank)
-                    .kv("reached", f.band_reached)
-                    .kv("tries", f.findability_tries);
-            j.kv("clue_before", f.clue_before).kv("clue_after", f.clue_after).end_object();
+            write_difficulty_loop(j, f);
         }
         j.end_object();
     }

@@ -546,11 +546,11 @@ inline Status Session::run_quality(detail::Progress& progress, detail::StageCloc
 inline Status Session::score_layout_texture(const Image<std::uint8_t>& img, Report& rep) {
     for (std::size_t i = 0; i < placed_.size(); ++i) {
         FigureReport& fr = rep.figures[i];
-        if (!fr.has_quality || clue_[i].empty() || !quality_[i].has_background()) continue;
+        if (!fr.has_quality || clue(i).empty() || !quality_[i].has_background()) continue;
         if (layout_scratch_.empty()) layout_scratch_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
         CAMO_DETAIL_ASSIGN(fr.layout_texture_ratio,
-                           detail::layout_texture_ratio(quality_[i], layout_ref_[i], bg_rgb_.cview(), bg_lab_.cview(),
-                                                        img.cview(), layout_scratch_));
+                           detail::layout_texture_ratio(quality_[i], layout_ref_[i][clue_kind(i)], bg_rgb_.cview(),
+                                                        bg_lab_.cview(), img.cview(), layout_scratch_));
         fr.fill_texture_ratio = fr.quality.texture_ratio / std::max(1.0, fr.layout_texture_ratio);
     }
     return Status();
