@@ -38,7 +38,8 @@ Grid band_2d(const Grid& v, int w, int h, int k) {
 
 /// What the band match chooses by (camo::grain_excess), written out: the worse of the texture
 /// over 1.3 and the outline over 1.15, the texture being the largest of texture_ratio and, at
-/// the 1 and 2 px scales, the figure's 3x3 contrast over the background's own or its inverse.
+/// the 1 and 2 px scales, the figure's 3x3 contrast over the background's own or its inverse;
+/// plus the share of the figure's cells that lost half their grain.
 double grain_excess_oracle(const camo::QualityScores& q) {
     double t = q.texture_ratio;
     for (const camo::TextureScale& s : q.scales) {
@@ -46,7 +47,7 @@ double grain_excess_oracle(const camo::QualityScores& q) {
         const double r = s.contrast / s.background_contrast;  // (none at all: 1000 times too smooth)
         t = std::max({t, r, r > 1e-3 ? 1.0 / r : 1e3});
     }
-    return std::max(t / 1.3, q.outline_ratio / 1.15);
+    return std::max(t / 1.3, q.outline_ratio / 1.15) + q.smooth_share;
 }
 
 struct Case {
@@ -566,7 +567,7 @@ camo::TextureScale grain_scale(int block, double contrast, double background_con
 }
 }  // namespace
 
-TEST_CASE("band match: it chooses by texture, outline and the grain at 1 and 2 px") {
+TEST_CASE("band match: it chooses by texture, outline, the grain at 1 and 2 px and the smooth share") {
     camo::QualityScores q;
     q.texture_ratio = 1.04;
     q.outline_ratio = 0.9;
@@ -593,6 +594,12 @@ TEST_CASE("band match: it chooses by texture, outline and the grain at 1 and 2 p
     q.outline_ratio = 2.3;
     CHECK(camo::grain_excess(q) == doctest::Approx(2.0));
     CHECK(camo::grain_excess(q) == doctest::Approx(grain_excess_oracle(q)));
+    // a smooth part the averages miss: a tenth of the cells smooth costs 0.1 on top
+    q.smooth_share = 0.1;
+    CHECK(camo::grain_excess(q) == doctest::Approx(2.1));
+    CHECK(camo::grain_excess(q) == doctest::Approx(grain_excess_oracle(q)));
+    q.outline_ratio = 0.9;
+    CHECK(camo::grain_excess(q) == doctest::Approx(1.5 / 1.3 + 0.1));
 }
 
 }  // namespace unit_band_match

@@ -18058,7 +18058,11 @@ inline double texture_outline_excess(const QualityScores& q) {
 /// a fill with the background's patterns and less of its contrast: on the mudstone at hard a
 /// grey haze over the dog's head and tail (3x3 contrast 0.77 of the background's own at 1 px)
 /// scored 1.05 there. (Not the coarser scales: there the contrast is the figure's layout, which
-/// at easy is meant to show.) The band match chooses by this.
+/// at easy is meant to show.) Plus QualityScores::smooth_share: the whole figure's measures
+/// average a hazy part away, and a fill whose haze the detail transfer takes out can read worse
+/// to the LBP codes (the mudstone at medium, seed 1: 1.11 -> 1.27, scikit-image's LBP agreeing,
+/// 0.91 -> 1.33) while the haze is what shows at first glance: a tenth of the figure smooth
+/// costs 0.1. The band match chooses by this.
 inline double grain_excess(const QualityScores& q) {
     double t = q.texture_ratio;
     for (const TextureScale& s : q.scales)
@@ -18066,7 +18070,7 @@ inline double grain_excess(const QualityScores& q) {
             const double r = s.contrast / s.background_contrast;
             t = std::max(t, r > 1e-3 ? std::max(r, 1.0 / r) : 1e3);
         }
-    return texture_outline_excess(t, q.outline_ratio);
+    return texture_outline_excess(t, q.outline_ratio) + q.smooth_share;
 }
 
 /// A synthesis result's image as the run would finish it before the difficulty loop: the seam
