@@ -472,7 +472,7 @@ TEST_CASE("difficulty loop: on the sample each difficulty lands in its findabili
                   doctest::Approx(f.quality.texture_ratio / std::max(1.0, f.layout_texture_ratio)).epsilon(1e-12));
             const std::string js = r.report.to_json();
             for (const char* key : {"\"findability\"", "\"normalised\"", "\"difficulty_loop\"", "\"reached\"", "\"critical\"",
-                                    "\"layout_texture_ratio\"", "\"fill_texture_ratio\""})
+                                    "\"layout_texture_ratio\"", "\"fill_texture_ratio\"", "\"clue_sigma\""})
                 CHECK(js.find(key) != std::string::npos);
         }
     }
@@ -491,13 +491,14 @@ TEST_CASE("difficulty loop: on the sample each difficulty lands in its findabili
     CHECK(t2.image == t.image);
 }
 
-TEST_CASE("difficulty loop: the clue at half the cell at easy, except where the place is smooth") {
-    const camo::Scene scene = camo_test::sample_scene();
+TEST_CASE("difficulty loop: the clue at half the cell at easy, except where the place is smooth or the figure small") {
+    // the face at scale 1.2: findability cell 4, so the clue at easy at 2 px
+    const camo::Scene scene = camo_test::face_scene(110, 94, 1.2);
     camo::Options o;
     o.synthesis.clusters = 64;
     o.difficulty = camo::Difficulty::easy;
-    auto sigma_over_cell = [&](const camo::Options& opt, camo::Result* out = nullptr) {
-        camo::Result r = camo::camouflage(scene, opt);
+    auto sigma_over_cell = [&](const camo::Scene& sc, const camo::Options& opt, camo::Result* out = nullptr) {
+        camo::Result r = camo::camouflage(sc, opt);
         const camo::FigureReport& f = r.report.figures[0];
         REQUIRE(f.has_findability);
         REQUIRE(f.findability.cell > 0);
@@ -506,22 +507,32 @@ TEST_CASE("difficulty loop: the clue at half the cell at easy, except where the 
         return q;
     };
     camo::Result easy;
-    CHECK(sigma_over_cell(o, &easy) == doctest::Approx(0.5));
-    REQUIRE(easy.report.figures[0].hideability >= o.seam_blend_below);  // (the sample's place is not smooth)
+    const double q = sigma_over_cell(scene, o, &easy);
+    REQUIRE(easy.report.figures[0].hideability >= o.seam_blend_below);  // (the place is not smooth)
+    CHECK(easy.report.figures[0].findability.cell == 4);
+    CHECK(q == doctest::Approx(0.5));
     CHECK(easy.report.figures[0].band_reached);
     CHECK(easy.report.figures[0].findability.rank == 1);
+    CHECK(easy.report.to_json().find("\"clue_sigma\": 2") != std::string::npos);
     camo::Options off = o;
     off.sharp_easy_clue = false;
     camo::Result coarse;
-    CHECK(sigma_over_cell(off, &coarse) == doctest::Approx(1.0));
+    CHECK(sigma_over_cell(scene, off, &coarse) == doctest::Approx(1.0));
     CHECK(coarse.image != easy.image);
     camo::Options smooth = o;  // every place counts as smooth
     smooth.seam_blend_below = 1.0;
-    CHECK(sigma_over_cell(smooth) == doctest::Approx(1.0));
+    CHECK(sigma_over_cell(scene, smooth) == doctest::Approx(1.0));
     camo::Options medium = o;
     medium.difficulty = camo::Difficulty::medium;
     camo::Result med;
-    CHECK(sigma_over_cell(medium, &med) == doctest::Approx(1.0));
+    CHECK(sigma_over_cell(scene, medium, &med) == doctest::Approx(1.0));
+    // a small figure (the sample's face: cell 2) keeps the coarse clue: at 1 px it would be the
+    // figure's grain (detail::sharp_clue_min_sigma); the same bytes as without the option
+    camo::Result small, small_off;
+    CHECK(sigma_over_cell(camo_test::sample_scene(), o, &small) == doctest::Approx(1.0));
+    CHECK(0.5 * small.report.figures[0].findability.cell < camo::detail::sharp_clue_min_sigma);
+    (void)sigma_over_cell(camo_test::sample_scene(), off, &small_off);
+    CHECK(small.image == small_off.image);
     // chosen per run: a session moved from medium to easy gives camouflage()'s bytes at easy
     camo::Session s = camo::Session::create(scene, medium);
     CHECK(s.run().value().image == med.image);

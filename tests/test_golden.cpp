@@ -106,15 +106,8 @@ TEST_CASE("golden: each difficulty with its stage images") {
     Digest easy, hard;
     easy.result(camo::camouflage(scene, opts(camo::Difficulty::easy)));
     hard.result(camo::camouflage(scene, opts(camo::Difficulty::hard)));
-    CAMO_GOLDEN(easy, "d0a1df2bec76baeb");
+    CAMO_GOLDEN(easy, "894c6f7bc9636b0e");
     CAMO_GOLDEN(hard, "d264127e23cfb32e");
-    // at easy the clue at half the findability cell (Options::sharp_easy_clue); without it the
-    // digest from before it
-    camo::Options coarse = opts(camo::Difficulty::easy);
-    coarse.sharp_easy_clue = false;
-    Digest before;
-    before.result(camo::camouflage(scene, coarse));
-    CAMO_GOLDEN(before, "894c6f7bc9636b0e");
 }
 
 TEST_CASE("golden: the open loop (explicit lambda and clue, no outline blend, no automatic key features)") {
@@ -194,9 +187,7 @@ TEST_CASE("golden: two figures with background warping") {
     CHECK(r.report.figures[0].warped);  // the warp ran, so the digest covers it
     // the second figure sits on the smooth water, where the background cannot hide it: the seam
     // blend and the band match (issue #18) run for it, the detail transfer for one of them;
-    // the first one, at easy, has the clue at half the findability cell (Options::sharp_easy_clue):
-    // without it, the digest from before it; without the transfer too the one from before the
-    // transfer; without textured labels (issue
+    // without the transfer the digest is the one from before it; without textured labels (issue
     // #18) too the one from before them, without the band match too the one from before it
     // existed, and without the seam blend as well the one from before the seam blend
     CHECK(r.report.figures[0].hideability >= o.seam_blend_below);
@@ -204,13 +195,7 @@ TEST_CASE("golden: two figures with background warping") {
     CHECK(r.report.figures[1].band_matched);
     Digest d;
     d.result(r);
-    CAMO_GOLDEN(d, "67437c6aef7da982");
-    CHECK(r.report.figures[0].clue_sigma == doctest::Approx(0.5 * r.report.figures[0].findability.cell));
-    CHECK(r.report.figures[1].clue_sigma == doctest::Approx(r.report.figures[1].findability.cell));
-    o.sharp_easy_clue = false;
-    Digest coarse_clue;
-    coarse_clue.result(camo::camouflage(scene, o));
-    CAMO_GOLDEN(coarse_clue, "bde87a6546e46af0");
+    CAMO_GOLDEN(d, "bde87a6546e46af0");
     o.detail_transfer = false;
     Digest untransferred;
     const camo::Result u = camo::camouflage(scene, o);
@@ -235,9 +220,8 @@ TEST_CASE("golden: two figures with background warping") {
 }
 
 TEST_CASE("golden: session re-runs") {
-    const camo::Scene scene = sample_scene();
     // a run at medium, one at easy, one at easy with seed 7, in one session
-    auto reruns = [&](const camo::Options& o) {
+    auto reruns = [](const camo::Scene& scene, const camo::Options& o) {
         camo::Session s = camo::Session::create(scene, o);
         Digest d;
         d.result(s.run());
@@ -247,12 +231,18 @@ TEST_CASE("golden: session re-runs") {
         d.result(s.run());
         return d;
     };
-    const Digest d = reruns(camo_test::golden_options());
-    CAMO_GOLDEN(d, "72a499c0617983e1");
-    camo::Options coarse = camo_test::golden_options();  // (the digest from before Options::sharp_easy_clue)
+    const Digest d = reruns(sample_scene(), camo_test::golden_options());
+    CAMO_GOLDEN(d, "373dd9f85c9a5573");
+    // the face at scale 1.2 (findability cell 4): at easy the clue at half the cell
+    // (Options::sharp_easy_clue), so the digest differs from the coarse clue's; the sample's face
+    // (cell 2) keeps the coarse clue, the same bytes either way
+    const camo::Scene larger = camo_test::face_scene(110, 94, 1.2);
+    camo::Options coarse = camo_test::golden_options();
     coarse.sharp_easy_clue = false;
-    const Digest before = reruns(coarse);
-    CAMO_GOLDEN(before, "373dd9f85c9a5573");
+    const Digest sharp = reruns(larger, camo_test::golden_options()), soft = reruns(larger, coarse);
+    CAMO_GOLDEN(sharp, "452045650c23f552");
+    CAMO_GOLDEN(soft, "9e9121e93ed7c3d6");
+    CHECK(reruns(sample_scene(), coarse).h == d.h);
 }
 
 namespace {

@@ -129,6 +129,9 @@ e = json.load(open(sys.argv[1]))['figures'][0]
 t = json.load(open(sys.argv[2]))['figures'][0]
 assert e['difficulty_loop']['closed'] and e['difficulty_loop']['reached'], e
 assert e['findability']['normalised'] >= 0.6 and e['findability']['rank'] == 1, e
+# at easy the clue at half the findability cell (Options::sharp_easy_clue), at the target the cell
+assert e['difficulty_loop']['clue_sigma'] == 0.5 * e['findability']['cell'], (e['difficulty_loop'], e['findability'])
+assert t['difficulty_loop']['clue_sigma'] == t['findability']['cell'], t['difficulty_loop']
 assert abs(t['findability']['normalised'] - 0.5) <= 0.05 + 1e-9, t
 # the texture the layout alone costs, and the fill's part beyond it
 lt, ft, tr = e['layout_texture_ratio'], e['fill_texture_ratio'], e['quality']['texture_ratio']

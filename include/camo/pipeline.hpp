@@ -76,6 +76,10 @@ inline DifficultyPreset difficulty_preset(Difficulty d) {
 namespace detail {
 /// The closed loop stops within this distance of the band's target (normalised findability).
 inline constexpr double clue_tolerance = 0.04;
+/// The smallest Gaussian of the clue at easy (Options::sharp_easy_clue), in pixels: below it the
+/// clue is at the grain the texture measure reads at 1 and 2 px (on a 58 x 44 px face, cell 2,
+/// the texture read 1.25 -> 1.40 at sigma 1).
+inline constexpr double sharp_clue_min_sigma = 2.0;
 }  // namespace detail
 
 /// A figure to hide.
@@ -147,7 +151,9 @@ struct Options {
     /// blurred blob with a soft rim, a smudge at first glance, where the background's own shapes
     /// are sharp (the mudstone's dog, the canyon's lion face a pale glow); at half the scale it
     /// reads as the figure's shape, as the background's shadows do. On an out-of-focus
-    /// background a soft shape is the background's own, and the coarse clue stays.
+    /// background a soft shape is the background's own, and the coarse clue stays; so it does for
+    /// a small figure whose half cell is below 2 px (detail::sharp_clue_min_sigma: the clue would
+    /// be the figure's grain). With an explicit clue amplitude (Options::clue) at easy too.
     bool sharp_easy_clue = true;
     bool findability_scores = true;  ///< score every figure's findability (FigureReport::findability)
     FindabilityOptions findability;
@@ -349,7 +355,7 @@ struct FigureReport {
     QualityScores quality;
     /// The texture the figure's layout alone costs (issue #18), at the layout amplitude the
     /// result has: QualityScores::texture_ratio of the background with the figure's smoothed
-    /// layout added as the pixel clue adds it (ClueLayout at the findability cell), nothing else
+    /// layout added as the pixel clue adds it (the run's ClueLayout: FigureReport::clue_sigma), nothing else
     /// changed. On a smooth background a findable layout is itself a texture change (the bokeh
     /// at easy: 2.9), on a busy one it hides (about 1). 0: not scored (Options::layout_texture_scores
     /// off, no quality scores, no findability context, or a baseline).
@@ -366,7 +372,8 @@ struct FigureReport {
     int band_rank = 0;
     bool band_reached = false;               ///< the final findability lies in the band (closed loop)
     double clue_before = 0, clue_after = 0;  ///< the layout amplitude (L*) synthesis gave and the one chosen
-    /// The clue's Gaussian in pixels: the findability cell, or half of it (Options::sharp_easy_clue)
+    /// The clue's Gaussian in pixels: the findability cell, or half of it (Options::sharp_easy_clue);
+    /// also in the open loop, where a clue may not be applied; 0 without findability
     double clue_sigma = 0;
     int findability_tries = 0;  ///< findability evaluations made
 };

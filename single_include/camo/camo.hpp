@@ -15532,6 +15532,10 @@ inline DifficultyPreset difficulty_preset(Difficulty d) {
 namespace detail {
 /// The closed loop stops within this distance of the band's target (normalised findability).
 inline constexpr double clue_tolerance = 0.04;
+/// The smallest Gaussian of the clue at easy (Options::sharp_easy_clue), in pixels: below it the
+/// clue is at the grain the texture measure reads at 1 and 2 px (on a 58 x 44 px face, cell 2,
+/// the texture read 1.25 -> 1.40 at sigma 1).
+inline constexpr double sharp_clue_min_sigma = 2.0;
 }  // namespace detail
 
 /// A figure to hide.
@@ -15603,7 +15607,9 @@ struct Options {
     /// blurred blob with a soft rim, a smudge at first glance, where the background's own shapes
     /// are sharp (the mudstone's dog, the canyon's lion face a pale glow); at half the scale it
     /// reads as the figure's shape, as the background's shadows do. On an out-of-focus
-    /// background a soft shape is the background's own, and the coarse clue stays.
+    /// background a soft shape is the background's own, and the coarse clue stays; so it does for
+    /// a small figure whose half cell is below 2 px (detail::sharp_clue_min_sigma: the clue would
+    /// be the figure's grain). With an explicit clue amplitude (Options::clue) at easy too.
     bool sharp_easy_clue = true;
     bool findability_scores = true;  ///< score every figure's findability (FigureReport::findability)
     FindabilityOptions findability;
@@ -15805,7 +15811,7 @@ struct FigureReport {
     QualityScores quality;
     /// The texture the figure's layout alone costs (issue #18), at the layout amplitude the
     /// result has: QualityScores::texture_ratio of the background with the figure's smoothed
-    /// layout added as the pixel clue adds it (ClueLayout at the findability cell), nothing else
+    /// layout added as the pixel clue adds it (the run's ClueLayout: FigureReport::clue_sigma), nothing else
     /// changed. On a smooth background a findable layout is itself a texture change (the bokeh
     /// at easy: 2.9), on a busy one it hides (about 1). 0: not scored (Options::layout_texture_scores
     /// off, no quality scores, no findability context, or a baseline).
@@ -15822,7 +15828,8 @@ struct FigureReport {
     int band_rank = 0;
     bool band_reached = false;               ///< the final findability lies in the band (closed loop)
     double clue_before = 0, clue_after = 0;  ///< the layout amplitude (L*) synthesis gave and the one chosen
-    /// The clue's Gaussian in pixels: the findability cell, or half of it (Options::sharp_easy_clue)
+    /// The clue's Gaussian in pixels: the findability cell, or half of it (Options::sharp_easy_clue);
+    /// also in the open loop, where a clue may not be applied; 0 without findability
     double clue_sigma = 0;
     int findability_tries = 0;  ///< findability evaluations made
 };
@@ -16230,7 +16237,9 @@ CAMO_NAMESPACE_END
 // The texture synthesis copies 7x7 pieces, and the figure's luminance layout has segment edges:
 // on a background out of focus both give the fill sharp steps and speckle that the background
 // nowhere has. The band match brings them to the background's own level, scale by scale, and
-// leaves the coarse layout (the clue a viewer searches for) as it is. The other way too: a fill
+// leaves the coarse layout (the clue a viewer searches for) as it is (at easy the clue at half
+// the cell, Options::sharp_easy_clue, reaches into the coarsest band: the choice keeps a figure
+// in its findability band). The other way too: a fill
 // smoother than the background there (a smudge of fragments among sharp stones, grey blots on
 // snow) gets its detail raised, at most kMaxGain times.
 //
@@ -16688,12 +16697,20 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
         }
         trials += opt.detail_transfer ? 6.0 * px + 120.0 * crop : 3.0 * px + 64.0 * crop;
     }
+    // per figure one clue layout (17 bytes a box pixel), two with Options::sharp_easy_clue
+    const double clues = opt.sharp_easy_clue ? 2.0 : 1.0;
+    if (opt.findability_scores)
+        for (const FigureSpec& f : scene.figures) {
+            const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale);
+            figures += clues * 17.0 * std::min(px, d * d);
+        }
     if (opt.quality_scores && opt.findability_scores && opt.layout_texture_scores) {
-        // the reference image, and per figure its shading's copy and weights (25 bytes a box pixel)
+        // the reference image, and per figure and clue layout its shading's copy and weights (25
+        // bytes a box pixel)
         trials += 3.0 * px;
         for (const FigureSpec& f : scene.figures) {
             const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale);
-            trials += 25.0 * std::min(px, d * d);
+            trials += clues * 25.0 * std::min(px, d * d);
         }
     }
     if (opt.scale_synthesis || opt.synthesis.structure_scale > 1 || opt.synthesis.map_sigma > 0) {
@@ -17487,10 +17504,13 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                                     " for the background alone): the findability scale is unreliable for it");
     // the clue at the findability cell, and at half of it tapering over one cell
     // (Options::sharp_easy_clue)
+    // (Options::sharp_easy_clue; not below detail::sharp_clue_min_sigma)
     std::array<ClueLayout, 2> cl;
     const double c = double(ctx.cell());
     CAMO_DETAIL_ASSIGN(cl[0], ClueLayout::create(pf.mask.cview(), fig_L.cview(), c, 2.0 * c));
-    CAMO_DETAIL_ASSIGN(cl[1], ClueLayout::create(pf.mask.cview(), fig_L.cview(), 0.5 * c, c));
+    if (opt_.sharp_easy_clue && 0.5 * c >= detail::sharp_clue_min_sigma) {
+        CAMO_DETAIL_ASSIGN(cl[1], ClueLayout::create(pf.mask.cview(), fig_L.cview(), 0.5 * c, c));
+    }
     {
         // the clue stays within the background's own L* around the figure (2nd..98th percentile
         // of the pixels outside it within a quarter of its size): no foreign black or white
@@ -17541,13 +17561,14 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
     find_[i] = std::move(ctx);
     clue_[i] = std::move(cl);
     if (opt_.layout_texture_scores)
-        for (std::size_t s = 0; s < 2; ++s) layout_ref_[i][s] = detail::layout_reference(clue_[i][s], bg_rgb_.cview());
+        for (std::size_t s = 0; s < 2; ++s)
+            if (!clue_[i][s].empty()) layout_ref_[i][s] = detail::layout_reference(clue_[i][s], bg_rgb_.cview());
     return Status();
 }
 
 inline std::size_t Session::clue_kind(std::size_t i) const {
     const bool easy = (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
-    return opt_.sharp_easy_clue && easy && !(hide_[i] < opt_.seam_blend_below) ? 1 : 0;
+    return !clue_[i][1].empty() && easy && !(hide_[i] < opt_.seam_blend_below) ? 1 : 0;
 }
 
 inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image<float>& target) {
@@ -18061,7 +18082,7 @@ inline double texture_outline_excess(const QualityScores& q) {
 /// at easy is meant to show.) Plus QualityScores::smooth_share: the whole figure's measures
 /// average a hazy part away, and a fill whose haze the detail transfer takes out can read worse
 /// to the LBP codes (the mudstone at medium, seed 1: 1.11 -> 1.27, scikit-image's LBP agreeing,
-/// 0.91 -> 1.33) while the haze is what shows at first glance: a tenth of the figure smooth
+/// 0.91 -> 1.33) while the haze is what shows at first glance: a tenth of its cells smooth
 /// costs 0.1. The band match chooses by this.
 inline double grain_excess(const QualityScores& q) {
     double t = q.texture_ratio;

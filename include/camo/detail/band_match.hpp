@@ -7,7 +7,9 @@
 // The texture synthesis copies 7x7 pieces, and the figure's luminance layout has segment edges:
 // on a background out of focus both give the fill sharp steps and speckle that the background
 // nowhere has. The band match brings them to the background's own level, scale by scale, and
-// leaves the coarse layout (the clue a viewer searches for) as it is. The other way too: a fill
+// leaves the coarse layout (the clue a viewer searches for) as it is (at easy the clue at half
+// the cell, Options::sharp_easy_clue, reaches into the coarsest band: the choice keeps a figure
+// in its findability band). The other way too: a fill
 // smoother than the background there (a smudge of fragments among sharp stones, grey blots on
 // snow) gets its detail raised, at most kMaxGain times.
 //

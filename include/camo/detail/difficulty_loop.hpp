@@ -50,10 +50,13 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                                     " for the background alone): the findability scale is unreliable for it");
     // the clue at the findability cell, and at half of it tapering over one cell
     // (Options::sharp_easy_clue)
+    // (Options::sharp_easy_clue; not below detail::sharp_clue_min_sigma)
     std::array<ClueLayout, 2> cl;
     const double c = double(ctx.cell());
     CAMO_DETAIL_ASSIGN(cl[0], ClueLayout::create(pf.mask.cview(), fig_L.cview(), c, 2.0 * c));
-    CAMO_DETAIL_ASSIGN(cl[1], ClueLayout::create(pf.mask.cview(), fig_L.cview(), 0.5 * c, c));
+    if (opt_.sharp_easy_clue && 0.5 * c >= detail::sharp_clue_min_sigma) {
+        CAMO_DETAIL_ASSIGN(cl[1], ClueLayout::create(pf.mask.cview(), fig_L.cview(), 0.5 * c, c));
+    }
     {
         // the clue stays within the background's own L* around the figure (2nd..98th percentile
         // of the pixels outside it within a quarter of its size): no foreign black or white
@@ -104,13 +107,14 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
     find_[i] = std::move(ctx);
     clue_[i] = std::move(cl);
     if (opt_.layout_texture_scores)
-        for (std::size_t s = 0; s < 2; ++s) layout_ref_[i][s] = detail::layout_reference(clue_[i][s], bg_rgb_.cview());
+        for (std::size_t s = 0; s < 2; ++s)
+            if (!clue_[i][s].empty()) layout_ref_[i][s] = detail::layout_reference(clue_[i][s], bg_rgb_.cview());
     return Status();
 }
 
 inline std::size_t Session::clue_kind(std::size_t i) const {
     const bool easy = (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
-    return opt_.sharp_easy_clue && easy && !(hide_[i] < opt_.seam_blend_below) ? 1 : 0;
+    return !clue_[i][1].empty() && easy && !(hide_[i] < opt_.seam_blend_below) ? 1 : 0;
 }
 
 inline Status Session::map_clue(std::size_t i, const PresetChoice& choice, Image<float>& target) {

@@ -37,12 +37,20 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
         }
         trials += opt.detail_transfer ? 6.0 * px + 120.0 * crop : 3.0 * px + 64.0 * crop;
     }
+    // per figure one clue layout (17 bytes a box pixel), two with Options::sharp_easy_clue
+    const double clues = opt.sharp_easy_clue ? 2.0 : 1.0;
+    if (opt.findability_scores)
+        for (const FigureSpec& f : scene.figures) {
+            const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale);
+            figures += clues * 17.0 * std::min(px, d * d);
+        }
     if (opt.quality_scores && opt.findability_scores && opt.layout_texture_scores) {
-        // the reference image, and per figure its shading's copy and weights (25 bytes a box pixel)
+        // the reference image, and per figure and clue layout its shading's copy and weights (25
+        // bytes a box pixel)
         trials += 3.0 * px;
         for (const FigureSpec& f : scene.figures) {
             const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale);
-            trials += 25.0 * std::min(px, d * d);
+            trials += clues * 25.0 * std::min(px, d * d);
         }
     }
     if (opt.scale_synthesis || opt.synthesis.structure_scale > 1 || opt.synthesis.map_sigma > 0) {

@@ -178,7 +178,7 @@ inline double texture_outline_excess(const QualityScores& q) {
 /// at easy is meant to show.) Plus QualityScores::smooth_share: the whole figure's measures
 /// average a hazy part away, and a fill whose haze the detail transfer takes out can read worse
 /// to the LBP codes (the mudstone at medium, seed 1: 1.11 -> 1.27, scikit-image's LBP agreeing,
-/// 0.91 -> 1.33) while the haze is what shows at first glance: a tenth of the figure smooth
+/// 0.91 -> 1.33) while the haze is what shows at first glance: a tenth of its cells smooth
 /// costs 0.1. The band match chooses by this.
 inline double grain_excess(const QualityScores& q) {
     double t = q.texture_ratio;
