@@ -17503,7 +17503,6 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
                                     detail::num(pasted.prominence) + " against " + detail::num(none.prominence) +
                                     " for the background alone): the findability scale is unreliable for it");
     // the clue at the findability cell, and at half of it tapering over one cell
-    // (Options::sharp_easy_clue)
     // (Options::sharp_easy_clue; not below detail::sharp_clue_min_sigma)
     std::array<ClueLayout, 2> cl;
     const double c = double(ctx.cell());
