@@ -287,8 +287,13 @@ struct PresetChoice {
     DifficultyPreset preset{};
     bool closed_loop = false;  ///< the clue amplitude is chosen by the findability loop
 };
+/// A figure's difficulty: its own, or the options'.
+inline Difficulty figure_difficulty(const FigureSpec& f, const Options& o) {
+    return f.has_difficulty ? f.difficulty : o.difficulty;
+}
+
 inline PresetChoice choose_preset(const FigureSpec& f, const Options& o) {
-    const Difficulty d = f.has_difficulty ? f.difficulty : o.difficulty;
+    const Difficulty d = figure_difficulty(f, o);
     const DifficultyPreset p = difficulty_preset(d);
     PresetChoice c;
     c.name = difficulty_name(d);
@@ -525,6 +530,7 @@ private:
     /// Which of a figure's clues a run uses (Options::sharp_easy_clue): 0 or 1.
     std::size_t clue_kind(std::size_t i) const;
     const ClueLayout& clue(std::size_t i) const { return clue_[i][clue_kind(i)]; }
+    const detail::LayoutReference& layout_ref(std::size_t i) const { return layout_ref_[i][clue_kind(i)]; }
     // run(): the steps of a run, in order (each returns its error; run() raises it once)
     Expected<Result> run_impl();
     double start_report(Report& rep) const;

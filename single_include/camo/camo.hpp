@@ -15743,8 +15743,13 @@ struct PresetChoice {
     DifficultyPreset preset{};
     bool closed_loop = false;  ///< the clue amplitude is chosen by the findability loop
 };
+/// A figure's difficulty: its own, or the options'.
+inline Difficulty figure_difficulty(const FigureSpec& f, const Options& o) {
+    return f.has_difficulty ? f.difficulty : o.difficulty;
+}
+
 inline PresetChoice choose_preset(const FigureSpec& f, const Options& o) {
-    const Difficulty d = f.has_difficulty ? f.difficulty : o.difficulty;
+    const Difficulty d = figure_difficulty(f, o);
     const DifficultyPreset p = difficulty_preset(d);
     PresetChoice c;
     c.name = difficulty_name(d);
@@ -15981,6 +15986,7 @@ private:
     /// Which of a figure's clues a run uses (Options::sharp_easy_clue): 0 or 1.
     std::size_t clue_kind(std::size_t i) const;
     const ClueLayout& clue(std::size_t i) const { return clue_[i][clue_kind(i)]; }
+    const detail::LayoutReference& layout_ref(std::size_t i) const { return layout_ref_[i][clue_kind(i)]; }
     // run(): the steps of a run, in order (each returns its error; run() raises it once)
     Expected<Result> run_impl();
     double start_report(Report& rep) const;
@@ -16697,20 +16703,18 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
         }
         trials += opt.detail_transfer ? 6.0 * px + 120.0 * crop : 3.0 * px + 64.0 * crop;
     }
-    // per figure one clue layout (17 bytes a box pixel), two with Options::sharp_easy_clue
-    const double clues = opt.sharp_easy_clue ? 2.0 : 1.0;
-    if (opt.findability_scores)
+    if (opt.findability_scores) {
+        // per figure and clue layout (two with Options::sharp_easy_clue) 17 bytes a box pixel,
+        // and with the layout texture its shading's copy and weights (25), beside the reference
+        // image
+        const bool layout = opt.quality_scores && opt.layout_texture_scores;
+        const double clues = opt.sharp_easy_clue ? 2.0 : 1.0;
+        if (layout) trials += 3.0 * px;
         for (const FigureSpec& f : scene.figures) {
             const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale);
-            figures += clues * 17.0 * std::min(px, d * d);
-        }
-    if (opt.quality_scores && opt.findability_scores && opt.layout_texture_scores) {
-        // the reference image, and per figure and clue layout its shading's copy and weights (25
-        // bytes a box pixel)
-        trials += 3.0 * px;
-        for (const FigureSpec& f : scene.figures) {
-            const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale);
-            trials += clues * 25.0 * std::min(px, d * d);
+            const double box = std::min(px, d * d);
+            figures += clues * 17.0 * box;
+            if (layout) trials += clues * 25.0 * box;
         }
     }
     if (opt.scale_synthesis || opt.synthesis.structure_scale > 1 || opt.synthesis.map_sigma > 0) {
@@ -17566,7 +17570,7 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
 }
 
 inline std::size_t Session::clue_kind(std::size_t i) const {
-    const bool easy = (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+    const bool easy = figure_difficulty(specs_[i], opt_) == Difficulty::easy;
     return !clue_[i][1].empty() && easy && !(hide_[i] < opt_.seam_blend_below) ? 1 : 0;
 }
 
@@ -17993,7 +17997,7 @@ inline SynthesisOptions Session::synthesis_options() const {
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             const Rect& b = placed_[i].bbox;
             c = std::min(c, std::max(1, (std::max(b.w, b.h) + opt_.findability.cells - 1) / opt_.findability.cells));
-            const bool easy = (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+            const bool easy = figure_difficulty(specs_[i], opt_) == Difficulty::easy;
             features = features || (easy && feature_share_[i] >= detail::feature_rich_share);
         }
         const int P = syo.patch_size;
@@ -18456,8 +18460,8 @@ inline Status Session::score_layout_texture(const Image<std::uint8_t>& img, Repo
         if (!fr.has_quality || clue(i).empty() || !quality_[i].has_background()) continue;
         if (layout_scratch_.empty()) layout_scratch_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
         CAMO_DETAIL_ASSIGN(fr.layout_texture_ratio,
-                           detail::layout_texture_ratio(quality_[i], layout_ref_[i][clue_kind(i)], bg_rgb_.cview(),
-                                                        bg_lab_.cview(), img.cview(), layout_scratch_));
+                           detail::layout_texture_ratio(quality_[i], layout_ref(i), bg_rgb_.cview(), bg_lab_.cview(),
+                                                        img.cview(), layout_scratch_));
         fr.fill_texture_ratio = fr.quality.texture_ratio / std::max(1.0, fr.layout_texture_ratio);
     }
     return Status();

@@ -112,7 +112,7 @@ inline Status Session::prepare_findability(std::size_t i, const Image<float>& fi
 }
 
 inline std::size_t Session::clue_kind(std::size_t i) const {
-    const bool easy = (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+    const bool easy = figure_difficulty(specs_[i], opt_) == Difficulty::easy;
     return !clue_[i][1].empty() && easy && !(hide_[i] < opt_.seam_blend_below) ? 1 : 0;
 }
 

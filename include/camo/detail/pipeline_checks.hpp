@@ -37,20 +37,18 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
         }
         trials += opt.detail_transfer ? 6.0 * px + 120.0 * crop : 3.0 * px + 64.0 * crop;
     }
-    // per figure one clue layout (17 bytes a box pixel), two with Options::sharp_easy_clue
-    const double clues = opt.sharp_easy_clue ? 2.0 : 1.0;
-    if (opt.findability_scores)
+    if (opt.findability_scores) {
+        // per figure and clue layout (two with Options::sharp_easy_clue) 17 bytes a box pixel,
+        // and with the layout texture its shading's copy and weights (25), beside the reference
+        // image
+        const bool layout = opt.quality_scores && opt.layout_texture_scores;
+        const double clues = opt.sharp_easy_clue ? 2.0 : 1.0;
+        if (layout) trials += 3.0 * px;
         for (const FigureSpec& f : scene.figures) {
             const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale);
-            figures += clues * 17.0 * std::min(px, d * d);
-        }
-    if (opt.quality_scores && opt.findability_scores && opt.layout_texture_scores) {
-        // the reference image, and per figure and clue layout its shading's copy and weights (25
-        // bytes a box pixel)
-        trials += 3.0 * px;
-        for (const FigureSpec& f : scene.figures) {
-            const double d = std::hypot(double(f.image.width()), double(f.image.height())) * std::fabs(f.at.scale);
-            trials += clues * 25.0 * std::min(px, d * d);
+            const double box = std::min(px, d * d);
+            figures += clues * 17.0 * box;
+            if (layout) trials += clues * 25.0 * box;
         }
     }
     if (opt.scale_synthesis || opt.synthesis.structure_scale > 1 || opt.synthesis.map_sigma > 0) {

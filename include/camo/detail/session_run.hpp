@@ -90,7 +90,7 @@ inline SynthesisOptions Session::synthesis_options() const {
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             const Rect& b = placed_[i].bbox;
             c = std::min(c, std::max(1, (std::max(b.w, b.h) + opt_.findability.cells - 1) / opt_.findability.cells));
-            const bool easy = (specs_[i].has_difficulty ? specs_[i].difficulty : opt_.difficulty) == Difficulty::easy;
+            const bool easy = figure_difficulty(specs_[i], opt_) == Difficulty::easy;
             features = features || (easy && feature_share_[i] >= detail::feature_rich_share);
         }
         const int P = syo.patch_size;
@@ -553,8 +553,8 @@ inline Status Session::score_layout_texture(const Image<std::uint8_t>& img, Repo
         if (!fr.has_quality || clue(i).empty() || !quality_[i].has_background()) continue;
         if (layout_scratch_.empty()) layout_scratch_ = Image<std::uint8_t>::copy_of(bg_rgb_.cview());
         CAMO_DETAIL_ASSIGN(fr.layout_texture_ratio,
-                           detail::layout_texture_ratio(quality_[i], layout_ref_[i][clue_kind(i)], bg_rgb_.cview(),
-                                                        bg_lab_.cview(), img.cview(), layout_scratch_));
+                           detail::layout_texture_ratio(quality_[i], layout_ref(i), bg_rgb_.cview(), bg_lab_.cview(),
+                                                        img.cview(), layout_scratch_));
         fr.fill_texture_ratio = fr.quality.texture_ratio / std::max(1.0, fr.layout_texture_ratio);
     }
     return Status();
