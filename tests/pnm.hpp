@@ -94,8 +94,9 @@ inline std::uint64_t fnv1a(const std::vector<std::uint8_t>& bytes) {
 /// became a findability band: the closed loop's map and pixel clue, the automatic key features.
 /// 0xd0d8df14f8371586 until the loop went on to within 0.04 of the band's target instead of
 /// stopping at the first try in the band, easy aimed at 0.64 instead of 0.68, and easy's map
-/// clue stopped taking out a layout the map already had.)
-constexpr std::uint64_t golden_sample_hash = 0xf32f27f7b5e35539ull;
+/// clue stopped taking out a layout the map already had. 0xf32f27f7b5e35539 until the synthesis
+/// kept sources much smoother than the place out: SynthesisOptions::smooth_penalty.)
+constexpr std::uint64_t golden_sample_hash = 0xa558e2df338e2990ull;
 inline camo::Options golden_options() {
     camo::Options o;  // the defaults, but for a smaller k-means
     o.synthesis.clusters = 64;

@@ -107,7 +107,15 @@ TEST_CASE("golden: each difficulty with its stage images") {
     easy.result(camo::camouflage(scene, opts(camo::Difficulty::easy)));
     hard.result(camo::camouflage(scene, opts(camo::Difficulty::hard)));
     CAMO_GOLDEN(easy, "894c6f7bc9636b0e");
-    CAMO_GOLDEN(hard, "d264127e23cfb32e");
+    CAMO_GOLDEN(hard, "802c170fef3dda3e");
+    // the face at easy runs without the smooth-source penalty (issue #18,
+    // SynthesisOptions::smooth_penalty; Session::synthesis_options), so its digest is the one from
+    // before the penalty; at hard without it, the one from before it
+    camo::Options o = opts(camo::Difficulty::hard);
+    o.synthesis.smooth_penalty = 0;
+    Digest plain;
+    plain.result(camo::camouflage(scene, o));
+    CAMO_GOLDEN(plain, "d264127e23cfb32e");
 }
 
 TEST_CASE("golden: the open loop (explicit lambda and clue, no outline blend, no automatic key features)") {
@@ -121,23 +129,23 @@ TEST_CASE("golden: the open loop (explicit lambda and clue, no outline blend, no
     // with the detail transfer (Options::detail_transfer); without the transfer, the digest from
     // before it existed; without the band match, the one from before that, and without both the
     // one from before the seam blend by score
-    CAMO_GOLDEN(d, "78f4add16982bb9e");
+    CAMO_GOLDEN(d, "81fa3dff9da3edfd");
     CHECK(r.report.figures[0].detail_transferred);
     o.detail_transfer = false;
     Digest untransferred;
     const camo::Result u = camo::camouflage(sample_scene(), o);
     untransferred.result(u);
-    CAMO_GOLDEN(untransferred, "c52692ff72e8f8fb");
+    CAMO_GOLDEN(untransferred, "37bf5c52feadaa3f");
     CHECK(!u.report.figures[0].detail_transferred);
     CHECK(u.report.figures[0].band_matched);
     o.band_match = false;
     Digest unmatched;
     unmatched.result(camo::camouflage(sample_scene(), o));
-    CAMO_GOLDEN(unmatched, "ba881d58c41543b8");
+    CAMO_GOLDEN(unmatched, "e8c21d07e0edee68");
     o.seam_blend_by_score = false;
     Digest before;
     before.result(camo::camouflage(sample_scene(), o));
-    CAMO_GOLDEN(before, "ad7957e0252b58e1");
+    CAMO_GOLDEN(before, "b4d6ada7f293d27e");
 }
 
 TEST_CASE("golden: a large figure synthesised at its own scale (Options::scale_synthesis)") {
@@ -151,7 +159,7 @@ TEST_CASE("golden: a large figure synthesised at its own scale (Options::scale_s
     medium.num(r.report.structure_scale);
     medium.num(r.report.map_sigma);
     easy.result(camo::camouflage(scene, opts(camo::Difficulty::easy)));
-    CAMO_GOLDEN(medium, "d57ad92cfae8ffd5");
+    CAMO_GOLDEN(medium, "fd897fec960386e4");
     CAMO_GOLDEN(easy, "ef3733c3ff6de6b7");
     camo::Options coarse = opts(camo::Difficulty::easy);
     coarse.sharp_easy_clue = false;  // (the digest from before Options::sharp_easy_clue)
@@ -166,7 +174,7 @@ TEST_CASE("golden: a large figure synthesised at its own scale (Options::scale_s
     before.result(rb);
     before.num(rb.report.structure_scale);
     before.num(rb.report.map_sigma);
-    CAMO_GOLDEN(before, "7703145d2d0df7cd");
+    CAMO_GOLDEN(before, "3d9dfacb7362614c");
 }
 
 TEST_CASE("golden: two figures with background warping") {
@@ -232,7 +240,7 @@ TEST_CASE("golden: session re-runs") {
         return d;
     };
     const Digest d = reruns(sample_scene(), camo_test::golden_options());
-    CAMO_GOLDEN(d, "373dd9f85c9a5573");
+    CAMO_GOLDEN(d, "1e502c3bf406d313");
     // the face at scale 1.2 (findability cell 4): at easy the clue at half the cell
     // (Options::sharp_easy_clue), so the digest differs from the coarse clue's; the sample's face
     // (cell 2) keeps the coarse clue, the same bytes either way
@@ -240,8 +248,8 @@ TEST_CASE("golden: session re-runs") {
     camo::Options coarse = camo_test::golden_options();
     coarse.sharp_easy_clue = false;
     const Digest sharp = reruns(larger, camo_test::golden_options()), soft = reruns(larger, coarse);
-    CAMO_GOLDEN(sharp, "452045650c23f552");
-    CAMO_GOLDEN(soft, "9e9121e93ed7c3d6");
+    CAMO_GOLDEN(sharp, "0ecd019009df3aef");
+    CAMO_GOLDEN(soft, "943504ff15e154ab");
     CHECK(reruns(sample_scene(), coarse).h == d.h);
 }
 

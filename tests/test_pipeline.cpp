@@ -503,6 +503,39 @@ TEST_CASE("pipeline: the seam blend is kept for a figure where it scores better 
     CHECK(!camo::camouflage(scene, o).value().report.figures[0].seam_blended);
 }
 
+TEST_CASE("pipeline: no smooth-source penalty with a face at easy, and the penalty elsewhere") {
+    // a face at easy is found by its smooth skin and dark, flat eyes (the face judge found 15 of 21
+    // faces at easy with SynthesisOptions::smooth_penalty, 18 without): with a figure at easy
+    // whose key features are 8% of it or more, the synthesis runs without the penalty
+    const camo::Scene face = sample_scene();
+    camo::Options o = fast_options();
+    auto bytes = [&](const camo::Scene& sc, camo::Difficulty d, double penalty) {
+        camo::Options p = o;
+        p.difficulty = d;
+        p.synthesis.smooth_penalty = penalty;
+        const camo::Result r = camo::camouflage(sc, p).value();
+        return std::make_pair(r.image.storage(), double(r.report.figures[0].critical_pixels) /
+                                                     double(camo::count_nonzero(r.answer_key.cview())));
+    };
+    const auto easy = bytes(face, camo::Difficulty::easy, 60);
+    CAPTURE(easy.second);
+    REQUIRE(easy.second >= 0.08);
+    CHECK(easy.first == bytes(face, camo::Difficulty::easy, 0).first);
+    // at medium the penalty runs (the bytes differ from the fill without it)
+    CHECK(bytes(face, camo::Difficulty::medium, 60).first != bytes(face, camo::Difficulty::medium, 0).first);
+    // a figure whose key features are a small share of it (an animal's eye: a 4 x 4 critical
+    // mask of its own) gets the penalty at easy too
+    camo::Scene few = face;
+    camo::Mask eye(few.figures[0].image.width(), few.figures[0].image.height(), 1);
+    for (int y = 0; y < 4; ++y)
+        for (int x = 0; x < 4; ++x) eye.at(eye.width() / 2 - 2 + x, eye.height() / 2 - 2 + y) = 255;
+    few.figures[0].critical = eye;
+    const auto animal = bytes(few, camo::Difficulty::easy, 60);
+    REQUIRE(animal.second > 0);
+    REQUIRE(animal.second < 0.08);
+    CHECK(animal.first != bytes(few, camo::Difficulty::easy, 0).first);
+}
+
 TEST_CASE("pipeline: a fill smoother than its surroundings is synthesised again with the texture kept") {
     // the bundled sample: at hard its fill comes out a little smoother than the canyon's own
     // (finest contrast 0.96 of the background's 1.06), at easy and medium busier. A threshold of
@@ -520,6 +553,9 @@ TEST_CASE("pipeline: a fill smoother than its surroundings is synthesised again 
             // scores what was compared)
             o.seam_blend_below = 0;
             o.seam_blend_by_score = false;
+            // (the smooth-source penalty keeps this fill from coming out smoother: the retry is
+            // for the fill without it)
+            o.synthesis.smooth_penalty = 0;
             o.texture_retry_below = 1.0;
             const camo::Result on = camo::camouflage(sample_scene(), o);
             o.texture_retry_below = 0;

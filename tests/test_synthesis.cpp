@@ -710,6 +710,7 @@ TEST_CASE("synthesis: texture energy (texture_weight) keeps a busy region busy")
     o.search = camo::SearchMode::exact;
     o.distance_penalty = 0;  // anywhere is as good: only the texture term keeps to the busy half
     o.covered_bonus = 0;
+    o.smooth_penalty = 0;  // (the smooth-source penalty would keep to it too: its own test)
     const double plain = inside_energy(camo::synthesize(in, o).value().image);
     o.texture_weight = 0.7;
     const camo::SynthesisResult kept = camo::synthesize(in, o).value();
@@ -733,6 +734,99 @@ TEST_CASE("synthesis: texture energy (texture_weight) keeps a busy region busy")
             return bad;
         }(),
         "texture_weight");
+}
+
+TEST_CASE("synthesis: the smooth-source penalty keeps flat pieces out of a busy place") {
+    // busy noise on the left at map level 45, with a busy band at 57 below; flat on the right,
+    // at 60 from x = 66. The region lies in the busy part and its target is 60: the flat part matches the map
+    // exactly, the band is 3 L* off, and the penalty outweighs that mismatch
+    camo::detail::Rng rng(34);
+    const int W = 120, H = 80;
+    auto scene = [&](bool flat_right, camo::Image<float>& bmap) {
+        camo::Image<std::uint8_t> rgb(W, H, 3);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const bool flat = flat_right && x >= 60;
+                const int v = flat ? 118 + int(rng.below(5)) : 60 + int(rng.below(120));
+                for (int c = 0; c < 3; ++c) rgb.at(x, y, c) = std::uint8_t(v);
+                // (the flat part's first 6 columns at the busy level: a window across its edge
+                // is busy, but does not match the target)
+                bmap.at(x, y) = x >= 66 ? 60.0f : (y >= 58 ? 57.0f : 45.0f);
+            }
+        return rgb;
+    };
+    camo::Image<float> bmap(W, H, 1);
+    const camo::Image<std::uint8_t> rgb = scene(true, bmap);
+    const camo::Image<float> lab = camo::to_lab(rgb.cview());
+    const camo::Mask region = camo_test::disc_mask(W, H, 30, 28, 12);
+    camo::Image<float> tmap = camo::Image<float>::copy_of(bmap.cview());
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (region.at(x, y)) tmap.at(x, y) = 60;
+    camo::SynthesisInput in;
+    in.background_rgb = rgb.cview();
+    in.background_lab = lab.cview();
+    in.background_map = bmap.cview();
+    in.target_map = tmap.cview();
+    in.region = region.cview();
+    auto flat_share = [&](const camo::SynthesisResult& r) {
+        double k = 0, n = 0;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                if (region.at(x, y)) {
+                    k += r.provenance.at(x, y) % W >= 66;
+                    n += 1;
+                }
+        return k / n;
+    };
+    camo::SynthesisOptions o;
+    o.search = camo::SearchMode::exact;
+    o.distance_penalty = 0;  // near and far are alike: only the penalty tells the flat part apart
+    o.covered_bonus = 0;
+    CHECK(o.smooth_penalty > 0);  // on by default
+    const camo::SynthesisResult by_default = camo::synthesize(in, o).value();
+    o.smooth_penalty = 0;
+    const double plain = flat_share(camo::synthesize(in, o).value());
+    o.smooth_penalty = 1000;
+    const double strong = flat_share(camo::synthesize(in, o).value());
+    INFO("flat share without the penalty " << plain << ", by default " << flat_share(by_default) << ", at 1000 "
+                                           << strong);
+    CHECK(plain > 0.3);
+    CHECK(flat_share(by_default) < 0.5 * plain);
+    CHECK(strong < 0.02);
+    // off below the bar: at smooth_below 0 nothing is smooth, the bytes of no penalty
+    o.smooth_below = 0;
+    const camo::SynthesisResult below0 = camo::synthesize(in, o).value();
+    o.smooth_below = 0.5;
+    o.smooth_penalty = 0;
+    CHECK(below0.image == camo::synthesize(in, o).value().image);
+    // noise everywhere: no window is below half the median spread, so the penalty changes nothing
+    camo::Image<float> busy_map(W, H, 1);
+    const camo::Image<std::uint8_t> busy = scene(false, busy_map);
+    const camo::Image<float> busy_lab = camo::to_lab(busy.cview());
+    camo::SynthesisInput bin = in;
+    bin.background_rgb = busy.cview();
+    bin.background_lab = busy_lab.cview();
+    const camo::SynthesisResult busy_plain = camo::synthesize(bin, o).value();
+    o.smooth_penalty = 1000;
+    CHECK(camo::synthesize(bin, o).value().image == busy_plain.image);
+    // the accelerated search too, and the same bytes through a parallel hook
+    o = camo::SynthesisOptions();
+    o.distance_penalty = 0;
+    o.covered_bonus = 0;
+    o.clusters = 64;
+    const camo::SynthesisResult fast = camo::synthesize(in, o).value();
+    CHECK(flat_share(fast) < 0.5 * plain);
+    std::atomic<int> calls{0};
+    CHECK(camo::synthesize(in, o, nullptr, camo_test::with_parallel(thread_hook(calls))).value().image == fast.image);
+    for (const char* field : {"smooth_penalty", "smooth_below"}) {
+        camo::SynthesisOptions bad;
+        (std::string(field) == "smooth_penalty" ? bad.smooth_penalty : bad.smooth_below) = -1;
+        camo_test::check_refuses(bad, field);
+    }
+    camo::SynthesisOptions over;
+    over.smooth_below = 1.5;
+    camo_test::check_refuses(over, "smooth_below");
 }
 
 TEST_CASE("synthesis: ForeignColours marks the colours the ring around the region lacks (brute force)") {
@@ -843,6 +937,7 @@ TEST_CASE("synthesis: the foreign-colour penalty keeps a patch of sky out of a g
     camo::SynthesisOptions o;
     o.search = camo::SearchMode::exact;
     o.distance_penalty = 0;        // near and far are alike: only the colour tells the sky from the band
+    o.smooth_penalty = 0;          // (the sky is smoother than the rock: the colour alone here)
     CHECK(o.foreign_penalty > 0);  // on by default
     const double by_default = sky_share(camo::synthesize(in, o).value());
     o.foreign_penalty = 0;

@@ -7730,6 +7730,17 @@ struct SynthesisOptions {
     /// foreign pixels in the fill went from 0.5-2.3% to 0.1-0.3% over four seeds, the texture
     /// unchanged on the other scenes). 0 = off (the paper).
     double foreign_penalty = 60.0;
+    /// Keep smooth pieces out of a textured place (issue #18): added to a source's distance, in
+    /// the share by which its window's L* spread (standard deviation over the patch) falls short
+    /// of smooth_below times the median, over the region, of the spread the background has
+    /// around it (carried inwards as for texture_weight): smooth_penalty x max(0, 1 - spread /
+    /// (smooth_below x median)). A figure segment's uniform map level draws the fill to the
+    /// smoothest sources of that level: on the bundled sample, flat grey pieces of the water
+    /// in the rock. With several figures, one median over all of them. camouflage() runs without
+    /// it when a figure at easy is rich in key features (a face, found by its smooth skin and
+    /// flat eyes). 0 = off (the paper).
+    double smooth_penalty = 60.0;
+    double smooth_below = 0.5;  ///< in [0, 1]: the share of that median below which a source is smooth
     /// Structure scale (issue #18), in [1, 8]: 1 = the paper (pieces of patch_size pixels). f > 1
     /// runs the fill on the background and maps box-averaged f x f (pieces of f * patch_size
     /// pixels, so a stone or a tuft of grass is copied whole, not as a smudge of 7x7 fragments),
@@ -7771,6 +7782,8 @@ inline Status check(const SynthesisOptions& o, const std::string& prefix = "") {
     CAMO_DETAIL_CHECK(detail::check_range((p + "map_weight").c_str(), o.map_weight, 0.0, 1e6));
     CAMO_DETAIL_CHECK(detail::check_range((p + "texture_weight").c_str(), o.texture_weight, 0.0, 1e3));
     CAMO_DETAIL_CHECK(detail::check_range((p + "foreign_penalty").c_str(), o.foreign_penalty, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "smooth_penalty").c_str(), o.smooth_penalty, 0.0, 1e6));
+    CAMO_DETAIL_CHECK(detail::check_range((p + "smooth_below").c_str(), o.smooth_below, 0.0, 1.0));
     CAMO_DETAIL_CHECK(detail::check_range((p + "map_sigma").c_str(), o.map_sigma, 0.0, 256.0));
     if (o.seam_band < 0 || o.seam_band > 1024)
         return detail::error(Errc::invalid_argument, p, "seam_band = ", o.seam_band,
@@ -8916,8 +8929,13 @@ struct Synthesizer {
     bool use_penalty = false, small = false;
     double diag = 0, foreign_w = 0;
     detail::ForeignColours foreign;  // foreign_penalty > 0: the colours around the region
-    Rect region_box;                 // the region's bounding box (set_up())
-    std::vector<float> bias;         // per database row: the covered bonus and the distance penalty
+    // smooth_penalty > 0: the window spreads (energy's when texture_weight > 0, else own_spread)
+    // and the spread below which a source is smooth (0: no penalty)
+    std::vector<float> own_spread;
+    const float* spread = nullptr;
+    double smooth_bar = 0;
+    Rect region_box;          // the region's bounding box (set_up())
+    std::vector<float> bias;  // per database row: the covered bonus and the distance penalty
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
     std::vector<double> seam_diff;
     std::vector<SeamConstraint> seam_con;
@@ -9055,6 +9073,41 @@ struct Synthesizer {
                           std::min(h, b.bottom() + m), radius,
                           [&](std::size_t i) { return small ? std::int32_t(dist16[i]) : dist32[i]; });
         }
+        if (o.smooth_penalty > 0 && o.smooth_below > 0) smooth_sources();
+    }
+
+    /// smooth_penalty: the window spreads, and the bar below which a source is smooth:
+    /// smooth_below times the median over the region of the spread wanted there (the
+    /// background's around it carried inwards, wanted_energy; texture_weight's). No region
+    /// pixel, or a wanted median of 0: no bar.
+    void smooth_sources() {
+        smooth_bar = 0;
+        std::vector<float> own_wanted;
+        const float* want = st.tenergy;
+        spread = st.energy;
+        if (!spread || !want) {
+            own_spread = detail::window_energy(st.lab, w, h, P);
+            const Rect b = region_box;
+            const double far = std::max(2.0 * P, 0.5 * double(std::max(b.w, b.h)));
+            own_wanted = detail::wanted_energy(own_spread, in.region, w, h, 2.0 * P, far);
+            spread = own_spread.data();
+            want = own_wanted.data();
+        }
+        std::vector<float> wr;
+        for (int y = region_box.y; y < region_box.bottom(); ++y)
+            for (int x = region_box.x; x < region_box.right(); ++x)
+                if (in.region.at(x, y)) wr.push_back(want[std::size_t(y) * std::size_t(w) + std::size_t(x)]);
+        if (wr.empty()) return;
+        const auto mid = wr.begin() + std::ptrdiff_t((wr.size() - 1) / 2);
+        std::nth_element(wr.begin(), mid, wr.end());
+        smooth_bar = o.smooth_below * double(*mid);
+    }
+
+    /// The smooth-source penalty of a source centred at image pixel c.
+    float smooth_pen(std::size_t c) const {
+        if (!(smooth_bar > 0)) return 0.0f;
+        const double t = 1.0 - double(spread[c]) / smooth_bar;
+        return t > 0 ? static_cast<float>(o.smooth_penalty * t) : 0.0f;
     }
 
     /// The foreign-colour penalty of a source centred at image pixel c (its window fully inside).
@@ -9064,11 +9117,12 @@ struct Synthesizer {
                                   foreign.share(st.lab, w, int(c % std::size_t(w)), int(c / std::size_t(w)), P));
     }
 
-    /// The distance penalty of a source centred at image pixel c, plus its foreign-colour penalty.
+    /// The distance penalty of a source centred at image pixel c, plus its foreign-colour and
+    /// smooth-source penalties.
     float near_pen(std::size_t c) const {
-        if (!use_penalty) return foreign_pen(c);
+        if (!use_penalty) return foreign_pen(c) + smooth_pen(c);
         const std::int32_t d = small ? std::int32_t(dist16[c]) : dist32[c];
-        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag) + foreign_pen(c);
+        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag) + foreign_pen(c) + smooth_pen(c);
     }
 
     /// The bias of every database row: minus the covered bonus under the figures of this input's
@@ -16691,6 +16745,10 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     const bool retry = opt.quality_scores && opt.texture_retry_below > 0 && !(opt.synthesis.texture_weight > 0);
     if (retry) trials += database + 13.0 * px;                              // the retry's database and second result
     if (opt.quality_scores && opt.seam_blend_by_score) trials += 7.0 * px;  // the trial blend's copies
+    // the smooth-source penalty's window spreads and wanted spreads (4 bytes a pixel each) and
+    // the spreads' two summed-area tables of doubles (16)
+    if (opt.synthesis.smooth_penalty > 0 && opt.synthesis.smooth_below > 0 && !(opt.synthesis.texture_weight > 0))
+        trials += 24.0 * px;
     if (opt.quality_scores && opt.band_match) {
         // the trial copy (two with the detail transfer), and the band match's 8 grids of doubles
         // on the crop of the largest figure (its box at any angle within its scaled diagonal, and
@@ -17988,6 +18046,12 @@ inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
     syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
+    // a face at easy is found by its smooth skin and dark, flat eyes: with a figure at easy
+    // whose key features are a large share of it, no smooth-source penalty (the face judge
+    // found 15 of 21 faces at easy with it, 18 without)
+    for (std::size_t i = 0; i < placed_.size(); ++i)
+        if (figure_difficulty(specs_[i], opt_) == Difficulty::easy && feature_share_[i] >= detail::feature_rich_share)
+            syo.smooth_penalty = 0;
     if (opt_.scale_synthesis && syo.structure_scale == 1 && !(syo.map_sigma > 0) && !placed_.empty()) {
         // the findability cell of the smallest figure (FindabilityContext's c, before max_work)
         int c = std::numeric_limits<int>::max();

@@ -81,6 +81,12 @@ inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
     syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
+    // a face at easy is found by its smooth skin and dark, flat eyes: with a figure at easy
+    // whose key features are a large share of it, no smooth-source penalty (the face judge
+    // found 15 of 21 faces at easy with it, 18 without)
+    for (std::size_t i = 0; i < placed_.size(); ++i)
+        if (figure_difficulty(specs_[i], opt_) == Difficulty::easy && feature_share_[i] >= detail::feature_rich_share)
+            syo.smooth_penalty = 0;
     if (opt_.scale_synthesis && syo.structure_scale == 1 && !(syo.map_sigma > 0) && !placed_.empty()) {
         // the findability cell of the smallest figure (FindabilityContext's c, before max_work)
         int c = std::numeric_limits<int>::max();
