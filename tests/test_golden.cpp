@@ -203,28 +203,28 @@ TEST_CASE("golden: two figures with background warping") {
     CHECK(r.report.figures[1].band_matched);
     Digest d;
     d.result(r);
-    CAMO_GOLDEN(d, "bde87a6546e46af0");
+    CAMO_GOLDEN(d, "dd2cd36857aa7eec");
     o.detail_transfer = false;
     Digest untransferred;
     const camo::Result u = camo::camouflage(scene, o);
     untransferred.result(u);
-    CAMO_GOLDEN(untransferred, "52ee01c25054a9db");
+    CAMO_GOLDEN(untransferred, "e6105dc584844384");
     CHECK((r.report.figures[0].detail_transferred || r.report.figures[1].detail_transferred));
     CHECK(!u.report.figures[0].detail_transferred);
     CHECK(!u.report.figures[1].detail_transferred);
     o.textured_labels = false;
     Digest untextured;
     untextured.result(camo::camouflage(scene, o));
-    CAMO_GOLDEN(untextured, "1267a6d94927e289");
-    o.band_match = false;
+    CAMO_GOLDEN(untextured, "b90520a0ce30815c");
+    o.band_match = false;  // (here the band match is not kept: the same digest as without textured labels)
     Digest unmatched;
     unmatched.result(camo::camouflage(scene, o));
-    CAMO_GOLDEN(unmatched, "56a3710d894af8fa");
+    CAMO_GOLDEN(unmatched, "b90520a0ce30815c");
     o.seam_blend_below = 0;
     o.seam_blend_by_score = false;
     Digest before;
     before.result(camo::camouflage(scene, o));
-    CAMO_GOLDEN(before, "12ae4d11a77f95c6");
+    CAMO_GOLDEN(before, "1e4199fc697306d5");
 }
 
 TEST_CASE("golden: session re-runs") {

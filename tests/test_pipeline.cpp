@@ -534,6 +534,25 @@ TEST_CASE("pipeline: no smooth-source penalty with a face at easy, and the penal
     REQUIRE(animal.second > 0);
     REQUIRE(animal.second < 0.08);
     CHECK(animal.first != bytes(few, camo::Difficulty::easy, 0).first);
+    // per figure: beside the face at easy a second one at hard, whose fill gets the penalty
+    camo::Scene two = face;
+    camo::Placement at = two.figures[0].at;
+    at.x = 0.75 * two.background.width();
+    camo::FigureSpec& second = two.add_figure(sample().face.cview(), at);
+    second.has_difficulty = true;
+    second.difficulty = camo::Difficulty::hard;
+    camo::Options p = o;
+    p.difficulty = camo::Difficulty::easy;
+    const camo::Result with = camo::camouflage(two, p).value();
+    p.synthesis.smooth_penalty = 0;
+    const camo::Result without = camo::camouflage(two, p).value();
+    // the sources the synthesis took at the figure at hard differ (the face's own may differ too:
+    // the seam refinement moves pixels among every paste's offsets, and the texture retry runs
+    // for the whole region)
+    std::size_t differ = 0;
+    for (std::size_t k = 0; k < with.provenance.storage().size(); ++k)
+        differ += with.answer_key.storage()[k] == 2 && with.provenance.storage()[k] != without.provenance.storage()[k];
+    CHECK(differ > 0);
 }
 
 TEST_CASE("pipeline: a fill smoother than its surroundings is synthesised again with the texture kept") {

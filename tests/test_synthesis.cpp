@@ -528,6 +528,8 @@ const BadSynthesisOption bad_synthesis_options[] = {
     {"covered_bonus = ", [](camo::SynthesisOptions& o) { o.covered_bonus = -1; }},
     {"distance_penalty = ", [](camo::SynthesisOptions& o) { o.distance_penalty = std::nan(""); }},
     {"foreign_penalty = ", [](camo::SynthesisOptions& o) { o.foreign_penalty = -1; }},
+    {"smooth_penalty = ", [](camo::SynthesisOptions& o) { o.smooth_penalty = std::nan(""); }},
+    {"smooth_below = ", [](camo::SynthesisOptions& o) { o.smooth_below = 1.5; }},
     {"map_weight = ", [](camo::SynthesisOptions& o) { o.map_weight = -0.5; }},
     {"structure_scale = ", [](camo::SynthesisOptions& o) { o.structure_scale = 0; }},
     {"structure_scale = ", [](camo::SynthesisOptions& o) { o.structure_scale = 9; }},
@@ -736,6 +738,13 @@ TEST_CASE("synthesis: texture energy (texture_weight) keeps a busy region busy")
         "texture_weight");
 }
 
+namespace {
+camo::SynthesisOptions unpenalised(camo::SynthesisOptions o) {
+    o.smooth_penalty = 0;
+    return o;
+}
+}  // namespace
+
 TEST_CASE("synthesis: the smooth-source penalty keeps flat pieces out of a busy place") {
     // busy noise on the left at map level 45, with a busy band at 57 below; flat on the right,
     // at 60 from x = 66. The region lies in the busy part and its target is 60: the flat part matches the map
@@ -810,15 +819,37 @@ TEST_CASE("synthesis: the smooth-source penalty keeps flat pieces out of a busy 
     const camo::SynthesisResult busy_plain = camo::synthesize(bin, o).value();
     o.smooth_penalty = 1000;
     CHECK(camo::synthesize(bin, o).value().image == busy_plain.image);
-    // the accelerated search too, and the same bytes through a parallel hook
+    // keep_smooth over the whole region: the bytes of no penalty; over none of it: the default's
     o = camo::SynthesisOptions();
+    o.search = camo::SearchMode::exact;
     o.distance_penalty = 0;
     o.covered_bonus = 0;
+    {
+        camo::SynthesisInput kept = in;
+        kept.keep_smooth = region.cview();
+        CHECK(camo::synthesize(kept, o).value().image == camo::synthesize(in, unpenalised(o)).value().image);
+        const camo::Mask none(W, H, 1, 0);
+        kept.keep_smooth = none.cview();
+        CHECK(camo::synthesize(kept, o).value().image == by_default.image);
+        const camo::Mask small(8, 8, 1, 255);
+        kept.keep_smooth = small.cview();
+        CHECK_ERROR_NAMING(camo::synthesize(kept, o), Errc::size_mismatch, "keep_smooth");
+    }
+    // the accelerated search too (against its own fill without the penalty), and the same bytes
+    // through a parallel hook
+    o.search = camo::SearchMode::accelerated;
     o.clusters = 64;
     const camo::SynthesisResult fast = camo::synthesize(in, o).value();
-    CHECK(flat_share(fast) < 0.5 * plain);
+    const double fast_plain = flat_share(camo::synthesize(in, unpenalised(o)).value());
+    INFO("accelerated: flat share " << flat_share(fast) << " against " << fast_plain << " without the penalty");
+    CHECK(fast_plain > 0.3);
+    CHECK(flat_share(fast) < 0.5 * fast_plain);
     std::atomic<int> calls{0};
     CHECK(camo::synthesize(in, o, nullptr, camo_test::with_parallel(thread_hook(calls))).value().image == fast.image);
+    CHECK(calls.load() > 0);
+    // with the texture energy term too (its energies are the penalty's): still no flat pieces
+    o.texture_weight = 0.05;
+    CHECK(flat_share(camo::synthesize(in, o).value()) < 0.5 * fast_plain);
     for (const char* field : {"smooth_penalty", "smooth_below"}) {
         camo::SynthesisOptions bad;
         (std::string(field) == "smooth_penalty" ? bad.smooth_penalty : bad.smooth_below) = -1;

@@ -541,6 +541,7 @@ private:
     Expected<Image<std::uint8_t>> finished_copy(const SynthesisResult& r) const;
     SynthesisOptions synthesis_options() const;
     SynthesisInput synthesis_input(const Image<float>& target) const;
+    Status mark_keep_smooth();
     std::vector<std::uint8_t> smooth_places() const;
     Expected<Mask> figures_mask(const std::vector<std::uint8_t>& which) const;
     template <class T>
@@ -608,6 +609,7 @@ private:
     PatchDatabase db_;
     bool db_valid_ = false;
     Mask detail_;              // the figures' critical masks together (SynthesisInput::detail; empty if none)
+    Mask keep_smooth_;         // this run's SynthesisInput::keep_smooth (empty if none)
     PatchDatabase detail_db_;  // its full-resolution database (Options::scale_synthesis)
     bool detail_db_valid_ = false;
     PatchDatabase retry_db_;  // with the texture energies (Options::texture_retry_below)

@@ -84,11 +84,10 @@ struct SynthesisOptions {
     /// around it (carried inwards as for texture_weight): smooth_penalty x max(0, 1 - spread /
     /// (smooth_below x median)). A figure segment's uniform map level draws the fill to the
     /// smoothest sources of that level: on the bundled sample, flat grey pieces of the water
-    /// in the rock. With several figures, one median over all of them. camouflage() runs without
-    /// it when a figure at easy is rich in key features (a face, found by its smooth skin and
-    /// flat eyes). 0 = off (the paper).
+    /// in the rock. With several figures, one median over all of them. Not for the queries of
+    /// SynthesisInput::keep_smooth (camouflage(): a face at easy). 0 = off (the paper).
     double smooth_penalty = 60.0;
-    double smooth_below = 0.5;  ///< in [0, 1]: the share of that median below which a source is smooth
+    double smooth_below = 0.5;  ///< in [0, 1]: the share of that median below which a source is smooth (0: off)
     /// Structure scale (issue #18), in [1, 8]: 1 = the paper (pieces of patch_size pixels). f > 1
     /// runs the fill on the background and maps box-averaged f x f (pieces of f * patch_size
     /// pixels, so a stone or a tuft of grass is copied whole, not as a smudge of 7x7 fragments),
@@ -173,6 +172,11 @@ struct SynthesisInput {
     /// the coarse fill they are synthesised again with patch_size pieces against the unblurred
     /// map. Empty: none.
     ConstImageView<std::uint8_t> detail;
+    /// Optional, same size: region pixels whose windows may take smooth sources (no
+    /// SynthesisOptions::smooth_penalty for their queries). camouflage() marks the figures at
+    /// easy whose key features are a large share of them: a face is found by its smooth skin and
+    /// flat eyes. Empty: none.
+    ConstImageView<std::uint8_t> keep_smooth;
 };
 
 struct SynthesisResult {
@@ -756,6 +760,10 @@ inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
         CAMO_DETAIL_CHECK(detail::check_view("detail", in.detail, 1u << 1));
         CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "detail", in.detail));
     }
+    if (!in.keep_smooth.empty()) {
+        CAMO_DETAIL_CHECK(detail::check_view("keep_smooth", in.keep_smooth, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "keep_smooth", in.keep_smooth));
+    }
     CAMO_DETAIL_CHECK(check(o));
     if (o.patch_size > in.background_rgb.width() || o.patch_size > in.background_rgb.height())
         return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size, " is larger than the ",
@@ -1045,7 +1053,7 @@ inline std::vector<float> blurred_plane(const float* src, int w, int h, double s
 struct CoarseInput {
     Image<std::uint8_t> rgb;
     Image<float> lab, bmap, tmap;
-    Image<std::uint8_t> region;
+    Image<std::uint8_t> region, keep_smooth;
     SynthesisInput in;
 
     CoarseInput(const SynthesisInput& fine, int f) {
@@ -1122,6 +1130,13 @@ struct CoarseInput {
         in.background_map = bmap.cview();
         in.target_map = tmap.cview();
         in.region = region.cview();
+        if (!fine.keep_smooth.empty()) {  // a block keeps smooth sources if any of its pixels does
+            keep_smooth = Image<std::uint8_t>(W, H, 1, 0);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x)
+                    if (fine.keep_smooth.at(x, y)) keep_smooth.at(x / f, y / f) = 255;
+            in.keep_smooth = keep_smooth.cview();
+        }
     }
 };
 
@@ -1282,8 +1297,9 @@ struct Synthesizer {
     std::vector<float> own_spread;
     const float* spread = nullptr;
     double smooth_bar = 0;
-    Rect region_box;          // the region's bounding box (set_up())
-    std::vector<float> bias;  // per database row: the covered bonus and the distance penalty
+    Rect region_box;               // the region's bounding box (set_up())
+    std::vector<float> bias;       // per database row: the covered bonus and the penalties (source_bias())
+    std::vector<float> bias_kept;  // the same without the smooth-source penalty (SynthesisInput::keep_smooth)
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
     std::vector<double> seam_diff;
     std::vector<SeamConstraint> seam_con;
@@ -1444,7 +1460,10 @@ struct Synthesizer {
         std::vector<float> wr;
         for (int y = region_box.y; y < region_box.bottom(); ++y)
             for (int x = region_box.x; x < region_box.right(); ++x)
-                if (in.region.at(x, y)) wr.push_back(want[std::size_t(y) * std::size_t(w) + std::size_t(x)]);
+                if (in.region.at(x, y)) {
+                    const float v = want[std::size_t(y) * std::size_t(w) + std::size_t(x)];
+                    if (std::isfinite(v)) wr.push_back(v);  // (nth_element needs an order)
+                }
         if (wr.empty()) return;
         const auto mid = wr.begin() + std::ptrdiff_t((wr.size() - 1) / 2);
         std::nth_element(wr.begin(), mid, wr.end());
@@ -1466,22 +1485,31 @@ struct Synthesizer {
     }
 
     /// The distance penalty of a source centred at image pixel c, plus its foreign-colour and
-    /// smooth-source penalties.
-    float near_pen(std::size_t c) const {
-        if (!use_penalty) return foreign_pen(c) + smooth_pen(c);
+    /// (unless `kept`: SynthesisInput::keep_smooth) smooth-source penalties.
+    float near_pen(std::size_t c, bool kept = false) const {
+        const float smooth = kept ? 0.0f : smooth_pen(c);
+        if (!use_penalty) return foreign_pen(c) + smooth;
         const std::int32_t d = small ? std::int32_t(dist16[c]) : dist32[c];
-        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag) + foreign_pen(c) + smooth_pen(c);
+        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag) + foreign_pen(c) + smooth;
     }
+
+    /// Whether the query centred at (x, y) may take smooth sources (SynthesisInput::keep_smooth).
+    bool kept_smooth(int x, int y) const { return !in.keep_smooth.empty() && in.keep_smooth.at(x, y) != 0; }
 
     /// The bias of every database row: minus the covered bonus under the figures of this input's
     /// region (not the database's `covered`, which holds the region it was built with), plus the
-    /// distance penalty.
+    /// distance, foreign-colour and smooth-source penalties; bias_kept without the smooth-source
+    /// penalty, for the queries of SynthesisInput::keep_smooth (empty when there are none, or no
+    /// penalty).
     void source_bias() {
         bias.resize(db->centres.size());
+        const bool two = smooth_bar > 0 && !in.keep_smooth.empty();
+        bias_kept.assign(two ? bias.size() : 0, 0.0f);
         for (std::size_t k = 0; k < bias.size(); ++k) {
             const int c = db->centres[k];
-            const bool covered = in.region.at(c % w, c / w) != 0;
-            bias[k] = (covered ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(c));
+            const float cover = in.region.at(c % w, c / w) != 0 ? -float(o.covered_bonus) : 0.0f;
+            bias[k] = cover + near_pen(std::size_t(c));
+            if (two) bias_kept[k] = cover + near_pen(std::size_t(c), true);
         }
     }
 
@@ -1598,6 +1626,7 @@ struct Synthesizer {
     /// continuing the sources of up to 8 known neighbours, with their bias. Returns its centre
     /// (-1: none) and its distance in coh_d.
     int coherence_candidate(int tx, int ty, double& coh_d) {
+        const bool kept = kept_smooth(tx, ty);
         int coh = -1;
         int tried[8];
         int ntried = 0;
@@ -1617,7 +1646,7 @@ struct Synthesizer {
                 // d = (distance - covered bonus) + penalty grows with the distance: a candidate
                 // is dropped as soon as it cannot come below the best one
                 const bool covered = in.region.at(sx, sy) != 0;
-                const double pen = double(near_pen(std::size_t(cs)));
+                const double pen = double(near_pen(std::size_t(cs), kept));
                 auto with_bias = [&](double sum) {
                     double d = sum;
                     if (covered) d -= o.covered_bonus;
@@ -1653,12 +1682,13 @@ struct Synthesizer {
             best_d = coh_d;
             coherent = true;
         } else {
-            const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), bias.data());
+            const std::vector<float>& b = !bias_kept.empty() && kept_smooth(tx, ty) ? bias_kept : bias;
+            const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), b.data());
             best = db->centres[m.index];
             best_d = double(m.distance);
             db_sum += best_d;
             ++db_count;
-            const double unbiased = double(m.distance) - double(bias[m.index]);
+            const double unbiased = double(m.distance) - double(b[m.index]);
             if (coh >= 0 && coh_d <= double(m.distance) + o.coherence * unbiased) {
                 best = coh;
                 best_d = coh_d;

@@ -7736,11 +7736,10 @@ struct SynthesisOptions {
     /// around it (carried inwards as for texture_weight): smooth_penalty x max(0, 1 - spread /
     /// (smooth_below x median)). A figure segment's uniform map level draws the fill to the
     /// smoothest sources of that level: on the bundled sample, flat grey pieces of the water
-    /// in the rock. With several figures, one median over all of them. camouflage() runs without
-    /// it when a figure at easy is rich in key features (a face, found by its smooth skin and
-    /// flat eyes). 0 = off (the paper).
+    /// in the rock. With several figures, one median over all of them. Not for the queries of
+    /// SynthesisInput::keep_smooth (camouflage(): a face at easy). 0 = off (the paper).
     double smooth_penalty = 60.0;
-    double smooth_below = 0.5;  ///< in [0, 1]: the share of that median below which a source is smooth
+    double smooth_below = 0.5;  ///< in [0, 1]: the share of that median below which a source is smooth (0: off)
     /// Structure scale (issue #18), in [1, 8]: 1 = the paper (pieces of patch_size pixels). f > 1
     /// runs the fill on the background and maps box-averaged f x f (pieces of f * patch_size
     /// pixels, so a stone or a tuft of grass is copied whole, not as a smudge of 7x7 fragments),
@@ -7825,6 +7824,11 @@ struct SynthesisInput {
     /// the coarse fill they are synthesised again with patch_size pieces against the unblurred
     /// map. Empty: none.
     ConstImageView<std::uint8_t> detail;
+    /// Optional, same size: region pixels whose windows may take smooth sources (no
+    /// SynthesisOptions::smooth_penalty for their queries). camouflage() marks the figures at
+    /// easy whose key features are a large share of them: a face is found by its smooth skin and
+    /// flat eyes. Empty: none.
+    ConstImageView<std::uint8_t> keep_smooth;
 };
 
 struct SynthesisResult {
@@ -8408,6 +8412,10 @@ inline Status validate(const SynthesisInput& in, const SynthesisOptions& o) {
         CAMO_DETAIL_CHECK(detail::check_view("detail", in.detail, 1u << 1));
         CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "detail", in.detail));
     }
+    if (!in.keep_smooth.empty()) {
+        CAMO_DETAIL_CHECK(detail::check_view("keep_smooth", in.keep_smooth, 1u << 1));
+        CAMO_DETAIL_CHECK(detail::check_same_size("background_rgb", in.background_rgb, "keep_smooth", in.keep_smooth));
+    }
     CAMO_DETAIL_CHECK(check(o));
     if (o.patch_size > in.background_rgb.width() || o.patch_size > in.background_rgb.height())
         return detail::error(Errc::invalid_argument, "patch_size = ", o.patch_size, " is larger than the ",
@@ -8697,7 +8705,7 @@ inline std::vector<float> blurred_plane(const float* src, int w, int h, double s
 struct CoarseInput {
     Image<std::uint8_t> rgb;
     Image<float> lab, bmap, tmap;
-    Image<std::uint8_t> region;
+    Image<std::uint8_t> region, keep_smooth;
     SynthesisInput in;
 
     CoarseInput(const SynthesisInput& fine, int f) {
@@ -8774,6 +8782,13 @@ struct CoarseInput {
         in.background_map = bmap.cview();
         in.target_map = tmap.cview();
         in.region = region.cview();
+        if (!fine.keep_smooth.empty()) {  // a block keeps smooth sources if any of its pixels does
+            keep_smooth = Image<std::uint8_t>(W, H, 1, 0);
+            for (int y = 0; y < h; ++y)
+                for (int x = 0; x < w; ++x)
+                    if (fine.keep_smooth.at(x, y)) keep_smooth.at(x / f, y / f) = 255;
+            in.keep_smooth = keep_smooth.cview();
+        }
     }
 };
 
@@ -8934,8 +8949,9 @@ struct Synthesizer {
     std::vector<float> own_spread;
     const float* spread = nullptr;
     double smooth_bar = 0;
-    Rect region_box;          // the region's bounding box (set_up())
-    std::vector<float> bias;  // per database row: the covered bonus and the distance penalty
+    Rect region_box;               // the region's bounding box (set_up())
+    std::vector<float> bias;       // per database row: the covered bonus and the penalties (source_bias())
+    std::vector<float> bias_kept;  // the same without the smooth-source penalty (SynthesisInput::keep_smooth)
     // Seam scratch: the (P+2)^2 grid of the window and its ring.
     std::vector<double> seam_diff;
     std::vector<SeamConstraint> seam_con;
@@ -9096,7 +9112,10 @@ struct Synthesizer {
         std::vector<float> wr;
         for (int y = region_box.y; y < region_box.bottom(); ++y)
             for (int x = region_box.x; x < region_box.right(); ++x)
-                if (in.region.at(x, y)) wr.push_back(want[std::size_t(y) * std::size_t(w) + std::size_t(x)]);
+                if (in.region.at(x, y)) {
+                    const float v = want[std::size_t(y) * std::size_t(w) + std::size_t(x)];
+                    if (std::isfinite(v)) wr.push_back(v);  // (nth_element needs an order)
+                }
         if (wr.empty()) return;
         const auto mid = wr.begin() + std::ptrdiff_t((wr.size() - 1) / 2);
         std::nth_element(wr.begin(), mid, wr.end());
@@ -9118,22 +9137,31 @@ struct Synthesizer {
     }
 
     /// The distance penalty of a source centred at image pixel c, plus its foreign-colour and
-    /// smooth-source penalties.
-    float near_pen(std::size_t c) const {
-        if (!use_penalty) return foreign_pen(c) + smooth_pen(c);
+    /// (unless `kept`: SynthesisInput::keep_smooth) smooth-source penalties.
+    float near_pen(std::size_t c, bool kept = false) const {
+        const float smooth = kept ? 0.0f : smooth_pen(c);
+        if (!use_penalty) return foreign_pen(c) + smooth;
         const std::int32_t d = small ? std::int32_t(dist16[c]) : dist32[c];
-        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag) + foreign_pen(c) + smooth_pen(c);
+        return static_cast<float>(o.distance_penalty * (d / 3.0) / diag) + foreign_pen(c) + smooth;
     }
+
+    /// Whether the query centred at (x, y) may take smooth sources (SynthesisInput::keep_smooth).
+    bool kept_smooth(int x, int y) const { return !in.keep_smooth.empty() && in.keep_smooth.at(x, y) != 0; }
 
     /// The bias of every database row: minus the covered bonus under the figures of this input's
     /// region (not the database's `covered`, which holds the region it was built with), plus the
-    /// distance penalty.
+    /// distance, foreign-colour and smooth-source penalties; bias_kept without the smooth-source
+    /// penalty, for the queries of SynthesisInput::keep_smooth (empty when there are none, or no
+    /// penalty).
     void source_bias() {
         bias.resize(db->centres.size());
+        const bool two = smooth_bar > 0 && !in.keep_smooth.empty();
+        bias_kept.assign(two ? bias.size() : 0, 0.0f);
         for (std::size_t k = 0; k < bias.size(); ++k) {
             const int c = db->centres[k];
-            const bool covered = in.region.at(c % w, c / w) != 0;
-            bias[k] = (covered ? -float(o.covered_bonus) : 0.0f) + near_pen(std::size_t(c));
+            const float cover = in.region.at(c % w, c / w) != 0 ? -float(o.covered_bonus) : 0.0f;
+            bias[k] = cover + near_pen(std::size_t(c));
+            if (two) bias_kept[k] = cover + near_pen(std::size_t(c), true);
         }
     }
 
@@ -9250,6 +9278,7 @@ struct Synthesizer {
     /// continuing the sources of up to 8 known neighbours, with their bias. Returns its centre
     /// (-1: none) and its distance in coh_d.
     int coherence_candidate(int tx, int ty, double& coh_d) {
+        const bool kept = kept_smooth(tx, ty);
         int coh = -1;
         int tried[8];
         int ntried = 0;
@@ -9269,7 +9298,7 @@ struct Synthesizer {
                 // d = (distance - covered bonus) + penalty grows with the distance: a candidate
                 // is dropped as soon as it cannot come below the best one
                 const bool covered = in.region.at(sx, sy) != 0;
-                const double pen = double(near_pen(std::size_t(cs)));
+                const double pen = double(near_pen(std::size_t(cs), kept));
                 auto with_bias = [&](double sum) {
                     double d = sum;
                     if (covered) d -= o.covered_bonus;
@@ -9305,12 +9334,13 @@ struct Synthesizer {
             best_d = coh_d;
             coherent = true;
         } else {
-            const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), bias.data());
+            const std::vector<float>& b = !bias_kept.empty() && kept_smooth(tx, ty) ? bias_kept : bias;
+            const SearchIndex::Match m = db->index.nearest(query.data(), wts.data(), b.data());
             best = db->centres[m.index];
             best_d = double(m.distance);
             db_sum += best_d;
             ++db_count;
-            const double unbiased = double(m.distance) - double(bias[m.index]);
+            const double unbiased = double(m.distance) - double(b[m.index]);
             if (coh >= 0 && coh_d <= double(m.distance) + o.coherence * unbiased) {
                 best = coh;
                 best_d = coh_d;
@@ -16051,6 +16081,7 @@ private:
     Expected<Image<std::uint8_t>> finished_copy(const SynthesisResult& r) const;
     SynthesisOptions synthesis_options() const;
     SynthesisInput synthesis_input(const Image<float>& target) const;
+    Status mark_keep_smooth();
     std::vector<std::uint8_t> smooth_places() const;
     Expected<Mask> figures_mask(const std::vector<std::uint8_t>& which) const;
     template <class T>
@@ -16118,6 +16149,7 @@ private:
     PatchDatabase db_;
     bool db_valid_ = false;
     Mask detail_;              // the figures' critical masks together (SynthesisInput::detail; empty if none)
+    Mask keep_smooth_;         // this run's SynthesisInput::keep_smooth (empty if none)
     PatchDatabase detail_db_;  // its full-resolution database (Options::scale_synthesis)
     bool detail_db_valid_ = false;
     PatchDatabase retry_db_;  // with the texture energies (Options::texture_retry_below)
@@ -16745,10 +16777,10 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     const bool retry = opt.quality_scores && opt.texture_retry_below > 0 && !(opt.synthesis.texture_weight > 0);
     if (retry) trials += database + 13.0 * px;                              // the retry's database and second result
     if (opt.quality_scores && opt.seam_blend_by_score) trials += 7.0 * px;  // the trial blend's copies
-    // the smooth-source penalty's window spreads and wanted spreads (4 bytes a pixel each) and
-    // the spreads' two summed-area tables of doubles (16)
+    // the smooth-source penalty's window spreads and wanted spreads (4 bytes a pixel each), the
+    // spreads' two summed-area tables of doubles (16) and the keep_smooth mask (1)
     if (opt.synthesis.smooth_penalty > 0 && opt.synthesis.smooth_below > 0 && !(opt.synthesis.texture_weight > 0))
-        trials += 24.0 * px;
+        trials += 25.0 * px;
     if (opt.quality_scores && opt.band_match) {
         // the trial copy (two with the detail transfer), and the band match's 8 grids of doubles
         // on the crop of the largest figure (its box at any angle within its scaled diagonal, and
@@ -17990,6 +18022,7 @@ inline Expected<Result> Session::run_impl() {
     CAMO_DETAIL_CHECK(run_luminance(progress, target, rep));
     rep.timings_ms.push_back({"luminance", clock.lap()});
     SynthesisResult sr;
+    CAMO_DETAIL_CHECK(mark_keep_smooth());
     CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
     CAMO_DETAIL_CHECK(retry_smooth_fills(sr, target, clock, rep, progress));
     CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
@@ -18046,12 +18079,6 @@ inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
     syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
-    // a face at easy is found by its smooth skin and dark, flat eyes: with a figure at easy
-    // whose key features are a large share of it, no smooth-source penalty (the face judge
-    // found 15 of 21 faces at easy with it, 18 without)
-    for (std::size_t i = 0; i < placed_.size(); ++i)
-        if (figure_difficulty(specs_[i], opt_) == Difficulty::easy && feature_share_[i] >= detail::feature_rich_share)
-            syo.smooth_penalty = 0;
     if (opt_.scale_synthesis && syo.structure_scale == 1 && !(syo.map_sigma > 0) && !placed_.empty()) {
         // the findability cell of the smallest figure (FindabilityContext's c, before max_work)
         int c = std::numeric_limits<int>::max();
@@ -18084,7 +18111,30 @@ inline SynthesisInput Session::synthesis_input(const Image<float>& target) const
     sin.target_map = target.cview();
     sin.region = region_.cview();
     if (!detail_.empty()) sin.detail = detail_.cview();
+    if (!keep_smooth_.empty()) sin.keep_smooth = keep_smooth_.cview();
     return sin;
+}
+
+/// SynthesisInput::keep_smooth of this run: the pixels of the figures at easy whose key features
+/// are a large share of them (a face is found by its smooth skin and dark, flat eyes: the face
+/// judge found 15 of 21 faces at easy with the smooth-source penalty on them, 18 without).
+/// Empty when there are none.
+inline Status Session::mark_keep_smooth() {
+    std::vector<std::uint8_t> keep(placed_.size(), 0);
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        keep[i] =
+            figure_difficulty(specs_[i], opt_) == Difficulty::easy && feature_share_[i] >= detail::feature_rich_share;
+        any = any || keep[i];
+    }
+    keep_smooth_ = Mask();
+    if (!any) return Status();
+    CAMO_DETAIL_ASSIGN(keep_smooth_, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
+    for (std::size_t k = 0; k < keep_smooth_.storage().size(); ++k) {
+        const std::uint8_t id = answer_key_.storage()[k];
+        keep_smooth_.storage()[k] = id > 0 && keep[std::size_t(id) - 1] ? 255 : 0;
+    }
+    return Status();
 }
 
 /// Per figure: its place is smooth (hideability below seam_blend_below).

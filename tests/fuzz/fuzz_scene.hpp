@@ -272,6 +272,8 @@ inline Case decode(const std::uint8_t* data, std::size_t size) {
     o.scale_synthesis = !b.rare(4);
     if (b.rare(8)) o.synthesis.structure_scale = b.rare(8) ? special_int(b) : 1 + b.u8() % 4;
     if (b.rare(8)) o.synthesis.map_sigma = b.rare(8) ? special_double(b) : double(b.u8() % 12);
+    if (b.rare(8)) o.synthesis.smooth_penalty = special_double(b);
+    if (b.rare(8)) o.synthesis.smooth_below = b.rare(8) ? special_double(b) : double(b.u8() % 5) / 4.0;
     return k;
 }
 

@@ -25,10 +25,10 @@ inline double estimate_peak_bytes(const Scene& scene, const Options& opt) {
     const bool retry = opt.quality_scores && opt.texture_retry_below > 0 && !(opt.synthesis.texture_weight > 0);
     if (retry) trials += database + 13.0 * px;                              // the retry's database and second result
     if (opt.quality_scores && opt.seam_blend_by_score) trials += 7.0 * px;  // the trial blend's copies
-    // the smooth-source penalty's window spreads and wanted spreads (4 bytes a pixel each) and
-    // the spreads' two summed-area tables of doubles (16)
+    // the smooth-source penalty's window spreads and wanted spreads (4 bytes a pixel each), the
+    // spreads' two summed-area tables of doubles (16) and the keep_smooth mask (1)
     if (opt.synthesis.smooth_penalty > 0 && opt.synthesis.smooth_below > 0 && !(opt.synthesis.texture_weight > 0))
-        trials += 24.0 * px;
+        trials += 25.0 * px;
     if (opt.quality_scores && opt.band_match) {
         // the trial copy (two with the detail transfer), and the band match's 8 grids of doubles
         // on the crop of the largest figure (its box at any angle within its scaled diagonal, and

@@ -25,6 +25,7 @@ inline Expected<Result> Session::run_impl() {
     CAMO_DETAIL_CHECK(run_luminance(progress, target, rep));
     rep.timings_ms.push_back({"luminance", clock.lap()});
     SynthesisResult sr;
+    CAMO_DETAIL_CHECK(mark_keep_smooth());
     CAMO_DETAIL_ASSIGN(sr, run_synthesis(target, clock, rep));
     CAMO_DETAIL_CHECK(retry_smooth_fills(sr, target, clock, rep, progress));
     CAMO_DETAIL_CHECK(blend_smooth_figures(sr, rep, clock));
@@ -81,12 +82,6 @@ inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
     syo.seed = opt_.seed;
     syo.stage_images = opt_.stage_images && opt_.synthesis.stage_images;
-    // a face at easy is found by its smooth skin and dark, flat eyes: with a figure at easy
-    // whose key features are a large share of it, no smooth-source penalty (the face judge
-    // found 15 of 21 faces at easy with it, 18 without)
-    for (std::size_t i = 0; i < placed_.size(); ++i)
-        if (figure_difficulty(specs_[i], opt_) == Difficulty::easy && feature_share_[i] >= detail::feature_rich_share)
-            syo.smooth_penalty = 0;
     if (opt_.scale_synthesis && syo.structure_scale == 1 && !(syo.map_sigma > 0) && !placed_.empty()) {
         // the findability cell of the smallest figure (FindabilityContext's c, before max_work)
         int c = std::numeric_limits<int>::max();
@@ -119,7 +114,30 @@ inline SynthesisInput Session::synthesis_input(const Image<float>& target) const
     sin.target_map = target.cview();
     sin.region = region_.cview();
     if (!detail_.empty()) sin.detail = detail_.cview();
+    if (!keep_smooth_.empty()) sin.keep_smooth = keep_smooth_.cview();
     return sin;
+}
+
+/// SynthesisInput::keep_smooth of this run: the pixels of the figures at easy whose key features
+/// are a large share of them (a face is found by its smooth skin and dark, flat eyes: the face
+/// judge found 15 of 21 faces at easy with the smooth-source penalty on them, 18 without).
+/// Empty when there are none.
+inline Status Session::mark_keep_smooth() {
+    std::vector<std::uint8_t> keep(placed_.size(), 0);
+    bool any = false;
+    for (std::size_t i = 0; i < placed_.size(); ++i) {
+        keep[i] =
+            figure_difficulty(specs_[i], opt_) == Difficulty::easy && feature_share_[i] >= detail::feature_rich_share;
+        any = any || keep[i];
+    }
+    keep_smooth_ = Mask();
+    if (!any) return Status();
+    CAMO_DETAIL_ASSIGN(keep_smooth_, detail::create_image<std::uint8_t>(W_, H_, 1, 0, opt_.context.limits));
+    for (std::size_t k = 0; k < keep_smooth_.storage().size(); ++k) {
+        const std::uint8_t id = answer_key_.storage()[k];
+        keep_smooth_.storage()[k] = id > 0 && keep[std::size_t(id) - 1] ? 255 : 0;
+    }
+    return Status();
 }
 
 /// Per figure: its place is smooth (hideability below seam_blend_below).
