@@ -743,6 +743,34 @@ camo::SynthesisOptions unpenalised(camo::SynthesisOptions o) {
     o.smooth_penalty = 0;
     return o;
 }
+
+// The input of a whole-image test scene: views of its images (the target map its own).
+camo::SynthesisInput scene_input(const camo::Image<std::uint8_t>& rgb, const camo::Image<float>& lab,
+                                 const camo::Image<float>& bmap, const camo::Image<float>& tmap,
+                                 const camo::Mask& region) {
+    camo::SynthesisInput in;
+    in.background_rgb = rgb.cview();
+    in.background_lab = lab.cview();
+    in.background_map = bmap.cview();
+    in.target_map = tmap.cview();
+    in.region = region.cview();
+    return in;
+}
+
+// The share of the region's pixels whose source pixel (x, y) has from(x, y).
+template <class From>
+double source_share(const camo::SynthesisResult& r, const camo::Mask& region, From&& from) {
+    const int W = region.width();
+    double k = 0, n = 0;
+    for (int y = 0; y < region.height(); ++y)
+        for (int x = 0; x < W; ++x)
+            if (region.at(x, y)) {
+                const std::int32_t p = r.provenance.at(x, y);
+                k += from(p % W, p / W) ? 1 : 0;
+                n += 1;
+            }
+    return k / n;
+}
 }  // namespace
 
 TEST_CASE("synthesis: the smooth-source penalty keeps flat pieces out of a busy place") {
@@ -772,21 +800,9 @@ TEST_CASE("synthesis: the smooth-source penalty keeps flat pieces out of a busy 
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             if (region.at(x, y)) tmap.at(x, y) = 60;
-    camo::SynthesisInput in;
-    in.background_rgb = rgb.cview();
-    in.background_lab = lab.cview();
-    in.background_map = bmap.cview();
-    in.target_map = tmap.cview();
-    in.region = region.cview();
+    const camo::SynthesisInput in = scene_input(rgb, lab, bmap, tmap, region);
     auto flat_share = [&](const camo::SynthesisResult& r) {
-        double k = 0, n = 0;
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x)
-                if (region.at(x, y)) {
-                    k += r.provenance.at(x, y) % W >= 66;
-                    n += 1;
-                }
-        return k / n;
+        return source_share(r, region, [](int x, int) { return x >= 66; });
     };
     camo::SynthesisOptions o;
     o.search = camo::SearchMode::exact;
@@ -948,23 +964,8 @@ TEST_CASE("synthesis: the foreign-colour penalty keeps a patch of sky out of a g
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x)
             if (region.at(x, y)) tmap.at(x, y) = 68;
-    camo::SynthesisInput in;
-    in.background_rgb = rgb.cview();
-    in.background_lab = lab.cview();
-    in.background_map = bmap.cview();
-    in.target_map = tmap.cview();
-    in.region = region.cview();
-    auto sky_share = [&](const camo::SynthesisResult& r) {
-        double k = 0, n = 0;
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x)
-                if (region.at(x, y)) {
-                    const std::int32_t s = r.provenance.at(x, y);
-                    k += sky(s % W, s / W);
-                    n += 1;
-                }
-        return k / n;
-    };
+    const camo::SynthesisInput in = scene_input(rgb, lab, bmap, tmap, region);
+    auto sky_share = [&](const camo::SynthesisResult& r) { return source_share(r, region, sky); };
     camo::SynthesisOptions o;
     o.search = camo::SearchMode::exact;
     o.distance_penalty = 0;        // near and far are alike: only the colour tells the sky from the band

@@ -542,6 +542,7 @@ private:
     SynthesisOptions synthesis_options() const;
     SynthesisInput synthesis_input(const Image<float>& target) const;
     Status mark_keep_smooth();
+    bool feature_rich_at_easy(std::size_t i) const;
     std::vector<std::uint8_t> smooth_places() const;
     Expected<Mask> figures_mask(const std::vector<std::uint8_t>& which) const;
     template <class T>

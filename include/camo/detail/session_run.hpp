@@ -77,6 +77,12 @@ namespace detail {
 constexpr double feature_rich_share = 0.08;
 }  // namespace detail
 
+/// Figure i is at easy and its key features are a large share of it (a face's eyes, nose and
+/// mouth): the map at half the cell (synthesis_options) and smooth sources kept (keep_smooth).
+inline bool Session::feature_rich_at_easy(std::size_t i) const {
+    return figure_difficulty(specs_[i], opt_) == Difficulty::easy && feature_share_[i] >= detail::feature_rich_share;
+}
+
 /// The synthesis options of a run (the stage's, with the pipeline's seed and stage images).
 inline SynthesisOptions Session::synthesis_options() const {
     SynthesisOptions syo = opt_.synthesis;
@@ -91,8 +97,7 @@ inline SynthesisOptions Session::synthesis_options() const {
         for (std::size_t i = 0; i < placed_.size(); ++i) {
             const Rect& b = placed_[i].bbox;
             c = std::min(c, std::max(1, (std::max(b.w, b.h) + opt_.findability.cells - 1) / opt_.findability.cells));
-            const bool easy = figure_difficulty(specs_[i], opt_) == Difficulty::easy;
-            features = features || (easy && feature_share_[i] >= detail::feature_rich_share);
+            features = features || feature_rich_at_easy(i);
         }
         const int P = syo.patch_size;
         const int side = std::min(bg_rgb_.width(), bg_rgb_.height());
@@ -126,8 +131,7 @@ inline Status Session::mark_keep_smooth() {
     std::vector<std::uint8_t> keep(placed_.size(), 0);
     bool any = false;
     for (std::size_t i = 0; i < placed_.size(); ++i) {
-        keep[i] =
-            figure_difficulty(specs_[i], opt_) == Difficulty::easy && feature_share_[i] >= detail::feature_rich_share;
+        keep[i] = feature_rich_at_easy(i);
         any = any || keep[i];
     }
     keep_smooth_ = Mask();
