@@ -49,6 +49,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
@@ -172,9 +173,17 @@ inline Status check_not_full(const ConstImageView<std::uint8_t>& mask) {
 /// The background's RGB bytes (3 channels) as the starting composite (bg has 3 or 4).
 inline Image<std::uint8_t> rgb_copy(const ConstImageView<std::uint8_t>& bg) {
     Image<std::uint8_t> out = image_like<std::uint8_t>(bg, 3);
-    for (int y = 0; y < bg.height(); ++y)
-        for (int x = 0; x < bg.width(); ++x)
-            for (int c = 0; c < 3; ++c) out.at(x, y, c) = bg.at(x, y, c);
+    const std::ptrdiff_t C = bg.channels(), W = bg.width();
+    for (int y = 0; y < bg.height(); ++y) {
+        const std::uint8_t* in = bg.row(y);
+        std::uint8_t* o = out.row(y);
+        if (C == 3) {
+            std::copy(in, in + 3 * W, o);
+            continue;
+        }
+        for (std::ptrdiff_t x = 0; x < W; ++x)
+            for (std::ptrdiff_t c = 0; c < 3; ++c) o[3 * x + c] = in[C * x + c];
+    }
     return out;
 }
 
@@ -193,14 +202,24 @@ inline PoissonSystem poisson_system(const ConstImageView<std::uint8_t>& mask) {
     s.width = mask.width();
     s.height = mask.height();
     const int W = s.width, H = s.height;
-    std::vector<std::int32_t> index(mask.pixel_count(), -1);
-    for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x)
-            if (mask.at(x, y)) {
-                index[static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x)] =
-                    static_cast<std::int32_t>(s.pixel.size());
+    // the unknowns' index over the mask's box alone (a pixel outside it is outside the mask)
+    const Rect box = mask_bbox(mask);
+    const std::size_t bw = static_cast<std::size_t>(box.w);
+    std::vector<std::int32_t> index(bw * static_cast<std::size_t>(box.h), -1);
+    const std::ptrdiff_t mc = mask.channels();
+    for (int y = box.y; y < box.y + box.h; ++y) {
+        const std::uint8_t* row = mask.row(y);
+        std::int32_t* id = index.data() + static_cast<std::size_t>(y - box.y) * bw;
+        for (int x = box.x; x < box.x + box.w; ++x)
+            if (row[mc * x]) {
+                id[x - box.x] = static_cast<std::int32_t>(s.pixel.size());
                 s.pixel.push_back(y * W + x);
             }
+    }
+    const auto index_at = [&](int qx, int qy) {
+        if (qx < box.x || qy < box.y || qx >= box.x + box.w || qy >= box.y + box.h) return std::int32_t(-1);
+        return index[static_cast<std::size_t>(qy - box.y) * bw + static_cast<std::size_t>(qx - box.x)];
+    };
     const std::size_t n = s.pixel.size();
     s.nbr.assign(4 * n, static_cast<std::int32_t>(n));
     s.fixed.assign(4 * n, -1);
@@ -213,7 +232,7 @@ inline PoissonSystem poisson_system(const ConstImageView<std::uint8_t>& mask) {
             if (qx < 0 || qy < 0 || qx >= W || qy >= H) continue;
             const int q = qy * W + qx;
             s.diag[k] += 1.0;
-            const std::int32_t u = index[static_cast<std::size_t>(q)];
+            const std::int32_t u = index_at(qx, qy);
             if (u >= 0)
                 s.nbr[4 * k + static_cast<std::size_t>(j)] = u;
             else
@@ -369,6 +388,36 @@ inline std::vector<std::int32_t> poisson_wavefront(const PoissonSystem& s, int b
     return order;
 }
 
+// Two lanes of doubles in one value: GCC's and Clang's vector extension (one SSE2, NEON or
+// WebAssembly SIMD register), else a pair. The arithmetic is lane by lane either way, with no
+// reassociation, so both give the bits of the scalar code.
+#if defined(__GNUC__)
+typedef double poisson_v2 __attribute__((vector_size(16)));
+#else
+struct poisson_v2 {
+    double a, b;
+};
+inline poisson_v2 operator+(poisson_v2 x, poisson_v2 y) { return poisson_v2{x.a + y.a, x.b + y.b}; }
+inline poisson_v2 operator-(poisson_v2 x, poisson_v2 y) { return poisson_v2{x.a - y.a, x.b - y.b}; }
+inline poisson_v2 operator*(poisson_v2 x, poisson_v2 y) { return poisson_v2{x.a * y.a, x.b * y.b}; }
+inline poisson_v2& operator+=(poisson_v2& x, poisson_v2 y) { return x = x + y; }
+#endif
+inline poisson_v2 pv_load(const double* p) {
+    poisson_v2 v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+inline void pv_store(double* p, const poisson_v2& v) { std::memcpy(p, &v, sizeof v); }
+inline poisson_v2 pv_all(double a) { return poisson_v2{a, a}; }
+
+/// The lanes' stride in PoissonLanes and PoissonMultigrid: K rounded up to an even count, so an
+/// unknown's lanes are whole poisson_v2 values. The padding lanes have b = 0 and are computed
+/// along, unread.
+template <std::size_t K>
+constexpr std::size_t poisson_stride() {
+    return (K + 1) / 2 * 2;
+}
+
 /// A multigrid V-cycle for a PoissonSystem, as the preconditioner of conjugate gradient
 /// (PoissonSolver::multigrid). Level 0 is the system; level l + 1 aggregates the 2 x 2 blocks of
 /// level l's grid that hold an unknown: the prolongation P is piecewise constant, the
@@ -379,19 +428,18 @@ inline std::vector<std::int32_t> poisson_wavefront(const PoissonSystem& s, int b
 /// backward sweep. That is symmetric, and positive definite for a scale in (0, 2), as conjugate
 /// gradient needs. The scale: constant prolongation undershoots smooth errors by about half;
 /// 1.8 takes the iterations to 1e-6 from 19-32 to 10-12 (discs of 31k-503k unknowns). K lanes
-/// (systems with one matrix) run side by side, lane c of unknown k at k * K + c, each with the
-/// arithmetic of its own: its bits do not depend on the other lanes.
+/// (systems with one matrix) run side by side, lane c of unknown k at k * P + c (P = poisson_stride<K>()), each with
+/// the arithmetic of its own: its bits do not depend on the other lanes.
 template <std::size_t K>
 class PoissonMultigrid {
 public:
     static constexpr std::size_t kCoarsest = 64;
     static constexpr double kOver = 1.8;
+    static constexpr std::size_t P = poisson_stride<K>();  ///< the lanes' stride
 
     explicit PoissonMultigrid(const PoissonSystem& s) {
         Level a;
         a.n = s.diag.size();
-        a.gw = s.width;
-        a.gh = s.height;
         a.nbr.assign(4 * a.n, static_cast<std::int32_t>(a.n));
         a.w.assign(4 * a.n, 0.0);
         for (std::size_t k = 0; k < 4 * a.n; ++k)
@@ -400,18 +448,31 @@ public:
                 a.w[k] = 1.0;
             }
         a.diag = s.diag;
+        // the grid: the unknowns' box (a small figure in a large image), the rows found in
+        // order (raster order) without a division per unknown
         a.xy.resize(2 * a.n);
+        int x0 = s.width, x1 = 0, y = 0;
         for (std::size_t k = 0; k < a.n; ++k) {
-            a.xy[2 * k] = s.pixel[k] % s.width;
-            a.xy[2 * k + 1] = s.pixel[k] / s.width;
+            while (s.pixel[k] >= (y + 1) * s.width) ++y;
+            a.xy[2 * k] = s.pixel[k] - y * s.width;
+            a.xy[2 * k + 1] = y;
+            x0 = std::min(x0, a.xy[2 * k]);
+            x1 = std::max(x1, a.xy[2 * k]);
         }
+        const int y0 = a.n ? a.xy[1] : 0;
+        for (std::size_t k = 0; k < a.n; ++k) {
+            a.xy[2 * k] -= x0;
+            a.xy[2 * k + 1] -= y0;
+        }
+        a.gw = a.n ? x1 - x0 + 1 : 1;
+        a.gh = a.n ? y - y0 + 1 : 1;
         L_.push_back(std::move(a));
         while (L_.back().n > kCoarsest && L_.back().gw * L_.back().gh > 1) L_.push_back(coarsen(L_.back()));
         for (Level& l : L_) {
             l.inv.resize(l.n);
             for (std::size_t k = 0; k < l.n; ++k) l.inv[k] = 1.0 / l.diag[k];
-            l.r.assign((l.n + 1) * K, 0.0);
-            l.z.assign((l.n + 1) * K, 0.0);
+            l.r.assign((l.n + 1) * P, 0.0);
+            l.z.assign((l.n + 1) * P, 0.0);
         }
         factor(L_.back());
         order_ = poisson_wavefront(s);
@@ -422,11 +483,26 @@ public:
     /// it): the V-cycle is then no preconditioner, and poisson_mgcg_lanes uses SSOR instead.
     bool positive() const noexcept { return positive_; }
 
-    /// z = M^-1 r for the K lanes (both (n + 1) * K values, slot n of z left 0).
+    /// z = M^-1 r for the K lanes (both (n + 1) * K values, lane c of unknown k at k * K + c;
+    /// slot n of z left 0).
     void precondition(const std::vector<double>& r, std::vector<double>& z) {
-        std::copy(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(L_[0].n * K), L_[0].r.begin());
+        std::vector<double> rp((L_[0].n + 1) * P, 0.0), zp(rp.size(), 0.0);
+        for (std::size_t k = 0; k < L_[0].n; ++k)
+            for (std::size_t c = 0; c < K; ++c) rp[k * P + c] = r[k * K + c];
+        precondition_lanes(rp, zp);
+        for (std::size_t k = 0; k < L_[0].n; ++k)
+            for (std::size_t c = 0; c < K; ++c) z[k * K + c] = zp[k * P + c];
+    }
+
+    /// precondition() on vectors of stride P (poisson_stride<K>(): lane c of unknown k at
+    /// k * P + c), as PoissonLanes holds them: (n + 1) * P values each, slot n of z 0. They are
+    /// level 0's own for the cycle (swapped in and out, not copied).
+    void precondition_lanes(std::vector<double>& r, std::vector<double>& z) {
+        L_[0].r.swap(r);
+        L_[0].z.swap(z);
         vcycle(0);
-        std::copy(L_[0].z.begin(), L_[0].z.begin() + static_cast<std::ptrdiff_t>(L_[0].n * K), z.begin());
+        L_[0].r.swap(r);
+        L_[0].z.swap(z);
     }
 
 private:
@@ -439,7 +515,7 @@ private:
         std::vector<std::int32_t> xy;      // 2 per unknown: its grid cell
         std::vector<std::int32_t> parent;  // per unknown: its unknown at the next level
         std::vector<double> chol;          // the coarsest level: lower Cholesky factor, n x n
-        std::vector<double> r, z;          // (n + 1) * K: the V-cycle's right-hand side and result
+        std::vector<double> r, z;          // (n + 1) * P: the V-cycle's right-hand side and result
     };
     std::vector<Level> L_;
     std::vector<std::int32_t> order_;  // level 0's sweep order (poisson_wavefront)
@@ -523,28 +599,35 @@ private:
     /// with independent chains side by side.
     void sweep(Level& l, bool forward) const {
         const bool fine = &l == &L_[0];
+        double* Z = l.z.data();
+        const double* R = l.r.data();
         for (std::size_t t = 0; t < l.n; ++t) {
             const std::size_t m = forward ? t : l.n - 1 - t;
             const std::size_t k = fine ? static_cast<std::size_t>(order_[m]) : m;
             const std::int32_t* nb = l.nbr.data() + 4 * k;
-            const std::size_t i0 = static_cast<std::size_t>(nb[0]) * K, i1 = static_cast<std::size_t>(nb[1]) * K;
-            const std::size_t i2 = static_cast<std::size_t>(nb[2]) * K, i3 = static_cast<std::size_t>(nb[3]) * K;
+            const double *z0 = Z + static_cast<std::size_t>(nb[0]) * P, *z1 = Z + static_cast<std::size_t>(nb[1]) * P;
+            const double *z2 = Z + static_cast<std::size_t>(nb[2]) * P, *z3 = Z + static_cast<std::size_t>(nb[3]) * P;
+            const poisson_v2 inv = pv_all(l.inv[k]);
+            double* zk = Z + k * P;
+            const double* rk = R + k * P;
             if (fine && forward) {  // from z = 0: the right and lower neighbours are still 0 (the same sums)
-                for (std::size_t c = 0; c < K; ++c)
-                    l.z[k * K + c] = (l.r[k * K + c] + (l.z[i0 + c] + l.z[i2 + c])) * l.inv[k];
+                for (std::size_t o = 0; o < P; o += 2)
+                    pv_store(zk + o, (pv_load(rk + o) + (pv_load(z0 + o) + pv_load(z2 + o))) * inv);
                 continue;
             }
             if (fine) {
-                for (std::size_t c = 0; c < K; ++c)
-                    l.z[k * K + c] =
-                        (l.r[k * K + c] + ((l.z[i0 + c] + l.z[i1 + c]) + (l.z[i2 + c] + l.z[i3 + c]))) * l.inv[k];
+                for (std::size_t o = 0; o < P; o += 2)
+                    pv_store(zk + o, (pv_load(rk + o) +
+                                      ((pv_load(z0 + o) + pv_load(z1 + o)) + (pv_load(z2 + o) + pv_load(z3 + o)))) *
+                                         inv);
                 continue;
             }
             const double* w = l.w.data() + 4 * k;
-            for (std::size_t c = 0; c < K; ++c)
-                l.z[k * K + c] = (l.r[k * K + c] + ((w[0] * l.z[i0 + c] + w[1] * l.z[i1 + c]) +
-                                                    (w[2] * l.z[i2 + c] + w[3] * l.z[i3 + c]))) *
-                                 l.inv[k];
+            const poisson_v2 w0 = pv_all(w[0]), w1 = pv_all(w[1]), w2 = pv_all(w[2]), w3 = pv_all(w[3]);
+            for (std::size_t o = 0; o < P; o += 2)
+                pv_store(zk + o, (pv_load(rk + o) + ((w0 * pv_load(z0 + o) + w1 * pv_load(z1 + o)) +
+                                                     (w2 * pv_load(z2 + o) + w3 * pv_load(z3 + o)))) *
+                                     inv);
         }
     }
 
@@ -554,39 +637,46 @@ private:
         const std::size_t n = l.n;
         if (li + 1 == L_.size()) {  // exact: L L^T z = r
             const double* C = l.chol.data();
-            for (std::size_t c = 0; c < K; ++c) {
+            for (std::size_t c = 0; c < P; ++c) {
                 for (std::size_t i = 0; i < n; ++i) {
-                    double v = l.r[i * K + c];
-                    for (std::size_t k = 0; k < i; ++k) v -= C[i * n + k] * l.z[k * K + c];
-                    l.z[i * K + c] = v / C[i * n + i];
+                    double v = l.r[i * P + c];
+                    for (std::size_t k = 0; k < i; ++k) v -= C[i * n + k] * l.z[k * P + c];
+                    l.z[i * P + c] = v / C[i * n + i];
                 }
                 for (std::size_t i = n; i-- > 0;) {
-                    double v = l.z[i * K + c];
-                    for (std::size_t k = i + 1; k < n; ++k) v -= C[k * n + i] * l.z[k * K + c];
-                    l.z[i * K + c] = v / C[i * n + i];
+                    double v = l.z[i * P + c];
+                    for (std::size_t k = i + 1; k < n; ++k) v -= C[k * n + i] * l.z[k * P + c];
+                    l.z[i * P + c] = v / C[i * n + i];
                 }
             }
             return;
         }
-        std::fill(l.z.begin(), l.z.end(), 0.0);
+        // (level 0's forward sweep reads only values it has made: its z need not be cleared)
+        if (li > 0) std::fill(l.z.begin(), l.z.end(), 0.0);
         sweep(l, true);
         Level& c = L_[li + 1];
         std::fill(c.r.begin(), c.r.end(), 0.0);
-        for (std::size_t k = 0; k < n; ++k) {
+        const double* Z = l.z.data();
+        for (std::size_t k = 0; k < n; ++k) {  // the residual, restricted
             const std::int32_t* nb = l.nbr.data() + 4 * k;
             const double* w = l.w.data() + 4 * k;
-            const std::size_t i0 = static_cast<std::size_t>(nb[0]) * K, i1 = static_cast<std::size_t>(nb[1]) * K;
-            const std::size_t i2 = static_cast<std::size_t>(nb[2]) * K, i3 = static_cast<std::size_t>(nb[3]) * K;
-            const std::size_t P = static_cast<std::size_t>(l.parent[k]) * K;
-            for (std::size_t q = 0; q < K; ++q)
-                c.r[P + q] += l.r[k * K + q] -
-                              (l.diag[k] * l.z[k * K + q] -
-                               ((w[0] * l.z[i0 + q] + w[1] * l.z[i1 + q]) + (w[2] * l.z[i2 + q] + w[3] * l.z[i3 + q])));
+            const double *z0 = Z + static_cast<std::size_t>(nb[0]) * P, *z1 = Z + static_cast<std::size_t>(nb[1]) * P;
+            const double *z2 = Z + static_cast<std::size_t>(nb[2]) * P, *z3 = Z + static_cast<std::size_t>(nb[3]) * P;
+            const poisson_v2 w0 = pv_all(w[0]), w1 = pv_all(w[1]), w2 = pv_all(w[2]), w3 = pv_all(w[3]);
+            const poisson_v2 dk = pv_all(l.diag[k]);
+            double* cr = c.r.data() + static_cast<std::size_t>(l.parent[k]) * P;
+            for (std::size_t o = 0; o < P; o += 2)
+                pv_store(cr + o, pv_load(cr + o) +
+                                     (pv_load(l.r.data() + k * P + o) -
+                                      (dk * pv_load(Z + k * P + o) - ((w0 * pv_load(z0 + o) + w1 * pv_load(z1 + o)) +
+                                                                      (w2 * pv_load(z2 + o) + w3 * pv_load(z3 + o))))));
         }
         vcycle(li + 1);
-        for (std::size_t k = 0; k < n; ++k) {
-            const std::size_t P = static_cast<std::size_t>(l.parent[k]) * K;
-            for (std::size_t q = 0; q < K; ++q) l.z[k * K + q] += kOver * c.z[P + q];
+        const poisson_v2 over = pv_all(kOver);
+        for (std::size_t k = 0; k < n; ++k) {  // the coarse correction, prolonged and scaled
+            const double* cz = c.z.data() + static_cast<std::size_t>(l.parent[k]) * P;
+            double* zk = l.z.data() + k * P;
+            for (std::size_t o = 0; o < P; o += 2) pv_store(zk + o, pv_load(zk + o) + over * pv_load(cz + o));
         }
         sweep(l, false);
     }
@@ -597,16 +687,20 @@ private:
 /// stats are the bits poisson_pcg gives it alone. The lanes share the index loads of every
 /// sweep, the sweeps run in poisson_wavefront's order, and the independent chains of both fill
 /// each other's latency (in raster order a sweep is one chain of dependent loads and
-/// multiplies). Every b_c holds s.diag.size() values; every x_c holds them and the start value.
+/// multiplies). Every loop runs over all P lanes without a branch (a compiler vectorises it):
+/// a lane that has stopped gets the step 0 and its x is taken out when it stops. Every b_c
+/// holds s.diag.size() values; every x_c holds them and the start value.
 template <std::size_t K>
 class PoissonLanes {
 public:
+    static constexpr std::size_t P = poisson_stride<K>();
+
     /// mg: the multigrid preconditioner instead of SSOR (nullptr: SSOR of relaxation omega).
     PoissonLanes(const PoissonSystem& s, double omega, PoissonMultigrid<K>* mg = nullptr)
         : s_(s), n_(s.diag.size()), omega_(omega), f_(omega * (2.0 - omega)), mg_(mg) {
         if (!mg_) order_ = poisson_wavefront(s);
-        // lane c of unknown k at k * K + c; slot n stays 0
-        const std::size_t nk = (n_ + 1) * K;
+        // lane c of unknown k at k * P + c; slot n stays 0
+        const std::size_t nk = (n_ + 1) * P;
         for (std::vector<double>* v : {&B_, &r_, &z_, &p_, &ap_, &X_}) v->assign(nk, 0.0);
     }
 
@@ -614,20 +708,17 @@ public:
                                     const std::array<std::vector<double>*, K>& x, int max_iterations,
                                     double tolerance) {
         tol_ = tolerance;
+        x_ = x;
         for (std::size_t c = 0; c < K; ++c)
             for (std::size_t i = 0; i < n_; ++i) {
-                B_[i * K + c] = (*b[c])[i];
-                X_[i * K + c] = (*x[c])[i];
+                B_[i * P + c] = (*b[c])[i];
+                X_[i * P + c] = (*x[c])[i];
             }
-        start(x);
+        start();
         for (int it = 1; it <= max_iterations && any(); ++it)
             if (!step(it)) break;
-        // the lanes' solutions (a lane with b = 0 was set to 0 at the start and stays so)
-        for (std::size_t c = 0; c < K; ++c)
-            if (bn_[c] > 0) {
-                for (std::size_t i = 0; i < n_; ++i) (*x[c])[i] = X_[i * K + c];
-                st_[c].residual = rn_[c] / bn_[c];
-            }
+        for (std::size_t c = 0; c < K; ++c)  // the lanes that ran out of iterations
+            if (on_[c]) finish(c);
         return st_;
     }
 
@@ -638,59 +729,78 @@ private:
     PoissonMultigrid<K>* mg_;
     std::vector<std::int32_t> order_;
     std::vector<double> B_, r_, z_, p_, ap_, X_;
-    std::array<double, K> bn_{}, rn_{}, rz_{}, d_{};
-    std::array<bool, K> on_{};
+    std::array<std::vector<double>*, K> x_{};
+    std::array<double, P> bn_{}, rn_{}, rz_{}, d_{};
+    std::array<bool, P> on_{};
     std::array<PoissonStats, K> st_{};
 
     bool any() const { return std::find(on_.begin(), on_.end(), true) != on_.end(); }
 
+    /// Lane c stops: its x and residual are taken out (a lane with b = 0 is 0).
+    void finish(std::size_t c) {
+        on_[c] = false;
+        if (c >= K || !(bn_[c] > 0)) return;
+        for (std::size_t i = 0; i < n_; ++i) (*x_[c])[i] = X_[i * P + c];
+        st_[c].residual = rn_[c] / bn_[c];
+    }
+
     /// poisson_pcg up to its loop: |b|, r = b - A x, the lanes already done, z, p and r.z.
-    void start(const std::array<std::vector<double>*, K>& x) {
-        d_.fill(0.0);
-        for (std::size_t k = 0; k < n_; ++k)
-            for (std::size_t c = 0; c < K; ++c) d_[c] += B_[k * K + c] * B_[k * K + c];
-        for (std::size_t c = 0; c < K; ++c) {
+    void start() {
+        std::array<poisson_v2, P / 2> acc{};
+        for (std::size_t k = 0; k < n_ * P; k += P)
+            for (std::size_t o = 0; o < P; o += 2) acc[o / 2] += pv_load(&B_[k + o]) * pv_load(&B_[k + o]);
+        lanes_of(acc);
+        for (std::size_t c = 0; c < P; ++c) {
             bn_[c] = std::sqrt(d_[c]);
-            on_[c] = bn_[c] > 0;
-            if (!on_[c]) {
-                std::fill(x[c]->begin(), x[c]->end(), 0.0);
+            on_[c] = c < K && bn_[c] > 0;
+            if (c < K && !on_[c]) {
+                std::fill(x_[c]->begin(), x_[c]->end(), 0.0);
                 st_[c].converged = true;
             }
         }
         apply(X_, ap_);
-        d_.fill(0.0);
-        for (std::size_t k = 0; k < n_; ++k)
-            for (std::size_t c = 0; c < K; ++c) {
-                r_[k * K + c] = B_[k * K + c] - ap_[k * K + c];
-                d_[c] += r_[k * K + c] * r_[k * K + c];
+        acc = {};
+        for (std::size_t k = 0; k < n_ * P; k += P)
+            for (std::size_t o = 0; o < P; o += 2) {
+                const poisson_v2 r = pv_load(&B_[k + o]) - pv_load(&ap_[k + o]);
+                pv_store(&r_[k + o], r);
+                acc[o / 2] += r * r;
             }
+        lanes_of(acc);
         stop_converged();
         ssor();
         rz_ = d_;
-        std::copy(z_.begin(), z_.begin() + static_cast<std::ptrdiff_t>(n_ * K), p_.begin());
+        std::copy(z_.begin(), z_.begin() + static_cast<std::ptrdiff_t>(n_ * P), p_.begin());
+    }
+
+    /// d = the lanes of the accumulators.
+    void lanes_of(const std::array<poisson_v2, P / 2>& acc) {
+        for (std::size_t o = 0; o < P; o += 2) pv_store(d_.data() + o, acc[o / 2]);
     }
 
     /// Iteration `it` of poisson_pcg's loop for the lanes still on; false once none is.
     bool step(int it) {
-        std::array<double, K> a{}, beta{};
+        std::array<double, P> a{}, beta{};  // 0 for the lanes that are off: their values stay
         apply(p_, ap_);
         for (std::size_t c = 0; c < K; ++c) {
             if (!on_[c]) continue;
             if (!(d_[c] > 0)) {  // exact solution reached (p = 0)
-                on_[c] = false;
+                finish(c);
                 continue;
             }
             a[c] = rz_[c] / d_[c];
             st_[c].iterations = it;
         }
-        d_.fill(0.0);
-        for (std::size_t k = 0; k < n_; ++k)
-            for (std::size_t c = 0; c < K; ++c) {
-                if (!on_[c]) continue;
-                X_[k * K + c] += a[c] * p_[k * K + c];
-                r_[k * K + c] -= a[c] * ap_[k * K + c];
-                d_[c] += r_[k * K + c] * r_[k * K + c];
+        std::array<poisson_v2, P / 2> acc{};
+        for (std::size_t k = 0; k < n_ * P; k += P)
+            for (std::size_t o = 0; o < P; o += 2) {
+                const poisson_v2 ao = pv_load(a.data() + o);
+                pv_store(&X_[k + o], pv_load(&X_[k + o]) + ao * pv_load(&p_[k + o]));
+                const poisson_v2 r = pv_load(&r_[k + o]) - ao * pv_load(&ap_[k + o]);
+                pv_store(&r_[k + o], r);
+                acc[o / 2] += r * r;
             }
+        lanes_of(acc);
         stop_converged();
         if (!any()) return false;
         ssor();
@@ -699,9 +809,9 @@ private:
             beta[c] = d_[c] / rz_[c];
             rz_[c] = d_[c];
         }
-        for (std::size_t k = 0; k < n_; ++k)
-            for (std::size_t c = 0; c < K; ++c)
-                if (on_[c]) p_[k * K + c] = z_[k * K + c] + beta[c] * p_[k * K + c];
+        for (std::size_t k = 0; k < n_ * P; k += P)
+            for (std::size_t o = 0; o < P; o += 2)
+                pv_store(&p_[k + o], pv_load(&z_[k + o]) + pv_load(beta.data() + o) * pv_load(&p_[k + o]));
         return true;
     }
 
@@ -712,55 +822,63 @@ private:
             rn_[c] = std::sqrt(d_[c]);
             if (rn_[c] <= tol_ * bn_[c]) {
                 st_[c].converged = true;
-                on_[c] = false;
+                finish(c);
             }
         }
     }
 
     /// y = A u as poisson_apply, and d = the lanes' dot(u, y).
     void apply(const std::vector<double>& u, std::vector<double>& y) {
-        d_.fill(0.0);
+        std::array<poisson_v2, P / 2> acc{};
         const std::int32_t* nb = s_.nbr.data();
+        const double* U = u.data();
         for (std::size_t k = 0; k < n_; ++k, nb += 4) {
-            const std::size_t i0 = static_cast<std::size_t>(nb[0]) * K, i1 = static_cast<std::size_t>(nb[1]) * K;
-            const std::size_t i2 = static_cast<std::size_t>(nb[2]) * K, i3 = static_cast<std::size_t>(nb[3]) * K;
-            for (std::size_t c = 0; c < K; ++c) {
-                const double v = s_.diag[k] * u[k * K + c] - ((u[i0 + c] + u[i1 + c]) + (u[i2 + c] + u[i3 + c]));
-                y[k * K + c] = v;
-                d_[c] += u[k * K + c] * v;
+            const double *u0 = U + static_cast<std::size_t>(nb[0]) * P, *u1 = U + static_cast<std::size_t>(nb[1]) * P;
+            const double *u2 = U + static_cast<std::size_t>(nb[2]) * P, *u3 = U + static_cast<std::size_t>(nb[3]) * P;
+            const poisson_v2 dk = pv_all(s_.diag[k]);
+            for (std::size_t o = 0; o < P; o += 2) {
+                const poisson_v2 uk = pv_load(U + k * P + o);
+                const poisson_v2 v =
+                    dk * uk - ((pv_load(u0 + o) + pv_load(u1 + o)) + (pv_load(u2 + o) + pv_load(u3 + o)));
+                pv_store(&y[k * P + o], v);
+                acc[o / 2] += uk * v;
             }
         }
+        lanes_of(acc);
     }
 
     /// z = M^-1 r as poisson_ssor (the same values, in wavefront order) or by the multigrid
     /// V-cycle, and d = dot(r, z).
     void ssor() {
+        double* Z = z_.data();
         if (mg_) {
-            mg_->precondition(r_, z_);
-            d_.fill(0.0);
-            for (std::size_t k = 0; k < n_; ++k)
-                for (std::size_t c = 0; c < K; ++c) d_[c] += r_[k * K + c] * z_[k * K + c];
-            return;
-        }
-        for (const std::int32_t o : order_) {
-            const std::size_t k = static_cast<std::size_t>(o);
-            const std::int32_t* nb = s_.nbr.data() + 4 * k;
-            const std::size_t i0 = static_cast<std::size_t>(nb[0]) * K, i2 = static_cast<std::size_t>(nb[2]) * K;
-            for (std::size_t c = 0; c < K; ++c)
-                z_[k * K + c] = (r_[k * K + c] + omega_ * (z_[i0 + c] + z_[i2 + c])) * s_.inv_diag[k];
-        }
-        for (std::size_t m = n_; m-- > 0;) {
-            const std::size_t k = static_cast<std::size_t>(order_[m]);
-            const std::int32_t* nb = s_.nbr.data() + 4 * k;
-            const std::size_t i1 = static_cast<std::size_t>(nb[1]) * K, i3 = static_cast<std::size_t>(nb[3]) * K;
-            for (std::size_t c = 0; c < K; ++c) z_[k * K + c] += omega_ * (z_[i1 + c] + z_[i3 + c]) * s_.inv_diag[k];
-        }
-        d_.fill(0.0);
-        for (std::size_t k = 0; k < n_; ++k)
-            for (std::size_t c = 0; c < K; ++c) {
-                z_[k * K + c] *= f_;
-                d_[c] += r_[k * K + c] * z_[k * K + c];
+            mg_->precondition_lanes(r_, z_);
+        } else {
+            const poisson_v2 om = pv_all(omega_), f = pv_all(f_);
+            for (const std::int32_t o : order_) {
+                const std::size_t k = static_cast<std::size_t>(o);
+                const std::int32_t* nb = s_.nbr.data() + 4 * k;
+                const double *z0 = Z + static_cast<std::size_t>(nb[0]) * P,
+                             *z2 = Z + static_cast<std::size_t>(nb[2]) * P;
+                const poisson_v2 inv = pv_all(s_.inv_diag[k]);
+                for (std::size_t h = 0; h < P; h += 2)
+                    pv_store(Z + k * P + h, (pv_load(&r_[k * P + h]) + om * (pv_load(z0 + h) + pv_load(z2 + h))) * inv);
             }
+            for (std::size_t m = n_; m-- > 0;) {
+                const std::size_t k = static_cast<std::size_t>(order_[m]);
+                const std::int32_t* nb = s_.nbr.data() + 4 * k;
+                const double *z1 = Z + static_cast<std::size_t>(nb[1]) * P,
+                             *z3 = Z + static_cast<std::size_t>(nb[3]) * P;
+                const poisson_v2 inv = pv_all(s_.inv_diag[k]);
+                for (std::size_t h = 0; h < P; h += 2)
+                    pv_store(Z + k * P + h, pv_load(Z + k * P + h) + om * (pv_load(z1 + h) + pv_load(z3 + h)) * inv);
+            }
+            for (std::size_t k = 0; k < n_ * P; k += 2) pv_store(Z + k, pv_load(Z + k) * f);
+        }
+        std::array<poisson_v2, P / 2> acc{};
+        for (std::size_t k = 0; k < n_ * P; k += P)
+            for (std::size_t o = 0; o < P; o += 2) acc[o / 2] += pv_load(&r_[k + o]) * pv_load(Z + k + o);
+        lanes_of(acc);
     }
 };
 
@@ -809,22 +927,29 @@ inline std::array<PoissonStats, K> poisson_solve_lanes(PoissonSolver solver, con
 }
 
 /// The right-hand side b and the start x of poisson_solve (below) for one channel, the guide
-/// and the boundary read through guide(p) and boundary(p) for pixel index p = y*width+x.
+/// and the boundary read through guide(x, y) and boundary(x, y) at pixel (x, y).
 template <class Guide, class Boundary>
-inline void poisson_rhs_by(const PoissonSystem& s, const Guide& guide, const Boundary& boundary, std::vector<double>& b,
+inline void poisson_rhs_xy(const PoissonSystem& s, const Guide& guide, const Boundary& boundary, std::vector<double>& b,
                            std::vector<double>& x) {
     const std::size_t n = s.pixel.size();
     b.assign(n, 0.0);
+    x.assign(n, 0.0);
     double offset = 0;
     std::size_t pairs = 0;
+    const int dx[4] = {-1, 1, 0, 0}, dy[4] = {0, 0, -1, 1};
+    int py = 0;
     for (std::size_t k = 0; k < n; ++k) {
-        const double gp = guide(s.pixel[k]);
+        while (s.pixel[k] >= (py + 1) * s.width) ++py;  // (raster order: the rows come in order)
+        const int px = s.pixel[k] - py * s.width;
+        const double gp = guide(px, py);
+        x[k] = gp;
         double v = 0;
         for (std::size_t j = 0; j < 4; ++j) {
             const std::int32_t u = s.nbr[4 * k + j], q = s.fixed[4 * k + j];
-            if (static_cast<std::size_t>(u) < n) v += gp - guide(s.pixel[static_cast<std::size_t>(u)]);
+            const int qx = px + dx[j], qy = py + dy[j];  // the neighbour: unknown u, or the fixed pixel q
+            if (static_cast<std::size_t>(u) < n) v += gp - guide(qx, qy);
             if (q >= 0) {
-                const double bq = boundary(q);
+                const double bq = boundary(qx, qy);
                 v += bq;
                 offset += bq - gp;
                 ++pairs;
@@ -834,8 +959,18 @@ inline void poisson_rhs_by(const PoissonSystem& s, const Guide& guide, const Bou
     }
     // start: the guide shifted by its mean offset to the boundary
     if (pairs) offset /= static_cast<double>(pairs);
-    x.assign(n, 0.0);
-    for (std::size_t k = 0; k < n; ++k) x[k] = guide(s.pixel[k]) + offset;
+    for (std::size_t k = 0; k < n; ++k) x[k] += offset;
+}
+
+/// poisson_rhs_xy with the guide and the boundary read through guide(p) and boundary(p) for
+/// pixel index p = y*width+x.
+template <class Guide, class Boundary>
+inline void poisson_rhs_by(const PoissonSystem& s, const Guide& guide, const Boundary& boundary, std::vector<double>& b,
+                           std::vector<double>& x) {
+    const int W = s.width;
+    poisson_rhs_xy(
+        s, [&](int px, int py) { return guide(static_cast<std::int32_t>(py * W + px)); },
+        [&](int px, int py) { return boundary(static_cast<std::int32_t>(py * W + px)); }, b, x);
 }
 
 /// poisson_rhs_by on full-image planes (width*height values, row-major).
@@ -947,10 +1082,9 @@ inline Expected<Image<std::uint8_t>> poisson_clone_run(const ConstImageView<std:
     Image<std::uint8_t> out = rgb_copy(background);
     std::array<std::vector<double>, 3> b, x;
     for (int c = 0; c < 3; ++c)  // (the bytes' values as poisson_rhs would read them from planes)
-        poisson_rhs_by(
-            sys, [&](std::int32_t p) { return double(figure.at(p % W, p / W, c)); },
-            [&](std::int32_t p) { return double(background.at(p % W, p / W, c)); }, b[std::size_t(c)],
-            x[std::size_t(c)]);
+        poisson_rhs_xy(
+            sys, [&](int px, int py) { return double(figure.at(px, py, c)); },
+            [&](int px, int py) { return double(background.at(px, py, c)); }, b[std::size_t(c)], x[std::size_t(c)]);
     // the three channels solved together (each lane the bits of its own poisson_solve)
     const std::array<PoissonStats, 3> st = poisson_solve_lanes<3>(
         options.solver, sys, {&b[0], &b[1], &b[2]}, {&x[0], &x[1], &x[2]}, options.max_iterations, options.tolerance);
@@ -962,11 +1096,11 @@ inline Expected<Image<std::uint8_t>> poisson_clone_run(const ConstImageView<std:
                          " (relative residual ", num(t.residual), " on channel ", c,
                          "): raise options.max_iterations or options.tolerance");
     }
-    for (int c = 0; c < 3; ++c)
-        for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
-            const int p = sys.pixel[k];
-            out.at(p % W, p / W, c) = to_u8(static_cast<float>(x[std::size_t(c)][k]));
-        }
+    for (std::size_t k = 0; k < sys.pixel.size(); ++k) {
+        const int p = sys.pixel[k];
+        std::uint8_t* o = out.px(p % W, p / W);
+        for (std::size_t c = 0; c < 3; ++c) o[c] = to_u8(static_cast<float>(x[c][k]));
+    }
     return out;
 }
 
