@@ -23,6 +23,10 @@ file(GLOB CAMO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*
 file(GLOB CAMO_LIMITS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/limits/test_*.cpp)
 add_executable(camo_tests main.cpp ${CAMO_TEST_SOURCES})
 add_executable(camo_limits_tests main.cpp ${CAMO_LIMITS_TEST_SOURCES})
+# camo_limits_tests also runs the Poisson lanes on their portable pair, what compilers without
+# GCC's vector extension get (limits/test_portable_lanes.cpp checks its bits): in the whole
+# executable, for the one-definition rule.
+target_compile_definitions(camo_limits_tests PRIVATE CAMO_DETAIL_POISSON_PAIR=1)
 # CAMO_TEST_UNITY (tools/test.sh quick): the test files compiled as two unity sources, one per
 # core, so the headers' templates are compiled once per group instead of once per file: the
 # files that run the whole pipeline in one, the stage tests in the other. Every test file keeps

@@ -4,6 +4,7 @@
 #include <camo/camo.hpp>
 #include <doctest/doctest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <initializer_list>
@@ -183,6 +184,49 @@ struct SmallSynthesis {
         return o;
     }
 };
+
+/// The bits of the Poisson lanes on a fixed system (a disc of 2,500 unknowns with a hole, in
+/// 70 x 60), FNV-1a over the solutions' doubles and the iteration counts of three lanes of
+/// different scales (they stop at different iterations) plus a lane with b = 0: by SSOR
+/// (poisson_pcg_lanes) and by multigrid (poisson_mgcg_lanes), to 1e-9. test_baselines.cpp checks
+/// them with GCC's vector extension, tests/limits/test_portable_lanes.cpp on the portable pair
+/// (CAMO_DETAIL_POISSON_PAIR): both must come to kPoissonLanesBits. (The SSOR value is also the
+/// bits of the scalar lanes before they were vectorised.)
+constexpr std::array<std::uint64_t, 2> kPoissonLanesBits = {0xd89b0d467adf49e6ull, 0x52fa0f0c2af87660ull};
+inline std::array<std::uint64_t, 2> poisson_lanes_bits() {
+    camo::Mask m = disc_mask(70, 60, 34.5, 29.0, 28.0);
+    for (int y = 25; y < 33; ++y)
+        for (int x = 30; x < 41; ++x) m.at(x, y) = 0;
+    const camo::detail::PoissonSystem sys = camo::detail::poisson_system(m.cview());
+    const std::size_t n = sys.pixel.size();
+    std::array<std::uint64_t, 2> out{};
+    for (int solver = 0; solver < 2; ++solver) {
+        std::array<std::vector<double>, 4> b, x;
+        for (std::size_t c = 0; c < 4; ++c) {
+            b[c].resize(n);
+            x[c].assign(n, 0.0);
+            for (std::size_t k = 0; k < n; ++k)
+                b[c][k] = c == 3 ? 0.0 : std::pow(10.0, double(c)) * std::sin(0.37 * double(k) + double(c));
+        }
+        const auto st = solver == 0 ? camo::detail::poisson_pcg_lanes<4>(sys, {&b[0], &b[1], &b[2], &b[3]},
+                                                                        {&x[0], &x[1], &x[2], &x[3]}, 3000, 1e-9)
+                                    : camo::detail::poisson_mgcg_lanes<4>(sys, {&b[0], &b[1], &b[2], &b[3]},
+                                                                         {&x[0], &x[1], &x[2], &x[3]}, 3000, 1e-9);
+        std::uint64_t h = 1469598103934665603ull;
+        const auto mix = [&](const void* p, std::size_t bytes) {
+            for (std::size_t i = 0; i < bytes; ++i) {
+                h ^= static_cast<const unsigned char*>(p)[i];
+                h *= 1099511628211ull;
+            }
+        };
+        for (std::size_t c = 0; c < 4; ++c) {
+            mix(x[c].data(), n * sizeof(double));
+            mix(&st[c].iterations, sizeof st[c].iterations);
+        }
+        out[std::size_t(solver)] = h;
+    }
+    return out;
+}
 }  // namespace camo_test
 
 #if CAMO_NOEXCEPTION

@@ -273,6 +273,14 @@ TEST_CASE("baselines: a singular system (no pixel outside the mask) makes multig
     CHECK(camo::detail::PoissonMultigrid<1>(camo::detail::poisson_system(disc_mask(40, 30, 20, 15, 12).cview())).positive());
 }
 
+TEST_CASE("baselines: the Poisson lanes' bits are pinned (the portable pair must give the same)") {
+    // with GCC's or Clang's vector extension here (MSVC: the pair); tests/limits/
+    // test_portable_lanes.cpp checks the same constants on the pair
+    const std::array<std::uint64_t, 2> h = camo_test::poisson_lanes_bits();
+    CHECK(h[0] == camo_test::kPoissonLanesBits[0]);
+    CHECK(h[1] == camo_test::kPoissonLanesBits[1]);
+}
+
 TEST_CASE("baselines: multigrid takes a fraction of SSOR's iterations; poisson_clone with it is within one 8-bit step") {
     // the iterations to 1e-6 on a disc of 11k unknowns (a property of the preconditioners, not a timing)
     const Mask disc = disc_mask(160, 150, 80, 75, 60);

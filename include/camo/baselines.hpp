@@ -389,9 +389,10 @@ inline std::vector<std::int32_t> poisson_wavefront(const PoissonSystem& s, int b
 }
 
 // Two lanes of doubles in one value: GCC's and Clang's vector extension (one SSE2, NEON or
-// WebAssembly SIMD register), else a pair. The arithmetic is lane by lane either way, with no
-// reassociation, so both give the bits of the scalar code.
-#if defined(__GNUC__)
+// WebAssembly SIMD register), else a pair (also with CAMO_DETAIL_POISSON_PAIR defined, as the
+// tests do to check it). The arithmetic is lane by lane either way, with no reassociation, so
+// both give the bits of the scalar code.
+#if defined(__GNUC__) && !defined(CAMO_DETAIL_POISSON_PAIR)
 typedef double poisson_v2 __attribute__((vector_size(16)));
 #else
 struct poisson_v2 {
@@ -631,6 +632,29 @@ private:
         }
     }
 
+    /// c.r += the residual r - A z of level l, summed over each coarse unknown's fine ones. Unit:
+    /// level 0, whose weights are 1 (or 0 towards slot n, whose z is 0): the same values
+    /// without the weights' loads and products.
+    template <bool Unit>
+    static void restrict_residual(const Level& l, Level& c) {
+        const double *Z = l.z.data(), *R = l.r.data();
+        for (std::size_t k = 0; k < l.n; ++k) {
+            const std::int32_t* nb = l.nbr.data() + 4 * k;
+            const double *z0 = Z + static_cast<std::size_t>(nb[0]) * P, *z1 = Z + static_cast<std::size_t>(nb[1]) * P;
+            const double *z2 = Z + static_cast<std::size_t>(nb[2]) * P, *z3 = Z + static_cast<std::size_t>(nb[3]) * P;
+            const double* w = l.w.data() + 4 * k;
+            const poisson_v2 w0 = pv_all(w[0]), w1 = pv_all(w[1]), w2 = pv_all(w[2]), w3 = pv_all(w[3]);
+            const poisson_v2 dk = pv_all(l.diag[k]);
+            double* cr = c.r.data() + static_cast<std::size_t>(l.parent[k]) * P;
+            for (std::size_t o = 0; o < P; o += 2) {
+                const poisson_v2 nsum = Unit ? (pv_load(z0 + o) + pv_load(z1 + o)) + (pv_load(z2 + o) + pv_load(z3 + o))
+                                             : (w0 * pv_load(z0 + o) + w1 * pv_load(z1 + o)) +
+                                                   (w2 * pv_load(z2 + o) + w3 * pv_load(z3 + o));
+                pv_store(cr + o, pv_load(cr + o) + (pv_load(R + k * P + o) - (dk * pv_load(Z + k * P + o) - nsum)));
+            }
+        }
+    }
+
     /// The V-cycle of level li on its r, into its z.
     void vcycle(std::size_t li) {
         Level& l = L_[li];
@@ -656,21 +680,10 @@ private:
         sweep(l, true);
         Level& c = L_[li + 1];
         std::fill(c.r.begin(), c.r.end(), 0.0);
-        const double* Z = l.z.data();
-        for (std::size_t k = 0; k < n; ++k) {  // the residual, restricted
-            const std::int32_t* nb = l.nbr.data() + 4 * k;
-            const double* w = l.w.data() + 4 * k;
-            const double *z0 = Z + static_cast<std::size_t>(nb[0]) * P, *z1 = Z + static_cast<std::size_t>(nb[1]) * P;
-            const double *z2 = Z + static_cast<std::size_t>(nb[2]) * P, *z3 = Z + static_cast<std::size_t>(nb[3]) * P;
-            const poisson_v2 w0 = pv_all(w[0]), w1 = pv_all(w[1]), w2 = pv_all(w[2]), w3 = pv_all(w[3]);
-            const poisson_v2 dk = pv_all(l.diag[k]);
-            double* cr = c.r.data() + static_cast<std::size_t>(l.parent[k]) * P;
-            for (std::size_t o = 0; o < P; o += 2)
-                pv_store(cr + o, pv_load(cr + o) +
-                                     (pv_load(l.r.data() + k * P + o) -
-                                      (dk * pv_load(Z + k * P + o) - ((w0 * pv_load(z0 + o) + w1 * pv_load(z1 + o)) +
-                                                                      (w2 * pv_load(z2 + o) + w3 * pv_load(z3 + o))))));
-        }
+        if (li == 0)
+            restrict_residual<true>(l, c);
+        else
+            restrict_residual<false>(l, c);
         vcycle(li + 1);
         const poisson_v2 over = pv_all(kOver);
         for (std::size_t k = 0; k < n; ++k) {  // the coarse correction, prolonged and scaled
@@ -701,7 +714,7 @@ public:
         if (!mg_) order_ = poisson_wavefront(s);
         // lane c of unknown k at k * P + c; slot n stays 0
         const std::size_t nk = (n_ + 1) * P;
-        for (std::vector<double>* v : {&B_, &r_, &z_, &p_, &ap_, &X_}) v->assign(nk, 0.0);
+        for (std::vector<double>* v : {&r_, &z_, &p_, &ap_, &X_}) v->assign(nk, 0.0);
     }
 
     std::array<PoissonStats, K> run(const std::array<const std::vector<double>*, K>& b,
@@ -711,7 +724,7 @@ public:
         x_ = x;
         for (std::size_t c = 0; c < K; ++c)
             for (std::size_t i = 0; i < n_; ++i) {
-                B_[i * P + c] = (*b[c])[i];
+                r_[i * P + c] = (*b[c])[i];  // (b, until start() makes r = b - A x of it)
                 X_[i * P + c] = (*x[c])[i];
             }
         start();
@@ -728,7 +741,7 @@ private:
     double omega_, f_, tol_ = 0;
     PoissonMultigrid<K>* mg_;
     std::vector<std::int32_t> order_;
-    std::vector<double> B_, r_, z_, p_, ap_, X_;
+    std::vector<double> r_, z_, p_, ap_, X_;
     std::array<std::vector<double>*, K> x_{};
     std::array<double, P> bn_{}, rn_{}, rz_{}, d_{};
     std::array<bool, P> on_{};
@@ -744,11 +757,12 @@ private:
         st_[c].residual = rn_[c] / bn_[c];
     }
 
-    /// poisson_pcg up to its loop: |b|, r = b - A x, the lanes already done, z, p and r.z.
+    /// poisson_pcg up to its loop: |b|, r = b - A x (r holds b), the lanes already done, z, p
+    /// and r.z.
     void start() {
         std::array<poisson_v2, P / 2> acc{};
         for (std::size_t k = 0; k < n_ * P; k += P)
-            for (std::size_t o = 0; o < P; o += 2) acc[o / 2] += pv_load(&B_[k + o]) * pv_load(&B_[k + o]);
+            for (std::size_t o = 0; o < P; o += 2) acc[o / 2] += pv_load(&r_[k + o]) * pv_load(&r_[k + o]);
         lanes_of(acc);
         for (std::size_t c = 0; c < P; ++c) {
             bn_[c] = std::sqrt(d_[c]);
@@ -762,7 +776,7 @@ private:
         acc = {};
         for (std::size_t k = 0; k < n_ * P; k += P)
             for (std::size_t o = 0; o < P; o += 2) {
-                const poisson_v2 r = pv_load(&B_[k + o]) - pv_load(&ap_[k + o]);
+                const poisson_v2 r = pv_load(&r_[k + o]) - pv_load(&ap_[k + o]);
                 pv_store(&r_[k + o], r);
                 acc[o / 2] += r * r;
             }
