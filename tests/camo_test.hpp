@@ -185,14 +185,15 @@ struct SmallSynthesis {
     }
 };
 
-/// The bits of the Poisson lanes on a fixed system (a disc of 2,500 unknowns with a hole, in
+/// The bits of the Poisson lanes on a fixed system (a disc of 2,372 unknowns with a hole, in
 /// 70 x 60), FNV-1a over the solutions' doubles and the iteration counts of three lanes of
-/// different scales (they stop at different iterations) plus a lane with b = 0: by SSOR
+/// different scales (they stop at different iterations) plus a lane with b = 0, every b an
+/// integer (exact on every platform, no library function's last bit in it): by SSOR
 /// (poisson_pcg_lanes) and by multigrid (poisson_mgcg_lanes), to 1e-9. test_baselines.cpp checks
 /// them with GCC's vector extension, tests/limits/test_portable_lanes.cpp on the portable pair
 /// (CAMO_DETAIL_POISSON_PAIR): both must come to kPoissonLanesBits. (The SSOR value is also the
 /// bits of the scalar lanes before they were vectorised.)
-constexpr std::array<std::uint64_t, 2> kPoissonLanesBits = {0xd89b0d467adf49e6ull, 0x52fa0f0c2af87660ull};
+constexpr std::array<std::uint64_t, 2> kPoissonLanesBits = {0x87195c4a6b1a3392ull, 0x26ad57233283626full};
 inline std::array<std::uint64_t, 2> poisson_lanes_bits() {
     camo::Mask m = disc_mask(70, 60, 34.5, 29.0, 28.0);
     for (int y = 25; y < 33; ++y)
@@ -206,7 +207,7 @@ inline std::array<std::uint64_t, 2> poisson_lanes_bits() {
             b[c].resize(n);
             x[c].assign(n, 0.0);
             for (std::size_t k = 0; k < n; ++k)
-                b[c][k] = c == 3 ? 0.0 : std::pow(10.0, double(c)) * std::sin(0.37 * double(k) + double(c));
+                b[c][k] = c == 3 ? 0.0 : double((std::int64_t((k * 7919 + c * 104729) % 2001) - 1000) * (c == 0 ? 1 : c == 1 ? 10 : 100));
         }
         const auto st = solver == 0 ? camo::detail::poisson_pcg_lanes<4>(sys, {&b[0], &b[1], &b[2], &b[3]},
                                                                         {&x[0], &x[1], &x[2], &x[3]}, 3000, 1e-9)

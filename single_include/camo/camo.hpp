@@ -14195,7 +14195,8 @@ inline std::vector<std::int32_t> poisson_wavefront(const PoissonSystem& s, int b
 // Two lanes of doubles in one value: GCC's and Clang's vector extension (one SSE2, NEON or
 // WebAssembly SIMD register), else a pair (also with CAMO_DETAIL_POISSON_PAIR defined, as the
 // tests do to check it). The arithmetic is lane by lane either way, with no reassociation, so
-// both give the bits of the scalar code.
+// both give the bits of the scalar code where a*b + c is not contracted to a fused multiply-add
+// (the default on x86-64 and WebAssembly; -ffp-contract=off elsewhere, as for every camo image).
 #if defined(__GNUC__) && !defined(CAMO_DETAIL_POISSON_PAIR)
 typedef double poisson_v2 __attribute__((vector_size(16)));
 #else
@@ -14276,6 +14277,7 @@ public:
         for (Level& l : L_) {
             l.inv.resize(l.n);
             for (std::size_t k = 0; k < l.n; ++k) l.inv[k] = 1.0 / l.diag[k];
+            if (&l == &L_[0]) continue;  // (level 0's r and z are the caller's: precondition_lanes)
             l.r.assign((l.n + 1) * P, 0.0);
             l.z.assign((l.n + 1) * P, 0.0);
         }
@@ -14398,7 +14400,8 @@ private:
         }
     }
 
-    /// One Gauss-Seidel sweep of level l on l.z for l.r, forward (raster order, from l.z = 0) or
+    /// One Gauss-Seidel sweep of level l on l.z for l.r, forward (raster order, from l.z = 0;
+    /// level 0's z is not cleared, as its forward sweep reads no value it has not made) or
     /// backward. Level 0 (unit weights) runs in poisson_wavefront's order, which gives raster
     /// order's values (left and upper neighbours first, and the reverse for the backward sweep)
     /// with independent chains side by side.
@@ -14415,7 +14418,7 @@ private:
             const poisson_v2 inv = pv_all(l.inv[k]);
             double* zk = Z + k * P;
             const double* rk = R + k * P;
-            if (fine && forward) {  // from z = 0: the right and lower neighbours are still 0 (the same sums)
+            if (fine && forward) {  // the right and lower neighbours count as 0 (not read: the same sums)
                 for (std::size_t o = 0; o < P; o += 2)
                     pv_store(zk + o, (pv_load(rk + o) + (pv_load(z0 + o) + pv_load(z2 + o))) * inv);
                 continue;
@@ -14598,7 +14601,7 @@ private:
 
     /// Iteration `it` of poisson_pcg's loop for the lanes still on; false once none is.
     bool step(int it) {
-        std::array<double, P> a{}, beta{};  // 0 for the lanes that are off: their values stay
+        std::array<double, P> a{}, beta{};  // 0 for the lanes that are off (their x was taken out)
         apply(p_, ap_);
         for (std::size_t c = 0; c < K; ++c) {
             if (!on_[c]) continue;
