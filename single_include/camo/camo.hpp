@@ -14257,7 +14257,7 @@ public:
         // the grid: the unknowns' box (a small figure in a large image), the rows found in
         // order (raster order) without a division per unknown
         a.xy.resize(2 * a.n);
-        int x0 = s.width, x1 = 0, y = 0;
+        std::int32_t x0 = s.width, x1 = 0, y = 0;
         for (std::size_t k = 0; k < a.n; ++k) {
             while (s.pixel[k] >= (y + 1) * s.width) ++y;
             a.xy[2 * k] = s.pixel[k] - y * s.width;
@@ -14265,7 +14265,7 @@ public:
             x0 = std::min(x0, a.xy[2 * k]);
             x1 = std::max(x1, a.xy[2 * k]);
         }
-        const int y0 = a.n ? a.xy[1] : 0;
+        const std::int32_t y0 = a.n ? a.xy[1] : 0;
         for (std::size_t k = 0; k < a.n; ++k) {
             a.xy[2 * k] -= x0;
             a.xy[2 * k + 1] -= y0;
