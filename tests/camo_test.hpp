@@ -185,19 +185,19 @@ struct SmallSynthesis {
     }
 };
 
-/// The bits of the Poisson lanes on a fixed system (a disc of 2,372 unknowns with a hole, in
-/// 70 x 60), FNV-1a over the solutions' doubles and the iteration counts of three lanes of
-/// different scales (they stop at different iterations) plus a lane with b = 0, every b an
-/// integer (exact on every platform, no library function's last bit in it): by SSOR
-/// (poisson_pcg_lanes) and by multigrid (poisson_mgcg_lanes), to 1e-9. test_baselines.cpp checks
+/// The bits of the Poisson lanes on a fixed system (a disc with a hole, in 60 x 56), FNV-1a
+/// over the solutions' doubles and the iteration counts of three lanes of different scales
+/// (they stop at different iterations) plus a lane with b = 0, every b an integer (exact on
+/// every platform, no library function's last bit in it): by SSOR (poisson_pcg_lanes) and by
+/// multigrid (poisson_mgcg_lanes), to 1e-9. test_baselines.cpp checks
 /// them with GCC's vector extension, tests/limits/test_portable_lanes.cpp on the portable pair
 /// (CAMO_DETAIL_POISSON_PAIR): both must come to kPoissonLanesBits. (The SSOR value is also the
 /// bits of the scalar lanes before they were vectorised.)
-constexpr std::array<std::uint64_t, 2> kPoissonLanesBits = {0x87195c4a6b1a3392ull, 0x26ad57233283626full};
+constexpr std::array<std::uint64_t, 2> kPoissonLanesBits = {0x0eaf28226fcc22ecull, 0x580485a95743d6c1ull};
 inline std::array<std::uint64_t, 2> poisson_lanes_bits() {
-    camo::Mask m = disc_mask(70, 60, 34.5, 29.0, 28.0);
-    for (int y = 25; y < 33; ++y)
-        for (int x = 30; x < 41; ++x) m.at(x, y) = 0;
+    camo::Mask m = disc_mask(60, 56, 29.5, 27.0, 26.0);  // (3,360 pixels: within camo_limits_tests' 64 x 64)
+    for (int y = 23; y < 31; ++y)
+        for (int x = 25; x < 35; ++x) m.at(x, y) = 0;
     const camo::detail::PoissonSystem sys = camo::detail::poisson_system(m.cview());
     const std::size_t n = sys.pixel.size();
     std::array<std::uint64_t, 2> out{};

@@ -2,6 +2,10 @@
 // CAMO_DETAIL_POISSON_PAIR (tests/CMakeLists.txt), the poisson_v2 that compilers without GCC's
 // vector extension get. Its bits must be the vector extension's, which test_baselines.cpp checks
 // against the same constants.
+//
+// The executable's default pixel limit is test_raised_limits.cpp's: every file of one program
+// must see the same library definitions (the one-definition rule), so this one defines it too.
+#define CAMO_DEFAULT_MAX_PIXELS (std::size_t(64) * 64)
 #include "../camo_test.hpp"
 
 namespace unit_portable_lanes {
